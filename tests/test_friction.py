@@ -1,0 +1,242 @@
+"""Tests of the skirt friction and power-loss model (analysis/friction.py, SPEC s.6).
+
+Reference numbers marked "hand" were worked out from the SPEC formulas with the default
+parameter set, independently of the module (by logarithms for the film thickness).
+"""
+import math
+import time
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from pistones.models import default_params
+from pistones.analysis.friction import (HYDRODYNAMIC, MIXED, film_thickness, friction_losses,
+                                        gt_f2, gt_f52, gt_integral, hertz_area)
+
+P = default_params()
+FR = P.friction
+
+
+def one_side(w, u, params=P, **kw):
+    """Load only the thrust side (corner A) with W and slide at u; returns the result."""
+    w = np.atleast_1d(np.asarray(w, dtype=float))
+    u = np.broadcast_to(np.asarray(u, dtype=float), w.shape)
+    z = np.zeros_like(w)
+    return friction_losses(w, z, z, z, u, params, **kw)
+
+
+def speed_for_lambda(lam, w, params=P):
+    """Invert eq. 12 for the sliding speed at which a side under load W has Lambda = lam."""
+    fr = params.friction
+    const = (1.654 * fr.radius**0.43 * fr.alpha**0.54 * fr.width**0.13
+             / (math.pi * params.contact.e_mod) ** 0.03 / w**0.13)
+    return (lam * fr.sigma / const) ** (1 / 0.7) / fr.eta0
+
+
+# ----------------------------------------------------------------- hand-computed points
+
+def test_film_lambda_viscous_hand_point():
+    # hand: W = 1000 N, u = 10 m/s -> ln h from eq. 12 term by term: h = 2.65108e-6 m,
+    # Lambda = h/0.54e-6 = 4.90941; P = 8e5 Pa, eta = 0.0056 e^0.008, tau = 21293.1 Pa,
+    # F_v = 26.6164 N; hydrodynamic so F_b = 0 and P_L = 266.164 W.
+    r = one_side(1000.0, 10.0)
+    assert r.h[0, 0] == pytest.approx(2.65108034e-6, rel=1e-8)
+    assert r.lam[0, 0] == pytest.approx(4.90940804, rel=1e-8)
+    assert r.regime[0, 0] == HYDRODYNAMIC
+    assert r.f_viscous[0, 0] == pytest.approx(26.6164118, rel=1e-8)
+    assert r.f_boundary[0, 0] == 0.0
+    # unloaded ATS: film fills the gap 2c = 40 um, F_v = eta0 u A / 2c = 1.75 N
+    assert r.h[1, 0] == pytest.approx(40e-6, rel=1e-14)
+    assert r.f_viscous[1, 0] == pytest.approx(0.0056 * 10 * 1.25e-3 / 40e-6, rel=1e-14)
+    assert r.power[0] == pytest.approx(10 * (26.6164118 + 1.75), rel=1e-8)
+
+
+def test_gt_fits_hand_values():
+    # hand: eq. 18 and 19 at Lambda = 0 are their constants; at Lambda = 1 the sums of the
+    # coefficients: 0.0745 and 0.0813.
+    assert gt_f2(0.0) == pytest.approx(0.5003, abs=1e-15)
+    assert gt_f52(0.0) == pytest.approx(0.6167, abs=1e-15)
+    assert gt_f2(1.0) == pytest.approx(0.0745, abs=1e-12)
+    assert gt_f52(1.0) == pytest.approx(0.0813, abs=1e-12)
+    # zero from Lambda = 4 on and never negative (the fits dip below zero near 2 and 3.6)
+    lam = np.linspace(0, 6, 601)
+    assert np.all(gt_f2(lam) >= 0) and np.all(gt_f52(lam) >= 0)
+    assert np.all(gt_f2(lam[lam >= 4]) == 0) and np.all(gt_f52(lam[lam >= 4]) == 0)
+
+
+@pytest.mark.parametrize("n", [2.0, 2.5])
+def test_gt_exact_matches_quadrature_and_fits(n):
+    def by_quad(lam):
+        return quad(lambda s: (s - lam) ** n * math.exp(-s * s / 2), lam, np.inf,
+                    epsabs=0, epsrel=1e-12)[0] / math.sqrt(2 * math.pi)
+
+    lam = np.array([0.0, 0.3, 1.0, 2.0, 3.0, 4.0])
+    exact = gt_integral(n, lam)
+    np.testing.assert_allclose(exact, [by_quad(x) for x in lam], rtol=1e-9)
+    # the paper's fits follow the integral to 3e-3 absolute on the range where they are used
+    # most (Lambda <= 1.5; beyond that they are poor, see docs/friction.md)
+    fit = gt_f2 if n == 2.0 else gt_f52
+    x = np.linspace(0, 1.5, 31)
+    np.testing.assert_allclose(fit(x), gt_integral(n, x), atol=3e-3)
+
+
+def test_boundary_friction_hand_point_at_rest():
+    # hand: u = 0 -> h = 0, Lambda = 0, mixed. A_a = pi^2 0.055^2 A F_2(0) = 1.8668e-5 m^2,
+    # W_a = min(W, 19833.4 N x 0.6167) = W = 1000 N,
+    # F_b = 2e6 A_a + 0.17 W = 207.342 N; no sliding so F_v = 0 and no loss.
+    r = one_side(1000.0, 0.0)
+    assert r.regime[0, 0] == MIXED and r.lam[0, 0] == 0.0
+    assert r.asperity_load[0, 0] == 1000.0
+    assert r.f_boundary[0, 0] == pytest.approx(207.341833, rel=1e-8)
+    assert r.f_viscous[0, 0] == 0.0
+    assert r.power[0] == 0.0 and r.mean_power == 0.0
+    # asperities cannot carry more than the Greenwood-Tripp load at Lambda = 0
+    big = one_side(2e4, 0.0)
+    assert big.asperity_load[0, 0] == pytest.approx(19833.3936 * 0.6167, rel=1e-8)
+
+
+def test_hertz_area_hand():
+    # sphere on flat: f = k_H d^1.5 has contact area pi R d
+    d = 3e-6
+    f = P.k_hertz * d**1.5
+    assert hertz_area(f, 0.0, P.k_hertz, P.contact.radius) == pytest.approx(math.pi * 0.048 * d, rel=1e-12)
+    r = friction_losses([f], [0.0], [f], [0.0], [1.0], P)
+    assert r.hertz_area[0, 0] == pytest.approx(2 * math.pi * 0.048 * d, rel=1e-12)
+    assert r.hertz_area[1, 0] == 0.0
+
+
+# ----------------------------------------------------------------- regime and limits
+
+@pytest.mark.parametrize("asperity", ["paper", "exact"])
+def test_regime_switch_at_lambda_3(asperity):
+    w = 800.0
+    u3 = speed_for_lambda(3.0, w)
+    r = one_side([w, w], [u3 * (1 - 1e-6), u3 * (1 + 1e-6)], asperity=asperity)
+    assert r.lam[0, 0] < 3.0 < r.lam[0, 1]
+    assert r.lam[0] == pytest.approx([3.0, 3.0], rel=1e-5)
+    assert list(r.regime[0]) == [MIXED, HYDRODYNAMIC]
+    assert r.f_boundary[0, 0] > 0.0 and r.f_boundary[0, 1] == 0.0
+    assert r.asperity_load[0, 1] == 0.0 and r.asperity_area[0, 1] == 0.0
+
+
+def test_zero_loss_when_not_sliding():
+    rng = np.random.default_rng(1)
+    f = rng.uniform(0, 3000, size=(4, 500))
+    r = friction_losses(*f, np.zeros(500), P)
+    assert np.all(r.power == 0.0) and r.mean_power == 0.0
+    assert np.all(r.f_viscous == 0.0)
+    assert np.all(r.force_axial == 0.0)
+
+
+def test_film_capped_at_gap():
+    # h ~ W^-0.13 grows without bound as W -> 0; the gap 2c bounds it, so a vanishing load
+    # joins the unloaded value 2c continuously (at 10 m/s the cap acts below ~1e-6 N).
+    r = one_side([0.0, 1e-9, 1e-3], 10.0)
+    assert np.all(r.h[0, :2] == 2 * P.contact.clearance)
+    assert np.all(r.lam[0, :2] == pytest.approx(2 * P.contact.clearance / FR.sigma))
+    assert 0.25 < r.h[0, 2] / (2 * P.contact.clearance) < 1.0
+
+
+def test_shear_cap_engages_only_above_tau_e():
+    w, u = 1000.0, 10.0
+    tau_n = one_side(w, u).tau[0, 0]               # 21293 Pa, far below the default 2 MPa
+    # gamma_s = 0: the limit is tau_e itself, so tau = min(eta u/h, tau_e)
+    below = one_side(w, u, P.with_values({"friction.tau_e": tau_n * 1.001, "friction.gamma_s": 0.0}))
+    assert not below.shear_capped[0, 0] and below.tau[0, 0] == pytest.approx(tau_n, rel=1e-14)
+    above = one_side(w, u, P.with_values({"friction.tau_e": tau_n * 0.999, "friction.gamma_s": 0.0}))
+    assert above.shear_capped[0, 0] and above.tau[0, 0] == pytest.approx(tau_n * 0.999, rel=1e-14)
+    # with gamma_s > 0 the limit is tau_e + gamma_s (W - W_a)/A (here hydrodynamic, W_a = 0)
+    tau_e, gamma_s = 1.0e4, 0.01
+    capped = one_side(w, u, P.with_values({"friction.tau_e": tau_e, "friction.gamma_s": gamma_s}))
+    limit = tau_e + gamma_s * w / FR.area
+    assert limit < tau_n
+    assert capped.shear_capped[0, 0] and capped.tau[0, 0] == pytest.approx(limit, rel=1e-14)
+    # ... and the cap never raises the shear: just above tau_e the Newtonian value stays
+    mild = one_side(w, u, P.with_values({"friction.tau_e": tau_n * 0.999}))
+    assert not mild.shear_capped[0, 0] and mild.tau[0, 0] == pytest.approx(tau_n, rel=1e-14)
+
+
+# ----------------------------------------------------------------- scaling
+
+def test_doubling_area_doubles_viscous_force():
+    w = np.array([0.0, 500.0, 2000.0])
+    r1 = one_side(w, 7.0)
+    r2 = one_side(w, 7.0, P.with_values({"friction.area": 2 * FR.area}))
+    # the film does not depend on A; only the pressure in the Barus viscosity does
+    np.testing.assert_array_equal(r1.h, r2.h)
+    expected = 2 * np.exp(FR.alpha * w / (2 * FR.area)) / np.exp(FR.alpha * w / FR.area)
+    np.testing.assert_allclose(r2.f_viscous[0] / r1.f_viscous[0], expected, rtol=1e-13)
+    assert r2.f_viscous[0, 0] == pytest.approx(2 * r1.f_viscous[0, 0], rel=1e-14)
+    np.testing.assert_allclose(r2.f_viscous[1], 2 * r1.f_viscous[1], rtol=1e-14)
+
+
+@pytest.mark.parametrize("which, exponent", [
+    ("u", 0.7), ("w", -0.13), ("friction.eta0", 0.7), ("friction.radius", 0.43),
+    ("friction.alpha", 0.54), ("friction.width", 0.13), ("contact.e_mod", -0.03),
+])
+def test_film_obeys_its_exponents(which, exponent):
+    w, u = 1500.0, 3.0
+    base = film_thickness(w, u, FR, P.contact.e_mod, P.contact.clearance)
+    assert base < 2 * P.contact.clearance / 4          # well clear of the cap
+    if which == "u":
+        h2 = film_thickness(w, 2 * u, FR, P.contact.e_mod, P.contact.clearance)
+    elif which == "w":
+        h2 = film_thickness(2 * w, u, FR, P.contact.e_mod, P.contact.clearance)
+    else:
+        p2 = P.with_values({which: 2 * P.get(which)})
+        h2 = film_thickness(w, u, p2.friction, p2.contact.e_mod, p2.contact.clearance)
+    assert math.log2(h2 / base) == pytest.approx(exponent, abs=1e-12)
+
+
+# ----------------------------------------------------------------- cycle mean and bookkeeping
+
+def test_cycle_mean_of_unloaded_skirt_is_exact():
+    # Both sides unloaded: h = 2c, F_v = eta0 u A / 2c per side, P_L = eta0 A u^2 / c.
+    # With u = V|sin theta| sampled uniformly over whole periods, mean(sin^2) = 1/2 exactly.
+    n, v = 7200, 9.75
+    theta = np.arange(n) * 2 * np.pi / n * 2          # 720 deg
+    z = np.zeros(n)
+    r = friction_losses(z, z, z, z, v * np.sin(theta), P, crank_angle_deg=np.degrees(theta))
+    expected = FR.eta0 * FR.area * v**2 / (2 * P.contact.clearance)
+    assert r.mean_power == pytest.approx(expected, rel=1e-12)
+    assert r.mean_power_boundary == 0.0
+    assert r.crank_angle_deg.shape == (n,)
+
+
+def test_power_is_force_times_speed_and_opposes_sliding():
+    rng = np.random.default_rng(7)
+    n = 2000
+    f = rng.uniform(0, 2500, size=(4, n)) * (rng.uniform(size=(4, n)) > 0.4)
+    xd = rng.uniform(-12, 12, size=n)
+    r = friction_losses(*f, xd, P)
+    np.testing.assert_allclose(r.power, r.f_friction.sum(axis=0) * np.abs(xd), rtol=1e-13)
+    np.testing.assert_allclose(r.power, -r.force_axial * xd, rtol=1e-13)
+    np.testing.assert_allclose(r.power, r.power_viscous + r.power_boundary, rtol=1e-13)
+    assert r.mean_power == pytest.approx(r.power.mean(), rel=1e-14)
+    np.testing.assert_allclose(r.load, [f[0] + f[2], f[1] + f[3]], rtol=1e-15)
+    assert np.all(r.f_friction >= 0)
+    with pytest.raises(ValueError):
+        r.power[0] = 1.0                           # results are read-only
+
+
+def test_negative_round_off_forces_are_clipped_and_shapes_checked():
+    r = friction_losses([-1e-12], [0.0], [0.0], [0.0], [5.0], P)
+    assert r.load[0, 0] == 0.0
+    with pytest.raises(ValueError):
+        friction_losses(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(4), np.zeros(3), P)
+    with pytest.raises(ValueError):
+        friction_losses([1.0], [0.0], [0.0], [0.0], [1.0], P, asperity="nonsense")
+
+
+def test_fast_enough_for_the_design_sweep():
+    n = 7200
+    rng = np.random.default_rng(3)
+    f = rng.uniform(0, 2000, size=(4, n))
+    xd = 10 * np.sin(np.linspace(0, 4 * np.pi, n))
+    friction_losses(*f, xd, P)
+    t0 = time.perf_counter()
+    for _ in range(20):
+        friction_losses(*f, xd, P)
+    per_call = (time.perf_counter() - t0) / 20
+    assert per_call < 0.02, f"{per_call * 1e3:.1f} ms per 7200-sample cycle"
