@@ -28,6 +28,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
@@ -137,19 +138,37 @@ class PressureTable:
         return float(vals[j]), float(fine[j])
 
 
-def hermite_eval(theta_deg, theta0, step, p, dp):
-    """Cubic Hermite interpolation on a uniform table (numpy or numba scalar)."""
+def hermite_scalar(theta_deg, theta0, step, p, dp):
+    """Cubic Hermite interpolation of a uniform table at one angle (numba-compilable).
+
+    Outside the table the end intervals are extrapolated (callers stay inside).
+    """
     u = (theta_deg - theta0) / step
     n = p.shape[0]
-    k = np.minimum(np.maximum(np.floor(u), 0), n - 2).astype(np.int64)
+    k = int(math.floor(u))
+    k = min(max(k, 0), n - 2)
     s = u - k
     s2 = s * s
     s3 = s2 * s
-    h00 = 2 * s3 - 3 * s2 + 1
-    h10 = s3 - 2 * s2 + s
-    h01 = -2 * s3 + 3 * s2
-    h11 = s3 - s2
-    return h00 * p[k] + h10 * step * dp[k] + h01 * p[k + 1] + h11 * step * dp[k + 1]
+    return ((2.0 * s3 - 3.0 * s2 + 1.0) * p[k] + (s3 - 2.0 * s2 + s) * step * dp[k]
+            + (-2.0 * s3 + 3.0 * s2) * p[k + 1] + (s3 - s2) * step * dp[k + 1])
+
+
+_hermite_scalar_jit = numba.njit(cache=True)(hermite_scalar)
+
+
+@numba.njit(cache=True)
+def _hermite_many(theta_deg, theta0, step, p, dp):
+    out = np.empty(theta_deg.shape[0])
+    for i in range(theta_deg.shape[0]):
+        out[i] = _hermite_scalar_jit(theta_deg[i], theta0, step, p, dp)
+    return out
+
+
+def hermite_eval(theta_deg, theta0, step, p, dp):
+    """:func:`hermite_scalar` over an array of angles (deg); returns the same shape."""
+    th = np.asarray(theta_deg, dtype=float)
+    return _hermite_many(th.ravel(), float(theta0), float(step), p, dp).reshape(th.shape)
 
 
 def wiebe_heat_rate(theta_deg, gas: Gas):

@@ -1,0 +1,510 @@
+"""Direct ODE model of the piston (2-DOF) and piston + pendulum NES (3-DOF), compiled.
+
+Equations (SPEC s.3, s.4; derivation in docs/derivation.md). Unknowns ``e_p`` (pin),
+``beta`` (tilt), ``gamma`` (pendulum); ``G = g + x_pin''``; ``T = k_t (gamma-beta)^3 +
+c_t (gamma'-beta')``::
+
+    (m + m_t) e_p'' + m_pis (a-b) beta'' - m_t L_t (cos g + sin g tan phi) gamma''
+        = sum F + [F_G + (m + m_t) G + m_t L_t cos(g) gamma'^2] tan phi - m_t L_t sin(g) gamma'^2
+    m_pis (a-b) e_p'' + I_pis beta''              = M_contact + m_pis (a-b) G beta + T
+    -m_t L_t cos(g) e_p''         + m_t L_t^2 gamma'' = -T - m_t L_t G sin(g)
+
+The 3x3 system has two structural zeros, so it is solved by hand-written block
+elimination (no general LU per step). The 2-DOF model is the same code with the third
+row dropped.
+
+Integrator: Dormand-Prince 5(4) with scipy's coefficients, error control on the six
+mechanical states (``atol`` in m for displacements, ``atol/L_t`` for the angle and
+``atol * omega`` for the rates: atol per crank radian), 4th-order dense output.
+Every change of a corner's contact state (penetration ``d`` crossing zero) is located
+on the dense output by bisection and the step is truncated there, so no step straddles
+the non-smooth onset of the Hertz law and the onset count is exact for the integrated
+trajectory (crossings are searched at the step ends and three interior points; the
+step is capped at ``MAX_STEP_DEG`` so a whole contact cannot hide inside one step).
+
+Four quadrature states integrate the contact work (SPEC s.5, eq. 8) with the same
+steps: ``ET_TS = int (f_A d_A' + f_C d_C') dt`` and ``ET_ATS`` likewise, plus the
+loading-only parts (``d' > 0``). They do not enter the error norm.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from pistones.models.components.laws import hertz_force, torsion_torque
+from pistones.models.engine import PressureTable, hermite_scalar, slider_crank
+from pistones.models.params import Params
+
+_hertz = numba.njit(cache=True, inline="always")(hertz_force)
+_torsion = numba.njit(cache=True, inline="always")(torsion_torque)
+_crank = numba.njit(cache=True, inline="always")(slider_crank)
+_hermite = numba.njit(cache=True, inline="always")(hermite_scalar)
+
+RAD2DEG = 180.0 / math.pi
+#: largest step in crank angle (deg): keeps every contact longer than ~0.1 deg visible
+#: to the crossing search (contacts here last several deg).
+MAX_STEP_DEG = 0.5
+
+# ---- packed parameter vector (indices) -------------------------------------------------
+(I_OMEGA, I_R, I_L, I_G, I_AP, I_PREF, I_MPIS, I_MPIN, I_IPIS, I_LS, I_A, I_B, I_C, I_KH,
+ I_CH0, I_MT, I_LT, I_KT, I_CT, I_NES, I_GAS) = range(21)
+N_PARAM = 21
+
+# ---- state ------------------------------------------------------------------------------
+N_MECH = 6            # e_t, e_b, gamma, e_t', e_b', gamma'
+N_STATE = 10          # + W_TS, W_ATS, W_TS_load, W_ATS_load
+
+# ---- observation channels on the output grid ---------------------------------------------
+CHANNELS = ("time", "e_t", "e_b", "gamma", "e_t_dot", "e_b_dot", "gamma_dot",
+            "e_t_ddot", "e_b_ddot", "gamma_ddot", "f_A", "f_B", "f_C", "f_D", "F_G", "F_side",
+            "x_pin_dot", "pressure")
+N_CH = len(CHANNELS)
+
+# ---- per-cycle metrics computed in the loop -------------------------------------------------
+CYCLE_FIELDS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "max_penetration",
+                "onsets_A", "onsets_B", "onsets_C", "onsets_D",
+                "et_ts", "et_ats", "et_ts_loading", "et_ats_loading")
+N_CYC = len(CYCLE_FIELDS)
+
+# Dormand-Prince 5(4) tableau and dense-output matrix as in scipy.integrate RK45.
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+_A = np.array([
+    [0, 0, 0, 0, 0],
+    [1 / 5, 0, 0, 0, 0],
+    [3 / 40, 9 / 40, 0, 0, 0],
+    [44 / 45, -56 / 15, 32 / 9, 0, 0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+_B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+_E = np.array([-71 / 57600, 0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+_P = np.array([
+    [1, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0, 0, 0, 0],
+    [0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+    [0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+    [0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
+
+
+def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> np.ndarray:
+    """The numeric parameter vector the compiled code reads (see the ``I_*`` indices).
+
+    ``engine_stopped`` sets the crank speed and the gas force to zero (conservation tests).
+    """
+    p = np.zeros(N_PARAM)
+    e, pis, con = params.engine, params.piston, params.contact
+    p[I_OMEGA] = 0.0 if engine_stopped else e.omega
+    p[I_R], p[I_L], p[I_G] = e.crank_radius, e.conrod, e.gravity
+    p[I_AP], p[I_PREF] = e.piston_area, params.gas.p_ref
+    p[I_MPIS], p[I_MPIN], p[I_IPIS] = pis.m_pis, pis.m_pin, pis.i_pis
+    p[I_LS], p[I_A], p[I_B] = pis.skirt_length, pis.a, pis.b
+    p[I_C], p[I_KH], p[I_CH0] = con.clearance, params.k_hertz, params.c_hertz0
+    p[I_MT] = params.m_t if nes else 0.0
+    p[I_LT] = params.nes.length
+    p[I_KT] = params.nes.k_t if nes else 0.0
+    p[I_CT] = params.nes.c_t if nes else 0.0
+    p[I_NES] = 1.0 if nes else 0.0
+    p[I_GAS] = 0.0 if engine_stopped else 1.0
+    return p
+
+
+@numba.njit(cache=True)
+def evaluate(t, y, P, th0, step, ptab, dptab, offset_deg, out):
+    """Equations of motion at ``(t, y)``.
+
+    Fills ``out`` (length 16): accelerations ``e_t'', e_b'', gamma''``, contact forces
+    ``f_A..f_D``, ``F_G``, side force ``R_x tan(phi)``, ``x_pin'``, pressure and the four
+    work integrands (TS, ATS, TS loading, ATS loading). ``offset_deg`` maps the absolute
+    crank angle into the pressure table's domain.
+    """
+    omega = P[I_OMEGA]
+    theta = omega * t
+    x, xd, xdd, tphi = _crank(theta, omega, P[I_R], P[I_L])
+    p = _hermite(theta * RAD2DEG - offset_deg, th0, step, ptab, dptab)
+    FG = (p - P[I_PREF]) * P[I_AP] * P[I_GAS]
+
+    et, eb, gm, vt, vb, vg = y[0], y[1], y[2], y[3], y[4], y[5]
+    c, kh, ch0 = P[I_C], P[I_KH], P[I_CH0]
+    fA = _hertz(et - c, vt, kh, ch0)
+    fB = _hertz(-et - c, -vt, kh, ch0)
+    fC = _hertz(eb - c, vb, kh, ch0)
+    fD = _hertz(-eb - c, -vb, kh, ch0)
+    ls, a = P[I_LS], P[I_A]
+    sum_f = -fA + fB - fC + fD
+    m_contact = (-fA + fB) * a - (-fC + fD) * (ls - a)
+
+    beta = (et - eb) / ls
+    betad = (vt - vb) / ls
+    m = P[I_MPIS] + P[I_MPIN]
+    mab = P[I_MPIS] * (a - P[I_B])
+    inertia = P[I_IPIS]
+    G = P[I_G] + xdd
+    mt, lt = P[I_MT], P[I_LT]
+    torque = _torsion(gm - beta, vg - betad, P[I_KT], P[I_CT])
+    sg = math.sin(gm)
+    cg = math.cos(gm)
+    # rows: [a11 a12 a13; a21 a22 0; a31 0 a33] [e_p'' beta'' gamma''] = [b1 b2 b3]
+    a11 = m + mt
+    a12 = mab
+    a21 = mab
+    a22 = inertia
+    b1 = sum_f + (FG + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
+    b2 = m_contact + mab * G * beta + torque
+    # a13/a33 and a31*a13/a33 written out so that m_t = 0 (2-DOF) needs no division by m_t
+    k13 = -(cg + sg * tphi) / lt                       # a13 / a33
+    b3 = -torque - mt * lt * G * sg
+    epdd = (b1 - a12 * b2 / a22 - k13 * b3) / (a11 - a12 * a21 / a22 + k13 * mt * lt * cg)
+    betadd = (b2 - a21 * epdd) / a22
+    if P[I_NES] > 0.0:
+        gdd = (b3 + mt * lt * cg * epdd) / (mt * lt * lt)
+    else:
+        gdd = 0.0
+    out[0] = epdd + a * betadd
+    out[1] = epdd - (ls - a) * betadd
+    out[2] = gdd
+    out[3] = fA
+    out[4] = fB
+    out[5] = fC
+    out[6] = fD
+    out[7] = FG
+    out[8] = (FG + (m + mt) * G + mt * lt * (sg * gdd + cg * vg * vg)) * tphi
+    out[9] = xd
+    out[10] = p
+    out[11] = fA * vt + fC * vb
+    out[12] = -fB * vt - fD * vb
+    out[13] = fA * max(vt, 0.0) + fC * max(vb, 0.0)
+    out[14] = fB * max(-vt, 0.0) + fD * max(-vb, 0.0)
+
+
+N_OUT = 16
+
+
+@numba.njit(cache=True)
+def _deriv(t, y, P, th0, step, ptab, dptab, off, work, dy):
+    evaluate(t, y, P, th0, step, ptab, dptab, off, work)
+    dy[0] = y[3]
+    dy[1] = y[4]
+    dy[2] = y[5]
+    dy[3] = work[0]
+    dy[4] = work[1]
+    dy[5] = work[2]
+    dy[6] = work[11]
+    dy[7] = work[12]
+    dy[8] = work[13]
+    dy[9] = work[14]
+
+
+@numba.njit(cache=True)
+def _dense(y_old, K, h, theta, n_comp, out):
+    """4th-order Dormand-Prince dense output at fraction ``theta`` of the step."""
+    t1 = theta
+    t2 = t1 * theta
+    t3 = t2 * theta
+    t4 = t3 * theta
+    for i in range(n_comp):
+        acc = 0.0
+        for s in range(7):
+            ks = K[s, i]
+            if ks != 0.0:
+                acc += ks * (_P[s, 0] * t1 + _P[s, 1] * t2 + _P[s, 2] * t3 + _P[s, 3] * t4)
+        out[i] = y_old[i] + h * acc
+
+
+@numba.njit(cache=True)
+def _penetration(y, corner, c):
+    if corner == 0:
+        return y[0] - c
+    if corner == 1:
+        return -y[0] - c
+    if corner == 2:
+        return y[1] - c
+    return -y[1] - c
+
+
+@numba.njit(cache=True)
+def _rk_step(t, y, h, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new):
+    """One Dormand-Prince step from (t, y); K[0] must hold f(t, y). Fills K[1..6], y_new."""
+    n = y.shape[0]
+    for s in range(1, 6):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += _A[s, j] * K[j, i]
+            ytmp[i] = y[i] + h * acc
+        _deriv(t + _C[s] * h, ytmp, P, th0, step, ptab, dptab, off, work, K[s])
+    for i in range(n):
+        acc = 0.0
+        for j in range(6):
+            acc += _B[j] * K[j, i]
+        y_new[i] = y[i] + h * acc
+    _deriv(t + h, y_new, P, th0, step, ptab, dptab, off, work, K[6])
+
+
+@numba.njit(cache=True)
+def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
+              n_cycles, grid_dt, grid_per_cycle, eval_mask, store_mask, rtol, atol,
+              h_first, max_step, max_steps):
+    """Integrate over the given segments; return (history, cycle_metrics, y_end, stats).
+
+    Parameters
+    ----------
+    seg_t0, seg_t1, seg_off, seg_cycle : arrays, shape (n_seg,)
+        Segment start/end times (s), pressure-table offset (deg) and cycle index. The
+        integrator never steps across a segment end (forcing discontinuities).
+    grid_dt : float
+        Output spacing (s); grid point ``j`` sits at ``j * grid_dt`` and belongs to cycle
+        ``j // grid_per_cycle``.
+    eval_mask, store_mask : bool arrays, shape (n_cycles,)
+        Cycles whose grid is evaluated (per-cycle metrics) / stored in the history.
+    atol : array, shape (6,)
+
+    Returns
+    -------
+    hist : ndarray, shape (n_stored_points, N_CH)
+    cyc : ndarray, shape (n_cycles, N_CYC)   (NaN for cycles not evaluated)
+    y : ndarray, shape (N_STATE,)
+    stats : int array [status, n_accepted, n_rejected, n_fev, n_events]
+        status 0 = success, -1 = too many steps, -2 = step size underflow, -3 = non-finite.
+    """
+    n = y0.shape[0]
+    n_store = 0
+    for c in range(n_cycles):
+        if store_mask[c]:
+            n_store += grid_per_cycle
+    hist = np.empty((n_store, N_CH))
+    cyc = np.full((n_cycles, N_CYC), np.nan)
+    for c in range(n_cycles):
+        for f in range(5, 9):
+            cyc[c, f] = 0.0
+        if eval_mask[c]:
+            cyc[c, 0] = -np.inf
+            cyc[c, 1] = np.inf
+            cyc[c, 2] = -np.inf
+            cyc[c, 3] = np.inf
+            cyc[c, 4] = -np.inf
+    w_start = np.zeros(4)
+    store_row = np.full(n_cycles, -1, dtype=np.int64)
+    r = 0
+    for c in range(n_cycles):
+        if store_mask[c]:
+            store_row[c] = r
+            r += grid_per_cycle
+
+    y = y0.copy()
+    y_new = np.empty(n)
+    ytmp = np.empty(n)
+    yg = np.empty(n)
+    K = np.empty((7, n))
+    Ksave = np.empty((7, n))
+    ysave = np.empty(n)
+    samp = np.empty((4, 2))
+    work = np.empty(N_OUT)
+    stats = np.zeros(5, dtype=np.int64)
+    h = h_first
+    jg = 0                      # next grid index
+    n_grid_total = n_cycles * grid_per_cycle
+    cur_cycle = -1
+
+    for sgi in range(seg_t0.shape[0]):
+        t = seg_t0[sgi]
+        t_end = seg_t1[sgi]
+        off = seg_off[sgi]
+        cyc_i = seg_cycle[sgi]
+        if cyc_i != cur_cycle:
+            for q in range(4):
+                w_start[q] = y[6 + q]
+            cur_cycle = cyc_i
+        _deriv(t, y, P, th0, step, ptab, dptab, off, work, K[0])
+        stats[3] += 1
+        while t < t_end:
+            if stats[1] + stats[2] >= max_steps:
+                stats[0] = -1
+                return hist, cyc, y, stats
+            h = min(h, max_step)
+            last = False
+            if t + h >= t_end:
+                h = t_end - t
+                last = True
+            if h <= 1e-15 * max(abs(t), 1e-3):
+                stats[0] = -2
+                return hist, cyc, y, stats
+            _rk_step(t, y, h, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
+            stats[3] += 6
+            # error norm over the mechanical states
+            err = 0.0
+            for i in range(N_MECH):
+                e = 0.0
+                for s in range(7):
+                    e += _E[s] * K[s, i]
+                e *= h
+                sc = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
+                err += (e / sc) ** 2
+            err = math.sqrt(err / N_MECH)
+            if not math.isfinite(err):
+                if h < 1e-14:
+                    stats[0] = -3
+                    return hist, cyc, y, stats
+                h *= 0.2
+                stats[2] += 1
+                continue
+            if err > 1.0:
+                h *= max(0.2, 0.9 * err ** -0.2)
+                stats[2] += 1
+                continue
+            # ---- accepted: look for contact switches inside the step
+            theta_hit = 2.0
+            c_cl = P[I_C]
+            # skirt positions at three interior points and the end, shared by the corners
+            for k in range(3):
+                _dense(y, K, h, 0.25 * (k + 1), 2, yg)
+                samp[k, 0] = yg[0]
+                samp[k, 1] = yg[1]
+            samp[3, 0] = y_new[0]
+            samp[3, 1] = y_new[1]
+            for corner in range(4):
+                in_prev = _penetration(y, corner, c_cl) > 0.0
+                lo = 0.0
+                hi = 1.0
+                found = False
+                for k in range(4):
+                    if (_penetration(samp[k], corner, c_cl) > 0.0) != in_prev:
+                        hi = 0.25 * (k + 1)
+                        found = True
+                        break
+                    lo = 0.25 * (k + 1)
+                if found:
+                    # bisection on the dense output; keep ``hi`` on the far side
+                    for _ in range(60):
+                        if hi - lo < 1e-13:
+                            break
+                        mid = 0.5 * (lo + hi)
+                        _dense(y, K, h, mid, 2, yg)
+                        if (_penetration(yg, corner, c_cl) > 0.0) != in_prev:
+                            hi = mid
+                        else:
+                            lo = mid
+                    if hi < theta_hit:
+                        theta_hit = hi
+            factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.2)
+            if theta_hit < 1.0 - 1e-9:
+                # truncate the step just past the first switch and redo it (it is smaller
+                # than an accepted step, so its error needs no new check). If the redone
+                # end has not switched (interpolant and step differ by ~ the local error,
+                # which matters for grazing contacts), keep the full step instead.
+                for i in range(n):
+                    ysave[i] = y_new[i]
+                    for s in range(7):
+                        Ksave[s, i] = K[s, i]
+                h_full = h
+                h_try = h * min(1.0, theta_hit * (1.0 + 1e-6))
+                _rk_step(t, y, h_try, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
+                stats[3] += 6
+                switched = False
+                for corner in range(4):
+                    if (_penetration(y, corner, c_cl) > 0.0) != (_penetration(y_new, corner, c_cl) > 0.0):
+                        switched = True
+                if switched:
+                    h = h_try
+                    last = False
+                    stats[4] += 1
+                    factor = 1.0
+                else:
+                    h = h_full
+                    for i in range(n):
+                        y_new[i] = ysave[i]
+                        for s in range(7):
+                            K[s, i] = Ksave[s, i]
+            t_new = t_end if last else t + h
+            # ---- onsets (transition d <= 0 to d > 0) across the accepted step
+            for corner in range(4):
+                if _penetration(y, corner, c_cl) <= 0.0 and _penetration(y_new, corner, c_cl) > 0.0:
+                    cyc[cyc_i, 5 + corner] += 1.0
+            # ---- output grid points in (t, t_new] (and t itself for the very first point)
+            while jg < n_grid_total:
+                tg = jg * grid_dt
+                if tg > t_new:
+                    break
+                gc = jg // grid_per_cycle
+                if eval_mask[gc] or store_mask[gc]:
+                    th = (tg - t) / h if h > 0.0 else 0.0
+                    if th < 0.0:
+                        th = 0.0
+                    if th > 1.0:
+                        th = 1.0
+                    _dense(y, K, h, th, n, yg)
+                    evaluate(tg, yg, P, th0, step, ptab, dptab, off, work)
+                    if eval_mask[gc]:
+                        cyc[gc, 0] = max(cyc[gc, 0], work[0])
+                        cyc[gc, 1] = min(cyc[gc, 1], work[0])
+                        cyc[gc, 2] = max(cyc[gc, 2], work[1])
+                        cyc[gc, 3] = min(cyc[gc, 3], work[1])
+                        pen = max(abs(yg[0]), abs(yg[1])) - c_cl
+                        cyc[gc, 4] = max(cyc[gc, 4], pen)
+                    if store_mask[gc]:
+                        row = store_row[gc] + jg - gc * grid_per_cycle
+                        hist[row, 0] = tg
+                        for i in range(6):
+                            hist[row, 1 + i] = yg[i]
+                        hist[row, 7] = work[0]
+                        hist[row, 8] = work[1]
+                        hist[row, 9] = work[2]
+                        for i in range(8):
+                            hist[row, 10 + i] = work[3 + i]
+                jg += 1
+            for i in range(n):
+                y[i] = y_new[i]
+                K[0, i] = K[6, i]
+            t = t_new
+            stats[1] += 1
+            h = h * factor
+        # end of segment: close the cycle's work integrals when the next segment is a new cycle
+        if sgi == seg_t0.shape[0] - 1 or seg_cycle[sgi + 1] != cyc_i:
+            for q in range(4):
+                cyc[cyc_i, 9 + q] = y[6 + q] - w_start[q]
+    return hist, cyc, y, stats
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Segments of a run (see :func:`integrate`)."""
+
+    seg_t0: np.ndarray
+    seg_t1: np.ndarray
+    seg_off: np.ndarray
+    seg_cycle: np.ndarray
+    n_cycles: int
+    grid_dt: float
+    grid_per_cycle: int
+
+
+def cycle_schedule(params: Params, table: PressureTable, cycles: int) -> Schedule:
+    """Split each 720-deg cycle at the pressure table's discontinuity ``theta_b``."""
+    T = params.engine.cycle_time
+    tb = table.theta_break_deg
+    t0, t1, off, cyc = [], [], [], []
+    for c in range(cycles):
+        if tb < 720.0:
+            t0 += [T * c, T * (c + tb / 720.0)]
+            t1 += [T * (c + tb / 720.0), T * (c + 1)]
+            off += [720.0 * c, 720.0 * (c + 1)]
+            cyc += [c, c]
+        else:
+            t0.append(T * c)
+            t1.append(T * (c + 1))
+            off.append(720.0 * c)
+            cyc.append(c)
+    gpc = int(round(720.0 / params.run.output_step_deg))
+    return Schedule(np.array(t0), np.array(t1), np.array(off), np.array(cyc, dtype=np.int64), cycles,
+                    T / gpc, gpc)
+
+
+def atol_vector(params: Params, omega: float) -> np.ndarray:
+    """Absolute tolerances of the six mechanical states (see module docstring)."""
+    a = params.solver.atol
+    w = omega if omega > 0 else 2 * math.pi * params.engine.rpm / 60.0
+    lt = params.nes.length
+    return np.array([a, a, a / lt, a * w, a * w, a * w / lt])

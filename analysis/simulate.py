@@ -1,0 +1,176 @@
+"""Run the direct ODE model and package a :class:`~pistones.analysis.results.SimulationResult`.
+
+>>> from pistones.models import default_params
+>>> res = simulate(default_params(), nes=True)          # 60 cycles at 3000 rpm
+>>> res.metrics["noi_top"], res.metrics_last()["noi_top"]["mean"]
+
+``store`` picks the cycles kept on the output grid (``"default"``: the first and the last
+three, SPEC s.11; ``"all"``, ``"last"`` (last three), ``"none"``); ``evaluate`` picks the
+cycles whose metrics are computed (``"all"`` or ``"stats"``: the last ``run.stat_cycles``,
+which is what design sweeps need).
+"""
+from __future__ import annotations
+
+import functools
+import time
+
+import numpy as np
+import xarray as xr
+
+from pistones.models.engine import PressureTable, wiebe_pressure
+from pistones.models.params import Params
+
+from . import direct_ode as ode
+from .results import VARIABLE_UNITS, SimulationResult
+
+_STATUS = {0: "success", -1: "too many steps", -2: "step size underflow", -3: "non-finite state"}
+
+#: a run that needs more steps than this has gone wrong (a 60-cycle run takes ~1e5)
+MAX_STEPS_PER_CYCLE = 200_000
+
+
+@functools.lru_cache(maxsize=16)
+def _wiebe_cached(engine, gas) -> PressureTable:
+    return wiebe_pressure(engine, gas)
+
+
+def pressure_table(params: Params, pressure: PressureTable | None = None) -> PressureTable:
+    """The run's pressure: a given measured table, else the Wiebe model of ``params``."""
+    return pressure if pressure is not None else _wiebe_cached(params.engine, params.gas)
+
+
+def _cycle_masks(n: int, store: str, evaluate: str, stat_cycles: int):
+    store_mask = np.zeros(n, dtype=np.bool_)
+    if store == "all":
+        store_mask[:] = True
+    elif store == "default":
+        store_mask[0] = True
+        store_mask[-3:] = True
+    elif store == "last":
+        store_mask[-3:] = True
+    elif store != "none":
+        raise ValueError(f"store={store!r}: use 'default', 'all', 'last' or 'none'")
+    eval_mask = np.zeros(n, dtype=np.bool_)
+    if evaluate == "all":
+        eval_mask[:] = True
+    elif evaluate == "stats":
+        eval_mask[-stat_cycles:] = True
+    else:
+        raise ValueError(f"evaluate={evaluate!r}: use 'all' or 'stats'")
+    return store_mask, eval_mask
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the integrator outside any timed region."""
+    _warm()
+
+
+@functools.lru_cache(maxsize=1)
+def _warm():
+    from pistones.models.params import default_params
+
+    p = default_params()
+    tab = pressure_table(p)
+    sched = ode.cycle_schedule(p, tab, 1)
+    ode.integrate(np.zeros(ode.N_STATE), ode.pack_params(p, True), tab.theta0_deg, tab.step_deg, tab.p, tab.dp,
+                  sched.seg_t0[:1], sched.seg_t0[:1], sched.seg_off[:1], sched.seg_cycle[:1], 1, sched.grid_dt,
+                  sched.grid_per_cycle, np.zeros(1, np.bool_), np.zeros(1, np.bool_), 1e-8,
+                  ode.atol_vector(p, 1.0), 1e-7, 1e-5, 10)
+
+
+def simulate(params: Params, *, nes: bool = False, store: str = "default", evaluate: str = "all",
+             pressure: PressureTable | None = None) -> SimulationResult:
+    """Integrate ``params.run.cycles`` engine cycles at ``params.engine.rpm``.
+
+    Parameters
+    ----------
+    params : Params
+    nes : bool, default False
+        3-DOF piston + pendulum NES (``nes.*`` values) instead of the 2-DOF piston.
+    store, evaluate : str
+        Cycles kept in ``history`` / cycles whose metrics are computed (module docstring).
+    pressure : PressureTable, optional
+        A measured trace (:func:`pistones.models.engine.read_pressure_csv`); default Wiebe.
+
+    Returns
+    -------
+    SimulationResult
+        ``backend="ode"``. A failed integration returns ``success=False`` with the reason in
+        ``message`` and the cycles completed so far.
+    """
+    n = params.run.cycles
+    table = pressure_table(params, pressure)
+    sched = ode.cycle_schedule(params, table, n)
+    store_mask, eval_mask = _cycle_masks(n, store, evaluate, params.run.stat_cycles)
+    keep_mask = store_mask | eval_mask            # evaluated cycles also feed friction
+    P = ode.pack_params(params, nes)
+    atol = ode.atol_vector(params, params.engine.omega)
+    max_step = ode.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
+    warm_up()
+    t0 = time.perf_counter()
+    hist, cyc, _, stats = ode.integrate(
+        np.zeros(ode.N_STATE), P, table.theta0_deg, table.step_deg, table.p, table.dp,
+        sched.seg_t0, sched.seg_t1, sched.seg_off, sched.seg_cycle, n, sched.grid_dt, sched.grid_per_cycle,
+        eval_mask, keep_mask, params.solver.rtol, atol, 1e-3 * max_step, max_step, MAX_STEPS_PER_CYCLE * n)
+    solve_s = time.perf_counter() - t0
+    status = int(stats[0])
+    history = _history(hist, keep_mask, sched, params)
+    cycle_metrics = _cycle_dataset(cyc, eval_mask)
+    cycle_metrics = _add_power_loss(cycle_metrics, history, eval_mask, params)
+    if history is not None:
+        stored = np.flatnonzero(store_mask) + 1
+        history = history.where(history["cycle"].isin(stored), drop=True) if store_mask.any() else None
+    return SimulationResult(
+        params=params, nes=nes, backend="ode", history=history, cycle_metrics=cycle_metrics,
+        success=status == 0, message=_STATUS.get(status, f"status {status}"), solve_s=solve_s,
+        stats={"steps": int(stats[1]), "rejected": int(stats[2]), "fev": int(stats[3]),
+               "contact_switches": int(stats[4])},
+        pressure_source=table.source)
+
+
+def _history(hist, keep_mask, sched, params) -> xr.Dataset | None:
+    if hist.shape[0] == 0:
+        return None
+    cycles = np.repeat(np.flatnonzero(keep_mask) + 1, sched.grid_per_cycle)
+    omega = params.engine.omega
+    theta = hist[:, 0] * omega * ode.RAD2DEG
+    data = {name: ("crank_angle_deg", hist[:, i], {"units": VARIABLE_UNITS[name]})
+            for i, name in enumerate(ode.CHANNELS)}
+    ds = xr.Dataset(data, coords={
+        "crank_angle_deg": ("crank_angle_deg", theta, {"units": "deg", "long_name": "crank angle from the first firing TDC"}),
+        "cycle": ("crank_angle_deg", cycles),
+        "cycle_angle_deg": ("crank_angle_deg", theta - 720.0 * (cycles - 1), {"units": "deg"}),
+    })
+    return ds
+
+
+def _cycle_dataset(cyc, eval_mask) -> xr.Dataset:
+    f = {name: cyc[:, i] for i, name in enumerate(ode.CYCLE_FIELDS)}
+    keys = {
+        "et_acc_max": f["et_acc_max"], "et_acc_min": f["et_acc_min"],
+        "eb_acc_max": f["eb_acc_max"], "eb_acc_min": f["eb_acc_min"],
+        "noi_top": f["onsets_A"] + f["onsets_B"], "noi_bottom": f["onsets_C"] + f["onsets_D"],
+        "et_ts": f["et_ts"], "et_ats": f["et_ats"],
+        "et_ts_loading": f["et_ts_loading"], "et_ats_loading": f["et_ats_loading"],
+        "max_penetration": f["max_penetration"],
+    }
+    idx = np.flatnonzero(eval_mask)
+    return xr.Dataset({k: ("cycle", v[idx]) for k, v in keys.items()},
+                      coords={"cycle": ("cycle", idx + 1)})
+
+
+def _add_power_loss(cycle_metrics: xr.Dataset, history, eval_mask, params) -> xr.Dataset:
+    """Cycle-mean friction power loss of each evaluated cycle (SPEC s.6)."""
+    try:
+        from .friction import friction_losses
+    except ImportError:  # the friction model lands with issue 5
+        return cycle_metrics
+    values = np.full(cycle_metrics.sizes["cycle"], np.nan)
+    if history is not None:
+        for i, c in enumerate(cycle_metrics["cycle"].values):
+            part = history.where(history["cycle"] == c, drop=True)
+            if part.sizes["crank_angle_deg"]:
+                fr = friction_losses(part["f_A"].values, part["f_B"].values, part["f_C"].values,
+                                     part["f_D"].values, part["x_pin_dot"].values, params)
+                values[i] = fr.mean_power
+    return cycle_metrics.assign(power_loss_mean=("cycle", values))

@@ -1,0 +1,63 @@
+"""Exact mechanical energy of the piston (+ pendulum) model with the engine stopped (SPEC s.7).
+
+With ``e_p = (1 - a/L_s) e_t + (a/L_s) e_b`` and ``beta = (e_t - e_b)/L_s``::
+
+    KE = 1/2 m e_p'^2 + m_pis (a - b) e_p' beta' + 1/2 I_pis beta'^2
+         + 1/2 m_t [(e_p' - L_t cos(gamma) gamma')^2 + (L_t sin(gamma) gamma')^2]
+    PE = sum_i 2/5 k_H d_i^2.5 + 1/4 k_t (gamma - beta)^4
+         + g [m_t L_t (1 - cos gamma) - 1/2 m_pis (a - b) beta^2]      (gravity on)
+
+This is the energy the equations of motion conserve when the crank is stopped and all
+damping is off; the paper's Appendix A kinetic energy (no coupling terms) is not.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .params import Params
+
+
+def lateral_coordinates(e_t, e_b, params: Params):
+    """Pin displacement ``e_p`` (m) and tilt ``beta`` (rad) from the skirt coordinates."""
+    ls, a = params.piston.skirt_length, params.piston.a
+    return (1.0 - a / ls) * e_t + (a / ls) * e_b, (e_t - e_b) / ls
+
+
+def penetrations(e_t, e_b, clearance):
+    """Corner penetrations ``d_A, d_B, d_C, d_D`` (m); positive means contact (SPEC s.3)."""
+    return e_t - clearance, -e_t - clearance, e_b - clearance, -e_b - clearance
+
+
+def model_energy(e_t, e_b, gamma, e_t_dot, e_b_dot, gamma_dot, params: Params, *, nes: bool = True,
+                 gravity: bool = True):
+    """Kinetic and potential energy (J) of the engine-stopped model, numpy-vectorised.
+
+    Parameters
+    ----------
+    e_t, e_b, gamma, e_t_dot, e_b_dot, gamma_dot : float or ndarray
+        Skirt coordinates (m), pendulum angle (rad) and their rates.
+    params : Params
+    nes : bool
+        Include the pendulum (``m_t`` from ``nes.mass_ratio``); False gives the 2-DOF energy.
+    gravity : bool
+        Include the gravity potential with ``engine.gravity``.
+
+    Returns
+    -------
+    ke, pe : float or ndarray
+    """
+    pis = params.piston
+    ep, beta = lateral_coordinates(e_t, e_b, params)
+    epd, betad = lateral_coordinates(e_t_dot, e_b_dot, params)
+    ab = pis.a - pis.b
+    ke = 0.5 * pis.mass * epd**2 + pis.m_pis * ab * epd * betad + 0.5 * pis.i_pis * betad**2
+    d = np.stack(np.broadcast_arrays(*penetrations(np.asarray(e_t, float), np.asarray(e_b, float),
+                                                   params.contact.clearance)))
+    pe = (0.4 * params.k_hertz * np.where(d > 0, np.maximum(d, 0.0) ** 2.5, 0.0)).sum(axis=0)
+    g = params.engine.gravity if gravity else 0.0
+    pe = pe - 0.5 * g * pis.m_pis * ab * beta**2
+    if nes:
+        mt, lt = params.m_t, params.nes.length
+        ke = ke + 0.5 * mt * ((epd - lt * np.cos(gamma) * gamma_dot) ** 2 + (lt * np.sin(gamma) * gamma_dot) ** 2)
+        pe = pe + 0.25 * params.nes.k_t * (gamma - beta) ** 4 + g * mt * lt * (1.0 - np.cos(gamma))
+    return ke, pe
