@@ -20,6 +20,7 @@ from pistones.models.params import ParameterError
 #: sub-command modules, in the order ``--help`` lists them
 COMMANDS = [
     "simulate",
+    "friction", "speeds",
 ]
 
 
