@@ -119,7 +119,7 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
     cycle_metrics = _add_power_loss(cycle_metrics, history, eval_mask, params)
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
-        history = history.where(history["cycle"].isin(stored), drop=True) if store_mask.any() else None
+        history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
     return SimulationResult(
         params=params, nes=nes, backend="ode", history=history, cycle_metrics=cycle_metrics,
         success=status == 0, message=_STATUS.get(status, f"status {status}"), solve_s=solve_s,
@@ -167,10 +167,44 @@ def _add_power_loss(cycle_metrics: xr.Dataset, history, eval_mask, params) -> xr
         return cycle_metrics
     values = np.full(cycle_metrics.sizes["cycle"], np.nan)
     if history is not None:
+        cyc = history["cycle"].values
+        cols = [history[k].values for k in ("f_A", "f_B", "f_C", "f_D", "x_pin_dot")]
         for i, c in enumerate(cycle_metrics["cycle"].values):
-            part = history.where(history["cycle"] == c, drop=True)
-            if part.sizes["crank_angle_deg"]:
-                fr = friction_losses(part["f_A"].values, part["f_B"].values, part["f_C"].values,
-                                     part["f_D"].values, part["x_pin_dot"].values, params)
-                values[i] = fr.mean_power
+            # each stored cycle is one contiguous block of the history
+            idx = np.flatnonzero(cyc == c)
+            if idx.size:
+                sl = slice(idx[0], idx[-1] + 1)
+                values[i] = friction_losses(*(col[sl] for col in cols), params).mean_power
     return cycle_metrics.assign(power_loss_mean=("cycle", values))
+
+
+def free_response(params: Params, *, nes: bool, y0, t_end: float, grid_dt: float,
+                  rtol: float | None = None, atol: float | None = None) -> xr.Dataset:
+    """The engine-stopped model (no crank motion, no gas force) from a given initial state.
+
+    For conservation checks: with gravity and damping set to zero in ``params`` the
+    energy of :func:`pistones.models.energy.model_energy` is a constant of this motion.
+
+    Parameters
+    ----------
+    y0 : array_like, shape (6,)
+        ``e_t, e_b, gamma`` (m, m, rad) and their rates.
+    t_end, grid_dt : float
+        Duration and output spacing (s).
+    """
+    rtol = params.solver.rtol if rtol is None else rtol
+    q = params if atol is None else params.with_values({"solver.atol": atol})
+    table = pressure_table(params)
+    n_grid = int(round(t_end / grid_dt)) + 1
+    y = np.zeros(ode.N_STATE)
+    y[:6] = y0
+    P = ode.pack_params(params, nes, engine_stopped=True)
+    atol_v = ode.atol_vector(q, 0.0)
+    one = np.ones(1, dtype=np.bool_)
+    hist, _, _, stats = ode.integrate(
+        y, P, table.theta0_deg, table.step_deg, table.p, table.dp, np.array([0.0]), np.array([t_end]),
+        np.array([0.0]), np.zeros(1, np.int64), 1, grid_dt, n_grid, one, one, rtol, atol_v,
+        1e-3 * grid_dt, grid_dt, 10_000_000)
+    if stats[0] != 0:
+        raise RuntimeError(f"free response failed: {_STATUS.get(int(stats[0]))}")
+    return xr.Dataset({name: ("time_index", hist[:, i]) for i, name in enumerate(ode.CHANNELS)})

@@ -1,0 +1,146 @@
+"""The compiled direct ODE: conservation, limits, convergence, an independent integrator."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from helpers import conservative_params, short_run
+from pistones.analysis import direct_ode as ode
+from pistones.analysis.simulate import free_response, pressure_table, simulate
+from pistones.models.energy import model_energy
+
+
+def _energy(ds, params, nes):
+    ke, pe = model_energy(ds["e_t"].values, ds["e_b"].values, ds["gamma"].values, ds["e_t_dot"].values,
+                          ds["e_b_dot"].values, ds["gamma_dot"].values, params, nes=nes, gravity=False)
+    return ke + pe
+
+
+@pytest.mark.parametrize("nes", [False, True])
+def test_energy_conserved_through_impacts(nes):
+    """Engine stopped, gravity and damping off: total energy drifts <= 1e-8 relative over 0.05 s.
+
+    The initial state throws the skirt across the clearance, so the run goes through many
+    Hertz impacts on both sides (and the pendulum swings through the cubic spring).
+    """
+    p = conservative_params()
+    y0 = [0.0, 5e-6, 0.3 if nes else 0.0, 0.08, -0.05, 2.0 if nes else 0.0]
+    ds = free_response(p, nes=nes, y0=y0, t_end=0.05, grid_dt=2e-6, rtol=1e-12, atol=1e-16)
+    e = _energy(ds, p, nes)
+    c = p.contact.clearance
+    impacts = (np.abs(ds["e_t"].values) > c).sum()
+    assert impacts > 100                      # the test really goes through contact
+    drift = np.max(np.abs(e - e[0])) / e[0]
+    assert drift <= 1e-8, drift
+
+
+def test_energy_not_conserved_with_damping():
+    """Sanity of the check above: contact damping on, the same state loses energy."""
+    p = conservative_params(**{"contact.zeta": 0.003})
+    ds = free_response(p, nes=False, y0=[0, 5e-6, 0, 0.08, -0.05, 0], t_end=0.05, grid_dt=2e-6, rtol=1e-10,
+                       atol=1e-15)
+    e = _energy(ds, p, False)
+    assert e[-1] < e[0] * (1 - 1e-4)
+
+
+def test_paper_appendix_energy_is_not_conserved():
+    """SPEC s.7: the paper's Appendix A kinetic energy (no coupling terms) swings in a free run."""
+    p = conservative_params()
+    ds = free_response(p, nes=True, y0=[0.0, 5e-6, 0.3, 0.08, -0.05, 2.0], t_end=0.02, grid_dt=2e-6,
+                       rtol=1e-11, atol=1e-15)
+    pis = p.piston
+    ls, a = pis.skirt_length, pis.a
+    epd = (1 - a / ls) * ds["e_t_dot"].values + a / ls * ds["e_b_dot"].values
+    bd = (ds["e_t_dot"].values - ds["e_b_dot"].values) / ls
+    ke_a = 0.5 * ((pis.mass + p.m_t) * epd**2 + pis.i_pis * bd**2 + p.m_t * p.nes.length**2 * ds["gamma_dot"].values**2)
+    _, pe = model_energy(ds["e_t"].values, ds["e_b"].values, ds["gamma"].values, 0, 0, 0, p, gravity=False)
+    e_a = ke_a + pe
+    assert np.ptp(e_a) / e_a[0] > 1e-3
+
+
+def test_vanishing_pendulum_mass_reproduces_2dof():
+    """epsilon -> 0 (with no spring or damper) leaves the piston's trajectory unchanged."""
+    p = short_run(1, **{"nes.mass_ratio": 1e-7, "nes.k_t": 0.0, "nes.c_t": 0.0,
+                        "solver.rtol": 1e-10, "solver.atol": 1e-14})
+    r2 = simulate(p, nes=False, store="all")
+    r3 = simulate(p, nes=True, store="all")
+    window = r2.history["cycle_angle_deg"].values <= 150.0
+    for var in ("e_t", "e_b"):
+        diff = np.abs(r2.history[var].values - r3.history[var].values)[window]
+        assert diff.max() < 2e-10, (var, diff.max())
+    # and the pendulum did move, so the comparison is not vacuous
+    assert np.abs(r3.history["gamma"].values).max() > 1e-3
+
+
+def test_first_power_stroke_converges():
+    """Trajectories over 0-150 deg converge as the tolerance tightens (reference rtol 1e-12)."""
+    base = short_run(1)
+
+    def traj(rtol):
+        q = base.with_values({"solver.rtol": rtol, "solver.atol": rtol * 1e-4})
+        h = simulate(q, nes=True, store="all").history
+        w = h["cycle_angle_deg"].values <= 150.0
+        return h["e_t"].values[w], h["e_b"].values[w]
+
+    ref = traj(1e-12)
+    errs = []
+    for rtol in (1e-6, 1e-8, 1e-10):
+        et, eb = traj(rtol)
+        errs.append(max(np.abs(et - ref[0]).max(), np.abs(eb - ref[1]).max()))
+    assert errs[0] > errs[1] > errs[2], errs
+    assert errs[2] < 1e-9, errs
+
+
+def test_against_scipy_with_python_rhs():
+    """An independent integrator (scipy DOP853, plain Python right-hand side) on 0-40 deg."""
+    p = short_run(1)
+    P = ode.pack_params(p, True)
+    tab = pressure_table(p)
+    work = np.empty(ode.N_OUT)
+    deriv = ode._deriv.py_func
+
+    def rhs(t, y):
+        dy = np.empty(ode.N_STATE)
+        deriv(t, y, P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, 0.0, work, dy)
+        return dy
+
+    t_end = 40.0 / 720.0 * p.engine.cycle_time
+    sol = solve_ivp(rhs, (0.0, t_end), np.zeros(ode.N_STATE), method="DOP853", rtol=1e-11, atol=1e-15,
+                    dense_output=True)
+    q = p.with_values({"solver.rtol": 1e-11, "solver.atol": 1e-15})
+    h = simulate(q, nes=True, store="all").history
+    w = h["cycle_angle_deg"].values <= 40.0
+    ref = sol.sol(h["time"].values[w])
+    assert np.abs(h["e_t"].values[w]).max() > p.contact.clearance      # impacts happened in the window
+    assert np.abs(h["e_t"].values[w] - ref[0]).max() < 1e-10
+    assert np.abs(h["e_b"].values[w] - ref[1]).max() < 1e-10
+    assert np.abs(h["gamma"].values[w] - ref[2]).max() < 1e-8
+
+
+def test_in_loop_metrics_match_history_metrics():
+    """Onset counts and work from the compiled loop agree with the sampled-history functions."""
+    from pistones.analysis.objectives import cycle_metrics_from_history
+
+    p = short_run(2)
+    r = simulate(p, nes=True, store="all")
+    hm = cycle_metrics_from_history(r.history, p.contact.clearance)
+    for c in (1, 2):
+        a, b = r.cycle_metrics.sel(cycle=c), hm.sel(cycle=c)
+        for k in ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "max_penetration"):
+            assert float(a[k]) == pytest.approx(float(b[k]), rel=1e-12)
+        # sampled onsets can only miss contacts shorter than the 0.1-deg grid
+        for k in ("noi_top", "noi_bottom"):
+            assert 0 <= float(a[k]) - float(b[k]) <= 2
+        for k in ("et_ts", "et_ats", "et_ts_loading", "et_ats_loading"):
+            assert float(a[k]) == pytest.approx(float(b[k]), rel=0.05, abs=1e-4)
+
+
+def test_deterministic():
+    p = short_run(2)
+    a = simulate(p, nes=True, store="all")
+    b = simulate(p, nes=True, store="all")
+    assert a.history.identical(b.history)
+    assert a.cycle_metrics.identical(b.cycle_metrics)
