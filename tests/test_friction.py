@@ -240,3 +240,140 @@ def test_fast_enough_for_the_design_sweep():
         friction_losses(*f, xd, P)
     per_call = (time.perf_counter() - t0) / 20
     assert per_call < 0.02, f"{per_call * 1e3:.1f} ms per 7200-sample cycle"
+
+
+# ----------------------------------------------------------------- commands: parsing and comparison
+from pistones.analysis.cli import UsageError, main  # noqa: E402
+from pistones.analysis.commands import friction as fcmd  # noqa: E402
+from pistones.analysis.commands import speeds as scmd  # noqa: E402
+
+
+def test_parse_designs_and_rpm():
+    d = fcmd.parse_designs("12.5:80:0.02, 20:60:0.035")
+    assert [x.key for x in d] == [(12.5, 80.0, 0.02), (20.0, 60.0, 0.035)]
+    assert len(fcmd.parse_designs(fcmd.PAPER_TABLE1)) == 6          # Table 1 without the NA at 15 %
+    for bad in ("12.5:80", "a:b:c", "1:2:nan"):
+        with pytest.raises(UsageError):
+            fcmd.parse_designs(bad)
+    assert scmd.parse_rpm("1500:6000:500") == [1500.0 + 500 * i for i in range(10)]
+    assert scmd.parse_rpm("2000,3500") == [2000.0, 3500.0]
+    for bad in ("6000:1500:500", "1:2", "x", "0,1000", "1000:2000:0"):
+        with pytest.raises(UsageError):
+            scmd.parse_rpm(bad)
+
+
+@pytest.mark.parametrize("doc", [
+    [{"mass_ratio": 5, "k_t": 20, "c_t": 0.005}, {"mass_ratio": 15, "k_t": None, "c_t": None},
+     {"mass_ratio": 12.5, "k_t": 80, "c_t": 0.02}],
+    {"optima": [{"epsilon": 5, "k_t": 20, "c_t": 0.005}, {"epsilon": 12.5, "k_t": 80, "c_t": 0.02}]},
+    {"5": {"k_t": 20, "c_t": 0.005}, "15": None, "12.5": {"k_t": 80, "c_t": 0.02}},
+])
+def test_read_selection_formats(tmp_path, doc):
+    import json
+
+    (tmp_path / "selection.json").write_text(json.dumps(doc))
+    assert [d.key for d in fcmd.read_selection(tmp_path)] == [(5.0, 20.0, 0.005), (12.5, 80.0, 0.02)]
+
+
+def test_read_selection_refuses_missing_or_empty(tmp_path):
+    with pytest.raises(UsageError):
+        fcmd.read_selection(tmp_path)
+    (tmp_path / "selection.json").write_text("[]")
+    with pytest.raises(UsageError):
+        fcmd.read_selection(tmp_path)
+
+
+def test_compare_exact_ratios():
+    # constant cycles: every improvement is the exact ratio, with zero standard error
+    n = 10
+    base = {k: np.full(n, 10.0) for k in scmd.KEYS}
+    nes = {k: np.full(n, 8.0) for k in scmd.KEYS}
+    base["power_loss_mean"], nes["power_loss_mean"] = np.full(n, 100.0), np.full(n, 110.0)
+    nes["et_acc_min"] = np.full(n, -12.0)        # |V| counts: 20 % worse for this member
+    base["et_acc_min"] = np.full(n, -10.0)
+    row = scmd.compare(base, nes)
+    assert row["imp_et_acc_max"] == pytest.approx(20.0, abs=1e-12)
+    assert row["imp_et_acc_min"] == pytest.approx(-20.0, abs=1e-12)
+    assert row["severity"] == pytest.approx((20 - 20 + 20 + 20) / 4, abs=1e-12)
+    assert row["noi"] == pytest.approx(20.0, abs=1e-12) and row["et"] == pytest.approx(20.0, abs=1e-12)
+    assert row["power"] == pytest.approx(10.0, abs=1e-12) and row["power_last"] == pytest.approx(10.0, abs=1e-12)
+    assert row["power_std"] == pytest.approx(0.0, abs=1e-12)
+    assert row["feasible"] is False                  # one member is worse
+    v = scmd.verdict([{**row, "rpm": 3000.0, "success": True}])
+    assert v["robust"] is True and v["feasible_at_rpm"] == []
+
+
+def test_increase_matches_ratio_of_means():
+    rng = np.random.default_rng(0)
+    b, n = rng.normal(120, 4, 10), rng.normal(130, 3, 10)
+    mk = lambda p: fcmd.RunLoss(None, p, None, None, True, "success")  # noqa: E731
+    out = fcmd.increase(mk(b), mk(n))
+    assert out["increase_pct"] == pytest.approx(100 * (n.mean() / b.mean() - 1), rel=1e-12)
+    assert out["increase_pct_last"] == pytest.approx(100 * (n[-1] / b[-1] - 1), rel=1e-12)
+    assert out["increase_pct_low"] < out["increase_pct"] < out["increase_pct_high"]
+    # delta method for a ratio of independent means
+    se = 100 / b.mean() * math.sqrt(n.var(ddof=1) / 10 + (n.mean() / b.mean()) ** 2 * b.var(ddof=1) / 10)
+    assert out["increase_pct_se"] == pytest.approx(se, rel=1e-10)
+
+
+# ----------------------------------------------------------------- commands end to end
+
+def test_cli_refuses_bad_input_before_writing(tmp_path, capsys):
+    out = tmp_path / "never"
+    for argv in (["friction", "--designs", "1:2", "--out", str(out)],
+                 ["friction", "--kt", "-1", "--out", str(out)],
+                 ["friction", "--cycles", "0", "--out", str(out)],
+                 ["speeds", "--rpm", "6000:1500:500", "--out", str(out)],
+                 ["speeds", "--set", "friction.area=-1", "--out", str(out)]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert err.startswith("pistones: error: ") and err.count("\n") == 1
+    assert not out.exists()
+
+
+@pytest.mark.slow
+def test_friction_command_end_to_end(tmp_path):
+    import json
+
+    import xarray as xr
+
+    from pistones.analysis.friction import friction_from_history
+    from pistones.analysis.simulate import simulate
+
+    out = tmp_path / "fr"
+    rc = main(["friction", "--cycles", "4", "--plot-designs", "none", "--designs", "12.5:80:0.02",
+               "--out", str(out)])
+    assert rc == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"friction.json", "friction.nc", "regime.png", "fig19_power_increase.png",
+            "fig17_power_loss_eps12.5_kt80_ct0.02.png"} <= names
+    assert not any(n.startswith(".") for n in names)             # no temp files left
+    doc = json.loads((out / "friction.json").read_text())
+    # the command's last-cycle loss is the friction model applied to the run's last cycle
+    p = default_params().with_values({"run.cycles": 4, "run.stat_cycles": 4})
+    res = simulate(p, nes=False, store="last")
+    last = res.history.where(res.history["cycle"] == 4, drop=True)
+    assert doc["baseline"]["power_loss_mean"] == pytest.approx(friction_from_history(last, p).mean_power, rel=1e-9)
+    assert doc["baseline"]["power_loss_last10"]["n"] == 4
+    inc = doc["fig19"][0]
+    assert inc["increase_pct"] == pytest.approx(
+        100 * (inc["power_loss_last10"]["mean"] / doc["baseline"]["power_loss_last10"]["mean"] - 1), rel=1e-9)
+    ds = xr.open_dataset(out / "friction.nc", engine="h5netcdf")
+    assert list(ds["run"].values) == ["2dof", "eps12.5_kt80_ct0.02"]
+    assert ds["power"].sizes["crank_angle_deg"] == 3 * 7200
+    ds.close()
+
+
+@pytest.mark.slow
+def test_speeds_command_end_to_end(tmp_path):
+    import json
+
+    out = tmp_path / "sp"
+    assert main(["speeds", "--rpm", "2000,4000", "--cycles", "3", "--out", str(out)]) == 0
+    doc = json.loads((out / "speeds.json").read_text())
+    assert [r["rpm"] for r in doc["rows"]] == [2000.0, 4000.0]
+    assert all(r["success"] for r in doc["rows"])
+    # friction loss grows with speed (u^1.3 in the viscous term at least)
+    p = [r["power_2dof"] for r in doc["rows"]]
+    assert p[1] > 1.5 * p[0]
+    assert (out / "speeds.png").stat().st_size > 0 and (out / "speeds.nc").exists()

@@ -8,7 +8,9 @@ into friction and power loss (:mod:`pistones.analysis.friction`, SPEC s.6) and w
   the mixed-regime fraction, and the % increase of each design over the baseline, beside
   the paper's 107 / 113 / 119 W;
 - ``friction.nc``: instantaneous loss, film ratio and regime over the last three cycles;
-- ``fig17_power_loss_<design>.png`` (one per ``--nes`` design: Figs 17-18),
+- ``fig17_power_loss_<design>.png``: the instantaneous loss against crank angle for the
+  ``nes`` group's design (``--mass-ratio/--kt/--ct``; default the 12.5 % optimum, Fig. 17)
+  and each ``--plot-designs`` design (default the 20 % optimum, Fig. 18),
   ``regime.png`` (Lambda and the mixed regime along the cycle) and
   ``fig19_power_increase.png`` (the increase for each mass ratio's optimum).
 
@@ -19,9 +21,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,8 +29,8 @@ import numpy as np
 
 #: the paper's Table 1 optima (mass ratio %, k_t Nm/rad^3, c_t Nms/rad); 15 % has none
 PAPER_TABLE1 = "5:20:0.005,7.5:80:0.01,10:105:0.01,12.5:80:0.02,17.5:40:0.025,20:60:0.035"
-#: the two designs of the paper's Figs 17 and 18
-PAPER_FIG17_18 = "12.5:80:0.02,20:60:0.035"
+#: the design of the paper's Fig. 18 (Fig. 17's, 12.5:80:0.02, is the default nes group)
+PAPER_FIG18 = "20:60:0.035"
 
 
 # --------------------------------------------------------------------------- designs
@@ -174,13 +174,15 @@ class RunLoss:
         return s
 
 
-def run_loss(params, design: Design | None) -> RunLoss:
-    """Simulate one run (baseline if ``design`` is None) and evaluate its friction."""
+def run_loss(params, design: Design | None, pressure=None) -> RunLoss:
+    """Simulate one run (baseline if ``design`` is None) and evaluate its friction.
+
+    ``pressure`` is an optional measured :class:`~pistones.models.engine.PressureTable`."""
     from pistones.analysis.friction import friction_from_history
     from pistones.analysis.simulate import simulate
 
     p = params if design is None else design.apply(params)
-    res = simulate(p, nes=design is not None, store="last", evaluate="stats")
+    res = simulate(p, nes=design is not None, store="last", evaluate="stats", pressure=pressure)
     power = res.cycle_values("power_loss_mean") if "power_loss_mean" in res.cycle_metrics else np.array([])
     last = last_cycle = None
     if res.history is not None:
@@ -233,40 +235,10 @@ def prepare_out_dir(out) -> Path:
     return out
 
 
-def _atomic(path: Path, write) -> None:
-    """Write through a temporary file in the same directory, then rename over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)       # mkstemp creates 0600; give the usual file mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_json(path: Path, doc) -> None:
-    def w(tmp):
-        with open(tmp, "w", encoding="utf-8") as fh:
-            json.dump(_finite(doc), fh, indent=2, allow_nan=False)
-            fh.write("\n")
-    _atomic(Path(path), w)
+    from pistones.analysis.io import write_json as _write
 
-
-def save_figure(fig, path: Path) -> None:
-    import matplotlib.pyplot as plt
-
-    _atomic(Path(path), lambda tmp: fig.savefig(tmp, dpi=130, format=Path(path).suffix[1:]))
-    plt.close(fig)
-
-
-def write_netcdf(path: Path, ds) -> None:
-    _atomic(Path(path), lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    _write(path, _finite(doc))
 
 
 def history_dataset(runs: list[RunLoss]):
@@ -297,24 +269,15 @@ def history_dataset(runs: list[RunLoss]):
 
 # --------------------------------------------------------------------------- CLI
 
-def add_common_options(p) -> None:
-    p.add_argument("--params", metavar="FILE", help="TOML parameter file merged over the default set")
-    p.add_argument("--set", metavar="GROUP.KEY=VALUE", action="append", default=[],
-                   help="override one parameter (repeatable)")
-    p.add_argument("--cycles", type=int, metavar="N", help="engine cycles per run (default run.cycles)")
-    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
-
-
 def load_run_params(args):
+    """The shared options' parameter set, with ``run.stat_cycles`` capped at ``run.cycles``."""
     from pistones.analysis.cli import UsageError
-    from pistones.models.params import load_params
 
-    overrides = list(args.set)
-    if args.cycles is not None:
-        if args.cycles < 1:
-            raise UsageError(f"--cycles {args.cycles}: must be >= 1")
-        overrides.append(f"run.cycles={args.cycles}")
-    params = load_params(args.params, overrides)
+    from ._common import params_from_args
+
+    if getattr(args, "cycles", None) is not None and args.cycles < 1:
+        raise UsageError(f"--cycles {args.cycles}: must be >= 1")
+    params = params_from_args(args)
     if params.run.stat_cycles > params.run.cycles:
         params = params.with_values({"run.stat_cycles": params.run.cycles}, source="capped at run.cycles")
     return params
@@ -323,14 +286,18 @@ def load_run_params(args):
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "friction", help="friction power loss with and without the NES (Figs 17-19)",
-        description=__doc__.splitlines()[0].strip("`"))
-    p.add_argument("--nes", metavar="EPS:KT:CT[,...]", default=PAPER_FIG17_18,
-                   help=f"NES design(s) for the instantaneous-loss figures (default {PAPER_FIG17_18})")
+        description=__doc__.splitlines()[0].replace("``", ""))
+    from ._common import add_param_args
+
+    add_param_args(p)
+    p.add_argument("--plot-designs", metavar="EPS:KT:CT[,...]|none", default=PAPER_FIG18,
+                   help="further NES designs to draw the instantaneous loss for, beside the --mass-ratio/--kt/--ct "
+                        f"one (default {PAPER_FIG18}, the paper's Fig. 18)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--results", metavar="DIR", help="design-study results: take Fig. 19's optima from DIR/selection.json")
     src.add_argument("--designs", metavar="EPS:KT:CT[,...]|none", default=PAPER_TABLE1,
                      help="optima for Fig. 19 (default: the paper's Table 1); 'none' skips Fig. 19")
-    add_common_options(p)
+    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
     p.set_defaults(func=run)
 
 
@@ -339,10 +306,17 @@ def run(args) -> int:
 
     matplotlib.use("Agg")
     from pistones.analysis import friction_plots as fp
+    from pistones.analysis.io import save_figure, write_netcdf
 
     # Everything that can be refused is checked before the first simulation.
+    from ._common import pressure_from_args
+
     params = load_run_params(args)
-    nes_designs = parse_designs(args.nes, "--nes")
+    pressure = pressure_from_args(args)
+    nes_designs = [Design(params.nes.mass_ratio, params.nes.k_t, params.nes.c_t, "nes group")]
+    if args.plot_designs.strip().lower() != "none":
+        nes_designs += [d for d in parse_designs(args.plot_designs, "--plot-designs")
+                        if d.key != nes_designs[0].key]
     if args.results:
         fig19 = read_selection(args.results)
     elif args.designs.strip().lower() == "none":
@@ -358,12 +332,12 @@ def run(args) -> int:
 
     log(f"friction: {params.engine.rpm:g} rpm, {params.run.cycles} cycles per run, "
         f"{1 + len({d.key for d in nes_designs + fig19})} runs")
-    base = run_loss(params, None)
+    base = run_loss(params, None, pressure)
     log(f"  2-DOF: {_fmt(base)}")
     runs: dict[tuple, RunLoss] = {}
     for d in nes_designs + fig19:
         if d.key not in runs:
-            runs[d.key] = run_loss(params, d)
+            runs[d.key] = run_loss(params, d, pressure)
             log(f"  {d.title}: {_fmt(runs[d.key])}")
 
     def entry(d):
@@ -398,8 +372,8 @@ def run(args) -> int:
             fig = fp.plot_power_loss(base.last, r.last, nes_label=d.title, means=means)
             fig.axes[0].set_title(f"{params.engine.rpm:g} rpm, last three cycles "
                                   f"(legend: mean of the last {params.run.stat_cycles} cycles)", fontsize="small")
-            save_figure(fig, out / f"fig17_power_loss_{d.label}.png")
-        save_figure(fp.plot_regime(regimes), out / "regime.png")
+            save_figure(out / f"fig17_power_loss_{d.label}.png", fig)
+        save_figure(out / "regime.png", fp.plot_regime(regimes))
     rows = [dict(mass_ratio=d.mass_ratio, k_t=d.k_t, c_t=d.c_t, increase_pct=e["increase_pct"],
                  increase_pct_std=e["increase_pct_se"], increase_pct_last=e["increase_pct_last"])
             for d, e in zip(fig19, doc["fig19"]) if e["increase_pct"] is not None]
@@ -407,7 +381,7 @@ def run(args) -> int:
         fig = fp.plot_power_increase(rows)
         fig.axes[0].set_title(f"{params.engine.rpm:g} rpm; 2-DOF baseline {_w(base.stats()['mean'])} "
                               f"(paper {fp.PAPER_POWER_W['2dof']:g} W); bars ±1 standard error", fontsize="small")
-        save_figure(fig, out / "fig19_power_increase.png")
+        save_figure(out / "fig19_power_increase.png", fig)
     write_json(out / "friction.json", doc)
     failed = [r.label for r in [base, *runs.values()] if not r.success]
     if failed:

@@ -18,15 +18,12 @@ import sys
 
 import numpy as np
 
-from .friction import (Design, add_common_options, load_run_params, parse_designs, prepare_out_dir,
-                       save_figure, write_json, write_netcdf)
+from .friction import Design, load_run_params, prepare_out_dir, write_json
 
 SEVERITY = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min")
 NOI = ("noi_top", "noi_bottom")
 ET = ("et_ts", "et_ats")
 GROUPS = {"severity": SEVERITY, "noi": NOI, "et": ET}
-#: the paper's 12.5 % optimum, also the default parameter set's nes group
-DEFAULT_DESIGN = "12.5:80:0.02"
 MAX_SPEEDS = 200
 
 
@@ -36,19 +33,21 @@ def parse_rpm(text: str) -> list[float]:
 
     text = text.strip()
     try:
-        if ":" in text:
-            parts = [float(x) for x in text.split(":")]
-            if len(parts) != 3:
-                raise ValueError
-            a, b, step = parts
-            if not (step > 0 and b >= a):
-                raise UsageError(f"--rpm {text!r}: need start <= stop and step > 0")
-            n = int(math.floor((b - a) / step + 1e-9)) + 1
-            values = [a + i * step for i in range(n)]
-        else:
-            values = [float(x) for x in text.split(",") if x.strip()]
+        parts = [float(x) for x in (text.split(":") if ":" in text else text.split(",")) if x.strip()]
     except ValueError:
         raise UsageError(f"--rpm {text!r}: expected start:stop:step or a comma list of speeds") from None
+    if ":" in text:
+        if len(parts) != 3:
+            raise UsageError(f"--rpm {text!r}: expected start:stop:step")
+        a, b, step = parts
+        if not (step > 0 and b >= a):
+            raise UsageError(f"--rpm {text!r}: need start <= stop and step > 0")
+        n = int(math.floor((b - a) / step + 1e-9)) + 1
+        if n > MAX_SPEEDS:
+            raise UsageError(f"--rpm {text!r}: {n} speeds, at most {MAX_SPEEDS}")
+        values = [a + i * step for i in range(n)]
+    else:
+        values = parts
     if not values:
         raise UsageError(f"--rpm {text!r}: no speeds")
     if len(values) > MAX_SPEEDS:
@@ -125,26 +124,35 @@ def verdict(rows: list[dict]) -> dict:
     feas = [r["rpm"] for r in ok if r["feasible"]]
     spread = {g: (min(r[g] for r in ok), max(r[g] for r in ok)) if ok else (math.nan, math.nan) for g in GROUPS}
     spread["power"] = (min(r["power"] for r in ok), max(r["power"] for r in ok)) if ok else (math.nan, math.nan)
+    # an interval (95 %) excluding zero: the sign of the change is resolved at that speed
+    significant = {g: {"better": [r["rpm"] for r in ok if r[f"{g}_low"] > 0],
+                       "worse": [r["rpm"] for r in ok if r[f"{g}_high"] < 0]} for g in GROUPS}
     robust = bool(ok) and len(good) == len(ok)
     text = (f"all three mean improvements positive at {len(good)} of {len(ok)} speeds"
             + (f" ({', '.join(f'{v:g}' for v in good)} rpm)" if good and not robust else "")
             + f"; every improvement non-negative (SPEC s.5 feasibility) at {len(feas)} of {len(ok)}; "
             + "; ".join(f"{g} {lo:+.1f}..{hi:+.1f} %" for g, (lo, hi) in spread.items()))
-    return {"robust": robust, "positive_at_rpm": good, "feasible_at_rpm": feas,
+    text += "; 95 % interval above / below zero at " + ", ".join(
+        f"{g} {len(v['better'])}/{len(v['worse'])}" for g, v in significant.items()) + f" of {len(ok)} speeds"
+    return {"robust": robust, "positive_at_rpm": good, "feasible_at_rpm": feas, "significant": significant,
             "range_pct": {g: list(v) for g, v in spread.items()}, "text": text}
 
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "speeds", help="2-DOF vs NES over engine speed: improvements and power-loss increase",
-        description=__doc__.splitlines()[0].strip("`"))
+        description=__doc__.splitlines()[0].replace("``", ""))
+    from ._common import add_param_args
+
+    # the NES design is the nes group (--mass-ratio/--kt/--ct; default the paper's 12.5 % optimum);
+    # --nes is accepted for symmetry with simulate: both models are always run
+    add_param_args(p, run=False)
     p.add_argument("--rpm", metavar="START:STOP:STEP|LIST", default="1500:6000:500",
                    help="engine speeds, stop included (default 1500:6000:500)")
-    p.add_argument("--nes", metavar="EPS:KT:CT", default=DEFAULT_DESIGN,
-                   help=f"the NES design (default {DEFAULT_DESIGN}, the paper's 12.5 %% optimum)")
+    p.add_argument("--cycles", type=int, metavar="N", help="engine cycles per run (default: run.cycles)")
     p.add_argument("--workers", type=int, default=1, metavar="N",
                    help="parallel processes (one speed each; default 1)")
-    add_common_options(p)
+    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
     p.set_defaults(func=run)
 
 
@@ -156,13 +164,14 @@ def run(args) -> int:
 
     from pistones.analysis import friction_plots as fp
     from pistones.analysis.cli import UsageError
+    from pistones.analysis.io import save_figure, write_netcdf
 
-    params = load_run_params(args)
+    import argparse
+
     speeds = parse_rpm(args.rpm)
-    designs = parse_designs(args.nes, "--nes")
-    if len(designs) != 1:
-        raise UsageError(f"--nes {args.nes!r}: give exactly one design")
-    design = designs[0]
+    # --rpm here is a list of speeds, not the shared single-speed override
+    params = load_run_params(argparse.Namespace(**{**vars(args), "rpm": None}))
+    design = Design(params.nes.mass_ratio, params.nes.k_t, params.nes.c_t, "nes group")
     for rpm in speeds:
         design.apply(params.with_values({"engine.rpm": rpm}))   # refuse bad values up front
     if args.workers < 1:
@@ -203,7 +212,7 @@ def run(args) -> int:
     table = {k: [row[k] for row in rows] for k in rows[0]}
     fig = fp.plot_speed_sweep(table, title=f"{design.title} vs 2-DOF; means of the last "
                                            f"{params.run.stat_cycles} of {params.run.cycles} cycles, ±1 standard error")
-    save_figure(fig, out / "speeds.png")
+    save_figure(out / "speeds.png", fig)
     write_json(out / "speeds.json", {
         "command": "speeds", "parameter_set": params.name, "design": {"mass_ratio": design.mass_ratio,
                                                                       "k_t": design.k_t, "c_t": design.c_t},
