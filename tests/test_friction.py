@@ -275,6 +275,21 @@ def test_read_selection_formats(tmp_path, doc):
     assert [d.key for d in fcmd.read_selection(tmp_path)] == [(5.0, 20.0, 0.005), (12.5, 80.0, 0.02)]
 
 
+def test_read_selection_design_study_schema(tmp_path):
+    import json
+
+    doc = {"schema": "pistones.selection/1", "mass_ratios": [
+        {"epsilon": 5.0, "optimum": {"na": False, "k_t": 20.0, "c_t": 0.005},
+         "optimum_multicycle": {"na": False, "k_t": 25.0, "c_t": 0.01}},
+        {"epsilon": 15.0, "optimum": {"na": True, "k_t": None, "c_t": None},
+         "optimum_multicycle": {"na": False, "k_t": 30.0, "c_t": 0.02}},
+        {"epsilon": 12.5, "optimum": {"na": False, "k_t": 80.0, "c_t": 0.02},
+         "optimum_multicycle": {"na": True, "k_t": None, "c_t": None}}]}
+    (tmp_path / "selection.json").write_text(json.dumps(doc))
+    assert [d.key for d in fcmd.read_selection(tmp_path)] == [(5.0, 20.0, 0.005), (12.5, 80.0, 0.02)]
+    assert [d.key for d in fcmd.read_selection(tmp_path, "mean")] == [(5.0, 25.0, 0.01), (15.0, 30.0, 0.02)]
+
+
 def test_read_selection_refuses_missing_or_empty(tmp_path):
     with pytest.raises(UsageError):
         fcmd.read_selection(tmp_path)

@@ -83,10 +83,14 @@ def parse_designs(text: str, option: str = "--designs", source: str = "cli") -> 
     return out
 
 
-def read_selection(results_dir) -> list[Design]:
+def read_selection(results_dir, basis: str = "last") -> list[Design]:
     """The optimum per mass ratio from a design study's ``selection.json``.
 
-    Accepts a list of entries, or a mapping holding one under ``optima``, ``selection``
+    The design study's schema ``pistones.selection/1`` (docs/design_study.md) lists
+    ``mass_ratios``, each with ``epsilon`` and an ``optimum`` (selected on the last-cycle
+    improvements, the paper's procedure: ``basis="last"``) and an ``optimum_multicycle``
+    (on the multi-cycle means: ``basis="mean"``); NA optima are skipped. Also accepted, for
+    hand-written files: a list of entries, or a mapping holding one under ``optima``, ``selection``
     or ``designs``, or a mapping keyed by mass ratio; each entry gives ``mass_ratio``
     (or ``epsilon``), ``k_t`` and ``c_t``. Entries whose ``k_t`` is null (NA: no feasible
     design) are skipped.
@@ -100,11 +104,16 @@ def read_selection(results_dir) -> list[Design]:
         raise UsageError(f"--results {str(results_dir)!r}: cannot read selection.json ({exc.strerror})") from None
     except json.JSONDecodeError as exc:
         raise UsageError(f"--results: malformed {path}: {exc}") from None
-    entries = doc
-    if isinstance(doc, dict):
-        for key in ("optima", "selection", "designs", "optimum"):
-            if key in doc:
-                entries = doc[key]
+    if isinstance(doc, dict) and isinstance(doc.get("mass_ratios"), list):
+        key = "optimum" if basis == "last" else "optimum_multicycle"
+        entries = [dict(rec.get(key) or {}, mass_ratio=rec.get("epsilon"))
+                   for rec in doc["mass_ratios"] if isinstance(rec, dict)]
+    else:
+        entries = doc
+    if isinstance(entries, dict):
+        for key in ("optima", "selection", "designs"):
+            if key in entries:
+                entries = entries[key]
                 break
     if isinstance(entries, dict):
         entries = [dict(v, mass_ratio=v.get("mass_ratio", k)) if isinstance(v, dict) else None
@@ -118,7 +127,7 @@ def read_selection(results_dir) -> list[Design]:
         if eps is None or kt is None or ct is None:
             continue
         try:
-            designs.append(Design(float(eps), float(kt), float(ct), "selection.json"))
+            designs.append(Design(float(eps), float(kt), float(ct), f"selection.json ({basis})"))
         except (TypeError, ValueError):
             raise UsageError(f"--results: bad entry in {path}: {e}") from None
     if not designs:
@@ -295,6 +304,9 @@ def register(subparsers) -> None:
                         f"one (default {PAPER_FIG18}, the paper's Fig. 18)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--results", metavar="DIR", help="design-study results: take Fig. 19's optima from DIR/selection.json")
+    p.add_argument("--basis", choices=["last", "mean"], default="last",
+                   help="with --results: the optimum selected on the last cycle (the paper's) or on the "
+                        "multi-cycle means")
     src.add_argument("--designs", metavar="EPS:KT:CT[,...]|none", default=PAPER_TABLE1,
                      help="optima for Fig. 19 (default: the paper's Table 1); 'none' skips Fig. 19")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
@@ -318,7 +330,7 @@ def run(args) -> int:
         nes_designs += [d for d in parse_designs(args.plot_designs, "--plot-designs")
                         if d.key != nes_designs[0].key]
     if args.results:
-        fig19 = read_selection(args.results)
+        fig19 = read_selection(args.results, args.basis)
     elif args.designs.strip().lower() == "none":
         fig19 = []
     else:
