@@ -1,0 +1,138 @@
+"""Exudyn backend vs the direct ODE on identical inputs (issue 3, SPEC s.11).
+
+The model is a lightly damped impact oscillator: two correct integrations agree closely
+only over the first power stroke and drift apart after it. So the comparison has two parts:
+
+- trajectories over the first power stroke, 0-180 deg of cycle 1: ``max |de_t|``,
+  ``max |de_b|`` (and gamma, contact forces) on the common output grid;
+- per-cycle statistics over the later cycles: for each metric, the mean and spread over
+  cycles of each backend, their difference, and whether the difference lies within the
+  cycle-to-cycle scatter (|mean difference| <= the larger of the two standard deviations).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pistones.models.params import Params
+
+#: acceptance of issue 3: max |de_t|, |de_b| over 0-180 deg of the first cycle (m)
+TRAJECTORY_TOL = 0.1e-6
+
+TRAJECTORY_VARIABLES = ("e_t", "e_b", "gamma", "f_A", "f_B", "f_C", "f_D", "F_side")
+STAT_METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom", "et_ts", "et_ats")
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Result of :func:`compare`.
+
+    Attributes
+    ----------
+    nes : bool
+    window_deg : tuple
+        Crank-angle window of the trajectory comparison (deg of cycle 1).
+    max_abs_diff : dict
+        ``{variable: max |exudyn - ode|}`` over the window (SI units).
+    stats : dict
+        ``{metric: {"ode_mean", "ode_std", "exudyn_mean", "exudyn_std", "diff", "within_scatter"}}``
+        over the cycles compared (empty for a one-cycle run).
+    wall_s : dict
+        ``{"ode": s, "exudyn": s}``: solve times of each backend.
+    ode, exudyn : SimulationResult
+    """
+
+    nes: bool
+    window_deg: tuple
+    max_abs_diff: dict
+    stats: dict
+    wall_s: dict
+    ode: object = field(repr=False)
+    exudyn: object = field(repr=False)
+
+    @property
+    def passed(self) -> bool:
+        """Acceptance: ``max |de_t|, |de_b| <= 0.1 um`` over the window."""
+        return max(self.max_abs_diff["e_t"], self.max_abs_diff["e_b"]) <= TRAJECTORY_TOL
+
+    def table(self) -> dict:
+        """JSON-ready summary."""
+        return {"nes": self.nes, "window_deg": list(self.window_deg),
+                "max_abs_diff": self.max_abs_diff, "tolerance_m": TRAJECTORY_TOL, "passed": self.passed,
+                "cycle_statistics": self.stats, "wall_s": self.wall_s}
+
+
+def trajectory_differences(ode_hist, exu_hist, window_deg=(0.0, 180.0), variables=TRAJECTORY_VARIABLES) -> dict:
+    """``max |exudyn - ode|`` of each variable over a window of absolute crank angle (deg).
+
+    Both histories must share the output grid (same ``run.output_step_deg``); samples are
+    matched by crank angle.
+    """
+    lo, hi = window_deg
+    a = ode_hist.sel(crank_angle_deg=slice(lo - 1e-9, hi + 1e-9))
+    b = exu_hist.sel(crank_angle_deg=slice(lo - 1e-9, hi + 1e-9))
+    ia = np.rint(a["crank_angle_deg"].values * 1e6).astype(np.int64)
+    ib = np.rint(b["crank_angle_deg"].values * 1e6).astype(np.int64)
+    common, ja, jb = np.intersect1d(ia, ib, return_indices=True)
+    if common.size == 0:
+        raise ValueError("the two histories share no output samples in the window")
+    return {v: float(np.max(np.abs(b[v].values[jb] - a[v].values[ja]))) for v in variables
+            if v in a and v in b}
+
+
+def cycle_statistics_comparison(ode_res, exu_res, first_cycle: int = 2, metrics=STAT_METRICS) -> dict:
+    """Mean and spread of per-cycle metrics of both backends over cycles ``>= first_cycle``."""
+    out = {}
+    for key in metrics:
+        va = ode_res.cycle_metrics[key].sel(cycle=slice(first_cycle, None)).values
+        vb = exu_res.cycle_metrics[key].sel(cycle=slice(first_cycle, None)).values
+        va, vb = va[np.isfinite(va)], vb[np.isfinite(vb)]
+        if va.size < 2 or vb.size < 2:
+            continue
+        sa, sb = float(va.std(ddof=1)), float(vb.std(ddof=1))
+        diff = float(vb.mean() - va.mean())
+        out[key] = {"ode_mean": float(va.mean()), "ode_std": sa, "exudyn_mean": float(vb.mean()),
+                    "exudyn_std": sb, "diff": diff, "within_scatter": bool(abs(diff) <= max(sa, sb))}
+    return out
+
+
+def tight(params: Params) -> Params:
+    """The tight tolerances of the acceptance test: rtol 1e-10, atol 1e-13 m."""
+    return params.with_values({"solver.rtol": 1e-10, "solver.atol": 1e-13}, source="validation (tight)")
+
+
+def compare(params: Params, *, nes: bool, cycles: int = 1, window_deg=(0.0, 180.0), exudyn_step: float | None = None,
+            model_script=None, pressure=None, build_kwargs=None) -> Comparison:
+    """Run both backends on identical inputs and compare them.
+
+    Parameters
+    ----------
+    params : Params
+        Used as given (wrap in :func:`tight` for the acceptance test).
+    nes : bool
+    cycles : int
+        Cycles to run (per-cycle statistics use cycles 2..N).
+    window_deg : (float, float)
+        Trajectory window (deg of absolute crank angle).
+    exudyn_step : float, optional
+        GA step (deg); default from ``params.solver.rtol``.
+    """
+    from .exudyn_backend import run_exudyn
+    from .simulate import simulate
+
+    p = params.with_values({"run.cycles": cycles}, source="validation")
+    ode_res = simulate(p, nes=nes, store="all", pressure=pressure)
+    # a one-cycle comparison only needs the window
+    end = window_deg[1] + 1.0 if cycles == 1 else None
+    exu_res = run_exudyn(p, nes=nes, store="all", step=exudyn_step, model_script=model_script, pressure=pressure,
+                         build_kwargs=build_kwargs, end_deg=end)
+    for r in (ode_res, exu_res):
+        if not r.success:
+            raise RuntimeError(f"{r.backend} backend failed: {r.message}")
+    diffs = trajectory_differences(ode_res.history, exu_res.history, window_deg)
+    stats = cycle_statistics_comparison(ode_res, exu_res) if cycles >= 3 else {}
+    return Comparison(nes=nes, window_deg=tuple(window_deg), max_abs_diff=diffs, stats=stats,
+                      wall_s={"ode": ode_res.solve_s, "exudyn": exu_res.solve_s}, ode=ode_res, exudyn=exu_res)

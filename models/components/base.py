@@ -1,0 +1,82 @@
+"""Shared machinery of the Exudyn components (issue 3).
+
+Frame: Exudyn's 2-D items live in the x-y plane. We map Exudyn ``X`` to the cylinder axis
+``x`` (up) and Exudyn ``Y`` to the lateral ``z`` (towards TS); a rotation about Exudyn's
+``Z`` is then positive when a point above the pin moves towards TS, i.e. it *is* the
+tilt ``beta`` (and the pendulum angle ``gamma``) of SPEC s.1.
+
+Component contract (every class in this package that subclasses :class:`Component`):
+
+1. ``__init__(mbs, ...)`` adds its nodes, objects, markers and loads to the Exudyn
+   ``MainSystem`` ``mbs`` at once, from explicit arguments (no globals).
+2. It exposes what the next component needs as attributes (markers, coordinate markers,
+   node and object indices), documented in its class docstring.
+3. Symbolic user functions it creates are appended to ``self.user_functions``; they must
+   stay referenced while the system lives, which the :class:`Model` that collects the
+   components guarantees.
+4. ``mass`` (kg) is the mass the component adds to the pin's axial load path (0 if none):
+   the reduced :class:`~pistones.models.components.crank_drive.CrankDrive` needs it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import exudyn as exu
+from exudyn.advancedUtilities import CreateSymbolicUserFunction
+
+esym = exu.symbolic
+
+
+class Component:
+    """Base class: see the module docstring for the contract."""
+
+    mass: float = 0.0
+
+    def __init__(self):
+        self.user_functions: list = []
+
+    def symbolic(self, mbs, function, name: str, item_type: str):
+        """Record ``function`` as an Exudyn symbolic user function (C++) and keep it alive."""
+        uf = CreateSymbolicUserFunction(mbs, function, name, itemTypeName=item_type)
+        self.user_functions.append(uf)
+        return uf
+
+
+def add_gravity(mbs, body, g: float) -> None:
+    """Gravity ``g`` (m/s^2) along -x (Exudyn -X) on one body."""
+    marker = mbs.AddMarker(exu.itemInterface.MarkerBodyMass(bodyNumber=body))
+    mbs.AddLoad(exu.itemInterface.LoadMassProportional(markerNumber=marker, loadVector=[-g, 0.0, 0.0]))
+
+
+@dataclass
+class Model:
+    """An assembled piston model, as a model script's ``build`` returns it.
+
+    Attributes
+    ----------
+    piston : Piston
+        Carries the lateral coordinates read out as ``e_t``, ``e_b``.
+    contacts : dict
+        ``{"A": SkirtContact, "B": ..., "C": ..., "D": ...}``; extra contacts may use other keys.
+    gas : GasLoad
+    crank : CrankDrive
+    pendulums : list of PendulumNES
+        Empty for the 2-DOF model; the first one is reported as ``gamma``.
+    parts : list of Component
+        Everything else (pins, springs), kept so their user functions stay alive.
+    """
+
+    piston: object
+    contacts: dict
+    gas: object
+    crank: object
+    pendulums: list = field(default_factory=list)
+    parts: list = field(default_factory=list)
+
+    @property
+    def components(self) -> list:
+        return [self.piston, self.gas, self.crank, *self.contacts.values(), *self.pendulums, *self.parts]
+
+    @property
+    def user_functions(self) -> list:
+        return [uf for c in self.components for uf in c.user_functions]

@@ -1,0 +1,130 @@
+"""CrankDrive: the slider-crank that moves the pin, and the rod's side force (SPEC s.2, s.3).
+
+Three linkages (``kind``):
+
+``"reduced"`` (default; SPEC s.3 exactly)
+    The pin's axial coordinate is prescribed, ``x_pin(theta)`` of the undisplaced slider-crank
+    (an ``ObjectConnectorCoordinate`` with symbolic offset), and the rod side force
+    ``R_x tan(phi)`` with ``R_x = F_G + M (g + x_pin'')`` is a symbolic load on the pin,
+    ``M`` the mass carried by the pin (piston, pin, pendulum bobs). That is the reduced
+    model's law; it is not an ideal constraint (an ideal one would tilt the pin's path), so
+    it has to be a load. It omits from ``R_x`` only the pendulum-swing part
+    ``m_t L_t (sin(gamma) gamma'' + cos(gamma) gamma'^2)`` (a symbolic load cannot see
+    accelerations); docs/exudyn.md bounds it (hundredths of a newton at the default design).
+``"distance"``
+    A massless rod as a distance constraint from a crank pin on its prescribed circle to the
+    displaced pin: the constraint force is the rod force. Exact linkage geometry (rod angle
+    from the displaced pin, axial pin motion coupled to ``e_p``).
+``"rigid_rod"``
+    Beyond the paper: a rod with mass and inertia (``rod`` argument) between the crank pin
+    (prescribed circle, constant speed) and the piston pin, revolute joints at both ends.
+
+Kinematics are :func:`pistones.models.engine.slider_crank` itself, rebound to
+``exudyn.symbolic`` so that they run in C++.
+"""
+from __future__ import annotations
+
+import types
+
+import exudyn as exu
+import exudyn.itemInterface as ii
+
+from pistones.models.engine import slider_crank
+
+from .base import Component, add_gravity
+from .laws import rebind
+
+esym = exu.symbolic
+_crank_sym = rebind(slider_crank, np=types.SimpleNamespace(sin=esym.sin, cos=esym.cos, sqrt=esym.sqrt))
+
+KINDS = ("reduced", "distance", "rigid_rod")
+
+
+class CrankDrive(Component):
+    """Parameters
+    ----------
+    mbs, piston, params
+    gas : GasLoad
+        Its ``force_expression`` enters the reduced side force.
+    carried : list of Component
+        Bodies whose weight and inertia the pin carries axially (``reduced`` only).
+    kind : {"reduced", "distance", "rigid_rod"}
+    rod : dict, optional
+        ``rigid_rod`` only: ``mass`` (kg), ``inertia`` about its centre of gravity (kg m^2),
+        ``cg_from_crank`` (m, along the rod).
+
+    Attributes
+    ----------
+    side_load : LoadIndex or None
+        ``reduced``: the side-force load (``SensorLoad`` reads ``[0, F_side, 0]``).
+    rod_object : ObjectIndex or None
+        ``distance``/``rigid_rod``: the constraint/joint at the piston pin (its force is the rod force).
+    """
+
+    def __init__(self, mbs, piston, params, gas, carried=(), kind: str = "reduced", rod: dict | None = None):
+        super().__init__()
+        if kind not in KINDS:
+            raise ValueError(f"CrankDrive kind={kind!r}: use one of {KINDS}")
+        self.kind = kind
+        e = params.engine
+        r, l, om, g = e.crank_radius, e.conrod, e.omega, e.gravity
+        self.side_load = None
+        self.rod_object = None
+        ground_coord = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=mbs.AddNode(ii.NodePointGround()), coordinate=0))
+
+        def prescribe(marker, f, f_t):
+            uf = self.symbolic(mbs, f, "offsetUserFunction", "ObjectConnectorCoordinate")
+            uf_t = self.symbolic(mbs, f_t, "offsetUserFunction_t", "ObjectConnectorCoordinate")
+            return mbs.AddObject(ii.ObjectConnectorCoordinate(markerNumbers=[ground_coord, marker],
+                                                              offsetUserFunction=uf, offsetUserFunction_t=uf_t))
+
+        if kind == "reduced":
+            x0 = r + l
+            carried_mass = float(sum(c.mass for c in carried))
+
+            def axial(mbs, t, itemNumber, lOffset):
+                return _crank_sym(om * t, om, r, l)[0] - x0
+
+            def axial_t(mbs, t, itemNumber, lOffset):
+                return _crank_sym(om * t, om, r, l)[1]
+
+            self.axial_constraint = prescribe(piston.axial_marker, axial, axial_t)
+
+            def side(mbs, t, loadVector):
+                _, _, xdd, tan_phi = _crank_sym(om * t, om, r, l)
+                return [0.0, tan_phi * (gas.force_expression(t) + carried_mass * (g + xdd)), 0.0]
+
+            uf = self.symbolic(mbs, side, "loadVectorUserFunction", "LoadForceVector")
+            self.side_load = mbs.AddLoad(ii.LoadForceVector(markerNumber=piston.pin_marker, loadVectorUserFunction=uf))
+            return
+
+        # crank pin on its circle: (r cos theta, -r sin theta) so that the rod leans towards
+        # TS in the power stroke (tan(phi) > 0 for 0 < theta < 180 deg, SPEC s.2)
+        crank_mass = params.piston.m_pin      # irrelevant (prescribed motion); sets matrix scaling
+        node = mbs.AddNode(ii.NodePoint2D(referenceCoordinates=[r, 0.0], initialVelocities=[0.0, -r * om]))
+        mbs.AddObject(ii.ObjectMassPoint2D(nodeNumber=node, mass=crank_mass))
+        cx = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=node, coordinate=0))
+        cy = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=node, coordinate=1))
+        prescribe(cx, lambda mbs, t, itemNumber, lOffset: r * esym.cos(om * t) - r,
+                  lambda mbs, t, itemNumber, lOffset: -r * om * esym.sin(om * t))
+        prescribe(cy, lambda mbs, t, itemNumber, lOffset: -r * esym.sin(om * t),
+                  lambda mbs, t, itemNumber, lOffset: -r * om * esym.cos(om * t))
+        crank_pin = mbs.AddMarker(ii.MarkerNodePosition(nodeNumber=node))
+        if kind == "distance":
+            self.rod_object = mbs.AddObject(ii.ObjectConnectorDistance(markerNumbers=[crank_pin, piston.pin_marker],
+                                                                      distance=l))
+            return
+        if not rod or not {"mass", "inertia", "cg_from_crank"} <= set(rod):
+            raise ValueError("CrankDrive kind='rigid_rod' needs rod={'mass', 'inertia', 'cg_from_crank'}")
+        # rod node at its centre of gravity, rod axis from crank pin to piston pin; at theta=0
+        # the rod is vertical and turns with angular velocity phi'(0) = r omega / l
+        lc = float(rod["cg_from_crank"])
+        rnode = mbs.AddNode(ii.NodeRigidBody2D(referenceCoordinates=[r + lc, 0.0, 0.0],
+                                               initialVelocities=[0.0, -r * om * (1.0 - lc / l), r * om / l]))
+        rbody = mbs.AddObject(ii.ObjectRigidBody2D(nodeNumber=rnode, mass=float(rod["mass"]),
+                                                   inertia=float(rod["inertia"])))
+        add_gravity(mbs, rbody, g)
+        big = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=rbody, localPosition=[-lc, 0.0, 0.0]))
+        small = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=rbody, localPosition=[l - lc, 0.0, 0.0]))
+        mbs.AddObject(ii.ObjectJointRevolute2D(markerNumbers=[crank_pin, big]))
+        self.rod_object = mbs.AddObject(ii.ObjectJointRevolute2D(markerNumbers=[small, piston.pin_marker]))
