@@ -21,6 +21,8 @@ from pistones.models.params import ParameterError
 COMMANDS = [
     "simulate",
     "friction", "speeds",
+    "sweep", "select",
+    "reproduce",
 ]
 
 

@@ -209,6 +209,11 @@ def _stats_at(imp, eps, kt, ct) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _plain(x):
+    """NetCDF attributes come back as numpy scalars; JSON wants Python ones."""
+    return x.item() if isinstance(x, np.generic) else x
+
+
 def _num(x) -> float | None:
     v = float(x)
     return v if math.isfinite(v) else None
@@ -300,8 +305,8 @@ def study_report(ds, *, threshold: float = 0.5, confidence: float = 0.95, eval_c
         "schema": "pistones.selection/1",
         "threshold": float(threshold), "confidence": float(confidence), "tie_tol": float(tie_tol),
         "eval_cycles": int(imp.attrs["eval_cycles"]), "cycles_used": imp.attrs["cycles_used"],
-        "backend": ds.attrs.get("backend"), "rpm": ds.attrs.get("rpm"), "cycles": ds.attrs.get("cycles"),
-        "code_version": ds.attrs.get("code_version"),
+        "backend": _plain(ds.attrs.get("backend")), "rpm": _plain(ds.attrs.get("rpm")),
+        "cycles": _plain(ds.attrs.get("cycles")), "code_version": _plain(ds.attrs.get("code_version")),
         "baseline": _baseline_stats(ds, int(imp.attrs["eval_cycles"]), confidence),
         "mass_ratios": records,
     }

@@ -32,7 +32,6 @@ import math
 import multiprocessing
 import os
 import sys
-import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -61,7 +60,7 @@ _CODE_FILES = {
             "analysis/direct_ode.py", "analysis/simulate.py", "analysis/results.py",
             "analysis/objectives.py", "analysis/friction.py"),
     # the Exudyn backend: every model file (the model scripts live in models/)
-    "exudyn": ("models/*.py", "models/components/*.py", "analysis/simulate.py", "analysis/results.py",
+    "exudyn": ("models/*.py", "models/components/*.py", "analysis/exudyn_backend.py", "analysis/results.py",
                "analysis/objectives.py", "analysis/friction.py"),
 }
 
@@ -294,12 +293,13 @@ def _simulate(task: Task):
 
         return simulate(task.params, nes=task.nes, store=store, evaluate="stats", pressure=task.pressure)
     if task.backend == "exudyn":
-        from .simulate import simulate
+        import inspect
 
-        # the Exudyn backend is served by the same entry point (issue 3); an edited model
-        # script is passed through
-        return simulate(task.params, nes=task.nes, store=store, evaluate="stats", pressure=task.pressure,
-                        backend="exudyn", model=task.model)
+        from .exudyn_backend import run_exudyn
+
+        kw = {"evaluate": "stats"} if "evaluate" in inspect.signature(run_exudyn).parameters else {}
+        return run_exudyn(task.params, nes=task.nes, model_script=task.model, store=store,
+                          pressure=task.pressure, **kw)
     raise ValueError(f"unknown backend {task.backend!r}")
 
 
@@ -316,33 +316,16 @@ def _init_worker() -> None:
 # --------------------------------------------------------------------------- the cache
 
 def _atomic_write_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    from .io import write_text
+
+    write_text(path, text)
 
 
 def atomic_write_netcdf(ds, path: Path, **kw) -> None:
     """Write an xarray Dataset as NetCDF (h5netcdf) via a temp file and ``os.replace``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        ds.to_netcdf(tmp, engine="h5netcdf", **kw)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    from .io import atomic_write
+
+    atomic_write(path, lambda p: ds.to_netcdf(p, engine="h5netcdf", **kw))
 
 
 def read_run(out_dir: Path, key: str) -> dict[str, Any] | None:
