@@ -120,10 +120,10 @@ def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: fl
     ti.newton.absoluteTolerance = 1e-10
     ti.newton.useModifiedNewton = True
     ti.adaptiveStep = True                            # only halves a step whose Newton fails
-    ss.solutionSettings.writeSolutionToFile = False   # never litter the cwd
-    ss.solutionSettings.sensorsWritePeriod = float(write_dt) * (1.0 - 1e-9)
-    ss.displayStatistics = False
-    ss.displayComputationTime = False
+    ss.solution.file.write = False                    # never litter the cwd
+    ss.solution.sensors.writePeriod = float(write_dt) * (1.0 - 1e-9)
+    ss.show.statistics = False
+    ss.show.computationTime = False
     return ss
 
 

@@ -36,9 +36,23 @@ class Component:
         self.user_functions: list = []
 
     def symbolic(self, mbs, function, name: str, item_type: str):
-        """Record ``function`` as an Exudyn symbolic user function (C++) and keep it alive."""
+        """Record ``function`` as an Exudyn symbolic user function (C++) and keep it alive.
+
+        If ``mbs.variables["pistones.python_callbacks"]`` is true, a plain Python callback
+        that evaluates the recorded expression is returned instead: Exudyn then calls
+        Python at every evaluation (the slow fallback, kept to measure what the symbolic
+        functions save).
+        """
         uf = CreateSymbolicUserFunction(mbs, function, name, itemTypeName=item_type)
         self.user_functions.append(uf)
+        if mbs.variables.get("pistones.python_callbacks", False):
+            evaluate = uf.Evaluate
+
+            def callback(*args):
+                return evaluate(*args)
+
+            self.user_functions.append(callback)
+            return callback
         return uf
 
 
