@@ -23,6 +23,7 @@ COMMANDS = [
     "friction", "speeds",
     "sweep", "select",
     "reproduce",
+    "validate",
 ]
 
 
