@@ -47,6 +47,9 @@ RAD2DEG = 180.0 / math.pi
 #: largest step in crank angle (deg): keeps every contact longer than ~0.1 deg visible
 #: to the crossing search (contacts here last several deg).
 MAX_STEP_DEG = 0.5
+#: PI controller of dopri5 (Hairer et al., Solving ODEs I, II.4): beta = 0.04, exponent 0.2 - 0.75 beta
+PI_BETA = 0.04
+PI_EXP = 0.2 - 0.75 * PI_BETA
 
 # ---- packed parameter vector (indices) -------------------------------------------------
 (I_OMEGA, I_R, I_L, I_G, I_AP, I_PREF, I_MPIS, I_MPIN, I_IPIS, I_LS, I_A, I_B, I_C, I_KH,
@@ -305,6 +308,7 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
     work = np.empty(N_OUT)
     stats = np.zeros(5, dtype=np.int64)
     h = h_first
+    err_old = 1e-4
     jg = 0                      # next grid index
     n_grid_total = n_cycles * grid_per_cycle
     cur_cycle = -1
@@ -351,8 +355,10 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                 h *= 0.2
                 stats[2] += 1
                 continue
+            # PI step control with Lund stabilisation (Hairer, Norsett & Wanner, dopri5)
+            fac11 = err ** PI_EXP if err > 0.0 else 0.0
             if err > 1.0:
-                h *= max(0.2, 0.9 * err ** -0.2)
+                h /= min(5.0, fac11 / 0.9)
                 stats[2] += 1
                 continue
             # ---- accepted: look for contact switches inside the step
@@ -389,7 +395,9 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                             lo = mid
                     if hi < theta_hit:
                         theta_hit = hi
-            factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** -0.2)
+            fac = fac11 / err_old ** PI_BETA
+            factor = 1.0 / max(0.1, min(5.0, fac / 0.9))
+            err_old = max(err, 1e-4)
             if theta_hit < 1.0 - 1e-9:
                 # truncate the step just past the first switch and redo it (it is smaller
                 # than an accepted step, so its error needs no new check). If the redone
@@ -411,7 +419,9 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                     h = h_try
                     last = False
                     stats[4] += 1
-                    factor = 1.0
+                    # the next step starts at a non-smooth point: take the size the
+                    # accepted full step asked for, but no more than it was
+                    factor = min(factor, 1.0) * h_full / h_try
                 else:
                     h = h_full
                     for i in range(n):

@@ -65,7 +65,8 @@ def slider_crank(theta, omega, r, l):
     c = np.cos(theta)
     w = np.sqrt(l * l - r * r * s * s)
     dw = -r * r * s * c / w                       # dw/dtheta
-    d2w = -r * r * (c * c - s * s) / w - (r * r * s * c) ** 2 / w**3
+    rsc = r * r * s * c
+    d2w = -r * r * (c * c - s * s) / w - rsc * rsc / (w * w * w)
     x = r * c + w
     xd = omega * (-r * s + dw)
     xdd = omega * omega * (-r * c + d2w)
