@@ -226,7 +226,9 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
 def _on_grid(rows: np.ndarray, grid_dt: float, n_grid: int) -> np.ndarray:
     """Rows of a sensor record that sit on the output grid, one per grid index."""
     j = np.rint(rows[:, 0] / grid_dt).astype(np.int64)
-    on = (np.abs(rows[:, 0] - j * grid_dt) < 1e-6 * grid_dt) & (j < n_grid)
+    # Exudyn accumulates t step by step, so its sample times drift by rounding (~1e-12 s
+    # after 1e5 steps); any tolerance below half a step identifies the grid point
+    on = (np.abs(rows[:, 0] - j * grid_dt) < 1e-3 * grid_dt) & (j < n_grid)
     rows, j = rows[on], j[on]
     _, first = np.unique(j, return_index=True)
     return rows[first]
