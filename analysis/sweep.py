@@ -313,6 +313,20 @@ def _init_worker() -> None:
         pass
 
 
+def _pool_worker_init() -> None:
+    """Pool-worker initialiser: die with the sweep process, then load the integrator."""
+    if sys.platform.startswith("linux"):
+        # PR_SET_PDEATHSIG: a killed sweep must not leave workers computing orphaned runs
+        try:
+            import ctypes
+            import signal
+
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))
+        except (OSError, AttributeError):
+            pass
+    _init_worker()
+
+
 # --------------------------------------------------------------------------- the cache
 
 def _atomic_write_text(path: Path, text: str) -> None:
@@ -350,7 +364,7 @@ def write_run(out_dir: Path, task: Task, inputs: dict[str, Any], rec: dict[str, 
         atomic_write_netcdf(hist, out_dir / "histories" / f"{task.key}.nc", encoding=enc)
     doc = {"key": task.key, "design": None if task.design is None else
            dict(zip(("epsilon", "k_t", "c_t"), task.design)), "inputs": inputs, "result": rec}
-    _atomic_write_text(out_dir / "runs" / f"{task.key}.json", json.dumps(doc, indent=1, sort_keys=True))
+    _atomic_write_text(out_dir / "runs" / f"{task.key}.json", json.dumps(doc, sort_keys=True))
 
 
 # --------------------------------------------------------------------------- the sweep
@@ -535,7 +549,7 @@ def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool)
     _init_worker()
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker_init) as pool:
         futures = {pool.submit(runner, t): t for t in todo}
         try:
             with _progress_bar(len(todo), progress) as bar:

@@ -147,3 +147,26 @@ def test_study_report_on_synthetic_sweep():
     assert "| 15 | NA | NA |" in text and "20 / 0.005" in text
     t1, t2 = tables_csv(rep)
     assert t1.splitlines()[0].startswith("epsilon,k_t,c_t") and len(t2.splitlines()) == 4
+
+
+def test_study_figures_show_the_report():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pistones.analysis.study_plots import plot_improvement_contours, study_figures
+
+    rep = study_report(synthetic_sweep(), eval_cycles=10)
+    figs = study_figures(rep)
+    # no contour figure: the paper's 7.5/12.5/20 % are not on this grid
+    assert sorted(figs) == ["fig11_ranked_severity", "fig12_ranked_noi", "fig13_ranked_et", "fig14_optima"]
+    n_opt = sum(not r["optimum"]["na"] for r in rep.details["mass_ratios"])
+    bars = [p for p in figs["fig14_optima"].axes[0].patches]
+    assert len(bars) == 8 * n_opt
+    fig = plot_improvement_contours(rep.improvements, 5.0, basis="mean")
+    feas = int(rep.improvements["feasible_mean"].sel(epsilon=5.0).sum())
+    circles = fig.axes[0].collections
+    assert any(len(c.get_offsets()) == feas and c.get_label().startswith("feasible") for c in circles)
+    for f in list(figs.values()) + [fig]:
+        plt.close(f)

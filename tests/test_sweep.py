@@ -183,3 +183,35 @@ def test_dask_local_cluster_matches_local(tmp_path):
         res = run_sweep(spec, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
     assert res.n_computed == 3 and res.n_failed == 0
     xr.testing.assert_identical(local, res.dataset)
+
+
+def test_cli_bad_input_exit_2_nothing_written(tmp_path, capsys):
+    from pistones.analysis.cli import main
+
+    out = tmp_path / "o"
+    for args in (["--kt", "1:2"], ["--ct", "0:-1:0.1"], ["--eval-cycles", "9", "--cycles", "5"],
+                 ["--model", str(tmp_path / "missing.py")], ["--set", "nes.bogus=1"], ["--workers", "0"],
+                 ["--keep-history", "1:2"]):
+        assert main(["sweep", *args, "--out", str(out)]) == 2
+        assert not out.exists()
+    assert main(["select", "--results", str(tmp_path / "nothing")]) == 2
+    assert main(["select", "--results", str(tmp_path), "--threshold", "2"]) == 2
+    err = capsys.readouterr().err
+    assert all(line.startswith("pistones: error:") for line in err.strip().splitlines())
+
+
+def test_select_cli_on_a_sweep(tmp_path, capsys):
+    from pistones.analysis.cli import main
+
+    spec = small_spec(grid=Grid((0.5, 12.5), (10.0, 20.0, 30.0), (0.0, 0.01)))
+    run_sweep(spec, tmp_path, workers=1, progress=False, runner=fake_runner)
+    assert main(["select", "--results", str(tmp_path), "--no-plots"]) == 0
+    doc = json.loads((tmp_path / "selection.json").read_text())
+    rec = {r["epsilon"]: r for r in doc["mass_ratios"]}
+    # fake metrics are the baseline's + epsilon + 100 c_t - k_t/10: at 0.5 % the three c_t = 0 designs
+    # and (30, 0.01) improve, (10, 0.01) is worse, (20, 0.01) failed; (30, 0) improves most
+    assert rec[0.5]["n_feasible"]["last"] == 4 and rec[0.5]["n_failed"] == 1
+    assert (rec[0.5]["optimum"]["k_t"], rec[0.5]["optimum"]["c_t"]) == (30.0, 0.0)
+    assert rec[12.5]["optimum"]["na"] and rec[12.5]["paper"]["k_t"] == 80.0
+    assert "Table 1" in capsys.readouterr().out
+    assert (tmp_path / "table1.csv").read_text().count("\n") == 3
