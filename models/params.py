@@ -40,6 +40,9 @@ class Engine:
     conrod: float = _f("m", doc="connecting-rod length l")
     rpm: float = _f("rpm", doc="engine speed")
     gravity: float = _f("m/s^2", "nonneg", doc="gravity along -x")
+    rod_mass: float = _f("kg", doc="connecting-rod mass (rigid-rod Exudyn option only)")
+    rod_inertia: float = _f("kg m^2", doc="connecting-rod inertia about its centre of gravity (rigid-rod option)")
+    rod_cg: float = _f("m", doc="rod centre of gravity from the crank pin (rigid-rod option)")
 
     @property
     def crank_radius(self) -> float:
@@ -285,6 +288,8 @@ def _validate(p: Params) -> None:
         raise ParameterError(f"piston.a = {pis.a!r}: the pin must lie on the skirt (0 < a < skirt_length = {pis.skirt_length!r})")
     if not pis.b < pis.skirt_length:
         raise ParameterError(f"piston.b = {pis.b!r}: the centre of gravity must lie on the skirt (0 < b < skirt_length = {pis.skirt_length!r})")
+    if not p.engine.rod_cg < p.engine.conrod:
+        raise ParameterError(f"engine.rod_cg = {p.engine.rod_cg!r}: must lie on the rod (< conrod = {p.engine.conrod!r})")
     if not p.engine.conrod > p.engine.crank_radius:
         raise ParameterError(f"engine.conrod = {p.engine.conrod!r}: must exceed the crank radius stroke/2 = {p.engine.crank_radius!r}")
 
