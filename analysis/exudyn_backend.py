@@ -164,14 +164,14 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     """
     import exudyn as exu
 
-    from .simulate import _add_power_loss, _cycle_masks, pressure_table
+    from .simulate import add_power_loss, cycle_masks, pressure_table
     from .objectives import cycle_metrics_from_history
 
     if cycles is not None:
         params = params.with_values({"run.cycles": cycles}, source="run_exudyn")
     n = params.run.cycles
     table = pressure_table(params, pressure)
-    store_mask, eval_mask = _cycle_masks(n, store, evaluate, params.run.stat_cycles)
+    store_mask, eval_mask = cycle_masks(n, store, evaluate, params.run.stat_cycles)
     out_deg = params.run.output_step_deg
     h_deg = step_deg(params) if step is None else float(step)
     k = max(1, int(round(out_deg / h_deg)))
@@ -213,7 +213,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         cyc = cyc.reindex(cycle=keep)
     else:
         cyc = xr.Dataset(coords={"cycle": keep})
-    cyc = _add_power_loss(cyc, history, eval_mask, params)
+    cyc = add_power_loss(cyc, history, eval_mask, params)
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
         history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None

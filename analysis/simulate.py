@@ -39,7 +39,8 @@ def pressure_table(params: Params, pressure: PressureTable | None = None) -> Pre
     return pressure if pressure is not None else _wiebe_cached(params.engine, params.gas)
 
 
-def _cycle_masks(n: int, store: str, evaluate: str, stat_cycles: int):
+def cycle_masks(n: int, store: str, evaluate: str, stat_cycles: int):
+    """Boolean masks (store, evaluate) over ``n`` cycles for the ``store``/``evaluate`` options."""
     store_mask = np.zeros(n, dtype=np.bool_)
     if store == "all":
         store_mask[:] = True
@@ -101,7 +102,7 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
     n = params.run.cycles
     table = pressure_table(params, pressure)
     sched = ode.cycle_schedule(params, table, n)
-    store_mask, eval_mask = _cycle_masks(n, store, evaluate, params.run.stat_cycles)
+    store_mask, eval_mask = cycle_masks(n, store, evaluate, params.run.stat_cycles)
     keep_mask = store_mask | eval_mask            # evaluated cycles also feed friction
     P = ode.pack_params(params, nes)
     atol = ode.atol_vector(params, params.engine.omega)
@@ -116,7 +117,7 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
     status = int(stats[0])
     history = _history(hist, keep_mask, sched, params)
     cycle_metrics = _cycle_dataset(cyc, eval_mask)
-    cycle_metrics = _add_power_loss(cycle_metrics, history, eval_mask, params)
+    cycle_metrics = add_power_loss(cycle_metrics, history, eval_mask, params)
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
         history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
@@ -159,7 +160,7 @@ def _cycle_dataset(cyc, eval_mask) -> xr.Dataset:
                       coords={"cycle": ("cycle", idx + 1)})
 
 
-def _add_power_loss(cycle_metrics: xr.Dataset, history, eval_mask, params) -> xr.Dataset:
+def add_power_loss(cycle_metrics: xr.Dataset, history, eval_mask, params) -> xr.Dataset:
     """Cycle-mean friction power loss of each evaluated cycle (SPEC s.6)."""
     try:
         from .friction import friction_losses
