@@ -11,7 +11,7 @@ from pistones.analysis.cli import main
 
 def test_simulate_writes_contract_outputs(tmp_path, capsys):
     out = tmp_path / "run"
-    rc = main(["simulate", "--nes", "--cycles", "4", "--compare", "--out", str(out)])
+    rc = main(["simulate", "--backend", "ode", "--nes", "--cycles", "4", "--compare", "--out", str(out)])
     assert rc == 0
     doc = json.loads((out / "summary.json").read_text())
     for k in ("params", "backend", "rpm", "cycles", "metrics", "metrics_last10", "timing"):
@@ -31,9 +31,20 @@ def test_simulate_writes_contract_outputs(tmp_path, capsys):
 
 
 def test_one_cycle_is_valid(tmp_path):
-    assert main(["simulate", "--cycles", "1", "--no-plots", "--out", str(tmp_path / "one")]) == 0
+    assert main(["simulate", "--backend", "ode", "--cycles", "1", "--no-plots", "--out", str(tmp_path / "one")]) == 0
     doc = json.loads((tmp_path / "one" / "summary.json").read_text())
     assert doc["metrics_last10"]["noi_top"]["n"] == 1
+
+
+def test_default_backend_is_exudyn_with_the_same_outputs(tmp_path):
+    """Issue 3: simulate runs the Exudyn multibody model by default, writing the same files."""
+    out = tmp_path / "exu"
+    assert main(["simulate", "--cycles", "1", "--no-plots", "--out", str(out)]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["backend"] == "exudyn"
+    ds = xr.open_dataset(out / "timeseries.nc", engine="h5netcdf")
+    for v in ("e_t", "e_b", "e_t_ddot", "f_A", "F_G", "F_side"):
+        assert v in ds
 
 
 @pytest.mark.parametrize("argv, fragment", [

@@ -70,7 +70,7 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
         sweep = _replace_opt(sweep, "--eval-cycles", str(max(1, min(int(n) // 2, 10))))
     speeds = _replace_opt(list(QUICK["speeds"]), "--cycles", n) if q else cyc
     return {
-        "histories": ["simulate", "--compare", *par, "--out", str(out / "histories")],
+        "histories": ["simulate", "--compare", "--backend", "ode", *par, "--out", str(out / "histories")],
         "validation": ["validate", *par, "--cycles", "3" if q else "10", "--out", str(out / "validation")],
         "sweep": ["sweep", *par, *sweep, "--workers", str(args.workers), "--quiet",
                   "--out", str(out / "sweep")],

@@ -17,8 +17,9 @@ def register(sub) -> None:
     p.add_argument("--compare", action="store_true",
                    help="run the 2-DOF baseline and the 3-DOF NES model and overlay them (Figs 15-16); "
                         "summary.json is the NES run's, summary_2dof.json the baseline's")
-    p.add_argument("--backend", choices=["ode", "exudyn"], default="ode",
-                   help="direct compiled ODE or the Exudyn multibody model")
+    p.add_argument("--backend", choices=["ode", "exudyn"], default="exudyn",
+                   help="the Exudyn multibody model (what users edit; ~1 s per cycle) or the direct compiled "
+                        "ODE (~20x faster; what sweeps use)")
     p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script (implies --backend exudyn)")
     p.add_argument("--format", choices=["nc", "csv"], default="nc", help="time-history file format")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
