@@ -53,8 +53,10 @@ PI_EXP = 0.2 - 0.75 * PI_BETA
 
 # ---- packed parameter vector (indices) -------------------------------------------------
 (I_OMEGA, I_R, I_L, I_G, I_AP, I_PREF, I_MPIS, I_MPIN, I_IPIS, I_LS, I_A, I_B, I_C, I_KH,
- I_CH0, I_MT, I_LT, I_KT, I_CT, I_NES, I_GAS) = range(21)
-N_PARAM = 21
+ I_CH0, I_MT, I_LT, I_KT, I_CT, I_NES, I_GAS,
+ # reciprocals, precomputed so that a right-hand side needs at most one division
+ I_INV_LS, I_INV_I, I_INV_LT, I_INV_MTLT2, I_INV_DEN2) = range(26)
+N_PARAM = 26
 
 # ---- state ------------------------------------------------------------------------------
 N_MECH = 6            # e_t, e_b, gamma, e_t', e_b', gamma'
@@ -112,6 +114,10 @@ def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> n
     p[I_CT] = params.nes.c_t if nes else 0.0
     p[I_NES] = 1.0 if nes else 0.0
     p[I_GAS] = 0.0 if engine_stopped else 1.0
+    mab = pis.m_pis * (pis.a - pis.b)
+    p[I_INV_LS], p[I_INV_I], p[I_INV_LT] = 1.0 / pis.skirt_length, 1.0 / pis.i_pis, 1.0 / params.nes.length
+    p[I_INV_MTLT2] = 1.0 / (p[I_MT] * params.nes.length**2) if nes else 0.0
+    p[I_INV_DEN2] = 1.0 / (pis.mass - mab * mab / pis.i_pis)     # 2-DOF Schur complement
     return p
 
 
@@ -132,39 +138,43 @@ def evaluate(t, y, P, th0, step, ptab, dptab, offset_deg, out):
 
     et, eb, gm, vt, vb, vg = y[0], y[1], y[2], y[3], y[4], y[5]
     c, kh, ch0 = P[I_C], P[I_KH], P[I_CH0]
-    fA = _hertz(et - c, vt, kh, ch0)
-    fB = _hertz(-et - c, -vt, kh, ch0)
-    fC = _hertz(eb - c, vb, kh, ch0)
-    fD = _hertz(-eb - c, -vb, kh, ch0)
+    # the law is zero without penetration; skipping it there saves its square roots
+    fA = _hertz(et - c, vt, kh, ch0) if et > c else 0.0
+    fB = _hertz(-et - c, -vt, kh, ch0) if -et > c else 0.0
+    fC = _hertz(eb - c, vb, kh, ch0) if eb > c else 0.0
+    fD = _hertz(-eb - c, -vb, kh, ch0) if -eb > c else 0.0
     ls, a = P[I_LS], P[I_A]
     sum_f = -fA + fB - fC + fD
     m_contact = (-fA + fB) * a - (-fC + fD) * (ls - a)
 
-    beta = (et - eb) / ls
-    betad = (vt - vb) / ls
+    inv_ls = P[I_INV_LS]
+    beta = (et - eb) * inv_ls
+    betad = (vt - vb) * inv_ls
     m = P[I_MPIS] + P[I_MPIN]
     mab = P[I_MPIS] * (a - P[I_B])
-    inertia = P[I_IPIS]
+    inv_i = P[I_INV_I]
     G = P[I_G] + xdd
     mt, lt = P[I_MT], P[I_LT]
-    torque = _torsion(gm - beta, vg - betad, P[I_KT], P[I_CT])
-    sg = math.sin(gm)
-    cg = math.cos(gm)
-    # rows: [a11 a12 a13; a21 a22 0; a31 0 a33] [e_p'' beta'' gamma''] = [b1 b2 b3]
-    a11 = m + mt
-    a12 = mab
-    a21 = mab
-    a22 = inertia
-    b1 = sum_f + (FG + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
-    b2 = m_contact + mab * G * beta + torque
-    # a13/a33 and a31*a13/a33 written out so that m_t = 0 (2-DOF) needs no division by m_t
-    k13 = -(cg + sg * tphi) / lt                       # a13 / a33
-    b3 = -torque - mt * lt * G * sg
-    epdd = (b1 - a12 * b2 / a22 - k13 * b3) / (a11 - a12 * a21 / a22 + k13 * mt * lt * cg)
-    betadd = (b2 - a21 * epdd) / a22
+    # rows: [a11 a12 a13; a21 a22 0; a31 0 a33] [e_p'' beta'' gamma''] = [b1 b2 b3],
+    # a12 = a21 = m_pis (a-b), a22 = I_pis; eliminate beta'' and gamma'' into the first row
     if P[I_NES] > 0.0:
-        gdd = (b3 + mt * lt * cg * epdd) / (mt * lt * lt)
+        torque = _torsion(gm - beta, vg - betad, P[I_KT], P[I_CT])
+        sg = math.sin(gm)
+        cg = math.cos(gm)
+        b1 = sum_f + (FG + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
+        b2 = m_contact + mab * G * beta + torque
+        k13 = -(cg + sg * tphi) * P[I_INV_LT]         # a13 / a33
+        b3 = -torque - mt * lt * G * sg
+        epdd = (b1 - mab * b2 * inv_i - k13 * b3) / (m + mt - mab * mab * inv_i + k13 * mt * lt * cg)
+        betadd = (b2 - mab * epdd) * inv_i
+        gdd = (b3 + mt * lt * cg * epdd) * P[I_INV_MTLT2]
     else:
+        sg = 0.0
+        cg = 1.0
+        b1 = sum_f + (FG + m * G) * tphi
+        b2 = m_contact + mab * G * beta
+        epdd = (b1 - mab * b2 * inv_i) * P[I_INV_DEN2]
+        betadd = (b2 - mab * epdd) * inv_i
         gdd = 0.0
     out[0] = epdd + a * betadd
     out[1] = epdd - (ls - a) * betadd
@@ -211,9 +221,8 @@ def _dense(y_old, K, h, theta, n_comp, out):
     for i in range(n_comp):
         acc = 0.0
         for s in range(7):
-            ks = K[s, i]
-            if ks != 0.0:
-                acc += ks * (_P[s, 0] * t1 + _P[s, 1] * t2 + _P[s, 2] * t3 + _P[s, 3] * t4)
+            if s != 1:                    # the second stage has no weight in the interpolant
+                acc += K[s, i] * (_P[s, 0] * t1 + _P[s, 1] * t2 + _P[s, 2] * t3 + _P[s, 3] * t4)
         out[i] = y_old[i] + h * acc
 
 
@@ -233,7 +242,9 @@ def _rk_step(t, y, h, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new):
     """One Dormand-Prince step from (t, y); K[0] must hold f(t, y). Fills K[1..6], y_new."""
     n = y.shape[0]
     for s in range(1, 6):
-        for i in range(n):
+        # the right-hand side reads only the mechanical states (the work integrals are
+        # pure quadratures), so the stage vectors need only those
+        for i in range(N_MECH):
             acc = 0.0
             for j in range(s):
                 acc += _A[s, j] * K[j, i]
