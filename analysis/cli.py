@@ -24,6 +24,8 @@ COMMANDS = [
     "sweep", "select",
     "reproduce",
     "validate",
+    "optimise",
+    "nnm", "fep",
 ]
 
 
