@@ -43,11 +43,33 @@ DEFAULT_SCRIPTS = {False: MODELS_DIR / "piston_2dof.py", True: MODELS_DIR / "pis
 #: step scales with sqrt(rtol) (docs/exudyn.md, accuracy study)
 STEP_DEG_AT_1E8 = 0.05
 STEP_DEG_MAX = 0.1
+#: GA spectral radius when the side force is read from a rod constraint's Lagrange multiplier
+#: (``distance``/``rigid_rod`` linkages). At 1 the multiplier carries an undamped odd-even
+#: oscillation (+-1000 N at the 0.1-deg step, its mean the physical force); 0.98 damps it
+#: within ~10 deg while its numerical damping at the contact frequencies stays far below the
+#: step error (docs/exudyn.md, "Rigid connecting rod")
+SPECTRAL_RADIUS_ROD = 0.98
+
+#: ``--rod`` choices of ``pistones simulate`` -> ``linkage`` of the shipped model scripts
+ROD_LINKAGES = {"massless": "reduced", "rigid": "rigid_rod"}
 
 
 def step_deg(params: Params) -> float:
     """Fixed GA step (deg) from ``solver.rtol``: ``0.05 deg * sqrt(rtol/1e-8)``, at most 0.1 deg."""
     return min(STEP_DEG_MAX, STEP_DEG_AT_1E8 * math.sqrt(params.solver.rtol / 1e-8))
+
+
+def rod_build_kwargs(rod: str | None) -> dict:
+    """``build_kwargs`` for a ``--rod`` choice (``None`` -> the script's default linkage).
+
+    ``"massless"``: the reduced model's massless rod (SPEC s.3); ``"rigid"``: the rigid rod
+    with ``engine.rod_mass``, ``rod_inertia``, ``rod_cg`` (Exudyn only).
+    """
+    if rod is None:
+        return {}
+    if rod not in ROD_LINKAGES:
+        raise ParameterError(f"rod {rod!r}: use one of {', '.join(ROD_LINKAGES)}")
+    return {"linkage": ROD_LINKAGES[rod]}
 
 
 def load_script(path: str | Path):
@@ -106,7 +128,7 @@ def _sensors(mbs, model):
     return s
 
 
-def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: float):
+def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: float, spectral_radius: float = 1.0):
     import exudyn as exu
 
     ss = exu.SimulationSettings()
@@ -114,7 +136,7 @@ def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: fl
     ti.numberOfSteps = int(n_steps)
     ti.endTime = float(t_end)
     ti.verboseMode = 0
-    ti.generalizedAlpha.spectralRadius = 1.0          # no numerical damping
+    ti.generalizedAlpha.spectralRadius = float(spectral_radius)   # 1: no numerical damping
     ti.generalizedAlpha.computeInitialAccelerations = True
     ti.newton.relativeTolerance = 1e-8
     ti.newton.absoluteTolerance = 1e-10
@@ -152,7 +174,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         GA step in deg of crank angle; default :func:`step_deg`. Must divide
         ``run.output_step_deg``.
     build_kwargs : dict, optional
-        Passed to ``build`` (e.g. ``{"linkage": "distance"}`` for the shipped scripts).
+        Passed to ``build``; the shipped scripts take ``linkage`` = ``"reduced"`` (default),
+        ``"distance"`` or ``"rigid_rod"`` (see :func:`rod_build_kwargs`).
     end_deg : float, optional
         Stop after this crank angle (deg) instead of ``cycles`` full cycles (short
         validation windows; the metrics of a cut cycle cover only the part simulated).
@@ -188,7 +211,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     n_out = n * gpc
     if end_deg is not None:
         n_out = min(n_out, int(math.floor(end_deg / out_deg + 1e-9)) + 1)
-    ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt)
+    rho = 1.0 if model.crank.side_load is not None else SPECTRAL_RADIUS_ROD
+    ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho)
     solver = exu.MainSolverImplicitSecondOrder()
     t0 = time.perf_counter()
     try:
@@ -197,11 +221,11 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
         ok, message = False, f"Exudyn solver failed: {exc}"
     solve_s = time.perf_counter() - t0
-    stats = {"steps": int(n_out * k), "step_deg": out_deg / k,
+    stats = {"steps": int(n_out * k), "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
              "newton_iterations": int(solver.it.newtonStepsCount),
              "jacobians": int(solver.it.newtonJacobiCount)}
     data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
-    history = _history(data, params, model, gpc, grid_dt, n)
+    history = _history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)
     complete = history is not None and history.sizes["crank_angle_deg"] >= n_out
     if not complete and ok:
         ok, message = False, "sensor record incomplete"
@@ -234,7 +258,7 @@ def _on_grid(rows: np.ndarray, grid_dt: float, n_grid: int) -> np.ndarray:
     return rows[first]
 
 
-def _history(data, params, model, gpc, grid_dt, n):
+def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
     n_grid = n * gpc
     q = _on_grid(data["q"], grid_dt, n_grid)
     m = q.shape[0]
@@ -270,6 +294,13 @@ def _history(data, params, model, gpc, grid_dt, n):
         F_side = cols["side"][:, 2]
     elif "rod" in cols:
         F_side = _rod_side_force(cols["rod"], ep, omega * t, e)
+        if steps_per_sample % 2 == 1 and m >= 3:
+            # the rod force is a GA Lagrange multiplier: its parasitic odd-even mode (period
+            # two steps, +-20-50 N left after spectral radius 0.98) alternates from sample to
+            # sample when a sample is an odd number of steps; the (1/4, 1/2, 1/4) filter
+            # removes it exactly and changes a smooth force by O(h^2) (docs/exudyn.md)
+            F_side = np.concatenate([F_side[:1], 0.25 * F_side[:-2] + 0.5 * F_side[1:-1] + 0.25 * F_side[2:],
+                                     F_side[-1:]])
     else:
         F_side = np.full(m, np.nan)
     if model.crank.kind != "reduced":

@@ -8,6 +8,9 @@ only over the first power stroke and drift apart after it. So the comparison has
 - per-cycle statistics over the later cycles: for each metric, the mean and spread over
   cycles of each backend, their difference, and whether the difference lies within the
   cycle-to-cycle scatter (|mean difference| <= the larger of the two standard deviations).
+
+:func:`rod_inertia_side_force` is the independent check of the rigid-rod linkage: the
+side-force change that a rod's mass and inertia cause, from the slider-crank kinematics alone.
 """
 from __future__ import annotations
 
@@ -84,7 +87,12 @@ def trajectory_differences(ode_hist, exu_hist, window_deg=(0.0, 180.0), variable
 
 
 def cycle_statistics_comparison(ode_res, exu_res, first_cycle: int = 2, metrics=STAT_METRICS) -> dict:
-    """Mean and spread of per-cycle metrics of both backends over cycles ``>= first_cycle``."""
+    """Mean and spread of per-cycle metrics of both backends over cycles ``>= first_cycle``.
+
+    Besides the means and sample standard deviations: ``std_error`` of the mean difference,
+    ``sqrt(s_ode^2/n_ode + s_exu^2/n_exu)``, and ``z = diff / std_error`` (the statistics
+    agree within their own cycle-to-cycle scatter if ``|z|`` is a few at most).
+    """
     out = {}
     for key in metrics:
         va = ode_res.cycle_metrics[key].sel(cycle=slice(first_cycle, None)).values
@@ -94,8 +102,11 @@ def cycle_statistics_comparison(ode_res, exu_res, first_cycle: int = 2, metrics=
             continue
         sa, sb = float(va.std(ddof=1)), float(vb.std(ddof=1))
         diff = float(vb.mean() - va.mean())
+        se = math.sqrt(sa**2 / va.size + sb**2 / vb.size)
         out[key] = {"ode_mean": float(va.mean()), "ode_std": sa, "exudyn_mean": float(vb.mean()),
-                    "exudyn_std": sb, "diff": diff, "within_scatter": bool(abs(diff) <= max(sa, sb))}
+                    "exudyn_std": sb, "diff": diff, "within_scatter": bool(abs(diff) <= max(sa, sb)),
+                    "n": [int(va.size), int(vb.size)], "std_error": se,
+                    "z": float(diff / se) if se > 0 else (0.0 if diff == 0 else math.inf)}
     return out
 
 
@@ -136,3 +147,68 @@ def compare(params: Params, *, nes: bool, cycles: int = 1, window_deg=(0.0, 180.
     stats = cycle_statistics_comparison(ode_res, exu_res) if cycles >= 3 else {}
     return Comparison(nes=nes, window_deg=tuple(window_deg), max_abs_diff=diffs, stats=stats,
                       wall_s={"ode": ode_res.solve_s, "exudyn": exu_res.solve_s}, ode=ode_res, exudyn=exu_res)
+
+
+
+def rod_pin_force(theta, e_p, e_p_dot, e_p_ddot, F_G, params: Params, carried_mass: float, mass: float | None = None,
+                  inertia: float | None = None, cg: float | None = None):
+    """Lateral force (N, on the piston pin, + towards TS) of a rigid rod, from the pin's motion.
+
+    An implementation of the rod's dynamics independent of Exudyn (the check of
+    ``CrankDrive(kind="rigid_rod")``). Crank pin ``C = (r cos theta, -r sin theta)`` at
+    constant speed, piston pin ``P = (x_P, e_p)`` with ``x_P = C_x + dx``, ``d = P - C =
+    (dx, dy) = l (cos psi, sin psi)``. The piston's axial balance gives the axial pin force
+    ``R_x = F_G + M (g + x_P'')``; the rod's moment balance about ``C``, with its CG ``lc``
+    from ``C``, gives the lateral one::
+
+        dx F_Py - dy R_x = lc u x m (g_vec - a_G) - I psi''     (2-D cross product)
+
+    With ``mass = inertia = 0`` this is the exact massless linkage, ``R_x dy / dx``.
+
+    Parameters
+    ----------
+    theta : ndarray
+        Crank angle (rad).
+    e_p, e_p_dot, e_p_ddot : ndarray or float
+        Lateral pin displacement (m) and its rates.
+    F_G : ndarray or float
+        Gas force (N, + pushing the piston down).
+    params : Params
+    carried_mass : float
+        Mass whose axial inertia the pin carries (kg; piston + pin for the 2-DOF model).
+    mass, inertia, cg : float, optional
+        Rod mass (kg), inertia about its CG (kg m^2), CG from the crank pin (m); default
+        ``engine.rod_mass``, ``rod_inertia``, ``rod_cg``.
+    """
+    e = params.engine
+    m = e.rod_mass if mass is None else mass
+    i_g = e.rod_inertia if inertia is None else inertia
+    lc = e.rod_cg if cg is None else cg
+    r, l, om, g = e.crank_radius, e.conrod, e.omega, e.gravity
+    theta = np.asarray(theta, dtype=float)
+    s, c = np.sin(theta), np.cos(theta)
+    cx_dd, cy, cy_d, cy_dd = -r * om**2 * c, -r * s, -r * om * c, r * om**2 * s
+    dy, dy_d, dy_dd = e_p - cy, e_p_dot - cy_d, e_p_ddot - cy_dd
+    dx = np.sqrt(l**2 - dy**2)
+    dx_dd = -(dy_d**2 + dy * dy_dd) / dx - dy**2 * dy_d**2 / dx**3
+    psi_dd = (dx * dy_dd - dy * dx_dd) / l**2
+    xp_dd = cx_dd + dx_dd
+    f = lc / l
+    a_gx = cx_dd + f * (xp_dd - cx_dd)
+    a_gy = cy_dd + f * (e_p_ddot - cy_dd)
+    load_x, load_y = m * (-g - a_gx), -m * a_gy                      # m (g_vec - a_G)
+    m_in = lc * (dx * load_y - dy * load_x) / l - i_g * psi_dd
+    r_x = F_G + carried_mass * (g + xp_dd)
+    return (m_in + dy * r_x) / dx
+
+
+def rod_inertia_side_force(theta, params: Params, mass: float | None = None, inertia: float | None = None,
+                           cg: float | None = None):
+    """Side-force change (N) due to the rod's mass and inertia with the pin on the cylinder axis.
+
+    :func:`rod_pin_force` with ``e_p = 0`` and no axial load: the part of the rigid rod's
+    effect that follows from the slider-crank kinematics alone (the rest is the rod's
+    effective lateral mass at the pin, ``~ m lc^2/l^2 + I/l^2``, times ``e_p''``).
+    """
+    return rod_pin_force(theta, 0.0, 0.0, 0.0, 0.0, params, 0.0, mass, inertia, cg) - \
+        rod_pin_force(theta, 0.0, 0.0, 0.0, 0.0, params, 0.0, 0.0, 0.0, cg)

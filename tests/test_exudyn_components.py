@@ -104,5 +104,5 @@ def test_crank_drive_rejects_unknown_kind(params, table):
     gas = GasLoad(mbs, piston.pin_marker, params, table)
     with pytest.raises(ValueError, match="kind"):
         CrankDrive(mbs, piston, params, gas, kind="chain")
-    with pytest.raises(ValueError, match="rigid_rod"):
-        CrankDrive(mbs, piston, params, gas, kind="rigid_rod")
+    with pytest.raises(ValueError, match="rod keys"):      # rigid_rod reads params; overrides must be known keys
+        CrankDrive(mbs, piston, params, gas, kind="rigid_rod", rod={"length": 0.1})

@@ -16,8 +16,11 @@ Three linkages (``kind``):
     displaced pin: the constraint force is the rod force. Exact linkage geometry (rod angle
     from the displaced pin, axial pin motion coupled to ``e_p``).
 ``"rigid_rod"``
-    Beyond the paper: a rod with mass and inertia (``rod`` argument) between the crank pin
-    (prescribed circle, constant speed) and the piston pin, revolute joints at both ends.
+    Beyond the paper: a rod with mass and inertia between the crank pin (prescribed circle,
+    constant speed) and the piston pin, revolute joints at both ends. Mass, inertia about its
+    centre of gravity and the CG's distance from the crank pin are ``params.engine.rod_mass``,
+    ``rod_inertia``, ``rod_cg`` (a ``rod`` dict overrides them). With a vanishing rod mass it
+    is the ``"distance"`` linkage.
 
 Kinematics are :func:`pistones.models.engine.slider_crank` itself, rebound to
 ``exudyn.symbolic`` so that they run in C++.
@@ -50,8 +53,9 @@ class CrankDrive(Component):
         Bodies whose weight and inertia the pin carries axially (``reduced`` only).
     kind : {"reduced", "distance", "rigid_rod"}
     rod : dict, optional
-        ``rigid_rod`` only: ``mass`` (kg), ``inertia`` about its centre of gravity (kg m^2),
-        ``cg_from_crank`` (m, along the rod).
+        ``rigid_rod`` only, overrides of ``params.engine``'s rod: ``mass`` (kg, ``rod_mass``),
+        ``inertia`` about its centre of gravity (kg m^2, ``rod_inertia``), ``cg_from_crank``
+        (m along the rod, ``rod_cg``).
 
     Attributes
     ----------
@@ -114,8 +118,10 @@ class CrankDrive(Component):
             self.rod_object = mbs.AddObject(ii.ObjectConnectorDistance(markerNumbers=[crank_pin, piston.pin_marker],
                                                                       distance=l))
             return
-        if not rod or not {"mass", "inertia", "cg_from_crank"} <= set(rod):
-            raise ValueError("CrankDrive kind='rigid_rod' needs rod={'mass', 'inertia', 'cg_from_crank'}")
+        rod = {"mass": e.rod_mass, "inertia": e.rod_inertia, "cg_from_crank": e.rod_cg, **(rod or {})}
+        if set(rod) != {"mass", "inertia", "cg_from_crank"}:
+            raise ValueError(f"CrankDrive rod keys {sorted(rod)}: use 'mass', 'inertia', 'cg_from_crank'")
+        self.rod = dict(rod)
         # rod node at its centre of gravity, rod axis from crank pin to piston pin; at theta=0
         # the rod is vertical and turns with angular velocity phi'(0) = r omega / l
         lc = float(rod["cg_from_crank"])
