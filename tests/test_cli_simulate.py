@@ -53,6 +53,7 @@ def test_default_backend_is_exudyn_with_the_same_outputs(tmp_path):
     (["--rpm", "0"], "engine.rpm = 0.0"),
     (["--set", "contact.clearance=nan"], "nan"),
     (["--cycles", "0"], "run.cycles"),
+    (["--backend", "ode", "--rod", "rigid"], "--rod needs the Exudyn backend"),
 ])
 def test_bad_input_exit_2_nothing_written(tmp_path, capsys, argv, fragment):
     out = tmp_path / "never"

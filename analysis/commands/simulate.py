@@ -21,18 +21,22 @@ def register(sub) -> None:
                    help="the Exudyn multibody model (what users edit; ~1 s per cycle) or the direct compiled "
                         "ODE (~20x faster; what sweeps use)")
     p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script (implies --backend exudyn)")
+    p.add_argument("--rod", choices=["massless", "rigid"], default=None,
+                   help="Exudyn connecting rod: the reduced model's massless rod (default) or a rigid rod with "
+                        "engine.rod_mass, rod_inertia, rod_cg driven by the crank at constant speed")
     p.add_argument("--format", choices=["nc", "csv"], default="nc", help="time-history file format")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=run)
 
 
-def run_backend(params, *, nes: bool, backend: str, model=None, pressure=None, store="default"):
+def run_backend(params, *, nes: bool, backend: str, model=None, pressure=None, store="default", rod=None):
     """Dispatch one run to the chosen backend."""
     if model is not None or backend == "exudyn":
-        from pistones.analysis.exudyn_backend import run_exudyn
+        from pistones.analysis.exudyn_backend import rod_build_kwargs, run_exudyn
 
-        return run_exudyn(params, nes=nes, model_script=model, store=store, pressure=pressure)
+        return run_exudyn(params, nes=nes, model_script=model, store=store, pressure=pressure,
+                          build_kwargs=rod_build_kwargs(rod))
     from pistones.analysis.simulate import simulate
 
     return simulate(params, nes=nes, store=store, pressure=pressure)
@@ -56,13 +60,16 @@ def run(args) -> int:
     if args.model is not None and not Path(args.model).is_file():
         raise UsageError(f"--model {args.model!r}: no such file")
     backend = "exudyn" if args.model else args.backend
+    if args.rod is not None and backend == "ode":
+        raise UsageError("--rod needs the Exudyn backend (the direct ODE has the massless rod of SPEC s.3)")
     want_nes = args.nes or args.compare or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
     out = Path(args.out)
 
     runs = []
     if args.compare:
-        runs.append(("_2dof", run_backend(params, nes=False, backend=backend, model=args.model, pressure=pressure)))
-    main = run_backend(params, nes=want_nes, backend=backend, model=args.model, pressure=pressure)
+        runs.append(("_2dof", run_backend(params, nes=False, backend=backend, model=args.model, pressure=pressure,
+                                          rod=args.rod)))
+    main = run_backend(params, nes=want_nes, backend=backend, model=args.model, pressure=pressure, rod=args.rod)
     runs.append(("", main))
 
     from pistones.analysis.io import save_figure, write_json
