@@ -1,0 +1,194 @@
+"""NNM systems built from the piston parameter set (SPEC s.4, s.7).
+
+Grounded pendulum (the NES with the piston held fixed, ``beta = 0``)::
+
+    m_t L_t^2 gamma'' + m_t g L_t sin(gamma) + k_t gamma^3 = 0
+    V = m_t g L_t (1 - cos gamma) + k_t gamma^4 / 4
+
+Conservative piston + pendulum (engine stopped, all damping off), coordinates
+``q = (e_t, e_b, gamma)``. With ``e_p = (1 - a/L_s) e_t + (a/L_s) e_b``, ``beta = (e_t - e_b)/L_s``
+and ``J = d(e_p, beta, gamma)/dq`` the kinetic energy is SPEC s.7's exact one,
+``T = 1/2 p'^T M_p(gamma) p'`` in ``p = (e_p, beta, gamma)``::
+
+    M_p = [[m + m_t,          m_pis (a-b),  -m_t L_t cos(gamma)],
+           [m_pis (a-b),      I_pis,         0                 ],
+           [-m_t L_t cos(gamma), 0,          m_t L_t^2         ]]
+    M(q) = J^T M_p J,    h = J^T (m_t L_t sin(gamma) gamma'^2, 0, 0)   (Lagrange)
+
+which reproduces SPEC s.4's lateral, tilt and pendulum equations with the crank stopped.
+Liner: the Hertz corners with clearance have no stiffness inside the clearance (the free
+piston has no linear modes), so the liner is replaced by one linear spring ``k_L`` at the
+skirt top and one at the bottom, ``V_liner = k_L (e_t^2 + e_b^2)/2``: the tangent stiffness of
+the Hertz law ``k_L = 3/2 k_H sqrt(d_ref)`` at the penetration ``d_ref`` that the peak
+firing side force, shared by the two thrust-side corners, produces statically:
+``F = k_H d_ref^1.5 = F_G(p_max) tan(phi(theta_pmax)) / 2``. Gravity and torsion terms as SPEC s.7::
+
+    V = V_liner + k_t (gamma - beta)^4/4 + g [m_t L_t (1 - cos gamma) - 1/2 m_pis (a-b) beta^2]
+
+Energies other than ``V_liner`` come from :func:`pistones.models.energy.model_energy`
+(with the contact switched off by an unreachable clearance), so there is one copy of them.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pistones.models.energy import model_energy
+from pistones.models.params import Params
+
+from ..system import MechanicalSystem
+
+
+@dataclass(frozen=True)
+class GroundedPendulum(MechanicalSystem):
+    """The NES pendulum on a fixed piston; ``m_t``, ``L_t``, ``k_t``, ``g`` from ``params``."""
+
+    params: Params = field(repr=False)
+
+    name = "grounded-pendulum"
+    dof_names = ("gamma",)
+    units = ("rad",)
+
+    @property
+    def inertia(self) -> float:
+        """m_t L_t^2 (kg m^2)."""
+        return self.params.m_t * self.params.nes.length ** 2
+
+    @property
+    def mass_matrix(self):
+        return np.array([[self.inertia]])
+
+    def _mgl(self):
+        return self.params.m_t * self.params.engine.gravity * self.params.nes.length
+
+    def internal_force(self, q):
+        g, kt = q[0], self.params.nes.k_t
+        return (np.array([self._mgl() * math.sin(g) + kt * g**3]),
+                np.array([[self._mgl() * math.cos(g) + 3.0 * kt * g**2]]))
+
+    def potential(self, q):
+        g = q[0]
+        return self._mgl() * (1.0 - np.cos(g)) + 0.25 * self.params.nes.k_t * g**4
+
+    @property
+    def separatrix_energy(self) -> float:
+        """``2 m_t g L_t`` (J) for ``k_t = 0`` (above it the pendulum rotates), else infinity."""
+        return 2.0 * self._mgl() if self.params.nes.k_t == 0 else math.inf
+
+    def parameters(self):
+        p = self.params
+        return {"nes.mass_ratio": p.nes.mass_ratio, "nes.k_t": p.nes.k_t, "nes.length": p.nes.length,
+                "engine.gravity": p.engine.gravity, "m_t": p.m_t}
+
+
+def hertz_linear_stiffness(params: Params) -> float:
+    """Tangent Hertz stiffness ``3/2 k_H sqrt(d_ref)`` (N/m) at the peak-firing side-force penetration."""
+    from pistones.models.engine import gas_force, slider_crank, wiebe_pressure
+
+    eng = params.engine
+    p_max, theta_deg = wiebe_pressure(eng, params.gas).peak()
+    tan_phi = slider_crank(math.radians(theta_deg), eng.omega, eng.crank_radius, eng.conrod)[3]
+    side = abs(gas_force(p_max, eng, params.gas) * tan_phi)
+    d_ref = (0.5 * side / params.k_hertz) ** (2.0 / 3.0)
+    return 1.5 * params.k_hertz * math.sqrt(d_ref)
+
+
+@dataclass(frozen=True)
+class PistonNES(MechanicalSystem):
+    """Conservative piston + pendulum with a linearised liner (module docstring).
+
+    Parameters
+    ----------
+    params : Params
+    liner_stiffness : float, optional
+        ``k_L`` (N/m) of each of the two liner springs; default :func:`hertz_linear_stiffness`.
+    """
+
+    params: Params = field(repr=False)
+    liner_stiffness: float | None = None
+
+    name = "piston"
+    dof_names = ("e_t", "e_b", "gamma")
+    units = ("m", "m", "rad")
+
+    def __post_init__(self):
+        if self.liner_stiffness is None:
+            object.__setattr__(self, "liner_stiffness", hertz_linear_stiffness(self.params))
+        if not self.liner_stiffness > 0:
+            raise ValueError(f"liner_stiffness = {self.liner_stiffness!r}: must be > 0")
+        p = self.params
+        ls, a = p.piston.skirt_length, p.piston.a
+        jac = np.array([[1 - a / ls, a / ls, 0.0], [1 / ls, -1 / ls, 0.0], [0.0, 0.0, 1.0]])
+        object.__setattr__(self, "_jac", jac)
+        # contact switched off (clearance far beyond any NNM amplitude): model_energy then
+        # gives exactly the kinetic, torsion and gravity energy of the free model
+        object.__setattr__(self, "_free", p.with_values({"contact.clearance": 1.0}, source="nnm: contact off"))
+
+    # -- mass -----------------------------------------------------------------------------
+    def _mp(self, gamma):
+        p = self.params
+        m, mt, lt = p.piston.mass, p.m_t, p.nes.length
+        c = p.piston.m_pis * (p.piston.a - p.piston.b)
+        return np.array([[m + mt, c, -mt * lt * math.cos(gamma)], [c, p.piston.i_pis, 0.0],
+                         [-mt * lt * math.cos(gamma), 0.0, mt * lt * lt]])
+
+    def mass(self, q):
+        return self._jac.T @ self._mp(q[2]) @ self._jac
+
+    def mass_derivative(self, q):
+        p = self.params
+        d = np.zeros((3, 3))
+        d[0, 2] = d[2, 0] = p.m_t * p.nes.length * math.sin(q[2])
+        out = np.zeros((3, 3, 3))
+        out[:, :, 2] = self._jac.T @ d @ self._jac
+        return out
+
+    def inertial_force(self, q, v):
+        p = self.params
+        mtl = p.m_t * p.nes.length
+        g, gd = q[2], v[2]
+        col = self._jac.T[:, 0]  # J^T applied to (1, 0, 0)
+        h = col * mtl * math.sin(g) * gd * gd
+        dh_dq = np.zeros((3, 3))
+        dh_dq[:, 2] = col * mtl * math.cos(g) * gd * gd
+        dh_dv = np.zeros((3, 3))
+        dh_dv[:, 2] = col * 2.0 * mtl * math.sin(g) * gd
+        return h, dh_dq, dh_dv
+
+    # -- stiffness ------------------------------------------------------------------------
+    def internal_force(self, q):
+        p = self.params
+        et, eb, gam = q
+        ls = p.piston.skirt_length
+        beta = (et - eb) / ls
+        u = gam - beta
+        kt, grav = p.nes.k_t, p.engine.gravity
+        c = p.piston.m_pis * (p.piston.a - p.piston.b)
+        mgl = p.m_t * grav * p.nes.length
+        kl = self.liner_stiffness
+        gb = -kt * u**3 - grav * c * beta          # dV/dbeta without the liner
+        gb_b = 3 * kt * u**2 - grav * c             # d(gb)/dbeta
+        gb_g = -3 * kt * u**2                       # d(gb)/dgamma
+        f = np.array([kl * et + gb / ls, kl * eb - gb / ls, kt * u**3 + mgl * math.sin(gam)])
+        k = np.array([
+            [kl + gb_b / ls**2, -gb_b / ls**2, gb_g / ls],
+            [-gb_b / ls**2, kl + gb_b / ls**2, -gb_g / ls],
+            [gb_g / ls, -gb_g / ls, 3 * kt * u**2 + mgl * math.cos(gam)],
+        ])
+        return f, k
+
+    def potential(self, q):
+        et, eb, gam = q
+        pe = model_energy(et, eb, gam, 0.0, 0.0, 0.0, self._free, nes=True, gravity=True)[1]
+        return float(pe) + 0.5 * self.liner_stiffness * (et * et + eb * eb)
+
+    def kinetic(self, q, v):
+        return float(model_energy(q[0], q[1], q[2], v[0], v[1], v[2], self._free, nes=True, gravity=True)[0])
+
+    def parameters(self):
+        p = self.params
+        return {"nes.mass_ratio": p.nes.mass_ratio, "nes.k_t": p.nes.k_t, "nes.length": p.nes.length,
+                "liner_stiffness": self.liner_stiffness, "piston.m_pis": p.piston.m_pis,
+                "piston.m_pin": p.piston.m_pin, "piston.i_pis": p.piston.i_pis}
