@@ -39,6 +39,29 @@ def _verification(params: Params) -> list[list]:
     return rows
 
 
+def _grid_significance(out: Path, group: str) -> str:
+    """How many designs of the whole grid improve a criterion group significantly (either sign)."""
+    import xarray as xr
+
+    from .improvements import improvements_dataset
+
+    path = out / "sweep" / "sweep.nc"
+    if not path.exists():
+        return ""
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        imp = improvements_dataset(ds.load())
+    if group not in imp["criterion"].values:
+        return ""
+    sig = imp["significance"].sel(criterion=group).values
+    best = imp["improvement_mean"].sel(criterion=group)
+    k = int(np.nanargmax(best.values))
+    idx = np.unravel_index(k, best.shape)
+    coords = {d: float(best[d].values[i]) for d, i in zip(best.dims, idx)}
+    return (f"over the whole grid {int((sig > 0).sum())} of {sig.size} designs improve it significantly and "
+            f"{int((sig < 0).sum())} worsen it significantly; best multi-cycle mean {float(best.values.flat[k]):+.1f} % "
+            f"at eps {coords['epsilon']:g} %, k_t {coords['k_t']:g}, c_t {coords['c_t']:g}")
+
+
 def _claims(out: Path, claims) -> list[list]:
     sel = read_json(out / "selection" / "selection.json")
     fr = read_json(out / "friction" / "friction.json")
@@ -58,10 +81,16 @@ def _claims(out: Path, claims) -> list[list]:
                     continue
                 tot += 1
                 sig += (st.get("ci_low") or -1) > 0
+            grid = _grid_significance(out, key)
             if tot:
                 verdict = "reproduced" if sig == tot else ("partly reproduced" if sig else "not reproduced")
                 why = (f"{sig} of {tot} multi-cycle optima improve it significantly (95 % interval above zero, "
                        f"last-{sel.get('eval_cycles')}-cycle means)")
+            else:
+                verdict = "not reproduced"
+                why = "no design passes the all-criteria filter at any mass ratio of this grid (every optimum NA)"
+            if grid:
+                why += "; " + grid
         elif key == "na15" and recs:
             r15 = [r for r in recs if abs(r["epsilon"] - 15.0) < 1e-9]
             if r15:
@@ -74,7 +103,7 @@ def _claims(out: Path, claims) -> list[list]:
             incs = []
             for e in fr.get("fig19", []) + fr.get("nes", []):
                 if e.get("increase_pct") is not None:
-                    incs.append(f"{e.get('params', {}).get('nes', {}).get('mass_ratio', '?')} %: "
+                    incs.append(f"{e.get('mass_ratio', '?'):g} % ({e.get('k_t', 0):g}, {e.get('c_t', 0):g}): "
                                 f"{e['increase_pct']:+.1f} %")
             if incs:
                 verdict = "compared"
@@ -86,6 +115,32 @@ def _claims(out: Path, claims) -> list[list]:
             verdict, why = "not testable", ("a qualitative reading of a figure; the FEP and cloud are drawn in "
                                             "Fig 20 below for inspection")
         rows.append([text, verdict, why])
+    return rows
+
+
+def _validation_rows(out: Path) -> list[list]:
+    rows = []
+    for name, label in (("tight_2dof", "2-DOF"), ("tight_nes", "3-DOF NES")):
+        v = read_json(out / "validation" / name / "validation.json")
+        if not v:
+            continue
+        d = v["max_abs_diff"]
+        rows.append([f"Exudyn vs direct ODE, {label}, max abs(de_t), abs(de_b) over 0-180 deg (Exudyn step "
+                     f"{v['exudyn_step_deg']:g} deg, ODE rtol {v['ode_solver']['rtol']:g})",
+                     f"{d['e_t']:.2e} m, {d['e_b']:.2e} m", f"≤ {v['tolerance_m']:g} m",
+                     "pass" if v["passed"] else "FAIL"])
+    for name, label in (("stats_2dof", "2-DOF"), ("stats_nes", "3-DOF NES")):
+        v = read_json(out / "validation" / name / "validation.json")
+        if not v:
+            continue
+        st = v.get("cycle_statistics") or {}
+        rows_ok = [x.get("within_scatter") for x in (st.values() if isinstance(st, dict) else st)
+                   if isinstance(x, dict) and "within_scatter" in x]
+        if rows_ok:
+            rows.append([f"Exudyn vs direct ODE, {label}, per-cycle metrics over later cycles",
+                         f"{sum(bool(x) for x in rows_ok)} of {len(rows_ok)} within scatter",
+                         "difference of means within the cycle-to-cycle scatter",
+                         "pass" if all(rows_ok) else "differs"])
     return rows
 
 
@@ -108,7 +163,7 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
 
     rep.h("Verification")
     try:
-        rep.table(["check", "result", "tolerance", "verdict"], _verification(params))
+        rep.table(["check", "result", "tolerance", "verdict"], _verification(params) + _validation_rows(out))
     except Exception as exc:  # a report must still be written
         rep.p(f"verification checks failed to run: {exc}")
     rep.p("Further checks run in the test suite (`pytest`): convergence of the first power stroke, an independent "
@@ -132,7 +187,7 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
             _tables_vs_paper(rep, out)
         if table_md is not None and table_md.exists():
             rep.pre(table_md.read_text())
-        for md in sorted((out / stage).glob("*.md")) if (out / stage).is_dir() else []:
+        for md in sorted((out / stage).rglob("*.md")) if (out / stage).is_dir() else []:
             if table_md is None or md != table_md:
                 rep.pre(md.read_text())
         for fig in figures_in(out / stage, out):

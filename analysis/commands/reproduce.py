@@ -71,7 +71,14 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
     speeds = _replace_opt(list(QUICK["speeds"]), "--cycles", n) if q else cyc
     return {
         "histories": ["simulate", "--compare", "--backend", "ode", *par, "--out", str(out / "histories")],
-        "validation": ["validate", *par, "--cycles", "3" if q else "10", "--out", str(out / "validation")],
+        # trajectories over the first power stroke at tight tolerance (the acceptance),
+        # per-cycle statistics at the default tolerance over several cycles
+        "validation": [["validate", *par, "--tight", "--cycles", "1", "--no-plots", "--out", str(out / "validation" / "tight_2dof")],
+                       ["validate", *par, "--tight", "--nes", "--cycles", "1", "--no-plots",
+                        "--out", str(out / "validation" / "tight_nes")],
+                       ["validate", *par, *(cyc or ["--cycles", "10"]), "--out", str(out / "validation" / "stats_2dof")],
+                       ["validate", *par, "--nes", *(cyc or ["--cycles", "10"]),
+                        "--out", str(out / "validation" / "stats_nes")]],
         "sweep": ["sweep", *par, *sweep, "--workers", str(args.workers), "--quiet",
                   "--out", str(out / "sweep")],
         "selection": ["select", "--results", str(out / "sweep"), "--out", str(out / "selection")],
@@ -114,29 +121,33 @@ def run(args) -> int:
     for stage in STAGES:
         if stage not in only:
             continue
-        argv = cmds[stage]
+        argvs = cmds[stage] if isinstance(cmds[stage][0], list) else [cmds[stage]]
         if stage == "friction" and not _has_optimum(out / "selection"):
             # no feasible optimum on this grid: Fig 19 falls back to the paper's Table 1 designs
-            i = argv.index("--results")
-            argv = argv[:i] + argv[i + 2:]
-        if argv[0] not in COMMANDS:
-            record[stage] = {"status": "unavailable", "seconds": 0.0, "command": "pistones " + " ".join(argv),
-                             "message": f"command '{argv[0]}' is not part of this build"}
-            print(f"[{stage}] skipped: command {argv[0]!r} unavailable")
+            i = argvs[0].index("--results")
+            argvs = [argvs[0][:i] + argvs[0][i + 2:]]
+        if argvs[0][0] not in COMMANDS:
+            record[stage] = {"status": "unavailable", "seconds": 0.0,
+                             "command": "; ".join("pistones " + " ".join(a) for a in argvs),
+                             "message": f"command '{argvs[0][0]}' is not part of this build"}
+            print(f"[{stage}] skipped: command {argvs[0][0]!r} unavailable")
             continue
-        print(f"[{stage}] pistones {' '.join(argv)}", flush=True)
         t0 = time.perf_counter()
-        try:
-            rc = main(argv)
-            msg = "" if rc == 0 else f"exit status {rc}"
-        except SystemExit as exc:                     # argparse inside a stage
-            rc, msg = int(exc.code or 0), f"exit status {exc.code}"
-        except Exception as exc:  # a stage's crash is recorded, the others go on
-            rc, msg = 1, f"{type(exc).__name__}: {exc}"
+        msgs = []
+        for argv in argvs:
+            print(f"[{stage}] pistones {' '.join(argv)}", flush=True)
+            try:
+                rc = main(argv)
+                if rc != 0:
+                    msgs.append(f"{argv[0]} exit status {rc}")
+            except SystemExit as exc:                     # argparse inside a stage
+                msgs.append(f"{argv[0]} exit status {exc.code}")
+            except Exception as exc:  # a stage's crash is recorded, the others go on
+                msgs.append(f"{type(exc).__name__}: {exc}")
         dt = time.perf_counter() - t0
-        record[stage] = {"status": "ok" if rc == 0 else "failed", "seconds": dt, "message": msg,
-                         "command": "pistones " + " ".join(argv)}
-        print(f"[{stage}] {'ok' if rc == 0 else 'FAILED ' + msg} in {dt:.1f} s", flush=True)
+        record[stage] = {"status": "failed" if msgs else "ok", "seconds": dt, "message": "; ".join(msgs),
+                         "command": "; ".join("pistones " + " ".join(a) for a in argvs)}
+        print(f"[{stage}] {'FAILED ' + '; '.join(msgs) if msgs else 'ok'} in {dt:.1f} s", flush=True)
     write_report(out, params, record, quick=args.quick, claims=PAPER_CLAIMS)
     failed = [s for s, r in record.items() if r["status"] == "failed"]
     print(f"wrote {out / 'report.html'} and {out / 'report.md'}" + (f"; FAILED stages: {', '.join(failed)}" if failed else ""))
