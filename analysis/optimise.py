@@ -608,8 +608,20 @@ class OptimiseResult:
 
 
 def reference_designs(params: Params, selection: dict | None = None, *, paper: bool = True,
-                      basis: str = "optimum_multicycle") -> list[tuple[str, str, dict]]:
+                      bases: Sequence[str] = ("mean",)) -> list[tuple[str, str, dict]]:
     """Designs to mark: the paper's Table 1 optima and the grid optima of a ``selection.json``.
+
+    Parameters
+    ----------
+    params : Params
+        Unused but for symmetry with the search (the designs use its other NES values).
+    selection : dict, optional
+        A ``pistones select`` ``selection.json`` (schema ``pistones.selection/1``).
+    paper : bool
+        Include the paper's Table 1 designs (SPEC s.10).
+    bases : sequence of ``"mean"``/``"last"``
+        Which grid optimum of each mass ratio: the multi-cycle one and/or the paper's
+        last-cycle one (a design both bases pick is listed once).
 
     Returns
     -------
@@ -617,6 +629,7 @@ def reference_designs(params: Params, selection: dict | None = None, *, paper: b
     """
     from .selection import PAPER_TABLE1
 
+    field_of = {"mean": "optimum_multicycle", "last": "optimum"}
     out = []
     if paper:
         for eps, d in PAPER_TABLE1.items():
@@ -624,11 +637,15 @@ def reference_designs(params: Params, selection: dict | None = None, *, paper: b
                 out.append((f"paper {eps:g} %", "paper", {"nes.mass_ratio": eps, "nes.k_t": d[0], "nes.c_t": d[1]}))
     if selection is not None:
         for rec in selection.get("mass_ratios", []):
-            o = rec.get(basis) or {}
-            if o.get("na", True):
-                continue
-            out.append((f"grid {rec['epsilon']:g} %", "grid",
-                        {"nes.mass_ratio": float(rec["epsilon"]), "nes.k_t": float(o["k_t"]), "nes.c_t": float(o["c_t"])}))
+            picked: dict[tuple, list[str]] = {}
+            for b in bases:
+                o = rec.get(field_of[b]) or {}
+                if not o.get("na", True):
+                    picked.setdefault((float(o["k_t"]), float(o["c_t"])), []).append(b)
+            for (kt, ct), bs in picked.items():
+                tag = "" if len(bases) == 1 else f" ({' = '.join(bs)})"
+                out.append((f"grid {rec['epsilon']:g} %{tag}", "grid",
+                            {"nes.mass_ratio": float(rec["epsilon"]), "nes.k_t": kt, "nes.c_t": ct}))
     return out
 
 

@@ -41,8 +41,9 @@ def register(sub) -> None:
     r.add_argument("--selection", metavar="FILE",
                    help="a 'pistones select' selection.json: its grid optima are evaluated, marked and compared "
                         "with the front")
-    r.add_argument("--selection-basis", choices=["last", "mean"], default="mean",
-                   help="which grid optimum of the selection: the last-cycle one or the multi-cycle one")
+    r.add_argument("--selection-basis", choices=["last", "mean", "both"], default="both",
+                   help="which grid optima of the selection: the last-cycle ones (the paper's procedure), the "
+                        "multi-cycle ones, or both")
     r.add_argument("--no-paper", action="store_true", help="do not evaluate and mark the paper's Table 1 designs")
     b = p.add_argument_group("execution")
     ex = b.add_mutually_exclusive_group()
@@ -102,8 +103,8 @@ def run(args) -> int:
             raise UsageError(f"--selection {args.selection!r}: cannot read ({exc})") from None
         if selection.get("schema") != "pistones.selection/1":
             raise UsageError(f"--selection {args.selection!r}: not a pistones selection.json")
-    basis = "optimum_multicycle" if args.selection_basis == "mean" else "optimum"
-    refs = reference_designs(params, selection, paper=not args.no_paper, basis=basis)
+    bases = ("last", "mean") if args.selection_basis == "both" else (args.selection_basis,)
+    refs = reference_designs(params, selection, paper=not args.no_paper, bases=bases)
     pressure = pressure_from_args(args)
 
     from pistones.analysis.io import save_figure, write_json, write_text
