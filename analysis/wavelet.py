@@ -13,6 +13,12 @@ the convolution of ``x`` with the integrated wavelet, times ``sqrt(s)``):
   gives ``|W| = sqrt(s) A/2``. The ``sqrt(s)`` is the L2 normalisation of pywt; we divide it
   out and double: ``amplitude = 2 |W| / sqrt(s)`` is the tone amplitude, comparable across
   frequencies (with pywt's raw ``|W|``, low frequencies would look stronger);
+- **resolution of the sampled wavelet**: pywt tabulates the integrated wavelet on
+  ``2^precision`` points over its support ``[-8, 8]`` and reads it at ``k/s`` per sample; if
+  ``16 s > 2^precision`` consecutive samples repeat table entries and the kernel becomes a
+  comb (spacing ``16 s / 2^precision`` samples) that aliases high-frequency content into low
+  frequencies. We pass ``precision >= log2(16 s_max) + 1`` (pywt's default, 12, is only good
+  to ``s ~ 256``);
 - **cone of influence**: the wavelet power ``|psi(t/s)|^2 = exp(-2 t^2/(B s^2))`` has an
   autocorrelation that decays by ``e`` at ``|t| = sqrt(B) s`` (Torrence & Compo 1998, Sec. 3g,
   for their Morlet ``B = 2``); cells closer than ``sqrt(B) s dt = sqrt(B) C / f`` seconds to
@@ -114,7 +120,8 @@ def morlet_cwt(signal, dt: float, frequencies_hz, *, bandwidth: float = 1.5, cen
         raise ValueError(f"frequencies must lie in (0, Nyquist = {0.5 / dt:g} Hz)")
     name = f"cmor{bandwidth:g}-{center:g}"
     scales = center / (f * dt)
-    coef, freq_pywt = pywt.cwt(x, scales, name, sampling_period=dt, method=method)
+    precision = max(12, int(math.ceil(math.log2(16.0 * scales.max()))) + 1)
+    coef, freq_pywt = pywt.cwt(x, scales, name, sampling_period=dt, method=method, precision=precision)
     # pywt's own conversion must agree with ours (guards against a change of convention)
     if not np.allclose(freq_pywt, f, rtol=1e-9):
         raise RuntimeError("pywt scale-to-frequency convention differs from C/(s dt)")

@@ -63,7 +63,8 @@ def energy_wavelet_cloud(history, params: Params, *, f_min: float = 1.0, f_max: 
     params : Params
         The parameters of the run (energy and geometry).
     f_min, f_max : float
-        Frequency range of the CWT (Hz); the record is resampled (anti-aliased) to ``8 f_max``.
+        Frequency range of the CWT (Hz); the record is resampled (anti-aliased) to ``20 f_max``
+        (pywt's sampled wavelet loses a few % of amplitude below ~10 samples per period).
     n_freq : int
         Log-spaced analysis frequencies.
     skip_cycles : int
@@ -84,8 +85,8 @@ def energy_wavelet_cloud(history, params: Params, *, f_min: float = 1.0, f_max: 
     etd, ebd, gamd = (np.asarray(h[k], float) for k in ("e_t_dot", "e_b_dot", "gamma_dot"))
     ke, pe = model_energy(et, eb, gam, etd, ebd, gamd, params, nes=True, gravity=True)
     beta = lateral_coordinates(et, eb, params)[1]
-    tr, rel = resample_uniform(t, gam - beta, 1.0 / (8.0 * f_max))
-    _, energy = resample_uniform(t, ke + pe, 1.0 / (8.0 * f_max))
+    tr, rel = resample_uniform(t, gam - beta, 1.0 / (20.0 * f_max))
+    _, energy = resample_uniform(t, ke + pe, 1.0 / (20.0 * f_max))
     energy = np.maximum(energy, np.finfo(float).tiny)  # the FIR filter can ring below zero
     cwt = morlet_cwt(rel - rel.mean(), tr[1] - tr[0], frequency_grid(f_min, f_max, n_freq),
                      bandwidth=bandwidth, center=center)

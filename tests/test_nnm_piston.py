@@ -1,0 +1,86 @@
+"""The conservative piston + pendulum system: energy, Jacobians, linear limit, grounded pendulum."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pistones.models import default_params
+from pistones.models.energy import model_energy
+from pistones.nnm.backbone import compute_branch
+from pistones.nnm.shooting import integrate_orbit
+from pistones.nnm.systems import GroundedPendulum, PistonNES, make_system
+
+Q = np.array([3e-6, -2e-6, 0.4])
+V = np.array([0.01, -0.02, 3.0])
+
+
+@pytest.fixture(scope="module")
+def piston():
+    return make_system("piston", {})
+
+
+def test_kinetic_energy_is_model_energy(piston):
+    p = default_params()
+    ke = model_energy(*Q, *V, p, nes=True, gravity=True)[0]
+    assert 0.5 * V @ piston.mass(Q) @ V == pytest.approx(float(ke), rel=1e-13)
+
+
+def test_potential_adds_the_linear_liner(piston):
+    p = default_params().with_values({"contact.clearance": 1.0})
+    pe = float(model_energy(*Q, 0, 0, 0, p)[1])
+    assert piston.potential(Q) == pytest.approx(pe + 0.5 * piston.liner_stiffness * (Q[0] ** 2 + Q[1] ** 2), rel=1e-13)
+
+
+def test_jacobians_match_finite_differences(piston):
+    f, k = piston.internal_force(Q)
+    a, da_dq, da_dv = piston.acceleration(Q, V)
+    for j in range(3):
+        hq = 1e-9 if j < 2 else 1e-6
+        e = np.zeros(3)
+        e[j] = hq
+        fd_k = (piston.internal_force(Q + e)[0] - piston.internal_force(Q - e)[0]) / (2 * hq)
+        assert np.allclose(k[:, j], fd_k, rtol=1e-6, atol=1e-6 * np.abs(k).max())
+        fd_pot = (piston.potential(Q + e) - piston.potential(Q - e)) / (2 * hq)
+        assert f[j] == pytest.approx(fd_pot, rel=1e-5, abs=1e-9 * np.abs(f).max())
+        fd_aq = (piston.acceleration(Q + e, V)[0] - piston.acceleration(Q - e, V)[0]) / (2 * hq)
+        assert np.allclose(da_dq[:, j], fd_aq, rtol=1e-5, atol=1e-6 * np.abs(da_dq[:, j]).max())
+        hv = 1e-2  # a is quadratic in v: central differences are exact up to round-off
+        e = np.zeros(3)
+        e[j] = hv
+        fd_av = (piston.acceleration(Q, V + e)[0] - piston.acceleration(Q, V - e)[0]) / (2 * hv)
+        assert np.allclose(da_dv[:, j], fd_av, rtol=1e-6, atol=1e-9 * max(1.0, np.abs(da_dv).max()))
+
+
+def test_free_motion_conserves_model_energy(piston):
+    _, z = integrate_orbit(piston, Q, V, 0.05, n_points=40)
+    e = np.array([piston.energy(z[:3, i], z[3:, i]) for i in range(z.shape[1])])
+    assert np.ptp(e) <= 1e-9 * e[0]
+
+
+def test_linear_limit(piston):
+    p = default_params()
+    w, phi = piston.linear_modes()
+    # the pendulum mode: a stiff liner holds the piston nearly still, so sqrt(g/L_t) to 1e-3
+    assert w[0] == pytest.approx(math.sqrt(p.engine.gravity / p.nes.length), rel=1e-3)
+    assert abs(phi[2, 0]) > 1e3 * max(abs(phi[0, 0]), abs(phi[1, 0]))
+    # piston modes: of order sqrt(k_L / m) (translation) and above (tilt)
+    assert w[1] > 0.3 * math.sqrt(2 * piston.liner_stiffness / (p.piston.mass + p.m_t))
+
+
+def test_liner_stiffness_override_and_default():
+    assert make_system("piston", {"liner_stiffness": "2e8"}).liner_stiffness == 2e8
+    assert 1e7 < make_system("piston", {}).liner_stiffness < 1e9
+
+
+def test_grounded_pendulum_linear_limit_and_kt0_separatrix():
+    p = default_params()
+    gp = GroundedPendulum(p.with_values({"nes.k_t": 0.0}))
+    assert gp.linear_modes()[0][0] == pytest.approx(math.sqrt(p.engine.gravity / p.nes.length), rel=1e-12)
+    assert gp.separatrix_energy == pytest.approx(2 * p.m_t * p.engine.gravity * p.nes.length)
+    # k_t = 0 is the plain pendulum: exact period from the elliptic integral
+    b = compute_branch(gp, energy_min=1e-6, energy_max=0.5 * gp.separatrix_energy)
+    from scipy.special import ellipk
+    exact = 4 * ellipk(np.sin(np.abs(b.q0[:, 0]) / 2) ** 2) / math.sqrt(p.engine.gravity / p.nes.length)
+    assert np.max(np.abs(b.period / exact - 1)) <= 1e-8
