@@ -250,3 +250,17 @@ def test_real_smoke_run(tmp_path, capsys):
                       "--workers", "1", "--no-plots", "--out", str(out))
     assert rc == 0 and "0 computed" in err
     assert (out / "pareto.csv").read_text().splitlines() == lines
+
+
+@pytest.mark.slow
+def test_dask_scheduler_gives_the_same_front(tmp_path):
+    """The search's runs go through the sweep's dask.distributed path unchanged."""
+    distributed = pytest.importorskip("distributed")
+    p = _params()
+    space = design_space(p, mass_ratio=(12.5, 12.5))
+    kw = dict(budget=24, pop_size=8, seed=2, runner=analytic_runner)
+    local = run_optimise(p, space, tmp_path / "local", workers=1, **kw)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        res = run_optimise(p, space, tmp_path / "dask", scheduler=cluster.scheduler_address, **kw)
+    assert res.n_computed == local.n_computed == 25 and pareto_csv(res) == pareto_csv(local)
