@@ -22,7 +22,7 @@ def front_figure(result: OptimiseResult, objective: str, ax=None):
     """One impact objective against the power-loss increase.
 
     Grey: every evaluated design; blue: the designs non-dominated in all four objectives
-    (their colour is the mass ratio); black line: the two-objective front of this pair
+    (coloured by mass ratio when it varies); black line: the two-objective front of this pair
     (more improvement for less power loss: up and to the left is better); squares: the
     paper's Table 1 designs, diamonds: the grid optima (as evaluated by our model).
     """
@@ -43,9 +43,12 @@ def front_figure(result: OptimiseResult, objective: str, ax=None):
     if front:
         fx, fy = _xy(front, objective)
         eps = np.array([e.values["epsilon"] for e in front])
-        sc = ax.scatter(fx, fy, s=22, c=eps, cmap="viridis", edgecolors="k", linewidths=0.4,
-                        label=f"non-dominated, 4 objectives ({len(front)})", zorder=3)
-        fig.colorbar(sc, ax=ax, label="mass ratio (%)")
+        varies = eps.min() != eps.max()
+        sc = ax.scatter(fx, fy, s=22, c=eps if varies else "tab:blue", cmap="viridis" if varies else None,
+                        edgecolors="k", linewidths=0.4, label=f"non-dominated, 4 objectives ({len(front)})"
+                        + ("" if varies else f", eps {eps[0]:g} %"), zorder=3)
+        if varies:
+            fig.colorbar(sc, ax=ax, label="mass ratio (%)")
     for r in result.references:
         if not r.evaluation.ok:
             continue
