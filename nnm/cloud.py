@@ -86,8 +86,9 @@ def energy_wavelet_cloud(history, params: Params, *, f_min: float = 1.0, f_max: 
     ke, pe = model_energy(et, eb, gam, etd, ebd, gamd, params, nes=True, gravity=True)
     beta = lateral_coordinates(et, eb, params)[1]
     tr, rel = resample_uniform(t, gam - beta, 1.0 / (20.0 * f_max))
-    _, energy = resample_uniform(t, ke + pe, 1.0 / (20.0 * f_max))
-    energy = np.maximum(energy, np.finfo(float).tiny)  # the FIR filter can ring below zero
+    # E(t) is taken at the resampled instants, not low-pass filtered: the filter would ring
+    # below zero where E drops quickly (impacts), and a cell's energy is the state's energy
+    energy = np.interp(tr, t, ke + pe)
     cwt = morlet_cwt(rel - rel.mean(), tr[1] - tr[0], frequency_grid(f_min, f_max, n_freq),
                      bandwidth=bandwidth, center=center)
     return EnergyWaveletCloud(tr, energy, cwt.frequency_hz, cwt.amplitude, cwt.inside_coi, cwt,
