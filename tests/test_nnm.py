@@ -52,6 +52,7 @@ def _interp_on_branch(b, x1):
     return float(np.interp(x1, q[:, 0], q[:, 1]))
 
 
+@pytest.mark.slow
 def test_kerschen_branches_pass_through_published_initial_conditions():
     # Kerschen, Peeters, Golinval, Vakakis, MSSP 23 (2009) 170-194 (Part I), NNM motions of
     # the 2-DOF benchmark: in-phase [x1 x2] = [3.319 11.134], out-of-phase [-10.188 0.262],

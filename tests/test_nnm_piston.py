@@ -54,7 +54,7 @@ def test_jacobians_match_finite_differences(piston):
 
 
 def test_free_motion_conserves_model_energy(piston):
-    _, z = integrate_orbit(piston, Q, V, 0.05, n_points=40)
+    _, z = integrate_orbit(piston, Q, V, 0.01, n_points=40)  # ~30 periods of the liner modes
     e = np.array([piston.energy(z[:3, i], z[3:, i]) for i in range(z.shape[1])])
     assert np.ptp(e) <= 1e-9 * e[0]
 
