@@ -264,7 +264,7 @@ class SearchResult:
     generation : ndarray of int, shape (n,)
         Generation that proposed each point.
     front : ndarray of bool, shape (n,)
-        Non-dominated feasible points.
+        Non-dominated feasible points (a point evaluated twice appears twice).
     progress : tuple of Generation
     """
 
@@ -352,7 +352,8 @@ def nsga2_search(evaluate: Callable[[np.ndarray, int], tuple[np.ndarray, dict]],
         gens.append(np.full(len(X), gen))
         n_done += len(X)
         allF = np.concatenate(fs)
-        g = Generation(index=gen, evaluations=n_done, front_size=int(pareto_mask(allF).sum()),
+        # identical objective rows are one design evaluated twice: count them once
+        g = Generation(index=gen, evaluations=n_done, front_size=len(np.unique(allF[pareto_mask(allF)], axis=0)),
                        computed=int(info.get("computed", 0)), cached=int(info.get("cached", 0)))
         progress.append(g)
         if on_generation is not None:
@@ -685,7 +686,12 @@ def run_optimise(params: Params, space: SearchSpace, out_dir: str | Path, *, bud
 
     res = nsga2_search(evaluate, space.lower, space.upper, n_obj=len(OBJECTIVES), budget=budget, pop_size=pop_size,
                        seed=seed, round_x=space.round, on_generation=on_generation)
-    front = np.nonzero(res.front)[0]
+    # a design proposed twice (NSGA-II re-proposal or a rounding collision) is one run: keep
+    # its first occurrence on the front
+    first: dict[str, int] = {}
+    for i, e in enumerate(archive):
+        first.setdefault(e.key, i)
+    front = np.array([i for i in np.nonzero(res.front)[0] if first[archive[i].key] == i], dtype=int)
     pl = np.array([archive[i].objectives["power_loss"][0] for i in front])
     # sort by power-loss increase, then by the design values (a total, deterministic order)
     order = sorted(range(len(front)), key=lambda j: (pl[j], tuple(archive[front[j]].values[n] for n in

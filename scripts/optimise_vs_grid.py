@@ -65,7 +65,9 @@ def compare(eps: float, out: Path, params, *, seed: int, pop_size: int, workers:
     grid_evals, info = ev.evaluate([{"nes.mass_ratio": eps, "nes.k_t": k, "nes.c_t": c} for _, k, c in grid.designs()])
     Fg = np.array([e.vector for e in grid_evals])
     Fs = np.array([e.vector for e in res.evaluations])
-    fg, fs = Fg[pareto_mask(Fg)], Fs[pareto_mask(Fs)]
+    # one row per distinct design (the search may propose a design twice)
+    fg = np.unique(Fg[pareto_mask(Fg)], axis=0)
+    fs = np.unique(Fs[pareto_mask(Fs)], axis=0)
     cov_s_over_g = float(np.mean([any(dominates(a, b) for a in fs) for b in fg]))
     cov_g_over_s = float(np.mean([any(dominates(a, b) for a in fg) for b in fs]))
     both = np.vstack([fg, fs])

@@ -46,7 +46,7 @@ def test_nsga2_recovers_the_zdt1_front():
     f1 = np.sort(F[:, 0])
     assert f1[0] < 0.01 and f1[-1] > 0.99 and np.diff(f1).max() < 0.05
     assert [g.evaluations for g in res.progress][-1] == 1200
-    assert res.progress[-1].front_size == len(F)
+    assert res.progress[-1].front_size == len(np.unique(F, axis=0))
 
 
 def test_same_seed_same_proposals_bit_for_bit():
@@ -127,8 +127,8 @@ def test_search_recovers_a_known_front_through_the_cache(tmp_path):
     st = np.linspace(0.0, 50.0, 51)
     d = np.hypot((sev[m][None, :] - st[:, None]) / 50, (pl[m][None, :] - st[:, None] ** 2 / 50) / 50).min(axis=1)
     assert d.max() < 0.08 and d.mean() < 0.02
-    # sorted by power-loss increase
-    assert np.all(np.diff(pl) >= 0)
+    # sorted by power-loss increase, each design once
+    assert np.all(np.diff(pl) >= 0) and len({e.key for e in front}) == len(front)
 
 
 def test_fixed_seed_same_front_serial_and_pool(tmp_path):
