@@ -94,7 +94,16 @@ def compare(eps: float, out: Path, params, *, seed: int, pop_size: int, workers:
                      "n_dominating": len(r.dominated_by),
                      "best_dominating": None if best is None else
                      {"design": best.values, "objectives": {o: best.objectives[o][0] for o in OBJECTIVES}}})
-    return {"epsilon": eps, "simulations": {"grid": grid.size, "search": res.n_simulations,
+    region = {}
+    for name, F in (("grid", Fg), ("search", Fs)):
+        # a designer's region: every impact objective improved (F = minus the improvement)
+        ok = np.isfinite(F).all(axis=1) & (F[:, :3] <= 0).all(axis=1)
+        region[name] = {"n_all_improved": int(ok.sum()),
+                        "min_power_loss_increase": float(F[ok, 3].min()) if ok.any() else None,
+                        "best_severity_within": {str(c): (float(-F[ok & (F[:, 3] <= c), 0].min())
+                                                          if (ok & (F[:, 3] <= c)).any() else None)
+                                                 for c in (10, 20, 30)}}
+    return {"epsilon": eps, "all_impact_improved": region, "simulations": {"grid": grid.size, "search": res.n_simulations,
                                             "search_evaluations": len(res.evaluations)},
             "code_version": res.settings["code_version"], "grid_rerun_computed": info["computed"],
             "front_size": {"grid": int(len(fg)), "search": int(len(fs))},
@@ -113,6 +122,15 @@ def _markdown(results: list[dict], cycles: int, stat: int, seed: int) -> str:
         lines.append(f"| {r['epsilon']:g} | {s['grid']} / {s['search']} | {f['grid']} / {f['search']} | "
                      f"{100 * c['search_dominates_grid_front']:.0f} % | {100 * c['grid_dominates_search_front']:.0f} % | "
                      f"{h['grid']:.4g} / {h['search']:.4g} |")
+    lines += ["", "Designs improving all three impact objectives (severity, NoI, ET >= 0):", "",
+              "| eps (%) | set | designs | least power-loss increase (%) | best severity with increase <= 10 / 20 / 30 % |",
+              "|---|---|---|---|---|"]
+    for r in results:
+        for name in ("grid", "search"):
+            g = r["all_impact_improved"][name]
+            best = " / ".join("-" if v is None else f"{v:.1f}" for v in g["best_severity_within"].values())
+            mp = "-" if g["min_power_loss_increase"] is None else f"{g['min_power_loss_increase']:.1f}"
+            lines.append(f"| {r['epsilon']:g} | {name} | {g['n_all_improved']} | {mp} | {best} |")
     lines += ["", "| reference | k_t / c_t | severity / NoI / ET / power-loss increase (%) | search designs dominating it "
               "| e.g. (k_t / c_t: severity / NoI / ET / power loss) |", "|---|---|---|---|---|"]
     for r in results:
