@@ -47,6 +47,8 @@ RAD2DEG = 180.0 / math.pi
 #: largest step in crank angle (deg): keeps every contact longer than ~0.1 deg visible
 #: to the crossing search (contacts here last several deg).
 MAX_STEP_DEG = 0.5
+#: relative overshoots past a located contact switch tried when truncating a step
+SWITCH_OVERSHOOT = (1e-3, 1e-2, 1e-1)
 #: PI controller of dopri5 (Hairer et al., Solving ODEs I, II.4): beta = 0.04, exponent 0.2 - 0.75 beta
 PI_BETA = 0.04
 PI_EXP = 0.2 - 0.75 * PI_BETA
@@ -259,7 +261,7 @@ def _rk_step(t, y, h, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new):
 
 
 @numba.njit(cache=True)
-def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
+def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1,
               n_cycles, grid_dt, grid_per_cycle, eval_mask, store_mask, rtol, atol,
               h_first, max_step, max_steps):
     """Integrate over the given segments; return (history, cycle_metrics, y_end, stats).
@@ -269,6 +271,9 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
     seg_t0, seg_t1, seg_off, seg_cycle : arrays, shape (n_seg,)
         Segment start/end times (s), pressure-table offset (deg) and cycle index. The
         integrator never steps across a segment end (forcing discontinuities).
+    seg_j0, seg_j1 : int arrays, shape (n_seg,)
+        The output grid points ``seg_j0 <= j < seg_j1`` belong to the segment (decided by
+        index, so a point on a discontinuity always takes the same side).
     grid_dt : float
         Output spacing (s); grid point ``j`` sits at ``j * grid_dt`` and belongs to cycle
         ``j // grid_per_cycle``.
@@ -281,7 +286,7 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
     hist : ndarray, shape (n_stored_points, N_CH)
     cyc : ndarray, shape (n_cycles, N_CYC)   (NaN for cycles not evaluated)
     y : ndarray, shape (N_STATE,)
-    stats : int array [status, n_accepted, n_rejected, n_fev, n_events]
+    stats : int array [status, n_accepted, n_rejected, n_fev, n_switch_steps, n_switch_fallbacks]
         status 0 = success, -1 = too many steps, -2 = step size underflow, -3 = non-finite.
     """
     n = y0.shape[0]
@@ -317,16 +322,17 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
     ysave = np.empty(n)
     samp = np.empty((4, 2))
     work = np.empty(N_OUT)
-    stats = np.zeros(5, dtype=np.int64)
+    stats = np.zeros(6, dtype=np.int64)
+    rejected_last = False
     h = h_first
     err_old = 1e-4
     jg = 0                      # next grid index
-    n_grid_total = n_cycles * grid_per_cycle
     cur_cycle = -1
 
     for sgi in range(seg_t0.shape[0]):
         t = seg_t0[sgi]
         t_end = seg_t1[sgi]
+        jg = seg_j0[sgi]
         off = seg_off[sgi]
         cyc_i = seg_cycle[sgi]
         if cyc_i != cur_cycle:
@@ -341,7 +347,8 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                 return hist, cyc, y, stats
             h = min(h, max_step)
             last = False
-            if t + h >= t_end:
+            # land on the segment end rather than leave a sliver of a step before it
+            if t + h >= t_end or t_end - (t + h) < 1e-8 * h:
                 h = t_end - t
                 last = True
             if h <= 1e-15 * max(abs(t), 1e-3):
@@ -365,12 +372,14 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                     return hist, cyc, y, stats
                 h *= 0.2
                 stats[2] += 1
+                rejected_last = True
                 continue
             # PI step control with Lund stabilisation (Hairer, Norsett & Wanner, dopri5)
             fac11 = err ** PI_EXP if err > 0.0 else 0.0
             if err > 1.0:
                 h /= min(5.0, fac11 / 0.9)
                 stats[2] += 1
+                rejected_last = True
                 continue
             # ---- accepted: look for contact switches inside the step
             theta_hit = 2.0
@@ -408,24 +417,33 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                         theta_hit = hi
             fac = fac11 / err_old ** PI_BETA
             factor = 1.0 / max(0.1, min(5.0, fac / 0.9))
+            if rejected_last:          # dopri5: no growth right after a rejection
+                factor = min(factor, 1.0)
+            rejected_last = False
             err_old = max(err, 1e-4)
             if theta_hit < 1.0 - 1e-9:
                 # truncate the step just past the first switch and redo it (it is smaller
-                # than an accepted step, so its error needs no new check). If the redone
-                # end has not switched (interpolant and step differ by ~ the local error,
-                # which matters for grazing contacts), keep the full step instead.
+                # than an accepted step, so its error needs no new check). The redone end
+                # differs from the interpolant by ~ the local error, so the overshoot past
+                # the located switch grows until the redone end really has switched; only
+                # if none does (a grazing contact) is the full step kept.
                 for i in range(n):
                     ysave[i] = y_new[i]
                     for s in range(7):
                         Ksave[s, i] = K[s, i]
                 h_full = h
-                h_try = h * min(1.0, theta_hit * (1.0 + 1e-6))
-                _rk_step(t, y, h_try, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
-                stats[3] += 6
                 switched = False
-                for corner in range(4):
-                    if (_penetration(y, corner, c_cl) > 0.0) != (_penetration(y_new, corner, c_cl) > 0.0):
-                        switched = True
+                for ov in SWITCH_OVERSHOOT:
+                    h_try = h_full * min(1.0, theta_hit * (1.0 + ov))
+                    if h_try >= h_full:
+                        break
+                    _rk_step(t, y, h_try, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
+                    stats[3] += 6
+                    for corner in range(4):
+                        if (_penetration(y, corner, c_cl) > 0.0) != (_penetration(y_new, corner, c_cl) > 0.0):
+                            switched = True
+                    if switched:
+                        break
                 if switched:
                     h = h_try
                     last = False
@@ -434,6 +452,7 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                     # accepted full step asked for, but no more than it was
                     factor = min(factor, 1.0) * h_full / h_try
                 else:
+                    stats[5] += 1
                     h = h_full
                     for i in range(n):
                         y_new[i] = ysave[i]
@@ -444,10 +463,10 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
             for corner in range(4):
                 if _penetration(y, corner, c_cl) <= 0.0 and _penetration(y_new, corner, c_cl) > 0.0:
                     cyc[cyc_i, 5 + corner] += 1.0
-            # ---- output grid points in (t, t_new] (and t itself for the very first point)
-            while jg < n_grid_total:
+            # ---- output grid points of this segment up to t_new (all of them at its end)
+            while jg < seg_j1[sgi]:
                 tg = jg * grid_dt
-                if tg > t_new:
+                if tg > t_new and not last:
                     break
                 gc = jg // grid_per_cycle
                 if eval_mask[gc] or store_mask[gc]:
@@ -497,6 +516,8 @@ class Schedule:
     seg_t1: np.ndarray
     seg_off: np.ndarray
     seg_cycle: np.ndarray
+    seg_j0: np.ndarray
+    seg_j1: np.ndarray
     n_cycles: int
     grid_dt: float
     grid_per_cycle: int
@@ -506,21 +527,29 @@ def cycle_schedule(params: Params, table: PressureTable, cycles: int) -> Schedul
     """Split each 720-deg cycle at the pressure table's discontinuity ``theta_b``."""
     T = params.engine.cycle_time
     tb = table.theta_break_deg
-    t0, t1, off, cyc = [], [], [], []
+    gpc = int(round(720.0 / params.run.output_step_deg))
+    # grid points with theta < theta_b belong to the first segment (integer arithmetic,
+    # so the point on the discontinuity always takes the right-hand value)
+    kb = min(gpc, int(math.ceil(tb / params.run.output_step_deg - 1e-9)))
+    t0, t1, off, cyc, j0, j1 = [], [], [], [], [], []
     for c in range(cycles):
         if tb < 720.0:
             t0 += [T * c, T * (c + tb / 720.0)]
             t1 += [T * (c + tb / 720.0), T * (c + 1)]
             off += [720.0 * c, 720.0 * (c + 1)]
             cyc += [c, c]
+            j0 += [c * gpc, c * gpc + kb]
+            j1 += [c * gpc + kb, (c + 1) * gpc]
         else:
             t0.append(T * c)
             t1.append(T * (c + 1))
             off.append(720.0 * c)
             cyc.append(c)
-    gpc = int(round(720.0 / params.run.output_step_deg))
-    return Schedule(np.array(t0), np.array(t1), np.array(off), np.array(cyc, dtype=np.int64), cycles,
-                    T / gpc, gpc)
+            j0.append(c * gpc)
+            j1.append((c + 1) * gpc)
+    i64 = np.int64
+    return Schedule(np.array(t0), np.array(t1), np.array(off), np.array(cyc, dtype=i64), np.array(j0, dtype=i64),
+                    np.array(j1, dtype=i64), cycles, T / gpc, gpc)
 
 
 def atol_vector(params: Params, omega: float) -> np.ndarray:

@@ -74,7 +74,8 @@ def _warm():
     tab = pressure_table(p)
     sched = ode.cycle_schedule(p, tab, 1)
     ode.integrate(np.zeros(ode.N_STATE), ode.pack_params(p, True), tab.theta0_deg, tab.step_deg, tab.p, tab.dp,
-                  sched.seg_t0[:1], sched.seg_t0[:1], sched.seg_off[:1], sched.seg_cycle[:1], 1, sched.grid_dt,
+                  sched.seg_t0[:1], sched.seg_t0[:1], sched.seg_off[:1], sched.seg_cycle[:1], sched.seg_j0[:1],
+                  sched.seg_j0[:1], 1, sched.grid_dt,
                   sched.grid_per_cycle, np.zeros(1, np.bool_), np.zeros(1, np.bool_), 1e-8,
                   ode.atol_vector(p, 1.0), 1e-7, 1e-5, 10)
 
@@ -111,7 +112,8 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
     t0 = time.perf_counter()
     hist, cyc, _, stats = ode.integrate(
         np.zeros(ode.N_STATE), P, table.theta0_deg, table.step_deg, table.p, table.dp,
-        sched.seg_t0, sched.seg_t1, sched.seg_off, sched.seg_cycle, n, sched.grid_dt, sched.grid_per_cycle,
+        sched.seg_t0, sched.seg_t1, sched.seg_off, sched.seg_cycle, sched.seg_j0, sched.seg_j1, n, sched.grid_dt,
+        sched.grid_per_cycle,
         eval_mask, keep_mask, params.solver.rtol, atol, 1e-3 * max_step, max_step, MAX_STEPS_PER_CYCLE * n)
     solve_s = time.perf_counter() - t0
     status = int(stats[0])
@@ -125,7 +127,7 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
         params=params, nes=nes, backend="ode", history=history, cycle_metrics=cycle_metrics,
         success=status == 0, message=_STATUS.get(status, f"status {status}"), solve_s=solve_s,
         stats={"steps": int(stats[1]), "rejected": int(stats[2]), "fev": int(stats[3]),
-               "contact_switches": int(stats[4])},
+               "contact_switches": int(stats[4]), "switch_fallbacks": int(stats[5])},
         pressure_source=table.source)
 
 
@@ -204,7 +206,8 @@ def free_response(params: Params, *, nes: bool, y0, t_end: float, grid_dt: float
     one = np.ones(1, dtype=np.bool_)
     hist, _, _, stats = ode.integrate(
         y, P, table.theta0_deg, table.step_deg, table.p, table.dp, np.array([0.0]), np.array([t_end]),
-        np.array([0.0]), np.zeros(1, np.int64), 1, grid_dt, n_grid, one, one, rtol, atol_v,
+        np.array([0.0]), np.zeros(1, np.int64), np.zeros(1, np.int64), np.array([n_grid], np.int64), 1, grid_dt,
+        n_grid, one, one, rtol, atol_v,
         1e-3 * grid_dt, grid_dt, 10_000_000)
     if stats[0] != 0:
         raise RuntimeError(f"free response failed: {_STATUS.get(int(stats[0]))}")
