@@ -1,15 +1,15 @@
 """Benchmark: the compiled direct ODE against scipy ``solve_ivp`` with a Python right-hand side.
 
-Usage: python scripts/bench_simulate.py [--scipy-deg 60] [--repeat 3]
+Usage: python scripts/bench_simulate.py [--scipy-deg 720] [--repeat 3]
 
 - ODE: a 60-cycle 3-DOF run (default parameters, default and 1e-8 tolerances), best of
   ``--repeat`` after compilation; plus the time a *second process* needs to load the
   compiled code from numba's cache (so it does not compile again).
 - scipy: ``solve_ivp(method="RK45")`` with the same equations as an interpreted Python
   function (``direct_ode._deriv.py_func``), same rtol/atol, over the first ``--scipy-deg``
-  degrees of crank angle; its time per engine cycle is extrapolated from the crank-angle
-  share. (The first degrees of a cycle, with the power-stroke impacts, are the costliest
-  part, so the extrapolation flatters scipy rather than us.)
+  degrees of crank angle (default a whole cycle, ~13 s); its time per engine cycle is
+  scaled from the crank-angle share. A shorter window is not representative: scipy's
+  cost per degree grows with the number of contact switches it steps across.
 """
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def time_scipy(params, nes, deg):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--scipy-deg", type=float, default=60.0)
+    ap.add_argument("--scipy-deg", type=float, default=720.0)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     t0 = time.perf_counter()
