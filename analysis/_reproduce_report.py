@@ -111,6 +111,16 @@ def _claims(out: Path, claims) -> list[list]:
         elif key == "speed" and sp:
             v = sp.get("verdict")
             verdict, why = "see verdict", (v.get("text") if isinstance(v, dict) else str(v))
+        elif key == "pareto":
+            op = read_json(out / "optimise" / "optimise.json")
+            if op:
+                refs = op.get("references") or []
+                dom = [r.get("label", "?") for r in refs if r.get("dominated_by")]
+                verdict = "see comparison"
+                why = (f"{len(dom)} of {len(refs)} reference designs (paper Table 1, our grid optima) are dominated by a "
+                       f"design the search found with {op.get('n_simulations')} simulations"
+                       + (f" ({', '.join(dom)})" if dom else "")
+                       + "; single estimates, compare the intervals in pareto.csv before trusting a dominance")
         elif key == "fep":
             verdict, why = "not testable", ("a qualitative reading of a figure; the FEP and cloud are drawn in "
                                             "Fig 20 below for inspection")
@@ -176,6 +186,7 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
                 ("selection", "Selection: Tables 1-2, Figs 5-14", out / "selection" / "tables.md"),
                 ("friction", "Friction and power loss (Figs 17-19)", None),
                 ("speeds", "Engine-speed robustness (beyond the paper)", None),
+                ("optimise", "Multi-objective search: Pareto front (beyond the paper)", None),
                 ("fep", "Frequency-energy plot and wavelet cloud (Fig 20)", None)]
     for stage, title, table_md in sections:
         if stage not in record:

@@ -26,6 +26,7 @@ sorted and free of timings, so identical inputs give an identical Dataset.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -171,8 +172,13 @@ def _repo_root() -> Path:
     return Path(pistones.models.__file__).resolve().parent.parent
 
 
+@functools.lru_cache(maxsize=None)
 def code_version(backend: str = "ode") -> str:
-    """Hash of the physics sources of ``backend`` and the package version (hex, 16 chars)."""
+    """Hash of the physics sources of ``backend`` and the package version (hex, 16 chars).
+
+    Computed once per process (the ODE's at import of this module), so that a source file
+    edited while a long job runs cannot label results of the code already imported.
+    """
     root = _repo_root()
     h = hashlib.sha256()
     try:
@@ -706,3 +712,7 @@ def load_dataset(out_dir: str | Path):
         raise ParameterError(f"no sweep results in {str(out_dir)!r} (expected {path.name}; run 'pistones sweep' first)")
     with xr.open_dataset(path, engine="h5netcdf") as ds:
         return ds.load()
+
+
+# label results with the ODE code as imported, not as it may be edited later in this process
+code_version("ode")

@@ -24,6 +24,7 @@ PAPER_CLAIMS = [
     ("na15", "No design improves all eight criteria at 15 % mass ratio (Table 1: NA)"),
     ("power", "The NES increases the mean friction power loss by 6 % (12.5 %) and 12 % (20 %)"),
     ("speed", "The NES is robust to engine speed"),
+    ("pareto", "(Beyond the paper) A continuous multi-objective search finds designs that dominate the grid optima"),
     ("fep", "The 12.5 %, k_t = 80 backbone crosses the dense region of the energy-wavelet cloud"),
 ]
 
@@ -44,7 +45,7 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-STAGES = ["histories", "validation", "sweep", "selection", "friction", "speeds", "fep"]
+STAGES = ["histories", "validation", "sweep", "selection", "friction", "speeds", "optimise", "fep"]
 
 
 def _argv_params(args) -> list[str]:
@@ -84,7 +85,11 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
         "selection": ["select", "--results", str(out / "sweep"), "--out", str(out / "selection")],
         "friction": ["friction", *par, *cyc, "--results", str(out / "selection"), "--out", str(out / "friction")],
         "speeds": ["speeds", *par, *speeds, "--out", str(out / "speeds")],
-        "fep": ["fep", *par, *(["--cycles", n] if n else []), "--out", str(out / "fep")],
+        "optimise": ["optimise", *par, *cyc, *(["--budget", "40", "--pop-size", "10"] if q else []),
+                     *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
+                     "--workers", str(args.workers), "--quiet",
+                     "--selection", str(out / "selection" / "selection.json"), "--out", str(out / "optimise")],
+        "fep": ["fep", *par, *(["--cycles", str(args.cycles)] if args.cycles else []), "--out", str(out / "fep")],
     }
 
 
