@@ -41,7 +41,7 @@ DEFAULT_SCRIPTS = {False: MODELS_DIR / "piston_2dof.py", True: MODELS_DIR / "pis
 
 #: step (deg of crank angle) at the reference tolerance rtol = 1e-8; GA is 2nd order, so the
 #: step scales with sqrt(rtol) (docs/exudyn.md, accuracy study)
-STEP_DEG_AT_1E8 = 0.05
+STEP_DEG_AT_1E8 = 0.1
 STEP_DEG_MAX = 0.1
 #: GA spectral radius when the side force is read from a rod constraint's Lagrange multiplier
 #: (``distance``/``rigid_rod`` linkages). At 1 the multiplier carries an undamped odd-even
@@ -55,7 +55,7 @@ ROD_LINKAGES = {"massless": "reduced", "rigid": "rigid_rod"}
 
 
 def step_deg(params: Params) -> float:
-    """Fixed GA step (deg) from ``solver.rtol``: ``0.05 deg * sqrt(rtol/1e-8)``, at most 0.1 deg."""
+    """Fixed GA step (deg) from ``solver.rtol``: ``0.1 deg * sqrt(rtol/1e-8)``, at most 0.1 deg."""
     return min(STEP_DEG_MAX, STEP_DEG_AT_1E8 * math.sqrt(params.solver.rtol / 1e-8))
 
 
