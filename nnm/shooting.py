@@ -47,13 +47,23 @@ class ShootingOptions:
         scipy integrator; DOP853 (8th order) for the tight tolerances periods need. An
         implicit method ("Radau", "BDF") gets the Jacobian ``blockdiag(DF, DF (x) I)`` of the
         state + variational system (the term from ``d DF/dz`` is left out: it only slows the
-        simplified Newton iteration, the error control is unaffected); use it for stiff
-        systems such as the piston with its kHz liner modes under the 2 Hz pendulum mode.
+        simplified Newton iteration, the error control is unaffected). For the piston (kHz
+        liner modes under the 2 Hz pendulum mode) the implicit methods are slower: the liner
+        modes are oscillatory, not decaying, and the error control resolves them anyway.
+    compiled : bool
+        If the system offers ``compiled_acceleration`` (a numba kernel, e.g. the piston) and
+        ``method`` is DOP853: state + variational equations as one numba function, integrated
+        by scipy's DOP853 (``scipy.integrate.ode("dop853")``, Hairer & Wanner's code, the
+        method that ``solve_ivp``'s DOP853 ports to Python). Same method and tolerances;
+        ``solve_ivp``'s per-step Python overhead (~120 us a step, 6e5 calls a piston shot)
+        would otherwise cost 3.5 x the time. The absolute tolerance is then one number,
+        ``atol_rel * max|y0|``, for state and monodromy alike.
     """
 
     rtol: float = 1e-11
     atol_rel: float = 1e-12
     method: str = "DOP853"
+    compiled: bool = True
 
     def __post_init__(self):
         if not 0 < self.rtol < 1:
@@ -164,6 +174,8 @@ class ShootingProblem:
         key = (np.asarray(y0, float).tobytes(), float(tau))
         if key in self._cache:
             return self._cache[key]
+        if self._use_compiled():
+            return self._shoot_compiled(y0, tau, key)
 
         def rhs(_t, w):
             rate, jac = self._field(w[:n2], True)
@@ -192,6 +204,39 @@ class ShootingProblem:
         shot = ShotResult(z_end, w_end[n2:].reshape(n2, n2), self._field(z_end, False)[0], sol.nfev)
         self.nfev += sol.nfev
         self._cache.clear()  # keep only the latest shot (continuation asks for it twice)
+        self._cache[key] = shot
+        return shot
+
+    def _use_compiled(self) -> bool:
+        return (self.options.compiled and self.options.method == "DOP853"
+                and getattr(self.system, "compiled_acceleration", None) is not None)
+
+    def _shoot_compiled(self, y0, tau, key) -> ShotResult:
+        from scipy.integrate import ode
+
+        n2 = 2 * self.n
+        kernel, consts = self.system.compiled_acceleration
+        field_fn = _compiled_field(kernel)
+        s, w = self.scale.copy(), float(self.omega_ref)
+        count = [0]
+
+        def rhs(_t, z):
+            count[0] += 1
+            return field_fn(z, s, w, consts)
+
+        y0 = np.asarray(y0, float)
+        amp = max(float(np.max(np.abs(y0))), 1e-300)
+        solver = ode(rhs).set_integrator("dop853", rtol=self.options.rtol, atol=self.options.atol_rel * amp,
+                                         nsteps=10**8)
+        solver.set_initial_value(np.concatenate([y0, np.eye(n2).ravel()]), 0.0)
+        w_end = solver.integrate(2.0 * math.pi * tau)
+        if not solver.successful():
+            raise FloatingPointError(f"shooting integration failed (dop853 status {solver.get_return_code()})")
+        z_end = w_end[:n2]
+        rate_end = field_fn(z_end, s, w, consts)
+        shot = ShotResult(z_end, w_end[n2:].reshape(n2, n2), rate_end, count[0])
+        self.nfev += count[0]
+        self._cache.clear()
         self._cache[key] = shot
         return shot
 
@@ -245,6 +290,48 @@ class ShootingProblem:
         shot = self.shoot(np.asarray(x, float)[:n2], float(x[n2]))
         mu = np.linalg.eigvals(shot.monodromy)
         return mu[np.argsort(np.abs(mu))]
+
+
+_COMPILED_FIELDS: dict = {}
+
+
+def _compiled_field(kernel):
+    """numba field ``(z, scale, omega_ref, constants) -> z'`` of the scaled state (+ variational equations).
+
+    ``z`` holds the scaled state ``y`` (2n) and, if longer, the row-major monodromy ``Phi``
+    (2n x 2n); the same scaling as :meth:`ShootingProblem._field`. One compilation per kernel.
+    """
+    if kernel in _COMPILED_FIELDS:
+        return _COMPILED_FIELDS[kernel]
+    from numba import njit
+
+    @njit(cache=False)
+    def field(z, s, om, c):
+        n = s.size
+        n2 = 2 * n
+        q = z[:n] * s
+        v = z[n:n2] * s * om
+        a, dq, dv = kernel(q, v, c)
+        out = np.empty(z.size)
+        jac = np.zeros((n2, n2))
+        for i in range(n):
+            out[i] = z[n + i]
+            out[n + i] = a[i] / (s[i] * om * om)
+            jac[i, n + i] = 1.0
+            for j in range(n):
+                jac[n + i, j] = dq[i, j] * s[j] / (s[i] * om * om)
+                jac[n + i, n + j] = dv[i, j] * s[j] / (s[i] * om)
+        if z.size > n2:  # Phi' = DF Phi
+            for i in range(n2):
+                for b in range(n2):
+                    acc = 0.0
+                    for k in range(n2):
+                        acc += jac[i, k] * z[n2 + k * n2 + b]
+                    out[n2 + i * n2 + b] = acc
+        return out[:z.size] if z.size > n2 else out[:n2]
+
+    _COMPILED_FIELDS[kernel] = field
+    return field
 
 
 def linear_start(system: MechanicalSystem, mode: int, energy: float):

@@ -84,3 +84,65 @@ def test_grounded_pendulum_linear_limit_and_kt0_separatrix():
     from scipy.special import ellipk
     exact = 4 * ellipk(np.sin(np.abs(b.q0[:, 0]) / 2) ** 2) / math.sqrt(p.engine.gravity / p.nes.length)
     assert np.max(np.abs(b.period / exact - 1)) <= 1e-8
+
+
+def test_compiled_acceleration_equals_the_lagrange_equations(piston):
+    from pistones.nnm.system import MechanicalSystem
+
+    generic = MechanicalSystem.acceleration(piston, Q, V)  # from mass, internal_force, inertial_force
+    for a, b in zip(piston.acceleration(Q, V), generic):
+        assert np.allclose(a, b, rtol=1e-12, atol=1e-13 * np.abs(b).max())
+
+
+@pytest.fixture(scope="module")
+def piston_branch():
+    """Short pendulum-mode branch of the piston with k_t = 0 (so the O(E) frequency shift is the pendulum's)."""
+    from dataclasses import replace
+
+    from pistones.nnm.backbone import DEFAULT_STEP
+
+    sysm = make_system("piston", {"nes.k_t": "0"})
+    return sysm, compute_branch(sysm, mode=1, energy_min=1e-7, energy_max=1e-6,
+                                step=replace(DEFAULT_STEP, max_steps=2))
+
+
+def test_piston_branch_linear_limit_is_the_eigenfrequency(piston_branch):
+    import scipy.linalg
+
+    sysm, b = piston_branch
+    assert b.success and b.n_points == 3
+    q0 = np.zeros(3)
+    lam = scipy.linalg.eig(np.linalg.solve(sysm.mass(q0), sysm.internal_force(q0)[1]))[0]
+    w_lin = np.sqrt(np.sort(lam.real))[0]
+    # omega(E) = omega_0 + c E + O(E^2): extrapolate the first two points to E = 0
+    w = 2 * np.pi / b.period
+    w0 = w[0] - b.energy[0] * (w[1] - w[0]) / (b.energy[1] - b.energy[0])
+    assert w0 == pytest.approx(w_lin, rel=1e-6)
+    # the raw shift at 1e-7 J (pendulum softening, ~5.6e-7) is removed by the extrapolation
+    assert abs(w0 / w_lin - 1) <= 0.05 * abs(w[0] / w_lin - 1)
+
+
+def test_piston_branch_points_are_periodic_and_conservative(piston_branch):
+    sysm, b = piston_branch
+    for i in (0, b.n_points - 1):
+        w = 2 * np.pi / b.period[i]
+        atol = 1e-13 * np.concatenate([np.abs(b.q0[i]), w * np.abs(b.q0[i])])  # the piston moves ~1e-11 m
+        _, z = integrate_orbit(sysm, b.q0[i], b.v0[i], b.period[i], n_points=60, atol=atol)
+        z0 = np.concatenate([b.q0[i], b.v0[i]])
+        size = np.maximum(np.abs(z).max(axis=1), 1e-300)  # per-coordinate amplitude over the orbit
+        assert np.max(np.abs(z[:, -1] - z0) / size) <= 1e-6
+        e = np.array([sysm.energy(z[:3, k], z[3:, k]) for k in range(z.shape[1])])
+        assert np.ptp(e) <= 1e-8 * b.energy[i]
+        assert e[0] == pytest.approx(b.energy[i], rel=1e-12)
+
+
+def test_piston_branch_floquet_multipliers_are_reciprocal_pairs(piston_branch):
+    _, b = piston_branch
+    for mu in b.multipliers:
+        near_one = mu[np.argsort(np.abs(mu - 1))][:2]
+        assert np.all(np.abs(near_one - 1) <= 1e-3)
+        # symplectic monodromy: the multipliers are closed under mu -> 1/mu (and det = 1)
+        inv = 1 / mu
+        assert max(np.min(np.abs(mu - m)) for m in inv) <= 1e-5
+        assert abs(np.prod(mu) - 1) <= 1e-6
+    assert np.all(b.stable)

@@ -34,11 +34,88 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from pistones.models.energy import model_energy
 from pistones.models.params import Params
 
 from ..system import MechanicalSystem
+
+# -- compiled acceleration (the shooting's right-hand side; 3x3 loops, no BLAS calls) ----------
+
+@njit(cache=True)
+def _mm(a, b):
+    n, k, m = a.shape[0], a.shape[1], b.shape[1]
+    out = np.zeros((n, m))
+    for i in range(n):
+        for j in range(m):
+            s = 0.0
+            for l in range(k):
+                s += a[i, l] * b[l, j]
+            out[i, j] = s
+    return out
+
+@njit(cache=True)
+def _mv(a, b):
+    out = np.zeros(a.shape[0])
+    for i in range(a.shape[0]):
+        s = 0.0
+        for l in range(a.shape[1]):
+            s += a[i, l] * b[l]
+        out[i] = s
+    return out
+
+@njit(cache=True)
+def inv3(m):
+    out = np.empty((3, 3))
+    out[0,0] = m[1,1]*m[2,2]-m[1,2]*m[2,1]; out[0,1] = m[0,2]*m[2,1]-m[0,1]*m[2,2]; out[0,2] = m[0,1]*m[1,2]-m[0,2]*m[1,1]
+    out[1,0] = m[1,2]*m[2,0]-m[1,0]*m[2,2]; out[1,1] = m[0,0]*m[2,2]-m[0,2]*m[2,0]; out[1,2] = m[0,2]*m[1,0]-m[0,0]*m[1,2]
+    out[2,0] = m[1,0]*m[2,1]-m[1,1]*m[2,0]; out[2,1] = m[0,1]*m[2,0]-m[0,0]*m[2,1]; out[2,2] = m[0,0]*m[1,1]-m[0,1]*m[1,0]
+    det = m[0,0]*out[0,0] + m[0,1]*out[1,0] + m[0,2]*out[2,0]
+    for i in range(3):
+        for j in range(3):
+            out[i, j] /= det
+    return out
+
+@njit(cache=True)
+def _piston_acceleration(q, v, c):
+    """``a = -M^-1 (h + f)`` with ``da/dq``, ``da/dv`` of :class:`PistonNES`; ``c`` from ``PistonNES.constants``.
+
+    Compiled (numba) for the shooting's right-hand side; the same equations as
+    ``MechanicalSystem.acceleration`` built from :meth:`PistonNES.mass`, ``internal_force`` and
+    ``inertial_force`` (the tests compare the two to round-off).
+    """
+    ls, a_, m, mt, lt, cp, ip, kt, grav, kl = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9]
+    j0, j1 = 1.0 - a_/ls, a_/ls
+    J = np.zeros((3, 3)); J[0, 0] = j0; J[0, 1] = j1; J[1, 0] = 1/ls; J[1, 1] = -1/ls; J[2, 2] = 1.0
+    sg, cg = math.sin(q[2]), math.cos(q[2])
+    mp = np.zeros((3, 3)); mp[0, 0] = m+mt; mp[0, 1] = cp; mp[1, 0] = cp; mp[0, 2] = -mt*lt*cg; mp[2, 0] = -mt*lt*cg
+    mp[1, 1] = ip; mp[2, 2] = mt*lt*lt
+    M = _mm(J.T, _mm(mp, J))
+    beta = (q[0]-q[1])/ls; u = q[2]-beta; mgl = mt*grav*lt
+    gb = -kt*u**3 - grav*cp*beta; gb_b = 3*kt*u*u - grav*cp; gb_g = -3*kt*u*u
+    gd = v[2]
+    r = np.empty(3)
+    r[0] = kl*q[0] + gb/ls + j0*mt*lt*sg*gd*gd
+    r[1] = kl*q[1] - gb/ls + j1*mt*lt*sg*gd*gd
+    r[2] = kt*u**3 + mgl*sg
+    mi = inv3(M)
+    acc = -_mv(mi, r)
+    # dM/dgamma a = J^T dMp J a, dMp = mt lt sin(g) (e0 e2^T + e2 e0^T)
+    ja = _mv(J, acc)
+    dmp_ja = np.array([mt*lt*sg*ja[2], 0.0, mt*lt*sg*ja[0]])
+    dma = _mv(J.T, dmp_ja)
+    rq = np.empty((3, 3))
+    rq[0, 0] = kl + gb_b/ls**2; rq[0, 1] = -gb_b/ls**2; rq[0, 2] = gb_g/ls + j0*mt*lt*cg*gd*gd + dma[0]
+    rq[1, 0] = -gb_b/ls**2; rq[1, 1] = kl + gb_b/ls**2; rq[1, 2] = -gb_g/ls + j1*mt*lt*cg*gd*gd + dma[1]
+    rq[2, 0] = gb_g/ls; rq[2, 1] = -gb_g/ls; rq[2, 2] = 3*kt*u*u + mgl*cg + dma[2]
+    dqm = _mm(mi, rq)
+    dvm = np.zeros((3, 3))
+    for i in range(3):
+        dvm[i, 2] = -(mi[i, 0]*j0 + mi[i, 1]*j1)*2.0*mt*lt*sg*gd
+        for j in range(3):
+            dqm[i, j] = -dqm[i, j]
+    return acc, dqm, dvm
 
 
 @dataclass(frozen=True)
@@ -186,6 +263,29 @@ class PistonNES(MechanicalSystem):
 
     def kinetic(self, q, v):
         return float(model_energy(q[0], q[1], q[2], v[0], v[1], v[2], self._free, nes=True, gravity=True)[0])
+
+    # -- compiled right-hand side ----------------------------------------------------------
+    @property
+    def constants(self) -> np.ndarray:
+        """``(L_s, a, m, m_t, L_t, m_pis (a-b), I_pis, k_t, g, k_L)`` for :func:`_piston_acceleration`."""
+        p = self.params
+        return np.array([p.piston.skirt_length, p.piston.a, p.piston.mass, p.m_t, p.nes.length,
+                         p.piston.m_pis * (p.piston.a - p.piston.b), p.piston.i_pis, p.nes.k_t,
+                         p.engine.gravity, self.liner_stiffness])
+
+    @property
+    def compiled_acceleration(self):
+        """``(kernel, constants)``: ``kernel(q, v, constants) -> (a, da_dq, da_dv)`` compiled with numba.
+
+        :mod:`..shooting` builds a compiled state + variational right-hand side from it: the
+        pendulum-like mode has ~1900 periods of the kHz liner modes per period, ~6e5
+        right-hand-side calls per shot, so the per-call cost decides the run time.
+        """
+        return _piston_acceleration, self.constants
+
+    def acceleration(self, q, v):
+        a, da_dq, da_dv = _piston_acceleration(np.asarray(q, float), np.asarray(v, float), self.constants)
+        return a, da_dq, da_dv
 
     def parameters(self):
         p = self.params
