@@ -212,3 +212,21 @@ def free_response(params: Params, *, nes: bool, y0, t_end: float, grid_dt: float
     if stats[0] != 0:
         raise RuntimeError(f"free response failed: {_STATUS.get(int(stats[0]))}")
     return xr.Dataset({name: ("time_index", hist[:, i]) for i, name in enumerate(ode.CHANNELS)})
+
+
+def python_rhs(params: Params, *, nes: bool, pressure: PressureTable | None = None):
+    """The model's right-hand side ``f(t, y)`` as interpreted Python (first cycle's power stroke
+    and later, up to the table's discontinuity), for scipy ``solve_ivp`` comparisons and
+    benchmarks. ``y`` has ``direct_ode.N_STATE`` entries (six mechanical states, four work
+    integrals)."""
+    P = ode.pack_params(params, nes)
+    tab = pressure_table(params, pressure)
+    work = np.empty(ode.N_OUT)
+    deriv = ode._deriv.py_func
+
+    def rhs(t, y):
+        dy = np.empty(ode.N_STATE)
+        deriv(t, y, P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, 0.0, work, dy)
+        return dy
+
+    return rhs

@@ -6,7 +6,7 @@ Usage: python scripts/bench_simulate.py [--scipy-deg 720] [--repeat 3]
   ``--repeat`` after compilation; plus the time a *second process* needs to load the
   compiled code from numba's cache (so it does not compile again).
 - scipy: ``solve_ivp(method="RK45")`` with the same equations as an interpreted Python
-  function (``direct_ode._deriv.py_func``), same rtol/atol, over the first ``--scipy-deg``
+  function (``simulate.python_rhs``), same rtol/atol, over the first ``--scipy-deg``
   degrees of crank angle (default a whole cycle, ~13 s); its time per engine cycle is
   scaled from the crank-angle share. A shorter window is not representative: scipy's
   cost per degree grows with the number of contact switches it steps across.
@@ -22,7 +22,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from pistones.analysis import direct_ode as ode
-from pistones.analysis.simulate import pressure_table, simulate, warm_up
+from pistones.analysis.simulate import python_rhs, simulate, warm_up
 from pistones.models import default_params
 
 
@@ -35,16 +35,7 @@ def time_ode(params, nes, repeat):
 
 
 def time_scipy(params, nes, deg):
-    P = ode.pack_params(params, nes)
-    tab = pressure_table(params)
-    work = np.empty(ode.N_OUT)
-    deriv = ode._deriv.py_func
-
-    def rhs(t, y):
-        dy = np.empty(ode.N_STATE)
-        deriv(t, y, P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, 0.0, work, dy)
-        return dy
-
+    rhs = python_rhs(params, nes=nes)
     t_end = deg / 720.0 * params.engine.cycle_time
     atol = np.concatenate([ode.atol_vector(params, params.engine.omega), np.full(4, 1e30)])
     t0 = time.perf_counter()

@@ -1,7 +1,6 @@
 """The compiled direct ODE: conservation, limits, convergence, an independent integrator."""
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
@@ -9,7 +8,7 @@ from scipy.integrate import solve_ivp
 
 from helpers import conservative_params, short_run
 from pistones.analysis import direct_ode as ode
-from pistones.analysis.simulate import free_response, pressure_table, simulate
+from pistones.analysis.simulate import free_response, python_rhs, simulate
 from pistones.analysis.objectives import onset_count
 from pistones.models.energy import model_energy
 
@@ -118,16 +117,7 @@ def test_integrator_against_scipy_on_the_same_equations():
     are checked against an independent implementation below.
     """
     p = short_run(1)
-    P = ode.pack_params(p, True)
-    tab = pressure_table(p)
-    work = np.empty(ode.N_OUT)
-    deriv = ode._deriv.py_func
-
-    def rhs(t, y):
-        dy = np.empty(ode.N_STATE)
-        deriv(t, y, P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, 0.0, work, dy)
-        return dy
-
+    rhs = python_rhs(p, nes=True)
     t_end = 40.0 / 720.0 * p.engine.cycle_time
     sol = solve_ivp(rhs, (0.0, t_end), np.zeros(ode.N_STATE), method="DOP853", rtol=1e-11, atol=1e-15,
                     dense_output=True)

@@ -49,3 +49,18 @@ def pressure_from_args(args):
     from pistones.models.engine import read_pressure_csv
 
     return read_pressure_csv(Path(path))
+
+
+def params_with_eval_cycles(args) -> Params:
+    """:func:`params_from_args` with ``--eval-cycles N`` applied as ``run.stat_cycles``.
+
+    Refuses more evaluation cycles than simulated cycles (UsageError, exit 2).
+    """
+    from pistones.analysis.cli import UsageError
+
+    if getattr(args, "eval_cycles", None) is not None:
+        args.set = list(args.set) + [f"run.stat_cycles={args.eval_cycles}"]
+    params = params_from_args(args)
+    if params.run.stat_cycles > params.run.cycles:
+        raise UsageError(f"--eval-cycles {params.run.stat_cycles} exceeds --cycles {params.run.cycles}")
+    return params

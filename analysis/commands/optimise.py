@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from ._common import add_param_args, params_from_args, pressure_from_args
+from ._common import add_param_args, params_with_eval_cycles, pressure_from_args
 
 
 def register(sub) -> None:
@@ -76,11 +76,7 @@ def run(args) -> int:
     from pistones.analysis.cli import UsageError
     from pistones.analysis.optimise import design_space, reference_designs
 
-    if args.eval_cycles is not None:
-        args.set = list(args.set) + [f"run.stat_cycles={args.eval_cycles}"]
-    params = params_from_args(args)
-    if params.run.stat_cycles > params.run.cycles:
-        raise UsageError(f"--eval-cycles {params.run.stat_cycles} exceeds --cycles {params.run.cycles}")
+    params = params_with_eval_cycles(args)
     if params.run.stat_cycles < 2:
         raise UsageError("the objectives need at least 2 evaluated cycles (--eval-cycles)")
     if args.pop_size < 4:

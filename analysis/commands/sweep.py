@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import add_param_args, params_from_args, pressure_from_args
+from ._common import add_param_args, params_with_eval_cycles, pressure_from_args
 
 
 def register(sub) -> None:
@@ -60,11 +60,7 @@ def run(args) -> int:
     from pistones.analysis.cli import UsageError
     from pistones.analysis.sweep import Grid, SweepSpec, parse_list, parse_range, run_sweep
 
-    if args.eval_cycles is not None:
-        args.set = list(args.set) + [f"run.stat_cycles={args.eval_cycles}"]
-    params = params_from_args(args)
-    if params.run.stat_cycles > params.run.cycles:
-        raise UsageError(f"--eval-cycles {params.run.stat_cycles} exceeds --cycles {params.run.cycles}")
+    params = params_with_eval_cycles(args)
     if args.model is not None and not Path(args.model).is_file():
         raise UsageError(f"--model {args.model!r}: no such file")
     if args.model is not None and args.backend == "ode":
