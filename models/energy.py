@@ -59,5 +59,6 @@ def model_energy(e_t, e_b, gamma, e_t_dot, e_b_dot, gamma_dot, params: Params, *
     if nes:
         mt, lt = params.m_t, params.nes.length
         ke = ke + 0.5 * mt * ((epd - lt * np.cos(gamma) * gamma_dot) ** 2 + (lt * np.sin(gamma) * gamma_dot) ** 2)
-        pe = pe + 0.25 * params.nes.k_t * (gamma - beta) ** 4 + g * mt * lt * (1.0 - np.cos(gamma))
+        # 1 - cos(gamma) written as 2 sin^2(gamma/2): no cancellation at small angles
+        pe = pe + 0.25 * params.nes.k_t * (gamma - beta) ** 4 + g * mt * lt * 2.0 * np.sin(0.5 * gamma) ** 2
     return ke, pe
