@@ -68,7 +68,7 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
             sweep = _replace_opt(sweep, opt, val)
     if n:
         sweep = _replace_opt(sweep, "--cycles", n)
-        sweep = _replace_opt(sweep, "--eval-cycles", str(max(1, min(int(n) // 2, 10))))
+        sweep = _replace_opt(sweep, "--eval-cycles", str(min(int(n), max(2, min(int(n) // 2, 10)))))
     speeds = _replace_opt(list(QUICK["speeds"]), "--cycles", n) if q else cyc
     return {
         "histories": ["simulate", "--compare", "--backend", "ode", *par, "--out", str(out / "histories")],
