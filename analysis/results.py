@@ -15,6 +15,8 @@ import xarray as xr
 
 from pistones.models.params import Params
 
+from .io import json_safe
+
 #: SPEC s.11 metric keys of ``summary.json`` (last cycle), plus the loading-only work
 METRIC_KEYS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
                "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean")
@@ -106,18 +108,9 @@ class SimulationResult:
             "message": self.message,
             "pressure_source": self.pressure_source,
             "evaluated_cycle": int(self.cycle_metrics["cycle"].values[-1]),
-            "metrics": _finite(self.metrics),
-            "metrics_last10": {k: _finite(v) for k, v in self.metrics_last().items()},
+            "metrics": json_safe(self.metrics),
+            "metrics_last10": {k: json_safe(v) for k, v in self.metrics_last().items()},
             "metric_units": {k: METRIC_UNITS[k] for k in self.metrics},
             "timing": {"solve_s": self.solve_s},
             "solver": {"rtol": self.params.solver.rtol, "atol": self.params.solver.atol, **self.stats},
         }
-
-
-def _finite(d):
-    """JSON has no NaN: report missing values as None."""
-    if isinstance(d, dict):
-        return {k: _finite(v) for k, v in d.items()}
-    if isinstance(d, float) and not np.isfinite(d):
-        return None
-    return d

@@ -80,10 +80,7 @@ def cylinder_volume(theta, engine: Engine, gas: Gas):
     ap = engine.piston_area
     vd = ap * engine.stroke
     vc = vd / (gas.compression_ratio - 1.0)
-    s, c = np.sin(theta), np.cos(theta)
-    w = np.sqrt(l * l - r * r * s * s)
-    x = r * c + w
-    dx = -r * s - r * r * s * c / w
+    x, dx, _, _ = slider_crank(theta, 1.0, r, l)       # with omega = 1, dx is dx/dtheta
     return vc + ap * (r + l - x), -ap * dx
 
 

@@ -64,3 +64,10 @@ def params_with_eval_cycles(args) -> Params:
     if params.run.stat_cycles > params.run.cycles:
         raise UsageError(f"--eval-cycles {params.run.stat_cycles} exceeds --cycles {params.run.cycles}")
     return params
+
+
+def add_scale_out_args(group, what: str = "the tasks") -> None:
+    """``--workers N`` or ``--scheduler tcp://HOST:PORT`` (mutually exclusive)."""
+    ex = group.add_mutually_exclusive_group()
+    ex.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: CPU count)")
+    ex.add_argument("--scheduler", metavar="tcp://HOST:PORT", help=f"run {what} on this dask.distributed scheduler")

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pistones.analysis.io import json_safe
+
 #: the paper's Table 1 optima (mass ratio %, k_t Nm/rad^3, c_t Nms/rad); 15 % has none
 PAPER_TABLE1 = "5:20:0.005,7.5:80:0.01,10:105:0.01,12.5:80:0.02,17.5:40:0.025,20:60:0.035"
 #: the design of the paper's Fig. 18 (Fig. 17's, 12.5:80:0.02, is the default nes group)
@@ -174,12 +176,12 @@ class RunLoss:
     def summary(self) -> dict:
         s = {"label": self.label, "success": self.success, "message": self.message,
              "power_loss_mean": float(self.cycle_power[-1]) if self.cycle_power.size else None,
-             "power_loss_last10": _finite(self.stats())}
+             "power_loss_last10": json_safe(self.stats())}
         if self.design is not None:
             s.update(mass_ratio=self.design.mass_ratio, k_t=self.design.k_t, c_t=self.design.c_t,
                      source=self.design.source)
         if self.last_cycle is not None:
-            s["last_cycle"] = _finite(self.last_cycle.summary())
+            s["last_cycle"] = json_safe(self.last_cycle.summary())
         return s
 
 
@@ -226,13 +228,6 @@ def increase(base: RunLoss, nes: RunLoss) -> dict:
 
 # --------------------------------------------------------------------------- output helpers
 
-def _finite(d):
-    if isinstance(d, dict):
-        return {k: _finite(v) for k, v in d.items()}
-    if isinstance(d, float) and not math.isfinite(d):
-        return None
-    return d
-
 
 def prepare_out_dir(out) -> Path:
     """Check (before any work) that ``out`` is or can be a directory."""
@@ -247,7 +242,7 @@ def prepare_out_dir(out) -> Path:
 def write_json(path: Path, doc) -> None:
     from pistones.analysis.io import write_json as _write
 
-    _write(path, _finite(doc))
+    _write(path, json_safe(doc))
 
 
 def history_dataset(runs: list[RunLoss]):

@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from ._common import add_param_args, params_with_eval_cycles, pressure_from_args
+from ._common import add_param_args, add_scale_out_args, params_with_eval_cycles, pressure_from_args
 
 
 def register(sub) -> None:
@@ -46,9 +46,7 @@ def register(sub) -> None:
                         "multi-cycle ones, or both")
     r.add_argument("--no-paper", action="store_true", help="do not evaluate and mark the paper's Table 1 designs")
     b = p.add_argument_group("execution")
-    ex = b.add_mutually_exclusive_group()
-    ex.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: CPU count)")
-    ex.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the simulations on this dask.distributed scheduler")
+    add_scale_out_args(b, "the simulations")
     b.add_argument("--no-plots", action="store_true", help="skip the figures")
     b.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (also the run cache)")

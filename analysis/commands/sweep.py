@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import add_param_args, params_with_eval_cycles, pressure_from_args
+from ._common import add_param_args, add_scale_out_args, params_with_eval_cycles, pressure_from_args
 
 
 def register(sub) -> None:
@@ -29,9 +29,7 @@ def register(sub) -> None:
     b = p.add_argument_group("execution")
     b.add_argument("--backend", choices=["ode", "exudyn"], help="model backend (default: ode; exudyn with --model)")
     b.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script (implies --backend exudyn)")
-    ex = b.add_mutually_exclusive_group()
-    ex.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: CPU count)")
-    ex.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the tasks on this dask.distributed scheduler")
+    add_scale_out_args(b, "the tasks")
     b.add_argument("--retry-failed", action="store_true", help="run tasks stored as failed again")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (also the run cache)")
