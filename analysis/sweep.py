@@ -54,15 +54,15 @@ METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "n
 
 BACKENDS = ("ode", "exudyn")
 
-#: physics sources per backend whose text enters the code version (relative to the repo root,
-#: i.e. the folders installed as pistones.models / pistones.analysis)
-_CODE_FILES = {
-    "ode": ("models/params.py", "models/engine.py", "models/components/laws.py",
-            "analysis/direct_ode.py", "analysis/simulate.py", "analysis/results.py",
-            "analysis/objectives.py", "analysis/friction.py"),
-    # the Exudyn backend: every model file (the model scripts live in models/)
-    "exudyn": ("models/*.py", "models/components/*.py", "analysis/exudyn_backend.py", "analysis/results.py",
-               "analysis/objectives.py", "analysis/friction.py"),
+#: the modules whose source computes a run, per backend, by import name; a package stands
+#: for every module in it. They are found through the import system, not by path, so a
+#: moved module is hashed where it now lives and a name that no longer resolves fails
+#: loudly instead of silently dropping out of the hash (which would reuse stale runs).
+CODE_MODULES = {
+    "ode": ("pistones.models", "pistones.analysis.direct_ode", "pistones.analysis.simulate",
+            "pistones.analysis.results", "pistones.analysis.objectives", "pistones.analysis.friction"),
+    "exudyn": ("pistones.models", "pistones.analysis.exudyn_backend", "pistones.analysis.simulate",
+               "pistones.analysis.results", "pistones.analysis.objectives", "pistones.analysis.friction"),
 }
 
 #: designs whose history the later figures need (the paper's Table 1 optima, SPEC s.10)
@@ -166,31 +166,49 @@ def paper_grid() -> Grid:
 
 # --------------------------------------------------------------------------- hashing
 
-def _repo_root() -> Path:
-    import pistones.models
+def module_sources(names: Iterable[str]) -> dict[str, bytes]:
+    """Source bytes of the named modules (packages expanded to all their modules), by name.
 
-    return Path(pistones.models.__file__).resolve().parent.parent
+    Raises
+    ------
+    RuntimeError
+        If a name does not resolve to a module with a source file.
+    """
+    import importlib.util
+    import pkgutil
+
+    out: dict[str, bytes] = {}
+
+    def add(name: str) -> None:
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.origin is None or not spec.origin.endswith(".py"):
+            raise RuntimeError(f"code version: module {name!r} not found (was it moved or renamed? "
+                               "update CODE_MODULES)")
+        out[name] = Path(spec.origin).read_bytes()
+        if spec.submodule_search_locations:
+            for info in pkgutil.iter_modules(spec.submodule_search_locations, prefix=name + "."):
+                add(info.name)
+
+    for name in names:
+        add(name)
+    return out
 
 
 @functools.lru_cache(maxsize=None)
 def code_version(backend: str = "ode") -> str:
-    """Hash of the physics sources of ``backend`` and the package version (hex, 16 chars).
+    """Hash of the sources that compute a run of ``backend`` and the package version (hex, 16 chars).
 
     Computed once per process (the ODE's at import of this module), so that a source file
     edited while a long job runs cannot label results of the code already imported.
     """
-    root = _repo_root()
     h = hashlib.sha256()
     try:
         h.update(metadata.version("pistones").encode())
     except metadata.PackageNotFoundError:  # pragma: no cover - always installed here
         h.update(b"unknown")
-    files = set()
-    for pattern in _CODE_FILES[backend]:
-        files.update(root.glob(pattern))
-    for path in sorted(files):
-        h.update(str(path.relative_to(root)).encode())
-        h.update(path.read_bytes())
+    for name, src in sorted(module_sources(CODE_MODULES[backend]).items()):
+        h.update(name.encode())
+        h.update(src)
     if backend == "exudyn":
         try:
             h.update(metadata.version("exudyn").encode())
