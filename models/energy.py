@@ -1,4 +1,4 @@
-"""Exact mechanical energy of the piston (+ pendulum) model with the engine stopped (SPEC s.7).
+"""Exact mechanical energy of the piston (+ pendulum) model with the engine stopped (docs/model.md s.7).
 
 With ``e_p = (1 - a/L_s) e_t + (a/L_s) e_b`` and ``beta = (e_t - e_b)/L_s``::
 
@@ -14,18 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .params import Params
+from pistones.models.laws import hertz_energy, torsion_energy
+from pistones.models.params import Params
+from pistones.models.skirt import corner_penetrations, pin_and_tilt
 
 
 def lateral_coordinates(e_t, e_b, params: Params):
     """Pin displacement ``e_p`` (m) and tilt ``beta`` (rad) from the skirt coordinates."""
-    ls, a = params.piston.skirt_length, params.piston.a
-    return (1.0 - a / ls) * e_t + (a / ls) * e_b, (e_t - e_b) / ls
-
-
-def penetrations(e_t, e_b, clearance):
-    """Corner penetrations ``d_A, d_B, d_C, d_D`` (m); positive means contact (SPEC s.3)."""
-    return e_t - clearance, -e_t - clearance, e_b - clearance, -e_b - clearance
+    return pin_and_tilt(e_t, e_b, params.piston.skirt_length, params.piston.a)
 
 
 def model_energy(e_t, e_b, gamma, e_t_dot, e_b_dot, gamma_dot, params: Params, *, nes: bool = True,
@@ -51,14 +47,14 @@ def model_energy(e_t, e_b, gamma, e_t_dot, e_b_dot, gamma_dot, params: Params, *
     epd, betad = lateral_coordinates(e_t_dot, e_b_dot, params)
     ab = pis.a - pis.b
     ke = 0.5 * pis.mass * epd**2 + pis.m_pis * ab * epd * betad + 0.5 * pis.i_pis * betad**2
-    d = np.stack(np.broadcast_arrays(*penetrations(np.asarray(e_t, float), np.asarray(e_b, float),
+    d = np.stack(np.broadcast_arrays(*corner_penetrations(np.asarray(e_t, float), np.asarray(e_b, float),
                                                    params.contact.clearance)))
-    pe = (0.4 * params.k_hertz * np.where(d > 0, np.maximum(d, 0.0) ** 2.5, 0.0)).sum(axis=0)
+    pe = hertz_energy(np.maximum(d, 0.0), params.k_hertz).sum(axis=0)
     g = params.engine.gravity if gravity else 0.0
     pe = pe - 0.5 * g * pis.m_pis * ab * beta**2
     if nes:
         mt, lt = params.m_t, params.nes.length
         ke = ke + 0.5 * mt * ((epd - lt * np.cos(gamma) * gamma_dot) ** 2 + (lt * np.sin(gamma) * gamma_dot) ** 2)
         # 1 - cos(gamma) written as 2 sin^2(gamma/2): no cancellation at small angles
-        pe = pe + 0.25 * params.nes.k_t * (gamma - beta) ** 4 + g * mt * lt * 2.0 * np.sin(0.5 * gamma) ** 2
+        pe = pe + torsion_energy(gamma - beta, params.nes.k_t) + g * mt * lt * 2.0 * np.sin(0.5 * gamma) ** 2
     return ke, pe

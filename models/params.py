@@ -1,4 +1,4 @@
-"""Parameter sets: frozen, validated dataclasses read from TOML (SPEC s.8).
+"""Parameter sets: frozen, validated dataclasses read from TOML (docs/model.md s.8).
 
 Every physical number the models use lives here, grouped as in the TOML file
 (``engine``, ``gas``, ``piston``, ``contact``, ``nes``, ``friction``, ``solver``, ``run``).

@@ -1,4 +1,4 @@
-"""The 2-DOF piston model (SPEC s.3) assembled from components: copy and edit me.
+"""The 2-DOF piston model (docs/model.md s.3) assembled from components: copy and edit me.
 
 Run an edited copy with ``pistones simulate --model path/to/copy.py``. The script protocol
 (docs/exudyn.md): a function ``build(mbs, params, table) -> Model`` that adds everything to

@@ -1,4 +1,4 @@
-"""The 3-DOF piston + pendulum NES model (SPEC s.4) assembled from components: copy and edit me.
+"""The 3-DOF piston + pendulum NES model (docs/model.md s.4) assembled from components: copy and edit me.
 
 Same protocol as ``piston_2dof.py``; the pendulum design is ``params.nes`` (mass ratio,
 length, k_t, c_t).

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .branch import Branch
-from .continuation import StepControl, continue_branch, newton
-from .shooting import ShootingOptions, ShootingProblem, linear_start
-from .system import MechanicalSystem
+from pistones.nnm.branch import Branch
+from pistones.nnm.continuation import StepControl, continue_branch, newton
+from pistones.nnm.shooting import ShootingOptions, ShootingProblem, linear_start
+from pistones.nnm.system import MechanicalSystem
 
 #: default continuation settings for NNM branches (scaled unknowns are O(1) at the start)
 DEFAULT_STEP = StepControl(ds0=0.05, ds_min=1e-7, ds_max=50.0, max_relative_step=0.3, max_steps=300,

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .system import MechanicalSystem
+from pistones.nnm.system import MechanicalSystem
 
 
 @dataclass(frozen=True)

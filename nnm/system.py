@@ -1,4 +1,4 @@
-"""Conservative mechanical systems for NNM computation (SPEC s.7).
+"""Conservative mechanical systems for NNM computation (docs/model.md s.7).
 
 A system is described, apart from any solver, by its kinetic and potential energy::
 

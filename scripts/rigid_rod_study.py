@@ -3,7 +3,7 @@
 Runs the Exudyn backend at the default parameters (or ``--set`` overrides) for the 2-DOF
 model and the 3-DOF NES model with three linkages of the shipped model scripts:
 
-- ``reduced``: SPEC s.3's massless rod (undisplaced-pin geometry), the default;
+- ``reduced``: docs/model.md s.3's massless rod (undisplaced-pin geometry), the default;
 - ``distance``: a massless rod with exact geometry (a distance constraint to the displaced pin);
 - ``rigid_rod``: the rod with ``engine.rod_mass``, ``rod_inertia``, ``rod_cg``.
 
@@ -11,7 +11,7 @@ model and the 3-DOF NES model with three linkages of the shipped model scripts:
 ``rigid_rod_study.json`` (per-cycle mean and standard deviation over cycles 2..N),
 ``rigid_rod_study.md`` (the table) and ``rigid_rod_side_force.png`` (side force over one
 cycle, every linkage, with the rod-inertia prediction of
-:func:`pistones.analysis.validation.rod_inertia_side_force`).
+:func:`pistones.analysis.validation.backends.rod_inertia_side_force`).
 
     python scripts/rigid_rod_study.py --cycles 7 --out results/rigid_rod
 """
@@ -42,7 +42,7 @@ def side_force_metrics(history) -> dict:
 
 
 def run_case(params, nes: bool, linkage: str, cycles: int) -> dict:
-    from pistones.analysis.exudyn_backend import run_exudyn
+    from pistones.analysis.backends.exudyn.run import run_exudyn
 
     t0 = time.perf_counter()
     res = run_exudyn(params, nes=nes, cycles=cycles, store="all", build_kwargs={"linkage": linkage})
@@ -94,7 +94,7 @@ def plot(results: dict, params, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pistones.analysis.validation import rod_inertia_side_force
+    from pistones.analysis.validation.backends import rod_inertia_side_force
 
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     for col, nes in enumerate((False, True)):

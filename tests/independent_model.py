@@ -1,4 +1,4 @@
-"""An independent implementation of SPEC s.2-s.4, written from the spec alone.
+"""An independent implementation of docs/model.md s.2-s.4, written from the spec alone.
 
 It shares no code with the package's models (its own kinematics, Wiebe integration,
 Hertz law and a general ``numpy.linalg.solve`` of the 3x3 mass matrix) and integrates with

@@ -3,7 +3,7 @@
 The Exudyn components import exudyn; they load lazily so that the direct ODE and the CLI
 do not pay for it.
 """
-from .laws import hertz_force, rebind, torsion_torque
+from pistones.models.laws import hertz_force, rebind, torsion_torque
 
 _EXUDYN = {
     "Component": "base", "Model": "base", "Piston": "piston", "Pin": "pin", "CrankDrive": "crank_drive",

@@ -3,7 +3,7 @@
 Frame: Exudyn's 2-D items live in the x-y plane. We map Exudyn ``X`` to the cylinder axis
 ``x`` (up) and Exudyn ``Y`` to the lateral ``z`` (towards TS); a rotation about Exudyn's
 ``Z`` is then positive when a point above the pin moves towards TS, i.e. it *is* the
-tilt ``beta`` (and the pendulum angle ``gamma``) of SPEC s.1.
+tilt ``beta`` (and the pendulum angle ``gamma``) of docs/model.md s.1.
 
 Component contract (every class in this package that subclasses :class:`Component`):
 

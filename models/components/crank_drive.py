@@ -1,8 +1,8 @@
-"""CrankDrive: the slider-crank that moves the pin, and the rod's side force (SPEC s.2, s.3).
+"""CrankDrive: the slider-crank that moves the pin, and the rod's side force (docs/model.md s.2, s.3).
 
 Three linkages (``kind``):
 
-``"reduced"`` (default; SPEC s.3 exactly)
+``"reduced"`` (default; docs/model.md s.3 exactly)
     The pin's axial coordinate is prescribed, ``x_pin(theta)`` of the undisplaced slider-crank
     (an ``ObjectConnectorCoordinate`` with symbolic offset), and the rod side force
     ``R_x tan(phi)`` with ``R_x = F_G + M (g + x_pin'')`` is a symbolic load on the pin,
@@ -22,7 +22,7 @@ Three linkages (``kind``):
     ``rod_inertia``, ``rod_cg`` (a ``rod`` dict overrides them). With a vanishing rod mass it
     is the ``"distance"`` linkage.
 
-Kinematics are :func:`pistones.models.engine.slider_crank` itself, rebound to
+Kinematics are :func:`pistones.models.pressure.slider_crank` itself, rebound to
 ``exudyn.symbolic`` so that they run in C++.
 """
 from __future__ import annotations
@@ -32,10 +32,10 @@ import types
 import exudyn as exu
 import exudyn.itemInterface as ii
 
-from pistones.models.engine import slider_crank
+from pistones.models.kinematics import slider_crank
 
-from .base import Component, add_gravity
-from .laws import rebind
+from pistones.models.components.base import Component, add_gravity
+from pistones.models.laws import rebind
 
 esym = exu.symbolic
 _crank_sym = rebind(slider_crank, np=types.SimpleNamespace(sin=esym.sin, cos=esym.cos, sqrt=esym.sqrt))
@@ -103,7 +103,7 @@ class CrankDrive(Component):
             return
 
         # crank pin on its circle: (r cos theta, -r sin theta) so that the rod leans towards
-        # TS in the power stroke (tan(phi) > 0 for 0 < theta < 180 deg, SPEC s.2)
+        # TS in the power stroke (tan(phi) > 0 for 0 < theta < 180 deg, docs/model.md s.2)
         crank_mass = params.piston.m_pin      # irrelevant (prescribed motion); sets matrix scaling
         node = mbs.AddNode(ii.NodePoint2D(referenceCoordinates=[r, 0.0], initialVelocities=[0.0, -r * om]))
         mbs.AddObject(ii.ObjectMassPoint2D(nodeNumber=node, mass=crank_mass))

@@ -1,7 +1,7 @@
-"""GasLoad: the gas force on the crown, along the cylinder axis through the pin (SPEC s.2).
+"""GasLoad: the gas force on the crown, along the cylinder axis through the pin (docs/model.md s.2).
 
 ``F_G = (p(theta) - p_ref) pi B^2/4`` downwards, ``theta = omega t``. The pressure comes from
-a :class:`~pistones.models.engine.PressureTable` (Wiebe model or a measured trace): cubic
+a :class:`~pistones.models.pressure.PressureTable` (Wiebe model or a measured trace): cubic
 Hermite pieces on the table's uniform nodes.
 
 How the table gets into C++. An Exudyn symbolic user function cannot index an array with a
@@ -23,7 +23,7 @@ import exudyn as exu
 import exudyn.itemInterface as ii
 import numpy as np
 
-from .base import Component
+from pistones.models.components.base import Component
 
 esym = exu.symbolic
 RAD2DEG = 180.0 / math.pi

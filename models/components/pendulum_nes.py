@@ -1,4 +1,4 @@
-"""PendulumNES: a point mass ``m_t`` at ``L_t`` below a revolute joint at the pin (SPEC s.1, s.4).
+"""PendulumNES: a point mass ``m_t`` at ``L_t`` below a revolute joint at the pin (docs/model.md s.1, s.4).
 
 Modelled as a 2-D rigid body whose node is the pivot and whose mass sits at local
 ``(-L_t, 0)``, inertia ``m_t L_t^2`` about the pivot (a point mass): its rotation
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import exudyn.itemInterface as ii
 
-from .base import Component, add_gravity
+from pistones.models.components.base import Component, add_gravity
 
 
 class PendulumNES(Component):

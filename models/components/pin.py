@@ -1,4 +1,4 @@
-"""Pin: a point mass ``m_pin`` at the piston's pin (SPEC s.3: ``m = m_pis + m_pin``).
+"""Pin: a point mass ``m_pin`` at the piston's pin (docs/model.md s.3: ``m = m_pis + m_pin``).
 
 It shares the piston's node (an Exudyn mass point may sit on a rigid-body node), so it
 adds mass at the pin without adding coordinates or a joint; a point mass has no rotary
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import exudyn.itemInterface as ii
 
-from .base import Component, add_gravity
+from pistones.models.components.base import Component, add_gravity
 
 
 class Pin(Component):

@@ -1,17 +1,17 @@
-"""Piston: a 2-D rigid body whose node sits at the pin (SPEC s.1, s.3).
+"""Piston: a 2-D rigid body whose node sits at the pin (docs/model.md s.1, s.3).
 
 Node coordinates are the pin displacement ``(x_pin - x_pin0, e_p, beta)``; the centre of
-gravity sits ``a - b`` above the pin and ``I_pis`` is taken about the pin, as SPEC s.3 states
+gravity sits ``a - b`` above the pin and ``I_pis`` is taken about the pin, as docs/model.md s.3 states
 them, so no parallel-axis conversion is needed (Exudyn's ``ObjectRigidBody2D`` accepts an
 inertia about its reference point plus a centre-of-mass offset). The exact rigid body has
-the inverted-pendulum tilt term ``m_pis (a-b)(g + x'') beta`` of SPEC s.3 built in.
+the inverted-pendulum tilt term ``m_pis (a-b)(g + x'') beta`` of docs/model.md s.3 built in.
 """
 from __future__ import annotations
 
 import exudyn as exu
 import exudyn.itemInterface as ii
 
-from .base import Component, add_gravity
+from pistones.models.components.base import Component, add_gravity
 
 
 class Piston(Component):

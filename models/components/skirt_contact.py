@@ -1,7 +1,7 @@
-"""SkirtContact: one-sided Hertz contact of one skirt corner against the liner (SPEC s.3).
+"""SkirtContact: one-sided Hertz contact of one skirt corner against the liner (docs/model.md s.3).
 
 Penetration ``d = s * z_corner - c`` with ``s = +1`` on TS (corners A, C) and ``-1`` on ATS
-(B, D); force magnitude :func:`pistones.models.components.laws.hertz_force` (the one copy
+(B, D); force magnitude :func:`pistones.models.laws.hertz_force` (the one copy
 of the law, rebound to ``exudyn.symbolic`` primitives so it runs in C++), pushing the
 corner back towards the bore centre. Implemented as an
 ``ObjectConnectorCartesianSpringDamper`` from a ground point to the corner point of the
@@ -19,8 +19,8 @@ from __future__ import annotations
 import exudyn as exu
 import exudyn.itemInterface as ii
 
-from .base import Component
-from .laws import hertz_force, rebind
+from pistones.models.components.base import Component
+from pistones.models.laws import hertz_force, rebind
 
 #: corner name -> (side s, which end of the skirt)
 CORNERS = {"A": (1.0, "top"), "B": (-1.0, "top"), "C": (1.0, "bottom"), "D": (-1.0, "bottom")}
@@ -33,7 +33,7 @@ class SkirtContact(Component):
     ----------
     mbs, piston, params
     corner : str
-        ``"A".."D"`` (SPEC s.3); sets side and height unless given.
+        ``"A".."D"`` (docs/model.md s.3); sets side and height unless given.
     height : float, optional
         Contact point height above the pin (m); default the skirt top or bottom.
     side : float, optional

@@ -1,9 +1,9 @@
-"""TorsionSpring: cubic spring plus linear damper between two rotations (SPEC s.4).
+"""TorsionSpring: cubic spring plus linear damper between two rotations (docs/model.md s.4).
 
 ``T = k_t (gamma - beta)^3 + c_t (gamma' - beta')``: torque ``+T`` on the first rotation
 (the piston) and ``-T`` on the second (the pendulum). It is an
 ``ObjectConnectorCoordinateSpringDamper`` on the two rotation coordinates whose force is
-:func:`pistones.models.components.laws.torsion_torque` (the one copy of the law) recorded
+:func:`pistones.models.laws.torsion_torque` (the one copy of the law) recorded
 as an Exudyn symbolic user function. The connector measures ``q1 - q0`` and acts against
 it, so with markers ``[beta, gamma]`` it applies exactly those signs.
 """
@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import exudyn.itemInterface as ii
 
-from .base import Component
-from .laws import torsion_torque
+from pistones.models.components.base import Component
+from pistones.models.laws import torsion_torque
 
 
 class TorsionSpring(Component):

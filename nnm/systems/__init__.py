@@ -12,8 +12,8 @@ import math
 
 from pistones.models.params import ParameterError, load_params
 
-from .benchmarks import Duffing, Kerschen2DOF, Pendulum
-from .piston import GroundedPendulum, PistonNES, hertz_linear_stiffness
+from pistones.nnm.systems.benchmarks import Duffing, Kerschen2DOF, Pendulum
+from pistones.nnm.systems.piston import GroundedPendulum, PistonNES, hertz_linear_stiffness
 
 #: CLI name -> (class, built from the parameter set?)
 SYSTEMS = {

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ellipk
 
-from ..system import MechanicalSystem
+from pistones.nnm.system import MechanicalSystem
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""NNM systems built from the piston parameter set (SPEC s.4, s.7).
+"""NNM systems built from the piston parameter set (docs/model.md s.4, s.7).
 
 Grounded pendulum (the NES with the piston held fixed, ``beta = 0``)::
 
@@ -7,7 +7,7 @@ Grounded pendulum (the NES with the piston held fixed, ``beta = 0``)::
 
 Conservative piston + pendulum (engine stopped, all damping off), coordinates
 ``q = (e_t, e_b, gamma)``. With ``e_p = (1 - a/L_s) e_t + (a/L_s) e_b``, ``beta = (e_t - e_b)/L_s``
-and ``J = d(e_p, beta, gamma)/dq`` the kinetic energy is SPEC s.7's exact one,
+and ``J = d(e_p, beta, gamma)/dq`` the kinetic energy is docs/model.md s.7's exact one,
 ``T = 1/2 p'^T M_p(gamma) p'`` in ``p = (e_p, beta, gamma)``::
 
     M_p = [[m + m_t,          m_pis (a-b),  -m_t L_t cos(gamma)],
@@ -15,13 +15,13 @@ and ``J = d(e_p, beta, gamma)/dq`` the kinetic energy is SPEC s.7's exact one,
            [-m_t L_t cos(gamma), 0,          m_t L_t^2         ]]
     M(q) = J^T M_p J,    h = J^T (m_t L_t sin(gamma) gamma'^2, 0, 0)   (Lagrange)
 
-which reproduces SPEC s.4's lateral, tilt and pendulum equations with the crank stopped.
+which reproduces docs/model.md s.4's lateral, tilt and pendulum equations with the crank stopped.
 Liner: the Hertz corners with clearance have no stiffness inside the clearance (the free
 piston has no linear modes), so the liner is replaced by one linear spring ``k_L`` at the
 skirt top and one at the bottom, ``V_liner = k_L (e_t^2 + e_b^2)/2``: the tangent stiffness of
 the Hertz law ``k_L = 3/2 k_H sqrt(d_ref)`` at the penetration ``d_ref`` that the peak
 firing side force, shared by the two thrust-side corners, produces statically:
-``F = k_H d_ref^1.5 = F_G(p_max) tan(phi(theta_pmax)) / 2``. Gravity and torsion terms as SPEC s.7::
+``F = k_H d_ref^1.5 = F_G(p_max) tan(phi(theta_pmax)) / 2``. Gravity and torsion terms as docs/model.md s.7::
 
     V = V_liner + k_t (gamma - beta)^4/4 + g [m_t L_t (1 - cos gamma) - 1/2 m_pis (a-b) beta^2]
 
@@ -37,9 +37,10 @@ import numpy as np
 from numba import njit
 
 from pistones.models.energy import model_energy
+from pistones.models.laws import rebind, torsion_torque, torsion_torque_derivatives
 from pistones.models.params import Params
 
-from ..system import MechanicalSystem
+from pistones.nnm.system import MechanicalSystem
 
 # -- compiled acceleration (the shooting's right-hand side; 3x3 loops, no BLAS calls) ----------
 
@@ -77,44 +78,91 @@ def inv3(m):
             out[i, j] /= det
     return out
 
+# the shared law, compiled; its call of torsion_torque is rebound to the compiled law
+_torsion_d = njit(cache=True, inline="always")(
+    rebind(torsion_torque_derivatives, torsion_torque=njit(cache=True, inline="always")(torsion_torque)))
+
+
+@njit(cache=True)
+def _jacobian(c):
+    """``J = d(e_p, beta, gamma)/d(e_t, e_b, gamma)`` (docs/model.md s.1)."""
+    ls, a_ = c[0], c[1]
+    J = np.zeros((3, 3)); J[0, 0] = 1.0 - a_/ls; J[0, 1] = a_/ls; J[1, 0] = 1/ls; J[1, 1] = -1/ls; J[2, 2] = 1.0
+    return J
+
+
+@njit(cache=True)
+def _mass(q, c):
+    """``M(q) = J^T M_p(gamma) J`` (kg, kg m, kg m^2) of the module docstring."""
+    m, mt, lt, cp, ip = c[2], c[3], c[4], c[5], c[6]
+    J = _jacobian(c)
+    cg = math.cos(q[2])
+    mp = np.zeros((3, 3)); mp[0, 0] = m+mt; mp[0, 1] = cp; mp[1, 0] = cp; mp[0, 2] = -mt*lt*cg; mp[2, 0] = -mt*lt*cg
+    mp[1, 1] = ip; mp[2, 2] = mt*lt*lt
+    return _mm(J.T, _mm(mp, J))
+
+
+@njit(cache=True)
+def _internal(q, c):
+    """Internal force ``f = dV/dq`` and stiffness ``df/dq`` (liner springs, torsion, gravity)."""
+    ls, mt, lt, cp, kt, grav, kl = c[0], c[3], c[4], c[5], c[7], c[8], c[9]
+    beta = (q[0]-q[1])/ls
+    torque, dtorque, _ = _torsion_d(q[2] - beta, 0.0, kt, 0.0)    # the spring's torque on the piston
+    mgl = mt*grav*lt
+    sg, cg = math.sin(q[2]), math.cos(q[2])
+    gb = -torque - grav*cp*beta          # dV/dbeta without the liner
+    gb_b = dtorque - grav*cp             # d(gb)/dbeta
+    gb_g = -dtorque                      # d(gb)/dgamma
+    f = np.empty(3)
+    f[0] = kl*q[0] + gb/ls
+    f[1] = kl*q[1] - gb/ls
+    f[2] = torque + mgl*sg
+    k = np.empty((3, 3))
+    k[0, 0] = kl + gb_b/ls**2; k[0, 1] = -gb_b/ls**2; k[0, 2] = gb_g/ls
+    k[1, 0] = -gb_b/ls**2; k[1, 1] = kl + gb_b/ls**2; k[1, 2] = -gb_g/ls
+    k[2, 0] = gb_g/ls; k[2, 1] = -gb_g/ls; k[2, 2] = dtorque + mgl*cg
+    return f, k
+
+
+@njit(cache=True)
+def _inertial(q, v, c):
+    """Centripetal force ``h = J^T (m_t L_t sin(gamma) gamma'^2, 0, 0)`` with ``dh/dq``, ``dh/dv``."""
+    mt, lt = c[3], c[4]
+    J = _jacobian(c)
+    sg, cg = math.sin(q[2]), math.cos(q[2])
+    gd = v[2]
+    h = np.zeros(3); dh_dq = np.zeros((3, 3)); dh_dv = np.zeros((3, 3))
+    for i in range(3):
+        h[i] = J[0, i]*mt*lt*sg*gd*gd
+        dh_dq[i, 2] = J[0, i]*mt*lt*cg*gd*gd
+        dh_dv[i, 2] = J[0, i]*2.0*mt*lt*sg*gd
+    return h, dh_dq, dh_dv
+
+
 @njit(cache=True)
 def _piston_acceleration(q, v, c):
     """``a = -M^-1 (h + f)`` with ``da/dq``, ``da/dv`` of :class:`PistonNES`; ``c`` from ``PistonNES.constants``.
 
-    Compiled (numba) for the shooting's right-hand side; the same equations as
-    ``MechanicalSystem.acceleration`` built from :meth:`PistonNES.mass`, ``internal_force`` and
-    ``inertial_force`` (the tests compare the two to round-off).
+    Compiled (numba) for the shooting's right-hand side, from the same compiled mass, internal
+    and inertial terms that :class:`PistonNES`'s methods return.
     """
-    ls, a_, m, mt, lt, cp, ip, kt, grav, kl = c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9]
-    j0, j1 = 1.0 - a_/ls, a_/ls
-    J = np.zeros((3, 3)); J[0, 0] = j0; J[0, 1] = j1; J[1, 0] = 1/ls; J[1, 1] = -1/ls; J[2, 2] = 1.0
-    sg, cg = math.sin(q[2]), math.cos(q[2])
-    mp = np.zeros((3, 3)); mp[0, 0] = m+mt; mp[0, 1] = cp; mp[1, 0] = cp; mp[0, 2] = -mt*lt*cg; mp[2, 0] = -mt*lt*cg
-    mp[1, 1] = ip; mp[2, 2] = mt*lt*lt
-    M = _mm(J.T, _mm(mp, J))
-    beta = (q[0]-q[1])/ls; u = q[2]-beta; mgl = mt*grav*lt
-    gb = -kt*u**3 - grav*cp*beta; gb_b = 3*kt*u*u - grav*cp; gb_g = -3*kt*u*u
-    gd = v[2]
-    r = np.empty(3)
-    r[0] = kl*q[0] + gb/ls + j0*mt*lt*sg*gd*gd
-    r[1] = kl*q[1] - gb/ls + j1*mt*lt*sg*gd*gd
-    r[2] = kt*u**3 + mgl*sg
+    mt, lt = c[3], c[4]
+    J = _jacobian(c)
+    M = _mass(q, c)
+    f, k = _internal(q, c)
+    h, dh_dq, dh_dv = _inertial(q, v, c)
     mi = inv3(M)
-    acc = -_mv(mi, r)
+    acc = -_mv(mi, f + h)
     # dM/dgamma a = J^T dMp J a, dMp = mt lt sin(g) (e0 e2^T + e2 e0^T)
+    sg = math.sin(q[2])
     ja = _mv(J, acc)
     dmp_ja = np.array([mt*lt*sg*ja[2], 0.0, mt*lt*sg*ja[0]])
     dma = _mv(J.T, dmp_ja)
-    rq = np.empty((3, 3))
-    rq[0, 0] = kl + gb_b/ls**2; rq[0, 1] = -gb_b/ls**2; rq[0, 2] = gb_g/ls + j0*mt*lt*cg*gd*gd + dma[0]
-    rq[1, 0] = -gb_b/ls**2; rq[1, 1] = kl + gb_b/ls**2; rq[1, 2] = -gb_g/ls + j1*mt*lt*cg*gd*gd + dma[1]
-    rq[2, 0] = gb_g/ls; rq[2, 1] = -gb_g/ls; rq[2, 2] = 3*kt*u*u + mgl*cg + dma[2]
-    dqm = _mm(mi, rq)
-    dvm = np.zeros((3, 3))
+    rq = k + dh_dq
     for i in range(3):
-        dvm[i, 2] = -(mi[i, 0]*j0 + mi[i, 1]*j1)*2.0*mt*lt*sg*gd
-        for j in range(3):
-            dqm[i, j] = -dqm[i, j]
+        rq[i, 2] += dma[i]
+    dqm = -_mm(mi, rq)
+    dvm = -_mm(mi, dh_dv)
     return acc, dqm, dvm
 
 
@@ -162,7 +210,8 @@ class GroundedPendulum(MechanicalSystem):
 
 def hertz_linear_stiffness(params: Params) -> float:
     """Tangent Hertz stiffness ``3/2 k_H sqrt(d_ref)`` (N/m) at the peak-firing side-force penetration."""
-    from pistones.models.engine import gas_force, slider_crank, wiebe_pressure
+    from pistones.models.pressure import gas_force, wiebe_pressure
+    from pistones.models.kinematics import slider_crank
 
     eng = params.engine
     p_max, theta_deg = wiebe_pressure(eng, params.gas).peak()
@@ -203,16 +252,9 @@ class PistonNES(MechanicalSystem):
         # gives exactly the kinetic, torsion and gravity energy of the free model
         object.__setattr__(self, "_free", p.with_values({"contact.clearance": 1.0}, source="nnm: contact off"))
 
-    # -- mass -----------------------------------------------------------------------------
-    def _mp(self, gamma):
-        p = self.params
-        m, mt, lt = p.piston.mass, p.m_t, p.nes.length
-        c = p.piston.m_pis * (p.piston.a - p.piston.b)
-        return np.array([[m + mt, c, -mt * lt * math.cos(gamma)], [c, p.piston.i_pis, 0.0],
-                         [-mt * lt * math.cos(gamma), 0.0, mt * lt * lt]])
-
+    # -- mass, inertial and internal forces: the compiled functions of the right-hand side -----
     def mass(self, q):
-        return self._jac.T @ self._mp(q[2]) @ self._jac
+        return _mass(np.asarray(q, float), self.constants)
 
     def mass_derivative(self, q):
         p = self.params
@@ -223,38 +265,10 @@ class PistonNES(MechanicalSystem):
         return out
 
     def inertial_force(self, q, v):
-        p = self.params
-        mtl = p.m_t * p.nes.length
-        g, gd = q[2], v[2]
-        col = self._jac.T[:, 0]  # J^T applied to (1, 0, 0)
-        h = col * mtl * math.sin(g) * gd * gd
-        dh_dq = np.zeros((3, 3))
-        dh_dq[:, 2] = col * mtl * math.cos(g) * gd * gd
-        dh_dv = np.zeros((3, 3))
-        dh_dv[:, 2] = col * 2.0 * mtl * math.sin(g) * gd
-        return h, dh_dq, dh_dv
+        return _inertial(np.asarray(q, float), np.asarray(v, float), self.constants)
 
-    # -- stiffness ------------------------------------------------------------------------
     def internal_force(self, q):
-        p = self.params
-        et, eb, gam = q
-        ls = p.piston.skirt_length
-        beta = (et - eb) / ls
-        u = gam - beta
-        kt, grav = p.nes.k_t, p.engine.gravity
-        c = p.piston.m_pis * (p.piston.a - p.piston.b)
-        mgl = p.m_t * grav * p.nes.length
-        kl = self.liner_stiffness
-        gb = -kt * u**3 - grav * c * beta          # dV/dbeta without the liner
-        gb_b = 3 * kt * u**2 - grav * c             # d(gb)/dbeta
-        gb_g = -3 * kt * u**2                       # d(gb)/dgamma
-        f = np.array([kl * et + gb / ls, kl * eb - gb / ls, kt * u**3 + mgl * math.sin(gam)])
-        k = np.array([
-            [kl + gb_b / ls**2, -gb_b / ls**2, gb_g / ls],
-            [-gb_b / ls**2, kl + gb_b / ls**2, -gb_g / ls],
-            [gb_g / ls, -gb_g / ls, 3 * kt * u**2 + mgl * math.cos(gam)],
-        ])
-        return f, k
+        return _internal(np.asarray(q, float), self.constants)
 
     def potential(self, q):
         et, eb, gam = q

@@ -1,0 +1,337 @@
+"""The Exudyn multibody backend: build a model script's system, solve, package a result.
+
+>>> from pistones.models import default_params
+>>> res = run_exudyn(default_params(), nes=True, cycles=3)
+>>> res.backend, res.metrics["noi_top"]
+
+The model comes from a *model script* (``models/piston_2dof.py``, ``models/piston_nes.py``,
+or a user's edited copy): a Python file defining ``build(mbs, params, table) -> Model``
+(docs/exudyn.md, "Script protocol"). Force laws and kinematics run as Exudyn symbolic user
+functions (C++); ``python_callbacks=True`` wraps each of them in a Python callback instead
+(slower; kept for comparison and as the fallback for laws that cannot be recorded).
+
+Solver: Exudyn's implicit generalized-alpha with fixed steps, spectral radius 1 (no
+numerical damping: the contact damping ratio is only 0.003) and Newton tolerances well
+below the state scale. The step follows from ``params.solver.rtol`` by :func:`step_deg`
+(the accuracy study in docs/exudyn.md): an integer number of steps per output sample, so
+the sensors record exactly on the output grid.
+
+Read-out: sensors on the piston node (pin ``e_p``, tilt ``beta`` and their rates and
+accelerations), on the first pendulum (``gamma``), on every contact connector and on the
+gas and side loads; ``e_t = e_p + a sin(beta)``, ``e_b = e_p - (L_s - a) sin(beta)`` are the
+exact skirt-corner positions of the rigid body (and their time derivatives). Per-cycle
+metrics use :mod:`pistones.analysis.metrics.objectives` on the sampled history.
+"""
+from __future__ import annotations
+
+import importlib.util
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from pistones.models.params import ParameterError, Params
+
+from pistones.analysis.backends.result import VARIABLE_UNITS, SimulationResult
+
+import pistones.models as _models_pkg
+
+#: where the shipped model scripts live (found through the import system, not by relative path)
+MODELS_DIR = Path(_models_pkg.__file__).resolve().parent
+DEFAULT_SCRIPTS = {False: MODELS_DIR / "piston_2dof.py", True: MODELS_DIR / "piston_nes.py"}
+
+#: step (deg of crank angle) at the reference tolerance rtol = 1e-8; GA is 2nd order, so the
+#: step scales with sqrt(rtol) (docs/exudyn.md, accuracy study)
+STEP_DEG_AT_1E8 = 0.1
+STEP_DEG_MAX = 0.1
+#: GA spectral radius when the side force is read from a rod constraint's Lagrange multiplier
+#: (``distance``/``rigid_rod`` linkages). At 1 the multiplier carries an undamped odd-even
+#: oscillation (+-1000 N at the 0.1-deg step, its mean the physical force); 0.98 damps it
+#: within ~10 deg while its numerical damping at the contact frequencies stays far below the
+#: step error (docs/exudyn.md, "Rigid connecting rod")
+SPECTRAL_RADIUS_ROD = 0.98
+
+#: ``--rod`` choices of ``pistones simulate`` -> ``linkage`` of the shipped model scripts
+ROD_LINKAGES = {"massless": "reduced", "rigid": "rigid_rod"}
+
+
+def step_deg(params: Params) -> float:
+    """Fixed GA step (deg) from ``solver.rtol``: ``0.1 deg * sqrt(rtol/1e-8)``, at most 0.1 deg."""
+    return min(STEP_DEG_MAX, STEP_DEG_AT_1E8 * math.sqrt(params.solver.rtol / 1e-8))
+
+
+def rod_build_kwargs(rod: str | None) -> dict:
+    """``build_kwargs`` for a ``--rod`` choice (``None`` -> the script's default linkage).
+
+    ``"massless"``: the reduced model's massless rod (docs/model.md s.3); ``"rigid"``: the rigid rod
+    with ``engine.rod_mass``, ``rod_inertia``, ``rod_cg`` (Exudyn only).
+    """
+    if rod is None:
+        return {}
+    if rod not in ROD_LINKAGES:
+        raise ParameterError(f"rod {rod!r}: use one of {', '.join(ROD_LINKAGES)}")
+    return {"linkage": ROD_LINKAGES[rod]}
+
+
+def load_script(path: str | Path):
+    """Import a model script and return its ``build`` function (ParameterError if unusable)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"model script {str(path)!r} not found")
+    spec = importlib.util.spec_from_file_location(f"pistones_model_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:  # the user's script: report, do not crash with a traceback
+        raise ParameterError(f"model script {path.name}: {type(exc).__name__}: {exc}") from None
+    build = getattr(module, "build", None)
+    if not callable(build):
+        raise ParameterError(f"model script {path.name} defines no build(mbs, params, table) function")
+    return build
+
+
+def build_system(params: Params, *, nes: bool, table, model_script=None, python_callbacks: bool = False,
+                 build_kwargs: dict | None = None):
+    """A fresh ``SystemContainer``, its ``mbs`` and the assembled :class:`Model` (not yet solved)."""
+    import exudyn as exu
+
+    build = load_script(model_script or DEFAULT_SCRIPTS[bool(nes)])
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    mbs.variables["pistones.python_callbacks"] = bool(python_callbacks)
+    model = build(mbs, params, table, **(build_kwargs or {}))
+    return sc, mbs, model
+
+
+def _sensors(mbs, model):
+    import exudyn as exu
+    import exudyn.itemInterface as ii
+
+    ov = exu.OutputVariableType
+
+    def node(n, kind):
+        return mbs.AddSensor(ii.SensorNode(nodeNumber=n, outputVariableType=kind, storeInternal=True, writeToFile=False))
+
+    s = {"q": node(model.piston.node, ov.Coordinates), "v": node(model.piston.node, ov.Coordinates_t),
+         "a": node(model.piston.node, ov.Coordinates_tt)}
+    if model.pendulums:
+        n = model.pendulums[0].node
+        s.update(gq=node(n, ov.Coordinates), gv=node(n, ov.Coordinates_t), ga=node(n, ov.Coordinates_tt))
+    for key, contact in model.contacts.items():
+        s[f"f_{key}"] = mbs.AddSensor(ii.SensorObject(objectNumber=contact.connector, outputVariableType=ov.Force,
+                                                      storeInternal=True, writeToFile=False))
+    s["gas"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.gas.load, storeInternal=True, writeToFile=False))
+    if model.crank.side_load is not None:
+        s["side"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.crank.side_load, storeInternal=True, writeToFile=False))
+    elif model.crank.rod_object is not None:
+        s["rod"] = mbs.AddSensor(ii.SensorObject(objectNumber=model.crank.rod_object, outputVariableType=ov.Force,
+                                                 storeInternal=True, writeToFile=False))
+    return s
+
+
+def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: float, spectral_radius: float = 1.0):
+    import exudyn as exu
+
+    ss = exu.SimulationSettings()
+    ti = ss.timeIntegration
+    ti.numberOfSteps = int(n_steps)
+    ti.endTime = float(t_end)
+    ti.verboseMode = 0
+    ti.generalizedAlpha.spectralRadius = float(spectral_radius)   # 1: no numerical damping
+    ti.generalizedAlpha.computeInitialAccelerations = True
+    ti.newton.relativeTolerance = 1e-8
+    ti.newton.absoluteTolerance = 1e-10
+    ti.newton.useModifiedNewton = True
+    ti.adaptiveStep = True                            # only halves a step whose Newton fails
+    ss.solution.file.write = False                    # never litter the cwd
+    ss.solution.sensors.writePeriod = float(write_dt) * (1.0 - 1e-9)
+    ss.show.statistics = False
+    ss.show.computationTime = False
+    return ss
+
+
+def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, model_script=None,
+               store: str = "default", evaluate: str = "all", pressure=None, python_callbacks: bool = False,
+               step: float | None = None, build_kwargs: dict | None = None,
+               end_deg: float | None = None) -> SimulationResult:
+    """Simulate with the Exudyn model; same result type and outputs as the direct ODE.
+
+    Parameters
+    ----------
+    params : Params
+    nes : bool
+        Default script: ``piston_nes.py`` if True, else ``piston_2dof.py``.
+    cycles : int, optional
+        Overrides ``params.run.cycles``.
+    model_script : path, optional
+        A model script (``build(mbs, params, table) -> Model``).
+    store, evaluate : str
+        As in :func:`pistones.analysis.backends.ode.run.simulate`.
+    pressure : PressureTable, optional
+        A measured trace; default the Wiebe model of ``params``.
+    python_callbacks : bool
+        Python user functions instead of symbolic ones (slower).
+    step : float, optional
+        GA step in deg of crank angle; default :func:`step_deg`. Must divide
+        ``run.output_step_deg``.
+    build_kwargs : dict, optional
+        Passed to ``build``; the shipped scripts take ``linkage`` = ``"reduced"`` (default),
+        ``"distance"`` or ``"rigid_rod"`` (see :func:`rod_build_kwargs`).
+    end_deg : float, optional
+        Stop after this crank angle (deg) instead of ``cycles`` full cycles (short
+        validation windows; the metrics of a cut cycle cover only the part simulated).
+
+    Returns
+    -------
+    SimulationResult
+        ``backend="exudyn"``.
+    """
+    import exudyn as exu
+
+    from pistones.analysis.backends.ode.run import add_power_loss, cycle_masks, pressure_table
+    from pistones.analysis.metrics.objectives import cycle_metrics_from_history
+
+    if cycles is not None:
+        params = params.with_values({"run.cycles": cycles}, source="run_exudyn")
+    n = params.run.cycles
+    table = pressure_table(params, pressure)
+    store_mask, eval_mask = cycle_masks(n, store, evaluate, params.run.stat_cycles)
+    out_deg = params.run.output_step_deg
+    h_deg = step_deg(params) if step is None else float(step)
+    k = max(1, int(round(out_deg / h_deg)))
+    if abs(out_deg / k - h_deg) > 1e-9 * out_deg and step is not None:
+        raise ParameterError(f"step {step!r} deg must divide run.output_step_deg = {out_deg!r} deg")
+    gpc = int(round(720.0 / out_deg))
+    T = params.engine.cycle_time
+    grid_dt = T / gpc
+
+    sc, mbs, model = build_system(params, nes=nes, table=table, model_script=model_script,
+                                  python_callbacks=python_callbacks, build_kwargs=build_kwargs)
+    sensors = _sensors(mbs, model)
+    mbs.Assemble()
+    n_out = n * gpc
+    if end_deg is not None:
+        n_out = min(n_out, int(math.floor(end_deg / out_deg + 1e-9)) + 1)
+    rho = 1.0 if model.crank.side_load is not None else SPECTRAL_RADIUS_ROD
+    ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho)
+    solver = exu.MainSolverImplicitSecondOrder()
+    t0 = time.perf_counter()
+    try:
+        ok = bool(solver.SolveSystem(mbs, ss))
+        message = "success" if ok else "Exudyn solver did not converge"
+    except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
+        ok, message = False, f"Exudyn solver failed: {exc}"
+    solve_s = time.perf_counter() - t0
+    stats = {"steps": int(n_out * k), "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
+             "newton_iterations": int(solver.it.newtonStepsCount),
+             "jacobians": int(solver.it.newtonJacobiCount)}
+    data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
+    history = _history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)
+    complete = history is not None and history.sizes["crank_angle_deg"] >= n_out
+    if not complete and ok:
+        ok, message = False, "sensor record incomplete"
+    keep = np.flatnonzero(eval_mask) + 1
+    if history is not None:
+        keep = keep[np.isin(keep, np.unique(history["cycle"].values))]
+        evaluated = history.isel(crank_angle_deg=np.isin(history["cycle"].values, keep))
+        cyc = cycle_metrics_from_history(evaluated, params.contact.clearance)
+        cyc = cyc.reindex(cycle=keep)
+    else:
+        cyc = xr.Dataset(coords={"cycle": keep})
+    cyc = add_power_loss(cyc, history, eval_mask, params)
+    if history is not None:
+        stored = np.flatnonzero(store_mask) + 1
+        history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
+    del model, mbs, sc                                 # symbolic functions die with the system
+    return SimulationResult(params=params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
+                            success=ok, message=message, solve_s=solve_s, stats=stats,
+                            pressure_source=table.source)
+
+
+def _on_grid(rows: np.ndarray, grid_dt: float, n_grid: int) -> np.ndarray:
+    """Rows of a sensor record that sit on the output grid, one per grid index."""
+    j = np.rint(rows[:, 0] / grid_dt).astype(np.int64)
+    # Exudyn accumulates t step by step, so its sample times drift by rounding (~1e-12 s
+    # after 1e5 steps); any tolerance below half a step identifies the grid point
+    on = (np.abs(rows[:, 0] - j * grid_dt) < 1e-3 * grid_dt) & (j < n_grid)
+    rows, j = rows[on], j[on]
+    _, first = np.unique(j, return_index=True)
+    return rows[first]
+
+
+def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
+    n_grid = n * gpc
+    q = _on_grid(data["q"], grid_dt, n_grid)
+    m = q.shape[0]
+    if m == 0:
+        return None
+    cols = {key: _on_grid(v, grid_dt, n_grid)[:m] for key, v in data.items()}
+    m = min(c.shape[0] for c in cols.values())
+    cols = {key: v[:m] for key, v in cols.items()}
+    t = cols["q"][:, 0]
+    ep, beta = cols["q"][:, 2], cols["q"][:, 3]
+    vp, vbeta = cols["v"][:, 2], cols["v"][:, 3]
+    ap, abeta = cols["a"][:, 2], cols["a"][:, 3]
+    top, bottom = model.piston.top, model.piston.bottom
+    sb, cb = np.sin(beta), np.cos(beta)
+
+    def corner(h):
+        return (ep + h * sb, vp + h * cb * vbeta, ap + h * (cb * abeta - sb * vbeta**2))
+
+    e_t, e_t_dot, e_t_ddot = corner(top)
+    e_b, e_b_dot, e_b_ddot = corner(bottom)
+    zero = np.zeros(m)
+    if "gq" in cols:
+        gamma, gamma_dot, gamma_ddot = cols["gq"][:, 3], cols["gv"][:, 3], cols["ga"][:, 3]
+    else:
+        gamma = gamma_dot = gamma_ddot = zero
+    omega = params.engine.omega
+    e = params.engine
+    from pistones.models.kinematics import slider_crank
+
+    _, x_pin_dot, _, tan_phi = slider_crank(omega * t, omega, e.crank_radius, e.conrod)
+    F_G = -cols["gas"][:, 1]
+    if "side" in cols:
+        F_side = cols["side"][:, 2]
+    elif "rod" in cols:
+        F_side = _rod_side_force(cols["rod"], ep, omega * t, e)
+        if steps_per_sample % 2 == 1 and m >= 3:
+            # the rod force is a GA Lagrange multiplier: its parasitic odd-even mode (period
+            # two steps, +-20-50 N left after spectral radius 0.98) alternates from sample to
+            # sample when a sample is an odd number of steps; the (1/4, 1/2, 1/4) filter
+            # removes it exactly and changes a smooth force by O(h^2) (docs/exudyn.md)
+            F_side = np.concatenate([F_side[:1], 0.25 * F_side[:-2] + 0.5 * F_side[1:-1] + 0.25 * F_side[2:],
+                                     F_side[-1:]])
+    else:
+        F_side = np.full(m, np.nan)
+    if model.crank.kind != "reduced":
+        x_pin_dot = cols["v"][:, 1]
+    # contact force magnitudes: the connector applies -(returned vector) to the corner,
+    # whose lateral part is side * f
+    forces = {}
+    for key in "ABCD":
+        if f"f_{key}" in cols:
+            forces[f"f_{key}"] = model.contacts[key].side * cols[f"f_{key}"][:, 2]
+        else:
+            forces[f"f_{key}"] = zero
+    values = {"time": t, "e_t": e_t, "e_b": e_b, "gamma": gamma, "e_t_dot": e_t_dot, "e_b_dot": e_b_dot,
+              "gamma_dot": gamma_dot, "e_t_ddot": e_t_ddot, "e_b_ddot": e_b_ddot, "gamma_ddot": gamma_ddot,
+              **forces, "F_G": F_G, "F_side": F_side, "x_pin_dot": x_pin_dot,
+              "pressure": F_G / e.piston_area + params.gas.p_ref}
+    theta = t * omega * 180.0 / math.pi
+    cycle = np.rint(t / grid_dt).astype(np.int64) // gpc + 1
+    return xr.Dataset({k: ("crank_angle_deg", v, {"units": VARIABLE_UNITS[k]}) for k, v in values.items()},
+                      coords={"crank_angle_deg": ("crank_angle_deg", theta, {"units": "deg"}),
+                              "cycle": ("crank_angle_deg", cycle),
+                              "cycle_angle_deg": ("crank_angle_deg", theta - 720.0 * (cycle - 1), {"units": "deg"})})
+
+
+def _rod_side_force(rows, ep, theta, engine):
+    """Lateral rod force on the pin from a rod constraint's force sensor (N)."""
+    if rows.shape[1] >= 4:                  # revolute joint: force vector
+        return -rows[:, 2]
+    s = rows[:, 1]                          # distance constraint: scalar force along the rod
+    dz = ep + engine.crank_radius * np.sin(theta)
+    return -s * dz / engine.conrod

@@ -1,0 +1,439 @@
+"""Direct ODE model of the piston (2-DOF) and piston + pendulum NES (3-DOF), compiled.
+
+The equations of motion are the kernel :func:`pistones.models.equations.evaluate`
+(docs/model.md s.3, s.4), shared with the NNM piston system and the energy.
+
+Integrator: Dormand-Prince 5(4) with scipy's coefficients, error control on the six
+mechanical states (``atol`` in m for displacements, ``atol/L_t`` for the angle and
+``atol * omega`` for the rates: atol per crank radian), 4th-order dense output.
+Every change of a corner's contact state (penetration ``d`` crossing zero) is located
+on the dense output by bisection and the step is truncated there, so no step straddles
+the non-smooth onset of the Hertz law and the onset count is exact for the integrated
+trajectory (crossings are searched at the step ends and three interior points; the
+step is capped at ``MAX_STEP_DEG`` so a whole contact cannot hide inside one step).
+
+Four quadrature states integrate the contact work (docs/model.md s.5, eq. 8) with the same
+steps: ``ET_TS = int (f_A d_A' + f_C d_C') dt`` and ``ET_ATS`` likewise, plus the
+loading-only parts (``d' > 0``). They do not enter the error norm.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from pistones.models.equations import (  # noqa: F401  (re-exported: the kernel and its packed parameters)
+    I_A, I_AP, I_B, I_C, I_CH0, I_CT, I_G, I_GAS, I_INV_DEN2, I_INV_I, I_INV_LS, I_INV_LT, I_INV_MTLT2,
+    I_IPIS, I_KH, I_KT, I_L, I_LS, I_LT, I_MPIN, I_MPIS, I_MT, I_NES, I_OMEGA, I_PREF, I_R, N_OUT, N_PARAM,
+    RAD2DEG, evaluate, pack_params)
+from pistones.models.pressure import PressureTable
+from pistones.models.params import Params
+
+#: largest step in crank angle (deg): keeps every contact longer than ~0.1 deg visible
+#: to the crossing search (contacts here last several deg).
+MAX_STEP_DEG = 0.5
+#: relative overshoots past a located contact switch tried when truncating a step
+SWITCH_OVERSHOOT = (1e-3, 1e-2, 1e-1)
+#: PI controller of dopri5 (Hairer et al., Solving ODEs I, II.4): beta = 0.04, exponent 0.2 - 0.75 beta
+PI_BETA = 0.04
+PI_EXP = 0.2 - 0.75 * PI_BETA
+
+# ---- state ------------------------------------------------------------------------------
+N_MECH = 6            # e_t, e_b, gamma, e_t', e_b', gamma'
+N_STATE = 10          # + W_TS, W_ATS, W_TS_load, W_ATS_load
+
+# ---- observation channels on the output grid ---------------------------------------------
+CHANNELS = ("time", "e_t", "e_b", "gamma", "e_t_dot", "e_b_dot", "gamma_dot",
+            "e_t_ddot", "e_b_ddot", "gamma_ddot", "f_A", "f_B", "f_C", "f_D", "F_G", "F_side",
+            "x_pin_dot", "pressure")
+N_CH = len(CHANNELS)
+
+# ---- per-cycle metrics computed in the loop -------------------------------------------------
+CYCLE_FIELDS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "max_penetration",
+                "onsets_A", "onsets_B", "onsets_C", "onsets_D",
+                "et_ts", "et_ats", "et_ts_loading", "et_ats_loading")
+N_CYC = len(CYCLE_FIELDS)
+
+# Dormand-Prince 5(4) tableau and dense-output matrix as in scipy.integrate RK45.
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+_A = np.array([
+    [0, 0, 0, 0, 0],
+    [1 / 5, 0, 0, 0, 0],
+    [3 / 40, 9 / 40, 0, 0, 0],
+    [44 / 45, -56 / 15, 32 / 9, 0, 0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+_B = np.array([35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+_E = np.array([-71 / 57600, 0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+_P = np.array([
+    [1, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0, 0, 0, 0],
+    [0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
+    [0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0, 127303824393 / 49829197408, -318862633887 / 49829197408, 701980252875 / 199316789632],
+    [0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
+
+
+@numba.njit(cache=True)
+def _deriv(t, y, P, th0, step, ptab, dptab, off, work, dy):
+    evaluate(t, y, P, th0, step, ptab, dptab, off, work)
+    dy[0] = y[3]
+    dy[1] = y[4]
+    dy[2] = y[5]
+    dy[3] = work[0]
+    dy[4] = work[1]
+    dy[5] = work[2]
+    dy[6] = work[11]
+    dy[7] = work[12]
+    dy[8] = work[13]
+    dy[9] = work[14]
+
+
+@numba.njit(cache=True)
+def _dense(y_old, K, h, theta, n_comp, out):
+    """4th-order Dormand-Prince dense output at fraction ``theta`` of the step."""
+    t1 = theta
+    t2 = t1 * theta
+    t3 = t2 * theta
+    t4 = t3 * theta
+    for i in range(n_comp):
+        acc = 0.0
+        for s in range(7):
+            if s != 1:                    # the second stage has no weight in the interpolant
+                acc += K[s, i] * (_P[s, 0] * t1 + _P[s, 1] * t2 + _P[s, 2] * t3 + _P[s, 3] * t4)
+        out[i] = y_old[i] + h * acc
+
+
+@numba.njit(cache=True)
+def _penetration(y, corner, c):
+    if corner == 0:
+        return y[0] - c
+    if corner == 1:
+        return -y[0] - c
+    if corner == 2:
+        return y[1] - c
+    return -y[1] - c
+
+
+@numba.njit(cache=True)
+def _rk_step(t, y, h, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new):
+    """One Dormand-Prince step from (t, y); K[0] must hold f(t, y). Fills K[1..6], y_new."""
+    n = y.shape[0]
+    for s in range(1, 6):
+        # the right-hand side reads only the mechanical states (the work integrals are
+        # pure quadratures), so the stage vectors need only those
+        for i in range(N_MECH):
+            acc = 0.0
+            for j in range(s):
+                acc += _A[s, j] * K[j, i]
+            ytmp[i] = y[i] + h * acc
+        _deriv(t + _C[s] * h, ytmp, P, th0, step, ptab, dptab, off, work, K[s])
+    for i in range(n):
+        acc = 0.0
+        for j in range(6):
+            acc += _B[j] * K[j, i]
+        y_new[i] = y[i] + h * acc
+    _deriv(t + h, y_new, P, th0, step, ptab, dptab, off, work, K[6])
+
+
+@numba.njit(cache=True)
+def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1,
+              n_cycles, grid_dt, grid_per_cycle, eval_mask, store_mask, rtol, atol,
+              h_first, max_step, max_steps):
+    """Integrate over the given segments; return (history, cycle_metrics, y_end, stats).
+
+    Parameters
+    ----------
+    seg_t0, seg_t1, seg_off, seg_cycle : arrays, shape (n_seg,)
+        Segment start/end times (s), pressure-table offset (deg) and cycle index. The
+        integrator never steps across a segment end (forcing discontinuities).
+    seg_j0, seg_j1 : int arrays, shape (n_seg,)
+        The output grid points ``seg_j0 <= j < seg_j1`` belong to the segment (decided by
+        index, so a point on a discontinuity always takes the same side).
+    grid_dt : float
+        Output spacing (s); grid point ``j`` sits at ``j * grid_dt`` and belongs to cycle
+        ``j // grid_per_cycle``.
+    eval_mask, store_mask : bool arrays, shape (n_cycles,)
+        Cycles whose grid is evaluated (per-cycle metrics) / stored in the history.
+    atol : array, shape (6,)
+
+    Returns
+    -------
+    hist : ndarray, shape (n_stored_points, N_CH)
+    cyc : ndarray, shape (n_cycles, N_CYC)   (NaN for cycles not evaluated)
+    y : ndarray, shape (N_STATE,)
+    stats : int array [status, n_accepted, n_rejected, n_fev, n_switch_steps, n_switch_fallbacks]
+        status 0 = success, -1 = too many steps, -2 = step size underflow, -3 = non-finite.
+    """
+    n = y0.shape[0]
+    n_store = 0
+    for c in range(n_cycles):
+        if store_mask[c]:
+            n_store += grid_per_cycle
+    hist = np.empty((n_store, N_CH))
+    cyc = np.full((n_cycles, N_CYC), np.nan)
+    for c in range(n_cycles):
+        for f in range(5, 9):
+            cyc[c, f] = 0.0
+        if eval_mask[c]:
+            cyc[c, 0] = -np.inf
+            cyc[c, 1] = np.inf
+            cyc[c, 2] = -np.inf
+            cyc[c, 3] = np.inf
+            cyc[c, 4] = -np.inf
+    w_start = np.zeros(4)
+    store_row = np.full(n_cycles, -1, dtype=np.int64)
+    r = 0
+    for c in range(n_cycles):
+        if store_mask[c]:
+            store_row[c] = r
+            r += grid_per_cycle
+
+    y = y0.copy()
+    y_new = np.empty(n)
+    ytmp = np.empty(n)
+    yg = np.empty(n)
+    K = np.empty((7, n))
+    Ksave = np.empty((7, n))
+    ysave = np.empty(n)
+    samp = np.empty((4, 2))
+    work = np.empty(N_OUT)
+    stats = np.zeros(6, dtype=np.int64)
+    rejected_last = False
+    h = h_first
+    err_old = 1e-4
+    jg = 0                      # next grid index
+    cur_cycle = -1
+
+    for sgi in range(seg_t0.shape[0]):
+        t = seg_t0[sgi]
+        t_end = seg_t1[sgi]
+        jg = seg_j0[sgi]
+        off = seg_off[sgi]
+        cyc_i = seg_cycle[sgi]
+        if cyc_i != cur_cycle:
+            for q in range(4):
+                w_start[q] = y[6 + q]
+            cur_cycle = cyc_i
+        _deriv(t, y, P, th0, step, ptab, dptab, off, work, K[0])
+        stats[3] += 1
+        while t < t_end:
+            if stats[1] + stats[2] >= max_steps:
+                stats[0] = -1
+                return hist, cyc, y, stats
+            h = min(h, max_step)
+            last = False
+            # land on the segment end rather than leave a sliver of a step before it
+            if t + h >= t_end or t_end - (t + h) < 1e-8 * h:
+                h = t_end - t
+                last = True
+            if h <= 1e-15 * max(abs(t), 1e-3):
+                stats[0] = -2
+                return hist, cyc, y, stats
+            _rk_step(t, y, h, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
+            stats[3] += 6
+            # error norm over the mechanical states
+            err = 0.0
+            for i in range(N_MECH):
+                e = 0.0
+                for s in range(7):
+                    e += _E[s] * K[s, i]
+                e *= h
+                sc = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
+                err += (e / sc) ** 2
+            err = math.sqrt(err / N_MECH)
+            if not math.isfinite(err):
+                if h < 1e-14:
+                    stats[0] = -3
+                    return hist, cyc, y, stats
+                h *= 0.2
+                stats[2] += 1
+                rejected_last = True
+                continue
+            # PI step control with Lund stabilisation (Hairer, Norsett & Wanner, dopri5)
+            fac11 = err ** PI_EXP if err > 0.0 else 0.0
+            if err > 1.0:
+                h /= min(5.0, fac11 / 0.9)
+                stats[2] += 1
+                rejected_last = True
+                continue
+            # ---- accepted: look for contact switches inside the step
+            theta_hit = 2.0
+            c_cl = P[I_C]
+            # skirt positions at three interior points and the end, shared by the corners
+            for k in range(3):
+                _dense(y, K, h, 0.25 * (k + 1), 2, yg)
+                samp[k, 0] = yg[0]
+                samp[k, 1] = yg[1]
+            samp[3, 0] = y_new[0]
+            samp[3, 1] = y_new[1]
+            for corner in range(4):
+                in_prev = _penetration(y, corner, c_cl) > 0.0
+                lo = 0.0
+                hi = 1.0
+                found = False
+                for k in range(4):
+                    if (_penetration(samp[k], corner, c_cl) > 0.0) != in_prev:
+                        hi = 0.25 * (k + 1)
+                        found = True
+                        break
+                    lo = 0.25 * (k + 1)
+                if found:
+                    # bisection on the dense output; keep ``hi`` on the far side
+                    for _ in range(60):
+                        if hi - lo < 1e-13:
+                            break
+                        mid = 0.5 * (lo + hi)
+                        _dense(y, K, h, mid, 2, yg)
+                        if (_penetration(yg, corner, c_cl) > 0.0) != in_prev:
+                            hi = mid
+                        else:
+                            lo = mid
+                    if hi < theta_hit:
+                        theta_hit = hi
+            fac = fac11 / err_old ** PI_BETA
+            factor = 1.0 / max(0.1, min(5.0, fac / 0.9))
+            if rejected_last:          # dopri5: no growth right after a rejection
+                factor = min(factor, 1.0)
+            rejected_last = False
+            err_old = max(err, 1e-4)
+            if theta_hit < 1.0 - 1e-9:
+                # truncate the step just past the first switch and redo it (it is smaller
+                # than an accepted step, so its error needs no new check). The redone end
+                # differs from the interpolant by ~ the local error, so the overshoot past
+                # the located switch grows until the redone end really has switched; only
+                # if none does (a grazing contact) is the full step kept.
+                for i in range(n):
+                    ysave[i] = y_new[i]
+                    for s in range(7):
+                        Ksave[s, i] = K[s, i]
+                h_full = h
+                switched = False
+                for ov in SWITCH_OVERSHOOT:
+                    h_try = h_full * min(1.0, theta_hit * (1.0 + ov))
+                    if h_try >= h_full:
+                        break
+                    _rk_step(t, y, h_try, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
+                    stats[3] += 6
+                    for corner in range(4):
+                        if (_penetration(y, corner, c_cl) > 0.0) != (_penetration(y_new, corner, c_cl) > 0.0):
+                            switched = True
+                    if switched:
+                        break
+                if switched:
+                    h = h_try
+                    last = False
+                    stats[4] += 1
+                    # the next step starts at a non-smooth point: take the size the
+                    # accepted full step asked for, but no more than it was
+                    factor = min(factor, 1.0) * h_full / h_try
+                else:
+                    stats[5] += 1
+                    h = h_full
+                    for i in range(n):
+                        y_new[i] = ysave[i]
+                        for s in range(7):
+                            K[s, i] = Ksave[s, i]
+            t_new = t_end if last else t + h
+            # ---- onsets (transition d <= 0 to d > 0) across the accepted step
+            for corner in range(4):
+                if _penetration(y, corner, c_cl) <= 0.0 and _penetration(y_new, corner, c_cl) > 0.0:
+                    cyc[cyc_i, 5 + corner] += 1.0
+            # ---- output grid points of this segment up to t_new (all of them at its end)
+            while jg < seg_j1[sgi]:
+                tg = jg * grid_dt
+                if tg > t_new and not last:
+                    break
+                gc = jg // grid_per_cycle
+                if eval_mask[gc] or store_mask[gc]:
+                    th = (tg - t) / h if h > 0.0 else 0.0
+                    if th < 0.0:
+                        th = 0.0
+                    if th > 1.0:
+                        th = 1.0
+                    _dense(y, K, h, th, n, yg)
+                    evaluate(tg, yg, P, th0, step, ptab, dptab, off, work)
+                    if eval_mask[gc]:
+                        cyc[gc, 0] = max(cyc[gc, 0], work[0])
+                        cyc[gc, 1] = min(cyc[gc, 1], work[0])
+                        cyc[gc, 2] = max(cyc[gc, 2], work[1])
+                        cyc[gc, 3] = min(cyc[gc, 3], work[1])
+                        pen = max(abs(yg[0]), abs(yg[1])) - c_cl
+                        cyc[gc, 4] = max(cyc[gc, 4], pen)
+                    if store_mask[gc]:
+                        row = store_row[gc] + jg - gc * grid_per_cycle
+                        hist[row, 0] = tg
+                        for i in range(6):
+                            hist[row, 1 + i] = yg[i]
+                        hist[row, 7] = work[0]
+                        hist[row, 8] = work[1]
+                        hist[row, 9] = work[2]
+                        for i in range(8):
+                            hist[row, 10 + i] = work[3 + i]
+                jg += 1
+            for i in range(n):
+                y[i] = y_new[i]
+                K[0, i] = K[6, i]
+            t = t_new
+            stats[1] += 1
+            h = h * factor
+        # end of segment: close the cycle's work integrals when the next segment is a new cycle
+        if sgi == seg_t0.shape[0] - 1 or seg_cycle[sgi + 1] != cyc_i:
+            for q in range(4):
+                cyc[cyc_i, 9 + q] = y[6 + q] - w_start[q]
+    return hist, cyc, y, stats
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Segments of a run (see :func:`integrate`)."""
+
+    seg_t0: np.ndarray
+    seg_t1: np.ndarray
+    seg_off: np.ndarray
+    seg_cycle: np.ndarray
+    seg_j0: np.ndarray
+    seg_j1: np.ndarray
+    n_cycles: int
+    grid_dt: float
+    grid_per_cycle: int
+
+
+def cycle_schedule(params: Params, table: PressureTable, cycles: int) -> Schedule:
+    """Split each 720-deg cycle at the pressure table's discontinuity ``theta_b``."""
+    T = params.engine.cycle_time
+    tb = table.theta_break_deg
+    gpc = int(round(720.0 / params.run.output_step_deg))
+    # grid points with theta < theta_b belong to the first segment (integer arithmetic,
+    # so the point on the discontinuity always takes the right-hand value)
+    kb = min(gpc, int(math.ceil(tb / params.run.output_step_deg - 1e-9)))
+    t0, t1, off, cyc, j0, j1 = [], [], [], [], [], []
+    for c in range(cycles):
+        if tb < 720.0:
+            t0 += [T * c, T * (c + tb / 720.0)]
+            t1 += [T * (c + tb / 720.0), T * (c + 1)]
+            off += [720.0 * c, 720.0 * (c + 1)]
+            cyc += [c, c]
+            j0 += [c * gpc, c * gpc + kb]
+            j1 += [c * gpc + kb, (c + 1) * gpc]
+        else:
+            t0.append(T * c)
+            t1.append(T * (c + 1))
+            off.append(720.0 * c)
+            cyc.append(c)
+            j0.append(c * gpc)
+            j1.append((c + 1) * gpc)
+    i64 = np.int64
+    return Schedule(np.array(t0), np.array(t1), np.array(off), np.array(cyc, dtype=i64), np.array(j0, dtype=i64),
+                    np.array(j1, dtype=i64), cycles, T / gpc, gpc)
+
+
+def atol_vector(params: Params, omega: float) -> np.ndarray:
+    """Absolute tolerances of the six mechanical states (see module docstring)."""
+    a = params.solver.atol
+    w = omega if omega > 0 else 2 * math.pi * params.engine.rpm / 60.0
+    lt = params.nes.length
+    return np.array([a, a, a / lt, a * w, a * w, a * w / lt])

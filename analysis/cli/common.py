@@ -1,0 +1,73 @@
+"""Options every command shares: the parameter set, overrides, the NES design, run length."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pistones.models.params import Params, load_params
+
+
+def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = True) -> None:
+    g = p.add_argument_group("parameters")
+    g.add_argument("--params", metavar="FILE", help="TOML parameter file merged over the default set crf450-estimate")
+    g.add_argument("--set", metavar="GROUP.KEY=VALUE", action="append", default=[],
+                   help="override one parameter (repeatable), e.g. --set contact.clearance=25e-6")
+    if run:
+        g.add_argument("--rpm", type=float, help="engine speed (default: engine.rpm)")
+        g.add_argument("--cycles", type=int, help="engine cycles to simulate (default: run.cycles)")
+        g.add_argument("--pressure-trace", metavar="CSV",
+                       help="measured cylinder pressure (crank angle deg, pressure Pa, 0-720 deg) instead of the Wiebe model")
+    if nes:
+        g.add_argument("--nes", action="store_true", help="the 3-DOF piston + pendulum NES model")
+        g.add_argument("--mass-ratio", type=float, metavar="E", help="NES mass ratio epsilon in %% (default: nes.mass_ratio)")
+        g.add_argument("--kt", type=float, metavar="K", help="NES cubic stiffness k_t in Nm/rad^3 (default: nes.k_t)")
+        g.add_argument("--ct", type=float, metavar="C", help="NES damping c_t in Nms/rad (default: nes.c_t)")
+
+
+def params_from_args(args) -> Params:
+    """Build the validated parameter set from the shared options (ParameterError on bad input)."""
+    over = {}
+    for item in getattr(args, "set", []) or []:
+        if "=" not in item:
+            from pistones.models.params import ParameterError
+            raise ParameterError(f"--set {item!r}: expected group.key=value")
+        k, v = item.split("=", 1)
+        over[k.strip()] = v
+    for opt, key in (("rpm", "engine.rpm"), ("cycles", "run.cycles"), ("mass_ratio", "nes.mass_ratio"),
+                     ("kt", "nes.k_t"), ("ct", "nes.c_t")):
+        v = getattr(args, opt, None)
+        if v is not None:
+            over[key] = v
+    return load_params(getattr(args, "params", None), over)
+
+
+def pressure_from_args(args):
+    """The measured pressure table of ``--pressure-trace``, or None for the Wiebe model."""
+    path = getattr(args, "pressure_trace", None)
+    if not path:
+        return None
+    from pistones.models.pressure import read_pressure_csv
+
+    return read_pressure_csv(Path(path))
+
+
+def params_with_eval_cycles(args) -> Params:
+    """:func:`params_from_args` with ``--eval-cycles N`` applied as ``run.stat_cycles``.
+
+    Refuses more evaluation cycles than simulated cycles (UsageError, exit 2).
+    """
+    from pistones.analysis.cli.main import UsageError
+
+    if getattr(args, "eval_cycles", None) is not None:
+        args.set = list(args.set) + [f"run.stat_cycles={args.eval_cycles}"]
+    params = params_from_args(args)
+    if params.run.stat_cycles > params.run.cycles:
+        raise UsageError(f"--eval-cycles {params.run.stat_cycles} exceeds --cycles {params.run.cycles}")
+    return params
+
+
+def add_scale_out_args(group, what: str = "the tasks") -> None:
+    """``--workers N`` or ``--scheduler tcp://HOST:PORT`` (mutually exclusive)."""
+    ex = group.add_mutually_exclusive_group()
+    ex.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: CPU count)")
+    ex.add_argument("--scheduler", metavar="tcp://HOST:PORT", help=f"run {what} on this dask.distributed scheduler")

@@ -1,0 +1,95 @@
+"""``pistones nnm``: one NNM branch of a built-in conservative system, with its FEP.
+
+Writes ``DIR/branch.csv`` (columns ``energy`` (J), ``period`` (s), ``frequency_rad_s``,
+``frequency_hz``, ``stable`` (1/0, Floquet), ``max_multiplier_modulus``, then the initial
+state ``q0_<dof>``, ``v0_<dof>``), ``DIR/branch.json`` (system, parameters, linear
+frequency, success and message) and ``DIR/fep.png``.
+
+``--set key=value``: a parameter of the built-in system (``k3=0.5`` for duffing and
+kerschen2dof, ``k=1`` for duffing, ``omega0_sq=1`` for pendulum, ``liner_stiffness=1e8`` N/m
+for piston) or, for grounded-pendulum and piston, ``group.key=value`` of the parameter set.
+"""
+from __future__ import annotations
+
+import math
+
+SYSTEM_NAMES = ("duffing", "pendulum", "kerschen2dof", "grounded-pendulum", "piston")
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("nnm", help="NNM branch (backbone) by shooting + pseudo-arclength continuation",
+                              description=__doc__.splitlines()[0])
+    p.add_argument("--system", required=True, choices=SYSTEM_NAMES)
+    p.add_argument("--mode", type=int, default=1, metavar="K", help="linear mode to start from (1 = lowest; default 1)")
+    p.add_argument("--energy-range", default=None, metavar="EMIN:EMAX",
+                   help="energy range in J (default: 1e-4:10 for the unit benchmarks, 1e-7:1 for grounded-pendulum and piston)")
+    p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                   help="system parameter (k3=0.5) or parameter-set value (nes.k_t=80); repeatable")
+    p.add_argument("--params", metavar="FILE", help="TOML parameter file (grounded-pendulum, piston)")
+    p.add_argument("--rtol", type=float, default=1e-11, help="integration tolerance of the shooting (default 1e-11)")
+    p.add_argument("--max-steps", type=int, default=300, help="continuation steps (default 300)")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=run)
+
+
+def parse_energy_range(text: str):
+    from pistones.analysis.cli.main import UsageError
+
+    try:
+        lo, hi = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise UsageError(f"--energy-range {text!r}: expected EMIN:EMAX in J, e.g. 1e-4:10") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise UsageError(f"--energy-range {text!r}: need 0 < EMIN < EMAX")
+    return lo, hi
+
+
+def parse_sets(items):
+    from pistones.models.params import ParameterError
+
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(f"--set {item!r}: expected key=value")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def run(args) -> int:
+    from dataclasses import replace
+    from pathlib import Path
+
+    from pistones.analysis.cli.main import UsageError
+    from pistones.nnm.systems import SYSTEMS, make_system
+
+    default_range = "1e-7:1" if SYSTEMS[args.system][1] else "1e-4:10"
+    e_min, e_max = parse_energy_range(args.energy_range or default_range)
+    system = make_system(args.system, parse_sets(args.set), args.params)
+    if not 1 <= args.mode <= system.n_dof:
+        raise UsageError(f"--mode {args.mode}: system {args.system!r} has modes 1..{system.n_dof}")
+    if not 0 < args.rtol < 1e-3:
+        raise UsageError(f"--rtol {args.rtol!r}: must lie in (0, 1e-3)")
+    if args.max_steps < 1:
+        raise UsageError("--max-steps must be >= 1")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    from pistones.analysis.plots.fep import plot_branches
+    from pistones.analysis.io import save_figure, write_json
+    from pistones.nnm.backbone import DEFAULT_STEP, compute_branch
+    from pistones.nnm.shooting import ShootingOptions
+
+    branch = compute_branch(system, mode=args.mode, energy_min=e_min, energy_max=e_max,
+                            step=replace(DEFAULT_STEP, max_steps=args.max_steps),
+                            options=ShootingOptions(rtol=args.rtol))
+    branch.to_csv(out / "branch.csv")
+    write_json(out / "branch.json", branch.summary())
+    if branch.n_points:
+        fig = plot_branches([branch], title=f"{args.system}: NNM branch of mode {args.mode}")
+        save_figure(out / "fep.png", fig)
+    print(f"{args.system} mode {args.mode}: {branch.n_points} points, E {e_min:g}..{e_max:g} J, "
+          f"f {branch.frequency_hz.min() if branch.n_points else float('nan'):.6g}.."
+          f"{branch.frequency_hz.max() if branch.n_points else float('nan'):.6g} Hz, "
+          f"{int((~branch.stable).sum())} unstable; {branch.message} -> {out}")
+    return 0 if branch.success and branch.n_points else 1

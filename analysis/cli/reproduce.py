@@ -1,0 +1,159 @@
+"""``pistones reproduce``: the whole study end to end, with a report beside the paper's numbers.
+
+Stages run the project's own commands into sub-directories of DIR (so each stage's cache is
+reused on a rerun); a failing stage is recorded, the later stages still run where they can,
+the report names the failure and the command exits non-zero.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from pistones.analysis.cli.common import add_param_args
+
+#: the coarse grid of --quick (a few minutes on two cores)
+QUICK = {"sweep": ["--mass-ratios", "5,12.5,20", "--kt", "20:100:40", "--ct", "0.01:0.03:0.01",
+                   "--cycles", "12", "--eval-cycles", "6"],
+         "cycles": "12", "speeds": ["--rpm", "2000:5000:1500", "--cycles", "12"]}
+
+PAPER_CLAIMS = [
+    ("severity", "The NES reduces impact severity at every mass ratio's optimum (Table 2: +8 to +15 %)"),
+    ("noi", "The NES reduces the number of impacts at the optima (Table 2: +8 to +38 %)"),
+    ("et", "The NES reduces the energy transferred to the liner at the optima (Table 2: +4 to +14 %)"),
+    ("na15", "No design improves all eight criteria at 15 % mass ratio (Table 1: NA)"),
+    ("power", "The NES increases the mean friction power loss by 6 % (12.5 %) and 12 % (20 %)"),
+    ("speed", "The NES is robust to engine speed"),
+    ("pareto", "(Beyond the paper) A continuous multi-objective search finds designs that dominate the grid optima"),
+    ("fep", "The 12.5 %, k_t = 80 backbone crosses the dense region of the energy-wavelet cloud"),
+]
+
+
+def register(sub) -> None:
+    p = sub.add_parser("reproduce", help="the whole study end to end with a report (report.html, report.md)",
+                       description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_param_args(p, nes=False, run=False)
+    p.add_argument("--quick", action="store_true", help="coarse grid and fewer cycles (a few minutes)")
+    p.add_argument("--workers", type=int, default=2, help="processes for the sweep")
+    p.add_argument("--only", metavar="STAGES", help="comma list of stages to run (default: all)")
+    g = p.add_argument_group("grid (overrides the default or --quick sweep)")
+    g.add_argument("--mass-ratios", metavar="LIST", dest="grid_eps")
+    g.add_argument("--kt", metavar="START:STOP:STEP", dest="grid_kt")
+    g.add_argument("--ct", metavar="START:STOP:STEP", dest="grid_ct")
+    g.add_argument("--cycles", type=int, help="engine cycles of every stage's runs")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.set_defaults(func=run)
+
+
+STAGES = ["histories", "validation", "sweep", "selection", "friction", "speeds", "optimise", "fep"]
+
+
+def _argv_params(args) -> list[str]:
+    out = []
+    if args.params:
+        out += ["--params", args.params]
+    for s in args.set:
+        out += ["--set", s]
+    return out
+
+
+def stage_commands(args, out: Path) -> dict[str, list[str]]:
+    q = args.quick
+    par = _argv_params(args)
+    n = str(args.cycles) if args.cycles else (QUICK["cycles"] if q else None)
+    cyc = ["--cycles", n] if n else []
+    sweep = list(QUICK["sweep"]) if q else []
+    for opt, val in (("--mass-ratios", args.grid_eps), ("--kt", args.grid_kt), ("--ct", args.grid_ct)):
+        if val:
+            sweep = _replace_opt(sweep, opt, val)
+    if n:
+        sweep = _replace_opt(sweep, "--cycles", n)
+        sweep = _replace_opt(sweep, "--eval-cycles", str(min(int(n), max(2, min(int(n) // 2, 10)))))
+    speeds = _replace_opt(list(QUICK["speeds"]), "--cycles", n) if q else cyc
+    return {
+        "histories": ["simulate", "--compare", "--backend", "ode", *par, "--out", str(out / "histories")],
+        # trajectories over the first power stroke at tight tolerance (the acceptance),
+        # per-cycle statistics at the default tolerance over several cycles
+        "validation": [["validate", *par, "--tight", "--cycles", "1", "--no-plots", "--out", str(out / "validation" / "tight_2dof")],
+                       ["validate", *par, "--tight", "--nes", "--cycles", "1", "--no-plots",
+                        "--out", str(out / "validation" / "tight_nes")],
+                       ["validate", *par, *(cyc or ["--cycles", "10"]), "--out", str(out / "validation" / "stats_2dof")],
+                       ["validate", *par, "--nes", *(cyc or ["--cycles", "10"]),
+                        "--out", str(out / "validation" / "stats_nes")]],
+        "sweep": ["sweep", *par, *sweep, "--workers", str(args.workers), "--quiet",
+                  "--out", str(out / "sweep")],
+        "selection": ["select", "--results", str(out / "sweep"), "--out", str(out / "selection")],
+        "friction": ["friction", *par, *cyc, "--results", str(out / "selection"), "--out", str(out / "friction")],
+        "speeds": ["speeds", *par, *speeds, "--out", str(out / "speeds")],
+        "optimise": ["optimise", *par, *cyc, *(["--budget", "40", "--pop-size", "10"] if q else []),
+                     *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
+                     "--workers", str(args.workers), "--quiet",
+                     "--selection", str(out / "selection" / "selection.json"), "--out", str(out / "optimise")],
+        "fep": ["fep", *par, *(["--cycles", str(args.cycles)] if args.cycles else []), "--out", str(out / "fep")],
+    }
+
+
+def _replace_opt(argv: list[str], opt: str, val: str) -> list[str]:
+    argv = list(argv)
+    if opt in argv:
+        argv[argv.index(opt) + 1] = val
+    else:
+        argv += [opt, val]
+    return argv
+
+
+def _has_optimum(selection_dir: Path) -> bool:
+    from pistones.analysis.report.document import read_json
+
+    doc = read_json(selection_dir / "selection.json") or {}
+    return any(not (r.get("optimum") or {}).get("na", True) for r in doc.get("mass_ratios", []))
+
+
+def run(args) -> int:
+    from pistones.analysis.cli.main import COMMANDS, UsageError, main
+    from pistones.analysis.report.reproduce import write_report
+    from pistones.analysis.cli.common import params_from_args
+
+    params = params_from_args(args)          # validates --params/--set before anything runs
+    only = STAGES if not args.only else [s.strip() for s in args.only.split(",")]
+    bad = [s for s in only if s not in STAGES]
+    if bad:
+        raise UsageError(f"--only {bad[0]!r}: stages are {', '.join(STAGES)}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cmds = stage_commands(args, out)
+    record = {}
+    for stage in STAGES:
+        if stage not in only:
+            continue
+        argvs = cmds[stage] if isinstance(cmds[stage][0], list) else [cmds[stage]]
+        if stage == "friction" and not _has_optimum(out / "selection"):
+            # no feasible optimum on this grid: Fig 19 falls back to the paper's Table 1 designs
+            i = argvs[0].index("--results")
+            argvs = [argvs[0][:i] + argvs[0][i + 2:]]
+        if argvs[0][0] not in COMMANDS:
+            record[stage] = {"status": "unavailable", "seconds": 0.0,
+                             "command": "; ".join("pistones " + " ".join(a) for a in argvs),
+                             "message": f"command '{argvs[0][0]}' is not part of this build"}
+            print(f"[{stage}] skipped: command {argvs[0][0]!r} unavailable")
+            continue
+        t0 = time.perf_counter()
+        msgs = []
+        for argv in argvs:
+            print(f"[{stage}] pistones {' '.join(argv)}", flush=True)
+            try:
+                rc = main(argv)
+                if rc != 0:
+                    msgs.append(f"{argv[0]} exit status {rc}")
+            except SystemExit as exc:                     # argparse inside a stage
+                msgs.append(f"{argv[0]} exit status {exc.code}")
+            except Exception as exc:  # a stage's crash is recorded, the others go on
+                msgs.append(f"{type(exc).__name__}: {exc}")
+        dt = time.perf_counter() - t0
+        record[stage] = {"status": "failed" if msgs else "ok", "seconds": dt, "message": "; ".join(msgs),
+                         "command": "; ".join("pistones " + " ".join(a) for a in argvs)}
+        print(f"[{stage}] {'FAILED ' + '; '.join(msgs) if msgs else 'ok'} in {dt:.1f} s", flush=True)
+    write_report(out, params, record, quick=args.quick, claims=PAPER_CLAIMS)
+    failed = [s for s, r in record.items() if r["status"] == "failed"]
+    print(f"wrote {out / 'report.html'} and {out / 'report.md'}" + (f"; FAILED stages: {', '.join(failed)}" if failed else ""))
+    return 1 if failed else 0

@@ -1,0 +1,119 @@
+"""``pistones simulate``: one run (or a 2-DOF / 3-DOF comparison) with its outputs and plots."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pistones.analysis.cli.common import add_param_args, params_from_args, pressure_from_args
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "simulate", help="simulate the piston (2-DOF) or piston + NES (3-DOF) and write summary, history, plots",
+        description="Simulate the piston secondary motion. Writes DIR/summary.json, DIR/timeseries.nc "
+                    "(first and last three cycles) and plots (docs/model.md s.11).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_param_args(p)
+    p.add_argument("--compare", action="store_true",
+                   help="run the 2-DOF baseline and the 3-DOF NES model and overlay them (Figs 15-16); "
+                        "summary.json is the NES run's, summary_2dof.json the baseline's")
+    p.add_argument("--backend", choices=["ode", "exudyn"], default="exudyn",
+                   help="the Exudyn multibody model (what users edit; ~1 s per cycle) or the direct compiled "
+                        "ODE (~20x faster; what sweeps use)")
+    p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script (implies --backend exudyn)")
+    p.add_argument("--rod", choices=["massless", "rigid"], default=None,
+                   help="Exudyn connecting rod: the reduced model's massless rod (default) or a rigid rod with "
+                        "engine.rod_mass, rod_inertia, rod_cg driven by the crank at constant speed")
+    p.add_argument("--format", choices=["nc", "csv"], default="nc", help="time-history file format")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.set_defaults(func=run)
+
+
+def run_backend(params, *, nes: bool, backend: str, model=None, pressure=None, store="default", rod=None):
+    """Dispatch one run to the chosen backend."""
+    if model is not None or backend == "exudyn":
+        from pistones.analysis.backends.exudyn.run import rod_build_kwargs, run_exudyn
+
+        return run_exudyn(params, nes=nes, model_script=model, store=store, pressure=pressure,
+                          build_kwargs=rod_build_kwargs(rod))
+    from pistones.analysis.backends.ode.run import simulate
+
+    return simulate(params, nes=nes, store=store, pressure=pressure)
+
+
+def _write_history(res, out: Path, stem: str, fmt: str) -> None:
+    from pistones.analysis.io import atomic_write, write_netcdf
+
+    if fmt == "nc":
+        write_netcdf(out / f"{stem}.nc", res.history)
+    else:
+        df = res.history.reset_coords().to_dataframe()
+        atomic_write(out / f"{stem}.csv", lambda p: df.to_csv(p))
+
+
+def run(args) -> int:
+    from pistones.analysis.cli.main import UsageError
+
+    params = params_from_args(args)
+    pressure = pressure_from_args(args)
+    if args.model is not None and not Path(args.model).is_file():
+        raise UsageError(f"--model {args.model!r}: no such file")
+    backend = "exudyn" if args.model else args.backend
+    if args.rod is not None and backend == "ode":
+        raise UsageError("--rod needs the Exudyn backend (the direct ODE has the massless rod of docs/model.md s.3)")
+    want_nes = args.nes or args.compare or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
+    out = Path(args.out)
+
+    runs = []
+    if args.compare:
+        runs.append(("_2dof", run_backend(params, nes=False, backend=backend, model=args.model, pressure=pressure,
+                                          rod=args.rod)))
+    main = run_backend(params, nes=want_nes, backend=backend, model=args.model, pressure=pressure, rod=args.rod)
+    runs.append(("", main))
+
+    from pistones.analysis.io import save_figure, write_json
+
+    out.mkdir(parents=True, exist_ok=True)
+    for suffix, res in runs:
+        doc = res.summary()
+        if args.compare and suffix == "":
+            from pistones.analysis.metrics.objectives import improvement
+
+            base = runs[0][1]
+            doc["improvement_vs_2dof"] = {k: _num(improvement(base.metrics[k], res.metrics[k]))
+                                          for k in res.metrics}
+        _write_history(res, out, f"timeseries{suffix}", args.format)
+        write_json(out / f"summary{suffix}.json", doc)
+    if not args.no_plots:
+        from pistones.analysis.plots import history as plots
+
+        results = [r for _, r in runs]
+        save_figure(out / "eccentricities.png", plots.plot_eccentricities(results))
+        save_figure(out / "accelerations.png", plots.plot_accelerations(results))
+        save_figure(out / "spectra.png", plots.plot_spectra(results))
+        save_figure(out / "excitation.png", plots.plot_excitation(main))
+        save_figure(out / "cycle_metrics.png", plots.plot_cycle_metrics(results))
+    m = main.metrics
+    print(f"{'3-DOF NES' if main.nes else '2-DOF'} [{main.backend}] {main.rpm:g} rpm, {main.cycles} cycles: "
+          f"{main.message}, solve {main.solve_s:.3f} s")
+    pk = _peak(main)
+    if pk:
+        print(f"gas model: peak pressure {pk[0] / 1e5:.2f} bar at {pk[1]:.2f} deg ATDC ({main.pressure_source})")
+    print("last cycle: " + ", ".join(f"{k} {v:.4g}" for k, v in m.items()))
+    print(f"wrote {out}/summary.json, timeseries.{args.format} and plots")
+    return 0 if all(r.success for _, r in runs) else 1
+
+
+def _peak(res):
+    from pistones.analysis.backends.ode.run import pressure_table
+
+    if res.pressure_source != "wiebe":
+        return None
+    return pressure_table(res.params).peak()
+
+
+def _num(v):
+    import math
+
+    return None if not math.isfinite(v) else float(v)

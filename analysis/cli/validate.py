@@ -1,0 +1,90 @@
+"""``pistones validate``: the Exudyn model against the direct ODE on identical inputs."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pistones.analysis.cli.common import add_param_args, params_from_args, pressure_from_args
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "validate", help="compare the Exudyn backend with the direct ODE (overlays, differences, table)",
+        description="Run both backends on identical inputs. Writes DIR/validation.json (max |de_t|, |de_b| over "
+                    "the first power stroke, per-cycle statistics, wall times), DIR/validation.md and overlay plots.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_param_args(p)
+    p.add_argument("--tight", action="store_true",
+                   help="tight tolerances of the acceptance test (ODE rtol 1e-10; Exudyn step 0.005 deg)")
+    p.add_argument("--step", type=float, metavar="DEG", help="Exudyn GA step in deg (default: from solver.rtol)")
+    p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from pistones.analysis.cli.main import UsageError
+
+    params = params_from_args(args)
+    pressure = pressure_from_args(args)
+    if args.model is not None and not Path(args.model).is_file():
+        raise UsageError(f"--model {args.model!r}: no such file")
+    if args.step is not None and not (0 < args.step <= params.run.output_step_deg):
+        raise UsageError(f"--step {args.step!r}: must lie in (0, run.output_step_deg = {params.run.output_step_deg}]")
+    cycles = args.cycles if args.cycles is not None else 1
+    if cycles < 1:
+        raise UsageError(f"--cycles {cycles!r}: must be >= 1")
+    nes = args.nes or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
+
+    from pistones.analysis.validation.backends import compare, tight
+
+    step = args.step
+    if args.tight:
+        params = tight(params)
+        step = 0.005 if step is None else step
+    comp = compare(params, nes=nes, cycles=cycles, exudyn_step=step, model_script=args.model, pressure=pressure)
+
+    from pistones.analysis.io import save_figure, write_json, write_text
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    doc = comp.table()
+    doc["exudyn_step_deg"] = comp.exudyn.stats.get("step_deg")
+    doc["ode_solver"] = {"rtol": params.solver.rtol, "atol": params.solver.atol}
+    write_json(out / "validation.json", doc)
+    write_text(out / "validation.md", _markdown(comp, doc))
+    if not args.no_plots:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from pistones.analysis.plots import validation as vp
+
+        save_figure(out / "overlay_first_stroke.png", vp.overlay_figure(comp))
+        fig = vp.cycle_statistics_figure(comp)
+        if fig is not None:
+            save_figure(out / "cycle_statistics.png", fig)
+    print(f"max |de_t| = {comp.max_abs_diff['e_t'] * 1e6:.4f} um, max |de_b| = {comp.max_abs_diff['e_b'] * 1e6:.4f} um "
+          f"over {comp.window_deg[0]:g}-{comp.window_deg[1]:g} deg ({'pass' if comp.passed else 'above'} 0.1 um); "
+          f"wall: ode {comp.wall_s['ode']:.2f} s, exudyn {comp.wall_s['exudyn']:.2f} s -> {out}")
+    return 0
+
+
+def _markdown(comp, doc) -> str:
+    lines = [f"# Validation: {'3-DOF NES' if comp.nes else '2-DOF'}, direct ODE vs Exudyn", "",
+             f"Window {comp.window_deg[0]:g}-{comp.window_deg[1]:g} deg of cycle 1; Exudyn step "
+             f"{doc['exudyn_step_deg']} deg; ODE rtol {doc['ode_solver']['rtol']:g}.", "",
+             "| variable | max abs difference |", "|---|---|"]
+    for k, v in comp.max_abs_diff.items():
+        unit = {"e_t": "m", "e_b": "m", "gamma": "rad"}.get(k, "N")
+        lines.append(f"| {k} | {v:.3g} {unit} |")
+    lines += ["", f"Acceptance (max |de_t|, |de_b| <= 0.1 um): {'pass' if comp.passed else 'FAIL'}", ""]
+    if comp.stats:
+        lines += ["| metric (cycles 2..N) | ODE mean +- std | Exudyn mean +- std | difference | within scatter |",
+                  "|---|---|---|---|---|"]
+        for k, s in comp.stats.items():
+            lines.append(f"| {k} | {s['ode_mean']:.4g} +- {s['ode_std']:.2g} | {s['exudyn_mean']:.4g} +- "
+                         f"{s['exudyn_std']:.2g} | {s['diff']:.3g} | {'yes' if s['within_scatter'] else 'no'} |")
+        lines.append("")
+    lines.append(f"Wall time of the integration: ODE {comp.wall_s['ode']:.3f} s, Exudyn {comp.wall_s['exudyn']:.3f} s.")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,142 @@
+"""Plots of simulation results (paper Figs 2, 15, 16 and the excitation).
+
+Each function takes :class:`~pistones.analysis.backends.result.SimulationResult` objects, returns
+a matplotlib Figure and never solves or shows anything.
+"""
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+STYLE = {False: dict(color="black", lw=0.8, label="2-DOF (no NES)"),
+         True: dict(color="tab:red", lw=0.8, label="3-DOF (NES)")}
+
+
+def _label(res):
+    if res.nes:
+        n = res.params.nes
+        return f"3-DOF NES ({n.mass_ratio:g} %, k_t {n.k_t:g}, c_t {n.c_t:g})"
+    return "2-DOF (no NES)"
+
+
+def last_cycles(res, n: int = 3):
+    """The history restricted to the last ``n`` stored cycles."""
+    h = res.history
+    cycles = np.unique(h["cycle"].values)
+    return h.isel(crank_angle_deg=np.isin(h["cycle"].values, cycles[-n:]))
+
+
+def _overlay(results, variables, ylabels, scale, title, n_cycles=3):
+    fig, axes = plt.subplots(len(variables), 1, figsize=(10, 2.6 * len(variables)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for res in results:
+        h = last_cycles(res, n_cycles)
+        th = h["crank_angle_deg"].values
+        for ax, var in zip(axes, variables):
+            ax.plot(th, h[var].values * scale, **{**STYLE[res.nes], "label": _label(res)})
+    for ax, yl in zip(axes, ylabels):
+        ax.set_ylabel(yl)
+        ax.grid(alpha=0.3)
+    if variables[0] in ("e_t", "e_b"):
+        c = results[0].params.contact.clearance * scale
+        for ax in axes:
+            ax.axhline(c, color="grey", ls="--", lw=0.6)
+            ax.axhline(-c, color="grey", ls="--", lw=0.6)
+    axes[-1].set_xlabel("crank angle (deg, 0 = first firing TDC)")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def plot_eccentricities(results, n_cycles: int = 3):
+    """e_t and e_b over the last cycles (paper Fig 15); dashed lines mark the clearance."""
+    return _overlay(results, ["e_t", "e_b"], ["e_t (µm)", "e_b (µm)"], 1e6,
+                    f"Skirt eccentricities, last {n_cycles} cycles (TS positive)", n_cycles)
+
+
+def plot_accelerations(results, n_cycles: int = 3):
+    """e_t'' and e_b'' over the last cycles (paper Fig 16)."""
+    return _overlay(results, ["e_t_ddot", "e_b_ddot"], ["d²e_t/dt² (m/s²)", "d²e_b/dt² (m/s²)"], 1.0,
+                    f"Skirt accelerations, last {n_cycles} cycles", n_cycles)
+
+
+def spectra(res, n_cycles: int = 3):
+    """One-sided amplitude spectra of e_p (m) and beta (rad) over the last cycles."""
+    h = last_cycles(res, n_cycles)
+    p = res.params.piston
+    e_t, e_b = h["e_t"].values, h["e_b"].values
+    ep = (1 - p.a / p.skirt_length) * e_t + (p.a / p.skirt_length) * e_b
+    beta = (e_t - e_b) / p.skirt_length
+    t = h["time"].values
+    dt = float(np.median(np.diff(t)))
+    n = t.size
+    f = np.fft.rfftfreq(n, dt)
+    amp = lambda x: 2.0 * np.abs(np.fft.rfft(x - x.mean())) / n  # noqa: E731
+    return f, amp(ep), amp(beta)
+
+
+def plot_spectra(results, n_cycles: int = 3, fmax: float = 1000.0):
+    """FFT spectra of the pin translation e_p and the tilt beta (paper Fig 2)."""
+    fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+    for res in results:
+        f, a_ep, a_b = spectra(res, n_cycles)
+        sel = f <= fmax
+        axes[0].plot(f[sel], a_ep[sel] * 1e6, **{**STYLE[res.nes], "label": _label(res)})
+        axes[1].plot(f[sel], a_b[sel] * 1e3, **{**STYLE[res.nes], "label": _label(res)})
+    rpm = results[0].rpm
+    for ax in axes:
+        for k in range(1, int(fmax / (rpm / 60.0)) + 1):
+            ax.axvline(k * rpm / 60.0, color="grey", lw=0.4, alpha=0.5)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("|e_p| (µm)")
+    axes[1].set_ylabel("|β| (mrad)")
+    axes[1].set_xlabel("frequency (Hz); grey lines: engine orders")
+    axes[0].set_title(f"Spectra of the secondary motion at {rpm:g} rpm (last {n_cycles} cycles)")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def plot_excitation(res, cycle: int | None = None):
+    """Cylinder pressure, gas force and rod side force over one cycle."""
+    h = res.history
+    cyc = int(h["cycle"].values[-1]) if cycle is None else cycle
+    h = h.isel(crank_angle_deg=h["cycle"].values == cyc)
+    th = h["cycle_angle_deg"].values
+    fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+    axes[0].plot(th, h["pressure"].values / 1e5, color="tab:blue")
+    axes[0].set_ylabel("cylinder pressure (bar)")
+    k = int(np.argmax(h["pressure"].values))
+    axes[0].set_title(f"Excitation, cycle {cyc}: peak {h['pressure'].values[k] / 1e5:.1f} bar at {th[k]:.1f} deg "
+                      f"({res.pressure_source})")
+    axes[1].plot(th, h["F_side"].values / 1e3, color="tab:green", label="rod side force R_x tan φ")
+    axes[1].plot(th, h["F_G"].values / 1e3 / 10.0, color="tab:blue", lw=0.7, label="gas force / 10")
+    axes[1].set_ylabel("force (kN)")
+    axes[1].set_xlabel("crank angle in the cycle (deg, 0 = firing TDC)")
+    axes[1].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.set_xticks(np.arange(0, 721, 90))
+    fig.tight_layout()
+    return fig
+
+
+def plot_cycle_metrics(results, keys=("noi_top", "noi_bottom", "et_acc_max", "eb_acc_min")):
+    """Each metric per cycle: the response does not settle, so look at the scatter."""
+    fig, axes = plt.subplots(len(keys), 1, figsize=(9, 2.2 * len(keys)), sharex=True)
+    for res in results:
+        cm = res.cycle_metrics
+        for ax, k in zip(axes, keys):
+            ax.plot(cm["cycle"].values, cm[k].values, marker=".", **{**STYLE[res.nes], "label": _label(res)})
+    for ax, k in zip(axes, keys):
+        ax.set_ylabel(k)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("cycle")
+    axes[0].legend(fontsize=8)
+    axes[0].set_title("Per-cycle metrics")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,736 @@
+"""The NES design sweep: one 2-DOF baseline and a grid of 3-DOF designs (docs/model.md s.5).
+
+Every run (the baseline and each design) is a :class:`Task` identified by a hash of its
+complete inputs -- the full flat parameter set, the model (2-DOF or 3-DOF), backend,
+tolerances, cycles, engine speed, the pressure-trace content, the model script of the
+Exudyn backend and the code version (a hash of the physics sources plus the package
+version). A finished run is stored as ``DIR/runs/<hash>.json``, written atomically (temp
+file in the same directory, then ``os.replace``), so
+
+- a rerun, or a sweep resumed after it was killed, computes only the missing runs;
+- a changed input gives a new hash and is recomputed (old files stay, unused);
+- a failed run is stored with ``status = "failed"`` and its reason, and the sweep goes on
+  (``retry_failed=True`` runs failed tasks again).
+
+A run stores its per-cycle metrics over the evaluated cycles only (``run.stat_cycles``
+of them, the last cycles of the run), never its history, so the whole paper grid takes a
+few MB. Histories (last three cycles) are written to ``DIR/histories/<hash>.nc`` only for
+the designs named in ``keep_history`` (and the baseline), which later figures need.
+
+Execution: local worker processes by default (``fork`` where available; each worker
+loads the compiled integrator once), or a dask.distributed cluster given by its scheduler
+address; the parent alone writes the cache files, so remote workers need no shared disk.
+:func:`gather` collects the runs into an xarray Dataset with dims
+``(epsilon, k_t, c_t, cycle)`` (the baseline as ``baseline_<metric>`` over ``cycle``),
+sorted and free of timings, so identical inputs give an identical Dataset.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from pistones.models.pressure import PressureTable
+from pistones.models.params import ParameterError, Params
+
+#: version of the run-file layout and of the hashed input description
+SCHEMA = 1
+
+#: metrics a run stores per evaluated cycle (those the backend provides)
+METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
+           "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean")
+
+BACKENDS = ("ode", "exudyn")
+
+#: the modules whose source computes a run, per backend, by import name; a package stands
+#: for every module in it. They are found through the import system, not by path, so a
+#: moved module is hashed where it now lives and a name that no longer resolves fails
+#: loudly instead of silently dropping out of the hash (which would reuse stale runs).
+CODE_MODULES = {
+    "ode": ("pistones.models", "pistones.analysis.backends.ode.integrator", "pistones.analysis.backends.ode.run",
+            "pistones.analysis.backends.result", "pistones.analysis.metrics.objectives", "pistones.analysis.friction.model"),
+    "exudyn": ("pistones.models", "pistones.analysis.backends.exudyn.run", "pistones.analysis.backends.ode.run",
+               "pistones.analysis.backends.result", "pistones.analysis.metrics.objectives", "pistones.analysis.friction.model"),
+}
+
+#: designs whose history the later figures need (the paper's Table 1 optima, docs/model.md s.10)
+PAPER_OPTIMA = ((5.0, 20.0, 0.005), (7.5, 80.0, 0.01), (10.0, 105.0, 0.01), (12.5, 80.0, 0.02),
+                (17.5, 40.0, 0.025), (20.0, 60.0, 0.035))
+
+
+# --------------------------------------------------------------------------- the grid
+
+def _clean(v: float) -> float:
+    """Grid values as the decimal the user means (0.1 + 0.2 -> 0.3), so hashes are stable."""
+    return float(round(float(v), 10)) + 0.0
+
+
+def inclusive_range(start: float, stop: float, step: float) -> tuple[float, ...]:
+    """``start, start+step, ..., stop`` with ``stop`` included (within 1e-9 of a step)."""
+    if not all(math.isfinite(x) for x in (start, stop, step)):
+        raise ParameterError(f"range {start}:{stop}:{step}: values must be finite")
+    if step <= 0:
+        if start == stop:
+            return (_clean(start),)
+        raise ParameterError(f"range {start}:{stop}:{step}: STEP must be > 0")
+    if stop < start:
+        raise ParameterError(f"range {start}:{stop}:{step}: STOP must not be below START")
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    return tuple(_clean(start + i * step) for i in range(n))
+
+
+def parse_range(text: str, name: str) -> tuple[float, ...]:
+    """Parse ``START:STOP:STEP`` (inclusive) or a single value."""
+    parts = text.split(":")
+    try:
+        nums = [float(p) for p in parts]
+    except ValueError:
+        raise ParameterError(f"--{name} {text!r}: expected START:STOP:STEP numbers") from None
+    if len(nums) == 1:
+        return (_clean(nums[0]),)
+    if len(nums) != 3:
+        raise ParameterError(f"--{name} {text!r}: expected START:STOP:STEP")
+    return inclusive_range(*nums)
+
+
+def parse_list(text: str, name: str) -> tuple[float, ...]:
+    """Parse ``5,7.5,10`` (or a range ``START:STOP:STEP``)."""
+    if ":" in text:
+        return parse_range(text, name)
+    try:
+        vals = tuple(_clean(float(p)) for p in text.split(",") if p.strip())
+    except ValueError:
+        raise ParameterError(f"--{name} {text!r}: expected comma-separated numbers") from None
+    if not vals:
+        raise ParameterError(f"--{name} {text!r}: no values")
+    return vals
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The design grid (sorted, duplicates removed).
+
+    Attributes
+    ----------
+    epsilon : tuple of float
+        Mass ratios (%).
+    k_t : tuple of float
+        Cubic torsion stiffness (Nm/rad^3).
+    c_t : tuple of float
+        Torsion damping (Nms/rad).
+    """
+
+    epsilon: tuple[float, ...]
+    k_t: tuple[float, ...]
+    c_t: tuple[float, ...]
+
+    def __post_init__(self):
+        for name in ("epsilon", "k_t", "c_t"):
+            vals = tuple(sorted({_clean(v) for v in getattr(self, name)}))
+            if not vals:
+                raise ParameterError(f"grid {name}: no values")
+            object.__setattr__(self, name, vals)
+        if self.epsilon[0] <= 0:
+            raise ParameterError(f"grid epsilon = {self.epsilon[0]!r}: mass ratios must be > 0")
+        if self.k_t[0] < 0 or self.c_t[0] < 0:
+            raise ParameterError("grid k_t and c_t must be >= 0")
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return len(self.epsilon), len(self.k_t), len(self.c_t)
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape))
+
+    def designs(self) -> list[tuple[float, float, float]]:
+        return [(e, k, c) for e in self.epsilon for k in self.k_t for c in self.c_t]
+
+
+def paper_grid() -> Grid:
+    """docs/model.md s.5: k_t 10..110 step 5 (21), c_t 0..0.04 step 0.005 (9), epsilon 5..20 step 2.5 (7)."""
+    return Grid(inclusive_range(5, 20, 2.5), inclusive_range(10, 110, 5), inclusive_range(0, 0.04, 0.005))
+
+
+# --------------------------------------------------------------------------- hashing
+
+def module_sources(names: Iterable[str]) -> dict[str, bytes]:
+    """Source bytes of the named modules (packages expanded to all their modules), by name.
+
+    Raises
+    ------
+    RuntimeError
+        If a name does not resolve to a module with a source file.
+    """
+    import importlib.util
+    import pkgutil
+
+    out: dict[str, bytes] = {}
+
+    def add(name: str) -> None:
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.origin is None or not spec.origin.endswith(".py"):
+            raise RuntimeError(f"code version: module {name!r} not found (was it moved or renamed? "
+                               "update CODE_MODULES)")
+        out[name] = Path(spec.origin).read_bytes()
+        if spec.submodule_search_locations:
+            for info in pkgutil.iter_modules(spec.submodule_search_locations, prefix=name + "."):
+                add(info.name)
+
+    for name in names:
+        add(name)
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def code_version(backend: str = "ode") -> str:
+    """Hash of the sources that compute a run of ``backend`` and the package version (hex, 16 chars).
+
+    Computed once per process (the ODE's at import of this module), so that a source file
+    edited while a long job runs cannot label results of the code already imported.
+    """
+    h = hashlib.sha256()
+    try:
+        h.update(metadata.version("pistones").encode())
+    except metadata.PackageNotFoundError:  # pragma: no cover - always installed here
+        h.update(b"unknown")
+    for name, src in sorted(module_sources(CODE_MODULES[backend]).items()):
+        h.update(name.encode())
+        h.update(src)
+    if backend == "exudyn":
+        try:
+            h.update(metadata.version("exudyn").encode())
+        except metadata.PackageNotFoundError:
+            pass
+    return h.hexdigest()[:16]
+
+
+def pressure_id(pressure: PressureTable | None) -> str:
+    """``"wiebe"`` (derived from the parameters) or a hash of a measured table's content."""
+    if pressure is None:
+        return "wiebe"
+    h = hashlib.sha256()
+    h.update(repr((float(pressure.theta0_deg), float(pressure.step_deg))).encode())
+    h.update(np.ascontiguousarray(pressure.p, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(pressure.dp, dtype=np.float64).tobytes())
+    return "table:" + h.hexdigest()[:16]
+
+
+def _canonical(obj: Any) -> str:
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def task_inputs(params: Params, *, nes: bool, backend: str, code: str, pressure: str,
+                model_sha: str | None) -> dict[str, Any]:
+    """The complete description of a run that its hash is taken over."""
+    flat = params.flat()
+    if not nes:
+        # the 2-DOF model does not read nes.* (m_t = k_t = c_t = 0): the baseline must not
+        # be recomputed because the base set's default design changed
+        flat = {k: v for k, v in flat.items() if not k.startswith("nes.")}
+    return {"schema": SCHEMA, "code": code, "backend": backend, "model_script": model_sha,
+            "nes": bool(nes), "pressure": pressure, "evaluate": "stats", "params": flat}
+
+
+def task_key(inputs: dict[str, Any]) -> str:
+    return hashlib.sha256(_canonical(inputs).encode()).hexdigest()[:24]
+
+
+# --------------------------------------------------------------------------- tasks and running
+
+@dataclass(frozen=True)
+class Task:
+    """One run of the sweep.
+
+    Attributes
+    ----------
+    key : str
+        Hash of ``inputs``; names the cache file.
+    params : Params
+        The run's complete parameter set (the design's ``nes.*`` values set).
+    nes : bool
+        3-DOF design (else the 2-DOF baseline).
+    design : tuple (epsilon %, k_t Nm/rad^3, c_t Nms/rad) or None for the baseline
+    backend : str
+    history : bool
+        Keep the last three cycles' history.
+    pressure : PressureTable or None
+    model : str or None
+        Exudyn model script (path) for the ``exudyn`` backend.
+    """
+
+    key: str
+    params: Params
+    nes: bool
+    design: tuple[float, float, float] | None
+    backend: str = "ode"
+    history: bool = False
+    pressure: PressureTable | None = field(default=None, repr=False)
+    model: str | None = None
+
+
+def _finite_or_none(v: float):
+    return float(v) if math.isfinite(v) else None
+
+
+def run_task(task: Task) -> dict[str, Any]:
+    """Run one task and return its record (never raises for a failing run).
+
+    Returns
+    -------
+    dict
+        ``status`` (``"ok"``/``"failed"``), ``message``, ``cycles`` (evaluated cycle numbers,
+        1-based), ``metrics`` ``{name: [value per evaluated cycle, None for NaN]}``,
+        ``solve_s`` and ``stats``; with ``history`` the xarray history under ``"history"``.
+    """
+    try:
+        res = _simulate(task)
+    except Exception as exc:  # a run that cannot be computed is data, not a crash
+        return {"status": "failed", "message": f"{type(exc).__name__}: {exc}", "cycles": [], "metrics": {},
+                "solve_s": None, "stats": {}}
+    cm = res.cycle_metrics
+    metrics = {m: [_finite_or_none(x) for x in cm[m].values] for m in METRICS if m in cm}
+    rec = {"status": "ok" if res.success else "failed", "message": str(res.message),
+           "cycles": [int(c) for c in cm["cycle"].values], "metrics": metrics,
+           "solve_s": float(res.solve_s), "stats": dict(res.stats)}
+    if task.history and res.history is not None:
+        rec["history"] = res.history
+    return rec
+
+
+def _simulate(task: Task):
+    store = "last" if task.history else "none"
+    if task.backend == "ode":
+        from pistones.analysis.backends.ode.run import simulate
+
+        return simulate(task.params, nes=task.nes, store=store, evaluate="stats", pressure=task.pressure)
+    if task.backend == "exudyn":
+        import inspect
+
+        from pistones.analysis.backends.exudyn.run import run_exudyn
+
+        kw = {"evaluate": "stats"} if "evaluate" in inspect.signature(run_exudyn).parameters else {}
+        return run_exudyn(task.params, nes=task.nes, model_script=task.model, store=store,
+                          pressure=task.pressure, **kw)
+    raise ValueError(f"unknown backend {task.backend!r}")
+
+
+def _init_worker() -> None:
+    """Process-pool initialiser: load the compiled integrator once per worker."""
+    try:
+        from pistones.analysis.backends.ode.run import warm_up
+
+        warm_up()
+    except Exception:  # a broken import shows up as a failed task with its reason
+        pass
+
+
+def _pool_worker_init() -> None:
+    """Pool-worker initialiser: die with the sweep process, then load the integrator."""
+    if sys.platform.startswith("linux"):
+        # PR_SET_PDEATHSIG: a killed sweep must not leave workers computing orphaned runs
+        try:
+            import ctypes
+            import signal
+
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))
+        except (OSError, AttributeError):
+            pass
+    _init_worker()
+
+
+# --------------------------------------------------------------------------- the cache
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    from pistones.analysis.io import write_text
+
+    write_text(path, text)
+
+
+def atomic_write_netcdf(ds, path: Path, **kw) -> None:
+    """Write an xarray Dataset as NetCDF (h5netcdf) via a temp file and ``os.replace``."""
+    from pistones.analysis.io import atomic_write
+
+    atomic_write(path, lambda p: ds.to_netcdf(p, engine="h5netcdf", **kw))
+
+
+def read_run(out_dir: Path, key: str) -> dict[str, Any] | None:
+    """The stored record of a run, or None if absent or unreadable (then it is recomputed)."""
+    path = Path(out_dir) / "runs" / f"{key}.json"
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if doc.get("key") != key or doc.get("result", {}).get("status") not in ("ok", "failed"):
+        return None
+    return doc
+
+
+def write_run(out_dir: Path, task: Task, inputs: dict[str, Any], rec: dict[str, Any]) -> None:
+    """Store a finished run (and its history, if it has one) atomically."""
+    out_dir = Path(out_dir)
+    rec = dict(rec)
+    hist = rec.pop("history", None)
+    if hist is not None:
+        enc = {v: {"zlib": True, "complevel": 4} for v in hist.data_vars}
+        atomic_write_netcdf(hist, out_dir / "histories" / f"{task.key}.nc", encoding=enc)
+    doc = {"key": task.key, "design": None if task.design is None else
+           dict(zip(("epsilon", "k_t", "c_t"), task.design)), "inputs": inputs, "result": rec}
+    _atomic_write_text(out_dir / "runs" / f"{task.key}.json", json.dumps(doc, sort_keys=True))
+
+
+# --------------------------------------------------------------------------- the sweep
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """What to run.
+
+    Attributes
+    ----------
+    params : Params
+        Base set: engine speed, cycles, ``run.stat_cycles`` (evaluated cycles), tolerances.
+    grid : Grid
+    backend : str
+        ``"ode"`` (default) or ``"exudyn"``.
+    model : str, optional
+        Edited Exudyn model script (implies the Exudyn backend).
+    pressure : PressureTable, optional
+        Measured pressure trace (default: the Wiebe model of ``params``).
+    keep_history : tuple of (epsilon, k_t, c_t)
+        Designs whose last three cycles are stored (those outside the grid are ignored);
+        the baseline's history is kept when this is non-empty.
+    """
+
+    params: Params
+    grid: Grid
+    backend: str = "ode"
+    model: str | None = None
+    pressure: PressureTable | None = field(default=None, repr=False)
+    keep_history: tuple[tuple[float, float, float], ...] = ()
+
+    def __post_init__(self):
+        if self.backend not in BACKENDS:
+            raise ParameterError(f"backend {self.backend!r}: use one of {', '.join(BACKENDS)}")
+        if self.model is not None and self.backend != "exudyn":
+            raise ParameterError("a model script needs the exudyn backend")
+
+
+def build_tasks(spec: SweepSpec) -> tuple[Task, list[Task], dict[str, dict]]:
+    """The baseline task, the design tasks (grid order) and every task's hashed inputs."""
+    code = code_version(spec.backend)
+    pid = pressure_id(spec.pressure)
+    model_sha = None
+    if spec.model is not None:
+        try:
+            model_sha = hashlib.sha256(Path(spec.model).read_bytes()).hexdigest()[:16]
+        except OSError as exc:
+            raise ParameterError(f"cannot read model script {spec.model!r}: {exc.strerror}") from None
+    keep = {tuple(_clean(x) for x in d) for d in spec.keep_history}
+    inputs: dict[str, dict] = {}
+
+    def make(params, nes, design, hist):
+        inp = task_inputs(params, nes=nes, backend=spec.backend, code=code, pressure=pid, model_sha=model_sha)
+        key = task_key(inp)
+        inputs[key] = inp
+        return Task(key=key, params=params, nes=nes, design=design, backend=spec.backend, history=hist,
+                    pressure=spec.pressure, model=spec.model)
+
+    designs = spec.grid.designs()
+    base = make(spec.params, False, None, bool(keep & set(designs)))
+    tasks = [make(spec.params.with_values({"nes.mass_ratio": e, "nes.k_t": k, "nes.c_t": c}, source="sweep"),
+                  True, (e, k, c), (e, k, c) in keep)
+             for e, k, c in designs]
+    return base, tasks, inputs
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Outcome of :func:`run_sweep`.
+
+    Attributes
+    ----------
+    dataset : xarray.Dataset
+        The gathered results (:func:`gather`).
+    n_tasks, n_computed, n_cached, n_failed : int
+        Runs in the sweep, computed now, taken from the cache, failed (stored or new).
+    wall_s : float
+        Wall time of the whole sweep (s).
+    solve_s : float
+        Summed integration time of the runs computed now (s).
+    path : Path
+        The NetCDF file written.
+    """
+
+    dataset: Any
+    n_tasks: int
+    n_computed: int
+    n_cached: int
+    n_failed: int
+    wall_s: float
+    solve_s: float
+    path: Path
+
+
+def _needs_run(out_dir: Path, task: Task, retry_failed: bool) -> bool:
+    doc = read_run(out_dir, task.key)
+    if doc is None:
+        return True
+    if retry_failed and doc["result"]["status"] == "failed":
+        return True
+    if task.history and doc["result"]["status"] == "ok" and not (out_dir / "histories" / f"{task.key}.nc").exists():
+        return True
+    return False
+
+
+def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = None, scheduler: str | None = None,
+              progress: bool = True, retry_failed: bool = False,
+              runner: Callable[[Task], dict] = run_task) -> SweepResult:
+    """Run (or resume) a sweep into ``out_dir`` and gather its Dataset.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    out_dir : path
+        Holds ``runs/``, ``histories/``, ``sweep.nc`` and ``sweep.json``.
+    workers : int, optional
+        Local worker processes (default: the CPU count; 1 runs in this process).
+    scheduler : str, optional
+        Address of a dask.distributed scheduler (``tcp://HOST:PORT``); the tasks run there.
+    progress : bool
+        Show a progress bar with ETA on stderr.
+    retry_failed : bool
+        Run tasks stored as failed again.
+    runner : callable
+        ``Task -> record`` (:func:`run_task`; tests substitute stand-ins).
+    """
+    t_start = time.perf_counter()
+    out_dir = Path(out_dir)
+    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
+    (out_dir / "histories").mkdir(exist_ok=True)
+    base, tasks, inputs = build_tasks(spec)
+    all_tasks = [base] + tasks
+    todo = [t for t in all_tasks if _needs_run(out_dir, t, retry_failed)]
+    n_failed_new = 0
+    solve_s = 0.0
+
+    def done(task: Task, rec: dict) -> None:
+        nonlocal n_failed_new, solve_s
+        write_run(out_dir, task, inputs[task.key], rec)
+        n_failed_new += rec["status"] != "ok"
+        solve_s += rec.get("solve_s") or 0.0
+
+    if todo:
+        if scheduler:
+            _run_dask(todo, scheduler, runner, done, progress)
+        else:
+            n = workers if workers is not None else (os.cpu_count() or 1)
+            if n < 1:
+                raise ParameterError(f"--workers {n}: must be >= 1")
+            _run_local(todo, min(n, len(todo)), runner, done, progress)
+    ds = gather(spec, out_dir, tasks=(base, tasks))
+    path = out_dir / "sweep.nc"
+    atomic_write_netcdf(ds, path)
+    n_failed = int((ds["status"].values != 1).sum()) + int(ds.attrs["baseline_status"] != "ok")
+    res = SweepResult(dataset=ds, n_tasks=len(all_tasks), n_computed=len(todo), n_cached=len(all_tasks) - len(todo),
+                      n_failed=n_failed, wall_s=time.perf_counter() - t_start, solve_s=solve_s, path=path)
+    summary = {"n_tasks": res.n_tasks, "n_computed": res.n_computed, "n_cached": res.n_cached,
+               "n_failed": res.n_failed, "n_failed_now": n_failed_new, "wall_s": res.wall_s,
+               "solve_s_computed": res.solve_s, "workers": None if scheduler else workers,
+               "scheduler": scheduler, "backend": spec.backend, "grid": ds.attrs["grid"]}
+    _atomic_write_text(out_dir / "sweep.json", json.dumps(summary, indent=1))
+    return res
+
+
+def _progress_bar(total: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="run", desc="sweep", file=sys.stderr, disable=not enabled,
+                smoothing=0.05, dynamic_ncols=True)
+
+
+def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool) -> None:
+    if workers <= 1:
+        _init_worker()
+        with _progress_bar(len(todo), progress) as bar:
+            for task in todo:
+                done(task, runner(task))
+                bar.update()
+        return
+    # fork shares the already-loaded compiled code with the workers; warm up first so no
+    # worker compiles or loads numba's cache on its own
+    _init_worker()
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker_init) as pool:
+        futures = {pool.submit(runner, t): t for t in todo}
+        try:
+            with _progress_bar(len(todo), progress) as bar:
+                for fut in as_completed(futures):
+                    done(futures[fut], fut.result())
+                    bar.update()
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+
+
+def _run_dask(todo: Sequence[Task], scheduler: str, runner, done, progress: bool) -> None:
+    from distributed import Client, as_completed as dask_completed
+
+    try:
+        client = Client(scheduler, timeout="10s")
+    except OSError as exc:
+        raise ParameterError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+    try:
+        by_key = {t.key: t for t in todo}
+        futures = client.map(runner, list(todo), key=[f"pistones-run-{t.key}" for t in todo], pure=False)
+        with _progress_bar(len(todo), progress) as bar:
+            for fut, rec in dask_completed(futures, with_results=True):
+                done(by_key[fut.key[len("pistones-run-"):]], rec)
+                bar.update()
+    finally:
+        client.close()
+
+
+# --------------------------------------------------------------------------- gathering
+
+def gather(spec: SweepSpec, out_dir: str | Path, *, tasks=None):
+    """Collect the stored runs of ``spec`` into an xarray Dataset.
+
+    Returns
+    -------
+    xarray.Dataset
+        Coordinates ``epsilon`` (%), ``k_t`` (Nm/rad^3), ``c_t`` (Nms/rad), ``cycle``
+        (evaluated cycle numbers, 1-based); per metric ``<m>`` dims (epsilon, k_t, c_t,
+        cycle) and ``baseline_<m>`` dim (cycle); ``status`` (int8: 1 ok, 0 failed, -1 not
+        run) and ``message`` (str) over the grid; attrs describe the run (no timings).
+        Missing runs are NaN with status -1.
+    """
+    import xarray as xr
+
+    out_dir = Path(out_dir)
+    base, design_tasks = tasks if tasks is not None else build_tasks(spec)[:2]
+    grid = spec.grid
+    shape = grid.shape
+    base_doc = read_run(out_dir, base.key)
+    docs = [read_run(out_dir, t.key) for t in design_tasks]
+    cycles = None
+    for doc in [base_doc] + docs:
+        if doc and doc["result"]["status"] == "ok" and doc["result"]["cycles"]:
+            cycles = doc["result"]["cycles"]
+            break
+    if cycles is None:
+        n = spec.params.run.stat_cycles
+        cycles = list(range(spec.params.run.cycles - n + 1, spec.params.run.cycles + 1))
+    nc = len(cycles)
+    present = set()
+    for doc in [base_doc] + docs:
+        if doc and doc["result"]["status"] == "ok":
+            present.update(doc["result"]["metrics"])
+    names = [m for m in METRICS if m in present]
+    data = {m: np.full(shape + (nc,), np.nan) for m in names}
+    status = np.full(shape, -1, dtype=np.int8)
+    message = np.full(shape, "not run", dtype=object)
+    for flat_i, doc in enumerate(docs):
+        idx = np.unravel_index(flat_i, shape)
+        if doc is None:
+            continue
+        r = doc["result"]
+        status[idx] = 1 if r["status"] == "ok" else 0
+        message[idx] = r["message"]
+        if r["status"] == "ok":
+            _fill(data, idx, r, cycles)
+    bdata = {m: np.full(nc, np.nan) for m in names}
+    if base_doc is not None and base_doc["result"]["status"] == "ok":
+        _fill(bdata, (), base_doc["result"], cycles)
+    from pistones.analysis.backends.result import METRIC_UNITS
+
+    dims = ("epsilon", "k_t", "c_t")
+    ds = xr.Dataset(coords={
+        "epsilon": ("epsilon", np.array(grid.epsilon), {"units": "%", "long_name": "NES mass ratio"}),
+        "k_t": ("k_t", np.array(grid.k_t), {"units": "Nm/rad^3", "long_name": "cubic torsion stiffness"}),
+        "c_t": ("c_t", np.array(grid.c_t), {"units": "Nms/rad", "long_name": "torsion damping"}),
+        "cycle": ("cycle", np.array(cycles, dtype=np.int64), {"long_name": "evaluated engine cycle (1-based)"}),
+    })
+    for m in names:
+        ds[m] = (dims + ("cycle",), data[m], {"units": METRIC_UNITS.get(m, "")})
+        ds[f"baseline_{m}"] = (("cycle",), bdata[m], {"units": METRIC_UNITS.get(m, ""),
+                                                      "long_name": f"{m} of the 2-DOF baseline"})
+    ds["status"] = (dims, status, {"long_name": "1 ok, 0 failed, -1 not run"})
+    ds["message"] = (dims, message.astype(str))
+    p = spec.params
+    ds.attrs.update({
+        "title": "pistones NES design sweep",
+        "backend": spec.backend,
+        "model_script": spec.model or "",
+        "rpm": float(p.engine.rpm),
+        "cycles": int(p.run.cycles),
+        "eval_cycles": int(p.run.stat_cycles),
+        "rtol": float(p.solver.rtol),
+        "atol": float(p.solver.atol),
+        "pressure": pressure_id(spec.pressure),
+        "code_version": code_version(spec.backend),
+        "parameter_set": p.name,
+        "params": _canonical(p.flat()),
+        "grid": f"epsilon {grid.epsilon[0]}..{grid.epsilon[-1]} ({len(grid.epsilon)}), "
+                f"k_t {grid.k_t[0]}..{grid.k_t[-1]} ({len(grid.k_t)}), c_t {grid.c_t[0]}..{grid.c_t[-1]} ({len(grid.c_t)})",
+        "baseline_key": base.key,
+        "baseline_status": "not run" if base_doc is None else base_doc["result"]["status"],
+        "baseline_message": "not run" if base_doc is None else base_doc["result"]["message"],
+    })
+    return ds
+
+
+def _fill(data: dict, idx, rec: dict, cycles: list[int]) -> None:
+    pos = {c: i for i, c in enumerate(rec["cycles"])}
+    sel = [pos.get(c) for c in cycles]
+    for m, arr in data.items():
+        vals = rec["metrics"].get(m)
+        if vals is None:
+            continue
+        row = np.array([np.nan if (j is None or vals[j] is None) else vals[j] for j in sel], dtype=float)
+        arr[idx] = row
+
+
+def run_keys(spec: SweepSpec) -> dict[str, tuple[float, float, float] | None]:
+    """Hash of every task of ``spec`` -> its design (None for the baseline)."""
+    base, tasks, _ = build_tasks(spec)
+    return {base.key: None, **{t.key: t.design for t in tasks}}
+
+
+def history_path(out_dir: str | Path, spec: SweepSpec, design: tuple[float, float, float] | None) -> Path | None:
+    """Path of a stored history (``design=None``: the baseline), or None if not kept."""
+    keys = run_keys(spec)
+    want = None if design is None else tuple(_clean(x) for x in design)
+    for k, d in keys.items():
+        if d == want:
+            p = Path(out_dir) / "histories" / f"{k}.nc"
+            return p if p.exists() else None
+    return None
+
+
+def load_dataset(out_dir: str | Path):
+    """Open ``DIR/sweep.nc`` fully into memory."""
+    import xarray as xr
+
+    path = Path(out_dir) / "sweep.nc"
+    if not path.exists():
+        raise ParameterError(f"no sweep results in {str(out_dir)!r} (expected {path.name}; run 'pistones sweep' first)")
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        return ds.load()
+
+
+# label results with the ODE code as imported, not as it may be edited later in this process
+code_version("ode")

@@ -1,0 +1,214 @@
+"""Exudyn backend vs the direct ODE on identical inputs (issue 3, docs/model.md s.11).
+
+The model is a lightly damped impact oscillator: two correct integrations agree closely
+only over the first power stroke and drift apart after it. So the comparison has two parts:
+
+- trajectories over the first power stroke, 0-180 deg of cycle 1: ``max |de_t|``,
+  ``max |de_b|`` (and gamma, contact forces) on the common output grid;
+- per-cycle statistics over the later cycles: for each metric, the mean and spread over
+  cycles of each backend, their difference, and whether the difference lies within the
+  cycle-to-cycle scatter (|mean difference| <= the larger of the two standard deviations).
+
+:func:`rod_inertia_side_force` is the independent check of the rigid-rod linkage: the
+side-force change that a rod's mass and inertia cause, from the slider-crank kinematics alone.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pistones.models.params import Params
+
+#: acceptance of issue 3: max |de_t|, |de_b| over 0-180 deg of the first cycle (m)
+TRAJECTORY_TOL = 0.1e-6
+
+TRAJECTORY_VARIABLES = ("e_t", "e_b", "gamma", "f_A", "f_B", "f_C", "f_D", "F_side")
+STAT_METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom", "et_ts", "et_ats")
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Result of :func:`compare`.
+
+    Attributes
+    ----------
+    nes : bool
+    window_deg : tuple
+        Crank-angle window of the trajectory comparison (deg of cycle 1).
+    max_abs_diff : dict
+        ``{variable: max |exudyn - ode|}`` over the window (SI units).
+    stats : dict
+        ``{metric: {"ode_mean", "ode_std", "exudyn_mean", "exudyn_std", "diff", "within_scatter"}}``
+        over the cycles compared (empty for a one-cycle run).
+    wall_s : dict
+        ``{"ode": s, "exudyn": s}``: solve times of each backend.
+    ode, exudyn : SimulationResult
+    """
+
+    nes: bool
+    window_deg: tuple
+    max_abs_diff: dict
+    stats: dict
+    wall_s: dict
+    ode: object = field(repr=False)
+    exudyn: object = field(repr=False)
+
+    @property
+    def passed(self) -> bool:
+        """Acceptance: ``max |de_t|, |de_b| <= 0.1 um`` over the window."""
+        return max(self.max_abs_diff["e_t"], self.max_abs_diff["e_b"]) <= TRAJECTORY_TOL
+
+    def table(self) -> dict:
+        """JSON-ready summary."""
+        return {"nes": self.nes, "window_deg": list(self.window_deg),
+                "max_abs_diff": self.max_abs_diff, "tolerance_m": TRAJECTORY_TOL, "passed": self.passed,
+                "cycle_statistics": self.stats, "wall_s": self.wall_s}
+
+
+def trajectory_differences(ode_hist, exu_hist, window_deg=(0.0, 180.0), variables=TRAJECTORY_VARIABLES) -> dict:
+    """``max |exudyn - ode|`` of each variable over a window of absolute crank angle (deg).
+
+    Both histories must share the output grid (same ``run.output_step_deg``); samples are
+    matched by crank angle.
+    """
+    lo, hi = window_deg
+    a = ode_hist.sel(crank_angle_deg=slice(lo - 1e-9, hi + 1e-9))
+    b = exu_hist.sel(crank_angle_deg=slice(lo - 1e-9, hi + 1e-9))
+    ia = np.rint(a["crank_angle_deg"].values * 1e6).astype(np.int64)
+    ib = np.rint(b["crank_angle_deg"].values * 1e6).astype(np.int64)
+    common, ja, jb = np.intersect1d(ia, ib, return_indices=True)
+    if common.size == 0:
+        raise ValueError("the two histories share no output samples in the window")
+    return {v: float(np.max(np.abs(b[v].values[jb] - a[v].values[ja]))) for v in variables
+            if v in a and v in b}
+
+
+def cycle_statistics_comparison(ode_res, exu_res, first_cycle: int = 2, metrics=STAT_METRICS) -> dict:
+    """Mean and spread of per-cycle metrics of both backends over cycles ``>= first_cycle``.
+
+    Besides the means and sample standard deviations: ``std_error`` of the mean difference,
+    ``sqrt(s_ode^2/n_ode + s_exu^2/n_exu)``, and ``z = diff / std_error`` (the statistics
+    agree within their own cycle-to-cycle scatter if ``|z|`` is a few at most).
+    """
+    out = {}
+    for key in metrics:
+        va = ode_res.cycle_metrics[key].sel(cycle=slice(first_cycle, None)).values
+        vb = exu_res.cycle_metrics[key].sel(cycle=slice(first_cycle, None)).values
+        va, vb = va[np.isfinite(va)], vb[np.isfinite(vb)]
+        if va.size < 2 or vb.size < 2:
+            continue
+        sa, sb = float(va.std(ddof=1)), float(vb.std(ddof=1))
+        diff = float(vb.mean() - va.mean())
+        se = math.sqrt(sa**2 / va.size + sb**2 / vb.size)
+        out[key] = {"ode_mean": float(va.mean()), "ode_std": sa, "exudyn_mean": float(vb.mean()),
+                    "exudyn_std": sb, "diff": diff, "within_scatter": bool(abs(diff) <= max(sa, sb)),
+                    "n": [int(va.size), int(vb.size)], "std_error": se,
+                    "z": float(diff / se) if se > 0 else (0.0 if diff == 0 else math.inf)}
+    return out
+
+
+def tight(params: Params) -> Params:
+    """The tight tolerances of the acceptance test: rtol 1e-10, atol 1e-13 m."""
+    return params.with_values({"solver.rtol": 1e-10, "solver.atol": 1e-13}, source="validation (tight)")
+
+
+def compare(params: Params, *, nes: bool, cycles: int = 1, window_deg=(0.0, 180.0), exudyn_step: float | None = None,
+            model_script=None, pressure=None, build_kwargs=None) -> Comparison:
+    """Run both backends on identical inputs and compare them.
+
+    Parameters
+    ----------
+    params : Params
+        Used as given (wrap in :func:`tight` for the acceptance test).
+    nes : bool
+    cycles : int
+        Cycles to run (per-cycle statistics use cycles 2..N).
+    window_deg : (float, float)
+        Trajectory window (deg of absolute crank angle).
+    exudyn_step : float, optional
+        GA step (deg); default from ``params.solver.rtol``.
+    """
+    from pistones.analysis.backends.exudyn.run import run_exudyn
+    from pistones.analysis.backends.ode.run import simulate
+
+    p = params.with_values({"run.cycles": cycles}, source="validation")
+    ode_res = simulate(p, nes=nes, store="all", pressure=pressure)
+    # a one-cycle comparison only needs the window
+    end = window_deg[1] + 1.0 if cycles == 1 else None
+    exu_res = run_exudyn(p, nes=nes, store="all", step=exudyn_step, model_script=model_script, pressure=pressure,
+                         build_kwargs=build_kwargs, end_deg=end)
+    for r in (ode_res, exu_res):
+        if not r.success:
+            raise RuntimeError(f"{r.backend} backend failed: {r.message}")
+    diffs = trajectory_differences(ode_res.history, exu_res.history, window_deg)
+    stats = cycle_statistics_comparison(ode_res, exu_res) if cycles >= 3 else {}
+    return Comparison(nes=nes, window_deg=tuple(window_deg), max_abs_diff=diffs, stats=stats,
+                      wall_s={"ode": ode_res.solve_s, "exudyn": exu_res.solve_s}, ode=ode_res, exudyn=exu_res)
+
+
+
+def rod_pin_force(theta, e_p, e_p_dot, e_p_ddot, F_G, params: Params, carried_mass: float, mass: float | None = None,
+                  inertia: float | None = None, cg: float | None = None):
+    """Lateral force (N, on the piston pin, + towards TS) of a rigid rod, from the pin's motion.
+
+    An implementation of the rod's dynamics independent of Exudyn (the check of
+    ``CrankDrive(kind="rigid_rod")``). Crank pin ``C = (r cos theta, -r sin theta)`` at
+    constant speed, piston pin ``P = (x_P, e_p)`` with ``x_P = C_x + dx``, ``d = P - C =
+    (dx, dy) = l (cos psi, sin psi)``. The piston's axial balance gives the axial pin force
+    ``R_x = F_G + M (g + x_P'')``; the rod's moment balance about ``C``, with its CG ``lc``
+    from ``C``, gives the lateral one::
+
+        dx F_Py - dy R_x = lc u x m (g_vec - a_G) - I psi''     (2-D cross product)
+
+    With ``mass = inertia = 0`` this is the exact massless linkage, ``R_x dy / dx``.
+
+    Parameters
+    ----------
+    theta : ndarray
+        Crank angle (rad).
+    e_p, e_p_dot, e_p_ddot : ndarray or float
+        Lateral pin displacement (m) and its rates.
+    F_G : ndarray or float
+        Gas force (N, + pushing the piston down).
+    params : Params
+    carried_mass : float
+        Mass whose axial inertia the pin carries (kg; piston + pin for the 2-DOF model).
+    mass, inertia, cg : float, optional
+        Rod mass (kg), inertia about its CG (kg m^2), CG from the crank pin (m); default
+        ``engine.rod_mass``, ``rod_inertia``, ``rod_cg``.
+    """
+    e = params.engine
+    m = e.rod_mass if mass is None else mass
+    i_g = e.rod_inertia if inertia is None else inertia
+    lc = e.rod_cg if cg is None else cg
+    r, l, om, g = e.crank_radius, e.conrod, e.omega, e.gravity
+    theta = np.asarray(theta, dtype=float)
+    s, c = np.sin(theta), np.cos(theta)
+    cx_dd, cy, cy_d, cy_dd = -r * om**2 * c, -r * s, -r * om * c, r * om**2 * s
+    dy, dy_d, dy_dd = e_p - cy, e_p_dot - cy_d, e_p_ddot - cy_dd
+    dx = np.sqrt(l**2 - dy**2)
+    dx_dd = -(dy_d**2 + dy * dy_dd) / dx - dy**2 * dy_d**2 / dx**3
+    psi_dd = (dx * dy_dd - dy * dx_dd) / l**2
+    xp_dd = cx_dd + dx_dd
+    f = lc / l
+    a_gx = cx_dd + f * (xp_dd - cx_dd)
+    a_gy = cy_dd + f * (e_p_ddot - cy_dd)
+    load_x, load_y = m * (-g - a_gx), -m * a_gy                      # m (g_vec - a_G)
+    m_in = lc * (dx * load_y - dy * load_x) / l - i_g * psi_dd
+    r_x = F_G + carried_mass * (g + xp_dd)
+    return (m_in + dy * r_x) / dx
+
+
+def rod_inertia_side_force(theta, params: Params, mass: float | None = None, inertia: float | None = None,
+                           cg: float | None = None):
+    """Side-force change (N) due to the rod's mass and inertia with the pin on the cylinder axis.
+
+    :func:`rod_pin_force` with ``e_p = 0`` and no axial load: the part of the rigid rod's
+    effect that follows from the slider-crank kinematics alone (the rest is the rod's
+    effective lateral mass at the pin, ``~ m lc^2/l^2 + I/l^2``, times ``e_p''``).
+    """
+    return rod_pin_force(theta, 0.0, 0.0, 0.0, 0.0, params, 0.0, mass, inertia, cg) - \
+        rod_pin_force(theta, 0.0, 0.0, 0.0, 0.0, params, 0.0, 0.0, 0.0, cg)

@@ -1,0 +1,147 @@
+"""The equations of motion of the piston (2-DOF) and piston + pendulum NES (3-DOF): one kernel.
+
+docs/model.md s.3, s.4; derivation in docs/derivation.md. Unknowns ``e_p`` (pin), ``beta``
+(tilt), ``gamma`` (pendulum); ``G = g + x_pin''``; ``T = k_t (gamma-beta)^3 + c_t (gamma'-beta')``::
+
+    (m + m_t) e_p'' + m_pis (a-b) beta'' - m_t L_t (cos g + sin g tan phi) gamma''
+        = sum F + [F_G + (m + m_t) G + m_t L_t cos(g) gamma'^2] tan phi - m_t L_t sin(g) gamma'^2
+    m_pis (a-b) e_p'' + I_pis beta''              = M_contact + m_pis (a-b) G beta + T
+    -m_t L_t cos(g) e_p''         + m_t L_t^2 gamma'' = -T - m_t L_t G sin(g)
+
+The 3x3 system has two structural zeros, so it is solved by hand-written block elimination
+(no general LU per call). The 2-DOF model is the same code with the third row dropped.
+:func:`evaluate` is compiled with numba and reads a packed parameter vector
+(:func:`pack_params`, indices ``I_*``); the direct ODE (:mod:`pistones.analysis.backends.ode`)
+integrates it. The force laws (:mod:`.laws`), the skirt geometry (:mod:`.skirt`), the
+kinematics (:mod:`.kinematics`) and the pressure table (:mod:`.pressure`) are the same code the
+Exudyn components use.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from pistones.models.kinematics import slider_crank
+from pistones.models.laws import hertz_force, torsion_torque
+from pistones.models.params import Params
+from pistones.models.pressure import hermite_scalar
+from pistones.models.skirt import contact_resultants, corner_from_pin
+
+_hertz = numba.njit(cache=True, inline="always")(hertz_force)
+_torsion = numba.njit(cache=True, inline="always")(torsion_torque)
+_crank = numba.njit(cache=True, inline="always")(slider_crank)
+_hermite = numba.njit(cache=True, inline="always")(hermite_scalar)
+
+_resultants = numba.njit(cache=True, inline="always")(contact_resultants)
+_corner = numba.njit(cache=True, inline="always")(corner_from_pin)
+
+RAD2DEG = 180.0 / math.pi
+
+# ---- packed parameter vector (indices) -------------------------------------------------
+(I_OMEGA, I_R, I_L, I_G, I_AP, I_PREF, I_MPIS, I_MPIN, I_IPIS, I_LS, I_A, I_B, I_C, I_KH,
+ I_CH0, I_MT, I_LT, I_KT, I_CT, I_NES, I_GAS,
+ # reciprocals, precomputed so that a right-hand side needs at most one division
+ I_INV_LS, I_INV_I, I_INV_LT, I_INV_MTLT2, I_INV_DEN2) = range(26)
+N_PARAM = 26
+
+def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> np.ndarray:
+    """The numeric parameter vector the compiled code reads (see the ``I_*`` indices).
+
+    ``engine_stopped`` sets the crank speed and the gas force to zero (conservation tests).
+    """
+    p = np.zeros(N_PARAM)
+    e, pis, con = params.engine, params.piston, params.contact
+    p[I_OMEGA] = 0.0 if engine_stopped else e.omega
+    p[I_R], p[I_L], p[I_G] = e.crank_radius, e.conrod, e.gravity
+    p[I_AP], p[I_PREF] = e.piston_area, params.gas.p_ref
+    p[I_MPIS], p[I_MPIN], p[I_IPIS] = pis.m_pis, pis.m_pin, pis.i_pis
+    p[I_LS], p[I_A], p[I_B] = pis.skirt_length, pis.a, pis.b
+    p[I_C], p[I_KH], p[I_CH0] = con.clearance, params.k_hertz, params.c_hertz0
+    p[I_MT] = params.m_t if nes else 0.0
+    p[I_LT] = params.nes.length
+    p[I_KT] = params.nes.k_t if nes else 0.0
+    p[I_CT] = params.nes.c_t if nes else 0.0
+    p[I_NES] = 1.0 if nes else 0.0
+    p[I_GAS] = 0.0 if engine_stopped else 1.0
+    mab = pis.m_pis * (pis.a - pis.b)
+    p[I_INV_LS], p[I_INV_I], p[I_INV_LT] = 1.0 / pis.skirt_length, 1.0 / pis.i_pis, 1.0 / params.nes.length
+    p[I_INV_MTLT2] = 1.0 / (p[I_MT] * params.nes.length**2) if nes else 0.0
+    p[I_INV_DEN2] = 1.0 / (pis.mass - mab * mab / pis.i_pis)     # 2-DOF Schur complement
+    return p
+
+
+@numba.njit(cache=True)
+def evaluate(t, y, P, th0, step, ptab, dptab, offset_deg, out):
+    """Equations of motion at ``(t, y)``.
+
+    Fills ``out`` (length 16): accelerations ``e_t'', e_b'', gamma''``, contact forces
+    ``f_A..f_D``, ``F_G``, side force ``R_x tan(phi)``, ``x_pin'``, pressure and the four
+    work integrands (TS, ATS, TS loading, ATS loading). ``offset_deg`` maps the absolute
+    crank angle into the pressure table's domain.
+    """
+    omega = P[I_OMEGA]
+    theta = omega * t
+    x, xd, xdd, tphi = _crank(theta, omega, P[I_R], P[I_L])
+    p = _hermite(theta * RAD2DEG - offset_deg, th0, step, ptab, dptab)
+    FG = (p - P[I_PREF]) * P[I_AP] * P[I_GAS]
+
+    et, eb, gm, vt, vb, vg = y[0], y[1], y[2], y[3], y[4], y[5]
+    c, kh, ch0 = P[I_C], P[I_KH], P[I_CH0]
+    # the law is zero without penetration; skipping it there saves its square roots
+    fA = _hertz(et - c, vt, kh, ch0) if et > c else 0.0
+    fB = _hertz(-et - c, -vt, kh, ch0) if -et > c else 0.0
+    fC = _hertz(eb - c, vb, kh, ch0) if eb > c else 0.0
+    fD = _hertz(-eb - c, -vb, kh, ch0) if -eb > c else 0.0
+    ls, a = P[I_LS], P[I_A]
+    sum_f, m_contact = _resultants(fA, fB, fC, fD, ls, a)
+
+    inv_ls = P[I_INV_LS]
+    beta = (et - eb) * inv_ls
+    betad = (vt - vb) * inv_ls
+    m = P[I_MPIS] + P[I_MPIN]
+    mab = P[I_MPIS] * (a - P[I_B])
+    inv_i = P[I_INV_I]
+    G = P[I_G] + xdd
+    mt, lt = P[I_MT], P[I_LT]
+    # rows: [a11 a12 a13; a21 a22 0; a31 0 a33] [e_p'' beta'' gamma''] = [b1 b2 b3],
+    # a12 = a21 = m_pis (a-b), a22 = I_pis; eliminate beta'' and gamma'' into the first row
+    if P[I_NES] > 0.0:
+        torque = _torsion(gm - beta, vg - betad, P[I_KT], P[I_CT])
+        sg = math.sin(gm)
+        cg = math.cos(gm)
+        b1 = sum_f + (FG + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
+        b2 = m_contact + mab * G * beta + torque
+        k13 = -(cg + sg * tphi) * P[I_INV_LT]         # a13 / a33
+        b3 = -torque - mt * lt * G * sg
+        epdd = (b1 - mab * b2 * inv_i - k13 * b3) / (m + mt - mab * mab * inv_i + k13 * mt * lt * cg)
+        betadd = (b2 - mab * epdd) * inv_i
+        gdd = (b3 + mt * lt * cg * epdd) * P[I_INV_MTLT2]
+    else:
+        sg = 0.0
+        cg = 1.0
+        b1 = sum_f + (FG + m * G) * tphi
+        b2 = m_contact + mab * G * beta
+        epdd = (b1 - mab * b2 * inv_i) * P[I_INV_DEN2]
+        betadd = (b2 - mab * epdd) * inv_i
+        gdd = 0.0
+    out[0], out[1] = _corner(epdd, betadd, ls, a)
+    out[2] = gdd
+    out[3] = fA
+    out[4] = fB
+    out[5] = fC
+    out[6] = fD
+    out[7] = FG
+    out[8] = (FG + (m + mt) * G + mt * lt * (sg * gdd + cg * vg * vg)) * tphi
+    out[9] = xd
+    out[10] = p
+    out[11] = fA * vt + fC * vb
+    out[12] = -fB * vt - fD * vb
+    out[13] = fA * max(vt, 0.0) + fC * max(vb, 0.0)
+    out[14] = fB * max(-vt, 0.0) + fD * max(-vb, 0.0)
+
+
+N_OUT = 16
+
+

@@ -1,0 +1,73 @@
+"""Force laws shared by every backend (docs/model.md s.3, s.4).
+
+Each law is a plain function of floats written with two primitives, ``sqrt`` and
+``fmax``, looked up as module globals. The direct ODE compiles them with numba as they
+are; the Exudyn components rebind the same code to ``exudyn.symbolic`` primitives
+(:func:`rebind`) so that the law runs inside Exudyn's C++ symbolic user functions.
+There is therefore exactly one copy of each law.
+
+Hertz skirt contact (paper eq. 3 with the docs/model.md damping law), for penetration ``d`` and its
+rate ``d_rate``::
+
+    f = max(0, k_H d^1.5 + c_H(d) d_rate)  for d > 0,  else 0
+    c_H(d) = 2 zeta sqrt(1.5 k_H sqrt(d) (m_pis + m_pin)) = c_h0 d^0.25
+
+Torsion coupling between pendulum and piston (relative angle ``phi = gamma - beta``)::
+
+    T = k_t phi^3 + c_t phi_dot     (torque on the piston; minus it on the pendulum)
+
+Where a solver needs Jacobians (the NNM shooting), ``*_derivatives`` return the value with
+its partial derivatives, and ``*_energy`` the potentials the conservative model stores.
+"""
+from __future__ import annotations
+
+import math
+import types
+
+sqrt = math.sqrt
+fmax = max
+
+
+def hertz_force(d, d_rate, k_h, c_h0):
+    """Compressive contact force magnitude (N) for penetration ``d`` (m), rate (m/s)."""
+    dp = fmax(d, 0.0)
+    root = sqrt(dp)
+    f = k_h * dp * root + c_h0 * sqrt(root) * d_rate
+    return fmax(f, 0.0)
+
+
+def torsion_torque(phi, phi_rate, k_t, c_t):
+    """Cubic spring plus linear damper torque (N m) for relative angle ``phi`` (rad)."""
+    return k_t * phi * phi * phi + c_t * phi_rate
+
+
+def hertz_energy(d, k_h):
+    """Elastic energy (J) stored at penetration ``d >= 0`` (m, float or array): ``2/5 k_H d^2.5``."""
+    return 0.4 * k_h * d ** 2.5
+
+
+def hertz_force_derivatives(d, d_rate, k_h, c_h0):
+    """``(f, df/dd, df/dd_rate)`` of :func:`hertz_force` where the contact is active (``f > 0``); zeros elsewhere."""
+    f = hertz_force(d, d_rate, k_h, c_h0)
+    if f <= 0.0 or d <= 0.0:
+        return 0.0, 0.0, 0.0
+    root = sqrt(d)
+    quarter = sqrt(root)
+    return f, 1.5 * k_h * root + 0.25 * c_h0 * d_rate / (quarter * quarter * quarter), c_h0 * quarter
+
+
+def torsion_torque_derivatives(phi, phi_rate, k_t, c_t):
+    """``(T, dT/dphi, dT/dphi_rate)`` of :func:`torsion_torque`."""
+    return torsion_torque(phi, phi_rate, k_t, c_t), 3.0 * k_t * phi * phi, c_t
+
+
+def torsion_energy(phi, k_t):
+    """Energy (J) of the cubic torsion spring at relative angle ``phi`` (rad): ``k_t phi^4 / 4``."""
+    return 0.25 * k_t * phi * phi * phi * phi
+
+
+def rebind(law, **primitives):
+    """The same law with other primitives, e.g. ``rebind(hertz_force, sqrt=esym.sqrt, fmax=esym.max)``."""
+    env = dict(law.__globals__)
+    env.update(primitives)
+    return types.FunctionType(law.__code__, env, law.__name__, law.__defaults__, law.__closure__)

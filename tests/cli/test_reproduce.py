@@ -1,0 +1,51 @@
+"""A tiny end-to-end reproduction: every artefact exists, the report references it, the HTML parses."""
+from __future__ import annotations
+
+from html.parser import HTMLParser
+from pathlib import Path
+
+from pistones.analysis.cli.main import COMMANDS, main
+
+
+class _Collect(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.imgs, self.tables, self.stack = [], 0, []
+
+    def handle_starttag(self, tag, attrs):
+        if tag not in ("img", "meta", "br"):
+            self.stack.append(tag)
+        if tag == "img":
+            self.imgs.append(dict(attrs)["src"])
+        if tag == "table":
+            self.tables += 1
+
+    def handle_endtag(self, tag):
+        assert self.stack and self.stack[-1] == tag, f"unbalanced </{tag}>"
+        self.stack.pop()
+
+
+def test_tiny_reproduction(tmp_path):
+    out = tmp_path / "rep"
+    rc = main(["reproduce", "--quick", "--mass-ratios", "12.5", "--kt", "40:80:40", "--ct", "0.01:0.02:0.01",
+               "--cycles", "3", "--workers", "1", "--out", str(out)])
+    md = (out / "report.md").read_text()
+    html = (out / "report.html").read_text()
+    parser = _Collect()
+    parser.feed(html)
+    parser.close()
+    assert parser.stack == ["html"] or parser.stack == []
+    pngs = sorted(str(p.relative_to(out)) for p in out.rglob("*.png"))
+    assert pngs, "no figures were made"
+    for png in pngs:                     # every figure is in both reports
+        assert png in parser.imgs and f"]({png})" in md
+    for src in parser.imgs:
+        assert (out / src).exists()
+    assert parser.tables >= 4            # stages, verdicts, verification, parameters at least
+    for stage in ("histories", "sweep", "selection", "friction", "speeds"):
+        assert stage in md
+    assert (out / "histories" / "summary.json").exists()
+    assert (out / "sweep" / "sweep.nc").exists()
+    assert (out / "selection" / "selection.json").exists()
+    assert "Verdicts on the paper's claims" in md and "Parameter set" in md
+    assert rc == 0, md[:3000]
