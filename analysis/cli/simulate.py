@@ -31,14 +31,14 @@ def register(sub) -> None:
 
 
 def run_backend(params, *, nes: bool, backend: str, model=None, pressure=None, store="default", rod=None):
-    """Dispatch one run to the chosen backend."""
+    """One run on the chosen backend (an edited ``model`` script implies Exudyn)."""
+    from pistones.analysis.backends.simulate import simulate
+
     if model is not None or backend == "exudyn":
-        from pistones.analysis.backends.exudyn.run import rod_build_kwargs, run_exudyn
+        from pistones.analysis.backends.exudyn.run import rod_build_kwargs
 
-        return run_exudyn(params, nes=nes, model_script=model, store=store, pressure=pressure,
-                          build_kwargs=rod_build_kwargs(rod))
-    from pistones.analysis.backends.ode.run import simulate
-
+        return simulate(params, backend="exudyn", nes=nes, model_script=model, store=store, pressure=pressure,
+                        build_kwargs=rod_build_kwargs(rod))
     return simulate(params, nes=nes, store=store, pressure=pressure)
 
 

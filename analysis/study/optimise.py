@@ -48,7 +48,7 @@ import numpy as np
 from pistones.models.params import ParameterError, Params
 
 from pistones.analysis.metrics.improvements import ET, NOI, SEVERITY, group_improvement
-from pistones.analysis.study.sweep import (Task, _needs_run, _run_dask, _run_local, code_version, pressure_id, read_run, run_task,
+from pistones.analysis.study.sweep import (Task, needs_run, run_tasks, code_version, pressure_id, read_run, run_task,
                     task_inputs, task_key, write_run)
 
 #: objective names, in the order of the objective vector
@@ -453,21 +453,14 @@ class DesignEvaluator:
         unique = {}
         for t, inp in tasks:
             unique.setdefault(t.key, (t, inp))
-        todo = [(t, inp) for t, inp in unique.values() if _needs_run(self.out_dir, t, False)]
+        todo = [(t, inp) for t, inp in unique.values() if needs_run(self.out_dir, t)]
         inputs = {t.key: inp for t, inp in todo}
 
         def done(task: Task, rec: dict) -> None:
             write_run(self.out_dir, task, inputs[task.key], rec)
 
-        if todo:
-            ts = [t for t, _ in todo]
-            if self.scheduler:
-                _run_dask(ts, self.scheduler, self.runner, done, False)
-            else:
-                import os
-
-                n = self.workers if self.workers is not None else (os.cpu_count() or 1)
-                _run_local(ts, max(1, min(n, len(ts))), self.runner, done, False)
+        run_tasks([t for t, _ in todo], self.runner, done, workers=self.workers, scheduler=self.scheduler,
+                  progress=False)
         self.n_computed += len(todo)
         self.n_cached += len(unique) - len(todo)
         return len(todo), len(unique) - len(todo)

@@ -311,20 +311,10 @@ def run_task(task: Task) -> dict[str, Any]:
 
 
 def _simulate(task: Task):
-    store = "last" if task.history else "none"
-    if task.backend == "ode":
-        from pistones.analysis.backends.ode.run import simulate
+    from pistones.analysis.backends.simulate import simulate
 
-        return simulate(task.params, nes=task.nes, store=store, evaluate="stats", pressure=task.pressure)
-    if task.backend == "exudyn":
-        import inspect
-
-        from pistones.analysis.backends.exudyn.run import run_exudyn
-
-        kw = {"evaluate": "stats"} if "evaluate" in inspect.signature(run_exudyn).parameters else {}
-        return run_exudyn(task.params, nes=task.nes, model_script=task.model, store=store,
-                          pressure=task.pressure, **kw)
-    raise ValueError(f"unknown backend {task.backend!r}")
+    return simulate(task.params, backend=task.backend, nes=task.nes, store="last" if task.history else "none",
+                    evaluate="stats", pressure=task.pressure, model_script=task.model)
 
 
 def _init_worker() -> None:
@@ -531,14 +521,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = Non
         n_failed_new += rec["status"] != "ok"
         solve_s += rec.get("solve_s") or 0.0
 
-    if todo:
-        if scheduler:
-            _run_dask(todo, scheduler, runner, done, progress)
-        else:
-            n = workers if workers is not None else (os.cpu_count() or 1)
-            if n < 1:
-                raise ParameterError(f"--workers {n}: must be >= 1")
-            _run_local(todo, min(n, len(todo)), runner, done, progress)
+    run_tasks(todo, runner, done, workers=workers, scheduler=scheduler, progress=progress)
     ds = gather(spec, out_dir, tasks=(base, tasks))
     path = out_dir / "sweep.nc"
     atomic_write_netcdf(ds, path)
@@ -558,6 +541,41 @@ def _progress_bar(total: int, enabled: bool):
 
     return tqdm(total=total, unit="run", desc="sweep", file=sys.stderr, disable=not enabled,
                 smoothing=0.05, dynamic_ncols=True)
+
+
+def needs_run(out_dir: Path, task: Task, retry_failed: bool = False) -> bool:
+    """Whether ``task`` has no usable stored record in ``out_dir`` (or a failed one, with ``retry_failed``)."""
+    return _needs_run(Path(out_dir), task, retry_failed)
+
+
+def run_tasks(todo: Sequence[Task], runner: Callable[[Task], dict], done: Callable[[Task, dict], None], *,
+              workers: int | None = None, scheduler: str | None = None, progress: bool = True) -> None:
+    """Run ``todo`` on local worker processes or a dask.distributed cluster; ``done(task, record)`` per run.
+
+    Parameters
+    ----------
+    todo : sequence of Task
+    runner : callable
+        ``Task -> record`` (:func:`run_task`), run in the workers.
+    done : callable
+        Called in this process with each finished task and its record (in completion order);
+        the caller stores it, so remote workers need no shared disk.
+    workers : int, optional
+        Local worker processes (default: the CPU count); ignored with ``scheduler``.
+    scheduler : str, optional
+        Address of a dask.distributed scheduler (``tcp://HOST:PORT``).
+    progress : bool
+        Show a progress bar.
+    """
+    if not todo:
+        return
+    if scheduler:
+        _run_dask(todo, scheduler, runner, done, progress)
+        return
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    if n < 1:
+        raise ParameterError(f"--workers {n}: must be >= 1")
+    _run_local(todo, min(n, len(todo)), runner, done, progress)
 
 
 def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool) -> None:
