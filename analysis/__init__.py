@@ -1,0 +1,43 @@
+"""pistones.analysis: everything that runs, studies, post-processes and shows the models.
+
+Sub-packages by concept: :mod:`.backends` (one :func:`simulate` entry over the direct ODE,
+:mod:`.backends.ode`, and the Exudyn model, :mod:`.backends.exudyn`, and one
+:class:`SimulationResult`), :mod:`.metrics` (objectives and improvements, docs/model.md s.5),
+:mod:`.study` (sweep with run cache and executor, selection, optimisation), :mod:`.friction`
+(power loss, docs/model.md s.6), :mod:`.spectral` (wavelets and the energy-wavelet cloud,
+s.7), :mod:`.plots` (figures only), :mod:`.validation` (backend cross-checks), :mod:`.report`
+(the reproduction report) and :mod:`.cli` (the ``pistones`` command); :mod:`.io` writes files
+atomically. The most used entry points are re-exported here and load on first use, so that
+``import pistones.analysis`` (and the CLI's ``--help``) imports no numba, Exudyn or matplotlib.
+"""
+from __future__ import annotations
+
+import importlib
+
+#: public name -> module that defines it (relative to this package)
+_LAZY = {
+    **dict.fromkeys(["simulate", "SimulationResult"], ".backends"),
+    **dict.fromkeys([
+        "Grid", "paper_grid", "SweepSpec", "SweepResult", "run_sweep", "load_dataset", "gather",
+        "select_optima", "study_report", "format_tables", "design_space", "run_optimise"
+    ], ".study"),
+    **dict.fromkeys(["cycle_metrics_from_history", "improvements_dataset", "group_improvement"], ".metrics"),
+    **dict.fromkeys(["friction_losses", "friction_from_history", "FrictionResult"], ".friction"),
+    **dict.fromkeys(["energy_wavelet_cloud", "morlet_cwt"], ".spectral"),
+    **dict.fromkeys(["write_json", "write_text", "write_netcdf", "save_figure"], ".io"),
+}
+
+__all__ = [*_LAZY]
+
+
+def __getattr__(name):
+    # Loaded on first use, so that importing the package stays cheap (PEP 562).
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

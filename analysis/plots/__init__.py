@@ -1,1 +1,43 @@
-"""TODO"""
+"""Figures, one module per topic; they take result objects and return matplotlib figures.
+
+No function here solves anything or calls ``plt.show()``: :mod:`.history` (a run's time
+history: eccentricities, accelerations, spectra, excitation, per-cycle metrics), :mod:`.study`
+(the design study, paper Figs 5-14), :mod:`.friction` (power loss and regime, Figs 17-19, and
+the speed sweep), :mod:`.fep` (frequency-energy plots and the energy-wavelet cloud, Fig. 20),
+:mod:`.optimise` (Pareto fronts and search progress) and :mod:`.validation` (the backend
+comparison). matplotlib is imported only when a plotting function is first used.
+"""
+from __future__ import annotations
+
+import importlib
+
+#: public name -> module that defines it (relative to this package)
+_LAZY = {
+    **dict.fromkeys([
+        "last_cycles", "plot_eccentricities", "plot_accelerations", "spectra", "plot_spectra",
+        "plot_excitation", "plot_cycle_metrics"
+    ], ".history"),
+    **dict.fromkeys([
+        "plot_improvement_contours", "plot_ranked_population", "plot_optimum_comparison",
+        "study_figures"
+    ], ".study"),
+    **dict.fromkeys(["plot_power_loss", "plot_regime", "plot_power_increase", "plot_speed_sweep"], ".friction"),
+    **dict.fromkeys(["plot_branches", "plot_cloud", "plot_fep_with_cloud"], ".fep"),
+    **dict.fromkeys(["front_figure", "progress_figure", "optimise_figures"], ".optimise"),
+    **dict.fromkeys(["overlay_figure", "cycle_statistics_figure"], ".validation"),
+}
+
+__all__ = [*_LAZY]
+
+
+def __getattr__(name):
+    # Loaded on first use, so that importing the package stays cheap (PEP 562).
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -1,1 +1,31 @@
-"""TODO"""
+"""The reproduction report of ``pistones reproduce``: Markdown and HTML from the stages' outputs.
+
+:mod:`.document` is the document model (:class:`Report`: sections, tables, figures; the
+parameter table with units and sources); :mod:`.reproduce` reads each stage's JSON and
+figures and writes ``report.md`` and ``report.html`` with pistones' numbers beside the paper's
+(docs/model.md s.10, :func:`write_report`). It consumes results, never models. Loaded on first use.
+"""
+from __future__ import annotations
+
+import importlib
+
+#: public name -> module that defines it (relative to this package)
+_LAZY = {
+    **dict.fromkeys(["Report", "read_json", "parameter_table", "figures_in"], ".document"),
+    **dict.fromkeys(["write_report"], ".reproduce"),
+}
+
+__all__ = [*_LAZY]
+
+
+def __getattr__(name):
+    # Loaded on first use, so that importing the package stays cheap (PEP 562).
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

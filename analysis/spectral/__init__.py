@@ -1,1 +1,31 @@
-"""TODO"""
+"""Time-frequency analysis: the complex-Morlet wavelet transform and the energy-wavelet cloud.
+
+:mod:`.wavelet` holds the continuous wavelet transform (PyWavelets) with its frequency axis
+and an anti-aliased resampler; :mod:`.cloud` maps the scalogram of the pendulum's relative
+angle of a 3-DOF run onto the model's energy, for the frequency-energy plot over the NNM
+backbones (docs/model.md s.7, paper Fig. 20). Loaded on first use.
+"""
+from __future__ import annotations
+
+import importlib
+
+#: public name -> module that defines it (relative to this package)
+_LAZY = {
+    **dict.fromkeys(["CWTResult", "frequency_grid", "morlet_cwt", "resample_uniform"], ".wavelet"),
+    **dict.fromkeys(["EnergyWaveletCloud", "energy_wavelet_cloud", "ENERGY_LABEL"], ".cloud"),
+}
+
+__all__ = [*_LAZY]
+
+
+def __getattr__(name):
+    # Loaded on first use, so that importing the package stays cheap (PEP 562).
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

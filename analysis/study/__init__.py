@@ -1,1 +1,50 @@
-"""TODO"""
+"""Design studies over many runs: the grid sweep with its run cache, the selection, the NSGA-II search.
+
+:mod:`.sweep` builds the tasks of a sweep (one 2-DOF baseline and a grid of 3-DOF designs,
+docs/model.md s.5), runs them on local processes or a dask.distributed cluster
+(:func:`run_tasks`), caches each run under a hash of its inputs and of the source of the
+modules that compute it (:func:`code_version`), and gathers an xarray Dataset
+(:func:`run_sweep`, :func:`load_dataset`); :mod:`.selection` picks the optimum design per mass
+ratio and writes Tables 1-2 (docs/model.md s.5, s.10); :mod:`.optimise` searches the NES
+design space for the Pareto front of impact reduction against power-loss increase. Loaded
+on first use.
+"""
+from __future__ import annotations
+
+import importlib
+
+#: public name -> module that defines it (relative to this package)
+_LAZY = {
+    **dict.fromkeys([
+        "Grid", "paper_grid", "inclusive_range", "parse_range", "parse_list", "SweepSpec",
+        "SweepResult", "Task", "build_tasks", "run_task", "run_tasks", "needs_run", "run_sweep",
+        "gather", "load_dataset", "history_path", "run_keys", "code_version", "module_sources",
+        "CODE_MODULES", "METRICS", "PAPER_OPTIMA"
+    ], ".sweep"),
+    **dict.fromkeys([
+        "Optimum", "Selection", "StudyReport", "group_means", "feasible_mask", "select_optima",
+        "ranked_population", "neighbour_comparison", "study_report", "table_rows", "format_tables",
+        "tables_csv", "PAPER_TABLE1", "PAPER_TABLE2", "PAPER_FEASIBLE", "GROUP_NAMES"
+    ], ".selection"),
+    **dict.fromkeys([
+        "OBJECTIVES", "Variable", "SearchSpace", "design_space", "pendulum_room", "dominates",
+        "pareto_mask", "to_minimise", "Generation", "SearchResult", "nsga2_search", "Evaluation",
+        "DesignEvaluator", "objectives", "Reference", "reference_designs", "OptimiseResult",
+        "run_optimise", "pareto_csv", "evaluations_csv", "summary_doc", "report_markdown"
+    ], ".optimise"),
+}
+
+__all__ = [*_LAZY]
+
+
+def __getattr__(name):
+    # Loaded on first use, so that importing the package stays cheap (PEP 562).
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

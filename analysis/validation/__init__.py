@@ -1,1 +1,35 @@
-"""TODO"""
+"""Cross-checks between the two backends on identical inputs (docs/model.md s.3, s.11).
+
+:mod:`.backends` runs the Exudyn model and the direct ODE with the same parameters and
+tolerances and compares their trajectories and per-cycle statistics (:func:`compare`), and
+gives the rigid connecting rod's pin force and side-force change in closed form (what
+``pistones validate`` and ``scripts/rigid_rod_study.py`` check the rigid-rod linkage
+against). Loaded on first use.
+"""
+from __future__ import annotations
+
+import importlib
+
+#: public name -> module that defines it (relative to this package)
+_LAZY = {
+    **dict.fromkeys([
+        "Comparison", "compare", "tight", "trajectory_differences", "cycle_statistics_comparison",
+        "rod_pin_force", "rod_inertia_side_force", "TRAJECTORY_TOL", "TRAJECTORY_VARIABLES",
+        "STAT_METRICS"
+    ], ".backends"),
+}
+
+__all__ = [*_LAZY]
+
+
+def __getattr__(name):
+    # Loaded on first use, so that importing the package stays cheap (PEP 562).
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

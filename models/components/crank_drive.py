@@ -22,7 +22,7 @@ Three linkages (``kind``):
     ``rod_inertia``, ``rod_cg`` (a ``rod`` dict overrides them). With a vanishing rod mass it
     is the ``"distance"`` linkage.
 
-Kinematics are :func:`pistones.models.pressure.slider_crank` itself, rebound to
+Kinematics are :func:`pistones.models.kinematics.slider_crank` itself, rebound to
 ``exudyn.symbolic`` so that they run in C++.
 """
 from __future__ import annotations

@@ -1,0 +1,179 @@
+"""The public surface of the packages: what ``__all__`` promises resolves, imports stay light
+and go one way (models <- nnm, models <- analysis), and every public name has a docstring."""
+from __future__ import annotations
+
+import ast
+import dataclasses
+import importlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: every package whose ``__init__`` declares a public surface
+PACKAGES = [
+    "pistones.models", "pistones.models.components",
+    "pistones.analysis", "pistones.analysis.backends", "pistones.analysis.backends.ode",
+    "pistones.analysis.backends.exudyn", "pistones.analysis.metrics", "pistones.analysis.study",
+    "pistones.analysis.friction", "pistones.analysis.spectral", "pistones.analysis.plots",
+    "pistones.analysis.validation", "pistones.analysis.report", "pistones.analysis.cli",
+    "pistones.nnm", "pistones.nnm.systems",
+]
+
+#: libraries the command line must not import before a command runs (``pistones --help``)
+HEAVY = ("exudyn", "matplotlib", "numba")
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_every_exported_name_resolves(package):
+    mod = importlib.import_module(package)
+    names = mod.__all__
+    assert len(names) == len(set(names)), f"{package}.__all__ lists a name twice"
+    missing = [n for n in names if not hasattr(mod, n)]
+    assert not missing, f"{package}.__all__ names that do not resolve: {missing}"
+    assert set(names) <= set(dir(mod))
+    with pytest.raises(AttributeError):
+        getattr(mod, "no_such_name")
+
+
+def test_packages_list_is_complete():
+    """Every package folder of the three top-level packages is checked above."""
+    found = set()
+    for top in ("models", "analysis", "nnm"):
+        for init in (ROOT / top).rglob("__init__.py"):
+            parts = init.parent.relative_to(ROOT).parts
+            found.add(".".join(("pistones", *parts)))
+    assert found == set(PACKAGES)
+
+
+def test_reexports_are_the_defining_objects():
+    """A re-export is the object itself (no wrapper), and the dispatching ``simulate`` is not
+    shadowed by its own module ``backends/simulate.py`` once that module has been imported."""
+    import pistones.analysis as analysis
+    import pistones.analysis.backends as backends
+    import pistones.analysis.backends.simulate  # noqa: F401  (the submodule of the same name)
+    from pistones.analysis.study import sweep
+    from pistones.analysis.backends.ode import run
+
+    assert callable(backends.simulate) and backends.simulate.__module__ == "pistones.analysis.backends.simulate"
+    assert analysis.simulate is backends.simulate
+    assert analysis.run_sweep is sweep.run_sweep
+    assert importlib.import_module("pistones.analysis.backends.ode").simulate is run.simulate
+
+
+def _run_python(code: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    return json.loads(out.stdout)
+
+
+def test_cli_imports_no_heavy_library():
+    """Building the whole parser (what ``pistones --help`` does) loads no numba, Exudyn or matplotlib."""
+    code = ("import sys, json; import pistones.analysis.cli as cli; cli.build_parser(); "
+            "import pistones.analysis, pistones.models; "
+            f"print(json.dumps(sorted({{m.split('.')[0] for m in sys.modules}} & set({list(HEAVY)!r}))))")
+    assert _run_python(code) == []
+
+
+def test_lazy_reexport_loads_on_use():
+    """The lazy names do load their modules when asked for (the check above is not vacuous)."""
+    code = ("import sys, json; import pistones.models as m; before = 'numba' in sys.modules; "
+            "m.wiebe_pressure; print(json.dumps([before, 'numba' in sys.modules]))")
+    assert _run_python(code) == [False, True]
+
+
+def _imported_modules(path: Path, root: Path = ROOT) -> set[str]:
+    """Absolute names of every module a source file imports, function-local imports included.
+
+    ``from x import y`` counts as importing both ``x`` and ``x.y`` (``y`` may be a module);
+    relative imports are resolved against the file's package below ``root``.
+    """
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = ["pistones", *path.relative_to(root).parts[:-1]]
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[:len(package) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module
+            names.add(mod)
+            names.update(f"{mod}.{a.name}" for a in node.names)
+        elif (isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant)
+              and isinstance(node.args[0].value, str)
+              and getattr(node.func, "attr", getattr(node.func, "id", None)) == "import_module"):
+            names.add(node.args[0].value)
+    return names
+
+
+@pytest.mark.parametrize("package, forbidden", [
+    ("nnm", ("pistones.analysis",)),
+    ("models", ("pistones.analysis", "pistones.nnm")),
+])
+def test_import_direction(package, forbidden):
+    sources = sorted((ROOT / package).rglob("*.py"))
+    assert sources
+    bad = {f"{p.relative_to(ROOT)}: {m}" for p in sources for m in _imported_modules(p)
+           if any(m == f or m.startswith(f + ".") for f in forbidden)}
+    assert not bad, f"{package}/ imports {forbidden}: {sorted(bad)}"
+
+
+def test_import_scan_sees_local_and_relative_imports(tmp_path):
+    """The scanner used above finds function-local, relative and import_module imports."""
+    probe = tmp_path / "nnm" / "systems" / "probe.py"
+    probe.parent.mkdir(parents=True)
+    probe.write_text("def f():\n    from ...analysis import io\n    import importlib\n"
+                     "    importlib.import_module('pistones.analysis.plots')\n"
+                     "    from . import piston\n")
+    found = _imported_modules(probe, root=tmp_path)
+    assert {"pistones.analysis", "pistones.analysis.io", "pistones.analysis.plots",
+            "pistones.nnm.systems.piston"} <= found
+
+
+def test_every_public_definition_has_a_docstring():
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "check_docstrings.py")],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_check_docstrings_flags_a_missing_one(tmp_path):
+    """The checker fails on an undocumented public method and ignores private names."""
+    src = tmp_path / "mod.py"
+    src.write_text('"""Module."""\n\nclass A:\n    """A."""\n\n    def f(self):\n        pass\n\n'
+                   '    def _g(self):\n        pass\n\ndef _h():\n    pass\n')
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "check_docstrings.py"), str(src)],
+                         capture_output=True, text=True)
+    assert out.returncode == 1
+    assert out.stdout.split() == ["mod.py:6", "A.f"]
+
+
+def test_parameter_groups_document_every_field_with_its_unit():
+    """Each field of each parameter group appears in the group's docstring with the unit that
+    ``FIELD_UNITS`` (and the TOML file) declares for it."""
+    from pistones.models import FIELD_UNITS, GROUPS
+
+    problems = []
+    for group, cls in GROUPS.items():
+        doc = cls.__doc__ or ""
+        lines = doc.splitlines()
+        for fl in dataclasses.fields(cls):
+            unit = FIELD_UNITS[f"{group}.{fl.name}"]
+            head = [i for i, line in enumerate(lines) if line.strip().startswith(f"{fl.name} : ")]
+            if not head:
+                problems.append(f"{group}.{fl.name}: not in the docstring")
+                continue
+            indent = len(lines[head[0]]) - len(lines[head[0]].lstrip())
+            body = []
+            for line in lines[head[0] + 1:]:  # the description: lines indented deeper than the name
+                if line.strip() and len(line) - len(line.lstrip()) <= indent:
+                    break
+                body.append(line)
+            if f"({unit})" not in " ".join(body):
+                problems.append(f"{group}.{fl.name}: unit ({unit}) not stated")
+    assert not problems, problems
