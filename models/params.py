@@ -35,6 +35,33 @@ def _f(unit: str, check: str = "positive", doc: str = ""):
 
 @dataclass(frozen=True)
 class Engine:
+    """Engine geometry and speed, TOML group ``engine`` (docs/model.md s.2, s.8).
+
+    The slider-crank has no offsets; the crank radius is ``r = stroke/2``.
+
+    Attributes
+    ----------
+    bore : float
+        Cylinder bore ``B`` (m); the piston area is ``pi B^2/4``.
+    stroke : float
+        Piston stroke (m); the crank radius is ``r = stroke/2``.
+    conrod : float
+        Connecting-rod length ``l`` between the pin centres (m); must exceed ``r``.
+    rpm : float
+        Engine speed (rpm); constant over a run.
+    gravity : float
+        Gravitational acceleration ``g`` along ``-x``, the cylinder axis pointing up (m/s^2); 0
+        switches gravity off.
+    rod_mass : float
+        Connecting-rod mass (kg); only the Exudyn rigid-rod linkage uses it, the reduced model's
+        rod is massless.
+    rod_inertia : float
+        Connecting-rod moment of inertia about its centre of gravity (kg m^2); rigid-rod option only.
+    rod_cg : float
+        Distance of the rod's centre of gravity from the crank pin (m), less than ``conrod``;
+        rigid-rod option only.
+    """
+
     bore: float = _f("m", doc="cylinder bore B")
     stroke: float = _f("m", doc="stroke (crank radius r = stroke/2)")
     conrod: float = _f("m", doc="connecting-rod length l")
@@ -46,6 +73,7 @@ class Engine:
 
     @property
     def crank_radius(self) -> float:
+        """Crank radius ``r = stroke/2`` (m)."""
         return 0.5 * self.stroke
 
     @property
@@ -55,6 +83,7 @@ class Engine:
 
     @property
     def piston_area(self) -> float:
+        """Piston crown area ``A_p = pi B^2/4`` (m^2)."""
         return math.pi * self.bore**2 / 4.0
 
     @property
@@ -65,6 +94,34 @@ class Engine:
 
 @dataclass(frozen=True)
 class Gas:
+    """Cylinder pressure model, TOML group ``gas`` (docs/model.md s.2).
+
+    A single-zone first-law model with a Wiebe heat release, integrated in crank angle from
+    inlet-valve closing (IVC = BDC) to exhaust-valve opening (EVO = BDC); ``p = p_ivc`` over the
+    exhaust and intake strokes. A measured trace (``--pressure-trace``) replaces it.
+
+    Attributes
+    ----------
+    compression_ratio : float
+        Geometric compression ratio ``CR = (V_d + V_c)/V_c`` (-), > 1.
+    gamma : float
+        Ratio of specific heats ``gamma_g`` of the cylinder charge (-), > 1.
+    q_in : float
+        Heat released per cycle ``Q_in`` (J).
+    theta_start : float
+        Wiebe start of combustion ``theta_s`` (deg); 0 = firing TDC, negative before it.
+    theta_duration : float
+        Wiebe burn duration ``dtheta_b`` (deg).
+    wiebe_a : float
+        Wiebe efficiency factor ``a_w`` in ``Q = Q_in (1 - exp(-a_w x^m_w))`` (-).
+    wiebe_m : float
+        Wiebe form factor ``m_w`` (-).
+    p_ivc : float
+        Cylinder pressure at inlet-valve closing, BDC, and over exhaust and intake (Pa).
+    p_ref : float
+        Pressure under the piston (crankcase), subtracted in the gas force ``F_G`` (Pa).
+    """
+
     compression_ratio: float = _f("-", "gt1")
     gamma: float = _f("-", "gt1", doc="ratio of specific heats")
     q_in: float = _f("J", "nonneg", doc="heat released per cycle")
@@ -78,6 +135,27 @@ class Gas:
 
 @dataclass(frozen=True)
 class Piston:
+    """Piston and pin masses and skirt geometry, TOML group ``piston`` (docs/model.md s.1, s.3).
+
+    Heights are measured down from the skirt top along the cylinder axis; the pin and the
+    centre of gravity must lie on the skirt (``0 < a, b < skirt_length``).
+
+    Attributes
+    ----------
+    m_pis : float
+        Piston mass without the pin (kg).
+    m_pin : float
+        Gudgeon-pin mass (kg); the pin moves laterally with the piston but does not tilt.
+    i_pis : float
+        Piston moment of inertia about the pin axis (kg m^2).
+    skirt_length : float
+        Skirt length ``L_s`` between the top and bottom contact corners (m).
+    a : float
+        Distance of the pin below the skirt top (m).
+    b : float
+        Distance of the piston's centre of gravity below the skirt top (m).
+    """
+
     m_pis: float = _f("kg")
     m_pin: float = _f("kg")
     i_pis: float = _f("kg m^2", doc="piston inertia about the pin")
@@ -93,6 +171,24 @@ class Piston:
 
 @dataclass(frozen=True)
 class Contact:
+    """Skirt-liner contact, TOML group ``contact`` (docs/model.md s.3, paper eq. 3).
+
+    A corner penetrates when its lateral displacement exceeds the clearance; the force is the
+    damped Hertz law ``f = max(0, k_H d^1.5 + c_H(d) dd/dt)`` with ``k_H = 4/3 E sqrt(R)``
+    (:attr:`Params.k_hertz`) and ``c_H(d) = 2 zeta sqrt(1.5 k_H sqrt(d) (m_pis + m_pin))``.
+
+    Attributes
+    ----------
+    clearance : float
+        Radial skirt-liner clearance ``c`` (m).
+    e_mod : float
+        Elastic modulus ``E`` of the Hertz law (Pa).
+    radius : float
+        Hertz contact radius ``R`` (m).
+    zeta : float
+        Contact damping ratio ``zeta`` (-); 0 makes the contact elastic.
+    """
+
     clearance: float = _f("m", doc="radial clearance c")
     e_mod: float = _f("Pa", doc="elastic modulus E")
     radius: float = _f("m", doc="Hertz radius R")
@@ -101,6 +197,23 @@ class Contact:
 
 @dataclass(frozen=True)
 class NES:
+    """Pendulum nonlinear energy sink, TOML group ``nes`` (docs/model.md s.4).
+
+    A point mass ``m_t`` hangs ``length`` below the pin, coupled to the piston by a cubic
+    torsion spring and a linear torsion damper acting on the relative angle ``gamma - beta``.
+
+    Attributes
+    ----------
+    length : float
+        Pendulum length ``L_t`` from the pin to the point mass (m).
+    mass_ratio : float
+        Mass ratio ``epsilon = 100 m_t / (m_pis + m_pin)`` (%); :attr:`Params.m_t` is the mass.
+    k_t : float
+        Cubic torsion stiffness ``k_t`` of ``k_t (gamma - beta)^3`` (Nm/rad^3).
+    c_t : float
+        Linear torsion damping ``c_t`` of ``c_t (dot gamma - dot beta)`` (Nms/rad).
+    """
+
     length: float = _f("m", doc="pendulum length L_t")
     mass_ratio: float = _f("%", doc="epsilon = 100 m_t / (m_pis + m_pin)")
     k_t: float = _f("Nm/rad^3", "nonneg", doc="cubic torsion stiffness")
@@ -109,6 +222,40 @@ class NES:
 
 @dataclass(frozen=True)
 class Friction:
+    """Skirt lubrication and friction, TOML group ``friction`` (docs/model.md s.6).
+
+    Used only by the friction post-processing (:mod:`pistones.analysis.friction`): each loaded
+    skirt side is one lubricated conjunction; friction does not feed back into the dynamics.
+
+    Attributes
+    ----------
+    eta0 : float
+        Lubricant dynamic viscosity ``eta_0`` at ambient pressure (Pa s).
+    alpha : float
+        Barus pressure-viscosity coefficient ``alpha`` in ``eta = eta_0 exp(alpha P)`` (1/Pa).
+    sigma : float
+        Composite RMS roughness ``sigma`` of skirt and liner; ``Lambda = h/sigma`` (m).
+    tau_e : float
+        Eyring (limiting) shear stress ``tau_e`` of the lubricant, also the boundary shear
+        strength of the asperities (Pa).
+    c_pb : float
+        Pressure coefficient ``C_pb`` of the boundary shear, ``F_b = tau_e A_a + C_pb W_a`` (-).
+    gamma_s : float
+        Slope ``gamma_s`` of the limiting shear with pressure,
+        ``tau_e + gamma_s (W - W_a)/A`` (-).
+    width : float
+        Contact length ``L`` of a side in the film-thickness formula (m).
+    area : float
+        Apparent contact area ``A`` of one skirt side (m^2).
+    radius : float
+        Axial (barrel) radius of the skirt profile ``R_f`` in the film formula, not the Hertz
+        radius (m).
+    roughness_group : float
+        Greenwood-Williamson roughness group ``n b s`` (asperity density x radius x roughness) (-).
+    slope_ratio : float
+        Asperity ratio ``s/b`` in the asperity load ``W_a`` (-).
+    """
+
     eta0: float = _f("Pa s")
     alpha: float = _f("1/Pa", "nonneg")
     sigma: float = _f("m")
@@ -124,12 +271,35 @@ class Friction:
 
 @dataclass(frozen=True)
 class Solver:
+    """Integration tolerances, TOML group ``solver``; every backend honours them (docs/convergence.md).
+
+    Attributes
+    ----------
+    rtol : float
+        Relative tolerance of the adaptive integrators (-), in (0, 1).
+    atol : float
+        Absolute tolerance of the skirt displacements (m); the other states' tolerances are
+        scaled from it.
+    """
+
     rtol: float = _f("-", "tol")
     atol: float = _f("m")
 
 
 @dataclass(frozen=True)
 class Run:
+    """Length of a run and its output, TOML group ``run`` (docs/model.md s.5, s.11).
+
+    Attributes
+    ----------
+    cycles : int
+        Number of 720-deg engine cycles simulated from rest (-).
+    stat_cycles : int
+        Number of last cycles the multi-cycle statistics cover (-).
+    output_step_deg : float
+        Crank-angle step of the stored history (deg); at most 1 deg and a divisor of 720 deg.
+    """
+
     cycles: int = _f("-", "int1")
     stat_cycles: int = _f("-", "int1")
     output_step_deg: float = _f("deg", "divides720")
@@ -162,10 +332,21 @@ class ParamInfo:
 
 @dataclass(frozen=True)
 class Params:
-    """A complete, validated parameter set.
+    """A complete, validated parameter set (docs/model.md s.8).
 
-    Attributes are the TOML groups; ``info`` maps ``"group.key"`` to its
-    :class:`ParamInfo`. Derive variants with :meth:`with_values` (never mutate).
+    Derive variants with :meth:`with_values` (never mutate). Units are SI with angles in
+    degrees, ``-`` marks a dimensionless value; each group's docstring gives the unit and
+    meaning of its fields.
+
+    Attributes
+    ----------
+    engine, gas, piston, contact, nes, friction, solver, run
+        The TOML groups: :class:`Engine`, :class:`Gas`, :class:`Piston`, :class:`Contact`,
+        :class:`NES`, :class:`Friction`, :class:`Solver`, :class:`Run`.
+    name : str
+        Name of the set (the file's ``name`` entry, else its stem; ``crf450-estimate`` by default).
+    info : mapping of str to ParamInfo
+        ``"group.key"`` -> unit, source and estimate flag of each value (not compared).
     """
 
     engine: Engine
@@ -199,6 +380,13 @@ class Params:
         return 2.0 * self.contact.zeta * math.sqrt(1.5 * self.k_hertz * self.piston.mass)
 
     def get(self, key: str) -> Any:
+        """The value of one parameter by its ``"group.key"`` name.
+
+        Raises
+        ------
+        ParameterError
+            For an unknown group or key.
+        """
         group, name = _split_key(key)
         return getattr(getattr(self, group), name)
 
@@ -219,6 +407,7 @@ class Params:
         return {g: dataclasses.asdict(getattr(self, g)) for g in GROUPS}
 
     def flat(self) -> dict[str, Any]:
+        """Flat plain dict ``{"group.key": value}`` in group and field order."""
         return {f"{g}.{k}": v for g, d in self.to_dict().items() for k, v in d.items()}
 
 
@@ -333,6 +522,7 @@ def _entries(doc: dict, origin: str) -> Iterable[tuple[str, Any, ParamInfo | Non
 
 
 def default_param_file() -> Path:
+    """Path of the shipped ``crf450-estimate.toml`` inside the installed package."""
     return Path(str(resources.files("pistones.models").joinpath(f"data/{DEFAULT_SET}.toml")))
 
 

@@ -9,6 +9,28 @@ from pistones.models.components import CrankDrive, GasLoad, Model, Pin, Piston, 
 
 
 def build(mbs, params, table, *, linkage: str = "reduced"):
+    """Add the 2-DOF piston model to ``mbs`` and return it.
+
+    Parameters
+    ----------
+    mbs : exudyn.MainSystem
+        An empty Exudyn system; everything is added to it.
+    params : pistones.models.Params
+        The validated parameter set (geometry, masses, contact, engine speed).
+    table : pistones.models.PressureTable
+        The cylinder pressure over the cycle (Pa against crank angle in deg): the Wiebe model
+        or a measured trace.
+    linkage : {"reduced", "distance", "rigid_rod"}, default "reduced"
+        How the crank drives the pin (:class:`~pistones.models.components.CrankDrive`):
+        ``"reduced"`` is the massless rod of docs/model.md s.3 exactly, the others model the
+        rod as a distance constraint or a rigid body (``engine.rod_*``, docs/exudyn.md).
+
+    Returns
+    -------
+    Model
+        The piston (skirt coordinates ``e_t``, ``e_b``), the four corner contacts A-D, the
+        gas load and the crank drive; the backend reads its sensors out.
+    """
     piston = Piston(mbs, params)
     pin = Pin(mbs, piston, params)
     gas = GasLoad(mbs, piston.pin_marker, params, table)

@@ -8,6 +8,27 @@ from pistones.models.components import (CrankDrive, GasLoad, Model, PendulumNES,
 
 
 def build(mbs, params, table, *, linkage: str = "reduced"):
+    """Add the 3-DOF piston + pendulum NES model to ``mbs`` and return it.
+
+    Parameters
+    ----------
+    mbs : exudyn.MainSystem
+        An empty Exudyn system; everything is added to it.
+    params : pistones.models.Params
+        The validated parameter set; ``params.nes`` is the pendulum design (mass ratio in %,
+        length in m, ``k_t`` in Nm/rad^3, ``c_t`` in Nms/rad).
+    table : pistones.models.PressureTable
+        The cylinder pressure over the cycle (Pa against crank angle in deg).
+    linkage : {"reduced", "distance", "rigid_rod"}, default "reduced"
+        How the crank drives the pin, as in ``piston_2dof.build``; the pin also carries the
+        pendulum bob axially.
+
+    Returns
+    -------
+    Model
+        As the 2-DOF model, plus the pendulum (reported as ``gamma``, rad) and the torsion
+        spring-damper between pendulum and piston.
+    """
     piston = Piston(mbs, params)
     pin = Pin(mbs, piston, params)
     gas = GasLoad(mbs, piston.pin_marker, params, table)

@@ -71,6 +71,7 @@ class PressureTable:
 
     @property
     def theta_break_deg(self) -> float:
+        """Crank angle of the table's one discontinuity (deg), ``theta0_deg + 720``; integrators split each cycle there."""
         return self.theta0_deg + 720.0
 
     def __call__(self, theta_deg):

@@ -9,8 +9,8 @@ import argparse
 import json
 import time
 
-from pistones.analysis.backends.exudyn.run import run_exudyn
-from pistones.analysis.backends.ode.run import simulate
+from pistones.analysis.backends.exudyn import run_exudyn
+from pistones.analysis.backends.ode import simulate
 from pistones.models import default_params
 
 

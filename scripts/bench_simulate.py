@@ -21,8 +21,8 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from pistones.analysis.backends.ode import integrator as ode
-from pistones.analysis.backends.ode.run import python_rhs, simulate, warm_up
+from pistones.analysis.backends import ode
+from pistones.analysis.backends.ode import python_rhs, simulate, warm_up
 from pistones.models import default_params
 
 
@@ -52,7 +52,7 @@ def main():
     t0 = time.perf_counter()
     warm_up()
     print(f"compile/load in this process: {time.perf_counter() - t0:.2f} s")
-    code = ("import time; t=time.perf_counter(); from pistones.analysis.backends.ode.run import warm_up; warm_up(); "
+    code = ("import time; t=time.perf_counter(); from pistones.analysis.backends.ode import warm_up; warm_up(); "
             "print(time.perf_counter()-t)")
     second = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
     print(f"second process import + load from numba cache: {second:.2f} s")

@@ -18,7 +18,7 @@ import shutil
 import time
 from pathlib import Path
 
-from pistones.analysis.study.sweep import Grid, SweepSpec, paper_grid, run_sweep
+from pistones.analysis.study import Grid, SweepSpec, paper_grid, run_sweep
 from pistones.models import default_params
 
 

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from pistones.analysis.backends.ode.run import simulate, warm_up
+from pistones.analysis.backends.ode import simulate, warm_up
 from pistones.models import default_params
 
 TOLS = [(1e-6, 1e-10), (1e-7, 1e-11), (1e-8, 1e-12), (1e-9, 1e-13), (1e-10, 1e-14)]

@@ -28,11 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pistones.analysis.io import save_figure, write_json, write_text
-from pistones.analysis.study.optimise import (OBJECTIVES, DesignEvaluator, design_space, dominates, evaluations_csv,
-                                        pareto_csv, pareto_mask, reference_designs, report_markdown, run_optimise)
-from pistones.analysis.study.selection import study_report
-from pistones.analysis.study.sweep import Grid, SweepSpec, paper_grid, run_sweep
+from pistones.analysis import save_figure, write_json, write_text
+from pistones.analysis.study import (OBJECTIVES, DesignEvaluator, Grid, SweepSpec, design_space, dominates,
+                                     evaluations_csv, paper_grid, pareto_csv, pareto_mask, reference_designs,
+                                     report_markdown, run_optimise, run_sweep, study_report)
 from pistones.models import default_params
 
 
@@ -78,7 +77,7 @@ def compare(eps: float, out: Path, params, *, seed: int, pop_size: int, workers:
     import matplotlib
 
     matplotlib.use("Agg")
-    from pistones.analysis.plots.optimise import optimise_figures
+    from pistones.analysis.plots import optimise_figures
 
     for name, fig in optimise_figures(res).items():
         save_figure(out / "figures" / f"{name}.png", fig)

@@ -42,7 +42,7 @@ def side_force_metrics(history) -> dict:
 
 
 def run_case(params, nes: bool, linkage: str, cycles: int) -> dict:
-    from pistones.analysis.backends.exudyn.run import run_exudyn
+    from pistones.analysis.backends.exudyn import run_exudyn
 
     t0 = time.perf_counter()
     res = run_exudyn(params, nes=nes, cycles=cycles, store="all", build_kwargs={"linkage": linkage})
@@ -94,7 +94,7 @@ def plot(results: dict, params, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from pistones.analysis.validation.backends import rod_inertia_side_force
+    from pistones.analysis.validation import rod_inertia_side_force
 
     fig, axes = plt.subplots(2, 2, figsize=(11, 6.5), sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     for col, nes in enumerate((False, True)):

@@ -89,8 +89,10 @@ class Model:
 
     @property
     def components(self) -> list:
+        """Every component of the model: piston, gas load, crank, contacts, pendulums and other parts."""
         return [self.piston, self.gas, self.crank, *self.contacts.values(), *self.pendulums, *self.parts]
 
     @property
     def user_functions(self) -> list:
+        """The Exudyn user functions of all components (kept referenced while the system lives)."""
         return [uf for c in self.components for uf in c.user_functions]
