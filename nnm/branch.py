@@ -67,18 +67,22 @@ class Branch:
 
     @property
     def frequency_rad_s(self) -> np.ndarray:
+        """Angular frequency ``2 pi / T`` of each point (rad/s), shape (n_points,)."""
         return 2.0 * math.pi / self.period
 
     @property
     def frequency_hz(self) -> np.ndarray:
+        """Frequency ``1 / T`` of each point (Hz), shape (n_points,)."""
         return 1.0 / self.period
 
     @property
     def n_points(self) -> int:
+        """Number of converged points on the branch."""
         return len(self.energy)
 
     @property
     def max_multiplier_modulus(self) -> np.ndarray:
+        """Largest Floquet-multiplier modulus of each point (-), shape (n_points,); > 1 is unstable."""
         return np.abs(self.multipliers).max(axis=1) if self.n_points else np.zeros(0)
 
     def columns(self) -> dict[str, np.ndarray]:

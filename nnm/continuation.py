@@ -81,6 +81,22 @@ class StepControl:
 
 @dataclass(frozen=True)
 class NewtonResult:
+    """Outcome of :func:`newton`.
+
+    Attributes
+    ----------
+    x : ndarray, shape (N,)
+        The last iterate (the solution if ``success``).
+    jac : ndarray, shape (m, N)
+        Jacobian of the residual (with the ``extra`` equations) at the last evaluation.
+    iterations : int
+        Newton iterations taken.
+    success : bool
+        Whether the residual norm met the tolerance.
+    message : str
+        Why the iteration stopped.
+    """
+
     x: np.ndarray
     jac: np.ndarray
     iterations: int

@@ -131,6 +131,7 @@ class ShootingProblem:
     # -- unit conversion -----------------------------------------------------------------
     @property
     def n(self) -> int:
+        """Number of degrees of freedom of the system."""
         return self.system.n_dof
 
     def to_physical(self, x):
@@ -143,6 +144,7 @@ class ShootingProblem:
         return q0, v0, period
 
     def to_scaled(self, q0, v0, period):
+        """Scaled unknowns ``x`` from ``(q0, v0, T)`` in the system's units and seconds (inverse of :meth:`to_physical`)."""
         return np.concatenate([np.asarray(q0, float) / self.scale,
                                np.asarray(v0, float) / (self.scale * self.omega_ref),
                                [period * self.omega_ref / (2.0 * math.pi)]])
@@ -257,6 +259,7 @@ class ShootingProblem:
         return r, jac
 
     def energy(self, x) -> float:
+        """Total mechanical energy (J) of the initial state that the scaled unknowns ``x`` describe."""
         q0, v0, _ = self.to_physical(x)
         return float(self.system.energy(q0, v0))
 

@@ -40,6 +40,7 @@ class MechanicalSystem(abc.ABC):
 
     @property
     def n_dof(self) -> int:
+        """Number of generalised coordinates."""
         return len(self.dof_names)
 
     # -- mechanics ---------------------------------------------------------------------
@@ -66,6 +67,7 @@ class MechanicalSystem(abc.ABC):
         """Potential energy ``V(q)`` (J), with ``V(0) = 0`` at the equilibrium."""
 
     def kinetic(self, q, v) -> float:
+        """Kinetic energy ``T = v^T M(q) v / 2`` (J)."""
         v = np.asarray(v, float)
         return 0.5 * v @ self.mass(q) @ v
 
@@ -118,4 +120,5 @@ class MechanicalSystem(abc.ABC):
         return {}
 
     def describe(self) -> str:
+        """One-line description for logs and reports (by default the system's name)."""
         return self.name

@@ -48,17 +48,21 @@ class Duffing(MechanicalSystem):
 
     @property
     def mass_matrix(self):
+        """Unit mass, shape (1, 1)."""
         return np.eye(1)
 
     def internal_force(self, q):
+        """Restoring force ``k x + k3 x^3`` (N) and its tangent stiffness ``k + 3 k3 x^2`` (N/m)."""
         x = q[0]
         return np.array([self.k * x + self.k3 * x**3]), np.array([[self.k + 3 * self.k3 * x**2]])
 
     def potential(self, q):
+        """Potential energy ``k x^2/2 + k3 x^4/4`` (J)."""
         x = q[0]
         return 0.5 * self.k * x**2 + 0.25 * self.k3 * x**4
 
     def parameters(self):
+        """``{"k": k, "k3": k3}``."""
         return {"k": self.k, "k3": self.k3}
 
     def exact_period(self, amplitude):
@@ -84,16 +88,20 @@ class Pendulum(MechanicalSystem):
 
     @property
     def mass_matrix(self):
+        """Unit inertia ``m L^2 = 1``, shape (1, 1)."""
         return np.eye(1)
 
     def internal_force(self, q):
+        """Restoring torque ``omega0^2 sin(theta)`` and its derivative ``omega0^2 cos(theta)`` (per unit inertia)."""
         th = q[0]
         return np.array([self.omega0_sq * np.sin(th)]), np.array([[self.omega0_sq * np.cos(th)]])
 
     def potential(self, q):
+        """Potential energy ``omega0^2 (1 - cos theta)`` (per unit inertia)."""
         return self.omega0_sq * (1.0 - np.cos(q[0]))
 
     def parameters(self):
+        """``{"omega0_sq": omega0_sq}``."""
         return {"omega0_sq": self.omega0_sq}
 
     def exact_period(self, amplitude):
@@ -117,17 +125,21 @@ class Kerschen2DOF(MechanicalSystem):
 
     @property
     def mass_matrix(self):
+        """Unit masses, shape (2, 2)."""
         return np.eye(2)
 
     def internal_force(self, q):
+        """Spring forces ``(2 x1 - x2 + k3 x1^3, 2 x2 - x1)`` (N) and the tangent stiffness (N/m)."""
         x1, x2 = q
         f = np.array([2 * x1 - x2 + self.k3 * x1**3, 2 * x2 - x1])
         k = np.array([[2 + 3 * self.k3 * x1**2, -1.0], [-1.0, 2.0]])
         return f, k
 
     def potential(self, q):
+        """Potential energy of the three linear springs and the cubic one (J)."""
         x1, x2 = q
         return 0.5 * (x1**2 + (x2 - x1) ** 2 + x2**2) + 0.25 * self.k3 * x1**4
 
     def parameters(self):
+        """``{"k3": k3}``."""
         return {"k3": self.k3}

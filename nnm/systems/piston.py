@@ -68,6 +68,7 @@ def _mv(a, b):
 
 @njit(cache=True)
 def inv3(m):
+    """Inverse of a 3 x 3 matrix by its adjugate (numba-compiled; no pivoting, the mass matrix is positive definite)."""
     out = np.empty((3, 3))
     out[0,0] = m[1,1]*m[2,2]-m[1,2]*m[2,1]; out[0,1] = m[0,2]*m[2,1]-m[0,1]*m[2,2]; out[0,2] = m[0,1]*m[1,2]-m[0,2]*m[1,1]
     out[1,0] = m[1,2]*m[2,0]-m[1,0]*m[2,2]; out[1,1] = m[0,0]*m[2,2]-m[0,2]*m[2,0]; out[1,2] = m[0,2]*m[1,0]-m[0,0]*m[1,2]
@@ -183,17 +184,20 @@ class GroundedPendulum(MechanicalSystem):
 
     @property
     def mass_matrix(self):
+        """Pendulum inertia ``m_t L_t^2`` (kg m^2), shape (1, 1)."""
         return np.array([[self.inertia]])
 
     def _mgl(self):
         return self.params.m_t * self.params.engine.gravity * self.params.nes.length
 
     def internal_force(self, q):
+        """Restoring torque ``m_t g L_t sin(gamma) + k_t gamma^3`` (N m) and its derivative (N m/rad)."""
         g, kt = q[0], self.params.nes.k_t
         return (np.array([self._mgl() * math.sin(g) + kt * g**3]),
                 np.array([[self._mgl() * math.cos(g) + 3.0 * kt * g**2]]))
 
     def potential(self, q):
+        """Potential energy ``m_t g L_t (1 - cos gamma) + k_t gamma^4 / 4`` (J)."""
         g = q[0]
         return self._mgl() * (1.0 - np.cos(g)) + 0.25 * self.params.nes.k_t * g**4
 
@@ -203,6 +207,7 @@ class GroundedPendulum(MechanicalSystem):
         return 2.0 * self._mgl() if self.params.nes.k_t == 0 else math.inf
 
     def parameters(self):
+        """The parameter-set values the system depends on, by ``group.key`` (and ``m_t``, kg)."""
         p = self.params
         return {"nes.mass_ratio": p.nes.mass_ratio, "nes.k_t": p.nes.k_t, "nes.length": p.nes.length,
                 "engine.gravity": p.engine.gravity, "m_t": p.m_t}
@@ -254,9 +259,11 @@ class PistonNES(MechanicalSystem):
 
     # -- mass, inertial and internal forces: the compiled functions of the right-hand side -----
     def mass(self, q):
+        """Configuration-dependent mass matrix ``M(q)`` in ``(e_t, e_b, gamma)``, shape (3, 3) (kg, kg m, kg m^2)."""
         return _mass(np.asarray(q, float), self.constants)
 
     def mass_derivative(self, q):
+        """``dM/dq``, shape (3, 3, 3) with ``[:, :, k] = dM/dq_k``; only ``gamma`` enters ``M``."""
         p = self.params
         d = np.zeros((3, 3))
         d[0, 2] = d[2, 0] = p.m_t * p.nes.length * math.sin(q[2])
@@ -265,17 +272,21 @@ class PistonNES(MechanicalSystem):
         return out
 
     def inertial_force(self, q, v):
+        """Velocity-quadratic pendulum term ``h(q, v)`` and its Jacobians ``dh/dq``, ``dh/dv``."""
         return _inertial(np.asarray(q, float), np.asarray(v, float), self.constants)
 
     def internal_force(self, q):
+        """Liner, torsion-spring and gravity forces ``f = dV/dq`` and the tangent stiffness, shapes (3,), (3, 3)."""
         return _internal(np.asarray(q, float), self.constants)
 
     def potential(self, q):
+        """Potential energy (J): :func:`pistones.models.energy.model_energy` with contact off, plus the two liner springs."""
         et, eb, gam = q
         pe = model_energy(et, eb, gam, 0.0, 0.0, 0.0, self._free, nes=True, gravity=True)[1]
         return float(pe) + 0.5 * self.liner_stiffness * (et * et + eb * eb)
 
     def kinetic(self, q, v):
+        """Exact kinetic energy (J) of docs/model.md s.7, from :func:`pistones.models.energy.model_energy`."""
         return float(model_energy(q[0], q[1], q[2], v[0], v[1], v[2], self._free, nes=True, gravity=True)[0])
 
     # -- compiled right-hand side ----------------------------------------------------------
@@ -298,10 +309,12 @@ class PistonNES(MechanicalSystem):
         return _piston_acceleration, self.constants
 
     def acceleration(self, q, v):
+        """``a = -M^-1 (h + f)`` and its Jacobians ``da/dq``, ``da/dv`` from the compiled kernel."""
         a, da_dq, da_dv = _piston_acceleration(np.asarray(q, float), np.asarray(v, float), self.constants)
         return a, da_dq, da_dv
 
     def parameters(self):
+        """The parameter-set values the system depends on, by ``group.key``, and the liner stiffness (N/m)."""
         p = self.params
         return {"nes.mass_ratio": p.nes.mass_ratio, "nes.k_t": p.nes.k_t, "nes.length": p.nes.length,
                 "liner_stiffness": self.liner_stiffness, "piston.m_pis": p.piston.m_pis,
