@@ -41,6 +41,7 @@ def write_json(path: str | Path, doc: Any) -> Path:
 
 
 def write_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically; returns ``path``."""
     return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
 
 

@@ -70,10 +70,12 @@ class SimulationResult:
 
     @property
     def cycles(self) -> int:
+        """Number of engine cycles simulated (``params.run.cycles``)."""
         return self.params.run.cycles
 
     @property
     def rpm(self) -> float:
+        """Engine speed of the run (rpm)."""
         return self.params.engine.rpm
 
     def cycle_values(self, key: str) -> np.ndarray:

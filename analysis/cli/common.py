@@ -8,6 +8,16 @@ from pistones.models.params import Params, load_params
 
 
 def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = True) -> None:
+    """Add the shared parameter options to ``p``: ``--params``, ``--set`` and, as asked, the run and NES options.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+    nes : bool, default True
+        Add ``--nes``, ``--mass-ratio`` (%), ``--kt`` (Nm/rad^3) and ``--ct`` (Nms/rad).
+    run : bool, default True
+        Add ``--rpm``, ``--cycles`` and ``--pressure-trace``.
+    """
     g = p.add_argument_group("parameters")
     g.add_argument("--params", metavar="FILE", help="TOML parameter file merged over the default set crf450-estimate")
     g.add_argument("--set", metavar="GROUP.KEY=VALUE", action="append", default=[],

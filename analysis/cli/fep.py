@@ -18,6 +18,7 @@ DEFAULT_KT = "0,20,40,60,80,100"
 
 
 def register(subparsers) -> None:
+    """Add the ``fep`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     from pistones.analysis.cli.common import add_param_args
 
     p = subparsers.add_parser("fep", help="paper Fig. 20: grounded-pendulum FEP and energy-wavelet cloud",
@@ -49,6 +50,10 @@ def _kt_list(text):
 
 
 def run(args) -> int:
+    """Run ``pistones fep``: the grounded-pendulum frequency-energy plot with the energy-wavelet cloud (paper Fig. 20).
+
+    Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
+    """
     import time
     from dataclasses import replace
     from pathlib import Path

@@ -48,14 +48,17 @@ class Design:
 
     @property
     def key(self) -> tuple[float, float, float]:
+        """``(mass_ratio, k_t, c_t)`` in %, Nm/rad^3, Nms/rad."""
         return (self.mass_ratio, self.k_t, self.c_t)
 
     @property
     def label(self) -> str:
+        """File-name-safe label, e.g. ``eps12.5_kt80_ct0.02``."""
         return f"eps{self.mass_ratio:g}_kt{self.k_t:g}_ct{self.c_t:g}"
 
     @property
     def title(self) -> str:
+        """Plot title, e.g. ``NES 12.5 % (k_t 80, c_t 0.02)``."""
         return f"NES {self.mass_ratio:g} % (k_t {self.k_t:g}, c_t {self.c_t:g})"
 
     def apply(self, params):
@@ -166,14 +169,17 @@ class RunLoss:
 
     @property
     def label(self) -> str:
+        """``"2dof"`` for the baseline, else the design's :attr:`Design.label`."""
         return "2dof" if self.design is None else self.design.label
 
     def stats(self) -> dict:
+        """Mean, spread and 95 % interval of the cycle-mean power loss (W) over the evaluated cycles."""
         from pistones.analysis.metrics.objectives import cycle_statistics
 
         return cycle_statistics(self.cycle_power)
 
     def summary(self) -> dict:
+        """JSON-ready summary of the run: power loss of the last cycle and its multi-cycle statistics (W)."""
         s = {"label": self.label, "success": self.success, "message": self.message,
              "power_loss_mean": float(self.cycle_power[-1]) if self.cycle_power.size else None,
              "power_loss_last10": json_safe(self.stats())}
@@ -240,6 +246,7 @@ def prepare_out_dir(out) -> Path:
 
 
 def write_json(path: Path, doc) -> None:
+    """Write ``doc`` as JSON with missing values (NaN) as null, atomically."""
     from pistones.analysis.io import write_json as _write
 
     _write(path, json_safe(doc))
@@ -288,6 +295,7 @@ def load_run_params(args):
 
 
 def register(subparsers) -> None:
+    """Add the ``friction`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = subparsers.add_parser(
         "friction", help="friction power loss with and without the NES (Figs 17-19)",
         description=__doc__.splitlines()[0].replace("``", ""))
@@ -309,6 +317,10 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``pistones friction``: friction power loss (W) with and without the NES (paper Figs 17-19, docs/model.md s.6).
+
+    Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
+    """
     import matplotlib
 
     matplotlib.use("Agg")

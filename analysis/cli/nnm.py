@@ -17,6 +17,7 @@ SYSTEM_NAMES = ("duffing", "pendulum", "kerschen2dof", "grounded-pendulum", "pis
 
 
 def register(subparsers) -> None:
+    """Add the ``nnm`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = subparsers.add_parser("nnm", help="NNM branch (backbone) by shooting + pseudo-arclength continuation",
                               description=__doc__.splitlines()[0])
     p.add_argument("--system", required=True, choices=SYSTEM_NAMES)
@@ -33,6 +34,7 @@ def register(subparsers) -> None:
 
 
 def parse_energy_range(text: str):
+    """Parse ``--energy-range EMIN:EMAX`` (J) into ``(e_min, e_max)``; UsageError unless ``0 < EMIN < EMAX``."""
     from pistones.analysis.cli.main import UsageError
 
     try:
@@ -45,6 +47,7 @@ def parse_energy_range(text: str):
 
 
 def parse_sets(items):
+    """Parse ``--set key=value`` items into ``{key: value}`` (strings; the system checks the keys)."""
     from pistones.models.params import ParameterError
 
     out = {}
@@ -57,6 +60,10 @@ def parse_sets(items):
 
 
 def run(args) -> int:
+    """Run ``pistones nnm``: one NNM branch (backbone) by shooting and pseudo-arclength continuation (docs/model.md s.7).
+
+    Returns the exit status: 0 if the branch has points, else 1. Bad input raises ParameterError or UsageError (exit 2).
+    """
     from dataclasses import replace
     from pathlib import Path
 

@@ -10,6 +10,7 @@ from pistones.analysis.cli.common import add_param_args, add_scale_out_args, par
 
 
 def register(sub) -> None:
+    """Add the ``optimise`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = sub.add_parser(
         "optimise", help="multi-objective NES design search (NSGA-II): Pareto front of impact improvement "
                          "against power-loss increase into DIR",
@@ -71,6 +72,10 @@ def _bounds(text: str, name: str) -> tuple[float, float]:
 
 
 def run(args) -> int:
+    """Run ``pistones optimise``: the NSGA-II NES design search: the Pareto front of impact improvement against power-loss increase.
+
+    Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
+    """
     from pistones.analysis.cli.main import UsageError
     from pistones.analysis.study.optimise import design_space, reference_designs
 

@@ -30,6 +30,7 @@ PAPER_CLAIMS = [
 
 
 def register(sub) -> None:
+    """Add the ``reproduce`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = sub.add_parser("reproduce", help="the whole study end to end with a report (report.html, report.md)",
                        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     add_param_args(p, nes=False, run=False)
@@ -58,6 +59,7 @@ def _argv_params(args) -> list[str]:
 
 
 def stage_commands(args, out: Path) -> dict[str, list[str]]:
+    """The ``pistones`` argument list of each stage, by stage name, with outputs under ``out``."""
     q = args.quick
     par = _argv_params(args)
     n = str(args.cycles) if args.cycles else (QUICK["cycles"] if q else None)
@@ -110,6 +112,10 @@ def _has_optimum(selection_dir: Path) -> bool:
 
 
 def run(args) -> int:
+    """Run ``pistones reproduce``: every stage of the study end to end, then the report (``report.md``, ``report.html``).
+
+    Returns the exit status: 0, or 1 if a stage failed. Bad input raises ParameterError or UsageError (exit 2).
+    """
     from pistones.analysis.cli.main import COMMANDS, UsageError, main
     from pistones.analysis.report.reproduce import write_report
     from pistones.analysis.cli.common import params_from_args

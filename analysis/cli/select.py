@@ -6,6 +6,7 @@ from pathlib import Path
 
 
 def register(sub) -> None:
+    """Add the ``select`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = sub.add_parser(
         "select", help="select the optimum NES per mass ratio from a sweep; Tables 1-2 and Figs 5-14",
         description="Apply the selection procedure of docs/model.md s.5 to DIR/sweep.nc on the last cycle (the paper) and "
@@ -27,6 +28,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    """Run ``pistones select``: the optimum NES per mass ratio from a sweep, Tables 1-2 and Figs 5-14 (docs/model.md s.5).
+
+    Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
+    """
     from pistones.analysis.cli.main import UsageError
     from pistones.analysis.io import save_figure, write_json, write_text
     from pistones.analysis.study.selection import format_tables, study_report, tables_csv

@@ -8,6 +8,7 @@ from pistones.analysis.cli.common import add_param_args, params_from_args, press
 
 
 def register(sub) -> None:
+    """Add the ``simulate`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = sub.add_parser(
         "simulate", help="simulate the piston (2-DOF) or piston + NES (3-DOF) and write summary, history, plots",
         description="Simulate the piston secondary motion. Writes DIR/summary.json, DIR/timeseries.nc "
@@ -53,6 +54,10 @@ def _write_history(res, out: Path, stem: str, fmt: str) -> None:
 
 
 def run(args) -> int:
+    """Run ``pistones simulate``: one run (2-DOF or 3-DOF NES) on either backend, writing summary, history and plots (docs/model.md s.11).
+
+    Returns the exit status: 0, or 1 if a run failed. Bad input raises ParameterError or UsageError (exit 2).
+    """
     from pistones.analysis.cli.main import UsageError
 
     params = params_from_args(args)

@@ -139,6 +139,7 @@ def verdict(rows: list[dict]) -> dict:
 
 
 def register(subparsers) -> None:
+    """Add the ``speeds`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = subparsers.add_parser(
         "speeds", help="2-DOF vs NES over engine speed: improvements and power-loss increase",
         description=__doc__.splitlines()[0].replace("``", ""))
@@ -157,6 +158,10 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    """Run ``pistones speeds``: 2-DOF against NES over engine speed: improvements and power-loss increase.
+
+    Returns the exit status: 0, or 1 if a run failed. Bad input raises ParameterError or UsageError (exit 2).
+    """
     import matplotlib
 
     matplotlib.use("Agg")

@@ -8,6 +8,7 @@ from pistones.analysis.cli.common import add_param_args, add_scale_out_args, par
 
 
 def register(sub) -> None:
+    """Add the ``sweep`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = sub.add_parser(
         "sweep", help="run the NES design sweep (1 baseline + the epsilon x k_t x c_t grid) into DIR/sweep.nc",
         description="Run the design sweep of docs/model.md s.5. Each run is cached under DIR/runs/<hash>.json (hash of "
@@ -55,6 +56,10 @@ def _keep_history(text: str):
 
 
 def run(args) -> int:
+    """Run ``pistones sweep``: the NES design sweep (one 2-DOF baseline and the epsilon x k_t x c_t grid) into ``DIR/sweep.nc``.
+
+    Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
+    """
     from pistones.analysis.cli.main import UsageError
     from pistones.analysis.study.sweep import Grid, SweepSpec, parse_list, parse_range, run_sweep
 

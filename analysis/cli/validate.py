@@ -8,6 +8,7 @@ from pistones.analysis.cli.common import add_param_args, params_from_args, press
 
 
 def register(sub) -> None:
+    """Add the ``validate`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = sub.add_parser(
         "validate", help="compare the Exudyn backend with the direct ODE (overlays, differences, table)",
         description="Run both backends on identical inputs. Writes DIR/validation.json (max |de_t|, |de_b| over "
@@ -24,6 +25,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    """Run ``pistones validate``: the Exudyn backend against the direct ODE on identical inputs (overlays, differences, table).
+
+    Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
+    """
     from pistones.analysis.cli.main import UsageError
 
     params = params_from_args(args)

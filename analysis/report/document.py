@@ -17,25 +17,42 @@ from pistones.models.params import Params
 
 @dataclass
 class Report:
+    """A report as a list of blocks, rendered to Markdown (:meth:`markdown`) and HTML (:meth:`html`).
+
+    Attributes
+    ----------
+    title : str
+        The document title (the ``#`` heading and the HTML ``<title>``).
+    blocks : list of (kind, content)
+        Headings, paragraphs, tables, images and preformatted text, in order; append them with
+        :meth:`h`, :meth:`p`, :meth:`table`, :meth:`image`, :meth:`pre`.
+    """
+
     title: str
     blocks: list[tuple[str, Any]] = field(default_factory=list)
 
     def h(self, text: str, level: int = 2):
+        """Append a heading of ``level`` (2 = section)."""
         self.blocks.append(("h", (level, text)))
 
     def p(self, text: str):
+        """Append a paragraph of plain text (escaped in HTML)."""
         self.blocks.append(("p", text))
 
     def table(self, header: list[str], rows: list[list[Any]]):
+        """Append a table; floats are shown to 4 significant digits, None and NaN as a dash."""
         self.blocks.append(("table", (header, rows)))
 
     def image(self, path: str, caption: str):
+        """Append a figure: ``path`` relative to the report, with a caption."""
         self.blocks.append(("img", (path, caption)))
 
     def pre(self, text: str):
+        """Append preformatted text (a code block)."""
         self.blocks.append(("pre", text))
 
     def markdown(self) -> str:
+        """The report as Markdown text."""
         out = [f"# {self.title}", ""]
         for kind, v in self.blocks:
             if kind == "h":
@@ -55,6 +72,7 @@ class Report:
         return "\n".join(out) + "\n"
 
     def html(self) -> str:
+        """The report as a self-contained HTML page (inline style, figures linked by relative path)."""
         e = html.escape
         out = ["<!DOCTYPE html>", "<html lang=\"en\"><head><meta charset=\"utf-8\">", f"<title>{e(self.title)}</title>",
                "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.4}"
@@ -91,6 +109,7 @@ def _cell(c) -> str:
 
 
 def read_json(path: Path) -> dict | None:
+    """The parsed JSON document at ``path``, or None if it is missing or unreadable (a stage that did not run)."""
     try:
         return json.loads(Path(path).read_text())
     except (OSError, ValueError):
@@ -98,6 +117,7 @@ def read_json(path: Path) -> dict | None:
 
 
 def parameter_table(params: Params) -> list[list[Any]]:
+    """Rows ``[key, value, unit, source]`` of every parameter, estimates marked (docs/model.md s.8)."""
     rows = []
     for key, value in params.flat().items():
         info = params.info.get(key)

@@ -155,6 +155,21 @@ def _validation_rows(out: Path) -> list[list]:
 
 
 def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims) -> None:
+    """Write ``out/report.md`` and ``out/report.html`` from the stage outputs under ``out``.
+
+    Parameters
+    ----------
+    out : Path
+        The ``pistones reproduce`` output directory holding one folder per stage.
+    params : Params
+        The parameter set of the run (tabulated with units and sources).
+    record : dict
+        Per stage: ``status``, ``seconds`` (wall time, s), ``command`` and ``message``.
+    quick : bool
+        Whether the stages ran in the quick configuration (coarse grid, fewer cycles).
+    claims : sequence
+        The paper's claims to give a verdict on (``PAPER_CLAIMS`` of the command).
+    """
     rep = Report("pistones: reproduction of Dolatabadi, Theodossiades & Rothberg (2018)")
     rep.p(f"Parameter set {params.name!r}; {'quick (coarse grid, fewer cycles)' if quick else 'full'} run. "
           "Engine data are estimates (the paper does not publish them), so numbers differ from the paper's; "

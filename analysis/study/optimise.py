@@ -95,6 +95,7 @@ class Variable:
 
     @property
     def fixed(self) -> bool:
+        """Whether the variable is fixed (``lower == upper``): set on every design, not searched."""
         return self.lower == self.upper
 
 
@@ -134,14 +135,17 @@ class SearchSpace:
 
     @property
     def free(self) -> tuple[Variable, ...]:
+        """The searched variables (not fixed), in search-vector order."""
         return tuple(v for v in self.variables if not v.fixed)
 
     @property
     def lower(self) -> np.ndarray:
+        """Lower bounds of the free variables, shape (n_free,), in their units (%, Nm/rad^3, Nms/rad, m)."""
         return np.array([v.lower for v in self.free], dtype=float)
 
     @property
     def upper(self) -> np.ndarray:
+        """Upper bounds of the free variables, shape (n_free,), in their units."""
         return np.array([v.upper for v in self.free], dtype=float)
 
     def round(self, x: np.ndarray) -> np.ndarray:
@@ -397,6 +401,7 @@ class Evaluation:
 
     @property
     def ok(self) -> bool:
+        """Whether the run succeeded and every objective is finite."""
         return self.status == "ok" and all(math.isfinite(self.objectives[o][0]) for o in OBJECTIVES)
 
     @property
@@ -598,6 +603,7 @@ class OptimiseResult:
     n_cached: int = 0
 
     def front_evaluations(self) -> list[Evaluation]:
+        """The evaluations on the Pareto front, in the order of :attr:`front`."""
         return [self.evaluations[i] for i in self.front]
 
 

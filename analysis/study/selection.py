@@ -67,6 +67,7 @@ class Optimum:
 
     @property
     def na(self) -> bool:
+        """No design of this mass ratio passed step 1 (the paper's NA)."""
         return self.k_t is None
 
 
@@ -89,6 +90,7 @@ class Selection:
     optima: tuple[Optimum, ...]
 
     def by_epsilon(self) -> dict[float, Optimum]:
+        """The optima by mass ratio ``{epsilon (%): Optimum}``."""
         return {o.epsilon: o for o in self.optima}
 
 

@@ -149,13 +149,16 @@ class Grid:
 
     @property
     def shape(self) -> tuple[int, int, int]:
+        """``(n_epsilon, n_k_t, n_c_t)``."""
         return len(self.epsilon), len(self.k_t), len(self.c_t)
 
     @property
     def size(self) -> int:
+        """Number of designs, the product of :attr:`shape`."""
         return int(np.prod(self.shape))
 
     def designs(self) -> list[tuple[float, float, float]]:
+        """Every design ``(epsilon %, k_t Nm/rad^3, c_t Nms/rad)`` in grid order (epsilon slowest, c_t fastest)."""
         return [(e, k, c) for e in self.epsilon for k in self.k_t for c in self.c_t]
 
 
@@ -245,6 +248,7 @@ def task_inputs(params: Params, *, nes: bool, backend: str, code: str, pressure:
 
 
 def task_key(inputs: dict[str, Any]) -> str:
+    """Cache key of a run: the first 24 hex digits of the SHA-256 of its canonical :func:`task_inputs`."""
     return hashlib.sha256(_canonical(inputs).encode()).hexdigest()[:24]
 
 

@@ -132,6 +132,26 @@ def _sensors(mbs, model):
 
 
 def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: float, spectral_radius: float = 1.0):
+    """Exudyn simulation settings of a run.
+
+    Parameters
+    ----------
+    params : Params
+        The parameter set (not read at present; kept so that settings may depend on it).
+    t_end : float
+        End time (s).
+    n_steps : int
+        Number of generalized-alpha steps; the step is ``t_end / n_steps`` (s).
+    write_dt : float
+        Sensor write period (s), the output grid step.
+    spectral_radius : float, default 1.0
+        Generalized-alpha spectral radius at infinity; 1 adds no numerical damping.
+
+    Returns
+    -------
+    exudyn.SimulationSettings
+        Quiet, no solution file, adaptive step only to halve a step whose Newton fails.
+    """
     import exudyn as exu
 
     ss = exu.SimulationSettings()
