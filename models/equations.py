@@ -49,7 +49,18 @@ N_PARAM = 26
 def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> np.ndarray:
     """The numeric parameter vector the compiled code reads (see the ``I_*`` indices).
 
-    ``engine_stopped`` sets the crank speed and the gas force to zero (conservation tests).
+    Parameters
+    ----------
+    params : Params
+        The parameter set; SI values, the crank speed as ``engine.omega`` (rad/s).
+    nes : bool
+        3-DOF model with the pendulum NES (else its mass and torsion constants are zero).
+    engine_stopped : bool, default False
+        Set the crank speed and the gas force to zero (conservation tests).
+
+    Returns
+    -------
+    ndarray, shape (N_PARAM,)
     """
     p = np.zeros(N_PARAM)
     e, pis, con = params.engine, params.piston, params.contact

@@ -29,7 +29,24 @@ fmax = max
 
 
 def hertz_force(d, d_rate, k_h, c_h0):
-    """Compressive contact force magnitude (N) for penetration ``d`` (m), rate (m/s)."""
+    """Compressive contact force magnitude (N) for penetration ``d`` (m), rate (m/s).
+
+    Parameters
+    ----------
+    d : float
+        Penetration (m); ``d <= 0`` is no contact and gives 0.
+    d_rate : float
+        Penetration rate (m/s), positive while loading.
+    k_h : float
+        Hertz stiffness ``k_H = 4/3 E sqrt(R)`` (N/m^1.5), :attr:`Params.k_hertz`.
+    c_h0 : float
+        Damping coefficient ``c_H(d) = c_h0 d^0.25`` (N s/m^1.25), :attr:`Params.c_hertz0`.
+
+    Returns
+    -------
+    float
+        ``max(0, k_H d^1.5 + c_h0 d^0.25 d_rate)`` (N): the contact never pulls.
+    """
     dp = fmax(d, 0.0)
     root = sqrt(dp)
     f = k_h * dp * root + c_h0 * sqrt(root) * d_rate
@@ -37,7 +54,24 @@ def hertz_force(d, d_rate, k_h, c_h0):
 
 
 def torsion_torque(phi, phi_rate, k_t, c_t):
-    """Cubic spring plus linear damper torque (N m) for relative angle ``phi`` (rad)."""
+    """Cubic spring plus linear damper torque (N m) for relative angle ``phi`` (rad).
+
+    Parameters
+    ----------
+    phi : float
+        Relative angle ``gamma - beta`` of pendulum and piston (rad).
+    phi_rate : float
+        Its rate (rad/s).
+    k_t : float
+        Cubic stiffness (Nm/rad^3).
+    c_t : float
+        Linear damping (Nms/rad).
+
+    Returns
+    -------
+    float
+        ``k_t phi^3 + c_t phi_rate`` (N m), the torque on the piston; the pendulum gets minus it.
+    """
     return k_t * phi * phi * phi + c_t * phi_rate
 
 
@@ -47,7 +81,10 @@ def hertz_energy(d, k_h):
 
 
 def hertz_force_derivatives(d, d_rate, k_h, c_h0):
-    """``(f, df/dd, df/dd_rate)`` of :func:`hertz_force` where the contact is active (``f > 0``); zeros elsewhere."""
+    """``(f, df/dd, df/dd_rate)`` of :func:`hertz_force` where the contact is active (``f > 0``); zeros elsewhere.
+
+    Units: N, N/m, N s/m; arguments as :func:`hertz_force`.
+    """
     f = hertz_force(d, d_rate, k_h, c_h0)
     if f <= 0.0 or d <= 0.0:
         return 0.0, 0.0, 0.0
@@ -57,7 +94,7 @@ def hertz_force_derivatives(d, d_rate, k_h, c_h0):
 
 
 def torsion_torque_derivatives(phi, phi_rate, k_t, c_t):
-    """``(T, dT/dphi, dT/dphi_rate)`` of :func:`torsion_torque`."""
+    """``(T, dT/dphi, dT/dphi_rate)`` of :func:`torsion_torque` (N m, N m/rad, N m s/rad)."""
     return torsion_torque(phi, phi_rate, k_t, c_t), 3.0 * k_t * phi * phi, c_t
 
 

@@ -376,7 +376,7 @@ class Params:
 
     @property
     def c_hertz0(self) -> float:
-        """c_H(d) = c_hertz0 * d**0.25 with c_hertz0 = 2 zeta sqrt(1.5 k_H (m_pis+m_pin))."""
+        """c_H(d) = c_hertz0 * d**0.25 with c_hertz0 = 2 zeta sqrt(1.5 k_H (m_pis+m_pin)) (N s/m^1.25)."""
         return 2.0 * self.contact.zeta * math.sqrt(1.5 * self.k_hertz * self.piston.mass)
 
     def get(self, key: str) -> Any:
@@ -391,7 +391,22 @@ class Params:
         return getattr(getattr(self, group), name)
 
     def with_values(self, values: Mapping[str, Any] | None = None, source: str = "override", **kw) -> "Params":
-        """A copy with ``{"group.key": value}`` replaced (validated)."""
+        """A copy with ``{"group.key": value}`` replaced (validated).
+
+        Parameters
+        ----------
+        values : mapping of str to number or str, optional
+            New values by ``"group.key"``, in the units of :data:`FIELD_UNITS`.
+        source : str, default "override"
+            Recorded as each new value's :attr:`ParamInfo.source`.
+        **kw
+            More values as ``group__key=value``.
+
+        Raises
+        ------
+        ParameterError
+            For an unknown key or an invalid value (one line naming it).
+        """
         values = dict(values or {})
         values.update({k.replace("__", "."): v for k, v in kw.items()})
         groups = {g: getattr(self, g) for g in GROUPS}

@@ -79,7 +79,7 @@ class PressureTable:
         return hermite_eval(np.asarray(theta_deg, dtype=float), self.theta0_deg, self.step_deg, self.p, self.dp)
 
     def at_cycle_angle(self, theta_deg):
-        """Pressure at cycle angles in ``[0, 720)`` (right limit at the discontinuity)."""
+        """Pressure (Pa) at any crank angle (deg), wrapped into the cycle (right limit at the discontinuity)."""
         th = np.asarray(theta_deg, dtype=float) % 720.0
         th = np.where(th >= self.theta_break_deg, th - 720.0, th)
         th = np.where(th < self.theta0_deg, th + 720.0, th)

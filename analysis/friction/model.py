@@ -145,6 +145,15 @@ def hertz_area(f_top, f_bottom, k_hertz, radius):
 
     Sphere-on-flat Hertz contact ``f = k_H d^1.5`` has contact radius ``a = sqrt(R d)``,
     so each loaded corner contributes ``pi R (f/k_H)^(2/3)``.
+
+    Parameters
+    ----------
+    f_top, f_bottom : array_like
+        Compressive force magnitudes (N) at the side's top and bottom corners.
+    k_hertz : float
+        Hertz stiffness ``k_H`` (N/m^1.5).
+    radius : float
+        Hertz radius ``R`` (m).
     """
     f_top = np.maximum(np.asarray(f_top, dtype=float), 0.0)
     f_bottom = np.maximum(np.asarray(f_bottom, dtype=float), 0.0)

@@ -29,7 +29,22 @@ def onset_count(d) -> int:
 
 
 def contact_work(force, d_rate, t) -> tuple[float, float]:
-    """Work ``int f d' dt`` and its loading-only part ``int f max(d', 0) dt`` (J), trapezoidal."""
+    """Work ``int f d' dt`` and its loading-only part ``int f max(d', 0) dt`` (J), trapezoidal.
+
+    Parameters
+    ----------
+    force : array_like, shape (n,)
+        Compressive contact force magnitude ``f`` (N), zero outside contact.
+    d_rate : array_like, shape (n,)
+        Penetration rate ``d'`` (m/s) of the same corner.
+    t : array_like, shape (n,)
+        Sample times (s), increasing.
+
+    Returns
+    -------
+    work, loading_work : float
+        The energy transfer of docs/model.md s.5 eq. 8 (J) and its loading-only part (J).
+    """
     force = np.asarray(force, float)
     d_rate = np.asarray(d_rate, float)
     t = np.asarray(t, float)
@@ -44,7 +59,29 @@ def severities(e_t_ddot, e_b_ddot) -> dict[str, float]:
 
 def cycle_metrics_from_samples(t, e_t, e_b, e_t_dot, e_b_dot, e_t_ddot, e_b_ddot, f_A, f_B, f_C, f_D,
                                clearance) -> dict[str, float]:
-    """All docs/model.md s.5 metrics of one cycle from sampled signals (one 720-deg cycle)."""
+    """All docs/model.md s.5 metrics of one cycle from sampled signals (one 720-deg cycle).
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Sample times (s).
+    e_t, e_b : ndarray, shape (n,)
+        Skirt top and bottom lateral displacements (m, positive towards TS).
+    e_t_dot, e_b_dot : ndarray, shape (n,)
+        Their velocities (m/s).
+    e_t_ddot, e_b_ddot : ndarray, shape (n,)
+        Their accelerations (m/s^2), from the equations of motion.
+    f_A, f_B, f_C, f_D : ndarray, shape (n,)
+        Corner contact force magnitudes (N): A top-TS, B top-ATS, C bottom-TS, D bottom-ATS.
+    clearance : float
+        Radial clearance ``c`` (m).
+
+    Returns
+    -------
+    dict of str to float
+        The four severities (m/s^2), ``noi_top``, ``noi_bottom`` (counts), ``et_ts``,
+        ``et_ats`` and their ``*_loading`` parts (J), ``max_penetration`` (m).
+    """
     m = severities(e_t_ddot, e_b_ddot)
     dA, dB, dC, dD = e_t - clearance, -e_t - clearance, e_b - clearance, -e_b - clearance
     m["noi_top"] = float(onset_count(dA) + onset_count(dB))
@@ -60,7 +97,21 @@ def cycle_metrics_from_samples(t, e_t, e_b, e_t_dot, e_b_dot, e_t_ddot, e_b_ddot
 
 
 def cycle_metrics_from_history(history: xr.Dataset, clearance: float) -> xr.Dataset:
-    """Per-cycle metrics of every complete cycle stored in a history (dim ``cycle``)."""
+    """Per-cycle metrics of every complete cycle stored in a history (dim ``cycle``).
+
+    Parameters
+    ----------
+    history : xarray.Dataset
+        A run's history with a ``cycle`` coordinate and the variables ``time``, ``e_t``,
+        ``e_b`` and their rates and accelerations, ``f_A`` .. ``f_D`` (docs/model.md s.11).
+    clearance : float
+        Radial clearance ``c`` (m).
+
+    Returns
+    -------
+    xarray.Dataset
+        One variable per metric of :func:`cycle_metrics_from_samples`, over dim ``cycle``.
+    """
     rows, cycles = [], []
     for c, part in history.groupby("cycle"):
         v = {k: part[k].values for k in ("time", "e_t", "e_b", "e_t_dot", "e_b_dot", "e_t_ddot", "e_b_ddot",
@@ -88,6 +139,19 @@ def cycle_statistics(values, confidence: float = 0.95) -> dict[str, float]:
 
     Cycles of this impact oscillator scatter without settling, so a metric is reported as
     the mean over cycles with its interval, not as one cycle's value. NaNs are ignored.
+
+    Parameters
+    ----------
+    values : array_like
+        One metric over cycles (any unit; the results share it).
+    confidence : float, default 0.95
+        Two-sided confidence level of the interval.
+
+    Returns
+    -------
+    dict
+        ``mean``, ``std`` (ddof 1), ``n`` (finite values used), ``ci_low``, ``ci_high``; NaN
+        where ``n`` is too small.
     """
     v = np.asarray(values, float)
     v = v[np.isfinite(v)]

@@ -209,6 +209,16 @@ def rod_inertia_side_force(theta, params: Params, mass: float | None = None, ine
     :func:`rod_pin_force` with ``e_p = 0`` and no axial load: the part of the rigid rod's
     effect that follows from the slider-crank kinematics alone (the rest is the rod's
     effective lateral mass at the pin, ``~ m lc^2/l^2 + I/l^2``, times ``e_p''``).
+
+    Parameters
+    ----------
+    theta : array_like
+        Crank angle (rad, 0 = firing TDC).
+    params : Params
+        Engine geometry and speed; the rod defaults to ``engine.rod_mass``, ``rod_inertia``, ``rod_cg``.
+    mass, inertia, cg : float, optional
+        Overrides of the rod's mass (kg), inertia about its centre of gravity (kg m^2) and
+        centre-of-gravity distance from the crank pin (m).
     """
     return rod_pin_force(theta, 0.0, 0.0, 0.0, 0.0, params, 0.0, mass, inertia, cg) - \
         rod_pin_force(theta, 0.0, 0.0, 0.0, 0.0, params, 0.0, 0.0, 0.0, cg)

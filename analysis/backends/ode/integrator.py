@@ -432,7 +432,12 @@ def cycle_schedule(params: Params, table: PressureTable, cycles: int) -> Schedul
 
 
 def atol_vector(params: Params, omega: float) -> np.ndarray:
-    """Absolute tolerances of the six mechanical states (see module docstring)."""
+    """Absolute tolerances of the six mechanical states (see module docstring).
+
+    ``(atol, atol, atol/L_t, atol w, atol w, atol w/L_t)`` for ``(e_t, e_b, gamma)`` (m, m,
+    rad) and their rates (m/s, m/s, rad/s), with ``atol = solver.atol`` (m) and ``w`` the crank
+    speed ``omega`` (rad/s; the engine speed's if ``omega`` is 0, as in an engine-stopped run).
+    """
     a = params.solver.atol
     w = omega if omega > 0 else 2 * math.pi * params.engine.rpm / 60.0
     lt = params.nes.length
