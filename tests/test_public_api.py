@@ -24,11 +24,28 @@ PACKAGES = [
     "pistones.nnm", "pistones.nnm.systems",
 ]
 
+
+
+def _modules_declaring_all() -> list[str]:
+    """Every module of the three packages whose source assigns ``__all__`` at top level."""
+    out = []
+    for top in ("models", "analysis", "nnm"):
+        for path in sorted((ROOT / top).rglob("*.py")):
+            tree = ast.parse(path.read_text(encoding="utf-8"))
+            if any(isinstance(n, ast.Assign) and any(getattr(t, "id", None) == "__all__" for t in n.targets)
+                   for n in tree.body):
+                parts = path.relative_to(ROOT).with_suffix("").parts
+                out.append(".".join(("pistones", *(parts[:-1] if parts[-1] == "__init__" else parts))))
+    return out
+
+
+MODULES = sorted(set(PACKAGES) | set(_modules_declaring_all()))
+
 #: libraries the command line must not import before a command runs (``pistones --help``)
 HEAVY = ("exudyn", "matplotlib", "numba")
 
 
-@pytest.mark.parametrize("package", PACKAGES)
+@pytest.mark.parametrize("package", MODULES)
 def test_every_exported_name_resolves(package):
     mod = importlib.import_module(package)
     names = mod.__all__
