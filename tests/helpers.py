@@ -1,6 +1,7 @@
 """Shared test helpers."""
 from __future__ import annotations
 
+from pistones.analysis.study.sweep import METRICS, Task
 from pistones.models import default_params
 
 
@@ -16,3 +17,33 @@ def short_run(cycles=1, **extra):
     over = {"run.cycles": cycles, "run.stat_cycles": min(cycles, 10)}
     over.update(extra)
     return default_params().with_values(over)
+
+
+# --------------------------------------------------------------------------- stand-in runners
+# Module-level here (not in a test module) so that spawned dask workers can import them by
+# name: pytest imports test modules by path, which worker processes cannot repeat.
+
+def _cycles(task):
+    n, cyc = task.params.run.stat_cycles, task.params.run.cycles
+    return list(range(cyc - n + 1, cyc + 1)), n
+
+
+def analytic_runner(task: Task) -> dict:
+    """Stand-in simulation with a known front.
+
+    u = (eps - 5)/15, v = (k_t - 10)/100, w = c_t/0.04. Baseline: every metric 1 (power
+    loss 100 W). Design: the four severities 1 - 0.5 u + v^2 (severity improvement
+    100 (0.5 u - v^2) %), NoI and ET as the baseline (0 %), power loss 100 (1 + 0.5 u^2 + w)
+    (increase 50 u^2 + 100 w %). Front: v = w = 0, increase = severity^2 / 50, severity 0..50.
+    """
+    cycles, n = _cycles(task)
+    vals = {m: 1.0 for m in METRICS}
+    vals["power_loss_mean"] = 100.0
+    if task.nes:
+        p = task.params.nes
+        u, v, w = (p.mass_ratio - 5.0) / 15.0, (p.k_t - 10.0) / 100.0, p.c_t / 0.04
+        for m in ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min"):
+            vals[m] = 1.0 - 0.5 * u + v * v
+        vals["power_loss_mean"] = 100.0 * (1.0 + 0.5 * u * u + w)
+    return {"status": "ok", "message": "success", "cycles": cycles,
+            "metrics": {m: [x] * n for m, x in vals.items()}, "solve_s": 0.0, "stats": {}}

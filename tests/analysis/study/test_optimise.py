@@ -9,6 +9,8 @@ from pistones.analysis.study.optimise import (design_space, dominates, nsga2_sea
 from pistones.analysis.study.sweep import METRICS, Task
 from pistones.models import ParameterError, default_params
 
+from helpers import _cycles, analytic_runner  # noqa: F401  (importable by dask workers: tests/ is on their path)
+
 
 # --------------------------------------------------------------------------- Pareto utilities
 
@@ -72,32 +74,6 @@ def test_failed_points_are_infeasible_not_fatal():
 
 
 # --------------------------------------------------------------------------- through the run cache
-
-def _cycles(task):
-    n, cyc = task.params.run.stat_cycles, task.params.run.cycles
-    return list(range(cyc - n + 1, cyc + 1)), n
-
-
-def analytic_runner(task: Task) -> dict:
-    """Stand-in simulation with a known front.
-
-    u = (eps - 5)/15, v = (k_t - 10)/100, w = c_t/0.04. Baseline: every metric 1 (power
-    loss 100 W). Design: the four severities 1 - 0.5 u + v^2 (severity improvement
-    100 (0.5 u - v^2) %), NoI and ET as the baseline (0 %), power loss 100 (1 + 0.5 u^2 + w)
-    (increase 50 u^2 + 100 w %). Front: v = w = 0, increase = severity^2 / 50, severity 0..50.
-    """
-    cycles, n = _cycles(task)
-    vals = {m: 1.0 for m in METRICS}
-    vals["power_loss_mean"] = 100.0
-    if task.nes:
-        p = task.params.nes
-        u, v, w = (p.mass_ratio - 5.0) / 15.0, (p.k_t - 10.0) / 100.0, p.c_t / 0.04
-        for m in ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min"):
-            vals[m] = 1.0 - 0.5 * u + v * v
-        vals["power_loss_mean"] = 100.0 * (1.0 + 0.5 * u * u + w)
-    return {"status": "ok", "message": "success", "cycles": cycles,
-            "metrics": {m: [x] * n for m, x in vals.items()}, "solve_s": 0.0, "stats": {}}
-
 
 def _params(cycles=4, stat=3):
     return default_params().with_values({"run.cycles": cycles, "run.stat_cycles": stat})
