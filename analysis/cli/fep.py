@@ -49,11 +49,7 @@ def _kt_list(text):
 
 
 def run(args) -> int:
-    import time
-    from dataclasses import replace
     from pathlib import Path
-
-    import numpy as np
 
     from pistones.analysis.cli.main import UsageError
 
@@ -73,62 +69,26 @@ def run(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
-    from pistones.analysis.plots.fep import plot_branches, plot_fep_with_cloud
     from pistones.analysis.io import save_figure, write_json, write_netcdf
-    from pistones.nnm.backbone import DEFAULT_STEP, compute_branch
-    from pistones.nnm.shooting import ShootingOptions
-    from pistones.nnm.systems import GroundedPendulum
+    from pistones.analysis.plots.fep import plot_branches, plot_fep_with_cloud
+    from pistones.analysis.spectral.fep import fep_study
 
-    t0 = time.perf_counter()
-    branches, labels = [], []
-    for kt in kts:
-        system = GroundedPendulum(base.with_values({"nes.k_t": kt}, source="pistones fep --backbone-kt"))
-        # the k_t = 0 pendulum cannot hold more than 2 m g L: its branch ends at the separatrix,
-        # where the period grows without bound; stop at 99 % of it
-        b = compute_branch(system, energy_min=e_min, energy_max=min(e_max, 0.99 * system.separatrix_energy), options=ShootingOptions(rtol=1e-9),
-                           step=replace(DEFAULT_STEP, max_relative_step=0.5, tol=1e-9))
+    res = fep_study(cloud_params, kts, e_min, e_max, cloud=not args.no_cloud, f_min=args.f_min, f_max=args.f_max,
+                    n_freq=args.n_freq)
+    for b, kt in zip(res.branches, kts):
         b.to_csv(out / f"backbone_kt{kt:g}.csv")
-        branches.append(b)
-        labels.append(f"k_t = {kt:g} Nm/rad^3")
-    t_nnm = time.perf_counter() - t0
     title = f"grounded pendulum, epsilon = {base.nes.mass_ratio:g} %, L_t = {base.nes.length:g} m"
-    save_figure(out / "fep_backbones.png", plot_branches(branches, labels=labels, title=title,
+    save_figure(out / "fep_backbones.png", plot_branches(res.branches, labels=res.labels, title=title,
                                                          energy_label="grounded-pendulum energy m_t g L_t (1 - cos g) + k_t g^4/4 + KE"))
-    doc = {"backbones": [dict(b.summary(), k_t=kt) for b, kt in zip(branches, kts)], "timing_s": {"nnm": t_nnm}}
-    if not args.no_cloud:
-        from pistones.analysis.backends.ode.run import simulate
-        from pistones.analysis.spectral.cloud import ENERGY_LABEL, energy_wavelet_cloud
-
-        t1 = time.perf_counter()
-        res = simulate(cloud_params, nes=True, store="all")
-        if not res.success:
-            raise RuntimeError(f"3-DOF run failed: {res.message}")
-        t_sim = time.perf_counter() - t1
-        cloud = energy_wavelet_cloud(res.history, cloud_params, f_min=args.f_min, f_max=args.f_max, n_freq=args.n_freq)
-        fig = plot_fep_with_cloud(branches, cloud, labels=labels, f_max=args.f_max,
+    if res.cloud is not None:
+        fig = plot_fep_with_cloud(res.branches, res.cloud, labels=res.labels, f_max=args.f_max,
                                   title=f"Fig. 20: {title}; cloud at {args.rpm:g} rpm, k_t {base.nes.k_t:g}, "
                                         f"c_t {base.nes.c_t:g}")
         save_figure(out / "fig20_fep.png", fig)
-        import xarray as xr
-
-        ds = xr.Dataset(
-            {"energy": ("time", cloud.energy, {"units": "J", "long_name": ENERGY_LABEL}),
-             "amplitude": (("frequency", "time"), cloud.amplitude, {"units": "rad", "long_name": f"CWT amplitude of {cloud.signal}"}),
-             "inside_coi": (("frequency", "time"), cloud.inside_coi.astype(np.int8))},
-            coords={"time": ("time", cloud.time, {"units": "s"}), "frequency": ("frequency", cloud.frequency_hz, {"units": "Hz"})},
-            attrs={"wavelet": cloud.cwt.wavelet, "rpm": args.rpm, "cycles": args.cycles})
-        write_netcdf(out / "cloud.nc", ds)
-        amp = np.where(cloud.inside_coi, cloud.amplitude, -np.inf)
-        i, j = np.unravel_index(np.argmax(amp), amp.shape)
-        doc["cloud"] = {"energy_label": ENERGY_LABEL, "rpm": args.rpm, "cycles": args.cycles,
-                        "nes": {"mass_ratio": base.nes.mass_ratio, "k_t": base.nes.k_t, "c_t": base.nes.c_t},
-                        "energy_range_J": [float(cloud.energy.min()), float(cloud.energy.max())],
-                        "peak": {"frequency_hz": float(cloud.frequency_hz[i]), "energy_J": float(cloud.energy[j]),
-                                 "amplitude_rad": float(cloud.amplitude[i, j])},
-                        "wavelet": cloud.cwt.wavelet}
-        doc["timing_s"].update(simulate=t_sim)
+        write_netcdf(out / "cloud.nc", res.cloud_dataset())
+    doc = res.summary()
     write_json(out / "fep.json", doc)
-    print(f"fep: {len(branches)} backbones in {t_nnm:.1f} s"
+    print(f"fep: {len(res.branches)} backbones in {res.timing_s['nnm']:.1f} s"
           + ("" if args.no_cloud else f", cloud peak {doc['cloud']['peak']['frequency_hz']:.3g} Hz at "
              f"{doc['cloud']['peak']['energy_J']:.3g} J") + f" -> {out}")
     return 0

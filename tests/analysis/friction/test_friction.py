@@ -231,6 +231,7 @@ def test_negative_round_off_forces_are_clipped_and_shapes_checked():
 
 # ----------------------------------------------------------------- commands: parsing and comparison
 from pistones.analysis.cli.main import UsageError, main  # noqa: E402
+from pistones.models import ParameterError  # noqa: E402
 from pistones.analysis.cli import friction as fcmd  # noqa: E402
 from pistones.analysis.cli import speeds as scmd  # noqa: E402
 
@@ -240,7 +241,7 @@ def test_parse_designs_and_rpm():
     assert [x.key for x in d] == [(12.5, 80.0, 0.02), (20.0, 60.0, 0.035)]
     assert len(fcmd.parse_designs(fcmd.PAPER_TABLE1)) == 6          # Table 1 without the NA at 15 %
     for bad in ("12.5:80", "a:b:c", "1:2:nan"):
-        with pytest.raises(UsageError):
+        with pytest.raises(ParameterError):          # the library's bad-input error (exit 2 in the CLI)
             fcmd.parse_designs(bad)
     assert scmd.parse_rpm("1500:6000:500") == [1500.0 + 500 * i for i in range(10)]
     assert scmd.parse_rpm("2000,3500") == [2000.0, 3500.0]
@@ -278,10 +279,10 @@ def test_read_selection_design_study_schema(tmp_path):
 
 
 def test_read_selection_refuses_missing_or_empty(tmp_path):
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         fcmd.read_selection(tmp_path)
     (tmp_path / "selection.json").write_text("[]")
-    with pytest.raises(UsageError):
+    with pytest.raises(ParameterError):
         fcmd.read_selection(tmp_path)
 
 
