@@ -3,7 +3,9 @@
 :mod:`.model` treats each loaded skirt side as one lubricated conjunction: film thickness
 (paper eq. 12), viscous shear with an Eyring-type limit, Greenwood-Tripp boundary friction in
 the mixed regime, and the instantaneous and cycle-mean power loss (W) along a time history
-(:func:`friction_losses`, :func:`friction_from_history`). Friction does not feed back into the
+(:func:`friction_losses`, :func:`friction_from_history`); :mod:`.study` simulates whole runs,
+the 2-DOF baseline against NES designs, and evaluates their loss and its increase (paper
+Figs 17-19: :func:`run_loss`, :func:`increase`). Friction does not feed back into the
 dynamics. Loaded on first use.
 """
 from __future__ import annotations
@@ -17,6 +19,7 @@ _LAZY = {
         "gt_integral", "gt_f2", "gt_f52", "HYDRODYNAMIC", "MIXED", "SIDES", "LAMBDA_MIXED",
         "LAMBDA_FIT_MAX"
     ], ".model"),
+    **dict.fromkeys(["RunLoss", "run_loss", "increase", "history_dataset"], ".study"),
 }
 
 __all__ = [*_LAZY]

@@ -6,8 +6,10 @@ docs/model.md s.5), runs them on local processes or a dask.distributed cluster
 modules that compute it (:func:`code_version`), and gathers an xarray Dataset
 (:func:`run_sweep`, :func:`load_dataset`); :mod:`.selection` picks the optimum design per mass
 ratio and writes Tables 1-2 (docs/model.md s.5, s.10); :mod:`.optimise` searches the NES
-design space for the Pareto front of impact reduction against power-loss increase. Loaded
-on first use.
+design space for the Pareto front of impact reduction against power-loss increase;
+:mod:`.designs` reads NES designs as users name them (``mass_ratio:k_t:c_t`` lists, a study's
+``selection.json``) and :mod:`.speeds` checks a design's improvements over engine speed.
+Loaded on first use.
 """
 from __future__ import annotations
 
@@ -32,6 +34,8 @@ _LAZY = {
         "DesignEvaluator", "objectives", "Reference", "reference_designs", "OptimiseResult",
         "run_optimise", "pareto_csv", "evaluations_csv", "summary_doc", "report_markdown"
     ], ".optimise"),
+    **dict.fromkeys(["Design", "parse_designs", "read_selection", "PAPER_FIG18"], ".designs"),
+    **dict.fromkeys(["run_speed", "verdict"], ".speeds"),
 }
 
 __all__ = [*_LAZY]
