@@ -362,10 +362,25 @@ def integrate_orbit(system: MechanicalSystem, q0, v0, period: float, n_points: i
                     rtol: float = 1e-11, atol: float = 1e-14):
     """Direct time integration over one period (no variational equations) for checks and plots.
 
+    Parameters
+    ----------
+    system : MechanicalSystem
+    q0, v0 : array_like, shape (n,)
+        Initial displacements and velocities, in the system's units (``system.units``) and
+        those units per second.
+    period : float
+        Integration time (s), usually the orbit's period.
+    n_points : int, default 201
+        Output samples, evenly spaced over ``[0, period]``.
+    rtol, atol : float, default 1e-11, 1e-14
+        Tolerances of scipy's DOP853.
+
     Returns
     -------
     t : ndarray, shape (n_points,)
+        Sample times (s).
     z : ndarray, shape (2n, n_points)
+        States ``(q, v)`` at ``t``.
     """
     n = system.n_dof
 
