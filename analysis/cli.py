@@ -26,6 +26,7 @@ COMMANDS = [
     "validate",
     "optimise",
     "nnm", "fep",
+    "stability",
 ]
 
 

@@ -35,7 +35,7 @@ def _new_fig(n_panels: int, *, width=4.2, height=3.4, ncols=None):
 
 
 def plot_improvement_contours(imp, epsilon: float, criteria=SEVERITY, *, basis: str = "last", optimum=None,
-                              fig=None, title: str | None = None):
+                              fig=None, title: str | None = None, boundary=None):
     """Contour maps of improvements over (c_t, k_t) for one mass ratio.
 
     Parameters
@@ -51,6 +51,10 @@ def plot_improvement_contours(imp, epsilon: float, criteria=SEVERITY, *, basis: 
         designs whose interval includes zero are dotted.
     optimum : (k_t, c_t), optional
         Marked with a star.
+    boundary : callable, optional
+        ``boundary(ax, epsilon)`` draws on every panel before the legend, e.g. the
+        parametric-stability boundary (:func:`pistones.analysis.stability.plots.draw_stability_boundary`
+        with ``c_t_axis="x"``).
 
     Returns
     -------
@@ -99,6 +103,8 @@ def plot_improvement_contours(imp, epsilon: float, criteria=SEVERITY, *, basis: 
         ax.set_xlabel(r"$c_t$ (Nms/rad)")
         ax.set_ylabel(r"$k_t$ (Nm/rad$^3$)")
         ax.set_title(LABELS.get(crit, crit))
+        if boundary is not None:
+            boundary(ax, epsilon)
     axes[0].legend(loc="upper right", fontsize=6, framealpha=0.8)
     what = "last cycle" if basis == "last" else f"mean of {imp.attrs.get('eval_cycles', '?')} cycles"
     fig.suptitle(title or rf"Improvement vs 2-DOF, $\varepsilon$ = {epsilon:g} % ({what}; hatched: worse)")
