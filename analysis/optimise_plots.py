@@ -18,13 +18,18 @@ def _xy(evals, obj):
     return x, y
 
 
-def front_figure(result: OptimiseResult, objective: str, ax=None):
+def front_figure(result: OptimiseResult, objective: str, ax=None, unstable=None):
     """One impact objective against the power-loss increase.
 
     Grey: every evaluated design; blue: the designs non-dominated in all four objectives
     (coloured by mass ratio when it varies); black line: the two-objective front of this pair
     (more improvement for less power loss: up and to the left is better); squares: the
     paper's Table 1 designs, diamonds: the grid optima (as evaluated by our model).
+
+    ``unstable``, optional: a test ``unstable(epsilon, c_t) -> bool`` (e.g.
+    :func:`pistones.analysis.stability.plots.unstable_predicate` at the run's speed); the
+    designs it flags are crossed out in red (the linearised pendulum is parametrically
+    unstable there, docs/stability.md).
     """
     import matplotlib.pyplot as plt
 
@@ -49,6 +54,11 @@ def front_figure(result: OptimiseResult, objective: str, ax=None):
                         + ("" if varies else f", eps {eps[0]:g} %"), zorder=3)
         if varies:
             fig.colorbar(sc, ax=ax, label="mass ratio (%)")
+    if unstable is not None and len(ok):
+        flag = np.array([unstable(e.values["epsilon"], e.values["c_t"]) for e in ok], dtype=bool)
+        if flag.any():
+            ax.scatter(x[flag], y[flag], marker="x", s=18, color="tab:red", linewidths=0.8, zorder=3.5,
+                       label=f"parametrically unstable ({int(flag.sum())})")
     for r in result.references:
         if not r.evaluation.ok:
             continue
@@ -87,8 +97,11 @@ def progress_figure(result: OptimiseResult, ax=None):
     return fig
 
 
-def optimise_figures(result: OptimiseResult) -> dict:
-    """All figures by file stem: ``pareto_severity``, ``pareto_noi``, ``pareto_et``, ``progress``."""
-    figs = {f"pareto_{o}": front_figure(result, o) for o in IMPACT}
+def optimise_figures(result: OptimiseResult, unstable=None) -> dict:
+    """All figures by file stem: ``pareto_severity``, ``pareto_noi``, ``pareto_et``, ``progress``.
+
+    ``unstable``: see :func:`front_figure`.
+    """
+    figs = {f"pareto_{o}": front_figure(result, o, unstable=unstable) for o in IMPACT}
     figs["progress"] = progress_figure(result)
     return figs

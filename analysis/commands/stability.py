@@ -37,6 +37,23 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _command_line(args) -> str:
+    """The command that reproduces this run (as given, with defaults spelled out)."""
+    import shlex
+
+    parts = ["pistones", "stability", "--mass-ratios", args.mass_ratios, "--ct", args.ct_range]
+    if args.rpm_list is not None:
+        parts += ["--rpm", args.rpm_list]
+    if args.params:
+        parts += ["--params", args.params]
+    for item in args.set or []:
+        parts += ["--set", item]
+    if args.results:
+        parts += ["--results", args.results]
+    parts += ["--out", args.out]
+    return " ".join(shlex.quote(str(x)) for x in parts)
+
+
 def _read_selection(results: str) -> dict:
     from pistones.analysis.cli import UsageError
 
@@ -93,6 +110,7 @@ def run(args) -> int:
     paper = [{"label": "paper Table 1", "epsilon": e, "k_t": k, "c_t": c, "rpm": rpm0} for e, k, c in PAPER_OPTIMA]
     ours = our_optima(selection, rpm0) if selection else []
     doc = summary(study, optima=paper + ours)
+    doc["command"] = _command_line(args)
     if args.results:
         doc["results"] = str(Path(args.results).resolve())
 
@@ -151,7 +169,7 @@ def _boundary_figures(results: str, critical, out: Path, selection: dict) -> lis
 
     def boundary(ax, epsilon):
         draw_stability_boundary(ax, critical, rpm, epsilon=epsilon, c_t_axis="x", color="darkred",
-                                label="unstable below")
+                                label="pendulum unstable at smaller c_t")
 
     written = []
     for name, crits, eps in CONTOUR_FIGURES:

@@ -233,8 +233,10 @@ def _fake_runner(task):
             "solve_s": 0.001, "stats": {}}
 
 
-def test_cli_with_results_marks_ours_and_draws_the_boundary(tmp_path, capsys):
+def test_cli_with_results_marks_ours_and_draws_the_boundary(tmp_path, capsys, monkeypatch):
+    import pistones.analysis.study_plots as study_plots
     from pistones.analysis.cli import main
+    from pistones.analysis.improvements import SEVERITY
     from pistones.analysis.sweep import Grid, SweepSpec, run_sweep
 
     p = P.with_values({"run.cycles": 3, "run.stat_cycles": 2})
@@ -242,12 +244,41 @@ def test_cli_with_results_marks_ours_and_draws_the_boundary(tmp_path, capsys):
     run_sweep(SweepSpec(p, Grid((7.5, 12.5), (10.0, 20.0), (0.0, 0.01, 0.02))), sweep, workers=1, progress=False,
               runner=_fake_runner)
     assert main(["select", "--results", str(sweep), "--no-plots"]) == 0
+    sel = json.loads((sweep / "selection.json").read_text())
+    # one contour map is enough here (rendering is the slow part)
+    monkeypatch.setattr(study_plots, "CONTOUR_FIGURES", (("fig06_severity_eps12.5", SEVERITY, 12.5),))
     out = tmp_path / "stab"
     assert _cli(["--mass-ratios", "7.5,12.5", "--ct", "0:0.02:0.01", "--rpm", "4000", "--results", str(sweep),
                  "--out", str(out)]) == 0
     doc = json.loads((out / "stability.json").read_text())
     ours = [o for o in doc["optima"] if o["label"].startswith("ours")]
-    assert ours and all(o["rpm"] == 3000.0 for o in ours)
+    want = {(r["epsilon"], r["optimum"]["c_t"]) for r in sel["mass_ratios"] if not r["optimum"]["na"]}
+    assert want and want <= {(o["epsilon"], o["c_t"]) for o in ours}
+    for o in ours:
+        assert o["rpm"] == 3000.0
+        assert o["max_multiplier"] == pytest.approx(max_multiplier(o["epsilon"], o["c_t"], 3000.0, P), rel=1e-12)
     assert 3000.0 in doc["grid"]["rpm"]                  # the sweep's speed is added for the boundary
-    for name in ("fig05_severity_eps7.5", "fig06_severity_eps12.5"):
-        assert (out / "figures" / f"{name}_stability.png").stat().st_size > 0
+    assert (out / "figures" / "fig06_severity_eps12.5_stability.png").stat().st_size > 0
+
+
+def test_boundary_on_a_contour_map_and_on_an_epsilon_ct_axes():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pistones.analysis.stability.plots import draw_stability_boundary, unstable_predicate
+
+    st = stability_study((5.0, 10.0, 20.0), (0.0,), (3000.0,), P)
+    fig, ax = plt.subplots()
+    ax.set_xlim(0, 0.04)
+    cc = draw_stability_boundary(ax, st.critical, 3000.0, epsilon=12.5, c_t_axis="x")
+    # c_t,crit is proportional to epsilon, so the interpolated value at 12.5 % is the root there
+    assert cc == pytest.approx(critical_damping(12.5, 3000.0, P), rel=1e-9)
+    assert list(ax.lines[-1].get_xdata()) == [cc, cc]
+    curve = draw_stability_boundary(ax, st.critical, 3000.0)
+    assert curve == pytest.approx(st.critical["c_t_critical"])
+    assert np.isnan(draw_stability_boundary(ax, st.critical, 3000.0, epsilon=30.0))   # outside the table
+    plt.close(fig)
+    unstable = unstable_predicate(st.critical, 3000.0)
+    assert unstable(12.5, 0.5 * cc) and not unstable(12.5, 1.5 * cc) and not unstable(40.0, 0.0)
