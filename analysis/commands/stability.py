@@ -160,7 +160,13 @@ def _boundary_figures(results: str, critical, out: Path, selection: dict) -> lis
     from pistones.analysis.study_plots import CONTOUR_FIGURES, plot_improvement_contours
     from pistones.analysis.sweep import load_dataset
 
-    ds = load_dataset(results)
+    sweep_dir = Path(results)
+    if not (sweep_dir / "sweep.nc").is_file() and selection.get("results"):
+        sweep_dir = Path(selection["results"]).parent        # select --out elsewhere: its sweep
+    if not (sweep_dir / "sweep.nc").is_file():
+        print(f"note: no sweep.nc in {results} or beside selection.json's 'results': contour maps skipped")
+        return []
+    ds = load_dataset(sweep_dir)
     rpm = float(selection.get("rpm") or ds.attrs.get("rpm"))
     report = study_report(ds, threshold=selection.get("threshold", 0.5), confidence=selection.get("confidence", 0.95),
                           eval_cycles=selection.get("eval_cycles"), tie_tol=selection.get("tie_tol", 1e-9))

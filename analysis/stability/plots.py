@@ -127,8 +127,13 @@ def _panel(ax, stability, critical, rpm, *, paper, ours, norm, cmap, show_labels
         if show_labels:
             ax.annotate(f"{pk:g}/{pc:g}", (pe, pc), xytext=(3, 3), textcoords="offset points", fontsize=5.5)
     for o in ours:
-        m, col = _OURS_MARKERS.get(o.get("basis", "last"), ("^", "tab:orange"))
-        ax.scatter([o["epsilon"]], [o["c_t"]], marker=m, s=30, color=col, edgecolors="k", lw=0.6, zorder=7)
+        basis = o.get("basis", "last")
+        m, col = _OURS_MARKERS.get(basis, ("^", "tab:orange"))
+        if basis == "last":     # open and larger, so that a multi-cycle optimum at the same design shows
+            ax.scatter([o["epsilon"]], [o["c_t"]], marker=m, s=70, facecolors="none", edgecolors=col, lw=1.6,
+                       zorder=8)
+        else:
+            ax.scatter([o["epsilon"]], [o["c_t"]], marker=m, s=24, color=col, edgecolors="k", lw=0.5, zorder=7)
     ax.set_title(f"{rpm:g} rpm", fontsize=9)
     ax.set_xlabel(EPS_LABEL, fontsize=8)
     ax.set_ylabel(CT_LABEL, fontsize=8)
@@ -172,8 +177,8 @@ def stability_figure(stability, critical, *, rpms=None, paper=(), ours=(), ncols
     n = max(len(rpms), 1)
     ncols = min(ncols, n)
     nrows = int(np.ceil(n / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(3.3 * ncols + 0.8, 2.9 * nrows + 0.9), squeeze=False,
-                             constrained_layout=True)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(max(3.3 * ncols + 0.8, 9.0), 2.9 * nrows + 1.2),
+                             squeeze=False, constrained_layout=True)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     mu = np.asarray(stability["max_multiplier"], dtype=float)
@@ -187,16 +192,18 @@ def stability_figure(stability, critical, *, rpms=None, paper=(), ours=(), ncols
     if cs is not None:
         from matplotlib.ticker import MaxNLocator
 
+        ticks = [t for t in MaxNLocator(8).tick_values(lo, hi) if lo <= t <= hi]
         fig.colorbar(cs, ax=axes[:, -1].tolist(), label=r"largest Floquet multiplier $\max|\mu|$", shrink=0.9,
-                     ticks=MaxNLocator(8))
+                     ticks=ticks if any(abs(t - 1.0) < 0.08 * (hi - lo) for t in ticks) else sorted(ticks + [1.0]))
     handles = [Line2D([], [], color="k", lw=1.6, label=r"critical damping $c_{t,crit}(\varepsilon)$"),
                Patch(facecolor=(0.8, 0.1, 0.1, 0.25), label=r"unstable: $\max|\mu| > 1$"),
                Line2D([], [], marker="s", ls="", mfc="white", mec="k", label=r"paper Table 1 ($k_t$/$c_t$)")]
     for basis in sorted({o.get("basis", "last") for o in ours}):
         m, col = _OURS_MARKERS.get(basis, ("^", "tab:orange"))
         what = "last cycle" if basis == "last" else "multi-cycle"
-        handles.append(Line2D([], [], marker=m, ls="", color=col, mec="k", label=f"ours ({what} optimum)"))
-    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=7, frameon=False)
-    fig.suptitle(title or "Parametric stability of the pendulum NES (linearised, piston held): "
+        style = dict(mfc="none", mec=col, mew=1.6, ms=8) if basis == "last" else dict(color=col, mec="k")
+        handles.append(Line2D([], [], marker=m, ls="", label=f"ours ({what} optimum)", **style))
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 3), fontsize=7, frameon=False)
+    fig.suptitle(title or "Parametric stability of the pendulum NES (linearised, piston held)\n"
                           r"largest Floquet multiplier over one crank revolution", fontsize=10)
     return fig

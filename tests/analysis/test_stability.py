@@ -282,3 +282,52 @@ def test_boundary_on_a_contour_map_and_on_an_epsilon_ct_axes():
     plt.close(fig)
     unstable = unstable_predicate(st.critical, 3000.0)
     assert unstable(12.5, 0.5 * cc) and not unstable(12.5, 1.5 * cc) and not unstable(40.0, 0.0)
+
+
+def test_pareto_plot_crosses_out_unstable_designs():
+    """optimise_plots.front_figure(unstable=...) marks exactly the designs below c_t,crit."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from types import SimpleNamespace
+
+    from pistones.analysis.optimise import IMPACT
+    from pistones.analysis.optimise_plots import front_figure
+    from pistones.analysis.stability.plots import unstable_predicate
+
+    st = stability_study((5.0, 20.0), (0.0,), (3000.0,), P)
+    designs = [(12.5, 0.005), (12.5, 0.02), (7.5, 0.001), (20.0, 0.03)]   # c_t,crit 0.0138, 0.0083, 0.0221
+    evals = [SimpleNamespace(ok=True, values={"epsilon": e, "k_t": 50.0, "c_t": c, "length": 0.05},
+                             objectives={"power_loss": (float(i), 0, 0), **{o: (10.0 - i, 0, 0) for o in IMPACT}})
+             for i, (e, c) in enumerate(designs)]
+    result = SimpleNamespace(evaluations=evals, front_evaluations=lambda: [], references=(),
+                             settings={"rpm": 3000.0, "eval_cycles": 2})
+    fig = front_figure(result, IMPACT[0], unstable=unstable_predicate(st.critical, 3000.0))
+    ax = fig.axes[0]
+    label = next(c for c in ax.collections if c.get_label().startswith("parametrically unstable"))
+    assert label.get_label() == "parametrically unstable (2)"
+    assert sorted(label.get_offsets()[:, 0].tolist()) == [0.0, 2.0]      # designs 0 and 2
+    plt.close(fig)
+
+
+def test_table_script_rewrites_the_doc_section(tmp_path):
+    """scripts/stability_table.py fills the marked section of a doc from a run's files."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "stability_table.py"
+    spec = importlib.util.spec_from_file_location("stability_table", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    run = tmp_path / "run"
+    assert _cli(["--mass-ratios", "5,10", "--ct", "0:0.02:0.01", "--rpm", "3000,4500", "--no-plots", "--out",
+                 str(run)]) == 0
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"# head\n\n{mod.START}\nold\n{mod.END}\n\ntail\n")
+    assert mod.main([str(run), "--doc", str(doc)]) == 0
+    text = doc.read_text()
+    assert text.startswith("# head") and text.endswith("tail\n") and "old" not in text
+    c5 = critical_damping(5.0, 4500.0, P)
+    assert "| 5 | " in text and f"{c5:.5f}" in text and "--rpm 3000,4500" in text
+    assert mod.main([str(run), "--doc", str(doc), "--check"]) == 0
