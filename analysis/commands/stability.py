@@ -134,10 +134,15 @@ def run(args) -> int:
 
     d = doc["design"]
     cd = doc["critical_damping"]
+    crit = "not stabilisable up to the scan limit" if d["c_t_critical"] is None else f"c_t,crit = {d['c_t_critical']:.5g}"
     print(f"design {d['epsilon']:g} %, c_t {d['c_t']:g} Nms/rad at {d['rpm']:g} rpm: max|mu| = "
-          f"{d['max_multiplier']:.4f} ({'stable' if d['stable'] else 'UNSTABLE'}; c_t,crit = {d['c_t_critical']:.5g})")
-    print(f"critical damping at {cd['rpm']:g} rpm: c_t,crit = {cd['slope']:.5f} x epsilon (Nms/rad, epsilon in %; "
-          f"largest deviation from proportional {cd['max_relative_residual']:.1e})")
+          f"{d['max_multiplier']:.4f} ({'stable' if d['stable'] else 'UNSTABLE'}; {crit})")
+    if cd["slope"] is None:
+        print(f"critical damping at {cd['rpm']:g} rpm: c_t,crit = 0 at every mass ratio (stable undamped) "
+              "or not stabilisable: see critical_damping.csv")
+    else:
+        print(f"critical damping at {cd['rpm']:g} rpm: c_t,crit = {cd['slope']:.5f} x epsilon (Nms/rad, epsilon in %; "
+              f"largest deviation from proportional {cd['max_relative_residual']:.1e})")
     print(f"{doc['n_unstable']} of {doc['n_cases']} grid cases unstable; largest |det M| error "
           f"{doc['checks']['det_error_max']:.1e} (Liouville)")
     for o in doc["optima"]:

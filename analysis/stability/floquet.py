@@ -27,7 +27,7 @@ so the multipliers depend on ``c_t / m_t`` and the engine speed only: the critic
 is proportional to the mass ratio.
 
 The pin acceleration is the exact slider-crank one (:func:`pistones.models.slider_crank`,
-compiled here as in the direct ODE backend). The integrator is the classical fourth-order
+evaluated at the integration nodes). The integrator is the classical fourth-order
 Runge-Kutta method on the 2x2 fundamental matrix with a fixed step over one revolution
 (the coefficient is smooth, so the global error falls as ``h^4``); :func:`monodromy`
 compares ``n`` with ``n/2`` steps and doubles ``n`` until the two agree to ``15 rtol``

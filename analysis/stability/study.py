@@ -227,7 +227,18 @@ def design_point(epsilon: float, c_t: float, rpm: float, params: Params) -> dict
     cc = critical_damping(epsilon, rpm, params)
     return {"epsilon": float(epsilon), "c_t": float(c_t), "rpm": float(rpm), "max_multiplier": res.max_multiplier,
             "stable": is_stable(res.max_multiplier), "c_t_critical": cc,
-            "damping_ratio_to_critical": (c_t / cc) if cc > 0 else None}
+            "damping_ratio_to_critical": (c_t / cc) if math.isfinite(cc) and cc > 0 else None}
+
+
+def _json_ready(x):
+    """NaN -> None through dicts and lists (JSON has no NaN; a NaN c_t,crit means 'not stabilisable')."""
+    if isinstance(x, dict):
+        return {k: _json_ready(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_ready(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
 
 
 def summary(study: StabilityStudy, *, optima: Sequence[dict] = ()) -> dict[str, Any]:
@@ -243,6 +254,7 @@ def summary(study: StabilityStudy, *, optima: Sequence[dict] = ()) -> dict[str, 
     """
     p = study.params
     rpm0 = float(p.engine.rpm)
+    # c_t_critical is None (JSON) where no damping up to the scan limit stabilises the pendulum
     design = design_point(p.nes.mass_ratio, p.nes.c_t, rpm0, p)
     slopes = {}
     for n in study.rpm:
@@ -264,7 +276,7 @@ def summary(study: StabilityStudy, *, optima: Sequence[dict] = ()) -> dict[str, 
         rec.update(design_point(o["epsilon"], o["c_t"], o["rpm"], p))
         evaluated.append(rec)
     stable = study.stability["stable"]
-    return {
+    return _json_ready({
         "schema": "pistones.stability/1",
         "params": p.name,
         "model": "linearised pendulum, piston held: m_t L_t^2 gamma'' + c_t gamma' + m_t L_t (g + x_pin'') gamma = 0",
@@ -277,4 +289,4 @@ def summary(study: StabilityStudy, *, optima: Sequence[dict] = ()) -> dict[str, 
         "critical_slope_per_rpm": slopes,
         "optima": evaluated,
         "checks": {"det_error_max": study.det_error_max, "error_estimate_max": study.error_estimate_max},
-    }
+    })
