@@ -12,7 +12,7 @@ import math
 
 from scipy.optimize import brentq
 
-from pistones.models.params import Params
+from pistones.models import Params
 
 from .floquet import _system, max_multiplier
 

@@ -44,8 +44,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from pistones.models.engine import slider_crank
-from pistones.models.params import Params
+from pistones.models import Params, slider_crank
 
 #: RK4 steps per revolution of the first pass, checked against half as many (doubled until converged)
 DEFAULT_STEPS = 2048

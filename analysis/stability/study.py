@@ -18,7 +18,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from pistones.models.params import ParameterError, Params
+from pistones.models import ParameterError, Params
 
 from .critical import STABLE_TOL, critical_damping, is_stable
 from .floquet import monodromy
