@@ -26,7 +26,9 @@ def register(subparsers) -> None:
     p.add_argument("--backbone-kt", default=DEFAULT_KT, metavar="K1,K2,...",
                    help=f"k_t of the backbones, Nm/rad^3 (default {DEFAULT_KT})")
     p.add_argument("--rpm", type=float, default=3500.0, help="engine speed of the cloud run (default 3500)")
-    p.add_argument("--cycles", type=int, default=4, help="engine cycles of the cloud run (default 4; the first is skipped)")
+    p.add_argument("--cycles", type=int, default=None,
+                   help="engine cycles of the cloud run (the first is skipped); default: long enough that the "
+                        "wavelet's cone of influence leaves edge-free cells at the lowest backbone frequency")
     p.add_argument("--energy-range", default="1e-7:1", metavar="EMIN:EMAX", help="backbone energy range in J (default 1e-7:1)")
     p.add_argument("--f-max", type=float, default=150.0, help="highest CWT frequency, Hz (default 150)")
     p.add_argument("--f-min", type=float, default=1.0, help="lowest CWT frequency, Hz (default 1)")
@@ -58,14 +60,14 @@ def run(args) -> int:
 
     kts = _kt_list(args.backbone_kt)
     e_min, e_max = parse_energy_range(args.energy_range)
-    if args.cycles < 2:
+    if args.cycles is not None and args.cycles < 2:
         raise UsageError("--cycles must be >= 2 (the first cycle is skipped)")
     if not 0 < args.f_min < args.f_max:
         raise UsageError("need 0 < --f-min < --f-max")
     if args.n_freq < 8:
         raise UsageError("--n-freq must be >= 8")
     base = params_from_args(args)
-    cloud_params = base.with_values({"engine.rpm": args.rpm, "run.cycles": args.cycles}, source="pistones fep")
+    cloud_params = base.with_values({"engine.rpm": args.rpm, "run.cycles": args.cycles or 2}, source="pistones fep")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -74,7 +76,7 @@ def run(args) -> int:
     from pistones.analysis.spectral.fep import fep_study
 
     res = fep_study(cloud_params, kts, e_min, e_max, cloud=not args.no_cloud, f_min=args.f_min, f_max=args.f_max,
-                    n_freq=args.n_freq)
+                    n_freq=args.n_freq, auto_cycles=args.cycles is None)
     for b, kt in zip(res.branches, kts):
         b.to_csv(out / f"backbone_kt{kt:g}.csv")
     title = f"grounded pendulum, epsilon = {base.nes.mass_ratio:g} %, L_t = {base.nes.length:g} m"

@@ -8,6 +8,7 @@ model energy (:mod:`.cloud`).
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -74,7 +75,10 @@ class FepResult:
                             "energy_range_J": [float(c.energy.min()), float(c.energy.max())],
                             "peak": {"frequency_hz": float(c.frequency_hz[i]), "energy_J": float(c.energy[j]),
                                      "amplitude_rad": float(c.amplitude[i, j])},
-                            "wavelet": c.cwt.wavelet}
+                            "wavelet": c.cwt.wavelet,
+                            "lowest_backbone_hz": lowest_backbone_hz(self.branches),
+                            "edge_free_min_hz": float(c.frequency_hz[c.inside_coi.any(axis=1)].min())
+                            if c.inside_coi.any() else None}
         return doc
 
 
@@ -93,17 +97,48 @@ def grounded_backbones(params: Params, k_t: list[float], energy_min: float, ener
     return out
 
 
+#: Morlet bandwidth and centre of the cloud's CWT (PyWavelets ``cmorB-C``)
+BANDWIDTH, CENTER = 1.5, 1.0
+#: the record spans this many cone-of-influence half-widths at the lowest backbone frequency,
+#: so cells there are edge-free over the middle third of the record
+COI_SPANS = 3.0
+#: at most this many cycles for the automatic record
+MAX_AUTO_CYCLES = 400
+
+
+def lowest_backbone_hz(branches) -> float:
+    """The lowest frequency (Hz) any backbone reaches."""
+    return float(min(np.nanmin(b.frequency_hz) for b in branches if b.n_points))
+
+
+def record_cycles(params: Params, f_low_hz: float, *, skip_cycles: int = 1) -> int:
+    """Cycles of the cloud run so the CWT has edge-free cells down to ``f_low_hz``.
+
+    The complex Morlet's cone of influence at frequency ``f`` is ``sqrt(B) C / f`` seconds
+    from either end of the record; the record (after the ``skip_cycles`` transient) is made
+    ``COI_SPANS`` of those long at ``f_low_hz``.
+    """
+    coi = math.sqrt(BANDWIDTH) * CENTER / f_low_hz
+    t_cycle = 4.0 * math.pi / params.engine.omega
+    return min(MAX_AUTO_CYCLES, skip_cycles + max(1, math.ceil(COI_SPANS * coi / t_cycle)))
+
+
 def fep_study(params: Params, k_t: list[float], energy_min: float, energy_max: float, *, cloud: bool = True,
-              f_min: float = 1.0, f_max: float = 60.0, n_freq: int = 96) -> FepResult:
+              f_min: float = 1.0, f_max: float = 60.0, n_freq: int = 96, auto_cycles: bool = False) -> FepResult:
     """Backbones for each ``k_t`` and, with ``cloud``, the 3-DOF run's energy-wavelet cloud.
 
     The cloud run uses ``params`` as given (``engine.rpm``, ``run.cycles``, the ``nes`` design);
-    frequencies ``f_min..f_max`` (Hz) on ``n_freq`` scales.
+    with ``auto_cycles`` its length comes from :func:`record_cycles` at the lowest backbone
+    frequency instead (so the cloud covers the backbones' band). Frequencies ``f_min..f_max``
+    (Hz) on ``n_freq`` scales.
     """
     t0 = time.perf_counter()
     branches = grounded_backbones(params, k_t, energy_min, energy_max)
     timing = {"nnm": time.perf_counter() - t0}
     wcloud = None
+    if cloud and auto_cycles:
+        n = record_cycles(params, lowest_backbone_hz(branches))
+        params = params.with_values({"run.cycles": n}, source="fep: record from the lowest backbone frequency")
     if cloud:
         from pistones.analysis.backends.simulate import simulate
         from pistones.analysis.spectral.cloud import energy_wavelet_cloud
@@ -113,5 +148,6 @@ def fep_study(params: Params, k_t: list[float], energy_min: float, energy_max: f
         if not res.success:
             raise RuntimeError(f"3-DOF run failed: {res.message}")
         timing["simulate"] = time.perf_counter() - t1
-        wcloud = energy_wavelet_cloud(res.history, params, f_min=f_min, f_max=f_max, n_freq=n_freq)
+        wcloud = energy_wavelet_cloud(res.history, params, f_min=f_min, f_max=f_max, n_freq=n_freq,
+                                      bandwidth=BANDWIDTH, center=CENTER)
     return FepResult(branches, list(k_t), wcloud, params, timing)
