@@ -5,9 +5,9 @@ Sub-packages by concept: :mod:`.backends` (one :func:`simulate` entry over the d
 :class:`SimulationResult`), :mod:`.metrics` (objectives and improvements, docs/model.md s.5),
 :mod:`.study` (sweep with run cache and executor, selection, optimisation), :mod:`.friction`
 (power loss, docs/model.md s.6), :mod:`.spectral` (wavelets and the energy-wavelet cloud,
-s.7), :mod:`.plots` (figures only), :mod:`.validation` (backend cross-checks), :mod:`.report`
-(the reproduction report) and :mod:`.cli` (the ``pistones`` command); :mod:`.io` writes files
-atomically. The most used entry points are re-exported here and load on first use, so that
+s.7), :mod:`.stability` (the pendulum's parametric stability, s.12), :mod:`.plots` (figures
+only), :mod:`.validation` (backend cross-checks), :mod:`.report` (the reproduction report)
+and :mod:`.cli` (the ``pistones`` command); :mod:`.io` writes files atomically. The most used entry points are re-exported here and load on first use, so that
 ``import pistones.analysis`` (and the CLI's ``--help``) imports no numba, Exudyn or matplotlib.
 """
 from __future__ import annotations
@@ -24,6 +24,7 @@ _LAZY = {
     **dict.fromkeys(["cycle_metrics_from_history", "improvements_dataset", "group_improvement"], ".metrics"),
     **dict.fromkeys(["friction_losses", "friction_from_history", "FrictionResult"], ".friction"),
     **dict.fromkeys(["energy_wavelet_cloud", "morlet_cwt"], ".spectral"),
+    **dict.fromkeys(["stability_study", "critical_damping"], ".stability"),
     **dict.fromkeys(["write_json", "write_text", "write_netcdf", "save_figure"], ".io"),
 }
 

@@ -40,7 +40,7 @@ def _commit() -> str:
 
 
 def section(run_dir: Path) -> str:
-    from pistones.analysis.stability.study import critical_curve, read_table_csv
+    from pistones.analysis.stability import critical_curve, read_table_csv
 
     doc = json.loads((run_dir / "stability.json").read_text(encoding="utf-8"))
     crit = read_table_csv(run_dir / "critical_damping.csv")

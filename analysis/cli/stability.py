@@ -10,6 +10,7 @@ from pistones.analysis.cli.common import add_param_args
 
 
 def register(sub) -> None:
+    """Add the ``stability`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = sub.add_parser(
         "stability", help="parametric stability of the pendulum NES (Floquet multipliers, critical damping)",
         description="Floquet multipliers over one crank revolution of the linearised pendulum "
@@ -84,6 +85,10 @@ def our_optima(selection: dict, rpm: float) -> list[dict]:
 
 
 def run(args) -> int:
+    """Run ``pistones stability``: Floquet multipliers of the linearised pendulum over an epsilon x c_t x rpm grid and the critical damping (docs/model.md s.12, docs/stability.md).
+
+    Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
+    """
     from pistones.analysis.cli.main import UsageError
     from pistones.analysis.io import save_figure, write_json, write_text
     from pistones.analysis.stability.study import (CRITICAL_COLUMNS, STABILITY_COLUMNS, default_rpms,

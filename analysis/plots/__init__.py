@@ -4,8 +4,9 @@ No function here solves anything or calls ``plt.show()``: :mod:`.history` (a run
 history: eccentricities, accelerations, spectra, excitation, per-cycle metrics), :mod:`.study`
 (the design study, paper Figs 5-14), :mod:`.friction` (power loss and regime, Figs 17-19, and
 the speed sweep), :mod:`.fep` (frequency-energy plots and the energy-wavelet cloud, Fig. 20),
-:mod:`.optimise` (Pareto fronts and search progress) and :mod:`.validation` (the backend
-comparison). matplotlib is imported only when a plotting function is first used.
+:mod:`.optimise` (Pareto fronts and search progress), :mod:`.stability` (the pendulum's
+Floquet multipliers over mass ratio and damping, the stability boundary) and
+:mod:`.validation` (the backend comparison). matplotlib is imported only when a plotting function is first used.
 """
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ _LAZY = {
     **dict.fromkeys(["plot_branches", "plot_cloud", "plot_fep_with_cloud"], ".fep"),
     **dict.fromkeys(["front_figure", "progress_figure", "optimise_figures"], ".optimise"),
     **dict.fromkeys(["overlay_figure", "cycle_statistics_figure"], ".validation"),
+    **dict.fromkeys(["stability_figure", "draw_stability_boundary", "critical_at", "unstable_predicate"], ".stability"),
 }
 
 __all__ = [*_LAZY]

@@ -1,12 +1,39 @@
-"""Parametric stability of the pendulum NES: Floquet multipliers and critical damping (docs/stability.md)."""
-from .critical import STABLE_TOL, critical_damping, is_stable
-from .floquet import FloquetResult, max_multiplier, monodromy, multipliers
-from .study import (CRITICAL_COLUMNS, STABILITY_COLUMNS, StabilityStudy, critical_curve, critical_slope,
-                    default_grid, default_rpms, stability_study, summary, table_csv)
+"""Parametric stability of the pendulum NES: Floquet multipliers and critical damping (docs/stability.md).
 
-__all__ = [
-    "STABLE_TOL", "critical_damping", "is_stable",
-    "FloquetResult", "max_multiplier", "monodromy", "multipliers",
-    "CRITICAL_COLUMNS", "STABILITY_COLUMNS", "StabilityStudy", "critical_curve", "critical_slope",
-    "default_grid", "default_rpms", "stability_study", "summary", "table_csv",
-]
+With the piston held, the pendulum linearised about ``gamma = 0`` obeys a damped Hill
+equation whose coefficient, ``g + x_pin''``, swings with the crank (docs/model.md s.12).
+:mod:`.floquet` integrates it over one crank revolution for the monodromy matrix and its
+Floquet multipliers (numba-compiled; ``max |mu| > 1`` is parametrically unstable),
+:mod:`.critical` finds the critical damping ``c_t,crit`` (N m s/rad) that keeps ``max |mu| <= 1``,
+and :mod:`.study` evaluates an epsilon x c_t x rpm grid into plain tables and the
+``stability.json`` summary of ``pistones stability``. Loaded on first use.
+"""
+from __future__ import annotations
+
+import importlib
+
+#: public name -> module that defines it (relative to this package)
+_LAZY = {
+    **dict.fromkeys(["FloquetResult", "monodromy", "multipliers", "max_multiplier"], ".floquet"),
+    **dict.fromkeys(["STABLE_TOL", "critical_damping", "is_stable"], ".critical"),
+    **dict.fromkeys([
+        "CRITICAL_COLUMNS", "STABILITY_COLUMNS", "StabilityStudy", "stability_study", "default_grid",
+        "default_rpms", "grid_at", "critical_curve", "critical_slope", "design_point", "summary", "table_csv",
+        "read_table_csv",
+    ], ".study"),
+}
+
+__all__ = [*_LAZY]
+
+
+def __getattr__(name):
+    # Loaded on first use, so that importing the package stays cheap (PEP 562).
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
