@@ -68,6 +68,14 @@ def test_packages_list_is_complete():
     assert found == set(PACKAGES)
 
 
+def test_pyproject_lists_every_package():
+    """pyproject's explicit ``packages`` list names every package folder (else it is not installed)."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    assert listed == set(PACKAGES)
+
+
 def test_reexports_are_the_defining_objects():
     """A re-export is the object itself (no wrapper), and the dispatching ``simulate`` is not
     shadowed by its own module ``backends/simulate.py`` once that module has been imported."""
