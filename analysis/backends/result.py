@@ -55,6 +55,9 @@ class SimulationResult:
         Solver counters (steps, rejected, function evaluations, contact events).
     pressure_source : str
         ``"wiebe"`` or the CSV file the pressure came from.
+    model_record : dict
+        What was simulated: for an Exudyn model script its ``script`` path, ``sha256`` and
+        the ``built`` parameters read back from the assembled system; empty for the direct ODE.
     """
 
     params: Params
@@ -67,6 +70,11 @@ class SimulationResult:
     solve_s: float
     stats: dict = field(default_factory=dict)
     pressure_source: str = "wiebe"
+    model_record: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        return (f"SimulationResult({'3-DOF NES' if self.nes else '2-DOF'}, backend={self.backend!r}, "
+                f"{self.rpm:g} rpm, {self.cycles} cycles, success={self.success}, solve_s={self.solve_s:.3g})")
 
     @property
     def cycles(self) -> int:
@@ -109,6 +117,7 @@ class SimulationResult:
             "success": self.success,
             "message": self.message,
             "pressure_source": self.pressure_source,
+            **({"model_script": json_safe(self.model_record)} if self.model_record else {}),
             "evaluated_cycle": int(self.cycle_metrics["cycle"].values[-1]),
             "metrics": json_safe(self.metrics),
             "metrics_last10": {k: json_safe(v) for k, v in self.metrics_last().items()},

@@ -21,7 +21,10 @@ def register(sub) -> None:
     p.add_argument("--backend", choices=["ode", "exudyn"], default="exudyn",
                    help="the Exudyn multibody model (what users edit; ~1 s per cycle) or the direct compiled "
                         "ODE (~20x faster; what sweeps use)")
-    p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script (implies --backend exudyn)")
+    p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script (implies --backend exudyn); "
+                                                     "its kind (2-DOF or with a pendulum) is what it builds")
+    p.add_argument("--baseline-model", metavar="SCRIPT",
+                   help="with --compare: the 2-DOF model script of the baseline (default: the shipped piston_2dof.py)")
     p.add_argument("--rod", choices=["massless", "rigid"], default=None,
                    help="Exudyn connecting rod: the reduced model's massless rod (default) or a rigid rod with "
                         "engine.rod_mass, rod_inertia, rod_cg driven by the crank at constant speed")
@@ -69,11 +72,28 @@ def run(args) -> int:
         raise UsageError("--rod needs the Exudyn backend (the direct ODE has the massless rod of docs/model.md s.3)")
     want_nes = args.nes or args.compare or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
     out = Path(args.out)
+    if args.baseline_model is not None:
+        if not args.compare:
+            raise UsageError("--baseline-model goes with --compare")
+        if not Path(args.baseline_model).is_file():
+            raise UsageError(f"--baseline-model {args.baseline_model!r}: no such file")
+        backend = "exudyn"
+    if args.compare and backend == "exudyn":
+        # a script's kind is what it builds: the baseline must be 2-DOF, the compared model must have a pendulum
+        from pistones.analysis.backends.exudyn.run import model_has_pendulum
+
+        if args.model is not None and not model_has_pendulum(params, args.model):
+            raise UsageError(f"--compare --model {args.model!r}: the script builds no pendulum, so there is no "
+                             "NES to compare with the 2-DOF baseline")
+        if args.baseline_model is not None and model_has_pendulum(params, args.baseline_model):
+            raise UsageError(f"--baseline-model {args.baseline_model!r}: the script builds a pendulum; the baseline "
+                             "must be a 2-DOF model")
 
     runs = []
     if args.compare:
-        runs.append(("_2dof", run_backend(params, nes=False, backend=backend, model=args.model, pressure=pressure,
-                                          rod=args.rod)))
+        # the baseline never runs the user's NES script: the shipped 2-DOF model or --baseline-model
+        runs.append(("_2dof", run_backend(params, nes=False, backend=backend, model=args.baseline_model,
+                                          pressure=pressure, rod=args.rod)))
     main = run_backend(params, nes=want_nes, backend=backend, model=args.model, pressure=pressure, rod=args.rod)
     runs.append(("", main))
 

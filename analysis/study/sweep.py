@@ -43,6 +43,8 @@ from typing import Any, Callable, Iterable, Sequence
 import numpy as np
 
 from pistones.models.pressure import PressureTable
+
+from pistones.analysis.provenance import CODE_MODULES, code_version, module_sources  # noqa: F401  (re-exported)
 from pistones.models.params import ParameterError, Params
 
 #: version of the run-file layout and of the hashed input description
@@ -53,17 +55,6 @@ METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "n
            "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean")
 
 BACKENDS = ("ode", "exudyn")
-
-#: the modules whose source computes a run, per backend, by import name; a package stands
-#: for every module in it. They are found through the import system, not by path, so a
-#: moved module is hashed where it now lives and a name that no longer resolves fails
-#: loudly instead of silently dropping out of the hash (which would reuse stale runs).
-CODE_MODULES = {
-    "ode": ("pistones.models", "pistones.analysis.backends.ode.integrator", "pistones.analysis.backends.ode.run",
-            "pistones.analysis.backends.result", "pistones.analysis.metrics.objectives", "pistones.analysis.friction.model"),
-    "exudyn": ("pistones.models", "pistones.analysis.backends.exudyn.run", "pistones.analysis.backends.ode.run",
-               "pistones.analysis.backends.result", "pistones.analysis.metrics.objectives", "pistones.analysis.friction.model"),
-}
 
 #: designs whose history the later figures need (the paper's Table 1 optima, docs/model.md s.10)
 PAPER_OPTIMA = ((5.0, 20.0, 0.005), (7.5, 80.0, 0.01), (10.0, 105.0, 0.01), (12.5, 80.0, 0.02),
@@ -168,57 +159,6 @@ def paper_grid() -> Grid:
 
 
 # --------------------------------------------------------------------------- hashing
-
-def module_sources(names: Iterable[str]) -> dict[str, bytes]:
-    """Source bytes of the named modules (packages expanded to all their modules), by name.
-
-    Raises
-    ------
-    RuntimeError
-        If a name does not resolve to a module with a source file.
-    """
-    import importlib.util
-    import pkgutil
-
-    out: dict[str, bytes] = {}
-
-    def add(name: str) -> None:
-        spec = importlib.util.find_spec(name)
-        if spec is None or spec.origin is None or not spec.origin.endswith(".py"):
-            raise RuntimeError(f"code version: module {name!r} not found (was it moved or renamed? "
-                               "update CODE_MODULES)")
-        out[name] = Path(spec.origin).read_bytes()
-        if spec.submodule_search_locations:
-            for info in pkgutil.iter_modules(spec.submodule_search_locations, prefix=name + "."):
-                add(info.name)
-
-    for name in names:
-        add(name)
-    return out
-
-
-@functools.lru_cache(maxsize=None)
-def code_version(backend: str = "ode") -> str:
-    """Hash of the sources that compute a run of ``backend`` and the package version (hex, 16 chars).
-
-    Computed once per process (the ODE's at import of this module), so that a source file
-    edited while a long job runs cannot label results of the code already imported.
-    """
-    h = hashlib.sha256()
-    try:
-        h.update(metadata.version("pistones").encode())
-    except metadata.PackageNotFoundError:  # pragma: no cover - always installed here
-        h.update(b"unknown")
-    for name, src in sorted(module_sources(CODE_MODULES[backend]).items()):
-        h.update(name.encode())
-        h.update(src)
-    if backend == "exudyn":
-        try:
-            h.update(metadata.version("exudyn").encode())
-        except metadata.PackageNotFoundError:
-            pass
-    return h.hexdigest()[:16]
-
 
 def pressure_id(pressure: PressureTable | None) -> str:
     """``"wiebe"`` (derived from the parameters) or a hash of a measured table's content."""

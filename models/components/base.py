@@ -93,6 +93,37 @@ class Model:
         return [self.piston, self.gas, self.crank, *self.contacts.values(), *self.pendulums, *self.parts]
 
     @property
+    def has_pendulum(self) -> bool:
+        """Whether the model carries a pendulum NES (its kind: 3-DOF, else 2-DOF)."""
+        return bool(self.pendulums)
+
+    def built_parameters(self, mbs) -> dict:
+        """The physical values the assembled system really uses, read back from Exudyn's items.
+
+        Piston mass and inertia about the pin, pin mass, each pendulum's mass and length
+        (from its centre of mass), the torsion couplings' ``k_t``, ``c_t`` and the contact
+        corners' heights above the pin: a value changed inside an edited script shows here.
+        """
+        out: dict = {}
+        body = mbs.GetObject(self.piston.body)
+        out["piston.m_pis"] = float(body["mass"])
+        out["piston.i_pis"] = float(body["inertia"])
+        for i, pend in enumerate(self.pendulums):
+            b = mbs.GetObject(pend.body)
+            tag = "nes" if i == 0 else f"nes{i}"
+            out[f"{tag}.m_t"] = float(b["mass"])
+            out[f"{tag}.length"] = float(sum(c * c for c in b["centerOfMass"]) ** 0.5)
+        for part in self.parts:
+            if hasattr(part, "k_t"):
+                out["nes.k_t"], out["nes.c_t"] = float(part.k_t), float(part.c_t)
+            elif type(part).__name__ == "Pin":
+                out["piston.m_pin"] = float(mbs.GetObject(part.body)["mass"])
+        for key, contact in self.contacts.items():
+            if hasattr(contact, "height"):
+                out[f"contact.{key}.height"] = float(contact.height)
+        return out
+
+    @property
     def user_functions(self) -> list:
         """The Exudyn user functions of all components (kept referenced while the system lives)."""
         return [uf for c in self.components for uf in c.user_functions]

@@ -22,11 +22,14 @@ class TorsionSpring(Component):
     Attributes
     ----------
     connector : ObjectIndex
+    k_t, c_t : float
+        The coupling's cubic stiffness and damping as built.
     """
 
     def __init__(self, mbs, rotation0, rotation1, k_t: float, c_t: float):
         super().__init__()
         k_t, c_t = float(k_t), float(c_t)
+        self.k_t, self.c_t = k_t, c_t
 
         def torque(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):
             return torsion_torque(displacement, velocity, k_t, c_t)

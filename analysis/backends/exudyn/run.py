@@ -35,6 +35,7 @@ import xarray as xr
 from pistones.models.params import ParameterError, Params
 
 from pistones.analysis.backends.result import VARIABLE_UNITS, SimulationResult
+from pistones.analysis.provenance import file_sha256, history_attributes
 
 import pistones.models as _models_pkg
 
@@ -129,6 +130,18 @@ def _sensors(mbs, model):
         s["rod"] = mbs.AddSensor(ii.SensorObject(objectNumber=model.crank.rod_object, outputVariableType=ov.Force,
                                                  storeInternal=True, writeToFile=False))
     return s
+
+
+def model_has_pendulum(params: Params, model_script, table=None) -> bool:
+    """Whether ``model_script`` builds a pendulum (its kind), found by building it without solving."""
+    if table is None:
+        from pistones.analysis.backends.ode.run import pressure_table
+
+        table = pressure_table(params)
+    sc, mbs, model = build_system(params, nes=True, table=table, model_script=model_script)
+    kind = model.has_pendulum
+    del model, mbs, sc
+    return kind
 
 
 def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: float, spectral_radius: float = 1.0):
@@ -231,6 +244,11 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
                                   python_callbacks=python_callbacks, build_kwargs=build_kwargs)
     sensors = _sensors(mbs, model)
     mbs.Assemble()
+    # the model's kind is what the script builds, not what the caller asked for
+    nes = model.has_pendulum
+    script = Path(model_script or DEFAULT_SCRIPTS[bool(nes)]).resolve()
+    record = {"script": str(script), "sha256": file_sha256(script), "kind": "3dof-nes" if nes else "2dof",
+              "built": model.built_parameters(mbs)}
     n_out = n * gpc
     if end_deg is not None:
         n_out = min(n_out, int(math.floor(end_deg / out_deg + 1e-9)) + 1)
@@ -264,10 +282,12 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
         history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
+    if history is not None:
+        history.attrs.update(history_attributes(params, "exudyn", record))
     del model, mbs, sc                                 # symbolic functions die with the system
     return SimulationResult(params=params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
                             success=ok, message=message, solve_s=solve_s, stats=stats,
-                            pressure_source=table.source)
+                            pressure_source=table.source, model_record=record)
 
 
 def _on_grid(rows: np.ndarray, grid_dt: float, n_grid: int) -> np.ndarray:

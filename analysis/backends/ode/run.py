@@ -22,6 +22,7 @@ from pistones.models.params import Params
 
 from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.result import VARIABLE_UNITS, SimulationResult
+from pistones.analysis.provenance import history_attributes
 
 _STATUS = {0: "success", -1: "too many steps", -2: "step size underflow", -3: "non-finite state"}
 
@@ -123,6 +124,8 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
         history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
+    if history is not None:
+        history.attrs.update(history_attributes(params, "ode", {"kind": "3dof-nes" if nes else "2dof"}))
     return SimulationResult(
         params=params, nes=nes, backend="ode", history=history, cycle_metrics=cycle_metrics,
         success=status == 0, message=_STATUS.get(status, f"status {status}"), solve_s=solve_s,
