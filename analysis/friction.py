@@ -43,6 +43,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# The Greenwood-Tripp fits live once, in the model package (the Reynolds film uses them too).
+from pistones.models.film.asperity import LAMBDA_FIT_MAX, gt_f2, gt_f52, gt_integral
+
 __all__ = [
     "FrictionResult", "HYDRODYNAMIC", "MIXED", "SIDES", "LAMBDA_MIXED", "LAMBDA_FIT_MAX",
     "friction_losses", "friction_from_history", "film_thickness", "gt_f2", "gt_f52",
@@ -56,57 +59,12 @@ MIXED = 1
 SIDES = ("TS", "ATS")
 #: Lambda below which asperities carry load (paper, below eq. 13)
 LAMBDA_MIXED = 3.0
-#: Lambda from which the Greenwood-Tripp fits are zero (SPEC s.6)
-LAMBDA_FIT_MAX = 4.0
-
-# Polynomial fits of the paper (eqs. 18-19), highest power first, for np.polyval.
-_F2_FIT = (-0.0018, 0.0281, -0.1728, 0.525, -0.8043, 0.5003)
-_F52_FIT = (-0.0046, 0.0574, -0.295, 0.7844, -1.0776, 0.6167)
 # Coefficient and exponents of the minimum-film formula (eq. 12 with the SPEC's W^0.13).
 _H_COEF = 1.654
 _H_EXP_EU, _H_EXP_R, _H_EXP_ALPHA, _H_EXP_L, _H_EXP_E, _H_EXP_W = 0.7, 0.43, 0.54, 0.13, 0.03, 0.13
 
 
 # --------------------------------------------------------------------------- pieces
-
-def gt_integral(n, lam):
-    """Exact Greenwood-Tripp integral ``F_n(Lambda)`` (dimensionless).
-
-    Uses ``F_n(L) = Gamma(n+1) / sqrt(2 pi) exp(-L^2/4) D_{-n-1}(L)`` with the parabolic
-    cylinder function ``D`` (scipy.special.pbdv), which follows from substituting
-    ``s = L + t`` in the defining integral.
-
-    Parameters
-    ----------
-    n : float
-        Order (2 or 2.5 here).
-    lam : array_like
-        Film ratio Lambda >= 0.
-    """
-    from scipy.special import gamma, pbdv
-
-    lam = np.asarray(lam, dtype=float)
-    d, _ = pbdv(-n - 1.0, lam)
-    return gamma(n + 1.0) / math.sqrt(2.0 * math.pi) * np.exp(-0.25 * lam * lam) * d
-
-
-def _gt_fit(coeffs, lam):
-    lam = np.asarray(lam, dtype=float)
-    f = np.polyval(coeffs, lam)
-    # The fits are for 0 <= Lambda < 4 and overshoot below zero near their upper end;
-    # a negative asperity area or load has no meaning.
-    return np.where(lam < LAMBDA_FIT_MAX, np.maximum(f, 0.0), 0.0)
-
-
-def gt_f2(lam, asperity="paper"):
-    """``F_2(Lambda)``: paper's fit eq. 18 (clipped at 0, zero for Lambda >= 4) or exact."""
-    return gt_integral(2.0, lam) if asperity == "exact" else _gt_fit(_F2_FIT, lam)
-
-
-def gt_f52(lam, asperity="paper"):
-    """``F_5/2(Lambda)``: paper's fit eq. 19 (clipped at 0, zero for Lambda >= 4) or exact."""
-    return gt_integral(2.5, lam) if asperity == "exact" else _gt_fit(_F52_FIT, lam)
-
 
 def film_thickness(w, u, friction, e_mod, clearance):
     """Minimum film thickness of one skirt side (eq. 12, SPEC s.6).

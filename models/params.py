@@ -1,7 +1,8 @@
 """Parameter sets: frozen, validated dataclasses read from TOML (SPEC s.8).
 
 Every physical number the models use lives here, grouped as in the TOML file
-(``engine``, ``gas``, ``piston``, ``contact``, ``nes``, ``friction``, ``solver``, ``run``).
+(``engine``, ``gas``, ``piston``, ``contact``, ``nes``, ``friction``, ``lube``, ``solver``,
+``run``).
 Units are SI with angles in degrees; each field's unit is stated once, in
 ``FIELD_UNITS``, and checked against the unit a TOML entry declares.
 
@@ -31,6 +32,10 @@ class ParameterError(ValueError):
 
 def _f(unit: str, check: str = "positive", doc: str = ""):
     return field(metadata={"unit": unit, "check": check, "doc": doc})
+
+
+#: allowed values of the string-valued parameters (check ``"choice"``)
+CHOICES: dict[str, tuple[str, ...]] = {"contact.model": ("hertz", "reynolds")}
 
 
 @dataclass(frozen=True)
@@ -97,6 +102,9 @@ class Contact:
     e_mod: float = _f("Pa", doc="elastic modulus E")
     radius: float = _f("m", doc="Hertz radius R")
     zeta: float = _f("-", "nonneg", doc="contact damping ratio")
+    # a default keeps Contact(...) built without it on the dry model
+    model: str = field(default="hertz", metadata={"unit": "-", "check": "choice",
+                                                  "doc": "skirt contact: 'hertz' (dry, default) or 'reynolds' (oil film)"})
 
 
 @dataclass(frozen=True)
@@ -123,6 +131,18 @@ class Friction:
 
 
 @dataclass(frozen=True)
+class Lube:
+    """Lubricated skirt (``contact.model = "reynolds"``; docs/lubrication.md)."""
+
+    arc_deg: float = _f("deg", "arc", doc="angular span of each skirt side about its thrust axis")
+    crown: float = _f("m", "nonneg", doc="barrel crown position y_c below the skirt top")
+    poisson: float = _f("-", "poisson", doc="Poisson ratio nu of skirt and liner (E' = E/(1 - nu^2))")
+    n_circ: int = _f("-", "even2", doc="film grid intervals around one side (even: the solver uses the side's symmetry)")
+    n_axial: int = _f("-", "int2", doc="film grid intervals along the skirt")
+    film_floor: float = _f("m", doc="h_f of the smooth floor h_eff = (h + sqrt(h^2 + h_f^2))/2 in Reynolds")
+
+
+@dataclass(frozen=True)
 class Solver:
     rtol: float = _f("-", "tol")
     atol: float = _f("m")
@@ -142,6 +162,7 @@ GROUPS: dict[str, type] = {
     "contact": Contact,
     "nes": NES,
     "friction": Friction,
+    "lube": Lube,
     "solver": Solver,
     "run": Run,
 }
@@ -174,6 +195,7 @@ class Params:
     contact: Contact
     nes: NES
     friction: Friction
+    lube: Lube
     solver: Solver
     run: Run
     name: str = DEFAULT_SET
@@ -236,6 +258,11 @@ def _coerce(key: str, value: Any) -> Any:
     """Turn a TOML or command-line value into the field's type."""
     group, name = _split_key(key)
     check = next(f for f in fields(GROUPS[group]) if f.name == name).metadata["check"]
+    if check == "choice":
+        text = value.strip() if isinstance(value, str) else value
+        if text not in CHOICES[key]:
+            raise ParameterError(f"{key} = {value!r}: must be one of {', '.join(map(repr, CHOICES[key]))}")
+        return text
     if isinstance(value, bool):
         raise ParameterError(f"{key} = {value!r}: expected a number")
     if isinstance(value, str):
@@ -245,7 +272,7 @@ def _coerce(key: str, value: Any) -> Any:
             raise ParameterError(f"{key} = {value!r}: not a number") from None
     if not isinstance(value, (int, float)):
         raise ParameterError(f"{key} = {value!r}: expected a number")
-    if check == "int1":
+    if check in ("int1", "int2", "even2"):
         if not math.isfinite(value) or value != int(value):
             raise ParameterError(f"{key} = {value!r}: expected a whole number")
         return int(value)
@@ -253,6 +280,10 @@ def _coerce(key: str, value: Any) -> Any:
 
 
 def _check_value(key: str, check: str, v: Any) -> None:
+    if check == "choice":
+        if v not in CHOICES[key]:
+            raise ParameterError(f"{key} = {v!r}: must be one of {', '.join(map(repr, CHOICES[key]))}")
+        return
     if isinstance(v, float) and not math.isfinite(v):
         raise ParameterError(f"{key} = {v!r}: must be finite")
     bad = {
@@ -262,6 +293,10 @@ def _check_value(key: str, check: str, v: Any) -> None:
         "gt1": lambda: v <= 1,
         "tol": lambda: not (0 < v < 1),
         "int1": lambda: v < 1,
+        "int2": lambda: v < 2,
+        "even2": lambda: v < 2 or v % 2 != 0,
+        "arc": lambda: not (0 < v < 180),
+        "poisson": lambda: not (0 <= v < 0.5),
         "divides720": lambda: v <= 0 or v > 1.0 or abs(720.0 / v - round(720.0 / v)) > 1e-9,
     }[check]()
     if bad:
@@ -271,6 +306,10 @@ def _check_value(key: str, check: str, v: Any) -> None:
             "gt1": "must be > 1",
             "tol": "must lie in (0, 1)",
             "int1": "must be a whole number >= 1",
+            "int2": "must be a whole number >= 2",
+            "even2": "must be an even whole number >= 2",
+            "arc": "must lie in (0, 180) deg",
+            "poisson": "must lie in [0, 0.5)",
             "divides720": "must be <= 1 deg and divide 720 deg",
         }[check]
         raise ParameterError(f"{key} = {v!r}: {need}")
@@ -290,6 +329,8 @@ def _validate(p: Params) -> None:
         raise ParameterError(f"piston.b = {pis.b!r}: the centre of gravity must lie on the skirt (0 < b < skirt_length = {pis.skirt_length!r})")
     if not p.engine.rod_cg < p.engine.conrod:
         raise ParameterError(f"engine.rod_cg = {p.engine.rod_cg!r}: must lie on the rod (< conrod = {p.engine.conrod!r})")
+    if not p.lube.crown <= pis.skirt_length:
+        raise ParameterError(f"lube.crown = {p.lube.crown!r}: the crown must lie on the skirt (0 <= crown <= skirt_length = {pis.skirt_length!r})")
     if not p.engine.conrod > p.engine.crank_radius:
         raise ParameterError(f"engine.conrod = {p.engine.conrod!r}: must exceed the crank radius stroke/2 = {p.engine.crank_radius!r}")
 

@@ -1,0 +1,381 @@
+"""Loads of the lubricated skirt on the piston: both film sides, compiled for the integrators.
+
+Each skirt side (TS around ``psi = 0``, ATS around ``psi = pi``, each spanning
+``lube.arc_deg``) carries a Reynolds film (:mod:`.reynolds`, Swift-Stieber cavitation)
+of thickness :func:`.geometry.film_thickness`, plus Greenwood-Tripp asperity pressure
+``p_a`` where ``Lambda = h / sigma < 4`` (:mod:`.asperity`). With ``x = (B/2) psi``,
+``dA = dx dy`` and ``U = dx_pin/dt`` (the liner's speed along ``+y``, down the skirt, seen
+from the piston)::
+
+    F_lat = -int (p + p_a) cos(psi) dA                        lateral force, + toward TS (N)
+    M_lat = int -(p + p_a) cos(psi) (a - y) dA                its moment about the pin (N m)
+    tau   = eta U / h + (h/2) dp/dy                           film shear along +y (Pa)
+    F_x   = -[int tau dA + sgn(U) (tau_e A_a + C_pb W_a)]     friction along +x (up) (N)
+    M_f   = int -(B/2) cos(psi) dF_x                          its moment about the pin (N m)
+    A_a   = pi^2 (n b s)^2 int F_2(Lambda) dA,  W_a = int p_a dA
+
+``F_lat`` pushes the skirt away from the thin film on either side; the moment sign is
+that of the dry model's tilt row (a lateral force above the pin, ``y < a``, gives a
+positive moment); ``tau`` is the shear the oil exerts on the piston, including the axial
+component of the pressure on the sloped skirt surface (momentum balance across the film,
+the liner being straight). ``F_x`` opposes the sliding for the Couette and boundary
+parts. How ``F_x`` and ``M_f`` enter the equations of motion: docs/lubrication.md.
+
+The film thickness that enters Reynolds is floored smoothly,
+``h_eff = (h + sqrt(h^2 + h_f^2)) / 2`` (``lube.film_floor``), so that Reynolds stays
+well-posed where the skirt nominally overlaps the liner; the asperity pressure uses the
+raw ``h`` and carries that load. Integrals use the trapezoidal rule on the solver's
+nodes (pressure is zero on the edges, the asperity pressure is not).
+
+Public compiled API (for ``numba`` callers): :func:`skirt_film_loads` writes the
+``OUT_*`` channels into ``out``; :func:`pack_film_params` builds its parameter vector
+(``FP_*`` indices) and :func:`film_work` its work array (warm-start pressure fields and
+the last film and asperity fields, which :func:`skirt_film` returns for plots).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from .asperity import asperity_pressure_coefficient, gt_f2_scalar, gt_f52_scalar, reduced_modulus
+from .geometry import min_film_thickness
+from .reynolds import coefficients_into, solve_active_set_ws
+
+__all__ = [
+    "FP_NAMES", "N_FP", "OUT_NAMES", "N_OUT", "SIDES", "pack_film_params", "film_work",
+    "skirt_film_loads", "skirt_film", "SkirtFilmResult",
+    "OUT_F_LAT", "OUT_M_PIN", "OUT_F_FRIC", "OUT_M_FRIC", "OUT_POWER", "OUT_H_MIN_TS",
+    "OUT_H_MIN_ATS", "OUT_W_TS", "OUT_W_ATS", "OUT_WA_TS", "OUT_WA_ATS", "OUT_FF_TS",
+    "OUT_FF_ATS", "OUT_ITER_TS", "OUT_ITER_ATS",
+]
+
+SIDES = ("TS", "ATS")
+
+# ---- packed parameter vector ---------------------------------------------------------------
+FP_NAMES = ("radius", "skirt_length", "pin", "clearance", "barrel_radius", "crown", "half_arc",
+            "eta", "sigma", "asperity_coef", "contact_area_coef", "tau_e", "c_pb", "n_circ",
+            "n_axial", "film_floor", "cavitation", "max_iter")
+(FP_R, FP_LS, FP_A, FP_C, FP_RF, FP_YC, FP_HALF_ARC, FP_ETA, FP_SIGMA, FP_KASP, FP_KAA,
+ FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT) = range(len(FP_NAMES))
+N_FP = len(FP_NAMES)
+
+# ---- output channels ----------------------------------------------------------------------
+OUT_NAMES = ("F_lat", "M_pin", "F_fric", "M_fric", "power", "h_min_TS", "h_min_ATS", "W_TS",
+             "W_ATS", "Wa_TS", "Wa_ATS", "Ff_TS", "Ff_ATS", "iter_TS", "iter_ATS")
+(OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_M_FRIC, OUT_POWER, OUT_H_MIN_TS, OUT_H_MIN_ATS, OUT_W_TS,
+ OUT_W_ATS, OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS, OUT_ITER_TS, OUT_ITER_ATS) = range(len(OUT_NAMES))
+N_OUT = len(OUT_NAMES)
+#: unit of each output channel
+OUT_UNITS = {"F_lat": "N", "M_pin": "N m", "F_fric": "N", "M_fric": "N m", "power": "W",
+             "h_min_TS": "m", "h_min_ATS": "m", "W_TS": "N", "W_ATS": "N", "Wa_TS": "N",
+             "Wa_ATS": "N", "Ff_TS": "N", "Ff_ATS": "N", "iter_TS": "-", "iter_ATS": "-"}
+
+
+def pack_film_params(params, *, n_circ=None, n_axial=None, cavitation=True, max_iter=100):
+    """The numeric parameter vector of :func:`skirt_film_loads` (``FP_*`` indices).
+
+    Parameters
+    ----------
+    params : pistones.models.Params
+        Uses ``engine.bore``, ``piston.skirt_length``, ``piston.a``, ``contact.clearance``,
+        ``contact.e_mod``, ``friction.{radius, eta0, sigma, roughness_group, slope_ratio,
+        tau_e, c_pb}`` and ``lube.{arc_deg, crown, poisson, n_circ, n_axial, film_floor}``.
+    n_circ, n_axial : int, optional
+        Grid intervals around and along the side (default ``lube.n_circ``, ``lube.n_axial``).
+    cavitation : bool
+        Swift-Stieber (default) or full Sommerfeld (diagnostics only).
+    max_iter : int
+        Cap on active-set steps per side and call.
+    """
+    lube, fr = params.lube, params.friction
+    P = np.zeros(N_FP)
+    P[FP_R] = 0.5 * params.engine.bore
+    P[FP_LS] = params.piston.skirt_length
+    P[FP_A] = params.piston.a
+    P[FP_C] = params.contact.clearance
+    P[FP_RF] = fr.radius
+    P[FP_YC] = lube.crown
+    P[FP_HALF_ARC] = 0.5 * math.radians(lube.arc_deg)
+    P[FP_ETA] = fr.eta0
+    P[FP_SIGMA] = fr.sigma
+    P[FP_KASP] = asperity_pressure_coefficient(fr.roughness_group, fr.slope_ratio,
+                                               reduced_modulus(params.contact.e_mod, lube.poisson))
+    P[FP_KAA] = math.pi**2 * fr.roughness_group**2
+    P[FP_TAU_E] = fr.tau_e
+    P[FP_CPB] = fr.c_pb
+    P[FP_NC] = int(n_circ if n_circ is not None else lube.n_circ)
+    P[FP_NY] = int(n_axial if n_axial is not None else lube.n_axial)
+    if P[FP_NC] < 2 or P[FP_NC] % 2 or P[FP_NY] < 2:
+        raise ValueError(f"film grid needs an even n_circ >= 2 and n_axial >= 2, got {int(P[FP_NC])} x {int(P[FP_NY])}")
+    P[FP_HF] = lube.film_floor
+    P[FP_CAV] = 1.0 if cavitation else 0.0
+    P[FP_MAXIT] = max_iter
+    return P
+
+
+def _layout(P):
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    nh = (m + 1) * (ny + 1)
+    return m, ny, nh
+
+
+def film_work(P):
+    """Work array of :func:`skirt_film_loads` (float64, zeros).
+
+    Holds, per side, the pressure of the last call (the warm start), the raw film
+    thickness and the asperity pressure on the half grid (``psi`` from the side's edge
+    to its axis), then the solver's scratch.
+    """
+    m, ny, nh = _layout(P)
+    ni, nj = m, ny - 1
+    return np.zeros(6 * nh + m * (ny + 1) + (m + 1) * ny + 6 * nh + ni * nj * (min(ni, nj) + 3))
+
+
+@numba.njit(cache=True)
+def _side(psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res):
+    """One side on its half grid: fills ``p``, ``hn`` (raw h), ``pa`` and ``res`` (8 sums).
+
+    The film is symmetric about the side's axis (``h`` depends on ``cos psi``; sliding and
+    squeeze are axial), so only ``psi_c - half_arc <= psi <= psi_c`` is solved, with a
+    symmetry line at the axis.
+    """
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    nh = (m + 1) * (ny + 1)
+    R = P[FP_R]
+    ls = P[FP_LS]
+    c = P[FP_C]
+    rf = P[FP_RF]
+    yc = P[FP_YC]
+    half = P[FP_HALF_ARC]
+    eta = P[FP_ETA]
+    hf2 = P[FP_HF] * P[FP_HF]
+    inv2rf = 0.5 / rf
+    dpsi = 2.0 * half / (2 * m)
+    dx = R * dpsi
+    dy = ls / ny
+    psi0 = psi_c - half
+    o = 0
+    hx = scratch[o:o + m * (ny + 1)].reshape((m, ny + 1))
+    o += m * (ny + 1)
+    hy = scratch[o:o + (m + 1) * ny].reshape((m + 1, ny))
+    o += (m + 1) * ny
+    ht = scratch[o:o + nh].reshape((m + 1, ny + 1))
+    o += nh
+    aw = scratch[o:o + nh].reshape((m + 1, ny + 1))
+    o += nh
+    ae = scratch[o:o + nh].reshape((m + 1, ny + 1))
+    o += nh
+    as_ = scratch[o:o + nh].reshape((m + 1, ny + 1))
+    o += nh
+    an = scratch[o:o + nh].reshape((m + 1, ny + 1))
+    o += nh
+    f = scratch[o:o + nh].reshape((m + 1, ny + 1))
+    o += nh
+    ws = scratch[o:]
+    k = (e_b - e_t) / ls
+    kd = (e_b_dot - e_t_dot) / ls
+    for i in range(m):
+        ch = math.cos(psi0 + (i + 0.5) * dpsi)
+        for j in range(ny + 1):
+            y = j * dy
+            h = c - (e_t + k * y) * ch + (y - yc) * (y - yc) * inv2rf
+            hx[i, j] = 0.5 * (h + math.sqrt(h * h + hf2))
+    for i in range(m + 1):
+        cn = math.cos(psi0 + i * dpsi)
+        for j in range(ny):
+            y = (j + 0.5) * dy
+            h = c - (e_t + k * y) * cn + (y - yc) * (y - yc) * inv2rf
+            hy[i, j] = 0.5 * (h + math.sqrt(h * h + hf2))
+        for j in range(ny + 1):
+            y = j * dy
+            h = c - (e_t + k * y) * cn + (y - yc) * (y - yc) * inv2rf
+            hn[i, j] = h
+            sq = math.sqrt(h * h + hf2)
+            # d h_eff / dt = (dh_eff/dh) dh/dt, so the floored film evolves consistently
+            ht[i, j] = -(e_t_dot + kd * y) * cn * 0.5 * (1.0 + h / sq) if sq > 0.0 else 0.0
+    coefficients_into(hx, hy, ht, dx, dy, eta, u, True, aw, ae, as_, an, f)
+    n_iter = solve_active_set_ws(aw, ae, as_, an, f, p, P[FP_CAV] > 0.0, int(P[FP_MAXIT]), True, ws)
+    # integrals over the whole side (trapezoid; the half grid's columns i < m count twice)
+    sig = 1.0 / P[FP_SIGMA]
+    kasp = P[FP_KASP]
+    kaa = P[FP_KAA]
+    tau_e = P[FP_TAU_E]
+    cpb = P[FP_CPB]
+    sgn = 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
+    a_pin = P[FP_A]
+    dA = dx * dy
+    w_n = 0.0        # int (p + p_a) cos psi dA
+    m_n = 0.0        # int (p + p_a) cos psi (a - y) dA
+    wa_cos = 0.0     # int p_a cos psi dA
+    wa = 0.0         # int p_a dA
+    aa = 0.0         # A_a
+    fy = 0.0         # friction along +y on the piston
+    my = 0.0         # int cos psi dF_y
+    for i in range(m + 1):
+        cn = math.cos(psi0 + i * dpsi)
+        wi = (1.0 if i == 0 else 2.0) if i < m else 1.0
+        for j in range(ny + 1):
+            w = wi * (0.5 if (j == 0 or j == ny) else 1.0) * dA
+            y = j * dy
+            h = hn[i, j]
+            lam = h * sig
+            pas = kasp * gt_f52_scalar(lam)
+            pa[i, j] = pas
+            fa2 = gt_f2_scalar(lam) if lam < 4.0 else 0.0
+            heff = 0.5 * (h + math.sqrt(h * h + hf2))
+            pc = w * (p[i, j] + pas) * cn
+            w_n += pc
+            m_n += pc * (a_pin - y)
+            wa_cos += w * pas * cn
+            wa += w * pas
+            aa += w * kaa * fa2
+            # shear: Couette eta U / h plus (h/2) dp/dy, the latter integrated by parts
+            # (p = 0 on the y-edges): int (h/2) p_y dA = -int (p/2) h_y dA
+            hy_slope = -k * cn + (y - yc) / rf
+            d_fy = w * (eta * u / heff - 0.5 * p[i, j] * hy_slope
+                        + sgn * (tau_e * kaa * fa2 + cpb * pas))
+            fy += d_fy
+            my += cn * d_fy
+    res[0] = w_n
+    res[1] = m_n
+    res[2] = wa_cos
+    res[3] = wa
+    res[4] = aa
+    res[5] = fy
+    res[6] = my
+    res[7] = n_iter
+
+
+@numba.njit(cache=True)
+def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
+    """Film and asperity loads of both skirt sides on the piston (compiled).
+
+    Parameters
+    ----------
+    e_t, e_b : float
+        Skirt top and bottom eccentricity, positive toward TS (m).
+    e_t_dot, e_b_dot : float
+        Their rates (m/s).
+    u : float
+        Axial piston speed ``dx_pin/dt`` (m/s, positive up); in the piston's frame the
+        liner slides along ``+y`` (down the skirt) at this speed.
+    P : ndarray, shape (N_FP,)
+        From :func:`pack_film_params`.
+    work : ndarray
+        From :func:`film_work`; holds the warm-start pressure (updated). The result does
+        not depend on the warm start (the active-set solve is exact).
+    out : ndarray, shape (N_OUT,)
+        Filled with the ``OUT_*`` channels (units in ``OUT_UNITS``):
+        ``F_lat`` lateral force on the piston, + toward TS (N); ``M_pin`` its total
+        moment about the pin, lateral plus friction parts (N m); ``F_fric`` friction force
+        on the piston along +x, up (N); ``M_fric`` the friction part of ``M_pin`` (N m);
+        ``power`` friction power loss ``-F_fric u`` (W); per side ``h_min`` raw minimum
+        film (m, negative for a nominal overlap), ``W`` normal load (N, >= 0 when it
+        presses the skirt away from that side), ``Wa`` asperity part of ``W`` (N), ``Ff``
+        friction force along +x (N), ``iter`` active-set factorisations (negative: not
+        settled).
+
+    Returns
+    -------
+    out : ndarray
+        The same array.
+    """
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    nh = (m + 1) * (ny + 1)
+    res = np.empty(8)
+    scratch = work[6 * nh:]
+    f_lat = 0.0
+    m_lat = 0.0
+    f_x = 0.0
+    m_f = 0.0
+    for s in range(2):
+        psi_c = 0.0 if s == 0 else math.pi
+        base = 3 * nh * s
+        p = work[base:base + nh].reshape((m + 1, ny + 1))
+        hn = work[base + nh:base + 2 * nh].reshape((m + 1, ny + 1))
+        pa = work[base + 2 * nh:base + 3 * nh].reshape((m + 1, ny + 1))
+        _side(psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res)
+        f_lat -= res[0]
+        m_lat -= res[1]
+        # along +x = -y; an axial force at z = (B/2) cos psi has the moment dM = -z dF_x
+        f_x -= res[5]
+        m_f += P[FP_R] * res[6]
+        side_sign = 1.0 if s == 0 else -1.0
+        out[OUT_H_MIN_TS + s] = min_film_thickness(psi_c, P[FP_HALF_ARC], e_t, e_b, P[FP_C],
+                                                   P[FP_LS], P[FP_RF], P[FP_YC])
+        out[OUT_W_TS + s] = side_sign * res[0]
+        out[OUT_WA_TS + s] = side_sign * res[2]
+        out[OUT_FF_TS + s] = -res[5]
+        out[OUT_ITER_TS + s] = res[7]
+    out[OUT_F_LAT] = f_lat
+    out[OUT_M_PIN] = m_lat + m_f
+    out[OUT_F_FRIC] = f_x
+    out[OUT_M_FRIC] = m_f
+    out[OUT_POWER] = -f_x * u
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class SkirtFilmResult:
+    """Film state of both skirt sides at one instant (for plots and checks).
+
+    Attributes
+    ----------
+    psi : ndarray, shape (2, n_circ + 1)
+        Node angles from the thrust axis, TS row 0 (around 0), ATS row 1 (around pi) (rad).
+    y : ndarray, shape (n_axial + 1,)
+        Node positions from the skirt top (m).
+    pressure, asperity_pressure, h : ndarray, shape (2, n_circ + 1, n_axial + 1)
+        Film pressure (Pa), Greenwood-Tripp pressure (Pa) and raw film thickness (m).
+    loads : dict
+        The :func:`skirt_film_loads` channels by name (units in ``OUT_UNITS``).
+    """
+
+    psi: np.ndarray
+    y: np.ndarray
+    pressure: np.ndarray
+    asperity_pressure: np.ndarray
+    h: np.ndarray
+    loads: dict
+
+
+def skirt_film(params, e_t, e_b, e_t_dot=0.0, e_b_dot=0.0, u=0.0, *, n_circ=None, n_axial=None,
+               cavitation=True) -> SkirtFilmResult:
+    """Python entry: :func:`skirt_film_loads` for one state, with the fields kept.
+
+    Parameters
+    ----------
+    params : pistones.models.Params
+    e_t, e_b : float
+        Eccentricities, + toward TS (m).
+    e_t_dot, e_b_dot : float
+        Their rates (m/s).
+    u : float
+        Axial piston speed ``dx_pin/dt`` (m/s).
+    n_circ, n_axial : int, optional
+        Grid (default from ``params.lube``).
+    cavitation : bool
+        Swift-Stieber (default) or full Sommerfeld.
+    """
+    P = pack_film_params(params, n_circ=n_circ, n_axial=n_axial, cavitation=cavitation)
+    work = film_work(P)
+    out = np.zeros(N_OUT)
+    skirt_film_loads(float(e_t), float(e_b), float(e_t_dot), float(e_b_dot), float(u), P, work, out)
+    m, ny, nh = _layout(P)
+    halfgrid = work[:6 * nh].reshape(2, 3, m + 1, ny + 1)
+    # mirror the half grid (edge .. axis) about the side's axis
+    fields = np.concatenate([halfgrid, halfgrid[:, :, -2::-1]], axis=2)
+    nc = 2 * m
+    half = P[FP_HALF_ARC]
+    psi = np.stack([np.linspace(-half, half, nc + 1), np.linspace(math.pi - half, math.pi + half, nc + 1)])
+    y = np.linspace(0.0, P[FP_LS], ny + 1)
+    for a in (psi, y, fields):
+        a.setflags(write=False)
+    return SkirtFilmResult(psi=psi, y=y, pressure=fields[:, 0], asperity_pressure=fields[:, 2],
+                           h=fields[:, 1], loads={k: float(out[i]) for i, k in enumerate(OUT_NAMES)})
