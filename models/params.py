@@ -140,6 +140,7 @@ class Lube:
     n_circ: int = _f("-", "even2", doc="film grid intervals around one side (even: the solver uses the side's symmetry)")
     n_axial: int = _f("-", "int2", doc="film grid intervals along the skirt")
     film_floor: float = _f("m", doc="h_f of the smooth floor h_eff = (h + sqrt(h^2 + h_f^2))/2 in Reynolds")
+    richardson: int = _f("-", "bool01", doc="1: Richardson-extrapolate the loads from the grid and its half (n_circ % 4 == 0, n_axial even); 0: off")
 
 
 @dataclass(frozen=True)
@@ -272,7 +273,7 @@ def _coerce(key: str, value: Any) -> Any:
             raise ParameterError(f"{key} = {value!r}: not a number") from None
     if not isinstance(value, (int, float)):
         raise ParameterError(f"{key} = {value!r}: expected a number")
-    if check in ("int1", "int2", "even2"):
+    if check in ("int1", "int2", "even2", "bool01"):
         if not math.isfinite(value) or value != int(value):
             raise ParameterError(f"{key} = {value!r}: expected a whole number")
         return int(value)
@@ -295,6 +296,7 @@ def _check_value(key: str, check: str, v: Any) -> None:
         "int1": lambda: v < 1,
         "int2": lambda: v < 2,
         "even2": lambda: v < 2 or v % 2 != 0,
+        "bool01": lambda: v not in (0, 1),
         "arc": lambda: not (0 < v < 180),
         "poisson": lambda: not (0 <= v < 0.5),
         "divides720": lambda: v <= 0 or v > 1.0 or abs(720.0 / v - round(720.0 / v)) > 1e-9,
@@ -308,6 +310,7 @@ def _check_value(key: str, check: str, v: Any) -> None:
             "int1": "must be a whole number >= 1",
             "int2": "must be a whole number >= 2",
             "even2": "must be an even whole number >= 2",
+            "bool01": "must be 0 or 1",
             "arc": "must lie in (0, 180) deg",
             "poisson": "must lie in [0, 0.5)",
             "divides720": "must be <= 1 deg and divide 720 deg",
@@ -331,6 +334,8 @@ def _validate(p: Params) -> None:
         raise ParameterError(f"engine.rod_cg = {p.engine.rod_cg!r}: must lie on the rod (< conrod = {p.engine.conrod!r})")
     if not p.lube.crown <= pis.skirt_length:
         raise ParameterError(f"lube.crown = {p.lube.crown!r}: the crown must lie on the skirt (0 <= crown <= skirt_length = {pis.skirt_length!r})")
+    if p.lube.richardson and (p.lube.n_circ % 4 or p.lube.n_axial % 2 or p.lube.n_axial < 4):
+        raise ParameterError(f"lube.richardson = 1 needs lube.n_circ divisible by 4 and an even lube.n_axial >= 4 (got {p.lube.n_circ} x {p.lube.n_axial})")
     if not p.engine.conrod > p.engine.crank_radius:
         raise ParameterError(f"engine.conrod = {p.engine.conrod!r}: must exceed the crank radius stroke/2 = {p.engine.crank_radius!r}")
 

@@ -27,6 +27,13 @@ well-posed where the skirt nominally overlaps the liner; the asperity pressure u
 raw ``h`` and carries that load. Integrals use the trapezoidal rule on the solver's
 nodes (pressure is zero on the edges, the asperity pressure is not).
 
+Reduced model for the integrators: the default grid is coarse (``lube.n_circ`` x
+``lube.n_axial`` = 8 x 16 intervals per side, solved on the symmetric half) and the
+integrated loads are Richardson-extrapolated from it and the 4 x 8 grid,
+``L = (4 L_h - L_2h) / 3`` (``lube.richardson = 1``), which removes the leading
+second-order error; its agreement with the fine-grid solve is stated and tested in
+docs/lubrication.md.
+
 Public compiled API (for ``numba`` callers): :func:`skirt_film_loads` writes the
 ``OUT_*`` channels into ``out``; :func:`pack_film_params` builds its parameter vector
 (``FP_*`` indices) and :func:`film_work` its work array (warm-start pressure fields and
@@ -57,9 +64,9 @@ SIDES = ("TS", "ATS")
 # ---- packed parameter vector ---------------------------------------------------------------
 FP_NAMES = ("radius", "skirt_length", "pin", "clearance", "barrel_radius", "crown", "half_arc",
             "eta", "sigma", "asperity_coef", "contact_area_coef", "tau_e", "c_pb", "n_circ",
-            "n_axial", "film_floor", "cavitation", "max_iter")
+            "n_axial", "film_floor", "cavitation", "max_iter", "richardson")
 (FP_R, FP_LS, FP_A, FP_C, FP_RF, FP_YC, FP_HALF_ARC, FP_ETA, FP_SIGMA, FP_KASP, FP_KAA,
- FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT) = range(len(FP_NAMES))
+ FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH) = range(len(FP_NAMES))
 N_FP = len(FP_NAMES)
 
 # ---- output channels ----------------------------------------------------------------------
@@ -74,7 +81,8 @@ OUT_UNITS = {"F_lat": "N", "M_pin": "N m", "F_fric": "N", "M_fric": "N m", "powe
              "Wa_ATS": "N", "Ff_TS": "N", "Ff_ATS": "N", "iter_TS": "-", "iter_ATS": "-"}
 
 
-def pack_film_params(params, *, n_circ=None, n_axial=None, cavitation=True, max_iter=100):
+def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavitation=True,
+                     max_iter=100):
     """The numeric parameter vector of :func:`skirt_film_loads` (``FP_*`` indices).
 
     Parameters
@@ -85,6 +93,10 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, cavitation=True, max_
         tau_e, c_pb}`` and ``lube.{arc_deg, crown, poisson, n_circ, n_axial, film_floor}``.
     n_circ, n_axial : int, optional
         Grid intervals around and along the side (default ``lube.n_circ``, ``lube.n_axial``).
+    richardson : bool, optional
+        Richardson-extrapolate the integrated loads from this grid and the one with half
+        the intervals, ``(4 L_h - L_2h) / 3`` (default ``lube.richardson``); needs
+        ``n_circ`` divisible by 4 and ``n_axial`` even.
     cavitation : bool
         Swift-Stieber (default) or full Sommerfeld (diagnostics only).
     max_iter : int
@@ -110,10 +122,23 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, cavitation=True, max_
     P[FP_NY] = int(n_axial if n_axial is not None else lube.n_axial)
     if P[FP_NC] < 2 or P[FP_NC] % 2 or P[FP_NY] < 2:
         raise ValueError(f"film grid needs an even n_circ >= 2 and n_axial >= 2, got {int(P[FP_NC])} x {int(P[FP_NY])}")
+    rich = bool(lube.richardson if richardson is None else richardson)
+    if rich and (P[FP_NC] % 4 or P[FP_NY] % 2 or P[FP_NY] < 4):
+        raise ValueError(f"Richardson extrapolation needs n_circ divisible by 4 and an even n_axial >= 4, "
+                         f"got {int(P[FP_NC])} x {int(P[FP_NY])}")
+    P[FP_RICH] = 1.0 if rich else 0.0
     P[FP_HF] = lube.film_floor
     P[FP_CAV] = 1.0 if cavitation else 0.0
     P[FP_MAXIT] = max_iter
     return P
+
+
+@numba.njit(cache=True)
+def _block_size(m, ny):
+    # per side p, h, p_a on the half grid, then the scratch shared by the sides
+    nh = (m + 1) * (ny + 1)
+    nj = ny - 1
+    return 12 * nh + m * (ny + 1) + (m + 1) * ny + m * nj * (min(m, nj) + 3)
 
 
 def _layout(P):
@@ -128,23 +153,24 @@ def film_work(P):
 
     Holds, per side, the pressure of the last call (the warm start), the raw film
     thickness and the asperity pressure on the half grid (``psi`` from the side's edge
-    to its axis), then the solver's scratch.
+    to its axis), then the solver's scratch; a second such block for the half-resolution
+    grid when Richardson extrapolation is on.
     """
-    m, ny, nh = _layout(P)
-    ni, nj = m, ny - 1
-    return np.zeros(6 * nh + m * (ny + 1) + (m + 1) * ny + 6 * nh + ni * nj * (min(ni, nj) + 3))
+    m, ny, _ = _layout(P)
+    n = _block_size(m, ny)
+    if P[FP_RICH] > 0.0:
+        n += _block_size(m // 2, ny // 2)
+    return np.zeros(n)
 
 
 @numba.njit(cache=True)
-def _side(psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res):
+def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res):
     """One side on its half grid: fills ``p``, ``hn`` (raw h), ``pa`` and ``res`` (8 sums).
 
     The film is symmetric about the side's axis (``h`` depends on ``cos psi``; sliding and
     squeeze are axial), so only ``psi_c - half_arc <= psi <= psi_c`` is solved, with a
     symmetry line at the axis.
     """
-    m = int(P[FP_NC]) // 2
-    ny = int(P[FP_NY])
     nh = (m + 1) * (ny + 1)
     R = P[FP_R]
     ls = P[FP_LS]
@@ -252,6 +278,42 @@ def _side(psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res):
 
 
 @numba.njit(cache=True)
+def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
+    """Both sides on one grid (``m`` half-grid columns, ``ny`` axial intervals)."""
+    nh = (m + 1) * (ny + 1)
+    res = np.empty(8)
+    scratch = work[6 * nh:]
+    f_lat = 0.0
+    m_lat = 0.0
+    f_x = 0.0
+    m_f = 0.0
+    for s in range(2):
+        psi_c = 0.0 if s == 0 else math.pi
+        base = 3 * nh * s
+        p = work[base:base + nh].reshape((m + 1, ny + 1))
+        hn = work[base + nh:base + 2 * nh].reshape((m + 1, ny + 1))
+        pa = work[base + 2 * nh:base + 3 * nh].reshape((m + 1, ny + 1))
+        _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res)
+        f_lat -= res[0]
+        m_lat -= res[1]
+        # along +x = -y; an axial force at z = (B/2) cos psi has the moment dM = -z dF_x
+        f_x -= res[5]
+        m_f += P[FP_R] * res[6]
+        side_sign = 1.0 if s == 0 else -1.0
+        out[OUT_H_MIN_TS + s] = min_film_thickness(psi_c, P[FP_HALF_ARC], e_t, e_b, P[FP_C],
+                                                   P[FP_LS], P[FP_RF], P[FP_YC])
+        out[OUT_W_TS + s] = side_sign * res[0]
+        out[OUT_WA_TS + s] = side_sign * res[2]
+        out[OUT_FF_TS + s] = -res[5]
+        out[OUT_ITER_TS + s] = res[7]
+    out[OUT_F_LAT] = f_lat
+    out[OUT_M_PIN] = m_lat + m_f
+    out[OUT_F_FRIC] = f_x
+    out[OUT_M_FRIC] = m_f
+    out[OUT_POWER] = -f_x * u
+
+
+@numba.njit(cache=True)
 def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
     """Film and asperity loads of both skirt sides on the piston (compiled).
 
@@ -287,37 +349,16 @@ def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
     """
     m = int(P[FP_NC]) // 2
     ny = int(P[FP_NY])
-    nh = (m + 1) * (ny + 1)
-    res = np.empty(8)
-    scratch = work[6 * nh:]
-    f_lat = 0.0
-    m_lat = 0.0
-    f_x = 0.0
-    m_f = 0.0
-    for s in range(2):
-        psi_c = 0.0 if s == 0 else math.pi
-        base = 3 * nh * s
-        p = work[base:base + nh].reshape((m + 1, ny + 1))
-        hn = work[base + nh:base + 2 * nh].reshape((m + 1, ny + 1))
-        pa = work[base + 2 * nh:base + 3 * nh].reshape((m + 1, ny + 1))
-        _side(psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res)
-        f_lat -= res[0]
-        m_lat -= res[1]
-        # along +x = -y; an axial force at z = (B/2) cos psi has the moment dM = -z dF_x
-        f_x -= res[5]
-        m_f += P[FP_R] * res[6]
-        side_sign = 1.0 if s == 0 else -1.0
-        out[OUT_H_MIN_TS + s] = min_film_thickness(psi_c, P[FP_HALF_ARC], e_t, e_b, P[FP_C],
-                                                   P[FP_LS], P[FP_RF], P[FP_YC])
-        out[OUT_W_TS + s] = side_sign * res[0]
-        out[OUT_WA_TS + s] = side_sign * res[2]
-        out[OUT_FF_TS + s] = -res[5]
-        out[OUT_ITER_TS + s] = res[7]
-    out[OUT_F_LAT] = f_lat
-    out[OUT_M_PIN] = m_lat + m_f
-    out[OUT_F_FRIC] = f_x
-    out[OUT_M_FRIC] = m_f
-    out[OUT_POWER] = -f_x * u
+    _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out)
+    if P[FP_RICH] > 0.0:
+        # second-order scheme: (4 L_h - L_2h) / 3 removes the leading error term
+        coarse = np.empty(N_OUT)
+        _grid_loads(m // 2, ny // 2, e_t, e_b, e_t_dot, e_b_dot, u, P, work[_block_size(m, ny):], coarse)
+        for q in (OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_M_FRIC, OUT_POWER, OUT_W_TS, OUT_W_ATS,
+                  OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS):
+            out[q] = (4.0 * out[q] - coarse[q]) / 3.0
+        out[OUT_ITER_TS] += coarse[OUT_ITER_TS]
+        out[OUT_ITER_ATS] += coarse[OUT_ITER_ATS]
     return out
 
 
@@ -346,7 +387,7 @@ class SkirtFilmResult:
 
 
 def skirt_film(params, e_t, e_b, e_t_dot=0.0, e_b_dot=0.0, u=0.0, *, n_circ=None, n_axial=None,
-               cavitation=True) -> SkirtFilmResult:
+               richardson=None, cavitation=True) -> SkirtFilmResult:
     """Python entry: :func:`skirt_film_loads` for one state, with the fields kept.
 
     Parameters
@@ -360,10 +401,13 @@ def skirt_film(params, e_t, e_b, e_t_dot=0.0, e_b_dot=0.0, u=0.0, *, n_circ=None
         Axial piston speed ``dx_pin/dt`` (m/s).
     n_circ, n_axial : int, optional
         Grid (default from ``params.lube``).
+    richardson : bool, optional
+        Extrapolated loads (default ``lube.richardson``); the fields are the given grid's.
     cavitation : bool
         Swift-Stieber (default) or full Sommerfeld.
     """
-    P = pack_film_params(params, n_circ=n_circ, n_axial=n_axial, cavitation=cavitation)
+    P = pack_film_params(params, n_circ=n_circ, n_axial=n_axial, richardson=richardson,
+                         cavitation=cavitation)
     work = film_work(P)
     out = np.zeros(N_OUT)
     skirt_film_loads(float(e_t), float(e_b), float(e_t_dot), float(e_b_dot), float(u), P, work, out)

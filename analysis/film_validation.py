@@ -1,0 +1,235 @@
+"""Validation of the Reynolds film solver against exact solutions (docs/lubrication.md).
+
+Problems (each solved by :func:`pistones.models.film.reynolds.solve_reynolds`, the solver
+the skirt kernel uses):
+
+- **Infinitely long plane slider** (1-D Reynolds, no side leakage: the x-conductance is
+  zero, so every grid line solves the 1-D problem): ``h = h_o (1 + K (1 - y/L))``,
+  surface speed ``U`` along +y into the converging gap. Exact pressure and load per
+  unit width::
+
+      p(y) = 6 eta U L / h_o^2 * K s (1 - s) / ((2 + K) (1 + K (1 - s))^2),  s = y / L
+      W'   = 6 eta U L^2 / (h_o^2 K^2) * (ln(1 + K) - 2 K / (2 + K))
+
+  centre of pressure ``y_cp = int p y dy / W'`` from the closed-form ``p`` by adaptive
+  quadrature (relative accuracy 1e-12).
+- **Squeeze film between parallel rectangular plates** ``a x b`` (uniform gap ``h``,
+  approach speed ``-dh/dt``): ``lap p = 12 eta (dh/dt) / h^3``, ``p = 0`` on the edges; the
+  exact series ``W = sum_{m,n odd} 64 S a b / (pi^4 m^2 n^2 lambda_mn)``,
+  ``lambda_mn = pi^2 (m^2/a^2 + n^2/b^2)``, ``S = -12 eta (dh/dt) / h^3``, whose long-plate
+  limit (``b >> a``) is ``W = eta b a^3 (-dh/dt) / h^3``.
+- **Grid refinement** on the squeeze problem: the slope of log(load error) against
+  log(spacing) over four halvings is the observed order (2 for this scheme).
+
+:func:`reduced_model_error` compares the skirt kernel's default (coarse, Richardson-
+extrapolated) loads with a fine-grid solve over a fixed sample of skirt states.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import quad
+
+from pistones.models.film.reynolds import solve_reynolds
+from pistones.models.film import skirt as _skirt
+
+__all__ = ["film_validation", "slider_exact", "slider_solve", "squeeze_exact", "squeeze_solve",
+           "squeeze_long_limit", "convergence_study", "reduced_model_states", "reduced_model_error",
+           "SLIDER", "SQUEEZE", "REDUCED_TOLERANCE"]
+
+#: slider case: outlet film (m), K = h_in/h_out - 1 (-), length (m), eta (Pa s), U (m/s)
+SLIDER = dict(h_out=10e-6, k=1.0, length=0.025, eta=0.0056, u=8.0)
+#: squeeze case: plate sides a (x, m), b (y, m), gap (m), dh/dt (m/s), eta (Pa s)
+SQUEEZE = dict(a=0.02, b=0.04, h=20e-6, h_dot=-0.01, eta=0.0056)
+#: grids of :func:`film_validation`: slider axial intervals, squeeze intervals along a (b gets 2x)
+SLIDER_N = 64
+SQUEEZE_N = 32
+CONVERGENCE_N = (8, 16, 32, 64)
+#: stated tolerance of the reduced (default) skirt model against the fine-grid solve,
+#: as a fraction of the state's scale (see :func:`reduced_model_error`)
+REDUCED_TOLERANCE = dict(f_lat=0.03, m_pin=0.02, w_side=0.03, f_fric=0.05)
+
+
+# --------------------------------------------------------------------------- slider
+
+def slider_exact(h_out, k, length, eta, u):
+    """Exact load per unit width (N/m) and centre of pressure from the inlet (m)."""
+    c0 = 6.0 * eta * u * length / h_out**2
+
+    def p(y):
+        s = y / length
+        return c0 * k * s * (1.0 - s) / ((2.0 + k) * (1.0 + k * (1.0 - s)) ** 2)
+
+    w = 6.0 * eta * u * length**2 / (h_out**2 * k**2) * (math.log1p(k) - 2.0 * k / (2.0 + k))
+    m, _ = quad(lambda y: p(y) * y, 0.0, length, epsabs=0.0, epsrel=1e-13, limit=200)
+    return w, m / w
+
+
+def slider_solve(n, h_out, k, length, eta, u):
+    """Load per unit width (N/m) and centre of pressure (m) from the solver, ``n`` intervals."""
+    ny = int(n)
+    nx = 2
+    dy = length / ny
+    y_face = (np.arange(ny) + 0.5) * dy
+    hy_line = h_out * (1.0 + k * (1.0 - y_face / length))
+    hy = np.tile(hy_line, (nx + 1, 1))
+    # zero x-conductance: no side leakage, each grid line is the infinitely long slider
+    hx = np.zeros((nx, ny + 1))
+    ht = np.zeros((nx + 1, ny + 1))
+    p, it = solve_reynolds(hx, hy, ht, 1.0, dy, eta, u, cavitation=True)
+    if it < 0:
+        raise RuntimeError("slider: active set did not settle")
+    line = p[1]
+    y = np.arange(ny + 1) * dy
+    w = line.sum() * dy                      # trapezoid (p = 0 at both ends)
+    return w, (line * y).sum() * dy / w
+
+
+# --------------------------------------------------------------------------- squeeze
+
+def squeeze_exact(a, b, h, h_dot, eta, terms=401):
+    """Exact squeeze load (N) of ``a x b`` parallel plates from the double series.
+
+    ``terms`` odd indices up to ``terms`` in each direction; the tail is below 1e-10
+    relative for the default.
+    """
+    s = -12.0 * eta * h_dot / h**3
+    m = np.arange(1, terms + 1, 2, dtype=float)[:, None]
+    n = np.arange(1, terms + 1, 2, dtype=float)[None, :]
+    lam = math.pi**2 * (m**2 / a**2 + n**2 / b**2)
+    return float((64.0 * s * a * b / (math.pi**4 * m**2 * n**2 * lam)).sum())
+
+
+def squeeze_long_limit(a, b, h, h_dot, eta):
+    """Long-plate limit ``W = eta b a^3 (-dh/dt) / h^3`` (N), ``a`` the short side."""
+    return eta * b * a**3 * (-h_dot) / h**3
+
+
+def squeeze_solve(n, a, b, h, h_dot, eta, cavitation=True):
+    """Squeeze load (N) from the solver on ``n x round(n b/a)`` intervals."""
+    nx = int(n)
+    ny = max(2, int(round(n * b / a)))
+    hx = np.full((nx, ny + 1), h)
+    hy = np.full((nx + 1, ny), h)
+    ht = np.full((nx + 1, ny + 1), h_dot)
+    p, it = solve_reynolds(hx, hy, ht, a / nx, b / ny, eta, 0.0, cavitation=cavitation)
+    if it < 0:
+        raise RuntimeError("squeeze: active set did not settle")
+    return float(p.sum() * (a / nx) * (b / ny))
+
+
+def convergence_study(ns=CONVERGENCE_N, case=None):
+    """Observed order of the squeeze load error under grid halving.
+
+    Returns
+    -------
+    dict
+        ``n`` (intervals along a), ``rel_error`` per grid, ``order`` (least-squares slope
+        of log error against log spacing) and ``orders`` between successive grids.
+    """
+    case = dict(SQUEEZE if case is None else case)
+    exact = squeeze_exact(**case)
+    err = np.array([abs(squeeze_solve(n, **case) / exact - 1.0) for n in ns])
+    hs = 1.0 / np.asarray(ns, dtype=float)
+    order = float(np.polyfit(np.log(hs), np.log(err), 1)[0])
+    orders = np.log(err[:-1] / err[1:]) / np.log(hs[:-1] / hs[1:])
+    return {"n": list(map(int, ns)), "rel_error": err.tolist(), "order": order, "orders": orders.tolist()}
+
+
+# --------------------------------------------------------------------------- reduced model
+
+def reduced_model_states(params, n=30, seed=1):
+    """A fixed sample of skirt states ``(e_t, e_b, e_t', e_b', U)`` (m, m, m/s, m/s, m/s).
+
+    Eccentricities uniform in ``[-c, c]``, every third state with one end within
+    ``[-4 sigma, +1 sigma]`` of touching (asperity contact); rates normal with
+    0.02 m/s spread; sliding speed uniform in +-12 m/s (the piston's peak at 3000 rpm is
+    about 10 m/s).
+    """
+    c = params.contact.clearance
+    sig = params.friction.sigma
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        et, eb = rng.uniform(-c, c, 2)
+        if k % 3 == 0:
+            v = rng.choice([-1.0, 1.0]) * (c + rng.uniform(-4.0 * sig, sig))
+            if k % 2:
+                et = v
+            else:
+                eb = v
+        etd, ebd = rng.normal(0.0, 0.02, 2)
+        out.append((float(et), float(eb), float(etd), float(ebd), float(rng.uniform(-12.0, 12.0))))
+    return out
+
+
+def _loads(params, states, **grid):
+    P = _skirt.pack_film_params(params, **grid)
+    work = _skirt.film_work(P)
+    out = np.zeros(_skirt.N_OUT)
+    rows = []
+    for s in states:
+        _skirt.skirt_film_loads(*s, P, work, out)
+        rows.append(out.copy())
+    return np.array(rows)
+
+
+def reduced_model_error(params, *, states=None, fine=(32, 64), fine_richardson=True):
+    """Largest errors of the default skirt model against a fine-grid solve.
+
+    The reference is the 32 x 64 grid extrapolated with 16 x 32 (its own error, against
+    96 x 192 without extrapolation, was at most 0.05 % for forces and moments and 0.12 %
+    for friction on the default sample).
+
+    Errors are scaled per state by ``W = W_TS + W_ATS + 1 N`` (lateral force and side
+    loads), ``W L_s / 2`` (moment about the pin) and ``|F_fric| + 1 mN`` (friction).
+
+    Returns
+    -------
+    dict
+        ``f_lat``, ``m_pin``, ``w_side``, ``f_fric`` (-), the default grid and Richardson
+        flag, the fine grid, and ``n_states``.
+    """
+    states = reduced_model_states(params) if states is None else states
+    ref = _loads(params, states, n_circ=fine[0], n_axial=fine[1], richardson=fine_richardson)
+    red = _loads(params, states)
+    o = _skirt
+    w = np.abs(ref[:, o.OUT_W_TS]) + np.abs(ref[:, o.OUT_W_ATS]) + 1.0
+    d = np.abs(red - ref)
+    return {
+        "f_lat": float(np.max(d[:, o.OUT_F_LAT] / w)),
+        "m_pin": float(np.max(d[:, o.OUT_M_PIN] / (w * 0.5 * params.piston.skirt_length))),
+        "w_side": float(np.max(np.maximum(d[:, o.OUT_W_TS], d[:, o.OUT_W_ATS]) / w)),
+        "f_fric": float(np.max(d[:, o.OUT_F_FRIC] / (np.abs(ref[:, o.OUT_F_FRIC]) + 1e-3))),
+        "grid": [int(params.lube.n_circ), int(params.lube.n_axial)],
+        "richardson": bool(params.lube.richardson),
+        "fine_grid": list(fine),
+        "fine_richardson": bool(fine_richardson),
+        "n_states": len(states),
+    }
+
+
+# --------------------------------------------------------------------------- entry
+
+def film_validation() -> dict:
+    """The four headline numbers of the film solver's validation.
+
+    Returns
+    -------
+    dict
+        ``slider_load_rel_error`` and ``slider_center_rel_error`` (:data:`SLIDER`,
+        ``SLIDER_N`` intervals), ``squeeze_load_rel_error`` (:data:`SQUEEZE`,
+        ``SQUEEZE_N`` x ``2 SQUEEZE_N`` intervals, against the exact series) and
+        ``convergence_order`` (:func:`convergence_study`); all dimensionless.
+    """
+    w_ex, c_ex = slider_exact(**SLIDER)
+    w, cp = slider_solve(SLIDER_N, **SLIDER)
+    sq_ex = squeeze_exact(**SQUEEZE)
+    sq = squeeze_solve(SQUEEZE_N, **SQUEEZE)
+    return {
+        "slider_load_rel_error": abs(w / w_ex - 1.0),
+        "slider_center_rel_error": abs(cp / c_ex - 1.0),
+        "squeeze_load_rel_error": abs(sq / sq_ex - 1.0),
+        "convergence_order": convergence_study()["order"],
+    }
