@@ -16,6 +16,7 @@ from pistones.models import ParameterError, default_params, load_params
 from pistones.models.film import (film_thickness, gt_f52, min_film_thickness, reduced_modulus,
                                   asperity_pressure_coefficient, skirt_film, solve_reynolds)
 from pistones.models.film import skirt as sk
+from pistones.models.film.asperity import F52_FIT
 from pistones.models.film.reynolds import lcp_residual, reynolds_coefficients
 
 P = default_params()
@@ -184,11 +185,31 @@ def test_vanishing_film_gives_only_asperity_load():
     R, ls, rf, yc = 0.5 * par.engine.bore, par.piston.skirt_length, par.friction.radius, par.lube.crown
     half = 0.5 * math.radians(par.lube.arc_deg)
 
-    def integrand(y, psi):
-        h = film_thickness(psi, y, e_t, e_b, C, ls, rf, yc)
-        return k * float(gt_f52(h / SIG)) * math.cos(psi) * R
+    # the fit is positive exactly below its real root Lambda_0 ~ 3.58: integrate the
+    # (smooth) polynomial over the y-interval where h < Lambda_0 sigma, found per psi
+    roots = np.roots(F52_FIT)
+    lam0 = float(min(r.real for r in roots if abs(r.imag) < 1e-12 and 0 < r.real < 4))
 
-    w_ex, _ = dblquad(integrand, -half, half, 0.0, ls, epsrel=1e-8)
+    def y_limits(psi):
+        cp = math.cos(psi)
+        kk = (e_b - e_t) / ls
+        qa, qb = 1 / (2 * rf), -kk * cp - yc / rf
+        qc = C - e_t * cp + yc**2 / (2 * rf) - lam0 * SIG
+        disc = qb * qb - 4 * qa * qc
+        if disc <= 0:
+            return 0.0, 0.0
+        lo, hi = (-qb - math.sqrt(disc)) / (2 * qa), (-qb + math.sqrt(disc)) / (2 * qa)
+        return min(max(lo, 0.0), ls), min(max(hi, 0.0), ls)
+
+    def integrand(y, psi):
+        lam = film_thickness(psi, y, e_t, e_b, C, ls, rf, yc) / SIG
+        f = 0.0
+        for coef in F52_FIT:
+            f = f * lam + coef
+        return k * f * math.cos(psi) * R
+
+    w_ex, _ = dblquad(integrand, -half, half, lambda psi: y_limits(psi)[0],
+                      lambda psi: y_limits(psi)[1], epsrel=1e-9)
     assert w_ex > 10.0
     assert L["W_TS"] == pytest.approx(w_ex, rel=2e-3)
     assert L["F_lat"] == pytest.approx(-w_ex, rel=2e-3)

@@ -1,0 +1,80 @@
+"""Plots of the skirt oil film: film-thickness and pressure maps of both sides.
+
+Plot functions only: they take :class:`pistones.models.film.SkirtFilmResult` objects
+(computed elsewhere, e.g. at chosen crank angles of a run) and return a figure. Nothing
+here solves or reads files; nothing calls ``plt.show()``.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+__all__ = ["plot_film_maps"]
+
+_SIDE_LABELS = ("thrust side (TS)", "anti-thrust side (ATS)")
+
+
+def plot_film_maps(results, labels: Sequence[str] | None = None, *, fig=None,
+                   pressure_units: float = 1e6, h_units: float = 1e-6):
+    """Film thickness and total pressure ``p + p_a`` over both skirt sides.
+
+    One row per result; columns: TS film thickness, TS pressure, ATS film thickness, ATS
+    pressure. Axes: circumferential angle from the side's axis (deg) against the axial
+    position from the skirt top (mm, downward as on the piston).
+
+    Parameters
+    ----------
+    results : SkirtFilmResult or sequence of them
+    labels : sequence of str, optional
+        Row titles (e.g. ``"theta = 372 deg"``).
+    fig : matplotlib.figure.Figure, optional
+        Drawn into (cleared) instead of a new figure.
+    pressure_units, h_units : float
+        Display scales (default MPa and um).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    if not isinstance(results, (list, tuple)):
+        results = [results]
+    n = len(results)
+    if labels is not None and len(labels) != n:
+        raise ValueError(f"{len(labels)} labels for {n} results")
+    if fig is None:
+        fig = plt.figure(figsize=(13, 2.9 * n + 0.6), constrained_layout=True)
+    else:
+        fig.clear()
+    axes = np.atleast_2d(fig.subplots(n, 4, squeeze=False))
+    p_max = max(float((r.pressure + r.asperity_pressure).max()) for r in results) / pressure_units
+    h_all = np.concatenate([np.ravel(r.h) for r in results]) / h_units
+    h_lo, h_hi = float(h_all.min()), float(h_all.max())
+    for row, r in enumerate(results):
+        y_mm = r.y * 1e3
+        for side in range(2):
+            axis = 0.0 if side == 0 else np.pi
+            psi_deg = np.degrees(r.psi[side] - axis)
+            ax_h, ax_p = axes[row, 2 * side], axes[row, 2 * side + 1]
+            mh = ax_h.pcolormesh(psi_deg, y_mm, (r.h[side] / h_units).T, shading="gouraud",
+                                 vmin=h_lo, vmax=h_hi, cmap="viridis")
+            mp = ax_p.pcolormesh(psi_deg, y_mm, ((r.pressure[side] + r.asperity_pressure[side]) / pressure_units).T,
+                                 shading="gouraud", vmin=0.0, vmax=max(p_max, 1e-12), cmap="inferno")
+            for ax in (ax_h, ax_p):
+                ax.invert_yaxis()
+                ax.set_xlabel("angle from side axis (deg)")
+            ax_h.set_ylabel("from skirt top (mm)")
+            name = _SIDE_LABELS[side]
+            w = r.loads.get("W_TS" if side == 0 else "W_ATS", float("nan"))
+            ax_h.set_title(f"{name}: h (um), min {r.loads.get('h_min_TS' if side == 0 else 'h_min_ATS', np.nan) * 1e6:.2f}",
+                           fontsize=9)
+            ax_p.set_title(f"p + p_a (MPa), W = {w:.0f} N", fontsize=9)
+            if row == n - 1:
+                fig.colorbar(mh, ax=ax_h, orientation="horizontal", shrink=0.8)
+                fig.colorbar(mp, ax=ax_p, orientation="horizontal", shrink=0.8)
+        if labels is not None:
+            axes[row, 0].annotate(labels[row], (0.0, 1.18), xycoords="axes fraction", fontsize=10,
+                                  fontweight="bold")
+    return fig

@@ -1,0 +1,114 @@
+"""Benchmark: cost of the skirt film kernel per call and the projected 60-cycle wet run.
+
+Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3]
+
+- Baseline, measured in the same process: the dry 60-cycle 3-DOF direct-ODE run
+  (``simulate(params, nes=True)``), its wall time and its right-hand-side evaluations.
+- Film: :func:`pistones.models.film.skirt_film_loads` (both sides) called from a compiled
+  loop along the first cycle of that run (eccentricities clipped to ``c + sigma``, since
+  the dry skirt sinks tens of um into the liner, which an oil film does not allow),
+  consecutive states as an integrator would pass them (warm start); for the default
+  reduced model and two finer grids.
+- Projection: a wet 60-cycle run costs ``N_eval x (film call + dry evaluation)``; printed
+  for ``--evaluations`` (default 4e5, the issue's estimate) and for the dry run's own
+  count, as seconds on this machine, as a ratio to the dry baseline, and scaled to the
+  idle development machine by the baseline documented in docs/benchmarks.md (0.71 s).
+- Stiffness: the squeeze-film damping ``c = -dF_lat/d(e')`` (both ends moving together,
+  central difference) along the cycle and the explicit Dormand-Prince step bound
+  ``3.3 m / c`` it implies (the coupled integrator must respect or avoid it).
+Timings vary with the machine's load; the ratio to the baseline is the stable number.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import numba
+import numpy as np
+
+from pistones.analysis.simulate import simulate, warm_up
+from pistones.models import default_params
+from pistones.models.film import skirt as sk
+
+#: dry 60-cycle 3-DOF run on the idle machine (docs/benchmarks.md, bench_simulate.py)
+DRY_IDLE_S = 0.711
+
+
+@numba.njit(cache=True)
+def _loop(states, P, work, out, passes):
+    acc = 0.0
+    for _ in range(passes):
+        for k in range(states.shape[0]):
+            sk.skirt_film_loads(states[k, 0], states[k, 1], states[k, 2], states[k, 3], states[k, 4], P, work, out)
+            acc += out[0]
+    return acc
+
+
+def time_kernel(params, states, passes, **grid):
+    P = sk.pack_film_params(params, **grid)
+    work = sk.film_work(P)
+    out = np.zeros(sk.N_OUT)
+    _loop(states[:2], P, work, out, 1)
+    t0 = time.perf_counter()
+    _loop(states, P, work, out, passes)
+    return (time.perf_counter() - t0) / (passes * states.shape[0])
+
+
+def squeeze_damping(params, states, n=60):
+    P = sk.pack_film_params(params)
+    work = sk.film_work(P)
+    out = np.zeros(sk.N_OUT)
+    c = []
+    for s in states[:: max(1, len(states) // n)]:
+        dv = 1e-4 + 1e-3 * (abs(s[2]) + abs(s[3]))
+        fp = sk.skirt_film_loads(s[0], s[1], s[2] + dv, s[3] + dv, s[4], P, work, out)[sk.OUT_F_LAT]
+        fm = sk.skirt_film_loads(s[0], s[1], s[2] - dv, s[3] - dv, s[4], P, work, out)[sk.OUT_F_LAT]
+        c.append(-(fp - fm) / (2 * dv))
+    return np.array(c)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--evaluations", type=float, default=4e5, help="RHS evaluations of a wet 60-cycle run (assumed)")
+    ap.add_argument("--passes", type=int, default=3, help="passes over the cycle's states")
+    args = ap.parse_args(argv)
+
+    params = default_params()
+    warm_up()
+    dry = simulate(params, nes=True, store="default", evaluate="stats")
+    t_dry, fev = dry.solve_s, dry.stats["fev"]
+    t_eval = t_dry / fev
+    print(f"baseline: dry 3-DOF 60 cycles {t_dry:.3f} s, {fev} RHS evaluations, {1e6 * t_eval:.3f} us/evaluation")
+
+    h = dry.history
+    first = h.isel(crank_angle_deg=h["cycle"].values == 1)
+    lim = params.contact.clearance + params.friction.sigma
+    states = np.ascontiguousarray(np.column_stack([
+        np.clip(first["e_t"].values, -lim, lim), np.clip(first["e_b"].values, -lim, lim),
+        first["e_t_dot"].values, first["e_b_dot"].values, first["x_pin_dot"].values]))
+    print(f"film states: {states.shape[0]} (first cycle, every 0.1 deg)")
+
+    rows = [("reduced (default 8x16 + Richardson 4x8)", {}),
+            ("8x16, no Richardson", {"richardson": False}),
+            ("16x32 + Richardson 8x16", {"n_circ": 16, "n_axial": 32}),
+            ("32x64, no Richardson", {"n_circ": 32, "n_axial": 64, "richardson": False})]
+    for label, grid in rows:
+        t = time_kernel(params, states, args.passes, **grid)
+        for n_eval, what in ((args.evaluations, "assumed"), (fev, "dry count")):
+            proj = n_eval * (t + t_eval)
+            ratio = proj / t_dry
+            print(f"{label:42s} {1e6 * t:8.1f} us/call | {what:9s} {n_eval:9.3g} evals: "
+                  f"{proj:8.1f} s here = {ratio:7.1f} x dry -> ~{ratio * DRY_IDLE_S:7.1f} s idle")
+
+    c = squeeze_damping(params, states)
+    m = params.piston.mass
+    c_pos = c[c > 0]
+    if c_pos.size:
+        dt = 3.3 * m / c_pos
+        print(f"squeeze damping c = -dF_lat/de': median {np.median(c_pos):.3g}, max {c_pos.max():.3g} N s/m "
+              f"-> explicit DOPRI5 step <= 3.3 m/c: median {np.median(dt):.3g} s, min {dt.min():.3g} s "
+              f"(cycle {params.engine.cycle_time:.3g} s)")
+
+
+if __name__ == "__main__":
+    main()
