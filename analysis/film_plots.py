@@ -20,7 +20,7 @@ def plot_film_maps(results, labels: Sequence[str] | None = None, *, fig=None,
     """Film thickness and total pressure ``p + p_a`` over both skirt sides.
 
     One row per result; columns: TS film thickness, TS pressure, ATS film thickness, ATS
-    pressure. Axes: circumferential angle from the side's axis (deg) against the axial
+    pressure. Film thickness shares one colour scale; pressure has one per row. Axes: circumferential angle from the side's axis (deg) against the axial
     position from the skirt top (mm, downward as on the piston).
 
     Parameters
@@ -49,10 +49,11 @@ def plot_film_maps(results, labels: Sequence[str] | None = None, *, fig=None,
     else:
         fig.clear()
     axes = np.atleast_2d(fig.subplots(n, 4, squeeze=False))
-    p_max = max(float((r.pressure + r.asperity_pressure).max()) for r in results) / pressure_units
     h_all = np.concatenate([np.ravel(r.h) for r in results]) / h_units
     h_lo, h_hi = float(h_all.min()), float(h_all.max())
     for row, r in enumerate(results):
+        # pressure scale per row (loads differ by orders of magnitude along a cycle)
+        p_max = float((r.pressure + r.asperity_pressure).max()) / pressure_units
         y_mm = r.y * 1e3
         for side in range(2):
             axis = 0.0 if side == 0 else np.pi
@@ -73,7 +74,7 @@ def plot_film_maps(results, labels: Sequence[str] | None = None, *, fig=None,
             ax_p.set_title(f"p + p_a (MPa), W = {w:.0f} N", fontsize=9)
             if row == n - 1:
                 fig.colorbar(mh, ax=ax_h, orientation="horizontal", shrink=0.8)
-                fig.colorbar(mp, ax=ax_p, orientation="horizontal", shrink=0.8)
+            fig.colorbar(mp, ax=ax_p, orientation="vertical", shrink=0.9)
         if labels is not None:
             axes[row, 0].annotate(labels[row], (0.0, 1.18), xycoords="axes fraction", fontsize=10,
                                   fontweight="bold")

@@ -228,8 +228,8 @@ def film_validation() -> dict:
     sq_ex = squeeze_exact(**SQUEEZE)
     sq = squeeze_solve(SQUEEZE_N, **SQUEEZE)
     return {
-        "slider_load_rel_error": abs(w / w_ex - 1.0),
-        "slider_center_rel_error": abs(cp / c_ex - 1.0),
-        "squeeze_load_rel_error": abs(sq / sq_ex - 1.0),
-        "convergence_order": convergence_study()["order"],
+        "slider_load_rel_error": float(abs(w / w_ex - 1.0)),
+        "slider_center_rel_error": float(abs(cp / c_ex - 1.0)),
+        "squeeze_load_rel_error": float(abs(sq / sq_ex - 1.0)),
+        "convergence_order": float(convergence_study()["order"]),
     }

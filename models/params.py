@@ -139,7 +139,7 @@ class Lube:
     poisson: float = _f("-", "poisson", doc="Poisson ratio nu of skirt and liner (E' = E/(1 - nu^2))")
     n_circ: int = _f("-", "even2", doc="film grid intervals around one side (even: the solver uses the side's symmetry)")
     n_axial: int = _f("-", "int2", doc="film grid intervals along the skirt")
-    film_floor: float = _f("m", doc="h_f of the smooth floor h_eff = (h + sqrt(h^2 + h_f^2))/2 in Reynolds")
+    film_floor: float = _f("m", doc="h_f of the smooth floor h_eff = h_f + (h - h_f + sqrt((h - h_f)^2 + h_f^2))/2 in Reynolds")
     richardson: int = _f("-", "bool01", doc="1: Richardson-extrapolate the loads from the grid and its half (n_circ % 4 == 0, n_axial even); 0: off")
 
 

@@ -51,6 +51,7 @@ import numba
 import numpy as np
 
 __all__ = ["reynolds_coefficients", "coefficients_into", "solve_active_set", "solve_active_set_ws",
+           "solve_factored_ws",
            "workspace_size", "solve_psor", "solve_reynolds", "lcp_residual"]
 
 
@@ -189,7 +190,15 @@ def _factor_solve(aw, ae, as_, an, f, active, p, lb, z, ni):
                 lb[k, 0] = math.sqrt(s)
             else:
                 lb[k, k - m] = s / lb[m, 0]
-    # forward L z = f, backward L^T p = z
+    _tri_solve(lb, z, n, bw)
+    for i in range(ni):
+        for j in range(nj):
+            p[i + 1, j + 1] = z[i * si + j * sj]
+
+
+@numba.njit(cache=True)
+def _tri_solve(lb, z, n, bw):
+    # forward L z = f, backward L^T p = z, in place
     for k in range(n):
         s = z[k]
         qlo = k - bw if k > bw else 0
@@ -202,9 +211,40 @@ def _factor_solve(aw, ae, as_, an, f, active, p, lb, z, ni):
         for r in range(k + 1, rhi + 1):
             s -= lb[r, r - k] * z[r]
         z[k] = s / lb[k, 0]
+
+
+@numba.njit(cache=True)
+def solve_factored_ws(rhs, q, sym, scratch):
+    """Solve with the factor the last :func:`solve_active_set_ws` call left in ``scratch``.
+
+    ``K_I q = rhs`` on that call's pressurised set, ``q = 0`` on its cavitated set and the
+    Dirichlet edges: the derivative of the pressure with respect to a parameter that
+    enters only the right-hand side linearly (``rhs = df/dparameter``), the active set
+    being locally constant. ``rhs`` and ``q`` have the grid's shape ``(nx + 1, ny + 1)``
+    (``q`` is overwritten and may not be ``rhs``).
+    """
+    nx1, ny1 = q.shape
+    ni = nx1 - 1 if sym else nx1 - 2
+    nj = ny1 - 2
+    n = ni * nj
+    if ni <= nj:
+        si, sj, bw = 1, ni, ni
+    else:
+        si, sj, bw = nj, 1, nj
+    lb = scratch[:n * (bw + 1)].reshape((n, bw + 1))
+    z = scratch[n * (bw + 1):n * (bw + 2)]
+    act = scratch[n * (bw + 2):n * (bw + 3)]
     for i in range(ni):
         for j in range(nj):
-            p[i + 1, j + 1] = z[i * si + j * sj]
+            k = i * si + j * sj
+            z[k] = 0.0 if act[k] > 0.5 else rhs[i + 1, j + 1]
+    _tri_solve(lb, z, n, bw)
+    for i in range(nx1):
+        for j in range(ny1):
+            q[i, j] = 0.0
+    for i in range(ni):
+        for j in range(nj):
+            q[i + 1, j + 1] = z[i * si + j * sj]
 
 
 def workspace_size(nx1, ny1, sym):

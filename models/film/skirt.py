@@ -22,8 +22,9 @@ the liner being straight). ``F_x`` opposes the sliding for the Couette and bound
 parts. How ``F_x`` and ``M_f`` enter the equations of motion: docs/lubrication.md.
 
 The film thickness that enters Reynolds is floored smoothly,
-``h_eff = (h + sqrt(h^2 + h_f^2)) / 2`` (``lube.film_floor``), so that Reynolds stays
-well-posed where the skirt nominally overlaps the liner; the asperity pressure uses the
+``h_eff = h_f + (h - h_f + sqrt((h - h_f)^2 + h_f^2)) / 2`` (``lube.film_floor``; ``h_eff``
+tends to ``h_f`` where the skirt nominally overlaps the liner and to
+``h + h_f^2 / (4 h)`` for ``h >> h_f``), so that Reynolds stays well-posed; the asperity pressure uses the
 raw ``h`` and carries that load. Integrals use the trapezoidal rule on the solver's
 nodes (pressure is zero on the edges, the asperity pressure is not).
 
@@ -49,14 +50,15 @@ import numpy as np
 
 from .asperity import asperity_pressure_coefficient, gt_f2_scalar, gt_f52_scalar, reduced_modulus
 from .geometry import min_film_thickness
-from .reynolds import coefficients_into, solve_active_set_ws
+from .reynolds import coefficients_into, solve_active_set_ws, solve_factored_ws
 
 __all__ = [
     "FP_NAMES", "N_FP", "OUT_NAMES", "N_OUT", "SIDES", "pack_film_params", "film_work",
     "skirt_film_loads", "skirt_film", "SkirtFilmResult",
     "OUT_F_LAT", "OUT_M_PIN", "OUT_F_FRIC", "OUT_M_FRIC", "OUT_POWER", "OUT_H_MIN_TS",
     "OUT_H_MIN_ATS", "OUT_W_TS", "OUT_W_ATS", "OUT_WA_TS", "OUT_WA_ATS", "OUT_FF_TS",
-    "OUT_FF_ATS", "OUT_ITER_TS", "OUT_ITER_ATS",
+    "OUT_FF_ATS", "OUT_ITER_TS", "OUT_ITER_ATS", "OUT_DFLAT_DET", "OUT_DFLAT_DEB", "OUT_DMPIN_DET",
+    "OUT_DMPIN_DEB", "OUT_DFFRIC_DET", "OUT_DFFRIC_DEB", "OUT_UNITS", "DAMPING_CHANNELS",
 ]
 
 SIDES = ("TS", "ATS")
@@ -71,14 +73,23 @@ N_FP = len(FP_NAMES)
 
 # ---- output channels ----------------------------------------------------------------------
 OUT_NAMES = ("F_lat", "M_pin", "F_fric", "M_fric", "power", "h_min_TS", "h_min_ATS", "W_TS",
-             "W_ATS", "Wa_TS", "Wa_ATS", "Ff_TS", "Ff_ATS", "iter_TS", "iter_ATS")
+             "W_ATS", "Wa_TS", "Wa_ATS", "Ff_TS", "Ff_ATS", "iter_TS", "iter_ATS",
+             "dF_lat_de_t_dot", "dF_lat_de_b_dot", "dM_pin_de_t_dot", "dM_pin_de_b_dot",
+             "dF_fric_de_t_dot", "dF_fric_de_b_dot")
 (OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_M_FRIC, OUT_POWER, OUT_H_MIN_TS, OUT_H_MIN_ATS, OUT_W_TS,
- OUT_W_ATS, OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS, OUT_ITER_TS, OUT_ITER_ATS) = range(len(OUT_NAMES))
+ OUT_W_ATS, OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS, OUT_ITER_TS, OUT_ITER_ATS,
+ OUT_DFLAT_DET, OUT_DFLAT_DEB, OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET,
+ OUT_DFFRIC_DEB) = range(len(OUT_NAMES))
 N_OUT = len(OUT_NAMES)
+#: the squeeze-damping derivatives (exact for the current cavitated set)
+DAMPING_CHANNELS = (OUT_DFLAT_DET, OUT_DFLAT_DEB, OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET,
+                    OUT_DFFRIC_DEB)
 #: unit of each output channel
 OUT_UNITS = {"F_lat": "N", "M_pin": "N m", "F_fric": "N", "M_fric": "N m", "power": "W",
              "h_min_TS": "m", "h_min_ATS": "m", "W_TS": "N", "W_ATS": "N", "Wa_TS": "N",
-             "Wa_ATS": "N", "Ff_TS": "N", "Ff_ATS": "N", "iter_TS": "-", "iter_ATS": "-"}
+             "Wa_ATS": "N", "Ff_TS": "N", "Ff_ATS": "N", "iter_TS": "-", "iter_ATS": "-",
+             "dF_lat_de_t_dot": "N s/m", "dF_lat_de_b_dot": "N s/m", "dM_pin_de_t_dot": "N s",
+             "dM_pin_de_b_dot": "N s", "dF_fric_de_t_dot": "N s/m", "dF_fric_de_b_dot": "N s/m"}
 
 
 def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavitation=True,
@@ -163,6 +174,20 @@ def film_work(P):
     return np.zeros(n)
 
 
+@numba.njit(cache=True, inline="always")
+def _floored(h, hf):
+    # h_eff = h_f + smooth max(h - h_f, 0): ~h for h >> h_f (error h_f^2 / 4h), -> h_f for h << 0
+    d = h - hf
+    return hf + 0.5 * (d + math.sqrt(d * d + hf * hf))
+
+
+@numba.njit(cache=True, inline="always")
+def _floored_slope(h, hf):
+    d = h - hf
+    r = math.sqrt(d * d + hf * hf)
+    return 0.5 * (1.0 + d / r) if r > 0.0 else 1.0
+
+
 @numba.njit(cache=True)
 def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res):
     """One side on its half grid: fills ``p``, ``hn`` (raw h), ``pa`` and ``res`` (8 sums).
@@ -179,7 +204,7 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
     yc = P[FP_YC]
     half = P[FP_HALF_ARC]
     eta = P[FP_ETA]
-    hf2 = P[FP_HF] * P[FP_HF]
+    hf = P[FP_HF]
     inv2rf = 0.5 / rf
     dpsi = 2.0 * half / (2 * m)
     dx = R * dpsi
@@ -210,20 +235,19 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
         for j in range(ny + 1):
             y = j * dy
             h = c - (e_t + k * y) * ch + (y - yc) * (y - yc) * inv2rf
-            hx[i, j] = 0.5 * (h + math.sqrt(h * h + hf2))
+            hx[i, j] = _floored(h, hf)
     for i in range(m + 1):
         cn = math.cos(psi0 + i * dpsi)
         for j in range(ny):
             y = (j + 0.5) * dy
             h = c - (e_t + k * y) * cn + (y - yc) * (y - yc) * inv2rf
-            hy[i, j] = 0.5 * (h + math.sqrt(h * h + hf2))
+            hy[i, j] = _floored(h, hf)
         for j in range(ny + 1):
             y = j * dy
             h = c - (e_t + k * y) * cn + (y - yc) * (y - yc) * inv2rf
             hn[i, j] = h
-            sq = math.sqrt(h * h + hf2)
             # d h_eff / dt = (dh_eff/dh) dh/dt, so the floored film evolves consistently
-            ht[i, j] = -(e_t_dot + kd * y) * cn * 0.5 * (1.0 + h / sq) if sq > 0.0 else 0.0
+            ht[i, j] = -(e_t_dot + kd * y) * cn * _floored_slope(h, hf)
     coefficients_into(hx, hy, ht, dx, dy, eta, u, True, aw, ae, as_, an, f)
     n_iter = solve_active_set_ws(aw, ae, as_, an, f, p, P[FP_CAV] > 0.0, int(P[FP_MAXIT]), True, ws)
     # integrals over the whole side (trapezoid; the half grid's columns i < m count twice)
@@ -253,7 +277,7 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
             pas = kasp * gt_f52_scalar(lam)
             pa[i, j] = pas
             fa2 = gt_f2_scalar(lam) if lam < 4.0 else 0.0
-            heff = 0.5 * (h + math.sqrt(h * h + hf2))
+            heff = _floored(h, hf)
             pc = w * (p[i, j] + pas) * cn
             w_n += pc
             m_n += pc * (a_pin - y)
@@ -275,18 +299,56 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
     res[5] = fy
     res[6] = my
     res[7] = n_iter
+    # squeeze-damping derivatives: f is linear in (e_t', e_b'), so with the cavitated set
+    # held, dp/de' solves the factored system with df/de' (aw..an are free scratch now)
+    for d in range(2):
+        rhs = aw if d == 0 else as_
+        q = ae if d == 0 else an
+        for i in range(m + 1):
+            cn = math.cos(psi0 + i * dpsi)
+            half_row = 0.5 if i == m else 1.0
+            for j in range(ny + 1):
+                y = j * dy
+                h = hn[i, j]
+                dheff = _floored_slope(h, hf)
+                shape = (1.0 - y / ls) if d == 0 else y / ls
+                # f = -12 eta ht (halved on the symmetry row), ht = -shape cos(psi) dh_eff/dh e'
+                rhs[i, j] = half_row * 12.0 * eta * shape * cn * dheff
+        solve_factored_ws(rhs, q, True, ws)
+        dw = 0.0
+        dm = 0.0
+        dfy = 0.0
+        dmy = 0.0
+        for i in range(m + 1):
+            cn = math.cos(psi0 + i * dpsi)
+            wi = (1.0 if i == 0 else 2.0) if i < m else 1.0
+            for j in range(1, ny):
+                w = wi * dA
+                y = j * dy
+                qc = w * q[i, j] * cn
+                dw += qc
+                dm += qc * (a_pin - y)
+                d_fy = -w * 0.5 * q[i, j] * (-k * cn + (y - yc) / rf)
+                dfy += d_fy
+                dmy += cn * d_fy
+        res[8 + d] = dw
+        res[10 + d] = dm
+        res[12 + d] = dfy
+        res[14 + d] = dmy
 
 
 @numba.njit(cache=True)
 def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
     """Both sides on one grid (``m`` half-grid columns, ``ny`` axial intervals)."""
     nh = (m + 1) * (ny + 1)
-    res = np.empty(8)
+    res = np.empty(16)
     scratch = work[6 * nh:]
     f_lat = 0.0
     m_lat = 0.0
     f_x = 0.0
     m_f = 0.0
+    for q in DAMPING_CHANNELS:
+        out[q] = 0.0
     for s in range(2):
         psi_c = 0.0 if s == 0 else math.pi
         base = 3 * nh * s
@@ -306,6 +368,10 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
         out[OUT_WA_TS + s] = side_sign * res[2]
         out[OUT_FF_TS + s] = -res[5]
         out[OUT_ITER_TS + s] = res[7]
+        for d in range(2):
+            out[OUT_DFLAT_DET + d] -= res[8 + d]
+            out[OUT_DMPIN_DET + d] += -res[10 + d] + P[FP_R] * res[14 + d]
+            out[OUT_DFFRIC_DET + d] -= res[12 + d]
     out[OUT_F_LAT] = f_lat
     out[OUT_M_PIN] = m_lat + m_f
     out[OUT_F_FRIC] = f_x
@@ -355,7 +421,8 @@ def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
         coarse = np.empty(N_OUT)
         _grid_loads(m // 2, ny // 2, e_t, e_b, e_t_dot, e_b_dot, u, P, work[_block_size(m, ny):], coarse)
         for q in (OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_M_FRIC, OUT_POWER, OUT_W_TS, OUT_W_ATS,
-                  OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS):
+                  OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS, OUT_DFLAT_DET, OUT_DFLAT_DEB,
+                  OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET, OUT_DFFRIC_DEB):
             out[q] = (4.0 * out[q] - coarse[q]) / 3.0
         out[OUT_ITER_TS] += coarse[OUT_ITER_TS]
         out[OUT_ITER_ATS] += coarse[OUT_ITER_ATS]

@@ -267,3 +267,36 @@ def test_lube_parameters_and_contact_model():
         load_params(overrides=["lube.n_circ=7", "lube.richardson=0"])
     with pytest.raises(ParameterError, match="lube.crown"):
         load_params(overrides=["lube.crown=0.05"])
+
+
+def test_squeeze_damping_derivatives_match_finite_differences():
+    # the loads are linear in (e_t', e_b') for a fixed cavitated set: the analytic
+    # derivatives must equal central differences with a step far below any set change
+    Pk = sk.pack_film_params(P)
+    work = sk.film_work(Pk)
+    out = np.zeros(sk.N_OUT)
+    pairs = ((sk.OUT_F_LAT, sk.OUT_DFLAT_DET), (sk.OUT_M_PIN, sk.OUT_DMPIN_DET),
+             (sk.OUT_F_FRIC, sk.OUT_DFFRIC_DET))
+    for s in fv.reduced_model_states(P, n=9):
+        base = sk.skirt_film_loads(*s, Pk, work, out).copy()
+        assert base[sk.OUT_DFLAT_DET] + base[sk.OUT_DFLAT_DEB] <= 0.0   # squeeze resists
+        for d in range(2):
+            sp, sm = list(s), list(s)
+            sp[2 + d] += 1e-6
+            sm[2 + d] -= 1e-6
+            fd = (sk.skirt_film_loads(*sp, Pk, work, out).copy()
+                  - sk.skirt_film_loads(*sm, Pk, work, out).copy()) / 2e-6
+            for value, deriv in pairs:
+                assert base[deriv + d] == pytest.approx(fd[value], rel=1e-6, abs=1e-9 * abs(base[sk.OUT_DFLAT_DET]))
+
+
+def test_film_map_plot_returns_figure():
+    import matplotlib
+    matplotlib.use("Agg")
+    from pistones.analysis.film_plots import plot_film_maps
+
+    results = [skirt_film(P, 0.8 * C, 0.3 * C, 0.0, 0.0, 8.0), skirt_film(P, -0.5 * C, 0.9 * C, 0.0, 0.01, -5.0)]
+    fig = plot_film_maps(results, labels=["a", "b"])
+    assert len(fig.axes) >= 8
+    with pytest.raises(ValueError, match="labels"):
+        plot_film_maps(results, labels=["only one"])
