@@ -18,7 +18,7 @@ import numpy as np
 import xarray as xr
 
 from pistones.models.engine import PressureTable, wiebe_pressure
-from pistones.models.params import Params
+from pistones.models.params import ParameterError, Params
 
 from . import direct_ode as ode
 from .results import VARIABLE_UNITS, SimulationResult
@@ -100,6 +100,10 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
         ``backend="ode"``. A failed integration returns ``success=False`` with the reason in
         ``message`` and the cycles completed so far.
     """
+    if params.contact.model != "hertz":
+        # the oil film (pistones.models.film) exists but is not coupled into the integrator
+        # yet: refuse rather than silently run the dry model
+        raise ParameterError(f"contact.model = {params.contact.model!r}: the direct ODE couples only 'hertz' so far")
     n = params.run.cycles
     table = pressure_table(params, pressure)
     sched = ode.cycle_schedule(params, table, n)

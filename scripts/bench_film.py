@@ -88,12 +88,13 @@ def main(argv=None):
         first["e_t_dot"].values, first["e_b_dot"].values, first["x_pin_dot"].values]))
     print(f"film states: {states.shape[0]} (first cycle, every 0.1 deg)")
 
-    rows = [("reduced (default 8x16 + Richardson 4x8)", {}),
-            ("8x16, no Richardson", {"richardson": False}),
-            ("16x32 + Richardson 8x16", {"n_circ": 16, "n_axial": 32}),
-            ("32x64, no Richardson", {"n_circ": 32, "n_axial": 64, "richardson": False})]
-    for label, grid in rows:
-        t = time_kernel(params, states, args.passes, **grid)
+    # (label, grid, state stride: the fine grids are timed on every 10th state only)
+    rows = [("reduced (default 8x16 + Richardson 4x8)", {}, 1),
+            ("8x16, no Richardson", {"richardson": False}, 1),
+            ("16x32 + Richardson 8x16", {"n_circ": 16, "n_axial": 32}, 10),
+            ("32x64, no Richardson", {"n_circ": 32, "n_axial": 64, "richardson": False}, 10)]
+    for label, grid, stride in rows:
+        t = time_kernel(params, np.ascontiguousarray(states[::stride]), args.passes, **grid)
         for n_eval, what in ((args.evaluations, "assumed"), (fev, "dry count")):
             proj = n_eval * (t + t_eval)
             ratio = proj / t_dry

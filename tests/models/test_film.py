@@ -300,3 +300,11 @@ def test_film_map_plot_returns_figure():
     assert len(fig.axes) >= 8
     with pytest.raises(ValueError, match="labels"):
         plot_film_maps(results, labels=["only one"])
+
+
+def test_direct_ode_refuses_the_uncoupled_film():
+    # until the film is coupled, asking for it must not silently run the dry model
+    from pistones.analysis.simulate import simulate
+
+    with pytest.raises(ParameterError, match="contact.model = 'reynolds'"):
+        simulate(P.with_values({"contact.model": "reynolds", "run.cycles": 1, "run.stat_cycles": 1}))
