@@ -90,6 +90,7 @@ def main(argv=None):
 
     # (label, grid, state stride: the fine grids are timed on every 10th state only)
     rows = [("reduced (default 8x16 + Richardson 4x8)", {}, 1),
+            ("reduced, without damping derivatives", {"derivatives": False}, 1),
             ("8x16, no Richardson", {"richardson": False}, 1),
             ("16x32 + Richardson 8x16", {"n_circ": 16, "n_axial": 32}, 10),
             ("32x64, no Richardson", {"n_circ": 32, "n_axial": 64, "richardson": False}, 10)]

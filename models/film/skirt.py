@@ -66,9 +66,9 @@ SIDES = ("TS", "ATS")
 # ---- packed parameter vector ---------------------------------------------------------------
 FP_NAMES = ("radius", "skirt_length", "pin", "clearance", "barrel_radius", "crown", "half_arc",
             "eta", "sigma", "asperity_coef", "contact_area_coef", "tau_e", "c_pb", "n_circ",
-            "n_axial", "film_floor", "cavitation", "max_iter", "richardson")
+            "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives")
 (FP_R, FP_LS, FP_A, FP_C, FP_RF, FP_YC, FP_HALF_ARC, FP_ETA, FP_SIGMA, FP_KASP, FP_KAA,
- FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH) = range(len(FP_NAMES))
+ FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV) = range(len(FP_NAMES))
 N_FP = len(FP_NAMES)
 
 # ---- output channels ----------------------------------------------------------------------
@@ -93,7 +93,7 @@ OUT_UNITS = {"F_lat": "N", "M_pin": "N m", "F_fric": "N", "M_fric": "N m", "powe
 
 
 def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavitation=True,
-                     max_iter=100):
+                     max_iter=100, derivatives=True):
     """The numeric parameter vector of :func:`skirt_film_loads` (``FP_*`` indices).
 
     Parameters
@@ -112,6 +112,10 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
         Swift-Stieber (default) or full Sommerfeld (diagnostics only).
     max_iter : int
         Cap on active-set steps per side and call.
+    derivatives : bool
+        Also compute the squeeze-damping channels ``dF_lat_de_t_dot`` ... (about a third
+        of the call's cost); False leaves them zero. ``P[FP_DERIV]`` may be switched
+        between calls (e.g. on only when an integrator updates its Jacobian).
     """
     lube, fr = params.lube, params.friction
     P = np.zeros(N_FP)
@@ -138,6 +142,7 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
         raise ValueError(f"Richardson extrapolation needs n_circ divisible by 4 and an even n_axial >= 4, "
                          f"got {int(P[FP_NC])} x {int(P[FP_NY])}")
     P[FP_RICH] = 1.0 if rich else 0.0
+    P[FP_DERIV] = 1.0 if derivatives else 0.0
     P[FP_HF] = lube.film_floor
     P[FP_CAV] = 1.0 if cavitation else 0.0
     P[FP_MAXIT] = max_iter
@@ -190,7 +195,7 @@ def _floored_slope(h, hf):
 
 @numba.njit(cache=True)
 def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res):
-    """One side on its half grid: fills ``p``, ``hn`` (raw h), ``pa`` and ``res`` (8 sums).
+    """One side on its half grid: fills ``p``, ``hn`` (raw h), ``pa`` and ``res`` (16 sums).
 
     The film is symmetric about the side's axis (``h`` depends on ``cos psi``; sliding and
     squeeze are axial), so only ``psi_c - half_arc <= psi <= psi_c`` is solved, with a
@@ -301,7 +306,7 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
     res[7] = n_iter
     # squeeze-damping derivatives: f is linear in (e_t', e_b'), so with the cavitated set
     # held, dp/de' solves the factored system with df/de' (aw..an are free scratch now)
-    for d in range(2):
+    for d in range(2 if P[FP_DERIV] > 0.0 else 0):
         rhs = aw if d == 0 else as_
         q = ae if d == 0 else an
         for i in range(m + 1):
@@ -341,7 +346,7 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
 def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
     """Both sides on one grid (``m`` half-grid columns, ``ny`` axial intervals)."""
     nh = (m + 1) * (ny + 1)
-    res = np.empty(16)
+    res = np.zeros(16)
     scratch = work[6 * nh:]
     f_lat = 0.0
     m_lat = 0.0

@@ -288,6 +288,12 @@ def test_squeeze_damping_derivatives_match_finite_differences():
                   - sk.skirt_film_loads(*sm, Pk, work, out).copy()) / 2e-6
             for value, deriv in pairs:
                 assert base[deriv + d] == pytest.approx(fd[value], rel=1e-6, abs=1e-9 * abs(base[sk.OUT_DFLAT_DET]))
+    # switched off: the same loads, zero derivative channels
+    Pn = sk.pack_film_params(P, derivatives=False)
+    plain = sk.skirt_film_loads(*s, Pn, sk.film_work(Pn), np.zeros(sk.N_OUT))
+    rest = [i for i in range(sk.N_OUT) if i not in sk.DAMPING_CHANNELS]
+    np.testing.assert_allclose(plain[rest], base[rest], rtol=1e-12, atol=1e-12)
+    assert not plain[list(sk.DAMPING_CHANNELS)].any()
 
 
 def test_film_map_plot_returns_figure():
