@@ -1,7 +1,8 @@
 """Parameter sets: frozen, validated dataclasses read from TOML (docs/model.md s.8).
 
 Every physical number the models use lives here, grouped as in the TOML file
-(``engine``, ``gas``, ``piston``, ``contact``, ``nes``, ``friction``, ``solver``, ``run``).
+(``engine``, ``gas``, ``piston``, ``contact``, ``nes``, ``friction``, ``lube``, ``solver``,
+``run``).
 Units are SI with angles in degrees; each field's unit is stated once, in
 ``FIELD_UNITS``, and checked against the unit a TOML entry declares.
 
@@ -31,6 +32,10 @@ class ParameterError(ValueError):
 
 def _f(unit: str, check: str = "positive", doc: str = ""):
     return field(metadata={"unit": unit, "check": check, "doc": doc})
+
+
+#: allowed values of the string-valued parameters (check ``"choice"``)
+CHOICES: dict[str, tuple[str, ...]] = {"contact.model": ("hertz", "reynolds")}
 
 
 @dataclass(frozen=True)
@@ -187,12 +192,18 @@ class Contact:
         Hertz contact radius ``R`` (m).
     zeta : float
         Contact damping ratio ``zeta`` (-); 0 makes the contact elastic.
+    model : str
+        Skirt contact model (-): ``"hertz"`` (the dry corners, default) or ``"reynolds"``
+        (the oil film of docs/lubrication.md).
     """
 
     clearance: float = _f("m", doc="radial clearance c")
     e_mod: float = _f("Pa", doc="elastic modulus E")
     radius: float = _f("m", doc="Hertz radius R")
     zeta: float = _f("-", "nonneg", doc="contact damping ratio")
+    # a default keeps Contact(...) built without it on the dry model
+    model: str = field(default="hertz", metadata={"unit": "-", "check": "choice",
+                                                  "doc": "skirt contact: 'hertz' (dry, default) or 'reynolds' (oil film)"})
 
 
 @dataclass(frozen=True)
@@ -270,6 +281,37 @@ class Friction:
 
 
 @dataclass(frozen=True)
+class Lube:
+    """Lubricated skirt, TOML group ``lube`` (``contact.model = "reynolds"``; docs/lubrication.md, docs/model.md s.13).
+
+    Attributes
+    ----------
+    arc_deg : float
+        Angular span of each skirt side about its thrust axis (deg).
+    crown : float
+        Barrel crown position ``y_c`` below the skirt top (m).
+    poisson : float
+        Poisson ratio ``nu`` of skirt and liner (-); ``E' = E/(1 - nu^2)``.
+    n_circ : int
+        Film grid intervals around one side (-, even).
+    n_axial : int
+        Film grid intervals along the skirt (-).
+    film_floor : float
+        Smooth film floor ``h_f`` of the Reynolds solve (m).
+    richardson : int
+        1: Richardson-extrapolate the loads from the grid and its half; 0: off (-).
+    """
+
+    arc_deg: float = _f("deg", "arc", doc="angular span of each skirt side about its thrust axis")
+    crown: float = _f("m", "nonneg", doc="barrel crown position y_c below the skirt top")
+    poisson: float = _f("-", "poisson", doc="Poisson ratio nu of skirt and liner (E' = E/(1 - nu^2))")
+    n_circ: int = _f("-", "even2", doc="film grid intervals around one side (even: the solver uses the side's symmetry)")
+    n_axial: int = _f("-", "int2", doc="film grid intervals along the skirt")
+    film_floor: float = _f("m", doc="h_f of the smooth floor h_eff = h_f + (h - h_f + sqrt((h - h_f)^2 + h_f^2))/2 in Reynolds")
+    richardson: int = _f("-", "bool01", doc="1: Richardson-extrapolate the loads from the grid and its half (n_circ % 4 == 0, n_axial even); 0: off")
+
+
+@dataclass(frozen=True)
 class Solver:
     """Integration tolerances, TOML group ``solver``; every backend honours them (docs/convergence.md).
 
@@ -312,6 +354,7 @@ GROUPS: dict[str, type] = {
     "contact": Contact,
     "nes": NES,
     "friction": Friction,
+    "lube": Lube,
     "solver": Solver,
     "run": Run,
 }
@@ -355,6 +398,7 @@ class Params:
     contact: Contact
     nes: NES
     friction: Friction
+    lube: Lube
     solver: Solver
     run: Run
     name: str = DEFAULT_SET
@@ -440,6 +484,11 @@ def _coerce(key: str, value: Any) -> Any:
     """Turn a TOML or command-line value into the field's type."""
     group, name = _split_key(key)
     check = next(f for f in fields(GROUPS[group]) if f.name == name).metadata["check"]
+    if check == "choice":
+        text = value.strip() if isinstance(value, str) else value
+        if text not in CHOICES[key]:
+            raise ParameterError(f"{key} = {value!r}: must be one of {', '.join(map(repr, CHOICES[key]))}")
+        return text
     if isinstance(value, bool):
         raise ParameterError(f"{key} = {value!r}: expected a number")
     if isinstance(value, str):
@@ -449,7 +498,7 @@ def _coerce(key: str, value: Any) -> Any:
             raise ParameterError(f"{key} = {value!r}: not a number") from None
     if not isinstance(value, (int, float)):
         raise ParameterError(f"{key} = {value!r}: expected a number")
-    if check == "int1":
+    if check in ("int1", "int2", "even2", "bool01"):
         if not math.isfinite(value) or value != int(value):
             raise ParameterError(f"{key} = {value!r}: expected a whole number")
         return int(value)
@@ -457,6 +506,10 @@ def _coerce(key: str, value: Any) -> Any:
 
 
 def _check_value(key: str, check: str, v: Any) -> None:
+    if check == "choice":
+        if v not in CHOICES[key]:
+            raise ParameterError(f"{key} = {v!r}: must be one of {', '.join(map(repr, CHOICES[key]))}")
+        return
     if isinstance(v, float) and not math.isfinite(v):
         raise ParameterError(f"{key} = {v!r}: must be finite")
     bad = {
@@ -466,6 +519,11 @@ def _check_value(key: str, check: str, v: Any) -> None:
         "gt1": lambda: v <= 1,
         "tol": lambda: not (0 < v < 1),
         "int1": lambda: v < 1,
+        "int2": lambda: v < 2,
+        "even2": lambda: v < 2 or v % 2 != 0,
+        "bool01": lambda: v not in (0, 1),
+        "arc": lambda: not (0 < v < 180),
+        "poisson": lambda: not (0 <= v < 0.5),
         "divides720": lambda: v <= 0 or v > 1.0 or abs(720.0 / v - round(720.0 / v)) > 1e-9,
     }[check]()
     if bad:
@@ -475,6 +533,11 @@ def _check_value(key: str, check: str, v: Any) -> None:
             "gt1": "must be > 1",
             "tol": "must lie in (0, 1)",
             "int1": "must be a whole number >= 1",
+            "int2": "must be a whole number >= 2",
+            "even2": "must be an even whole number >= 2",
+            "bool01": "must be 0 or 1",
+            "arc": "must lie in (0, 180) deg",
+            "poisson": "must lie in [0, 0.5)",
             "divides720": "must be <= 1 deg and divide 720 deg",
         }[check]
         raise ParameterError(f"{key} = {v!r}: {need}")
@@ -494,6 +557,10 @@ def _validate(p: Params) -> None:
         raise ParameterError(f"piston.b = {pis.b!r}: the centre of gravity must lie on the skirt (0 < b < skirt_length = {pis.skirt_length!r})")
     if not p.engine.rod_cg < p.engine.conrod:
         raise ParameterError(f"engine.rod_cg = {p.engine.rod_cg!r}: must lie on the rod (< conrod = {p.engine.conrod!r})")
+    if not p.lube.crown <= pis.skirt_length:
+        raise ParameterError(f"lube.crown = {p.lube.crown!r}: the crown must lie on the skirt (0 <= crown <= skirt_length = {pis.skirt_length!r})")
+    if p.lube.richardson and (p.lube.n_circ % 4 or p.lube.n_axial % 2 or p.lube.n_axial < 4):
+        raise ParameterError(f"lube.richardson = 1 needs lube.n_circ divisible by 4 and an even lube.n_axial >= 4 (got {p.lube.n_circ} x {p.lube.n_axial})")
     if not p.engine.conrod > p.engine.crank_radius:
         raise ParameterError(f"engine.conrod = {p.engine.conrod!r}: must exceed the crank radius stroke/2 = {p.engine.crank_radius!r}")
 

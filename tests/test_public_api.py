@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 #: every package whose ``__init__`` declares a public surface
 PACKAGES = [
-    "pistones.models", "pistones.models.components",
+    "pistones.models", "pistones.models.components", "pistones.models.film",
     "pistones.analysis", "pistones.analysis.backends", "pistones.analysis.backends.ode",
     "pistones.analysis.backends.exudyn", "pistones.analysis.metrics", "pistones.analysis.study",
     "pistones.analysis.friction", "pistones.analysis.spectral", "pistones.analysis.plots",
