@@ -293,7 +293,7 @@ class Lube:
     poisson : float
         Poisson ratio ``nu`` of skirt and liner (-); ``E' = E/(1 - nu^2)``.
     n_circ : int
-        Film grid intervals around one side (-, even).
+        Film grid intervals around one side (-); even.
     n_axial : int
         Film grid intervals along the skirt (-).
     film_floor : float
