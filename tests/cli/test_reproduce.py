@@ -1,4 +1,5 @@
 """A tiny end-to-end reproduction: every artefact exists, the report references it, the HTML parses."""
+import pytest
 from __future__ import annotations
 
 from html.parser import HTMLParser
@@ -25,6 +26,7 @@ class _Collect(HTMLParser):
         self.stack.pop()
 
 
+@pytest.mark.slow  # the whole pipeline end to end (about a minute on an idle machine)
 def test_tiny_reproduction(tmp_path):
     out = tmp_path / "rep"
     rc = main(["reproduce", "--quick", "--mass-ratios", "12.5", "--kt", "40:80:40", "--ct", "0.01:0.02:0.01",
