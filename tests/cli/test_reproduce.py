@@ -1,6 +1,7 @@
 """A tiny end-to-end reproduction: every artefact exists, the report references it, the HTML parses."""
-import pytest
 from __future__ import annotations
+
+import pytest
 
 from html.parser import HTMLParser
 from pathlib import Path
