@@ -105,6 +105,25 @@ class SimulationResult:
         tail = self.cycle_metrics.isel(cycle=slice(-n, None))
         return {k: cycle_statistics(tail[k].values) for k in METRIC_KEYS if k in tail}
 
+    def penetration_check(self) -> dict[str, Any]:
+        """The largest corner penetration of the evaluated cycles against the radial clearance.
+
+        The Hertz corners are point contacts: a penetration deeper than the clearance means
+        the estimated contact (``contact.e_mod``, ``contact.radius``) is too soft for the loads,
+        and conclusions should be checked against those estimates (``pistones sensitivity``).
+        """
+        c = self.params.contact
+        pen = self.cycle_values("max_penetration") if "max_penetration" in self.cycle_metrics else np.array([])
+        worst = float(pen.max()) if pen.size else float("nan")
+        ratio = worst / c.clearance if pen.size else float("nan")
+        doc = {"max_penetration": worst, "clearance": c.clearance, "ratio_to_clearance": ratio,
+               "exceeds_clearance": bool(ratio > 1.0)}
+        if ratio > 1.0:
+            doc["warning"] = (f"the skirt corners sink {worst * 1e6:.1f} um into the liner, {ratio:.1f} x the "
+                              f"{c.clearance * 1e6:g} um clearance: the estimated contact (contact.e_mod = {c.e_mod:g} Pa, "
+                              f"contact.radius = {c.radius:g} m) is soft for these loads")
+        return doc
+
     def summary(self) -> dict[str, Any]:
         """The ``summary.json`` document (docs/model.md s.11)."""
         return {
@@ -122,6 +141,7 @@ class SimulationResult:
             "metrics": json_safe(self.metrics),
             "metrics_last10": {k: json_safe(v) for k, v in self.metrics_last().items()},
             "metric_units": {k: METRIC_UNITS[k] for k in self.metrics},
+            "plausibility": json_safe(self.penetration_check()),
             "timing": {"solve_s": self.solve_s},
             "solver": {"rtol": self.params.solver.rtol, "atol": self.params.solver.atol, **self.stats},
         }

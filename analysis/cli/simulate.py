@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from pistones.analysis.cli.common import add_param_args, params_from_args, pressure_from_args
@@ -126,6 +127,10 @@ def run(args) -> int:
     if pk:
         print(f"gas model: peak pressure {pk[0] / 1e5:.2f} bar at {pk[1]:.2f} deg ATDC ({main.pressure_source})")
     print("last cycle: " + ", ".join(f"{k} {v:.4g}" for k, v in m.items()))
+    for _, res in runs:
+        check = res.penetration_check()
+        if check.get("warning"):
+            print(f"pistones: warning: {'3-DOF' if res.nes else '2-DOF'} run: {check['warning']}", file=sys.stderr)
     print(f"wrote {out}/summary.json, timeseries.{args.format} and plots")
     return 0 if all(r.success for _, r in runs) else 1
 
