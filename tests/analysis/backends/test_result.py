@@ -16,14 +16,14 @@ def _result(penetrations):
 def test_penetration_beyond_the_clearance_warns_naming_the_contact_parameters():
     c = default_params().contact.clearance
     check = _result([0.5 * c, 2.5 * c, np.nan]).penetration_check()
-    assert check["max_penetration"] == 2.5 * c and check["ratio_to_clearance"] == 2.5
+    assert check["max_penetration"] == 2.5 * c and abs(check["ratio_to_clearance"] - 2.5) < 1e-12
     assert check["exceeds_clearance"] and "contact.e_mod" in check["warning"] and "contact.radius" in check["warning"]
 
 
 def test_penetration_within_the_clearance_is_quiet():
     c = default_params().contact.clearance
     check = _result([0.2 * c, 0.9 * c]).penetration_check()
-    assert not check["exceeds_clearance"] and "warning" not in check and check["ratio_to_clearance"] == 0.9
+    assert not check["exceeds_clearance"] and "warning" not in check and abs(check["ratio_to_clearance"] - 0.9) < 1e-12
 
 
 def test_repr_is_one_short_line():
