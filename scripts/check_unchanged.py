@@ -29,8 +29,11 @@ COMMANDS = {
                  "--workers", "1", "--no-plots", "--no-paper", "--quiet"],
 }
 #: keys whose values are allowed to differ (timings, the code-version hash, paths of the run)
-VOLATILE = re.compile(r"(code_version|timing|solve_s|wall|elapsed|seconds|_s$|time_s|duration)")
-HEX16 = re.compile(r"\b[0-9a-f]{16}\b")
+VOLATILE = re.compile(r"(code_version|timing|solve_s|wall|elapsed|seconds|_s$|time_s|duration|_key$|^key$)")
+#: hashes of inputs or code (16 to 64 hex digits)
+HEX16 = re.compile(r"\b[0-9a-f]{16,64}\b")
+#: the two output roots being compared, replaced by one placeholder
+ROOTS: list[str] = []
 
 
 def run(out: Path) -> None:
@@ -45,13 +48,19 @@ def run(out: Path) -> None:
             sys.exit(f"{name} failed ({r.returncode}): {r.stderr.strip().splitlines()[-1:]}")
 
 
+def _text(t: str) -> str:
+    for root in ROOTS:
+        t = t.replace(root, "<out>")
+    return HEX16.sub("<hash>", t)
+
+
 def _scrub(obj):
     if isinstance(obj, dict):
         return {k: ("<volatile>" if VOLATILE.search(k) else _scrub(v)) for k, v in obj.items()}
     if isinstance(obj, list):
         return [_scrub(v) for v in obj]
     if isinstance(obj, str):
-        return HEX16.sub("<hash>", obj)
+        return _text(obj)
     return obj
 
 
@@ -72,14 +81,15 @@ def _same(a: Path, b: Path) -> str | None:
             if not da.identical(db):
                 return "NetCDF differs"
         return None
-    ta = HEX16.sub("<hash>", a.read_text(errors="replace"))
-    tb = HEX16.sub("<hash>", b.read_text(errors="replace"))
+    ta = _text(a.read_text(errors="replace"))
+    tb = _text(b.read_text(errors="replace"))
     # wall times printed by the commands
     ta, tb = (re.sub(r"\d+(\.\d+)? ?s\b", "<t>", t) for t in (ta, tb))
     return None if ta == tb else "text differs"
 
 
 def compare(old: Path, new: Path) -> int:
+    ROOTS[:] = [str(old.resolve()), str(new.resolve()), str(old), str(new)]
     # run files are named by their input hash, which includes the code version: compare them
     # by content through sweep.nc / selection outputs instead
     skip = re.compile(r"(/runs/|/histories/|/evaluations/|\.lock$|\.log$)")
