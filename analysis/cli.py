@@ -6,7 +6,9 @@ Command modules import heavy libraries (numba, exudyn, matplotlib) inside their
 functions so that ``pistones --help`` stays fast.
 
 Errors: bad input (:class:`~pistones.models.ParameterError`, :class:`UsageError`) prints
-one line ``pistones: error: ...`` and exits with status 2, before anything is written.
+one line ``pistones: error: ...`` and exits with status 2, before anything is written; a
+fault while writing (disk full: :class:`~pistones.analysis.guards.WriteFault`) one line and
+status 1, with nothing half-written (docs/robustness.md).
 """
 from __future__ import annotations
 
@@ -50,10 +52,22 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from .guards import WriteFault, is_disk_full
+    from .outputs import tracking
+
     try:
-        rc = args.func(args)
+        out = _out_folder(args)
+        with tracking(out, args.command):
+            rc = args.func(args)
     except (ParameterError, UsageError) as exc:
         print(f"pistones: error: {exc}", file=sys.stderr)
+        return 2
+    except WriteFault as exc:
+        print(f"pistones: error: {exc}", file=sys.stderr)
+        return 1
+    except SystemExit as exc:  # raised by user code (a model script), not by pistones itself
+        print(f"pistones: error: {args.command}: SystemExit({exc.code!r}) raised inside the command "
+              f"(a model script calling sys.exit?)", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("pistones: interrupted", file=sys.stderr)
@@ -61,10 +75,32 @@ def main(argv=None) -> int:
     except Exception as exc:  # unexpected: one line unless debugging is asked for
         if os.environ.get("PISTONES_DEBUG"):
             raise
+        if is_disk_full(exc):
+            print(f"pistones: error: {args.command}: disk full ({exc}); nothing was left half-written, "
+                  f"rerun the same command to resume", file=sys.stderr)
+            return 1
         print(f"pistones: {args.command} failed: {type(exc).__name__}: {exc} (set PISTONES_DEBUG=1 for the traceback)",
               file=sys.stderr)
         return 1
     return int(rc or 0)
+
+
+def _out_folder(args):
+    """The command's output folder (``--out``; ``select`` defaults to ``--results``), checked
+    before any work: an existing file there is refused (exit 2). Temp files that killed
+    writes left in it are removed."""
+    from pathlib import Path
+
+    from .guards import remove_stale_temps
+
+    out = getattr(args, "out", None) or (getattr(args, "results", None) if args.command == "select" else None)
+    if out is None:
+        return None
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"--out {str(out)!r} exists and is not a directory")
+    remove_stale_temps(path)
+    return path
 
 
 if __name__ == "__main__":  # pragma: no cover

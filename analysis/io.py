@@ -1,6 +1,7 @@
 """Atomic output: a file appears complete or not at all (write to a temp file, then rename)."""
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -10,19 +11,57 @@ from typing import Any, Callable
 
 
 def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp_path)`` then move ``tmp_path`` onto ``path`` in one rename."""
+    """Call ``write(tmp_path)`` then move ``tmp_path`` onto ``path`` in one rename.
+
+    The temp file ``.NAME.tmp-PID-XXXX`` sits in the same folder (the rename is atomic) and
+    is named so that :func:`pistones.analysis.guards.remove_stale_temps` can clear it if
+    the process is killed. An OSError (disk full, I/O error) becomes a one-line
+    :class:`~pistones.analysis.guards.WriteFault` with no temp file left.
+    """
+    from .guards import write_fault
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-{os.getpid()}-", dir=path.parent)
+        os.close(fd)
+    except OSError as exc:
+        raise write_fault(path, exc) from None
     try:
         write(Path(tmp))
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise write_fault(path, exc) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    _record(path)
     return path
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` atomically after checking the disk has room for it (plus a margin)."""
+    from .guards import ensure_space
+
+    data = bytes(data)
+    ensure_space(path, len(data))
+
+    def write(p: Path) -> None:
+        with open(p, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+
+    return atomic_write(path, write)
+
+
+def _record(path: Path) -> None:
+    """Tell the output manifest of the running command (if any) that ``path`` was written."""
+    from . import outputs
+
+    outputs.record(path)
 
 
 def json_safe(d):
@@ -37,16 +76,20 @@ def json_safe(d):
 def write_json(path: str | Path, doc: Any) -> Path:
     """JSON with sorted keys (same inputs give the same bytes)."""
     text = json.dumps(doc, indent=2, sort_keys=True, allow_nan=False) + "\n"
-    return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
+    return atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def write_text(path: str | Path, text: str) -> Path:
-    return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
+    return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def write_netcdf(path: str | Path, ds) -> Path:
-    """An xarray Dataset as NetCDF4 through h5netcdf (no libnetcdf needed)."""
-    return atomic_write(path, lambda p: ds.to_netcdf(p, engine="h5netcdf"))
+def write_netcdf(path: str | Path, ds, **kw) -> Path:
+    """An xarray Dataset as NetCDF4 through h5netcdf (no libnetcdf needed).
+
+    The file is built in memory first and written only if the disk has room for it: h5py
+    crashes the process when the disk fills under it (docs/robustness.md).
+    """
+    return atomic_write_bytes(path, ds.to_netcdf(None, engine="h5netcdf", **kw))
 
 
 def save_figure(path: str | Path, fig, dpi: int = 120) -> Path:
@@ -58,7 +101,9 @@ def save_figure(path: str | Path, fig, dpi: int = 120) -> Path:
     # fixed metadata so identical figures give identical files
     meta = {"Software": None} if fmt == "png" else None
     try:
-        return atomic_write(path, lambda p: fig.savefig(p, format=fmt, dpi=dpi, metadata=meta))
+        buf = io.BytesIO()
+        fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
+        return atomic_write_bytes(path, buf.getvalue())
     finally:
         plt.close(fig)
 

@@ -117,6 +117,8 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
         eval_mask, keep_mask, params.solver.rtol, atol, 1e-3 * max_step, max_step, MAX_STEPS_PER_CYCLE * n)
     solve_s = time.perf_counter() - t0
     status = int(stats[0])
+    if status != 0:
+        hist, cyc = _blank_incomplete(hist, cyc, keep_mask, sched.grid_per_cycle, sched.grid_dt)
     history = _history(hist, keep_mask, sched, params)
     cycle_metrics = _cycle_dataset(cyc, eval_mask)
     cycle_metrics = add_power_loss(cycle_metrics, history, eval_mask, params)
@@ -129,6 +131,21 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
         stats={"steps": int(stats[1]), "rejected": int(stats[2]), "fev": int(stats[3]),
                "contact_switches": int(stats[4]), "switch_fallbacks": int(stats[5])},
         pressure_source=table.source)
+
+
+def _blank_incomplete(hist, cyc, keep_mask, grid_per_cycle, grid_dt):
+    """A failed run: NaN for every cycle it did not finish (its counters would read 0 and
+    its history rows are uninitialised), so they are reported as missing, never as zero."""
+    done = np.isfinite(cyc[:, ode.CYCLE_FIELDS.index("et_ts")])    # closed at each cycle's end
+    cyc = cyc.copy()
+    cyc[~done, :] = np.nan
+    hist = hist.copy()
+    for row, c in enumerate(np.flatnonzero(keep_mask)):
+        if not done[c]:
+            sl = slice(row * grid_per_cycle, (row + 1) * grid_per_cycle)
+            hist[sl, :] = np.nan
+            hist[sl, 0] = (c * grid_per_cycle + np.arange(grid_per_cycle)) * grid_dt   # the grid's times
+    return hist, cyc
 
 
 def _history(hist, keep_mask, sched, params) -> xr.Dataset | None:
@@ -175,7 +192,7 @@ def add_power_loss(cycle_metrics: xr.Dataset, history, eval_mask, params) -> xr.
         for i, c in enumerate(cycle_metrics["cycle"].values):
             # each stored cycle is one contiguous block of the history
             idx = np.flatnonzero(cyc == c)
-            if idx.size:
+            if idx.size and np.isfinite(cols[0][idx[0]:idx[-1] + 1]).all():   # NaN: not completed
                 sl = slice(idx[0], idx[-1] + 1)
                 values[i] = friction_losses(*(col[sl] for col in cols), params).mean_power
     return cycle_metrics.assign(power_loss_mean=("cycle", values))

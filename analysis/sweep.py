@@ -88,6 +88,9 @@ def inclusive_range(start: float, stop: float, step: float) -> tuple[float, ...]
     if stop < start:
         raise ParameterError(f"range {start}:{stop}:{step}: STOP must not be below START")
     n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    from .guards import check_axis_count
+
+    check_axis_count(n, f"{start}:{stop}:{step}")     # before generating the values
     return tuple(_clean(start + i * step) for i in range(n))
 
 
@@ -342,22 +345,86 @@ def _atomic_write_text(path: Path, text: str) -> None:
 
 
 def atomic_write_netcdf(ds, path: Path, **kw) -> None:
-    """Write an xarray Dataset as NetCDF (h5netcdf) via a temp file and ``os.replace``."""
-    from .io import atomic_write
+    """Write an xarray Dataset as NetCDF (h5netcdf): built in memory, space checked, then
+    written via a temp file and ``os.replace`` (:func:`pistones.analysis.io.write_netcdf`)."""
+    from .io import write_netcdf
 
-    atomic_write(path, lambda p: ds.to_netcdf(p, engine="h5netcdf", **kw))
+    write_netcdf(path, ds, **kw)
+
+
+#: cache files already reported as corrupt by this process (warn once each)
+_WARNED: set[str] = set()
+
+
+def _warn_corrupt(path: Path, why: str) -> None:
+    if str(path) not in _WARNED:
+        _WARNED.add(str(path))
+        print(f"pistones: warning: ignoring corrupt cache file {str(path)!r} ({why}); the run is recomputed",
+              file=sys.stderr, flush=True)
+
+
+def _run_doc_problem(doc: Any, key: str) -> str | None:
+    """Why a parsed run file is unusable (None if it is a well-formed record of ``key``)."""
+    if not isinstance(doc, dict):
+        return f"a JSON {type(doc).__name__}, not a run record"
+    if doc.get("key") != key:
+        return "its key does not match its file name"
+    r = doc.get("result")
+    if not isinstance(r, dict) or r.get("status") not in ("ok", "failed"):
+        return "no result with status ok/failed"
+    if not isinstance(r.get("cycles"), list) or not isinstance(r.get("metrics"), dict):
+        return "result lacks cycles/metrics"
+    n = len(r["cycles"])
+    for m, vals in r["metrics"].items():
+        if not isinstance(vals, list) or len(vals) != n or not all(v is None or isinstance(v, (int, float))
+                                                                   for v in vals):
+            return f"metric {m!r} is not a list of {n} numbers"
+    if not isinstance(r.get("message", ""), str):
+        return "message is not a string"
+    return None
 
 
 def read_run(out_dir: Path, key: str) -> dict[str, Any] | None:
-    """The stored record of a run, or None if absent or unreadable (then it is recomputed)."""
+    """The stored record of a run, or None if absent or unreadable (then it is recomputed).
+
+    A file that exists but is not a well-formed record (truncated, empty, garbage, valid
+    JSON of the wrong shape) is reported once on stderr, naming it, and treated as missing.
+    """
     path = Path(out_dir) / "runs" / f"{key}.json"
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
         return None
-    if doc.get("key") != key or doc.get("result", {}).get("status") not in ("ok", "failed"):
+    except (OSError, ValueError) as exc:
+        _warn_corrupt(path, f"unreadable: {exc}")
+        return None
+    try:
+        doc = json.loads(text)
+    except ValueError as exc:
+        _warn_corrupt(path, f"not JSON: {exc}")
+        return None
+    why = _run_doc_problem(doc, key)
+    if why is not None:
+        _warn_corrupt(path, why)
         return None
     return doc
+
+
+def history_ok(path: Path) -> bool:
+    """A stored history file opens as NetCDF with the recorded variables (else it is redone)."""
+    if not path.exists():
+        return False
+    try:
+        import xarray as xr
+
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            if "e_t" not in ds or ds.sizes.get("crank_angle_deg", 0) == 0:
+                raise ValueError("no e_t history")
+            ds["e_t"].values                                  # reads (and checks) the data
+    except Exception as exc:  # h5py raises OSError, KeyError, ValueError ... on damaged files
+        _warn_corrupt(path, f"not a readable history: {type(exc).__name__}")
+        return False
+    return True
 
 
 def write_run(out_dir: Path, task: Task, inputs: dict[str, Any], rec: dict[str, Any]) -> None:
@@ -471,7 +538,7 @@ def _needs_run(out_dir: Path, task: Task, retry_failed: bool) -> bool:
         return True
     if retry_failed and doc["result"]["status"] == "failed":
         return True
-    if task.history and doc["result"]["status"] == "ok" and not (out_dir / "histories" / f"{task.key}.nc").exists():
+    if task.history and doc["result"]["status"] == "ok" and not history_ok(out_dir / "histories" / f"{task.key}.nc"):
         return True
     return False
 
@@ -499,9 +566,12 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = Non
     """
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
+    base, tasks, inputs = build_tasks(spec)
+    from .guards import remove_stale_temps
+
     (out_dir / "runs").mkdir(parents=True, exist_ok=True)
     (out_dir / "histories").mkdir(exist_ok=True)
-    base, tasks, inputs = build_tasks(spec)
+    remove_stale_temps(out_dir)                   # of writes killed in an earlier sweep
     all_tasks = [base] + tasks
     todo = [t for t in all_tasks if _needs_run(out_dir, t, retry_failed)]
     n_failed_new = 0

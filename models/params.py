@@ -11,6 +11,16 @@ package. A user file is merged over it, so it needs only the values it changes;
 
 Bad input raises :class:`ParameterError` whose message is one line naming the
 offending key and value; the CLI turns it into exit status 2.
+
+Plausibility bounds: besides its sign, every value must lie in a physically sane range
+(``lo``/``hi`` of its field, the reason in ``why``; listed in the group docstrings and in the
+comments of ``data/crf450-estimate.toml``), and the geometry must close: the pin and the
+centre of gravity on the skirt, the rod longer than the crank radius and the pendulum with
+room to swing in the bore (:data:`MIN_SWING_DEG`). Most shipped values are estimates
+(docs/model.md); the bounds catch typing slips (a clearance in mm typed as m, an rpm in
+rad/s) before hours of computing. ``Params(..., bounds=False)`` / ``with_values(...,
+bounds=False)`` skips them for deliberate model tricks (an NNM model switching contact off
+with a 1 m clearance), never for user input.
 """
 from __future__ import annotations
 
@@ -29,19 +39,37 @@ class ParameterError(ValueError):
     """A parameter file, key or value that cannot be used (one-line message)."""
 
 
-def _f(unit: str, check: str = "positive", doc: str = ""):
-    return field(metadata={"unit": unit, "check": check, "doc": doc})
+def _f(unit: str, check: str = "positive", doc: str = "", lo: float | None = None, hi: float | None = None,
+       why: str = ""):
+    """A parameter field: unit, sign check, description and plausibility bounds ``lo <= v <= hi``."""
+    return field(metadata={"unit": unit, "check": check, "doc": doc, "lo": lo, "hi": hi, "why": why})
+
+
+#: the pendulum must have room to swing at least this far in the bore: its bob, ``L_t`` from
+#: the pin, moves ``L_t sin(gamma)`` sideways from a pin that sits up to ``c`` off the axis,
+#: so ``L_t sin(MIN_SWING_DEG) <= bore/2 - clearance``, i.e. ``L_t <= bore - 2 clearance``
+#: at 30 deg (the paper's 50 mm in a 96 mm bore has room for 73.6 deg)
+MIN_SWING_DEG = 30.0
 
 
 @dataclass(frozen=True)
 class Engine:
-    bore: float = _f("m", doc="cylinder bore B")
-    stroke: float = _f("m", doc="stroke (crank radius r = stroke/2)")
-    conrod: float = _f("m", doc="connecting-rod length l")
-    rpm: float = _f("rpm", doc="engine speed")
-    gravity: float = _f("m/s^2", "nonneg", doc="gravity along -x")
-    rod_mass: float = _f("kg", doc="connecting-rod mass (rigid-rod Exudyn option only)")
-    rod_inertia: float = _f("kg m^2", doc="connecting-rod inertia about its centre of gravity (rigid-rod option)")
+    """Engine geometry and speed.
+
+    Plausibility bounds: bore 10 mm .. 0.5 m, stroke 5 mm .. 0.5 m, conrod <= 1.5 m and longer
+    than stroke/2, rpm <= 20,000, gravity <= 100 m/s^2, rod mass <= 20 kg, rod inertia
+    <= 1 kg m^2, rod_cg on the rod.
+    """
+
+    bore: float = _f("m", doc="cylinder bore B", lo=0.01, hi=0.5, why="engine bores")
+    stroke: float = _f("m", doc="stroke (crank radius r = stroke/2)", lo=0.005, hi=0.5, why="engine strokes")
+    conrod: float = _f("m", doc="connecting-rod length l", hi=1.5, why="engine connecting rods")
+    rpm: float = _f("rpm", doc="engine speed", hi=20000.0, why="the fastest piston engines")
+    gravity: float = _f("m/s^2", "nonneg", doc="gravity along -x", hi=100.0, why="10 g")
+    rod_mass: float = _f("kg", doc="connecting-rod mass (rigid-rod Exudyn option only)", hi=20.0,
+                         why="single-cylinder rods")
+    rod_inertia: float = _f("kg m^2", doc="connecting-rod inertia about its centre of gravity (rigid-rod option)",
+                            hi=1.0, why="single-cylinder rods")
     rod_cg: float = _f("m", doc="rod centre of gravity from the crank pin (rigid-rod option)")
 
     @property
@@ -65,23 +93,38 @@ class Engine:
 
 @dataclass(frozen=True)
 class Gas:
-    compression_ratio: float = _f("-", "gt1")
-    gamma: float = _f("-", "gt1", doc="ratio of specific heats")
-    q_in: float = _f("J", "nonneg", doc="heat released per cycle")
-    theta_start: float = _f("deg", "finite", doc="Wiebe start of combustion (deg, 0 = firing TDC)")
-    theta_duration: float = _f("deg", doc="Wiebe burn duration")
-    wiebe_a: float = _f("-")
-    wiebe_m: float = _f("-")
-    p_ivc: float = _f("Pa", doc="pressure at inlet-valve closing (BDC)")
-    p_ref: float = _f("Pa", "nonneg", doc="pressure under the piston")
+    """Single-zone Wiebe gas model.
+
+    Plausibility bounds: compression ratio <= 30, gamma <= 5/3 (monatomic gas), q_in <= 100 kJ
+    per cycle, theta_start in [-180, 180] deg, burn duration <= 360 deg, wiebe_a <= 50,
+    wiebe_m <= 20, p_ivc <= 10 MPa, p_ref <= 10 MPa.
+    """
+
+    compression_ratio: float = _f("-", "gt1", hi=30.0, why="piston engines")
+    gamma: float = _f("-", "gt1", doc="ratio of specific heats", hi=5.0 / 3.0, why="a monatomic gas")
+    q_in: float = _f("J", "nonneg", doc="heat released per cycle", hi=1e5, why="a cylinder of a few litres")
+    theta_start: float = _f("deg", "finite", doc="Wiebe start of combustion (deg, 0 = firing TDC)", lo=-180.0,
+                            hi=180.0, why="the closed part of the cycle")
+    theta_duration: float = _f("deg", doc="Wiebe burn duration", hi=360.0, why="the closed part of the cycle")
+    wiebe_a: float = _f("-", hi=50.0, why="Wiebe efficiency factors (5-7 in use)")
+    wiebe_m: float = _f("-", hi=20.0, why="Wiebe form factors (1-4 in use)")
+    p_ivc: float = _f("Pa", doc="pressure at inlet-valve closing (BDC)", hi=1e7, why="boosted engines")
+    p_ref: float = _f("Pa", "nonneg", doc="pressure under the piston", hi=1e7, why="crankcase pressures")
 
 
 @dataclass(frozen=True)
 class Piston:
-    m_pis: float = _f("kg")
-    m_pin: float = _f("kg")
-    i_pis: float = _f("kg m^2", doc="piston inertia about the pin")
-    skirt_length: float = _f("m", doc="L_s")
+    """Piston mass, inertia and skirt geometry.
+
+    Plausibility bounds: piston mass <= 20 kg, pin mass <= 10 kg, inertia <= 1 kg m^2, skirt
+    length <= 0.5 m and no longer than the bore, pin (``a``) and centre of gravity (``b``)
+    on the skirt (``< skirt_length``).
+    """
+
+    m_pis: float = _f("kg", hi=20.0, why="pistons of engines up to a 0.5 m bore")
+    m_pin: float = _f("kg", hi=10.0, why="piston pins")
+    i_pis: float = _f("kg m^2", doc="piston inertia about the pin", hi=1.0, why="pistons")
+    skirt_length: float = _f("m", doc="L_s", hi=0.5, why="piston skirts")
     a: float = _f("m", doc="pin below the skirt top")
     b: float = _f("m", doc="centre of gravity below the skirt top")
 
@@ -93,44 +136,70 @@ class Piston:
 
 @dataclass(frozen=True)
 class Contact:
-    clearance: float = _f("m", doc="radial clearance c")
-    e_mod: float = _f("Pa", doc="elastic modulus E")
-    radius: float = _f("m", doc="Hertz radius R")
-    zeta: float = _f("-", "nonneg", doc="contact damping ratio")
+    """Skirt-liner contact.
+
+    Plausibility bounds: clearance <= 1 mm (piston clearances are 10-100 um) and below a
+    tenth of the bore, elastic modulus 1e8 .. 1e12 Pa (polymers to diamond), Hertz radius
+    <= 10 m, damping ratio <= 1 (critical).
+    """
+
+    clearance: float = _f("m", doc="radial clearance c", hi=1e-3, why="piston clearances of 10-100 um")
+    e_mod: float = _f("Pa", doc="elastic modulus E", lo=1e8, hi=1e12, why="engineering solids")
+    radius: float = _f("m", doc="Hertz radius R", hi=10.0, why="skirt curvatures")
+    zeta: float = _f("-", "nonneg", doc="contact damping ratio", hi=1.0, why="critical damping")
 
 
 @dataclass(frozen=True)
 class NES:
+    """The pendulum nonlinear energy sink.
+
+    Plausibility bounds: length with room to swing :data:`MIN_SWING_DEG` in the bore
+    (``L_t <= (bore/2 - clearance)/sin 30 deg = bore - 2 clearance``), mass ratio <= 100 %
+    (a pendulum heavier than the piston), k_t <= 1e6 Nm/rad^3, c_t <= 1000 Nms/rad.
+    """
+
     length: float = _f("m", doc="pendulum length L_t")
-    mass_ratio: float = _f("%", doc="epsilon = 100 m_t / (m_pis + m_pin)")
-    k_t: float = _f("Nm/rad^3", "nonneg", doc="cubic torsion stiffness")
-    c_t: float = _f("Nms/rad", "nonneg", doc="linear torsion damping")
+    mass_ratio: float = _f("%", doc="epsilon = 100 m_t / (m_pis + m_pin)", hi=100.0,
+                           why="a pendulum no heavier than the piston")
+    k_t: float = _f("Nm/rad^3", "nonneg", doc="cubic torsion stiffness", hi=1e6, why="torsion springs of this size")
+    c_t: float = _f("Nms/rad", "nonneg", doc="linear torsion damping", hi=1e3, why="torsion dampers of this size")
 
 
 @dataclass(frozen=True)
 class Friction:
-    eta0: float = _f("Pa s")
-    alpha: float = _f("1/Pa", "nonneg")
-    sigma: float = _f("m")
-    tau_e: float = _f("Pa")
-    c_pb: float = _f("-", "nonneg")
-    gamma_s: float = _f("-", "nonneg")
-    width: float = _f("m")
-    area: float = _f("m^2")
-    radius: float = _f("m")
-    roughness_group: float = _f("-")
-    slope_ratio: float = _f("-")
+    """Mixed-regime skirt friction.
+
+    Plausibility bounds: eta0 <= 10 Pa s, alpha <= 1e-7 1/Pa, roughness sigma <= 0.1 mm,
+    tau_e <= 1 GPa, c_pb <= 1, gamma_s <= 1, width <= 0.5 m, area <= 0.25 m^2, radius
+    <= 1000 m, roughness group <= 10, slope ratio <= 1.
+    """
+
+    eta0: float = _f("Pa s", hi=10.0, why="lubricating oils")
+    alpha: float = _f("1/Pa", "nonneg", hi=1e-7, why="piezo-viscous coefficients of oils (1-3e-8)")
+    sigma: float = _f("m", hi=1e-4, why="machined surfaces")
+    tau_e: float = _f("Pa", hi=1e9, why="Eyring stresses of oils")
+    c_pb: float = _f("-", "nonneg", hi=1.0, why="boundary friction coefficients")
+    gamma_s: float = _f("-", "nonneg", hi=1.0, why="limiting-shear slopes")
+    width: float = _f("m", hi=0.5, why="piston skirts")
+    area: float = _f("m^2", hi=0.25, why="piston skirts")
+    radius: float = _f("m", hi=1e3, why="skirt barrel radii")
+    roughness_group: float = _f("-", hi=10.0, why="Greenwood-Williamson roughness groups")
+    slope_ratio: float = _f("-", hi=1.0, why="asperity slope ratios")
 
 
 @dataclass(frozen=True)
 class Solver:
+    """Integrator tolerances (bounds: atol <= 1e-6 m, far below any clearance)."""
+
     rtol: float = _f("-", "tol")
-    atol: float = _f("m")
+    atol: float = _f("m", hi=1e-6, why="micrometre clearances")
 
 
 @dataclass(frozen=True)
 class Run:
-    cycles: int = _f("-", "int1")
+    """Run length and output grid (bounds: at most 100,000 cycles)."""
+
+    cycles: int = _f("-", "int1", hi=100_000, why="days of computing per run")
     stat_cycles: int = _f("-", "int1")
     output_step_deg: float = _f("deg", "divides720")
 
@@ -178,9 +247,13 @@ class Params:
     run: Run
     name: str = DEFAULT_SET
     info: Mapping[str, ParamInfo] = field(default_factory=dict, compare=False, repr=False)
+    #: check the plausibility bounds (module docstring); False only for internal model tricks
+    bounds: bool = field(default=True, compare=False, repr=False)
 
     def __post_init__(self):
         _validate(self)
+        if self.bounds:
+            _check_bounds(self)
 
     # -- derived quantities used by every model (kept here so both backends agree) --
     @property
@@ -202,8 +275,10 @@ class Params:
         group, name = _split_key(key)
         return getattr(getattr(self, group), name)
 
-    def with_values(self, values: Mapping[str, Any] | None = None, source: str = "override", **kw) -> "Params":
-        """A copy with ``{"group.key": value}`` replaced (validated)."""
+    def with_values(self, values: Mapping[str, Any] | None = None, source: str = "override",
+                    bounds: bool | None = None, **kw) -> "Params":
+        """A copy with ``{"group.key": value}`` replaced (validated; ``bounds=False`` skips the
+        plausibility bounds, default: as this set)."""
         values = dict(values or {})
         values.update({k.replace("__", "."): v for k, v in kw.items()})
         groups = {g: getattr(self, g) for g in GROUPS}
@@ -212,7 +287,7 @@ class Params:
             group, name = _split_key(key)
             groups[group] = replace(groups[group], **{name: _coerce(key, value)})
             info[key] = ParamInfo(FIELD_UNITS[key], source)
-        return Params(**groups, name=self.name, info=info)
+        return Params(**groups, name=self.name, info=info, bounds=self.bounds if bounds is None else bounds)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Nested plain dict ``{group: {key: value}}`` (JSON-serialisable)."""
@@ -274,6 +349,31 @@ def _check_value(key: str, check: str, v: Any) -> None:
             "divides720": "must be <= 1 deg and divide 720 deg",
         }[check]
         raise ParameterError(f"{key} = {v!r}: {need}")
+
+
+def _check_bounds(p: Params) -> None:
+    """Plausibility bounds of the fields (``lo``/``hi``) and of the geometry (module docstring)."""
+    for g, cls in GROUPS.items():
+        obj = getattr(p, g)
+        for fl in fields(cls):
+            md, v = fl.metadata, getattr(obj, fl.name)
+            lo, hi, unit = md.get("lo"), md.get("hi"), md["unit"]
+            why = f" ({md['why']})" if md.get("why") else ""
+            u = "" if unit == "-" else f" {unit}"
+            if lo is not None and v < lo:
+                raise ParameterError(f"{g}.{fl.name} = {v!r}: implausible, must be >= {lo:g}{u}{why}")
+            if hi is not None and v > hi:
+                raise ParameterError(f"{g}.{fl.name} = {v!r}: implausible, must be <= {hi:g}{u}{why}")
+    e, c = p.engine, p.contact
+    if c.clearance > 0.1 * e.bore:
+        raise ParameterError(f"contact.clearance = {c.clearance!r}: implausible, must be <= bore/10 = {0.1 * e.bore:g} m")
+    if p.piston.skirt_length > e.bore:
+        raise ParameterError(f"piston.skirt_length = {p.piston.skirt_length!r}: implausible, must be <= bore = "
+                             f"{e.bore:g} m")
+    room = (0.5 * e.bore - c.clearance) / math.sin(math.radians(MIN_SWING_DEG))
+    if p.nes.length > room:
+        raise ParameterError(f"nes.length = {p.nes.length!r}: the pendulum has no room to swing {MIN_SWING_DEG:g} deg "
+                             f"in the bore, must be <= (bore/2 - clearance)/sin({MIN_SWING_DEG:g} deg) = {room:.5g} m")
 
 
 def _validate(p: Params) -> None:

@@ -28,7 +28,7 @@ def test_kinetic_energy_is_model_energy(piston):
 
 
 def test_potential_adds_the_linear_liner(piston):
-    p = default_params().with_values({"contact.clearance": 1.0})
+    p = default_params().with_values({"contact.clearance": 1.0}, bounds=False)
     pe = float(model_energy(*Q, 0, 0, 0, p)[1])
     assert piston.potential(Q) == pytest.approx(pe + 0.5 * piston.liner_stiffness * (Q[0] ** 2 + Q[1] ** 2), rel=1e-13)
 

@@ -201,7 +201,8 @@ class PistonNES(MechanicalSystem):
         object.__setattr__(self, "_jac", jac)
         # contact switched off (clearance far beyond any NNM amplitude): model_energy then
         # gives exactly the kinetic, torsion and gravity energy of the free model
-        object.__setattr__(self, "_free", p.with_values({"contact.clearance": 1.0}, source="nnm: contact off"))
+        object.__setattr__(self, "_free", p.with_values({"contact.clearance": 1.0}, source="nnm: contact off",
+                                                           bounds=False))
 
     # -- mass -----------------------------------------------------------------------------
     def _mp(self, gamma):

@@ -1,0 +1,100 @@
+"""One writer per output folder: an advisory ``flock`` on ``DIR/.pistones.lock``.
+
+``pistones sweep`` and ``pistones optimise`` hold this lock on their ``--out`` folder while
+they run. A second writer on the same folder stops at once with exit status 2, naming the
+holder (PID, host, command and start time recorded in the lock file). The kernel drops
+an ``flock`` when its process dies, however it dies (SIGKILL included), so a lock left by
+a dead process is simply taken over; the file itself stays (emptied on release), which
+avoids the race of deleting a lock file another process has just opened.
+
+Worker processes forked by a sweep inherit the open lock; they die with the sweep
+(``PR_SET_PDEATHSIG``), so the lock never outlives the job.
+"""
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import socket
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+LOCK_NAME = ".pistones.lock"
+
+
+def _holder_text(fd: int, path: Path) -> str:
+    try:
+        os.lseek(fd, 0, os.SEEK_SET)
+        doc = json.loads(os.read(fd, 65536).decode("utf-8") or "{}")
+    except (OSError, ValueError):
+        doc = {}
+    if not isinstance(doc, dict) or "pid" not in doc:
+        return f"another process (see {path})"
+    return (f"PID {doc.get('pid')} on {doc.get('host', '?')} ({doc.get('command', '?')}, "
+            f"since {doc.get('started', '?')})")
+
+
+class FolderLock:
+    """An acquired lock; :meth:`release` (or the context manager) gives it back."""
+
+    def __init__(self, folder: str | Path, command: str | None = None):
+        self.folder = Path(folder)
+        self.path = self.folder / LOCK_NAME
+        self.command = command or " ".join(["pistones", *sys.argv[1:]])
+        self._fd: int | None = None
+
+    def acquire(self) -> "FolderLock":
+        from pistones.analysis.cli import UsageError
+
+        self.folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = _holder_text(fd, self.path)
+            os.close(fd)
+            raise UsageError(f"output folder {str(self.folder)!r} is in use by {holder}; wait for it to finish "
+                             f"or use another --out") from None
+        except OSError:
+            os.close(fd)
+            raise
+        info = {"pid": os.getpid(), "host": socket.gethostname(), "command": self.command,
+                "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+        os.ftruncate(fd, 0)
+        os.lseek(fd, 0, os.SEEK_SET)
+        try:
+            os.write(fd, (json.dumps(info) + "\n").encode("utf-8"))
+        except OSError:
+            pass                     # a full disk: the lock still holds, only its label is missing
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        if self._fd is None:
+            return
+        try:
+            os.ftruncate(self._fd, 0)
+        except OSError:
+            pass
+        fcntl.flock(self._fd, fcntl.LOCK_UN)
+        os.close(self._fd)
+        self._fd = None
+
+    def __enter__(self):
+        return self.acquire() if self._fd is None else self
+
+    def __exit__(self, *exc):
+        self.release()
+        return False
+
+
+@contextmanager
+def folder_lock(folder: str | Path, command: str | None = None):
+    """Hold the lock of ``folder`` for the ``with`` block (UsageError, exit 2, if taken)."""
+    lock = FolderLock(folder, command).acquire()
+    try:
+        yield lock
+    finally:
+        lock.release()
