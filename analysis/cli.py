@@ -52,9 +52,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from . import lock
     from .guards import WriteFault, is_disk_full
     from .outputs import tracking
 
+    held = lock.held_count()
     try:
         out = _out_folder(args)
         with tracking(out, args.command):
@@ -82,6 +84,8 @@ def main(argv=None) -> int:
         print(f"pistones: {args.command} failed: {type(exc).__name__}: {exc} (set PISTONES_DEBUG=1 for the traceback)",
               file=sys.stderr)
         return 1
+    finally:
+        lock.release_held(held)
     return int(rc or 0)
 
 

@@ -81,7 +81,7 @@ def load_script(path: str | Path):
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)
-    except Exception as exc:  # the user's script: report, do not crash with a traceback
+    except (Exception, SystemExit) as exc:  # the user's script: report, do not crash with a traceback
         raise ParameterError(f"model script {path.name}: {type(exc).__name__}: {exc}") from None
     build = getattr(module, "build", None)
     if not callable(build):
@@ -98,7 +98,11 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     mbs.variables["pistones.python_callbacks"] = bool(python_callbacks)
-    model = build(mbs, params, table, **(build_kwargs or {}))
+    try:
+        model = build(mbs, params, table, **(build_kwargs or {}))
+    except SystemExit as exc:  # a script must not end pistones (it would exit silently)
+        raise ParameterError(f"model script {Path(model_script or '').name or 'default'}: build() called "
+                             f"SystemExit({exc.code!r})") from None
     return sc, mbs, model
 
 

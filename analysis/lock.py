@@ -90,6 +90,27 @@ class FolderLock:
         return False
 
 
+#: locks taken with :func:`hold`, released by the CLI when the command ends
+_HELD: list[FolderLock] = []
+
+
+def hold(folder: str | Path, command: str | None = None) -> FolderLock:
+    """Take the lock of ``folder`` until :func:`release_held` (the CLI calls it after each command)."""
+    lock = FolderLock(folder, command).acquire()
+    _HELD.append(lock)
+    return lock
+
+
+def held_count() -> int:
+    return len(_HELD)
+
+
+def release_held(since: int = 0) -> None:
+    """Release the locks taken by :func:`hold` after the first ``since`` ones."""
+    while len(_HELD) > since:
+        _HELD.pop().release()
+
+
 @contextmanager
 def folder_lock(folder: str | Path, command: str | None = None):
     """Hold the lock of ``folder`` for the ``with`` block (UsageError, exit 2, if taken)."""

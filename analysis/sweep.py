@@ -148,7 +148,12 @@ class Grid:
         if self.epsilon[0] <= 0:
             raise ParameterError(f"grid epsilon = {self.epsilon[0]!r}: mass ratios must be > 0")
         if self.k_t[0] < 0 or self.c_t[0] < 0:
-            raise ParameterError("grid k_t and c_t must be >= 0")
+            raise ParameterError(f"grid k_t = {self.k_t[0]!r}, c_t = {self.c_t[0]!r}: k_t and c_t must be >= 0")
+
+    def check(self, params: Params) -> None:
+        """Refuse a grid whose extreme designs ``params`` cannot take (ParameterError), before any run."""
+        for e, k, c in ((self.epsilon[0], self.k_t[0], self.c_t[0]), (self.epsilon[-1], self.k_t[-1], self.c_t[-1])):
+            params.with_values({"nes.mass_ratio": e, "nes.k_t": k, "nes.c_t": c}, source="grid")
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -780,8 +785,17 @@ def load_dataset(out_dir: str | Path):
     path = Path(out_dir) / "sweep.nc"
     if not path.exists():
         raise ParameterError(f"no sweep results in {str(out_dir)!r} (expected {path.name}; run 'pistones sweep' first)")
-    with xr.open_dataset(path, engine="h5netcdf") as ds:
-        return ds.load()
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            ds = ds.load()
+    except Exception as exc:  # truncated, empty or not HDF5: h5py/xarray raise OSError, ValueError, ...
+        raise ParameterError(f"{str(path)!r} is not a readable NetCDF file ({type(exc).__name__}); rerun "
+                             f"'pistones sweep' into {str(out_dir)!r} to rewrite it") from None
+    need = {"epsilon", "k_t", "c_t", "cycle", "status"}
+    if ds.attrs.get("title") != "pistones NES design sweep" or not need <= set(ds.variables):
+        raise ParameterError(f"{str(path)!r} is not a pistones sweep result (no {', '.join(sorted(need))} or "
+                             f"title attribute)")
+    return ds
 
 
 # label results with the ODE code as imported, not as it may be edited later in this process

@@ -220,13 +220,17 @@ def read_pressure_csv(path: str | Path, step_deg: float = TABLE_STEP_DEG) -> Pre
         lines = path.read_text(encoding="utf-8").splitlines()
     except OSError as exc:
         raise ParameterError(f"cannot read pressure trace {str(path)!r}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ParameterError(f"pressure trace {str(path)!r} is not UTF-8 text (a binary file?)") from None
     rows = []
     for i, line in enumerate(lines, 1):
         if not line.strip():
             continue
         cells = [c.strip() for c in line.replace(";", ",").split(",")]
-        if len(cells) < 2:
-            raise ParameterError(f"{path.name} line {i}: expected 'crank angle deg, pressure Pa', got {line.strip()!r}")
+        if len(cells) != 2:
+            # exactly two columns: a third one is not silently dropped (which column is the pressure?)
+            raise ParameterError(f"{path.name} line {i}: expected 2 columns 'crank angle deg, pressure Pa', "
+                                 f"got {len(cells)}: {line.strip()!r}")
         try:
             rows.append((float(cells[0]), float(cells[1])))
         except ValueError:

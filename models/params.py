@@ -401,6 +401,8 @@ def _read_toml(path: Path) -> dict:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ParameterError(f"cannot read parameter file {str(path)!r}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ParameterError(f"parameter file {str(path)!r} is not UTF-8 text (a binary file?)") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -85,10 +85,17 @@ def run(args) -> int:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     if not 0.0 < args.confidence < 1.0:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
+    from pistones.analysis.guards import check_search_size
+
+    check_search_size(args.pop_size, args.budget, params.run.cycles, workers=args.workers)
+    if not 0.0 < args.max_swing <= 90.0:
+        raise UsageError(f"--max-swing {args.max_swing!r}: must lie in (0, 90] deg")
     space = design_space(params, mass_ratio=_bounds(args.mass_ratio_range, "mass-ratio-range"),
                          k_t=_bounds(args.kt_range, "kt-range"), c_t=_bounds(args.ct_range, "ct-range"),
                          length=None if args.lt_range is None else _bounds(args.lt_range, "lt-range"),
                          max_swing_deg=args.max_swing)
+    for corner in (space.lower, space.upper):            # the box's extreme designs must be valid
+        params.with_values(space.values(corner), source="optimise range")
     selection = None
     if args.selection:
         try:
@@ -111,6 +118,9 @@ def run(args) -> int:
                   flush=True)
 
     out = Path(args.out)
+    from pistones.analysis.lock import hold
+
+    hold(out, "pistones optimise")         # released by the CLI when the command ends
     res = run_optimise(params, space, out, budget=args.budget, pop_size=args.pop_size, seed=args.seed,
                        pressure=pressure, workers=args.workers, scheduler=args.scheduler, references=refs,
                        confidence=args.confidence, on_generation=progress)

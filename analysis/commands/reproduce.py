@@ -109,6 +109,28 @@ def _has_optimum(selection_dir: Path) -> bool:
     return any(not (r.get("optimum") or {}).get("na", True) for r in doc.get("mass_ratios", []))
 
 
+def _check_stage_options(args, params) -> None:
+    """The options reproduce hands to its stages, checked up front (UsageError/ParameterError, exit 2)."""
+    from pistones.analysis.cli import UsageError
+    from pistones.analysis.guards import check_sweep_size
+    from pistones.analysis.sweep import Grid, parse_list, parse_range
+
+    if args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be >= 1")
+    if args.cycles is not None and args.cycles < 2:
+        raise UsageError(f"--cycles {args.cycles}: must be >= 2 (the optimiser's objectives need two evaluated cycles)")
+    if args.cycles is not None:
+        params.with_values({"run.cycles": args.cycles}, source="--cycles")
+    sweep = dict(zip(QUICK["sweep"][::2], QUICK["sweep"][1::2])) if args.quick else {}
+    eps = args.grid_eps or sweep.get("--mass-ratios", "5:20:2.5")
+    kt = args.grid_kt or sweep.get("--kt", "10:110:5")
+    ct = args.grid_ct or sweep.get("--ct", "0:0.04:0.005")
+    grid = Grid(parse_list(eps, "mass-ratios"), parse_range(kt, "kt"), parse_range(ct, "ct"))
+    for e, k, c in (grid.epsilon[0], grid.k_t[0], grid.c_t[0]), (grid.epsilon[-1], grid.k_t[-1], grid.c_t[-1]):
+        params.with_values({"nes.mass_ratio": e, "nes.k_t": k, "nes.c_t": c}, source="grid")
+    check_sweep_size(grid.shape, args.cycles or params.run.cycles, workers=args.workers)
+
+
 def run(args) -> int:
     from pistones.analysis.cli import COMMANDS, UsageError, main
     from .._reproduce_report import write_report
@@ -119,6 +141,7 @@ def run(args) -> int:
     bad = [s for s in only if s not in STAGES]
     if bad:
         raise UsageError(f"--only {bad[0]!r}: stages are {', '.join(STAGES)}")
+    _check_stage_options(args, params)      # refuse what a stage would refuse, before writing anything
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cmds = stage_commands(args, out)

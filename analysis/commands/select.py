@@ -32,12 +32,14 @@ def run(args) -> int:
     from pistones.analysis.selection import format_tables, study_report, tables_csv
     from pistones.analysis.sweep import load_dataset
 
+    if args.eval_cycles is not None and args.eval_cycles < 2:
+        raise UsageError(f"--eval-cycles {args.eval_cycles}: need at least 2")
     if not 0.0 <= args.threshold <= 1.0:
         raise UsageError(f"--threshold {args.threshold!r}: must lie in [0, 1]")
     if not 0.0 < args.confidence < 1.0:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
-    if args.tie_tol < 0:
-        raise UsageError(f"--tie-tol {args.tie_tol!r}: must be >= 0")
+    if not args.tie_tol >= 0 or args.tie_tol == float("inf"):     # refuses nan and inf too
+        raise UsageError(f"--tie-tol {args.tie_tol!r}: must be finite and >= 0")
     ds = load_dataset(args.results)
     n_have = ds.sizes["cycle"]
     if args.eval_cycles is not None and not 2 <= args.eval_cycles <= n_have:

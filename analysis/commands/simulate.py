@@ -64,6 +64,10 @@ def run(args) -> int:
         raise UsageError("--rod needs the Exudyn backend (the direct ODE has the massless rod of SPEC s.3)")
     want_nes = args.nes or args.compare or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
     out = Path(args.out)
+    if args.model is not None:
+        from pistones.analysis.guards import check_model_script
+
+        check_model_script(args.model, params, pressure, nes_models=(want_nes,))
 
     runs = []
     if args.compare:

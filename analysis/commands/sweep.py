@@ -32,6 +32,8 @@ def register(sub) -> None:
     add_scale_out_args(b, "the tasks")
     b.add_argument("--retry-failed", action="store_true", help="run tasks stored as failed again")
     b.add_argument("--quiet", action="store_true", help="no progress bar")
+    b.add_argument("--max-designs", type=int, metavar="N", default=None,
+                   help="refuse grids of more than N designs (default 100,000; docs/robustness.md)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (also the run cache)")
     p.set_defaults(func=run)
 
@@ -66,11 +68,23 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     backend = "exudyn" if args.model else (args.backend or "ode")
+    from pistones.analysis.guards import check_model_script, check_sweep_size
+    from pistones.analysis.lock import folder_lock
+
+    if args.max_designs is not None and args.max_designs < 1:
+        raise UsageError(f"--max-designs {args.max_designs}: must be >= 1")
     grid = Grid(parse_list(args.mass_ratios, "mass-ratios"), parse_range(args.kt_range, "kt"), parse_range(args.ct_range, "ct"))
+    check_sweep_size(grid.shape, params.run.cycles, backend=backend, workers=args.workers,
+                     max_designs=args.max_designs)
+    grid.check(params)
+    pressure = pressure_from_args(args)
     spec = SweepSpec(params=params, grid=grid, backend=backend, model=args.model,
-                     pressure=pressure_from_args(args), keep_history=_keep_history(args.keep_history))
-    res = run_sweep(spec, Path(args.out), workers=args.workers, scheduler=args.scheduler,
-                    progress=not args.quiet, retry_failed=args.retry_failed)
+                     pressure=pressure, keep_history=_keep_history(args.keep_history))
+    if args.model is not None:
+        check_model_script(args.model, params, pressure)      # exit 2 before any run, as simulate
+    with folder_lock(args.out, "pistones sweep"):
+        res = run_sweep(spec, Path(args.out), workers=args.workers, scheduler=args.scheduler,
+                        progress=not args.quiet, retry_failed=args.retry_failed)
     e, k, c = grid.shape
     print(f"sweep [{backend}] {params.engine.rpm:g} rpm, {params.run.cycles} cycles (last {params.run.stat_cycles} "
           f"evaluated): {res.n_tasks} runs = 1 baseline + {e} x {k} x {c} designs; computed {res.n_computed}, "

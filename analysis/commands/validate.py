@@ -36,6 +36,10 @@ def run(args) -> int:
     if cycles < 1:
         raise UsageError(f"--cycles {cycles!r}: must be >= 1")
     nes = args.nes or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
+    if args.model is not None:
+        from pistones.analysis.guards import check_model_script
+
+        check_model_script(args.model, params, pressure, nes_models=(nes,))
 
     from pistones.analysis.validation import compare, tight
 
