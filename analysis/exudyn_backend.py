@@ -78,6 +78,8 @@ def load_script(path: str | Path):
     if not path.is_file():
         raise ParameterError(f"model script {str(path)!r} not found")
     spec = importlib.util.spec_from_file_location(f"pistones_model_{path.stem}", path)
+    if spec is None or spec.loader is None:
+        raise ParameterError(f"model script {str(path)!r}: not a Python file (.py)")
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)

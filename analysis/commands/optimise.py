@@ -102,7 +102,7 @@ def run(args) -> int:
             selection = json.loads(Path(args.selection).read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
             raise UsageError(f"--selection {args.selection!r}: cannot read ({exc})") from None
-        if selection.get("schema") != "pistones.selection/1":
+        if not isinstance(selection, dict) or selection.get("schema") != "pistones.selection/1":
             raise UsageError(f"--selection {args.selection!r}: not a pistones selection.json")
     bases = ("last", "mean") if args.selection_basis == "both" else (args.selection_basis,)
     refs = reference_designs(params, selection, paper=not args.no_paper, bases=bases)

@@ -1,0 +1,374 @@
+"""Bad input over all ten commands: exit status 2, one line naming the value or file, nothing written.
+
+Table-driven (issue 15). Every case runs the CLI in-process; almost all fail before any
+computation. Placeholders ``{name}`` in a case are the fixture files of :func:`files`.
+For each case the test asserts:
+
+- the exit status is 2 (argparse's own errors raise ``SystemExit(2)``);
+- stderr is one line, holds the expected fragment (the value or the file), no traceback;
+- ``--out`` was not created (for the existing-file cases: the file is unchanged).
+"""
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from pistones.analysis.cli import main
+
+# --------------------------------------------------------------------------- fixture files
+
+MODEL_SYNTAX = "def build(mbs, params, table:\n    pass\n"
+MODEL_RAISES = "raise RuntimeError('broken on import')\n"
+MODEL_EXIT = "import sys\nsys.exit(3)\n"
+MODEL_NOBUILD = "x = 1\n"
+MODEL_BUILD_RAISES = "def build(mbs, params, table, **kw):\n    raise ValueError('bad build')\n"
+MODEL_BUILD_EXIT = "def build(mbs, params, table, **kw):\n    raise SystemExit(3)\n"
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("inputs")
+    f = {}
+
+    def put(name, content):
+        p = d / name
+        if isinstance(content, bytes):
+            p.write_bytes(content)
+        else:
+            p.write_text(content)
+        f[name.replace(".", "_")] = str(p)
+
+    put("binary.bin", bytes(range(256)) * 4)
+    put("bad.toml", "[engine\nbore = 1\n")
+    put("unit.toml", "[engine]\nbore = { value = 96, unit = \"mm\" }\n")
+    put("group.toml", "[bogus]\nx = 1\n")
+    put("clearance.toml", "[contact]\nclearance = 1.0\n")
+    put("p3.csv", "0,1e5,7\n" + "".join(f"{a},1e5,7\n" for a in range(10, 730, 10)))
+    put("pnan.csv", "0,1e5\n" + "".join(f"{a},{'nan' if a == 100 else '1e5'}\n" for a in range(10, 730, 10)))
+    put("pword.csv", "angle,p\n0,1e5\n10,oops\n20,1e5\n720,1e5\n")
+    put("pfew.csv", "0,1e5\n720,1e5\n")
+    put("pdec.csv", "0,1e5\n20,1e5\n10,1e5\n720,1e5\n")
+    put("pshort.csv", "".join(f"{a},1e5\n" for a in range(0, 400, 10)))
+    put("pneg.csv", "".join(f"{a},{-1 if a == 50 else 1e5}\n" for a in range(0, 730, 10)))
+    put("syntax.py", MODEL_SYNTAX)
+    put("raises.py", MODEL_RAISES)
+    put("sysexit.py", MODEL_EXIT)
+    put("nobuild.py", MODEL_NOBUILD)
+    put("buildraises.py", MODEL_BUILD_RAISES)
+    put("buildexit.py", MODEL_BUILD_EXIT)
+    put("sel_garbage.json", "{not json")
+    put("sel_schema.json", '{"schema": "other/1"}')
+    put("sel_list.json", "[]")
+    existing = d / "existing_file"
+    existing.write_text("user data\n")
+    f["existing"] = str(existing)
+    # sweep result folders that select must refuse
+    for name, content in (("truncated", None), ("empty", b""), ("garbage", b"not a netcdf file at all" * 10),
+                          ("foreign", None), ("nosweep", None)):
+        sub = d / f"res_{name}"
+        sub.mkdir()
+        f[f"res_{name}"] = str(sub)
+        if name == "nosweep":
+            continue
+        if name in ("truncated", "foreign"):
+            import xarray as xr
+
+            ds = xr.Dataset({"a": ("x", np.arange(1000.0))}, attrs={"title": "someone else's data"})
+            data = bytes(ds.to_netcdf(None, engine="h5netcdf"))
+            content = data[: len(data) // 2] if name == "truncated" else data
+        (sub / "sweep.nc").write_bytes(content)
+    # friction --results folders
+    for name, text in (("garbage", "{oops"), ("none", '{"schema": "pistones.selection/1", "mass_ratios": []}')):
+        sub = d / f"selres_{name}"
+        sub.mkdir()
+        (sub / "selection.json").write_text(text)
+        f[f"selres_{name}"] = str(sub)
+    f["missing"] = str(d / "does_not_exist")
+    return f
+
+
+# --------------------------------------------------------------------------- the table
+
+#: bad parameter input shared by every command that reads the parameter set
+PARAM_CASES = [
+    (["--set", "contact.clearance=1"], "contact.clearance = 1.0"),
+    (["--set", "contact.clearance=0.002"], "contact.clearance = 0.002"),
+    (["--set", "engine.rpm=25000"], "engine.rpm = 25000.0"),
+    (["--set", "nes.length=1"], "nes.length = 1.0"),
+    (["--set", "piston.m_pis=-1"], "piston.m_pis = -1.0"),
+    (["--set", "piston.a=0.03"], "piston.a = 0.03"),
+    (["--set", "nes.bogus=1"], "nes.bogus"),
+    (["--set", "contact.clearance=nan"], "contact.clearance = nan"),
+    (["--set", "engine.bore=abc"], "engine.bore = 'abc'"),
+    (["--set", "noequals"], "noequals"),
+    (["--set", "gas.gamma=3"], "gas.gamma = 3.0"),
+    (["--set", "nes.mass_ratio=150"], "nes.mass_ratio = 150.0"),
+    (["--set", "engine.conrod=0.01"], "conrod = 0.01"),
+    (["--set", "solver.rtol=2"], "solver.rtol = 2.0"),
+    (["--set", "contact.e_mod=1e15"], "contact.e_mod = 1000000000000000.0"),
+    (["--params", "{missing}"], "does_not_exist"),
+    (["--params", "{binary_bin}"], "binary.bin"),
+    (["--params", "{bad_toml}"], "bad.toml"),
+    (["--params", "{unit_toml}"], "engine.bore"),
+    (["--params", "{clearance_toml}"], "contact.clearance = 1.0"),
+]
+
+#: bad --pressure-trace files (commands with a run)
+PRESSURE_CASES = [
+    (["--pressure-trace", "{missing}"], "does_not_exist"),
+    (["--pressure-trace", "{binary_bin}"], "binary.bin"),
+    (["--pressure-trace", "{p3_csv}"], "p3.csv"),
+    (["--pressure-trace", "{pnan_csv}"], "pnan.csv"),
+    (["--pressure-trace", "{pword_csv}"], "pword.csv"),
+    (["--pressure-trace", "{pfew_csv}"], "pfew.csv"),
+    (["--pressure-trace", "{pdec_csv}"], "pdec.csv"),
+    (["--pressure-trace", "{pshort_csv}"], "pshort.csv"),
+    (["--pressure-trace", "{pneg_csv}"], "pneg.csv"),
+]
+
+#: minimal valid arguments of each command (besides --out)
+BASE = {
+    "simulate": ["--backend", "ode", "--cycles", "2", "--no-plots"],
+    "validate": ["--cycles", "1", "--no-plots"],
+    "sweep": ["--mass-ratios", "10", "--kt", "50", "--ct", "0.01", "--cycles", "2", "--eval-cycles", "2",
+              "--quiet", "--workers", "1"],
+    "select": ["--results", "{res_nosweep}", "--no-plots"],
+    "friction": ["--cycles", "2", "--plot-designs", "none"],
+    "speeds": ["--rpm", "3000", "--cycles", "2"],
+    "nnm": ["--system", "duffing", "--max-steps", "2"],
+    "fep": ["--no-cloud", "--backbone-kt", "0"],
+    "optimise": ["--budget", "4", "--pop-size", "4", "--cycles", "2", "--eval-cycles", "2", "--no-plots", "--quiet",
+                 "--workers", "1"],
+    "reproduce": ["--only", "fep", "--cycles", "2"],
+}
+WITH_PARAMS = ["simulate", "validate", "sweep", "friction", "speeds", "fep", "optimise", "reproduce"]
+WITH_PRESSURE = ["simulate", "validate", "sweep", "friction", "optimise"]
+
+SPECIFIC = [
+    # simulate
+    ("simulate", ["--rpm", "0"], "engine.rpm = 0.0"),
+    ("simulate", ["--rpm", "30000"], "engine.rpm = 30000.0"),
+    ("simulate", ["--cycles", "0"], "run.cycles"),
+    ("simulate", ["--cycles", "1000000"], "run.cycles = 1000000"),
+    ("simulate", ["--rod", "rigid"], "--rod"),
+    ("simulate", ["--mass-ratio", "200"], "nes.mass_ratio = 200.0"),
+    ("simulate", ["--kt", "-1"], "nes.k_t = -1.0"),
+    ("simulate", ["--ct", "-1"], "nes.c_t = -1.0"),
+    ("simulate", ["--model", "{missing}"], "does_not_exist"),
+    ("simulate", ["--model", "{syntax_py}"], "syntax.py"),
+    ("simulate", ["--model", "{raises_py}"], "raises.py"),
+    ("simulate", ["--model", "{sysexit_py}"], "sysexit.py"),
+    ("simulate", ["--model", "{nobuild_py}"], "nobuild.py"),
+    ("simulate", ["--model", "{buildraises_py}"], "buildraises.py"),
+    ("simulate", ["--model", "{buildexit_py}"], "buildexit.py"),
+    ("simulate", ["--model", "{binary_bin}"], "binary"),
+    ("simulate", ["--cycles", "many"], "many"),
+    ("simulate", ["--format", "xls"], "xls"),
+    ("simulate", ["--out", "{existing}"], "existing_file"),
+    # validate
+    ("validate", ["--step", "0"], "--step 0.0"),
+    ("validate", ["--step", "5"], "--step 5.0"),
+    ("validate", ["--cycles", "0"], "run.cycles = 0"),
+    ("validate", ["--model", "{missing}"], "does_not_exist"),
+    ("validate", ["--model", "{syntax_py}"], "syntax.py"),
+    ("validate", ["--model", "{sysexit_py}"], "sysexit.py"),
+    ("validate", ["--out", "{existing}"], "existing_file"),
+    # sweep
+    ("sweep", ["--mass-ratios", "abc"], "abc"),
+    ("sweep", ["--mass-ratios", ","], "--mass-ratios ','"),
+    ("sweep", ["--mass-ratios", "0,5"], "epsilon = 0.0"),
+    ("sweep", ["--mass-ratios", "150"], "nes.mass_ratio = 150.0"),
+    ("sweep", ["--kt", "10:5:1"], "10.0:5.0:1.0"),
+    ("sweep", ["--kt", "0:1e12:1"], "1e+12"),
+    ("sweep", ["--kt", "a:b:c"], "a:b:c"),
+    ("sweep", ["--kt", "1:2"], "1:2"),
+    ("sweep", ["--kt", "2e6"], "nes.k_t = 2000000.0"),
+    ("sweep", ["--ct=-1:0:0.5"], "c_t = -1.0"),
+    ("sweep", ["--ct", "0:0.04:0"], "0.0:0.04:0.0"),
+    ("sweep", ["--mass-ratios", "1:100:0.1", "--kt", "0:1000:1", "--ct", "0:1:0.1"], "designs"),
+    ("sweep", ["--max-designs", "0"], "--max-designs 0"),
+    ("sweep", ["--eval-cycles", "5"], "--eval-cycles 5"),
+    ("sweep", ["--keep-history", "abc"], "abc"),
+    ("sweep", ["--workers", "0"], "--workers 0"),
+    ("sweep", ["--model", "{missing}"], "does_not_exist"),
+    ("sweep", ["--model", "{syntax_py}"], "syntax.py"),
+    ("sweep", ["--model", "{raises_py}"], "raises.py"),
+    ("sweep", ["--model", "{sysexit_py}"], "sysexit.py"),
+    ("sweep", ["--model", "{buildraises_py}"], "buildraises.py"),
+    ("sweep", ["--backend", "ode", "--model", "{syntax_py}"], "--backend ode"),
+    ("sweep", ["--backend", "bogus"], "bogus"),
+    ("sweep", ["--out", "{existing}"], "existing_file"),
+    # select
+    ("select", ["--results", "{missing}"], "does_not_exist"),
+    ("select", ["--results", "{res_nosweep}"], "res_nosweep"),
+    ("select", ["--results", "{res_truncated}"], "res_truncated"),
+    ("select", ["--results", "{res_empty}"], "res_empty"),
+    ("select", ["--results", "{res_garbage}"], "res_garbage"),
+    ("select", ["--results", "{res_foreign}"], "res_foreign"),
+    ("select", ["--threshold", "2"], "--threshold 2.0"),
+    ("select", ["--threshold", "nan"], "--threshold nan"),
+    ("select", ["--confidence", "1"], "--confidence 1.0"),
+    ("select", ["--confidence", "nan"], "--confidence nan"),
+    ("select", ["--tie-tol", "nan"], "--tie-tol nan"),
+    ("select", ["--tie-tol", "-1"], "--tie-tol -1.0"),
+    ("select", ["--tie-tol", "inf"], "--tie-tol inf"),
+    ("select", ["--eval-cycles", "1"], "--eval-cycles 1"),
+    ("select", ["--plot-basis", "x"], "'x'"),
+    ("select", ["--out", "{existing}"], "existing_file"),
+    # friction
+    ("friction", ["--plot-designs", "abc"], "abc"),
+    ("friction", ["--plot-designs", "1:2"], "1:2"),
+    ("friction", ["--designs", "12.5:80"], "12.5:80"),
+    ("friction", ["--designs", "150:80:0.02"], "nes.mass_ratio = 150.0"),
+    ("friction", ["--designs", "nan:1:1"], "nan:1:1"),
+    ("friction", ["--designs", "12.5:-80:0.02"], "nes.k_t = -80.0"),
+    ("friction", ["--results", "{missing}"], "does_not_exist"),
+    ("friction", ["--results", "{selres_garbage}"], "selres_garbage"),
+    ("friction", ["--results", "{selres_none}"], "selres_none"),
+    ("friction", ["--cycles", "0"], "--cycles 0"),
+    ("friction", ["--mass-ratio", "200"], "nes.mass_ratio = 200.0"),
+    ("friction", ["--rpm", "-5"], "engine.rpm = -5.0"),
+    ("friction", ["--out", "{existing}"], "existing_file"),
+    # speeds
+    ("speeds", ["--rpm", "abc"], "abc"),
+    ("speeds", ["--rpm", "5000:1000:500"], "5000:1000:500"),
+    ("speeds", ["--rpm", "1000:5000:0"], "1000:5000:0"),
+    ("speeds", ["--rpm", "0"], "'0'"),
+    ("speeds", ["--rpm", "25000"], "engine.rpm = 25000.0"),
+    ("speeds", ["--rpm", "1:100000:1"], "1:100000:1"),
+    ("speeds", ["--workers", "0"], "--workers 0"),
+    ("speeds", ["--cycles", "0"], "--cycles 0"),
+    ("speeds", ["--kt", "-5"], "nes.k_t = -5.0"),
+    ("speeds", ["--out", "{existing}"], "existing_file"),
+    # nnm
+    ("nnm", ["--system", "bogus"], "bogus"),
+    ("nnm", ["--mode", "0"], "--mode 0"),
+    ("nnm", ["--mode", "5"], "--mode 5"),
+    ("nnm", ["--energy-range", "abc"], "abc"),
+    ("nnm", ["--energy-range", "1:0.1"], "1:0.1"),
+    ("nnm", ["--energy-range", "0:1"], "0:1"),
+    ("nnm", ["--rtol", "0"], "--rtol 0.0"),
+    ("nnm", ["--rtol", "1"], "--rtol 1.0"),
+    ("nnm", ["--max-steps", "0"], "--max-steps"),
+    ("nnm", ["--set", "k3"], "k3"),
+    ("nnm", ["--system", "piston", "--set", "nes.length=1"], "nes.length = 1.0"),
+    ("nnm", ["--system", "piston", "--set", "contact.clearance=1"], "contact.clearance = 1.0"),
+    ("nnm", ["--system", "grounded-pendulum", "--params", "{binary_bin}"], "binary.bin"),
+    ("nnm", ["--system", "grounded-pendulum", "--set", "nes.mass_ratio=-1"], "nes.mass_ratio = -1.0"),
+    ("nnm", ["--out", "{existing}"], "existing_file"),
+    # fep
+    ("fep", ["--backbone-kt", "abc"], "abc"),
+    ("fep", ["--backbone-kt", "-1"], "'-1'"),
+    ("fep", ["--backbone-kt", "nan"], "'nan'"),
+    ("fep", ["--energy-range", "1:0"], "1:0"),
+    ("fep", ["--cycles", "1"], "--cycles"),
+    ("fep", ["--f-min", "0"], "--f-min"),
+    ("fep", ["--f-min", "200"], "--f-min"),
+    ("fep", ["--n-freq", "4"], "--n-freq"),
+    ("fep", ["--rpm", "25000"], "engine.rpm = 25000.0"),
+    ("fep", ["--rpm", "0"], "engine.rpm = 0.0"),
+    ("fep", ["--out", "{existing}"], "existing_file"),
+    # optimise
+    ("optimise", ["--pop-size", "2"], "--pop-size 2"),
+    ("optimise", ["--pop-size", "1000000", "--budget", "1000000"], "--pop-size 1,000,000"),
+    ("optimise", ["--budget", "2"], "--budget 2"),
+    ("optimise", ["--budget", "10000000"], "--budget 10,000,000"),
+    ("optimise", ["--workers", "0"], "--workers 0"),
+    ("optimise", ["--confidence", "1.5"], "--confidence 1.5"),
+    ("optimise", ["--confidence", "nan"], "--confidence nan"),
+    ("optimise", ["--mass-ratio-range", "abc"], "abc"),
+    ("optimise", ["--mass-ratio-range", "20:5"], "20:5"),
+    ("optimise", ["--mass-ratio-range", "0:5"], "0:5"),
+    ("optimise", ["--mass-ratio-range", "5:150"], "nes.mass_ratio = 150.0"),
+    ("optimise", ["--kt-range=-1:5"], "k_t"),
+    ("optimise", ["--ct-range", "1:2:3"], "1:2:3"),
+    ("optimise", ["--lt-range", "0.01:1"], "1 m"),
+    ("optimise", ["--lt-range", "0:0.01"], "0.0:0.01"),
+    ("optimise", ["--max-swing", "0"], "--max-swing 0.0"),
+    ("optimise", ["--max-swing", "100"], "--max-swing 100.0"),
+    ("optimise", ["--eval-cycles", "1"], "2 evaluated cycles"),
+    ("optimise", ["--eval-cycles", "5"], "--eval-cycles 5"),
+    ("optimise", ["--selection", "{missing}"], "does_not_exist"),
+    ("optimise", ["--selection", "{binary_bin}"], "binary.bin"),
+    ("optimise", ["--selection", "{sel_garbage_json}"], "sel_garbage.json"),
+    ("optimise", ["--selection", "{sel_schema_json}"], "sel_schema.json"),
+    ("optimise", ["--selection", "{sel_list_json}"], "sel_list.json"),
+    ("optimise", ["--mass-ratio-range", "5:5", "--kt-range", "10:10", "--ct-range", "0:0"], "fixed"),
+    ("optimise", ["--out", "{existing}"], "existing_file"),
+    # reproduce
+    ("reproduce", ["--workers", "0"], "--workers 0"),
+    ("reproduce", ["--kt", "110:10:5"], "110.0:10.0:5.0"),
+    ("reproduce", ["--kt", "abc"], "abc"),
+    ("reproduce", ["--mass-ratios", "abc"], "abc"),
+    ("reproduce", ["--ct", "0:0.04:0"], "0.0:0.04:0.0"),
+    ("reproduce", ["--mass-ratios", "150"], "nes.mass_ratio = 150.0"),
+    ("reproduce", ["--kt", "0:1e9:1"], "1e+09"),
+    ("reproduce", ["--only", "bogus"], "bogus"),
+    ("reproduce", ["--cycles", "1"], "--cycles 1"),
+    ("reproduce", ["--cycles", "0"], "run.cycles = 0"),
+    ("reproduce", ["--out", "{existing}"], "existing_file"),
+]
+
+CASES = (
+    # fep runs its cloud at its own --rpm (default 3500), so engine.rpm is not its input
+    [(cmd, argv, frag) for cmd, (argv, frag) in itertools.product(WITH_PARAMS, PARAM_CASES)
+     if not (cmd == "fep" and "engine.rpm" in argv[1])]
+    + [(cmd, argv, frag) for cmd, (argv, frag) in itertools.product(WITH_PRESSURE, PRESSURE_CASES)]
+    + SPECIFIC
+)
+
+
+def _ids():
+    return [f"{cmd}-{i}-{'_'.join(a.strip('-').split('=')[0] for a in argv)[:40]}" for i, (cmd, argv, _) in enumerate(CASES)]
+
+
+def test_table_is_large_and_covers_every_command():
+    from pistones.analysis.cli import COMMANDS
+
+    assert len(CASES) >= 150
+    assert {c for c, _, _ in CASES} == set(COMMANDS)
+
+
+def _fill(items, files):
+    return [a.format(**files) if "{" in a else a for a in items]
+
+
+def _later_wins(base, extra):
+    """Options given in a case replace the same option of the base arguments."""
+    opts = {a for a in extra if a.startswith("--")}
+    out, skip = [], False
+    for i, a in enumerate(base):
+        if skip:
+            skip = False
+            continue
+        if a in opts and a != "--set":
+            skip = i + 1 < len(base) and not base[i + 1].startswith("--")
+            continue
+        out.append(a)
+    return out
+
+
+@pytest.mark.parametrize("cmd, argv, fragment", CASES, ids=_ids())
+def test_bad_input(cmd, argv, fragment, files, tmp_path, capsys):
+    argv = _fill(argv, files)
+    out = tmp_path / "out_never_written"
+    base = _later_wins(_fill(BASE[cmd], files), argv)
+    full = [cmd, *base, *argv]
+    if "--out" not in argv:
+        full += ["--out", str(out)]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    try:
+        rc = main(full)
+    except SystemExit as exc:      # argparse's own usage errors
+        rc = exc.code
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, f"exit {rc}: {err}"
+    assert "Traceback" not in err
+    assert len(err.splitlines()) == 1, err
+    assert fragment in err, err
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    if "--out" in argv:
+        assert open(files["existing"]).read() == "user data\n"
