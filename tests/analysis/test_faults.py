@@ -1,0 +1,435 @@
+"""Faults (issue 15): disk full, kill -9 and resume, corrupt files of every kind, two writers.
+
+A fault gives a one-line error and exit status 1, leaves nothing corrupt, and the same
+command run again resumes the job; a corrupt cache file is named, ignored and recomputed.
+"""
+from __future__ import annotations
+
+import errno
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from pistones.analysis import io as pio
+from pistones.analysis.cli import main
+from pistones.analysis.guards import TEMP_RE, WriteFault, remove_stale_temps
+from pistones.analysis.lock import LOCK_NAME, FolderLock
+from pistones.analysis.sweep import Grid, SweepSpec, Task, build_tasks, read_run, run_sweep, run_task
+from pistones.models import default_params
+
+#: a small real sweep: 1 baseline + 2 x 2 x 2 designs of 3 cycles (about 2 s of computing)
+SWEEP = ["sweep", "--cycles", "3", "--eval-cycles", "2", "--mass-ratios", "5,12.5", "--kt", "10:60:50",
+         "--ct", "0:0.01:0.01", "--keep-history", "12.5:60:0.01", "--workers", "1", "--quiet"]
+N_TASKS = 1 + 2 * 2 * 2
+
+
+def _sweep(out: Path, capsys=None) -> tuple[int, str]:
+    rc = main(SWEEP + ["--out", str(out)])
+    err = capsys.readouterr().err if capsys is not None else ""
+    return rc, err
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """An uninterrupted sweep: its files are what every resumed sweep must reproduce."""
+    out = tmp_path_factory.mktemp("reference") / "sweep"
+    assert main(SWEEP + ["--out", str(out)]) == 0
+    return out
+
+
+def _temps(folder: Path) -> list[Path]:
+    return [p for p in folder.rglob("*") if TEMP_RE.match(p.name)]
+
+
+def _same_results(a: Path, b: Path) -> None:
+    assert (a / "sweep.nc").read_bytes() == (b / "sweep.nc").read_bytes()
+    ra = sorted(p.name for p in (a / "runs").glob("*.json"))
+    assert ra == sorted(p.name for p in (b / "runs").glob("*.json")) and len(ra) == N_TASKS
+    for name in ra:
+        ja = json.loads((a / "runs" / name).read_text())
+        jb = json.loads((b / "runs" / name).read_text())
+        ja["result"].pop("solve_s"), jb["result"].pop("solve_s")       # wall times differ
+        assert ja == jb
+
+
+# --------------------------------------------------------------------------- disk full
+
+def _tmpfs(path: Path, size: str) -> bool:
+    path.mkdir(parents=True, exist_ok=True)
+    try:
+        r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                           capture_output=True, timeout=20)
+    except (OSError, subprocess.SubprocessError):
+        return False
+    return r.returncode == 0
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 32 MiB tmpfs (root only); skipped where mounting is not allowed."""
+    mnt = tmp_path / "disk"
+    if not _tmpfs(mnt, "32m"):
+        pytest.skip("cannot mount a tmpfs here (the ENOSPC-injection tests cover this)")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+def _fill(disk: Path, leave: int) -> Path:
+    """Fill ``disk`` leaving about ``leave`` bytes free."""
+    filler = disk / "filler"
+    free = shutil.disk_usage(disk).free
+    with open(filler, "wb") as fh:
+        fh.write(b"\0" * max(0, free - leave))
+    return filler
+
+
+def test_disk_full_sweep_on_tmpfs_one_line_exit_1_then_resumes(small_disk, reference, capsys):
+    out = small_disk / "sweep"
+    filler = _fill(small_disk, 400_000)          # room for the runs, not for sweep.nc and its margin
+    rc, err = _sweep(out, capsys)
+    assert rc == 1, err
+    line = err.strip().splitlines()
+    assert len(line) == 1 and "disk" in line[0] and "Traceback" not in err and "sweep.nc" in line[0]
+    assert not (out / "sweep.nc").exists() and not _temps(out)
+    for p in (out / "runs").glob("*.json"):      # every stored run is complete
+        assert read_run(out, p.stem) is not None
+    filler.unlink()
+    rc, err = _sweep(out, capsys)
+    assert rc == 0, err
+    _same_results(out, reference)
+
+
+def test_disk_full_at_once_leaves_no_files(small_disk, capsys):
+    out = small_disk / "sweep"
+    _fill(small_disk, 20_000)
+    rc, err = _sweep(out, capsys)
+    assert rc == 1 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not _temps(small_disk)
+
+
+def test_enospc_injected_during_write_is_a_write_fault(tmp_path, monkeypatch):
+    target = tmp_path / "doc.json"
+    pio.write_json(target, {"a": 1})
+    real_open = open
+
+    class Full:
+        def __init__(self, f):
+            self.f = f
+
+        def write(self, data):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        def __getattr__(self, k):
+            return getattr(self.f, k)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *a):
+            self.f.close()
+
+    monkeypatch.setattr("builtins.open", lambda p, mode="r", *a, **k: Full(real_open(p, mode, *a, **k))
+                        if "w" in mode else real_open(p, mode, *a, **k))
+    with pytest.raises(WriteFault, match="disk full"):
+        pio.write_json(target, {"a": 2})
+    monkeypatch.undo()
+    assert json.loads(target.read_text()) == {"a": 1}          # the old file is intact
+    assert not _temps(tmp_path)
+
+
+def test_enospc_injected_in_a_sweep_exit_1_one_line(tmp_path, capsys, monkeypatch, reference):
+    out = tmp_path / "sweep"
+    calls = {"n": 0}
+    real = pio.atomic_write
+
+    def failing(path, write):
+        calls["n"] += 1
+        if calls["n"] == 5:                       # the fifth file of the sweep
+            def full(p):
+                raise OSError(errno.ENOSPC, "No space left on device")
+            return real(path, full)
+        return real(path, write)
+
+    monkeypatch.setattr(pio, "atomic_write", failing)
+    rc, err = _sweep(out, capsys)
+    monkeypatch.undo()
+    assert rc == 1 and len(err.strip().splitlines()) == 1 and "disk full" in err and "Traceback" not in err
+    assert not _temps(out)
+    rc, err = _sweep(out, capsys)
+    assert rc == 0
+    _same_results(out, reference)
+
+
+def test_no_space_check_refuses_before_h5py_writes(tmp_path, monkeypatch):
+    """The NetCDF is built in memory: with too little space nothing reaches the disk."""
+    from pistones.analysis import guards
+
+    monkeypatch.setattr(guards, "free_bytes", lambda path: 1000)
+    ds = xr.Dataset({"a": ("x", np.arange(1000.0))})
+    with pytest.raises(WriteFault, match="not enough disk space"):
+        pio.write_netcdf(tmp_path / "x.nc", ds)
+    assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- kill -9
+
+def _cli(args):
+    return subprocess.Popen([sys.executable, "-m", "pistones.analysis.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+@pytest.mark.slow
+def test_kill_9_at_random_points_then_resume_byte_identical(tmp_path, reference):
+    out = tmp_path / "killed"
+    rng = random.Random(15)
+    kills = 0
+    for _ in range(5):
+        proc = _cli(SWEEP + ["--out", str(out)])
+        time.sleep(rng.uniform(0.5, 6.0))
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            kills += 1
+        proc.communicate()
+        for p in (out / "runs").glob("*.json") if (out / "runs").exists() else []:
+            assert read_run(out, p.stem) is not None, p      # never a half-written run
+    assert kills >= 1
+    proc = _cli(SWEEP + ["--out", str(out)])
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    _same_results(out, reference)
+    assert not _temps(out)
+
+
+def test_stale_temp_files_removed_at_next_start(tmp_path):
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        (tmp_path / "runs").mkdir()
+        stale = [tmp_path / f".sweep.nc.tmp-{dead.pid}-abc123", tmp_path / "runs" / f".k.json.tmp-{dead.pid}-x_y"]
+        keep = [tmp_path / f".sweep.nc.tmp-{live.pid}-abc123", tmp_path / "notes.tmp-1-2", tmp_path / "user.txt"]
+        for p in stale + keep:
+            p.write_text("x")
+        removed = remove_stale_temps(tmp_path)
+        assert sorted(removed) == sorted(stale)
+        assert all(p.exists() for p in keep) and not any(p.exists() for p in stale)
+    finally:
+        live.kill()
+        live.wait()
+
+
+# --------------------------------------------------------------------------- corrupt files
+
+CORRUPT_RUNS = {
+    "truncated": lambda text: text[: len(text) // 2],
+    "empty": lambda text: "",
+    "garbage": lambda text: "\x00\x01garbage\xff",
+    "binary": None,
+    "list": lambda text: "[]",
+    "null": lambda text: "null",
+    "number": lambda text: "42",
+    "empty_object": lambda text: "{}",
+    "wrong_key": lambda text: text.replace('"key": "', '"key": "x'),
+    "bad_status": lambda text: text.replace('"status": "ok"', '"status": "maybe"'),
+    "result_list": lambda text: json.dumps({**json.loads(text), "result": []}),
+    "metrics_short": lambda text: json.dumps({**json.loads(text), "result": {
+        **json.loads(text)["result"], "metrics": {"noi_top": [1.0]}}}),
+    "metric_strings": lambda text: json.dumps({**json.loads(text), "result": {
+        **json.loads(text)["result"], "metrics": {"noi_top": ["a", "b"]}}}),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(CORRUPT_RUNS))
+def test_corrupt_run_file_is_named_and_recomputed(kind, tmp_path, reference, capsys):
+    out = tmp_path / "sweep"
+    shutil.copytree(reference, out)
+    victim = sorted((out / "runs").glob("*.json"))[3]
+    f = CORRUPT_RUNS[kind]
+    if f is None:
+        victim.write_bytes(bytes(range(256)))
+    else:
+        victim.write_text(f(victim.read_text()))
+    from pistones.analysis import sweep as sw
+
+    sw._WARNED.clear()
+    rc, err = _sweep(out, capsys)
+    assert rc == 0, err
+    assert victim.name in err and "corrupt" in err and "Traceback" not in err
+    summary = json.loads((out / "sweep.json").read_text())
+    assert summary["n_computed"] == 1 and summary["n_cached"] == N_TASKS - 1
+    _same_results(out, reference)
+
+
+@pytest.mark.parametrize("kind", ["truncated", "empty", "garbage"])
+def test_corrupt_history_is_noticed_and_recomputed(kind, tmp_path, reference, capsys):
+    out = tmp_path / "sweep"
+    shutil.copytree(reference, out)
+    hist = sorted((out / "histories").glob("*.nc"))
+    assert len(hist) == 2
+    good = hist[0].read_bytes()
+    hist[0].write_bytes({"truncated": good[: len(good) // 3], "empty": b"", "garbage": b"garbage" * 100}[kind])
+    from pistones.analysis import sweep as sw
+
+    sw._WARNED.clear()
+    rc, err = _sweep(out, capsys)
+    assert rc == 0 and hist[0].name in err
+    assert json.loads((out / "sweep.json").read_text())["n_computed"] == 1
+    with xr.open_dataset(hist[0], engine="h5netcdf") as ds:
+        assert np.isfinite(ds["e_t"].values).all()
+
+
+@pytest.mark.parametrize("kind", ["truncated", "empty", "garbage"])
+def test_corrupt_sweep_nc_refused_by_select_and_rewritten_by_sweep(kind, tmp_path, reference, capsys):
+    out = tmp_path / "sweep"
+    shutil.copytree(reference, out)
+    nc = out / "sweep.nc"
+    good = nc.read_bytes()
+    nc.write_bytes({"truncated": good[: len(good) // 2], "empty": b"", "garbage": b"x" * 5000}[kind])
+    rc = main(["select", "--results", str(out), "--no-plots", "--out", str(tmp_path / "sel")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "sweep.nc" in err and not (tmp_path / "sel").exists()
+    rc, err = _sweep(out, capsys)
+    assert rc == 0 and nc.read_bytes() == good
+
+
+def test_corrupt_lock_and_manifest_files_are_harmless(tmp_path, reference, capsys):
+    out = tmp_path / "sweep"
+    shutil.copytree(reference, out)
+    (out / LOCK_NAME).write_bytes(b"\xff garbage")
+    (out / ".pistones-outputs-sweep.json").write_text("[1, 2")
+    rc, err = _sweep(out, capsys)
+    assert rc == 0, err
+    _same_results(out, reference)
+
+
+# --------------------------------------------------------------------------- two writers
+
+def test_second_writer_exits_2_naming_the_holder(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    with FolderLock(out, "pistones sweep --out elsewhere"):
+        n_before = sorted(p.name for p in out.iterdir())
+        rc, err = _sweep(out, capsys)
+        assert rc == 2 and len(err.strip().splitlines()) == 1
+        assert f"PID {os.getpid()}" in err and "pistones sweep --out elsewhere" in err
+        assert sorted(p.name for p in out.iterdir()) == n_before          # nothing written
+        rc = main(["optimise", "--budget", "4", "--pop-size", "4", "--cycles", "2", "--eval-cycles", "2",
+                   "--quiet", "--no-plots", "--workers", "1", "--out", str(out)])
+        err = capsys.readouterr().err
+        assert rc == 2 and f"PID {os.getpid()}" in err
+    rc, err = _sweep(out, capsys)                  # released: the folder is free again
+    assert rc == 0, err
+
+
+def test_lock_of_another_process_and_stale_lock_takeover(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time; from pistones.analysis.lock import FolderLock\n"
+        f"l = FolderLock({str(out)!r}, 'pistones sweep (holder)').acquire()\n"
+        "print('locked', flush=True); time.sleep(60)")], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        rc, err = _sweep(out, capsys)
+        assert rc == 2 and f"PID {holder.pid}" in err and "holder" in err
+    finally:
+        holder.send_signal(signal.SIGKILL)                  # dies holding the lock
+        holder.wait()
+    assert json.loads((out / LOCK_NAME).read_text())["pid"] == holder.pid     # stale record left behind
+    rc, err = _sweep(out, capsys)                           # taken over
+    assert rc == 0, err
+    assert (out / LOCK_NAME).read_text() == ""             # released after the sweep
+
+
+@pytest.mark.slow
+def test_two_concurrent_sweeps_one_refused(tmp_path):
+    out = tmp_path / "sweep"
+    # long enough (44 runs of 30 cycles) for the second sweep to start while the first runs
+    a = _cli(SWEEP + ["--cycles", "30", "--kt", "10:110:10", "--out", str(out)])
+    deadline = time.time() + 60
+    while not (out / LOCK_NAME).exists() or not (out / LOCK_NAME).read_text():
+        assert time.time() < deadline and a.poll() is None
+        time.sleep(0.02)
+    b = _cli(SWEEP + ["--mass-ratios", "7.5", "--out", str(out)])
+    _, err_b = b.communicate(timeout=120)
+    _, err_a = a.communicate(timeout=300)
+    assert a.returncode == 0, err_a
+    assert b.returncode == 2 and f"PID {a.pid}" in err_b and len(err_b.strip().splitlines()) == 1
+    with xr.open_dataset(out / "sweep.nc", engine="h5netcdf") as ds:
+        assert ds["epsilon"].values.tolist() == [5.0, 12.5]       # the first writer's grid, intact
+
+
+# --------------------------------------------------------------------------- failed runs, stale outputs
+
+def test_failed_run_reports_null_not_zero(monkeypatch):
+    """A run stopped in cycle 2 of 3: cycle 1 keeps its values, cycles 2-3 are null (never 0)."""
+    from pistones.analysis import simulate as sim
+
+    p = default_params().with_values({"run.cycles": 3, "run.stat_cycles": 3})
+    # ~6,300 steps per cycle (docs/benchmarks.md): a budget of 3 x 3,000 ends in cycle 2
+    monkeypatch.setattr(sim, "MAX_STEPS_PER_CYCLE", 3000)
+    task = Task(key="x", params=p, nes=True, design=(12.5, 80.0, 0.02))
+    rec = run_task(task)
+    assert rec["status"] == "failed" and "too many steps" in rec["message"]
+    assert rec["cycles"] == [1, 2, 3]
+    for m in ("noi_top", "noi_bottom", "power_loss_mean", "et_ts", "et_acc_max"):
+        vals = rec["metrics"][m]
+        assert vals[1] is None and vals[2] is None, (m, vals)
+        assert vals[0] is not None, (m, vals)
+    monkeypatch.setattr(sim, "MAX_STEPS_PER_CYCLE", 10)        # fails in cycle 1: everything null
+    rec = run_task(task)
+    assert all(v is None for m in ("noi_top", "noi_bottom", "power_loss_mean") for v in rec["metrics"][m])
+
+
+def test_reused_out_keeps_no_stale_outputs(tmp_path, capsys):
+    out = tmp_path / "run"
+    base = ["simulate", "--backend", "ode", "--cycles", "2", "--out", str(out)]
+    assert main(base + ["--compare"]) == 0
+    assert (out / "summary_2dof.json").exists() and (out / "eccentricities.png").exists()
+    (out / "my_notes.txt").write_text("mine")                    # a user's file: never touched
+    assert main(base + ["--no-plots"]) == 0
+    names = {p.name for p in out.iterdir() if not p.name.startswith(".")}
+    assert names == {"summary.json", "timeseries.nc", "my_notes.txt"}
+    assert main(base + ["--no-plots", "--format", "csv"]) == 0
+    assert {p.name for p in out.iterdir() if not p.name.startswith(".")} == {"summary.json", "timeseries.csv",
+                                                                           "my_notes.txt"}
+
+
+def test_sweep_cache_survives_a_different_grid(tmp_path, reference, capsys):
+    """The run cache is not an output to prune: a later sweep with another grid keeps it."""
+    out = tmp_path / "sweep"
+    shutil.copytree(reference, out)
+    n = len(list((out / "runs").glob("*.json")))
+    rc = main(SWEEP + ["--mass-ratios", "5", "--kt", "10", "--ct", "0", "--keep-history", "none", "--out", str(out)])
+    assert rc == 0
+    assert len(list((out / "runs").glob("*.json"))) == n
+    assert (out / "sweep.nc").exists() and (out / "sweep.json").exists()
+
+
+def test_size_caps_report_time_and_memory(tmp_path, capsys):
+    rc = main(["sweep", "--mass-ratios", "1:100:0.01", "--kt", "0:1000:0.1", "--ct", "0:1:0.1",
+               "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "designs" in err and "memory" in err and "estimated" in err and "--max-designs" in err
+    rc = main(["optimise", "--pop-size", "1000000", "--budget", "1000000", "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "TiB" in err and "memory" in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_model_script_raising_refused_before_any_run(tmp_path, capsys):
+    script = tmp_path / "broken.py"
+    script.write_text("def build(mbs, params, table, **kw):\n    raise SystemExit(3)\n")
+    rc = main(SWEEP + ["--model", str(script), "--out", str(tmp_path / "s")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "broken.py" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "s").exists()
