@@ -147,7 +147,7 @@ def free_bytes(path: str | Path) -> int:
 def ensure_space(path: str | Path, size: int, margin: int = SPACE_MARGIN) -> None:
     """Raise :class:`WriteFault` unless ``size + margin`` bytes are free where ``path`` goes."""
     free = free_bytes(Path(path).parent)
-    need = int(size) + int(margin) + int(0.05 * size)
+    need = int(size) + int(margin)
     if free < need:
         raise WriteFault(f"not enough disk space to write {str(path)!r}: needs {_fmt_bytes(need)}, "
                          f"{_fmt_bytes(free)} free; free some space and rerun the same command to resume")

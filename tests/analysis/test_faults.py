@@ -93,28 +93,56 @@ def _fill(disk: Path, leave: int) -> Path:
     return filler
 
 
-def test_disk_full_sweep_on_tmpfs_one_line_exit_1_then_resumes(small_disk, reference, capsys):
+@pytest.mark.slow
+def test_disk_full_on_tmpfs_at_several_points_then_resumes(small_disk, reference, capsys):
+    """Fill a real (tmpfs) disk to several levels: each sweep stops with one line and exit 1
+    (never a crash), leaves only complete files, and the last one, with room, resumes."""
     out = small_disk / "sweep"
-    filler = _fill(small_disk, 400_000)          # room for the runs, not for sweep.nc and its margin
-    rc, err = _sweep(out, capsys)
-    assert rc == 1, err
-    line = err.strip().splitlines()
-    assert len(line) == 1 and "disk" in line[0] and "Traceback" not in err and "sweep.nc" in line[0]
-    assert not (out / "sweep.nc").exists() and not _temps(out)
-    for p in (out / "runs").glob("*.json"):      # every stored run is complete
-        assert read_run(out, p.stem) is not None
-    filler.unlink()
+    sizes = sum(p.stat().st_size for p in reference.rglob("*") if p.is_file())
+    stops = 0
+    for leave in (30_000, 1_100_000, 1_500_000, 3_700_000, sizes + (1 << 20) + 400_000):
+        filler = _fill(small_disk, leave)
+        rc, err = _sweep(out, capsys)
+        filler.unlink()
+        assert rc in (0, 1), err
+        assert "Traceback" not in err
+        if rc == 1:
+            stops += 1
+            line = err.strip().splitlines()
+            assert len(line) == 1 and "disk" in line[0], err
+        assert not _temps(small_disk)
+        for p in (out / "runs").glob("*.json") if (out / "runs").exists() else []:
+            assert read_run(out, p.stem) is not None, p              # every stored run is complete
+    assert stops >= 2
     rc, err = _sweep(out, capsys)
     assert rc == 0, err
     _same_results(out, reference)
 
 
-def test_disk_full_at_once_leaves_no_files(small_disk, capsys):
-    out = small_disk / "sweep"
-    _fill(small_disk, 20_000)
+def test_disk_full_at_sweep_nc_exit_1_names_it_then_resumes(tmp_path, reference, capsys, monkeypatch):
+    from pistones.analysis import guards
+
+    real = guards.free_bytes
+    monkeypatch.setattr(guards, "free_bytes", lambda path: 1000 if getattr(guards, "_nc", False) else real(path))
+    real_ensure = guards.ensure_space
+
+    def ensure(path, size, margin=guards.SPACE_MARGIN):
+        guards._nc = Path(path).name == "sweep.nc"
+        try:
+            return real_ensure(path, size, margin)
+        finally:
+            guards._nc = False
+
+    monkeypatch.setattr(guards, "ensure_space", ensure)
+    out = tmp_path / "sweep"
     rc, err = _sweep(out, capsys)
-    assert rc == 1 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
-    assert not _temps(small_disk)
+    monkeypatch.undo()
+    line = err.strip().splitlines()
+    assert rc == 1 and len(line) == 1 and "sweep.nc" in line[0] and "disk space" in line[0]
+    assert not (out / "sweep.nc").exists() and not _temps(out)
+    rc, err = _sweep(out, capsys)
+    assert rc == 0 and json.loads((out / "sweep.json").read_text())["n_computed"] == 0
+    _same_results(out, reference)
 
 
 def test_enospc_injected_during_write_is_a_write_fault(tmp_path, monkeypatch):
