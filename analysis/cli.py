@@ -108,4 +108,8 @@ def _out_folder(args):
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # ``python -m pistones.analysis.cli``: run the imported module's main, so that the
+    # UsageError the commands raise (pistones.analysis.cli.UsageError) is the one caught
+    from pistones.analysis.cli import main as _main
+
+    sys.exit(_main())

@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -98,22 +96,19 @@ class Branch:
         return cols
 
     def to_csv(self, path) -> Path:
-        """Write the branch table (atomically: temp file in the same directory, then rename)."""
-        path = Path(path)
+        """Write the branch table atomically (:func:`pistones.analysis.io.write_text`: temp file in the
+        same directory, free space checked, then rename)."""
+        import io
+
+        from pistones.analysis.io import write_text
+
         cols = self.columns()
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow(cols)
-                for i in range(self.n_points):
-                    w.writerow([int(v[i]) if k == "stable" else repr(float(v[i])) for k, v in cols.items()])
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        buf = io.StringIO(newline="")
+        w = csv.writer(buf)
+        w.writerow(cols)
+        for i in range(self.n_points):
+            w.writerow([int(v[i]) if k == "stable" else repr(float(v[i])) for k, v in cols.items()])
+        return write_text(Path(path), buf.getvalue())
 
     def summary(self) -> dict:
         """Small JSON-serialisable description (no arrays)."""

@@ -391,7 +391,7 @@ def test_two_concurrent_sweeps_one_refused(tmp_path):
     _, err_b = b.communicate(timeout=120)
     _, err_a = a.communicate(timeout=300)
     assert a.returncode == 0, err_a
-    assert b.returncode == 2 and f"PID {a.pid}" in err_b and len(err_b.strip().splitlines()) == 1
+    assert b.returncode == 2 and f"PID {a.pid}" in err_b and len(err_b.strip().splitlines()) == 1, err_b
     with xr.open_dataset(out / "sweep.nc", engine="h5netcdf") as ds:
         assert ds["epsilon"].values.tolist() == [5.0, 12.5]       # the first writer's grid, intact
 
