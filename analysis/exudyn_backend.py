@@ -244,6 +244,11 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     else:
         cyc = xr.Dataset(coords={"cycle": keep})
     cyc = add_power_loss(cyc, history, eval_mask, params)
+    if not ok and history is not None and cyc.sizes.get("cycle", 0):
+        # a failed run: a cycle it did not finish reports NaN (its counts would be partial), never a number
+        counts = dict(zip(*np.unique(history["cycle"].values, return_counts=True)))
+        full = np.array([counts.get(int(c), 0) >= gpc for c in cyc["cycle"].values])
+        cyc = cyc.where(xr.DataArray(full, dims="cycle", coords={"cycle": cyc["cycle"].values}))
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
         history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
