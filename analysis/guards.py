@@ -226,3 +226,12 @@ def check_model_script(path: str | Path, params, pressure=None, nes_models=(Fals
             raise
         except Exception as exc:
             raise ParameterError(f"model script {name}: build() raised {type(exc).__name__}: {exc}") from None
+
+
+def check_scheduler(address: str | None) -> None:
+    """Refuse a ``--scheduler`` that is not ``PROTOCOL://HOST:PORT`` (before anything is written)."""
+    if address is None:
+        return
+    m = re.fullmatch(r"(tcp|tls|ucx|inproc|ws|wss)://([^\s:/]+|\[[0-9a-fA-F:]+\]):(\d{1,5})/?", address.strip())
+    if not m or not 0 < int(m.group(3)) < 65536:
+        raise ParameterError(f"--scheduler {address!r}: expected tcp://HOST:PORT")

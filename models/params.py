@@ -57,14 +57,15 @@ class Engine:
     """Engine geometry and speed.
 
     Plausibility bounds: bore 10 mm .. 0.5 m, stroke 5 mm .. 0.5 m, conrod <= 1.5 m and longer
-    than stroke/2, rpm <= 20,000, gravity <= 100 m/s^2, rod mass <= 20 kg, rod inertia
+    than stroke/2, rpm 60 .. 20,000, gravity <= 100 m/s^2, rod mass <= 20 kg, rod inertia
     <= 1 kg m^2, rod_cg on the rod.
     """
 
     bore: float = _f("m", doc="cylinder bore B", lo=0.01, hi=0.5, why="engine bores")
     stroke: float = _f("m", doc="stroke (crank radius r = stroke/2)", lo=0.005, hi=0.5, why="engine strokes")
     conrod: float = _f("m", doc="connecting-rod length l", hi=1.5, why="engine connecting rods")
-    rpm: float = _f("rpm", doc="engine speed", hi=20000.0, why="the fastest piston engines")
+    rpm: float = _f("rpm", doc="engine speed", lo=60.0, hi=20000.0,
+                    why="one revolution per second up to the fastest piston engines")
     gravity: float = _f("m/s^2", "nonneg", doc="gravity along -x", hi=100.0, why="10 g")
     rod_mass: float = _f("kg", doc="connecting-rod mass (rigid-rod Exudyn option only)", hi=20.0,
                          why="single-cylinder rods")
@@ -189,19 +190,21 @@ class Friction:
 
 @dataclass(frozen=True)
 class Solver:
-    """Integrator tolerances (bounds: atol <= 1e-6 m, far below any clearance)."""
+    """Integrator tolerances (bounds: rtol >= 1e-13, near float64 round-off; atol <= 1e-6 m, far
+    below any clearance)."""
 
-    rtol: float = _f("-", "tol")
+    rtol: float = _f("-", "tol", lo=1e-13, why="float64 round-off")
     atol: float = _f("m", hi=1e-6, why="micrometre clearances")
 
 
 @dataclass(frozen=True)
 class Run:
-    """Run length and output grid (bounds: at most 100,000 cycles)."""
+    """Run length and output grid (bounds: at most 100,000 cycles; output step >= 0.01 deg, 72,000
+    samples per cycle)."""
 
     cycles: int = _f("-", "int1", hi=100_000, why="days of computing per run")
     stat_cycles: int = _f("-", "int1")
-    output_step_deg: float = _f("deg", "divides720")
+    output_step_deg: float = _f("deg", "divides720", lo=0.01, why="memory: 72,000 samples per cycle")
 
 
 GROUPS: dict[str, type] = {

@@ -66,8 +66,8 @@ def run(args) -> int:
         raise UsageError("--cycles must be >= 2 (the first cycle is skipped)")
     if not 0 < args.f_min < args.f_max:
         raise UsageError("need 0 < --f-min < --f-max")
-    if args.n_freq < 8:
-        raise UsageError("--n-freq must be >= 8")
+    if not 8 <= args.n_freq <= 4096:
+        raise UsageError(f"--n-freq {args.n_freq}: must lie in 8..4096")
     base = params_from_args(args)
     cloud_params = base.with_values({"engine.rpm": args.rpm, "run.cycles": args.cycles}, source="pistones fep")
     out = Path(args.out)

@@ -106,6 +106,8 @@ def read_selection(results_dir, basis: str = "last") -> list[Design]:
         raise UsageError(f"--results {str(results_dir)!r}: cannot read selection.json ({exc.strerror})") from None
     except json.JSONDecodeError as exc:
         raise UsageError(f"--results: malformed {path}: {exc}") from None
+    except UnicodeDecodeError:
+        raise UsageError(f"--results: {path} is not UTF-8 text (a binary file?)") from None
     if isinstance(doc, dict) and isinstance(doc.get("mass_ratios"), list):
         key = "optimum" if basis == "last" else "optimum_multicycle"
         entries = [dict(rec.get(key) or {}, mass_ratio=rec.get("epsilon"))

@@ -83,6 +83,11 @@ def run(args) -> int:
         raise UsageError(f"--budget {args.budget}: must be at least --pop-size {args.pop_size}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
+    if args.seed < 0:
+        raise UsageError(f"--seed {args.seed}: must be >= 0")
+    from pistones.analysis.guards import check_scheduler
+
+    check_scheduler(args.scheduler)
     if not 0.0 < args.confidence < 1.0:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
     from pistones.analysis.guards import check_search_size

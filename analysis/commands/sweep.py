@@ -67,6 +67,9 @@ def run(args) -> int:
         raise UsageError("--model runs on the exudyn backend; drop --backend ode")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
+    from pistones.analysis.guards import check_scheduler
+
+    check_scheduler(args.scheduler)
     backend = "exudyn" if args.model else (args.backend or "ode")
     from pistones.analysis.guards import check_model_script, check_sweep_size
     from pistones.analysis.lock import folder_lock

@@ -80,10 +80,14 @@ def files(tmp_path_factory):
             content = data[: len(data) // 2] if name == "truncated" else data
         (sub / "sweep.nc").write_bytes(content)
     # friction --results folders
-    for name, text in (("garbage", "{oops"), ("none", '{"schema": "pistones.selection/1", "mass_ratios": []}')):
+    for name, text in (("garbage", "{oops"), ("none", '{"schema": "pistones.selection/1", "mass_ratios": []}'),
+                       ("binary", bytes(range(256)))):
         sub = d / f"selres_{name}"
         sub.mkdir()
-        (sub / "selection.json").write_text(text)
+        if isinstance(text, bytes):
+            (sub / "selection.json").write_bytes(text)
+        else:
+            (sub / "selection.json").write_text(text)
         f[f"selres_{name}"] = str(sub)
     f["missing"] = str(d / "does_not_exist")
     return f
@@ -108,6 +112,9 @@ PARAM_CASES = [
     (["--set", "engine.conrod=0.01"], "conrod = 0.01"),
     (["--set", "solver.rtol=2"], "solver.rtol = 2.0"),
     (["--set", "contact.e_mod=1e15"], "contact.e_mod = 1000000000000000.0"),
+    (["--set", "engine.rpm=10"], "engine.rpm = 10.0"),
+    (["--set", "run.output_step_deg=0.001"], "run.output_step_deg = 0.001"),
+    (["--set", "solver.rtol=1e-16"], "solver.rtol = 1e-16"),
     (["--params", "{missing}"], "does_not_exist"),
     (["--params", "{binary_bin}"], "binary.bin"),
     (["--params", "{bad_toml}"], "bad.toml"),
@@ -192,6 +199,8 @@ SPECIFIC = [
     ("sweep", ["--eval-cycles", "5"], "--eval-cycles 5"),
     ("sweep", ["--keep-history", "abc"], "abc"),
     ("sweep", ["--workers", "0"], "--workers 0"),
+    ("sweep", ["--scheduler", "garbage"], "'garbage'"),
+    ("sweep", ["--scheduler", "tcp://host:99999"], "tcp://host:99999"),
     ("sweep", ["--model", "{missing}"], "does_not_exist"),
     ("sweep", ["--model", "{syntax_py}"], "syntax.py"),
     ("sweep", ["--model", "{raises_py}"], "raises.py"),
@@ -227,6 +236,7 @@ SPECIFIC = [
     ("friction", ["--results", "{missing}"], "does_not_exist"),
     ("friction", ["--results", "{selres_garbage}"], "selres_garbage"),
     ("friction", ["--results", "{selres_none}"], "selres_none"),
+    ("friction", ["--results", "{selres_binary}"], "selres_binary"),
     ("friction", ["--cycles", "0"], "--cycles 0"),
     ("friction", ["--mass-ratio", "200"], "nes.mass_ratio = 200.0"),
     ("friction", ["--rpm", "-5"], "engine.rpm = -5.0"),
@@ -267,6 +277,7 @@ SPECIFIC = [
     ("fep", ["--f-min", "0"], "--f-min"),
     ("fep", ["--f-min", "200"], "--f-min"),
     ("fep", ["--n-freq", "4"], "--n-freq"),
+    ("fep", ["--n-freq", "100000000"], "--n-freq 100000000"),
     ("fep", ["--rpm", "25000"], "engine.rpm = 25000.0"),
     ("fep", ["--rpm", "0"], "engine.rpm = 0.0"),
     ("fep", ["--out", "{existing}"], "existing_file"),
@@ -276,6 +287,8 @@ SPECIFIC = [
     ("optimise", ["--budget", "2"], "--budget 2"),
     ("optimise", ["--budget", "10000000"], "--budget 10,000,000"),
     ("optimise", ["--workers", "0"], "--workers 0"),
+    ("optimise", ["--seed", "-1"], "--seed -1"),
+    ("optimise", ["--scheduler", "garbage"], "'garbage'"),
     ("optimise", ["--confidence", "1.5"], "--confidence 1.5"),
     ("optimise", ["--confidence", "nan"], "--confidence nan"),
     ("optimise", ["--mass-ratio-range", "abc"], "abc"),
@@ -338,6 +351,8 @@ def _fill(items, files):
 def _later_wins(base, extra):
     """Options given in a case replace the same option of the base arguments."""
     opts = {a for a in extra if a.startswith("--")}
+    if "--scheduler" in opts:                 # mutually exclusive with --workers
+        opts.add("--workers")
     out, skip = [], False
     for i, a in enumerate(base):
         if skip:
