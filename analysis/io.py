@@ -49,10 +49,10 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     ensure_space(path, len(data))
 
     def write(p: Path) -> None:
+        # no fsync: the rename makes the file appear whole to any later process (kill -9 safe);
+        # an fsync per run file would cost ~10 ms each (docs/robustness.md)
         with open(p, "wb") as fh:
             fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
 
     return atomic_write(path, write)
 
