@@ -42,6 +42,8 @@ SPACE_MARGIN = 1 << 20
 
 #: temp files of :mod:`pistones.analysis.io`: ``.NAME.tmp-PID-RANDOM``
 TEMP_RE = re.compile(r"^\..+\.tmp-(\d+)-[A-Za-z0-9_]+$")
+#: temp files of earlier versions (``tempfile.mkstemp(prefix=".NAME.", suffix=".tmp")``): no PID
+LEGACY_TEMP_RE = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")
 
 
 class WriteFault(RuntimeError):
@@ -178,11 +180,13 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def remove_stale_temps(folder: str | Path, depth: int = 2) -> list[Path]:
+def remove_stale_temps(folder: str | Path, depth: int = 2, legacy: bool = False) -> list[Path]:
     """Delete ``.NAME.tmp-PID-*`` files of dead processes under ``folder`` (``depth`` levels).
 
     Only names that :mod:`pistones.analysis.io` makes are touched; a temp file of a live
-    process (another writer) is left alone. Returns the removed paths.
+    process (another writer) is left alone. ``legacy=True`` (for a caller holding the
+    folder's lock) also removes the PID-less ``.NAME.XXXXXXXX.tmp`` files of earlier versions.
+    Returns the removed paths.
     """
     root = Path(folder)
     removed: list[Path] = []
@@ -194,7 +198,7 @@ def remove_stale_temps(folder: str | Path, depth: int = 2) -> list[Path]:
             dirnames[:] = []
         for name in filenames:
             m = TEMP_RE.match(name)
-            if m and not _alive(int(m.group(1))):
+            if (m and not _alive(int(m.group(1)))) or (legacy and LEGACY_TEMP_RE.match(name)):
                 p = Path(dirpath) / name
                 try:
                     p.unlink()

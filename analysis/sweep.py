@@ -576,7 +576,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = Non
 
     (out_dir / "runs").mkdir(parents=True, exist_ok=True)
     (out_dir / "histories").mkdir(exist_ok=True)
-    remove_stale_temps(out_dir)                   # of writes killed in an earlier sweep
+    remove_stale_temps(out_dir, legacy=True)      # of writes killed in an earlier sweep
     all_tasks = [base] + tasks
     todo = [t for t in all_tasks if _needs_run(out_dir, t, retry_failed)]
     n_failed_new = 0

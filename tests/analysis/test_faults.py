@@ -461,3 +461,19 @@ def test_model_script_raising_refused_before_any_run(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and "broken.py" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "s").exists()
+
+
+def test_legacy_temp_files_removed_by_the_sweep(tmp_path, reference, capsys):
+    out = tmp_path / "sweep"
+    shutil.copytree(reference, out)
+    old = out / "runs" / ".abc.json.k3j_x9a2.tmp"          # mkstemp name of earlier versions
+    old.write_text("{")
+    assert _sweep(out, capsys)[0] == 0 and not old.exists()
+
+
+def test_valid_model_scripts_pass_the_up_front_check():
+    from pistones.analysis.exudyn_backend import DEFAULT_SCRIPTS
+    from pistones.analysis.guards import check_model_script
+
+    for nes, script in DEFAULT_SCRIPTS.items():
+        check_model_script(script, default_params(), nes_models=(nes,))
