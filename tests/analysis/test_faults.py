@@ -358,6 +358,7 @@ def test_second_writer_exits_2_naming_the_holder(tmp_path, capsys):
     assert rc == 0, err
 
 
+@pytest.mark.slow
 def test_lock_of_another_process_and_stale_lock_takeover(tmp_path, capsys):
     out = tmp_path / "sweep"
     out.mkdir()
@@ -418,6 +419,7 @@ def test_failed_run_reports_null_not_zero(monkeypatch):
     assert all(v is None for m in ("noi_top", "noi_bottom", "power_loss_mean") for v in rec["metrics"][m])
 
 
+@pytest.mark.slow
 def test_reused_out_keeps_no_stale_outputs(tmp_path, capsys):
     out = tmp_path / "run"
     base = ["simulate", "--backend", "ode", "--cycles", "2", "--out", str(out)]
