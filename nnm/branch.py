@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -101,22 +99,22 @@ class Branch:
             cols[f"v0_{name}"] = self.v0[:, j]
         return cols
 
-    def to_csv(self, path) -> Path:
-        """Write the branch table (atomically: temp file in the same directory, then rename)."""
-        path = Path(path)
+    def csv_text(self) -> str:
+        """The branch table as CSV text (columns :data:`CSV_COLUMNS`, floats round-trip exactly)."""
+        import io
+
         cols = self.columns()
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow(cols)
-                for i in range(self.n_points):
-                    w.writerow([int(v[i]) if k == "stable" else repr(float(v[i])) for k, v in cols.items()])
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        buf = io.StringIO(newline="")
+        w = csv.writer(buf)
+        w.writerow(cols)
+        for i in range(self.n_points):
+            w.writerow([int(v[i]) if k == "stable" else repr(float(v[i])) for k, v in cols.items()])
+        return buf.getvalue()
+
+    def to_csv(self, path) -> Path:
+        """Write :meth:`csv_text` to ``path`` (plainly; the CLI writes through its atomic, space-checked writer)."""
+        path = Path(path)
+        path.write_text(self.csv_text(), newline="")
         return path
 
     def summary(self) -> dict:

@@ -69,21 +69,21 @@ def run(args) -> int:
         raise UsageError("--cycles must be >= 2 (the first cycle is skipped)")
     if not 0 < args.f_min < args.f_max:
         raise UsageError("need 0 < --f-min < --f-max")
-    if args.n_freq < 8:
-        raise UsageError("--n-freq must be >= 8")
+    if not 8 <= args.n_freq <= 4096:
+        raise UsageError(f"--n-freq {args.n_freq}: must lie in 8..4096")
     base = params_from_args(args)
     cloud_params = base.with_values({"engine.rpm": args.rpm, "run.cycles": args.cycles or 2}, source="pistones fep")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 
-    from pistones.analysis.io import save_figure, write_json, write_netcdf
+    from pistones.analysis.io import save_figure, write_json, write_netcdf, write_text
     from pistones.analysis.plots.fep import plot_branches, plot_fep_with_cloud
     from pistones.analysis.spectral.fep import fep_study
 
     res = fep_study(cloud_params, kts, e_min, e_max, cloud=not args.no_cloud, f_min=args.f_min, f_max=args.f_max,
                     n_freq=args.n_freq, auto_cycles=args.cycles is None)
     for b, kt in zip(res.branches, kts):
-        b.to_csv(out / f"backbone_kt{kt:g}.csv")
+        write_text(out / f"backbone_kt{kt:g}.csv", b.csv_text())
     title = f"grounded pendulum, epsilon = {base.nes.mass_ratio:g} %, L_t = {base.nes.length:g} m"
     save_figure(out / "fep_backbones.png", plot_branches(res.branches, labels=res.labels, title=title,
                                                          energy_label="grounded-pendulum energy m_t g L_t (1 - cos g) + k_t g^4/4 + KE"))

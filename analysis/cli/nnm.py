@@ -83,14 +83,14 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     from pistones.analysis.plots.fep import plot_branches
-    from pistones.analysis.io import save_figure, write_json
+    from pistones.analysis.io import save_figure, write_json, write_text
     from pistones.nnm.backbone import DEFAULT_STEP, compute_branch
     from pistones.nnm.shooting import ShootingOptions
 
     branch = compute_branch(system, mode=args.mode, energy_min=e_min, energy_max=e_max,
                             step=replace(DEFAULT_STEP, max_steps=args.max_steps),
                             options=ShootingOptions(rtol=args.rtol))
-    branch.to_csv(out / "branch.csv")
+    write_text(out / "branch.csv", branch.csv_text())
     write_json(out / "branch.json", branch.summary())
     if branch.n_points:
         fig = plot_branches([branch], title=f"{args.system}: NNM branch of mode {args.mode}")

@@ -82,10 +82,12 @@ def load_script(path: str | Path):
     if not path.is_file():
         raise ParameterError(f"model script {str(path)!r} not found")
     spec = importlib.util.spec_from_file_location(f"pistones_model_{path.stem}", path)
+    if spec is None or spec.loader is None:
+        raise ParameterError(f"model script {str(path)!r}: not a Python file (.py)")
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)
-    except Exception as exc:  # the user's script: report, do not crash with a traceback
+    except (Exception, SystemExit) as exc:  # the user's script: report, do not crash with a traceback
         raise ParameterError(f"model script {path.name}: {type(exc).__name__}: {exc}") from None
     build = getattr(module, "build", None)
     if not callable(build):
@@ -102,7 +104,11 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     mbs.variables["pistones.python_callbacks"] = bool(python_callbacks)
-    model = build(mbs, params, table, **(build_kwargs or {}))
+    try:
+        model = build(mbs, params, table, **(build_kwargs or {}))
+    except SystemExit as exc:  # a script must not end pistones (it would exit silently)
+        raise ParameterError(f"model script {Path(model_script or '').name or 'default'}: build() called "
+                             f"SystemExit({exc.code!r})") from None
     return sc, mbs, model
 
 
@@ -279,6 +285,11 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     else:
         cyc = xr.Dataset(coords={"cycle": keep})
     cyc = add_power_loss(cyc, history, eval_mask, params)
+    if not ok and history is not None and cyc.sizes.get("cycle", 0):
+        # a failed run: a cycle it did not finish reports NaN (its counts would be partial), never a number
+        counts = dict(zip(*np.unique(history["cycle"].values, return_counts=True)))
+        full = np.array([counts.get(int(c), 0) >= gpc for c in cyc["cycle"].values])
+        cyc = cyc.where(xr.DataArray(full, dims="cycle", coords={"cycle": cyc["cycle"].values}))
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
         history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
