@@ -38,6 +38,10 @@ from .results import VARIABLE_UNITS, SimulationResult
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 DEFAULT_SCRIPTS = {False: MODELS_DIR / "piston_2dof.py", True: MODELS_DIR / "piston_nes.py"}
+#: the constraint-free minimal-coordinate scripts (adaptive DOPRI5; docs/exudyn.md)
+MINIMAL_SCRIPTS = {False: MODELS_DIR / "piston_2dof_minimal.py", True: MODELS_DIR / "piston_nes_minimal.py"}
+#: ``formulation`` choices of :func:`run_exudyn` -> shipped scripts
+FORMULATIONS = {"components": DEFAULT_SCRIPTS, "minimal": MINIMAL_SCRIPTS}
 
 #: step (deg of crank angle) at the reference tolerance rtol = 1e-8; GA is 2nd order, so the
 #: step scales with sqrt(rtol) (docs/exudyn.md, accuracy study)
@@ -90,11 +94,13 @@ def load_script(path: str | Path):
 
 
 def build_system(params: Params, *, nes: bool, table, model_script=None, python_callbacks: bool = False,
-                 build_kwargs: dict | None = None):
+                 build_kwargs: dict | None = None, formulation: str = "components"):
     """A fresh ``SystemContainer``, its ``mbs`` and the assembled :class:`Model` (not yet solved)."""
     import exudyn as exu
 
-    build = load_script(model_script or DEFAULT_SCRIPTS[bool(nes)])
+    if formulation not in FORMULATIONS:
+        raise ParameterError(f"formulation {formulation!r}: use one of {', '.join(FORMULATIONS)}")
+    build = load_script(model_script or FORMULATIONS[formulation][bool(nes)])
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     mbs.variables["pistones.python_callbacks"] = bool(python_callbacks)
@@ -152,7 +158,7 @@ def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: fl
 def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, model_script=None,
                store: str = "default", evaluate: str = "all", pressure=None, python_callbacks: bool = False,
                step: float | None = None, build_kwargs: dict | None = None,
-               end_deg: float | None = None) -> SimulationResult:
+               end_deg: float | None = None, formulation: str = "components") -> SimulationResult:
     """Simulate with the Exudyn model; same result type and outputs as the direct ODE.
 
     Parameters
@@ -179,6 +185,10 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     end_deg : float, optional
         Stop after this crank angle (deg) instead of ``cycles`` full cycles (short
         validation windows; the metrics of a cut cycle cover only the part simulated).
+    formulation : {"components", "minimal"}
+        Which shipped script runs when ``model_script`` is not given: the component
+        assembly (generalized-alpha, fixed step) or the minimal-coordinate model (DOPRI5,
+        adaptive; ``step`` does not apply). A script's model decides for itself.
 
     Returns
     -------
@@ -205,27 +215,42 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     grid_dt = T / gpc
 
     sc, mbs, model = build_system(params, nes=nes, table=table, model_script=model_script,
-                                  python_callbacks=python_callbacks, build_kwargs=build_kwargs)
-    sensors = _sensors(mbs, model)
-    mbs.Assemble()
+                                  python_callbacks=python_callbacks, build_kwargs=build_kwargs,
+                                  formulation=formulation)
     n_out = n * gpc
     if end_deg is not None:
         n_out = min(n_out, int(math.floor(end_deg / out_deg + 1e-9)) + 1)
-    rho = 1.0 if model.crank.side_load is not None else SPECTRAL_RADIUS_ROD
-    ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho)
-    solver = exu.MainSolverImplicitSecondOrder()
-    t0 = time.perf_counter()
-    try:
-        ok = bool(solver.SolveSystem(mbs, ss))
-        message = "success" if ok else "Exudyn solver did not converge"
-    except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
-        ok, message = False, f"Exudyn solver failed: {exc}"
-    solve_s = time.perf_counter() - t0
-    stats = {"steps": int(n_out * k), "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
-             "newton_iterations": int(solver.it.newtonStepsCount),
-             "jacobians": int(solver.it.newtonJacobiCount)}
-    data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
-    history = _history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)
+    if getattr(model, "formulation", None) == "minimal":
+        from . import exudyn_minimal
+
+        ok, message, solve_s, stats, steps = exudyn_minimal.solve(mbs, model, params,
+                                                                   model.time_scale * (n_out - 1) * grid_dt)
+        history = None
+        if len(steps[0]) >= 2:
+            j = np.arange(n_out)
+            j = j[j * grid_dt * model.time_scale <= steps[0][-1] * (1.0 + 1e-12)]
+            q, q_th = exudyn_minimal.grid_states(model, steps, model.time_scale * grid_dt * j)
+            history = _dataset(exudyn_minimal.history_values(model, params, j * grid_dt, q, q_th), params, grid_dt,
+                               gpc)
+    else:
+        sensors = _sensors(mbs, model)
+        mbs.Assemble()
+        rho = 1.0 if model.crank.side_load is not None else SPECTRAL_RADIUS_ROD
+        ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho)
+        solver = exu.MainSolverImplicitSecondOrder()
+        t0 = time.perf_counter()
+        try:
+            ok = bool(solver.SolveSystem(mbs, ss))
+            message = "success" if ok else "Exudyn solver did not converge"
+        except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
+            ok, message = False, f"Exudyn solver failed: {exc}"
+        solve_s = time.perf_counter() - t0
+        stats = {"formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
+                 "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
+                 "newton_iterations": int(solver.it.newtonStepsCount),
+                 "jacobians": int(solver.it.newtonJacobiCount)}
+        data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
+        history = _history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)
     complete = history is not None and history.sizes["crank_angle_deg"] >= n_out
     if not complete and ok:
         ok, message = False, "sensor record incomplete"
@@ -317,7 +342,13 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
               "gamma_dot": gamma_dot, "e_t_ddot": e_t_ddot, "e_b_ddot": e_b_ddot, "gamma_ddot": gamma_ddot,
               **forces, "F_G": F_G, "F_side": F_side, "x_pin_dot": x_pin_dot,
               "pressure": F_G / e.piston_area + params.gas.p_ref}
-    theta = t * omega * 180.0 / math.pi
+    return _dataset(values, params, grid_dt, gpc)
+
+
+def _dataset(values: dict, params, grid_dt: float, gpc: int) -> xr.Dataset:
+    """The history Dataset from the output variables on the grid (``values["time"]`` in s)."""
+    t = values["time"]
+    theta = t * params.engine.omega * 180.0 / math.pi
     cycle = np.rint(t / grid_dt).astype(np.int64) // gpc + 1
     return xr.Dataset({k: ("crank_angle_deg", v, {"units": VARIABLE_UNITS[k]}) for k, v in values.items()},
                       coords={"crank_angle_deg": ("crank_angle_deg", theta, {"units": "deg"}),

@@ -87,12 +87,15 @@ class GasLoad(Component):
     Attributes
     ----------
     load : LoadIndex
-        A ``LoadForceVector`` ``[-F_G, 0, 0]`` (a ``SensorLoad`` on it reads ``-F_G``).
+        A ``LoadForceVector`` ``[-F_G, 0, 0]`` (a ``SensorLoad`` on it reads ``-F_G``), or
+        ``[-F_G, k F_G + c, 0]`` once a lateral load has been folded in (:meth:`fold_lateral`).
+    marker : MarkerIndex
     """
 
     def __init__(self, mbs, marker, params, table):
         super().__init__()
         self.table = table
+        self.marker = marker
         self.omega = params.engine.omega
         self.area = params.engine.piston_area
         self.p_ref = params.gas.p_ref
@@ -108,3 +111,26 @@ class GasLoad(Component):
         """Symbolic ``F_G(t)`` (N, positive downwards) for a symbolic time ``t``."""
         p = pressure_expression(self.omega * RAD2DEG * t, self.table)
         return (p - self.p_ref) * self.area
+
+    def force_at(self, t):
+        """``F_G(t)`` (N) on an array of times (s): the same table interpolant, in numpy (read-out)."""
+        return (self.table.at_cycle_angle(np.asarray(t) * self.omega * RAD2DEG) - self.p_ref) * self.area
+
+    def fold_lateral(self, mbs, lateral) -> None:
+        """Add a lateral force ``k(t) F_G(t) + c(t)`` on the same marker to this load.
+
+        ``lateral(t)`` returns the symbolic ``(k, c)``. Used by the reduced
+        :class:`~pistones.models.components.crank_drive.CrankDrive`, whose side force is
+        ``tan(phi) (F_G + ...)``: one load whose vector is ``[[-1, 0], [k, c], [0, 0]] [F_G, 1]``
+        evaluates the pressure tree once per residual instead of once per load (a symbolic
+        expression used twice is evaluated twice; a matrix-vector product evaluates each
+        operand once).
+        """
+        gas = self
+
+        def load(mbs, t, loadVector):
+            k, c = lateral(t)
+            return esym.Matrix([[-1.0, 0.0], [k, c], [0.0, 0.0]]) * esym.Vector([gas.force_expression(t), 1.0])
+
+        uf = self.symbolic(mbs, load, "loadVectorUserFunction", "LoadForceVector")
+        mbs.SetLoadParameter(self.load, "loadVectorUserFunction", uf)
