@@ -58,6 +58,19 @@ SPECTRAL_RADIUS_ROD = 0.98
 ROD_LINKAGES = {"massless": "reduced", "rigid": "rigid_rod"}
 
 
+#: GA Newton relative tolerance at the 0.1-deg step. Measured (3-DOF, first power stroke,
+#: docs/exudyn.md): against Newton 1e-10 the trajectory moves by 0.16 nm at 1e-8, 3.3 nm at
+#: 1e-6, 19 nm at 1e-5, 560 nm at 1e-4, while the step itself errs by ~10 um; 1e-5 keeps the
+#: Newton error ~500x below the step's and needs 1.9 instead of 3.3 iterations per step
+NEWTON_RTOL_AT_STEP_MAX = 1e-5
+
+
+def newton_tolerance(step: float) -> float:
+    """GA Newton relative tolerance for a step of ``step`` deg: the step error falls as
+    step^2, so the tolerance does too (``1e-5 (step/0.1 deg)^2``, within [1e-10, 1e-5])."""
+    return min(NEWTON_RTOL_AT_STEP_MAX, max(1e-10, NEWTON_RTOL_AT_STEP_MAX * (step / STEP_DEG_MAX) ** 2))
+
+
 def step_deg(params: Params) -> float:
     """Fixed GA step (deg) from ``solver.rtol``: ``0.1 deg * sqrt(rtol/1e-8)``, at most 0.1 deg."""
     return min(STEP_DEG_MAX, STEP_DEG_AT_1E8 * math.sqrt(params.solver.rtol / 1e-8))
@@ -109,6 +122,16 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
 
 
 def _sensors(mbs, model):
+    """Sensors for the read-out: only what cannot be recomputed from the recorded motion.
+
+    The piston's (and first pendulum's) node coordinates, rates and accelerations; contact,
+    gas and side forces are evaluated afterwards from that motion with the components' own
+    laws in numpy (``force_from_motion``, ``force_at``, ``side_force``), as Exudyn applied
+    them. A force sensor would re-evaluate its item's symbolic function at every recorded
+    step (measured: about a quarter of the solve time with one sensor per item). Items
+    without a numpy law (a user's own component) keep a force sensor, and so does a rod
+    linkage, whose force is a Lagrange multiplier.
+    """
     import exudyn as exu
     import exudyn.itemInterface as ii
 
@@ -123,18 +146,23 @@ def _sensors(mbs, model):
         n = model.pendulums[0].node
         s.update(gq=node(n, ov.Coordinates), gv=node(n, ov.Coordinates_t), ga=node(n, ov.Coordinates_tt))
     for key, contact in model.contacts.items():
-        s[f"f_{key}"] = mbs.AddSensor(ii.SensorObject(objectNumber=contact.connector, outputVariableType=ov.Force,
-                                                      storeInternal=True, writeToFile=False))
-    s["gas"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.gas.load, storeInternal=True, writeToFile=False))
+        if not hasattr(contact, "force_from_motion"):
+            s[f"f_{key}"] = mbs.AddSensor(ii.SensorObject(objectNumber=contact.connector, outputVariableType=ov.Force,
+                                                          storeInternal=True, writeToFile=False))
+    if not hasattr(model.gas, "force_at"):
+        s["gas"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.gas.load, storeInternal=True, writeToFile=False))
     if model.crank.side_load is not None:
-        s["side"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.crank.side_load, storeInternal=True, writeToFile=False))
+        if not hasattr(model.crank, "side_force"):
+            s["side"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.crank.side_load, storeInternal=True,
+                                                    writeToFile=False))
     elif model.crank.rod_object is not None:
         s["rod"] = mbs.AddSensor(ii.SensorObject(objectNumber=model.crank.rod_object, outputVariableType=ov.Force,
                                                  storeInternal=True, writeToFile=False))
     return s
 
 
-def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: float, spectral_radius: float = 1.0):
+def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: float, spectral_radius: float = 1.0,
+                        newton_rtol: float = 1e-8):
     import exudyn as exu
 
     ss = exu.SimulationSettings()
@@ -144,9 +172,10 @@ def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: fl
     ti.verboseMode = 0
     ti.generalizedAlpha.spectralRadius = float(spectral_radius)   # 1: no numerical damping
     ti.generalizedAlpha.computeInitialAccelerations = True
-    ti.newton.relativeTolerance = 1e-8
-    ti.newton.absoluteTolerance = 1e-10
+    ti.newton.relativeTolerance = float(newton_rtol)
+    ti.newton.absoluteTolerance = 1e-2 * float(newton_rtol)
     ti.newton.useModifiedNewton = True
+    ss.linearSolver.solverType = exu.LinearSolverType.EXUdense    # dense LU: the system has ~12 unknowns
     ti.adaptiveStep = True                            # only halves a step whose Newton fails
     ss.solution.file.write = False                    # never litter the cwd
     ss.solution.sensors.writePeriod = float(write_dt) * (1.0 - 1e-9)
@@ -236,7 +265,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         sensors = _sensors(mbs, model)
         mbs.Assemble()
         rho = 1.0 if model.crank.side_load is not None else SPECTRAL_RADIUS_ROD
-        ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho)
+        ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho,
+                                 newton_rtol=newton_tolerance(out_deg / k))
         solver = exu.MainSolverImplicitSecondOrder()
         t0 = time.perf_counter()
         try:
@@ -247,7 +277,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         solve_s = time.perf_counter() - t0
         stats = {"formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
                  "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
-                 "newton_iterations": int(solver.it.newtonStepsCount),
+                 "newton_rtol": newton_tolerance(out_deg / k), "newton_iterations": int(solver.it.newtonStepsCount),
                  "jacobians": int(solver.it.newtonJacobiCount)}
         data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
         history = _history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)
@@ -314,9 +344,11 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
     from pistones.models.engine import slider_crank
 
     _, x_pin_dot, _, tan_phi = slider_crank(omega * t, omega, e.crank_radius, e.conrod)
-    F_G = -cols["gas"][:, 1]
+    F_G = -cols["gas"][:, 1] if "gas" in cols else model.gas.force_at(t)
     if "side" in cols:
-        F_side = cols["side"][:, 2]
+        F_side = cols["side"][:, 1 + getattr(model.crank, "side_component", 1)]
+    elif model.crank.side_load is not None:
+        F_side = model.crank.side_force(t)
     elif "rod" in cols:
         F_side = _rod_side_force(cols["rod"], ep, omega * t, e)
         if steps_per_sample % 2 == 1 and m >= 3:
@@ -334,8 +366,12 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
     # whose lateral part is side * f
     forces = {}
     for key in "ABCD":
+        contact = model.contacts.get(key)
         if f"f_{key}" in cols:
-            forces[f"f_{key}"] = model.contacts[key].side * cols[f"f_{key}"][:, 2]
+            forces[f"f_{key}"] = contact.side * cols[f"f_{key}"][:, 2]
+        elif contact is not None:
+            h = contact.height
+            forces[f"f_{key}"] = contact.force_from_motion(ep + h * sb, vp + h * cb * vbeta)
         else:
             forces[f"f_{key}"] = zero
     values = {"time": t, "e_t": e_t, "e_b": e_b, "gamma": gamma, "e_t_dot": e_t_dot, "e_b_dot": e_b_dot,

@@ -25,6 +25,13 @@ from pistones.models.params import Params
 #: acceptance of issue 3: max |de_t|, |de_b| over 0-180 deg of the first cycle (m)
 TRAJECTORY_TOL = 0.1e-6
 
+#: a design whose pendulum swings (issue 13): the pendulum-swing part of the rod load
+#: ``m_t L_t (sin(gamma) gamma'' + cos(gamma) gamma'^2)`` reaches tens of newtons here
+SWINGING_DESIGN = {"nes.mass_ratio": 20.0, "nes.k_t": 10.0, "nes.c_t": 0.005}
+#: the Exudyn formulation the validation runs by default: the minimal-coordinate model with
+#: DOPRI5 at ``solver.rtol``/``atol`` (docs/exudyn.md); "components" runs the component scripts
+DEFAULT_FORMULATION = "minimal"
+
 TRAJECTORY_VARIABLES = ("e_t", "e_b", "gamma", "f_A", "f_B", "f_C", "f_D", "F_side")
 STAT_METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom", "et_ts", "et_ats")
 
@@ -111,12 +118,16 @@ def cycle_statistics_comparison(ode_res, exu_res, first_cycle: int = 2, metrics=
 
 
 def tight(params: Params) -> Params:
-    """The tight tolerances of the acceptance test: rtol 1e-10, atol 1e-13 m."""
-    return params.with_values({"solver.rtol": 1e-10, "solver.atol": 1e-13}, source="validation (tight)")
+    """The tight tolerances of the acceptance test: rtol 1e-10, atol 1e-14 m.
+
+    The direct ODE and the minimal-coordinate Exudyn model (DOPRI5) both integrate to them;
+    the component model's fixed GA step comes from ``exudyn_step`` instead.
+    """
+    return params.with_values({"solver.rtol": 1e-10, "solver.atol": 1e-14}, source="validation (tight)")
 
 
 def compare(params: Params, *, nes: bool, cycles: int = 1, window_deg=(0.0, 180.0), exudyn_step: float | None = None,
-            model_script=None, pressure=None, build_kwargs=None) -> Comparison:
+            model_script=None, pressure=None, build_kwargs=None, formulation: str = DEFAULT_FORMULATION) -> Comparison:
     """Run both backends on identical inputs and compare them.
 
     Parameters
@@ -129,7 +140,10 @@ def compare(params: Params, *, nes: bool, cycles: int = 1, window_deg=(0.0, 180.
     window_deg : (float, float)
         Trajectory window (deg of absolute crank angle).
     exudyn_step : float, optional
-        GA step (deg); default from ``params.solver.rtol``.
+        GA step (deg) of the component model; default from ``params.solver.rtol``.
+    formulation : {"minimal", "components"}
+        The shipped Exudyn script to run when ``model_script`` is not given
+        (``exudyn_backend.run_exudyn``'s ``formulation``).
     """
     from .exudyn_backend import run_exudyn
     from .simulate import simulate
@@ -139,7 +153,7 @@ def compare(params: Params, *, nes: bool, cycles: int = 1, window_deg=(0.0, 180.
     # a one-cycle comparison only needs the window
     end = window_deg[1] + 1.0 if cycles == 1 else None
     exu_res = run_exudyn(p, nes=nes, store="all", step=exudyn_step, model_script=model_script, pressure=pressure,
-                         build_kwargs=build_kwargs, end_deg=end)
+                         build_kwargs=build_kwargs, end_deg=end, formulation=formulation)
     for r in (ode_res, exu_res):
         if not r.success:
             raise RuntimeError(f"{r.backend} backend failed: {r.message}")

@@ -1,6 +1,6 @@
 """Exudyn backend against the direct ODE (issue 3 acceptance) and the model-script protocol.
 
-Acceptance: with tight tolerances (ODE rtol 1e-10, atol 1e-13 m; Exudyn GA step 0.005 deg)
+Acceptance of the component model: with tight tolerances (ODE rtol 1e-10, atol 1e-14 m; Exudyn GA step 0.005 deg)
 max |de_t|, |de_b| <= 0.1 um over 0-180 deg of the first cycle, for the 2-DOF model and the
 3-DOF model at epsilon 12.5 %, k_t 80, c_t 0.02 (the default NES design). Measured when
 written: 2-DOF ~0.07 um, 3-DOF ~0.04 um (GA error ~ step^2; docs/exudyn.md).
@@ -19,7 +19,7 @@ ACCEPT_STEP_DEG = 0.005
 @pytest.mark.parametrize("nes", [False, True], ids=["2dof", "3dof"])
 def test_first_power_stroke_matches_direct_ode(nes):
     p = tight(default_params()).with_values({"nes.mass_ratio": 12.5, "nes.k_t": 80.0, "nes.c_t": 0.02})
-    c = compare(p, nes=nes, exudyn_step=ACCEPT_STEP_DEG)
+    c = compare(p, nes=nes, exudyn_step=ACCEPT_STEP_DEG, formulation="components")
     assert c.max_abs_diff["e_t"] <= TRAJECTORY_TOL
     assert c.max_abs_diff["e_b"] <= TRAJECTORY_TOL
     assert c.passed

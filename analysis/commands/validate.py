@@ -15,7 +15,11 @@ def register(sub) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     add_param_args(p)
     p.add_argument("--tight", action="store_true",
-                   help="tight tolerances of the acceptance test (ODE rtol 1e-10; Exudyn step 0.005 deg)")
+                   help="tight tolerances of the acceptance test (rtol 1e-10, atol 1e-14 m; component model: "
+                        "GA step 0.005 deg)")
+    p.add_argument("--formulation", choices=("minimal", "components"), default="minimal",
+                   help="Exudyn model: minimal coordinates with adaptive DOPRI5, or the component scripts with "
+                        "fixed-step generalized-alpha")
     p.add_argument("--step", type=float, metavar="DEG", help="Exudyn GA step in deg (default: from solver.rtol)")
     p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
@@ -43,7 +47,8 @@ def run(args) -> int:
     if args.tight:
         params = tight(params)
         step = 0.005 if step is None else step
-    comp = compare(params, nes=nes, cycles=cycles, exudyn_step=step, model_script=args.model, pressure=pressure)
+    comp = compare(params, nes=nes, cycles=cycles, exudyn_step=step, model_script=args.model, pressure=pressure,
+                   formulation=args.formulation)
 
     from pistones.analysis.io import save_figure, write_json, write_text
 
@@ -51,6 +56,8 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     doc = comp.table()
     doc["exudyn_step_deg"] = comp.exudyn.stats.get("step_deg")
+    doc["exudyn_solver"] = {k: comp.exudyn.stats.get(k) for k in ("formulation", "solver", "steps", "atol_exudyn")
+                            if k in comp.exudyn.stats}
     doc["ode_solver"] = {"rtol": params.solver.rtol, "atol": params.solver.atol}
     write_json(out / "validation.json", doc)
     write_text(out / "validation.md", _markdown(comp, doc))
@@ -72,8 +79,10 @@ def run(args) -> int:
 
 def _markdown(comp, doc) -> str:
     lines = [f"# Validation: {'3-DOF NES' if comp.nes else '2-DOF'}, direct ODE vs Exudyn", "",
-             f"Window {comp.window_deg[0]:g}-{comp.window_deg[1]:g} deg of cycle 1; Exudyn step "
-             f"{doc['exudyn_step_deg']} deg; ODE rtol {doc['ode_solver']['rtol']:g}.", "",
+             f"Window {comp.window_deg[0]:g}-{comp.window_deg[1]:g} deg of cycle 1; Exudyn "
+             f"{doc['exudyn_solver'].get('formulation')} model ({doc['exudyn_solver'].get('solver')}"
+             + (f", step {doc['exudyn_step_deg']} deg" if doc['exudyn_step_deg'] else "")
+             + f"); rtol {doc['ode_solver']['rtol']:g}, atol {doc['ode_solver']['atol']:g} m.", "",
              "| variable | max abs difference |", "|---|---|"]
     for k, v in comp.max_abs_diff.items():
         unit = {"e_t": "m", "e_b": "m", "gamma": "rad"}.get(k, "N")

@@ -31,6 +31,7 @@ import types
 
 import exudyn as exu
 import exudyn.itemInterface as ii
+import numpy as np
 
 from pistones.models.engine import slider_crank
 
@@ -60,7 +61,9 @@ class CrankDrive(Component):
     Attributes
     ----------
     side_load : LoadIndex or None
-        ``reduced``: the side-force load (``SensorLoad`` reads ``[0, F_side, 0]``).
+        ``reduced``: the load that carries the side force (component ``side_component`` of
+        its vector). It is the gas load itself when the gas acts at the pin (one load, so the
+        pressure tree is evaluated once per residual), else a load of its own.
     rod_object : ObjectIndex or None
         ``distance``/``rigid_rod``: the constraint/joint at the piston pin (its force is the rod force).
     """
@@ -74,6 +77,7 @@ class CrankDrive(Component):
         r, l, om, g = e.crank_radius, e.conrod, e.omega, e.gravity
         self.side_load = None
         self.rod_object = None
+        self.params_engine = e
         ground_coord = mbs.AddMarker(ii.MarkerNodeCoordinate(nodeNumber=mbs.AddNode(ii.NodePointGround()), coordinate=0))
 
         def prescribe(marker, f, f_t):
@@ -94,12 +98,25 @@ class CrankDrive(Component):
 
             self.axial_constraint = prescribe(piston.axial_marker, axial, axial_t)
 
-            def side(mbs, t, loadVector):
+            def lateral(t):
                 _, _, xdd, tan_phi = _crank_sym(om * t, om, r, l)
-                return [0.0, tan_phi * (gas.force_expression(t) + carried_mass * (g + xdd)), 0.0]
+                return tan_phi, tan_phi * carried_mass * (g + xdd)
 
-            uf = self.symbolic(mbs, side, "loadVectorUserFunction", "LoadForceVector")
-            self.side_load = mbs.AddLoad(ii.LoadForceVector(markerNumber=piston.pin_marker, loadVectorUserFunction=uf))
+            self.carried_mass = carried_mass
+            self._gas = gas
+            if gas.marker == piston.pin_marker:
+                # one load [-F_G, tan(phi) (F_G + M (g + x''))]: the pressure tree once per residual
+                gas.fold_lateral(mbs, lateral)
+                self.side_load, self.side_component = gas.load, 1
+            else:
+                def side(mbs, t, loadVector):
+                    k, c = lateral(t)
+                    return [0.0, k * gas.force_expression(t) + c, 0.0]
+
+                uf = self.symbolic(mbs, side, "loadVectorUserFunction", "LoadForceVector")
+                self.side_load = mbs.AddLoad(ii.LoadForceVector(markerNumber=piston.pin_marker,
+                                                                loadVectorUserFunction=uf))
+                self.side_component = 1
             return
 
         # crank pin on its circle: (r cos theta, -r sin theta) so that the rod leans towards
@@ -134,3 +151,9 @@ class CrankDrive(Component):
         small = mbs.AddMarker(ii.MarkerBodyPosition(bodyNumber=rbody, localPosition=[l - lc, 0.0, 0.0]))
         mbs.AddObject(ii.ObjectJointRevolute2D(markerNumbers=[crank_pin, big]))
         self.rod_object = mbs.AddObject(ii.ObjectJointRevolute2D(markerNumbers=[small, piston.pin_marker]))
+
+    def side_force(self, t):
+        """``reduced``: the side force (N) at times ``t`` (s), in numpy (read-out), as applied."""
+        e = self.params_engine
+        _, _, xdd, tan_phi = slider_crank(e.omega * np.asarray(t), e.omega, e.crank_radius, e.conrod)
+        return tan_phi * (self._gas.force_at(t) + self.carried_mass * (e.gravity + xdd))

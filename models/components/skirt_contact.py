@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import exudyn as exu
 import exudyn.itemInterface as ii
+import numpy as np
 
 from .base import Component
 from .laws import hertz_force, rebind
@@ -26,6 +27,7 @@ from .laws import hertz_force, rebind
 CORNERS = {"A": (1.0, "top"), "B": (-1.0, "top"), "C": (1.0, "bottom"), "D": (-1.0, "bottom")}
 
 _hertz_sym = rebind(hertz_force, sqrt=exu.symbolic.sqrt, fmax=exu.symbolic.max)
+_hertz_np = rebind(hertz_force, sqrt=np.sqrt, fmax=np.maximum)
 
 
 class SkirtContact(Component):
@@ -43,6 +45,8 @@ class SkirtContact(Component):
     ----------
     connector : ObjectIndex
     side, height : float
+    clearance, k_h, c_h0 : float
+        The law's constants (m, N/m^1.5, N s/m^1.25).
     """
 
     def __init__(self, mbs, piston, params, corner: str, *, height: float | None = None, side: float | None = None):
@@ -56,6 +60,7 @@ class SkirtContact(Component):
         self.side, self.height, self.corner = float(side), float(height), corner
         s, c = self.side, params.contact.clearance
         k_h, c_h0 = params.k_hertz, params.c_hertz0
+        self.clearance, self.k_h, self.c_h0 = c, k_h, c_h0
 
         def force(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):
             f = _hertz_sym(s * displacement[1] - c, s * velocity[1], k_h, c_h0)
@@ -67,3 +72,13 @@ class SkirtContact(Component):
         m1 = piston.point_marker(mbs, self.height)
         self.connector = mbs.AddObject(ii.ObjectConnectorCartesianSpringDamper(
             markerNumbers=[m0, m1], springForceUserFunction=uf))
+
+    def force_from_motion(self, z, z_dot):
+        """Force magnitude (N) for the contact point's lateral position ``z`` (m) and rate (m/s).
+
+        The same law in numpy (read-out): the backend records only the piston's motion and
+        evaluates the contact forces from it instead of a force sensor per connector (a
+        sensor re-evaluates the connector's user function at every recorded step).
+        """
+        s = self.side
+        return _hertz_np(s * np.asarray(z) - self.clearance, s * np.asarray(z_dot), self.k_h, self.c_h0)
