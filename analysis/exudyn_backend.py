@@ -66,9 +66,13 @@ NEWTON_RTOL_AT_STEP_MAX = 1e-5
 
 
 def newton_tolerance(step: float) -> float:
-    """GA Newton relative tolerance for a step of ``step`` deg: the step error falls as
-    step^2, so the tolerance does too (``1e-5 (step/0.1 deg)^2``, within [1e-10, 1e-5])."""
-    return min(NEWTON_RTOL_AT_STEP_MAX, max(1e-10, NEWTON_RTOL_AT_STEP_MAX * (step / STEP_DEG_MAX) ** 2))
+    """GA Newton relative tolerance for a step of ``step`` deg.
+
+    The GA error over a stroke falls as step^2 while the Newton errors of its 1/step steps
+    add up, so the tolerance falls as step^3 to keep their ratio: ``1e-5 (step/0.1 deg)^3``,
+    within [1e-10, 1e-5].
+    """
+    return min(NEWTON_RTOL_AT_STEP_MAX, max(1e-10, NEWTON_RTOL_AT_STEP_MAX * (step / STEP_DEG_MAX) ** 3))
 
 
 def step_deg(params: Params) -> float:

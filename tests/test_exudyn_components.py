@@ -79,13 +79,19 @@ def test_gas_load_expression_is_the_table_interpolant(params, table):
 
 
 def test_crank_drive_side_force_is_reduced_law(params, table):
-    """Reduced linkage: F_side = tan(phi) (F_G + M (g + x'')) with M the carried mass."""
+    """Reduced linkage: F_side = tan(phi) (F_G + M (g + x'')) with M the carried mass.
+
+    The side force is folded into the gas load (one load ``[-F_G, F_side, 0]``, so the
+    pressure tree is evaluated once per residual); the numpy read-out ``side_force`` is the
+    same law.
+    """
     sc, mbs = _mbs()
     piston = Piston(mbs, params)
     pin = Pin(mbs, piston, params)
     gas = GasLoad(mbs, piston.pin_marker, params, table)
     crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin])
-    side = crank.user_functions[-1]
+    assert crank.side_load == gas.load
+    folded = gas.user_functions[-1]
     axial = crank.user_functions[0]
     e = params.engine
     om = e.omega
@@ -94,8 +100,25 @@ def test_crank_drive_side_force_is_reduced_law(params, table):
         x, xd, xdd, tphi = slider_crank(om * t, om, e.crank_radius, e.conrod)
         fg = (float(table.at_cycle_angle(th_deg)) - params.gas.p_ref) * e.piston_area
         want = tphi * (fg + params.piston.mass * (e.gravity + xdd))
-        assert side.Evaluate(mbs, t, [0.0] * 3)[1] == pytest.approx(want, rel=1e-9, abs=1e-6)
+        got = folded.Evaluate(mbs, t, [0.0] * 3)
+        assert got[0] == pytest.approx(-fg, rel=1e-9, abs=1e-6)
+        assert got[1] == pytest.approx(want, rel=1e-9, abs=1e-6)
+        assert got[2] == 0.0
+        assert float(crank.side_force(t)) == pytest.approx(want, rel=1e-9, abs=1e-6)
+        assert float(gas.force_at(t)) == pytest.approx(fg, rel=1e-12, abs=1e-9)
         assert axial.Evaluate(mbs, t, 0, 0.0) == pytest.approx(x - e.crank_radius - e.conrod, rel=1e-12, abs=1e-15)
+
+
+def test_skirt_contact_numpy_force_is_the_law(params):
+    sc, mbs = _mbs()
+    piston = Piston(mbs, params)
+    c = params.contact.clearance
+    z = np.linspace(-2 * c, 2 * c, 41)
+    v = np.linspace(-0.5, 0.5, 41)
+    for corner in "AB":
+        contact = SkirtContact(mbs, piston, params, corner)
+        want = [hertz_force(contact.side * zi - c, contact.side * vi, params.k_hertz, params.c_hertz0) for zi, vi in zip(z, v)]
+        np.testing.assert_allclose(contact.force_from_motion(z, v), want, rtol=1e-12, atol=1e-12)
 
 
 def test_crank_drive_rejects_unknown_kind(params, table):
