@@ -135,8 +135,11 @@ def _validation_rows(out: Path) -> list[list]:
         if not v:
             continue
         d = v["max_abs_diff"]
-        rows.append([f"Exudyn vs direct ODE, {label}, max abs(de_t), abs(de_b) over 0-180 deg (Exudyn step "
-                     f"{v['exudyn_step_deg']:g} deg, ODE rtol {v['ode_solver']['rtol']:g})",
+        how = (f"Exudyn step {v['exudyn_step_deg']:g} deg" if v.get("exudyn_step_deg")
+               else f"Exudyn {(v.get('exudyn_solver') or {}).get('formulation', '')} model, "
+                    f"{(v.get('exudyn_solver') or {}).get('solver', '')}")
+        rows.append([f"Exudyn vs direct ODE, {label}, max abs(de_t), abs(de_b) over 0-180 deg ({how}, "
+                     f"rtol {v['ode_solver']['rtol']:g})",
                      f"{d['e_t']:.2e} m, {d['e_b']:.2e} m", f"≤ {v['tolerance_m']:g} m",
                      "pass" if v["passed"] else "FAIL"])
     for name, label in (("stats_2dof", "2-DOF"), ("stats_nes", "3-DOF NES")):

@@ -65,6 +65,10 @@ ROD_LINKAGES = {"massless": "reduced", "rigid": "rigid_rod"}
 NEWTON_RTOL_AT_STEP_MAX = 1e-5
 
 
+#: Newton relative tolerance of the rod linkages (their side force is a Lagrange multiplier)
+NEWTON_RTOL_ROD = 1e-8
+
+
 def newton_tolerance(step: float) -> float:
     """GA Newton relative tolerance for a step of ``step`` deg.
 
@@ -269,8 +273,13 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         sensors = _sensors(mbs, model)
         mbs.Assemble()
         rho = 1.0 if model.crank.side_load is not None else SPECTRAL_RADIUS_ROD
+        newton_rtol = newton_tolerance(out_deg / k)
+        if model.crank.side_load is None:
+            # the rod linkages' side force is a Lagrange multiplier, which converges more
+            # slowly than the motion: at 1e-5 it is off by ~3.5 N (tests/test_exudyn_rod.py)
+            newton_rtol = min(newton_rtol, NEWTON_RTOL_ROD)
         ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho,
-                                 newton_rtol=newton_tolerance(out_deg / k))
+                                 newton_rtol=newton_rtol)
         solver = exu.MainSolverImplicitSecondOrder()
         t0 = time.perf_counter()
         try:
@@ -281,7 +290,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         solve_s = time.perf_counter() - t0
         stats = {"formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
                  "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
-                 "newton_rtol": newton_tolerance(out_deg / k), "newton_iterations": int(solver.it.newtonStepsCount),
+                 "newton_rtol": newton_rtol, "newton_iterations": int(solver.it.newtonStepsCount),
                  "jacobians": int(solver.it.newtonJacobiCount)}
         data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
         history = _history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)

@@ -129,3 +129,16 @@ def test_tolerance_is_honoured():
     assert r.success
     assert r.stats["steps"] < c.exudyn.stats["steps"]
     assert d["e_t"] > 10 * c.max_abs_diff["e_t"]
+
+
+def test_cli_simulate_minimal(tmp_path):
+    import json
+
+    from pistones.analysis.cli import main
+
+    out = tmp_path / "run"
+    assert main(["simulate", "--formulation", "minimal", "--nes", "--cycles", "1", "--no-plots", "--out", str(out)]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["backend"] == "exudyn"
+    assert main(["simulate", "--formulation", "minimal", "--rod", "rigid", "--cycles", "1", "--no-plots",
+                 "--out", str(tmp_path / "bad")]) == 2

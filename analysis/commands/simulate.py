@@ -24,19 +24,23 @@ def register(sub) -> None:
     p.add_argument("--rod", choices=["massless", "rigid"], default=None,
                    help="Exudyn connecting rod: the reduced model's massless rod (default) or a rigid rod with "
                         "engine.rod_mass, rod_inertia, rod_cg driven by the crank at constant speed")
+    p.add_argument("--formulation", choices=["components", "minimal"], default="components",
+                   help="Exudyn model: the component scripts (generalized-alpha, fixed step) or the "
+                        "minimal-coordinate model (adaptive DOPRI5 at solver.rtol/atol; docs/exudyn.md)")
     p.add_argument("--format", choices=["nc", "csv"], default="nc", help="time-history file format")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=run)
 
 
-def run_backend(params, *, nes: bool, backend: str, model=None, pressure=None, store="default", rod=None):
+def run_backend(params, *, nes: bool, backend: str, model=None, pressure=None, store="default", rod=None,
+                formulation: str = "components"):
     """Dispatch one run to the chosen backend."""
     if model is not None or backend == "exudyn":
         from pistones.analysis.exudyn_backend import rod_build_kwargs, run_exudyn
 
         return run_exudyn(params, nes=nes, model_script=model, store=store, pressure=pressure,
-                          build_kwargs=rod_build_kwargs(rod))
+                          build_kwargs=rod_build_kwargs(rod), formulation=formulation)
     from pistones.analysis.simulate import simulate
 
     return simulate(params, nes=nes, store=store, pressure=pressure)
@@ -62,14 +66,18 @@ def run(args) -> int:
     backend = "exudyn" if args.model else args.backend
     if args.rod is not None and backend == "ode":
         raise UsageError("--rod needs the Exudyn backend (the direct ODE has the massless rod of SPEC s.3)")
+    formulation = getattr(args, "formulation", "components")
+    if args.rod is not None and formulation == "minimal":
+        raise UsageError("--rod needs --formulation components (the minimal model has the reduced massless rod)")
     want_nes = args.nes or args.compare or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
     out = Path(args.out)
 
     runs = []
     if args.compare:
         runs.append(("_2dof", run_backend(params, nes=False, backend=backend, model=args.model, pressure=pressure,
-                                          rod=args.rod)))
-    main = run_backend(params, nes=want_nes, backend=backend, model=args.model, pressure=pressure, rod=args.rod)
+                                          rod=args.rod, formulation=formulation)))
+    main = run_backend(params, nes=want_nes, backend=backend, model=args.model, pressure=pressure, rod=args.rod,
+                       formulation=formulation)
     runs.append(("", main))
 
     from pistones.analysis.io import save_figure, write_json
