@@ -8,7 +8,7 @@ from .laws import hertz_force, rebind, torsion_torque
 _EXUDYN = {
     "Component": "base", "Model": "base", "Piston": "piston", "Pin": "pin", "CrankDrive": "crank_drive",
     "GasLoad": "gas_load", "SkirtContact": "skirt_contact", "PendulumNES": "pendulum_nes",
-    "TorsionSpring": "torsion_spring",
+    "TorsionSpring": "torsion_spring", "MinimalPiston": "minimal",
 }
 
 __all__ = ["hertz_force", "rebind", "torsion_torque", *_EXUDYN]

@@ -8,9 +8,12 @@ Three linkages (``kind``):
     ``R_x tan(phi)`` with ``R_x = F_G + M (g + x_pin'')`` is a symbolic load on the pin,
     ``M`` the mass carried by the pin (piston, pin, pendulum bobs). That is the reduced
     model's law; it is not an ideal constraint (an ideal one would tilt the pin's path), so
-    it has to be a load. It omits from ``R_x`` only the pendulum-swing part
-    ``m_t L_t (sin(gamma) gamma'' + cos(gamma) gamma'^2)`` (a symbolic load cannot see
-    accelerations); docs/exudyn.md bounds it (hundredths of a newton at the default design).
+    it has to be a load. It is folded into the gas load when the gas acts at the pin (one
+    load ``[-F_G, tan(phi) (F_G + M (g + x''))]``: the pressure tree is evaluated once per
+    residual). It omits from ``R_x`` the pendulum-swing part
+    ``m_t L_t (sin(gamma) gamma'' + cos(gamma) gamma'^2)`` (a load cannot see accelerations):
+    ~0.1 N over the first power stroke, but tens to hundreds of newtons once a pendulum swings
+    (docs/exudyn.md); the minimal-coordinate model (``minimal.py``) includes it.
 ``"distance"``
     A massless rod as a distance constraint from a crank pin on its prescribed circle to the
     displaced pin: the constraint force is the rod force. Exact linkage geometry (rod angle
