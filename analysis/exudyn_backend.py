@@ -10,17 +10,21 @@ or a user's edited copy): a Python file defining ``build(mbs, params, table) -> 
 functions (C++); ``python_callbacks=True`` wraps each of them in a Python callback instead
 (slower; kept for comparison and as the fallback for laws that cannot be recorded).
 
-Solver: Exudyn's implicit generalized-alpha with fixed steps, spectral radius 1 (no
-numerical damping: the contact damping ratio is only 0.003) and Newton tolerances well
-below the state scale. The step follows from ``params.solver.rtol`` by :func:`step_deg`
-(the accuracy study in docs/exudyn.md): an integer number of steps per output sample, so
-the sensors record exactly on the output grid.
+Two formulations (``formulation``; docs/exudyn.md). ``"components"``: Exudyn's implicit
+generalized-alpha with fixed steps, spectral radius 1 (no numerical damping: the contact
+damping ratio is only 0.003), modified Newton with a tolerance tied to the step
+(:func:`newton_tolerance`). The step follows from ``params.solver.rtol`` by :func:`step_deg`
+(the accuracy study in docs/exudyn.md): an integer number of steps per output sample, so the
+sensors record exactly on the output grid. ``"minimal"``: the constraint-free
+minimal-coordinate model, integrated by Exudyn's adaptive DOPRI5 at ``solver.rtol``/``atol``
+(:mod:`pistones.analysis.exudyn_minimal`).
 
-Read-out: sensors on the piston node (pin ``e_p``, tilt ``beta`` and their rates and
-accelerations), on the first pendulum (``gamma``), on every contact connector and on the
-gas and side loads; ``e_t = e_p + a sin(beta)``, ``e_b = e_p - (L_s - a) sin(beta)`` are the
-exact skirt-corner positions of the rigid body (and their time derivatives). Per-cycle
-metrics use :mod:`pistones.analysis.objectives` on the sampled history.
+Read-out (components): sensors only on the piston node (pin ``e_p``, tilt ``beta`` and their
+rates and accelerations) and on the first pendulum (``gamma``); contact, gas and side forces
+are evaluated from that motion with the components' own laws in numpy (:func:`_sensors`);
+``e_t = e_p + a sin(beta)``, ``e_b = e_p - (L_s - a) sin(beta)`` are the exact skirt-corner
+positions of the rigid body (and their time derivatives). Per-cycle metrics use
+:mod:`pistones.analysis.objectives` on the sampled history.
 """
 from __future__ import annotations
 
