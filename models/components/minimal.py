@@ -46,7 +46,6 @@ once; a symbolic mass-matrix function does not exist in Exudyn.
 """
 from __future__ import annotations
 
-import math
 import types
 
 import exudyn as exu
