@@ -10,17 +10,21 @@ or a user's edited copy): a Python file defining ``build(mbs, params, table) -> 
 functions (C++); ``python_callbacks=True`` wraps each of them in a Python callback instead
 (slower; kept for comparison and as the fallback for laws that cannot be recorded).
 
-Solver: Exudyn's implicit generalized-alpha with fixed steps, spectral radius 1 (no
-numerical damping: the contact damping ratio is only 0.003) and Newton tolerances well
-below the state scale. The step follows from ``params.solver.rtol`` by :func:`step_deg`
-(the accuracy study in docs/exudyn.md): an integer number of steps per output sample, so
-the sensors record exactly on the output grid.
+Two formulations (``formulation``; docs/exudyn.md). ``"components"``: Exudyn's implicit
+generalized-alpha with fixed steps, spectral radius 1 (no numerical damping: the contact
+damping ratio is only 0.003), modified Newton with a tolerance tied to the step
+(:func:`newton_tolerance`). The step follows from ``params.solver.rtol`` by :func:`step_deg`
+(the accuracy study in docs/exudyn.md): an integer number of steps per output sample, so the
+sensors record exactly on the output grid. ``"minimal"``: the constraint-free
+minimal-coordinate model, integrated by Exudyn's adaptive DOPRI5 at ``solver.rtol``/``atol``
+(:mod:`pistones.analysis.backends.exudyn.minimal`).
 
-Read-out: sensors on the piston node (pin ``e_p``, tilt ``beta`` and their rates and
-accelerations), on the first pendulum (``gamma``), on every contact connector and on the
-gas and side loads; ``e_t = e_p + a sin(beta)``, ``e_b = e_p - (L_s - a) sin(beta)`` are the
-exact skirt-corner positions of the rigid body (and their time derivatives). Per-cycle
-metrics use :mod:`pistones.analysis.metrics.objectives` on the sampled history.
+Read-out (components): sensors only on the piston node (pin ``e_p``, tilt ``beta`` and their
+rates and accelerations) and on the first pendulum (``gamma``); contact, gas and side forces
+are evaluated from that motion with the components' own laws in numpy (:func:`_sensors`);
+``e_t = e_p + a sin(beta)``, ``e_b = e_p - (L_s - a) sin(beta)`` are the exact skirt-corner
+positions of the rigid body (and their time derivatives). Per-cycle metrics use
+:mod:`pistones.analysis.metrics.objectives` on the sampled history.
 """
 from __future__ import annotations
 
@@ -42,6 +46,10 @@ import pistones.models as _models_pkg
 #: where the shipped model scripts live (found through the import system, not by relative path)
 MODELS_DIR = Path(_models_pkg.__file__).resolve().parent
 DEFAULT_SCRIPTS = {False: MODELS_DIR / "piston_2dof.py", True: MODELS_DIR / "piston_nes.py"}
+#: the constraint-free minimal-coordinate scripts (adaptive DOPRI5; docs/exudyn.md)
+MINIMAL_SCRIPTS = {False: MODELS_DIR / "piston_2dof_minimal.py", True: MODELS_DIR / "piston_nes_minimal.py"}
+#: ``formulation`` choices of :func:`run_exudyn` -> shipped scripts
+FORMULATIONS = {"components": DEFAULT_SCRIPTS, "minimal": MINIMAL_SCRIPTS}
 
 #: step (deg of crank angle) at the reference tolerance rtol = 1e-8; GA is 2nd order, so the
 #: step scales with sqrt(rtol) (docs/exudyn.md, accuracy study)
@@ -56,6 +64,27 @@ SPECTRAL_RADIUS_ROD = 0.98
 
 #: ``--rod`` choices of ``pistones simulate`` -> ``linkage`` of the shipped model scripts
 ROD_LINKAGES = {"massless": "reduced", "rigid": "rigid_rod"}
+
+
+#: GA Newton relative tolerance at the 0.1-deg step. Measured (3-DOF, first power stroke,
+#: docs/exudyn.md): against Newton 1e-10 the trajectory moves by 0.16 nm at 1e-8, 3.3 nm at
+#: 1e-6, 19 nm at 1e-5, 560 nm at 1e-4, while the step itself errs by ~10 um; 1e-5 keeps the
+#: Newton error ~500x below the step's and needs 1.9 instead of 3.3 iterations per step
+NEWTON_RTOL_AT_STEP_MAX = 1e-5
+
+
+#: Newton relative tolerance of the rod linkages (their side force is a Lagrange multiplier)
+NEWTON_RTOL_ROD = 1e-8
+
+
+def newton_tolerance(step: float) -> float:
+    """GA Newton relative tolerance for a step of ``step`` deg.
+
+    The GA error over a stroke falls as step^2 while the Newton errors of its 1/step steps
+    add up, so the tolerance falls as step^3 to keep their ratio: ``1e-5 (step/0.1 deg)^3``,
+    within [1e-10, 1e-5].
+    """
+    return min(NEWTON_RTOL_AT_STEP_MAX, max(1e-10, NEWTON_RTOL_AT_STEP_MAX * (step / STEP_DEG_MAX) ** 3))
 
 
 def step_deg(params: Params) -> float:
@@ -96,11 +125,13 @@ def load_script(path: str | Path):
 
 
 def build_system(params: Params, *, nes: bool, table, model_script=None, python_callbacks: bool = False,
-                 build_kwargs: dict | None = None):
+                 build_kwargs: dict | None = None, formulation: str = "components"):
     """A fresh ``SystemContainer``, its ``mbs`` and the assembled :class:`Model` (not yet solved)."""
     import exudyn as exu
 
-    build = load_script(model_script or DEFAULT_SCRIPTS[bool(nes)])
+    if formulation not in FORMULATIONS:
+        raise ParameterError(f"formulation {formulation!r}: use one of {', '.join(FORMULATIONS)}")
+    build = load_script(model_script or FORMULATIONS[formulation][bool(nes)])
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     mbs.variables["pistones.python_callbacks"] = bool(python_callbacks)
@@ -113,6 +144,16 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
 
 
 def _sensors(mbs, model):
+    """Sensors for the read-out: only what cannot be recomputed from the recorded motion.
+
+    The piston's (and first pendulum's) node coordinates, rates and accelerations; contact,
+    gas and side forces are evaluated afterwards from that motion with the components' own
+    laws in numpy (``force_from_motion``, ``force_at``, ``side_force``), as Exudyn applied
+    them. A force sensor would re-evaluate its item's symbolic function at every recorded
+    step (measured: about a quarter of the solve time with one sensor per item). Items
+    without a numpy law (a user's own component) keep a force sensor, and so does a rod
+    linkage, whose force is a Lagrange multiplier.
+    """
     import exudyn as exu
     import exudyn.itemInterface as ii
 
@@ -127,11 +168,15 @@ def _sensors(mbs, model):
         n = model.pendulums[0].node
         s.update(gq=node(n, ov.Coordinates), gv=node(n, ov.Coordinates_t), ga=node(n, ov.Coordinates_tt))
     for key, contact in model.contacts.items():
-        s[f"f_{key}"] = mbs.AddSensor(ii.SensorObject(objectNumber=contact.connector, outputVariableType=ov.Force,
-                                                      storeInternal=True, writeToFile=False))
-    s["gas"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.gas.load, storeInternal=True, writeToFile=False))
+        if not hasattr(contact, "force_from_motion"):
+            s[f"f_{key}"] = mbs.AddSensor(ii.SensorObject(objectNumber=contact.connector, outputVariableType=ov.Force,
+                                                          storeInternal=True, writeToFile=False))
+    if not hasattr(model.gas, "force_at"):
+        s["gas"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.gas.load, storeInternal=True, writeToFile=False))
     if model.crank.side_load is not None:
-        s["side"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.crank.side_load, storeInternal=True, writeToFile=False))
+        if not hasattr(model.crank, "side_force"):
+            s["side"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.crank.side_load, storeInternal=True,
+                                                    writeToFile=False))
     elif model.crank.rod_object is not None:
         s["rod"] = mbs.AddSensor(ii.SensorObject(objectNumber=model.crank.rod_object, outputVariableType=ov.Force,
                                                  storeInternal=True, writeToFile=False))
@@ -150,7 +195,8 @@ def model_has_pendulum(params: Params, model_script, table=None) -> bool:
     return kind
 
 
-def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: float, spectral_radius: float = 1.0):
+def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: float, spectral_radius: float = 1.0,
+                        newton_rtol: float = 1e-8):
     """Exudyn simulation settings of a run.
 
     Parameters
@@ -165,6 +211,9 @@ def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: fl
         Sensor write period (s), the output grid step.
     spectral_radius : float, default 1.0
         Generalized-alpha spectral radius at infinity; 1 adds no numerical damping.
+    newton_rtol : float, default 1e-8
+        Relative tolerance of the Newton iterations (matched to the step's error by
+        :func:`newton_tolerance`).
 
     Returns
     -------
@@ -180,9 +229,10 @@ def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: fl
     ti.verboseMode = 0
     ti.generalizedAlpha.spectralRadius = float(spectral_radius)   # 1: no numerical damping
     ti.generalizedAlpha.computeInitialAccelerations = True
-    ti.newton.relativeTolerance = 1e-8
-    ti.newton.absoluteTolerance = 1e-10
+    ti.newton.relativeTolerance = float(newton_rtol)
+    ti.newton.absoluteTolerance = 1e-2 * float(newton_rtol)
     ti.newton.useModifiedNewton = True
+    ss.linearSolver.solverType = exu.LinearSolverType.EXUdense    # dense LU: the system has ~12 unknowns
     ti.adaptiveStep = True                            # only halves a step whose Newton fails
     ss.solution.file.write = False                    # never litter the cwd
     ss.solution.sensors.writePeriod = float(write_dt) * (1.0 - 1e-9)
@@ -194,7 +244,7 @@ def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: fl
 def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, model_script=None,
                store: str = "default", evaluate: str = "all", pressure=None, python_callbacks: bool = False,
                step: float | None = None, build_kwargs: dict | None = None,
-               end_deg: float | None = None) -> SimulationResult:
+               end_deg: float | None = None, formulation: str = "components") -> SimulationResult:
     """Simulate with the Exudyn model; same result type and outputs as the direct ODE.
 
     Parameters
@@ -221,6 +271,10 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     end_deg : float, optional
         Stop after this crank angle (deg) instead of ``cycles`` full cycles (short
         validation windows; the metrics of a cut cycle cover only the part simulated).
+    formulation : {"components", "minimal"}
+        Which shipped script runs when ``model_script`` is not given: the component
+        assembly (generalized-alpha, fixed step) or the minimal-coordinate model (DOPRI5,
+        adaptive; ``step`` does not apply). A script's model decides for itself.
 
     Returns
     -------
@@ -247,32 +301,53 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     grid_dt = T / gpc
 
     sc, mbs, model = build_system(params, nes=nes, table=table, model_script=model_script,
-                                  python_callbacks=python_callbacks, build_kwargs=build_kwargs)
-    sensors = _sensors(mbs, model)
-    mbs.Assemble()
+                                  python_callbacks=python_callbacks, build_kwargs=build_kwargs,
+                                  formulation=formulation)
     # the model's kind is what the script builds, not what the caller asked for
-    nes = model.has_pendulum
-    script = Path(model_script or DEFAULT_SCRIPTS[bool(nes)]).resolve()
+    nes = bool(getattr(model, "has_pendulum", getattr(model, "nes", nes)))
+    script = Path(model_script or FORMULATIONS[formulation][nes]).resolve()
     record = {"script": str(script), "sha256": file_sha256(script), "kind": "3dof-nes" if nes else "2dof",
-              "built": model.built_parameters(mbs)}
+              "built": model.built_parameters(mbs) if hasattr(model, "built_parameters") else {}}
     n_out = n * gpc
     if end_deg is not None:
         n_out = min(n_out, int(math.floor(end_deg / out_deg + 1e-9)) + 1)
-    rho = 1.0 if model.crank.side_load is not None else SPECTRAL_RADIUS_ROD
-    ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho)
-    solver = exu.MainSolverImplicitSecondOrder()
-    t0 = time.perf_counter()
-    try:
-        ok = bool(solver.SolveSystem(mbs, ss))
-        message = "success" if ok else "Exudyn solver did not converge"
-    except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
-        ok, message = False, f"Exudyn solver failed: {exc}"
-    solve_s = time.perf_counter() - t0
-    stats = {"steps": int(n_out * k), "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
-             "newton_iterations": int(solver.it.newtonStepsCount),
-             "jacobians": int(solver.it.newtonJacobiCount)}
-    data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
-    history = _history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)
+    if getattr(model, "formulation", None) == "minimal":
+        from pistones.analysis.backends.exudyn import minimal as exudyn_minimal
+
+        ok, message, solve_s, stats, steps = exudyn_minimal.solve(mbs, model, params,
+                                                                   model.time_scale * (n_out - 1) * grid_dt)
+        history = None
+        if len(steps[0]) >= 2:
+            j = np.arange(n_out)
+            j = j[j * grid_dt * model.time_scale <= steps[0][-1] * (1.0 + 1e-12)]
+            q, q_th = exudyn_minimal.grid_states(model, steps, model.time_scale * grid_dt * j)
+            history = _dataset(exudyn_minimal.history_values(model, params, j * grid_dt, q, q_th), params, grid_dt,
+                               gpc)
+    else:
+        sensors = _sensors(mbs, model)
+        mbs.Assemble()
+        rho = 1.0 if model.crank.side_load is not None else SPECTRAL_RADIUS_ROD
+        newton_rtol = newton_tolerance(out_deg / k)
+        if model.crank.side_load is None:
+            # the rod linkages' side force is a Lagrange multiplier, which converges more
+            # slowly than the motion: at 1e-5 it is off by ~3.5 N (tests/test_exudyn_rod.py)
+            newton_rtol = min(newton_rtol, NEWTON_RTOL_ROD)
+        ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho,
+                                 newton_rtol=newton_rtol)
+        solver = exu.MainSolverImplicitSecondOrder()
+        t0 = time.perf_counter()
+        try:
+            ok = bool(solver.SolveSystem(mbs, ss))
+            message = "success" if ok else "Exudyn solver did not converge"
+        except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
+            ok, message = False, f"Exudyn solver failed: {exc}"
+        solve_s = time.perf_counter() - t0
+        stats = {"formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
+                 "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
+                 "newton_rtol": newton_rtol, "newton_iterations": int(solver.it.newtonStepsCount),
+                 "jacobians": int(solver.it.newtonJacobiCount)}
+        data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
+        history = _history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)
     complete = history is not None and history.sizes["crank_angle_deg"] >= n_out
     if not complete and ok:
         ok, message = False, "sensor record incomplete"
@@ -343,9 +418,11 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
     from pistones.models.kinematics import slider_crank
 
     _, x_pin_dot, _, tan_phi = slider_crank(omega * t, omega, e.crank_radius, e.conrod)
-    F_G = -cols["gas"][:, 1]
+    F_G = -cols["gas"][:, 1] if "gas" in cols else model.gas.force_at(t)
     if "side" in cols:
-        F_side = cols["side"][:, 2]
+        F_side = cols["side"][:, 1 + getattr(model.crank, "side_component", 1)]
+    elif model.crank.side_load is not None:
+        F_side = model.crank.side_force(t)
     elif "rod" in cols:
         F_side = _rod_side_force(cols["rod"], ep, omega * t, e)
         if steps_per_sample % 2 == 1 and m >= 3:
@@ -363,15 +440,25 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
     # whose lateral part is side * f
     forces = {}
     for key in "ABCD":
+        contact = model.contacts.get(key)
         if f"f_{key}" in cols:
-            forces[f"f_{key}"] = model.contacts[key].side * cols[f"f_{key}"][:, 2]
+            forces[f"f_{key}"] = contact.side * cols[f"f_{key}"][:, 2]
+        elif contact is not None:
+            h = contact.height
+            forces[f"f_{key}"] = contact.force_from_motion(ep + h * sb, vp + h * cb * vbeta)
         else:
             forces[f"f_{key}"] = zero
     values = {"time": t, "e_t": e_t, "e_b": e_b, "gamma": gamma, "e_t_dot": e_t_dot, "e_b_dot": e_b_dot,
               "gamma_dot": gamma_dot, "e_t_ddot": e_t_ddot, "e_b_ddot": e_b_ddot, "gamma_ddot": gamma_ddot,
               **forces, "F_G": F_G, "F_side": F_side, "x_pin_dot": x_pin_dot,
               "pressure": F_G / e.piston_area + params.gas.p_ref}
-    theta = t * omega * 180.0 / math.pi
+    return _dataset(values, params, grid_dt, gpc)
+
+
+def _dataset(values: dict, params, grid_dt: float, gpc: int) -> xr.Dataset:
+    """The history Dataset from the output variables on the grid (``values["time"]`` in s)."""
+    t = values["time"]
+    theta = t * params.engine.omega * 180.0 / math.pi
     cycle = np.rint(t / grid_dt).astype(np.int64) // gpc + 1
     return xr.Dataset({k: ("crank_angle_deg", v, {"units": VARIABLE_UNITS[k]}) for k, v in values.items()},
                       coords={"crank_angle_deg": ("crank_angle_deg", theta, {"units": "deg"}),

@@ -1,0 +1,25 @@
+"""The 3-DOF piston + pendulum NES model (docs/model.md s.4) in minimal coordinates: copy and edit me.
+
+Same protocol as ``piston_2dof_minimal.py``; the pendulum design is ``params.nes``.
+"""
+from pistones.models.components.minimal import MinimalPiston
+
+
+def build(mbs, params, table):
+    """Assemble the 3-DOF piston + pendulum NES model as one constraint-free item.
+
+    Parameters
+    ----------
+    mbs : exudyn MainSystem
+        The system to add the item to (fresh, from the backend).
+    params : Params
+        The parameter set (engine, piston, contact, nes groups).
+    table : PressureTable
+        The cylinder pressure the gas force follows.
+
+    Returns
+    -------
+    MinimalPiston
+        The model; Exudyn's adaptive DOPRI5 integrates it at ``solver.rtol``/``atol``.
+    """
+    return MinimalPiston(mbs, params, table, nes=True)
