@@ -52,6 +52,8 @@ SWITCH_OVERSHOOT = (1e-3, 1e-2, 1e-1)
 #: PI controller of dopri5 (Hairer et al., Solving ODEs I, II.4): beta = 0.04, exponent 0.2 - 0.75 beta
 PI_BETA = 0.04
 PI_EXP = 0.2 - 0.75 * PI_BETA
+#: floor of the previous step's error norm in the PI controller (log of 1e-4, as dopri5)
+LOG_ERR_FLOOR = math.log(1e-4)
 
 # ---- packed parameter vector (indices) -------------------------------------------------
 (I_OMEGA, I_R, I_L, I_G, I_AP, I_PREF, I_MPIS, I_MPIN, I_IPIS, I_LS, I_A, I_B, I_C, I_KH,
@@ -321,11 +323,12 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
     Ksave = np.empty((7, n))
     ysave = np.empty(n)
     samp = np.empty((4, 2))
+    search = np.zeros(4, dtype=np.bool_)
     work = np.empty(N_OUT)
     stats = np.zeros(6, dtype=np.int64)
     rejected_last = False
     h = h_first
-    err_old = 1e-4
+    log_err_old = LOG_ERR_FLOOR
     jg = 0                      # next grid index
     cur_cycle = -1
 
@@ -341,6 +344,8 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
             cur_cycle = cyc_i
         _deriv(t, y, P, th0, step, ptab, dptab, off, work, K[0])
         stats[3] += 1
+        # a cycle neither evaluated nor stored has no grid work at all
+        need_grid = eval_mask[cyc_i] or store_mask[cyc_i]
         while t < t_end:
             if stats[1] + stats[2] >= max_steps:
                 stats[0] = -1
@@ -374,24 +379,55 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                 stats[2] += 1
                 rejected_last = True
                 continue
-            # PI step control with Lund stabilisation (Hairer, Norsett & Wanner, dopri5)
-            fac11 = err ** PI_EXP if err > 0.0 else 0.0
+            # PI step control with Lund stabilisation (Hairer, Norsett & Wanner, dopri5),
+            # in logarithms: one log and one exp per step instead of two powers
+            log_err = math.log(err) if err > 0.0 else -1e300
             if err > 1.0:
-                h /= min(5.0, fac11 / 0.9)
+                h /= min(5.0, math.exp(PI_EXP * log_err) / 0.9)
                 stats[2] += 1
                 rejected_last = True
                 continue
             # ---- accepted: look for contact switches inside the step
             theta_hit = 2.0
             c_cl = P[I_C]
-            # skirt positions at three interior points and the end, shared by the corners
-            for k in range(3):
-                _dense(y, K, h, 0.25 * (k + 1), 2, yg)
-                samp[k, 0] = yg[0]
-                samp[k, 1] = yg[1]
-            samp[3, 0] = y_new[0]
-            samp[3, 1] = y_new[1]
+            # A corner's penetration d can change sign inside the step only where an end is
+            # closer to zero than its rate and acceleration can carry it within the step
+            # (Taylor from either end: |d| >= |d_end| - |d'_end| h - 0.5 max|d''| h^2 on the
+            # whole step; max|d''| from the seven stage accelerations, doubled for safety).
+            # Most steps are far from a switch and skip the dense-output search.
+            amax_t = 0.0
+            amax_b = 0.0
+            for s in range(7):
+                amax_t = max(amax_t, abs(K[s, 3]))
+                amax_b = max(amax_b, abs(K[s, 4]))
+            n_search = 0
             for corner in range(4):
+                d0 = _penetration(y, corner, c_cl)
+                d1 = _penetration(y_new, corner, c_cl)
+                if corner < 2:
+                    r0 = abs(y[3]) * h
+                    r1 = abs(y_new[3]) * h
+                    ah2 = amax_t * h * h
+                else:
+                    r0 = abs(y[4]) * h
+                    r1 = abs(y_new[4]) * h
+                    ah2 = amax_b * h * h
+                if (d0 > 0.0) == (d1 > 0.0) and (abs(d0) > r0 + ah2 or abs(d1) > r1 + ah2):
+                    search[corner] = False
+                else:
+                    search[corner] = True
+                    n_search += 1
+            if n_search > 0:
+                # skirt positions at three interior points and the end, shared by the corners
+                for k in range(3):
+                    _dense(y, K, h, 0.25 * (k + 1), 2, yg)
+                    samp[k, 0] = yg[0]
+                    samp[k, 1] = yg[1]
+                samp[3, 0] = y_new[0]
+                samp[3, 1] = y_new[1]
+            for corner in range(4):
+                if not search[corner]:
+                    continue
                 in_prev = _penetration(y, corner, c_cl) > 0.0
                 lo = 0.0
                 hi = 1.0
@@ -415,12 +451,12 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                             lo = mid
                     if hi < theta_hit:
                         theta_hit = hi
-            fac = fac11 / err_old ** PI_BETA
+            fac = math.exp(PI_EXP * log_err - PI_BETA * log_err_old)
             factor = 1.0 / max(0.1, min(5.0, fac / 0.9))
             if rejected_last:          # dopri5: no growth right after a rejection
                 factor = min(factor, 1.0)
             rejected_last = False
-            err_old = max(err, 1e-4)
+            log_err_old = max(log_err, LOG_ERR_FLOOR)
             if theta_hit < 1.0 - 1e-9:
                 # truncate the step just past the first switch and redo it (it is smaller
                 # than an accepted step, so its error needs no new check). The redone end
@@ -464,7 +500,7 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                 if _penetration(y, corner, c_cl) <= 0.0 and _penetration(y_new, corner, c_cl) > 0.0:
                     cyc[cyc_i, 5 + corner] += 1.0
             # ---- output grid points of this segment up to t_new (all of them at its end)
-            while jg < seg_j1[sgi]:
+            while need_grid and jg < seg_j1[sgi]:
                 tg = jg * grid_dt
                 if tg > t_new and not last:
                     break
