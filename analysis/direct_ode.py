@@ -14,8 +14,9 @@ elimination (no general LU per step). The 2-DOF model is the same code with the 
 row dropped.
 
 Integrator: Dormand-Prince 5(4) with scipy's coefficients, error control on the six
-mechanical states (``atol`` in m for displacements, ``atol/L_t`` for the angle and
-``atol * omega`` for the rates: atol per crank radian), 4th-order dense output.
+mechanical states (``atol`` in m for displacements, ``atol/L_t`` for the angle, and for
+the rates ``atol`` times the frequency of the motion they carry, see
+:func:`atol_vector`), 4th-order dense output.
 Every change of a corner's contact state (penetration ``d`` crossing zero) is located
 on the dense output by bisection and the step is truncated there, so no step straddles
 the non-smooth onset of the Hertz law and the onset count is exact for the integrated
@@ -52,6 +53,10 @@ SWITCH_OVERSHOOT = (1e-3, 1e-2, 1e-1)
 #: PI controller of dopri5 (Hairer et al., Solving ODEs I, II.4): beta = 0.04, exponent 0.2 - 0.75 beta
 PI_BETA = 0.04
 PI_EXP = 0.2 - 0.75 * PI_BETA
+#: weight of the skirt rates' tolerance relative to the contact frequency (see atol_vector):
+#: the full frequency keeps the 3-DOF first power stroke within 5 nm of the rtol 1e-10
+#: solution but the 2-DOF one only within 0.11 um; half keeps it within 0.05 um.
+RATE_WEIGHT_SKIRT = 0.5
 #: floor of the previous step's error norm in the PI controller (log of 1e-4, as dopri5)
 LOG_ERR_FLOOR = math.log(1e-4)
 
@@ -588,9 +593,30 @@ def cycle_schedule(params: Params, table: PressureTable, cycles: int) -> Schedul
                     np.array(j1, dtype=i64), cycles, T / gpc, gpc)
 
 
+def contact_frequency(params: Params) -> float:
+    """Linearised Hertz contact frequency at a penetration of one clearance (rad/s).
+
+    ``sqrt(1.5 k_H sqrt(c) / (m_pis + m_pin))``, the same linearisation as the contact
+    damping ``c_H`` (docs/model.md); about 19,000 rad/s (62x the crank speed) by default.
+    """
+    m = params.piston.mass
+    return math.sqrt(1.5 * params.k_hertz * math.sqrt(params.contact.clearance) / m)
+
+
 def atol_vector(params: Params, omega: float) -> np.ndarray:
-    """Absolute tolerances of the six mechanical states (see module docstring)."""
+    """Absolute tolerances of the six mechanical states (see module docstring).
+
+    Displacements get ``atol`` (m; the angle ``atol/L_t``). A rate is weighted by the
+    frequency of the fastest motion it carries, so that its error allowance means the
+    same displacement error: the skirt rates (ringing against the Hertz contact) by
+    ``RATE_WEIGHT_SKIRT * contact_frequency``, the pendulum rate (driven by the skirt's
+    accelerations) by ``contact_frequency / L_t``. Weighting the rates by the crank speed
+    instead asked for rates ~60x more accurate than the displacements and set 90 % of
+    the step sizes (docs/convergence.md, "Error weights"). ``omega`` (rad/s) is not
+    used any more; it is kept for the callers.
+    """
     a = params.solver.atol
-    w = omega if omega > 0 else 2 * math.pi * params.engine.rpm / 60.0
+    wc = contact_frequency(params)
     lt = params.nes.length
-    return np.array([a, a, a / lt, a * w, a * w, a * w / lt])
+    ws = RATE_WEIGHT_SKIRT * wc
+    return np.array([a, a, a / lt, a * ws, a * ws, a * wc / lt])

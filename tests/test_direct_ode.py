@@ -172,9 +172,14 @@ def test_in_loop_metrics_match_history_metrics():
         for k in ("noi_top", "noi_bottom"):
             assert 0 <= float(a[k]) - float(b[k]) <= 2
         # the in-loop work is a quadrature on the integrator's steps; the sampled trapezoid
-        # converges only linearly at contact onsets (measured gaps 2e-4 TS, 1.0-1.3 % ATS)
-        for k in ("et_ts", "et_ats", "et_ts_loading", "et_ats_loading"):
+        # converges only linearly at contact onsets. The net transfers are small differences
+        # of the loading and unloading work (ATS: ~1/60 of it), so their sampling gap is
+        # bounded relative to the loading work: measured 0.12 % of it (4 % of the net ATS,
+        # 3 % even at rtol 1e-11), 2e-4 relative for TS
+        for k in ("et_ts_loading", "et_ats_loading"):
             assert float(a[k]) == pytest.approx(float(b[k]), rel=0.02, abs=2e-6)
+        for k, gross in (("et_ts", "et_ts_loading"), ("et_ats", "et_ats_loading")):
+            assert abs(float(a[k]) - float(b[k])) <= max(0.02 * abs(float(b[k])), 0.005 * float(b[gross]))
 
 
 def test_deterministic():
