@@ -196,6 +196,10 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
             _histories(rep, out)
         if stage == "selection":
             _tables_vs_paper(rep, out)
+        if stage == "sweep":
+            sj = read_json(out / "sweep" / "sweep.json") or {}
+            if "rtol" in sj:
+                rep.p(f"Runs at rtol {sj['rtol']:g} / atol {sj['atol']:g} m ({sj['tolerance']}).")
         if table_md is not None and table_md.exists():
             rep.pre(table_md.read_text())
         for md in sorted((out / stage).rglob("*.md")) if (out / stage).is_dir() else []:

@@ -409,6 +409,21 @@ class SweepSpec:
             raise ParameterError("a model script needs the exudyn backend")
 
 
+def sweep_params(params: Params, backend: str = "ode") -> Params:
+    """The base set as the sweep runs it: at the sweep's own tolerance (ODE backend).
+
+    ``solver.sweep_rtol`` / ``solver.sweep_atol`` replace ``solver.rtol`` / ``solver.atol``:
+    a sweep reads its runs only through multi-cycle statistics, which the convergence
+    study shows unchanged at the looser tolerance (docs/convergence.md). Set them equal
+    to run a sweep at the default tolerance. The Exudyn backend (whose step follows
+    ``solver.rtol``, docs/exudyn.md) keeps the default: the study covered the ODE only.
+    """
+    if backend != "ode":
+        return params
+    s = params.solver
+    return params.with_values({"solver.rtol": s.sweep_rtol, "solver.atol": s.sweep_atol}, source="solver.sweep_*")
+
+
 def build_tasks(spec: SweepSpec) -> tuple[Task, list[Task], dict[str, dict]]:
     """The baseline task, the design tasks (grid order) and every task's hashed inputs."""
     code = code_version(spec.backend)
@@ -430,8 +445,9 @@ def build_tasks(spec: SweepSpec) -> tuple[Task, list[Task], dict[str, dict]]:
                     pressure=spec.pressure, model=spec.model)
 
     designs = spec.grid.designs()
-    base = make(spec.params, False, None, bool(keep & set(designs)))
-    tasks = [make(spec.params.with_values({"nes.mass_ratio": e, "nes.k_t": k, "nes.c_t": c}, source="sweep"),
+    run_params = sweep_params(spec.params, spec.backend)
+    base = make(run_params, False, None, bool(keep & set(designs)))
+    tasks = [make(run_params.with_values({"nes.mass_ratio": e, "nes.k_t": k, "nes.c_t": c}, source="sweep"),
                   True, (e, k, c), (e, k, c) in keep)
              for e, k, c in designs]
     return base, tasks, inputs
@@ -530,7 +546,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = Non
     summary = {"n_tasks": res.n_tasks, "n_computed": res.n_computed, "n_cached": res.n_cached,
                "n_failed": res.n_failed, "n_failed_now": n_failed_new, "wall_s": res.wall_s,
                "solve_s_computed": res.solve_s, "workers": None if scheduler else workers,
-               "scheduler": scheduler, "backend": spec.backend, "grid": ds.attrs["grid"]}
+               "scheduler": scheduler, "backend": spec.backend, "grid": ds.attrs["grid"],
+               # the runs' tolerance: the sweep's own (sweep_params), not solver.rtol/atol
+               "rtol": ds.attrs["rtol"], "atol": ds.attrs["atol"], "tolerance": ds.attrs["tolerance"]}
     _atomic_write_text(out_dir / "sweep.json", json.dumps(summary, indent=1))
     return res
 
@@ -660,8 +678,10 @@ def gather(spec: SweepSpec, out_dir: str | Path, *, tasks=None):
         "rpm": float(p.engine.rpm),
         "cycles": int(p.run.cycles),
         "eval_cycles": int(p.run.stat_cycles),
-        "rtol": float(p.solver.rtol),
-        "atol": float(p.solver.atol),
+        "rtol": float(sweep_params(p, spec.backend).solver.rtol),
+        "atol": float(sweep_params(p, spec.backend).solver.atol),
+        "tolerance": ("solver.sweep_rtol / solver.sweep_atol (docs/convergence.md)" if spec.backend == "ode"
+                      else "solver.rtol / solver.atol"),
         "pressure": pressure_id(spec.pressure),
         "code_version": code_version(spec.backend),
         "parameter_set": p.name,

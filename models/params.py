@@ -126,6 +126,10 @@ class Friction:
 class Solver:
     rtol: float = _f("-", "tol")
     atol: float = _f("m")
+    # the design sweep's own tolerance: its runs are read only through multi-cycle
+    # statistics, which the convergence study shows unchanged at it (docs/convergence.md)
+    sweep_rtol: float = _f("-", "tol", doc="relative tolerance of the design sweep's runs")
+    sweep_atol: float = _f("m", doc="absolute tolerance of the design sweep's runs")
 
 
 @dataclass(frozen=True)

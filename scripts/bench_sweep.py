@@ -44,8 +44,8 @@ def main(argv=None) -> int:
     warm = run_sweep(spec, args.out, workers=args.workers, progress=False)
     warm_s = time.perf_counter() - t0
     res = {"runs": cold.n_tasks, "computed": cold.n_computed, "failed": cold.n_failed,
-           "cycles": params.run.cycles, "rpm": params.engine.rpm, "rtol": params.solver.rtol,
-           "atol": params.solver.atol, "workers": args.workers, "wall_s": round(cold_s, 2),
+           "cycles": params.run.cycles, "rpm": params.engine.rpm, "rtol": cold.dataset.attrs["rtol"],
+           "atol": cold.dataset.attrs["atol"], "workers": args.workers, "wall_s": round(cold_s, 2),
            "runs_per_s": round(cold.n_computed / cold_s, 3) if cold.n_computed else None,
            "mean_solve_s_per_run": round(cold.solve_s / max(cold.n_computed, 1), 4),
            "cached_rerun_s": round(warm_s, 2), "disk_runs_MB": round(sum(
