@@ -18,7 +18,7 @@ import numpy as np
 from pistones.analysis.simulate import simulate, warm_up
 from pistones.models import default_params
 
-TOLS = [(1e-6, 1e-10), (1e-7, 1e-11), (1e-8, 1e-12), (1e-9, 1e-13), (1e-10, 1e-14)]
+TOLS = [(1e-5, 1e-9), (1e-6, 1e-10), (1e-7, 1e-11), (1e-8, 1e-12), (1e-9, 1e-13), (1e-10, 1e-14)]
 KEYS = ["noi_top", "noi_bottom", "et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "et_ts", "et_ats"]
 
 

@@ -1,0 +1,298 @@
+"""Benchmark: every speed target of issue 13 in one run, each against a baseline measured in the same run.
+
+Usage::
+
+    python scripts/bench_speed.py [--repeat 3] [--scipy-deg 90] [--sweep-runs 48] [--workers 2]
+                                  [--exudyn] [--no-write]
+
+Printed (and written into the ``bench_speed`` section of docs/benchmarks.md with the
+command and the git commit, unless ``--no-write``):
+
+1. Direct ODE, 3-DOF (and 2-DOF), 60 cycles at the default tolerance: solve time (best of
+   ``--repeat``, wall and CPU), step attempts, µs per attempt. Baseline: a bare
+   Dormand-Prince loop on the same compiled right-hand side (same tableau, error norm
+   and PI controller; no contact-switch location, no output, no metrics) timed in the
+   same run. Because the machine is shared, the solve time is also given *normalised*:
+   scaled by 0.52 µs (the bare loop's cost per attempt on the idle machine, issue 13)
+   over the bare loop's cost per attempt measured now. The target is <= 0.1 s.
+2. The scipy peer: ``solve_ivp(method="RK45")`` with the interpreted right-hand side
+   ``simulate.python_rhs`` over the first ``--scipy-deg`` degrees, extrapolated per
+   cycle by the crank-angle share (as scripts/bench_simulate.py), against the compiled
+   run's time per cycle. A short window flatters scipy (its cost per degree grows with
+   the contact switches it crosses), so the ratio is a lower bound.
+3. The design sweep: ``--sweep-runs`` designs spread evenly over the paper grid (plus the
+   2-DOF baseline) with ``--workers`` processes into a fresh temporary cache, extrapolated
+   to the full grid (1 + 1,323 runs). Baseline: the same runs' summed solve time divided
+   by the workers (perfect parallel use); normalised like item 1. Target <= 60 s. The
+   sweep runs at its own tolerance (``solver.sweep_rtol`` / ``solver.sweep_atol``).
+4. Exudyn: if scripts/bench_exudyn.py provides ``measure(cycles)`` (returning a dict with
+   ``solve_s``) and ``--exudyn`` is given, its 60-cycle 3-DOF solve time against the
+   direct ODE's (target <= 2 s); otherwise a line saying it was skipped.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import math
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from pistones.analysis import direct_ode as ode
+from pistones.analysis.simulate import pressure_table, python_rhs, simulate, warm_up
+from pistones.models import default_params
+
+ROOT = Path(__file__).resolve().parent.parent
+#: bare-loop cost per attempt on the idle machine (issue 13), the normalisation reference
+IDLE_BARE_US = 0.52
+TARGET_ODE_S = 0.1
+TARGET_SWEEP_S = 60.0
+TARGET_EXUDYN_S = 2.0
+FULL_GRID_RUNS = 1 + 1323
+
+
+@numba.njit(cache=True)
+def bare_dopri(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, rtol, atol, h0, max_step):
+    """Dormand-Prince 5(4) with the integrator's error norm and PI control, nothing else.
+
+    Returns the number of step attempts.
+    """
+    n = y0.shape[0]
+    y = y0.copy()
+    y_new = np.empty(n)
+    ytmp = np.empty(n)
+    K = np.empty((7, n))
+    work = np.empty(ode.N_OUT)
+    h = h0
+    attempts = 0
+    log_err_old = ode.LOG_ERR_FLOOR
+    for sgi in range(seg_t0.shape[0]):
+        t = seg_t0[sgi]
+        t_end = seg_t1[sgi]
+        off = seg_off[sgi]
+        ode._deriv(t, y, P, th0, step, ptab, dptab, off, work, K[0])
+        while t < t_end:
+            h = min(h, max_step)
+            last = False
+            if t + h >= t_end:
+                h = t_end - t
+                last = True
+            ode._rk_step(t, y, h, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
+            attempts += 1
+            err = 0.0
+            for i in range(ode.N_MECH):
+                e = 0.0
+                for s in range(7):
+                    e += ode._E[s] * K[s, i]
+                e *= h
+                sc = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
+                err += (e / sc) ** 2
+            err = math.sqrt(err / ode.N_MECH)
+            log_err = math.log(err) if err > 0.0 else -1e300
+            if err > 1.0:
+                h /= min(5.0, math.exp(ode.PI_EXP * log_err) / 0.9)
+                continue
+            fac = math.exp(ode.PI_EXP * log_err - ode.PI_BETA * log_err_old)
+            log_err_old = max(log_err, ode.LOG_ERR_FLOOR)
+            h_done = h
+            h = h / max(0.1, min(5.0, fac / 0.9))
+            for i in range(n):
+                y[i] = y_new[i]
+                K[0, i] = K[6, i]
+            t = t_end if last else t + h_done
+    return attempts
+
+
+def time_bare(params, nes, repeat):
+    tab = pressure_table(params)
+    sched = ode.cycle_schedule(params, tab, params.run.cycles)
+    ms = ode.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
+    args = (np.zeros(ode.N_STATE), ode.pack_params(params, nes), tab.theta0_deg, tab.step_deg, tab.p, tab.dp,
+            sched.seg_t0, sched.seg_t1, sched.seg_off, params.solver.rtol,
+            ode.atol_vector(params, params.engine.omega), 1e-3 * ms, ms)
+    bare_dopri(*args[:6], sched.seg_t0[:1], sched.seg_t0[:1] + 1e-4, *args[8:])     # compile / load
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        att = bare_dopri(*args)
+        best = min(best, time.perf_counter() - t0)
+    return best, att
+
+
+def time_ode(params, nes, repeat):
+    best, best_cpu = math.inf, math.inf
+    for _ in range(repeat):
+        c0 = time.process_time()
+        r = simulate(params, nes=nes, store="none", evaluate="stats")
+        best_cpu = min(best_cpu, time.process_time() - c0)
+        best = min(best, r.solve_s)
+    return best, best_cpu, r
+
+
+def time_scipy(params, nes, deg):
+    from scipy.integrate import solve_ivp
+
+    rhs = python_rhs(params, nes=nes)
+    t_end = deg / 720.0 * params.engine.cycle_time
+    atol = np.concatenate([ode.atol_vector(params, params.engine.omega), np.full(4, 1e30)])
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, t_end), np.zeros(ode.N_STATE), method="RK45", rtol=params.solver.rtol, atol=atol)
+    return (time.perf_counter() - t0) * 720.0 / deg, sol.nfev
+
+
+def time_sweep(params, n_runs, workers):
+    from pistones.analysis.sweep import Grid, SweepSpec, _run_local, build_tasks, paper_grid, run_task, write_run
+
+    full = paper_grid().designs()
+    pick = [full[int(i)] for i in np.linspace(0, len(full) - 1, n_runs).round()]
+    # a Grid is a full tensor product, so run the picked designs as one-design grids
+    # through the same cache directory (the 2-DOF baseline is computed once)
+    out = Path(tempfile.mkdtemp(prefix="bench_speed_sweep_"))
+    try:
+        t0 = time.perf_counter()
+        # a Grid is a full tensor product, so the picked designs are built as one-design grids;
+        # they share one baseline, and all runs go to one worker pool as in run_sweep
+        tasks, inputs = {}, {}
+        for e, k, c in pick:
+            base, ts, inp = build_tasks(SweepSpec(params, Grid((e,), (k,), (c,))))
+            inputs.update(inp)
+            for t in [base] + ts:
+                tasks[t.key] = t
+        acc = {"solve": 0.0, "n": 0, "failed": 0}
+
+        def done(task, rec):
+            write_run(out, task, inputs[task.key], rec)
+            acc["n"] += 1
+            acc["solve"] += rec.get("solve_s") or 0.0
+            acc["failed"] += rec["status"] != "ok"
+
+        (out / "runs").mkdir(parents=True)
+        _run_local(list(tasks.values()), min(workers, len(tasks)), run_task, done, False)
+        wall = time.perf_counter() - t0
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+    return wall, acc["solve"], acc["n"], acc["failed"]
+
+
+def exudyn_hook(params):
+    """The Exudyn measurement of scripts/bench_exudyn.py, if it offers one (``measure``)."""
+    path = ROOT / "scripts" / "bench_exudyn.py"
+    spec = importlib.util.spec_from_file_location("bench_exudyn", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    if not hasattr(mod, "measure"):
+        return None
+    return mod.measure(cycles=params.run.cycles)
+
+
+def git_commit() -> str:
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
+                             check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
+                               capture_output=True, text=True, check=True).stdout.strip()
+        return rev + ("+local changes" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def write_section(lines, command):
+    doc = ROOT / "docs" / "benchmarks.md"
+    text = doc.read_text(encoding="utf-8") if doc.exists() else "# Benchmarks\n"
+    load = " ".join(f"{x:.1f}" for x in __import__("os").getloadavg())
+    body = "\n".join([
+        "<!-- bench_speed:begin (written by scripts/bench_speed.py; edit the script, not this block) -->",
+        "## Speed targets of issue 13 (scripts/bench_speed.py)", "",
+        f"`{command}` at commit `{git_commit()}`, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+        f"load average {load} on {__import__('os').cpu_count()} cores:", "", "```", *lines, "```",
+        "<!-- bench_speed:end -->"])
+    pat = re.compile(r"<!-- bench_speed:begin.*?<!-- bench_speed:end -->", re.S)
+    text = pat.sub(lambda _: body, text) if pat.search(text) else text.rstrip("\n") + "\n\n" + body + "\n"
+    doc.write_text(text, encoding="utf-8")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--scipy-deg", type=float, default=90.0)
+    ap.add_argument("--sweep-runs", type=int, default=48, help="designs of the paper grid to time (0: skip)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--exudyn", action="store_true", help="run scripts/bench_exudyn.py's measure() (slow)")
+    ap.add_argument("--no-write", action="store_true", help="do not update docs/benchmarks.md")
+    args = ap.parse_args(argv)
+    command = "python scripts/bench_speed.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    warm_up()
+    p = default_params()
+    out = []
+
+    def say(s=""):
+        print(s, flush=True)
+        out.append(s)
+
+    say(f"default tolerance rtol {p.solver.rtol:g} / atol {p.solver.atol:g} m, {p.run.cycles} cycles, "
+        f"{p.engine.rpm:g} rpm")
+    ode_s = {}
+    for nes in (True, False):
+        name = "3-DOF" if nes else "2-DOF"
+        tb, att_b = time_bare(p, nes, args.repeat)
+        ts, tcpu, r = time_ode(p, nes, args.repeat)
+        att = r.stats["steps"] + r.stats["rejected"]
+        us, us_b = ts / att * 1e6, tb / att_b * 1e6
+        norm = ts * IDLE_BARE_US / us_b
+        ode_s[nes] = (ts, r)
+        if nes:
+            bare_us = us_b
+        say(f"[1] direct ODE {name}: solve {ts:.3f} s wall ({tcpu:.3f} s CPU), {att} attempts "
+            f"({r.stats['steps']} accepted, {r.stats['rejected']} rejected, {r.stats['contact_switches']} switch "
+            f"steps), {us:.2f} us/attempt")
+        say(f"    bare DOPRI baseline (same run): {tb:.3f} s, {att_b} attempts, {us_b:.2f} us/attempt -> "
+            f"cost per attempt {us / us_b:.2f}x the bare loop")
+        say(f"    normalised to the idle machine (bare loop = {IDLE_BARE_US} us/attempt): {norm:.3f} s "
+            f"-> {norm / TARGET_ODE_S:.2f}x the {TARGET_ODE_S} s target "
+            f"({'met' if norm <= TARGET_ODE_S else 'not met'}{'' if nes else ', 2-DOF for reference'})")
+    if args.scipy_deg > 0:
+        per_cycle, nfev = time_scipy(p, True, args.scipy_deg)
+        ours = ode_s[True][0] / p.run.cycles
+        say(f"[6] scipy RK45 + python_rhs, 3-DOF: {per_cycle:.2f} s per cycle (from {args.scipy_deg:g} deg, "
+            f"{nfev} fev) -> compiled ODE {per_cycle / ours:.0f}x faster per cycle (lower bound, short window)")
+    if args.sweep_runs > 0:
+        wall, solve, computed, failed = time_sweep(p, args.sweep_runs, args.workers)
+        sweep_rtol, sweep_atol = p.solver.sweep_rtol, p.solver.sweep_atol
+        per_run = wall / computed
+        full = per_run * FULL_GRID_RUNS
+        ideal = solve / args.workers / computed * FULL_GRID_RUNS
+        say(f"[2] sweep: {computed} runs ({args.sweep_runs} designs spread over the grid + baseline, {failed} failed) "
+            f"in {wall:.1f} s on {args.workers} workers -> full grid {full:.0f} s extrapolated "
+            f"({full / TARGET_SWEEP_S:.2f}x the {TARGET_SWEEP_S:g} s target, "
+            f"{'met' if full <= TARGET_SWEEP_S else 'not met'})")
+        say(f"    baseline: summed solve / workers = {ideal:.0f} s for the full grid -> sweep wall "
+            f"{full / ideal:.2f}x the ideal parallel time")
+        fnorm = full * IDLE_BARE_US / bare_us
+        say(f"    normalised to the idle machine (by the bare loop's cost per attempt, as [1]): {fnorm:.0f} s "
+            f"-> {fnorm / TARGET_SWEEP_S:.2f}x the {TARGET_SWEEP_S:g} s target "
+            f"({'met' if fnorm <= TARGET_SWEEP_S else 'not met'}); runs at rtol {sweep_rtol:g} / atol {sweep_atol:g} m "
+            f"(solver.sweep_rtol/sweep_atol)")
+    if args.exudyn:
+        res = exudyn_hook(p)
+        if res is None:
+            say("[3] Exudyn: scripts/bench_exudyn.py has no measure(cycles) yet; skipped")
+        else:
+            ex = float(res["solve_s"])
+            say(f"[3] Exudyn 3-DOF {p.run.cycles} cycles: solve {ex:.2f} s ({ex / TARGET_EXUDYN_S:.2f}x the "
+                f"{TARGET_EXUDYN_S:g} s target), {ex / ode_s[True][0]:.0f}x the direct ODE")
+    else:
+        say("[3] Exudyn: skipped (--exudyn runs scripts/bench_exudyn.py's measure())")
+    if not args.no_write:
+        write_section(out, command.strip())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
