@@ -9,12 +9,13 @@ Printed (and written into the ``bench_speed`` section of docs/benchmarks.md with
 command and the git commit, unless ``--no-write``):
 
 1. Direct ODE, 3-DOF (and 2-DOF), 60 cycles at the default tolerance: solve time (best of
-   ``--repeat``, wall and CPU), step attempts, µs per attempt. Baseline: a bare
+   ``--repeat``, wall and CPU), step attempts, CPU µs per attempt. Baseline: a bare
    Dormand-Prince loop on the same compiled right-hand side (same tableau, error norm
    and PI controller; no contact-switch location, no output, no metrics) timed in the
-   same run. Because the machine is shared, the solve time is also given *normalised*:
-   scaled by 0.52 µs (the bare loop's cost per attempt on the idle machine, issue 13)
-   over the bare loop's cost per attempt measured now. The target is <= 0.1 s.
+   same run, alternated with the integrator so that both see the same load. Because the
+   machine is shared, the CPU solve time is also given *normalised*: scaled by 0.52 µs
+   (the bare loop's cost per attempt on the idle machine, issue 13) over the bare loop's
+   CPU cost per attempt measured now. The target is <= 0.1 s.
 2. The scipy peer: ``solve_ivp(method="RK45")`` with the interpreted right-hand side
    ``simulate.python_rhs`` over the first ``--scipy-deg`` degrees, extrapolated per
    cycle by the crank-angle share (as scripts/bench_simulate.py), against the compiled
@@ -110,30 +111,35 @@ def bare_dopri(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, rtol, ato
     return attempts
 
 
-def time_bare(params, nes, repeat):
+def bare_args(params, nes):
     tab = pressure_table(params)
     sched = ode.cycle_schedule(params, tab, params.run.cycles)
     ms = ode.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
-    args = (np.zeros(ode.N_STATE), ode.pack_params(params, nes), tab.theta0_deg, tab.step_deg, tab.p, tab.dp,
+    return (np.zeros(ode.N_STATE), ode.pack_params(params, nes), tab.theta0_deg, tab.step_deg, tab.p, tab.dp,
             sched.seg_t0, sched.seg_t1, sched.seg_off, params.solver.rtol,
             ode.atol_vector(params, params.engine.omega), 1e-3 * ms, ms)
-    bare_dopri(*args[:6], sched.seg_t0[:1], sched.seg_t0[:1] + 1e-4, *args[8:])     # compile / load
-    best = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        att = bare_dopri(*args)
-        best = min(best, time.perf_counter() - t0)
-    return best, att
 
 
-def time_ode(params, nes, repeat):
-    best, best_cpu = math.inf, math.inf
+def time_pair(params, nes, repeat):
+    """Bare loop and integrator timed alternately (so both see the same load); best of ``repeat``.
+
+    Returns dict with wall and CPU seconds of both, the attempts and the last result.
+    """
+    args = bare_args(params, nes)
+    bare_dopri(*args[:6], args[6][:1], args[6][:1] + 1e-4, *args[8:])     # compile / load
+    best = {"bare_wall": math.inf, "bare_cpu": math.inf, "ode_wall": math.inf, "ode_cpu": math.inf}
     for _ in range(repeat):
+        c0, t0 = time.process_time(), time.perf_counter()
+        att_b = bare_dopri(*args)
+        best["bare_wall"] = min(best["bare_wall"], time.perf_counter() - t0)
+        best["bare_cpu"] = min(best["bare_cpu"], time.process_time() - c0)
         c0 = time.process_time()
         r = simulate(params, nes=nes, store="none", evaluate="stats")
-        best_cpu = min(best_cpu, time.process_time() - c0)
-        best = min(best, r.solve_s)
-    return best, best_cpu, r
+        best["ode_cpu"] = min(best["ode_cpu"], time.process_time() - c0)
+        best["ode_wall"] = min(best["ode_wall"], r.solve_s)
+    best["bare_attempts"] = att_b
+    best["result"] = r
+    return best
 
 
 def time_scipy(params, nes, deg):
@@ -220,7 +226,7 @@ def write_section(lines, command):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--scipy-deg", type=float, default=90.0)
     ap.add_argument("--sweep-runs", type=int, default=48, help="designs of the paper grid to time (0: skip)")
     ap.add_argument("--workers", type=int, default=2)
@@ -241,19 +247,19 @@ def main(argv=None) -> int:
     ode_s = {}
     for nes in (True, False):
         name = "3-DOF" if nes else "2-DOF"
-        tb, att_b = time_bare(p, nes, args.repeat)
-        ts, tcpu, r = time_ode(p, nes, args.repeat)
-        att = r.stats["steps"] + r.stats["rejected"]
-        us, us_b = ts / att * 1e6, tb / att_b * 1e6
-        norm = ts * IDLE_BARE_US / us_b
-        ode_s[nes] = (ts, r)
+        m = time_pair(p, nes, args.repeat)
+        r = m["result"]
+        att, att_b = r.stats["steps"] + r.stats["rejected"], m["bare_attempts"]
+        us, us_b = m["ode_cpu"] / att * 1e6, m["bare_cpu"] / att_b * 1e6
+        norm = m["ode_cpu"] * IDLE_BARE_US / us_b
+        ode_s[nes] = (m["ode_wall"], r)
         if nes:
-            bare_us = us_b
-        say(f"[1] direct ODE {name}: solve {ts:.3f} s wall ({tcpu:.3f} s CPU), {att} attempts "
+            bare_us_wall = m["bare_wall"] / att_b * 1e6
+        say(f"[1] direct ODE {name}: solve {m['ode_wall']:.3f} s wall, {m['ode_cpu']:.3f} s CPU; {att} attempts "
             f"({r.stats['steps']} accepted, {r.stats['rejected']} rejected, {r.stats['contact_switches']} switch "
-            f"steps), {us:.2f} us/attempt")
-        say(f"    bare DOPRI baseline (same run): {tb:.3f} s, {att_b} attempts, {us_b:.2f} us/attempt -> "
-            f"cost per attempt {us / us_b:.2f}x the bare loop")
+            f"steps), {us:.2f} us CPU/attempt")
+        say(f"    bare DOPRI baseline (same run, alternated): {m['bare_wall']:.3f} s wall, {m['bare_cpu']:.3f} s CPU, "
+            f"{att_b} attempts, {us_b:.2f} us CPU/attempt -> cost per attempt {us / us_b:.2f}x the bare loop")
         say(f"    normalised to the idle machine (bare loop = {IDLE_BARE_US} us/attempt): {norm:.3f} s "
             f"-> {norm / TARGET_ODE_S:.2f}x the {TARGET_ODE_S} s target "
             f"({'met' if norm <= TARGET_ODE_S else 'not met'}{'' if nes else ', 2-DOF for reference'})")
@@ -274,8 +280,8 @@ def main(argv=None) -> int:
             f"{'met' if full <= TARGET_SWEEP_S else 'not met'})")
         say(f"    baseline: summed solve / workers = {ideal:.0f} s for the full grid -> sweep wall "
             f"{full / ideal:.2f}x the ideal parallel time")
-        fnorm = full * IDLE_BARE_US / bare_us
-        say(f"    normalised to the idle machine (by the bare loop's cost per attempt, as [1]): {fnorm:.0f} s "
+        fnorm = full * IDLE_BARE_US / bare_us_wall
+        say(f"    normalised to the idle machine (by the bare loop's wall cost per attempt): {fnorm:.0f} s "
             f"-> {fnorm / TARGET_SWEEP_S:.2f}x the {TARGET_SWEEP_S:g} s target "
             f"({'met' if fnorm <= TARGET_SWEEP_S else 'not met'}); runs at rtol {sweep_rtol:g} / atol {sweep_atol:g} m "
             f"(solver.sweep_rtol/sweep_atol)")
