@@ -372,10 +372,16 @@ class Solver:
     atol : float
         Absolute tolerance of the skirt displacements (m); the other states' tolerances are
         scaled from it.
+    sweep_rtol, sweep_atol : float
+        The design sweep's own tolerances (-, m): its runs are read only through multi-cycle
+        statistics, which the convergence study shows unchanged at them (docs/convergence.md).
     """
 
     rtol: float = _f("-", "tol", lo=1e-13, why="float64 round-off")
     atol: float = _f("m", hi=1e-6, why="micrometre clearances")
+    sweep_rtol: float = _f("-", "tol", lo=1e-13, why="float64 round-off",
+                           doc="relative tolerance of the design sweep's runs")
+    sweep_atol: float = _f("m", hi=1e-6, why="micrometre clearances", doc="absolute tolerance of the design sweep's runs")
 
 
 @dataclass(frozen=True)

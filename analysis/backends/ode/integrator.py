@@ -4,8 +4,9 @@ The equations of motion are the kernel :func:`pistones.models.equations.evaluate
 (docs/model.md s.3, s.4), shared with the NNM piston system and the energy.
 
 Integrator: Dormand-Prince 5(4) with scipy's coefficients, error control on the six
-mechanical states (``atol`` in m for displacements, ``atol/L_t`` for the angle and
-``atol * omega`` for the rates: atol per crank radian), 4th-order dense output.
+mechanical states (``atol`` in m for displacements, ``atol/L_t`` for the angle, and for
+the rates ``atol`` times the frequency of the motion they carry, see
+:func:`atol_vector`), 4th-order dense output.
 Every change of a corner's contact state (penetration ``d`` crossing zero) is located
 on the dense output by bisection and the step is truncated there, so no step straddles
 the non-smooth onset of the Hertz law and the onset count is exact for the integrated
@@ -39,6 +40,12 @@ SWITCH_OVERSHOOT = (1e-3, 1e-2, 1e-1)
 #: PI controller of dopri5 (Hairer et al., Solving ODEs I, II.4): beta = 0.04, exponent 0.2 - 0.75 beta
 PI_BETA = 0.04
 PI_EXP = 0.2 - 0.75 * PI_BETA
+#: weight of the skirt rates' tolerance relative to the contact frequency (see atol_vector):
+#: the full frequency keeps the 3-DOF first power stroke within 5 nm of the rtol 1e-10
+#: solution but the 2-DOF one only within 0.11 um; half keeps it within 0.05 um.
+RATE_WEIGHT_SKIRT = 0.5
+#: floor of the previous step's error norm in the PI controller (log of 1e-4, as dopri5)
+LOG_ERR_FLOOR = math.log(1e-4)
 
 # ---- state ------------------------------------------------------------------------------
 N_MECH = 6            # e_t, e_b, gamma, e_t', e_b', gamma'
@@ -200,11 +207,12 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
     Ksave = np.empty((7, n))
     ysave = np.empty(n)
     samp = np.empty((4, 2))
+    search = np.zeros(4, dtype=np.bool_)
     work = np.empty(N_OUT)
     stats = np.zeros(6, dtype=np.int64)
     rejected_last = False
     h = h_first
-    err_old = 1e-4
+    log_err_old = LOG_ERR_FLOOR
     jg = 0                      # next grid index
     cur_cycle = -1
 
@@ -220,6 +228,8 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
             cur_cycle = cyc_i
         _deriv(t, y, P, th0, step, ptab, dptab, off, work, K[0])
         stats[3] += 1
+        # a cycle neither evaluated nor stored has no grid work at all
+        need_grid = eval_mask[cyc_i] or store_mask[cyc_i]
         while t < t_end:
             if stats[1] + stats[2] >= max_steps:
                 stats[0] = -1
@@ -253,24 +263,55 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                 stats[2] += 1
                 rejected_last = True
                 continue
-            # PI step control with Lund stabilisation (Hairer, Norsett & Wanner, dopri5)
-            fac11 = err ** PI_EXP if err > 0.0 else 0.0
+            # PI step control with Lund stabilisation (Hairer, Norsett & Wanner, dopri5),
+            # in logarithms: one log and one exp per step instead of two powers
+            log_err = math.log(err) if err > 0.0 else -1e300
             if err > 1.0:
-                h /= min(5.0, fac11 / 0.9)
+                h /= min(5.0, math.exp(PI_EXP * log_err) / 0.9)
                 stats[2] += 1
                 rejected_last = True
                 continue
             # ---- accepted: look for contact switches inside the step
             theta_hit = 2.0
             c_cl = P[I_C]
-            # skirt positions at three interior points and the end, shared by the corners
-            for k in range(3):
-                _dense(y, K, h, 0.25 * (k + 1), 2, yg)
-                samp[k, 0] = yg[0]
-                samp[k, 1] = yg[1]
-            samp[3, 0] = y_new[0]
-            samp[3, 1] = y_new[1]
+            # A corner's penetration d can change sign inside the step only where an end is
+            # closer to zero than its rate and acceleration can carry it within the step
+            # (Taylor from either end: |d| >= |d_end| - |d'_end| h - 0.5 max|d''| h^2 on the
+            # whole step; max|d''| from the seven stage accelerations, doubled for safety).
+            # Most steps are far from a switch and skip the dense-output search.
+            amax_t = 0.0
+            amax_b = 0.0
+            for s in range(7):
+                amax_t = max(amax_t, abs(K[s, 3]))
+                amax_b = max(amax_b, abs(K[s, 4]))
+            n_search = 0
             for corner in range(4):
+                d0 = _penetration(y, corner, c_cl)
+                d1 = _penetration(y_new, corner, c_cl)
+                if corner < 2:
+                    r0 = abs(y[3]) * h
+                    r1 = abs(y_new[3]) * h
+                    ah2 = amax_t * h * h
+                else:
+                    r0 = abs(y[4]) * h
+                    r1 = abs(y_new[4]) * h
+                    ah2 = amax_b * h * h
+                if (d0 > 0.0) == (d1 > 0.0) and (abs(d0) > r0 + ah2 or abs(d1) > r1 + ah2):
+                    search[corner] = False
+                else:
+                    search[corner] = True
+                    n_search += 1
+            if n_search > 0:
+                # skirt positions at three interior points and the end, shared by the corners
+                for k in range(3):
+                    _dense(y, K, h, 0.25 * (k + 1), 2, yg)
+                    samp[k, 0] = yg[0]
+                    samp[k, 1] = yg[1]
+                samp[3, 0] = y_new[0]
+                samp[3, 1] = y_new[1]
+            for corner in range(4):
+                if not search[corner]:
+                    continue
                 in_prev = _penetration(y, corner, c_cl) > 0.0
                 lo = 0.0
                 hi = 1.0
@@ -294,12 +335,12 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                             lo = mid
                     if hi < theta_hit:
                         theta_hit = hi
-            fac = fac11 / err_old ** PI_BETA
+            fac = math.exp(PI_EXP * log_err - PI_BETA * log_err_old)
             factor = 1.0 / max(0.1, min(5.0, fac / 0.9))
             if rejected_last:          # dopri5: no growth right after a rejection
                 factor = min(factor, 1.0)
             rejected_last = False
-            err_old = max(err, 1e-4)
+            log_err_old = max(log_err, LOG_ERR_FLOOR)
             if theta_hit < 1.0 - 1e-9:
                 # truncate the step just past the first switch and redo it (it is smaller
                 # than an accepted step, so its error needs no new check). The redone end
@@ -343,7 +384,7 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                 if _penetration(y, corner, c_cl) <= 0.0 and _penetration(y_new, corner, c_cl) > 0.0:
                     cyc[cyc_i, 5 + corner] += 1.0
             # ---- output grid points of this segment up to t_new (all of them at its end)
-            while jg < seg_j1[sgi]:
+            while need_grid and jg < seg_j1[sgi]:
                 tg = jg * grid_dt
                 if tg > t_new and not last:
                     break
@@ -431,14 +472,30 @@ def cycle_schedule(params: Params, table: PressureTable, cycles: int) -> Schedul
                     np.array(j1, dtype=i64), cycles, T / gpc, gpc)
 
 
+def contact_frequency(params: Params) -> float:
+    """Linearised Hertz contact frequency at a penetration of one clearance (rad/s).
+
+    ``sqrt(1.5 k_H sqrt(c) / (m_pis + m_pin))``, the same linearisation as the contact
+    damping ``c_H`` (docs/model.md); about 19,000 rad/s (62x the crank speed) by default.
+    """
+    m = params.piston.mass
+    return math.sqrt(1.5 * params.k_hertz * math.sqrt(params.contact.clearance) / m)
+
+
 def atol_vector(params: Params, omega: float) -> np.ndarray:
     """Absolute tolerances of the six mechanical states (see module docstring).
 
-    ``(atol, atol, atol/L_t, atol w, atol w, atol w/L_t)`` for ``(e_t, e_b, gamma)`` (m, m,
-    rad) and their rates (m/s, m/s, rad/s), with ``atol = solver.atol`` (m) and ``w`` the crank
-    speed ``omega`` (rad/s; the engine speed's if ``omega`` is 0, as in an engine-stopped run).
+    Displacements get ``atol`` (m; the angle ``atol/L_t``). A rate is weighted by the
+    frequency of the fastest motion it carries, so that its error allowance means the
+    same displacement error: the skirt rates (ringing against the Hertz contact) by
+    ``RATE_WEIGHT_SKIRT * contact_frequency``, the pendulum rate (driven by the skirt's
+    accelerations) by ``contact_frequency / L_t``. Weighting the rates by the crank speed
+    instead asked for rates ~60x more accurate than the displacements and set 90 % of
+    the step sizes (docs/convergence.md, "Error weights"). ``omega`` (rad/s) is not
+    used any more; it is kept for the callers.
     """
     a = params.solver.atol
-    w = omega if omega > 0 else 2 * math.pi * params.engine.rpm / 60.0
+    wc = contact_frequency(params)
     lt = params.nes.length
-    return np.array([a, a, a / lt, a * w, a * w, a * w / lt])
+    ws = RATE_WEIGHT_SKIRT * wc
+    return np.array([a, a, a / lt, a * ws, a * ws, a * wc / lt])
