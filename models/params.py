@@ -372,9 +372,11 @@ class Solver:
     atol : float
         Absolute tolerance of the skirt displacements (m); the other states' tolerances are
         scaled from it.
-    sweep_rtol, sweep_atol : float
-        The design sweep's own tolerances (-, m): its runs are read only through multi-cycle
-        statistics, which the convergence study shows unchanged at them (docs/convergence.md).
+    sweep_rtol : float
+        Relative tolerance of the design sweep's runs (-): they are read only through
+        multi-cycle statistics, which the convergence study shows unchanged (docs/convergence.md).
+    sweep_atol : float
+        Absolute tolerance of the design sweep's runs (m).
     """
 
     rtol: float = _f("-", "tol", lo=1e-13, why="float64 round-off")
