@@ -1,86 +1,243 @@
-"""The reproduction report: Markdown and HTML from the stages' outputs (issue 7).
+"""The reproduction report as a document: sections of blocks, rendered to HTML and to Markdown.
 
 The report consumes files the stages wrote (JSON summaries, tables, figures); it runs no
-model. Content is a list of blocks rendered twice, so the two formats always agree.
+model. Its content is one tree of blocks (:class:`Section` holding :class:`Markdown`,
+:class:`Table`, :class:`Figure`, :class:`Gallery` and folded :class:`Details`), rendered
+twice so that ``report.html`` and ``report.md`` always say the same:
+
+- HTML through the jinja2 template ``templates/report.html.j2`` (package data), with every
+  Markdown text (paragraphs and the stages' own ``*.md`` tables) turned into HTML by
+  markdown-it-py, so tables are real ``<table>`` elements, never Markdown in ``<pre>``;
+- Markdown directly (folded details become sub-headings).
+
+Figures are numbered in document order, the same in both formats.
 """
 from __future__ import annotations
 
-import html
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Union
 
 from pistones.models.params import Params
+
+TEMPLATES = Path(__file__).parent / "templates"
+
+
+# --------------------------------------------------------------------------- content
+
+@dataclass
+class Cell:
+    """A table cell with a CSS class (``good``, ``bad``, ``warn``) for the HTML rendering."""
+
+    value: Any
+    cls: str = ""
+
+
+@dataclass
+class Markdown:
+    """Markdown text (CommonMark plus tables). ``shift`` demotes its headings by that many levels."""
+
+    text: str
+    shift: int = 0
+
+
+@dataclass
+class Table:
+    header: list[str]
+    rows: list[list[Any]]
+    caption: str = ""
+
+
+@dataclass
+class Figure:
+    """A PNG (path relative to the report) and a caption saying what is shown and what to look for."""
+
+    src: str
+    caption: str
+    number: int = 0          # set by :meth:`Report.number_figures`
+
+
+@dataclass
+class Gallery:
+    """Figures side by side (HTML) or one after another (Markdown)."""
+
+    figures: list[Figure]
+
+
+@dataclass
+class Details:
+    """Folded content: ``<details>`` in HTML, a sub-heading in Markdown."""
+
+    summary: str
+    blocks: list["Block"] = field(default_factory=list)
+
+
+Block = Union[Markdown, Table, Figure, Gallery, Details]
+
+
+@dataclass
+class Section:
+    id: str
+    title: str
+    blocks: list[Block] = field(default_factory=list)
+
+    def add(self, *blocks: Block) -> "Section":
+        self.blocks.extend(b for b in blocks if b is not None)
+        return self
+
+    def empty(self) -> bool:
+        return not any(_has_content(b) for b in self.blocks)
+
+
+def _has_content(b) -> bool:
+    if isinstance(b, Markdown):
+        return bool(b.text.strip())
+    if isinstance(b, Table):
+        return bool(b.rows)
+    if isinstance(b, Gallery):
+        return bool(b.figures)
+    if isinstance(b, Details):
+        return any(_has_content(x) for x in b.blocks)
+    return True
 
 
 @dataclass
 class Report:
     title: str
-    blocks: list[tuple[str, Any]] = field(default_factory=list)
+    intro: str = ""
+    sections: list[Section] = field(default_factory=list)
 
-    def h(self, text: str, level: int = 2):
-        self.blocks.append(("h", (level, text)))
+    def section(self, id: str, title: str) -> Section:
+        s = Section(id, title)
+        self.sections.append(s)
+        return s
 
-    def p(self, text: str):
-        self.blocks.append(("p", text))
+    def visible_sections(self) -> list[Section]:
+        """The sections with content: a stage that produced nothing gets no heading."""
+        return [s for s in self.sections if not s.empty()]
 
-    def table(self, header: list[str], rows: list[list[Any]]):
-        self.blocks.append(("table", (header, rows)))
+    def figures(self) -> list[Figure]:
+        out = []
 
-    def image(self, path: str, caption: str):
-        self.blocks.append(("img", (path, caption)))
+        def walk(blocks):
+            for b in blocks:
+                if isinstance(b, Figure):
+                    out.append(b)
+                elif isinstance(b, Gallery):
+                    out.extend(b.figures)
+                elif isinstance(b, Details):
+                    walk(b.blocks)
+        for s in self.visible_sections():
+            walk(s.blocks)
+        return out
 
-    def pre(self, text: str):
-        self.blocks.append(("pre", text))
+    def number_figures(self) -> None:
+        for i, f in enumerate(self.figures(), 1):
+            f.number = i
 
-    def markdown(self) -> str:
-        out = [f"# {self.title}", ""]
-        for kind, v in self.blocks:
-            if kind == "h":
-                out += ["#" * v[0] + " " + v[1], ""]
-            elif kind == "p":
-                out += [v, ""]
-            elif kind == "table":
-                header, rows = v
-                out.append("| " + " | ".join(header) + " |")
-                out.append("|" + "---|" * len(header))
-                out += ["| " + " | ".join(_cell(c) for c in r) + " |" for r in rows]
-                out.append("")
-            elif kind == "img":
-                out += [f"![{v[1]}]({v[0]})", f"*{v[1]}*", ""]
-            elif kind == "pre":
-                out += ["```", v.rstrip(), "```", ""]
-        return "\n".join(out) + "\n"
+    # ------------------------------------------------------------------ renderings
 
     def html(self) -> str:
-        e = html.escape
-        out = ["<!DOCTYPE html>", "<html lang=\"en\"><head><meta charset=\"utf-8\">", f"<title>{e(self.title)}</title>",
-               "<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.4}"
-               "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:3px 8px;"
-               "font-size:90%}th{background:#eee}img{max-width:100%}figure{margin:1em 0}"
-               "pre{background:#f6f6f6;padding:8px;overflow-x:auto}.bad{color:#a00}.good{color:#070}</style>",
-               "</head><body>", f"<h1>{e(self.title)}</h1>"]
-        for kind, v in self.blocks:
-            if kind == "h":
-                out.append(f"<h{v[0]}>{e(v[1])}</h{v[0]}>")
-            elif kind == "p":
-                out.append(f"<p>{e(v)}</p>")
-            elif kind == "table":
-                header, rows = v
-                out.append("<table><thead><tr>" + "".join(f"<th>{e(str(h))}</th>" for h in header) + "</tr></thead><tbody>")
-                out += ["<tr>" + "".join(f"<td>{e(_cell(c))}</td>" for c in r) + "</tr>" for r in rows]
-                out.append("</tbody></table>")
-            elif kind == "img":
-                out.append(f"<figure><img src=\"{e(v[0])}\" alt=\"{e(v[1])}\"><figcaption>{e(v[1])}</figcaption></figure>")
-            elif kind == "pre":
-                out.append(f"<pre>{e(v)}</pre>")
-        out.append("</body></html>")
-        return "\n".join(out) + "\n"
+        import jinja2
+
+        self.number_figures()
+        env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=True,
+                                 trim_blocks=True, lstrip_blocks=True, undefined=jinja2.StrictUndefined)
+        env.filters["md"] = lambda text, shift=0: _markup(render_markdown(text, shift))
+        env.filters["cell"] = cell_text
+        env.tests["table"] = lambda b: isinstance(b, Table)
+        env.tests["figure"] = lambda b: isinstance(b, Figure)
+        env.tests["gallery"] = lambda b: isinstance(b, Gallery)
+        env.tests["details"] = lambda b: isinstance(b, Details)
+        env.tests["markdown"] = lambda b: isinstance(b, Markdown)
+        env.tests["cellobj"] = lambda c: isinstance(c, Cell)
+        return env.get_template("report.html.j2").render(report=self, sections=self.visible_sections())
+
+    def markdown(self) -> str:
+        self.number_figures()
+        out = [f"# {self.title}", ""]
+        if self.intro:
+            out += [self.intro.strip(), ""]
+        secs = self.visible_sections()
+        out += ["## Contents", ""] + [f"- [{s.title}](#{s.id})" for s in secs] + [""]
+        for s in secs:
+            out += [f"<a id=\"{s.id}\"></a>", "", f"## {s.title}", ""]
+            out += _md_blocks(s.blocks, level=3)
+        return "\n".join(out).rstrip() + "\n"
 
 
-def _cell(c) -> str:
+def _markup(html_text: str):
+    from markupsafe import Markup
+
+    return Markup(html_text)
+
+
+def _md_blocks(blocks, level: int) -> list[str]:
+    out: list[str] = []
+    for b in blocks:
+        if isinstance(b, Markdown):
+            out += [shift_markdown_headings(b.text.strip(), b.shift), ""]
+        elif isinstance(b, Table):
+            if b.caption:
+                out += [f"*{b.caption}*", ""]
+            out.append("| " + " | ".join(_md_escape(h) for h in b.header) + " |")
+            out.append("|" + "---|" * len(b.header))
+            out += ["| " + " | ".join(_md_escape(cell_text(c)) for c in r) + " |" for r in b.rows]
+            out.append("")
+        elif isinstance(b, Figure):
+            out += _md_figure(b)
+        elif isinstance(b, Gallery):
+            for f in b.figures:
+                out += _md_figure(f)
+        elif isinstance(b, Details):
+            if _has_content(b):
+                out += ["#" * min(level, 6) + " " + b.summary, ""]
+                out += _md_blocks(b.blocks, level + 1)
+    return out
+
+
+def _md_figure(f: Figure) -> list[str]:
+    return [f"![Figure {f.number}]({f.src})", "", f"*Figure {f.number}. {f.caption}*", ""]
+
+
+def _md_escape(s: str) -> str:
+    return str(s).replace("|", "\\|").replace("\n", " ")
+
+
+_FENCE = re.compile(r"^(```|~~~)")
+
+
+def shift_markdown_headings(text: str, shift: int) -> str:
+    """Demote the ATX headings of ``text`` by ``shift`` levels (at most to level 6), outside code fences."""
+    if shift <= 0:
+        return text
+    lines, fenced = [], False
+    for line in text.splitlines():
+        if _FENCE.match(line):
+            fenced = not fenced
+        m = None if fenced else re.match(r"^(#{1,6})(\s)", line)
+        lines.append("#" * min(6, len(m.group(1)) + shift) + line[len(m.group(1)):] if m else line)
+    return "\n".join(lines)
+
+
+def render_markdown(text: str, shift: int = 0) -> str:
+    """Markdown (CommonMark + tables) to HTML with markdown-it-py; headings demoted by ``shift``."""
+    from markdown_it import MarkdownIt
+
+    md = MarkdownIt("commonmark", {"html": False}).enable("table")
+    tokens = md.parse(text)
+    for t in tokens:
+        if t.type in ("heading_open", "heading_close") and shift:
+            t.tag = f"h{min(6, int(t.tag[1]) + shift)}"
+    return md.renderer.render(tokens, md.options, {})
+
+
+def cell_text(c) -> str:
+    if isinstance(c, Cell):
+        c = c.value
     if c is None:
         return "–"
     if isinstance(c, float):
@@ -89,6 +246,8 @@ def _cell(c) -> str:
         return f"{c:.4g}"
     return str(c)
 
+
+# --------------------------------------------------------------------------- helpers
 
 def read_json(path: Path) -> dict | None:
     try:

@@ -1,6 +1,13 @@
-"""Assemble ``report.md`` / ``report.html`` of ``pistones reproduce`` from the stage outputs."""
+"""Assemble ``report.html`` / ``report.md`` of ``pistones reproduce`` from the stage outputs.
+
+The main page reads in a few screens: the verdicts on the paper's claims, the optima on the
+verdicts' basis (multi-cycle means with intervals, grid-edge optima flagged), the
+verification, then one short section per stage with its key figures; full tables and the
+remaining figures are folded (``<details>``). A stage that produced nothing gets no section.
+"""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -8,13 +15,30 @@ import numpy as np
 from pistones.models.params import Params
 
 from pistones.analysis.io import write_text
-from pistones.analysis.report.document import Report, figures_in, parameter_table, read_json
+from pistones.analysis.plots.labels import metric_label
+from pistones.analysis.report.captions import caption_for
+from pistones.analysis.report.document import (Cell, Details, Figure, Gallery, Markdown, Report, Table, figures_in,
+                                               parameter_table, read_json)
 
 PAPER_T1 = {5: (20, 0.005), 7.5: (80, 0.01), 10: (105, 0.01), 12.5: (80, 0.02), 15: None, 17.5: (40, 0.025),
             20: (60, 0.035)}
 PAPER_T2 = {5: (8.11, 7.69, 3.94), 7.5: (8.98, 17.42, 6.15), 10: (9.14, 21.55, 5.57), 12.5: (13.60, 34.03, 11.20),
             17.5: (11.89, 33.80, 8.29), 20: (14.77, 37.94, 13.50)}
+GROUPS = (("severity", "severity"), ("noi", "NoI"), ("et", "ET"))
 
+#: figures shown on the main page per stage (file stems, in this order); the rest are folded
+KEY_FIGURES = {
+    "histories": ("eccentricities", "spectra"),
+    "validation": (),
+    "selection": ("fig14_optima", "fig06_severity_eps12.5"),
+    "friction": ("fig19_power_increase", "fig17_power_loss_eps12.5_kt80_ct0.02"),
+    "speeds": ("speeds",),
+    "optimise": ("pareto_severity", "pareto_noi"),
+    "fep": ("fig20_fep",),
+}
+
+
+# --------------------------------------------------------------------------- numbers from the stages
 
 def _verification(params: Params) -> list[list]:
     """Quick live checks (seconds): energy conservation through impacts, gas-model peak."""
@@ -31,35 +55,99 @@ def _verification(params: Params) -> list[list]:
         e = ke + pe
         drift = float(np.max(np.abs(e - e[0])) / e[0])
         rows.append([f"energy drift, free undamped {'3-DOF' if nes else '2-DOF'} run through impacts, 0.05 s",
-                     f"{drift:.1e}", "≤ 1e-8", "pass" if drift <= 1e-8 else "FAIL"])
+                     f"{drift:.1e}", "≤ 1e-8", _verdict_cell("pass" if drift <= 1e-8 else "FAIL")])
     pk, ang = pressure_table(params).peak()
     ok = abs(pk / 1e5 - 58.7) < 0.5 and abs(ang - 11) < 1.5
     rows.append(["Wiebe peak pressure (docs/model.md s.2: ~58.7 bar near 11 deg)", f"{pk / 1e5:.2f} bar at {ang:.2f} deg",
-                 "±0.5 bar, ±1.5 deg", "pass" if ok else "differs (parameters changed)"])
+                 "±0.5 bar, ±1.5 deg", _verdict_cell("pass" if ok else "differs (parameters changed)")])
     return rows
 
 
-def _grid_significance(out: Path, group: str) -> str:
-    """How many designs of the whole grid improve a criterion group significantly (either sign)."""
+def _verdict_cell(text: str) -> Cell:
+    t = text.lower()
+    cls = ("bad" if t.startswith(("fail", "not reproduced")) else
+           "good" if t.startswith(("pass", "reproduced")) else
+           "warn" if t.startswith(("partly", "differs")) else "")
+    return Cell(text, ("verdict " + cls).strip())
+
+
+def grid_values(out: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """The sweep's k_t and c_t grid values (from sweep.nc's coordinates), or None without a sweep."""
+    import xarray as xr
+
+    path = out / "sweep" / "sweep.nc"
+    if not path.exists():
+        return None
+    try:
+        with xr.open_dataset(path, engine="h5netcdf") as ds:
+            return np.asarray(ds["k_t"].values, float), np.asarray(ds["c_t"].values, float)
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def grid_edge(k_t: float | None, c_t: float | None, grid) -> str:
+    """Which grid bound a design sits on, e.g. ``"k_t at grid max 100"``; ``""`` inside the grid.
+
+    An optimum on a bound may only be the best of a range that stops too early: the true
+    optimum can lie beyond it, so the report flags it.
+    """
+    if grid is None or k_t is None or c_t is None:
+        return ""
+    notes = []
+    for name, v, vals in (("k_t", k_t, grid[0]), ("c_t", c_t, grid[1])):
+        if len(vals) < 2:
+            notes.append(f"{name}: single grid value")
+            continue
+        lo, hi = float(np.min(vals)), float(np.max(vals))
+        tol = 1e-9 * max(abs(hi), 1.0)
+        if abs(v - hi) <= tol:
+            notes.append(f"{name} at grid max {hi:g}")
+        elif abs(v - lo) <= tol:
+            notes.append(f"{name} at grid min {lo:g}")
+    return "; ".join(notes)
+
+
+def _interval(st: dict | None) -> Cell:
+    """``+8.1 [+2.0, +14.2]``: multi-cycle mean and its interval, coloured when significant."""
+    st = st or {}
+    m, lo, hi = st.get("mean"), st.get("ci_low"), st.get("ci_high")
+    if m is None:
+        return Cell("–")
+    txt = f"{m:+.1f}" + (f" [{lo:+.1f}, {hi:+.1f}]" if lo is not None and hi is not None else "")
+    cls = "good" if lo is not None and lo > 0 else "bad" if hi is not None and hi < 0 else ""
+    return Cell(txt, cls)
+
+
+def _grid_overview(out: Path) -> tuple[list[list], dict]:
+    """Per criterion group over the whole grid: designs significantly better / worse, and the best design."""
     import xarray as xr
 
     from pistones.analysis.metrics.improvements import improvements_dataset
 
     path = out / "sweep" / "sweep.nc"
     if not path.exists():
-        return ""
+        return [], {}
     with xr.open_dataset(path, engine="h5netcdf") as ds:
-        imp = improvements_dataset(ds.load())
-    if group not in imp["criterion"].values:
-        return ""
-    sig = imp["significance"].sel(criterion=group).values
-    best = imp["improvement_mean"].sel(criterion=group)
-    k = int(np.nanargmax(best.values))
-    idx = np.unravel_index(k, best.shape)
-    coords = {d: float(best[d].values[i]) for d, i in zip(best.dims, idx)}
-    return (f"over the whole grid {int((sig > 0).sum())} of {sig.size} designs improve it significantly and "
-            f"{int((sig < 0).sum())} worsen it significantly; best multi-cycle mean {float(best.values.flat[k]):+.1f} % "
-            f"at eps {coords['epsilon']:g} %, k_t {coords['k_t']:g}, c_t {coords['c_t']:g}")
+        ds = ds.load()
+    imp = improvements_dataset(ds)
+    grid = (np.asarray(ds["k_t"].values, float), np.asarray(ds["c_t"].values, float))
+    rows, info = [], {"eval_cycles": imp.attrs.get("eval_cycles"), "shape": dict(ds.sizes),
+                      "epsilon": [float(v) for v in ds["epsilon"].values], "k_t": grid[0], "c_t": grid[1]}
+    for g, name in GROUPS:
+        if g not in imp["criterion"].values:
+            continue
+        sig = imp["significance"].sel(criterion=g).values
+        best = imp["improvement_mean"].sel(criterion=g)
+        if not np.isfinite(best.values).any():
+            continue
+        k = int(np.nanargmax(best.values))
+        idx = np.unravel_index(k, best.shape)
+        c = {d: float(best[d].values[i]) for d, i in zip(best.dims, idx)}
+        edge = grid_edge(c["k_t"], c["c_t"], grid)
+        rows.append([f"mean {name}", int((sig > 0).sum()), int((sig < 0).sum()), int((sig == 0).sum()),
+                     f"{float(best.values.flat[k]):+.1f} %", f"{c['epsilon']:g} %, {c['k_t']:g}, {c['c_t']:g}",
+                     Cell(edge, "warn") if edge else "inside"])
+    return rows, info
 
 
 def _claims(out: Path, claims) -> list[list]:
@@ -81,16 +169,13 @@ def _claims(out: Path, claims) -> list[list]:
                     continue
                 tot += 1
                 sig += (st.get("ci_low") or -1) > 0
-            grid = _grid_significance(out, key)
             if tot:
                 verdict = "reproduced" if sig == tot else ("partly reproduced" if sig else "not reproduced")
                 why = (f"{sig} of {tot} multi-cycle optima improve it significantly (95 % interval above zero, "
-                       f"last-{sel.get('eval_cycles')}-cycle means)")
+                       f"last-{sel.get('eval_cycles')}-cycle means; table below)")
             else:
                 verdict = "not reproduced"
                 why = "no design passes the all-criteria filter at any mass ratio of this grid (every optimum NA)"
-            if grid:
-                why += "; " + grid
         elif key == "na15" and recs:
             r15 = [r for r in recs if abs(r["epsilon"] - 15.0) < 1e-9]
             if r15:
@@ -98,16 +183,20 @@ def _claims(out: Path, claims) -> list[list]:
                 verdict = "reproduced" if na else "not reproduced"
                 why = f"our 15 % grid has {r15[0]['n_feasible']['last']} feasible designs on the last cycle"
             else:
-                why = "15 % not in this grid (--quick)"
+                why = "15 % is not in this grid" + (" (--quick)" if sel else "")
         elif key == "power" and fr:
             incs = []
             for e in fr.get("fig19", []) + fr.get("nes", []):
                 if e.get("increase_pct") is not None:
-                    incs.append(f"{e.get('mass_ratio', '?'):g} % ({e.get('k_t', 0):g}, {e.get('c_t', 0):g}): "
+                    incs.append(f"{e.get('mass_ratio', 0):g} % ({e.get('k_t', 0):g}, {e.get('c_t', 0):g}): "
                                 f"{e['increase_pct']:+.1f} %")
-            if incs:
+            paper = [f"{e['mass_ratio']:g} %: {e['increase_pct']:+.1f} %" for e in fr.get("fig19_paper", [])
+                     if e.get("increase_pct") is not None]
+            if incs or paper:
                 verdict = "compared"
-                why = "our increases: " + ", ".join(dict.fromkeys(incs)) + " (engine data are estimates)"
+                why = ("our designs: " + ", ".join(dict.fromkeys(incs)) if incs else "") + \
+                      ("; the paper's Table 1 designs in our model: " + ", ".join(paper) if paper else "") + \
+                      " (engine data are estimates)"
         elif key == "speed" and sp:
             v = sp.get("verdict")
             verdict, why = "see verdict", (v.get("text") if isinstance(v, dict) else str(v))
@@ -122,9 +211,9 @@ def _claims(out: Path, claims) -> list[list]:
                        + (f" ({', '.join(dom)})" if dom else "")
                        + "; single estimates, compare the intervals in pareto.csv before trusting a dominance")
         elif key == "fep":
-            verdict, why = "not testable", ("a qualitative reading of a figure; the FEP and cloud are drawn in "
-                                            "Fig 20 below for inspection")
-        rows.append([text, verdict, why])
+            verdict, why = "not testable", ("a qualitative reading of a figure: the FEP and the cloud are drawn in "
+                                            "the frequency-energy section for inspection")
+        rows.append([text, _verdict_cell(verdict), why])
     return rows
 
 
@@ -138,7 +227,7 @@ def _validation_rows(out: Path) -> list[list]:
         rows.append([f"Exudyn vs direct ODE, {label}, max abs(de_t), abs(de_b) over 0-180 deg (Exudyn step "
                      f"{v['exudyn_step_deg']:g} deg, ODE rtol {v['ode_solver']['rtol']:g})",
                      f"{d['e_t']:.2e} m, {d['e_b']:.2e} m", f"≤ {v['tolerance_m']:g} m",
-                     "pass" if v["passed"] else "FAIL"])
+                     _verdict_cell("pass" if v["passed"] else "FAIL")])
     for name, label in (("stats_2dof", "2-DOF"), ("stats_nes", "3-DOF NES")):
         v = read_json(out / "validation" / name / "validation.json")
         if not v:
@@ -150,97 +239,263 @@ def _validation_rows(out: Path) -> list[list]:
             rows.append([f"Exudyn vs direct ODE, {label}, per-cycle metrics over later cycles",
                          f"{sum(bool(x) for x in rows_ok)} of {len(rows_ok)} within scatter",
                          "difference of means within the cycle-to-cycle scatter",
-                         "pass" if all(rows_ok) else "differs"])
+                         _verdict_cell("pass" if all(rows_ok) else "differs")])
     return rows
 
 
-def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims) -> None:
-    rep = Report("pistones: reproduction of Dolatabadi, Theodossiades & Rothberg (2018)")
-    rep.p(f"Parameter set {params.name!r}; {'quick (coarse grid, fewer cycles)' if quick else 'full'} run. "
-          "Engine data are estimates (the paper does not publish them), so numbers differ from the paper's; "
-          "they stand beside them below.")
-    rep.h("Stages")
-    rep.table(["stage", "status", "wall time (s)", "command", "message"],
-              [[s, r["status"], round(r["seconds"], 1), r["command"], r["message"]] for s, r in record.items()])
-    failed = [s for s, r in record.items() if r["status"] == "failed"]
-    if failed:
-        rep.p("FAILED stages: " + ", ".join(failed) + ". Outputs of the other stages are kept.")
+# --------------------------------------------------------------------------- sections
 
-    rep.h("Verdicts on the paper's claims")
-    rep.p("A claimed improvement counts as reproduced only where ours is significant beyond the cycle-to-cycle "
-          "scatter (95 % interval of the multi-cycle improvement above zero).")
-    rep.table(["claim", "verdict", "reason"], _claims(out, claims))
-
-    rep.h("Verification")
-    try:
-        rep.table(["check", "result", "tolerance", "verdict"], _verification(params) + _validation_rows(out))
-    except Exception as exc:  # a report must still be written
-        rep.p(f"verification checks failed to run: {exc}")
-    rep.p("Further checks run in the test suite (`pytest`): convergence of the first power stroke, an independent "
-          "scipy integration, the vanishing-pendulum limit, NNM periods against elliptic integrals; "
-          "docs/convergence.md has the tolerance study.")
-
-    sections = [("histories", "Time histories (Figs 2, 15, 16)", None),
-                ("validation", "Exudyn multibody model against the direct ODE", None),
-                ("sweep", "Design sweep", None),
-                ("selection", "Selection: Tables 1-2, Figs 5-14", out / "selection" / "tables.md"),
-                ("friction", "Friction and power loss (Figs 17-19)", None),
-                ("speeds", "Engine-speed robustness (beyond the paper)", None),
-                ("optimise", "Multi-objective search: Pareto front (beyond the paper)", None),
-                ("fep", "Frequency-energy plot and wavelet cloud (Fig 20)", None)]
-    for stage, title, table_md in sections:
-        if stage not in record:
-            continue
-        rep.h(title)
-        if stage == "histories":
-            _histories(rep, out)
-        if stage == "selection":
-            _tables_vs_paper(rep, out)
-        if table_md is not None and table_md.exists():
-            rep.pre(table_md.read_text())
-        for md in sorted((out / stage).rglob("*.md")) if (out / stage).is_dir() else []:
-            if table_md is None or md != table_md:
-                rep.pre(md.read_text())
-        for fig in figures_in(out / stage, out):
-            rep.image(fig, f"{stage}: {Path(fig).stem}")
-
-    rep.h("Parameter set")
-    rep.table(["key", "value", "unit", "source"], parameter_table(params))
-    write_text(out / "report.md", rep.markdown())
-    write_text(out / "report.html", rep.html())
+def _optima_table(out: Path, sel: dict, grid) -> tuple[Table | None, list[str]]:
+    """Each mass ratio's optimum on the verdicts' basis: multi-cycle means with 95 % intervals."""
+    rows, edges = [], []
+    for r in sel.get("mass_ratios", []):
+        eps = r["epsilon"]
+        o, om = r.get("optimum") or {}, r.get("optimum_multicycle") or {}
+        edge = "" if om.get("na") else grid_edge(om.get("k_t"), om.get("c_t"), grid)
+        edge_last = "" if o.get("na") else grid_edge(o.get("k_t"), o.get("c_t"), grid)
+        if edge or edge_last:
+            edges.append(f"{eps:g} %")
+        imp = om.get("improvements") or {}
+        paper = PAPER_T1.get(eps, "absent")
+        pp = "–" if paper == "absent" else ("NA" if paper is None else f"{paper[0]}, {paper[1]}")
+        t2 = PAPER_T2.get(eps)
+        last = "NA" if o.get("na") else f"{o.get('k_t'):g}, {o.get('c_t'):g}" + (f" ({edge_last})" if edge_last else "")
+        rows.append([f"{eps:g}", "NA" if om.get("na") else f"{om.get('k_t'):g}, {om.get('c_t'):g}",
+                     Cell(edge, "warn") if edge else ("–" if om.get("na") else "inside"),
+                     *[_interval(imp.get(g)) for g, _ in GROUPS],
+                     f"{r['n_feasible']['mean']} / {r['n_feasible']['last']} of {r.get('n_designs', '?')}",
+                     Cell(last, "warn") if edge_last else last, pp,
+                     "–" if not t2 else " / ".join(f"{v:.1f}" for v in t2)])
+    if not rows:
+        return None, []
+    n = sel.get("eval_cycles")
+    header = ["ε (%)", "optimum k_t, c_t (multi-cycle)", "grid edge", "severity (%)", "NoI (%)", "ET (%)",
+              "feasible (multi-cycle / last cycle)", "last-cycle optimum (paper's basis)", "paper Table 1",
+              "paper Table 2 sev / NoI / ET (%)"]
+    cap = (f"Improvements over the 2-DOF piston: mean of the last {n} cycles with its 95 % interval, the basis of "
+           f"the verdicts (green: significant improvement, red: significant deterioration). k_t in Nm/rad³, c_t in "
+           f"Nms/rad.")
+    return Table(header, rows, cap), edges
 
 
-def _histories(rep: Report, out: Path) -> None:
+def _figure_blocks(out: Path, stage: str, *, key=None, prefix=None) -> tuple[list, list]:
+    """(main-page figures, folded figures) of a stage."""
+    figs = figures_in(out / stage, out)
+    key = KEY_FIGURES.get(stage, ()) if key is None else key
+    by_stem = {Path(f).stem: f for f in figs}
+    main = [by_stem[k] for k in key if k in by_stem]
+    if not main and stage in KEY_FIGURES and KEY_FIGURES[stage] and figs:
+        main = figs[:1]                         # the named key figure is absent: show the first one
+    rest = [f for f in figs if f not in main]
+
+    def fig(f):
+        cap = caption_for(stage, f)
+        if prefix:
+            cap = prefix(f) + cap
+        return Figure(f, cap)
+    return [fig(f) for f in main], [fig(f) for f in rest]
+
+
+def _stage_section(rep: Report, out: Path, record: dict, stage: str, title: str, text: str = "",
+                   tables=(), details=(), prefix=None):
+    if stage not in record:
+        return None
+    s = rep.section(stage, title)
+    r = record[stage]
+    if r.get("status") not in (None, "ok"):
+        s.add(Markdown(f"**Stage {r['status']}**: {r.get('message') or 'no message'}. The outputs below are "
+                       f"whatever it wrote before it stopped."))
+    main, rest = _figure_blocks(out, stage, prefix=prefix)
+    if text:
+        s.add(Markdown(text))
+    for t in tables:
+        s.add(t)
+    if main:
+        s.add(Gallery(main) if len(main) > 1 else main[0])
+    for d in details:
+        s.add(d)
+    if rest:
+        s.add(Details(f"All other figures of this stage ({len(rest)})", [Gallery(rest)]))
+    if s.empty():
+        rep.sections.remove(s)
+    return s
+
+
+def _md_files(out: Path, stage: str, skip=()) -> list[Details]:
+    d = out / stage
+    if not d.is_dir():
+        return []
+    return [Details(f"{md.relative_to(out)} in full", [Markdown(md.read_text(), shift=2)])
+            for md in sorted(d.rglob("*.md")) if md.name not in skip]
+
+
+def _histories_table(out: Path) -> Table | None:
     a = read_json(out / "histories" / "summary_2dof.json")
     b = read_json(out / "histories" / "summary.json")
     if not (a and b):
-        return
+        return None
     rows = []
     for k in ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom", "et_ts", "et_ats",
               "power_loss_mean"):
         sa, sb = a["metrics_last10"].get(k) or {}, b["metrics_last10"].get(k) or {}
-        rows.append([k, sa.get("mean"), sa.get("std"), sb.get("mean"), sb.get("std"),
+        rows.append([metric_label(k), sa.get("mean"), sa.get("std"), sb.get("mean"), sb.get("std"),
                      (b.get("improvement_vs_2dof") or {}).get(k)])
-    rep.table(["metric", "2-DOF mean (last 10)", "std", "NES mean", "std", "last-cycle improvement %"], rows)
+    return Table(["metric (unit)", "2-DOF mean (last 10)", "std", "NES mean", "std", "last-cycle improvement (%)"],
+                 rows, "Per-cycle metrics of the two runs: mean and standard deviation over the last 10 cycles.")
 
 
-def _tables_vs_paper(rep: Report, out: Path) -> None:
-    sel = read_json(out / "selection" / "selection.json")
-    if not sel:
-        return
+def _friction_table(fr: dict) -> Table | None:
+    def row(e, what):
+        st = e.get("power_loss_last10") or {}
+        inc = e.get("increase_pct")
+        lo, hi = e.get("increase_pct_low"), e.get("increase_pct_high")
+        design = "2-DOF" if e.get("mass_ratio") is None else f"{e['mass_ratio']:g} %, {e['k_t']:g}, {e['c_t']:g}"
+        return [what, design, st.get("mean"), st.get("std"),
+                "–" if inc is None else f"{inc:+.1f}" + (f" [{lo:+.1f}, {hi:+.1f}]" if lo is not None else ""),
+                e.get("increase_pct_last")]
     rows = []
-    for r in sel.get("mass_ratios", []):
-        eps = r["epsilon"]
-        o, om = r.get("optimum") or {}, r.get("optimum_multicycle") or {}
-        paper = PAPER_T1.get(eps, "absent")
-        ours = "NA" if o.get("na") else f"{o.get('k_t'):g}, {o.get('c_t'):g}"
-        ours_m = "NA" if om.get("na") else f"{om.get('k_t'):g}, {om.get('c_t'):g}"
-        pp = "–" if paper == "absent" else ("NA" if paper is None else f"{paper[0]}, {paper[1]}")
-        t2 = PAPER_T2.get(eps)
-        imp = (o.get("improvements") or {})
-        ours2 = " / ".join(f"{(imp.get(g) or {}).get('last') or float('nan'):.1f}" for g in ("severity", "noi", "et"))
-        rows.append([eps, ours, ours_m, pp, r["n_feasible"]["last"], ours2,
-                     "–" if not t2 else " / ".join(f"{v:.2f}" for v in t2)])
-    rep.table(["ε (%)", "ours k_t, c_t (last cycle)", "ours (multi-cycle)", "paper Table 1", "feasible (ours)",
-               "ours Table 2 sev/NoI/ET %", "paper Table 2"], rows)
-    rep.p("Paper: 84 of 189 designs feasible at 7.5 %, 12 at 12.5 %.")
+    if fr.get("baseline"):
+        rows.append(row(fr["baseline"], "baseline"))
+    seen = set()
+    for key, what in (("nes", "Figs 17-18 design"), ("fig19", "our optimum"), ("fig19_paper", "paper Table 1 design")):
+        for e in fr.get(key, []):
+            k = (what, e.get("mass_ratio"), e.get("k_t"), e.get("c_t"))
+            if k not in seen:
+                seen.add(k)
+                rows.append(row(e, what))
+    if not rows:
+        return None
+    return Table(["design", "ε, k_t, c_t", "mean power loss (W)", "std (W)", "increase (%) [95 % interval]",
+                  "last-cycle increase (%)"], rows,
+                 f"Cycle-mean friction power loss at {fr.get('rpm', 0):g} rpm over the last {fr.get('stat_cycles')} "
+                 f"cycles; paper: 107 W (2-DOF), 113 W (12.5 %), 119 W (20 %).")
+
+
+def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims) -> None:
+    """Write ``out/report.html`` and ``out/report.md`` from the stage outputs in ``out``.
+
+    Parameters
+    ----------
+    out : Path
+        The reproduction folder (the stages' sub-directories).
+    params : Params
+        The parameter set of the run.
+    record : dict
+        Per stage: ``status``, ``seconds``, ``command``, ``message``.
+    quick : bool
+        A ``--quick`` run (coarse grid).
+    claims : sequence of (key, text)
+        The paper's claims to give a verdict on.
+    """
+    out = Path(out)
+    rep = Report("pistones: reproduction of Dolatabadi, Theodossiades & Rothberg (2018)")
+    failed = [s for s, r in record.items() if r["status"] == "failed"]
+    total = sum(r.get("seconds", 0.0) for r in record.values())
+    rep.intro = (f"Parameter set `{params.name}`; {'a quick run (coarse grid, fewer cycles)' if quick else 'a full run'}"
+                 f" of {len(record)} stages in {total / 60:.1f} min"
+                 + (f"; **FAILED stages: {', '.join(failed)}** (the other stages' outputs are kept)" if failed else "")
+                 + ". Engine data are estimates (the paper does not publish them), so numbers differ from the "
+                 "paper's; they stand beside them. Click a figure for full size; folded parts hold full tables "
+                 "and all figures.")
+    sel = read_json(out / "selection" / "selection.json") or {}
+    grid = grid_values(out)
+
+    s = rep.section("verdicts", "Verdicts on the paper's claims")
+    s.add(Markdown("A claimed improvement counts as reproduced only where ours is significant beyond the "
+                   "cycle-to-cycle scatter (95 % interval of the multi-cycle improvement above zero)."),
+          Table(["claim", "verdict", "reason"], _claims(out, claims)))
+
+    table, edges = _optima_table(out, sel, grid)
+    if table is not None:
+        s = rep.section("optima", "Optimal designs against the paper's Tables 1-2")
+        s.add(table)
+        notes = []
+        if edges:
+            notes.append(f"**Grid edge** at {', '.join(edges)}: the optimum sits on the end of the k_t or c_t range, "
+                         "so the best design may lie outside the grid; widen the range (`--kt`, `--ct`) before "
+                         "reading it as an optimum.")
+        if quick:
+            notes.append("A quick run's grid is coarse: three k_t and three c_t values per mass ratio.")
+        notes.append("Paper: 84 of 189 designs feasible at 7.5 %, 12 at 12.5 %.")
+        s.add(Markdown(" ".join(notes)))
+
+    s = rep.section("verification", "Verification")
+    try:
+        rows = _verification(params) + _validation_rows(out)
+        s.add(Table(["check", "result", "tolerance", "verdict"], rows))
+    except Exception as exc:  # a report must still be written
+        s.add(Markdown(f"Verification checks failed to run: {exc}"))
+    s.add(Markdown("Further checks run in the test suite (`pytest`): convergence of the first power stroke, an "
+                   "independent scipy integration, the vanishing-pendulum limit, NNM periods against elliptic "
+                   "integrals; docs/convergence.md has the tolerance study."))
+
+    _stage_section(rep, out, record, "histories", "Time histories (Figs 2, 15, 16)",
+                   "One 2-DOF and one NES run (the default design) with the direct ODE.",
+                   tables=[t for t in [_histories_table(out)] if t])
+
+    _stage_section(rep, out, record, "validation", "Exudyn multibody model against the direct ODE",
+                   "The verification table above summarises the comparison; the full tables and figures are "
+                   "folded here.", details=_md_files(out, "validation"),
+                   prefix=lambda f: ("3-DOF NES: " if "nes" in Path(f).parent.name else "2-DOF: "))
+
+    sw = read_json(out / "sweep" / "sweep.json")
+    if "sweep" in record:
+        grid_rows, info = _grid_overview(out)
+        text = ""
+        if sw and info:
+            e = info["epsilon"]
+            text = (f"{sw['n_tasks']} runs: one 2-DOF baseline and {len(e)} × {len(info['k_t'])} × "
+                    f"{len(info['c_t'])} NES designs over ε = {', '.join(f'{v:g}' for v in e)} %, "
+                    f"k_t = {', '.join(f'{v:g}' for v in info['k_t'])} Nm/rad³ and "
+                    f"c_t = {', '.join(f'{v:g}' for v in info['c_t'])} Nms/rad; {sw['n_computed']} computed now, "
+                    f"{sw['n_cached']} from the cache, {sw['n_failed']} failed ({sw['wall_s']:.0f} s). Maps of "
+                    f"the grid are in the selection section below.")
+        tables = [Table(["criterion group", "significantly better", "significantly worse", "not significant",
+                         "best multi-cycle mean", "at ε, k_t, c_t", "grid edge"], grid_rows,
+                        f"Every design of the grid, last-{info.get('eval_cycles')}-cycle means with 95 % intervals.")
+                  ] if grid_rows else []
+        _stage_section(rep, out, record, "sweep", "Design sweep", text, tables=tables)
+
+    _stage_section(rep, out, record, "selection", "Selection: Tables 1-2, Figs 5-14",
+                   "The paper's procedure: the designs better than the 2-DOF piston on all eight criteria "
+                   "(feasible), and among them the best mean of severity, NoI and ET improvements; selected on "
+                   "the last cycle (the paper) and on the multi-cycle means (the table above).",
+                   details=[Details("Tables 1-2 in full (selection/tables.md)",
+                                    [Markdown((out / "selection" / "tables.md").read_text(), shift=2)])]
+                   if (out / "selection" / "tables.md").exists() else [])
+
+    fr = read_json(out / "friction" / "friction.json") or {}
+    ft = _friction_table(fr) if fr else None
+    _stage_section(rep, out, record, "friction", "Friction and power loss (Figs 17-19)",
+                   "Friction power loss of the 2-DOF piston and of the NES designs (docs/model.md s.6).",
+                   details=[Details("Power loss of every run (table)", [ft])] if ft else [])
+
+    sp = read_json(out / "speeds" / "speeds.json") or {}
+    v = sp.get("verdict")
+    _stage_section(rep, out, record, "speeds", "Engine-speed robustness (beyond the paper)",
+                   (v.get("text") if isinstance(v, dict) else str(v)) if v else "")
+
+    _stage_section(rep, out, record, "optimise", "Multi-objective search: Pareto front (beyond the paper)",
+                   "NSGA-II over (ε, k_t, c_t) maximising the three mean improvements and minimising the "
+                   "power-loss increase.", details=_md_files(out, "optimise"))
+
+    _stage_section(rep, out, record, "fep", "Frequency-energy plot and wavelet cloud (Fig 20)")
+
+    s = rep.section("run", "Run record")
+    s.add(Markdown(f"{len(record) - len(failed)} of {len(record)} stages ran without error"
+                   + (f"; failed: {', '.join(failed)}" if failed else "") + f"; {total:.0f} s in all."),
+          Details("Stages: commands, status and wall time",
+                  [Table(["stage", "status", "wall time (s)", "command", "message"],
+                         [[st, _verdict_cell("pass" if r["status"] == "ok" else r["status"]) if r["status"] != "ok"
+                           else Cell("ok", "good"), round(r["seconds"], 1), r["command"], r["message"]]
+                          for st, r in record.items()])]))
+
+    rows = parameter_table(params)
+    s = rep.section("parameters", "Parameter set")
+    n_est = sum("(estimate)" in str(r[3]) for r in rows)
+    s.add(Markdown(f"Parameter set `{params.name}`: {len(rows)} values, {n_est} of them estimates "
+                   "(models/data/crf450-estimate.toml names each source)."),
+          Details(f"All {len(rows)} parameters", [Table(["key", "value", "unit", "source"], rows)]))
+
+    write_text(out / "report.md", rep.markdown())
+    write_text(out / "report.html", rep.html())

@@ -1,0 +1,87 @@
+"""Figure captions of the reproduction report: what each figure shows and what to look for.
+
+Keyed by the stage's file name (stem, without ``.png``), matched in order by regular
+expression so that per-design names (``fig17_power_loss_eps12.5_kt80_ct0.02``) share one
+caption. A figure no pattern matches still gets a caption naming its stage and file.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+_EPS = r"eps(?P<eps>[\d.]+)"
+
+#: (stage, stem pattern, caption template); ``{eps}``, ``{kt}``, ``{ct}`` come from the pattern
+CAPTIONS: tuple[tuple[str, str, str], ...] = (
+    ("histories", r"eccentricities", "Skirt eccentricities e_t (top) and e_b (bottom) over the last three cycles, "
+     "2-DOF against the NES design (paper Fig 15). Dashed lines: the clearance; a trace reaching it is an impact. "
+     "Look for fewer and shallower excursions to the liner with the NES."),
+    ("histories", r"accelerations", "Skirt accelerations over the last three cycles (paper Fig 16): the spikes are "
+     "the impacts whose extremes define the severity criteria. Look for lower spikes with the NES, around the "
+     "firing TDC at 0 and 720 deg in particular."),
+    ("histories", r"spectra", "Amplitude spectra of the pin translation e_p and the tilt beta over the last three "
+     "cycles (Hann-windowed Welch estimate, log frequency axis; grey lines: engine orders). Look for the NES "
+     "lowering the broadband content above the first few engine orders."),
+    ("histories", r"excitation", "The excitation of the last cycle: cylinder pressure (Wiebe model) and the rod "
+     "side force that drives the slap. Look for the peak near 11 deg after firing TDC (docs/model.md s.2)."),
+    ("histories", r"cycle_metrics", "Per-cycle values of four criteria for both models. The response does not "
+     "settle to a periodic one: look at the cycle-to-cycle scatter before reading any single-cycle value."),
+    ("validation", r"overlay_first_stroke", "Exudyn multibody model against the direct ODE over the first power "
+     "stroke. The curves should lie on top of each other; the table above gives the largest difference."),
+    ("validation", r"cycle_statistics", "Per-cycle metrics of the Exudyn model and the direct ODE over the later "
+     "cycles. Look for means that differ by less than the cycle-to-cycle scatter."),
+    ("selection", r"fig0[5-7]_severity_" + _EPS, "Severity improvements over the (c_t, k_t) grid at "
+     "ε = {eps} % (paper Figs 5-7). Blue: better than the 2-DOF piston, red hatched: worse; dots: grid points, "
+     "white circles: designs better on all eight criteria, star: the selected optimum. Look for where the "
+     "improving region lies and whether the star sits on the edge of the grid."),
+    ("selection", r"fig0[89]_noi_" + _EPS, "Number-of-impacts improvements over the grid at ε = {eps} % (paper "
+     "Figs 8-9); colours, dots and markers as in the severity maps. Look for the region where impacts drop."),
+    ("selection", r"fig10_et_" + _EPS, "Energy-transfer improvements over the grid at ε = {eps} % (paper Fig 10). "
+     "Look for whether the energy-transfer optimum agrees with the severity and NoI ones."),
+    ("selection", r"fig11_ranked_severity", "Severity improvements of every feasible design, ranked by ascending "
+     "c_t then k_t (paper Fig 11); lines: last cycle (the paper's basis), bars: multi-cycle mean with its "
+     "interval. Look for bars crossing zero: there the last-cycle value is not significant."),
+    ("selection", r"fig12_ranked_noi", "Number-of-impacts improvements of the feasible designs, ranked as in the "
+     "severity figure (paper Fig 12). Look at how far the last-cycle points sit from the multi-cycle bars."),
+    ("selection", r"fig13_ranked_et", "Energy-transfer improvements of the feasible designs, ranked as in the "
+     "severity figure (paper Fig 13)."),
+    ("selection", r"fig14_optima", "Each mass ratio's optimum criterion by criterion (paper Fig 14): bars are the "
+     "last cycle, black marks the multi-cycle mean with its 95 % interval. Look for marks whose interval "
+     "includes zero: those improvements are not established."),
+    ("friction", r"fig17_power_loss_" + _EPS + r"_kt(?P<kt>[\d.]+)_ct(?P<ct>[\d.]+)", "Instantaneous friction "
+     "power loss over the last three cycles, 2-DOF against the NES at ε = {eps} %, k_t = {kt}, c_t = {ct} "
+     "(paper Figs 17-18). Look for where in the cycle the NES adds loss; the legend gives the cycle means."),
+    ("friction", r"regime", "Film ratio Λ = h/σ on each side of the skirt along the cycle; strips at the bottom "
+     "mark the mixed regime (Λ < 3), where boundary friction adds to the viscous loss."),
+    ("friction", r"fig19_power_increase", "Increase of the cycle-mean power loss over the 2-DOF piston for each "
+     "mass ratio (paper Fig 19): our optima and the paper's own Table 1 designs, both run in our model, beside "
+     "the paper's quoted values. Look for whether the increase grows with the mass ratio as the paper says."),
+    ("speeds", r"speeds", "Improvements and power-loss increase of the NES design against engine speed (beyond the "
+     "paper); bars ±1 standard error. Look for a sign change: there the design stops helping."),
+    ("optimise", r"pareto_(?P<obj>severity|noi|et)", "Multi-objective search: mean {obj} improvement against the "
+     "power-loss increase for every evaluated design (grey), the non-dominated ones (coloured) and the paper's "
+     "and grid's designs (open markers). Up and to the left is better; look for reference designs below the "
+     "front, which the search dominates."),
+    ("optimise", r"progress", "Size of the non-dominated set against the number of evaluations. A curve still "
+     "rising at the end means the search budget was too small for a settled front."),
+    ("fep", r"fig20_fep", "Frequency-energy plot of the nonlinear normal modes with the energy-wavelet cloud of "
+     "the simulated response (paper Fig 20). Look for the backbone crossing the dense part of the cloud."),
+    ("fep", r"fep_backbones", "Backbone curves of the nonlinear normal modes: frequency against energy."),
+)
+
+
+_WORDS = {"noi": "number-of-impacts", "et": "energy-transfer"}
+
+
+def caption_for(stage: str, path: str) -> str:
+    """Caption of the figure at ``path`` (relative to the report) made by ``stage``."""
+    stem = Path(path).stem
+    for st, pattern, text in CAPTIONS:
+        if st != stage:
+            continue
+        m = re.fullmatch(pattern, stem)
+        if m:
+            words = {k: _WORDS.get(v, v) for k, v in m.groupdict().items() if v is not None}
+            return text.format(**words)
+    parent = Path(path).parent.name
+    return f"{stage} stage, {parent + '/' if parent not in (stage, '.') else ''}{stem}."
