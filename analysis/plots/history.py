@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from pistones.analysis.plots.labels import METRIC_NAMES, metric_label  # noqa: E402
+
 STYLE = {False: dict(color="black", lw=0.8, label="2-DOF (no NES)"),
          True: dict(color="tab:red", lw=0.8, label="3-DOF (NES)")}
 
@@ -30,7 +32,8 @@ def last_cycles(res, n: int = 3):
 
 
 def _overlay(results, variables, ylabels, scale, title, n_cycles=3):
-    fig, axes = plt.subplots(len(variables), 1, figsize=(10, 2.6 * len(variables)), sharex=True)
+    fig, axes = plt.subplots(len(variables), 1, figsize=(10, 2.6 * len(variables)), sharex=True,
+                             constrained_layout=True)
     axes = np.atleast_1d(axes)
     for res in results:
         h = last_cycles(res, n_cycles)
@@ -48,7 +51,6 @@ def _overlay(results, variables, ylabels, scale, title, n_cycles=3):
     axes[-1].set_xlabel("crank angle (deg, 0 = first firing TDC)")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[0].set_title(title)
-    fig.tight_layout()
     return fig
 
 
@@ -65,7 +67,23 @@ def plot_accelerations(results, n_cycles: int = 3):
 
 
 def spectra(res, n_cycles: int = 3):
-    """One-sided amplitude spectra of e_p (m) and beta (rad) over the last cycles."""
+    """Amplitude spectra of e_p (m) and beta (rad) over the last cycles, Hann-windowed (Welch).
+
+    Welch's estimate (:func:`scipy.signal.welch`) with Hann-windowed segments of one engine
+    cycle (720 deg) overlapping by half: the window removes the leakage a plain FFT of a
+    non-periodic record spreads over the spectrum, and averaging the segments lowers the
+    variance. ``scaling="spectrum"`` gives the squared RMS per bin, so ``sqrt(2 P)`` is the
+    amplitude (m, rad) of a sinusoid at that frequency.
+
+    Returns
+    -------
+    f : ndarray
+        Frequency (Hz); resolution one cycle frequency, ``rpm / 120``.
+    a_ep, a_beta : ndarray
+        Amplitudes of the pin translation (m) and of the tilt (rad).
+    """
+    from scipy.signal import welch
+
     h = last_cycles(res, n_cycles)
     p = res.params.piston
     e_t, e_b = h["e_t"].values, h["e_b"].values
@@ -73,31 +91,37 @@ def spectra(res, n_cycles: int = 3):
     beta = (e_t - e_b) / p.skirt_length
     t = h["time"].values
     dt = float(np.median(np.diff(t)))
-    n = t.size
-    f = np.fft.rfftfreq(n, dt)
-    amp = lambda x: 2.0 * np.abs(np.fft.rfft(x - x.mean())) / n  # noqa: E731
-    return f, amp(ep), amp(beta)
+    per_cycle = int(round(120.0 / res.rpm / dt))          # samples in one 720-deg cycle
+    nseg = max(8, min(t.size, per_cycle))
+    amp = lambda x: welch(x, fs=1.0 / dt, window="hann", nperseg=nseg, noverlap=nseg // 2,  # noqa: E731
+                          detrend="constant", scaling="spectrum")
+    f, p_ep = amp(ep)
+    _, p_b = amp(beta)
+    return f, np.sqrt(2.0 * p_ep), np.sqrt(2.0 * p_b)
 
 
-def plot_spectra(results, n_cycles: int = 3, fmax: float = 1000.0):
-    """FFT spectra of the pin translation e_p and the tilt beta (paper Fig 2)."""
-    fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+def plot_spectra(results, n_cycles: int = 3, fmax: float = 2000.0):
+    """Windowed spectra of the pin translation e_p and the tilt beta on a log frequency axis (paper Fig 2)."""
+    fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True, constrained_layout=True)
+    fmin = None
     for res in results:
         f, a_ep, a_b = spectra(res, n_cycles)
-        sel = f <= fmax
-        axes[0].plot(f[sel], a_ep[sel] * 1e6, **{**STYLE[res.nes], "label": _label(res)})
-        axes[1].plot(f[sel], a_b[sel] * 1e3, **{**STYLE[res.nes], "label": _label(res)})
+        sel = (f > 0) & (f <= fmax)
+        fmin = f[sel][0] if fmin is None else min(fmin, f[sel][0])
+        axes[0].loglog(f[sel], a_ep[sel] * 1e6, **{**STYLE[res.nes], "label": _label(res)})
+        axes[1].loglog(f[sel], a_b[sel] * 1e3, **{**STYLE[res.nes], "label": _label(res)})
     rpm = results[0].rpm
     for ax in axes:
         for k in range(1, int(fmax / (rpm / 60.0)) + 1):
             ax.axvline(k * rpm / 60.0, color="grey", lw=0.4, alpha=0.5)
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("|e_p| (µm)")
-    axes[1].set_ylabel("|β| (mrad)")
-    axes[1].set_xlabel("frequency (Hz); grey lines: engine orders")
-    axes[0].set_title(f"Spectra of the secondary motion at {rpm:g} rpm (last {n_cycles} cycles)")
+        ax.grid(alpha=0.3, which="both")
+        ax.set_xlim(fmin, fmax)
+    axes[0].set_ylabel("amplitude of e_p (µm)")
+    axes[1].set_ylabel("amplitude of β (mrad)")
+    axes[1].set_xlabel("frequency (Hz, log); grey lines: engine orders (multiples of the crank frequency)")
+    axes[0].set_title(f"Spectra of the secondary motion at {rpm:g} rpm: Welch, Hann window of one cycle, "
+                      f"last {n_cycles} cycles", fontsize=10)
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
     return fig
 
 
@@ -107,7 +131,7 @@ def plot_excitation(res, cycle: int | None = None):
     cyc = int(h["cycle"].values[-1]) if cycle is None else cycle
     h = h.isel(crank_angle_deg=h["cycle"].values == cyc)
     th = h["cycle_angle_deg"].values
-    fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True, constrained_layout=True)
     axes[0].plot(th, h["pressure"].values / 1e5, color="tab:blue")
     axes[0].set_ylabel("cylinder pressure (bar)")
     k = int(np.argmax(h["pressure"].values))
@@ -121,22 +145,21 @@ def plot_excitation(res, cycle: int | None = None):
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.set_xticks(np.arange(0, 721, 90))
-    fig.tight_layout()
     return fig
 
 
 def plot_cycle_metrics(results, keys=("noi_top", "noi_bottom", "et_acc_max", "eb_acc_min")):
     """Each metric per cycle: the response does not settle, so look at the scatter."""
-    fig, axes = plt.subplots(len(keys), 1, figsize=(9, 2.2 * len(keys)), sharex=True)
+    fig, axes = plt.subplots(len(keys), 1, figsize=(9, 2.2 * len(keys)), sharex=True, constrained_layout=True)
     for res in results:
         cm = res.cycle_metrics
         for ax, k in zip(axes, keys):
             ax.plot(cm["cycle"].values, cm[k].values, marker=".", **{**STYLE[res.nes], "label": _label(res)})
     for ax, k in zip(axes, keys):
-        ax.set_ylabel(k)
+        ax.set_ylabel(metric_label(k, short=True), fontsize=8)
+        ax.set_title(METRIC_NAMES.get(k, k), fontsize=8, loc="left")
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("cycle")
     axes[0].legend(fontsize=8)
-    axes[0].set_title("Per-cycle metrics")
-    fig.tight_layout()
+    fig.suptitle("Per-cycle metrics (the response does not settle: read the scatter)", fontsize=10)
     return fig

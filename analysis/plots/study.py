@@ -22,6 +22,24 @@ CONTOUR_FIGURES = (("fig05_severity_eps7.5", SEVERITY, 7.5), ("fig06_severity_ep
 RANKED_FIGURES = (("fig11_ranked_severity", SEVERITY), ("fig12_ranked_noi", NOI), ("fig13_ranked_et", ET))
 
 
+#: what each criterion is, in words (the panel titles add the symbol)
+CRITERION_WORDS = {"et_acc_max": "severity, top TS", "et_acc_min": "severity, top ATS",
+                   "eb_acc_max": "severity, bottom TS", "eb_acc_min": "severity, bottom ATS",
+                   "noi_top": "impacts, top", "noi_bottom": "impacts, bottom",
+                   "et_ts": "energy to liner, TS", "et_ats": "energy to liner, ATS"}
+
+
+def _nice_limit(v: float) -> float:
+    """The colour range: ``v`` rounded up to 1, 2, 2.5 or 5 times a power of ten (readable colour-bar ticks)."""
+    if not np.isfinite(v) or v <= 0:
+        return 1.0
+    mag = 10.0 ** np.floor(np.log10(v))
+    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
+        if v <= m * mag * (1 + 1e-12):
+            return float(m * mag)
+    return float(10 * mag)
+
+
 def _new_fig(n_panels: int, *, width=4.2, height=3.4, ncols=None):
     import matplotlib.pyplot as plt
 
@@ -60,6 +78,7 @@ def plot_improvement_contours(imp, epsilon: float, criteria=SEVERITY, *, basis: 
     """
     import matplotlib.pyplot as plt
     from matplotlib.colors import TwoSlopeNorm
+    from matplotlib.ticker import MaxNLocator
 
     sub = imp.sel(epsilon=epsilon)
     vals = sub[f"improvement_{basis}"].transpose("criterion", "k_t", "c_t")
@@ -73,8 +92,7 @@ def plot_improvement_contours(imp, epsilon: float, criteria=SEVERITY, *, basis: 
     for ax, crit in zip(axes, criteria):
         z = vals.sel(criterion=crit).values
         finite = np.isfinite(z)
-        lim = float(np.nanmax(np.abs(z))) if finite.any() else 1.0
-        lim = lim if lim > 0 else 1.0
+        lim = _nice_limit(float(np.nanmax(np.abs(z))) if finite.any() else 1.0)
         norm = TwoSlopeNorm(vmin=-lim, vcenter=0.0, vmax=lim)
         if len(kt) >= 2 and len(ct) >= 2 and finite.sum() >= 4:
             zf = np.where(finite, z, np.nan)
@@ -85,7 +103,10 @@ def plot_improvement_contours(imp, epsilon: float, criteria=SEVERITY, *, basis: 
             cs = ax.pcolormesh(ct, kt, np.ma.masked_invalid(z), cmap="RdBu", norm=norm, shading="nearest")
             neg = finite & (z < 0)
             ax.scatter(C[neg], K[neg], marker="_", color="k", s=30)
-        fig.colorbar(cs, ax=ax, label="improvement (%)")
+        fig.colorbar(cs, ax=ax, label="improvement (%)", ticks=MaxNLocator(6, symmetric=True))
+        # every grid point, so the map is read as what it is: an interpolation between these runs
+        ax.scatter(C.ravel(), K.ravel(), s=16, marker="+", color="k", linewidths=0.9, zorder=2, clip_on=False,
+                   label=f"grid point ({C.size} runs)")
         ax.scatter(C[feas], K[feas], s=14, facecolors="white", edgecolors="k", linewidths=0.6, zorder=3,
                    label="feasible (all 8 >= 0)")
         ax.scatter(C[~finite], K[~finite], marker="x", color="m", s=18, zorder=3, label="failed run")
@@ -98,10 +119,11 @@ def plot_improvement_contours(imp, epsilon: float, criteria=SEVERITY, *, basis: 
                        label="optimum")
         ax.set_xlabel(r"$c_t$ (Nms/rad)")
         ax.set_ylabel(r"$k_t$ (Nm/rad$^3$)")
-        ax.set_title(LABELS.get(crit, crit))
-    axes[0].legend(loc="upper right", fontsize=6, framealpha=0.8)
+        ax.set_title(f"{CRITERION_WORDS.get(crit, crit)}: {LABELS.get(crit, crit)}", fontsize=9)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncol=5, fontsize=7, frameon=False)
     what = "last cycle" if basis == "last" else f"mean of {imp.attrs.get('eval_cycles', '?')} cycles"
-    fig.suptitle(title or rf"Improvement vs 2-DOF, $\varepsilon$ = {epsilon:g} % ({what}; hatched: worse)")
+    fig.suptitle(title or rf"Improvement vs 2-DOF, $\varepsilon$ = {epsilon:g} % ({what}; blue: better, hatched red: worse)",
+                 fontsize=11)
     return fig
 
 
@@ -116,8 +138,10 @@ def plot_ranked_population(imp, epsilons=(7.5, 12.5), criteria=SEVERITY, *, fig=
     -------
     matplotlib.figure.Figure
     """
+    from matplotlib.ticker import MaxNLocator
+
     if fig is None:
-        fig, axes = _new_fig(len(epsilons), width=5.0, ncols=len(epsilons))
+        fig, axes = _new_fig(len(epsilons), width=max(5.0, 8.0 / len(epsilons)), height=3.8, ncols=len(epsilons))
     else:
         axes = fig.axes
     for panel, (ax, eps) in enumerate(zip(axes, epsilons)):
@@ -128,6 +152,8 @@ def plot_ranked_population(imp, epsilons=(7.5, 12.5), criteria=SEVERITY, *, fig=
         ax.axhline(0.0, color="0.5", lw=0.6)
         if n == 0:
             ax.text(0.5, 0.5, "no feasible design (NA)", transform=ax.transAxes, ha="center")
+            ax.set_xticks([])
+            ax.set_yticks([])
             continue
         pts = imp.sel(epsilon=eps)
         for j, crit in enumerate(criteria):
@@ -145,14 +171,19 @@ def plot_ranked_population(imp, epsilons=(7.5, 12.5), criteria=SEVERITY, *, fig=
             ax.axvline(pop["index"][s] - 0.5, color="0.7", ls=":", lw=0.8)
         firsts = np.concatenate([[0], steps])
         top = ax.secondary_xaxis("top")
-        top.set_xticks(pop["index"][firsts], [f"{c:g}" for c in pop["c_t"][firsts]], fontsize=6)
-        top.set_xlabel(r"$c_t$ (Nms/rad) from here", fontsize=7)
+        top.set_xticks(pop["index"][firsts], [f"{c:g}" for c in pop["c_t"][firsts]], fontsize=7,
+                       rotation=45 if len(firsts) > 6 else 0)
+        top.set_xlabel(r"$c_t$ (Nms/rad) from this rank on", fontsize=8)
+        # integer ranks only, few enough to read (a rank is a design, never a fraction)
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=10, integer=True))
+        ax.set_xlim(pop["index"][0] - 0.6, pop["index"][-1] + 0.6)
         ax.set_xlabel("design rank (ascending c_t, then k_t)")
         ax.set_ylabel("improvement (%)")
-    if axes[0].get_legend_handles_labels()[0]:
-        axes[0].legend(fontsize=6, loc="best")
-    fig.suptitle(title or f"Feasible designs; bars: mean over {imp.attrs.get('eval_cycles', '?')} cycles "
-                          f"with {100 * imp.attrs.get('confidence', 0.95):g} % interval")
+    handles = [h for ax in axes for h in [ax.get_legend_handles_labels()] if h[0]]
+    if handles:
+        fig.legend(*handles[0], loc="outside lower center", ncol=len(criteria), fontsize=7, frameon=False)
+    fig.suptitle(title or f"Feasible designs: lines last cycle, bars mean of {imp.attrs.get('eval_cycles', '?')} "
+                          f"cycles with {100 * imp.attrs.get('confidence', 0.95):g} % interval", fontsize=10)
     return fig
 
 
@@ -185,8 +216,13 @@ def plot_optimum_comparison(report, *, criteria=CRITERIA, fig=None):
     ax.axhline(0.0, color="0.4", lw=0.6)
     ax.set_xticks(x, [LABELS.get(c, c) for c in criteria])
     ax.set_ylabel("improvement vs 2-DOF (%)")
+    ax.set_xlim(-0.6, len(criteria) - 0.4)
     if recs:
         ax.legend(fontsize=7, ncol=3)
+    else:
+        ax.text(0.5, 0.5, "no feasible optimum at any mass ratio of this grid (all NA)", transform=ax.transAxes,
+                ha="center", va="center")
+        ax.set_yticks([])
     note = f"; NA: {', '.join(f'{e:g} %' for e in na)}" if na else ""
     ax.set_title(f"Optimal designs: bars last cycle, marks mean of {report.details['eval_cycles']} cycles with "
                  f"{100 * report.details['confidence']:g} % interval{note}")

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from pistones.analysis.plots.labels import METRIC_NAMES, metric_label
+
 
 def _window(hist, lo, hi):
     return hist.sel(crank_angle_deg=slice(lo - 1e-9, hi + 1e-9))
@@ -24,8 +26,9 @@ def overlay_figure(comparison, variables=("e_t", "e_b", "gamma", "f_A", "f_B", "
     _, ja, jb = np.intersect1d(ia, ib, return_indices=True)
     th = a["crank_angle_deg"].values[ja]
     variables = [v for v in variables if v in a and (v != "gamma" or comparison.nes)]
-    scale = {"e_t": (1e6, "um"), "e_b": (1e6, "um"), "gamma": (1e3, "mrad")}
-    fig, axes = plt.subplots(2, len(variables), figsize=(3.2 * len(variables), 5.5), sharex=True, squeeze=False)
+    scale = {"e_t": (1e6, "µm"), "e_b": (1e6, "µm"), "gamma": (1e3, "mrad")}
+    fig, axes = plt.subplots(2, len(variables), figsize=(3.2 * len(variables), 5.5), sharex=True, squeeze=False,
+                             constrained_layout=True)
     for k, v in enumerate(variables):
         f, unit = scale.get(v, (1.0, "N"))
         ya, yb = a[v].values[ja] * f, b[v].values[jb] * f
@@ -37,7 +40,6 @@ def overlay_figure(comparison, variables=("e_t", "e_b", "gamma", "f_A", "f_B", "
         axes[1, k].set_xlabel("crank angle (deg)")
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(f"{'3-DOF NES' if comparison.nes else '2-DOF'}: direct ODE vs Exudyn, {lo:g}-{hi:g} deg")
-    fig.tight_layout()
     return fig
 
 
@@ -48,13 +50,13 @@ def cycle_statistics_figure(comparison):
     keys = list(comparison.stats)
     if not keys:
         return None
-    fig, axes = plt.subplots(1, len(keys), figsize=(2.6 * len(keys), 3.2), squeeze=False)
+    fig, axes = plt.subplots(1, len(keys), figsize=(2.8 * len(keys), 3.4), squeeze=False, constrained_layout=True)
     for ax, key in zip(axes[0], keys):
         for res, m in ((comparison.ode, "o"), (comparison.exudyn, "x")):
             cm = res.cycle_metrics[key]
             ax.plot(cm["cycle"].values, cm.values, m, ms=3, label=res.backend)
-        ax.set_title(key, fontsize=9)
+        ax.set_title(METRIC_NAMES.get(key, key), fontsize=8, wrap=True)
+        ax.set_ylabel(metric_label(key, short=True), fontsize=8)
         ax.set_xlabel("cycle")
     axes[0, 0].legend(fontsize=8)
-    fig.tight_layout()
     return fig
