@@ -330,7 +330,9 @@ def run(args) -> int:
         fig19 = []
     else:
         fig19 = parse_designs(args.designs, "--designs", source="paper Table 1" if args.designs == PAPER_TABLE1 else "cli")
-    for d in nes_designs + fig19:
+    # Fig. 19 also draws the paper's own Table 1 designs run in this model, beside our optima
+    paper19 = parse_designs(PAPER_TABLE1, source="paper Table 1") if args.results else []
+    for d in nes_designs + fig19 + paper19:
         d.apply(params)                                  # raises ParameterError on bad values
     out = prepare_out_dir(args.out)
 
@@ -338,11 +340,11 @@ def run(args) -> int:
         print(msg, file=sys.stderr, flush=True)
 
     log(f"friction: {params.engine.rpm:g} rpm, {params.run.cycles} cycles per run, "
-        f"{1 + len({d.key for d in nes_designs + fig19})} runs")
+        f"{1 + len({d.key for d in nes_designs + fig19 + paper19})} runs")
     base = run_loss(params, None, pressure)
     log(f"  2-DOF: {_fmt(base)}")
     runs: dict[tuple, RunLoss] = {}
-    for d in nes_designs + fig19:
+    for d in nes_designs + fig19 + paper19:
         if d.key not in runs:
             runs[d.key] = run_loss(params, d, pressure)
             log(f"  {d.title}: {_fmt(runs[d.key])}")
@@ -359,6 +361,7 @@ def run(args) -> int:
         "baseline": base.summary(),
         "nes": [entry(d) for d in nes_designs],
         "fig19": [entry(d) for d in fig19],
+        "fig19_paper": [entry(d) for d in paper19],
         "paper": {"power_2dof_W": fp.PAPER_POWER_W["2dof"],
                   "power_nes_W": {"12.5": fp.PAPER_POWER_W[12.5], "20": fp.PAPER_POWER_W[20.0]},
                   "increase_pct": {"12.5": fp.PAPER_INCREASE_PCT[12.5], "20": fp.PAPER_INCREASE_PCT[20.0]}},
@@ -381,11 +384,15 @@ def run(args) -> int:
                                   f"(legend: mean of the last {params.run.stat_cycles} cycles)", fontsize="small")
             save_figure(out / f"fig17_power_loss_{d.label}.png", fig)
         save_figure(out / "regime.png", fp.plot_regime(regimes))
-    rows = [dict(mass_ratio=d.mass_ratio, k_t=d.k_t, c_t=d.c_t, increase_pct=e["increase_pct"],
-                 increase_pct_std=e["increase_pct_se"], increase_pct_last=e["increase_pct_last"])
-            for d, e in zip(fig19, doc["fig19"]) if e["increase_pct"] is not None]
+    def bars(designs, entries):
+        return [dict(mass_ratio=d.mass_ratio, k_t=d.k_t, c_t=d.c_t, increase_pct=e["increase_pct"],
+                     increase_pct_std=e["increase_pct_se"], increase_pct_last=e["increase_pct_last"])
+                for d, e in zip(designs, entries) if e["increase_pct"] is not None]
+    rows = bars(fig19, doc["fig19"])
     if rows:
-        fig = fp.plot_power_increase(rows)
+        paper_only = all(d.source == "paper Table 1" for d in fig19)
+        fig = fp.plot_power_increase(rows, paper_rows=bars(paper19, doc["fig19_paper"]),
+                                     rows_label="paper Table 1 design" if paper_only else "our optimum")
         fig.axes[0].set_title(f"{params.engine.rpm:g} rpm; 2-DOF baseline {_w(base.stats()['mean'])} "
                               f"(paper {fp.PAPER_POWER_W['2dof']:g} W); bars ±1 standard error", fontsize="small")
         save_figure(out / "fig19_power_increase.png", fig)

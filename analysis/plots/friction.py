@@ -122,34 +122,59 @@ def plot_regime(results: Mapping[str, FrictionResult], *, start_deg=None, fig=No
     return fig
 
 
-def plot_power_increase(rows: Sequence[Mapping], *, ax=None):
+def plot_power_increase(rows: Sequence[Mapping], *, paper_rows: Sequence[Mapping] | None = None,
+                        rows_label: str = "our optimum", ax=None):
     """Cycle-mean power-loss increase of each optimum over the 2-DOF baseline (paper Fig. 19).
 
     Parameters
     ----------
     rows : sequence of mappings
-        One per design with ``mass_ratio`` (%), ``k_t``, ``c_t``, ``increase_pct`` (last-10
-        mean, %) and optionally ``increase_pct_std`` (its standard error, %) and
-        ``increase_pct_last`` (last cycle, %).
-        The paper's +6 % (12.5 %) and +12 % (20 %) are drawn beside ours.
+        One per design with ``mass_ratio`` (%), ``k_t``, ``c_t``, ``increase_pct`` (mean
+        over the last cycles, %) and optionally ``increase_pct_std`` (its standard error, %)
+        and ``increase_pct_last`` (last cycle, %).
+    paper_rows : sequence of mappings, optional
+        The paper's own Table 1 designs run in this model, same keys: drawn beside ``rows``
+        so that a difference from the paper's numbers can be told apart from a different
+        optimum.
+    rows_label : str
+        Legend text of ``rows`` (e.g. ``"paper Table 1 design"`` when they are the paper's).
+
+    One group of bars per mass ratio: ``rows`` (red), ``paper_rows`` (orange), and the
+    paper's quoted +6 % (12.5 %) and +12 % (20 %) (grey).
     """
-    fig, ax = _figure(ax, figsize=(7, 4))
-    rows = sorted(rows, key=lambda r: r["mass_ratio"])
-    x = np.arange(len(rows))
-    ours = np.array([r["increase_pct"] for r in rows], float)
-    err = np.array([r.get("increase_pct_std", np.nan) for r in rows], float)
-    ax.bar(x - 0.2, ours, 0.4, yerr=np.where(np.isfinite(err), err, 0), capsize=3,
-           color="tab:red", label="this model (mean of the last cycles, ±1 s.e.)")
-    last = [r.get("increase_pct_last") for r in rows]
-    if any(v is not None for v in last):
-        ax.plot(x - 0.2, [np.nan if v is None else v for v in last], "kx", label="this model, last cycle")
-    paper = [PAPER_INCREASE_PCT.get(float(r["mass_ratio"]), np.nan) for r in rows]
-    ax.bar(x + 0.2, paper, 0.4, color="0.6", label="paper (text: 12.5 % and 20 % only)")
-    ax.set_xticks(x, [f"{r['mass_ratio']:g} %\n{r['k_t']:g}, {r['c_t']:g}" for r in rows], fontsize="small")
-    ax.set_xlabel("NES mass ratio (k_t Nm/rad³, c_t Nms/rad)")
-    ax.set_ylabel("increase in mean power loss (%)")
+    fig, ax = _figure(ax, figsize=(8, 4.2))
+    series = [(sorted(rows, key=lambda r: r["mass_ratio"]), f"{rows_label}, this model", "tab:red")]
+    if paper_rows:
+        series.append((sorted(paper_rows, key=lambda r: r["mass_ratio"]), "paper Table 1 design, this model",
+                       "tab:orange"))
+    eps = sorted({float(r["mass_ratio"]) for rs, _, _ in series for r in rs})
+    x = {e: i for i, e in enumerate(eps)}
+    n_bars = len(series) + 1
+    width = 0.8 / n_bars
+    for j, (rs, label, color) in enumerate(series):
+        pos = np.array([x[float(r["mass_ratio"])] for r in rs]) - 0.4 + width * (j + 0.5)
+        ours = np.array([r["increase_pct"] for r in rs], float)
+        err = np.array([r.get("increase_pct_std", np.nan) for r in rs], float)
+        ax.bar(pos, ours, width, yerr=np.where(np.isfinite(err), err, 0), capsize=3, color=color,
+               label=label)
+        last = [r.get("increase_pct_last") for r in rs]
+        if any(v is not None for v in last):
+            ax.plot(pos, [np.nan if v is None else v for v in last], "kx",
+                    label="last cycle alone" if j == 0 else None)
+        for p, r in zip(pos, rs):               # each bar names its design: k_t, c_t
+            ax.annotate(f"{r['k_t']:g}\n{r['c_t']:g}", (p, 0), xycoords=ax.get_xaxis_transform(), xytext=(0, -3),
+                        textcoords="offset points",
+                        ha="center", va="top", fontsize=6, color=color)
+    paper = [PAPER_INCREASE_PCT.get(e, np.nan) for e in eps]
+    ax.bar(np.arange(len(eps)) - 0.4 + width * (n_bars - 0.5), paper, width, color="0.6",
+           label="paper's value (12.5, 20 % only)")
+    ax.set_xticks(np.arange(len(eps)), [f"ε = {e:g} %" for e in eps])
+    ax.tick_params(axis="x", pad=22)
+    ax.set_xlabel("NES mass ratio; small numbers under the bars: k_t (Nm/rad³) and c_t (Nms/rad) of the design")
+    ax.set_ylabel("increase in mean power loss (%)\n(bars: mean of the last cycles)")
     ax.axhline(0, color="k", lw=0.6)
-    ax.legend(fontsize="small")
+    ax.margins(y=0.25)                             # head room for the legend above the bars
+    ax.legend(fontsize="x-small", loc="upper left", ncol=2)
     ax.grid(alpha=0.3, axis="y")
     return fig
 
