@@ -6,6 +6,8 @@ nothing here computes or shows.
 """
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 
 
@@ -63,7 +65,7 @@ def plot_cloud(cloud, *, ax=None, max_cells: int = 200_000, cmap="Greys", thresh
     ax.set_xscale("log")
     cb = fig.colorbar(sc, ax=ax, pad=0.01)
     cb.set_label(f"CWT amplitude of {cloud.signal} / max")
-    ax.set_xlabel(f"energy (J): {ENERGY_LABEL}", fontsize=8)
+    ax.set_xlabel(textwrap.fill(f"energy (J): {ENERGY_LABEL}", 100), fontsize=8)
     ax.set_ylabel("frequency (Hz)")
     return fig
 
@@ -76,7 +78,8 @@ def plot_fep_with_cloud(branches, cloud, *, labels=None, title=None, ax=None, f_
     plot_cloud(cloud, ax=ax)
     plot_branches(branches, labels=labels, ax=ax,
                   energy_label="NNM: grounded-pendulum energy; cloud: " + ENERGY_LABEL)
-    ax.xaxis.label.set_fontsize(7)
+    # the energy definitions are long: wrapped, so the label fits the figure instead of being cut off
+    ax.set_xlabel(textwrap.fill(ax.get_xlabel(), 120), fontsize=7)
     ax.set_ylim(0, f_max if f_max is not None else float(cloud.frequency_hz.max()))
     if title:
         ax.set_title(title, fontsize=10)

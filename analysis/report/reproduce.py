@@ -186,17 +186,20 @@ def _claims(out: Path, claims) -> list[list]:
                 why = "15 % is not in this grid" + (" (--quick)" if sel else "")
         elif key == "power" and fr:
             incs = []
-            for e in fr.get("fig19", []) + fr.get("nes", []):
+            ours = [e for e in fr.get("fig19", []) if e.get("source") != "paper Table 1"]
+            paper_designs = fr.get("fig19_paper", []) + [e for e in fr.get("fig19", [])
+                                                         if e.get("source") == "paper Table 1"]
+            for e in ours + fr.get("nes", []):
                 if e.get("increase_pct") is not None:
                     incs.append(f"{e.get('mass_ratio', 0):g} % ({e.get('k_t', 0):g}, {e.get('c_t', 0):g}): "
                                 f"{e['increase_pct']:+.1f} %")
-            paper = [f"{e['mass_ratio']:g} %: {e['increase_pct']:+.1f} %" for e in fr.get("fig19_paper", [])
+            paper = [f"{e['mass_ratio']:g} %: {e['increase_pct']:+.1f} %" for e in paper_designs
                      if e.get("increase_pct") is not None]
             if incs or paper:
                 verdict = "compared"
-                why = ("our designs: " + ", ".join(dict.fromkeys(incs)) if incs else "") + \
-                      ("; the paper's Table 1 designs in our model: " + ", ".join(paper) if paper else "") + \
-                      " (engine data are estimates)"
+                parts = (["our designs: " + ", ".join(dict.fromkeys(incs))] if incs else []) + \
+                        (["the paper's Table 1 designs run in our model: " + ", ".join(paper)] if paper else [])
+                why = "; ".join(parts) + " (mean over the last cycles; engine data are estimates)"
         elif key == "speed" and sp:
             v = sp.get("verdict")
             verdict, why = "see verdict", (v.get("text") if isinstance(v, dict) else str(v))
@@ -297,7 +300,7 @@ def _figure_blocks(out: Path, stage: str, *, key=None, prefix=None) -> tuple[lis
 
 
 def _stage_section(rep: Report, out: Path, record: dict, stage: str, title: str, text: str = "",
-                   tables=(), details=(), prefix=None):
+                   tables=(), details=(), prefix=None, key=None):
     if stage not in record:
         return None
     s = rep.section(stage, title)
@@ -305,7 +308,7 @@ def _stage_section(rep: Report, out: Path, record: dict, stage: str, title: str,
     if r.get("status") not in (None, "ok"):
         s.add(Markdown(f"**Stage {r['status']}**: {r.get('message') or 'no message'}. The outputs below are "
                        f"whatever it wrote before it stopped."))
-    main, rest = _figure_blocks(out, stage, prefix=prefix)
+    main, rest = _figure_blocks(out, stage, prefix=prefix, key=key)
     if text:
         s.add(Markdown(text))
     for t in tables:
@@ -321,12 +324,18 @@ def _stage_section(rep: Report, out: Path, record: dict, stage: str, title: str,
     return s
 
 
-def _md_files(out: Path, stage: str, skip=()) -> list[Details]:
+def _md_files(out: Path, stage: str, skip=(), *, one_fold: str | None = None) -> list[Details]:
+    """The stage's own Markdown files, rendered and folded (one fold each, or all in ``one_fold``)."""
     d = out / stage
     if not d.is_dir():
         return []
-    return [Details(f"{md.relative_to(out)} in full", [Markdown(md.read_text(), shift=2)])
-            for md in sorted(d.rglob("*.md")) if md.name not in skip]
+    files = [md for md in sorted(d.rglob("*.md")) if md.name not in skip]
+    if one_fold and files:
+        blocks = []
+        for md in files:
+            blocks += [Markdown(f"### {md.relative_to(out)}"), Markdown(md.read_text(), shift=3)]
+        return [Details(f"{one_fold} ({len(files)} files)", blocks)]
+    return [Details(f"{md.relative_to(out)} in full", [Markdown(md.read_text(), shift=2)]) for md in files]
 
 
 def _histories_table(out: Path) -> Table | None:
@@ -414,6 +423,11 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
             notes.append(f"**Grid edge** at {', '.join(edges)}: the optimum sits on the end of the k_t or c_t range, "
                          "so the best design may lie outside the grid; widen the range (`--kt`, `--ct`) before "
                          "reading it as an optimum.")
+        if all(((r.get("optimum_multicycle") or {}).get("na", True) and (r.get("optimum") or {}).get("na", True))
+               for r in sel.get("mass_ratios", [])):
+            notes.append("**No optimum at any mass ratio**: no design of this grid is better than the 2-DOF piston "
+                         "on all eight criteria (NA), on either basis; the design sweep section shows the best "
+                         "design of each criterion group instead.")
         if quick:
             notes.append("A quick run's grid is coarse: three k_t and three c_t values per mass ratio.")
         notes.append("Paper: 84 of 189 designs feasible at 7.5 %, 12 at 12.5 %.")
@@ -431,11 +445,12 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
 
     _stage_section(rep, out, record, "histories", "Time histories (Figs 2, 15, 16)",
                    "One 2-DOF and one NES run (the default design) with the direct ODE.",
-                   tables=[t for t in [_histories_table(out)] if t])
+                   details=[Details("Per-cycle metrics of the two runs (table)", [t])
+                            for t in [_histories_table(out)] if t])
 
     _stage_section(rep, out, record, "validation", "Exudyn multibody model against the direct ODE",
                    "The verification table above summarises the comparison; the full tables and figures are "
-                   "folded here.", details=_md_files(out, "validation"),
+                   "folded here.", details=_md_files(out, "validation", one_fold="Full comparison tables"),
                    prefix=lambda f: ("3-DOF NES: " if "nes" in Path(f).parent.name else "2-DOF: "))
 
     sw = read_json(out / "sweep" / "sweep.json")
@@ -456,13 +471,15 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
                   ] if grid_rows else []
         _stage_section(rep, out, record, "sweep", "Design sweep", text, tables=tables)
 
+    any_optimum = any(not (r.get("optimum") or {}).get("na", True) for r in sel.get("mass_ratios", []))
     _stage_section(rep, out, record, "selection", "Selection: Tables 1-2, Figs 5-14",
                    "The paper's procedure: the designs better than the 2-DOF piston on all eight criteria "
                    "(feasible), and among them the best mean of severity, NoI and ET improvements; selected on "
                    "the last cycle (the paper) and on the multi-cycle means (the table above).",
                    details=[Details("Tables 1-2 in full (selection/tables.md)",
                                     [Markdown((out / "selection" / "tables.md").read_text(), shift=2)])]
-                   if (out / "selection" / "tables.md").exists() else [])
+                   if (out / "selection" / "tables.md").exists() else [],
+                   key=None if any_optimum else ("fig06_severity_eps12.5", "fig09_noi_eps12.5"))
 
     fr = read_json(out / "friction" / "friction.json") or {}
     ft = _friction_table(fr) if fr else None
