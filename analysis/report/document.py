@@ -243,6 +243,8 @@ def cell_text(c) -> str:
     if isinstance(c, float):
         if not math.isfinite(c):
             return "–"
+        if 1e3 <= abs(c) < 1e7:
+            return f"{c:.0f}"                   # -12180, not -1.218e+04
         return f"{c:.4g}"
     return str(c)
 

@@ -281,8 +281,8 @@ def _optima_table(out: Path, sel: dict, grid) -> tuple[Table | None, list[str]]:
     return Table(header, rows, cap), edges
 
 
-def _figure_blocks(out: Path, stage: str, *, key=None, prefix=None) -> tuple[list, list]:
-    """(main-page figures, folded figures) of a stage."""
+def _figure_blocks(out: Path, stage: str, *, key=None, prefix=None, captions=None) -> tuple[list, list]:
+    """(main-page figures, folded figures) of a stage; ``captions`` overrides by file stem."""
     figs = figures_in(out / stage, out)
     key = KEY_FIGURES.get(stage, ()) if key is None else key
     by_stem = {Path(f).stem: f for f in figs}
@@ -292,7 +292,7 @@ def _figure_blocks(out: Path, stage: str, *, key=None, prefix=None) -> tuple[lis
     rest = [f for f in figs if f not in main]
 
     def fig(f):
-        cap = caption_for(stage, f)
+        cap = (captions or {}).get(Path(f).stem) or caption_for(stage, f)
         if prefix:
             cap = prefix(f) + cap
         return Figure(f, cap)
@@ -300,7 +300,7 @@ def _figure_blocks(out: Path, stage: str, *, key=None, prefix=None) -> tuple[lis
 
 
 def _stage_section(rep: Report, out: Path, record: dict, stage: str, title: str, text: str = "",
-                   tables=(), details=(), prefix=None, key=None):
+                   tables=(), details=(), prefix=None, key=None, captions=None):
     if stage not in record:
         return None
     s = rep.section(stage, title)
@@ -308,7 +308,7 @@ def _stage_section(rep: Report, out: Path, record: dict, stage: str, title: str,
     if r.get("status") not in (None, "ok"):
         s.add(Markdown(f"**Stage {r['status']}**: {r.get('message') or 'no message'}. The outputs below are "
                        f"whatever it wrote before it stopped."))
-    main, rest = _figure_blocks(out, stage, prefix=prefix, key=key)
+    main, rest = _figure_blocks(out, stage, prefix=prefix, key=key, captions=captions)
     if text:
         s.add(Markdown(text))
     for t in tables:
@@ -378,6 +378,17 @@ def _friction_table(fr: dict) -> Table | None:
                   "last-cycle increase (%)"], rows,
                  f"Cycle-mean friction power loss at {fr.get('rpm', 0):g} rpm over the last {fr.get('stat_cycles')} "
                  f"cycles; paper: 107 W (2-DOF), 113 W (12.5 %), 119 W (20 %).")
+
+
+def _fig19_caption(fr: dict) -> dict:
+    """Fig 19's caption says which designs it holds: our optima, the paper's, or both."""
+    ours = [e for e in fr.get("fig19", []) if e.get("source") != "paper Table 1"]
+    if ours:
+        return {}                                       # the general caption: ours and the paper's
+    return {"fig19_power_increase": (
+        "Increase of the cycle-mean power loss over the 2-DOF piston for the paper's own Table 1 designs run in "
+        "our model (paper Fig 19), beside the paper's quoted values; this grid has no optimum of its own "
+        "(every mass ratio NA). Look for whether the increase grows with the mass ratio as the paper says.")}
 
 
 def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims) -> None:
@@ -485,7 +496,8 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
     ft = _friction_table(fr) if fr else None
     _stage_section(rep, out, record, "friction", "Friction and power loss (Figs 17-19)",
                    "Friction power loss of the 2-DOF piston and of the NES designs (docs/model.md s.6).",
-                   details=[Details("Power loss of every run (table)", [ft])] if ft else [])
+                   details=[Details("Power loss of every run (table)", [ft])] if ft else [],
+                   captions=_fig19_caption(fr))
 
     sp = read_json(out / "speeds" / "speeds.json") or {}
     v = sp.get("verdict")
