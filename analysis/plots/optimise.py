@@ -102,6 +102,7 @@ def _place_labels(ax, pts, texts, colors, fontsize=7):
     to_px = ax.transData.transform
     scale = fig.dpi / 72.0
     placed = []                                    # boxes (x0, y0, x1, y1) in pixels
+    frame = ax.get_window_extent()                 # labels stay inside the axes (never over the tick labels)
     w_char, h = 0.6 * fontsize * scale, 1.2 * fontsize * scale
     order = np.argsort([-p[1] for p in pts])       # top to bottom, so neighbours step down together
     for i in order:
@@ -112,7 +113,8 @@ def _place_labels(ax, pts, texts, colors, fontsize=7):
             x0 = px + dx * scale if dx >= 0 else px + dx * scale - w
             y0 = py + dy * scale
             box = (x0, y0, x0 + w, y0 + h)
-            if not any(box[0] < b[2] and b[0] < box[2] and box[1] < b[3] and b[1] < box[3] for b in placed):
+            inside = frame.x0 <= box[0] and box[2] <= frame.x1 and frame.y0 <= box[1] and box[3] <= frame.y1
+            if inside and not any(box[0] < b[2] and b[0] < box[2] and box[1] < b[3] and b[1] < box[3] for b in placed):
                 choice = (dx, dy)
                 break
         dx, dy = choice

@@ -46,7 +46,8 @@ def test_pareto_labels_do_not_overlap():
     from pistones.analysis.plots.optimise import _place_labels
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    pts = [(1.0 + 0.05 * i, 2.0 + 0.04 * (i % 3)) for i in range(7)]      # a tight cluster, as in Fig 23
+    # a tight cluster near the left edge, as in Fig 23
+    pts = [(0.1 + 0.05 * i, 2.0 + 0.04 * (i % 3)) for i in range(7)]
     ax.scatter(*zip(*pts))
     ax.set_xlim(0, 10)
     ax.set_ylim(0, 10)
@@ -57,6 +58,8 @@ def test_pareto_labels_do_not_overlap():
 
     boxes = [Text.get_window_extent(t, r) for t in ax.texts]      # the text itself, not its leader line
     assert len(boxes) == 7
+    frame = ax.get_window_extent(r)
+    assert all(frame.x0 <= b.x0 and b.x1 <= frame.x1 for b in boxes)        # none runs over the axis
     for i in range(len(boxes)):
         for j in range(i):
             assert not boxes[i].overlaps(boxes[j]), (ax.texts[i].get_text(), ax.texts[j].get_text())
