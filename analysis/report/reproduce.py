@@ -185,19 +185,16 @@ def _claims(out: Path, claims) -> list[list]:
             else:
                 why = "15 % is not in this grid" + (" (--quick)" if sel else "")
         elif key == "power" and fr:
-            incs = []
-            ours = [e for e in fr.get("fig19", []) if e.get("source") != "paper Table 1"]
-            paper_designs = fr.get("fig19_paper", []) + [e for e in fr.get("fig19", [])
-                                                         if e.get("source") == "paper Table 1"]
-            for e in ours + fr.get("nes", []):
-                if e.get("increase_pct") is not None:
-                    incs.append(f"{e.get('mass_ratio', 0):g} % ({e.get('k_t', 0):g}, {e.get('c_t', 0):g}): "
-                                f"{e['increase_pct']:+.1f} %")
-            paper = [f"{e['mass_ratio']:g} %: {e['increase_pct']:+.1f} %" for e in paper_designs
-                     if e.get("increase_pct") is not None]
+            every = fr.get("fig19", []) + fr.get("nes", []) + fr.get("fig19_paper", [])
+            fmt = lambda e: (f"{e['mass_ratio']:g} % ({e['k_t']:g}, {e['c_t']:g}): "  # noqa: E731
+                             f"{e['increase_pct']:+.1f} %")
+            incs = list(dict.fromkeys(fmt(e) for e in every if e.get("increase_pct") is not None
+                                      and not _is_paper_design(e)))
+            paper = list(dict.fromkeys(fmt(e) for e in every if e.get("increase_pct") is not None
+                                       and _is_paper_design(e)))
             if incs or paper:
                 verdict = "compared"
-                parts = (["our designs: " + ", ".join(dict.fromkeys(incs))] if incs else []) + \
+                parts = (["our designs: " + ", ".join(incs)] if incs else []) + \
                         (["the paper's Table 1 designs run in our model: " + ", ".join(paper)] if paper else [])
                 why = "; ".join(parts) + " (mean over the last cycles; engine data are estimates)"
         elif key == "speed" and sp:
@@ -380,9 +377,16 @@ def _friction_table(fr: dict) -> Table | None:
                  f"cycles; paper: 107 W (2-DOF), 113 W (12.5 %), 119 W (20 %).")
 
 
+def _is_paper_design(e: dict) -> bool:
+    """A friction entry whose design is the paper's Table 1 optimum of its mass ratio (by value:
+    the entry's ``source`` names whichever request ran the design first)."""
+    p = PAPER_T1.get(e.get("mass_ratio"))
+    return bool(p) and abs(e.get("k_t", -1) - p[0]) < 1e-9 and abs(e.get("c_t", -1) - p[1]) < 1e-12
+
+
 def _fig19_caption(fr: dict) -> dict:
     """Fig 19's caption says which designs it holds: our optima, the paper's, or both."""
-    ours = [e for e in fr.get("fig19", []) if e.get("source") != "paper Table 1"]
+    ours = [e for e in fr.get("fig19", []) if not _is_paper_design(e)]
     if ours:
         return {}                                       # the general caption: ours and the paper's
     return {"fig19_power_increase": (

@@ -129,8 +129,24 @@ def test_fig19_compares_the_papers_designs(reproduction):
     out, params, record = reproduction
     write_report(out, params, record, quick=True, claims=[("power", "power claim")])
     html = (out / "report.html").read_text()
-    assert "the paper&#39;s Table 1 designs run in our model: 12.5 %: +3.0 %" in html
+    assert "our designs: 12.5 % (100, 0.02): +2.0 %" in html
+    assert "the paper&#39;s Table 1 designs run in our model: 12.5 % (80, 0.02): +3.0 %" in html
     assert "paper Table 1 design" in html                  # and in the folded power-loss table
+    assert "our optima and the paper&#39;s own Table 1 designs" in html
+
+
+def test_fig19_caption_without_optima(reproduction):
+    """A grid with no optimum (a quick run): Fig 19 holds the paper's designs only and says so."""
+    import json
+
+    out, params, record = reproduction
+    fr = json.loads((out / "friction" / "friction.json").read_text())
+    fr["fig19"], fr["fig19_paper"] = fr["fig19_paper"], []
+    fr["fig19"][0]["source"] = "nes group"                 # the first request of the design names it
+    (out / "friction" / "friction.json").write_text(json.dumps(fr))
+    write_report(out, params, record, quick=True, claims=[("power", "power claim")])
+    html = (out / "report.html").read_text()
+    assert "this grid has no optimum of its own" in html and "our designs" not in html
 
 
 @pytest.mark.parametrize("kt, ct, expected", [
