@@ -7,7 +7,6 @@ remaining figures are folded (``<details>``). A stage that produced nothing gets
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
