@@ -46,17 +46,23 @@ def overlay_figure(comparison, variables=("e_t", "e_b", "gamma", "f_A", "f_B", "
 def cycle_statistics_figure(comparison):
     """Per-cycle metrics of both backends over the cycles (scatter is the yardstick)."""
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     keys = list(comparison.stats)
     if not keys:
         return None
-    fig, axes = plt.subplots(1, len(keys), figsize=(2.8 * len(keys), 3.4), squeeze=False, constrained_layout=True)
-    for ax, key in zip(axes[0], keys):
+    ncols = min(4, len(keys))                      # rows of four: a page-wide strip of eight is unreadable
+    nrows = -(-len(keys) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.0 * ncols, 2.8 * nrows), squeeze=False, constrained_layout=True)
+    for ax in axes.flat[len(keys):]:
+        ax.set_visible(False)
+    for ax, key in zip(axes.flat, keys):
         for res, m in ((comparison.ode, "o"), (comparison.exudyn, "x")):
             cm = res.cycle_metrics[key]
             ax.plot(cm["cycle"].values, cm.values, m, ms=3, label=res.backend)
         ax.set_title(METRIC_NAMES.get(key, key), fontsize=8, wrap=True)
         ax.set_ylabel(metric_label(key, short=True), fontsize=8)
         ax.set_xlabel("cycle")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     axes[0, 0].legend(fontsize=8)
     return fig
