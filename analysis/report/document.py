@@ -46,6 +46,8 @@ class Markdown:
 
 @dataclass
 class Table:
+    """A table block: column ``header``, ``rows`` of cells, and an optional caption."""
+
     header: list[str]
     rows: list[list[Any]]
     caption: str = ""
@@ -80,15 +82,19 @@ Block = Union[Markdown, Table, Figure, Gallery, Details]
 
 @dataclass
 class Section:
+    """One h2 section of the report: its anchor ``id``, ``title`` and content blocks."""
+
     id: str
     title: str
     blocks: list[Block] = field(default_factory=list)
 
     def add(self, *blocks: Block) -> "Section":
+        """Append blocks (None is skipped); returns the section."""
         self.blocks.extend(b for b in blocks if b is not None)
         return self
 
     def empty(self) -> bool:
+        """Whether no block has content (empty sections are not rendered)."""
         return not any(_has_content(b) for b in self.blocks)
 
 
@@ -122,6 +128,7 @@ class Report:
     sections: list[Section] = field(default_factory=list)
 
     def section(self, id: str, title: str) -> Section:
+        """Start a new section and return it."""
         s = Section(id, title)
         self.sections.append(s)
         return s
@@ -131,6 +138,7 @@ class Report:
         return [s for s in self.sections if not s.empty()]
 
     def figures(self) -> list[Figure]:
+        """Every figure of the report in page order (folded ones included)."""
         out = []
 
         def walk(blocks):
@@ -146,12 +154,14 @@ class Report:
         return out
 
     def number_figures(self) -> None:
+        """Number the figures in page order (the same numbers in HTML and Markdown)."""
         for i, f in enumerate(self.figures(), 1):
             f.number = i
 
     # ------------------------------------------------------------------ renderings
 
     def html(self) -> str:
+        """The report as an HTML page (the jinja2 template, Markdown blocks through markdown-it-py)."""
         import jinja2
 
         self.number_figures()
@@ -168,6 +178,7 @@ class Report:
         return env.get_template("report.html.j2").render(report=self, sections=self.visible_sections())
 
     def markdown(self) -> str:
+        """The report as Markdown, from the same content as :meth:`html`."""
         self.number_figures()
         out = [f"# {self.title}", ""]
         if self.intro:
@@ -247,6 +258,7 @@ def render_markdown(text: str, shift: int = 0) -> str:
 
 
 def cell_text(c) -> str:
+    """A table cell as plain text (floats to 4 significant digits, None and NaN as a dash)."""
     if isinstance(c, Cell):
         c = c.value
     if c is None:
