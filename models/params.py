@@ -529,13 +529,23 @@ class Params:
         return {f"{g}.{k}": v for g, d in self.to_dict().items() for k, v in d.items()}
 
 
+def _did_you_mean(key: str) -> str:
+    """`` (did you mean 'group.key'?)`` for the closest known key, or ``""``."""
+    import difflib
+
+    known = [f"{g}.{f.name}" for g, cls in GROUPS.items() for f in fields(cls)]
+    close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
 def _split_key(key: str) -> tuple[str, str]:
     parts = key.split(".")
     if len(parts) != 2 or parts[0] not in GROUPS:
-        raise ParameterError(f"unknown parameter {key!r} (groups: {', '.join(GROUPS)})")
+        hint = _did_you_mean(key) or f" (groups: {', '.join(GROUPS)})"
+        raise ParameterError(f"unknown parameter {key!r}{hint}")
     group, name = parts
     if name not in {f.name for f in fields(GROUPS[group])}:
-        raise ParameterError(f"unknown parameter {key!r}")
+        raise ParameterError(f"unknown parameter {key!r}{_did_you_mean(key)}")
     return group, name
 
 

@@ -203,15 +203,15 @@ def read_pressure_csv(path: str | Path, step_deg: float = TABLE_STEP_DEG) -> Pre
     bad = ~np.isfinite(th) | ~np.isfinite(pr)
     if bad.any():
         i = int(np.argmax(bad))
-        raise ParameterError(f"{path.name}: non-finite value at angle {th[i]!r}, pressure {pr[i]!r}")
+        raise ParameterError(f"{path.name}: non-finite value at angle {float(th[i])!r}, pressure {float(pr[i])!r}")
     if np.any(np.diff(th) <= 0):
         i = int(np.argmax(np.diff(th) <= 0)) + 1
-        raise ParameterError(f"{path.name}: crank angles must increase; {th[i]!r} follows {th[i-1]!r}")
+        raise ParameterError(f"{path.name}: crank angles must increase; {float(th[i])!r} follows {float(th[i-1])!r}")
     if th[0] > 1e-9 or th[-1] < 720.0 - 1e-9:
-        raise ParameterError(f"{path.name}: trace must cover 0-720 deg (covers {th[0]!r}-{th[-1]!r})")
+        raise ParameterError(f"{path.name}: trace must cover 0-720 deg (covers {float(th[0])!r}-{float(th[-1])!r})")
     if np.any(pr <= 0):
         i = int(np.argmax(pr <= 0))
-        raise ParameterError(f"{path.name}: pressure {pr[i]!r} Pa at {th[i]!r} deg must be > 0")
+        raise ParameterError(f"{path.name}: pressure {float(pr[i])!r} Pa at {float(th[i])!r} deg must be > 0")
     bc = "periodic" if (th[-1] - th[0] == 720.0 and pr[0] == pr[-1]) else "natural"
     spline = CubicSpline(th, pr, bc_type=bc)
     n = int(round(720.0 / step_deg)) + 1

@@ -36,14 +36,42 @@ class UsageError(ValueError):
     """Bad command-line input detected after parsing (one-line message, exit 2)."""
 
 
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Help that states each option's default once and shows docstring markup as plain text."""
+
+    def _get_help_string(self, action):
+        text = (action.help or "").replace("``", "")
+        if ("default" in text or not action.option_strings or action.default in (None, False, argparse.SUPPRESS)
+                or isinstance(action, (argparse._HelpAction, argparse._VersionAction))):
+            return text
+        return text + " (default: %(default)s)"
+
+    def _format_text(self, text):
+        return super()._format_text(text.replace("``", ""))
+
+
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        kwargs["formatter_class"] = _Formatter          # one help style for every command
+        super().__init__(*args, **kwargs)
+
     def error(self, message):  # argparse's own usage errors: one line, exit 2
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("pistones")
+    except metadata.PackageNotFoundError:  # pragma: no cover - always installed
+        return "unknown"
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``pistones`` argument parser with every sub-command of ``COMMANDS`` registered."""
     parser = _Parser(prog="pistones", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"pistones {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name in COMMANDS:
