@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from pistones.analysis.cli.common import add_param_args, params_from_args, pressure_from_args
@@ -31,7 +32,9 @@ def register(sub) -> None:
 def run(args) -> int:
     """Run ``pistones validate``: the Exudyn backend against the direct ODE on identical inputs (overlays, differences, table).
 
-    Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
+    Returns the exit status: 0 when the first power stroke meets the acceptance (max |de_t|, |de_b|
+    <= 0.1 um), 1 when it does not (the files are written either way). Bad input raises
+    ParameterError or UsageError (exit 2).
     """
     from pistones.analysis.cli.main import UsageError
 
@@ -83,6 +86,10 @@ def run(args) -> int:
     print(f"max |de_t| = {comp.max_abs_diff['e_t'] * 1e6:.4f} um, max |de_b| = {comp.max_abs_diff['e_b'] * 1e6:.4f} um "
           f"over {comp.window_deg[0]:g}-{comp.window_deg[1]:g} deg ({'pass' if comp.passed else 'above'} 0.1 um); "
           f"wall: ode {comp.wall_s['ode']:.2f} s, exudyn {comp.wall_s['exudyn']:.2f} s -> {out}")
+    if not comp.passed:
+        print(f"pistones: validate: acceptance FAILED: the backends differ by more than 0.1 um over the first "
+              f"power stroke (see {out / 'validation.md'})", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -14,9 +14,17 @@ def test_validate_writes_table(tmp_path):
     doc = json.loads((out / "validation.json").read_text())
     assert doc["window_deg"] == [0.0, 180.0]
     assert set(doc["max_abs_diff"]) >= {"e_t", "e_b"}
-    # default (loose) tolerances: the backends still agree to a few um over the first stroke
-    assert doc["max_abs_diff"]["e_t"] < 20e-6
+    # the default settings meet the acceptance (0.1 um over the first power stroke): exit 0
+    assert doc["passed"] and max(doc["max_abs_diff"]["e_t"], doc["max_abs_diff"]["e_b"]) <= 1e-7
     assert (out / "validation.md").is_file()
+
+
+def test_failed_acceptance_exits_1_and_still_writes(tmp_path, capsys):
+    # the component model at a coarse fixed step misses the 0.1 um acceptance by far (~10 um)
+    out = tmp_path / "v"
+    assert main(["validate", "--formulation", "components", "--step", "0.1", "--no-plots", "--out", str(out)]) == 1
+    assert "acceptance FAILED" in capsys.readouterr().err
+    assert not json.loads((out / "validation.json").read_text())["passed"]
 
 
 @pytest.mark.parametrize("argv", [["--step", "-1"], ["--cycles", "0"], ["--model", "nope.py"], ["--set", "piston.a=1"]])
