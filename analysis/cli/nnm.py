@@ -23,7 +23,8 @@ def register(subparsers) -> None:
     p.add_argument("--system", required=True, choices=SYSTEM_NAMES)
     p.add_argument("--mode", type=int, default=1, metavar="K", help="linear mode to start from (1 = lowest; default 1)")
     p.add_argument("--energy-range", default=None, metavar="EMIN:EMAX",
-                   help="energy range in J (default: 1e-4:10 for the unit benchmarks, 1e-7:1 for grounded-pendulum and piston)")
+                   help="energy range in J (default: 1e-4:10 for the unit benchmarks, 1e-7:1 for grounded-pendulum and "
+                        "piston, and never past 95 %% of a pendulum's separatrix energy, where its period grows without bound)")
     p.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
                    help="system parameter (k3=0.5) or parameter-set value (nes.k_t=80); repeatable")
     p.add_argument("--params", metavar="FILE", help="TOML parameter file (grounded-pendulum, piston)")
@@ -73,6 +74,14 @@ def run(args) -> int:
     default_range = "1e-7:1" if SYSTEMS[args.system][1] else "1e-4:10"
     e_min, e_max = parse_energy_range(args.energy_range or default_range)
     system = make_system(args.system, parse_sets(args.set), args.params)
+    sep = float(getattr(system, "separatrix_energy", math.inf))
+    if e_max >= sep:
+        if args.energy_range is not None:
+            raise UsageError(f"--energy-range {args.energy_range!r}: reaches the separatrix energy {sep:.4g} J of "
+                             f"{args.system!r}, where the oscillation becomes a rotation; keep EMAX below it")
+        e_max = 0.95 * sep             # the default range stops short of the separatrix
+        if not e_min < e_max:
+            raise UsageError(f"{args.system!r}: separatrix energy {sep:.4g} J is below the range's start {e_min:g} J")
     if not 1 <= args.mode <= system.n_dof:
         raise UsageError(f"--mode {args.mode}: system {args.system!r} has modes 1..{system.n_dof}")
     if not 0 < args.rtol < 1e-3:

@@ -91,6 +91,11 @@ class Pendulum(MechanicalSystem):
         """Unit inertia ``m L^2 = 1``, shape (1, 1)."""
         return np.eye(1)
 
+    @property
+    def separatrix_energy(self) -> float:
+        """``2 omega0^2`` (J per unit inertia): above it the pendulum rotates and the branch ends."""
+        return 2.0 * self.omega0_sq
+
     def internal_force(self, q):
         """Restoring torque ``omega0^2 sin(theta)`` and its derivative ``omega0^2 cos(theta)`` (per unit inertia)."""
         th = q[0]
