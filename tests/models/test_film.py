@@ -67,7 +67,8 @@ def test_film_validation_keys():
 
 def test_couette_film_shear():
     # uniform gap (no barrel, centred skirt): no pressure, shear eta U / c over the area
-    par = P.with_values({"friction.radius": 1e12, "friction.sigma": 1e-9, "lube.film_floor": 1e-15})
+    par = P.with_values({"friction.radius": 1e12, "friction.sigma": 1e-9, "lube.film_floor": 1e-15},
+                        bounds=False)   # a flat, smooth skirt on purpose: the exact Couette film
     u = 7.0
     L = loads(par, 0.0, 0.0, 0.0, 0.0, u)
     area = 2 * math.radians(par.lube.arc_deg) * 0.5 * par.engine.bore * par.piston.skirt_length

@@ -71,7 +71,7 @@ def test_multipliers_match_independent_integration(epsilon, c_t, rpm):
 
 def test_multipliers_match_on_a_stable_undamped_configuration():
     """A longer pendulum (q = 2 r / L_t = 0.31) is stable undamped: complex multipliers, |mu| = 1."""
-    p = P.with_values({"nes.length": 0.2})
+    p = P.with_values({"nes.length": 0.2}, bounds=False)   # beyond the bore on purpose: complex multipliers
     ref, _, _ = reference_monodromy(10.0, 0.0, 3000.0, p)
     res = monodromy(10.0, 0.0, 3000.0, p)
     mu_ref = np.linalg.eigvals(ref)
@@ -94,7 +94,7 @@ def test_liouville_determinant(epsilon, c_t, rpm):
 
 def test_constant_field_undamped_is_a_plain_pendulum():
     """G = g only (crank radius 1e-12 m: x_pin'' ~ 1e-7 m/s^2): multipliers exp(+-i w T), w = sqrt(g/L_t)."""
-    p = P.with_values({"engine.stroke": 2e-12})
+    p = P.with_values({"engine.stroke": 2e-12}, bounds=False)   # crank stopped in effect: G = g exactly
     rpm = 3000.0
     T = 60.0 / rpm
     w = math.sqrt(p.engine.gravity / p.nes.length)
@@ -109,7 +109,7 @@ def test_constant_field_undamped_is_a_plain_pendulum():
 
 def test_constant_field_damped_closed_form():
     """G = g, c_t > 0: mu = exp(lambda T), lambda = -d/2 +- i sqrt(g/L_t - d^2/4), d = c_t/(m_t L_t^2)."""
-    p = P.with_values({"engine.stroke": 2e-12})
+    p = P.with_values({"engine.stroke": 2e-12}, bounds=False)   # crank stopped in effect: G = g exactly
     eps, c_t, rpm = 10.0, 0.002, 3000.0
     m_t = p.with_values({"nes.mass_ratio": eps}).m_t
     d = c_t / (m_t * p.nes.length ** 2)
