@@ -120,7 +120,7 @@ def run(args) -> int:
 
             base = runs[0][1]
             doc["improvement_vs_2dof"] = {k: _num(improvement(base.metrics[k], res.metrics[k]))
-                                          for k in res.metrics}
+                                          for k in res.metrics if k in base.metrics}
         _write_history(res, out, f"timeseries{suffix}", args.format)
         write_json(out / f"summary{suffix}.json", doc)
     if not args.no_plots:

@@ -125,6 +125,27 @@ def cycle_metrics_from_history(history: xr.Dataset, clearance: float) -> xr.Data
                       coords={"cycle": np.array(cycles, dtype=np.int64)})
 
 
+def pendulum_metrics_from_history(history: xr.Dataset, params) -> xr.Dataset:
+    """The pendulum's swing and torque budget per stored cycle (dim ``cycle``), from a history with ``gamma``.
+
+    ``gamma_amplitude`` = max |gamma| (rad), ``spring_torque_max`` = max |k_t (gamma-beta)^3| and
+    ``damper_torque_max`` = max |c_t (gamma'-beta')| (N m), over each cycle's samples.
+    """
+    inv_ls = 1.0 / params.piston.skirt_length
+    rows, cycles = [], []
+    for c, part in history.groupby("cycle"):
+        g, gd = part["gamma"].values, part["gamma_dot"].values
+        rel = g - (part["e_t"].values - part["e_b"].values) * inv_ls
+        rel_rate = gd - (part["e_t_dot"].values - part["e_b_dot"].values) * inv_ls
+        rows.append((np.max(np.abs(g)), np.max(np.abs(params.nes.k_t * rel ** 3)),
+                     np.max(np.abs(params.nes.c_t * rel_rate))))
+        cycles.append(int(c))
+    arr = np.array(rows).reshape(-1, 3)
+    return xr.Dataset({k: ("cycle", arr[:, i]) for i, k in
+                       enumerate(("gamma_amplitude", "spring_torque_max", "damper_torque_max"))},
+                      coords={"cycle": np.array(cycles, dtype=np.int64)})
+
+
 def improvement(v_2dof, v_3dof):
     """Improvement in percent, positive = better: ``100 (|V_2dof| - |V_3dof|)/|V_2dof|``."""
     v2 = np.abs(np.asarray(v_2dof, float))

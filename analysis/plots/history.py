@@ -149,12 +149,19 @@ def plot_excitation(res, cycle: int | None = None):
 
 
 def plot_cycle_metrics(results, keys=("noi_top", "noi_bottom", "et_acc_max", "eb_acc_min")):
-    """Each metric per cycle: the response does not settle, so look at the scatter."""
+    """Each metric per cycle: the response does not settle, so look at the scatter.
+
+    With an NES run among ``results`` the pendulum's swing ``gamma_amplitude`` is added, so a
+    parametrically unstable design (one that starts to swing) shows at a glance.
+    """
+    if any("gamma_amplitude" in r.cycle_metrics for r in results) and "gamma_amplitude" not in keys:
+        keys = (*keys, "gamma_amplitude")
     fig, axes = plt.subplots(len(keys), 1, figsize=(9, 2.2 * len(keys)), sharex=True, constrained_layout=True)
     for res in results:
         cm = res.cycle_metrics
         for ax, k in zip(axes, keys):
-            ax.plot(cm["cycle"].values, cm[k].values, marker=".", **{**STYLE[res.nes], "label": _label(res)})
+            if k in cm:
+                ax.plot(cm["cycle"].values, cm[k].values, marker=".", **{**STYLE[res.nes], "label": _label(res)})
     for ax, k in zip(axes, keys):
         ax.set_ylabel(metric_label(k, short=True), fontsize=8)
         ax.set_title(METRIC_NAMES.get(k, k), fontsize=8, loc="left")

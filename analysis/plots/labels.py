@@ -11,6 +11,7 @@ METRIC_UNITS = {
     "noi_top": "impacts per cycle", "noi_bottom": "impacts per cycle",
     "et_ts": "J per cycle", "et_ats": "J per cycle", "et_ts_loading": "J per cycle", "et_ats_loading": "J per cycle",
     "power_loss_mean": "W", "max_penetration": "m",
+    "gamma_amplitude": "rad", "spring_torque_max": "N m", "damper_torque_max": "N m",
 }
 
 #: what each metric is, in words
@@ -21,6 +22,8 @@ METRIC_NAMES = {
     "et_ts": "energy transferred to the liner, thrust side", "et_ats": "energy transferred to the liner, anti-thrust side",
     "et_ts_loading": "energy transferred while loading, TS", "et_ats_loading": "energy transferred while loading, ATS",
     "power_loss_mean": "cycle-mean friction power loss", "max_penetration": "maximum penetration into the liner",
+    "gamma_amplitude": "pendulum swing max |gamma|", "spring_torque_max": "cubic spring torque max |k_t (gamma-beta)^3|",
+    "damper_torque_max": "damper torque max |c_t (gamma'-beta')|",
 }
 
 

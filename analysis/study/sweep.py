@@ -52,7 +52,8 @@ SCHEMA = 1
 
 #: metrics a run stores per evaluated cycle (those the backend provides)
 METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
-           "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean")
+           "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean",
+           "gamma_amplitude", "spring_torque_max", "damper_torque_max")
 
 BACKENDS = ("ode", "exudyn")
 
@@ -721,8 +722,9 @@ def gather(spec: SweepSpec, out_dir: str | Path, *, tasks=None):
     })
     for m in names:
         ds[m] = (dims + ("cycle",), data[m], {"units": METRIC_UNITS.get(m, "")})
-        ds[f"baseline_{m}"] = (("cycle",), bdata[m], {"units": METRIC_UNITS.get(m, ""),
-                                                      "long_name": f"{m} of the 2-DOF baseline"})
+        if np.isfinite(bdata[m]).any():       # the baseline has no pendulum metrics
+            ds[f"baseline_{m}"] = (("cycle",), bdata[m], {"units": METRIC_UNITS.get(m, ""),
+                                                          "long_name": f"{m} of the 2-DOF baseline"})
     ds["status"] = (dims, status, {"long_name": "1 ok, 0 failed, -1 not run"})
     ds["message"] = (dims, message.astype(str))
     p = spec.params

@@ -284,7 +284,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     import exudyn as exu
 
     from pistones.analysis.backends.ode.run import add_power_loss, cycle_masks, pressure_table
-    from pistones.analysis.metrics.objectives import cycle_metrics_from_history
+    from pistones.analysis.metrics.objectives import cycle_metrics_from_history, pendulum_metrics_from_history
 
     if cycles is not None:
         params = params.with_values({"run.cycles": cycles}, source="run_exudyn")
@@ -356,6 +356,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         keep = keep[np.isin(keep, np.unique(history["cycle"].values))]
         evaluated = history.isel(crank_angle_deg=np.isin(history["cycle"].values, keep))
         cyc = cycle_metrics_from_history(evaluated, params.contact.clearance)
+        if nes and "gamma" in evaluated:
+            cyc = cyc.merge(pendulum_metrics_from_history(evaluated, params))
         cyc = cyc.reindex(cycle=keep)
     else:
         cyc = xr.Dataset(coords={"cycle": keep})

@@ -60,7 +60,10 @@ N_CH = len(CHANNELS)
 # ---- per-cycle metrics computed in the loop -------------------------------------------------
 CYCLE_FIELDS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "max_penetration",
                 "onsets_A", "onsets_B", "onsets_C", "onsets_D",
-                "et_ts", "et_ats", "et_ts_loading", "et_ats_loading")
+                "et_ts", "et_ats", "et_ts_loading", "et_ats_loading",
+                # the pendulum's swing and torque budget (zero for the 2-DOF model): max |gamma|,
+                # max |k_t (gamma-beta)^3| and max |c_t (gamma'-beta')| over the cycle's grid points
+                "gamma_amplitude", "spring_torque_max", "damper_torque_max")
 N_CYC = len(CYCLE_FIELDS)
 
 # Dormand-Prince 5(4) tableau and dense-output matrix as in scipy.integrate RK45.
@@ -191,6 +194,8 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
             cyc[c, 2] = -np.inf
             cyc[c, 3] = np.inf
             cyc[c, 4] = -np.inf
+            for f in range(13, 16):
+                cyc[c, f] = 0.0
     w_start = np.zeros(4)
     store_row = np.full(n_cycles, -1, dtype=np.int64)
     r = 0
@@ -404,6 +409,11 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                         cyc[gc, 3] = min(cyc[gc, 3], work[1])
                         pen = max(abs(yg[0]), abs(yg[1])) - c_cl
                         cyc[gc, 4] = max(cyc[gc, 4], pen)
+                        rel = yg[2] - (yg[0] - yg[1]) * P[I_INV_LS]
+                        rel_rate = yg[5] - (yg[3] - yg[4]) * P[I_INV_LS]
+                        cyc[gc, 13] = max(cyc[gc, 13], abs(yg[2]))
+                        cyc[gc, 14] = max(cyc[gc, 14], abs(P[I_KT] * rel * rel * rel))
+                        cyc[gc, 15] = max(cyc[gc, 15], abs(P[I_CT] * rel_rate))
                     if store_mask[gc]:
                         row = store_row[gc] + jg - gc * grid_per_cycle
                         hist[row, 0] = tg

@@ -21,7 +21,7 @@ from pistones.models.pressure import PressureTable, wiebe_pressure
 from pistones.models.params import ParameterError, Params
 
 from pistones.analysis.backends.ode import integrator as ode
-from pistones.analysis.backends.result import VARIABLE_UNITS, SimulationResult
+from pistones.analysis.backends.result import PENDULUM_METRICS, VARIABLE_UNITS, SimulationResult
 from pistones.analysis.provenance import history_attributes
 
 _STATUS = {0: "success", -1: "too many steps", -2: "step size underflow", -3: "non-finite state"}
@@ -125,7 +125,7 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
     if status != 0:
         hist, cyc = _blank_incomplete(hist, cyc, keep_mask, sched.grid_per_cycle, sched.grid_dt)
     history = _history(hist, keep_mask, sched, params)
-    cycle_metrics = _cycle_dataset(cyc, eval_mask)
+    cycle_metrics = _cycle_dataset(cyc, eval_mask, nes)
     cycle_metrics = add_power_loss(cycle_metrics, history, eval_mask, params)
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
@@ -171,7 +171,7 @@ def _history(hist, keep_mask, sched, params) -> xr.Dataset | None:
     return ds
 
 
-def _cycle_dataset(cyc, eval_mask) -> xr.Dataset:
+def _cycle_dataset(cyc, eval_mask, nes: bool = False) -> xr.Dataset:
     f = {name: cyc[:, i] for i, name in enumerate(ode.CYCLE_FIELDS)}
     keys = {
         "et_acc_max": f["et_acc_max"], "et_acc_min": f["et_acc_min"],
@@ -181,6 +181,8 @@ def _cycle_dataset(cyc, eval_mask) -> xr.Dataset:
         "et_ts_loading": f["et_ts_loading"], "et_ats_loading": f["et_ats_loading"],
         "max_penetration": f["max_penetration"],
     }
+    if nes:
+        keys.update({k: f[k] for k in PENDULUM_METRICS})
     idx = np.flatnonzero(eval_mask)
     return xr.Dataset({k: ("cycle", v[idx]) for k, v in keys.items()},
                       coords={"cycle": ("cycle", idx + 1)})
