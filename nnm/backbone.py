@@ -7,6 +7,8 @@ point is then placed at ``energy_max`` exactly. This mirrors Peeters et al. (200
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from pistones.nnm.branch import Branch
@@ -33,7 +35,8 @@ def floquet_stability(multipliers: np.ndarray, tol: float = 1e-4) -> bool:
 
 def compute_branch(system: MechanicalSystem, *, mode: int = 1, energy_min: float, energy_max: float,
                    step: StepControl = DEFAULT_STEP, options: ShootingOptions = ShootingOptions(),
-                   max_period_factor: float = 40.0, stability_tol: float = 1e-4) -> Branch:
+                   max_period_factor: float = 40.0, stability_tol: float = 1e-4,
+                   on_point: Callable[[float], None] | None = None) -> Branch:
     """Follow the NNM branch of linear mode ``mode`` (1-based) from ``energy_min`` to ``energy_max`` (J).
 
     Parameters
@@ -51,6 +54,8 @@ def compute_branch(system: MechanicalSystem, *, mode: int = 1, energy_min: float
         e.g. the pendulum's at ``E = 2 m g L``, has an infinite period).
     stability_tol : float
         See :func:`floquet_stability`.
+    on_point : callable, optional
+        Called with the energy (J) of every accepted branch point (progress display).
 
     Returns
     -------
@@ -68,7 +73,10 @@ def compute_branch(system: MechanicalSystem, *, mode: int = 1, energy_min: float
     jac_start = prob.residual(x_start)[1]
 
     def stop(x):
-        return prob.energy(x) >= energy_max or x[-1] > max_period_factor
+        e = prob.energy(x)
+        if on_point is not None:
+            on_point(e)
+        return e >= energy_max or x[-1] > max_period_factor
 
     cont = continue_branch(prob.residual, x_start, direction=prob.energy_gradient(x_start), step=step,
                            stop=stop, jac0=jac_start)

@@ -81,7 +81,7 @@ def run(args) -> int:
     from pistones.analysis.spectral.fep import fep_study
 
     res = fep_study(cloud_params, kts, e_min, e_max, cloud=not args.no_cloud, f_min=args.f_min, f_max=args.f_max,
-                    n_freq=args.n_freq, auto_cycles=args.cycles is None)
+                    n_freq=args.n_freq, auto_cycles=args.cycles is None, progress=True)
     for b, kt in zip(res.branches, kts):
         write_text(out / f"backbone_kt{kt:g}.csv", b.csv_text())
     title = f"grounded pendulum, epsilon = {base.nes.mass_ratio:g} %, L_t = {base.nes.length:g} m"

@@ -96,9 +96,12 @@ def run(args) -> int:
     from pistones.nnm.backbone import DEFAULT_STEP, compute_branch
     from pistones.nnm.shooting import ShootingOptions
 
-    branch = compute_branch(system, mode=args.mode, energy_min=e_min, energy_max=e_max,
-                            step=replace(DEFAULT_STEP, max_steps=args.max_steps),
-                            options=ShootingOptions(rtol=args.rtol))
+    from pistones.analysis.progress import energy_progress
+
+    with energy_progress(e_min, e_max, f"nnm {args.system} mode {args.mode}") as on_point:
+        branch = compute_branch(system, mode=args.mode, energy_min=e_min, energy_max=e_max,
+                                step=replace(DEFAULT_STEP, max_steps=args.max_steps),
+                                options=ShootingOptions(rtol=args.rtol), on_point=on_point)
     write_text(out / "branch.csv", branch.csv_text())
     write_json(out / "branch.json", branch.summary())
     if branch.n_points:

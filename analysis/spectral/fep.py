@@ -82,8 +82,11 @@ class FepResult:
         return doc
 
 
-def grounded_backbones(params: Params, k_t: list[float], energy_min: float, energy_max: float) -> list:
-    """NNM backbones of the grounded pendulum, one per ``k_t`` (Nm/rad^3), energies in J."""
+def grounded_backbones(params: Params, k_t: list[float], energy_min: float, energy_max: float, *,
+                       progress: bool = False) -> list:
+    """NNM backbones of the grounded pendulum, one per ``k_t`` (Nm/rad^3), energies in J (``progress``: a bar each)."""
+    from pistones.analysis.progress import energy_progress
+
     from pistones.nnm.backbone import DEFAULT_STEP, compute_branch
     from pistones.nnm.shooting import ShootingOptions
     from pistones.nnm.systems import GroundedPendulum
@@ -92,8 +95,9 @@ def grounded_backbones(params: Params, k_t: list[float], energy_min: float, ener
     for kt in k_t:
         system = GroundedPendulum(params.with_values({"nes.k_t": kt}, source="pistones fep --backbone-kt"))
         e_top = min(energy_max, 0.99 * system.separatrix_energy)
-        out.append(compute_branch(system, energy_min=energy_min, energy_max=e_top, options=ShootingOptions(rtol=1e-9),
-                                  step=replace(DEFAULT_STEP, max_relative_step=0.5, tol=1e-9)))
+        with energy_progress(energy_min, e_top, f"fep backbone k_t = {kt:g}", enabled=progress) as on_point:
+            out.append(compute_branch(system, energy_min=energy_min, energy_max=e_top, options=ShootingOptions(rtol=1e-9),
+                                      step=replace(DEFAULT_STEP, max_relative_step=0.5, tol=1e-9), on_point=on_point))
     return out
 
 
@@ -124,7 +128,8 @@ def record_cycles(params: Params, f_low_hz: float, *, skip_cycles: int = 1) -> i
 
 
 def fep_study(params: Params, k_t: list[float], energy_min: float, energy_max: float, *, cloud: bool = True,
-              f_min: float = 1.0, f_max: float = 60.0, n_freq: int = 96, auto_cycles: bool = False) -> FepResult:
+              f_min: float = 1.0, f_max: float = 60.0, n_freq: int = 96, auto_cycles: bool = False,
+              progress: bool = False) -> FepResult:
     """Backbones for each ``k_t`` and, with ``cloud``, the 3-DOF run's energy-wavelet cloud.
 
     The cloud run uses ``params`` as given (``engine.rpm``, ``run.cycles``, the ``nes`` design);
@@ -133,7 +138,7 @@ def fep_study(params: Params, k_t: list[float], energy_min: float, energy_max: f
     (Hz) on ``n_freq`` scales.
     """
     t0 = time.perf_counter()
-    branches = grounded_backbones(params, k_t, energy_min, energy_max)
+    branches = grounded_backbones(params, k_t, energy_min, energy_max, progress=progress)
     timing = {"nnm": time.perf_counter() - t0}
     wcloud = None
     if cloud and auto_cycles:
