@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from pistones.models.params import Params, load_params
@@ -34,8 +35,12 @@ def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = 
         g.add_argument("--ct", type=float, metavar="C", help="NES damping c_t in Nms/rad (default: nes.c_t)")
 
 
-def params_from_args(args) -> Params:
-    """Build the validated parameter set from the shared options (ParameterError on bad input)."""
+def params_from_args(args, *, statistics: bool = True) -> Params:
+    """Build the validated parameter set from the shared options (ParameterError on bad input).
+
+    ``statistics``: the command evaluates multi-cycle statistics, so a short run gets
+    :func:`short_run_rule`.
+    """
     over = {}
     for item in getattr(args, "set", []) or []:
         if "=" not in item:
@@ -48,7 +53,36 @@ def params_from_args(args) -> Params:
         v = getattr(args, opt, None)
         if v is not None:
             over[key] = v
-    return load_params(getattr(args, "params", None), over)
+    params = load_params(getattr(args, "params", None), over)
+    if not statistics:
+        return params
+    return short_run_rule(params, explicit="run.stat_cycles" in over or getattr(args, "eval_cycles", None) is not None)
+
+
+#: notes for the user, printed once the command has run (so bad input still gives one line)
+NOTES: list[str] = []
+
+
+def note(text: str) -> None:
+    """Queue a one-line note (``pistones: note: ...`` on stderr after the command; once each)."""
+    if text not in NOTES:
+        NOTES.append(text)
+
+
+def short_run_rule(params: Params, *, explicit: bool = False) -> Params:
+    """The one rule for runs shorter than ``run.stat_cycles``: evaluate the last half of them.
+
+    With ``run.cycles = N`` below ``run.stat_cycles`` (and no evaluation count asked for
+    explicitly), the last ``ceil(N/2)`` cycles are evaluated -- the first half is taken as the
+    start-up transient -- and a one-line note says so. Every command applies it.
+    """
+    n, k = params.run.cycles, params.run.stat_cycles
+    if explicit or k <= n:
+        return params
+    k_new = max(1, -(-n // 2))
+    note(f"{n} cycles is fewer than run.stat_cycles = {k}: the statistics cover the last {k_new} "
+         f"(the first half of the run is taken as the transient)")
+    return params.with_values({"run.stat_cycles": k_new}, source="short run: the last half of the cycles")
 
 
 def pressure_from_args(args):

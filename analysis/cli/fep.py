@@ -71,7 +71,7 @@ def run(args) -> int:
         raise UsageError("need 0 < --f-min < --f-max")
     if not 8 <= args.n_freq <= 4096:
         raise UsageError(f"--n-freq {args.n_freq}: must lie in 8..4096")
-    base = params_from_args(args)
+    base = params_from_args(args, statistics=False)
     cloud_params = base.with_values({"engine.rpm": args.rpm, "run.cycles": args.cycles or 2}, source="pistones fep")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -56,17 +56,14 @@ def write_json(path: Path, doc) -> None:
 # --------------------------------------------------------------------------- CLI
 
 def load_run_params(args):
-    """The shared options' parameter set, with ``run.stat_cycles`` capped at ``run.cycles``."""
+    """The shared options' parameter set (a run shorter than ``run.stat_cycles`` evaluates its last half)."""
     from pistones.analysis.cli.main import UsageError
 
     from pistones.analysis.cli.common import params_from_args
 
     if getattr(args, "cycles", None) is not None and args.cycles < 1:
         raise UsageError(f"--cycles {args.cycles}: must be >= 1")
-    params = params_from_args(args)
-    if params.run.stat_cycles > params.run.cycles:
-        params = params.with_values({"run.stat_cycles": params.run.cycles}, source="capped at run.cycles")
-    return params
+    return params_from_args(args)          # short runs: the common rule (cli.common.short_run_rule)
 
 
 def register(subparsers) -> None:

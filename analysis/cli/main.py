@@ -100,11 +100,16 @@ def main(argv=None) -> int:
     from pistones.analysis.guards import WriteFault, is_disk_full
     from pistones.analysis.outputs import tracking
 
+    from pistones.analysis.cli.common import NOTES
+
+    NOTES.clear()
     held = lock.held_count()
     try:
         out = _out_folder(args)
         with tracking(out, args.command):
             rc = args.func(args)
+        for text in NOTES:
+            print(f"pistones: note: {text}", file=sys.stderr)
     except (ParameterError, UsageError) as exc:
         print(f"pistones: error: {exc}", file=sys.stderr)
         return 2

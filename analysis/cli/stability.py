@@ -97,7 +97,7 @@ def run(args) -> int:
 
     from pistones.analysis.cli.common import params_from_args
 
-    params = params_from_args(args)
+    params = params_from_args(args, statistics=False)
     eps = parse_list(args.mass_ratios, "mass-ratios")
     cts = parse_range(args.ct_range, "ct")
     rpms = parse_list(args.rpm_list, "rpm") if args.rpm_list is not None else default_rpms(params)

@@ -404,8 +404,8 @@ def test_failed_run_reports_null_not_zero(monkeypatch):
     from pistones.analysis.backends.ode import run as sim
 
     p = default_params().with_values({"run.cycles": 3, "run.stat_cycles": 3})
-    # ~6,300 steps per cycle (docs/benchmarks.md): a budget of 3 x 3,000 ends in cycle 2
-    monkeypatch.setattr(sim, "MAX_STEPS_PER_CYCLE", 3000)
+    # ~4,500 step attempts per cycle at the default tolerance (docs/benchmarks.md): a budget of 3 x 2,000 ends in cycle 2
+    monkeypatch.setattr(sim, "MAX_STEPS_PER_CYCLE", 2000)
     task = Task(key="x", params=p, nes=True, design=(12.5, 80.0, 0.02))
     rec = run_task(task)
     assert rec["status"] == "failed" and "too many steps" in rec["message"]
