@@ -150,3 +150,38 @@ class SimulationResult:
             "timing": {"solve_s": self.solve_s},
             "solver": {"rtol": self.params.solver.rtol, "atol": self.params.solver.atol, **self.stats},
         }
+
+
+def with_gap_markers(history: xr.Dataset) -> xr.Dataset:
+    """The history with one all-NaN sample in each gap between non-consecutive stored cycles.
+
+    The default history keeps the first and the last three cycles; plotted over
+    ``crank_angle_deg`` a line would join cycle 1 to cycle 58. The marker sits half an output
+    step after the end of the earlier block, with ``cycle = 0`` (no cycle), so any plotting
+    tool breaks the line there. Time histories written to files get these markers.
+    """
+    if "cycle" not in history.coords or history.sizes.get("crank_angle_deg", 0) < 2:
+        return history
+    cyc = history["cycle"].values
+    theta = history["crank_angle_deg"].values
+    breaks = np.flatnonzero(np.diff(cyc) > 1)
+    if breaks.size == 0:
+        return history
+    step = float(np.median(np.diff(theta)))
+    pieces, start = [], 0
+    for b in breaks:
+        pieces.append(history.isel(crank_angle_deg=slice(start, b + 1)))
+        gap = history.isel(crank_angle_deg=[b]).copy(deep=True)
+        for name in gap.data_vars:
+            if np.issubdtype(gap[name].dtype, np.floating):
+                gap[name][:] = np.nan
+        gap = gap.assign_coords(crank_angle_deg=[theta[b] + 0.5 * step], cycle=("crank_angle_deg", [0]))
+        if "cycle_angle_deg" in gap.coords:
+            gap = gap.assign_coords(cycle_angle_deg=("crank_angle_deg", [np.nan]))
+        pieces.append(gap)
+        start = b + 1
+    pieces.append(history.isel(crank_angle_deg=slice(start, None)))
+    out = xr.concat(pieces, dim="crank_angle_deg", data_vars="all", coords="different", compat="equals",
+                    combine_attrs="override")
+    out.attrs = dict(history.attrs, gap_markers="one NaN sample (cycle 0) between non-consecutive stored cycles")
+    return out

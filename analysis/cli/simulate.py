@@ -52,12 +52,15 @@ def run_backend(params, *, nes: bool, backend: str, model=None, pressure=None, s
 
 
 def _write_history(res, out: Path, stem: str, fmt: str) -> None:
+    """The time history as NetCDF or CSV, with a NaN marker in each gap between stored cycles."""
+    from pistones.analysis.backends.result import with_gap_markers
     from pistones.analysis.io import atomic_write, write_netcdf
 
+    history = with_gap_markers(res.history)
     if fmt == "nc":
-        write_netcdf(out / f"{stem}.nc", res.history)
+        write_netcdf(out / f"{stem}.nc", history)
     else:
-        df = res.history.reset_coords().to_dataframe()
+        df = history.reset_coords().to_dataframe()
         atomic_write(out / f"{stem}.csv", lambda p: df.to_csv(p))
 
 

@@ -662,6 +662,27 @@ def _run_dask(todo: Sequence[Task], scheduler: str, runner, done, progress: bool
 
 # --------------------------------------------------------------------------- gathering
 
+def _model_script_attrs(spec: SweepSpec) -> dict:
+    """An edited model script's SHA-256 and the parameters its built system uses (JSON), for sweep.nc."""
+    if not spec.model:
+        return {}
+    from pistones.analysis.provenance import file_sha256
+
+    attrs = {"model_script_sha256": file_sha256(spec.model)}
+    try:
+        from pistones.analysis.backends.exudyn.run import build_system
+        from pistones.analysis.backends.ode.run import pressure_table
+
+        sc, mbs, model = build_system(spec.params, nes=True, table=pressure_table(spec.params, spec.pressure),
+                                      model_script=spec.model)
+        if hasattr(model, "built_parameters"):
+            attrs["model_built_parameters"] = _canonical(model.built_parameters(mbs))
+        del model, mbs, sc
+    except Exception as exc:  # the record must not break the gathering of finished runs
+        attrs["model_built_parameters"] = f"unavailable: {type(exc).__name__}: {exc}"
+    return attrs
+
+
 def gather(spec: SweepSpec, out_dir: str | Path, *, tasks=None):
     """Collect the stored runs of ``spec`` into an xarray Dataset.
 
@@ -732,6 +753,7 @@ def gather(spec: SweepSpec, out_dir: str | Path, *, tasks=None):
         "title": "pistones NES design sweep",
         "backend": spec.backend,
         "model_script": spec.model or "",
+        **_model_script_attrs(spec),
         "rpm": float(p.engine.rpm),
         "cycles": int(p.run.cycles),
         "eval_cycles": int(p.run.stat_cycles),

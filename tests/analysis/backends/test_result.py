@@ -29,3 +29,21 @@ def test_penetration_within_the_clearance_is_quiet():
 def test_repr_is_one_short_line():
     r = repr(_result([1e-6]))
     assert "\n" not in r and len(r) < 120 and "2-DOF" in r
+
+
+def test_gap_markers_break_lines_between_non_consecutive_cycles():
+    from pistones.analysis.backends.result import with_gap_markers
+
+    theta = np.r_[np.arange(0, 720, 90.0), np.arange(5 * 720, 6 * 720, 90.0)]
+    cycle = np.r_[np.full(8, 1), np.full(8, 6)]
+    h = xr.Dataset({"e_t": ("crank_angle_deg", np.arange(16.0))},
+                   coords={"crank_angle_deg": theta, "cycle": ("crank_angle_deg", cycle)})
+    g = with_gap_markers(h)
+    assert g.sizes["crank_angle_deg"] == 17
+    i = int(np.flatnonzero(g["cycle"].values == 0)[0])
+    assert i == 8 and np.isnan(g["e_t"].values[i]) and g["crank_angle_deg"].values[i] == 630 + 45
+    assert np.all(np.diff(g["crank_angle_deg"].values) > 0)
+    # the real samples are untouched
+    assert np.array_equal(g["e_t"].values[np.isfinite(g["e_t"].values)], np.arange(16.0))
+    # consecutive cycles need no marker
+    assert with_gap_markers(h.isel(crank_angle_deg=slice(0, 8))).sizes["crank_angle_deg"] == 8
