@@ -47,7 +47,8 @@ def run_backend(params, *, nes: bool, backend: str, model=None, pressure=None, s
         from pistones.analysis.backends.exudyn.run import rod_build_kwargs
 
         return simulate(params, backend="exudyn", nes=nes, model_script=model, store=store, pressure=pressure,
-                        build_kwargs=rod_build_kwargs(rod), formulation=formulation)
+                        build_kwargs=rod_build_kwargs(rod), formulation=formulation,
+                        progress=formulation == "components")
     return simulate(params, nes=nes, store=store, pressure=pressure)
 
 

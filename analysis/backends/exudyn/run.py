@@ -244,7 +244,8 @@ def simulation_settings(params: Params, t_end: float, n_steps: int, write_dt: fl
 def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, model_script=None,
                store: str = "default", evaluate: str = "all", pressure=None, python_callbacks: bool = False,
                step: float | None = None, build_kwargs: dict | None = None,
-               end_deg: float | None = None, formulation: str = "components") -> SimulationResult:
+               end_deg: float | None = None, formulation: str = "components",
+               progress: bool = False) -> SimulationResult:
     """Simulate with the Exudyn model; same result type and outputs as the direct ODE.
 
     Parameters
@@ -271,6 +272,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     end_deg : float, optional
         Stop after this crank angle (deg) instead of ``cycles`` full cycles (short
         validation windows; the metrics of a cut cycle cover only the part simulated).
+    progress : bool
+        Show a progress bar over the engine cycles (component formulation; tqdm on stderr).
     formulation : {"components", "minimal"}
         Which shipped script runs when ``model_script`` is not given: the component
         assembly (generalized-alpha, fixed step) or the minimal-coordinate model (DOPRI5,
@@ -335,6 +338,22 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho,
                                  newton_rtol=newton_rtol)
         solver = exu.MainSolverImplicitSecondOrder()
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n, desc="exudyn", unit="cycle", leave=False, dynamic_ncols=True)
+            cycle_time, shown = T, [0]
+
+            def pre_step(mbs_, t):
+                # a Python call per step (~1 us against ~30 us a step): the bar follows the cycles
+                c = int(t / cycle_time)
+                if c > shown[0]:
+                    bar.update(c - shown[0])
+                    shown[0] = c
+                return True
+
+            mbs.SetPreStepUserFunction(pre_step)
         t0 = time.perf_counter()
         try:
             ok = bool(solver.SolveSystem(mbs, ss))
@@ -342,6 +361,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
             ok, message = False, f"Exudyn solver failed: {exc}"
         solve_s = time.perf_counter() - t0
+        if bar is not None:
+            bar.close()
         stats = {"formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
                  "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
                  "newton_rtol": newton_rtol, "newton_iterations": int(solver.it.newtonStepsCount),
