@@ -87,13 +87,30 @@ class SimulationResult:
         last = self.cycle_metrics.isel(cycle=-1)
         return {k: float(last[k]) for k in METRIC_KEYS if k in self.cycle_metrics}
 
-    def metrics_last(self, n: int | None = None) -> dict[str, dict[str, float]]:
-        """Mean, spread and 95 % interval of each metric over the last ``n`` cycles."""
+    def metrics_stats(self, n: int | None = None, confidence: float = 0.95) -> dict[str, Any]:
+        """Multi-cycle statistics of the metrics (the ``metrics_stats`` block of ``summary.json``).
+
+        Over the last ``n`` evaluated cycles (default ``run.stat_cycles``, docs/model.md s.5;
+        all evaluated cycles when fewer were run).
+
+        Returns
+        -------
+        dict
+            ``cycles``: the evaluated cycle numbers used (1-based); per metric key a dict
+            ``mean``, ``std``, ``n``, ``ci_low``, ``ci_high`` (Student-t interval of the mean
+            at ``confidence``, the metric's unit).
+        """
         from pistones.analysis.metrics.objectives import cycle_statistics
 
         n = self.params.run.stat_cycles if n is None else n
         tail = self.cycle_metrics.isel(cycle=slice(-n, None))
-        return {k: cycle_statistics(tail[k].values) for k in METRIC_KEYS if k in tail}
+        out: dict[str, Any] = {"cycles": [int(c) for c in tail["cycle"].values]}
+        out.update({k: cycle_statistics(tail[k].values, confidence) for k in METRIC_KEYS if k in tail})
+        return out
+
+    def metrics_last(self, n: int | None = None) -> dict[str, dict[str, float]]:
+        """The per-metric part of :meth:`metrics_stats` (kept for earlier callers)."""
+        return {k: v for k, v in self.metrics_stats(n).items() if k != "cycles"}
 
     def summary(self) -> dict[str, Any]:
         """The ``summary.json`` document (docs/model.md s.11)."""
@@ -109,7 +126,7 @@ class SimulationResult:
             "pressure_source": self.pressure_source,
             "evaluated_cycle": int(self.cycle_metrics["cycle"].values[-1]),
             "metrics": json_safe(self.metrics),
-            "metrics_last10": {k: json_safe(v) for k, v in self.metrics_last().items()},
+            "metrics_stats": json_safe(self.metrics_stats()),
             "metric_units": {k: METRIC_UNITS[k] for k in self.metrics},
             "timing": {"solve_s": self.solve_s},
             "solver": {"rtol": self.params.solver.rtol, "atol": self.params.solver.atol, **self.stats},

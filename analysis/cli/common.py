@@ -54,15 +54,20 @@ def pressure_from_args(args):
 def params_with_eval_cycles(args) -> Params:
     """:func:`params_from_args` with ``--eval-cycles N`` applied as ``run.stat_cycles``.
 
-    Refuses more evaluation cycles than simulated cycles (UsageError, exit 2).
+    Refuses more evaluation cycles than simulated cycles (UsageError, exit 2); a default
+    ``run.stat_cycles`` above ``run.cycles`` is capped at ``run.cycles``.
     """
     from pistones.analysis.cli.main import UsageError
 
-    if getattr(args, "eval_cycles", None) is not None:
+    explicit = getattr(args, "eval_cycles", None) is not None
+    if explicit:
         args.set = list(args.set) + [f"run.stat_cycles={args.eval_cycles}"]
     params = params_from_args(args)
     if params.run.stat_cycles > params.run.cycles:
-        raise UsageError(f"--eval-cycles {params.run.stat_cycles} exceeds --cycles {params.run.cycles}")
+        if explicit:
+            raise UsageError(f"--eval-cycles {params.run.stat_cycles} exceeds --cycles {params.run.cycles}")
+        # the default (40 of 60, docs/model.md s.5) on a shorter run: evaluate every cycle
+        params = params.with_values({"run.stat_cycles": params.run.cycles}, source="capped at run.cycles")
     return params
 
 

@@ -34,6 +34,9 @@ def register(sub) -> None:
                         "must fit the bore, see --max-swing")
     g.add_argument("--max-swing", type=float, default=90.0, metavar="DEG",
                    help="pendulum swing |gamma| the bore must have room for: L_t <= (bore/2 - clearance)/sin(swing)")
+    g.add_argument("--max-gamma-amplitude", type=float, metavar="DEG",
+                   help="swing constraint: designs whose swing amplitude (max |gamma| over any evaluated cycle) "
+                        "exceeds DEG are infeasible (unlike --max-swing, which only bounds L_t by the bore)")
     g.add_argument("--eval-cycles", type=int, metavar="N",
                    help="last cycles the objectives average (default: run.stat_cycles)")
     g.add_argument("--confidence", type=float, default=0.95, help="level of the objective intervals")
@@ -85,6 +88,8 @@ def run(args) -> int:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     if not 0.0 < args.confidence < 1.0:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
+    if args.max_gamma_amplitude is not None and not 0.0 < args.max_gamma_amplitude <= 180.0:
+        raise UsageError(f"--max-gamma-amplitude {args.max_gamma_amplitude!r}: must lie in (0, 180] deg")
     space = design_space(params, mass_ratio=_bounds(args.mass_ratio_range, "mass-ratio-range"),
                          k_t=_bounds(args.kt_range, "kt-range"), c_t=_bounds(args.ct_range, "ct-range"),
                          length=None if args.lt_range is None else _bounds(args.lt_range, "lt-range"),
@@ -113,7 +118,8 @@ def run(args) -> int:
     out = Path(args.out)
     res = run_optimise(params, space, out, budget=args.budget, pop_size=args.pop_size, seed=args.seed,
                        pressure=pressure, workers=args.workers, scheduler=args.scheduler, references=refs,
-                       confidence=args.confidence, on_generation=progress)
+                       confidence=args.confidence, max_gamma_amplitude_deg=args.max_gamma_amplitude,
+                       on_generation=progress)
     doc = summary_doc(res)
     doc["settings"]["selection"] = None if not args.selection else str(Path(args.selection).resolve())
     doc["settings"]["selection_basis"] = args.selection_basis if args.selection else None

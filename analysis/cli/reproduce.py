@@ -68,7 +68,10 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
             sweep = _replace_opt(sweep, opt, val)
     if n:
         sweep = _replace_opt(sweep, "--cycles", n)
-        sweep = _replace_opt(sweep, "--eval-cycles", str(min(int(n), max(2, min(int(n) // 2, 10)))))
+        # as the default 40 of 60 (docs/model.md s.5): drop the first 20 cycles (the transient)
+        # when the run is long enough, else evaluate the second half
+        k = int(n)
+        sweep = _replace_opt(sweep, "--eval-cycles", str(min(40, k - 20) if k >= 24 else max(2, k // 2)))
     speeds = _replace_opt(list(QUICK["speeds"]), "--cycles", n) if q else cyc
     return {
         "histories": ["simulate", "--compare", "--backend", "ode", *par, "--out", str(out / "histories")],

@@ -2,7 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+
+from pistones.analysis.cli.common import add_scale_out_args
 
 
 def register(sub) -> None:
@@ -21,6 +24,20 @@ def register(sub) -> None:
     p.add_argument("--tie-tol", type=float, default=1e-9, help="percentage points within which values tie")
     p.add_argument("--plot-basis", choices=["last", "mean"], default="last",
                    help="improvements shown in the contour maps")
+    c = p.add_argument_group("cost and trust (docs/design_study.md s.4)")
+    c.add_argument("--holdout", type=int, default=40, metavar="N",
+                   help="rerun each optimum and the baseline over N fresh cycles after the evaluated ones and say "
+                        "whether each improvement is confirmed there (interval above zero); 0 switches it off")
+    c.add_argument("--stable-only", action="store_true",
+                   help="candidates only where the linearised pendulum is parametrically stable at the sweep's speed "
+                        "(largest Floquet multiplier <= 1, docs/model.md s.12)")
+    c.add_argument("--max-swing", type=float, metavar="DEG",
+                   help="candidates only whose swing amplitude (max |gamma| over every evaluated cycle) is at most "
+                        "DEG degrees (needs a sweep that records gamma_amplitude)")
+    c.add_argument("--pressure-trace", metavar="CSV",
+                   help="the measured pressure trace the sweep used (needed by the hold-out reruns of such a sweep)")
+    add_scale_out_args(c, "the hold-out reruns")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--out", metavar="DIR", help="output directory (default: the results directory)")
     p.set_defaults(func=run)
@@ -45,8 +62,25 @@ def run(args) -> int:
     if ds.attrs.get("baseline_status") != "ok":
         raise UsageError(f"the sweep's baseline run is {ds.attrs.get('baseline_status')!r} "
                          f"({ds.attrs.get('baseline_message')}); rerun 'pistones sweep'")
+    if args.holdout < 0 or args.holdout == 1:
+        raise UsageError(f"--holdout {args.holdout}: must be 0 (off) or >= 2 cycles (an interval needs two)")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be >= 1")
+    if args.max_swing is not None and not 0.0 < args.max_swing <= 180.0:
+        raise UsageError(f"--max-swing {args.max_swing!r}: must lie in (0, 180] deg")
+    from pistones.analysis.study.cost import candidate_mask, sweep_params
+    from pistones.analysis.study.selection import add_costs, optimum_designs
+
+    params = sweep_params(ds)
+    allowed, restrictions = candidate_mask(ds, params, stable_only=args.stable_only, max_swing_deg=args.max_swing,
+                                           eval_cycles=args.eval_cycles)
     report = study_report(ds, threshold=args.threshold, confidence=args.confidence, eval_cycles=args.eval_cycles,
-                          tie_tol=args.tie_tol)
+                          tie_tol=args.tie_tol, allowed=allowed)
+    holdout = None
+    if args.holdout:
+        holdout = _holdout(args, ds, params, optimum_designs(report))
+    add_costs(report, ds, params, confidence=args.confidence, eval_cycles=args.eval_cycles, holdout=holdout,
+              restrictions=restrictions)
     out = Path(args.out or args.results)
     out.mkdir(parents=True, exist_ok=True)
     text = format_tables(report)
@@ -67,3 +101,36 @@ def run(args) -> int:
     print(text, end="")
     print(f"wrote {out}/selection.json, table1.csv, table2.csv, tables.md" + ("" if args.no_plots else ", figures/"))
     return 0
+
+
+def _holdout(args, ds, params, designs):
+    """Run the hold-out reruns of ``designs`` into the sweep's run cache."""
+    from pistones.analysis.cli.common import pressure_from_args
+    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.study.holdout import run_holdout
+    from pistones.analysis.study.sweep import pressure_id
+
+    pressure = pressure_from_args(args)
+    want = str(ds.attrs.get("pressure", "wiebe"))
+    if pressure_id(pressure) != want:
+        raise UsageError(f"--holdout: the sweep used pressure {want!r}, not {pressure_id(pressure)!r}; pass the sweep's "
+                         "--pressure-trace CSV (or --holdout 0)")
+    model = str(ds.attrs.get("model_script") or "") or None
+    model_sha = None
+    if model is not None:
+        import hashlib
+
+        try:
+            model_sha = hashlib.sha256(Path(model).read_bytes()).hexdigest()[:16]
+        except OSError as exc:
+            raise UsageError(f"--holdout: cannot read the sweep's model script {model!r} ({exc.strerror})") from None
+    c = params.run.cycles
+    if not args.quiet:
+        print(f"select: hold-out check, {len(designs)} optima + baseline rerun for cycles {c + 1}-{c + args.holdout}",
+              file=sys.stderr, flush=True)
+    res = run_holdout(params, designs, args.results, args.holdout, confidence=args.confidence,
+                      backend=str(ds.attrs.get("backend", "ode")), pressure=pressure, model=model, model_sha=model_sha,
+                      workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
+    if not args.quiet:
+        print(f"select: hold-out reruns: {res.n_computed} computed, {res.n_cached} cached", file=sys.stderr, flush=True)
+    return res

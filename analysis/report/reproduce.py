@@ -218,10 +218,12 @@ def _histories(rep: Report, out: Path) -> None:
     rows = []
     for k in ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom", "et_ts", "et_ats",
               "power_loss_mean"):
-        sa, sb = a["metrics_last10"].get(k) or {}, b["metrics_last10"].get(k) or {}
+        sa, sb = a["metrics_stats"].get(k) or {}, b["metrics_stats"].get(k) or {}
         rows.append([k, sa.get("mean"), sa.get("std"), sb.get("mean"), sb.get("std"),
                      (b.get("improvement_vs_2dof") or {}).get(k)])
-    rep.table(["metric", "2-DOF mean (last 10)", "std", "NES mean", "std", "last-cycle improvement %"], rows)
+    cyc = a["metrics_stats"].get("cycles") or []
+    span = f"cycles {cyc[0]}-{cyc[-1]}" if cyc else "evaluated cycles"
+    rep.table(["metric", f"2-DOF mean ({span})", "std", "NES mean", "std", "last-cycle improvement %"], rows)
 
 
 def _tables_vs_paper(rep: Report, out: Path) -> None:

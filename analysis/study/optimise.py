@@ -343,7 +343,13 @@ def nsga2_search(evaluate: Callable[[np.ndarray, int], tuple[np.ndarray, dict]],
         bad = ~np.isfinite(F).all(axis=1)
         # failed runs: infeasible (constraint violated), objectives replaced by a finite value
         # so that pymoo's sorting stays defined; feasibility is compared first anyway
-        G = np.where(bad, 1.0, -1.0)[:, None]
+        G = np.where(bad, 1.0, -1.0)
+        viol = info.get("violation")
+        if viol is not None:
+            # a design outside an optional constraint (e.g. the swing amplitude): infeasible, by how much
+            viol = np.asarray(viol, dtype=float)
+            G = np.where(bad & np.isfinite(viol) & (viol > 0), viol, G)
+        G = G[:, None]
         Fs = np.where(bad[:, None], 1e12, F)
         Evaluator().eval(StaticProblem(problem, F=Fs, G=G), pop)
         algorithm.tell(infills=pop)
@@ -385,6 +391,12 @@ class Evaluation:
         The design's mean power loss over the evaluated cycles (W).
     generation : int
         Generation that proposed it (0 for reference designs).
+    gamma_amplitude : float
+        Its swing amplitude: the largest ``max |gamma|`` over the evaluated cycles (rad; NaN
+        when the run does not record it).
+    swing_limit : float or None
+        The optional swing constraint (rad): a design above it (or without a recorded swing)
+        is infeasible, kept in the archive but never on the front.
     """
 
     values: dict
@@ -394,6 +406,21 @@ class Evaluation:
     objectives: dict
     power_loss_w: float
     generation: int = 0
+    gamma_amplitude: float = math.nan
+    swing_limit: float | None = None
+
+    @property
+    def within_swing(self) -> bool:
+        """No swing constraint, or a recorded swing amplitude within it."""
+        return self.swing_limit is None or (math.isfinite(self.gamma_amplitude)
+                                            and self.gamma_amplitude <= self.swing_limit)
+
+    @property
+    def violation(self) -> float:
+        """How far (rad) the swing exceeds the constraint (0 within it; 1 when not recorded)."""
+        if self.within_swing:
+            return 0.0
+        return self.gamma_amplitude - self.swing_limit if math.isfinite(self.gamma_amplitude) else 1.0
 
     @property
     def ok(self) -> bool:
@@ -401,8 +428,8 @@ class Evaluation:
 
     @property
     def vector(self) -> np.ndarray:
-        """Objectives to minimise (NaN when not ok)."""
-        if not self.ok:
+        """Objectives to minimise (NaN when not ok or outside the swing constraint)."""
+        if not self.ok or not self.within_swing:
             return np.full(len(OBJECTIVES), np.nan)
         return to_minimise({o: self.objectives[o][0] for o in OBJECTIVES})
 
@@ -423,11 +450,19 @@ class DesignEvaluator:
         ``Task -> record`` (:func:`.sweep.run_task`; tests substitute stand-ins).
     confidence : float
         Level of the objective intervals.
+    max_gamma_amplitude : float, optional
+        Swing constraint (rad): runs then record ``gamma_amplitude``
+        (:func:`.cost.run_task_with_swing`) and designs above it are infeasible.
     """
 
     def __init__(self, params: Params, out_dir: str | Path, *, pressure=None, workers: int | None = 1,
                  scheduler: str | None = None, runner: Callable[[Task], dict] = run_task,
-                 confidence: float = 0.95):
+                 confidence: float = 0.95, max_gamma_amplitude: float | None = None):
+        self.max_gamma_amplitude = max_gamma_amplitude
+        if max_gamma_amplitude is not None and runner is run_task:
+            from pistones.analysis.study.cost import run_task_with_swing
+
+            runner = run_task_with_swing
         self.params = params
         self.out_dir = Path(out_dir)
         self.pressure = pressure
@@ -453,7 +488,11 @@ class DesignEvaluator:
         unique = {}
         for t, inp in tasks:
             unique.setdefault(t.key, (t, inp))
-        todo = [(t, inp) for t, inp in unique.values() if needs_run(self.out_dir, t)]
+        if self.max_gamma_amplitude is not None:
+            from pistones.analysis.study.cost import needs_swing_run as need
+        else:
+            need = needs_run
+        todo = [(t, inp) for t, inp in unique.values() if need(self.out_dir, t)]
         inputs = {t.key: inp for t, inp in todo}
 
         def done(task: Task, rec: dict) -> None:
@@ -498,8 +537,11 @@ class DesignEvaluator:
                     "length": task.params.nes.length}
             full.update(names)
             obj, pl = objectives(base, rec, confidence=self.confidence)
+            sw = _cycles_array(rec, ("gamma_amplitude",)) if rec.get("status") == "ok" else np.array([np.nan])
             out.append(Evaluation(values=full, key=task.key, status=rec["status"], message=str(rec["message"]),
-                                  objectives=obj, power_loss_w=pl, generation=generation))
+                                  objectives=obj, power_loss_w=pl, generation=generation,
+                                  gamma_amplitude=float(np.max(sw)) if np.isfinite(sw).all() else math.nan,
+                                  swing_limit=self.max_gamma_amplitude))
         return out, {"computed": computed, "cached": cached}
 
 
@@ -646,7 +688,7 @@ def reference_designs(params: Params, selection: dict | None = None, *, paper: b
 def run_optimise(params: Params, space: SearchSpace, out_dir: str | Path, *, budget: int = 200, pop_size: int = 20,
                  seed: int = 1, pressure=None, workers: int | None = 1, scheduler: str | None = None,
                  runner: Callable[[Task], dict] = run_task, references: Sequence[tuple[str, str, dict]] = (),
-                 confidence: float = 0.95,
+                 confidence: float = 0.95, max_gamma_amplitude_deg: float | None = None,
                  on_generation: Callable[[Generation], None] | None = None) -> OptimiseResult:
     """Run (or resume by replay) the NSGA-II design search into ``out_dir``.
 
@@ -664,17 +706,24 @@ def run_optimise(params: Params, space: SearchSpace, out_dir: str | Path, *, bud
     references : sequence of (label, kind, design)
         Designs to evaluate besides the search (not counted in the budget), e.g.
         :func:`reference_designs`; each is compared with the front.
+    max_gamma_amplitude_deg : float, optional
+        Swing constraint: designs whose swing amplitude (``gamma_amplitude``, the largest over
+        the evaluated cycles) exceeds this many degrees are infeasible (not the bore-room
+        limit of :func:`design_space`'s ``max_swing_deg``, which bounds ``L_t``).
     on_generation : callable, optional
         Progress callback.
     """
+    limit = None if max_gamma_amplitude_deg is None else math.radians(max_gamma_amplitude_deg)
     ev = DesignEvaluator(params, out_dir, pressure=pressure, workers=workers, scheduler=scheduler, runner=runner,
-                         confidence=confidence)
+                         confidence=confidence, max_gamma_amplitude=limit)
     ev.baseline_record()
     archive: list[Evaluation] = []
 
     def evaluate(X: np.ndarray, gen: int):
         evals, info = ev.evaluate([space.values(x) for x in X], generation=gen)
         archive.extend(evals)
+        if limit is not None:
+            info = dict(info, violation=np.array([e.violation for e in evals]))
         return np.array([e.vector for e in evals]), info
 
     res = nsga2_search(evaluate, space.lower, space.upper, n_obj=len(OBJECTIVES), budget=budget, pop_size=pop_size,
@@ -701,6 +750,8 @@ def run_optimise(params: Params, space: SearchSpace, out_dir: str | Path, *, bud
                 "cycles": int(params.run.cycles), "eval_cycles": int(params.run.stat_cycles),
                 "rtol": float(params.solver.rtol), "atol": float(params.solver.atol),
                 "confidence": float(confidence), "pressure": pressure_id(pressure), "code_version": ev._code,
+                "max_gamma_amplitude_deg": None if max_gamma_amplitude_deg is None else float(max_gamma_amplitude_deg),
+                "n_outside_swing": sum(e.ok and not e.within_swing for e in archive),
                 "baseline_key": ev.baseline[0].key, "parameter_set": params.name,
                 "baseline_power_loss_w": float(np.mean(_cycles_array(ev.baseline_record(), ("power_loss_mean",)))),
                 "algorithm": "NSGA-II (pymoo), LHS initial sample, SBX eta 15 p 0.9, PM eta 20"}
@@ -719,7 +770,8 @@ def _row(e: Evaluation) -> dict[str, Any]:
     for o in OBJECTIVES:
         name = "power_loss_increase" if o == "power_loss" else o
         row[name], row[f"{name}_low"], row[f"{name}_high"] = e.objectives[o]
-    row.update(power_loss_w=e.power_loss_w, generation=e.generation, status=e.status, key=e.key)
+    row.update(power_loss_w=e.power_loss_w, gamma_amplitude=e.gamma_amplitude, within_swing=e.within_swing,
+               generation=e.generation, status=e.status, key=e.key)
     return row
 
 
@@ -762,7 +814,8 @@ def summary_doc(result: OptimiseResult) -> dict[str, Any]:
         return {"values": e.values, "key": e.key, "status": e.status, "message": e.message,
                 "objectives": {o: [None if not math.isfinite(x) else x for x in e.objectives[o]] for o in OBJECTIVES},
                 "power_loss_w": None if not math.isfinite(e.power_loss_w) else e.power_loss_w,
-                "generation": e.generation}
+                "gamma_amplitude": None if not math.isfinite(e.gamma_amplitude) else e.gamma_amplitude,
+                "within_swing": e.within_swing, "generation": e.generation}
 
     return {
         "schema": "pistones.optimise/1",
@@ -797,7 +850,10 @@ def report_markdown(result: OptimiseResult) -> str:
              f"Baseline (2-DOF) mean power loss {s['baseline_power_loss_w']:.2f} W. "
              f"{len(result.evaluations)} evaluations = {result.n_simulations} distinct simulations "
              f"({sum(not e.ok for e in result.evaluations)} failed); this invocation computed {result.n_computed} "
-             f"runs and took {result.n_cached} from the cache.", "",
+             f"runs and took {result.n_cached} from the cache."
+             + ("" if s.get("max_gamma_amplitude_deg") is None else
+                f" Swing constraint: gamma_amplitude <= {s['max_gamma_amplitude_deg']:g} deg "
+                f"({s['n_outside_swing']} evaluated designs outside it, kept off the front)."), "",
              "## Progress", "", "| generation | evaluations | front size | computed | cached |", "|---|---|---|---|---|"]
     for g in result.progress:
         lines.append(f"| {g.index} | {g.evaluations} | {g.front_size} | {g.computed} | {g.cached} |")

@@ -108,7 +108,8 @@ def feasible_mask(values) -> np.ndarray:
     return (np.isfinite(v) & (v >= 0)).all(axis=0)
 
 
-def select_optima(values, *, threshold: float = 0.5, tie_tol: float = 1e-9, basis: str = "last") -> Selection:
+def select_optima(values, *, threshold: float = 0.5, tie_tol: float = 1e-9, basis: str = "last",
+                  allowed=None) -> Selection:
     """Apply the selection procedure to every mass ratio.
 
     Parameters
@@ -121,6 +122,9 @@ def select_optima(values, *, threshold: float = 0.5, tie_tol: float = 1e-9, basi
         Percentage points within which values tie (steps 3-4).
     basis : str
         Label stored in the result.
+    allowed : ndarray of bool, dims (epsilon, k_t, c_t), optional
+        Designs that may be candidates at all (``--stable-only``, ``--max-swing``:
+        :func:`.cost.candidate_mask`); the others count as infeasible in step 1.
 
     Returns
     -------
@@ -135,6 +139,8 @@ def select_optima(values, *, threshold: float = 0.5, tie_tol: float = 1e-9, basi
     kt = values["k_t"].values
     ct = values["c_t"].values
     feas = feasible_mask(values)
+    if allowed is not None:
+        feas = feas & np.asarray(allowed, dtype=bool)
     groups = group_means(values)
     optima = []
     for i, eps in enumerate(values["epsilon"].values):
@@ -263,7 +269,7 @@ def neighbour_comparison(ds, imp, eps: float, kt: float, ct: float, *, alpha: fl
 
 
 def study_report(ds, *, threshold: float = 0.5, confidence: float = 0.95, eval_cycles: int | None = None,
-                 tie_tol: float = 1e-9) -> StudyReport:
+                 tie_tol: float = 1e-9, allowed=None) -> StudyReport:
     """Select on both bases and collect the statistics of each optimum.
 
     Parameters
@@ -275,10 +281,14 @@ def study_report(ds, *, threshold: float = 0.5, confidence: float = 0.95, eval_c
         Level of the intervals; neighbour tests use ``alpha = 1 - confidence``.
     eval_cycles : int, optional
         Cycles used for the statistics (default: all stored).
+    allowed : ndarray of bool, optional
+        Candidate restriction (see :func:`select_optima`).
     """
     imp = improvements_dataset(ds, confidence=confidence, eval_cycles=eval_cycles)
-    sel_last = select_optima(imp["improvement_last"], threshold=threshold, tie_tol=tie_tol, basis="last")
-    sel_mean = select_optima(imp["improvement_mean"], threshold=threshold, tie_tol=tie_tol, basis="mean")
+    sel_last = select_optima(imp["improvement_last"], threshold=threshold, tie_tol=tie_tol, basis="last",
+                             allowed=allowed)
+    sel_mean = select_optima(imp["improvement_mean"], threshold=threshold, tie_tol=tie_tol, basis="mean",
+                             allowed=allowed)
     alpha = 1.0 - confidence
     records = []
     for o_last, o_mean in zip(sel_last.optima, sel_mean.optima):
@@ -311,6 +321,56 @@ def study_report(ds, *, threshold: float = 0.5, confidence: float = 0.95, eval_c
         "mass_ratios": records,
     }
     return StudyReport(last=sel_last, mean=sel_mean, improvements=imp, details=details)
+
+
+OPTIMUM_FIELDS = ("optimum", "optimum_multicycle")
+
+
+def optimum_designs(report: StudyReport) -> list[tuple[float, float, float]]:
+    """Every selected design (both bases, NA skipped, each once, in mass-ratio order)."""
+    out: list[tuple[float, float, float]] = []
+    for rec in report.details["mass_ratios"]:
+        for name in OPTIMUM_FIELDS:
+            o = rec[name]
+            d = (float(rec["epsilon"]), o["k_t"], o["c_t"])
+            if not o["na"] and d not in out:
+                out.append(d)
+    return out
+
+
+def add_costs(report: StudyReport, ds, params, *, confidence: float = 0.95, eval_cycles: int | None = None,
+              holdout=None, restrictions: dict | None = None) -> None:
+    """Add to each optimum of ``report.details`` what it costs and its hold-out check (in place).
+
+    Each optimum record gains ``cost`` (:func:`.cost.optimum_costs`: ``gamma_amplitude``,
+    ``max_multiplier``, ``stable``, ``power_loss_change``, ``max_penetration``) and ``holdout``
+    (:func:`.holdout.design_record`, or None when the check is off); the document gains
+    ``holdout`` (settings and the baseline rerun) and ``restrictions``.
+
+    Parameters
+    ----------
+    holdout : HoldoutResult, optional
+        :func:`.holdout.run_holdout` of :func:`optimum_designs`.
+    restrictions : dict, optional
+        The ``info`` of :func:`.cost.candidate_mask`.
+    """
+    from pistones.analysis.study.cost import optimum_costs
+
+    for rec in report.details["mass_ratios"]:
+        for name in OPTIMUM_FIELDS:
+            o = rec[name]
+            if o["na"]:
+                continue
+            d = (float(rec["epsilon"]), o["k_t"], o["c_t"])
+            ho = None if holdout is None else holdout.designs.get(d)
+            o["holdout"] = ho
+            o["cost"] = optimum_costs(ds, params, *d, eval_cycles=eval_cycles, confidence=confidence, holdout=ho)
+    report.details["holdout"] = None if holdout is None else {
+        "n": holdout.n, "cycles": holdout.cycles, "baseline": holdout.baseline,
+        "n_computed": holdout.n_computed, "n_cached": holdout.n_cached,
+        "definition": "each optimum and the baseline rerun for n fresh cycles after the evaluated ones; an "
+                      "improvement is confirmed when its interval there lies above zero"}
+    report.details["restrictions"] = restrictions or {"stable_only": False, "max_swing_deg": None, "n_allowed": None}
 
 
 def _baseline_stats(ds, n_eval: int, confidence: float) -> dict[str, Any]:
@@ -351,7 +411,12 @@ def table_rows(report: StudyReport) -> tuple[list[dict], list[dict]]:
         eps = rec["epsilon"]
         paper = rec["paper"] or {}
         o, om = rec["optimum"], rec["optimum_multicycle"]
+        c1, cm = o.get("cost") or {}, om.get("cost") or {}
         t1.append({"epsilon": eps, "k_t": o["k_t"], "c_t": o["c_t"],
+                   "gamma_amplitude": (c1.get("gamma_amplitude") or {}).get("max"),
+                   "max_multiplier": c1.get("max_multiplier"), "stable": c1.get("stable"),
+                   "gamma_amplitude_multicycle": (cm.get("gamma_amplitude") or {}).get("max"),
+                   "max_multiplier_multicycle": cm.get("max_multiplier"), "stable_multicycle": cm.get("stable"),
                    "k_t_multicycle": om["k_t"], "c_t_multicycle": om["c_t"],
                    "optimum_changes": rec["optimum_changes"],
                    "n_feasible": rec["n_feasible"]["last"], "n_feasible_multicycle": rec["n_feasible"]["mean"],
@@ -367,6 +432,17 @@ def table_rows(report: StudyReport) -> tuple[list[dict], list[dict]]:
             row[f"{g}_significance"] = imp.get("significance")
             tab2 = paper.get("table2") or {}
             row[f"paper_{g}"] = tab2.get(g)
+        plc = (o.get("cost") or {}).get("power_loss_change") or {}
+        row["power_loss_change"] = plc.get("mean")
+        row["power_loss_change_ci_low"] = plc.get("ci_low")
+        row["power_loss_change_ci_high"] = plc.get("ci_high")
+        ho = o.get("holdout") or {}
+        for g in GROUP_NAMES:
+            hi = (ho.get("improvements") or {}).get(g) or {}
+            row[f"holdout_{g}_mean"] = hi.get("mean")
+            row[f"holdout_{g}_ci_low"] = hi.get("ci_low")
+            row[f"holdout_{g}_ci_high"] = hi.get("ci_high")
+            row[f"holdout_{g}_confirmed"] = hi.get("confirmed") if ho else None
         t2.append(row)
     return t1, t2
 
@@ -412,11 +488,58 @@ def format_tables(report: StudyReport) -> str:
                 parts.append(f"{label} {_design(o)}: {nb['n_indistinguishable']} of {nb['n_neighbours']} "
                              f"neighbours indistinguishable")
         lines.append(f"- eps {rec['epsilon']:g} %: " + "; ".join(parts))
+    lines += cost_table(report)
     b = d["baseline"]
     cv = {k: b[k]["cv_percent"] for k in ("noi_top", "noi_bottom", "et_acc_max", "eb_acc_min") if k in b}
     lines += ["", "Baseline cycle-to-cycle spread (std/mean, %): " +
               ", ".join(f"{k} {_fmt(v, 1)}" for k, v in cv.items())]
     return "\n".join(lines) + "\n"
+
+
+def _interval_text(st: dict | None, nd: int = 1) -> str:
+    if not st or st.get("mean") is None:
+        return "-"
+    return f"{st['mean']:+.{nd}f} [{_fmt(st.get('ci_low'), nd)}, {_fmt(st.get('ci_high'), nd)}]"
+
+
+def cost_table(report: StudyReport) -> list[str]:
+    """Markdown lines of Table 3: swing, stability, friction cost and hold-out check of each optimum."""
+    import math as _m
+
+    d = report.details
+    if not any("cost" in rec[n] for rec in d["mass_ratios"] for n in OPTIMUM_FIELDS):
+        return []
+    ho = d.get("holdout")
+    r = d.get("restrictions") or {}
+    restr = ", ".join(x for x in ("stable designs only (max_multiplier <= 1)" if r.get("stable_only") else "",
+                                  f"max swing {r['max_swing_deg']:g} deg" if r.get("max_swing_deg") is not None else "")
+                      if x) or "none"
+    head = (f"hold-out: cycles {ho['cycles'][0]}-{ho['cycles'][-1]} ({ho['n']} fresh cycles; confirmed = interval "
+            "above zero)") if ho else "hold-out check off (--holdout 0)"
+    lines = ["", f"Table 3 - what each optimum costs, and the hold-out check (winner's curse); {head}; "
+             f"candidate restrictions: {restr}", "",
+             "| eps (%) | basis | k_t / c_t | swing max (deg) | max_multiplier | power-loss change % [interval] | "
+             "hold-out severity | hold-out NoI | hold-out ET | hold-out verdict |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    from pistones.analysis.study.holdout import verdict
+
+    for rec in d["mass_ratios"]:
+        for name, basis in zip(OPTIMUM_FIELDS, ("last", "mean")):
+            o = rec[name]
+            if o["na"]:
+                lines.append(f"| {rec['epsilon']:g} | {basis} | NA | | | | | | | |")
+                continue
+            c = o.get("cost") or {}
+            sw = c.get("gamma_amplitude")
+            swing = "-" if not sw else f"{_m.degrees(sw['max']):.1f}" + (" (hold-out)" if sw.get("source") == "holdout" else "")
+            mm = c.get("max_multiplier")
+            mm_t = "-" if mm is None else f"{mm:.3f}" + ("" if c.get("stable") else " unstable")
+            h = o.get("holdout")
+            cells = [_interval_text(((h or {}).get("improvements") or {}).get(g)) if h else "-" for g in GROUP_NAMES]
+            lines.append(f"| {rec['epsilon']:g} | {basis} | {_design(o)} | {swing} | {mm_t} | "
+                         f"{_interval_text(c.get('power_loss_change'))} | " + " | ".join(cells) +
+                         f" | {verdict(h) if ho else '-'} |")
+    return lines
 
 
 def tables_csv(report: StudyReport) -> tuple[str, str]:

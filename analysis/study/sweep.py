@@ -48,9 +48,11 @@ from pistones.models.params import ParameterError, Params
 #: version of the run-file layout and of the hashed input description
 SCHEMA = 1
 
-#: metrics a run stores per evaluated cycle (those the backend provides)
+#: metrics a run stores per evaluated cycle (those the backend provides; ``gamma_amplitude``,
+#: max |gamma| per cycle in rad, once the backend records it: docs/model.md s.11)
 METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
-           "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean")
+           "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean",
+           "gamma_amplitude")
 
 BACKENDS = ("ode", "exudyn")
 

@@ -14,7 +14,7 @@ def test_simulate_writes_contract_outputs(tmp_path, capsys):
     rc = main(["simulate", "--backend", "ode", "--nes", "--cycles", "4", "--compare", "--out", str(out)])
     assert rc == 0
     doc = json.loads((out / "summary.json").read_text())
-    for k in ("params", "backend", "rpm", "cycles", "metrics", "metrics_last10", "timing"):
+    for k in ("params", "backend", "rpm", "cycles", "metrics", "metrics_stats", "timing"):
         assert k in doc
     assert doc["backend"] == "ode" and doc["cycles"] == 4 and doc["rpm"] == 3000
     for k in ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom", "et_ts", "et_ats",
@@ -33,7 +33,9 @@ def test_simulate_writes_contract_outputs(tmp_path, capsys):
 def test_one_cycle_is_valid(tmp_path):
     assert main(["simulate", "--backend", "ode", "--cycles", "1", "--no-plots", "--out", str(tmp_path / "one")]) == 0
     doc = json.loads((tmp_path / "one" / "summary.json").read_text())
-    assert doc["metrics_last10"]["noi_top"]["n"] == 1
+    assert doc["metrics_stats"]["noi_top"]["n"] == 1
+    assert doc["metrics_stats"]["cycles"] == [1]
+    assert set(doc["metrics_stats"]["noi_top"]) == {"mean", "std", "n", "ci_low", "ci_high"}
 
 
 def test_default_backend_is_exudyn_with_the_same_outputs(tmp_path):

@@ -2,7 +2,7 @@
 
 >>> from pistones.models import default_params
 >>> res = simulate(default_params(), nes=True)          # 60 cycles at 3000 rpm
->>> res.metrics["noi_top"], res.metrics_last()["noi_top"]["mean"]
+>>> res.metrics["noi_top"], res.metrics_stats()["noi_top"]["mean"]
 
 ``store`` picks the cycles kept on the output grid (``"default"``: the first and the last
 three, docs/model.md s.11; ``"all"``, ``"last"`` (last three), ``"none"``); ``evaluate`` picks the

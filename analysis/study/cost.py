@@ -1,0 +1,346 @@
+"""What an NES design costs beside its impact improvements (docs/model.md s.5, s.12).
+
+Three numbers a designer needs before trusting an optimum:
+
+- the **swing amplitude** ``gamma_amplitude``: ``max |gamma|`` over each evaluated cycle (rad).
+  The pendulum must have room in the bore, and a large swing means the pendulum is
+  parametrically excited (below);
+- the **largest Floquet multiplier** ``max_multiplier`` of the linearised pendulum at the run's
+  engine speed (docs/model.md s.12): above 1 the pendulum's rest position is unstable in the
+  reciprocating field and it starts to swing whatever ``k_t`` is;
+- the **friction-power change** (%), ``100 (mean P_L,3dof / mean P_L,2dof - 1)`` over the
+  evaluated cycles, with the Welch/delta-method interval of
+  :func:`pistones.analysis.metrics.improvements.group_improvement` (the increase is minus the
+  improvement of ``power_loss_mean``).
+
+The Floquet analysis proper lives in ``pistones.analysis.stability`` (issue 11, item 1);
+this module reaches it through the one adapter :func:`_max_multiplier`, which until that
+package is merged computes the multiplier itself with a plain monodromy integration.
+
+The swing needs per-cycle values. When the backend records ``gamma_amplitude`` among its
+cycle metrics (the direct ODE's in-loop metrics, issue 11 item 2), a run stores it like any
+other metric (``pistones.analysis.study.sweep.METRICS``). Until then :func:`run_task_with_swing`
+computes it from the run's history of the evaluated cycles.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from pistones.models import Params, slider_crank
+
+from pistones.analysis.metrics.improvements import group_improvement
+from pistones.analysis.study.sweep import METRICS, Task, needs_run, read_run, run_task
+
+#: the per-cycle swing metric (rad)
+SWING = "gamma_amplitude"
+
+
+# --------------------------------------------------------------------------- parametric stability
+
+def _max_multiplier(params: Params, epsilon: float, c_t: float, rpm: float) -> float:
+    """Largest |Floquet multiplier| of the linearised pendulum over one crank revolution.
+
+    The one adapter to the Floquet analysis (docs/model.md s.12): when
+    ``pistones.analysis.stability`` is merged this function delegates to it; nothing else in
+    the package computes the multiplier. Placeholder: the monodromy matrix of
+
+        m_t L_t^2 gamma'' + c_t gamma' + m_t L_t (g + x_pin''(theta)) gamma = 0,  theta = omega t
+
+    integrated over ``2 pi / omega`` from the identity (scipy ``solve_ivp``, DOP853, rtol 1e-11),
+    with ``x_pin''`` from the exact slider-crank kinematics. ``k_t`` does not enter (the cubic
+    spring has no linear part).
+
+    Parameters
+    ----------
+    params : Params
+        Engine geometry, gravity, piston mass and pendulum length ``nes.length`` (m).
+    epsilon : float
+        Mass ratio (%).
+    c_t : float
+        Torsion damping (Nms/rad).
+    rpm : float
+        Engine speed (rpm).
+
+    Returns
+    -------
+    float
+        ``max |mu|`` (dimensionless); > 1 means parametrically unstable.
+    """
+    from scipy.integrate import solve_ivp
+
+    m_t = epsilon / 100.0 * params.piston.mass
+    L = params.nes.length
+    omega = rpm * 2.0 * math.pi / 60.0
+    r, l, g = params.engine.crank_radius, params.engine.conrod, params.engine.gravity
+    inertia = m_t * L * L
+
+    def rhs(t, y):
+        xdd = slider_crank(omega * t, omega, r, l)[2]
+        k = m_t * L * (g + xdd)
+        # two columns of the fundamental matrix at once: y = (g1, g1', g2, g2')
+        return [y[1], -(c_t * y[1] + k * y[0]) / inertia, y[3], -(c_t * y[3] + k * y[2]) / inertia]
+
+    T = 2.0 * math.pi / omega
+    sol = solve_ivp(rhs, (0.0, T), [1.0, 0.0, 0.0, 1.0], method="DOP853", rtol=1e-11, atol=1e-13)
+    if not sol.success:  # pragma: no cover - a smooth linear system
+        raise RuntimeError(f"monodromy integration failed: {sol.message}")
+    y = sol.y[:, -1]
+    M = np.array([[y[0], y[2]], [y[1], y[3]]])
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+def max_multiplier_grid(params: Params, epsilon: Sequence[float], c_t: Sequence[float], rpm: float) -> np.ndarray:
+    """:func:`_max_multiplier` over ``epsilon x c_t`` (array of shape (len(epsilon), len(c_t)))."""
+    return np.array([[_max_multiplier(params, float(e), float(c), rpm) for c in c_t] for e in epsilon])
+
+
+# --------------------------------------------------------------------------- swing
+
+@functools.lru_cache(maxsize=4)
+def backend_records_swing(backend: str = "ode") -> bool:
+    """Whether ``backend``'s cycle metrics include ``gamma_amplitude`` (probed with one short NES cycle)."""
+    from pistones.analysis.backends.simulate import simulate
+    from pistones.models import default_params
+
+    if backend != "ode":
+        return False
+    p = default_params().with_values({"run.cycles": 1, "run.stat_cycles": 1})
+    try:
+        return SWING in simulate(p, nes=True, store="none", evaluate="stats").cycle_metrics
+    except Exception:  # a broken backend shows up in the real runs
+        return False
+
+
+def swing_from_history(history, cycles: Sequence[int]) -> list[float | None]:
+    """``max |gamma|`` (rad) of each of ``cycles`` in a stored history (None where not stored)."""
+    cyc = history["cycle"].values
+    gam = np.abs(history["gamma"].values)
+    out = []
+    for c in cycles:
+        sel = cyc == c
+        out.append(float(gam[sel].max()) if sel.any() else None)
+    return out
+
+
+def run_task_with_swing(task: Task) -> dict[str, Any]:
+    """:func:`pistones.analysis.study.sweep.run_task`, plus ``gamma_amplitude`` for NES runs.
+
+    Where the backend records the swing itself this is ``run_task``; otherwise the run keeps
+    the history of every cycle (``store="all"``, about 1 MB per cycle, freed on return) and
+    the swing of each evaluated cycle is taken from it.
+    """
+    if not task.nes or task.backend != "ode" or backend_records_swing(task.backend):
+        return run_task(task)
+    from pistones.analysis.backends.simulate import simulate
+
+    try:
+        res = simulate(task.params, backend=task.backend, nes=True, store="all", evaluate="stats",
+                       pressure=task.pressure)
+    except Exception as exc:  # as run_task: a run that cannot be computed is data
+        return {"status": "failed", "message": f"{type(exc).__name__}: {exc}", "cycles": [], "metrics": {},
+                "solve_s": None, "stats": {}}
+    cm = res.cycle_metrics
+    cycles = [int(c) for c in cm["cycle"].values]
+    metrics = {m: [float(x) if math.isfinite(x) else None for x in cm[m].values] for m in METRICS if m in cm}
+    if res.history is not None:
+        metrics[SWING] = swing_from_history(res.history, cycles)
+    rec = {"status": "ok" if res.success else "failed", "message": str(res.message), "cycles": cycles,
+           "metrics": metrics, "solve_s": float(res.solve_s), "stats": dict(res.stats)}
+    if task.history and res.history is not None:
+        last = sorted(set(res.history["cycle"].values.tolist()))[-3:]
+        rec["history"] = res.history.isel(crank_angle_deg=np.isin(res.history["cycle"].values, last))
+    return rec
+
+
+def needs_swing_run(out_dir: str | Path, task: Task) -> bool:
+    """:func:`.sweep.needs_run`, and also an NES run stored without its swing (a cached run of plain ``run_task``)."""
+    if needs_run(out_dir, task):
+        return True
+    if not task.nes:
+        return False
+    rec = read_run(Path(out_dir), task.key)["result"]
+    return rec["status"] == "ok" and SWING not in rec.get("metrics", {})
+
+
+# --------------------------------------------------------------------------- statistics of run records
+
+def record_cycles(rec: dict, members: Sequence[str]) -> np.ndarray:
+    """(cycles, members) array of a run record's metrics; NaN where a value or metric is missing."""
+    m = rec.get("metrics", {}) if rec else {}
+    n = len(rec.get("cycles", [])) if rec else 0
+    cols = []
+    for name in members:
+        vals = m.get(name)
+        if vals is None or len(vals) != n:
+            return np.full((max(n, 1), len(members)), np.nan)
+        cols.append([np.nan if v is None else float(v) for v in vals])
+    return np.array(cols, dtype=float).T if n else np.full((1, len(members)), np.nan)
+
+
+def _num(x) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def interval(base, design, *, confidence: float = 0.95, increase: bool = False) -> dict[str, Any]:
+    """Multi-cycle improvement of ``design`` over ``base`` (cycles x members arrays) with its interval.
+
+    ``increase=True`` reports the change ``-I_bar`` instead (the power-loss increase, %), its
+    interval flipped accordingly.
+
+    Returns
+    -------
+    dict
+        ``mean``, ``ci_low``, ``ci_high`` (%, None when undefined) and ``significance``
+        (+1 interval above zero, -1 below, 0 otherwise).
+    """
+    st = group_improvement(base, design, confidence=confidence)
+    mean, low, high = float(st.mean), float(st.low), float(st.high)
+    if increase:
+        mean, low, high = -mean + 0.0, -high + 0.0, -low + 0.0
+    sig = 1 if low > 0 else (-1 if high < 0 else 0)
+    return {"mean": _num(mean), "ci_low": _num(low), "ci_high": _num(high), "significance": sig}
+
+
+def power_loss_change(base_cycles, design_cycles, *, confidence: float = 0.95) -> dict[str, Any]:
+    """Friction-power change (%) of a design against the baseline, from per-cycle ``power_loss_mean`` (W)."""
+    return interval(np.asarray(base_cycles, float).reshape(-1, 1), np.asarray(design_cycles, float).reshape(-1, 1),
+                    confidence=confidence, increase=True)
+
+
+def swing_stats(values, confidence: float = 0.95) -> dict[str, Any] | None:
+    """Mean, spread, interval and maximum of per-cycle swing amplitudes (rad); None without values."""
+    from pistones.analysis.metrics.objectives import cycle_statistics
+
+    v = np.asarray([np.nan if x is None else x for x in values], dtype=float)
+    if not np.isfinite(v).any():
+        return None
+    st = cycle_statistics(v, confidence)
+    return {**{k: (_num(x) if k != "n" else int(x)) for k, x in st.items()}, "max": float(np.nanmax(v)),
+            "max_deg": math.degrees(float(np.nanmax(v)))}
+
+
+# --------------------------------------------------------------------------- costs of the selected optima
+
+def sweep_params(ds) -> Params:
+    """The base parameter set a sweep dataset was computed with (from its ``params`` attribute)."""
+    import json
+
+    from pistones.models import default_params
+
+    flat = json.loads(ds.attrs["params"])
+    return default_params().with_values(flat, source="sweep")
+
+
+def _eval_slice(ds, eval_cycles: int | None):
+    n_have = ds.sizes["cycle"]
+    n = n_have if eval_cycles is None else int(eval_cycles)
+    return ds.isel(cycle=slice(n_have - n, n_have))
+
+
+def candidate_mask(ds, params: Params, *, stable_only: bool = False, max_swing_deg: float | None = None,
+                   eval_cycles: int | None = None) -> tuple[np.ndarray | None, dict[str, Any]]:
+    """Designs of a sweep allowed by ``--stable-only`` and ``--max-swing`` (bool over epsilon, k_t, c_t).
+
+    ``stable_only``: the linearised pendulum is parametrically stable at the sweep's speed,
+    ``max_multiplier <= 1`` (:func:`_max_multiplier`; one value per ``epsilon, c_t``).
+    ``max_swing_deg``: the largest ``gamma_amplitude`` over the evaluated cycles is at most
+    that many degrees (needs the sweep's per-cycle ``gamma_amplitude``; designs without it
+    are excluded).
+
+    Returns
+    -------
+    mask : ndarray of bool or None
+        None when nothing is restricted.
+    info : dict
+        The restrictions and how many designs they leave (JSON-ready).
+
+    Raises
+    ------
+    ParameterError
+        ``max_swing_deg`` given but the sweep has no ``gamma_amplitude``, or not in (0, 180].
+    """
+    from pistones.models import ParameterError
+
+    info: dict[str, Any] = {"stable_only": bool(stable_only), "max_swing_deg": max_swing_deg}
+    if not stable_only and max_swing_deg is None:
+        return None, dict(info, n_allowed=None)
+    shape = tuple(ds.sizes[d] for d in ("epsilon", "k_t", "c_t"))
+    mask = np.ones(shape, dtype=bool)
+    rpm = float(ds.attrs.get("rpm", params.engine.rpm))
+    if stable_only:
+        mm = max_multiplier_grid(params, ds["epsilon"].values, ds["c_t"].values, rpm)
+        mask &= (mm <= 1.0)[:, None, :]
+        info["rpm"] = rpm
+    if max_swing_deg is not None:
+        if not (math.isfinite(max_swing_deg) and 0.0 < max_swing_deg <= 180.0):
+            raise ParameterError(f"--max-swing {max_swing_deg!r}: must lie in (0, 180] deg")
+        if SWING not in ds:
+            raise ParameterError(f"--max-swing {max_swing_deg:g}: the sweep's runs do not record {SWING} (the backend "
+                                 "does not provide it yet); use --stable-only, or rerun the sweep with a backend "
+                                 "that records the swing")
+        amp = _eval_slice(ds, eval_cycles)[SWING].transpose("epsilon", "k_t", "c_t", "cycle").values
+        with np.errstate(invalid="ignore"):
+            peak = np.where(np.isfinite(amp).all(axis=-1), np.max(amp, axis=-1), np.nan)
+            mask &= np.isfinite(peak) & (peak <= math.radians(max_swing_deg))
+    info["n_allowed"] = {float(e): int(mask[i].sum()) for i, e in enumerate(ds["epsilon"].values)}
+    return mask, info
+
+
+def optimum_costs(ds, params: Params, eps: float, kt: float, ct: float, *, eval_cycles: int | None = None,
+                  confidence: float = 0.95, holdout: dict | None = None) -> dict[str, Any]:
+    """Swing, parametric stability, friction-power change and penetration of one design of a sweep.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The sweep dataset.
+    params : Params
+        Its base set (:func:`sweep_params`).
+    eps, kt, ct : float
+        The design.
+    eval_cycles : int, optional
+        Evaluated cycles used (default all stored).
+    holdout : dict, optional
+        The design's hold-out record (:func:`.holdout.design_record`): its swing stands in
+        when the sweep has none.
+
+    Returns
+    -------
+    dict
+        ``gamma_amplitude`` (:func:`swing_stats` plus ``source`` ``"sweep"``/``"holdout"``, or
+        None), ``max_multiplier``, ``stable`` (``max_multiplier <= 1``), ``rpm``,
+        ``power_loss_change`` (%, with interval) and ``power_loss_w`` (design mean, W),
+        ``max_penetration`` (m, largest over the evaluated cycles) and ``clearance`` (m).
+    """
+    sub = _eval_slice(ds, eval_cycles)
+    point = sub.sel(epsilon=eps, k_t=kt, c_t=ct)
+    rpm = float(ds.attrs.get("rpm", params.engine.rpm))
+    mm = _max_multiplier(params, eps, ct, rpm)
+    doc: dict[str, Any] = {"max_multiplier": mm, "stable": bool(mm <= 1.0), "rpm": rpm}
+    swing = None
+    if SWING in sub:
+        swing = swing_stats(point[SWING].values, confidence)
+        if swing is not None:
+            swing["source"] = "sweep"
+            swing["cycles"] = [int(c) for c in sub["cycle"].values]
+    if swing is None and holdout and holdout.get("gamma_amplitude"):
+        swing = dict(holdout["gamma_amplitude"], source="holdout", cycles=holdout.get("cycles"))
+    doc[SWING] = swing
+    if "power_loss_mean" in sub and "baseline_power_loss_mean" in sub:
+        doc["power_loss_change"] = power_loss_change(sub["baseline_power_loss_mean"].values,
+                                                     point["power_loss_mean"].values, confidence=confidence)
+        pl = point["power_loss_mean"].values
+        doc["power_loss_w"] = float(np.mean(pl)) if np.isfinite(pl).all() else None
+    else:
+        doc["power_loss_change"] = None
+        doc["power_loss_w"] = None
+    pen = point["max_penetration"].values if "max_penetration" in sub else np.array([np.nan])
+    doc["max_penetration"] = float(np.nanmax(pen)) if np.isfinite(pen).any() else None
+    doc["clearance"] = float(params.contact.clearance)
+    return doc
