@@ -21,7 +21,7 @@ from pistones.models.params import ParameterError
 COMMANDS = [
     "simulate",
     "friction", "speeds",
-    "sweep", "select",
+    "sweep", "select", "sensitivity",
     "reproduce",
     "validate",
     "optimise",

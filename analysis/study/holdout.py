@@ -16,7 +16,6 @@ from the cache and an interrupted one resumes. They also record the swing amplit
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -190,7 +189,3 @@ def verdict(rec: dict | None) -> str:
     if len(ok) == len(GROUPS):
         return "all confirmed"
     return ("confirmed: " + ", ".join(names[g] for g in ok)) if ok else "none confirmed"
-
-
-def _finite(x) -> bool:
-    return x is not None and math.isfinite(float(x))
