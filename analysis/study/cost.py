@@ -71,6 +71,11 @@ def _max_multiplier(params: Params, epsilon: float, c_t: float, rpm: float) -> f
     float
         ``max |mu|`` (dimensionless); > 1 means parametrically unstable.
     """
+    return float(np.max(np.abs(np.linalg.eigvals(_monodromy(params, epsilon, c_t, rpm)))))
+
+
+def _monodromy(params: Params, epsilon: float, c_t: float, rpm: float) -> np.ndarray:
+    """Monodromy matrix (2x2, state ``(gamma, gamma')``) of the placeholder in :func:`_max_multiplier`."""
     from scipy.integrate import solve_ivp
 
     m_t = epsilon / 100.0 * params.piston.mass
@@ -90,8 +95,7 @@ def _max_multiplier(params: Params, epsilon: float, c_t: float, rpm: float) -> f
     if not sol.success:  # pragma: no cover - a smooth linear system
         raise RuntimeError(f"monodromy integration failed: {sol.message}")
     y = sol.y[:, -1]
-    M = np.array([[y[0], y[2]], [y[1], y[3]]])
-    return float(np.max(np.abs(np.linalg.eigvals(M))))
+    return np.array([[y[0], y[2]], [y[1], y[3]]])
 
 
 def max_multiplier_grid(params: Params, epsilon: Sequence[float], c_t: Sequence[float], rpm: float) -> np.ndarray:
