@@ -85,7 +85,10 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
                         "--out", str(out / "validation" / "stats_nes")]],
         "sweep": ["sweep", *par, *sweep, "--workers", str(args.workers), "--quiet",
                   "--out", str(out / "sweep")],
-        "selection": ["select", "--results", str(out / "sweep"), "--out", str(out / "selection")],
+        # the hold-out check reruns the optima for as many fresh cycles as the sweep evaluated
+        "selection": ["select", "--results", str(out / "sweep"), "--out", str(out / "selection"),
+                      *(["--holdout", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
+                      "--workers", str(args.workers), "--quiet"],
         "friction": ["friction", *par, *cyc, "--results", str(out / "selection"), "--out", str(out / "friction")],
         "speeds": ["speeds", *par, *speeds, "--out", str(out / "speeds")],
         "optimise": ["optimise", *par, *cyc, *(["--budget", "40", "--pop-size", "10"] if q else []),
