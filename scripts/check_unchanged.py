@@ -22,7 +22,7 @@ COMMANDS = {
     "sim_exudyn": ["simulate", "--backend", "exudyn", "--nes", "--cycles", "3", "--no-plots"],
     "sweep": ["sweep", "--mass-ratios", "10,20", "--kt", "40:80:40", "--ct", "0.01:0.02:0.01",
               "--cycles", "4", "--eval-cycles", "2", "--workers", "1", "--quiet"],
-    "select": ["select", "--results", "{out}/sweep", "--no-plots"],
+    "select": ["select", "--results", "{out}/sweep", "--no-plots", "--holdout", "0"],
     "friction": ["friction", "--cycles", "3", "--designs", "12.5:80:0.02"],
     "nnm": ["nnm", "--system", "duffing", "--max-steps", "10"],
     "optimise": ["optimise", "--budget", "8", "--pop-size", "4", "--cycles", "3", "--eval-cycles", "2",
