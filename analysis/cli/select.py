@@ -12,8 +12,11 @@ def register(sub) -> None:
     p = sub.add_parser(
         "select", help="select the optimum NES per mass ratio from a sweep; Tables 1-2 and Figs 5-14",
         description="Apply the selection procedure of docs/model.md s.5 to DIR/sweep.nc on the last cycle (the paper) and "
-                    "on the multi-cycle means, with confidence intervals. Writes selection.json, table1.csv, "
-                    "table2.csv, tables.md and figures/ into the results directory (or --out).",
+                    "on the multi-cycle means, with confidence intervals, and report what each optimum costs (swing "
+                    "amplitude, largest Floquet multiplier at the sweep's speed, friction-power change) and whether "
+                    "its improvements are confirmed on fresh hold-out cycles. Writes selection.json, table1.csv, "
+                    "table2.csv, tables.md and figures/ into the results directory (or --out); the hold-out reruns "
+                    "are cached in the results directory's runs/.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--results", required=True, metavar="DIR", help="a 'pistones sweep' output directory")
     p.add_argument("--threshold", type=float, default=0.5,
@@ -77,8 +80,9 @@ def run(args) -> int:
     report = study_report(ds, threshold=args.threshold, confidence=args.confidence, eval_cycles=args.eval_cycles,
                           tie_tol=args.tie_tol, allowed=allowed)
     holdout = None
-    if args.holdout:
-        holdout = _holdout(args, ds, params, optimum_designs(report))
+    designs = optimum_designs(report)
+    if args.holdout and designs:          # nothing selected: nothing to check
+        holdout = _holdout(args, ds, params, designs)
     add_costs(report, ds, params, confidence=args.confidence, eval_cycles=args.eval_cycles, holdout=holdout,
               restrictions=restrictions)
     out = Path(args.out or args.results)
