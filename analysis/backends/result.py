@@ -17,13 +17,15 @@ from pistones.models.params import Params
 
 from pistones.analysis.io import json_safe
 
-#: docs/model.md s.11 metric keys of ``summary.json`` (last cycle), plus the loading-only work
+#: docs/model.md s.11 metric keys of ``summary.json`` (last cycle), plus the loading-only work;
+#: ``gamma_amplitude`` (NES runs) appears where the backend records it
 METRIC_KEYS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
-               "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean")
+               "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean",
+               "gamma_amplitude")
 
 METRIC_UNITS = {"et_acc_max": "m/s^2", "et_acc_min": "m/s^2", "eb_acc_max": "m/s^2", "eb_acc_min": "m/s^2",
                 "noi_top": "1", "noi_bottom": "1", "et_ts": "J", "et_ats": "J", "et_ts_loading": "J",
-                "et_ats_loading": "J", "max_penetration": "m", "power_loss_mean": "W"}
+                "et_ats_loading": "J", "max_penetration": "m", "power_loss_mean": "W", "gamma_amplitude": "rad"}
 
 VARIABLE_UNITS = {"time": "s", "e_t": "m", "e_b": "m", "gamma": "rad", "e_t_dot": "m/s", "e_b_dot": "m/s",
                   "gamma_dot": "rad/s", "e_t_ddot": "m/s^2", "e_b_ddot": "m/s^2", "gamma_ddot": "rad/s^2",

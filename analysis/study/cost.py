@@ -98,6 +98,11 @@ def _monodromy(params: Params, epsilon: float, c_t: float, rpm: float) -> np.nda
     return np.array([[y[0], y[2]], [y[1], y[3]]])
 
 
+def max_multiplier(params: Params, epsilon: float, c_t: float, rpm: float) -> float:
+    """The largest Floquet multiplier of the linearised pendulum (public name of :func:`_max_multiplier`)."""
+    return _max_multiplier(params, epsilon, c_t, rpm)
+
+
 def max_multiplier_grid(params: Params, epsilon: Sequence[float], c_t: Sequence[float], rpm: float) -> np.ndarray:
     """:func:`_max_multiplier` over ``epsilon x c_t`` (array of shape (len(epsilon), len(c_t)))."""
     return np.array([[_max_multiplier(params, float(e), float(c), rpm) for c in c_t] for e in epsilon])

@@ -25,8 +25,8 @@ import numpy as np
 from pistones.models import Params
 
 from pistones.analysis.metrics.improvements import CRITERIA, GROUPS, members
-from pistones.analysis.study.cost import (SWING, interval, needs_swing_run, record_cycles, run_task_with_swing,
-                                          swing_stats)
+from pistones.analysis.study.cost import (SWING, backend_records_swing, interval, needs_swing_run, record_cycles,
+                                          run_task_with_swing, swing_stats)
 from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, run_tasks, task_inputs, task_key, write_run
 
 #: default hold-out length (cycles), as the default ``run.stat_cycles`` (docs/model.md s.5)
@@ -124,6 +124,8 @@ def run_holdout(params: Params, designs: Sequence[tuple[float, float, float]], o
     def done(task: Task, rec: dict) -> None:
         write_run(out_dir, task, inputs[task.key], rec)
 
+    if todo and runner is run_task_with_swing:
+        backend_records_swing()           # probe once here, so forked workers need not
     run_tasks(todo, runner, done, workers=workers, scheduler=scheduler, progress=progress)
     base_rec = (read_run(out_dir, base.key) or {}).get("result", {"status": "failed", "message": "not run"})
     c = params.run.cycles

@@ -30,8 +30,8 @@ import numpy as np
 from pistones.models import ParameterError, Params
 
 from pistones.analysis.metrics.improvements import GROUPS, members
-from pistones.analysis.study.cost import (SWING, _max_multiplier, interval, needs_swing_run, record_cycles,
-                                          run_task_with_swing, swing_stats)
+from pistones.analysis.study.cost import (SWING, backend_records_swing, interval, max_multiplier, needs_swing_run,
+                                          record_cycles, run_task_with_swing, swing_stats)
 from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, run_tasks, task_inputs, task_key, write_run
 
 #: the claims checked (group improvements > 0 and the friction-power verdict)
@@ -175,6 +175,8 @@ def run_sensitivity(params: Params, design: tuple[float, float, float], out_dir:
     def done(task: Task, rec: dict) -> None:
         write_run(out_dir, task, inputs[task.key], rec)
 
+    if todo and runner is run_task_with_swing:
+        backend_records_swing()           # probe once here, so forked workers need not
     run_tasks(todo, runner, done, workers=workers, scheduler=scheduler, progress=progress)
     rows = []
     for label, v, p, bt, dt in pairs:
@@ -221,7 +223,7 @@ def row(label: str, variation: Variation | None, params: Params, design, base_re
     out["clearance"] = float(params.contact.clearance)
     sw = ((rec or {}).get("metrics") or {}).get(SWING)
     out[SWING] = swing_stats(sw, confidence) if (ok and sw is not None) else None
-    out["max_multiplier"] = _max_multiplier(params, design[0], design[2], params.engine.rpm)
+    out["max_multiplier"] = max_multiplier(params, design[0], design[2], params.engine.rpm)
     return out
 
 
