@@ -205,7 +205,7 @@ def test_select_cli_on_a_sweep(tmp_path, capsys):
 
     spec = small_spec(grid=Grid((0.5, 12.5), (10.0, 20.0, 30.0), (0.0, 0.01)))
     run_sweep(spec, tmp_path, workers=1, progress=False, runner=fake_runner)
-    assert main(["select", "--results", str(tmp_path), "--no-plots"]) == 0
+    assert main(["select", "--results", str(tmp_path), "--no-plots", "--holdout", "0"]) == 0
     doc = json.loads((tmp_path / "selection.json").read_text())
     rec = {r["epsilon"]: r for r in doc["mass_ratios"]}
     # fake metrics are the baseline's + epsilon + 100 c_t - k_t/10: at 0.5 % the three c_t = 0 designs
