@@ -70,7 +70,10 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
             sweep = _replace_opt(sweep, opt, val)
     if n:
         sweep = _replace_opt(sweep, "--cycles", n)
-        sweep = _replace_opt(sweep, "--eval-cycles", str(min(int(n), max(2, min(int(n) // 2, 10)))))
+        # as the default 40 of 60 (docs/model.md s.5): drop the first 20 cycles (the transient)
+        # when the run is long enough, else evaluate the second half
+        k = int(n)
+        sweep = _replace_opt(sweep, "--eval-cycles", str(min(40, k - 20) if k >= 24 else max(2, k // 2)))
     speeds = _replace_opt(list(QUICK["speeds"]), "--cycles", n) if q else cyc
     return {
         "histories": ["simulate", "--compare", "--backend", "ode", *par, "--out", str(out / "histories")],
@@ -84,7 +87,10 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
                         "--out", str(out / "validation" / "stats_nes")]],
         "sweep": ["sweep", *par, *sweep, "--workers", str(args.workers), "--quiet",
                   "--out", str(out / "sweep")],
-        "selection": ["select", "--results", str(out / "sweep"), "--out", str(out / "selection")],
+        # the hold-out check reruns the optima for as many fresh cycles as the sweep evaluated
+        "selection": ["select", "--results", str(out / "sweep"), "--out", str(out / "selection"),
+                      *(["--holdout", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
+                      "--workers", str(args.workers), "--quiet"],
         "friction": ["friction", *par, *cyc, "--results", str(out / "selection"), "--out", str(out / "friction")],
         "speeds": ["speeds", *par, *speeds, "--out", str(out / "speeds")],
         "optimise": ["optimise", *par, *cyc, *(["--budget", "40", "--pop-size", "10"] if q else []),

@@ -345,11 +345,13 @@ def _histories_table(out: Path) -> Table | None:
     rows = []
     for k in ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom", "et_ts", "et_ats",
               "power_loss_mean"):
-        sa, sb = a["metrics_last10"].get(k) or {}, b["metrics_last10"].get(k) or {}
+        sa, sb = a["metrics_stats"].get(k) or {}, b["metrics_stats"].get(k) or {}
         rows.append([metric_label(k), sa.get("mean"), sa.get("std"), sb.get("mean"), sb.get("std"),
                      (b.get("improvement_vs_2dof") or {}).get(k)])
-    return Table(["metric (unit)", "2-DOF mean (last 10)", "std", "NES mean", "std", "last-cycle improvement (%)"],
-                 rows, "Per-cycle metrics of the two runs: mean and standard deviation over the last 10 cycles.")
+    cyc = a["metrics_stats"].get("cycles") or []
+    span = f"cycles {cyc[0]}-{cyc[-1]}" if cyc else "evaluated cycles"
+    return Table(["metric (unit)", f"2-DOF mean ({span})", "std", "NES mean", "std", "last-cycle improvement (%)"],
+                 rows, f"Per-cycle metrics of the two runs: mean and standard deviation over {span}.")
 
 
 def _friction_table(fr: dict) -> Table | None:

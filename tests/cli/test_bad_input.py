@@ -150,6 +150,7 @@ BASE = {
                  "--workers", "1"],
     "reproduce": ["--only", "fep", "--cycles", "2"],
     "stability": ["--mass-ratios", "12.5", "--ct", "0.02:0.02:0.01", "--rpm", "3000", "--no-plots"],
+    "sensitivity": ["--cycles", "4", "--vary", "engine.rpm", "--workers", "1", "--quiet", "--no-plots"],
 }
 WITH_PARAMS = ["simulate", "validate", "sweep", "friction", "speeds", "fep", "optimise", "reproduce"]
 WITH_PRESSURE = ["simulate", "validate", "sweep", "friction", "optimise"]
@@ -277,6 +278,11 @@ SPECIFIC = [
     ("stability", ["--mass-ratios", "x"], "'x'"),
     ("stability", ["--mass-ratios", "0"], "0"),
     ("stability", ["--set", "nes.length=-1"], "nes.length"),
+    ("sensitivity", ["--design", "1:2"], "'1:2'"),
+    ("sensitivity", ["--design", "12.5:80:x"], "'12.5:80:x'"),
+    ("sensitivity", ["--vary", "bogus.key"], "'bogus.key'"),
+    ("sensitivity", ["--cycles", "0"], "run.cycles"),
+    ("sensitivity", ["--set", "contact.clearance=1"], "contact.clearance"),
     ("fep", ["--backbone-kt", "abc"], "abc"),
     ("fep", ["--backbone-kt", "-1"], "'-1'"),
     ("fep", ["--backbone-kt", "nan"], "'nan'"),
