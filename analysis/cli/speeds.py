@@ -1,15 +1,8 @@
 """``pistones speeds``: is the NES robust to engine speed? (beyond the paper)
 
-For each engine speed the 2-DOF baseline and one NES design are simulated; the docs/model.md s.5
-improvements ``100 (|V_2dof| - |V_3dof|)/|V_2dof|`` are taken of the **means over the last
-``run.stat_cycles`` cycles** of each metric (single cycles scatter by 15-25 %), averaged
-into mean severity (four values), mean NoI (two) and mean ET (two) improvement, beside
-the % increase of the cycle-mean friction power loss. Writes ``speeds.json`` (one row per
+Runs :func:`pistones.analysis.study.speeds.run_speed` at each ``--rpm`` (the library module says
+how the improvements and their intervals are taken) and writes ``speeds.json`` (one row per
 speed plus a verdict), ``speeds.nc`` (the same over dim ``rpm``) and ``speeds.png``.
-
-Uncertainty: each improvement carries the delta-method standard error and 95 % interval
-of :func:`pistones.analysis.metrics.improvements.group_improvement` (the design study's estimator:
-cycles of a run treated as independent draws, the two runs as independent samples).
 """
 from __future__ import annotations
 

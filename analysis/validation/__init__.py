@@ -8,7 +8,7 @@ against). Loaded on first use.
 """
 from __future__ import annotations
 
-import importlib
+from pistones.analysis._lazy import lazy_exports
 
 #: public name -> module that defines it (relative to this package)
 _LAZY = {
@@ -22,14 +22,4 @@ _LAZY = {
 __all__ = [*_LAZY]
 
 
-def __getattr__(name):
-    # Loaded on first use, so that importing the package stays cheap (PEP 562).
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
