@@ -1,0 +1,107 @@
+"""Rewrite docs/results.md from a `pistones reproduce --out DIR` run: the study's numbers in one generated file.
+
+    python scripts/write_results.py DIR [--out docs/results.md]
+
+Every number in docs/results.md comes from the files of DIR (selection tables with the cost and
+hold-out columns, friction, engine speeds, validation); the page names the command, the commit
+and whether the run was the quick one. Documentation quotes study results from this file only,
+so a rerun followed by this script keeps them true.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _json(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def _commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "models", "analysis", "nnm"], cwd=ROOT,
+                               capture_output=True, text=True).stdout.strip()
+        return out.stdout.strip() + (" (with uncommitted changes)" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _demote(md: str, by: int = 1) -> str:
+    return "\n".join(("#" * by + line) if line.startswith("#") else line for line in md.splitlines())
+
+
+def build(run_dir: Path) -> str:
+    sweep = _json(run_dir / "sweep" / "sweep.json") or {}
+    quick = (sweep.get("n_tasks") or 0) < 1000
+    lines = ["# Study results (generated)", "",
+             f"Written by `python scripts/write_results.py {run_dir.name}` from the outputs of "
+             f"`pistones reproduce {'--quick ' if quick else ''}--out {run_dir.name}` (code version "
+             f"{sweep.get('code_version', 'unknown')}; this page written at commit {_commit()}). "
+             "Do not edit by hand: rerun both commands.", ""]
+    if quick:
+        lines += ["**This is the quick reproduction** (a coarse grid and fewer cycles): its numbers show what the "
+                  "pipeline produces, not the full study's answers. Run `pistones reproduce --out DIR` (the paper's "
+                  "1,323 designs) and this script for those.", ""]
+    if sweep:
+        lines += ["## Sweep", "",
+                  f"{sweep.get('n_tasks')} runs ({sweep.get('n_computed')} computed, {sweep.get('n_cached')} cached, "
+                  f"{sweep.get('n_failed')} failed); tolerance rtol {sweep.get('rtol')} / "
+                  f"atol {sweep.get('atol')} m ({sweep.get('tolerance', '')}).", ""]
+    tables = run_dir / "selection" / "tables.md"
+    if tables.exists():
+        lines += ["## Selection: Tables 1-3 (cost, stability and the hold-out check included)", "",
+                  _demote(tables.read_text(encoding="utf-8")), ""]
+    fr = _json(run_dir / "friction" / "friction.json")
+    if fr:
+        base = fr.get("baseline") or {}
+        st = base.get("power_loss_stats") or base.get("power_loss_last10") or {}
+        lines += ["## Friction power loss", "",
+                  f"2-DOF baseline: {st.get('mean', float('nan')):.1f} W over the evaluated cycles "
+                  f"(paper: {((fr.get('paper') or {}).get('power_2dof_W'))} W).", "",
+                  "| design | increase (%) | 95 % interval |", "|---|---|---|"]
+        for e in (fr.get("nes") or []) + (fr.get("fig19") or []):
+            lo, hi = e.get("increase_pct_low"), e.get("increase_pct_high")
+            inc = e.get("increase_pct")
+            lines.append(f"| {e.get('label')} | {'-' if inc is None else f'{inc:+.1f}'} | "
+                         f"{'-' if lo is None else f'[{lo:+.1f}, {hi:+.1f}]'} |")
+        lines.append("")
+    sp = _json(run_dir / "speeds" / "speeds.json")
+    if sp and sp.get("verdict"):
+        lines += ["## Engine speeds", "", str(sp["verdict"].get("text", "")), ""]
+    for name, label in (("validation", "Validation (Exudyn against the direct ODE)"),):
+        docs = sorted((run_dir / name).rglob("validation.json")) if (run_dir / name).exists() else []
+        if docs:
+            lines += [f"## {label}", "", "| run | max abs de_t (m) | max abs de_b (m) | passed |", "|---|---|---|---|"]
+            for path in docs:
+                v = _json(path) or {}
+                d = v.get("max_abs_diff") or {}
+                lines.append(f"| {path.parent.name} | {d.get('e_t', float('nan')):.2e} | {d.get('e_b', float('nan')):.2e} | "
+                             f"{v.get('passed')} |")
+            lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("run_dir", type=Path, help="a `pistones reproduce --out DIR` folder")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
+    a = ap.parse_args(argv)
+    if not (a.run_dir / "report.html").exists():
+        print(f"write_results: {a.run_dir} is not a finished `pistones reproduce` folder (no report.html)", file=sys.stderr)
+        return 2
+    a.out.write_text(build(a.run_dir), encoding="utf-8")
+    print(f"wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
