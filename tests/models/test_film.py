@@ -315,3 +315,14 @@ def test_direct_ode_refuses_the_uncoupled_film():
 
     with pytest.raises(ParameterError, match="contact.model = 'reynolds'"):
         simulate(P.with_values({"contact.model": "reynolds", "run.cycles": 1, "run.stat_cycles": 1}))
+
+
+def test_no_backend_runs_the_film_dry(tmp_path):
+    """Until the film is coupled, both backends refuse contact.model = reynolds (exit 2, nothing written)."""
+    from pistones.analysis.cli.main import main
+
+    for backend in ("ode", "exudyn"):
+        out = tmp_path / backend
+        assert main(["simulate", "--backend", backend, "--set", "contact.model=reynolds", "--cycles", "1",
+                     "--out", str(out)]) == 2
+        assert not out.exists()

@@ -289,6 +289,9 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     from pistones.analysis.backends.ode.run import add_power_loss, cycle_masks, pressure_table
     from pistones.analysis.metrics.objectives import cycle_metrics_from_history, pendulum_metrics_from_history
 
+    if params.contact.model != "hertz":
+        # the oil film (pistones.models.film) has no Exudyn component yet: refuse, never run dry
+        raise ParameterError(f"contact.model = {params.contact.model!r}: the Exudyn models couple only 'hertz' so far")
     if cycles is not None:
         params = params.with_values({"run.cycles": cycles}, source="run_exudyn")
     n = params.run.cycles
