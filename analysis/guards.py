@@ -33,8 +33,10 @@ MAX_BUDGET = 100_000
 #: wall time of one engine cycle of one run (s), measured (docs/benchmarks.md): the compiled
 #: ODE about 12 ms per cycle, the Exudyn model about 1 s per cycle
 SECONDS_PER_CYCLE = {"ode": 0.012, "exudyn": 1.0}
-#: memory the sweep's parent holds per run (task, hashed inputs, gathered metrics), bytes
-BYTES_PER_TASK = 24_000
+#: memory the sweep's parent holds per run, bytes: measured 8.2 kB per task (Task, Params and
+#: hashed inputs, build_tasks over the paper grid) plus 11 kB per parsed run record held while
+#: gathering (2 evaluated cycles; more with more cycles)
+BYTES_PER_TASK = 20_000
 #: disk a stored run takes (runs/<hash>.json), bytes
 DISK_PER_RUN = 6_000
 #: a write must leave at least this much free beyond its own size
