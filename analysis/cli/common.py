@@ -120,3 +120,31 @@ def add_scale_out_args(group, what: str = "the tasks") -> None:
     ex = group.add_mutually_exclusive_group()
     ex.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: CPU count)")
     ex.add_argument("--scheduler", metavar="tcp://HOST:PORT", help=f"run {what} on this dask.distributed scheduler")
+
+
+def prepare_out_dir(out) -> Path:
+    """Check (before any work) that ``out`` is or can be a directory."""
+    from pistones.analysis.cli.main import UsageError
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {str(out)!r} exists and is not a directory")
+    return out
+
+
+def write_json(path: Path, doc) -> None:
+    """Write ``doc`` as JSON with missing values (NaN) as null, atomically."""
+    from pistones.analysis.io import write_json as _write
+
+    from pistones.analysis.io import json_safe
+
+    _write(path, json_safe(doc))
+
+
+def load_run_params(args):
+    """The shared options' parameter set (a run shorter than ``run.stat_cycles`` evaluates its last half)."""
+    from pistones.analysis.cli.main import UsageError
+
+    if getattr(args, "cycles", None) is not None and args.cycles < 1:
+        raise UsageError(f"--cycles {args.cycles}: must be >= 1")
+    return params_from_args(args)          # short runs: the common rule (cli.common.short_run_rule)

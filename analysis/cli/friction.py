@@ -29,6 +29,7 @@ import numpy as np
 
 from pistones.analysis.io import json_safe
 
+from pistones.analysis.cli.common import load_run_params, prepare_out_dir, write_json
 from pistones.analysis.friction.study import RunLoss, history_dataset, increase, run_loss  # noqa: F401
 from pistones.analysis.study.designs import PAPER_FIG18, PAPER_TABLE1, Design, parse_designs, read_selection  # noqa: F401
 
@@ -36,35 +37,7 @@ from pistones.analysis.study.designs import PAPER_FIG18, PAPER_TABLE1, Design, p
 # --------------------------------------------------------------------------- output helpers
 
 
-def prepare_out_dir(out) -> Path:
-    """Check (before any work) that ``out`` is or can be a directory."""
-    from pistones.analysis.cli.main import UsageError
-
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {str(out)!r} exists and is not a directory")
-    return out
-
-
-def write_json(path: Path, doc) -> None:
-    """Write ``doc`` as JSON with missing values (NaN) as null, atomically."""
-    from pistones.analysis.io import write_json as _write
-
-    _write(path, json_safe(doc))
-
-
 # --------------------------------------------------------------------------- CLI
-
-def load_run_params(args):
-    """The shared options' parameter set (a run shorter than ``run.stat_cycles`` evaluates its last half)."""
-    from pistones.analysis.cli.main import UsageError
-
-    from pistones.analysis.cli.common import params_from_args
-
-    if getattr(args, "cycles", None) is not None and args.cycles < 1:
-        raise UsageError(f"--cycles {args.cycles}: must be >= 1")
-    return params_from_args(args)          # short runs: the common rule (cli.common.short_run_rule)
-
 
 def register(subparsers) -> None:
     """Add the ``friction`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""

@@ -70,10 +70,13 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
             sweep = _replace_opt(sweep, opt, val)
     if n:
         sweep = _replace_opt(sweep, "--cycles", n)
-        # as the default 40 of 60 (docs/model.md s.5): drop the first 20 cycles (the transient)
-        # when the run is long enough, else evaluate the second half
+        # the one short-run rule of every command (cli.common.short_run_rule, docs/model.md s.5):
+        # run.stat_cycles cycles, or the last half of a shorter run; the hold-out reruns as many
+        from pistones.analysis.cli.common import params_from_args
+
+        stat = params_from_args(args, statistics=False).run.stat_cycles
         k = int(n)
-        sweep = _replace_opt(sweep, "--eval-cycles", str(min(40, k - 20) if k >= 24 else max(2, k // 2)))
+        sweep = _replace_opt(sweep, "--eval-cycles", str(stat if k >= stat else max(2, -(-k // 2))))
     speeds = _replace_opt(list(QUICK["speeds"]), "--cycles", n) if q else cyc
     return {
         "histories": ["simulate", "--compare", "--backend", "ode", *par, "--out", str(out / "histories")],

@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 
-from pistones.analysis.cli.friction import load_run_params, prepare_out_dir, write_json
+from pistones.analysis.cli.common import load_run_params, prepare_out_dir, write_json
 from pistones.analysis.study.designs import Design  # noqa: F401
 from pistones.analysis.study.speeds import GROUPS, KEYS, compare, run_speed, verdict  # noqa: F401
 
