@@ -19,7 +19,7 @@ def energy_progress(e_min: float, e_max: float, desc: str, *, enabled: bool = Tr
     from tqdm import tqdm
 
     span = math.log(e_max / e_min)
-    bar = tqdm(total=100, desc=desc, unit="%", leave=False, dynamic_ncols=True,
+    bar = tqdm(total=100, desc=desc, unit="%", leave=False, dynamic_ncols=True, disable=None,  # None: off without a terminal
                bar_format="{desc}: {percentage:3.0f}% of log E |{bar}| {elapsed}<{remaining}")
     done = [0]
 

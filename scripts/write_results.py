@@ -39,13 +39,23 @@ def _demote(md: str, by: int = 1) -> str:
     return "\n".join(("#" * by + line) if line.startswith("#") else line for line in md.splitlines())
 
 
-def build(run_dir: Path) -> str:
+def _code_version(run_dir: Path) -> str:
+    try:
+        import xarray as xr
+
+        with xr.open_dataset(run_dir / "sweep" / "sweep.nc", engine="h5netcdf") as ds:
+            return str(ds.attrs.get("code_version", "unknown"))
+    except Exception:
+        return "unknown"
+
+
+def build(run_dir: Path, commit: str | None = None) -> str:
     sweep = _json(run_dir / "sweep" / "sweep.json") or {}
     quick = (sweep.get("n_tasks") or 0) < 1000
     lines = ["# Study results (generated)", "",
              f"Written by `python scripts/write_results.py {run_dir.name}` from the outputs of "
-             f"`pistones reproduce {'--quick ' if quick else ''}--out {run_dir.name}` (code version "
-             f"{sweep.get('code_version', 'unknown')}; this page written at commit {_commit()}). "
+             f"`pistones reproduce {'--quick ' if quick else ''}--out {run_dir.name}` "
+             f"(run at commit {commit or _commit()}, code version {_code_version(run_dir)}). "
              "Do not edit by hand: rerun both commands.", ""]
     if quick:
         lines += ["**This is the quick reproduction** (a coarse grid and fewer cycles): its numbers show what the "
@@ -94,11 +104,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run_dir", type=Path, help="a `pistones reproduce --out DIR` folder")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
+    ap.add_argument("--commit", help="the commit the reproduce run was made at (default: this checkout's HEAD)")
     a = ap.parse_args(argv)
     if not (a.run_dir / "report.html").exists():
         print(f"write_results: {a.run_dir} is not a finished `pistones reproduce` folder (no report.html)", file=sys.stderr)
         return 2
-    a.out.write_text(build(a.run_dir), encoding="utf-8")
+    a.out.write_text(build(a.run_dir, a.commit), encoding="utf-8")
     print(f"wrote {a.out}")
     return 0
 

@@ -345,7 +345,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=n, desc="exudyn", unit="cycle", leave=False, dynamic_ncols=True)
+            bar = tqdm(total=n, desc="exudyn", unit="cycle", leave=False, dynamic_ncols=True, disable=None)
             cycle_time, shown = T, [0]
 
             def pre_step(mbs_, t):
