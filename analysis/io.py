@@ -65,17 +65,19 @@ def _record(path: Path) -> None:
 
 
 def json_safe(d):
-    """JSON has no NaN: report missing values as None (recursively through dicts)."""
+    """JSON has no NaN or infinity: report them as None (recursively through dicts, lists and tuples)."""
     if isinstance(d, dict):
         return {k: json_safe(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [json_safe(v) for v in d]
     if isinstance(d, float) and not math.isfinite(d):
         return None
     return d
 
 
 def write_json(path: str | Path, doc: Any) -> Path:
-    """JSON with sorted keys (same inputs give the same bytes)."""
-    text = json.dumps(doc, indent=2, sort_keys=True, allow_nan=False) + "\n"
+    """JSON with sorted keys (same inputs give the same bytes); NaN and infinity are written as null."""
+    text = json.dumps(json_safe(doc), indent=2, sort_keys=True, allow_nan=False) + "\n"
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 

@@ -73,7 +73,7 @@ def build(run_dir: Path, commit: str | None = None) -> str:
     fr = _json(run_dir / "friction" / "friction.json")
     if fr:
         base = fr.get("baseline") or {}
-        st = base.get("power_loss_stats") or base.get("power_loss_last10") or {}
+        st = base.get("power_loss_stats") or {}
         lines += ["## Friction power loss", "",
                   f"2-DOF baseline: {st.get('mean', float('nan')):.1f} W over the evaluated cycles "
                   f"(paper: {((fr.get('paper') or {}).get('power_2dof_W'))} W).", "",

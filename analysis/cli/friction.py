@@ -113,7 +113,7 @@ def run(args) -> int:
     doc = {
         "command": "friction", "parameter_set": params.name, "rpm": params.engine.rpm,
         "cycles": params.run.cycles, "stat_cycles": params.run.stat_cycles,
-        "definition": "power_loss_mean: cycle mean of P_L over the last cycle (W); power_loss_last10: "
+        "definition": "power_loss_mean: cycle mean of P_L over the last cycle (W); power_loss_stats: "
                       "mean/std/95 % interval over the last stat_cycles cycles; increase_pct from those means",
         "baseline": base.summary(),
         "nes": [entry(d) for d in nes_designs],

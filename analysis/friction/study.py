@@ -54,7 +54,7 @@ class RunLoss:
         """JSON-ready summary of the run: power loss of the last cycle and its multi-cycle statistics (W)."""
         s = {"label": self.label, "success": self.success, "message": self.message,
              "power_loss_mean": float(self.cycle_power[-1]) if self.cycle_power.size else None,
-             "power_loss_last10": json_safe(self.stats())}
+             "power_loss_stats": json_safe(self.stats())}
         if self.design is not None:
             s.update(mass_ratio=self.design.mass_ratio, k_t=self.design.k_t, c_t=self.design.c_t,
                      source=self.design.source)

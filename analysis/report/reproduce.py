@@ -356,7 +356,7 @@ def _histories_table(out: Path) -> Table | None:
 
 def _friction_table(fr: dict) -> Table | None:
     def row(e, what):
-        st = e.get("power_loss_last10") or {}
+        st = e.get("power_loss_stats") or {}
         inc = e.get("increase_pct")
         lo, hi = e.get("increase_pct_low"), e.get("increase_pct_high")
         design = "2-DOF" if e.get("mass_ratio") is None else f"{e['mass_ratio']:g} %, {e['k_t']:g}, {e['c_t']:g}"

@@ -357,10 +357,10 @@ def test_friction_command_end_to_end(tmp_path):
     res = simulate(p, nes=False, store="last")
     last = res.history.where(res.history["cycle"] == 4, drop=True)
     assert doc["baseline"]["power_loss_mean"] == pytest.approx(friction_from_history(last, p).mean_power, rel=1e-9)
-    assert doc["baseline"]["power_loss_last10"]["n"] == 4
+    assert doc["baseline"]["power_loss_stats"]["n"] == 2      # a 4-cycle run evaluates its last half
     inc = doc["fig19"][0]
     assert inc["increase_pct"] == pytest.approx(
-        100 * (inc["power_loss_last10"]["mean"] / doc["baseline"]["power_loss_last10"]["mean"] - 1), rel=1e-9)
+        100 * (inc["power_loss_stats"]["mean"] / doc["baseline"]["power_loss_stats"]["mean"] - 1), rel=1e-9)
     ds = xr.open_dataset(out / "friction.nc", engine="h5netcdf")
     assert list(ds["run"].values) == ["2dof", "eps12.5_kt80_ct0.02"]
     assert ds["power"].sizes["crank_angle_deg"] == 3 * 7200

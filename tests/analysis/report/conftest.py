@@ -55,13 +55,13 @@ def reproduction(tmp_path, monkeypatch):
                             "optimum": na, "optimum_multicycle": na, "optimum_changes": False}]}
     (out / "selection" / "selection.json").write_text(json.dumps(sel))
     fr = {"rpm": 3000.0, "stat_cycles": 6,
-          "baseline": {"label": "2dof", "power_loss_last10": {"mean": 120.0, "std": 3.0}},
+          "baseline": {"label": "2dof", "power_loss_stats": {"mean": 120.0, "std": 3.0}},
           "nes": [], "fig19": [{"mass_ratio": 12.5, "k_t": 100.0, "c_t": 0.02, "source": "selection.json (last)",
                                 "increase_pct": 2.0, "increase_pct_low": 0.5, "increase_pct_high": 3.5,
-                                "power_loss_last10": {"mean": 122.4, "std": 3.0}}],
+                                "power_loss_stats": {"mean": 122.4, "std": 3.0}}],
           "fig19_paper": [{"mass_ratio": 12.5, "k_t": 80.0, "c_t": 0.02, "source": "paper Table 1",
                            "increase_pct": 3.0, "increase_pct_low": 1.0, "increase_pct_high": 5.0,
-                           "power_loss_last10": {"mean": 123.6, "std": 3.0}}]}
+                           "power_loss_stats": {"mean": 123.6, "std": 3.0}}]}
     (out / "friction" / "friction.json").write_text(json.dumps(fr))
     # the grid of the (absent) sweep.nc, and no live model checks: the report's own logic only
     monkeypatch.setattr(rr, "grid_values", lambda out: (np.array([20.0, 60.0, 100.0]), np.array([0.01, 0.02, 0.03])))
