@@ -48,6 +48,7 @@ import numpy as np
 from pistones.models.params import ParameterError, Params
 
 from pistones.analysis.metrics.improvements import ET, NOI, SEVERITY, group_improvement
+from pistones.analysis.study.cost import record_cycles
 from pistones.analysis.study.sweep import (Task, needs_run, run_tasks, code_version, pressure_id, read_run, run_task,
                     task_inputs, task_key, write_run)
 
@@ -550,17 +551,8 @@ class DesignEvaluator:
         return out, {"computed": computed, "cached": cached}
 
 
-def _cycles_array(rec: dict, members: Sequence[str]) -> np.ndarray:
-    """(cycles, members) array of a run record's metrics; NaN where missing."""
-    m = rec.get("metrics", {})
-    n = len(rec.get("cycles", []))
-    cols = []
-    for name in members:
-        vals = m.get(name)
-        if vals is None or len(vals) != n:
-            return np.full((max(n, 1), len(members)), np.nan)
-        cols.append([np.nan if v is None else float(v) for v in vals])
-    return np.array(cols, dtype=float).T if n else np.full((1, len(members)), np.nan)
+# (cycles, members) array of a run record's metrics, NaN where missing: the one helper of the cost module
+_cycles_array = record_cycles
 
 
 def objectives(base_rec: dict, rec: dict, *, confidence: float = 0.95) -> tuple[dict, float]:
