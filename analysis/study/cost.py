@@ -131,6 +131,30 @@ def needs_swing_run(out_dir: str | Path, task: Task) -> bool:
     return rec["status"] == "ok" and SWING not in rec.get("metrics", {})
 
 
+def run_cached(out_dir: str | Path, tasks, inputs: dict, runner, *, workers=None, scheduler=None,
+               progress: bool = True) -> tuple[int, int]:
+    """Run the ``tasks`` without a usable stored record (swing included) and store each record.
+
+    Returns ``(computed, cached)``: how many distinct tasks ran now and how many came from the cache.
+
+    ``inputs`` maps task key to its hashed input description; records go to ``out_dir/runs``
+    through the sweep's cache, so a killed rerun resumes where it stopped.
+    """
+    from pistones.analysis.study.sweep import run_tasks, write_run
+
+    out_dir = Path(out_dir)
+    unique = {t.key: t for t in tasks}
+    todo = [t for t in unique.values() if needs_swing_run(out_dir, t)]
+
+    def done(task: Task, rec: dict) -> None:
+        write_run(out_dir, task, inputs[task.key], rec)
+
+    if todo and runner is run_task_with_swing:
+        backend_records_swing()           # probe once here, so forked workers need not
+    run_tasks(todo, runner, done, workers=workers, scheduler=scheduler, progress=progress)
+    return len(todo), len(unique) - len(todo)
+
+
 # --------------------------------------------------------------------------- statistics of run records
 
 def record_cycles(rec: dict, members: Sequence[str]) -> np.ndarray:

@@ -25,9 +25,9 @@ import numpy as np
 from pistones.models import Params
 
 from pistones.analysis.metrics.improvements import CRITERIA, GROUPS, members
-from pistones.analysis.study.cost import (SWING, backend_records_swing, interval, needs_swing_run, record_cycles,
+from pistones.analysis.study.cost import (run_cached, SWING, interval, record_cycles,
                                           run_task_with_swing, swing_stats)
-from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, run_tasks, task_inputs, task_key, write_run
+from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, task_inputs, task_key
 
 #: default hold-out length (cycles), as the default ``run.stat_cycles`` (docs/model.md s.5)
 DEFAULT_HOLDOUT = 40
@@ -118,22 +118,15 @@ def run_holdout(params: Params, designs: Sequence[tuple[float, float, float]], o
     (out_dir / "histories").mkdir(exist_ok=True)
     base, tasks, inputs = build_holdout_tasks(params, designs, n, backend=backend, pressure=pressure, model=model,
                                               model_sha=model_sha)
-    unique = {t.key: t for t in [base, *tasks.values()]}
-    todo = [t for t in unique.values() if needs_swing_run(out_dir, t)]
-
-    def done(task: Task, rec: dict) -> None:
-        write_run(out_dir, task, inputs[task.key], rec)
-
-    if todo and runner is run_task_with_swing:
-        backend_records_swing()           # probe once here, so forked workers need not
-    run_tasks(todo, runner, done, workers=workers, scheduler=scheduler, progress=progress)
+    n_computed, n_cached = run_cached(out_dir, [base, *tasks.values()], inputs, runner, workers=workers, scheduler=scheduler,
+               progress=progress)
     base_rec = (read_run(out_dir, base.key) or {}).get("result", {"status": "failed", "message": "not run"})
     c = params.run.cycles
     out = {d: design_record(base_rec, (read_run(out_dir, t.key) or {}).get("result"), confidence=confidence)
            for d, t in tasks.items()}
     return HoldoutResult(n=int(n), cycles=list(range(c + 1, c + n + 1)),
                          baseline={"key": base.key, "status": base_rec.get("status"), "message": base_rec.get("message")},
-                         designs=out, n_computed=len(todo), n_cached=len(unique) - len(todo))
+                         designs=out, n_computed=n_computed, n_cached=n_cached)
 
 
 def design_record(base_rec: dict, rec: dict | None, *, confidence: float = 0.95) -> dict[str, Any]:

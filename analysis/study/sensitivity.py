@@ -30,9 +30,9 @@ import numpy as np
 from pistones.models import ParameterError, Params
 
 from pistones.analysis.metrics.improvements import GROUPS, members
-from pistones.analysis.study.cost import (SWING, backend_records_swing, interval, max_multiplier, needs_swing_run,
+from pistones.analysis.study.cost import (run_cached, SWING, interval, max_multiplier,
                                           record_cycles, run_task_with_swing, swing_stats)
-from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, run_tasks, task_inputs, task_key, write_run
+from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, task_inputs, task_key
 
 #: the claims checked (group improvements > 0 and the friction-power verdict)
 CLAIMS = ("severity", "noi", "et", "power_loss_change")
@@ -172,15 +172,8 @@ def run_sensitivity(params: Params, design: tuple[float, float, float], out_dir:
     sets = [("nominal", None, params)] + [(v.label, v, v.apply(params)) for v in variations]
     pairs = [(label, v, p, _task(p, False, design, code=code, pid=pid, pressure=pressure, inputs=inputs),
               _task(p, True, design, code=code, pid=pid, pressure=pressure, inputs=inputs)) for label, v, p in sets]
-    unique = {t.key: t for *_, b, d in pairs for t in (b, d)}
-    todo = [t for t in unique.values() if needs_swing_run(out_dir, t)]
-
-    def done(task: Task, rec: dict) -> None:
-        write_run(out_dir, task, inputs[task.key], rec)
-
-    if todo and runner is run_task_with_swing:
-        backend_records_swing()           # probe once here, so forked workers need not
-    run_tasks(todo, runner, done, workers=workers, scheduler=scheduler, progress=progress)
+    n_computed, n_cached = run_cached(out_dir, [t for *_, b, d in pairs for t in (b, d)], inputs, runner, workers=workers, scheduler=scheduler,
+               progress=progress)
     rows = []
     for label, v, p, bt, dt in pairs:
         b = (read_run(out_dir, bt.key) or {}).get("result")
@@ -192,7 +185,7 @@ def run_sensitivity(params: Params, design: tuple[float, float, float], out_dir:
                 "pressure": pid, "parameter_set": params.name,
                 "nominal_values": {v.key: float(params.get(v.key)) for v in variations}}
     return SensitivityResult(design=design, nominal=nominal, rows=varied, claims=claims(nominal, varied),
-                             settings=settings, n_computed=len(todo), n_cached=len(unique) - len(todo))
+                             settings=settings, n_computed=n_computed, n_cached=n_cached)
 
 
 def row(label: str, variation: Variation | None, params: Params, design, base_rec: dict | None,
