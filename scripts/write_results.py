@@ -39,6 +39,24 @@ def _demote(md: str, by: int = 1) -> str:
     return "\n".join(("#" * by + line) if line.startswith("#") else line for line in md.splitlines())
 
 
+def _report_section(report: Path, anchor: str) -> str:
+    """The body of one section of a reproduce ``report.md`` (between its anchor's heading and the next)."""
+    if not report.exists():
+        return ""
+    lines = report.read_text(encoding="utf-8").splitlines()
+    try:
+        i = lines.index(f'<a id="{anchor}"></a>')
+    except ValueError:
+        return ""
+    body = []
+    for ln in lines[i + 1:]:
+        if ln.startswith("<a id="):
+            break
+        if not ln.startswith("## "):
+            body.append(ln)
+    return "\n".join(body).strip()
+
+
 def _code_version(run_dir: Path) -> str:
     try:
         import xarray as xr
@@ -61,6 +79,9 @@ def build(run_dir: Path, commit: str | None = None) -> str:
         lines += ["**This is the quick reproduction** (a coarse grid and fewer cycles): its numbers show what the "
                   "pipeline produces, not the full study's answers. Run `pistones reproduce --out DIR` (the paper's "
                   "1,323 designs) and this script for those.", ""]
+    verdicts = _report_section(run_dir / "report.md", "verdicts")
+    if verdicts:
+        lines += ["## Verdicts (the report's table)", "", verdicts, ""]
     if sweep:
         lines += ["## Sweep", "",
                   f"{sweep.get('n_tasks')} runs ({sweep.get('n_computed')} computed, {sweep.get('n_cached')} cached, "
@@ -70,6 +91,24 @@ def build(run_dir: Path, commit: str | None = None) -> str:
     if tables.exists():
         lines += ["## Selection: Tables 1-3 (cost, stability and the hold-out check included)", "",
                   _demote(tables.read_text(encoding="utf-8")), ""]
+    st = _json(run_dir / "stability" / "stability.json")
+    if st:
+        cd = st.get("critical_damping") or {}
+        lines += ["## Parametric stability of the pendulum", ""]
+        if cd.get("slope") is not None:
+            lines += [f"Critical damping at {cd.get('rpm', 0):g} rpm: c_t,crit = {cd['slope']:.5f} x epsilon "
+                      f"(Nms/rad, epsilon in %; largest relative residual of the fit {cd.get('max_relative_residual', 0):.2g}); "
+                      f"{st.get('n_unstable')} of {st.get('n_cases')} grid cases unstable.", ""]
+        lines += ["| design | epsilon (%) | k_t | c_t | rpm | max abs(mu) | c_t / c_t,crit |", "|---|---|---|---|---|---|---|"]
+        for o in st.get("optima") or []:
+            r = o.get("damping_ratio_to_critical")
+            lines.append(f"| {o.get('label')} | {o.get('epsilon'):g} | {o.get('k_t', float('nan')):g} | {o.get('c_t'):g} | "
+                         f"{o.get('rpm'):g} | {o.get('max_multiplier', float('nan')):.3f} | "
+                         f"{'-' if r is None else f'{r:.2f}'} |")
+        lines.append("")
+    sens = run_dir / "sensitivity" / "sensitivity.md"
+    if sens.exists():
+        lines += ["## Sensitivity to the estimated data", "", _demote(sens.read_text(encoding="utf-8")), ""]
     fr = _json(run_dir / "friction" / "friction.json")
     if fr:
         base = fr.get("baseline") or {}

@@ -24,6 +24,10 @@ PAPER_CLAIMS = [
     ("na15", "No design improves all eight criteria at 15 % mass ratio (Table 1: NA)"),
     ("power", "The NES increases the mean friction power loss by 6 % (12.5 %) and 12 % (20 %)"),
     ("speed", "The NES is robust to engine speed"),
+    ("stable", "(Beyond the paper) The optima keep the pendulum parametrically stable, so the cubic spring, "
+               "not a parametric swing, does the work"),
+    ("sensitivity", "(Beyond the paper) The default design's improvements survive the uncertainty of the "
+                    "estimated engine data"),
     ("pareto", "(Beyond the paper) A continuous multi-objective search finds designs that dominate the grid optima"),
     ("fep", "The 12.5 %, k_t = 80 backbone crosses the dense region of the energy-wavelet cloud"),
 ]
@@ -46,7 +50,8 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-STAGES = ["histories", "validation", "sweep", "selection", "friction", "speeds", "optimise", "fep"]
+STAGES = ["histories", "validation", "sweep", "selection", "stability", "friction", "sensitivity", "speeds",
+          "optimise", "fep"]
 
 
 def _argv_params(args) -> list[str]:
@@ -94,7 +99,13 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
         "selection": ["select", "--results", str(out / "sweep"), "--out", str(out / "selection"),
                       *(["--holdout", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
                       "--workers", str(args.workers), "--quiet"],
+        # the Floquet chart with the selection's optima marked and the boundary on its contour maps
+        "stability": ["stability", *par, "--results", str(out / "selection"), "--quiet", "--out", str(out / "stability")],
         "friction": ["friction", *par, *cyc, "--results", str(out / "selection"), "--out", str(out / "friction")],
+        # the default design (the paper's 12.5 % optimum) against every estimated parameter varied in turn
+        "sensitivity": ["sensitivity", *par, *cyc, *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]]
+                                                     if "--eval-cycles" in sweep else []),
+                        "--workers", str(args.workers), "--quiet", "--out", str(out / "sensitivity")],
         "speeds": ["speeds", *par, *speeds, "--out", str(out / "speeds")],
         "optimise": ["optimise", *par, *cyc, *(["--budget", "40", "--pop-size", "10"] if q else []),
                      *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
@@ -168,6 +179,9 @@ def run(args) -> int:
         if stage == "friction" and not _has_optimum(out / "selection"):
             # no feasible optimum on this grid: Fig 19 falls back to the paper's Table 1 designs
             i = argvs[0].index("--results")
+            argvs = [argvs[0][:i] + argvs[0][i + 2:]]
+        if stage == "stability" and not (out / "selection" / "selection.json").is_file():
+            i = argvs[0].index("--results")            # no selection to mark: the chart alone
             argvs = [argvs[0][:i] + argvs[0][i + 2:]]
         if argvs[0][0] not in COMMANDS:
             record[stage] = {"status": "unavailable", "seconds": 0.0,

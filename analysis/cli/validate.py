@@ -13,7 +13,10 @@ def register(sub) -> None:
     p = sub.add_parser(
         "validate", help="compare the Exudyn backend with the direct ODE (overlays, differences, table)",
         description="Run both backends on identical inputs. Writes DIR/validation.json (max |de_t|, |de_b| over "
-                    "the first power stroke, per-cycle statistics, wall times), DIR/validation.md and overlay plots.",
+                    "the first power stroke, per-cycle statistics, wall times), DIR/validation.md and overlay plots. "
+                    "With --film: the Reynolds film solver against exact solutions instead (DIR/film_validation.json "
+                    "with slider_load_rel_error, slider_center_rel_error, squeeze_load_rel_error, "
+                    "convergence_order; docs/lubrication.md).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     add_param_args(p)
     p.add_argument("--tight", action="store_true",
@@ -24,6 +27,9 @@ def register(sub) -> None:
                         "fixed-step generalized-alpha")
     p.add_argument("--step", type=float, metavar="DEG", help="Exudyn GA step in deg (default: from solver.rtol)")
     p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script")
+    p.add_argument("--film", action="store_true",
+                   help="validate the skirt's Reynolds film solver instead: plane slider and squeeze film against "
+                        "exact solutions, grid refinement, the reduced model against a fine solve")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=run)
@@ -39,6 +45,8 @@ def run(args) -> int:
     from pistones.analysis.cli.main import UsageError
 
     params = params_from_args(args)
+    if args.film:
+        return _film(args, params)
     pressure = pressure_from_args(args)
     if args.model is not None and not Path(args.model).is_file():
         raise UsageError(f"--model {args.model!r}: no such file")
@@ -91,6 +99,73 @@ def run(args) -> int:
               f"power stroke (see {out / 'validation.md'})", file=sys.stderr)
         return 1
     return 0
+
+
+def _film(args, params) -> int:
+    """``validate --film``: the film solver's checks (film_validation.json, .md, figures); exit 1 if one fails."""
+    from pistones.analysis.cli.main import UsageError
+
+    given = [opt for opt, on in (("--tight", args.tight), ("--nes", args.nes), ("--model", args.model is not None),
+                                 ("--step", args.step is not None), ("--cycles", args.cycles is not None),
+                                 ("--formulation", args.formulation != "minimal")) if on]
+    if given:
+        raise UsageError(f"{given[0]} does not apply to --film (the film checks run the solver alone, no model)")
+    from pistones.analysis.io import save_figure, write_json, write_text
+    from pistones.analysis.validation.film import film_validation_document
+
+    doc = film_validation_document(params)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "film_validation.json", doc)
+    write_text(out / "film_validation.md", _film_markdown(doc))
+    if not args.no_plots:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from pistones.analysis.plots.film import plot_film_convergence, plot_film_maps
+        from pistones.models.film import skirt_film
+
+        save_figure(out / "film_convergence.png", plot_film_convergence(doc["convergence"]))
+        c, sig = params.contact.clearance, params.friction.sigma
+        # three skirt states of a stroke: centred and sliding, tilted onto TS with squeeze, pushed onto ATS
+        states = [((0.0, 0.0, 0.0, 0.0, 8.0), "centred, U = 8 m/s"),
+                  ((c - 2 * sig, 0.3 * c, 0.01, 0.0, 8.0), "top near TS, e_t' = 10 mm/s, U = 8 m/s"),
+                  ((-0.5 * c, -(c - 2 * sig), 0.0, -0.01, -6.0), "bottom near ATS, e_b' = -10 mm/s, U = -6 m/s")]
+        res = [skirt_film(params, *st) for st, _ in states]
+        save_figure(out / "film_maps.png", plot_film_maps(res, [lab for _, lab in states]))
+    print(f"film solver: slider load {doc['slider_load_rel_error']:.1e}, centre {doc['slider_center_rel_error']:.1e}, "
+          f"squeeze {doc['squeeze_load_rel_error']:.1e} (relative errors), order {doc['convergence_order']:.2f}; "
+          f"reduced model {'within' if doc['reduced_model']['passed'] else 'OUTSIDE'} its tolerance -> {out}")
+    if not doc["passed"]:
+        bad = [k for k, c in doc["checks"].items() if not c["passed"]] + ([] if doc["reduced_model"]["passed"]
+                                                                          else ["reduced_model"])
+        print(f"pistones: validate --film: FAILED: {', '.join(bad)} (see {out / 'film_validation.md'})",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def _film_markdown(doc) -> str:
+    sl, sq = doc["cases"]["slider"], doc["cases"]["squeeze"]
+    lines = ["# Validation of the skirt's Reynolds film solver", "",
+             "| check | case | value | tolerance | verdict |", "|---|---|---|---|---|"]
+    case = {"slider_load_rel_error": f"plane slider, h_in/h_out = {1 + sl['k']:g}, {sl['intervals']} intervals",
+            "slider_center_rel_error": "same, centre of pressure",
+            "squeeze_load_rel_error": f"parallel plates {sq['a'] * 1e3:g} x {sq['b'] * 1e3:g} mm, "
+                                      f"{sq['intervals'][0]} x {sq['intervals'][1]} intervals, exact series",
+            "convergence_order": "squeeze load error on " + ", ".join(map(str, doc["convergence"]["n"])) + " intervals"}
+    for k, c in doc["checks"].items():
+        tol = c["tolerance"]
+        tol = f"{tol[0]:g} .. {tol[1]:g}" if isinstance(tol, list) else f"<= {tol:g}"
+        lines.append(f"| {k} | {case[k]} | {c['value']:.3g} | {tol} | {'pass' if c['passed'] else 'FAIL'} |")
+    r = doc["reduced_model"]
+    lines += ["", f"Reduced model (grid {r['grid'][0]} x {r['grid'][1]}, Richardson {'on' if r['richardson'] else 'off'})"
+              f" against the fine solve ({r['fine_grid'][0]} x {r['fine_grid'][1]}) over {r['n_states']} skirt states:", "",
+              "| quantity | largest error | tolerance |", "|---|---|---|"]
+    for k, tol in r["tolerance"].items():
+        lines.append(f"| {k} | {r[k]:.3g} | {tol:g} |")
+    lines += ["", f"All checks: {'pass' if doc['passed'] else 'FAIL'}. Definitions: docs/lubrication.md s.3."]
+    return "\n".join(lines) + "\n"
 
 
 def _markdown(comp, doc) -> str:

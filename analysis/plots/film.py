@@ -10,7 +10,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["plot_film_maps"]
+__all__ = ["plot_film_maps", "plot_film_convergence"]
 
 _SIDE_LABELS = ("thrust side (TS)", "anti-thrust side (ATS)")
 
@@ -78,4 +78,38 @@ def plot_film_maps(results, labels: Sequence[str] | None = None, *, fig=None,
         if labels is not None:
             axes[row, 0].annotate(labels[row], (0.0, 1.18), xycoords="axes fraction", fontsize=10,
                                   fontweight="bold")
+    return fig
+
+
+def plot_film_convergence(convergence: dict, *, fig=None):
+    """Grid refinement of the film solver: squeeze-load error against grid spacing (log-log).
+
+    Parameters
+    ----------
+    convergence : dict
+        :func:`pistones.analysis.validation.film.convergence_study`'s result (``n``,
+        ``rel_error``, ``order``).
+    fig : matplotlib.figure.Figure, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    n = np.asarray(convergence["n"], float)
+    err = np.asarray(convergence["rel_error"], float)
+    if fig is None:
+        fig = plt.figure(figsize=(5.5, 4), constrained_layout=True)
+    else:
+        fig.clear()
+    ax = fig.subplots()
+    ax.loglog(n, err, "o-", label=f"finite volumes (observed order {convergence['order']:.2f})")
+    ref = err[0] * (n[0] / n) ** 2                 # the second-order slope through the coarsest point
+    ax.loglog(n, ref, "k--", lw=0.8, label="second order")
+    ax.set_xlabel("intervals along the short plate side")
+    ax.set_ylabel("relative error of the squeeze load")
+    ax.set_title("Squeeze film between parallel plates: grid refinement", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
     return fig

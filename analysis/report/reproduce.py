@@ -64,8 +64,8 @@ def _verification(params: Params) -> list[list]:
 
 def _verdict_cell(text: str) -> Cell:
     t = text.lower()
-    cls = ("bad" if t.startswith(("fail", "not reproduced")) else
-           "good" if t.startswith(("pass", "reproduced")) else
+    cls = ("bad" if t.startswith(("fail", "not reproduced", "no")) and not t.startswith("not testable") else
+           "good" if t.startswith(("pass", "reproduced", "yes")) else
            "warn" if t.startswith(("partly", "differs")) else "")
     return Cell(text, ("verdict " + cls).strip())
 
@@ -158,7 +158,7 @@ def _claims(out: Path, claims) -> list[list]:
     for key, text in claims:
         verdict, why = "not testable", "stage output missing"
         if key in ("severity", "noi", "et") and recs:
-            sig = tot = 0
+            sig = tot = conf = checked = 0
             for r in recs:
                 o = r.get("optimum_multicycle") or {}
                 if o.get("na"):
@@ -167,11 +167,26 @@ def _claims(out: Path, claims) -> list[list]:
                 if st is None:
                     continue
                 tot += 1
-                sig += (st.get("ci_low") or -1) > 0
+                ok = (st.get("ci_low") or -1) > 0
+                sig += ok
+                ho = o.get("holdout")
+                if ok and ho and ho.get("status", "ok") == "ok" and "confirmed" in ho:
+                    checked += 1
+                    conf += bool(ho["confirmed"].get(key))
+            ho_doc = sel.get("holdout") or {}
             if tot:
-                verdict = "reproduced" if sig == tot else ("partly reproduced" if sig else "not reproduced")
+                # the winner's-curse check: a significant improvement of a design picked as the best of
+                # many counts only where the fresh cycles of the hold-out confirm it
+                good = conf if checked == sig and ho_doc else sig
+                verdict = "reproduced" if good == tot else ("partly reproduced" if good else "not reproduced")
                 why = (f"{sig} of {tot} multi-cycle optima improve it significantly (95 % interval above zero, "
                        f"last-{sel.get('eval_cycles')}-cycle means; table below)")
+                if ho_doc and sig:
+                    cyc = ho_doc.get("cycles") or []
+                    why += (f"; {conf} of {sig} confirmed on {ho_doc.get('n')} fresh cycles"
+                            + (f" ({cyc[0]}-{cyc[-1]})" if cyc else "") + " (the hold-out check)")
+                elif sig:
+                    why += "; no hold-out check ran (select --holdout 0), so a winner's curse is not excluded"
             else:
                 verdict = "not reproduced"
                 why = "no design passes the all-criteria filter at any mass ratio of this grid (every optimum NA)"
@@ -209,11 +224,69 @@ def _claims(out: Path, claims) -> list[list]:
                        f"design the search found with {op.get('n_simulations')} simulations"
                        + (f" ({', '.join(dom)})" if dom else "")
                        + "; single estimates, compare the intervals in pareto.csv before trusting a dominance")
+        elif key == "stable" and recs:
+            verdict, why = _stability_claim(recs, read_json(out / "stability" / "stability.json"))
+        elif key == "sensitivity":
+            verdict, why = _sensitivity_claim(read_json(out / "sensitivity" / "sensitivity.json"))
         elif key == "fep":
             verdict, why = "not testable", ("a qualitative reading of a figure: the FEP and the cloud are drawn in "
                                             "the frequency-energy section for inspection")
         rows.append([text, _verdict_cell(verdict), why])
     return rows
+
+
+def _optima_with_cost(recs) -> list[tuple[str, dict]]:
+    """(label, optimum) of every selected optimum that carries its cost record, multi-cycle basis first."""
+    out = []
+    for r in recs:
+        for field, basis in (("optimum_multicycle", "multi-cycle"), ("optimum", "last-cycle")):
+            o = r.get(field) or {}
+            if not o.get("na") and o.get("cost"):
+                out.append((f"{r['epsilon']:g} % ({basis}: {o['k_t']:g}, {o['c_t']:g})", o))
+                break
+    return out
+
+
+def _stability_claim(recs, stab: dict | None) -> tuple[str, str]:
+    """Verdict on whether the optima keep the pendulum parametrically stable (docs/stability.md)."""
+    opts = _optima_with_cost(recs)
+    if not opts:
+        return "not testable", "no optimum carries a cost record (no design selected, or select ran without costs)"
+    unstable = [(lab, o["cost"]) for lab, o in opts if o["cost"].get("stable") is False]
+    swings = [(o["cost"].get("gamma_amplitude") or {}).get("max_deg") for _, o in opts]
+    swings = [v for v in swings if v is not None]
+    plc = [(o["cost"].get("power_loss_change") or {}).get("mean") for _, o in opts]
+    plc = [v for v in plc if v is not None]
+    why = (f"{len(unstable)} of {len(opts)} optima sit where the linearised pendulum is parametrically unstable "
+           f"(max abs(mu) > 1 at their rpm"
+           + (": " + ", ".join(f"{lab} {c['max_multiplier']:.2f}" for lab, c in unstable) if unstable else "") + ")")
+    if swings:
+        why += f"; swing up to {max(swings):.1f} deg over the evaluated cycles"
+    if plc:
+        why += f"; friction power {min(plc):+.1f} to {max(plc):+.1f} %"
+    cd = (stab or {}).get("critical_damping") or {}
+    if cd.get("slope") is not None:
+        why += (f"; stable above c_t,crit = {cd['slope']:.5f} x epsilon (%) Nms/rad at {cd.get('rpm', 0):g} rpm "
+                "(stability section)")
+    if not unstable:
+        return "yes", why
+    return ("no" if len(unstable) == len(opts) else "partly"), why
+
+
+def _sensitivity_claim(sens: dict | None) -> tuple[str, str]:
+    """Verdict on whether the default design's claims survive every variation of the estimated data."""
+    if not sens:
+        return "not testable", "stage output missing"
+    d = sens.get("design") or {}
+    cl = sens.get("claims") or {}
+    surv = [k for k in cl if cl[k].get("survives")]
+    lost = {k: cl[k].get("fails_under") or [] for k in cl if not cl[k].get("survives")}
+    why = (f"design {d.get('epsilon', 0):g} % / {d.get('k_t', 0):g} / {d.get('c_t', 0):g}, "
+           f"{len(sens.get('variations') or [])} variations: "
+           + (f"survive every one: {', '.join(surv)}" if surv else "no claim survives every variation")
+           + ("; " + "; ".join(f"{k} fails under {', '.join(v[:4])}" + (" ..." if len(v) > 4 else "")
+                               for k, v in lost.items()) if lost else ""))
+    return ("yes" if not lost else "partly" if surv else "no"), why
 
 
 def _validation_rows(out: Path) -> list[list]:
@@ -381,6 +454,40 @@ def _friction_table(fr: dict) -> Table | None:
                  f"cycles; paper: 107 W (2-DOF), 113 W (12.5 %), 119 W (20 %).")
 
 
+def _stability_text(st: dict) -> str:
+    """The stability section's lead: what the Floquet chart shows and where the optima sit."""
+    if not st:
+        return ""
+    cd = st.get("critical_damping") or {}
+    txt = ("Floquet multipliers of the linearised pendulum in the reciprocating field (docs/stability.md): "
+           "where max abs(mu) > 1 (shaded) a small swing grows at half the revolution frequency, and the "
+           "pendulum swings far, whatever k_t.")
+    if cd.get("slope") is not None:
+        txt += (f" At {cd.get('rpm', 0):g} rpm the pendulum is stable above c_t,crit = {cd['slope']:.5f} x epsilon "
+                "(Nms/rad, epsilon in %).")
+    ops = [o for o in st.get("optima") or [] if o.get("max_multiplier") is not None]
+    for who, mine in (("our", True), ("the paper's", False)):
+        sub = [o for o in ops if str(o.get("label", "")).startswith("ours") == mine]
+        if sub:
+            n_un = sum(o["max_multiplier"] > 1 for o in sub)
+            txt += f" {n_un} of {who} {len(sub)} optima sit in the unstable region."
+    return txt
+
+
+def _sensitivity_text(sens: dict | None) -> str:
+    """The sensitivity section's lead: the design, the variations and the surviving claims."""
+    if not sens:
+        return ""
+    d, s = sens.get("design") or {}, sens.get("settings") or {}
+    surv = sens.get("surviving") or []
+    return (f"The 2-DOF baseline and the design {d.get('epsilon', 0):g} % / k_t {d.get('k_t', 0):g} / "
+            f"c_t {d.get('c_t', 0):g} rerun with one estimated parameter varied at a time "
+            f"({len(sens.get('variations') or [])} variations, {s.get('cycles')} cycles, statistics over the last "
+            f"{s.get('eval_cycles')}). Claims that survive every variation: "
+            + (", ".join(surv) if surv else "none") + ". The tornado plot shows how far each estimate moves "
+            "each improvement.")
+
+
 def _is_paper_design(e: dict) -> bool:
     """A friction entry whose design is the paper's Table 1 optimum of its mass ratio (by value:
     the entry's ``source`` names whichever request ran the design first)."""
@@ -430,7 +537,10 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
 
     s = rep.section("verdicts", "Verdicts on the paper's claims")
     s.add(Markdown("A claimed improvement counts as reproduced only where ours is significant beyond the "
-                   "cycle-to-cycle scatter (95 % interval of the multi-cycle improvement above zero)."),
+                   "cycle-to-cycle scatter (95 % interval of the multi-cycle improvement above zero) and, where "
+                   "the hold-out check ran, is confirmed on fresh cycles (the optimum was picked as the best of "
+                   "many, so its evaluated-cycle improvement is biased upward). A design is judged with what it "
+                   "costs: its parametric stability, swing and friction power."),
           Table(["claim", "verdict", "reason"], _claims(out, claims)))
 
     table, edges = _optima_table(out, sel, grid)
@@ -502,12 +612,20 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
                    if (out / "selection" / "tables.md").exists() else [],
                    key=None if any_optimum else ("fig06_severity_eps12.5", "fig09_noi_eps12.5"))
 
+    st = read_json(out / "stability" / "stability.json") or {}
+    _stage_section(rep, out, record, "stability", "Parametric stability of the pendulum (beyond the paper)",
+                   _stability_text(st), key=("stability",))
+
     fr = read_json(out / "friction" / "friction.json") or {}
     ft = _friction_table(fr) if fr else None
     _stage_section(rep, out, record, "friction", "Friction and power loss (Figs 17-19)",
                    "Friction power loss of the 2-DOF piston and of the NES designs (docs/model.md s.6).",
                    details=[Details("Power loss of every run (table)", [ft])] if ft else [],
                    captions=_fig19_caption(fr))
+
+    _stage_section(rep, out, record, "sensitivity", "Sensitivity to the estimated data (beyond the paper)",
+                   _sensitivity_text(read_json(out / "sensitivity" / "sensitivity.json")), key=("sensitivity",),
+                   details=_md_files(out, "sensitivity"))
 
     sp = read_json(out / "speeds" / "speeds.json") or {}
     v = sp.get("verdict")

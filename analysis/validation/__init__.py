@@ -17,6 +17,8 @@ _LAZY = {
         "rod_pin_force", "rod_inertia_side_force", "TRAJECTORY_TOL", "TRAJECTORY_VARIABLES",
         "STAT_METRICS"
     ], ".backends"),
+    **dict.fromkeys(["film_validation", "film_validation_document", "FILM_TOLERANCE", "reduced_model_error",
+                     "convergence_study"], ".film"),
 }
 
 __all__ = [*_LAZY]

@@ -34,7 +34,7 @@ from scipy.integrate import quad
 from pistones.models.film.reynolds import solve_reynolds
 from pistones.models.film import skirt as _skirt
 
-__all__ = ["film_validation", "slider_exact", "slider_solve", "squeeze_exact", "squeeze_solve",
+__all__ = ["film_validation", "film_validation_document", "FILM_TOLERANCE", "slider_exact", "slider_solve", "squeeze_exact", "squeeze_solve",
            "squeeze_long_limit", "convergence_study", "reduced_model_states", "reduced_model_error",
            "SLIDER", "SQUEEZE", "REDUCED_TOLERANCE"]
 
@@ -49,6 +49,10 @@ CONVERGENCE_N = (8, 16, 32, 64)
 #: stated tolerance of the reduced (default) skirt model against the fine-grid solve,
 #: as a fraction of the state's scale (see :func:`reduced_model_error`)
 REDUCED_TOLERANCE = dict(f_lat=0.03, m_pin=0.02, w_side=0.03, f_fric=0.05)
+#: acceptance of ``pistones validate --film``: relative errors on the headline grids, and the
+#: observed order's band (the finite-volume scheme is second order)
+FILM_TOLERANCE = dict(slider_load_rel_error=1e-3, slider_center_rel_error=1e-3, squeeze_load_rel_error=5e-3,
+                      convergence_order=(1.8, 2.2))
 
 
 # --------------------------------------------------------------------------- slider
@@ -233,3 +237,43 @@ def film_validation() -> dict:
         "squeeze_load_rel_error": float(abs(sq / sq_ex - 1.0)),
         "convergence_order": float(convergence_study()["order"]),
     }
+
+
+def film_validation_document(params=None) -> dict:
+    """``film_validation.json`` of ``pistones validate --film``: every check with its case and verdict.
+
+    The four headline keys of :func:`film_validation` at the top level, plus ``cases`` (the
+    problem data, SI), ``tolerance`` (:data:`FILM_TOLERANCE`), ``checks`` (per key: value,
+    tolerance, ``passed``), ``convergence`` (:func:`convergence_study`), ``reduced_model``
+    (:func:`reduced_model_error` of ``params`` against :data:`REDUCED_TOLERANCE`, with its
+    ``passed``) and ``passed`` (all of them).
+
+    Parameters
+    ----------
+    params : Params, optional
+        The parameter set of the reduced-model check (default: the default set).
+    """
+    from pistones.models.params import default_params
+
+    params = default_params() if params is None else params
+    head = film_validation()
+    conv = convergence_study()
+    checks = {}
+    for key, value in head.items():
+        tol = FILM_TOLERANCE[key]
+        ok = tol[0] <= value <= tol[1] if isinstance(tol, tuple) else value <= tol
+        checks[key] = {"value": value, "tolerance": list(tol) if isinstance(tol, tuple) else tol, "passed": bool(ok)}
+    red = reduced_model_error(params)
+    red["tolerance"] = dict(REDUCED_TOLERANCE)
+    red["passed"] = all(red[k] <= v for k, v in REDUCED_TOLERANCE.items())
+    w_ex, c_ex = slider_exact(**SLIDER)
+    return {**head,
+            "schema": "pistones.film_validation/1",
+            "cases": {"slider": {**SLIDER, "intervals": SLIDER_N, "exact_load_per_width": w_ex,
+                                 "exact_center_from_inlet": c_ex},
+                      "squeeze": {**SQUEEZE, "intervals": [SQUEEZE_N, 2 * SQUEEZE_N],
+                                  "exact_load": squeeze_exact(**SQUEEZE),
+                                  "long_plate_limit": squeeze_long_limit(**SQUEEZE)}},
+            "tolerance": {k: (list(v) if isinstance(v, tuple) else v) for k, v in FILM_TOLERANCE.items()},
+            "checks": checks, "convergence": conv, "reduced_model": red,
+            "passed": bool(all(c["passed"] for c in checks.values()) and red["passed"])}

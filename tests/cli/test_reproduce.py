@@ -45,10 +45,11 @@ def test_tiny_reproduction(tmp_path):
     for src in parser.imgs:
         assert (out / src).exists()
     assert parser.tables >= 4            # stages, verdicts, verification, parameters at least
-    for stage in ("histories", "sweep", "selection", "friction", "speeds"):
+    for stage in ("histories", "sweep", "selection", "stability", "friction", "sensitivity", "speeds"):
         assert stage in md
     assert (out / "histories" / "summary.json").exists()
     assert (out / "sweep" / "sweep.nc").exists()
     assert (out / "selection" / "selection.json").exists()
+    assert (out / "stability" / "stability.json").exists() and (out / "sensitivity" / "sensitivity.json").exists()
     assert "Verdicts on the paper's claims" in md and "Parameter set" in md
     assert rc == 0, md[:3000]

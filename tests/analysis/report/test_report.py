@@ -172,3 +172,67 @@ def test_empty_sections_are_dropped():
     rep.section("b", "B").add(Table(["x"], []), Details("more", [Markdown("  ")]))
     assert [s.id for s in rep.visible_sections()] == ["a"]
     assert "## B" not in rep.markdown() and ">B</h2>" not in rep.html()
+
+
+def _edit_selection(out, edit):
+    import json
+
+    path = out / "selection" / "selection.json"
+    sel = json.loads(path.read_text())
+    edit(sel)
+    path.write_text(json.dumps(sel))
+
+
+def test_verdicts_use_the_holdout_check(reproduction):
+    """A significant improvement the fresh cycles do not confirm is not 'reproduced' (winner's curse)."""
+    out, params, record = reproduction
+
+    def holdout(confirmed):
+        def edit(sel):
+            sel["holdout"] = {"n": 6, "cycles": [13, 14, 15, 16, 17, 18]}
+            for r in sel["mass_ratios"]:
+                for f in ("optimum", "optimum_multicycle"):
+                    if not r[f].get("na"):
+                        r[f]["holdout"] = {"status": "ok", "confirmed": {"severity": confirmed, "noi": False,
+                                                                         "et": False}}
+        return edit
+
+    _edit_selection(out, holdout(False))
+    write_report(out, params, record, quick=True, claims=[("severity", "severity claim")])
+    md = (out / "report.md").read_text()
+    assert "0 of 1 confirmed on 6 fresh cycles (13-18)" in md and "| not reproduced |" in md
+    _edit_selection(out, holdout(True))
+    write_report(out, params, record, quick=True, claims=[("severity", "severity claim")])
+    md = (out / "report.md").read_text()
+    assert "1 of 1 confirmed on 6 fresh cycles (13-18)" in md and "| reproduced |" in md
+
+
+def test_stability_and_sensitivity_verdicts(reproduction):
+    import json
+
+    out, params, record = reproduction
+
+    def cost(sel):
+        for r in sel["mass_ratios"]:
+            for f in ("optimum", "optimum_multicycle"):
+                if not r[f].get("na"):
+                    r[f]["cost"] = {"stable": False, "max_multiplier": 1.84,
+                                    "gamma_amplitude": {"max_deg": 48.0},
+                                    "power_loss_change": {"mean": 41.5}}
+    _edit_selection(out, cost)
+    (out / "sensitivity").mkdir()
+    (out / "sensitivity" / "sensitivity.json").write_text(json.dumps({
+        "design": {"epsilon": 12.5, "k_t": 80.0, "c_t": 0.02}, "variations": [{}] * 17, "surviving": ["noi"],
+        "settings": {"cycles": 60, "eval_cycles": 40},
+        "claims": {"noi": {"survives": True, "fails_under": []},
+                   "severity": {"survives": False, "fails_under": ["contact.e_mod x0.5"]}}}))
+    record = dict(record, sensitivity={"status": "ok", "seconds": 1.0, "command": "pistones sensitivity",
+                                       "message": ""})
+    write_report(out, params, record, quick=True, claims=[("stable", "stable claim"),
+                                                          ("sensitivity", "sens claim")])
+    md = (out / "report.md").read_text()
+    assert "| stable claim | no | 1 of 1 optima sit where the linearised pendulum is parametrically unstable" in md
+    assert "12.5 % (multi-cycle: 100, 0.02) 1.84" in md and "swing up to 48.0 deg" in md
+    assert "friction power +41.5 to +41.5 %" in md
+    assert "| sens claim | partly |" in md and "severity fails under contact.e_mod x0.5" in md
+    assert "Sensitivity to the estimated data" in md and "Claims that survive every variation: noi" in md

@@ -1,0 +1,35 @@
+"""``pistones validate --film``: the film solver's checks as a command (docs/lubrication.md s.3)."""
+import json
+
+import pytest
+
+from pistones.analysis.cli.main import main
+from pistones.analysis.validation.film import FILM_TOLERANCE, film_validation
+
+
+def test_validate_film_writes_the_four_numbers(tmp_path, capsys):
+    out = tmp_path / "f"
+    assert main(["validate", "--film", "--out", str(out)]) == 0
+    doc = json.loads((out / "film_validation.json").read_text())
+    # the command writes what the library computes, under the issue's names
+    ref = film_validation()
+    for key in ("slider_load_rel_error", "slider_center_rel_error", "squeeze_load_rel_error", "convergence_order"):
+        assert doc[key] == pytest.approx(ref[key], rel=1e-12)
+        assert doc["checks"][key]["passed"]
+    assert doc["slider_load_rel_error"] <= FILM_TOLERANCE["slider_load_rel_error"]
+    assert 1.8 <= doc["convergence_order"] <= 2.2
+    # the exact load of the squeeze case tends to its long-plate limit from below (side leakage)
+    sq = doc["cases"]["squeeze"]
+    assert sq["exact_load"] < sq["long_plate_limit"]
+    assert doc["reduced_model"]["passed"] and doc["passed"]
+    for name in ("film_validation.md", "film_convergence.png", "film_maps.png"):
+        assert (out / name).is_file()
+    assert "order 1.99" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("extra", [["--tight"], ["--nes"], ["--cycles", "3"], ["--step", "0.01"]])
+def test_validate_film_refuses_model_options(tmp_path, capsys, extra):
+    assert main(["validate", "--film", *extra, "--no-plots", "--out", str(tmp_path / "f")]) == 2
+    err = capsys.readouterr().err
+    assert extra[0] in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "f").exists()
