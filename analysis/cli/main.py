@@ -29,6 +29,7 @@ COMMANDS = [
     "optimise",
     "nnm", "fep",
     "stability",
+    "lubrication",
 ]
 
 

@@ -124,6 +124,15 @@ def _replace_opt(argv: list[str], opt: str, val: str) -> list[str]:
     return argv
 
 
+def _previous_record(out: Path) -> dict:
+    """The stage record of an earlier run into ``out`` (``reproduce.json``), or an empty one."""
+    from pistones.analysis.report.document import read_json
+
+    doc = read_json(out / "reproduce.json") or {}
+    stages = doc.get("stages") if isinstance(doc.get("stages"), dict) else {}
+    return {s: stages[s] for s in STAGES if isinstance(stages.get(s), dict) and "status" in stages[s]}
+
+
 def _has_optimum(selection_dir: Path) -> bool:
     from pistones.analysis.report.document import read_json
 
@@ -171,7 +180,12 @@ def run(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cmds = stage_commands(args, out)
-    record = {}
+    # the stage record persists in DIR/reproduce.json: a rerun with --only keeps the other stages' entries,
+    # so the report still covers every stage that ran (each entry names the code version that ran it)
+    record = _previous_record(out) if args.only else {}
+    from pistones.analysis.provenance import code_version
+    from pistones.analysis.io import write_json
+
     for stage in STAGES:
         if stage not in only:
             continue
@@ -203,7 +217,11 @@ def run(args) -> int:
                 msgs.append(f"{type(exc).__name__}: {exc}")
         dt = time.perf_counter() - t0
         record[stage] = {"status": "failed" if msgs else "ok", "seconds": dt, "message": "; ".join(msgs),
-                         "command": "; ".join("pistones " + " ".join(a) for a in argvs)}
+                         "command": "; ".join("pistones " + " ".join(a) for a in argvs),
+                         "code_version": code_version("ode")}
+        record = {s: record[s] for s in STAGES if s in record}
+        write_json(out / "reproduce.json", {"schema": "pistones.reproduce/1", "quick": bool(args.quick),
+                                            "stages": record})
         print(f"[{stage}] {'FAILED ' + '; '.join(msgs) if msgs else 'ok'} in {dt:.1f} s", flush=True)
     write_report(out, params, record, quick=args.quick, claims=PAPER_CLAIMS)
     failed = [s for s, r in record.items() if r["status"] == "failed"]

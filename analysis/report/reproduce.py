@@ -228,6 +228,8 @@ def _claims(out: Path, claims) -> list[list]:
             verdict, why = _stability_claim(recs, read_json(out / "stability" / "stability.json"))
         elif key == "sensitivity":
             verdict, why = _sensitivity_claim(read_json(out / "sensitivity" / "sensitivity.json"))
+        elif key == "wet":
+            verdict, why = _wet_claim(read_json(out / "lubrication" / "lubrication.json"))
         elif key == "fep":
             verdict, why = "not testable", ("a qualitative reading of a figure: the FEP and the cloud are drawn in "
                                             "the frequency-energy section for inspection")
@@ -281,12 +283,37 @@ def _sensitivity_claim(sens: dict | None) -> tuple[str, str]:
     cl = sens.get("claims") or {}
     surv = [k for k in cl if cl[k].get("survives")]
     lost = {k: cl[k].get("fails_under") or [] for k in cl if not cl[k].get("survives")}
+    def lost_text(k, v):
+        if "nominal" in v:
+            return f"{k} does not hold even nominally"
+        return f"{k} fails under {', '.join(v[:4])}" + (f" and {len(v) - 4} more" if len(v) > 4 else "")
     why = (f"design {d.get('epsilon', 0):g} % / {d.get('k_t', 0):g} / {d.get('c_t', 0):g}, "
            f"{len(sens.get('variations') or [])} variations: "
            + (f"survive every one: {', '.join(surv)}" if surv else "no claim survives every variation")
-           + ("; " + "; ".join(f"{k} fails under {', '.join(v[:4])}" + (" ..." if len(v) > 4 else "")
-                               for k, v in lost.items()) if lost else ""))
+           + ("; " + "; ".join(lost_text(k, v) for k, v in lost.items()) if lost else ""))
     return ("yes" if not lost else "partly" if surv else "no"), why
+
+
+def _wet_claim(lub: dict | None) -> tuple[str, str]:
+    """Verdict on whether the designs that improve the dry skirt also improve the lubricated one."""
+    if not lub:
+        return "not testable", "stage output missing"
+    agree, summ = lub["summary"]["agreement"], lub["summary"]
+    parts, held, had = [], 0, 0
+    for g, name in GROUPS:
+        a, d = agree.get(g) or {}, summ["dry"].get(g) or {}
+        both = d.get("better", 0) - a.get("dry_only", 0)
+        had += d.get("better", 0)
+        held += both
+        parts.append(f"{name}: {both} of {d.get('better', 0)} dry-significant designs also wet, "
+                     f"{a.get('wet_only', 0)} wet only")
+    n = len(lub.get("rows") or [])
+    why = f"{n} designs, each against its own baseline; " + "; ".join(parts)
+    pl = summ["wet"].get("power_loss_change") or {}
+    why += f"; friction power rises significantly wet at {pl.get('better', 0)} of {pl.get('n', 0)}"
+    if not had:
+        return "not testable", why + " (no design improves the dry skirt significantly)"
+    return ("yes" if held == had else "partly" if held else "no"), why
 
 
 def _validation_rows(out: Path) -> list[list]:
@@ -627,6 +654,13 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
                    _sensitivity_text(read_json(out / "sensitivity" / "sensitivity.json")), key=("sensitivity",),
                    details=_md_files(out, "sensitivity"))
 
+    lub = read_json(out / "lubrication" / "lubrication.json")
+    _stage_section(rep, out, record, "lubrication", "Lubricated skirt: the NES dry and wet (beyond the paper)",
+                   ("The same reduced grid on the dry Hertz corners and on the skirt's oil film "
+                    "(contact.model = reynolds, docs/lubrication.md), each design against the 2-DOF baseline of its "
+                    "own contact model. Points on the diagonal: the film does not change what the NES does.")
+                   if lub else "", key=("lubrication",), details=_md_files(out, "lubrication", skip=()))
+
     sp = read_json(out / "speeds" / "speeds.json") or {}
     v = sp.get("verdict")
     _stage_section(rep, out, record, "speeds", "Engine-speed robustness (beyond the paper)",
@@ -642,10 +676,15 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
     s.add(Markdown(f"{len(record) - len(failed)} of {len(record)} stages ran without error"
                    + (f"; failed: {', '.join(failed)}" if failed else "") + f"; {total:.0f} s in all."),
           Details("Stages: commands, status and wall time",
-                  [Table(["stage", "status", "wall time (s)", "command", "message"],
+                  [Table(["stage", "status", "wall time (s)", "command", "message", "code version"],
                          [[st, _verdict_cell("pass" if r["status"] == "ok" else r["status"]) if r["status"] != "ok"
-                           else Cell("ok", "good"), round(r["seconds"], 1), r["command"], r["message"]]
+                           else Cell("ok", "good"), round(r["seconds"], 1), r["command"], r["message"],
+                           r.get("code_version", "")]
                           for st, r in record.items()])]))
+    versions = sorted({r.get("code_version") for r in record.values() if r.get("code_version")})
+    if len(versions) > 1:
+        s.add(Markdown(f"**The stages ran at {len(versions)} code versions** ({', '.join(versions)}; a rerun "
+                       "with `--only`): compare the column above before reading numbers across stages."))
 
     rows = parameter_table(params)
     s = rep.section("parameters", "Parameter set")

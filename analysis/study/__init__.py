@@ -36,6 +36,8 @@ _LAZY = {
     ], ".optimise"),
     **dict.fromkeys(["Design", "parse_designs", "read_selection", "PAPER_FIG18"], ".designs"),
     **dict.fromkeys(["run_speed", "verdict"], ".speeds"),
+    **dict.fromkeys(["ContactComparison", "run_contact_comparison", "compare_contact_models", "comparison_csv",
+                     "comparison_doc", "comparison_markdown"], ".lubrication"),
 }
 
 __all__ = [*_LAZY]

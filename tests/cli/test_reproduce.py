@@ -53,3 +53,29 @@ def test_tiny_reproduction(tmp_path):
     assert (out / "stability" / "stability.json").exists() and (out / "sensitivity" / "sensitivity.json").exists()
     assert "Verdicts on the paper's claims" in md and "Parameter set" in md
     assert rc == 0, md[:3000]
+
+
+def test_only_rerun_keeps_the_other_stages_record(tmp_path, monkeypatch):
+    """DIR/reproduce.json persists the stage record; --only reruns one stage and the report still lists all."""
+    import importlib
+    import json
+
+    cli_main = importlib.import_module("pistones.analysis.cli.main")
+    rr = importlib.import_module("pistones.analysis.report.reproduce")
+    from pistones.analysis.cli.reproduce import STAGES
+
+    ran, reported = [], []
+    monkeypatch.setattr(cli_main, "main", lambda argv: ran.append(argv[0]) or 0)
+    monkeypatch.setattr(rr, "write_report", lambda out, params, record, **kw: reported.append(dict(record)))
+    out = tmp_path / "rep"
+    assert cli_main.COMMANDS and main(["reproduce", "--quick", "--out", str(out)]) == 0
+    first = json.loads((out / "reproduce.json").read_text())["stages"]
+    assert set(first) == set(STAGES) and all(r["status"] == "ok" and r["code_version"] for r in first.values())
+    ran.clear()
+    assert main(["reproduce", "--quick", "--only", "stability", "--out", str(out)]) == 0
+    assert ran == ["stability"]
+    second = json.loads((out / "reproduce.json").read_text())["stages"]
+    assert set(second) == set(STAGES) and list(reported[-1]) == STAGES      # the report keeps the stage order
+    assert all(second[s] == first[s] for s in STAGES if s != "stability")
+    # without --only, a run starts a fresh record
+    assert main(["reproduce", "--quick", "--out", str(out)]) == 0 and len(ran) > 1

@@ -1,0 +1,93 @@
+"""``pistones lubrication``: the NES on a reduced grid, dry (Hertz corners) and wet (oil film), compared."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pistones.analysis.cli.common import add_param_args, params_with_eval_cycles, pressure_from_args
+
+#: the reduced grid of the dry/wet comparison: three mass ratios x 5 k_t x 5 c_t
+DEFAULT_GRID = {"mass_ratios": "5,12.5,20", "kt": "20:100:20", "ct": "0.005:0.025:0.005"}
+
+
+def register(sub) -> None:
+    """Add the ``lubrication`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
+    p = sub.add_parser(
+        "lubrication", help="does the NES still pay on a lubricated skirt? the same designs dry and wet, compared",
+        description="Run the design sweep twice over one reduced grid, with contact.model = hertz (dry corners) and "
+                    "contact.model = reynolds (the skirt's oil film, docs/lubrication.md), each against its own "
+                    "2-DOF baseline, and compare per design the severity, NoI and ET improvements and the friction "
+                    "power change with their intervals. Writes DIR/lubrication.json, lubrication.csv, "
+                    "lubrication.md and lubrication.png; the sweeps and their run caches are DIR/dry and DIR/wet. "
+                    "Ranges START:STOP:STEP are inclusive.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    add_param_args(p, nes=False)
+    g = p.add_argument_group("grid")
+    g.add_argument("--mass-ratios", default=DEFAULT_GRID["mass_ratios"], metavar="LIST",
+                   help="mass ratios epsilon in %% (comma list or START:STOP:STEP)")
+    g.add_argument("--kt", dest="kt_range", default=DEFAULT_GRID["kt"], metavar="START:STOP:STEP",
+                   help="k_t range in Nm/rad^3")
+    g.add_argument("--ct", dest="ct_range", default=DEFAULT_GRID["ct"], metavar="START:STOP:STEP",
+                   help="c_t range in Nms/rad")
+    g.add_argument("--eval-cycles", type=int, metavar="N",
+                   help="last cycles evaluated for the statistics (default: run.stat_cycles)")
+    g.add_argument("--confidence", type=float, default=0.95, help="level of the intervals")
+    b = p.add_argument_group("execution")
+    b.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: CPU count)")
+    b.add_argument("--no-plots", action="store_true", help="skip the figure")
+    b.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (also the run caches)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    """Run ``pistones lubrication``: the dry and the wet sweep of one grid and their comparison.
+
+    Returns the exit status: 0, or 1 if a run failed (it is recorded and the comparison still
+    written). Bad input raises ParameterError or UsageError (exit 2).
+    """
+    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.guards import check_sweep_size
+    from pistones.analysis.study.sweep import Grid, parse_list, parse_range
+
+    if not 0.0 < args.confidence < 1.0:
+        raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be >= 1")
+    params = params_with_eval_cycles(args)
+    if params.run.stat_cycles < 2:
+        raise UsageError("the intervals need at least 2 evaluated cycles (--eval-cycles, --cycles)")
+    grid = Grid(parse_list(args.mass_ratios, "mass-ratios"), parse_range(args.kt_range, "kt"),
+                parse_range(args.ct_range, "ct"))
+    check_sweep_size(grid.shape, params.run.cycles, backend="ode", workers=args.workers)
+    grid.check(params)
+    params.with_values({"contact.model": "reynolds"})            # the wet set must be valid too
+    pressure = pressure_from_args(args)
+
+    from pistones.analysis.study.lock import folder_lock
+    from pistones.analysis.study.lubrication import (comparison_csv, comparison_doc, comparison_markdown,
+                                                     run_contact_comparison)
+
+    out = Path(args.out)
+    with folder_lock(out, "pistones lubrication"):
+        comp = run_contact_comparison(params, grid, out, workers=args.workers, progress=not args.quiet,
+                                      confidence=args.confidence, pressure=pressure)
+    from pistones.analysis.io import save_figure, write_json, write_text
+
+    write_json(out / "lubrication.json", comparison_doc(comp))
+    write_text(out / "lubrication.csv", comparison_csv(comp))
+    text = comparison_markdown(comp)
+    write_text(out / "lubrication.md", text)
+    if not args.no_plots:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from pistones.analysis.plots.lubrication import dry_wet_figure
+
+        save_figure(out / "lubrication.png", dry_wet_figure(comp))
+    failed = comp.summary["dry"]["failed"] + comp.summary["wet"]["failed"]
+    e, k, c = grid.shape
+    print(f"lubrication: {e} x {k} x {c} designs dry and wet, {params.run.cycles} cycles (last "
+          f"{params.run.stat_cycles} evaluated); failed runs: {failed}; wrote {out}/lubrication.json, .csv, .md"
+          + ("" if args.no_plots else ", .png"))
+    return 1 if failed else 0

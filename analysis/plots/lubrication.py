@@ -1,0 +1,77 @@
+"""The NES dry against wet: each design's improvement on the Hertz corners against the oil film.
+
+Plot functions only: they take a :class:`pistones.analysis.study.lubrication.ContactComparison`
+and return a figure.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["dry_wet_figure"]
+
+_PANELS = (("severity", "severity improvement (%)"), ("noi", "NoI improvement (%)"), ("et", "ET improvement (%)"),
+           ("power_loss_change", "friction-power increase (%)"))
+
+
+def dry_wet_figure(comp, *, fig=None):
+    """Four panels (severity, NoI, ET, friction power): dry (x) against wet (y) per design, with intervals.
+
+    Points on the diagonal mean the film does not change what the NES does; the shaded
+    quadrants are where the two contact models disagree in sign. Colour: the mass ratio.
+
+    Parameters
+    ----------
+    comp : ContactComparison
+    fig : matplotlib.figure.Figure, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    if fig is None:
+        fig = plt.figure(figsize=(10, 8.6), constrained_layout=True)
+    else:
+        fig.clear()
+    axes = fig.subplots(2, 2).ravel()
+    eps = sorted({r["epsilon"] for r in comp.rows})
+    colours = dict(zip(eps, plt.cm.viridis(np.linspace(0.05, 0.85, max(len(eps), 1)))))
+    for ax, (key, label) in zip(axes, _PANELS):
+        lo_all, hi_all = [], []
+        for e in eps:
+            x, y, xe, ye = [], [], [], []
+            for r in comp.rows:
+                d, w = r["dry"].get(key), r["wet"].get(key)
+                if r["epsilon"] != e or not d or not w or d["mean"] is None or w["mean"] is None:
+                    continue
+                x.append(d["mean"])
+                y.append(w["mean"])
+                xe.append([d["mean"] - d["ci_low"], d["ci_high"] - d["mean"]])
+                ye.append([w["mean"] - w["ci_low"], w["ci_high"] - w["mean"]])
+            if not x:
+                continue
+            xe, ye = np.array(xe).T, np.array(ye).T
+            ax.errorbar(x, y, xerr=xe, yerr=ye, fmt="o", ms=4, lw=0.7, color=colours[e], alpha=0.85,
+                        label=f"epsilon {e:g} %")
+            lo_all += list(np.subtract(x, xe[0])) + list(np.subtract(y, ye[0]))
+            hi_all += list(np.add(x, xe[1])) + list(np.add(y, ye[1]))
+        if lo_all:
+            lo, hi = min(lo_all + [0.0]), max(hi_all + [0.0])
+            pad = 0.05 * (hi - lo or 1.0)
+            lo, hi = lo - pad, hi + pad
+            ax.fill_between([lo, 0], 0, hi, color="0.9", zorder=0)
+            ax.fill_between([0, hi], lo, 0, color="0.9", zorder=0)
+            ax.plot([lo, hi], [lo, hi], "k--", lw=0.7)
+            ax.set_xlim(lo, hi)
+            ax.set_ylim(lo, hi)
+        ax.axhline(0, color="0.5", lw=0.6)
+        ax.axvline(0, color="0.5", lw=0.6)
+        ax.set_xlabel(f"dry (Hertz corners): {label}")
+        ax.set_ylabel(f"wet (oil film): {label}")
+    if axes[0].get_legend_handles_labels()[0]:
+        axes[0].legend(fontsize=8, loc="best")
+    s = comp.settings
+    fig.suptitle(f"The NES dry and wet: each design against its own 2-DOF baseline, {s.get('rpm', 0):g} rpm, "
+                 f"last {s.get('eval_cycles')} cycles, {100 * s.get('confidence', 0.95):g} % intervals", fontsize=10)
+    return fig

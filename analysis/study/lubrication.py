@@ -1,0 +1,249 @@
+"""Does the NES still pay when the skirt is lubricated? The same reduced design grid, dry and wet.
+
+Two sweeps (:func:`pistones.analysis.study.sweep.run_sweep`) over one epsilon x k_t x c_t grid:
+``contact.model = "hertz"`` (the dry corners) and ``contact.model = "reynolds"`` (the oil film,
+docs/lubrication.md), each with its own 2-DOF baseline of the same contact model and its own
+run cache (the contact model is part of every run's key). For each design the improvements
+(severity, NoI, ET, docs/model.md s.5) and the friction-power change are compared, each as the
+multi-cycle mean over the evaluated cycles with its interval (:func:`.cost.interval`). The
+impact metrics of a wet run are defined in docs/lubrication.md (the film's side loads in place
+of the corner forces), so "the NES reduces impacts" is asked of each contact model against its
+own baseline, never across them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pistones.models.params import Params
+
+from pistones.analysis.metrics.improvements import improvements_dataset
+from pistones.analysis.study.cost import power_loss_change
+
+__all__ = ["CONTACTS", "GROUPS", "ContactComparison", "run_contact_comparison", "compare_contact_models",
+           "comparison_csv", "comparison_doc", "comparison_markdown"]
+
+#: the two contact models compared, by label
+CONTACTS = {"dry": "hertz", "wet": "reynolds"}
+#: the criterion groups compared
+GROUPS = ("severity", "noi", "et")
+
+
+@dataclass(frozen=True)
+class ContactComparison:
+    """Per design, dry against wet: improvements and friction-power change with intervals.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One per design: ``epsilon``, ``k_t``, ``c_t``, and per contact label (``dry``, ``wet``)
+        a dict with ``<group>`` (``mean``, ``ci_low``, ``ci_high``, ``significance``, %) for
+        each of :data:`GROUPS`, ``power_loss_change`` (same keys, %) and ``status``.
+    baselines : dict
+        Per contact label: the 2-DOF baseline's mean power loss (W) and the evaluated cycles.
+    summary : dict
+        Per contact label and group: designs with a significant improvement, deterioration,
+        neither; designs where the two contact models agree in significance; counts failed.
+    settings : dict
+        Grid, cycles, evaluated cycles, confidence, rpm.
+    """
+
+    rows: list[dict[str, Any]]
+    baselines: dict[str, Any]
+    summary: dict[str, Any]
+    settings: dict[str, Any] = field(default_factory=dict)
+
+
+def run_contact_comparison(params: Params, grid, out_dir: str | Path, *, workers: int | None = None,
+                           progress: bool = True, confidence: float = 0.95, pressure=None) -> ContactComparison:
+    """Run (or resume) the dry and the wet sweep of ``grid`` into ``out_dir/dry`` and ``out_dir/wet``.
+
+    Parameters
+    ----------
+    params : Params
+        Base set (engine speed, cycles, ``run.stat_cycles``, tolerances); its ``contact.model``
+        is overridden per sweep.
+    grid : Grid
+        The reduced design grid (:class:`pistones.analysis.study.sweep.Grid`).
+    out_dir : path
+        Holds ``dry/`` and ``wet/`` (each a sweep folder with its run cache).
+    workers : int, optional
+        Local worker processes per sweep.
+    progress : bool
+        Progress bars on stderr.
+    confidence : float
+        Level of the intervals.
+    pressure : PressureTable, optional
+        A measured pressure trace.
+    """
+    from pistones.analysis.study.sweep import SweepSpec, run_sweep
+
+    out_dir = Path(out_dir)
+    data = {}
+    for label, model in CONTACTS.items():
+        p = params.with_values({"contact.model": model}, source=f"contact comparison ({label})")
+        res = run_sweep(SweepSpec(params=p, grid=grid, pressure=pressure), out_dir / label, workers=workers,
+                        progress=progress)
+        data[label] = res.dataset
+    return compare_contact_models(data["dry"], data["wet"], confidence=confidence,
+                                  settings={"rpm": float(params.engine.rpm), "cycles": int(params.run.cycles),
+                                            "eval_cycles": int(params.run.stat_cycles), "confidence": confidence,
+                                            "grid": {"epsilon": list(map(float, grid.epsilon)),
+                                                     "k_t": list(map(float, grid.k_t)),
+                                                     "c_t": list(map(float, grid.c_t))}})
+
+
+def _stat(imp, group: str, e, k, c) -> dict[str, Any]:
+    pick = dict(criterion=group, epsilon=e, k_t=k, c_t=c)
+
+    def num(name):
+        v = float(imp[name].sel(**pick).values)
+        return v if np.isfinite(v) else None
+    return {"mean": num("improvement_mean"), "ci_low": num("improvement_low"), "ci_high": num("improvement_high"),
+            "significance": int(imp["significance"].sel(**pick).values)}
+
+
+def compare_contact_models(dry, wet, *, confidence: float = 0.95, settings: dict | None = None) -> ContactComparison:
+    """Compare two sweep datasets of the same grid: the dry and the wet contact model.
+
+    Parameters
+    ----------
+    dry, wet : xarray.Dataset
+        Sweep datasets (:func:`pistones.analysis.study.sweep.load_dataset`) over the same
+        ``epsilon``, ``k_t``, ``c_t`` coordinates and evaluated cycles.
+    confidence : float
+        Level of the intervals.
+    settings : dict, optional
+        Stored in the result as is.
+
+    Raises
+    ------
+    ValueError
+        If the two grids differ.
+    """
+    for d in ("epsilon", "k_t", "c_t"):
+        if not np.array_equal(np.asarray(dry[d].values, float), np.asarray(wet[d].values, float)):
+            raise ValueError(f"the dry and wet sweeps have different {d} grids")
+    imps = {lab: improvements_dataset(ds, confidence=confidence) for lab, ds in (("dry", dry), ("wet", wet))}
+    sets = {"dry": dry, "wet": wet}
+    rows = []
+    for e in dry["epsilon"].values:
+        for k in dry["k_t"].values:
+            for c in dry["c_t"].values:
+                row: dict[str, Any] = {"epsilon": float(e), "k_t": float(k), "c_t": float(c)}
+                for lab, ds in sets.items():
+                    point = ds.sel(epsilon=e, k_t=k, c_t=c)
+                    st = int(point["status"].values)                  # 1 ok, 0 failed, -1 not run
+                    rec: dict[str, Any] = {"status": {1: "ok", 0: "failed"}.get(st, "not run")}
+                    for g in GROUPS:
+                        rec[g] = _stat(imps[lab], g, e, k, c) if g in imps[lab]["criterion"].values else None
+                    if "power_loss_mean" in ds and "baseline_power_loss_mean" in ds:
+                        rec["power_loss_change"] = power_loss_change(ds["baseline_power_loss_mean"].values,
+                                                                     point["power_loss_mean"].values,
+                                                                     confidence=confidence)
+                    else:
+                        rec["power_loss_change"] = None
+                    row[lab] = rec
+                rows.append(row)
+    baselines = {}
+    for lab, ds in sets.items():
+        pl = ds["baseline_power_loss_mean"].values if "baseline_power_loss_mean" in ds else np.array([np.nan])
+        baselines[lab] = {"power_loss_mean_W": float(np.nanmean(pl)) if np.isfinite(pl).any() else None,
+                          "cycles": [int(x) for x in ds["cycle"].values]}
+    return ContactComparison(rows=rows, baselines=baselines, summary=_summary(rows), settings=dict(settings or {}))
+
+
+def _summary(rows) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for lab in CONTACTS:
+        per = {}
+        for g in (*GROUPS, "power_loss_change"):
+            sig = [r[lab][g]["significance"] for r in rows if r[lab]["status"] == "ok" and r[lab].get(g)]
+            per[g] = {"better": sum(s > 0 for s in sig), "worse": sum(s < 0 for s in sig),
+                      "neither": sum(s == 0 for s in sig), "n": len(sig)}
+        per["failed"] = sum(r[lab]["status"] != "ok" for r in rows)
+        out[lab] = per
+    agree = {}
+    for g in (*GROUPS, "power_loss_change"):
+        both = [(r["dry"][g]["significance"], r["wet"][g]["significance"]) for r in rows
+                if r["dry"]["status"] == r["wet"]["status"] == "ok" and r["dry"].get(g) and r["wet"].get(g)]
+        agree[g] = {"same": sum(a == b for a, b in both), "n": len(both),
+                    "dry_only": sum(a > 0 and b <= 0 for a, b in both), "wet_only": sum(b > 0 and a <= 0 for a, b in both)}
+    out["agreement"] = agree
+    return out
+
+
+# --------------------------------------------------------------------------- outputs
+
+def comparison_csv(comp: ContactComparison) -> str:
+    """``lubrication.csv``: one row per design; per contact model each group's mean and interval (%)."""
+    head = ["epsilon", "k_t", "c_t"]
+    for lab in CONTACTS:
+        head += [f"{lab}_status"]
+        for g in (*GROUPS, "power_loss_change"):
+            head += [f"{lab}_{g}_mean", f"{lab}_{g}_ci_low", f"{lab}_{g}_ci_high"]
+    lines = [",".join(head)]
+
+    def cell(v):
+        return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
+    for r in comp.rows:
+        vals = [r["epsilon"], r["k_t"], r["c_t"]]
+        for lab in CONTACTS:
+            vals.append(r[lab]["status"])
+            for g in (*GROUPS, "power_loss_change"):
+                st = r[lab].get(g) or {}
+                vals += [st.get("mean"), st.get("ci_low"), st.get("ci_high")]
+        lines.append(",".join(cell(v) for v in vals))
+    return "\n".join(lines) + "\n"
+
+
+def comparison_doc(comp: ContactComparison) -> dict[str, Any]:
+    """``lubrication.json``: settings, baselines, the summary counts and every row."""
+    return {"schema": "pistones.lubrication/1", "contacts": dict(CONTACTS), "settings": comp.settings,
+            "baselines": comp.baselines, "summary": comp.summary, "rows": comp.rows}
+
+
+def _iv(st) -> str:
+    if not st or st.get("mean") is None:
+        return "-"
+    s = f"{st['mean']:+.1f} [{st['ci_low']:+.1f}, {st['ci_high']:+.1f}]"
+    return f"**{s}**" if st.get("significance") else s
+
+
+def _watts(base: dict) -> str:
+    w = base.get("power_loss_mean_W")
+    return "baseline failed" if w is None else f"{w:.1f} W"
+
+
+def comparison_markdown(comp: ContactComparison) -> str:
+    """A short Markdown report: the counts, then one table row per design (significant in bold)."""
+    s = comp.settings
+    names = {"severity": "severity", "noi": "NoI", "et": "ET", "power_loss_change": "friction power"}
+    lines = ["# The NES dry and wet: the same designs on the Hertz corners and on the oil film", "",
+             f"{s.get('rpm', 0):g} rpm, {s.get('cycles')} cycles, statistics over the last {s.get('eval_cycles')} "
+             f"({100 * s.get('confidence', 0.95):g} % intervals); each contact model against its own 2-DOF baseline "
+             f"(friction power: dry {_watts(comp.baselines['dry'])}, wet {_watts(comp.baselines['wet'])}).", "",
+             "| criterion | dry: better / worse / neither | wet: better / worse / neither | same verdict | "
+             "better dry only | better wet only |", "|---|---|---|---|---|---|"]
+    for g in (*GROUPS, "power_loss_change"):
+        d, w, a = comp.summary["dry"][g], comp.summary["wet"][g], comp.summary["agreement"][g]
+        lines.append(f"| {names[g]}{' (increase)' if g == 'power_loss_change' else ''} | "
+                     f"{d['better']} / {d['worse']} / {d['neither']} | {w['better']} / {w['worse']} / {w['neither']} | "
+                     f"{a['same']} of {a['n']} | {a['dry_only']} | {a['wet_only']} |")
+    failed = {lab: comp.summary[lab]["failed"] for lab in CONTACTS}
+    if any(failed.values()):
+        lines += ["", f"Failed runs: dry {failed['dry']}, wet {failed['wet']} (excluded from the counts)."]
+    lines += ["", "Improvements (%) per design, mean [interval], significant in bold; friction power is the "
+              "increase over the baseline.", "",
+              "| epsilon (%) | k_t | c_t | severity dry | severity wet | NoI dry | NoI wet | ET dry | ET wet | "
+              "friction dry | friction wet |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in comp.rows:
+        cells = [f"{r['epsilon']:g}", f"{r['k_t']:g}", f"{r['c_t']:g}"]
+        for g in (*GROUPS, "power_loss_change"):
+            cells += [_iv(r["dry"].get(g)) if r["dry"]["status"] == "ok" else "failed",
+                      _iv(r["wet"].get(g)) if r["wet"]["status"] == "ok" else "failed"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,83 @@
+"""The dry/wet comparison of ``pistones lubrication`` on synthetic sweep datasets (no model is run)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from pistones.analysis.metrics.improvements import CRITERIA
+from pistones.analysis.study.lubrication import (comparison_csv, comparison_doc, comparison_markdown,
+                                                 compare_contact_models)
+
+GRID = {"epsilon": [12.5], "k_t": [40.0, 80.0], "c_t": [0.01]}
+
+
+def _sweep(scale, *, power_scale=1.0, seed=0, failed=()):
+    """A sweep dataset: baseline metrics ~ 1 with scatter; design = baseline x ``scale`` (per k_t)."""
+    rng = np.random.default_rng(seed)
+    n = 20
+    shape = (1, 2, 1, n)
+    data = {}
+    for m in CRITERIA:
+        base = 1.0 + 0.05 * rng.standard_normal(n)
+        design = np.empty(shape)
+        for j, s in enumerate(scale):
+            design[0, j, 0] = s * base * (1.0 + 0.01 * rng.standard_normal(n))
+        data[m] = (("epsilon", "k_t", "c_t", "cycle"), design)
+        data[f"baseline_{m}"] = (("cycle",), base)
+    pb = 120.0 + rng.standard_normal(n)
+    data["baseline_power_loss_mean"] = (("cycle",), pb)
+    pd = np.empty(shape)
+    for j in range(2):
+        pd[0, j, 0] = power_scale * pb * (1.0 + 0.005 * rng.standard_normal(n))
+    data["power_loss_mean"] = (("epsilon", "k_t", "c_t", "cycle"), pd)
+    status = np.ones((1, 2, 1), dtype=np.int8)
+    for j in failed:
+        status[0, j, 0] = 0
+    data["status"] = (("epsilon", "k_t", "c_t"), status)
+    return xr.Dataset(data, coords={**GRID, "cycle": np.arange(41, 41 + n)})
+
+
+def test_same_sweep_dry_and_wet_agrees_everywhere():
+    ds = _sweep([0.8, 1.2])
+    comp = compare_contact_models(ds, ds)
+    for r in comp.rows:
+        for g in ("severity", "noi", "et", "power_loss_change"):
+            assert r["dry"][g] == r["wet"][g]
+    for g in ("severity", "noi", "et", "power_loss_change"):
+        a = comp.summary["agreement"][g]
+        assert a["same"] == a["n"] == 2 and a["dry_only"] == a["wet_only"] == 0
+
+
+def test_a_design_that_helps_only_dry_is_counted_and_exact():
+    # k_t 40: 20 % lower metrics dry, 10 % higher wet; the improvement is 100 (1 - mean ratio)
+    dry, wet = _sweep([0.8, 1.0], seed=1), _sweep([1.1, 1.0], seed=2, power_scale=1.05)
+    comp = compare_contact_models(dry, wet)
+    r = comp.rows[0]
+    assert r["k_t"] == 40.0
+    assert r["dry"]["severity"]["mean"] == pytest.approx(20.0, abs=1.0)
+    assert r["wet"]["severity"]["mean"] == pytest.approx(-10.0, abs=1.0)
+    assert r["dry"]["severity"]["significance"] == 1 and r["wet"]["severity"]["significance"] == -1
+    assert r["wet"]["power_loss_change"]["mean"] == pytest.approx(5.0, abs=0.5)
+    assert r["wet"]["power_loss_change"]["significance"] == 1
+    for g in ("severity", "noi", "et"):
+        assert comp.summary["agreement"][g]["dry_only"] == 1
+        assert comp.summary["dry"][g]["better"] == 1 and comp.summary["wet"][g]["worse"] == 1
+
+
+def test_failed_runs_are_recorded_and_excluded():
+    comp = compare_contact_models(_sweep([0.8, 0.9]), _sweep([0.8, 0.9], failed=(1,)))
+    assert comp.rows[1]["wet"]["status"] == "failed"
+    assert comp.summary["wet"]["failed"] == 1 and comp.summary["agreement"]["severity"]["n"] == 1
+    md = comparison_markdown(comp)
+    assert "Failed runs: dry 0, wet 1" in md and "| failed |" in md
+    csv = comparison_csv(comp).splitlines()
+    assert len(csv) == 3 and csv[0].startswith("epsilon,k_t,c_t,dry_status")
+    assert comparison_doc(comp)["schema"] == "pistones.lubrication/1"
+
+
+def test_different_grids_are_refused():
+    a = _sweep([0.8, 0.9])
+    b = a.assign_coords(k_t=[40.0, 90.0])
+    with pytest.raises(ValueError, match="k_t"):
+        compare_contact_models(a, b)
