@@ -108,24 +108,60 @@ def build(run_dir: Path, commit: str | None = None) -> str:
         lines.append("")
     sens = run_dir / "sensitivity" / "sensitivity.md"
     if sens.exists():
-        lines += ["## Sensitivity to the estimated data", "", _demote(sens.read_text(encoding="utf-8")), ""]
+        body = sens.read_text(encoding="utf-8").splitlines()
+        title = body[0].lstrip("# ").strip() if body and body[0].startswith("# ") else "Sensitivity to the estimated data"
+        lines += [f"## {title}", "", _demote("\n".join(body[1:]).strip()), ""]
     fr = _json(run_dir / "friction" / "friction.json")
     if fr:
         base = fr.get("baseline") or {}
         st = base.get("power_loss_stats") or {}
+        last = base.get("last_cycle") or {}
         lines += ["## Friction power loss", "",
-                  f"2-DOF baseline: {st.get('mean', float('nan')):.1f} W over the evaluated cycles "
+                  f"2-DOF baseline at {fr.get('rpm', 0):g} rpm: {st.get('mean', float('nan')):.1f} ± "
+                  f"{st.get('std', float('nan')):.1f} W over the last {fr.get('stat_cycles')} cycles (95 % interval "
+                  f"{st.get('ci_low', float('nan')):.1f}–{st.get('ci_high', float('nan')):.1f} W); last cycle "
+                  f"{last.get('power_loss_mean', float('nan')):.1f} W (viscous "
+                  f"{last.get('power_loss_viscous_mean', float('nan')):.1f} W, boundary "
+                  f"{last.get('power_loss_boundary_mean', float('nan')):.1f} W), mixed regime "
+                  f"{100 * last.get('mixed_fraction_any', float('nan')):.1f} % of the last cycle "
                   f"(paper: {((fr.get('paper') or {}).get('power_2dof_W'))} W).", "",
-                  "| design | increase (%) | 95 % interval |", "|---|---|---|"]
-        for e in (fr.get("nes") or []) + (fr.get("fig19") or []):
+                  "| design | source | mean loss (W) | increase (%) | 95 % interval | last-cycle increase (%) |",
+                  "|---|---|---|---|---|---|"]
+        seen = set()
+        for e in (fr.get("nes") or []) + (fr.get("fig19") or []) + (fr.get("fig19_paper") or []):
+            key = (e.get("mass_ratio"), e.get("k_t"), e.get("c_t"))
+            if key in seen:
+                continue
+            seen.add(key)
             lo, hi = e.get("increase_pct_low"), e.get("increase_pct_high")
-            inc = e.get("increase_pct")
-            lines.append(f"| {e.get('label')} | {'-' if inc is None else f'{inc:+.1f}'} | "
-                         f"{'-' if lo is None else f'[{lo:+.1f}, {hi:+.1f}]'} |")
+            inc, il = e.get("increase_pct"), e.get("increase_pct_last")
+            mean = (e.get("power_loss_stats") or {}).get("mean")
+            lines.append(f"| {e.get('mass_ratio'):g} % ({e.get('k_t'):g}, {e.get('c_t'):g}) | {e.get('source', '')} | "
+                         f"{'-' if mean is None else f'{mean:.1f}'} | {'-' if inc is None else f'{inc:+.1f}'} | "
+                         f"{'-' if lo is None else f'[{lo:+.1f}, {hi:+.1f}]'} | {'-' if il is None else f'{il:+.1f}'} |")
         lines.append("")
     sp = _json(run_dir / "speeds" / "speeds.json")
     if sp and sp.get("verdict"):
-        lines += ["## Engine speeds", "", str(sp["verdict"].get("text", "")), ""]
+        d = sp.get("design") or {}
+        lines += ["## Engine speeds", "",
+                  f"Design {d.get('mass_ratio', d.get('epsilon', ''))} % / k_t {d.get('k_t', '')} / c_t {d.get('c_t', '')}; "
+                  f"improvements (%) as multi-cycle means over the last {sp.get('stat_cycles')} cycles with 95 % "
+                  "intervals; power is the friction-power increase.", "",
+                  str(sp["verdict"].get("text", "")), "",
+                  "| rpm | severity | NoI | ET | P 2-DOF (W) | P NES (W) | power increase | feasible |",
+                  "|---|---|---|---|---|---|---|---|"]
+
+        def iv(r, g):
+            m, lo, hi = r.get(g), r.get(f"{g}_low"), r.get(f"{g}_high")
+            return "-" if m is None else f"{m:+.1f} [{lo:+.1f}, {hi:+.1f}]"
+        for r in sp.get("rows") or []:
+            if not r.get("success", True):
+                lines.append(f"| {r.get('rpm'):g} | failed: {r.get('message', '')} | | | | | | |")
+                continue
+            lines.append(f"| {r.get('rpm'):g} | {iv(r, 'severity')} | {iv(r, 'noi')} | {iv(r, 'et')} | "
+                         f"{r.get('power_2dof', float('nan')):.1f} | {r.get('power_nes', float('nan')):.1f} | "
+                         f"{iv(r, 'power')} | {'yes' if r.get('feasible') else 'no'} |")
+        lines.append("")
     for name, label in (("validation", "Validation (Exudyn against the direct ODE)"),):
         docs = sorted((run_dir / name).rglob("validation.json")) if (run_dir / name).exists() else []
         if docs:
