@@ -5,7 +5,7 @@ Run an edited copy with ``pistones simulate --model path/to/copy.py``. The scrip
 the Exudyn system ``mbs`` and returns the :class:`~pistones.models.components.base.Model`;
 ``params`` is the validated parameter set, ``table`` the cylinder-pressure table.
 """
-from pistones.models.components import CrankDrive, GasLoad, Model, Pin, Piston, SkirtContact
+from pistones.models.components import CrankDrive, GasLoad, Model, Pin, Piston, SkirtContact, SkirtFilm
 
 
 def build(mbs, params, table, *, linkage: str = "reduced"):
@@ -28,12 +28,17 @@ def build(mbs, params, table, *, linkage: str = "reduced"):
     Returns
     -------
     Model
-        The piston (skirt coordinates ``e_t``, ``e_b``), the four corner contacts A-D, the
+        The piston (skirt coordinates ``e_t``, ``e_b``), the four corner contacts A-D (or,
+        with ``contact.model = "reynolds"``, the oil film ``SkirtFilm`` and no corners), the
         gas load and the crank drive; the backend reads its sensors out.
     """
     piston = Piston(mbs, params)
     pin = Pin(mbs, piston, params)
     gas = GasLoad(mbs, piston.pin_marker, params, table)
-    contacts = {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
+    if params.contact.model == "reynolds":
+        # the lubricated skirt (docs/lubrication.md) instead of the four dry corners
+        film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage), {}
+    else:
+        film, contacts = None, {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
     crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin], kind=linkage)
-    return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, parts=[pin])
+    return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, parts=[pin], film=film)

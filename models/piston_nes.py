@@ -4,7 +4,7 @@ Same protocol as ``piston_2dof.py``; the pendulum design is ``params.nes`` (mass
 length, k_t, c_t).
 """
 from pistones.models.components import (CrankDrive, GasLoad, Model, PendulumNES, Pin, Piston, SkirtContact,
-                                        TorsionSpring)
+                                        SkirtFilm, TorsionSpring)
 
 
 def build(mbs, params, table, *, linkage: str = "reduced"):
@@ -32,9 +32,14 @@ def build(mbs, params, table, *, linkage: str = "reduced"):
     piston = Piston(mbs, params)
     pin = Pin(mbs, piston, params)
     gas = GasLoad(mbs, piston.pin_marker, params, table)
-    contacts = {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
+    if params.contact.model == "reynolds":
+        # the lubricated skirt (docs/lubrication.md) instead of the four dry corners
+        film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage), {}
+    else:
+        film, contacts = None, {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
     pendulum = PendulumNES(mbs, piston.pin_marker, [params.engine.crank_radius + params.engine.conrod, 0.0],
                            params.m_t, params.nes.length, params.engine.gravity)
     spring = TorsionSpring(mbs, piston.rotation_marker, pendulum.rotation_marker, params.nes.k_t, params.nes.c_t)
     crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin, pendulum], kind=linkage)
-    return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, pendulums=[pendulum], parts=[pin, spring])
+    return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, pendulums=[pendulum], parts=[pin, spring],
+                 film=film)

@@ -78,6 +78,9 @@ class Model:
         Empty for the 2-DOF model; the first one is reported as ``gamma``.
     parts : list of Component
         Everything else (pins, springs), kept so their user functions stay alive.
+    film : SkirtFilm or None
+        The lubricated skirt (``contact.model = "reynolds"``), which replaces the corner
+        contacts (``contacts`` is then empty); the backend reads its film variables out.
     """
 
     piston: object
@@ -86,11 +89,13 @@ class Model:
     crank: object
     pendulums: list = field(default_factory=list)
     parts: list = field(default_factory=list)
+    film: object = None
 
     @property
     def components(self) -> list:
-        """Every component of the model: piston, gas load, crank, contacts, pendulums and other parts."""
-        return [self.piston, self.gas, self.crank, *self.contacts.values(), *self.pendulums, *self.parts]
+        """Every component of the model: piston, gas load, crank, contacts, pendulums, other parts, film."""
+        film = [self.film] if self.film is not None else []
+        return [self.piston, self.gas, self.crank, *self.contacts.values(), *self.pendulums, *self.parts, *film]
 
     @property
     def has_pendulum(self) -> bool:

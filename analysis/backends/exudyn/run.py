@@ -289,9 +289,11 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     from pistones.analysis.backends.ode.run import add_power_loss, cycle_masks, pressure_table
     from pistones.analysis.metrics.objectives import cycle_metrics_from_history, pendulum_metrics_from_history
 
-    if params.contact.model != "hertz":
-        # the oil film (pistones.models.film) has no Exudyn component yet: refuse, never run dry
-        raise ParameterError(f"contact.model = {params.contact.model!r}: the Exudyn models couple only 'hertz' so far")
+    wet = params.contact.model == "reynolds"
+    if wet and model_script is None and formulation == "minimal":
+        # its explicit DOPRI5 cannot integrate the stiff squeeze film (docs/exudyn.md, "SkirtFilm")
+        raise ParameterError("contact.model = 'reynolds': the minimal-coordinate Exudyn model has no oil film; "
+                             "use formulation 'components'")
     if cycles is not None:
         params = params.with_values({"run.cycles": cycles}, source="run_exudyn")
     n = params.run.cycles
@@ -309,6 +311,10 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     sc, mbs, model = build_system(params, nes=nes, table=table, model_script=model_script,
                                   python_callbacks=python_callbacks, build_kwargs=build_kwargs,
                                   formulation=formulation)
+    if wet and getattr(model, "film", None) is None:
+        # a script that builds no film would run the dry corners: refuse, never run dry
+        raise ParameterError(f"contact.model = 'reynolds': model script "
+                             f"{Path(model_script or FORMULATIONS[formulation][bool(nes)]).name} builds no SkirtFilm")
     # the model's kind is what the script builds, not what the caller asked for
     nes = bool(getattr(model, "has_pendulum", getattr(model, "nes", nes)))
     script = Path(model_script or FORMULATIONS[formulation][nes]).resolve()
@@ -366,7 +372,13 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         solve_s = time.perf_counter() - t0
         if bar is not None:
             bar.close()
-        stats = {"formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
+        film = getattr(model, "film", None)
+        if film is not None:
+            film_stats = {"film_force_calls": int(film.calls[0]), "film_jacobian_calls": int(film.calls[1]),
+                          "film_jacobian": film.jacobian}
+        else:
+            film_stats = {}
+        stats = {**film_stats, "formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
                  "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
                  "newton_rtol": newton_rtol, "newton_iterations": int(solver.it.newtonStepsCount),
                  "jacobians": int(solver.it.newtonJacobiCount)}
@@ -385,7 +397,12 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         cyc = cyc.reindex(cycle=keep)
     else:
         cyc = xr.Dataset(coords={"cycle": keep})
-    cyc = add_power_loss(cyc, history, eval_mask, params)
+    if getattr(model, "film", None) is not None:
+        from pistones.analysis.backends.exudyn.film import film_cycle_metrics
+
+        cyc = film_cycle_metrics(cyc, history)         # the coupled film's power loss, not the dry estimate
+    else:
+        cyc = add_power_loss(cyc, history, eval_mask, params)
     if not ok and history is not None and cyc.sizes.get("cycle", 0):
         # a failed run: a cycle it did not finish reports NaN (its counts would be partial), never a number
         counts = dict(zip(*np.unique(history["cycle"].values, return_counts=True)))
@@ -474,10 +491,18 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
             forces[f"f_{key}"] = contact.force_from_motion(ep + h * sb, vp + h * cb * vbeta)
         else:
             forces[f"f_{key}"] = zero
+    film_values = {}
+    if getattr(model, "film", None) is not None:
+        from pistones.analysis.backends.exudyn.film import film_history_values
+
+        film_values, film_side = film_history_values(model.film, t, e_t, e_b, e_t_dot, e_b_dot,
+                                                     None if model.crank.kind == "reduced" else x_pin_dot)
+        if model.crank.side_load is not None:
+            F_side = F_side + film_side                 # R_x gains -F_fric (docs/lubrication.md s.4)
     values = {"time": t, "e_t": e_t, "e_b": e_b, "gamma": gamma, "e_t_dot": e_t_dot, "e_b_dot": e_b_dot,
               "gamma_dot": gamma_dot, "e_t_ddot": e_t_ddot, "e_b_ddot": e_b_ddot, "gamma_ddot": gamma_ddot,
               **forces, "F_G": F_G, "F_side": F_side, "x_pin_dot": x_pin_dot,
-              "pressure": F_G / e.piston_area + params.gas.p_ref}
+              "pressure": F_G / e.piston_area + params.gas.p_ref, **film_values}
     return _dataset(values, params, grid_dt, gpc)
 
 
@@ -486,7 +511,10 @@ def _dataset(values: dict, params, grid_dt: float, gpc: int) -> xr.Dataset:
     t = values["time"]
     theta = t * params.engine.omega * 180.0 / math.pi
     cycle = np.rint(t / grid_dt).astype(np.int64) // gpc + 1
-    return xr.Dataset({k: ("crank_angle_deg", v, {"units": VARIABLE_UNITS[k]}) for k, v in values.items()},
+    from pistones.analysis.backends.exudyn.film import FILM_VARIABLE_UNITS
+
+    units = {**FILM_VARIABLE_UNITS, **VARIABLE_UNITS}
+    return xr.Dataset({k: ("crank_angle_deg", v, {"units": units[k]}) for k, v in values.items()},
                       coords={"crank_angle_deg": ("crank_angle_deg", theta, {"units": "deg"}),
                               "cycle": ("crank_angle_deg", cycle),
                               "cycle_angle_deg": ("crank_angle_deg", theta - 720.0 * (cycle - 1), {"units": "deg"})})

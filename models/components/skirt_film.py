@@ -1,0 +1,186 @@
+"""SkirtFilm: the lubricated skirt (Reynolds film + asperities) on the piston, instead of the four corners.
+
+docs/lubrication.md s.1-s.6 (the film model and the signs) and docs/exudyn.md ("SkirtFilm").
+The film loads come from the compiled kernel
+:func:`pistones.models.film.skirt.skirt_film_loads` (one call per evaluation gives every
+output), applied by a Python ``forceUserFunction`` of an ``ObjectGenericODE2`` on the
+piston node, whose coordinates are ``q = (x_pin - x_pin0, e_p, beta)``:
+
+    e_t = e_p + a sin(beta),   e_b = e_p - (L_s - a) sin(beta)         (exact corner positions)
+    Q   = [F_fric,  F_lat - F_fric tan(phi),  M_pin cos(beta)]
+
+``F_lat`` (+ toward TS) and ``M_pin`` (lateral and friction moment about the pin) are the
+kernel's loads conjugate to ``e_t``, ``e_b`` mapped through that corner kinematics
+(``d e_t / d beta = a cos(beta)``), so the film's virtual work is exact for the rigid body.
+The friction force ``F_fric`` (along +x) acts on the axial coordinate; with the reduced
+linkage that coordinate is prescribed, so its constraint absorbs it, and the rod's side
+force ``R_x tan(phi)``, ``R_x = F_G + M (g + x_pin'') - F_fric``, gains ``-F_fric tan(phi)``
+(docs/lubrication.md s.4): that term is added here, to the lateral row, because
+:class:`~pistones.models.components.crank_drive.CrankDrive`'s side load is a symbolic
+function of time and cannot call the kernel. With a rod linkage (``"distance"``,
+``"rigid_rod"``) the axial friction force loads the rod itself and no extra term is added.
+
+Stiffness. The squeeze film damps the lateral motion with ``c = -dF_lat/de'`` of 1e5 to
+6e8 N s/m (docs/lubrication.md s.5), so only an implicit solver with a Jacobian that sees
+this damping converges at practical steps. ``jacobian="analytic"`` (default) gives Exudyn a
+``jacobianUserFunction``: the velocity derivatives are the kernel's exact squeeze-damping
+channels, the position derivatives forward differences of the loads in ``e_t``, ``e_b``
+(two extra kernel calls per Jacobian update). ``jacobian="numerical"`` leaves it to Exudyn's
+numerical differentiation of the item (six extra calls).
+
+The kernel's work array (warm-start pressure, fields) lives on the component, and so do
+the user functions: both must stay referenced while the system lives (the :class:`Model`
+that lists the component guarantees it).
+"""
+from __future__ import annotations
+
+import math
+
+import exudyn.itemInterface as ii
+import numpy as np
+
+from pistones.models.components.base import Component
+from pistones.models.film.skirt import (DAMPING_CHANNELS, N_OUT, OUT_DFFRIC_DEB, OUT_DFFRIC_DET, OUT_DFLAT_DEB,
+                                        OUT_DFLAT_DET, OUT_DMPIN_DEB, OUT_DMPIN_DET, OUT_F_FRIC, OUT_F_LAT,
+                                        OUT_M_PIN, OUT_NAMES, film_work, pack_film_params, skirt_film_loads)
+from pistones.models.film.skirt import FP_DERIV
+from pistones.models.kinematics import slider_crank
+
+JACOBIANS = ("analytic", "numerical")
+#: linkages whose axial pin motion is prescribed (the side force then carries -F_fric tan(phi))
+PRESCRIBED_LINKAGES = ("reduced",)
+#: history variables the read-out adds (name -> kernel channel) and their units
+HISTORY_CHANNELS = {"h_min_TS": "h_min_TS", "h_min_ATS": "h_min_ATS", "W_TS": "W_TS", "W_ATS": "W_ATS",
+                    "F_fric": "F_fric"}
+HISTORY_UNITS = {"h_min_TS": "m", "h_min_ATS": "m", "W_TS": "N", "W_ATS": "N", "F_fric": "N"}
+#: forward-difference step of the position derivatives (m): ~1e-3 of the film floor, far
+#: below any film thickness the dynamics reach, far above round-off of e ~ 1e-5 m
+FD_STEP = 1e-10
+
+
+class SkirtFilm(Component):
+    """The oil film of both skirt sides (TS, ATS) acting on the piston.
+
+    Parameters
+    ----------
+    mbs : exudyn.MainSystem
+    piston : Piston
+        Its node carries ``(x, e_p, beta)``; ``a`` and ``skirt_length`` place the skirt.
+    params : Params
+        ``lube.*``, ``friction.*``, ``contact.clearance``, ``contact.e_mod``, ``engine.*``
+        (:func:`~pistones.models.film.skirt.pack_film_params`).
+    linkage : str, default "reduced"
+        The :class:`CrankDrive` kind the model uses: ``"reduced"`` adds ``-F_fric tan(phi)``
+        to the lateral row (see module docstring); any other kind leaves it to the rod.
+    jacobian : {"analytic", "numerical"}
+        Who differentiates the loads for Newton (module docstring).
+
+    Attributes
+    ----------
+    object : ObjectIndex
+        The ``ObjectGenericODE2`` on the piston node.
+    P : ndarray
+        The kernel's packed parameters.
+    calls : list of int
+        ``[force evaluations, Jacobian evaluations]`` (counters for the cost per step).
+    """
+
+    def __init__(self, mbs, piston, params, *, linkage: str = "reduced", jacobian: str = "analytic"):
+        super().__init__()
+        if jacobian not in JACOBIANS:
+            raise ValueError(f"SkirtFilm jacobian={jacobian!r}: use one of {JACOBIANS}")
+        e = params.engine
+        self.omega, self.crank_radius, self.conrod = e.omega, e.crank_radius, e.conrod
+        self.a, self.skirt_length = piston.a, piston.skirt_length
+        self.prescribed = linkage in PRESCRIBED_LINKAGES
+        self.jacobian = jacobian
+        self.P = pack_film_params(params)
+        self.work = film_work(self.P)
+        self._out = np.zeros(N_OUT)
+        self._pert = np.zeros(N_OUT)
+        self.calls = [0, 0]
+        om, r, l = self.omega, self.crank_radius, self.conrod
+        a, bot = self.a, self.a - self.skirt_length
+        P, work, out, pert, calls = self.P, self.work, self._out, self._pert, self.calls
+        prescribed = self.prescribed
+        P[FP_DERIV] = 0.0               # damping channels only when a Jacobian asks for them
+
+        def state(t, q, q_t):
+            sb, cb = math.sin(q[2]), math.cos(q[2])
+            if prescribed:
+                _, u, _, tphi = slider_crank(om * t, om, r, l)
+            else:
+                u, tphi = q_t[0], 0.0
+            return (q[1] + a * sb, q[1] + bot * sb, q_t[1] + a * cb * q_t[2], q_t[1] + bot * cb * q_t[2],
+                    u, tphi, cb)
+
+        def force(mbs, t, itemNumber, q, q_t):
+            calls[0] += 1
+            et, eb, vt, vb, u, tphi, cb = state(t, q, q_t)
+            skirt_film_loads(et, eb, vt, vb, u, P, work, out)
+            ff = out[OUT_F_FRIC]
+            return [ff, out[OUT_F_LAT] - ff * tphi, out[OUT_M_PIN] * cb]
+
+        def jac(mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):
+            # d(LHS)/dq = -dQ/dq (Exudyn's LHS is M q'' - Q): rows (x, e_p, beta), columns the same
+            calls[1] += 1
+            et, eb, vt, vb, u, tphi, cb = state(t, q, q_t)
+            P[FP_DERIV] = 1.0
+            skirt_film_loads(et, eb, vt, vb, u, P, work, out)
+            P[FP_DERIV] = 0.0
+            base = (out[OUT_F_FRIC], out[OUT_F_LAT], out[OUT_M_PIN])
+            # loads conjugate to (e_t, e_b): rows (F_fric, F_lat, M_pin)
+            dv = np.array([[out[OUT_DFFRIC_DET], out[OUT_DFFRIC_DEB]], [out[OUT_DFLAT_DET], out[OUT_DFLAT_DEB]],
+                           [out[OUT_DMPIN_DET], out[OUT_DMPIN_DEB]]])
+            dp = np.empty((3, 2))
+            for k, (dt_, db_) in enumerate(((FD_STEP, 0.0), (0.0, FD_STEP))):
+                skirt_film_loads(et + dt_, eb + db_, vt, vb, u, P, work, pert)
+                dp[:, k] = ((pert[OUT_F_FRIC] - base[0]) / FD_STEP, (pert[OUT_F_LAT] - base[1]) / FD_STEP,
+                            (pert[OUT_M_PIN] - base[2]) / FD_STEP)
+            # (e_t, e_b) from (e_p, beta): columns [1, 1] and [a cos b, bot cos b]
+            T = np.array([[1.0, a * cb], [1.0, bot * cb]])
+            # generalized-force rows: Q_x = F_fric, Q_e = F_lat - tphi F_fric, Q_b = cb M_pin
+            R = np.array([[1.0, 0.0, 0.0], [-tphi, 1.0, 0.0], [0.0, 0.0, cb]])
+            J = np.zeros((3, 3))
+            J[:, 1:] = -(fODE2 * (R @ dp @ T) + fODE2_t * (R @ dv @ T))
+            return J
+
+        self._force = force
+        self.user_functions += [force, jac]
+        kwargs = {"jacobianUserFunction": jac} if jacobian == "analytic" else {}
+        self.object = mbs.AddObject(ii.ObjectGenericODE2(nodeNumbers=[piston.node], massMatrix=np.zeros((3, 3)),
+                                                         forceUserFunction=force, **kwargs))
+
+    def loads_from_motion(self, t, e_t, e_b, e_t_dot, e_b_dot, u=None) -> dict:
+        """The kernel's channels (``OUT_NAMES``, units ``OUT_UNITS``) along a recorded motion.
+
+        Parameters
+        ----------
+        t : ndarray
+            Times (s).
+        e_t, e_b, e_t_dot, e_b_dot : ndarray
+            Skirt top and bottom positions (m) and rates (m/s) at ``t``.
+        u : ndarray, optional
+            Axial pin speed (m/s); default the slider-crank's ``x_pin'(t)``.
+
+        Returns
+        -------
+        dict of ndarray
+            Every ``OUT_NAMES`` channel, plus ``side`` = ``-F_fric tan(phi)`` (N), the film's
+            part of the rod's side force (zero unless the linkage is prescribed). Evaluated
+            with a work array of its own (the system's is left alone).
+        """
+        t = np.asarray(t, dtype=float)
+        _, xd, _, tphi = slider_crank(self.omega * t, self.omega, self.crank_radius, self.conrod)
+        u = xd if u is None else np.asarray(u, dtype=float)
+        P = self.P.copy()
+        P[FP_DERIV] = 0.0
+        work, out = film_work(P), np.zeros(N_OUT)
+        rows = np.empty((t.size, N_OUT))
+        for i in range(t.size):
+            skirt_film_loads(float(e_t[i]), float(e_b[i]), float(e_t_dot[i]), float(e_b_dot[i]), float(u[i]),
+                             P, work, out)
+            rows[i] = out
+        loads = {name: rows[:, k] for k, name in enumerate(OUT_NAMES) if k not in DAMPING_CHANNELS}
+        loads["side"] = -loads["F_fric"] * tphi if self.prescribed else np.zeros(t.size)
+        return loads
