@@ -1,0 +1,164 @@
+"""The Exudyn ``SkirtFilm`` component (contact.model = "reynolds"; docs/exudyn.md, "SkirtFilm").
+
+Checked against an independent integration of the same loads: scipy's Radau on a small
+right-hand side written here from the compiled film kernel and the documented equations of
+motion (docs/lubrication.md s.4: the lateral row gains ``-F_fric tan(phi)``, the tilt row
+the film's moment about the pin; docs/model.md s.3, s.4 for the rest), with the linear skirt
+kinematics ``e_t = e_p + a beta`` of the direct ODE (the component's exact ``sin(beta)``
+differs by ~1e-10 of e).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from pistones.models import default_params
+from pistones.models.film.skirt import (N_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_M_PIN, film_work, pack_film_params,
+                                        skirt_film_loads)
+from pistones.models.kinematics import slider_crank
+from pistones.models.params import ParameterError
+
+exu = pytest.importorskip("exudyn")
+
+from pistones.analysis.backends.exudyn.run import build_system, run_exudyn  # noqa: E402
+from pistones.analysis.backends.ode.run import pressure_table  # noqa: E402
+
+WET = default_params().with_values({"contact.model": "reynolds"}, source="test")
+
+
+def radau_reference(params, *, nes: bool, end_deg: float, rtol: float = 1e-8):
+    """Independent integration: grid times (s, 0.1 deg), e_t, e_b (m) and gamma (rad) on them."""
+    table = pressure_table(params)
+    e, pis = params.engine, params.piston
+    om, r, l, g = e.omega, e.crank_radius, e.conrod, e.gravity
+    m, mab, inertia, ls, a = pis.mass, pis.m_pis * (pis.a - pis.b), pis.i_pis, pis.skirt_length, pis.a
+    mt, lt, kt, ct = (params.m_t if nes else 0.0), params.nes.length, params.nes.k_t, params.nes.c_t
+    P = pack_film_params(params)
+    work, out = film_work(P), np.zeros(N_OUT)
+
+    def rhs(t, y):
+        ep, be, gm, vp, vb, vg = y
+        _, xd, xdd, tphi = slider_crank(om * t, om, r, l)
+        skirt_film_loads(ep + a * be, ep + (a - ls) * be, vp + a * vb, vp + (a - ls) * vb, xd, P, work, out)
+        G = g + xdd
+        # the rod's axial force R_x = F_G + ... - F_fric (friction along +x loads the piston up)
+        FR = (table.at_cycle_angle(math.degrees(om * t)) - params.gas.p_ref) * e.piston_area - out[OUT_F_FRIC]
+        if nes:
+            T = kt * (gm - be) ** 3 + ct * (vg - vb)
+            sg, cg = math.sin(gm), math.cos(gm)
+            M = [[m + mt, mab, -mt * lt * (cg + sg * tphi)], [mab, inertia, 0.0], [-mt * lt * cg, 0.0, mt * lt * lt]]
+            b = [out[OUT_F_LAT] + (FR + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg,
+                 out[OUT_M_PIN] + mab * G * be + T, -T - mt * lt * G * sg]
+            acc = np.linalg.solve(M, b)
+        else:
+            acc = [*np.linalg.solve([[m, mab], [mab, inertia]],
+                                    [out[OUT_F_LAT] + (FR + m * G) * tphi, out[OUT_M_PIN] + mab * G * be]), 0.0]
+        return [vp, vb, vg, *acc]
+
+    dt = math.radians(0.1) / om
+    grid = dt * np.arange(int(round(end_deg / 0.1)) + 1)
+    sol = solve_ivp(rhs, (0.0, grid[-1]), np.zeros(6), method="Radau", rtol=rtol, atol=rtol * 1e-6, t_eval=grid)
+    assert sol.success, sol.message
+    return grid, sol.y[0] + a * sol.y[1], sol.y[0] + (a - ls) * sol.y[1], sol.y[2]
+
+
+def _difference(params, *, nes, end_deg, step):
+    grid, e_t, e_b, gamma = radau_reference(params, nes=nes, end_deg=end_deg)
+    res = run_exudyn(params, nes=nes, cycles=1, store="all", end_deg=end_deg, step=step)
+    assert res.success, res.message
+    h = res.history.isel(crank_angle_deg=slice(0, grid.size))
+    assert h.sizes["crank_angle_deg"] == grid.size
+    np.testing.assert_allclose(h["time"].values, grid, rtol=0, atol=1e-12)
+    return (np.abs(h["e_t"].values - e_t).max(), np.abs(h["e_b"].values - e_b).max(),
+            np.abs(h["gamma"].values - gamma).max(), np.abs(e_t).max(), res)
+
+
+def test_film_jacobian_matches_differences_of_the_force():
+    """The analytic Jacobian (kernel damping + forward differences) against central differences of the force."""
+    sc, mbs, model = build_system(WET, nes=False, table=pressure_table(WET))
+    force, jac = model.film.user_functions[:2]
+    t = math.radians(60.0) / WET.engine.omega            # sliding at ~8 m/s
+    for q, v in (([0, 8e-6, 8e-4], [0, 0.01, 0.5]), ([0, -5e-6, -4e-4], [0, -0.02, 0.3]),
+                 ([0, 1e-6, 2e-4], [0, 0.001, -0.1])):
+        q, v = np.array(q, float), np.array(v, float)
+        K, D = np.array(jac(None, t, 0, q, v, 1.0, 0.0)), np.array(jac(None, t, 0, q, v, 0.0, 1.0))
+        Kn, Dn = np.zeros((3, 3)), np.zeros((3, 3))
+        for j, hq, hv in ((1, 1e-10, 1e-6), (2, 1e-8, 1e-4)):
+            d = np.zeros(3)
+            d[j] = hq
+            Kn[:, j] = -(np.array(force(None, t, 0, q + d, v)) - np.array(force(None, t, 0, q - d, v))) / (2 * hq)
+            d[j] = hv
+            Dn[:, j] = -(np.array(force(None, t, 0, q, v + d)) - np.array(force(None, t, 0, q, v - d))) / (2 * hv)
+        assert np.abs(Dn).max() > 1e5                     # the squeeze damping is there
+        # damping: exact channels (loads linear in the rates for a fixed cavitated set)
+        assert np.abs(D - Dn).max() <= 1e-9 * np.abs(Dn).max()
+        # stiffness: the component's forward difference, measured 3e-5 of its row's largest entry
+        assert np.all(np.abs(K - Kn) <= 1e-4 * np.abs(Kn).max(axis=1, keepdims=True))
+
+
+@pytest.mark.parametrize("nes", [False, True])
+def test_film_agrees_with_independent_integration_early_stroke(nes):
+    """0-40 deg at the 0.1-deg GA step (measured 2-DOF/3-DOF: below 1 nm); the film loads the skirt from the start."""
+    de_t, de_b, dg, scale, res = _difference(WET, nes=nes, end_deg=40.0, step=0.1)
+    assert scale > 5e-6                                   # the skirt really moved
+    assert max(de_t, de_b) < 2e-9
+    if nes:
+        assert dg < 1e-4
+    assert res.stats["film_jacobian_calls"] >= 1
+    h = res.history
+    for k in ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric"):
+        assert np.isfinite(h[k].values).all()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("nes", [False, True])
+def test_film_first_power_stroke_against_independent_integration(nes):
+    """0-180 deg: measured max |de| 0.27 / 0.23 nm (2-DOF), 0.28 / 0.24 nm (3-DOF) at 0.05 deg; falls as step^2."""
+    de_t, de_b, dg, scale, _ = _difference(WET, nes=nes, end_deg=180.0, step=0.05)
+    assert scale > 2e-5
+    assert max(de_t, de_b) < 0.5e-9
+    if nes:
+        assert dg < 2e-5                                  # measured 5.6e-6 rad
+
+
+def test_film_history_is_the_kernel_along_the_motion():
+    """Read-out: the film variables are the kernel at the recorded states; F_side gains -F_fric tan(phi)."""
+    res = run_exudyn(WET, nes=False, cycles=1, store="all", end_deg=20.0)
+    h = res.history.isel(crank_angle_deg=slice(50, None, 50))
+    e = WET.engine
+    P = pack_film_params(WET)
+    work, out = film_work(P), np.zeros(N_OUT)
+    for i in range(h.sizes["crank_angle_deg"]):
+        s = h.isel(crank_angle_deg=i)
+        t = float(s["time"])
+        _, xd, xdd, tphi = slider_crank(e.omega * t, e.omega, e.crank_radius, e.conrod)
+        skirt_film_loads(float(s["e_t"]), float(s["e_b"]), float(s["e_t_dot"]), float(s["e_b_dot"]), xd, P, work, out)
+        assert float(s["F_fric"]) == pytest.approx(out[OUT_F_FRIC], rel=1e-9, abs=1e-9)
+        side = (float(s["F_G"]) + WET.piston.mass * (e.gravity + xdd) - out[OUT_F_FRIC]) * tphi
+        assert float(s["F_side"]) == pytest.approx(side, rel=1e-9)
+    m = res.cycle_metrics
+    assert float(m["power_loss_mean"][0]) == pytest.approx(float(res.history["power"].mean()), rel=1e-12)
+    assert float(m["min_film_thickness"][0]) == pytest.approx(
+        float(np.minimum(res.history["h_min_TS"], res.history["h_min_ATS"]).min()), rel=1e-12)
+
+
+def test_minimal_formulation_refuses_the_film():
+    with pytest.raises(ParameterError, match="minimal-coordinate Exudyn model has no oil film"):
+        run_exudyn(WET, nes=False, cycles=1, end_deg=1.0, formulation="minimal")
+
+
+def test_a_script_without_film_is_refused(tmp_path):
+    """A dry script asked for the film must not run dry."""
+    script = tmp_path / "dry.py"
+    script.write_text("from pistones.models.components import CrankDrive, GasLoad, Model, Pin, Piston, SkirtContact\n"
+                      "def build(mbs, params, table):\n"
+                      "    piston = Piston(mbs, params); pin = Pin(mbs, piston, params)\n"
+                      "    gas = GasLoad(mbs, piston.pin_marker, params, table)\n"
+                      "    contacts = {c: SkirtContact(mbs, piston, params, c) for c in 'ABCD'}\n"
+                      "    crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin])\n"
+                      "    return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, parts=[pin])\n")
+    with pytest.raises(ParameterError, match="builds no SkirtFilm"):
+        run_exudyn(WET, nes=False, cycles=1, end_deg=1.0, model_script=script)
