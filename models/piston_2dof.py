@@ -8,7 +8,7 @@ the Exudyn system ``mbs`` and returns the :class:`~pistones.models.components.ba
 from pistones.models.components import CrankDrive, GasLoad, Model, Pin, Piston, SkirtContact, SkirtFilm
 
 
-def build(mbs, params, table, *, linkage: str = "reduced"):
+def build(mbs, params, table, *, linkage: str = "reduced", film_jacobian: str = "analytic"):
     """Add the 2-DOF piston model to ``mbs`` and return it.
 
     Parameters
@@ -24,6 +24,9 @@ def build(mbs, params, table, *, linkage: str = "reduced"):
         How the crank drives the pin (:class:`~pistones.models.components.CrankDrive`):
         ``"reduced"`` is the massless rod of docs/model.md s.3 exactly, the others model the
         rod as a distance constraint or a rigid body (``engine.rod_*``, docs/exudyn.md).
+    film_jacobian : {"analytic", "numerical"}, default "analytic"
+        ``contact.model = "reynolds"`` only: who differentiates the film loads for Newton
+        (:class:`~pistones.models.components.SkirtFilm`).
 
     Returns
     -------
@@ -37,7 +40,7 @@ def build(mbs, params, table, *, linkage: str = "reduced"):
     gas = GasLoad(mbs, piston.pin_marker, params, table)
     if params.contact.model == "reynolds":
         # the lubricated skirt (docs/lubrication.md) instead of the four dry corners
-        film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage), {}
+        film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage, jacobian=film_jacobian), {}
     else:
         film, contacts = None, {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
     crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin], kind=linkage)

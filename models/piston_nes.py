@@ -7,7 +7,7 @@ from pistones.models.components import (CrankDrive, GasLoad, Model, PendulumNES,
                                         SkirtFilm, TorsionSpring)
 
 
-def build(mbs, params, table, *, linkage: str = "reduced"):
+def build(mbs, params, table, *, linkage: str = "reduced", film_jacobian: str = "analytic"):
     """Add the 3-DOF piston + pendulum NES model to ``mbs`` and return it.
 
     Parameters
@@ -22,6 +22,8 @@ def build(mbs, params, table, *, linkage: str = "reduced"):
     linkage : {"reduced", "distance", "rigid_rod"}, default "reduced"
         How the crank drives the pin, as in ``piston_2dof.build``; the pin also carries the
         pendulum bob axially.
+    film_jacobian : {"analytic", "numerical"}, default "analytic"
+        ``contact.model = "reynolds"`` only, as in ``piston_2dof.build``.
 
     Returns
     -------
@@ -34,7 +36,7 @@ def build(mbs, params, table, *, linkage: str = "reduced"):
     gas = GasLoad(mbs, piston.pin_marker, params, table)
     if params.contact.model == "reynolds":
         # the lubricated skirt (docs/lubrication.md) instead of the four dry corners
-        film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage), {}
+        film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage, jacobian=film_jacobian), {}
     else:
         film, contacts = None, {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
     pendulum = PendulumNES(mbs, piston.pin_marker, [params.engine.crank_radius + params.engine.conrod, 0.0],

@@ -101,7 +101,7 @@ def test_film_jacobian_matches_differences_of_the_force():
 
 @pytest.mark.parametrize("nes", [False, True])
 def test_film_agrees_with_independent_integration_early_stroke(nes):
-    """0-40 deg at the 0.1-deg GA step (measured 2-DOF/3-DOF: below 1 nm); the film loads the skirt from the start."""
+    """0-40 deg at the 0.1-deg GA step (measured max |de_t| 1.15 nm 2-DOF, 1.32 nm 3-DOF, the stroke's largest)."""
     de_t, de_b, dg, scale, res = _difference(WET, nes=nes, end_deg=40.0, step=0.1)
     assert scale > 5e-6                                   # the skirt really moved
     assert max(de_t, de_b) < 2e-9
