@@ -19,9 +19,10 @@ def register(sub) -> None:
     p.add_argument("--tight", action="store_true",
                    help="tight tolerances of the acceptance test (rtol 1e-10, atol 1e-14 m; component model: "
                         "GA step 0.005 deg)")
-    p.add_argument("--formulation", choices=("minimal", "components"), default="minimal",
+    p.add_argument("--formulation", choices=("minimal", "components"), default=None,
                    help="Exudyn model: minimal coordinates with adaptive DOPRI5, or the component scripts with "
-                        "fixed-step generalized-alpha")
+                        "fixed-step generalized-alpha (default: minimal; components with contact.model = reynolds, "
+                        "the only one with the oil film)")
     p.add_argument("--step", type=float, metavar="DEG", help="Exudyn GA step in deg (default: from solver.rtol)")
     p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
@@ -59,8 +60,11 @@ def run(args) -> int:
     if args.tight:
         params = tight(params)
         step = 0.005 if step is None else step
+    formulation = args.formulation
+    if formulation is None:
+        formulation = "components" if params.contact.model == "reynolds" else "minimal"
     comp = compare(params, nes=nes, cycles=cycles, exudyn_step=step, model_script=args.model, pressure=pressure,
-                   formulation=args.formulation)
+                   formulation=formulation)
 
     from pistones.analysis.io import save_figure, write_json, write_text
 

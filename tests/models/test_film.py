@@ -318,10 +318,13 @@ def test_direct_ode_refuses_the_uncoupled_film():
 
 
 def test_no_backend_runs_the_film_dry(tmp_path):
-    """Until the film is coupled, both backends refuse contact.model = reynolds (exit 2, nothing written)."""
+    """Until the film is coupled, the direct ODE refuses contact.model = reynolds (exit 2, nothing written).
+
+    (The Exudyn backend couples it: tests/analysis/backends/test_exudyn_film.py.)
+    """
     from pistones.analysis.cli.main import main
 
-    for backend in ("ode", "exudyn"):
+    for backend in ("ode",):
         out = tmp_path / backend
         assert main(["simulate", "--backend", backend, "--set", "contact.model=reynolds", "--cycles", "1",
                      "--out", str(out)]) == 2

@@ -162,3 +162,29 @@ def test_a_script_without_film_is_refused(tmp_path):
                       "    return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, parts=[pin])\n")
     with pytest.raises(ParameterError, match="builds no SkirtFilm"):
         run_exudyn(WET, nes=False, cycles=1, end_deg=1.0, model_script=script)
+
+
+@pytest.mark.slow
+def test_cli_simulate_exudyn_wet(tmp_path):
+    """``pistones simulate --backend exudyn --set contact.model=reynolds``: film history and metrics written."""
+    import json
+
+    import xarray as xr
+
+    from pistones.analysis.cli.main import main
+
+    out = tmp_path / "wet"
+    assert main(["simulate", "--backend", "exudyn", "--set", "contact.model=reynolds", "--set", "run.stat_cycles=1",
+                 "--cycles", "1", "--no-plots", "--out", str(out)]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["success"] and doc["solver"]["film_force_calls"] > doc["solver"]["steps"]
+    assert doc["metrics"]["power_loss_mean"] > 0.0
+    with xr.open_dataset(out / "timeseries.nc") as h:
+        for k in ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric"):
+            assert k in h and np.isfinite(h[k].values).all()
+        assert float(np.minimum(h["h_min_TS"], h["h_min_ATS"]).min()) > 0.0      # the film carried the skirt
+    # the minimal-coordinate model has no film: a one-line error, exit 2, nothing written
+    bad = tmp_path / "bad"
+    assert main(["simulate", "--backend", "exudyn", "--formulation", "minimal", "--set", "contact.model=reynolds",
+                 "--cycles", "1", "--out", str(bad)]) == 2
+    assert not bad.exists()
