@@ -14,6 +14,13 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
+#: modified-Newton contractivity of a film run: Exudyn updates the Jacobian when an iteration
+#: reduces the residual by less than this factor (its default 0.5). The squeeze damping
+#: changes as 1/h^3, so a stale Jacobian converges slowly long before it diverges; measured
+#: (2-DOF, one cycle, 0.1-deg step; film calls per step, each Jacobian counting 3): 0.5 -> 4.99
+#: (21 Jacobians), 0.2 -> 4.15, 0.1 -> 3.86, 0.05 -> 3.65 (94), 0.02 -> 3.52 (109); a
+#: Jacobian every step -> 2.08 calls plus 7200 Jacobians, dearer (docs/exudyn.md, "SkirtFilm")
+NEWTON_CONTRACTIVITY = 0.05
 #: history variables of a film run and their units
 FILM_VARIABLE_UNITS = {"h_min_TS": "m", "h_min_ATS": "m", "W_TS": "N", "W_ATS": "N", "F_fric": "N",
                        "M_fric": "N m", "power": "W", "Wa_TS": "N", "Wa_ATS": "N"}

@@ -346,6 +346,10 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
             newton_rtol = min(newton_rtol, NEWTON_RTOL_ROD)
         ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho,
                                  newton_rtol=newton_rtol)
+        if getattr(model, "film", None) is not None:
+            from pistones.analysis.backends.exudyn.film import NEWTON_CONTRACTIVITY
+
+            ss.timeIntegration.newton.modifiedNewtonContractivity = NEWTON_CONTRACTIVITY
         solver = exu.MainSolverImplicitSecondOrder()
         bar = None
         if progress:
