@@ -30,7 +30,7 @@ def main(argv=None) -> int:
     p = default_params().with_values({"contact.model": "reynolds"}, source="bench")
     end = 720.0 * args.cycles
     # warm-up: numba's cached kernel loads, Exudyn imports
-    run_exudyn(p, nes=args.nes, cycles=1, end_deg=1.0)
+    run_exudyn(p, nes=args.nes, cycles=1, end_deg=30.0)   # (the first solve of a process is slower)
     hist = None
     for jac in ("analytic", "numerical"):
         r = run_exudyn(p, nes=args.nes, cycles=max(1, int(np.ceil(args.cycles))), end_deg=end, step=args.step,
