@@ -42,6 +42,7 @@ def build(mbs, params, table, *, linkage: str = "reduced", film_jacobian: str = 
         # the lubricated skirt (docs/lubrication.md) instead of the four dry corners
         film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage, jacobian=film_jacobian), {}
     else:
-        film, contacts = None, {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
+        film = None
+        contacts = {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
     crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin], kind=linkage)
     return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, parts=[pin], film=film)

@@ -38,7 +38,8 @@ def build(mbs, params, table, *, linkage: str = "reduced", film_jacobian: str = 
         # the lubricated skirt (docs/lubrication.md) instead of the four dry corners
         film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage, jacobian=film_jacobian), {}
     else:
-        film, contacts = None, {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
+        film = None
+        contacts = {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
     pendulum = PendulumNES(mbs, piston.pin_marker, [params.engine.crank_radius + params.engine.conrod, 0.0],
                            params.m_t, params.nes.length, params.engine.gravity)
     spring = TorsionSpring(mbs, piston.rotation_marker, pendulum.rotation_marker, params.nes.k_t, params.nes.c_t)

@@ -52,9 +52,9 @@ def test_edited_model_script_runs_and_changes_the_answer(tmp_path):
     # move the top contact points 3 mm down the skirt (the docs' edited example)
     path = _edited_script(tmp_path, 'contacts = {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}',
                           'contacts = {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}\n'
-                          '    for corner in "AB":\n'
-                          '        contacts[corner] = SkirtContact(mbs, piston, params, corner, height=piston.top - 0.003)\n'
-                          '    contacts = {k: contacts[k] for k in "ABCD"}')
+                          '        for corner in "AB":\n'
+                          '            contacts[corner] = SkirtContact(mbs, piston, params, corner, height=piston.top - 0.003)\n'
+                          '        contacts = {k: contacts[k] for k in "ABCD"}')
     p = default_params()
     base = run_exudyn(p, cycles=1, end_deg=40.0, store="all")
     edited = run_exudyn(p, cycles=1, end_deg=40.0, store="all", model_script=path)
