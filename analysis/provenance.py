@@ -19,6 +19,8 @@ from typing import Iterable
 #: loudly instead of silently dropping out of the hash (which would reuse stale runs).
 CODE_MODULES = {
     "ode": ("pistones.models", "pistones.analysis.backends.ode.integrator", "pistones.analysis.backends.ode.run",
+            "pistones.analysis.backends.ode.stiff", "pistones.analysis.backends.ode.wet",
+            "pistones.analysis.backends.ode.wet_run",
             "pistones.analysis.backends.result", "pistones.analysis.backends.simulate", "pistones.analysis.metrics.objectives", "pistones.analysis.friction.model"),
     "exudyn": ("pistones.models", "pistones.analysis.backends.exudyn.run", "pistones.analysis.backends.ode.run",
                "pistones.analysis.backends.result", "pistones.analysis.backends.simulate", "pistones.analysis.metrics.objectives", "pistones.analysis.friction.model"),

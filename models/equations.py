@@ -23,6 +23,9 @@ import math
 import numba
 import numpy as np
 
+from pistones.models.film.skirt import (OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS, OUT_M_ATS, OUT_M_FRIC,
+                                       OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS,
+                                       skirt_film_loads)
 from pistones.models.kinematics import slider_crank
 from pistones.models.laws import hertz_force, torsion_torque
 from pistones.models.params import Params
@@ -83,31 +86,29 @@ def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> n
     return p
 
 
-@numba.njit(cache=True)
-def evaluate(t, y, P, th0, step, ptab, dptab, offset_deg, out):
-    """Equations of motion at ``(t, y)``.
-
-    Fills ``out`` (length 16): accelerations ``e_t'', e_b'', gamma''``, contact forces
-    ``f_A..f_D``, ``F_G``, side force ``R_x tan(phi)``, ``x_pin'``, pressure and the four
-    work integrands (TS, ATS, TS loading, ATS loading). ``offset_deg`` maps the absolute
-    crank angle into the pressure table's domain.
-    """
+@numba.njit(cache=True, inline="always")
+def _drive(t, P, th0, step, ptab, dptab, offset_deg):
+    """Crank kinematics and gas force at ``t``: ``x_pin'``, ``x_pin''``, ``tan phi``, pressure, ``F_G``."""
     omega = P[I_OMEGA]
     theta = omega * t
     x, xd, xdd, tphi = _crank(theta, omega, P[I_R], P[I_L])
     p = _hermite(theta * RAD2DEG - offset_deg, th0, step, ptab, dptab)
     FG = (p - P[I_PREF]) * P[I_AP] * P[I_GAS]
+    return xd, xdd, tphi, p, FG
 
+
+@numba.njit(cache=True, inline="always")
+def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
+    """The three rows solved for the accelerations, given the skirt's loads on the piston.
+
+    ``sum_f`` (N, + toward TS) and ``m_contact`` (N m, about the pin) are the skirt loads;
+    ``f_axial`` (N, along +x) an axial force on the piston besides the gas force (the oil
+    film's friction; zero for the dry corners): the rod's axial force is then
+    ``R_x = F_G + ... - f_axial`` and its side force ``R_x tan(phi)`` (docs/lubrication.md
+    s.4). Fills ``out[0..2]`` (``e_t'', e_b'', gamma''``) and ``out[8]`` (side force).
+    """
     et, eb, gm, vt, vb, vg = y[0], y[1], y[2], y[3], y[4], y[5]
-    c, kh, ch0 = P[I_C], P[I_KH], P[I_CH0]
-    # the law is zero without penetration; skipping it there saves its square roots
-    fA = _hertz(et - c, vt, kh, ch0) if et > c else 0.0
-    fB = _hertz(-et - c, -vt, kh, ch0) if -et > c else 0.0
-    fC = _hertz(eb - c, vb, kh, ch0) if eb > c else 0.0
-    fD = _hertz(-eb - c, -vb, kh, ch0) if -eb > c else 0.0
     ls, a = P[I_LS], P[I_A]
-    sum_f, m_contact = _resultants(fA, fB, fC, fD, ls, a)
-
     inv_ls = P[I_INV_LS]
     beta = (et - eb) * inv_ls
     betad = (vt - vb) * inv_ls
@@ -116,13 +117,15 @@ def evaluate(t, y, P, th0, step, ptab, dptab, offset_deg, out):
     inv_i = P[I_INV_I]
     G = P[I_G] + xdd
     mt, lt = P[I_MT], P[I_LT]
+    # the rod's axial force less the inertia terms (f_axial = 0.0 leaves F_G's bits unchanged)
+    FR = FG - f_axial
     # rows: [a11 a12 a13; a21 a22 0; a31 0 a33] [e_p'' beta'' gamma''] = [b1 b2 b3],
     # a12 = a21 = m_pis (a-b), a22 = I_pis; eliminate beta'' and gamma'' into the first row
     if P[I_NES] > 0.0:
         torque = _torsion(gm - beta, vg - betad, P[I_KT], P[I_CT])
         sg = math.sin(gm)
         cg = math.cos(gm)
-        b1 = sum_f + (FG + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
+        b1 = sum_f + (FR + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
         b2 = m_contact + mab * G * beta + torque
         k13 = -(cg + sg * tphi) * P[I_INV_LT]         # a13 / a33
         b3 = -torque - mt * lt * G * sg
@@ -132,19 +135,45 @@ def evaluate(t, y, P, th0, step, ptab, dptab, offset_deg, out):
     else:
         sg = 0.0
         cg = 1.0
-        b1 = sum_f + (FG + m * G) * tphi
+        b1 = sum_f + (FR + m * G) * tphi
         b2 = m_contact + mab * G * beta
         epdd = (b1 - mab * b2 * inv_i) * P[I_INV_DEN2]
         betadd = (b2 - mab * epdd) * inv_i
         gdd = 0.0
     out[0], out[1] = _corner(epdd, betadd, ls, a)
     out[2] = gdd
+    out[8] = (FR + (m + mt) * G + mt * lt * (sg * gdd + cg * vg * vg)) * tphi
+
+
+@numba.njit(cache=True)
+def evaluate(t, y, P, th0, step, ptab, dptab, offset_deg, out):
+    """Equations of motion at ``(t, y)``.
+
+    Fills ``out`` (length 16): accelerations ``e_t'', e_b'', gamma''``, contact forces
+    ``f_A..f_D``, ``F_G``, side force ``R_x tan(phi)``, ``x_pin'``, pressure and the four
+    work integrands (TS, ATS, TS loading, ATS loading). ``offset_deg`` maps the absolute
+    crank angle into the pressure table's domain.
+    """
+    xd, xdd, tphi, p, FG = _drive(t, P, th0, step, ptab, dptab, offset_deg)
+    et, eb, vt, vb = y[0], y[1], y[3], y[4]
+    c, kh, ch0 = P[I_C], P[I_KH], P[I_CH0]
+    # the law is zero without penetration; skipping it there saves its square roots
+    fA = _hertz(et - c, vt, kh, ch0) if et > c else 0.0
+    fB = _hertz(-et - c, -vt, kh, ch0) if -et > c else 0.0
+    fC = _hertz(eb - c, vb, kh, ch0) if eb > c else 0.0
+    fD = _hertz(-eb - c, -vb, kh, ch0) if -eb > c else 0.0
+    sum_f, m_contact = _resultants(fA, fB, fC, fD, P[I_LS], P[I_A])
+    _motion(y, P, xdd, tphi, FG, sum_f, m_contact, 0.0, out)
+    _fill_common(out, fA, fB, fC, fD, FG, xd, p, vt, vb)
+
+
+@numba.njit(cache=True, inline="always")
+def _fill_common(out, fA, fB, fC, fD, FG, xd, p, vt, vb):
     out[3] = fA
     out[4] = fB
     out[5] = fC
     out[6] = fD
     out[7] = FG
-    out[8] = (FG + (m + mt) * G + mt * lt * (sg * gdd + cg * vg * vg)) * tphi
     out[9] = xd
     out[10] = p
     out[11] = fA * vt + fC * vb
@@ -156,3 +185,69 @@ def evaluate(t, y, P, th0, step, ptab, dptab, offset_deg, out):
 N_OUT = 16
 
 
+
+
+# ---- the lubricated skirt (contact.model = "reynolds"; docs/lubrication.md s.4) --------------
+#: extra channels of :func:`evaluate_film` after the :data:`N_OUT` of :func:`evaluate`
+FILM_CHANNELS = ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric", "M_fric", "power", "Wa_TS", "Wa_ATS")
+(O_H_MIN_TS, O_H_MIN_ATS, O_W_TS, O_W_ATS, O_F_FRIC, O_M_FRIC, O_POWER, O_WA_TS,
+ O_WA_ATS) = range(N_OUT, N_OUT + len(FILM_CHANNELS))
+N_OUT_FILM = N_OUT + len(FILM_CHANNELS)
+
+
+@numba.njit(cache=True, inline="always")
+def equivalent_corner_loads(w_ts, w_ats, m_ts, m_ats, skirt_length, a):
+    """Compressive loads at the four corners statically equivalent to each film side's load.
+
+    Side TS carries ``W_TS`` (N, pushing the piston toward ATS) with the moment ``M_TS`` about
+    the pin (N m), side ATS ``W_ATS`` and ``M_ATS``; the corner loads ``f_A + f_C = W_TS``,
+    ``f_B + f_D = W_ATS`` have the same resultants as :func:`pistones.models.skirt.contact_resultants`
+    reads them, so the dry model's work integrals and plots apply to the film unchanged
+    (docs/lubrication.md s.7). Non-negative while the side's centre of pressure lies on the skirt.
+    """
+    f_c = (m_ts + a * w_ts) / skirt_length
+    f_d = (a * w_ats - m_ats) / skirt_length
+    return w_ts - f_c, w_ats - f_d, f_c, f_d
+
+
+@numba.njit(cache=True)
+def evaluate_film(t, y, P, th0, step, ptab, dptab, offset_deg, FP, fwork, fout, out):
+    """Equations of motion at ``(t, y)`` with the oil film on the skirt instead of the corners.
+
+    The same rows as :func:`evaluate`; the skirt loads are the film's (``FP``, ``fwork``:
+    :func:`pistones.models.film.skirt.pack_film_params`, :func:`~pistones.models.film.skirt.film_work`;
+    ``fout`` receives the film's channels, damping derivatives included), and its friction
+    force enters the rod's axial force. ``out`` (length ``N_OUT_FILM``): the
+    :func:`evaluate` channels, with ``f_A..f_D`` the equivalent corner loads
+    (:func:`equivalent_corner_loads`), then ``FILM_CHANNELS`` (m, N, N m, W).
+    """
+    xd, xdd, tphi, p, FG = _drive(t, P, th0, step, ptab, dptab, offset_deg)
+    skirt_film_loads(y[0], y[1], y[3], y[4], xd, FP, fwork, fout)
+    _motion(y, P, xdd, tphi, FG, fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], out)
+    fA, fB, fC, fD = equivalent_corner_loads(fout[OUT_W_TS], fout[OUT_W_ATS], fout[OUT_M_TS], fout[OUT_M_ATS],
+                                             P[I_LS], P[I_A])
+    _fill_common(out, fA, fB, fC, fD, FG, xd, p, y[3], y[4])
+    out[O_H_MIN_TS] = fout[OUT_H_MIN_TS]
+    out[O_H_MIN_ATS] = fout[OUT_H_MIN_ATS]
+    out[O_W_TS] = fout[OUT_W_TS]
+    out[O_W_ATS] = fout[OUT_W_ATS]
+    out[O_F_FRIC] = fout[OUT_F_FRIC]
+    out[O_M_FRIC] = fout[OUT_M_FRIC]
+    out[O_POWER] = fout[OUT_POWER]
+    out[O_WA_TS] = fout[OUT_WA_TS]
+    out[O_WA_ATS] = fout[OUT_WA_ATS]
+
+
+@numba.njit(cache=True)
+def evaluate_given_loads(t, y, P, th0, step, ptab, dptab, offset_deg, sum_f, m_contact, f_axial, out):
+    """The rows of :func:`evaluate` with given skirt loads (N, N m) and axial friction (N).
+
+    Fills ``out[0..2]`` (accelerations), ``out[7..10]`` (``F_G``, side force, ``x_pin'``,
+    pressure). Cheap (no film solve): the wet integrator's Jacobian columns and its output
+    grid use it with the film loads linearised or interpolated.
+    """
+    xd, xdd, tphi, p, FG = _drive(t, P, th0, step, ptab, dptab, offset_deg)
+    _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out)
+    out[7] = FG
+    out[9] = xd
+    out[10] = p

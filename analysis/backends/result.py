@@ -21,19 +21,24 @@ from pistones.analysis.io import json_safe
 #: the pendulum's swing amplitude max |gamma| and its torque budget (NES runs): whether the cubic
 #: spring acts at all, or the damper carries the coupling (docs/stability.md)
 PENDULUM_METRICS = ("gamma_amplitude", "spring_torque_max", "damper_torque_max")
+#: the lubricated skirt's minimum film per cycle, overall and per side (contact.model = "reynolds")
+FILM_METRICS = ("min_film_thickness", "min_film_ts", "min_film_ats")
 METRIC_KEYS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
                "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean",
-               *PENDULUM_METRICS)
+               *PENDULUM_METRICS, *FILM_METRICS)
 
 METRIC_UNITS = {"et_acc_max": "m/s^2", "et_acc_min": "m/s^2", "eb_acc_max": "m/s^2", "eb_acc_min": "m/s^2",
                 "noi_top": "1", "noi_bottom": "1", "et_ts": "J", "et_ats": "J", "et_ts_loading": "J",
                 "et_ats_loading": "J", "max_penetration": "m", "power_loss_mean": "W",
-                "gamma_amplitude": "rad", "spring_torque_max": "N m", "damper_torque_max": "N m"}
+                "gamma_amplitude": "rad", "spring_torque_max": "N m", "damper_torque_max": "N m",
+                "min_film_thickness": "m", "min_film_ts": "m", "min_film_ats": "m"}
 
 VARIABLE_UNITS = {"time": "s", "e_t": "m", "e_b": "m", "gamma": "rad", "e_t_dot": "m/s", "e_b_dot": "m/s",
                   "gamma_dot": "rad/s", "e_t_ddot": "m/s^2", "e_b_ddot": "m/s^2", "gamma_ddot": "rad/s^2",
                   "f_A": "N", "f_B": "N", "f_C": "N", "f_D": "N", "F_G": "N", "F_side": "N",
-                  "x_pin_dot": "m/s", "pressure": "Pa"}
+                  "x_pin_dot": "m/s", "pressure": "Pa",
+                  # the lubricated skirt (contact.model = "reynolds")
+                  "h_min_TS": "m", "h_min_ATS": "m", "W_TS": "N", "W_ATS": "N", "F_fric": "N"}
 
 
 @dataclass(frozen=True)
@@ -135,6 +140,17 @@ class SimulationResult:
         and conclusions should be checked against those estimates (``pistones sensitivity``).
         """
         c = self.params.contact
+        if c.model == "reynolds":
+            # the barrel-shaped skirt may pass the clearance at its ends: the film is the check
+            h = self.cycle_values("min_film_thickness")
+            sigma = self.params.friction.sigma
+            worst = float(h.min()) if h.size else float("nan")
+            doc = {"min_film_thickness": worst, "sigma": sigma, "lambda_min": worst / sigma,
+                   "asperity_contact": bool(worst < 4.0 * sigma)}
+            if worst < 0.0:
+                doc["warning"] = (f"the skirt overlaps the liner nominally by {-worst * 1e6:.2f} um: only the "
+                                  f"asperity penalty carries the load there")
+            return doc
         pen = self.cycle_values("max_penetration") if "max_penetration" in self.cycle_metrics else np.array([])
         worst = float(pen.max()) if pen.size else float("nan")
         ratio = worst / c.clearance if pen.size else float("nan")
@@ -145,6 +161,24 @@ class SimulationResult:
                               f"{c.clearance * 1e6:g} um clearance: the estimated contact (contact.e_mod = {c.e_mod:g} Pa, "
                               f"contact.radius = {c.radius:g} m) is soft for these loads")
         return doc
+
+    def film_summary(self) -> dict[str, Any]:
+        """The lubricated skirt's block of ``summary.json`` (``contact.model = "reynolds"``).
+
+        ``min_film_thickness`` (m): the smallest film over the evaluated cycles, with each
+        cycle's value; ``power_loss_mean`` (W): the coupled film's friction power averaged
+        over the evaluated cycles (docs/lubrication.md s.7).
+        """
+        cm = self.cycle_metrics
+        h = cm["min_film_thickness"].values
+        pw = cm["power_loss_mean"].values
+        ok = np.isfinite(h)
+        return {"min_film_thickness": float(h[ok].min()) if ok.any() else float("nan"),
+                "min_film_thickness_per_cycle": {int(c): float(v) for c, v in zip(cm["cycle"].values, h)},
+                "power_loss_mean": float(np.nanmean(pw)) if np.isfinite(pw).any() else float("nan"),
+                "cycles": [int(c) for c in cm["cycle"].values],
+                "impacts": "onsets of asperity contact (minimum film < 4 sigma), docs/lubrication.md s.7",
+                "corner_forces": "f_A..f_D are the film loads' statically equivalent corner loads"}
 
     def summary(self) -> dict[str, Any]:
         """The ``summary.json`` document (docs/model.md s.11)."""
@@ -164,6 +198,7 @@ class SimulationResult:
             "metrics_stats": json_safe(self.metrics_stats()),
             "metric_units": {k: METRIC_UNITS[k] for k in self.metrics},
             "plausibility": json_safe(self.penetration_check()),
+            **({"film": json_safe(self.film_summary())} if "min_film_thickness" in self.cycle_metrics else {}),
             "timing": {"solve_s": self.solve_s},
             "solver": {"rtol": self.params.solver.rtol, "atol": self.params.solver.atol, **self.stats},
         }

@@ -58,7 +58,8 @@ __all__ = [
     "OUT_F_LAT", "OUT_M_PIN", "OUT_F_FRIC", "OUT_M_FRIC", "OUT_POWER", "OUT_H_MIN_TS",
     "OUT_H_MIN_ATS", "OUT_W_TS", "OUT_W_ATS", "OUT_WA_TS", "OUT_WA_ATS", "OUT_FF_TS",
     "OUT_FF_ATS", "OUT_ITER_TS", "OUT_ITER_ATS", "OUT_DFLAT_DET", "OUT_DFLAT_DEB", "OUT_DMPIN_DET",
-    "OUT_DMPIN_DEB", "OUT_DFFRIC_DET", "OUT_DFFRIC_DEB", "OUT_UNITS", "DAMPING_CHANNELS",
+    "OUT_DMPIN_DEB", "OUT_DFFRIC_DET", "OUT_DFFRIC_DEB", "OUT_M_TS", "OUT_M_ATS", "OUT_UNITS",
+    "DAMPING_CHANNELS",
 ]
 
 SIDES = ("TS", "ATS")
@@ -75,11 +76,11 @@ N_FP = len(FP_NAMES)
 OUT_NAMES = ("F_lat", "M_pin", "F_fric", "M_fric", "power", "h_min_TS", "h_min_ATS", "W_TS",
              "W_ATS", "Wa_TS", "Wa_ATS", "Ff_TS", "Ff_ATS", "iter_TS", "iter_ATS",
              "dF_lat_de_t_dot", "dF_lat_de_b_dot", "dM_pin_de_t_dot", "dM_pin_de_b_dot",
-             "dF_fric_de_t_dot", "dF_fric_de_b_dot")
+             "dF_fric_de_t_dot", "dF_fric_de_b_dot", "M_TS", "M_ATS")
 (OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_M_FRIC, OUT_POWER, OUT_H_MIN_TS, OUT_H_MIN_ATS, OUT_W_TS,
  OUT_W_ATS, OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS, OUT_ITER_TS, OUT_ITER_ATS,
  OUT_DFLAT_DET, OUT_DFLAT_DEB, OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET,
- OUT_DFFRIC_DEB) = range(len(OUT_NAMES))
+ OUT_DFFRIC_DEB, OUT_M_TS, OUT_M_ATS) = range(len(OUT_NAMES))
 N_OUT = len(OUT_NAMES)
 #: the squeeze-damping derivatives (exact for the current cavitated set)
 DAMPING_CHANNELS = (OUT_DFLAT_DET, OUT_DFLAT_DEB, OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET,
@@ -89,7 +90,8 @@ OUT_UNITS = {"F_lat": "N", "M_pin": "N m", "F_fric": "N", "M_fric": "N m", "powe
              "h_min_TS": "m", "h_min_ATS": "m", "W_TS": "N", "W_ATS": "N", "Wa_TS": "N",
              "Wa_ATS": "N", "Ff_TS": "N", "Ff_ATS": "N", "iter_TS": "-", "iter_ATS": "-",
              "dF_lat_de_t_dot": "N s/m", "dF_lat_de_b_dot": "N s/m", "dM_pin_de_t_dot": "N s",
-             "dM_pin_de_b_dot": "N s", "dF_fric_de_t_dot": "N s/m", "dF_fric_de_b_dot": "N s/m"}
+             "dM_pin_de_b_dot": "N s", "dF_fric_de_t_dot": "N s/m", "dF_fric_de_b_dot": "N s/m",
+             "M_TS": "N m", "M_ATS": "N m"}
 
 
 def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavitation=True,
@@ -373,6 +375,8 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
         out[OUT_WA_TS + s] = side_sign * res[2]
         out[OUT_FF_TS + s] = -res[5]
         out[OUT_ITER_TS + s] = res[7]
+        # this side's share of the pressure moment (the equivalent corner loads need it)
+        out[OUT_M_TS + s] = -res[1]
         for d in range(2):
             out[OUT_DFLAT_DET + d] -= res[8 + d]
             out[OUT_DMPIN_DET + d] += -res[10 + d] + P[FP_R] * res[14 + d]
@@ -411,7 +415,9 @@ def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
         film (m, negative for a nominal overlap), ``W`` normal load (N, >= 0 when it
         presses the skirt away from that side), ``Wa`` asperity part of ``W`` (N), ``Ff``
         friction force along +x (N), ``iter`` active-set factorisations (negative: not
-        settled).
+        settled); the squeeze-damping derivatives (``DAMPING_CHANNELS``); per side ``M``
+        the moment of its film and asperity pressure about the pin (N m; ``M_TS + M_ATS``
+        is the lateral part of ``M_pin``).
 
     Returns
     -------
@@ -427,7 +433,7 @@ def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
         _grid_loads(m // 2, ny // 2, e_t, e_b, e_t_dot, e_b_dot, u, P, work[_block_size(m, ny):], coarse)
         for q in (OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_M_FRIC, OUT_POWER, OUT_W_TS, OUT_W_ATS,
                   OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS, OUT_DFLAT_DET, OUT_DFLAT_DEB,
-                  OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET, OUT_DFFRIC_DEB):
+                  OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET, OUT_DFFRIC_DEB, OUT_M_TS, OUT_M_ATS):
             out[q] = (4.0 * out[q] - coarse[q]) / 3.0
         out[OUT_ITER_TS] += coarse[OUT_ITER_TS]
         out[OUT_ITER_ATS] += coarse[OUT_ITER_ATS]

@@ -101,10 +101,12 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
         ``backend="ode"``. A failed integration returns ``success=False`` with the reason in
         ``message`` and the cycles completed so far.
     """
+    if params.contact.model == "reynolds":
+        # the lubricated skirt: its own stiff integrator (docs/lubrication.md)
+        from pistones.analysis.backends.ode.wet_run import simulate_wet
+        return simulate_wet(params, nes=nes, store=store, evaluate=evaluate, pressure=pressure)
     if params.contact.model != "hertz":
-        # the oil film (pistones.models.film) exists but is not coupled into the integrator
-        # yet: refuse rather than silently run the dry model
-        raise ParameterError(f"contact.model = {params.contact.model!r}: the direct ODE couples only 'hertz' so far")
+        raise ParameterError(f"contact.model = {params.contact.model!r}: the direct ODE couples 'hertz' and 'reynolds'")
     n = params.run.cycles
     table = pressure_table(params, pressure)
     sched = ode.cycle_schedule(params, table, n)

@@ -1,0 +1,219 @@
+"""A linearly-implicit stiff stepper: the Rosenbrock-W pair ROS34PW2 (order 3, embedded 2), compiled.
+
+Rang, J. & Angermann, L. (2005), "New Rosenbrock W-methods of order 3 for partial
+differential algebraic equations of index 1", BIT 45, 761-787 (method ROS34PW2: four stages,
+stiffly accurate, L-stable). A *W*-method: its order 3 holds with any matrix ``J`` in
+``W = I - h gamma J`` (only stability and efficiency want the true Jacobian). That is what
+lets the wet skirt model use a Jacobian with the squeeze-film damping exact and the
+displacement columns by finite differences, leave out ``df/dt``, and treat quadrature
+states (work integrals) with ``J = 0`` in their rows (an explicit rule of the same order
+for them, on the same stages). No Newton iteration: one LU of a small dense matrix per step.
+
+Stages (Hairer & Wanner, Solving ODEs II, IV.7 (7.4), with ``T ~ df/dt``)::
+
+    (I - h gamma J) k_i = h f(t + alpha_i h, y + sum_j<i a_ij k_j) + h J sum_j<i g_ij k_j + gamma_i h^2 T
+    y1 = y + sum_i b_i k_i,          err = sum_i (b_i - bhat_i) k_i
+
+The stepper is split into helpers that do not call the right-hand side
+(:func:`stage_state`, :func:`stage_solve`, :func:`finish`): a caller evaluates its own
+compiled model between them (so the model stays cacheable), and :func:`solve_fixed`
+drives any Python or compiled ``fun`` for order studies. Deterministic: no threads, a
+fixed operation order.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+#: ROS34PW2 (Rang & Angermann 2005, Table 4.2 of the paper)
+GAMMA = 0.43586652150845900
+N_STAGES = 4
+A = np.array([[0.0, 0.0, 0.0, 0.0],
+              [0.87173304301691801, 0.0, 0.0, 0.0],
+              [0.84457060015369423, -0.11299064236484185, 0.0, 0.0],
+              [0.0, 0.0, 1.0, 0.0]])
+G = np.array([[0.0, 0.0, 0.0, 0.0],
+              [-0.87173304301691801, 0.0, 0.0, 0.0],
+              [-0.90338057013044082, 0.054180672388095326, 0.0, 0.0],
+              [0.24212380706095346, -1.2232505839045147, 0.54526025533510214, 0.0]])
+B = np.array([0.24212380706095346, -1.2232505839045147, 1.54526025533510214, 0.43586652150845900])
+BHAT = np.array([0.37810903145819369, -0.096042292212423178, 0.5, 0.21793326075422950])
+ALPHA = A.sum(axis=1)
+GAMMA_I = G.sum(axis=1) + GAMMA
+#: order of the propagated solution (the error estimate is of order 2, i.e. O(h^3))
+ORDER = 3
+EST_ORDER = 2
+
+
+@numba.njit(cache=True)
+def lu_factor(A, n, piv):
+    """In-place LU with partial pivoting of ``A[:n, :n]``; returns False if singular."""
+    for k in range(n):
+        p = k
+        big = abs(A[k, k])
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > big:
+                big = abs(A[i, k])
+                p = i
+        piv[k] = p
+        if big == 0.0:
+            return False
+        if p != k:
+            for j in range(n):
+                tmp = A[k, j]
+                A[k, j] = A[p, j]
+                A[p, j] = tmp
+        inv = 1.0 / A[k, k]
+        for i in range(k + 1, n):
+            A[i, k] *= inv
+            f = A[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    A[i, j] -= f * A[k, j]
+    return True
+
+
+@numba.njit(cache=True)
+def lu_solve(LU, n, piv, b):
+    """Solve ``LU x = b`` in place on ``b[:n]`` (factors and pivots of :func:`lu_factor`)."""
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        acc = b[i]
+        for j in range(i):
+            acc -= LU[i, j] * b[j]
+        b[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= LU[i, j] * b[j]
+        b[i] = acc / LU[i, i]
+
+
+@numba.njit(cache=True)
+def factor_w(J, h, n_impl, W, piv):
+    """``W = I - h gamma J`` on the first ``n_impl`` components, LU-factored in place; False if singular."""
+    hg = h * GAMMA
+    for i in range(n_impl):
+        for j in range(n_impl):
+            W[i, j] = -hg * J[i, j]
+        W[i, i] += 1.0
+    return lu_factor(W, n_impl, piv)
+
+
+@numba.njit(cache=True)
+def stage_state(i, t, y, h, K, ytmp):
+    """Stage ``i``'s argument ``y + sum_j<i a_ij k_j`` into ``ytmp``; returns its time."""
+    n = y.shape[0]
+    for c in range(n):
+        acc = y[c]
+        for j in range(i):
+            acc += A[i, j] * K[j, c]
+        ytmp[c] = acc
+    return t + ALPHA[i] * h
+
+
+@numba.njit(cache=True)
+def stage_solve(i, fi, h, J, T, n_impl, W, piv, K, tmp):
+    """Stage ``i``'s increment ``k_i`` into ``K[i]`` from ``fi = f(stage state)`` (``W`` from :func:`factor_w`)."""
+    n = fi.shape[0]
+    for c in range(n_impl):
+        acc = 0.0
+        for j in range(i):
+            acc += G[i, j] * K[j, c]
+        tmp[c] = acc
+    for c in range(n):
+        K[i, c] = h * fi[c] + GAMMA_I[i] * h * h * T[c]
+    for r in range(n_impl):
+        acc = 0.0
+        for c in range(n_impl):
+            acc += J[r, c] * tmp[c]
+        K[i, r] += h * acc
+    lu_solve(W, n_impl, piv, K[i])
+
+
+@numba.njit(cache=True)
+def finish(y, K, y_new, err):
+    """The step's end ``y + sum b_i k_i`` and error estimate ``sum (b_i - bhat_i) k_i``."""
+    n = y.shape[0]
+    for c in range(n):
+        acc = y[c]
+        e = 0.0
+        for j in range(N_STAGES):
+            acc += B[j] * K[j, c]
+            e += (B[j] - BHAT[j]) * K[j, c]
+        y_new[c] = acc
+        err[c] = e
+
+
+@numba.njit(cache=True)
+def hermite(y0, f0, y1, f1, h, s, n, out):
+    """Cubic Hermite interpolant at fraction ``s`` of a step from the ends' values and slopes."""
+    h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s)
+    h10 = s * (1.0 - s) * (1.0 - s)
+    h01 = s * s * (3.0 - 2.0 * s)
+    h11 = s * s * (s - 1.0)
+    for i in range(n):
+        out[i] = h00 * y0[i] + h * h10 * f0[i] + h01 * y1[i] + h * h11 * f1[i]
+
+
+@numba.njit(cache=True)
+def error_norm(err, y, y_new, n, rtol, atol):
+    """RMS of ``err / (atol + rtol max(|y|, |y_new|))`` over the first ``n`` components."""
+    acc = 0.0
+    for i in range(n):
+        sc = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
+        acc += (err[i] / sc) ** 2
+    return math.sqrt(acc / n)
+
+
+#: step-size controller: safety factor and bounds of the ratio h_new / h
+SAFETY = 0.8
+GROW_MAX = 5.0
+SHRINK_MIN = 0.2
+
+
+@numba.njit(cache=True)
+def step_factor(err_norm):
+    """Ratio ``h_new / h`` for an error norm (``err^(-1/3)``: the estimate is O(h^3))."""
+    if err_norm == 0.0:
+        return GROW_MAX
+    return min(GROW_MAX, max(SHRINK_MIN, SAFETY * err_norm ** (-1.0 / (EST_ORDER + 1))))
+
+
+def solve_fixed(fun, jac, t0, y0, t1, n_steps, n_impl=None, with_t=True):
+    """Integrate with ``n_steps`` equal steps (order studies); returns ``(y(t1), error estimates)``.
+
+    ``fun(t, y) -> dy``; ``jac(t, y) -> (J, T)`` with ``J`` of the first ``n_impl``
+    components (any approximation: a W-method keeps its order); ``with_t=False`` drops ``T``.
+    """
+    y = np.array(y0, dtype=float)
+    n = y.size
+    n_impl = n if n_impl is None else n_impl
+    h = (t1 - t0) / n_steps
+    K = np.zeros((N_STAGES, n))
+    ytmp, tmp, y_new, err = (np.zeros(n) for _ in range(4))
+    W = np.zeros((n_impl, n_impl))
+    piv = np.zeros(n_impl, dtype=np.int64)
+    t = t0
+    errs = []
+    for _ in range(n_steps):
+        J, T = jac(t, y)
+        J = np.ascontiguousarray(J, dtype=float)
+        T = np.asarray(T, dtype=float) if with_t else np.zeros(n)
+        if not factor_w(J, h, n_impl, W, piv):
+            raise FloatingPointError("singular iteration matrix")
+        for i in range(N_STAGES):
+            ti = stage_state(i, t, y, h, K, ytmp)
+            stage_solve(i, np.asarray(fun(ti, ytmp.copy()), dtype=float), h, J, T, n_impl, W, piv, K, tmp)
+        finish(y, K, y_new, err)
+        errs.append(np.abs(err).max())
+        y = y_new.copy()
+        t += h
+    return y, np.array(errs)

@@ -1,0 +1,153 @@
+"""Run the direct ODE with the lubricated skirt and package a :class:`~pistones.analysis.backends.result.SimulationResult`.
+
+:func:`pistones.analysis.backends.ode.run.simulate` dispatches here when
+``params.contact.model == "reynolds"``; the options mean the same (``store``, ``evaluate``,
+``pressure``). The integrator is :func:`.wet.integrate_wet` (Rosenbrock-W, docs/lubrication.md
+s.8) with ``solver.rtol`` / ``solver.atol``. What differs from a dry run: ``f_A..f_D`` in the
+history are the film's equivalent corner loads, the history gains ``h_min_TS``, ``h_min_ATS``,
+``W_TS``, ``W_ATS``, ``F_fric``, the cycle metrics gain ``min_film_thickness`` and
+``power_loss_mean`` comes from the coupled film's friction (not the post-processed model of
+docs/model.md s.6), and an impact is the onset of asperity contact (docs/lubrication.md s.7).
+"""
+from __future__ import annotations
+
+import functools
+import time
+
+import numpy as np
+import xarray as xr
+
+from pistones.models.equations import pack_params
+from pistones.models.film.skirt import film_work, pack_film_params
+from pistones.models.params import Params
+from pistones.models.pressure import PressureTable
+
+from pistones.analysis.backends.ode import integrator as ode
+from pistones.analysis.backends.ode import wet
+from pistones.analysis.backends.ode.run import MAX_STEPS_PER_CYCLE, cycle_masks, pressure_table
+from pistones.analysis.backends.result import PENDULUM_METRICS, VARIABLE_UNITS, SimulationResult
+from pistones.analysis.provenance import history_attributes
+
+_STATUS = {0: "success", -1: "too many steps", -2: "step size underflow", -3: "non-finite state", **wet.STATUS_WET}
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) the wet integrator outside any timed region."""
+    _warm()
+
+
+@functools.lru_cache(maxsize=1)
+def _warm():
+    from pistones.models.params import default_params
+
+    p = default_params().with_values({"contact.model": "reynolds", "run.cycles": 1, "run.stat_cycles": 1})
+    tab = pressure_table(p)
+    s = ode.cycle_schedule(p, tab, 1)
+    FP = pack_film_params(p)
+    args = wet.make_args(pack_params(p, True), tab, FP, film_work(FP))
+    one = np.ones(1, np.bool_)
+    wet.integrate_wet(np.zeros(wet.N_STATE), args, s.seg_t0[:1], s.seg_t0[:1] + 1e-6, s.seg_off[:1], s.seg_cycle[:1],
+                      s.seg_j0[:1], s.seg_j0[:1], 1, s.grid_dt, s.grid_per_cycle, one, one, 1e-6,
+                      ode.atol_vector(p, 0.0), 1e-7, 1e-5, 100)
+
+
+def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, y0=None,
+            rtol=None, atol=None):
+    """The raw integration (history array, cycle array, end state, stats) of a wet run."""
+    P = pack_params(params, nes)
+    FP = pack_film_params(params)
+    args = wet.make_args(P, table, FP, film_work(FP))
+    atol_v = ode.atol_vector(params if atol is None else params.with_values({"solver.atol": atol}), 0.0)
+    rtol = params.solver.rtol if rtol is None else rtol
+    max_step = wet.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
+    s = schedule
+    y = np.zeros(wet.N_STATE) if y0 is None else np.asarray(y0, dtype=float)
+    return wet.integrate_wet(y, args, s.seg_t0, s.seg_t1, s.seg_off, s.seg_cycle, s.seg_j0, s.seg_j1, s.n_cycles,
+                             s.grid_dt, s.grid_per_cycle, eval_mask, keep_mask, rtol, atol_v, 1e-3 * max_step,
+                             max_step, MAX_STEPS_PER_CYCLE * s.n_cycles)
+
+
+def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", evaluate: str = "all",
+                 pressure: PressureTable | None = None) -> SimulationResult:
+    """Integrate ``params.run.cycles`` engine cycles with the oil film on the skirt.
+
+    Same parameters and result as :func:`pistones.analysis.backends.ode.run.simulate`;
+    a failed integration (solver failure, film collapse, film solver not settling) returns
+    ``success=False`` with the reason in ``message`` and the cycles completed so far.
+    """
+    n = params.run.cycles
+    table = pressure_table(params, pressure)
+    sched = ode.cycle_schedule(params, table, n)
+    store_mask, eval_mask = cycle_masks(n, store, evaluate, params.run.stat_cycles)
+    keep_mask = store_mask | eval_mask
+    warm_up()
+    t0 = time.perf_counter()
+    hist, cyc, _, stats = run_wet(params, nes=nes, schedule=sched, eval_mask=eval_mask, keep_mask=keep_mask,
+                                  table=table)
+    solve_s = time.perf_counter() - t0
+    status = int(stats[0])
+    if status != 0:
+        hist, cyc = _blank_incomplete(hist, cyc, keep_mask, sched.grid_per_cycle, sched.grid_dt)
+    history = _history(hist, keep_mask, sched, params)
+    cycle_metrics = _cycle_dataset(cyc, eval_mask, nes)
+    if history is not None:
+        stored = np.flatnonzero(store_mask) + 1
+        history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
+    if history is not None:
+        history.attrs.update(history_attributes(params, "ode", {"kind": "3dof-nes" if nes else "2dof",
+                                                                "contact": "reynolds"}))
+    return SimulationResult(
+        params=params, nes=nes, backend="ode", history=history, cycle_metrics=cycle_metrics,
+        success=status == 0, message=_STATUS.get(status, f"status {status}"), solve_s=solve_s,
+        stats={"integrator": "rosenbrock-w", "steps": int(stats[1]), "rejected": int(stats[2]),
+               "film_solves": int(stats[3]), "jacobians": int(stats[4])},
+        pressure_source=table.source)
+
+
+def _blank_incomplete(hist, cyc, keep_mask, grid_per_cycle, grid_dt):
+    """NaN for every cycle a failed run did not finish (as the dry run does)."""
+    done = np.isfinite(cyc[:, wet.CYCLE_FIELDS_WET.index("et_ts")])
+    cyc = cyc.copy()
+    cyc[~done, :] = np.nan
+    hist = hist.copy()
+    for row, c in enumerate(np.flatnonzero(keep_mask)):
+        if not done[c]:
+            sl = slice(row * grid_per_cycle, (row + 1) * grid_per_cycle)
+            hist[sl, :] = np.nan
+            hist[sl, 0] = (c * grid_per_cycle + np.arange(grid_per_cycle)) * grid_dt
+    return hist, cyc
+
+
+def _history(hist, keep_mask, sched, params) -> xr.Dataset | None:
+    if hist.shape[0] == 0:
+        return None
+    cycles = np.repeat(np.flatnonzero(keep_mask) + 1, sched.grid_per_cycle)
+    theta = hist[:, 0] * params.engine.omega * ode.RAD2DEG
+    data = {name: ("crank_angle_deg", hist[:, i], {"units": VARIABLE_UNITS[name]})
+            for i, name in enumerate(wet.CHANNELS_WET)}
+    for k in ("f_A", "f_B", "f_C", "f_D"):
+        data[k][2]["long_name"] = "film load at the corner, statically equivalent (docs/lubrication.md s.7)"
+    return xr.Dataset(data, coords={
+        "crank_angle_deg": ("crank_angle_deg", theta, {"units": "deg", "long_name": "crank angle from the first firing TDC"}),
+        "cycle": ("crank_angle_deg", cycles),
+        "cycle_angle_deg": ("crank_angle_deg", theta - 720.0 * (cycles - 1), {"units": "deg"}),
+    })
+
+
+def _cycle_dataset(cyc, eval_mask, nes: bool) -> xr.Dataset:
+    f = {name: cyc[:, i] for i, name in enumerate(wet.CYCLE_FIELDS_WET)}
+    keys = {
+        "et_acc_max": f["et_acc_max"], "et_acc_min": f["et_acc_min"],
+        "eb_acc_max": f["eb_acc_max"], "eb_acc_min": f["eb_acc_min"],
+        "noi_top": f["onsets_A"] + f["onsets_B"], "noi_bottom": f["onsets_C"] + f["onsets_D"],
+        "et_ts": f["et_ts"], "et_ats": f["et_ats"],
+        "et_ts_loading": f["et_ts_loading"], "et_ats_loading": f["et_ats_loading"],
+        "max_penetration": f["max_penetration"],
+        "power_loss_mean": f["power_loss_mean"],
+        "min_film_thickness": f["min_film_thickness"],
+        "min_film_ts": f["min_film_ts"], "min_film_ats": f["min_film_ats"],
+    }
+    if nes:
+        keys.update({k: f[k] for k in PENDULUM_METRICS})
+    idx = np.flatnonzero(eval_mask)
+    return xr.Dataset({k: ("cycle", v[idx]) for k, v in keys.items()}, coords={"cycle": ("cycle", idx + 1)})
