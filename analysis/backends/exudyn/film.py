@@ -2,17 +2,28 @@
 
 As for the dry corners, the backend records only the piston's motion and evaluates the film
 afterwards from it with the component's own kernel (``SkirtFilm.loads_from_motion``, the
-same compiled :func:`~pistones.models.film.skirt.skirt_film_loads` the solver called).
-Names follow the direct ODE (docs/lubrication.md): history ``h_min_TS``, ``h_min_ATS`` (m),
-``W_TS``, ``W_ATS`` (N), ``F_fric`` (N, along +x), ``M_fric`` (N m), ``power`` (W),
-``Wa_TS``, ``Wa_ATS`` (N); per-cycle metrics ``min_film_thickness`` (m, the thinnest film of
-either side over the cycle) and ``power_loss_mean`` (W, the cycle mean of the coupled
-film's ``-F_fric x_pin'``).
+same compiled :func:`~pistones.models.film.skirt.skirt_film_loads` the solver called). Names
+and definitions follow the direct ODE's wet run (:mod:`pistones.analysis.backends.ode.wet`,
+docs/lubrication.md s.7):
+
+- history ``h_min_TS``, ``h_min_ATS`` (m), ``W_TS``, ``W_ATS`` (N), ``F_fric`` (N, along +x);
+  ``f_A..f_D`` are the film loads' statically equivalent corner loads
+  (:func:`pistones.models.equations.equivalent_corner_loads`), so the dry work integrals apply;
+- per cycle ``min_film_thickness``, ``min_film_ts``, ``min_film_ats`` (m), ``power_loss_mean``
+  (W, the cycle mean of ``-F_fric x_pin'``), and ``noi_top``, ``noi_bottom`` counting onsets
+  of asperity contact (a side's minimum film falling below ``4 sigma``), at the top corner
+  if the skirt top is the nearer end to that side, else at the bottom.
+
+The direct ODE evaluates minima and onsets at its step ends, this read-out on the output
+grid; at the default GA step (= the 0.1-deg output step) these are the same instants.
 """
 from __future__ import annotations
 
 import numpy as np
 import xarray as xr
+
+from pistones.models.equations import equivalent_corner_loads
+from pistones.models.film.asperity import LAMBDA_FIT_MAX
 
 #: modified-Newton contractivity of a film run: Exudyn updates the Jacobian when an iteration
 #: reduces the residual by less than this factor (its default 0.5). The squeeze damping
@@ -21,14 +32,11 @@ import xarray as xr
 #: (21 Jacobians), 0.2 -> 4.15, 0.1 -> 3.86, 0.05 -> 3.65 (94), 0.02 -> 3.52 (109); a
 #: Jacobian every step -> 2.08 calls plus 7200 Jacobians, dearer (docs/exudyn.md, "SkirtFilm")
 NEWTON_CONTRACTIVITY = 0.05
-#: history variables of a film run and their units
-FILM_VARIABLE_UNITS = {"h_min_TS": "m", "h_min_ATS": "m", "W_TS": "N", "W_ATS": "N", "F_fric": "N",
-                       "M_fric": "N m", "power": "W", "Wa_TS": "N", "Wa_ATS": "N"}
-#: per-cycle metrics of a film run and their units
-FILM_METRIC_UNITS = {"min_film_thickness": "m", "power_loss_mean": "W"}
+#: the film variables of the history (as the direct ODE's wet run)
+FILM_VARIABLES = ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric")
 
 
-def film_history_values(film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot=None) -> tuple[dict, np.ndarray]:
+def film_history_values(film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot) -> tuple[dict, np.ndarray]:
     """The film's history variables along the recorded motion, and its part of the side force.
 
     Parameters
@@ -36,35 +44,54 @@ def film_history_values(film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot=None) -> 
     film : SkirtFilm
     t, e_t, e_b, e_t_dot, e_b_dot : ndarray
         Times (s), skirt top and bottom (m) and their rates (m/s) on the output grid.
-    x_pin_dot : ndarray, optional
-        Axial pin speed (m/s); default the slider-crank's.
+    x_pin_dot : ndarray
+        Axial pin speed (m/s).
 
     Returns
     -------
     values : dict of ndarray
-        ``FILM_VARIABLE_UNITS`` variables.
+        ``FILM_VARIABLES`` and the equivalent corner loads ``f_A..f_D`` (N).
     side : ndarray
         ``-F_fric tan(phi)`` (N): add to the crank's side force (reduced linkage; zero else).
     """
     loads = film.loads_from_motion(t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot)
-    return {k: loads[k] for k in FILM_VARIABLE_UNITS}, loads["side"]
+    values = {k: loads[k] for k in FILM_VARIABLES}
+    f = equivalent_corner_loads(loads["W_TS"], loads["W_ATS"], loads["M_TS"], loads["M_ATS"], film.skirt_length,
+                                film.a)
+    values.update(zip(("f_A", "f_B", "f_C", "f_D"), f))
+    return values, loads["side"]
 
 
-def film_cycle_metrics(cycle_metrics: xr.Dataset, history) -> xr.Dataset:
-    """``min_film_thickness`` and ``power_loss_mean`` of each cycle in ``cycle_metrics`` (NaN if not stored).
+def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float) -> xr.Dataset:
+    """The film metrics of each cycle in ``cycle_metrics`` (NaN where not stored); see the module docstring.
 
-    Each stored cycle is one contiguous block of the uniform output grid, so the cycle mean
-    of the power is the mean of its samples.
+    ``sigma`` is the composite roughness (m, ``friction.sigma``). Each stored cycle is one
+    contiguous block of the uniform output grid, so the cycle mean of the power is the mean
+    of its samples; an onset is counted where a sample falls below ``4 sigma`` after one at or
+    above it (the first sample of the run has no predecessor).
     """
     n = cycle_metrics.sizes["cycle"]
-    h_min, power = np.full(n, np.nan), np.full(n, np.nan)
+    out = {k: np.full(n, np.nan) for k in ("min_film_thickness", "min_film_ts", "min_film_ats", "power_loss_mean",
+                                          "noi_top", "noi_bottom")}
     if history is not None and "h_min_TS" in history:
         cyc = history["cycle"].values
-        h = np.minimum(history["h_min_TS"].values, history["h_min_ATS"].values)
-        pw = history["power"].values
+        h_ts, h_ats = history["h_min_TS"].values, history["h_min_ATS"].values
+        e_t, e_b = history["e_t"].values, history["e_b"].values
+        power = -history["F_fric"].values * history["x_pin_dot"].values
+        h_asp = LAMBDA_FIT_MAX * sigma
+        on_ts = np.zeros(cyc.size, dtype=bool)
+        on_ats = np.zeros(cyc.size, dtype=bool)
+        on_ts[1:] = (h_ts[:-1] >= h_asp) & (h_ts[1:] < h_asp)
+        on_ats[1:] = (h_ats[:-1] >= h_asp) & (h_ats[1:] < h_asp)
+        top_ts, top_ats = e_t >= e_b, e_t <= e_b          # the skirt end nearer each side
         for i, c in enumerate(cycle_metrics["cycle"].values):
             idx = np.flatnonzero(cyc == c)
-            if idx.size:
-                h_min[i] = h[idx].min()
-                power[i] = pw[idx].mean()
-    return cycle_metrics.assign(min_film_thickness=("cycle", h_min), power_loss_mean=("cycle", power))
+            if not idx.size or not np.isfinite(h_ts[idx]).all():
+                continue
+            out["min_film_ts"][i], out["min_film_ats"][i] = h_ts[idx].min(), h_ats[idx].min()
+            out["min_film_thickness"][i] = min(out["min_film_ts"][i], out["min_film_ats"][i])
+            out["power_loss_mean"][i] = power[idx].mean()
+            ts, ats = on_ts[idx], on_ats[idx]
+            out["noi_top"][i] = np.sum(ts & top_ts[idx]) + np.sum(ats & top_ats[idx])
+            out["noi_bottom"][i] = np.sum(ts & ~top_ts[idx]) + np.sum(ats & ~top_ats[idx])
+    return cycle_metrics.assign({k: ("cycle", v) for k, v in out.items()})

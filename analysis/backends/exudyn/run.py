@@ -404,7 +404,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     if getattr(model, "film", None) is not None:
         from pistones.analysis.backends.exudyn.film import film_cycle_metrics
 
-        cyc = film_cycle_metrics(cyc, history)         # the coupled film's power loss, not the dry estimate
+        # the coupled film's power loss (not the dry estimate), film minima, asperity-contact onsets
+        cyc = film_cycle_metrics(cyc, history, params.friction.sigma)
     else:
         cyc = add_power_loss(cyc, history, eval_mask, params)
     if not ok and history is not None and cyc.sizes.get("cycle", 0):
@@ -499,8 +500,8 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
     if getattr(model, "film", None) is not None:
         from pistones.analysis.backends.exudyn.film import film_history_values
 
-        film_values, film_side = film_history_values(model.film, t, e_t, e_b, e_t_dot, e_b_dot,
-                                                     None if model.crank.kind == "reduced" else x_pin_dot)
+        film_values, film_side = film_history_values(model.film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot)
+        forces.update({k: film_values.pop(k) for k in ("f_A", "f_B", "f_C", "f_D")})   # equivalent corner loads
         if model.crank.side_load is not None:
             F_side = F_side + film_side                 # R_x gains -F_fric (docs/lubrication.md s.4)
     values = {"time": t, "e_t": e_t, "e_b": e_b, "gamma": gamma, "e_t_dot": e_t_dot, "e_b_dot": e_b_dot,
@@ -515,10 +516,7 @@ def _dataset(values: dict, params, grid_dt: float, gpc: int) -> xr.Dataset:
     t = values["time"]
     theta = t * params.engine.omega * 180.0 / math.pi
     cycle = np.rint(t / grid_dt).astype(np.int64) // gpc + 1
-    from pistones.analysis.backends.exudyn.film import FILM_VARIABLE_UNITS
-
-    units = {**FILM_VARIABLE_UNITS, **VARIABLE_UNITS}
-    return xr.Dataset({k: ("crank_angle_deg", v, {"units": units[k]}) for k, v in values.items()},
+    return xr.Dataset({k: ("crank_angle_deg", v, {"units": VARIABLE_UNITS[k]}) for k, v in values.items()},
                       coords={"crank_angle_deg": ("crank_angle_deg", theta, {"units": "deg"}),
                               "cycle": ("crank_angle_deg", cycle),
                               "cycle_angle_deg": ("crank_angle_deg", theta - 720.0 * (cycle - 1), {"units": "deg"})})

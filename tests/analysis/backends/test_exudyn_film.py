@@ -139,8 +139,13 @@ def test_film_history_is_the_kernel_along_the_motion():
         assert float(s["F_fric"]) == pytest.approx(out[OUT_F_FRIC], rel=1e-9, abs=1e-9)
         side = (float(s["F_G"]) + WET.piston.mass * (e.gravity + xdd) - out[OUT_F_FRIC]) * tphi
         assert float(s["F_side"]) == pytest.approx(side, rel=1e-9)
+    full = res.history
+    # equivalent corner loads: each side's load split between its corners
+    np.testing.assert_allclose(full["f_A"] + full["f_C"], full["W_TS"], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(full["f_B"] + full["f_D"], full["W_ATS"], rtol=1e-12, atol=1e-9)
     m = res.cycle_metrics
-    assert float(m["power_loss_mean"][0]) == pytest.approx(float(res.history["power"].mean()), rel=1e-12)
+    assert float(m["power_loss_mean"][0]) == pytest.approx(float((-full["F_fric"] * full["x_pin_dot"]).mean()),
+                                                           rel=1e-12)
     assert float(m["min_film_thickness"][0]) == pytest.approx(
         float(np.minimum(res.history["h_min_TS"], res.history["h_min_ATS"]).min()), rel=1e-12)
 
