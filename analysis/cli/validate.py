@@ -63,6 +63,9 @@ def run(args) -> int:
     formulation = args.formulation
     if formulation is None:
         formulation = "components" if params.contact.model == "reynolds" else "minimal"
+    elif formulation == "minimal" and params.contact.model == "reynolds" and args.model is None:
+        raise UsageError("--formulation minimal: the minimal-coordinate Exudyn model has no oil film "
+                         "(contact.model = 'reynolds'); use --formulation components")
     comp = compare(params, nes=nes, cycles=cycles, exudyn_step=step, model_script=args.model, pressure=pressure,
                    formulation=formulation)
 

@@ -193,3 +193,40 @@ def test_cli_simulate_exudyn_wet(tmp_path):
     assert main(["simulate", "--backend", "exudyn", "--formulation", "minimal", "--set", "contact.model=reynolds",
                  "--cycles", "1", "--out", str(bad)]) == 2
     assert not bad.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("nes", [False, True])
+def test_film_first_power_stroke_matches_direct_ode(nes):
+    """The two backends over 0-180 deg (``compare``), direct ODE at rtol 1e-10 / atol 1e-14 m, GA at 0.05 deg.
+
+    Measured max |de_t|, |de_b|: see docs/exudyn.md ("Lubricated skirt", agreement table).
+    """
+    from pistones.analysis.validation.backends import compare, tight
+
+    c = compare(tight(WET), nes=nes, exudyn_step=0.05, formulation="components")
+    assert c.max_abs_diff["e_t"] < 0.5e-9 and c.max_abs_diff["e_b"] < 0.5e-9
+    assert c.passed
+    if nes:
+        assert c.max_abs_diff["gamma"] < 2e-5
+    # the friction term -F_fric tan(phi) is in both side forces
+    assert c.max_abs_diff["F_side"] < 1e-3
+    for r in (c.ode, c.exudyn):
+        assert float(r.cycle_metrics["min_film_thickness"][0]) > 0.0
+
+
+@pytest.mark.slow
+def test_cli_validate_wet(tmp_path):
+    """``pistones validate --set contact.model=reynolds`` runs the component model and meets the acceptance."""
+    import json
+
+    from pistones.analysis.cli.main import main
+
+    out = tmp_path / "v"
+    assert main(["validate", "--set", "contact.model=reynolds", "--no-plots", "--out", str(out)]) == 0
+    doc = json.loads((out / "validation.json").read_text())
+    assert doc["exudyn_solver"]["formulation"] == "components"
+    assert doc["passed"] and max(doc["max_abs_diff"]["e_t"], doc["max_abs_diff"]["e_b"]) < 1e-8
+    bad = tmp_path / "bad"
+    assert main(["validate", "--set", "contact.model=reynolds", "--formulation", "minimal", "--out", str(bad)]) == 2
+    assert not bad.exists()
