@@ -215,9 +215,8 @@ def test_film_first_power_stroke_matches_direct_ode(nes):
         assert float(r.cycle_metrics["min_film_thickness"][0]) > 0.0
 
 
-@pytest.mark.slow
 def test_cli_validate_wet(tmp_path):
-    """``pistones validate --set contact.model=reynolds`` runs the component model and meets the acceptance."""
+    """``pistones validate --set contact.model=reynolds`` runs the component model; measured 1.1 nm (2-DOF)."""
     import json
 
     from pistones.analysis.cli.main import main
