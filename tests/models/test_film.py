@@ -309,20 +309,19 @@ def test_film_map_plot_returns_figure():
         plot_film_maps(results, labels=["only one"])
 
 
-def test_direct_ode_refuses_the_uncoupled_film():
-    # until the film is coupled, asking for it must not silently run the dry model
-    from pistones.analysis.backends.ode.run import simulate
+def test_cli_runs_the_wet_direct_ode_and_exudyn_still_refuses(tmp_path):
+    """The direct ODE couples the film (summary.json gains its block); Exudyn refuses it (exit 2, nothing written)."""
+    import json
 
-    with pytest.raises(ParameterError, match="contact.model = 'reynolds'"):
-        simulate(P.with_values({"contact.model": "reynolds", "run.cycles": 1, "run.stat_cycles": 1}))
-
-
-def test_no_backend_runs_the_film_dry(tmp_path):
-    """Until the film is coupled, both backends refuse contact.model = reynolds (exit 2, nothing written)."""
     from pistones.analysis.cli.main import main
 
-    for backend in ("ode", "exudyn"):
-        out = tmp_path / backend
-        assert main(["simulate", "--backend", backend, "--set", "contact.model=reynolds", "--cycles", "1",
-                     "--out", str(out)]) == 2
-        assert not out.exists()
+    out = tmp_path / "ode"
+    assert main(["simulate", "--backend", "ode", "--set", "contact.model=reynolds", "--set", "solver.rtol=1e-5",
+                 "--set", "solver.atol=1e-9", "--cycles", "1", "--no-plots", "--out", str(out)]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["success"] and doc["params"]["contact"]["model"] == "reynolds"
+    assert doc["film"]["min_film_thickness"] > 0.0 and doc["film"]["power_loss_mean"] > 0.0
+    out = tmp_path / "exudyn"
+    assert main(["simulate", "--backend", "exudyn", "--set", "contact.model=reynolds", "--cycles", "1",
+                 "--out", str(out)]) == 2
+    assert not out.exists()

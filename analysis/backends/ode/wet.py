@@ -210,6 +210,7 @@ def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, 
     h_asp = LAMBDA_FIT_MAX * FP[FP_SIGMA]
     ls, a = P[I_LS], P[I_A]
     cur_cycle = -1
+    rejected_last = False
 
     for sgi in range(seg_t0.shape[0]):
         t = seg_t0[sgi]
@@ -262,6 +263,7 @@ def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, 
                 stats[2] += 1
                 continue
             if en > 1.0:
+                rejected_last = True
                 h *= step_factor(en)
                 stats[2] += 1
                 continue
@@ -349,7 +351,8 @@ def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, 
                 fbase[i] = fend[i]
             t = t_new
             stats[1] += 1
-            h *= step_factor(en)
+            h *= min(1.0, step_factor(en)) if rejected_last else step_factor(en)
+            rejected_last = False
             if t < t_end:
                 jacobian(t, y, f0, fbase, args, J, scratch)
                 stats[3] += 2

@@ -151,3 +151,33 @@ def _cycle_dataset(cyc, eval_mask, nes: bool) -> xr.Dataset:
         keys.update({k: f[k] for k in PENDULUM_METRICS})
     idx = np.flatnonzero(eval_mask)
     return xr.Dataset({k: ("cycle", v[idx]) for k, v in keys.items()}, coords={"cycle": ("cycle", idx + 1)})
+
+
+def python_rhs_wet(params: Params, *, nes: bool, pressure: PressureTable | None = None):
+    """The wet model's ``f(t, y)`` and Jacobian ``jac(t, y)`` over the six mechanical states, for
+    scipy's implicit solvers (``solve_ivp(..., method="Radau", jac=jac)``): the compiled kernel
+    called from Python, the Jacobian by :func:`.wet.jacobian` (exact film damping, differenced
+    displacements). Valid from the first firing TDC to the pressure table's discontinuity."""
+    P = pack_params(params, nes)
+    FP = pack_film_params(params)
+    args = wet.make_args(P, pressure_table(params, pressure), FP, film_work(FP))
+    fout = args[8]
+    dy = np.zeros(wet.N_STATE)
+    J = np.zeros((6, 6))
+    scratch = np.zeros((3, max(wet.N_STATE, len(args[9]))))
+
+    def full(t, y6):
+        y = np.zeros(wet.N_STATE)
+        y[:6] = y6
+        wet.rhs(t, y, args, dy, True)
+        return y, dy.copy(), fout.copy()
+
+    def rhs(t, y6):
+        return full(t, y6)[1][:6]
+
+    def jac(t, y6):
+        y, f0, fbase = full(t, y6)
+        wet.jacobian(t, y, f0, fbase, args, J, scratch)
+        return J.copy()
+
+    return rhs, jac
