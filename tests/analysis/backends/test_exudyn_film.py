@@ -184,6 +184,7 @@ def test_cli_simulate_exudyn_wet(tmp_path):
     doc = json.loads((out / "summary.json").read_text())
     assert doc["success"] and doc["solver"]["film_force_calls"] > doc["solver"]["steps"]
     assert doc["metrics"]["power_loss_mean"] > 0.0
+    assert doc["film"]["min_film_thickness"] > 0.0 and doc["film"]["power_loss_mean"] > 0.0   # as the direct ODE
     with xr.open_dataset(out / "timeseries.nc") as h:
         for k in ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric"):
             assert k in h and np.isfinite(h[k].values).all()
@@ -229,3 +230,21 @@ def test_cli_validate_wet(tmp_path):
     bad = tmp_path / "bad"
     assert main(["validate", "--set", "contact.model=reynolds", "--formulation", "minimal", "--out", str(bad)]) == 2
     assert not bad.exists()
+
+
+@pytest.mark.slow
+def test_film_two_cycles_match_direct_ode():
+    """Beyond the first stroke: the wet model settles into a periodic motion both backends reproduce.
+
+    Default tolerances (ODE rtol 1e-8, GA 0.1 deg), 2-DOF, two cycles; measured max |de_t|
+    5.9 nm, cycle-2 power loss to 1e-7 relative, minimum film to 2e-11 m.
+    """
+    from pistones.analysis.backends.ode.run import simulate
+
+    p = WET.with_values({"run.cycles": 2, "run.stat_cycles": 2})
+    o, x = simulate(p, nes=False, store="all"), run_exudyn(p, nes=False, store="all")
+    assert o.success and x.success
+    for k in ("e_t", "e_b"):
+        assert np.abs(o.history[k].values - x.history[k].values).max() < 20e-9
+    for k, rel, atol in (("power_loss_mean", 1e-5, 0.0), ("min_film_thickness", 0.0, 1e-9), ("et_ts", 1e-3, 0.0)):
+        np.testing.assert_allclose(x.cycle_metrics[k].values, o.cycle_metrics[k].values, rtol=rel, atol=atol)
