@@ -40,19 +40,15 @@ import exudyn.itemInterface as ii
 import numpy as np
 
 from pistones.models.components.base import Component
-from pistones.models.film.skirt import (DAMPING_CHANNELS, N_OUT, OUT_DFFRIC_DEB, OUT_DFFRIC_DET, OUT_DFLAT_DEB,
-                                        OUT_DFLAT_DET, OUT_DMPIN_DEB, OUT_DMPIN_DET, OUT_F_FRIC, OUT_F_LAT,
-                                        OUT_M_PIN, OUT_NAMES, film_work, pack_film_params, skirt_film_loads)
-from pistones.models.film.skirt import FP_DERIV
+from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, N_OUT, OUT_DFFRIC_DEB, OUT_DFFRIC_DET,
+                                        OUT_DFLAT_DEB, OUT_DFLAT_DET, OUT_DMPIN_DEB, OUT_DMPIN_DET, OUT_F_FRIC,
+                                        OUT_F_LAT, OUT_M_PIN, OUT_NAMES, film_work, pack_film_params,
+                                        skirt_film_loads)
 from pistones.models.kinematics import slider_crank
 
 JACOBIANS = ("analytic", "numerical")
 #: linkages whose axial pin motion is prescribed (the side force then carries -F_fric tan(phi))
 PRESCRIBED_LINKAGES = ("reduced",)
-#: history variables the read-out adds (name -> kernel channel) and their units
-HISTORY_CHANNELS = {"h_min_TS": "h_min_TS", "h_min_ATS": "h_min_ATS", "W_TS": "W_TS", "W_ATS": "W_ATS",
-                    "F_fric": "F_fric"}
-HISTORY_UNITS = {"h_min_TS": "m", "h_min_ATS": "m", "W_TS": "N", "W_ATS": "N", "F_fric": "N"}
 #: forward-difference step of the position derivatives (m): ~1e-3 of the film floor, far
 #: below any film thickness the dynamics reach, far above round-off of e ~ 1e-5 m
 FD_STEP = 1e-10
@@ -145,7 +141,6 @@ class SkirtFilm(Component):
             J[:, 1:] = -(fODE2 * (R @ dp @ T) + fODE2_t * (R @ dv @ T))
             return J
 
-        self._force = force
         self.user_functions += [force, jac]
         kwargs = {"jacobianUserFunction": jac} if jacobian == "analytic" else {}
         self.object = mbs.AddObject(ii.ObjectGenericODE2(nodeNumbers=[piston.node], massMatrix=np.zeros((3, 3)),

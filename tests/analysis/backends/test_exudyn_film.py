@@ -1,6 +1,7 @@
-"""The Exudyn ``SkirtFilm`` component (contact.model = "reynolds"; docs/exudyn.md, "SkirtFilm").
+"""The Exudyn ``SkirtFilm`` component (contact.model = "reynolds"; docs/exudyn.md, "Lubricated skirt").
 
-Checked against an independent integration of the same loads: scipy's Radau on a small
+Checked against the direct ODE's wet run (``compare``, slow tests) and against an
+independent integration of the same loads: scipy's Radau on a small
 right-hand side written here from the compiled film kernel and the documented equations of
 motion (docs/lubrication.md s.4: the lateral row gains ``-F_fric tan(phi)``, the tilt row
 the film's moment about the pin; docs/model.md s.3, s.4 for the rest), with the linear skirt
