@@ -19,6 +19,11 @@ sensors record exactly on the output grid. ``"minimal"``: the constraint-free
 minimal-coordinate model, integrated by Exudyn's adaptive DOPRI5 at ``solver.rtol``/``atol``
 (:mod:`pistones.analysis.backends.exudyn.minimal`).
 
+With ``contact.model = "reynolds"`` the shipped component scripts build the oil film
+(:class:`~pistones.models.components.skirt_film.SkirtFilm`) instead of the four corners; the
+minimal formulation has no film and refuses it, and so does a script that builds none. The
+film run's read-out and metrics: :mod:`pistones.analysis.backends.exudyn.film`.
+
 Read-out (components): sensors only on the piston node (pin ``e_p``, tilt ``beta`` and their
 rates and accelerations) and on the first pendulum (``gamma``); contact, gas and side forces
 are evaluated from that motion with the components' own laws in numpy (:func:`_sensors`);
