@@ -1,6 +1,6 @@
 """Benchmark: cost of the skirt film kernel per call and the projected 60-cycle wet run.
 
-Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3]
+Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kernel] [--no-wet]
 
 - Baseline, measured in the same process: the dry 60-cycle 3-DOF direct-ODE run
   (``simulate(params, nes=True)``), its wall time and its right-hand-side evaluations.
@@ -16,6 +16,10 @@ Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3]
 - Stiffness: the squeeze-film damping ``c = -dF_lat/d(e')`` (both ends moving together,
   central difference) along the cycle and the explicit Dormand-Prince step bound
   ``3.3 m / c`` it implies (the coupled integrator must respect or avoid it).
+- Wet run: the coupled 60-cycle 3-DOF run with ``contact.model = "reynolds"`` (the same
+  ``simulate`` options as the baseline: default store, the last ``run.stat_cycles`` evaluated),
+  its wall time, steps and film solves, and its ratio to the dry baseline (the issue's target
+  is 60 s on one core of the idle machine).
 Timings vary with the machine's load; the ratio to the baseline is the stable number.
 """
 from __future__ import annotations
@@ -71,6 +75,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--evaluations", type=float, default=4e5, help="RHS evaluations of a wet 60-cycle run (assumed)")
     ap.add_argument("--passes", type=int, default=3, help="passes over the cycle's states")
+    ap.add_argument("--no-kernel", action="store_true", help="skip the per-call kernel timings and projections")
+    ap.add_argument("--no-wet", action="store_true", help="skip the coupled 60-cycle wet run")
     args = ap.parse_args(argv)
 
     params = default_params()
@@ -94,7 +100,7 @@ def main(argv=None):
             ("8x16, no Richardson", {"richardson": False}, 1),
             ("16x32 + Richardson 8x16", {"n_circ": 16, "n_axial": 32}, 10),
             ("32x64, no Richardson", {"n_circ": 32, "n_axial": 64, "richardson": False}, 10)]
-    for label, grid, stride in rows:
+    for label, grid, stride in ([] if args.no_kernel else rows):
         t = time_kernel(params, np.ascontiguousarray(states[::stride]), args.passes, **grid)
         for n_eval, what in ((args.evaluations, "assumed"), (fev, "dry count")):
             proj = n_eval * (t + t_eval)
@@ -110,6 +116,25 @@ def main(argv=None):
         print(f"squeeze damping c = -dF_lat/de': median {np.median(c_pos):.3g}, max {c_pos.max():.3g} N s/m "
               f"-> explicit DOPRI5 step <= 3.3 m/c: median {np.median(dt):.3g} s, min {dt.min():.3g} s "
               f"(cycle {params.engine.cycle_time:.3g} s)")
+
+
+    if not args.no_wet:
+        time_wet_run(params, t_dry)
+
+
+def time_wet_run(params, t_dry):
+    """The coupled wet 60-cycle 3-DOF run against the dry baseline ``t_dry`` (s)."""
+    from pistones.analysis.backends.ode.wet_run import warm_up as warm_up_wet
+
+    wet_params = params.with_values({"contact.model": "reynolds"})
+    warm_up_wet()
+    res = simulate(wet_params, nes=True, store="default", evaluate="stats")
+    ratio = res.solve_s / t_dry
+    st = res.stats
+    print(f"wet: 3-DOF 60 cycles {res.solve_s:.1f} s ({res.message}), {st['steps']} steps, {st['rejected']} rejected, "
+          f"{st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us each) = {ratio:.1f} x dry "
+          f"-> ~{ratio * DRY_IDLE_S:.1f} s idle (target 60 s); rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")
+    return res
 
 
 if __name__ == "__main__":

@@ -6,10 +6,11 @@ docs/lubrication.md s.4). The squeeze film makes them stiff (damping up to ~6e8 
 which an explicit step would shrink to nanoseconds) but smooth, so they are integrated by the
 linearly-implicit Rosenbrock-W method ROS34PW2 (order 3, :mod:`.stiff`) without contact events.
 
-Jacobian (every accepted step, kept through rejections): the velocity columns use the film
+Jacobian (kept through rejections): the velocity columns use the film
 kernel's exact squeeze-damping derivatives (the loads are linear in ``e_t', e_b'`` for a
 fixed cavitated set) through the cheap rows :func:`~pistones.models.equations.evaluate_given_loads`;
-the displacement columns are one-sided differences of the full film (two extra film solves);
+the displacement columns are one-sided differences of the full film (two extra film solves,
+every ``JAC_DISP_EVERY`` steps: the W-method keeps its order with a lagging Jacobian);
 ``df/dt`` is left out (``T = 0``), which the W-method tolerates at its order 3. Error control on
 the six mechanical states with the dry model's weights (:func:`.integrator.atol_vector`).
 
@@ -21,7 +22,8 @@ between the two step ends (where the film is solved), the accelerations from the
 grid point with those loads. Steps are capped at ``MAX_STEP_DEG``, and the test suite bounds
 the interpolation error against full film solves at the grid points.
 
-Impacts (docs/lubrication.md s.7): an onset is the start of asperity contact on a side, its
+``max_penetration`` is the largest nominal overlap of the skirt surface with the liner,
+``-min h``, negative while a film remains. Impacts (docs/lubrication.md s.7): an onset is the start of asperity contact on a side, its
 minimum film falling below ``4 sigma`` (where Greenwood-Tripp load begins) between two step
 ends; it counts at the top corner (A on TS, B on ATS) if the skirt top is the nearer end to
 that side, else at the bottom (C, D).
@@ -49,6 +51,10 @@ from pistones.analysis.backends.ode.stiff import (N_STAGES, error_norm, factor_w
 
 #: largest step in crank angle (deg), as the dry integrator; also bounds the load interpolation
 MAX_STEP_DEG = 0.5
+#: accepted steps between updates of the Jacobian's displacement columns (two film solves
+#: each): every 3rd step left the step count unchanged (4476 against 4481 on the first 2-DOF
+#: cycle at the default tolerance) and cut the film solves by 21 %, metrics within 1e-4
+JAC_DISP_EVERY = 3
 
 N_STATE = 11          # 6 mechanical, 4 contact-work integrals, friction energy
 CHANNELS_WET = CHANNELS + ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric")
@@ -91,19 +97,20 @@ def make_args(P, table, FP, fwork, offset=0.0):
 
 
 @numba.njit(cache=True)
-def jacobian(t, y, f0, fbase, args, J, scratch):
+def jacobian(t, y, f0, fbase, args, J, scratch, displacement=True):
     """Fill the 6 x 6 mechanical Jacobian at ``(t, y)``; ``fbase`` = film channels at that point.
 
     Velocity columns: film loads changed along their exact damping derivatives, rows from
-    :func:`evaluate_given_loads` (no film solve); displacement columns: differences of the full
-    model (two film solves); the pendulum angle does not enter the film.
+    :func:`evaluate_given_loads` (no film solve); displacement columns (only if
+    ``displacement``, else ``J`` keeps the previous ones): differences of the full model (two
+    film solves); the pendulum angle does not enter the film.
     """
     P, th0, step, ptab, dptab, ctrl, FP, fwork, fout, out = args
     off = ctrl[0]
     yy = scratch[0]
     o0 = scratch[1]
     o1 = scratch[2]
-    for i in range(6):
+    for i in range(3):
         for j in range(6):
             J[i, j] = 0.0
     J[0, 3] = 1.0
@@ -124,6 +131,8 @@ def jacobian(t, y, f0, fbase, args, J, scratch):
             evaluate_given_loads(t, yy, P, th0, step, ptab, dptab, off, fl, mp, ff, o1)
         for i in range(3):
             J[3 + i, k] = (o1[i] - o0[i]) / dv
+    if not displacement:
+        return
     FP[FP_DERIV] = 0.0
     # displacement step: small against the film (~um) and far above round-off of e (~1e-21 m)
     de = 1e-4 * FP[FP_SIGMA]
@@ -144,7 +153,8 @@ def _h_min(FP, e_t, e_b, side):
 
 @numba.njit(cache=True)
 def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, n_cycles, grid_dt,
-                  grid_per_cycle, eval_mask, store_mask, rtol, atol, h_first, max_step, max_steps):
+                  grid_per_cycle, eval_mask, store_mask, rtol, atol, h_first, max_step, max_steps,
+                  jac_disp_every=JAC_DISP_EVERY):
     """Integrate the wet model over the segments (same meaning as :func:`.integrator.integrate`).
 
     Returns
@@ -152,7 +162,10 @@ def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, 
     hist : ndarray, shape (n_stored_points, N_CH)     (``CHANNELS_WET``)
     cyc : ndarray, shape (n_cycles, N_CYC)            (``CYCLE_FIELDS_WET``)
     y : ndarray, shape (N_STATE,)
-    stats : int array [status, accepted, rejected, film solves, jacobians, 0]
+    jac_disp_every : int
+        Accepted steps between updates of the Jacobian's displacement columns (the
+        velocity columns, exact and cheap, are updated every step).
+    stats : int array [status, accepted, rejected, film solves, displacement-column updates, 0]
         status as the dry integrator, plus ``STATUS_WET``.
     """
     P, th0, step, ptab, dptab, ctrl, FP, fwork, fout, out = args
@@ -229,7 +242,8 @@ def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, 
         stats[3] += 1
         for i in range(N_FILM_OUT):
             fbase[i] = fout[i]
-        jacobian(t, y, f0, fbase, args, J, scratch)
+        jacobian(t, y, f0, fbase, args, J, scratch, True)
+        since_disp = 0
         stats[3] += 2
         stats[4] += 1
         while t < t_end:
@@ -314,7 +328,9 @@ def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, 
                         cyc[gc, 1] = min(cyc[gc, 1], og[0])
                         cyc[gc, 2] = max(cyc[gc, 2], og[1])
                         cyc[gc, 3] = min(cyc[gc, 3], og[1])
-                        cyc[gc, 4] = max(cyc[gc, 4], max(abs(yg[0]), abs(yg[1])) - c_cl)
+                        # the skirt surface's nominal overlap with the liner (negative: a film remains);
+                        # the corners' |e| - c of the dry model means nothing for the barrel-shaped skirt
+                        cyc[gc, 4] = max(cyc[gc, 4], -min(hts, hats))
                         rel = yg[2] - (yg[0] - yg[1]) * P[I_INV_LS]
                         rel_rate = yg[5] - (yg[3] - yg[4]) * P[I_INV_LS]
                         cyc[gc, 13] = max(cyc[gc, 13], abs(yg[2]))
@@ -354,9 +370,13 @@ def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, 
             h *= min(1.0, step_factor(en)) if rejected_last else step_factor(en)
             rejected_last = False
             if t < t_end:
-                jacobian(t, y, f0, fbase, args, J, scratch)
-                stats[3] += 2
-                stats[4] += 1
+                since_disp += 1
+                full = since_disp >= jac_disp_every
+                jacobian(t, y, f0, fbase, args, J, scratch, full)
+                if full:
+                    since_disp = 0
+                    stats[3] += 2
+                    stats[4] += 1
         if sgi == seg_t0.shape[0] - 1 or seg_cycle[sgi + 1] != cyc_i:
             for q in range(4):
                 cyc[cyc_i, 9 + q] = y[6 + q] - w_start[q]
