@@ -52,9 +52,11 @@ from pistones.analysis.backends.ode.stiff import (N_STAGES, error_norm, factor_w
 #: largest step in crank angle (deg), as the dry integrator; also bounds the load interpolation
 MAX_STEP_DEG = 0.5
 #: accepted steps between updates of the Jacobian's displacement columns (two film solves
-#: each): every 3rd step left the step count unchanged (4476 against 4481 on the first 2-DOF
-#: cycle at the default tolerance) and cut the film solves by 21 %, metrics within 1e-4
-JAC_DISP_EVERY = 3
+#: each; the W-method keeps its order with a lagging Jacobian). Measured on the first 2-DOF
+#: cycle at the default tolerance: every step 4481 steps / 28,976 film solves, every 3rd
+#: 4476 / 22,957, every 12th 4465 / 20,642, the trajectory within 9e-12 m and the
+#: severities within 1e-5 of every 3rd step
+JAC_DISP_EVERY = 12
 
 N_STATE = 11          # 6 mechanical, 4 contact-work integrals, friction energy
 CHANNELS_WET = CHANNELS + ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric")
