@@ -9,7 +9,9 @@ docs/lubrication.md s.7):
 - history ``h_min_TS``, ``h_min_ATS`` (m), ``W_TS``, ``W_ATS`` (N), ``F_fric`` (N, along +x);
   ``f_A..f_D`` are the film loads' statically equivalent corner loads
   (:func:`pistones.models.equations.equivalent_corner_loads`), so the dry work integrals apply;
-- per cycle ``min_film_thickness``, ``min_film_ts``, ``min_film_ats`` (m), ``power_loss_mean``
+- per cycle ``min_film_thickness``, ``min_film_ts``, ``min_film_ats`` (m), ``max_penetration``
+  (m, the largest nominal overlap of the skirt with the liner, ``-min h``: negative while a
+  film remains), ``power_loss_mean``
   (W, the cycle mean of ``-F_fric x_pin'``), and ``noi_top``, ``noi_bottom`` counting onsets
   of asperity contact (a side's minimum film falling below ``4 sigma``), at the top corner
   if the skirt top is the nearer end to that side, else at the bottom.
@@ -71,8 +73,8 @@ def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float) -> xr.D
     above it (the first sample of the run has no predecessor).
     """
     n = cycle_metrics.sizes["cycle"]
-    out = {k: np.full(n, np.nan) for k in ("min_film_thickness", "min_film_ts", "min_film_ats", "power_loss_mean",
-                                          "noi_top", "noi_bottom")}
+    out = {k: np.full(n, np.nan) for k in ("min_film_thickness", "min_film_ts", "min_film_ats", "max_penetration",
+                                          "power_loss_mean", "noi_top", "noi_bottom")}
     if history is not None and "h_min_TS" in history:
         cyc = history["cycle"].values
         h_ts, h_ats = history["h_min_TS"].values, history["h_min_ATS"].values
@@ -90,6 +92,7 @@ def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float) -> xr.D
                 continue
             out["min_film_ts"][i], out["min_film_ats"][i] = h_ts[idx].min(), h_ats[idx].min()
             out["min_film_thickness"][i] = min(out["min_film_ts"][i], out["min_film_ats"][i])
+            out["max_penetration"][i] = -out["min_film_thickness"][i]
             out["power_loss_mean"][i] = power[idx].mean()
             ts, ats = on_ts[idx], on_ats[idx]
             out["noi_top"][i] = np.sum(ts & top_ts[idx]) + np.sum(ats & top_ats[idx])

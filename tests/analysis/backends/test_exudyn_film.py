@@ -247,5 +247,6 @@ def test_film_two_cycles_match_direct_ode():
     assert o.success and x.success
     for k in ("e_t", "e_b"):
         assert np.abs(o.history[k].values - x.history[k].values).max() < 20e-9
-    for k, rel, atol in (("power_loss_mean", 1e-5, 0.0), ("min_film_thickness", 0.0, 1e-9), ("et_ts", 1e-3, 0.0)):
+    for k, rel, atol in (("power_loss_mean", 1e-5, 0.0), ("min_film_thickness", 0.0, 1e-9),
+                         ("max_penetration", 0.0, 1e-9), ("et_ts", 1e-3, 0.0), ("noi_top", 0.0, 0.0)):
         np.testing.assert_allclose(x.cycle_metrics[k].values, o.cycle_metrics[k].values, rtol=rel, atol=atol)
