@@ -149,6 +149,7 @@ def test_film_history_is_the_kernel_along_the_motion():
                                                            rel=1e-12)
     assert float(m["min_film_thickness"][0]) == pytest.approx(
         float(np.minimum(res.history["h_min_TS"], res.history["h_min_ATS"]).min()), rel=1e-12)
+    assert float(m["max_penetration"][0]) == -float(m["min_film_thickness"][0])     # nominal overlap, -min h
 
 
 def test_minimal_formulation_refuses_the_film():
