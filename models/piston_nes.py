@@ -4,10 +4,10 @@ Same protocol as ``piston_2dof.py``; the pendulum design is ``params.nes`` (mass
 length, k_t, c_t).
 """
 from pistones.models.components import (CrankDrive, GasLoad, Model, PendulumNES, Pin, Piston, SkirtContact,
-                                        TorsionSpring)
+                                        SkirtFilm, TorsionSpring)
 
 
-def build(mbs, params, table, *, linkage: str = "reduced"):
+def build(mbs, params, table, *, linkage: str = "reduced", film_jacobian: str = "analytic"):
     """Add the 3-DOF piston + pendulum NES model to ``mbs`` and return it.
 
     Parameters
@@ -22,6 +22,8 @@ def build(mbs, params, table, *, linkage: str = "reduced"):
     linkage : {"reduced", "distance", "rigid_rod"}, default "reduced"
         How the crank drives the pin, as in ``piston_2dof.build``; the pin also carries the
         pendulum bob axially.
+    film_jacobian : {"analytic", "numerical"}, default "analytic"
+        ``contact.model = "reynolds"`` only, as in ``piston_2dof.build``.
 
     Returns
     -------
@@ -32,9 +34,15 @@ def build(mbs, params, table, *, linkage: str = "reduced"):
     piston = Piston(mbs, params)
     pin = Pin(mbs, piston, params)
     gas = GasLoad(mbs, piston.pin_marker, params, table)
-    contacts = {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
+    if params.contact.model == "reynolds":
+        # the lubricated skirt (docs/lubrication.md) instead of the four dry corners
+        film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage, jacobian=film_jacobian), {}
+    else:
+        film = None
+        contacts = {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
     pendulum = PendulumNES(mbs, piston.pin_marker, [params.engine.crank_radius + params.engine.conrod, 0.0],
                            params.m_t, params.nes.length, params.engine.gravity)
     spring = TorsionSpring(mbs, piston.rotation_marker, pendulum.rotation_marker, params.nes.k_t, params.nes.c_t)
     crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin, pendulum], kind=linkage)
-    return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, pendulums=[pendulum], parts=[pin, spring])
+    return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, pendulums=[pendulum], parts=[pin, spring],
+                 film=film)

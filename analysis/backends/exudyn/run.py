@@ -19,6 +19,11 @@ sensors record exactly on the output grid. ``"minimal"``: the constraint-free
 minimal-coordinate model, integrated by Exudyn's adaptive DOPRI5 at ``solver.rtol``/``atol``
 (:mod:`pistones.analysis.backends.exudyn.minimal`).
 
+With ``contact.model = "reynolds"`` the shipped component scripts build the oil film
+(:class:`~pistones.models.components.skirt_film.SkirtFilm`) instead of the four corners; the
+minimal formulation has no film and refuses it, and so does a script that builds none. The
+film run's read-out and metrics: :mod:`pistones.analysis.backends.exudyn.film`.
+
 Read-out (components): sensors only on the piston node (pin ``e_p``, tilt ``beta`` and their
 rates and accelerations) and on the first pendulum (``gamma``); contact, gas and side forces
 are evaluated from that motion with the components' own laws in numpy (:func:`_sensors`);
@@ -289,9 +294,11 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     from pistones.analysis.backends.ode.run import add_power_loss, cycle_masks, pressure_table
     from pistones.analysis.metrics.objectives import cycle_metrics_from_history, pendulum_metrics_from_history
 
-    if params.contact.model != "hertz":
-        # the oil film (pistones.models.film) has no Exudyn component yet: refuse, never run dry
-        raise ParameterError(f"contact.model = {params.contact.model!r}: the Exudyn models couple only 'hertz' so far")
+    wet = params.contact.model == "reynolds"
+    if wet and model_script is None and formulation == "minimal":
+        # its explicit DOPRI5 cannot integrate the stiff squeeze film (docs/exudyn.md, "SkirtFilm")
+        raise ParameterError("contact.model = 'reynolds': the minimal-coordinate Exudyn model has no oil film; "
+                             "use formulation 'components'")
     if cycles is not None:
         params = params.with_values({"run.cycles": cycles}, source="run_exudyn")
     n = params.run.cycles
@@ -309,6 +316,10 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     sc, mbs, model = build_system(params, nes=nes, table=table, model_script=model_script,
                                   python_callbacks=python_callbacks, build_kwargs=build_kwargs,
                                   formulation=formulation)
+    if wet and getattr(model, "film", None) is None:
+        # a script that builds no film would run the dry corners: refuse, never run dry
+        raise ParameterError(f"contact.model = 'reynolds': model script "
+                             f"{Path(model_script or FORMULATIONS[formulation][bool(nes)]).name} builds no SkirtFilm")
     # the model's kind is what the script builds, not what the caller asked for
     nes = bool(getattr(model, "has_pendulum", getattr(model, "nes", nes)))
     script = Path(model_script or FORMULATIONS[formulation][nes]).resolve()
@@ -340,6 +351,10 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
             newton_rtol = min(newton_rtol, NEWTON_RTOL_ROD)
         ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho,
                                  newton_rtol=newton_rtol)
+        if getattr(model, "film", None) is not None:
+            from pistones.analysis.backends.exudyn.film import NEWTON_CONTRACTIVITY
+
+            ss.timeIntegration.newton.modifiedNewtonContractivity = NEWTON_CONTRACTIVITY
         solver = exu.MainSolverImplicitSecondOrder()
         bar = None
         if progress:
@@ -366,7 +381,13 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         solve_s = time.perf_counter() - t0
         if bar is not None:
             bar.close()
-        stats = {"formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
+        film = getattr(model, "film", None)
+        if film is not None:
+            film_stats = {"film_force_calls": int(film.calls[0]), "film_jacobian_calls": int(film.calls[1]),
+                          "film_jacobian": film.jacobian}
+        else:
+            film_stats = {}
+        stats = {**film_stats, "formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
                  "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
                  "newton_rtol": newton_rtol, "newton_iterations": int(solver.it.newtonStepsCount),
                  "jacobians": int(solver.it.newtonJacobiCount)}
@@ -385,7 +406,13 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         cyc = cyc.reindex(cycle=keep)
     else:
         cyc = xr.Dataset(coords={"cycle": keep})
-    cyc = add_power_loss(cyc, history, eval_mask, params)
+    if getattr(model, "film", None) is not None:
+        from pistones.analysis.backends.exudyn.film import film_cycle_metrics
+
+        # the coupled film's power loss (not the dry estimate), film minima, asperity-contact onsets
+        cyc = film_cycle_metrics(cyc, history, params.friction.sigma)
+    else:
+        cyc = add_power_loss(cyc, history, eval_mask, params)
     if not ok and history is not None and cyc.sizes.get("cycle", 0):
         # a failed run: a cycle it did not finish reports NaN (its counts would be partial), never a number
         counts = dict(zip(*np.unique(history["cycle"].values, return_counts=True)))
@@ -474,10 +501,18 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
             forces[f"f_{key}"] = contact.force_from_motion(ep + h * sb, vp + h * cb * vbeta)
         else:
             forces[f"f_{key}"] = zero
+    film_values = {}
+    if getattr(model, "film", None) is not None:
+        from pistones.analysis.backends.exudyn.film import film_history_values
+
+        film_values, film_side = film_history_values(model.film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot)
+        forces.update({k: film_values.pop(k) for k in ("f_A", "f_B", "f_C", "f_D")})   # equivalent corner loads
+        if model.crank.side_load is not None:
+            F_side = F_side + film_side                 # R_x gains -F_fric (docs/lubrication.md s.4)
     values = {"time": t, "e_t": e_t, "e_b": e_b, "gamma": gamma, "e_t_dot": e_t_dot, "e_b_dot": e_b_dot,
               "gamma_dot": gamma_dot, "e_t_ddot": e_t_ddot, "e_b_ddot": e_b_ddot, "gamma_ddot": gamma_ddot,
               **forces, "F_G": F_G, "F_side": F_side, "x_pin_dot": x_pin_dot,
-              "pressure": F_G / e.piston_area + params.gas.p_ref}
+              "pressure": F_G / e.piston_area + params.gas.p_ref, **film_values}
     return _dataset(values, params, grid_dt, gpc)
 
 
