@@ -6,8 +6,9 @@ from pathlib import Path
 
 from pistones.analysis.cli.common import add_param_args, params_with_eval_cycles, pressure_from_args
 
-#: the reduced grid of the dry/wet comparison: three mass ratios x 5 k_t x 5 c_t
-DEFAULT_GRID = {"mass_ratios": "5,12.5,20", "kt": "20:100:20", "ct": "0.005:0.025:0.005"}
+#: the reduced grid of the dry/wet comparison: three mass ratios x 3 k_t x 3 c_t, the c_t values
+#: on both sides of each mass ratio's critical damping (docs/stability.md), 28 wet runs (~10 min on 2 cores)
+DEFAULT_GRID = {"mass_ratios": "5,12.5,20", "kt": "20:100:40", "ct": "0.005:0.025:0.01"}
 
 
 def register(sub) -> None:

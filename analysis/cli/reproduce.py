@@ -15,7 +15,8 @@ from pistones.analysis.cli.common import add_param_args
 #: the coarse grid of --quick (a few minutes on two cores)
 QUICK = {"sweep": ["--mass-ratios", "5,12.5,20", "--kt", "20:100:40", "--ct", "0.01:0.03:0.01",
                    "--cycles", "12", "--eval-cycles", "6"],
-         "cycles": "12", "speeds": ["--rpm", "2000:5000:1500", "--cycles", "12"]}
+         "cycles": "12", "speeds": ["--rpm", "2000:5000:1500", "--cycles", "12"],
+         "lubrication": ["--mass-ratios", "12.5", "--kt", "40:80:40", "--ct", "0.01:0.02:0.01"]}
 
 PAPER_CLAIMS = [
     ("severity", "The NES reduces impact severity at every mass ratio's optimum (Table 2: +8 to +15 %)"),
@@ -29,6 +30,7 @@ PAPER_CLAIMS = [
     ("sensitivity", "(Beyond the paper) The default design's improvements survive the uncertainty of the "
                     "estimated engine data"),
     ("pareto", "(Beyond the paper) A continuous multi-objective search finds designs that dominate the grid optima"),
+    ("wet", "(Beyond the paper) The NES's improvements hold on a lubricated skirt (oil film instead of dry corners)"),
     ("fep", "The 12.5 %, k_t = 80 backbone crosses the dense region of the energy-wavelet cloud"),
 ]
 
@@ -51,7 +53,7 @@ def register(sub) -> None:
 
 
 STAGES = ["histories", "validation", "sweep", "selection", "stability", "friction", "sensitivity", "speeds",
-          "optimise", "fep"]
+          "optimise", "fep", "lubrication"]
 
 
 def _argv_params(args) -> list[str]:
@@ -111,6 +113,10 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
                      *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
                      "--workers", str(args.workers), "--quiet",
                      "--selection", str(out / "selection" / "selection.json"), "--out", str(out / "optimise")],
+        # the dry/wet comparison on its reduced grid (--quick: one mass ratio, 2 x 2 designs)
+        "lubrication": ["lubrication", *par, *cyc, *(QUICK["lubrication"] if q else []),
+                        *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
+                        "--workers", str(args.workers), "--quiet", "--out", str(out / "lubrication")],
         "fep": ["fep", *par, *(["--cycles", str(args.cycles)] if args.cycles else []), "--out", str(out / "fep")],
     }
 
