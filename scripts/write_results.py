@@ -111,6 +111,12 @@ def build(run_dir: Path, commit: str | None = None) -> str:
         body = sens.read_text(encoding="utf-8").splitlines()
         title = body[0].lstrip("# ").strip() if body and body[0].startswith("# ") else "Sensitivity to the estimated data"
         lines += [f"## {title}", "", _demote("\n".join(body[1:]).strip()), ""]
+    lub = run_dir / "lubrication" / "lubrication.md"
+    if lub.exists():
+        body = lub.read_text(encoding="utf-8").splitlines()
+        title = body[0].lstrip("# ").strip() if body and body[0].startswith("# ") else "Lubricated skirt"
+        lines += [f"## {title}", "", "`pistones lubrication` (docs/lubrication.md s.10); the stage's own code "
+                  "version is in DIR/reproduce.json.", "", _demote("\n".join(body[1:]).strip()), ""]
     fr = _json(run_dir / "friction" / "friction.json")
     if fr:
         base = fr.get("baseline") or {}

@@ -17,7 +17,8 @@ def dry_wet_figure(comp, *, fig=None):
     """Four panels (severity, NoI, ET, friction power): dry (x) against wet (y) per design, with intervals.
 
     Points on the diagonal mean the film does not change what the NES does; the shaded
-    quadrants are where the two contact models disagree in sign. Colour: the mass ratio.
+    quadrants are where the two contact models disagree in sign. Colour: the mass ratio; open
+    markers: parametrically unstable pendulums (``max_multiplier`` > 1, when the rows carry it).
 
     Parameters
     ----------
@@ -40,22 +41,29 @@ def dry_wet_figure(comp, *, fig=None):
     for ax, (key, label) in zip(axes, _PANELS):
         lo_all, hi_all = [], []
         for e in eps:
-            x, y, xe, ye = [], [], [], []
-            for r in comp.rows:
-                d, w = r["dry"].get(key), r["wet"].get(key)
-                if r["epsilon"] != e or not d or not w or d["mean"] is None or w["mean"] is None:
+            for unstable in (False, True):
+                x, y, xe, ye = [], [], [], []
+                for r in comp.rows:
+                    d, w = r["dry"].get(key), r["wet"].get(key)
+                    if r["epsilon"] != e or not d or not w or d["mean"] is None or w["mean"] is None:
+                        continue
+                    if (r.get("max_multiplier", 0.0) > 1.0) != unstable:
+                        continue
+                    x.append(d["mean"])
+                    y.append(w["mean"])
+                    xe.append([d["mean"] - d["ci_low"], d["ci_high"] - d["mean"]])
+                    ye.append([w["mean"] - w["ci_low"], w["ci_high"] - w["mean"]])
+                if not x:
                     continue
-                x.append(d["mean"])
-                y.append(w["mean"])
-                xe.append([d["mean"] - d["ci_low"], d["ci_high"] - d["mean"]])
-                ye.append([w["mean"] - w["ci_low"], w["ci_high"] - w["mean"]])
-            if not x:
-                continue
-            xe, ye = np.array(xe).T, np.array(ye).T
-            ax.errorbar(x, y, xerr=xe, yerr=ye, fmt="o", ms=4, lw=0.7, color=colours[e], alpha=0.85,
-                        label=f"epsilon {e:g} %")
-            lo_all += list(np.subtract(x, xe[0])) + list(np.subtract(y, ye[0]))
-            hi_all += list(np.add(x, xe[1])) + list(np.add(y, ye[1]))
+                xe, ye = np.array(xe).T, np.array(ye).T
+                ax.errorbar(x, y, xerr=xe, yerr=ye, fmt="o", ms=5, lw=0.7, color=colours[e], alpha=0.85,
+                            mfc="white" if unstable else colours[e],
+                            label=f"epsilon {e:g} %" + (" (unstable)" if unstable else ""))
+                lo_all += list(np.subtract(x, xe[0])) + list(np.subtract(y, ye[0]))
+                hi_all += list(np.add(x, xe[1])) + list(np.add(y, ye[1]))
+        if not lo_all:
+            ax.text(0.5, 0.5, "no values on both sides\n(e.g. no impact in the baseline:\nthe improvement is undefined)",
+                    ha="center", va="center", transform=ax.transAxes, fontsize=9, color="0.4")
         if lo_all:
             lo, hi = min(lo_all + [0.0]), max(hi_all + [0.0])
             pad = 0.05 * (hi - lo or 1.0)

@@ -24,6 +24,7 @@ from pistones.analysis.metrics.improvements import improvements_dataset
 from pistones.analysis.study.cost import power_loss_change
 
 __all__ = ["CONTACTS", "GROUPS", "ContactComparison", "run_contact_comparison", "compare_contact_models",
+           "with_stability",
            "comparison_csv", "comparison_doc", "comparison_markdown"]
 
 #: the two contact models compared, by label
@@ -88,12 +89,32 @@ def run_contact_comparison(params: Params, grid, out_dir: str | Path, *, workers
         res = run_sweep(SweepSpec(params=p, grid=grid, pressure=pressure), out_dir / label, workers=workers,
                         progress=progress)
         data[label] = res.dataset
-    return compare_contact_models(data["dry"], data["wet"], confidence=confidence,
+    comp = compare_contact_models(data["dry"], data["wet"], confidence=confidence,
                                   settings={"rpm": float(params.engine.rpm), "cycles": int(params.run.cycles),
                                             "eval_cycles": int(params.run.stat_cycles), "confidence": confidence,
                                             "grid": {"epsilon": list(map(float, grid.epsilon)),
                                                      "k_t": list(map(float, grid.k_t)),
                                                      "c_t": list(map(float, grid.c_t))}})
+    return with_stability(comp, params)
+
+
+def with_stability(comp: ContactComparison, params: Params) -> ContactComparison:
+    """``comp`` with each row's ``max_multiplier`` (linearised pendulum at the run's rpm, docs/stability.md).
+
+    The Floquet multiplier does not depend on k_t or on the contact model; a row above 1 is a
+    parametrically unstable pendulum, which explains designs whose swing (and friction) runs away.
+    """
+    from pistones.analysis.study.cost import max_multiplier
+
+    rpm = float(params.engine.rpm)
+    cache: dict = {}
+    rows = []
+    for r in comp.rows:
+        key = (r["epsilon"], r["c_t"])
+        if key not in cache:
+            cache[key] = float(max_multiplier(params, r["epsilon"], r["c_t"], rpm))
+        rows.append({**r, "max_multiplier": cache[key]})
+    return ContactComparison(rows=rows, baselines=comp.baselines, summary=comp.summary, settings=comp.settings)
 
 
 def _stat(imp, group: str, e, k, c) -> dict[str, Any]:
@@ -237,11 +258,17 @@ def comparison_markdown(comp: ContactComparison) -> str:
     if any(failed.values()):
         lines += ["", f"Failed runs: dry {failed['dry']}, wet {failed['wet']} (excluded from the counts)."]
     lines += ["", "Improvements (%) per design, mean [interval], significant in bold; friction power is the "
-              "increase over the baseline.", "",
-              "| epsilon (%) | k_t | c_t | severity dry | severity wet | NoI dry | NoI wet | ET dry | ET wet | "
-              "friction dry | friction wet |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+              "increase over the baseline; max abs(mu) is the linearised pendulum's largest Floquet multiplier "
+              "(above 1: parametrically unstable, docs/stability.md). NoI is undefined where the baseline has no "
+              "impact (a wet skirt that never reaches asperity contact); an interval of zero width means the runs "
+              "repeat themselves from cycle to cycle (the wet response is periodic), not that the estimate is exact "
+              "beyond the model.", "",
+              "| epsilon (%) | k_t | c_t | max abs(mu) | severity dry | severity wet | NoI dry | NoI wet | ET dry | "
+              "ET wet | friction dry | friction wet |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in comp.rows:
-        cells = [f"{r['epsilon']:g}", f"{r['k_t']:g}", f"{r['c_t']:g}"]
+        mu = r.get("max_multiplier")
+        cells = [f"{r['epsilon']:g}", f"{r['k_t']:g}", f"{r['c_t']:g}",
+                 "-" if mu is None else f"{mu:.2f}" + (" unstable" if mu > 1.0 else "")]
         for g in (*GROUPS, "power_loss_change"):
             cells += [_iv(r["dry"].get(g)) if r["dry"]["status"] == "ok" else "failed",
                       _iv(r["wet"].get(g)) if r["wet"]["status"] == "ok" else "failed"]

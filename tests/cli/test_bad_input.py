@@ -151,6 +151,8 @@ BASE = {
     "reproduce": ["--only", "fep", "--cycles", "2"],
     "stability": ["--mass-ratios", "12.5", "--ct", "0.02:0.02:0.01", "--rpm", "3000", "--no-plots"],
     "sensitivity": ["--cycles", "4", "--vary", "engine.rpm", "--workers", "1", "--quiet", "--no-plots"],
+    "lubrication": ["--mass-ratios", "12.5", "--kt", "40", "--ct", "0.02", "--cycles", "4", "--workers", "1",
+                    "--quiet", "--no-plots"],
 }
 WITH_PARAMS = ["simulate", "validate", "sweep", "friction", "speeds", "fep", "optimise", "reproduce"]
 WITH_PRESSURE = ["simulate", "validate", "sweep", "friction", "optimise"]
@@ -278,6 +280,11 @@ SPECIFIC = [
     ("stability", ["--mass-ratios", "x"], "'x'"),
     ("stability", ["--mass-ratios", "0"], "0"),
     ("stability", ["--set", "nes.length=-1"], "nes.length"),
+    ("lubrication", ["--confidence", "1.5"], "--confidence"),
+    ("lubrication", ["--mass-ratios", "x"], "'x'"),
+    ("lubrication", ["--ct", "0.04:0:0.005"], "0.04:0.0:0.005"),
+    ("lubrication", ["--set", "lube.arc_deg=-5"], "lube.arc_deg"),
+    ("lubrication", ["--eval-cycles", "9"], "--eval-cycles 9"),
     ("sensitivity", ["--design", "1:2"], "'1:2'"),
     ("sensitivity", ["--design", "12.5:80:x"], "'12.5:80:x'"),
     ("sensitivity", ["--vary", "bogus.key"], "'bogus.key'"),

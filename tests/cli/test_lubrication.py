@@ -1,0 +1,38 @@
+"""``pistones lubrication``: a tiny dry/wet comparison end to end, and its bad-input refusals."""
+import json
+
+import pytest
+
+from pistones.analysis.cli.main import main
+
+
+@pytest.mark.slow  # two sweeps with the wet film (about a minute on an idle machine)
+def test_tiny_dry_wet_comparison(tmp_path):
+    out = tmp_path / "lub"
+    argv = ["lubrication", "--mass-ratios", "12.5", "--kt", "40:80:40", "--ct", "0.02:0.02:0.01", "--cycles", "4",
+            "--workers", "1", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    doc = json.loads((out / "lubrication.json").read_text())
+    assert doc["contacts"] == {"dry": "hertz", "wet": "reynolds"} and len(doc["rows"]) == 2
+    # each contact model has its own baseline: the film's friction differs from the dry post-processed one
+    wet_w, dry_w = doc["baselines"]["wet"]["power_loss_mean_W"], doc["baselines"]["dry"]["power_loss_mean_W"]
+    assert wet_w > 0 and dry_w > 0 and wet_w != dry_w
+    for r in doc["rows"]:
+        assert r["dry"]["status"] == r["wet"]["status"] == "ok"
+        assert r["wet"]["severity"]["ci_low"] <= r["wet"]["severity"]["mean"] <= r["wet"]["severity"]["ci_high"]
+    for name in ("lubrication.csv", "lubrication.md", "lubrication.png", "dry/sweep.nc", "wet/sweep.nc"):
+        assert (out / name).is_file()
+    # the wet runs are cached apart from the dry ones, and a rerun computes nothing
+    assert len(list((out / "wet" / "runs").glob("*.json"))) == 3
+    assert main(argv) == 0
+    sweep = json.loads((out / "wet" / "sweep.json").read_text())
+    assert sweep["n_computed"] == 0 and sweep["n_cached"] == 3
+
+
+@pytest.mark.parametrize("extra, word", [(["--confidence", "1.5"], "--confidence"), (["--workers", "0"], "--workers"),
+                                         (["--kt", "80:40:10"], "80.0:40.0:10.0"), (["--set", "lube.arc_deg=-5"], "lube.arc_deg")])
+def test_bad_input_exit_2(tmp_path, capsys, extra, word):
+    assert main(["lubrication", *extra, "--out", str(tmp_path / "lub")]) == 2
+    err = capsys.readouterr().err
+    assert word in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "lub").exists()
