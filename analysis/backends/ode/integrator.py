@@ -20,7 +20,7 @@ loading-only parts (``d' > 0``). They do not enter the error norm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -149,60 +149,398 @@ def _rk_step(t, y, h, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new):
     _deriv(t + h, y_new, P, th0, step, ptab, dptab, off, work, K[6])
 
 
-@numba.njit(cache=True)
-def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1,
-              n_cycles, grid_dt, grid_per_cycle, eval_mask, store_mask, rtol, atol,
-              h_first, max_step, max_steps):
-    """Integrate over the given segments; return (history, cycle_metrics, y_end, stats).
+# ---- the run as the compiled code reads it (numba-compatible records) ----------------------
 
-    Parameters
+class Pressure(NamedTuple):
+    """The pressure table's arrays as the compiled code reads them (:func:`pressure_arrays`).
+
+    Attributes
     ----------
-    seg_t0, seg_t1, seg_off, seg_cycle : arrays, shape (n_seg,)
-        Segment start/end times (s), pressure-table offset (deg) and cycle index. The
-        integrator never steps across a segment end (forcing discontinuities).
+    theta0_deg, step_deg : float
+        First node and node spacing (deg).
+    p, dp : float arrays, shape (n,)
+        Pressure (Pa) and dp/dtheta (Pa/deg) on the nodes.
+    """
+
+    theta0_deg: float
+    step_deg: float
+    p: np.ndarray
+    dp: np.ndarray
+
+
+def pressure_arrays(table: PressureTable) -> Pressure:
+    """The compiled code's view of a :class:`~pistones.models.pressure.PressureTable`."""
+    return Pressure(table.theta0_deg, table.step_deg, table.p, table.dp)
+
+
+class Schedule(NamedTuple):
+    """Segments of a run and its output grid (:func:`cycle_schedule`).
+
+    Attributes
+    ----------
+    seg_t0, seg_t1, seg_off : float arrays, shape (n_seg,)
+        Segment start and end times (s) and pressure-table offset (deg). The integrator
+        never steps across a segment end (forcing discontinuities).
+    seg_cycle : int array, shape (n_seg,)
+        Cycle index of each segment.
     seg_j0, seg_j1 : int arrays, shape (n_seg,)
         The output grid points ``seg_j0 <= j < seg_j1`` belong to the segment (decided by
         index, so a point on a discontinuity always takes the same side).
+    n_cycles : int
     grid_dt : float
         Output spacing (s); grid point ``j`` sits at ``j * grid_dt`` and belongs to cycle
         ``j // grid_per_cycle``.
+    grid_per_cycle : int
+    """
+
+    seg_t0: np.ndarray
+    seg_t1: np.ndarray
+    seg_off: np.ndarray
+    seg_cycle: np.ndarray
+    seg_j0: np.ndarray
+    seg_j1: np.ndarray
+    n_cycles: int
+    grid_dt: float
+    grid_per_cycle: int
+
+
+class Options(NamedTuple):
+    """What a run computes and how accurately (see :func:`integrate`).
+
+    Attributes
+    ----------
+    rtol : float
+        Relative tolerance (-).
+    atol : float array, shape (N_MECH,)
+        Absolute tolerances of the mechanical states (:func:`atol_vector`; m, rad, m/s, rad/s).
+    h_first, max_step : float
+        First and largest step (s).
+    max_steps : int
+        Step attempts after which the run stops (status -1).
     eval_mask, store_mask : bool arrays, shape (n_cycles,)
         Cycles whose grid is evaluated (per-cycle metrics) / stored in the history.
-    atol : array, shape (6,)
-
-    Returns
-    -------
-    hist : ndarray, shape (n_stored_points, N_CH)
-    cyc : ndarray, shape (n_cycles, N_CYC)   (NaN for cycles not evaluated)
-    y : ndarray, shape (N_STATE,)
-    stats : int array [status, n_accepted, n_rejected, n_fev, n_switch_steps, n_switch_fallbacks]
-        status 0 = success, -1 = too many steps, -2 = step size underflow, -3 = non-finite.
     """
-    n = y0.shape[0]
-    n_store = 0
-    for c in range(n_cycles):
-        if store_mask[c]:
-            n_store += grid_per_cycle
-    hist = np.empty((n_store, N_CH))
+
+    rtol: float
+    atol: np.ndarray
+    h_first: float
+    max_step: float
+    max_steps: int
+    eval_mask: np.ndarray
+    store_mask: np.ndarray
+
+
+#: entries of the statistics array :func:`integrate` returns
+STATS = ("status", "accepted", "rejected", "fev", "switch_steps", "switch_fallbacks")
+S_STATUS, S_ACCEPTED, S_REJECTED, S_FEV, S_SWITCH, S_FALLBACK = range(len(STATS))
+
+# first columns of groups in CYCLE_FIELDS
+C_ET_MAX, C_ET_MIN, C_EB_MAX, C_EB_MIN, C_PEN = range(5)
+C_ONSETS = CYCLE_FIELDS.index("onsets_A")          # four corners A..D
+C_WORK = CYCLE_FIELDS.index("et_ts")               # four work integrals, states 6..9
+C_SWING = CYCLE_FIELDS.index("gamma_amplitude")    # swing, spring and damper torque
+
+
+# ---- stepper: error norm and step-size control ---------------------------------------------
+
+@numba.njit(cache=True, inline="always")
+def _error_norm(y, y_new, K, h, rtol, atol):
+    """RMS of the embedded error estimate over the mechanical states, scaled by the tolerances."""
+    err = 0.0
+    for i in range(N_MECH):
+        e = 0.0
+        for s in range(7):
+            e += _E[s] * K[s, i]
+        e *= h
+        sc = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
+        err += (e / sc) ** 2
+    return math.sqrt(err / N_MECH)
+
+
+@numba.njit(cache=True, inline="always")
+def _step_factor(log_err, log_err_old, rejected_last):
+    """Next-step factor of an accepted step: PI control with Lund stabilisation (dopri5).
+
+    In logarithms: one log and one exp per step instead of two powers.
+    """
+    fac = math.exp(PI_EXP * log_err - PI_BETA * log_err_old)
+    factor = 1.0 / max(0.1, min(5.0, fac / 0.9))
+    if rejected_last:          # dopri5: no growth right after a rejection
+        factor = min(factor, 1.0)
+    return factor
+
+
+# ---- event location: contact switches inside an accepted step ------------------------------
+
+@numba.njit(cache=True, inline="always")
+def _switch_candidates(y, y_new, K, h, c_cl, search):
+    """Mark the corners whose penetration can change sign inside the step; return how many.
+
+    A corner's penetration d can change sign inside the step only where an end is closer
+    to zero than its rate and acceleration can carry it within the step (Taylor from
+    either end: |d| >= |d_end| - |d'_end| h - 0.5 max|d''| h^2 on the whole step; max|d''|
+    from the seven stage accelerations, doubled for safety). Most steps are far from a
+    switch and skip the dense-output search.
+    """
+    amax_t = 0.0
+    amax_b = 0.0
+    for s in range(7):
+        amax_t = max(amax_t, abs(K[s, 3]))
+        amax_b = max(amax_b, abs(K[s, 4]))
+    n_search = 0
+    for corner in range(4):
+        d0 = _penetration(y, corner, c_cl)
+        d1 = _penetration(y_new, corner, c_cl)
+        if corner < 2:
+            r0 = abs(y[3]) * h
+            r1 = abs(y_new[3]) * h
+            ah2 = amax_t * h * h
+        else:
+            r0 = abs(y[4]) * h
+            r1 = abs(y_new[4]) * h
+            ah2 = amax_b * h * h
+        if (d0 > 0.0) == (d1 > 0.0) and (abs(d0) > r0 + ah2 or abs(d1) > r1 + ah2):
+            search[corner] = False
+        else:
+            search[corner] = True
+            n_search += 1
+    return n_search
+
+
+@numba.njit(cache=True, inline="always")
+def _first_switch(y, y_new, K, h, c_cl, search, samp, yg):
+    """Fraction of the step at which the first corner changes contact state (2.0: none).
+
+    Crossings are searched at three interior points and the end of the dense output, then
+    bisected; the returned fraction lies on the far side of the switch.
+    """
+    theta_hit = 2.0
+    if _switch_candidates(y, y_new, K, h, c_cl, search) == 0:
+        return theta_hit
+    # skirt positions at three interior points and the end, shared by the corners
+    for k in range(3):
+        _dense(y, K, h, 0.25 * (k + 1), 2, yg)
+        samp[k, 0] = yg[0]
+        samp[k, 1] = yg[1]
+    samp[3, 0] = y_new[0]
+    samp[3, 1] = y_new[1]
+    for corner in range(4):
+        if not search[corner]:
+            continue
+        in_prev = _penetration(y, corner, c_cl) > 0.0
+        lo = 0.0
+        hi = 1.0
+        found = False
+        for k in range(4):
+            if (_penetration(samp[k], corner, c_cl) > 0.0) != in_prev:
+                hi = 0.25 * (k + 1)
+                found = True
+                break
+            lo = 0.25 * (k + 1)
+        if found:
+            # bisection on the dense output; keep ``hi`` on the far side
+            for _ in range(60):
+                if hi - lo < 1e-13:
+                    break
+                mid = 0.5 * (lo + hi)
+                _dense(y, K, h, mid, 2, yg)
+                if (_penetration(yg, corner, c_cl) > 0.0) != in_prev:
+                    hi = mid
+                else:
+                    lo = mid
+            if hi < theta_hit:
+                theta_hit = hi
+    return theta_hit
+
+
+@numba.njit(cache=True, inline="always")
+def _redo_to_switch(t, y, h_full, theta_hit, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new, Ksave, ysave,
+                    stats):
+    """Truncate an accepted step just past its first switch and redo it; return ``(h, switched)``.
+
+    The redone step is smaller than an accepted one, so its error needs no new check. Its
+    end differs from the interpolant by ~ the local error, so the overshoot past the
+    located switch grows until the redone end really has switched; only if none does (a
+    grazing contact) is the full step kept (``K`` and ``y_new`` restored, ``h = h_full``).
+    """
+    n = y.shape[0]
+    c_cl = P[I_C]
+    for i in range(n):
+        ysave[i] = y_new[i]
+        for s in range(7):
+            Ksave[s, i] = K[s, i]
+    switched = False
+    h_try = h_full
+    for ov in SWITCH_OVERSHOOT:
+        h_try = h_full * min(1.0, theta_hit * (1.0 + ov))
+        if h_try >= h_full:
+            break
+        _rk_step(t, y, h_try, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
+        stats[S_FEV] += 6
+        for corner in range(4):
+            if (_penetration(y, corner, c_cl) > 0.0) != (_penetration(y_new, corner, c_cl) > 0.0):
+                switched = True
+        if switched:
+            break
+    if switched:
+        stats[S_SWITCH] += 1
+        return h_try, True
+    stats[S_FALLBACK] += 1
+    for i in range(n):
+        y_new[i] = ysave[i]
+        for s in range(7):
+            K[s, i] = Ksave[s, i]
+    return h_full, False
+
+
+# ---- per-cycle metrics ------------------------------------------------------------------------
+
+@numba.njit(cache=True)
+def _new_cycle_metrics(n_cycles, eval_mask):
+    """Per-cycle accumulators: onset counts 0; extrema +-inf and swing 0 on evaluated cycles; NaN else."""
     cyc = np.full((n_cycles, N_CYC), np.nan)
     for c in range(n_cycles):
-        for f in range(5, 9):
+        for f in range(C_ONSETS, C_ONSETS + 4):
             cyc[c, f] = 0.0
         if eval_mask[c]:
-            cyc[c, 0] = -np.inf
-            cyc[c, 1] = np.inf
-            cyc[c, 2] = -np.inf
-            cyc[c, 3] = np.inf
-            cyc[c, 4] = -np.inf
-            for f in range(13, 16):
+            cyc[c, C_ET_MAX] = -np.inf
+            cyc[c, C_ET_MIN] = np.inf
+            cyc[c, C_EB_MAX] = -np.inf
+            cyc[c, C_EB_MIN] = np.inf
+            cyc[c, C_PEN] = -np.inf
+            for f in range(C_SWING, C_SWING + 3):
                 cyc[c, f] = 0.0
-    w_start = np.zeros(4)
+    return cyc
+
+
+@numba.njit(cache=True, inline="always")
+def _count_onsets(y, y_new, c_cl, cyc, c):
+    """Count the contact onsets (penetration from d <= 0 to d > 0) of the step y -> y_new in cycle c."""
+    for corner in range(4):
+        if _penetration(y, corner, c_cl) <= 0.0 and _penetration(y_new, corner, c_cl) > 0.0:
+            cyc[c, C_ONSETS + corner] += 1.0
+
+
+@numba.njit(cache=True, inline="always")
+def _accumulate_point(cyc, c, yg, work, P):
+    """Fold one evaluated grid point (state ``yg``, kernel outputs ``work``) into cycle c's extrema.
+
+    The pendulum's swing max|gamma| and torque budget max|k_t (gamma-beta)^3|,
+    max|c_t (gamma'-beta')| are zero for the 2-DOF model (k_t = c_t = 0, gamma = 0).
+    """
+    cyc[c, C_ET_MAX] = max(cyc[c, C_ET_MAX], work[0])
+    cyc[c, C_ET_MIN] = min(cyc[c, C_ET_MIN], work[0])
+    cyc[c, C_EB_MAX] = max(cyc[c, C_EB_MAX], work[1])
+    cyc[c, C_EB_MIN] = min(cyc[c, C_EB_MIN], work[1])
+    pen = max(abs(yg[0]), abs(yg[1])) - P[I_C]
+    cyc[c, C_PEN] = max(cyc[c, C_PEN], pen)
+    rel = yg[2] - (yg[0] - yg[1]) * P[I_INV_LS]
+    rel_rate = yg[5] - (yg[3] - yg[4]) * P[I_INV_LS]
+    cyc[c, C_SWING] = max(cyc[c, C_SWING], abs(yg[2]))
+    cyc[c, C_SWING + 1] = max(cyc[c, C_SWING + 1], abs(P[I_KT] * rel * rel * rel))
+    cyc[c, C_SWING + 2] = max(cyc[c, C_SWING + 2], abs(P[I_CT] * rel_rate))
+
+
+@numba.njit(cache=True, inline="always")
+def _close_cycle(cyc, c, y, w_start):
+    """Cycle c's contact work: the work integrals' growth since the cycle began (J)."""
+    for q in range(4):
+        cyc[c, C_WORK + q] = y[6 + q] - w_start[q]
+
+
+# ---- storage on the output grid -----------------------------------------------------------------
+
+@numba.njit(cache=True)
+def _history_rows(n_cycles, grid_per_cycle, store_mask):
+    """The history array (stored cycles' grid points x channels) and each cycle's first row (-1: not stored)."""
     store_row = np.full(n_cycles, -1, dtype=np.int64)
     r = 0
     for c in range(n_cycles):
         if store_mask[c]:
             store_row[c] = r
             r += grid_per_cycle
+    return np.empty((r, N_CH)), store_row
+
+
+@numba.njit(cache=True, inline="always")
+def _store_point(hist, row, tg, yg, work):
+    """Write one grid point into ``hist`` in the order of :data:`CHANNELS`."""
+    hist[row, 0] = tg
+    for i in range(6):
+        hist[row, 1 + i] = yg[i]
+    hist[row, 7] = work[0]
+    hist[row, 8] = work[1]
+    hist[row, 9] = work[2]
+    for i in range(8):
+        hist[row, 10 + i] = work[3 + i]
+
+
+@numba.njit(cache=True, inline="always")
+def _grid_points(jg, j_end, t, t_new, h, last, y, K, P, th0, step, ptab, dptab, off, grid_dt, gpc, eval_mask,
+                 store_mask, work, yg, cyc, hist, store_row):
+    """Evaluate and store the grid points of the accepted step [t, t_new]; return the next grid index.
+
+    Points up to ``j_end`` (exclusive) belong to the segment; the segment's last step takes
+    all that are left. Each point is interpolated on the dense output and run through the
+    kernel, then folded into its cycle's metrics and/or stored.
+    """
+    n = y.shape[0]
+    while jg < j_end:
+        tg = jg * grid_dt
+        if tg > t_new and not last:
+            break
+        gc = jg // gpc
+        if eval_mask[gc] or store_mask[gc]:
+            th = (tg - t) / h if h > 0.0 else 0.0
+            if th < 0.0:
+                th = 0.0
+            if th > 1.0:
+                th = 1.0
+            _dense(y, K, h, th, n, yg)
+            evaluate(tg, yg, P, th0, step, ptab, dptab, off, work)
+            if eval_mask[gc]:
+                _accumulate_point(cyc, gc, yg, work, P)
+            if store_mask[gc]:
+                _store_point(hist, store_row[gc] + jg - gc * gpc, tg, yg, work)
+        jg += 1
+    return jg
+
+
+# ---- the driver ---------------------------------------------------------------------------------
+
+@numba.njit(cache=True)
+def integrate(y0, P, pressure, schedule, options):
+    """Integrate over the schedule's segments; return (history, cycle_metrics, y_end, stats).
+
+    Parameters
+    ----------
+    y0 : float array, shape (N_STATE,)
+        Initial state (m, m, rad, their rates, and the four work integrals, J).
+    P : float array, shape (N_PARAM,)
+        Packed parameters (:func:`pistones.models.equations.pack_params`).
+    pressure : Pressure
+        The pressure table (:func:`pressure_arrays`).
+    schedule : Schedule
+        Segments and output grid (:func:`cycle_schedule`).
+    options : Options
+        Tolerances, step limits and the cycles evaluated / stored.
+
+    Returns
+    -------
+    hist : ndarray, shape (n_stored_points, N_CH)
+    cyc : ndarray, shape (n_cycles, N_CYC)   (NaN for cycles not evaluated)
+    y : ndarray, shape (N_STATE,)
+    stats : int array, entries :data:`STATS`
+        status 0 = success, -1 = too many steps, -2 = step size underflow, -3 = non-finite.
+    """
+    # unpacked once: the hot loop then reads plain locals (no record access, no reference counting)
+    th0, step, ptab, dptab = pressure
+    seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, n_cycles, grid_dt, gpc = schedule
+    rtol, atol, h_first, max_step, max_steps, eval_mask, store_mask = options
+    n = y0.shape[0]
+    hist, store_row = _history_rows(n_cycles, gpc, store_mask)
+    cyc = _new_cycle_metrics(n_cycles, eval_mask)
+    w_start = np.zeros(4)
 
     y = y0.copy()
     y_new = np.empty(n)
@@ -214,11 +552,11 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
     samp = np.empty((4, 2))
     search = np.zeros(4, dtype=np.bool_)
     work = np.empty(N_OUT)
-    stats = np.zeros(6, dtype=np.int64)
+    stats = np.zeros(len(STATS), dtype=np.int64)
+    c_cl = P[I_C]
     rejected_last = False
     h = h_first
     log_err_old = LOG_ERR_FLOOR
-    jg = 0                      # next grid index
     cur_cycle = -1
 
     for sgi in range(seg_t0.shape[0]):
@@ -232,12 +570,12 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                 w_start[q] = y[6 + q]
             cur_cycle = cyc_i
         _deriv(t, y, P, th0, step, ptab, dptab, off, work, K[0])
-        stats[3] += 1
+        stats[S_FEV] += 1
         # a cycle neither evaluated nor stored has no grid work at all
         need_grid = eval_mask[cyc_i] or store_mask[cyc_i]
         while t < t_end:
-            if stats[1] + stats[2] >= max_steps:
-                stats[0] = -1
+            if stats[S_ACCEPTED] + stats[S_REJECTED] >= max_steps:
+                stats[S_STATUS] = -1
                 return hist, cyc, y, stats
             h = min(h, max_step)
             last = False
@@ -246,211 +584,54 @@ def integrate(y0, P, th0, step, ptab, dptab, seg_t0, seg_t1, seg_off, seg_cycle,
                 h = t_end - t
                 last = True
             if h <= 1e-15 * max(abs(t), 1e-3):
-                stats[0] = -2
+                stats[S_STATUS] = -2
                 return hist, cyc, y, stats
             _rk_step(t, y, h, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
-            stats[3] += 6
-            # error norm over the mechanical states
-            err = 0.0
-            for i in range(N_MECH):
-                e = 0.0
-                for s in range(7):
-                    e += _E[s] * K[s, i]
-                e *= h
-                sc = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
-                err += (e / sc) ** 2
-            err = math.sqrt(err / N_MECH)
+            stats[S_FEV] += 6
+            err = _error_norm(y, y_new, K, h, rtol, atol)
             if not math.isfinite(err):
                 if h < 1e-14:
-                    stats[0] = -3
+                    stats[S_STATUS] = -3
                     return hist, cyc, y, stats
                 h *= 0.2
-                stats[2] += 1
+                stats[S_REJECTED] += 1
                 rejected_last = True
                 continue
-            # PI step control with Lund stabilisation (Hairer, Norsett & Wanner, dopri5),
-            # in logarithms: one log and one exp per step instead of two powers
             log_err = math.log(err) if err > 0.0 else -1e300
             if err > 1.0:
                 h /= min(5.0, math.exp(PI_EXP * log_err) / 0.9)
-                stats[2] += 1
+                stats[S_REJECTED] += 1
                 rejected_last = True
                 continue
             # ---- accepted: look for contact switches inside the step
-            theta_hit = 2.0
-            c_cl = P[I_C]
-            # A corner's penetration d can change sign inside the step only where an end is
-            # closer to zero than its rate and acceleration can carry it within the step
-            # (Taylor from either end: |d| >= |d_end| - |d'_end| h - 0.5 max|d''| h^2 on the
-            # whole step; max|d''| from the seven stage accelerations, doubled for safety).
-            # Most steps are far from a switch and skip the dense-output search.
-            amax_t = 0.0
-            amax_b = 0.0
-            for s in range(7):
-                amax_t = max(amax_t, abs(K[s, 3]))
-                amax_b = max(amax_b, abs(K[s, 4]))
-            n_search = 0
-            for corner in range(4):
-                d0 = _penetration(y, corner, c_cl)
-                d1 = _penetration(y_new, corner, c_cl)
-                if corner < 2:
-                    r0 = abs(y[3]) * h
-                    r1 = abs(y_new[3]) * h
-                    ah2 = amax_t * h * h
-                else:
-                    r0 = abs(y[4]) * h
-                    r1 = abs(y_new[4]) * h
-                    ah2 = amax_b * h * h
-                if (d0 > 0.0) == (d1 > 0.0) and (abs(d0) > r0 + ah2 or abs(d1) > r1 + ah2):
-                    search[corner] = False
-                else:
-                    search[corner] = True
-                    n_search += 1
-            if n_search > 0:
-                # skirt positions at three interior points and the end, shared by the corners
-                for k in range(3):
-                    _dense(y, K, h, 0.25 * (k + 1), 2, yg)
-                    samp[k, 0] = yg[0]
-                    samp[k, 1] = yg[1]
-                samp[3, 0] = y_new[0]
-                samp[3, 1] = y_new[1]
-            for corner in range(4):
-                if not search[corner]:
-                    continue
-                in_prev = _penetration(y, corner, c_cl) > 0.0
-                lo = 0.0
-                hi = 1.0
-                found = False
-                for k in range(4):
-                    if (_penetration(samp[k], corner, c_cl) > 0.0) != in_prev:
-                        hi = 0.25 * (k + 1)
-                        found = True
-                        break
-                    lo = 0.25 * (k + 1)
-                if found:
-                    # bisection on the dense output; keep ``hi`` on the far side
-                    for _ in range(60):
-                        if hi - lo < 1e-13:
-                            break
-                        mid = 0.5 * (lo + hi)
-                        _dense(y, K, h, mid, 2, yg)
-                        if (_penetration(yg, corner, c_cl) > 0.0) != in_prev:
-                            hi = mid
-                        else:
-                            lo = mid
-                    if hi < theta_hit:
-                        theta_hit = hi
-            fac = math.exp(PI_EXP * log_err - PI_BETA * log_err_old)
-            factor = 1.0 / max(0.1, min(5.0, fac / 0.9))
-            if rejected_last:          # dopri5: no growth right after a rejection
-                factor = min(factor, 1.0)
+            theta_hit = _first_switch(y, y_new, K, h, c_cl, search, samp, yg)
+            factor = _step_factor(log_err, log_err_old, rejected_last)
             rejected_last = False
             log_err_old = max(log_err, LOG_ERR_FLOOR)
             if theta_hit < 1.0 - 1e-9:
-                # truncate the step just past the first switch and redo it (it is smaller
-                # than an accepted step, so its error needs no new check). The redone end
-                # differs from the interpolant by ~ the local error, so the overshoot past
-                # the located switch grows until the redone end really has switched; only
-                # if none does (a grazing contact) is the full step kept.
-                for i in range(n):
-                    ysave[i] = y_new[i]
-                    for s in range(7):
-                        Ksave[s, i] = K[s, i]
                 h_full = h
-                switched = False
-                for ov in SWITCH_OVERSHOOT:
-                    h_try = h_full * min(1.0, theta_hit * (1.0 + ov))
-                    if h_try >= h_full:
-                        break
-                    _rk_step(t, y, h_try, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
-                    stats[3] += 6
-                    for corner in range(4):
-                        if (_penetration(y, corner, c_cl) > 0.0) != (_penetration(y_new, corner, c_cl) > 0.0):
-                            switched = True
-                    if switched:
-                        break
+                h, switched = _redo_to_switch(t, y, h_full, theta_hit, P, th0, step, ptab, dptab, off, work, K,
+                                              ytmp, y_new, Ksave, ysave, stats)
                 if switched:
-                    h = h_try
                     last = False
-                    stats[4] += 1
                     # the next step starts at a non-smooth point: take the size the
                     # accepted full step asked for, but no more than it was
-                    factor = min(factor, 1.0) * h_full / h_try
-                else:
-                    stats[5] += 1
-                    h = h_full
-                    for i in range(n):
-                        y_new[i] = ysave[i]
-                        for s in range(7):
-                            K[s, i] = Ksave[s, i]
+                    factor = min(factor, 1.0) * h_full / h
             t_new = t_end if last else t + h
-            # ---- onsets (transition d <= 0 to d > 0) across the accepted step
-            for corner in range(4):
-                if _penetration(y, corner, c_cl) <= 0.0 and _penetration(y_new, corner, c_cl) > 0.0:
-                    cyc[cyc_i, 5 + corner] += 1.0
-            # ---- output grid points of this segment up to t_new (all of them at its end)
-            while need_grid and jg < seg_j1[sgi]:
-                tg = jg * grid_dt
-                if tg > t_new and not last:
-                    break
-                gc = jg // grid_per_cycle
-                if eval_mask[gc] or store_mask[gc]:
-                    th = (tg - t) / h if h > 0.0 else 0.0
-                    if th < 0.0:
-                        th = 0.0
-                    if th > 1.0:
-                        th = 1.0
-                    _dense(y, K, h, th, n, yg)
-                    evaluate(tg, yg, P, th0, step, ptab, dptab, off, work)
-                    if eval_mask[gc]:
-                        cyc[gc, 0] = max(cyc[gc, 0], work[0])
-                        cyc[gc, 1] = min(cyc[gc, 1], work[0])
-                        cyc[gc, 2] = max(cyc[gc, 2], work[1])
-                        cyc[gc, 3] = min(cyc[gc, 3], work[1])
-                        pen = max(abs(yg[0]), abs(yg[1])) - c_cl
-                        cyc[gc, 4] = max(cyc[gc, 4], pen)
-                        rel = yg[2] - (yg[0] - yg[1]) * P[I_INV_LS]
-                        rel_rate = yg[5] - (yg[3] - yg[4]) * P[I_INV_LS]
-                        cyc[gc, 13] = max(cyc[gc, 13], abs(yg[2]))
-                        cyc[gc, 14] = max(cyc[gc, 14], abs(P[I_KT] * rel * rel * rel))
-                        cyc[gc, 15] = max(cyc[gc, 15], abs(P[I_CT] * rel_rate))
-                    if store_mask[gc]:
-                        row = store_row[gc] + jg - gc * grid_per_cycle
-                        hist[row, 0] = tg
-                        for i in range(6):
-                            hist[row, 1 + i] = yg[i]
-                        hist[row, 7] = work[0]
-                        hist[row, 8] = work[1]
-                        hist[row, 9] = work[2]
-                        for i in range(8):
-                            hist[row, 10 + i] = work[3 + i]
-                jg += 1
+            _count_onsets(y, y_new, c_cl, cyc, cyc_i)
+            if need_grid:
+                jg = _grid_points(jg, seg_j1[sgi], t, t_new, h, last, y, K, P, th0, step, ptab, dptab, off, grid_dt,
+                                  gpc, eval_mask, store_mask, work, yg, cyc, hist, store_row)
             for i in range(n):
                 y[i] = y_new[i]
                 K[0, i] = K[6, i]
             t = t_new
-            stats[1] += 1
+            stats[S_ACCEPTED] += 1
             h = h * factor
         # end of segment: close the cycle's work integrals when the next segment is a new cycle
         if sgi == seg_t0.shape[0] - 1 or seg_cycle[sgi + 1] != cyc_i:
-            for q in range(4):
-                cyc[cyc_i, 9 + q] = y[6 + q] - w_start[q]
+            _close_cycle(cyc, cyc_i, y, w_start)
     return hist, cyc, y, stats
-
-
-@dataclass(frozen=True)
-class Schedule:
-    """Segments of a run (see :func:`integrate`)."""
-
-    seg_t0: np.ndarray
-    seg_t1: np.ndarray
-    seg_off: np.ndarray
-    seg_cycle: np.ndarray
-    seg_j0: np.ndarray
-    seg_j1: np.ndarray
-    n_cycles: int
-    grid_dt: float
-    grid_per_cycle: int
 
 
 def cycle_schedule(params: Params, table: PressureTable, cycles: int) -> Schedule:

@@ -74,11 +74,11 @@ def _warm():
     p = default_params()
     tab = pressure_table(p)
     sched = ode.cycle_schedule(p, tab, 1)
-    ode.integrate(np.zeros(ode.N_STATE), ode.pack_params(p, True), tab.theta0_deg, tab.step_deg, tab.p, tab.dp,
-                  sched.seg_t0[:1], sched.seg_t0[:1], sched.seg_off[:1], sched.seg_cycle[:1], sched.seg_j0[:1],
-                  sched.seg_j0[:1], 1, sched.grid_dt,
-                  sched.grid_per_cycle, np.zeros(1, np.bool_), np.zeros(1, np.bool_), 1e-8,
-                  ode.atol_vector(p, 1.0), 1e-7, 1e-5, 10)
+    one = sched._replace(seg_t0=sched.seg_t0[:1], seg_t1=sched.seg_t0[:1], seg_off=sched.seg_off[:1],
+                         seg_cycle=sched.seg_cycle[:1], seg_j0=sched.seg_j0[:1], seg_j1=sched.seg_j0[:1], n_cycles=1)
+    off = np.zeros(1, np.bool_)
+    ode.integrate(np.zeros(ode.N_STATE), ode.pack_params(p, True), ode.pressure_arrays(tab), one,
+                  ode.Options(1e-8, ode.atol_vector(p, 1.0), 1e-7, 1e-5, 10, off, off))
 
 
 def simulate(params: Params, *, nes: bool = False, store: str = "default", evaluate: str = "all",
@@ -116,10 +116,9 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
     warm_up()
     t0 = time.perf_counter()
     hist, cyc, _, stats = ode.integrate(
-        np.zeros(ode.N_STATE), P, table.theta0_deg, table.step_deg, table.p, table.dp,
-        sched.seg_t0, sched.seg_t1, sched.seg_off, sched.seg_cycle, sched.seg_j0, sched.seg_j1, n, sched.grid_dt,
-        sched.grid_per_cycle,
-        eval_mask, keep_mask, params.solver.rtol, atol, 1e-3 * max_step, max_step, MAX_STEPS_PER_CYCLE * n)
+        np.zeros(ode.N_STATE), P, ode.pressure_arrays(table), sched,
+        ode.Options(rtol=params.solver.rtol, atol=atol, h_first=1e-3 * max_step, max_step=max_step,
+                    max_steps=MAX_STEPS_PER_CYCLE * n, eval_mask=eval_mask, store_mask=keep_mask))
     solve_s = time.perf_counter() - t0
     status = int(stats[0])
     if status != 0:
@@ -230,11 +229,12 @@ def free_response(params: Params, *, nes: bool, y0, t_end: float, grid_dt: float
     P = ode.pack_params(params, nes, engine_stopped=True)
     atol_v = ode.atol_vector(q, 0.0)
     one = np.ones(1, dtype=np.bool_)
+    sched = ode.Schedule(np.array([0.0]), np.array([t_end]), np.array([0.0]), np.zeros(1, np.int64),
+                         np.zeros(1, np.int64), np.array([n_grid], np.int64), 1, grid_dt, n_grid)
     hist, _, _, stats = ode.integrate(
-        y, P, table.theta0_deg, table.step_deg, table.p, table.dp, np.array([0.0]), np.array([t_end]),
-        np.array([0.0]), np.zeros(1, np.int64), np.zeros(1, np.int64), np.array([n_grid], np.int64), 1, grid_dt,
-        n_grid, one, one, rtol, atol_v,
-        1e-3 * grid_dt, grid_dt, 10_000_000)
+        y, P, ode.pressure_arrays(table), sched,
+        ode.Options(rtol=rtol, atol=atol_v, h_first=1e-3 * grid_dt, max_step=grid_dt, max_steps=10_000_000,
+                    eval_mask=one, store_mask=one))
     if stats[0] != 0:
         raise RuntimeError(f"free response failed: {_STATUS.get(int(stats[0]))}")
     return xr.Dataset({name: ("time_index", hist[:, i]) for i, name in enumerate(ode.CHANNELS)})
