@@ -16,14 +16,11 @@ Three numbers a designer needs before trusting an optimum:
 The Floquet analysis lives in :mod:`pistones.analysis.stability`; this module reaches it
 through the one adapter :func:`_max_multiplier`.
 
-The swing needs per-cycle values. When the backend records ``gamma_amplitude`` among its
-cycle metrics (the direct ODE's in-loop metrics, issue 11 item 2), a run stores it like any
-other metric (``pistones.analysis.study.sweep.METRICS``). Until then :func:`run_task_with_swing`
-computes it from the run's history of the evaluated cycles.
+The swing needs per-cycle values: both backends record ``gamma_amplitude`` among their cycle
+metrics, so a run stores it like any other metric (``pistones.analysis.study.sweep.METRICS``).
 """
 from __future__ import annotations
 
-import functools
 import math
 from pathlib import Path
 from typing import Any, Sequence
@@ -33,7 +30,7 @@ import numpy as np
 from pistones.models import Params
 
 from pistones.analysis.metrics.improvements import group_improvement
-from pistones.analysis.study.sweep import METRICS, Task, needs_run, read_run, run_task
+from pistones.analysis.study.sweep import Task, needs_run
 
 #: the per-cycle swing metric (rad)
 SWING = "gamma_amplitude"
@@ -63,77 +60,11 @@ def max_multiplier_grid(params: Params, epsilon: Sequence[float], c_t: Sequence[
     return np.array([[_max_multiplier(params, float(e), float(c), rpm) for c in c_t] for e in epsilon])
 
 
-# --------------------------------------------------------------------------- swing
-
-@functools.lru_cache(maxsize=4)
-def backend_records_swing(backend: str = "ode") -> bool:
-    """Whether ``backend``'s cycle metrics include ``gamma_amplitude`` (probed with one short NES cycle)."""
-    from pistones.analysis.backends.simulate import simulate
-    from pistones.models import default_params
-
-    if backend != "ode":
-        return False
-    p = default_params().with_values({"run.cycles": 1, "run.stat_cycles": 1})
-    try:
-        return SWING in simulate(p, nes=True, store="none", evaluate="stats").cycle_metrics
-    except Exception:  # a broken backend shows up in the real runs
-        return False
-
-
-def swing_from_history(history, cycles: Sequence[int]) -> list[float | None]:
-    """``max |gamma|`` (rad) of each of ``cycles`` in a stored history (None where not stored)."""
-    cyc = history["cycle"].values
-    gam = np.abs(history["gamma"].values)
-    out = []
-    for c in cycles:
-        sel = cyc == c
-        out.append(float(gam[sel].max()) if sel.any() else None)
-    return out
-
-
-def run_task_with_swing(task: Task) -> dict[str, Any]:
-    """:func:`pistones.analysis.study.sweep.run_task`, plus ``gamma_amplitude`` for NES runs.
-
-    Where the backend records the swing itself this is ``run_task``; otherwise the run keeps
-    the history of every cycle (``store="all"``, about 1 MB per cycle, freed on return) and
-    the swing of each evaluated cycle is taken from it.
-    """
-    if not task.nes or task.backend != "ode" or backend_records_swing(task.backend):
-        return run_task(task)
-    from pistones.analysis.backends.simulate import simulate
-
-    try:
-        res = simulate(task.params, backend=task.backend, nes=True, store="all", evaluate="stats",
-                       pressure=task.pressure)
-    except Exception as exc:  # as run_task: a run that cannot be computed is data
-        return {"status": "failed", "message": f"{type(exc).__name__}: {exc}", "cycles": [], "metrics": {},
-                "solve_s": None, "stats": {}}
-    cm = res.cycle_metrics
-    cycles = [int(c) for c in cm["cycle"].values]
-    metrics = {m: [float(x) if math.isfinite(x) else None for x in cm[m].values] for m in METRICS if m in cm}
-    if res.history is not None:
-        metrics[SWING] = swing_from_history(res.history, cycles)
-    rec = {"status": "ok" if res.success else "failed", "message": str(res.message), "cycles": cycles,
-           "metrics": metrics, "solve_s": float(res.solve_s), "stats": dict(res.stats)}
-    if task.history and res.history is not None:
-        last = sorted(set(res.history["cycle"].values.tolist()))[-3:]
-        rec["history"] = res.history.isel(crank_angle_deg=np.isin(res.history["cycle"].values, last))
-    return rec
-
-
-def needs_swing_run(out_dir: str | Path, task: Task) -> bool:
-    """:func:`.sweep.needs_run`, and also an NES run stored without its swing (a cached run of plain ``run_task``)."""
-    if needs_run(out_dir, task):
-        return True
-    if not task.nes:
-        return False
-    rec = read_run(Path(out_dir), task.key)["result"]
-    return rec["status"] == "ok" and SWING not in rec.get("metrics", {})
-
+# --------------------------------------------------------------------------- cached runs
 
 def run_cached(out_dir: str | Path, tasks, inputs: dict, runner, *, workers=None, scheduler=None,
                progress: bool = True) -> tuple[int, int]:
-    """Run the ``tasks`` without a usable stored record (swing included) and store each record.
+    """Run the ``tasks`` without a usable stored record and store each record.
 
     Returns ``(computed, cached)``: how many distinct tasks ran now and how many came from the cache.
 
@@ -144,13 +75,11 @@ def run_cached(out_dir: str | Path, tasks, inputs: dict, runner, *, workers=None
 
     out_dir = Path(out_dir)
     unique = {t.key: t for t in tasks}
-    todo = [t for t in unique.values() if needs_swing_run(out_dir, t)]
+    todo = [t for t in unique.values() if needs_run(out_dir, t)]
 
     def done(task: Task, rec: dict) -> None:
         write_run(out_dir, task, inputs[task.key], rec)
 
-    if todo and runner is run_task_with_swing:
-        backend_records_swing()           # probe once here, so forked workers need not
     run_tasks(todo, runner, done, workers=workers, scheduler=scheduler, progress=progress)
     return len(todo), len(unique) - len(todo)
 

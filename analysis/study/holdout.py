@@ -11,8 +11,7 @@ interval lies above zero.
 
 The reruns are tasks of the sweep's run cache (:mod:`.sweep`: hashed on all their inputs,
 stored under ``DIR/runs/``, run by :func:`.sweep.run_tasks`), so a second ``select`` takes them
-from the cache and an interrupted one resumes. They also record the swing amplitude
-(:func:`.cost.run_task_with_swing`) where the sweep did not.
+from the cache and an interrupted one resumes.
 """
 from __future__ import annotations
 
@@ -25,9 +24,8 @@ import numpy as np
 from pistones.models import Params
 
 from pistones.analysis.metrics.improvements import CRITERIA, GROUPS, members
-from pistones.analysis.study.cost import (run_cached, SWING, interval, record_cycles,
-                                          run_task_with_swing, swing_stats)
-from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, task_inputs, task_key
+from pistones.analysis.study.cost import run_cached, SWING, interval, record_cycles, swing_stats
+from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, run_task, task_inputs, task_key
 
 #: default hold-out length (cycles), as the default ``run.stat_cycles`` (docs/model.md s.5)
 DEFAULT_HOLDOUT = 40
@@ -92,7 +90,7 @@ def build_holdout_tasks(params: Params, designs: Sequence[tuple[float, float, fl
 def run_holdout(params: Params, designs: Sequence[tuple[float, float, float]], out_dir: str | Path, n: int, *,
                 confidence: float = 0.95, backend: str = "ode", pressure=None, model: str | None = None,
                 model_sha: str | None = None, workers: int | None = None, scheduler: str | None = None,
-                progress: bool = True, runner: Callable[[Task], dict] = run_task_with_swing) -> HoldoutResult:
+                progress: bool = True, runner: Callable[[Task], dict] = run_task) -> HoldoutResult:
     """Rerun the baseline and ``designs`` over ``n`` fresh cycles (cached in ``out_dir/runs``).
 
     Parameters

@@ -457,18 +457,13 @@ class DesignEvaluator:
     confidence : float
         Level of the objective intervals.
     max_gamma_amplitude : float, optional
-        Swing constraint (rad): runs then record ``gamma_amplitude``
-        (:func:`.cost.run_task_with_swing`) and designs above it are infeasible.
+        Swing constraint (rad): designs whose recorded ``gamma_amplitude`` exceeds it are infeasible.
     """
 
     def __init__(self, params: Params, out_dir: str | Path, *, pressure=None, workers: int | None = 1,
                  scheduler: str | None = None, runner: Callable[[Task], dict] = run_task,
                  confidence: float = 0.95, max_gamma_amplitude: float | None = None):
         self.max_gamma_amplitude = max_gamma_amplitude
-        if max_gamma_amplitude is not None and runner is run_task:
-            from pistones.analysis.study.cost import run_task_with_swing
-
-            runner = run_task_with_swing
         self.params = params
         self.out_dir = Path(out_dir)
         self.pressure = pressure
@@ -494,11 +489,7 @@ class DesignEvaluator:
         unique = {}
         for t, inp in tasks:
             unique.setdefault(t.key, (t, inp))
-        if self.max_gamma_amplitude is not None:
-            from pistones.analysis.study.cost import needs_swing_run as need
-        else:
-            need = needs_run
-        todo = [(t, inp) for t, inp in unique.values() if need(self.out_dir, t)]
+        todo = [(t, inp) for t, inp in unique.values() if needs_run(self.out_dir, t)]
         inputs = {t.key: inp for t, inp in todo}
 
         def done(task: Task, rec: dict) -> None:

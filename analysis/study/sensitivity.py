@@ -30,9 +30,8 @@ import numpy as np
 from pistones.models import ParameterError, Params
 
 from pistones.analysis.metrics.improvements import GROUPS, members
-from pistones.analysis.study.cost import (run_cached, SWING, interval, max_multiplier,
-                                          record_cycles, run_task_with_swing, swing_stats)
-from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, task_inputs, task_key
+from pistones.analysis.study.cost import run_cached, SWING, interval, max_multiplier, record_cycles, swing_stats
+from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, run_task, task_inputs, task_key
 
 #: the claims checked (group improvements > 0 and the friction-power verdict)
 CLAIMS = ("severity", "noi", "et", "power_loss_change")
@@ -139,7 +138,7 @@ def _task(params: Params, nes: bool, design, *, code: str, pid: str, pressure, i
 def run_sensitivity(params: Params, design: tuple[float, float, float], out_dir: str | Path, *,
                     variations: Sequence[Variation] = VARIATIONS, confidence: float = 0.95, pressure=None,
                     workers: int | None = None, scheduler: str | None = None, progress: bool = True,
-                    runner: Callable[[Task], dict] = run_task_with_swing) -> SensitivityResult:
+                    runner: Callable[[Task], dict] = run_task) -> SensitivityResult:
     """Run the baseline and ``design`` for the nominal set and every variation (cached in ``out_dir/runs``).
 
     Parameters

@@ -8,7 +8,7 @@ import pytest
 
 from pistones.models import ParameterError, default_params
 from pistones.analysis.study.cost import (_max_multiplier, candidate_mask, interval, optimum_costs,
-                                          power_loss_change, sweep_params, swing_from_history)
+                                          power_loss_change, sweep_params)
 from pistones.analysis.study.holdout import build_holdout_tasks, design_record, holdout_params, run_holdout, verdict
 from pistones.analysis.study.optimise import design_space, run_optimise
 from pistones.analysis.study.selection import add_costs, format_tables, optimum_designs, study_report, table_rows
@@ -84,14 +84,6 @@ def test_power_loss_change_is_minus_the_improvement():
     imp = interval(base[:, None], des[:, None])
     assert st["mean"] == pytest.approx(-imp["mean"]) and st["ci_low"] == pytest.approx(-imp["ci_high"])
     assert st["mean"] == pytest.approx(100 * (des.mean() / base.mean() - 1))
-
-
-def test_swing_from_history_per_cycle():
-    import xarray as xr
-
-    h = xr.Dataset({"gamma": ("crank_angle_deg", np.array([0.1, -0.3, 0.2, 0.05, -0.01]))},
-                   coords={"cycle": ("crank_angle_deg", np.array([3, 3, 4, 4, 4]))})
-    assert swing_from_history(h, [3, 4, 5]) == [0.3, 0.2, None]
 
 
 # --------------------------------------------------------------------------- the hold-out check
