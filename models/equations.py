@@ -9,7 +9,8 @@ docs/model.md s.3, s.4; derivation in docs/derivation.md. Unknowns ``e_p`` (pin)
     -m_t L_t cos(g) e_p''         + m_t L_t^2 gamma'' = -T - m_t L_t G sin(g)
 
 The 3x3 system has two structural zeros, so it is solved by hand-written block elimination
-(no general LU per call). The 2-DOF model is the same code with the third row dropped.
+(no general LU per call, :func:`solve_pin_frame`; the NNM piston system solves with it too).
+The 2-DOF model is the same code with the third row dropped.
 :func:`evaluate` is compiled with numba and reads a packed parameter vector
 (:func:`pack_params`, indices ``I_*``); the direct ODE (:mod:`pistones.analysis.backends.ode`)
 integrates it. The force laws (:mod:`.laws`), the skirt geometry (:mod:`.skirt`), the
@@ -83,6 +84,29 @@ def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> n
     return p
 
 
+@numba.njit(cache=True, inline="always")
+def solve_pin_frame(b1, b2, b3, cg, sg, tphi, P):
+    """Accelerations ``(e_p'', beta'', gamma'')`` of the 3-DOF equations for the right-hand sides ``b1, b2, b3``.
+
+    The 3x3 system of the module docstring, ``[a11 a12 a13; a21 a22 0; a31 0 a33]`` with
+    ``a11 = m + m_t``, ``a12 = a21 = m_pis (a-b)``, ``a22 = I_pis``,
+    ``a13 = -m_t L_t (cos g + sin g tan phi)``, ``a31 = -m_t L_t cos g``, ``a33 = m_t L_t^2``
+    (``cg``, ``sg``: cos and sin of gamma; ``tphi``: tan of the conrod angle), solved by
+    eliminating ``beta''`` and ``gamma''`` into the first row. Linear in ``b``, so the NNM
+    piston system (engine stopped, ``tphi = 0``) also solves its Jacobians' columns with it.
+    Units: ``b1`` in N, ``b2`` and ``b3`` in N m; results in m/s^2, rad/s^2, rad/s^2.
+    """
+    m = P[I_MPIS] + P[I_MPIN]
+    mab = P[I_MPIS] * (P[I_A] - P[I_B])
+    inv_i = P[I_INV_I]
+    mt, lt = P[I_MT], P[I_LT]
+    k13 = -(cg + sg * tphi) * P[I_INV_LT]         # a13 / a33
+    epdd = (b1 - mab * b2 * inv_i - k13 * b3) / (m + mt - mab * mab * inv_i + k13 * mt * lt * cg)
+    betadd = (b2 - mab * epdd) * inv_i
+    gdd = (b3 + mt * lt * cg * epdd) * P[I_INV_MTLT2]
+    return epdd, betadd, gdd
+
+
 @numba.njit(cache=True)
 def evaluate(t, y, P, th0, step, ptab, dptab, offset_deg, out):
     """Equations of motion at ``(t, y)``.
@@ -124,11 +148,8 @@ def evaluate(t, y, P, th0, step, ptab, dptab, offset_deg, out):
         cg = math.cos(gm)
         b1 = sum_f + (FG + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
         b2 = m_contact + mab * G * beta + torque
-        k13 = -(cg + sg * tphi) * P[I_INV_LT]         # a13 / a33
         b3 = -torque - mt * lt * G * sg
-        epdd = (b1 - mab * b2 * inv_i - k13 * b3) / (m + mt - mab * mab * inv_i + k13 * mt * lt * cg)
-        betadd = (b2 - mab * epdd) * inv_i
-        gdd = (b3 + mt * lt * cg * epdd) * P[I_INV_MTLT2]
+        epdd, betadd, gdd = solve_pin_frame(b1, b2, b3, cg, sg, tphi, P)
     else:
         sg = 0.0
         cg = 1.0

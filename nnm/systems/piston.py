@@ -37,12 +37,17 @@ import numpy as np
 from numba import njit
 
 from pistones.models.energy import model_energy
+from pistones.models.equations import (I_A, I_B, I_G, I_INV_LS, I_KT, I_LS, I_LT, I_MPIS, I_MT, N_PARAM, pack_params,
+                                       solve_pin_frame)
 from pistones.models.laws import rebind, torsion_torque, torsion_torque_derivatives
 from pistones.models.params import Params
+from pistones.models.skirt import contact_resultants, corner_from_pin
 
 from pistones.nnm.system import MechanicalSystem
 
-# -- compiled acceleration (the shooting's right-hand side; 3x3 loops, no BLAS calls) ----------
+# -- Lagrange form (mass matrix, potential forces, centripetal term): the system's ``mass``,
+# ``internal_force`` and ``inertial_force`` for its linear modes and energy; the accelerations
+# of the shooting come from the equations-of-motion kernel (``_piston_acceleration`` below) -----
 
 @njit(cache=True)
 def _mm(a, b):
@@ -56,32 +61,12 @@ def _mm(a, b):
             out[i, j] = s
     return out
 
-@njit(cache=True)
-def _mv(a, b):
-    out = np.zeros(a.shape[0])
-    for i in range(a.shape[0]):
-        s = 0.0
-        for l in range(a.shape[1]):
-            s += a[i, l] * b[l]
-        out[i] = s
-    return out
-
-@njit(cache=True)
-def inv3(m):
-    """Inverse of a 3 x 3 matrix by its adjugate (numba-compiled; no pivoting, the mass matrix is positive definite)."""
-    out = np.empty((3, 3))
-    out[0,0] = m[1,1]*m[2,2]-m[1,2]*m[2,1]; out[0,1] = m[0,2]*m[2,1]-m[0,1]*m[2,2]; out[0,2] = m[0,1]*m[1,2]-m[0,2]*m[1,1]
-    out[1,0] = m[1,2]*m[2,0]-m[1,0]*m[2,2]; out[1,1] = m[0,0]*m[2,2]-m[0,2]*m[2,0]; out[1,2] = m[0,2]*m[1,0]-m[0,0]*m[1,2]
-    out[2,0] = m[1,0]*m[2,1]-m[1,1]*m[2,0]; out[2,1] = m[0,1]*m[2,0]-m[0,0]*m[2,1]; out[2,2] = m[0,0]*m[1,1]-m[0,1]*m[1,0]
-    det = m[0,0]*out[0,0] + m[0,1]*out[1,0] + m[0,2]*out[2,0]
-    for i in range(3):
-        for j in range(3):
-            out[i, j] /= det
-    return out
-
 # the shared law, compiled; its call of torsion_torque is rebound to the compiled law
 _torsion_d = njit(cache=True, inline="always")(
     rebind(torsion_torque_derivatives, torsion_torque=njit(cache=True, inline="always")(torsion_torque)))
+# the skirt geometry the kernel uses, compiled the same way
+_resultants = njit(cache=True, inline="always")(contact_resultants)
+_corner = njit(cache=True, inline="always")(corner_from_pin)
 
 
 @njit(cache=True)
@@ -140,31 +125,67 @@ def _inertial(q, v, c):
     return h, dh_dq, dh_dv
 
 
+#: index of the liner stiffness k_L, appended to the kernel's packed parameters in ``PistonNES.constants``
+I_KL = N_PARAM
+
+
 @njit(cache=True)
 def _piston_acceleration(q, v, c):
-    """``a = -M^-1 (h + f)`` with ``da/dq``, ``da/dv`` of :class:`PistonNES`; ``c`` from ``PistonNES.constants``.
+    """Accelerations ``a`` and Jacobians ``da/dq``, ``da/dv`` of :class:`PistonNES`; ``c`` from ``PistonNES.constants``.
 
-    Compiled (numba) for the shooting's right-hand side, from the same compiled mass, internal
-    and inertial terms that :class:`PistonNES`'s methods return.
+    The equations of motion are the kernel's (:mod:`pistones.models.equations`, docs/model.md
+    s.4) with the engine stopped (``tan phi = 0``, no gas force, ``G = g``), no damping and the
+    two liner springs acting where the Hertz corners would: the right-hand sides ``b`` are
+    assembled like :func:`~pistones.models.equations.evaluate`'s and solved by the kernel's
+    :func:`~pistones.models.equations.solve_pin_frame`. The Jacobians follow from
+    ``M_p(gamma) p'' = b(q, v)``: ``M_p dp''/dq_k = db/dq_k - (dM_p/dq_k) p''``, each column
+    solved with the same (linear) elimination. Compiled (numba) for the shooting's right-hand side.
     """
-    mt, lt = c[3], c[4]
-    J = _jacobian(c)
-    M = _mass(q, c)
-    f, k = _internal(q, c)
-    h, dh_dq, dh_dv = _inertial(q, v, c)
-    mi = inv3(M)
-    acc = -_mv(mi, f + h)
-    # dM/dgamma a = J^T dMp J a, dMp = mt lt sin(g) (e0 e2^T + e2 e0^T)
-    sg = math.sin(q[2])
-    ja = _mv(J, acc)
-    dmp_ja = np.array([mt*lt*sg*ja[2], 0.0, mt*lt*sg*ja[0]])
-    dma = _mv(J.T, dmp_ja)
-    rq = k + dh_dq
-    for i in range(3):
-        rq[i, 2] += dma[i]
-    dqm = -_mm(mi, rq)
-    dvm = -_mm(mi, dh_dv)
-    return acc, dqm, dvm
+    ls, a_, kl = c[I_LS], c[I_A], c[I_KL]
+    mtl, grav = c[I_MT] * c[I_LT], c[I_G]
+    mab = c[I_MPIS] * (a_ - c[I_B])
+    inv_ls = c[I_INV_LS]
+    et, eb, gm, vg = q[0], q[1], q[2], v[2]
+    beta = (et - eb) * inv_ls
+    torque, dtorque, _ = _torsion_d(gm - beta, 0.0, c[I_KT], 0.0)    # the spring's torque on the piston
+    sg, cg = math.sin(gm), math.cos(gm)
+    # the liner springs as the corner forces of the top (A) and bottom (C) contacts
+    sum_f, m_liner = _resultants(kl * et, 0.0, kl * eb, 0.0, ls, a_)
+    b1 = sum_f - mtl * sg * vg * vg
+    b2 = m_liner + mab * grav * beta + torque
+    b3 = -torque - mtl * grav * sg
+    epdd, betadd, gdd = solve_pin_frame(b1, b2, b3, cg, sg, 0.0, c)
+    acc = np.empty(3)
+    acc[0], acc[1] = _corner(epdd, betadd, ls, a_)
+    acc[2] = gdd
+    # db/dq: rows b1..b3, columns e_t, e_b, gamma (beta = (e_t - e_b)/L_s)
+    f_t, m_t = _resultants(kl, 0.0, 0.0, 0.0, ls, a_)       # d(sum_f, m_liner)/de_t
+    f_b, m_b = _resultants(0.0, 0.0, kl, 0.0, ls, a_)       # d(sum_f, m_liner)/de_b
+    b2_beta = mab * grav - dtorque                          # d(b2)/d(beta) without the liner
+    db = np.empty((3, 3))
+    db[0, 0] = f_t
+    db[0, 1] = f_b
+    db[0, 2] = -mtl * cg * vg * vg
+    db[1, 0] = m_t + b2_beta * inv_ls
+    db[1, 1] = m_b - b2_beta * inv_ls
+    db[1, 2] = dtorque
+    db[2, 0] = dtorque * inv_ls
+    db[2, 1] = -dtorque * inv_ls
+    db[2, 2] = -dtorque - mtl * grav * cg
+    # minus (dM_p/dgamma) p'': a13 = a31 = -m_t L_t cos(gamma) are the entries that depend on q
+    db[0, 2] -= mtl * sg * gdd
+    db[2, 2] -= mtl * sg * epdd
+    da_dq = np.empty((3, 3))
+    for k in range(3):
+        pe, pb, pg = solve_pin_frame(db[0, k], db[1, k], db[2, k], cg, sg, 0.0, c)
+        da_dq[0, k], da_dq[1, k] = _corner(pe, pb, ls, a_)
+        da_dq[2, k] = pg
+    # only the centripetal term of b1 depends on v (on gamma')
+    da_dv = np.zeros((3, 3))
+    pe, pb, pg = solve_pin_frame(-2.0 * mtl * sg * vg, 0.0, 0.0, cg, sg, 0.0, c)
+    da_dv[0, 2], da_dv[1, 2] = _corner(pe, pb, ls, a_)
+    da_dv[2, 2] = pg
+    return acc, da_dq, da_dv
 
 
 @dataclass(frozen=True)
@@ -293,11 +314,16 @@ class PistonNES(MechanicalSystem):
     # -- compiled right-hand side ----------------------------------------------------------
     @property
     def constants(self) -> np.ndarray:
-        """``(L_s, a, m, m_t, L_t, m_pis (a-b), I_pis, k_t, g, k_L)`` for :func:`_piston_acceleration`."""
+        """``(L_s, a, m, m_t, L_t, m_pis (a-b), I_pis, k_t, g, k_L)`` of :func:`_mass`, :func:`_internal`, :func:`_inertial`."""
         p = self.params
         return np.array([p.piston.skirt_length, p.piston.a, p.piston.mass, p.m_t, p.nes.length,
                          p.piston.m_pis * (p.piston.a - p.piston.b), p.piston.i_pis, p.nes.k_t,
                          p.engine.gravity, self.liner_stiffness])
+
+    @property
+    def kernel_constants(self) -> np.ndarray:
+        """The kernel's packed parameters (3-DOF, engine stopped) with ``k_L`` appended, for :func:`_piston_acceleration`."""
+        return np.append(pack_params(self.params, True, engine_stopped=True), self.liner_stiffness)
 
     @property
     def compiled_acceleration(self):
@@ -307,11 +333,11 @@ class PistonNES(MechanicalSystem):
         pendulum-like mode has ~1900 periods of the kHz liner modes per period, ~6e5
         right-hand-side calls per shot, so the per-call cost decides the run time.
         """
-        return _piston_acceleration, self.constants
+        return _piston_acceleration, self.kernel_constants
 
     def acceleration(self, q, v):
         """``a = -M^-1 (h + f)`` and its Jacobians ``da/dq``, ``da/dv`` from the compiled kernel."""
-        a, da_dq, da_dv = _piston_acceleration(np.asarray(q, float), np.asarray(v, float), self.constants)
+        a, da_dq, da_dv = _piston_acceleration(np.asarray(q, float), np.asarray(v, float), self.kernel_constants)
         return a, da_dq, da_dv
 
     def parameters(self):
