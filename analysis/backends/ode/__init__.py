@@ -21,8 +21,8 @@ _LAZY = {
         "add_power_loss", "MAX_STEPS_PER_CYCLE"
     ], ".run"),
     **dict.fromkeys([
-        "integrate", "Schedule", "cycle_schedule", "atol_vector", "CHANNELS", "CYCLE_FIELDS", "N_MECH",
-        "N_STATE", "MAX_STEP_DEG"
+        "integrate", "Schedule", "Options", "Pressure", "pressure_arrays", "STATS", "cycle_schedule",
+        "atol_vector", "CHANNELS", "CYCLE_FIELDS", "N_MECH", "N_STATE", "MAX_STEP_DEG"
     ], ".integrator"),
 }
 

@@ -16,6 +16,14 @@ step is capped at ``MAX_STEP_DEG`` so a whole contact cannot hide inside one ste
 Four quadrature states integrate the contact work (docs/model.md s.5, eq. 8) with the same
 steps: ``ET_TS = int (f_A d_A' + f_C d_C') dt`` and ``ET_ATS`` likewise, plus the
 loading-only parts (``d' > 0``). They do not enter the error norm.
+
+:func:`integrate` reads the packed parameters and three records (:class:`Pressure`,
+:class:`Schedule`, :class:`Options`; numba-compatible named tuples) and drives compiled
+pieces, inlined into it: the stepper (:func:`_rk_step`, :func:`_error_norm`,
+:func:`_step_factor`), event location (:func:`_first_switch`, :func:`_redo_to_switch`),
+per-cycle metrics (:func:`_new_cycle_metrics`, :func:`_count_onsets`,
+:func:`_accumulate_point`, :func:`_close_cycle`) and storage on the output grid
+(:func:`_history_rows`, :func:`_grid_points`, :func:`_store_point`).
 """
 from __future__ import annotations
 
