@@ -142,15 +142,17 @@ def time_pair(params, nes, repeat):
     return best
 
 
-def time_scipy(params, nes, deg):
-    from scipy.integrate import solve_ivp
+def _script(name):
+    """A sibling script of scripts/ loaded as a module (scripts are not a package)."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
-    rhs = python_rhs(params, nes=nes)
-    t_end = deg / 720.0 * params.engine.cycle_time
-    atol = np.concatenate([ode.atol_vector(params, params.engine.omega), np.full(4, 1e30)])
-    t0 = time.perf_counter()
-    sol = solve_ivp(rhs, (0.0, t_end), np.zeros(ode.N_STATE), method="RK45", rtol=params.solver.rtol, atol=atol)
-    return (time.perf_counter() - t0) * 720.0 / deg, sol.nfev
+
+def time_scipy(params, nes, deg):
+    """scripts/bench_simulate.py's scipy timing: seconds per engine cycle and right-hand-side calls."""
+    return _script("bench_simulate").time_scipy(params, nes, deg)
 
 
 def time_sweep(params, n_runs, workers):
@@ -189,10 +191,7 @@ def time_sweep(params, n_runs, workers):
 
 def exudyn_hook(params):
     """The Exudyn measurement of scripts/bench_exudyn.py, if it offers one (``measure``)."""
-    path = ROOT / "scripts" / "bench_exudyn.py"
-    spec = importlib.util.spec_from_file_location("bench_exudyn", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = _script("bench_exudyn")
     if not hasattr(mod, "measure"):
         return None
     return mod.measure(cycles=params.run.cycles)

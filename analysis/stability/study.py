@@ -20,6 +20,8 @@ import numpy as np
 
 from pistones.models import ParameterError, Params
 
+from pistones.analysis.io import json_safe
+
 from .critical import STABLE_TOL, critical_damping, is_stable
 from .floquet import monodromy
 
@@ -230,17 +232,6 @@ def design_point(epsilon: float, c_t: float, rpm: float, params: Params) -> dict
             "damping_ratio_to_critical": (c_t / cc) if math.isfinite(cc) and cc > 0 else None}
 
 
-def _json_ready(x):
-    """NaN -> None through dicts and lists (JSON has no NaN; a NaN c_t,crit means 'not stabilisable')."""
-    if isinstance(x, dict):
-        return {k: _json_ready(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_ready(v) for v in x]
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
-
-
 def summary(study: StabilityStudy, *, optima: Sequence[dict] = ()) -> dict[str, Any]:
     """The ``stability.json`` document.
 
@@ -276,7 +267,7 @@ def summary(study: StabilityStudy, *, optima: Sequence[dict] = ()) -> dict[str, 
         rec.update(design_point(o["epsilon"], o["c_t"], o["rpm"], p))
         evaluated.append(rec)
     stable = study.stability["stable"]
-    return _json_ready({
+    return json_safe({
         "schema": "pistones.stability/1",
         "params": p.name,
         "model": "linearised pendulum, piston held: m_t L_t^2 gamma'' + c_t gamma' + m_t L_t (g + x_pin'') gamma = 0",
