@@ -114,7 +114,7 @@ def _film(args, params) -> int:
 
     given = [opt for opt, on in (("--tight", args.tight), ("--nes", args.nes), ("--model", args.model is not None),
                                  ("--step", args.step is not None), ("--cycles", args.cycles is not None),
-                                 ("--formulation", args.formulation != "minimal")) if on]
+                                 ("--formulation", args.formulation is not None)) if on]
     if given:
         raise UsageError(f"{given[0]} does not apply to --film (the film checks run the solver alone, no model)")
     from pistones.analysis.io import save_figure, write_json, write_text
