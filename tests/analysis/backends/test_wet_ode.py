@@ -209,6 +209,7 @@ def test_wet_run_outputs(wet_run_2dof):
     assert s["plausibility"]["lambda_min"] > 0.0
 
 
+@pytest.mark.slow
 def test_wet_first_power_stroke_matches_scipy_radau(wet_run_2dof):
     from scipy.integrate import solve_ivp
 
