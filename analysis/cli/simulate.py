@@ -34,6 +34,10 @@ def register(sub) -> None:
                         "minimal-coordinate model (adaptive DOPRI5 at solver.rtol/atol; docs/exudyn.md)")
     p.add_argument("--format", choices=["nc", "csv"], default="nc", help="time-history file format")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--film-angles", metavar="LIST",
+                   help="wet runs (contact.model=reynolds): cycle angles in deg of the last cycle for the film "
+                        "thickness and pressure maps (film_maps.png; default: the thinnest TS film, the thinnest "
+                        "ATS film and 15 deg after firing TDC)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=run)
 
@@ -65,6 +69,24 @@ def _write_history(res, out: Path, stem: str, fmt: str) -> None:
         atomic_write(out / f"{stem}.csv", lambda p: df.to_csv(p))
 
 
+def _film_angles(text: str, params) -> list[float]:
+    """``--film-angles A,B,...`` -> cycle angles in deg; UsageError (exit 2) on anything else."""
+    import math
+
+    from pistones.analysis.cli.main import UsageError
+
+    if params.contact.model != "reynolds":
+        raise UsageError("--film-angles needs the wet skirt (--set contact.model=reynolds)")
+    try:
+        vals = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise UsageError(f"--film-angles {text!r}: expected comma-separated angles in deg") from None
+    bad = [v for v in vals if not (math.isfinite(v) and 0.0 <= v < 720.0)]
+    if not vals or bad:
+        raise UsageError(f"--film-angles {text!r}: angles must lie in [0, 720) deg")
+    return vals
+
+
 def run(args) -> int:
     """Run ``pistones simulate``: one run (2-DOF or 3-DOF NES) on either backend, writing summary, history and plots (docs/model.md s.11).
 
@@ -83,6 +105,7 @@ def run(args) -> int:
     if args.rod is not None and formulation == "minimal":
         raise UsageError("--rod needs --formulation components (the minimal model has the reduced massless rod)")
     want_nes = args.nes or args.compare or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
+    film_angles = _film_angles(args.film_angles, params) if args.film_angles is not None else None
     out = Path(args.out)
     if args.model is not None:
         from pistones.analysis.guards import check_model_script
@@ -136,6 +159,13 @@ def run(args) -> int:
         save_figure(out / "spectra.png", plots.plot_spectra(results))
         save_figure(out / "excitation.png", plots.plot_excitation(main))
         save_figure(out / "cycle_metrics.png", plots.plot_cycle_metrics(results))
+        if params.contact.model == "reynolds" and main.history is not None and "h_min_TS" in main.history:
+            from pistones.analysis.backends.film_snapshots import film_snapshots
+            from pistones.analysis.plots.film import plot_film_history, plot_film_maps
+
+            save_figure(out / "film_history.png", plot_film_history(results))
+            snaps = film_snapshots(main, film_angles)
+            save_figure(out / "film_maps.png", plot_film_maps([s for _, s in snaps], [lab for lab, _ in snaps]))
     m = main.metrics
     print(f"{'3-DOF NES' if main.nes else '2-DOF'} [{main.backend}] {main.rpm:g} rpm, {main.cycles} cycles: "
           f"{main.message}, solve {main.solve_s:.3f} s")

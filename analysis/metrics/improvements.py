@@ -121,7 +121,8 @@ def group_improvement(base_cycles, design_cycles, *, confidence: float = 0.95) -
     -------
     ImprovementStats
         Shapes are the leading shape of ``design_cycles``. NaN where any cycle of the
-        design or the baseline is not finite or a baseline mean is zero.
+        design or the baseline is not finite or a baseline mean is zero (unless that member
+        is zero on every cycle of the design too: no change, 0 %).
     """
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence = {confidence!r}: must lie in (0, 1)")
@@ -135,12 +136,15 @@ def group_improvement(base_cycles, design_cycles, *, confidence: float = 0.95) -
     n3 = x3.shape[-2]
     m2 = x2.mean(axis=0)                                   # (k,)
     m3 = x3.mean(axis=-2)                                  # (..., k)
+    # a member that is zero on every cycle of both (a wet skirt without impacts) is no change:
+    # ratio 1, no variance (the single-cycle rule of objectives.improvement)
+    both_zero = (m2 == 0.0) & (x3 == 0.0).all(axis=-2)     # (..., k)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = m3 / m2
+        ratio = np.where(both_zero, 1.0, m3 / m2)
         mean = 100.0 * (1.0 - ratio.mean(axis=-1))
         # gradients of mean w.r.t. the design and baseline cycle means
-        g3 = np.broadcast_to(-100.0 / (k * m2), m3.shape)
-        g2 = 100.0 * m3 / (k * m2 * m2)
+        g3 = np.where(both_zero, 0.0, np.broadcast_to(-100.0 / (k * m2), m3.shape))
+        g2 = np.where(both_zero, 0.0, 100.0 * m3 / (k * m2 * m2))
         v3 = np.einsum("...i,...ij,...j->...", g3, _cov(x3), g3) / n3 if n3 > 1 else np.full(mean.shape, np.nan)
         v2 = np.einsum("...i,ij,...j->...", g2, _cov(x2), g2) / n2 if n2 > 1 else np.full(mean.shape, np.nan)
         var = v2 + v3
@@ -148,7 +152,7 @@ def group_improvement(base_cycles, design_cycles, *, confidence: float = 0.95) -
         df = np.where(denom > 0, var * var / np.where(denom > 0, denom, 1.0), np.inf)
     se = np.sqrt(var)
     tq = stats.t.ppf(0.5 + 0.5 * confidence, df)
-    bad = ~(np.isfinite(x3).all(axis=(-2, -1)) & np.isfinite(x2).all() & (m2 > 0).all())
+    bad = ~(np.isfinite(x3).all(axis=(-2, -1)) & np.isfinite(x2).all() & ((m2 > 0) | both_zero).all(axis=-1))
     mean = np.where(bad, np.nan, mean)
     half = np.where(se > 0, tq * se, 0.0)
     low = np.where(bad, np.nan, mean - half)

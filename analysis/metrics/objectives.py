@@ -147,11 +147,16 @@ def pendulum_metrics_from_history(history: xr.Dataset, params) -> xr.Dataset:
 
 
 def improvement(v_2dof, v_3dof):
-    """Improvement in percent, positive = better: ``100 (|V_2dof| - |V_3dof|)/|V_2dof|``."""
+    """Improvement in percent, positive = better: ``100 (|V_2dof| - |V_3dof|)/|V_2dof|``.
+
+    A criterion that is zero for both (a lubricated skirt with no impact in either run,
+    docs/model.md s.5) is no change, 0 %; a zero baseline with a non-zero design is
+    infinitely worse (-inf).
+    """
     v2 = np.abs(np.asarray(v_2dof, float))
     v3 = np.abs(np.asarray(v_3dof, float))
     with np.errstate(divide="ignore", invalid="ignore"):
-        out = 100.0 * (v2 - v3) / v2
+        out = np.where((v2 == 0.0) & (v3 == 0.0), 0.0, 100.0 * (v2 - v3) / v2)
     return out if out.ndim else float(out)
 
 

@@ -10,7 +10,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["plot_film_maps", "plot_film_convergence"]
+__all__ = ["plot_film_maps", "plot_film_convergence", "plot_film_history"]
 
 _SIDE_LABELS = ("thrust side (TS)", "anti-thrust side (ATS)")
 
@@ -112,4 +112,55 @@ def plot_film_convergence(convergence: dict, *, fig=None):
     ax.set_title("Squeeze film between parallel plates: grid refinement", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
+    return fig
+
+
+def plot_film_history(results, *, fig=None):
+    """A wet run's film over its last cycle: minimum film, side loads and friction force.
+
+    Parameters
+    ----------
+    results : SimulationResult or sequence of them
+        Wet runs with a stored history (variables ``h_min_TS``, ``h_min_ATS``, ``W_TS``,
+        ``W_ATS``, ``F_fric``); one line style per run (e.g. 2-DOF and 3-DOF).
+    fig : matplotlib.figure.Figure, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    if not isinstance(results, (list, tuple)):
+        results = [results]
+    if fig is None:
+        fig = plt.figure(figsize=(10, 8), constrained_layout=True)
+    else:
+        fig.clear()
+    ax_h, ax_w, ax_f = fig.subplots(3, 1, sharex=True)
+    styles = ("-", "--", ":")
+    for k, r in enumerate(results):
+        h = r.history
+        last = h.where(h["cycle"] == int(h["cycle"].max()), drop=True)
+        ang = last["cycle_angle_deg"].values
+        name = "3-DOF NES" if r.nes else "2-DOF"
+        ls = styles[k % len(styles)]
+        ax_h.plot(ang, last["h_min_TS"].values * 1e6, ls, color="C0", lw=1, label=f"TS, {name}")
+        ax_h.plot(ang, last["h_min_ATS"].values * 1e6, ls, color="C1", lw=1, label=f"ATS, {name}")
+        ax_w.plot(ang, last["W_TS"].values, ls, color="C0", lw=1, label=f"TS, {name}")
+        ax_w.plot(ang, last["W_ATS"].values, ls, color="C1", lw=1, label=f"ATS, {name}")
+        ax_f.plot(ang, last["F_fric"].values, ls, color="C2", lw=1, label=name)
+    sigma = results[0].params.friction.sigma * 1e6
+    ax_h.axhline(4 * sigma, color="0.4", lw=0.7, ls="--")
+    ax_h.annotate("asperity contact begins (h = 4 sigma)", (5, 4 * sigma), fontsize=8, color="0.3",
+                  va="bottom")
+    ax_h.set_ylabel("minimum film (um)")
+    ax_w.set_ylabel("side load, film + asperities (N)")
+    ax_f.set_ylabel("friction force on the piston, + up (N)")
+    ax_f.set_xlabel("crank angle in the last cycle (deg, 0 = firing TDC)")
+    for ax in (ax_h, ax_w, ax_f):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, ncol=2, loc="upper right")
+        ax.set_xlim(0, 720)
+    ax_h.set_title("Skirt oil film over the last cycle", fontsize=10)
     return fig

@@ -27,6 +27,13 @@ def test_tiny_dry_wet_comparison(tmp_path):
     assert main(argv) == 0
     sweep = json.loads((out / "wet" / "sweep.json").read_text())
     assert sweep["n_computed"] == 0 and sweep["n_cached"] == 3
+    # select works on the wet sweep: no impacts in either run is no change (0 %), not an undefined NoI
+    assert main(["select", "--results", str(out / "wet"), "--holdout", "0", "--no-plots", "--quiet",
+                 "--out", str(tmp_path / "sel")]) == 0
+    sel = json.loads((tmp_path / "sel" / "selection.json").read_text())
+    assert sel["mass_ratios"][0]["n_designs"] == 2
+    for r in doc["rows"]:
+        assert r["wet"]["noi"]["mean"] == 0.0 and r["wet"]["noi"]["significance"] == 0
 
 
 @pytest.mark.parametrize("extra, word", [(["--confidence", "1.5"], "--confidence"), (["--workers", "0"], "--workers"),

@@ -81,3 +81,19 @@ def test_different_grids_are_refused():
     b = a.assign_coords(k_t=[40.0, 90.0])
     with pytest.raises(ValueError, match="k_t"):
         compare_contact_models(a, b)
+
+
+def test_zero_in_both_runs_is_no_change():
+    """A wet skirt has no impacts: NoI 0 against 0 is 0 %, with no spread; 0 against 1 is infinitely worse."""
+    from pistones.analysis.metrics.improvements import group_improvement
+    from pistones.analysis.metrics.objectives import improvement
+
+    assert improvement(0.0, 0.0) == 0.0 and improvement(0.0, 1.0) == -np.inf and improvement(2.0, 1.0) == 50.0
+    base = np.column_stack([np.zeros(10), 1.0 + 0.1 * np.arange(10)])     # member 1 always zero, member 2 not
+    design = base * np.array([0.0, 0.8])
+    st = group_improvement(base, design)
+    assert st.mean == pytest.approx(10.0)                                  # (0 % + 20 %) / 2
+    assert st.low < st.mean < st.high
+    st0 = group_improvement(np.zeros(10), np.zeros(10))
+    assert st0.mean == 0.0 and st0.low == 0.0 and st0.high == 0.0
+    assert np.isnan(group_improvement(np.zeros(10), np.ones(10)).mean)
