@@ -22,7 +22,8 @@ CODE_MODULES = {
             "pistones.analysis.backends.ode.stiff", "pistones.analysis.backends.ode.wet",
             "pistones.analysis.backends.ode.wet_run",
             "pistones.analysis.backends.result", "pistones.analysis.backends.simulate", "pistones.analysis.metrics.objectives", "pistones.analysis.friction.model"),
-    "exudyn": ("pistones.models", "pistones.analysis.backends.exudyn.run", "pistones.analysis.backends.ode.run",
+    # the whole exudyn package (run, minimal model, the wet read-out in .film)
+    "exudyn": ("pistones.models", "pistones.analysis.backends.exudyn", "pistones.analysis.backends.ode.run",
                "pistones.analysis.backends.result", "pistones.analysis.backends.simulate", "pistones.analysis.metrics.objectives", "pistones.analysis.friction.model"),
 }
 

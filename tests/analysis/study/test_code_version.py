@@ -62,3 +62,17 @@ def test_edit_to_a_physics_module_invalidates_the_cache(tmp_path):
     laws.write_text(laws.read_text().replace("\n# an edit to the physics\n", ""))
     _, ode2, _ = _probe(tmp_path)
     assert ode2 == ode0
+
+
+def test_every_module_that_computes_a_run_is_hashed():
+    """Each backend's own modules are all in its code version (a new module cannot drop out of the hash)."""
+    import pkgutil
+
+    import pistones.analysis.backends.exudyn as exu
+    import pistones.analysis.backends.ode as ode
+    from pistones.analysis.provenance import CODE_MODULES, module_sources
+
+    for backend, pkg in (("exudyn", exu), ("ode", ode)):
+        hashed = set(module_sources(CODE_MODULES[backend]))
+        for info in pkgutil.iter_modules(pkg.__path__, prefix=pkg.__name__ + "."):
+            assert info.name in hashed, f"{info.name} computes {backend} runs but is not in CODE_MODULES"
