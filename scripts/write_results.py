@@ -75,6 +75,13 @@ def build(run_dir: Path, commit: str | None = None) -> str:
              f"`pistones reproduce {'--quick ' if quick else ''}--out {run_dir.name}` "
              f"(run at commit {commit or _commit()}, code version {_code_version(run_dir)}). "
              "Do not edit by hand: rerun both commands.", ""]
+    rec = (_json(run_dir / "reproduce.json") or {}).get("stages") or {}
+    versions = {}
+    for stage, r in rec.items():
+        versions.setdefault(r.get("code_version") or "?", []).append(stage)
+    if len(versions) > 1:
+        lines += ["The stages ran at more than one code version (a rerun with `--only`; DIR/reproduce.json): "
+                  + "; ".join(f"{v}: {', '.join(st)}" for v, st in versions.items()) + ".", ""]
     if quick:
         lines += ["**This is the quick reproduction** (a coarse grid and fewer cycles): its numbers show what the "
                   "pipeline produces, not the full study's answers. Run `pistones reproduce --out DIR` (the paper's "
