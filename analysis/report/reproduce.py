@@ -365,6 +365,7 @@ def _optima_table(out: Path, sel: dict, grid) -> tuple[Table | None, list[str]]:
         rows.append([f"{eps:g}", "NA" if om.get("na") else f"{om.get('k_t'):g}, {om.get('c_t'):g}",
                      Cell(edge, "warn") if edge else ("–" if om.get("na") else "inside"),
                      *[_interval(imp.get(g)) for g, _ in GROUPS],
+                     *_cost_cells(om),
                      f"{r['n_feasible']['mean']} / {r['n_feasible']['last']} of {r.get('n_designs', '?')}",
                      Cell(last, "warn") if edge_last else last, pp,
                      "–" if not t2 else " / ".join(f"{v:.1f}" for v in t2)])
@@ -372,12 +373,29 @@ def _optima_table(out: Path, sel: dict, grid) -> tuple[Table | None, list[str]]:
         return None, []
     n = sel.get("eval_cycles")
     header = ["ε (%)", "optimum k_t, c_t (multi-cycle)", "grid edge", "severity (%)", "NoI (%)", "ET (%)",
-              "feasible (multi-cycle / last cycle)", "last-cycle optimum (paper's basis)", "paper Table 1",
+              "max abs(μ)", "swing max (deg)", "friction power (%)", "feasible (multi-cycle / last cycle)", "last-cycle optimum (paper's basis)", "paper Table 1",
               "paper Table 2 sev / NoI / ET (%)"]
     cap = (f"Improvements over the 2-DOF piston: mean of the last {n} cycles with its 95 % interval, the basis of "
-           f"the verdicts (green: significant improvement, red: significant deterioration). k_t in Nm/rad³, c_t in "
-           f"Nms/rad.")
+           f"the verdicts (green: significant improvement, red: significant deterioration). What each optimum "
+           f"costs: the largest Floquet multiplier of its linearised pendulum (above 1, red: parametrically "
+           f"unstable, it swings far), its largest swing and its friction-power change with interval. k_t in "
+           f"Nm/rad³, c_t in Nms/rad.")
     return Table(header, rows, cap), edges
+
+
+def _cost_cells(o: dict) -> list:
+    """max|mu|, swing and friction cells of an optimum's cost record (``–`` without one)."""
+    c = o.get("cost") or {}
+    if o.get("na") or not c:
+        return ["–", "–", "–"]
+    mu = c.get("max_multiplier")
+    mu_cell = "–" if mu is None else Cell(f"{mu:.2f}" + (" unstable" if mu > 1.0 else ""), "bad" if mu > 1.0 else "")
+    sw = (c.get("gamma_amplitude") or {}).get("max_deg")
+    plc = c.get("power_loss_change") or {}
+    pl = plc.get("mean")
+    pl_cell = "–" if pl is None else (f"{pl:+.1f}" + (f" [{plc['ci_low']:+.1f}, {plc['ci_high']:+.1f}]"
+                                                      if plc.get("ci_low") is not None else ""))
+    return [mu_cell, "–" if sw is None else f"{sw:.1f}", pl_cell]
 
 
 def _figure_blocks(out: Path, stage: str, *, key=None, prefix=None, captions=None) -> tuple[list, list]:

@@ -236,3 +236,19 @@ def test_stability_and_sensitivity_verdicts(reproduction):
     assert "friction power +41.5 to +41.5 %" in md
     assert "| sens claim | partly |" in md and "severity fails under contact.e_mod x0.5" in md
     assert "Sensitivity to the estimated data" in md and "Claims that survive every variation: noi" in md
+
+
+def test_optima_table_shows_what_each_optimum_costs(reproduction):
+    out, params, record = reproduction
+
+    def cost(sel):
+        for r in sel["mass_ratios"]:
+            for f in ("optimum", "optimum_multicycle"):
+                if not r[f].get("na"):
+                    r[f]["cost"] = {"stable": False, "max_multiplier": 1.61, "gamma_amplitude": {"max_deg": 32.9},
+                                    "power_loss_change": {"mean": 20.8, "ci_low": 18.3, "ci_high": 23.3}}
+    _edit_selection(out, cost)
+    write_report(out, params, record, quick=True, claims=[])
+    html = (out / "report.html").read_text()
+    assert '<td class="bad">1.61 unstable</td>' in html and "<td>32.9</td>" in html
+    assert "+20.8 [+18.3, +23.3]" in html
