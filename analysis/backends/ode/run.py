@@ -172,8 +172,10 @@ def _history(hist, keep_mask, sched, params) -> xr.Dataset | None:
     return ds
 
 
-def _cycle_dataset(cyc, eval_mask, nes: bool = False) -> xr.Dataset:
-    f = {name: cyc[:, i] for i, name in enumerate(ode.CYCLE_FIELDS)}
+def _cycle_dataset(cyc, eval_mask, nes: bool = False, *, fields=None, extra=()) -> xr.Dataset:
+    """Per-cycle metrics of the evaluated cycles; ``fields`` names ``cyc``'s columns (default the dry
+    integrator's), ``extra`` the columns passed through as they are (the wet run's film metrics)."""
+    f = {name: cyc[:, i] for i, name in enumerate(ode.CYCLE_FIELDS if fields is None else fields)}
     keys = {
         "et_acc_max": f["et_acc_max"], "et_acc_min": f["et_acc_min"],
         "eb_acc_max": f["eb_acc_max"], "eb_acc_min": f["eb_acc_min"],
@@ -181,6 +183,7 @@ def _cycle_dataset(cyc, eval_mask, nes: bool = False) -> xr.Dataset:
         "et_ts": f["et_ts"], "et_ats": f["et_ats"],
         "et_ts_loading": f["et_ts_loading"], "et_ats_loading": f["et_ats_loading"],
         "max_penetration": f["max_penetration"],
+        **{k: f[k] for k in extra},
     }
     if nes:
         keys.update({k: f[k] for k in PENDULUM_METRICS})

@@ -24,8 +24,8 @@ from pistones.models.pressure import PressureTable
 
 from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.ode import wet
-from pistones.analysis.backends.ode.run import MAX_STEPS_PER_CYCLE, cycle_masks, pressure_table
-from pistones.analysis.backends.result import PENDULUM_METRICS, VARIABLE_UNITS, SimulationResult
+from pistones.analysis.backends.ode.run import MAX_STEPS_PER_CYCLE, _cycle_dataset, cycle_masks, pressure_table
+from pistones.analysis.backends.result import VARIABLE_UNITS, SimulationResult
 from pistones.analysis.provenance import history_attributes
 
 _STATUS = {0: "success", -1: "too many steps", -2: "step size underflow", -3: "non-finite state", **wet.STATUS_WET}
@@ -89,7 +89,8 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     if status != 0:
         hist, cyc = _blank_incomplete(hist, cyc, keep_mask, sched.grid_per_cycle, sched.grid_dt)
     history = _history(hist, keep_mask, sched, params)
-    cycle_metrics = _cycle_dataset(cyc, eval_mask, nes)
+    cycle_metrics = _cycle_dataset(cyc, eval_mask, nes, fields=wet.CYCLE_FIELDS_WET,
+                                   extra=("power_loss_mean", "min_film_thickness", "min_film_ts", "min_film_ats"))
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
         history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
@@ -132,25 +133,6 @@ def _history(hist, keep_mask, sched, params) -> xr.Dataset | None:
         "cycle": ("crank_angle_deg", cycles),
         "cycle_angle_deg": ("crank_angle_deg", theta - 720.0 * (cycles - 1), {"units": "deg"}),
     })
-
-
-def _cycle_dataset(cyc, eval_mask, nes: bool) -> xr.Dataset:
-    f = {name: cyc[:, i] for i, name in enumerate(wet.CYCLE_FIELDS_WET)}
-    keys = {
-        "et_acc_max": f["et_acc_max"], "et_acc_min": f["et_acc_min"],
-        "eb_acc_max": f["eb_acc_max"], "eb_acc_min": f["eb_acc_min"],
-        "noi_top": f["onsets_A"] + f["onsets_B"], "noi_bottom": f["onsets_C"] + f["onsets_D"],
-        "et_ts": f["et_ts"], "et_ats": f["et_ats"],
-        "et_ts_loading": f["et_ts_loading"], "et_ats_loading": f["et_ats_loading"],
-        "max_penetration": f["max_penetration"],
-        "power_loss_mean": f["power_loss_mean"],
-        "min_film_thickness": f["min_film_thickness"],
-        "min_film_ts": f["min_film_ts"], "min_film_ats": f["min_film_ats"],
-    }
-    if nes:
-        keys.update({k: f[k] for k in PENDULUM_METRICS})
-    idx = np.flatnonzero(eval_mask)
-    return xr.Dataset({k: ("cycle", v[idx]) for k, v in keys.items()}, coords={"cycle": ("cycle", idx + 1)})
 
 
 def python_rhs_wet(params: Params, *, nes: bool, pressure: PressureTable | None = None):
