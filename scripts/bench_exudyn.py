@@ -59,27 +59,33 @@ def one_body_baseline(solver: str, n_steps: int, repeat: int = 3) -> float:
     return best / n_steps
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cycles", type=int, default=60)
-    ap.add_argument("--python", action="store_true", help="also the (slow) Python-callback component run")
-    ap.add_argument("--md", metavar="FILE", help="append the result table to this Markdown file")
-    args = ap.parse_args(argv)
+def measure(cycles: int = 60, python: bool = False) -> dict:
+    """Solve times of the N-cycle 3-DOF run: direct ODE, both Exudyn formulations, one-body baselines.
 
+    Returns
+    -------
+    dict
+        ``solve_s``: the component model's solve time (s; the backend's default
+        formulation and accuracy, issue 13's item 3); ``rows``: one dict per run with
+        ``run``, ``solve_s``, ``steps`` and, for the Exudyn runs, ``us_per_step``, the
+        one-body baseline's ``baseline_us_per_step`` and ``ratio_to_baseline``.
+        Used by scripts/bench_speed.py ``--exudyn``.
+    """
     from pistones.analysis.backends.exudyn.run import run_exudyn
     from pistones.analysis.backends.ode.run import simulate, warm_up
     from pistones.models import default_params
 
-    p = default_params().with_values({"run.cycles": args.cycles})
+    p = default_params().with_values({"run.cycles": cycles})
     rows = []
     warm_up()
     ode = simulate(p, nes=True, store="none", evaluate="stats")
     rows.append({"run": "direct ODE (DOPRI5, compiled)", "solve_s": ode.solve_s, "steps": ode.stats.get("steps")})
     runs = [("Exudyn minimal coordinates, DOPRI5", dict(formulation="minimal"), "DOPRI5"),
             ("Exudyn components, GA 0.1 deg, symbolic", dict(formulation="components"), "GA")]
-    if args.python:
+    if python:
         runs.append(("Exudyn components, GA 0.1 deg, Python callbacks",
                      dict(formulation="components", python_callbacks=True), "GA"))
+    components_s = None
     for label, kw, base in runs:
         t0 = time.perf_counter()
         r = run_exudyn(p, nes=True, store="none", evaluate="stats", **kw)
@@ -91,6 +97,18 @@ def main(argv=None) -> int:
                      "baseline": f"one body, {base}", "baseline_us_per_step": baseline * 1e6,
                      "ratio_to_baseline": per_step / baseline, "success": r.success,
                      "stats": {k: v for k, v in r.stats.items() if k not in ("linkage",)}})
+        if kw == dict(formulation="components"):
+            components_s = r.solve_s
+    return {"cycles": cycles, "solve_s": components_s, "rows": rows}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cycles", type=int, default=60)
+    ap.add_argument("--python", action="store_true", help="also the (slow) Python-callback component run")
+    ap.add_argument("--md", metavar="FILE", help="append the result table to this Markdown file")
+    args = ap.parse_args(argv)
+    rows = measure(args.cycles, python=args.python)["rows"]
     print(json.dumps({"cycles": args.cycles, "rows": rows}, indent=1, default=str))
     if args.md:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,

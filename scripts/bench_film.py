@@ -11,20 +11,25 @@ Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kerne
   reduced model and two finer grids.
 - Projection: a wet 60-cycle run costs ``N_eval x (film call + dry evaluation)``; printed
   for ``--evaluations`` (default 4e5, the issue's estimate) and for the dry run's own
-  count, as seconds on this machine, as a ratio to the dry baseline, and scaled to the
-  idle development machine by the baseline documented in docs/benchmarks.md (0.71 s).
+  count, as seconds on this machine, as a ratio to the dry baseline, and normalised to the
+  idle machine by the bare-loop baseline (below).
 - Stiffness: the squeeze-film damping ``c = -dF_lat/d(e')`` (both ends moving together,
   central difference) along the cycle and the explicit Dormand-Prince step bound
   ``3.3 m / c`` it implies (the coupled integrator must respect or avoid it).
 - Wet run: the coupled 60-cycle 3-DOF run with ``contact.model = "reynolds"`` (the same
   ``simulate`` options as the baseline: default store, the last ``run.stat_cycles`` evaluated),
-  its wall time, steps and film solves, and its ratio to the dry baseline (the issue's target
-  is 60 s on one core of the idle machine).
+  its wall and CPU time, steps and film solves, and its ratio to the dry baseline (the issue's
+  target is 60 s on one core of the idle machine). Normalised to the idle machine the way
+  scripts/bench_speed.py does it: the bare Dormand-Prince loop on the dry right-hand side is
+  timed (CPU) right before and right after the wet run, and the wet CPU time is scaled by
+  0.52 us (that loop's cost per attempt on the idle machine, issue 13) over the mean of the
+  two measured costs per attempt; their spread is printed as the normalisation's uncertainty.
 Timings vary with the machine's load; the ratio to the baseline is the stable number.
 """
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 import numba
@@ -34,8 +39,8 @@ from pistones.analysis.backends.ode.run import simulate, warm_up
 from pistones.models import default_params
 from pistones.models.film import skirt as sk
 
-#: dry 60-cycle 3-DOF run on the idle machine (docs/benchmarks.md, bench_simulate.py)
-DRY_IDLE_S = 0.711
+#: issue 16: a 60-cycle 3-DOF wet run on one core of the idle machine
+TARGET_WET_S = 60.0
 
 
 @numba.njit(cache=True)
@@ -100,13 +105,18 @@ def main(argv=None):
             ("8x16, no Richardson", {"richardson": False}, 1),
             ("16x32 + Richardson 8x16", {"n_circ": 16, "n_axial": 32}, 10),
             ("32x64, no Richardson", {"n_circ": 32, "n_axial": 64, "richardson": False}, 10)]
+    scale = None
+    if not args.no_kernel:
+        bare, idle_us = bare_us_per_attempt(params)
+        scale = idle_us / bare
+        print(f"bare DOPRI baseline: {bare:.2f} us CPU/attempt -> idle-machine scale {scale:.3f}")
     for label, grid, stride in ([] if args.no_kernel else rows):
         t = time_kernel(params, np.ascontiguousarray(states[::stride]), args.passes, **grid)
         for n_eval, what in ((args.evaluations, "assumed"), (fev, "dry count")):
             proj = n_eval * (t + t_eval)
             ratio = proj / t_dry
             print(f"{label:42s} {1e6 * t:8.1f} us/call | {what:9s} {n_eval:9.3g} evals: "
-                  f"{proj:8.1f} s here = {ratio:7.1f} x dry -> ~{ratio * DRY_IDLE_S:7.1f} s idle")
+                  f"{proj:8.1f} s here = {ratio:7.1f} x dry -> ~{proj * scale:7.1f} s idle")
 
     c = squeeze_damping(params, states)
     m = params.piston.mass
@@ -122,18 +132,45 @@ def main(argv=None):
         time_wet_run(params, t_dry)
 
 
+def bare_us_per_attempt(params, repeat=3):
+    """CPU us per attempt of scripts/bench_speed.py's bare Dormand-Prince loop (best of ``repeat``)."""
+    import importlib.util
+    from pathlib import Path
+    spec = importlib.util.spec_from_file_location("bench_speed", Path(__file__).with_name("bench_speed.py"))
+    bs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bs)
+    args = bs.bare_args(params, True)
+    bs.bare_dopri(*args[:6], args[6][:1], args[6][:1] + 1e-4, *args[8:])     # compile / load
+    best = math.inf
+    for _ in range(repeat):
+        c0 = time.process_time()
+        n = bs.bare_dopri(*args)
+        best = min(best, (time.process_time() - c0) / n * 1e6)
+    return best, bs.IDLE_BARE_US
+
+
 def time_wet_run(params, t_dry):
-    """The coupled wet 60-cycle 3-DOF run against the dry baseline ``t_dry`` (s)."""
+    """The coupled wet 60-cycle 3-DOF run against the dry baseline ``t_dry`` (s), normalised."""
     from pistones.analysis.backends.ode.wet_run import warm_up as warm_up_wet
 
     wet_params = params.with_values({"contact.model": "reynolds"})
     warm_up_wet()
+    before, idle_us = bare_us_per_attempt(params)
+    c0 = time.process_time()
     res = simulate(wet_params, nes=True, store="default", evaluate="stats")
+    cpu = time.process_time() - c0
+    after, _ = bare_us_per_attempt(params)
     ratio = res.solve_s / t_dry
     st = res.stats
-    print(f"wet: 3-DOF 60 cycles {res.solve_s:.1f} s ({res.message}), {st['steps']} steps, {st['rejected']} rejected, "
-          f"{st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us each) = {ratio:.1f} x dry "
-          f"-> ~{ratio * DRY_IDLE_S:.1f} s idle (target 60 s); rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")
+    print(f"wet: 3-DOF 60 cycles {res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
+          f"{st['rejected']} rejected, {st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us "
+          f"each) = {ratio:.1f} x dry; rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")
+    mean = 0.5 * (before + after)
+    norm = cpu * idle_us / mean
+    lo, hi = cpu * idle_us / max(before, after), cpu * idle_us / min(before, after)
+    print(f"    bare DOPRI baseline: {before:.2f} us CPU/attempt before, {after:.2f} after -> normalised to the idle "
+          f"machine ({idle_us} us/attempt): {norm:.1f} s [{lo:.1f}, {hi:.1f}] -> {norm / TARGET_WET_S:.2f}x the "
+          f"{TARGET_WET_S:g} s target ({'met' if hi <= TARGET_WET_S else 'not met' if lo > TARGET_WET_S else 'undecided'})")
     return res
 
 

@@ -26,9 +26,11 @@ command and the git commit, unless ``--no-write``):
    to the full grid (1 + 1,323 runs). Baseline: the same runs' summed solve time divided
    by the workers (perfect parallel use); normalised like item 1. Target <= 60 s. The
    sweep runs at its own tolerance (``solver.sweep_rtol`` / ``solver.sweep_atol``).
-4. Exudyn: if scripts/bench_exudyn.py provides ``measure(cycles)`` (returning a dict with
-   ``solve_s``) and ``--exudyn`` is given, its 60-cycle 3-DOF solve time against the
-   direct ODE's (target <= 2 s); otherwise a line saying it was skipped.
+4. Exudyn (with ``--exudyn``; slow): scripts/bench_exudyn.py's ``measure(cycles)``, the
+   60-cycle 3-DOF solve time of the component model (the backend's default formulation and
+   accuracy; target <= 2 s) against the direct ODE's, normalised like item 3, and each
+   Exudyn formulation's cost per step as a multiple of Exudyn's own solver on a one-body
+   system timed in the same run.
 """
 from __future__ import annotations
 
@@ -290,8 +292,17 @@ def main(argv=None) -> int:
             say("[3] Exudyn: scripts/bench_exudyn.py has no measure(cycles) yet; skipped")
         else:
             ex = float(res["solve_s"])
-            say(f"[3] Exudyn 3-DOF {p.run.cycles} cycles: solve {ex:.2f} s ({ex / TARGET_EXUDYN_S:.2f}x the "
-                f"{TARGET_EXUDYN_S:g} s target), {ex / ode_s[True][0]:.0f}x the direct ODE")
+            # the same wall-clock normalisation as the sweep (Exudyn's time is wall time)
+            exn = ex * IDLE_BARE_US / bare_us_wall
+            say(f"[3] Exudyn 3-DOF {p.run.cycles} cycles, component model (default): solve {ex:.2f} s, "
+                f"{ex / ode_s[True][0]:.0f}x the direct ODE; normalised to the idle machine {exn:.1f} s -> "
+                f"{exn / TARGET_EXUDYN_S:.2f}x the {TARGET_EXUDYN_S:g} s target "
+                f"({'met' if exn <= TARGET_EXUDYN_S else 'not met'})")
+            for row in res["rows"]:
+                if "us_per_step" in row:
+                    say(f"    {row['run']}: {row['solve_s']:.2f} s, {row['steps']} steps, {row['us_per_step']:.1f} "
+                        f"us/step = {row['ratio_to_baseline']:.0f}x the {row['baseline']} baseline "
+                        f"({row['baseline_us_per_step']:.2f} us/step, same run)")
     else:
         say("[3] Exudyn: skipped (--exudyn runs scripts/bench_exudyn.py's measure())")
     if not args.no_write:

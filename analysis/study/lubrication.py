@@ -92,6 +92,7 @@ def run_contact_comparison(params: Params, grid, out_dir: str | Path, *, workers
     comp = compare_contact_models(data["dry"], data["wet"], confidence=confidence,
                                   settings={"rpm": float(params.engine.rpm), "cycles": int(params.run.cycles),
                                             "eval_cycles": int(params.run.stat_cycles), "confidence": confidence,
+                                            "sigma": float(params.friction.sigma),
                                             "grid": {"epsilon": list(map(float, grid.epsilon)),
                                                      "k_t": list(map(float, grid.k_t)),
                                                      "c_t": list(map(float, grid.c_t))}})
@@ -167,6 +168,7 @@ def compare_contact_models(dry, wet, *, confidence: float = 0.95, settings: dict
                                                                      confidence=confidence)
                     else:
                         rec["power_loss_change"] = None
+                    rec["min_film_thickness"] = _min_film(point)
                     row[lab] = rec
                 rows.append(row)
     baselines = {}
@@ -175,6 +177,14 @@ def compare_contact_models(dry, wet, *, confidence: float = 0.95, settings: dict
         baselines[lab] = {"power_loss_mean_W": float(np.nanmean(pl)) if np.isfinite(pl).any() else None,
                           "cycles": [int(x) for x in ds["cycle"].values]}
     return ContactComparison(rows=rows, baselines=baselines, summary=_summary(rows), settings=dict(settings or {}))
+
+
+def _min_film(point) -> float | None:
+    """The thinnest oil film over the evaluated cycles (m), None for a dry or failed run."""
+    if "min_film_thickness" not in point or int(point["status"].values) != 1:
+        return None
+    h = np.asarray(point["min_film_thickness"].values, dtype=float)
+    return float(np.nanmin(h)) if np.isfinite(h).any() else None
 
 
 def _summary(rows) -> dict[str, Any]:
@@ -206,6 +216,7 @@ def comparison_csv(comp: ContactComparison) -> str:
         head += [f"{lab}_status"]
         for g in (*GROUPS, "power_loss_change"):
             head += [f"{lab}_{g}_mean", f"{lab}_{g}_ci_low", f"{lab}_{g}_ci_high"]
+    head += ["wet_min_film_thickness_m"]
     lines = [",".join(head)]
 
     def cell(v):
@@ -217,6 +228,7 @@ def comparison_csv(comp: ContactComparison) -> str:
             for g in (*GROUPS, "power_loss_change"):
                 st = r[lab].get(g) or {}
                 vals += [st.get("mean"), st.get("ci_low"), st.get("ci_high")]
+        vals.append(r["wet"].get("min_film_thickness"))
         lines.append(",".join(cell(v) for v in vals))
     return "\n".join(lines) + "\n"
 
@@ -232,6 +244,11 @@ def _iv(st) -> str:
         return "-"
     s = f"{st['mean']:+.1f} [{st['ci_low']:+.1f}, {st['ci_high']:+.1f}]"
     return f"**{s}**" if st.get("significance") else s
+
+
+def _asperity_onset_um(settings: dict) -> str:
+    sigma = settings.get("sigma")
+    return "-" if sigma is None else f"{4e6 * sigma:.2f} um"
 
 
 def _watts(base: dict) -> str:
@@ -259,12 +276,15 @@ def comparison_markdown(comp: ContactComparison) -> str:
         lines += ["", f"Failed runs: dry {failed['dry']}, wet {failed['wet']} (excluded from the counts)."]
     lines += ["", "Improvements (%) per design, mean [interval], significant in bold; friction power is the "
               "increase over the baseline; max abs(mu) is the linearised pendulum's largest Floquet multiplier "
-              "(above 1: parametrically unstable, docs/stability.md). NoI is undefined where the baseline has no "
-              "impact (a wet skirt that never reaches asperity contact); an interval of zero width means the runs "
-              "repeat themselves from cycle to cycle (the wet response is periodic), not that the estimate is exact "
-              "beyond the model.", "",
+              "(above 1: parametrically unstable, docs/stability.md). A wet skirt that never reaches asperity "
+              "contact has no impacts: NoI 0 against 0 counts as 0 %, and NoI is undefined where only the design "
+              "has impacts. An interval of zero width means the runs repeat themselves from cycle to cycle (the wet "
+              "response is periodic), not that the estimate is exact beyond the model. Min film is the thinnest "
+              f"oil film of the wet run over the evaluated cycles (um; asperity contact starts below 4 sigma = "
+              f"{_asperity_onset_um(s)}).", "",
               "| epsilon (%) | k_t | c_t | max abs(mu) | severity dry | severity wet | NoI dry | NoI wet | ET dry | "
-              "ET wet | friction dry | friction wet |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "ET wet | friction dry | friction wet | min film wet (um) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in comp.rows:
         mu = r.get("max_multiplier")
         cells = [f"{r['epsilon']:g}", f"{r['k_t']:g}", f"{r['c_t']:g}",
@@ -272,5 +292,7 @@ def comparison_markdown(comp: ContactComparison) -> str:
         for g in (*GROUPS, "power_loss_change"):
             cells += [_iv(r["dry"].get(g)) if r["dry"]["status"] == "ok" else "failed",
                       _iv(r["wet"].get(g)) if r["wet"]["status"] == "ok" else "failed"]
+        h = r["wet"].get("min_film_thickness")
+        cells.append("-" if h is None else f"{1e6 * h:.2f}")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -50,11 +50,13 @@ from pistones.models.params import ParameterError, Params
 #: version of the run-file layout and of the hashed input description
 SCHEMA = 1
 
-#: metrics a run stores per evaluated cycle (those the backend provides; ``gamma_amplitude``,
-#: max |gamma| per cycle in rad, once the backend records it: docs/model.md s.11)
+#: metrics a run stores per evaluated cycle, those its backend provides (``gamma_amplitude``,
+#: max |gamma| per cycle in rad: docs/model.md s.11; ``min_film_thickness``, the smallest oil
+#: film in m, only a wet run has: docs/lubrication.md s.7). A run record and sweep.nc carry
+#: only the metrics present, so a dry sweep's files do not change with the wet entries.
 METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
            "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean",
-           "gamma_amplitude", "spring_torque_max", "damper_torque_max")
+           "gamma_amplitude", "spring_torque_max", "damper_torque_max", "min_film_thickness")
 
 BACKENDS = ("ode", "exudyn")
 

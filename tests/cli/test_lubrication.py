@@ -22,6 +22,17 @@ def test_tiny_dry_wet_comparison(tmp_path):
         assert r["wet"]["severity"]["ci_low"] <= r["wet"]["severity"]["mean"] <= r["wet"]["severity"]["ci_high"]
     for name in ("lubrication.csv", "lubrication.md", "lubrication.png", "dry/sweep.nc", "wet/sweep.nc"):
         assert (out / name).is_file()
+    # the wet sweep carries the thinnest film per cycle (a film between 1 and 20 um); the dry one has none
+    import xarray as xr
+    with xr.open_dataset(out / "wet" / "sweep.nc", engine="h5netcdf") as wet_ds, \
+            xr.open_dataset(out / "dry" / "sweep.nc", engine="h5netcdf") as dry_ds:
+        h = wet_ds["min_film_thickness"].values
+        assert wet_ds["min_film_thickness"].attrs["units"] == "m" and 1e-6 < h.min() <= h.max() < 20e-6
+        assert "min_film_thickness" not in dry_ds
+        for r in doc["rows"]:
+            per_design = wet_ds["min_film_thickness"].sel(epsilon=r["epsilon"], k_t=r["k_t"], c_t=r["c_t"])
+            assert r["wet"]["min_film_thickness"] == float(per_design.min())
+            assert r["dry"]["min_film_thickness"] is None
     # the wet runs are cached apart from the dry ones, and a rerun computes nothing
     assert len(list((out / "wet" / "runs").glob("*.json"))) == 3
     assert main(argv) == 0

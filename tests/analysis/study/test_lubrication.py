@@ -97,3 +97,21 @@ def test_zero_in_both_runs_is_no_change():
     st0 = group_improvement(np.zeros(10), np.zeros(10))
     assert st0.mean == 0.0 and st0.low == 0.0 and st0.high == 0.0
     assert np.isnan(group_improvement(np.zeros(10), np.ones(10)).mean)
+
+
+def test_wet_rows_carry_the_thinnest_film():
+    """The wet sweep's ``min_film_thickness`` (m, per cycle) becomes each row's minimum over the cycles."""
+    dry = _sweep([0.8, 0.9])
+    wet = _sweep([0.8, 0.9], seed=3)
+    film = np.full((1, 2, 1, wet.sizes["cycle"]), 6e-6)
+    film[0, 0, 0, 7] = 2.5e-6                       # one thin cycle at k_t 40
+    film[0, 1, 0, :] = np.nan                       # no film values at k_t 80
+    wet["min_film_thickness"] = (("epsilon", "k_t", "c_t", "cycle"), film)
+    comp = compare_contact_models(dry, wet, settings={"sigma": 0.5e-6})
+    assert comp.rows[0]["wet"]["min_film_thickness"] == 2.5e-6
+    assert comp.rows[1]["wet"]["min_film_thickness"] is None
+    assert all(r["dry"]["min_film_thickness"] is None for r in comp.rows)
+    md = comparison_markdown(comp)
+    assert "min film wet (um)" in md and "| 2.50 |" in md and "4 sigma = 2.00 um" in md
+    csv = comparison_csv(comp).splitlines()
+    assert csv[0].endswith(",wet_min_film_thickness_m") and csv[1].endswith(",2.5e-06") and csv[2].endswith(",")
