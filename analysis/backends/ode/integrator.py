@@ -404,9 +404,13 @@ def _redo_to_switch(t, y, h_full, theta_hit, P, th0, step, ptab, dptab, off, wor
 # ---- per-cycle metrics ------------------------------------------------------------------------
 
 @numba.njit(cache=True)
-def _new_cycle_metrics(n_cycles, eval_mask):
-    """Per-cycle accumulators: onset counts 0; extrema +-inf and swing 0 on evaluated cycles; NaN else."""
-    cyc = np.full((n_cycles, N_CYC), np.nan)
+def _new_cycle_metrics(n_cycles, eval_mask, n_fields=N_CYC):
+    """Per-cycle accumulators: onset counts 0; extrema +-inf and swing 0 on evaluated cycles; NaN else.
+
+    ``n_fields`` >= ``N_CYC``: a model with more fields (the wet integrator) gets them NaN,
+    to initialise itself.
+    """
+    cyc = np.full((n_cycles, n_fields), np.nan)
     for c in range(n_cycles):
         for f in range(C_ONSETS, C_ONSETS + 4):
             cyc[c, f] = 0.0
@@ -433,6 +437,19 @@ def _count_onsets(y, y_new, c_cl, cyc, c):
 def _accumulate_point(cyc, c, yg, work, P):
     """Fold one evaluated grid point (state ``yg``, kernel outputs ``work``) into cycle c's extrema.
 
+    The motion's extrema (:func:`_accumulate_motion`) and the corners' deepest penetration
+    ``max(|e_t|, |e_b|) - c``.
+    """
+    _accumulate_motion(cyc, c, yg, work, P)
+    pen = max(abs(yg[0]), abs(yg[1])) - P[I_C]
+    cyc[c, C_PEN] = max(cyc[c, C_PEN], pen)
+
+
+@numba.njit(cache=True, inline="always")
+def _accumulate_motion(cyc, c, yg, work, P):
+    """Fold a grid point's skirt accelerations (``work[0:2]``) and pendulum swing into cycle c's extrema.
+
+    Shared by the dry and the wet model (whose kernel outputs have the same first slots).
     The pendulum's swing max|gamma| and torque budget max|k_t (gamma-beta)^3|,
     max|c_t (gamma'-beta')| are zero for the 2-DOF model (k_t = c_t = 0, gamma = 0).
     """
@@ -440,13 +457,24 @@ def _accumulate_point(cyc, c, yg, work, P):
     cyc[c, C_ET_MIN] = min(cyc[c, C_ET_MIN], work[0])
     cyc[c, C_EB_MAX] = max(cyc[c, C_EB_MAX], work[1])
     cyc[c, C_EB_MIN] = min(cyc[c, C_EB_MIN], work[1])
-    pen = max(abs(yg[0]), abs(yg[1])) - P[I_C]
-    cyc[c, C_PEN] = max(cyc[c, C_PEN], pen)
     rel = yg[2] - (yg[0] - yg[1]) * P[I_INV_LS]
     rel_rate = yg[5] - (yg[3] - yg[4]) * P[I_INV_LS]
     cyc[c, C_SWING] = max(cyc[c, C_SWING], abs(yg[2]))
     cyc[c, C_SWING + 1] = max(cyc[c, C_SWING + 1], abs(P[I_KT] * rel * rel * rel))
     cyc[c, C_SWING + 2] = max(cyc[c, C_SWING + 2], abs(P[I_CT] * rel_rate))
+
+
+@numba.njit(cache=True, inline="always")
+def _open_cycle(w_start, y):
+    """Remember the quadrature states (``y[6:]``, as many as ``w_start`` holds) at a cycle's start."""
+    for q in range(w_start.shape[0]):
+        w_start[q] = y[6 + q]
+
+
+@numba.njit(cache=True, inline="always")
+def _ends_cycle(seg_cycle, sgi):
+    """Whether segment ``sgi`` is its cycle's last (the run's last, or the next is a new cycle)."""
+    return sgi == seg_cycle.shape[0] - 1 or seg_cycle[sgi + 1] != seg_cycle[sgi]
 
 
 @numba.njit(cache=True, inline="always")
@@ -459,15 +487,15 @@ def _close_cycle(cyc, c, y, w_start):
 # ---- storage on the output grid -----------------------------------------------------------------
 
 @numba.njit(cache=True)
-def _history_rows(n_cycles, grid_per_cycle, store_mask):
-    """The history array (stored cycles' grid points x channels) and each cycle's first row (-1: not stored)."""
+def _history_rows(n_cycles, grid_per_cycle, store_mask, n_ch=N_CH):
+    """The history array (stored cycles' grid points x ``n_ch`` channels) and each cycle's first row (-1: not stored)."""
     store_row = np.full(n_cycles, -1, dtype=np.int64)
     r = 0
     for c in range(n_cycles):
         if store_mask[c]:
             store_row[c] = r
             r += grid_per_cycle
-    return np.empty((r, N_CH)), store_row
+    return np.empty((r, n_ch)), store_row
 
 
 @numba.njit(cache=True, inline="always")
@@ -484,34 +512,75 @@ def _store_point(hist, row, tg, yg, work):
 
 
 @numba.njit(cache=True, inline="always")
+def _grid_stop(jg, j_end, t_new, last, grid_dt):
+    """End (exclusive) of the grid points from ``jg`` that the accepted step ending at ``t_new`` covers.
+
+    Points up to ``j_end`` (exclusive) belong to the segment; the segment's last step takes
+    all that are left (a point on the segment end never waits for the next segment).
+    """
+    if last:
+        return j_end
+    j = jg
+    while j < j_end and j * grid_dt <= t_new:
+        j += 1
+    return j
+
+
+@numba.njit(cache=True, inline="always")
+def _grid_fraction(tg, t, h):
+    """Fraction of the step [t, t + h] at time ``tg``, clipped to [0, 1] (the last step may end past ``tg``)."""
+    th = (tg - t) / h if h > 0.0 else 0.0
+    if th < 0.0:
+        th = 0.0
+    if th > 1.0:
+        th = 1.0
+    return th
+
+
+@numba.njit(cache=True, inline="always")
 def _grid_points(jg, j_end, t, t_new, h, last, y, K, P, th0, step, ptab, dptab, off, grid_dt, gpc, eval_mask,
                  store_mask, work, yg, cyc, hist, store_row):
     """Evaluate and store the grid points of the accepted step [t, t_new]; return the next grid index.
 
-    Points up to ``j_end`` (exclusive) belong to the segment; the segment's last step takes
-    all that are left. Each point is interpolated on the dense output and run through the
-    kernel, then folded into its cycle's metrics and/or stored.
+    The points are those of :func:`_grid_stop`. Each point of an evaluated or stored cycle is
+    interpolated on the dense output and run through the kernel, then folded into its cycle's
+    metrics and/or stored.
     """
     n = y.shape[0]
-    while jg < j_end:
-        tg = jg * grid_dt
-        if tg > t_new and not last:
-            break
-        gc = jg // gpc
+    j_stop = _grid_stop(jg, j_end, t_new, last, grid_dt)
+    for j in range(jg, j_stop):
+        gc = j // gpc
         if eval_mask[gc] or store_mask[gc]:
-            th = (tg - t) / h if h > 0.0 else 0.0
-            if th < 0.0:
-                th = 0.0
-            if th > 1.0:
-                th = 1.0
-            _dense(y, K, h, th, n, yg)
+            tg = j * grid_dt
+            _dense(y, K, h, _grid_fraction(tg, t, h), n, yg)
             evaluate(tg, yg, P, th0, step, ptab, dptab, off, work)
             if eval_mask[gc]:
                 _accumulate_point(cyc, gc, yg, work, P)
             if store_mask[gc]:
-                _store_point(hist, store_row[gc] + jg - gc * gpc, tg, yg, work)
-        jg += 1
-    return jg
+                _store_point(hist, store_row[gc] + j - gc * gpc, tg, yg, work)
+    return j_stop
+
+
+# ---- the step loop's bookkeeping (shared with the wet integrator) -------------------------------
+
+@numba.njit(cache=True, inline="always")
+def _next_step(t, t_end, h, max_step, max_steps, stats):
+    """Size of the next step attempt from ``t`` and whether it ends the segment: ``(h, last, status)``.
+
+    ``h`` is capped at ``max_step`` and lands on the segment end rather than leave a sliver
+    of a step before it. ``status`` is 0, or -1 (``max_steps`` attempts made) / -2 (step
+    size underflow): the run must stop.
+    """
+    if stats[S_ACCEPTED] + stats[S_REJECTED] >= max_steps:
+        return h, False, -1
+    h = min(h, max_step)
+    last = False
+    if t + h >= t_end or t_end - (t + h) < 1e-8 * h:
+        h = t_end - t
+        last = True
+    if h <= 1e-15 * max(abs(t), 1e-3):
+        return h, last, -2
+    return h, last, 0
 
 
 # ---- the driver ---------------------------------------------------------------------------------
@@ -574,25 +643,16 @@ def integrate(y0, P, pressure, schedule, options):
         off = seg_off[sgi]
         cyc_i = seg_cycle[sgi]
         if cyc_i != cur_cycle:
-            for q in range(4):
-                w_start[q] = y[6 + q]
+            _open_cycle(w_start, y)
             cur_cycle = cyc_i
         _deriv(t, y, P, th0, step, ptab, dptab, off, work, K[0])
         stats[S_FEV] += 1
         # a cycle neither evaluated nor stored has no grid work at all
         need_grid = eval_mask[cyc_i] or store_mask[cyc_i]
         while t < t_end:
-            if stats[S_ACCEPTED] + stats[S_REJECTED] >= max_steps:
-                stats[S_STATUS] = -1
-                return hist, cyc, y, stats
-            h = min(h, max_step)
-            last = False
-            # land on the segment end rather than leave a sliver of a step before it
-            if t + h >= t_end or t_end - (t + h) < 1e-8 * h:
-                h = t_end - t
-                last = True
-            if h <= 1e-15 * max(abs(t), 1e-3):
-                stats[S_STATUS] = -2
+            h, last, status = _next_step(t, t_end, h, max_step, max_steps, stats)
+            if status != 0:
+                stats[S_STATUS] = status
                 return hist, cyc, y, stats
             _rk_step(t, y, h, P, th0, step, ptab, dptab, off, work, K, ytmp, y_new)
             stats[S_FEV] += 6
@@ -637,7 +697,7 @@ def integrate(y0, P, pressure, schedule, options):
             stats[S_ACCEPTED] += 1
             h = h * factor
         # end of segment: close the cycle's work integrals when the next segment is a new cycle
-        if sgi == seg_t0.shape[0] - 1 or seg_cycle[sgi + 1] != cyc_i:
+        if _ends_cycle(seg_cycle, sgi):
             _close_cycle(cyc, cyc_i, y, w_start)
     return hist, cyc, y, stats
 
