@@ -488,7 +488,7 @@ def _close_cycle(cyc, c, y, w_start):
 
 @numba.njit(cache=True)
 def _history_rows(n_cycles, grid_per_cycle, store_mask, n_ch=N_CH):
-    """The history array (stored cycles' grid points x ``n_ch`` channels) and each cycle's first row (-1: not stored)."""
+    """The history array (stored cycles' grid points x ``n_ch`` channels) and each cycle's first row (-1: none)."""
     store_row = np.full(n_cycles, -1, dtype=np.int64)
     r = 0
     for c in range(n_cycles):

@@ -35,7 +35,7 @@ import math
 import numba
 import numpy as np
 
-from pistones.models.equations import (I_A, I_C, I_CT, I_INV_LS, I_KT, I_LS, N_OUT_FILM, O_F_FRIC,
+from pistones.models.equations import (I_A, I_LS, N_OUT_FILM, O_F_FRIC,
                                        O_H_MIN_ATS, O_H_MIN_TS, O_POWER, O_W_ATS, O_W_TS,
                                        equivalent_corner_loads, evaluate_film, evaluate_given_loads)
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
@@ -45,7 +45,11 @@ from pistones.models.film.skirt import (FP_A, FP_C, FP_DERIV, FP_HALF_ARC, FP_LS
                                         OUT_F_FRIC, OUT_F_LAT, OUT_ITER_ATS, OUT_ITER_TS, OUT_M_ATS, OUT_M_PIN,
                                         OUT_M_TS, OUT_W_ATS, OUT_W_TS)
 
-from pistones.analysis.backends.ode.integrator import CHANNELS, CYCLE_FIELDS, N_MECH
+from pistones.analysis.backends.ode.integrator import (C_ONSETS, C_PEN, CHANNELS, CYCLE_FIELDS, N_CH as N_CH_DRY,
+                                                       N_MECH, S_ACCEPTED, S_REJECTED, S_STATUS, STATS,
+                                                       _accumulate_motion, _close_cycle, _ends_cycle, _grid_fraction,
+                                                       _grid_stop, _history_rows, _new_cycle_metrics, _next_step,
+                                                       _open_cycle, _store_point)
 from pistones.analysis.backends.ode.stiff import (N_STAGES, error_norm, factor_w, finish, hermite, stage_solve,
                                                   stage_state, step_factor)
 
@@ -65,12 +69,18 @@ CYCLE_FIELDS_WET = CYCLE_FIELDS + ("min_film_thickness", "min_film_ts", "min_fil
 N_CYC = len(CYCLE_FIELDS_WET)
 _F_MIN, _F_MIN_TS, _F_MIN_ATS, _F_POWER = range(len(CYCLE_FIELDS), N_CYC)
 
+#: entries of the statistics array :func:`integrate_wet` returns (the first three as the dry :data:`.integrator.STATS`)
+STATS_WET = STATS[:3] + ("film_solves", "jacobians")
+S_FILM, S_JAC = 3, 4
+
 #: status codes beyond the dry integrator's (0 success, -1 steps, -2 underflow, -3 non-finite)
 STATUS_WET = {-4: "film solver did not settle", -5: "film collapse (nominal overlap deeper than the clearance)",
               -6: "singular iteration matrix"}
 
 #: interpolated load slots (film output index): lateral force, moment, friction, side loads and moments
 _LOADS = (OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_W_TS, OUT_W_ATS, OUT_M_TS, OUT_M_ATS)
+#: kernel output slots of the history's film channels (after the dry ones), in ``CHANNELS_WET`` order
+_HIST_FILM = (O_H_MIN_TS, O_H_MIN_ATS, O_W_TS, O_W_ATS, O_F_FRIC)
 
 
 @numba.njit(cache=True)
@@ -153,51 +163,240 @@ def _h_min(FP, e_t, e_b, side):
     return min_film_thickness(psi_c, FP[FP_HALF_ARC], e_t, e_b, FP[FP_C], FP[FP_LS], FP[FP_RF], FP[FP_YC])
 
 
+# ---- stepper: the Rosenbrock-W step and its Jacobian ------------------------------------------------
+
+@numba.njit(cache=True, inline="always")
+def _open_segment(t, y, args, f0, fbase, J, scratch, stats):
+    """A new segment (the pressure table jumps): fresh slope ``f0``, film channels ``fbase`` and full Jacobian."""
+    fout = args[8]
+    rhs(t, y, args, f0, True)
+    for i in range(N_FILM_OUT):
+        fbase[i] = fout[i]
+    jacobian(t, y, f0, fbase, args, J, scratch, True)
+    stats[S_FILM] += 3
+    stats[S_JAC] += 1
+
+
+@numba.njit(cache=True, inline="always")
+def _ros_step(t, y, h, f0, args, J, T, W, piv, K, fs, tmp, ytmp, y_new, err, stats):
+    """One ROS34PW2 step from ``(t, y)`` with slope ``f0``: fills ``y_new`` and the error ``err``.
+
+    Returns False if the iteration matrix ``I - h gamma J`` is singular (nothing is computed then).
+    """
+    if not factor_w(J, h, N_MECH, W, piv):
+        return False
+    stage_solve(0, f0, h, J, T, N_MECH, W, piv, K, tmp)
+    for i in range(1, N_STAGES):
+        ti = stage_state(i, t, y, h, K, ytmp)
+        rhs(ti, ytmp, args, fs, False)
+        stage_solve(i, fs, h, J, T, N_MECH, W, piv, K, tmp)
+    stats[S_FILM] += N_STAGES - 1
+    finish(y, K, y_new, err)
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _step_end(t1, y_new, args, f2, fend, stats):
+    """Slope ``f2`` and film channels ``fend`` at the accepted step's end ``(t1, y_new)``.
+
+    Solved with the film's damping derivatives, which the next Jacobian reads. Returns False if
+    the film solver did not settle on a side.
+    """
+    fout = args[8]
+    rhs(t1, y_new, args, f2, True)
+    stats[S_FILM] += 1
+    if fout[OUT_ITER_TS] < 0.0 or fout[OUT_ITER_ATS] < 0.0:
+        return False
+    for i in range(N_FILM_OUT):
+        fend[i] = fout[i]
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def _advance(y, f0, fbase, y_new, f2, fend):
+    """The accepted step's end becomes the next step's start (state, slope, film channels)."""
+    for i in range(y.shape[0]):
+        y[i] = y_new[i]
+        f0[i] = f2[i]
+    for i in range(N_FILM_OUT):
+        fbase[i] = fend[i]
+
+
+@numba.njit(cache=True, inline="always")
+def _update_jacobian(t, y, f0, fbase, args, J, scratch, since_disp, jac_disp_every, stats):
+    """The next step's Jacobian: velocity columns always, displacement columns every ``jac_disp_every``
+    accepted steps (two film solves); returns the accepted steps since the last displacement update."""
+    since_disp += 1
+    full = since_disp >= jac_disp_every
+    jacobian(t, y, f0, fbase, args, J, scratch, full)
+    if full:
+        stats[S_FILM] += 2
+        stats[S_JAC] += 1
+        return 0
+    return since_disp
+
+
+# ---- per-cycle metrics: the film's pieces ---------------------------------------------------------
+
 @numba.njit(cache=True)
-def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, n_cycles, grid_dt,
-                  grid_per_cycle, eval_mask, store_mask, rtol, atol, h_first, max_step, max_steps,
-                  jac_disp_every=JAC_DISP_EVERY):
-    """Integrate the wet model over the segments (same meaning as :func:`.integrator.integrate`).
+def _new_cycle_metrics_wet(n_cycles, eval_mask):
+    """The dry model's accumulators (:func:`.integrator._new_cycle_metrics`) and the film minima,
+    +inf on evaluated cycles (NaN else, as the other extrema)."""
+    cyc = _new_cycle_metrics(n_cycles, eval_mask, N_CYC)
+    for c in range(n_cycles):
+        if eval_mask[c]:
+            for f in (_F_MIN, _F_MIN_TS, _F_MIN_ATS):
+                cyc[c, f] = np.inf
+    return cyc
+
+
+@numba.njit(cache=True, inline="always")
+def _count_asperity_onsets(h_ts0, h_ats0, h_ts1, h_ats1, e_t1, e_b1, h_asp, cyc, c):
+    """Count the step's impacts in cycle c: a side's minimum film falling below ``h_asp`` (= 4 sigma).
+
+    Differs from the dry :func:`.integrator._count_onsets` (a corner's penetration turning
+    positive): the film has no corners, so the onset is the start of asperity contact on a
+    side, judged at the step ends (the film minima are smooth, no event location), and
+    booked at the top corner (A on TS, B on ATS) if the skirt top is the nearer end to that
+    side at the step's end, else at the bottom (C, D); docs/lubrication.md s.7.
+    """
+    if h_ts0 >= h_asp and h_ts1 < h_asp:
+        cyc[c, C_ONSETS + (0 if e_t1 >= e_b1 else 2)] += 1.0
+    if h_ats0 >= h_asp and h_ats1 < h_asp:
+        cyc[c, C_ONSETS + (1 if e_t1 <= e_b1 else 3)] += 1.0
+
+
+@numba.njit(cache=True, inline="always")
+def _fold_film_minima(cyc, c, h_ts, h_ats):
+    """Fold the two sides' minimum film thickness (m) into cycle c's minima."""
+    cyc[c, _F_MIN_TS] = min(cyc[c, _F_MIN_TS], h_ts)
+    cyc[c, _F_MIN_ATS] = min(cyc[c, _F_MIN_ATS], h_ats)
+
+
+@numba.njit(cache=True, inline="always")
+def _close_cycle_wet(cyc, c, y, w_start, duration, evaluated):
+    """Cycle c's contact work (as the dry :func:`.integrator._close_cycle`), then, if evaluated,
+    its mean friction power (the friction energy's growth over ``duration`` s, W) and minimum film."""
+    _close_cycle(cyc, c, y, w_start)
+    if evaluated:
+        cyc[c, _F_POWER] = (y[10] - w_start[4]) / duration
+        cyc[c, _F_MIN] = min(cyc[c, _F_MIN_TS], cyc[c, _F_MIN_ATS])
+
+
+# ---- the output grid: the film's pieces -------------------------------------------------------------
+
+@numba.njit(cache=True, inline="always")
+def _film_point(tg, yg, s, fbase, fend, P, th0, step, ptab, dptab, off, FP, lg, og):
+    """The kernel outputs at a grid point, in :func:`~pistones.models.equations.evaluate_film`'s layout.
+
+    Differs from the dry grid point's full kernel call: the film is solved only at the step
+    ends, so its loads are interpolated linearly at the step fraction ``s`` and the rows
+    evaluated with them (:func:`evaluate_given_loads`, no film solve). Fills ``og[0:11]``
+    (the corner slots with the equivalent corner loads) and the film channels the history
+    and metrics read (minimum films at the interpolated state, side loads, friction).
+    """
+    q = 0
+    for slot in _LOADS:
+        lg[q] = (1.0 - s) * fbase[slot] + s * fend[slot]
+        q += 1
+    evaluate_given_loads(tg, yg, P, th0, step, ptab, dptab, off, lg[0], lg[1], lg[2], og)
+    og[3], og[4], og[5], og[6] = equivalent_corner_loads(lg[3], lg[4], lg[5], lg[6], P[I_LS], P[I_A])
+    og[O_H_MIN_TS] = _h_min(FP, yg[0], yg[1], 0)
+    og[O_H_MIN_ATS] = _h_min(FP, yg[0], yg[1], 1)
+    og[O_W_TS] = lg[3]
+    og[O_W_ATS] = lg[4]
+    og[O_F_FRIC] = lg[2]
+
+
+@numba.njit(cache=True, inline="always")
+def _accumulate_film_point(cyc, c, yg, og, P):
+    """Fold one evaluated grid point (outputs ``og`` of :func:`_film_point`) into cycle c's metrics.
+
+    The motion's extrema as the dry model (:func:`.integrator._accumulate_motion`); differs
+    in ``max_penetration``: the skirt surface's nominal overlap with the liner ``-min h``
+    (negative while a film remains), since the corners' ``|e| - c`` of the dry model means
+    nothing for the barrel-shaped skirt; and the film minima.
+    """
+    _accumulate_motion(cyc, c, yg, og, P)
+    h_ts = og[O_H_MIN_TS]
+    h_ats = og[O_H_MIN_ATS]
+    cyc[c, C_PEN] = max(cyc[c, C_PEN], -min(h_ts, h_ats))
+    _fold_film_minima(cyc, c, h_ts, h_ats)
+
+
+@numba.njit(cache=True, inline="always")
+def _store_film_point(hist, row, tg, yg, og):
+    """Write one grid point in the order of :data:`CHANNELS_WET`: the dry channels, then the film's."""
+    _store_point(hist, row, tg, yg, og)
+    q = N_CH_DRY
+    for slot in _HIST_FILM:
+        hist[row, q] = og[slot]
+        q += 1
+
+
+@numba.njit(cache=True, inline="always")
+def _film_grid_points(jg, j_end, t, t_new, h, last, y, f0, y_new, f2, fbase, fend, P, th0, step, ptab, dptab, off,
+                      FP, grid_dt, gpc, eval_mask, store_mask, yg, lg, og, cyc, hist, store_row):
+    """Evaluate and store the grid points of the accepted step [t, t_new]; return the next grid index.
+
+    The points as the dry :func:`.integrator._grid_points` takes them (:func:`.integrator._grid_stop`);
+    differs in how a point is evaluated: the state from the cubic Hermite interpolant of the
+    step's ends, the outputs from :func:`_film_point`.
+    """
+    j_stop = _grid_stop(jg, j_end, t_new, last, grid_dt)
+    for j in range(jg, j_stop):
+        gc = j // gpc
+        if eval_mask[gc] or store_mask[gc]:
+            tg = j * grid_dt
+            s = _grid_fraction(tg, t, h)
+            hermite(y, f0, y_new, f2, h, s, N_MECH, yg)
+            _film_point(tg, yg, s, fbase, fend, P, th0, step, ptab, dptab, off, FP, lg, og)
+            if eval_mask[gc]:
+                _accumulate_film_point(cyc, gc, yg, og, P)
+            if store_mask[gc]:
+                _store_film_point(hist, store_row[gc] + j - gc * gpc, tg, yg, og)
+    return j_stop
+
+
+# ---- the driver ---------------------------------------------------------------------------------------
+
+@numba.njit(cache=True)
+def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
+    """Integrate the wet model over the schedule's segments; return (history, cycle_metrics, y_end, stats).
+
+    Parameters
+    ----------
+    y0 : float array, shape (N_STATE,)
+        Initial state (m, m, rad, their rates, the four work integrals and the friction energy, J).
+    args : tuple
+        Packed parameters, pressure table and film vectors (:func:`make_args`); its offset
+        slot is set segment by segment.
+    schedule : .integrator.Schedule
+        Segments and output grid (:func:`.integrator.cycle_schedule`), as for the dry model.
+    options : .integrator.Options
+        Tolerances (the error control reads the six mechanical states), step limits and the
+        cycles evaluated / stored, as for the dry model.
+    jac_disp_every : int
+        Accepted steps between updates of the Jacobian's displacement columns (the
+        velocity columns, exact and cheap, are updated every step).
 
     Returns
     -------
     hist : ndarray, shape (n_stored_points, N_CH)     (``CHANNELS_WET``)
-    cyc : ndarray, shape (n_cycles, N_CYC)            (``CYCLE_FIELDS_WET``)
+    cyc : ndarray, shape (n_cycles, N_CYC)            (``CYCLE_FIELDS_WET``; NaN for cycles not evaluated)
     y : ndarray, shape (N_STATE,)
-    jac_disp_every : int
-        Accepted steps between updates of the Jacobian's displacement columns (the
-        velocity columns, exact and cheap, are updated every step).
-    stats : int array [status, accepted, rejected, film solves, displacement-column updates, 0]
-        status as the dry integrator, plus ``STATUS_WET``.
+    stats : int array, entries :data:`STATS_WET`
+        status as the dry integrator (0 success, -1 too many steps, -2 step size underflow,
+        -3 non-finite), plus :data:`STATUS_WET`.
     """
+    # unpacked once: the hot loop then reads plain locals
     P, th0, step, ptab, dptab, ctrl, FP, fwork, fout, out = args
+    seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, n_cycles, grid_dt, gpc = schedule
+    rtol, atol, h_first, max_step, max_steps, eval_mask, store_mask = options
     n = y0.shape[0]
-    n_store = 0
-    for c in range(n_cycles):
-        if store_mask[c]:
-            n_store += grid_per_cycle
-    hist = np.empty((n_store, N_CH))
-    cyc = np.full((n_cycles, N_CYC), np.nan)
-    for c in range(n_cycles):
-        for f in range(5, 9):
-            cyc[c, f] = 0.0
-        if eval_mask[c]:
-            cyc[c, 0] = -np.inf
-            cyc[c, 1] = np.inf
-            cyc[c, 2] = -np.inf
-            cyc[c, 3] = np.inf
-            cyc[c, 4] = -np.inf
-            for f in range(13, 16):
-                cyc[c, f] = 0.0
-            for f in (_F_MIN, _F_MIN_TS, _F_MIN_ATS):
-                cyc[c, f] = np.inf
-    store_row = np.full(n_cycles, -1, dtype=np.int64)
-    r = 0
-    for c in range(n_cycles):
-        if store_mask[c]:
-            store_row[c] = r
-            r += grid_per_cycle
-    w_start = np.zeros(5)
+    hist, store_row = _history_rows(n_cycles, gpc, store_mask, N_CH)
+    cyc = _new_cycle_metrics_wet(n_cycles, eval_mask)
+    w_start = np.zeros(5)          # the four work integrals and the friction energy at the cycle's start
     t_start = 0.0
 
     y = y0.copy()
@@ -219,11 +418,10 @@ def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, 
     yg = np.empty(n)
     og = np.empty(N_OUT_FILM)
     lg = np.empty(len(_LOADS))
-    stats = np.zeros(6, dtype=np.int64)
+    stats = np.zeros(len(STATS_WET), dtype=np.int64)
     h = h_first
     c_cl = FP[FP_C]
     h_asp = LAMBDA_FIT_MAX * FP[FP_SIGMA]
-    ls, a = P[I_LS], P[I_A]
     cur_cycle = -1
     rejected_last = False
 
@@ -234,155 +432,58 @@ def integrate_wet(y0, args, seg_t0, seg_t1, seg_off, seg_cycle, seg_j0, seg_j1, 
         ctrl[0] = seg_off[sgi]
         cyc_i = seg_cycle[sgi]
         if cyc_i != cur_cycle:
-            for q in range(5):
-                w_start[q] = y[6 + q]
+            _open_cycle(w_start, y)
             t_start = t
             cur_cycle = cyc_i
         need_grid = eval_mask[cyc_i] or store_mask[cyc_i]
-        # a new segment (the pressure table jumps): fresh right-hand side and Jacobian
-        rhs(t, y, args, f0, True)
-        stats[3] += 1
-        for i in range(N_FILM_OUT):
-            fbase[i] = fout[i]
-        jacobian(t, y, f0, fbase, args, J, scratch, True)
+        _open_segment(t, y, args, f0, fbase, J, scratch, stats)
         since_disp = 0
-        stats[3] += 2
-        stats[4] += 1
         while t < t_end:
-            if stats[1] + stats[2] >= max_steps:
-                stats[0] = -1
+            h, last, status = _next_step(t, t_end, h, max_step, max_steps, stats)
+            if status != 0:
+                stats[S_STATUS] = status
                 return hist, cyc, y, stats
-            h = min(h, max_step)
-            last = False
-            if t + h >= t_end or t_end - (t + h) < 1e-8 * h:
-                h = t_end - t
-                last = True
-            if h <= 1e-15 * max(abs(t), 1e-3):
-                stats[0] = -2
+            if not _ros_step(t, y, h, f0, args, J, T, W, piv, K, fs, tmp, ytmp, y_new, err, stats):
+                stats[S_STATUS] = -6
                 return hist, cyc, y, stats
-            if not factor_w(J, h, N_MECH, W, piv):
-                stats[0] = -6
-                return hist, cyc, y, stats
-            stage_solve(0, f0, h, J, T, N_MECH, W, piv, K, tmp)
-            for i in range(1, N_STAGES):
-                ti = stage_state(i, t, y, h, K, ytmp)
-                rhs(ti, ytmp, args, fs, False)
-                stage_solve(i, fs, h, J, T, N_MECH, W, piv, K, tmp)
-            stats[3] += N_STAGES - 1
-            finish(y, K, y_new, err)
             en = error_norm(err, y, y_new, N_MECH, rtol, atol)
             if not math.isfinite(en):
                 if h < 1e-14:
-                    stats[0] = -3
+                    stats[S_STATUS] = -3
                     return hist, cyc, y, stats
                 h *= 0.2
-                stats[2] += 1
+                stats[S_REJECTED] += 1
                 continue
             if en > 1.0:
                 rejected_last = True
                 h *= step_factor(en)
-                stats[2] += 1
+                stats[S_REJECTED] += 1
                 continue
-            # ---- accepted: the end's slope (with the film's damping derivatives, for the next Jacobian)
-            rhs(t + h, y_new, args, f2, True)
-            stats[3] += 1
-            if fout[OUT_ITER_TS] < 0.0 or fout[OUT_ITER_ATS] < 0.0:
-                stats[0] = -4
+            # ---- accepted
+            if not _step_end(t + h, y_new, args, f2, fend, stats):
+                stats[S_STATUS] = -4
                 return hist, cyc, y, stats
-            for i in range(N_FILM_OUT):
-                fend[i] = fout[i]
             t_new = t_end if last else t + h
-            h_ts0 = _h_min(FP, y[0], y[1], 0)
-            h_ats0 = _h_min(FP, y[0], y[1], 1)
             h_ts1 = _h_min(FP, y_new[0], y_new[1], 0)
             h_ats1 = _h_min(FP, y_new[0], y_new[1], 1)
             if min(h_ts1, h_ats1) < -c_cl:
-                stats[0] = -5
+                stats[S_STATUS] = -5
                 return hist, cyc, y, stats
-            # asperity-contact onsets; top corner if the skirt top is nearer that side
-            if h_ts0 >= h_asp and h_ts1 < h_asp:
-                cyc[cyc_i, 5 if y_new[0] >= y_new[1] else 7] += 1.0
-            if h_ats0 >= h_asp and h_ats1 < h_asp:
-                cyc[cyc_i, 6 if y_new[0] <= y_new[1] else 8] += 1.0
+            _count_asperity_onsets(_h_min(FP, y[0], y[1], 0), _h_min(FP, y[0], y[1], 1), h_ts1, h_ats1,
+                                   y_new[0], y_new[1], h_asp, cyc, cyc_i)
             if eval_mask[cyc_i]:
-                cyc[cyc_i, _F_MIN_TS] = min(cyc[cyc_i, _F_MIN_TS], h_ts1)
-                cyc[cyc_i, _F_MIN_ATS] = min(cyc[cyc_i, _F_MIN_ATS], h_ats1)
-            # ---- output grid points up to t_new
-            while need_grid and jg < seg_j1[sgi]:
-                tg = jg * grid_dt
-                if tg > t_new and not last:
-                    break
-                gc = jg // grid_per_cycle
-                if eval_mask[gc] or store_mask[gc]:
-                    s = (tg - t) / h if h > 0.0 else 0.0
-                    s = min(1.0, max(0.0, s))
-                    hermite(y, f0, y_new, f2, h, s, N_MECH, yg)
-                    q = 0
-                    for slot in _LOADS:
-                        lg[q] = (1.0 - s) * fbase[slot] + s * fend[slot]
-                        q += 1
-                    evaluate_given_loads(tg, yg, P, th0, step, ptab, dptab, ctrl[0], lg[0], lg[1], lg[2], og)
-                    fA, fB, fC, fD = equivalent_corner_loads(lg[3], lg[4], lg[5], lg[6], ls, a)
-                    hts = _h_min(FP, yg[0], yg[1], 0)
-                    hats = _h_min(FP, yg[0], yg[1], 1)
-                    if eval_mask[gc]:
-                        cyc[gc, 0] = max(cyc[gc, 0], og[0])
-                        cyc[gc, 1] = min(cyc[gc, 1], og[0])
-                        cyc[gc, 2] = max(cyc[gc, 2], og[1])
-                        cyc[gc, 3] = min(cyc[gc, 3], og[1])
-                        # the skirt surface's nominal overlap with the liner (negative: a film remains);
-                        # the corners' |e| - c of the dry model means nothing for the barrel-shaped skirt
-                        cyc[gc, 4] = max(cyc[gc, 4], -min(hts, hats))
-                        rel = yg[2] - (yg[0] - yg[1]) * P[I_INV_LS]
-                        rel_rate = yg[5] - (yg[3] - yg[4]) * P[I_INV_LS]
-                        cyc[gc, 13] = max(cyc[gc, 13], abs(yg[2]))
-                        cyc[gc, 14] = max(cyc[gc, 14], abs(P[I_KT] * rel * rel * rel))
-                        cyc[gc, 15] = max(cyc[gc, 15], abs(P[I_CT] * rel_rate))
-                        cyc[gc, _F_MIN_TS] = min(cyc[gc, _F_MIN_TS], hts)
-                        cyc[gc, _F_MIN_ATS] = min(cyc[gc, _F_MIN_ATS], hats)
-                    if store_mask[gc]:
-                        row = store_row[gc] + jg - gc * grid_per_cycle
-                        hist[row, 0] = tg
-                        for i in range(6):
-                            hist[row, 1 + i] = yg[i]
-                        hist[row, 7] = og[0]
-                        hist[row, 8] = og[1]
-                        hist[row, 9] = og[2]
-                        hist[row, 10] = fA
-                        hist[row, 11] = fB
-                        hist[row, 12] = fC
-                        hist[row, 13] = fD
-                        hist[row, 14] = og[7]
-                        hist[row, 15] = og[8]
-                        hist[row, 16] = og[9]
-                        hist[row, 17] = og[10]
-                        hist[row, 18] = hts
-                        hist[row, 19] = hats
-                        hist[row, 20] = lg[3]
-                        hist[row, 21] = lg[4]
-                        hist[row, 22] = lg[2]
-                jg += 1
-            for i in range(n):
-                y[i] = y_new[i]
-                f0[i] = f2[i]
-            for i in range(N_FILM_OUT):
-                fbase[i] = fend[i]
+                _fold_film_minima(cyc, cyc_i, h_ts1, h_ats1)
+            if need_grid:
+                jg = _film_grid_points(jg, seg_j1[sgi], t, t_new, h, last, y, f0, y_new, f2, fbase, fend, P, th0,
+                                       step, ptab, dptab, ctrl[0], FP, grid_dt, gpc, eval_mask, store_mask, yg, lg,
+                                       og, cyc, hist, store_row)
+            _advance(y, f0, fbase, y_new, f2, fend)
             t = t_new
-            stats[1] += 1
+            stats[S_ACCEPTED] += 1
             h *= min(1.0, step_factor(en)) if rejected_last else step_factor(en)
             rejected_last = False
             if t < t_end:
-                since_disp += 1
-                full = since_disp >= jac_disp_every
-                jacobian(t, y, f0, fbase, args, J, scratch, full)
-                if full:
-                    since_disp = 0
-                    stats[3] += 2
-                    stats[4] += 1
-        if sgi == seg_t0.shape[0] - 1 or seg_cycle[sgi + 1] != cyc_i:
-            for q in range(4):
-                cyc[cyc_i, 9 + q] = y[6 + q] - w_start[q]
-            if eval_mask[cyc_i]:
-                cyc[cyc_i, _F_POWER] = (y[10] - w_start[4]) / (t - t_start)
-                cyc[cyc_i, _F_MIN] = min(cyc[cyc_i, _F_MIN_TS], cyc[cyc_i, _F_MIN_ATS])
+                since_disp = _update_jacobian(t, y, f0, fbase, args, J, scratch, since_disp, jac_disp_every, stats)
+        if _ends_cycle(seg_cycle, sgi):
+            _close_cycle_wet(cyc, cyc_i, y, w_start, t - t_start, eval_mask[cyc_i])
     return hist, cyc, y, stats

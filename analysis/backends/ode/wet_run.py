@@ -24,7 +24,8 @@ from pistones.models.pressure import PressureTable
 
 from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.ode import wet
-from pistones.analysis.backends.ode.run import MAX_STEPS_PER_CYCLE, _cycle_dataset, cycle_masks, pressure_table
+from pistones.analysis.backends.ode.run import (MAX_STEPS_PER_CYCLE, _blank_incomplete, _cycle_dataset, cycle_masks,
+                                                pressure_table)
 from pistones.analysis.backends.result import VARIABLE_UNITS, SimulationResult
 from pistones.analysis.provenance import history_attributes
 
@@ -43,28 +44,34 @@ def _warm():
     p = default_params().with_values({"contact.model": "reynolds", "run.cycles": 1, "run.stat_cycles": 1})
     tab = pressure_table(p)
     s = ode.cycle_schedule(p, tab, 1)
+    # one segment of 1 us with no grid points: compiles everything, integrates next to nothing
+    one_seg = s._replace(seg_t0=s.seg_t0[:1], seg_t1=s.seg_t0[:1] + 1e-6, seg_off=s.seg_off[:1],
+                         seg_cycle=s.seg_cycle[:1], seg_j0=s.seg_j0[:1], seg_j1=s.seg_j0[:1], n_cycles=1)
     FP = pack_film_params(p)
     args = wet.make_args(pack_params(p, True), tab, FP, film_work(FP))
     one = np.ones(1, np.bool_)
-    wet.integrate_wet(np.zeros(wet.N_STATE), args, s.seg_t0[:1], s.seg_t0[:1] + 1e-6, s.seg_off[:1], s.seg_cycle[:1],
-                      s.seg_j0[:1], s.seg_j0[:1], 1, s.grid_dt, s.grid_per_cycle, one, one, 1e-6,
-                      ode.atol_vector(p, 0.0), 1e-7, 1e-5, 100)
+    wet.integrate_wet(np.zeros(wet.N_STATE), args, one_seg, ode.Options(1e-6, ode.atol_vector(p, 0.0), 1e-7, 1e-5, 100,
+                                                                         one, one))
 
 
 def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, y0=None,
             rtol=None, atol=None):
-    """The raw integration (history array, cycle array, end state, stats) of a wet run."""
+    """The raw integration of a wet run: :func:`.wet.integrate_wet`'s (history array, cycle array, end state, stats).
+
+    ``schedule`` is an :class:`.integrator.Schedule` (:func:`.integrator.cycle_schedule`);
+    ``eval_mask`` / ``keep_mask`` the cycles evaluated / stored; ``y0`` the initial state
+    (zero by default); ``rtol`` / ``atol`` override ``solver.rtol`` / ``solver.atol``.
+    """
     P = pack_params(params, nes)
     FP = pack_film_params(params)
     args = wet.make_args(P, table, FP, film_work(FP))
     atol_v = ode.atol_vector(params if atol is None else params.with_values({"solver.atol": atol}), 0.0)
     rtol = params.solver.rtol if rtol is None else rtol
     max_step = wet.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
-    s = schedule
     y = np.zeros(wet.N_STATE) if y0 is None else np.asarray(y0, dtype=float)
-    return wet.integrate_wet(y, args, s.seg_t0, s.seg_t1, s.seg_off, s.seg_cycle, s.seg_j0, s.seg_j1, s.n_cycles,
-                             s.grid_dt, s.grid_per_cycle, eval_mask, keep_mask, rtol, atol_v, 1e-3 * max_step,
-                             max_step, MAX_STEPS_PER_CYCLE * s.n_cycles)
+    options = ode.Options(rtol=rtol, atol=atol_v, h_first=1e-3 * max_step, max_step=max_step,
+                          max_steps=MAX_STEPS_PER_CYCLE * schedule.n_cycles, eval_mask=eval_mask, store_mask=keep_mask)
+    return wet.integrate_wet(y, args, schedule, options)
 
 
 def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", evaluate: str = "all",
@@ -85,8 +92,9 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     hist, cyc, _, stats = run_wet(params, nes=nes, schedule=sched, eval_mask=eval_mask, keep_mask=keep_mask,
                                   table=table)
     solve_s = time.perf_counter() - t0
-    status = int(stats[0])
+    status = int(stats[wet.S_STATUS])
     if status != 0:
+        # the dry run's blanking: the wet cycle fields extend the dry ones ("et_ts" in the same column)
         hist, cyc = _blank_incomplete(hist, cyc, keep_mask, sched.grid_per_cycle, sched.grid_dt)
     history = _history(hist, keep_mask, sched, params)
     cycle_metrics = _cycle_dataset(cyc, eval_mask, nes, fields=wet.CYCLE_FIELDS_WET,
@@ -100,23 +108,10 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     return SimulationResult(
         params=params, nes=nes, backend="ode", history=history, cycle_metrics=cycle_metrics,
         success=status == 0, message=_STATUS.get(status, f"status {status}"), solve_s=solve_s,
-        stats={"integrator": "rosenbrock-w", "steps": int(stats[1]), "rejected": int(stats[2]),
-               "film_solves": int(stats[3]), "jacobians": int(stats[4])},
+        stats={"integrator": "rosenbrock-w", "steps": int(stats[wet.S_ACCEPTED]),
+               "rejected": int(stats[wet.S_REJECTED]), "film_solves": int(stats[wet.S_FILM]),
+               "jacobians": int(stats[wet.S_JAC])},
         pressure_source=table.source)
-
-
-def _blank_incomplete(hist, cyc, keep_mask, grid_per_cycle, grid_dt):
-    """NaN for every cycle a failed run did not finish (as the dry run does)."""
-    done = np.isfinite(cyc[:, wet.CYCLE_FIELDS_WET.index("et_ts")])
-    cyc = cyc.copy()
-    cyc[~done, :] = np.nan
-    hist = hist.copy()
-    for row, c in enumerate(np.flatnonzero(keep_mask)):
-        if not done[c]:
-            sl = slice(row * grid_per_cycle, (row + 1) * grid_per_cycle)
-            hist[sl, :] = np.nan
-            hist[sl, 0] = (c * grid_per_cycle + np.arange(grid_per_cycle)) * grid_dt
-    return hist, cyc
 
 
 def _history(hist, keep_mask, sched, params) -> xr.Dataset | None:
