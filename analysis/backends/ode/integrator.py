@@ -22,8 +22,14 @@ loading-only parts (``d' > 0``). They do not enter the error norm.
 pieces, inlined into it: the stepper (:func:`_rk_step`, :func:`_error_norm`,
 :func:`_step_factor`), event location (:func:`_first_switch`, :func:`_redo_to_switch`),
 per-cycle metrics (:func:`_new_cycle_metrics`, :func:`_count_onsets`,
-:func:`_accumulate_point`, :func:`_close_cycle`) and storage on the output grid
-(:func:`_history_rows`, :func:`_grid_points`, :func:`_store_point`).
+:func:`_accumulate_point`, :func:`_open_cycle`, :func:`_ends_cycle`, :func:`_close_cycle`),
+storage on the output grid (:func:`_history_rows`, :func:`_grid_points`, :func:`_grid_stop`,
+:func:`_grid_fraction`, :func:`_store_point`) and the step loop's bookkeeping
+(:func:`_next_step`, :func:`_reject_nonfinite`). The wet integrator
+(:func:`.wet.integrate_wet`) reads the same :class:`Schedule` and :class:`Options` and
+reuses the bookkeeping pieces (step guard, grid walk, history rows, cycle open / close,
+:func:`_accumulate_motion`, :func:`_store_point`), so a change to one of them changes
+both models: check both stay bit-identical.
 """
 from __future__ import annotations
 
@@ -583,6 +589,20 @@ def _next_step(t, t_end, h, max_step, max_steps, stats):
     return h, last, 0
 
 
+@numba.njit(cache=True, inline="always")
+def _reject_nonfinite(h, stats):
+    """A step whose error estimate is not finite: rejected, retried at a fifth of its size; ``(h, stop)``.
+
+    ``stop`` (status -3 set in ``stats``) once the step is below 1e-14 s: the state itself
+    has gone non-finite, no smaller step will help.
+    """
+    if h < 1e-14:
+        stats[S_STATUS] = -3
+        return h, True
+    stats[S_REJECTED] += 1
+    return h * 0.2, False
+
+
 # ---- the driver ---------------------------------------------------------------------------------
 
 @numba.njit(cache=True)
@@ -658,11 +678,9 @@ def integrate(y0, P, pressure, schedule, options):
             stats[S_FEV] += 6
             err = _error_norm(y, y_new, K, h, rtol, atol)
             if not math.isfinite(err):
-                if h < 1e-14:
-                    stats[S_STATUS] = -3
+                h, stop = _reject_nonfinite(h, stats)
+                if stop:
                     return hist, cyc, y, stats
-                h *= 0.2
-                stats[S_REJECTED] += 1
                 rejected_last = True
                 continue
             log_err = math.log(err) if err > 0.0 else -1e300

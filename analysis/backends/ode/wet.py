@@ -27,6 +27,16 @@ the interpolation error against full film solves at the grid points.
 minimum film falling below ``4 sigma`` (where Greenwood-Tripp load begins) between two step
 ends; it counts at the top corner (A on TS, B on ATS) if the skirt top is the nearer end to
 that side, else at the bottom (C, D).
+
+:func:`integrate_wet` reads the dry integrator's :class:`~.integrator.Schedule` and
+:class:`~.integrator.Options` records and drives compiled pieces as :func:`.integrator.integrate`
+does, reusing the dry ones where the logic is the same (step-size guard, grid walk,
+history rows, motion extrema, work integrals, cycle bookkeeping). The wet pieces: the
+stepper (:func:`_open_segment`, :func:`_ros_step`, :func:`_step_end`, :func:`_advance`,
+:func:`_update_jacobian`), per-cycle metrics (:func:`_new_cycle_metrics_wet`,
+:func:`_count_asperity_onsets`, :func:`_fold_film_minima`, :func:`_close_cycle_wet`) and
+the output grid (:func:`_film_grid_points`, :func:`_film_point`,
+:func:`_accumulate_film_point`, :func:`_store_film_point`).
 """
 from __future__ import annotations
 
@@ -49,7 +59,7 @@ from pistones.analysis.backends.ode.integrator import (C_ONSETS, C_PEN, CHANNELS
                                                        N_MECH, S_ACCEPTED, S_REJECTED, S_STATUS, STATS,
                                                        _accumulate_motion, _close_cycle, _ends_cycle, _grid_fraction,
                                                        _grid_stop, _history_rows, _new_cycle_metrics, _next_step,
-                                                       _open_cycle, _store_point)
+                                                       _open_cycle, _reject_nonfinite, _store_point)
 from pistones.analysis.backends.ode.stiff import (N_STAGES, error_norm, factor_w, finish, hermite, stage_solve,
                                                   stage_state, step_factor)
 
@@ -448,11 +458,9 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
                 return hist, cyc, y, stats
             en = error_norm(err, y, y_new, N_MECH, rtol, atol)
             if not math.isfinite(en):
-                if h < 1e-14:
-                    stats[S_STATUS] = -3
+                h, stop = _reject_nonfinite(h, stats)
+                if stop:
                     return hist, cyc, y, stats
-                h *= 0.2
-                stats[S_REJECTED] += 1
                 continue
             if en > 1.0:
                 rejected_last = True
