@@ -1,6 +1,6 @@
 """Benchmark: cost of the skirt film kernel per call and the projected 60-cycle wet run.
 
-Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kernel] [--no-wet]
+Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kernel] [--no-wet] [--write]
 
 - Baseline, measured in the same process: the dry 60-cycle 3-DOF direct-ODE run
   (``simulate(params, nes=True)``), its wall time and its right-hand-side evaluations.
@@ -76,20 +76,33 @@ def squeeze_damping(params, states, n=60):
     return np.array(c)
 
 
+_LINES: list[str] = []
+
+
+def say(s=""):
+    """Print a result line and keep it for the docs/benchmarks.md block."""
+    print(s, flush=True)
+    _LINES.append(s)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--evaluations", type=float, default=4e5, help="RHS evaluations of a wet 60-cycle run (assumed)")
     ap.add_argument("--passes", type=int, default=3, help="passes over the cycle's states")
     ap.add_argument("--no-kernel", action="store_true", help="skip the per-call kernel timings and projections")
     ap.add_argument("--no-wet", action="store_true", help="skip the coupled 60-cycle wet run")
+    ap.add_argument("--write", action="store_true",
+                    help="replace the bench_film block of docs/benchmarks.md with this run's lines")
     args = ap.parse_args(argv)
+    import sys
+    command = "python scripts/bench_film.py " + " ".join(argv if argv is not None else sys.argv[1:])
 
     params = default_params()
     warm_up()
     dry = simulate(params, nes=True, store="default", evaluate="stats")
     t_dry, fev = dry.solve_s, dry.stats["fev"]
     t_eval = t_dry / fev
-    print(f"baseline: dry 3-DOF 60 cycles {t_dry:.3f} s, {fev} RHS evaluations, {1e6 * t_eval:.3f} us/evaluation")
+    say(f"baseline: dry 3-DOF 60 cycles {t_dry:.3f} s, {fev} RHS evaluations, {1e6 * t_eval:.3f} us/evaluation")
 
     h = dry.history
     first = h.isel(crank_angle_deg=h["cycle"].values == 1)
@@ -97,7 +110,7 @@ def main(argv=None):
     states = np.ascontiguousarray(np.column_stack([
         np.clip(first["e_t"].values, -lim, lim), np.clip(first["e_b"].values, -lim, lim),
         first["e_t_dot"].values, first["e_b_dot"].values, first["x_pin_dot"].values]))
-    print(f"film states: {states.shape[0]} (first cycle, every 0.1 deg)")
+    say(f"film states: {states.shape[0]} (first cycle, every 0.1 deg)")
 
     # (label, grid, state stride: the fine grids are timed on every 10th state only)
     rows = [("reduced (default 8x16 + Richardson 4x8)", {}, 1),
@@ -109,13 +122,13 @@ def main(argv=None):
     if not args.no_kernel:
         bare, idle_us = bare_us_per_attempt(params)
         scale = idle_us / bare
-        print(f"bare DOPRI baseline: {bare:.2f} us CPU/attempt -> idle-machine scale {scale:.3f}")
+        say(f"bare DOPRI baseline: {bare:.2f} us CPU/attempt -> idle-machine scale {scale:.3f}")
     for label, grid, stride in ([] if args.no_kernel else rows):
         t = time_kernel(params, np.ascontiguousarray(states[::stride]), args.passes, **grid)
         for n_eval, what in ((args.evaluations, "assumed"), (fev, "dry count")):
             proj = n_eval * (t + t_eval)
             ratio = proj / t_dry
-            print(f"{label:42s} {1e6 * t:8.1f} us/call | {what:9s} {n_eval:9.3g} evals: "
+            say(f"{label:42s} {1e6 * t:8.1f} us/call | {what:9s} {n_eval:9.3g} evals: "
                   f"{proj:8.1f} s here = {ratio:7.1f} x dry -> ~{proj * scale:7.1f} s idle")
 
     c = squeeze_damping(params, states)
@@ -123,22 +136,31 @@ def main(argv=None):
     c_pos = c[c > 0]
     if c_pos.size:
         dt = 3.3 * m / c_pos
-        print(f"squeeze damping c = -dF_lat/de': median {np.median(c_pos):.3g}, max {c_pos.max():.3g} N s/m "
+        say(f"squeeze damping c = -dF_lat/de': median {np.median(c_pos):.3g}, max {c_pos.max():.3g} N s/m "
               f"-> explicit DOPRI5 step <= 3.3 m/c: median {np.median(dt):.3g} s, min {dt.min():.3g} s "
               f"(cycle {params.engine.cycle_time:.3g} s)")
 
 
     if not args.no_wet:
         time_wet_run(params, t_dry)
+    if args.write:
+        _bench_speed().write_section(_LINES, command.strip(), name="bench_film",
+                                     title="The lubricated skirt's 60-cycle wet run, issue 16 (scripts/bench_film.py)")
 
 
-def bare_us_per_attempt(params, repeat=3):
-    """CPU us per attempt of scripts/bench_speed.py's bare Dormand-Prince loop (best of ``repeat``)."""
+def _bench_speed():
+    """scripts/bench_speed.py as a module (its bare loop and its docs writer)."""
     import importlib.util
     from pathlib import Path
     spec = importlib.util.spec_from_file_location("bench_speed", Path(__file__).with_name("bench_speed.py"))
     bs = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bs)
+    return bs
+
+
+def bare_us_per_attempt(params, repeat=3):
+    """CPU us per attempt of scripts/bench_speed.py's bare Dormand-Prince loop (best of ``repeat``)."""
+    bs = _bench_speed()
     args = bs.bare_args(params, True)
     bs.bare_dopri(*args[:6], args[6][:1], args[6][:1] + 1e-4, *args[8:])     # compile / load
     best = math.inf
@@ -162,13 +184,13 @@ def time_wet_run(params, t_dry):
     after, _ = bare_us_per_attempt(params)
     ratio = res.solve_s / t_dry
     st = res.stats
-    print(f"wet: 3-DOF 60 cycles {res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
+    say(f"wet: 3-DOF 60 cycles {res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
           f"{st['rejected']} rejected, {st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us "
           f"each) = {ratio:.1f} x dry; rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")
     mean = 0.5 * (before + after)
     norm = cpu * idle_us / mean
     lo, hi = cpu * idle_us / max(before, after), cpu * idle_us / min(before, after)
-    print(f"    bare DOPRI baseline: {before:.2f} us CPU/attempt before, {after:.2f} after -> normalised to the idle "
+    say(f"    bare DOPRI baseline: {before:.2f} us CPU/attempt before, {after:.2f} after -> normalised to the idle "
           f"machine ({idle_us} us/attempt): {norm:.1f} s [{lo:.1f}, {hi:.1f}] -> {norm / TARGET_WET_S:.2f}x the "
           f"{TARGET_WET_S:g} s target ({'met' if hi <= TARGET_WET_S else 'not met' if lo > TARGET_WET_S else 'undecided'})")
     return res

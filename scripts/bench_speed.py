@@ -210,17 +210,18 @@ def git_commit() -> str:
         return "unknown"
 
 
-def write_section(lines, command):
+def write_section(lines, command, name="bench_speed", title="Speed targets of issue 13 (scripts/bench_speed.py)"):
+    """Replace (or append) the generated block ``name`` of docs/benchmarks.md with ``lines``."""
     doc = ROOT / "docs" / "benchmarks.md"
     text = doc.read_text(encoding="utf-8") if doc.exists() else "# Benchmarks\n"
     load = " ".join(f"{x:.1f}" for x in __import__("os").getloadavg())
     body = "\n".join([
-        "<!-- bench_speed:begin (written by scripts/bench_speed.py; edit the script, not this block) -->",
-        "## Speed targets of issue 13 (scripts/bench_speed.py)", "",
+        f"<!-- {name}:begin (written by scripts/{name}.py; edit the script, not this block) -->",
+        f"### {title}", "",
         f"`{command}` at commit `{git_commit()}`, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
         f"load average {load} on {__import__('os').cpu_count()} cores:", "", "```", *lines, "```",
-        "<!-- bench_speed:end -->"])
-    pat = re.compile(r"<!-- bench_speed:begin.*?<!-- bench_speed:end -->", re.S)
+        f"<!-- {name}:end -->"])
+    pat = re.compile(rf"<!-- {name}:begin.*?<!-- {name}:end -->", re.S)
     text = pat.sub(lambda _: body, text) if pat.search(text) else text.rstrip("\n") + "\n\n" + body + "\n"
     doc.write_text(text, encoding="utf-8")
 

@@ -461,6 +461,7 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
                 h, stop = _reject_nonfinite(h, stats)
                 if stop:
                     return hist, cyc, y, stats
+                rejected_last = True        # as the dry loop: no step growth right after a rejection
                 continue
             if en > 1.0:
                 rejected_last = True
