@@ -58,6 +58,8 @@ IDLE_BARE_US = 0.52
 TARGET_ODE_S = 0.1
 TARGET_SWEEP_S = 60.0
 TARGET_EXUDYN_S = 2.0
+#: Exudyn's generalized-alpha step on a one-body system on the idle machine (issue 13), us
+IDLE_ONE_BODY_GA_US = (0.5, 1.2)
 FULL_GRID_RUNS = 1 + 1323
 
 
@@ -293,12 +295,18 @@ def main(argv=None) -> int:
             say("[3] Exudyn: scripts/bench_exudyn.py has no measure(cycles) yet; skipped")
         else:
             ex = float(res["solve_s"])
-            # the same wall-clock normalisation as the sweep (Exudyn's time is wall time)
+            comp = next(r for r in res["rows"] if r["run"].startswith("Exudyn components"))
+            # two scalings, because Exudyn's C++ and the numba code do not slow down alike under
+            # load: by the numba bare loop (as the sweep), and by Exudyn's own one-body GA step
+            # against its quiet-machine cost (0.5-1.2 us, issue 13); the target needs both
             exn = ex * IDLE_BARE_US / bare_us_wall
+            lo, hi = (ex * q / comp["baseline_us_per_step"] for q in IDLE_ONE_BODY_GA_US)
+            met = max(exn, hi) <= TARGET_EXUDYN_S
             say(f"[3] Exudyn 3-DOF {p.run.cycles} cycles, component model (default): solve {ex:.2f} s, "
-                f"{ex / ode_s[True][0]:.0f}x the direct ODE; normalised to the idle machine {exn:.1f} s -> "
-                f"{exn / TARGET_EXUDYN_S:.2f}x the {TARGET_EXUDYN_S:g} s target "
-                f"({'met' if exn <= TARGET_EXUDYN_S else 'not met'})")
+                f"{ex / ode_s[True][0]:.0f}x the direct ODE; normalised to the idle machine by the bare loop "
+                f"{exn:.1f} s, by Exudyn's one-body GA step ({IDLE_ONE_BODY_GA_US[0]}-{IDLE_ONE_BODY_GA_US[1]} us idle) "
+                f"{lo:.1f}-{hi:.1f} s -> up to {max(exn, hi) / TARGET_EXUDYN_S:.1f}x the {TARGET_EXUDYN_S:g} s target "
+                f"({'met' if met else 'not met'})")
             for row in res["rows"]:
                 if "us_per_step" in row:
                     say(f"    {row['run']}: {row['solve_s']:.2f} s, {row['steps']} steps, {row['us_per_step']:.1f} "

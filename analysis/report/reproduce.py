@@ -310,7 +310,9 @@ def _wet_claim(lub: dict | None) -> tuple[str, str]:
     n = len(lub.get("rows") or [])
     why = f"{n} designs, each against its own baseline; " + "; ".join(parts)
     pl = summ["wet"].get("power_loss_change") or {}
-    why += f"; friction power rises significantly wet at {pl.get('better', 0)} of {pl.get('n', 0)}"
+    # "rise" (pistones.lubrication/1 summaries written before it existed counted rises as "better")
+    rises = pl["rise"] if "rise" in pl else pl.get("better", 0)
+    why += f"; friction power rises significantly wet at {rises} of {pl.get('n', 0)}"
     if not had:
         return "not testable", why + " (no design improves the dry skirt significantly)"
     return ("yes" if held == had else "partly" if held else "no"), why

@@ -187,19 +187,30 @@ def _min_film(point) -> float | None:
     return float(np.nanmin(h)) if np.isfinite(h).any() else None
 
 
+def _merit(g: str, significance: int) -> int:
+    """+1 better, -1 worse, 0 neither: an improvement's significance, or minus a friction change's
+    (``power_loss_change`` > 0 is a rise in friction power, which is worse)."""
+    return -significance if g == "power_loss_change" else significance
+
+
 def _summary(rows) -> dict[str, Any]:
+    """Per contact model and criterion: designs better / worse / neither (for the friction power
+    also ``rise`` and ``fall``); per criterion where the two contact models agree."""
     out: dict[str, Any] = {}
     for lab in CONTACTS:
         per = {}
         for g in (*GROUPS, "power_loss_change"):
             sig = [r[lab][g]["significance"] for r in rows if r[lab]["status"] == "ok" and r[lab].get(g)]
-            per[g] = {"better": sum(s > 0 for s in sig), "worse": sum(s < 0 for s in sig),
-                      "neither": sum(s == 0 for s in sig), "n": len(sig)}
+            merit = [_merit(g, s) for s in sig]
+            per[g] = {"better": sum(m > 0 for m in merit), "worse": sum(m < 0 for m in merit),
+                      "neither": sum(m == 0 for m in merit), "n": len(sig)}
+            if g == "power_loss_change":
+                per[g].update(rise=sum(s > 0 for s in sig), fall=sum(s < 0 for s in sig))
         per["failed"] = sum(r[lab]["status"] != "ok" for r in rows)
         out[lab] = per
     agree = {}
     for g in (*GROUPS, "power_loss_change"):
-        both = [(r["dry"][g]["significance"], r["wet"][g]["significance"]) for r in rows
+        both = [(_merit(g, r["dry"][g]["significance"]), _merit(g, r["wet"][g]["significance"])) for r in rows
                 if r["dry"]["status"] == r["wet"]["status"] == "ok" and r["dry"].get(g) and r["wet"].get(g)]
         agree[g] = {"same": sum(a == b for a, b in both), "n": len(both),
                     "dry_only": sum(a > 0 and b <= 0 for a, b in both), "wet_only": sum(b > 0 and a <= 0 for a, b in both)}
@@ -268,7 +279,7 @@ def comparison_markdown(comp: ContactComparison) -> str:
              "better dry only | better wet only |", "|---|---|---|---|---|---|"]
     for g in (*GROUPS, "power_loss_change"):
         d, w, a = comp.summary["dry"][g], comp.summary["wet"][g], comp.summary["agreement"][g]
-        lines.append(f"| {names[g]}{' (increase)' if g == 'power_loss_change' else ''} | "
+        lines.append(f"| {names[g]}{' (better: lower)' if g == 'power_loss_change' else ''} | "
                      f"{d['better']} / {d['worse']} / {d['neither']} | {w['better']} / {w['worse']} / {w['neither']} | "
                      f"{a['same']} of {a['n']} | {a['dry_only']} | {a['wet_only']} |")
     failed = {lab: comp.summary[lab]["failed"] for lab in CONTACTS}

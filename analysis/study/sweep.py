@@ -254,6 +254,10 @@ def run_task(task: Task) -> dict[str, Any]:
     try:
         res = _simulate(task)
     except Exception as exc:  # a run that cannot be computed is data, not a crash
+        if _interrupted(exc):
+            # Ctrl-C inside compiled code surfaces as a SystemError caused by the
+            # KeyboardInterrupt: that is the user stopping the sweep, not a failed design
+            raise KeyboardInterrupt from exc
         return {"status": "failed", "message": f"{type(exc).__name__}: {exc}", "cycles": [], "metrics": {},
                 "solve_s": None, "stats": {}}
     cm = res.cycle_metrics
@@ -264,6 +268,17 @@ def run_task(task: Task) -> dict[str, Any]:
     if task.history and res.history is not None:
         rec["history"] = res.history
     return rec
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` was caused, directly or along its chain, by a KeyboardInterrupt."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def _simulate(task: Task):
@@ -294,6 +309,10 @@ def _pool_worker_init() -> None:
             ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))
         except (OSError, AttributeError):
             pass
+    # Ctrl-C reaches the whole process group: the sweep process handles it (and stops the
+    # workers), so a worker idle in the pool's queue does not print a KeyboardInterrupt traceback
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _init_worker()
 
 
@@ -639,9 +658,14 @@ def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool)
                 for fut in as_completed(futures):
                     done(futures[fut], fut.result())
                     bar.update()
-        except BaseException:
+        except BaseException as exc:
             for f in futures:
                 f.cancel()
+            if isinstance(exc, KeyboardInterrupt):
+                # the runs in progress are discarded anyway (only finished records are stored):
+                # stop the workers now instead of waiting for them to finish their runs
+                for proc in list(getattr(pool, "_processes", {}).values()):
+                    proc.terminate()
             raise
 
 

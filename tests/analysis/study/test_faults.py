@@ -479,3 +479,54 @@ def test_valid_model_scripts_pass_the_up_front_check():
 
     for nes, script in DEFAULT_SCRIPTS.items():
         check_model_script(script, default_params(), nes_models=(nes,))
+
+
+# --------------------------------------------------------------------------- Ctrl-C
+
+def test_interrupt_inside_compiled_code_is_not_a_failed_design(monkeypatch):
+    """Ctrl-C in numba code arrives as SystemError caused by KeyboardInterrupt: stop, record nothing."""
+    from pistones.analysis.study import sweep as sw
+
+    task = build_tasks(SweepSpec(params=default_params(), grid=Grid((5.0,), (10.0,), (0.0,))))[0]
+
+    def interrupted(_task):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as ki:
+            raise SystemError("CPUDispatcher(<function integrate>) returned a result with an exception set") from ki
+    monkeypatch.setattr(sw, "_simulate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_task(task)
+
+    def broken(_task):
+        raise SystemError("a genuine failure")
+    monkeypatch.setattr(sw, "_simulate", broken)
+    rec = run_task(task)
+    assert rec["status"] == "failed" and "genuine failure" in rec["message"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_ctrl_c_stops_the_sweep_exit_130_then_resumes(tmp_path, reference, workers):
+    out = tmp_path / "interrupted"
+    args = [a if a != "1" or i == 0 or SWEEP[i - 1] != "--workers" else workers for i, a in enumerate(SWEEP)]
+    proc = _cli(args + ["--out", str(out)])
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "runs").is_dir() and len(list((out / "runs").glob("*.json"))) >= 2:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the sweep finished before it could be interrupted"
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "pistones: interrupted" and "Traceback" not in err
+    runs = list((out / "runs").glob("*.json"))
+    assert 2 <= len(runs) < N_TASKS
+    for p in runs:                                    # what was stored is finished and not "failed"
+        assert read_run(out, p.stem)["result"]["status"] == "ok", p
+    assert not (out / "sweep.nc").exists()
+    proc = _cli(SWEEP + ["--out", str(out)])
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    _same_results(out, reference)

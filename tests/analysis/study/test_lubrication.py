@@ -63,6 +63,12 @@ def test_a_design_that_helps_only_dry_is_counted_and_exact():
     for g in ("severity", "noi", "et"):
         assert comp.summary["agreement"][g]["dry_only"] == 1
         assert comp.summary["dry"][g]["better"] == 1 and comp.summary["wet"][g]["worse"] == 1
+    # a friction rise is worse, not better: both wet designs cost 5 % more, the dry ones nothing
+    pl = comp.summary["wet"]["power_loss_change"]
+    assert pl["rise"] == 2 and pl["fall"] == 0 and pl["worse"] == 2 and pl["better"] == 0
+    assert comp.summary["dry"]["power_loss_change"]["better"] == 0
+    assert comp.summary["agreement"]["power_loss_change"]["wet_only"] == 0
+    assert "| friction power (better: lower) | 0 / 0 / 2 | 0 / 2 / 0 |" in comparison_markdown(comp)
 
 
 def test_failed_runs_are_recorded_and_excluded():
