@@ -6,6 +6,7 @@ import json
 import math
 import os
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any, Callable
 
@@ -105,7 +106,10 @@ def save_figure(path: str | Path, fig, dpi: int = 120) -> Path:
     meta = {"Software": None} if fmt == "png" else None
     try:
         buf = io.BytesIO()
-        fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
+        with warnings.catch_warnings():
+            # placing a legend "best" over a dense wavelet cloud is slow but right; not the user's concern
+            warnings.filterwarnings("ignore", message='Creating legend with loc="best" can be slow')
+            fig.savefig(buf, format=fmt, dpi=dpi, metadata=meta)
         return atomic_write_bytes(path, buf.getvalue())
     finally:
         plt.close(fig)

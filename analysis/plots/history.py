@@ -31,6 +31,16 @@ def last_cycles(res, n: int = 3):
     return h.isel(crank_angle_deg=np.isin(h["cycle"].values, cycles[-n:]))
 
 
+def _n_shown(results, n: int) -> int:
+    """How many cycles the plots show: ``n``, or fewer if a run stored fewer (a short run)."""
+    stored = [np.unique(r.history["cycle"].values).size for r in results if r.history is not None]
+    return min([n, *stored])
+
+
+def _cycles_text(n: int) -> str:
+    return "last cycle" if n == 1 else f"last {n} cycles"
+
+
 def _overlay(results, variables, ylabels, scale, title, n_cycles=3):
     fig, axes = plt.subplots(len(variables), 1, figsize=(10, 2.6 * len(variables)), sharex=True,
                              constrained_layout=True)
@@ -56,14 +66,16 @@ def _overlay(results, variables, ylabels, scale, title, n_cycles=3):
 
 def plot_eccentricities(results, n_cycles: int = 3):
     """e_t and e_b over the last cycles (paper Fig 15); dashed lines mark the clearance."""
+    shown = _cycles_text(_n_shown(results, n_cycles))
     return _overlay(results, ["e_t", "e_b"], ["e_t (µm)", "e_b (µm)"], 1e6,
-                    f"Skirt eccentricities, last {n_cycles} cycles (TS positive)", n_cycles)
+                    f"Skirt eccentricities, {shown} (TS positive)", n_cycles)
 
 
 def plot_accelerations(results, n_cycles: int = 3):
     """e_t'' and e_b'' over the last cycles (paper Fig 16)."""
+    shown = _cycles_text(_n_shown(results, n_cycles))
     return _overlay(results, ["e_t_ddot", "e_b_ddot"], ["d²e_t/dt² (m/s²)", "d²e_b/dt² (m/s²)"], 1.0,
-                    f"Skirt accelerations, last {n_cycles} cycles", n_cycles)
+                    f"Skirt accelerations, {shown}", n_cycles)
 
 
 def spectra(res, n_cycles: int = 3):
@@ -120,7 +132,7 @@ def plot_spectra(results, n_cycles: int = 3, fmax: float = 2000.0):
     axes[1].set_ylabel("amplitude of β (mrad)")
     axes[1].set_xlabel("frequency (Hz, log); grey lines: engine orders (multiples of the crank frequency)")
     axes[0].set_title(f"Spectra of the secondary motion at {rpm:g} rpm: Welch, Hann window of one cycle, "
-                      f"last {n_cycles} cycles", fontsize=10)
+                      f"{_cycles_text(_n_shown(results, n_cycles))}", fontsize=10)
     axes[0].legend(fontsize=8)
     return fig
 
