@@ -122,13 +122,67 @@ def add_scale_out_args(group, what: str = "the tasks") -> None:
     ex.add_argument("--scheduler", metavar="tcp://HOST:PORT", help=f"run {what} on this dask.distributed scheduler")
 
 
-def prepare_out_dir(out) -> Path:
-    """Check (before any work) that ``out`` is or can be a directory."""
+def check_scheduler_reachable(address: str | None) -> None:
+    """Refuse a ``--scheduler`` that is malformed or that nothing answers on, before anything is written.
+
+    The study code connects only after it has made the output folder's lock, ``runs/`` and
+    ``histories/``; a TCP connection opened and closed here first turns a dead address into
+    exit 2 with nothing written (docs/robustness.md). Non-TCP transports (``ucx``, ``inproc``)
+    are left to the dask client.
+    """
+    import re
+    import socket
+
+    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.guards import check_scheduler
+
+    check_scheduler(address)                      # the syntax: tcp://HOST:PORT
+    if address is None:
+        return
+    m = re.fullmatch(r"(tcp|tls|ws|wss)://\[?([^\]\s/]+?)\]?:(\d+)/?", address.strip())
+    if not m:
+        return
+    try:
+        # the dask client's own connect timeout (analysis/study/sweep.py)
+        socket.create_connection((m.group(2), int(m.group(3))), timeout=10).close()
+    except OSError as exc:
+        raise UsageError(f"--scheduler {address!r}: cannot connect ({exc.strerror or exc})") from None
+
+
+def prepare_out_dir(out, option: str = "--out") -> Path:
+    """Check (before any work) that ``out`` is a directory or can be made one; UsageError (exit 2) if not.
+
+    Nothing is created: the nearest existing ancestor must be a folder this process can
+    write into, which a throw-away sub-folder made and removed at once proves (a permission
+    check alone does not: root passes it on ``/proc``, where ``mkdir`` still fails).
+
+    Parameters
+    ----------
+    out : str or Path
+        The output folder.
+    option : str, default "--out"
+        The option that named it, for the message (``select`` writes into ``--results``).
+    """
+    import os
+    import tempfile
+
     from pistones.analysis.cli.main import UsageError
 
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {str(out)!r} exists and is not a directory")
+        raise UsageError(f"{option} {str(out)!r} exists and is not a directory")
+    here = Path(os.path.abspath(out))
+    while not here.exists():
+        if here.is_symlink():
+            raise UsageError(f"{option} {str(out)!r}: {str(here)!r} is a broken symbolic link")
+        here = here.parent
+    if not here.is_dir():
+        raise UsageError(f"{option} {str(out)!r}: {str(here)!r} is a file, not a folder")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".pistones-probe-", dir=here))
+    except OSError as exc:
+        where = "cannot write into it" if here == Path(os.path.abspath(out)) else f"cannot be created in {str(here)!r}"
+        raise UsageError(f"{option} {str(out)!r}: {where} ({exc.strerror or exc})") from None
     return out
 
 

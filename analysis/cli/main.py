@@ -141,18 +141,18 @@ def main(argv=None) -> int:
 
 def _out_folder(args):
     """The command's output folder (``--out``; ``select`` defaults to ``--results``), checked
-    before any work: an existing file there is refused (exit 2). Temp files that killed
-    writes left in it are removed."""
-    from pathlib import Path
-
+    before any work: a file there or a folder that cannot be created is refused (exit 2).
+    Temp files that killed writes left in it are removed."""
     from pistones.analysis.guards import remove_stale_temps
 
-    out = getattr(args, "out", None) or (getattr(args, "results", None) if args.command == "select" else None)
+    from pistones.analysis.cli.common import prepare_out_dir
+
+    out, option = getattr(args, "out", None), "--out"
+    if out is None and args.command == "select":
+        out, option = getattr(args, "results", None), "--results"
     if out is None:
         return None
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise UsageError(f"--out {str(out)!r} exists and is not a directory")
+    path = prepare_out_dir(out, option)          # a file in the way or an unwritable parent: exit 2
     remove_stale_temps(path)
     return path
 

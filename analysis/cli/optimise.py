@@ -135,6 +135,9 @@ def run(args) -> int:
     out = Path(args.out)
     from pistones.analysis.study.lock import hold
 
+    from pistones.analysis.cli.common import check_scheduler_reachable
+
+    check_scheduler_reachable(args.scheduler)      # a dead scheduler: exit 2 before the lock exists
     hold(out, "pistones optimise")         # released by the CLI when the command ends
     res = run_optimise(params, space, out, budget=args.budget, pop_size=args.pop_size, seed=args.seed,
                        pressure=pressure, workers=args.workers, scheduler=args.scheduler, references=refs,

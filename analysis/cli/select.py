@@ -78,6 +78,10 @@ def run(args) -> int:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     if args.max_swing is not None and not 0.0 < args.max_swing <= 180.0:
         raise UsageError(f"--max-swing {args.max_swing!r}: must lie in (0, 180] deg")
+    if args.holdout:
+        from pistones.analysis.cli.common import check_scheduler_reachable
+
+        check_scheduler_reachable(args.scheduler)      # the hold-out reruns use it
     from pistones.analysis.study.cost import candidate_mask, sweep_params
     from pistones.analysis.study.selection import add_costs, optimum_designs
 

@@ -79,6 +79,9 @@ def run(args) -> int:
     for v in variations:
         v.apply(params)          # a variation giving an invalid set is refused before anything runs
     pressure = pressure_from_args(args)
+    from pistones.analysis.cli.common import check_scheduler_reachable
+
+    check_scheduler_reachable(args.scheduler)      # malformed or dead: exit 2 before runs/ exists
     out = Path(args.out)
     if not args.quiet:
         print(f"sensitivity: {len(variations)} variations + nominal, 2 runs each, {params.run.cycles} cycles "

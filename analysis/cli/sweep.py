@@ -90,6 +90,9 @@ def run(args) -> int:
                      pressure=pressure, keep_history=_keep_history(args.keep_history))
     if args.model is not None:
         check_model_script(args.model, params, pressure)      # exit 2 before any run, as simulate
+    from pistones.analysis.cli.common import check_scheduler_reachable
+
+    check_scheduler_reachable(args.scheduler)      # a dead scheduler: exit 2 before the lock and runs/ exist
     with folder_lock(args.out, "pistones sweep"):
         res = run_sweep(spec, Path(args.out), workers=args.workers, scheduler=args.scheduler,
                         progress=not args.quiet, retry_failed=args.retry_failed)
