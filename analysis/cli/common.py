@@ -8,7 +8,7 @@ from pathlib import Path
 from pistones.models.params import Params, load_params
 
 
-def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = True) -> None:
+def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = True, implies_nes: bool = False) -> None:
     """Add the shared parameter options to ``p``: ``--params``, ``--set`` and, as asked, the run and NES options.
 
     Parameters
@@ -18,6 +18,9 @@ def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = 
         Add ``--nes``, ``--mass-ratio`` (%), ``--kt`` (Nm/rad^3) and ``--ct`` (Nms/rad).
     run : bool, default True
         Add ``--rpm``, ``--cycles`` and ``--pressure-trace``.
+    implies_nes : bool, default False
+        The command runs the 3-DOF model when any of ``--mass-ratio/--kt/--ct`` is given,
+        even without ``--nes``; their help says so.
     """
     g = p.add_argument_group("parameters")
     g.add_argument("--params", metavar="FILE", help="TOML parameter file merged over the default set crf450-estimate")
@@ -30,33 +33,93 @@ def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = 
                        help="measured cylinder pressure (crank angle deg, pressure Pa, 0-720 deg) instead of the Wiebe model")
     if nes:
         g.add_argument("--nes", action="store_true", help="the 3-DOF piston + pendulum NES model")
-        g.add_argument("--mass-ratio", type=float, metavar="E", help="NES mass ratio epsilon in %% (default: nes.mass_ratio)")
-        g.add_argument("--kt", type=float, metavar="K", help="NES cubic stiffness k_t in Nm/rad^3 (default: nes.k_t)")
-        g.add_argument("--ct", type=float, metavar="C", help="NES damping c_t in Nms/rad (default: nes.c_t)")
+        also = "; giving it runs the 3-DOF NES model, as --nes does" if implies_nes else ""
+        g.add_argument("--mass-ratio", type=float, metavar="E",
+                       help=f"NES mass ratio epsilon in %% (default: nes.mass_ratio){also}")
+        g.add_argument("--kt", type=float, metavar="K", help=f"NES cubic stiffness k_t in Nm/rad^3 (default: nes.k_t){also}")
+        g.add_argument("--ct", type=float, metavar="C", help=f"NES damping c_t in Nms/rad (default: nes.c_t){also}")
 
 
-def params_from_args(args, *, statistics: bool = True) -> Params:
-    """Build the validated parameter set from the shared options (ParameterError on bad input).
+#: options that set a parameter: (argparse attribute, parameter key, option); ``--eval-cycles``
+#: is ``run.stat_cycles`` in every command that has it
+OPTION_KEYS = (("rpm", "engine.rpm", "--rpm"), ("cycles", "run.cycles", "--cycles"),
+               ("mass_ratio", "nes.mass_ratio", "--mass-ratio"), ("kt", "nes.k_t", "--kt"), ("ct", "nes.c_t", "--ct"),
+               ("eval_cycles", "run.stat_cycles", "--eval-cycles"))
 
-    ``statistics``: the command evaluates multi-cycle statistics, so a short run gets
-    :func:`short_run_rule`.
+
+def given_values(args) -> tuple[dict, dict, dict]:
+    """What the user gave: ``(sets, over, named)``.
+
+    ``sets`` holds the ``--set`` items ``{key: text}`` (ParameterError on one without ``=``),
+    ``over`` the overrides to apply (an option wins over a ``--set`` of the same key) and
+    ``named`` how each key of ``over`` was given (``"--cycles 2"``, ``"--set run.cycles=2"``),
+    for messages that name what the user typed.
     """
-    over = {}
+    sets, named = {}, {}
     for item in getattr(args, "set", []) or []:
         if "=" not in item:
             from pistones.models.params import ParameterError
             raise ParameterError(f"--set {item!r}: expected group.key=value")
         k, v = item.split("=", 1)
-        over[k.strip()] = v
-    for opt, key in (("rpm", "engine.rpm"), ("cycles", "run.cycles"), ("mass_ratio", "nes.mass_ratio"),
-                     ("kt", "nes.k_t"), ("ct", "nes.c_t")):
-        v = getattr(args, opt, None)
+        sets[k.strip()] = v
+        named[k.strip()] = f"--set {k.strip()}={v}"
+    over = dict(sets)
+    for attr, key, opt in OPTION_KEYS:
+        v = getattr(args, attr, None)
         if v is not None:
             over[key] = v
+            named[key] = f"{opt} {v}"
+    return sets, over, named
+
+
+def params_from_args(args, *, statistics: bool = True) -> Params:
+    """Build the validated parameter set from the shared options (ParameterError on bad input).
+
+    Every ``--set`` value is checked, also one that an option overrides (``--set
+    run.cycles=abc --cycles 2`` is refused). ``statistics``: the command evaluates
+    multi-cycle statistics, so a short run gets :func:`short_run_rule`, and an explicit
+    evaluation count (``--eval-cycles`` or ``--set run.stat_cycles``) above the cycles run
+    is refused (UsageError), as docs/model.md s.5 says.
+    """
+    sets, over, named = given_values(args)
+    shadowed = {key: sets[key] for attr, key, _ in OPTION_KEYS if key in sets and getattr(args, attr, None) is not None}
+    if shadowed:
+        # the overridden --set values on the final set: a typo there is refused, not dropped
+        load_params(getattr(args, "params", None), {**over, **shadowed})
     params = load_params(getattr(args, "params", None), over)
     if not statistics:
         return params
-    return short_run_rule(params, explicit="run.stat_cycles" in over or getattr(args, "eval_cycles", None) is not None)
+    explicit = "run.stat_cycles" in over
+    if explicit and params.run.stat_cycles > params.run.cycles:
+        from pistones.analysis.cli.main import UsageError
+
+        raise UsageError(f"{named['run.stat_cycles']} exceeds {_cycles_named(params, named)}: the statistics "
+                         "cannot cover more cycles than are run")
+    return short_run_rule(params, explicit=explicit)
+
+
+def _cycles_named(params: Params, named: dict) -> str:
+    return named.get("run.cycles", f"run.cycles = {params.run.cycles}")
+
+
+def require_eval_cycles(args, params: Params, what: str, n: int = 2) -> None:
+    """Refuse fewer than ``n`` evaluated cycles (UsageError, exit 2), naming what the user gave.
+
+    ``what`` says who needs them ("the objectives", "the intervals"). The message names the
+    option behind ``run.stat_cycles``: ``--eval-cycles 1``, ``--set run.stat_cycles=1``, or the
+    run length whose last half the short-run rule evaluates (``--cycles 2 leaves 1 evaluated
+    cycle``).
+    """
+    from pistones.analysis.cli.main import UsageError
+
+    k = params.run.stat_cycles
+    if k >= n:
+        return
+    _, _, named = given_values(args)
+    if "run.stat_cycles" in named:
+        raise UsageError(f"{named['run.stat_cycles']}: {what} need at least {n} evaluated cycles")
+    raise UsageError(f"{_cycles_named(params, named)} leaves {k} evaluated cycle{'s' if k != 1 else ''}; {what} need "
+                     f"at least {n} (--eval-cycles / run.stat_cycles)")
 
 
 #: notes for the user, printed once the command has run (so bad input still gives one line)
@@ -86,33 +149,51 @@ def short_run_rule(params: Params, *, explicit: bool = False) -> Params:
 
 
 def pressure_from_args(args):
-    """The measured pressure table of ``--pressure-trace``, or None for the Wiebe model."""
+    """The measured pressure table of ``--pressure-trace``, or None for the Wiebe model.
+
+    Besides the format checks of :func:`~pistones.models.pressure.read_pressure_csv`, every
+    pressure must lie within the plausibility bound of the parameter set's cylinder pressures
+    (``gas.p_ivc``'s upper bound, models/params.py), so that a trace in the wrong unit is
+    refused (ParameterError naming the file, line and value) instead of run into NaNs.
+    """
     path = getattr(args, "pressure_trace", None)
     if not path:
         return None
     from pistones.models.pressure import read_pressure_csv
 
-    return read_pressure_csv(Path(path))
+    table = read_pressure_csv(Path(path))
+    _check_trace_bound(Path(path))
+    return table
+
+
+def _check_trace_bound(path: Path) -> None:
+    """Refuse a trace row whose pressure exceeds ``gas.p_ivc``'s bound (the file is already known readable and well-formed)."""
+    import dataclasses
+    import math
+
+    from pistones.models.params import Gas, ParameterError
+
+    meta = next(f.metadata for f in dataclasses.fields(Gas) if f.name == "p_ivc")
+    hi = meta["hi"]
+    for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        cells = [c.strip() for c in line.replace(";", ",").split(",")]
+        try:
+            angle, p = float(cells[0]), float(cells[1])
+        except (ValueError, IndexError):
+            continue                              # the header or a blank line (read_pressure_csv checked the rest)
+        if math.isfinite(p) and p > hi:
+            raise ParameterError(f"pressure trace {str(path)!r} line {i}: pressure {p!r} Pa at {angle!r} deg is "
+                                 f"implausible, must be <= {hi:g} Pa (the bound of gas.p_ivc: {meta['why']})")
 
 
 def params_with_eval_cycles(args) -> Params:
-    """:func:`params_from_args` with ``--eval-cycles N`` applied as ``run.stat_cycles``.
+    """:func:`params_from_args` of a command with ``--eval-cycles N`` (``run.stat_cycles``).
 
-    Refuses more evaluation cycles than simulated cycles (UsageError, exit 2); a default
-    ``run.stat_cycles`` above ``run.cycles`` is capped at ``run.cycles``.
+    More evaluation cycles than simulated cycles, asked for with ``--eval-cycles`` or
+    ``--set run.stat_cycles``, are refused (UsageError, exit 2); without either, a run
+    shorter than ``run.stat_cycles`` evaluates its last half (:func:`short_run_rule`).
     """
-    from pistones.analysis.cli.main import UsageError
-
-    explicit = getattr(args, "eval_cycles", None) is not None
-    if explicit:
-        args.set = list(args.set) + [f"run.stat_cycles={args.eval_cycles}"]
-    params = params_from_args(args)
-    if params.run.stat_cycles > params.run.cycles:
-        if explicit:
-            raise UsageError(f"--eval-cycles {params.run.stat_cycles} exceeds --cycles {params.run.cycles}")
-        # the default (40 of 60, docs/model.md s.5) on a shorter run: evaluate every cycle
-        params = params.with_values({"run.stat_cycles": params.run.cycles}, source="capped at run.cycles")
-    return params
+    return params_from_args(args)
 
 
 def add_scale_out_args(group, what: str = "the tasks") -> None:

@@ -35,7 +35,8 @@ def register(subparsers) -> None:
     p.add_argument("--f-min", type=float, default=1.0, help="lowest CWT frequency, Hz (default 1)")
     p.add_argument("--n-freq", type=int, default=150, help="CWT frequencies, log-spaced (default 150)")
     p.add_argument("--no-cloud", action="store_true", help="backbones only (no 3-DOF run)")
-    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output directory: fig20_fep.png, fep_backbones.png, backbone_kt<K>.csv, cloud.nc, fep.json")
     p.set_defaults(func=run)
 
 

@@ -52,9 +52,10 @@ def register(subparsers) -> None:
                         f"one (default {PAPER_FIG18}, the paper's Fig. 18)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--results", metavar="DIR", help="design-study results: take Fig. 19's optima from DIR/selection.json")
-    p.add_argument("--basis", choices=["last", "mean"], default="last",
-                   help="with --results: the optimum selected on the last cycle (the paper's) or on the "
-                        "multi-cycle means")
+    # default None, not "last": a --basis given without --results is refused instead of ignored
+    p.add_argument("--basis", choices=["last", "mean"], default=None,
+                   help="with --results (only): the optimum selected on the last cycle (the paper's) or on the "
+                        "multi-cycle means (default: last)")
     src.add_argument("--designs", metavar="EPS:KT:CT[,...]|none", default=PAPER_TABLE1,
                      help="optima for Fig. 19 (default: the paper's Table 1); 'none' skips Fig. 19")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
@@ -75,6 +76,10 @@ def run(args) -> int:
     # Everything that can be refused is checked before the first simulation.
     from pistones.analysis.cli.common import pressure_from_args
 
+    from pistones.analysis.cli.main import UsageError
+
+    if args.basis is not None and not args.results:
+        raise UsageError(f"--basis {args.basis} applies to the optima of --results DIR; give --results or drop --basis")
     params = load_run_params(args)
     pressure = pressure_from_args(args)
     nes_designs = [Design(params.nes.mass_ratio, params.nes.k_t, params.nes.c_t, "nes group")]
@@ -82,7 +87,7 @@ def run(args) -> int:
         nes_designs += [d for d in parse_designs(args.plot_designs, "--plot-designs")
                         if d.key != nes_designs[0].key]
     if args.results:
-        fig19 = read_selection(args.results, args.basis)
+        fig19 = read_selection(args.results, args.basis or "last")
     elif args.designs.strip().lower() == "none":
         fig19 = []
     else:

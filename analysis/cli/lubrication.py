@@ -55,11 +55,17 @@ def run(args) -> int:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
-    params = params_with_eval_cycles(args)
-    if params.run.stat_cycles < 2:
-        raise UsageError("the intervals need at least 2 evaluated cycles (--eval-cycles, --cycles)")
+    sets = [s for s in args.set if s.split("=", 1)[0].strip() == "contact.model"]
+    if sets:
+        raise UsageError(f"--set {sets[0]}: lubrication sets contact.model itself (hertz for the dry sweep, reynolds "
+                         "for the wet one); drop the --set")
+    # the options' own syntax first, so that one bad value is not hidden behind the cycle count
     grid = Grid(parse_list(args.mass_ratios, "mass-ratios"), parse_range(args.kt_range, "kt"),
                 parse_range(args.ct_range, "ct"))
+    from pistones.analysis.cli.common import require_eval_cycles
+
+    params = params_with_eval_cycles(args)
+    require_eval_cycles(args, params, "the intervals")
     check_sweep_size(grid.shape, params.run.cycles, backend="ode", workers=args.workers)
     grid.check(params)
     params.with_values({"contact.model": "reynolds"})            # the wet set must be valid too

@@ -30,7 +30,8 @@ def register(subparsers) -> None:
     p.add_argument("--params", metavar="FILE", help="TOML parameter file (grounded-pendulum, piston)")
     p.add_argument("--rtol", type=float, default=1e-11, help="integration tolerance of the shooting (default 1e-11)")
     p.add_argument("--max-steps", type=int, default=300, help="continuation steps (default 300)")
-    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output directory: branch.csv, branch.json and fep.png")
     p.set_defaults(func=run)
 
 

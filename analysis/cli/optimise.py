@@ -82,9 +82,10 @@ def run(args) -> int:
     from pistones.analysis.cli.main import UsageError
     from pistones.analysis.study.optimise import design_space, reference_designs
 
-    params = params_with_eval_cycles(args)
-    if params.run.stat_cycles < 2:
-        raise UsageError("the objectives need at least 2 evaluated cycles (--eval-cycles)")
+    # the options' own syntax first, so that one bad value is not hidden behind the cycle count
+    bounds = dict(mass_ratio=_bounds(args.mass_ratio_range, "mass-ratio-range"), k_t=_bounds(args.kt_range, "kt-range"),
+                  c_t=_bounds(args.ct_range, "ct-range"),
+                  length=None if args.lt_range is None else _bounds(args.lt_range, "lt-range"))
     if args.pop_size < 4:
         raise UsageError(f"--pop-size {args.pop_size}: must be >= 4")
     if args.budget < args.pop_size:
@@ -98,17 +99,18 @@ def run(args) -> int:
     check_scheduler(args.scheduler)
     if not 0.0 < args.confidence < 1.0:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
-    from pistones.analysis.guards import check_search_size
-
-    check_search_size(args.pop_size, args.budget, params.run.cycles, workers=args.workers)
     if not 0.0 < args.max_swing <= 90.0:
         raise UsageError(f"--max-swing {args.max_swing!r}: must lie in (0, 90] deg")
     if args.max_gamma_amplitude is not None and not 0.0 < args.max_gamma_amplitude <= 180.0:
         raise UsageError(f"--max-gamma-amplitude {args.max_gamma_amplitude!r}: must lie in (0, 180] deg")
-    space = design_space(params, mass_ratio=_bounds(args.mass_ratio_range, "mass-ratio-range"),
-                         k_t=_bounds(args.kt_range, "kt-range"), c_t=_bounds(args.ct_range, "ct-range"),
-                         length=None if args.lt_range is None else _bounds(args.lt_range, "lt-range"),
-                         max_swing_deg=args.max_swing)
+    from pistones.analysis.cli.common import require_eval_cycles
+    from pistones.analysis.guards import check_search_size
+
+    params = params_with_eval_cycles(args)
+    require_eval_cycles(args, params, "the objectives")
+
+    check_search_size(args.pop_size, args.budget, params.run.cycles, workers=args.workers)
+    space = design_space(params, **bounds, max_swing_deg=args.max_swing)
     for corner in (space.lower, space.upper):            # the box's extreme designs must be valid
         params.with_values(space.values(corner), source="optimise range")
     selection = None

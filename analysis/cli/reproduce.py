@@ -41,14 +41,21 @@ def register(sub) -> None:
                        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     add_param_args(p, nes=False, run=False)
     p.add_argument("--quick", action="store_true", help="coarse grid and fewer cycles (a few minutes)")
-    p.add_argument("--workers", type=int, default=2, help="processes for the sweep")
-    p.add_argument("--only", metavar="STAGES", help="comma list of stages to run (default: all)")
+    p.add_argument("--workers", type=int, default=2, help="processes for the sweep and the other parallel stages")
+    p.add_argument("--only", metavar="STAGES",
+                   help=f"comma list of stages to run, of {', '.join(STAGES)} (default: all); the other stages' "
+                        "earlier results in DIR stay in the report")
     g = p.add_argument_group("grid (overrides the default or --quick sweep)")
-    g.add_argument("--mass-ratios", metavar="LIST", dest="grid_eps")
-    g.add_argument("--kt", metavar="START:STOP:STEP", dest="grid_kt")
-    g.add_argument("--ct", metavar="START:STOP:STEP", dest="grid_ct")
+    g.add_argument("--mass-ratios", metavar="LIST", dest="grid_eps",
+                   help="sweep mass ratios epsilon in %% (comma list or START:STOP:STEP; default 5:20:2.5, with --quick 5,12.5,20)")
+    g.add_argument("--kt", metavar="START:STOP:STEP", dest="grid_kt",
+                   help="sweep k_t range in Nm/rad^3, inclusive (default 10:110:5, with --quick 20:100:40)")
+    g.add_argument("--ct", metavar="START:STOP:STEP", dest="grid_ct",
+                   help="sweep c_t range in Nms/rad, inclusive (default 0:0.04:0.005, with --quick 0.01:0.03:0.01)")
     g.add_argument("--cycles", type=int, help="engine cycles of every stage's runs")
-    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output directory: report.html, report.md, reproduce.json and one sub-directory per stage "
+                        "(each with its run cache, reused on a rerun)")
     p.set_defaults(func=run)
 
 
@@ -146,16 +153,44 @@ def _has_optimum(selection_dir: Path) -> bool:
     return any(not (r.get("optimum") or {}).get("na", True) for r in doc.get("mass_ratios", []))
 
 
-def _check_stage_options(args, params) -> None:
-    """The options reproduce hands to its stages, checked up front (UsageError/ParameterError, exit 2)."""
+def parse_only(text: str) -> list[str]:
+    """``--only A,B,...`` -> the stage names; UsageError (exit 2) on an unknown or empty name.
+
+    An empty ``--only ''`` is refused like ``--only histories,`` (it does not mean "all":
+    leaving the option out does).
+    """
+    from pistones.analysis.cli import UsageError
+
+    names = [s.strip() for s in text.split(",")]
+    if not any(names) or "" in names:
+        raise UsageError(f"--only {text!r}: an empty stage name; stages are {', '.join(STAGES)}")
+    bad = [s for s in names if s not in STAGES]
+    if bad:
+        raise UsageError(f"--only {bad[0]!r}: stages are {', '.join(STAGES)}")
+    return names
+
+
+#: stages that cannot run one cycle, and why (``--cycles 1`` is refused only if one of them is selected)
+NEEDS_TWO_CYCLES = {
+    "sweep": "the sweep evaluates at least two cycles",
+    "sensitivity": "the sensitivity intervals need two evaluated cycles",
+    "optimise": "the optimiser's objectives need two evaluated cycles",
+    "fep": "the wavelet cloud skips its first cycle",
+    "lubrication": "the dry/wet intervals need two evaluated cycles",
+}
+
+
+def _check_stage_options(args, params, only=STAGES) -> None:
+    """The options reproduce hands to the stages in ``only``, checked up front (UsageError/ParameterError, exit 2)."""
     from pistones.analysis.cli import UsageError
     from pistones.analysis.guards import check_sweep_size
     from pistones.analysis.study.sweep import Grid, parse_list, parse_range
 
     if args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
-    if args.cycles is not None and args.cycles < 2:
-        raise UsageError(f"--cycles {args.cycles}: must be >= 2 (the optimiser's objectives need two evaluated cycles)")
+    need = [s for s in only if s in NEEDS_TWO_CYCLES]
+    if args.cycles is not None and args.cycles < 2 and need:
+        raise UsageError(f"--cycles {args.cycles}: must be >= 2 for the {need[0]} stage ({NEEDS_TWO_CYCLES[need[0]]})")
     if args.cycles is not None:
         params.with_values({"run.cycles": args.cycles}, source="--cycles")
     sweep = dict(zip(QUICK["sweep"][::2], QUICK["sweep"][1::2])) if args.quick else {}
@@ -178,11 +213,8 @@ def run(args) -> int:
     from pistones.analysis.cli.common import params_from_args
 
     params = params_from_args(args)          # validates --params/--set before anything runs
-    only = STAGES if not args.only else [s.strip() for s in args.only.split(",")]
-    bad = [s for s in only if s not in STAGES]
-    if bad:
-        raise UsageError(f"--only {bad[0]!r}: stages are {', '.join(STAGES)}")
-    _check_stage_options(args, params)      # refuse what a stage would refuse, before writing anything
+    only = STAGES if args.only is None else parse_only(args.only)
+    _check_stage_options(args, params, only)      # refuse what a selected stage would refuse, before writing
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cmds = stage_commands(args, out)

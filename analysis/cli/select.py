@@ -65,6 +65,9 @@ def run(args) -> int:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
     if not args.tie_tol >= 0 or args.tie_tol == float("inf"):     # refuses nan and inf too
         raise UsageError(f"--tie-tol {args.tie_tol!r}: must be finite and >= 0")
+    from pistones.analysis.cli.common import pressure_from_args
+
+    pressure = pressure_from_args(args)       # a missing or bad trace is refused up front, hold-out or not
     ds = load_dataset(args.results)
     n_have = ds.sizes["cycle"]
     if args.eval_cycles is not None and not 2 <= args.eval_cycles <= n_have:
@@ -93,7 +96,7 @@ def run(args) -> int:
     holdout = None
     designs = optimum_designs(report)
     if args.holdout and designs:          # nothing selected: nothing to check
-        holdout = _holdout(args, ds, params, designs)
+        holdout = _holdout(args, ds, params, designs, pressure)
     add_costs(report, ds, params, confidence=args.confidence, eval_cycles=args.eval_cycles, holdout=holdout,
               restrictions=restrictions)
     out = Path(args.out or args.results)
@@ -118,14 +121,12 @@ def run(args) -> int:
     return 0
 
 
-def _holdout(args, ds, params, designs):
-    """Run the hold-out reruns of ``designs`` into the sweep's run cache."""
-    from pistones.analysis.cli.common import pressure_from_args
+def _holdout(args, ds, params, designs, pressure):
+    """Run the hold-out reruns of ``designs`` (with the ``--pressure-trace`` table ``pressure``) into the sweep's run cache."""
     from pistones.analysis.cli.main import UsageError
     from pistones.analysis.study.holdout import run_holdout
     from pistones.analysis.study.sweep import pressure_id
 
-    pressure = pressure_from_args(args)
     want = str(ds.attrs.get("pressure", "wiebe"))
     if pressure_id(pressure) != want:
         raise UsageError(f"--holdout: the sweep used pressure {want!r}, not {pressure_id(pressure)!r}; pass the sweep's "

@@ -14,8 +14,8 @@ def register(sub) -> None:
     p = sub.add_parser(
         "sensitivity", help="vary one estimated parameter at a time and check which claims of a design survive",
         description="Rerun the 2-DOF baseline and one NES design with each estimated parameter varied in turn "
-                    "(contact.e_mod x0.5 and x2, contact.radius x0.5 and x2, contact.clearance -/+25 %%, contact.zeta "
-                    "x0.3 and x3, piston.i_pis -/+30 %%, piston.a and piston.b -/+20 %%, engine.rpm -/+500). Writes "
+                    "(contact.e_mod x0.5 and x2, contact.radius x0.5 and x2, contact.clearance -/+25 %, contact.zeta "
+                    "x0.3 and x3, piston.i_pis -/+30 %, piston.a and piston.b -/+20 %, engine.rpm -/+500). Writes "
                     "DIR/sensitivity.csv (one row per variation: improvements with intervals, power-loss change, "
                     "max penetration, swing amplitude), sensitivity.json (which claims survive every variation), "
                     "sensitivity.md and the tornado plot sensitivity.png. Every run is cached under DIR/runs/.",
@@ -70,12 +70,18 @@ def run(args) -> int:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
-    params = params_with_eval_cycles(args)
-    if params.run.stat_cycles < 2:
-        raise UsageError("the intervals need at least 2 evaluated cycles (--eval-cycles, --cycles)")
-    design = parse_design(args.design) if args.design else (params.nes.mass_ratio, params.nes.k_t, params.nes.c_t)
-    params.with_values({"nes.mass_ratio": design[0], "nes.k_t": design[1], "nes.c_t": design[2]})  # refuse bad values
+    from pistones.analysis.guards import check_scheduler
+
+    check_scheduler(args.scheduler)
+    # the options' own syntax first, so that one bad value is not hidden behind the cycle count
+    design = parse_design(args.design) if args.design else None
     variations = variations_for(args.vary)
+    from pistones.analysis.cli.common import require_eval_cycles
+
+    params = params_with_eval_cycles(args)
+    require_eval_cycles(args, params, "the intervals")
+    design = design or (params.nes.mass_ratio, params.nes.k_t, params.nes.c_t)
+    params.with_values({"nes.mass_ratio": design[0], "nes.k_t": design[1], "nes.c_t": design[2]})  # refuse bad values
     for v in variations:
         v.apply(params)          # a variation giving an invalid set is refused before anything runs
     pressure = pressure_from_args(args)

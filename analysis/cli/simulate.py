@@ -15,15 +15,17 @@ def register(sub) -> None:
         description="Simulate the piston secondary motion. Writes DIR/summary.json, DIR/timeseries.nc "
                     "(first and last three cycles) and plots (docs/model.md s.11).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    add_param_args(p)
+    add_param_args(p, implies_nes=True)
     p.add_argument("--compare", action="store_true",
                    help="run the 2-DOF baseline and the 3-DOF NES model and overlay them (Figs 15-16); "
                         "summary.json is the NES run's, summary_2dof.json the baseline's")
     p.add_argument("--backend", choices=["ode", "exudyn"], default="exudyn",
                    help="the Exudyn multibody model (what users edit; ~1 s per cycle) or the direct compiled "
                         "ODE (~20x faster; what sweeps use)")
-    p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script (implies --backend exudyn); "
-                                                     "its kind (2-DOF or with a pendulum) is what it builds")
+    p.add_argument("--model", metavar="SCRIPT",
+                   help="an edited Exudyn model script (implies --backend exudyn). The script decides the model: "
+                        "one that builds a pendulum runs the NES without --nes, and --nes (or --mass-ratio/--kt/--ct) "
+                        "with a 2-DOF script is refused")
     p.add_argument("--baseline-model", metavar="SCRIPT",
                    help="with --compare: the 2-DOF model script of the baseline (default: the shipped piston_2dof.py)")
     p.add_argument("--rod", choices=["massless", "rigid"], default=None,
@@ -98,6 +100,14 @@ def run(args) -> int:
     pressure = pressure_from_args(args)
     if args.model is not None and not Path(args.model).is_file():
         raise UsageError(f"--model {args.model!r}: no such file")
+    # contradictions are refused, not resolved silently (the same wording as pistones sweep)
+    if args.backend == "ode":
+        if args.model is not None:
+            raise UsageError("--model runs on the exudyn backend; drop --backend ode")
+        if args.baseline_model is not None:
+            raise UsageError("--baseline-model runs on the exudyn backend; drop --backend ode")
+        if getattr(args, "formulation", "components") == "minimal":
+            raise UsageError("--formulation minimal is an option of the exudyn backend; drop --backend ode")
     backend = "exudyn" if args.model else args.backend
     if args.rod is not None and backend == "ode":
         raise UsageError("--rod needs the Exudyn backend (the direct ODE has the massless rod of docs/model.md s.3)")
@@ -111,6 +121,15 @@ def run(args) -> int:
         from pistones.analysis.guards import check_model_script
 
         check_model_script(args.model, params, pressure, nes_models=(want_nes,))
+        asked = [o for o, v in (("--nes", args.nes), ("--mass-ratio", args.mass_ratio), ("--kt", args.kt),
+                                ("--ct", args.ct)) if v not in (None, False)]
+        if asked and not args.compare:
+            # the script decides the model: an NES asked of a 2-DOF script would silently run without one
+            from pistones.analysis.backends.exudyn.run import model_has_pendulum
+
+            if not model_has_pendulum(params, args.model):
+                raise UsageError(f"{asked[0]} --model {args.model!r}: the script builds no pendulum (a 2-DOF model), "
+                                 f"so {asked[0]} has no effect; drop it or give a script with the NES")
     if args.baseline_model is not None:
         if not args.compare:
             raise UsageError("--baseline-model goes with --compare")

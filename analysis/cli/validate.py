@@ -18,7 +18,7 @@ def register(sub) -> None:
                     "with slider_load_rel_error, slider_center_rel_error, squeeze_load_rel_error, "
                     "convergence_order; docs/lubrication.md).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    add_param_args(p)
+    add_param_args(p, implies_nes=True)
     p.add_argument("--tight", action="store_true",
                    help="tight tolerances of the acceptance test (rtol 1e-10, atol 1e-14 m; component model: "
                         "GA step 0.005 deg)")

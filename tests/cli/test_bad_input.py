@@ -11,6 +11,8 @@ For each case the test asserts:
 from __future__ import annotations
 
 import itertools
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -52,6 +54,8 @@ def files(tmp_path_factory):
     put("pdec.csv", "0,1e5\n20,1e5\n10,1e5\n720,1e5\n")
     put("pshort.csv", "".join(f"{a},1e5\n" for a in range(0, 400, 10)))
     put("pneg.csv", "".join(f"{a},{-1 if a == 50 else 1e5}\n" for a in range(0, 730, 10)))
+    # a trace in absurd units: line 37 (360 deg) far above the cylinder-pressure bound of gas.p_ivc
+    put("phuge.csv", "".join(f"{a},{1e30 if a == 360 else 1e5}\n" for a in range(0, 730, 10)))
     put("syntax.py", MODEL_SYNTAX)
     put("raises.py", MODEL_RAISES)
     put("sysexit.py", MODEL_EXIT)
@@ -90,6 +94,9 @@ def files(tmp_path_factory):
             (sub / "selection.json").write_text(text)
         f[f"selres_{name}"] = str(sub)
     f["missing"] = str(d / "does_not_exist")
+    import pistones.models
+
+    f["model_2dof"] = str(Path(pistones.models.__file__).parent / "piston_2dof.py")   # the shipped 2-DOF script
     return f
 
 
@@ -133,6 +140,7 @@ PRESSURE_CASES = [
     (["--pressure-trace", "{pdec_csv}"], "pdec.csv"),
     (["--pressure-trace", "{pshort_csv}"], "pshort.csv"),
     (["--pressure-trace", "{pneg_csv}"], "pneg.csv"),
+    (["--pressure-trace", "{phuge_csv}"], "phuge.csv' line 37: pressure 1e+30 Pa at 360.0 deg"),
 ]
 
 #: minimal valid arguments of each command (besides --out)
@@ -155,7 +163,7 @@ BASE = {
                     "--quiet", "--no-plots"],
 }
 WITH_PARAMS = ["simulate", "validate", "sweep", "friction", "speeds", "fep", "optimise", "reproduce"]
-WITH_PRESSURE = ["simulate", "validate", "sweep", "friction", "optimise"]
+WITH_PRESSURE = ["simulate", "validate", "sweep", "friction", "optimise", "select"]
 
 SPECIFIC = [
     # simulate
@@ -178,6 +186,16 @@ SPECIFIC = [
     ("simulate", ["--cycles", "many"], "many"),
     ("simulate", ["--format", "xls"], "xls"),
     ("simulate", ["--out", "{existing}"], "existing_file"),
+    ("simulate", ["--out", "{existing}/sub"], "existing_file' is a file, not a folder"),
+    ("simulate", ["--backend", "ode", "--model", "{model_2dof}"], "--model runs on the exudyn backend; drop --backend ode"),
+    ("simulate", ["--backend", "ode", "--baseline-model", "{model_2dof}", "--compare"],
+     "--baseline-model runs on the exudyn backend"),
+    ("simulate", ["--formulation", "minimal"], "--formulation minimal"),
+    ("simulate", ["--backend", "exudyn", "--nes", "--model", "{model_2dof}"], "--nes --model"),
+    ("simulate", ["--backend", "exudyn", "--kt", "50", "--model", "{model_2dof}"], "builds no pendulum"),
+    ("simulate", ["--set", "run.cycles=abc"], "run.cycles = 'abc'"),
+    ("simulate", ["--set", "engine.rpm=25000", "--rpm", "3000"], "engine.rpm = 25000.0"),
+    ("simulate", ["--set", "run.stat_cycles=1000000"], "--set run.stat_cycles=1000000 exceeds --cycles 2"),
     # validate
     ("validate", ["--step", "0"], "--step 0.0"),
     ("validate", ["--step", "5"], "--step 5.0"),
@@ -213,6 +231,10 @@ SPECIFIC = [
     ("sweep", ["--backend", "ode", "--model", "{syntax_py}"], "--backend ode"),
     ("sweep", ["--backend", "bogus"], "bogus"),
     ("sweep", ["--out", "{existing}"], "existing_file"),
+    ("sweep", ["--out", "{existing}/sub/deeper"], "is a file, not a folder"),
+    ("sweep", ["--scheduler", "tcp://127.0.0.1:1"], "--scheduler 'tcp://127.0.0.1:1': cannot connect"),
+    ("sweep", ["--set", "run.cycles=abc"], "run.cycles = 'abc'"),
+    ("sweep", ["--set", "run.stat_cycles=abc"], "run.stat_cycles = 'abc'"),
     # select
     ("select", ["--results", "{missing}"], "does_not_exist"),
     ("select", ["--results", "{res_nosweep}"], "res_nosweep"),
@@ -230,6 +252,8 @@ SPECIFIC = [
     ("select", ["--eval-cycles", "1"], "--eval-cycles 1"),
     ("select", ["--plot-basis", "x"], "'x'"),
     ("select", ["--out", "{existing}"], "existing_file"),
+    ("select", ["--out", "{existing}/sub"], "is a file, not a folder"),
+    ("select", ["--holdout", "2", "--pressure-trace", "{missing}"], "does_not_exist"),
     # friction
     ("friction", ["--plot-designs", "abc"], "abc"),
     ("friction", ["--plot-designs", "1:2"], "1:2"),
@@ -245,6 +269,10 @@ SPECIFIC = [
     ("friction", ["--mass-ratio", "200"], "nes.mass_ratio = 200.0"),
     ("friction", ["--rpm", "-5"], "engine.rpm = -5.0"),
     ("friction", ["--out", "{existing}"], "existing_file"),
+    ("friction", ["--out", "{existing}/sub"], "is a file, not a folder"),
+    ("friction", ["--basis", "mean"], "--basis mean applies to the optima of --results"),
+    ("friction", ["--set", "run.stat_cycles=1000000"], "run.stat_cycles=1000000 exceeds --cycles 2"),
+    ("friction", ["--set", "nes.k_t=abc", "--kt", "50"], "nes.k_t = 'abc'"),
     # speeds
     ("speeds", ["--rpm", "abc"], "abc"),
     ("speeds", ["--rpm", "5000:1000:500"], "5000:1000:500"),
@@ -285,6 +313,13 @@ SPECIFIC = [
     ("lubrication", ["--ct", "0.04:0:0.005"], "0.04:0.0:0.005"),
     ("lubrication", ["--set", "lube.arc_deg=-5"], "lube.arc_deg"),
     ("lubrication", ["--eval-cycles", "9"], "--eval-cycles 9"),
+    ("lubrication", ["--set", "contact.model=reynolds"], "--set contact.model=reynolds: lubrication sets contact.model"),
+    ("lubrication", ["--set", "contact.model=hertz"], "drop the --set"),
+    ("lubrication", ["--out", "{existing}/sub"], "is a file, not a folder"),
+    ("lubrication", ["--kt", "abc", "--cycles", "2"], "'abc'"),
+    ("sensitivity", ["--scheduler", "tcp://127.0.0.1:1"], "cannot connect"),
+    ("sensitivity", ["--scheduler", "garbage"], "'garbage'"),
+    ("sensitivity", ["--design", "1:2", "--cycles", "2"], "'1:2'"),
     ("sensitivity", ["--design", "1:2"], "'1:2'"),
     ("sensitivity", ["--design", "12.5:80:x"], "'12.5:80:x'"),
     ("sensitivity", ["--vary", "bogus.key"], "'bogus.key'"),
@@ -331,6 +366,9 @@ SPECIFIC = [
     ("optimise", ["--selection", "{sel_list_json}"], "sel_list.json"),
     ("optimise", ["--mass-ratio-range", "5:5", "--kt-range", "10:10", "--ct-range", "0:0"], "fixed"),
     ("optimise", ["--out", "{existing}"], "existing_file"),
+    ("optimise", ["--out", "{existing}/sub"], "is a file, not a folder"),
+    ("optimise", ["--scheduler", "tcp://127.0.0.1:1"], "cannot connect"),
+    ("optimise", ["--kt-range", "abc", "--cycles", "2"], "abc"),
     # reproduce
     ("reproduce", ["--workers", "0"], "--workers 0"),
     ("reproduce", ["--kt", "110:10:5"], "110.0:10.0:5.0"),
@@ -343,7 +381,22 @@ SPECIFIC = [
     ("reproduce", ["--cycles", "1"], "--cycles 1"),
     ("reproduce", ["--cycles", "0"], "run.cycles = 0"),
     ("reproduce", ["--out", "{existing}"], "existing_file"),
+    ("reproduce", ["--out", "{existing}/sub"], "is a file, not a folder"),
+    ("reproduce", ["--only", ""], "--only '': an empty stage name; stages are histories,"),
+    ("reproduce", ["--only", "histories,"], "stages are histories,"),
+    ("reproduce", ["--only", " , "], "stages are histories,"),
+    ("reproduce", ["--cycles", "1", "--only", "sweep,selection"], "for the sweep stage"),
+    ("nnm", ["--out", "{existing}/sub"], "is a file, not a folder"),
+    ("fep", ["--out", "{existing}/sub"], "is a file, not a folder"),
+    ("stability", ["--out", "{existing}/sub"], "is a file, not a folder"),
+    ("speeds", ["--out", "{existing}/sub"], "is a file, not a folder"),
+    ("validate", ["--out", "{existing}/sub"], "is a file, not a folder"),
 ]
+
+if os.path.isdir("/proc"):
+    # /proc is a folder nobody, root included, can make a folder in: a permission check alone passes it
+    SPECIFIC += [(cmd, ["--out", "/proc/pistones_review_out"], "--out '/proc/pistones_review_out': cannot be created")
+                 for cmd in ("simulate", "sweep", "lubrication", "optimise", "friction")]
 
 CASES = (
     # fep runs its cloud at its own --rpm (default 3500), so engine.rpm is not its input
@@ -374,6 +427,8 @@ def _later_wins(base, extra):
     opts = {a for a in extra if a.startswith("--")}
     if "--scheduler" in opts:                 # mutually exclusive with --workers
         opts.add("--workers")
+    if opts & {"--model", "--baseline-model"}:  # a script runs on Exudyn: --backend ode with it is refused
+        opts.add("--backend")
     out, skip = [], False
     for i, a in enumerate(base):
         if skip:
@@ -408,3 +463,68 @@ def test_bad_input(cmd, argv, fragment, files, tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == before
     if "--out" in argv:
         assert open(files["existing"]).read() == "user data\n"
+
+
+# --------------------------------------------------------------------------- whole command lines
+
+#: cases the base arguments above cannot express (they would add --eval-cycles or --out):
+#: (argv, fragment the one line must hold, fragment it must not hold)
+FULL_CASES = [
+    # the short-run rule leaves one evaluated cycle: name the --cycles the user gave, not --eval-cycles
+    (["optimise", "--budget", "4", "--pop-size", "4", "--cycles", "2", "--no-plots", "--quiet", "--workers", "1"],
+     "--cycles 2 leaves 1 evaluated cycle; the objectives need at least 2", "(--eval-cycles)"),
+    (["lubrication", "--mass-ratios", "12.5", "--kt", "40", "--ct", "0.02", "--cycles", "2", "--workers", "1",
+      "--quiet", "--no-plots"], "--cycles 2 leaves 1 evaluated cycle; the intervals need at least 2", "(--eval-cycles,"),
+    (["sensitivity", "--cycles", "2", "--vary", "engine.rpm", "--workers", "1", "--quiet", "--no-plots"],
+     "--cycles 2 leaves 1 evaluated cycle", "(--eval-cycles,"),
+    (["sensitivity", "--set", "run.cycles=2", "--vary", "engine.rpm", "--workers", "1", "--quiet", "--no-plots"],
+     "--set run.cycles=2 leaves 1 evaluated cycle", "(--eval-cycles,"),
+    (["optimise", "--budget", "4", "--pop-size", "4", "--cycles", "4", "--set", "run.stat_cycles=1", "--no-plots",
+      "--quiet", "--workers", "1"], "--set run.stat_cycles=1: the objectives need at least 2 evaluated cycles", None),
+    # a select without --out writes into --results: a file there is named as --results
+    (["select", "--results", "{existing}", "--no-plots"], "--results '", "--out"),
+    # the cycle check names the stage that needs two cycles, and only stages that will run
+    (["reproduce", "--cycles", "1", "--only", "fep,sweep"], "for the fep stage", "optimis"),
+]
+
+
+def _full_id(case):
+    return "-".join(a.strip("-{}") for a in case[0][:3])[:40]
+
+
+@pytest.mark.parametrize("argv, fragment, absent", FULL_CASES, ids=[_full_id(c) for c in FULL_CASES])
+def test_bad_input_full(argv, fragment, absent, files, tmp_path, capsys):
+    argv = _fill(argv, files)
+    out = tmp_path / "out_never_written"
+    full = argv if ("--out" in argv or argv[0] == "select") else [*argv, "--out", str(out)]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    try:
+        rc = main(full)
+    except SystemExit as exc:
+        rc = exc.code
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, f"exit {rc}: {err}"
+    assert "Traceback" not in err
+    assert len(err.splitlines()) == 1, err
+    assert fragment in err, err
+    assert absent is None or absent not in err, err
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert open(files["existing"]).read() == "user data\n"
+
+
+def test_reproduce_checks_cycles_only_for_the_stages_that_run():
+    """``--cycles 1`` suits the stages that need one cycle; only a selected stage needing two refuses it."""
+    import argparse
+
+    from pistones.analysis.cli import UsageError
+    from pistones.analysis.cli.reproduce import STAGES, _check_stage_options
+    from pistones.models.params import load_params
+
+    args = argparse.Namespace(workers=1, cycles=1, quick=True, grid_eps=None, grid_kt=None, grid_ct=None)
+    params = load_params(None, {})
+    _check_stage_options(args, params, ["histories", "validation", "friction", "speeds", "stability", "selection"])
+    with pytest.raises(UsageError, match="for the optimise stage"):
+        _check_stage_options(args, params, ["histories", "optimise"])
+    with pytest.raises(UsageError, match="for the sweep stage"):
+        _check_stage_options(args, params, STAGES)
