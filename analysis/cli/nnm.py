@@ -20,7 +20,10 @@ def register(subparsers) -> None:
     """Add the ``nnm`` sub-command and its options to ``subparsers`` (sets ``func`` to :func:`run`)."""
     p = subparsers.add_parser("nnm", help="NNM branch (backbone) by shooting + pseudo-arclength continuation",
                               description=__doc__.splitlines()[0])
-    p.add_argument("--system", required=True, choices=SYSTEM_NAMES)
+    p.add_argument("--system", required=True, choices=SYSTEM_NAMES,
+                   help="the built-in conservative system: the unit benchmarks duffing, pendulum and kerschen2dof, "
+                        "the NES pendulum on a fixed piston (grounded-pendulum) or the piston + pendulum with a "
+                        "linearised liner (piston)")
     p.add_argument("--mode", type=int, default=1, metavar="K", help="linear mode to start from (1 = lowest; default 1)")
     p.add_argument("--energy-range", default=None, metavar="EMIN:EMAX",
                    help="energy range in J (default: 1e-4:10 for the unit benchmarks, 1e-7:1 for grounded-pendulum and "

@@ -20,8 +20,9 @@ def register(sub) -> None:
                    help="run the 2-DOF baseline and the 3-DOF NES model and overlay them (Figs 15-16); "
                         "summary.json is the NES run's, summary_2dof.json the baseline's")
     p.add_argument("--backend", choices=["ode", "exudyn"], default="exudyn",
-                   help="the Exudyn multibody model (what users edit; ~1 s per cycle) or the direct compiled "
-                        "ODE (~20x faster; what sweeps use)")
+                   help="the Exudyn multibody model (what users edit; a fraction of a second to a few seconds "
+                        "per cycle, depending on the model and the machine's load) or the direct compiled ODE "
+                        "(~20x faster; what sweeps use)")
     p.add_argument("--model", metavar="SCRIPT",
                    help="an edited Exudyn model script (implies --backend exudyn). The script decides the model: "
                         "one that builds a pendulum runs the NES without --nes, and --nes (or --mass-ratio/--kt/--ct) "

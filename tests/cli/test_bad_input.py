@@ -383,8 +383,8 @@ SPECIFIC = [
     ("reproduce", ["--out", "{existing}"], "existing_file"),
     ("reproduce", ["--out", "{existing}/sub"], "is a file, not a folder"),
     ("reproduce", ["--only", ""], "--only '': an empty stage name; stages are histories,"),
-    ("reproduce", ["--only", "histories,"], "stages are histories,"),
-    ("reproduce", ["--only", " , "], "stages are histories,"),
+    ("reproduce", ["--only", "histories,"], "--only 'histories,': an empty stage name"),
+    ("reproduce", ["--only", " , "], "an empty stage name"),
     ("reproduce", ["--cycles", "1", "--only", "sweep,selection"], "for the sweep stage"),
     ("nnm", ["--out", "{existing}/sub"], "is a file, not a folder"),
     ("fep", ["--out", "{existing}/sub"], "is a file, not a folder"),
@@ -492,7 +492,7 @@ def _full_id(case):
     return "-".join(a.strip("-{}") for a in case[0][:3])[:40]
 
 
-@pytest.mark.parametrize("argv, fragment, absent", FULL_CASES, ids=[_full_id(c) for c in FULL_CASES])
+@pytest.mark.parametrize("argv, fragment, absent", FULL_CASES, ids=[f"{i}-{_full_id(c)}" for i, c in enumerate(FULL_CASES)])
 def test_bad_input_full(argv, fragment, absent, files, tmp_path, capsys):
     argv = _fill(argv, files)
     out = tmp_path / "out_never_written"
