@@ -368,7 +368,6 @@ SPECIFIC = [
     ("optimise", ["--out", "{existing}"], "existing_file"),
     ("optimise", ["--out", "{existing}/sub"], "is a file, not a folder"),
     ("optimise", ["--scheduler", "tcp://127.0.0.1:1"], "cannot connect"),
-    ("optimise", ["--kt-range", "abc", "--cycles", "2"], "abc"),
     # reproduce
     ("reproduce", ["--workers", "0"], "--workers 0"),
     ("reproduce", ["--kt", "110:10:5"], "110.0:10.0:5.0"),
@@ -481,6 +480,9 @@ FULL_CASES = [
      "--set run.cycles=2 leaves 1 evaluated cycle", "(--eval-cycles,"),
     (["optimise", "--budget", "4", "--pop-size", "4", "--cycles", "4", "--set", "run.stat_cycles=1", "--no-plots",
       "--quiet", "--workers", "1"], "--set run.stat_cycles=1: the objectives need at least 2 evaluated cycles", None),
+    # the options' syntax is checked before the cycle count (which would hide it)
+    (["optimise", "--budget", "4", "--pop-size", "4", "--kt-range", "abc", "--cycles", "2", "--no-plots", "--quiet",
+      "--workers", "1"], "--kt-range 'abc'", "evaluated cycle"),
     # a select without --out writes into --results: a file there is named as --results
     (["select", "--results", "{existing}", "--no-plots"], "--results '", "--out"),
     # the cycle check names the stage that needs two cycles, and only stages that will run
