@@ -152,8 +152,7 @@ def pressure_from_args(args):
     """The measured pressure table of ``--pressure-trace``, or None for the Wiebe model.
 
     Besides the format checks of :func:`~pistones.models.pressure.read_pressure_csv`, every
-    pressure must lie within the plausibility bound of the parameter set's cylinder pressures
-    (``gas.p_ivc``'s upper bound, models/params.py), so that a trace in the wrong unit is
+    pressure must be at most :data:`TRACE_MAX_PA`, so that a corrupt or mis-scaled trace is
     refused (ParameterError naming the file, line and value) instead of run into NaNs.
     """
     path = getattr(args, "pressure_trace", None)
@@ -166,15 +165,18 @@ def pressure_from_args(args):
     return table
 
 
+#: largest plausible cylinder pressure in a trace (Pa): 1000 bar, four times the peak of a
+#: heavily loaded production diesel (~250 bar); an input check, not a model parameter
+TRACE_MAX_PA = 1e8
+
+
 def _check_trace_bound(path: Path) -> None:
-    """Refuse a trace row whose pressure exceeds ``gas.p_ivc``'s bound (the file is already known readable and well-formed)."""
-    import dataclasses
+    """Refuse a trace row whose pressure exceeds :data:`TRACE_MAX_PA` (the file is already known readable and well-formed)."""
     import math
 
-    from pistones.models.params import Gas, ParameterError
+    from pistones.models.params import ParameterError
 
-    meta = next(f.metadata for f in dataclasses.fields(Gas) if f.name == "p_ivc")
-    hi = meta["hi"]
+    hi = TRACE_MAX_PA
     for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
         cells = [c.strip() for c in line.replace(";", ",").split(",")]
         try:
@@ -183,7 +185,7 @@ def _check_trace_bound(path: Path) -> None:
             continue                              # the header or a blank line (read_pressure_csv checked the rest)
         if math.isfinite(p) and p > hi:
             raise ParameterError(f"pressure trace {str(path)!r} line {i}: pressure {p!r} Pa at {angle!r} deg is "
-                                 f"implausible, must be <= {hi:g} Pa (the bound of gas.p_ivc: {meta['why']})")
+                                 f"implausible, must be <= {hi:g} Pa (1000 bar; a trace in Pa is expected)")
 
 
 def params_with_eval_cycles(args) -> Params:

@@ -93,7 +93,7 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
         sweep = _replace_opt(sweep, "--eval-cycles", str(stat if k >= stat else max(2, -(-k // 2))))
     speeds = _replace_opt(list(QUICK["speeds"]), "--cycles", n) if q else cyc
     return {
-        "histories": ["simulate", "--compare", "--backend", "ode", *par, "--out", str(out / "histories")],
+        "histories": ["simulate", "--compare", "--backend", "ode", *par, *cyc, "--out", str(out / "histories")],
         # trajectories over the first power stroke at tight tolerance (the acceptance),
         # per-cycle statistics at the default tolerance over several cycles
         "validation": [["validate", *par, "--tight", "--cycles", "1", "--no-plots", "--out", str(out / "validation" / "tight_2dof")],

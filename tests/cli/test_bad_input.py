@@ -54,7 +54,7 @@ def files(tmp_path_factory):
     put("pdec.csv", "0,1e5\n20,1e5\n10,1e5\n720,1e5\n")
     put("pshort.csv", "".join(f"{a},1e5\n" for a in range(0, 400, 10)))
     put("pneg.csv", "".join(f"{a},{-1 if a == 50 else 1e5}\n" for a in range(0, 730, 10)))
-    # a trace in absurd units: line 37 (360 deg) far above the cylinder-pressure bound of gas.p_ivc
+    # a trace in absurd units: line 37 (360 deg) far above the 1000-bar trace bound (TRACE_MAX_PA)
     put("phuge.csv", "".join(f"{a},{1e30 if a == 360 else 1e5}\n" for a in range(0, 730, 10)))
     put("syntax.py", MODEL_SYNTAX)
     put("raises.py", MODEL_RAISES)
@@ -530,3 +530,15 @@ def test_reproduce_checks_cycles_only_for_the_stages_that_run():
         _check_stage_options(args, params, ["histories", "optimise"])
     with pytest.raises(UsageError, match="for the sweep stage"):
         _check_stage_options(args, params, STAGES)
+
+
+def test_diesel_peak_pressure_trace_accepted(tmp_path):
+    """The trace bound refuses garbage, not engines: a 250-bar peak (a loaded diesel) passes the check."""
+    from types import SimpleNamespace
+
+    from pistones.analysis.cli.common import TRACE_MAX_PA, pressure_from_args
+
+    trace = tmp_path / "diesel.csv"
+    trace.write_text("".join(f"{a},{2.5e7 if a == 370 else 1e5}\n" for a in range(0, 730, 10)))
+    assert pressure_from_args(SimpleNamespace(pressure_trace=str(trace))) is not None
+    assert TRACE_MAX_PA >= 4 * 2.5e7
