@@ -5,6 +5,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from pistones.models.params import Params, load_params
 
 
@@ -161,31 +163,19 @@ def pressure_from_args(args):
     from pistones.models.pressure import read_pressure_csv
 
     table = read_pressure_csv(Path(path))
-    _check_trace_bound(Path(path))
+    k = int(np.argmax(table.p))
+    if table.p[k] > TRACE_MAX_PA:
+        # checked on the loader's own table (its spline through the trace), so the file is read once
+        from pistones.models.params import ParameterError
+        raise ParameterError(f"pressure trace {str(path)!r}: pressure {float(table.p[k]):.4g} Pa at "
+                             f"{table.theta0_deg + k * table.step_deg:g} deg is implausible, must be <= "
+                             f"{TRACE_MAX_PA:g} Pa (1000 bar; a trace in Pa is expected)")
     return table
 
 
 #: largest plausible cylinder pressure in a trace (Pa): 1000 bar, four times the peak of a
 #: heavily loaded production diesel (~250 bar); an input check, not a model parameter
 TRACE_MAX_PA = 1e8
-
-
-def _check_trace_bound(path: Path) -> None:
-    """Refuse a trace row whose pressure exceeds :data:`TRACE_MAX_PA` (the file is already known readable and well-formed)."""
-    import math
-
-    from pistones.models.params import ParameterError
-
-    hi = TRACE_MAX_PA
-    for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-        cells = [c.strip() for c in line.replace(";", ",").split(",")]
-        try:
-            angle, p = float(cells[0]), float(cells[1])
-        except (ValueError, IndexError):
-            continue                              # the header or a blank line (read_pressure_csv checked the rest)
-        if math.isfinite(p) and p > hi:
-            raise ParameterError(f"pressure trace {str(path)!r} line {i}: pressure {p!r} Pa at {angle!r} deg is "
-                                 f"implausible, must be <= {hi:g} Pa (1000 bar; a trace in Pa is expected)")
 
 
 def params_with_eval_cycles(args) -> Params:

@@ -55,10 +55,12 @@ def run(args) -> int:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
-    sets = [s for s in args.set if s.split("=", 1)[0].strip() == "contact.model"]
-    if sets:
-        raise UsageError(f"--set {sets[0]}: lubrication sets contact.model itself (hertz for the dry sweep, reynolds "
-                         "for the wet one); drop the --set")
+    from pistones.analysis.cli.common import given_values
+
+    sets, _, named = given_values(args)
+    if "contact.model" in sets:
+        raise UsageError(f"{named['contact.model']}: lubrication sets contact.model itself (hertz for the dry sweep, "
+                         "reynolds for the wet one); drop the --set")
     # the options' own syntax first, so that one bad value is not hidden behind the cycle count
     grid = Grid(parse_list(args.mass_ratios, "mass-ratios"), parse_range(args.kt_range, "kt"),
                 parse_range(args.ct_range, "ct"))

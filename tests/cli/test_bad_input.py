@@ -54,7 +54,7 @@ def files(tmp_path_factory):
     put("pdec.csv", "0,1e5\n20,1e5\n10,1e5\n720,1e5\n")
     put("pshort.csv", "".join(f"{a},1e5\n" for a in range(0, 400, 10)))
     put("pneg.csv", "".join(f"{a},{-1 if a == 50 else 1e5}\n" for a in range(0, 730, 10)))
-    # a trace in absurd units: line 37 (360 deg) far above the 1000-bar trace bound (TRACE_MAX_PA)
+    # a trace in absurd units: 360 deg far above the 1000-bar trace bound (TRACE_MAX_PA)
     put("phuge.csv", "".join(f"{a},{1e30 if a == 360 else 1e5}\n" for a in range(0, 730, 10)))
     put("syntax.py", MODEL_SYNTAX)
     put("raises.py", MODEL_RAISES)
@@ -140,7 +140,7 @@ PRESSURE_CASES = [
     (["--pressure-trace", "{pdec_csv}"], "pdec.csv"),
     (["--pressure-trace", "{pshort_csv}"], "pshort.csv"),
     (["--pressure-trace", "{pneg_csv}"], "pneg.csv"),
-    (["--pressure-trace", "{phuge_csv}"], "phuge.csv' line 37: pressure 1e+30 Pa at 360.0 deg"),
+    (["--pressure-trace", "{phuge_csv}"], "phuge.csv': pressure 1e+30 Pa at 360 deg"),
 ]
 
 #: minimal valid arguments of each command (besides --out)
