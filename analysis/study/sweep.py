@@ -658,14 +658,12 @@ def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool)
                 for fut in as_completed(futures):
                     done(futures[fut], fut.result())
                     bar.update()
-        except BaseException as exc:
+        except BaseException:
+            # the pending runs are cancelled; those in progress finish in their workers (which
+            # ignore Ctrl-C) and are discarded, so the pool shuts down cleanly. Terminating the
+            # workers instead makes the pool's manager thread print a traceback.
             for f in futures:
                 f.cancel()
-            if isinstance(exc, KeyboardInterrupt):
-                # the runs in progress are discarded anyway (only finished records are stored):
-                # stop the workers now instead of waiting for them to finish their runs
-                for proc in list(getattr(pool, "_processes", {}).values()):
-                    proc.terminate()
             raise
 
 
