@@ -168,11 +168,17 @@ def wiebe_pressure(engine: Engine, gas: Gas, step_deg: float = TABLE_STEP_DEG) -
     return PressureTable(-540.0, step_deg, p, dp, "wiebe")
 
 
+#: largest plausible cylinder pressure in a trace (Pa): 1000 bar, four times the peak of a
+#: heavily loaded production diesel (~250 bar); an input check on files, not a model parameter,
+#: so that a corrupt or mis-scaled trace is refused instead of run into NaNs
+TRACE_MAX_PA = 1e8
+
+
 def read_pressure_csv(path: str | Path, step_deg: float = TABLE_STEP_DEG) -> PressureTable:
     """A measured trace: CSV rows ``crank angle (deg), pressure (Pa)`` covering 0-720 deg.
 
     An optional header line is skipped. Angles must increase strictly and the values be
-    finite and positive. The trace is treated as periodic over 720 deg and fitted with a
+    finite, positive and at most :data:`TRACE_MAX_PA`. The trace is treated as periodic over 720 deg and fitted with a
     cubic spline (periodic where the end values agree, natural otherwise).
     """
     path = Path(path)
@@ -212,6 +218,10 @@ def read_pressure_csv(path: str | Path, step_deg: float = TABLE_STEP_DEG) -> Pre
     if np.any(pr <= 0):
         i = int(np.argmax(pr <= 0))
         raise ParameterError(f"{path.name}: pressure {float(pr[i])!r} Pa at {float(th[i])!r} deg must be > 0")
+    if np.any(pr > TRACE_MAX_PA):
+        i = int(np.argmax(pr > TRACE_MAX_PA))
+        raise ParameterError(f"{path.name}: pressure {float(pr[i]):.4g} Pa at {float(th[i])!r} deg is implausible, "
+                             f"must be <= {TRACE_MAX_PA:g} Pa (1000 bar; a trace in Pa is expected)")
     bc = "periodic" if (th[-1] - th[0] == 720.0 and pr[0] == pr[-1]) else "natural"
     spline = CubicSpline(th, pr, bc_type=bc)
     n = int(round(720.0 / step_deg)) + 1

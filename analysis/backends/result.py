@@ -165,18 +165,23 @@ class SimulationResult:
     def film_summary(self) -> dict[str, Any]:
         """The lubricated skirt's block of ``summary.json`` (``contact.model = "reynolds"``).
 
-        ``min_film_thickness`` (m): the smallest film over the evaluated cycles, with each
-        cycle's value; ``power_loss_mean`` (W): the coupled film's friction power averaged
-        over the evaluated cycles (docs/lubrication.md s.7).
+        Over the same cycles as ``metrics_stats`` (the last ``run.stat_cycles`` evaluated ones),
+        so that its ``power_loss_mean`` is ``metrics_stats.power_loss_mean.mean`` and the start-up
+        transient is left out: ``min_film_thickness`` (m), the smallest film of those cycles;
+        ``power_loss_mean`` (W), the coupled film's friction power averaged over them
+        (docs/lubrication.md s.7). ``min_film_thickness_per_cycle`` lists every evaluated
+        cycle, transient included; ``plausibility`` checks the worst of all of them.
         """
         cm = self.cycle_metrics
-        h = cm["min_film_thickness"].values
-        pw = cm["power_loss_mean"].values
+        tail = cm.isel(cycle=slice(-self.params.run.stat_cycles, None))
+        h = tail["min_film_thickness"].values
+        pw = tail["power_loss_mean"].values
         ok = np.isfinite(h)
         return {"min_film_thickness": float(h[ok].min()) if ok.any() else float("nan"),
-                "min_film_thickness_per_cycle": {int(c): float(v) for c, v in zip(cm["cycle"].values, h)},
                 "power_loss_mean": float(np.nanmean(pw)) if np.isfinite(pw).any() else float("nan"),
-                "cycles": [int(c) for c in cm["cycle"].values],
+                "cycles": [int(c) for c in tail["cycle"].values],
+                "min_film_thickness_per_cycle": {int(c): float(v) for c, v in
+                                                 zip(cm["cycle"].values, cm["min_film_thickness"].values)},
                 "impacts": "onsets of asperity contact (minimum film < 4 sigma), docs/lubrication.md s.7",
                 "corner_forces": "f_A..f_D are the film loads' statically equivalent corner loads"}
 

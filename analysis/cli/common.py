@@ -153,29 +153,16 @@ def short_run_rule(params: Params, *, explicit: bool = False) -> Params:
 def pressure_from_args(args):
     """The measured pressure table of ``--pressure-trace``, or None for the Wiebe model.
 
-    Besides the format checks of :func:`~pistones.models.pressure.read_pressure_csv`, every
-    pressure must be at most :data:`TRACE_MAX_PA`, so that a corrupt or mis-scaled trace is
-    refused (ParameterError naming the file, line and value) instead of run into NaNs.
+    :func:`~pistones.models.pressure.read_pressure_csv` checks the format and bounds every
+    pressure by :data:`~pistones.models.pressure.TRACE_MAX_PA` (ParameterError naming the
+    file, angle and value).
     """
     path = getattr(args, "pressure_trace", None)
     if not path:
         return None
     from pistones.models.pressure import read_pressure_csv
 
-    table = read_pressure_csv(Path(path))
-    k = int(np.argmax(table.p))
-    if table.p[k] > TRACE_MAX_PA:
-        # checked on the loader's own table (its spline through the trace), so the file is read once
-        from pistones.models.params import ParameterError
-        raise ParameterError(f"pressure trace {str(path)!r}: pressure {float(table.p[k]):.4g} Pa at "
-                             f"{table.theta0_deg + k * table.step_deg:g} deg is implausible, must be <= "
-                             f"{TRACE_MAX_PA:g} Pa (1000 bar; a trace in Pa is expected)")
-    return table
-
-
-#: largest plausible cylinder pressure in a trace (Pa): 1000 bar, four times the peak of a
-#: heavily loaded production diesel (~250 bar); an input check, not a model parameter
-TRACE_MAX_PA = 1e8
+    return read_pressure_csv(Path(path))
 
 
 def params_with_eval_cycles(args) -> Params:

@@ -67,6 +67,12 @@ def run(args) -> int:
     from pistones.analysis.cli.common import require_eval_cycles
 
     params = params_with_eval_cycles(args)
+    if params.contact.model != "hertz":
+        # only a parameter file can get here (--set was refused above): it asks for one contact,
+        # the command runs both
+        raise UsageError(f"--params {args.params}: sets contact.model = {params.contact.model!r}, but lubrication "
+                         "sets contact.model itself (hertz for the dry sweep, reynolds for the wet one); "
+                         "remove the key from the file")
     require_eval_cycles(args, params, "the intervals")
     check_sweep_size(grid.shape, params.run.cycles, backend="ode", workers=args.workers)
     grid.check(params)

@@ -99,6 +99,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     from pistones.analysis.study import lock
     from pistones.analysis.guards import WriteFault, is_disk_full
+    from pistones.analysis.interrupt import catch_interrupts, raise_if_interrupted
     from pistones.analysis.outputs import tracking
 
     from pistones.analysis.cli.common import NOTES
@@ -107,8 +108,9 @@ def main(argv=None) -> int:
     held = lock.held_count()
     try:
         out = _out_folder(args)
-        with tracking(out, args.command):
+        with catch_interrupts(), tracking(out, args.command):
             rc = args.func(args)
+            raise_if_interrupted()  # a Ctrl-C whose exception Python swallowed still stops the job
         for text in NOTES:
             print(f"pistones: note: {text}", file=sys.stderr)
     except (ParameterError, UsageError) as exc:

@@ -44,6 +44,7 @@ import numpy as np
 
 from pistones.models.pressure import PressureTable
 
+from pistones.analysis.interrupt import raise_if_interrupted
 from pistones.analysis.provenance import CODE_MODULES, code_version, module_sources  # noqa: F401  (re-exported)
 from pistones.models.params import ParameterError, Params
 
@@ -645,6 +646,7 @@ def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool)
             for task in todo:
                 done(task, runner(task))
                 bar.update()
+                raise_if_interrupted()
         return
     # fork shares the already-loaded compiled code with the workers; warm up first so no
     # worker compiles or loads numba's cache on its own
@@ -658,6 +660,7 @@ def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool)
                 for fut in as_completed(futures):
                     done(futures[fut], fut.result())
                     bar.update()
+                    raise_if_interrupted()
         except BaseException:
             # the pending runs are cancelled; those in progress finish in their workers (which
             # ignore Ctrl-C) and are discarded, so the pool shuts down cleanly. Terminating the
@@ -681,6 +684,7 @@ def _run_dask(todo: Sequence[Task], scheduler: str, runner, done, progress: bool
             for fut, rec in dask_completed(futures, with_results=True):
                 done(by_key[fut.key[len("pistones-run-"):]], rec)
                 bar.update()
+                raise_if_interrupted()
     finally:
         client.close()
 

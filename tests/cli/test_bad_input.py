@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from pistones.analysis.cli import main
+from pistones.models.params import ParameterError
 
 # --------------------------------------------------------------------------- fixture files
 
@@ -47,6 +48,7 @@ def files(tmp_path_factory):
     put("unit.toml", "[engine]\nbore = { value = 96, unit = \"mm\" }\n")
     put("group.toml", "[bogus]\nx = 1\n")
     put("clearance.toml", "[contact]\nclearance = 1.0\n")
+    put("wet.toml", "[contact]\nmodel = \"reynolds\"\n")
     put("p3.csv", "0,1e5,7\n" + "".join(f"{a},1e5,7\n" for a in range(10, 730, 10)))
     put("pnan.csv", "0,1e5\n" + "".join(f"{a},{'nan' if a == 100 else '1e5'}\n" for a in range(10, 730, 10)))
     put("pword.csv", "angle,p\n0,1e5\n10,oops\n20,1e5\n720,1e5\n")
@@ -140,7 +142,7 @@ PRESSURE_CASES = [
     (["--pressure-trace", "{pdec_csv}"], "pdec.csv"),
     (["--pressure-trace", "{pshort_csv}"], "pshort.csv"),
     (["--pressure-trace", "{pneg_csv}"], "pneg.csv"),
-    (["--pressure-trace", "{phuge_csv}"], "phuge.csv': pressure 1e+30 Pa at 360 deg"),
+    (["--pressure-trace", "{phuge_csv}"], "phuge.csv: pressure 1e+30 Pa at 360.0 deg"),
 ]
 
 #: minimal valid arguments of each command (besides --out)
@@ -315,6 +317,7 @@ SPECIFIC = [
     ("lubrication", ["--eval-cycles", "9"], "--eval-cycles 9"),
     ("lubrication", ["--set", "contact.model=reynolds"], "--set contact.model=reynolds: lubrication sets contact.model"),
     ("lubrication", ["--set", "contact.model=hertz"], "drop the --set"),
+    ("lubrication", ["--params", "{wet_toml}"], "wet.toml: sets contact.model = 'reynolds', but lubrication sets"),
     ("lubrication", ["--out", "{existing}/sub"], "is a file, not a folder"),
     ("lubrication", ["--kt", "abc", "--cycles", "2"], "'abc'"),
     ("sensitivity", ["--scheduler", "tcp://127.0.0.1:1"], "cannot connect"),
@@ -536,9 +539,15 @@ def test_diesel_peak_pressure_trace_accepted(tmp_path):
     """The trace bound refuses garbage, not engines: a 250-bar peak (a loaded diesel) passes the check."""
     from types import SimpleNamespace
 
-    from pistones.analysis.cli.common import TRACE_MAX_PA, pressure_from_args
+    from pistones.analysis.cli.common import pressure_from_args
+    from pistones.models.pressure import TRACE_MAX_PA, read_pressure_csv
 
     trace = tmp_path / "diesel.csv"
     trace.write_text("".join(f"{a},{2.5e7 if a == 370 else 1e5}\n" for a in range(0, 730, 10)))
     assert pressure_from_args(SimpleNamespace(pressure_trace=str(trace))) is not None
     assert TRACE_MAX_PA >= 4 * 2.5e7
+    # the bound lives in the loader, so the Python API refuses the same garbage as the CLI
+    huge = tmp_path / "huge.csv"
+    huge.write_text("".join(f"{a},{1e30 if a == 360 else 1e5}\n" for a in range(0, 730, 10)))
+    with pytest.raises(ParameterError, match=r"huge.csv: pressure 1e\+30 Pa at 360.0 deg is implausible"):
+        read_pressure_csv(huge)

@@ -281,3 +281,19 @@ def test_cache_key_keeps_wet_runs_apart():
                       dry.with_values({"contact.model": "reynolds", "lube.arc_deg": 60.0}))
             for nes in (False, True)}
     assert len(keys) == 8
+
+
+def test_film_block_covers_the_cycles_of_metrics_stats():
+    """The film block's mean power is metrics_stats' mean (same cycles, transient left out),
+    and its minimum film is the smallest of exactly those cycles' values."""
+    from pistones.analysis.backends.ode.run import simulate
+
+    res = simulate(WET.with_values({"run.cycles": 3, "run.stat_cycles": 2}), nes=False, store="none")
+    s = res.summary()
+    film, stats = s["film"], s["metrics_stats"]
+    assert film["cycles"] == stats["cycles"] == [2, 3]
+    assert film["power_loss_mean"] == pytest.approx(stats["power_loss_mean"]["mean"], rel=1e-12)
+    per = film["min_film_thickness_per_cycle"]
+    assert sorted(per) == [1, 2, 3]                    # every evaluated cycle is listed
+    assert film["min_film_thickness"] == min(per[2], per[3])
+    assert s["plausibility"]["min_film_thickness"] == min(per.values())   # the check sees all of them
