@@ -47,7 +47,9 @@ def test_default_handler_is_restored_and_flag_cleared():
         raise_if_interrupted()                     # and does not raise
 
 
-def test_serial_sweep_stops_at_the_next_run_after_a_swallowed_interrupt():
+def test_serial_sweep_stops_at_the_next_run_after_a_swallowed_interrupt(monkeypatch):
+    swallowed = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: swallowed.append(u.exc_type))
     ran: list[int] = []
 
     def runner(task):
@@ -56,6 +58,7 @@ def test_serial_sweep_stops_at_the_next_run_after_a_swallowed_interrupt():
         ran.append(task)
         return {}
 
-    with catch_interrupts(), pytest.raises(KeyboardInterrupt), pytest.warns(pytest.PytestUnraisableExceptionWarning):
+    with catch_interrupts(), pytest.raises(KeyboardInterrupt):
         run_tasks([0, 1, 2, 3], runner, lambda t, rec: None, workers=1, progress=False)
+    assert swallowed == [KeyboardInterrupt]
     assert ran == [0, 1]                           # run 1 finished and was stored; 2 and 3 never started
