@@ -17,7 +17,8 @@ def dry_wet_figure(comp, *, fig=None):
     """Four panels (severity, NoI, ET, friction power): dry (x) against wet (y) per design, with intervals.
 
     Points on the diagonal mean the film does not change what the NES does; the shaded
-    quadrants are where the two contact models disagree in sign. Colour: the mass ratio; open
+    quadrants are where the two contact models disagree in sign. A panel spanning more than
+    200 percentage points (friction rises of unstable designs) is drawn on symmetric-log axes. Colour: the mass ratio; open
     markers: parametrically unstable pendulums (``max_multiplier`` > 1, when the rows carry it).
 
     Parameters
@@ -73,6 +74,12 @@ def dry_wet_figure(comp, *, fig=None):
             ax.plot([lo, hi], [lo, hi], "k--", lw=0.7)
             ax.set_xlim(lo, hi)
             ax.set_ylim(lo, hi)
+            if hi - lo > 200.0:
+                # friction rises of several hundred percent would squash the rest into a corner; the
+                # symmetric log keeps the diagonal and the sign quadrants, linear within +-10 %
+                ax.set_xscale("symlog", linthresh=10.0)
+                ax.set_yscale("symlog", linthresh=10.0)
+                label += " (symlog)"
         ax.axhline(0, color="0.5", lw=0.6)
         ax.axvline(0, color="0.5", lw=0.6)
         ax.set_xlabel(f"dry (Hertz corners): {label}")

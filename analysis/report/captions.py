@@ -64,6 +64,11 @@ CAPTIONS: tuple[tuple[str, str, str], ...] = (
      "front, which the search dominates."),
     ("optimise", r"progress", "Size of the non-dominated set against the number of evaluations. A curve still "
      "rising at the end means the search budget was too small for a settled front."),
+    ("lubrication", r"lubrication", "Each design's improvement on the dry Hertz corners (x) against the same "
+     "design on the skirt's oil film (y), 95 % intervals as bars, friction power as the increase over each contact's "
+     "own baseline. Colour: mass ratio; open markers: parametrically unstable pendulums. On the dashed diagonal the "
+     "film changes nothing; in the shaded quadrants dry and wet disagree in sign. Look at the open markers: they "
+     "carry the large wet gains and the large friction rises."),
     ("fep", r"fig20_fep", "Frequency-energy plot of the nonlinear normal modes with the energy-wavelet cloud of "
      "the simulated response (paper Fig 20). Look for the backbone crossing the dense part of the cloud."),
     ("fep", r"fep_backbones", "Backbone curves of the nonlinear normal modes: frequency against energy."),

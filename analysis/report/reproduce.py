@@ -457,6 +457,21 @@ def _md_files(out: Path, stage: str, skip=(), *, one_fold: str | None = None) ->
     return [Details(f"{md.relative_to(out)} in full", [Markdown(md.read_text(), shift=2)]) for md in files]
 
 
+def _lubrication_text(lub: dict | None) -> str:
+    """The lubrication section's text: what was compared, then what the pendulum does on the film."""
+    if not lub:
+        return ""
+    from pistones.analysis.study.lubrication import findings
+
+    try:
+        found = findings(lub)
+    except (KeyError, TypeError, ValueError):   # a report must still be written from an odd file
+        found = []
+    text = ("The same reduced grid on the dry Hertz corners and on the skirt's oil film (contact.model = reynolds, "
+            "docs/lubrication.md), each design against the 2-DOF baseline of its own contact model.")
+    return text + ("\n\n" + "\n".join(f"- {t}" for t in found) if found else "")
+
+
 def _histories_table(out: Path) -> Table | None:
     a = read_json(out / "histories" / "summary_2dof.json")
     b = read_json(out / "histories" / "summary.json")
@@ -676,10 +691,7 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
 
     lub = read_json(out / "lubrication" / "lubrication.json")
     _stage_section(rep, out, record, "lubrication", "Lubricated skirt: the NES dry and wet (beyond the paper)",
-                   ("The same reduced grid on the dry Hertz corners and on the skirt's oil film "
-                    "(contact.model = reynolds, docs/lubrication.md), each design against the 2-DOF baseline of its "
-                    "own contact model. Points on the diagonal: the film does not change what the NES does.")
-                   if lub else "", key=("lubrication",), details=_md_files(out, "lubrication", skip=()))
+                   _lubrication_text(lub), key=("lubrication",), details=_md_files(out, "lubrication", skip=()))
 
     sp = read_json(out / "speeds" / "speeds.json") or {}
     v = sp.get("verdict")

@@ -25,7 +25,7 @@ from pistones.analysis.study.cost import power_loss_change
 
 __all__ = ["CONTACTS", "GROUPS", "ContactComparison", "run_contact_comparison", "compare_contact_models",
            "with_stability",
-           "comparison_csv", "comparison_doc", "comparison_markdown"]
+           "comparison_csv", "comparison_doc", "comparison_markdown", "findings"]
 
 #: the two contact models compared, by label
 CONTACTS = {"dry": "hertz", "wet": "reynolds"}
@@ -267,6 +267,81 @@ def _watts(base: dict) -> str:
     return "baseline failed" if w is None else f"{w:.1f} W"
 
 
+def _span(values, fmt: str = "{:+.1f}", unit: str = " %") -> str:
+    lo, hi = min(values), max(values)
+    return fmt.format(lo) + unit if np.isclose(lo, hi) else f"{fmt.format(lo)} to {fmt.format(hi)}{unit}"
+
+
+def findings(doc: dict[str, Any]) -> list[str]:
+    """What the pendulum does on the film and what it costs, in sentences (Markdown).
+
+    Read from a ``lubrication.json`` document (:func:`comparison_doc`), so the report can
+    write them from the file alone. The designs are split by the linearised pendulum's
+    stability (``max_multiplier``, docs/stability.md): a stable pendulum barely swings and
+    the film hardly notices it, an unstable one swings and thins the film.
+    """
+    rows = [r for r in doc.get("rows", []) if r["wet"]["status"] == "ok"]
+    if not rows:
+        return []
+    onset = 4.0 * doc.get("settings", {}).get("sigma", float("nan"))
+    onset_txt = _asperity_onset_um(doc.get("settings", {}))
+
+    def mean(r, g):
+        st = r["wet"].get(g) or {}
+        return st.get("mean")
+
+    def describe(group, label):
+        films = [r["wet"]["min_film_thickness"] for r in group if r["wet"].get("min_film_thickness") is not None]
+        sev = [v for v in (mean(r, "severity") for r in group) if v is not None]
+        et = [v for v in (mean(r, "et") for r in group) if v is not None]
+        fr = [v for v in (mean(r, "power_loss_change") for r in group) if v is not None]
+        text = f"**{label} ({len(group)} of {len(rows)})**:"
+        if films:
+            lo, hi = 1e6 * min(films), 1e6 * max(films)
+            text += (f" the thinnest wet film is {_span([lo, hi], '{:.2f}', ' um')}" if lo >= 0.0 else
+                     f" the thinnest wet film ranges from {hi:.2f} um down to a nominal overlap of {-lo:.2f} um")
+            touch = [r for r in group if (r["wet"].get("min_film_thickness") or np.inf) < onset]
+            if touch:
+                over = sum((r["wet"].get("min_film_thickness") or 0.0) < 0.0 for r in touch)
+                text += (f"; {len(touch)} reach asperity contact (film below 4 sigma = {onset_txt}"
+                         + (f", {over} with a nominal overlap of skirt and liner" if over else "") + ")")
+            text += ";"
+        if sev:
+            text += f" wet severity improves by {_span(sev)}"
+        if et:
+            text += f", ET by {_span(et)}"
+        if fr:
+            text += f"; the friction power changes by {_span(fr)}"
+            touch_fr = [mean(r, "power_loss_change") for r in group
+                        if (r["wet"].get("min_film_thickness") or np.inf) < onset and mean(r, "power_loss_change") is not None]
+            if touch_fr and len(touch_fr) < len(fr):
+                text += f" ({_span(touch_fr)} where asperities touch)"
+        return text + "."
+
+    known = [r for r in rows if r.get("max_multiplier") is not None]
+    out = []
+    if known:
+        stable = [r for r in known if r["max_multiplier"] <= 1.0]
+        unstable = [r for r in known if r["max_multiplier"] > 1.0]
+        def touches(group):
+            return sum((r["wet"].get("min_film_thickness") or np.inf) < onset for r in group)
+        if stable:
+            out.append(describe(stable, "Parametrically stable designs, max abs(mu) <= 1"))
+        if unstable:
+            out.append(describe(unstable, "Parametrically unstable designs, max abs(mu) > 1")
+                       + (" Every asperity contact of the wet grid is at an unstable design, where the pendulum "
+                          "swings up parametrically (docs/stability.md)."
+                          if touches(unstable) and not touches(stable) else ""))
+    if len(known) < len(rows):
+        out.append(describe([r for r in rows if r.get("max_multiplier") is None], "Designs without a stability result"))
+    # an improvement is defined at every design once the baseline has impacts: only 0 (0 against 0)
+    # or undefined (only the design has them) means the wet baseline never reaches asperity contact
+    if all(mean(r, "noi") in (None, 0.0) for r in rows):
+        out.append("**NoI says nothing wet**: it counts onsets of asperity contact, which the wet baseline never "
+                   "reaches, so it is 0 against 0 (or undefined where only the design reaches it).")
+    return out
+
+
 def comparison_markdown(comp: ContactComparison) -> str:
     """A short Markdown report: the counts, then one table row per design (significant in bold)."""
     s = comp.settings
@@ -275,6 +350,7 @@ def comparison_markdown(comp: ContactComparison) -> str:
              f"{s.get('rpm', 0):g} rpm, {s.get('cycles')} cycles, statistics over the last {s.get('eval_cycles')} "
              f"({100 * s.get('confidence', 0.95):g} % intervals); each contact model against its own 2-DOF baseline "
              f"(friction power: dry {_watts(comp.baselines['dry'])}, wet {_watts(comp.baselines['wet'])}).", "",
+             *(f"- {t}" for t in findings(comparison_doc(comp))), "",
              "| criterion | dry: better / worse / neither | wet: better / worse / neither | same verdict | "
              "better dry only | better wet only |", "|---|---|---|---|---|---|"]
     for g in (*GROUPS, "power_loss_change"):

@@ -72,3 +72,23 @@ def test_metric_labels_have_units():
     for key in ("et_acc_max", "noi_top", "et_ts", "power_loss_mean"):
         assert METRIC_UNITS[key] in METRIC_LABELS[key] and METRIC_LABELS[key] != key
     assert metric_label("et_acc_max", short=True) == "et_acc_max (m/s²)"
+
+
+def test_dry_wet_figure_uses_symlog_only_for_a_wide_panel():
+    """Friction rises of hundreds of percent get symmetric-log axes; the other panels stay linear,
+    and every plotted mean lies inside its panel's limits."""
+    from pistones.analysis.plots.lubrication import dry_wet_figure
+
+    def st(m):
+        return {"mean": m, "ci_low": m - 1.0, "ci_high": m + 1.0, "significance": 1}
+
+    rows = [{"epsilon": e, "k_t": 40.0, "c_t": 0.01, "max_multiplier": mu,
+             "dry": {"status": "ok", "severity": st(s), "noi": st(5.0), "et": st(3.0), "power_loss_change": st(f / 10)},
+             "wet": {"status": "ok", "severity": st(s + 2), "noi": st(0.0), "et": st(1.0), "power_loss_change": st(f)}}
+            for e, mu, s, f in [(5.0, 0.5, 1.0, 0.2), (20.0, 3.0, 40.0, 780.0)]]
+    fig = dry_wet_figure(SimpleNamespace(rows=rows, settings={"rpm": 3000.0, "eval_cycles": 40}))
+    sev, noi, et, fric = fig.axes[:4]
+    assert [ax.get_xscale() for ax in (sev, noi, et)] == ["linear"] * 3
+    assert fric.get_xscale() == fric.get_yscale() == "symlog"
+    assert fric.get_ylim()[0] < 0.2 and fric.get_ylim()[1] > 781.0
+    assert "(symlog)" in fric.get_xlabel()

@@ -121,3 +121,44 @@ def test_wet_rows_carry_the_thinnest_film():
     assert "min film wet (um)" in md and "| 2.50 |" in md and "4 sigma = 2.00 um" in md
     csv = comparison_csv(comp).splitlines()
     assert csv[0].endswith(",wet_min_film_thickness_m") and csv[1].endswith(",2.5e-06") and csv[2].endswith(",")
+
+
+def _row(mu, film, sev, et, fric, noi=0.0, status="ok"):
+    st = lambda m: {"mean": m, "ci_low": m, "ci_high": m, "significance": 0}    # noqa: E731
+    wet = {"status": status, "min_film_thickness": film, "severity": st(sev), "et": st(et),
+           "power_loss_change": st(fric), "noi": None if noi is None else st(noi)}
+    dry = {"status": "ok", "severity": st(0.0), "et": st(0.0), "power_loss_change": st(0.0), "noi": st(5.0)}
+    return {"epsilon": 12.5, "k_t": 40.0, "c_t": 0.01, "max_multiplier": mu, "dry": dry, "wet": wet}
+
+
+def test_findings_split_the_designs_by_pendulum_stability():
+    """The findings state each group's film and cost ranges exactly, and where asperities touch."""
+    from pistones.analysis.study.lubrication import findings
+
+    doc = {"settings": {"sigma": 0.54e-6},
+           "rows": [_row(0.5, 5.97e-6, 1.1, 0.3, -0.3), _row(0.8, 5.98e-6, 4.0, 1.3, 0.2),
+                    _row(1.9, 5.88e-6, 9.6, -0.6, 0.1), _row(3.3, 1.6e-6, 54.8, 17.7, 29.9, noi=None),
+                    _row(3.3, -1.24e-6, 9.0, -11.1, 782.5), _row(2.0, 1e-6, 1.0, 1.0, 1.0, status="failed")]}
+    stable, unstable, noi = findings(doc)
+    assert stable.startswith("**Parametrically stable designs, max abs(mu) <= 1 (2 of 5)**")
+    assert "film is 5.97 to 5.98 um" in stable and "severity improves by +1.1 to +4.0 %" in stable
+    assert "friction power changes by -0.3 to +0.2 %" in stable and "asperity" not in stable
+    assert "(3 of 5)" in unstable                                # the failed wet run is left out
+    assert "from 5.88 um down to a nominal overlap of 1.24 um" in unstable
+    assert "2 reach asperity contact (film below 4 sigma = 2.16 um, 1 with a nominal overlap" in unstable
+    assert "changes by +0.1 to +782.5 % (+29.9 to +782.5 % where asperities touch)" in unstable
+    assert "Every asperity contact of the wet grid is at an unstable design" in unstable
+    assert noi.startswith("**NoI says nothing wet**")
+
+
+def test_findings_claim_nothing_the_rows_do_not_show():
+    from pistones.analysis.study.lubrication import findings
+
+    # a stable design touching the asperities: no claim that only unstable ones do;
+    # a wet NoI change: the baseline has impacts, so no "NoI says nothing"
+    doc = {"settings": {"sigma": 0.54e-6},
+           "rows": [_row(0.5, 1.0e-6, 1.0, 1.0, 50.0, noi=12.0), _row(3.0, 0.5e-6, 2.0, 2.0, 90.0)]}
+    out = findings(doc)
+    assert len(out) == 2 and "Every asperity contact" not in out[1]
+    assert "1 reach asperity contact" in out[0]
+    assert findings({"rows": []}) == []
