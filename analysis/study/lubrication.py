@@ -268,8 +268,9 @@ def _watts(base: dict) -> str:
 
 
 def _span(values, fmt: str = "{:+.1f}", unit: str = " %") -> str:
-    lo, hi = min(values), max(values)
-    return fmt.format(lo) + unit if np.isclose(lo, hi) else f"{fmt.format(lo)} to {fmt.format(hi)}{unit}"
+    """``lo to hi`` as printed (one value when both print alike; no ``-0.0``)."""
+    lo, hi = (fmt.format(v + 0.0 if float(fmt.format(v)) != 0.0 else 0.0) for v in (min(values), max(values)))
+    return lo + unit if lo == hi else f"{lo} to {hi}{unit}"
 
 
 def findings(doc: dict[str, Any]) -> list[str]:

@@ -162,3 +162,13 @@ def test_findings_claim_nothing_the_rows_do_not_show():
     assert len(out) == 2 and "Every asperity contact" not in out[1]
     assert "1 reach asperity contact" in out[0]
     assert findings({"rows": []}) == []
+
+
+def test_findings_print_a_range_once_when_its_ends_print_alike():
+    from pistones.analysis.study.lubrication import findings
+
+    doc = {"settings": {"sigma": 0.54e-6},
+           "rows": [_row(0.5, 5.97e-6, 2.3, 1.0001, -0.001), _row(0.6, 5.97e-6, 2.4, 0.9999, -0.004)]}
+    (stable, _noi) = findings(doc)
+    assert "film is 5.97 um;" in stable and "ET by +1.0 %;" in stable
+    assert "friction power changes by +0.0 %." in stable           # no "-0.0 to -0.0 %"
