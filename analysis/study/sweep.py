@@ -28,13 +28,14 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import itertools
 import json
 import math
 import multiprocessing
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -44,7 +45,7 @@ import numpy as np
 
 from pistones.models.pressure import PressureTable
 
-from pistones.analysis.interrupt import raise_if_interrupted
+from pistones.analysis.interrupt import deferred_interrupts, interrupted, raise_if_interrupted
 from pistones.analysis.provenance import CODE_MODULES, code_version, module_sources  # noqa: F401  (re-exported)
 from pistones.models.params import ParameterError, Params
 
@@ -639,10 +640,14 @@ def run_tasks(todo: Sequence[Task], runner: Callable[[Task], dict], done: Callab
     _run_local(todo, min(n, len(todo)), runner, done, progress)
 
 
+#: what the first Ctrl-C inside a sweep loop says (analysis/interrupt.py)
+_STOP_NOTE = "finishing the runs in progress (they are kept), then stopping; the same command resumes"
+
+
 def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool) -> None:
     if workers <= 1:
         _init_worker()
-        with _progress_bar(len(todo), progress) as bar:
+        with _progress_bar(len(todo), progress) as bar, deferred_interrupts(_STOP_NOTE):
             for task in todo:
                 done(task, runner(task))
                 bar.update()
@@ -654,18 +659,38 @@ def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool)
     methods = multiprocessing.get_all_start_methods()
     ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker_init) as pool:
-        futures = {pool.submit(runner, t): t for t in todo}
+        # submitted as the workers free up, one run queued ahead so that none idles: a Ctrl-C
+        # then leaves at most workers + 1 runs to finish (submitting all at once would hand the
+        # pool's call queue further runs that can no longer be cancelled)
+        queue = iter(enumerate(todo))
+        outstanding: dict = {}
+
+        def submit(n: int) -> None:
+            for i, t in itertools.islice(queue, n):
+                outstanding[pool.submit(runner, t)] = i
+
+        submit(workers + 1)
         try:
-            with _progress_bar(len(todo), progress) as bar:
-                for fut in as_completed(futures):
-                    done(futures[fut], fut.result())
-                    bar.update()
-                    raise_if_interrupted()
+            with _progress_bar(len(todo), progress) as bar, deferred_interrupts(_STOP_NOTE):
+                while outstanding:
+                    # a timeout, so that a Ctrl-C is seen while every worker is busy
+                    finished, _ = wait(outstanding, timeout=0.25, return_when=FIRST_COMPLETED)
+                    for fut in sorted(finished, key=outstanding.get):
+                        done(todo[outstanding.pop(fut)], fut.result())
+                        bar.update()
+                    if interrupted():
+                        # nothing new starts; the runs in progress (workers ignore SIGINT)
+                        # finish and are stored like any other
+                        for f in [f for f in outstanding if f.cancel()]:
+                            del outstanding[f]
+                    else:
+                        submit(len(finished))
+            raise_if_interrupted()
         except BaseException:
-            # the pending runs are cancelled; those in progress finish in their workers (which
-            # ignore Ctrl-C) and are discarded, so the pool shuts down cleanly. Terminating the
-            # workers instead makes the pool's manager thread print a traceback.
-            for f in futures:
+            # a second Ctrl-C or a fault: the pool waits for the runs in progress, whose results
+            # are dropped. Terminating the workers instead makes the pool's manager thread print
+            # a traceback.
+            for f in outstanding:
                 f.cancel()
             raise
 
@@ -680,7 +705,9 @@ def _run_dask(todo: Sequence[Task], scheduler: str, runner, done, progress: bool
     try:
         by_key = {t.key: t for t in todo}
         futures = client.map(runner, list(todo), key=[f"pistones-run-{t.key}" for t in todo], pure=False)
-        with _progress_bar(len(todo), progress) as bar:
+        # the cluster's runs in progress are not waited for: the loop stops at the next result
+        with _progress_bar(len(todo), progress) as bar, deferred_interrupts(
+                "stopping at the next finished run; the same command resumes"):
             for fut, rec in dask_completed(futures, with_results=True):
                 done(by_key[fut.key[len("pistones-run-"):]], rec)
                 bar.update()
