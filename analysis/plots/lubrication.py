@@ -18,8 +18,9 @@ def dry_wet_figure(comp, *, fig=None):
 
     Points on the diagonal mean the film does not change what the NES does; the shaded
     quadrants are where the two contact models disagree in sign. A panel spanning more than
-    200 percentage points (friction rises of unstable designs) is drawn on symmetric-log axes. Colour: the mass ratio; open
-    markers: parametrically unstable pendulums (``max_multiplier`` > 1, when the rows carry it).
+    200 percentage points (friction rises of unstable designs) is drawn on symmetric-log
+    axes. Colour: the mass ratio; open markers: parametrically unstable pendulums
+    (``max_multiplier`` > 1, when the rows carry it).
 
     Parameters
     ----------

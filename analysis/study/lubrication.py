@@ -278,61 +278,64 @@ def findings(doc: dict[str, Any]) -> list[str]:
 
     Read from a ``lubrication.json`` document (:func:`comparison_doc`), so the report can
     write them from the file alone. The designs are split by the linearised pendulum's
-    stability (``max_multiplier``, docs/stability.md): a stable pendulum barely swings and
-    the film hardly notices it, an unstable one swings and thins the film.
+    stability (``max_multiplier``, docs/stability.md); each group gets its thinnest film, how
+    many designs reach asperity contact, and the ranges of its wet improvements and friction
+    change. Nothing is said that the rows do not show.
     """
     rows = [r for r in doc.get("rows", []) if r["wet"]["status"] == "ok"]
     if not rows:
         return []
     onset = 4.0 * doc.get("settings", {}).get("sigma", float("nan"))
-    onset_txt = _asperity_onset_um(doc.get("settings", {}))
 
     def mean(r, g):
-        st = r["wet"].get(g) or {}
-        return st.get("mean")
+        return (r["wet"].get(g) or {}).get("mean")
+
+    def film(r):
+        return r["wet"].get("min_film_thickness")
+
+    def touches(r):
+        return film(r) is not None and film(r) < onset
+
+    def values(group, g):
+        return [v for v in (mean(r, g) for r in group) if v is not None]
 
     def describe(group, label):
-        films = [r["wet"]["min_film_thickness"] for r in group if r["wet"].get("min_film_thickness") is not None]
-        sev = [v for v in (mean(r, "severity") for r in group) if v is not None]
-        et = [v for v in (mean(r, "et") for r in group) if v is not None]
-        fr = [v for v in (mean(r, "power_loss_change") for r in group) if v is not None]
         text = f"**{label} ({len(group)} of {len(rows)})**:"
+        films = [film(r) for r in group if film(r) is not None]
         if films:
             lo, hi = 1e6 * min(films), 1e6 * max(films)
             text += (f" the thinnest wet film is {_span([lo, hi], '{:.2f}', ' um')}" if lo >= 0.0 else
                      f" the thinnest wet film ranges from {hi:.2f} um down to a nominal overlap of {-lo:.2f} um")
-            touch = [r for r in group if (r["wet"].get("min_film_thickness") or np.inf) < onset]
+            touch = [r for r in group if touches(r)]
             if touch:
-                over = sum((r["wet"].get("min_film_thickness") or 0.0) < 0.0 for r in touch)
-                text += (f"; {len(touch)} reach asperity contact (film below 4 sigma = {onset_txt}"
+                over = sum(film(r) < 0.0 for r in touch)
+                text += (f"; {len(touch)} reach asperity contact (film below 4 sigma = "
+                         f"{_asperity_onset_um(doc['settings'])}"
                          + (f", {over} with a nominal overlap of skirt and liner" if over else "") + ")")
             text += ";"
+        sev, et, fr = values(group, "severity"), values(group, "et"), values(group, "power_loss_change")
         if sev:
             text += f" wet severity improves by {_span(sev)}"
         if et:
             text += f", ET by {_span(et)}"
         if fr:
             text += f"; the friction power changes by {_span(fr)}"
-            touch_fr = [mean(r, "power_loss_change") for r in group
-                        if (r["wet"].get("min_film_thickness") or np.inf) < onset and mean(r, "power_loss_change") is not None]
-            if touch_fr and len(touch_fr) < len(fr):
-                text += f" ({_span(touch_fr)} where asperities touch)"
+            fr_touch = values([r for r in group if touches(r)], "power_loss_change")
+            if fr_touch and len(fr_touch) < len(fr):
+                text += f" ({_span(fr_touch)} where asperities touch)"
         return text + "."
 
     known = [r for r in rows if r.get("max_multiplier") is not None]
+    stable = [r for r in known if r["max_multiplier"] <= 1.0]
+    unstable = [r for r in known if r["max_multiplier"] > 1.0]
     out = []
-    if known:
-        stable = [r for r in known if r["max_multiplier"] <= 1.0]
-        unstable = [r for r in known if r["max_multiplier"] > 1.0]
-        def touches(group):
-            return sum((r["wet"].get("min_film_thickness") or np.inf) < onset for r in group)
-        if stable:
-            out.append(describe(stable, "Parametrically stable designs, max abs(mu) <= 1"))
-        if unstable:
-            out.append(describe(unstable, "Parametrically unstable designs, max abs(mu) > 1")
-                       + (" Every asperity contact of the wet grid is at an unstable design, where the pendulum "
-                          "swings up parametrically (docs/stability.md)."
-                          if touches(unstable) and not touches(stable) else ""))
+    if stable:
+        out.append(describe(stable, "Parametrically stable designs, max abs(mu) <= 1"))
+    if unstable:
+        only_unstable_touch = any(map(touches, unstable)) and not any(map(touches, stable))
+        out.append(describe(unstable, "Parametrically unstable designs, max abs(mu) > 1")
+                   + (" Every asperity contact of the wet grid is at an unstable design, where the pendulum "
+                      "swings up parametrically (docs/stability.md)." if only_unstable_touch else ""))
     if len(known) < len(rows):
         out.append(describe([r for r in rows if r.get("max_multiplier") is None], "Designs without a stability result"))
     # an improvement is defined at every design once the baseline has impacts: only 0 (0 against 0)

@@ -172,3 +172,11 @@ def test_findings_print_a_range_once_when_its_ends_print_alike():
     (stable, _noi) = findings(doc)
     assert "film is 5.97 um;" in stable and "ET by +1.0 %;" in stable
     assert "friction power changes by +0.0 %." in stable           # no "-0.0 to -0.0 %"
+
+
+def test_findings_count_a_film_of_exactly_zero_as_asperity_contact():
+    from pistones.analysis.study.lubrication import findings
+
+    doc = {"settings": {"sigma": 0.54e-6}, "rows": [_row(3.0, 0.0, 2.0, 2.0, 90.0), _row(3.0, 5e-6, 1.0, 1.0, 1.0)]}
+    (unstable, _noi) = findings(doc)
+    assert "1 reach asperity contact" in unstable and "nominal overlap" not in unstable.split("asperity contact")[1]
