@@ -49,10 +49,14 @@ def raise_if_interrupted() -> None:
 
 @contextmanager
 def catch_interrupts() -> Iterator[None]:
-    """Install the remembering SIGINT handler for the duration (main thread only; elsewhere a no-op)."""
+    """Install the remembering SIGINT handler for the duration.
+
+    A no-op outside the main thread, and where SIGINT is ignored: a shell starts background
+    jobs that way so that the terminal's Ctrl-C leaves them alone, and pistones keeps it so.
+    """
     global _pending
     _pending = False
-    if threading.current_thread() is not threading.main_thread():
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
         yield
         return
     previous = signal.signal(signal.SIGINT, _on_sigint)

@@ -17,6 +17,15 @@ from pistones.analysis.interrupt import catch_interrupts, deferred_interrupts, i
 from pistones.analysis.study.sweep import run_tasks
 
 
+@pytest.fixture(autouse=True)
+def terminal_sigint():
+    """Python's own Ctrl-C, as in a terminal, whatever the test run inherited (a background job
+    starts with SIGINT ignored)."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
 class _InterruptedWhileCollected:
     """Delivers SIGINT while the interpreter runs its ``__del__``: the exception is dropped."""
 
@@ -60,6 +69,15 @@ def test_without_the_handler_python_drops_it():
     finally:
         sys.unraisablehook = old
     assert seen == [KeyboardInterrupt] and not interrupted()
+
+
+def test_an_ignored_sigint_stays_ignored():
+    """A background job (SIGINT ignored by its shell) keeps ignoring Ctrl-C under pistones."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with catch_interrupts(), deferred_interrupts("note"):
+        assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+        signal.raise_signal(signal.SIGINT)         # ignored: nothing raised, nothing remembered
+        assert not interrupted()
 
 
 def test_default_handler_is_restored_and_flag_cleared():

@@ -211,9 +211,15 @@ def test_no_space_check_refuses_before_h5py_writes(tmp_path, monkeypatch):
 
 # --------------------------------------------------------------------------- kill -9
 
+def _restore_sigint() -> None:
+    # a command started from a terminal, even when the tests run as a background job (whose
+    # shell starts them with SIGINT ignored, which the child would inherit)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _cli(args):
     return subprocess.Popen([sys.executable, "-m", "pistones.analysis.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_restore_sigint)
 
 
 @pytest.mark.slow
