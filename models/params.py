@@ -1,8 +1,8 @@
 """Parameter sets: frozen, validated dataclasses read from TOML (docs/model.md s.8).
 
 Every physical number the models use lives here, grouped as in the TOML file
-(``engine``, ``gas``, ``piston``, ``contact``, ``nes``, ``friction``, ``lube``, ``solver``,
-``run``).
+(``engine``, ``gas``, ``piston``, ``contact``, ``nes``, ``friction``, ``lube``, ``liner``,
+``solver``, ``run``).
 Units are SI with angles in degrees; each field's unit is stated once, in
 ``FIELD_UNITS``, and checked against the unit a TOML entry declares.
 
@@ -360,6 +360,36 @@ class Lube:
 
 
 @dataclass(frozen=True)
+class Liner:
+    """The liner/block's modes, TOML group ``liner`` (noise at the liner; docs/nvh.md, models/liner.py).
+
+    One entry per mode in each array; all six have the same length. ``modes_file = "FILE.csv"``
+    in the TOML group (or ``--set liner.modes_file=FILE.csv``) reads the six arrays from a CSV
+    file of FE or measured modes instead (:func:`pistones.models.liner.read_liner_modes`).
+
+    Attributes
+    ----------
+    freq_hz : tuple of float
+        Natural frequency of each mode (Hz), > 0.
+    damping : tuple of float
+        Modal damping ratio (-), >= 0.
+    modal_mass : tuple of float
+        Modal mass (kg), > 0.
+    shape_top, shape_bottom : tuple of float
+        Mode shape at the skirt-top and skirt-bottom contact heights (-).
+    shape_response : tuple of float
+        Mode shape at the response point where ``a_liner`` is taken (-).
+    """
+
+    freq_hz: tuple = _f("Hz", "posarray", doc="natural frequency of each liner mode")
+    damping: tuple = _f("-", "nonnegarray", doc="modal damping ratio of each liner mode")
+    modal_mass: tuple = _f("kg", "posarray", doc="modal mass of each liner mode")
+    shape_top: tuple = _f("-", "finitearray", doc="mode shape at the skirt-top contact height")
+    shape_bottom: tuple = _f("-", "finitearray", doc="mode shape at the skirt-bottom contact height")
+    shape_response: tuple = _f("-", "finitearray", doc="mode shape at the response point of a_liner")
+
+
+@dataclass(frozen=True)
 class Solver:
     """Integration tolerances, TOML group ``solver``; every backend honours them (docs/convergence.md).
 
@@ -415,6 +445,7 @@ GROUPS: dict[str, type] = {
     "nes": NES,
     "friction": Friction,
     "lube": Lube,
+    "liner": Liner,
     "solver": Solver,
     "run": Run,
 }
@@ -459,6 +490,7 @@ class Params:
     nes: NES
     friction: Friction
     lube: Lube
+    liner: Liner
     solver: Solver
     run: Run
     name: str = DEFAULT_SET
@@ -566,6 +598,8 @@ def _coerce(key: str, value: Any) -> Any:
         if text not in CHOICES[key]:
             raise ParameterError(f"{key} = {value!r}: must be one of {', '.join(map(repr, CHOICES[key]))}")
         return text
+    if check.endswith("array"):
+        return _coerce_array(key, value)
     if isinstance(value, bool):
         raise ParameterError(f"{key} = {value!r}: expected a number")
     if isinstance(value, str):
@@ -582,7 +616,35 @@ def _coerce(key: str, value: Any) -> Any:
     return float(value)
 
 
+def _coerce_array(key: str, value: Any) -> tuple:
+    """An array parameter (the ``liner`` group): a TOML array, a sequence or ``"1,2,3"`` from ``--set``."""
+    if isinstance(value, str):
+        value = [t for t in value.replace(";", ",").split(",") if t.strip()]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = [value]
+    if not isinstance(value, (list, tuple)) or not value:
+        raise ParameterError(f"{key} = {value!r}: expected a non-empty array of numbers")
+    out = []
+    for v in value:
+        if isinstance(v, bool):
+            raise ParameterError(f"{key} = {value!r}: {v!r} is not a number")
+        try:
+            out.append(float(v.strip() if isinstance(v, str) else v))
+        except (TypeError, ValueError):
+            raise ParameterError(f"{key} = {value!r}: {v!r} is not a number") from None
+    return tuple(out)
+
+
 def _check_value(key: str, check: str, v: Any) -> None:
+    if check.endswith("array"):
+        need = {"posarray": (lambda x: x <= 0, "must be > 0"), "nonnegarray": (lambda x: x < 0, "must be >= 0"),
+                "finitearray": (lambda x: False, "")}[check]
+        for i, x in enumerate(v):
+            if not math.isfinite(x):
+                raise ParameterError(f"{key} = {list(v)!r}: entry {i + 1} is {x!r}, must be finite")
+            if need[0](x):
+                raise ParameterError(f"{key} = {list(v)!r}: entry {i + 1} is {x!r}, {need[1]}")
+        return
     if check == "choice":
         if v not in CHOICES[key]:
             raise ParameterError(f"{key} = {v!r}: must be one of {', '.join(map(repr, CHOICES[key]))}")
@@ -652,6 +714,11 @@ def _validate(p: Params) -> None:
             raise ParameterError(f"group {g!r} has the wrong type")
         for fl in fields(cls):
             _check_value(f"{g}.{fl.name}", fl.metadata["check"], getattr(obj, fl.name))
+    lengths = {fl.name: len(getattr(p.liner, fl.name)) for fl in fields(Liner)}
+    if len(set(lengths.values())) > 1:
+        n = lengths["freq_hz"]
+        odd = next(k for k, v in lengths.items() if v != n)
+        raise ParameterError(f"liner.{odd} has {lengths[odd]} entries, liner.freq_hz has {n}: one entry per mode in each array")
     pis = p.piston
     if not pis.a < pis.skirt_length:
         raise ParameterError(f"piston.a = {pis.a!r}: the pin must lie on the skirt (0 < a < skirt_length = {pis.skirt_length!r})")
@@ -707,6 +774,39 @@ def _entries(doc: dict, origin: str) -> Iterable[tuple[str, Any, ParamInfo | Non
             yield key, entry, info
 
 
+#: the ``liner`` group's loader directive: read the modes from a CSV file (models/liner.py)
+LINER_MODES_FILE = "liner.modes_file"
+
+
+def _liner_file_entries(path: str | Path, base: Path | None, origin: str) -> dict[str, tuple[Any, ParamInfo]]:
+    """The six ``liner`` arrays read from a modes file (relative paths from ``base``), with their source."""
+    import hashlib
+
+    from pistones.models.liner import read_liner_modes
+
+    path = Path(path)
+    if base is not None and not path.is_absolute():
+        path = base / path
+    try:
+        modes = read_liner_modes(path)
+    except ValueError as exc:
+        raise ParameterError(f"{LINER_MODES_FILE} in {origin}: {exc}") from None
+    sha = hashlib.sha256(path.read_bytes()).hexdigest()[:12]
+    return {f"liner.{k}": (v, ParamInfo(FIELD_UNITS[f"liner.{k}"], f"modes file {path.name} (sha256 {sha})"))
+            for k, v in modes.items()}
+
+
+def _pop_liner_file(doc: dict, base: Path | None, origin: str) -> dict[str, tuple[Any, ParamInfo]]:
+    body = doc.get("liner")
+    if isinstance(body, dict) and "modes_file" in body:
+        entry = body.pop("modes_file")
+        entry = entry.get("value") if isinstance(entry, dict) else entry
+        if not isinstance(entry, str):
+            raise ParameterError(f"{LINER_MODES_FILE} = {entry!r} in {origin}: expected a file name")
+        return _liner_file_entries(entry, base, origin)
+    return {}
+
+
 def default_param_file() -> Path:
     """Path of the shipped ``crf450-estimate.toml`` inside the installed package."""
     return Path(str(resources.files("pistones.models").joinpath(f"data/{DEFAULT_SET}.toml")))
@@ -720,7 +820,8 @@ def parse_overrides(items: Iterable[str]) -> dict[str, str]:
             raise ParameterError(f"--set {item!r}: expected group.key=value")
         key, value = item.split("=", 1)
         key = key.strip()
-        _split_key(key)
+        if key != LINER_MODES_FILE:
+            _split_key(key)
         out[key] = value
     return out
 
@@ -740,17 +841,25 @@ def load_params(path: str | Path | None = None, overrides: Mapping[str, Any] | I
     for key, value, inf in _entries(base_doc, DEFAULT_SET):
         values[key] = value
         info[key] = inf or ParamInfo(FIELD_UNITS[key], DEFAULT_SET)
+    from_file: dict[str, tuple[Any, ParamInfo]] = {}
     name = base_doc.get("name", DEFAULT_SET)
     if path is not None:
         path = Path(path)
         doc = _read_toml(path)
+        from_file = _pop_liner_file(doc, path.parent, path.name)
         for key, value, inf in _entries(doc, path.name):
             values[key] = value
             info[key] = inf or ParamInfo(FIELD_UNITS[key], f"file {path.name}")
         name = str(doc.get("name", path.stem))
     if not isinstance(overrides, Mapping):
         overrides = parse_overrides(overrides)
+    for key, (value, inf) in from_file.items():
+        values[key], info[key] = value, inf
     for key, value in overrides.items():
+        if key == LINER_MODES_FILE:
+            for k, (v, inf) in _liner_file_entries(value, None, "--set").items():
+                values[k], info[k] = v, inf
+            continue
         _split_key(key)
         values[key] = value
         info[key] = ParamInfo(FIELD_UNITS[key], "--set")

@@ -23,22 +23,32 @@ from pistones.analysis.io import json_safe
 PENDULUM_METRICS = ("gamma_amplitude", "spring_torque_max", "damper_torque_max")
 #: the lubricated skirt's minimum film per cycle, overall and per side (contact.model = "reynolds")
 FILM_METRICS = ("min_film_thickness", "min_film_ts", "min_film_ats")
+#: the noise at the liner and the NES's hardware cost (analysis/backends/derived.py, docs/nvh.md)
+NVH_METRICS = ("a_liner_rms", "a_liner_peak", "a_liner_level", "a_liner_level_a", "slap_energy")
+HARDWARE_METRICS = ("rod_force_peak", "rod_force_peak_change", "pivot_force_peak", "pivot_force_mean",
+                    "swing_envelope")
 METRIC_KEYS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
                "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean",
-               *PENDULUM_METRICS, *FILM_METRICS)
+               *PENDULUM_METRICS, *FILM_METRICS, *NVH_METRICS, *HARDWARE_METRICS)
 
 METRIC_UNITS = {"et_acc_max": "m/s^2", "et_acc_min": "m/s^2", "eb_acc_max": "m/s^2", "eb_acc_min": "m/s^2",
                 "noi_top": "1", "noi_bottom": "1", "et_ts": "J", "et_ats": "J", "et_ts_loading": "J",
                 "et_ats_loading": "J", "max_penetration": "m", "power_loss_mean": "W",
                 "gamma_amplitude": "rad", "spring_torque_max": "N m", "damper_torque_max": "N m",
-                "min_film_thickness": "m", "min_film_ts": "m", "min_film_ats": "m"}
+                "min_film_thickness": "m", "min_film_ts": "m", "min_film_ats": "m",
+                "a_liner_rms": "m/s^2", "a_liner_peak": "m/s^2", "a_liner_level": "dB re 1e-6 m/s^2",
+                "a_liner_level_a": "dB(A) re 1e-6 m/s^2", "slap_energy": "J", "rod_force_peak": "N",
+                "rod_force_peak_change": "N", "pivot_force_peak": "N", "pivot_force_mean": "N",
+                "swing_envelope": "m"}
 
 VARIABLE_UNITS = {"time": "s", "e_t": "m", "e_b": "m", "gamma": "rad", "e_t_dot": "m/s", "e_b_dot": "m/s",
                   "gamma_dot": "rad/s", "e_t_ddot": "m/s^2", "e_b_ddot": "m/s^2", "gamma_ddot": "rad/s^2",
                   "f_A": "N", "f_B": "N", "f_C": "N", "f_D": "N", "F_G": "N", "F_side": "N",
                   "x_pin_dot": "m/s", "pressure": "Pa",
                   # the lubricated skirt (contact.model = "reynolds")
-                  "h_min_TS": "m", "h_min_ATS": "m", "W_TS": "N", "W_ATS": "N", "F_fric": "N"}
+                  "h_min_TS": "m", "h_min_ATS": "m", "W_TS": "N", "W_ATS": "N", "F_fric": "N",
+                  # the loads on the liner and its response (docs/nvh.md)
+                  "F_liner_top": "N", "F_liner_bottom": "N", "F_liner": "N", "a_liner": "m/s^2"}
 
 
 @dataclass(frozen=True)
@@ -68,6 +78,9 @@ class SimulationResult:
     model_record : dict
         What was simulated: for an Exudyn model script its ``script`` path, ``sha256`` and
         the ``built`` parameters read back from the assembled system; empty for the direct ODE.
+    nvh : dict
+        The liner's band levels and spectrum over the statistics cycles (the ``nvh`` block of
+        ``summary.json``, analysis/backends/derived.py); empty without a history.
     """
 
     params: Params
@@ -81,6 +94,7 @@ class SimulationResult:
     stats: dict = field(default_factory=dict)
     pressure_source: str = "wiebe"
     model_record: dict = field(default_factory=dict)
+    nvh: dict = field(default_factory=dict)
 
     def __repr__(self) -> str:
         return (f"SimulationResult({'3-DOF NES' if self.nes else '2-DOF'}, backend={self.backend!r}, "
@@ -185,6 +199,14 @@ class SimulationResult:
                 "impacts": "onsets of asperity contact (minimum film < 4 sigma), docs/lubrication.md s.7",
                 "corner_forces": "f_A..f_D are the film loads' statically equivalent corner loads"}
 
+    def nvh_summary(self) -> dict[str, Any]:
+        """The ``nvh`` block of ``summary.json``: the liner's band levels and spectrum over the
+        statistics cycles, with the multi-cycle statistics of the noise and hardware metrics
+        (docs/nvh.md)."""
+        stats = self.metrics_stats()
+        return {**self.nvh, "metrics_stats": {k: stats[k] for k in (*NVH_METRICS, *HARDWARE_METRICS) if k in stats},
+                "bore_radius": 0.5 * self.params.engine.bore}
+
     def summary(self) -> dict[str, Any]:
         """The ``summary.json`` document (docs/model.md s.11)."""
         return {
@@ -204,6 +226,7 @@ class SimulationResult:
             "metric_units": {k: METRIC_UNITS[k] for k in self.metrics},
             "plausibility": json_safe(self.penetration_check()),
             **({"film": json_safe(self.film_summary())} if "min_film_thickness" in self.cycle_metrics else {}),
+            **({"nvh": json_safe(self.nvh_summary())} if self.nvh else {}),
             "timing": {"solve_s": self.solve_s},
             "solver": {"rtol": self.params.solver.rtol, "atol": self.params.solver.atol, **self.stats},
         }

@@ -58,7 +58,10 @@ SCHEMA = 1
 #: only the metrics present, so a dry sweep's files do not change with the wet entries.
 METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
            "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean",
-           "gamma_amplitude", "spring_torque_max", "damper_torque_max", "min_film_thickness")
+           "gamma_amplitude", "spring_torque_max", "damper_torque_max", "min_film_thickness",
+           # the noise at the liner and the hardware cost (docs/nvh.md)
+           "a_liner_rms", "a_liner_peak", "a_liner_level", "a_liner_level_a", "slap_energy",
+           "rod_force_peak", "rod_force_peak_change", "pivot_force_peak", "pivot_force_mean", "swing_envelope")
 
 BACKENDS = ("ode", "exudyn")
 

@@ -413,6 +413,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         cyc = film_cycle_metrics(cyc, history, params.friction.sigma)
     else:
         cyc = add_power_loss(cyc, history, eval_mask, params)
+    from pistones.analysis.backends.derived import add_derived
+    cyc, history, nvh = add_derived(cyc, history, params, nes)      # noise at the liner, hardware cost
     if not ok and history is not None and cyc.sizes.get("cycle", 0):
         # a failed run: a cycle it did not finish reports NaN (its counts would be partial), never a number
         counts = dict(zip(*np.unique(history["cycle"].values, return_counts=True)))
@@ -426,7 +428,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     del model, mbs, sc                                 # symbolic functions die with the system
     return SimulationResult(params=params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
                             success=ok, message=message, solve_s=solve_s, stats=stats,
-                            pressure_source=table.source, model_record=record)
+                            pressure_source=table.source, model_record=record, nvh=nvh)
 
 
 def _on_grid(rows: np.ndarray, grid_dt: float, n_grid: int) -> np.ndarray:

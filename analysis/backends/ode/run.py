@@ -20,6 +20,7 @@ import xarray as xr
 from pistones.models.pressure import PressureTable, wiebe_pressure
 from pistones.models.params import ParameterError, Params
 
+from pistones.analysis.backends.derived import add_derived
 from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.result import PENDULUM_METRICS, VARIABLE_UNITS, SimulationResult
 from pistones.analysis.provenance import history_attributes
@@ -128,6 +129,7 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
     history = _history(hist, keep_mask, sched, params)
     cycle_metrics = _cycle_dataset(cyc, eval_mask, nes)
     cycle_metrics = add_power_loss(cycle_metrics, history, eval_mask, params)
+    cycle_metrics, history, nvh = add_derived(cycle_metrics, history, params, nes)
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
         history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
@@ -138,7 +140,7 @@ def simulate(params: Params, *, nes: bool = False, store: str = "default", evalu
         success=status == 0, message=_STATUS.get(status, f"status {status}"), solve_s=solve_s,
         stats={"steps": int(stats[1]), "rejected": int(stats[2]), "fev": int(stats[3]),
                "contact_switches": int(stats[4]), "switch_fallbacks": int(stats[5])},
-        pressure_source=table.source)
+        pressure_source=table.source, nvh=nvh)
 
 
 def _blank_incomplete(hist, cyc, keep_mask, grid_per_cycle, grid_dt):

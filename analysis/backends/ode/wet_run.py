@@ -99,6 +99,8 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     history = _history(hist, keep_mask, sched, params)
     cycle_metrics = _cycle_dataset(cyc, eval_mask, nes, fields=wet.CYCLE_FIELDS_WET,
                                    extra=("power_loss_mean", "min_film_thickness", "min_film_ts", "min_film_ats"))
+    from pistones.analysis.backends.derived import add_derived
+    cycle_metrics, history, nvh = add_derived(cycle_metrics, history, params, nes)   # noise at the liner
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
         history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
@@ -111,7 +113,7 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
         stats={"integrator": "rosenbrock-w", "steps": int(stats[wet.S_ACCEPTED]),
                "rejected": int(stats[wet.S_REJECTED]), "film_solves": int(stats[wet.S_FILM]),
                "jacobians": int(stats[wet.S_JAC])},
-        pressure_source=table.source)
+        pressure_source=table.source, nvh=nvh)
 
 
 def _history(hist, keep_mask, sched, params) -> xr.Dataset | None:
