@@ -26,6 +26,9 @@ def register(sub) -> None:
     p.add_argument("--eval-cycles", type=int, metavar="N",
                    help="last cycles used for the statistics (default: all the sweep evaluated)")
     p.add_argument("--tie-tol", type=float, default=1e-9, help="percentage points within which values tie")
+    p.add_argument("--objective", choices=["noi", "a_liner_rms", "a_liner_peak", "slap_energy"], default="noi",
+                   help="step 3's ranking criterion: the paper's mean NoI improvement (default), or the improvement "
+                        "of the noise at the liner (docs/nvh.md)")
     p.add_argument("--plot-basis", choices=["last", "mean"], default="last",
                    help="improvements shown in the contour maps")
     c = p.add_argument_group("cost and trust (docs/design_study.md s.4)")
@@ -92,7 +95,7 @@ def run(args) -> int:
     allowed, restrictions = candidate_mask(ds, params, stable_only=args.stable_only, max_swing_deg=args.max_swing,
                                            eval_cycles=args.eval_cycles)
     report = study_report(ds, threshold=args.threshold, confidence=args.confidence, eval_cycles=args.eval_cycles,
-                          tie_tol=args.tie_tol, allowed=allowed)
+                          tie_tol=args.tie_tol, allowed=allowed, rank_by=args.objective)
     holdout = None
     designs = optimum_designs(report)
     if args.holdout and designs:          # nothing selected: nothing to check

@@ -49,10 +49,13 @@ ET = ("et_ts", "et_ats")
 CRITERIA = SEVERITY + NOI + ET
 #: reported beside the eight but not used by the selection: loading-only contact work (J)
 EXTRA = ("et_ts_loading", "et_ats_loading")
+#: the noise at the liner (docs/nvh.md): RMS and peak of a_liner, slap kinetic energy; reported and
+#: usable as the ranking criterion of selection step 3 (``pistones select --objective``), not in step 1
+NVH = ("a_liner_rms", "a_liner_peak", "slap_energy")
 #: the group means of Table 2
 GROUPS = {"severity": SEVERITY, "noi": NOI, "et": ET}
 #: every criterion and group the improvement dataset carries (its ``criterion`` coordinate)
-ALL = CRITERIA + EXTRA + tuple(GROUPS)
+ALL = CRITERIA + EXTRA + NVH + tuple(GROUPS)
 
 LABELS = {
     "et_acc_max": r"$\ddot e_{t,\max}$", "et_acc_min": r"$\ddot e_{t,\min}$",

@@ -260,4 +260,57 @@ def optimum_costs(ds, params: Params, eps: float, kt: float, ct: float, *, eval_
     pen = point["max_penetration"].values if "max_penetration" in sub else np.array([np.nan])
     doc["max_penetration"] = float(np.nanmax(pen)) if np.isfinite(pen).any() else None
     doc["clearance"] = float(params.contact.clearance)
+    doc["nvh"] = nvh_costs(sub, point, confidence=confidence)
+    doc["hardware"] = hardware_costs(sub, point, params)
+    return doc
+
+
+def _vals(da) -> np.ndarray:
+    v = np.asarray(da.values, float)
+    return v[np.isfinite(v)]
+
+
+def nvh_costs(sub, point, *, confidence: float = 0.95) -> dict[str, Any] | None:
+    """The noise at the liner of a design against the baseline (docs/nvh.md); None when the sweep lacks it.
+
+    ``a_liner_rms``, ``a_liner_peak``, ``slap_energy``: improvement (%, positive = quieter) with
+    its interval; ``a_liner_level``, ``a_liner_level_a``: the mean level change (dB, negative =
+    quieter) and both means.
+    """
+    if "a_liner_rms" not in sub or "baseline_a_liner_rms" not in sub:
+        return None
+    out: dict[str, Any] = {}
+    for m in ("a_liner_rms", "a_liner_peak", "slap_energy"):
+        if m in sub and f"baseline_{m}" in sub:
+            out[m] = interval(sub[f"baseline_{m}"].values.reshape(-1, 1), point[m].values.reshape(-1, 1),
+                              confidence=confidence)
+    for m in ("a_liner_level", "a_liner_level_a"):
+        if m in sub and f"baseline_{m}" in sub:
+            b, d = _vals(sub[f"baseline_{m}"]), _vals(point[m])
+            out[m] = ({"baseline_db": float(b.mean()), "design_db": float(d.mean()),
+                       "change_db": float(d.mean() - b.mean())} if b.size and d.size else None)
+    return out
+
+
+def hardware_costs(sub, point, params: Params) -> dict[str, Any] | None:
+    """What the design costs in hardware (docs/nvh.md s.4); None when the sweep lacks it.
+
+    ``pivot_force_peak`` (N, largest over the evaluated cycles), ``pivot_force_mean`` (N, mean),
+    ``swing_envelope`` (m, the bob's largest distance from the cylinder axis), ``bore_radius`` (m)
+    and ``fits_bore``, ``rod_force_peak_change`` (N, mean over the cycles; positive = a larger peak
+    rod load) and that change in % of the baseline's peak rod load.
+    """
+    if "pivot_force_peak" not in sub:
+        return None
+    pk, pm, sw = _vals(point["pivot_force_peak"]), _vals(point["pivot_force_mean"]), _vals(point["swing_envelope"])
+    rc = _vals(point["rod_force_peak_change"]) if "rod_force_peak_change" in sub else np.array([])
+    base_rod = _vals(sub["baseline_rod_force_peak"]) if "baseline_rod_force_peak" in sub else np.array([])
+    r = 0.5 * params.engine.bore
+    doc = {"pivot_force_peak": float(pk.max()) if pk.size else None,
+           "pivot_force_mean": float(pm.mean()) if pm.size else None,
+           "swing_envelope": float(sw.max()) if sw.size else None, "bore_radius": r,
+           "fits_bore": bool(sw.max() < r) if sw.size else None,
+           "rod_force_peak_change": float(rc.mean()) if rc.size else None}
+    doc["rod_force_peak_change_percent"] = (100.0 * doc["rod_force_peak_change"] / float(base_rod.mean())
+                                            if rc.size and base_rod.size else None)
     return doc

@@ -110,8 +110,12 @@ def feasible_mask(values) -> np.ndarray:
     return (np.isfinite(v) & (v >= 0)).all(axis=0)
 
 
+#: what step 3 may rank the candidates by: the paper's NoI group, or a noise criterion (docs/nvh.md)
+RANK_BY = ("noi", "a_liner_rms", "a_liner_peak", "slap_energy")
+
+
 def select_optima(values, *, threshold: float = 0.5, tie_tol: float = 1e-9, basis: str = "last",
-                  allowed=None) -> Selection:
+                  allowed=None, rank_by: str = "noi") -> Selection:
     """Apply the selection procedure to every mass ratio.
 
     Parameters
@@ -127,11 +131,19 @@ def select_optima(values, *, threshold: float = 0.5, tie_tol: float = 1e-9, basi
     allowed : ndarray of bool, dims (epsilon, k_t, c_t), optional
         Designs that may be candidates at all (``--stable-only``, ``--max-swing``:
         :func:`.cost.candidate_mask`); the others count as infeasible in step 1.
+    rank_by : str, default "noi"
+        Step 3's criterion (:data:`RANK_BY`): the paper's mean NoI improvement, or the
+        improvement of a noise criterion at the liner (``a_liner_rms``, ``a_liner_peak``,
+        ``slap_energy``; docs/nvh.md), which ``values`` must then hold.
 
     Returns
     -------
     Selection
     """
+    if rank_by not in RANK_BY:
+        raise ValueError(f"rank_by = {rank_by!r}: use one of {', '.join(RANK_BY)}")
+    if rank_by != "noi" and rank_by not in values["criterion"].values:
+        raise ValueError(f"rank_by = {rank_by!r}: the sweep's runs do not record it (rerun the sweep with this version)")
     if not 0.0 <= threshold <= 1.0:
         raise ValueError(f"threshold = {threshold!r}: must lie in [0, 1]")
     missing = [c for c in CRITERIA if c not in values["criterion"].values]
@@ -144,6 +156,7 @@ def select_optima(values, *, threshold: float = 0.5, tie_tol: float = 1e-9, basi
     if allowed is not None:
         feas = feas & np.asarray(allowed, dtype=bool)
     groups = group_means(values)
+    rank = (groups["noi"] if rank_by == "noi" else values.sel(criterion=rank_by).values)
     optima = []
     for i, eps in enumerate(values["epsilon"].values):
         f = feas[i]
@@ -152,10 +165,16 @@ def select_optima(values, *, threshold: float = 0.5, tie_tol: float = 1e-9, basi
             optima.append(Optimum(float(eps), None, None, 0, 0))
             continue
         sev, noi, et = (groups[g][i] for g in GROUP_NAMES)
+        rk = rank[i]
         best = sev[f].max()
         cand = f & (sev >= threshold * best - tie_tol)
         n_cand = int(cand.sum())
-        cand &= noi >= noi[cand].max() - tie_tol
+        if rank_by != "noi":
+            cand &= np.isfinite(rk)
+            if not cand.any():
+                optima.append(Optimum(float(eps), None, None, n_feas, 0))
+                continue
+        cand &= rk >= rk[cand].max() - tie_tol
         cand &= et >= et[cand].max() - tie_tol
         jk, jc = np.nonzero(cand)
         # lowest c_t, then lowest k_t
@@ -271,7 +290,7 @@ def neighbour_comparison(ds, imp, eps: float, kt: float, ct: float, *, alpha: fl
 
 
 def study_report(ds, *, threshold: float = 0.5, confidence: float = 0.95, eval_cycles: int | None = None,
-                 tie_tol: float = 1e-9, allowed=None) -> StudyReport:
+                 tie_tol: float = 1e-9, allowed=None, rank_by: str = "noi") -> StudyReport:
     """Select on both bases and collect the statistics of each optimum.
 
     Parameters
@@ -285,12 +304,14 @@ def study_report(ds, *, threshold: float = 0.5, confidence: float = 0.95, eval_c
         Cycles used for the statistics (default: all stored).
     allowed : ndarray of bool, optional
         Candidate restriction (see :func:`select_optima`).
+    rank_by : str, default "noi"
+        Step 3's criterion (see :func:`select_optima`).
     """
     imp = improvements_dataset(ds, confidence=confidence, eval_cycles=eval_cycles)
     sel_last = select_optima(imp["improvement_last"], threshold=threshold, tie_tol=tie_tol, basis="last",
-                             allowed=allowed)
+                             allowed=allowed, rank_by=rank_by)
     sel_mean = select_optima(imp["improvement_mean"], threshold=threshold, tie_tol=tie_tol, basis="mean",
-                             allowed=allowed)
+                             allowed=allowed, rank_by=rank_by)
     alpha = 1.0 - confidence
     records = []
     for o_last, o_mean in zip(sel_last.optima, sel_mean.optima):
@@ -315,6 +336,7 @@ def study_report(ds, *, threshold: float = 0.5, confidence: float = 0.95, eval_c
         records.append(rec)
     details = {
         "schema": "pistones.selection/1",
+        "rank_by": rank_by,
         "threshold": float(threshold), "confidence": float(confidence), "tie_tol": float(tie_tol),
         "eval_cycles": int(imp.attrs["eval_cycles"]), "cycles_used": imp.attrs["cycles_used"],
         "backend": _plain(ds.attrs.get("backend")), "rpm": _plain(ds.attrs.get("rpm")),
@@ -541,6 +563,34 @@ def cost_table(report: StudyReport) -> list[str]:
             lines.append(f"| {rec['epsilon']:g} | {basis} | {_design(o)} | {swing} | {mm_t} | "
                          f"{_interval_text(c.get('power_loss_change'))} | " + " | ".join(cells) +
                          f" | {verdict(h) if ho else '-'} |")
+    return lines + nvh_hardware_table(report)
+
+
+def nvh_hardware_table(report: StudyReport) -> list[str]:
+    """Markdown lines of Table 4: each optimum's noise at the liner and hardware cost (docs/nvh.md)."""
+    d = report.details
+    rows = [(rec, name, basis) for rec in d["mass_ratios"] for name, basis in zip(OPTIMUM_FIELDS, ("last", "mean"))
+            if not rec[name]["na"] and ((rec[name].get("cost") or {}).get("nvh") or (rec[name].get("cost") or {}).get("hardware"))]
+    if not rows:
+        return []
+    lines = ["", "Table 4 - noise at the liner (improvement %, positive = quieter; level change dB) and hardware cost "
+             "(pivot load, the bob's swing envelope against the bore radius, change of the peak rod load)", "",
+             "| eps (%) | basis | k_t / c_t | a_liner RMS % [interval] | level change dB (dB(A)) | slap energy % | "
+             "pivot force peak / mean (N) | swing envelope / bore radius (mm) | peak rod force change N (%) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for rec, name, basis in rows:
+        o = rec[name]
+        n = o["cost"].get("nvh") or {}
+        hw = o["cost"].get("hardware") or {}
+        lv, la = n.get("a_liner_level") or {}, n.get("a_liner_level_a") or {}
+        level = (f"{lv['change_db']:+.1f} ({la['change_db']:+.1f})" if lv and la else "-")
+        piv = ("-" if hw.get("pivot_force_peak") is None else f"{hw['pivot_force_peak']:.0f} / {hw['pivot_force_mean']:.0f}")
+        env = ("-" if hw.get("swing_envelope") is None else
+               f"{1e3 * hw['swing_envelope']:.2f} / {1e3 * hw['bore_radius']:.0f}" + ("" if hw.get("fits_bore") else " HITS"))
+        rod = ("-" if hw.get("rod_force_peak_change") is None else
+               f"{hw['rod_force_peak_change']:+.0f} ({_fmt(hw.get('rod_force_peak_change_percent'), 2)})")
+        lines.append(f"| {rec['epsilon']:g} | {basis} | {_design(o)} | {_interval_text(n.get('a_liner_rms'))} | {level} | "
+                     f"{_interval_text(n.get('slap_energy'))} | {piv} | {env} | {rod} |")
     return lines
 
 
