@@ -29,6 +29,8 @@ def register(sub) -> None:
     g.add_argument("--vary", action="append", default=[], metavar="KEY",
                    help="vary only this parameter (repeatable; default: all of them)")
     g.add_argument("--confidence", type=float, default=0.95, help="level of the intervals")
+    g.add_argument("--min-effect", type=float, default=5.0, metavar="PCT",
+                   help="smallest mean improvement (%%) a claim needs besides an interval above zero")
     b = p.add_argument_group("execution")
     add_scale_out_args(b, "the simulations")
     b.add_argument("--no-plots", action="store_true", help="skip the tornado plot")
@@ -70,6 +72,8 @@ def run(args) -> int:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
+    if not (0.0 <= args.min_effect < 100.0):
+        raise UsageError(f"--min-effect {args.min_effect!r}: must lie in [0, 100) %")
     from pistones.analysis.guards import check_scheduler
 
     check_scheduler(args.scheduler)
@@ -94,7 +98,8 @@ def run(args) -> int:
               f"(last {params.run.stat_cycles} evaluated), design {design[0]:g} % / {design[1]:g} / {design[2]:g}",
               file=sys.stderr, flush=True)
     res = run_sensitivity(params, design, out, variations=variations, confidence=args.confidence, pressure=pressure,
-                          workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
+                          workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+                          min_effect=args.min_effect)
 
     from pistones.analysis.io import save_figure, write_json, write_text
     from pistones.analysis.study.sensitivity import sensitivity_csv, sensitivity_doc, sensitivity_markdown

@@ -52,6 +52,20 @@ EXTRA = ("et_ts_loading", "et_ats_loading")
 #: the noise at the liner (docs/nvh.md): RMS and peak of a_liner, slap kinetic energy; reported and
 #: usable as the ranking criterion of selection step 3 (``pistones select --objective``), not in step 1
 NVH = ("a_liner_rms", "a_liner_peak", "slap_energy")
+#: the documented minimum effect (%): an improvement counts in a verdict only when its mean reaches it
+#: and its interval lies above zero (issue 22; ``--min-effect`` of reproduce and scripts/write_results.py)
+MIN_EFFECT = 5.0
+
+
+def is_deterministic(st: dict) -> bool:
+    """A zero-width interval: the same value cycle after cycle (a periodic response, e.g. the
+    lubricated skirt's). Such a result is deterministic, never "significant"."""
+    lo, hi, m = st.get("ci_low"), st.get("ci_high"), st.get("mean")
+    if m is None or lo is None or hi is None:
+        return False
+    return abs(hi - lo) <= 1e-9 * max(1.0, abs(m))
+
+
 #: the group means of Table 2
 GROUPS = {"severity": SEVERITY, "noi": NOI, "et": ET}
 #: every criterion and group the improvement dataset carries (its ``criterion`` coordinate)

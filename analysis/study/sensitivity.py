@@ -29,7 +29,7 @@ import numpy as np
 
 from pistones.models import ParameterError, Params
 
-from pistones.analysis.metrics.improvements import GROUPS, members
+from pistones.analysis.metrics.improvements import GROUPS, MIN_EFFECT, is_deterministic, members
 from pistones.analysis.study.cost import run_cached, SWING, interval, max_multiplier, record_cycles, swing_stats
 from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, run_task, task_inputs, task_key
 
@@ -53,10 +53,24 @@ class Variation:
     key: str
     kind: str
     amount: float
+    #: values set before the variation, e.g. ``(("contact.model", "reynolds"),)`` for the lubricated model
+    fixed: tuple = ()
+
+    @property
+    def wet(self) -> bool:
+        """A variation of the lubricated skirt's model (``contact.model = "reynolds"``)."""
+        return ("contact.model", "reynolds") in self.fixed
 
     @property
     def label(self) -> str:
-        """The variation as shown in tables and the tornado plot (parameter, factor or offset)."""
+        """The variation as shown in tables and the tornado plot (parameter, factor, offset or value)."""
+        return ("wet: " if self.wet else "") + self._label()
+
+    def _label(self) -> str:
+        if self.kind == "value":
+            return f"{self.key} = {self.amount:g}"
+        if self.kind == "factor" and self.amount == 1.0:
+            return "nominal estimates"
         if self.kind == "factor":
             pct = 100.0 * (self.amount - 1.0)
             if self.amount in (0.5, 2.0, 0.3, 3.0) or abs(pct) >= 100:
@@ -66,12 +80,14 @@ class Variation:
 
     def value(self, params: Params) -> float:
         """The varied parameter's value (in its unit) for a base parameter set."""
+        if self.kind == "value":
+            return float(self.amount)
         v = float(params.get(self.key))
         return v * self.amount if self.kind == "factor" else v + self.amount
 
     def apply(self, params: Params) -> Params:
-        """The base parameter set with this one value changed (validated)."""
-        return params.with_values({self.key: self.value(params)}, source=f"sensitivity: {self.label}")
+        """The base parameter set with ``fixed`` and this one value changed (validated)."""
+        return params.with_values({**dict(self.fixed), self.key: self.value(params)}, source=f"sensitivity: {self.label}")
 
 
 #: the default variations (issue 11, item 5): each estimate down and up
@@ -80,10 +96,17 @@ VARIATIONS = (
     Variation("contact.radius", "factor", 0.5), Variation("contact.radius", "factor", 2.0),
     Variation("contact.clearance", "factor", 0.75), Variation("contact.clearance", "factor", 1.25),
     Variation("contact.zeta", "factor", 0.3), Variation("contact.zeta", "factor", 3.0),
+    # the contact damping over the range the literature's coefficients of restitution span (issue 22)
+    Variation("contact.zeta", "value", 0.03), Variation("contact.zeta", "value", 0.1),
+    Variation("contact.zeta", "value", 0.3),
     Variation("piston.i_pis", "factor", 0.7), Variation("piston.i_pis", "factor", 1.3),
     Variation("piston.a", "factor", 0.8), Variation("piston.a", "factor", 1.2),
     Variation("piston.b", "factor", 0.8), Variation("piston.b", "factor", 1.2),
     Variation("engine.rpm", "delta", -500.0), Variation("engine.rpm", "delta", 500.0),
+    # the lubricated skirt (docs/lubrication.md) at its nominal estimates and with each estimate varied
+    *(Variation(k, "factor", f, fixed=(("contact.model", "reynolds"),)) for k, f in (
+        ("lube.arc_deg", 1.0), ("lube.arc_deg", 0.7), ("lube.arc_deg", 1.3), ("friction.sigma", 0.5),
+        ("friction.sigma", 2.0), ("friction.eta0", 0.5), ("friction.eta0", 2.0))),
 )
 
 
@@ -91,11 +114,12 @@ def variations_for(keys: Sequence[str] | None) -> tuple[Variation, ...]:
     """The default variations of the named parameters (all when ``keys`` is empty or None)."""
     if not keys:
         return VARIATIONS
-    known = sorted({v.key for v in VARIATIONS})
+    known = sorted({v.key for v in VARIATIONS} | {"contact.model"})
     bad = [k for k in keys if k not in known]
     if bad:
-        raise ParameterError(f"--vary {bad[0]!r}: not a varied parameter (use one of {', '.join(known)})")
-    return tuple(v for v in VARIATIONS if v.key in keys)
+        raise ParameterError(f"--vary {bad[0]!r}: not a varied parameter (use one of {', '.join(known)}; "
+                             "contact.model: every variation of the lubricated skirt)")
+    return tuple(v for v in VARIATIONS if v.key in keys or ("contact.model" in keys and v.wet))
 
 
 @dataclass(frozen=True)
@@ -138,7 +162,7 @@ def _task(params: Params, nes: bool, design, *, code: str, pid: str, pressure, i
 def run_sensitivity(params: Params, design: tuple[float, float, float], out_dir: str | Path, *,
                     variations: Sequence[Variation] = VARIATIONS, confidence: float = 0.95, pressure=None,
                     workers: int | None = None, scheduler: str | None = None, progress: bool = True,
-                    runner: Callable[[Task], dict] = run_task) -> SensitivityResult:
+                    runner: Callable[[Task], dict] = run_task, min_effect: float = MIN_EFFECT) -> SensitivityResult:
     """Run the baseline and ``design`` for the nominal set and every variation (cached in ``out_dir/runs``).
 
     Parameters
@@ -156,6 +180,8 @@ def run_sensitivity(params: Params, design: tuple[float, float, float], out_dir:
         See :func:`.sweep.run_tasks`.
     runner : callable
         ``Task -> record``.
+    min_effect : float
+        Smallest mean improvement (%) that counts (:func:`claims`).
 
     Raises
     ------
@@ -181,9 +207,15 @@ def run_sensitivity(params: Params, design: tuple[float, float, float], out_dir:
     nominal, varied = rows[0], rows[1:]
     settings = {"cycles": int(params.run.cycles), "eval_cycles": int(params.run.stat_cycles),
                 "confidence": float(confidence), "rpm": float(params.engine.rpm), "code_version": code,
-                "pressure": pid, "parameter_set": params.name,
+                "pressure": pid, "parameter_set": params.name, "min_effect": float(min_effect),
                 "nominal_values": {v.key: float(params.get(v.key)) for v in variations}}
-    return SensitivityResult(design=design, nominal=nominal, rows=varied, claims=claims(nominal, varied),
+    dry = [r for r, v in zip(varied, variations) if not v.wet]
+    wet = [r for r, v in zip(varied, variations) if v.wet]
+    cl = claims(nominal, dry, min_effect=min_effect)
+    if wet:
+        # the lubricated model's own claims: its nominal-estimate row and its varied estimates
+        cl["wet"] = claims(wet[0], wet[1:], min_effect=min_effect)
+    return SensitivityResult(design=design, nominal=nominal, rows=varied, claims=cl,
                              settings=settings, n_computed=n_computed, n_cached=n_cached)
 
 
@@ -222,8 +254,19 @@ def row(label: str, variation: Variation | None, params: Params, design, base_re
     return out
 
 
-def claims(nominal: dict, rows: Sequence[dict]) -> dict[str, Any]:
+def holds(st: dict, min_effect: float = MIN_EFFECT) -> bool:
+    """An improvement that counts: interval above zero (or a deterministic, zero-width one) and a mean of
+    at least ``min_effect`` % (docs/sensitivity.md)."""
+    return (st.get("mean") is not None and st["mean"] >= min_effect
+            and (st.get("significance") == 1 or is_deterministic(st)))
+
+
+def claims(nominal: dict, rows: Sequence[dict], *, min_effect: float = MIN_EFFECT) -> dict[str, Any]:
     """Which claims of the nominal study survive every variation.
+
+    An improvement claim holds in a row when :func:`holds`: its interval lies above zero and its
+    mean is at least ``min_effect`` % (the documented minimum effect, default 5 %); a periodic
+    response's zero-width interval is deterministic and holds on its mean alone.
 
     Returns
     -------
@@ -235,18 +278,19 @@ def claims(nominal: dict, rows: Sequence[dict]) -> dict[str, Any]:
     """
     out = {}
     every = [nominal, *rows]
-    names = {"severity": "mean severity improvement > 0", "noi": "mean NoI improvement > 0",
-             "et": "mean ET improvement > 0"}
+    names = {"severity": "mean severity improvement", "noi": "mean NoI improvement",
+             "et": "mean ET improvement"}
     for g in ("severity", "noi", "et"):
-        holds = [r["status"] == "ok" and r[g]["significance"] == 1 for r in every]
-        out[g] = {"claim": names[g] + " (interval above zero)", "nominal": nominal[g], "survives": all(holds),
-                  "fails_under": [r["label"] for r, h in zip(every, holds) if not h], "range": _range(every, g)}
+        ok = [r["status"] == "ok" and holds(r[g], min_effect) for r in every]
+        out[g] = {"claim": f"{names[g]} >= {min_effect:g} % (interval above zero)", "nominal": nominal[g],
+                  "survives": all(ok), "fails_under": [r["label"] for r, h in zip(every, ok) if not h],
+                  "range": _range(every, g)}
     s0 = nominal["power_loss_change"]["significance"] if nominal["status"] == "ok" else None
     text = {1: "friction power rises (interval above zero)", -1: "friction power falls (interval below zero)",
             0: "friction-power change not distinguishable from zero", None: "nominal run failed"}[s0]
-    holds = [s0 is not None and r["status"] == "ok" and r["power_loss_change"]["significance"] == s0 for r in every]
-    out["power_loss_change"] = {"claim": text, "nominal": nominal["power_loss_change"], "survives": all(holds),
-                                "fails_under": [r["label"] for r, h in zip(every, holds) if not h],
+    same = [s0 is not None and r["status"] == "ok" and r["power_loss_change"]["significance"] == s0 for r in every]
+    out["power_loss_change"] = {"claim": text, "nominal": nominal["power_loss_change"], "survives": all(same),
+                                "fails_under": [r["label"] for r, h in zip(every, same) if not h],
                                 "range": _range(every, "power_loss_change")}
     return out
 
@@ -302,6 +346,8 @@ def sensitivity_doc(result: SensitivityResult) -> dict[str, Any]:
             "design": dict(zip(("epsilon", "k_t", "c_t"), result.design)),
             "settings": result.settings, "claims": result.claims,
             "surviving": [c for c in CLAIMS if result.claims[c]["survives"]],
+            "surviving_wet": ([c for c in CLAIMS if result.claims["wet"][c]["survives"]]
+                              if "wet" in result.claims else None),
             "nominal": result.nominal, "variations": result.rows,
             "n_computed": result.n_computed, "n_cached": result.n_cached}
 
@@ -320,6 +366,13 @@ def sensitivity_markdown(result: SensitivityResult) -> str:
         lines.append(f"| {name}: {cl['claim']} | {'yes' if cl['survives'] else 'no'} | "
                      f"{', '.join(cl['fails_under']) or '-'} | "
                      f"{'-' if rg is None else f'{rg[0]:+.1f} .. {rg[1]:+.1f}'} |")
+    if "wet" in result.claims:
+        lines += ["", "The lubricated skirt (contact.model = reynolds), its nominal estimates and each varied:", "",
+                  "| claim (wet) | survives every wet variation | fails under |", "|---|---|---|"]
+        for name in CLAIMS:
+            cl = result.claims["wet"][name]
+            lines.append(f"| {name}: {cl['claim']} | {'yes' if cl['survives'] else 'no'} | "
+                         f"{', '.join(cl['fails_under']) or '-'} |")
     lines += ["", "| variation | severity % | NoI % | ET % | power-loss change % | max penetration (um) | "
               "swing max (deg) | max_multiplier |", "|---|---|---|---|---|---|---|---|"]
 

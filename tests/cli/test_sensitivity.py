@@ -11,14 +11,14 @@ from pistones.analysis.cli.main import main
 
 def test_sensitivity_tiny_run(tmp_path, capsys):
     out = tmp_path / "sens"
-    argv = ["sensitivity", "--design", "12.5:80:0.02", "--cycles", "4", "--eval-cycles", "2", "--vary", "contact.zeta",
+    argv = ["sensitivity", "--design", "12.5:80:0.02", "--cycles", "4", "--eval-cycles", "2", "--vary", "contact.radius",
             "--workers", "2", "--quiet", "--out", str(out)]
     assert main(argv) == 0
     for f in ("sensitivity.csv", "sensitivity.json", "sensitivity.md", "sensitivity.png"):
         assert (out / f).exists()
     rows = list(csv.DictReader((out / "sensitivity.csv").open()))
-    assert [r["label"] for r in rows] == ["nominal", "contact.zeta x0.3", "contact.zeta x3"]
-    assert float(rows[1]["value"]) == pytest.approx(0.3 * 0.003) and float(rows[2]["value"]) == pytest.approx(0.009)
+    assert [r["label"] for r in rows] == ["nominal", "contact.radius x0.5", "contact.radius x2"]
+    assert float(rows[1]["value"]) == pytest.approx(0.024) and float(rows[2]["value"]) == pytest.approx(0.096)
     for col in ("severity_mean", "severity_ci_low", "severity_ci_high", "noi_mean", "et_mean", "power_loss_change",
                 "power_loss_change_ci_low", "max_penetration", "gamma_amplitude", "max_multiplier"):
         assert col in rows[0]
@@ -42,6 +42,7 @@ def test_sensitivity_tiny_run(tmp_path, capsys):
     (["--design", "12.5:-1:0.02"], "k_t and c_t"),
     (["--vary", "contact.nonsense"], "--vary 'contact.nonsense'"),
     (["--eval-cycles", "9", "--cycles", "4"], "--eval-cycles 9"),
+    (["--min-effect", "-1"], "--min-effect -1"),
 ])
 def test_sensitivity_bad_input_exits_2(tmp_path, capsys, extra, fragment):
     assert main(["sensitivity", *extra, "--out", str(tmp_path / "x")]) == 2
