@@ -31,6 +31,8 @@ PAPER_CLAIMS = [
                     "estimated engine data"),
     ("pareto", "(Beyond the paper) A continuous multi-objective search finds designs that dominate the grid optima"),
     ("wet", "(Beyond the paper) The NES's improvements hold on a lubricated skirt (oil film instead of dry corners)"),
+    ("spring", "(Beyond the paper) The cubic spring does the work: each optimum rerun with k_t = 0 (and c_t = 0 "
+               "where stable) loses improvements"),
     ("fep", "The 12.5 %, k_t = 80 backbone crosses the dense region of the energy-wavelet cloud"),
 ]
 
@@ -42,6 +44,8 @@ def register(sub) -> None:
     add_param_args(p, nes=False, run=False)
     p.add_argument("--quick", action="store_true", help="coarse grid and fewer cycles (a few minutes)")
     p.add_argument("--workers", type=int, default=2, help="processes for the sweep and the other parallel stages")
+    p.add_argument("--min-effect", type=float, default=5.0, metavar="PCT",
+                   help="smallest mean improvement (%% of the baseline) a verdict counts, besides an interval above zero")
     p.add_argument("--only", metavar="STAGES",
                    help=f"comma list of stages to run, of {', '.join(STAGES)} (default: all); the other stages' "
                         "earlier results in DIR stay in the report")
@@ -107,14 +111,15 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
         # the hold-out check reruns the optima for as many fresh cycles as the sweep evaluated
         "selection": ["select", "--results", str(out / "sweep"), "--out", str(out / "selection"),
                       *(["--holdout", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
-                      "--workers", str(args.workers), "--quiet"],
+                      "--min-effect", f"{getattr(args, 'min_effect', 5.0):g}", "--workers", str(args.workers), "--quiet"],
         # the Floquet chart with the selection's optima marked and the boundary on its contour maps
         "stability": ["stability", *par, "--results", str(out / "selection"), "--quiet", "--out", str(out / "stability")],
         "friction": ["friction", *par, *cyc, "--results", str(out / "selection"), "--out", str(out / "friction")],
         # the default design (the paper's 12.5 % optimum) against every estimated parameter varied in turn
         "sensitivity": ["sensitivity", *par, *cyc, *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]]
                                                      if "--eval-cycles" in sweep else []),
-                        "--workers", str(args.workers), "--quiet", "--out", str(out / "sensitivity")],
+                        "--min-effect", f"{getattr(args, 'min_effect', 5.0):g}", "--workers", str(args.workers), "--quiet",
+                        "--out", str(out / "sensitivity")],
         "speeds": ["speeds", *par, *speeds, "--out", str(out / "speeds")],
         "optimise": ["optimise", *par, *cyc, *(["--budget", "40", "--pop-size", "10"] if q else []),
                      *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
@@ -212,6 +217,8 @@ def run(args) -> int:
     from pistones.analysis.report.reproduce import write_report
     from pistones.analysis.cli.common import params_from_args
 
+    if not 0.0 <= getattr(args, "min_effect", 5.0) < 100.0:
+        raise UsageError(f"--min-effect {args.min_effect!r}: must lie in [0, 100) %")
     params = params_from_args(args)          # validates --params/--set before anything runs
     only = STAGES if args.only is None else parse_only(args.only)
     _check_stage_options(args, params, only)      # refuse what a selected stage would refuse, before writing
@@ -261,7 +268,7 @@ def run(args) -> int:
         write_json(out / "reproduce.json", {"schema": "pistones.reproduce/1", "quick": bool(args.quick),
                                             "stages": record})
         print(f"[{stage}] {'FAILED ' + '; '.join(msgs) if msgs else 'ok'} in {dt:.1f} s", flush=True)
-    write_report(out, params, record, quick=args.quick, claims=PAPER_CLAIMS)
+    write_report(out, params, record, quick=args.quick, claims=PAPER_CLAIMS, min_effect=getattr(args, "min_effect", 5.0))
     failed = [s for s, r in record.items() if r["status"] == "failed"]
     print(f"wrote {out / 'report.html'} and {out / 'report.md'}" + (f"; FAILED stages: {', '.join(failed)}" if failed else ""))
     return 1 if failed else 0

@@ -44,6 +44,11 @@ def register(sub) -> None:
     c.add_argument("--pressure-trace", metavar="CSV",
                    help="the measured pressure trace the sweep used (needed by the hold-out reruns of such a sweep)")
     add_scale_out_args(c, "the hold-out reruns")
+    c.add_argument("--no-spring-check", action="store_true",
+                   help="skip the reruns of each optimum with k_t = 0 (and c_t = 0 where stable) that ask whether the "
+                        "cubic spring does the work (docs/design_study.md)")
+    c.add_argument("--min-effect", type=float, default=5.0, metavar="PCT",
+                   help="smallest change of a mean improvement (percentage points) that counts in the spring check")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--out", metavar="DIR", help="output directory (default: the results directory)")
@@ -82,6 +87,8 @@ def run(args) -> int:
         raise UsageError(f"--holdout {args.holdout}: must be 0 (off) or >= 2 cycles (an interval needs two)")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
+    if not 0.0 <= args.min_effect < 100.0:
+        raise UsageError(f"--min-effect {args.min_effect!r}: must lie in [0, 100)")
     if args.max_swing is not None and not 0.0 < args.max_swing <= 180.0:
         raise UsageError(f"--max-swing {args.max_swing!r}: must lie in (0, 180] deg")
     if args.holdout:
@@ -102,6 +109,8 @@ def run(args) -> int:
         holdout = _holdout(args, ds, params, designs, pressure)
     add_costs(report, ds, params, confidence=args.confidence, eval_cycles=args.eval_cycles, holdout=holdout,
               restrictions=restrictions)
+    if designs and not args.no_spring_check:
+        report.details["spring_check"] = _spring_check(args, ds, params, designs, pressure)
     out = Path(args.out or args.results)
     out.mkdir(parents=True, exist_ok=True)
     text = format_tables(report)
@@ -122,6 +131,33 @@ def run(args) -> int:
     print(text, end="")
     print(f"wrote {out}/selection.json, table1.csv, table2.csv, tables.md" + ("" if args.no_plots else ", figures/"))
     return 0
+
+
+def _spring_check(args, ds, params, designs, pressure):
+    """Rerun each optimum with k_t = 0 and c_t = 0 (where stable) into the sweep's run cache."""
+    from pistones.analysis.study.spring_check import run_spring_check
+    from pistones.analysis.study.sweep import pressure_id
+
+    if pressure_id(pressure) != str(ds.attrs.get("pressure", "wiebe")):
+        return None                       # the reruns need the sweep's pressure (the hold-out says so)
+    model = str(ds.attrs.get("model_script") or "") or None
+    model_sha = None
+    if model is not None:
+        import hashlib
+
+        try:
+            model_sha = hashlib.sha256(Path(model).read_bytes()).hexdigest()[:16]
+        except OSError:
+            return None
+    n = args.eval_cycles or int(ds.sizes["cycle"])
+    p = params.with_values({"run.stat_cycles": n}, source="spring check")
+    if not args.quiet:
+        print(f"select: spring check, {len(designs)} optima rerun with k_t = 0 (and c_t = 0 where stable)",
+              file=sys.stderr, flush=True)
+    return run_spring_check(p, designs, args.results, confidence=args.confidence, min_effect=args.min_effect,
+                            backend=str(ds.attrs.get("backend", "ode")), pressure=pressure, model=model,
+                            model_sha=model_sha, workers=args.workers, scheduler=args.scheduler,
+                            progress=not args.quiet)
 
 
 def _holdout(args, ds, params, designs, pressure):

@@ -179,6 +179,10 @@ def run(args) -> int:
         save_figure(out / "spectra.png", plots.plot_spectra(results))
         save_figure(out / "excitation.png", plots.plot_excitation(main))
         save_figure(out / "cycle_metrics.png", plots.plot_cycle_metrics(results))
+        if any(r.nvh for r in results):
+            from pistones.analysis.plots.nvh import plot_nvh
+
+            save_figure(out / "nvh.png", plot_nvh(results))      # the noise at the liner (docs/nvh.md)
         if params.contact.model == "reynolds" and main.history is not None and "h_min_TS" in main.history:
             from pistones.analysis.backends.film_snapshots import film_snapshots
             from pistones.analysis.plots.film import plot_film_history, plot_film_maps

@@ -131,9 +131,20 @@ def run(args) -> int:
         matplotlib.use("Agg")
         from pistones.analysis.plots.stability import stability_figure
 
+        from pistones.analysis.plots.stability import compact_speeds
+
+        all_rpms = sorted({float(r) for r in study.stability["rpm"]})
+        keep = float(selection["rpm"]) if selection and selection.get("rpm") else float(params.engine.rpm)
+        # stability.png is read at half width in the report: at most four speeds, larger type;
+        # every speed goes to stability_all_speeds.png when there are more
         save_figure(out / "stability.png", stability_figure(study.stability, study.critical, paper=PAPER_OPTIMA,
-                                                            ours=ours))
+                                                            ours=ours, rpms=compact_speeds(all_rpms, keep),
+                                                            compact=True))
         written.append("stability.png")
+        if len(all_rpms) > 4:
+            save_figure(out / "stability_all_speeds.png", stability_figure(study.stability, study.critical,
+                                                                           paper=PAPER_OPTIMA, ours=ours))
+            written.append("stability_all_speeds.png")
         if args.results:
             written += _boundary_figures(args.results, study.critical, out, selection)
 

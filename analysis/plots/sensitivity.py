@@ -14,54 +14,58 @@ PANELS = (("severity", "mean severity improvement (%)"), ("noi", "mean NoI impro
 
 
 def tornado_figure(result: SensitivityResult):
-    """One panel per claim: for each varied parameter, a bar from the nominal estimate to each variation's.
+    """A 2 x 2 grid of panels, one per claim: for each variation, a bar from the nominal estimate to its own.
 
-    Bars below the parameter's centre line are its lower variation (factor < 1 or a negative
-    step), above it the upper one; whiskers are the variation's interval; the vertical line is
-    the nominal estimate and the grey band its interval. Parameters are sorted by the widest
-    swing of the severity improvement (the largest on top).
+    One row per variation (its label: parameter and factor, offset or value; ``wet:`` for the
+    lubricated skirt's), so several variations of one parameter never overlap; blue bars lower
+    the parameter, orange raise it, green are the lubricated skirt's; whiskers are each
+    variation's interval, the vertical line is the nominal estimate and the grey band its
+    interval, the dotted lines zero and the 5 % minimum effect. Rows are sorted by the widest
+    swing of the severity improvement (the largest on top). Sized to be read at half width.
     """
     import matplotlib.pyplot as plt
 
-    params = []
-    for r in result.rows:
-        if r["parameter"] not in params:
-            params.append(r["parameter"])
+    rows = [r for r in result.rows]
+    nom_sev = result.nominal["severity"]["mean"] or 0.0
 
-    def spread(p):
-        vals = [r["severity"]["mean"] for r in result.rows if r["parameter"] == p and r["severity"]["mean"] is not None]
-        nom = result.nominal["severity"]["mean"] or 0.0
-        return max((abs(v - nom) for v in vals), default=0.0)
+    def spread(r):
+        v = r["severity"]["mean"]
+        return abs(v - nom_sev) if v is not None else -1.0
 
-    params.sort(key=spread)
-    fig, axes = plt.subplots(1, len(PANELS), figsize=(4.0 * len(PANELS), 0.45 * max(len(params), 2) + 1.6),
-                             sharey=True, squeeze=False)
-    for ax, (key, label) in zip(axes[0], PANELS):
+    rows.sort(key=spread)
+    n = max(len(rows), 2)
+    fig, axes = plt.subplots(2, 2, figsize=(11.0, 0.34 * n * 2 + 2.4), sharey=True, squeeze=False)
+    min_effect = float(result.settings.get("min_effect", 5.0))
+    for ax, (key, label) in zip(axes.flat, PANELS):
         nom = result.nominal[key]
         x0 = nom["mean"] if nom["mean"] is not None else np.nan
         if nom["ci_low"] is not None and nom["ci_high"] is not None:
             ax.axvspan(nom["ci_low"], nom["ci_high"], color="0.88", zorder=0)
         ax.axvline(x0, color="k", lw=1.0, zorder=2)
-        ax.axvline(0.0, color="0.5", lw=0.6, ls=":", zorder=1)
-        for i, p in enumerate(params):
-            rows = [r for r in result.rows if r["parameter"] == p]
-            for r in rows:
-                st = r[key]
-                if st["mean"] is None:
-                    continue
-                lower = r["value"] is not None and r["value"] < _nominal_value(result, p, rows)
-                y = i - 0.2 if lower else i + 0.2
-                colour = "tab:blue" if lower else "tab:orange"
-                ax.barh(y, st["mean"] - x0, left=x0, height=0.36, color=colour, alpha=0.85, zorder=3)
-                if st["ci_low"] is not None and st["ci_high"] is not None:
-                    ax.plot([st["ci_low"], st["ci_high"]], [y, y], color="k", lw=0.8, zorder=4)
-        ax.set_xlabel(label)
+        ax.axvline(0.0, color="0.4", lw=0.7, ls=":", zorder=1)
+        if key != "power_loss_change":
+            ax.axvline(min_effect, color="tab:green", lw=0.7, ls=":", zorder=1)
+        for i, r in enumerate(rows):
+            st = r[key]
+            if st["mean"] is None:
+                continue
+            wet = str(r["label"]).startswith("wet:")
+            lower = (not wet and r["value"] is not None and r["parameter"] in result.settings.get("nominal_values", {})
+                     and r["value"] < _nominal_value(result, r["parameter"], [r]))
+            colour = "tab:green" if wet else ("tab:blue" if lower else "tab:orange")
+            ax.barh(i, st["mean"] - x0, left=x0, height=0.6, color=colour, alpha=0.85, zorder=3)
+            if st["ci_low"] is not None and st["ci_high"] is not None:
+                ax.plot([st["ci_low"], st["ci_high"]], [i, i], color="k", lw=0.9, zorder=4)
+        ax.set_xlabel(label, fontsize=11)
+        ax.tick_params(labelsize=9)
         ax.grid(axis="x", lw=0.3)
-    axes[0][0].set_yticks(range(len(params)))
-    axes[0][0].set_yticklabels(params)
+    for ax in axes[:, 0]:
+        ax.set_yticks(range(len(rows)))
+        ax.set_yticklabels([r["label"] for r in rows], fontsize=9)
     e, k, c = result.design
-    fig.suptitle(f"sensitivity of the design {e:g} % / k_t {k:g} / c_t {c:g} (blue: lower value, orange: higher; "
-                 "black line: nominal, grey: its interval)", fontsize="medium")
+    fig.suptitle(f"Sensitivity of the design {e:g} % / k_t {k:g} / c_t {c:g}\nblue: lower value, orange: higher, "
+                 f"green: lubricated skirt; black line: nominal, grey: its interval; dotted: 0 and {min_effect:g} %",
+                 fontsize=11)
     fig.tight_layout()
     return fig
 

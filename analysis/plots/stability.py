@@ -103,7 +103,23 @@ def unstable_predicate(critical, rpm: float):
     return f
 
 
-def _panel(ax, stability, critical, rpm, *, paper, ours, norm, cmap, show_labels):
+def compact_speeds(rpms, keep: float | None = None, n: int = 4) -> list[float]:
+    """At most ``n`` of the speeds for a figure read at half width: the lowest, the highest, ``keep``
+    (the engine speed of the study) and evenly spaced ones between."""
+    r = sorted({float(x) for x in rpms})
+    if len(r) <= n:
+        return r
+    pick = {r[0], r[-1]}
+    if keep is not None and float(keep) in r:
+        pick.add(float(keep))
+    for x in np.linspace(r[0], r[-1], n):
+        if len(pick) >= n:
+            break
+        pick.add(min(r, key=lambda v: abs(v - x) + (1e9 if v in pick else 0.0)))
+    return sorted(pick)[:n]
+
+
+def _panel(ax, stability, critical, rpm, *, paper, ours, norm, cmap, show_labels, font=1.0):
     sel = np.asarray(stability["rpm"], dtype=float) == float(rpm)
     e = np.asarray(stability["epsilon"], dtype=float)[sel]
     c = np.asarray(stability["c_t"], dtype=float)[sel]
@@ -124,7 +140,7 @@ def _panel(ax, stability, critical, rpm, *, paper, ours, norm, cmap, show_labels
     draw_stability_boundary(ax, critical, rpm, label="c_t,crit" if show_labels else None, shade=False)
     for (pe, pk, pc) in paper:
         ax.scatter([pe], [pc], marker="s", s=34, facecolors="white", edgecolors="k", lw=1.0, zorder=6)
-        if show_labels:
+        if show_labels and font <= 1.0:
             ax.annotate(f"{pk:g}/{pc:g}", (pe, pc), xytext=(3, 3), textcoords="offset points", fontsize=5.5)
     for o in ours:
         basis = o.get("basis", "last")
@@ -134,10 +150,10 @@ def _panel(ax, stability, critical, rpm, *, paper, ours, norm, cmap, show_labels
                        zorder=8)
         else:
             ax.scatter([o["epsilon"]], [o["c_t"]], marker=m, s=24, color=col, edgecolors="k", lw=0.5, zorder=7)
-    ax.set_title(f"{rpm:g} rpm", fontsize=9)
-    ax.set_xlabel(EPS_LABEL, fontsize=8)
-    ax.set_ylabel(CT_LABEL, fontsize=8)
-    ax.tick_params(labelsize=7)
+    ax.set_title(f"{rpm:g} rpm", fontsize=9 * font)
+    ax.set_xlabel(EPS_LABEL, fontsize=8 * font)
+    ax.set_ylabel(CT_LABEL, fontsize=8 * font)
+    ax.tick_params(labelsize=7 * font)
     if len(eu) and len(cu):
         pad_e = 0.03 * max(eu[-1] - eu[0], 1e-12)
         pad_c = 0.03 * max(cu[-1] - cu[0], 1e-12)
@@ -146,7 +162,8 @@ def _panel(ax, stability, critical, rpm, *, paper, ours, norm, cmap, show_labels
     return cs
 
 
-def stability_figure(stability, critical, *, rpms=None, paper=(), ours=(), ncols: int = 4, title: str | None = None):
+def stability_figure(stability, critical, *, rpms=None, paper=(), ours=(), ncols: int = 4, title: str | None = None,
+                     compact: bool = False):
     """``max |mu|`` over mass ratio and damping, one panel per engine speed (``stability.png``).
 
     Parameters
@@ -161,6 +178,9 @@ def stability_figure(stability, critical, *, rpms=None, paper=(), ours=(), ncols
         Designs with ``epsilon``, ``c_t`` and ``basis`` ("last": triangles, "mean": diamonds).
     ncols : int
         Panels per row.
+    compact : bool
+        For reading at half width: at most two panels per row, fonts 1.5 times larger, the paper
+        designs unlabelled (the legend names them).
 
     Returns
     -------
@@ -175,10 +195,11 @@ def stability_figure(stability, critical, *, rpms=None, paper=(), ours=(), ncols
 
     rpms = list(_sorted_unique(stability["rpm"]) if rpms is None else rpms)
     n = max(len(rpms), 1)
-    ncols = min(ncols, n)
+    font = 1.5 if compact else 1.0
+    ncols = min(2 if compact else ncols, n)
     nrows = int(np.ceil(n / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(max(3.3 * ncols + 0.8, 9.0), 2.9 * nrows + 1.2),
-                             squeeze=False, constrained_layout=True)
+    size = ((4.2 * ncols + 1.4, 3.4 * nrows + 1.6) if compact else (max(3.3 * ncols + 0.8, 9.0), 2.9 * nrows + 1.2))
+    fig, axes = plt.subplots(nrows, ncols, figsize=size, squeeze=False, constrained_layout=True)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     mu = np.asarray(stability["max_multiplier"], dtype=float)
@@ -188,13 +209,16 @@ def stability_figure(stability, critical, *, rpms=None, paper=(), ours=(), ncols
     cmap = plt.get_cmap("RdBu_r")
     cs = None
     for i, (ax, rpm) in enumerate(zip(axes.flat, rpms)):
-        cs = _panel(ax, stability, critical, rpm, paper=paper, ours=ours, norm=norm, cmap=cmap, show_labels=True)
+        cs = _panel(ax, stability, critical, rpm, paper=paper, ours=ours, norm=norm, cmap=cmap, show_labels=True,
+                    font=font)
     if cs is not None:
         from matplotlib.ticker import MaxNLocator
 
         ticks = [t for t in MaxNLocator(8).tick_values(lo, hi) if lo <= t <= hi]
-        fig.colorbar(cs, ax=axes[:, -1].tolist(), label=r"largest Floquet multiplier $\max|\mu|$", shrink=0.9,
-                     ticks=ticks if any(abs(t - 1.0) < 0.08 * (hi - lo) for t in ticks) else sorted(ticks + [1.0]))
+        cb = fig.colorbar(cs, ax=axes[:, -1].tolist(), shrink=0.9,
+                          ticks=ticks if any(abs(t - 1.0) < 0.08 * (hi - lo) for t in ticks) else sorted(ticks + [1.0]))
+        cb.set_label(r"largest Floquet multiplier $\max|\mu|$", fontsize=9 * font)
+        cb.ax.tick_params(labelsize=7 * font)
     handles = [Line2D([], [], color="k", lw=1.6, label=r"critical damping $c_{t,crit}(\varepsilon)$"),
                Patch(facecolor=(0.8, 0.1, 0.1, 0.25), label=r"unstable: $\max|\mu| > 1$"),
                Line2D([], [], marker="s", ls="", mfc="white", mec="k", label=r"paper Table 1 ($k_t$/$c_t$)")]
@@ -203,7 +227,8 @@ def stability_figure(stability, critical, *, rpms=None, paper=(), ours=(), ncols
         what = "last cycle" if basis == "last" else "multi-cycle"
         style = dict(mfc="none", mec=col, mew=1.6, ms=8) if basis == "last" else dict(color=col, mec="k")
         handles.append(Line2D([], [], marker=m, ls="", label=f"ours ({what} optimum)", **style))
-    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 3), fontsize=7, frameon=False)
+    fig.legend(handles=handles, loc="outside lower center", ncol=min(len(handles), 2 if compact else 3),
+               fontsize=7 * font, frameon=False)
     fig.suptitle(title or "Parametric stability of the pendulum NES (linearised, piston held)\n"
-                          r"largest Floquet multiplier over one crank revolution", fontsize=10)
+                          r"largest Floquet multiplier over one crank revolution", fontsize=10 * font)
     return fig

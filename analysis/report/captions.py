@@ -26,6 +26,10 @@ CAPTIONS: tuple[tuple[str, str, str], ...] = (
      "side force that drives the slap. Look for the peak near 11 deg after firing TDC (docs/model.md s.2)."),
     ("histories", r"cycle_metrics", "Per-cycle values of four criteria for both models. The response does not "
      "settle to a periodic one: look at the cycle-to-cycle scatter before reading any single-cycle value."),
+    ("histories", r"nvh", "Noise at the liner (docs/nvh.md): the liner's acceleration spectrum at the response point "
+     "(left) and its 1/3-octave band levels from 250 Hz to 10 kHz in dB re 1e-6 m/s² (right), 2-DOF baseline against "
+     "the NES design, energy means over the evaluated cycles, from the estimated liner modes. Look for bands where "
+     "the NES bar is lower: there it makes the engine quieter; the modes' frequencies are marked."),
     ("validation", r"overlay_first_stroke", "Exudyn multibody model against the direct ODE over the first power "
      "stroke. The curves should lie on top of each other; the table above gives the largest difference."),
     ("validation", r"cycle_statistics", "Per-cycle metrics of the Exudyn model and the direct ODE over the later "
@@ -56,6 +60,22 @@ CAPTIONS: tuple[tuple[str, str, str], ...] = (
     ("friction", r"fig19_power_increase", "Increase of the cycle-mean power loss over the 2-DOF piston for each "
      "mass ratio (paper Fig 19): our optima and the paper's own Table 1 designs, both run in our model, beside "
      "the paper's quoted values. Look for whether the increase grows with the mass ratio as the paper says."),
+    ("stability", r"stability", "Parametric stability of the pendulum (docs/stability.md): the largest Floquet "
+     "multiplier max abs(μ) of the linearised pendulum over mass ratio ε and damping c_t at up to four engine speeds "
+     "(blue stable, red unstable); the black line is the critical damping c_t,crit(ε), below it the pendulum is "
+     "unstable and a small swing grows whatever k_t is. White squares: the paper's Table 1 designs; triangles and "
+     "diamonds: our optima. Look for optima below the line: their gains come from a pendulum swinging far, not from "
+     "the designed absorber."),
+    ("stability", r"stability_all_speeds", "The same stability chart at every engine speed of the study, each panel "
+     "labelled with the paper's designs (k_t/c_t)."),
+    ("stability", r"fig(?P<n>\d+)_(?P<obj>severity|noi|et)_" + _EPS + r"_stability", "The {obj} improvement map at "
+     "ε = {eps} % over (c_t, k_t), as in the selection section, with the parametric-stability boundary drawn on it "
+     "(max abs(μ) = 1; left of the line the pendulum is unstable). Look for whether the improving region lies on "
+     "the stable side."),
+    ("sensitivity", r"sensitivity", "Tornado plot of the sensitivity study: the default design's severity, NoI and ET "
+     "improvements and its friction-power change when one estimated parameter is varied at a time (rows), dots the "
+     "multi-cycle means with 95 % intervals, the nominal value as a vertical line. Look for rows whose interval "
+     "crosses zero or the 5 % minimum effect: that estimate decides the claim."),
     ("speeds", r"speeds", "Improvements and power-loss increase of the NES design against engine speed (beyond the "
      "paper); bars ±1 standard error. Look for a sign change: there the design stops helping."),
     ("optimise", r"pareto_(?P<obj>severity|noi|et)", "Multi-objective search: mean {obj} improvement against the "

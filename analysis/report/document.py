@@ -10,7 +10,9 @@ twice so that ``report.html`` and ``report.md`` always say the same:
   markdown-it-py, so tables are real ``<table>`` elements, never Markdown in ``<pre>``;
 - Markdown directly (folded details become sub-headings).
 
-Figures are numbered in document order, the same in both formats.
+Figures on the main page are numbered 1, 2, 3 ... in reading order; folded figures (inside a
+:class:`Details`) are supplementary, S1, S2 ... in page order, so the main page's numbers never
+jump. The same labels in both formats.
 """
 from __future__ import annotations
 
@@ -59,7 +61,7 @@ class Figure:
 
     src: str
     caption: str
-    number: int = 0          # set by :meth:`Report.number_figures`
+    number: str = ""         # set by :meth:`Report.number_figures`: "3" on the main page, "S2" folded
 
 
 @dataclass
@@ -153,10 +155,29 @@ class Report:
             walk(s.blocks)
         return out
 
+    def figures_by_fold(self) -> tuple[list[Figure], list[Figure]]:
+        """(main-page figures, folded figures), each in page order."""
+        main, folded = [], []
+
+        def walk(blocks, inside):
+            for b in blocks:
+                if isinstance(b, Figure):
+                    (folded if inside else main).append(b)
+                elif isinstance(b, Gallery):
+                    (folded if inside else main).extend(b.figures)
+                elif isinstance(b, Details):
+                    walk(b.blocks, True)
+        for s in self.visible_sections():
+            walk(s.blocks, False)
+        return main, folded
+
     def number_figures(self) -> None:
-        """Number the figures in page order (the same numbers in HTML and Markdown)."""
-        for i, f in enumerate(self.figures(), 1):
-            f.number = i
+        """Label the figures: 1, 2, ... on the main page in reading order, S1, S2, ... folded (both formats)."""
+        main, folded = self.figures_by_fold()
+        for i, f in enumerate(main, 1):
+            f.number = str(i)
+        for i, f in enumerate(folded, 1):
+            f.number = f"S{i}"
 
     # ------------------------------------------------------------------ renderings
 

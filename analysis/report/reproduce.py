@@ -15,7 +15,10 @@ from pistones.models.params import Params
 
 from pistones.analysis.io import write_text
 from pistones.analysis.plots.labels import metric_label
+from pistones.analysis.metrics.improvements import MIN_EFFECT
 from pistones.analysis.report.captions import caption_for
+from pistones.analysis.report.verdicts import bottom_line, impact_verdict, speeds_sentences, wet_verdict
+from pistones.analysis.study.spring_check import spring_text
 from pistones.analysis.report.document import (Cell, Details, Figure, Gallery, Markdown, Report, Table, figures_in,
                                                parameter_table, read_json)
 
@@ -149,7 +152,7 @@ def _grid_overview(out: Path) -> tuple[list[list], dict]:
     return rows, info
 
 
-def _claims(out: Path, claims) -> list[list]:
+def _claims(out: Path, claims, *, min_effect: float = MIN_EFFECT) -> list[list]:
     sel = read_json(out / "selection" / "selection.json")
     fr = read_json(out / "friction" / "friction.json")
     sp = read_json(out / "speeds" / "speeds.json")
@@ -157,39 +160,8 @@ def _claims(out: Path, claims) -> list[list]:
     recs = (sel or {}).get("mass_ratios", [])
     for key, text in claims:
         verdict, why = "not testable", "stage output missing"
-        if key in ("severity", "noi", "et") and recs:
-            sig = tot = conf = checked = 0
-            for r in recs:
-                o = r.get("optimum_multicycle") or {}
-                if o.get("na"):
-                    continue
-                st = (o.get("improvements") or {}).get(key)
-                if st is None:
-                    continue
-                tot += 1
-                ok = (st.get("ci_low") or -1) > 0
-                sig += ok
-                ho = o.get("holdout")
-                if ok and ho and ho.get("status", "ok") == "ok" and "confirmed" in ho:
-                    checked += 1
-                    conf += bool(ho["confirmed"].get(key))
-            ho_doc = sel.get("holdout") or {}
-            if tot:
-                # the winner's-curse check: a significant improvement of a design picked as the best of
-                # many counts only where the fresh cycles of the hold-out confirm it
-                good = conf if checked == sig and ho_doc else sig
-                verdict = "reproduced" if good == tot else ("partly reproduced" if good else "not reproduced")
-                why = (f"{sig} of {tot} multi-cycle optima improve it significantly (95 % interval above zero, "
-                       f"last-{sel.get('eval_cycles')}-cycle means; table below)")
-                if ho_doc and sig:
-                    cyc = ho_doc.get("cycles") or []
-                    why += (f"; {conf} of {sig} confirmed on {ho_doc.get('n')} fresh cycles"
-                            + (f" ({cyc[0]}-{cyc[-1]})" if cyc else "") + " (the hold-out check)")
-                elif sig:
-                    why += "; no hold-out check ran (select --holdout 0), so a winner's curse is not excluded"
-            else:
-                verdict = "not reproduced"
-                why = "no design passes the all-criteria filter at any mass ratio of this grid (every optimum NA)"
+        if key in ("severity", "noi", "et"):
+            verdict, why, _ = impact_verdict(key, out, min_effect=min_effect)
         elif key == "na15" and recs:
             r15 = [r for r in recs if abs(r["epsilon"] - 15.0) < 1e-9]
             if r15:
@@ -213,7 +185,8 @@ def _claims(out: Path, claims) -> list[list]:
                 why = "; ".join(parts) + " (mean over the last cycles; engine data are estimates)"
         elif key == "speed" and sp:
             v = sp.get("verdict")
-            verdict, why = "see verdict", (v.get("text") if isinstance(v, dict) else str(v))
+            verdict = ("yes" if v.get("robust") else "no") if isinstance(v, dict) and "robust" in v else "see verdict"
+            why = speeds_sentences(sp) or (v.get("text") if isinstance(v, dict) else str(v))
         elif key == "pareto":
             op = read_json(out / "optimise" / "optimise.json")
             if op:
@@ -229,7 +202,9 @@ def _claims(out: Path, claims) -> list[list]:
         elif key == "sensitivity":
             verdict, why = _sensitivity_claim(read_json(out / "sensitivity" / "sensitivity.json"))
         elif key == "wet":
-            verdict, why = _wet_claim(read_json(out / "lubrication" / "lubrication.json"))
+            verdict, why = wet_verdict(read_json(out / "lubrication" / "lubrication.json"), min_effect=min_effect)
+        elif key == "spring":
+            verdict, why = spring_text((sel or {}).get("spring_check"))
         elif key == "fep":
             verdict, why = "not testable", ("a qualitative reading of a figure: the FEP and the cloud are drawn in "
                                             "the frequency-energy section for inspection")
@@ -280,7 +255,7 @@ def _sensitivity_claim(sens: dict | None) -> tuple[str, str]:
     if not sens:
         return "not testable", "stage output missing"
     d = sens.get("design") or {}
-    cl = sens.get("claims") or {}
+    cl = {k: v for k, v in (sens.get("claims") or {}).items() if k != "wet"}
     surv = [k for k in cl if cl[k].get("survives")]
     lost = {k: cl[k].get("fails_under") or [] for k in cl if not cl[k].get("survives")}
     def lost_text(k, v):
@@ -291,6 +266,11 @@ def _sensitivity_claim(sens: dict | None) -> tuple[str, str]:
            f"{len(sens.get('variations') or [])} variations: "
            + (f"survive every one: {', '.join(surv)}" if surv else "no claim survives every variation")
            + ("; " + "; ".join(lost_text(k, v) for k, v in lost.items()) if lost else ""))
+    wet = (sens.get("claims") or {}).get("wet")
+    if wet:
+        ws = [k for k in wet if wet[k].get("survives")]
+        why += ("; on the lubricated skirt (its nominal and varied estimates) "
+                + (f"{', '.join(ws)} survive" if ws else "no claim survives"))
     return ("yes" if not lost else "partly" if surv else "no"), why
 
 
@@ -568,7 +548,16 @@ def _fig19_caption(fr: dict) -> dict:
         "(every mass ratio NA). Look for whether the increase grows with the mass ratio as the paper says.")}
 
 
-def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims) -> None:
+def _results_link() -> str | None:
+    """A link to the full study's docs/results.md where this checkout has it (an editable install)."""
+    import pistones
+
+    path = Path(pistones.__file__).resolve().parent / "docs" / "results.md"
+    return path.as_uri() if path.exists() else None
+
+
+def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims,
+                 min_effect: float = MIN_EFFECT) -> None:
     """Write ``out/report.html`` and ``out/report.md`` from the stage outputs in ``out``.
 
     Parameters
@@ -583,6 +572,8 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
         A ``--quick`` run (coarse grid).
     claims : sequence of (key, text)
         The paper's claims to give a verdict on.
+    min_effect : float
+        Smallest mean improvement (%) a verdict counts (analysis/report/verdicts.py).
     """
     out = Path(out)
     rep = Report("pistones: reproduction of Dolatabadi, Theodossiades & Rothberg (2018)")
@@ -597,13 +588,17 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
     sel = read_json(out / "selection" / "selection.json") or {}
     grid = grid_values(out)
 
+    s = rep.section("bottom-line", "Bottom line")
+    s.add(Markdown(bottom_line(out, quick=quick, min_effect=min_effect, results_link=_results_link())))
+
     s = rep.section("verdicts", "Verdicts on the paper's claims")
-    s.add(Markdown("A claimed improvement counts as reproduced only where ours is significant beyond the "
-                   "cycle-to-cycle scatter (95 % interval of the multi-cycle improvement above zero) and, where "
-                   "the hold-out check ran, is confirmed on fresh cycles (the optimum was picked as the best of "
-                   "many, so its evaluated-cycle improvement is biased upward). A design is judged with what it "
-                   "costs: its parametric stability, swing and friction power."),
-          Table(["claim", "verdict", "reason"], _claims(out, claims)))
+    s.add(Markdown(f"A claimed improvement counts as reproduced only where it holds at the paper's own designs run "
+                   f"in our model or at a parametrically stable optimum (unstable optima are listed, never "
+                   f"counted): its multi-cycle mean reaches the minimum effect of {min_effect:g} % of the baseline "
+                   f"and its 95 % interval lies above zero, and where the hold-out check ran it is confirmed on "
+                   f"fresh cycles (an optimum picked as the best of many is biased upward). A periodic response "
+                   f"(zero-width interval) is called deterministic, never significant."),
+          Table(["claim", "verdict", "reason"], _claims(out, claims, min_effect=min_effect)))
 
     table, edges = _optima_table(out, sel, grid)
     if table is not None:
@@ -696,7 +691,7 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
     sp = read_json(out / "speeds" / "speeds.json") or {}
     v = sp.get("verdict")
     _stage_section(rep, out, record, "speeds", "Engine-speed robustness (beyond the paper)",
-                   (v.get("text") if isinstance(v, dict) else str(v)) if v else "")
+                   (speeds_sentences(sp) or (v.get("text") if isinstance(v, dict) else str(v))) if v else "")
 
     _stage_section(rep, out, record, "optimise", "Multi-objective search: Pareto front (beyond the paper)",
                    "NSGA-II over (ε, k_t, c_t) maximising the three mean improvements and minimising the "
