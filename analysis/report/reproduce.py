@@ -550,9 +550,7 @@ def _fig19_caption(fr: dict) -> dict:
 
 def _results_link() -> str | None:
     """A link to the full study's docs/results.md where this checkout has it (an editable install)."""
-    import pistones
-
-    path = Path(pistones.__file__).resolve().parent / "docs" / "results.md"
+    path = Path(__file__).resolve().parents[2] / "docs" / "results.md"      # analysis/report/ -> the checkout
     return path.as_uri() if path.exists() else None
 
 

@@ -101,6 +101,13 @@ def test_page_structure(reproduction):
 
 def test_optima_on_the_verdicts_basis_and_edges(reproduction):
     out, params, record = reproduction
+
+    def stable(sel):
+        for r in sel["mass_ratios"]:
+            for f in ("optimum", "optimum_multicycle"):
+                if not r[f].get("na"):
+                    r[f]["cost"] = {"stable": True, "max_multiplier": 0.8}
+    _edit_selection(out, stable)
     write_report(out, params, record, quick=True, claims=[("severity", "severity claim"), ("et", "et claim")])
     html = (out / "report.html").read_text()
     md = (out / "report.md").read_text()
@@ -110,8 +117,11 @@ def test_optima_on_the_verdicts_basis_and_edges(reproduction):
     assert "+5.0 [-1.0, +11.0]" in md                      # not significant: no colour, still shown
     # the 12.5 % optimum sits on k_t = 100, the top of the grid; it is flagged
     assert "k_t at grid max 100" in html and "Grid edge" in md
-    # the verdict uses the same numbers: 1 of 1 optimum significant for severity, 0 of 1 for ET
-    assert "reproduced" in html and "1 of 1 multi-cycle optima" in html and "0 of 1 multi-cycle optima" in html
+    # the verdict uses the same numbers on its basis, the stable optimum: severity holds at 1 of 1, ET at 0 of 1
+    assert "| severity claim | reproduced | holds (mean ≥ 5 % and 95 % interval above zero) at 1 of 1" in md
+    assert "| et claim | not reproduced | holds (mean ≥ 5 % and 95 % interval above zero) at 0 of 1" in md
+    # the first screen: a bottom line, with the quick run's caveat
+    assert md.index("## Bottom line") < md.index("## Verdicts") and "not conclusive" in md
 
 
 def test_markdown_and_html_carry_the_same_figures(reproduction):
@@ -119,8 +129,14 @@ def test_markdown_and_html_carry_the_same_figures(reproduction):
     write_report(out, params, record, quick=False, claims=[])
     md = (out / "report.md").read_text()
     page = parse((out / "report.html").read_text())
-    for i, src in enumerate(page.imgs, 1):
-        assert f"![Figure {i}]({src})" in md
+    import re
+
+    labels = re.findall(r"!\[Figure (S?\d+)\]\(([^)]+)\)", md)
+    assert [src for _, src in labels] == list(page.imgs)          # the same figures in the same order
+    main = [int(n) for n, _ in labels if not n.startswith("S")]
+    folded = [int(n[1:]) for n, _ in labels if n.startswith("S")]
+    assert main == list(range(1, len(main) + 1))                  # reading order on the main page, no jumps
+    assert sorted(folded) == list(range(1, len(folded) + 1))
     for sid, title in page.h2:
         assert f"## {title}" in md and f'<a id="{sid}"></a>' in md
 
@@ -193,6 +209,7 @@ def test_verdicts_use_the_holdout_check(reproduction):
             for r in sel["mass_ratios"]:
                 for f in ("optimum", "optimum_multicycle"):
                     if not r[f].get("na"):
+                        r[f]["cost"] = {"stable": True, "max_multiplier": 0.8}
                         r[f]["holdout"] = {"status": "ok", "confirmed": {"severity": confirmed, "noi": False,
                                                                          "et": False}}
         return edit
@@ -200,11 +217,11 @@ def test_verdicts_use_the_holdout_check(reproduction):
     _edit_selection(out, holdout(False))
     write_report(out, params, record, quick=True, claims=[("severity", "severity claim")])
     md = (out / "report.md").read_text()
-    assert "0 of 1 confirmed on 6 fresh cycles (13-18)" in md and "| not reproduced |" in md
+    assert "not confirmed on the hold-out cycles" in md and "| not reproduced |" in md
     _edit_selection(out, holdout(True))
     write_report(out, params, record, quick=True, claims=[("severity", "severity claim")])
     md = (out / "report.md").read_text()
-    assert "1 of 1 confirmed on 6 fresh cycles (13-18)" in md and "| reproduced |" in md
+    assert ", confirmed on the hold-out cycles" in md and "| reproduced |" in md
 
 
 def test_stability_and_sensitivity_verdicts(reproduction):

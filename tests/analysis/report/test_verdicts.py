@@ -148,3 +148,21 @@ def test_speeds_summary_is_sentences():
     text = speeds_sentences(sp)
     assert text[0].isupper() and text.endswith(".")
     assert "At 3 engine speeds from 2000 to 5000 rpm" in text and "not robust" in text
+
+
+def test_write_results_replaces_only_the_readme_findings_block():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[3] / "scripts" / "write_results.py"
+    spec = importlib.util.spec_from_file_location("write_results", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    readme = "# t\n\nintro\n<!-- findings:begin -->\nold text\n<!-- findings:end -->\n\nrest\n"
+    new = mod.readme_with_findings(readme, "**Finding: the NES does not pay.**", "generated")
+    assert new == ("# t\n\nintro\n<!-- findings:begin -->\n**Finding: the NES does not pay.** (generated)\n"
+                   "<!-- findings:end -->\n\nrest\n")
+    with pytest.raises(ValueError, match="findings:begin"):
+        mod.readme_with_findings("no markers", "x", "y")
+    # the shipped README has the block
+    assert mod.README_BEGIN in (path.parents[1] / "README.md").read_text()
