@@ -375,8 +375,10 @@ class Liner:
         Modal damping ratio (-), >= 0.
     modal_mass : tuple of float
         Modal mass (kg), > 0.
-    shape_top, shape_bottom : tuple of float
-        Mode shape at the skirt-top and skirt-bottom contact heights (-).
+    shape_top : tuple of float
+        Mode shape at the skirt-top contact height (-).
+    shape_bottom : tuple of float
+        Mode shape at the skirt-bottom contact height (-).
     shape_response : tuple of float
         Mode shape at the response point where ``a_liner`` is taken (-).
     """

@@ -41,6 +41,10 @@ def register(sub) -> None:
     g.add_argument("--eval-cycles", type=int, metavar="N",
                    help="last cycles the objectives average (default: run.stat_cycles)")
     g.add_argument("--confidence", type=float, default=0.95, help="level of the objective intervals")
+    g.add_argument("--objective", action="append", choices=["nvh", "slap"], default=[], dest="extra_objectives",
+                   help="add an objective on the noise at the liner (repeatable): nvh = improvement of a_liner's RMS, "
+                        "slap = of the slap kinetic energy (docs/nvh.md); evaluations.csv records both and the "
+                        "hardware cost either way")
     r = p.add_argument_group("reference designs")
     r.add_argument("--selection", metavar="FILE",
                    help="a 'pistones select' selection.json: its grid optima are evaluated, marked and compared "
@@ -126,7 +130,8 @@ def run(args) -> int:
     pressure = pressure_from_args(args)
 
     from pistones.analysis.io import save_figure, write_json, write_text
-    from pistones.analysis.study.optimise import evaluations_csv, pareto_csv, report_markdown, run_optimise, summary_doc
+    from pistones.analysis.study.optimise import (OBJECTIVES, evaluations_csv, pareto_csv, report_markdown,
+                                                run_optimise, summary_doc)
 
     def progress(g):
         if not args.quiet:
@@ -144,7 +149,8 @@ def run(args) -> int:
     res = run_optimise(params, space, out, budget=args.budget, pop_size=args.pop_size, seed=args.seed,
                        pressure=pressure, workers=args.workers, scheduler=args.scheduler, references=refs,
                        confidence=args.confidence, max_gamma_amplitude_deg=args.max_gamma_amplitude,
-                       on_generation=progress)
+                       on_generation=progress,
+                       objectives=OBJECTIVES + tuple(dict.fromkeys(args.extra_objectives)))
     doc = summary_doc(res)
     doc["settings"]["selection"] = None if not args.selection else str(Path(args.selection).resolve())
     doc["settings"]["selection_basis"] = args.selection_basis if args.selection else None

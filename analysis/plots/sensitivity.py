@@ -34,7 +34,8 @@ def tornado_figure(result: SensitivityResult):
 
     rows.sort(key=spread)
     n = max(len(rows), 2)
-    fig, axes = plt.subplots(2, 2, figsize=(11.0, 0.34 * n * 2 + 2.4), sharey=True, squeeze=False)
+    # sized for half the report's width: 7.5 in across, type of 9-10 pt
+    fig, axes = plt.subplots(2, 2, figsize=(7.5, 0.2 * n * 2 + 2.2), sharey=True, squeeze=False)
     min_effect = float(result.settings.get("min_effect", 5.0))
     for ax, (key, label) in zip(axes.flat, PANELS):
         nom = result.nominal[key]
@@ -56,16 +57,16 @@ def tornado_figure(result: SensitivityResult):
             ax.barh(i, st["mean"] - x0, left=x0, height=0.6, color=colour, alpha=0.85, zorder=3)
             if st["ci_low"] is not None and st["ci_high"] is not None:
                 ax.plot([st["ci_low"], st["ci_high"]], [i, i], color="k", lw=0.9, zorder=4)
-        ax.set_xlabel(label, fontsize=11)
-        ax.tick_params(labelsize=9)
+        ax.set_xlabel(label.replace(" improvement", "\nimprovement").replace(" change", "\nchange"), fontsize=10)
+        ax.tick_params(labelsize=8.5)
         ax.grid(axis="x", lw=0.3)
     for ax in axes[:, 0]:
         ax.set_yticks(range(len(rows)))
-        ax.set_yticklabels([r["label"] for r in rows], fontsize=9)
+        ax.set_yticklabels([r["label"] for r in rows], fontsize=8.5)
     e, k, c = result.design
     fig.suptitle(f"Sensitivity of the design {e:g} % / k_t {k:g} / c_t {c:g}\nblue: lower value, orange: higher, "
-                 f"green: lubricated skirt; black line: nominal, grey: its interval; dotted: 0 and {min_effect:g} %",
-                 fontsize=11)
+                 f"green: lubricated skirt\nblack line: nominal, grey: its interval; dotted: 0 and {min_effect:g} %",
+                 fontsize=10)
     fig.tight_layout()
     return fig
 

@@ -73,9 +73,11 @@ CAPTIONS: tuple[tuple[str, str, str], ...] = (
      "(max abs(μ) = 1; left of the line the pendulum is unstable). Look for whether the improving region lies on "
      "the stable side."),
     ("sensitivity", r"sensitivity", "Tornado plot of the sensitivity study: the default design's severity, NoI and ET "
-     "improvements and its friction-power change when one estimated parameter is varied at a time (rows), dots the "
-     "multi-cycle means with 95 % intervals, the nominal value as a vertical line. Look for rows whose interval "
-     "crosses zero or the 5 % minimum effect: that estimate decides the claim."),
+     "improvements and its friction-power change with one estimated parameter varied at a time, one row per "
+     "variation: a bar from the nominal estimate (black line, grey band its interval) to the variation's "
+     "multi-cycle mean, whiskers its 95 % interval; blue lowers the parameter, orange raises it, green rows are the "
+     "lubricated skirt's. Look for rows whose interval crosses zero or the dotted 5 % minimum effect: that estimate "
+     "decides the claim."),
     ("speeds", r"speeds", "Improvements and power-loss increase of the NES design against engine speed (beyond the "
      "paper); bars ±1 standard error. Look for a sign change: there the design stops helping."),
     ("optimise", r"pareto_(?P<obj>severity|noi|et)", "Multi-objective search: mean {obj} improvement against the "

@@ -30,7 +30,7 @@ GROUPS = (("severity", "severity"), ("noi", "NoI"), ("et", "ET"))
 
 #: figures shown on the main page per stage (file stems, in this order); the rest are folded
 KEY_FIGURES = {
-    "histories": ("eccentricities", "spectra"),
+    "histories": ("eccentricities", "spectra", "nvh"),
     "validation": (),
     "selection": ("fig14_optima", "fig06_severity_eps12.5"),
     "friction": ("fig19_power_increase", "fig17_power_loss_eps12.5_kt80_ct0.02"),
@@ -365,6 +365,34 @@ def _optima_table(out: Path, sel: dict, grid) -> tuple[Table | None, list[str]]:
     return Table(header, rows, cap), edges
 
 
+def _nvh_hardware_table(sel: dict) -> Table | None:
+    """Each optimum's noise at the liner and hardware cost (docs/nvh.md), where the selection recorded them."""
+    from pistones.analysis.report.verdicts import _iv, selected_optima
+
+    rows = []
+    for o in selected_optima(sel):
+        n, hw = o.get("nvh") or {}, o.get("hardware") or {}
+        if not n and not hw:
+            continue
+        lv = n.get("a_liner_level") or {}
+        env, r = hw.get("swing_envelope"), hw.get("bore_radius")
+        rows.append([f"{o['epsilon']:g}", f"{o['k_t']:g}, {o['c_t']:g}", _iv(n.get("a_liner_rms")),
+                     "–" if not lv else f"{lv['change_db']:+.1f}", _iv(n.get("slap_energy")),
+                     "–" if hw.get("pivot_force_peak") is None else f"{hw['pivot_force_peak']:.0f} / {hw['pivot_force_mean']:.0f}",
+                     "–" if env is None else Cell(f"{1e3 * env:.2f} of {1e3 * r:.0f}", "" if hw.get("fits_bore") else "bad"),
+                     "–" if hw.get("rod_force_peak_change") is None else
+                     f"{hw['rod_force_peak_change']:+.0f} ({hw.get('rod_force_peak_change_percent') or 0:+.2f} %)"])
+    if not rows:
+        return None
+    return Table(["ε (%)", "k_t, c_t", "liner acceleration RMS (%)", "liner level change (dB)", "slap energy (%)",
+                  "pivot force peak / mean (N)", "swing envelope of bore radius (mm)", "peak rod force change (N)"],
+                 rows, "Noise at the liner and hardware cost of each multi-cycle optimum (docs/nvh.md): improvements "
+                 "of the liner's acceleration RMS and of the slap kinetic energy (positive = quieter) with 95 % "
+                 "intervals, the change of the 250 Hz-10 kHz level, the pivot bearing's load, how far the bob swings "
+                 "from the cylinder axis against the bore radius, and the change of the peak rod load from the "
+                 "added reciprocating mass. Liner modes are estimates.")
+
+
 def _cost_cells(o: dict) -> list:
     """max|mu|, swing and friction cells of an optimum's cost record (``–`` without one)."""
     c = o.get("cost") or {}
@@ -548,10 +576,13 @@ def _fig19_caption(fr: dict) -> dict:
         "(every mass ratio NA). Look for whether the increase grows with the mass ratio as the paper says.")}
 
 
-def _results_link() -> str | None:
-    """A link to the full study's docs/results.md where this checkout has it (an editable install)."""
+def _results_link(out: Path) -> str | None:
+    """A relative link from the report to the full study's docs/results.md where this checkout has it
+    (an editable install); None elsewhere (the text then names the file)."""
+    import os
+
     path = Path(__file__).resolve().parents[2] / "docs" / "results.md"      # analysis/report/ -> the checkout
-    return path.as_uri() if path.exists() else None
+    return Path(os.path.relpath(path, Path(out).resolve())).as_posix() if path.exists() else None
 
 
 def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims,
@@ -587,7 +618,7 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
     grid = grid_values(out)
 
     s = rep.section("bottom-line", "Bottom line")
-    s.add(Markdown(bottom_line(out, quick=quick, min_effect=min_effect, results_link=_results_link())))
+    s.add(Markdown(bottom_line(out, quick=quick, min_effect=min_effect, results_link=_results_link(out))))
 
     s = rep.section("verdicts", "Verdicts on the paper's claims")
     s.add(Markdown(f"A claimed improvement counts as reproduced only where it holds at the paper's own designs run "
@@ -602,6 +633,9 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
     if table is not None:
         s = rep.section("optima", "Optimal designs against the paper's Tables 1-2")
         s.add(table)
+        hw = _nvh_hardware_table(sel)
+        if hw is not None:
+            s.add(hw)
         notes = []
         if edges:
             notes.append(f"**Grid edge** at {', '.join(edges)}: the optimum sits on the end of the k_t or c_t range, "

@@ -52,14 +52,22 @@ from pistones.analysis.study.cost import record_cycles
 from pistones.analysis.study.sweep import (Task, needs_run, run_tasks, code_version, pressure_id, read_run, run_task,
                     task_inputs, task_key, write_run)
 
-#: objective names, in the order of the objective vector
+#: objective names, in the order of the objective vector (the default search)
 OBJECTIVES = ("severity", "noi", "et", "power_loss")
+#: the noise at the liner (docs/nvh.md), objectives a search may add (``pistones optimise --objective``):
+#: the improvement of a_liner's RMS and of the slap kinetic energy (%)
+NVH_OBJECTIVES = ("nvh", "slap")
 #: +1: larger is better (an improvement, %); -1: smaller is better (the power-loss increase, %)
-SENSE = {"severity": 1, "noi": 1, "et": 1, "power_loss": -1}
+SENSE = {"severity": 1, "noi": 1, "et": 1, "power_loss": -1, "nvh": 1, "slap": 1}
 #: criteria (run metrics) behind each objective
-OBJECTIVE_MEMBERS = {"severity": SEVERITY, "noi": NOI, "et": ET, "power_loss": ("power_loss_mean",)}
+OBJECTIVE_MEMBERS = {"severity": SEVERITY, "noi": NOI, "et": ET, "power_loss": ("power_loss_mean",),
+                     "nvh": ("a_liner_rms",), "slap": ("slap_energy",)}
 LABELS = {"severity": "mean severity improvement (%)", "noi": "mean NoI improvement (%)",
-          "et": "mean ET improvement (%)", "power_loss": "power-loss increase (%)"}
+          "et": "mean ET improvement (%)", "power_loss": "power-loss increase (%)",
+          "nvh": "liner acceleration RMS improvement (%)", "slap": "slap kinetic energy improvement (%)"}
+#: the hardware cost each evaluation records (docs/nvh.md s.4): metric, how it is reduced over the cycles
+HARDWARE = (("pivot_force_peak", "max"), ("pivot_force_mean", "mean"), ("swing_envelope", "max"),
+            ("rod_force_peak_change", "mean"))
 #: impact objectives, each plotted against the power-loss increase
 IMPACT = ("severity", "noi", "et")
 
@@ -225,9 +233,9 @@ def pareto_mask(F: np.ndarray) -> np.ndarray:
     return mask if n else np.zeros(0, dtype=bool)
 
 
-def to_minimise(objectives: dict[str, float]) -> np.ndarray:
+def to_minimise(objectives: dict[str, float], names: Sequence[str] = OBJECTIVES) -> np.ndarray:
     """Objective dict -> vector to minimise (improvements negated)."""
-    return np.array([-SENSE[o] * objectives[o] for o in OBJECTIVES], dtype=float)
+    return np.array([-SENSE[o] * objectives[o] for o in names], dtype=float)
 
 
 # --------------------------------------------------------------------------- the generic search
@@ -413,6 +421,10 @@ class Evaluation:
     generation: int = 0
     gamma_amplitude: float = math.nan
     swing_limit: float | None = None
+    #: the objectives of the search, in the order of :attr:`vector`
+    names: tuple = OBJECTIVES
+    #: the hardware cost (:data:`HARDWARE`: N, N, m, N; NaN where the run does not record it)
+    hardware: dict = field(default_factory=dict)
 
     @property
     def within_swing(self) -> bool:
@@ -430,14 +442,14 @@ class Evaluation:
     @property
     def ok(self) -> bool:
         """Whether the run succeeded and every objective is finite."""
-        return self.status == "ok" and all(math.isfinite(self.objectives[o][0]) for o in OBJECTIVES)
+        return self.status == "ok" and all(math.isfinite(self.objectives[o][0]) for o in self.names)
 
     @property
     def vector(self) -> np.ndarray:
         """Objectives to minimise (NaN when not ok or outside the swing constraint)."""
         if not self.ok or not self.within_swing:
-            return np.full(len(OBJECTIVES), np.nan)
-        return to_minimise({o: self.objectives[o][0] for o in OBJECTIVES})
+            return np.full(len(self.names), np.nan)
+        return to_minimise({o: self.objectives[o][0] for o in self.names}, self.names)
 
 
 class DesignEvaluator:
@@ -462,8 +474,10 @@ class DesignEvaluator:
 
     def __init__(self, params: Params, out_dir: str | Path, *, pressure=None, workers: int | None = 1,
                  scheduler: str | None = None, runner: Callable[[Task], dict] = run_task,
-                 confidence: float = 0.95, max_gamma_amplitude: float | None = None):
+                 confidence: float = 0.95, max_gamma_amplitude: float | None = None,
+                 objectives: Sequence[str] = OBJECTIVES):
         self.max_gamma_amplitude = max_gamma_amplitude
+        self.names = tuple(objectives)
         self.params = params
         self.out_dir = Path(out_dir)
         self.pressure = pressure
@@ -535,10 +549,14 @@ class DesignEvaluator:
             full.update(names)
             obj, pl = objectives(base, rec, confidence=self.confidence)
             sw = _cycles_array(rec, ("gamma_amplitude",)) if rec.get("status") == "ok" else np.array([np.nan])
+            hw = {}
+            for m, how in HARDWARE:
+                v = _cycles_array(rec, (m,))[:, 0] if rec.get("status") == "ok" else np.array([np.nan])
+                hw[m] = float(getattr(np, how)(v)) if v.size and np.isfinite(v).all() else math.nan
             out.append(Evaluation(values=full, key=task.key, status=rec["status"], message=str(rec["message"]),
                                   objectives=obj, power_loss_w=pl, generation=generation,
                                   gamma_amplitude=float(np.max(sw)) if np.isfinite(sw).all() else math.nan,
-                                  swing_limit=self.max_gamma_amplitude))
+                                  swing_limit=self.max_gamma_amplitude, names=self.names, hardware=hw))
         return out, {"computed": computed, "cached": cached}
 
 
@@ -547,7 +565,7 @@ _cycles_array = record_cycles
 
 
 def objectives(base_rec: dict, rec: dict, *, confidence: float = 0.95) -> tuple[dict, float]:
-    """The four objectives of a design's run record against the baseline's.
+    """The objectives of a design's run record against the baseline's (the default four and the noise ones).
 
     Returns
     -------
@@ -558,10 +576,11 @@ def objectives(base_rec: dict, rec: dict, *, confidence: float = 0.95) -> tuple[
         Mean power loss of the design over its evaluated cycles (W).
     """
     nan3 = (math.nan, math.nan, math.nan)
+    every = OBJECTIVES + NVH_OBJECTIVES
     if rec.get("status") != "ok":
-        return {o: nan3 for o in OBJECTIVES}, math.nan
+        return {o: nan3 for o in every}, math.nan
     out = {}
-    for o in OBJECTIVES:
+    for o in every:
         mem = OBJECTIVE_MEMBERS[o]
         st = group_improvement(_cycles_array(base_rec, mem), _cycles_array(rec, mem), confidence=confidence)
         mean, low, high = float(st.mean), float(st.low), float(st.high)
@@ -678,7 +697,8 @@ def run_optimise(params: Params, space: SearchSpace, out_dir: str | Path, *, bud
                  seed: int = 1, pressure=None, workers: int | None = 1, scheduler: str | None = None,
                  runner: Callable[[Task], dict] = run_task, references: Sequence[tuple[str, str, dict]] = (),
                  confidence: float = 0.95, max_gamma_amplitude_deg: float | None = None,
-                 on_generation: Callable[[Generation], None] | None = None) -> OptimiseResult:
+                 on_generation: Callable[[Generation], None] | None = None,
+                 objectives: Sequence[str] = OBJECTIVES) -> OptimiseResult:
     """Run (or resume by replay) the NSGA-II design search into ``out_dir``.
 
     Parameters
@@ -701,10 +721,16 @@ def run_optimise(params: Params, space: SearchSpace, out_dir: str | Path, *, bud
         limit of :func:`design_space`'s ``max_swing_deg``, which bounds ``L_t``).
     on_generation : callable, optional
         Progress callback.
+    objectives : sequence of str
+        The objectives searched (:data:`OBJECTIVES` by default; add :data:`NVH_OBJECTIVES` to
+        search on the noise at the liner too). Every evaluation records all of them anyway.
     """
+    bad = [o for o in objectives if o not in SENSE]
+    if bad or not objectives:
+        raise ParameterError(f"objective {bad[0] if bad else ''!r}: use some of {', '.join(SENSE)}")
     limit = None if max_gamma_amplitude_deg is None else math.radians(max_gamma_amplitude_deg)
     ev = DesignEvaluator(params, out_dir, pressure=pressure, workers=workers, scheduler=scheduler, runner=runner,
-                         confidence=confidence, max_gamma_amplitude=limit)
+                         confidence=confidence, max_gamma_amplitude=limit, objectives=objectives)
     ev.baseline_record()
     archive: list[Evaluation] = []
 
@@ -715,7 +741,7 @@ def run_optimise(params: Params, space: SearchSpace, out_dir: str | Path, *, bud
             info = dict(info, violation=np.array([e.violation for e in evals]))
         return np.array([e.vector for e in evals]), info
 
-    res = nsga2_search(evaluate, space.lower, space.upper, n_obj=len(OBJECTIVES), budget=budget, pop_size=pop_size,
+    res = nsga2_search(evaluate, space.lower, space.upper, n_obj=len(ev.names), budget=budget, pop_size=pop_size,
                        seed=seed, round_x=space.round, on_generation=on_generation)
     # a design proposed twice (NSGA-II re-proposal or a rounding collision) is one run: keep
     # its first occurrence on the front
@@ -739,6 +765,7 @@ def run_optimise(params: Params, space: SearchSpace, out_dir: str | Path, *, bud
                 "cycles": int(params.run.cycles), "eval_cycles": int(params.run.stat_cycles),
                 "rtol": float(params.solver.rtol), "atol": float(params.solver.atol),
                 "confidence": float(confidence), "pressure": pressure_id(pressure), "code_version": ev._code,
+                "objectives": list(ev.names),
                 "max_gamma_amplitude_deg": None if max_gamma_amplitude_deg is None else float(max_gamma_amplitude_deg),
                 "n_outside_swing": sum(e.ok and not e.within_swing for e in archive),
                 "baseline_key": ev.baseline[0].key, "parameter_set": params.name,
@@ -756,10 +783,11 @@ VALUE_COLUMNS = ("epsilon", "k_t", "c_t", "length")
 
 def _row(e: Evaluation) -> dict[str, Any]:
     row = {n: e.values[n] for n in VALUE_COLUMNS}
-    for o in OBJECTIVES:
+    for o in OBJECTIVES + NVH_OBJECTIVES:
         name = "power_loss_increase" if o == "power_loss" else o
-        row[name], row[f"{name}_low"], row[f"{name}_high"] = e.objectives[o]
+        row[name], row[f"{name}_low"], row[f"{name}_high"] = e.objectives.get(o, (math.nan,) * 3)
     row.update(power_loss_w=e.power_loss_w, gamma_amplitude=e.gamma_amplitude, within_swing=e.within_swing,
+               **{m: e.hardware.get(m, math.nan) for m, _ in HARDWARE},
                generation=e.generation, status=e.status, key=e.key)
     return row
 
@@ -801,7 +829,8 @@ def summary_doc(result: OptimiseResult) -> dict[str, Any]:
     """JSON-ready summary (what ``optimise.json`` holds)."""
     def ev_doc(e: Evaluation):
         return {"values": e.values, "key": e.key, "status": e.status, "message": e.message,
-                "objectives": {o: [None if not math.isfinite(x) else x for x in e.objectives[o]] for o in OBJECTIVES},
+                "objectives": {o: [None if not math.isfinite(x) else x for x in e.objectives[o]] for o in e.objectives},
+                "hardware": {m: None if not math.isfinite(v) else v for m, v in e.hardware.items()},
                 "power_loss_w": None if not math.isfinite(e.power_loss_w) else e.power_loss_w,
                 "gamma_amplitude": None if not math.isfinite(e.gamma_amplitude) else e.gamma_amplitude,
                 "within_swing": e.within_swing, "generation": e.generation}
@@ -811,7 +840,8 @@ def summary_doc(result: OptimiseResult) -> dict[str, Any]:
         "settings": result.settings,
         "space": [{"name": v.name, "key": v.key, "lower": v.lower, "upper": v.upper, "fixed": v.fixed,
                    "decimals": v.decimals, "unit": UNITS[v.name]} for v in result.space.variables],
-        "objectives": {o: {"label": LABELS[o], "sense": "maximise" if SENSE[o] > 0 else "minimise"} for o in OBJECTIVES},
+        "objectives": {o: {"label": LABELS[o], "sense": "maximise" if SENSE[o] > 0 else "minimise"}
+                       for o in result.settings.get("objectives", OBJECTIVES)},
         "n_evaluations": len(result.evaluations), "n_simulations": result.n_simulations,
         "n_failed": sum(not e.ok for e in result.evaluations),
         "n_computed_now": result.n_computed, "n_cached_now": result.n_cached,
@@ -834,7 +864,8 @@ def report_markdown(result: OptimiseResult) -> str:
     lines = ["# NES design search: Pareto front", "",
              f"NSGA-II (pymoo), budget {s['budget']} evaluations, population {s['pop_size']}, seed {s['seed']}; "
              f"{s['rpm']:g} rpm, {s['cycles']} cycles, objectives over the last {s['eval_cycles']} cycles "
-             f"(cycle means; {100 * s['confidence']:g} % intervals). Searched: {free}"
+             f"(cycle means; {100 * s['confidence']:g} % intervals); objectives "
+             f"{', '.join(s.get('objectives', OBJECTIVES))}. Searched: {free}"
              + (f"; fixed: {fixed}" if fixed else "") + ".",
              f"Baseline (2-DOF) mean power loss {s['baseline_power_loss_w']:.2f} W. "
              f"{len(result.evaluations)} evaluations = {result.n_simulations} distinct simulations "
