@@ -168,3 +168,21 @@ def test_modes_file_replaces_the_arrays(tmp_path):
     f.write_text("freq_hz,damping,modal_mass,shape_top,shape_bottom\n900,0.02,4,1,0.5\n")
     with pytest.raises(ParameterError, match="lacks the column 'shape_response'"):
         load_params(toml)
+
+
+@pytest.mark.parametrize("backend, contact", [("exudyn", "hertz"), ("ode", "reynolds")])
+def test_a_liner_from_either_backend_and_contact_model(backend, contact):
+    """The same one-way response from an Exudyn run and from the lubricated skirt's recorded loads."""
+    from pistones.analysis.backends.simulate import simulate
+
+    p = default_params().with_values({**ONE_MODE, "run.cycles": 1, "run.stat_cycles": 1, "contact.model": contact})
+    res = simulate(p, backend=backend, store="all")
+    h = res.history
+    t, F, a = h["time"].values, h["F_liner"].values, h["a_liner"].values
+    dt = float(np.median(np.diff(t)))
+    ref = sdof_piecewise_linear(F, dt, 1800.0, 0.04, 3.0)
+    assert np.abs(F).max() > 10.0
+    assert np.abs(a - ref).max() < 1e-8 * np.abs(ref).max()
+    doc = res.summary()["nvh"]
+    assert len(doc["band_levels_db"]) == 17 and np.isfinite(doc["level_db"])
+    assert doc["metrics_stats"]["a_liner_rms"]["mean"] == pytest.approx(float(np.sqrt(np.mean(a ** 2))), rel=1e-12)
