@@ -16,7 +16,10 @@ from pistones.analysis.cli.common import add_param_args
 QUICK = {"sweep": ["--mass-ratios", "5,12.5,20", "--kt", "20:100:40", "--ct", "0.01:0.03:0.01",
                    "--cycles", "12", "--eval-cycles", "6"],
          "cycles": "12", "speeds": ["--rpm", "2000:5000:1500", "--cycles", "12"],
-         "lubrication": ["--mass-ratios", "12.5", "--kt", "40:80:40", "--ct", "0.01:0.02:0.01"]}
+         "lubrication": ["--mass-ratios", "12.5", "--kt", "40:80:40", "--ct", "0.01:0.02:0.01"],
+         # the dry estimates only: the lubricated skirt's variations (14 wet runs) would double the quick run
+         "sensitivity": [a for k in ("contact.e_mod", "contact.radius", "contact.clearance", "contact.zeta",
+                                     "piston.i_pis", "piston.a", "piston.b", "engine.rpm") for a in ("--vary", k)]}
 
 PAPER_CLAIMS = [
     ("severity", "The NES reduces impact severity at every mass ratio's optimum (Table 2: +8 to +15 %)"),
@@ -25,8 +28,7 @@ PAPER_CLAIMS = [
     ("na15", "No design improves all eight criteria at 15 % mass ratio (Table 1: NA)"),
     ("power", "The NES increases the mean friction power loss by 6 % (12.5 %) and 12 % (20 %)"),
     ("speed", "The NES is robust to engine speed"),
-    ("stable", "(Beyond the paper) The optima keep the pendulum parametrically stable, so the cubic spring, "
-               "not a parametric swing, does the work"),
+    ("stable", "(Beyond the paper) The optima keep the pendulum parametrically stable (no parametric swing)"),
     ("sensitivity", "(Beyond the paper) The default design's improvements survive the uncertainty of the "
                     "estimated engine data"),
     ("pareto", "(Beyond the paper) A continuous multi-objective search finds designs that dominate the grid optima"),
@@ -118,6 +120,7 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
         # the default design (the paper's 12.5 % optimum) against every estimated parameter varied in turn
         "sensitivity": ["sensitivity", *par, *cyc, *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]]
                                                      if "--eval-cycles" in sweep else []),
+                        *(QUICK["sensitivity"] if q else []),
                         "--min-effect", f"{getattr(args, 'min_effect', 5.0):g}", "--workers", str(args.workers), "--quiet",
                         "--out", str(out / "sensitivity")],
         "speeds": ["speeds", *par, *speeds, "--out", str(out / "speeds")],

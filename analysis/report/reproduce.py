@@ -555,7 +555,11 @@ def _sensitivity_text(sens: dict | None) -> str:
             f"({len(sens.get('variations') or [])} variations, {s.get('cycles')} cycles, statistics over the last "
             f"{s.get('eval_cycles')}). Claims that survive every variation: "
             + (", ".join(surv) if surv else "none") + ". The tornado plot shows how far each estimate moves "
-            "each improvement.")
+            "each improvement."
+            + (f" On the lubricated skirt (its nominal and varied estimates): "
+               f"{', '.join(sens['surviving_wet']) or 'none'} survive." if sens.get("surviving_wet") is not None else
+               " The lubricated skirt's estimates were not varied here (a quick run leaves them out; "
+               "`pistones sensitivity` without `--vary` includes them)."))
 
 
 def _is_paper_design(e: dict) -> bool:
