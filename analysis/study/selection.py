@@ -513,6 +513,11 @@ def format_tables(report: StudyReport) -> str:
                              f"neighbours indistinguishable")
         lines.append(f"- eps {rec['epsilon']:g} %: " + "; ".join(parts))
     lines += cost_table(report)
+    if d.get("spring_check"):
+        from pistones.analysis.study.spring_check import spring_text
+
+        verdict, why = spring_text(d["spring_check"])
+        lines += ["", f"Does the cubic spring do the work (each optimum rerun with k_t = 0)? {verdict}: {why}"]
     b = d["baseline"]
     cv = {k: b[k]["cv_percent"] for k in ("noi_top", "noi_bottom", "et_acc_max", "eb_acc_min") if k in b}
     lines += ["", "Baseline cycle-to-cycle spread (std/mean, %): " +

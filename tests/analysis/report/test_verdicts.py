@@ -166,3 +166,35 @@ def test_write_results_replaces_only_the_readme_findings_block():
         mod.readme_with_findings("no markers", "x", "y")
     # the shipped README has the block
     assert mod.README_BEGIN in (path.parents[1] / "README.md").read_text()
+
+
+def spring_runner(task):
+    """Stand-in runs: the design halves every criterion; without the spring (k_t = 0) only at k_t = 80."""
+    from pistones.analysis.study.sweep import METRICS
+
+    n, c = task.params.run.stat_cycles, task.params.run.cycles
+    f = 1.0
+    if task.nes:
+        f = 1.0 if (task.params.nes.k_t == 0.0 and task.design[0] == 12.5) else 0.5
+    rng = np.random.default_rng(int(1000 * task.params.nes.k_t + 7 * task.nes))
+    vals = {m: list(f * (1.0 + 0.01 * rng.standard_normal(n))) for m in METRICS}
+    return {"status": "ok", "message": "success", "cycles": list(range(c - n + 1, c + 1)), "metrics": vals,
+            "solve_s": 0.0, "stats": {}}
+
+
+def test_run_spring_check_on_stand_in_runs(tmp_path):
+    """The spring matters where k_t = 0 loses the gain; c_t = 0 is skipped where it is parametrically unstable."""
+    from pistones.analysis.study.spring_check import run_spring_check
+    from pistones.models import default_params
+
+    p = default_params().with_values({"run.cycles": 12, "run.stat_cycles": 8})
+    doc = run_spring_check(p, [(12.5, 80.0, 0.02), (10.0, 60.0, 0.02)], tmp_path, progress=False, workers=1,
+                           runner=spring_runner)
+    a, b = doc["designs"]
+    assert a["k_t_zero"]["matters"] and not b["k_t_zero"]["matters"]
+    assert doc["n_checked"] == 2 and doc["n_matters"] == 1
+    assert a["c_t_zero"]["status"] == "skipped" and "unstable at c_t = 0" in a["c_t_zero"]["message"]
+    assert spring_text(doc)[0] == "partly"
+    again = run_spring_check(p, [(12.5, 80.0, 0.02), (10.0, 60.0, 0.02)], tmp_path, progress=False, workers=1,
+                             runner=spring_runner)
+    assert again["n_computed"] == 0 and again["n_cached"] == doc["n_computed"]        # cached
