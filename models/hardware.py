@@ -18,6 +18,7 @@ From a run's history (either backend), with the frames of docs/model.md s.1 and 
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 
@@ -42,3 +43,44 @@ def rod_force(F_G, m, g, x_pin_ddot, tan_phi, pendulum_x=0.0, friction=0.0):
     """
     rx = F_G - friction + m * (g + x_pin_ddot) + pendulum_x
     return rx * np.sqrt(1.0 + tan_phi ** 2)
+
+
+@numba.njit(cache=True)
+def cycle_costs(starts, ends, m_t, L_t, m, g, lam, e_t, e_b, et_dd, eb_dd, gamma, gamma_dot, gamma_ddot,
+                x_pin_ddot, tan_phi, F_G, friction, nes):
+    """Per block ``[starts[i], ends[i])`` of samples: the largest and the mean pivot reaction ``abs(R)``,
+    the largest ``abs(z_m)``, the largest ``abs(rod force)`` with and without the pendulum terms
+    (the formulas of :func:`pivot_reaction`, :func:`bob_lateral` and :func:`rod_force`, fused into one
+    pass; ``lam = a / L_s`` places the pin, ``nes`` False leaves the pendulum out)."""
+    nb = starts.size
+    out = np.full((nb, 5), np.nan)
+    for b in range(nb):
+        pk = 0.0
+        sm = 0.0
+        sw = 0.0
+        rp = 0.0
+        r0 = 0.0
+        for k in range(starts[b], ends[b]):
+            sec = np.sqrt(1.0 + tan_phi[k] * tan_phi[k])
+            base = F_G[k] - friction[k] + m * (g + x_pin_ddot[k])
+            px = 0.0
+            if nes:
+                s = np.sin(gamma[k])
+                c = np.cos(gamma[k])
+                epdd = (1.0 - lam) * et_dd[k] + lam * eb_dd[k]
+                rz = m_t * (epdd - L_t * c * gamma_ddot[k] + L_t * s * gamma_dot[k] ** 2)
+                px = m_t * (g + x_pin_ddot[k] + L_t * (s * gamma_ddot[k] + c * gamma_dot[k] ** 2))
+                r = np.sqrt(rz * rz + px * px)
+                pk = max(pk, r)
+                sm += r
+                zm = abs((1.0 - lam) * e_t[k] + lam * e_b[k] - L_t * s)
+                sw = max(sw, zm)
+            rp = max(rp, abs((base + px) * sec))
+            r0 = max(r0, abs(base * sec))
+        n = ends[b] - starts[b]
+        out[b, 0] = pk
+        out[b, 1] = sm / n if n > 0 else np.nan
+        out[b, 2] = sw
+        out[b, 3] = rp
+        out[b, 4] = r0
+    return out

@@ -30,6 +30,7 @@ contact onsets of the cycle (``m = m_pis + m_pin``, ``v_n`` the approach speed a
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numba
@@ -71,6 +72,7 @@ def liner_loads(f_A, f_B, f_C, f_D) -> tuple[np.ndarray, np.ndarray]:
     return (np.asarray(f_A, float) - np.asarray(f_B, float), np.asarray(f_C, float) - np.asarray(f_D, float))
 
 
+@functools.lru_cache(maxsize=64)
 def _mode_matrices(f_hz: float, zeta: float, m: float, dt: float):
     """Exact one-step matrices of one mode for a force linear over the step ``dt``:
     ``x[k+1] = Phi x[k] + G0 u[k] + G1 (u[k+1] - u[k])``, ``x = (q, q')``, from the matrix
@@ -86,7 +88,10 @@ def _mode_matrices(f_hz: float, zeta: float, m: float, dt: float):
     M[2, 3] = 1.0
     E = expm(M)
     # E[:2, 2] = int_0^dt e^{A s} ds B; E[:2, 3] = (1/dt) int_0^dt e^{A (dt - s)} B s ds
-    return E[:2, :2].copy(), E[:2, 2].copy(), E[:2, 3].copy(), np.array([-w * w, -2.0 * zeta * w]), 1.0 / m
+    out = (E[:2, :2].copy(), E[:2, 2].copy(), E[:2, 3].copy(), np.array([-w * w, -2.0 * zeta * w]), 1.0 / m)
+    for a in out[:4]:
+        a.setflags(write=False)          # cached: shared by every call with the same mode and step
+    return out
 
 
 @numba.njit(cache=True)
@@ -157,7 +162,8 @@ def band_mean_squares(freq, ms) -> np.ndarray:
     """Mean square in each 1/3-octave band 250 Hz .. 10 kHz ((m/s^2)^2) from spectral lines."""
     lo, hi = band_edges()
     freq = np.asarray(freq, float)
-    return np.array([ms[(freq >= l) & (freq < h)].sum() for l, h in zip(lo, hi)])
+    csum = np.concatenate(([0.0], np.cumsum(ms)))       # lines with lo <= f < hi, by sorted position
+    return csum[np.searchsorted(freq, hi, side="left")] - csum[np.searchsorted(freq, lo, side="left")]
 
 
 def level_db(ms, ref: float = A_REF) -> np.ndarray:

@@ -42,6 +42,25 @@ SPECTRUM_MAX_HZ = 11500.0
 HISTORY_UNITS = {"F_liner_top": "N", "F_liner_bottom": "N", "F_liner": "N", "a_liner": "m/s^2"}
 
 
+def _pin_kinematics(theta: np.ndarray, omega: float, r: float, l: float):
+    """``x_pin''`` and ``tan(phi)`` on the history's crank angles; the crank angle of the stored cycles is
+    a function of the angle modulo 720 deg, so one cycle's values are computed and repeated when the
+    grid is the same every cycle (the output grid), else every sample."""
+    n = theta.size
+    cyc_rad = 4.0 * np.pi
+    if n > 1:
+        step = (theta[-1] - theta[0]) / (n - 1)
+        per = cyc_rad / step if step > 0 else 0.0
+        k = int(round(per))
+        if k > 1 and abs(per - k) < 1e-6 * k and n >= k and np.allclose(np.diff(theta), step, rtol=1e-9, atol=1e-12):
+            start = int(round((theta[0] % cyc_rad) / step))
+            _, _, xdd, tp = slider_crank(np.arange(k) * step, omega, r, l)
+            idx = (start + np.arange(n)) % k
+            return xdd[idx], tp[idx]
+    _, _, xdd, tp = slider_crank(theta, omega, r, l)
+    return xdd, tp
+
+
 def _blocks(cycles: np.ndarray) -> list[np.ndarray]:
     """Sample indices of each run of consecutive cycle numbers."""
     if cycles.size == 0:
@@ -50,20 +69,21 @@ def _blocks(cycles: np.ndarray) -> list[np.ndarray]:
     return np.split(np.arange(cycles.size), cut)
 
 
-def _onset_energy(part: xr.Dataset, params) -> float:
-    """Slap kinetic energy of one cycle: dry corners, or asperity-contact onsets of the film."""
+def _onset_energy(part: dict, params) -> float:
+    """Slap kinetic energy of one cycle (``part``: the cycle's arrays by name): dry corners, or
+    asperity-contact onsets of the film."""
     m = params.piston.mass
     if "h_min_TS" in part:
-        t = part["time"].values
+        t = part["time"]
         lim = 4.0 * params.friction.sigma
         out = 0.0
         for side in ("h_min_TS", "h_min_ATS"):
-            h = part[side].values
+            h = part[side]
             out += liner_model.slap_energy(lim - h, -np.gradient(h, t), m)
         return out
     c = params.contact.clearance
-    et, eb = part["e_t"].values, part["e_b"].values
-    vt, vb = part["e_t_dot"].values, part["e_b_dot"].values
+    et, eb = part["e_t"], part["e_b"]
+    vt, vb = part["e_t_dot"], part["e_b_dot"]
     return (liner_model.slap_energy(et - c, vt, m) + liner_model.slap_energy(-et - c, -vt, m)
             + liner_model.slap_energy(eb - c, vb, m) + liner_model.slap_energy(-eb - c, -vb, m))
 
@@ -97,7 +117,7 @@ def add_derived(cycle_metrics: xr.Dataset, history: xr.Dataset | None, params, n
     for idx in _blocks(cyc):
         if idx.size < 2:
             continue
-        dt = float(np.median(np.diff(t[idx])))
+        dt = float(t[idx[-1]] - t[idx[0]]) / (idx.size - 1)        # the uniform output grid
         a[idx] = liner_model.liner_acceleration(params.liner, F_top[idx], F_bot[idx], dt)
     history = history.assign({
         "F_liner_top": ("crank_angle_deg", F_top, {"units": "N", "long_name": "lateral load on the liner at the skirt top (positive towards TS)"}),
@@ -107,42 +127,43 @@ def add_derived(cycle_metrics: xr.Dataset, history: xr.Dataset | None, params, n
     })
 
     e, pis = params.engine, params.piston
-    g = e.gravity
     theta = e.omega * t
-    _, _, xpdd, tan_phi = slider_crank(theta, e.omega, e.crank_radius, e.conrod)
-    fric = history["F_fric"].values if "F_fric" in history else 0.0
-    pend_x = 0.0
-    if nes and "gamma" in history:
-        L, lam = params.nes.length, pis.a / pis.skirt_length
-        epdd = (1.0 - lam) * history["e_t_ddot"].values + lam * history["e_b_ddot"].values
-        gam, gd, gdd = (history[k].values for k in ("gamma", "gamma_dot", "gamma_ddot"))
-        Rz, Rx = hardware.pivot_reaction(params.m_t, L, g, epdd, xpdd, gam, gd, gdd)
-        pend_x = Rx
-        ep = (1.0 - lam) * history["e_t"].values + lam * history["e_b"].values
-        zm = hardware.bob_lateral(ep, L, gam)
-        pivot = np.hypot(Rz, Rx)
-    rod = hardware.rod_force(history["F_G"].values, pis.mass, g, xpdd, tan_phi, pend_x, fric)
-    rod0 = hardware.rod_force(history["F_G"].values, pis.mass, g, xpdd, tan_phi, 0.0, fric)
-
-    keys = NVH_METRICS + (HARDWARE_METRICS if nes and "gamma" in history else HARDWARE_METRICS[:2])
+    xpdd, tan_phi = _pin_kinematics(theta, e.omega, e.crank_radius, e.conrod)
+    pend = bool(nes and "gamma" in history)
+    keys = NVH_METRICS + (HARDWARE_METRICS if pend else HARDWARE_METRICS[:2])
     out = {k: np.full(cycle_metrics.sizes.get("cycle", 0), np.nan) for k in keys}
     bands = []
+    # each stored cycle is one contiguous block of the history: its slice, found once
+    starts = np.flatnonzero(np.r_[True, cyc[1:] != cyc[:-1]])
+    ends = np.r_[starts[1:], cyc.size]
+    where = {int(cyc[i]): slice(int(i), int(j)) for i, j in zip(starts, ends)}
+    onset_cols = ("time", "h_min_TS", "h_min_ATS") if "h_min_TS" in history else ("e_t", "e_b", "e_t_dot", "e_b_dot")
+    cols = {k: history[k].values for k in onset_cols}
+    # the hardware cost of every stored cycle in one compiled pass (models/hardware.py)
+    zero = np.zeros(t.size)
+    arr = {k: (np.asarray(history[k].values, dtype=float) if k in history else zero)   # strided views: no copies
+           for k in ("e_t", "e_b", "e_t_ddot", "e_b_ddot", "gamma", "gamma_dot", "gamma_ddot", "F_G", "F_fric")}
+    costs = hardware.cycle_costs(starts.astype(np.int64), ends.astype(np.int64), params.m_t, params.nes.length,
+                                 pis.mass, e.gravity, pis.a / pis.skirt_length, arr["e_t"], arr["e_b"],
+                                 arr["e_t_ddot"], arr["e_b_ddot"], arr["gamma"], arr["gamma_dot"], arr["gamma_ddot"],
+                                 xpdd, tan_phi, arr["F_G"], arr["F_fric"],
+                                 pend)
+    block = {int(cyc[i]): j for j, i in enumerate(starts)}
     for i, c in enumerate(cycle_metrics["cycle"].values):
-        sel = np.flatnonzero(cyc == c)
-        if sel.size < 2 or not np.isfinite(a[sel]).all():
+        sel = where.get(int(c), slice(0, 0))
+        if sel.stop - sel.start < 2 or not np.isfinite(a[sel]).all():
             bands.append(None)
             continue
-        dt = float(np.median(np.diff(t[sel])))
+        dt = float(t[sel.stop - 1] - t[sel.start]) / (sel.stop - sel.start - 1)
         nv = liner_model.cycle_nvh(a[sel], dt)
         for k in ("a_liner_rms", "a_liner_peak", "a_liner_level", "a_liner_level_a"):
             out[k][i] = nv[k]
-        out["slap_energy"][i] = _onset_energy(history.isel(crank_angle_deg=sel), params)
-        out["rod_force_peak"][i] = float(np.max(np.abs(rod[sel])))
-        out["rod_force_peak_change"][i] = out["rod_force_peak"][i] - float(np.max(np.abs(rod0[sel])))
+        out["slap_energy"][i] = _onset_energy({k: v[sel] for k, v in cols.items()}, params)
+        cst = costs[block[int(c)]]
+        out["rod_force_peak"][i] = cst[3]
+        out["rod_force_peak_change"][i] = cst[3] - cst[4]
         if "pivot_force_peak" in out:
-            out["pivot_force_peak"][i] = float(np.max(pivot[sel]))
-            out["pivot_force_mean"][i] = float(np.mean(pivot[sel]))
-            out["swing_envelope"][i] = float(np.max(np.abs(zm[sel])))
+            out["pivot_force_peak"][i], out["pivot_force_mean"][i], out["swing_envelope"][i] = cst[0], cst[1], cst[2]
         keep = nv["freq"] <= SPECTRUM_MAX_HZ
         bands.append((nv["band_ms"], nv["freq"][keep], nv["ms"][keep]))
     cycle_metrics = cycle_metrics.assign({k: ("cycle", v) for k, v in out.items()})
