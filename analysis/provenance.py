@@ -1,12 +1,15 @@
 """Where a result comes from: the code version that computed it.
 
-The code version is a hash of the package version and the source of every module that
+The code version is a hash of the package version and the syntax tree of every module that
 computes a run (per backend), found through the import system. It labels cached runs
 (:mod:`pistones.analysis.study.sweep`), summaries and time histories, so a physics change
-can never reuse or masquerade as an old result.
+can never reuse or masquerade as an old result. What cannot change a result does not enter
+it: comments are not in the syntax tree, docstrings are removed from it, and line numbers
+are not dumped (:func:`source_fingerprint`), so a cosmetic edit keeps every cached run.
 """
 from __future__ import annotations
 
+import ast
 import functools
 import hashlib
 from importlib import metadata
@@ -55,9 +58,29 @@ def module_sources(names: Iterable[str]) -> dict[str, bytes]:
     return out
 
 
+def source_fingerprint(source: bytes | str) -> bytes:
+    """What of a module's source can change a result: its syntax tree without docstrings.
+
+    The tree is dumped without positions (``ast.dump`` leaves out line and column numbers),
+    after the docstring of the module and of every class and function is dropped; comments
+    and layout are not in the tree at all. Any change of code or of a constant changes it.
+    """
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+                    and isinstance(body[0].value.value, str):
+                node.body = body[1:]
+    return ast.dump(tree).encode()
+
+
 @functools.lru_cache(maxsize=None)
 def code_version(backend: str = "ode") -> str:
     """Hash of the sources that compute a run of ``backend`` and the package version (hex, 16 chars).
+
+    Each module enters as its :func:`source_fingerprint` (docstrings, comments and layout
+    do not count).
 
     Computed once per process (the ODE's at import of this module), so that a source file
     edited while a long job runs cannot label results of the code already imported.
@@ -69,7 +92,7 @@ def code_version(backend: str = "ode") -> str:
         h.update(b"unknown")
     for name, src in sorted(module_sources(CODE_MODULES[backend]).items()):
         h.update(name.encode())
-        h.update(src)
+        h.update(source_fingerprint(src))
     if backend == "exudyn":
         try:
             h.update(metadata.version("exudyn").encode())

@@ -55,13 +55,41 @@ def test_edit_to_a_physics_module_invalidates_the_cache(tmp_path):
     # the probe really imported the copy, not the installed package
     assert Path(file0).resolve().is_relative_to(root.resolve())
     laws = next(root.glob("models/**/laws.py"))
-    laws.write_text(laws.read_text() + "\n# an edit to the physics\n")
+    original = laws.read_text()
+    # a changed constant in a law moves the version of both backends
+    assert "0.4 * k_h * d ** 2.5" in original
+    laws.write_text(original.replace("0.4 * k_h * d ** 2.5", "0.41 * k_h * d ** 2.5"))
     _, ode1, exu1 = _probe(tmp_path)
     assert ode1 != ode0 and exu1 != exu0
     # reverting the edit restores the version (the hash is of the source, not of file times)
-    laws.write_text(laws.read_text().replace("\n# an edit to the physics\n", ""))
+    laws.write_text(original)
     _, ode2, _ = _probe(tmp_path)
     assert ode2 == ode0
+
+
+def test_docstring_and_comment_edits_keep_the_version(tmp_path):
+    """What cannot change a result (docstrings, comments, blank lines) does not move the version."""
+    root = _copy_tree(tmp_path)
+    _, ode0, exu0 = _probe(tmp_path)
+    laws = next(root.glob("models/**/laws.py"))
+    original = laws.read_text()
+    edited = original.replace('"""Force laws shared by every backend', '"""Force laws (reworded) shared by every backend')
+    edited = edited.replace('    """Compressive contact force magnitude (N)', '    """The compressive contact force (N)')
+    edited = edited.replace("    dp = fmax(d, 0.0)\n", "    # no pull without contact\n\n    dp = fmax(d, 0.0)\n")
+    assert edited.count("reworded") == 1 and "The compressive" in edited and "no pull" in edited
+    laws.write_text(edited)
+    _, ode1, exu1 = _probe(tmp_path)
+    assert (ode1, exu1) == (ode0, exu0)
+
+
+def test_fingerprint_ignores_docstrings_but_not_code():
+    from pistones.analysis.provenance import source_fingerprint
+
+    a = source_fingerprint('"""mod"""\ndef f(x):\n    """doc"""\n    return 2 * x  # c\n')
+    b = source_fingerprint('"""other"""\n\n\ndef f(x):\n    """other doc"""\n    return 2 * x\n')
+    c = source_fingerprint('"""mod"""\ndef f(x):\n    """doc"""\n    return 3 * x\n')
+    d = source_fingerprint('def f(x):\n    return "doc" and 2 * x\n')
+    assert a == b and a != c and a != d
 
 
 def test_every_module_that_computes_a_run_is_hashed():
