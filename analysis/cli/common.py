@@ -19,8 +19,8 @@ def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = 
     run : bool, default True
         Add ``--rpm``, ``--cycles`` and ``--pressure-trace``.
     implies_nes : bool, default False
-        The command runs the 3-DOF model when any of ``--mass-ratio/--kt/--ct`` is given,
-        even without ``--nes``; their help says so.
+        The command runs the 3-DOF model when any of ``--mass-ratio/--kt/--ct`` or a ``--set
+        nes.*`` is given, even without ``--nes``; their help says so (:func:`nes_asked`).
     """
     g = p.add_argument_group("parameters")
     g.add_argument("--params", metavar="FILE", help="TOML parameter file merged over the default set crf450-estimate")
@@ -32,7 +32,8 @@ def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = 
         g.add_argument("--pressure-trace", metavar="CSV",
                        help="measured cylinder pressure (crank angle deg, pressure Pa, 0-720 deg) instead of the Wiebe model")
     if nes:
-        g.add_argument("--nes", action="store_true", help="the 3-DOF piston + pendulum NES model")
+        implied = " (implied by --mass-ratio/--kt/--ct or any --set nes.KEY=VALUE)" if implies_nes else ""
+        g.add_argument("--nes", action="store_true", help=f"the 3-DOF piston + pendulum NES model{implied}")
         also = "; giving it runs the 3-DOF NES model, as --nes does" if implies_nes else ""
         g.add_argument("--mass-ratio", type=float, metavar="E",
                        help=f"NES mass ratio epsilon in %% (default: nes.mass_ratio){also}")
@@ -70,6 +71,18 @@ def given_values(args) -> tuple[dict, dict, dict]:
             over[key] = v
             named[key] = f"{opt} {v}"
     return sets, over, named
+
+
+def nes_asked(args) -> list[str]:
+    """The options that ask for the 3-DOF NES model, as typed: ``--nes``, ``--mass-ratio``,
+    ``--kt``, ``--ct`` and any ``--set nes.KEY=VALUE`` (an NES parameter implies the NES,
+    as ``--kt`` does). Empty: the 2-DOF model."""
+    asked = ["--nes"] if getattr(args, "nes", False) else []
+    asked += [f"{opt} {getattr(args, attr)}" for attr, opt in (("mass_ratio", "--mass-ratio"), ("kt", "--kt"),
+                                                                ("ct", "--ct")) if getattr(args, attr, None) is not None]
+    asked += [f"--set {item.strip()}" for item in getattr(args, "set", []) or []
+              if item.strip().startswith("nes.")]
+    return asked
 
 
 def params_from_args(args, *, statistics: bool = True) -> Params:

@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pistones.analysis.cli.common import add_param_args, params_from_args, pressure_from_args
+from pistones.analysis.cli.common import add_param_args, nes_asked, params_from_args, pressure_from_args
 
 
 def register(sub) -> None:
@@ -115,15 +115,14 @@ def run(args) -> int:
     formulation = getattr(args, "formulation", "components")
     if args.rod is not None and formulation == "minimal":
         raise UsageError("--rod needs --formulation components (the minimal model has the reduced massless rod)")
-    want_nes = args.nes or args.compare or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
+    want_nes = bool(args.compare or nes_asked(args))
     film_angles = _film_angles(args.film_angles, params) if args.film_angles is not None else None
     out = Path(args.out)
     if args.model is not None:
         from pistones.analysis.guards import check_model_script
 
         check_model_script(args.model, params, pressure, nes_models=(want_nes,))
-        asked = [o for o, v in (("--nes", args.nes), ("--mass-ratio", args.mass_ratio), ("--kt", args.kt),
-                                ("--ct", args.ct)) if v not in (None, False)]
+        asked = [o.split(" ", 1)[0] if not o.startswith("--set") else o for o in nes_asked(args)]
         if asked and not args.compare:
             # the script decides the model: an NES asked of a 2-DOF script would silently run without one
             from pistones.analysis.backends.exudyn.run import model_has_pendulum

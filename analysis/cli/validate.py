@@ -56,7 +56,9 @@ def run(args) -> int:
     cycles = args.cycles if args.cycles is not None else 1
     if cycles < 1:
         raise UsageError(f"--cycles {cycles!r}: must be >= 1")
-    nes = args.nes or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
+    from pistones.analysis.cli.common import nes_asked
+
+    nes = bool(nes_asked(args))
     if args.model is not None:
         from pistones.analysis.guards import check_model_script
 

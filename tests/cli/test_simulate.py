@@ -80,3 +80,24 @@ def test_argparse_errors_exit_2(tmp_path):
     with pytest.raises(SystemExit) as exc:
         main(["simulate", "--cycles", "many", "--out", str(tmp_path)])
     assert exc.value.code == 2
+
+
+def test_set_nes_key_implies_the_nes_model(tmp_path):
+    """``--set nes.k_t=60`` without ``--nes`` runs the 3-DOF model, as ``--kt 60`` does, with the same result."""
+    runs = {}
+    for name, extra in (("set", ["--set", "nes.k_t=60"]), ("kt", ["--kt", "60"]), ("none", [])):
+        out = tmp_path / name
+        assert main(["simulate", "--backend", "ode", "--cycles", "1", "--no-plots", *extra, "--out", str(out)]) == 0
+        runs[name] = json.loads((out / "summary.json").read_text())
+    assert runs["set"]["model"] == runs["kt"]["model"] == "3dof-nes" != runs["none"]["model"]
+    assert runs["set"]["metrics"] == runs["kt"]["metrics"] != runs["none"]["metrics"]
+
+
+def test_nes_asked_names_the_options():
+    import argparse
+
+    from pistones.analysis.cli.common import nes_asked
+
+    args = argparse.Namespace(nes=False, mass_ratio=None, kt=None, ct=0.02, set=["contact.zeta=0.03", "nes.length=0.01"])
+    assert nes_asked(args) == ["--ct 0.02", "--set nes.length=0.01"]
+    assert nes_asked(argparse.Namespace(nes=False, mass_ratio=None, kt=None, ct=None, set=["engine.rpm=2000"])) == []
