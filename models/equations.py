@@ -29,6 +29,7 @@ from pistones.models.film.skirt import (OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OU
                                        skirt_film_loads)
 from pistones.models.kinematics import slider_crank
 from pistones.models.laws import hertz_force, torsion_torque
+from pistones.models.linkage import side_force
 from pistones.models.params import Params
 from pistones.models.pressure import hermite_scalar
 from pistones.models.skirt import contact_resultants, corner_from_pin
@@ -40,6 +41,7 @@ _hermite = numba.njit(cache=True, inline="always")(hermite_scalar)
 
 _resultants = numba.njit(cache=True, inline="always")(contact_resultants)
 _corner = numba.njit(cache=True, inline="always")(corner_from_pin)
+_side_force = numba.njit(cache=True, inline="always")(side_force)
 
 RAD2DEG = 180.0 / math.pi
 
@@ -143,6 +145,8 @@ def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
     mt, lt = P[I_MT], P[I_LT]
     # the rod's axial force less the inertia terms (f_axial = 0.0 leaves F_G's bits unchanged)
     FR = FG - f_axial
+    # the accelerations: the side force with the pendulum at rest relative to the pin, plus the
+    # swing's gamma'^2 part (its gamma'' part is the a13 entry); models/linkage.py has it whole
     # rows: [a11 a12 a13; a21 a22 0; a31 0 a33] [e_p'' beta'' gamma''] = [b1 b2 b3],
     # a12 = a21 = m_pis (a-b), a22 = I_pis; eliminate beta'' and gamma'' into the first row
     if P[I_NES] > 0.0:
@@ -163,7 +167,7 @@ def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
         gdd = 0.0
     out[0], out[1] = _corner(epdd, betadd, ls, a)
     out[2] = gdd
-    out[8] = (FR + (m + mt) * G + mt * lt * (sg * gdd + cg * vg * vg)) * tphi
+    out[8] = _side_force(FG, f_axial, m + mt, G, mt, lt, sg, cg, vg, gdd, tphi)
 
 
 @numba.njit(cache=True)

@@ -40,3 +40,25 @@ def contact_resultants(f_a, f_b, f_c, f_d, skirt_length, a):
     ``f_*`` are the compressive magnitudes (N) at A (top-TS), B (top-ATS), C (bottom-TS), D (bottom-ATS).
     """
     return -f_a + f_b - f_c + f_d, (-f_a + f_b) * a - (-f_c + f_d) * (skirt_length - a)
+
+
+def corner_motion(e_p, e_p_rate, e_p_acc, sin_beta, cos_beta, beta_rate, beta_acc, h):
+    """Exact motion of a skirt point at height ``h`` above the pin of a rigid, tilted piston.
+
+    The point moves laterally by ``e_p + h sin(beta)``; the rate and acceleration follow
+    exactly (no small-angle step), as the Exudyn rigid body and minimal-coordinate models
+    read their corners::
+
+        e   = e_p + h sin(beta)
+        e'  = e_p' + h cos(beta) beta'
+        e'' = e_p'' + h (cos(beta) beta'' - sin(beta) beta'^2)
+
+    ``sin_beta``, ``cos_beta`` are given (not the angle) so that the same arithmetic runs on
+    floats, numpy arrays and ``exudyn.symbolic`` expressions without primitives. Units: m, m/s,
+    m/s^2 (or per crank radian), rad/s, rad/s^2; ``h`` in m (``a`` for the top corner,
+    ``a - L_s`` for the bottom one). :func:`corner_from_pin` is its small-angle form.
+    """
+    e = e_p + h * sin_beta
+    e_rate = e_p_rate + h * cos_beta * beta_rate
+    e_acc = e_p_acc + h * (cos_beta * beta_acc - sin_beta * beta_rate * beta_rate)
+    return e, e_rate, e_acc

@@ -92,6 +92,29 @@ def build(p, nes=True):
         return [vt, vb, vg, epdd + a * bdd, epdd - (ls - a) * bdd, gdd,
                 fa * vt + fc * vb, -fb * vt - fd * vb, fa * max(vt, 0) + fc * max(vb, 0), fb * max(-vt, 0) + fd * max(-vb, 0)]
 
+    def side_force(t, y):
+        """The rod's lateral force on the pin (N) and its pendulum-swing part, from the axial balance.
+
+        The massless rod's axial force balances the gas force and the axial inertia and weight
+        of piston + pin at the pin's height and of the bob, whose axial position is the pin's
+        plus ``L_t cos(gamma)`` (hanging toward the crank), so its acceleration is
+        ``x_pin'' - L_t (sin(gamma) gamma'' + cos(gamma) gamma'^2)``: ``R_x = F_G + m (g + x'')
+        + m_t (g + x'' + L_t (...))`` with the sign of the bob's inertia toward the crown.
+        """
+        gm, vg = y[2], y[5]
+        gdd = rhs(t, y)[5]
+        th = w * t
+        s, cc = math.sin(th), math.cos(th)
+        ww = math.sqrt(l * l - r * r * s * s)
+        xdd = w * w * (-r * cc - r * r * (cc * cc - s * s) / ww - (r * r * s * cc) ** 2 / ww**3)
+        tphi = r * s / ww
+        fg = (pressure(math.degrees(th)) - gs.p_ref) * ap
+        bob = mt * (g + xdd + lt * (math.sin(gm) * gdd + math.cos(gm) * vg * vg))
+        swing = mt * lt * (math.sin(gm) * gdd + math.cos(gm) * vg * vg) * tphi
+        return (fg + m * (g + xdd) + bob) * tphi, swing
+
+    rhs.side_force = side_force
+
     def event(i):
         def ev(t, y):
             return [y[0] - cl, -y[0] - cl, y[1] - cl, -y[1] - cl][i]

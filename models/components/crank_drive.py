@@ -40,6 +40,7 @@ from pistones.models.kinematics import slider_crank
 
 from pistones.models.components.base import Component, add_gravity
 from pistones.models.laws import rebind
+from pistones.models.linkage import side_force
 
 esym = exu.symbolic
 _crank_sym = rebind(slider_crank, np=types.SimpleNamespace(sin=esym.sin, cos=esym.cos, sqrt=esym.sqrt))
@@ -102,6 +103,8 @@ class CrankDrive(Component):
             self.axial_constraint = prescribe(piston.axial_marker, axial, axial_t)
 
             def lateral(t):
+                # models/linkage.side_force without the swing term (a load cannot see
+                # gamma''), split linearly in F_G as k F_G + c so that the gas load carries it
                 _, _, xdd, tan_phi = _crank_sym(om * t, om, r, l)
                 return tan_phi, tan_phi * carried_mass * (g + xdd)
 
@@ -159,4 +162,6 @@ class CrankDrive(Component):
         """``reduced``: the side force (N) at times ``t`` (s), in numpy (read-out), as applied."""
         e = self.params_engine
         _, _, xdd, tan_phi = slider_crank(e.omega * np.asarray(t), e.omega, e.crank_radius, e.conrod)
-        return tan_phi * (self._gas.force_at(t) + self.carried_mass * (e.gravity + xdd))
+        # the shared law with the pendulum's swing left out, as the load applies it
+        return side_force(self._gas.force_at(t), 0.0, self.carried_mass, e.gravity + xdd, 0.0, 0.0, 0.0, 1.0, 0.0,
+                          0.0, tan_phi)

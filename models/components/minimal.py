@@ -57,6 +57,7 @@ from pistones.models.kinematics import slider_crank
 from .base import Component
 from .gas_load import RAD2DEG, pressure_expression
 from pistones.models.laws import hertz_force, rebind, torsion_torque
+from pistones.models.skirt import corner_motion
 from .skirt_contact import CORNERS
 
 esym = exu.symbolic
@@ -123,8 +124,9 @@ def reduced_equations(theta, q, q_th, c, ns, *, forces: bool = False):
     sb, cb = ns.sin(beta), ns.cos(beta)
     f = []
     for side, h in c.contacts:
-        d = side * (ep + h * sb) - c.clearance
-        rate = side * (ep_t + h * cb * beta_t)
+        e, e_rate, _ = corner_motion(ep, ep_t, 0.0, sb, cb, beta_t, 0.0, h)
+        d = side * e - c.clearance
+        rate = side * e_rate
         f.append(-side * ns.in_contact(d, ns.hertz(d, rate, c.k_h, c.c_h0)))
     mab = c.m_pis * (c.a - c.b)
     one = 1.0

@@ -130,6 +130,8 @@ def grid_states(model, steps, theta_grid):
 def history_values(model, params, t, q, q_th) -> dict:
     """The backend's output variables on the grid (see ``results.VARIABLE_UNITS``)."""
     from pistones.models.kinematics import slider_crank
+    from pistones.models.linkage import side_force
+    from pistones.models.skirt import corner_motion
 
     w = model.time_scale
     theta = w * t
@@ -139,19 +141,16 @@ def history_values(model, params, t, q, q_th) -> dict:
     beta, vb, ab = q[1] / c.ls, w * q_th[1] / c.ls, w * w * acc[1] / c.ls
     sb, cb = np.sin(beta), np.cos(beta)
 
-    def corner(h):
-        return ep + h * sb, vp + h * cb * vb, ap + h * (cb * ab - sb * vb**2)
-
-    e_t, e_t_dot, e_t_ddot = corner(model.top)
-    e_b, e_b_dot, e_b_ddot = corner(model.bottom)
+    e_t, e_t_dot, e_t_ddot = corner_motion(ep, vp, ap, sb, cb, vb, ab, model.top)
+    e_b, e_b_dot, e_b_ddot = corner_motion(ep, vp, ap, sb, cb, vb, ab, model.bottom)
     zero = np.zeros_like(t)
     if c.nes:
         gamma, gd, gdd = q[2] / c.lt, w * q_th[2] / c.lt, w * w * acc[2] / c.lt
-        swing = c.m_t * c.lt * (np.sin(gamma) * gdd + np.cos(gamma) * gd**2)
     else:
-        gamma = gd = gdd = swing = zero
+        gamma = gd = gdd = zero
     F_G = terms["F_G"]
-    F_side = terms["tan_phi"] * (F_G + (c.m + c.m_t) * terms["G"] + swing)
+    F_side = side_force(F_G, 0.0, c.m + c.m_t, terms["G"], c.m_t, c.lt, np.sin(gamma), np.cos(gamma), gd, gdd,
+                        terms["tan_phi"])
     # contact force magnitudes (the terms are signed lateral forces on the piston)
     forces = {f"f_{k}": zero for k in "ABCD"}
     for name, (side, _), f in zip(model.contact_names, c.contacts, terms["f"]):

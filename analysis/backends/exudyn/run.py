@@ -455,12 +455,10 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
     ap, abeta = cols["a"][:, 2], cols["a"][:, 3]
     top, bottom = model.piston.top, model.piston.bottom
     sb, cb = np.sin(beta), np.cos(beta)
+    from pistones.models.skirt import corner_motion
 
-    def corner(h):
-        return (ep + h * sb, vp + h * cb * vbeta, ap + h * (cb * abeta - sb * vbeta**2))
-
-    e_t, e_t_dot, e_t_ddot = corner(top)
-    e_b, e_b_dot, e_b_ddot = corner(bottom)
+    e_t, e_t_dot, e_t_ddot = corner_motion(ep, vp, ap, sb, cb, vbeta, abeta, top)
+    e_b, e_b_dot, e_b_ddot = corner_motion(ep, vp, ap, sb, cb, vbeta, abeta, bottom)
     zero = np.zeros(m)
     if "gq" in cols:
         gamma, gamma_dot, gamma_ddot = cols["gq"][:, 3], cols["gv"][:, 3], cols["ga"][:, 3]
@@ -498,7 +496,8 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
             forces[f"f_{key}"] = contact.side * cols[f"f_{key}"][:, 2]
         elif contact is not None:
             h = contact.height
-            forces[f"f_{key}"] = contact.force_from_motion(ep + h * sb, vp + h * cb * vbeta)
+            e_c, e_c_dot, _ = corner_motion(ep, vp, ap, sb, cb, vbeta, abeta, contact.height)
+            forces[f"f_{key}"] = contact.force_from_motion(e_c, e_c_dot)
         else:
             forces[f"f_{key}"] = zero
     film_values = {}

@@ -159,6 +159,32 @@ def test_against_an_independent_implementation(nes):
     assert np.abs(h["e_b_ddot"].values[w] - acc[1]).max() < 1e-6 * np.abs(acc[1]).max()
 
 
+def test_side_force_against_the_independent_model():
+    """The direct ODE's ``F_side`` (pendulum-swing term included) is the independent model's, 0-30 deg.
+
+    Exudyn-free: only the independent model's axial balance (tests/independent_model.py)
+    checks the ODE's side force. Compared on the ODE's grid with the independent states
+    there (the integrators agree to 1e-11 m): within 1e-9 of the peak side force (3.8 kN;
+    measured 1.8e-7 N). The swing part over the window (up to 0.04 N) is asserted to exceed
+    100 times that tolerance, so a dropped or wrongly signed swing term fails.
+    """
+    from independent_model import build
+
+    p = short_run(1)
+    t_end = 30.0 / 720.0 * p.engine.cycle_time
+    q = p.with_values({"solver.rtol": 1e-11, "solver.atol": 1e-15})
+    at, _, rhs = build(q, nes=True)(t_end)
+    h = simulate(q, nes=True, store="all").history
+    w = h["cycle_angle_deg"].values <= 30.0
+    ts = h["time"].values[w]
+    ref = at(ts)
+    side, swing = np.array([rhs.side_force(t, ref[:, k]) for k, t in enumerate(ts)]).T
+    tol = 1e-9 * np.abs(side).max()
+    assert np.abs(swing).max() > 100 * tol
+    assert np.abs(h["F_side"].values[w] - side).max() < tol
+    assert np.abs(h["F_side"].values[w] - side).max() < tol
+
+
 def test_in_loop_metrics_match_history_metrics():
     """Onset counts and work from the compiled loop agree with the sampled-history functions."""
     from pistones.analysis.metrics.objectives import cycle_metrics_from_history
