@@ -1,7 +1,7 @@
 """``pistones friction``: friction power loss with and without the NES (paper Figs 17-19).
 
 Runs the 2-DOF baseline and each NES design at one engine speed, turns the contact forces
-into friction and power loss (:mod:`pistones.analysis.friction.model`, docs/model.md s.6) and writes
+into friction and power loss (:mod:`pistones.models.friction`, docs/model.md s.6) and writes
 
 - ``friction.json``: cycle-mean power loss of every run (last cycle, and mean / spread /
   95 % interval over the last ``run.stat_cycles`` cycles), its viscous and boundary parts,

@@ -1,7 +1,7 @@
 """Friction power loss of whole runs: the 2-DOF baseline against NES designs (paper Figs 17-19).
 
 Each run is simulated with the direct ODE, its contact forces turned into friction and
-power loss (:mod:`pistones.analysis.friction.model`, docs/model.md s.6); the increase of the
+power loss (:mod:`pistones.models.friction`, docs/model.md s.6); the increase of the
 cycle-mean loss over the baseline carries the design study's delta-method interval.
 """
 from __future__ import annotations
@@ -67,7 +67,7 @@ def run_loss(params, design: Design | None, pressure=None) -> RunLoss:
     """Simulate one run (baseline if ``design`` is None) and evaluate its friction.
 
     ``pressure`` is an optional measured :class:`~pistones.models.pressure.PressureTable`."""
-    from pistones.analysis.friction.model import friction_from_history
+    from pistones.models.friction import friction_from_history
     from pistones.analysis.backends.ode.run import simulate
 
     p = params if design is None else design.apply(params)
@@ -108,7 +108,7 @@ def history_dataset(runs: list[RunLoss]):
     """Instantaneous friction of the stored cycles, dims (run, side, crank_angle_deg)."""
     import xarray as xr
 
-    from pistones.analysis.friction.model import SIDES
+    from pistones.models.friction import SIDES
 
     runs = [r for r in runs if r.last is not None]
     if not runs:

@@ -10,7 +10,7 @@
 These functions work on sampled signals (any backend's history). The direct ODE also
 computes the same metrics inside its compiled loop, exactly for its trajectory (onsets
 located on the dense output, work as quadrature states); the two agree to the sampling
-error (tests/test_objectives.py).
+error (tests/analysis/metrics/test_objectives.py).
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Plots of friction and power loss (paper Figs 17-19) and of the engine-speed sweep.
 
-Plot functions only: each takes results (a :class:`~pistones.analysis.friction.model.FrictionResult`
+Plot functions only: each takes results (a :class:`~pistones.models.friction.FrictionResult`
 or the plain tables the ``friction`` and ``speeds`` commands build), draws on an optional
 ``ax``/``fig`` and returns the figure. Nothing here solves or reads files; nothing calls
 ``plt.show()``. Callers choose the backend (the commands use Agg).
@@ -11,7 +11,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from pistones.analysis.friction.model import LAMBDA_MIXED, MIXED, SIDES, FrictionResult
+from pistones.models.friction import LAMBDA_MIXED, MIXED, SIDES, FrictionResult
 
 __all__ = ["plot_power_loss", "plot_regime", "plot_power_increase", "plot_speed_sweep",
            "PAPER_POWER_W", "PAPER_INCREASE_PCT"]

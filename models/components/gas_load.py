@@ -13,7 +13,7 @@ constant intervals, e.g. the exhaust and intake strokes of the Wiebe model, are 
 one leaf). ``IfThenElse`` evaluates only the taken branch, so one evaluation costs about
 ``log2(n)`` comparisons plus one cubic (13 levels for the 7200 intervals of the default
 table). The leaves use the table's own nodes and slopes, so the expression *is* the table's
-interpolant (tests/test_exudyn_components.py checks it to 1e-9 relative).
+interpolant (tests/models/test_components.py checks it to 1e-9 relative).
 """
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
 """Exudyn components: the symbolic (C++) versions of the laws equal the float versions.
 
 Each check evaluates the recorded Exudyn symbolic user function through its ``Evaluate``
-and compares it with the one Python copy of the law (models/components/laws.py,
-models/engine.py). Tolerances: 1e-12 relative for the closed-form laws (only rounding
+and compares it with the one Python copy of the law (models/laws.py,
+models/kinematics.py). Tolerances: 1e-12 relative for the closed-form laws (only rounding
 differs), 1e-9 relative for the pressure tree (Horner vs. Hermite-basis form of the same
 cubic, cancellation near the 58-bar peak).
 """

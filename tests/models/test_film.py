@@ -1,7 +1,7 @@
-"""Tests of the lubricated-skirt film (models/film/, analysis/film_validation.py).
+"""Tests of the lubricated-skirt film (models/film/, analysis/validation/film.py).
 
 Exact references: the infinitely long plane slider and the squeeze film between parallel
-rectangular plates (closed form / series, analysis/film_validation.py), a Couette film,
+rectangular plates (closed form / series, analysis/validation/film.py), a Couette film,
 scipy quadrature of the asperity pressure; independent methods: projected SOR against
 the active-set LCP solve, a full-domain solve against the kernel's symmetric half.
 """

@@ -347,7 +347,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         newton_rtol = newton_tolerance(out_deg / k)
         if model.crank.side_load is None:
             # the rod linkages' side force is a Lagrange multiplier, which converges more
-            # slowly than the motion: at 1e-5 it is off by ~3.5 N (tests/test_exudyn_rod.py)
+            # slowly than the motion: at 1e-5 it is off by ~3.5 N (tests/analysis/backends/test_exudyn_rod.py)
             newton_rtol = min(newton_rtol, NEWTON_RTOL_ROD)
         ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho,
                                  newton_rtol=newton_rtol)

@@ -194,10 +194,8 @@ def _cycle_dataset(cyc, eval_mask, nes: bool = False, *, fields=None, extra=()) 
 
 def add_power_loss(cycle_metrics: xr.Dataset, history, eval_mask, params) -> xr.Dataset:
     """Cycle-mean friction power loss of each evaluated cycle (docs/model.md s.6)."""
-    try:
-        from pistones.analysis.friction.model import friction_losses
-    except ImportError:  # the friction model lands with issue 5
-        return cycle_metrics
+    from pistones.models.friction import friction_losses
+
     values = np.full(cycle_metrics.sizes["cycle"], np.nan)
     if history is not None:
         cyc = history["cycle"].values

@@ -3,7 +3,7 @@
 1. Its recorded symbolic right-hand side equals the same equations in numpy (one function,
    two sets of primitives): 1e-9 relative (the pressure tree's Horner form, as in
    test_exudyn_components.py).
-2. Its equations equal the direct ODE's, an independent implementation (analysis/direct_ode.py,
+2. Its equations equal the direct ODE's, an independent implementation (analysis/backends/ode/integrator.py,
    block elimination in skirt coordinates), at beta = 0, where the exact rigid body and the
    direct ODE's linearised tilt coincide: accelerations and side force to 1e-9 relative, at
    pendulum states with large swings (gamma up to 1.2 rad, gamma' up to 60 rad/s), where the

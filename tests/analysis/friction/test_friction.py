@@ -1,4 +1,4 @@
-"""Tests of the skirt friction and power-loss model (analysis/friction.py, docs/model.md s.6).
+"""Tests of the skirt friction and power-loss model (models/friction.py, docs/model.md s.6).
 
 Reference numbers marked "hand" were worked out from the docs/model.md formulas with the default
 parameter set, independently of the module (by logarithms for the film thickness).
@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import quad
 
 from pistones.models import default_params
-from pistones.analysis.friction.model import (HYDRODYNAMIC, MIXED, film_thickness, friction_losses,
+from pistones.models.friction import (HYDRODYNAMIC, MIXED, film_thickness, friction_losses,
                                         gt_f2, gt_f52, gt_integral, hertz_area)
 
 P = default_params()
@@ -340,7 +340,7 @@ def test_friction_command_end_to_end(tmp_path):
 
     import xarray as xr
 
-    from pistones.analysis.friction.model import friction_from_history
+    from pistones.models.friction import friction_from_history
     from pistones.analysis.backends.ode.run import simulate
 
     out = tmp_path / "fr"

@@ -24,7 +24,7 @@ P = default_params()
 
 def _pin_acc(t, omega, r, l):
     """x_pin'' (m/s^2) of x = r cos(theta) + sqrt(l^2 - r^2 sin^2(theta)), differentiated by hand
-    in double-angle form (independent of models/engine.py)."""
+    in double-angle form (independent of models/kinematics.py)."""
     th = omega * t
     w = math.sqrt(l * l - r * r * math.sin(th) ** 2)
     d2 = -r * math.cos(th) - r * r * math.cos(2 * th) / w - (0.5 * r * r * math.sin(2 * th)) ** 2 / w ** 3
@@ -222,7 +222,7 @@ def test_cli_bad_input_exit_2_nothing_written(tmp_path, capsys, argv, fragment):
 
 
 def _fake_runner(task):
-    """Cheap stand-in for a simulation (metrics as functions of the design; like tests/test_sweep.py,
+    """Cheap stand-in for a simulation (metrics as functions of the design; like tests/analysis/study/test_sweep.py,
     but with designs that improve so that the selection finds optima)."""
     n, cyc = task.params.run.stat_cycles, task.params.run.cycles
     e, k, c = task.design if task.design is not None else (0.0, 0.0, 0.0)
