@@ -221,7 +221,7 @@ def check_model_script(path: str | Path, params, pressure=None, nes_models=(Fals
     instead of every run of a sweep being stored as failed.
     """
     from pistones.analysis.backends.exudyn.run import build_system, load_script
-    from pistones.analysis.backends.ode.run import pressure_table
+    from pistones.models.pressure import pressure_table
 
     load_script(path)                               # ParameterError on import errors
     table = pressure_table(params, pressure)

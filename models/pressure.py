@@ -16,6 +16,7 @@ integrators split each cycle there.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -232,3 +233,13 @@ def read_pressure_csv(path: str | Path, step_deg: float = TABLE_STEP_DEG) -> Pre
 def gas_force(p, engine: Engine, gas: Gas):
     """F_G = (p - p_ref) pi B^2/4 (N), acting down on the crown."""
     return (p - gas.p_ref) * engine.piston_area
+
+
+@functools.lru_cache(maxsize=16)
+def _wiebe_cached(engine: Engine, gas: Gas) -> PressureTable:
+    return wiebe_pressure(engine, gas)
+
+
+def pressure_table(params, pressure: PressureTable | None = None) -> PressureTable:
+    """The run's pressure: a given measured table, else the Wiebe model of ``params`` (cached per engine and gas)."""
+    return pressure if pressure is not None else _wiebe_cached(params.engine, params.gas)

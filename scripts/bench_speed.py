@@ -49,7 +49,8 @@ import numba
 import numpy as np
 
 from pistones.analysis.backends.ode import integrator as ode
-from pistones.analysis.backends.ode.run import pressure_table, python_rhs, simulate, warm_up
+from pistones.analysis.backends.ode.run import python_rhs, simulate, warm_up
+from pistones.models.pressure import pressure_table
 from pistones.models import default_params
 
 ROOT = Path(__file__).resolve().parent.parent

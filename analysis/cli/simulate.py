@@ -201,7 +201,7 @@ def run(args) -> int:
 
 
 def _peak(res):
-    from pistones.analysis.backends.ode.run import pressure_table
+    from pistones.models.pressure import pressure_table
 
     if res.pressure_source != "wiebe":
         return None

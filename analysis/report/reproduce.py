@@ -41,7 +41,8 @@ KEY_FIGURES = {
 
 def _verification(params: Params) -> list[list]:
     """Quick live checks (seconds): energy conservation through impacts, gas-model peak."""
-    from pistones.analysis.backends.ode.run import free_response, pressure_table
+    from pistones.analysis.backends.ode.run import free_response
+    from pistones.models.pressure import pressure_table
     from pistones.models.energy import model_energy
 
     rows = []

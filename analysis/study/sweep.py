@@ -727,7 +727,7 @@ def _model_script_attrs(spec: SweepSpec) -> dict:
     attrs = {"model_script_sha256": file_sha256(spec.model)}
     try:
         from pistones.analysis.backends.exudyn.run import build_system
-        from pistones.analysis.backends.ode.run import pressure_table
+        from pistones.models.pressure import pressure_table
 
         sc, mbs, model = build_system(spec.params, nes=True, table=pressure_table(spec.params, spec.pressure),
                                       model_script=spec.model)

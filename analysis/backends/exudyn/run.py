@@ -191,7 +191,7 @@ def _sensors(mbs, model):
 def model_has_pendulum(params: Params, model_script, table=None) -> bool:
     """Whether ``model_script`` builds a pendulum (its kind), found by building it without solving."""
     if table is None:
-        from pistones.analysis.backends.ode.run import pressure_table
+        from pistones.models.pressure import pressure_table
 
         table = pressure_table(params)
     sc, mbs, model = build_system(params, nes=True, table=table, model_script=model_script)
@@ -291,7 +291,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     """
     import exudyn as exu
 
-    from pistones.analysis.backends.ode.run import add_power_loss, cycle_masks, pressure_table
+    from pistones.analysis.backends.ode.run import add_power_loss, cycle_masks
+    from pistones.models.pressure import pressure_table
     from pistones.analysis.metrics.objectives import cycle_metrics_from_history, pendulum_metrics_from_history
 
     wet = params.contact.model == "reynolds"

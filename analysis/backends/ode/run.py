@@ -17,7 +17,7 @@ import time
 import numpy as np
 import xarray as xr
 
-from pistones.models.pressure import PressureTable, wiebe_pressure
+from pistones.models.pressure import PressureTable, pressure_table
 from pistones.models.params import ParameterError, Params
 
 from pistones.analysis.backends.ode import integrator as ode
@@ -28,16 +28,6 @@ _STATUS = {0: "success", -1: "too many steps", -2: "step size underflow", -3: "n
 
 #: a run that needs more steps than this has gone wrong (a 60-cycle run takes ~1e5)
 MAX_STEPS_PER_CYCLE = 200_000
-
-
-@functools.lru_cache(maxsize=16)
-def _wiebe_cached(engine, gas) -> PressureTable:
-    return wiebe_pressure(engine, gas)
-
-
-def pressure_table(params: Params, pressure: PressureTable | None = None) -> PressureTable:
-    """The run's pressure: a given measured table, else the Wiebe model of ``params``."""
-    return pressure if pressure is not None else _wiebe_cached(params.engine, params.gas)
 
 
 def cycle_masks(n: int, store: str, evaluate: str, stat_cycles: int):

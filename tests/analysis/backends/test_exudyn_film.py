@@ -25,7 +25,7 @@ from pistones.models.params import ParameterError
 exu = pytest.importorskip("exudyn")
 
 from pistones.analysis.backends.exudyn.run import build_system, run_exudyn  # noqa: E402
-from pistones.analysis.backends.ode.run import pressure_table  # noqa: E402
+from pistones.models.pressure import pressure_table  # noqa: E402
 
 WET = default_params().with_values({"contact.model": "reynolds"}, source="test")
 

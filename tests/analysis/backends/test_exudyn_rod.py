@@ -13,7 +13,7 @@ import pytest
 pytest.importorskip("exudyn")
 
 from pistones.analysis.backends.exudyn.run import build_system, rod_build_kwargs, run_exudyn
-from pistones.analysis.backends.ode.run import pressure_table
+from pistones.models.pressure import pressure_table
 from pistones.analysis.validation.backends import rod_inertia_side_force, rod_pin_force
 from pistones.models import ParameterError, default_params
 

@@ -138,7 +138,7 @@ def wet_params():
 
 def test_integrate_wet_reads_the_dry_records():
     # one short segment on the dry records; evaluated, not stored: metrics closed, no history rows
-    from pistones.analysis.backends.ode.run import pressure_table
+    from pistones.models.pressure import pressure_table
     from pistones.models.film.skirt import film_work, pack_film_params
 
     p = wet_params().with_values({"run.cycles": 1, "run.stat_cycles": 1})

@@ -13,7 +13,7 @@ from pistones.models.kinematics import slider_crank
 
 from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.ode import stiff, wet
-from pistones.analysis.backends.ode.run import pressure_table
+from pistones.models.pressure import pressure_table
 
 WET = default_params().with_values({"contact.model": "reynolds", "run.cycles": 1, "run.stat_cycles": 1})
 
