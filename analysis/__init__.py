@@ -22,7 +22,6 @@ _LAZY = {
         "select_optima", "study_report", "format_tables", "design_space", "run_optimise"
     ], ".study"),
     **dict.fromkeys(["cycle_metrics_from_history", "improvements_dataset", "group_improvement"], ".metrics"),
-    **dict.fromkeys(["friction_losses", "friction_from_history", "FrictionResult"], ".friction"),
     **dict.fromkeys(["energy_wavelet_cloud", "morlet_cwt"], ".spectral"),
     **dict.fromkeys(["stability_study", "critical_damping"], ".stability"),
     **dict.fromkeys(["write_json", "write_text", "write_netcdf", "save_figure"], ".io"),

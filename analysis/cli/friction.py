@@ -31,7 +31,8 @@ from pistones.analysis.io import json_safe
 
 from pistones.analysis.cli.common import load_run_params, prepare_out_dir, write_json
 from pistones.analysis.friction.study import RunLoss, history_dataset, increase, run_loss  # noqa: F401
-from pistones.analysis.study.designs import PAPER_FIG18, PAPER_TABLE1, Design, parse_designs, read_selection  # noqa: F401
+from pistones.analysis.study.designs import Design, parse_designs, read_selection  # noqa: F401
+from pistones.analysis.study.paper import FIG18_DESIGN, TABLE1_DESIGNS
 
 
 # --------------------------------------------------------------------------- output helpers
@@ -47,16 +48,16 @@ def register(subparsers) -> None:
     from pistones.analysis.cli.common import add_param_args
 
     add_param_args(p)
-    p.add_argument("--plot-designs", metavar="EPS:KT:CT[,...]|none", default=PAPER_FIG18,
+    p.add_argument("--plot-designs", metavar="EPS:KT:CT[,...]|none", default=FIG18_DESIGN,
                    help="further NES designs to draw the instantaneous loss for, beside the --mass-ratio/--kt/--ct "
-                        f"one (default {PAPER_FIG18}, the paper's Fig. 18)")
+                        f"one (default {FIG18_DESIGN}, the paper's Fig. 18)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--results", metavar="DIR", help="design-study results: take Fig. 19's optima from DIR/selection.json")
     # default None, not "last": a --basis given without --results is refused instead of ignored
     p.add_argument("--basis", choices=["last", "mean"], default=None,
                    help="with --results (only): the optimum selected on the last cycle (the paper's) or on the "
                         "multi-cycle means (default: last)")
-    src.add_argument("--designs", metavar="EPS:KT:CT[,...]|none", default=PAPER_TABLE1,
+    src.add_argument("--designs", metavar="EPS:KT:CT[,...]|none", default=TABLE1_DESIGNS,
                      help="optima for Fig. 19 (default: the paper's Table 1); 'none' skips Fig. 19")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
     p.set_defaults(func=run)
@@ -91,9 +92,9 @@ def run(args) -> int:
     elif args.designs.strip().lower() == "none":
         fig19 = []
     else:
-        fig19 = parse_designs(args.designs, "--designs", source="paper Table 1" if args.designs == PAPER_TABLE1 else "cli")
+        fig19 = parse_designs(args.designs, "--designs", source="paper Table 1" if args.designs == TABLE1_DESIGNS else "cli")
     # Fig. 19 also draws the paper's own Table 1 designs run in this model, beside our optima
-    paper19 = parse_designs(PAPER_TABLE1, source="paper Table 1") if args.results else []
+    paper19 = parse_designs(TABLE1_DESIGNS, source="paper Table 1") if args.results else []
     for d in nes_designs + fig19 + paper19:
         d.apply(params)                                  # raises ParameterError on bad values
     out = prepare_out_dir(args.out)

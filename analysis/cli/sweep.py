@@ -41,7 +41,7 @@ def register(sub) -> None:
 
 def _keep_history(text: str):
     from pistones.analysis.cli.main import UsageError
-    from pistones.analysis.study.sweep import PAPER_OPTIMA
+    from pistones.analysis.study.paper import OPTIMA as PAPER_OPTIMA
 
     if text == "paper":
         return PAPER_OPTIMA

@@ -14,15 +14,12 @@ import numpy as np
 from pistones.models.params import Params
 
 from pistones.analysis.io import write_text
+from pistones.analysis.study import paper as paper_tables
 from pistones.analysis.plots.labels import metric_label
 from pistones.analysis.report.captions import caption_for
 from pistones.analysis.report.document import (Cell, Details, Figure, Gallery, Markdown, Report, Table, figures_in,
                                                parameter_table, read_json)
 
-PAPER_T1 = {5: (20, 0.005), 7.5: (80, 0.01), 10: (105, 0.01), 12.5: (80, 0.02), 15: None, 17.5: (40, 0.025),
-            20: (60, 0.035)}
-PAPER_T2 = {5: (8.11, 7.69, 3.94), 7.5: (8.98, 17.42, 6.15), 10: (9.14, 21.55, 5.57), 12.5: (13.60, 34.03, 11.20),
-            17.5: (11.89, 33.80, 8.29), 20: (14.77, 37.94, 13.50)}
 GROUPS = (("severity", "severity"), ("noi", "NoI"), ("et", "ET"))
 
 #: figures shown on the main page per stage (file stems, in this order); the rest are folded
@@ -361,9 +358,9 @@ def _optima_table(out: Path, sel: dict, grid) -> tuple[Table | None, list[str]]:
         if edge or edge_last:
             edges.append(f"{eps:g} %")
         imp = om.get("improvements") or {}
-        paper = PAPER_T1.get(eps, "absent")
-        pp = "–" if paper == "absent" else ("NA" if paper is None else f"{paper[0]}, {paper[1]}")
-        t2 = PAPER_T2.get(eps)
+        paper = paper_tables.TABLE1.get(eps, "absent")
+        pp = "–" if paper == "absent" else ("NA" if paper is None else f"{paper[0]:g}, {paper[1]:g}")
+        t2 = paper_tables.TABLE2.get(eps)
         last = "NA" if o.get("na") else f"{o.get('k_t'):g}, {o.get('c_t'):g}" + (f" ({edge_last})" if edge_last else "")
         rows.append([f"{eps:g}", "NA" if om.get("na") else f"{om.get('k_t'):g}, {om.get('c_t'):g}",
                      Cell(edge, "warn") if edge else ("–" if om.get("na") else "inside"),
@@ -554,7 +551,7 @@ def _sensitivity_text(sens: dict | None) -> str:
 def _is_paper_design(e: dict) -> bool:
     """A friction entry whose design is the paper's Table 1 optimum of its mass ratio (by value:
     the entry's ``source`` names whichever request ran the design first)."""
-    p = PAPER_T1.get(e.get("mass_ratio"))
+    p = paper_tables.TABLE1.get(e.get("mass_ratio"))
     return bool(p) and abs(e.get("k_t", -1) - p[0]) < 1e-9 and abs(e.get("c_t", -1) - p[1]) < 1e-12
 
 

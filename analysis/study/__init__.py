@@ -8,7 +8,8 @@ modules that compute it (:func:`code_version`), and gathers an xarray Dataset
 ratio and writes Tables 1-2 (docs/model.md s.5, s.10); :mod:`.optimise` searches the NES
 design space for the Pareto front of impact reduction against power-loss increase;
 :mod:`.designs` reads NES designs as users name them (``mass_ratio:k_t:c_t`` lists, a study's
-``selection.json``) and :mod:`.speeds` checks a design's improvements over engine speed.
+``selection.json``), :mod:`.speeds` checks a design's improvements over engine speed, and
+:mod:`.paper` holds the seed paper's tables (Table 1 optima, Table 2 improvements), once.
 Loaded on first use.
 """
 from __future__ import annotations
@@ -21,12 +22,12 @@ _LAZY = {
         "Grid", "paper_grid", "inclusive_range", "parse_range", "parse_list", "SweepSpec",
         "SweepResult", "Task", "build_tasks", "run_task", "run_tasks", "needs_run", "run_sweep",
         "gather", "load_dataset", "history_path", "run_keys", "code_version", "module_sources",
-        "CODE_MODULES", "METRICS", "PAPER_OPTIMA"
+        "CODE_MODULES", "METRICS"
     ], ".sweep"),
     **dict.fromkeys([
         "Optimum", "Selection", "StudyReport", "group_means", "feasible_mask", "select_optima",
         "ranked_population", "neighbour_comparison", "study_report", "table_rows", "format_tables",
-        "tables_csv", "PAPER_TABLE1", "PAPER_TABLE2", "PAPER_FEASIBLE", "GROUP_NAMES"
+        "tables_csv", "GROUP_NAMES"
     ], ".selection"),
     **dict.fromkeys([
         "OBJECTIVES", "Variable", "SearchSpace", "design_space", "pendulum_room", "dominates",
@@ -34,7 +35,7 @@ _LAZY = {
         "DesignEvaluator", "objectives", "Reference", "reference_designs", "OptimiseResult",
         "run_optimise", "pareto_csv", "evaluations_csv", "summary_doc", "report_markdown"
     ], ".optimise"),
-    **dict.fromkeys(["Design", "parse_designs", "read_selection", "PAPER_FIG18"], ".designs"),
+    **dict.fromkeys(["Design", "parse_designs", "read_selection"], ".designs"),
     **dict.fromkeys(["run_speed", "verdict"], ".speeds"),
     **dict.fromkeys(["ContactComparison", "run_contact_comparison", "compare_contact_models", "comparison_csv",
                      "comparison_doc", "comparison_markdown"], ".lubrication"),

@@ -8,12 +8,6 @@ from pathlib import Path
 
 from pistones.models.params import ParameterError
 
-#: the paper's Table 1 optima (mass ratio %, k_t Nm/rad^3, c_t Nms/rad); 15 % has none
-PAPER_TABLE1 = "5:20:0.005,7.5:80:0.01,10:105:0.01,12.5:80:0.02,17.5:40:0.025,20:60:0.035"
-#: the design of the paper's Fig. 18 (Fig. 17's, 12.5:80:0.02, is the default nes group)
-PAPER_FIG18 = "20:60:0.035"
-
-
 @dataclass(frozen=True)
 class Design:
     """One NES design: mass ratio (%), cubic stiffness k_t (Nm/rad^3), damping c_t (Nms/rad)."""

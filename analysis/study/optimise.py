@@ -652,12 +652,12 @@ def reference_designs(params: Params, selection: dict | None = None, *, paper: b
     -------
     list of (label, kind, {parameter key: value})
     """
-    from pistones.analysis.study.selection import PAPER_TABLE1
+    from pistones.analysis.study.paper import TABLE1
 
     field_of = {"mean": "optimum_multicycle", "last": "optimum"}
     out = []
     if paper:
-        for eps, d in PAPER_TABLE1.items():
+        for eps, d in TABLE1.items():
             if d is not None:
                 out.append((f"paper {eps:g} %", "paper", {"nes.mass_ratio": eps, "nes.k_t": d[0], "nes.c_t": d[1]}))
     if selection is not None:

@@ -26,16 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from pistones.analysis.study import paper as paper_tables
 from pistones.analysis.metrics.improvements import CRITERIA, GROUPS, compare_designs, cycle_scores, improvements_dataset, members
 
-#: docs/model.md s.10, Table 1 of the paper: epsilon (%) -> (k_t Nm/rad^3, c_t Nms/rad), None = NA
-PAPER_TABLE1 = {5.0: (20.0, 0.005), 7.5: (80.0, 0.01), 10.0: (105.0, 0.01), 12.5: (80.0, 0.02),
-                15.0: None, 17.5: (40.0, 0.025), 20.0: (60.0, 0.035)}
-#: docs/model.md s.10, Table 2: epsilon -> mean improvement (%) of severity, NoI, ET
-PAPER_TABLE2 = {5.0: (8.11, 7.69, 3.94), 7.5: (8.98, 17.42, 6.15), 10.0: (9.14, 21.55, 5.57),
-                12.5: (13.60, 34.03, 11.20), 17.5: (11.89, 33.80, 8.29), 20.0: (14.77, 37.94, 13.50)}
-#: docs/model.md s.10: feasible designs (of 189) the paper reports
-PAPER_FEASIBLE = {7.5: 84, 12.5: 12}
 
 GROUP_NAMES = tuple(GROUPS)          # ("severity", "noi", "et")
 
@@ -307,11 +300,11 @@ def study_report(ds, *, threshold: float = 0.5, confidence: float = 0.95, eval_c
                          "improvements": _stats_at(imp, eps, o.k_t, o.c_t),
                          "neighbours": neighbour_comparison(ds, imp, eps, o.k_t, o.c_t, alpha=alpha)}
         rec["optimum_changes"] = (o_last.k_t, o_last.c_t) != (o_mean.k_t, o_mean.c_t)
-        paper = PAPER_TABLE1.get(eps, "absent")
-        rec["paper"] = None if paper == "absent" else {
-            "na": paper is None, "k_t": None if paper is None else paper[0], "c_t": None if paper is None else paper[1],
-            "table2": dict(zip(GROUP_NAMES, PAPER_TABLE2[eps])) if eps in PAPER_TABLE2 else None,
-            "n_feasible": PAPER_FEASIBLE.get(eps)}
+        row = paper_tables.TABLE1.get(eps, "absent")
+        rec["paper"] = None if row == "absent" else {
+            "na": row is None, "k_t": None if row is None else row[0], "c_t": None if row is None else row[1],
+            "table2": dict(zip(GROUP_NAMES, paper_tables.TABLE2[eps])) if eps in paper_tables.TABLE2 else None,
+            "n_feasible": paper_tables.FEASIBLE.get(eps)}
         records.append(rec)
     details = {
         "schema": "pistones.selection/1",

@@ -62,9 +62,6 @@ METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "n
 
 BACKENDS = ("ode", "exudyn")
 
-#: designs whose history the later figures need (the paper's Table 1 optima, docs/model.md s.10)
-PAPER_OPTIMA = ((5.0, 20.0, 0.005), (7.5, 80.0, 0.01), (10.0, 105.0, 0.01), (12.5, 80.0, 0.02),
-                (17.5, 40.0, 0.025), (20.0, 60.0, 0.035))
 
 
 # --------------------------------------------------------------------------- the grid

@@ -239,7 +239,7 @@ from pistones.analysis.cli import speeds as scmd  # noqa: E402
 def test_parse_designs_and_rpm():
     d = fcmd.parse_designs("12.5:80:0.02, 20:60:0.035")
     assert [x.key for x in d] == [(12.5, 80.0, 0.02), (20.0, 60.0, 0.035)]
-    assert len(fcmd.parse_designs(fcmd.PAPER_TABLE1)) == 6          # Table 1 without the NA at 15 %
+    assert len(fcmd.parse_designs(fcmd.TABLE1_DESIGNS)) == 6          # Table 1 without the NA at 15 %
     for bad in ("12.5:80", "a:b:c", "1:2:nan"):
         with pytest.raises(ParameterError):          # the library's bad-input error (exit 2 in the CLI)
             fcmd.parse_designs(bad)
