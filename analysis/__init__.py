@@ -23,7 +23,7 @@ _LAZY = {
     ], ".study"),
     **dict.fromkeys(["cycle_metrics_from_history", "improvements_dataset", "group_improvement"], ".metrics"),
     **dict.fromkeys(["energy_wavelet_cloud", "morlet_cwt"], ".spectral"),
-    **dict.fromkeys(["stability_study", "critical_damping"], ".stability"),
+    **dict.fromkeys(["stability_study"], ".stability"),
     **dict.fromkeys(["write_json", "write_text", "write_netcdf", "save_figure"], ".io"),
 }
 

@@ -213,28 +213,6 @@ def remove_stale_temps(folder: str | Path, depth: int = 2, legacy: bool = False)
 
 # --------------------------------------------------------------------------- model scripts
 
-def check_model_script(path: str | Path, params, pressure=None, nes_models=(False, True)) -> None:
-    """Import an Exudyn model script and build (not solve) its systems once, before any run.
-
-    A script with a syntax error, one that raises (or calls ``sys.exit``) on import or in
-    ``build`` is refused with a :class:`ParameterError` (exit status 2), as ``simulate`` does,
-    instead of every run of a sweep being stored as failed.
-    """
-    from pistones.analysis.backends.exudyn.run import build_system, load_script
-    from pistones.models.pressure import pressure_table
-
-    load_script(path)                               # ParameterError on import errors
-    table = pressure_table(params, pressure)
-    name = Path(path).name
-    for nes in nes_models:
-        try:
-            build_system(params, nes=nes, table=table, model_script=path)
-        except ParameterError:
-            raise
-        except Exception as exc:
-            raise ParameterError(f"model script {name}: build() raised {type(exc).__name__}: {exc}") from None
-
-
 def check_scheduler(address: str | None) -> None:
     """Refuse a ``--scheduler`` that is not ``PROTOCOL://HOST:PORT`` (before anything is written)."""
     if address is None:

@@ -150,6 +150,75 @@ def test_import_direction(package, forbidden):
     assert not bad, f"{package}/ imports {forbidden}: {sorted(bad)}"
 
 
+#: the declared layering of docs/architecture.md, lowest first: a unit imports only units of
+#: lower layers (function-local imports included), never one of its own layer or above, so
+#: the sub-packages have no import cycles. The base modules of ``analysis`` (``BASE``) are one
+#: unit; ``metrics`` (pure functions of histories and cycle tables) sits below ``backends``,
+#: which compute a run's cycle metrics with it.
+LAYERS = (
+    ("models",),
+    ("nnm", "analysis.base"),
+    ("analysis.metrics",),
+    ("analysis.backends",),
+    ("analysis.study",),
+    ("analysis.friction", "analysis.stability", "analysis.spectral", "analysis.validation"),
+    ("analysis.plots",),
+    ("analysis.report",),
+    ("analysis.cli",),
+)
+BASE = ("io", "guards", "provenance", "progress", "interrupt", "errors", "outputs", "_lazy")
+
+
+def _unit(module: str) -> str | None:
+    """The layering unit of a ``pistones.*`` module name (None outside the three packages)."""
+    parts = module.split(".")
+    if parts[0] != "pistones" or len(parts) < 2 or parts[1] not in ("models", "analysis", "nnm"):
+        return None
+    if parts[1] != "analysis":
+        return parts[1]
+    if len(parts) == 2 or parts[2] in BASE:
+        return "analysis.base"
+    return f"analysis.{parts[2]}"
+
+
+def layer_violations(root: Path = ROOT) -> list[str]:
+    """``file: imports module (unit A -> unit B)`` for every import against :data:`LAYERS`."""
+    rank = {u: i for i, layer in enumerate(LAYERS) for u in layer}
+    bad = []
+    for top in ("models", "nnm", "analysis"):
+        for path in sorted((root / top).rglob("*.py")):
+            rel = path.relative_to(root).with_suffix("").parts
+            src = _unit(".".join(("pistones", *(rel[:-1] if rel[-1] == "__init__" else rel))))
+            for mod in sorted(_imported_modules(path, root)):
+                dst = _unit(mod)
+                if dst is None or dst == src:
+                    continue
+                if dst not in rank or src not in rank or rank[dst] >= rank[src]:
+                    bad.append(f"{path.relative_to(root)}: imports {mod} ({src} -> {dst})")
+    return bad
+
+
+def test_import_direction_between_sub_packages():
+    """The declared order models -> (nnm, base) -> metrics -> backends -> study -> friction/stability/
+    spectral/validation -> plots -> report -> cli holds for every import: no cycles."""
+    assert layer_violations() == []
+    assert {u for layer in LAYERS for u in layer} >= {_unit(f"pistones.analysis.{p.name}") for p in
+                                                       (ROOT / "analysis").iterdir()
+                                                       if p.is_dir() and (p / "__init__.py").exists()}
+
+
+def test_layer_check_flags_an_upward_import(tmp_path):
+    """Not vacuous: a function-local import of the CLI from a study module, and one between
+    two peers of the same layer, are reported."""
+    for rel, text in (("analysis/study/probe.py", "def f():\n    from pistones.analysis.cli import main\n"),
+                      ("analysis/friction/probe.py", "from ..stability import study\n"),
+                      ("analysis/plots/ok.py", "from pistones.analysis.study import sweep\nfrom .. import io\n")):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    pairs = {line.split("(")[-1].rstrip(")") for line in layer_violations(tmp_path)}
+    assert pairs == {"analysis.study -> analysis.cli", "analysis.friction -> analysis.stability"}
+
+
 def test_import_scan_sees_local_and_relative_imports(tmp_path):
     """The scanner used above finds function-local, relative and import_module imports."""
     probe = tmp_path / "nnm" / "systems" / "probe.py"

@@ -104,7 +104,7 @@ def params_from_args(args, *, statistics: bool = True) -> Params:
         return params
     explicit = "run.stat_cycles" in over
     if explicit and params.run.stat_cycles > params.run.cycles:
-        from pistones.analysis.cli.main import UsageError
+        from pistones.analysis.errors import UsageError
 
         raise UsageError(f"{named['run.stat_cycles']} exceeds {_cycles_named(params, named)}: the statistics "
                          "cannot cover more cycles than are run")
@@ -123,7 +123,7 @@ def require_eval_cycles(args, params: Params, what: str, n: int = 2) -> None:
     run length whose last half the short-run rule evaluates (``--cycles 2 leaves 1 evaluated
     cycle``).
     """
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     k = params.run.stat_cycles
     if k >= n:
@@ -204,7 +204,7 @@ def check_scheduler_reachable(address: str | None) -> None:
     import re
     import socket
 
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.guards import check_scheduler
 
     check_scheduler(address)                      # the syntax: tcp://HOST:PORT
@@ -237,7 +237,7 @@ def prepare_out_dir(out, option: str = "--out") -> Path:
     import os
     import tempfile
 
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -268,7 +268,7 @@ def write_json(path: Path, doc) -> None:
 
 def load_run_params(args):
     """The shared options' parameter set (a run shorter than ``run.stat_cycles`` evaluates its last half)."""
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     if getattr(args, "cycles", None) is not None and args.cycles < 1:
         raise UsageError(f"--cycles {args.cycles}: must be >= 1")

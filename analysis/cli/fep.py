@@ -41,7 +41,7 @@ def register(subparsers) -> None:
 
 
 def _kt_list(text):
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     try:
         vals = [float(v) for v in text.split(",") if v.strip()]
@@ -59,7 +59,7 @@ def run(args) -> int:
     """
     from pathlib import Path
 
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     from pistones.analysis.cli.common import params_from_args
     from pistones.analysis.cli.nnm import parse_energy_range

@@ -77,7 +77,7 @@ def run(args) -> int:
     # Everything that can be refused is checked before the first simulation.
     from pistones.analysis.cli.common import pressure_from_args
 
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     if args.basis is not None and not args.results:
         raise UsageError(f"--basis {args.basis} applies to the optima of --results DIR; give --results or drop --basis")

@@ -47,7 +47,7 @@ def run(args) -> int:
     Returns the exit status: 0, or 1 if a run failed (it is recorded and the comparison still
     written). Bad input raises ParameterError or UsageError (exit 2).
     """
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.guards import check_sweep_size
     from pistones.analysis.study.sweep import Grid, parse_list, parse_range
 

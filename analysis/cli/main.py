@@ -5,7 +5,7 @@ Each sub-command lives in ``analysis/cli/<name>.py`` with two functions,
 Command modules import heavy libraries (numba, exudyn, matplotlib) inside their
 functions so that ``pistones --help`` stays fast.
 
-Errors: bad input (:class:`~pistones.models.ParameterError`, :class:`UsageError`) prints
+Errors: bad input (:class:`~pistones.models.ParameterError`, :class:`~pistones.analysis.errors.UsageError`) prints
 one line ``pistones: error: ...`` and exits with status 2, before anything is written; a
 fault while writing (disk full: :class:`~pistones.analysis.guards.WriteFault`) one line and
 status 1, with nothing half-written (docs/robustness.md).
@@ -17,6 +17,7 @@ import importlib
 import os
 import sys
 
+from pistones.analysis.errors import UsageError
 from pistones.models.params import ParameterError
 
 #: sub-command modules, in the order ``--help`` lists them
@@ -31,10 +32,6 @@ COMMANDS = [
     "stability",
     "lubrication",
 ]
-
-
-class UsageError(ValueError):
-    """Bad command-line input detected after parsing (one-line message, exit 2)."""
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter):
@@ -161,7 +158,7 @@ def _out_folder(args):
 
 if __name__ == "__main__":  # pragma: no cover
     # ``python -m pistones.analysis.cli``: run the imported module's main, so that the
-    # UsageError the commands raise (pistones.analysis.cli.UsageError) is the one caught
+    # UsageError the commands raise (pistones.analysis.errors.UsageError) is the one caught
     from pistones.analysis.cli import main as _main
 
     sys.exit(_main())

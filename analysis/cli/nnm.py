@@ -40,7 +40,7 @@ def register(subparsers) -> None:
 
 def parse_energy_range(text: str):
     """Parse ``--energy-range EMIN:EMAX`` (J) into ``(e_min, e_max)``; UsageError unless ``0 < EMIN < EMAX``."""
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     try:
         lo, hi = (float(v) for v in text.split(":"))
@@ -72,7 +72,7 @@ def run(args) -> int:
     from dataclasses import replace
     from pathlib import Path
 
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.nnm.systems import SYSTEMS, make_system
 
     default_range = "1e-7:1" if SYSTEMS[args.system][1] else "1e-4:10"

@@ -58,7 +58,7 @@ def register(sub) -> None:
 
 
 def _bounds(text: str, name: str) -> tuple[float, float]:
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     parts = text.split(":")
     try:
@@ -79,7 +79,7 @@ def run(args) -> int:
 
     Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
     """
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.study.optimise import design_space, reference_designs
 
     # the options' own syntax first, so that one bad value is not hidden behind the cycle count

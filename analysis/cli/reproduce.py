@@ -159,7 +159,7 @@ def parse_only(text: str) -> list[str]:
     An empty ``--only ''`` is refused like ``--only histories,`` (it does not mean "all":
     leaving the option out does).
     """
-    from pistones.analysis.cli import UsageError
+    from pistones.analysis.errors import UsageError
 
     names = [s.strip() for s in text.split(",")]
     if not any(names) or "" in names:
@@ -182,7 +182,7 @@ NEEDS_TWO_CYCLES = {
 
 def _check_stage_options(args, params, only=STAGES) -> None:
     """The options reproduce hands to the stages in ``only``, checked up front (UsageError/ParameterError, exit 2)."""
-    from pistones.analysis.cli import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.guards import check_sweep_size
     from pistones.analysis.study.sweep import Grid, parse_list, parse_range
 
@@ -208,7 +208,8 @@ def run(args) -> int:
 
     Returns the exit status: 0, or 1 if a stage failed. Bad input raises ParameterError or UsageError (exit 2).
     """
-    from pistones.analysis.cli.main import COMMANDS, UsageError, main
+    from pistones.analysis.cli.main import COMMANDS, main
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.report.reproduce import write_report
     from pistones.analysis.cli.common import params_from_args
 

@@ -52,7 +52,7 @@ def run(args) -> int:
 
     Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
     """
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.io import save_figure, write_json, write_text
     from pistones.analysis.study.selection import format_tables, study_report, tables_csv
     from pistones.analysis.study.sweep import load_dataset
@@ -123,7 +123,7 @@ def run(args) -> int:
 
 def _holdout(args, ds, params, designs, pressure):
     """Run the hold-out reruns of ``designs`` (with the ``--pressure-trace`` table ``pressure``) into the sweep's run cache."""
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.study.holdout import run_holdout
     from pistones.analysis.study.sweep import pressure_id
 

@@ -39,7 +39,7 @@ def register(sub) -> None:
 
 def parse_design(text: str) -> tuple[float, float, float]:
     """``EPS:KT:CT`` -> (epsilon %, k_t, c_t); UsageError on anything else."""
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     parts = text.split(":")
     try:
@@ -63,7 +63,7 @@ def run(args) -> int:
 
     Returns the exit status: 0, or 1 if a run failed. Bad input raises ParameterError or UsageError (exit 2).
     """
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.study.sensitivity import run_sensitivity, variations_for
 
     if not 0.0 < args.confidence < 1.0:

@@ -76,7 +76,7 @@ def _film_angles(text: str, params) -> list[float]:
     """``--film-angles A,B,...`` -> cycle angles in deg; UsageError (exit 2) on anything else."""
     import math
 
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     if params.contact.model != "reynolds":
         raise UsageError("--film-angles needs the wet skirt (--set contact.model=reynolds)")
@@ -95,7 +95,7 @@ def run(args) -> int:
 
     Returns the exit status: 0, or 1 if a run failed. Bad input raises ParameterError or UsageError (exit 2).
     """
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     params = params_from_args(args)
     pressure = pressure_from_args(args)
@@ -119,7 +119,7 @@ def run(args) -> int:
     film_angles = _film_angles(args.film_angles, params) if args.film_angles is not None else None
     out = Path(args.out)
     if args.model is not None:
-        from pistones.analysis.guards import check_model_script
+        from pistones.analysis.backends.exudyn.scripts import check_model_script
 
         check_model_script(args.model, params, pressure, nes_models=(want_nes,))
         asked = [o.split(" ", 1)[0] if not o.startswith("--set") else o for o in nes_asked(args)]

@@ -20,7 +20,7 @@ MAX_SPEEDS = 200
 
 def parse_rpm(text: str) -> list[float]:
     """``"1500:6000:500"`` (start:stop:step, stop included) or ``"1500,3000,4500"``."""
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     text = text.strip()
     try:
@@ -78,7 +78,7 @@ def run(args) -> int:
     import xarray as xr
 
     from pistones.analysis.plots import friction as fp
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.io import save_figure, write_netcdf
 
     import argparse

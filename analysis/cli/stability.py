@@ -56,7 +56,7 @@ def _command_line(args) -> str:
 
 
 def _read_selection(results: str) -> dict:
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     path = Path(results) / "selection.json"
     if not path.is_file():
@@ -89,7 +89,7 @@ def run(args) -> int:
 
     Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
     """
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.io import save_figure, write_json, write_text
     from pistones.analysis.stability.study import (CRITICAL_COLUMNS, STABILITY_COLUMNS, default_rpms,
                                                    stability_study, summary, table_csv)

@@ -40,7 +40,7 @@ def register(sub) -> None:
 
 
 def _keep_history(text: str):
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.study.paper import OPTIMA as PAPER_OPTIMA
 
     if text == "paper":
@@ -62,7 +62,7 @@ def run(args) -> int:
 
     Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
     """
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.study.sweep import Grid, SweepSpec, parse_list, parse_range, run_sweep
 
     params = params_with_eval_cycles(args)
@@ -76,7 +76,8 @@ def run(args) -> int:
 
     check_scheduler(args.scheduler)
     backend = "exudyn" if args.model else (args.backend or "ode")
-    from pistones.analysis.guards import check_model_script, check_sweep_size
+    from pistones.analysis.backends.exudyn.scripts import check_model_script
+    from pistones.analysis.guards import check_sweep_size
     from pistones.analysis.study.lock import folder_lock
 
     if args.max_designs is not None and args.max_designs < 1:

@@ -43,7 +43,7 @@ def run(args) -> int:
     <= 0.1 um), 1 when it does not (the files are written either way). Bad input raises
     ParameterError or UsageError (exit 2).
     """
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     params = params_from_args(args)
     if args.film:
@@ -60,7 +60,7 @@ def run(args) -> int:
 
     nes = bool(nes_asked(args))
     if args.model is not None:
-        from pistones.analysis.guards import check_model_script
+        from pistones.analysis.backends.exudyn.scripts import check_model_script
 
         check_model_script(args.model, params, pressure, nes_models=(nes,))
 
@@ -112,7 +112,7 @@ def run(args) -> int:
 
 def _film(args, params) -> int:
     """``validate --film``: the film solver's checks (film_validation.json, .md, figures); exit 1 if one fails."""
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     given = [opt for opt, on in (("--tight", args.tight), ("--nes", args.nes), ("--model", args.model is not None),
                                  ("--step", args.step is not None), ("--cycles", args.cycles is not None),

@@ -22,8 +22,8 @@ from pistones.models import ParameterError, Params
 
 from pistones.analysis.io import json_safe
 
-from .critical import STABLE_TOL, critical_damping, is_stable
-from .floquet import monodromy
+from pistones.models.critical_damping import STABLE_TOL, critical_damping, is_stable
+from pistones.models.floquet import monodromy
 
 #: column order of stability.csv and critical_damping.csv (a contract)
 STABILITY_COLUMNS = ("epsilon", "c_t", "rpm", "max_multiplier", "stable")

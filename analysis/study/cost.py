@@ -13,8 +13,9 @@ Three numbers a designer needs before trusting an optimum:
   :func:`pistones.analysis.metrics.improvements.group_improvement` (the increase is minus the
   improvement of ``power_loss_mean``).
 
-The Floquet analysis lives in :mod:`pistones.analysis.stability`; this module reaches it
-through the one adapter :func:`_max_multiplier`.
+The Floquet multipliers are the model's (:mod:`pistones.models.floquet`; the stability study
+over a grid is :mod:`pistones.analysis.stability`); this module reaches them through the one
+adapter :func:`_max_multiplier`.
 
 The swing needs per-cycle values: both backends record ``gamma_amplitude`` among their cycle
 metrics, so a run stores it like any other metric (``pistones.analysis.study.sweep.METRICS``).
@@ -45,7 +46,7 @@ def _max_multiplier(params: Params, epsilon: float, c_t: float, rpm: float) -> f
     (docs/stability.md): mass ratio ``epsilon`` (%), damping ``c_t`` (Nms/rad), speed ``rpm``;
     > 1 means parametrically unstable.
     """
-    from pistones.analysis.stability import max_multiplier as floquet_max_multiplier
+    from pistones.models.floquet import max_multiplier as floquet_max_multiplier
 
     return float(floquet_max_multiplier(epsilon, c_t, rpm, params))
 

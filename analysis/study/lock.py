@@ -47,7 +47,7 @@ class FolderLock:
 
     def acquire(self) -> "FolderLock":
         """Take the lock (a stale one of a dead process is taken over); a live holder gives UsageError (exit 2)."""
-        from pistones.analysis.cli import UsageError
+        from pistones.analysis.errors import UsageError
 
         self.folder.mkdir(parents=True, exist_ok=True)
         fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)

@@ -522,7 +522,7 @@ def test_reproduce_checks_cycles_only_for_the_stages_that_run():
     """``--cycles 1`` suits the stages that need one cycle; only a selected stage needing two refuses it."""
     import argparse
 
-    from pistones.analysis.cli import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.cli.reproduce import STAGES, _check_stage_options
     from pistones.models.params import load_params
 

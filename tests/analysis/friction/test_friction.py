@@ -230,7 +230,7 @@ def test_negative_round_off_forces_are_clipped_and_shapes_checked():
 
 
 # ----------------------------------------------------------------- commands: parsing and comparison
-from pistones.analysis.cli.main import UsageError, main  # noqa: E402
+from pistones.analysis.errors import UsageError, main  # noqa: E402
 from pistones.models import ParameterError  # noqa: E402
 from pistones.analysis.cli import friction as fcmd  # noqa: E402
 from pistones.analysis.cli import speeds as scmd  # noqa: E402

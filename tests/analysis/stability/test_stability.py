@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from pistones.analysis.stability import (critical_damping, max_multiplier, monodromy, stability_study,
-                                         table_csv)
+from pistones.analysis.stability import stability_study, table_csv
+from pistones.models.critical_damping import critical_damping
+from pistones.models.floquet import max_multiplier, monodromy
 from pistones.models import default_params
 
 P = default_params()

@@ -6,7 +6,7 @@ A design whose linearised pendulum has max |multiplier| > 1.1 over one revolutio
 import pytest
 
 from pistones.analysis.backends.simulate import simulate
-from pistones.analysis.stability import max_multiplier
+from pistones.models.floquet import max_multiplier
 from pistones.models import default_params
 
 

@@ -481,7 +481,7 @@ def test_legacy_temp_files_removed_by_the_sweep(tmp_path, reference, capsys):
 
 def test_valid_model_scripts_pass_the_up_front_check():
     from pistones.analysis.backends.exudyn.run import DEFAULT_SCRIPTS
-    from pistones.analysis.guards import check_model_script
+    from pistones.analysis.backends.exudyn.scripts import check_model_script
 
     for nes, script in DEFAULT_SCRIPTS.items():
         check_model_script(script, default_params(), nes_models=(nes,))

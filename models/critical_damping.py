@@ -1,7 +1,7 @@
 """Critical damping: the smallest c_t that keeps the linearised pendulum parametrically stable.
 
 ``c_t,crit(epsilon, rpm)`` is the smallest ``c_t >= 0`` with ``max |mu| <= 1``
-(:func:`~pistones.analysis.stability.floquet.max_multiplier`). Because the multipliers
+(:func:`~pistones.models.floquet.max_multiplier`). Because the multipliers
 depend on ``c_t / m_t`` only (docs/stability.md), ``c_t,crit`` is proportional to the mass
 ratio at a given speed; the root is nevertheless found for each case, so that the
 proportionality is a result and not an assumption.
