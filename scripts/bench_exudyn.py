@@ -1,7 +1,7 @@
 """Benchmark: an N-cycle 3-DOF run on the Exudyn backend, both formulations, against a one-body
 baseline measured in the same run (issue 13, item 3). Solve (integration) time only.
 
-    python scripts/bench_exudyn.py --cycles 60 [--python] [--md docs/benchmarks.md]
+    python scripts/bench_exudyn.py --cycles 60 [--python] [--no-write]
 
 Rows: the minimal-coordinate model (adaptive DOPRI5 at ``solver.rtol``/``atol``), the
 component model (generalized-alpha at the 0.1-deg default step, symbolic user functions;
@@ -9,7 +9,8 @@ component model (generalized-alpha at the 0.1-deg default step, symbolic user fu
 on a system with one 2-D mass point and no user functions, so that ``us/step`` is printed
 as a multiple of what the solver itself costs per step on this machine at this moment:
 GA with the same step count and Newton tolerance, DOPRI5 with the same number of steps.
-With ``--md FILE`` the table is appended to FILE with the command and the commit.
+The table goes into the ``bench_exudyn`` block of docs/benchmarks.md (scripts/docblock.py), with
+the command, the commit and the machine's load, unless ``--no-write``.
 """
 from __future__ import annotations
 
@@ -106,17 +107,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cycles", type=int, default=60)
     ap.add_argument("--python", action="store_true", help="also the (slow) Python-callback component run")
-    ap.add_argument("--md", metavar="FILE", help="append the result table to this Markdown file")
+    ap.add_argument("--no-write", action="store_true",
+                    help="do not write the bench_exudyn block of docs/benchmarks.md")
     args = ap.parse_args(argv)
     rows = measure(args.cycles, python=args.python)["rows"]
     print(json.dumps({"cycles": args.cycles, "rows": rows}, indent=1, default=str))
-    if args.md:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                                cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
-        lines = ["", f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, commit {commit}, "
-                 f"`python scripts/bench_exudyn.py --cycles {args.cycles}"
-                 f"{' --python' if args.python else ''}` (3-DOF, default parameters):", "",
-                 "| run | solve (s) | steps (incl. rejected) | us/step | one-body baseline us/step | ratio |",
+    if not args.no_write:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from docblock import write_block
+
+        lines = ["| run | solve (s) | steps (incl. rejected) | us/step | one-body baseline us/step | ratio |",
                  "|---|---|---|---|---|---|"]
         for row in rows:
             if "us_per_step" in row:
@@ -124,8 +124,9 @@ def main(argv=None) -> int:
                              f"{row['baseline_us_per_step']:.2f} ({row['baseline']}) | {row['ratio_to_baseline']:.0f}x |")
             else:
                 lines.append(f"| {row['run']} | {row['solve_s']:.2f} | {row['steps']} | | | |")
-        with open(args.md, "a") as fh:
-            fh.write("\n".join(lines) + "\n")
+        command = " ".join(["python scripts/bench_exudyn.py", *(argv if argv is not None else sys.argv[1:])])
+        write_block("docs/benchmarks.md", "bench_exudyn", "bench_exudyn.py", command, lines,
+                    title="Exudyn backend, 3-DOF, default parameters (issues 3, 13; scripts/bench_exudyn.py)")
     return 0
 
 

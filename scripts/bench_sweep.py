@@ -8,7 +8,8 @@ Runs into a fresh directory (the cache is emptied first unless ``--keep``), then
 to time the fully cached path, and prints wall time, runs per second and the mean
 integration time per run. ``--mass-ratios N`` runs only the first N mass ratios of the
 grid (189 designs each; a quicker estimate). Results: ``OUT/sweep.nc``,
-``OUT/sweep.json``; a JSON line with the numbers is printed last.
+``OUT/sweep.json``; a JSON line with the numbers is printed last and written into the
+``bench_sweep`` block of docs/benchmarks.md (scripts/docblock.py) unless ``--no-write``.
 """
 from __future__ import annotations
 
@@ -29,6 +30,7 @@ def main(argv=None) -> int:
     ap.add_argument("--mass-ratios", type=int, default=None, metavar="N",
                     help="only the first N mass ratios of the paper grid (quick estimate)")
     ap.add_argument("--keep", action="store_true", help="keep an existing cache (resume instead of a cold run)")
+    ap.add_argument("--no-write", action="store_true", help="do not update docs/benchmarks.md")
     args = ap.parse_args(argv)
     grid = paper_grid()
     if args.mass_ratios:
@@ -51,6 +53,15 @@ def main(argv=None) -> int:
            "cached_rerun_s": round(warm_s, 2), "disk_runs_MB": round(sum(
                f.stat().st_size for f in (args.out / "runs").glob("*.json")) / 1e6, 2)}
     print(json.dumps(res))
+    if not args.no_write:
+        import sys
+
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from docblock import write_block
+
+        command = " ".join(["python scripts/bench_sweep.py", *(argv if argv is not None else sys.argv[1:])])
+        write_block("docs/benchmarks.md", "bench_sweep", "bench_sweep.py", command, ["```", json.dumps(res), "```"],
+                    title="The paper's design sweep (issue 4, scripts/bench_sweep.py)")
     return 0
 
 

@@ -2,6 +2,11 @@
 
     python scripts/check_unchanged.py run DIR          # run the command set into DIR
     python scripts/check_unchanged.py compare OLD NEW  # identical apart from code version and timings
+    python scripts/check_unchanged.py compare OLD NEW --same-root SRC_A --same-root SRC_B
+
+``--same-root`` names directories whose paths count as equal in the outputs (two source trees
+that each ran one side, e.g. a copy of the old commit on PYTHONPATH: the model script's path
+is recorded).
 
 Every JSON, CSV, text and NetCDF output must be identical, except the code-version hash
 (which changes whenever a source moves) and wall-clock timings. Figures are not compared.
@@ -96,8 +101,9 @@ def _same(a: Path, b: Path) -> str | None:
     return None if ta == tb else "text differs"
 
 
-def compare(old: Path, new: Path) -> int:
-    ROOTS[:] = [str(old.resolve()), str(new.resolve()), str(old), str(new)]
+def compare(old: Path, new: Path, same_roots=()) -> int:
+    roots = {str(old.resolve()), str(new.resolve()), str(old), str(new), *map(str, same_roots)}
+    ROOTS[:] = sorted(roots, key=len, reverse=True)    # a root that prefixes another is replaced last
     # run files are named by their input hash, which includes the code version: compare them
     # by content through sweep.nc / selection outputs instead
     skip = re.compile(r"(/runs/|/histories/|/evaluations/|\.lock$|\.log$)")
@@ -124,11 +130,13 @@ def main() -> int:
     c = sub.add_parser("compare")
     c.add_argument("old", type=Path)
     c.add_argument("new", type=Path)
+    c.add_argument("--same-root", type=Path, action="append", default=[],
+                   help="a directory whose paths count as equal on both sides (repeatable)")
     a = ap.parse_args()
     if a.what == "run":
         run(a.out)
         return 0
-    return compare(a.old, a.new)
+    return compare(a.old, a.new, a.same_root)
 
 
 if __name__ == "__main__":

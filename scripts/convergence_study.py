@@ -1,23 +1,34 @@
 """Convergence study of the direct ODE: how trajectories and per-cycle metrics move with the tolerance.
 
-Usage: python scripts/convergence_study.py [--cycles 60] [--out docs/convergence.md]
+Usage: python scripts/convergence_study.py [--cycles 60] [--long 150] [--no-write] [--out FILE]
 
 1. First power stroke (0-180 deg): max |e - e_ref| against a reference at rtol 1e-12.
 2. Over the run: the mean and standard deviation of each metric over cycles 11..N and the
    last-cycle value, per tolerance. A tolerance is good enough when tightening it further
    moves the multi-cycle means by much less than their own cycle-to-cycle scatter.
+
+With ``--long N`` instead: the check of the sweep tolerance, means ± standard error
+(std/sqrt(n)) over cycles 11..N at rtol 1e-6, 1e-7, 1e-8 and 1e-10 for both models.
+
+The tables are printed and written into their block of docs/convergence.md
+(``convergence_study`` or ``convergence_long``; scripts/docblock.py) unless ``--no-write``;
+``--out`` also writes them to a file.
 """
 from __future__ import annotations
 
 import argparse
-import platform
-import time
+import sys
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from docblock import write_block  # noqa: E402
 
 from pistones.analysis.backends.ode import simulate, warm_up
 from pistones.models import default_params
 
+LONG_TOLS = [(1e-6, 1e-10), (1e-7, 1e-11), (1e-8, 1e-12), (1e-10, 1e-14)]
 TOLS = [(1e-5, 1e-9), (1e-6, 1e-10), (1e-7, 1e-11), (1e-8, 1e-12), (1e-9, 1e-13), (1e-10, 1e-14)]
 KEYS = ["noi_top", "noi_bottom", "et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "et_ts", "et_ats"]
 
@@ -25,12 +36,42 @@ KEYS = ["noi_top", "noi_bottom", "et_acc_max", "et_acc_min", "eb_acc_max", "eb_a
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cycles", type=int, default=60)
-    ap.add_argument("--out", default=None)
+    ap.add_argument("--long", type=int, metavar="N", help="the sweep-tolerance check over N cycles instead")
+    ap.add_argument("--no-write", action="store_true", help="do not update docs/convergence.md")
+    ap.add_argument("--out", default=None, help="also write the tables to this file")
     args = ap.parse_args()
     warm_up()
-    base = default_params().with_values({"run.cycles": args.cycles})
-    lines = [f"Command: `python scripts/convergence_study.py --cycles {args.cycles}` "
-             f"({platform.processor() or platform.machine()}, {time.strftime('%Y-%m-%d')})", ""]
+    if args.long:
+        lines, name = long_check(args.long), "convergence_long"
+        command = f"python scripts/convergence_study.py --long {args.long}"
+    else:
+        lines, name = study(args.cycles), "convergence_study"
+        command = f"python scripts/convergence_study.py --cycles {args.cycles}"
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    if not args.no_write:
+        write_block("docs/convergence.md", name, "convergence_study.py", command, lines)
+
+
+def long_check(cycles: int) -> list[str]:
+    """Means ± standard error over cycles 11..``cycles`` per model and tolerance (Markdown table)."""
+    base = default_params().with_values({"run.cycles": cycles})
+    lines = ["| model | rtol | " + " | ".join(KEYS) + " |", "|---" * (len(KEYS) + 2) + "|"]
+    for nes in (False, True):
+        for rtol, atol in LONG_TOLS:
+            r = simulate(base.with_values({"solver.rtol": rtol, "solver.atol": atol}), nes=nes, store="none")
+            cm = r.cycle_metrics.isel(cycle=slice(10, None))
+            cells = [f"{cm[k].values.mean():.4g} ± {cm[k].values.std(ddof=1) / np.sqrt(cm[k].size):.2g}" for k in KEYS]
+            lines.append(f"| {'3-DOF' if nes else '2-DOF'} | {rtol:g} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def study(cycles: int) -> list[str]:
+    """The first-power-stroke and per-cycle tables of both models (Markdown)."""
+    base = default_params().with_values({"run.cycles": cycles})
+    lines = []
     for nes in (False, True):
         name = "3-DOF NES (12.5 %, 80, 0.02)" if nes else "2-DOF"
         one = base.with_values({"run.cycles": 1})
@@ -42,7 +83,7 @@ def main():
             h = simulate(one.with_values({"solver.rtol": rtol, "solver.atol": atol}), nes=nes, store="all").history
             lines.append(f"| {rtol:g} | {atol:g} | {np.abs(h['e_t'].values[w] - ref['e_t'].values[w]).max():.2e} | "
                          f"{np.abs(h['e_b'].values[w] - ref['e_b'].values[w]).max():.2e} |")
-        lines += ["", f"### {name}: per-cycle metrics over cycles 11-{args.cycles} (mean ± std) and wall time", "",
+        lines += ["", f"### {name}: per-cycle metrics over cycles 11-{cycles} (mean ± std) and wall time", "",
                   "| rtol | " + " | ".join(KEYS) + " | steps | solve (s) |", "|---" * (len(KEYS) + 3) + "|"]
         for rtol, atol in TOLS:
             r = simulate(base.with_values({"solver.rtol": rtol, "solver.atol": atol}), nes=nes, store="none")
@@ -53,11 +94,7 @@ def main():
                 cells.append(f"{v.mean():.4g} ± {v.std(ddof=1):.2g}")
             lines.append(f"| {rtol:g} | " + " | ".join(cells) + f" | {r.stats['steps']} | {r.solve_s:.2f} |")
         lines.append("")
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        from pathlib import Path
-        Path(args.out).write_text(text + "\n")
+    return lines
 
 
 if __name__ == "__main__":

@@ -17,7 +17,8 @@ Usage::
                                        [--pop-size 21] [--workers 2]
 
 Writes per mass ratio ``DIR/eps<E>/`` (sweep.nc, selection.json, pareto.csv, report.md,
-figures/) and ``DIR/comparison.json`` / ``comparison.md`` (also printed).
+figures/) and ``DIR/comparison.json`` / ``comparison.md`` (also printed), and the tables into
+the ``optimise_vs_grid`` block of docs/optimise.md (scripts/docblock.py) unless ``--no-write``.
 """
 from __future__ import annotations
 
@@ -27,6 +28,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from pistones.analysis import save_figure, write_json, write_text
 from pistones.analysis.study import (OBJECTIVES, DesignEvaluator, Grid, SweepSpec, design_space, dominates,
@@ -151,6 +154,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--pop-size", type=int, default=21)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--no-write", action="store_true", help="do not update docs/optimise.md")
     args = ap.parse_args(argv)
     params = default_params()
     if args.cycles:
@@ -163,6 +167,11 @@ def main(argv=None) -> int:
         text = _markdown(results, params.run.cycles, params.run.stat_cycles, args.seed)
         write_text(args.out / "comparison.md", text)
     print(text, end="")
+    if not args.no_write:
+        from docblock import write_block
+
+        command = " ".join(["python scripts/optimise_vs_grid.py", *(argv if argv is not None else sys.argv[1:])])
+        write_block("docs/optimise.md", "optimise_vs_grid", "optimise_vs_grid.py", command, text.splitlines()[2:])
     return 0
 
 

@@ -4,7 +4,7 @@ A path is a token that starts with one of the repository's top-level folders (``
 ``analysis/``, ``nnm/``, ``scripts/``, ``tests/``, ``docs/``, ``examples/``), e.g.
 ``analysis/backends/ode/run.py`` or ``docs/model.md``. A dotted tail after a module path
 names an attribute (``models/kinematics.slider_crank``): the module must exist and define it.
-Glob patterns (``*``) and placeholders (``{...}``) are skipped.
+Glob patterns (``*``) and placeholders (``{...}``, an upper-case part such as ``DIR``) are skipped.
 """
 from __future__ import annotations
 
@@ -67,8 +67,9 @@ def missing_paths() -> list[str]:
         for i, line in _lines(f):
             for m in PATH.finditer(line):
                 token = m.group(1).rstrip(".")
-                if "*" in line[m.start():m.end() + 1] or "{" in token:
-                    continue
+                if "*" in line[m.start():m.end() + 1] or "{" in token \
+                        or any(part.split(".")[0].isupper() for part in token.split("/")):
+                    continue                                   # a pattern or a placeholder (DIR, SCRIPT)
                 if not _exists(token):
                     bad.append(f"{f.relative_to(ROOT)}:{i}: {token}")
     return bad
