@@ -113,6 +113,27 @@ def solve_pin_frame(b1, b2, b3, cg, sg, tphi, P):
 
 
 @numba.njit(cache=True, inline="always")
+def pin_frame_rhs(sum_f, m_contact, f_rod, G, beta, gamma_rate, sg, cg, torque, tphi, P):
+    """Right-hand sides ``(b1, b2, b3)`` of the 3-DOF rows (module docstring), for :func:`solve_pin_frame`.
+
+    ``sum_f`` (N) and ``m_contact`` (N m) are the skirt's lateral load and moment about the
+    pin, ``f_rod`` the rod's axial force less the inertia terms (N: ``F_G`` less the film's
+    axial friction), ``G = g + x_pin''`` (m/s^2), ``beta`` (rad), ``gamma_rate`` (rad/s),
+    ``sg``/``cg`` the pendulum angle's sine and cosine, ``torque`` the torsion torque on the
+    piston (N m), ``tphi`` the rod angle's tangent. Written once: the direct ODE's kernel and
+    the NNM piston system (engine stopped, ``tphi = 0``, ``G = g``) assemble their rows with it.
+    """
+    m = P[I_MPIS] + P[I_MPIN]
+    mab = P[I_MPIS] * (P[I_A] - P[I_B])
+    mt, lt = P[I_MT], P[I_LT]
+    vg = gamma_rate
+    b1 = sum_f + (f_rod + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
+    b2 = m_contact + mab * G * beta + torque
+    b3 = -torque - mt * lt * G * sg
+    return b1, b2, b3
+
+
+@numba.njit(cache=True, inline="always")
 def _drive(t, P, th0, step, ptab, dptab, offset_deg):
     """Crank kinematics and gas force at ``t``: ``x_pin'``, ``x_pin''``, ``tan phi``, pressure, ``F_G``."""
     omega = P[I_OMEGA]
@@ -153,9 +174,7 @@ def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
         torque = _torsion(gm - beta, vg - betad, P[I_KT], P[I_CT])
         sg = math.sin(gm)
         cg = math.cos(gm)
-        b1 = sum_f + (FR + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
-        b2 = m_contact + mab * G * beta + torque
-        b3 = -torque - mt * lt * G * sg
+        b1, b2, b3 = pin_frame_rhs(sum_f, m_contact, FR, G, beta, vg, sg, cg, torque, tphi, P)
         epdd, betadd, gdd = solve_pin_frame(b1, b2, b3, cg, sg, tphi, P)
     else:
         sg = 0.0

@@ -38,7 +38,7 @@ from numba import njit
 
 from pistones.models.energy import model_energy
 from pistones.models.equations import (I_A, I_B, I_G, I_INV_LS, I_KT, I_LS, I_LT, I_MPIS, I_MT, N_PARAM, pack_params,
-                                       solve_pin_frame)
+                                       pin_frame_rhs, solve_pin_frame)
 from pistones.models.laws import rebind, torsion_torque, torsion_torque_derivatives
 from pistones.models.params import Params
 from pistones.models.skirt import contact_resultants, corner_from_pin
@@ -151,9 +151,8 @@ def _piston_acceleration(q, v, c):
     sg, cg = math.sin(gm), math.cos(gm)
     # the liner springs as the corner forces of the top (A) and bottom (C) contacts
     sum_f, m_liner = _resultants(kl * et, 0.0, kl * eb, 0.0, ls, a_)
-    b1 = sum_f - mtl * sg * vg * vg
-    b2 = m_liner + mab * grav * beta + torque
-    b3 = -torque - mtl * grav * sg
+    # the kernel's rows with the engine stopped: no rod force, tan(phi) = 0, G = g
+    b1, b2, b3 = pin_frame_rhs(sum_f, m_liner, 0.0, grav, beta, vg, sg, cg, torque, 0.0, c)
     epdd, betadd, gdd = solve_pin_frame(b1, b2, b3, cg, sg, 0.0, c)
     acc = np.empty(3)
     acc[0], acc[1] = _corner(epdd, betadd, ls, a_)
