@@ -37,8 +37,8 @@ import numpy as np
 from numba import njit
 
 from pistones.models.energy import model_energy
-from pistones.models.equations import (I_A, I_B, I_G, I_INV_LS, I_KT, I_LS, I_LT, I_MPIS, I_MT, N_PARAM, pack_params,
-                                       pin_frame_rhs, solve_pin_frame)
+from pistones.models.equations import (I_A, I_B, I_G, I_INV_LS, I_IPIS, I_KT, I_LS, I_LT, I_MPIN, I_MPIS, I_MT,
+                                       N_PARAM, pack_params, pin_frame_rhs, solve_pin_frame)
 from pistones.models.laws import rebind, torsion_torque, torsion_torque_derivatives
 from pistones.models.params import Params
 from pistones.models.skirt import contact_resultants, corner_from_pin
@@ -69,10 +69,14 @@ _resultants = njit(cache=True, inline="always")(contact_resultants)
 _corner = njit(cache=True, inline="always")(corner_from_pin)
 
 
+#: index of the liner stiffness k_L, appended to the kernel's packed parameters in ``PistonNES.constants``
+I_KL = N_PARAM
+
+
 @njit(cache=True)
 def _jacobian(c):
     """``J = d(e_p, beta, gamma)/d(e_t, e_b, gamma)`` (docs/model.md s.1)."""
-    ls, a_ = c[0], c[1]
+    ls, a_ = c[I_LS], c[I_A]
     J = np.zeros((3, 3)); J[0, 0] = 1.0 - a_/ls; J[0, 1] = a_/ls; J[1, 0] = 1/ls; J[1, 1] = -1/ls; J[2, 2] = 1.0
     return J
 
@@ -80,7 +84,8 @@ def _jacobian(c):
 @njit(cache=True)
 def _mass(q, c):
     """``M(q) = J^T M_p(gamma) J`` (kg, kg m, kg m^2) of the module docstring."""
-    m, mt, lt, cp, ip = c[2], c[3], c[4], c[5], c[6]
+    m, mt, lt, ip = c[I_MPIS] + c[I_MPIN], c[I_MT], c[I_LT], c[I_IPIS]
+    cp = c[I_MPIS] * (c[I_A] - c[I_B])
     J = _jacobian(c)
     cg = math.cos(q[2])
     mp = np.zeros((3, 3)); mp[0, 0] = m+mt; mp[0, 1] = cp; mp[1, 0] = cp; mp[0, 2] = -mt*lt*cg; mp[2, 0] = -mt*lt*cg
@@ -91,7 +96,8 @@ def _mass(q, c):
 @njit(cache=True)
 def _internal(q, c):
     """Internal force ``f = dV/dq`` and stiffness ``df/dq`` (liner springs, torsion, gravity)."""
-    ls, mt, lt, cp, kt, grav, kl = c[0], c[3], c[4], c[5], c[7], c[8], c[9]
+    ls, mt, lt, kt, grav, kl = c[I_LS], c[I_MT], c[I_LT], c[I_KT], c[I_G], c[I_KL]
+    cp = c[I_MPIS] * (c[I_A] - c[I_B])
     beta = (q[0]-q[1])/ls
     torque, dtorque, _ = _torsion_d(q[2] - beta, 0.0, kt, 0.0)    # the spring's torque on the piston
     mgl = mt*grav*lt
@@ -113,7 +119,7 @@ def _internal(q, c):
 @njit(cache=True)
 def _inertial(q, v, c):
     """Centripetal force ``h = J^T (m_t L_t sin(gamma) gamma'^2, 0, 0)`` with ``dh/dq``, ``dh/dv``."""
-    mt, lt = c[3], c[4]
+    mt, lt = c[I_MT], c[I_LT]
     J = _jacobian(c)
     sg, cg = math.sin(q[2]), math.cos(q[2])
     gd = v[2]
@@ -123,10 +129,6 @@ def _inertial(q, v, c):
         dh_dq[i, 2] = J[0, i]*mt*lt*cg*gd*gd
         dh_dv[i, 2] = J[0, i]*2.0*mt*lt*sg*gd
     return h, dh_dq, dh_dv
-
-
-#: index of the liner stiffness k_L, appended to the kernel's packed parameters in ``PistonNES.constants``
-I_KL = N_PARAM
 
 
 @njit(cache=True)
@@ -313,15 +315,9 @@ class PistonNES(MechanicalSystem):
     # -- compiled right-hand side ----------------------------------------------------------
     @property
     def constants(self) -> np.ndarray:
-        """``(L_s, a, m, m_t, L_t, m_pis (a-b), I_pis, k_t, g, k_L)`` of :func:`_mass`, :func:`_internal`, :func:`_inertial`."""
-        p = self.params
-        return np.array([p.piston.skirt_length, p.piston.a, p.piston.mass, p.m_t, p.nes.length,
-                         p.piston.m_pis * (p.piston.a - p.piston.b), p.piston.i_pis, p.nes.k_t,
-                         p.engine.gravity, self.liner_stiffness])
-
-    @property
-    def kernel_constants(self) -> np.ndarray:
-        """The kernel's packed parameters (3-DOF, engine stopped) with ``k_L`` appended, for :func:`_piston_acceleration`."""
+        """The one packed parameter vector of every compiled function here: the kernel's
+        (:func:`pistones.models.equations.pack_params`, 3-DOF, engine stopped; ``I_*``) with
+        ``k_L`` appended at ``I_KL``."""
         return np.append(pack_params(self.params, True, engine_stopped=True), self.liner_stiffness)
 
     @property
@@ -332,11 +328,11 @@ class PistonNES(MechanicalSystem):
         pendulum-like mode has ~1900 periods of the kHz liner modes per period, ~6e5
         right-hand-side calls per shot, so the per-call cost decides the run time.
         """
-        return _piston_acceleration, self.kernel_constants
+        return _piston_acceleration, self.constants
 
     def acceleration(self, q, v):
         """``a = -M^-1 (h + f)`` and its Jacobians ``da/dq``, ``da/dv`` from the compiled kernel."""
-        a, da_dq, da_dv = _piston_acceleration(np.asarray(q, float), np.asarray(v, float), self.kernel_constants)
+        a, da_dq, da_dv = _piston_acceleration(np.asarray(q, float), np.asarray(v, float), self.constants)
         return a, da_dq, da_dv
 
     def parameters(self):
