@@ -29,6 +29,7 @@ from pistones.models.film.skirt import (OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OU
                                        skirt_film_loads)
 from pistones.models.kinematics import slider_crank
 from pistones.models.laws import hertz_force, torsion_torque
+from pistones.models.linkage import side_force
 from pistones.models.params import Params
 from pistones.models.pressure import hermite_scalar
 from pistones.models.skirt import contact_resultants, corner_from_pin
@@ -40,6 +41,7 @@ _hermite = numba.njit(cache=True, inline="always")(hermite_scalar)
 
 _resultants = numba.njit(cache=True, inline="always")(contact_resultants)
 _corner = numba.njit(cache=True, inline="always")(corner_from_pin)
+_side_force = numba.njit(cache=True, inline="always")(side_force)
 
 RAD2DEG = 180.0 / math.pi
 
@@ -111,6 +113,27 @@ def solve_pin_frame(b1, b2, b3, cg, sg, tphi, P):
 
 
 @numba.njit(cache=True, inline="always")
+def pin_frame_rhs(sum_f, m_contact, f_rod, G, beta, gamma_rate, sg, cg, torque, tphi, P):
+    """Right-hand sides ``(b1, b2, b3)`` of the 3-DOF rows (module docstring), for :func:`solve_pin_frame`.
+
+    ``sum_f`` (N) and ``m_contact`` (N m) are the skirt's lateral load and moment about the
+    pin, ``f_rod`` the rod's axial force less the inertia terms (N: ``F_G`` less the film's
+    axial friction), ``G = g + x_pin''`` (m/s^2), ``beta`` (rad), ``gamma_rate`` (rad/s),
+    ``sg``/``cg`` the pendulum angle's sine and cosine, ``torque`` the torsion torque on the
+    piston (N m), ``tphi`` the rod angle's tangent. Written once: the direct ODE's kernel and
+    the NNM piston system (engine stopped, ``tphi = 0``, ``G = g``) assemble their rows with it.
+    """
+    m = P[I_MPIS] + P[I_MPIN]
+    mab = P[I_MPIS] * (P[I_A] - P[I_B])
+    mt, lt = P[I_MT], P[I_LT]
+    vg = gamma_rate
+    b1 = sum_f + (f_rod + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
+    b2 = m_contact + mab * G * beta + torque
+    b3 = -torque - mt * lt * G * sg
+    return b1, b2, b3
+
+
+@numba.njit(cache=True, inline="always")
 def _drive(t, P, th0, step, ptab, dptab, offset_deg):
     """Crank kinematics and gas force at ``t``: ``x_pin'``, ``x_pin''``, ``tan phi``, pressure, ``F_G``."""
     omega = P[I_OMEGA]
@@ -143,15 +166,15 @@ def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
     mt, lt = P[I_MT], P[I_LT]
     # the rod's axial force less the inertia terms (f_axial = 0.0 leaves F_G's bits unchanged)
     FR = FG - f_axial
+    # the accelerations: the side force with the pendulum at rest relative to the pin, plus the
+    # swing's gamma'^2 part (its gamma'' part is the a13 entry); models/linkage.py has it whole
     # rows: [a11 a12 a13; a21 a22 0; a31 0 a33] [e_p'' beta'' gamma''] = [b1 b2 b3],
     # a12 = a21 = m_pis (a-b), a22 = I_pis; eliminate beta'' and gamma'' into the first row
     if P[I_NES] > 0.0:
         torque = _torsion(gm - beta, vg - betad, P[I_KT], P[I_CT])
         sg = math.sin(gm)
         cg = math.cos(gm)
-        b1 = sum_f + (FR + (m + mt) * G + mt * lt * cg * vg * vg) * tphi - mt * lt * sg * vg * vg
-        b2 = m_contact + mab * G * beta + torque
-        b3 = -torque - mt * lt * G * sg
+        b1, b2, b3 = pin_frame_rhs(sum_f, m_contact, FR, G, beta, vg, sg, cg, torque, tphi, P)
         epdd, betadd, gdd = solve_pin_frame(b1, b2, b3, cg, sg, tphi, P)
     else:
         sg = 0.0
@@ -163,7 +186,7 @@ def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
         gdd = 0.0
     out[0], out[1] = _corner(epdd, betadd, ls, a)
     out[2] = gdd
-    out[8] = (FR + (m + mt) * G + mt * lt * (sg * gdd + cg * vg * vg)) * tphi
+    out[8] = _side_force(FG, f_axial, m + mt, G, mt, lt, sg, cg, vg, gdd, tphi)
 
 
 @numba.njit(cache=True)

@@ -2,6 +2,11 @@
 
     python scripts/check_unchanged.py run DIR          # run the command set into DIR
     python scripts/check_unchanged.py compare OLD NEW  # identical apart from code version and timings
+    python scripts/check_unchanged.py compare OLD NEW --same-root SRC_A --same-root SRC_B
+
+``--same-root`` names directories whose paths count as equal in the outputs (two source trees
+that each ran one side, e.g. a copy of the old commit on PYTHONPATH: the model script's path
+is recorded).
 
 Every JSON, CSV, text and NetCDF output must be identical, except the code-version hash
 (which changes whenever a source moves) and wall-clock timings. Figures are not compared.
@@ -25,6 +30,14 @@ COMMANDS = {
     "select": ["select", "--results", "{out}/sweep", "--no-plots", "--holdout", "0"],
     "friction": ["friction", "--cycles", "3", "--designs", "12.5:80:0.02"],
     "nnm": ["nnm", "--system", "duffing", "--max-steps", "10"],
+    "nnm_piston": ["nnm", "--system", "piston", "--max-steps", "6"],
+    "sim_wet": ["simulate", "--backend", "ode", "--nes", "--cycles", "2", "--no-plots",
+                "--set", "contact.model=reynolds"],
+    "sim_exudyn_2dof": ["simulate", "--backend", "exudyn", "--cycles", "2", "--no-plots"],
+    "sim_exudyn_minimal": ["simulate", "--backend", "exudyn", "--formulation", "minimal", "--nes",
+                           "--cycles", "2", "--no-plots"],
+    "sim_exudyn_rigid": ["simulate", "--backend", "exudyn", "--rod", "rigid", "--cycles", "2",
+                         "--no-plots"],
     "optimise": ["optimise", "--budget", "8", "--pop-size", "4", "--cycles", "3", "--eval-cycles", "2",
                  "--workers", "1", "--no-plots", "--no-paper", "--quiet"],
 }
@@ -88,8 +101,9 @@ def _same(a: Path, b: Path) -> str | None:
     return None if ta == tb else "text differs"
 
 
-def compare(old: Path, new: Path) -> int:
-    ROOTS[:] = [str(old.resolve()), str(new.resolve()), str(old), str(new)]
+def compare(old: Path, new: Path, same_roots=()) -> int:
+    roots = {str(old.resolve()), str(new.resolve()), str(old), str(new), *map(str, same_roots)}
+    ROOTS[:] = sorted(roots, key=len, reverse=True)    # a root that prefixes another is replaced last
     # run files are named by their input hash, which includes the code version: compare them
     # by content through sweep.nc / selection outputs instead
     skip = re.compile(r"(/runs/|/histories/|/evaluations/|\.lock$|\.log$)")
@@ -116,11 +130,13 @@ def main() -> int:
     c = sub.add_parser("compare")
     c.add_argument("old", type=Path)
     c.add_argument("new", type=Path)
+    c.add_argument("--same-root", type=Path, action="append", default=[],
+                   help="a directory whose paths count as equal on both sides (repeatable)")
     a = ap.parse_args()
     if a.what == "run":
         run(a.out)
         return 0
-    return compare(a.old, a.new)
+    return compare(a.old, a.new, a.same_root)
 
 
 if __name__ == "__main__":

@@ -19,8 +19,8 @@ def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = 
     run : bool, default True
         Add ``--rpm``, ``--cycles`` and ``--pressure-trace``.
     implies_nes : bool, default False
-        The command runs the 3-DOF model when any of ``--mass-ratio/--kt/--ct`` is given,
-        even without ``--nes``; their help says so.
+        The command runs the 3-DOF model when any of ``--mass-ratio/--kt/--ct`` or a ``--set
+        nes.*`` is given, even without ``--nes``; their help says so (:func:`nes_asked`).
     """
     g = p.add_argument_group("parameters")
     g.add_argument("--params", metavar="FILE", help="TOML parameter file merged over the default set crf450-estimate")
@@ -32,7 +32,8 @@ def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = 
         g.add_argument("--pressure-trace", metavar="CSV",
                        help="measured cylinder pressure (crank angle deg, pressure Pa, 0-720 deg) instead of the Wiebe model")
     if nes:
-        g.add_argument("--nes", action="store_true", help="the 3-DOF piston + pendulum NES model")
+        implied = " (implied by --mass-ratio/--kt/--ct or any --set nes.KEY=VALUE)" if implies_nes else ""
+        g.add_argument("--nes", action="store_true", help=f"the 3-DOF piston + pendulum NES model{implied}")
         also = "; giving it runs the 3-DOF NES model, as --nes does" if implies_nes else ""
         g.add_argument("--mass-ratio", type=float, metavar="E",
                        help=f"NES mass ratio epsilon in %% (default: nes.mass_ratio){also}")
@@ -72,6 +73,18 @@ def given_values(args) -> tuple[dict, dict, dict]:
     return sets, over, named
 
 
+def nes_asked(args) -> list[str]:
+    """The options that ask for the 3-DOF NES model, as typed: ``--nes``, ``--mass-ratio``,
+    ``--kt``, ``--ct`` and any ``--set nes.KEY=VALUE`` (an NES parameter implies the NES,
+    as ``--kt`` does). Empty: the 2-DOF model."""
+    asked = ["--nes"] if getattr(args, "nes", False) else []
+    asked += [f"{opt} {getattr(args, attr)}" for attr, opt in (("mass_ratio", "--mass-ratio"), ("kt", "--kt"),
+                                                                ("ct", "--ct")) if getattr(args, attr, None) is not None]
+    asked += [f"--set {item.strip()}" for item in getattr(args, "set", []) or []
+              if item.strip().startswith("nes.")]
+    return asked
+
+
 def params_from_args(args, *, statistics: bool = True) -> Params:
     """Build the validated parameter set from the shared options (ParameterError on bad input).
 
@@ -91,7 +104,7 @@ def params_from_args(args, *, statistics: bool = True) -> Params:
         return params
     explicit = "run.stat_cycles" in over
     if explicit and params.run.stat_cycles > params.run.cycles:
-        from pistones.analysis.cli.main import UsageError
+        from pistones.analysis.errors import UsageError
 
         raise UsageError(f"{named['run.stat_cycles']} exceeds {_cycles_named(params, named)}: the statistics "
                          "cannot cover more cycles than are run")
@@ -110,7 +123,7 @@ def require_eval_cycles(args, params: Params, what: str, n: int = 2) -> None:
     run length whose last half the short-run rule evaluates (``--cycles 2 leaves 1 evaluated
     cycle``).
     """
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     k = params.run.stat_cycles
     if k >= n:
@@ -191,7 +204,7 @@ def check_scheduler_reachable(address: str | None) -> None:
     import re
     import socket
 
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.guards import check_scheduler
 
     check_scheduler(address)                      # the syntax: tcp://HOST:PORT
@@ -224,7 +237,7 @@ def prepare_out_dir(out, option: str = "--out") -> Path:
     import os
     import tempfile
 
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -255,7 +268,7 @@ def write_json(path: Path, doc) -> None:
 
 def load_run_params(args):
     """The shared options' parameter set (a run shorter than ``run.stat_cycles`` evaluates its last half)."""
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     if getattr(args, "cycles", None) is not None and args.cycles < 1:
         raise UsageError(f"--cycles {args.cycles}: must be >= 1")

@@ -14,6 +14,7 @@ import numpy as np
 from pistones.models.params import Params
 
 from pistones.analysis.io import write_text
+from pistones.analysis.study import paper as paper_tables
 from pistones.analysis.plots.labels import metric_label
 from pistones.analysis.metrics.improvements import MIN_EFFECT
 from pistones.analysis.report.captions import caption_for
@@ -22,10 +23,6 @@ from pistones.analysis.study.spring_check import spring_text
 from pistones.analysis.report.document import (Cell, Details, Figure, Gallery, Markdown, Report, Table, figures_in,
                                                parameter_table, read_json)
 
-PAPER_T1 = {5: (20, 0.005), 7.5: (80, 0.01), 10: (105, 0.01), 12.5: (80, 0.02), 15: None, 17.5: (40, 0.025),
-            20: (60, 0.035)}
-PAPER_T2 = {5: (8.11, 7.69, 3.94), 7.5: (8.98, 17.42, 6.15), 10: (9.14, 21.55, 5.57), 12.5: (13.60, 34.03, 11.20),
-            17.5: (11.89, 33.80, 8.29), 20: (14.77, 37.94, 13.50)}
 GROUPS = (("severity", "severity"), ("noi", "NoI"), ("et", "ET"))
 
 #: figures shown on the main page per stage (file stems, in this order); the rest are folded
@@ -43,26 +40,10 @@ KEY_FIGURES = {
 # --------------------------------------------------------------------------- numbers from the stages
 
 def _verification(params: Params) -> list[list]:
-    """Quick live checks (seconds): energy conservation through impacts, gas-model peak."""
-    from pistones.analysis.backends.ode.run import free_response, pressure_table
-    from pistones.models.energy import model_energy
+    """The quick live checks of :mod:`pistones.analysis.validation.quick`, their verdicts as cells."""
+    from pistones.analysis.validation.quick import quick_checks
 
-    rows = []
-    p = params.with_values({"engine.gravity": 0.0, "contact.zeta": 0.0, "nes.c_t": 0.0})
-    for nes in (False, True):
-        ds = free_response(p, nes=nes, y0=[0, 5e-6, 0.3 if nes else 0, 0.08, -0.05, 2.0 if nes else 0],
-                           t_end=0.05, grid_dt=2e-6, rtol=1e-12, atol=1e-16)
-        ke, pe = model_energy(ds["e_t"].values, ds["e_b"].values, ds["gamma"].values, ds["e_t_dot"].values,
-                              ds["e_b_dot"].values, ds["gamma_dot"].values, p, nes=nes, gravity=False)
-        e = ke + pe
-        drift = float(np.max(np.abs(e - e[0])) / e[0])
-        rows.append([f"energy drift, free undamped {'3-DOF' if nes else '2-DOF'} run through impacts, 0.05 s",
-                     f"{drift:.1e}", "≤ 1e-8", _verdict_cell("pass" if drift <= 1e-8 else "FAIL")])
-    pk, ang = pressure_table(params).peak()
-    ok = abs(pk / 1e5 - 58.7) < 0.5 and abs(ang - 11) < 1.5
-    rows.append(["Wiebe peak pressure (docs/model.md s.2: ~58.7 bar near 11 deg)", f"{pk / 1e5:.2f} bar at {ang:.2f} deg",
-                 "±0.5 bar, ±1.5 deg", _verdict_cell("pass" if ok else "differs (parameters changed)")])
-    return rows
+    return [[*row[:-1], _verdict_cell(row[-1])] for row in quick_checks(params)]
 
 
 def _verdict_cell(text: str) -> Cell:
@@ -340,9 +321,9 @@ def _optima_table(out: Path, sel: dict, grid) -> tuple[Table | None, list[str]]:
         if edge or edge_last:
             edges.append(f"{eps:g} %")
         imp = om.get("improvements") or {}
-        paper = PAPER_T1.get(eps, "absent")
-        pp = "–" if paper == "absent" else ("NA" if paper is None else f"{paper[0]}, {paper[1]}")
-        t2 = PAPER_T2.get(eps)
+        paper = paper_tables.TABLE1.get(eps, "absent")
+        pp = "–" if paper == "absent" else ("NA" if paper is None else f"{paper[0]:g}, {paper[1]:g}")
+        t2 = paper_tables.TABLE2.get(eps)
         last = "NA" if o.get("na") else f"{o.get('k_t'):g}, {o.get('c_t'):g}" + (f" ({edge_last})" if edge_last else "")
         rows.append([f"{eps:g}", "NA" if om.get("na") else f"{om.get('k_t'):g}, {om.get('c_t'):g}",
                      Cell(edge, "warn") if edge else ("–" if om.get("na") else "inside"),
@@ -565,7 +546,7 @@ def _sensitivity_text(sens: dict | None) -> str:
 def _is_paper_design(e: dict) -> bool:
     """A friction entry whose design is the paper's Table 1 optimum of its mass ratio (by value:
     the entry's ``source`` names whichever request ran the design first)."""
-    p = PAPER_T1.get(e.get("mass_ratio"))
+    p = paper_tables.TABLE1.get(e.get("mass_ratio"))
     return bool(p) and abs(e.get("k_t", -1) - p[0]) < 1e-9 and abs(e.get("c_t", -1) - p[1]) < 1e-12
 
 

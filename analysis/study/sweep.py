@@ -65,9 +65,6 @@ METRICS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "n
 
 BACKENDS = ("ode", "exudyn")
 
-#: designs whose history the later figures need (the paper's Table 1 optima, docs/model.md s.10)
-PAPER_OPTIMA = ((5.0, 20.0, 0.005), (7.5, 80.0, 0.01), (10.0, 105.0, 0.01), (12.5, 80.0, 0.02),
-                (17.5, 40.0, 0.025), (20.0, 60.0, 0.035))
 
 
 # --------------------------------------------------------------------------- the grid
@@ -730,7 +727,7 @@ def _model_script_attrs(spec: SweepSpec) -> dict:
     attrs = {"model_script_sha256": file_sha256(spec.model)}
     try:
         from pistones.analysis.backends.exudyn.run import build_system
-        from pistones.analysis.backends.ode.run import pressure_table
+        from pistones.models.pressure import pressure_table
 
         sc, mbs, model = build_system(spec.params, nes=True, table=pressure_table(spec.params, spec.pressure),
                                       model_script=spec.model)

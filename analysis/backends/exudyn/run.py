@@ -191,7 +191,7 @@ def _sensors(mbs, model):
 def model_has_pendulum(params: Params, model_script, table=None) -> bool:
     """Whether ``model_script`` builds a pendulum (its kind), found by building it without solving."""
     if table is None:
-        from pistones.analysis.backends.ode.run import pressure_table
+        from pistones.models.pressure import pressure_table
 
         table = pressure_table(params)
     sc, mbs, model = build_system(params, nes=True, table=table, model_script=model_script)
@@ -291,7 +291,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     """
     import exudyn as exu
 
-    from pistones.analysis.backends.ode.run import add_power_loss, cycle_masks, pressure_table
+    from pistones.analysis.backends.ode.run import add_power_loss, cycle_masks
+    from pistones.models.pressure import pressure_table
     from pistones.analysis.metrics.objectives import cycle_metrics_from_history, pendulum_metrics_from_history
 
     wet = params.contact.model == "reynolds"
@@ -347,7 +348,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         newton_rtol = newton_tolerance(out_deg / k)
         if model.crank.side_load is None:
             # the rod linkages' side force is a Lagrange multiplier, which converges more
-            # slowly than the motion: at 1e-5 it is off by ~3.5 N (tests/test_exudyn_rod.py)
+            # slowly than the motion: at 1e-5 it is off by ~3.5 N (tests/analysis/backends/test_exudyn_rod.py)
             newton_rtol = min(newton_rtol, NEWTON_RTOL_ROD)
         ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho,
                                  newton_rtol=newton_rtol)
@@ -457,12 +458,10 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
     ap, abeta = cols["a"][:, 2], cols["a"][:, 3]
     top, bottom = model.piston.top, model.piston.bottom
     sb, cb = np.sin(beta), np.cos(beta)
+    from pistones.models.skirt import corner_motion
 
-    def corner(h):
-        return (ep + h * sb, vp + h * cb * vbeta, ap + h * (cb * abeta - sb * vbeta**2))
-
-    e_t, e_t_dot, e_t_ddot = corner(top)
-    e_b, e_b_dot, e_b_ddot = corner(bottom)
+    e_t, e_t_dot, e_t_ddot = corner_motion(ep, vp, ap, sb, cb, vbeta, abeta, top)
+    e_b, e_b_dot, e_b_ddot = corner_motion(ep, vp, ap, sb, cb, vbeta, abeta, bottom)
     zero = np.zeros(m)
     if "gq" in cols:
         gamma, gamma_dot, gamma_ddot = cols["gq"][:, 3], cols["gv"][:, 3], cols["ga"][:, 3]
@@ -500,7 +499,8 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
             forces[f"f_{key}"] = contact.side * cols[f"f_{key}"][:, 2]
         elif contact is not None:
             h = contact.height
-            forces[f"f_{key}"] = contact.force_from_motion(ep + h * sb, vp + h * cb * vbeta)
+            e_c, e_c_dot, _ = corner_motion(ep, vp, ap, sb, cb, vbeta, abeta, contact.height)
+            forces[f"f_{key}"] = contact.force_from_motion(e_c, e_c_dot)
         else:
             forces[f"f_{key}"] = zero
     film_values = {}

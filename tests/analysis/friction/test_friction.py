@@ -1,4 +1,4 @@
-"""Tests of the skirt friction and power-loss model (analysis/friction.py, docs/model.md s.6).
+"""Tests of the skirt friction and power-loss model (models/friction.py, docs/model.md s.6).
 
 Reference numbers marked "hand" were worked out from the docs/model.md formulas with the default
 parameter set, independently of the module (by logarithms for the film thickness).
@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import quad
 
 from pistones.models import default_params
-from pistones.analysis.friction.model import (HYDRODYNAMIC, MIXED, film_thickness, friction_losses,
+from pistones.models.friction import (HYDRODYNAMIC, MIXED, film_thickness, friction_losses,
                                         gt_f2, gt_f52, gt_integral, hertz_area)
 
 P = default_params()
@@ -230,7 +230,7 @@ def test_negative_round_off_forces_are_clipped_and_shapes_checked():
 
 
 # ----------------------------------------------------------------- commands: parsing and comparison
-from pistones.analysis.cli.main import UsageError, main  # noqa: E402
+from pistones.analysis.errors import UsageError, main  # noqa: E402
 from pistones.models import ParameterError  # noqa: E402
 from pistones.analysis.cli import friction as fcmd  # noqa: E402
 from pistones.analysis.cli import speeds as scmd  # noqa: E402
@@ -239,7 +239,7 @@ from pistones.analysis.cli import speeds as scmd  # noqa: E402
 def test_parse_designs_and_rpm():
     d = fcmd.parse_designs("12.5:80:0.02, 20:60:0.035")
     assert [x.key for x in d] == [(12.5, 80.0, 0.02), (20.0, 60.0, 0.035)]
-    assert len(fcmd.parse_designs(fcmd.PAPER_TABLE1)) == 6          # Table 1 without the NA at 15 %
+    assert len(fcmd.parse_designs(fcmd.TABLE1_DESIGNS)) == 6          # Table 1 without the NA at 15 %
     for bad in ("12.5:80", "a:b:c", "1:2:nan"):
         with pytest.raises(ParameterError):          # the library's bad-input error (exit 2 in the CLI)
             fcmd.parse_designs(bad)
@@ -340,7 +340,7 @@ def test_friction_command_end_to_end(tmp_path):
 
     import xarray as xr
 
-    from pistones.analysis.friction.model import friction_from_history
+    from pistones.models.friction import friction_from_history
     from pistones.analysis.backends.ode.run import simulate
 
     out = tmp_path / "fr"
