@@ -27,10 +27,10 @@ from typing import Any
 
 from pistones.analysis.metrics.improvements import MIN_EFFECT, is_deterministic
 from pistones.analysis.report.document import read_json
+from pistones.analysis.study.paper import OPTIMA
 
-#: docs/model.md s.10, the paper's Table 1: epsilon (%) -> (k_t, c_t)
-PAPER_DESIGNS = {5.0: (20.0, 0.005), 7.5: (80.0, 0.01), 10.0: (105.0, 0.01), 12.5: (80.0, 0.02),
-                 17.5: (40.0, 0.025), 20.0: (60.0, 0.035)}
+#: the paper's Table 1 designs, epsilon (%) -> (k_t, c_t) (the NA row left out)
+PAPER_DESIGNS = {eps: (k_t, c_t) for eps, k_t, c_t in OPTIMA}
 GROUP_NAMES = {"severity": "severity", "noi": "NoI", "et": "ET"}
 
 
