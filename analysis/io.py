@@ -20,8 +20,10 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     :class:`~pistones.analysis.guards.WriteFault` with no temp file left.
     """
     from .guards import write_fault
+    from .outputs import guard_write
 
     path = Path(path)
+    guard_write(path)            # inside the real output folder, and its lock held (issue 27)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-{os.getpid()}-", dir=path.parent)

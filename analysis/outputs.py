@@ -12,6 +12,12 @@ and searches reuse it. A command that ends with an exception deletes nothing; it
 manifest is the union of the old one and what it wrote, so the next successful run
 still cleans up.
 
+Nothing outside the output folder is ever written or deleted (issue 27): before each write
+:func:`guard_write` checks that the file's folder, symbolic links resolved, lies inside the
+real output folder (a symlinked sub-folder leading elsewhere is refused, exit status 2), and
+takes the folder's lock (:func:`pistones.analysis.study.lock.ensure_held`); a pruned path is
+resolved the same way and deleted only if it is a regular file (not a link) inside it.
+
 Manifests nest: ``pistones reproduce`` runs other commands into sub-folders, each with its
 own manifest; a written file belongs to the innermost tracked folder holding it.
 """
@@ -64,6 +70,60 @@ def record(path: str | Path) -> None:
             return
 
 
+def _inside(real: str, real_root: str) -> bool:
+    return real == real_root or real.startswith(real_root.rstrip(os.sep) + os.sep)
+
+
+def _outermost(path: Path) -> "_Tracker | None":
+    for t in _stack:
+        try:
+            path.relative_to(t.folder)
+        except ValueError:
+            continue
+        return t
+    return None
+
+
+def guard_write(path: str | Path) -> None:
+    """Before writing ``path``: refuse a folder on its way that leads outside the output folder, then lock it.
+
+    ``path`` outside every tracked folder (a library call, no command running) is not
+    checked. Otherwise the nearest existing folder on its way, symbolic links resolved,
+    must lie inside the real output folder of the running command (the outermost tracked
+    one), else :class:`~pistones.analysis.cli.UsageError` (exit status 2) names the link;
+    then the command takes that folder's lock if it does not hold it yet.
+    """
+    path = Path(os.path.abspath(path))
+    t = _outermost(path)
+    if t is None:
+        return
+    real_root = os.path.realpath(t.folder)
+    here = path.parent
+    while not os.path.lexists(here) and here != t.folder and here != here.parent:
+        here = here.parent
+    real = os.path.realpath(here)
+    if not _inside(real, real_root):
+        from pistones.analysis.cli import UsageError
+
+        link = here
+        while link != t.folder and not link.is_symlink() and link != link.parent:
+            link = link.parent
+        raise UsageError(f"refusing to write {str(path)!r}: {str(link)!r} leads outside the output folder "
+                         f"{str(t.folder)!r} (to {real!r}); remove the symbolic link or use another --out")
+    from pistones.analysis.study import lock
+
+    lock.ensure_held(t.folder, f"pistones {t.command}")
+
+
+def _prunable(p: Path, real_root: str) -> bool:
+    """A stale output that may be deleted: a regular file (not a link) whose real path is inside the output folder."""
+    try:
+        return (not p.is_symlink() and p.is_file()
+                and _inside(os.path.realpath(p), real_root))
+    except OSError:
+        return False
+
+
 def _safe_rel(rel: str) -> bool:
     p = Path(rel)
     return not p.is_absolute() and ".." not in p.parts and bool(p.parts) and p.parts[0] not in CACHE_DIRS
@@ -93,11 +153,14 @@ def _finish(t: _Tracker, ok: bool) -> None:
     if not t.written and not old:
         return                                   # nothing written: leave the folder untouched
     if ok:
+        real_root = os.path.realpath(t.folder)
         for rel in old:
             if rel not in t.written:
                 p = t.folder / rel
                 try:
-                    if p.is_file() and not p.is_symlink():
+                    # resolved: a symlinked sub-folder (D/figures -> /shared) must not lead the
+                    # deletion outside the output folder
+                    if _prunable(p, real_root):
                         p.unlink()
                         _remove_empty_parents(p.parent, t.folder)
                 except OSError:
@@ -120,7 +183,10 @@ def _finish(t: _Tracker, ok: bool) -> None:
 
 
 def _remove_empty_parents(d: Path, root: Path) -> None:
+    real_root = os.path.realpath(root)
     while d != root and root in d.parents:
+        if d.is_symlink() or not _inside(os.path.realpath(d), real_root):
+            return
         try:
             os.rmdir(d)
         except OSError:

@@ -9,6 +9,12 @@ avoids the race of deleting a lock file another process has just opened.
 
 Worker processes forked by a sweep inherit the open lock; they die with the sweep
 (``PR_SET_PDEATHSIG``), so the lock never outlives the job.
+
+The lock file is opened with ``O_NOFOLLOW`` and must be a regular file: a symbolic link
+planted at ``DIR/.pistones.lock`` (or a FIFO, a folder) is refused with exit status 2, so
+taking the lock never truncates a file outside the folder (issue 27). Every command that
+writes takes the lock of its output folder before its first write
+(:func:`ensure_held`, called by :mod:`pistones.analysis.outputs`).
 """
 from __future__ import annotations
 
@@ -16,6 +22,7 @@ import fcntl
 import json
 import os
 import socket
+import stat
 import sys
 import time
 from contextlib import contextmanager
@@ -50,7 +57,16 @@ class FolderLock:
         from pistones.analysis.cli import UsageError
 
         self.folder.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            # O_NOFOLLOW: a symbolic link planted here is refused, never followed (and its target
+            # truncated); O_NONBLOCK: a FIFO planted here does not block the open
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC, 0o666)
+        except OSError as exc:
+            why = "is a symbolic link" if os.path.islink(self.path) else f"cannot be opened ({exc.strerror or exc})"
+            raise UsageError(f"lock file {str(self.path)!r} {why}; remove it and rerun") from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            os.close(fd)
+            raise UsageError(f"lock file {str(self.path)!r} is not a regular file; remove it and rerun")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -70,6 +86,7 @@ class FolderLock:
         except OSError:
             pass                     # a full disk: the lock still holds, only its label is missing
         self._fd = fd
+        _ACTIVE.append(self)
         return self
 
     def release(self) -> None:
@@ -83,6 +100,8 @@ class FolderLock:
         fcntl.flock(self._fd, fcntl.LOCK_UN)
         os.close(self._fd)
         self._fd = None
+        if self in _ACTIVE:
+            _ACTIVE.remove(self)
 
     def __enter__(self):
         return self.acquire() if self._fd is None else self
@@ -90,6 +109,27 @@ class FolderLock:
     def __exit__(self, *exc):
         self.release()
         return False
+
+
+#: every lock this process holds now (however taken)
+_ACTIVE: list[FolderLock] = []
+
+
+def is_held(folder: str | Path) -> bool:
+    """Whether this process holds the lock of ``folder`` (compared by real path)."""
+    real = os.path.realpath(folder)
+    return any(os.path.realpath(lk.folder) == real for lk in _ACTIVE)
+
+
+def ensure_held(folder: str | Path, command: str | None = None) -> None:
+    """Take the lock of ``folder`` until the command ends, unless this process holds it already.
+
+    The output tracker calls it before a command's first write into its output folder, so
+    every writing command holds the lock while it writes, whichever command it is; bad input
+    refused before any write creates nothing (not even the lock file).
+    """
+    if not is_held(folder):
+        hold(folder, command)
 
 
 #: locks taken with :func:`hold`, released by the CLI when the command ends
