@@ -94,8 +94,20 @@ def write_netcdf(path: str | Path, ds, **kw) -> Path:
 
     The file is built in memory first and written only if the disk has room for it: h5py
     crashes the process when the disk fills under it (docs/robustness.md).
+
+    Always serialised with dask's synchronous scheduler: under an active
+    ``distributed.Client`` xarray would otherwise guard the in-memory file with a
+    ``distributed.Lock`` named after the buffer, which the scheduler does not know
+    ("Semaphore or Lock ... not known", issue 27): the file is written here, in this process.
     """
-    return atomic_write_bytes(path, ds.to_netcdf(None, engine="h5netcdf", **kw))
+    try:
+        import dask
+    except ImportError:  # pragma: no cover - dask is a dependency
+        data = ds.to_netcdf(None, engine="h5netcdf", **kw)
+    else:
+        with dask.config.set(scheduler="synchronous"):
+            data = ds.to_netcdf(None, engine="h5netcdf", **kw)
+    return atomic_write_bytes(path, data)
 
 
 def save_figure(path: str | Path, fig, dpi: int = 120) -> Path:

@@ -181,12 +181,15 @@ def add_scale_out_args(group, what: str = "the tasks") -> None:
 
 
 def check_scheduler_reachable(address: str | None) -> None:
-    """Refuse a ``--scheduler`` that is malformed or that nothing answers on, before anything is written.
+    """Refuse a ``--scheduler`` that is malformed, that nothing answers on, or that is not a Dask scheduler.
 
     The study code connects only after it has made the output folder's lock, ``runs/`` and
     ``histories/``; a TCP connection opened and closed here first turns a dead address into
-    exit 2 with nothing written (docs/robustness.md). Non-TCP transports (``ucx``, ``inproc``)
-    are left to the dask client.
+    exit 2 with nothing written (docs/robustness.md), and the Dask handshake made here with a
+    bound (:func:`~pistones.analysis.study.sweep.probe_scheduler`) refuses a port where
+    something else listens (an HTTP server, a silent socket) within
+    ``HANDSHAKE_TIMEOUT_S`` seconds. Non-TCP transports (``ucx``, ``inproc``) are left to the
+    dask client.
     """
     import re
     import socket
@@ -205,6 +208,9 @@ def check_scheduler_reachable(address: str | None) -> None:
         socket.create_connection((m.group(2), int(m.group(3))), timeout=10).close()
     except OSError as exc:
         raise UsageError(f"--scheduler {address!r}: cannot connect ({exc.strerror or exc})") from None
+    from pistones.analysis.study.sweep import probe_scheduler
+
+    probe_scheduler(address.strip())
 
 
 def prepare_out_dir(out, option: str = "--out") -> Path:

@@ -695,25 +695,122 @@ def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool)
             raise
 
 
-def _run_dask(todo: Sequence[Task], scheduler: str, runner, done, progress: bool) -> None:
-    from distributed import Client, as_completed as dask_completed
+#: seconds a ``--scheduler`` has to answer the Dask handshake and an identity request
+HANDSHAKE_TIMEOUT_S = 10.0
+
+
+def probe_scheduler(address: str, timeout: float | None = None) -> None:
+    """Refuse (ParameterError, exit 2) an address where no Dask scheduler answers within ``timeout`` s.
+
+    ``distributed.Client(address, timeout=...)`` does not bound the wait on a port that
+    accepts the connection but never answers the Dask handshake (a silent socket, an HTTP
+    server: over 900 s seen, issue 27). So the handshake and an ``identity`` request are made
+    here by hand, each bounded, and the reply must come from a scheduler (not a worker).
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    t = HANDSHAKE_TIMEOUT_S if timeout is None else float(timeout)
+
+    async def probe():
+        comm = await asyncio.wait_for(connect(address, timeout=t), t)
+        try:
+            await asyncio.wait_for(comm.write({"op": "identity", "reply": True}), t)
+            return await asyncio.wait_for(comm.read(), t)
+        finally:
+            comm.abort()
 
     try:
-        client = Client(scheduler, timeout="10s")
-    except OSError as exc:
-        raise ParameterError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+        reply = asyncio.run(asyncio.wait_for(probe(), 2 * t + 1))
+    except (asyncio.TimeoutError, TimeoutError):
+        raise ParameterError(f"--scheduler {address!r}: no Dask scheduler answered within {t:g} s "
+                             f"(something listens there, but not a dask.distributed scheduler)") from None
+    except Exception as exc:
+        why = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+        raise ParameterError(f"--scheduler {address!r}: not a Dask scheduler ({why})") from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
+        raise ParameterError(f"--scheduler {address!r}: answers as {kind!r}, not as a Dask scheduler")
+
+
+class SchedulerLost(RuntimeError):
+    """The Dask scheduler (or its workers) went away mid-sweep: a fault (exit 1); the runs stored so far stay."""
+
+
+def _quiet_distributed():
+    """Silence distributed's loggers (a lost scheduler logs dozens of traceback lines) for the duration."""
+    import logging
+    from contextlib import contextmanager
+
+    @contextmanager
+    def cm():
+        loggers = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+        levels = [lg.level for lg in loggers]
+        for lg in loggers:
+            lg.setLevel(logging.CRITICAL + 1)
+        try:
+            yield
+        finally:
+            for lg, lv in zip(loggers, levels):
+                lg.setLevel(lv)
+    return cm()
+
+
+def _dask_result(fut, scheduler: str, n_done: int, n_todo: int) -> dict:
+    """The record of a finished future; a cancelled or lost one (the scheduler or its workers gone) is a fault.
+
+    A run that cannot be computed comes back as a record, never as an exception, so any
+    error here is the cluster's: :class:`SchedulerLost` (exit 1, one line), the runs
+    stored so far kept for the resume.
+    """
+    import concurrent.futures
+
+    def lost(why: str) -> SchedulerLost:
+        return SchedulerLost(f"dask scheduler {scheduler}: {why}; {n_done} of {n_todo} runs were stored, "
+                             f"rerun the same command (or with --workers instead of --scheduler) to resume")
+
+    if fut.status == "cancelled":
+        raise lost("the connection to the scheduler was lost")
+    if fut.status != "finished":
+        exc = fut.exception()
+        raise lost(f"{type(exc).__name__}: {str(exc)[:200]}")
     try:
-        by_key = {t.key: t for t in todo}
-        futures = client.map(runner, list(todo), key=[f"pistones-run-{t.key}" for t in todo], pure=False)
-        # the cluster's runs in progress are not waited for: the loop stops at the next result
-        with _progress_bar(len(todo), progress) as bar, deferred_interrupts(
-                "stopping at the next finished run; the same command resumes"):
-            for fut, rec in dask_completed(futures, with_results=True):
-                done(by_key[fut.key[len("pistones-run-"):]], rec)
-                bar.update()
-                raise_if_interrupted()
-    finally:
-        client.close()
+        return fut.result()
+    except (OSError, TimeoutError, concurrent.futures.CancelledError) as exc:
+        raise lost(f"the connection to the scheduler was lost ({type(exc).__name__})") from None
+
+
+def _run_dask(todo: Sequence[Task], scheduler: str, runner, done, progress: bool) -> None:
+    import dask
+    from distributed import Client, as_completed as dask_completed
+
+    probe_scheduler(scheduler)          # bounded: a port that never answers the handshake is refused
+    n_done = 0
+    with _quiet_distributed(), dask.config.set({"distributed.comm.timeouts.connect": f"{HANDSHAKE_TIMEOUT_S}s"}):
+        try:
+            # set_as_default=False: this process's own xarray/dask work (writing the histories)
+            # stays local instead of being routed to the cluster
+            client = Client(scheduler, timeout=f"{HANDSHAKE_TIMEOUT_S}s", set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise ParameterError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+        try:
+            by_key = {t.key: t for t in todo}
+            futures = client.map(runner, list(todo), key=[f"pistones-run-{t.key}" for t in todo], pure=False)
+            # the cluster's runs in progress are not waited for: the loop stops at the next result
+            with _progress_bar(len(todo), progress) as bar, deferred_interrupts(
+                    "stopping at the next finished run; the same command resumes"):
+                for fut in dask_completed(futures, loop=client.loop):
+                    rec = _dask_result(fut, scheduler, n_done, len(todo))
+                    done(by_key[fut.key[len("pistones-run-"):]], rec)
+                    n_done += 1
+                    bar.update()
+                    raise_if_interrupted()
+        finally:
+            try:
+                client.close(timeout=2)
+            except Exception:  # a client whose scheduler is gone cannot close cleanly: nothing to keep
+                pass
 
 
 # --------------------------------------------------------------------------- gathering
