@@ -333,6 +333,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
 
         ok, message, solve_s, stats, steps = exudyn_minimal.solve(mbs, model, params,
                                                                    model.time_scale * (n_out - 1) * grid_dt)
+        if not ok:
+            _raise_if_stopped(None)
         history = None
         if len(steps[0]) >= 2:
             j = np.arange(n_out)
@@ -377,10 +379,15 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
             ok = bool(solver.SolveSystem(mbs, ss))
             message = "success" if ok else "Exudyn solver did not converge"
         except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
+            if bar is not None:
+                bar.close()
+            _raise_if_stopped(exc)
             ok, message = False, f"Exudyn solver failed: {exc}"
         solve_s = time.perf_counter() - t0
         if bar is not None:
             bar.close()
+        if not ok:
+            _raise_if_stopped(None)
         film = getattr(model, "film", None)
         if film is not None:
             film_stats = {"film_force_calls": int(film.calls[0]), "film_jacobian_calls": int(film.calls[1]),
@@ -427,6 +434,28 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     return SimulationResult(params=params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
                             success=ok, message=message, solve_s=solve_s, stats=stats,
                             pressure_source=table.source, model_record=record)
+
+
+def _raise_if_stopped(exc: BaseException | None) -> None:
+    """A solve that failed because of Ctrl-C is an interrupt, not a failed simulation (issue 27 item 5).
+
+    Ctrl-C raises KeyboardInterrupt inside a Python user function; Exudyn catches it and
+    reports a failed step ("Error in Python USER FUNCTION ... SystemError", with its stack)
+    or raises. The command line's handler remembers the interrupt
+    (:func:`pistones.analysis.interrupt.interrupted`), and a KeyboardInterrupt along the
+    exception's chain shows it too: either way the run is abandoned with KeyboardInterrupt,
+    so ``simulate`` writes nothing (exit 130) and a sweep stores no failed run.
+    """
+    from pistones.analysis.interrupt import interrupted
+
+    seen = set()
+    chained = False
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        chained = chained or isinstance(exc, KeyboardInterrupt)
+        exc = exc.__cause__ or exc.__context__
+    if interrupted() or chained:
+        raise KeyboardInterrupt
 
 
 def _on_grid(rows: np.ndarray, grid_dt: float, n_grid: int) -> np.ndarray:

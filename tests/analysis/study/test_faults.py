@@ -536,3 +536,91 @@ def test_ctrl_c_stops_the_sweep_exit_130_then_resumes(tmp_path, reference, worke
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     _same_results(out, reference)
+
+
+# --------------------------------------------------------------------------- Ctrl-C in Exudyn (issue 27 item 5)
+
+#: a shipped model script plus a load user function that sends this process SIGINT during
+#: the solve: a real Ctrl-C arriving inside an Exudyn user function. ``PISTONES_TEST_SIGINT``
+#: is ``SOLVE:T1,T2,...`` -- in the SOLVE-th solve of the process (1-based), at those times (s)
+SIGINT_SCRIPT = '''
+import os
+import signal
+
+from exudyn.itemInterface import LoadCoordinate, MarkerNodeCoordinate
+
+from pistones.models.{base} import build as _build
+
+
+def build(mbs, params, table, **kw):
+    model = _build(mbs, params, table, **kw)
+    node = next(i for i in range(mbs.systemData.NumberOfNodes()) if mbs.GetNode(i).get("nodeType") != "PointGround")
+    marker = mbs.AddMarker(MarkerNodeCoordinate(nodeNumber=node, coordinate=0))
+    spec = os.environ.get("PISTONES_TEST_SIGINT", "")
+    state = {{"solve": None, "sent": 0}}
+
+    def poke(mbs_, t, load):
+        if state["solve"] is None:                     # the first call: this system's solve starts
+            n = int(os.environ.get("PISTONES_TEST_SOLVES", "0")) + 1
+            os.environ["PISTONES_TEST_SOLVES"] = str(n)
+            state["solve"] = n
+        if spec:
+            which, times = spec.split(":")
+            times = [float(x) for x in times.split(",")]
+            if state["solve"] == int(which) and state["sent"] < len(times) and t >= times[state["sent"]]:
+                state["sent"] += 1
+                os.kill(os.getpid(), signal.SIGINT)
+        return 0.0
+
+    model.sigint_poke = poke                           # referenced while the system lives
+    mbs.AddLoad(LoadCoordinate(markerNumber=marker, load=0.0, loadUserFunction=poke))
+    return model
+'''
+
+
+def _sigint_script(tmp_path: Path, base: str) -> Path:
+    p = tmp_path / f"sigint_{base}.py"
+    p.write_text(SIGINT_SCRIPT.format(base=base))
+    return p
+
+
+def test_ctrl_c_in_exudyn_simulate_exit_130_writes_nothing(tmp_path, monkeypatch, capsys):
+    _restore_sigint()
+    monkeypatch.setenv("PISTONES_TEST_SIGINT", "1:0.005")
+    monkeypatch.setenv("PISTONES_TEST_SOLVES", "0")
+    out = tmp_path / "out"
+    rc = main(["simulate", "--model", str(_sigint_script(tmp_path, "piston_2dof")), "--cycles", "2", "--no-plots",
+               "--out", str(out)])
+    cap = capsys.readouterr()
+    assert rc == 130, cap.err
+    assert cap.err.strip().splitlines()[-1] == "pistones: interrupted"
+    assert "USER FUNCTION" not in cap.out + cap.err and "Traceback" not in cap.err
+    assert not out.exists()                           # no summary.json, no timeseries.nc
+    assert os.environ["PISTONES_TEST_SOLVES"] == "1"   # the signal came during the solve
+
+
+@pytest.mark.slow
+def test_ctrl_c_twice_in_exudyn_sweep_stores_no_failed_run_then_identical_resume(tmp_path, monkeypatch, capsys):
+    _restore_sigint()
+    script = _sigint_script(tmp_path, "piston_nes")
+    args = ["sweep", "--model", str(script), "--mass-ratios", "12.5", "--kt", "80", "--ct", "0.02", "--cycles", "2",
+            "--eval-cycles", "2", "--keep-history", "none", "--workers", "1", "--quiet"]
+    out = tmp_path / "interrupted"
+    # the second solve (the design after the baseline) gets two Ctrl-Cs: the first only asks
+    # the sweep to stop, the second abandons the run in progress
+    monkeypatch.setenv("PISTONES_TEST_SIGINT", "2:0.005,0.01")
+    monkeypatch.setenv("PISTONES_TEST_SOLVES", "0")
+    rc = main([*args, "--out", str(out)])
+    cap = capsys.readouterr()
+    assert rc == 130, cap.err
+    assert "USER FUNCTION" not in cap.out + cap.err
+    runs = list((out / "runs").glob("*.json"))
+    assert len(runs) == 1                              # the baseline, finished before the Ctrl-Cs
+    assert all(read_run(out, p.stem)["result"]["status"] == "ok" for p in runs)
+    assert not (out / "sweep.nc").exists()
+    monkeypatch.delenv("PISTONES_TEST_SIGINT")
+    assert main([*args, "--out", str(out)]) == 0
+    assert "failed 0" in capsys.readouterr().out
+    ref = tmp_path / "ref"
+    assert main([*args, "--out", str(ref)]) == 0
+    assert (out / "sweep.nc").read_bytes() == (ref / "sweep.nc").read_bytes()
