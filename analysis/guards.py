@@ -138,6 +138,58 @@ def check_search_size(pop_size: int, budget: int, cycles: int, *, workers: int |
     return est
 
 
+# --------------------------------------------------------------------------- memory of one run
+
+#: float64 channels one history sample holds (the integrator's 18 channels plus the wet
+#: film's 5 and the grid's coordinates, rounded up)
+HISTORY_CHANNELS = 26
+#: copies of the history alive at once (the integrator's array, the stored Dataset and its
+#: selections, the NetCDF bytes built in memory before a write)
+HISTORY_COPIES = 3
+#: share of the machine's physical memory a run may plan to use
+MEMORY_SHARE = 0.8
+
+
+def physical_memory() -> int:
+    """Bytes of physical memory of this machine (0 if unknown)."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return 0
+
+
+def history_bytes(params, store: str = "default", evaluate: str = "all") -> float:
+    """Estimated peak memory of one run's history: kept cycles x samples x channels x 8 B x copies.
+
+    The cycles kept on the output grid are those stored (``store``) and those evaluated
+    (``evaluate``: every cycle, or the last ``run.stat_cycles``), as the backends keep them.
+    """
+    n = int(params.run.cycles)
+    stored = {"all": n, "default": min(n, 4), "last": min(n, 3), "none": 0}.get(store, n)
+    evaluated = n if evaluate == "all" else min(n, int(params.run.stat_cycles))
+    kept = min(n, stored + evaluated)
+    samples = 720.0 / float(params.run.output_step_deg)
+    return float(kept) * samples * HISTORY_CHANNELS * 8.0 * HISTORY_COPIES
+
+
+def check_run_memory(params, store: str = "default", evaluate: str = "all", *, memory: int | None = None) -> float:
+    """Refuse (ParameterError, exit 2) a run whose history would not fit in memory, before it starts.
+
+    The documented bound ``run.cycles <= 100000`` admits runs that cannot be done:
+    ``--cycles 100000`` or ``--cycles 2000 --set run.output_step_deg=0.01`` ended in a
+    MemoryError after minutes (issue 27). The estimate (:func:`history_bytes`) is compared
+    with :data:`MEMORY_SHARE` of the physical memory, as the grid cap does for sweeps.
+    """
+    need = history_bytes(params, store, evaluate)
+    have = physical_memory() if memory is None else int(memory)
+    if have and need > MEMORY_SHARE * have:
+        raise ParameterError(
+            f"run.cycles = {params.run.cycles} at run.output_step_deg = {params.run.output_step_deg:g} needs an "
+            f"estimated {_fmt_bytes(need)} of memory for its history, more than {MEMORY_SHARE:.0%} of this "
+            f"machine's {_fmt_bytes(have)}; run fewer cycles or a coarser run.output_step_deg")
+    return need
+
+
 # --------------------------------------------------------------------------- disk
 
 def free_bytes(path: str | Path) -> int:

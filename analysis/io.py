@@ -44,6 +44,21 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     return path
 
 
+def make_dirs(folder: str | Path, *names: str) -> None:
+    """Create ``folder/name`` for each name (the run cache: ``runs``, ``histories``) as a writer.
+
+    The same rules as a file write: the folder must lie inside the real output folder and
+    the command takes the folder's lock first (:func:`pistones.analysis.outputs.guard_write`),
+    so a command refused by another process's lock leaves not even an empty folder.
+    """
+    from .outputs import guard_write
+
+    folder = Path(folder)
+    for name in names:
+        guard_write(folder / name / ".pistones-probe")
+        (folder / name).mkdir(parents=True, exist_ok=True)
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` atomically after checking the disk has room for it (plus a margin)."""
     from .guards import ensure_space

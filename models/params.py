@@ -669,17 +669,80 @@ def _validate(p: Params) -> None:
 
 # --------------------------------------------------------------------------- loading
 
-def _read_toml(path: Path) -> dict:
+#: size caps of the input files (docs/robustness.md): far above any real file, far below
+#: what would exhaust memory (``--params /dev/zero`` grew to 3.4 GB before, issue 27)
+MAX_PARAMS_BYTES = 1 << 20              # a parameter TOML: 1 MiB (the shipped set is ~20 KiB)
+MAX_TRACE_BYTES = 16 << 20              # a pressure trace CSV: 16 MiB (a 0.001-deg trace is ~15 MiB)
+MAX_SCRIPT_BYTES = 1 << 20              # a model script: 1 MiB
+MAX_JSON_BYTES = 64 << 20               # a selection.json / optimiser file: 64 MiB
+MAX_SWEEP_NC_BYTES = 8 << 30            # a sweep.nc: 8 GiB (the 100,000-design cap with 40 cycles is ~1.3 GiB)
+
+
+def _short_path(path) -> str:
+    text = str(path)
+    return text if len(text) <= 200 else text[:150] + "..." + text[-47:]
+
+
+def _fmt_size(n: int) -> str:
+    for unit, size in (("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n} B"
+
+
+def check_input_file(path: str | Path, label: str, max_bytes: int) -> Path:
+    """Refuse (ParameterError, exit 2) an input that is missing, not a regular file, or above ``max_bytes``.
+
+    Only regular files are read: a device (``/dev/zero``, ``/dev/urandom``) would be read
+    without end and a FIFO would block for ever. The size is checked before reading.
+    ``label`` names the input in the message (``parameter file``, ``pressure trace``, ...).
+    """
+    import os
+    import stat as _stat
+
+    path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise ParameterError(f"{label} {_short_path(path)!r}: no such file") from None
     except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {str(path)!r}: {exc.strerror}") from None
+        raise ParameterError(f"cannot read {label} {_short_path(path)!r}: {exc.strerror or exc}") from None
+    if _stat.S_ISDIR(st.st_mode):
+        raise ParameterError(f"{label} {_short_path(path)!r} is a folder, not a file")
+    if not _stat.S_ISREG(st.st_mode):
+        raise ParameterError(f"{label} {_short_path(path)!r} is not a regular file (a device, FIFO or socket); "
+                             f"give a file")
+    if st.st_size > max_bytes:
+        raise ParameterError(f"{label} {_short_path(path)!r} is {_fmt_size(st.st_size)}, above the cap of "
+                             f"{_fmt_size(max_bytes)} (docs/robustness.md)")
+    return path
+
+
+def read_input_bytes(path: str | Path, label: str, max_bytes: int) -> bytes:
+    """The bytes of a checked input file (:func:`check_input_file`), never more than ``max_bytes``."""
+    path = check_input_file(path, label, max_bytes)
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(max_bytes + 1)
+    except OSError as exc:
+        raise ParameterError(f"cannot read {label} {_short_path(path)!r}: {exc.strerror or exc}") from None
+    if len(data) > max_bytes:                        # grew since the check
+        raise ParameterError(f"{label} {_short_path(path)!r} is above the cap of {_fmt_size(max_bytes)}")
+    return data
+
+
+def _read_toml(path: Path) -> dict:
+    data = read_input_bytes(path, "parameter file", MAX_PARAMS_BYTES)
+    try:
+        text = data.decode("utf-8")
     except UnicodeDecodeError:
-        raise ParameterError(f"parameter file {str(path)!r} is not UTF-8 text (a binary file?)") from None
+        raise ParameterError(f"parameter file {_short_path(path)!r} is not UTF-8 text (a binary file?)") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"malformed TOML in {str(path)!r}: {exc}") from None
+        raise ParameterError(f"malformed TOML in {_short_path(path)!r}: {str(exc)[:200]}") from None
+    except RecursionError:
+        raise ParameterError(f"malformed TOML in {_short_path(path)!r}: nested too deeply") from None
 
 
 def _entries(doc: dict, origin: str) -> Iterable[tuple[str, Any, ParamInfo | None]]:

@@ -174,6 +174,14 @@ def wiebe_pressure(engine: Engine, gas: Gas, step_deg: float = TABLE_STEP_DEG) -
 TRACE_MAX_PA = 1e8
 
 
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def read_pressure_csv(path: str | Path, step_deg: float = TABLE_STEP_DEG) -> PressureTable:
     """A measured trace: CSV rows ``crank angle (deg), pressure (Pa)`` covering 0-720 deg.
 
@@ -181,27 +189,31 @@ def read_pressure_csv(path: str | Path, step_deg: float = TABLE_STEP_DEG) -> Pre
     finite, positive and at most :data:`TRACE_MAX_PA`. The trace is treated as periodic over 720 deg and fitted with a
     cubic spline (periodic where the end values agree, natural otherwise).
     """
+    from pistones.models.params import MAX_TRACE_BYTES, read_input_bytes
+
     path = Path(path)
+    # a regular file of at most MAX_TRACE_BYTES: no /dev/urandom, FIFO or 10-million-row trace
+    data = read_input_bytes(path, "pressure trace", MAX_TRACE_BYTES)
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise ParameterError(f"cannot read pressure trace {str(path)!r}: {exc.strerror}") from None
+        lines = data.decode("utf-8").splitlines()
     except UnicodeDecodeError:
-        raise ParameterError(f"pressure trace {str(path)!r} is not UTF-8 text (a binary file?)") from None
+        raise ParameterError(f"pressure trace {str(path)[:200]!r} is not UTF-8 text (a binary file?)") from None
     rows = []
     for i, line in enumerate(lines, 1):
         if not line.strip():
             continue
         cells = [c.strip() for c in line.replace(";", ",").split(",")]
         if len(cells) != 2:
-            # exactly two columns: a third one is not silently dropped (which column is the pressure?)
+            # exactly two columns: a third one is not silently dropped (which column is the pressure?);
+            # the line itself is not quoted (any file's first line would be shown: /etc/passwd)
             raise ParameterError(f"{path.name} line {i}: expected 2 columns 'crank angle deg, pressure Pa', "
-                                 f"got {len(cells)}: {line.strip()!r}")
+                                 f"got {len(cells)}")
         try:
             rows.append((float(cells[0]), float(cells[1])))
         except ValueError:
             if rows or i > 1:
-                raise ParameterError(f"{path.name} line {i}: not a number: {line.strip()!r}") from None
+                bad = next(c for c in cells if not _is_float(c))
+                raise ParameterError(f"{path.name} line {i}: not a number: {bad[:40]!r}") from None
             continue  # header
     if len(rows) < 4:
         raise ParameterError(f"{path.name}: needs at least 4 rows of 'crank angle deg, pressure Pa'")

@@ -49,6 +49,9 @@ def simulate(params: Params, *, backend: str = "ode", nes: bool = False, store: 
     ValueError
         For an unknown backend, or options the chosen backend does not take.
     """
+    from pistones.analysis.guards import check_run_memory
+
+    check_run_memory(params, store, evaluate)          # a history that cannot fit: exit 2 before the run
     if backend == "ode":
         if model_script is not None or options:
             extra = sorted(options) + (["model_script"] if model_script is not None else [])

@@ -148,6 +148,23 @@ def short_run_rule(params: Params, *, explicit: bool = False) -> Params:
     return params.with_values({"run.stat_cycles": k_new}, source="short run: the last half of the cycles")
 
 
+def check_script_arg(path, option: str = "--model") -> None:
+    """A model script option: an existing regular file of at most 1 MiB (UsageError/ParameterError, exit 2).
+
+    A script is Python code run with the user's own permissions (docs/robustness.md): only
+    run scripts you would run yourself.
+    """
+    import os
+
+    from pistones.models.params import MAX_SCRIPT_BYTES, check_input_file
+
+    if not os.path.exists(path):
+        from pistones.analysis.cli.main import UsageError
+
+        raise UsageError(f"{option} {str(path)[:200]!r}: no such file")
+    check_input_file(path, f"{option} model script", MAX_SCRIPT_BYTES)
+
+
 def pressure_from_args(args):
     """The measured pressure table of ``--pressure-trace``, or None for the Wiebe model.
 

@@ -114,10 +114,10 @@ def main(argv=None) -> int:
         for text in NOTES:
             print(f"pistones: note: {text}", file=sys.stderr)
     except (ParameterError, UsageError) as exc:
-        print(f"pistones: error: {exc}", file=sys.stderr)
+        print(f"pistones: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except WriteFault as exc:
-        print(f"pistones: error: {exc}", file=sys.stderr)
+        print(f"pistones: error: {one_line(exc)}", file=sys.stderr)
         return 1
     except SystemExit as exc:  # raised by user code (a model script), not by pistones itself
         print(f"pistones: error: {args.command}: SystemExit({exc.code!r}) raised inside the command "
@@ -133,12 +133,28 @@ def main(argv=None) -> int:
             print(f"pistones: error: {args.command}: disk full ({exc}); nothing was left half-written, "
                   f"rerun the same command to resume", file=sys.stderr)
             return 1
-        print(f"pistones: {args.command} failed: {type(exc).__name__}: {exc} (set PISTONES_DEBUG=1 for the traceback)",
-              file=sys.stderr)
+        print(f"pistones: {args.command} failed: {type(exc).__name__}: {one_line(exc)} (set PISTONES_DEBUG=1 for the "
+              f"traceback)", file=sys.stderr)
         return 1
     finally:
         lock.release_held(held)
     return int(rc or 0)
+
+
+#: longest error line printed (a 10 MB value quoted in a message came back as a 10-million-character line)
+MAX_MESSAGE = 600
+
+
+def one_line(exc) -> str:
+    """An exception's message as one line of at most about :data:`MAX_MESSAGE` characters.
+
+    Newlines (a library's multi-line message) become spaces; an overlong message keeps its
+    start and its end (which usually name the value and the file) around a count of what was cut.
+    """
+    text = " ".join(str(exc).split())
+    if len(text) <= MAX_MESSAGE:
+        return text
+    return f"{text[:400]} ...[{len(text) - 550:,} characters cut]... {text[-150:]}"
 
 
 def _out_folder(args):

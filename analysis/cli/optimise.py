@@ -115,6 +115,10 @@ def run(args) -> int:
         params.with_values(space.values(corner), source="optimise range")
     selection = None
     if args.selection:
+        from pistones.models.params import MAX_JSON_BYTES, check_input_file
+
+        if Path(args.selection).exists():
+            check_input_file(args.selection, "--selection", MAX_JSON_BYTES)   # a regular file, size-capped
         try:
             selection = json.loads(Path(args.selection).read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:

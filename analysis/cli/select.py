@@ -144,6 +144,11 @@ def _holdout(args, ds, params, designs, pressure):
     if not args.quiet:
         print(f"select: hold-out check, {len(designs)} optima + baseline rerun for cycles {c + 1}-{c + args.holdout}",
               file=sys.stderr, flush=True)
+    from pistones.analysis.study.lock import ensure_held
+
+    # the hold-out runs go into the sweep's run cache, --results/runs, whatever --out says:
+    # select is a writer of --results then and holds its lock (docs/robustness.md)
+    ensure_held(args.results, "pistones select")
     res = run_holdout(params, designs, args.results, args.holdout, confidence=args.confidence,
                       backend=str(ds.attrs.get("backend", "ode")), pressure=pressure, model=model, model_sha=model_sha,
                       workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)

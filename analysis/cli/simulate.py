@@ -99,8 +99,10 @@ def run(args) -> int:
 
     params = params_from_args(args)
     pressure = pressure_from_args(args)
-    if args.model is not None and not Path(args.model).is_file():
-        raise UsageError(f"--model {args.model!r}: no such file")
+    if args.model is not None:
+        from pistones.analysis.cli.common import check_script_arg
+
+        check_script_arg(args.model, "--model")        # missing, not a regular file, above 1 MiB: exit 2
     # contradictions are refused, not resolved silently (the same wording as pistones sweep)
     if args.backend == "ode":
         if args.model is not None:
@@ -134,8 +136,9 @@ def run(args) -> int:
     if args.baseline_model is not None:
         if not args.compare:
             raise UsageError("--baseline-model goes with --compare")
-        if not Path(args.baseline_model).is_file():
-            raise UsageError(f"--baseline-model {args.baseline_model!r}: no such file")
+        from pistones.analysis.cli.common import check_script_arg
+
+        check_script_arg(args.baseline_model, "--baseline-model")
         backend = "exudyn"
     if args.compare and backend == "exudyn":
         # a script's kind is what it builds: the baseline must be 2-DOF, the compared model must have a pendulum
@@ -198,7 +201,13 @@ def run(args) -> int:
         if check.get("warning"):
             print(f"pistones: warning: {'3-DOF' if res.nes else '2-DOF'} run: {check['warning']}", file=sys.stderr)
     print(f"wrote {out}/summary.json, timeseries.{args.format} and plots")
-    return 0 if all(r.success for _, r in runs) else 1
+    failed = [(suffix, r) for suffix, r in runs if not r.success]
+    for suffix, r in failed:        # a failed run says so on stderr too (exit 1), not only on stdout
+        msg = " ".join(str(r.message).split())
+        print(f"pistones: simulate: the {'3-DOF NES' if r.nes else '2-DOF'} run failed: "
+              f"{msg[:200]}{'...' if len(msg) > 200 else ''}; the cycles it completed are in summary{suffix}.json",
+              file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _peak(res):

@@ -66,8 +66,10 @@ def run(args) -> int:
     from pistones.analysis.study.sweep import Grid, SweepSpec, parse_list, parse_range, run_sweep
 
     params = params_with_eval_cycles(args)
-    if args.model is not None and not Path(args.model).is_file():
-        raise UsageError(f"--model {args.model!r}: no such file")
+    if args.model is not None:
+        from pistones.analysis.cli.common import check_script_arg
+
+        check_script_arg(args.model, "--model")        # missing, not a regular file, above 1 MiB: exit 2
     if args.model is not None and args.backend == "ode":
         raise UsageError("--model runs on the exudyn backend; drop --backend ode")
     if args.workers is not None and args.workers < 1:

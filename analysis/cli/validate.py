@@ -49,8 +49,10 @@ def run(args) -> int:
     if args.film:
         return _film(args, params)
     pressure = pressure_from_args(args)
-    if args.model is not None and not Path(args.model).is_file():
-        raise UsageError(f"--model {args.model!r}: no such file")
+    if args.model is not None:
+        from pistones.analysis.cli.common import check_script_arg
+
+        check_script_arg(args.model, "--model")        # missing, not a regular file, above 1 MiB: exit 2
     if args.step is not None and not (0 < args.step <= params.run.output_step_deg):
         raise UsageError(f"--step {args.step!r}: must lie in (0, run.output_step_deg = {params.run.output_step_deg}]")
     cycles = args.cycles if args.cycles is not None else 1

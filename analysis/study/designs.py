@@ -75,7 +75,11 @@ def read_selection(results_dir, basis: str = "last") -> list[Design]:
     (or ``epsilon``), ``k_t`` and ``c_t``. Entries whose ``k_t`` is null (NA: no feasible
     design) are skipped.
     """
+    from pistones.models.params import MAX_JSON_BYTES, check_input_file
+
     path = Path(results_dir) / "selection.json"
+    if path.exists() or path.is_symlink():
+        check_input_file(path, "--results: selection file", MAX_JSON_BYTES)   # a regular file, size-capped
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
@@ -107,9 +111,12 @@ def read_selection(results_dir, basis: str = "last") -> list[Design]:
         if eps is None or kt is None or ct is None:
             continue
         try:
-            designs.append(Design(float(eps), float(kt), float(ct), f"selection.json ({basis})"))
+            values = (float(eps), float(kt), float(ct))
+            if not all(math.isfinite(v) for v in values):
+                raise ValueError("not finite")
+            designs.append(Design(*values, f"selection.json ({basis})"))
         except (TypeError, ValueError):
-            raise ParameterError(f"--results: bad entry in {path}: {e}") from None
+            raise ParameterError(f"--results: bad entry in {path}: {str(e)[:200]}") from None
     if not designs:
         raise ParameterError(f"--results: no optimum (mass_ratio, k_t, c_t) found in {path}")
     return designs

@@ -112,8 +112,9 @@ def run_holdout(params: Params, designs: Sequence[tuple[float, float, float]], o
         ``Task -> record`` (tests substitute stand-ins).
     """
     out_dir = Path(out_dir)
-    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
-    (out_dir / "histories").mkdir(exist_ok=True)
+    from pistones.analysis.io import make_dirs
+
+    make_dirs(out_dir, "runs", "histories")       # inside --out, under its lock
     base, tasks, inputs = build_holdout_tasks(params, designs, n, backend=backend, pressure=pressure, model=model,
                                               model_sha=model_sha)
     n_computed, n_cached = run_cached(out_dir, [base, *tasks.values()], inputs, runner, workers=workers, scheduler=scheduler,

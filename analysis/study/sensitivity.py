@@ -163,8 +163,9 @@ def run_sensitivity(params: Params, design: tuple[float, float, float], out_dir:
         A variation gives an invalid parameter set (e.g. a pin off the skirt).
     """
     out_dir = Path(out_dir)
-    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
-    (out_dir / "histories").mkdir(exist_ok=True)
+    from pistones.analysis.io import make_dirs
+
+    make_dirs(out_dir, "runs", "histories")       # inside --out, under its lock
     design = tuple(float(x) for x in design)
     code, pid = code_version("ode"), pressure_id(pressure)
     inputs: dict[str, dict] = {}

@@ -567,8 +567,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = Non
     base, tasks, inputs = build_tasks(spec)
     from pistones.analysis.guards import remove_stale_temps
 
-    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
-    (out_dir / "histories").mkdir(exist_ok=True)
+    from pistones.analysis.io import make_dirs
+
+    make_dirs(out_dir, "runs", "histories")       # inside --out, under its lock
     remove_stale_temps(out_dir, legacy=True)      # of writes killed in an earlier sweep
     all_tasks = [base] + tasks
     todo = [t for t in all_tasks if _needs_run(out_dir, t, retry_failed)]
@@ -962,6 +963,9 @@ def load_dataset(out_dir: str | Path):
     path = Path(out_dir) / "sweep.nc"
     if not path.exists():
         raise ParameterError(f"no sweep results in {str(out_dir)!r} (expected {path.name}; run 'pistones sweep' first)")
+    from pistones.models.params import MAX_SWEEP_NC_BYTES, check_input_file
+
+    check_input_file(path, "sweep results", MAX_SWEEP_NC_BYTES)       # a regular file (no FIFO, no device)
     try:
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             ds = ds.load()

@@ -96,6 +96,32 @@ def files(tmp_path_factory):
             (sub / "selection.json").write_text(text)
         f[f"selres_{name}"] = str(sub)
     f["missing"] = str(d / "does_not_exist")
+    # issue 27: hostile input files -- a FIFO (would block for ever), devices (endless), files
+    # above the size caps, a TOML nested too deeply for the parser, a foreign file's first line
+    os.mkfifo(d / "fifo")
+    f["fifo"] = str(d / "fifo")
+    put("huge_params.toml", "[engine]\nbore = \"" + "x" * (2 << 20) + "\"\n")
+    put("nested.toml", "engine = " + "[" * 100_000 + "]" * 100_000 + "\n")
+    put("longvalue.toml", "[engine]\nbore = \"" + "y" * 500_000 + "\"\n")
+    put("ptrace_huge.csv", "0,1e5\n" * 3_000_000)                          # 18 MB: above the 16 MiB cap
+    put("passwd.csv", "root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1:daemon:/usr/sbin\n")
+    put("model_huge.py", "x = 1\n" + "#" * (2 << 20) + "\n")
+    put("model_notmodel.py", "def build(mbs, params, table, **kw):\n    return 42\n")
+    (d / "model_dir.py").mkdir()
+    f["model_dir_py"] = str(d / "model_dir.py")
+    sub = d / "res_fifo"
+    sub.mkdir()
+    os.mkfifo(sub / "sweep.nc")
+    f["res_fifo"] = str(sub)
+    sub = d / "selres_nan"
+    sub.mkdir()
+    (sub / "selection.json").write_text('{"schema": "pistones.selection/1", "mass_ratios": '
+                                        '[{"epsilon": 10, "optimum": {"k_t": NaN, "c_t": 0.01}}]}')
+    f["selres_nan"] = str(sub)
+    sub = d / "selres_fifo"
+    sub.mkdir()
+    os.mkfifo(sub / "selection.json")
+    f["selres_fifo"] = str(sub)
     import pistones.models
 
     f["model_2dof"] = str(Path(pistones.models.__file__).parent / "piston_2dof.py")   # the shipped 2-DOF script
@@ -129,6 +155,11 @@ PARAM_CASES = [
     (["--params", "{bad_toml}"], "bad.toml"),
     (["--params", "{unit_toml}"], "engine.bore"),
     (["--params", "{clearance_toml}"], "contact.clearance = 1.0"),
+    # issue 27: regular files only, size-capped, parser limits
+    (["--params", "{fifo}"], "is not a regular file"),
+    (["--params", "/dev/zero"], "'/dev/zero' is not a regular file"),
+    (["--params", "{huge_params_toml}"], "above the cap of 1 MiB"),
+    (["--params", "{nested_toml}"], "nested.toml': nested too deeply"),
 ]
 
 #: bad --pressure-trace files (commands with a run)
@@ -143,6 +174,10 @@ PRESSURE_CASES = [
     (["--pressure-trace", "{pshort_csv}"], "pshort.csv"),
     (["--pressure-trace", "{pneg_csv}"], "pneg.csv"),
     (["--pressure-trace", "{phuge_csv}"], "phuge.csv: pressure 1e+30 Pa at 360.0 deg"),
+    # issue 27: regular files only, size-capped
+    (["--pressure-trace", "/dev/urandom"], "'/dev/urandom' is not a regular file"),
+    (["--pressure-trace", "{fifo}"], "is not a regular file"),
+    (["--pressure-trace", "{ptrace_huge_csv}"], "above the cap of 16 MiB"),
 ]
 
 #: minimal valid arguments of each command (besides --out)
@@ -393,6 +428,18 @@ SPECIFIC = [
     ("stability", ["--out", "{existing}/sub"], "is a file, not a folder"),
     ("speeds", ["--out", "{existing}/sub"], "is a file, not a folder"),
     ("validate", ["--out", "{existing}/sub"], "is a file, not a folder"),
+    # issue 27: model scripts and result folders are regular files, size-capped
+    ("simulate", ["--model", "{fifo}"], "model script"),
+    ("simulate", ["--model", "{model_huge_py}"], "above the cap of 1 MiB"),
+    ("simulate", ["--model", "{model_dir_py}"], "is a folder, not a file"),
+    ("select", ["--results", "{res_fifo}"], "sweep.nc' is not a regular file"),
+    ("friction", ["--results", "{selres_fifo}"], "selection.json' is not a regular file"),
+    ("friction", ["--results", "{selres_nan}"], "selection.json"),
+    ("optimise", ["--selection", "{fifo}"], "is not a regular file"),
+    ("optimise", ["--selection", "/dev/zero"], "is not a regular file"),
+    # issue 27 item 8: a history that cannot fit in memory is refused before the run
+    ("simulate", ["--cycles", "100000"], "of memory for its history"),
+    ("simulate", ["--cycles", "2000", "--set", "run.output_step_deg=0.01"], "of memory for its history"),
 ]
 
 if os.path.isdir("/proc"):
@@ -490,6 +537,12 @@ FULL_CASES = [
     (["select", "--results", "{existing}", "--no-plots"], "--results '", "--out"),
     # the cycle check names the stage that needs two cycles, and only stages that will run
     (["reproduce", "--cycles", "1", "--only", "fep,sweep"], "for the fep stage", "optimis"),
+    # issue 27 item 10: a CSV error does not quote the file's content (any file's first line)
+    (["simulate", "--backend", "ode", "--cycles", "2", "--no-plots", "--pressure-trace", "{passwd_csv}"],
+     "passwd.csv line 1: expected 2 columns", "root:"),
+    # a 500 kB value comes back cut, not as a 500,000-character line (the length is asserted below)
+    (["simulate", "--backend", "ode", "--cycles", "2", "--no-plots", "--params", "{longvalue_toml}"],
+     "engine.bore", "y" * 1000),
 ]
 
 
@@ -513,6 +566,7 @@ def test_bad_input_full(argv, fragment, absent, files, tmp_path, capsys):
     assert len(err.splitlines()) == 1, err
     assert fragment in err, err
     assert absent is None or absent not in err, err
+    assert len(err) <= 1000, f"{len(err)}-character error line"
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == before
     assert open(files["existing"]).read() == "user data\n"

@@ -112,9 +112,12 @@ def rod_build_kwargs(rod: str | None) -> dict:
 
 def load_script(path: str | Path):
     """Import a model script and return its ``build`` function (ParameterError if unusable)."""
+    from pistones.models.params import MAX_SCRIPT_BYTES, check_input_file
+
     path = Path(path)
-    if not path.is_file():
-        raise ParameterError(f"model script {str(path)!r} not found")
+    if not path.exists():
+        raise ParameterError(f"model script {str(path)[:200]!r} not found")
+    check_input_file(path, "model script", MAX_SCRIPT_BYTES)     # a regular file of at most 1 MiB
     spec = importlib.util.spec_from_file_location(f"pistones_model_{path.stem}", path)
     if spec is None or spec.loader is None:
         raise ParameterError(f"model script {str(path)!r}: not a Python file (.py)")

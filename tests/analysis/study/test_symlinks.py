@@ -188,3 +188,56 @@ def test_out_itself_a_symlink_is_the_users_choice(tmp_path, capsys):
     rc, err = _run([*SIMULATE, "--out", str(link)], capsys)
     assert rc == 0, err
     assert (real / "summary.json").is_file()
+
+
+# --------------------------------------------------------------------------- every writer takes the lock (item 9)
+
+@pytest.fixture
+def held_elsewhere(tmp_path):
+    """A folder whose lock another process holds (a sweep running into it)."""
+    import subprocess
+    import sys
+
+    d = tmp_path / "held"
+    d.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import time; from pistones.analysis.study.lock import FolderLock\n"
+        f"FolderLock({str(d)!r}, 'pistones sweep (holder)').acquire()\n"
+        "print('locked', flush=True); time.sleep(120)")], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "locked"
+    yield d, holder.pid
+    holder.kill()
+    holder.wait()
+
+
+WRITERS = {
+    "simulate": SIMULATE,
+    "speeds": ["speeds", "--rpm", "3000", "--cycles", "2"],
+    "sensitivity": ["sensitivity", "--cycles", "4", "--vary", "engine.rpm", "--workers", "1", "--quiet", "--no-plots"],
+    "stability": ["stability", "--mass-ratios", "12.5", "--ct", "0.02:0.02:0.01", "--rpm", "3000", "--no-plots"],
+}
+
+
+@pytest.mark.parametrize("command", sorted(WRITERS))
+def test_every_writer_refuses_a_folder_another_process_writes(command, held_elsewhere, capsys):
+    d, pid = held_elsewhere
+    before = _snapshot(d)
+    rc, err = _run([*WRITERS[command], "--out", str(d)], capsys)
+    assert rc == 2, err
+    last = err.strip().splitlines()[-1]          # speeds reports its speeds on stderr as it goes
+    assert last.startswith("pistones: error:") and f"PID {pid}" in last and "holder" in last, err
+    assert err.count("pistones: error") == 1 and "Traceback" not in err
+    assert _snapshot(d) == before                       # nothing written
+
+
+def test_select_holdout_writes_into_results_under_its_lock(held_elsewhere, tmp_path, capsys):
+    """select writes its hold-out runs into --results/runs, so it holds the lock of --results (even with --out)."""
+    import trust_data                                     # tests/trust_data.py: a small sweep with optima
+
+    d, pid = held_elsewhere
+    trust_data.write(d)
+    before = _snapshot(d)
+    rc, err = _run(["select", "--no-plots", "--holdout", "2", "--workers", "1", "--quiet", "--results", str(d),
+                    "--out", str(tmp_path / "sel")], capsys)
+    assert rc == 2 and f"PID {pid}" in err, err
+    assert _snapshot(d) == before
