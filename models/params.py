@@ -657,14 +657,15 @@ def _validate(p: Params) -> None:
         raise ParameterError(f"piston.a = {pis.a!r}: the pin must lie on the skirt (0 < a < skirt_length = {pis.skirt_length!r})")
     if not pis.b < pis.skirt_length:
         raise ParameterError(f"piston.b = {pis.b!r}: the centre of gravity must lie on the skirt (0 < b < skirt_length = {pis.skirt_length!r})")
+    # the rod itself first: a too-short conrod is named, not the rod_cg that no longer fits on it
+    if not p.engine.conrod > p.engine.crank_radius:
+        raise ParameterError(f"engine.conrod = {p.engine.conrod!r}: must exceed the crank radius stroke/2 = {p.engine.crank_radius!r}")
     if not p.engine.rod_cg < p.engine.conrod:
         raise ParameterError(f"engine.rod_cg = {p.engine.rod_cg!r}: must lie on the rod (< conrod = {p.engine.conrod!r})")
     if not p.lube.crown <= pis.skirt_length:
         raise ParameterError(f"lube.crown = {p.lube.crown!r}: the crown must lie on the skirt (0 <= crown <= skirt_length = {pis.skirt_length!r})")
     if p.lube.richardson and (p.lube.n_circ % 4 or p.lube.n_axial % 2 or p.lube.n_axial < 4):
         raise ParameterError(f"lube.richardson = 1 needs lube.n_circ divisible by 4 and an even lube.n_axial >= 4 (got {p.lube.n_circ} x {p.lube.n_axial})")
-    if not p.engine.conrod > p.engine.crank_radius:
-        raise ParameterError(f"engine.conrod = {p.engine.conrod!r}: must exceed the crank radius stroke/2 = {p.engine.crank_radius!r}")
 
 
 # --------------------------------------------------------------------------- loading

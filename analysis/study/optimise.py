@@ -181,8 +181,9 @@ def design_space(params: Params, *, mass_ratio=(5.0, 20.0), k_t=(10.0, 110.0), c
     rng = {"nes.mass_ratio": mass_ratio, "nes.k_t": k_t, "nes.c_t": c_t}
     if mass_ratio[0] <= 0:
         raise ParameterError(f"mass ratio range {mass_ratio[0]}:{mass_ratio[1]}: must be > 0")
-    if k_t[0] < 0 or c_t[0] < 0:
-        raise ParameterError("k_t and c_t ranges must be >= 0")
+    for opt, name, (lo, hi) in (("--kt-range", "k_t", k_t), ("--ct-range", "c_t", c_t)):
+        if lo < 0:                                    # the option and the value, not a generic complaint
+            raise ParameterError(f"{opt} {lo:g}:{hi:g}: {name} must be >= 0")
     if length is not None:
         room = pendulum_room(params, max_swing_deg)
         if length[0] <= 0:

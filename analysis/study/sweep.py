@@ -102,7 +102,10 @@ def parse_range(text: str, name: str) -> tuple[float, ...]:
         return (_clean(nums[0]),)
     if len(nums) != 3:
         raise ParameterError(f"--{name} {text!r}: expected START:STOP:STEP")
-    return inclusive_range(*nums)
+    try:
+        return inclusive_range(*nums)
+    except ParameterError as exc:               # name the option the range came from
+        raise ParameterError(f"--{name} {exc}") from None
 
 
 def parse_list(text: str, name: str) -> tuple[float, ...]:
@@ -366,6 +369,33 @@ def _run_doc_problem(doc: Any, key: str) -> str | None:
     return None
 
 
+def _folder_in_the_way(path: Path) -> bool:
+    """A folder where a cache file belongs (``runs/KEY.json`` made a folder): cleared so the run can be stored.
+
+    An empty one is removed; one with content is moved aside to ``NAME.moved-aside-PID`` in
+    the same cache folder, named in a warning. Either way the run is recomputed and stored
+    (a folder there used to block every resume: the rename onto it failed each time).
+    """
+    if not path.is_dir() or path.is_symlink():
+        return False
+    try:
+        os.rmdir(path)
+        what = "removed it (it was empty)"
+    except OSError:
+        aside = path.with_name(f"{path.name}.moved-aside-{os.getpid()}")
+        try:
+            os.rename(path, aside)
+        except OSError as exc:
+            from pistones.analysis.guards import WriteFault
+
+            raise WriteFault(f"cache file {str(path)!r} is a folder and cannot be moved aside "
+                             f"({exc.strerror}); remove it and rerun") from None
+        what = f"moved it aside to {aside.name!r}"
+    print(f"pistones: warning: cache file {str(path)!r} was a folder; {what}; the run is recomputed",
+          file=sys.stderr, flush=True)
+    return True
+
+
 def read_run(out_dir: Path, key: str) -> dict[str, Any] | None:
     """The stored record of a run, or None if absent or unreadable (then it is recomputed).
 
@@ -373,6 +403,8 @@ def read_run(out_dir: Path, key: str) -> dict[str, Any] | None:
     JSON of the wrong shape) is reported once on stderr, naming it, and treated as missing.
     """
     path = Path(out_dir) / "runs" / f"{key}.json"
+    if _folder_in_the_way(path):
+        return None
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -394,7 +426,7 @@ def read_run(out_dir: Path, key: str) -> dict[str, Any] | None:
 
 def history_ok(path: Path) -> bool:
     """A stored history file opens as NetCDF with the recorded variables (else it is redone)."""
-    if not path.exists():
+    if _folder_in_the_way(path) or not path.exists():
         return False
     try:
         import xarray as xr
@@ -976,6 +1008,12 @@ def load_dataset(out_dir: str | Path):
     if ds.attrs.get("title") != "pistones NES design sweep" or not need <= set(ds.variables):
         raise ParameterError(f"{str(path)!r} is not a pistones sweep result (no {', '.join(sorted(need))} or "
                              f"title attribute)")
+    from pistones.analysis.metrics.improvements import CRITERIA
+
+    lacking = [m for m in CRITERIA if m not in ds.variables or f"baseline_{m}" not in ds.variables]
+    if lacking:           # a sweep.nc edited or from another tool: bad input naming the file, not a crash
+        raise ParameterError(f"{str(path)!r} lacks the objective(s) {', '.join(lacking)} (or their baseline_ "
+                             f"values); rerun 'pistones sweep' into {str(out_dir)!r}")
     return ds
 
 

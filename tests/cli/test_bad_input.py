@@ -113,6 +113,14 @@ def files(tmp_path_factory):
     sub.mkdir()
     os.mkfifo(sub / "sweep.nc")
     f["res_fifo"] = str(sub)
+    sub = d / "res_noobjective"
+    sub.mkdir()
+    import xarray as xr
+
+    xr.Dataset({"status": (("epsilon", "k_t", "c_t"), np.ones((1, 1, 1)))},
+               coords={"epsilon": [10.0], "k_t": [50.0], "c_t": [0.01], "cycle": [1, 2]},
+               attrs={"title": "pistones NES design sweep"}).to_netcdf(sub / "sweep.nc", engine="h5netcdf")
+    f["res_noobjective"] = str(sub)
     sub = d / "selres_nan"
     sub.mkdir()
     (sub / "selection.json").write_text('{"schema": "pistones.selection/1", "mass_ratios": '
@@ -145,6 +153,7 @@ PARAM_CASES = [
     (["--set", "gas.gamma=3"], "gas.gamma = 3.0"),
     (["--set", "nes.mass_ratio=150"], "nes.mass_ratio = 150.0"),
     (["--set", "engine.conrod=0.01"], "conrod = 0.01"),
+    (["--set", "engine.conrod=0.02"], "engine.conrod = 0.02: must exceed the crank radius"),
     (["--set", "solver.rtol=2"], "solver.rtol = 2.0"),
     (["--set", "contact.e_mod=1e15"], "contact.e_mod = 1000000000000000.0"),
     (["--set", "engine.rpm=10"], "engine.rpm = 10.0"),
@@ -432,11 +441,18 @@ SPECIFIC = [
     ("simulate", ["--model", "{fifo}"], "model script"),
     ("simulate", ["--model", "{model_huge_py}"], "above the cap of 1 MiB"),
     ("simulate", ["--model", "{model_dir_py}"], "is a folder, not a file"),
+    ("simulate", ["--model", "{model_notmodel_py}"], "model script model_notmodel.py: build() returned int"),
+    ("sweep", ["--model", "{model_notmodel_py}"], "model script model_notmodel.py: build() returned int"),
     ("select", ["--results", "{res_fifo}"], "sweep.nc' is not a regular file"),
+    ("select", ["--results", "{res_noobjective}"], "lacks the objective(s) et_acc_max"),
     ("friction", ["--results", "{selres_fifo}"], "selection.json' is not a regular file"),
     ("friction", ["--results", "{selres_nan}"], "selection.json"),
     ("optimise", ["--selection", "{fifo}"], "is not a regular file"),
     ("optimise", ["--selection", "/dev/zero"], "is not a regular file"),
+    # issue 27 item 10: range errors name the option and the value
+    ("optimise", ["--ct-range=-1:0.02"], "--ct-range -1:0.02: c_t must be >= 0"),
+    ("sweep", ["--kt", "10:5:1"], "--kt range 10.0:5.0:1.0: STOP must not be below START"),
+    ("sweep", ["--ct", "0:0.04:0"], "--ct range 0.0:0.04:0.0: STEP must be > 0"),
     # issue 27 item 8: a history that cannot fit in memory is refused before the run
     ("simulate", ["--cycles", "100000"], "of memory for its history"),
     ("simulate", ["--cycles", "2000", "--set", "run.output_step_deg=0.01"], "of memory for its history"),

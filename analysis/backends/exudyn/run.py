@@ -148,6 +148,12 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
     except SystemExit as exc:  # a script must not end pistones (it would exit silently)
         raise ParameterError(f"model script {Path(model_script or '').name or 'default'}: build() called "
                              f"SystemExit({exc.code!r})") from None
+    from pistones.models.components import Model
+    from pistones.models.components.minimal import MinimalPiston
+
+    if not isinstance(model, (Model, MinimalPiston)):
+        raise ParameterError(f"model script {Path(model_script or '').name or 'default'}: build() returned "
+                             f"{type(model).__name__}, not a pistones.models.components.Model")
     return sc, mbs, model
 
 

@@ -624,3 +624,24 @@ def test_ctrl_c_twice_in_exudyn_sweep_stores_no_failed_run_then_identical_resume
     ref = tmp_path / "ref"
     assert main([*args, "--out", str(ref)]) == 0
     assert (out / "sweep.nc").read_bytes() == (ref / "sweep.nc").read_bytes()
+
+
+# --------------------------------------------------------------------------- issue 27 item 10
+
+@pytest.mark.parametrize("content", [False, True])
+def test_run_file_replaced_by_a_folder_does_not_block_the_resume(tmp_path, reference, capsys, content):
+    out = tmp_path / "sweep"
+    shutil.copytree(reference, out)
+    victim = sorted((out / "runs").glob("*.json"))[0]
+    victim.unlink()
+    victim.mkdir()
+    if content:
+        (victim / "notes.txt").write_text("someone's notes\n")
+    (out / "sweep.nc").unlink()
+    rc, err = _sweep(out, capsys)
+    assert rc == 0, err
+    assert "was a folder" in err and victim.name in err
+    _same_results(out, reference)
+    if content:                                     # moved aside, not deleted
+        aside = list((out / "runs").glob(f"{victim.name}.moved-aside-*"))
+        assert len(aside) == 1 and (aside[0] / "notes.txt").read_text() == "someone's notes\n"
