@@ -41,13 +41,13 @@ def manifest_path(folder: Path, command: str) -> Path:
 
 class _Tracker:
     def __init__(self, folder: Path, command: str):
-        self.folder = Path(folder).absolute()
+        self.folder = Path(os.path.abspath(folder))       # normalised: "a/../b" is b
         self.command = command
         self.written: set[str] = set()
 
     def owns(self, path: Path) -> bool:
         try:
-            rel = path.absolute().relative_to(self.folder)
+            rel = Path(os.path.abspath(path)).relative_to(self.folder)
         except ValueError:
             return False
         return bool(rel.parts) and rel.parts[0] not in CACHE_DIRS
@@ -61,17 +61,30 @@ class _Tracker:
         return [f for f in files if isinstance(f, str)] if isinstance(files, list) else []
 
 
+def tracked_folders() -> list[Path]:
+    """The output folders of the commands running now (outermost first)."""
+    return [t.folder for t in _stack]
+
+
 def record(path: str | Path) -> None:
     """Note that ``path`` was written (called by :mod:`pistones.analysis.io`)."""
     path = Path(path)
     for t in reversed(_stack):
         if t.owns(path):
-            t.written.add(str(path.absolute().relative_to(t.folder)))
+            t.written.add(str(Path(os.path.abspath(path)).relative_to(t.folder)))
             return
 
 
 def _inside(real: str, real_root: str) -> bool:
     return real == real_root or real.startswith(real_root.rstrip(os.sep) + os.sep)
+
+
+def _contains(folder: Path, path: Path) -> bool:
+    try:
+        path.relative_to(folder)
+    except ValueError:
+        return False
+    return True
 
 
 def _outermost(path: Path) -> "_Tracker | None":
@@ -96,23 +109,39 @@ def guard_write(path: str | Path) -> None:
     path = Path(os.path.abspath(path))
     t = _outermost(path)
     if t is None:
+        from pistones.analysis.study import lock
+
+        # a folder this command locked without tracking it (select's --results, where its
+        # hold-out runs go): checked the same way
+        held = [Path(os.path.abspath(lk.folder)) for lk in lock._ACTIVE if _contains(Path(os.path.abspath(lk.folder)), path)]
+        if held:
+            _check_inside(path, held[0])
         return
-    real_root = os.path.realpath(t.folder)
+    _check_inside(path, t.folder)
+    from pistones.analysis.study import lock
+
+    # every tracked folder holding the path: the command's own --out and, when it runs inside
+    # another (reproduce's stages), the outer one, so no other process writes into either
+    for tr in _stack:
+        if tr is t or _contains(tr.folder, path):
+            lock.ensure_held(tr.folder, f"pistones {tr.command}")
+
+
+def _check_inside(path: Path, folder: Path) -> None:
+    """UsageError unless the nearest existing folder on ``path``'s way, links resolved, lies inside ``folder``."""
+    real_root = os.path.realpath(folder)
     here = path.parent
-    while not os.path.lexists(here) and here != t.folder and here != here.parent:
+    while not os.path.lexists(here) and here != folder and here != here.parent:
         here = here.parent
     real = os.path.realpath(here)
     if not _inside(real, real_root):
         from pistones.analysis.cli import UsageError
 
         link = here
-        while link != t.folder and not link.is_symlink() and link != link.parent:
+        while link != folder and not link.is_symlink() and link != link.parent:
             link = link.parent
         raise UsageError(f"refusing to write {str(path)!r}: {str(link)!r} leads outside the output folder "
-                         f"{str(t.folder)!r} (to {real!r}); remove the symbolic link or use another --out")
-    from pistones.analysis.study import lock
-
-    lock.ensure_held(t.folder, f"pistones {t.command}")
+                         f"{str(folder)!r} (to {real!r}); remove the symbolic link or use another --out")
 
 
 def _prunable(p: Path, real_root: str) -> bool:

@@ -171,6 +171,13 @@ def _out_folder(args):
     if out is None:
         return None
     path = prepare_out_dir(out, option)          # a file in the way or an unwritable parent: exit 2
+    from pistones.analysis import outputs
+    from pistones.analysis.study.lock import check_free
+
+    # another process writing there (or into the folder of the command running this one, as
+    # reproduce runs its stages): refused now, not after the computation (docs/robustness.md)
+    for folder in [path, *outputs.tracked_folders()]:
+        check_free(folder)
     remove_stale_temps(path)
     return path
 

@@ -132,6 +132,37 @@ def ensure_held(folder: str | Path, command: str | None = None) -> None:
         hold(folder, command)
 
 
+def check_free(folder: str | Path) -> None:
+    """Refuse (UsageError, exit 2) a folder whose lock another process holds, creating nothing.
+
+    The command line calls it before a command runs, so a writer refused by a running sweep
+    learns it at once instead of after its computation, and leaves not even an empty folder.
+    A lock file that is missing, a link or not a regular file is left to :meth:`FolderLock.acquire`.
+    """
+    from pistones.analysis.cli import UsageError
+
+    path = Path(folder) / LOCK_NAME
+    if is_held(folder) or not os.path.isfile(path) or os.path.islink(path):
+        return
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError:
+        return
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise UsageError(f"output folder {str(folder)!r} is in use by {_holder_text(fd, path)}; wait for it "
+                             f"to finish or use another --out") from None
+        except OSError:
+            return
+        fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
+
+
 #: locks taken with :func:`hold`, released by the CLI when the command ends
 _HELD: list[FolderLock] = []
 

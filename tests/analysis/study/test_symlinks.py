@@ -214,6 +214,7 @@ WRITERS = {
     "simulate": SIMULATE,
     "speeds": ["speeds", "--rpm", "3000", "--cycles", "2"],
     "sensitivity": ["sensitivity", "--cycles", "4", "--vary", "engine.rpm", "--workers", "1", "--quiet", "--no-plots"],
+    "reproduce": ["reproduce", "--only", "histories", "--cycles", "2"],
     "stability": ["stability", "--mass-ratios", "12.5", "--ct", "0.02:0.02:0.01", "--rpm", "3000", "--no-plots"],
 }
 
@@ -224,9 +225,8 @@ def test_every_writer_refuses_a_folder_another_process_writes(command, held_else
     before = _snapshot(d)
     rc, err = _run([*WRITERS[command], "--out", str(d)], capsys)
     assert rc == 2, err
-    last = err.strip().splitlines()[-1]          # speeds reports its speeds on stderr as it goes
-    assert last.startswith("pistones: error:") and f"PID {pid}" in last and "holder" in last, err
-    assert err.count("pistones: error") == 1 and "Traceback" not in err
+    # refused before it computes anything (the command line checks the lock first), one line
+    assert len(err.strip().splitlines()) == 1 and f"PID {pid}" in err and "holder" in err, err
     assert _snapshot(d) == before                       # nothing written
 
 
