@@ -645,3 +645,35 @@ def test_run_file_replaced_by_a_folder_does_not_block_the_resume(tmp_path, refer
     if content:                                     # moved aside, not deleted
         aside = list((out / "runs").glob(f"{victim.name}.moved-aside-*"))
         assert len(aside) == 1 and (aside[0] / "notes.txt").read_text() == "someone's notes\n"
+
+
+def test_failed_simulation_says_so_on_stderr(tmp_path, capsys):
+    """A run the integrator cannot finish: exit 1 and one line on stderr naming the reason (not stdout only)."""
+    rc = main(["simulate", "--backend", "ode", "--cycles", "2", "--no-plots", "--set", "piston.i_pis=1e-15",
+               "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert rc == 1
+    lines = [ln for ln in err.splitlines() if "run failed" in ln]
+    assert len(lines) == 1 and lines[0].startswith("pistones: simulate: the 2-DOF run failed: "), err
+    assert "summary.json" in lines[0]
+
+
+def test_history_memory_estimate_refuses_runs_that_cannot_fit():
+    """Item 8: the estimate (kept cycles x samples x channels x 8 B x copies) against the machine's memory."""
+    from pistones.analysis import guards
+    from pistones.models.params import ParameterError
+
+    p = default_params()
+    gib = 1 << 30
+    need = guards.history_bytes(p)                    # 60 cycles at 0.1 deg, all evaluated
+    assert need == 60 * 7200 * guards.HISTORY_CHANNELS * 8 * guards.HISTORY_COPIES
+    guards.check_run_memory(p, memory=16 * gib)       # the default run fits a small machine
+    big = p.with_values({"run.cycles": 2000, "run.output_step_deg": 0.01}, source="test")
+    with pytest.raises(ParameterError, match=r"run.cycles = 2000 at run.output_step_deg = 0.01 needs an estimated "
+                                             r"83.7 GiB of memory for its history, more than 80% of this machine's 16 GiB"):
+        guards.check_run_memory(big, memory=16 * gib)
+    # a sweep's run keeps only its evaluated cycles: 100,000 cycles with 2 evaluated is small
+    long = p.with_values({"run.cycles": 100_000, "run.stat_cycles": 2}, source="test")
+    assert guards.history_bytes(long, store="none", evaluate="stats") < 0.1 * gib
+    with pytest.raises(ParameterError, match="run.cycles = 100000"):
+        guards.check_run_memory(long, memory=16 * gib)   # simulate keeps every cycle it evaluates
