@@ -24,6 +24,8 @@ SIMULATE = ["simulate", "--backend", "ode", "--cycles", "2", "--no-plots"]
 SWEEP = ["sweep", "--mass-ratios", "10", "--kt", "50", "--ct", "0.01", "--cycles", "2", "--eval-cycles", "2",
          "--keep-history", "10:50:0.01", "--quiet", "--workers", "1"]
 SELECT = ["select", "--no-plots", "--holdout", "0"]
+OPTIMISE = ["optimise", "--budget", "4", "--pop-size", "4", "--cycles", "2", "--eval-cycles", "2", "--no-plots",
+            "--quiet", "--workers", "1"]
 
 
 def _snapshot(root: Path) -> dict:
@@ -69,11 +71,11 @@ def _cases(name, tmp_path_factory, sweep_dir):
     """(argv maker, pre-state copier) of each command."""
     if name == "select":
         return (lambda d: [*SELECT, "--results", str(d)]), (lambda d: shutil.copytree(sweep_dir, d, symlinks=True))
-    argv = SIMULATE if name == "simulate" else SWEEP
+    argv = {"simulate": SIMULATE, "sweep": SWEEP, "optimise": OPTIMISE}[name]
     return (lambda d: [*argv, "--out", str(d)]), (lambda d: d.mkdir(parents=True))
 
 
-@pytest.mark.parametrize("command", ["simulate", "sweep", "select"])
+@pytest.mark.parametrize("command", ["simulate", "sweep", "select", "optimise"])
 def test_symlink_at_every_touched_path_never_reaches_outside(command, tmp_path, sweep_dir, capsys):
     argv_of, prepare = _cases(command, None, sweep_dir)
     ref = tmp_path / "ref"
