@@ -772,21 +772,28 @@ class SchedulerLost(RuntimeError):
 
 
 def _quiet_distributed():
-    """Silence distributed's loggers (a lost scheduler logs dozens of traceback lines) for the duration."""
+    """Silence distributed's loggers (a lost scheduler logs dozens of traceback lines) for the duration.
+
+    Every logger of ``distributed``, ``tornado`` and ``asyncio`` is silenced, children
+    included (distributed's configuration gives ``distributed.client`` and others levels of
+    their own). After a fault they stay silenced: the client's threads go on logging their
+    reconnection attempts after the sweep has given up, and the process is about to end.
+    """
     import logging
     from contextlib import contextmanager
 
+    prefixes = ("distributed", "tornado", "asyncio")
+
     @contextmanager
     def cm():
-        loggers = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+        names = [n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in prefixes]
+        loggers = [logging.getLogger(n) for n in {*prefixes, *names}]
         levels = [lg.level for lg in loggers]
         for lg in loggers:
             lg.setLevel(logging.CRITICAL + 1)
-        try:
-            yield
-        finally:
-            for lg, lv in zip(loggers, levels):
-                lg.setLevel(lv)
+        yield
+        for lg, lv in zip(loggers, levels):       # restored only after a clean run
+            lg.setLevel(lv)
     return cm()
 
 
