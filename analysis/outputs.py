@@ -181,8 +181,14 @@ def _finish(t: _Tracker, ok: bool) -> None:
     old = [f for f in t.old() if _safe_rel(f)]
     if not t.written and not old:
         return                                   # nothing written: leave the folder untouched
+    # the real output folder: the outermost command's (t has left the stack already); a
+    # command run inside another (reproduce's stages) whose folder is itself a link leading
+    # outside deletes and writes nothing there
+    outer = _stack[0].folder if _stack else t.folder
+    if not _inside(os.path.realpath(t.folder), os.path.realpath(outer)):
+        return
     if ok:
-        real_root = os.path.realpath(t.folder)
+        real_root = os.path.realpath(outer)
         for rel in old:
             if rel not in t.written:
                 p = t.folder / rel
@@ -198,6 +204,10 @@ def _finish(t: _Tracker, ok: bool) -> None:
     else:
         files = sorted(set(old) | t.written)
     if not t.folder.is_dir():
+        return
+    try:
+        _check_inside(manifest_path(t.folder, t.command), outer)
+    except Exception:        # a manifest whose folder leads outside is not written
         return
     try:
         # the manifest is not an output: keep it out of any tracker

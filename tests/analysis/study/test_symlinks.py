@@ -243,3 +243,20 @@ def test_select_holdout_writes_into_results_under_its_lock(held_elsewhere, tmp_p
                     "--out", str(tmp_path / "sel")], capsys)
     assert rc == 2 and f"PID {pid}" in err, err
     assert _snapshot(d) == before
+
+
+def test_stage_folder_linked_outside_gets_nothing_written_or_pruned(tmp_path, capsys):
+    """reproduce's stage folder R/histories linked outside, with a planted manifest there: nothing outside changes."""
+    r = tmp_path / "R"
+    r.mkdir()
+    outside = tmp_path / "elsewhere"
+    outside.mkdir()
+    (outside / "summary.json").write_text("not yours\n")
+    (outside / ".pistones-outputs-simulate.json").write_text(json.dumps({"command": "simulate",
+                                                                          "files": ["summary.json"]}))
+    (r / "histories").symlink_to(outside, target_is_directory=True)
+    before = _snapshot(outside)
+    rc, err = _run(["reproduce", "--only", "histories", "--cycles", "2", "--out", str(r)], capsys)
+    assert rc != 0, err
+    assert "leads outside the output folder" in err
+    assert _snapshot(outside) == before
