@@ -739,12 +739,16 @@ def probe_scheduler(address: str, timeout: float | None = None) -> None:
     accepts the connection but never answers the Dask handshake (a silent socket, an HTTP
     server: over 900 s seen, issue 27). So the handshake and an ``identity`` request are made
     here by hand, each bounded, and the reply must come from a scheduler (not a worker).
+    Only ``tcp://`` addresses are probed (``tls://`` and ``ws://`` need the cluster's
+    security settings, which the dask client reads from its configuration).
     """
     import asyncio
 
     from distributed.comm import connect
 
     t = HANDSHAKE_TIMEOUT_S if timeout is None else float(timeout)
+    if not address.strip().startswith("tcp://"):
+        return          # tls/ws need the cluster's security settings: left to the dask client
 
     async def probe():
         comm = await asyncio.wait_for(connect(address, timeout=t), t)
