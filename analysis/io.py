@@ -20,8 +20,10 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     :class:`~pistones.analysis.guards.WriteFault` with no temp file left.
     """
     from .guards import write_fault
+    from .outputs import guard_write
 
     path = Path(path)
+    guard_write(path)            # inside the real output folder, and its lock held (issue 27)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.tmp-{os.getpid()}-", dir=path.parent)
@@ -40,6 +42,21 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
         raise
     _record(path)
     return path
+
+
+def make_dirs(folder: str | Path, *names: str) -> None:
+    """Create ``folder/name`` for each name (the run cache: ``runs``, ``histories``) as a writer.
+
+    The same rules as a file write: the folder must lie inside the real output folder and
+    the command takes the folder's lock first (:func:`pistones.analysis.outputs.guard_write`),
+    so a command refused by another process's lock leaves not even an empty folder.
+    """
+    from .outputs import guard_write
+
+    folder = Path(folder)
+    for name in names:
+        guard_write(folder / name / ".pistones-probe")
+        (folder / name).mkdir(parents=True, exist_ok=True)
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
@@ -92,8 +109,20 @@ def write_netcdf(path: str | Path, ds, **kw) -> Path:
 
     The file is built in memory first and written only if the disk has room for it: h5py
     crashes the process when the disk fills under it (docs/robustness.md).
+
+    Always serialised with dask's synchronous scheduler: under an active
+    ``distributed.Client`` xarray would otherwise guard the in-memory file with a
+    ``distributed.Lock`` named after the buffer, which the scheduler does not know
+    ("Semaphore or Lock ... not known", issue 27): the file is written here, in this process.
     """
-    return atomic_write_bytes(path, ds.to_netcdf(None, engine="h5netcdf", **kw))
+    try:
+        import dask
+    except ImportError:  # pragma: no cover - dask is a dependency
+        data = ds.to_netcdf(None, engine="h5netcdf", **kw)
+    else:
+        with dask.config.set(scheduler="synchronous"):
+            data = ds.to_netcdf(None, engine="h5netcdf", **kw)
+    return atomic_write_bytes(path, data)
 
 
 def save_figure(path: str | Path, fig, dpi: int = 120) -> Path:

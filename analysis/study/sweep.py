@@ -102,7 +102,10 @@ def parse_range(text: str, name: str) -> tuple[float, ...]:
         return (_clean(nums[0]),)
     if len(nums) != 3:
         raise ParameterError(f"--{name} {text!r}: expected START:STOP:STEP")
-    return inclusive_range(*nums)
+    try:
+        return inclusive_range(*nums)
+    except ParameterError as exc:               # name the option the range came from
+        raise ParameterError(f"--{name} {exc}") from None
 
 
 def parse_list(text: str, name: str) -> tuple[float, ...]:
@@ -366,6 +369,33 @@ def _run_doc_problem(doc: Any, key: str) -> str | None:
     return None
 
 
+def _folder_in_the_way(path: Path) -> bool:
+    """A folder where a cache file belongs (``runs/KEY.json`` made a folder): cleared so the run can be stored.
+
+    An empty one is removed; one with content is moved aside to ``NAME.moved-aside-PID`` in
+    the same cache folder, named in a warning. Either way the run is recomputed and stored
+    (a folder there used to block every resume: the rename onto it failed each time).
+    """
+    if not path.is_dir() or path.is_symlink():
+        return False
+    try:
+        os.rmdir(path)
+        what = "removed it (it was empty)"
+    except OSError:
+        aside = path.with_name(f"{path.name}.moved-aside-{os.getpid()}")
+        try:
+            os.rename(path, aside)
+        except OSError as exc:
+            from pistones.analysis.guards import WriteFault
+
+            raise WriteFault(f"cache file {str(path)!r} is a folder and cannot be moved aside "
+                             f"({exc.strerror}); remove it and rerun") from None
+        what = f"moved it aside to {aside.name!r}"
+    print(f"pistones: warning: cache file {str(path)!r} was a folder; {what}; the run is recomputed",
+          file=sys.stderr, flush=True)
+    return True
+
+
 def read_run(out_dir: Path, key: str) -> dict[str, Any] | None:
     """The stored record of a run, or None if absent or unreadable (then it is recomputed).
 
@@ -373,6 +403,8 @@ def read_run(out_dir: Path, key: str) -> dict[str, Any] | None:
     JSON of the wrong shape) is reported once on stderr, naming it, and treated as missing.
     """
     path = Path(out_dir) / "runs" / f"{key}.json"
+    if _folder_in_the_way(path):
+        return None
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -394,7 +426,7 @@ def read_run(out_dir: Path, key: str) -> dict[str, Any] | None:
 
 def history_ok(path: Path) -> bool:
     """A stored history file opens as NetCDF with the recorded variables (else it is redone)."""
-    if not path.exists():
+    if _folder_in_the_way(path) or not path.exists():
         return False
     try:
         import xarray as xr
@@ -567,8 +599,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | Path, *, workers: int | None = Non
     base, tasks, inputs = build_tasks(spec)
     from pistones.analysis.guards import remove_stale_temps
 
-    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
-    (out_dir / "histories").mkdir(exist_ok=True)
+    from pistones.analysis.io import make_dirs
+
+    make_dirs(out_dir, "runs", "histories")       # inside --out, under its lock
     remove_stale_temps(out_dir, legacy=True)      # of writes killed in an earlier sweep
     all_tasks = [base] + tasks
     todo = [t for t in all_tasks if _needs_run(out_dir, t, retry_failed)]
@@ -695,25 +728,133 @@ def _run_local(todo: Sequence[Task], workers: int, runner, done, progress: bool)
             raise
 
 
-def _run_dask(todo: Sequence[Task], scheduler: str, runner, done, progress: bool) -> None:
-    from distributed import Client, as_completed as dask_completed
+#: seconds a ``--scheduler`` has to answer the Dask handshake and an identity request
+HANDSHAKE_TIMEOUT_S = 10.0
+
+
+def probe_scheduler(address: str, timeout: float | None = None) -> None:
+    """Refuse (ParameterError, exit 2) an address where no Dask scheduler answers within ``timeout`` s.
+
+    ``distributed.Client(address, timeout=...)`` does not bound the wait on a port that
+    accepts the connection but never answers the Dask handshake (a silent socket, an HTTP
+    server: over 900 s seen, issue 27). So the handshake and an ``identity`` request are made
+    here by hand, each bounded, and the reply must come from a scheduler (not a worker).
+    Only ``tcp://`` addresses are probed (``tls://`` and ``ws://`` need the cluster's
+    security settings, which the dask client reads from its configuration).
+    """
+    import asyncio
+
+    from distributed.comm import connect
+
+    t = HANDSHAKE_TIMEOUT_S if timeout is None else float(timeout)
+    if not address.strip().startswith("tcp://"):
+        return          # tls/ws need the cluster's security settings: left to the dask client
+
+    async def probe():
+        comm = await asyncio.wait_for(connect(address, timeout=t), t)
+        try:
+            await asyncio.wait_for(comm.write({"op": "identity", "reply": True}), t)
+            return await asyncio.wait_for(comm.read(), t)
+        finally:
+            comm.abort()
 
     try:
-        client = Client(scheduler, timeout="10s")
-    except OSError as exc:
-        raise ParameterError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+        reply = asyncio.run(asyncio.wait_for(probe(), 2 * t + 1))
+    except (asyncio.TimeoutError, TimeoutError):
+        raise ParameterError(f"--scheduler {address!r}: no Dask scheduler answered within {t:g} s "
+                             f"(something listens there, but not a dask.distributed scheduler)") from None
+    except Exception as exc:
+        why = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+        raise ParameterError(f"--scheduler {address!r}: not a Dask scheduler ({why})") from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        kind = reply.get("type") if isinstance(reply, dict) else type(reply).__name__
+        raise ParameterError(f"--scheduler {address!r}: answers as {kind!r}, not as a Dask scheduler")
+
+
+class SchedulerLost(RuntimeError):
+    """The Dask scheduler (or its workers) went away mid-sweep: a fault (exit 1); the runs stored so far stay."""
+
+
+def _quiet_distributed():
+    """Silence distributed's loggers (a lost scheduler logs dozens of traceback lines) for the duration.
+
+    Every logger of ``distributed``, ``tornado`` and ``asyncio`` is silenced, children
+    included (distributed's configuration gives ``distributed.client`` and others levels of
+    their own). After a fault they stay silenced: the client's threads go on logging their
+    reconnection attempts after the sweep has given up, and the process is about to end.
+    """
+    import logging
+    from contextlib import contextmanager
+
+    prefixes = ("distributed", "tornado", "asyncio")
+
+    @contextmanager
+    def cm():
+        names = [n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in prefixes]
+        loggers = [logging.getLogger(n) for n in {*prefixes, *names}]
+        levels = [lg.level for lg in loggers]
+        for lg in loggers:
+            lg.setLevel(logging.CRITICAL + 1)
+        yield
+        for lg, lv in zip(loggers, levels):       # restored only after a clean run
+            lg.setLevel(lv)
+    return cm()
+
+
+def _dask_result(fut, scheduler: str, n_done: int, n_todo: int) -> dict:
+    """The record of a finished future; a cancelled or lost one (the scheduler or its workers gone) is a fault.
+
+    A run that cannot be computed comes back as a record, never as an exception, so any
+    error here is the cluster's: :class:`SchedulerLost` (exit 1, one line), the runs
+    stored so far kept for the resume.
+    """
+    import concurrent.futures
+
+    def lost(why: str) -> SchedulerLost:
+        return SchedulerLost(f"dask scheduler {scheduler}: {why}; {n_done} of {n_todo} runs were stored, "
+                             f"rerun the same command (or with --workers instead of --scheduler) to resume")
+
+    if fut.status == "cancelled":
+        raise lost("the connection to the scheduler was lost")
+    if fut.status != "finished":
+        exc = fut.exception()
+        raise lost(f"{type(exc).__name__}: {str(exc)[:200]}")
     try:
-        by_key = {t.key: t for t in todo}
-        futures = client.map(runner, list(todo), key=[f"pistones-run-{t.key}" for t in todo], pure=False)
-        # the cluster's runs in progress are not waited for: the loop stops at the next result
-        with _progress_bar(len(todo), progress) as bar, deferred_interrupts(
-                "stopping at the next finished run; the same command resumes"):
-            for fut, rec in dask_completed(futures, with_results=True):
-                done(by_key[fut.key[len("pistones-run-"):]], rec)
-                bar.update()
-                raise_if_interrupted()
-    finally:
-        client.close()
+        return fut.result()
+    except (OSError, TimeoutError, concurrent.futures.CancelledError) as exc:
+        raise lost(f"the connection to the scheduler was lost ({type(exc).__name__})") from None
+
+
+def _run_dask(todo: Sequence[Task], scheduler: str, runner, done, progress: bool) -> None:
+    import dask
+    from distributed import Client, as_completed as dask_completed
+
+    probe_scheduler(scheduler)          # bounded: a port that never answers the handshake is refused
+    n_done = 0
+    with _quiet_distributed(), dask.config.set({"distributed.comm.timeouts.connect": f"{HANDSHAKE_TIMEOUT_S}s"}):
+        try:
+            # set_as_default=False: this process's own xarray/dask work (writing the histories)
+            # stays local instead of being routed to the cluster
+            client = Client(scheduler, timeout=f"{HANDSHAKE_TIMEOUT_S}s", set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise ParameterError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
+        try:
+            by_key = {t.key: t for t in todo}
+            futures = client.map(runner, list(todo), key=[f"pistones-run-{t.key}" for t in todo], pure=False)
+            # the cluster's runs in progress are not waited for: the loop stops at the next result
+            with _progress_bar(len(todo), progress) as bar, deferred_interrupts(
+                    "stopping at the next finished run; the same command resumes"):
+                for fut in dask_completed(futures, loop=client.loop):
+                    rec = _dask_result(fut, scheduler, n_done, len(todo))
+                    done(by_key[fut.key[len("pistones-run-"):]], rec)
+                    n_done += 1
+                    bar.update()
+                    raise_if_interrupted()
+        finally:
+            try:
+                client.close(timeout=2)
+            except Exception:  # a client whose scheduler is gone cannot close cleanly: nothing to keep
+                pass
 
 
 # --------------------------------------------------------------------------- gathering
@@ -865,6 +1006,9 @@ def load_dataset(out_dir: str | Path):
     path = Path(out_dir) / "sweep.nc"
     if not path.exists():
         raise ParameterError(f"no sweep results in {str(out_dir)!r} (expected {path.name}; run 'pistones sweep' first)")
+    from pistones.models.params import MAX_SWEEP_NC_BYTES, check_input_file
+
+    check_input_file(path, "sweep results", MAX_SWEEP_NC_BYTES)       # a regular file (no FIFO, no device)
     try:
         with xr.open_dataset(path, engine="h5netcdf") as ds:
             ds = ds.load()
@@ -875,6 +1019,12 @@ def load_dataset(out_dir: str | Path):
     if ds.attrs.get("title") != "pistones NES design sweep" or not need <= set(ds.variables):
         raise ParameterError(f"{str(path)!r} is not a pistones sweep result (no {', '.join(sorted(need))} or "
                              f"title attribute)")
+    from pistones.analysis.metrics.improvements import CRITERIA
+
+    lacking = [m for m in CRITERIA if m not in ds.variables or f"baseline_{m}" not in ds.variables]
+    if lacking:           # a sweep.nc edited or from another tool: bad input naming the file, not a crash
+        raise ParameterError(f"{str(path)!r} lacks the objective(s) {', '.join(lacking)} (or their baseline_ "
+                             f"values); rerun 'pistones sweep' into {str(out_dir)!r}")
     return ds
 
 

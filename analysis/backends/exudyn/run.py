@@ -112,9 +112,12 @@ def rod_build_kwargs(rod: str | None) -> dict:
 
 def load_script(path: str | Path):
     """Import a model script and return its ``build`` function (ParameterError if unusable)."""
+    from pistones.models.params import MAX_SCRIPT_BYTES, check_input_file
+
     path = Path(path)
-    if not path.is_file():
-        raise ParameterError(f"model script {str(path)!r} not found")
+    if not path.exists():
+        raise ParameterError(f"model script {str(path)[:200]!r} not found")
+    check_input_file(path, "model script", MAX_SCRIPT_BYTES)     # a regular file of at most 1 MiB
     spec = importlib.util.spec_from_file_location(f"pistones_model_{path.stem}", path)
     if spec is None or spec.loader is None:
         raise ParameterError(f"model script {str(path)!r}: not a Python file (.py)")
@@ -145,6 +148,12 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
     except SystemExit as exc:  # a script must not end pistones (it would exit silently)
         raise ParameterError(f"model script {Path(model_script or '').name or 'default'}: build() called "
                              f"SystemExit({exc.code!r})") from None
+    from pistones.models.components import Model
+    from pistones.models.components.minimal import MinimalPiston
+
+    if not isinstance(model, (Model, MinimalPiston)):
+        raise ParameterError(f"model script {Path(model_script or '').name or 'default'}: build() returned "
+                             f"{type(model).__name__}, not a pistones.models.components.Model")
     return sc, mbs, model
 
 
@@ -334,6 +343,8 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
 
         ok, message, solve_s, stats, steps = exudyn_minimal.solve(mbs, model, params,
                                                                    model.time_scale * (n_out - 1) * grid_dt)
+        if not ok:
+            _raise_if_stopped(None)
         history = None
         if len(steps[0]) >= 2:
             j = np.arange(n_out)
@@ -378,10 +389,15 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
             ok = bool(solver.SolveSystem(mbs, ss))
             message = "success" if ok else "Exudyn solver did not converge"
         except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
+            if bar is not None:
+                bar.close()
+            _raise_if_stopped(exc)
             ok, message = False, f"Exudyn solver failed: {exc}"
         solve_s = time.perf_counter() - t0
         if bar is not None:
             bar.close()
+        if not ok:
+            _raise_if_stopped(None)
         film = getattr(model, "film", None)
         if film is not None:
             film_stats = {"film_force_calls": int(film.calls[0]), "film_jacobian_calls": int(film.calls[1]),
@@ -430,6 +446,28 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     return SimulationResult(params=params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
                             success=ok, message=message, solve_s=solve_s, stats=stats,
                             pressure_source=table.source, model_record=record, nvh=nvh)
+
+
+def _raise_if_stopped(exc: BaseException | None) -> None:
+    """A solve that failed because of Ctrl-C is an interrupt, not a failed simulation (issue 27 item 5).
+
+    Ctrl-C raises KeyboardInterrupt inside a Python user function; Exudyn catches it and
+    reports a failed step ("Error in Python USER FUNCTION ... SystemError", with its stack)
+    or raises. The command line's handler remembers the interrupt
+    (:func:`pistones.analysis.interrupt.interrupted`), and a KeyboardInterrupt along the
+    exception's chain shows it too: either way the run is abandoned with KeyboardInterrupt,
+    so ``simulate`` writes nothing (exit 130) and a sweep stores no failed run.
+    """
+    from pistones.analysis.interrupt import interrupted
+
+    seen = set()
+    chained = False
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        chained = chained or isinstance(exc, KeyboardInterrupt)
+        exc = exc.__cause__ or exc.__context__
+    if interrupted() or chained:
+        raise KeyboardInterrupt
 
 
 def _on_grid(rows: np.ndarray, grid_dt: float, n_grid: int) -> np.ndarray:
