@@ -15,7 +15,8 @@ _LAZY = {
     **dict.fromkeys([
         "Comparison", "compare", "tight", "trajectory_differences", "cycle_statistics_comparison",
         "rod_pin_force", "rod_inertia_side_force", "TRAJECTORY_TOL", "TRAJECTORY_VARIABLES",
-        "STAT_METRICS"
+        "STAT_METRICS", "statistics_agree", "holm_rejections", "welch_p_value", "FAMILY_ALPHA",
+        "ode_params_for_script", "ACCEPT_STEP_DEG"
     ], ".backends"),
     **dict.fromkeys(["film_validation", "film_validation_document", "FILM_TOLERANCE", "reduced_model_error",
                      "convergence_study"], ".film"),

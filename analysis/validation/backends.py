@@ -6,8 +6,11 @@ only over the first power stroke and drift apart after it. So the comparison has
 - trajectories over the first power stroke, 0-180 deg of cycle 1: ``max |de_t|``,
   ``max |de_b|`` (and gamma, contact forces) on the common output grid;
 - per-cycle statistics over the later cycles: for each metric, the mean and spread over
-  cycles of each backend, their difference, and whether the difference lies within the
-  cycle-to-cycle scatter (|mean difference| <= the larger of the two standard deviations).
+  cycles of each backend, their difference, whether the difference lies within the
+  cycle-to-cycle scatter (|mean difference| <= the larger of the two standard deviations),
+  and Welch's test of equal means; :func:`statistics_agree` applies it to all metrics at
+  once with the Holm rule (family error ``alpha``), so that eight metrics compared together
+  do not fail by chance eight times as often as one.
 
 :func:`rod_inertia_side_force` is the independent check of the rigid-rod linkage: the
 side-force change that a rod's mass and inertia cause, from the slider-crank kinematics alone.
@@ -20,10 +23,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pistones.models.params import Params
+from pistones.models.params import ParameterError, Params
 
 #: acceptance of issue 3: max |de_t|, |de_b| over 0-180 deg of the first cycle (m)
 TRAJECTORY_TOL = 0.1e-6
+#: the component model's GA step (deg) that meets TRAJECTORY_TOL (docs/exudyn.md: error ~ step^2)
+ACCEPT_STEP_DEG = 0.005
 
 #: a design whose pendulum swings (issue 13): the pendulum-swing part of the rod load
 #: ``m_t L_t (sin(gamma) gamma'' + cos(gamma) gamma'^2)`` reaches tens of newtons here
@@ -93,12 +98,55 @@ def trajectory_differences(ode_hist, exu_hist, window_deg=(0.0, 180.0), variable
             if v in a and v in b}
 
 
+#: family error rate of :func:`statistics_agree`: the chance that two samples of one
+#: stationary process fail the eight-metric comparison together (Holm rule)
+FAMILY_ALPHA = 1e-3
+
+
+def welch_p_value(va: np.ndarray, vb: np.ndarray) -> float:
+    """Two-sided p-value of Welch's t-test of equal means (1 or 0 when both samples are constant)."""
+    from scipy import stats
+
+    if va.std() == 0 and vb.std() == 0:
+        return 1.0 if va.mean() == vb.mean() else 0.0
+    return float(stats.ttest_ind(va, vb, equal_var=False).pvalue)
+
+
+def holm_rejections(p_values: dict, alpha: float = FAMILY_ALPHA) -> set:
+    """Keys whose hypothesis of equal means the Holm step-down rule rejects at family error ``alpha``.
+
+    Sorted p-values ``p_(1) <= ... <= p_(m)``; ``p_(i)`` is rejected while
+    ``p_(j) <= alpha / (m - j + 1)`` for every ``j <= i`` (Holm 1979). It controls the chance
+    of any false rejection among the ``m`` metrics at ``alpha``; "no rejection" is the same
+    decision as Bonferroni's ``min p > alpha / m``.
+    """
+    order = sorted(p_values, key=p_values.get)
+    out = set()
+    for j, key in enumerate(order):
+        if p_values[key] > alpha / (len(order) - j):
+            break
+        out.add(key)
+    return out
+
+
+def statistics_agree(stats: dict, alpha: float = FAMILY_ALPHA) -> tuple[bool, set]:
+    """Whether the per-cycle statistics of :func:`cycle_statistics_comparison` agree, all metrics at once.
+
+    Returns ``(agree, rejected)``: Welch's test per metric, Holm's rule over the metrics at
+    family error ``alpha``. Meaningful for stationary samples of enough cycles (tens): the
+    default evaluation window of ``run.stat_cycles = 40`` after a transient of 20 cycles.
+    """
+    rejected = holm_rejections({k: s["p_value"] for k, s in stats.items()}, alpha)
+    return not rejected, rejected
+
+
 def cycle_statistics_comparison(ode_res, exu_res, first_cycle: int = 2, metrics=STAT_METRICS) -> dict:
     """Mean and spread of per-cycle metrics of both backends over cycles ``>= first_cycle``.
 
     Besides the means and sample standard deviations: ``std_error`` of the mean difference,
-    ``sqrt(s_ode^2/n_ode + s_exu^2/n_exu)``, and ``z = diff / std_error`` (the statistics
-    agree within their own cycle-to-cycle scatter if ``|z|`` is a few at most).
+    ``sqrt(s_ode^2/n_ode + s_exu^2/n_exu)``, ``z = diff / std_error`` and Welch's two-sided
+    ``p_value`` of equal means (one metric; for all of them at once use
+    :func:`statistics_agree`).
     """
     out = {}
     for key in metrics:
@@ -113,7 +161,8 @@ def cycle_statistics_comparison(ode_res, exu_res, first_cycle: int = 2, metrics=
         out[key] = {"ode_mean": float(va.mean()), "ode_std": sa, "exudyn_mean": float(vb.mean()),
                     "exudyn_std": sb, "diff": diff, "within_scatter": bool(abs(diff) <= max(sa, sb)),
                     "n": [int(va.size), int(vb.size)], "std_error": se,
-                    "z": float(diff / se) if se > 0 else (0.0 if diff == 0 else math.inf)}
+                    "z": float(diff / se) if se > 0 else (0.0 if diff == 0 else math.inf),
+                    "p_value": welch_p_value(va, vb)}
     return out
 
 
@@ -126,8 +175,65 @@ def tight(params: Params) -> Params:
     return params.with_values({"solver.rtol": 1e-10, "solver.atol": 1e-14}, source="validation (tight)")
 
 
+#: values of ``Model.built_parameters`` the direct ODE takes over from an edited script
+SCRIPT_VALUES = ("piston.m_pis", "piston.i_pis", "piston.m_pin", "nes.length", "nes.k_t", "nes.c_t")
+
+
+def ode_params_for_script(params: Params, info: dict, name: str) -> tuple[Params, dict]:
+    """The parameter set with the values an edited script built, for the direct ODE.
+
+    ``info`` is the script's ``describe_model`` record. The piston's and pin's masses, the
+    piston's inertia, the pendulum's mass (as ``nes.mass_ratio``), length and torsion
+    coupling, and the corner heights (as ``piston.a`` and ``piston.skirt_length``) are taken
+    from what the script built. Returns ``(params, changed)``, ``changed`` the
+    ``{key: value}`` that differ from ``params``. What the direct ODE cannot represent is
+    refused with a ParameterError (exit status 2) naming the script: more than one
+    pendulum, a rigid body not listed as a pendulum, a torsion coupling attached to no
+    pendulum, a rod linkage other than the reduced massless rod, contacts other than the
+    corners A-D, or corners of one end at different heights.
+    """
+    built = info.get("built", {})
+    problems = []
+    if info.get("pendulums", 0) > 1:
+        problems.append(f"{info['pendulums']} pendulums ({info['label']}); the direct ODE has at most one")
+    if info.get("warnings"):
+        problems.append("a rigid body not listed in pendulums=[...]")
+    if any(k.startswith("spring") for k in built):
+        problems.append("a torsion coupling attached to no listed pendulum")
+    if info.get("linkage", "reduced") != "reduced":
+        problems.append(f"the {info['linkage']!r} rod linkage; the direct ODE has the reduced massless rod")
+    extra = sorted(set(info.get("contacts", [])) - set("ABCD"))
+    if extra:
+        problems.append(f"contacts {', '.join(extra)} besides the corners A-D")
+    h = {k: built.get(f"contact.{k}.height") for k in "ABCD"}
+    over = {k: built[k] for k in SCRIPT_VALUES if k in built}
+    if None not in h.values():
+        if not (math.isclose(h["A"], h["B"], rel_tol=1e-12, abs_tol=1e-15)
+                and math.isclose(h["C"], h["D"], rel_tol=1e-12, abs_tol=1e-15)):
+            problems.append(f"skirt corners at different heights (A {h['A']:g}, B {h['B']:g}, C {h['C']:g}, "
+                            f"D {h['D']:g} m); the direct ODE has one top and one bottom edge")
+        over["piston.a"], over["piston.skirt_length"] = h["A"], h["A"] - h["C"]
+    if problems:
+        raise ParameterError(f"model script {name} builds {problems[0]}: validate compares it with the direct "
+                             f"ODE, which cannot represent that")
+    if "nes.m_t" in built:
+        m_pis = over.get("piston.m_pis", params.piston.m_pis)
+        m_pin = over.get("piston.m_pin", params.piston.m_pin)
+        over["nes.mass_ratio"] = 100.0 * built["nes.m_t"] / (m_pis + m_pin)
+    current = params.to_dict()
+    changed = {}
+    for key, v in over.items():
+        group, k = key.split(".")
+        old = current[group][k]
+        old = old["value"] if isinstance(old, dict) else old
+        if not math.isclose(float(v), float(old), rel_tol=1e-9, abs_tol=0.0):
+            changed[key] = float(v)
+    return (params.with_values(changed, source=f"model script {name}") if changed else params), changed
+
+
 def compare(params: Params, *, nes: bool, cycles: int = 1, window_deg=(0.0, 180.0), exudyn_step: float | None = None,
-            model_script=None, pressure=None, build_kwargs=None, formulation: str = DEFAULT_FORMULATION) -> Comparison:
+            model_script=None, pressure=None, build_kwargs=None, formulation: str = DEFAULT_FORMULATION,
+            first_cycle: int = 2, ode_params: Params | None = None) -> Comparison:
     """Run both backends on identical inputs and compare them.
 
     Parameters
@@ -136,7 +242,7 @@ def compare(params: Params, *, nes: bool, cycles: int = 1, window_deg=(0.0, 180.
         Used as given (wrap in :func:`tight` for the acceptance test).
     nes : bool
     cycles : int
-        Cycles to run (per-cycle statistics use cycles 2..N).
+        Cycles to run (per-cycle statistics use cycles ``first_cycle``..N).
     window_deg : (float, float)
         Trajectory window (deg of absolute crank angle).
     exudyn_step : float, optional
@@ -144,12 +250,20 @@ def compare(params: Params, *, nes: bool, cycles: int = 1, window_deg=(0.0, 180.
     formulation : {"minimal", "components"}
         The shipped Exudyn script to run when ``model_script`` is not given
         (``exudyn_backend.run_exudyn``'s ``formulation``).
+    first_cycle : int
+        First cycle of the per-cycle statistics (default 2: all but the first). A stationary
+        comparison of the dry model leaves out its transient (e.g. ``cycles - 39`` for the
+        default 40 evaluated cycles).
+    ode_params : Params, optional
+        The direct ODE's parameter set when it differs from the Exudyn model's (an edited
+        script's built values, :func:`ode_params_for_script`); default ``params``.
     """
     from pistones.analysis.backends.exudyn.run import run_exudyn
     from pistones.analysis.backends.ode.run import simulate
 
     p = params.with_values({"run.cycles": cycles}, source="validation")
-    ode_res = simulate(p, nes=nes, store="all", pressure=pressure)
+    p_ode = p if ode_params is None else ode_params.with_values({"run.cycles": cycles}, source="validation")
+    ode_res = simulate(p_ode, nes=nes, store="all", pressure=pressure)
     # a one-cycle comparison only needs the window
     end = window_deg[1] + 1.0 if cycles == 1 else None
     exu_res = run_exudyn(p, nes=nes, store="all", step=exudyn_step, model_script=model_script, pressure=pressure,
@@ -158,7 +272,7 @@ def compare(params: Params, *, nes: bool, cycles: int = 1, window_deg=(0.0, 180.
         if not r.success:
             raise RuntimeError(f"{r.backend} backend failed: {r.message}")
     diffs = trajectory_differences(ode_res.history, exu_res.history, window_deg)
-    stats = cycle_statistics_comparison(ode_res, exu_res) if cycles >= 3 else {}
+    stats = cycle_statistics_comparison(ode_res, exu_res, first_cycle) if cycles >= first_cycle + 1 else {}
     return Comparison(nes=nes, window_deg=tuple(window_deg), max_abs_diff=diffs, stats=stats,
                       wall_s={"ode": ode_res.solve_s, "exudyn": exu_res.solve_s}, ode=ode_res, exudyn=exu_res)
 
