@@ -21,7 +21,8 @@ _LAZY = {
         "Grid", "paper_grid", "SweepSpec", "SweepResult", "run_sweep", "load_dataset", "gather",
         "select_optima", "study_report", "format_tables", "design_space", "run_optimise"
     ], ".study"),
-    **dict.fromkeys(["cycle_metrics_from_history", "improvements_dataset", "group_improvement"], ".metrics"),
+    **dict.fromkeys(["cycle_metrics_from_history", "improvements_dataset", "group_improvement", "run_improvements"],
+                    ".metrics"),
     **dict.fromkeys(["friction_losses", "friction_from_history", "FrictionResult"], ".friction"),
     **dict.fromkeys(["energy_wavelet_cloud", "morlet_cwt"], ".spectral"),
     **dict.fromkeys(["stability_study", "critical_damping"], ".stability"),
@@ -31,4 +32,8 @@ _LAZY = {
 __all__ = [*_LAZY]
 
 
-__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
+#: the sub-packages of the public API (the module docstring); ``dir(pistones.analysis)`` lists these and ``__all__``
+_MODULES = ("backends", "metrics", "study", "friction", "spectral", "stability", "plots", "validation", "report",
+            "cli", "io")
+
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY, _MODULES)

@@ -213,26 +213,37 @@ def remove_stale_temps(folder: str | Path, depth: int = 2, legacy: bool = False)
 
 # --------------------------------------------------------------------------- model scripts
 
-def check_model_script(path: str | Path, params, pressure=None, nes_models=(False, True)) -> None:
+def check_model_script(path: str | Path, params, pressure=None, nes_models=(False, True)) -> dict:
     """Import an Exudyn model script and build (not solve) its systems once, before any run.
 
     A script with a syntax error, one that raises (or calls ``sys.exit``) on import or in
-    ``build`` is refused with a :class:`ParameterError` (exit status 2), as ``simulate`` does,
-    instead of every run of a sweep being stored as failed.
+    ``build``, or whose ``build`` returns no Model, is refused with a :class:`ParameterError`
+    (exit status 2), as ``simulate`` does, instead of every run of a sweep being stored as
+    failed. What the script builds that the run would silently ignore (a rigid body not
+    listed as a pendulum) is warned about on stderr. Returns the last build's
+    ``describe_model`` record (kind, dof, built values).
     """
-    from pistones.analysis.backends.exudyn.run import build_system, load_script
+    import sys
+
+    from pistones.analysis.backends.exudyn.run import build_system, describe_model, load_script
     from pistones.analysis.backends.ode.run import pressure_table
 
     load_script(path)                               # ParameterError on import errors
     table = pressure_table(params, pressure)
     name = Path(path).name
+    info: dict = {}
     for nes in nes_models:
         try:
-            build_system(params, nes=nes, table=table, model_script=path)
+            sc, mbs, model = build_system(params, nes=nes, table=table, model_script=path)
+            info = describe_model(model, mbs)
+            del model, mbs, sc
         except ParameterError:
             raise
         except Exception as exc:
             raise ParameterError(f"model script {name}: build() raised {type(exc).__name__}: {exc}") from None
+    for w in info.get("warnings", []):
+        print(f"pistones: warning: model script {name}: {w}", file=sys.stderr)
+    return info
 
 
 def check_scheduler(address: str | None) -> None:

@@ -46,3 +46,13 @@ def build(mbs, params, table, *, linkage: str = "reduced", film_jacobian: str = 
     crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin, pendulum], kind=linkage)
     return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, pendulums=[pendulum], parts=[pin, spring],
                  film=film)
+
+#: solver settings of ``python models/piston_nes.py [--view]`` (a short standalone run with Exudyn's
+#: generalized-alpha; each is an option: --end-deg, --step-deg, --spectral-radius, --newton-rtol).
+#: ``pistones simulate --model`` imports build() only and uses the backend's settings instead.
+SOLVER = {"end_deg": 180.0, "step_deg": 0.01, "spectral_radius": 1.0, "newton_rtol": 1e-8}
+
+if __name__ == "__main__":
+    from pistones.models.components.standalone import main
+
+    raise SystemExit(main(build, SOLVER, __doc__))

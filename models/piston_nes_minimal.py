@@ -23,3 +23,13 @@ def build(mbs, params, table):
         The model; Exudyn's adaptive DOPRI5 integrates it at ``solver.rtol``/``atol``.
     """
     return MinimalPiston(mbs, params, table, nes=True)
+
+#: solver settings of ``python models/piston_nes_minimal.py [--view]`` (a short standalone run with Exudyn's
+#: DOPRI5 in crank-angle time; each is an option: --end-deg, --rtol, --atol).
+#: ``pistones simulate --model`` imports build() only and uses the backend's settings instead.
+SOLVER = {"end_deg": 180.0, "rtol": 1e-8, "atol": 1e-12}
+
+if __name__ == "__main__":
+    from pistones.models.components.standalone import main
+
+    raise SystemExit(main(build, SOLVER, __doc__))

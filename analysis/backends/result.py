@@ -67,7 +67,8 @@ class SimulationResult:
         ``"wiebe"`` or the CSV file the pressure came from.
     model_record : dict
         What was simulated: for an Exudyn model script its ``script`` path, ``sha256`` and
-        the ``built`` parameters read back from the assembled system; empty for the direct ODE.
+        the ``built`` parameters read back from the assembled system (one entry per pendulum),
+        its ``dof``, ``pendulums`` and ``label``; empty for the direct ODE.
     """
 
     params: Params
@@ -82,8 +83,13 @@ class SimulationResult:
     pressure_source: str = "wiebe"
     model_record: dict = field(default_factory=dict)
 
+    @property
+    def label(self) -> str:
+        """The model's name: ``"2-DOF"``, ``"3-DOF NES"``, or what an edited script built (``"4-DOF NES (2 pendulums)"``)."""
+        return self.model_record.get("label") or ("3-DOF NES" if self.nes else "2-DOF")
+
     def __repr__(self) -> str:
-        return (f"SimulationResult({'3-DOF NES' if self.nes else '2-DOF'}, backend={self.backend!r}, "
+        return (f"SimulationResult({self.label}, backend={self.backend!r}, "
                 f"{self.rpm:g} rpm, {self.cycles} cycles, success={self.success}, solve_s={self.solve_s:.3g})")
 
     @property
@@ -191,7 +197,7 @@ class SimulationResult:
             "params": self.params.to_dict(),
             "parameter_set": self.params.name,
             "backend": self.backend,
-            "model": "3dof-nes" if self.nes else "2dof",
+            "model": self.model_record.get("kind") or ("3dof-nes" if self.nes else "2dof"),
             "rpm": self.rpm,
             "cycles": self.cycles,
             "success": self.success,

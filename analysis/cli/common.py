@@ -143,7 +143,7 @@ def short_run_rule(params: Params, *, explicit: bool = False) -> Params:
     if explicit or k <= n:
         return params
     k_new = max(1, -(-n // 2))
-    note(f"{n} cycles is fewer than run.stat_cycles = {k}: the statistics cover the last {k_new} "
+    note(f"{n} {'cycle is' if n == 1 else 'cycles are'} fewer than run.stat_cycles = {k}: the statistics cover the last {k_new} "
          f"(the first half of the run is taken as the transient)")
     return params.with_values({"run.stat_cycles": k_new}, source="short run: the last half of the cycles")
 

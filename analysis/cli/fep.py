@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 
+#: the grounded pendulum's energy (γ the pendulum angle, g gravity), the backbones' energy axis
+GROUNDED_ENERGY = "grounded-pendulum energy m_t g L_t (1 - cos γ) + k_t γ^4/4 + KE"
 DEFAULT_KT = "0,20,40,60,80,100"
 
 
@@ -87,7 +89,7 @@ def run(args) -> int:
         write_text(out / f"backbone_kt{kt:g}.csv", b.csv_text())
     title = f"grounded pendulum, epsilon = {base.nes.mass_ratio:g} %, L_t = {base.nes.length:g} m"
     save_figure(out / "fep_backbones.png", plot_branches(res.branches, labels=res.labels, title=title,
-                                                         energy_label="grounded-pendulum energy m_t g L_t (1 - cos g) + k_t g^4/4 + KE"))
+                                                         energy_label=GROUNDED_ENERGY))
     if res.cloud is not None:
         fig = plot_fep_with_cloud(res.branches, res.cloud, labels=res.labels, f_max=args.f_max,
                                   title=f"Fig. 20: {title}; cloud at {args.rpm:g} rpm, k_t {base.nes.k_t:g}, "

@@ -38,6 +38,18 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def nnm_title(name: str, mode: int, system) -> str:
+    """Figure title: the system, the mode and the parameters the branch depends on (``system.parameters()``)."""
+    pars = system.parameters() if hasattr(system, "parameters") else {}
+    text = ", ".join(f"{k} = {v:.4g}" for k, v in pars.items() if isinstance(v, (int, float)))
+    title = f"{name}: NNM branch of mode {mode}"
+    if not text:
+        return title
+    import textwrap
+
+    return title + "\n" + textwrap.fill(text, 110)
+
+
 def parse_energy_range(text: str):
     """Parse ``--energy-range EMIN:EMAX`` (J) into ``(e_min, e_max)``; UsageError unless ``0 < EMIN < EMAX``."""
     from pistones.analysis.cli.main import UsageError
@@ -102,14 +114,16 @@ def run(args) -> int:
 
     from pistones.analysis.progress import energy_progress
 
+    from pistones.analysis.interrupt import interrupted
+
     with energy_progress(e_min, e_max, f"nnm {args.system} mode {args.mode}") as on_point:
         branch = compute_branch(system, mode=args.mode, energy_min=e_min, energy_max=e_max,
                                 step=replace(DEFAULT_STEP, max_steps=args.max_steps),
-                                options=ShootingOptions(rtol=args.rtol), on_point=on_point)
+                                options=ShootingOptions(rtol=args.rtol, stop=interrupted), on_point=on_point)
     write_text(out / "branch.csv", branch.csv_text())
     write_json(out / "branch.json", branch.summary())
     if branch.n_points:
-        fig = plot_branches([branch], title=f"{args.system}: NNM branch of mode {args.mode}")
+        fig = plot_branches([branch], title=nnm_title(args.system, args.mode, system))
         save_figure(out / "fep.png", fig)
     print(f"{args.system} mode {args.mode}: {branch.n_points} points, E {e_min:g}..{e_max:g} J, "
           f"f {branch.frequency_hz.min() if branch.n_points else float('nan'):.6g}.."

@@ -168,6 +168,9 @@ def run(args) -> int:
             base = runs[0][1]
             doc["improvement_vs_2dof"] = {k: _num(improvement(base.metrics[k], res.metrics[k]))
                                           for k in res.metrics if k in base.metrics}
+            from pistones.analysis.metrics.improvements import run_improvements
+
+            doc["improvement_vs_2dof_stats"] = run_improvements(base, res)
         _write_history(res, out, f"timeseries{suffix}", args.format)
         write_json(out / f"summary{suffix}.json", doc)
     if not args.no_plots:
@@ -187,17 +190,22 @@ def run(args) -> int:
             snaps = film_snapshots(main, film_angles)
             save_figure(out / "film_maps.png", plot_film_maps([s for _, s in snaps], [lab for lab, _ in snaps]))
     m = main.metrics
-    print(f"{'3-DOF NES' if main.nes else '2-DOF'} [{main.backend}] {main.rpm:g} rpm, {main.cycles} cycles: "
+    print(f"{main.label} [{main.backend}] {main.rpm:g} rpm, {main.cycles} {'cycle' if main.cycles == 1 else 'cycles'}: "
           f"{main.message}, solve {main.solve_s:.3f} s")
     pk = _peak(main)
     if pk:
         print(f"gas model: peak pressure {pk[0] / 1e5:.2f} bar at {pk[1]:.2f} deg ATDC ({main.pressure_source})")
     print("last cycle: " + ", ".join(f"{k} {v:.4g}" for k, v in m.items()))
+    if args.compare:
+        from pistones.analysis.metrics.improvements import format_improvements, run_improvements
+
+        print(f"improvement of the {main.label} over the 2-DOF baseline: "
+              + format_improvements(run_improvements(runs[0][1], main)))
     for _, res in runs:
         check = res.penetration_check()
         if check.get("warning"):
-            print(f"pistones: warning: {'3-DOF' if res.nes else '2-DOF'} run: {check['warning']}", file=sys.stderr)
-    print(f"wrote {out}/summary.json, timeseries.{args.format} and plots")
+            print(f"pistones: warning: {res.label} run: {check['warning']}", file=sys.stderr)
+    print(f"wrote {out}/summary.json, timeseries.{args.format}" + ("" if args.no_plots else " and plots"))
     return 0 if all(r.success for _, r in runs) else 1
 
 

@@ -17,17 +17,29 @@ def register(sub) -> None:
                     "With --film: the Reynolds film solver against exact solutions instead (DIR/film_validation.json "
                     "with slider_load_rel_error, slider_center_rel_error, squeeze_load_rel_error, "
                     "convergence_order; docs/lubrication.md).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=argparse.HelpFormatter)
     add_param_args(p, implies_nes=True)
+    for action in p._actions:
+        if action.dest == "cycles":
+            action.help = ("engine cycles to run (default: 1, the first power stroke only; N >= 3 adds per-cycle "
+                           "statistics over cycles 2..N)")
+        elif action.dest == "nes":
+            action.help = "the 3-DOF piston + pendulum NES model (with --model the script decides: its pendulums)"
     p.add_argument("--tight", action="store_true",
                    help="tight tolerances of the acceptance test (rtol 1e-10, atol 1e-14 m; component model: "
-                        "GA step 0.005 deg)")
+                        "GA step 0.005 deg). Default: the project tolerances (solver.rtol 1e-8) for the minimal model; "
+                        "the component model always runs at its acceptance settings unless --step is given")
     p.add_argument("--formulation", choices=("minimal", "components"), default=None,
                    help="Exudyn model: minimal coordinates with adaptive DOPRI5, or the component scripts with "
                         "fixed-step generalized-alpha (default: minimal; components with contact.model = reynolds, "
                         "the only one with the oil film)")
-    p.add_argument("--step", type=float, metavar="DEG", help="Exudyn GA step in deg (default: from solver.rtol)")
-    p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script")
+    p.add_argument("--step", type=float, metavar="DEG",
+                   help="GA step of the component model in deg (default: 0.005, its acceptance step; the minimal "
+                        "model's DOPRI5 follows solver.rtol and ignores it)")
+    p.add_argument("--model", metavar="SCRIPT",
+                   help="an edited Exudyn model script: its pendulums decide 2-DOF or NES, and the direct ODE runs "
+                        "with the values it built (masses, inertia, pendulum, corner heights); a model the ODE cannot "
+                        "represent (e.g. a second pendulum) is refused with exit status 2")
     p.add_argument("--film", action="store_true",
                    help="validate the skirt's Reynolds film solver instead: plane slider and squeeze film against "
                         "exact solutions, grid refinement, the reduced model against a fine solve")
@@ -57,25 +69,39 @@ def run(args) -> int:
     if cycles < 1:
         raise UsageError(f"--cycles {cycles!r}: must be >= 1")
     nes = args.nes or any(v is not None for v in (args.mass_ratio, args.kt, args.ct))
-    if args.model is not None:
-        from pistones.analysis.guards import check_model_script
+    from pistones.analysis.validation.backends import ACCEPT_STEP_DEG, compare, ode_params_for_script, tight
 
-        check_model_script(args.model, params, pressure, nes_models=(nes,))
-
-    from pistones.analysis.validation.backends import compare, tight
-
-    step = args.step
     if args.tight:
         params = tight(params)
-        step = 0.005 if step is None else step
+    ode_params, from_script = params, {}
     formulation = args.formulation
+    if args.model is not None:
+        # the script decides the model, as in simulate: its pendulums, its formulation, its values
+        from pistones.analysis.guards import check_model_script
+
+        info = check_model_script(args.model, params, pressure, nes_models=(True,))
+        asked = [o for o, v in (("--nes", args.nes), ("--mass-ratio", args.mass_ratio), ("--kt", args.kt),
+                                ("--ct", args.ct)) if v not in (None, False)]
+        if asked and not info["pendulums"]:
+            raise UsageError(f"{asked[0]} --model {args.model!r}: the script builds no pendulum (a 2-DOF model), "
+                             f"so {asked[0]} has no effect; drop it or give a script with the NES")
+        nes = info["pendulums"] > 0
+        ode_params, from_script = ode_params_for_script(params, info, Path(args.model).name)
+        formulation = info["formulation"]
     if formulation is None:
         formulation = "components" if params.contact.model == "reynolds" else "minimal"
     elif formulation == "minimal" and params.contact.model == "reynolds" and args.model is None:
         raise UsageError("--formulation minimal: the minimal-coordinate Exudyn model has no oil film "
                          "(contact.model = 'reynolds'); use --formulation components")
+    step = args.step
+    if step is None and formulation == "components":
+        # the component model's fixed GA step errs ~10 um at 0.1 deg (docs/exudyn.md): its
+        # acceptance step is the default here, so that the shipped scripts pass as they are
+        step = ACCEPT_STEP_DEG
+        if not args.tight:
+            params, ode_params = tight(params), tight(ode_params)
     comp = compare(params, nes=nes, cycles=cycles, exudyn_step=step, model_script=args.model, pressure=pressure,
-                   formulation=formulation)
+                   formulation=formulation, ode_params=ode_params)
 
     from pistones.analysis.io import save_figure, write_json, write_text
 
@@ -85,7 +111,10 @@ def run(args) -> int:
     doc["exudyn_step_deg"] = comp.exudyn.stats.get("step_deg")
     doc["exudyn_solver"] = {k: comp.exudyn.stats.get(k) for k in ("formulation", "solver", "steps", "atol_exudyn")
                             if k in comp.exudyn.stats}
-    doc["ode_solver"] = {"rtol": params.solver.rtol, "atol": params.solver.atol}
+    doc["ode_solver"] = {"rtol": ode_params.solver.rtol, "atol": ode_params.solver.atol}
+    doc["model"] = comp.exudyn.model_record.get("label") or ("3-DOF NES" if nes else "2-DOF")
+    if args.model is not None:
+        doc["ode_values_from_script"] = from_script
     write_json(out / "validation.json", doc)
     write_text(out / "validation.md", _markdown(comp, doc))
     if not args.no_plots:
@@ -101,9 +130,15 @@ def run(args) -> int:
     print(f"max |de_t| = {comp.max_abs_diff['e_t'] * 1e6:.4f} um, max |de_b| = {comp.max_abs_diff['e_b'] * 1e6:.4f} um "
           f"over {comp.window_deg[0]:g}-{comp.window_deg[1]:g} deg ({'pass' if comp.passed else 'above'} 0.1 um); "
           f"wall: ode {comp.wall_s['ode']:.2f} s, exudyn {comp.wall_s['exudyn']:.2f} s -> {out}")
+    if from_script:
+        print("direct ODE with the values the script built: " + ", ".join(f"{k} = {v:.6g}" for k, v in from_script.items()))
     if not comp.passed:
+        hint = ""
+        if formulation == "components" and (comp.exudyn.stats.get("step_deg") or 0) > ACCEPT_STEP_DEG * (1 + 1e-9):
+            hint = (f"; the component model's GA step {comp.exudyn.stats.get('step_deg'):g} deg errs by ~step^2, "
+                    f"it meets 0.1 um at {ACCEPT_STEP_DEG:g} deg (the default without --step, or --tight)")
         print(f"pistones: validate: acceptance FAILED: the backends differ by more than 0.1 um over the first "
-              f"power stroke (see {out / 'validation.md'})", file=sys.stderr)
+              f"power stroke{hint} (see {out / 'validation.md'})", file=sys.stderr)
         return 1
     return 0
 
@@ -176,7 +211,7 @@ def _film_markdown(doc) -> str:
 
 
 def _markdown(comp, doc) -> str:
-    lines = [f"# Validation: {'3-DOF NES' if comp.nes else '2-DOF'}, direct ODE vs Exudyn", "",
+    lines = [f"# Validation: {doc.get('model') or ('3-DOF NES' if comp.nes else '2-DOF')}, direct ODE vs Exudyn", "",
              f"Window {comp.window_deg[0]:g}-{comp.window_deg[1]:g} deg of cycle 1; Exudyn "
              f"{doc['exudyn_solver'].get('formulation')} model ({doc['exudyn_solver'].get('solver')}"
              + (f", step {doc['exudyn_step_deg']} deg" if doc['exudyn_step_deg'] else "")

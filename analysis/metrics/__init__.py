@@ -18,7 +18,8 @@ _LAZY = {
     ], ".objectives"),
     **dict.fromkeys([
         "CRITERIA", "GROUPS", "LABELS", "SEVERITY", "NOI", "ET", "EXTRA", "ALL", "ImprovementStats",
-        "group_improvement", "cycle_scores", "compare_designs", "members", "improvements_dataset"
+        "group_improvement", "cycle_scores", "compare_designs", "members", "improvements_dataset",
+        "run_improvements", "format_improvements"
     ], ".improvements"),
 }
 

@@ -263,3 +263,51 @@ def improvements_dataset(ds, *, confidence: float = 0.95, eval_cycles: int | Non
                     ("improvement_high", "%")):
         res[v].attrs["units"] = unit
     return res
+
+
+def run_improvements(base, design, *, confidence: float = 0.95) -> dict:
+    """The design run's multi-cycle improvements over the baseline run, with intervals.
+
+    Parameters
+    ----------
+    base, design : SimulationResult
+        The 2-DOF baseline and the design; the last ``run.stat_cycles`` evaluated cycles of
+        each (those of ``metrics_stats``).
+    confidence : float
+
+    Returns
+    -------
+    dict
+        ``{group: {"mean", "ci_low", "ci_high", "se", "significance"}}`` (%, positive =
+        better) for the groups ``severity``, ``noi``, ``et`` of :data:`GROUPS`, and
+        ``"cycles"``: the cycle numbers they cover. Empty when fewer than two cycles were
+        evaluated in either run (no interval).
+    """
+    n = design.params.run.stat_cycles
+    bt, dt = base.cycle_metrics.isel(cycle=slice(-n, None)), design.cycle_metrics.isel(cycle=slice(-n, None))
+    cycles = [int(c) for c in dt["cycle"].values]
+    if min(bt.sizes.get("cycle", 0), dt.sizes.get("cycle", 0)) < 2:
+        return {}
+    out = {}
+    for group, mem in GROUPS.items():
+        b = np.column_stack([bt[m].values for m in mem])
+        d = np.column_stack([dt[m].values for m in mem])
+        st = group_improvement(b, d, confidence=confidence)
+        out[group] = {"mean": float(st.mean), "ci_low": float(st.low), "ci_high": float(st.high),
+                      "se": float(st.se), "significance": int(st.significance)}
+    out["cycles"] = cycles
+    out["confidence"] = confidence
+    return out
+
+
+def format_improvements(imp: dict) -> str:
+    """One line for a terminal: ``severity 23.1 % [15.2, 31.0], NoI ..., ET ... (95 % intervals, cycles 21-60)``."""
+    if not imp:
+        return "no interval: fewer than 2 evaluated cycles"
+    names = {"severity": "severity", "noi": "NoI", "et": "ET"}
+    parts = [f"{names[g]} {imp[g]['mean']:+.1f} % [{imp[g]['ci_low']:+.1f}, {imp[g]['ci_high']:+.1f}]"
+             for g in GROUPS if g in imp]
+    c = imp["cycles"]
+    return (", ".join(parts) + f" ({100 * imp['confidence']:g} % intervals over cycles {c[0]}-{c[-1]}, n = {len(c)}; "
+            "positive = better than the 2-DOF baseline)")
+

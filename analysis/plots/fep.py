@@ -19,8 +19,11 @@ def _axes(ax, figsize=(7.0, 4.8)):
     return ax.figure, ax
 
 
-def plot_branches(branches, *, labels=None, ax=None, energy_label="total energy of the NNM (J)",
-                  title=None):
+#: what the energy axis of an NNM branch is (the unit is in the axis label)
+NNM_ENERGY = "kinetic + potential energy of the periodic orbit"
+
+
+def plot_branches(branches, *, labels=None, ax=None, energy_label=NNM_ENERGY, title=None):
     """FEP: frequency (Hz) against energy (J, log axis); stable points solid, unstable dashed-marked."""
     fig, ax = _axes(ax)
     labels = labels or [f"{b.system} mode {b.mode}" for b in branches]
@@ -33,7 +36,7 @@ def plot_branches(branches, *, labels=None, ax=None, energy_label="total energy 
             ax.semilogx(b.energy[unstable], b.frequency_hz[unstable], "x", ms=4, color=line.get_color())
     if any((~b.stable).any() for b in branches if b.n_points):
         ax.plot([], [], "kx", ms=4, label="unstable (Floquet)")
-    ax.set_xlabel(f"energy (J): {energy_label}")
+    ax.set_xlabel(f"energy E (J): {energy_label}")
     ax.set_ylabel("frequency (Hz)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
@@ -65,7 +68,7 @@ def plot_cloud(cloud, *, ax=None, max_cells: int = 200_000, cmap="Greys", thresh
     ax.set_xscale("log")
     cb = fig.colorbar(sc, ax=ax, pad=0.01)
     cb.set_label(f"CWT amplitude of {cloud.signal} / max")
-    ax.set_xlabel(textwrap.fill(f"energy (J): {ENERGY_LABEL}", 100), fontsize=8)
+    ax.set_xlabel(textwrap.fill(f"energy E (J): {ENERGY_LABEL}", 100), fontsize=8)
     ax.set_ylabel("frequency (Hz)")
     return fig
 

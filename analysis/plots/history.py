@@ -17,11 +17,33 @@ STYLE = {False: dict(color="black", lw=0.8, label="2-DOF (no NES)"),
          True: dict(color="tab:red", lw=0.8, label="3-DOF (NES)")}
 
 
+def _edited_script(res):
+    """The file name of an edited (not shipped) model script the run used, else None."""
+    from pathlib import Path
+
+    import pistones.models
+
+    script = (res.model_record or {}).get("script")
+    if not script or Path(script).resolve().parent == Path(pistones.models.__file__).resolve().parent:
+        return None
+    return Path(script).name
+
+
 def _label(res):
+    """Legend entry: the model and its pendulum design, as built (an edited script's own values and name)."""
+    rec = res.model_record or {}
+    script = _edited_script(res)
+    built = rec.get("built", {}) if script else {}
     if res.nes:
         n = res.params.nes
-        return f"3-DOF NES ({n.mass_ratio:g} %, k_t {n.k_t:g}, c_t {n.c_t:g})"
-    return "2-DOF (no NES)"
+        eps, kt, ct = n.mass_ratio, n.k_t, n.c_t
+        if "nes.m_t" in built and "piston.m_pis" in built:
+            eps = 100.0 * built["nes.m_t"] / (built["piston.m_pis"] + built.get("piston.m_pin", res.params.piston.m_pin))
+            kt, ct = built.get("nes.k_t", kt), built.get("nes.c_t", ct)
+        text = f"{res.label} ({eps:.3g} %, k_t {kt:g}, c_t {ct:g})"
+    else:
+        text = "2-DOF (no NES)"
+    return f"{text}, {script}" if script else text
 
 
 def last_cycles(res, n: int = 3):

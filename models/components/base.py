@@ -102,30 +102,62 @@ class Model:
         """Whether the model carries a pendulum NES (its kind: 3-DOF, else 2-DOF)."""
         return bool(self.pendulums)
 
+    @property
+    def degrees_of_freedom(self) -> int:
+        """Degrees of freedom: the piston's two (lateral pin motion, tilt) plus one per listed pendulum."""
+        return 2 + len(self.pendulums)
+
     def built_parameters(self, mbs) -> dict:
         """The physical values the assembled system really uses, read back from Exudyn's items.
 
         Piston mass and inertia about the pin, pin mass, each pendulum's mass and length
-        (from its centre of mass), the torsion couplings' ``k_t``, ``c_t`` and the contact
-        corners' heights above the pin: a value changed inside an edited script shows here.
+        (from its centre of mass) with the ``k_t``, ``c_t`` of the torsion coupling attached
+        to it, and the contact corners' heights above the pin: a value changed inside an
+        edited script shows here. One entry per pendulum: the first is ``nes.*`` (the
+        parameter group), the second ``nes2.*``, and so on; a torsion coupling attached to no
+        listed pendulum is ``spring1.*``, ``spring2.*``.
         """
         out: dict = {}
         body = mbs.GetObject(self.piston.body)
         out["piston.m_pis"] = float(body["mass"])
         out["piston.i_pis"] = float(body["inertia"])
+        tags = {}
         for i, pend in enumerate(self.pendulums):
             b = mbs.GetObject(pend.body)
-            tag = "nes" if i == 0 else f"nes{i}"
+            tag = "nes" if i == 0 else f"nes{i + 1}"
+            tags[int(pend.rotation_marker)] = tag
             out[f"{tag}.m_t"] = float(b["mass"])
             out[f"{tag}.length"] = float(sum(c * c for c in b["centerOfMass"]) ** 0.5)
+        loose = 0
         for part in self.parts:
             if hasattr(part, "k_t"):
-                out["nes.k_t"], out["nes.c_t"] = float(part.k_t), float(part.c_t)
+                markers = [int(m) for m in mbs.GetObject(part.connector)["markerNumbers"]] \
+                    if hasattr(part, "connector") else []
+                tag = next((tags[m] for m in markers if m in tags), None)
+                if tag is None:
+                    loose += 1
+                    tag = f"spring{loose}"
+                out[f"{tag}.k_t"], out[f"{tag}.c_t"] = float(part.k_t), float(part.c_t)
             elif type(part).__name__ == "Pin":
                 out["piston.m_pin"] = float(mbs.GetObject(part.body)["mass"])
         for key, contact in self.contacts.items():
             if hasattr(contact, "height"):
                 out[f"contact.{key}.height"] = float(contact.height)
+        return out
+
+    def unlisted_bodies(self, mbs) -> list:
+        """Rigid bodies in ``mbs`` that the model does not list (not the piston, not a pendulum).
+
+        A pendulum built but left out of ``pendulums=[...]`` still moves in the simulation,
+        but the read-out ignores it and the run is labelled by what is listed: such a body is
+        reported, ``[(object index, name), ...]``.
+        """
+        known = {int(self.piston.body), *(int(p.body) for p in self.pendulums)}
+        out = []
+        for i in range(mbs.systemData.NumberOfObjects()):
+            obj = mbs.GetObject(i)
+            if obj.get("objectType") == "RigidBody2D" and i not in known:
+                out.append((i, str(obj.get("name", f"object {i}"))))
         return out
 
     @property

@@ -140,12 +140,65 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     mbs.variables["pistones.python_callbacks"] = bool(python_callbacks)
+    name = Path(model_script or FORMULATIONS[formulation][bool(nes)]).name
     try:
         model = build(mbs, params, table, **(build_kwargs or {}))
     except SystemExit as exc:  # a script must not end pistones (it would exit silently)
-        raise ParameterError(f"model script {Path(model_script or '').name or 'default'}: build() called "
-                             f"SystemExit({exc.code!r})") from None
+        raise ParameterError(f"model script {name}: build() called SystemExit({exc.code!r})") from None
+    if not (hasattr(model, "piston") and hasattr(model, "pendulums")) and getattr(model, "formulation", None) != "minimal":
+        raise ParameterError(f"model script {name}: build() must return a Model "
+                             f"(pistones.models.components.Model), not {type(model).__name__}")
     return sc, mbs, model
+
+
+def model_label(dof: int, pendulums: int) -> str:
+    """``"2-DOF"``, ``"3-DOF NES"``, ``"4-DOF NES (2 pendulums)"``: a model named by what it has."""
+    if not pendulums:
+        return f"{dof}-DOF"
+    return f"{dof}-DOF NES" + (f" ({pendulums} pendulums)" if pendulums > 1 else "")
+
+
+def describe_model(model, mbs) -> dict:
+    """What an assembled model is, for the run's provenance (``model_script`` in summary.json).
+
+    ``kind`` (``"2dof"``, ``"3dof-nes"``, ``"4dof-nes"`` ...), ``dof``, ``pendulums`` (how many
+    are listed), ``label``, ``formulation``, ``linkage``, ``contacts`` (their keys), ``built``
+    (the values the system really uses, :meth:`Model.built_parameters`; one entry per
+    pendulum) and ``warnings`` (e.g. a rigid body built but not listed as a pendulum).
+    """
+    if getattr(model, "formulation", None) == "minimal":
+        c = model.constants
+        pend = 1 if c.nes else 0
+        built = {"piston.m_pis": float(c.m_pis), "piston.i_pis": float(c.i_pis), "piston.m_pin": float(c.m - c.m_pis)}
+        if pend:
+            built.update({"nes.m_t": float(c.m_t), "nes.length": float(c.lt), "nes.k_t": float(c.k_t),
+                          "nes.c_t": float(c.c_t)})
+        built.update({f"contact.{k}.height": float(h) for k, (_, h) in zip(model.contact_names, c.contacts)})
+        dof, contacts, linkage, unlisted = int(model.n), list(model.contact_names), "reduced", []
+    else:
+        pend = len(model.pendulums)
+        built = model.built_parameters(mbs) if hasattr(model, "built_parameters") else {}
+        dof = int(getattr(model, "degrees_of_freedom", 2 + pend))
+        contacts, linkage = list(model.contacts), getattr(model.crank, "kind", "reduced")
+        unlisted = model.unlisted_bodies(mbs) if hasattr(model, "unlisted_bodies") else []
+    warnings = [f"the script builds a rigid body ({name}) that is not the piston nor listed in pendulums=[...]: "
+                f"it moves in the simulation, but the run is reported as {model_label(dof, pend)} and ignores it"
+                for _, name in unlisted]
+    return {"kind": f"{dof}dof-nes" if pend else "2dof", "dof": dof, "pendulums": pend, "label": model_label(dof, pend),
+            "formulation": getattr(model, "formulation", "components"), "linkage": linkage, "contacts": contacts,
+            "built": built, "warnings": warnings}
+
+
+def script_model(params: Params, model_script, *, nes: bool = True, table=None, formulation: str = "components") -> dict:
+    """:func:`describe_model` of a script's model, found by building it without solving."""
+    if table is None:
+        from pistones.analysis.backends.ode.run import pressure_table
+
+        table = pressure_table(params)
+    sc, mbs, model = build_system(params, nes=nes, table=table, model_script=model_script, formulation=formulation)
+    info = describe_model(model, mbs)
+    del model, mbs, sc
+    return info
 
 
 def _sensors(mbs, model):
@@ -323,8 +376,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     # the model's kind is what the script builds, not what the caller asked for
     nes = bool(getattr(model, "has_pendulum", getattr(model, "nes", nes)))
     script = Path(model_script or FORMULATIONS[formulation][nes]).resolve()
-    record = {"script": str(script), "sha256": file_sha256(script), "kind": "3dof-nes" if nes else "2dof",
-              "built": model.built_parameters(mbs) if hasattr(model, "built_parameters") else {}}
+    record = {"script": str(script), "sha256": file_sha256(script), **describe_model(model, mbs)}
     n_out = n * gpc
     if end_deg is not None:
         n_out = min(n_out, int(math.floor(end_deg / out_deg + 1e-9)) + 1)

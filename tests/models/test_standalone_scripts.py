@@ -1,0 +1,49 @@
+"""Every shipped model script runs on its own (issue 25): ``python models/piston_nes.py`` solves a
+short run with the solver settings in its ``SOLVER`` dict, prints what it did, and takes overrides."""
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("exudyn")
+
+from pistones.analysis.backends.ode.run import simulate
+from pistones.models import default_params
+
+MODELS = Path(__file__).resolve().parents[2] / "models"
+SCRIPTS = ["piston_2dof.py", "piston_nes.py", "piston_2dof_minimal.py", "piston_nes_minimal.py"]
+END_DEG = 30.0
+
+
+def _run(script, *args):
+    return subprocess.run([sys.executable, str(MODELS / script), *args], capture_output=True, text=True, timeout=600)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script", SCRIPTS)
+def test_script_runs_on_its_own_and_agrees_with_the_direct_ode(script):
+    r = _run(script, "--end-deg", str(END_DEG))
+    assert r.returncode == 0, r.stderr
+    nes = "nes" in script
+    head, result = r.stdout.strip().splitlines()[-2:]
+    assert f"{3 if nes else 2}-DOF model" in head and f"0-{END_DEG:g} deg" in head
+    assert ("DOPRI5" in head and "rtol 1e-08" in head) if "minimal" in script else ("step_deg 0.01" in head)
+    assert result.startswith("solved in") and ("max |gamma|" in result) == nes
+    e_t, e_b = (float(v) for v in re.search(r"e_t (-?[\d.]+) um, e_b (-?[\d.]+) um$", result).groups())
+    ode = simulate(default_params().with_values({"run.cycles": 1, "run.stat_cycles": 1}), nes=nes, store="all")
+    at = ode.history.sel(crank_angle_deg=END_DEG, method="nearest")
+    # the printed values carry 0.01 um; GA at 0.01 deg errs well below 0.1 um over 30 deg
+    assert abs(e_t - float(at["e_t"]) * 1e6) < 0.1 and abs(e_b - float(at["e_b"]) * 1e6) < 0.1
+
+
+@pytest.mark.slow
+def test_settings_are_overridable_and_bad_input_exits_2():
+    r = _run("piston_2dof.py", "--end-deg", "5", "--step-deg", "0.05", "--set", "engine.rpm=4000")
+    assert r.returncode == 0, r.stderr
+    assert "step_deg 0.05" in r.stdout and "4000 rpm" in r.stdout and "0-5 deg" in r.stdout
+    bad = _run("piston_2dof.py", "--set", "piston.nope=1")
+    assert bad.returncode == 2 and "piston.nope" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+    helptext = " ".join(_run("piston_nes_minimal.py", "--help").stdout.split())
+    assert "--view" in helptext and "--rtol" in helptext and "default: 1e-08" in helptext
