@@ -64,6 +64,11 @@ class ShootingOptions:
     atol_rel: float = 1e-12
     method: str = "DOP853"
     compiled: bool = True
+    #: ``stop() -> bool``, asked after every accepted step of a compiled shot: true ends the
+    #: shot with KeyboardInterrupt. A Ctrl-C inside the Fortran integrator's Python callback
+    #: is otherwise held back until the whole shot ends (minutes for the piston); the command
+    #: line passes its interrupt flag (``pistones.analysis.interrupt.interrupted``).
+    stop: object = field(default=None, compare=False)
 
     def __post_init__(self):
         if not 0 < self.rtol < 1:
@@ -230,8 +235,19 @@ class ShootingProblem:
         amp = max(float(np.max(np.abs(y0))), 1e-300)
         solver = ode(rhs).set_integrator("dop853", rtol=self.options.rtol, atol=self.options.atol_rel * amp,
                                          nsteps=10**8)
+        stop, stopped = self.options.stop, [False]
+        if stop is not None:
+            def solout(_t, _z):                     # after every accepted step: -1 ends the integration
+                if stop():
+                    stopped[0] = True
+                    return -1
+                return 0
+
+            solver.set_solout(solout)
         solver.set_initial_value(np.concatenate([y0, np.eye(n2).ravel()]), 0.0)
         w_end = solver.integrate(2.0 * math.pi * tau)
+        if stopped[0]:
+            raise KeyboardInterrupt
         if not solver.successful():
             raise FloatingPointError(f"shooting integration failed (dop853 status {solver.get_return_code()})")
         z_end = w_end[:n2]

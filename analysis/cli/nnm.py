@@ -14,6 +14,9 @@ from __future__ import annotations
 import math
 
 SYSTEM_NAMES = ("duffing", "pendulum", "kerschen2dof", "grounded-pendulum", "piston")
+#: wall time of one continuation step of the piston system (s): 10 min 41 s for the default
+#: 300 steps on the 2-core reference machine (issue 25), an upper bound (the branch may end sooner)
+PISTON_S_PER_STEP = 641.0 / 300
 
 
 def register(subparsers) -> None:
@@ -116,10 +119,30 @@ def run(args) -> int:
 
     from pistones.analysis.interrupt import interrupted
 
-    with energy_progress(e_min, e_max, f"nnm {args.system} mode {args.mode}") as on_point:
+    if args.system == "piston":
+        import sys
+
+        # each shot integrates ~1900 periods of the kHz liner modes (docs/nnm.md, "Limitations")
+        print(f"pistones: note: nnm --system piston takes minutes: ~3 s a shot, a few shots a continuation step; "
+              f"--max-steps {args.max_steps} may take up to ~{PISTON_S_PER_STEP * args.max_steps / 60:.0f} min on one "
+              f"core (the 300-step default took 10 min 41 s on the 2-core reference machine). A shorter run: "
+              f"--max-steps N or --energy-range. Ctrl-C stops it at once.", file=sys.stderr)
+
+    from pistones.analysis.interrupt import deferred_interrupts, raise_if_interrupted
+
+    # Ctrl-C inside the Fortran integrator's Python callback would be held back until the shot
+    # ends (and each later callback fails at once, growing memory): the first Ctrl-C only sets
+    # the flag, which the integrator polls after every step (ShootingOptions.stop)
+    with energy_progress(e_min, e_max, f"nnm {args.system} mode {args.mode}") as on_point, \
+            deferred_interrupts("stopping the continuation"):
+        def point(e):
+            on_point(e)
+            raise_if_interrupted()
+
         branch = compute_branch(system, mode=args.mode, energy_min=e_min, energy_max=e_max,
                                 step=replace(DEFAULT_STEP, max_steps=args.max_steps),
-                                options=ShootingOptions(rtol=args.rtol, stop=interrupted), on_point=on_point)
+                                options=ShootingOptions(rtol=args.rtol, stop=interrupted), on_point=point)
+    raise_if_interrupted()
     write_text(out / "branch.csv", branch.csv_text())
     write_json(out / "branch.json", branch.summary())
     if branch.n_points:

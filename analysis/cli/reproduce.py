@@ -42,6 +42,8 @@ def register(sub) -> None:
     add_param_args(p, nes=False, run=False)
     p.add_argument("--quick", action="store_true", help="coarse grid and fewer cycles (a few minutes)")
     p.add_argument("--workers", type=int, default=2, help="processes for the sweep and the other parallel stages")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bars in the stages (each stage still prints its command and its time)")
     p.add_argument("--only", metavar="STAGES",
                    help=f"comma list of stages to run, of {', '.join(STAGES)} (default: all); the other stages' "
                         "earlier results in DIR stay in the report")
@@ -92,6 +94,8 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
         k = int(n)
         sweep = _replace_opt(sweep, "--eval-cycles", str(stat if k >= stat else max(2, -(-k // 2))))
     speeds = _replace_opt(list(QUICK["speeds"]), "--cycles", n) if q else cyc
+    # the stages show their progress bars unless reproduce is --quiet (a bar is off without a terminal)
+    quiet = ["--quiet"] if getattr(args, "quiet", False) else []
     return {
         "histories": ["simulate", "--compare", "--backend", "ode", *par, *cyc, "--out", str(out / "histories")],
         # trajectories over the first power stroke at tight tolerance (the acceptance),
@@ -102,28 +106,28 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
                        ["validate", *par, *(cyc or ["--cycles", "10"]), "--out", str(out / "validation" / "stats_2dof")],
                        ["validate", *par, "--nes", *(cyc or ["--cycles", "10"]),
                         "--out", str(out / "validation" / "stats_nes")]],
-        "sweep": ["sweep", *par, *sweep, "--workers", str(args.workers), "--quiet",
+        "sweep": ["sweep", *par, *sweep, "--workers", str(args.workers), *quiet,
                   "--out", str(out / "sweep")],
         # the hold-out check reruns the optima for as many fresh cycles as the sweep evaluated
         "selection": ["select", "--results", str(out / "sweep"), "--out", str(out / "selection"),
                       *(["--holdout", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
-                      "--workers", str(args.workers), "--quiet"],
+                      "--workers", str(args.workers), *quiet],
         # the Floquet chart with the selection's optima marked and the boundary on its contour maps
-        "stability": ["stability", *par, "--results", str(out / "selection"), "--quiet", "--out", str(out / "stability")],
+        "stability": ["stability", *par, "--results", str(out / "selection"), *quiet, "--out", str(out / "stability")],
         "friction": ["friction", *par, *cyc, "--results", str(out / "selection"), "--out", str(out / "friction")],
         # the default design (the paper's 12.5 % optimum) against every estimated parameter varied in turn
         "sensitivity": ["sensitivity", *par, *cyc, *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]]
                                                      if "--eval-cycles" in sweep else []),
-                        "--workers", str(args.workers), "--quiet", "--out", str(out / "sensitivity")],
+                        "--workers", str(args.workers), *quiet, "--out", str(out / "sensitivity")],
         "speeds": ["speeds", *par, *speeds, "--out", str(out / "speeds")],
         "optimise": ["optimise", *par, *cyc, *(["--budget", "40", "--pop-size", "10"] if q else []),
                      *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
-                     "--workers", str(args.workers), "--quiet",
+                     "--workers", str(args.workers), *quiet,
                      "--selection", str(out / "selection" / "selection.json"), "--out", str(out / "optimise")],
         # the dry/wet comparison on its reduced grid (--quick: one mass ratio, 2 x 2 designs)
         "lubrication": ["lubrication", *par, *cyc, *(QUICK["lubrication"] if q else []),
                         *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
-                        "--workers", str(args.workers), "--quiet", "--out", str(out / "lubrication")],
+                        "--workers", str(args.workers), *quiet, "--out", str(out / "lubrication")],
         "fep": ["fep", *par, *(["--cycles", str(args.cycles)] if args.cycles else []), "--out", str(out / "fep")],
     }
 
@@ -254,6 +258,7 @@ def run(args) -> int:
             except Exception as exc:  # a stage's crash is recorded, the others go on
                 msgs.append(f"{type(exc).__name__}: {exc}")
         dt = time.perf_counter() - t0
+        print(f"[{stage}] {'FAILED' if msgs else 'done'} in {dt:.0f} s", flush=True)
         record[stage] = {"status": "failed" if msgs else "ok", "seconds": dt, "message": "; ".join(msgs),
                          "command": "; ".join("pistones " + " ".join(a) for a in argvs),
                          "code_version": code_version("ode")}

@@ -79,3 +79,18 @@ def test_only_rerun_keeps_the_other_stages_record(tmp_path, monkeypatch):
     assert all(second[s] == first[s] for s in STAGES if s != "stability")
     # without --only, a run starts a fresh record
     assert main(["reproduce", "--quick", "--out", str(out)]) == 0 and len(ran) > 1
+
+
+def test_stages_show_progress_unless_reproduce_is_quiet(tmp_path):
+    """Issue 25: the stages ran --quiet, so the lubrication stage was silent for minutes."""
+    from pistones.analysis.cli.main import build_parser
+    from pistones.analysis.cli.reproduce import stage_commands
+
+    def argvs(*extra):
+        args = build_parser().parse_args(["reproduce", "--quick", *extra, "--out", str(tmp_path)])
+        cmds = stage_commands(args, tmp_path)
+        return [a for c in cmds.values() for a in (c if isinstance(c[0], list) else [c])]
+
+    assert not any("--quiet" in a for a in argvs())
+    quiet = [a[0] for a in argvs("--quiet") if "--quiet" in a]
+    assert {"sweep", "select", "stability", "sensitivity", "optimise", "lubrication"} == set(quiet)
