@@ -109,3 +109,19 @@ def test_shipped_scripts_pass_at_default_settings(tmp_path, script):
     assert main(["validate", "--model", str(path), "--no-plots", "--out", str(out)]) == 0
     doc = json.loads((out / "validation.json").read_text())
     assert doc["passed"] and doc["nes"] == ("nes" in script) and doc["ode_values_from_script"] == {}
+
+
+def test_legend_names_an_edited_script_and_its_own_design(tmp_path):
+    from types import SimpleNamespace
+
+    from pistones.analysis.plots.history import _label
+
+    p = default_params()
+    path = _script(tmp_path, "soft.py", (SPRING_LINE, SPRING_LINE.replace("params.nes.k_t,", "40.0,")))
+    info = script_model(p, path)
+    res = SimpleNamespace(nes=True, params=p, label=info["label"], model_record={"script": str(path), **info})
+    text = _label(res)
+    assert "soft.py" in text and "k_t 40" in text and "12.5 %" in text
+    shipped = SimpleNamespace(nes=True, params=p, label="3-DOF NES",
+                              model_record={"script": str(NES_SCRIPT), **script_model(p, NES_SCRIPT)})
+    assert _label(shipped) == "3-DOF NES (12.5 %, k_t 80, c_t 0.02)"

@@ -10,11 +10,16 @@ AMD EPYC). Two tests, each robust by design:
   into a periodic motion within a few cycles (measured: cycle-to-cycle spread of every metric
   below 5e-6 relative in both backends by cycle 6). Its later cycles do not depend on
   rounding, so both backends must land on the same orbit: over cycles 6..8 the impact counts
-  equal, and every other metric within 1e-4 relative, each backend's metrics from its
-  sampled history (measured when written: counts equal, the rest within 3.5e-5 relative;
-  the in-loop energy transfers of the ODE are a different quadrature, 1.4 % away, see
-  ``test_in_loop_metrics_match_history_metrics``). The premise is checked too: a run that
-  is not periodic fails with that message instead of a coin toss.
+  equal, the smooth acceleration maxima within 1e-6 relative (measured <= 5e-8), and the
+  metrics read at impacts from the 0.1-deg sampled history (the acceleration minima at
+  impact peaks, the energy transfers' trapezoid over contact onsets) within 1e-3 (measured
+  <= 7.6e-5 over cycles 2..10, also from a state perturbed by 1e-12 in engine speed and with
+  numba's generic CPU target at -O0); each backend's metrics from its sampled history (the
+  in-loop energy transfers of the ODE are a different quadrature, 1.4 % away, see
+  ``test_in_loop_metrics_match_history_metrics``). The bounds fail a real model difference:
+  1 % more contact damping in one backend gives 2.1e-3 in et_ts, 1 % more piston inertia
+  9.7e-4 in eb_acc_max and 3.5e-3 in et_ats. The premise is checked too: a run that is not
+  periodic fails with that message instead of a coin toss.
 - **The chaotic default, compared statistically.** 60 cycles of each backend, statistics
   over the stationary cycles 21..60 (n = 40, the default ``run.stat_cycles``), Welch's test
   per metric and Holm's rule over the eight metrics at family error 1e-3
@@ -37,8 +42,11 @@ from pistones.models import default_params
 #: the damped, periodic configuration and the cycles compared
 PERIODIC = {"contact.zeta": 0.3}
 PERIODIC_CYCLES, PERIODIC_LAST = 8, 3
-PERIODIC_REL = 1e-4
 COUNTS = ("noi_top", "noi_bottom")
+#: relative bounds: smooth maxima; values read at impacts from the sampled history (module docstring)
+SMOOTH, SMOOTH_REL = ("et_acc_max", "eb_acc_max"), 1e-6
+SAMPLED_REL = 1e-3
+PERIODIC_REL = SAMPLED_REL                 # the premise: cycle-to-cycle spread of each run
 
 STATIONARY_CYCLES, STATIONARY_FIRST = 60, 21
 
@@ -67,7 +75,7 @@ def test_later_cycles_agree_on_a_periodic_orbit(nes):
         if key in COUNTS:
             assert np.array_equal(a, b), (key, a, b)
         else:
-            np.testing.assert_allclose(b, a, rtol=PERIODIC_REL, atol=0, err_msg=key)
+            np.testing.assert_allclose(b, a, rtol=SMOOTH_REL if key in SMOOTH else SAMPLED_REL, atol=0, err_msg=key)
 
 
 @pytest.mark.slow
