@@ -34,8 +34,8 @@ def register(sub) -> None:
                         "fixed-step generalized-alpha (default: minimal; components with contact.model = reynolds, "
                         "the only one with the oil film)")
     p.add_argument("--step", type=float, metavar="DEG",
-                   help="GA step of the component model in deg (default: 0.005, its acceptance step; the minimal "
-                        "model's DOPRI5 follows solver.rtol and ignores it)")
+                   help="GA step of the component model in deg (default: 0.005, its acceptance step, dry; with the oil "
+                        "film from solver.rtol; the minimal model's DOPRI5 follows solver.rtol and ignores it)")
     p.add_argument("--model", metavar="SCRIPT",
                    help="an edited Exudyn model script: its pendulums decide 2-DOF or NES, and the direct ODE runs "
                         "with the values it built (masses, inertia, pendulum, corner heights); a model the ODE cannot "
@@ -94,9 +94,10 @@ def run(args) -> int:
         raise UsageError("--formulation minimal: the minimal-coordinate Exudyn model has no oil film "
                          "(contact.model = 'reynolds'); use --formulation components")
     step = args.step
-    if step is None and formulation == "components":
-        # the component model's fixed GA step errs ~10 um at 0.1 deg (docs/exudyn.md): its
+    if step is None and formulation == "components" and params.contact.model != "reynolds":
+        # the dry component model's fixed GA step errs ~10 um at 0.1 deg (docs/exudyn.md): its
         # acceptance step is the default here, so that the shipped scripts pass as they are
+        # (the wet model's smooth film meets 0.1 um at its default step: 1.1 nm)
         step = ACCEPT_STEP_DEG
         if not args.tight:
             params, ode_params = tight(params), tight(ode_params)
@@ -134,7 +135,8 @@ def run(args) -> int:
         print("direct ODE with the values the script built: " + ", ".join(f"{k} = {v:.6g}" for k, v in from_script.items()))
     if not comp.passed:
         hint = ""
-        if formulation == "components" and (comp.exudyn.stats.get("step_deg") or 0) > ACCEPT_STEP_DEG * (1 + 1e-9):
+        if formulation == "components" and params.contact.model != "reynolds" and \
+                (comp.exudyn.stats.get("step_deg") or 0) > ACCEPT_STEP_DEG * (1 + 1e-9):
             hint = (f"; the component model's GA step {comp.exudyn.stats.get('step_deg'):g} deg errs by ~step^2, "
                     f"it meets 0.1 um at {ACCEPT_STEP_DEG:g} deg (the default without --step, or --tight)")
         print(f"pistones: validate: acceptance FAILED: the backends differ by more than 0.1 um over the first "
