@@ -142,7 +142,9 @@ def test_against_an_independent_implementation(nes):
     from independent_model import build
 
     p = short_run(1)
-    t_end = 30.0 / 720.0 * p.engine.cycle_time
+    # half an output step past the window: the last sample's time (accumulated on the grid) may
+    # round to just beyond 30 deg, where the reference has no value (seen at engine.rpm x (1 + 1e-9))
+    t_end = (30.0 + 0.5 * p.run.output_step_deg) / 720.0 * p.engine.cycle_time
     at, onsets, rhs = build(p, nes=nes)(t_end)
     q = p.with_values({"solver.rtol": 1e-11, "solver.atol": 1e-15})
     h = simulate(q, nes=nes, store="all").history
