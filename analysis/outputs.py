@@ -135,7 +135,7 @@ def _check_inside(path: Path, folder: Path) -> None:
         here = here.parent
     real = os.path.realpath(here)
     if not _inside(real, real_root):
-        from pistones.analysis.cli import UsageError
+        from pistones.analysis.errors import UsageError
 
         link = here
         while link != folder and not link.is_symlink() and link != link.parent:

@@ -156,7 +156,7 @@ def short_run_rule(params: Params, *, explicit: bool = False) -> Params:
     if explicit or k <= n:
         return params
     k_new = max(1, -(-n // 2))
-    note(f"{n} cycles is fewer than run.stat_cycles = {k}: the statistics cover the last {k_new} "
+    note(f"{n} {'cycle is' if n == 1 else 'cycles are'} fewer than run.stat_cycles = {k}: the statistics cover the last {k_new} "
          f"(the first half of the run is taken as the transient)")
     return params.with_values({"run.stat_cycles": k_new}, source="short run: the last half of the cycles")
 
@@ -172,7 +172,7 @@ def check_script_arg(path, option: str = "--model") -> None:
     from pistones.models.params import MAX_SCRIPT_BYTES, check_input_file
 
     if not os.path.exists(path):
-        from pistones.analysis.cli.main import UsageError
+        from pistones.analysis.errors import UsageError
 
         raise UsageError(f"{option} {str(path)[:200]!r}: no such file")
     check_input_file(path, f"{option} model script", MAX_SCRIPT_BYTES)

@@ -14,6 +14,9 @@ from __future__ import annotations
 import math
 
 SYSTEM_NAMES = ("duffing", "pendulum", "kerschen2dof", "grounded-pendulum", "piston")
+#: wall time of one continuation step of the piston system (s): 10 min 41 s for the default
+#: 300 steps on the 2-core reference machine (issue 25), an upper bound (the branch may end sooner)
+PISTON_S_PER_STEP = 641.0 / 300
 
 
 def register(subparsers) -> None:
@@ -36,6 +39,18 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR",
                    help="output directory: branch.csv, branch.json and fep.png")
     p.set_defaults(func=run)
+
+
+def nnm_title(name: str, mode: int, system) -> str:
+    """Figure title: the system, the mode and the parameters the branch depends on (``system.parameters()``)."""
+    pars = system.parameters() if hasattr(system, "parameters") else {}
+    text = ", ".join(f"{k} = {v:.4g}" for k, v in pars.items() if isinstance(v, (int, float)))
+    title = f"{name}: NNM branch of mode {mode}"
+    if not text:
+        return title
+    import textwrap
+
+    return title + "\n" + textwrap.fill(text, 110)
 
 
 def parse_energy_range(text: str):
@@ -102,14 +117,36 @@ def run(args) -> int:
 
     from pistones.analysis.progress import energy_progress
 
-    with energy_progress(e_min, e_max, f"nnm {args.system} mode {args.mode}") as on_point:
+    from pistones.analysis.interrupt import interrupted
+
+    if args.system == "piston":
+        import sys
+
+        # each shot integrates ~1900 periods of the kHz liner modes (docs/nnm.md, "Limitations")
+        print(f"pistones: note: nnm --system piston takes minutes: ~3 s a shot, a few shots a continuation step; "
+              f"--max-steps {args.max_steps} may take up to ~{PISTON_S_PER_STEP * args.max_steps / 60:.0f} min on one "
+              f"core (the 300-step default took 10 min 41 s on the 2-core reference machine). A shorter run: "
+              f"--max-steps N or --energy-range. Ctrl-C stops it at once.", file=sys.stderr)
+
+    from pistones.analysis.interrupt import deferred_interrupts, raise_if_interrupted
+
+    # Ctrl-C inside the Fortran integrator's Python callback would be held back until the shot
+    # ends (and each later callback fails at once, growing memory): the first Ctrl-C only sets
+    # the flag, which the integrator polls after every step (ShootingOptions.stop)
+    with energy_progress(e_min, e_max, f"nnm {args.system} mode {args.mode}") as on_point, \
+            deferred_interrupts("stopping the continuation"):
+        def point(e):
+            on_point(e)
+            raise_if_interrupted()
+
         branch = compute_branch(system, mode=args.mode, energy_min=e_min, energy_max=e_max,
                                 step=replace(DEFAULT_STEP, max_steps=args.max_steps),
-                                options=ShootingOptions(rtol=args.rtol), on_point=on_point)
+                                options=ShootingOptions(rtol=args.rtol, stop=interrupted), on_point=point)
+    raise_if_interrupted()
     write_text(out / "branch.csv", branch.csv_text())
     write_json(out / "branch.json", branch.summary())
     if branch.n_points:
-        fig = plot_branches([branch], title=f"{args.system}: NNM branch of mode {args.mode}")
+        fig = plot_branches([branch], title=nnm_title(args.system, args.mode, system))
         save_figure(out / "fep.png", fig)
     print(f"{args.system} mode {args.mode}: {branch.n_points} points, E {e_min:g}..{e_max:g} J, "
           f"f {branch.frequency_hz.min() if branch.n_points else float('nan'):.6g}.."

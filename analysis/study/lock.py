@@ -139,7 +139,7 @@ def check_free(folder: str | Path) -> None:
     learns it at once instead of after its computation, and leaves not even an empty folder.
     A lock file that is missing, a link or not a regular file is left to :meth:`FolderLock.acquire`.
     """
-    from pistones.analysis.cli import UsageError
+    from pistones.analysis.errors import UsageError
 
     path = Path(folder) / LOCK_NAME
     if is_held(folder) or not os.path.isfile(path) or os.path.islink(path):
