@@ -16,7 +16,7 @@ from pistones.models import ParameterError, default_params, load_params
 from pistones.models.film import (film_thickness, gt_f52, min_film_thickness, reduced_modulus,
                                   asperity_pressure_coefficient, skirt_film, solve_reynolds)
 from pistones.models.film import skirt as sk
-from pistones.models.film.asperity import F52_FIT
+from pistones.models.film.asperity import F52_FIT, LAMBDA_FIT_JOIN, LAMBDA_FIT_MAX, gt_integral
 from pistones.models.film.reynolds import lcp_residual, reynolds_coefficients
 
 P = default_params()
@@ -186,10 +186,13 @@ def test_vanishing_film_gives_only_asperity_load():
     R, ls, rf, yc = 0.5 * par.engine.bore, par.piston.skirt_length, par.friction.radius, par.lube.crown
     half = 0.5 * math.radians(par.lube.arc_deg)
 
-    # the fit is positive exactly below its real root Lambda_0 ~ 3.58: integrate the
-    # (smooth) polynomial over the y-interval where h < Lambda_0 sigma, found per psi
-    roots = np.roots(F52_FIT)
-    lam0 = float(min(r.real for r in roots if abs(r.imag) < 1e-12 and 0 < r.real < 4))
+    # the asperity function is positive exactly below Lambda = 4: integrate it over the
+    # y-interval where h < 4 sigma, found per psi; written here independently of the kernel's
+    # table (the polynomial to the join, the scaled exact integral beyond)
+    lam0 = LAMBDA_FIT_MAX
+    lj = LAMBDA_FIT_JOIN
+    e4, ej = gt_integral(2.5, 4.0), gt_integral(2.5, lj)
+    fj = float(np.polyval(F52_FIT, lj))
 
     def y_limits(psi):
         cp = math.cos(psi)
@@ -204,9 +207,10 @@ def test_vanishing_film_gives_only_asperity_load():
 
     def integrand(y, psi):
         lam = film_thickness(psi, y, e_t, e_b, C, ls, rf, yc) / SIG
-        f = 0.0
-        for coef in F52_FIT:
-            f = f * lam + coef
+        if lam <= lj:
+            f = float(np.polyval(F52_FIT, lam))
+        else:
+            f = fj * (gt_integral(2.5, lam) - e4) / (ej - e4)
         return k * f * math.cos(psi) * R
 
     w_ex, _ = dblquad(integrand, -half, half, lambda psi: y_limits(psi)[0],

@@ -59,7 +59,7 @@ def test_gt_fits_hand_values():
     assert gt_f52(0.0) == pytest.approx(0.6167, abs=1e-15)
     assert gt_f2(1.0) == pytest.approx(0.0745, abs=1e-12)
     assert gt_f52(1.0) == pytest.approx(0.0813, abs=1e-12)
-    # zero from Lambda = 4 on and never negative (the fits dip below zero near 2 and 3.6)
+    # zero from Lambda = 4 on and never negative (the raw fits dip below zero near 2 and 3.6)
     lam = np.linspace(0, 6, 601)
     assert np.all(gt_f2(lam) >= 0) and np.all(gt_f52(lam) >= 0)
     assert np.all(gt_f2(lam[lam >= 4]) == 0) and np.all(gt_f52(lam[lam >= 4]) == 0)
@@ -380,3 +380,21 @@ def test_speeds_command_end_to_end(tmp_path):
     p = [r["power_2dof"] for r in doc["rows"]]
     assert p[1] > 1.5 * p[0]
     assert (out / "speeds.png").stat().st_size > 0 and (out / "speeds.nc").exists()
+
+
+def test_gt_fits_cover_the_same_range():
+    # issue 22: no asperity load where the asperity area is zero, and vice versa; both
+    # positive below Lambda = 4, zero from there, continuous, decreasing on [0, 4)
+    lam = np.linspace(0.0, 4.5, 4501)
+    f2, f52 = gt_f2(lam), gt_f52(lam)
+    below = lam < 4.0
+    assert np.all(f2[below] > 0) and np.all(f52[below] > 0)
+    assert np.all(f2[~below] == 0) and np.all(f52[~below] == 0)
+    assert np.all(np.diff(f2[below]) < 0) and np.all(np.diff(f52[below]) < 0)
+    # continuous: no jump larger than the local slope allows (step 1e-3)
+    assert np.max(np.abs(np.diff(f2))) < 2e-3 and np.max(np.abs(np.diff(f52))) < 2e-3
+    # beyond the join they follow the exact integral's shape: within 12 % of it up to 3 (the
+    # shift that makes them vanish at 4 matters only beyond)
+    x = np.linspace(1.5, 3.0, 31)
+    for n, fit in ((2.0, gt_f2), (2.5, gt_f52)):
+        np.testing.assert_allclose(fit(x), gt_integral(n, x), rtol=0.12)
