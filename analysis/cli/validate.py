@@ -143,6 +143,13 @@ def _film(args, params) -> int:
     print(f"film solver: slider load {doc['slider_load_rel_error']:.1e}, centre {doc['slider_center_rel_error']:.1e}, "
           f"squeeze {doc['squeeze_load_rel_error']:.1e} (relative errors), order {doc['convergence_order']:.2f}; "
           f"reduced model {'within' if doc['reduced_model']['passed'] else 'OUTSIDE'} its tolerance -> {out}")
+    for r in doc["starved_slider"]:
+        print(f"  starved slider theta_in {r['theta_in']:g}: load {r['load_per_width']:.6g} N/m (exact "
+              f"{r['exact_load_per_width']:.6g}, error {r['load_rel_error']:.1e}), meniscus {r['meniscus_x'] * 1e3:.4f} mm "
+              f"(exact {r['exact_meniscus_x'] * 1e3:.4f}), order {_fmt_order(r['convergence']['order'])}")
+    for r in doc["winkler_slider"]:
+        print(f"  Winkler slider k {r['k']:.0e} Pa/m: load {r['load_per_width']:.6g} N/m (reference "
+              f"{r['exact_load_per_width']:.6g}, error {r['load_rel_error']:.1e}), order {_fmt_order(r['convergence']['order'])}")
     if not doc["passed"]:
         bad = [k for k, c in doc["checks"].items() if not c["passed"]] + ([] if doc["reduced_model"]["passed"]
                                                                           else ["reduced_model"])
@@ -150,6 +157,10 @@ def _film(args, params) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _fmt_order(order) -> str:
+    return "exact on every grid" if order is None else f"{order:.2f}"
 
 
 def _film_markdown(doc) -> str:
@@ -160,7 +171,9 @@ def _film_markdown(doc) -> str:
             "slider_center_rel_error": "same, centre of pressure",
             "squeeze_load_rel_error": f"parallel plates {sq['a'] * 1e3:g} x {sq['b'] * 1e3:g} mm, "
                                       f"{sq['intervals'][0]} x {sq['intervals'][1]} intervals, exact series",
-            "convergence_order": "squeeze load error on " + ", ".join(map(str, doc["convergence"]["n"])) + " intervals"}
+            "convergence_order": "squeeze load error on " + ", ".join(map(str, doc["convergence"]["n"])) + " intervals",
+            "starved_slider": "starved plane slider (mass-conserving), largest load or meniscus error",
+            "winkler_slider": "plane slider on a Winkler layer, largest load error"}
     for k, c in doc["checks"].items():
         tol = c["tolerance"]
         tol = f"{tol[0]:g} .. {tol[1]:g}" if isinstance(tol, list) else f"<= {tol:g}"
@@ -171,7 +184,19 @@ def _film_markdown(doc) -> str:
               "| quantity | largest error | tolerance |", "|---|---|---|"]
     for k, tol in r["tolerance"].items():
         lines.append(f"| {k} | {r[k]:.3g} | {tol:g} |")
-    lines += ["", f"All checks: {'pass' if doc['passed'] else 'FAIL'}. Definitions: docs/lubrication.md s.3."]
+    lines += ["", "Starved slider (issue 21; closed form in docs/lubrication.md s.11):", "",
+              "| theta_in | load (N/m) | exact | error | meniscus (mm) | exact | error / L | order |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in doc["starved_slider"]:
+        lines.append(f"| {r['theta_in']:g} | {r['load_per_width']:.6g} | {r['exact_load_per_width']:.6g} | "
+                     f"{r['load_rel_error']:.2e} | {r['meniscus_x'] * 1e3:.4f} | {r['exact_meniscus_x'] * 1e3:.4f} | "
+                     f"{r['meniscus_error_over_length']:.2e} | {_fmt_order(r['convergence']['order'])} |")
+    lines += ["", "Winkler slider (reference: shooting on the 1-D Reynolds ODE):", "",
+              "| k (Pa/m) | load (N/m) | reference | error | order |", "|---|---|---|---|---|"]
+    for r in doc["winkler_slider"]:
+        lines.append(f"| {r['k']:.0e} | {r['load_per_width']:.6g} | {r['exact_load_per_width']:.6g} | "
+                     f"{r['load_rel_error']:.2e} | {_fmt_order(r['convergence']['order'])} |")
+    lines += ["", f"All checks: {'pass' if doc['passed'] else 'FAIL'}. Definitions: docs/lubrication.md s.3, s.11."]
     return "\n".join(lines) + "\n"
 
 

@@ -18,6 +18,17 @@ the skirt kernel uses):
   exact series ``W = sum_{m,n odd} 64 S a b / (pi^4 m^2 n^2 lambda_mn)``,
   ``lambda_mn = pi^2 (m^2/a^2 + n^2/b^2)``, ``S = -12 eta (dh/dt) / h^3``, whose long-plate
   limit (``b >> a``) is ``W = eta b a^3 (-dh/dt) / h^3``.
+- **Starved plane slider** (mass-conserving cavitation, :func:`starved_exact`,
+  docs/lubrication.md s.11): the infinitely wide slider of issue 21 (:data:`STARVED`) fed at
+  the inlet with a fill fraction ``theta_in`` (inflow ``U theta_in h_in / 2``). Below
+  ``theta_in = h*/h_in`` the film is partly filled from the inlet to a meniscus ``x_m``
+  (``theta h = theta_in h_in``, no pressure) and full from there, where the full film's flux
+  ``U H/2`` of the slider ``[x_m, L]`` (``H = 2 h_m h_out/(h_m + h_out)`` for the wedge) must
+  take exactly the supply: ``h_m = theta_in h_in h_out / (2 h_out - theta_in h_in)``, and the
+  load is the textbook slider's on ``[x_m, L]``.
+- **Winkler slider** (the same slider flooded, on a Winkler layer ``h = h_rigid + p/k``):
+  reference by shooting on the 1-D Reynolds ODE ``p' = 6 eta U (h - H)/h^3`` (``H`` found by
+  root bracketing so that ``p(L) = 0``; DOP853 at rtol 1e-12), :func:`winkler_reference`.
 - **Grid refinement** on the squeeze problem: the slope of log(load error) against
   log(spacing) over four halvings is the observed order (2 for this scheme).
 
@@ -31,10 +42,13 @@ import math
 import numpy as np
 from scipy.integrate import quad
 
+from pistones.models.film.ehl import solve_elastic
+from pistones.models.film.masscons import solve_mass_conserving
 from pistones.models.film.reynolds import solve_reynolds
 from pistones.models.film import skirt as _skirt
 
-__all__ = ["film_validation", "film_validation_document", "FILM_TOLERANCE", "slider_exact", "slider_solve", "squeeze_exact", "squeeze_solve",
+__all__ = ["STARVED", "STARVED_THETA_IN", "WINKLER_K", "starved_exact", "starved_solve", "winkler_reference",
+           "winkler_solve", "starved_slider_cases", "winkler_slider_cases", "film_validation", "film_validation_document", "FILM_TOLERANCE", "slider_exact", "slider_solve", "squeeze_exact", "squeeze_solve",
            "squeeze_long_limit", "convergence_study", "reduced_model_states", "reduced_model_error",
            "SLIDER", "SQUEEZE", "REDUCED_TOLERANCE"]
 
@@ -42,6 +56,18 @@ __all__ = ["film_validation", "film_validation_document", "FILM_TOLERANCE", "sli
 SLIDER = dict(h_out=10e-6, k=1.0, length=0.025, eta=0.0056, u=8.0)
 #: squeeze case: plate sides a (x, m), b (y, m), gap (m), dh/dt (m/s), eta (Pa s)
 SQUEEZE = dict(a=0.02, b=0.04, h=20e-6, h_dot=-0.01, eta=0.0056)
+#: issue 21's slider: length (m), inlet and outlet gaps (m), sum of the surface speeds (m/s), eta (Pa s)
+STARVED = dict(length=0.01, h_in=10e-6, h_out=5e-6, u=10.0, eta=0.01)
+STARVED_THETA_IN = (1.0, 0.62, 0.55)
+WINKLER_K = (1e12, 3e11)
+#: default validation resolution (intervals along the slider) of the starved and Winkler sliders,
+#: and their refinement series (the starved slider's free boundary makes it first order)
+STARVED_N = 1600
+WINKLER_N = 400
+STARVED_SERIES = (200, 400, 800, 1600)
+WINKLER_SERIES = (100, 200, 400, 800)
+#: acceptance of the issue-21 cases: relative load error, meniscus error over the slider length
+SLIDER21_TOLERANCE = 0.01
 #: grids of :func:`film_validation`: slider axial intervals, squeeze intervals along a (b gets 2x)
 SLIDER_N = 64
 SQUEEZE_N = 32
@@ -88,6 +114,131 @@ def slider_solve(n, h_out, k, length, eta, u):
     y = np.arange(ny + 1) * dy
     w = line.sum() * dy                      # trapezoid (p = 0 at both ends)
     return w, (line * y).sum() * dy / w
+
+
+# --------------------------------------------------------------------------- starved and Winkler sliders
+
+def _wedge(y):
+    s = STARVED
+    return s["h_in"] + (s["h_out"] - s["h_in"]) * y / s["length"]
+
+
+def starved_exact(theta_in):
+    """Closed form of the starved slider: load per width (N/m) and meniscus position from the inlet (m).
+
+    ``theta_in >= h*/h_in`` (``h* = 2 h_in h_out / (h_in + h_out)``) with ``theta_in = 1`` is the
+    flooded slider (meniscus at the inlet); ``0.5 < theta_in < h*/h_in`` is starved
+    (module docstring). Between ``h*/h_in`` and 1 the inlet edge would have to push oil back
+    into a partly filled supply, which the case of issue 21 does not probe.
+    """
+    s = STARVED
+    hi, ho, L = s["h_in"], s["h_out"], s["length"]
+    h_star = 2.0 * hi * ho / (hi + ho)
+    if theta_in == 1.0:
+        hm, xm = hi, 0.0
+    elif ho < theta_in * hi < h_star:
+        hm = theta_in * hi * ho / (2.0 * ho - theta_in * hi)
+        xm = L * (hi - hm) / (hi - ho)
+    else:
+        raise ValueError(f"theta_in = {theta_in}: the closed form covers 1 and ({ho / hi:g}, {h_star / hi:.4g})")
+    ell = L - xm
+    k = hm / ho - 1.0
+    w = 6.0 * s["eta"] * s["u"] * ell**2 / (ho**2 * k**2) * (math.log1p(k) - 2.0 * k / (2.0 + k))
+    return w, xm
+
+
+def _slider_grid(n, h=_wedge):
+    L = STARVED["length"]
+    dy = L / n
+    y = np.arange(n + 1) * dy
+    yf = (np.arange(n) + 0.5) * dy
+    # two grid columns of no conductance across: each line is the infinitely wide slider
+    return dy, y, np.tile(h(y), (3, 1)), np.zeros((2, n + 1)), np.tile(h(yf), (3, 1))
+
+
+def starved_solve(n, theta_in):
+    """The project's mass-conserving solver on ``n`` intervals: load per width (N/m) and meniscus (m).
+
+    The meniscus is midway between the last cavitated node and the first pressurised one
+    (0 when the film is full from the inlet).
+    """
+    s = STARVED
+    dy, y, hn, hx, hy = _slider_grid(int(n))
+    tbc = np.ones_like(hn)
+    tbc[:, 0] = theta_in
+    p, th, it = solve_mass_conserving(hx, hy, hn, 1.0, dy, s["eta"], s["u"], theta_bc=tbc)
+    if it < 0:
+        raise RuntimeError("starved slider: the partition did not settle")
+    line = p[1]
+    first = int(np.flatnonzero(line > 0.0)[0])
+    xm = 0.0 if first == 1 and th[1, 1] == 1.0 else 0.5 * (y[first - 1] + y[first])
+    return float(line.sum() * dy), float(xm)
+
+
+def winkler_reference(k):
+    """Flooded slider on a Winkler layer by shooting: load per width (N/m) and ``H`` (m, the flux is ``U H/2``)."""
+    from scipy.integrate import solve_ivp
+    from scipy.optimize import brentq
+
+    s = STARVED
+    c = 6.0 * s["eta"] * s["u"]
+
+    def end(H):
+        def f(x, y):
+            h = _wedge(x) + y[0] / k
+            return [c * (h - H) / h**3, y[0]]
+        r = solve_ivp(f, (0.0, s["length"]), [0.0, 0.0], method="DOP853", rtol=1e-12, atol=[1e-6, 1e-12])
+        return r.y[0, -1], r.y[1, -1]
+
+    h_star = brentq(lambda H: end(H)[0], s["h_out"], s["h_in"], xtol=1e-20, rtol=1e-15)
+    return float(end(h_star)[1]), float(h_star)
+
+
+def winkler_solve(n, k):
+    """The project's elastic film solver (Newton, :func:`pistones.models.film.ehl.solve_elastic`): load per width (N/m)."""
+    s = STARVED
+    dy, _, hn, hx, hy = _slider_grid(int(n))
+    p, _, _, it = solve_elastic(hn, hx, hy, 1.0, dy, s["eta"], s["u"], stiffness=k)
+    if it < 0:
+        raise RuntimeError("Winkler slider: Newton did not converge")
+    return float(p[1].sum() * dy)
+
+
+def _order(ns, errs):
+    hs = 1.0 / np.asarray(ns, dtype=float)
+    e = np.asarray(errs, dtype=float)
+    return float(np.polyfit(np.log(hs), np.log(e), 1)[0])
+
+
+def starved_slider_cases():
+    """``starved_slider`` of film_validation.json: one row per ``theta_in``, with exact values and errors."""
+    rows = []
+    for th in STARVED_THETA_IN:
+        w_ex, xm_ex = starved_exact(th)
+        w, xm = starved_solve(STARVED_N, th)
+        errs = [abs(starved_solve(n, th)[0] / w_ex - 1.0) for n in STARVED_SERIES]
+        rows.append({"theta_in": th, "load_per_width": w, "meniscus_x": xm,
+                     "exact_load_per_width": w_ex, "exact_meniscus_x": xm_ex,
+                     "load_rel_error": abs(w / w_ex - 1.0),
+                     "meniscus_error_over_length": abs(xm - xm_ex) / STARVED["length"],
+                     "intervals": STARVED_N,
+                     "convergence": {"n": list(STARVED_SERIES), "rel_error": errs,
+                                     "order": _order(STARVED_SERIES, errs) if min(errs) > 0 else None}})
+    return rows
+
+
+def winkler_slider_cases():
+    """``winkler_slider`` of film_validation.json: one row per stiffness ``k`` (Pa/m)."""
+    rows = []
+    for k in WINKLER_K:
+        w_ex, h_star = winkler_reference(k)
+        w = winkler_solve(WINKLER_N, k)
+        errs = [abs(winkler_solve(n, k) / w_ex - 1.0) for n in WINKLER_SERIES]
+        rows.append({"k": k, "load_per_width": w, "exact_load_per_width": w_ex, "exact_flux_film": h_star,
+                     "load_rel_error": abs(w / w_ex - 1.0), "intervals": WINKLER_N,
+                     "convergence": {"n": list(WINKLER_SERIES), "rel_error": errs,
+                                     "order": _order(WINKLER_SERIES, errs)}})
+    return rows
 
 
 # --------------------------------------------------------------------------- squeeze
@@ -242,7 +393,9 @@ def film_validation() -> dict:
 def film_validation_document(params=None) -> dict:
     """``film_validation.json`` of ``pistones validate --film``: every check with its case and verdict.
 
-    The four headline keys of :func:`film_validation` at the top level, plus ``cases`` (the
+    The four headline keys of :func:`film_validation` at the top level, issue 21's
+    ``starved_slider`` (:func:`starved_slider_cases`) and ``winkler_slider``
+    (:func:`winkler_slider_cases`) lists, plus ``cases`` (the
     problem data, SI), ``tolerance`` (:data:`FILM_TOLERANCE`), ``checks`` (per key: value,
     tolerance, ``passed``), ``convergence`` (:func:`convergence_study`), ``reduced_model``
     (:func:`reduced_model_error` of ``params`` against :data:`REDUCED_TOLERANCE`, with its
@@ -266,14 +419,30 @@ def film_validation_document(params=None) -> dict:
     red = reduced_model_error(params)
     red["tolerance"] = dict(REDUCED_TOLERANCE)
     red["passed"] = all(red[k] <= v for k, v in REDUCED_TOLERANCE.items())
+    starved = starved_slider_cases()
+    winkler = winkler_slider_cases()
+    tol21 = SLIDER21_TOLERANCE
+    checks["starved_slider"] = {
+        "value": max(max(r["load_rel_error"], r["meniscus_error_over_length"]) for r in starved),
+        "tolerance": tol21, "passed": all(r["load_rel_error"] <= tol21 and r["meniscus_error_over_length"] <= tol21
+                                          for r in starved)}
+    checks["winkler_slider"] = {"value": max(r["load_rel_error"] for r in winkler), "tolerance": tol21,
+                                "passed": all(r["load_rel_error"] <= tol21 for r in winkler)}
     w_ex, c_ex = slider_exact(**SLIDER)
     return {**head,
+            "starved_slider": starved,
+            "winkler_slider": winkler,
             "schema": "pistones.film_validation/1",
             "cases": {"slider": {**SLIDER, "intervals": SLIDER_N, "exact_load_per_width": w_ex,
                                  "exact_center_from_inlet": c_ex},
                       "squeeze": {**SQUEEZE, "intervals": [SQUEEZE_N, 2 * SQUEEZE_N],
                                   "exact_load": squeeze_exact(**SQUEEZE),
-                                  "long_plate_limit": squeeze_long_limit(**SQUEEZE)}},
+                                  "long_plate_limit": squeeze_long_limit(**SQUEEZE)},
+                      "starved_slider": {**STARVED, "theta_in": list(STARVED_THETA_IN), "intervals": STARVED_N,
+                                         "inflow": "U theta_in h_in / 2", "boundary": "p = 0 at both ends"},
+                      "winkler_slider": {**STARVED, "k": list(WINKLER_K), "intervals": WINKLER_N, "theta_in": 1.0,
+                                         "reference": "shooting on p' = 6 eta U (h - H)/h^3, h = h_rigid + p/k "
+                                                      "(DOP853 rtol 1e-12, H by brentq)"}},
             "tolerance": {k: (list(v) if isinstance(v, tuple) else v) for k, v in FILM_TOLERANCE.items()},
             "checks": checks, "convergence": conv, "reduced_model": red,
             "passed": bool(all(c["passed"] for c in checks.values()) and red["passed"])}

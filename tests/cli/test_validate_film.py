@@ -33,3 +33,29 @@ def test_validate_film_refuses_model_options(tmp_path, capsys, extra):
     err = capsys.readouterr().err
     assert extra[0] in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "f").exists()
+
+
+def test_validate_film_writes_the_issue21_sliders(tmp_path, capsys):
+    from pistones.analysis.validation.film import starved_exact, winkler_reference
+
+    out = tmp_path / "f"
+    assert main(["validate", "--film", "--no-plots", "--out", str(out)]) == 0
+    doc = json.loads((out / "film_validation.json").read_text())
+    rows = doc["starved_slider"]
+    assert [r["theta_in"] for r in rows] == [1.0, 0.62, 0.55]
+    for r in rows:
+        w_ex, xm_ex = starved_exact(r["theta_in"])
+        assert r["exact_load_per_width"] == pytest.approx(w_ex, rel=1e-12)
+        assert r["load_per_width"] == pytest.approx(w_ex, rel=0.01)
+        assert abs(r["meniscus_x"] - xm_ex) <= 0.01 * 0.01
+    wk = doc["winkler_slider"]
+    assert [r["k"] for r in wk] == [1e12, 3e11]
+    for r in wk:
+        assert r["load_per_width"] == pytest.approx(winkler_reference(r["k"])[0], rel=0.01)
+        # second order, reached from above on these grids (the softer layer is slower to get there)
+        assert 1.7 < r["convergence"]["order"] < 2.2
+    assert doc["checks"]["starved_slider"]["passed"] and doc["checks"]["winkler_slider"]["passed"]
+    text = capsys.readouterr().out
+    assert "starved slider theta_in 0.55" in text and "Winkler slider k 3e+11" in text and "order" in text
+    md = (out / "film_validation.md").read_text()
+    assert "Starved slider" in md and "Winkler slider" in md
