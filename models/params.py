@@ -54,7 +54,11 @@ MIN_SWING_DEG = 30.0
 
 
 #: allowed values of the string-valued parameters (check ``"choice"``)
-CHOICES: dict[str, tuple[str, ...]] = {"contact.model": ("hertz", "reynolds")}
+CHOICES: dict[str, tuple[str, ...]] = {"contact.model": ("hertz", "reynolds"),
+                                        # the lubricated skirt's models (issue 21, docs/lubrication.md s.11)
+                                        "lube.cavitation": ("swift-stieber", "mass-conserving"),
+                                        "lube.supply": ("flooded", "liner-film"),
+                                        "lube.skirt": ("rigid", "elastic")}
 
 
 @dataclass(frozen=True)
@@ -348,6 +352,26 @@ class Lube:
         Smooth film floor ``h_f`` of the Reynolds solve (m).
     richardson : int
         1: Richardson-extrapolate the loads from the grid and its half; 0: off (-).
+    cavitation : str
+        Cavitation model (-): ``"swift-stieber"`` (p >= 0, the film refills at once) or ``"mass-conserving"``
+        (Elrod-Adams / JFO complementarity, the fill fraction a state).
+    supply : str
+        Oil supply (-): ``"flooded"`` (every edge full) or ``"liner-film"`` (the leading edge takes up the
+        liner's oil film ``liner_film``).
+    liner_film : float
+        Oil film on the liner ahead of the skirt (m).
+    skirt : str
+        Skirt model (-): ``"rigid"`` or ``"elastic"`` (Winkler ``skirt_stiffness``, or ``compliance_file`` if given).
+    skirt_stiffness : float
+        Winkler stiffness of the skirt wall, radial pressure per deflection (Pa/m).
+    compliance_file : str
+        File name (-): ``.npz`` compliance matrix on the film grid ("" = none; docs/lubrication.md s.11).
+    profile_file : str
+        File name (-): CSV skirt profile (axial position, radial drop[, ovality]) replacing the barrel
+        formula ("" = the barrel; docs/lubrication.md s.11).
+    hot_clearance_change : float
+        Change of the radial clearance from cold to running temperature (m); the film sees
+        ``contact.clearance + hot_clearance_change``.
     """
 
     arc_deg: float = _f("deg", "arc", doc="angular span of each skirt side about its thrust axis")
@@ -357,6 +381,17 @@ class Lube:
     n_axial: int = _f("-", "int2", doc="film grid intervals along the skirt")
     film_floor: float = _f("m", doc="h_f of the smooth floor h_eff = h_f + (h - h_f + sqrt((h - h_f)^2 + h_f^2))/2 in Reynolds")
     richardson: int = _f("-", "bool01", doc="1: Richardson-extrapolate the loads from the grid and its half (n_circ % 4 == 0, n_axial even); 0: off")
+    # issue 21 (docs/lubrication.md s.11): cavitation model, oil supply, elastic skirt, profile, hot clearance
+    cavitation: str = _f("-", "choice", doc="swift-stieber (p >= 0) or mass-conserving (Elrod-Adams/JFO complementarity)")
+    supply: str = _f("-", "choice", doc="flooded (all edges full) or liner-film (the leading edge takes up lube.liner_film)")
+    liner_film: float = _f("m", "positive", hi=1e-3, why="oil films on a liner", doc="oil film left on the liner ahead of the skirt")
+    skirt: str = _f("-", "choice", doc="rigid, or elastic (Winkler lube.skirt_stiffness or lube.compliance_file)")
+    skirt_stiffness: float = _f("Pa/m", "positive", lo=1e8, hi=1e16, why="skirt wall stiffnesses",
+                                doc="Winkler stiffness of the skirt wall (radial pressure per deflection)")
+    compliance_file: str = _f("-", "path", doc=".npz compliance matrix on the film grid ('' = none)")
+    profile_file: str = _f("-", "path", doc="CSV skirt profile: axial position, radial drop[, ovality] ('' = barrel formula)")
+    hot_clearance_change: float = _f("m", "finite", lo=-1e-3, hi=1e-3, why="thermal clearance changes",
+                                     doc="clearance change cold -> hot; the film sees contact.clearance + this")
 
 
 @dataclass(frozen=True)
@@ -561,6 +596,10 @@ def _coerce(key: str, value: Any) -> Any:
     """Turn a TOML or command-line value into the field's type."""
     group, name = _split_key(key)
     check = next(f for f in fields(GROUPS[group]) if f.name == name).metadata["check"]
+    if check == "path":
+        if not isinstance(value, str):
+            raise ParameterError(f"{key} = {value!r}: expected a file name (a string; \"\" for none)")
+        return value.strip()
     if check == "choice":
         text = value.strip() if isinstance(value, str) else value
         if text not in CHOICES[key]:
@@ -586,6 +625,10 @@ def _check_value(key: str, check: str, v: Any) -> None:
     if check == "choice":
         if v not in CHOICES[key]:
             raise ParameterError(f"{key} = {v!r}: must be one of {', '.join(map(repr, CHOICES[key]))}")
+        return
+    if check == "path":
+        if not isinstance(v, str):
+            raise ParameterError(f"{key} = {v!r}: expected a file name (a string; \"\" for none)")
         return
     if isinstance(v, float) and not math.isfinite(v):
         raise ParameterError(f"{key} = {v!r}: must be finite")
@@ -663,8 +706,33 @@ def _validate(p: Params) -> None:
         raise ParameterError(f"lube.crown = {p.lube.crown!r}: the crown must lie on the skirt (0 <= crown <= skirt_length = {pis.skirt_length!r})")
     if p.lube.richardson and (p.lube.n_circ % 4 or p.lube.n_axial % 2 or p.lube.n_axial < 4):
         raise ParameterError(f"lube.richardson = 1 needs lube.n_circ divisible by 4 and an even lube.n_axial >= 4 (got {p.lube.n_circ} x {p.lube.n_axial})")
+    _validate_lube21(p)
     if not p.engine.conrod > p.engine.crank_radius:
         raise ParameterError(f"engine.conrod = {p.engine.conrod!r}: must exceed the crank radius stroke/2 = {p.engine.crank_radius!r}")
+
+
+def _validate_lube21(p: "Params") -> None:
+    """Issue 21's lube keys: the hot film must stay open, the files must read (docs/lubrication.md s.11)."""
+    lube = p.lube
+    hot = p.contact.clearance + lube.hot_clearance_change
+    if hot <= 0.0:
+        raise ParameterError(f"lube.hot_clearance_change = {lube.hot_clearance_change!r}: the hot clearance "
+                             f"contact.clearance + lube.hot_clearance_change = {hot:g} m must be > 0")
+    if lube.profile_file:
+        from pistones.models.film.profile import read_profile_csv
+
+        read_profile_csv(lube.profile_file, p.piston.skirt_length)
+    if lube.compliance_file:
+        from pistones.models.film.profile import read_compliance_npz
+
+        read_compliance_npz(lube.compliance_file, p.lube.n_circ, p.lube.n_axial)
+    if p.contact.model == "reynolds":
+        todo = [f"lube.{k} = {v!r}" for k, v, base in (("cavitation", lube.cavitation, "swift-stieber"),
+                                                       ("supply", lube.supply, "flooded"),
+                                                       ("skirt", lube.skirt, "rigid")) if v != base]
+        if todo:
+            raise ParameterError(f"{todo[0]}: not coupled into the wet run yet (the film solver and its validation "
+                                 f"exist: pistones validate --film; docs/lubrication.md s.11)")
 
 
 # --------------------------------------------------------------------------- loading

@@ -16,7 +16,8 @@ def register(sub) -> None:
                     "the first power stroke, per-cycle statistics, wall times), DIR/validation.md and overlay plots. "
                     "With --film: the Reynolds film solver against exact solutions instead (DIR/film_validation.json "
                     "with slider_load_rel_error, slider_center_rel_error, squeeze_load_rel_error, "
-                    "convergence_order; docs/lubrication.md).",
+                    "convergence_order, and the lists starved_slider (mass-conserving cavitation) and "
+                    "winkler_slider (elastic film); docs/lubrication.md s.3, s.11).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     add_param_args(p, implies_nes=True)
     p.add_argument("--tight", action="store_true",
@@ -29,8 +30,9 @@ def register(sub) -> None:
     p.add_argument("--step", type=float, metavar="DEG", help="Exudyn GA step in deg (default: from solver.rtol)")
     p.add_argument("--model", metavar="SCRIPT", help="an edited Exudyn model script")
     p.add_argument("--film", action="store_true",
-                   help="validate the skirt's Reynolds film solver instead: plane slider and squeeze film against "
-                        "exact solutions, grid refinement, the reduced model against a fine solve")
+                   help="validate the skirt's Reynolds film solvers instead: plane slider and squeeze film against "
+                        "exact solutions, grid refinement, the reduced model against a fine solve, the starved "
+                        "slider (closed form) and the slider on a Winkler layer (shooting reference)")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=run)

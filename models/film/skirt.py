@@ -59,7 +59,7 @@ __all__ = [
     "OUT_H_MIN_ATS", "OUT_W_TS", "OUT_W_ATS", "OUT_WA_TS", "OUT_WA_ATS", "OUT_FF_TS",
     "OUT_FF_ATS", "OUT_ITER_TS", "OUT_ITER_ATS", "OUT_DFLAT_DET", "OUT_DFLAT_DEB", "OUT_DMPIN_DET",
     "OUT_DMPIN_DEB", "OUT_DFFRIC_DET", "OUT_DFFRIC_DEB", "OUT_M_TS", "OUT_M_ATS", "OUT_UNITS",
-    "DAMPING_CHANNELS",
+    "DAMPING_CHANNELS", "side_min_film", "FP_NPROF",
 ]
 
 SIDES = ("TS", "ATS")
@@ -67,9 +67,11 @@ SIDES = ("TS", "ATS")
 # ---- packed parameter vector ---------------------------------------------------------------
 FP_NAMES = ("radius", "skirt_length", "pin", "clearance", "barrel_radius", "crown", "half_arc",
             "eta", "sigma", "asperity_coef", "contact_area_coef", "tau_e", "c_pb", "n_circ",
-            "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives")
+            "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives", "n_profile")
 (FP_R, FP_LS, FP_A, FP_C, FP_RF, FP_YC, FP_HALF_ARC, FP_ETA, FP_SIGMA, FP_KASP, FP_KAA,
- FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV) = range(len(FP_NAMES))
+ FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV, FP_NPROF) = range(len(FP_NAMES))
+#: the fixed part of the vector; a profile table (``lube.profile_file``, ``n_profile`` stations)
+#: follows it as ``y[n], drop[n], ovality[n]``
 N_FP = len(FP_NAMES)
 
 # ---- output channels ----------------------------------------------------------------------
@@ -103,7 +105,9 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
     params : pistones.models.Params
         Uses ``engine.bore``, ``piston.skirt_length``, ``piston.a``, ``contact.clearance``,
         ``contact.e_mod``, ``friction.{radius, eta0, sigma, roughness_group, slope_ratio,
-        tau_e, c_pb}`` and ``lube.{arc_deg, crown, poisson, n_circ, n_axial, film_floor}``.
+        tau_e, c_pb}`` and ``lube.{arc_deg, crown, poisson, n_circ, n_axial, film_floor,
+        hot_clearance_change, profile_file}`` (the film's clearance is the hot one, the
+        profile table replaces the barrel formula when given).
     n_circ, n_axial : int, optional
         Grid intervals around and along the side (default ``lube.n_circ``, ``lube.n_axial``).
     richardson : bool, optional
@@ -120,11 +124,23 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
         between calls (e.g. on only when an integrator updates its Jacobian).
     """
     lube, fr = params.lube, params.friction
-    P = np.zeros(N_FP)
+    prof = None
+    if lube.profile_file:
+        from .profile import read_profile_csv
+
+        prof = read_profile_csv(lube.profile_file, params.piston.skirt_length)
+    n_prof = 0 if prof is None else prof[0].size
+    P = np.zeros(N_FP + 3 * n_prof)
     P[FP_R] = 0.5 * params.engine.bore
     P[FP_LS] = params.piston.skirt_length
     P[FP_A] = params.piston.a
-    P[FP_C] = params.contact.clearance
+    # the film sees the running (hot) clearance; contact.clearance stays the cold value
+    P[FP_C] = params.contact.clearance + lube.hot_clearance_change
+    P[FP_NPROF] = n_prof
+    if n_prof:
+        P[N_FP:N_FP + n_prof] = prof[0]
+        P[N_FP + n_prof:N_FP + 2 * n_prof] = prof[1]
+        P[N_FP + 2 * n_prof:] = prof[2]
     P[FP_RF] = fr.radius
     P[FP_YC] = lube.crown
     P[FP_HALF_ARC] = 0.5 * math.radians(lube.arc_deg)
@@ -195,6 +211,61 @@ def _floored_slope(h, hf):
     return 0.5 * (1.0 + d / r) if r > 0.0 else 1.0
 
 
+@numba.njit(cache=True, inline="always")
+def _profile_at(P, y, cn):
+    """Surface drop (m) and its axial slope of the profile table at ``y``, ``cos psi = cn``."""
+    n = int(P[FP_NPROF])
+    o = N_FP
+    j = 0
+    while j < n - 2 and P[o + j + 1] < y:
+        j += 1
+    y0 = P[o + j]
+    y1 = P[o + j + 1]
+    w = (y - y0) / (y1 - y0)
+    d0 = P[o + n + j]
+    d1 = P[o + n + j + 1]
+    v0 = P[o + 2 * n + j]
+    v1 = P[o + 2 * n + j + 1]
+    s2 = 1.0 - cn * cn
+    drop = d0 + w * (d1 - d0) + s2 * (v0 + w * (v1 - v0))
+    slope = ((d1 - d0) + s2 * (v1 - v0)) / (y1 - y0)
+    return drop, slope
+
+
+@numba.njit(cache=True, inline="always")
+def _surface(P, y, cn, yc, inv2rf):
+    # the barrel formula (the same operations as before profiles existed) or the table
+    if P[FP_NPROF] > 0.0:
+        return _profile_at(P, y, cn)[0]
+    return (y - yc) * (y - yc) * inv2rf
+
+
+@numba.njit(cache=True)
+def side_min_film(P, psi_c, e_t, e_b):
+    """Exact minimum film of one side (m): :func:`.geometry.min_film_thickness`, or with a profile table
+    the smallest over its stations and the skirt ends on the side's axis and edges (``h`` is
+    piecewise linear in ``y`` between stations and concave in ``cos psi``)."""
+    if P[FP_NPROF] == 0.0:
+        return min_film_thickness(psi_c, P[FP_HALF_ARC], e_t, e_b, P[FP_C], P[FP_LS], P[FP_RF], P[FP_YC])
+    n = int(P[FP_NPROF])
+    ls = P[FP_LS]
+    c = P[FP_C]
+    best = math.inf
+    for cp in (math.cos(psi_c), math.cos(psi_c + P[FP_HALF_ARC])):
+        for q in range(n + 2):
+            if q < n:
+                y = P[N_FP + q]
+                if y < 0.0 or y > ls:
+                    continue
+            else:
+                y = 0.0 if q == n else ls
+            drop = _profile_at(P, y, cp)[0]
+            h = c - (e_t + (e_b - e_t) * y / ls) * cp + drop
+            if h < best:
+                best = h
+    return best
+
+
 @numba.njit(cache=True)
 def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res):
     """One side on its half grid: fills ``p``, ``hn`` (raw h), ``pa`` and ``res`` (16 sums).
@@ -241,17 +312,17 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
         ch = math.cos(psi0 + (i + 0.5) * dpsi)
         for j in range(ny + 1):
             y = j * dy
-            h = c - (e_t + k * y) * ch + (y - yc) * (y - yc) * inv2rf
+            h = c - (e_t + k * y) * ch + _surface(P, y, ch, yc, inv2rf)
             hx[i, j] = _floored(h, hf)
     for i in range(m + 1):
         cn = math.cos(psi0 + i * dpsi)
         for j in range(ny):
             y = (j + 0.5) * dy
-            h = c - (e_t + k * y) * cn + (y - yc) * (y - yc) * inv2rf
+            h = c - (e_t + k * y) * cn + _surface(P, y, cn, yc, inv2rf)
             hy[i, j] = _floored(h, hf)
         for j in range(ny + 1):
             y = j * dy
-            h = c - (e_t + k * y) * cn + (y - yc) * (y - yc) * inv2rf
+            h = c - (e_t + k * y) * cn + _surface(P, y, cn, yc, inv2rf)
             hn[i, j] = h
             # d h_eff / dt = (dh_eff/dh) dh/dt, so the floored film evolves consistently
             ht[i, j] = -(e_t_dot + kd * y) * cn * _floored_slope(h, hf)
@@ -293,7 +364,7 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
             aa += w * kaa * fa2
             # shear: Couette eta U / h plus (h/2) dp/dy, the latter integrated by parts
             # (p = 0 on the y-edges): int (h/2) p_y dA = -int (p/2) h_y dA
-            hy_slope = -k * cn + (y - yc) / rf
+            hy_slope = -k * cn + (_profile_at(P, y, cn)[1] if P[FP_NPROF] > 0.0 else (y - yc) / rf)
             d_fy = w * (eta * u / heff - 0.5 * p[i, j] * hy_slope
                         + sgn * (tau_e * kaa * fa2 + cpb * pas))
             fy += d_fy
@@ -335,7 +406,8 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
                 qc = w * q[i, j] * cn
                 dw += qc
                 dm += qc * (a_pin - y)
-                d_fy = -w * 0.5 * q[i, j] * (-k * cn + (y - yc) / rf)
+                d_fy = -w * 0.5 * q[i, j] * (-k * cn + (_profile_at(P, y, cn)[1] if P[FP_NPROF] > 0.0
+                                                        else (y - yc) / rf))
                 dfy += d_fy
                 dmy += cn * d_fy
         res[8 + d] = dw
@@ -369,8 +441,7 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
         f_x -= res[5]
         m_f += P[FP_R] * res[6]
         side_sign = 1.0 if s == 0 else -1.0
-        out[OUT_H_MIN_TS + s] = min_film_thickness(psi_c, P[FP_HALF_ARC], e_t, e_b, P[FP_C],
-                                                   P[FP_LS], P[FP_RF], P[FP_YC])
+        out[OUT_H_MIN_TS + s] = side_min_film(P, psi_c, e_t, e_b)
         out[OUT_W_TS + s] = side_sign * res[0]
         out[OUT_WA_TS + s] = side_sign * res[2]
         out[OUT_FF_TS + s] = -res[5]

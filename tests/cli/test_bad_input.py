@@ -551,3 +551,63 @@ def test_diesel_peak_pressure_trace_accepted(tmp_path):
     huge.write_text("".join(f"{a},{1e30 if a == 360 else 1e5}\n" for a in range(0, 730, 10)))
     with pytest.raises(ParameterError, match=r"huge.csv: pressure 1e\+30 Pa at 360.0 deg is implausible"):
         read_pressure_csv(huge)
+
+
+# --------------------------------------------------------------------------- issue 21: the lube keys (helper film)
+
+@pytest.fixture(scope="module")
+def lube_files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("lube")
+    ls = 0.025
+    f = {}
+    f["order"] = d / "order.csv"
+    f["order"].write_text("y,drop\n0,30e-6\n0.012,0\n0.010,1e-6\n0.025,30e-6\n")
+    f["short"] = d / "short.csv"
+    f["short"].write_text("y,drop\n0,30e-6\n0.02,1e-6\n")
+    f["header"] = d / "header.csv"
+    f["header"].write_text("axial,drop\n0,0\n0.025,0\n")
+    f["grid"] = d / "grid.npz"
+    n = 5 * 9
+    np.savez(f["grid"], C=np.eye(n) * 1e-11, n_circ=4, n_axial=8)
+    assert ls == 0.025
+    return {k: str(v) for k, v in f.items()}
+
+
+LUBE_CASES = [
+    (["--set", "lube.liner_film=-1e-6"], "lube.liner_film = -1e-06"),
+    (["--set", "lube.liner_film=0"], "lube.liner_film = 0.0"),
+    (["--set", "lube.skirt_stiffness=0"], "lube.skirt_stiffness = 0.0"),
+    (["--set", "lube.skirt_stiffness=-5e10"], "lube.skirt_stiffness = -5"),
+    (["--set", "lube.hot_clearance_change=-30e-6"], "lube.hot_clearance_change = -3e-05"),
+    (["--set", "lube.cavitation=elrod"], "lube.cavitation = 'elrod'"),
+    (["--set", "lube.supply=dry"], "lube.supply = 'dry'"),
+    (["--set", "lube.profile_file={order}"], "order.csv: axial positions out of order"),
+    (["--set", "lube.profile_file={short}"], "short.csv: covers y = 0 .. 0.02 m"),
+    (["--set", "lube.profile_file={header}"], "header.csv: line 1"),
+    (["--set", "lube.profile_file=/nonexistent/p.csv"], "/nonexistent/p.csv"),
+    (["--set", "lube.compliance_file={grid}"], "grid.npz: made for a 4 x 8 film grid"),
+]
+
+
+@pytest.mark.parametrize("argv, fragment", LUBE_CASES, ids=[c[0][1].split("=")[0] + str(i) for i, c in enumerate(LUBE_CASES)])
+def test_bad_lube_input(argv, fragment, lube_files, tmp_path, capsys):
+    argv = [a.format(**lube_files) for a in argv]
+    out = tmp_path / "out_never_written"
+    rc = main(["simulate", "--backend", "ode", "--cycles", "1", "--no-plots", *argv, "--set", "contact.model=reynolds",
+               "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, f"exit {rc}: {err}"
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    assert fragment in err, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("key, value", [("lube.cavitation", "mass-conserving"), ("lube.supply", "liner-film"),
+                                        ("lube.skirt", "elastic")])
+def test_uncoupled_lube_models_refused_in_a_wet_run(key, value, tmp_path, capsys):
+    out = tmp_path / "o"
+    rc = main(["simulate", "--backend", "ode", "--cycles", "1", "--no-plots", "--set", f"{key}={value}",
+               "--set", "contact.model=reynolds", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and f"{key} = '{value}': not coupled into the wet run yet" in err and len(err.splitlines()) == 1
+    assert not out.exists()

@@ -49,8 +49,7 @@ from pistones.models.equations import (I_A, I_LS, N_OUT_FILM, O_F_FRIC,
                                        O_H_MIN_ATS, O_H_MIN_TS, O_POWER, O_W_ATS, O_W_TS,
                                        equivalent_corner_loads, evaluate_film, evaluate_given_loads)
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
-from pistones.models.film.geometry import min_film_thickness
-from pistones.models.film.skirt import (FP_A, FP_C, FP_DERIV, FP_HALF_ARC, FP_LS, FP_RF, FP_SIGMA, FP_YC,
+from pistones.models.film.skirt import (FP_A, FP_C, FP_DERIV, FP_SIGMA, side_min_film,
                                         N_OUT as N_FILM_OUT, OUT_DFFRIC_DET, OUT_DFLAT_DET, OUT_DMPIN_DET,
                                         OUT_F_FRIC, OUT_F_LAT, OUT_ITER_ATS, OUT_ITER_TS, OUT_M_ATS, OUT_M_PIN,
                                         OUT_M_TS, OUT_W_ATS, OUT_W_TS)
@@ -169,8 +168,7 @@ def jacobian(t, y, f0, fbase, args, J, scratch, displacement=True):
 
 @numba.njit(cache=True)
 def _h_min(FP, e_t, e_b, side):
-    psi_c = 0.0 if side == 0 else math.pi
-    return min_film_thickness(psi_c, FP[FP_HALF_ARC], e_t, e_b, FP[FP_C], FP[FP_LS], FP[FP_RF], FP[FP_YC])
+    return side_min_film(FP, 0.0 if side == 0 else math.pi, e_t, e_b)
 
 
 # ---- stepper: the Rosenbrock-W step and its Jacobian ------------------------------------------------
