@@ -727,8 +727,7 @@ def _validate_lube21(p: "Params") -> None:
 
         read_compliance_npz(lube.compliance_file, p.lube.n_circ, p.lube.n_axial)
     if p.contact.model == "reynolds":
-        todo = [f"lube.{k} = {v!r}" for k, v, base in (("cavitation", lube.cavitation, "swift-stieber"),
-                                                       ("supply", lube.supply, "flooded"),
+        todo = [f"lube.{k} = {v!r}" for k, v, base in (("supply", lube.supply, "flooded"),
                                                        ("skirt", lube.skirt, "rigid")) if v != base]
         if todo:
             raise ParameterError(f"{todo[0]}: not coupled into the wet run yet (the film solver and its validation "

@@ -90,6 +90,11 @@ class SkirtFilm(Component):
         self.a, self.skirt_length = piston.a, piston.skirt_length
         self.prescribed = linkage in PRESCRIBED_LINKAGES
         self.jacobian = jacobian
+        if params.lube.cavitation != "swift-stieber":
+            from pistones.models.params import ParameterError
+
+            raise ParameterError(f"lube.cavitation = {params.lube.cavitation!r}: the Exudyn film has no fill-fraction "
+                                 f"states yet; run it with --backend ode (docs/lubrication.md s.11)")
         self.P = pack_film_params(params)
         self.work = film_work(self.P)
         self._out = np.zeros(N_OUT)

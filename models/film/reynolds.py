@@ -256,8 +256,14 @@ def workspace_size(nx1, ny1, sym):
 
 
 @numba.njit(cache=True)
-def solve_active_set_ws(aw, ae, as_, an, f, p, cavitation, max_iter, sym, scratch):
-    """:func:`solve_active_set` on a caller's flat ``scratch`` (see :func:`workspace_size`)."""
+def solve_active_set_ws(aw, ae, as_, an, f, p, cavitation, max_iter, sym, scratch, forced):
+    """:func:`solve_active_set` on a caller's flat ``scratch`` (see :func:`workspace_size`).
+
+    ``forced`` (flat, in the unknowns' order ``i * si + j * sj`` of the scratch; length 0 for
+    none): nodes with ``forced > 0.5`` are held cavitated (``p = 0``) whatever their outflow,
+    the partly filled nodes of the mass-conserving film (:mod:`.skirt`).
+    """
+    nf = forced.shape[0]
     nx1, ny1 = p.shape
     ni = nx1 - 1 if sym else nx1 - 2
     nj = ny1 - 2
@@ -287,13 +293,15 @@ def solve_active_set_ws(aw, ae, as_, an, f, p, cavitation, max_iter, sym, scratc
         for j in range(nj):
             gi = i + 1
             gj = j + 1
-            if p[gi, gj] <= 0.0:
+            if p[gi, gj] <= 0.0 or (nf > 0 and forced[i * si + j * sj] > 0.5):
                 p[gi, gj] = 0.0
     for i in range(ni):
         for j in range(nj):
             gi = i + 1
             gj = j + 1
-            if p[gi, gj] <= 0.0:
+            if nf > 0 and forced[i * si + j * sj] > 0.5:
+                active[i * si + j * sj] = 1.0
+            elif p[gi, gj] <= 0.0:
                 if _residual_at(p, aw, ae, as_, an, f, gi, gj) > 0.0:
                     active[i * si + j * sj] = 1.0
     for it in range(1, max_iter + 1):
@@ -311,6 +319,8 @@ def solve_active_set_ws(aw, ae, as_, an, f, p, cavitation, max_iter, sym, scratc
                 gi = i + 1
                 gj = j + 1
                 k = i * si + j * sj
+                if nf > 0 and forced[k] > 0.5:
+                    continue
                 if active[k] > 0.5:
                     r = _residual_at(p, aw, ae, as_, an, f, gi, gj)
                     diag = aw[gi, gj] + ae[gi, gj] + as_[gi, gj] + an[gi, gj]
@@ -357,7 +367,7 @@ def solve_active_set(aw, ae, as_, an, f, p, cavitation, max_iter, sym=False):
     nj = ny1 - 2
     bw = ni if ni <= nj else nj
     scratch = np.zeros(ni * nj * (bw + 3))
-    return solve_active_set_ws(aw, ae, as_, an, f, p, cavitation, max_iter, sym, scratch)
+    return solve_active_set_ws(aw, ae, as_, an, f, p, cavitation, max_iter, sym, scratch, np.zeros(0))
 
 
 @numba.njit(cache=True)

@@ -35,6 +35,14 @@ integrated loads are Richardson-extrapolated from it and the 4 x 8 grid,
 second-order error; its agreement with the fine-grid solve is stated and tested in
 docs/lubrication.md.
 
+Mass-conserving mode (``lube.cavitation = "mass-conserving"``, ``P[FP_CAV] = 2``,
+docs/lubrication.md s.11.2.1): the work array also holds the fill fraction of every half-grid
+node of both sides and grids (:func:`n_theta` of them from :func:`theta_offset`, set by the
+caller: they are states of the integrator) and the kernel writes their rates right after
+them. Nodes with ``theta < 1`` are held cavitated, the Couette flux carries ``theta h`` and the
+squeeze term ``theta dh/dt``; elsewhere the Swift-Stieber LCP decides, and its outflow at a
+cavitated node is the rate of emptying, ``dtheta/dt = -r / (12 eta h)``.
+
 Public compiled API (for ``numba`` callers): :func:`skirt_film_loads` writes the
 ``OUT_*`` channels into ``out``; :func:`pack_film_params` builds its parameter vector
 (``FP_*`` indices) and :func:`film_work` its work array (warm-start pressure fields and
@@ -50,7 +58,7 @@ import numpy as np
 
 from .asperity import asperity_pressure_coefficient, gt_f2_scalar, gt_f52_scalar, reduced_modulus
 from .geometry import min_film_thickness
-from .reynolds import coefficients_into, solve_active_set_ws, solve_factored_ws
+from .reynolds import _residual_at, coefficients_into, solve_active_set_ws, solve_factored_ws
 
 __all__ = [
     "FP_NAMES", "N_FP", "OUT_NAMES", "N_OUT", "SIDES", "pack_film_params", "film_work",
@@ -59,7 +67,7 @@ __all__ = [
     "OUT_H_MIN_ATS", "OUT_W_TS", "OUT_W_ATS", "OUT_WA_TS", "OUT_WA_ATS", "OUT_FF_TS",
     "OUT_FF_ATS", "OUT_ITER_TS", "OUT_ITER_ATS", "OUT_DFLAT_DET", "OUT_DFLAT_DEB", "OUT_DMPIN_DET",
     "OUT_DMPIN_DEB", "OUT_DFFRIC_DET", "OUT_DFFRIC_DEB", "OUT_M_TS", "OUT_M_ATS", "OUT_UNITS",
-    "DAMPING_CHANNELS", "side_min_film", "FP_NPROF",
+    "DAMPING_CHANNELS", "side_min_film", "FP_NPROF", "n_theta", "theta_offset",
 ]
 
 SIDES = ("TS", "ATS")
@@ -162,7 +170,8 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
     P[FP_RICH] = 1.0 if rich else 0.0
     P[FP_DERIV] = 1.0 if derivatives else 0.0
     P[FP_HF] = lube.film_floor
-    P[FP_CAV] = 1.0 if cavitation else 0.0
+    # 1 Swift-Stieber, 2 mass-conserving (the fill field a state: docs/lubrication.md s.11), 0 none
+    P[FP_CAV] = (2.0 if lube.cavitation == "mass-conserving" else 1.0) if cavitation else 0.0
     P[FP_MAXIT] = max_iter
     return P
 
@@ -194,7 +203,38 @@ def film_work(P):
     n = _block_size(m, ny)
     if P[FP_RICH] > 0.0:
         n += _block_size(m // 2, ny // 2)
+    if P[FP_CAV] == 2.0:
+        # the fill fractions (full: 1), their rates and the forced-cavitated flags
+        nt = n_theta(P)
+        w = np.zeros(n + 2 * nt + m * (ny - 1))
+        w[n:n + nt] = 1.0
+        return w
     return np.zeros(n)
+
+
+@numba.njit(cache=True)
+def n_theta(P):
+    """Number of fill-fraction states of the mass-conserving film (0 otherwise): both sides' half
+    grids, fine then coarse (Richardson), nodes row-major; edges included (held at the supply)."""
+    if P[FP_CAV] != 2.0:
+        return 0
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    nt = 2 * (m + 1) * (ny + 1)
+    if P[FP_RICH] > 0.0:
+        nt += 2 * (m // 2 + 1) * (ny // 2 + 1)
+    return nt
+
+
+@numba.njit(cache=True)
+def theta_offset(P):
+    """Where the fill fractions start in the work array (their rates follow, ``n_theta`` later)."""
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    n = _block_size(m, ny)
+    if P[FP_RICH] > 0.0:
+        n += _block_size(m // 2, ny // 2)
+    return n
 
 
 @numba.njit(cache=True, inline="always")
@@ -267,7 +307,7 @@ def side_min_film(P, psi_c, e_t, e_b):
 
 
 @numba.njit(cache=True)
-def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res):
+def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res, theta, theta_dot, forced):
     """One side on its half grid: fills ``p``, ``hn`` (raw h), ``pa`` and ``res`` (16 sums).
 
     The film is symmetric about the side's axis (``h`` depends on ``cos psi``; sliding and
@@ -327,7 +367,43 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
             # d h_eff / dt = (dh_eff/dh) dh/dt, so the floored film evolves consistently
             ht[i, j] = -(e_t_dot + kd * y) * cn * _floored_slope(h, hf)
     coefficients_into(hx, hy, ht, dx, dy, eta, u, True, aw, ae, as_, an, f)
-    n_iter = solve_active_set_ws(aw, ae, as_, an, f, p, P[FP_CAV] > 0.0, int(P[FP_MAXIT]), True, ws)
+    mc = P[FP_CAV] == 2.0
+    if mc:
+        # mass-conserving: the Couette flux carries theta h (upwind theta), the squeeze term
+        # theta dh/dt; nodes only partly filled (theta < 1) are held cavitated
+        ni = m
+        nj = ny - 1
+        if ni <= nj:
+            si, sj = 1, ni
+        else:
+            si, sj = nj, 1
+        for i in range(1, m + 1):
+            half_row = 0.5 if i == m else 1.0
+            for j in range(1, ny):
+                tc = theta[i, j] if theta[i, j] < 1.0 else 1.0
+                if u >= 0.0:
+                    tn = tc
+                    ts = theta[i, j - 1] if theta[i, j - 1] < 1.0 else 1.0
+                else:
+                    tn = theta[i, j + 1] if theta[i, j + 1] < 1.0 else 1.0
+                    ts = tc
+                f[i, j] = -half_row * (6.0 * eta * u * (tn * hy[i, j] - ts * hy[i, j - 1]) / dy
+                                       + 12.0 * eta * tc * ht[i, j])
+                forced[(i - 1) * si + (j - 1) * sj] = 1.0 if theta[i, j] < 1.0 else 0.0
+        n_iter = solve_active_set_ws(aw, ae, as_, an, f, p, True, int(P[FP_MAXIT]), True, ws, forced)
+        # the fill's rate where the film carries no pressure: r = K p - f = -12 eta h dtheta/dt (halved row)
+        for i in range(m + 1):
+            for j in range(ny + 1):
+                theta_dot[i, j] = 0.0
+        for i in range(1, m + 1):
+            half_row = 0.5 if i == m else 1.0
+            for j in range(1, ny):
+                if p[i, j] <= 0.0:
+                    r = _residual_at(p, aw, ae, as_, an, f, i, j)
+                    theta_dot[i, j] = -r / (half_row * 12.0 * eta * _floored(hn[i, j], hf))
+    else:
+        n_iter = solve_active_set_ws(aw, ae, as_, an, f, p, P[FP_CAV] > 0.0, int(P[FP_MAXIT]), True, ws,
+                                     forced[:0])
     # integrals over the whole side (trapezoid; the half grid's columns i < m count twice)
     sig = 1.0 / P[FP_SIGMA]
     kasp = P[FP_KASP]
@@ -365,7 +441,11 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
             # shear: Couette eta U / h plus (h/2) dp/dy, the latter integrated by parts
             # (p = 0 on the y-edges): int (h/2) p_y dA = -int (p/2) h_y dA
             hy_slope = -k * cn + (_profile_at(P, y, cn)[1] if P[FP_NPROF] > 0.0 else (y - yc) / rf)
-            d_fy = w * (eta * u / heff - 0.5 * p[i, j] * hy_slope
+            couette = eta * u / heff
+            if mc:
+                # only the filled fraction of a cavitated zone is sheared
+                couette *= theta[i, j] if theta[i, j] < 1.0 else 1.0
+            d_fy = w * (couette - 0.5 * p[i, j] * hy_slope
                         + sgn * (tau_e * kaa * fa2 + cpb * pas))
             fy += d_fy
             my += cn * d_fy
@@ -417,8 +497,9 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
 
 
 @numba.njit(cache=True)
-def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
-    """Both sides on one grid (``m`` half-grid columns, ``ny`` axial intervals)."""
+def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd_grid, forced):
+    """Both sides on one grid (``m`` half-grid columns, ``ny`` axial intervals); ``th_grid`` /
+    ``thd_grid`` the two sides' fill fractions and their rates (mass-conserving, else empty)."""
     nh = (m + 1) * (ny + 1)
     res = np.zeros(16)
     scratch = work[6 * nh:]
@@ -434,7 +515,13 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
         p = work[base:base + nh].reshape((m + 1, ny + 1))
         hn = work[base + nh:base + 2 * nh].reshape((m + 1, ny + 1))
         pa = work[base + 2 * nh:base + 3 * nh].reshape((m + 1, ny + 1))
-        _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res)
+        if th_grid.shape[0] > 0:
+            th = th_grid[s * nh:(s + 1) * nh].reshape((m + 1, ny + 1))
+            thd = thd_grid[s * nh:(s + 1) * nh].reshape((m + 1, ny + 1))
+        else:
+            th = th_grid.reshape((0, 0))
+            thd = thd_grid.reshape((0, 0))
+        _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res, th, thd, forced)
         f_lat -= res[0]
         m_lat -= res[1]
         # along +x = -y; an axial force at z = (B/2) cos psi has the moment dM = -z dF_x
@@ -497,11 +584,18 @@ def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
     """
     m = int(P[FP_NC]) // 2
     ny = int(P[FP_NY])
-    _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out)
+    nt = n_theta(P)
+    t0 = theta_offset(P)
+    nh_f = 2 * (m + 1) * (ny + 1) if nt > 0 else 0
+    theta = work[t0:t0 + nt]
+    theta_dot = work[t0 + nt:t0 + 2 * nt]
+    forced = work[t0 + 2 * nt:t0 + 2 * nt + m * (ny - 1)] if nt > 0 else work[:0]
+    _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, theta[:nh_f], theta_dot[:nh_f], forced)
     if P[FP_RICH] > 0.0:
         # second-order scheme: (4 L_h - L_2h) / 3 removes the leading error term
         coarse = np.empty(N_OUT)
-        _grid_loads(m // 2, ny // 2, e_t, e_b, e_t_dot, e_b_dot, u, P, work[_block_size(m, ny):], coarse)
+        _grid_loads(m // 2, ny // 2, e_t, e_b, e_t_dot, e_b_dot, u, P, work[_block_size(m, ny):], coarse,
+                    theta[nh_f:], theta_dot[nh_f:], forced)
         for q in (OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_M_FRIC, OUT_POWER, OUT_W_TS, OUT_W_ATS,
                   OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS, OUT_DFLAT_DET, OUT_DFLAT_DEB,
                   OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET, OUT_DFFRIC_DEB, OUT_M_TS, OUT_M_ATS):

@@ -602,8 +602,7 @@ def test_bad_lube_input(argv, fragment, lube_files, tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("key, value", [("lube.cavitation", "mass-conserving"), ("lube.supply", "liner-film"),
-                                        ("lube.skirt", "elastic")])
+@pytest.mark.parametrize("key, value", [("lube.supply", "liner-film"), ("lube.skirt", "elastic")])
 def test_uncoupled_lube_models_refused_in_a_wet_run(key, value, tmp_path, capsys):
     out = tmp_path / "o"
     rc = main(["simulate", "--backend", "ode", "--cycles", "1", "--no-plots", "--set", f"{key}={value}",
@@ -611,3 +610,12 @@ def test_uncoupled_lube_models_refused_in_a_wet_run(key, value, tmp_path, capsys
     err = capsys.readouterr().err.strip()
     assert rc == 2 and f"{key} = '{value}': not coupled into the wet run yet" in err and len(err.splitlines()) == 1
     assert not out.exists()
+
+
+def test_mass_conserving_film_refused_by_exudyn(tmp_path, capsys):
+    out = tmp_path / "o"
+    rc = main(["simulate", "--backend", "exudyn", "--cycles", "1", "--no-plots", "--set", "lube.cavitation=mass-conserving",
+               "--set", "contact.model=reynolds", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "lube.cavitation = 'mass-conserving': the Exudyn film has no fill-fraction states" in err
+    assert len(err.splitlines()) == 1 and not out.exists()

@@ -17,6 +17,11 @@ the six mechanical states with the dry model's weights (:func:`.integrator.atol_
 Quadratures (no error control, same stages): the four contact-work integrals of the dry
 model with the equivalent corner loads, and the friction energy ``int -F_fric x_pin' dt``.
 
+Mass-conserving film (``lube.cavitation = "mass-conserving"``): the fill fraction of every film
+node is a state after the 11 above (:func:`pistones.models.film.skirt.n_theta`), handed to the
+kernel through its work array and advanced with the rates it returns, explicitly in the stages
+(no Jacobian columns, no error control, as the quadratures); docs/lubrication.md s.11.2.1.
+
 Output grid: the state from the cubic Hermite interpolant of the step's ends (values and slopes); the film loads linearly interpolated
 between the two step ends (where the film is solved), the accelerations from the rows at the
 grid point with those loads. Steps are capped at ``MAX_STEP_DEG``, and the test suite bounds
@@ -49,7 +54,7 @@ from pistones.models.equations import (I_A, I_LS, N_OUT_FILM, O_F_FRIC,
                                        O_H_MIN_ATS, O_H_MIN_TS, O_POWER, O_W_ATS, O_W_TS,
                                        equivalent_corner_loads, evaluate_film, evaluate_given_loads)
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
-from pistones.models.film.skirt import (FP_A, FP_C, FP_DERIV, FP_SIGMA, side_min_film,
+from pistones.models.film.skirt import (FP_A, FP_C, FP_DERIV, FP_SIGMA, side_min_film, theta_offset,
                                         N_OUT as N_FILM_OUT, OUT_DFFRIC_DET, OUT_DFLAT_DET, OUT_DMPIN_DET,
                                         OUT_F_FRIC, OUT_F_LAT, OUT_ITER_ATS, OUT_ITER_TS, OUT_M_ATS, OUT_M_PIN,
                                         OUT_M_TS, OUT_W_ATS, OUT_W_TS)
@@ -97,6 +102,9 @@ def rhs(t, y, args, dy, final):
     """``y' = f(t, y)`` of the wet model (``args`` from :func:`make_args`); film derivatives on if ``final``."""
     P, th0, step, ptab, dptab, ctrl, FP, fwork, fout, out = args
     FP[FP_DERIV] = 1.0 if final else 0.0
+    nt = y.shape[0] - N_STATE
+    if nt > 0:
+        _theta_in(y, FP, fwork, nt)
     evaluate_film(t, y, P, th0, step, ptab, dptab, ctrl[0], FP, fwork, fout, out)
     dy[0] = y[3]
     dy[1] = y[4]
@@ -109,6 +117,18 @@ def rhs(t, y, args, dy, final):
     dy[8] = out[13]
     dy[9] = out[14]
     dy[10] = out[O_POWER]
+    if nt > 0:
+        t0 = theta_offset(FP)
+        for k in range(nt):
+            dy[N_STATE + k] = fwork[t0 + nt + k]
+
+
+@numba.njit(cache=True, inline="always")
+def _theta_in(y, FP, fwork, nt):
+    """The mass-conserving film's fill fractions (states after the 11 of the rigid film) into the kernel's work."""
+    t0 = theta_offset(FP)
+    for k in range(nt):
+        fwork[t0 + k] = y[N_STATE + k]
 
 
 def make_args(P, table, FP, fwork, offset=0.0):
@@ -155,6 +175,9 @@ def jacobian(t, y, f0, fbase, args, J, scratch, displacement=True):
     if not displacement:
         return
     FP[FP_DERIV] = 0.0
+    nt = y.shape[0] - N_STATE
+    if nt > 0:
+        _theta_in(y, FP, fwork, nt)
     # displacement step: small against the film (~um) and far above round-off of e (~1e-21 m)
     de = 1e-4 * FP[FP_SIGMA]
     for k in range(2):

@@ -18,7 +18,7 @@ import numpy as np
 import xarray as xr
 
 from pistones.models.equations import pack_params
-from pistones.models.film.skirt import film_work, pack_film_params
+from pistones.models.film.skirt import film_work, n_theta, pack_film_params
 from pistones.models.params import Params
 from pistones.models.pressure import PressureTable
 
@@ -68,10 +68,18 @@ def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table:
     atol_v = ode.atol_vector(params if atol is None else params.with_values({"solver.atol": atol}), 0.0)
     rtol = params.solver.rtol if rtol is None else rtol
     max_step = wet.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
-    y = np.zeros(wet.N_STATE) if y0 is None else np.asarray(y0, dtype=float)
+    y = initial_state(FP) if y0 is None else np.asarray(y0, dtype=float)
     options = ode.Options(rtol=rtol, atol=atol_v, h_first=1e-3 * max_step, max_step=max_step,
                           max_steps=MAX_STEPS_PER_CYCLE * schedule.n_cycles, eval_mask=eval_mask, store_mask=keep_mask)
     return wet.integrate_wet(y, args, schedule, options)
+
+
+def initial_state(FP):
+    """The wet run's start: the mechanical states and integrals at zero, a full film (fill fraction 1)
+    for the mass-conserving model's fill states (``n_theta`` of them after the 11 others)."""
+    y = np.zeros(wet.N_STATE + n_theta(FP))
+    y[wet.N_STATE:] = 1.0
+    return y
 
 
 def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", evaluate: str = "all",
@@ -137,6 +145,9 @@ def python_rhs_wet(params: Params, *, nes: bool, pressure: PressureTable | None 
     displacements). Valid from the first firing TDC to the pressure table's discontinuity."""
     P = pack_params(params, nes)
     FP = pack_film_params(params)
+    if n_theta(FP):
+        raise ValueError("python_rhs_wet: the mass-conserving film's fill states are not exposed here "
+                         "(lube.cavitation = 'swift-stieber' only)")
     args = wet.make_args(P, pressure_table(params, pressure), FP, film_work(FP))
     fout = args[8]
     dy = np.zeros(wet.N_STATE)
