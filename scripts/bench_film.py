@@ -1,6 +1,11 @@
 """Benchmark: cost of the skirt film kernel per call and the projected 60-cycle wet run.
 
 Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kernel] [--no-wet] [--write]
+       [--cycles N] [--wet-set KEY=VALUE ...]
+
+``--wet-set`` sets a parameter of the wet run only (e.g. ``lube.cavitation=mass-conserving``,
+issue 21); ``--cycles`` shortens both runs, and the wet time is then projected to 60 cycles
+(the per-cycle cost being steady) for the target's verdict.
 
 - Baseline, measured in the same process: the dry 60-cycle 3-DOF direct-ODE run
   (``simulate(params, nes=True)``), its wall time and its right-hand-side evaluations.
@@ -91,6 +96,9 @@ def main(argv=None):
     ap.add_argument("--passes", type=int, default=3, help="passes over the cycle's states")
     ap.add_argument("--no-kernel", action="store_true", help="skip the per-call kernel timings and projections")
     ap.add_argument("--no-wet", action="store_true", help="skip the coupled 60-cycle wet run")
+    ap.add_argument("--cycles", type=int, default=60, help="cycles of the dry and wet runs (60: the target's)")
+    ap.add_argument("--wet-set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a parameter of the wet run only, e.g. lube.cavitation=mass-conserving (repeatable)")
     ap.add_argument("--write", action="store_true",
                     help="replace the bench_film block of docs/benchmarks.md with this run's lines")
     args = ap.parse_args(argv)
@@ -98,11 +106,14 @@ def main(argv=None):
     command = "python scripts/bench_film.py " + " ".join(argv if argv is not None else sys.argv[1:])
 
     params = default_params()
+    if args.cycles != 60:
+        params = params.with_values({"run.cycles": args.cycles, "run.stat_cycles": max(1, min(40, args.cycles - 1))})
+    wet_extra = dict(item.split("=", 1) for item in args.wet_set)
     warm_up()
     dry = simulate(params, nes=True, store="default", evaluate="stats")
     t_dry, fev = dry.solve_s, dry.stats["fev"]
     t_eval = t_dry / fev
-    say(f"baseline: dry 3-DOF 60 cycles {t_dry:.3f} s, {fev} RHS evaluations, {1e6 * t_eval:.3f} us/evaluation")
+    say(f"baseline: dry 3-DOF {params.run.cycles} cycles {t_dry:.3f} s, {fev} RHS evaluations, {1e6 * t_eval:.3f} us/evaluation")
 
     h = dry.history
     first = h.isel(crank_angle_deg=h["cycle"].values == 1)
@@ -142,7 +153,7 @@ def main(argv=None):
 
 
     if not args.no_wet:
-        time_wet_run(params, t_dry)
+        time_wet_run(params, t_dry, wet_extra)
     if args.write:
         _bench_speed().write_section(_LINES, command.strip(), name="bench_film",
                                      title="The lubricated skirt's 60-cycle wet run, issue 16 (scripts/bench_film.py)")
@@ -171,11 +182,12 @@ def bare_us_per_attempt(params, repeat=3):
     return best, bs.IDLE_BARE_US
 
 
-def time_wet_run(params, t_dry):
-    """The coupled wet 60-cycle 3-DOF run against the dry baseline ``t_dry`` (s), normalised."""
+def time_wet_run(params, t_dry, extra=None):
+    """The coupled wet 3-DOF run (``run.cycles``, 60 by default) against the dry baseline ``t_dry`` (s),
+    normalised; ``extra`` parameters apply to the wet run only."""
     from pistones.analysis.backends.ode.wet_run import warm_up as warm_up_wet
 
-    wet_params = params.with_values({"contact.model": "reynolds"})
+    wet_params = params.with_values({"contact.model": "reynolds", **(extra or {})})
     warm_up_wet()
     before, idle_us = bare_us_per_attempt(params)
     c0 = time.process_time()
@@ -184,14 +196,18 @@ def time_wet_run(params, t_dry):
     after, _ = bare_us_per_attempt(params)
     ratio = res.solve_s / t_dry
     st = res.stats
-    say(f"wet: 3-DOF 60 cycles {res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
+    say(f"wet: 3-DOF {params.run.cycles} cycles {', '.join(f'{k}={v}' for k, v in (extra or {}).items()) or 'default film'}: "
+        f"{res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
           f"{st['rejected']} rejected, {st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us "
           f"each) = {ratio:.1f} x dry; rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")
     mean = 0.5 * (before + after)
-    norm = cpu * idle_us / mean
-    lo, hi = cpu * idle_us / max(before, after), cpu * idle_us / min(before, after)
+    # a shorter run is projected to the target's 60 cycles (the per-cycle cost is steady after the first)
+    cpu60 = cpu * 60.0 / params.run.cycles
+    norm = cpu60 * idle_us / mean
+    lo, hi = cpu60 * idle_us / max(before, after), cpu60 * idle_us / min(before, after)
     say(f"    bare DOPRI baseline: {before:.2f} us CPU/attempt before, {after:.2f} after -> normalised to the idle "
-          f"machine ({idle_us} us/attempt): {norm:.1f} s [{lo:.1f}, {hi:.1f}] -> {norm / TARGET_WET_S:.2f}x the "
+          f"machine ({idle_us} us/attempt){'' if params.run.cycles == 60 else ', projected to 60 cycles'}: "
+          f"{norm:.1f} s [{lo:.1f}, {hi:.1f}] -> {norm / TARGET_WET_S:.2f}x the "
           f"{TARGET_WET_S:g} s target ({'met' if hi <= TARGET_WET_S else 'not met' if lo > TARGET_WET_S else 'undecided'})")
     return res
 

@@ -147,3 +147,16 @@ def test_coupled_mass_conserving_run_keeps_the_fill_physical():
     # the skirt moves differently once the film fills only partly, but stays within the clearance
     assert np.all(np.abs(y[:2]) < 2 * C) and np.all(np.isfinite(y))
     assert not np.allclose(y[:6], y_ss[:6], rtol=0, atol=1e-12)
+
+
+def test_min_fill_fraction_per_cycle_only_for_the_mass_conserving_film():
+    from pistones.analysis.backends.ode.wet_run import simulate_wet
+
+    one = {"run.cycles": 1, "run.stat_cycles": 1}
+    r = simulate_wet(PM.with_values(one), nes=False, store="none")
+    assert r.success
+    fill = float(r.cycle_metrics["min_fill_fraction"].values[0])
+    assert 0.0 < fill < 1.0
+    assert r.metrics["min_fill_fraction"] == fill
+    ss = simulate_wet(P0.with_values(one), nes=False, store="none")
+    assert "min_fill_fraction" not in ss.cycle_metrics

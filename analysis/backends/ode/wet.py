@@ -79,9 +79,10 @@ JAC_DISP_EVERY = 12
 N_STATE = 11          # 6 mechanical, 4 contact-work integrals, friction energy
 CHANNELS_WET = CHANNELS + ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric")
 N_CH = len(CHANNELS_WET)
-CYCLE_FIELDS_WET = CYCLE_FIELDS + ("min_film_thickness", "min_film_ts", "min_film_ats", "power_loss_mean")
+CYCLE_FIELDS_WET = CYCLE_FIELDS + ("min_film_thickness", "min_film_ts", "min_film_ats", "power_loss_mean",
+                                   "min_fill_fraction")
 N_CYC = len(CYCLE_FIELDS_WET)
-_F_MIN, _F_MIN_TS, _F_MIN_ATS, _F_POWER = range(len(CYCLE_FIELDS), N_CYC)
+_F_MIN, _F_MIN_TS, _F_MIN_ATS, _F_POWER, _F_FILL = range(len(CYCLE_FIELDS), N_CYC)
 
 #: entries of the statistics array :func:`integrate_wet` returns (the first three as the dry :data:`.integrator.STATS`)
 STATS_WET = STATS[:3] + ("film_solves", "jacobians")
@@ -276,7 +277,7 @@ def _new_cycle_metrics_wet(n_cycles, eval_mask):
     cyc = _new_cycle_metrics(n_cycles, eval_mask, N_CYC)
     for c in range(n_cycles):
         if eval_mask[c]:
-            for f in (_F_MIN, _F_MIN_TS, _F_MIN_ATS):
+            for f in (_F_MIN, _F_MIN_TS, _F_MIN_ATS, _F_FILL):
                 cyc[c, f] = np.inf
     return cyc
 
@@ -312,6 +313,8 @@ def _close_cycle_wet(cyc, c, y, w_start, duration, evaluated):
     if evaluated:
         cyc[c, _F_POWER] = (y[10] - w_start[4]) / duration
         cyc[c, _F_MIN] = min(cyc[c, _F_MIN_TS], cyc[c, _F_MIN_ATS])
+        if cyc[c, _F_FILL] == np.inf:
+            cyc[c, _F_FILL] = 1.0          # no fill states (Swift-Stieber): the film counts as full
 
 
 # ---- the output grid: the film's pieces -------------------------------------------------------------
@@ -503,6 +506,9 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
                                    y_new[0], y_new[1], h_asp, cyc, cyc_i)
             if eval_mask[cyc_i]:
                 _fold_film_minima(cyc, cyc_i, h_ts1, h_ats1)
+                for k in range(N_STATE, n):
+                    if y_new[k] < cyc[cyc_i, _F_FILL]:
+                        cyc[cyc_i, _F_FILL] = y_new[k]
             if need_grid:
                 jg = _film_grid_points(jg, seg_j1[sgi], t, t_new, h, last, y, f0, y_new, f2, fbase, fend, P, th0,
                                        step, ptab, dptab, ctrl[0], FP, grid_dt, gpc, eval_mask, store_mask, yg, lg,

@@ -105,8 +105,11 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
         # the dry run's blanking: the wet cycle fields extend the dry ones ("et_ts" in the same column)
         hist, cyc = _blank_incomplete(hist, cyc, keep_mask, sched.grid_per_cycle, sched.grid_dt)
     history = _history(hist, keep_mask, sched, params)
+    # the mass-conserving film's smallest fill fraction per cycle (its fill states at the step ends)
+    fill = ("min_fill_fraction",) if params.lube.cavitation == "mass-conserving" else ()
     cycle_metrics = _cycle_dataset(cyc, eval_mask, nes, fields=wet.CYCLE_FIELDS_WET,
-                                   extra=("power_loss_mean", "min_film_thickness", "min_film_ts", "min_film_ats"))
+                                   extra=("power_loss_mean", "min_film_thickness", "min_film_ts", "min_film_ats",
+                                          *fill))
     if history is not None:
         stored = np.flatnonzero(store_mask) + 1
         history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
