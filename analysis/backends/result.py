@@ -23,8 +23,9 @@ from pistones.analysis.io import json_safe
 PENDULUM_METRICS = ("gamma_amplitude", "spring_torque_max", "damper_torque_max")
 #: the lubricated skirt's minimum film per cycle, overall and per side (contact.model = "reynolds")
 FILM_METRICS = ("min_film_thickness", "min_film_ts", "min_film_ats")
-#: the mass-conserving film's smallest fill fraction per cycle (lube.cavitation = "mass-conserving" only)
-FILL_METRICS = ("min_fill_fraction",)
+#: the mass-conserving film's smallest fill fraction per cycle and its oil balance, |change of the film's oil -
+#: inflow through its edges| / the film's oil at the cycle's start (lube.cavitation = "mass-conserving" only)
+FILL_METRICS = ("min_fill_fraction", "oil_balance_rel_residual")
 METRIC_KEYS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
                "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean",
                *PENDULUM_METRICS, *FILM_METRICS, *FILL_METRICS)
@@ -33,7 +34,8 @@ METRIC_UNITS = {"et_acc_max": "m/s^2", "et_acc_min": "m/s^2", "eb_acc_max": "m/s
                 "noi_top": "1", "noi_bottom": "1", "et_ts": "J", "et_ats": "J", "et_ts_loading": "J",
                 "et_ats_loading": "J", "max_penetration": "m", "power_loss_mean": "W",
                 "gamma_amplitude": "rad", "spring_torque_max": "N m", "damper_torque_max": "N m",
-                "min_film_thickness": "m", "min_film_ts": "m", "min_film_ats": "m", "min_fill_fraction": "1"}
+                "min_film_thickness": "m", "min_film_ts": "m", "min_film_ats": "m", "min_fill_fraction": "1",
+                "oil_balance_rel_residual": "1"}
 
 VARIABLE_UNITS = {"time": "s", "e_t": "m", "e_b": "m", "gamma": "rad", "e_t_dot": "m/s", "e_b_dot": "m/s",
                   "gamma_dot": "rad/s", "e_t_ddot": "m/s^2", "e_b_ddot": "m/s^2", "gamma_ddot": "rad/s^2",

@@ -67,7 +67,7 @@ __all__ = [
     "OUT_H_MIN_ATS", "OUT_W_TS", "OUT_W_ATS", "OUT_WA_TS", "OUT_WA_ATS", "OUT_FF_TS",
     "OUT_FF_ATS", "OUT_ITER_TS", "OUT_ITER_ATS", "OUT_DFLAT_DET", "OUT_DFLAT_DEB", "OUT_DMPIN_DET",
     "OUT_DMPIN_DEB", "OUT_DFFRIC_DET", "OUT_DFFRIC_DEB", "OUT_M_TS", "OUT_M_ATS", "OUT_UNITS",
-    "DAMPING_CHANNELS", "side_min_film", "FP_NPROF", "n_theta", "theta_offset",
+    "DAMPING_CHANNELS", "side_min_film", "FP_NPROF", "n_theta", "theta_offset", "inflow_slot", "film_oil_volume",
 ]
 
 SIDES = ("TS", "ATS")
@@ -206,7 +206,7 @@ def film_work(P):
     if P[FP_CAV] == 2.0:
         # the fill fractions (full: 1), their rates and the forced-cavitated flags
         nt = n_theta(P)
-        w = np.zeros(n + 2 * nt + m * (ny - 1))
+        w = np.zeros(n + 2 * nt + m * (ny - 1) + 1)
         w[n:n + nt] = 1.0
         return w
     return np.zeros(n)
@@ -224,6 +224,50 @@ def n_theta(P):
     if P[FP_RICH] > 0.0:
         nt += 2 * (m // 2 + 1) * (ny // 2 + 1)
     return nt
+
+
+@numba.njit(cache=True)
+def inflow_slot(P):
+    """Index in the work array of the fine grid's oil inflow through the edges (m^3/s), mass-conserving film."""
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    return theta_offset(P) + 2 * n_theta(P) + m * (ny - 1)
+
+
+@numba.njit(cache=True)
+def film_oil_volume(P, e_t, e_b, theta):
+    """Oil in the fine grid's interior control volumes of both sides (m^3): ``sum theta h_eff dA``.
+
+    ``theta`` are the fill states (:func:`n_theta`, fine grid first), taken as they are: a
+    refilling node's overshoot above 1 is oil that node holds (the fluxes see it as full).
+    Its rate is the kernel's edge inflow (:func:`inflow_slot`) exactly (tested).
+    """
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    nh = (m + 1) * (ny + 1)
+    R = P[FP_R]
+    ls = P[FP_LS]
+    c = P[FP_C]
+    yc = P[FP_YC]
+    inv2rf = 0.5 / P[FP_RF]
+    half = P[FP_HALF_ARC]
+    hf = P[FP_HF]
+    dpsi = 2.0 * half / (2 * m)
+    dx = R * dpsi
+    dy = ls / ny
+    k = (e_b - e_t) / ls
+    v = 0.0
+    for s in range(2):
+        psi0 = (0.0 if s == 0 else math.pi) - half
+        for i in range(1, m + 1):
+            wx = 0.5 if i == m else 1.0
+            cn = math.cos(psi0 + i * dpsi)
+            for j in range(1, ny):
+                y = j * dy
+                h = c - (e_t + k * y) * cn + _surface(P, y, cn, yc, inv2rf)
+                th = theta[s * nh + i * (ny + 1) + j]
+                v += 2.0 * wx * dx * dy * th * _floored(h, hf)
+    return v
 
 
 @numba.njit(cache=True)
@@ -401,6 +445,24 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
                 if p[i, j] <= 0.0:
                     r = _residual_at(p, aw, ae, as_, an, f, i, j)
                     theta_dot[i, j] = -r / (half_row * 12.0 * eta * _floored(hn[i, j], hf))
+        # the oil flowing in through the half side's edges (m^3/s): Poiseuille out at the
+        # circumferential edge, Couette and Poiseuille at the skirt's top and bottom
+        c12 = 1.0 / (12.0 * eta)
+        q = 0.0
+        for j in range(1, ny):
+            hw = hx[0, j]
+            q -= hw * hw * hw * c12 * p[1, j] / dx * dy
+        for i in range(1, m + 1):
+            wx = 0.5 if i == m else 1.0
+            h0 = hy[i, 0]
+            h1 = hy[i, ny - 1]
+            t_top = theta[i, 0] if u >= 0.0 else theta[i, 1]
+            t_bot = theta[i, ny - 1] if u >= 0.0 else theta[i, ny]
+            t_top = t_top if t_top < 1.0 else 1.0
+            t_bot = t_bot if t_bot < 1.0 else 1.0
+            q += wx * dx * (-h0 * h0 * h0 * c12 * p[i, 1] / dy + 0.5 * u * h0 * t_top
+                            - h1 * h1 * h1 * c12 * p[i, ny - 1] / dy - 0.5 * u * h1 * t_bot)
+        res[16] = q
     else:
         n_iter = solve_active_set_ws(aw, ae, as_, an, f, p, P[FP_CAV] > 0.0, int(P[FP_MAXIT]), True, ws,
                                      forced[:0])
@@ -501,8 +563,9 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd
     """Both sides on one grid (``m`` half-grid columns, ``ny`` axial intervals); ``th_grid`` /
     ``thd_grid`` the two sides' fill fractions and their rates (mass-conserving, else empty)."""
     nh = (m + 1) * (ny + 1)
-    res = np.zeros(16)
+    res = np.zeros(17)
     scratch = work[6 * nh:]
+    q_in = 0.0
     f_lat = 0.0
     m_lat = 0.0
     f_x = 0.0
@@ -522,6 +585,7 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd
             th = th_grid.reshape((0, 0))
             thd = thd_grid.reshape((0, 0))
         _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res, th, thd, forced)
+        q_in += 2.0 * res[16]          # the mirrored half: the whole side
         f_lat -= res[0]
         m_lat -= res[1]
         # along +x = -y; an axial force at z = (B/2) cos psi has the moment dM = -z dF_x
@@ -544,6 +608,7 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd
     out[OUT_F_FRIC] = f_x
     out[OUT_M_FRIC] = m_f
     out[OUT_POWER] = -f_x * u
+    return q_in
 
 
 @numba.njit(cache=True)
@@ -590,7 +655,10 @@ def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
     theta = work[t0:t0 + nt]
     theta_dot = work[t0 + nt:t0 + 2 * nt]
     forced = work[t0 + 2 * nt:t0 + 2 * nt + m * (ny - 1)] if nt > 0 else work[:0]
-    _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, theta[:nh_f], theta_dot[:nh_f], forced)
+    q_in = _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, theta[:nh_f], theta_dot[:nh_f], forced)
+    if nt > 0:
+        # the fine grid's oil inflow through both sides' edges (m^3/s), for the oil balance
+        work[t0 + 2 * nt + m * (ny - 1)] = q_in
     if P[FP_RICH] > 0.0:
         # second-order scheme: (4 L_h - L_2h) / 3 removes the leading error term
         coarse = np.empty(N_OUT)

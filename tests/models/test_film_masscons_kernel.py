@@ -110,10 +110,25 @@ def test_rates_conserve_oil_exactly(u):
         t = theta[s * nh:(s + 1) * nh].reshape(m + 1, ny + 1)
         t[1:m + 1, 2:7] = rng.uniform(0.3, 0.95, (m, 5))
     P, w, out = call(PM, state, theta)
+    q_sides = []
     for s in range(2):
         gain, q, scale = boundary_balance(P, w, state, s)
         assert scale > 0
         assert gain == pytest.approx(q, abs=1e-9 * scale)
+        q_sides.append(q)
+    # the kernel's own inflow (both whole sides: twice the half grids) is that flux
+    q_kernel = w[sk.inflow_slot(P)]
+    assert q_kernel == pytest.approx(2 * sum(q_sides), rel=1e-12)
+    # and the rate of the film's oil volume: a forward difference along the state's motion
+    # (e and theta moving at their rates; forward, since full nodes that rupture start at 1)
+    t0, nt = sk.theta_offset(P), sk.n_theta(P)
+    th, rate = w[t0:t0 + nt].copy(), w[t0 + nt:t0 + 2 * nt].copy()
+    assert ((th == 1.0) & (rate < 0)).any()
+    dt = 1e-10
+    e_t, e_b, etd, ebd, _ = state
+    vp = sk.film_oil_volume(P, e_t + etd * dt, e_b + ebd * dt, th + rate * dt)
+    v0 = sk.film_oil_volume(P, e_t, e_b, th)
+    assert (vp - v0) / dt == pytest.approx(q_kernel, rel=1e-4)
     # partly filled nodes carry no pressure
     p = w[:nh].reshape(m + 1, ny + 1)
     assert np.all(p[1:m + 1, 2:7] == 0.0)
@@ -134,10 +149,10 @@ def test_coupled_mass_conserving_run_keeps_the_fill_physical():
     store = ev = np.zeros(1, dtype=np.bool_)
     FP = sk.pack_film_params(p)
     y0 = initial_state(FP)
-    assert y0.size == 11 + sk.n_theta(FP) and np.all(y0[11:] == 1.0)
+    assert y0.size == 11 + sk.n_theta(FP) + 1 and np.all(y0[11:-1] == 1.0) and y0[-1] == 0.0
     _, _, y, st = run_wet(p, nes=False, schedule=part, eval_mask=ev, keep_mask=store, table=tab)
     assert st[0] == 0
-    theta = y[11:]
+    theta = y[11:-1]
     assert theta.min() < 0.99                     # the film has ruptured somewhere
     # a refilling node overshoots 1 by at most a step's inflow (the fill is explicit in the
     # W-method); counted as full, that excess is the scheme's oil error (1e-5 here)
@@ -158,5 +173,8 @@ def test_min_fill_fraction_per_cycle_only_for_the_mass_conserving_film():
     fill = float(r.cycle_metrics["min_fill_fraction"].values[0])
     assert 0.0 < fill < 1.0
     assert r.metrics["min_fill_fraction"] == fill
+    # the oil balance closes to the time discretisation of the fill (1.9e-6 measured)
+    resid = float(r.cycle_metrics["oil_balance_rel_residual"].values[0])
+    assert 0.0 <= resid < 1e-4
     ss = simulate_wet(P0.with_values(one), nes=False, store="none")
-    assert "min_fill_fraction" not in ss.cycle_metrics
+    assert "min_fill_fraction" not in ss.cycle_metrics and "oil_balance_rel_residual" not in ss.cycle_metrics

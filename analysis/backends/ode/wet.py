@@ -54,7 +54,8 @@ from pistones.models.equations import (I_A, I_LS, N_OUT_FILM, O_F_FRIC,
                                        O_H_MIN_ATS, O_H_MIN_TS, O_POWER, O_W_ATS, O_W_TS,
                                        equivalent_corner_loads, evaluate_film, evaluate_given_loads)
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
-from pistones.models.film.skirt import (FP_A, FP_C, FP_DERIV, FP_SIGMA, side_min_film, theta_offset,
+from pistones.models.film.skirt import (FP_A, FP_C, FP_DERIV, FP_SIGMA, film_oil_volume, inflow_slot, n_theta,
+                                        side_min_film, theta_offset,
                                         N_OUT as N_FILM_OUT, OUT_DFFRIC_DET, OUT_DFLAT_DET, OUT_DMPIN_DET,
                                         OUT_F_FRIC, OUT_F_LAT, OUT_ITER_ATS, OUT_ITER_TS, OUT_M_ATS, OUT_M_PIN,
                                         OUT_M_TS, OUT_W_ATS, OUT_W_TS)
@@ -80,9 +81,9 @@ N_STATE = 11          # 6 mechanical, 4 contact-work integrals, friction energy
 CHANNELS_WET = CHANNELS + ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric")
 N_CH = len(CHANNELS_WET)
 CYCLE_FIELDS_WET = CYCLE_FIELDS + ("min_film_thickness", "min_film_ts", "min_film_ats", "power_loss_mean",
-                                   "min_fill_fraction")
+                                   "min_fill_fraction", "oil_balance_rel_residual")
 N_CYC = len(CYCLE_FIELDS_WET)
-_F_MIN, _F_MIN_TS, _F_MIN_ATS, _F_POWER, _F_FILL = range(len(CYCLE_FIELDS), N_CYC)
+_F_MIN, _F_MIN_TS, _F_MIN_ATS, _F_POWER, _F_FILL, _F_OIL = range(len(CYCLE_FIELDS), N_CYC)
 
 #: entries of the statistics array :func:`integrate_wet` returns (the first three as the dry :data:`.integrator.STATS`)
 STATS_WET = STATS[:3] + ("film_solves", "jacobians")
@@ -103,7 +104,7 @@ def rhs(t, y, args, dy, final):
     """``y' = f(t, y)`` of the wet model (``args`` from :func:`make_args`); film derivatives on if ``final``."""
     P, th0, step, ptab, dptab, ctrl, FP, fwork, fout, out = args
     FP[FP_DERIV] = 1.0 if final else 0.0
-    nt = y.shape[0] - N_STATE
+    nt = n_theta(FP)
     if nt > 0:
         _theta_in(y, FP, fwork, nt)
     evaluate_film(t, y, P, th0, step, ptab, dptab, ctrl[0], FP, fwork, fout, out)
@@ -122,6 +123,8 @@ def rhs(t, y, args, dy, final):
         t0 = theta_offset(FP)
         for k in range(nt):
             dy[N_STATE + k] = fwork[t0 + nt + k]
+        # the last state integrates the oil flowing in through the edges (m^3), for the balance
+        dy[N_STATE + nt] = fwork[inflow_slot(FP)]
 
 
 @numba.njit(cache=True, inline="always")
@@ -176,7 +179,7 @@ def jacobian(t, y, f0, fbase, args, J, scratch, displacement=True):
     if not displacement:
         return
     FP[FP_DERIV] = 0.0
-    nt = y.shape[0] - N_STATE
+    nt = n_theta(FP)
     if nt > 0:
         _theta_in(y, FP, fwork, nt)
     # displacement step: small against the film (~um) and far above round-off of e (~1e-21 m)
@@ -458,6 +461,9 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
     h_asp = LAMBDA_FIT_MAX * FP[FP_SIGMA]
     cur_cycle = -1
     rejected_last = False
+    n_fill = n_theta(FP)
+    v_start = 0.0
+    q_start = 0.0
 
     for sgi in range(seg_t0.shape[0]):
         t = seg_t0[sgi]
@@ -467,6 +473,9 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
         cyc_i = seg_cycle[sgi]
         if cyc_i != cur_cycle:
             _open_cycle(w_start, y)
+            if n_fill > 0:
+                v_start = film_oil_volume(FP, y[0], y[1], y[N_STATE:N_STATE + n_fill])
+                q_start = y[N_STATE + n_fill]
             t_start = t
             cur_cycle = cyc_i
         need_grid = eval_mask[cyc_i] or store_mask[cyc_i]
@@ -506,7 +515,7 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
                                    y_new[0], y_new[1], h_asp, cyc, cyc_i)
             if eval_mask[cyc_i]:
                 _fold_film_minima(cyc, cyc_i, h_ts1, h_ats1)
-                for k in range(N_STATE, n):
+                for k in range(N_STATE, N_STATE + n_fill):
                     if y_new[k] < cyc[cyc_i, _F_FILL]:
                         cyc[cyc_i, _F_FILL] = y_new[k]
             if need_grid:
@@ -522,4 +531,10 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
                 since_disp = _update_jacobian(t, y, f0, fbase, args, J, scratch, since_disp, jac_disp_every, stats)
         if _ends_cycle(seg_cycle, sgi):
             _close_cycle_wet(cyc, cyc_i, y, w_start, t - t_start, eval_mask[cyc_i])
+            if n_fill > 0 and eval_mask[cyc_i]:
+                # the oil balance: the film's change against what flowed in, over the film's oil
+                v_end = film_oil_volume(FP, y[0], y[1], y[N_STATE:N_STATE + n_fill])
+                cyc[cyc_i, _F_OIL] = abs((v_end - v_start) - (y[N_STATE + n_fill] - q_start)) / v_start
+            elif eval_mask[cyc_i]:
+                cyc[cyc_i, _F_OIL] = 0.0        # no fill states (Swift-Stieber): nothing to balance
     return hist, cyc, y, stats

@@ -77,8 +77,10 @@ def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table:
 def initial_state(FP):
     """The wet run's start: the mechanical states and integrals at zero, a full film (fill fraction 1)
     for the mass-conserving model's fill states (``n_theta`` of them after the 11 others)."""
-    y = np.zeros(wet.N_STATE + n_theta(FP))
-    y[wet.N_STATE:] = 1.0
+    nt = n_theta(FP)
+    # then (mass-conserving) the integral of the oil flowing in through the film's edges (m^3)
+    y = np.zeros(wet.N_STATE + nt + (1 if nt else 0))
+    y[wet.N_STATE:wet.N_STATE + nt] = 1.0
     return y
 
 
@@ -106,7 +108,7 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
         hist, cyc = _blank_incomplete(hist, cyc, keep_mask, sched.grid_per_cycle, sched.grid_dt)
     history = _history(hist, keep_mask, sched, params)
     # the mass-conserving film's smallest fill fraction per cycle (its fill states at the step ends)
-    fill = ("min_fill_fraction",) if params.lube.cavitation == "mass-conserving" else ()
+    fill = ("min_fill_fraction", "oil_balance_rel_residual") if params.lube.cavitation == "mass-conserving" else ()
     cycle_metrics = _cycle_dataset(cyc, eval_mask, nes, fields=wet.CYCLE_FIELDS_WET,
                                    extra=("power_loss_mean", "min_film_thickness", "min_film_ts", "min_film_ats",
                                           *fill))
