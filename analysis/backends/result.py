@@ -27,15 +27,19 @@ FILM_METRICS = ("min_film_thickness", "min_film_ts", "min_film_ats")
 NVH_METRICS = ("a_liner_rms", "a_liner_peak", "a_liner_level", "a_liner_level_a", "slap_energy")
 HARDWARE_METRICS = ("rod_force_peak", "rod_force_peak_change", "pivot_force_peak", "pivot_force_mean",
                     "swing_envelope")
+#: the mass-conserving film's smallest fill fraction per cycle and its oil balance, |change of the film's oil -
+#: inflow through its edges| / the film's oil at the cycle's start (lube.cavitation = "mass-conserving" only)
+FILL_METRICS = ("min_fill_fraction", "oil_balance_rel_residual")
 METRIC_KEYS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
                "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean",
-               *PENDULUM_METRICS, *FILM_METRICS, *NVH_METRICS, *HARDWARE_METRICS)
+               *PENDULUM_METRICS, *FILM_METRICS, *FILL_METRICS, *NVH_METRICS, *HARDWARE_METRICS)
 
 METRIC_UNITS = {"et_acc_max": "m/s^2", "et_acc_min": "m/s^2", "eb_acc_max": "m/s^2", "eb_acc_min": "m/s^2",
                 "noi_top": "1", "noi_bottom": "1", "et_ts": "J", "et_ats": "J", "et_ts_loading": "J",
                 "et_ats_loading": "J", "max_penetration": "m", "power_loss_mean": "W",
                 "gamma_amplitude": "rad", "spring_torque_max": "N m", "damper_torque_max": "N m",
-                "min_film_thickness": "m", "min_film_ts": "m", "min_film_ats": "m",
+                "min_film_thickness": "m", "min_film_ts": "m", "min_film_ats": "m", "min_fill_fraction": "1",
+                "oil_balance_rel_residual": "1",
                 "a_liner_rms": "m/s^2", "a_liner_peak": "m/s^2", "a_liner_level": "dB re 1e-6 m/s^2",
                 "a_liner_level_a": "dB(A) re 1e-6 m/s^2", "slap_energy": "J", "rod_force_peak": "N",
                 "rod_force_peak_change": "N", "pivot_force_peak": "N", "pivot_force_mean": "N",

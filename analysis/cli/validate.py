@@ -16,7 +16,8 @@ def register(sub) -> None:
                     "the first power stroke, per-cycle statistics, wall times), DIR/validation.md and overlay plots. "
                     "With --film: the Reynolds film solver against exact solutions instead (DIR/film_validation.json "
                     "with slider_load_rel_error, slider_center_rel_error, squeeze_load_rel_error, "
-                    "convergence_order; docs/lubrication.md).",
+                    "convergence_order, and the lists starved_slider (mass-conserving cavitation) and "
+                    "winkler_slider (elastic film); docs/lubrication.md s.3, s.11).",
         formatter_class=argparse.HelpFormatter)
     add_param_args(p, implies_nes=True)
     for action in p._actions:
@@ -41,8 +42,9 @@ def register(sub) -> None:
                         "with the values it built (masses, inertia, pendulum, corner heights); a model the ODE cannot "
                         "represent (e.g. a second pendulum) is refused with exit status 2")
     p.add_argument("--film", action="store_true",
-                   help="validate the skirt's Reynolds film solver instead: plane slider and squeeze film against "
-                        "exact solutions, grid refinement, the reduced model against a fine solve")
+                   help="validate the skirt's Reynolds film solvers instead: plane slider and squeeze film against "
+                        "exact solutions, grid refinement, the reduced model against a fine solve, the starved "
+                        "slider (closed form) and the slider on a Winkler layer (shooting reference)")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=run)
@@ -183,6 +185,13 @@ def _film(args, params) -> int:
     print(f"film solver: slider load {doc['slider_load_rel_error']:.1e}, centre {doc['slider_center_rel_error']:.1e}, "
           f"squeeze {doc['squeeze_load_rel_error']:.1e} (relative errors), order {doc['convergence_order']:.2f}; "
           f"reduced model {'within' if doc['reduced_model']['passed'] else 'OUTSIDE'} its tolerance -> {out}")
+    for r in doc["starved_slider"]:
+        print(f"  starved slider theta_in {r['theta_in']:g}: load {r['load_per_width']:.6g} N/m (exact "
+              f"{r['exact_load_per_width']:.6g}, error {r['load_rel_error']:.1e}), meniscus {r['meniscus_x'] * 1e3:.4f} mm "
+              f"(exact {r['exact_meniscus_x'] * 1e3:.4f}), order {_fmt_order(r['convergence']['order'])}")
+    for r in doc["winkler_slider"]:
+        print(f"  Winkler slider k {r['k']:.0e} Pa/m: load {r['load_per_width']:.6g} N/m (reference "
+              f"{r['exact_load_per_width']:.6g}, error {r['load_rel_error']:.1e}), order {_fmt_order(r['convergence']['order'])}")
     if not doc["passed"]:
         bad = [k for k, c in doc["checks"].items() if not c["passed"]] + ([] if doc["reduced_model"]["passed"]
                                                                           else ["reduced_model"])
@@ -190,6 +199,10 @@ def _film(args, params) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _fmt_order(order) -> str:
+    return "exact on every grid" if order is None else f"{order:.2f}"
 
 
 def _film_markdown(doc) -> str:
@@ -200,7 +213,9 @@ def _film_markdown(doc) -> str:
             "slider_center_rel_error": "same, centre of pressure",
             "squeeze_load_rel_error": f"parallel plates {sq['a'] * 1e3:g} x {sq['b'] * 1e3:g} mm, "
                                       f"{sq['intervals'][0]} x {sq['intervals'][1]} intervals, exact series",
-            "convergence_order": "squeeze load error on " + ", ".join(map(str, doc["convergence"]["n"])) + " intervals"}
+            "convergence_order": "squeeze load error on " + ", ".join(map(str, doc["convergence"]["n"])) + " intervals",
+            "starved_slider": "starved plane slider (mass-conserving), largest load or meniscus error",
+            "winkler_slider": "plane slider on a Winkler layer, largest load error"}
     for k, c in doc["checks"].items():
         tol = c["tolerance"]
         tol = f"{tol[0]:g} .. {tol[1]:g}" if isinstance(tol, list) else f"<= {tol:g}"
@@ -211,7 +226,19 @@ def _film_markdown(doc) -> str:
               "| quantity | largest error | tolerance |", "|---|---|---|"]
     for k, tol in r["tolerance"].items():
         lines.append(f"| {k} | {r[k]:.3g} | {tol:g} |")
-    lines += ["", f"All checks: {'pass' if doc['passed'] else 'FAIL'}. Definitions: docs/lubrication.md s.3."]
+    lines += ["", "Starved slider (issue 21; closed form in docs/lubrication.md s.11):", "",
+              "| theta_in | load (N/m) | exact | error | meniscus (mm) | exact | error / L | order |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in doc["starved_slider"]:
+        lines.append(f"| {r['theta_in']:g} | {r['load_per_width']:.6g} | {r['exact_load_per_width']:.6g} | "
+                     f"{r['load_rel_error']:.2e} | {r['meniscus_x'] * 1e3:.4f} | {r['exact_meniscus_x'] * 1e3:.4f} | "
+                     f"{r['meniscus_error_over_length']:.2e} | {_fmt_order(r['convergence']['order'])} |")
+    lines += ["", "Winkler slider (reference: shooting on the 1-D Reynolds ODE):", "",
+              "| k (Pa/m) | load (N/m) | reference | error | order |", "|---|---|---|---|---|"]
+    for r in doc["winkler_slider"]:
+        lines.append(f"| {r['k']:.0e} | {r['load_per_width']:.6g} | {r['exact_load_per_width']:.6g} | "
+                     f"{r['load_rel_error']:.2e} | {_fmt_order(r['convergence']['order'])} |")
+    lines += ["", f"All checks: {'pass' if doc['passed'] else 'FAIL'}. Definitions: docs/lubrication.md s.3, s.11."]
     return "\n".join(lines) + "\n"
 
 

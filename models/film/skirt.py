@@ -35,6 +35,14 @@ integrated loads are Richardson-extrapolated from it and the 4 x 8 grid,
 second-order error; its agreement with the fine-grid solve is stated and tested in
 docs/lubrication.md.
 
+Mass-conserving mode (``lube.cavitation = "mass-conserving"``, ``P[FP_CAV] = 2``,
+docs/lubrication.md s.11.2.1): the work array also holds the fill fraction of every half-grid
+node of both sides and grids (:func:`n_theta` of them from :func:`theta_offset`, set by the
+caller: they are states of the integrator) and the kernel writes their rates right after
+them. Nodes with ``theta < 1`` are held cavitated, the Couette flux carries ``theta h`` and the
+squeeze term ``theta dh/dt``; elsewhere the Swift-Stieber LCP decides, and its outflow at a
+cavitated node is the rate of emptying, ``dtheta/dt = -r / (12 eta h)``.
+
 Public compiled API (for ``numba`` callers): :func:`skirt_film_loads` writes the
 ``OUT_*`` channels into ``out``; :func:`pack_film_params` builds its parameter vector
 (``FP_*`` indices) and :func:`film_work` its work array (warm-start pressure fields and
@@ -50,7 +58,7 @@ import numpy as np
 
 from .asperity import asperity_pressure_coefficient, gt_f2_scalar, gt_f52_scalar, reduced_modulus
 from .geometry import min_film_thickness
-from .reynolds import coefficients_into, solve_active_set_ws, solve_factored_ws
+from .reynolds import _residual_at, coefficients_into, solve_active_set_ws, solve_factored_ws
 
 __all__ = [
     "FP_NAMES", "N_FP", "OUT_NAMES", "N_OUT", "SIDES", "pack_film_params", "film_work",
@@ -59,7 +67,7 @@ __all__ = [
     "OUT_H_MIN_ATS", "OUT_W_TS", "OUT_W_ATS", "OUT_WA_TS", "OUT_WA_ATS", "OUT_FF_TS",
     "OUT_FF_ATS", "OUT_ITER_TS", "OUT_ITER_ATS", "OUT_DFLAT_DET", "OUT_DFLAT_DEB", "OUT_DMPIN_DET",
     "OUT_DMPIN_DEB", "OUT_DFFRIC_DET", "OUT_DFFRIC_DEB", "OUT_M_TS", "OUT_M_ATS", "OUT_UNITS",
-    "DAMPING_CHANNELS",
+    "DAMPING_CHANNELS", "side_min_film", "FP_NPROF", "n_theta", "theta_offset", "inflow_slot", "film_oil_volume",
 ]
 
 SIDES = ("TS", "ATS")
@@ -67,9 +75,11 @@ SIDES = ("TS", "ATS")
 # ---- packed parameter vector ---------------------------------------------------------------
 FP_NAMES = ("radius", "skirt_length", "pin", "clearance", "barrel_radius", "crown", "half_arc",
             "eta", "sigma", "asperity_coef", "contact_area_coef", "tau_e", "c_pb", "n_circ",
-            "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives")
+            "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives", "n_profile")
 (FP_R, FP_LS, FP_A, FP_C, FP_RF, FP_YC, FP_HALF_ARC, FP_ETA, FP_SIGMA, FP_KASP, FP_KAA,
- FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV) = range(len(FP_NAMES))
+ FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV, FP_NPROF) = range(len(FP_NAMES))
+#: the fixed part of the vector; a profile table (``lube.profile_file``, ``n_profile`` stations)
+#: follows it as ``y[n], drop[n], ovality[n]``
 N_FP = len(FP_NAMES)
 
 # ---- output channels ----------------------------------------------------------------------
@@ -103,7 +113,9 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
     params : pistones.models.Params
         Uses ``engine.bore``, ``piston.skirt_length``, ``piston.a``, ``contact.clearance``,
         ``contact.e_mod``, ``friction.{radius, eta0, sigma, roughness_group, slope_ratio,
-        tau_e, c_pb}`` and ``lube.{arc_deg, crown, poisson, n_circ, n_axial, film_floor}``.
+        tau_e, c_pb}`` and ``lube.{arc_deg, crown, poisson, n_circ, n_axial, film_floor,
+        hot_clearance_change, profile_file}`` (the film's clearance is the hot one, the
+        profile table replaces the barrel formula when given).
     n_circ, n_axial : int, optional
         Grid intervals around and along the side (default ``lube.n_circ``, ``lube.n_axial``).
     richardson : bool, optional
@@ -120,11 +132,23 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
         between calls (e.g. on only when an integrator updates its Jacobian).
     """
     lube, fr = params.lube, params.friction
-    P = np.zeros(N_FP)
+    prof = None
+    if lube.profile_file:
+        from .profile import read_profile_csv
+
+        prof = read_profile_csv(lube.profile_file, params.piston.skirt_length)
+    n_prof = 0 if prof is None else prof[0].size
+    P = np.zeros(N_FP + 3 * n_prof)
     P[FP_R] = 0.5 * params.engine.bore
     P[FP_LS] = params.piston.skirt_length
     P[FP_A] = params.piston.a
-    P[FP_C] = params.contact.clearance
+    # the film sees the running (hot) clearance; contact.clearance stays the cold value
+    P[FP_C] = params.contact.clearance + lube.hot_clearance_change
+    P[FP_NPROF] = n_prof
+    if n_prof:
+        P[N_FP:N_FP + n_prof] = prof[0]
+        P[N_FP + n_prof:N_FP + 2 * n_prof] = prof[1]
+        P[N_FP + 2 * n_prof:] = prof[2]
     P[FP_RF] = fr.radius
     P[FP_YC] = lube.crown
     P[FP_HALF_ARC] = 0.5 * math.radians(lube.arc_deg)
@@ -146,7 +170,8 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
     P[FP_RICH] = 1.0 if rich else 0.0
     P[FP_DERIV] = 1.0 if derivatives else 0.0
     P[FP_HF] = lube.film_floor
-    P[FP_CAV] = 1.0 if cavitation else 0.0
+    # 1 Swift-Stieber, 2 mass-conserving (the fill field a state: docs/lubrication.md s.11), 0 none
+    P[FP_CAV] = (2.0 if lube.cavitation == "mass-conserving" else 1.0) if cavitation else 0.0
     P[FP_MAXIT] = max_iter
     return P
 
@@ -178,7 +203,82 @@ def film_work(P):
     n = _block_size(m, ny)
     if P[FP_RICH] > 0.0:
         n += _block_size(m // 2, ny // 2)
+    if P[FP_CAV] == 2.0:
+        # the fill fractions (full: 1), their rates and the forced-cavitated flags
+        nt = n_theta(P)
+        w = np.zeros(n + 2 * nt + m * (ny - 1) + 1)
+        w[n:n + nt] = 1.0
+        return w
     return np.zeros(n)
+
+
+@numba.njit(cache=True)
+def n_theta(P):
+    """Number of fill-fraction states of the mass-conserving film (0 otherwise): both sides' half
+    grids, fine then coarse (Richardson), nodes row-major; edges included (held at the supply)."""
+    if P[FP_CAV] != 2.0:
+        return 0
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    nt = 2 * (m + 1) * (ny + 1)
+    if P[FP_RICH] > 0.0:
+        nt += 2 * (m // 2 + 1) * (ny // 2 + 1)
+    return nt
+
+
+@numba.njit(cache=True)
+def inflow_slot(P):
+    """Index in the work array of the fine grid's oil inflow through the edges (m^3/s), mass-conserving film."""
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    return theta_offset(P) + 2 * n_theta(P) + m * (ny - 1)
+
+
+@numba.njit(cache=True)
+def film_oil_volume(P, e_t, e_b, theta):
+    """Oil in the fine grid's interior control volumes of both sides (m^3): ``sum theta h_eff dA``.
+
+    ``theta`` are the fill states (:func:`n_theta`, fine grid first), taken as they are: a
+    refilling node's overshoot above 1 is oil that node holds (the fluxes see it as full).
+    Its rate is the kernel's edge inflow (:func:`inflow_slot`) exactly (tested).
+    """
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    nh = (m + 1) * (ny + 1)
+    R = P[FP_R]
+    ls = P[FP_LS]
+    c = P[FP_C]
+    yc = P[FP_YC]
+    inv2rf = 0.5 / P[FP_RF]
+    half = P[FP_HALF_ARC]
+    hf = P[FP_HF]
+    dpsi = 2.0 * half / (2 * m)
+    dx = R * dpsi
+    dy = ls / ny
+    k = (e_b - e_t) / ls
+    v = 0.0
+    for s in range(2):
+        psi0 = (0.0 if s == 0 else math.pi) - half
+        for i in range(1, m + 1):
+            wx = 0.5 if i == m else 1.0
+            cn = math.cos(psi0 + i * dpsi)
+            for j in range(1, ny):
+                y = j * dy
+                h = c - (e_t + k * y) * cn + _surface(P, y, cn, yc, inv2rf)
+                th = theta[s * nh + i * (ny + 1) + j]
+                v += 2.0 * wx * dx * dy * th * _floored(h, hf)
+    return v
+
+
+@numba.njit(cache=True)
+def theta_offset(P):
+    """Where the fill fractions start in the work array (their rates follow, ``n_theta`` later)."""
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    n = _block_size(m, ny)
+    if P[FP_RICH] > 0.0:
+        n += _block_size(m // 2, ny // 2)
+    return n
 
 
 @numba.njit(cache=True, inline="always")
@@ -195,8 +295,63 @@ def _floored_slope(h, hf):
     return 0.5 * (1.0 + d / r) if r > 0.0 else 1.0
 
 
+@numba.njit(cache=True, inline="always")
+def _profile_at(P, y, cn):
+    """Surface drop (m) and its axial slope of the profile table at ``y``, ``cos psi = cn``."""
+    n = int(P[FP_NPROF])
+    o = N_FP
+    j = 0
+    while j < n - 2 and P[o + j + 1] < y:
+        j += 1
+    y0 = P[o + j]
+    y1 = P[o + j + 1]
+    w = (y - y0) / (y1 - y0)
+    d0 = P[o + n + j]
+    d1 = P[o + n + j + 1]
+    v0 = P[o + 2 * n + j]
+    v1 = P[o + 2 * n + j + 1]
+    s2 = 1.0 - cn * cn
+    drop = d0 + w * (d1 - d0) + s2 * (v0 + w * (v1 - v0))
+    slope = ((d1 - d0) + s2 * (v1 - v0)) / (y1 - y0)
+    return drop, slope
+
+
+@numba.njit(cache=True, inline="always")
+def _surface(P, y, cn, yc, inv2rf):
+    # the barrel formula (the same operations as before profiles existed) or the table
+    if P[FP_NPROF] > 0.0:
+        return _profile_at(P, y, cn)[0]
+    return (y - yc) * (y - yc) * inv2rf
+
+
 @numba.njit(cache=True)
-def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res):
+def side_min_film(P, psi_c, e_t, e_b):
+    """Exact minimum film of one side (m): :func:`.geometry.min_film_thickness`, or with a profile table
+    the smallest over its stations and the skirt ends on the side's axis and edges (``h`` is
+    piecewise linear in ``y`` between stations and concave in ``cos psi``)."""
+    if P[FP_NPROF] == 0.0:
+        return min_film_thickness(psi_c, P[FP_HALF_ARC], e_t, e_b, P[FP_C], P[FP_LS], P[FP_RF], P[FP_YC])
+    n = int(P[FP_NPROF])
+    ls = P[FP_LS]
+    c = P[FP_C]
+    best = math.inf
+    for cp in (math.cos(psi_c), math.cos(psi_c + P[FP_HALF_ARC])):
+        for q in range(n + 2):
+            if q < n:
+                y = P[N_FP + q]
+                if y < 0.0 or y > ls:
+                    continue
+            else:
+                y = 0.0 if q == n else ls
+            drop = _profile_at(P, y, cp)[0]
+            h = c - (e_t + (e_b - e_t) * y / ls) * cp + drop
+            if h < best:
+                best = h
+    return best
+
+
+@numba.njit(cache=True)
+def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res, theta, theta_dot, forced):
     """One side on its half grid: fills ``p``, ``hn`` (raw h), ``pa`` and ``res`` (16 sums).
 
     The film is symmetric about the side's axis (``h`` depends on ``cos psi``; sliding and
@@ -241,22 +396,76 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
         ch = math.cos(psi0 + (i + 0.5) * dpsi)
         for j in range(ny + 1):
             y = j * dy
-            h = c - (e_t + k * y) * ch + (y - yc) * (y - yc) * inv2rf
+            h = c - (e_t + k * y) * ch + _surface(P, y, ch, yc, inv2rf)
             hx[i, j] = _floored(h, hf)
     for i in range(m + 1):
         cn = math.cos(psi0 + i * dpsi)
         for j in range(ny):
             y = (j + 0.5) * dy
-            h = c - (e_t + k * y) * cn + (y - yc) * (y - yc) * inv2rf
+            h = c - (e_t + k * y) * cn + _surface(P, y, cn, yc, inv2rf)
             hy[i, j] = _floored(h, hf)
         for j in range(ny + 1):
             y = j * dy
-            h = c - (e_t + k * y) * cn + (y - yc) * (y - yc) * inv2rf
+            h = c - (e_t + k * y) * cn + _surface(P, y, cn, yc, inv2rf)
             hn[i, j] = h
             # d h_eff / dt = (dh_eff/dh) dh/dt, so the floored film evolves consistently
             ht[i, j] = -(e_t_dot + kd * y) * cn * _floored_slope(h, hf)
     coefficients_into(hx, hy, ht, dx, dy, eta, u, True, aw, ae, as_, an, f)
-    n_iter = solve_active_set_ws(aw, ae, as_, an, f, p, P[FP_CAV] > 0.0, int(P[FP_MAXIT]), True, ws)
+    mc = P[FP_CAV] == 2.0
+    if mc:
+        # mass-conserving: the Couette flux carries theta h (upwind theta), the squeeze term
+        # theta dh/dt; nodes only partly filled (theta < 1) are held cavitated
+        ni = m
+        nj = ny - 1
+        if ni <= nj:
+            si, sj = 1, ni
+        else:
+            si, sj = nj, 1
+        for i in range(1, m + 1):
+            half_row = 0.5 if i == m else 1.0
+            for j in range(1, ny):
+                tc = theta[i, j] if theta[i, j] < 1.0 else 1.0
+                if u >= 0.0:
+                    tn = tc
+                    ts = theta[i, j - 1] if theta[i, j - 1] < 1.0 else 1.0
+                else:
+                    tn = theta[i, j + 1] if theta[i, j + 1] < 1.0 else 1.0
+                    ts = tc
+                f[i, j] = -half_row * (6.0 * eta * u * (tn * hy[i, j] - ts * hy[i, j - 1]) / dy
+                                       + 12.0 * eta * tc * ht[i, j])
+                forced[(i - 1) * si + (j - 1) * sj] = 1.0 if theta[i, j] < 1.0 else 0.0
+        n_iter = solve_active_set_ws(aw, ae, as_, an, f, p, True, int(P[FP_MAXIT]), True, ws, forced)
+        # the fill's rate where the film carries no pressure: r = K p - f = -12 eta h dtheta/dt (halved row)
+        for i in range(m + 1):
+            for j in range(ny + 1):
+                theta_dot[i, j] = 0.0
+        for i in range(1, m + 1):
+            half_row = 0.5 if i == m else 1.0
+            for j in range(1, ny):
+                if p[i, j] <= 0.0:
+                    r = _residual_at(p, aw, ae, as_, an, f, i, j)
+                    theta_dot[i, j] = -r / (half_row * 12.0 * eta * _floored(hn[i, j], hf))
+        # the oil flowing in through the half side's edges (m^3/s): Poiseuille out at the
+        # circumferential edge, Couette and Poiseuille at the skirt's top and bottom
+        c12 = 1.0 / (12.0 * eta)
+        q = 0.0
+        for j in range(1, ny):
+            hw = hx[0, j]
+            q -= hw * hw * hw * c12 * p[1, j] / dx * dy
+        for i in range(1, m + 1):
+            wx = 0.5 if i == m else 1.0
+            h0 = hy[i, 0]
+            h1 = hy[i, ny - 1]
+            t_top = theta[i, 0] if u >= 0.0 else theta[i, 1]
+            t_bot = theta[i, ny - 1] if u >= 0.0 else theta[i, ny]
+            t_top = t_top if t_top < 1.0 else 1.0
+            t_bot = t_bot if t_bot < 1.0 else 1.0
+            q += wx * dx * (-h0 * h0 * h0 * c12 * p[i, 1] / dy + 0.5 * u * h0 * t_top
+                            - h1 * h1 * h1 * c12 * p[i, ny - 1] / dy - 0.5 * u * h1 * t_bot)
+        res[16] = q
+    else:
+        n_iter = solve_active_set_ws(aw, ae, as_, an, f, p, P[FP_CAV] > 0.0, int(P[FP_MAXIT]), True, ws,
+                                     forced[:0])
     # integrals over the whole side (trapezoid; the half grid's columns i < m count twice)
     sig = 1.0 / P[FP_SIGMA]
     kasp = P[FP_KASP]
@@ -293,8 +502,12 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
             aa += w * kaa * fa2
             # shear: Couette eta U / h plus (h/2) dp/dy, the latter integrated by parts
             # (p = 0 on the y-edges): int (h/2) p_y dA = -int (p/2) h_y dA
-            hy_slope = -k * cn + (y - yc) / rf
-            d_fy = w * (eta * u / heff - 0.5 * p[i, j] * hy_slope
+            hy_slope = -k * cn + (_profile_at(P, y, cn)[1] if P[FP_NPROF] > 0.0 else (y - yc) / rf)
+            couette = eta * u / heff
+            if mc:
+                # only the filled fraction of a cavitated zone is sheared
+                couette *= theta[i, j] if theta[i, j] < 1.0 else 1.0
+            d_fy = w * (couette - 0.5 * p[i, j] * hy_slope
                         + sgn * (tau_e * kaa * fa2 + cpb * pas))
             fy += d_fy
             my += cn * d_fy
@@ -335,7 +548,8 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
                 qc = w * q[i, j] * cn
                 dw += qc
                 dm += qc * (a_pin - y)
-                d_fy = -w * 0.5 * q[i, j] * (-k * cn + (y - yc) / rf)
+                d_fy = -w * 0.5 * q[i, j] * (-k * cn + (_profile_at(P, y, cn)[1] if P[FP_NPROF] > 0.0
+                                                        else (y - yc) / rf))
                 dfy += d_fy
                 dmy += cn * d_fy
         res[8 + d] = dw
@@ -345,11 +559,13 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
 
 
 @numba.njit(cache=True)
-def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
-    """Both sides on one grid (``m`` half-grid columns, ``ny`` axial intervals)."""
+def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd_grid, forced):
+    """Both sides on one grid (``m`` half-grid columns, ``ny`` axial intervals); ``th_grid`` /
+    ``thd_grid`` the two sides' fill fractions and their rates (mass-conserving, else empty)."""
     nh = (m + 1) * (ny + 1)
-    res = np.zeros(16)
+    res = np.zeros(17)
     scratch = work[6 * nh:]
+    q_in = 0.0
     f_lat = 0.0
     m_lat = 0.0
     f_x = 0.0
@@ -362,15 +578,21 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
         p = work[base:base + nh].reshape((m + 1, ny + 1))
         hn = work[base + nh:base + 2 * nh].reshape((m + 1, ny + 1))
         pa = work[base + 2 * nh:base + 3 * nh].reshape((m + 1, ny + 1))
-        _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res)
+        if th_grid.shape[0] > 0:
+            th = th_grid[s * nh:(s + 1) * nh].reshape((m + 1, ny + 1))
+            thd = thd_grid[s * nh:(s + 1) * nh].reshape((m + 1, ny + 1))
+        else:
+            th = th_grid.reshape((0, 0))
+            thd = thd_grid.reshape((0, 0))
+        _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res, th, thd, forced)
+        q_in += 2.0 * res[16]          # the mirrored half: the whole side
         f_lat -= res[0]
         m_lat -= res[1]
         # along +x = -y; an axial force at z = (B/2) cos psi has the moment dM = -z dF_x
         f_x -= res[5]
         m_f += P[FP_R] * res[6]
         side_sign = 1.0 if s == 0 else -1.0
-        out[OUT_H_MIN_TS + s] = min_film_thickness(psi_c, P[FP_HALF_ARC], e_t, e_b, P[FP_C],
-                                                   P[FP_LS], P[FP_RF], P[FP_YC])
+        out[OUT_H_MIN_TS + s] = side_min_film(P, psi_c, e_t, e_b)
         out[OUT_W_TS + s] = side_sign * res[0]
         out[OUT_WA_TS + s] = side_sign * res[2]
         out[OUT_FF_TS + s] = -res[5]
@@ -386,6 +608,7 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
     out[OUT_F_FRIC] = f_x
     out[OUT_M_FRIC] = m_f
     out[OUT_POWER] = -f_x * u
+    return q_in
 
 
 @numba.njit(cache=True)
@@ -426,11 +649,21 @@ def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
     """
     m = int(P[FP_NC]) // 2
     ny = int(P[FP_NY])
-    _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out)
+    nt = n_theta(P)
+    t0 = theta_offset(P)
+    nh_f = 2 * (m + 1) * (ny + 1) if nt > 0 else 0
+    theta = work[t0:t0 + nt]
+    theta_dot = work[t0 + nt:t0 + 2 * nt]
+    forced = work[t0 + 2 * nt:t0 + 2 * nt + m * (ny - 1)] if nt > 0 else work[:0]
+    q_in = _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, theta[:nh_f], theta_dot[:nh_f], forced)
+    if nt > 0:
+        # the fine grid's oil inflow through both sides' edges (m^3/s), for the oil balance
+        work[t0 + 2 * nt + m * (ny - 1)] = q_in
     if P[FP_RICH] > 0.0:
         # second-order scheme: (4 L_h - L_2h) / 3 removes the leading error term
         coarse = np.empty(N_OUT)
-        _grid_loads(m // 2, ny // 2, e_t, e_b, e_t_dot, e_b_dot, u, P, work[_block_size(m, ny):], coarse)
+        _grid_loads(m // 2, ny // 2, e_t, e_b, e_t_dot, e_b_dot, u, P, work[_block_size(m, ny):], coarse,
+                    theta[nh_f:], theta_dot[nh_f:], forced)
         for q in (OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_M_FRIC, OUT_POWER, OUT_W_TS, OUT_W_ATS,
                   OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS, OUT_DFLAT_DET, OUT_DFLAT_DEB,
                   OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET, OUT_DFFRIC_DEB, OUT_M_TS, OUT_M_ATS):
