@@ -12,6 +12,9 @@ and :mod:`.cli` (the ``pistones`` command); :mod:`.io` writes files atomically. 
 """
 from __future__ import annotations
 
+from pistones.models.jitcache import configure as _configure_jit_cache
+
+_configure_jit_cache()   # numba's cache folder follows the compiled sources (models/jitcache.py)
 from pistones.analysis._lazy import lazy_exports
 
 #: public name -> module that defines it (relative to this package)

@@ -16,6 +16,10 @@ from __future__ import annotations
 
 import importlib
 
+from pistones.models.jitcache import configure as _configure_jit_cache
+
+_configure_jit_cache()   # numba's cache folder follows the compiled sources (models/jitcache.py)
+
 from pistones.models.energy import lateral_coordinates, model_energy
 from pistones.models.kinematics import slider_crank
 from pistones.models.laws import (hertz_energy, hertz_force, hertz_force_derivatives, torsion_energy, torsion_torque,

@@ -10,6 +10,9 @@ stability per point, written and read as CSV (:mod:`.branch`); :func:`compute_br
 :mod:`pistones.analysis` (the energy-wavelet cloud of a 3-DOF response lives in
 :mod:`pistones.analysis.spectral`, the frequency-energy plots in :mod:`pistones.analysis.plots`).
 """
+from pistones.models.jitcache import configure as _configure_jit_cache
+
+_configure_jit_cache()   # numba's cache folder follows the compiled sources (models/jitcache.py)
 from pistones.nnm.backbone import DEFAULT_STEP, compute_branch, floquet_stability
 from pistones.nnm.branch import CSV_COLUMNS, Branch, read_branch_csv
 from pistones.nnm.continuation import (ContinuationResult, NewtonResult, Residual, StepControl, continue_branch,
