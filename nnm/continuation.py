@@ -139,18 +139,27 @@ class ContinuationResult:
 
 def newton(residual: Residual, x0, *, tol: float = 1e-10, max_iter: int = 20,
            extra: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]] | None = None,
-           max_step: float | None = None) -> NewtonResult:
+           max_step: float | None = None, chord_jac: np.ndarray | None = None) -> NewtonResult:
     """Gauss-Newton on ``r(x) = 0`` (plus optional ``extra`` equations), least-squares steps.
 
     For an underdetermined or rank-deficient system the step is the minimum-norm one, so the
     iteration converges to a nearby solution (a Moore-Penrose corrector). ``max_step``: give
     up as soon as one correction is longer than this (2-norm), a sign of divergence that
     would otherwise cost many expensive residual evaluations far from the curve.
+
+    ``chord_jac``: a fixed ``dr/dx`` (without the ``extra`` rows) for every iteration (the
+    chord method: linear instead of quadratic convergence, but each iteration needs only
+    ``residual.value(x) -> r``, which ``residual`` must then offer). For residuals whose
+    Jacobian costs many residuals (finite differences of a flow map). The result's ``jac``
+    is then the chord Jacobian, not the one at the solution.
     """
     x = np.array(x0, float)
     jac = None
     for it in range(1, max_iter + 1):
-        r, jac = residual(x)
+        if chord_jac is None:
+            r, jac = residual(x)
+        else:
+            r, jac = residual.value(x), chord_jac
         if extra is not None:
             re, je = extra(x)
             r, jac = np.concatenate([r, np.atleast_1d(re)]), np.vstack([jac, np.atleast_2d(je)])
@@ -178,7 +187,7 @@ def null_tangent(jac: np.ndarray, previous: np.ndarray | None = None) -> np.ndar
 
 def continue_branch(residual: Residual, x0, *, direction, step: StepControl = StepControl(),
                     stop: Callable[[np.ndarray], bool] | None = None,
-                    jac0: np.ndarray | None = None) -> ContinuationResult:
+                    jac0: np.ndarray | None = None, chord: bool = False) -> ContinuationResult:
     """Follow the curve ``r(x) = 0`` from the solution ``x0``.
 
     Parameters
@@ -193,6 +202,11 @@ def continue_branch(residual: Residual, x0, *, direction, step: StepControl = St
         Called on every accepted point; True ends the run (the point is kept).
     jac0 : ndarray, optional
         ``dr/dx`` at ``x0`` if already known (saves one residual evaluation).
+    chord : bool, default False
+        Correct with the last accepted point's Jacobian (:func:`newton`'s ``chord_jac``;
+        ``residual`` must offer ``value(x) -> r``) and evaluate the full ``(r, dr/dx)``
+        once, at each converged point, for its tangent and the stored ``jac``. For
+        residuals whose Jacobian is expensive (finite-difference monodromies).
 
     Returns
     -------
@@ -221,7 +235,11 @@ def continue_branch(residual: Residual, x0, *, direction, step: StepControl = St
             return np.array([t @ (xx - x_pred)]), t[None, :]
 
         # a corrector that moves farther than the step itself is diverging (or jumping branches)
-        res = newton(residual, x_pred, tol=step.tol, max_iter=step.max_iter, extra=arclength, max_step=ds)
+        res = newton(residual, x_pred, tol=step.tol, max_iter=step.max_iter, extra=arclength, max_step=ds,
+                     chord_jac=jacs[-1] if chord else None)
+        if res.success and chord:
+            # the Jacobian at the converged point itself: its tangent, and what is stored
+            res = NewtonResult(res.x, np.vstack([residual(res.x)[1], t[None, :]]), res.iterations, True, res.message)
         if res.success:
             t_new = null_tangent(res.jac[:-1], t)
             if t_new @ t < step.min_cos_angle:

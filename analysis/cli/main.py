@@ -30,6 +30,7 @@ COMMANDS = [
     "nnm", "fep",
     "stability",
     "lubrication",
+    "orbits",
 ]
 
 

@@ -1,0 +1,1 @@
+"""Periodic orbits of the engine-driven piston: shooting, continuation, bifurcations, basins (docs/orbits.md)."""
