@@ -313,17 +313,18 @@ def join_branches(down: ForcedBranch, up: ForcedBranch) -> ForcedBranch:
     (the shared start point once)."""
     from dataclasses import replace
 
-    def cat(a, b, flip=1.0):
-        return np.concatenate([flip * a[:0:-1], b])
+    def cat(a, b, flip=False):
+        head = a[:0:-1]
+        return np.concatenate([-head if flip else head, b])
 
     c0, c1 = down.continuation, up.continuation
-    cont = replace(c1, x=cat(c0.x, c1.x), tangent=cat(c0.tangent, c1.tangent, -1.0), ds=cat(c0.ds, c1.ds),
+    cont = replace(c1, x=cat(c0.x, c1.x), tangent=cat(c0.tangent, c1.tangent, True), ds=cat(c0.ds, c1.ds),
                    iterations=cat(c0.iterations, c1.iterations), jac=cat(c0.jac, c1.jac),
                    success=c0.success and c1.success, message=f"{c0.message}; {c1.message}",
                    n_rejected=c0.n_rejected + c1.n_rejected)
     return ForcedBranch(parameter=cat(down.parameter, up.parameter), z0=cat(down.z0, up.z0),
                         multipliers=cat(down.multipliers, up.multipliers), dominant=cat(down.dominant, up.dominant),
-                        stable=cat(down.stable, up.stable), tangent_p=cat(down.tangent_p, up.tangent_p, -1.0),
+                        stable=cat(down.stable, up.stable), tangent_p=cat(down.tangent_p, up.tangent_p, True),
                         periods=up.periods, continuation=cont)
 
 

@@ -17,17 +17,19 @@ import numpy as np
 
 from pistones.nnm.continuation import StepControl
 from pistones.nnm.forced import (Bifurcation, ForcedBranch, ForcedOrbitProblem, Orbit, continue_orbits,
-                                 detect_bifurcations, floquet, join_branches, period_doubling_guess,
+                                 detect_bifurcations, floquet, join_branches, period_doubling_guess, refine_bifurcation,
                                  solve_orbit)
 
 from pistones.analysis.orbits.piston import PistonFlow
 
-#: forward finite-difference step of the monodromy (scaled units): the dominant multiplier of
-#: the dry 3-DOF orbit moves 2 % between 1e-5 and 1e-6 and is noise-dominated at 1e-7 (rtol 1e-10)
-FD_STEP = {"hertz": 1e-6, "reynolds": 1e-5}
-#: corrector tolerance on the last correction (scaled, relative): above the noise of the numerical map
-#: (a few 1e-10 at the dry rtol 1e-11, measured), so the residual ends below 1e-8 relative
-NEWTON_TOL = 1e-8
+#: forward finite-difference step of the monodromy (scaled units), well above the noise of the
+#: numerical map: dry (rtol 1e-11) a few 1e-10, wet (rtol 1e-8) 1e-7..1e-6 -- the film's
+#: discrete cavitation set makes the wet map jump a little when the state moves (docs/orbits.md)
+FD_STEP = {"hertz": 1e-6, "reynolds": 1e-4}
+#: corrector tolerance on the last correction (scaled, relative), above that noise: the dry
+#: residual ends below 1e-8 relative, the wet one near 1e-6
+NEWTON_TOLS = {"hertz": 1e-8, "reynolds": 1e-6}
+NEWTON_TOL = NEWTON_TOLS["hertz"]
 #: a start counts as "non-swinging" when the settled pendulum swing max|gamma| stays below this (rad)
 SWING_THRESHOLD = 0.05
 #: the non-swinging state's basin is "small" below this fraction of the starts
@@ -46,7 +48,11 @@ def find_orbit(flow: PistonFlow, p: float | None = None, *, settle: int = 20, z_
     cycles from rest (or ``z_guess``) then Newton on the shooting residual."""
     p = flow.p0 if p is None else float(p)
     z = flow.settled_state(p, settle, z_guess)
-    return solve_orbit(problem or problem_for(flow), z, p, tol=NEWTON_TOL)
+    return solve_orbit(problem or problem_for(flow), z, p, tol=_tol(flow))
+
+
+def _tol(flow: PistonFlow) -> float:
+    return NEWTON_TOLS[flow.params.contact.model]
 
 
 def dominant_names(flow: PistonFlow, orbit_or_vectors) -> list[str]:
@@ -74,13 +80,16 @@ def amplitude_of(flow: PistonFlow, z0, p) -> tuple[float, float]:
 
 def continue_parameter(flow: PistonFlow, orbit: Orbit, p_range: tuple[float, float], *, max_points: int = 50,
                        ds: float = 0.05, ds_max: float = 0.5, periods: int = 1,
-                       on_point: Callable[[float, int], None] | None = None, label: str = "period-1") -> BranchResult:
+                       on_point: Callable[[float, int], None] | None = None, label: str = "period-1",
+                       refine: bool = True) -> BranchResult:
     """Pseudo-arclength continuation of ``orbit`` across ``p_range``, both ways from it.
 
     At most ``max_points`` points, shared between the two directions in proportion to the
     range on either side; each half stops once the parameter leaves the range (or after a
     fold, when it comes back past the start). Each point's monodromy is one finite-difference
     Jacobian (n + 2 cycles); the corrector is the chord method (one cycle per iteration).
+    ``refine``: locate each multiplier crossing by Brent's method on ``|mu| - 1``
+    (:func:`pistones.nnm.forced.refine_bifurcation`; folds come from the tangent).
     """
     lo, hi = min(p_range), max(p_range)
     prob = problem_for(flow, periods)
@@ -90,16 +99,18 @@ def continue_parameter(flow: PistonFlow, orbit: Orbit, p_range: tuple[float, flo
     halves = {}
     for direction, n_pts in ((-1.0, max_points - 1 - n_up), (1.0, n_up)):
         step = StepControl(ds0=min(ds, span / 10), ds_min=1e-7, ds_max=min(ds_max, span / 5), max_relative_step=None,
-                           max_steps=max(1, n_pts), tol=NEWTON_TOL, max_iter=8, target_iter=4, min_cos_angle=0.5)
+                           max_steps=max(1, n_pts), tol=_tol(flow), max_iter=8, target_iter=4, min_cos_angle=0.5)
         halves[direction] = continue_orbits(prob, orbit, direction=direction, step=step, p_range=(lo, hi),
                                             on_point=on_point)
     branch = join_branches(halves[-1.0], halves[1.0])
+    bifs = [b if not refine else refine_bifurcation(prob, branch, b, tol=_tol(flow))
+            for b in detect_bifurcations(branch)]
     amp, imp = [], []
     for z, p in zip(branch.z0, branch.parameter):
         a, i = amplitude_of(flow, z, p)
         amp.append(a)
         imp.append(i)
-    return BranchResult(branch, np.array(amp), np.array(imp), detect_bifurcations(branch), label)
+    return BranchResult(branch, np.array(amp), np.array(imp), bifs, label)
 
 
 def switch_at_period_doubling(flow: PistonFlow, result: BranchResult, bif: Bifurcation, p_range, *,
@@ -109,7 +120,7 @@ def switch_at_period_doubling(flow: PistonFlow, result: BranchResult, bif: Bifur
     (None if Newton does not converge to an orbit distinct from the period-1 one)."""
     prob2 = problem_for(flow, periods=2 * result.branch.periods)
     z_guess, p = period_doubling_guess(result.branch, bif, amplitude, prob2)
-    orbit2 = solve_orbit(prob2, z_guess, p, tol=NEWTON_TOL)
+    orbit2 = solve_orbit(prob2, z_guess, p, tol=_tol(flow))
     z1 = result.branch.z0[bif.index] / prob2.z_scale
     if not orbit2.converged or np.max(np.abs(orbit2.z0 / prob2.z_scale - z1)) < 1e-4:
         return None
