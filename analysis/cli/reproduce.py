@@ -60,7 +60,7 @@ def register(sub) -> None:
 
 
 STAGES = ["histories", "validation", "sweep", "selection", "stability", "friction", "sensitivity", "speeds",
-          "optimise", "fep", "lubrication"]
+          "optimise", "fep", "lubrication", "orbits"]
 
 
 def _argv_params(args) -> list[str]:
@@ -125,7 +125,17 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
                         *(["--eval-cycles", sweep[sweep.index("--eval-cycles") + 1]] if "--eval-cycles" in sweep else []),
                         "--workers", str(args.workers), "--quiet", "--out", str(out / "lubrication")],
         "fep": ["fep", *par, *(["--cycles", str(args.cycles)] if args.cycles else []), "--out", str(out / "fep")],
+        # the 12.5 % design's periodic orbits at a damped contact (the dry default is chaotic), continued in c_t
+        # through the held-piston c_t,crit, with the basins of its attractors (docs/orbits.md)
+        "orbits": ["orbits", *par, "--design", "12.5:80:0.02", "--set", "contact.zeta=0.1", "--continue", "ct",
+                   "--range", "0.012:0.03", *(QUICK_ORBITS if q else ["--basins", "8"]), "--quiet",
+                   "--out", str(out / "orbits")],
     }
+
+
+#: the orbits stage's reduced settings under --quick
+QUICK_ORBITS = ["--points", "16", "--brute", "6", "--samples", "4", "--transient", "15", "--basins", "4",
+                "--settle", "20"]
 
 
 def _replace_opt(argv: list[str], opt: str, val: str) -> list[str]:

@@ -70,6 +70,7 @@ def orbit_doc(flow, orbit) -> dict:
 
 
 def bifurcation_csv(bifs) -> str:
+    """bifurcations.csv's text from ``(branch label, Bifurcation)`` pairs (:data:`BIFURCATION_COLUMNS`)."""
     lines = [",".join(BIFURCATION_COLUMNS)]
     for label, b in bifs:
         lines.append(f"{b.type},{b.parameter:.10g},{_complex_text(b.multiplier)},{abs(b.multiplier):.8g},{label}")
@@ -77,6 +78,7 @@ def bifurcation_csv(bifs) -> str:
 
 
 def basins_doc(b) -> dict:
+    """basins.json's document of a :class:`~pistones.analysis.orbits.study.Basins` (with the small-basin flag)."""
     from pistones.analysis.orbits.study import SMALL_BASIN, SWING_THRESHOLD
 
     return {"n_starts": int(b.label.size), "attractors": b.attractors,
@@ -84,6 +86,66 @@ def basins_doc(b) -> dict:
             "non_swinging_basin_small": b.non_swinging_basin_small,
             "small_basin_threshold": SMALL_BASIN, "swing_threshold_rad": SWING_THRESHOLD,
             "gamma0": b.gamma0.tolist(), "phase": b.phase.tolist(), "label": b.label.tolist()}
+
+
+#: figure captions of the reproduce report's orbits section, by file stem
+REPORT_CAPTIONS = {
+    "bifurcation": "Brute-force Poincare samples (gamma at crank angle 0, c_t swept up then down) with the continued "
+                   "720-deg orbits (solid stable, dashed unstable) and the detected bifurcations.",
+    "response": "Orbit amplitude max|gamma| along the continued branch against c_t.",
+    "basins": "Which attractor each start (initial swing gamma0, phase) settles on.",
+    "orbit": "One cycle of the design's periodic orbit and its Floquet multipliers on the unit circle.",
+}
+
+
+def report_text(orbits_dir: Path, stability_dir: Path | None = None) -> str:
+    """The reproduce report's text for the orbits stage: the orbit, the first instability on the c_t
+    branch against the held-piston c_t,crit (from the stability stage, if it ran) and the basins."""
+    import csv
+    import json
+
+    d = Path(orbits_dir)
+    try:
+        orbit = json.loads((d / "orbit.json").read_text())
+    except (OSError, ValueError):
+        return ""
+    mu = orbit.get("multipliers") or [{}]
+    parts = [f"Periodic orbit on the 720-deg cycle ({orbit.get('model')}, contact {orbit.get('contact_model')}) at "
+             f"{orbit.get('parameter')} = {orbit.get('value'):g}: residual {orbit.get('residual', float('nan')):.1e}, "
+             f"max|mu| = {mu[0].get('modulus', float('nan')):.3f} ({'stable' if orbit.get('stable') else 'unstable'}; "
+             f"dominant {mu[0].get('dominant_coordinate')})."]
+    try:
+        with open(d / "bifurcations.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError:
+        rows = []
+    p1 = [r for r in rows if r.get("branch") == "period-1"]
+    if p1:
+        first = max(p1, key=lambda r: float(r["parameter"])) if orbit.get("parameter") == "nes.c_t" else p1[0]
+        text = f"First instability on the continued branch: {first['type'].replace('_', ' ')} at {float(first['parameter']):.5g}"
+        crit = None
+        try:
+            with open(Path(stability_dir) / "critical_damping.csv", newline="") as fh:
+                for r in csv.DictReader(fh):
+                    if abs(float(r["epsilon"]) - 12.5) < 1e-9 and abs(float(r["rpm"]) - 3000.0) < 1e-6:
+                        crit = float(r["c_t_critical"])
+        except (OSError, ValueError, KeyError, TypeError):
+            crit = None
+        if crit is not None and orbit.get("parameter") == "nes.c_t":
+            text += (f", against the held-piston c_t,crit = {crit:.5g} (`pistones stability`): the full model's piston is "
+                     "not held, so the pendulum is also forced directly and the symmetry-breaking instability "
+                     "becomes a fold (docs/orbits.md)")
+        parts.append(text + ".")
+    elif rows == [] and (d / "bifurcations.csv").exists():
+        parts.append("No bifurcation on the continued branch.")
+    try:
+        b = json.loads((d / "basins.json").read_text())
+        parts.append(f"Basins: {len(b['attractors'])} attractors from {b['n_starts']} starts; "
+                     f"{100 * b['non_swinging_fraction']:.0f} % reach the non-swinging state"
+                     + (" (small basin: flagged)." if b["non_swinging_basin_small"] else "."))
+    except (OSError, ValueError, KeyError):
+        pass
+    return " ".join(parts)
 
 
 def write_all(out: Path, flow, orbit, branches, bifs, brute, basins, *, command: str, plots: bool = True) -> list[str]:

@@ -81,10 +81,12 @@ class PistonFlow:
 
     @property
     def state_names(self) -> tuple[str, ...]:
+        """Names of the section state's coordinates."""
         return STATE_NAMES[self.nes]
 
     @property
     def n(self) -> int:
+        """Number of states (4 or 6)."""
         return len(self.state_names)
 
     @property
@@ -102,6 +104,7 @@ class PistonFlow:
         return np.array([c, c, c * w, c * w])
 
     def p_scale(self) -> float:
+        """Scale of the continuation parameter in the shooting unknowns."""
         return PARAMETER_SCALE[self.parameter]
 
     # -- the integration setup of one parameter value ------------------------------------

@@ -704,6 +704,11 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
 
     _stage_section(rep, out, record, "fep", "Frequency-energy plot and wavelet cloud (Fig 20)")
 
+    from pistones.analysis.orbits.output import REPORT_CAPTIONS as _orbits_captions, report_text as _orbits_text
+    _stage_section(rep, out, record, "orbits", "Periodic orbits, bifurcations and basins (beyond the paper)",
+                   _orbits_text(out / "orbits", out / "stability"), key=("bifurcation", "basins"),
+                   captions=_orbits_captions)
+
     s = rep.section("run", "Run record")
     s.add(Markdown(f"{len(record) - len(failed)} of {len(record)} stages ran without error"
                    + (f"; failed: {', '.join(failed)}" if failed else "") + f"; {total:.0f} s in all."),
