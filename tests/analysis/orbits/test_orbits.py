@@ -136,3 +136,7 @@ def test_cli_writes_outputs(tmp_path):
     assert orbit["converged"] and orbit["residual"] < 1e-8 and len(orbit["multipliers"]) == 6
     for name in ("orbit.png", "bifurcation.png", "response.png", "basins.png"):
         assert (out / name).stat().st_size > 0
+    from pistones.analysis.orbits.output import report_text
+
+    text = report_text(out)
+    assert "max|mu|" in text and "Basins:" in text
