@@ -114,18 +114,23 @@ def continue_parameter(flow: PistonFlow, orbit: Orbit, p_range: tuple[float, flo
 
 
 def switch_at_period_doubling(flow: PistonFlow, result: BranchResult, bif: Bifurcation, p_range, *,
-                              amplitude: float = 0.05, max_points: int = 30,
+                              amplitudes=(0.05, 0.15, 0.3), max_points: int = 30,
                               on_point=None) -> BranchResult | None:
-    """Start and continue the period-2 branch born at a period doubling ``bif`` of ``result``
-    (None if Newton does not converge to an orbit distinct from the period-1 one)."""
+    """Start and continue the period-2 branch born at a period doubling ``bif`` of ``result``.
+
+    The start is the period-1 orbit after the crossing pushed along the eigenvector of the
+    multiplier near -1 by each of ``amplitudes`` (scaled) in turn, solved on ``F o F``; the
+    first that converges to an orbit distinct from the period-1 one is continued. None if
+    none does."""
     prob2 = problem_for(flow, periods=2 * result.branch.periods)
-    z_guess, p = period_doubling_guess(result.branch, bif, amplitude, prob2)
-    orbit2 = solve_orbit(prob2, z_guess, p, tol=_tol(flow))
     z1 = result.branch.z0[bif.index] / prob2.z_scale
-    if not orbit2.converged or np.max(np.abs(orbit2.z0 / prob2.z_scale - z1)) < 1e-4:
-        return None
-    return continue_parameter(flow, orbit2, p_range, max_points=max_points, periods=prob2.periods,
-                              on_point=on_point, label=f"period-{prob2.periods}")
+    for amp in amplitudes:
+        z_guess, p = period_doubling_guess(result.branch, bif, amp, prob2)
+        orbit2 = solve_orbit(prob2, z_guess, p, tol=_tol(flow))
+        if orbit2.converged and np.max(np.abs(orbit2.z0 / prob2.z_scale - z1)) > 1e-4:
+            return continue_parameter(flow, orbit2, p_range, max_points=max_points, periods=prob2.periods,
+                                      on_point=on_point, label=f"period-{prob2.periods}")
+    return None
 
 
 def brute_force(flow: PistonFlow, values, *, transient: int = 30, samples: int = 10, z0=None,

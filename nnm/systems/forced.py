@@ -6,8 +6,10 @@ Each offers the one-period flow with its exact variational equations (``flow_jac
 - :class:`ForcedDuffing`: ``x'' + c x' + k x + alpha x^3 = F cos(omega t)``, parameter ``omega``
   (period ``2 pi / omega``); its first-order harmonic balance :meth:`ForcedDuffing.hb_omega` and
   fold points :meth:`ForcedDuffing.hb_folds`.
-- :class:`DampedMathieu`: ``x'' + c x' + (delta + eps cos t) x = 0``, parameter ``delta``
-  (period ``2 pi``).
+- :class:`DampedMathieu`: ``x'' + c x' + (delta + eps cos t) x + alpha x^3 = 0``, parameter
+  ``delta`` (period ``2 pi``); with ``alpha != 0`` a period-2 (4 pi) orbit bifurcates from the
+  trivial one at each transition curve of the first tongue, and ``F(z) = -z`` on it (the
+  equation is odd in ``x``).
 """
 from __future__ import annotations
 
@@ -118,11 +120,12 @@ class ForcedDuffing:
 
 @dataclass(frozen=True)
 class DampedMathieu:
-    """``x'' + c x' + (delta + eps cos t) x = 0``; the flow is over one period ``2 pi``, parameter ``delta``."""
+    """``x'' + c x' + (delta + eps cos t) x + alpha x^3 = 0``; the flow is over one period ``2 pi``, parameter ``delta``."""
 
     c: float = 0.02
     eps: float = 0.2
     rtol: float = 1e-12
+    alpha: float = 0.0
 
     def flow(self, z0, delta: float) -> np.ndarray:
         """State after ``2 pi`` from ``z0`` at ``delta``."""
@@ -132,8 +135,9 @@ class DampedMathieu:
         """``(z(2 pi), monodromy, dz/ddelta)``."""
         def rj(t, z):
             k = delta + self.eps * math.cos(t)
-            return (np.array([z[1], -self.c * z[1] - k * z[0]]), np.array([[0.0, 1.0], [-k, -self.c]]),
-                    np.array([0.0, -z[0]]))
+            x = z[0]
+            return (np.array([z[1], -self.c * z[1] - k * x - self.alpha * x ** 3]),
+                    np.array([[0.0, 1.0], [-k - 3.0 * self.alpha * x * x, -self.c]]), np.array([0.0, -x]))
 
         return _flow_jac(rj, np.asarray(z0, float), 2.0 * math.pi, self.rtol)
 

@@ -15,8 +15,8 @@ import pytest
 from scipy.optimize import brentq
 
 from pistones.nnm.continuation import StepControl
-from pistones.nnm.forced import (ForcedOrbitProblem, continue_orbits, detect_bifurcations, join_branches, refine_bifurcation,
-                                 relative_residual, solve_orbit)
+from pistones.nnm.forced import (ForcedOrbitProblem, continue_orbits, detect_bifurcations, join_branches,
+                                 period_doubling_guess, refine_bifurcation, relative_residual, solve_orbit)
 from pistones.nnm.systems.forced import DampedMathieu, ForcedDuffing
 
 DUFFING = ForcedDuffing(c=0.05, k=1.0, alpha=0.05, force=0.1, rtol=1e-10)
@@ -140,3 +140,24 @@ def test_chord_corrector_follows_the_same_curve():
         ref = solve_orbit(prob, z, p)
         np.testing.assert_allclose(z, ref.z0, atol=1e-9)
     assert a.parameter.size == b.parameter.size
+
+
+def test_branch_switching_at_period_doubling_finds_the_period_two_orbit():
+    """Mathieu-Duffing ``x'' + 0.02 x' + (delta + 0.2 cos t) x + x^3 = 0``: past the first tongue's
+    lower transition curve the trivial orbit is unstable and a period-2 (4 pi) orbit is born.
+    From the orbit pushed along the -1 eigenvector, Newton on F o F converges to it: nontrivial,
+    stable, and ``F(z) = -z`` to 1e-9 (the equation is odd in x, so the two halves mirror)."""
+    m = DampedMathieu(c=0.02, eps=0.2, rtol=1e-10, alpha=1.0)
+    prob = ForcedOrbitProblem(m.flow, [1.0, 1.0], 1.0, flow_jac=m.flow_jac)
+    step = StepControl(ds0=0.02, ds_max=0.02, max_relative_step=None, max_steps=10, tol=1e-10)
+    branch = continue_orbits(prob, solve_orbit(prob, [0.0, 0.0], 0.08), direction=1.0, step=step,
+                             p_range=(0.08, 0.2), chord=False)
+    pd = next(b for b in detect_bifurcations(branch) if b.type == "period_doubling")
+    assert not branch.stable[pd.index]
+    prob2 = ForcedOrbitProblem(m.flow, [1.0, 1.0], 1.0, flow_jac=m.flow_jac, periods=2)
+    z, p = period_doubling_guess(branch, pd, 0.3, prob2)
+    orbit2 = solve_orbit(prob2, z, p)
+    assert orbit2.converged and orbit2.residual < 1e-10
+    assert np.max(np.abs(orbit2.z0)) > 0.1
+    np.testing.assert_allclose(m.flow(orbit2.z0, p), -orbit2.z0, atol=1e-9)
+    assert orbit2.stable
