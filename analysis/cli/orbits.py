@@ -116,6 +116,17 @@ def run(args) -> int:
     p_range = _parse_range(args.p_range, flow.p0, args.cont) if args.cont else None
     out = prepare_out_dir(args.out)
 
+    from pistones.analysis.interrupt import deferred_interrupts
+
+    # the compiled integrator cannot be interrupted inside a cycle: the first Ctrl-C stops at the
+    # end of the current engine cycle (a second one at once)
+    with deferred_interrupts("stopping after the current engine cycle"):
+        return _run(args, flow, p_range, out, key, nes, params)
+
+
+def _run(args, flow, p_range, out, key, nes, params) -> int:
+    import numpy as np
+
     from pistones.analysis.orbits import output, study
 
     quiet = args.quiet

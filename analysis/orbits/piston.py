@@ -144,6 +144,10 @@ class PistonFlow:
                                 ode.Options(rtol=self.rtol, atol=atol, h_first=1e-3 * max_step, max_step=max_step,
                                             max_steps=MAX_STEPS_PER_CYCLE, eval_mask=ev, store_mask=ev | st))
         hist, cyc, y_end, stats = out
+        # a Ctrl-C deferred during the compiled call (analysis.interrupt) stops here, between cycles
+        from pistones.analysis.interrupt import raise_if_interrupted
+
+        raise_if_interrupted()
         if int(stats[0]) != 0:
             raise FloatingPointError(f"the cycle's integration failed (status {int(stats[0])}) at "
                                      f"{self.parameter} = {p:g}")
