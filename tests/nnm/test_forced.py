@@ -161,3 +161,34 @@ def test_branch_switching_at_period_doubling_finds_the_period_two_orbit():
     assert np.max(np.abs(orbit2.z0)) > 0.1
     np.testing.assert_allclose(m.flow(orbit2.z0, p), -orbit2.z0, atol=1e-9)
     assert orbit2.stable
+
+
+def _synthetic_branch(mus, tangent_p=None):
+    from pistones.nnm.forced import ForcedBranch
+
+    mus = np.array(mus, complex)
+    m = mus.shape[0]
+    p = np.linspace(0.0, 1.0, m)
+    return ForcedBranch(parameter=p, z0=np.zeros((m, mus.shape[1])), multipliers=mus,
+                        dominant=np.zeros(mus.shape, int), stable=np.max(np.abs(mus), axis=1) < 1,
+                        tangent_p=np.ones(m) if tangent_p is None else np.asarray(tangent_p, float), periods=1,
+                        continuation=None)
+
+
+@pytest.mark.parametrize("mus, kind, where", [
+    ([[0.5j, -0.5j], [0.9 * np.exp(1j), 0.9 * np.exp(-1j)], [1.1 * np.exp(1j), 1.1 * np.exp(-1j)]], "neimark_sacker", 0.75),
+    ([[-0.8, 0.1], [-0.9, 0.1], [-1.1, 0.1]], "period_doubling", 0.75),
+    ([[0.8, 0.1], [0.9, 0.1], [1.1, 0.1]], "branch_point", 0.75),
+])
+def test_detect_bifurcation_types(mus, kind, where):
+    """Each kind of crossing is named and located by linear interpolation of |mu| to 1."""
+    bifs = detect_bifurcations(_synthetic_branch(mus))
+    assert [b.type for b in bifs] == [kind]
+    assert bifs[0].parameter == pytest.approx(where, abs=1e-9) and abs(abs(bifs[0].multiplier) - 1) < 1e-9
+
+
+def test_fold_is_reported_once_not_as_branch_point():
+    """A turn of the parameter with a real multiplier through +1 is one fold, located where the tangent vanishes."""
+    bifs = detect_bifurcations(_synthetic_branch([[0.9, 0.1], [1.1, 0.1]], tangent_p=[1.0, -3.0]))
+    assert [b.type for b in bifs] == ["fold"]
+    assert bifs[0].parameter == pytest.approx(0.25)
