@@ -137,7 +137,13 @@ def _run(args, flow, p_range, out, key, nes, params) -> int:
     orbit = study.find_orbit(flow)
     branches, bifs = [], []
     brute = None
-    if args.cont:
+    no_orbit = not orbit.converged
+    if no_orbit:
+        print(f"no periodic orbit found at {key} = {flow.p0:g}: Newton did not converge (residual "
+              f"{orbit.residual:.1e}); the response is not periodic -- the dry default contact is chaotic, "
+              f"try --set contact.model=reynolds or --set contact.zeta=0.1" +
+              ("; continuation skipped" if args.cont else ""), flush=True)
+    if args.cont and not no_orbit:
         bar = _progress(args.points, f"continuation in {key}", quiet)
         try:
             res = study.continue_parameter(flow, orbit, p_range, max_points=args.points,
@@ -174,6 +180,9 @@ def _run(args, flow, p_range, out, key, nes, params) -> int:
     written = output.write_all(out, flow, orbit, branches, bifs, brute, basins, command=_command_line(args),
                                plots=not args.no_plots)
     mu = np.abs(orbit.multipliers)
+    if no_orbit:
+        print(f"wrote {out}/" + ", ".join(written))
+        return 1 if args.cont else 0
     print(f"orbit: residual {orbit.residual:.1e}, max|mu| = {mu[0]:.4f} ({'stable' if orbit.stable else 'UNSTABLE'}), "
           f"dominant {study.dominant_names(flow, orbit)[0]}")
     for label, b in bifs:
