@@ -33,9 +33,8 @@ def register(sub) -> None:
                    help="parameter values of the brute-force Poincare diagram (0: none)")
     p.add_argument("--samples", type=int, default=8, metavar="N", help="Poincare samples (last N cycles) per value")
     p.add_argument("--transient", type=int, default=30, metavar="N", help="cycles before the Poincare samples")
-    p.add_argument("--basins", type=int, metavar="N", help="basins from an N x N grid of starts in the pendulum's phase "
-                   "plane (angle gamma0 and rate over half the crank speed, each over +-pi: every swing up to pi, "
-                   "every phase); 3-DOF only")
+    p.add_argument("--basins", type=int, metavar="N", help="basins from an N x N grid of starts: N swing amplitudes gamma0 "
+                   "up to pi and N phases over 2 pi; 3-DOF only")
     p.add_argument("--settle", type=int, default=40, help="cycles each basin start runs before it is classified")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress")

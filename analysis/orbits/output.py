@@ -85,8 +85,7 @@ def basins_doc(b) -> dict:
             "non_swinging_fraction": b.non_swinging_fraction,
             "non_swinging_basin_small": b.non_swinging_basin_small,
             "small_basin_threshold": SMALL_BASIN, "swing_threshold_rad": SWING_THRESHOLD,
-            "gamma0": b.gamma0.tolist(), "rate0_over_half_crank_speed": b.rate0.tolist(),
-            "label": b.label.tolist()}
+            "gamma0": b.gamma0.tolist(), "phase": b.phase.tolist(), "label": b.label.tolist()}
 
 
 #: figure captions of the reproduce report's orbits section, by file stem
@@ -94,7 +93,7 @@ REPORT_CAPTIONS = {
     "bifurcation": "Brute-force Poincare samples (gamma at crank angle 0, c_t swept up then down) with the continued "
                    "720-deg orbits (solid stable, dashed unstable) and the detected bifurcations.",
     "response": "Orbit amplitude max|gamma| along the continued branch against c_t.",
-    "basins": "Which attractor each start (initial pendulum angle and rate) settles on.",
+    "basins": "Which attractor each start (initial swing amplitude and phase) settles on.",
     "orbit": "One cycle of the design's periodic orbit and its Floquet multipliers on the unit circle.",
 }
 

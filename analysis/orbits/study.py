@@ -157,9 +157,9 @@ def brute_force(flow: PistonFlow, values, *, transient: int = 30, samples: int =
 class Basins:
     """Attractors reached from a grid of starts and the fraction of starts reaching each."""
 
-    gamma0: np.ndarray              # (n,) initial angle (rad)
-    rate0: np.ndarray               # (n,) initial rate over omega/2 (rad)
-    label: np.ndarray               # (n_rate, n_gamma) int, index into attractors
+    gamma0: np.ndarray              # (n,) initial swing amplitude (rad), pi/n .. pi
+    phase: np.ndarray               # (n,) initial phase of the swing (rad), 0 .. 2 pi (excl.)
+    label: np.ndarray               # (n_phase, n_gamma) int, index into attractors
     attractors: list[dict]          # {"name", "amplitude", "period", "fraction"}
     non_swinging_fraction: float
 
@@ -189,10 +189,12 @@ def _classify(flow: PistonFlow, z, p, settle: int) -> tuple[float, int]:
 
 def basins(flow: PistonFlow, n: int, *, p: float | None = None, settle: int = 40,
            on_start: Callable[[int], None] | None = None) -> Basins:
-    """Attractors from an ``n x n`` grid of starts in the pendulum's phase plane: ``gamma(0) = g``
-    and ``gamma'(0) = (omega/2) r`` with ``g, r`` over [-pi, pi] each -- a swing at half the crank
-    speed (the pendulum's parametric resonance) of amplitude ``hypot(g, r)`` and phase
-    ``atan2(-r, g)``, so every swing up to pi and every phase is started once -- skirt at rest.
+    """Attractors from an ``n x n`` grid of starts: swing amplitudes ``gamma0`` in ``pi/n .. pi``
+    (n values) and phases ``phi`` over ``[0, 2 pi)`` (n values): ``gamma(0) = gamma0 cos(phi)``,
+    ``gamma'(0) = -gamma0 (omega/2) sin(phi)`` -- a swing at half the crank speed (the pendulum's
+    parametric resonance) -- skirt at rest. Each start is a distinct state (a negative
+    amplitude would repeat a start half a period on); the fractions weigh the starts
+    uniformly in amplitude and phase.
 
     After ``settle`` cycles each run is classified by its swing max|gamma| (non-swinging
     below :data:`SWING_THRESHOLD`) and its period at the section; runs whose amplitudes
@@ -201,17 +203,17 @@ def basins(flow: PistonFlow, n: int, *, p: float | None = None, settle: int = 40
     if not flow.nes:
         raise ValueError("basins need the 3-DOF model")
     p = flow.p0 if p is None else float(p)
-    g0 = np.linspace(-math.pi, math.pi, n)
-    r0 = np.linspace(-math.pi, math.pi, n)
+    g0 = np.linspace(math.pi / n, math.pi, n)
+    ph = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
     w = flow.params.engine.omega / 2.0
     amps = np.empty((n, n))
     pers = np.empty((n, n), int)
     k = 0
-    for i, r in enumerate(r0):
+    for i, phi in enumerate(ph):
         for j, g in enumerate(g0):
             z = np.zeros(flow.n)
-            z[2] = g
-            z[5] = r * w
+            z[2] = g * math.cos(phi)
+            z[5] = -g * w * math.sin(phi)
             amps[i, j], pers[i, j] = _classify(flow, z, p, settle)
             k += 1
             if on_start is not None:
@@ -240,7 +242,7 @@ def basins(flow: PistonFlow, n: int, *, p: float | None = None, settle: int = 40
         att["name"] = f"{kind}, {att['amplitude']:.3g} rad, " + (f"period {att['period']}" if att["period"]
                                                                     else "not periodic")
     nonsw = sum(a["fraction"] for a in attractors if not a["swinging"])
-    return Basins(g0, r0, label, attractors, float(nonsw))
+    return Basins(g0, ph, label, attractors, float(nonsw))
 
 
 __all__ = ["FD_STEP", "NEWTON_TOL", "SWING_THRESHOLD", "SMALL_BASIN", "problem_for", "find_orbit", "dominant_names",

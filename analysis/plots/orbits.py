@@ -95,7 +95,7 @@ def response_figure(flow, branches):
 
 
 def basins_figure(b):
-    """Which attractor each start (initial angle gamma0, initial rate over half the crank speed) settles on."""
+    """Which attractor each start (initial swing amplitude gamma0, phase) settles on."""
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
 
@@ -103,13 +103,13 @@ def basins_figure(b):
     n = len(b.attractors)
     cmap = ListedColormap([f"C{i % 10}" for i in range(max(n, 1))])
     dg = b.gamma0[1] - b.gamma0[0] if b.gamma0.size > 1 else 1.0
-    dp = b.rate0[1] - b.rate0[0] if b.rate0.size > 1 else 1.0
+    dp = b.phase[1] - b.phase[0] if b.phase.size > 1 else 1.0
     ax.imshow(b.label, origin="lower", aspect="auto", cmap=cmap, vmin=-0.5, vmax=n - 0.5, interpolation="nearest",
-              extent=[b.gamma0[0] - dg / 2, b.gamma0[-1] + dg / 2, b.rate0[0] - dp / 2, b.rate0[-1] + dp / 2])
+              extent=[b.gamma0[0] - dg / 2, b.gamma0[-1] + dg / 2, b.phase[0] - dp / 2, b.phase[-1] + dp / 2])
     for i, a in enumerate(b.attractors):
         ax.plot([], [], "s", color=f"C{i % 10}", label=f"{a['name']}: {100 * a['fraction']:.0f} %")
-    ax.set_xlabel("initial angle gamma0 (rad)")
-    ax.set_ylabel("initial rate gamma'0 / (omega/2) (rad)")
+    ax.set_xlabel("initial swing amplitude gamma0 (rad)")
+    ax.set_ylabel("initial phase (rad)")
     ax.legend(fontsize=8, loc="upper right")
     ax.set_title("basins of attraction" + (" (non-swinging basin SMALL)" if b.non_swinging_basin_small else ""))
     fig.tight_layout()
