@@ -284,12 +284,16 @@ def continue_orbits(problem: ForcedOrbitProblem, orbit: Orbit, *, direction: flo
     d = np.zeros(problem.n + 1)
     d[-1] = np.sign(direction) or 1.0
     count = [1]
+    last = [None]
 
     def stop(x):
-        count[0] += 1
+        # continue_branch asks again after a rejected step, with the same point: count it once
         p = float(x[-1]) * problem.p_scale
-        if on_point is not None:
-            on_point(p, count[0])
+        if last[0] is not x:
+            last[0] = x
+            count[0] += 1
+            if on_point is not None:
+                on_point(p, count[0])
         return p_range is not None and not (min(p_range) <= p <= max(p_range))
 
     jac0 = problem(x0)[1]
