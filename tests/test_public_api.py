@@ -20,7 +20,7 @@ PACKAGES = [
     "pistones.analysis", "pistones.analysis.backends", "pistones.analysis.backends.ode",
     "pistones.analysis.backends.exudyn", "pistones.analysis.metrics", "pistones.analysis.study",
     "pistones.analysis.friction", "pistones.analysis.spectral", "pistones.analysis.plots",
-    "pistones.analysis.validation", "pistones.analysis.report", "pistones.analysis.stability",
+    "pistones.analysis.validation", "pistones.analysis.report", "pistones.analysis.stability", "pistones.analysis.orbits",
     "pistones.analysis.cli",
     "pistones.nnm", "pistones.nnm.systems",
 ]

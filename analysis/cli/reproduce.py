@@ -134,7 +134,7 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
 
 
 #: the orbits stage's reduced settings under --quick
-QUICK_ORBITS = ["--points", "16", "--brute", "6", "--samples", "4", "--transient", "15", "--basins", "4",
+QUICK_ORBITS = ["--points", "12", "--brute", "4", "--samples", "4", "--transient", "15", "--basins", "3",
                 "--settle", "20"]
 
 
