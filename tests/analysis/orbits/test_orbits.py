@@ -140,3 +140,36 @@ def test_cli_writes_outputs(tmp_path):
 
     text = report_text(out)
     assert "max|mu|" in text and "Basins:" in text
+
+
+@pytest.fixture
+def terminal_sigint():
+    """Python's own Ctrl-C, as in a terminal (a test run started as a background job ignores SIGINT)."""
+    import signal
+
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_cli_ctrl_c_stops_after_the_current_cycle(tmp_path, monkeypatch, capfd, terminal_sigint):
+    """A Ctrl-C during the work stops at the end of the engine cycle being integrated: exit 130, nothing written."""
+    import signal
+
+    from pistones.analysis.orbits import piston
+
+    calls = []
+    original = piston.PistonFlow._integrate
+
+    def integrate(self, *a, **kw):
+        calls.append(1)
+        if len(calls) == 3:
+            signal.raise_signal(signal.SIGINT)      # the user's Ctrl-C, while a cycle is integrated
+        return original(self, *a, **kw)
+
+    monkeypatch.setattr(piston.PistonFlow, "_integrate", integrate)
+    out = tmp_path / "o"
+    rc = main(["orbits", "--design", "12.5:80:0.03", "--set", "contact.zeta=0.1", "--quiet", "--out", str(out)])
+    assert rc == 130 and len(calls) == 3            # the third cycle finished, no fourth began
+    assert "stopping after the current engine cycle" in capfd.readouterr().err
+    assert not out.exists()
