@@ -23,8 +23,8 @@ from pistones.nnm.forced import (Bifurcation, ForcedBranch, ForcedOrbitProblem, 
 from pistones.analysis.orbits.piston import PistonFlow
 
 #: forward finite-difference step of the monodromy (scaled units), well above the noise of the
-#: numerical map: dry (rtol 1e-11) a few 1e-10, wet (rtol 1e-8) 1e-7..1e-6 -- the film's
-#: discrete cavitation set makes the wet map jump a little when the state moves (docs/orbits.md)
+#: numerical map: measured ~2e-9 dry (rtol 1e-11), ~3e-7 wet (rtol 1e-8) -- the film's discrete
+#: cavitation set makes the wet map jump a little when the state moves (docs/orbits.md)
 FD_STEP = {"hertz": 1e-6, "reynolds": 1e-4}
 #: corrector tolerance on the last correction (scaled, relative), above that noise: the dry
 #: residual ends below 1e-8 relative, the wet one near 1e-6
