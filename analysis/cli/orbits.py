@@ -3,7 +3,6 @@ Floquet multipliers, continuation in c_t or rpm, bifurcation diagrams, basins; d
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 from pistones.analysis.cli.common import add_param_args
 
@@ -70,11 +69,24 @@ def _parse_range(text: str, value: float, name: str):
     return lo, hi
 
 
-def _command_line(args) -> str:
+def _command_line(args, sets) -> str:
+    """The command that reproduces this run (as given, with the defaults spelled out)."""
     import shlex
-    import sys
 
-    return " ".join(shlex.quote(a) for a in ["pistones", *sys.argv[1:]])
+    parts = ["pistones", "orbits", "--design", args.design, "--dof", str(args.dof)]
+    if args.rpm is not None:
+        parts += ["--rpm", repr(args.rpm)]
+    if args.params:
+        parts += ["--params", args.params]
+    for item in sets:
+        parts += ["--set", item]
+    if args.cont:
+        parts += ["--continue", args.cont, "--range", args.p_range, "--points", str(args.points),
+                  "--brute", str(args.brute), "--samples", str(args.samples), "--transient", str(args.transient)]
+    if args.basins:
+        parts += ["--basins", str(args.basins), "--settle", str(args.settle)]
+    parts += ["--out", str(args.out)]
+    return " ".join(shlex.quote(x) for x in parts)
 
 
 def _progress(total: int, desc: str, quiet: bool):
@@ -95,7 +107,8 @@ def run(args) -> int:
     over = {"nes.mass_ratio": eps, "nes.k_t": kt, "nes.c_t": ct}
     if args.rpm is not None:
         over["engine.rpm"] = args.rpm
-    args.set = [*(args.set or []), *(f"{k}={v}" for k, v in over.items())]
+    args.given_sets = list(args.set or [])
+    args.set = [*args.given_sets, *(f"{k}={v}" for k, v in over.items())]
     params = params_from_args(args, statistics=False)
     nes = args.dof == 3
     if args.cont is None and args.p_range is not None:
@@ -176,7 +189,8 @@ def _run(args, flow, p_range, out, key, nes, params) -> int:
         finally:
             bar.close()
 
-    written = output.write_all(out, flow, orbit, branches, bifs, brute, basins, command=_command_line(args),
+    written = output.write_all(out, flow, orbit, branches, bifs, brute, basins,
+                               command=_command_line(args, args.given_sets),
                                plots=not args.no_plots)
     mu = np.abs(orbit.multipliers)
     if no_orbit:

@@ -13,7 +13,7 @@ from pistones.analysis._lazy import lazy_exports
 
 #: public name -> module that defines it (relative to this package)
 _LAZY = {
-    **dict.fromkeys(["PARAMETERS", "PistonFlow", "parameter_key", "swing_start"], ".piston"),
+    **dict.fromkeys(["PARAMETERS", "PistonFlow", "parameter_key"], ".piston"),
     **dict.fromkeys(["BranchResult", "Basins", "basins", "brute_force", "continue_parameter", "find_orbit",
                      "small_basin", "switch_at_period_doubling", "SMALL_BASIN", "SWING_THRESHOLD"], ".study"),
     **dict.fromkeys(["BIFURCATION_COLUMNS", "write_all", "report_text"], ".output"),

@@ -1,7 +1,6 @@
 """Files of ``pistones orbits``: orbits.nc, orbit.json, bifurcations.csv, basins.json and the figures."""
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -190,5 +189,4 @@ def write_all(out: Path, flow, orbit, branches, bifs, brute, basins, *, command:
         if basins is not None:
             save_figure(out / "basins.png", plots_mod.basins_figure(basins))
             written.append("basins.png")
-    _ = math
     return written

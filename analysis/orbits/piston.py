@@ -197,20 +197,4 @@ class PistonFlow:
         return z
 
 
-def swing_start(flow: PistonFlow, gamma0: float, gamma_rate0: float = 0.0, base=None) -> np.ndarray:
-    """A 3-DOF section state with the pendulum at ``gamma0`` (rad), rate ``gamma_rate0`` (rad/s), the skirt at ``base``."""
-    z = np.zeros(flow.n) if base is None else np.array(base, float)
-    z[2] = gamma0
-    z[5] = gamma_rate0
-    return z
-
-
-def contact_frequency_ratio(params: Params) -> float:
-    """Linearised Hertz contact frequency over the crank speed (-), for the docs' discussion."""
-    from pistones.analysis.backends.ode.integrator import contact_frequency
-
-    return contact_frequency(params) / params.engine.omega
-
-
-__all__ = ["PARAMETERS", "PARAMETER_SCALE", "RTOL", "STATE_NAMES", "PistonFlow", "parameter_key", "swing_start",
-           "contact_frequency_ratio"]
+__all__ = ["PARAMETERS", "PARAMETER_SCALE", "RTOL", "STATE_NAMES", "PistonFlow", "parameter_key"]
