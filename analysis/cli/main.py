@@ -31,6 +31,7 @@ COMMANDS = [
     "nnm", "fep",
     "stability",
     "lubrication",
+    "orbits",
 ]
 
 
