@@ -140,7 +140,7 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
         # the 12.5 % design's periodic orbits at a damped contact (the dry default is chaotic), continued in c_t
         # through the held-piston c_t,crit, with the basins of its attractors (docs/orbits.md)
         "orbits": ["orbits", *par, "--design", "12.5:80:0.02", "--set", "contact.zeta=0.1", "--continue", "ct",
-                   "--range", "0.012:0.03", *(QUICK_ORBITS if q else ["--basins", "8"]), "--quiet",
+                   "--range", "0.012:0.03", *(QUICK_ORBITS if q else ["--basins", "8"]), *quiet,
                    "--out", str(out / "orbits")],
     }
 
