@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import tempfile
 import time
@@ -123,6 +124,12 @@ def main(build, settings: dict, description: str | None = None, argv=None) -> in
     except (ParameterError, OSError) as exc:
         print(f"{Path(sys.argv[0]).name}: {exc}", file=sys.stderr)
         return 2
+    if args.view and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                               or os.environ.get("WAYLAND_DISPLAY")):
+        # Exudyn's renderer aborts the process without a display: say so before any work
+        print(f"{Path(sys.argv[0]).name}: --view needs a display (DISPLAY is not set): run without --view, "
+              f"or under a virtual one (xvfb-run python {Path(sys.argv[0]).name} --view)", file=sys.stderr)
+        return 1
     table = wiebe_pressure(params.engine, params.gas)
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
@@ -144,7 +151,10 @@ def main(build, settings: dict, description: str | None = None, argv=None) -> in
     print(f"{Path(sys.argv[0]).name}: {dof}-DOF model ({kind}), {params.engine.rpm:g} rpm, 0-{s['end_deg']:g} deg; "
           f"solver: {shown}")
     if args.view == "renderer":
-        exu.StartRenderer()
+        if not sc.renderer.Start():
+            print(f"{Path(sys.argv[0]).name}: --view renderer: Exudyn's renderer could not start (no display or "
+                  f"OpenGL); running without it", file=sys.stderr)
+            args.view = None
     t0 = time.perf_counter()
     try:
         ok = bool(mbs.SolveDynamic(ss, solverType=solver))
@@ -153,7 +163,9 @@ def main(build, settings: dict, description: str | None = None, argv=None) -> in
         print(f"{Path(sys.argv[0]).name}: solver failed: {exc}", file=sys.stderr)
     wall = time.perf_counter() - t0
     if args.view == "renderer":
-        exu.StopRenderer()
+        print(f"{Path(sys.argv[0]).name}: the renderer shows the final state: close its window (or press Q) to finish")
+        sc.renderer.DoIdleTasks(waitSeconds=-1)     # until the user closes the window
+        sc.renderer.Stop()
     data = mbs.GetSensorStoredData(sensor)
     if minimal:
         # the minimal coordinates are (e_p, L_s beta, L_t gamma), m

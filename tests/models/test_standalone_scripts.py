@@ -47,3 +47,16 @@ def test_settings_are_overridable_and_bad_input_exits_2():
     assert bad.returncode == 2 and "piston.nope" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
     helptext = " ".join(_run("piston_nes_minimal.py", "--help").stdout.split())
     assert "--view" in helptext and "--rtol" in helptext and "default: 1e-08" in helptext
+
+
+@pytest.mark.parametrize("view", [[], ["renderer"]])
+def test_view_without_a_display_says_so_before_any_work(view):
+    """Exudyn's renderer aborts the process (SIGABRT) without a display: the script refuses first."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    r = subprocess.run([sys.executable, str(MODELS / "piston_nes.py"), "--end-deg", "5", "--view", *view],
+                       capture_output=True, text=True, timeout=600, env=env)
+    assert r.returncode == 1, (r.returncode, r.stderr)
+    assert r.stdout == ""                                         # nothing solved, nothing printed
+    assert r.stderr.count("\n") == 1 and "--view needs a display" in r.stderr and "xvfb-run" in r.stderr
