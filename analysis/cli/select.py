@@ -47,6 +47,10 @@ def register(sub) -> None:
     c.add_argument("--no-spring-check", action="store_true",
                    help="skip the reruns of each optimum with k_t = 0 (and c_t = 0 where stable) that ask whether the "
                         "cubic spring does the work (docs/design_study.md)")
+    c.add_argument("--basins", type=int, default=0, metavar="N",
+                   help="for each optimum, the attractors of N x N starts (initial swing amplitude x phase, "
+                        "40 cycles each) and a flag where fewer than half settle non-swinging (docs/orbits.md; "
+                        "about N^2 x 40 cycles per optimum; default 0: off)")
     c.add_argument("--min-effect", type=float, default=5.0, metavar="PCT",
                    help="smallest change of a mean improvement (percentage points) that counts in the spring check")
     c.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -69,6 +73,8 @@ def run(args) -> int:
         raise UsageError(f"--eval-cycles {args.eval_cycles}: need at least 2")
     if not 0.0 <= args.threshold <= 1.0:
         raise UsageError(f"--threshold {args.threshold!r}: must lie in [0, 1]")
+    if not 0 <= args.basins <= 20:
+        raise UsageError(f"--basins {args.basins!r}: must lie in 0..20 (0: off; N x N starts per optimum)")
     if not 0.0 < args.confidence < 1.0:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
     if not args.tie_tol >= 0 or args.tie_tol == float("inf"):     # refuses nan and inf too
@@ -111,6 +117,8 @@ def run(args) -> int:
               restrictions=restrictions)
     if designs and not args.no_spring_check:
         report.details["spring_check"] = _spring_check(args, ds, params, designs, pressure)
+    if designs and args.basins:
+        report.details["basins"] = _basins(args, params, designs)
     out = Path(args.out or args.results)
     out.mkdir(parents=True, exist_ok=True)
     text = format_tables(report)
@@ -131,6 +139,24 @@ def run(args) -> int:
     print(text, end="")
     print(f"wrote {out}/selection.json, table1.csv, table2.csv, tables.md" + ("" if args.no_plots else ", figures/"))
     return 0
+
+
+def _basins(args, params, designs) -> list[dict]:
+    """The attractors of each optimum from ``--basins`` N x N starts; prints the small-basin flags."""
+    from tqdm import tqdm
+
+    from pistones.analysis.orbits.study import design_basins
+
+    n = args.basins
+    with tqdm(total=n * n * len(designs), desc="basins", unit="start", file=sys.stderr,
+              disable=True if args.quiet else None) as bar:
+        rows = design_basins(params, designs, n, on_start=lambda k: bar.update(1))
+    for r in rows:
+        if r["non_swinging_basin_small"]:
+            print(f"select: flag: {r['epsilon']:g} % / {r['k_t']:g} / {r['c_t']:g}: only "
+                  f"{100 * r['non_swinging_fraction']:.0f} % of {r['n_starts']} starts settle non-swinging "
+                  f"(an engine may well find the swinging state)", file=sys.stderr)
+    return rows
 
 
 def _spring_check(args, ds, params, designs, pressure):

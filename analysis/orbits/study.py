@@ -20,6 +20,8 @@ from pistones.nnm.forced import (Bifurcation, ForcedBranch, ForcedOrbitProblem, 
                                  detect_bifurcations, floquet, join_branches, period_doubling_guess, refine_bifurcation,
                                  solve_orbit)
 
+from pistones.models.params import Params
+
 from pistones.analysis.orbits.piston import PistonFlow
 
 #: forward finite-difference step of the monodromy (scaled units), well above the noise of the
@@ -248,3 +250,27 @@ def basins(flow: PistonFlow, n: int, *, p: float | None = None, settle: int = 40
 __all__ = ["FD_STEP", "NEWTON_TOL", "SWING_THRESHOLD", "SMALL_BASIN", "problem_for", "find_orbit", "dominant_names",
            "BranchResult", "amplitude_of", "continue_parameter", "switch_at_period_doubling", "brute_force",
            "Basins", "basins", "small_basin", "floquet"]
+
+
+def design_basins(params: Params, designs, n: int, *, settle: int = 40,
+                  on_start: Callable[[int], None] | None = None) -> list[dict]:
+    """:func:`basins` of each design ``(epsilon, k_t, c_t)`` of ``params``' model, at its own tolerance.
+
+    For ``pistones select --basins N``: whether a selected optimum's non-swinging state has a
+    small basin (:func:`small_basin`). On the dry default the response is chaotic, so the
+    attractors are told apart by their swing (non-swinging below :data:`SWING_THRESHOLD`), not
+    by a period; the integrator runs at ``solver.rtol`` (a classification needs no smooth map).
+    """
+    rows = []
+    for eps, k_t, c_t in designs:
+        p = params.with_values({"nes.mass_ratio": float(eps), "nes.k_t": float(k_t), "nes.c_t": float(c_t)},
+                               source="basins")
+        flow = PistonFlow(p, nes=True, parameter="nes.c_t", rtol=float(p.solver.rtol))
+        b = basins(flow, n, settle=settle, on_start=on_start)
+        rows.append({"epsilon": float(eps), "k_t": float(k_t), "c_t": float(c_t), "n_starts": int(b.label.size),
+                     "settle_cycles": int(settle), "non_swinging_fraction": float(b.non_swinging_fraction),
+                     "non_swinging_basin_small": bool(b.non_swinging_basin_small),
+                     "small_basin_threshold": SMALL_BASIN,
+                     "attractors": [{"name": a["name"], "amplitude": float(a["amplitude"]),
+                                     "fraction": float(a["fraction"])} for a in b.attractors]})
+    return rows

@@ -173,3 +173,28 @@ def test_cli_ctrl_c_stops_after_the_current_cycle(tmp_path, monkeypatch, capfd, 
     assert rc == 130 and len(calls) == 3            # the third cycle finished, no fourth began
     assert "stopping after the current engine cycle" in capfd.readouterr().err
     assert not out.exists()
+
+
+def test_design_basins_flag_the_unstable_design_only():
+    """select --basins: below the held-piston c_t,crit (0.00111 eps = 0.0139 at 12.5 %) no start
+    settles non-swinging (flagged); far above it, with a damper 7x c_t,crit, every start does (not
+    flagged). The dry default contact, at solver.rtol, as select runs it."""
+    from pistones.analysis.orbits.study import SWING_THRESHOLD, design_basins
+
+    p = default_params()
+    rows = design_basins(p, [(12.5, 80.0, 0.002), (12.5, 80.0, 0.1)], 2, settle=12)
+    low, high = rows
+    for r in rows:
+        assert r["n_starts"] == 4
+        fr = sum(a["fraction"] for a in r["attractors"] if a["amplitude"] < SWING_THRESHOLD)
+        assert r["non_swinging_fraction"] == pytest.approx(fr)
+        assert r["non_swinging_basin_small"] == (r["non_swinging_fraction"] < r["small_basin_threshold"])
+    assert low["non_swinging_fraction"] == 0.0 and low["non_swinging_basin_small"]
+    assert high["non_swinging_fraction"] == 1.0 and not high["non_swinging_basin_small"]
+
+
+def test_select_basins_out_of_range_refused(tmp_path, capsys):
+    (tmp_path / "sweep.nc").write_bytes(b"")
+    assert main(["select", "--results", str(tmp_path), "--basins", "21", "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert "--basins 21" in err and err.count("\n") == 1
