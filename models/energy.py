@@ -5,7 +5,10 @@ With ``e_p = (1 - a/L_s) e_t + (a/L_s) e_b`` and ``beta = (e_t - e_b)/L_s``::
     KE = 1/2 m e_p'^2 + m_pis (a - b) e_p' beta' + 1/2 I_pis beta'^2
          + 1/2 m_t [(e_p' - L_t cos(gamma) gamma')^2 + (L_t sin(gamma) gamma')^2]
     PE = sum_i 2/5 k_H d_i^2.5 + 1/4 k_t (gamma - beta)^4
-         + g [m_t L_t (1 - cos gamma) - 1/2 m_pis (a - b) beta^2]      (gravity on)
+         + g [m_t L_t (1 - cos gamma) - 1/2 m_pis (a - b) beta^2 + m_pis d_p beta]   (gravity on)
+
+``d_p`` the pin offset (``piston.pin_offset``): the centre of gravity sits ``-d_p`` across from
+the pin, so the weight's moment ``-d_p m_pis g`` has this potential (docs/model.md s.3).
 
 This is the energy the equations of motion conserve when the crank is stopped and all
 damping is off; the paper's Appendix A kinetic energy (no coupling terms) is not.
@@ -52,6 +55,8 @@ def model_energy(e_t, e_b, gamma, e_t_dot, e_b_dot, gamma_dot, params: Params, *
     pe = hertz_energy(np.maximum(d, 0.0), params.k_hertz).sum(axis=0)
     g = params.engine.gravity if gravity else 0.0
     pe = pe - 0.5 * g * pis.m_pis * ab * beta**2
+    if pis.pin_offset != 0.0:
+        pe = pe + g * pis.m_pis * pis.pin_offset * beta
     if nes:
         mt, lt = params.m_t, params.nes.length
         ke = ke + 0.5 * mt * ((epd - lt * np.cos(gamma) * gamma_dot) ** 2 + (lt * np.sin(gamma) * gamma_dot) ** 2)

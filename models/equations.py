@@ -29,7 +29,7 @@ from pistones.models.film.skirt import (OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OU
                                        skirt_film_loads)
 from pistones.models.kinematics import slider_crank
 from pistones.models.laws import hertz_force, torsion_torque
-from pistones.models.linkage import side_force
+from pistones.models.linkage import pin_offset_moment, side_force
 from pistones.models.params import Params
 from pistones.models.pressure import hermite_scalar
 from pistones.models.skirt import contact_resultants, corner_from_pin
@@ -42,6 +42,7 @@ _hermite = numba.njit(cache=True, inline="always")(hermite_scalar)
 _resultants = numba.njit(cache=True, inline="always")(contact_resultants)
 _corner = numba.njit(cache=True, inline="always")(corner_from_pin)
 _side_force = numba.njit(cache=True, inline="always")(side_force)
+_pin_offset_moment = numba.njit(cache=True, inline="always")(pin_offset_moment)
 
 RAD2DEG = 180.0 / math.pi
 
@@ -49,8 +50,10 @@ RAD2DEG = 180.0 / math.pi
 (I_OMEGA, I_R, I_L, I_G, I_AP, I_PREF, I_MPIS, I_MPIN, I_IPIS, I_LS, I_A, I_B, I_C, I_KH,
  I_CH0, I_MT, I_LT, I_KT, I_CT, I_NES, I_GAS,
  # reciprocals, precomputed so that a right-hand side needs at most one division
- I_INV_LS, I_INV_I, I_INV_LT, I_INV_MTLT2, I_INV_DEN2) = range(26)
-N_PARAM = 26
+ I_INV_LS, I_INV_I, I_INV_LT, I_INV_MTLT2, I_INV_DEN2,
+ # issue 21 item 5: kinematic offset d = crank_offset - pin_offset, and the pin offset (m)
+ I_D, I_PIN_OFF) = range(28)
+N_PARAM = 28
 
 def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> np.ndarray:
     """The numeric parameter vector the compiled code reads (see the ``I_*`` indices).
@@ -86,6 +89,8 @@ def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> n
     p[I_INV_LS], p[I_INV_I], p[I_INV_LT] = 1.0 / pis.skirt_length, 1.0 / pis.i_pis, 1.0 / params.nes.length
     p[I_INV_MTLT2] = 1.0 / (p[I_MT] * params.nes.length**2) if nes else 0.0
     p[I_INV_DEN2] = 1.0 / (pis.mass - mab * mab / pis.i_pis)     # 2-DOF Schur complement
+    p[I_D] = e.crank_offset - pis.pin_offset
+    p[I_PIN_OFF] = pis.pin_offset
     return p
 
 
@@ -101,8 +106,17 @@ def solve_pin_frame(b1, b2, b3, cg, sg, tphi, P):
     piston system (engine stopped, ``tphi = 0``) also solves its Jacobians' columns with it.
     Units: ``b1`` in N, ``b2`` and ``b3`` in N m; results in m/s^2, rad/s^2, rad/s^2.
     """
+    return solve_pin_frame_coupled(b1, b2, b3, cg, sg, tphi, P[I_MPIS] * (P[I_A] - P[I_B]), P)
+
+
+@numba.njit(cache=True, inline="always")
+def solve_pin_frame_coupled(b1, b2, b3, cg, sg, tphi, mab, P):
+    """:func:`solve_pin_frame` with the coupling ``a12 = a21 = mab`` (kg m) given.
+
+    A pin offset ``d_p`` makes it ``m_pis ((a-b) + d_p beta)`` (docs/derivation.md, "Pin and
+    crank offset"); :func:`solve_pin_frame` passes the centred ``m_pis (a-b)``.
+    """
     m = P[I_MPIS] + P[I_MPIN]
-    mab = P[I_MPIS] * (P[I_A] - P[I_B])
     inv_i = P[I_INV_I]
     mt, lt = P[I_MT], P[I_LT]
     k13 = -(cg + sg * tphi) * P[I_INV_LT]         # a13 / a33
@@ -138,7 +152,7 @@ def _drive(t, P, th0, step, ptab, dptab, offset_deg):
     """Crank kinematics and gas force at ``t``: ``x_pin'``, ``x_pin''``, ``tan phi``, pressure, ``F_G``."""
     omega = P[I_OMEGA]
     theta = omega * t
-    x, xd, xdd, tphi = _crank(theta, omega, P[I_R], P[I_L])
+    x, xd, xdd, tphi = _crank(theta, omega, P[I_R], P[I_L], P[I_D])
     p = _hermite(theta * RAD2DEG - offset_deg, th0, step, ptab, dptab)
     FG = (p - P[I_PREF]) * P[I_AP] * P[I_GAS]
     return xd, xdd, tphi, p, FG
@@ -153,6 +167,9 @@ def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
     film's friction; zero for the dry corners): the rod's axial force is then
     ``R_x = F_G + ... - f_axial`` and its side force ``R_x tan(phi)`` (docs/lubrication.md
     s.4). Fills ``out[0..2]`` (``e_t'', e_b'', gamma''``) and ``out[8]`` (side force).
+    A pin offset adds the moment of the gas force and the piston's axial inertia about the
+    pin (:func:`pistones.models.linkage.pin_offset_moment`) to ``m_contact``; the film's
+    friction moment about the offset pin is already in the film's ``m_contact``.
     """
     et, eb, gm, vt, vb, vg = y[0], y[1], y[2], y[3], y[4], y[5]
     ls, a = P[I_LS], P[I_A]
@@ -164,6 +181,9 @@ def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
     inv_i = P[I_INV_I]
     G = P[I_G] + xdd
     mt, lt = P[I_MT], P[I_LT]
+    if P[I_PIN_OFF] != 0.0:
+        _motion_offset(beta, betad, P, G, tphi, FG, FG - f_axial, sum_f, m_contact, f_axial, y, out)
+        return
     # the rod's axial force less the inertia terms (f_axial = 0.0 leaves F_G's bits unchanged)
     FR = FG - f_axial
     # the accelerations: the side force with the pendulum at rest relative to the pin, plus the
@@ -185,6 +205,43 @@ def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
         betadd = (b2 - mab * epdd) * inv_i
         gdd = 0.0
     out[0], out[1] = _corner(epdd, betadd, ls, a)
+    out[2] = gdd
+    out[8] = _side_force(FG, f_axial, m + mt, G, mt, lt, sg, cg, vg, gdd, tphi)
+
+
+@numba.njit(cache=True)
+def _motion_offset(beta, betad, P, G, tphi, FG, FR, sum_f, m_contact, f_axial, y, out):
+    """:func:`_motion` with a pin offset ``d_p`` (docs/model.md s.3, docs/derivation.md).
+
+    The gas force's and the piston's axial inertia's moment about the pin
+    (:func:`pistones.models.linkage.pin_offset_moment`, ``cos(beta) = 1``), the coupling
+    ``m_pis ((a-b) + d_p beta)`` and the CG's centripetal term ``-m_pis d_p beta'^2`` of the
+    exact rigid body, to first order in ``beta``. Kept apart so that the centred pin's code
+    (and bits) are untouched.
+    """
+    dp = P[I_PIN_OFF]
+    m = P[I_MPIS] + P[I_MPIN]
+    mab = P[I_MPIS] * (P[I_A] - P[I_B] + dp * beta)
+    inv_i = P[I_INV_I]
+    mt, lt = P[I_MT], P[I_LT]
+    gm, vg = y[2], y[5]
+    m_c = m_contact + _pin_offset_moment(dp, FG, P[I_MPIS], G, math.cos(beta))
+    centripetal = -P[I_MPIS] * dp * betad * betad
+    if P[I_NES] > 0.0:
+        torque = _torsion(gm - beta, vg - betad, P[I_KT], P[I_CT])
+        sg = math.sin(gm)
+        cg = math.cos(gm)
+        b1, b2, b3 = pin_frame_rhs(sum_f, m_c, FR, G, beta, vg, sg, cg, torque, tphi, P)
+        epdd, betadd, gdd = solve_pin_frame_coupled(b1 + centripetal, b2, b3, cg, sg, tphi, mab, P)
+    else:
+        sg = 0.0
+        cg = 1.0
+        b1 = sum_f + (FR + m * G) * tphi + centripetal
+        b2 = m_c + P[I_MPIS] * (P[I_A] - P[I_B]) * G * beta
+        epdd = (b1 - mab * b2 * inv_i) / (m - mab * mab * inv_i)
+        betadd = (b2 - mab * epdd) * inv_i
+        gdd = 0.0
+    out[0], out[1] = _corner(epdd, betadd, P[I_LS], P[I_A])
     out[2] = gdd
     out[8] = _side_force(FG, f_axial, m + mt, G, mt, lt, sg, cg, vg, gdd, tphi)
 

@@ -97,7 +97,8 @@ class FloquetResult:
 # --------------------------------------------------------------------------- compiled kernel
 
 @functools.lru_cache(maxsize=64)
-def _kappa_nodes(omega: float, r: float, l: float, g: float, length: float, n_steps: int) -> np.ndarray:
+def _kappa_nodes(omega: float, r: float, l: float, g: float, length: float, n_steps: int,
+                 d: float = 0.0) -> np.ndarray:
     """kappa(theta) = (g + x_pin'') / (L_t omega^2) at the 2 n_steps + 1 RK4 nodes of one revolution.
 
     The nodes are ``theta_j = j pi / n_steps`` (whole and half steps). The coefficient is
@@ -105,7 +106,7 @@ def _kappa_nodes(omega: float, r: float, l: float, g: float, length: float, n_st
     speed and step count (and cached).
     """
     theta = np.arange(2 * n_steps + 1) * (math.pi / n_steps)
-    _, _, xdd, _ = slider_crank(theta, omega, r, l)
+    _, _, xdd, _ = slider_crank(theta, omega, r, l, d)      # d: kinematic offset (docs/model.md s.2)
     kap = (g + xdd) / (length * omega * omega)
     kap.setflags(write=False)
     return kap
@@ -218,7 +219,7 @@ def monodromy(epsilon: float, c_t: float, rpm: float, params: Params, *, rtol: f
     delta, omega, r, l, g, length, m_t = _system(epsilon, c_t, rpm, params)
     n = max(int(steps), 2)
     for _ in range(MAX_DOUBLINGS + 1):
-        kap = _kappa_nodes(omega, r, l, g, length, n)
+        kap = _kappa_nodes(omega, r, l, g, length, n, params.engine.crank_offset - params.piston.pin_offset)
         m_theta = _rk4_fundamental(delta, kap, 1)
         coarse = _rk4_fundamental(delta, kap, 2)       # n/2 steps on the same nodes
         mu = _eig2(m_theta)

@@ -1,46 +1,55 @@
-"""Exact slider-crank kinematics of the piston pin (docs/model.md s.2).
+"""Exact slider-crank kinematics of the piston pin, with pin and crank offset (docs/model.md s.2).
 
 
-Kinematics (no offsets), crank angle ``theta`` (rad, 0 = firing TDC), crank radius
-``r = stroke/2``, rod length ``l``::
+Crank angle ``theta`` (rad, 0 with the crank parallel to the bore axis at firing top), crank
+radius ``r = stroke/2``, rod length ``l``, kinematic offset ``d = crank_offset - pin_offset``
+(m; the crank axis's lateral distance from the pin's line of travel, positive toward the
+thrust side TS)::
 
-    x_pin = r cos(theta) + w,   w = sqrt(l^2 - r^2 sin^2(theta))
-    sin(phi) = (r/l) sin(theta),  tan(phi) = r sin(theta) / w
+    x_pin = r cos(theta) + w,   w = sqrt(l^2 - (r sin(theta) - d)^2)
+    sin(phi) = (r sin(theta) - d)/l,  tan(phi) = (r sin(theta) - d) / w
 
-with the exact first and second derivatives (no series truncation).
+with the exact first and second derivatives (no series truncation). ``d = 0`` is the centred
+slider-crank, evaluated with the same floating-point operations as before the offsets
+existed (the ``d`` terms are added as exact zeros), so its outputs are bit for bit those of
+the centred formula.
 """
 from __future__ import annotations
 
 import numpy as np
 
-def slider_crank(theta, omega, r, l):
-    """Exact pin kinematics.
+def slider_crank(theta, omega, r, l, d=0.0):
+    """Exact pin kinematics of the offset slider-crank.
 
     Parameters
     ----------
     theta : float or ndarray
-        Crank angle (rad), 0 at firing TDC.
+        Crank angle (rad), 0 with the crank parallel to the bore axis at firing top (the top
+        dead centre itself lies at ``sin(theta) = d/(l + r)``).
     omega : float
         Crank speed (rad/s), constant.
     r, l : float
         Crank radius and rod length (m).
+    d : float, default 0
+        Kinematic offset ``engine.crank_offset - piston.pin_offset`` (m, + toward TS);
+        ``r + |d| < l``.
 
     Returns
     -------
     x, xd, xdd, tan_phi : float or ndarray
-        Pin height above the crank centre (m), its velocity (m/s) and acceleration
+        Pin height above the crank axis (m), its velocity (m/s) and acceleration
         (m/s^2), and the tangent of the rod angle (positive towards TS in the power stroke).
     """
     s = np.sin(theta)
     c = np.cos(theta)
-    w = np.sqrt(l * l - r * r * s * s)
-    dw = -r * r * s * c / w                       # dw/dtheta
-    rsc = r * r * s * c
-    d2w = -r * r * (c * c - s * s) / w - rsc * rsc / (w * w * w)
+    # u = r s - d; w^2 = l^2 - u^2 = l^2 - r^2 s^2 + d (2 r s - d)
+    w = np.sqrt(l * l - r * r * s * s + d * (2.0 * r * s - d))
+    rsc = r * r * s * c - d * r * c              # u u' (u' = r c)
+    dw = -rsc / w                                # dw/dtheta
+    # w'' = -(u'^2 + u u'')/w - (u u')^2/w^3, u'' = -r s
+    d2w = -(r * r * (c * c - s * s) + d * r * s) / w - rsc * rsc / (w * w * w)
     x = r * c + w
     xd = omega * (-r * s + dw)
     xdd = omega * omega * (-r * c + d2w)
-    tan_phi = r * s / w
+    tan_phi = (r * s - d) / w
     return x, xd, xdd, tan_phi
-
-

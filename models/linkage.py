@@ -38,3 +38,21 @@ def side_force(f_gas, f_axial, mass, G, m_t, l_t, sin_gamma, cos_gamma, gamma_ra
     """
     swing = m_t * l_t * (sin_gamma * gamma_acc + cos_gamma * gamma_rate * gamma_rate)
     return (f_gas - f_axial + mass * G + swing) * tan_phi
+
+
+def pin_offset_moment(pin_offset, f_gas, m_pis, G, cos_beta):
+    """Moment about an offset pin (N m, + tilting the skirt top toward TS) of the piston-axis loads.
+
+    The pin sits ``pin_offset`` (m, + toward TS) off the piston axis; the gas force ``F_G``
+    (N, down the axis) and the piston's axial weight and inertia ``m_pis G`` (N, ``G = g +
+    x_pin''``, at the centre of gravity on the axis) act along the tilted piston axis at the
+    lateral arm ``-pin_offset`` from the pin (docs/model.md s.3)::
+
+        M_off = -pin_offset cos(beta) (F_G + m_pis G)
+
+    The direct ODE and the exact rigid bodies both pass ``cos(beta)``. The oil film's axial friction acts on the
+    skirt surface; its moment about the offset pin (``+pin_offset F_fric``) is the film
+    kernel's (:mod:`pistones.models.film.skirt`). The pin's own mass and the pendulum hang
+    at the pin: no arm.
+    """
+    return -pin_offset * cos_beta * (f_gas + m_pis * G)

@@ -61,7 +61,8 @@ CHOICES: dict[str, tuple[str, ...]] = {"contact.model": ("hertz", "reynolds")}
 class Engine:
     """Engine geometry and speed, TOML group ``engine`` (docs/model.md s.2, s.8).
 
-    The slider-crank has no offsets; the crank radius is ``r = stroke/2``.
+    The crank radius is ``r = stroke/2``; the crank axis may sit ``crank_offset`` off the
+    bore axis (the offset slider-crank of docs/model.md s.2).
 
     Plausibility bounds: bore 10 mm .. 0.5 m, stroke 5 mm .. 0.5 m, conrod <= 1.5 m and longer
     than stroke/2, rpm 60 .. 20,000, gravity <= 100 m/s^2, rod mass <= 20 kg, rod inertia
@@ -88,6 +89,10 @@ class Engine:
     rod_cg : float
         Distance of the rod's centre of gravity from the crank pin (m), less than ``conrod``;
         rigid-rod option only.
+    crank_offset : float
+        Lateral offset of the crank axis from the bore axis (m), positive toward the thrust
+        side TS; default 0. ``|crank_offset| < r`` and ``r + |crank_offset - pin_offset| < l``
+        (docs/model.md s.2).
     """
 
     bore: float = _f("m", doc="cylinder bore B", lo=0.01, hi=0.5, why="engine bores")
@@ -101,6 +106,9 @@ class Engine:
     rod_inertia: float = _f("kg m^2", doc="connecting-rod inertia about its centre of gravity (rigid-rod option)",
                             hi=1.0, why="single-cylinder rods")
     rod_cg: float = _f("m", doc="rod centre of gravity from the crank pin (rigid-rod option)")
+    # issue 21 item 5 (a default keeps Engine(...) built without it on the centred crank)
+    crank_offset: float = field(default=0.0, metadata={"unit": "m", "check": "finite",
+                                                       "doc": "crank axis off the bore axis, + toward TS"})
 
     @property
     def crank_radius(self) -> float:
@@ -194,6 +202,11 @@ class Piston:
         Distance of the pin below the skirt top (m).
     b : float
         Distance of the piston's centre of gravity below the skirt top (m).
+    pin_offset : float
+        Lateral offset of the pin axis from the piston's axis (m), positive toward the thrust
+        side TS; default 0. The centre of gravity and the gas force stay on the piston axis,
+        so they act about the pin with the arm ``pin_offset``; ``|pin_offset| < bore/2``
+        (docs/model.md s.2, s.3).
     """
 
     m_pis: float = _f("kg", hi=20.0, why="pistons of engines up to a 0.5 m bore")
@@ -202,6 +215,9 @@ class Piston:
     skirt_length: float = _f("m", doc="L_s", hi=0.5, why="piston skirts")
     a: float = _f("m", doc="pin below the skirt top")
     b: float = _f("m", doc="centre of gravity below the skirt top")
+    # issue 21 item 5 (a default keeps Piston(...) built without it on the centred pin)
+    pin_offset: float = field(default=0.0, metadata={"unit": "m", "check": "finite",
+                                                     "doc": "pin axis off the piston axis, + toward TS"})
 
     @property
     def mass(self) -> float:
@@ -734,6 +750,20 @@ def _validate(p: Params) -> None:
         raise ParameterError(f"lube.richardson = 1 needs lube.n_circ divisible by 4 and an even lube.n_axial >= 4 (got {p.lube.n_circ} x {p.lube.n_axial})")
     if not p.engine.conrod > p.engine.crank_radius:
         raise ParameterError(f"engine.conrod = {p.engine.conrod!r}: must exceed the crank radius stroke/2 = {p.engine.crank_radius!r}")
+    _check_offsets(p)
+
+
+def _check_offsets(p: Params) -> None:
+    """Pin and crank offset (issue 21 item 5): each smaller than its radius, and a rod that reaches."""
+    e, pin = p.engine, p.piston.pin_offset
+    r, d_c = e.crank_radius, e.crank_offset
+    if not abs(pin) < 0.5 * e.bore:
+        raise ParameterError(f"piston.pin_offset = {pin!r}: |pin_offset| must be smaller than the bore radius {0.5 * e.bore!r} m")
+    if not abs(d_c) < r:
+        raise ParameterError(f"engine.crank_offset = {d_c!r}: |crank_offset| must be smaller than the crank radius stroke/2 = {r!r} m")
+    if not r + abs(d_c - pin) < e.conrod:
+        raise ParameterError(f"engine.crank_offset - piston.pin_offset = {d_c - pin!r}: the rod cannot reach, "
+                             f"need stroke/2 + |crank_offset - pin_offset| < conrod = {e.conrod!r} m")
 
 
 # --------------------------------------------------------------------------- loading

@@ -42,7 +42,7 @@ SPECTRUM_MAX_HZ = 11500.0
 HISTORY_UNITS = {"F_liner_top": "N", "F_liner_bottom": "N", "F_liner": "N", "a_liner": "m/s^2"}
 
 
-def _pin_kinematics(theta: np.ndarray, omega: float, r: float, l: float):
+def _pin_kinematics(theta: np.ndarray, omega: float, r: float, l: float, d: float = 0.0):
     """``x_pin''`` and ``tan(phi)`` on the history's crank angles; the crank angle of the stored cycles is
     a function of the angle modulo 720 deg, so one cycle's values are computed and repeated when the
     grid is the same every cycle (the output grid), else every sample."""
@@ -54,10 +54,10 @@ def _pin_kinematics(theta: np.ndarray, omega: float, r: float, l: float):
         k = int(round(per))
         if k > 1 and abs(per - k) < 1e-6 * k and n >= k and np.allclose(np.diff(theta), step, rtol=1e-9, atol=1e-12):
             start = int(round((theta[0] % cyc_rad) / step))
-            _, _, xdd, tp = slider_crank(np.arange(k) * step, omega, r, l)
+            _, _, xdd, tp = slider_crank(np.arange(k) * step, omega, r, l, d)
             idx = (start + np.arange(n)) % k
             return xdd[idx], tp[idx]
-    _, _, xdd, tp = slider_crank(theta, omega, r, l)
+    _, _, xdd, tp = slider_crank(theta, omega, r, l, d)
     return xdd, tp
 
 
@@ -128,7 +128,8 @@ def add_derived(cycle_metrics: xr.Dataset, history: xr.Dataset | None, params, n
 
     e, pis = params.engine, params.piston
     theta = e.omega * t
-    xpdd, tan_phi = _pin_kinematics(theta, e.omega, e.crank_radius, e.conrod)
+    xpdd, tan_phi = _pin_kinematics(theta, e.omega, e.crank_radius, e.conrod,
+                                     e.crank_offset - params.piston.pin_offset)
     pend = bool(nes and "gamma" in history)
     keys = NVH_METRICS + (HARDWARE_METRICS if pend else HARDWARE_METRICS[:2])
     out = {k: np.full(cycle_metrics.sizes.get("cycle", 0), np.nan) for k in keys}

@@ -68,7 +68,8 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
         i = int(np.argmin(np.abs(last["cycle_angle_deg"].values - a)))
         pt = last.isel(crank_angle_deg=i)
         theta = np.radians(float(pt["crank_angle_deg"].values))
-        _, xd, _, _ = slider_crank(theta, omega, params.engine.crank_radius, params.engine.conrod)
+        _, xd, _, _ = slider_crank(theta, omega, params.engine.crank_radius, params.engine.conrod,
+                                   params.engine.crank_offset - params.piston.pin_offset)
         res = skirt_film(params, float(pt["e_t"].values), float(pt["e_b"].values), float(pt["e_t_dot"].values),
                          float(pt["e_b_dot"].values), float(xd))
         out.append((f"cycle {last_cycle}, {float(pt['cycle_angle_deg'].values):.1f} deg", res))

@@ -67,9 +67,11 @@ SIDES = ("TS", "ATS")
 # ---- packed parameter vector ---------------------------------------------------------------
 FP_NAMES = ("radius", "skirt_length", "pin", "clearance", "barrel_radius", "crown", "half_arc",
             "eta", "sigma", "asperity_coef", "contact_area_coef", "tau_e", "c_pb", "n_circ",
-            "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives")
+            "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives",
+            "pin_offset")
 (FP_R, FP_LS, FP_A, FP_C, FP_RF, FP_YC, FP_HALF_ARC, FP_ETA, FP_SIGMA, FP_KASP, FP_KAA,
- FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV) = range(len(FP_NAMES))
+ FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV,
+ FP_PIN_OFF) = range(len(FP_NAMES))
 N_FP = len(FP_NAMES)
 
 # ---- output channels ----------------------------------------------------------------------
@@ -148,6 +150,8 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
     P[FP_HF] = lube.film_floor
     P[FP_CAV] = 1.0 if cavitation else 0.0
     P[FP_MAXIT] = max_iter
+    # issue 21 item 5: the friction moment is about the pin, piston.pin_offset off the axis
+    P[FP_PIN_OFF] = params.piston.pin_offset
     return P
 
 
@@ -381,6 +385,12 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
             out[OUT_DFLAT_DET + d] -= res[8 + d]
             out[OUT_DMPIN_DET + d] += -res[10 + d] + P[FP_R] * res[14 + d]
             out[OUT_DFFRIC_DET + d] -= res[12 + d]
+    if P[FP_PIN_OFF] != 0.0:
+        # the axial friction's arm from an offset pin is z - pin_offset: dM = -(z - d_p) dF_x
+        # adds d_p F_x (skipped at 0: the centred pin's bits are unchanged)
+        m_f += P[FP_PIN_OFF] * f_x
+        for d in range(2):
+            out[OUT_DMPIN_DET + d] += P[FP_PIN_OFF] * out[OUT_DFFRIC_DET + d]
     out[OUT_F_LAT] = f_lat
     out[OUT_M_PIN] = m_lat + m_f
     out[OUT_F_FRIC] = f_x

@@ -40,7 +40,7 @@ from pistones.models.energy import model_energy
 from pistones.models.equations import (I_A, I_B, I_G, I_INV_LS, I_IPIS, I_KT, I_LS, I_LT, I_MPIN, I_MPIS, I_MT,
                                        N_PARAM, pack_params, pin_frame_rhs, solve_pin_frame)
 from pistones.models.laws import rebind, torsion_torque, torsion_torque_derivatives
-from pistones.models.params import Params
+from pistones.models.params import ParameterError, Params
 from pistones.models.skirt import contact_resultants, corner_from_pin
 
 from pistones.nnm.system import MechanicalSystem
@@ -242,7 +242,8 @@ def hertz_linear_stiffness(params: Params) -> float:
 
     eng = params.engine
     p_max, theta_deg = wiebe_pressure(eng, params.gas).peak()
-    tan_phi = slider_crank(math.radians(theta_deg), eng.omega, eng.crank_radius, eng.conrod)[3]
+    tan_phi = slider_crank(math.radians(theta_deg), eng.omega, eng.crank_radius, eng.conrod,
+                           eng.crank_offset - params.piston.pin_offset)[3]
     side = abs(gas_force(p_max, eng, params.gas) * tan_phi)
     d_ref = (0.5 * side / params.k_hertz) ** (2.0 / 3.0)
     return 1.5 * params.k_hertz * math.sqrt(d_ref)
@@ -267,6 +268,10 @@ class PistonNES(MechanicalSystem):
     units = ("m", "m", "rad")
 
     def __post_init__(self):
+        if self.params.piston.pin_offset != 0.0:
+            # the weight's moment -d_p m_pis g moves the equilibrium off beta = 0 (docs/derivation.md)
+            raise ParameterError(f"piston.pin_offset = {self.params.piston.pin_offset!r}: the NNM piston system "
+                                 "continues modes about beta = 0, which is no equilibrium with a pin offset; use 0")
         if self.liner_stiffness is None:
             object.__setattr__(self, "liner_stiffness", hertz_linear_stiffness(self.params))
         if not self.liner_stiffness > 0:
