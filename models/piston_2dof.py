@@ -37,7 +37,7 @@ def build(mbs, params, table, *, linkage: str = "reduced", film_jacobian: str = 
     """
     piston = Piston(mbs, params)
     pin = Pin(mbs, piston, params)
-    gas = GasLoad(mbs, piston.pin_marker, params, table)
+    gas = GasLoad(mbs, piston.gas_marker, params, table)
     if params.contact.model == "reynolds":
         # the lubricated skirt (docs/lubrication.md) instead of the four dry corners
         film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage, jacobian=film_jacobian), {}

@@ -33,15 +33,15 @@ def build(mbs, params, table, *, linkage: str = "reduced", film_jacobian: str = 
     """
     piston = Piston(mbs, params)
     pin = Pin(mbs, piston, params)
-    gas = GasLoad(mbs, piston.pin_marker, params, table)
+    gas = GasLoad(mbs, piston.gas_marker, params, table)
     if params.contact.model == "reynolds":
         # the lubricated skirt (docs/lubrication.md) instead of the four dry corners
         film, contacts = SkirtFilm(mbs, piston, params, linkage=linkage, jacobian=film_jacobian), {}
     else:
         film = None
         contacts = {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
-    pendulum = PendulumNES(mbs, piston.pin_marker, [params.engine.crank_radius + params.engine.conrod, 0.0],
-                           params.m_t, params.nes.length, params.engine.gravity)
+    pendulum = PendulumNES(mbs, piston.pin_marker, piston.reference, params.m_t, params.nes.length,
+                           params.engine.gravity, pin_velocity=piston.initial_velocity)
     spring = TorsionSpring(mbs, piston.rotation_marker, pendulum.rotation_marker, params.nes.k_t, params.nes.c_t)
     crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin, pendulum], kind=linkage)
     return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, pendulums=[pendulum], parts=[pin, spring],

@@ -79,6 +79,12 @@ class CrankDrive(Component):
         self.kind = kind
         e = params.engine
         r, l, om, g = e.crank_radius, e.conrod, e.omega, e.gravity
+        # kinematic offset (docs/model.md s.2): the crank axis's lateral distance from the pin's line
+        d = e.crank_offset - params.piston.pin_offset
+        self.offset = d
+        if d != 0.0 and kind != "reduced":
+            raise ValueError(f"CrankDrive kind={kind!r} with engine.crank_offset - piston.pin_offset = {d!r}: "
+                             "offsets are built for the reduced linkage only")
         self.side_load = None
         self.rod_object = None
         self.params_engine = e
@@ -91,21 +97,21 @@ class CrankDrive(Component):
                                                               offsetUserFunction=uf, offsetUserFunction_t=uf_t))
 
         if kind == "reduced":
-            x0 = r + l
+            x0 = piston.reference[0]          # x_pin(0): r + l for the centred slider-crank
             carried_mass = float(sum(c.mass for c in carried))
 
             def axial(mbs, t, itemNumber, lOffset):
-                return _crank_sym(om * t, om, r, l)[0] - x0
+                return _crank_sym(om * t, om, r, l, d)[0] - x0
 
             def axial_t(mbs, t, itemNumber, lOffset):
-                return _crank_sym(om * t, om, r, l)[1]
+                return _crank_sym(om * t, om, r, l, d)[1]
 
             self.axial_constraint = prescribe(piston.axial_marker, axial, axial_t)
 
             def lateral(t):
                 # models/linkage.side_force without the swing term (a load cannot see
                 # gamma''), split linearly in F_G as k F_G + c so that the gas load carries it
-                _, _, xdd, tan_phi = _crank_sym(om * t, om, r, l)
+                _, _, xdd, tan_phi = _crank_sym(om * t, om, r, l, d)
                 return tan_phi, tan_phi * carried_mass * (g + xdd)
 
             self.carried_mass = carried_mass
@@ -161,7 +167,7 @@ class CrankDrive(Component):
     def side_force(self, t):
         """``reduced``: the side force (N) at times ``t`` (s), in numpy (read-out), as applied."""
         e = self.params_engine
-        _, _, xdd, tan_phi = slider_crank(e.omega * np.asarray(t), e.omega, e.crank_radius, e.conrod)
+        _, _, xdd, tan_phi = slider_crank(e.omega * np.asarray(t), e.omega, e.crank_radius, e.conrod, self.offset)
         # the shared law with the pendulum's swing left out, as the load applies it
         return side_force(self._gas.force_at(t), 0.0, self.carried_mass, e.gravity + xdd, 0.0, 0.0, 0.0, 1.0, 0.0,
                           0.0, tan_phi)

@@ -30,6 +30,11 @@ mass matrix). With ``sin(beta) = beta``, ``cos(beta) = 1`` these are the direct 
 equations (docs/derivation.md); the contact points move by ``h sin(beta)``, as on the
 component-based rigid body.
 
+With a pin offset ``d_p`` the centre of gravity and the gas force sit ``-d_p`` across from
+the pin (docs/model.md s.3): ``m_pis d cos(beta)`` becomes ``m_pis (d cos(beta) + d_p sin(beta))``,
+``b1`` gains ``-m_pis d_p cos(beta) beta'^2`` and ``b2`` gains ``-d_p cos(beta) (F_G + m_pis G)``
+(:func:`_offset_rows`); ``phi`` and ``x_pin`` are the offset slider-crank's.
+
 Physics lives once: the contact law, the torsion law, the slider-crank kinematics and the
 pressure table are the shared functions (``laws.hertz_force``, ``laws.torsion_torque``,
 ``engine.slider_crank``, ``gas_load.pressure_expression``), rebound to ``exudyn.symbolic``
@@ -57,6 +62,7 @@ from pistones.models.kinematics import slider_crank
 from .base import Component
 from .gas_load import RAD2DEG, pressure_expression
 from pistones.models.laws import hertz_force, rebind, torsion_torque
+from pistones.models.linkage import pin_offset_moment
 from pistones.models.skirt import corner_motion
 from .skirt_contact import CORNERS
 
@@ -116,7 +122,7 @@ def reduced_equations(theta, q, q_th, c, ns, *, forces: bool = False):
         ``tan_phi``, ``G`` (m/s^2), ``x_pin_dot`` (m/s).
     """
     w = c.omega
-    _, x_th, x_thth, tphi = ns.crank(theta, 1.0, c.r, c.l)
+    _, x_th, x_thth, tphi = ns.crank(theta, 1.0, c.r, c.l, c.d)
     G = c.g + w * w * x_thth
     F_G = (ns.pressure(theta * RAD2DEG) - c.p_ref) * c.area
     ep, ep_t = q[0], w * q_th[0]                          # m, m/s
@@ -143,6 +149,8 @@ def reduced_equations(theta, q, q_th, c, ns, *, forces: bool = False):
              [*(cb * h for _, h in c.contacts), 0.0, one, mab * G * sb],
              [*([0.0] * len(f)), 0.0, -one, -mtl * G * sg]]
         a12 = mab * cb
+        if c.pin_offset != 0.0:
+            a12 = _offset_rows(B, len(f), c, G, sb, cb, beta_t)
         a13 = -mtl * (cg + tphi * sg)
         a31 = -mtl * cg
         a33 = mtl * c.lt
@@ -158,6 +166,8 @@ def reduced_equations(theta, q, q_th, c, ns, *, forces: bool = False):
         B = [[*([one] * len(f)), tphi, tphi * c.m * G + mab * sb * beta_t * beta_t],
              [*(cb * h for _, h in c.contacts), 0.0, mab * G * sb]]
         a12 = mab * cb
+        if c.pin_offset != 0.0:
+            a12 = _offset_rows(B, len(f), c, G, sb, cb, beta_t)
         X1 = [[one, -a12 / c.i_pis], [0.0, one]]
         den = c.m - a12 * a12 / c.i_pis
         s = 1.0 / (w * w)
@@ -166,6 +176,22 @@ def reduced_equations(theta, q, q_th, c, ns, *, forces: bool = False):
     if not forces:
         return acc
     return acc, {"f": f, "F_G": F_G, "tan_phi": tphi, "G": G, "x_pin_dot": w * x_th}
+
+
+def _offset_rows(B, n_f, c, G, sb, cb, beta_t):
+    """Add a pin offset's terms to the rows ``B`` in place; return the coupling ``a12``.
+
+    The centre of gravity and the gas force sit ``s = -pin_offset`` across from the pin
+    (docs/model.md s.3): the coupling becomes ``m_pis (d cos(beta) - s sin(beta))``, the lateral
+    row gains ``m_pis s cos(beta) beta'^2`` and the moment row
+    ``s cos(beta) (F_G + m_pis G)`` (:func:`pistones.models.linkage.pin_offset_moment`).
+    Not called for a centred pin, so its expressions are unchanged.
+    """
+    dp = c.pin_offset
+    B[0][-1] = B[0][-1] - c.m_pis * dp * cb * beta_t * beta_t
+    B[1][n_f] = -dp * cb                                            # F_G's coefficient
+    B[1][-1] = B[1][-1] + pin_offset_moment(dp, 0.0, c.m_pis, G, cb)
+    return c.m_pis * (c.a - c.b) * cb + c.m_pis * dp * sb
 
 
 class MinimalPiston(Component):
@@ -208,7 +234,8 @@ class MinimalPiston(Component):
         self.mass = pis.mass + (params.m_t if nes else 0.0)
         self.top, self.bottom = pis.a, pis.a - pis.skirt_length
         self.constants = types.SimpleNamespace(
-            omega=e.omega, r=e.crank_radius, l=e.conrod, g=e.gravity, area=e.piston_area, p_ref=params.gas.p_ref,
+            omega=e.omega, r=e.crank_radius, l=e.conrod, d=e.crank_offset - pis.pin_offset,
+            pin_offset=pis.pin_offset, g=e.gravity, area=e.piston_area, p_ref=params.gas.p_ref,
             m_pis=pis.m_pis, m=pis.mass, i_pis=pis.i_pis, a=pis.a, b=pis.b, ls=pis.skirt_length,
             clearance=params.contact.clearance, k_h=params.k_hertz, c_h0=params.c_hertz0,
             contacts=[(float(s), float(h)) for s, h in contacts.values()],

@@ -15,7 +15,8 @@ from pistones.models.components.base import Component, add_gravity
 
 class PendulumNES(Component):
     """Parameters: ``pin_marker`` (position marker of the pivot), ``pin_reference`` (its
-    reference position [x, z], m), ``mass`` m_t (kg), ``length`` L_t (m), ``gravity`` (m/s^2).
+    reference position [x, z], m), ``mass`` m_t (kg), ``length`` L_t (m), ``gravity`` (m/s^2),
+    ``pin_velocity`` (the pivot's initial velocity [x', z'], m/s; default at rest).
 
     Attributes
     ----------
@@ -25,10 +26,16 @@ class PendulumNES(Component):
     mass : float
     """
 
-    def __init__(self, mbs, pin_marker, pin_reference, mass: float, length: float, gravity: float):
+    def __init__(self, mbs, pin_marker, pin_reference, mass: float, length: float, gravity: float,
+                 pin_velocity=(0.0, 0.0)):
         super().__init__()
         self.mass, self.length = float(mass), float(length)
-        self.node = mbs.AddNode(ii.NodeRigidBody2D(referenceCoordinates=[pin_reference[0], pin_reference[1], 0.0]))
+        ref = [pin_reference[0], pin_reference[1], 0.0]
+        if tuple(pin_velocity) == (0.0, 0.0):
+            node = ii.NodeRigidBody2D(referenceCoordinates=ref)
+        else:       # the pivot's initial velocity (an offset slider-crank, docs/model.md s.2)
+            node = ii.NodeRigidBody2D(referenceCoordinates=ref, initialVelocities=[*pin_velocity, 0.0])
+        self.node = mbs.AddNode(node)
         self.body = mbs.AddObject(ii.ObjectRigidBody2D(nodeNumber=self.node, mass=self.mass,
                                                        inertia=self.mass * self.length**2,
                                                        centerOfMass=[-self.length, 0.0]))

@@ -87,6 +87,7 @@ class SkirtFilm(Component):
             raise ValueError(f"SkirtFilm jacobian={jacobian!r}: use one of {JACOBIANS}")
         e = params.engine
         self.omega, self.crank_radius, self.conrod = e.omega, e.crank_radius, e.conrod
+        self.offset = e.crank_offset - params.piston.pin_offset      # docs/model.md s.2
         self.a, self.skirt_length = piston.a, piston.skirt_length
         self.prescribed = linkage in PRESCRIBED_LINKAGES
         self.jacobian = jacobian
@@ -95,7 +96,7 @@ class SkirtFilm(Component):
         self._out = np.zeros(N_OUT)
         self._pert = np.zeros(N_OUT)
         self.calls = [0, 0]
-        om, r, l = self.omega, self.crank_radius, self.conrod
+        om, r, l, d = self.omega, self.crank_radius, self.conrod, self.offset
         a, bot = self.a, self.a - self.skirt_length
         P, work, out, pert, calls = self.P, self.work, self._out, self._pert, self.calls
         prescribed = self.prescribed
@@ -104,7 +105,7 @@ class SkirtFilm(Component):
         def state(t, q, q_t):
             sb, cb = math.sin(q[2]), math.cos(q[2])
             if prescribed:
-                _, u, _, tphi = slider_crank(om * t, om, r, l)
+                _, u, _, tphi = slider_crank(om * t, om, r, l, d)
             else:
                 u, tphi = q_t[0], 0.0
             return (q[1] + a * sb, q[1] + bot * sb, q_t[1] + a * cb * q_t[2], q_t[1] + bot * cb * q_t[2],
@@ -166,7 +167,7 @@ class SkirtFilm(Component):
             with a work array of its own (the system's is left alone).
         """
         t = np.asarray(t, dtype=float)
-        _, xd, _, tphi = slider_crank(self.omega * t, self.omega, self.crank_radius, self.conrod)
+        _, xd, _, tphi = slider_crank(self.omega * t, self.omega, self.crank_radius, self.conrod, self.offset)
         u = xd if u is None else np.asarray(u, dtype=float)
         P = self.P.copy()
         P[FP_DERIV] = 0.0

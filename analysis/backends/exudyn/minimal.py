@@ -156,7 +156,7 @@ def history_values(model, params, t, q, q_th) -> dict:
     for name, (side, _), f in zip(model.contact_names, c.contacts, terms["f"]):
         if f"f_{name}" in forces:
             forces[f"f_{name}"] = -side * f
-    _, x_pin_dot, _, _ = slider_crank(theta, w, c.r, c.l)
+    _, x_pin_dot, _, _ = slider_crank(theta, w, c.r, c.l, c.d)
     return {"time": t, "e_t": e_t, "e_b": e_b, "gamma": gamma, "e_t_dot": e_t_dot, "e_b_dot": e_b_dot,
             "gamma_dot": gd, "e_t_ddot": e_t_ddot, "e_b_ddot": e_b_ddot, "gamma_ddot": gdd, **forces,
             "F_G": F_G, "F_side": F_side, "x_pin_dot": x_pin_dot, "pressure": F_G / c.area + c.p_ref}

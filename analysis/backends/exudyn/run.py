@@ -471,7 +471,8 @@ def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
     e = params.engine
     from pistones.models.kinematics import slider_crank
 
-    _, x_pin_dot, _, tan_phi = slider_crank(omega * t, omega, e.crank_radius, e.conrod)
+    _, x_pin_dot, _, tan_phi = slider_crank(omega * t, omega, e.crank_radius, e.conrod,
+                                            e.crank_offset - params.piston.pin_offset)
     F_G = -cols["gas"][:, 1] if "gas" in cols else model.gas.force_at(t)
     if "side" in cols:
         F_side = cols["side"][:, 1 + getattr(model.crank, "side_component", 1)]
