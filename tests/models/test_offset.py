@@ -210,3 +210,32 @@ def test_nnm_piston_refuses_a_pin_offset():
     with pytest.raises(ParameterError, match="piston.pin_offset = 0.001"):
         PistonNES(default_params().with_values({"piston.pin_offset": 0.001}))
     PistonNES(default_params().with_values({"engine.crank_offset": 0.001}))   # the crank offset is fine
+
+
+def test_film_moment_damping_derivatives_with_a_pin_offset():
+    """The film's d M_pin / d e' channels (Newton and the wet integrator read them) with the offset."""
+    from pistones.models.film.skirt import (N_OUT, OUT_DMPIN_DEB, OUT_DMPIN_DET, OUT_M_PIN, film_work,
+                                            pack_film_params, skirt_film_loads)
+
+    p = default_params().with_values({"contact.model": "reynolds", "piston.pin_offset": 0.0011})
+    P = pack_film_params(p, derivatives=True)
+    work, out = film_work(P), np.zeros(N_OUT)
+    state = np.array([1.2e-5, -0.6e-5, 0.02, -0.01])
+    u = 7.5
+    skirt_film_loads(*state, u, P, work, out)
+    got = out[OUT_DMPIN_DET], out[OUT_DMPIN_DEB]
+    from pistones.models.film.skirt import FP_DERIV
+
+    Pn = P.copy()
+    Pn[FP_DERIV] = 0.0
+    for k, want in zip((2, 3), got):
+        h = 1e-6
+        sp, sm = state.copy(), state.copy()
+        sp[k] += h
+        sm[k] -= h
+        op, om = np.zeros(N_OUT), np.zeros(N_OUT)
+        skirt_film_loads(*sp, u, Pn, film_work(Pn), op)
+        skirt_film_loads(*sm, u, Pn, film_work(Pn), om)
+        fd = (op[OUT_M_PIN] - om[OUT_M_PIN]) / (2 * h)
+        # the offset adds d_p dF_fric/de' (3e-5 and 4e-5 of these values): the check must resolve it
+        assert want == pytest.approx(fd, rel=2e-6)
