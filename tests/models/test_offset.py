@@ -239,3 +239,31 @@ def test_film_moment_damping_derivatives_with_a_pin_offset():
         fd = (op[OUT_M_PIN] - om[OUT_M_PIN]) / (2 * h)
         # the offset adds d_p dF_fric/de' (3e-5 and 4e-5 of these values): the check must resolve it
         assert want == pytest.approx(fd, rel=2e-6)
+
+
+@pytest.mark.parametrize("nes", [False, True], ids=["2dof", "3dof"])
+def test_minimal_model_symbolic_rhs_with_offsets_equals_numpy(nes):
+    """The recorded Exudyn function carries the offset terms exactly as the numpy equations do."""
+    exu = pytest.importorskip("exudyn")
+    from pistones.analysis.validation.backends import SWINGING_DESIGN
+    from pistones.models.components.minimal import MinimalPiston
+
+    p = default_params().with_values({**SWINGING_DESIGN, **OFFSETS})
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    model = MinimalPiston(mbs, p, wiebe_pressure(p.engine, p.gas), nes=nes)
+    centred = MinimalPiston(sc.AddSystem(), p.with_values({"piston.pin_offset": 0.0, "engine.crank_offset": 0.0}),
+                            wiebe_pressure(p.engine, p.gas), nes=nes)
+    uf = model.user_functions[0]
+    rng = np.random.default_rng(7)
+    differs = 0.0
+    for _ in range(30):
+        theta = rng.uniform(0.0, 4 * math.pi)
+        q = rng.uniform(-4e-5, 4e-5, model.n)
+        v = rng.uniform(-3e-4, 3e-4, model.n)
+        got = np.array(uf.Evaluate(mbs, theta, 0, list(q), list(v)))
+        want, _ = model.evaluate(np.array(theta), q, v)
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+        base, _ = centred.evaluate(np.array(theta), q, v)
+        differs = max(differs, float(np.abs(want - base).max() / np.abs(base).max()))
+    assert differs > 1e-3
