@@ -267,3 +267,27 @@ def test_minimal_model_symbolic_rhs_with_offsets_equals_numpy(nes):
         base, _ = centred.evaluate(np.array(theta), q, v)
         differs = max(differs, float(np.abs(want - base).max() / np.abs(base).max()))
     assert differs > 1e-3
+
+
+def test_cli_nnm_piston_with_a_pin_offset_exits_2(tmp_path, capsys):
+    out = tmp_path / "never"
+    rc = main(["nnm", "--system", "piston", "--max-steps", "2", "--set", "piston.pin_offset=0.001", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "piston.pin_offset = 0.001" in err
+    assert not out.exists()
+
+
+def test_wet_early_stroke_matches_exudyn_film_with_offsets():
+    """contact.model = "reynolds": the direct ODE's wet run and the Exudyn SkirtFilm, 0-40 deg, offsets on.
+
+    Tight ODE, GA at 0.1 deg (the step of the film's early-stroke test). Measured when written:
+    4.9 nm with the offsets, 1.15 nm centred; asserted under 10 nm.
+    """
+    pytest.importorskip("exudyn")
+    from pistones.analysis.validation.backends import compare, tight
+
+    p = tight(default_params().with_values({"contact.model": "reynolds", **OFFSETS}))
+    c = compare(p, nes=False, window_deg=(0.0, 40.0), exudyn_step=0.1, formulation="components")
+    assert c.max_abs_diff["e_t"] < 1e-8 and c.max_abs_diff["e_b"] < 1e-8
+    h = c.ode.history.where(c.ode.history["crank_angle_deg"] <= 40.0, drop=True)
+    assert float(np.abs(h["e_t"]).max()) > 5e-6                 # the skirt really moved
