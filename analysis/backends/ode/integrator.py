@@ -3,6 +3,11 @@
 The equations of motion are the kernel :func:`pistones.models.equations.evaluate`
 (docs/model.md s.3, s.4), shared with the NNM piston system and the energy.
 
+numba caches a compiled function against its own source file only: after editing the kernel
+(models/equations.py, models/kinematics.py, models/linkage.py, models/skirt.py) clear the cache
+(``__pycache__/*.nbi``/``*.nbc`` or the ``NUMBA_CACHE_DIR``) or this module's loops keep
+the old kernel (seen when the pin and crank offsets of issue 21 item 5 went in).
+
 Integrator: Dormand-Prince 5(4) with scipy's coefficients, error control on the six
 mechanical states (``atol`` in m for displacements, ``atol/L_t`` for the angle, and for
 the rates ``atol`` times the frequency of the motion they carry, see

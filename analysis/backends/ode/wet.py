@@ -5,6 +5,8 @@ the film's lateral force, moment and friction in place of the four Hertz corners
 docs/lubrication.md s.4). The squeeze film makes them stiff (damping up to ~6e8 N s/m, against
 which an explicit step would shrink to nanoseconds) but smooth, so they are integrated by the
 linearly-implicit Rosenbrock-W method ROS34PW2 (order 3, :mod:`.stiff`) without contact events.
+As for :mod:`.integrator`, numba's cache does not see edits to the kernel in models/equations.py
+or models/film/skirt.py: clear it after such an edit.
 
 Jacobian (kept through rejections): the velocity columns use the film
 kernel's exact squeeze-damping derivatives (the loads are linear in ``e_t', e_b'`` for a
