@@ -75,9 +75,11 @@ SIDES = ("TS", "ATS")
 # ---- packed parameter vector ---------------------------------------------------------------
 FP_NAMES = ("radius", "skirt_length", "pin", "clearance", "barrel_radius", "crown", "half_arc",
             "eta", "sigma", "asperity_coef", "contact_area_coef", "tau_e", "c_pb", "n_circ",
-            "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives", "n_profile")
+            "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives", "n_profile",
+            "pin_offset")
 (FP_R, FP_LS, FP_A, FP_C, FP_RF, FP_YC, FP_HALF_ARC, FP_ETA, FP_SIGMA, FP_KASP, FP_KAA,
- FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV, FP_NPROF) = range(len(FP_NAMES))
+ FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV, FP_NPROF,
+ FP_PIN_OFF) = range(len(FP_NAMES))
 #: the fixed part of the vector; a profile table (``lube.profile_file``, ``n_profile`` stations)
 #: follows it as ``y[n], drop[n], ovality[n]``
 N_FP = len(FP_NAMES)
@@ -173,6 +175,8 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
     # 1 Swift-Stieber, 2 mass-conserving (the fill field a state: docs/lubrication.md s.11), 0 none
     P[FP_CAV] = (2.0 if lube.cavitation == "mass-conserving" else 1.0) if cavitation else 0.0
     P[FP_MAXIT] = max_iter
+    # issue 21 item 5: the friction moment is about the pin, piston.pin_offset off the axis
+    P[FP_PIN_OFF] = params.piston.pin_offset
     return P
 
 
@@ -603,6 +607,12 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd
             out[OUT_DFLAT_DET + d] -= res[8 + d]
             out[OUT_DMPIN_DET + d] += -res[10 + d] + P[FP_R] * res[14 + d]
             out[OUT_DFFRIC_DET + d] -= res[12 + d]
+    if P[FP_PIN_OFF] != 0.0:
+        # the axial friction's arm from an offset pin is z - pin_offset: dM = -(z - d_p) dF_x
+        # adds d_p F_x (skipped at 0: the centred pin's bits are unchanged)
+        m_f += P[FP_PIN_OFF] * f_x
+        for d in range(2):
+            out[OUT_DMPIN_DET + d] += P[FP_PIN_OFF] * out[OUT_DFFRIC_DET + d]
     out[OUT_F_LAT] = f_lat
     out[OUT_M_PIN] = m_lat + m_f
     out[OUT_F_FRIC] = f_x
