@@ -7,6 +7,9 @@ With ``e_p = (1 - a/L_s) e_t + (a/L_s) e_b`` and ``beta = (e_t - e_b)/L_s``::
     PE = sum_i 2/5 k_H d_i^2.5 + 1/4 k_t (gamma - beta)^4
          + g [m_t L_t (1 - cos gamma) - 1/2 m_pis (a - b) beta^2]      (gravity on)
 
+With the rotor absorber (``nes.absorber = "rotor"``) the pendulum's terms are
+``1/2 m_t e_p'^2 + 1/2 m_t rho^2 gamma'^2`` and ``1/4 k_t (gamma - beta)^4`` (no gravity term).
+
 This is the energy the equations of motion conserve when the crank is stopped and all
 damping is off; the paper's Appendix A kinetic energy (no coupling terms) is not.
 """
@@ -52,7 +55,12 @@ def model_energy(e_t, e_b, gamma, e_t_dot, e_b_dot, gamma_dot, params: Params, *
     pe = hertz_energy(np.maximum(d, 0.0), params.k_hertz).sum(axis=0)
     g = params.engine.gravity if gravity else 0.0
     pe = pe - 0.5 * g * pis.m_pis * ab * beta**2
-    if nes:
+    if nes and params.nes.absorber == "rotor":
+        # the centroidal rotor: its mass moves with the pin, it spins with inertia m_t rho^2
+        mt, rho = params.m_t, params.nes.rotor_gyration
+        ke = ke + 0.5 * mt * epd**2 + 0.5 * mt * rho**2 * gamma_dot**2
+        pe = pe + torsion_energy(gamma - beta, params.nes.k_t)
+    elif nes:
         mt, lt = params.m_t, params.nes.length
         ke = ke + 0.5 * mt * ((epd - lt * np.cos(gamma) * gamma_dot) ** 2 + (lt * np.sin(gamma) * gamma_dot) ** 2)
         # 1 - cos(gamma) written as 2 sin^2(gamma/2): no cancellation at small angles

@@ -49,8 +49,10 @@ RAD2DEG = 180.0 / math.pi
 (I_OMEGA, I_R, I_L, I_G, I_AP, I_PREF, I_MPIS, I_MPIN, I_IPIS, I_LS, I_A, I_B, I_C, I_KH,
  I_CH0, I_MT, I_LT, I_KT, I_CT, I_NES, I_GAS,
  # reciprocals, precomputed so that a right-hand side needs at most one division
- I_INV_LS, I_INV_I, I_INV_LT, I_INV_MTLT2, I_INV_DEN2) = range(26)
-N_PARAM = 26
+ I_INV_LS, I_INV_I, I_INV_LT, I_INV_MTLT2, I_INV_DEN2,
+ # the rotor absorber (nes.absorber = "rotor", :func:`rotor_rows`): flag, 1/I_r, 1/(m + m_t - (m_pis (a-b))^2/I_pis)
+ I_ROTOR, I_INV_IR, I_INV_DEN_ROT) = range(29)
+N_PARAM = 29
 
 def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> np.ndarray:
     """The numeric parameter vector the compiled code reads (see the ``I_*`` indices).
@@ -86,7 +88,35 @@ def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> n
     p[I_INV_LS], p[I_INV_I], p[I_INV_LT] = 1.0 / pis.skirt_length, 1.0 / pis.i_pis, 1.0 / params.nes.length
     p[I_INV_MTLT2] = 1.0 / (p[I_MT] * params.nes.length**2) if nes else 0.0
     p[I_INV_DEN2] = 1.0 / (pis.mass - mab * mab / pis.i_pis)     # 2-DOF Schur complement
+    if nes and params.nes.absorber == "rotor":
+        p[I_ROTOR] = 1.0
+        p[I_INV_IR] = 1.0 / (p[I_MT] * params.nes.rotor_gyration**2)
+        p[I_INV_DEN_ROT] = 1.0 / (pis.mass + p[I_MT] - mab * mab / pis.i_pis)
     return p
+
+
+@numba.njit(cache=True, inline="always")
+def rotor_rows(sum_f, m_contact, f_rod, G, beta, torque, tphi, P):
+    """Accelerations ``(e_p'', beta'', gamma'')`` with the centroidal rotor absorber (docs/model.md s.4).
+
+    The rotor (mass ``m_t``, inertia ``I_r`` about its own centre, which is on the pin) adds
+    ``m_t`` to what the pin carries and has no ``e_p''``/``x_pin''`` coupling: the 3-DOF rows of
+    the module docstring with ``a13 = a31 = 0`` and ``a33 = I_r``::
+
+        (m + m_t) e_p'' + m_pis (a-b) beta'' = sum F + [F_G + (m + m_t) G] tan phi
+        m_pis (a-b) e_p'' + I_pis beta''     = M_contact + m_pis (a-b) G beta + T
+        I_r gamma''                          = -T
+
+    Arguments as :func:`pin_frame_rhs` (``torque`` the coupling torque on the piston, N m).
+    """
+    m = P[I_MPIS] + P[I_MPIN]
+    mab = P[I_MPIS] * (P[I_A] - P[I_B])
+    inv_i = P[I_INV_I]
+    b1 = sum_f + (f_rod + (m + P[I_MT]) * G) * tphi
+    b2 = m_contact + mab * G * beta + torque
+    epdd = (b1 - mab * b2 * inv_i) * P[I_INV_DEN_ROT]
+    betadd = (b2 - mab * epdd) * inv_i
+    return epdd, betadd, -torque * P[I_INV_IR]
 
 
 @numba.njit(cache=True, inline="always")
@@ -172,10 +202,15 @@ def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
     # a12 = a21 = m_pis (a-b), a22 = I_pis; eliminate beta'' and gamma'' into the first row
     if P[I_NES] > 0.0:
         torque = _torsion(gm - beta, vg - betad, P[I_KT], P[I_CT])
-        sg = math.sin(gm)
-        cg = math.cos(gm)
-        b1, b2, b3 = pin_frame_rhs(sum_f, m_contact, FR, G, beta, vg, sg, cg, torque, tphi, P)
-        epdd, betadd, gdd = solve_pin_frame(b1, b2, b3, cg, sg, tphi, P)
+        if P[I_ROTOR] > 0.0:
+            # the centroidal rotor: no swing terms (lt = 0 in the side force)
+            sg, cg, lt = 0.0, 1.0, 0.0
+            epdd, betadd, gdd = rotor_rows(sum_f, m_contact, FR, G, beta, torque, tphi, P)
+        else:
+            sg = math.sin(gm)
+            cg = math.cos(gm)
+            b1, b2, b3 = pin_frame_rhs(sum_f, m_contact, FR, G, beta, vg, sg, cg, torque, tphi, P)
+            epdd, betadd, gdd = solve_pin_frame(b1, b2, b3, cg, sg, tphi, P)
     else:
         sg = 0.0
         cg = 1.0

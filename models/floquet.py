@@ -16,6 +16,12 @@ eigenvalues, the Floquet multipliers ``mu_1, mu_2``, decide whether a small swin
 determinant exactly, ``mu_1 mu_2 = det M = exp(-c_t T / (m_t L_t^2))``, which the code uses
 as a built-in check of the integration.
 
+The rotor absorber (``nes.absorber = "rotor"``: a centroidal rotor of inertia
+``I_r = m_t rho^2`` on the pin) has no field term: ``I_r gamma'' + c_t gamma' = 0`` has
+constant coefficients, and its multipliers are exactly ``1`` (the free rotation) and
+``exp(-c_t T / I_r)``, whatever the speed: it cannot be parametrically excited. The same code
+computes them with ``kappa = 0`` and ``L_t -> rho`` (docs/stability.md).
+
 In crank angle, dividing by ``m_t L_t^2 omega^2``,
 
 .. math::
@@ -177,7 +183,8 @@ def _system(epsilon: float, c_t: float, rpm: float, params: Params):
         raise ValueError(f"rpm = {rpm!r}: must be > 0")
     eng = params.engine
     omega = rpm * 2.0 * math.pi / 60.0
-    length = params.nes.length
+    # the rotor absorber: I_r = m_t rho^2 in place of m_t L_t^2 (its field term is zero, see monodromy)
+    length = params.nes.rotor_gyration if params.nes.absorber == "rotor" else params.nes.length
     m_t = epsilon / 100.0 * params.piston.mass          # as Params.m_t, for this epsilon
     delta = c_t / (m_t * length * length * omega)
     return delta, omega, eng.crank_radius, eng.conrod, eng.gravity, length, m_t
@@ -216,9 +223,12 @@ def monodromy(epsilon: float, c_t: float, rpm: float, params: Params, *, rtol: f
         Liouville's value by more than ``1e3 rtol`` (see ``FloquetResult.det_error``).
     """
     delta, omega, r, l, g, length, m_t = _system(epsilon, c_t, rpm, params)
+    rotor = params.nes.absorber == "rotor"
     n = max(int(steps), 2)
     for _ in range(MAX_DOUBLINGS + 1):
         kap = _kappa_nodes(omega, r, l, g, length, n)
+        if rotor:
+            kap = kap * 0.0                            # a centroidal rotor feels no field: constant coefficients
         m_theta = _rk4_fundamental(delta, kap, 1)
         coarse = _rk4_fundamental(delta, kap, 2)       # n/2 steps on the same nodes
         mu = _eig2(m_theta)
@@ -226,7 +236,12 @@ def monodromy(epsilon: float, c_t: float, rpm: float, params: Params, *, rtol: f
         prev = max(abs(z) for z in _eig2(coarse))
         # RK4: the error of the fine result is about |fine - coarse| / 15
         if abs(top - prev) <= 15.0 * rtol * max(top, 1e-300):
-            break
+            if not rotor:
+                break
+            # the rotor's top multiplier is exactly 1 at any step: converge its decaying one too
+            low, low_prev = min(abs(z) for z in mu), min(abs(z) for z in _eig2(coarse))
+            if abs(low - low_prev) <= 15.0 * rtol * max(low, 1e-300):
+                break
         n *= 2
     else:
         raise RuntimeError(f"Floquet multipliers at epsilon {epsilon:g} %, c_t {c_t:g}, {rpm:g} rpm did not "
@@ -245,7 +260,7 @@ def monodromy(epsilon: float, c_t: float, rpm: float, params: Params, *, rtol: f
                            f"Liouville's exp(-c_t T/(m_t L_t^2)) by {det_error:.1e} (relative)")
     return FloquetResult(monodromy=m_time, multipliers=mu, max_multiplier=top, det_exact=det_exact,
                          det_error=det_error, error_estimate=abs(top - prev) / 15.0 / top, steps=n,
-                         delta=delta, kappa_mean=g / (length * omega * omega))
+                         delta=delta, kappa_mean=0.0 if rotor else g / (length * omega * omega))
 
 
 def multipliers(epsilon: float, c_t: float, rpm: float, params: Params, **kw) -> np.ndarray:

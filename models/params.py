@@ -54,7 +54,8 @@ MIN_SWING_DEG = 30.0
 
 
 #: allowed values of the string-valued parameters (check ``"choice"``)
-CHOICES: dict[str, tuple[str, ...]] = {"contact.model": ("hertz", "reynolds")}
+CHOICES: dict[str, tuple[str, ...]] = {"contact.model": ("hertz", "reynolds"),
+                                       "nes.absorber": ("pendulum", "rotor")}
 
 
 @dataclass(frozen=True)
@@ -263,6 +264,18 @@ class NES:
     c_t : float
         Linear torsion damping ``c_t`` of ``c_t (dot gamma - dot beta)`` (Nms/rad).
 
+    absorber : str
+        ``"pendulum"`` (default) or ``"rotor"``: a centroidal rotor of mass ``m_t`` and inertia
+        ``I_r = m_t rotor_gyration^2`` turning on the pin (no coupling to the pin's acceleration).
+    rotor_gyration : float
+        The rotor's radius of gyration ``rho`` about its axis (m).
+    pivot_friction : float
+        Coulomb friction coefficient ``mu`` of the pivot bearing (-): a torque ``mu r |R|``
+        (regularised, :func:`pistones.models.laws.pivot_friction_torque`) against the
+        absorber's rotation relative to the piston; 0 (default) is no friction.
+    pivot_radius : float
+        Radius ``r`` of the pivot pin (m).
+
     Plausibility bounds: the length leaves room to swing :data:`MIN_SWING_DEG` in the bore
     (``L_t <= (bore/2 - clearance)/sin 30 deg = bore - 2 clearance``), mass ratio <= 100 %
     (a pendulum heavier than the piston), k_t <= 1e6 Nm/rad^3, c_t <= 1000 Nms/rad.
@@ -273,6 +286,20 @@ class NES:
                            why="a pendulum no heavier than the piston")
     k_t: float = _f("Nm/rad^3", "nonneg", doc="cubic torsion stiffness", hi=1e6, why="torsion springs of this size")
     c_t: float = _f("Nms/rad", "nonneg", doc="linear torsion damping", hi=1e3, why="torsion dampers of this size")
+    # the rotor absorber (issue 22 item 3; docs/model.md s.4): defaults keep NES(...) built without them
+    absorber: str = field(default="pendulum", metadata={
+        "unit": "-", "check": "choice",
+        "doc": "'pendulum' (point mass at L_t below the pin, default) or 'rotor' (centroidal rotor on the pin)"})
+    rotor_gyration: float = field(default=0.05, metadata={
+        "unit": "m", "check": "positive", "lo": None, "hi": 1.0, "why": "rotors that fit in a piston",
+        "doc": "rotor's radius of gyration rho about its axis: I_r = m_t rho^2 (rho = L_t: the pendulum's inertia about its pivot)"})
+    # the pivot bearing's Coulomb friction (issue 22 item 4): 0 leaves the model as it was
+    pivot_friction: float = field(default=0.0, metadata={
+        "unit": "-", "check": "nonneg", "lo": None, "hi": 1.0, "why": "dry and lubricated bearing friction coefficients",
+        "doc": "Coulomb friction coefficient mu of the absorber's pivot: torque mu r |R| against the relative rotation"})
+    pivot_radius: float = field(default=0.005, metadata={
+        "unit": "m", "check": "positive", "lo": None, "hi": 0.05, "why": "pivot pins that fit in a piston",
+        "doc": "radius r of the absorber's pivot pin (m)"})
 
 
 @dataclass(frozen=True)

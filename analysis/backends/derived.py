@@ -143,7 +143,9 @@ def add_derived(cycle_metrics: xr.Dataset, history: xr.Dataset | None, params, n
     zero = np.zeros(t.size)
     arr = {k: (np.asarray(history[k].values, dtype=float) if k in history else zero)   # strided views: no copies
            for k in ("e_t", "e_b", "e_t_ddot", "e_b_ddot", "gamma", "gamma_dot", "gamma_ddot", "F_G", "F_fric")}
-    costs = hardware.cycle_costs(starts.astype(np.int64), ends.astype(np.int64), params.m_t, params.nes.length,
+    # the centroidal rotor (nes.absorber = "rotor") is the pendulum's formulas with L_t = 0
+    arm = 0.0 if params.nes.absorber == "rotor" else params.nes.length
+    costs = hardware.cycle_costs(starts.astype(np.int64), ends.astype(np.int64), params.m_t, arm,
                                  pis.mass, e.gravity, pis.a / pis.skirt_length, arr["e_t"], arr["e_b"],
                                  arr["e_t_ddot"], arr["e_b_ddot"], arr["gamma"], arr["gamma_dot"], arr["gamma_ddot"],
                                  xpdd, tan_phi, arr["F_G"], arr["F_fric"],

@@ -39,13 +39,21 @@ def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = 
                        help=f"NES mass ratio epsilon in %% (default: nes.mass_ratio){also}")
         g.add_argument("--kt", type=float, metavar="K", help=f"NES cubic stiffness k_t in Nm/rad^3 (default: nes.k_t){also}")
         g.add_argument("--ct", type=float, metavar="C", help=f"NES damping c_t in Nms/rad (default: nes.c_t){also}")
+        add_absorber_arg(g, also)
+
+
+def add_absorber_arg(g, also: str = "") -> None:
+    """``--absorber {pendulum,rotor}``: sets ``nes.absorber`` (docs/model.md s.4)."""
+    g.add_argument("--absorber", choices=("pendulum", "rotor"),
+                   help="the absorber: 'pendulum' (the paper's NES) or 'rotor' (a centroidal rotor on the pin with "
+                        f"the same spring and damper; inertia m_t nes.rotor_gyration^2) (default: nes.absorber){also}")
 
 
 #: options that set a parameter: (argparse attribute, parameter key, option); ``--eval-cycles``
 #: is ``run.stat_cycles`` in every command that has it
 OPTION_KEYS = (("rpm", "engine.rpm", "--rpm"), ("cycles", "run.cycles", "--cycles"),
                ("mass_ratio", "nes.mass_ratio", "--mass-ratio"), ("kt", "nes.k_t", "--kt"), ("ct", "nes.c_t", "--ct"),
-               ("eval_cycles", "run.stat_cycles", "--eval-cycles"))
+               ("eval_cycles", "run.stat_cycles", "--eval-cycles"), ("absorber", "nes.absorber", "--absorber"))
 
 
 def given_values(args) -> tuple[dict, dict, dict]:
@@ -79,7 +87,8 @@ def nes_asked(args) -> list[str]:
     as ``--kt`` does). Empty: the 2-DOF model."""
     asked = ["--nes"] if getattr(args, "nes", False) else []
     asked += [f"{opt} {getattr(args, attr)}" for attr, opt in (("mass_ratio", "--mass-ratio"), ("kt", "--kt"),
-                                                                ("ct", "--ct")) if getattr(args, attr, None) is not None]
+                                                                ("ct", "--ct"), ("absorber", "--absorber"))
+               if getattr(args, attr, None) is not None]
     asked += [f"--set {item.strip()}" for item in getattr(args, "set", []) or []
               if item.strip().startswith("nes.")]
     return asked

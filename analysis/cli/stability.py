@@ -18,9 +18,13 @@ def register(sub) -> None:
                     "enter; docs/stability.md). max|mu| > 1 means a small swing grows: parametrically unstable. "
                     "Writes DIR/stability.csv (epsilon, c_t, rpm, max_multiplier, stable), DIR/critical_damping.csv "
                     "(epsilon, rpm, c_t_critical: the smallest c_t with max|mu| <= 1), DIR/stability.json and "
-                    "DIR/stability.png. Ranges START:STOP:STEP are inclusive.",
+                    "DIR/stability.png. Ranges START:STOP:STEP are inclusive. With --absorber rotor the "
+                    "centroidal rotor I_r gamma'' + c_t gamma' = 0 (constant coefficients): multipliers 1 and "
+                    "exp(-c_t T / I_r), never unstable.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     add_param_args(p, nes=False, run=False)
+    from pistones.analysis.cli.common import add_absorber_arg
+    add_absorber_arg(p.add_argument_group("absorber"))
     g = p.add_argument_group("grid")
     g.add_argument("--mass-ratios", default="5:20:2.5", metavar="LIST",
                    help="mass ratios epsilon in %% (comma list or START:STOP:STEP)")

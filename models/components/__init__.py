@@ -4,7 +4,7 @@
 ``build`` returns; the parts are :mod:`.piston` (the piston body with its skirt coordinates),
 :mod:`.pin`, :mod:`.crank_drive` (the slider-crank motion of the pin and the rod side force),
 :mod:`.gas_load` (the gas force from a pressure table), :mod:`.skirt_contact` (the four Hertz
-corners), :mod:`.skirt_film` (the lubricated skirt instead of the corners, ``contact.model = "reynolds"``), :mod:`.pendulum_nes` and :mod:`.torsion_spring` (the NES). The force laws are the
+corners), :mod:`.skirt_film` (the lubricated skirt instead of the corners, ``contact.model = "reynolds"``), :mod:`.pendulum_nes` and :mod:`.torsion_spring` (the NES), :mod:`.rotor_absorber` (the centroidal rotor instead of the pendulum). The force laws are the
 shared ones of :mod:`pistones.models.laws`, rebound to Exudyn's symbolic primitives
 (:func:`rebind`), so each law exists once. The components import exudyn; they load lazily so
 that the direct ODE and the CLI do not pay for it.
@@ -15,6 +15,7 @@ _EXUDYN = {
     "Component": "base", "Model": "base", "Piston": "piston", "Pin": "pin", "CrankDrive": "crank_drive",
     "GasLoad": "gas_load", "SkirtContact": "skirt_contact", "PendulumNES": "pendulum_nes",
     "TorsionSpring": "torsion_spring", "MinimalPiston": "minimal", "SkirtFilm": "skirt_film",
+    "RotorAbsorber": "rotor_absorber",
 }
 
 __all__ = ["hertz_force", "rebind", "torsion_torque", *_EXUDYN]

@@ -56,6 +56,20 @@ MINIMAL_SCRIPTS = {False: MODELS_DIR / "piston_2dof_minimal.py", True: MODELS_DI
 #: ``formulation`` choices of :func:`run_exudyn` -> shipped scripts
 FORMULATIONS = {"components": DEFAULT_SCRIPTS, "minimal": MINIMAL_SCRIPTS}
 
+#: the rotor absorber's shipped script (``nes.absorber = "rotor"``; components formulation only)
+ROTOR_SCRIPT = MODELS_DIR / "piston_rotor.py"
+
+
+def shipped_script(params: Params, nes: bool, formulation: str = "components") -> Path:
+    """The shipped model script for the model kind: 2-DOF, pendulum NES or rotor absorber (``nes.absorber``)."""
+    if nes and params.nes.absorber == "rotor":
+        if formulation != "components":
+            raise ParameterError(f"nes.absorber = 'rotor': the {formulation} formulation has no rotor absorber; "
+                                 "use the components formulation (models/piston_rotor.py)")
+        return ROTOR_SCRIPT
+    return FORMULATIONS[formulation][bool(nes)]
+
+
 #: step (deg of crank angle) at the reference tolerance rtol = 1e-8; GA is 2nd order, so the
 #: step scales with sqrt(rtol) (docs/exudyn.md, accuracy study)
 STEP_DEG_AT_1E8 = 0.1
@@ -136,7 +150,7 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
 
     if formulation not in FORMULATIONS:
         raise ParameterError(f"formulation {formulation!r}: use one of {', '.join(FORMULATIONS)}")
-    build = load_script(model_script or FORMULATIONS[formulation][bool(nes)])
+    build = load_script(model_script or shipped_script(params, nes, formulation))
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     mbs.variables["pistones.python_callbacks"] = bool(python_callbacks)
@@ -320,10 +334,10 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     if wet and getattr(model, "film", None) is None:
         # a script that builds no film would run the dry corners: refuse, never run dry
         raise ParameterError(f"contact.model = 'reynolds': model script "
-                             f"{Path(model_script or FORMULATIONS[formulation][bool(nes)]).name} builds no SkirtFilm")
+                             f"{Path(model_script or shipped_script(params, nes, formulation)).name} builds no SkirtFilm")
     # the model's kind is what the script builds, not what the caller asked for
     nes = bool(getattr(model, "has_pendulum", getattr(model, "nes", nes)))
-    script = Path(model_script or FORMULATIONS[formulation][nes]).resolve()
+    script = Path(model_script or shipped_script(params, nes, formulation)).resolve()
     record = {"script": str(script), "sha256": file_sha256(script), "kind": "3dof-nes" if nes else "2dof",
               "built": model.built_parameters(mbs) if hasattr(model, "built_parameters") else {}}
     n_out = n * gpc
