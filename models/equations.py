@@ -28,7 +28,8 @@ from pistones.models.film.skirt import (OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OU
                                        OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS,
                                        skirt_film_loads)
 from pistones.models.kinematics import slider_crank
-from pistones.models.laws import hertz_force, torsion_torque
+from pistones.models.hardware import pivot_reaction_sc
+from pistones.models.laws import PIVOT_SLIP_RATE, hertz_force, pivot_friction_torque, torsion_torque
 from pistones.models.linkage import side_force
 from pistones.models.params import Params
 from pistones.models.pressure import hermite_scalar
@@ -42,6 +43,8 @@ _hermite = numba.njit(cache=True, inline="always")(hermite_scalar)
 _resultants = numba.njit(cache=True, inline="always")(contact_resultants)
 _corner = numba.njit(cache=True, inline="always")(corner_from_pin)
 _side_force = numba.njit(cache=True, inline="always")(side_force)
+_reaction = numba.njit(cache=True, inline="always")(pivot_reaction_sc)
+_pivot = numba.njit(cache=True, inline="always")(pivot_friction_torque)
 
 RAD2DEG = 180.0 / math.pi
 
@@ -51,8 +54,14 @@ RAD2DEG = 180.0 / math.pi
  # reciprocals, precomputed so that a right-hand side needs at most one division
  I_INV_LS, I_INV_I, I_INV_LT, I_INV_MTLT2, I_INV_DEN2,
  # the rotor absorber (nes.absorber = "rotor", :func:`rotor_rows`): flag, 1/I_r, 1/(m + m_t - (m_pis (a-b))^2/I_pis)
- I_ROTOR, I_INV_IR, I_INV_DEN_ROT) = range(29)
-N_PARAM = 29
+ I_ROTOR, I_INV_IR, I_INV_DEN_ROT,
+ # the pivot's Coulomb friction (nes.pivot_friction > 0, :func:`absorber_accelerations`): mu r (m)
+ I_PIVOT_MU_R) = range(30)
+N_PARAM = 30
+#: fixed-point passes of the pivot friction torque through the reaction (module docstring of
+#: :func:`absorber_accelerations`): the map contracts by ~mu r / L_t (1e-2), so 4 passes leave
+#: ~1e-8 of T_f; a fixed count keeps the right-hand side smooth
+PIVOT_ITERATIONS = 4
 
 def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> np.ndarray:
     """The numeric parameter vector the compiled code reads (see the ``I_*`` indices).
@@ -92,6 +101,8 @@ def pack_params(params: Params, nes: bool, *, engine_stopped: bool = False) -> n
         p[I_ROTOR] = 1.0
         p[I_INV_IR] = 1.0 / (p[I_MT] * params.nes.rotor_gyration**2)
         p[I_INV_DEN_ROT] = 1.0 / (pis.mass + p[I_MT] - mab * mab / pis.i_pis)
+    if nes:
+        p[I_PIVOT_MU_R] = params.nes.pivot_friction * params.nes.pivot_radius
     return p
 
 
@@ -164,6 +175,36 @@ def pin_frame_rhs(sum_f, m_contact, f_rod, G, beta, gamma_rate, sg, cg, torque, 
 
 
 @numba.njit(cache=True, inline="always")
+def _absorber_rows(sum_f, m_contact, f_rod, G, beta, vg, sg, cg, torque, tphi, P):
+    """``(e_p'', beta'', gamma'')`` of the 3-DOF rows, pendulum or rotor (``I_ROTOR``), for a coupling torque."""
+    if P[I_ROTOR] > 0.0:
+        return rotor_rows(sum_f, m_contact, f_rod, G, beta, torque, tphi, P)
+    b1, b2, b3 = pin_frame_rhs(sum_f, m_contact, f_rod, G, beta, vg, sg, cg, torque, tphi, P)
+    return solve_pin_frame(b1, b2, b3, cg, sg, tphi, P)
+
+
+@numba.njit(cache=True, inline="always")
+def absorber_accelerations(sum_f, m_contact, f_rod, G, beta, betad, vg, sg, cg, lt, torque, tphi, P):
+    """``(e_p'', beta'', gamma'')`` of the 3-DOF rows with the pivot's Coulomb friction (docs/model.md s.4).
+
+    The friction torque ``T_f = mu r |R| tanh((gamma' - beta')/w)`` (:func:`~.laws.pivot_friction_torque`)
+    adds to the coupling torque ``T``; the pivot reaction ``R`` (:func:`~.hardware.pivot_reaction_sc`,
+    ``lt = 0`` for the rotor) depends on the accelerations it changes, so ``T_f`` is found by
+    :data:`PIVOT_ITERATIONS` fixed-point passes from ``T_f = 0``. Without friction
+    (``P[I_PIVOT_MU_R] = 0``) this is one solve of the rows, unchanged.
+    """
+    epdd, betadd, gdd = _absorber_rows(sum_f, m_contact, f_rod, G, beta, vg, sg, cg, torque, tphi, P)
+    mu_r = P[I_PIVOT_MU_R]
+    if mu_r > 0.0:
+        rate = vg - betad
+        for _ in range(PIVOT_ITERATIONS):
+            rz, rx = _reaction(P[I_MT], lt, G, epdd, sg, cg, vg, gdd)
+            tf = _pivot(rate, math.sqrt(rz * rz + rx * rx), mu_r, PIVOT_SLIP_RATE)
+            epdd, betadd, gdd = _absorber_rows(sum_f, m_contact, f_rod, G, beta, vg, sg, cg, torque + tf, tphi, P)
+    return epdd, betadd, gdd
+
+
+@numba.njit(cache=True, inline="always")
 def _drive(t, P, th0, step, ptab, dptab, offset_deg):
     """Crank kinematics and gas force at ``t``: ``x_pin'``, ``x_pin''``, ``tan phi``, pressure, ``F_G``."""
     omega = P[I_OMEGA]
@@ -203,14 +244,13 @@ def _motion(y, P, xdd, tphi, FG, sum_f, m_contact, f_axial, out):
     if P[I_NES] > 0.0:
         torque = _torsion(gm - beta, vg - betad, P[I_KT], P[I_CT])
         if P[I_ROTOR] > 0.0:
-            # the centroidal rotor: no swing terms (lt = 0 in the side force)
+            # the centroidal rotor: no swing terms (lt = 0 in the side force and the pivot reaction)
             sg, cg, lt = 0.0, 1.0, 0.0
-            epdd, betadd, gdd = rotor_rows(sum_f, m_contact, FR, G, beta, torque, tphi, P)
         else:
             sg = math.sin(gm)
             cg = math.cos(gm)
-            b1, b2, b3 = pin_frame_rhs(sum_f, m_contact, FR, G, beta, vg, sg, cg, torque, tphi, P)
-            epdd, betadd, gdd = solve_pin_frame(b1, b2, b3, cg, sg, tphi, P)
+        epdd, betadd, gdd = absorber_accelerations(sum_f, m_contact, FR, G, beta, betad, vg, sg, cg, lt, torque,
+                                                   tphi, P)
     else:
         sg = 0.0
         cg = 1.0

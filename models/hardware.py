@@ -23,11 +23,19 @@ import numpy as np
 
 
 def pivot_reaction(m_t, L_t, g, e_p_ddot, x_pin_ddot, gamma, gamma_dot, gamma_ddot):
-    """Pivot reaction components ``(R_z, R_x)`` (N) the pin exerts on the pendulum (module docstring)."""
-    s, c = np.sin(gamma), np.cos(gamma)
-    zmdd = e_p_ddot - L_t * c * gamma_ddot + L_t * s * gamma_dot ** 2
-    xmdd = x_pin_ddot + L_t * (s * gamma_ddot + c * gamma_dot ** 2)
-    return m_t * zmdd, m_t * (g + xmdd)
+    """Pivot reaction components ``(R_z, R_x)`` (N) the pin exerts on the pendulum (module docstring).
+
+    ``L_t = 0`` gives the centroidal rotor's reaction (``nes.absorber = "rotor"``)."""
+    return pivot_reaction_sc(m_t, L_t, g + x_pin_ddot, e_p_ddot, np.sin(gamma), np.cos(gamma), gamma_dot,
+                             gamma_ddot)
+
+
+def pivot_reaction_sc(m_t, L_t, G, e_p_ddot, sin_gamma, cos_gamma, gamma_dot, gamma_ddot):
+    """:func:`pivot_reaction` from ``G = g + x_pin''`` and the angle's sine and cosine: plain
+    arithmetic, so that the direct ODE compiles the same formula (the pivot friction, docs/model.md s.4)."""
+    zmdd = e_p_ddot - L_t * cos_gamma * gamma_ddot + L_t * sin_gamma * gamma_dot * gamma_dot
+    xmdd = L_t * (sin_gamma * gamma_ddot + cos_gamma * gamma_dot * gamma_dot)
+    return m_t * zmdd, m_t * (G + xmdd)
 
 
 def bob_lateral(e_p, L_t, gamma):

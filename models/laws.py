@@ -16,6 +16,12 @@ Torsion coupling between pendulum and piston (relative angle ``phi = gamma - bet
 
     T = k_t phi^3 + c_t phi_dot     (torque on the piston; minus it on the pendulum)
 
+Coulomb friction of the absorber's pivot (``mu`` = ``nes.pivot_friction``, ``r`` =
+``nes.pivot_radius``, ``|R|`` the pivot reaction, :mod:`.hardware`), regularised with
+:data:`PIVOT_SLIP_RATE`::
+
+    T_f = mu r |R| tanh((gamma' - beta') / PIVOT_SLIP_RATE)   (added to T)
+
 Where a solver needs Jacobians (the NNM shooting), ``*_derivatives`` return the value with
 its partial derivatives, and ``*_energy`` the potentials the conservative model stores.
 """
@@ -26,6 +32,13 @@ import types
 
 sqrt = math.sqrt
 fmax = max
+tanh = math.tanh
+
+#: regularisation rate (rad/s) of the pivot's Coulomb law: the torque reaches tanh(1) = 76 % of
+#: its sliding value at this relative rate; well below the absorber's swing rates (1-100 rad/s
+#: in the default runs), well above the rates where the law's slope mu r |R| / rate would make
+#: the equations stiff (docs/model.md s.4)
+PIVOT_SLIP_RATE = 0.1
 
 
 def hertz_force(d, d_rate, k_h, c_h0):
@@ -73,6 +86,35 @@ def torsion_torque(phi, phi_rate, k_t, c_t):
         ``k_t phi^3 + c_t phi_rate`` (N m), the torque on the piston; the pendulum gets minus it.
     """
     return k_t * phi * phi * phi + c_t * phi_rate
+
+
+def pivot_friction_torque(rate, reaction, mu_r, slip_rate=PIVOT_SLIP_RATE):
+    """Regularised Coulomb friction torque (N m) of the absorber's pivot bearing.
+
+    Parameters
+    ----------
+    rate : float
+        Rotation rate of the absorber relative to the piston, ``gamma' - beta'`` (rad/s).
+    reaction : float
+        Magnitude ``|R|`` of the pivot reaction force (N).
+    mu_r : float
+        Friction coefficient times pin radius, ``mu r`` (m): ``nes.pivot_friction * nes.pivot_radius``.
+    slip_rate : float, default :data:`PIVOT_SLIP_RATE`
+        Regularisation rate (rad/s).
+
+    Returns
+    -------
+    float
+        ``mu r |R| tanh(rate / slip_rate)`` (N m), like the torsion torque: on the piston, minus
+        it on the absorber, so its power ``-T_f rate <= 0`` is always dissipated.
+    """
+    return mu_r * reaction * tanh(rate / slip_rate)
+
+
+def pivot_friction_torque_derivatives(rate, reaction, mu_r, slip_rate=PIVOT_SLIP_RATE):
+    """``(T_f, dT_f/drate, dT_f/dreaction)`` of :func:`pivot_friction_torque` (N m, N m s/rad, m)."""
+    th = tanh(rate / slip_rate)
+    return mu_r * reaction * th, mu_r * reaction * (1.0 - th * th) / slip_rate, mu_r * th
 
 
 def hertz_energy(d, k_h):

@@ -18,6 +18,8 @@ def register(sub) -> None:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     add_param_args(p, nes=False)
     g = p.add_argument_group("grid")
+    from pistones.analysis.cli.common import add_absorber_arg
+    add_absorber_arg(g)
     g.add_argument("--mass-ratios", default="5:20:2.5", metavar="LIST",
                    help="mass ratios epsilon in %% (comma list or START:STOP:STEP)")
     g.add_argument("--kt", dest="kt_range", default="10:110:5", metavar="START:STOP:STEP", help="k_t range in Nm/rad^3")

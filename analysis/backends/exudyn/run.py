@@ -150,6 +150,9 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
 
     if formulation not in FORMULATIONS:
         raise ParameterError(f"formulation {formulation!r}: use one of {', '.join(FORMULATIONS)}")
+    if nes and params.nes.pivot_friction > 0.0:
+        raise ParameterError(f"nes.pivot_friction = {params.nes.pivot_friction!r}: the pivot friction is in the direct "
+                             "ODE only (--backend ode); the Exudyn backend has none yet")
     build = load_script(model_script or shipped_script(params, nes, formulation))
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
