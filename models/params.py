@@ -266,7 +266,7 @@ class NES:
 
     absorber : str
         ``"pendulum"`` (default) or ``"rotor"``: a centroidal rotor of mass ``m_t`` and inertia
-        ``I_r = m_t rotor_gyration^2`` turning on the pin (no coupling to the pin's acceleration).
+        ``I_r = m_t rotor_gyration^2`` turning on the pin (no coupling to the pin's acceleration) (-).
     rotor_gyration : float
         The rotor's radius of gyration ``rho`` about its axis (m).
     pivot_friction : float
