@@ -112,3 +112,35 @@ def test_cli_rotor_stability_simulate_and_bad_input(tmp_path):
     assert not (tmp_path / "bad").exists()
     r = cli("simulate", "--set", "nes.rotor_gyration=-1", "--cycles", "1", "--out", str(tmp_path / "bad"))
     assert r.returncode == 2 and "nes.rotor_gyration" in r.stderr and not (tmp_path / "bad").exists()
+
+
+def test_rows_with_given_loads_are_the_rotor_equations():
+    # the rows the lubricated skirt's integrator uses (evaluate_given_loads, shared _motion):
+    # the rotor's own row is I_r gamma'' = -T exactly, the piston rows see m + m_t and +T
+    from pistones.models.equations import evaluate_given_loads
+    from pistones.models.laws import torsion_torque
+    from pistones.models.pressure import pressure_table
+
+    p = default_params().with_values(ROTOR)
+    P = pack_params(p, True)
+    tab = pressure_table(p)
+    y = np.zeros(16)
+    y[:6] = [3e-6, -2e-6, 0.05, 0.01, -0.02, 7.0]
+    out = np.zeros(32)
+    t = 0.3 * p.engine.cycle_time
+    evaluate_given_loads(t, y, P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, 0.0, 120.0, -0.4, 3.0, out)
+    ls, a = p.piston.skirt_length, p.piston.a
+    beta, betad = (y[0] - y[1]) / ls, (y[3] - y[4]) / ls
+    T = torsion_torque(y[2] - beta, y[5] - betad, p.nes.k_t, p.nes.c_t)
+    assert out[2] == pytest.approx(-T / (p.m_t * p.nes.rotor_gyration ** 2), rel=1e-13)
+    # the piston rows: (m + m_t) e_p'' + m_pis (a-b) beta'' = b1, m_pis (a-b) e_p'' + I beta'' = b2
+    from pistones.models.kinematics import slider_crank
+    _, _, xdd, tphi = slider_crank(p.engine.omega * t, p.engine.omega, p.engine.crank_radius, p.engine.conrod)
+    G = p.engine.gravity + xdd
+    m, mab = p.piston.mass, p.piston.m_pis * (p.piston.a - p.piston.b)
+    b1 = 120.0 + (out[7] - 3.0 + (m + p.m_t) * G) * tphi
+    b2 = -0.4 + mab * G * beta + T
+    ep_dd, beta_dd = np.linalg.solve([[m + p.m_t, mab], [mab, p.piston.i_pis]], [b1, b2])
+    lam = a / ls
+    assert (1 - lam) * out[0] + lam * out[1] == pytest.approx(ep_dd, rel=1e-10)
+    assert (out[0] - out[1]) / ls == pytest.approx(beta_dd, rel=1e-10)
