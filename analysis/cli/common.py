@@ -32,7 +32,7 @@ def add_param_args(p: argparse.ArgumentParser, *, nes: bool = True, run: bool = 
         g.add_argument("--pressure-trace", metavar="CSV",
                        help="measured cylinder pressure (crank angle deg, pressure Pa, 0-720 deg) instead of the Wiebe model")
     if nes:
-        implied = " (implied by --mass-ratio/--kt/--ct or any --set nes.KEY=VALUE)" if implies_nes else ""
+        implied = " (implied by --mass-ratio/--kt/--ct/--absorber or any --set nes.KEY=VALUE)" if implies_nes else ""
         g.add_argument("--nes", action="store_true", help=f"the 3-DOF piston + pendulum NES model{implied}")
         also = "; giving it runs the 3-DOF NES model, as --nes does" if implies_nes else ""
         g.add_argument("--mass-ratio", type=float, metavar="E",

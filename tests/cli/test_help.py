@@ -45,7 +45,7 @@ def test_reproduce_help_lists_the_stages(capsys):
 
 def test_simulate_help_says_nes_options_imply_the_3dof_model(capsys):
     text = _help("simulate", capsys)
-    assert text.count("giving it runs the 3-DOF NES model") == 3          # --mass-ratio, --kt, --ct
+    assert text.count("giving it runs the 3-DOF NES model") == 4          # --mass-ratio, --kt, --ct, --absorber
     assert "~1 s per cycle" not in text
 
 
