@@ -144,3 +144,31 @@ def test_rows_with_given_loads_are_the_rotor_equations():
     lam = a / ls
     assert (1 - lam) * out[0] + lam * out[1] == pytest.approx(ep_dd, rel=1e-10)
     assert (out[0] - out[1]) / ls == pytest.approx(beta_dd, rel=1e-10)
+
+
+def test_cli_rotor_sweep_records_the_absorber(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    import xarray as xr
+
+    r = subprocess.run([sys.executable, "-m", "pistones.analysis.cli", "sweep", "--absorber", "rotor",
+                        "--mass-ratios", "12.5", "--kt", "80:80:1", "--ct", "0.02:0.02:0.01", "--cycles", "2",
+                        "--eval-cycles", "2", "--workers", "1", "--keep-history", "none", "--quiet",
+                        "--out", str(tmp_path / "sw")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    from pistones.analysis.backends.ode.run import simulate
+
+    with xr.open_dataset(tmp_path / "sw" / "sweep.nc") as ds:
+        assert json.loads(ds.attrs["params"])["nes.absorber"] == "rotor"
+        grid = ds["et_ts"].values.ravel()
+    # the grid point is the rotor run (same inputs, same numbers), not the pendulum's
+    d = default_params()
+    base = d.with_values({"nes.mass_ratio": 12.5, "nes.k_t": 80.0, "nes.c_t": 0.02, "run.cycles": 2,
+                          "run.stat_cycles": 2, "solver.rtol": d.solver.sweep_rtol, "solver.atol": d.solver.sweep_atol})
+    # as the sweep runs a design (analysis/study/sweep.py, _simulate)
+    rotor = simulate(base.with_values(ROTOR), nes=True, store="none", evaluate="stats").cycle_metrics["et_ts"].values
+    pend = simulate(base, nes=True, store="none", evaluate="stats").cycle_metrics["et_ts"].values
+    np.testing.assert_array_equal(grid, rotor)
+    assert not np.array_equal(grid, pend)
