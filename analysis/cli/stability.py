@@ -142,13 +142,16 @@ def run(args) -> int:
         keep = float(selection["rpm"]) if selection and selection.get("rpm") else float(params.engine.rpm)
         # stability.png is read at half width in the report: at most four speeds, larger type;
         # every speed goes to stability_all_speeds.png when there are more
+        # the rotor absorber's figure says so (the default title is the pendulum's)
+        title = ("Rotor absorber: max|mu| = 1 everywhere\n"
+                 r"multipliers 1 and $e^{-c_t T/I_r}$") if params.nes.absorber == "rotor" else None
         save_figure(out / "stability.png", stability_figure(study.stability, study.critical, paper=PAPER_OPTIMA,
                                                             ours=ours, rpms=compact_speeds(all_rpms, keep),
-                                                            compact=True))
+                                                            compact=True, title=title))
         written.append("stability.png")
         if len(all_rpms) > 4:
             save_figure(out / "stability_all_speeds.png", stability_figure(study.stability, study.critical,
-                                                                           paper=PAPER_OPTIMA, ours=ours))
+                                                                           paper=PAPER_OPTIMA, ours=ours, title=title))
             written.append("stability_all_speeds.png")
         if args.results:
             written += _boundary_figures(args.results, study.critical, out, selection)
