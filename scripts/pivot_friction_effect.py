@@ -53,7 +53,6 @@ def main() -> None:
         span = t[-1] - t[0]
         p_fric = np.trapezoid(t_fric * rate, t) / span
         p_damp = np.trapezoid(t_damp * rate, t) / span
-        ms = r.metrics_stats if hasattr(r, "metrics_stats") else None
         cm = r.cycle_metrics
         ev = cm.sel(cycle=cm.cycle.values[cm.cycle.values > a.cycles - a.eval])
         vals = [float(ev[m].mean()) for m in METRICS]
