@@ -198,6 +198,15 @@ def test_bad_offset_is_refused_in_one_line(key, value, fragment, tmp_path, capsy
     assert not out.exists()
 
 
+@pytest.mark.parametrize("other", [{"nes.absorber": "rotor"}, {"nes.pivot_friction": 0.05}])
+def test_pin_offset_with_the_rotor_or_pivot_friction_is_refused(other):
+    """The offset pin's rows (_motion_offset) carry the pendulum without pivot friction only:
+    the combination is refused rather than run without the rotor's or the friction's terms."""
+    with pytest.raises(ParameterError, match="piston.pin_offset = 0.001 with nes"):
+        default_params().with_values({"piston.pin_offset": 0.001, **other})
+    default_params().with_values({"engine.crank_offset": 0.001, **other})      # the crank offset is fine
+
+
 def test_rod_that_cannot_reach_is_refused():
     with pytest.raises(ParameterError, match="crank_offset - piston.pin_offset"):
         default_params().with_values({"engine.conrod": 0.05, "engine.crank_offset": 0.02,
