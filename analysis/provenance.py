@@ -22,12 +22,14 @@ from typing import Iterable
 #: loudly instead of silently dropping out of the hash (which would reuse stale runs).
 CODE_MODULES = {
     "ode": ("pistones.models", "pistones.analysis.backends.ode.integrator", "pistones.analysis.backends.ode.run",
-            "pistones.analysis.backends.ode.stiff", "pistones.analysis.backends.ode.wet",
-            "pistones.analysis.backends.ode.wet_run",
-            "pistones.analysis.backends.result", "pistones.analysis.backends.simulate", "pistones.analysis.metrics.objectives"),
-    # the whole exudyn package (run, minimal model, the wet read-out in .film)
-    "exudyn": ("pistones.models", "pistones.analysis.backends.exudyn", "pistones.analysis.backends.ode.run",
-               "pistones.analysis.backends.result", "pistones.analysis.backends.simulate", "pistones.analysis.metrics.objectives"),
+            "pistones.analysis.backends.ode.record", "pistones.analysis.backends.ode.stiff",
+            "pistones.analysis.backends.ode.wet", "pistones.analysis.backends.ode.wet_run",
+            "pistones.analysis.backends.result", "pistones.analysis.backends.derived",
+            "pistones.analysis.backends.simulate", "pistones.analysis.metrics.objectives"),
+    # the whole exudyn package (run, read-out, minimal model, the wet read-out in .film)
+    "exudyn": ("pistones.models", "pistones.analysis.backends.exudyn", "pistones.analysis.backends.result",
+               "pistones.analysis.backends.derived", "pistones.analysis.backends.simulate",
+               "pistones.analysis.metrics.objectives"),
 }
 
 def module_sources(names: Iterable[str]) -> dict[str, bytes]:

@@ -1,9 +1,19 @@
-"""What a simulation returns: a frozen :class:`SimulationResult` (docs/model.md s.11).
+"""What a simulation returns: a frozen :class:`SimulationResult` (docs/model.md s.11), and the
+one path by which every runner packages it (:func:`package_result`).
 
 ``history`` is an xarray Dataset over the coordinate ``crank_angle_deg`` (absolute crank
 angle, monotonic across the stored cycles; ``cycle_angle_deg`` and ``cycle`` say where in
 which cycle a sample sits). ``cycle_metrics`` is a Dataset over ``cycle`` (1-based) with
 one value per metric and cycle (NaN where a cycle was not evaluated).
+
+Packaging, shared by the dry and the wet direct ODE (:mod:`.ode.record`) and Exudyn
+(:mod:`.exudyn.run`): :func:`cycle_masks` picks the stored and evaluated cycles,
+:func:`history_dataset` makes the history from the output grid, :func:`loop_cycle_metrics`
+(a compiled loop's per-cycle table) or :func:`history_cycle_metrics` (from the history) the
+cycle metrics, and :func:`package_result` adds the friction power loss
+(:func:`add_power_loss`), the liner's response and hardware cost
+(:func:`pistones.analysis.backends.derived.add_derived`), blanks the cycles a failed run did not
+finish, keeps the stored cycles of the history, labels it and returns the result.
 """
 from __future__ import annotations
 
@@ -16,6 +26,7 @@ import xarray as xr
 from pistones.models.params import Params
 
 from pistones.analysis.io import json_safe
+from pistones.analysis.provenance import history_attributes
 
 #: docs/model.md s.11 metric keys of ``summary.json`` (last cycle), plus the loading-only work
 #: the pendulum's swing amplitude max |gamma| and its torque budget (NES runs): whether the cubic
@@ -271,3 +282,154 @@ def with_gap_markers(history: xr.Dataset) -> xr.Dataset:
                     combine_attrs="override")
     out.attrs = dict(history.attrs, gap_markers="one NaN sample (cycle 0) between non-consecutive stored cycles")
     return out
+
+
+# --------------------------------------------------------------------------- packaging a run
+
+def cycle_masks(n: int, store: str, evaluate: str, stat_cycles: int):
+    """Boolean masks (store, evaluate) over ``n`` cycles for the ``store``/``evaluate`` options."""
+    store_mask = np.zeros(n, dtype=np.bool_)
+    if store == "all":
+        store_mask[:] = True
+    elif store == "default":
+        store_mask[0] = True
+        store_mask[-3:] = True
+    elif store == "last":
+        store_mask[-3:] = True
+    elif store != "none":
+        raise ValueError(f"store={store!r}: use 'default', 'all', 'last' or 'none'")
+    eval_mask = np.zeros(n, dtype=np.bool_)
+    if evaluate == "all":
+        eval_mask[:] = True
+    elif evaluate == "stats":
+        eval_mask[-stat_cycles:] = True
+    else:
+        raise ValueError(f"evaluate={evaluate!r}: use 'all' or 'stats'")
+    return store_mask, eval_mask
+
+
+def history_dataset(values: dict, theta: np.ndarray, cycle: np.ndarray, *, long_names: dict | None = None,
+                    angle_long_name: str | None = None) -> xr.Dataset:
+    """The history Dataset over ``crank_angle_deg`` from the output variables on the grid.
+
+    ``values`` maps each variable (a key of :data:`VARIABLE_UNITS`) to its samples, ``theta``
+    is the absolute crank angle (deg) and ``cycle`` the 1-based cycle of every sample;
+    ``long_names`` labels variables, ``angle_long_name`` the crank angle.
+    """
+    data = {k: ("crank_angle_deg", v, {"units": VARIABLE_UNITS[k]}) for k, v in values.items()}
+    for k, name in (long_names or {}).items():
+        data[k][2]["long_name"] = name
+    angle = {"units": "deg"} if angle_long_name is None else {"units": "deg", "long_name": angle_long_name}
+    return xr.Dataset(data, coords={"crank_angle_deg": ("crank_angle_deg", theta, angle),
+                                    "cycle": ("crank_angle_deg", cycle),
+                                    "cycle_angle_deg": ("crank_angle_deg", theta - 720.0 * (cycle - 1), {"units": "deg"})})
+
+
+def loop_cycle_metrics(cyc: np.ndarray, fields, eval_mask, nes: bool, extra=()) -> xr.Dataset:
+    """The cycle metrics of the evaluated cycles from a compiled loop's per-cycle table.
+
+    ``cyc`` has one row per cycle and one column per name of ``fields`` (the loop's
+    ``CYCLE_FIELDS``); ``extra`` names the columns passed through as they are (the wet run's
+    film metrics); the pendulum's metrics are added on NES runs.
+    """
+    f = {name: cyc[:, i] for i, name in enumerate(fields)}
+    keys = {
+        "et_acc_max": f["et_acc_max"], "et_acc_min": f["et_acc_min"],
+        "eb_acc_max": f["eb_acc_max"], "eb_acc_min": f["eb_acc_min"],
+        "noi_top": f["onsets_A"] + f["onsets_B"], "noi_bottom": f["onsets_C"] + f["onsets_D"],
+        "et_ts": f["et_ts"], "et_ats": f["et_ats"],
+        "et_ts_loading": f["et_ts_loading"], "et_ats_loading": f["et_ats_loading"],
+        "max_penetration": f["max_penetration"],
+        **{k: f[k] for k in extra},
+    }
+    if nes:
+        keys.update({k: f[k] for k in PENDULUM_METRICS})
+    idx = np.flatnonzero(eval_mask)
+    return xr.Dataset({k: ("cycle", v[idx]) for k, v in keys.items()},
+                      coords={"cycle": ("cycle", idx + 1)})
+
+
+def history_cycle_metrics(history: xr.Dataset | None, eval_mask, params: Params, nes: bool) -> xr.Dataset:
+    """The cycle metrics of the evaluated cycles computed from the history (a backend without a
+    per-cycle table): :mod:`pistones.analysis.metrics.objectives` over each evaluated cycle the
+    history holds, NaN-free rows only for those."""
+    from pistones.analysis.metrics.objectives import cycle_metrics_from_history, pendulum_metrics_from_history
+
+    keep = np.flatnonzero(eval_mask) + 1
+    if history is None:
+        return xr.Dataset(coords={"cycle": keep})
+    keep = keep[np.isin(keep, np.unique(history["cycle"].values))]
+    evaluated = history.isel(crank_angle_deg=np.isin(history["cycle"].values, keep))
+    cyc = cycle_metrics_from_history(evaluated, params.contact.clearance)
+    if nes and "gamma" in evaluated:
+        cyc = cyc.merge(pendulum_metrics_from_history(evaluated, params))
+    return cyc.reindex(cycle=keep)
+
+
+def add_power_loss(cycle_metrics: xr.Dataset, history, eval_mask, params) -> xr.Dataset:
+    """Cycle-mean friction power loss of each evaluated cycle (docs/model.md s.6)."""
+    from pistones.models.friction import friction_losses
+
+    values = np.full(cycle_metrics.sizes["cycle"], np.nan)
+    if history is not None:
+        cyc = history["cycle"].values
+        cols = [history[k].values for k in ("f_A", "f_B", "f_C", "f_D", "x_pin_dot")]
+        for i, c in enumerate(cycle_metrics["cycle"].values):
+            # each stored cycle is one contiguous block of the history
+            idx = np.flatnonzero(cyc == c)
+            if idx.size and np.isfinite(cols[0][idx[0]:idx[-1] + 1]).all():   # NaN: not completed
+                sl = slice(idx[0], idx[-1] + 1)
+                values[i] = friction_losses(*(col[sl] for col in cols), params).mean_power
+    return cycle_metrics.assign(power_loss_mean=("cycle", values))
+
+
+def blank_unfinished(cycle_metrics: xr.Dataset, history: xr.Dataset | None, grid_per_cycle: int) -> xr.Dataset:
+    """A failed run: NaN for every metric of a cycle with fewer than ``grid_per_cycle`` samples in
+    the history (its counts would be partial), never a number."""
+    if history is None or not cycle_metrics.sizes.get("cycle", 0):
+        return cycle_metrics
+    counts = dict(zip(*np.unique(history["cycle"].values, return_counts=True)))
+    full = np.array([counts.get(int(c), 0) >= grid_per_cycle for c in cycle_metrics["cycle"].values])
+    return cycle_metrics.where(xr.DataArray(full, dims="cycle", coords={"cycle": cycle_metrics["cycle"].values}))
+
+
+def package_result(params: Params, *, nes: bool, backend: str, history: xr.Dataset | None,
+                   cycle_metrics: xr.Dataset, store_mask, eval_mask, grid_per_cycle: int, success: bool,
+                   message: str, solve_s: float, stats: dict, pressure_source: str, record: dict,
+                   model_record: dict | None = None, power_loss: bool = True) -> SimulationResult:
+    """The :class:`SimulationResult` of a run, the one packaging step of every runner.
+
+    Parameters
+    ----------
+    history : xarray.Dataset or None
+        Every kept cycle (stored or evaluated) on the output grid (:func:`history_dataset`).
+    cycle_metrics : xarray.Dataset
+        The evaluated cycles' metrics (:func:`loop_cycle_metrics` or :func:`history_cycle_metrics`).
+    store_mask, eval_mask : numpy.ndarray of bool
+        :func:`cycle_masks`.
+    grid_per_cycle : int
+        Output samples per cycle: a failed run's cycle with fewer is blanked (:func:`blank_unfinished`).
+    record : dict
+        What was simulated, for the history's attributes
+        (:func:`pistones.analysis.provenance.history_attributes`).
+    model_record : dict, optional
+        The result's ``model_record`` (a model script's provenance; empty for the direct ODE).
+    power_loss : bool, default True
+        Add the post-processed friction power loss (:func:`add_power_loss`); False when the run
+        computed ``power_loss_mean`` itself (the coupled film).
+    """
+    from pistones.analysis.backends.derived import add_derived     # loads numba: not at import
+
+    if power_loss:
+        cycle_metrics = add_power_loss(cycle_metrics, history, eval_mask, params)
+    cycle_metrics, history, nvh = add_derived(cycle_metrics, history, params, nes)   # noise at the liner, hardware
+    if not success:
+        cycle_metrics = blank_unfinished(cycle_metrics, history, grid_per_cycle)
+    if history is not None:
+        stored = np.flatnonzero(store_mask) + 1
+        history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
+    if history is not None:
+        history.attrs.update(history_attributes(params, backend, record))
+    return SimulationResult(params=params, nes=nes, backend=backend, history=history, cycle_metrics=cycle_metrics,
+                            success=success, message=message, solve_s=solve_s, stats=stats,
+                            pressure_source=pressure_source, model_record=model_record or {}, nvh=nvh)

@@ -24,12 +24,9 @@ With ``contact.model = "reynolds"`` the shipped component scripts build the oil 
 minimal formulation has no film and refuses it, and so does a script that builds none. The
 film run's read-out and metrics: :mod:`pistones.analysis.backends.exudyn.film`.
 
-Read-out (components): sensors only on the piston node (pin ``e_p``, tilt ``beta`` and their
-rates and accelerations) and on the first pendulum (``gamma``); contact, gas and side forces
-are evaluated from that motion with the components' own laws in numpy (:func:`_sensors`);
-``e_t = e_p + a sin(beta)``, ``e_b = e_p - (L_s - a) sin(beta)`` are the exact skirt-corner
-positions of the rigid body (and their time derivatives). Per-cycle metrics use
-:mod:`pistones.analysis.metrics.objectives` on the sampled history.
+Read-out (components): :mod:`.readout`. Every runner packages its result through
+:func:`pistones.analysis.backends.result.package_result`; the per-cycle metrics come from the
+sampled history (:func:`~pistones.analysis.backends.result.history_cycle_metrics`).
 """
 from __future__ import annotations
 
@@ -39,12 +36,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
 
 from pistones.models.params import ParameterError, Params
 
-from pistones.analysis.backends.result import VARIABLE_UNITS, SimulationResult
-from pistones.analysis.provenance import file_sha256, history_attributes
+from pistones.analysis.backends.exudyn.readout import add_sensors, grid_dataset, sensor_history
+from pistones.analysis.backends.result import SimulationResult, cycle_masks, history_cycle_metrics, package_result
+from pistones.analysis.provenance import file_sha256
 
 import pistones.models as _models_pkg
 
@@ -207,46 +204,6 @@ def script_model(params: Params, model_script, *, nes: bool = True, table=None, 
     return info
 
 
-def _sensors(mbs, model):
-    """Sensors for the read-out: only what cannot be recomputed from the recorded motion.
-
-    The piston's (and first pendulum's) node coordinates, rates and accelerations; contact,
-    gas and side forces are evaluated afterwards from that motion with the components' own
-    laws in numpy (``force_from_motion``, ``force_at``, ``side_force``), as Exudyn applied
-    them. A force sensor would re-evaluate its item's symbolic function at every recorded
-    step (measured: about a quarter of the solve time with one sensor per item). Items
-    without a numpy law (a user's own component) keep a force sensor, and so does a rod
-    linkage, whose force is a Lagrange multiplier.
-    """
-    import exudyn as exu
-    import exudyn.itemInterface as ii
-
-    ov = exu.OutputVariableType
-
-    def node(n, kind):
-        return mbs.AddSensor(ii.SensorNode(nodeNumber=n, outputVariableType=kind, storeInternal=True, writeToFile=False))
-
-    s = {"q": node(model.piston.node, ov.Coordinates), "v": node(model.piston.node, ov.Coordinates_t),
-         "a": node(model.piston.node, ov.Coordinates_tt)}
-    if model.pendulums:
-        n = model.pendulums[0].node
-        s.update(gq=node(n, ov.Coordinates), gv=node(n, ov.Coordinates_t), ga=node(n, ov.Coordinates_tt))
-    for key, contact in model.contacts.items():
-        if not hasattr(contact, "force_from_motion"):
-            s[f"f_{key}"] = mbs.AddSensor(ii.SensorObject(objectNumber=contact.connector, outputVariableType=ov.Force,
-                                                          storeInternal=True, writeToFile=False))
-    if not hasattr(model.gas, "force_at"):
-        s["gas"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.gas.load, storeInternal=True, writeToFile=False))
-    if model.crank.side_load is not None:
-        if not hasattr(model.crank, "side_force"):
-            s["side"] = mbs.AddSensor(ii.SensorLoad(loadNumber=model.crank.side_load, storeInternal=True,
-                                                    writeToFile=False))
-    elif model.crank.rod_object is not None:
-        s["rod"] = mbs.AddSensor(ii.SensorObject(objectNumber=model.crank.rod_object, outputVariableType=ov.Force,
-                                                 storeInternal=True, writeToFile=False))
-    return s
-
-
 def model_has_pendulum(params: Params, model_script, table=None) -> bool:
     """Whether ``model_script`` builds a pendulum (its kind), found by building it without solving."""
     if table is None:
@@ -348,11 +305,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     SimulationResult
         ``backend="exudyn"``.
     """
-    import exudyn as exu
-
-    from pistones.analysis.backends.ode.run import add_power_loss, cycle_masks
     from pistones.models.pressure import pressure_table
-    from pistones.analysis.metrics.objectives import cycle_metrics_from_history, pendulum_metrics_from_history
 
     wet = params.contact.model == "reynolds"
     if wet and model_script is None and formulation == "minimal":
@@ -370,13 +323,13 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     if abs(out_deg / k - h_deg) > 1e-9 * out_deg and step is not None:
         raise ParameterError(f"step {step!r} deg must divide run.output_step_deg = {out_deg!r} deg")
     gpc = int(round(720.0 / out_deg))
-    T = params.engine.cycle_time
-    grid_dt = T / gpc
+    grid_dt = params.engine.cycle_time / gpc
 
     sc, mbs, model = build_system(params, nes=nes, table=table, model_script=model_script,
                                   python_callbacks=python_callbacks, build_kwargs=build_kwargs,
                                   formulation=formulation)
-    if wet and getattr(model, "film", None) is None:
+    film = getattr(model, "film", None) is not None
+    if wet and not film:
         # a script that builds no film would run the dry corners: refuse, never run dry
         raise ParameterError(f"contact.model = 'reynolds': model script "
                              f"{Path(model_script or FORMULATIONS[formulation][bool(nes)]).name} builds no SkirtFilm")
@@ -388,113 +341,120 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     if end_deg is not None:
         n_out = min(n_out, int(math.floor(end_deg / out_deg + 1e-9)) + 1)
     if getattr(model, "formulation", None) == "minimal":
-        from pistones.analysis.backends.exudyn import minimal as exudyn_minimal
-
-        ok, message, solve_s, stats, steps = exudyn_minimal.solve(mbs, model, params,
-                                                                   model.time_scale * (n_out - 1) * grid_dt)
-        if not ok:
-            _raise_if_stopped(None)
-        history = None
-        if len(steps[0]) >= 2:
-            j = np.arange(n_out)
-            j = j[j * grid_dt * model.time_scale <= steps[0][-1] * (1.0 + 1e-12)]
-            q, q_th = exudyn_minimal.grid_states(model, steps, model.time_scale * grid_dt * j)
-            history = _dataset(exudyn_minimal.history_values(model, params, j * grid_dt, q, q_th), params, grid_dt,
-                               gpc)
+        ok, message, solve_s, stats, history = _solve_minimal(mbs, model, params, n_out, grid_dt, gpc)
     else:
-        sensors = _sensors(mbs, model)
-        mbs.Assemble()
-        rho = 1.0 if model.crank.side_load is not None else SPECTRAL_RADIUS_ROD
-        newton_rtol = newton_tolerance(out_deg / k)
-        if model.crank.side_load is None:
-            # the rod linkages' side force is a Lagrange multiplier, which converges more
-            # slowly than the motion: at 1e-5 it is off by ~3.5 N (tests/analysis/backends/test_exudyn_rod.py)
-            newton_rtol = min(newton_rtol, NEWTON_RTOL_ROD)
-        ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho,
-                                 newton_rtol=newton_rtol)
-        if getattr(model, "film", None) is not None:
-            from pistones.analysis.backends.exudyn.film import NEWTON_CONTRACTIVITY
-
-            ss.timeIntegration.newton.modifiedNewtonContractivity = NEWTON_CONTRACTIVITY
-        solver = exu.MainSolverImplicitSecondOrder()
-        bar = None
-        if progress:
-            from tqdm import tqdm
-
-            bar = tqdm(total=n, desc="exudyn", unit="cycle", leave=False, dynamic_ncols=True, disable=None)
-            cycle_time, shown = T, [0]
-
-            def pre_step(mbs_, t):
-                # a Python call per step (~1 us against ~30 us a step): the bar follows the cycles
-                c = int(t / cycle_time)
-                if c > shown[0]:
-                    bar.update(c - shown[0])
-                    shown[0] = c
-                return True
-
-            mbs.SetPreStepUserFunction(pre_step)
-        t0 = time.perf_counter()
-        try:
-            ok = bool(solver.SolveSystem(mbs, ss))
-            message = "success" if ok else "Exudyn solver did not converge"
-        except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
-            if bar is not None:
-                bar.close()
-            _raise_if_stopped(exc)
-            ok, message = False, f"Exudyn solver failed: {exc}"
-        solve_s = time.perf_counter() - t0
-        if bar is not None:
-            bar.close()
-        if not ok:
-            _raise_if_stopped(None)
-        film = getattr(model, "film", None)
-        if film is not None:
-            film_stats = {"film_force_calls": int(film.calls[0]), "film_jacobian_calls": int(film.calls[1]),
-                          "film_jacobian": film.jacobian}
-        else:
-            film_stats = {}
-        stats = {**film_stats, "formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
-                 "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
-                 "newton_rtol": newton_rtol, "newton_iterations": int(solver.it.newtonStepsCount),
-                 "jacobians": int(solver.it.newtonJacobiCount)}
-        data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
-        history = _history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)
+        ok, message, solve_s, stats, history = _solve_components(mbs, model, params, n_out=n_out, k=k,
+                                                                 grid_dt=grid_dt, gpc=gpc, progress=progress)
     complete = history is not None and history.sizes["crank_angle_deg"] >= n_out
     if not complete and ok:
         ok, message = False, "sensor record incomplete"
-    keep = np.flatnonzero(eval_mask) + 1
-    if history is not None:
-        keep = keep[np.isin(keep, np.unique(history["cycle"].values))]
-        evaluated = history.isel(crank_angle_deg=np.isin(history["cycle"].values, keep))
-        cyc = cycle_metrics_from_history(evaluated, params.contact.clearance)
-        if nes and "gamma" in evaluated:
-            cyc = cyc.merge(pendulum_metrics_from_history(evaluated, params))
-        cyc = cyc.reindex(cycle=keep)
-    else:
-        cyc = xr.Dataset(coords={"cycle": keep})
-    if getattr(model, "film", None) is not None:
+    cyc = history_cycle_metrics(history, eval_mask, params, nes)
+    if film:
         from pistones.analysis.backends.exudyn.film import film_cycle_metrics
 
         # the coupled film's power loss (not the dry estimate), film minima, asperity-contact onsets
         cyc = film_cycle_metrics(cyc, history, params.friction.sigma)
-    else:
-        cyc = add_power_loss(cyc, history, eval_mask, params)
-    from pistones.analysis.backends.derived import add_derived
-    cyc, history, nvh = add_derived(cyc, history, params, nes)      # noise at the liner, hardware cost
-    if not ok and history is not None and cyc.sizes.get("cycle", 0):
-        # a failed run: a cycle it did not finish reports NaN (its counts would be partial), never a number
-        counts = dict(zip(*np.unique(history["cycle"].values, return_counts=True)))
-        full = np.array([counts.get(int(c), 0) >= gpc for c in cyc["cycle"].values])
-        cyc = cyc.where(xr.DataArray(full, dims="cycle", coords={"cycle": cyc["cycle"].values}))
-    if history is not None:
-        stored = np.flatnonzero(store_mask) + 1
-        history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
-    if history is not None:
-        history.attrs.update(history_attributes(params, "exudyn", record))
     del model, mbs, sc                                 # symbolic functions die with the system
-    return SimulationResult(params=params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
-                            success=ok, message=message, solve_s=solve_s, stats=stats,
-                            pressure_source=table.source, model_record=record, nvh=nvh)
+    return package_result(params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
+                          store_mask=store_mask, eval_mask=eval_mask, grid_per_cycle=gpc, success=ok,
+                          message=message, solve_s=solve_s, stats=stats, pressure_source=table.source,
+                          record=record, model_record=record, power_loss=not film)
+
+
+def _solve_minimal(mbs, model, params: Params, n_out: int, grid_dt: float, gpc: int):
+    """Solve the minimal-coordinate model (adaptive DOPRI5) and read its history on the grid.
+
+    Returns ``(ok, message, solve_s, stats, history)``; ``history`` holds the samples up to
+    where the solver got (None with fewer than two steps).
+    """
+    from pistones.analysis.backends.exudyn import minimal as exudyn_minimal
+
+    ok, message, solve_s, stats, steps = exudyn_minimal.solve(mbs, model, params,
+                                                               model.time_scale * (n_out - 1) * grid_dt)
+    if not ok:
+        _raise_if_stopped(None)
+    history = None
+    if len(steps[0]) >= 2:
+        j = np.arange(n_out)
+        j = j[j * grid_dt * model.time_scale <= steps[0][-1] * (1.0 + 1e-12)]
+        q, q_th = exudyn_minimal.grid_states(model, steps, model.time_scale * grid_dt * j)
+        history = grid_dataset(exudyn_minimal.history_values(model, params, j * grid_dt, q, q_th), params, grid_dt, gpc)
+    return ok, message, solve_s, stats, history
+
+
+def _solve_components(mbs, model, params: Params, *, n_out: int, k: int, grid_dt: float, gpc: int,
+                      progress: bool):
+    """Solve a component model by generalized-alpha, ``k`` fixed steps per output sample, and
+    read its history from the sensors (:func:`.readout.sensor_history`).
+
+    Returns ``(ok, message, solve_s, stats, history)``.
+    """
+    import exudyn as exu
+
+    n = params.run.cycles
+    sensors = add_sensors(mbs, model)
+    mbs.Assemble()
+    rho = 1.0 if model.crank.side_load is not None else SPECTRAL_RADIUS_ROD
+    newton_rtol = newton_tolerance(params.run.output_step_deg / k)
+    if model.crank.side_load is None:
+        # the rod linkages' side force is a Lagrange multiplier, which converges more
+        # slowly than the motion: at 1e-5 it is off by ~3.5 N (tests/analysis/backends/test_exudyn_rod.py)
+        newton_rtol = min(newton_rtol, NEWTON_RTOL_ROD)
+    ss = simulation_settings(params, n_out * grid_dt, n_out * k, grid_dt, spectral_radius=rho,
+                             newton_rtol=newton_rtol)
+    film = getattr(model, "film", None)
+    if film is not None:
+        from pistones.analysis.backends.exudyn.film import NEWTON_CONTRACTIVITY
+
+        ss.timeIntegration.newton.modifiedNewtonContractivity = NEWTON_CONTRACTIVITY
+    solver = exu.MainSolverImplicitSecondOrder()
+    bar = _cycle_bar(mbs, n, params.engine.cycle_time) if progress else None
+    t0 = time.perf_counter()
+    try:
+        ok = bool(solver.SolveSystem(mbs, ss))
+        message = "success" if ok else "Exudyn solver did not converge"
+    except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
+        if bar is not None:
+            bar.close()
+        _raise_if_stopped(exc)
+        ok, message = False, f"Exudyn solver failed: {exc}"
+    solve_s = time.perf_counter() - t0
+    if bar is not None:
+        bar.close()
+    if not ok:
+        _raise_if_stopped(None)
+    if film is not None:
+        film_stats = {"film_force_calls": int(film.calls[0]), "film_jacobian_calls": int(film.calls[1]),
+                      "film_jacobian": film.jacobian}
+    else:
+        film_stats = {}
+    out_deg = params.run.output_step_deg
+    stats = {**film_stats, "formulation": "components", "solver": "generalized-alpha", "steps": int(n_out * k),
+             "step_deg": out_deg / k, "linkage": model.crank.kind, "spectral_radius": rho,
+             "newton_rtol": newton_rtol, "newton_iterations": int(solver.it.newtonStepsCount),
+             "jacobians": int(solver.it.newtonJacobiCount)}
+    data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
+    history = sensor_history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)
+    return ok, message, solve_s, stats, history
+
+
+def _cycle_bar(mbs, n: int, cycle_time: float):
+    """A progress bar over the ``n`` engine cycles, advanced by a pre-step user function (tqdm on stderr)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=n, desc="exudyn", unit="cycle", leave=False, dynamic_ncols=True, disable=None)
+    shown = [0]
+
+    def pre_step(mbs_, t):
+        # a Python call per step (~1 us against ~30 us a step): the bar follows the cycles
+        c = int(t / cycle_time)
+        if c > shown[0]:
+            bar.update(c - shown[0])
+            shown[0] = c
+        return True
+
+    mbs.SetPreStepUserFunction(pre_step)
+    return bar
 
 
 def _raise_if_stopped(exc: BaseException | None) -> None:
@@ -517,109 +477,3 @@ def _raise_if_stopped(exc: BaseException | None) -> None:
         exc = exc.__cause__ or exc.__context__
     if interrupted() or chained:
         raise KeyboardInterrupt
-
-
-def _on_grid(rows: np.ndarray, grid_dt: float, n_grid: int) -> np.ndarray:
-    """Rows of a sensor record that sit on the output grid, one per grid index."""
-    j = np.rint(rows[:, 0] / grid_dt).astype(np.int64)
-    # Exudyn accumulates t step by step, so its sample times drift by rounding (~1e-12 s
-    # after 1e5 steps); any tolerance below half a step identifies the grid point
-    on = (np.abs(rows[:, 0] - j * grid_dt) < 1e-3 * grid_dt) & (j < n_grid)
-    rows, j = rows[on], j[on]
-    _, first = np.unique(j, return_index=True)
-    return rows[first]
-
-
-def _history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
-    n_grid = n * gpc
-    q = _on_grid(data["q"], grid_dt, n_grid)
-    m = q.shape[0]
-    if m == 0:
-        return None
-    cols = {key: _on_grid(v, grid_dt, n_grid)[:m] for key, v in data.items()}
-    m = min(c.shape[0] for c in cols.values())
-    cols = {key: v[:m] for key, v in cols.items()}
-    t = cols["q"][:, 0]
-    ep, beta = cols["q"][:, 2], cols["q"][:, 3]
-    vp, vbeta = cols["v"][:, 2], cols["v"][:, 3]
-    ap, abeta = cols["a"][:, 2], cols["a"][:, 3]
-    top, bottom = model.piston.top, model.piston.bottom
-    sb, cb = np.sin(beta), np.cos(beta)
-    from pistones.models.skirt import corner_motion
-
-    e_t, e_t_dot, e_t_ddot = corner_motion(ep, vp, ap, sb, cb, vbeta, abeta, top)
-    e_b, e_b_dot, e_b_ddot = corner_motion(ep, vp, ap, sb, cb, vbeta, abeta, bottom)
-    zero = np.zeros(m)
-    if "gq" in cols:
-        gamma, gamma_dot, gamma_ddot = cols["gq"][:, 3], cols["gv"][:, 3], cols["ga"][:, 3]
-    else:
-        gamma = gamma_dot = gamma_ddot = zero
-    omega = params.engine.omega
-    e = params.engine
-    from pistones.models.kinematics import slider_crank
-
-    _, x_pin_dot, _, tan_phi = slider_crank(omega * t, omega, e.crank_radius, e.conrod)
-    F_G = -cols["gas"][:, 1] if "gas" in cols else model.gas.force_at(t)
-    if "side" in cols:
-        F_side = cols["side"][:, 1 + getattr(model.crank, "side_component", 1)]
-    elif model.crank.side_load is not None:
-        F_side = model.crank.side_force(t)
-    elif "rod" in cols:
-        F_side = _rod_side_force(cols["rod"], ep, omega * t, e)
-        if steps_per_sample % 2 == 1 and m >= 3:
-            # the rod force is a GA Lagrange multiplier: its parasitic odd-even mode (period
-            # two steps, +-20-50 N left after spectral radius 0.98) alternates from sample to
-            # sample when a sample is an odd number of steps; the (1/4, 1/2, 1/4) filter
-            # removes it exactly and changes a smooth force by O(h^2) (docs/exudyn.md)
-            F_side = np.concatenate([F_side[:1], 0.25 * F_side[:-2] + 0.5 * F_side[1:-1] + 0.25 * F_side[2:],
-                                     F_side[-1:]])
-    else:
-        F_side = np.full(m, np.nan)
-    if model.crank.kind != "reduced":
-        x_pin_dot = cols["v"][:, 1]
-    # contact force magnitudes: the connector applies -(returned vector) to the corner,
-    # whose lateral part is side * f
-    forces = {}
-    for key in "ABCD":
-        contact = model.contacts.get(key)
-        if f"f_{key}" in cols:
-            forces[f"f_{key}"] = contact.side * cols[f"f_{key}"][:, 2]
-        elif contact is not None:
-            h = contact.height
-            e_c, e_c_dot, _ = corner_motion(ep, vp, ap, sb, cb, vbeta, abeta, contact.height)
-            forces[f"f_{key}"] = contact.force_from_motion(e_c, e_c_dot)
-        else:
-            forces[f"f_{key}"] = zero
-    film_values = {}
-    if getattr(model, "film", None) is not None:
-        from pistones.analysis.backends.exudyn.film import film_history_values
-
-        film_values, film_side = film_history_values(model.film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot)
-        forces.update({k: film_values.pop(k) for k in ("f_A", "f_B", "f_C", "f_D")})   # equivalent corner loads
-        if model.crank.side_load is not None:
-            F_side = F_side + film_side                 # R_x gains -F_fric (docs/lubrication.md s.4)
-    values = {"time": t, "e_t": e_t, "e_b": e_b, "gamma": gamma, "e_t_dot": e_t_dot, "e_b_dot": e_b_dot,
-              "gamma_dot": gamma_dot, "e_t_ddot": e_t_ddot, "e_b_ddot": e_b_ddot, "gamma_ddot": gamma_ddot,
-              **forces, "F_G": F_G, "F_side": F_side, "x_pin_dot": x_pin_dot,
-              "pressure": F_G / e.piston_area + params.gas.p_ref, **film_values}
-    return _dataset(values, params, grid_dt, gpc)
-
-
-def _dataset(values: dict, params, grid_dt: float, gpc: int) -> xr.Dataset:
-    """The history Dataset from the output variables on the grid (``values["time"]`` in s)."""
-    t = values["time"]
-    theta = t * params.engine.omega * 180.0 / math.pi
-    cycle = np.rint(t / grid_dt).astype(np.int64) // gpc + 1
-    return xr.Dataset({k: ("crank_angle_deg", v, {"units": VARIABLE_UNITS[k]}) for k, v in values.items()},
-                      coords={"crank_angle_deg": ("crank_angle_deg", theta, {"units": "deg"}),
-                              "cycle": ("crank_angle_deg", cycle),
-                              "cycle_angle_deg": ("crank_angle_deg", theta - 720.0 * (cycle - 1), {"units": "deg"})})
-
-
-def _rod_side_force(rows, ep, theta, engine):
-    """Lateral rod force on the pin from a rod constraint's force sensor (N)."""
-    if rows.shape[1] >= 4:                  # revolute joint: force vector
-        return -rows[:, 2]
-    s = rows[:, 1]                          # distance constraint: scalar force along the rod
-    dz = ep + engine.crank_radius * np.sin(theta)
-    return -s * dz / engine.conrod

@@ -17,8 +17,7 @@ from pistones.analysis._lazy import lazy_exports
 #: public name -> module that defines it (relative to this package)
 _LAZY = {
     **dict.fromkeys([
-        "simulate", "warm_up", "free_response", "python_rhs", "pressure_table", "cycle_masks",
-        "add_power_loss", "MAX_STEPS_PER_CYCLE"
+        "simulate", "warm_up", "free_response", "python_rhs", "pressure_table", "MAX_STEPS_PER_CYCLE"
     ], ".run"),
     **dict.fromkeys([
         "integrate", "Schedule", "Options", "Pressure", "pressure_arrays", "STATS", "cycle_schedule",

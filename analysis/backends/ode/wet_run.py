@@ -15,7 +15,6 @@ import functools
 import time
 
 import numpy as np
-import xarray as xr
 
 from pistones.models.equations import pack_params
 from pistones.models.film.skirt import film_work, pack_film_params
@@ -24,10 +23,9 @@ from pistones.models.pressure import PressureTable
 
 from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.ode import wet
-from pistones.analysis.backends.ode.run import (MAX_STEPS_PER_CYCLE, _blank_incomplete, _cycle_dataset, cycle_masks,
-                                                pressure_table)
-from pistones.analysis.backends.result import VARIABLE_UNITS, SimulationResult
-from pistones.analysis.provenance import history_attributes
+from pistones.analysis.backends.ode.record import package_loop
+from pistones.analysis.backends.ode.run import MAX_STEPS_PER_CYCLE, pressure_table
+from pistones.analysis.backends.result import SimulationResult, cycle_masks
 
 _STATUS = {0: "success", -1: "too many steps", -2: "step size underflow", -3: "non-finite state", **wet.STATUS_WET}
 
@@ -93,43 +91,18 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
                                   table=table)
     solve_s = time.perf_counter() - t0
     status = int(stats[wet.S_STATUS])
-    if status != 0:
-        # the dry run's blanking: the wet cycle fields extend the dry ones ("et_ts" in the same column)
-        hist, cyc = _blank_incomplete(hist, cyc, keep_mask, sched.grid_per_cycle, sched.grid_dt)
-    history = _history(hist, keep_mask, sched, params)
-    cycle_metrics = _cycle_dataset(cyc, eval_mask, nes, fields=wet.CYCLE_FIELDS_WET,
-                                   extra=("power_loss_mean", "min_film_thickness", "min_film_ts", "min_film_ats"))
-    from pistones.analysis.backends.derived import add_derived
-    cycle_metrics, history, nvh = add_derived(cycle_metrics, history, params, nes)   # noise at the liner
-    if history is not None:
-        stored = np.flatnonzero(store_mask) + 1
-        history = history.isel(crank_angle_deg=np.isin(history["cycle"].values, stored)) if store_mask.any() else None
-    if history is not None:
-        history.attrs.update(history_attributes(params, "ode", {"kind": "3dof-nes" if nes else "2dof",
-                                                                "contact": "reynolds"}))
-    return SimulationResult(
-        params=params, nes=nes, backend="ode", history=history, cycle_metrics=cycle_metrics,
-        success=status == 0, message=_STATUS.get(status, f"status {status}"), solve_s=solve_s,
-        stats={"integrator": "rosenbrock-w", "steps": int(stats[wet.S_ACCEPTED]),
-               "rejected": int(stats[wet.S_REJECTED]), "film_solves": int(stats[wet.S_FILM]),
-               "jacobians": int(stats[wet.S_JAC])},
-        pressure_source=table.source, nvh=nvh)
-
-
-def _history(hist, keep_mask, sched, params) -> xr.Dataset | None:
-    if hist.shape[0] == 0:
-        return None
-    cycles = np.repeat(np.flatnonzero(keep_mask) + 1, sched.grid_per_cycle)
-    theta = hist[:, 0] * params.engine.omega * ode.RAD2DEG
-    data = {name: ("crank_angle_deg", hist[:, i], {"units": VARIABLE_UNITS[name]})
-            for i, name in enumerate(wet.CHANNELS_WET)}
-    for k in ("f_A", "f_B", "f_C", "f_D"):
-        data[k][2]["long_name"] = "film load at the corner, statically equivalent (docs/lubrication.md s.7)"
-    return xr.Dataset(data, coords={
-        "crank_angle_deg": ("crank_angle_deg", theta, {"units": "deg", "long_name": "crank angle from the first firing TDC"}),
-        "cycle": ("crank_angle_deg", cycles),
-        "cycle_angle_deg": ("crank_angle_deg", theta - 720.0 * (cycles - 1), {"units": "deg"}),
-    })
+    # f_A..f_D are the film's equivalent corner loads; the coupled film gives power_loss_mean
+    return package_loop(
+        params, nes=nes, hist=hist, cyc=cyc, status=status, message=_STATUS.get(status, f"status {status}"),
+        schedule=sched, store_mask=store_mask, eval_mask=eval_mask, channels=wet.CHANNELS_WET,
+        fields=wet.CYCLE_FIELDS_WET,
+        extra=("power_loss_mean", "min_film_thickness", "min_film_ts", "min_film_ats"),
+        long_names=dict.fromkeys(("f_A", "f_B", "f_C", "f_D"),
+                                 "film load at the corner, statically equivalent (docs/lubrication.md s.7)"),
+        solve_s=solve_s, stats={"integrator": "rosenbrock-w", "steps": int(stats[wet.S_ACCEPTED]),
+                                "rejected": int(stats[wet.S_REJECTED]), "film_solves": int(stats[wet.S_FILM]),
+                                "jacobians": int(stats[wet.S_JAC])},
+        pressure_source=table.source, record={"kind": "3dof-nes" if nes else "2dof", "contact": "reynolds"})
 
 
 def python_rhs_wet(params: Params, *, nes: bool, pressure: PressureTable | None = None):
