@@ -7,7 +7,7 @@ the exception: a sweep interrupted at that moment ran on to the end and exited 0
 stopped with a traceback on stderr (both seen in CI). So the command line installs a
 handler (:func:`catch_interrupts`) that remembers the interrupt as well as raising it (and
 keeps Python from printing one it had to drop: the flag acts on it instead), and
-the long loops (:func:`pistones.analysis.study.sweep.run_tasks`) go one step further inside
+the long loops (:func:`pistones.analysis.study.executor.run_tasks`) go one step further inside
 :func:`deferred_interrupts`: the first Ctrl-C raises nothing, it only sets the flag and says
 so; the loop sees it at its next check, cancels the runs not yet started, keeps those in
 progress and stops with KeyboardInterrupt (exit status 130). A second Ctrl-C raises at once.

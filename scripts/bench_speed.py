@@ -161,7 +161,10 @@ def time_scipy(params, nes, deg):
 
 
 def time_sweep(params, n_runs, workers):
-    from pistones.analysis.study.sweep import Grid, SweepSpec, build_tasks, paper_grid, run_task, run_tasks, write_run
+    from pistones.analysis.study.cache import write_run
+    from pistones.analysis.study.executor import run_task, run_tasks
+    from pistones.analysis.study.grid import Grid, paper_grid
+    from pistones.analysis.study.sweep import SweepSpec, build_tasks
 
     full = paper_grid().designs()
     pick = [full[int(i)] for i in np.linspace(0, len(full) - 1, n_runs).round()]

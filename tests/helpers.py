@@ -1,7 +1,7 @@
 """Shared test helpers."""
 from __future__ import annotations
 
-from pistones.analysis.study.sweep import METRICS, Task
+from pistones.analysis.study.cache import METRICS, Task
 from pistones.models import default_params
 
 

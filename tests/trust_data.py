@@ -20,7 +20,7 @@ import numpy as np
 import xarray as xr
 
 from pistones.models import default_params
-from pistones.analysis.study.sweep import METRICS
+from pistones.analysis.study.cache import METRICS
 
 DESIGNS = {(40.0, 0.005): (20.0, 30.0, 0.8, 20.0), (80.0, 0.005): (20.0, 25.0, 0.8, 20.0),
            (40.0, 0.02): (15.0, 20.0, 0.3, 5.0), (80.0, 0.02): (15.0, 15.0, 0.01, 5.0)}

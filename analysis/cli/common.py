@@ -216,7 +216,7 @@ def check_scheduler_reachable(address: str | None) -> None:
     The study code connects only after it has made the output folder's lock, ``runs/`` and
     ``histories/``; a TCP connection opened and closed here first turns a dead address into
     exit 2 with nothing written (docs/robustness.md), and the Dask handshake made here with a
-    bound (:func:`~pistones.analysis.study.sweep.probe_scheduler`) refuses a port where
+    bound (:func:`~pistones.analysis.study.executor.probe_scheduler`) refuses a port where
     something else listens (an HTTP server, a silent socket) within
     ``HANDSHAKE_TIMEOUT_S`` seconds. Non-TCP transports (``ucx``, ``inproc``) are left to the
     dask client.
@@ -234,11 +234,11 @@ def check_scheduler_reachable(address: str | None) -> None:
     if not m:
         return
     try:
-        # the dask client's own connect timeout (analysis/study/sweep.py)
+        # the dask client's own connect timeout (analysis/study/executor.py)
         socket.create_connection((m.group(2), int(m.group(3))), timeout=10).close()
     except OSError as exc:
         raise UsageError(f"--scheduler {address!r}: cannot connect ({exc.strerror or exc})") from None
-    from pistones.analysis.study.sweep import probe_scheduler
+    from pistones.analysis.study.executor import probe_scheduler
 
     probe_scheduler(address.strip())
 

@@ -49,7 +49,7 @@ def run(args) -> int:
     """
     from pistones.analysis.errors import UsageError
     from pistones.analysis.guards import check_sweep_size
-    from pistones.analysis.study.sweep import Grid, parse_list, parse_range
+    from pistones.analysis.study.grid import Grid, parse_list, parse_range
 
     if not 0.0 < args.confidence < 1.0:
         raise UsageError(f"--confidence {args.confidence!r}: must lie in (0, 1)")
@@ -80,8 +80,8 @@ def run(args) -> int:
     pressure = pressure_from_args(args)
 
     from pistones.analysis.study.lock import folder_lock
-    from pistones.analysis.study.lubrication import (comparison_csv, comparison_doc, comparison_markdown,
-                                                     run_contact_comparison)
+    from pistones.analysis.study.lubrication import run_contact_comparison
+    from pistones.analysis.study.writers import comparison_csv, comparison_doc, comparison_markdown
 
     out = Path(args.out)
     with folder_lock(out, "pistones lubrication"):

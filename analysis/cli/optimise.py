@@ -134,8 +134,8 @@ def run(args) -> int:
     pressure = pressure_from_args(args)
 
     from pistones.analysis.io import save_figure, write_json, write_text
-    from pistones.analysis.study.optimise import (OBJECTIVES, evaluations_csv, pareto_csv, report_markdown,
-                                                run_optimise, summary_doc)
+    from pistones.analysis.study.optimise import OBJECTIVES, run_optimise
+    from pistones.analysis.study.writers import evaluations_csv, pareto_csv, report_markdown, summary_doc
 
     def progress(g):
         if not args.quiet:

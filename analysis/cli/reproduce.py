@@ -196,7 +196,7 @@ def _check_stage_options(args, params, only=STAGES) -> None:
     """The options reproduce hands to the stages in ``only``, checked up front (UsageError/ParameterError, exit 2)."""
     from pistones.analysis.errors import UsageError
     from pistones.analysis.guards import check_sweep_size
-    from pistones.analysis.study.sweep import Grid, parse_list, parse_range
+    from pistones.analysis.study.grid import Grid, parse_list, parse_range
 
     if args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")

@@ -136,7 +136,7 @@ def run(args) -> int:
 def _spring_check(args, ds, params, designs, pressure):
     """Rerun each optimum with k_t = 0 and c_t = 0 (where stable) into the sweep's run cache."""
     from pistones.analysis.study.spring_check import run_spring_check
-    from pistones.analysis.study.sweep import pressure_id
+    from pistones.analysis.study.cache import pressure_id
 
     if pressure_id(pressure) != str(ds.attrs.get("pressure", "wiebe")):
         return None                       # the reruns need the sweep's pressure (the hold-out says so)
@@ -164,7 +164,7 @@ def _holdout(args, ds, params, designs, pressure):
     """Run the hold-out reruns of ``designs`` (with the ``--pressure-trace`` table ``pressure``) into the sweep's run cache."""
     from pistones.analysis.errors import UsageError
     from pistones.analysis.study.holdout import run_holdout
-    from pistones.analysis.study.sweep import pressure_id
+    from pistones.analysis.study.cache import pressure_id
 
     want = str(ds.attrs.get("pressure", "wiebe"))
     if pressure_id(pressure) != want:

@@ -94,7 +94,7 @@ def run(args) -> int:
     from pistones.analysis.stability.study import (CRITICAL_COLUMNS, STABILITY_COLUMNS, default_rpms,
                                                    stability_study, summary, table_csv)
     from pistones.analysis.study.paper import OPTIMA as PAPER_OPTIMA
-    from pistones.analysis.study.sweep import parse_list, parse_range
+    from pistones.analysis.study.grid import parse_list, parse_range
 
     from pistones.analysis.cli.common import params_from_args
 

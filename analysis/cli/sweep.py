@@ -63,7 +63,8 @@ def run(args) -> int:
     Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
     """
     from pistones.analysis.errors import UsageError
-    from pistones.analysis.study.sweep import Grid, SweepSpec, parse_list, parse_range, run_sweep
+    from pistones.analysis.study.grid import Grid, parse_list, parse_range
+    from pistones.analysis.study.sweep import SweepSpec, run_sweep
 
     params = params_with_eval_cycles(args)
     if args.model is not None:

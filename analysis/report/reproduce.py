@@ -450,7 +450,7 @@ def _lubrication_text(lub: dict | None) -> str:
     """The lubrication section's text: what was compared, then what the pendulum does on the film."""
     if not lub:
         return ""
-    from pistones.analysis.study.lubrication import findings
+    from pistones.analysis.study.writers import findings
 
     try:
         found = findings(lub)

@@ -39,7 +39,7 @@ def default_rpms(params: Params) -> tuple[float, ...]:
 
 def default_grid(params: Params) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
     """The paper's epsilon and c_t grid (``paper_grid``) and :func:`default_rpms`."""
-    from pistones.analysis.study.sweep import paper_grid
+    from pistones.analysis.study.grid import paper_grid
 
     g = paper_grid()
     return g.epsilon, g.c_t, default_rpms(params)

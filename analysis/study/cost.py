@@ -18,7 +18,7 @@ over a grid is :mod:`pistones.analysis.stability`); this module reaches them thr
 adapter :func:`_max_multiplier`.
 
 The swing needs per-cycle values: both backends record ``gamma_amplitude`` among their cycle
-metrics, so a run stores it like any other metric (``pistones.analysis.study.sweep.METRICS``).
+metrics, so a run stores it like any other metric (``pistones.analysis.study.cache.METRICS``).
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ import numpy as np
 from pistones.models import Params
 
 from pistones.analysis.metrics.improvements import group_improvement
-from pistones.analysis.study.sweep import Task, needs_run
+from pistones.analysis.study.cache import Task, needs_run
 
 #: the per-cycle swing metric (rad)
 SWING = "gamma_amplitude"
@@ -72,7 +72,8 @@ def run_cached(out_dir: str | Path, tasks, inputs: dict, runner, *, workers=None
     ``inputs`` maps task key to its hashed input description; records go to ``out_dir/runs``
     through the sweep's cache, so a killed rerun resumes where it stopped.
     """
-    from pistones.analysis.study.sweep import run_tasks, write_run
+    from pistones.analysis.study.cache import write_run
+    from pistones.analysis.study.executor import run_tasks
 
     out_dir = Path(out_dir)
     unique = {t.key: t for t in tasks}

@@ -25,7 +25,9 @@ from pistones.models import Params
 
 from pistones.analysis.metrics.improvements import CRITERIA, GROUPS, members
 from pistones.analysis.study.cost import run_cached, SWING, interval, record_cycles, swing_stats
-from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, run_task, task_inputs, task_key
+from pistones.analysis.provenance import code_version
+from pistones.analysis.study.cache import Task, pressure_id, read_run, task_inputs, task_key
+from pistones.analysis.study.executor import run_task
 
 #: default hold-out length (cycles), as the default ``run.stat_cycles`` (docs/model.md s.5)
 DEFAULT_HOLDOUT = 40

@@ -24,8 +24,7 @@ from pistones.analysis.metrics.improvements import improvements_dataset
 from pistones.analysis.study.cost import power_loss_change
 
 __all__ = ["CONTACTS", "GROUPS", "ContactComparison", "run_contact_comparison", "compare_contact_models",
-           "with_stability",
-           "comparison_csv", "comparison_doc", "comparison_markdown", "findings"]
+           "with_stability"]
 
 #: the two contact models compared, by label
 CONTACTS = {"dry": "hertz", "wet": "reynolds"}
@@ -68,7 +67,7 @@ def run_contact_comparison(params: Params, grid, out_dir: str | Path, *, workers
         Base set (engine speed, cycles, ``run.stat_cycles``, tolerances); its ``contact.model``
         is overridden per sweep.
     grid : Grid
-        The reduced design grid (:class:`pistones.analysis.study.sweep.Grid`).
+        The reduced design grid (:class:`pistones.analysis.study.grid.Grid`).
     out_dir : path
         Holds ``dry/`` and ``wet/`` (each a sweep folder with its run cache).
     workers : int, optional
@@ -216,174 +215,3 @@ def _summary(rows) -> dict[str, Any]:
                     "dry_only": sum(a > 0 and b <= 0 for a, b in both), "wet_only": sum(b > 0 and a <= 0 for a, b in both)}
     out["agreement"] = agree
     return out
-
-
-# --------------------------------------------------------------------------- outputs
-
-def comparison_csv(comp: ContactComparison) -> str:
-    """``lubrication.csv``: one row per design; per contact model each group's mean and interval (%)."""
-    head = ["epsilon", "k_t", "c_t"]
-    for lab in CONTACTS:
-        head += [f"{lab}_status"]
-        for g in (*GROUPS, "power_loss_change"):
-            head += [f"{lab}_{g}_mean", f"{lab}_{g}_ci_low", f"{lab}_{g}_ci_high"]
-    head += ["wet_min_film_thickness_m"]
-    lines = [",".join(head)]
-
-    def cell(v):
-        return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
-    for r in comp.rows:
-        vals = [r["epsilon"], r["k_t"], r["c_t"]]
-        for lab in CONTACTS:
-            vals.append(r[lab]["status"])
-            for g in (*GROUPS, "power_loss_change"):
-                st = r[lab].get(g) or {}
-                vals += [st.get("mean"), st.get("ci_low"), st.get("ci_high")]
-        vals.append(r["wet"].get("min_film_thickness"))
-        lines.append(",".join(cell(v) for v in vals))
-    return "\n".join(lines) + "\n"
-
-
-def comparison_doc(comp: ContactComparison) -> dict[str, Any]:
-    """``lubrication.json``: settings, baselines, the summary counts and every row."""
-    return {"schema": "pistones.lubrication/1", "contacts": dict(CONTACTS), "settings": comp.settings,
-            "baselines": comp.baselines, "summary": comp.summary, "rows": comp.rows}
-
-
-def _iv(st) -> str:
-    if not st or st.get("mean") is None:
-        return "-"
-    s = f"{st['mean']:+.1f} [{st['ci_low']:+.1f}, {st['ci_high']:+.1f}]"
-    return f"**{s}**" if st.get("significance") else s
-
-
-def _asperity_onset_um(settings: dict) -> str:
-    sigma = settings.get("sigma")
-    return "-" if sigma is None else f"{4e6 * sigma:.2f} um"
-
-
-def _watts(base: dict) -> str:
-    w = base.get("power_loss_mean_W")
-    return "baseline failed" if w is None else f"{w:.1f} W"
-
-
-def _span(values, fmt: str = "{:+.1f}", unit: str = " %") -> str:
-    """``lo to hi`` as printed (one value when both print alike; no ``-0.0``)."""
-    lo, hi = (fmt.format(v + 0.0 if float(fmt.format(v)) != 0.0 else 0.0) for v in (min(values), max(values)))
-    return lo + unit if lo == hi else f"{lo} to {hi}{unit}"
-
-
-def findings(doc: dict[str, Any]) -> list[str]:
-    """What the pendulum does on the film and what it costs, in sentences (Markdown).
-
-    Read from a ``lubrication.json`` document (:func:`comparison_doc`), so the report can
-    write them from the file alone. The designs are split by the linearised pendulum's
-    stability (``max_multiplier``, docs/stability.md); each group gets its thinnest film, how
-    many designs reach asperity contact, and the ranges of its wet improvements and friction
-    change. Nothing is said that the rows do not show.
-    """
-    rows = [r for r in doc.get("rows", []) if r["wet"]["status"] == "ok"]
-    if not rows:
-        return []
-    onset = 4.0 * doc.get("settings", {}).get("sigma", float("nan"))
-
-    def mean(r, g):
-        return (r["wet"].get(g) or {}).get("mean")
-
-    def film(r):
-        return r["wet"].get("min_film_thickness")
-
-    def touches(r):
-        return film(r) is not None and film(r) < onset
-
-    def values(group, g):
-        return [v for v in (mean(r, g) for r in group) if v is not None]
-
-    def describe(group, label):
-        text = f"**{label} ({len(group)} of {len(rows)})**:"
-        films = [film(r) for r in group if film(r) is not None]
-        if films:
-            lo, hi = 1e6 * min(films), 1e6 * max(films)
-            text += (f" the thinnest wet film is {_span([lo, hi], '{:.2f}', ' um')}" if lo >= 0.0 else
-                     f" the thinnest wet film ranges from {hi:.2f} um down to a nominal overlap of {-lo:.2f} um")
-            touch = [r for r in group if touches(r)]
-            if touch:
-                over = sum(film(r) < 0.0 for r in touch)
-                text += (f"; {len(touch)} reach asperity contact (film below 4 sigma = "
-                         f"{_asperity_onset_um(doc['settings'])}"
-                         + (f", {over} with a nominal overlap of skirt and liner" if over else "") + ")")
-            text += ";"
-        sev, et, fr = values(group, "severity"), values(group, "et"), values(group, "power_loss_change")
-        if sev:
-            text += f" wet severity improves by {_span(sev)}"
-        if et:
-            text += f", ET by {_span(et)}"
-        if fr:
-            text += f"; the friction power changes by {_span(fr)}"
-            fr_touch = values([r for r in group if touches(r)], "power_loss_change")
-            if fr_touch and len(fr_touch) < len(fr):
-                text += f" ({_span(fr_touch)} where asperities touch)"
-        return text + "."
-
-    known = [r for r in rows if r.get("max_multiplier") is not None]
-    stable = [r for r in known if r["max_multiplier"] <= 1.0]
-    unstable = [r for r in known if r["max_multiplier"] > 1.0]
-    out = []
-    if stable:
-        out.append(describe(stable, "Parametrically stable designs, max abs(mu) <= 1"))
-    if unstable:
-        only_unstable_touch = any(map(touches, unstable)) and not any(map(touches, stable))
-        out.append(describe(unstable, "Parametrically unstable designs, max abs(mu) > 1")
-                   + (" Every asperity contact of the wet grid is at an unstable design, where the pendulum "
-                      "swings up parametrically (docs/stability.md)." if only_unstable_touch else ""))
-    if len(known) < len(rows):
-        out.append(describe([r for r in rows if r.get("max_multiplier") is None], "Designs without a stability result"))
-    # an improvement is defined at every design once the baseline has impacts: only 0 (0 against 0)
-    # or undefined (only the design has them) means the wet baseline never reaches asperity contact
-    if all(mean(r, "noi") in (None, 0.0) for r in rows):
-        out.append("**NoI says nothing wet**: it counts onsets of asperity contact, which the wet baseline never "
-                   "reaches, so it is 0 against 0 (or undefined where only the design reaches it).")
-    return out
-
-
-def comparison_markdown(comp: ContactComparison) -> str:
-    """A short Markdown report: the counts, then one table row per design (significant in bold)."""
-    s = comp.settings
-    names = {"severity": "severity", "noi": "NoI", "et": "ET", "power_loss_change": "friction power"}
-    lines = ["# The NES dry and wet: the same designs on the Hertz corners and on the oil film", "",
-             f"{s.get('rpm', 0):g} rpm, {s.get('cycles')} cycles, statistics over the last {s.get('eval_cycles')} "
-             f"({100 * s.get('confidence', 0.95):g} % intervals); each contact model against its own 2-DOF baseline "
-             f"(friction power: dry {_watts(comp.baselines['dry'])}, wet {_watts(comp.baselines['wet'])}).", "",
-             *(f"- {t}" for t in findings(comparison_doc(comp))), "",
-             "| criterion | dry: better / worse / neither | wet: better / worse / neither | same verdict | "
-             "better dry only | better wet only |", "|---|---|---|---|---|---|"]
-    for g in (*GROUPS, "power_loss_change"):
-        d, w, a = comp.summary["dry"][g], comp.summary["wet"][g], comp.summary["agreement"][g]
-        lines.append(f"| {names[g]}{' (better: lower)' if g == 'power_loss_change' else ''} | "
-                     f"{d['better']} / {d['worse']} / {d['neither']} | {w['better']} / {w['worse']} / {w['neither']} | "
-                     f"{a['same']} of {a['n']} | {a['dry_only']} | {a['wet_only']} |")
-    failed = {lab: comp.summary[lab]["failed"] for lab in CONTACTS}
-    if any(failed.values()):
-        lines += ["", f"Failed runs: dry {failed['dry']}, wet {failed['wet']} (excluded from the counts)."]
-    lines += ["", "Improvements (%) per design, mean [interval], significant in bold; friction power is the "
-              "increase over the baseline; max abs(mu) is the linearised pendulum's largest Floquet multiplier "
-              "(above 1: parametrically unstable, docs/stability.md). A wet skirt that never reaches asperity "
-              "contact has no impacts: NoI 0 against 0 counts as 0 %, and NoI is undefined where only the design "
-              "has impacts. An interval of zero width means the runs repeat themselves from cycle to cycle (the wet "
-              "response is periodic), not that the estimate is exact beyond the model. Min film is the thinnest "
-              f"oil film of the wet run over the evaluated cycles (um; asperity contact starts below 4 sigma = "
-              f"{_asperity_onset_um(s)}).", "",
-              "| epsilon (%) | k_t | c_t | max abs(mu) | severity dry | severity wet | NoI dry | NoI wet | ET dry | "
-              "ET wet | friction dry | friction wet | min film wet (um) |",
-              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in comp.rows:
-        mu = r.get("max_multiplier")
-        cells = [f"{r['epsilon']:g}", f"{r['k_t']:g}", f"{r['c_t']:g}",
-                 "-" if mu is None else f"{mu:.2f}" + (" unstable" if mu > 1.0 else "")]
-        for g in (*GROUPS, "power_loss_change"):
-            cells += [_iv(r["dry"].get(g)) if r["dry"]["status"] == "ok" else "failed",
-                      _iv(r["wet"].get(g)) if r["wet"]["status"] == "ok" else "failed"]
-        h = r["wet"].get("min_film_thickness")
-        cells.append("-" if h is None else f"{1e6 * h:.2f}")
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"

@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -49,8 +49,9 @@ from pistones.models.params import ParameterError, Params
 
 from pistones.analysis.metrics.improvements import ET, NOI, SEVERITY, group_improvement
 from pistones.analysis.study.cost import record_cycles
-from pistones.analysis.study.sweep import (Task, needs_run, run_tasks, code_version, pressure_id, read_run, run_task,
-                    task_inputs, task_key, write_run)
+from pistones.analysis.provenance import code_version
+from pistones.analysis.study.cache import Task, needs_run, pressure_id, read_run, task_inputs, task_key, write_run
+from pistones.analysis.study.executor import run_task, run_tasks
 
 #: objective names, in the order of the objective vector (the default search)
 OBJECTIVES = ("severity", "noi", "et", "power_loss")
@@ -775,132 +776,3 @@ def run_optimise(params: Params, space: SearchSpace, out_dir: str | Path, *, bud
     return OptimiseResult(evaluations=tuple(archive), front=front, progress=res.progress, references=tuple(refs),
                           space=space, settings=settings, n_simulations=len({e.key for e in archive}),
                           n_computed=ev.n_computed, n_cached=ev.n_cached)
-
-
-# --------------------------------------------------------------------------- tables and the report
-
-VALUE_COLUMNS = ("epsilon", "k_t", "c_t", "length")
-
-
-def _row(e: Evaluation) -> dict[str, Any]:
-    row = {n: e.values[n] for n in VALUE_COLUMNS}
-    for o in OBJECTIVES + NVH_OBJECTIVES:
-        name = "power_loss_increase" if o == "power_loss" else o
-        row[name], row[f"{name}_low"], row[f"{name}_high"] = e.objectives.get(o, (math.nan,) * 3)
-    row.update(power_loss_w=e.power_loss_w, gamma_amplitude=e.gamma_amplitude, within_swing=e.within_swing,
-               **{m: e.hardware.get(m, math.nan) for m, _ in HARDWARE},
-               generation=e.generation, status=e.status, key=e.key)
-    return row
-
-
-def _csv(rows: list[dict]) -> str:
-    if not rows:
-        return ""
-    keys = list(rows[0])
-
-    def cell(v):
-        if isinstance(v, float):
-            return "" if not math.isfinite(v) else repr(v)
-        return str(v)
-
-    return "\n".join([",".join(keys)] + [",".join(cell(r[k]) for k in keys) for r in rows]) + "\n"
-
-
-def pareto_csv(result: OptimiseResult) -> str:
-    """The non-dominated designs, one row each: parameters (%, Nm/rad^3, Nms/rad, m),
-    objectives with intervals (%), mean power loss (W), generation, status, cache key."""
-    return _csv([_row(e) for e in result.front_evaluations()])
-
-
-def evaluations_csv(result: OptimiseResult) -> str:
-    """Every evaluated design in proposal order (same columns as :func:`pareto_csv`)."""
-    return _csv([_row(e) for e in result.evaluations])
-
-
-def _f(x, nd=2) -> str:
-    return "-" if x is None or not math.isfinite(x) else f"{x:.{nd}f}"
-
-
-def _design_text(v: dict, with_length: bool) -> str:
-    s = f"{v['epsilon']:g} % / {v['k_t']:g} / {v['c_t']:g}"
-    return s + (f" / {1000 * v['length']:g} mm" if with_length else "")
-
-
-def summary_doc(result: OptimiseResult) -> dict[str, Any]:
-    """JSON-ready summary (what ``optimise.json`` holds)."""
-    def ev_doc(e: Evaluation):
-        return {"values": e.values, "key": e.key, "status": e.status, "message": e.message,
-                "objectives": {o: [None if not math.isfinite(x) else x for x in e.objectives[o]] for o in e.objectives},
-                "hardware": {m: None if not math.isfinite(v) else v for m, v in e.hardware.items()},
-                "power_loss_w": None if not math.isfinite(e.power_loss_w) else e.power_loss_w,
-                "gamma_amplitude": None if not math.isfinite(e.gamma_amplitude) else e.gamma_amplitude,
-                "within_swing": e.within_swing, "generation": e.generation}
-
-    return {
-        "schema": "pistones.optimise/1",
-        "settings": result.settings,
-        "space": [{"name": v.name, "key": v.key, "lower": v.lower, "upper": v.upper, "fixed": v.fixed,
-                   "decimals": v.decimals, "unit": UNITS[v.name]} for v in result.space.variables],
-        "objectives": {o: {"label": LABELS[o], "sense": "maximise" if SENSE[o] > 0 else "minimise"}
-                       for o in result.settings.get("objectives", OBJECTIVES)},
-        "n_evaluations": len(result.evaluations), "n_simulations": result.n_simulations,
-        "n_failed": sum(not e.ok for e in result.evaluations),
-        "n_computed_now": result.n_computed, "n_cached_now": result.n_cached,
-        "progress": [{"generation": g.index, "evaluations": g.evaluations, "front_size": g.front_size,
-                      "computed": g.computed, "cached": g.cached} for g in result.progress],
-        "front": [ev_doc(e) for e in result.front_evaluations()],
-        "references": [{"label": r.label, "kind": r.kind, "design": ev_doc(r.evaluation),
-                        "dominated_by": [ev_doc(result.evaluations[i])["values"] for i in r.dominated_by],
-                        "dominated_by_lighter": [ev_doc(result.evaluations[i])["values"] for i in r.dominated_by_lighter]}
-                       for r in result.references],
-    }
-
-
-def report_markdown(result: OptimiseResult) -> str:
-    """The search's report: settings, progress, the front, the references and whether they are dominated."""
-    s = result.settings
-    with_len = any(v.name == "length" and not v.fixed for v in result.space.variables)
-    free = ", ".join(f"{v.name} {v.lower:g}..{v.upper:g} {UNITS[v.name]}" for v in result.space.free)
-    fixed = ", ".join(f"{v.name} = {v.lower:g} {UNITS[v.name]}" for v in result.space.variables if v.fixed)
-    lines = ["# NES design search: Pareto front", "",
-             f"NSGA-II (pymoo), budget {s['budget']} evaluations, population {s['pop_size']}, seed {s['seed']}; "
-             f"{s['rpm']:g} rpm, {s['cycles']} cycles, objectives over the last {s['eval_cycles']} cycles "
-             f"(cycle means; {100 * s['confidence']:g} % intervals); objectives "
-             f"{', '.join(s.get('objectives', OBJECTIVES))}. Searched: {free}"
-             + (f"; fixed: {fixed}" if fixed else "") + ".",
-             f"Baseline (2-DOF) mean power loss {s['baseline_power_loss_w']:.2f} W. "
-             f"{len(result.evaluations)} evaluations = {result.n_simulations} distinct simulations "
-             f"({sum(not e.ok for e in result.evaluations)} failed); this invocation computed {result.n_computed} "
-             f"runs and took {result.n_cached} from the cache."
-             + ("" if s.get("max_gamma_amplitude_deg") is None else
-                f" Swing constraint: gamma_amplitude <= {s['max_gamma_amplitude_deg']:g} deg "
-                f"({s['n_outside_swing']} evaluated designs outside it, kept off the front)."), "",
-             "## Progress", "", "| generation | evaluations | front size | computed | cached |", "|---|---|---|---|---|"]
-    for g in result.progress:
-        lines.append(f"| {g.index} | {g.evaluations} | {g.front_size} | {g.computed} | {g.cached} |")
-    head = "| # | eps (%) / k_t / c_t" + (" / L_t" if with_len else "") + \
-           " | severity (%) | NoI (%) | ET (%) | power-loss increase (%) | P_L (W) |"
-    lines += ["", f"## Non-dominated designs ({len(result.front)})", "",
-              "Improvements: mean [interval]; larger is better. Power-loss increase: smaller is better.", "",
-              head, "|---|---|---|---|---|---|---|"]
-
-    def cells(e: Evaluation) -> str:
-        return " | ".join(f"{_f(e.objectives[o][0])} [{_f(e.objectives[o][1])}, {_f(e.objectives[o][2])}]"
-                          for o in OBJECTIVES) + f" | {_f(e.power_loss_w)}"
-
-    for n, e in enumerate(result.front_evaluations(), 1):
-        lines.append(f"| {n} | {_design_text(e.values, with_len)} | {cells(e)} |")
-    if result.references:
-        lines += ["", "## Reference designs (paper Table 1, grid optima) against the front", "",
-                  "| design | eps (%) / k_t / c_t | severity (%) | NoI (%) | ET (%) | power-loss increase (%) | P_L (W) "
-                  "| dominated by (front designs) | of them with eps <= its eps |", "|---|---|---|---|---|---|---|---|---|"]
-        pos = {int(i): n for n, i in enumerate(result.front, 1)}
-        for r in result.references:
-            e = r.evaluation
-            if not e.ok:
-                lines.append(f"| {r.label} | {_design_text(e.values, False)} | run {e.status}: {e.message} |||||||")
-                continue
-            dom = ", ".join(f"#{pos[i]}" for i in r.dominated_by) or "none"
-            lig = ", ".join(f"#{pos[i]}" for i in r.dominated_by_lighter) or "none"
-            lines.append(f"| {r.label} | {_design_text(e.values, False)} | {cells(e)} | {dom} | {lig} |")
-    return "\n".join(lines) + "\n"

@@ -31,7 +31,9 @@ from pistones.models import ParameterError, Params
 
 from pistones.analysis.metrics.improvements import GROUPS, MIN_EFFECT, is_deterministic, members
 from pistones.analysis.study.cost import run_cached, SWING, interval, max_multiplier, record_cycles, swing_stats
-from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, run_task, task_inputs, task_key
+from pistones.analysis.provenance import code_version
+from pistones.analysis.study.cache import Task, pressure_id, read_run, task_inputs, task_key
+from pistones.analysis.study.executor import run_task
 
 #: the claims checked (group improvements > 0 and the friction-power verdict)
 CLAIMS = ("severity", "noi", "et", "power_loss_change")

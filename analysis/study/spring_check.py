@@ -25,7 +25,9 @@ from pistones.models import Params
 
 from pistones.analysis.metrics.improvements import GROUPS, MIN_EFFECT, compare_designs, cycle_scores, members
 from pistones.analysis.study.cost import interval, max_multiplier, record_cycles, run_cached
-from pistones.analysis.study.sweep import Task, code_version, pressure_id, read_run, run_task, task_inputs, task_key
+from pistones.analysis.provenance import code_version
+from pistones.analysis.study.cache import Task, pressure_id, read_run, task_inputs, task_key
+from pistones.analysis.study.executor import run_task
 
 
 def _tasks(params: Params, designs, *, backend: str, pressure, model, model_sha):

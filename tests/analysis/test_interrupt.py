@@ -14,7 +14,7 @@ import time
 import pytest
 
 from pistones.analysis.interrupt import catch_interrupts, deferred_interrupts, interrupted, raise_if_interrupted
-from pistones.analysis.study.sweep import run_tasks
+from pistones.analysis.study.executor import run_tasks
 
 
 @pytest.fixture(autouse=True)

@@ -272,7 +272,7 @@ def test_failed_wet_run_is_recorded(monkeypatch):
 
 
 def test_cache_key_keeps_wet_runs_apart():
-    from pistones.analysis.study.sweep import task_inputs, task_key
+    from pistones.analysis.study.cache import task_inputs, task_key
 
     dry = default_params()
     keys = {task_key(task_inputs(p, nes=nes, backend="ode", code="c", pressure="wiebe", model_sha=None))

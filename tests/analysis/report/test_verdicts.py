@@ -170,7 +170,7 @@ def test_write_results_replaces_only_the_readme_findings_block():
 
 def spring_runner(task):
     """Stand-in runs: the design halves every criterion; without the spring (k_t = 0) only at k_t = 80."""
-    from pistones.analysis.study.sweep import METRICS
+    from pistones.analysis.study.cache import METRICS
 
     n, c = task.params.run.stat_cycles, task.params.run.cycles
     f = 1.0

@@ -238,7 +238,8 @@ def test_cli_with_results_marks_ours_and_draws_the_boundary(tmp_path, capsys, mo
     import pistones.analysis.plots.study as study_plots
     from pistones.analysis.cli.main import main
     from pistones.analysis.metrics.improvements import SEVERITY
-    from pistones.analysis.study.sweep import Grid, SweepSpec, run_sweep
+    from pistones.analysis.study.grid import Grid
+    from pistones.analysis.study.sweep import SweepSpec, run_sweep
 
     p = P.with_values({"run.cycles": 3, "run.stat_cycles": 2})
     sweep = tmp_path / "sweep"

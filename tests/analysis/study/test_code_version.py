@@ -11,7 +11,7 @@ import pytest
 import pistones.analysis
 import pistones.models
 import pistones.nnm
-from pistones.analysis.study.sweep import CODE_MODULES, code_version, module_sources
+from pistones.analysis.provenance import CODE_MODULES, code_version, module_sources
 
 PROBE = textwrap.dedent("""
     import pistones.models, pistones.analysis.study.sweep as sw

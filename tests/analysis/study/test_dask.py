@@ -28,7 +28,7 @@ from pathlib import Path
 import pytest
 
 from pistones.analysis.cli import main
-from pistones.analysis.study import sweep as sweep_mod
+from pistones.analysis.study import executor
 
 #: one baseline and the paper optimum (12.5, 80, 0.02), both keeping their history by default
 SWEEP = ["sweep", "--mass-ratios", "12.5", "--kt", "80", "--ct", "0.02", "--cycles", "2", "--eval-cycles", "2",
@@ -120,7 +120,7 @@ def test_histories_written_under_an_active_client(tmp_path):
 
 @pytest.fixture
 def short_handshake(monkeypatch):
-    monkeypatch.setattr(sweep_mod, "HANDSHAKE_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(executor, "HANDSHAKE_TIMEOUT_S", 1.0)
 
 
 def _refused(address: str, tmp_path: Path, capsys) -> tuple[str, float]:

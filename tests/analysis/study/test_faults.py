@@ -24,7 +24,10 @@ from pistones.analysis import io as pio
 from pistones.analysis.cli import main
 from pistones.analysis.guards import TEMP_RE, WriteFault, remove_stale_temps
 from pistones.analysis.study.lock import LOCK_NAME, FolderLock
-from pistones.analysis.study.sweep import Grid, SweepSpec, Task, build_tasks, read_run, run_sweep, run_task
+from pistones.analysis.study.cache import Task, read_run
+from pistones.analysis.study.executor import run_task
+from pistones.analysis.study.grid import Grid
+from pistones.analysis.study.sweep import SweepSpec, build_tasks, run_sweep
 from pistones.models import default_params
 
 #: a small real sweep: 1 baseline + 2 x 2 x 2 designs of 3 cycles (about 2 s of computing)
@@ -293,7 +296,7 @@ def test_corrupt_run_file_is_named_and_recomputed(kind, tmp_path, reference, cap
         victim.write_bytes(bytes(range(256)))
     else:
         victim.write_text(f(victim.read_text()))
-    from pistones.analysis.study import sweep as sw
+    from pistones.analysis.study import cache as sw
 
     sw._WARNED.clear()
     rc, err = _sweep(out, capsys)
@@ -312,7 +315,7 @@ def test_corrupt_history_is_noticed_and_recomputed(kind, tmp_path, reference, ca
     assert len(hist) == 2
     good = hist[0].read_bytes()
     hist[0].write_bytes({"truncated": good[: len(good) // 3], "empty": b"", "garbage": b"garbage" * 100}[kind])
-    from pistones.analysis.study import sweep as sw
+    from pistones.analysis.study import cache as sw
 
     sw._WARNED.clear()
     rc, err = _sweep(out, capsys)
@@ -491,7 +494,7 @@ def test_valid_model_scripts_pass_the_up_front_check():
 
 def test_interrupt_inside_compiled_code_is_not_a_failed_design(monkeypatch):
     """Ctrl-C in numba code arrives as SystemError caused by KeyboardInterrupt: stop, record nothing."""
-    from pistones.analysis.study import sweep as sw
+    from pistones.analysis.study import executor as sw
 
     task = build_tasks(SweepSpec(params=default_params(), grid=Grid((5.0,), (10.0,), (0.0,))))[0]
 

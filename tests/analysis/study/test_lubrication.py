@@ -6,8 +6,8 @@ import pytest
 import xarray as xr
 
 from pistones.analysis.metrics.improvements import CRITERIA
-from pistones.analysis.study.lubrication import (comparison_csv, comparison_doc, comparison_markdown,
-                                                 compare_contact_models)
+from pistones.analysis.study.lubrication import compare_contact_models
+from pistones.analysis.study.writers import comparison_csv, comparison_doc, comparison_markdown
 
 GRID = {"epsilon": [12.5], "k_t": [40.0, 80.0], "c_t": [0.01]}
 
@@ -133,7 +133,7 @@ def _row(mu, film, sev, et, fric, noi=0.0, status="ok"):
 
 def test_findings_split_the_designs_by_pendulum_stability():
     """The findings state each group's film and cost ranges exactly, and where asperities touch."""
-    from pistones.analysis.study.lubrication import findings
+    from pistones.analysis.study.writers import findings
 
     doc = {"settings": {"sigma": 0.54e-6},
            "rows": [_row(0.5, 5.97e-6, 1.1, 0.3, -0.3), _row(0.8, 5.98e-6, 4.0, 1.3, 0.2),
@@ -152,7 +152,7 @@ def test_findings_split_the_designs_by_pendulum_stability():
 
 
 def test_findings_claim_nothing_the_rows_do_not_show():
-    from pistones.analysis.study.lubrication import findings
+    from pistones.analysis.study.writers import findings
 
     # a stable design touching the asperities: no claim that only unstable ones do;
     # a wet NoI change: the baseline has impacts, so no "NoI says nothing"
@@ -165,7 +165,7 @@ def test_findings_claim_nothing_the_rows_do_not_show():
 
 
 def test_findings_print_a_range_once_when_its_ends_print_alike():
-    from pistones.analysis.study.lubrication import findings
+    from pistones.analysis.study.writers import findings
 
     doc = {"settings": {"sigma": 0.54e-6},
            "rows": [_row(0.5, 5.97e-6, 2.3, 1.0001, -0.001), _row(0.6, 5.97e-6, 2.4, 0.9999, -0.004)]}
@@ -175,7 +175,7 @@ def test_findings_print_a_range_once_when_its_ends_print_alike():
 
 
 def test_findings_count_a_film_of_exactly_zero_as_asperity_contact():
-    from pistones.analysis.study.lubrication import findings
+    from pistones.analysis.study.writers import findings
 
     doc = {"settings": {"sigma": 0.54e-6}, "rows": [_row(3.0, 0.0, 2.0, 2.0, 90.0), _row(3.0, 5e-6, 1.0, 1.0, 1.0)]}
     (unstable, _noi) = findings(doc)

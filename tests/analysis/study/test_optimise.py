@@ -4,9 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from pistones.analysis.study.optimise import (design_space, dominates, nsga2_search, objectives, pareto_csv,
-                                        pareto_mask, pendulum_room, run_optimise)
-from pistones.analysis.study.sweep import METRICS, Task
+from pistones.analysis.study.optimise import (design_space, dominates, nsga2_search, objectives, pareto_mask,
+                                        pendulum_room, run_optimise)
+from pistones.analysis.study.writers import pareto_csv
+from pistones.analysis.study.cache import METRICS, Task
 from pistones.models import ParameterError, default_params
 
 from helpers import _cycles, analytic_runner  # noqa: F401  (importable by dask workers: tests/ is on their path)

@@ -2,13 +2,14 @@
 
 The selection's ``--max-swing``, the optimiser's swing constraint, the hold-out and the
 sensitivity study read ``gamma_amplitude`` from the plain run record of
-:func:`pistones.analysis.study.sweep.run_task`; no fallback recomputes it.
+:func:`pistones.analysis.study.executor.run_task`; no fallback recomputes it.
 """
 import math
 
 import pytest
 
-from pistones.analysis.study.sweep import Task, run_task
+from pistones.analysis.study.cache import Task
+from pistones.analysis.study.executor import run_task
 from pistones.models import default_params
 
 

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from pistones.analysis.study.sweep import (Grid, SweepSpec, Task, build_tasks, gather, inclusive_range, paper_grid,
-                                     parse_list, parse_range, read_run, run_sweep, task_inputs, task_key)
+from pistones.analysis.study.cache import Task, read_run, task_inputs, task_key
+from pistones.analysis.study.grid import Grid, inclusive_range, paper_grid, parse_list, parse_range
+from pistones.analysis.study.sweep import SweepSpec, build_tasks, gather, run_sweep
 from pistones.models import ParameterError, default_params
 from pistones.models.pressure import PressureTable
 

@@ -12,7 +12,7 @@ from pistones.analysis.study.cost import (_max_multiplier, candidate_mask, inter
 from pistones.analysis.study.holdout import build_holdout_tasks, design_record, holdout_params, run_holdout, verdict
 from pistones.analysis.study.optimise import design_space, run_optimise
 from pistones.analysis.study.selection import add_costs, format_tables, optimum_designs, study_report, table_rows
-from pistones.analysis.study.sweep import METRICS, Task
+from pistones.analysis.study.cache import METRICS, Task
 
 import trust_data
 

@@ -1,0 +1,318 @@
+"""The files the design studies write: CSV, JSON and Markdown, from their results.
+
+The NSGA-II search's (``pistones optimise``, :func:`.optimise.run_optimise`): ``pareto.csv``
+(:func:`pareto_csv`), ``evaluations.csv`` (:func:`evaluations_csv`), ``optimise.json``
+(:func:`summary_doc`) and ``report.md`` (:func:`report_markdown`). The dry/wet comparison's
+(``pistones lubrication``, :func:`.lubrication.run_contact_comparison`): ``lubrication.csv``
+(:func:`comparison_csv`), ``lubrication.json`` (:func:`comparison_doc`) and ``lubrication.md``
+(:func:`comparison_markdown`, its :func:`findings`). The studies compute; the commands write
+these texts through :mod:`pistones.analysis.io`.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from pistones.analysis.study.lubrication import CONTACTS, GROUPS, ContactComparison
+from pistones.analysis.study.optimise import (HARDWARE, LABELS, NVH_OBJECTIVES, OBJECTIVES, SENSE, UNITS, Evaluation,
+                                              OptimiseResult)
+
+
+# --------------------------------------------------------------------------- the search (optimise)
+
+VALUE_COLUMNS = ("epsilon", "k_t", "c_t", "length")
+
+
+def _row(e: Evaluation) -> dict[str, Any]:
+    row = {n: e.values[n] for n in VALUE_COLUMNS}
+    for o in OBJECTIVES + NVH_OBJECTIVES:
+        name = "power_loss_increase" if o == "power_loss" else o
+        row[name], row[f"{name}_low"], row[f"{name}_high"] = e.objectives.get(o, (math.nan,) * 3)
+    row.update(power_loss_w=e.power_loss_w, gamma_amplitude=e.gamma_amplitude, within_swing=e.within_swing,
+               **{m: e.hardware.get(m, math.nan) for m, _ in HARDWARE},
+               generation=e.generation, status=e.status, key=e.key)
+    return row
+
+
+def _csv(rows: list[dict]) -> str:
+    if not rows:
+        return ""
+    keys = list(rows[0])
+
+    def cell(v):
+        if isinstance(v, float):
+            return "" if not math.isfinite(v) else repr(v)
+        return str(v)
+
+    return "\n".join([",".join(keys)] + [",".join(cell(r[k]) for k in keys) for r in rows]) + "\n"
+
+
+def pareto_csv(result: OptimiseResult) -> str:
+    """The non-dominated designs, one row each: parameters (%, Nm/rad^3, Nms/rad, m),
+    objectives with intervals (%), mean power loss (W), generation, status, cache key."""
+    return _csv([_row(e) for e in result.front_evaluations()])
+
+
+def evaluations_csv(result: OptimiseResult) -> str:
+    """Every evaluated design in proposal order (same columns as :func:`pareto_csv`)."""
+    return _csv([_row(e) for e in result.evaluations])
+
+
+def _f(x, nd=2) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.{nd}f}"
+
+
+def _design_text(v: dict, with_length: bool) -> str:
+    s = f"{v['epsilon']:g} % / {v['k_t']:g} / {v['c_t']:g}"
+    return s + (f" / {1000 * v['length']:g} mm" if with_length else "")
+
+
+def summary_doc(result: OptimiseResult) -> dict[str, Any]:
+    """JSON-ready summary (what ``optimise.json`` holds)."""
+    def ev_doc(e: Evaluation):
+        return {"values": e.values, "key": e.key, "status": e.status, "message": e.message,
+                "objectives": {o: [None if not math.isfinite(x) else x for x in e.objectives[o]] for o in e.objectives},
+                "hardware": {m: None if not math.isfinite(v) else v for m, v in e.hardware.items()},
+                "power_loss_w": None if not math.isfinite(e.power_loss_w) else e.power_loss_w,
+                "gamma_amplitude": None if not math.isfinite(e.gamma_amplitude) else e.gamma_amplitude,
+                "within_swing": e.within_swing, "generation": e.generation}
+
+    return {
+        "schema": "pistones.optimise/1",
+        "settings": result.settings,
+        "space": [{"name": v.name, "key": v.key, "lower": v.lower, "upper": v.upper, "fixed": v.fixed,
+                   "decimals": v.decimals, "unit": UNITS[v.name]} for v in result.space.variables],
+        "objectives": {o: {"label": LABELS[o], "sense": "maximise" if SENSE[o] > 0 else "minimise"}
+                       for o in result.settings.get("objectives", OBJECTIVES)},
+        "n_evaluations": len(result.evaluations), "n_simulations": result.n_simulations,
+        "n_failed": sum(not e.ok for e in result.evaluations),
+        "n_computed_now": result.n_computed, "n_cached_now": result.n_cached,
+        "progress": [{"generation": g.index, "evaluations": g.evaluations, "front_size": g.front_size,
+                      "computed": g.computed, "cached": g.cached} for g in result.progress],
+        "front": [ev_doc(e) for e in result.front_evaluations()],
+        "references": [{"label": r.label, "kind": r.kind, "design": ev_doc(r.evaluation),
+                        "dominated_by": [ev_doc(result.evaluations[i])["values"] for i in r.dominated_by],
+                        "dominated_by_lighter": [ev_doc(result.evaluations[i])["values"] for i in r.dominated_by_lighter]}
+                       for r in result.references],
+    }
+
+
+def report_markdown(result: OptimiseResult) -> str:
+    """The search's report: settings, progress, the front, the references and whether they are dominated."""
+    s = result.settings
+    with_len = any(v.name == "length" and not v.fixed for v in result.space.variables)
+    free = ", ".join(f"{v.name} {v.lower:g}..{v.upper:g} {UNITS[v.name]}" for v in result.space.free)
+    fixed = ", ".join(f"{v.name} = {v.lower:g} {UNITS[v.name]}" for v in result.space.variables if v.fixed)
+    lines = ["# NES design search: Pareto front", "",
+             f"NSGA-II (pymoo), budget {s['budget']} evaluations, population {s['pop_size']}, seed {s['seed']}; "
+             f"{s['rpm']:g} rpm, {s['cycles']} cycles, objectives over the last {s['eval_cycles']} cycles "
+             f"(cycle means; {100 * s['confidence']:g} % intervals); objectives "
+             f"{', '.join(s.get('objectives', OBJECTIVES))}. Searched: {free}"
+             + (f"; fixed: {fixed}" if fixed else "") + ".",
+             f"Baseline (2-DOF) mean power loss {s['baseline_power_loss_w']:.2f} W. "
+             f"{len(result.evaluations)} evaluations = {result.n_simulations} distinct simulations "
+             f"({sum(not e.ok for e in result.evaluations)} failed); this invocation computed {result.n_computed} "
+             f"runs and took {result.n_cached} from the cache."
+             + ("" if s.get("max_gamma_amplitude_deg") is None else
+                f" Swing constraint: gamma_amplitude <= {s['max_gamma_amplitude_deg']:g} deg "
+                f"({s['n_outside_swing']} evaluated designs outside it, kept off the front)."), "",
+             "## Progress", "", "| generation | evaluations | front size | computed | cached |", "|---|---|---|---|---|"]
+    for g in result.progress:
+        lines.append(f"| {g.index} | {g.evaluations} | {g.front_size} | {g.computed} | {g.cached} |")
+    head = "| # | eps (%) / k_t / c_t" + (" / L_t" if with_len else "") + \
+           " | severity (%) | NoI (%) | ET (%) | power-loss increase (%) | P_L (W) |"
+    lines += ["", f"## Non-dominated designs ({len(result.front)})", "",
+              "Improvements: mean [interval]; larger is better. Power-loss increase: smaller is better.", "",
+              head, "|---|---|---|---|---|---|---|"]
+
+    def cells(e: Evaluation) -> str:
+        return " | ".join(f"{_f(e.objectives[o][0])} [{_f(e.objectives[o][1])}, {_f(e.objectives[o][2])}]"
+                          for o in OBJECTIVES) + f" | {_f(e.power_loss_w)}"
+
+    for n, e in enumerate(result.front_evaluations(), 1):
+        lines.append(f"| {n} | {_design_text(e.values, with_len)} | {cells(e)} |")
+    if result.references:
+        lines += ["", "## Reference designs (paper Table 1, grid optima) against the front", "",
+                  "| design | eps (%) / k_t / c_t | severity (%) | NoI (%) | ET (%) | power-loss increase (%) | P_L (W) "
+                  "| dominated by (front designs) | of them with eps <= its eps |", "|---|---|---|---|---|---|---|---|---|"]
+        pos = {int(i): n for n, i in enumerate(result.front, 1)}
+        for r in result.references:
+            e = r.evaluation
+            if not e.ok:
+                lines.append(f"| {r.label} | {_design_text(e.values, False)} | run {e.status}: {e.message} |||||||")
+                continue
+            dom = ", ".join(f"#{pos[i]}" for i in r.dominated_by) or "none"
+            lig = ", ".join(f"#{pos[i]}" for i in r.dominated_by_lighter) or "none"
+            lines.append(f"| {r.label} | {_design_text(e.values, False)} | {cells(e)} | {dom} | {lig} |")
+    return "\n".join(lines) + "\n"
+
+
+# --------------------------------------------------------------------------- the dry/wet comparison (lubrication)
+
+def comparison_csv(comp: ContactComparison) -> str:
+    """``lubrication.csv``: one row per design; per contact model each group's mean and interval (%)."""
+    head = ["epsilon", "k_t", "c_t"]
+    for lab in CONTACTS:
+        head += [f"{lab}_status"]
+        for g in (*GROUPS, "power_loss_change"):
+            head += [f"{lab}_{g}_mean", f"{lab}_{g}_ci_low", f"{lab}_{g}_ci_high"]
+    head += ["wet_min_film_thickness_m"]
+    lines = [",".join(head)]
+
+    def cell(v):
+        return "" if v is None else (repr(v) if isinstance(v, float) else str(v))
+    for r in comp.rows:
+        vals = [r["epsilon"], r["k_t"], r["c_t"]]
+        for lab in CONTACTS:
+            vals.append(r[lab]["status"])
+            for g in (*GROUPS, "power_loss_change"):
+                st = r[lab].get(g) or {}
+                vals += [st.get("mean"), st.get("ci_low"), st.get("ci_high")]
+        vals.append(r["wet"].get("min_film_thickness"))
+        lines.append(",".join(cell(v) for v in vals))
+    return "\n".join(lines) + "\n"
+
+
+def comparison_doc(comp: ContactComparison) -> dict[str, Any]:
+    """``lubrication.json``: settings, baselines, the summary counts and every row."""
+    return {"schema": "pistones.lubrication/1", "contacts": dict(CONTACTS), "settings": comp.settings,
+            "baselines": comp.baselines, "summary": comp.summary, "rows": comp.rows}
+
+
+def _iv(st) -> str:
+    if not st or st.get("mean") is None:
+        return "-"
+    s = f"{st['mean']:+.1f} [{st['ci_low']:+.1f}, {st['ci_high']:+.1f}]"
+    return f"**{s}**" if st.get("significance") else s
+
+
+def _asperity_onset_um(settings: dict) -> str:
+    sigma = settings.get("sigma")
+    return "-" if sigma is None else f"{4e6 * sigma:.2f} um"
+
+
+def _watts(base: dict) -> str:
+    w = base.get("power_loss_mean_W")
+    return "baseline failed" if w is None else f"{w:.1f} W"
+
+
+def _span(values, fmt: str = "{:+.1f}", unit: str = " %") -> str:
+    """``lo to hi`` as printed (one value when both print alike; no ``-0.0``)."""
+    lo, hi = (fmt.format(v + 0.0 if float(fmt.format(v)) != 0.0 else 0.0) for v in (min(values), max(values)))
+    return lo + unit if lo == hi else f"{lo} to {hi}{unit}"
+
+
+def findings(doc: dict[str, Any]) -> list[str]:
+    """What the pendulum does on the film and what it costs, in sentences (Markdown).
+
+    Read from a ``lubrication.json`` document (:func:`comparison_doc`), so the report can
+    write them from the file alone. The designs are split by the linearised pendulum's
+    stability (``max_multiplier``, docs/stability.md); each group gets its thinnest film, how
+    many designs reach asperity contact, and the ranges of its wet improvements and friction
+    change. Nothing is said that the rows do not show.
+    """
+    rows = [r for r in doc.get("rows", []) if r["wet"]["status"] == "ok"]
+    if not rows:
+        return []
+    onset = 4.0 * doc.get("settings", {}).get("sigma", float("nan"))
+
+    def mean(r, g):
+        return (r["wet"].get(g) or {}).get("mean")
+
+    def film(r):
+        return r["wet"].get("min_film_thickness")
+
+    def touches(r):
+        return film(r) is not None and film(r) < onset
+
+    def values(group, g):
+        return [v for v in (mean(r, g) for r in group) if v is not None]
+
+    def describe(group, label):
+        text = f"**{label} ({len(group)} of {len(rows)})**:"
+        films = [film(r) for r in group if film(r) is not None]
+        if films:
+            lo, hi = 1e6 * min(films), 1e6 * max(films)
+            text += (f" the thinnest wet film is {_span([lo, hi], '{:.2f}', ' um')}" if lo >= 0.0 else
+                     f" the thinnest wet film ranges from {hi:.2f} um down to a nominal overlap of {-lo:.2f} um")
+            touch = [r for r in group if touches(r)]
+            if touch:
+                over = sum(film(r) < 0.0 for r in touch)
+                text += (f"; {len(touch)} reach asperity contact (film below 4 sigma = "
+                         f"{_asperity_onset_um(doc['settings'])}"
+                         + (f", {over} with a nominal overlap of skirt and liner" if over else "") + ")")
+            text += ";"
+        sev, et, fr = values(group, "severity"), values(group, "et"), values(group, "power_loss_change")
+        if sev:
+            text += f" wet severity improves by {_span(sev)}"
+        if et:
+            text += f", ET by {_span(et)}"
+        if fr:
+            text += f"; the friction power changes by {_span(fr)}"
+            fr_touch = values([r for r in group if touches(r)], "power_loss_change")
+            if fr_touch and len(fr_touch) < len(fr):
+                text += f" ({_span(fr_touch)} where asperities touch)"
+        return text + "."
+
+    known = [r for r in rows if r.get("max_multiplier") is not None]
+    stable = [r for r in known if r["max_multiplier"] <= 1.0]
+    unstable = [r for r in known if r["max_multiplier"] > 1.0]
+    out = []
+    if stable:
+        out.append(describe(stable, "Parametrically stable designs, max abs(mu) <= 1"))
+    if unstable:
+        only_unstable_touch = any(map(touches, unstable)) and not any(map(touches, stable))
+        out.append(describe(unstable, "Parametrically unstable designs, max abs(mu) > 1")
+                   + (" Every asperity contact of the wet grid is at an unstable design, where the pendulum "
+                      "swings up parametrically (docs/stability.md)." if only_unstable_touch else ""))
+    if len(known) < len(rows):
+        out.append(describe([r for r in rows if r.get("max_multiplier") is None], "Designs without a stability result"))
+    # an improvement is defined at every design once the baseline has impacts: only 0 (0 against 0)
+    # or undefined (only the design has them) means the wet baseline never reaches asperity contact
+    if all(mean(r, "noi") in (None, 0.0) for r in rows):
+        out.append("**NoI says nothing wet**: it counts onsets of asperity contact, which the wet baseline never "
+                   "reaches, so it is 0 against 0 (or undefined where only the design reaches it).")
+    return out
+
+
+def comparison_markdown(comp: ContactComparison) -> str:
+    """A short Markdown report: the counts, then one table row per design (significant in bold)."""
+    s = comp.settings
+    names = {"severity": "severity", "noi": "NoI", "et": "ET", "power_loss_change": "friction power"}
+    lines = ["# The NES dry and wet: the same designs on the Hertz corners and on the oil film", "",
+             f"{s.get('rpm', 0):g} rpm, {s.get('cycles')} cycles, statistics over the last {s.get('eval_cycles')} "
+             f"({100 * s.get('confidence', 0.95):g} % intervals); each contact model against its own 2-DOF baseline "
+             f"(friction power: dry {_watts(comp.baselines['dry'])}, wet {_watts(comp.baselines['wet'])}).", "",
+             *(f"- {t}" for t in findings(comparison_doc(comp))), "",
+             "| criterion | dry: better / worse / neither | wet: better / worse / neither | same verdict | "
+             "better dry only | better wet only |", "|---|---|---|---|---|---|"]
+    for g in (*GROUPS, "power_loss_change"):
+        d, w, a = comp.summary["dry"][g], comp.summary["wet"][g], comp.summary["agreement"][g]
+        lines.append(f"| {names[g]}{' (better: lower)' if g == 'power_loss_change' else ''} | "
+                     f"{d['better']} / {d['worse']} / {d['neither']} | {w['better']} / {w['worse']} / {w['neither']} | "
+                     f"{a['same']} of {a['n']} | {a['dry_only']} | {a['wet_only']} |")
+    failed = {lab: comp.summary[lab]["failed"] for lab in CONTACTS}
+    if any(failed.values()):
+        lines += ["", f"Failed runs: dry {failed['dry']}, wet {failed['wet']} (excluded from the counts)."]
+    lines += ["", "Improvements (%) per design, mean [interval], significant in bold; friction power is the "
+              "increase over the baseline; max abs(mu) is the linearised pendulum's largest Floquet multiplier "
+              "(above 1: parametrically unstable, docs/stability.md). A wet skirt that never reaches asperity "
+              "contact has no impacts: NoI 0 against 0 counts as 0 %, and NoI is undefined where only the design "
+              "has impacts. An interval of zero width means the runs repeat themselves from cycle to cycle (the wet "
+              "response is periodic), not that the estimate is exact beyond the model. Min film is the thinnest "
+              f"oil film of the wet run over the evaluated cycles (um; asperity contact starts below 4 sigma = "
+              f"{_asperity_onset_um(s)}).", "",
+              "| epsilon (%) | k_t | c_t | max abs(mu) | severity dry | severity wet | NoI dry | NoI wet | ET dry | "
+              "ET wet | friction dry | friction wet | min film wet (um) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in comp.rows:
+        mu = r.get("max_multiplier")
+        cells = [f"{r['epsilon']:g}", f"{r['k_t']:g}", f"{r['c_t']:g}",
+                 "-" if mu is None else f"{mu:.2f}" + (" unstable" if mu > 1.0 else "")]
+        for g in (*GROUPS, "power_loss_change"):
+            cells += [_iv(r["dry"].get(g)) if r["dry"]["status"] == "ok" else "failed",
+                      _iv(r["wet"].get(g)) if r["wet"]["status"] == "ok" else "failed"]
+        h = r["wet"].get("min_film_thickness")
+        cells.append("-" if h is None else f"{1e6 * h:.2f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
