@@ -15,7 +15,7 @@ still cleans up.
 Nothing outside the output folder is ever written or deleted (issue 27): before each write
 :func:`guard_write` checks that the file's folder, symbolic links resolved, lies inside the
 real output folder (a symlinked sub-folder leading elsewhere is refused, exit status 2), and
-takes the folder's lock (:func:`pistones.analysis.study.lock.ensure_held`); a pruned path is
+takes the folder's lock (:func:`pistones.analysis.lock.ensure_held`); a pruned path is
 resolved the same way and deleted only if it is a regular file (not a link) inside it.
 
 Manifests nest: ``pistones reproduce`` runs other commands into sub-folders, each with its
@@ -109,7 +109,7 @@ def guard_write(path: str | Path) -> None:
     path = Path(os.path.abspath(path))
     t = _outermost(path)
     if t is None:
-        from pistones.analysis.study import lock
+        from pistones.analysis import lock
 
         # a folder this command locked without tracking it (select's --results, where its
         # hold-out runs go): checked the same way
@@ -118,7 +118,7 @@ def guard_write(path: str | Path) -> None:
             _check_inside(path, held[0])
         return
     _check_inside(path, t.folder)
-    from pistones.analysis.study import lock
+    from pistones.analysis import lock
 
     # every tracked folder holding the path: the command's own --out and, when it runs inside
     # another (reproduce's stages), the outer one, so no other process writes into either

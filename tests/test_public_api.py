@@ -163,10 +163,12 @@ LAYERS = (
     ("analysis.study",),
     ("analysis.friction", "analysis.stability", "analysis.spectral", "analysis.validation"),
     ("analysis.plots",),
+    # the forced system's orbits: computed on the backends and nnm, written with their figures
+    ("analysis.orbits",),
     ("analysis.report",),
     ("analysis.cli",),
 )
-BASE = ("io", "guards", "provenance", "progress", "interrupt", "errors", "outputs", "_lazy")
+BASE = ("io", "guards", "provenance", "progress", "interrupt", "errors", "outputs", "lock", "_lazy")
 
 
 def _unit(module: str) -> str | None:

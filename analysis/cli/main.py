@@ -95,7 +95,7 @@ def main(argv=None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
-    from pistones.analysis.study import lock
+    from pistones.analysis import lock
     from pistones.analysis.guards import WriteFault, is_disk_full
     from pistones.analysis.interrupt import catch_interrupts, raise_if_interrupted
     from pistones.analysis.outputs import tracking
@@ -170,7 +170,7 @@ def _out_folder(args):
         return None
     path = prepare_out_dir(out, option)          # a file in the way or an unwritable parent: exit 2
     from pistones.analysis import outputs
-    from pistones.analysis.study.lock import check_free
+    from pistones.analysis.lock import check_free
 
     # another process writing there (or into the folder of the command running this one, as
     # reproduce runs its stages): refused now, not after the computation (docs/robustness.md)

@@ -162,7 +162,7 @@ def _basins(args, params, designs) -> list[dict]:
 def _spring_check(args, ds, params, designs, pressure):
     """Rerun each optimum with k_t = 0 and c_t = 0 (where stable) into the sweep's run cache."""
     from pistones.analysis.study.spring_check import run_spring_check
-    from pistones.analysis.study.sweep import pressure_id
+    from pistones.analysis.study.cache import pressure_id
 
     if pressure_id(pressure) != str(ds.attrs.get("pressure", "wiebe")):
         return None                       # the reruns need the sweep's pressure (the hold-out says so)
@@ -190,7 +190,7 @@ def _holdout(args, ds, params, designs, pressure):
     """Run the hold-out reruns of ``designs`` (with the ``--pressure-trace`` table ``pressure``) into the sweep's run cache."""
     from pistones.analysis.errors import UsageError
     from pistones.analysis.study.holdout import run_holdout
-    from pistones.analysis.study.sweep import pressure_id
+    from pistones.analysis.study.cache import pressure_id
 
     want = str(ds.attrs.get("pressure", "wiebe"))
     if pressure_id(pressure) != want:
@@ -209,7 +209,7 @@ def _holdout(args, ds, params, designs, pressure):
     if not args.quiet:
         print(f"select: hold-out check, {len(designs)} optima + baseline rerun for cycles {c + 1}-{c + args.holdout}",
               file=sys.stderr, flush=True)
-    from pistones.analysis.study.lock import ensure_held
+    from pistones.analysis.lock import ensure_held
 
     # the hold-out runs go into the sweep's run cache, --results/runs, whatever --out says:
     # select is a writer of --results then and holds its lock (docs/robustness.md)

@@ -65,7 +65,8 @@ def run(args) -> int:
     Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
     """
     from pistones.analysis.errors import UsageError
-    from pistones.analysis.study.sweep import Grid, SweepSpec, parse_list, parse_range, run_sweep
+    from pistones.analysis.study.grid import Grid, parse_list, parse_range
+    from pistones.analysis.study.sweep import SweepSpec, run_sweep
 
     params = params_with_eval_cycles(args)
     if args.model is not None:
@@ -82,7 +83,7 @@ def run(args) -> int:
     backend = "exudyn" if args.model else (args.backend or "ode")
     from pistones.analysis.backends.exudyn.scripts import check_model_script
     from pistones.analysis.guards import check_sweep_size
-    from pistones.analysis.study.lock import folder_lock
+    from pistones.analysis.lock import folder_lock
 
     if args.max_designs is not None and args.max_designs < 1:
         raise UsageError(f"--max-designs {args.max_designs}: must be >= 1")

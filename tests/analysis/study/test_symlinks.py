@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from pistones.analysis.cli import main
-from pistones.analysis.study.lock import LOCK_NAME, FolderLock
+from pistones.analysis.lock import LOCK_NAME, FolderLock
 
 SIMULATE = ["simulate", "--backend", "ode", "--cycles", "2", "--no-plots"]
 SWEEP = ["sweep", "--mass-ratios", "10", "--kt", "50", "--ct", "0.01", "--cycles", "2", "--eval-cycles", "2",
@@ -203,7 +203,7 @@ def held_elsewhere(tmp_path):
     d = tmp_path / "held"
     d.mkdir()
     holder = subprocess.Popen([sys.executable, "-c", (
-        "import time; from pistones.analysis.study.lock import FolderLock\n"
+        "import time; from pistones.analysis.lock import FolderLock\n"
         f"FolderLock({str(d)!r}, 'pistones sweep (holder)').acquire()\n"
         "print('locked', flush=True); time.sleep(120)")], stdout=subprocess.PIPE, text=True)
     assert holder.stdout.readline().strip() == "locked"
