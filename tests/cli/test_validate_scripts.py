@@ -81,8 +81,7 @@ def test_edited_pendulum_passes_with_the_values_the_script_built(tmp_path, capsy
     Without --nes: the script's pendulum makes it the NES model; the component script gets its
     acceptance step by default. Measured: ~0.06 um (it failed with 13.4 um before issue 25).
     """
-    path = _script(tmp_path, "long.py", ("params.m_t, params.nes.length, params.engine.gravity)",
-                                         "params.m_t, 0.08, params.engine.gravity)"))
+    path = _script(tmp_path, "long.py", ("params.m_t, params.nes.length,\n", "params.m_t, 0.08,\n"))
     out = tmp_path / "v"
     assert main(["validate", "--model", str(path), "--no-plots", "--out", str(out)]) == 0
     doc = json.loads((out / "validation.json").read_text())
