@@ -2,7 +2,7 @@
 
 References: the forced Duffing oscillator's first-order harmonic balance and its fold points;
 the damped Mathieu equation's transition curves from the project's Floquet-chart integrator
-(:func:`pistones.analysis.stability.floquet._rk4_fundamental`, fixed-step RK4 on the
+(:func:`pistones.models.floquet._rk4_fundamental`, fixed-step RK4 on the
 fundamental matrix, an independent integration); Liouville's formula for the multipliers'
 product.
 """
@@ -83,7 +83,7 @@ def test_residual_and_liouville_on_smooth_orbit(duffing_branch):
 
 def _floquet_chart_boundary(m: DampedMathieu, lo: float, hi: float) -> float:
     """delta where the Floquet chart's max|mu| crosses 1 in [lo, hi] (fixed-step RK4, 2048 steps: error ~1e-11)."""
-    from pistones.analysis.stability.floquet import _rk4_fundamental
+    from pistones.models.floquet import _rk4_fundamental
 
     n = 2048
     theta = np.arange(2 * n + 1) * (math.pi / n)
