@@ -42,7 +42,7 @@ def register(sub) -> None:
 
 
 def _parse_design(text: str):
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     parts = text.split(":")
     try:
@@ -55,7 +55,7 @@ def _parse_design(text: str):
 
 
 def _parse_range(text: str, value: float, name: str):
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
 
     try:
         a, b = (float(x) for x in text.split(":"))
@@ -100,7 +100,7 @@ def run(args) -> int:
     import numpy as np
 
     from pistones.analysis.cli.common import params_from_args, prepare_out_dir
-    from pistones.analysis.cli.main import UsageError
+    from pistones.analysis.errors import UsageError
     from pistones.analysis.orbits.piston import PistonFlow, parameter_key
 
     eps, kt, ct = _parse_design(args.design)
@@ -108,8 +108,8 @@ def run(args) -> int:
     if args.rpm is not None:
         over["engine.rpm"] = args.rpm
     args.given_sets = list(args.set or [])
-    args.set = [*args.given_sets, *(f"{k}={v}" for k, v in over.items())]
-    params = params_from_args(args, statistics=False)
+    # every --set checked as the user gave it (one that --design overrides too), then the design
+    params = params_from_args(args, statistics=False).with_values(over, source="--design")
     nes = args.dof == 3
     if args.cont is None and args.p_range is not None:
         raise UsageError("--range needs --continue ct|rpm")

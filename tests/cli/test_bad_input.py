@@ -207,11 +207,19 @@ BASE = {
     "sensitivity": ["--cycles", "4", "--vary", "engine.rpm", "--workers", "1", "--quiet", "--no-plots"],
     "lubrication": ["--mass-ratios", "12.5", "--kt", "40", "--ct", "0.02", "--cycles", "4", "--workers", "1",
                     "--quiet", "--no-plots"],
+    "orbits": ["--design", "12.5:80:0.02", "--set", "contact.zeta=0.1", "--brute", "0", "--quiet", "--no-plots"],
 }
 WITH_PARAMS = ["simulate", "validate", "sweep", "friction", "speeds", "fep", "optimise", "reproduce"]
 WITH_PRESSURE = ["simulate", "validate", "sweep", "friction", "optimise", "select"]
 
 SPECIFIC = [
+    # orbits (issue 23): a range that does not bracket, a missing range, a design not EPS:KT:CT
+    ("orbits", ["--continue", "ct", "--range", "0.03:0.05"], "does not bracket"),
+    ("orbits", ["--continue", "ct"], "needs --range"),
+    ("orbits", ["--design", "12.5:80"], "EPS:KT:CT"),
+    ("orbits", ["--continue", "rpm", "--range", "abc"], "expected A:B"),
+    ("orbits", ["--set", "contact.model=elastic"], "contact.model"),
+    ("orbits", ["--set", "nes.c_t=nan"], "nes.c_t"),
     # simulate
     ("simulate", ["--rpm", "0"], "engine.rpm = 0.0"),
     ("simulate", ["--rpm", "30000"], "engine.rpm = 30000.0"),
@@ -441,8 +449,8 @@ SPECIFIC = [
     ("simulate", ["--model", "{fifo}"], "model script"),
     ("simulate", ["--model", "{model_huge_py}"], "above the cap of 1 MiB"),
     ("simulate", ["--model", "{model_dir_py}"], "is a folder, not a file"),
-    ("simulate", ["--model", "{model_notmodel_py}"], "model script model_notmodel.py: build() returned int"),
-    ("sweep", ["--model", "{model_notmodel_py}"], "model script model_notmodel.py: build() returned int"),
+    ("simulate", ["--model", "{model_notmodel_py}"], "model script model_notmodel.py: build() must return a Model"),
+    ("sweep", ["--model", "{model_notmodel_py}"], "model script model_notmodel.py: build() must return a Model"),
     ("select", ["--results", "{res_fifo}"], "sweep.nc' is not a regular file"),
     ("select", ["--results", "{res_noobjective}"], "lacks the objective(s) et_acc_max"),
     ("friction", ["--results", "{selres_fifo}"], "selection.json' is not a regular file"),

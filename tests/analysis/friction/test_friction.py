@@ -351,7 +351,8 @@ def test_friction_command_end_to_end(tmp_path):
     names = {p.name for p in out.iterdir()}
     assert {"friction.json", "friction.nc", "regime.png", "fig19_power_increase.png",
             "fig17_power_loss_eps12.5_kt80_ct0.02.png"} <= names
-    assert not any(n.startswith(".") and not n.startswith(".pistones-outputs-") for n in names)  # no temp files left
+    assert not any(n.startswith(".") and n != ".pistones.lock" and not n.startswith(".pistones-outputs-")
+                   for n in names)  # no temp files left (the folder lock stays)
     doc = json.loads((out / "friction.json").read_text())
     # the command's last-cycle loss is the friction model applied to the run's last cycle
     p = default_params().with_values({"run.cycles": 4, "run.stat_cycles": 4})
