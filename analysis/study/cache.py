@@ -106,6 +106,24 @@ class Task:
 
 
 
+def task_maker(*, backend: str, pressure, model: str | None, model_sha: str | None):
+    """``(make, inputs)``: ``make(params, nes, design) -> Task`` keys each task by its hashed inputs
+    (code version of ``backend``, ``pressure``'s id, the script's ``model_sha``) and records them
+    in ``inputs`` (key -> inputs), as the hold-out and the spring check build their reruns."""
+    from pistones.analysis.provenance import code_version
+
+    code, pid = code_version(backend), pressure_id(pressure)
+    inputs: dict[str, dict] = {}
+
+    def make(p: Params, nes: bool, design) -> Task:
+        inp = task_inputs(p, nes=nes, backend=backend, code=code, pressure=pid, model_sha=model_sha)
+        key = task_key(inp)
+        inputs[key] = inp
+        return Task(key=key, params=p, nes=nes, design=design, backend=backend, pressure=pressure, model=model)
+
+    return make, inputs
+
+
 def atomic_write_netcdf(ds, path: Path, **kw) -> None:
     """Write an xarray Dataset as NetCDF (h5netcdf): built in memory, space checked, then
     written via a temp file and ``os.replace`` (:func:`pistones.analysis.io.write_netcdf`)."""

@@ -25,8 +25,7 @@ from pistones.models import Params
 
 from pistones.analysis.metrics.improvements import CRITERIA, GROUPS, members
 from pistones.analysis.study.cost import run_cached, SWING, interval, record_cycles, swing_stats
-from pistones.analysis.provenance import code_version
-from pistones.analysis.study.cache import Task, pressure_id, read_run, task_inputs, task_key
+from pistones.analysis.study.cache import Task, read_run, task_maker
 from pistones.analysis.study.executor import run_task
 
 #: default hold-out length (cycles), as the default ``run.stat_cycles`` (docs/model.md s.5)
@@ -70,15 +69,7 @@ def build_holdout_tasks(params: Params, designs: Sequence[tuple[float, float, fl
                         model_sha: str | None = None) -> tuple[Task, dict, dict]:
     """The baseline rerun, the design reruns ``{design: Task}`` and every task's hashed inputs."""
     hp = holdout_params(params, n)
-    code = code_version(backend)
-    pid = pressure_id(pressure)
-    inputs: dict[str, dict] = {}
-
-    def make(p, nes, design):
-        inp = task_inputs(p, nes=nes, backend=backend, code=code, pressure=pid, model_sha=model_sha)
-        key = task_key(inp)
-        inputs[key] = inp
-        return Task(key=key, params=p, nes=nes, design=design, backend=backend, pressure=pressure, model=model)
+    make, inputs = task_maker(backend=backend, pressure=pressure, model=model, model_sha=model_sha)
 
     base = make(hp, False, None)
     tasks = {}

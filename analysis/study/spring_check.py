@@ -25,20 +25,12 @@ from pistones.models import Params
 
 from pistones.analysis.metrics.improvements import GROUPS, MIN_EFFECT, compare_designs, cycle_scores, members
 from pistones.analysis.study.cost import interval, max_multiplier, record_cycles, run_cached
-from pistones.analysis.provenance import code_version
-from pistones.analysis.study.cache import Task, pressure_id, read_run, task_inputs, task_key
+from pistones.analysis.study.cache import Task, read_run, task_maker
 from pistones.analysis.study.executor import run_task
 
 
 def _tasks(params: Params, designs, *, backend: str, pressure, model, model_sha):
-    code, pid = code_version(backend), pressure_id(pressure)
-    inputs: dict[str, dict] = {}
-
-    def make(p, nes, design):
-        inp = task_inputs(p, nes=nes, backend=backend, code=code, pressure=pid, model_sha=model_sha)
-        key = task_key(inp)
-        inputs[key] = inp
-        return Task(key=key, params=p, nes=nes, design=design, backend=backend, pressure=pressure, model=model)
+    make, inputs = task_maker(backend=backend, pressure=pressure, model=model, model_sha=model_sha)
 
     base = make(params, False, None)
     plan = {}
