@@ -227,7 +227,8 @@ def check_scheduler_reachable(address: str | None) -> None:
     exit 2 with nothing written (docs/robustness.md), and the Dask handshake made here with a
     bound (:func:`~pistones.analysis.study.executor.probe_scheduler`) refuses a port where
     something else listens (an HTTP server, a silent socket) within
-    ``HANDSHAKE_TIMEOUT_S`` seconds. Non-TCP transports (``ucx``, ``inproc``) are left to the
+    ``HANDSHAKE_TIMEOUT_S`` seconds; a worker whose pistones code differs from this process's
+    is refused too (:func:`~pistones.analysis.study.executor.check_cluster_code`). Non-TCP transports (``ucx``, ``inproc``) are left to the
     dask client.
     """
     import re
@@ -247,9 +248,10 @@ def check_scheduler_reachable(address: str | None) -> None:
         socket.create_connection((m.group(2), int(m.group(3))), timeout=10).close()
     except OSError as exc:
         raise UsageError(f"--scheduler {address!r}: cannot connect ({exc.strerror or exc})") from None
-    from pistones.analysis.study.executor import probe_scheduler
+    from pistones.analysis.study.executor import check_cluster_code, probe_scheduler
 
     probe_scheduler(address.strip())
+    check_cluster_code(address.strip())           # every worker runs this process's pistones code
 
 
 def prepare_out_dir(out, option: str = "--out") -> Path:

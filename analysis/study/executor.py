@@ -10,6 +10,7 @@ record with ``status = "failed"`` and its reason; Ctrl-C lets the runs in progre
 """
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import multiprocessing
@@ -238,8 +239,77 @@ def probe_scheduler(address: str, timeout: float | None = None) -> None:
         raise ParameterError(f"--scheduler {address!r}: answers as {kind!r}, not as a Dask scheduler")
 
 
+def check_cluster_code(address: str, backends: Sequence[str] = ("ode",)) -> None:
+    """Connect to the scheduler at ``address`` and refuse (ParameterError, exit 2) a cluster with a
+    worker whose pistones code for ``backends`` differs from this process's; the CLI calls this
+    before the output folder exists (:func:`check_worker_versions`)."""
+    if not address.startswith("tcp://"):
+        return          # tls/ws need the cluster's security settings: checked per run (checked_run)
+    import dask
+    from distributed import Client
+
+    with _quiet_distributed(), dask.config.set({"distributed.comm.timeouts.connect": f"{HANDSHAKE_TIMEOUT_S}s"}):
+        try:
+            client = Client(address, timeout=f"{HANDSHAKE_TIMEOUT_S}s", set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise ParameterError(f"--scheduler {address!r}: cannot connect ({exc})") from None
+        try:
+            check_worker_versions(client, worker_code_versions(backends), address)
+        finally:
+            try:
+                client.close(timeout=2)
+            except Exception:  # nothing to keep from a client that cannot close
+                pass
+
+
 class SchedulerLost(RuntimeError):
     """The Dask scheduler (or its workers) went away mid-sweep: a fault (exit 1); the runs stored so far stay."""
+
+
+class CodeMismatch(RuntimeError):
+    """A Dask worker computes with other pistones code than the sweep's: its runs would be cached
+    under the wrong code version, so none of them is stored (raised in the worker)."""
+
+
+def worker_code_versions(backends: Sequence[str]) -> dict[str, str]:
+    """``{backend: code version}`` of the pistones installed where this runs (a Dask worker)."""
+    from pistones.analysis.provenance import code_version
+
+    return {b: code_version(b) for b in backends}
+
+
+def checked_run(runner: Callable[[Task], dict], expected: dict[str, str], task: Task) -> dict:
+    """Run ``task`` with ``runner`` on a Dask worker, after checking that the worker's code version
+    of the task's backend is the sweep's (``expected``); else :class:`CodeMismatch`.
+
+    A worker that joins the cluster after the sweep's start is checked here too, before its
+    first run: a run computed with other code must never reach the cache.
+    """
+    have = worker_code_versions([task.backend])[task.backend]
+    if have != expected[task.backend]:
+        raise CodeMismatch(f"a worker runs pistones code {have} ({task.backend}), this sweep "
+                           f"{expected[task.backend]}: install the same commit on every worker")
+    return runner(task)
+
+
+def check_worker_versions(client, expected: dict[str, str], scheduler: str) -> None:
+    """Refuse (ParameterError, exit 2) a cluster with a worker whose pistones code differs from this
+    process's (``expected``, ``{backend: code version}``), naming the first such worker.
+
+    ``client.run`` asks every worker connected now; :func:`checked_run` covers later ones.
+    """
+    try:
+        versions = client.run(worker_code_versions, sorted(expected))
+    except Exception as exc:
+        why = str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+        raise ParameterError(f"--scheduler {scheduler!r}: a worker cannot import pistones ({why}); "
+                             f"install the same commit on every worker") from None
+    for worker, have in sorted(versions.items()):
+        for backend, want in sorted(expected.items()):
+            if have.get(backend) != want:
+                raise ParameterError(
+                    f"--scheduler {scheduler!r}: worker {worker} runs pistones code {have.get(backend)} "
+                    f"({backend}), this process {want}: install the same commit on every worker")
 
 
 def _quiet_distributed():
@@ -285,6 +355,9 @@ def _dask_result(fut, scheduler: str, n_done: int, n_todo: int) -> dict:
         raise lost("the connection to the scheduler was lost")
     if fut.status != "finished":
         exc = fut.exception()
+        if type(exc).__name__ == "CodeMismatch":
+            raise SchedulerLost(f"dask scheduler {scheduler}: {str(exc)[:300]}; {n_done} of {n_todo} runs "
+                                f"were stored (with the sweep's code), rerun the same command to resume")
         raise lost(f"{type(exc).__name__}: {str(exc)[:200]}")
     try:
         return fut.result()
@@ -306,8 +379,10 @@ def _run_dask(todo: Sequence[Task], scheduler: str, runner, done, progress: bool
         except (OSError, TimeoutError) as exc:
             raise ParameterError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
         try:
+            expected = worker_code_versions(sorted({t.backend for t in todo}))
+            check_worker_versions(client, expected, scheduler)
             by_key = {t.key: t for t in todo}
-            futures = client.map(runner, list(todo), key=[f"pistones-run-{t.key}" for t in todo], pure=False)
+            futures = client.map(functools.partial(checked_run, runner, expected), list(todo), key=[f"pistones-run-{t.key}" for t in todo], pure=False)
             # the cluster's runs in progress are not waited for: the loop stops at the next result
             with _progress_bar(len(todo), progress) as bar, deferred_interrupts(
                     "stopping at the next finished run; the same command resumes"):

@@ -1,12 +1,14 @@
 """Sweeps on a dask.distributed cluster (issue 27 items 1, 4, 7).
 
-- a real ``distributed.LocalCluster`` sweep that keeps histories (the default
+- a real ``distributed.LocalCluster`` sweep (two worker processes) that keeps histories (the default
   ``--keep-history paper`` with a paper optimum on the grid) gives the same sweep folder as
   the local run: ``sweep.nc``, every run file and every history byte for byte;
 - a port where something that is not a Dask scheduler listens (a silent socket, an HTTP
   server; 127.0.0.1 only) is refused within a bounded time, exit 2, nothing written;
 - a scheduler lost mid-sweep gives one line and exit 1, and a local resume finishes the
-  sweep with the same results as an uninterrupted one.
+  sweep with the same results as an uninterrupted one;
+- a worker that runs other pistones code is refused (exit 2, named) before the sweep and,
+  joining later, at its first run (exit 1, nothing of it stored; issue 26 item 6).
 
 LocalCluster with worker processes needs a real ``__main__`` file, so the cluster runs in a
 subprocess from a script file.
@@ -42,7 +44,7 @@ CLUSTER_SWEEP = textwrap.dedent("""
     from pistones.analysis.cli import main
 
     if __name__ == "__main__":
-        with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None,
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                           host="127.0.0.1") as cluster:
             rc = main(sys.argv[1:] + ["--scheduler", cluster.scheduler_address])
         sys.exit(rc)
@@ -203,3 +205,52 @@ def test_lost_scheduler_one_line_exit_1_then_local_resume(tmp_path):
     ref = tmp_path / "ref"
     assert main([*LOST, "--workers", "1", "--out", str(ref)]) == 0
     _same_folder(out, ref, n_runs=12, n_hist=0)
+
+
+class _FakeClient:
+    """Stands in for ``distributed.Client.run``: each worker's reply to ``worker_code_versions``."""
+
+    def __init__(self, replies):
+        self.replies = replies
+
+    def run(self, fn, *args):
+        assert fn is executor.worker_code_versions
+        return self.replies
+
+
+def test_worker_with_other_code_is_refused_naming_it():
+    """A worker that runs another commit would fill the cache with runs of the wrong code: exit 2, named."""
+    from pistones.models.params import ParameterError
+
+    ours = executor.worker_code_versions(["ode"])
+    same = _FakeClient({"tcp://10.0.0.8:4001": dict(ours)})
+    executor.check_worker_versions(same, ours, "tcp://h:8786")              # the same code: accepted
+    other = _FakeClient({"tcp://10.0.0.8:4001": dict(ours), "tcp://10.0.0.9:4002": {"ode": "0123456789abcdef"}})
+    with pytest.raises(ParameterError) as err:
+        executor.check_worker_versions(other, ours, "tcp://h:8786")
+    msg = str(err.value)
+    assert "tcp://10.0.0.9:4002" in msg and "0123456789abcdef" in msg and ours["ode"] in msg
+    assert "\n" not in msg
+
+
+def test_checked_run_refuses_a_worker_with_other_code_before_running():
+    """A worker that joins later is checked at its first run: CodeMismatch, the run never computed;
+    the sweep turns it into one line, exit 1 (a fault), the stored runs kept."""
+    from pistones.analysis.study.cache import Task
+
+    calls = []
+    task = Task(key="k", params=None, nes=False, design=None)
+    with pytest.raises(executor.CodeMismatch, match="install the same commit"):
+        executor.checked_run(calls.append, {"ode": "0123456789abcdef"}, task)
+    assert calls == []
+    ours = executor.worker_code_versions(["ode"])
+    assert executor.checked_run(lambda t: {"status": "ok", "key": t.key}, ours, task) == {"status": "ok", "key": "k"}
+
+    class Fut:                                   # a finished future whose task raised CodeMismatch
+        status = "error"
+
+        def exception(self):
+            return executor.CodeMismatch("a worker runs pistones code x (ode), this sweep y: install the same commit")
+    with pytest.raises(executor.SchedulerLost) as lost:
+        executor._dask_result(Fut(), "tcp://h:8786", 3, 10)
+    assert "install the same commit" in str(lost.value) and "3 of 10 runs" in str(lost.value)
