@@ -37,9 +37,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import math
-import re
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -205,31 +203,14 @@ def exudyn_hook(params):
     return mod.measure(cycles=params.run.cycles)
 
 
-def git_commit() -> str:
-    try:
-        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                             check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT,
-                               capture_output=True, text=True, check=True).stdout.strip()
-        return rev + ("+local changes" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def write_section(lines, command, name="bench_speed", title="Speed targets of issue 13 (scripts/bench_speed.py)"):
-    """Replace (or append) the generated block ``name`` of docs/benchmarks.md with ``lines``."""
-    doc = ROOT / "docs" / "benchmarks.md"
-    text = doc.read_text(encoding="utf-8") if doc.exists() else "# Benchmarks\n"
-    load = " ".join(f"{x:.1f}" for x in __import__("os").getloadavg())
-    body = "\n".join([
-        f"<!-- {name}:begin (written by scripts/{name}.py; edit the script, not this block) -->",
-        f"### {title}", "",
-        f"`{command}` at commit `{git_commit()}`, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
-        f"load average {load} on {__import__('os').cpu_count()} cores:", "", "```", *lines, "```",
-        f"<!-- {name}:end -->"])
-    pat = re.compile(rf"<!-- {name}:begin.*?<!-- {name}:end -->", re.S)
-    text = pat.sub(lambda _: body, text) if pat.search(text) else text.rstrip("\n") + "\n\n" + body + "\n"
-    doc.write_text(text, encoding="utf-8")
+    """Replace (or append) the generated block ``name`` of docs/benchmarks.md with ``lines`` (scripts/docblock.py).
+
+    The lines go in a code fence; scripts/bench_film.py writes its ``bench_film`` block through this too.
+    """
+    from docblock import write_block
+
+    write_block("docs/benchmarks.md", name, f"{name}.py", command, ["```", *lines, "```"], title=title)
 
 
 def main(argv=None) -> int:
