@@ -15,7 +15,8 @@ kernel's loads conjugate to ``e_t``, ``e_b`` mapped through that corner kinemati
 The friction force ``F_fric`` (along +x) acts on the axial coordinate; with the reduced
 linkage that coordinate is prescribed, so its constraint absorbs it, and the rod's side
 force ``R_x tan(phi)``, ``R_x = F_G + M (g + x_pin'') - F_fric``, gains ``-F_fric tan(phi)``
-(docs/lubrication.md s.4): that term is added here, to the lateral row, because
+(docs/lubrication.md s.4): that term (:func:`friction_side_force`, the shared
+:func:`~pistones.models.linkage.side_force`) is added here, to the lateral row, because
 :class:`~pistones.models.components.crank_drive.CrankDrive`'s side load is a symbolic
 function of time and cannot call the kernel. With a rod linkage (``"distance"``,
 ``"rigid_rod"``) the axial friction force loads the rod itself and no extra term is added.
@@ -45,6 +46,7 @@ from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, N_OUT, OUT_D
                                         OUT_F_LAT, OUT_M_PIN, OUT_NAMES, film_work, pack_film_params,
                                         skirt_film_loads)
 from pistones.models.kinematics import slider_crank
+from pistones.models.linkage import side_force
 
 JACOBIANS = ("analytic", "numerical")
 #: linkages whose axial pin motion is prescribed (the side force then carries -F_fric tan(phi))
@@ -52,6 +54,19 @@ PRESCRIBED_LINKAGES = ("reduced",)
 #: forward-difference step of the position derivatives (m): ~1e-3 of the film floor, far
 #: below any film thickness the dynamics reach, far above round-off of e ~ 1e-5 m
 FD_STEP = 1e-10
+
+
+def friction_side_force(f_fric, tan_phi):
+    """The film friction's part ``-F_fric tan(phi)`` (N) of the rod's side force (floats or arrays).
+
+    :func:`~pistones.models.linkage.side_force` with only the axial friction ``f_fric`` (N,
+    along +x) loading the rod, ``tan_phi`` the rod angle's tangent.
+
+    The other terms of ``R_x`` (gas force, inertia, swing) are the crank's side load
+    (:class:`~pistones.models.components.crank_drive.CrankDrive`); linear in ``f_fric``, so the
+    Jacobian's coefficient is ``friction_side_force(1.0, tan_phi) = -tan(phi)``.
+    """
+    return side_force(0.0, f_fric, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, tan_phi)
 
 
 class SkirtFilm(Component):
@@ -121,7 +136,7 @@ class SkirtFilm(Component):
             et, eb, vt, vb, u, tphi, cb = state(t, q, q_t)
             skirt_film_loads(et, eb, vt, vb, u, P, work, out)
             ff = out[OUT_F_FRIC]
-            return [ff, out[OUT_F_LAT] - ff * tphi, out[OUT_M_PIN] * cb]
+            return [ff, out[OUT_F_LAT] + friction_side_force(ff, tphi), out[OUT_M_PIN] * cb]
 
         def jac(mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):
             # d(LHS)/dq = -dQ/dq (Exudyn's LHS is M q'' - Q): rows (x, e_p, beta), columns the same
@@ -142,7 +157,7 @@ class SkirtFilm(Component):
             # (e_t, e_b) from (e_p, beta): columns [1, 1] and [a cos b, bot cos b]
             T = np.array([[1.0, a * cb], [1.0, bot * cb]])
             # generalized-force rows: Q_x = F_fric, Q_e = F_lat - tphi F_fric, Q_b = cb M_pin
-            R = np.array([[1.0, 0.0, 0.0], [-tphi, 1.0, 0.0], [0.0, 0.0, cb]])
+            R = np.array([[1.0, 0.0, 0.0], [friction_side_force(1.0, tphi), 1.0, 0.0], [0.0, 0.0, cb]])
             J = np.zeros((3, 3))
             J[:, 1:] = -(fODE2 * (R @ dp @ T) + fODE2_t * (R @ dv @ T))
             return J
@@ -183,5 +198,5 @@ class SkirtFilm(Component):
                              P, work, out)
             rows[i] = out
         loads = {name: rows[:, k] for k, name in enumerate(OUT_NAMES) if k not in DAMPING_CHANNELS}
-        loads["side"] = -loads["F_fric"] * tphi if self.prescribed else np.zeros(t.size)
+        loads["side"] = friction_side_force(loads["F_fric"], tphi) if self.prescribed else np.zeros(t.size)
         return loads

@@ -129,3 +129,23 @@ def test_crank_drive_rejects_unknown_kind(params, table):
         CrankDrive(mbs, piston, params, gas, kind="chain")
     with pytest.raises(ValueError, match="rod keys"):      # rigid_rod reads params; overrides must be known keys
         CrankDrive(mbs, piston, params, gas, kind="rigid_rod", rod={"length": 0.1})
+
+
+def test_film_friction_side_force_is_the_shared_side_force():
+    """SkirtFilm's ``-F_fric tan(phi)`` is models/linkage.side_force's friction part (the rod's axial load).
+
+    Bit-for-bit the old ``-F_fric tan(phi)``, and the difference of the full side force with
+    and without the friction, to round-off.
+    """
+    from pistones.models.components.skirt_film import friction_side_force
+    from pistones.models.linkage import side_force
+
+    rng = np.random.default_rng(3)
+    ff, tphi = rng.normal(0.0, 200.0, 50), rng.normal(0.0, 0.3, 50)
+    np.testing.assert_array_equal(friction_side_force(ff, tphi), -ff * tphi)
+    assert friction_side_force(1.0, 0.25) == -0.25                   # the Jacobian's coefficient
+    fg, mass, G, mt, lt = 8e3, 0.6, 1.2e3, 0.05, 0.03
+    sg, cg, vg, ag = math.sin(0.3), math.cos(0.3), 40.0, 2e3
+    whole = side_force(fg, ff, mass, G, mt, lt, sg, cg, vg, ag, tphi)
+    dry = side_force(fg, 0.0, mass, G, mt, lt, sg, cg, vg, ag, tphi)
+    np.testing.assert_allclose(whole - dry, friction_side_force(ff, tphi), rtol=1e-9, atol=1e-9)
