@@ -84,7 +84,8 @@ def run(args) -> int:
     Returns the exit status: 0. Bad input raises ParameterError or UsageError (exit 2).
     """
     from pistones.analysis.errors import UsageError
-    from pistones.analysis.study.optimise import design_space, reference_designs
+    from pistones.analysis.study.design_space import design_space
+    from pistones.analysis.study.optimise import reference_designs
 
     # the options' own syntax first, so that one bad value is not hidden behind the cycle count
     bounds = dict(mass_ratio=_bounds(args.mass_ratio_range, "mass-ratio-range"), k_t=_bounds(args.kt_range, "kt-range"),
@@ -134,7 +135,8 @@ def run(args) -> int:
     pressure = pressure_from_args(args)
 
     from pistones.analysis.io import save_figure, write_json, write_text
-    from pistones.analysis.study.optimise import OBJECTIVES, run_optimise
+    from pistones.analysis.study.evaluation import OBJECTIVES
+    from pistones.analysis.study.optimise import run_optimise
     from pistones.analysis.study.writers import evaluations_csv, pareto_csv, report_markdown, summary_doc
 
     def progress(g):

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pistones.analysis.study.optimise import IMPACT, LABELS, OptimiseResult, pareto_mask
+from pistones.analysis.study.evaluation import IMPACT, LABELS
+from pistones.analysis.study.optimise import OptimiseResult
+from pistones.analysis.study.pareto import pareto_mask
 
 _MARKERS = {"paper": ("s", "tab:red"), "grid": ("D", "tab:green")}
 

@@ -6,7 +6,8 @@ processes or a dask.distributed cluster (:mod:`.executor`, :func:`run_tasks`), c
 under a hash of its inputs and of the source of the modules that compute it (:mod:`.cache`,
 :func:`code_version`), and gathers an xarray Dataset (:func:`run_sweep`, :func:`load_dataset`); :mod:`.selection` picks the optimum design per mass
 ratio and writes Tables 1-2 (docs/model.md s.5, s.10); :mod:`.optimise` searches the NES
-design space for the Pareto front of impact reduction against power-loss increase;
+design space (:mod:`.design_space`) for the Pareto front of impact reduction against power-loss increase
+(NSGA-II in :mod:`.pareto`, each design evaluated through the run cache by :mod:`.evaluation`);
 :mod:`.designs` reads NES designs as users name them (``mass_ratio:k_t:c_t`` lists, a study's
 ``selection.json``), :mod:`.speeds` checks a design's improvements over engine speed,
 :mod:`.writers` formats the files the search and the dry/wet comparison write, and
@@ -30,12 +31,10 @@ _LAZY = {
         "ranked_population", "neighbour_comparison", "study_report", "table_rows", "format_tables",
         "tables_csv", "GROUP_NAMES"
     ], ".selection"),
-    **dict.fromkeys([
-        "OBJECTIVES", "Variable", "SearchSpace", "design_space", "pendulum_room", "dominates",
-        "pareto_mask", "to_minimise", "Generation", "SearchResult", "nsga2_search", "Evaluation",
-        "DesignEvaluator", "objectives", "Reference", "reference_designs", "OptimiseResult",
-        "run_optimise"
-    ], ".optimise"),
+    **dict.fromkeys(["Variable", "SearchSpace", "design_space", "pendulum_room"], ".design_space"),
+    **dict.fromkeys(["dominates", "pareto_mask", "Generation", "SearchResult", "nsga2_search"], ".pareto"),
+    **dict.fromkeys(["OBJECTIVES", "to_minimise", "Evaluation", "DesignEvaluator", "objectives"], ".evaluation"),
+    **dict.fromkeys(["Reference", "reference_designs", "OptimiseResult", "run_optimise"], ".optimise"),
     **dict.fromkeys(["pareto_csv", "evaluations_csv", "summary_doc", "report_markdown", "comparison_csv",
                      "comparison_doc", "comparison_markdown"], ".writers"),
     **dict.fromkeys(["Design", "parse_designs", "read_selection"], ".designs"),

@@ -14,8 +14,9 @@ import math
 from typing import Any
 
 from pistones.analysis.study.lubrication import CONTACTS, GROUPS, ContactComparison
-from pistones.analysis.study.optimise import (HARDWARE, LABELS, NVH_OBJECTIVES, OBJECTIVES, SENSE, UNITS, Evaluation,
-                                              OptimiseResult)
+from pistones.analysis.study.design_space import UNITS
+from pistones.analysis.study.evaluation import HARDWARE, LABELS, NVH_OBJECTIVES, OBJECTIVES, SENSE, Evaluation
+from pistones.analysis.study.optimise import OptimiseResult
 
 
 # --------------------------------------------------------------------------- the search (optimise)

@@ -294,7 +294,7 @@ def test_pareto_plot_crosses_out_unstable_designs():
     import matplotlib.pyplot as plt
     from types import SimpleNamespace
 
-    from pistones.analysis.study.optimise import IMPACT
+    from pistones.analysis.study.evaluation import IMPACT
     from pistones.analysis.plots.optimise import front_figure
     from pistones.analysis.plots.stability import unstable_predicate
 

@@ -4,8 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from pistones.analysis.study.optimise import (design_space, dominates, nsga2_search, objectives, pareto_mask,
-                                        pendulum_room, run_optimise)
+from pistones.analysis.study.design_space import design_space, pendulum_room
+from pistones.analysis.study.evaluation import objectives
+from pistones.analysis.study.optimise import run_optimise
+from pistones.analysis.study.pareto import dominates, nsga2_search, pareto_mask
 from pistones.analysis.study.writers import pareto_csv
 from pistones.analysis.study.cache import METRICS, Task
 from pistones.models import ParameterError, default_params

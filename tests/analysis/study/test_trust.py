@@ -10,7 +10,8 @@ from pistones.models import ParameterError, default_params
 from pistones.analysis.study.cost import (_max_multiplier, candidate_mask, interval, optimum_costs,
                                           power_loss_change, sweep_params)
 from pistones.analysis.study.holdout import build_holdout_tasks, design_record, holdout_params, run_holdout, verdict
-from pistones.analysis.study.optimise import design_space, run_optimise
+from pistones.analysis.study.design_space import design_space
+from pistones.analysis.study.optimise import run_optimise
 from pistones.analysis.study.selection import add_costs, format_tables, optimum_designs, study_report, table_rows
 from pistones.analysis.study.cache import METRICS, Task
 
