@@ -111,8 +111,12 @@ class CrankDrive(Component):
             def lateral(t):
                 # models/linkage.side_force without the swing term (a load cannot see
                 # gamma''), split linearly in F_G as k F_G + c so that the gas load carries it
+                # and the pressure tree is evaluated once per residual: k is the law's
+                # coefficient of F_G, c its value at F_G = 0
                 _, _, xdd, tan_phi = _crank_sym(om * t, om, r, l, d)
-                return tan_phi, tan_phi * carried_mass * (g + xdd)
+                G = g + xdd
+                return (side_force(1.0, 0.0, 0.0, G, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, tan_phi),
+                        side_force(0.0, 0.0, carried_mass, G, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, tan_phi))
 
             self.carried_mass = carried_mass
             self._gas = gas
