@@ -142,3 +142,48 @@ def test_cli_simulate_minimal(tmp_path):
     assert doc["backend"] == "exudyn"
     assert main(["simulate", "--formulation", "minimal", "--rod", "rigid", "--cycles", "1", "--no-plots",
                  "--out", str(tmp_path / "bad")]) == 2
+
+
+@pytest.mark.parametrize("nes", [False, True], ids=["2dof", "3dof"])
+@pytest.mark.parametrize("offsets", [{}, {"piston.pin_offset": 0.0008, "engine.crank_offset": 0.0005}],
+                         ids=["centred", "offset"])
+def test_direct_ode_is_the_minimal_model_linearised_in_the_tilt(nes, offsets):
+    """The direct ODE's rows are the exact rows (minimal.py) to first order in beta: the difference is O(beta^2).
+
+    The two are written apart (docs/architecture.md, "The minimal model's rows"), so this is
+    what keeps them one model: at a tilt ``beta`` (rate 0, contacts out of reach, a swinging
+    pendulum), ``e_p''``, ``beta''`` and ``gamma''`` of both differ by a relative 1e-8 to 1e-5,
+    and halving ``beta`` divides the difference by 4 (3.9 to 4.1 here; a term wrong in
+    either copy at zeroth or first order in beta gives 1 or 2).
+    """
+    p = default_params().with_values({**SWINGING_DESIGN, **offsets, "contact.clearance": 1.0}, bounds=False,
+                                     source="test: contacts out of reach")
+    sc, mbs, model, table = _model(p, nes)
+    c = model.constants
+    w = c.omega
+    P = ode.pack_params(p, nes)
+    out = np.zeros(ode.N_OUT)
+    rng = np.random.default_rng(5)
+
+    def rel_diff(beta, theta, ep, vp, gam, gd):
+        q = np.array([ep, c.ls * beta] + ([c.lt * gam] if nes else []))
+        v = np.array([vp / w, 0.0] + ([c.lt * gd / w] if nes else []))
+        acc, _ = model.evaluate(np.array(theta), q, v)
+        y = np.zeros(ode.N_STATE)
+        y[0], y[1] = ep + c.a * beta, ep - (c.ls - c.a) * beta
+        y[3] = y[4] = vp
+        if nes:
+            y[2], y[5] = gam, gd
+        ode.evaluate(theta / w, y, P, table.theta0_deg, table.step_deg, table.p, table.dp, 0.0, out)
+        bdd = (out[0] - out[1]) / c.ls
+        want = [out[0] - c.a * bdd, bdd] + ([out[2]] if nes else [])
+        got = [w * w * acc[0], w * w * acc[1] / c.ls] + ([w * w * acc[2] / c.lt] if nes else [])
+        return np.abs(np.subtract(got, want)) / np.abs(want)
+
+    for _ in range(6):
+        state = (rng.uniform(0.05, 2.9), rng.uniform(-2e-5, 2e-5), rng.uniform(-0.05, 0.05),
+                 rng.uniform(-1.2, 1.2), rng.uniform(-60.0, 60.0))
+        d = [rel_diff(beta, *state) for beta in (2e-3, 1e-3, 5e-4)]
+        assert np.all(d[0] < 1e-4) and np.all(d[2] > 1e-10)         # above round-off, below modelling
+        for big, small in zip(d, d[1:]):
+            np.testing.assert_allclose(big / small, 4.0, rtol=0.03)
