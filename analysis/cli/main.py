@@ -32,6 +32,7 @@ COMMANDS = [
     "stability",
     "lubrication",
     "orbits",
+    "alternatives",
 ]
 
 

@@ -28,8 +28,14 @@ def _finite_or_none(v: float):
     return float(v) if math.isfinite(v) else None
 
 
-def run_task(task: Task) -> dict[str, Any]:
+def run_task(task: Task, keep_nvh: tuple[str, ...] = (), store: str | None = None) -> dict[str, Any]:
     """Run one task and return its record (never raises for a failing run).
+
+    ``keep_nvh`` names entries of the run's ``nvh`` block (band levels, docs/nvh.md) the record
+    keeps under ``"nvh"`` (``pistones alternatives``); by default none, the sweep's record.
+    ``store`` overrides the cycles the run records (``"all"``: the liner's modes then run from
+    the first cycle, so no evaluated cycle starts from rest; the history is kept only with
+    ``task.history``).
 
     Returns
     -------
@@ -39,7 +45,7 @@ def run_task(task: Task) -> dict[str, Any]:
         ``solve_s`` and ``stats``; with ``history`` the xarray history under ``"history"``.
     """
     try:
-        res = _simulate(task)
+        res = _simulate(task, store)
     except Exception as exc:  # a run that cannot be computed is data, not a crash
         if _interrupted(exc):
             # Ctrl-C inside compiled code surfaces as a SystemError caused by the
@@ -54,6 +60,8 @@ def run_task(task: Task) -> dict[str, Any]:
            "solve_s": float(res.solve_s), "stats": dict(res.stats)}
     if task.history and res.history is not None:
         rec["history"] = res.history
+    if keep_nvh and res.nvh:
+        rec["nvh"] = {k: res.nvh[k] for k in keep_nvh if k in res.nvh}
     return rec
 
 
@@ -68,10 +76,11 @@ def _interrupted(exc: BaseException) -> bool:
     return False
 
 
-def _simulate(task: Task):
+def _simulate(task: Task, store: str | None = None):
     from pistones.analysis.backends.simulate import simulate
 
-    return simulate(task.params, backend=task.backend, nes=task.nes, store="last" if task.history else "none",
+    store = store or ("last" if task.history else "none")
+    return simulate(task.params, backend=task.backend, nes=task.nes, store=store,
                     evaluate="stats", pressure=task.pressure, model_script=task.model)
 
 
