@@ -300,8 +300,8 @@ def cycle_masks(n: int, store: str, evaluate: str, stat_cycles: int):
         store_mask[-3:] = True
     elif store == "last":
         store_mask[-3:] = True
-    elif store != "none":
-        raise ValueError(f"store={store!r}: use 'default', 'all', 'last' or 'none'")
+    elif store not in ("none", "warm"):
+        raise ValueError(f"store={store!r}: use 'default', 'all', 'last', 'none' or 'warm'")
     eval_mask = np.zeros(n, dtype=np.bool_)
     if evaluate == "all":
         eval_mask[:] = True
@@ -309,6 +309,10 @@ def cycle_masks(n: int, store: str, evaluate: str, stat_cycles: int):
         eval_mask[-stat_cycles:] = True
     else:
         raise ValueError(f"evaluate={evaluate!r}: use 'all' or 'stats'")
+    if store == "warm":
+        # the evaluated cycles and the cycle before the first of them (the liner's warm-up, docs/nvh.md s.1)
+        store_mask[:] = eval_mask
+        store_mask[:-1] |= eval_mask[1:]
     return store_mask, eval_mask
 
 

@@ -28,8 +28,10 @@ def simulate(params: Params, *, backend: str = "ode", nes: bool = False, store: 
     backend : {"ode", "exudyn"}, default "ode"
     nes : bool, default False
         3-DOF piston + pendulum NES instead of the 2-DOF piston.
-    store : {"default", "all", "last", "none"}
-        Cycles kept in the history (the first and last three by default).
+    store : {"default", "all", "last", "none", "warm"}
+        Cycles kept in the history (the first and last three by default; ``"warm"``: the evaluated
+        cycles and the one before them, so that the liner's modes, integrated from rest at the start
+        of each block of kept cycles, are warmed up by the time the first evaluated cycle begins).
     evaluate : {"all", "stats"}
         Cycles whose metrics are computed (every cycle, or the last ``run.stat_cycles``).
     pressure : PressureTable, optional

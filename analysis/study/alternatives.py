@@ -124,15 +124,14 @@ def alternative_names(params: Params) -> list[str]:
 def record_runner(task: Task) -> dict[str, Any]:
     """:func:`.executor.run_task`'s record plus the ``nvh`` block's band levels (:data:`NVH_KEYS`).
 
-    A lubricated run records every cycle (``store="all"``, a few MB for its short run), so that the
-    liner's modes are integrated from the first cycle: the film's load is never zero at a cycle
-    boundary, and a block integrated from rest at the first evaluated cycle rings there (3 x the
-    periodic RMS, docs/alternatives.md s.2). The dry runs record none (their loads are impulsive).
+    The run records the cycle before its first evaluated one too (``store="warm"``), so that the
+    liner's modes are already running when the evaluated cycles begin: integrated from rest at the
+    first evaluated cycle they ring there (on the lubricated model, whose film load is never zero at
+    a cycle boundary, 3 x the periodic RMS; docs/alternatives.md s.2).
     """
     from pistones.analysis.study.executor import run_task
 
-    wet = task.params.contact.model == "reynolds"
-    return run_task(task, keep_nvh=NVH_KEYS, store="all" if wet else None)
+    return run_task(task, keep_nvh=NVH_KEYS, store="warm")
 
 
 # --------------------------------------------------------------------------- the study
@@ -218,7 +217,7 @@ def run_alternatives(params: Params, design: dict, out_dir: str | Path, *, wet_c
                 continue
             # the record carries band levels: hashed apart from a sweep's record of the same run
             inp = dict(task_inputs(p, nes=a.nes, backend="ode", code=code, pressure=pid, model_sha=None),
-                       record="alternatives/1: nvh band levels; wet runs record every cycle")
+                       record="alternatives/1: nvh band levels; liner warmed up one cycle")
             if p.lube.profile_file:                 # the profile's content, not only its path, names the run
                 import hashlib
 
