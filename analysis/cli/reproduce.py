@@ -68,7 +68,7 @@ def register(sub) -> None:
 
 
 STAGES = ["histories", "validation", "sweep", "selection", "stability", "friction", "sensitivity", "speeds",
-          "optimise", "fep", "lubrication", "orbits"]
+          "optimise", "fep", "lubrication", "orbits", "alternatives"]
 
 
 def _argv_params(args) -> list[str]:
@@ -139,6 +139,12 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
         "fep": ["fep", *par, *(["--cycles", str(args.cycles)] if args.cycles else []), "--out", str(out / "fep")],
         # the 12.5 % design's periodic orbits at a damped contact (the dry default is chaotic), continued in c_t
         # through the held-piston c_t,crit, with the basins of its attractors (docs/orbits.md)
+        # the NES (the selection's best stable optimum when it has one, else the paper's 12.5 % design) beside the
+        # classic cures, dry and wet (docs/alternatives.md); --quick: its own short runs
+        "alternatives": ["alternatives", *par, *(["--quick"] if q else cyc),
+                         *(["--selection", str(out / "selection" / "selection.json")] if _has_stable(out) else []),
+                         "--min-effect", f"{getattr(args, 'min_effect', 5.0):g}", "--workers", str(args.workers),
+                         *quiet, "--out", str(out / "alternatives")],
         "orbits": ["orbits", *par, "--design", "12.5:80:0.02", "--set", "contact.zeta=0.1", "--continue", "ct",
                    "--range", "0.012:0.03", *(QUICK_ORBITS if q else ["--basins", "8"]), *quiet,
                    "--out", str(out / "orbits")],
@@ -166,6 +172,14 @@ def _previous_record(out: Path) -> dict:
     doc = read_json(out / "reproduce.json") or {}
     stages = doc.get("stages") if isinstance(doc.get("stages"), dict) else {}
     return {s: stages[s] for s in STAGES if isinstance(stages.get(s), dict) and "status" in stages[s]}
+
+
+def _has_stable(out: Path) -> bool:
+    """Whether ``out/selection/selection.json`` has a parametrically stable optimum (the alternatives' NES)."""
+    from pistones.analysis.report.document import read_json
+    from pistones.analysis.report.verdicts import selected_optima
+
+    return any(o["stable"] is True for o in selected_optima(read_json(out / "selection" / "selection.json")))
 
 
 def _has_optimum(selection_dir: Path) -> bool:
@@ -199,6 +213,7 @@ NEEDS_TWO_CYCLES = {
     "optimise": "the optimiser's objectives need two evaluated cycles",
     "fep": "the wavelet cloud skips its first cycle",
     "lubrication": "the dry/wet intervals need two evaluated cycles",
+    "alternatives": "the alternatives' intervals need two evaluated cycles",
 }
 
 
@@ -257,6 +272,8 @@ def run(args) -> int:
             # no feasible optimum on this grid: Fig 19 falls back to the paper's Table 1 designs
             i = argvs[0].index("--results")
             argvs = [argvs[0][:i] + argvs[0][i + 2:]]
+        if stage == "alternatives":
+            argvs = [stage_commands(args, out)[stage]]     # the selection's stable optimum, known only now
         if stage == "stability" and not (out / "selection" / "selection.json").is_file():
             i = argvs[0].index("--results")            # no selection to mark: the chart alone
             argvs = [argvs[0][:i] + argvs[0][i + 2:]]

@@ -91,6 +91,11 @@ CAPTIONS: tuple[tuple[str, str, str], ...] = (
      "own baseline. Colour: mass ratio; open markers: parametrically unstable pendulums. On the dashed diagonal the "
      "film changes nothing; in the shaded quadrants dry and wet disagree in sign. Look at the open markers: they "
      "carry the large wet gains and the large friction rises."),
+    ("alternatives", r"alternatives", "The NES against the classic cures (pin and crank offset, clearance, skirt "
+     "profile) and the rotor absorber, on the dry corners (top) and the oil film (bottom), each against the baseline "
+     "of its own contact model: severity and liner RMS improvement and the friction-power change, mean with its "
+     "95 % interval, best on top. Green bars count (mean at least the minimum effect, interval above zero or a "
+     "deterministic periodic response); hatched: a parametrically unstable absorber, never counted."),
     ("fep", r"fig20_fep", "Frequency-energy plot of the nonlinear normal modes with the energy-wavelet cloud of "
      "the simulated response (paper Fig 20). Look for the backbone crossing the dense part of the cloud."),
     ("fep", r"fep_backbones", "Backbone curves of the nonlinear normal modes: frequency against energy."),

@@ -461,6 +461,17 @@ def _lubrication_text(lub: dict | None) -> str:
     return text + ("\n\n" + "\n".join(f"- {t}" for t in found) if found else "")
 
 
+def _alternatives_text(doc: dict) -> str:
+    """The alternatives section's lead: the design it used and each contact model's verdict (alternatives.json)."""
+    if not doc.get("rows"):
+        return ""
+    d, v = doc.get("design") or {}, doc.get("verdicts") or {}
+    head = (f"Each cure changed alone on the baseline, the NES at {d.get('epsilon', 0):g} % / {d.get('k_t', 0):g} / "
+            f"{d.get('c_t', 0):g} ({d.get('source', '?')}), on both contact models (docs/alternatives.md).")
+    words = {"dry": "Dry (Hertz corners)", "wet": "Wet (oil film)"}
+    return " ".join([head] + [f"**{words.get(c, c)}.** {x.get('text', '')}" for c, x in v.items()])
+
+
 def _histories_table(out: Path) -> Table | None:
     a = read_json(out / "histories" / "summary_2dof.json")
     b = read_json(out / "histories" / "summary.json")
@@ -704,6 +715,10 @@ def write_report(out: Path, params: Params, record: dict, *, quick: bool, claims
     lub = read_json(out / "lubrication" / "lubrication.json")
     _stage_section(rep, out, record, "lubrication", "Lubricated skirt: the NES dry and wet (beyond the paper)",
                    _lubrication_text(lub), key=("lubrication",), details=_md_files(out, "lubrication", skip=()))
+
+    alts = read_json(out / "alternatives" / "alternatives.json") or {}
+    _stage_section(rep, out, record, "alternatives", "The NES against the classic cures of slap (beyond the paper)",
+                   _alternatives_text(alts), key=("alternatives",), details=_md_files(out, "alternatives"))
 
     sp = read_json(out / "speeds" / "speeds.json") or {}
     v = sp.get("verdict")

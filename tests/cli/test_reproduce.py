@@ -93,4 +93,4 @@ def test_stages_show_progress_unless_reproduce_is_quiet(tmp_path):
 
     assert not any("--quiet" in a for a in argvs())
     quiet = [a[0] for a in argvs("--quiet") if "--quiet" in a]
-    assert {"sweep", "select", "stability", "sensitivity", "optimise", "lubrication", "orbits"} == set(quiet)
+    assert {"sweep", "select", "stability", "sensitivity", "optimise", "lubrication", "orbits", "alternatives"} == set(quiet)
