@@ -379,8 +379,8 @@ def verdicts(rows: Sequence[dict], *, min_effect: float = MIN_EFFECT) -> dict[st
     text = "; ".join(parts) + "."
     if best is not None:
         st = best["improvements"]["severity"]
-        text = (f"Largest severity improvement that counts: {best['label']}, {st['mean']:+.1f} % "
-                f"[{st['ci_low']:+.1f}, {st['ci_high']:+.1f}]. ") + text
+        iv = ("(deterministic)" if st.get("periodic") else f"[{st['ci_low']:+.1f}, {st['ci_high']:+.1f}]")
+        text = f"Largest severity improvement that counts: {best['label']}, {st['mean']:+.1f} % {iv}. " + text
     else:
         text = "No alternative improves severity by the minimum effect with its interval above zero. " + text
     if unstable:
@@ -517,8 +517,8 @@ def alternatives_markdown(result: AlternativesResult, *, heading: bool = True) -
               f"the rotor's {d['rotor_max_multiplier']:.3f}). {s['rpm']:g} rpm; dry: {s['cycles']['dry']} cycles, "
               f"the last {s['eval_cycles']['dry']} evaluated; wet: {s['cycles']['wet']} cycles, the last "
               f"{s['eval_cycles']['wet']} evaluated; {100 * s['confidence']:g} % intervals; an improvement counts "
-              f"from {s['min_effect']:g} % with its interval above zero (det. = deterministic: a periodic response, "
-              f"zero-width interval).", "",
+              f"from {s['min_effect']:g} % with its interval above zero (det. = deterministic: both runs repeat from "
+              f"cycle to cycle, a periodic response; it counts on its mean).", "",
               "| alternative | contact | severity % | NoI % | ET % | liner RMS % | slap energy % | friction power "
               "change % | level dB | level change dB | status |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in result.rows:
