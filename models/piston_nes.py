@@ -42,7 +42,9 @@ def build(mbs, params, table, *, linkage: str = "reduced", film_jacobian: str = 
         contacts = {corner: SkirtContact(mbs, piston, params, corner) for corner in "ABCD"}
     pendulum = PendulumNES(mbs, piston.pin_marker, piston.reference, params.m_t, params.nes.length,
                            params.engine.gravity, pin_velocity=piston.initial_velocity)
-    spring = TorsionSpring(mbs, piston.rotation_marker, pendulum.rotation_marker, params.nes.k_t, params.nes.c_t)
+    spring = TorsionSpring(mbs, piston.rotation_marker, pendulum.rotation_marker, params.nes.k_t, params.nes.c_t,
+                           pivot_mu_r=params.nes.pivot_friction * params.nes.pivot_radius, absorber=pendulum,
+                           gravity=params.engine.gravity)
     crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin, pendulum], kind=linkage)
     return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, pendulums=[pendulum], parts=[pin, spring],
                  film=film)

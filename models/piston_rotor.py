@@ -44,7 +44,9 @@ def build(mbs, params, table, *, linkage: str = "reduced", film_jacobian: str = 
     # the edit: a rotor centred on the pin instead of the pendulum below it
     rotor = RotorAbsorber(mbs, piston.pin_marker, piston.reference,
                           params.m_t, params.nes.rotor_gyration, params.engine.gravity)
-    spring = TorsionSpring(mbs, piston.rotation_marker, rotor.rotation_marker, params.nes.k_t, params.nes.c_t)
+    spring = TorsionSpring(mbs, piston.rotation_marker, rotor.rotation_marker, params.nes.k_t, params.nes.c_t,
+                           pivot_mu_r=params.nes.pivot_friction * params.nes.pivot_radius, absorber=rotor,
+                           gravity=params.engine.gravity)
     crank = CrankDrive(mbs, piston, params, gas, carried=[piston, pin, rotor], kind=linkage)
     return Model(piston=piston, contacts=contacts, gas=gas, crank=crank, pendulums=[rotor], parts=[pin, spring],
                  film=film)

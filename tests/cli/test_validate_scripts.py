@@ -11,7 +11,9 @@ from pistones.models import default_params
 
 NES_SCRIPT = DEFAULT_SCRIPTS[True]
 PENDULUM_LINE = "params.m_t, params.nes.length, params.engine.gravity)"
-SPRING_LINE = "spring = TorsionSpring(mbs, piston.rotation_marker, pendulum.rotation_marker, params.nes.k_t, params.nes.c_t)"
+SPRING_LINE = ("spring = TorsionSpring(mbs, piston.rotation_marker, pendulum.rotation_marker, params.nes.k_t, params.nes.c_t,\n"
+               "                           pivot_mu_r=params.nes.pivot_friction * params.nes.pivot_radius, absorber=pendulum,\n"
+               "                           gravity=params.engine.gravity)")
 RETURN_LINE = "pendulums=[pendulum], parts=[pin, spring],"
 
 

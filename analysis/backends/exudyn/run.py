@@ -150,9 +150,9 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
 
     if formulation not in FORMULATIONS:
         raise ParameterError(f"formulation {formulation!r}: use one of {', '.join(FORMULATIONS)}")
-    if nes and params.nes.pivot_friction > 0.0:
+    if nes and params.nes.pivot_friction > 0.0 and formulation != "components" and model_script is None:
         raise ParameterError(f"nes.pivot_friction = {params.nes.pivot_friction!r}: the pivot friction is in the direct "
-                             "ODE only (--backend ode); the Exudyn backend has none yet")
+                             f"ODE and the Exudyn components formulation, not in --formulation {formulation}")
     build = load_script(model_script or shipped_script(params, nes, formulation))
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
@@ -168,6 +168,10 @@ def build_system(params: Params, *, nes: bool, table, model_script=None, python_
     if not isinstance(model, (Model, MinimalPiston)):
         raise ParameterError(f"model script {name}: build() must return a Model "
                              f"(pistones.models.components.Model), not {type(model).__name__}")
+    if nes and params.nes.pivot_friction > 0.0 and (not isinstance(model, Model) or not pre_step_hooks(model)):
+        raise ParameterError(f"nes.pivot_friction = {params.nes.pivot_friction!r}: model script {name} builds no "
+                             "pivot friction (pass pivot_mu_r and absorber to its TorsionSpring, as "
+                             "models/piston_nes.py does)")
     return sc, mbs, model
 
 
@@ -425,7 +429,15 @@ def _solve_components(mbs, model, params: Params, *, n_out: int, k: int, grid_dt
 
         ss.timeIntegration.newton.modifiedNewtonContractivity = NEWTON_CONTRACTIVITY
     solver = exu.MainSolverImplicitSecondOrder()
-    bar = _cycle_bar(mbs, n, params.engine.cycle_time) if progress else None
+    hooks = pre_step_hooks(model)
+    bar = _cycle_bar(mbs, n, params.engine.cycle_time, hooks) if progress else None
+    if bar is None and hooks:
+        def pre_step(mbs_, t):
+            for hook in hooks:
+                hook(mbs_, t)
+            return True
+
+        mbs.SetPreStepUserFunction(pre_step)
     t0 = time.perf_counter()
     try:
         ok = bool(solver.SolveSystem(mbs, ss))
@@ -455,14 +467,23 @@ def _solve_components(mbs, model, params: Params, *, n_out: int, k: int, grid_dt
     return ok, message, solve_s, stats, history
 
 
-def _cycle_bar(mbs, n: int, cycle_time: float):
-    """A progress bar over the ``n`` engine cycles, advanced by a pre-step user function (tqdm on stderr)."""
+def pre_step_hooks(model) -> list:
+    """The ``pre_step(mbs, t)`` methods of the model's parts that need one (the pivot friction's reaction,
+    :class:`~pistones.models.components.torsion_spring.TorsionSpring`)."""
+    return [p.pre_step for p in model.components if getattr(p, "pivot_mu_r", 0.0) > 0.0]
+
+
+def _cycle_bar(mbs, n: int, cycle_time: float, hooks=()):
+    """A progress bar over the ``n`` engine cycles, advanced by a pre-step user function (tqdm on stderr)
+    that also calls ``hooks`` (``hook(mbs, t)``) before each step."""
     from tqdm import tqdm
 
     bar = tqdm(total=n, desc="exudyn", unit="cycle", leave=False, dynamic_ncols=True, disable=None)
     shown = [0]
 
     def pre_step(mbs_, t):
+        for hook in hooks:
+            hook(mbs_, t)
         # a Python call per step (~1 us against ~30 us a step): the bar follows the cycles
         c = int(t / cycle_time)
         if c > shown[0]:
