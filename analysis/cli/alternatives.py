@@ -10,8 +10,9 @@ from pistones.analysis.cli.common import add_param_args, add_scale_out_args, pre
 #: the lubricated model's run length: its response is periodic from about the third cycle (the impact
 #: metrics repeat to 1e-4, the pendulum's swing to 1e-6 by the sixth: docs/alternatives.md s.2)
 WET_CYCLES, WET_EVAL_CYCLES = 12, 6
-#: --quick: (dry cycles, dry evaluated, wet cycles, wet evaluated)
-QUICK = (12, 6, 6, 3)
+#: --quick: (dry cycles, dry evaluated, wet cycles, wet evaluated): the wet runs' cycles 3-4 (cycle 2 warms
+#: the liner up) already repeat to 1e-4; the wet runs are most of the cost
+QUICK = (12, 6, 4, 2)
 
 
 def register(sub) -> None:
