@@ -141,7 +141,7 @@ def stage_commands(args, out: Path) -> dict[str, list[str]]:
         # through the held-piston c_t,crit, with the basins of its attractors (docs/orbits.md)
         # the NES (the selection's best stable optimum when it has one, else the paper's 12.5 % design) beside the
         # classic cures, dry and wet (docs/alternatives.md); --quick: its own short runs
-        "alternatives": ["alternatives", *par, *(["--quick"] if q else cyc),
+        "alternatives": ["alternatives", *par, *(["--quick"] if q else []), *cyc,
                          *(["--selection", str(out / "selection" / "selection.json")] if _has_stable(out) else []),
                          "--min-effect", f"{getattr(args, 'min_effect', 5.0):g}", "--workers", str(args.workers),
                          *quiet, "--out", str(out / "alternatives")],
