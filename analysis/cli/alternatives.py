@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -66,6 +67,49 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def pick_design(params, *, selection: str | Path | None = None, design: tuple | None = None,
+                min_effect: float = 5.0) -> dict:
+    """The NES design of the ``nes`` and ``rotor`` rows, and how it was chosen (``source``).
+
+    With ``selection`` (a ``selection.json`` or its folder): the best parametrically stable optimum
+    (:func:`pistones.analysis.report.verdicts.best_stable`: all three group improvements count, the
+    largest mean severity), else the stable optimum with the largest mean severity improvement;
+    a selection without a stable optimum is refused (UsageError). Else ``design``; else the set's
+    ``nes.*`` values (the paper's 12.5 % optimum, parametrically stable at 3000 rpm).
+    """
+    from pistones.analysis.errors import UsageError
+
+    if selection is not None:
+        from pistones.analysis.report.document import read_json
+        from pistones.analysis.report.verdicts import best_stable, selected_optima
+
+        path = Path(selection)
+        path = path / "selection.json" if path.is_dir() else path
+        if not path.is_file():
+            raise UsageError(f"--selection {str(selection)!r}: no selection.json there (run 'pistones select')")
+        doc = read_json(path)
+        if not isinstance(doc, dict) or not isinstance(doc.get("mass_ratios"), list):
+            raise UsageError(f"--selection {str(selection)!r}: not a selection.json of 'pistones select'")
+        optima = selected_optima(doc)
+        stable = [o for o in optima if o["stable"] is True]
+        if not stable:
+            raise UsageError(f"--selection {str(selection)!r}: none of its {len(optima)} optima is parametrically "
+                             f"stable (max abs(mu) <= 1); give --design EPS:KT:CT instead")
+        best = best_stable(optima, min_effect)
+        how = "the best stable optimum of the selection (all three group improvements count)"
+        if best is None:
+            best = max(stable, key=lambda o: ((o["improvements"].get("severity") or {}).get("mean") or -math.inf))
+            how = ("the stable optimum of the selection with the largest mean severity improvement (no stable "
+                   "optimum has all three group improvements counting)")
+        return {"epsilon": float(best["epsilon"]), "k_t": float(best["k_t"]), "c_t": float(best["c_t"]),
+                "source": f"{how}: {path}"}
+    if design is not None:
+        return {"epsilon": float(design[0]), "k_t": float(design[1]), "c_t": float(design[2]), "source": "--design"}
+    n = params.nes
+    return {"epsilon": float(n.mass_ratio), "k_t": float(n.k_t), "c_t": float(n.c_t),
+            "source": f"the parameter set's nes.* values ({params.name})"}
+
+
 def _positive(name: str, v: int | None) -> None:
     from pistones.analysis.errors import UsageError
 
@@ -105,8 +149,6 @@ def run(args) -> int:
         raise UsageError(f"--wet-eval-cycles {wet_k} exceeds the {wet_n} wet cycles run")
     if wet_k < 2:
         raise UsageError(f"--wet-eval-cycles {wet_k}: the intervals need at least 2 evaluated cycles")
-    import math
-
     if not (math.isfinite(args.crank_offset)):
         raise UsageError(f"--crank-offset {args.crank_offset!r}: must be a finite number of mm")
     alts = alt.default_alternatives(params, crank_offset=1e-3 * args.crank_offset)
@@ -117,7 +159,7 @@ def run(args) -> int:
         if bad or not any(names):
             raise UsageError(f"--only {(bad or [args.only])[0]!r}: alternatives are {', '.join(known)}")
         alts = [a for a in alts if a.name in names or a.name == "baseline"]
-    pick = alt.pick_design(params, selection=args.selection, design=design, min_effect=args.min_effect)
+    pick = pick_design(params, selection=args.selection, design=design, min_effect=args.min_effect)
     params.with_values({"nes.mass_ratio": pick["epsilon"], "nes.k_t": pick["k_t"], "nes.c_t": pick["c_t"]},
                        source="alternatives design")                # a bad design is refused here
     if any(a.name == "crank_offset" for a in alts):

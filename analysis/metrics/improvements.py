@@ -66,6 +66,18 @@ def is_deterministic(st: dict) -> bool:
     return abs(hi - lo) <= 1e-9 * max(1.0, abs(m))
 
 
+def holds(st: dict | None, min_effect: float = MIN_EFFECT) -> str | None:
+    """``"significant"``, ``"deterministic"`` or None: whether an improvement (``mean``, ``ci_low``,
+    ``ci_high`` in %) counts in a verdict (analysis/report/verdicts.py): a mean of at least ``min_effect``
+    and an interval above zero, or a deterministic (zero-width) interval and the mean alone."""
+    if not st or st.get("mean") is None or st["mean"] < min_effect:
+        return None
+    if is_deterministic(st):
+        return "deterministic"
+    lo = st.get("ci_low")
+    return "significant" if lo is not None and lo > 0 else None
+
+
 #: the group means of Table 2
 GROUPS = {"severity": SEVERITY, "noi": NOI, "et": ET}
 #: every criterion and group the improvement dataset carries (its ``criterion`` coordinate)

@@ -25,24 +25,13 @@ import math
 from pathlib import Path
 from typing import Any
 
-from pistones.analysis.metrics.improvements import MIN_EFFECT, is_deterministic
+from pistones.analysis.metrics.improvements import MIN_EFFECT, holds, is_deterministic  # noqa: F401  (holds: the rule, re-exported)
 from pistones.analysis.report.document import read_json
 from pistones.analysis.study.paper import OPTIMA
 
 #: the paper's Table 1 designs, epsilon (%) -> (k_t, c_t) (the NA row left out)
 PAPER_DESIGNS = {eps: (k_t, c_t) for eps, k_t, c_t in OPTIMA}
 GROUP_NAMES = {"severity": "severity", "noi": "NoI", "et": "ET"}
-
-
-def holds(st: dict | None, min_effect: float = MIN_EFFECT) -> str | None:
-    """``"significant"``, ``"deterministic"`` or None: whether an improvement (``mean``, ``ci_low``,
-    ``ci_high`` in %) counts (module docstring)."""
-    if not st or st.get("mean") is None or st["mean"] < min_effect:
-        return None
-    if is_deterministic(st):
-        return "deterministic"
-    lo = st.get("ci_low")
-    return "significant" if lo is not None and lo > 0 else None
 
 
 def _iv(st: dict | None) -> str:

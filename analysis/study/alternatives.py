@@ -27,7 +27,7 @@ Statistics: each run's metrics over its evaluated cycles (mean and Student-t int
 alternative over its baseline with the Welch/delta-method interval (:func:`.cost.interval`):
 severity, NoI, ET (docs/model.md s.5), the liner's RMS acceleration and the slap energy
 (docs/nvh.md), and the friction-power change. Whether an improvement *counts* is the verdict
-rule of :func:`pistones.analysis.report.verdicts.holds`: a mean of at least ``min_effect`` % and
+rule of :func:`pistones.analysis.metrics.improvements.holds`: a mean of at least ``min_effect`` % and
 an interval above zero, or a zero-width (deterministic, periodic) interval.
 """
 from __future__ import annotations
@@ -41,7 +41,7 @@ import numpy as np
 
 from pistones.models import ParameterError, Params
 
-from pistones.analysis.metrics.improvements import MIN_EFFECT, members
+from pistones.analysis.metrics.improvements import MIN_EFFECT, holds, members
 from pistones.analysis.study.cache import METRICS, Task, pressure_id, read_run, task_inputs, task_key
 
 #: engine.crank_offset of the ``crank_offset`` alternative (m): 3 mm toward the thrust side, about 5 % of
@@ -180,7 +180,7 @@ def run_alternatives(params: Params, design: dict, out_dir: str | Path, *, wet_c
     params : Params
         The base set; ``run.cycles`` and ``run.stat_cycles`` are the dry model's.
     design : dict
-        ``epsilon`` (%), ``k_t``, ``c_t`` and ``source`` of the NES (:func:`pick_design`).
+        ``epsilon`` (%), ``k_t``, ``c_t`` and ``source`` of the NES (:func:`pistones.analysis.cli.alternatives.pick_design`).
     wet_cycles, wet_eval_cycles : int
         Run length and evaluated cycles on the lubricated model.
     alternatives : sequence of Alternative, optional
@@ -344,10 +344,8 @@ VERDICT_GROUPS = {"severity": "severity", "noi": "NoI", "et": "ET", "a_liner_rms
 
 def counts(r: dict, min_effect: float = MIN_EFFECT) -> dict[str, str | None]:
     """Per :data:`VERDICT_GROUPS` name: ``"significant"``, ``"deterministic"`` or None
-    (:func:`pistones.analysis.report.verdicts.holds`). An absorber that is parametrically unstable
+    (:func:`pistones.analysis.metrics.improvements.holds`, the report's verdict rule). An absorber that is parametrically unstable
     never counts (issue 22 item 5)."""
-    from pistones.analysis.report.verdicts import holds
-
     if r["status"] != "ok" or r["alternative"] == "baseline" or (r["nes"] and r["stable"] is False):
         return {g: None for g in VERDICT_GROUPS}
     return {g: holds(as_judged(r["improvements"].get(g)), min_effect) for g in VERDICT_GROUPS}
@@ -387,51 +385,6 @@ def verdicts(rows: Sequence[dict], *, min_effect: float = MIN_EFFECT) -> dict[st
         text += f" Not counted (parametrically unstable absorber, max abs(mu) > 1): {', '.join(unstable)}."
     return {"helps": helps, "best": None if best is None else best["alternative"], "text": text,
             "not_run": not_run, "unstable": unstable}
-
-
-# --------------------------------------------------------------------------- the NES design
-
-def pick_design(params: Params, *, selection: str | Path | None = None, design: tuple | None = None,
-                min_effect: float = MIN_EFFECT) -> dict[str, Any]:
-    """The NES design of the ``nes`` and ``rotor`` rows, and how it was chosen (``source``).
-
-    With ``selection`` (a ``selection.json`` or its folder): the best parametrically stable optimum
-    (:func:`pistones.analysis.report.verdicts.best_stable`: all three group improvements count, the
-    largest mean severity), else the stable optimum with the largest mean severity improvement;
-    a selection without a stable optimum is refused (UsageError). Else ``design``; else the set's
-    ``nes.*`` values (the paper's 12.5 % optimum, parametrically stable at 3000 rpm).
-    """
-    from pistones.analysis.errors import UsageError
-
-    if selection is not None:
-        from pistones.analysis.report.document import read_json
-        from pistones.analysis.report.verdicts import best_stable, selected_optima
-
-        path = Path(selection)
-        path = path / "selection.json" if path.is_dir() else path
-        if not path.is_file():
-            raise UsageError(f"--selection {str(selection)!r}: no selection.json there (run 'pistones select')")
-        doc = read_json(path)
-        if not isinstance(doc, dict) or not isinstance(doc.get("mass_ratios"), list):
-            raise UsageError(f"--selection {str(selection)!r}: not a selection.json of 'pistones select'")
-        optima = selected_optima(doc)
-        stable = [o for o in optima if o["stable"] is True]
-        if not stable:
-            raise UsageError(f"--selection {str(selection)!r}: none of its {len(optima)} optima is parametrically "
-                             f"stable (max abs(mu) <= 1); give --design EPS:KT:CT instead")
-        best = best_stable(optima, min_effect)
-        how = "the best stable optimum of the selection (all three group improvements count)"
-        if best is None:
-            best = max(stable, key=lambda o: ((o["improvements"].get("severity") or {}).get("mean") or -math.inf))
-            how = ("the stable optimum of the selection with the largest mean severity improvement (no stable "
-                   "optimum has all three group improvements counting)")
-        return {"epsilon": float(best["epsilon"]), "k_t": float(best["k_t"]), "c_t": float(best["c_t"]),
-                "source": f"{how}: {path}"}
-    if design is not None:
-        return {"epsilon": float(design[0]), "k_t": float(design[1]), "c_t": float(design[2]), "source": "--design"}
-    n = params.nes
-    return {"epsilon": float(n.mass_ratio), "k_t": float(n.k_t), "c_t": float(n.c_t),
-            "source": f"the parameter set's nes.* values ({params.name})"}
 
 
 # --------------------------------------------------------------------------- outputs

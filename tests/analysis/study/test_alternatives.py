@@ -10,6 +10,7 @@ import pytest
 from pistones.analysis.cli.main import main
 from pistones.models import default_params
 from pistones.analysis.study import alternatives as alt
+from pistones.analysis.cli.alternatives import pick_design
 
 
 def _csv(path):
@@ -72,7 +73,7 @@ def test_failed_and_refused_alternatives_are_recorded_and_the_rest_runs(tmp_path
                     "solve_s": None, "stats": {}}
         return alt.record_runner(task)
 
-    res = alt.run_alternatives(p, alt.pick_design(p), tmp_path / "a", wet_cycles=3, wet_eval_cycles=2,
+    res = alt.run_alternatives(p, pick_design(p), tmp_path / "a", wet_cycles=3, wet_eval_cycles=2,
                                alternatives=alts, contacts=("dry",), workers=1, progress=False, runner=runner)
     by = {r["alternative"]: r for r in res.rows}
     assert by["baseline"]["status"] == "ok"
@@ -125,12 +126,12 @@ def test_design_from_a_selection_is_its_best_stable_optimum(tmp_path):
 
     (tmp_path / "selection.json").write_text(json.dumps({"mass_ratios": [
         opt(10.0, 40.0, 0.005, False, 30.0), opt(12.5, 60.0, 0.02, True, 8.0), opt(20.0, 20.0, 0.03, True, 6.0)]}))
-    d = alt.pick_design(p, selection=tmp_path)
+    d = pick_design(p, selection=tmp_path)
     assert (d["epsilon"], d["k_t"], d["c_t"]) == (12.5, 60.0, 0.02) and "best stable optimum" in d["source"]
-    assert alt.pick_design(p, design=(5.0, 20.0, 0.01))["source"] == "--design"
+    assert pick_design(p, design=(5.0, 20.0, 0.01))["source"] == "--design"
     from pistones.analysis.errors import UsageError
 
     (tmp_path / "u").mkdir()
     (tmp_path / "u" / "selection.json").write_text(json.dumps({"mass_ratios": [opt(10.0, 40.0, 0.005, False, 30.0)]}))
     with pytest.raises(UsageError, match="parametrically stable"):
-        alt.pick_design(p, selection=tmp_path / "u")
+        pick_design(p, selection=tmp_path / "u")
