@@ -162,8 +162,7 @@ def run(args) -> int:
     pick = pick_design(params, selection=args.selection, design=design, min_effect=args.min_effect)
     params.with_values({"nes.mass_ratio": pick["epsilon"], "nes.k_t": pick["k_t"], "nes.c_t": pick["c_t"]},
                        source="alternatives design")                # a bad design is refused here
-    if any(a.name == "crank_offset" for a in alts):
-        params.with_values({"engine.crank_offset": 1e-3 * args.crank_offset}, source="--crank-offset")
+    params.with_values({"engine.crank_offset": 1e-3 * args.crank_offset}, source="--crank-offset")  # even if unused
     for c in (("dry", "wet") if args.contact == "both" else (args.contact,)):
         alt.contact_params(params, c, *((params.run.cycles, params.run.stat_cycles) if c == "dry" else (wet_n, wet_k)))
     pressure = pressure_from_args(args)

@@ -208,9 +208,11 @@ BASE = {
     "lubrication": ["--mass-ratios", "12.5", "--kt", "40", "--ct", "0.02", "--cycles", "4", "--workers", "1",
                     "--quiet", "--no-plots"],
     "orbits": ["--design", "12.5:80:0.02", "--set", "contact.zeta=0.1", "--brute", "0", "--quiet", "--no-plots"],
+    "alternatives": ["--cycles", "3", "--only", "clearance_m5um", "--contact", "dry", "--workers", "1", "--quiet",
+                     "--no-plots"],
 }
-WITH_PARAMS = ["simulate", "validate", "sweep", "friction", "speeds", "fep", "optimise", "reproduce"]
-WITH_PRESSURE = ["simulate", "validate", "sweep", "friction", "optimise", "select"]
+WITH_PARAMS = ["simulate", "validate", "sweep", "friction", "speeds", "fep", "optimise", "reproduce", "alternatives"]
+WITH_PRESSURE = ["simulate", "validate", "sweep", "friction", "optimise", "select", "alternatives"]
 
 SPECIFIC = [
     # orbits (issue 23): a range that does not bracket, a missing range, a design not EPS:KT:CT
@@ -220,6 +222,12 @@ SPECIFIC = [
     ("orbits", ["--continue", "rpm", "--range", "abc"], "expected A:B"),
     ("orbits", ["--set", "contact.model=elastic"], "contact.model"),
     ("orbits", ["--set", "nes.c_t=nan"], "nes.c_t"),
+    # alternatives (issue 22 item 2): the design, the names, the wet run length, the crank offset
+    ("alternatives", ["--design", "bad"], "--design 'bad'"),
+    ("alternatives", ["--only", "pin_offset_2mm"], "--only 'pin_offset_2mm'"),
+    ("alternatives", ["--wet-cycles", "3", "--wet-eval-cycles", "4"], "--wet-eval-cycles 4"),
+    ("alternatives", ["--crank-offset", "40"], "engine.crank_offset"),
+    ("alternatives", ["--selection", "{missing}"], "--selection"),
     # simulate
     ("simulate", ["--rpm", "0"], "engine.rpm = 0.0"),
     ("simulate", ["--rpm", "30000"], "engine.rpm = 30000.0"),
