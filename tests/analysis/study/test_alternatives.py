@@ -135,3 +135,12 @@ def test_design_from_a_selection_is_its_best_stable_optimum(tmp_path):
     (tmp_path / "u" / "selection.json").write_text(json.dumps({"mass_ratios": [opt(10.0, 40.0, 0.005, False, 30.0)]}))
     with pytest.raises(UsageError, match="parametrically stable"):
         pick_design(p, selection=tmp_path / "u")
+
+
+def test_store_warm_keeps_the_cycle_before_the_evaluated_ones():
+    from pistones.analysis.backends.result import cycle_masks
+
+    store, ev = cycle_masks(6, "warm", "stats", 2)
+    assert store.tolist() == [False, False, False, True, True, True] and ev.tolist() == [False] * 4 + [True] * 2
+    store, _ = cycle_masks(3, "warm", "all", 2)
+    assert store.all()
