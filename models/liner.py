@@ -95,10 +95,8 @@ def _mode_matrices(f_hz: float, zeta: float, m: float, dt: float):
 
 
 @numba.njit(cache=True)
-def _march(Phi, G0, G1, crow, d, u, out):
-    """Add ``q''`` of one mode, from rest, to ``out`` (the first-order-hold recurrence)."""
-    x0 = 0.0
-    x1 = 0.0
+def _march(Phi, G0, G1, crow, d, u, out, x0, x1):
+    """Add ``q''`` of one mode, from ``(q, q') = (x0, x1)``, to ``out`` (the first-order-hold recurrence)."""
     n = u.size
     for k in range(n):
         out[k] += crow[0] * x0 + crow[1] * x1 + d * u[k]
@@ -110,8 +108,23 @@ def _march(Phi, G0, G1, crow, d, u, out):
             x1 = y1
 
 
-def liner_acceleration(liner, F_top, F_bottom, dt: float) -> np.ndarray:
-    """``a_liner`` (m/s^2) at the response point for loads sampled every ``dt`` (s), from rest.
+def quasi_static_start(u0: float, u1: float, dt: float, f_hz: float, zeta: float, m: float) -> tuple[float, float]:
+    """The modal state ``(q, q')`` on the particular solution of the first sample step.
+
+    For the force ``u0 + s t`` (``s = (u1 - u0)/dt``) of the first step, the mode's forced
+    response is ``q_p = (u0 - c s/k)/k + (s/k) t`` (``k = m w^2``, ``c = 2 zeta w m``); starting
+    there, the step has no free vibration. A record that begins with a load already acting
+    (the film's side load never vanishes) then does not ring as if that load had been switched
+    on at its first sample: only the ringing left by what happened before the record is missing.
+    """
+    w = 2.0 * math.pi * f_hz
+    k, c = m * w * w, 2.0 * zeta * w * m
+    s = (u1 - u0) / dt
+    return (u0 - c * s / k) / k, s / k
+
+
+def liner_acceleration(liner, F_top, F_bottom, dt: float, start: str = "quasi-static") -> np.ndarray:
+    """``a_liner`` (m/s^2) at the response point for loads sampled every ``dt`` (s).
 
     Parameters
     ----------
@@ -121,13 +134,18 @@ def liner_acceleration(liner, F_top, F_bottom, dt: float) -> np.ndarray:
         ``F_liner_top``, ``F_liner_bottom`` (N) on a uniform grid of step ``dt``.
     dt : float
         Sample step (s).
+    start : {"quasi-static", "rest"}
+        Each mode's state at the first sample: on the forced response to the first step's
+        force (:func:`quasi_static_start`, the default), or at rest (``q = q' = 0`` with the
+        force ``F(0)`` switched on at ``t = 0``, which rings).
 
     Returns
     -------
     ndarray, shape (n,)
-        The response acceleration at the samples; exact for a force linear between samples
-        (each mode starts at rest, ``q = q' = 0``, with the force ``F(0)`` acting at ``t = 0``).
+        The response acceleration at the samples; exact for a force linear between samples.
     """
+    if start not in ("quasi-static", "rest"):
+        raise ValueError(f"start={start!r}: use 'quasi-static' or 'rest'")
     F_top = np.asarray(F_top, float)
     F_bottom = np.asarray(F_bottom, float)
     out = np.zeros_like(F_top)
@@ -137,7 +155,10 @@ def liner_acceleration(liner, F_top, F_bottom, dt: float) -> np.ndarray:
             continue
         Phi, G0, G1, crow, d = _mode_matrices(f, z, m, dt)
         mode = np.zeros_like(F_top)
-        _march(Phi, G0, G1, crow, d, np.ascontiguousarray(st * F_top + sb * F_bottom), mode)
+        u = np.ascontiguousarray(st * F_top + sb * F_bottom)
+        x0, x1 = (quasi_static_start(u[0], u[1], dt, f, z, m) if start == "quasi-static" and u.size > 1
+                  else (0.0, 0.0))
+        _march(Phi, G0, G1, crow, d, u, mode, x0, x1)
         out += sr * mode
     return out
 

@@ -18,13 +18,17 @@ from pistones.models import hardware, liner
 from pistones.models.params import ParameterError, default_params, load_params
 
 
-def sdof_piecewise_linear(F, dt, f_hz, zeta, m):
-    """Acceleration of ``m x'' + c x' + k x = F(t)``, from rest, F linear between samples (closed form
-    per piece: particular solution A + B tau plus the damped free vibration)."""
+def sdof_piecewise_linear(F, dt, f_hz, zeta, m, start="rest"):
+    """Acceleration of ``m x'' + c x' + k x = F(t)``, F linear between samples (closed form per
+    piece: particular solution A + B tau plus the damped free vibration), from rest or (``start =
+    "quasi-static"``) from the first piece's particular solution, x = A, v = B (no free vibration)."""
     w = 2.0 * math.pi * f_hz
     k, c = m * w * w, 2.0 * zeta * w * m
     wd = w * math.sqrt(1.0 - zeta * zeta)
     x, v = 0.0, 0.0
+    if start == "quasi-static":
+        v = (F[1] - F[0]) / dt / k
+        x = (F[0] - c * v) / k
     acc = np.empty(len(F))
     acc[0] = (F[0] - c * v - k * x) / m
     e = math.exp(-zeta * w * dt)
@@ -60,9 +64,29 @@ def test_a_liner_matches_hand_integrated_sdof(one_mode_run):
     dt = float(np.median(np.diff(t)))
     assert np.allclose(np.diff(t), dt, rtol=1e-9)               # one contiguous block on a uniform grid
     assert np.abs(F).max() > 100.0                              # the run has slaps to respond to
-    ref = sdof_piecewise_linear(F, dt, 1800.0, 0.04, 3.0)
+    # the run's liner starts each mode on the forced response to the first step's force (docs/nvh.md s.1)
+    ref = sdof_piecewise_linear(F, dt, 1800.0, 0.04, 3.0, start="quasi-static")
     err = np.abs(a - ref).max() / np.abs(ref).max()
     assert err < 1e-8, err
+
+
+def test_a_ramp_load_gives_no_ringing_from_the_quasi_static_start():
+    """A load already acting when the record starts: from the quasi-static state a ramp load
+    F = F0 + s t has no free vibration, a_liner = 0 (q_p'' = 0) to round-off; from rest it rings
+    at the mode's amplitude F0 / m."""
+    two = load_params(overrides={"liner.freq_hz": "1000,3000", "liner.damping": "0.02,0.05",
+                                 "liner.modal_mass": "2,1", "liner.shape_top": "1,0.5",
+                                 "liner.shape_bottom": "-0.3,2", "liner.shape_response": "0.7,-1.5"}).liner
+    dt, n = 1e-5, 4000
+    t = np.arange(n) * dt
+    Ft, Fb = 2000.0 + 3e4 * t, -500.0 + 1e4 * t
+    a = liner.liner_acceleration(two, Ft, Fb, dt)
+    assert np.abs(a).max() < 1e-9 * 2000.0
+    rest = liner.liner_acceleration(two, Ft, Fb, dt, start="rest")
+    assert np.abs(rest).max() > 100.0
+    ref = (0.7 * sdof_piecewise_linear(1.0 * Ft - 0.3 * Fb, dt, 1000.0, 0.02, 2.0)
+           - 1.5 * sdof_piecewise_linear(0.5 * Ft + 2.0 * Fb, dt, 3000.0, 0.05, 1.0))
+    assert np.abs(rest - ref).max() < 1e-9 * np.abs(ref).max()
 
 
 def test_liner_loads_sign_and_sum(one_mode_run):
@@ -80,7 +104,7 @@ def test_modes_superpose_and_shapes_scale():
     two = load_params(overrides={"liner.freq_hz": "1000,3000", "liner.damping": "0.02,0.05",
                                  "liner.modal_mass": "2,1", "liner.shape_top": "1,0.5",
                                  "liner.shape_bottom": "-0.3,2", "liner.shape_response": "0.7,-1.5"}).liner
-    a = liner.liner_acceleration(two, Ft, Fb, dt)
+    a = liner.liner_acceleration(two, Ft, Fb, dt, start="rest")
     ref = (0.7 * sdof_piecewise_linear(1.0 * Ft - 0.3 * Fb, dt, 1000.0, 0.02, 2.0)
            - 1.5 * sdof_piecewise_linear(0.5 * Ft + 2.0 * Fb, dt, 3000.0, 0.05, 1.0))
     assert np.abs(a - ref).max() < 1e-9 * np.abs(ref).max()
@@ -180,7 +204,7 @@ def test_a_liner_from_either_backend_and_contact_model(backend, contact):
     h = res.history
     t, F, a = h["time"].values, h["F_liner"].values, h["a_liner"].values
     dt = float(np.median(np.diff(t)))
-    ref = sdof_piecewise_linear(F, dt, 1800.0, 0.04, 3.0)
+    ref = sdof_piecewise_linear(F, dt, 1800.0, 0.04, 3.0, start="quasi-static")
     assert np.abs(F).max() > 10.0
     assert np.abs(a - ref).max() < 1e-8 * np.abs(ref).max()
     doc = res.summary()["nvh"]
