@@ -155,6 +155,13 @@ def _run(args, flow, p_range, out, key, nes, params) -> int:
               f"{orbit.residual:.1e}); the response is not periodic -- the dry default contact is chaotic, "
               f"try --set contact.model=reynolds or --set contact.zeta=0.1" +
               ("; continuation skipped" if args.cont else ""), flush=True)
+    liouville = None
+    if flow.wet and not no_orbit:
+        from pistones.analysis.orbits.liouville import liouville_check
+
+        if not quiet:
+            print("Liouville's formula along the orbit (trace of df/dz by central differences)", flush=True)
+        liouville = liouville_check(flow, orbit)
     if args.cont and not no_orbit:
         bar = _progress(args.points, f"continuation in {key}", quiet)
         try:
@@ -191,13 +198,18 @@ def _run(args, flow, p_range, out, key, nes, params) -> int:
 
     written = output.write_all(out, flow, orbit, branches, bifs, brute, basins,
                                command=_command_line(args, args.given_sets),
-                               plots=not args.no_plots)
+                               plots=not args.no_plots, liouville=liouville)
     mu = np.abs(orbit.multipliers)
     if no_orbit:
         print(f"wrote {out}/" + ", ".join(written))
         return 1 if args.cont else 0
     print(f"orbit: residual {orbit.residual:.1e}, max|mu| = {mu[0]:.4f} ({'stable' if orbit.stable else 'UNSTABLE'}), "
           f"dominant {study.dominant_names(flow, orbit)[0]}")
+    if liouville is not None:
+        print(f"Liouville: {len(liouville['windows'])} windows, |log det - integral of trace| <= "
+              f"{liouville['window_max_difference']:.1e} (tolerance {liouville['tolerance']:.0e}: "
+              f"{'holds' if liouville['holds'] else 'FAILS'}); over the period the trace integrates to "
+              f"{liouville['period_trace_integral']:.4g}, not resolvable in the monodromy")
     for label, b in bifs:
         print(f"  {label}: {b.type} at {key} = {b.parameter:.6g} (mu = {b.multiplier:.4g})")
     if basins is not None:

@@ -53,7 +53,8 @@ def branches_dataset(flow, branches):
                 "multiplier": ("multiplier", np.arange(flow.n))})
     ds.attrs.update({"continuation_parameter": flow.parameter, "contact_model": flow.params.contact.model,
                      "model": "3dof-nes" if flow.nes else "2dof", "period_deg": 720.0,
-                     "monodromy": "forward finite differences of the compiled integrator's one-cycle flow map",
+                     "monodromy": "forward finite differences of the compiled integrator's one-cycle flow map"
+                                  + (" (wet: on a frozen step sequence)" if flow.wet and flow.steps == "frozen" else ""),
                      "rtol": float(flow.rtol)})
     return ds
 
@@ -147,8 +148,10 @@ def report_text(orbits_dir: Path, stability_dir: Path | None = None) -> str:
     return " ".join(parts)
 
 
-def write_all(out: Path, flow, orbit, branches, bifs, brute, basins, *, command: str, plots: bool = True) -> list[str]:
-    """Write every output into ``out``; returns the file names written."""
+def write_all(out: Path, flow, orbit, branches, bifs, brute, basins, *, command: str, plots: bool = True,
+              liouville: dict | None = None) -> list[str]:
+    """Write every output into ``out``; returns the file names written. ``liouville``: the wet orbit's
+    :func:`~pistones.analysis.orbits.liouville.liouville_check` (orbit.json ``liouville``, orbits.nc attributes)."""
     from pistones.analysis.io import save_figure, write_json, write_netcdf, write_text, json_safe
 
     out = Path(out)
@@ -158,6 +161,8 @@ def write_all(out: Path, flow, orbit, branches, bifs, brute, basins, *, command:
     doc["command"] = command
     if basins is not None:
         doc["non_swinging_basin_small"] = basins.non_swinging_basin_small
+    if liouville is not None:
+        doc["liouville"] = liouville
     write_json(out / "orbit.json", json_safe(doc))
     written.append("orbit.json")
     ds = branches_dataset(flow, branches)
@@ -167,6 +172,12 @@ def write_all(out: Path, flow, orbit, branches, bifs, brute, basins, *, command:
             ds["poincare"] = (("brute_parameter", "sample"), brute[1],
                               {"long_name": f"{'gamma' if flow.nes else 'e_t'} at crank angle 0, last cycles"})
         ds.attrs["command"] = command
+        if liouville is not None:
+            ds.attrs.update({f"liouville_{k}": float(liouville[k]) for k in
+                             ("window_max_difference", "tolerance", "period_trace_integral",
+                              "period_log_prod_multipliers")})
+            ds.attrs["liouville_holds"] = int(liouville["holds"])
+            ds.attrs["liouville_windows"] = len(liouville["windows"])
         write_netcdf(out / "orbits.nc", ds)
         written.append("orbits.nc")
         write_text(out / "bifurcations.csv", bifurcation_csv(bifs))

@@ -28,6 +28,15 @@ PARAMETER_SCALE = {"nes.c_t": 0.01, "engine.rpm": 1000.0}
 RTOL = {"hertz": 1e-11, "reynolds": 1e-8}
 #: pendulum angle scale (rad) of the shooting unknowns
 GAMMA_SCALE = 0.1
+#: how the wet map steps (``PistonFlow.steps``): "frozen" records the adaptive step sequence at a
+#: reference state and replays it within ``FREEZE_RADIUS`` of it (a smooth map,
+#: :mod:`.wetmap`); "adaptive" is the wet integrator itself (a map noisy at ~1e-6 scaled)
+WET_STEPS = ("frozen", "adaptive")
+#: a recorded step sequence serves states and parameters within this distance (scaled, inf-norm)
+#: of the state it was recorded at; farther, a new one is recorded
+FREEZE_RADIUS = 1e-2
+#: recorded step sequences kept (a period-2 orbit's map visits two section states)
+FREEZE_KEEP = 4
 
 STATE_NAMES = {False: ("e_t", "e_b", "e_t_dot", "e_b_dot"),
                True: ("e_t", "e_b", "gamma", "e_t_dot", "e_b_dot", "gamma_dot")}
@@ -56,14 +65,20 @@ class PistonFlow:
         The parameter key that the map's ``p`` argument sets (``nes.c_t`` or ``engine.rpm``).
     rtol : float, optional
         Integrator tolerance (default :data:`RTOL` of the contact model); ``atol`` scales with it.
+    steps : {"frozen", "adaptive"}, optional
+        The wet map's stepping (:data:`WET_STEPS`; default "frozen"); the dry map is always the
+        adaptive dry integrator (event-located onsets; its map is smooth to ~2e-9).
     """
 
     params: Params
     nes: bool
     parameter: str = "nes.c_t"
     rtol: float | None = None
+    steps: str = "frozen"
     cycles_run: int = 0
+    records: int = 0
     _cache: dict = field(default_factory=dict, repr=False)
+    _frozen: list = field(default_factory=list, repr=False)
 
     def __post_init__(self):
         self.parameter = parameter_key(self.parameter)
@@ -71,6 +86,8 @@ class PistonFlow:
             raise ParameterError(f"contact.model = {self.params.contact.model!r}: use 'hertz' or 'reynolds'")
         if self.rtol is None:
             self.rtol = RTOL[self.params.contact.model]
+        if self.steps not in WET_STEPS:
+            raise ParameterError(f"steps = {self.steps!r}: use one of {', '.join(WET_STEPS)}")
         if self.parameter == "nes.c_t" and not self.nes:
             raise ParameterError("continuation in nes.c_t needs the 3-DOF model (nes=True)")
 
@@ -153,6 +170,54 @@ class PistonFlow:
                                      f"{self.parameter} = {p:g}")
         return hist, cyc, y_end
 
+    def _wet_args(self, prm, table):
+        from pistones.analysis.backends.ode import wet
+        from pistones.models.equations import pack_params
+        from pistones.models.film.skirt import film_work, n_theta, pack_film_params
+
+        FP = pack_film_params(prm)
+        if n_theta(FP):
+            raise ParameterError("periodic orbits of the mass-conserving film (lube.cavitation) are not supported: "
+                                 "use the Swift-Stieber film")
+        return wet.make_args(pack_params(prm, self.nes), table, FP, film_work(FP))
+
+    def _frozen_cycle(self, y0_full, p, keep: int = 0):
+        """One wet cycle on a frozen step sequence (:mod:`.wetmap`): ``(y_end, t, y, f)``, the last
+        three the step ends' times, mechanical states and slopes (``keep`` rows at most)."""
+        from pistones.analysis.backends.ode import wet
+        from pistones.analysis.backends.ode.integrator import atol_vector
+        from pistones.analysis.backends.ode.run import MAX_STEPS_PER_CYCLE
+        from pistones.analysis.orbits.wetmap import STATUS, wet_cycle
+
+        prm, table, sched, _ = self._setup(p)
+        z = np.append(np.asarray(y0_full, float)[_INDEX[self.nes]], p)
+        x = z / np.append(self.z_scale(), self.p_scale())
+        ref = next((r for r in self._frozen if np.max(np.abs(r[0] - x)) <= FREEZE_RADIUS), None)
+        replay = ref is not None
+        if ref is None:
+            ref = (x, np.zeros((sched.seg_t0.size, MAX_STEPS_PER_CYCLE)), np.zeros(sched.seg_t0.size, np.int64))
+        args = self._wet_args(prm, table)
+        atol = atol_vector(prm.with_values({"solver.atol": prm.solver.atol * self.rtol / prm.solver.rtol}), 0.0)
+        max_step = wet.MAX_STEP_DEG / 720.0 * prm.engine.cycle_time
+        kt, ky, kf = np.zeros(keep), np.zeros((keep, 6)), np.zeros((keep, 6))
+        self.cycles_run += 1
+        y, status, kept = wet_cycle(np.asarray(y0_full, float), args, sched.seg_t0, sched.seg_t1, sched.seg_off,
+                                    self.rtol, atol, 1e-3 * max_step, max_step, MAX_STEPS_PER_CYCLE, ref[1], ref[2],
+                                    replay, kt, ky, kf)
+        from pistones.analysis.interrupt import raise_if_interrupted
+
+        raise_if_interrupted()
+        if int(status) != 0:
+            raise FloatingPointError(f"the cycle's integration failed ({STATUS.get(int(status), status)}) at "
+                                     f"{self.parameter} = {p:g}")
+        if not replay:
+            self.records += 1
+            # keep only the steps used: the replay reads n_frac of each segment
+            ref = (ref[0], ref[1][:, :max(1, int(ref[2].max()))].copy(), ref[2])
+            self._frozen.insert(0, ref)
+            del self._frozen[FREEZE_KEEP:]
+        return y, kt[:kept], ky[:kept], kf[:kept]
+
     def _full_state(self, z0):
         n_full = 11 if self.wet else 10
         y = np.zeros(n_full)
@@ -162,6 +227,8 @@ class PistonFlow:
     # -- the map -------------------------------------------------------------------------
     def __call__(self, z0, p: float) -> np.ndarray:
         """The state one cycle after ``z0`` at parameter value ``p``."""
+        if self.wet and self.steps == "frozen":
+            return self._frozen_cycle(self._full_state(z0), p)[0][_INDEX[self.nes]].copy()
         _, _, y_end = self._integrate(self._full_state(z0), p, evaluate=False)
         return y_end[_INDEX[self.nes]].copy()
 
@@ -197,4 +264,4 @@ class PistonFlow:
         return z
 
 
-__all__ = ["PARAMETERS", "PARAMETER_SCALE", "RTOL", "STATE_NAMES", "PistonFlow", "parameter_key"]
+__all__ = ["FREEZE_RADIUS", "PARAMETERS", "PARAMETER_SCALE", "RTOL", "WET_STEPS", "STATE_NAMES", "PistonFlow", "parameter_key"]

@@ -25,13 +25,15 @@ from pistones.models.params import Params
 from pistones.analysis.orbits.piston import PistonFlow
 
 #: forward finite-difference step of the monodromy (scaled units), well above the noise of the
-#: numerical map: measured ~2e-9 dry (rtol 1e-11), ~3e-7 wet (rtol 1e-8) -- the film's discrete
-#: cavitation set makes the wet map jump a little when the state moves (docs/orbits.md)
-FD_STEP = {"hertz": 1e-6, "reynolds": 1e-4}
-#: corrector tolerance on the last correction (scaled, relative), above that noise: the dry
-#: residual ends below 1e-8 relative, the wet one near 1e-6
-NEWTON_TOLS = {"hertz": 1e-8, "reynolds": 1e-6}
+#: numerical map: measured ~2e-9 dry (rtol 1e-11) and ~1e-14 wet on its frozen step sequence
+#: (the adaptive wet map's ~1e-6 needed 1e-4; docs/orbits.md)
+FD_STEP = {"hertz": 1e-6, "reynolds": 1e-6}
+#: corrector tolerance on the last correction (scaled, relative), above that noise: the
+#: residual then ends below 1e-8 relative for both contact models
+NEWTON_TOLS = {"hertz": 1e-8, "reynolds": 1e-8}
 NEWTON_TOL = NEWTON_TOLS["hertz"]
+#: the same for the wet map on the wet integrator's own adaptive steps (``PistonFlow(steps="adaptive")``)
+FD_STEP_ADAPTIVE_WET, NEWTON_TOL_ADAPTIVE_WET = 1e-4, 1e-6
 #: a start counts as "non-swinging" when the settled pendulum swing max|gamma| stays below this (rad)
 SWING_THRESHOLD = 0.05
 #: the non-swinging state's basin is "small" below this fraction of the starts
@@ -41,6 +43,8 @@ SMALL_BASIN = 0.5
 def problem_for(flow: PistonFlow, periods: int = 1, fd_step: float | None = None) -> ForcedOrbitProblem:
     """The fixed-period (720 deg x ``periods``) shooting problem of ``flow``."""
     h = FD_STEP[flow.params.contact.model] if fd_step is None else fd_step
+    if fd_step is None and flow.wet and flow.steps == "adaptive":
+        h = FD_STEP_ADAPTIVE_WET
     return ForcedOrbitProblem(flow, flow.z_scale(), flow.p_scale(), fd_step=h, periods=periods)
 
 
@@ -54,6 +58,8 @@ def find_orbit(flow: PistonFlow, p: float | None = None, *, settle: int = 20, z_
 
 
 def _tol(flow: PistonFlow) -> float:
+    if flow.wet and flow.steps == "adaptive":
+        return NEWTON_TOL_ADAPTIVE_WET
     return NEWTON_TOLS[flow.params.contact.model]
 
 
