@@ -11,8 +11,12 @@ pendulum damper and the friction put on each coordinate, divided by its inertia.
 computed independently of the monodromy (the finite-difference Jacobian of the one-cycle
 map): by central differences of the wet model's right-hand side (:func:`.wet.rhs`, the one
 kernel) in each rate, at every step end of the orbit's cycle and at the steps' midpoints
-(cubic Hermite states), integrated by Simpson's rule step by step. The trapezoid rule on the
-same points gives the quadrature's error estimate.
+(cubic Hermite states), integrated by Simpson's rule step by step (the trapezoid rule on the
+same points is reported beside it).
+
+Over the period the trace integrates to about -3e4 (the film's squeeze damping), so the
+period's formula is reported but cannot be compared (:func:`liouville_check` says why); it
+is checked on short windows of the orbit where it is resolvable (:func:`window_check`).
 """
 from __future__ import annotations
 

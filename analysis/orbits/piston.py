@@ -4,8 +4,9 @@
 to the state one engine cycle (720 deg) later, at a value of one continuation parameter
 (``nes.c_t`` or ``engine.rpm``). It drives the project's compiled integrators over one
 cycle, the dry Hertz one (:func:`pistones.analysis.backends.ode.integrator.integrate`) or the
-lubricated one (:func:`pistones.analysis.backends.ode.wet_run.run_wet`), so the physics is
-the one kernel of :mod:`pistones.models.equations`; the forcing (crank kinematics, gas
+lubricated one's scheme on a frozen step sequence (:mod:`.wetmap`, so that the map is smooth in
+the state; ``steps="adaptive"``: :func:`pistones.analysis.backends.ode.wet_run.run_wet` itself),
+so the physics is the one kernel of :mod:`pistones.models.equations`; the forcing (crank kinematics, gas
 pressure) has the cycle's period, so every cycle restarts at ``t = 0``.
 
 States: 2-DOF ``(e_t, e_b, e_t', e_b')``, 3-DOF ``(e_t, e_b, gamma, e_t', e_b', gamma')``
