@@ -16,7 +16,9 @@ def register(sub) -> None:
                     "one-cycle flow map), pseudo-arclength continuation in nes.c_t or engine.rpm with fold, "
                     "period-doubling and Neimark-Sacker detection, a brute-force Poincare diagram and the basins of "
                     "the coexisting attractors. Writes DIR/orbits.nc, DIR/orbit.json, DIR/bifurcations.csv "
-                    "(type, parameter, multiplier), DIR/basins.json and the figures (docs/orbits.md). The dry "
+                    "(type, parameter, multiplier), DIR/basins.json and the figures (docs/orbits.md). On the "
+                    "lubricated skirt the one-cycle map replays a frozen step sequence (smooth in the state: residuals "
+                    "below 1e-8) and orbit.json adds Liouville's formula checked on short windows of the orbit. The dry "
                     "default contact (contact.zeta = 0.003) is chaotic: use --set contact.model=reynolds or a damped "
                     "contact, e.g. --set contact.zeta=0.1.")
     add_param_args(p, nes=False, run=False)

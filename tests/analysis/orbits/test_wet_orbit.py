@@ -68,3 +68,21 @@ def test_liouville_on_windows_converges_with_the_step(wet2):
         assert f["det_sign"] > 0
         assert abs(f["difference"]) < LIOUVILLE_TOL
         assert abs(f["difference"]) < abs(c["difference"]) / 10
+
+
+def test_orbit_json_carries_the_liouville_check(wet2, tmp_path):
+    """The command's check at the default window angles holds on the 2-DOF orbit and lands in orbit.json."""
+    import json
+
+    from pistones.analysis.orbits.liouville import WINDOW_ANGLES, liouville_check
+    from pistones.analysis.orbits.output import write_all
+
+    flow, orbit = wet2
+    check = liouville_check(flow, orbit)
+    assert check["holds"], check
+    assert len(check["windows"]) == len(WINDOW_ANGLES)
+    assert -4e4 < check["period_trace_integral"] < -1e4      # the squeeze film's damping: not resolvable
+    write_all(tmp_path, flow, orbit, [], [], None, None, command="test", plots=False, liouville=check)
+    doc = json.loads((tmp_path / "orbit.json").read_text())
+    assert doc["liouville"]["holds"] is True
+    assert doc["liouville"]["window_max_difference"] <= doc["liouville"]["tolerance"]
