@@ -105,9 +105,15 @@ def continue_parameter(flow: PistonFlow, orbit: Orbit, p_range: tuple[float, flo
     frac_up = (hi - orbit.parameter) / (hi - lo) if hi > lo else 0.5
     n_up = int(round(max(0.0, min(1.0, frac_up)) * (max_points - 1)))
     halves = {}
+    # the frozen wet map's corrector works to 1e-8, two decades below the adaptive map's 1e-6: two
+    # more chord iterations count as easy, so the arclength step grows as it did (measured: with
+    # target 4, 50 points reached only the first fold of the bench branch; docs/benchmarks.md)
+    frozen_wet = flow.wet and flow.steps == "frozen"
+    target_iter, max_iter = (6, 10) if frozen_wet else (4, 8)
     for direction, n_pts in ((-1.0, max_points - 1 - n_up), (1.0, n_up)):
         step = StepControl(ds0=min(ds, span / 10), ds_min=1e-7, ds_max=min(ds_max, span / 5), max_relative_step=None,
-                           max_steps=max(1, n_pts), tol=_tol(flow), max_iter=8, target_iter=4, min_cos_angle=0.5)
+                           max_steps=max(1, n_pts), tol=_tol(flow), max_iter=max_iter, target_iter=target_iter,
+                           min_cos_angle=0.5)
         halves[direction] = continue_orbits(prob, orbit, direction=direction, step=step, p_range=(lo, hi),
                                             on_point=on_point)
     branch = join_branches(halves[-1.0], halves[1.0])
