@@ -2,6 +2,10 @@
 
 Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kernel] [--no-wet] [--write]
        [--cycles N] [--wet-set KEY=VALUE ...]
+       python scripts/bench_film.py --profile [--cycles N] [--write]
+
+``--profile`` (issue 26 item 1) measures instead where the wet run's time goes and writes its own
+block (``bench_film_profile``) with ``--write``; see :func:`profile`.
 
 ``--wet-set`` sets a parameter of the wet run only (e.g. ``lube.cavitation=mass-conserving``,
 issue 21); ``--cycles`` shortens both runs, and the wet time is then projected to 60 cycles
@@ -42,7 +46,9 @@ import numpy as np
 
 from pistones.analysis.backends.ode.run import simulate, warm_up
 from pistones.models import default_params
+from pistones.models.equations import evaluate_given_loads
 from pistones.models.film import skirt as sk
+from pistones.models.film.reynolds import solve_active_set_ws
 
 #: issue 16: a 60-cycle 3-DOF wet run on one core of the idle machine
 TARGET_WET_S = 60.0
@@ -101,9 +107,21 @@ def main(argv=None):
                     help="a parameter of the wet run only, e.g. lube.cavitation=mass-conserving (repeatable)")
     ap.add_argument("--write", action="store_true",
                     help="replace the bench_film block of docs/benchmarks.md with this run's lines")
+    ap.add_argument("--profile", action="store_true",
+                    help="where the wet run's time goes (film pieces, stages, Jacobian, step ends); "
+                         "its own block bench_film_profile with --write")
     args = ap.parse_args(argv)
     import sys
     command = "python scripts/bench_film.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    if args.profile:
+        lines = profile(args.cycles if args.cycles != 60 else 10, args.passes)
+        if args.write:
+            sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
+            from docblock import write_block
+            write_block("docs/benchmarks.md", "bench_film_profile", "bench_film.py", command.strip(),
+                        ["```", *lines, "```"], title="Where the wet run's time goes, issue 26 item 1 "
+                        "(scripts/bench_film.py --profile)")
+        return
 
     params = default_params()
     if args.cycles != 60:
@@ -199,7 +217,7 @@ def time_wet_run(params, t_dry, extra=None):
     say(f"wet: 3-DOF {params.run.cycles} cycles {', '.join(f'{k}={v}' for k, v in (extra or {}).items()) or 'default film'}: "
         f"{res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
           f"{st['rejected']} rejected, {st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us "
-          f"each) = {ratio:.1f} x dry; rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")
+          f"each) = {ratio:.1f} x dry; solver.wet_rtol {wet_params.solver.wet_rtol:g}, wet_atol {wet_params.solver.wet_atol:g} m")
     mean = 0.5 * (before + after)
     # a shorter run is projected to the target's 60 cycles (the per-cycle cost is steady after the first)
     cpu60 = cpu * 60.0 / params.run.cycles
@@ -210,6 +228,161 @@ def time_wet_run(params, t_dry, extra=None):
           f"{norm:.1f} s [{lo:.1f}, {hi:.1f}] -> {norm / TARGET_WET_S:.2f}x the "
           f"{TARGET_WET_S:g} s target ({'met' if hi <= TARGET_WET_S else 'not met' if lo > TARGET_WET_S else 'undecided'})")
     return res
+
+
+@numba.njit(cache=True)
+def _film_loop(states, P, work, out, passes, again):
+    """Film calls along ``states``; ``again`` = 1: after each, one more active-set solve of the
+    fine grid's last side (ATS) on its own coefficients from its solution (one factorisation);
+    2: the mechanical rows instead (:func:`evaluate_given_loads` at a fixed crank time)."""
+    m = int(P[sk.FP_NC]) // 2
+    ny = int(P[sk.FP_NY])
+    nh = (m + 1) * (ny + 1)
+    sc = 6 * nh
+    o = sc + m * (ny + 1) + (m + 1) * ny + nh
+    acc = 0.0
+    for _ in range(passes):
+        for k in range(states.shape[0]):
+            sk.skirt_film_loads(states[k, 0], states[k, 1], states[k, 2], states[k, 3], states[k, 4], P, work, out)
+            acc += out[0]
+            if again == 1:
+                aw = work[o:o + nh].reshape((m + 1, ny + 1))
+                ae = work[o + nh:o + 2 * nh].reshape((m + 1, ny + 1))
+                as_ = work[o + 2 * nh:o + 3 * nh].reshape((m + 1, ny + 1))
+                an = work[o + 3 * nh:o + 4 * nh].reshape((m + 1, ny + 1))
+                f = work[o + 4 * nh:o + 5 * nh].reshape((m + 1, ny + 1))
+                p = work[3 * nh:4 * nh].reshape((m + 1, ny + 1))
+                acc += solve_active_set_ws(aw, ae, as_, an, f, p, True, 100, True, work[o + 5 * nh:], work[:0])
+    return acc
+
+
+@numba.njit(cache=True)
+def _rows_loop(states, PP, th0, step, ptab, dptab, t0, out, passes):
+    acc = 0.0
+    y = np.zeros(6)
+    for _ in range(passes):
+        for k in range(states.shape[0]):
+            y[0] = states[k, 0]
+            y[1] = states[k, 1]
+            y[3] = states[k, 2]
+            y[4] = states[k, 3]
+            evaluate_given_loads(t0 + 1e-6 * k, y, PP, th0, step, ptab, dptab, 0.0, 1.0, 0.1, 1.0, out)
+            acc += out[0]
+    return acc
+
+
+def _time_best(fn, repeat=3):
+    best = math.inf
+    for _ in range(repeat):
+        c0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - c0)
+    return best
+
+
+def profile(cycles, passes=3):
+    """Where the wet 3-DOF run's time goes: returns the block's lines.
+
+    1. The run itself (``cycles`` cycles, default tolerance): CPU time, exact counts of step
+       attempts and film solves by kind (stages, step ends with damping derivatives,
+       Jacobian displacement columns), against the dry run of the same length in this process.
+    2. Per-call costs (CPU, best of 3) of the pieces, from compiled loops over the film states
+       of the wet run's last cycle: the film call as a stage makes it (no derivatives) and as
+       a step end makes it (with them); the same without the Richardson pass (its cost is the
+       difference); one active-set step (banded Cholesky factorisation, solve, set check) on
+       the fine grid; the mechanical rows (:func:`evaluate_given_loads`, 5 per Jacobian).
+    3. The run's time split by those costs times the counts; what is left is the integrator's
+       own work (output grid, Hermite, 6x6 LU, control), measured as the difference.
+    """
+    from pistones.analysis.backends.ode.wet_run import warm_up as warm_up_wet
+    from pistones.models.equations import pack_params
+    from pistones.analysis.backends.ode.run import pressure_table
+
+    out_lines = []
+    params = default_params().with_values({"run.cycles": cycles, "run.stat_cycles": max(1, cycles - 1)})
+    wet_p = params.with_values({"contact.model": "reynolds"})
+    warm_up()
+    warm_up_wet()
+    dry = simulate(params, nes=True, store="default", evaluate="stats")
+    c0 = time.process_time()
+    wet = simulate(wet_p, nes=True, store="default", evaluate="stats")
+    cpu = time.process_time() - c0
+    st = wet.stats
+    att = st["steps"] + st["rejected"]
+    n_stage = 3 * att
+    n_end = st["steps"]
+    n_jac = st["film_solves"] - n_stage - n_end
+    out_lines.append(f"run: 3-DOF {cycles} cycles, solver.wet_rtol {wet_p.solver.wet_rtol:g}, wet_atol "
+                     f"{wet_p.solver.wet_atol:g} m: "
+                     f"wet {wet.solve_s:.2f} s wall, {cpu:.2f} s CPU = {wet.solve_s / dry.solve_s:.1f} x dry "
+                     f"({dry.solve_s:.3f} s, same process)")
+    out_lines.append(f"    {st['steps']} steps ({st['steps'] / cycles:.0f} a cycle), {st['rejected']} rejected, "
+                     f"{st['film_solves']} film solves = {n_stage} stage solves (3 an attempt) + {n_end} step ends "
+                     f"(with damping derivatives) + {n_jac} for Jacobian displacement columns ({st['jacobians']} "
+                     f"Jacobians); {st['film_solves'] / st['steps']:.2f} solves a step")
+    one = wet_p.with_values({"run.cycles": 2, "run.stat_cycles": 1})
+    h = simulate(one, nes=True, store="all", evaluate="stats").history
+    last = h.isel(crank_angle_deg=h["cycle"].values == 2)
+    states = np.ascontiguousarray(np.column_stack([last[k].values for k in
+                                                    ("e_t", "e_b", "e_t_dot", "e_b_dot", "x_pin_dot")]))
+    n = states.shape[0]
+    costs = {}
+
+    def film_cost(label, again=0, **grid):
+        P = sk.pack_film_params(wet_p, **grid)
+        work = sk.film_work(P)
+        out = np.zeros(sk.N_OUT)
+        _film_loop(states[:3], P, work, out, 1, again)
+        t = _time_best(lambda: _film_loop(states, P, work, out, passes, again)) / (passes * n)
+        costs[label] = t
+        return P, work, out
+
+    P, work, out = film_cost("stage", derivatives=False)
+    iters = np.zeros(2)
+    for k in range(n):
+        sk.skirt_film_loads(*states[k], P, work, out)
+        iters += out[[sk.OUT_ITER_TS, sk.OUT_ITER_ATS]]
+    film_cost("end", derivatives=True)
+    film_cost("fine", derivatives=False, richardson=False)
+    film_cost("fine+1", again=1, derivatives=False, richardson=False)
+    PP = pack_params(wet_p, True)
+    tab = pressure_table(wet_p)
+    o = np.zeros(64)
+    _rows_loop(states[:3], PP, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, 0.001, o, 1)
+    costs["rows"] = _time_best(lambda: _rows_loop(states, PP, tab.theta0_deg, tab.step_deg, tab.p, tab.dp,
+                                                  0.001, o, passes)) / (passes * n)
+    us = {k: 1e6 * v for k, v in costs.items()}
+    fact = us["fine+1"] - us["fine"]
+    it_side = iters.sum() / (2 * n)
+    out_lines.append(f"per call (CPU, best of 3, {n} film states of the last of 2 wet cycles, {passes} passes):")
+    out_lines.append(f"    film call, stage (no derivatives)      {us['stage']:7.2f} us")
+    out_lines.append(f"    film call, step end (derivatives)      {us['end']:7.2f} us -> derivatives "
+                     f"{us['end'] - us['stage']:.2f} us")
+    out_lines.append(f"    fine grid only (no Richardson pass)    {us['fine']:7.2f} us -> coarse grid "
+                     f"{us['stage'] - us['fine']:.2f} us")
+    out_lines.append(f"    one active-set step, fine grid side   {fact:7.2f} us (banded Cholesky n = {(int(P[sk.FP_NC]) // 2) * (int(P[sk.FP_NY]) - 1)}, "
+                     f"solve, set check); {it_side:.2f} steps a side and grid pair a call (fine + coarse)")
+    fine_fact = 2 * fact * (it_side / 2.0)
+    out_lines.append(f"    -> fine grid, both sides: factorisations ~{fine_fact:.2f} us, assembly and integrals "
+                     f"~{us['fine'] - fine_fact:.2f} us")
+    out_lines.append(f"    mechanical rows (evaluate_given_loads) {us['rows']:7.2f} us (5 a Jacobian, 1 a grid point)")
+    # the run split by counts x costs (CPU)
+    parts = [("stage film solves", n_stage * costs["stage"]),
+             ("step-end film solves (derivatives)", n_end * costs["end"]),
+             ("Jacobian displacement columns (film)", n_jac * costs["stage"]),
+             ("Jacobian velocity columns (rows)", 5 * st["steps"] * costs["rows"])]
+    film_total = parts[0][1] + parts[1][1] + parts[2][1]
+    rest = cpu - sum(v for _, v in parts)
+    out_lines.append(f"run split (counts x per-call costs, CPU {cpu:.2f} s):")
+    for label, v in parts + [("integrator's own work (the rest)", rest)]:
+        out_lines.append(f"    {label:40s} {v:7.2f} s {100 * v / cpu:5.1f} %")
+    coarse = (n_stage + n_jac + n_end) * (costs["stage"] - costs["fine"])
+    out_lines.append(f"    of the film's {film_total:.2f} s: Richardson coarse pass {coarse:.2f} s, damping derivatives "
+                     f"{n_end * (costs['end'] - costs['stage']):.2f} s, fine-grid factorisations "
+                     f"~{(n_stage + n_jac + n_end) * fine_fact * 1e-6:.2f} s")
+    for s_ in out_lines:
+        print(s_, flush=True)
+    return out_lines
 
 
 if __name__ == "__main__":

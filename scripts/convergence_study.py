@@ -1,6 +1,6 @@
 """Convergence study of the direct ODE: how trajectories and per-cycle metrics move with the tolerance.
 
-Usage: python scripts/convergence_study.py [--cycles 60] [--long 150] [--no-write] [--out FILE]
+Usage: python scripts/convergence_study.py [--cycles 60] [--long 150] [--wet 8] [--no-write] [--out FILE]
 
 1. First power stroke (0-180 deg): max |e - e_ref| against a reference at rtol 1e-12.
 2. Over the run: the mean and standard deviation of each metric over cycles 11..N and the
@@ -10,8 +10,14 @@ Usage: python scripts/convergence_study.py [--cycles 60] [--long 150] [--no-writ
 With ``--long N`` instead: the check of the sweep tolerance, means ± standard error
 (std/sqrt(n)) over cycles 11..N at rtol 1e-6, 1e-7, 1e-8 and 1e-10 for both models.
 
+With ``--wet N`` instead: the lubricated model's tolerance (issue 26 item 4). Its response is
+periodic, so the metrics of cycle N are deterministic: each tolerance's relative error per
+metric against a reference at rtol 1e-10, next to the reference's own change from cycle N-1
+to N (what is left of the transient), with steps, film solves and CPU time. This is the
+evidence for ``solver.wet_rtol`` / ``solver.wet_atol``.
+
 The tables are printed and written into their block of docs/convergence.md
-(``convergence_study`` or ``convergence_long``; scripts/docblock.py) unless ``--no-write``;
+(``convergence_study``, ``convergence_long`` or ``convergence_wet``; scripts/docblock.py) unless ``--no-write``;
 ``--out`` also writes them to a file.
 """
 from __future__ import annotations
@@ -37,11 +43,15 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--cycles", type=int, default=60)
     ap.add_argument("--long", type=int, metavar="N", help="the sweep-tolerance check over N cycles instead")
+    ap.add_argument("--wet", type=int, metavar="N", help="the wet model's tolerance study over N cycles instead")
     ap.add_argument("--no-write", action="store_true", help="do not update docs/convergence.md")
     ap.add_argument("--out", default=None, help="also write the tables to this file")
     args = ap.parse_args()
     warm_up()
-    if args.long:
+    if args.wet:
+        lines, name = wet_study(args.wet), "convergence_wet"
+        command = f"python scripts/convergence_study.py --wet {args.wet}"
+    elif args.long:
         lines, name = long_check(args.long), "convergence_long"
         command = f"python scripts/convergence_study.py --long {args.long}"
     else:
@@ -65,6 +75,56 @@ def long_check(cycles: int) -> list[str]:
             cm = r.cycle_metrics.isel(cycle=slice(10, None))
             cells = [f"{cm[k].values.mean():.4g} ± {cm[k].values.std(ddof=1) / np.sqrt(cm[k].size):.2g}" for k in KEYS]
             lines.append(f"| {'3-DOF' if nes else '2-DOF'} | {rtol:g} | " + " | ".join(cells) + " |")
+    return lines
+
+
+#: the wet study's tolerances (rtol; atol = rtol x 1e-4 m, the default's ratio), reference first
+WET_REF = 1e-10
+WET_TOLS = [1e-9, 1e-8, 5e-8, 1e-7, 2e-7, 1e-6]
+#: the accepted error of a per-cycle metric against the reference (relative): 0.1 %, the resolution
+#: at which docs/results.md states improvements (one decimal of a percent), far inside its 5 % claims
+WET_ACCEPT = 1e-3
+
+
+def wet_study(cycles: int) -> list[str]:
+    """The lubricated 3-DOF model's per-cycle metrics of cycle ``cycles`` per tolerance (Markdown)."""
+    import time
+
+    from pistones.analysis.backends.ode.wet_run import warm_up as warm_up_wet
+
+    warm_up_wet()
+    base = default_params().with_values({"contact.model": "reynolds", "run.cycles": cycles,
+                                         "run.stat_cycles": 2})
+    runs = {}
+    for rtol in [WET_REF, *WET_TOLS]:
+        c0 = time.process_time()
+        r = simulate(base.with_values({"solver.wet_rtol": rtol, "solver.wet_atol": rtol * 1e-4}), nes=True,
+                     store="none", evaluate="stats")
+        runs[rtol] = (r, time.process_time() - c0)
+    ref = runs[WET_REF][0].cycle_metrics
+    keys = [k for k in ref.data_vars if np.isfinite(ref[k].values[-1]) and ref[k].values[-1] != 0.0]
+    lines = [f"3-DOF NES (12.5 %, 80, 0.02), lubricated skirt (contact.model = reynolds), cycle {cycles} of {cycles}: "
+             f"relative error of each metric against solver.wet_rtol {WET_REF:g} (wet_atol = wet_rtol x 1e-4 m throughout)", "",
+             "| metric | reference | ref. change cycle " + f"{cycles - 1}->{cycles} | "
+             + " | ".join(f"rtol {t:g}" for t in WET_TOLS) + " |", "|---" * (len(WET_TOLS) + 3) + "|"]
+    worst = dict.fromkeys(WET_TOLS, 0.0)
+    for k in keys:
+        rv = ref[k].values
+        cells = []
+        for t in WET_TOLS:
+            e = abs(runs[t][0].cycle_metrics[k].values[-1] - rv[-1]) / abs(rv[-1])
+            worst[t] = max(worst[t], e)
+            cells.append(f"{e:.1e}")
+        lines.append(f"| {k} | {rv[-1]:.6g} | {abs(rv[-1] - rv[-2]) / abs(rv[-1]):.1e} | " + " | ".join(cells) + " |")
+    lines.append("| **largest** | | | " + " | ".join(f"**{worst[t]:.1e}**" for t in WET_TOLS) + " |")
+    lines += ["", "| rtol | steps a cycle | rejected | film solves | CPU (s) | largest error |", "|---|---|---|---|---|---|"]
+    for t in [WET_REF, *WET_TOLS]:
+        r, cpu = runs[t]
+        lines.append(f"| {t:g} | {r.stats['steps'] / cycles:.0f} | {r.stats['rejected']} | {r.stats['film_solves']} | "
+                     f"{cpu:.1f} | {'(reference)' if t == WET_REF else f'{worst[t]:.1e}'} |")
+    ok = [t for t in WET_TOLS if worst[t] <= WET_ACCEPT]
+    lines += ["", f"Loosest tolerance with every metric within {WET_ACCEPT:g} of the reference: "
+              + (f"rtol {max(ok):g}." if ok else "none.")]
     return lines
 
 

@@ -88,8 +88,10 @@ N_CYC = len(CYCLE_FIELDS_WET)
 _F_MIN, _F_MIN_TS, _F_MIN_ATS, _F_POWER, _F_FILL, _F_OIL = range(len(CYCLE_FIELDS), N_CYC)
 
 #: entries of the statistics array :func:`integrate_wet` returns (the first three as the dry :data:`.integrator.STATS`)
-STATS_WET = STATS[:3] + ("film_solves", "jacobians")
-S_FILM, S_JAC = 3, 4
+STATS_WET = STATS[:3] + ("film_solves", "jacobians", "factorisations")
+#: ``factorisations``: the active-set steps (banded Cholesky factorisations, both sides, fine and
+#: coarse grid) of the stage and step-end film solves (the Jacobian's difference columns not counted)
+S_FILM, S_JAC, S_FACT = 3, 4, 5
 
 #: status codes beyond the dry integrator's (0 success, -1 steps, -2 underflow, -3 non-finite)
 STATUS_WET = {-4: "film solver did not settle", -5: "film collapse (nominal overlap deeper than the clearance)",
@@ -226,6 +228,7 @@ def _ros_step(t, y, h, f0, args, J, T, W, piv, K, fs, tmp, ytmp, y_new, err, sta
     for i in range(1, N_STAGES):
         ti = stage_state(i, t, y, h, K, ytmp)
         rhs(ti, ytmp, args, fs, False)
+        stats[S_FACT] += int(abs(args[8][OUT_ITER_TS]) + abs(args[8][OUT_ITER_ATS]))
         stage_solve(i, fs, h, J, T, N_MECH, W, piv, K, tmp)
     stats[S_FILM] += N_STAGES - 1
     finish(y, K, y_new, err)
@@ -233,15 +236,17 @@ def _ros_step(t, y, h, f0, args, J, T, W, piv, K, fs, tmp, ytmp, y_new, err, sta
 
 
 @numba.njit(cache=True, inline="always")
-def _step_end(t1, y_new, args, f2, fend, stats):
+def _step_end(t1, y_new, args, f2, fend, stats, derivatives):
     """Slope ``f2`` and film channels ``fend`` at the accepted step's end ``(t1, y_new)``.
 
-    Solved with the film's damping derivatives, which the next Jacobian reads. Returns False if
+    Solved with the film's damping derivatives if ``derivatives`` (the next Jacobian reads
+    them; without, the damping channels are zero and the Jacobian is kept). Returns False if
     the film solver did not settle on a side.
     """
     fout = args[8]
-    rhs(t1, y_new, args, f2, True)
+    rhs(t1, y_new, args, f2, derivatives)
     stats[S_FILM] += 1
+    stats[S_FACT] += int(abs(fout[OUT_ITER_TS]) + abs(fout[OUT_ITER_ATS]))
     if fout[OUT_ITER_TS] < 0.0 or fout[OUT_ITER_ATS] < 0.0:
         return False
     for i in range(N_FILM_OUT):
@@ -260,17 +265,32 @@ def _advance(y, f0, fbase, y_new, f2, fend):
 
 
 @numba.njit(cache=True, inline="always")
-def _update_jacobian(t, y, f0, fbase, args, J, scratch, since_disp, jac_disp_every, stats):
-    """The next step's Jacobian: velocity columns always, displacement columns every ``jac_disp_every``
-    accepted steps (two film solves); returns the accepted steps since the last displacement update."""
+def _vel_due(since_vel, jac_vel_every):
+    """Whether the step being accepted updates the Jacobian's velocity columns (its end then needs the
+    film's damping derivatives): every ``jac_vel_every``-th accepted step of a segment."""
+    return since_vel + 1 >= jac_vel_every
+
+
+@numba.njit(cache=True, inline="always")
+def _update_jacobian(t, y, f0, fbase, args, J, scratch, since_disp, since_vel, jac_disp_every, jac_vel_every,
+                     stats):
+    """The next step's Jacobian (W-method: a lagging one keeps the order).
+
+    Velocity columns (exact film damping, no film solve) every ``jac_vel_every`` accepted steps,
+    else ``J`` is kept whole; displacement columns (two film solves) at the first velocity update
+    at least ``jac_disp_every`` steps after the last one. Returns the accepted steps since the
+    last displacement and velocity updates. ``jac_vel_every = 1`` is the original schedule.
+    """
     since_disp += 1
+    if not _vel_due(since_vel, jac_vel_every):
+        return since_disp, since_vel + 1
     full = since_disp >= jac_disp_every
     jacobian(t, y, f0, fbase, args, J, scratch, full)
     if full:
         stats[S_FILM] += 2
         stats[S_JAC] += 1
-        return 0
-    return since_disp
+        return 0, 0
+    return since_disp, 0
 
 
 # ---- per-cycle metrics: the film's pieces ---------------------------------------------------------
@@ -400,7 +420,7 @@ def _film_grid_points(jg, j_end, t, t_new, h, last, y, f0, y_new, f2, fbase, fen
 # ---- the driver ---------------------------------------------------------------------------------------
 
 @numba.njit(cache=True)
-def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
+def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY, jac_vel_every=1):
     """Integrate the wet model over the schedule's segments; return (history, cycle_metrics, y_end, stats).
 
     Parameters
@@ -416,8 +436,11 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
         Tolerances (the error control reads the six mechanical states), step limits and the
         cycles evaluated / stored, as for the dry model.
     jac_disp_every : int
-        Accepted steps between updates of the Jacobian's displacement columns (the
-        velocity columns, exact and cheap, are updated every step).
+        Accepted steps between updates of the Jacobian's displacement columns.
+    jac_vel_every : int
+        Accepted steps between updates of its velocity columns (exact film damping, which
+        needs the damping derivatives at the step's end, about a third of a film solve);
+        1 (default): every step. Between updates the whole Jacobian is reused.
 
     Returns
     -------
@@ -483,6 +506,7 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
         need_grid = eval_mask[cyc_i] or store_mask[cyc_i]
         _open_segment(t, y, args, f0, fbase, J, scratch, stats)
         since_disp = 0
+        since_vel = 0
         while t < t_end:
             h, last, status = _next_step(t, t_end, h, max_step, max_steps, stats)
             if status != 0:
@@ -504,7 +528,7 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
                 stats[S_REJECTED] += 1
                 continue
             # ---- accepted
-            if not _step_end(t + h, y_new, args, f2, fend, stats):
+            if not _step_end(t + h, y_new, args, f2, fend, stats, _vel_due(since_vel, jac_vel_every)):
                 stats[S_STATUS] = -4
                 return hist, cyc, y, stats
             t_new = t_end if last else t + h
@@ -530,7 +554,8 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
             h *= min(1.0, step_factor(en)) if rejected_last else step_factor(en)
             rejected_last = False
             if t < t_end:
-                since_disp = _update_jacobian(t, y, f0, fbase, args, J, scratch, since_disp, jac_disp_every, stats)
+                since_disp, since_vel = _update_jacobian(t, y, f0, fbase, args, J, scratch, since_disp, since_vel,
+                                                         jac_disp_every, jac_vel_every, stats)
         if _ends_cycle(seg_cycle, sgi):
             _close_cycle_wet(cyc, cyc_i, y, w_start, t - t_start, eval_mask[cyc_i])
             if n_fill > 0 and eval_mask[cyc_i]:

@@ -3,7 +3,8 @@
 :func:`pistones.analysis.backends.ode.run.simulate` dispatches here when
 ``params.contact.model == "reynolds"``; the options mean the same (``store``, ``evaluate``,
 ``pressure``). The integrator is :func:`.wet.integrate_wet` (Rosenbrock-W, docs/lubrication.md
-s.8) with ``solver.rtol`` / ``solver.atol``. What differs from a dry run: ``f_A..f_D`` in the
+s.8) with the wet model's own tolerance ``solver.wet_rtol`` / ``solver.wet_atol`` (its convergence
+study: docs/convergence.md; ``solver.rtol`` / ``solver.atol`` are the dry model's). What differs from a dry run: ``f_A..f_D`` in the
 history are the film's equivalent corner loads, the history gains ``h_min_TS``, ``h_min_ATS``,
 ``W_TS``, ``W_ATS``, ``F_fric``, the cycle metrics gain ``min_film_thickness`` and
 ``power_loss_mean`` comes from the coupled film's friction (not the post-processed model of
@@ -53,23 +54,26 @@ def _warm():
 
 
 def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, y0=None,
-            rtol=None, atol=None):
+            rtol=None, atol=None, jac_vel_every=1):
     """The raw integration of a wet run: :func:`.wet.integrate_wet`'s (history array, cycle array, end state, stats).
 
     ``schedule`` is an :class:`.integrator.Schedule` (:func:`.integrator.cycle_schedule`);
     ``eval_mask`` / ``keep_mask`` the cycles evaluated / stored; ``y0`` the initial state
-    (zero by default); ``rtol`` / ``atol`` override ``solver.rtol`` / ``solver.atol``.
+    (zero by default); ``rtol`` / ``atol`` override ``solver.wet_rtol`` / ``solver.wet_atol``;
+    ``jac_vel_every`` as :func:`.wet.integrate_wet`'s.
     """
     P = pack_params(params, nes)
     FP = pack_film_params(params)
     args = wet.make_args(P, table, FP, film_work(FP))
-    atol_v = ode.atol_vector(params if atol is None else params.with_values({"solver.atol": atol}), 0.0)
-    rtol = params.solver.rtol if rtol is None else rtol
+    # the dry model's weights (atol_vector reads solver.atol) at the wet model's absolute tolerance
+    atol = params.solver.wet_atol if atol is None else atol
+    atol_v = ode.atol_vector(params.with_values({"solver.atol": atol}), 0.0)
+    rtol = params.solver.wet_rtol if rtol is None else rtol
     max_step = wet.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
     y = initial_state(FP) if y0 is None else np.asarray(y0, dtype=float)
     options = ode.Options(rtol=rtol, atol=atol_v, h_first=1e-3 * max_step, max_step=max_step,
                           max_steps=MAX_STEPS_PER_CYCLE * schedule.n_cycles, eval_mask=eval_mask, store_mask=keep_mask)
-    return wet.integrate_wet(y, args, schedule, options)
+    return wet.integrate_wet(y, args, schedule, options, wet.JAC_DISP_EVERY, jac_vel_every)
 
 
 def initial_state(FP):
@@ -113,7 +117,8 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
                                  "film load at the corner, statically equivalent (docs/lubrication.md s.7)"),
         solve_s=solve_s, stats={"integrator": "rosenbrock-w", "steps": int(stats[wet.S_ACCEPTED]),
                                 "rejected": int(stats[wet.S_REJECTED]), "film_solves": int(stats[wet.S_FILM]),
-                                "jacobians": int(stats[wet.S_JAC])},
+                                "jacobians": int(stats[wet.S_JAC]),
+                                "factorisations": int(stats[wet.S_FACT])},
         pressure_source=table.source, record={"kind": "3dof-nes" if nes else "2dof", "contact": "reynolds"})
 
 

@@ -253,7 +253,7 @@ def test_wet_grid_interpolation_against_full_film_solves(wet_run_2dof):
 def test_wet_run_is_deterministic():
     from pistones.analysis.backends.ode.wet_run import run_wet
 
-    p = WET.with_values({"solver.rtol": 1e-5, "solver.atol": 1e-9})
+    p = WET.with_values({"solver.wet_rtol": 1e-5, "solver.wet_atol": 1e-9})
     tab = pressure_table(p)
     sched = ode.cycle_schedule(p, tab, 1)
     one = np.ones(1, np.bool_)
@@ -297,3 +297,61 @@ def test_film_block_covers_the_cycles_of_metrics_stats():
     assert sorted(per) == [1, 2, 3]                    # every evaluated cycle is listed
     assert film["min_film_thickness"] == min(per[2], per[3])
     assert s["plausibility"]["min_film_thickness"] == min(per.values())   # the check sees all of them
+
+
+# --------------------------------------------------------------------------- issue 26: tolerance key, Jacobian reuse
+
+def _short_wet(p, deg=60.0):
+    """The first ``deg`` of the first cycle: schedule, masks and table for :func:`run_wet`."""
+    tab = pressure_table(p)
+    s = ode.cycle_schedule(p, tab, 1)
+    n = int(round(deg / p.run.output_step_deg))
+    short = s._replace(seg_t0=s.seg_t0[:1], seg_t1=s.seg_t0[:1] + n * s.grid_dt, seg_off=s.seg_off[:1],
+                       seg_cycle=s.seg_cycle[:1], seg_j0=s.seg_j0[:1], seg_j1=s.seg_j0[:1] + n + 1)
+    return short, tab
+
+
+def test_wet_run_reads_the_wet_tolerance_not_the_dry_one():
+    from pistones.analysis.backends.ode.wet_run import run_wet
+
+    one, none = np.ones(1, np.bool_), np.zeros(1, np.bool_)
+    sched, tab = _short_wet(WET)
+
+    def steps(p):
+        return run_wet(p, nes=False, schedule=sched, eval_mask=one, keep_mask=none, table=tab)[3][wet.S_ACCEPTED]
+
+    base = steps(WET)
+    assert steps(WET.with_values({"solver.rtol": 1e-5, "solver.atol": 1e-9})) == base       # the dry model's keys
+    assert steps(WET.with_values({"solver.wet_rtol": 1e-6, "solver.wet_atol": 1e-10})) < 0.7 * base
+
+
+def test_factorisations_count_at_least_one_per_side_and_grid_of_every_stage_and_step_end():
+    from pistones.analysis.backends.ode.wet_run import run_wet
+
+    one, none = np.ones(1, np.bool_), np.zeros(1, np.bool_)
+    sched, tab = _short_wet(WET, 20.0)
+    st = run_wet(WET, nes=False, schedule=sched, eval_mask=one, keep_mask=none, table=tab)[3]
+    counted = 3 * (st[wet.S_ACCEPTED] + st[wet.S_REJECTED]) + st[wet.S_ACCEPTED]     # stages, step ends
+    assert 4 * counted <= st[wet.S_FACT] <= 4 * 3 * counted        # 2 sides x 2 grids, warm-started
+
+
+def test_reused_jacobian_reaches_the_same_metrics_within_the_tolerance():
+    """W-method Jacobian reuse (velocity columns every 3rd step, issue 26 item 3): a different
+    step sequence, the same first-cycle metrics to within the tolerance's own error (measured:
+    8.5e-5 relative at most over 3 cycles, the 1e-8 run against 1e-10 errs by up to 4e-4)."""
+    from pistones.analysis.backends.ode.wet_run import run_wet
+
+    p = WET
+    tab = pressure_table(p)
+    sched = ode.cycle_schedule(p, tab, 1)
+    one, none = np.ones(1, np.bool_), np.zeros(1, np.bool_)
+    a = run_wet(p, nes=True, schedule=sched, eval_mask=one, keep_mask=none, table=tab)
+    b = run_wet(p, nes=True, schedule=sched, eval_mask=one, keep_mask=none, table=tab, jac_vel_every=3)
+    assert a[3][wet.S_STATUS] == 0 and b[3][wet.S_STATUS] == 0
+    assert a[3][wet.S_ACCEPTED] != b[3][wet.S_ACCEPTED]            # really another step sequence
+    f = wet.CYCLE_FIELDS_WET
+    for k in ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "et_ts", "et_ats", "power_loss_mean",
+              "min_film_thickness", "gamma_amplitude"):
+        i = f.index(k)
+        assert abs(b[1][0, i] - a[1][0, i]) <= 1e-3 * abs(a[1][0, i]), k
+    assert np.abs(b[2][:2] - a[2][:2]).max() < 1e-9                # end state within 1 nm
