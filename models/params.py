@@ -487,12 +487,6 @@ class Solver:
         multi-cycle statistics, which the convergence study shows unchanged (docs/convergence.md).
     sweep_atol : float
         Absolute tolerance of the design sweep's runs (m).
-    wet_rtol : float
-        Relative tolerance of the lubricated model's runs (``contact.model = "reynolds"``, -):
-        its response is periodic and smooth, so its own convergence study sets it
-        (docs/convergence.md, ``convergence_wet``); ``rtol`` is then the dry model's.
-    wet_atol : float
-        Absolute tolerance of the lubricated model's runs (m).
     """
 
     rtol: float = _f("-", "tol", lo=1e-13, why="float64 round-off")
@@ -500,10 +494,6 @@ class Solver:
     sweep_rtol: float = _f("-", "tol", lo=1e-13, why="float64 round-off",
                            doc="relative tolerance of the design sweep's runs")
     sweep_atol: float = _f("m", hi=1e-6, why="micrometre clearances", doc="absolute tolerance of the design sweep's runs")
-    wet_rtol: float = _f("-", "tol", lo=1e-13, why="float64 round-off",
-                         doc="relative tolerance of the lubricated (reynolds) model's runs")
-    wet_atol: float = _f("m", hi=1e-6, why="micrometre clearances",
-                         doc="absolute tolerance of the lubricated (reynolds) model's runs")
 
 
 @dataclass(frozen=True)

@@ -217,7 +217,7 @@ def time_wet_run(params, t_dry, extra=None):
     say(f"wet: 3-DOF {params.run.cycles} cycles {', '.join(f'{k}={v}' for k, v in (extra or {}).items()) or 'default film'}: "
         f"{res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
           f"{st['rejected']} rejected, {st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us "
-          f"each) = {ratio:.1f} x dry; solver.wet_rtol {wet_params.solver.wet_rtol:g}, wet_atol {wet_params.solver.wet_atol:g} m")
+          f"each) = {ratio:.1f} x dry; rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")
     mean = 0.5 * (before + after)
     # a shorter run is projected to the target's 60 cycles (the per-cycle cost is steady after the first)
     cpu60 = cpu * 60.0 / params.run.cycles
@@ -312,8 +312,7 @@ def profile(cycles, passes=3):
     n_stage = 3 * att
     n_end = st["steps"]
     n_jac = st["film_solves"] - n_stage - n_end
-    out_lines.append(f"run: 3-DOF {cycles} cycles, solver.wet_rtol {wet_p.solver.wet_rtol:g}, wet_atol "
-                     f"{wet_p.solver.wet_atol:g} m: "
+    out_lines.append(f"run: 3-DOF {cycles} cycles, rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m: "
                      f"wet {wet.solve_s:.2f} s wall, {cpu:.2f} s CPU = {wet.solve_s / dry.solve_s:.1f} x dry "
                      f"({dry.solve_s:.3f} s, same process)")
     out_lines.append(f"    {st['steps']} steps ({st['steps'] / cycles:.0f} a cycle), {st['rejected']} rejected, "

@@ -14,7 +14,7 @@ With ``--wet N`` instead: the lubricated model's tolerance (issue 26 item 4). It
 periodic, so the metrics of cycle N are deterministic: each tolerance's relative error per
 metric against a reference at rtol 1e-10, next to the reference's own change from cycle N-1
 to N (what is left of the transient), with steps, film solves and CPU time. This is the
-evidence for ``solver.wet_rtol`` / ``solver.wet_atol``.
+evidence a looser default for the wet model would need (``WET_ACCEPT``).
 
 The tables are printed and written into their block of docs/convergence.md
 (``convergence_study``, ``convergence_long`` or ``convergence_wet``; scripts/docblock.py) unless ``--no-write``;
@@ -94,17 +94,17 @@ def wet_study(cycles: int) -> list[str]:
 
     warm_up_wet()
     base = default_params().with_values({"contact.model": "reynolds", "run.cycles": cycles,
-                                         "run.stat_cycles": 2})
+                                         "run.stat_cycles": 3})
     runs = {}
     for rtol in [WET_REF, *WET_TOLS]:
         c0 = time.process_time()
-        r = simulate(base.with_values({"solver.wet_rtol": rtol, "solver.wet_atol": rtol * 1e-4}), nes=True,
+        r = simulate(base.with_values({"solver.rtol": rtol, "solver.atol": rtol * 1e-4}), nes=True,
                      store="none", evaluate="stats")
         runs[rtol] = (r, time.process_time() - c0)
     ref = runs[WET_REF][0].cycle_metrics
     keys = [k for k in ref.data_vars if np.isfinite(ref[k].values[-1]) and ref[k].values[-1] != 0.0]
     lines = [f"3-DOF NES (12.5 %, 80, 0.02), lubricated skirt (contact.model = reynolds), cycle {cycles} of {cycles}: "
-             f"relative error of each metric against solver.wet_rtol {WET_REF:g} (wet_atol = wet_rtol x 1e-4 m throughout)", "",
+             f"relative error of each metric against rtol {WET_REF:g} (atol = rtol x 1e-4 m throughout)", "",
              "| metric | reference | ref. change cycle " + f"{cycles - 1}->{cycles} | "
              + " | ".join(f"rtol {t:g}" for t in WET_TOLS) + " |", "|---" * (len(WET_TOLS) + 3) + "|"]
     worst = dict.fromkeys(WET_TOLS, 0.0)

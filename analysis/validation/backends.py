@@ -170,11 +170,9 @@ def tight(params: Params) -> Params:
     """The tight tolerances of the acceptance test: rtol 1e-10, atol 1e-14 m.
 
     The direct ODE and the minimal-coordinate Exudyn model (DOPRI5) both integrate to them;
-    the component model's fixed GA step comes from ``exudyn_step`` instead; the lubricated
-    model's own tolerance (``solver.wet_rtol`` / ``wet_atol``) is tightened alike.
+    the component model's fixed GA step comes from ``exudyn_step`` instead.
     """
-    return params.with_values({"solver.rtol": 1e-10, "solver.atol": 1e-14, "solver.wet_rtol": 1e-10,
-                               "solver.wet_atol": 1e-14}, source="validation (tight)")
+    return params.with_values({"solver.rtol": 1e-10, "solver.atol": 1e-14}, source="validation (tight)")
 
 
 #: values of ``Model.built_parameters`` the direct ODE takes over from an edited script

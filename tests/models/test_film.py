@@ -323,8 +323,8 @@ def test_cli_runs_the_wet_direct_ode(tmp_path):
     from pistones.analysis.cli.main import main
 
     out = tmp_path / "ode"
-    assert main(["simulate", "--backend", "ode", "--set", "contact.model=reynolds", "--set", "solver.wet_rtol=1e-5",
-                 "--set", "solver.wet_atol=1e-9", "--cycles", "1", "--no-plots", "--out", str(out)]) == 0
+    assert main(["simulate", "--backend", "ode", "--set", "contact.model=reynolds", "--set", "solver.rtol=1e-5",
+                 "--set", "solver.atol=1e-9", "--cycles", "1", "--no-plots", "--out", str(out)]) == 0
     doc = json.loads((out / "summary.json").read_text())
     assert doc["success"] and doc["params"]["contact"]["model"] == "reynolds"
     assert doc["film"]["min_film_thickness"] > 0.0 and doc["film"]["power_loss_mean"] > 0.0

@@ -3,8 +3,8 @@
 :func:`pistones.analysis.backends.ode.run.simulate` dispatches here when
 ``params.contact.model == "reynolds"``; the options mean the same (``store``, ``evaluate``,
 ``pressure``). The integrator is :func:`.wet.integrate_wet` (Rosenbrock-W, docs/lubrication.md
-s.8) with the wet model's own tolerance ``solver.wet_rtol`` / ``solver.wet_atol`` (its convergence
-study: docs/convergence.md; ``solver.rtol`` / ``solver.atol`` are the dry model's). What differs from a dry run: ``f_A..f_D`` in the
+s.8) with ``solver.rtol`` / ``solver.atol`` (its own convergence study: docs/convergence.md,
+``convergence_wet``). What differs from a dry run: ``f_A..f_D`` in the
 history are the film's equivalent corner loads, the history gains ``h_min_TS``, ``h_min_ATS``,
 ``W_TS``, ``W_ATS``, ``F_fric``, the cycle metrics gain ``min_film_thickness`` and
 ``power_loss_mean`` comes from the coupled film's friction (not the post-processed model of
@@ -59,16 +59,14 @@ def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table:
 
     ``schedule`` is an :class:`.integrator.Schedule` (:func:`.integrator.cycle_schedule`);
     ``eval_mask`` / ``keep_mask`` the cycles evaluated / stored; ``y0`` the initial state
-    (zero by default); ``rtol`` / ``atol`` override ``solver.wet_rtol`` / ``solver.wet_atol``;
+    (zero by default); ``rtol`` / ``atol`` override ``solver.rtol`` / ``solver.atol``;
     ``jac_vel_every`` as :func:`.wet.integrate_wet`'s.
     """
     P = pack_params(params, nes)
     FP = pack_film_params(params)
     args = wet.make_args(P, table, FP, film_work(FP))
-    # the dry model's weights (atol_vector reads solver.atol) at the wet model's absolute tolerance
-    atol = params.solver.wet_atol if atol is None else atol
-    atol_v = ode.atol_vector(params.with_values({"solver.atol": atol}), 0.0)
-    rtol = params.solver.wet_rtol if rtol is None else rtol
+    atol_v = ode.atol_vector(params if atol is None else params.with_values({"solver.atol": atol}), 0.0)
+    rtol = params.solver.rtol if rtol is None else rtol
     max_step = wet.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
     y = initial_state(FP) if y0 is None else np.asarray(y0, dtype=float)
     options = ode.Options(rtol=rtol, atol=atol_v, h_first=1e-3 * max_step, max_step=max_step,

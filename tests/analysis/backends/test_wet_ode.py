@@ -253,7 +253,7 @@ def test_wet_grid_interpolation_against_full_film_solves(wet_run_2dof):
 def test_wet_run_is_deterministic():
     from pistones.analysis.backends.ode.wet_run import run_wet
 
-    p = WET.with_values({"solver.wet_rtol": 1e-5, "solver.wet_atol": 1e-9})
+    p = WET.with_values({"solver.rtol": 1e-5, "solver.atol": 1e-9})
     tab = pressure_table(p)
     sched = ode.cycle_schedule(p, tab, 1)
     one = np.ones(1, np.bool_)
@@ -309,20 +309,6 @@ def _short_wet(p, deg=60.0):
     short = s._replace(seg_t0=s.seg_t0[:1], seg_t1=s.seg_t0[:1] + n * s.grid_dt, seg_off=s.seg_off[:1],
                        seg_cycle=s.seg_cycle[:1], seg_j0=s.seg_j0[:1], seg_j1=s.seg_j0[:1] + n + 1)
     return short, tab
-
-
-def test_wet_run_reads_the_wet_tolerance_not_the_dry_one():
-    from pistones.analysis.backends.ode.wet_run import run_wet
-
-    one, none = np.ones(1, np.bool_), np.zeros(1, np.bool_)
-    sched, tab = _short_wet(WET)
-
-    def steps(p):
-        return run_wet(p, nes=False, schedule=sched, eval_mask=one, keep_mask=none, table=tab)[3][wet.S_ACCEPTED]
-
-    base = steps(WET)
-    assert steps(WET.with_values({"solver.rtol": 1e-5, "solver.atol": 1e-9})) == base       # the dry model's keys
-    assert steps(WET.with_values({"solver.wet_rtol": 1e-6, "solver.wet_atol": 1e-10})) < 0.7 * base
 
 
 def test_factorisations_count_at_least_one_per_side_and_grid_of_every_stage_and_step_end():
