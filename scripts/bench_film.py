@@ -303,22 +303,29 @@ def profile(cycles, passes=3):
     wet_p = params.with_values({"contact.model": "reynolds"})
     warm_up()
     warm_up_wet()
-    dry = simulate(params, nes=True, store="default", evaluate="stats")
-    c0 = time.process_time()
-    wet = simulate(wet_p, nes=True, store="default", evaluate="stats")
-    cpu = time.process_time() - c0
+    # dry and wet alternated twice, the smaller CPU time of each (the machine is shared)
+    cpu_dry = cpu = math.inf
+    for _ in range(2):
+        c0 = time.process_time()
+        dry = simulate(params, nes=True, store="default", evaluate="stats")
+        cpu_dry = min(cpu_dry, time.process_time() - c0)
+        c0 = time.process_time()
+        wet = simulate(wet_p, nes=True, store="default", evaluate="stats")
+        cpu = min(cpu, time.process_time() - c0)
     st = wet.stats
     att = st["steps"] + st["rejected"]
     n_stage = 3 * att
     n_end = st["steps"]
     n_jac = st["film_solves"] - n_stage - n_end
     out_lines.append(f"run: 3-DOF {cycles} cycles, rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m: "
-                     f"wet {wet.solve_s:.2f} s wall, {cpu:.2f} s CPU = {wet.solve_s / dry.solve_s:.1f} x dry "
-                     f"({dry.solve_s:.3f} s, same process)")
+                     f"wet {cpu:.2f} s CPU = {cpu / cpu_dry:.1f} x dry ({cpu_dry:.3f} s CPU, same process; "
+                     f"each the smaller of 2 alternated runs)")
     out_lines.append(f"    {st['steps']} steps ({st['steps'] / cycles:.0f} a cycle), {st['rejected']} rejected, "
                      f"{st['film_solves']} film solves = {n_stage} stage solves (3 an attempt) + {n_end} step ends "
                      f"(with damping derivatives) + {n_jac} for Jacobian displacement columns ({st['jacobians']} "
-                     f"Jacobians); {st['film_solves'] / st['steps']:.2f} solves a step")
+                     f"Jacobians); {st['film_solves'] / st['steps']:.2f} solves a step; {st['factorisations']} "
+                     f"active-set factorisations in the stage and step-end solves = "
+                     f"{st['factorisations'] / (n_stage + n_end):.2f} a solve (the floor: 4, two sides x two grids)")
     one = wet_p.with_values({"run.cycles": 2, "run.stat_cycles": 1})
     h = simulate(one, nes=True, store="all", evaluate="stats").history
     last = h.isel(crank_angle_deg=h["cycle"].values == 2)
@@ -379,6 +386,26 @@ def profile(cycles, passes=3):
     out_lines.append(f"    of the film's {film_total:.2f} s: Richardson coarse pass {coarse:.2f} s, damping derivatives "
                      f"{n_end * (costs['end'] - costs['stage']):.2f} s, fine-grid factorisations "
                      f"~{(n_stage + n_jac + n_end) * fine_fact * 1e-6:.2f} s")
+    # W-method reuse of the whole Jacobian (issue 26 item 3): exact counts, same run
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode import wet as wet_mod
+    from pistones.analysis.backends.ode.wet_run import run_wet
+    from pistones.analysis.backends.result import cycle_masks
+
+    sched = ode.cycle_schedule(wet_p, tab, cycles)
+    store_mask, eval_mask = cycle_masks(cycles, "default", "stats", wet_p.run.stat_cycles)
+    base_cyc = None
+    for jv in (1, 2, 3):
+        c0 = time.process_time()
+        _, cyc, _, s = run_wet(wet_p, nes=True, schedule=sched, eval_mask=eval_mask, keep_mask=store_mask | eval_mask,
+                               table=tab, jac_vel_every=jv)
+        c1 = time.process_time() - c0
+        if base_cyc is None:
+            base_cyc = cyc
+        dev = np.nanmax(np.abs(cyc[-1] - base_cyc[-1]) / np.maximum(np.abs(base_cyc[-1]), 1e-300))
+        out_lines.append(f"Jacobian velocity columns every {jv} step(s){' (default)' if jv == 1 else ''}: "
+                         f"{s[wet_mod.S_ACCEPTED]} steps, {s[wet_mod.S_REJECTED]} rejected, {s[wet_mod.S_FILM]} film "
+                         f"solves, {c1:.2f} s CPU; last cycle's metrics within {dev:.1e} (relative) of the default's")
     for s_ in out_lines:
         print(s_, flush=True)
     return out_lines
