@@ -291,8 +291,11 @@ def profile(cycles, passes=3):
        a step end makes it (with them); the same without the Richardson pass (its cost is the
        difference); one active-set step (banded Cholesky factorisation, solve, set check) on
        the fine grid; the mechanical rows (:func:`evaluate_given_loads`, 5 per Jacobian).
-    3. The run's time split by those costs times the counts; what is left is the integrator's
-       own work (output grid, Hermite, 6x6 LU, control), measured as the difference.
+    3. The run's time split by those costs times the exact counts, with the measured total
+       next to it (on a loaded machine the two differ by tens of %, so the integrator's own
+       work, their difference, is only resolved on a quiet one).
+    4. The W-method reuse of the whole Jacobian over 1, 2, 3 steps: exact counts and the
+       last cycle's metrics against the default's.
     """
     from pistones.analysis.backends.ode.wet_run import warm_up as warm_up_wet
     from pistones.models.equations import pack_params
@@ -378,10 +381,12 @@ def profile(cycles, passes=3):
              ("Jacobian displacement columns (film)", n_jac * costs["stage"]),
              ("Jacobian velocity columns (rows)", 5 * st["steps"] * costs["rows"])]
     film_total = parts[0][1] + parts[1][1] + parts[2][1]
-    rest = cpu - sum(v for _, v in parts)
-    out_lines.append(f"run split (counts x per-call costs, CPU {cpu:.2f} s):")
-    for label, v in parts + [("integrator's own work (the rest)", rest)]:
-        out_lines.append(f"    {label:40s} {v:7.2f} s {100 * v / cpu:5.1f} %")
+    modelled = sum(v for _, v in parts)
+    out_lines.append(f"run split (exact counts x per-call costs = {modelled:.2f} s CPU, against the run's measured "
+                     f"{cpu:.2f} s; measured at other moments of a shared machine, so the integrator's own work "
+                     f"(grid, Hermite, 6x6 LU, control), their difference, is not resolved here):")
+    for label, v in parts:
+        out_lines.append(f"    {label:40s} {v:7.2f} s {100 * v / modelled:5.1f} % of the modelled")
     coarse = (n_stage + n_jac + n_end) * (costs["stage"] - costs["fine"])
     out_lines.append(f"    of the film's {film_total:.2f} s: Richardson coarse pass {coarse:.2f} s, damping derivatives "
                      f"{n_end * (costs['end'] - costs['stage']):.2f} s, fine-grid factorisations "
