@@ -369,7 +369,8 @@ def profile(cycles, passes=3):
                      f"{us['end'] - us['stage']:.2f} us")
     out_lines.append(f"    fine grid only (no Richardson pass)    {us['fine']:7.2f} us -> coarse grid "
                      f"{us['stage'] - us['fine']:.2f} us")
-    out_lines.append(f"    one active-set step, fine grid side   {fact:7.2f} us (banded Cholesky n = {(int(P[sk.FP_NC]) // 2) * (int(P[sk.FP_NY]) - 1)}, "
+    n_unknowns = (int(P[sk.FP_NC]) // 2) * (int(P[sk.FP_NY]) - 1)
+    out_lines.append(f"    one active-set step, fine grid side   {fact:7.2f} us (banded Cholesky n = {n_unknowns}, "
                      f"solve, set check); {it_side:.2f} steps a side and grid pair a call (fine + coarse)")
     fine_fact = 2 * fact * (it_side / 2.0)
     out_lines.append(f"    -> fine grid, both sides: factorisations ~{fine_fact:.2f} us, assembly and integrals "
@@ -388,7 +389,8 @@ def profile(cycles, passes=3):
     for label, v in parts:
         out_lines.append(f"    {label:40s} {v:7.2f} s {100 * v / modelled:5.1f} % of the modelled")
     coarse = (n_stage + n_jac + n_end) * (costs["stage"] - costs["fine"])
-    out_lines.append(f"    of the film's {film_total:.2f} s: Richardson coarse pass {coarse:.2f} s, damping derivatives "
+    out_lines.append(f"    of the film's {film_total:.2f} s: Richardson coarse pass {coarse:.2f} s, "
+                     f"damping derivatives "
                      f"{n_end * (costs['end'] - costs['stage']):.2f} s, fine-grid factorisations "
                      f"~{(n_stage + n_jac + n_end) * fine_fact * 1e-6:.2f} s")
     # W-method reuse of the whole Jacobian (issue 26 item 3): exact counts, same run

@@ -117,7 +117,8 @@ def wet_study(cycles: int) -> list[str]:
             cells.append(f"{e:.1e}")
         lines.append(f"| {k} | {rv[-1]:.6g} | {abs(rv[-1] - rv[-2]) / abs(rv[-1]):.1e} | " + " | ".join(cells) + " |")
     lines.append("| **largest** | | | " + " | ".join(f"**{worst[t]:.1e}**" for t in WET_TOLS) + " |")
-    lines += ["", "| rtol | steps a cycle | rejected | film solves | CPU (s) | largest error |", "|---|---|---|---|---|---|"]
+    lines += ["", "| rtol | steps a cycle | rejected | film solves | CPU (s) | largest error |",
+              "|---|---|---|---|---|---|"]
     for t in [WET_REF, *WET_TOLS]:
         r, cpu = runs[t]
         lines.append(f"| {t:g} | {r.stats['steps'] / cycles:.0f} | {r.stats['rejected']} | {r.stats['film_solves']} | "
