@@ -14,7 +14,9 @@ With ``--wet N`` instead: the lubricated model's tolerance (issue 26 item 4). It
 periodic, so the metrics of cycle N are deterministic: each tolerance's relative error per
 metric against a reference at rtol 1e-10, next to the reference's own change from cycle N-1
 to N (what is left of the transient), with steps, film solves and CPU time. This is the
-evidence a looser default for the wet model would need (``WET_ACCEPT``).
+evidence a looser default for the wet model would need (``WET_ACCEPT``). ``--wet-grid``: whether
+the output grid's interpolated film loads limit the acceleration extremes (block
+``convergence_wet_grid``).
 
 The tables are printed and written into their block of docs/convergence.md
 (``convergence_study``, ``convergence_long`` or ``convergence_wet``; scripts/docblock.py) unless ``--no-write``;
@@ -44,11 +46,17 @@ def main():
     ap.add_argument("--cycles", type=int, default=60)
     ap.add_argument("--long", type=int, metavar="N", help="the sweep-tolerance check over N cycles instead")
     ap.add_argument("--wet", type=int, metavar="N", help="the wet model's tolerance study over N cycles instead")
+    ap.add_argument("--wet-grid", action="store_true",
+                    help="instead: the wet first cycle's acceleration extremes, interpolated loads against full "
+                         "film solves at the grid states, per tolerance")
     ap.add_argument("--no-write", action="store_true", help="do not update docs/convergence.md")
     ap.add_argument("--out", default=None, help="also write the tables to this file")
     args = ap.parse_args()
     warm_up()
-    if args.wet:
+    if args.wet_grid:
+        lines, name = wet_grid_check(), "convergence_wet_grid"
+        command = "python scripts/convergence_study.py --wet-grid"
+    elif args.wet:
         lines, name = wet_study(args.wet), "convergence_wet"
         command = f"python scripts/convergence_study.py --wet {args.wet}"
     elif args.long:
@@ -126,6 +134,49 @@ def wet_study(cycles: int) -> list[str]:
     ok = [t for t in WET_TOLS if worst[t] <= WET_ACCEPT]
     lines += ["", f"Loosest tolerance with every metric within {WET_ACCEPT:g} of the reference: "
               + (f"rtol {max(ok):g}." if ok else "none.")]
+    return lines
+
+
+def wet_grid_check() -> list[str]:
+    """Whether the wet grid's film-load interpolation limits the acceleration extremes (Markdown).
+
+    First 3-DOF cycle from rest per tolerance: the four acceleration extremes as the run
+    records them (film loads interpolated linearly between step ends) and recomputed with a
+    full film solve at every grid state, each against the full-solve extremes at rtol 1e-10.
+    """
+    from pistones.models import equations as eq
+    from pistones.models.film import skirt as sk
+    from pistones.models.pressure import pressure_table
+    from pistones.analysis.backends.ode import wet
+
+    p0 = default_params().with_values({"contact.model": "reynolds", "run.cycles": 1, "run.stat_cycles": 1})
+    tab = pressure_table(p0)
+    P, FP = eq.pack_params(p0, True), sk.pack_film_params(p0)
+    fw, fo, out = sk.film_work(FP), np.zeros(sk.N_OUT), np.zeros(eq.N_OUT_FILM)
+
+    def extremes(a):
+        return np.array([a[:, 0].max(), a[:, 0].min(), a[:, 1].max(), a[:, 1].min()])
+
+    rows = {}
+    for rtol in [WET_REF, 1e-8, 1e-7, 1e-6]:
+        h = simulate(p0.with_values({"solver.rtol": rtol, "solver.atol": rtol * 1e-4}), nes=True, store="all").history
+        full = np.zeros((h.sizes["crank_angle_deg"], 2))
+        for j in range(full.shape[0]):
+            y = np.zeros(wet.N_STATE)
+            y[:6] = [h[k].values[j] for k in ("e_t", "e_b", "gamma", "e_t_dot", "e_b_dot", "gamma_dot")]
+            off = 0.0 if h["crank_angle_deg"].values[j] < 180.0 else 720.0
+            eq.evaluate_film(h["time"].values[j], y, P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, off, FP, fw,
+                             fo, out)
+            full[j] = out[0], out[1]
+        rows[rtol] = (extremes(np.column_stack([h["e_t_ddot"].values, h["e_b_ddot"].values])), extremes(full))
+    ref = rows[WET_REF][1]
+    lines = ["3-DOF, lubricated skirt, first cycle from rest: relative error of the acceleration extremes against "
+             f"full film solves at rtol {WET_REF:g}", "",
+             "| rtol | loads | et_acc_max | et_acc_min | eb_acc_max | eb_acc_min |", "|---|---|---|---|---|---|"]
+    for rtol, (interp, full) in rows.items():
+        for label, v in (("interpolated (as run)", interp), ("full solve at the grid state", full)):
+            lines.append(f"| {rtol:g} | {label} | " + " | ".join(f"{e:.1e}" for e in np.abs(v - ref) / np.abs(ref))
+                         + " |")
     return lines
 
 
