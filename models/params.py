@@ -857,9 +857,12 @@ def _validate_lube21(p: "Params") -> None:
         from pistones.models.film.profile import read_compliance_npz
 
         read_compliance_npz(lube.compliance_file, p.lube.n_circ, p.lube.n_axial)
+    if lube.supply == "liner-film" and lube.cavitation != "mass-conserving":
+        raise ParameterError(f"lube.supply = 'liner-film' with lube.cavitation = {lube.cavitation!r}: the liner "
+                             f"film needs the fill fraction, set lube.cavitation = 'mass-conserving' "
+                             f"(docs/lubrication.md s.11.2.2)")
     if p.contact.model == "reynolds":
-        todo = [f"lube.{k} = {v!r}" for k, v, base in (("supply", lube.supply, "flooded"),
-                                                       ("skirt", lube.skirt, "rigid")) if v != base]
+        todo = [f"lube.{k} = {v!r}" for k, v, base in (("skirt", lube.skirt, "rigid"),) if v != base]
         if todo:
             raise ParameterError(f"{todo[0]}: not coupled into the wet run yet (the film solver and its validation "
                                  f"exist: pistones validate --film; docs/lubrication.md s.11)")

@@ -40,17 +40,23 @@ HARDWARE_METRICS = ("rod_force_peak", "rod_force_peak_change", "pivot_force_peak
                     "swing_envelope")
 #: the mass-conserving film's smallest fill fraction per cycle and its oil balance, |change of the film's oil -
 #: inflow through its edges| / the film's oil at the cycle's start (lube.cavitation = "mass-conserving" only)
-FILL_METRICS = ("min_fill_fraction", "oil_balance_rel_residual")
+FILL_METRICS = ("min_fill_fraction", "oil_balance_rel_residual", "asperity_share")
+#: the liner-film supply (lube.supply = "liner-film", docs/lubrication.md s.11.2.2): the whole oil balance
+#: |change of film + liner oil - side leakage| / their oil at the cycle's start, the liner's oil at the cycle's
+#: end, its thinnest and mean film, and the oil that left the sides' circumferential edges over the cycle
+SUPPLY_METRICS = ("mass_balance_rel_residual", "liner_oil_volume", "liner_film_min", "liner_film_mean",
+                  "oil_side_leakage")
 METRIC_KEYS = ("et_acc_max", "et_acc_min", "eb_acc_max", "eb_acc_min", "noi_top", "noi_bottom",
                "et_ts", "et_ats", "et_ts_loading", "et_ats_loading", "max_penetration", "power_loss_mean",
-               *PENDULUM_METRICS, *FILM_METRICS, *FILL_METRICS, *NVH_METRICS, *HARDWARE_METRICS)
+               *PENDULUM_METRICS, *FILM_METRICS, *FILL_METRICS, *SUPPLY_METRICS, *NVH_METRICS, *HARDWARE_METRICS)
 
 METRIC_UNITS = {"et_acc_max": "m/s^2", "et_acc_min": "m/s^2", "eb_acc_max": "m/s^2", "eb_acc_min": "m/s^2",
                 "noi_top": "1", "noi_bottom": "1", "et_ts": "J", "et_ats": "J", "et_ts_loading": "J",
                 "et_ats_loading": "J", "max_penetration": "m", "power_loss_mean": "W",
                 "gamma_amplitude": "rad", "spring_torque_max": "N m", "damper_torque_max": "N m",
                 "min_film_thickness": "m", "min_film_ts": "m", "min_film_ats": "m", "min_fill_fraction": "1",
-                "oil_balance_rel_residual": "1",
+                "oil_balance_rel_residual": "1", "asperity_share": "1", "mass_balance_rel_residual": "1",
+                "liner_oil_volume": "m^3", "liner_film_min": "m", "liner_film_mean": "m", "oil_side_leakage": "m^3",
                 "a_liner_rms": "m/s^2", "a_liner_peak": "m/s^2", "a_liner_level": "dB re 1e-6 m/s^2",
                 "a_liner_level_a": "dB(A) re 1e-6 m/s^2", "slap_energy": "J", "rod_force_peak": "N",
                 "rod_force_peak_change": "N", "pivot_force_peak": "N", "pivot_force_mean": "N",

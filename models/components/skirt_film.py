@@ -91,6 +91,11 @@ class SkirtFilm(Component):
         self.a, self.skirt_length = piston.a, piston.skirt_length
         self.prescribed = linkage in PRESCRIBED_LINKAGES
         self.jacobian = jacobian
+        if params.lube.supply != "flooded":
+            from pistones.models.params import ParameterError
+
+            raise ParameterError(f"lube.supply = {params.lube.supply!r}: the Exudyn film has no liner-film supply "
+                                 f"yet; run it with --backend ode (docs/lubrication.md s.11)")
         if params.lube.cavitation != "swift-stieber":
             from pistones.models.params import ParameterError
 

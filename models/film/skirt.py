@@ -68,6 +68,7 @@ __all__ = [
     "OUT_FF_ATS", "OUT_ITER_TS", "OUT_ITER_ATS", "OUT_DFLAT_DET", "OUT_DFLAT_DEB", "OUT_DMPIN_DET",
     "OUT_DMPIN_DEB", "OUT_DFFRIC_DET", "OUT_DFFRIC_DEB", "OUT_M_TS", "OUT_M_ATS", "OUT_UNITS",
     "DAMPING_CHANNELS", "side_min_film", "FP_NPROF", "n_theta", "theta_offset", "inflow_slot", "film_oil_volume",
+    "FP_SUPPLY", "FP_LINER_X0", "FP_LINER_DX", "FP_LINER_N", "FP_LINER_FILM", "N_END_FLUX", "n_supply_slots",
 ]
 
 SIDES = ("TS", "ATS")
@@ -76,10 +77,10 @@ SIDES = ("TS", "ATS")
 FP_NAMES = ("radius", "skirt_length", "pin", "clearance", "barrel_radius", "crown", "half_arc",
             "eta", "sigma", "asperity_coef", "contact_area_coef", "tau_e", "c_pb", "n_circ",
             "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives", "n_profile",
-            "pin_offset")
+            "pin_offset", "supply", "liner_x0", "liner_dx", "liner_n", "liner_film")
 (FP_R, FP_LS, FP_A, FP_C, FP_RF, FP_YC, FP_HALF_ARC, FP_ETA, FP_SIGMA, FP_KASP, FP_KAA,
  FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV, FP_NPROF,
- FP_PIN_OFF) = range(len(FP_NAMES))
+ FP_PIN_OFF, FP_SUPPLY, FP_LINER_X0, FP_LINER_DX, FP_LINER_N, FP_LINER_FILM) = range(len(FP_NAMES))
 #: the fixed part of the vector; a profile table (``lube.profile_file``, ``n_profile`` stations)
 #: follows it as ``y[n], drop[n], ovality[n]``
 N_FP = len(FP_NAMES)
@@ -177,6 +178,11 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
     P[FP_MAXIT] = max_iter
     # issue 21 item 5: the friction moment is about the pin, piston.pin_offset off the axis
     P[FP_PIN_OFF] = params.piston.pin_offset
+    if lube.supply == "liner-film" and P[FP_CAV] == 2.0:
+        # issue 21 item 2: the liner's oil film along the stroke (models/film/supply.py)
+        from .supply import pack_liner_grid
+
+        pack_liner_grid(params, P)
     return P
 
 
@@ -210,8 +216,12 @@ def film_work(P):
     if P[FP_CAV] == 2.0:
         # the fill fractions (full: 1), their rates and the forced-cavitated flags
         nt = n_theta(P)
-        w = np.zeros(n + 2 * nt + m * (ny - 1) + 1)
+        w = np.zeros(n + 2 * nt + m * (ny - 1) + 1 + n_supply_slots(P))
         w[n:n + nt] = 1.0
+        if P[FP_SUPPLY] > 0.0:
+            # the liner film of both sides (models/film/supply.py), uniform at the start
+            o = inflow_slot(P) + 1 + N_END_FLUX
+            w[o:o + 2 * int(P[FP_LINER_N])] = P[FP_LINER_FILM]
         return w
     return np.zeros(n)
 
@@ -228,6 +238,19 @@ def n_theta(P):
     if P[FP_RICH] > 0.0:
         nt += 2 * (m // 2 + 1) * (ny // 2 + 1)
     return nt
+
+
+#: per side the net oil inflow through the skirt's top and bottom ends (m^3/s): TS top, TS bottom,
+#: ATS top, ATS bottom (liner-film supply; the balance's take-up from and deposit on the liner)
+N_END_FLUX = 4
+
+
+@numba.njit(cache=True)
+def n_supply_slots(P):
+    """Work slots of the liner-film supply after the inflow slot: the end fluxes and both sides' liner film."""
+    if P[FP_SUPPLY] == 0.0:
+        return 0
+    return N_END_FLUX + 2 * int(P[FP_LINER_N])
 
 
 @numba.njit(cache=True)
@@ -467,6 +490,23 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
             q += wx * dx * (-h0 * h0 * h0 * c12 * p[i, 1] / dy + 0.5 * u * h0 * t_top
                             - h1 * h1 * h1 * c12 * p[i, ny - 1] / dy - 0.5 * u * h1 * t_bot)
         res[16] = q
+        if P[FP_SUPPLY] > 0.0:
+            # liner-film supply: the same end fluxes split by end (the liner gives at the
+            # leading end and takes at the trailing one; models/film/supply.py)
+            q_top = 0.0
+            q_bot = 0.0
+            for i in range(1, m + 1):
+                wx = 0.5 if i == m else 1.0
+                h0 = hy[i, 0]
+                h1 = hy[i, ny - 1]
+                t_top = theta[i, 0] if u >= 0.0 else theta[i, 1]
+                t_bot = theta[i, ny - 1] if u >= 0.0 else theta[i, ny]
+                t_top = t_top if t_top < 1.0 else 1.0
+                t_bot = t_bot if t_bot < 1.0 else 1.0
+                q_top += wx * dx * (-h0 * h0 * h0 * c12 * p[i, 1] / dy + 0.5 * u * h0 * t_top)
+                q_bot += wx * dx * (-h1 * h1 * h1 * c12 * p[i, ny - 1] / dy - 0.5 * u * h1 * t_bot)
+            res[17] = q_top
+            res[18] = q_bot
     else:
         n_iter = solve_active_set_ws(aw, ae, as_, an, f, p, P[FP_CAV] > 0.0, int(P[FP_MAXIT]), True, ws,
                                      forced[:0])
@@ -563,11 +603,12 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
 
 
 @numba.njit(cache=True)
-def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd_grid, forced):
+def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd_grid, forced, ends):
     """Both sides on one grid (``m`` half-grid columns, ``ny`` axial intervals); ``th_grid`` /
-    ``thd_grid`` the two sides' fill fractions and their rates (mass-conserving, else empty)."""
+    ``thd_grid`` the two sides' fill fractions and their rates (mass-conserving, else empty);
+    ``ends`` receives the end fluxes of the liner-film supply (:data:`N_END_FLUX`, else unused)."""
     nh = (m + 1) * (ny + 1)
-    res = np.zeros(17)
+    res = np.zeros(19)
     scratch = work[6 * nh:]
     q_in = 0.0
     f_lat = 0.0
@@ -590,6 +631,9 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd
             thd = thd_grid.reshape((0, 0))
         _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res, th, thd, forced)
         q_in += 2.0 * res[16]          # the mirrored half: the whole side
+        if P[FP_SUPPLY] > 0.0:
+            ends[2 * s] = 2.0 * res[17]
+            ends[2 * s + 1] = 2.0 * res[18]
         f_lat -= res[0]
         m_lat -= res[1]
         # along +x = -y; an axial force at z = (B/2) cos psi has the moment dM = -z dF_x
@@ -665,15 +709,19 @@ def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
     theta = work[t0:t0 + nt]
     theta_dot = work[t0 + nt:t0 + 2 * nt]
     forced = work[t0 + 2 * nt:t0 + 2 * nt + m * (ny - 1)] if nt > 0 else work[:0]
-    q_in = _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, theta[:nh_f], theta_dot[:nh_f], forced)
+    q_slot = t0 + 2 * nt + m * (ny - 1)
+    ends = work[q_slot + 1:q_slot + 1 + N_END_FLUX] if P[FP_SUPPLY] > 0.0 else work[:0]
+    q_in = _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, theta[:nh_f], theta_dot[:nh_f], forced,
+                       ends)
     if nt > 0:
         # the fine grid's oil inflow through both sides' edges (m^3/s), for the oil balance
-        work[t0 + 2 * nt + m * (ny - 1)] = q_in
+        work[q_slot] = q_in
     if P[FP_RICH] > 0.0:
         # second-order scheme: (4 L_h - L_2h) / 3 removes the leading error term
         coarse = np.empty(N_OUT)
         _grid_loads(m // 2, ny // 2, e_t, e_b, e_t_dot, e_b_dot, u, P, work[_block_size(m, ny):], coarse,
-                    theta[nh_f:], theta_dot[nh_f:], forced)
+                    theta[nh_f:], theta_dot[nh_f:], forced,
+                    np.zeros(N_END_FLUX) if P[FP_SUPPLY] > 0.0 else work[:0])
         for q in (OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_M_FRIC, OUT_POWER, OUT_W_TS, OUT_W_ATS,
                   OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS, OUT_DFLAT_DET, OUT_DFLAT_DEB,
                   OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET, OUT_DFFRIC_DEB, OUT_M_TS, OUT_M_ATS):

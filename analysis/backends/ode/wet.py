@@ -52,15 +52,18 @@ import math
 import numba
 import numpy as np
 
-from pistones.models.equations import (I_A, I_LS, N_OUT_FILM, O_F_FRIC,
+from pistones.models.equations import (I_A, I_D, I_L, I_LS, I_OMEGA, I_R, N_OUT_FILM, O_F_FRIC, _crank,
                                        O_H_MIN_ATS, O_H_MIN_TS, O_POWER, O_W_ATS, O_W_TS,
                                        equivalent_corner_loads, evaluate_film, evaluate_given_loads)
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
-from pistones.models.film.skirt import (FP_A, FP_C, FP_DERIV, FP_SIGMA, film_oil_volume, inflow_slot, n_theta,
+from pistones.models.film.skirt import (FP_A, FP_C, FP_DERIV, FP_LINER_N, FP_SIGMA, FP_SUPPLY, N_END_FLUX,
+                                        OUT_WA_ATS, OUT_WA_TS, film_oil_volume, inflow_slot, n_theta,
                                         side_min_film, theta_offset,
                                         N_OUT as N_FILM_OUT, OUT_DFFRIC_DET, OUT_DFLAT_DET, OUT_DMPIN_DET,
                                         OUT_F_FRIC, OUT_F_LAT, OUT_ITER_ATS, OUT_ITER_TS, OUT_M_ATS, OUT_M_PIN,
                                         OUT_M_TS, OUT_W_ATS, OUT_W_TS)
+
+from pistones.models.film.supply import liner_exchange, liner_oil_volume, liner_slot, set_edge_fill
 
 from pistones.analysis.backends.ode.integrator import (C_ONSETS, C_PEN, CHANNELS, CYCLE_FIELDS, N_CH as N_CH_DRY,
                                                        N_MECH, S_ACCEPTED, S_REJECTED, S_STATUS, STATS,
@@ -83,9 +86,12 @@ N_STATE = 11          # 6 mechanical, 4 contact-work integrals, friction energy
 CHANNELS_WET = CHANNELS + ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric")
 N_CH = len(CHANNELS_WET)
 CYCLE_FIELDS_WET = CYCLE_FIELDS + ("min_film_thickness", "min_film_ts", "min_film_ats", "power_loss_mean",
-                                   "min_fill_fraction", "oil_balance_rel_residual")
+                                   "min_fill_fraction", "oil_balance_rel_residual", "asperity_share",
+                                   "mass_balance_rel_residual", "liner_oil_volume", "liner_film_min",
+                                   "liner_film_mean", "oil_side_leakage")
 N_CYC = len(CYCLE_FIELDS_WET)
-_F_MIN, _F_MIN_TS, _F_MIN_ATS, _F_POWER, _F_FILL, _F_OIL = range(len(CYCLE_FIELDS), N_CYC)
+(_F_MIN, _F_MIN_TS, _F_MIN_ATS, _F_POWER, _F_FILL, _F_OIL, _F_ASP, _F_MASS, _F_LINER_V, _F_LINER_MIN, _F_LINER_MEAN,
+ _F_LEAK) = range(len(CYCLE_FIELDS), N_CYC)
 
 #: entries of the statistics array :func:`integrate_wet` returns (the first three as the dry :data:`.integrator.STATS`)
 STATS_WET = STATS[:3] + ("film_solves", "jacobians")
@@ -126,7 +132,12 @@ def rhs(t, y, args, dy, final):
         for k in range(nt):
             dy[N_STATE + k] = fwork[t0 + nt + k]
         # the last state integrates the oil flowing in through the edges (m^3), for the balance
-        dy[N_STATE + nt] = fwork[inflow_slot(FP)]
+        q = inflow_slot(FP)
+        dy[N_STATE + nt] = fwork[q]
+        if FP[FP_SUPPLY] > 0.0:
+            # liner-film supply: then the oil through each end of each side (m^3; models/film/supply.py)
+            for k in range(N_END_FLUX):
+                dy[N_STATE + nt + 1 + k] = fwork[q + 1 + k]
 
 
 @numba.njit(cache=True, inline="always")
@@ -397,6 +408,102 @@ def _film_grid_points(jg, j_end, t, t_new, h, last, y, f0, y_new, f2, fbase, fen
     return j_stop
 
 
+# ---- the mass-conserving film's bookkeeping: asperity share, liner-film supply (issue 21 items 2, 7) ----------
+
+#: accumulator slots of :func:`_fill_open` .. :func:`_fill_close`
+_A_WA, _A_W, _A_V0, _A_Q0, _A_E0, _A_DEF, _A_VL0 = range(7)
+
+
+@numba.njit(cache=True, inline="always")
+def _x_top(t, P, FP):
+    """The skirt top's liner position (m, up from the crank axis) at ``t``."""
+    return _crank(P[I_OMEGA] * t, P[I_OMEGA], P[I_R], P[I_L], P[I_D])[0] + FP[FP_A]
+
+
+@numba.njit(cache=True)
+def _supply_start(t, y, P, FP, fwork, n_fill):
+    """Liner-film supply: both ends' edge fill from the liner at the run's start (no-op otherwise)."""
+    if FP[FP_SUPPLY] > 0.0:
+        lo = liner_slot(FP)
+        set_edge_fill(FP, y[N_STATE:N_STATE + n_fill], y[0], y[1], _x_top(t, P, FP),
+                      fwork[lo:lo + 2 * int(FP[FP_LINER_N])])
+
+
+@numba.njit(cache=True)
+def _supply_step(t, t_new, y, y_new, P, FP, fwork, n_fill, acc):
+    """Liner-film supply after an accepted step: the liner gives and takes the ends' oil of the step
+    (:func:`~pistones.models.film.supply.liner_exchange`), then the ends' fill for the next step is
+    set from the new liner in ``y_new``. Returns True if it changed the state (the caller re-solves
+    the step end's film)."""
+    if FP[FP_SUPPLY] == 0.0:
+        return False
+    lo = liner_slot(FP)
+    liner = fwork[lo:lo + 2 * int(FP[FP_LINER_N])]
+    o = N_STATE + n_fill + 1
+    q = np.empty(N_END_FLUX)
+    for k in range(N_END_FLUX):
+        q[k] = y_new[o + k] - y[o + k]
+    xt = _x_top(t_new, P, FP)
+    acc[_A_DEF] += liner_exchange(FP, liner, q, _x_top(t, P, FP), xt)
+    set_edge_fill(FP, y_new[N_STATE:N_STATE + n_fill], y_new[0], y_new[1], xt, liner)
+    return True
+
+
+@numba.njit(cache=True)
+def _fill_open(y, FP, fwork, n_fill, acc):
+    """A cycle's start: the film's and the liner's oil and the inflow integrals, for the balances."""
+    acc[_A_WA] = 0.0
+    acc[_A_W] = 0.0
+    acc[_A_V0] = film_oil_volume(FP, y[0], y[1], y[N_STATE:N_STATE + n_fill])
+    acc[_A_Q0] = y[N_STATE + n_fill]
+    acc[_A_E0] = 0.0
+    if FP[FP_SUPPLY] > 0.0:
+        lo = liner_slot(FP)
+        acc[_A_VL0] = liner_oil_volume(FP, fwork[lo:lo + 2 * int(FP[FP_LINER_N])])
+        for k in range(N_END_FLUX):
+            acc[_A_E0] += y[N_STATE + n_fill + 1 + k]
+        acc[_A_DEF] = 0.0
+
+
+@numba.njit(cache=True, inline="always")
+def _fill_step(h, fbase, fend, acc):
+    """Fold an accepted step's side loads (trapezoid) into the asperity share's integrals."""
+    acc[_A_WA] += 0.5 * h * (abs(fbase[OUT_WA_TS]) + abs(fbase[OUT_WA_ATS]) + abs(fend[OUT_WA_TS])
+                             + abs(fend[OUT_WA_ATS]))
+    acc[_A_W] += 0.5 * h * (abs(fbase[OUT_W_TS]) + abs(fbase[OUT_W_ATS]) + abs(fend[OUT_W_TS]) + abs(fend[OUT_W_ATS]))
+
+
+@numba.njit(cache=True)
+def _fill_close(cyc, c, y, FP, fwork, n_fill, acc):
+    """An evaluated cycle's end: the film's oil balance, the asperity share of the side load and,
+    with the liner-film supply, the whole oil balance (film, liner, side leakage) and the liner film."""
+    v_end = film_oil_volume(FP, y[0], y[1], y[N_STATE:N_STATE + n_fill])
+    q_in = y[N_STATE + n_fill] - acc[_A_Q0]
+    cyc[c, _F_OIL] = abs((v_end - acc[_A_V0]) - q_in) / acc[_A_V0]
+    cyc[c, _F_ASP] = acc[_A_WA] / acc[_A_W] if acc[_A_W] > 0.0 else 0.0
+    if FP[FP_SUPPLY] > 0.0:
+        n = int(FP[FP_LINER_N])
+        lo = liner_slot(FP)
+        liner = fwork[lo:lo + 2 * n]
+        vl_end = liner_oil_volume(FP, liner)
+        q_ends = -acc[_A_E0]
+        for k in range(N_END_FLUX):
+            q_ends += y[N_STATE + n_fill + 1 + k]
+        # oil through the sides' circumferential edges (<= 0: it leaves the tracked strips)
+        side = q_in - q_ends
+        total0 = acc[_A_V0] + acc[_A_VL0]
+        cyc[c, _F_MASS] = abs((v_end - acc[_A_V0]) + (vl_end - acc[_A_VL0]) - side) / total0
+        cyc[c, _F_LINER_V] = vl_end
+        g_min = np.inf
+        g_sum = 0.0
+        for k in range(2 * n):
+            g_min = min(g_min, liner[k])
+            g_sum += liner[k]
+        cyc[c, _F_LINER_MIN] = g_min
+        cyc[c, _F_LINER_MEAN] = g_sum / (2 * n)
+        cyc[c, _F_LEAK] = -side
+
+
 # ---- the driver ---------------------------------------------------------------------------------------
 
 @numba.njit(cache=True)
@@ -464,8 +571,9 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
     cur_cycle = -1
     rejected_last = False
     n_fill = n_theta(FP)
-    v_start = 0.0
-    q_start = 0.0
+    acc = np.zeros(10)             # the mass-conserving film's balances (:func:`_fill_open`)
+    if n_fill > 0:
+        _supply_start(seg_t0[0], y, P, FP, fwork, n_fill)
 
     for sgi in range(seg_t0.shape[0]):
         t = seg_t0[sgi]
@@ -476,8 +584,7 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
         if cyc_i != cur_cycle:
             _open_cycle(w_start, y)
             if n_fill > 0:
-                v_start = film_oil_volume(FP, y[0], y[1], y[N_STATE:N_STATE + n_fill])
-                q_start = y[N_STATE + n_fill]
+                _fill_open(y, FP, fwork, n_fill, acc)
             t_start = t
             cur_cycle = cyc_i
         need_grid = eval_mask[cyc_i] or store_mask[cyc_i]
@@ -524,6 +631,13 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
                 jg = _film_grid_points(jg, seg_j1[sgi], t, t_new, h, last, y, f0, y_new, f2, fbase, fend, P, th0,
                                        step, ptab, dptab, ctrl[0], FP, grid_dt, gpc, eval_mask, store_mask, yg, lg,
                                        og, cyc, hist, store_row)
+            if n_fill > 0:
+                _fill_step(t_new - t, fbase, fend, acc)
+                if _supply_step(t, t_new, y, y_new, P, FP, fwork, n_fill, acc):
+                    # the ends' new fill changes the film: the next step starts from its re-solved slope
+                    if not _step_end(t_new, y_new, args, f2, fend, stats):
+                        stats[S_STATUS] = -4
+                        return hist, cyc, y, stats
             _advance(y, f0, fbase, y_new, f2, fend)
             t = t_new
             stats[S_ACCEPTED] += 1
@@ -535,8 +649,7 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
             _close_cycle_wet(cyc, cyc_i, y, w_start, t - t_start, eval_mask[cyc_i])
             if n_fill > 0 and eval_mask[cyc_i]:
                 # the oil balance: the film's change against what flowed in, over the film's oil
-                v_end = film_oil_volume(FP, y[0], y[1], y[N_STATE:N_STATE + n_fill])
-                cyc[cyc_i, _F_OIL] = abs((v_end - v_start) - (y[N_STATE + n_fill] - q_start)) / v_start
+                _fill_close(cyc, cyc_i, y, FP, fwork, n_fill, acc)
             elif eval_mask[cyc_i]:
                 cyc[cyc_i, _F_OIL] = 0.0        # no fill states (Swift-Stieber): nothing to balance
     return hist, cyc, y, stats

@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from pistones.models.equations import pack_params
-from pistones.models.film.skirt import film_work, n_theta, pack_film_params
+from pistones.models.film.skirt import FP_SUPPLY, N_END_FLUX, film_work, n_theta, pack_film_params
 from pistones.models.params import Params
 from pistones.models.pressure import PressureTable
 
@@ -25,7 +25,7 @@ from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.ode import wet
 from pistones.analysis.backends.ode.record import package_loop
 from pistones.analysis.backends.ode.run import MAX_STEPS_PER_CYCLE, pressure_table
-from pistones.analysis.backends.result import SimulationResult, cycle_masks
+from pistones.analysis.backends.result import SUPPLY_METRICS, SimulationResult, cycle_masks
 
 _STATUS = {0: "success", -1: "too many steps", -2: "step size underflow", -3: "non-finite state", **wet.STATUS_WET}
 
@@ -76,8 +76,9 @@ def initial_state(FP):
     """The wet run's start: the mechanical states and integrals at zero, a full film (fill fraction 1)
     for the mass-conserving model's fill states (``n_theta`` of them after the 11 others)."""
     nt = n_theta(FP)
-    # then (mass-conserving) the integral of the oil flowing in through the film's edges (m^3)
-    y = np.zeros(wet.N_STATE + nt + (1 if nt else 0))
+    # then (mass-conserving) the integral of the oil flowing in through the film's edges (m^3), and
+    # (liner-film supply) those through each end of each side (models/film/supply.py)
+    y = np.zeros(wet.N_STATE + nt + (1 if nt else 0) + (N_END_FLUX if FP[FP_SUPPLY] > 0.0 else 0))
     y[wet.N_STATE:wet.N_STATE + nt] = 1.0
     return y
 
@@ -102,7 +103,10 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     solve_s = time.perf_counter() - t0
     status = int(stats[wet.S_STATUS])
     # the mass-conserving film's smallest fill fraction per cycle (its fill states at the step ends)
-    fill = ("min_fill_fraction", "oil_balance_rel_residual") if params.lube.cavitation == "mass-conserving" else ()
+    fill = ("min_fill_fraction", "oil_balance_rel_residual", "asperity_share") \
+        if params.lube.cavitation == "mass-conserving" else ()
+    if params.lube.cavitation == "mass-conserving" and params.lube.supply == "liner-film":
+        fill += SUPPLY_METRICS
     # f_A..f_D are the film's equivalent corner loads; the coupled film gives power_loss_mean
     return package_loop(
         params, nes=nes, hist=hist, cyc=cyc, status=status, message=_STATUS.get(status, f"status {status}"),
