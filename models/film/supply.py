@@ -40,7 +40,7 @@ from .skirt import (FP_A, FP_C, FP_HALF_ARC, FP_HF, FP_LINER_DX, FP_LINER_FILM, 
                     inflow_slot)
 
 __all__ = ["LINER_CELL", "pack_liner_grid", "liner_slot", "liner_grid", "set_edge_fill", "liner_exchange",
-           "liner_oil_volume", "ahead_film", "pin_travel"]
+           "liner_oil_volume", "ahead_film", "pin_travel", "strip_width"]
 
 #: liner cell length as a fraction of the film grid's axial spacing (numerics): 0.5 puts two liner
 #: cells under every axial film interval (0.78 mm at the default 16 intervals)
@@ -209,6 +209,15 @@ def _exchange_end(P, g, q, x_a, x_b, outward):
     return 0.0
 
 
+@numba.njit(cache=True, inline="always")
+def strip_width(P):
+    """Width of a side's liner strip (m): that of the fine film grid's control volumes across the side,
+    ``(2 m - 1) R dpsi`` (the edge nodes' half cells hold no oil), so that a starved end meets
+    exactly the oil it takes up."""
+    m = int(P[FP_NC]) // 2
+    return (2 * m - 1) * P[FP_R] * 2.0 * P[FP_HALF_ARC] / (2 * m)
+
+
 @numba.njit(cache=True)
 def liner_exchange(P, liner, q_ends, x_top_a, x_top_b):
     """Update both sides' liner film (m) for one step: ``q_ends`` the oil that flowed into the film
@@ -216,7 +225,7 @@ def liner_exchange(P, liner, q_ends, x_top_a, x_top_b):
     ``x_top_a`` to ``x_top_b`` (m). Returns the deficit (m^3, oil the film took that the liner did not hold)."""
     n = int(P[FP_LINER_N])
     ls = P[FP_LS]
-    width = 2.0 * P[FP_HALF_ARC] * P[FP_R]
+    width = strip_width(P)
     deficit = 0.0
     for s in range(2):
         g = liner[s * n:(s + 1) * n]
@@ -227,11 +236,11 @@ def liner_exchange(P, liner, q_ends, x_top_a, x_top_b):
 
 @numba.njit(cache=True)
 def liner_oil_volume(P, liner):
-    """Oil on both sides' liner strips (m^3): ``sum g dX`` times the side's arc width."""
+    """Oil on both sides' liner strips (m^3): ``sum g dX`` times the strip's width (:func:`strip_width`)."""
     v = 0.0
     for k in range(2 * int(P[FP_LINER_N])):
         v += liner[k]
-    return v * P[FP_LINER_DX] * 2.0 * P[FP_HALF_ARC] * P[FP_R]
+    return v * P[FP_LINER_DX] * strip_width(P)
 
 
 def liner_top(P, x_pin):

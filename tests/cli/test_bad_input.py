@@ -659,6 +659,9 @@ LUBE_CASES = [
     (["--set", "lube.hot_clearance_change=-30e-6"], "lube.hot_clearance_change = -3e-05"),
     (["--set", "lube.cavitation=elrod"], "lube.cavitation = 'elrod'"),
     (["--set", "lube.supply=dry"], "lube.supply = 'dry'"),
+    (["--set", "lube.supply=liner-film"], "lube.supply = 'liner-film' with lube.cavitation = 'swift-stieber'"),
+    (["--set", "lube.supply=liner-film", "--set", "lube.cavitation=mass-conserving", "--set", "lube.liner_film=-2e-6"],
+     "lube.liner_film = -2e-06"),
     (["--set", "lube.profile_file={order}"], "order.csv: axial positions out of order"),
     (["--set", "lube.profile_file={short}"], "short.csv: covers y = 0 .. 0.02 m"),
     (["--set", "lube.profile_file={header}"], "header.csv: line 1"),
@@ -680,7 +683,7 @@ def test_bad_lube_input(argv, fragment, lube_files, tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.parametrize("key, value", [("lube.supply", "liner-film"), ("lube.skirt", "elastic")])
+@pytest.mark.parametrize("key, value", [("lube.skirt", "elastic")])
 def test_uncoupled_lube_models_refused_in_a_wet_run(key, value, tmp_path, capsys):
     out = tmp_path / "o"
     rc = main(["simulate", "--backend", "ode", "--cycles", "1", "--no-plots", "--set", f"{key}={value}",
@@ -688,6 +691,15 @@ def test_uncoupled_lube_models_refused_in_a_wet_run(key, value, tmp_path, capsys
     err = capsys.readouterr().err.strip()
     assert rc == 2 and f"{key} = '{value}': not coupled into the wet run yet" in err and len(err.splitlines()) == 1
     assert not out.exists()
+
+
+def test_liner_film_refused_by_exudyn(tmp_path, capsys):
+    out = tmp_path / "o"
+    rc = main(["simulate", "--backend", "exudyn", "--cycles", "1", "--no-plots", "--set", "lube.cavitation=mass-conserving",
+               "--set", "lube.supply=liner-film", "--set", "contact.model=reynolds", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "lube.supply = 'liner-film': the Exudyn film has no liner-film supply" in err
+    assert len(err.splitlines()) == 1 and not out.exists()
 
 
 def test_mass_conserving_film_refused_by_exudyn(tmp_path, capsys):
