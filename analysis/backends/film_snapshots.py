@@ -14,7 +14,7 @@ import numpy as np
 
 from pistones.models.kinematics import slider_crank
 
-__all__ = ["default_film_angles", "film_snapshots"]
+__all__ = ["default_film_angles", "film_snapshots", "fill_snapshots"]
 
 
 def default_film_angles(history) -> list[float]:
@@ -73,4 +73,86 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
         res = skirt_film(params, float(pt["e_t"].values), float(pt["e_b"].values), float(pt["e_t_dot"].values),
                          float(pt["e_b_dot"].values), float(xd))
         out.append((f"cycle {last_cycle}, {float(pt['cycle_angle_deg'].values):.1f} deg", res))
+    return out
+
+
+def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
+    """Pressure and fill fraction of both skirt sides at cycle angles of the mass-conserving film.
+
+    The fill fraction is a state of the run (not stored per output point), so this integrates
+    **one more cycle** from the run's end state (``result.film_state``: the state vector and, with
+    the liner-film supply, the liner film), stopping at each angle in turn, and solves the film
+    there with the run's kernel. For a run that has settled into its periodic response that
+    cycle is the run's last one repeated.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A mass-conserving wet run of the direct ODE (``lube.cavitation = "mass-conserving"``).
+    angles_deg : sequence of float, optional
+        Cycle angles in [0, 720) deg (default: 15, 180, 375, 540: after firing TDC, BDC, after
+        the gas-exchange TDC, BDC).
+
+    Returns
+    -------
+    list of (str, dict)
+        A label and per angle ``psi`` (2, n_circ + 1) rad, ``y`` (n_axial + 1) m, ``pressure`` and
+        ``fill`` (2, n_circ + 1, n_axial + 1) (Pa, -), ``h`` (m).
+    """
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode import wet
+    from pistones.analysis.backends.ode.run import pressure_table
+    from pistones.models.equations import pack_params
+    from pistones.models.film import skirt as sk
+    from pistones.models.film.supply import liner_slot
+
+    params = result.params
+    if params.lube.cavitation != "mass-conserving" or "y_end" not in result.film_state:
+        raise ValueError("fill snapshots need a mass-conserving wet run of the direct ODE")
+    angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)
+    bad = [a for a in angles if not 0.0 <= a < 720.0]
+    if bad:
+        raise ValueError(f"film angle {bad[0]!r} deg: must lie in [0, 720)")
+    p = params.with_values({"run.cycles": 1, "run.stat_cycles": 1})
+    tab = pressure_table(p)
+    s = ode.cycle_schedule(p, tab, 1)
+    FP = sk.pack_film_params(p)
+    fwork = sk.film_work(FP)
+    if "liner" in result.film_state:
+        o = liner_slot(FP)
+        fwork[o:o + result.film_state["liner"].size] = result.film_state["liner"].ravel()
+    args = wet.make_args(pack_params(p, result.nes), tab, FP, fwork)
+    y = np.array(result.film_state["y_end"], dtype=float)
+    T = p.engine.cycle_time
+    max_step = wet.MAX_STEP_DEG / 720.0 * T
+    no = np.zeros(1, dtype=np.bool_)
+    opts = ode.Options(p.solver.rtol, ode.atol_vector(p, 0.0), 1e-3 * max_step, max_step, 10 ** 7, no, no)
+    m, ny = int(FP[sk.FP_NC]) // 2, int(FP[sk.FP_NY])
+    nh = (m + 1) * (ny + 1)
+    nt = sk.n_theta(FP)
+    t_prev = float(s.seg_t0[0])
+    out = []
+    for a in angles:
+        t_a = float(s.seg_t0[0]) + a / 720.0 * T
+        keep = (s.seg_t1 > t_prev) & (s.seg_t0 < t_a)
+        if t_a > t_prev and keep.any():
+            part = s._replace(seg_t0=np.maximum(s.seg_t0[keep], t_prev), seg_t1=np.minimum(s.seg_t1[keep], t_a),
+                              seg_off=s.seg_off[keep], seg_cycle=s.seg_cycle[keep], seg_j0=s.seg_j0[keep],
+                              seg_j1=s.seg_j0[keep], n_cycles=1)
+            _, _, y, st = wet.integrate_wet(y, args, part, opts)
+            if st[wet.S_STATUS] != 0:
+                raise RuntimeError(f"fill snapshots: the extra cycle failed at {a:g} deg (status {int(st[0])})")
+        t_prev = t_a
+        fd = np.zeros(y.size)
+        wet.rhs(t_a, y, args, fd, False)             # solves the film at this state (fills the work's fields)
+        half = fwork[:6 * nh].reshape(2, 3, m + 1, ny + 1)
+        th = y[wet.N_STATE:wet.N_STATE + 2 * nh].reshape(2, m + 1, ny + 1)
+        fields = np.concatenate([half, half[:, :, -2::-1]], axis=2)
+        fill = np.minimum(np.concatenate([th, th[:, -2::-1]], axis=1), 1.0)
+        hw = FP[sk.FP_HALF_ARC]
+        psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
+        out.append((f"cycle {params.run.cycles + 1}, {a:.1f} deg",
+                    {"psi": psi, "y": np.linspace(0.0, FP[sk.FP_LS], ny + 1), "pressure": fields[:, 0].copy(),
+                     "h": fields[:, 1].copy(), "fill": fill}))
+    assert nt >= 2 * nh
     return out

@@ -117,6 +117,9 @@ class SimulationResult:
     pressure_source: str = "wiebe"
     model_record: dict = field(default_factory=dict)
     nvh: dict = field(default_factory=dict)
+    #: the mass-conserving wet run's end (direct ODE): ``y_end`` (its state vector), ``liner`` (both sides'
+    #: liner film, m, liner-film supply), ``liner_x`` (the liner cells' centres, m); empty otherwise
+    film_state: dict = field(default_factory=dict)
 
     @property
     def label(self) -> str:
@@ -218,7 +221,16 @@ class SimulationResult:
         h = tail["min_film_thickness"].values
         pw = tail["power_loss_mean"].values
         ok = np.isfinite(h)
-        return {"min_film_thickness": float(h[ok].min()) if ok.any() else float("nan"),
+        # the mass-conserving film (and its liner-film supply): every evaluated cycle's fill, asperity share
+        # and oil balances, and the liner film along the stroke at the run's end (docs/lubrication.md s.11.2.2)
+        more = {f"{k}_per_cycle": {int(c): float(v) for c, v in zip(cm["cycle"].values, cm[k].values)}
+                for k in (*FILL_METRICS, *SUPPLY_METRICS) if k in cm}
+        if "liner" in self.film_state:
+            more["liner_film_end"] = {"x": self.film_state["liner_x"].tolist(),
+                                      "TS": self.film_state["liner"][0].tolist(),
+                                      "ATS": self.film_state["liner"][1].tolist(),
+                                      "units": "m (x: liner position above the crank axis; TS, ATS: oil film)"}
+        return {**more, "min_film_thickness": float(h[ok].min()) if ok.any() else float("nan"),
                 "power_loss_mean": float(np.nanmean(pw)) if np.isfinite(pw).any() else float("nan"),
                 "cycles": [int(c) for c in tail["cycle"].values],
                 "min_film_thickness_per_cycle": {int(c): float(v) for c, v in

@@ -195,6 +195,15 @@ def run(args) -> int:
             save_figure(out / "film_history.png", plot_film_history(results))
             snaps = film_snapshots(main, film_angles)
             save_figure(out / "film_maps.png", plot_film_maps([s for _, s in snaps], [lab for lab, _ in snaps]))
+            if main.film_state:
+                # the mass-conserving film: pressure and fill at the angles (one more cycle from the run's end),
+                # and the liner film along the stroke (liner-film supply)
+                from pistones.analysis.backends.film_snapshots import fill_snapshots
+                from pistones.analysis.plots.film import plot_fill_maps, plot_liner_film
+
+                save_figure(out / "film_fill.png", plot_fill_maps(fill_snapshots(main, film_angles)))
+                if "liner" in main.film_state:
+                    save_figure(out / "liner_film.png", plot_liner_film(results))
     m = main.metrics
     print(f"{main.label} [{main.backend}] {main.rpm:g} rpm, {main.cycles} {'cycle' if main.cycles == 1 else 'cycles'}: "
           f"{main.message}, solve {main.solve_s:.3f} s")

@@ -17,7 +17,8 @@ def register(sub) -> None:
                     "With --film: the Reynolds film solver against exact solutions instead (DIR/film_validation.json "
                     "with slider_load_rel_error, slider_center_rel_error, squeeze_load_rel_error, "
                     "convergence_order, and the lists starved_slider (mass-conserving cavitation) and "
-                    "winkler_slider (elastic film); docs/lubrication.md s.3, s.11).",
+                    "winkler_slider (elastic film), and mass_balance_rel_residual (the oil balance of a 2-cycle 3-DOF wet "
+                    "run with lube.supply = liner-film); docs/lubrication.md s.3, s.11).",
         formatter_class=argparse.HelpFormatter)
     add_param_args(p, implies_nes=True)
     for action in p._actions:
@@ -192,6 +193,10 @@ def _film(args, params) -> int:
     for r in doc["winkler_slider"]:
         print(f"  Winkler slider k {r['k']:.0e} Pa/m: load {r['load_per_width']:.6g} N/m (reference "
               f"{r['exact_load_per_width']:.6g}, error {r['load_rel_error']:.1e}), order {_fmt_order(r['convergence']['order'])}")
+    mb = doc["cases"]["mass_balance"]
+    print(f"  oil balance, 2-cycle 3-DOF wet run with the liner-film supply: mass_balance_rel_residual "
+          f"{doc['mass_balance_rel_residual']:.1e} (per cycle "
+          + ", ".join(f"{v:.1e}" for v in mb["per_cycle"]["mass_balance_rel_residual"]) + ")")
     if not doc["passed"]:
         bad = [k for k, c in doc["checks"].items() if not c["passed"]] + ([] if doc["reduced_model"]["passed"]
                                                                           else ["reduced_model"])
@@ -215,7 +220,8 @@ def _film_markdown(doc) -> str:
                                       f"{sq['intervals'][0]} x {sq['intervals'][1]} intervals, exact series",
             "convergence_order": "squeeze load error on " + ", ".join(map(str, doc["convergence"]["n"])) + " intervals",
             "starved_slider": "starved plane slider (mass-conserving), largest load or meniscus error",
-            "winkler_slider": "plane slider on a Winkler layer, largest load error"}
+            "winkler_slider": "plane slider on a Winkler layer, largest load error",
+            "mass_balance_rel_residual": "oil balance (film + liner) of a 2-cycle 3-DOF wet run, liner-film supply"}
     for k, c in doc["checks"].items():
         tol = c["tolerance"]
         tol = f"{tol[0]:g} .. {tol[1]:g}" if isinstance(tol, list) else f"<= {tol:g}"

@@ -26,7 +26,8 @@ _LAZY = {
     **dict.fromkeys(["plot_branches", "plot_cloud", "plot_fep_with_cloud"], ".fep"),
     **dict.fromkeys(["front_figure", "progress_figure", "optimise_figures"], ".optimise"),
     **dict.fromkeys(["overlay_figure", "cycle_statistics_figure"], ".validation"),
-    **dict.fromkeys(["plot_film_maps", "plot_film_convergence", "plot_film_history"], ".film"),
+    **dict.fromkeys(["plot_film_maps", "plot_film_convergence", "plot_film_history", "plot_fill_maps",
+                     "plot_liner_film"], ".film"),
     **dict.fromkeys(["dry_wet_figure"], ".lubrication"),
     **dict.fromkeys(["stability_figure", "draw_stability_boundary", "critical_at", "unstable_predicate"], ".stability"),
 }

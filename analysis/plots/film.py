@@ -10,7 +10,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["plot_film_maps", "plot_film_convergence", "plot_film_history"]
+__all__ = ["plot_film_maps", "plot_film_convergence", "plot_film_history", "plot_fill_maps", "plot_liner_film"]
 
 _SIDE_LABELS = ("thrust side (TS)", "anti-thrust side (ATS)")
 
@@ -163,4 +163,101 @@ def plot_film_history(results, *, fig=None):
         ax.legend(fontsize=8, ncol=2, loc="upper right")
         ax.set_xlim(0, 720)
     ax_h.set_title("Skirt oil film over the last cycle", fontsize=10)
+    return fig
+
+
+def plot_fill_maps(snapshots, *, fig=None, pressure_units: float = 1e6):
+    """Film pressure and fill fraction over both skirt sides at chosen crank angles (mass-conserving film).
+
+    Parameters
+    ----------
+    snapshots : sequence of (str, dict)
+        :func:`pistones.analysis.backends.film_snapshots.fill_snapshots`: a label and the fields
+        ``psi``, ``y``, ``pressure`` (Pa) and ``fill`` (-) of each angle.
+    fig : matplotlib.figure.Figure, optional
+    pressure_units : float
+        Display scale (default MPa).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One row per angle; columns TS pressure, TS fill fraction, ATS pressure, ATS fill fraction
+        (fill on one 0..1 scale; 1 is a full film, below 1 a ruptured or starved one).
+    """
+    import matplotlib.pyplot as plt
+
+    n = len(snapshots)
+    if fig is None:
+        fig = plt.figure(figsize=(13, 2.9 * n + 0.6), constrained_layout=True)
+    else:
+        fig.clear()
+    axes = np.atleast_2d(fig.subplots(n, 4, squeeze=False))
+    for row, (label, r) in enumerate(snapshots):
+        y_mm = r["y"] * 1e3
+        p_max = float(r["pressure"].max()) / pressure_units
+        for side in range(2):
+            axis = 0.0 if side == 0 else np.pi
+            psi_deg = np.degrees(r["psi"][side] - axis)
+            ax_p, ax_f = axes[row, 2 * side], axes[row, 2 * side + 1]
+            mp = ax_p.pcolormesh(psi_deg, y_mm, (r["pressure"][side] / pressure_units).T, shading="gouraud",
+                                 vmin=0.0, vmax=max(p_max, 1e-12), cmap="inferno")
+            mf = ax_f.pcolormesh(psi_deg, y_mm, r["fill"][side].T, shading="nearest", vmin=0.0, vmax=1.0,
+                                 cmap="Blues")
+            for ax in (ax_p, ax_f):
+                ax.invert_yaxis()
+                ax.set_xlabel("angle from side axis (deg)")
+            ax_p.set_ylabel("from skirt top (mm)")
+            ax_p.set_title(f"{_SIDE_LABELS[side]}: p (MPa), max {float(r['pressure'][side].max()) / pressure_units:.3g}",
+                           fontsize=9)
+            ax_f.set_title(f"fill fraction, min {float(r['fill'][side].min()):.2f}", fontsize=9)
+            fig.colorbar(mp, ax=ax_p, orientation="vertical", shrink=0.9)
+            if row == n - 1:
+                fig.colorbar(mf, ax=ax_f, orientation="horizontal", shrink=0.8)
+        axes[row, 0].annotate(label, (0.0, 1.18), xycoords="axes fraction", fontsize=10, fontweight="bold")
+    return fig
+
+
+def plot_liner_film(results, *, fig=None):
+    """The liner's oil film along the stroke at the runs' end (liner-film supply), both sides.
+
+    Parameters
+    ----------
+    results : SimulationResult or sequence of them
+        Runs with ``film_state["liner"]`` (``lube.supply = "liner-film"``); others are skipped.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Liner film (um) against the liner position (mm, up from the crank axis), TS and ATS, the
+        initial film ``lube.liner_film`` dashed and the range the skirt covers shaded.
+    """
+    import matplotlib.pyplot as plt
+
+    from pistones.models.film.supply import pin_travel
+
+    if not isinstance(results, (list, tuple)):
+        results = [results]
+    results = [r for r in results if "liner" in r.film_state]
+    if fig is None:
+        fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), sharey=True, constrained_layout=True)
+    else:
+        fig.clear()
+        axes = fig.subplots(1, 2, sharey=True)
+    for r in results:
+        x_mm = r.film_state["liner_x"] * 1e3
+        for side in range(2):
+            axes[side].plot(x_mm, r.film_state["liner"][side] * 1e6, lw=1.2,
+                            label=f"{r.label}, after {r.cycles} cycles")
+    if results:
+        p = results[0].params
+        lo, hi = pin_travel(p)
+        a, ls = p.piston.a, p.piston.skirt_length
+        for side in range(2):
+            ax = axes[side]
+            ax.axhline(p.lube.liner_film * 1e6, ls="--", color="0.4", lw=0.9, label="initial (lube.liner_film)")
+            ax.axvspan((lo + a - ls) * 1e3, (hi + a) * 1e3, color="0.9", zorder=0, label="swept by the skirt")
+            ax.set_xlabel("liner position above the crank axis (mm)")
+            ax.set_title(_SIDE_LABELS[side], fontsize=10)
+        axes[0].set_ylabel("liner oil film (um)")
+        axes[0].legend(fontsize=8)
     return fig

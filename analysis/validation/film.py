@@ -37,6 +37,8 @@ extrapolated) loads with a fine-grid solve over a fixed sample of skirt states.
 """
 from __future__ import annotations
 
+import functools
+
 import math
 
 import numpy as np
@@ -390,6 +392,38 @@ def film_validation() -> dict:
     }
 
 
+#: the coupled run of ``mass_balance_rel_residual``: 3-DOF (the parameter set's NES design), 2 cycles, both
+#: evaluated, the mass-conserving film fed by the liner film (docs/lubrication.md s.11.2.2)
+MASS_BALANCE_RUN = {"contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.supply": "liner-film",
+                    "run.cycles": 2, "run.stat_cycles": 2}
+
+
+@functools.lru_cache(maxsize=2)
+def mass_balance_case(params) -> dict:
+    """``mass_balance_rel_residual`` of issue 21: the whole oil balance of a 2-cycle 3-DOF wet run with the
+    liner-film supply (:data:`MASS_BALANCE_RUN` over ``params``), the larger of its two cycles, with the
+    run's per-cycle oil figures beside it (m^3, -)."""
+    import time
+
+    from pistones.analysis.backends.ode.wet_run import simulate_wet
+
+    p = params.with_values(MASS_BALANCE_RUN)
+    t0 = time.process_time()
+    r = simulate_wet(p, nes=True, store="none")
+    cpu = time.process_time() - t0
+    cm = r.cycle_metrics
+    per = {k: [float(v) for v in cm[k].values] for k in ("mass_balance_rel_residual", "oil_balance_rel_residual",
+                                                         "liner_oil_volume", "liner_film_min", "liner_film_mean",
+                                                         "oil_side_leakage", "min_fill_fraction", "min_film_thickness")}
+    return {"mass_balance_rel_residual": max(per["mass_balance_rel_residual"]) if r.success else float("nan"),
+            "success": bool(r.success), "message": r.message, "settings": dict(MASS_BALANCE_RUN),
+            "nes": {"mass_ratio": p.nes.mass_ratio, "k_t": p.nes.k_t, "c_t": p.nes.c_t},
+            "liner_film_initial": p.lube.liner_film, "per_cycle": per, "steps": r.stats.get("steps"),
+            "film_solves": r.stats.get("film_solves"), "cpu_s": cpu,
+            "definition": "|change of (film oil + liner oil) - oil through the sides' circumferential edges| / "
+                          "(film oil + liner oil) at the cycle's start; the larger of the two cycles"}
+
+
 def film_validation_document(params=None) -> dict:
     """``film_validation.json`` of ``pistones validate --film``: every check with its case and verdict.
 
@@ -428,8 +462,12 @@ def film_validation_document(params=None) -> dict:
                                           for r in starved)}
     checks["winkler_slider"] = {"value": max(r["load_rel_error"] for r in winkler), "tolerance": tol21,
                                 "passed": all(r["load_rel_error"] <= tol21 for r in winkler)}
+    mb = mass_balance_case(params)
+    checks["mass_balance_rel_residual"] = {"value": mb["mass_balance_rel_residual"], "tolerance": tol21,
+                                           "passed": bool(mb["success"] and mb["mass_balance_rel_residual"] <= tol21)}
     w_ex, c_ex = slider_exact(**SLIDER)
     return {**head,
+            "mass_balance_rel_residual": mb["mass_balance_rel_residual"],
             "starved_slider": starved,
             "winkler_slider": winkler,
             "schema": "pistones.film_validation/1",
@@ -442,7 +480,8 @@ def film_validation_document(params=None) -> dict:
                                          "inflow": "U theta_in h_in / 2", "boundary": "p = 0 at both ends"},
                       "winkler_slider": {**STARVED, "k": list(WINKLER_K), "intervals": WINKLER_N, "theta_in": 1.0,
                                          "reference": "shooting on p' = 6 eta U (h - H)/h^3, h = h_rigid + p/k "
-                                                      "(DOP853 rtol 1e-12, H by brentq)"}},
+                                                      "(DOP853 rtol 1e-12, H by brentq)"},
+                      "mass_balance": mb},
             "tolerance": {k: (list(v) if isinstance(v, tuple) else v) for k, v in FILM_TOLERANCE.items()},
             "checks": checks, "convergence": conv, "reduced_model": red,
             "passed": bool(all(c["passed"] for c in checks.values()) and red["passed"])}

@@ -171,7 +171,7 @@ def _exchange_end(P, g, q, x_a, x_b, outward):
                 L = _unmet(P, k, pos, outward)
                 s = min(L, left)
                 take = min(g[k] * dx * s / L, rem)
-                g[k] -= take / dx
+                g[k] = max(g[k] - take / dx, 0.0)          # (the max only clips round-off, ~1e-23 m)
                 rem -= take
                 left -= s
                 pos += outward * s
@@ -181,7 +181,7 @@ def _exchange_end(P, g, q, x_a, x_b, outward):
         k = _cell(P, x_b, outward)
         while rem > 0.0 and 0 <= k < n:
             take = min(g[k] * dx, rem)
-            g[k] -= take / dx
+            g[k] = max(g[k] - take / dx, 0.0)
             rem -= take
             k += outward
         return rem

@@ -55,7 +55,13 @@ def test_validate_film_writes_the_issue21_sliders(tmp_path, capsys):
         # second order, reached from above on these grids (the softer layer is slower to get there)
         assert 1.7 < r["convergence"]["order"] < 2.2
     assert doc["checks"]["starved_slider"]["passed"] and doc["checks"]["winkler_slider"]["passed"]
+    # issue 21: the oil balance of a 2-cycle 3-DOF wet run with the liner-film supply, within 1 %
+    mb = doc["cases"]["mass_balance"]
+    assert mb["success"] and mb["settings"]["lube.supply"] == "liner-film" and mb["settings"]["run.cycles"] == 2
+    assert doc["mass_balance_rel_residual"] == max(mb["per_cycle"]["mass_balance_rel_residual"]) <= 0.01
+    assert doc["checks"]["mass_balance_rel_residual"]["passed"]
     text = capsys.readouterr().out
+    assert "mass_balance_rel_residual" in text
     assert "starved slider theta_in 0.55" in text and "Winkler slider k 3e+11" in text and "order" in text
     md = (out / "film_validation.md").read_text()
     assert "Starved slider" in md and "Winkler slider" in md

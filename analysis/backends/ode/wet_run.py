@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from pistones.models.equations import pack_params
-from pistones.models.film.skirt import FP_SUPPLY, N_END_FLUX, film_work, n_theta, pack_film_params
+from pistones.models.film.skirt import FP_LINER_N, FP_SUPPLY, N_END_FLUX, film_work, n_theta, pack_film_params
 from pistones.models.params import Params
 from pistones.models.pressure import PressureTable
 
@@ -53,16 +53,18 @@ def _warm():
 
 
 def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, y0=None,
-            rtol=None, atol=None):
+            rtol=None, atol=None, fwork=None):
     """The raw integration of a wet run: :func:`.wet.integrate_wet`'s (history array, cycle array, end state, stats).
 
     ``schedule`` is an :class:`.integrator.Schedule` (:func:`.integrator.cycle_schedule`);
     ``eval_mask`` / ``keep_mask`` the cycles evaluated / stored; ``y0`` the initial state
-    (zero by default); ``rtol`` / ``atol`` override ``solver.rtol`` / ``solver.atol``.
+    (zero by default); ``rtol`` / ``atol`` override ``solver.rtol`` / ``solver.atol``; ``fwork`` the film
+    kernel's work array to use (:func:`~pistones.models.film.skirt.film_work`; it holds the liner film of the
+    liner-film supply, which the run updates in place), a fresh one by default.
     """
     P = pack_params(params, nes)
     FP = pack_film_params(params)
-    args = wet.make_args(P, table, FP, film_work(FP))
+    args = wet.make_args(P, table, FP, film_work(FP) if fwork is None else fwork)
     atol_v = ode.atol_vector(params if atol is None else params.with_values({"solver.atol": atol}), 0.0)
     rtol = params.solver.rtol if rtol is None else rtol
     max_step = wet.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
@@ -98,8 +100,10 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     keep_mask = store_mask | eval_mask
     warm_up()
     t0 = time.perf_counter()
-    hist, cyc, _, stats = run_wet(params, nes=nes, schedule=sched, eval_mask=eval_mask, keep_mask=keep_mask,
-                                  table=table)
+    mc = params.lube.cavitation == "mass-conserving"
+    fwork = film_work(pack_film_params(params)) if mc else None
+    hist, cyc, y_end, stats = run_wet(params, nes=nes, schedule=sched, eval_mask=eval_mask, keep_mask=keep_mask,
+                                      table=table, fwork=fwork)
     solve_s = time.perf_counter() - t0
     status = int(stats[wet.S_STATUS])
     # the mass-conserving film's smallest fill fraction per cycle (its fill states at the step ends)
@@ -108,7 +112,7 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     if params.lube.cavitation == "mass-conserving" and params.lube.supply == "liner-film":
         fill += SUPPLY_METRICS
     # f_A..f_D are the film's equivalent corner loads; the coupled film gives power_loss_mean
-    return package_loop(
+    res = package_loop(
         params, nes=nes, hist=hist, cyc=cyc, status=status, message=_STATUS.get(status, f"status {status}"),
         schedule=sched, store_mask=store_mask, eval_mask=eval_mask, channels=wet.CHANNELS_WET,
         fields=wet.CYCLE_FIELDS_WET,
@@ -119,6 +123,24 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
                                 "rejected": int(stats[wet.S_REJECTED]), "film_solves": int(stats[wet.S_FILM]),
                                 "jacobians": int(stats[wet.S_JAC])},
         pressure_source=table.source, record={"kind": "3dof-nes" if nes else "2dof", "contact": "reynolds"})
+    if mc:
+        res.film_state.update(end_film_state(params, y_end, fwork))
+    return res
+
+
+def end_film_state(params: Params, y_end, fwork) -> dict:
+    """The mass-conserving run's end for :class:`SimulationResult`'s ``film_state``: its state and, with the
+    liner-film supply, both sides' liner film (m) on the liner cells' centres (m, up from the crank axis)."""
+    out = {"y_end": np.array(y_end, copy=True)}
+    if params.lube.supply == "liner-film":
+        from pistones.models.film.supply import liner_grid, liner_slot
+
+        FP = pack_film_params(params)
+        n = int(FP[FP_LINER_N])
+        o = liner_slot(FP)
+        out["liner"] = fwork[o:o + 2 * n].reshape(2, n).copy()
+        out["liner_x"] = liner_grid(FP)
+    return out
 
 
 def python_rhs_wet(params: Params, *, nes: bool, pressure: PressureTable | None = None):
