@@ -191,3 +191,28 @@ def test_coupled_run_closes_the_whole_oil_balance():
     assert not np.allclose(liner, 1e-6) and liner.min() > -1e-15
     # some edge node saw a starved inlet
     assert y[11:11 + nt].min() < 1.0
+
+
+def test_fill_and_liner_figures_draw_what_they_are_given():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from types import SimpleNamespace
+
+    from pistones.analysis.plots.film import plot_fill_maps, plot_liner_film
+
+    P, n, _ = _grid()
+    m, ny = 4, 16
+    psi = np.stack([np.linspace(-0.6, 0.6, 2 * m + 1), np.linspace(np.pi - 0.6, np.pi + 0.6, 2 * m + 1)])
+    fill = np.ones((2, 2 * m + 1, ny + 1))
+    fill[0, :, 3:9] = 0.25
+    snap = {"psi": psi, "y": np.linspace(0, 0.025, ny + 1), "pressure": np.zeros_like(fill) + 1e5, "fill": fill,
+            "h": np.full_like(fill, 1e-5)}
+    fig = plot_fill_maps([("a", snap), ("b", snap)])
+    assert len(fig.axes) >= 8
+    assert "min 0.25" in fig.axes[1].get_title()
+    liner = np.vstack([np.full(n, 1e-6), np.full(n, 3e-6)])
+    r = SimpleNamespace(film_state={"liner": liner, "liner_x": sp.liner_grid(P)}, label="3-DOF NES", cycles=2, params=PL)
+    fig = plot_liner_film([r])
+    ys = [ln.get_ydata() for ln in fig.axes[1].get_lines() if len(ln.get_ydata()) == n]
+    assert np.allclose(ys[0], 3.0)              # um, the ATS strip
