@@ -149,6 +149,8 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
         th = y[wet.N_STATE:wet.N_STATE + 2 * nh].reshape(2, m + 1, ny + 1)
         fields = np.concatenate([half, half[:, :, -2::-1]], axis=2)
         fill = np.minimum(np.concatenate([th, th[:, -2::-1]], axis=1), 1.0)
+        fill[:, 0, :] = np.nan             # the circumferential edges hold no oil (p = 0 there, their fill unused)
+        fill[:, -1, :] = np.nan
         hw = FP[sk.FP_HALF_ARC]
         psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
         out.append((f"cycle {params.run.cycles + 1}, {a:.1f} deg",

@@ -40,7 +40,10 @@ def register(sub) -> None:
     p.add_argument("--film-angles", metavar="LIST",
                    help="wet runs (contact.model=reynolds): cycle angles in deg of the last cycle for the film "
                         "thickness and pressure maps (film_maps.png; default: the thinnest TS film, the thinnest "
-                        "ATS film and 15 deg after firing TDC)")
+                        "ATS film and 15 deg after firing TDC); with lube.cavitation=mass-conserving also the "
+                        "pressure and fill fraction maps (film_fill.png, from one more cycle after the run's end; "
+                        "default 15, 180, 375, 540 deg) and, with lube.supply=liner-film, the liner film along the "
+                        "stroke (liner_film.png; docs/lubrication.md s.11.2.2)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=run)
 

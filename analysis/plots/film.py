@@ -182,7 +182,8 @@ def plot_fill_maps(snapshots, *, fig=None, pressure_units: float = 1e6):
     -------
     matplotlib.figure.Figure
         One row per angle; columns TS pressure, TS fill fraction, ATS pressure, ATS fill fraction
-        (fill on one 0..1 scale; 1 is a full film, below 1 a ruptured or starved one).
+        (fill on one 0..1 scale; 1 is a full film, below 1 a ruptured or starved one; the top and bottom rows
+        are the ends' fill set from the liner, the circumferential edges, which hold no oil, blank).
     """
     import matplotlib.pyplot as plt
 
@@ -209,7 +210,7 @@ def plot_fill_maps(snapshots, *, fig=None, pressure_units: float = 1e6):
             ax_p.set_ylabel("from skirt top (mm)")
             ax_p.set_title(f"{_SIDE_LABELS[side]}: p (MPa), max {float(r['pressure'][side].max()) / pressure_units:.3g}",
                            fontsize=9)
-            ax_f.set_title(f"fill fraction, min {float(r['fill'][side].min()):.2f}", fontsize=9)
+            ax_f.set_title(f"fill fraction, min {float(np.nanmin(r['fill'][side])):.2f}", fontsize=9)
             fig.colorbar(mp, ax=ax_p, orientation="vertical", shrink=0.9)
             if row == n - 1:
                 fig.colorbar(mf, ax=ax_f, orientation="horizontal", shrink=0.8)
@@ -247,7 +248,7 @@ def plot_liner_film(results, *, fig=None):
         x_mm = r.film_state["liner_x"] * 1e3
         for side in range(2):
             axes[side].plot(x_mm, r.film_state["liner"][side] * 1e6, lw=1.2,
-                            label=f"{r.label}, after {r.cycles} cycles")
+                            label=f"{r.label}, after {r.cycles} cycle{'' if r.cycles == 1 else 's'}")
     if results:
         p = results[0].params
         lo, hi = pin_travel(p)
