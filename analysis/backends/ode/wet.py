@@ -481,6 +481,8 @@ def _fill_close(cyc, c, y, FP, fwork, n_fill, acc):
     q_in = y[N_STATE + n_fill] - acc[_A_Q0]
     cyc[c, _F_OIL] = abs((v_end - acc[_A_V0]) - q_in) / acc[_A_V0]
     cyc[c, _F_ASP] = acc[_A_WA] / acc[_A_W] if acc[_A_W] > 0.0 else 0.0
+    for f in (_F_MASS, _F_LINER_V, _F_LINER_MIN, _F_LINER_MEAN, _F_LEAK):
+        cyc[c, f] = 0.0                # no liner (flooded supply); filled below otherwise
     if FP[FP_SUPPLY] > 0.0:
         n = int(FP[FP_LINER_N])
         lo = liner_slot(FP)
@@ -583,6 +585,8 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
         cyc_i = seg_cycle[sgi]
         if cyc_i != cur_cycle:
             _open_cycle(w_start, y)
+            acc[_A_WA] = 0.0
+            acc[_A_W] = 0.0
             if n_fill > 0:
                 _fill_open(y, FP, fwork, n_fill, acc)
             t_start = t
@@ -631,8 +635,8 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
                 jg = _film_grid_points(jg, seg_j1[sgi], t, t_new, h, last, y, f0, y_new, f2, fbase, fend, P, th0,
                                        step, ptab, dptab, ctrl[0], FP, grid_dt, gpc, eval_mask, store_mask, yg, lg,
                                        og, cyc, hist, store_row)
+            _fill_step(t_new - t, fbase, fend, acc)
             if n_fill > 0:
-                _fill_step(t_new - t, fbase, fend, acc)
                 if _supply_step(t, t_new, y, y_new, P, FP, fwork, n_fill, acc):
                     # the ends' new fill changes the film: the next step starts from its re-solved slope
                     if not _step_end(t_new, y_new, args, f2, fend, stats):
@@ -652,4 +656,8 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY):
                 _fill_close(cyc, cyc_i, y, FP, fwork, n_fill, acc)
             elif eval_mask[cyc_i]:
                 cyc[cyc_i, _F_OIL] = 0.0        # no fill states (Swift-Stieber): nothing to balance
+                # (the asperity share is computed but, as the balances, not packaged for this model)
+                cyc[cyc_i, _F_ASP] = acc[_A_WA] / acc[_A_W] if acc[_A_W] > 0.0 else 0.0
+                for f in (_F_MASS, _F_LINER_V, _F_LINER_MIN, _F_LINER_MEAN, _F_LEAK):
+                    cyc[cyc_i, f] = 0.0
     return hist, cyc, y, stats
