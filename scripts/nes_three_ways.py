@@ -1,6 +1,7 @@
 """Does the NES reduce slap? One design answered three ways side by side (issue 21 item 8, a first look).
 
-    python scripts/nes_three_ways.py [--design 12.5:80:0.02] [--dry-cycles 60] [--wet-cycles 12] [--fine] [--out FILE.json]
+    python scripts/nes_three_ways.py [--design 12.5:80:0.02] [--dry-cycles 60] [--wet-cycles 12] [--fine] [--only LIST]
+                                     [--out FILE.json]
 
 Runs the 2-DOF baseline and the 3-DOF NES design on the direct ODE with three contact models:
 
@@ -38,6 +39,7 @@ def main(argv=None) -> int:
     ap.add_argument("--dry-cycles", type=int, default=60)
     ap.add_argument("--wet-cycles", type=int, default=12)
     ap.add_argument("--fine", action="store_true", help="also the full model on the 16 x 32 film grid")
+    ap.add_argument("--only", help="comma-separated models to run (dry, flooded, full, 'full 16x32'); default all")
     ap.add_argument("--out", help="write the table as JSON here")
     a = ap.parse_args(argv)
     from pistones.analysis.metrics.improvements import run_improvements
@@ -52,6 +54,12 @@ def main(argv=None) -> int:
                        "lube.supply": "liner-film"}}
     if a.fine:
         models["full 16x32"] = {**models["full"], "lube.n_circ": 16, "lube.n_axial": 32}
+    if a.only:
+        want = [w.strip() for w in a.only.split(",")]
+        unknown = [w for w in want if w not in models]
+        if unknown:
+            ap.error(f"--only {unknown[0]!r}: not one of {', '.join(models)} (the 16x32 one needs --fine)")
+        models = {k: v for k, v in models.items() if k in want}
     rows = {}
     for name, over in models.items():
         p = base.with_values(over)
