@@ -216,3 +216,32 @@ def test_fill_and_liner_figures_draw_what_they_are_given():
     fig = plot_liner_film([r])
     ys = [ln.get_ydata() for ln in fig.axes[1].get_lines() if len(ln.get_ydata()) == n]
     assert np.allclose(ys[0], 3.0)              # um, the ATS strip
+
+
+def test_simulate_writes_the_supply_outputs(tmp_path, capsys):
+    # one 2-DOF cycle with the liner film: the per-cycle outputs in summary.json (names and units of
+    # docs/lubrication.md s.11.2.2) and the two figures
+    import json
+
+    from pistones.analysis.cli.main import main
+
+    out = tmp_path / "s"
+    rc = main(["simulate", "--backend", "ode", "--cycles", "1", "--set", "contact.model=reynolds", "--set",
+               "lube.cavitation=mass-conserving", "--set", "lube.supply=liner-film", "--film-angles", "15,200",
+               "--out", str(out)])
+    assert rc == 0, capsys.readouterr().err
+    doc = json.loads((out / "summary.json").read_text())
+    m = doc["metrics"]
+    for k in ("min_film_thickness", "min_fill_fraction", "asperity_share", "oil_balance_rel_residual",
+              "mass_balance_rel_residual", "liner_oil_volume", "liner_film_min", "liner_film_mean", "oil_side_leakage"):
+        assert k in m and math.isfinite(m[k]), k
+    assert m["mass_balance_rel_residual"] < 1e-4 and 0.0 <= m["asperity_share"] <= 1.0
+    assert 0.0 <= m["liner_film_min"] <= m["liner_film_mean"]
+    end = doc["film"]["liner_film_end"]
+    assert len(end["x"]) == len(end["TS"]) == len(end["ATS"])
+    # the liner's oil at the end is what the summary's block lists, strip by strip
+    P = sk.pack_film_params(PL)
+    v = (sum(end["TS"]) + sum(end["ATS"])) * P[sk.FP_LINER_DX] * sp.strip_width(P)
+    assert v == pytest.approx(m["liner_oil_volume"], rel=1e-12)
+    for name in ("film_fill.png", "liner_film.png", "film_maps.png"):
+        assert (out / name).is_file()
