@@ -663,7 +663,7 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY, ja
             if n_fill > 0:
                 if _supply_step(t, t_new, y, y_new, P, FP, fwork, n_fill, acc):
                     # the ends' new fill changes the film: the next step starts from its re-solved slope
-                    if not _step_end(t_new, y_new, args, f2, fend, stats):
+                    if not _step_end(t_new, y_new, args, f2, fend, stats, _vel_due(since_vel, jac_vel_every)):
                         stats[S_STATUS] = -4
                         return hist, cyc, y, stats
             _advance(y, f0, fbase, y_new, f2, fend)
