@@ -25,7 +25,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from pistones.analysis.metrics.improvements import MIN_EFFECT, holds, is_deterministic  # noqa: F401  (holds: the rule, re-exported)
+from pistones.analysis.metrics.improvements import MIN_EFFECT, holds, is_deterministic
 from pistones.analysis.report.document import read_json
 from pistones.analysis.study.paper import OPTIMA
 

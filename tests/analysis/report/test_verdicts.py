@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from pistones.analysis.report.document import Details, Figure, Gallery, Report
-from pistones.analysis.report.verdicts import (best_stable, bottom_line, holds, impact_verdict, speeds_sentences,
-                                               wet_verdict)
+from pistones.analysis.metrics.improvements import holds
+from pistones.analysis.report.verdicts import best_stable, bottom_line, impact_verdict, speeds_sentences, wet_verdict
 from pistones.analysis.study.spring_check import compare_variant, spring_text
 
 
