@@ -498,7 +498,7 @@ def test_interrupt_inside_compiled_code_is_not_a_failed_design(monkeypatch):
 
     task = build_tasks(SweepSpec(params=default_params(), grid=Grid((5.0,), (10.0,), (0.0,))))[0]
 
-    def interrupted(_task):
+    def interrupted(_task, *_store):
         try:
             raise KeyboardInterrupt
         except KeyboardInterrupt as ki:
@@ -507,7 +507,7 @@ def test_interrupt_inside_compiled_code_is_not_a_failed_design(monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         run_task(task)
 
-    def broken(_task):
+    def broken(_task, *_store):
         raise SystemError("a genuine failure")
     monkeypatch.setattr(sw, "_simulate", broken)
     rec = run_task(task)
