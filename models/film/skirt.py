@@ -178,11 +178,19 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
     P[FP_MAXIT] = max_iter
     # issue 21 item 5: the friction moment is about the pin, piston.pin_offset off the axis
     P[FP_PIN_OFF] = params.piston.pin_offset
-    if lube.supply == "liner-film" and P[FP_CAV] == 2.0:
-        # issue 21 item 2: the liner's oil film along the stroke (models/film/supply.py)
-        from .supply import pack_liner_grid
+    # issue 21 item 2: the liner's oil film along the stroke (models/film/supply.py); zeros: flooded
+    x0, dx, n_liner, film = 0.0, 0.0, 0, 0.0
+    supply = lube.supply == "liner-film" and P[FP_CAV] == 2.0
+    if supply:
+        from .supply import liner_layout
 
-        pack_liner_grid(params, P)
+        x0, dx, n_liner = liner_layout(params, int(P[FP_NY]))
+        film = lube.liner_film
+    P[FP_SUPPLY] = 1.0 if supply else 0.0
+    P[FP_LINER_X0] = x0
+    P[FP_LINER_DX] = dx
+    P[FP_LINER_N] = n_liner
+    P[FP_LINER_FILM] = film
     return P
 
 

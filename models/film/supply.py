@@ -35,11 +35,11 @@ import math
 import numba
 import numpy as np
 
-from .skirt import (FP_A, FP_C, FP_HALF_ARC, FP_HF, FP_LINER_DX, FP_LINER_FILM, FP_LINER_N, FP_LINER_X0, FP_LS,
-                    FP_NC, FP_NY, FP_R, FP_RF, FP_RICH, FP_SUPPLY, FP_YC, N_END_FLUX, _floored, _surface,
+from .skirt import (FP_A, FP_C, FP_HALF_ARC, FP_HF, FP_LINER_DX, FP_LINER_N, FP_LINER_X0, FP_LS,
+                    FP_NC, FP_NY, FP_R, FP_RF, FP_RICH, FP_YC, N_END_FLUX, _floored, _surface,
                     inflow_slot)
 
-__all__ = ["LINER_CELL", "pack_liner_grid", "liner_slot", "liner_grid", "set_edge_fill", "liner_exchange",
+__all__ = ["LINER_CELL", "liner_layout", "liner_slot", "liner_grid", "set_edge_fill", "liner_exchange",
            "liner_oil_volume", "ahead_film", "pin_travel", "strip_width"]
 
 #: liner cell length as a fraction of the film grid's axial spacing (numerics): 0.5 puts two liner
@@ -59,21 +59,18 @@ def pin_travel(params, n=7201):
     return float(x.min()), float(x.max())
 
 
-def pack_liner_grid(params, P):
-    """Fill ``P``'s liner-film entries (``FP_SUPPLY`` .. ``FP_LINER_FILM``): the grid covers every liner
-    position the skirt passes, with a margin."""
+def liner_layout(params, ny: int) -> tuple[float, float, int]:
+    """The liner grid ``(x0, dx, n)``: its lowest edge and cell width (m, up from the crank axis) and
+    cell count, covering every liner position the skirt passes, with a margin, for a film grid of
+    ``ny`` axial intervals. :func:`~pistones.models.film.skirt.pack_film_params` packs them."""
     lo, hi = pin_travel(params)
     ls = params.piston.skirt_length
     a = params.piston.a
-    dy = ls / int(P[FP_NY])
+    dy = ls / ny
     dx = LINER_CELL * dy
     x0 = lo + a - ls - _MARGIN_CELLS * dy
     x1 = hi + a + _MARGIN_CELLS * dy
-    P[FP_SUPPLY] = 1.0
-    P[FP_LINER_X0] = x0
-    P[FP_LINER_DX] = dx
-    P[FP_LINER_N] = int(math.ceil((x1 - x0) / dx))
-    P[FP_LINER_FILM] = params.lube.liner_film
+    return x0, dx, int(math.ceil((x1 - x0) / dx))
 
 
 @numba.njit(cache=True)
