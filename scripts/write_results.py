@@ -93,6 +93,37 @@ def readme_with_findings(readme: str, text: str, source: str) -> str:
     return readme[:i] + block + readme[j + len(README_END):]
 
 
+def _orbits_lines(run_dir: Path) -> list[str]:
+    """The orbits stage: the design's periodic orbit, its stability, the continued branch's
+    bifurcations and the basins (docs/orbits.md)."""
+    orb = _json(run_dir / "orbits" / "orbit.json")
+    if not orb:
+        return []
+    import csv
+
+    mods = [float(m["modulus"]) for m in orb.get("multipliers") or [] if isinstance(m, dict) and "modulus" in m]
+    cmd = str(orb.get("command", "")).replace(str(run_dir), "DIR")
+    out = ["## Periodic orbits of the forced system", "",
+           f"`{cmd}` (docs/orbits.md), contact model {orb.get('contact_model')}: the orbit at "
+           f"{orb.get('parameter')} = {orb.get('value')} converged {orb.get('converged')} with relative residual "
+           f"{orb.get('residual', float('nan')):.1e}; {'stable' if orb.get('stable') else 'unstable'}"
+           + (f", largest multiplier modulus {max(mods):.4f}" if mods else "") + ".", ""]
+    bas = _json(run_dir / "orbits" / "basins.json")
+    if bas:
+        out += [f"Basins: {100 * bas.get('non_swinging_fraction', float('nan')):.0f} % of {bas.get('n_starts')} starts "
+                f"settle on the non-swinging orbit (swing below {bas.get('swing_threshold_rad')} rad)"
+                + ("; flagged as a small basin" if bas.get("non_swinging_basin_small") else "") + ".", ""]
+    path = run_dir / "orbits" / "bifurcations.csv"
+    if path.exists():
+        with path.open(newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+        out += ["| bifurcation | parameter | multiplier | modulus | branch |", "|---|---|---|---|---|"]
+        out += [f"| {r.get('type')} | {r.get('parameter')} | {r.get('multiplier')} | {r.get('modulus')} | "
+                f"{r.get('branch')} |" for r in rows] or ["| none found on the range | | | | |"]
+        out.append("")
+    return out
+
+
 def build(run_dir: Path, commit: str | None = None, min_effect: float = 5.0) -> str:
     sweep = _json(run_dir / "sweep" / "sweep.json") or {}
     quick = (sweep.get("n_tasks") or 0) < 1000
@@ -153,6 +184,14 @@ def build(run_dir: Path, commit: str | None = None, min_effect: float = 5.0) -> 
         title = body[0].lstrip("# ").strip() if body and body[0].startswith("# ") else "Lubricated skirt"
         lines += [f"## {title}", "", "`pistones lubrication` (docs/lubrication.md s.10); the stage's own code "
                   "version is in DIR/reproduce.json.", "", _demote("\n".join(body[1:]).strip()), ""]
+    alt = run_dir / "alternatives" / "alternatives.md"
+    if alt.exists():
+        body = alt.read_text(encoding="utf-8").splitlines()
+        title = body[0].lstrip("# ").strip() if body and body[0].startswith("# ") else "The NES against the classic cures"
+        lines += [f"## {title}", "", "`pistones alternatives` (docs/alternatives.md): each cure alone on the "
+                  "baseline, on each contact model against that model's own baseline.", "",
+                  _demote("\n".join(body[1:]).strip()), ""]
+    lines += _orbits_lines(run_dir)
     fr = _json(run_dir / "friction" / "friction.json")
     if fr:
         base = fr.get("baseline") or {}
