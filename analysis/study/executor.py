@@ -10,6 +10,7 @@ record with ``status = "failed"`` and its reason; Ctrl-C lets the runs in progre
 """
 from __future__ import annotations
 
+import contextlib
 import functools
 import itertools
 import math
@@ -254,6 +255,18 @@ def check_cluster_code(address: str, backends: Sequence[str] = ("ode",)) -> None
     before the output folder exists (:func:`check_worker_versions`)."""
     if not address.startswith("tcp://"):
         return          # tls/ws need the cluster's security settings: checked per run (checked_run)
+    with _client(address) as client:
+        check_worker_versions(client, worker_code_versions(backends), address)
+
+
+@contextlib.contextmanager
+def _client(address: str):
+    """A ``distributed.Client`` of the scheduler at ``address``, its connection bounded by
+    ``HANDSHAKE_TIMEOUT_S`` (ParameterError, exit 2, if it cannot connect), closed on exit.
+
+    ``set_as_default=False``: this process's own xarray/dask work (writing the histories) stays
+    local instead of being routed to the cluster.
+    """
     import dask
     from distributed import Client
 
@@ -263,11 +276,11 @@ def check_cluster_code(address: str, backends: Sequence[str] = ("ode",)) -> None
         except (OSError, TimeoutError) as exc:
             raise ParameterError(f"--scheduler {address!r}: cannot connect ({exc})") from None
         try:
-            check_worker_versions(client, worker_code_versions(backends), address)
+            yield client
         finally:
             try:
                 client.close(timeout=2)
-            except Exception:  # nothing to keep from a client that cannot close
+            except Exception:  # a client whose scheduler is gone cannot close cleanly: nothing to keep
                 pass
 
 
@@ -375,34 +388,22 @@ def _dask_result(fut, scheduler: str, n_done: int, n_todo: int) -> dict:
 
 
 def _run_dask(todo: Sequence[Task], scheduler: str, runner, done, progress: bool) -> None:
-    import dask
-    from distributed import Client, as_completed as dask_completed
+    from distributed import as_completed as dask_completed
 
     probe_scheduler(scheduler)          # bounded: a port that never answers the handshake is refused
     n_done = 0
-    with _quiet_distributed(), dask.config.set({"distributed.comm.timeouts.connect": f"{HANDSHAKE_TIMEOUT_S}s"}):
-        try:
-            # set_as_default=False: this process's own xarray/dask work (writing the histories)
-            # stays local instead of being routed to the cluster
-            client = Client(scheduler, timeout=f"{HANDSHAKE_TIMEOUT_S}s", set_as_default=False)
-        except (OSError, TimeoutError) as exc:
-            raise ParameterError(f"--scheduler {scheduler!r}: cannot connect ({exc})") from None
-        try:
-            expected = worker_code_versions(sorted({t.backend for t in todo}))
-            check_worker_versions(client, expected, scheduler)
-            by_key = {t.key: t for t in todo}
-            futures = client.map(functools.partial(checked_run, runner, expected), list(todo), key=[f"pistones-run-{t.key}" for t in todo], pure=False)
-            # the cluster's runs in progress are not waited for: the loop stops at the next result
-            with _progress_bar(len(todo), progress) as bar, deferred_interrupts(
-                    "stopping at the next finished run; the same command resumes"):
-                for fut in dask_completed(futures, loop=client.loop):
-                    rec = _dask_result(fut, scheduler, n_done, len(todo))
-                    done(by_key[fut.key[len("pistones-run-"):]], rec)
-                    n_done += 1
-                    bar.update()
-                    raise_if_interrupted()
-        finally:
-            try:
-                client.close(timeout=2)
-            except Exception:  # a client whose scheduler is gone cannot close cleanly: nothing to keep
-                pass
+    with _client(scheduler) as client:
+        expected = worker_code_versions(sorted({t.backend for t in todo}))
+        check_worker_versions(client, expected, scheduler)
+        by_key = {t.key: t for t in todo}
+        futures = client.map(functools.partial(checked_run, runner, expected), list(todo),
+                             key=[f"pistones-run-{t.key}" for t in todo], pure=False)
+        # the cluster's runs in progress are not waited for: the loop stops at the next result
+        with _progress_bar(len(todo), progress) as bar, deferred_interrupts(
+                "stopping at the next finished run; the same command resumes"):
+            for fut in dask_completed(futures, loop=client.loop):
+                rec = _dask_result(fut, scheduler, n_done, len(todo))
+                done(by_key[fut.key[len("pistones-run-"):]], rec)
+                n_done += 1
+                bar.update()
+                raise_if_interrupted()
