@@ -487,6 +487,11 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
         for j in range(1, ny):
             hw = hx[0, j]
             q -= hw * hw * hw * c12 * p[1, j] / dx * dy
+        # with the liner-film supply also split by end (the liner gives at the leading end and
+        # takes at the trailing one; models/film/supply.py); the total's operation order is the
+        # split's, so it is the same number either way
+        q_top = 0.0
+        q_bot = 0.0
         for i in range(1, m + 1):
             wx = 0.5 if i == m else 1.0
             h0 = hy[i, 0]
@@ -495,24 +500,14 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
             t_bot = theta[i, ny - 1] if u >= 0.0 else theta[i, ny]
             t_top = t_top if t_top < 1.0 else 1.0
             t_bot = t_bot if t_bot < 1.0 else 1.0
-            q += wx * dx * (-h0 * h0 * h0 * c12 * p[i, 1] / dy + 0.5 * u * h0 * t_top
-                            - h1 * h1 * h1 * c12 * p[i, ny - 1] / dy - 0.5 * u * h1 * t_bot)
+            top = -h0 * h0 * h0 * c12 * p[i, 1] / dy + 0.5 * u * h0 * t_top
+            bot_p = -h1 * h1 * h1 * c12 * p[i, ny - 1] / dy
+            bot_c = 0.5 * u * h1 * t_bot
+            q += wx * dx * (top + bot_p - bot_c)
+            q_top += wx * dx * top
+            q_bot += wx * dx * (bot_p - bot_c)
         res[16] = q
         if P[FP_SUPPLY] > 0.0:
-            # liner-film supply: the same end fluxes split by end (the liner gives at the
-            # leading end and takes at the trailing one; models/film/supply.py)
-            q_top = 0.0
-            q_bot = 0.0
-            for i in range(1, m + 1):
-                wx = 0.5 if i == m else 1.0
-                h0 = hy[i, 0]
-                h1 = hy[i, ny - 1]
-                t_top = theta[i, 0] if u >= 0.0 else theta[i, 1]
-                t_bot = theta[i, ny - 1] if u >= 0.0 else theta[i, ny]
-                t_top = t_top if t_top < 1.0 else 1.0
-                t_bot = t_bot if t_bot < 1.0 else 1.0
-                q_top += wx * dx * (-h0 * h0 * h0 * c12 * p[i, 1] / dy + 0.5 * u * h0 * t_top)
-                q_bot += wx * dx * (-h1 * h1 * h1 * c12 * p[i, ny - 1] / dy - 0.5 * u * h1 * t_bot)
             res[17] = q_top
             res[18] = q_bot
     else:
