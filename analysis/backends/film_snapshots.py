@@ -20,11 +20,33 @@ __all__ = ["default_film_angles", "film_snapshots", "fill_snapshots"]
 def default_film_angles(history) -> list[float]:
     """Cycle angles (deg) worth a look in the last cycle: the thinnest TS film, the thinnest ATS film, and
     15 deg after firing TDC (the peak gas load)."""
-    last = history.where(history["cycle"] == int(history["cycle"].max()), drop=True)
+    last = _last_cycle(history)
     ang = last["cycle_angle_deg"].values
     out = [float(ang[int(np.nanargmin(last["h_min_TS"].values))]),
            float(ang[int(np.nanargmin(last["h_min_ATS"].values))]), 15.0]
     return list(dict.fromkeys(round(a, 6) for a in out))
+
+
+def _stored(history):
+    """The history's points that carry a film state: a failed run's history ends in null rows (its
+    unfinished cycles)."""
+    return history.where(np.isfinite(history["h_min_TS"]) & np.isfinite(history["h_min_ATS"]), drop=True)
+
+
+def has_film_state(history) -> bool:
+    """Whether a wet run's stored history has a point with a film state to draw (a failed run may have none)."""
+    return history is not None and "h_min_TS" in history and _stored(history).sizes.get("crank_angle_deg", 0) > 0
+
+
+def _last_cycle(history):
+    """The stored points of the last cycle the run reached, the points without a film state left out first.
+
+    Raises ValueError if no stored point has one (the run failed before its first output point).
+    """
+    h = _stored(history)
+    if h.sizes.get("crank_angle_deg", 0) == 0:
+        raise ValueError("film snapshots: the run stored no film state (it failed before its first output point)")
+    return h.where(h["cycle"] == int(h["cycle"].max()), drop=True)
 
 
 def film_snapshots(result, angles_deg: Sequence[float] | None = None):
@@ -60,8 +82,8 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
     bad = [a for a in angles if not 0.0 <= a < 720.0]
     if bad:
         raise ValueError(f"film angle {bad[0]!r} deg: must lie in [0, 720)")
-    last_cycle = int(h["cycle"].max())
-    last = h.where(h["cycle"] == last_cycle, drop=True)
+    last = _last_cycle(h)
+    last_cycle = int(last["cycle"].max())
     omega = params.engine.omega
     out = []
     for a in angles:
@@ -102,6 +124,7 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
     from pistones.analysis.backends.ode import integrator as ode
     from pistones.analysis.backends.ode import wet
     from pistones.analysis.backends.ode.loop import S_STATUS
+    from pistones.analysis.backends.ode.wet_run import _STATUS as STATUS_TEXT
     from pistones.models.equations import pack_params
     from pistones.models.film import skirt as sk
     from pistones.models.film.supply import liner_slot
@@ -142,7 +165,8 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
                               seg_j1=s.seg_j0[keep], n_cycles=1)
             _, _, y, st = wet.integrate_wet(y, args, part, opts)
             if st[S_STATUS] != 0:
-                raise RuntimeError(f"fill snapshots: the extra cycle failed at {a:g} deg (status {int(st[0])})")
+                why = STATUS_TEXT.get(int(st[S_STATUS]), f"status {int(st[S_STATUS])}")
+                raise RuntimeError(f"fill snapshots: the extra cycle failed before {a:g} deg ({why})")
         t_prev = t_a
         fd = np.zeros(y.size)
         wet.rhs(t_a, y, args, fd, False)             # solves the film at this state (fills the work's fields)

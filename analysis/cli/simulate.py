@@ -192,19 +192,27 @@ def run(args) -> int:
 
             save_figure(out / "nvh.png", plot_nvh(results))      # the noise at the liner (docs/nvh.md)
         if params.contact.model == "reynolds" and main.history is not None and "h_min_TS" in main.history:
-            from pistones.analysis.backends.film_snapshots import film_snapshots
+            from pistones.analysis.backends.film_snapshots import film_snapshots, has_film_state
             from pistones.analysis.plots.film import plot_film_history, plot_film_maps
 
             save_figure(out / "film_history.png", plot_film_history(results))
-            snaps = film_snapshots(main, film_angles)
-            save_figure(out / "film_maps.png", plot_film_maps([s for _, s in snaps], [lab for lab, _ in snaps]))
+            if has_film_state(main.history):
+                snaps = film_snapshots(main, film_angles)
+                save_figure(out / "film_maps.png", plot_film_maps([s for _, s in snaps], [lab for lab, _ in snaps]))
+            else:
+                print("pistones: note: film_maps.png not drawn: the run failed before its first stored film "
+                      "state", file=sys.stderr)
             if main.film_state:
                 # the mass-conserving film: pressure and fill at the angles (one more cycle from the run's end),
                 # and the liner film along the stroke (liner-film supply)
                 from pistones.analysis.backends.film_snapshots import fill_snapshots
                 from pistones.analysis.plots.film import plot_fill_maps, plot_liner_film
 
-                save_figure(out / "film_fill.png", plot_fill_maps(fill_snapshots(main, film_angles)))
+                if main.success:
+                    save_figure(out / "film_fill.png", plot_fill_maps(fill_snapshots(main, film_angles)))
+                else:               # the extra cycle would start from the state where the run stopped
+                    print("pistones: note: film_fill.png not drawn: the run failed, so there is no end state to "
+                          "integrate its extra cycle from", file=sys.stderr)
                 if "liner" in main.film_state:
                     save_figure(out / "liner_film.png", plot_liner_film(results))
     m = main.metrics

@@ -101,3 +101,28 @@ def test_nes_asked_names_the_options():
     args = argparse.Namespace(nes=False, mass_ratio=None, kt=None, ct=0.02, set=["contact.zeta=0.03", "nes.length=0.01"])
     assert nes_asked(args) == ["--ct 0.02", "--set nes.length=0.01"]
     assert nes_asked(argparse.Namespace(nes=False, mass_ratio=None, kt=None, ct=None, set=["engine.rpm=2000"])) == []
+
+
+@pytest.mark.parametrize("wet", [False, True], ids=["dry", "wet-mass-conserving"])
+def test_a_failed_run_still_plots_what_it_has_and_names_its_reason(tmp_path, capsys, monkeypatch, wet):
+    """A run the integrator stops in its first cycle (a step budget of 300 against ~4,500 a cycle): exit 1,
+    the reason on stderr in one line, no traceback, and the plots drawn from the part it ran; the
+    mass-conserving film's fill maps (an extra cycle from the run's end) are left out with a note."""
+    from pistones.analysis.backends.ode import run as dry_run
+    from pistones.analysis.backends.ode import wet_run
+
+    monkeypatch.setattr(dry_run, "MAX_STEPS_PER_CYCLE", 300)
+    monkeypatch.setattr(wet_run, "MAX_STEPS_PER_CYCLE", 300)
+    extra = ["--set", "contact.model=reynolds", "--set", "lube.cavitation=mass-conserving",
+             "--set", "lube.supply=liner-film"] if wet else []
+    out = tmp_path / "out"
+    rc = main(["simulate", "--backend", "ode", "--cycles", "1", *extra, "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 1, err
+    assert "Traceback" not in err and "All-NaN" not in err
+    lines = [ln for ln in err.splitlines() if ln.startswith("pistones: simulate: ")]
+    assert len(lines) == 1 and "run failed: too many steps" in lines[0], err
+    assert (out / "summary.json").is_file() and (out / "eccentricities.png").is_file()
+    if wet:
+        assert (out / "liner_film.png").is_file() and "film_maps.png not drawn" in err
+        assert not (out / "film_fill.png").exists() and "film_fill.png not drawn: the run failed" in err
