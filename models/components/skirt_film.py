@@ -43,8 +43,8 @@ import numpy as np
 from pistones.models.components.base import Component
 from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, N_OUT, OUT_DFFRIC_DEB, OUT_DFFRIC_DET,
                                         OUT_DFLAT_DEB, OUT_DFLAT_DET, OUT_DMPIN_DEB, OUT_DMPIN_DET, OUT_F_FRIC,
-                                        OUT_F_LAT, OUT_M_PIN, OUT_NAMES, film_work, pack_film_params,
-                                        skirt_film_loads)
+                                        OUT_F_LAT, OUT_M_PIN, OUT_NAMES, film_work, n_theta, pack_film_params,
+                                        skirt_film_loads, theta_offset)
 from pistones.models.kinematics import slider_crank
 from pistones.models.linkage import side_force
 
@@ -67,6 +67,117 @@ def friction_side_force(f_fric, tan_phi):
     Jacobian's coefficient is ``friction_side_force(1.0, tan_phi) = -tan(phi)``.
     """
     return side_force(0.0, f_fric, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, tan_phi)
+
+
+class FillStates:
+    """The mass-conserving film's fill fractions as Exudyn ODE1 coordinates (docs/exudyn.md, "Mass-conserving film").
+
+    A ``NodeGenericODE1`` holds the kernel's ``n`` fill states (:func:`~pistones.models.film.skirt.n_theta`,
+    both sides' half grids, fine then coarse; they start full, ``theta = 1``), an
+    ``ObjectGenericODE1`` gives their rates ``d theta/dt``, which the same kernel call as the
+    film loads returns (the direct ODE's states, docs/lubrication.md s.11.2.1; the physics once,
+    in :func:`~pistones.models.film.skirt.skirt_film_loads`).
+
+    Time discretisation: explicit in the fill, implicit in the motion, as the direct ODE's
+    Rosenbrock-W stages carry the fill explicitly. The loads jump where a node switches between
+    full and partly filled, so an implicit update of the fill (Exudyn integrates ODE1
+    coordinates by backward Euler) has no Newton solution across a switch. Instead, per step
+    from ``t_n`` (fill ``theta_n``, its rate ``f_n`` at the step's start, :meth:`pre_step`):
+
+        theta* = theta_n + (t - t_n) f_n                       (predictor, fixed in the step)
+        loads and f* = kernel(motion iterate at t, theta*)
+        d theta/dt handed to Exudyn = (f_n + f*) / 2
+
+    so Exudyn's backward Euler ``theta_{n+1} = theta_n + h (f_n + f*) / 2`` is Heun's second-order
+    rule in the fill, and within a step the loads depend smoothly on the motion (the cavitated
+    set of ``theta*`` is fixed). The rate does not depend on the ODE1 coordinates, so Newton's
+    fill rows are linear (Exudyn's numerical differentiation of them reuses the one kernel
+    call). The two user functions of a residual (the piston's film loads and the fill rates)
+    see the same state, so one kernel call serves both: the last call's inputs are kept and
+    reused when they match exactly.
+    """
+
+    def __init__(self, n: int, n_out: int):
+        self.n = n
+        self.out = np.zeros(n_out)
+        self.rate = np.zeros(n)
+        self.tphi_cb = (0.0, 1.0)
+        self.t_start = None            # the step's start (None before the first step)
+        self.theta_start = self.rate_start = None
+        self._pred = (None, None)
+        self._key = None
+        self._evaluate = None
+        self._i1 = self._i2 = None
+        self.node = self.object = None
+        self.user_functions: list = []
+        self.kernel_calls = 0
+
+    def build(self, mbs, piston_node, evaluate):
+        """Add the node and object; ``evaluate(t, q, q_t, theta, out) -> (rates, (tan phi, cos beta))``."""
+        n = self.n
+        self._piston, self._evaluate = piston_node, evaluate
+        self.node = mbs.AddNode(ii.NodeGenericODE1(referenceCoordinates=[0.0] * n, initialCoordinates=[1.0] * n,
+                                                   numberOfODE1Coordinates=n))
+
+        def rhs(mbs_, t, itemNumber, theta):
+            q, q_t = self.piston_state(mbs_)
+            self.evaluate(t, q, q_t, self.theta_at(mbs_, t))
+            if self.rate_start is None:
+                return self.rate.copy()
+            return 0.5 * (self.rate + self.rate_start)
+
+        self.user_functions = [rhs]
+        self.object = mbs.AddObject(ii.ObjectGenericODE1(nodeNumbers=[self.node], rhsUserFunction=rhs))
+
+    def _indices(self, mbs):
+        if self._i1 is None:
+            self._i1 = mbs.GetNodeODE1Index(self.node)
+            self._i2 = mbs.GetNodeODE2Index(self._piston)
+        return self._i1, self._i2
+
+    def current(self, mbs) -> np.ndarray:
+        """The fill fractions of the current configuration."""
+        import exudyn as exu
+
+        i1, _ = self._indices(mbs)
+        return mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current)[i1:i1 + self.n]
+
+    def theta_at(self, mbs, t) -> np.ndarray:
+        """The fill the loads and rates of a step's residual at ``t`` use: the predictor ``theta*``
+        (the current fill before the first step)."""
+        if self.rate_start is None:
+            return self.current(mbs)
+        if self._pred[0] != t:
+            self._pred = (t, self.theta_start + (t - self.t_start) * self.rate_start)
+        return self._pred[1]
+
+    def piston_state(self, mbs):
+        """The piston node's coordinates and rates ``(x, e_p, beta)`` of the current configuration."""
+        import exudyn as exu
+
+        _, i2 = self._indices(mbs)
+        cur = exu.ConfigurationType.Current
+        return (mbs.systemData.GetODE2Coordinates(configuration=cur)[i2:i2 + 3],
+                mbs.systemData.GetODE2Coordinates_t(configuration=cur)[i2:i2 + 3])
+
+    def evaluate(self, t, q, q_t, theta):
+        """The kernel at ``(t, q, q_t, theta)`` into ``out``, ``rate``, ``tphi_cb`` (reused if the inputs match)."""
+        key = self._key
+        if (key is not None and key[0] == t and key[1] == tuple(q) and key[2] == tuple(q_t)
+                and np.array_equal(key[3], theta)):
+            return
+        rates, self.tphi_cb = self._evaluate(t, q, q_t, theta, self.out)
+        self.rate = rates.copy()
+        self.kernel_calls += 1
+        self._key = (t, tuple(q), tuple(q_t), np.array(theta, copy=True))
+
+    def pre_step(self, mbs, t):
+        """Before each step: the fill and its rate at the step's start (``theta_n``, ``f_n``)."""
+        q, q_t = self.piston_state(mbs)
+        theta = np.array(self.current(mbs), copy=True)
+        self.evaluate(t, q, q_t, theta)
+        self.t_start, self.theta_start, self.rate_start = t, theta, self.rate.copy()
+        self._pred = (None, None)
 
 
 class SkirtFilm(Component):
@@ -111,17 +222,12 @@ class SkirtFilm(Component):
 
             raise ParameterError(f"lube.supply = {params.lube.supply!r}: the Exudyn film has no liner-film supply "
                                  f"yet; run it with --backend ode (docs/lubrication.md s.11)")
-        if params.lube.cavitation != "swift-stieber":
-            from pistones.models.params import ParameterError
-
-            raise ParameterError(f"lube.cavitation = {params.lube.cavitation!r}: the Exudyn film has no fill-fraction "
-                                 f"states yet; run it with --backend ode (docs/lubrication.md s.11)")
         if params.lube.skirt != "rigid":
             from pistones.models.params import ParameterError
 
             raise ParameterError(f"lube.skirt = {params.lube.skirt!r}: the Exudyn film has no elastic skirt yet "
-                                 f"(its minimum film and impacts read the rigid gap); run it with --backend ode "
-                                 f"(docs/lubrication.md s.11.3)")
+                                 f"(not built: the direct ODE's elastic run is not usable at the estimated stiffness "
+                                 f"either); run it with --backend ode (docs/lubrication.md s.11.3.1)")
         self.P = pack_film_params(params)
         self.work = film_work(self.P)
         self._out = np.zeros(N_OUT)
@@ -132,6 +238,12 @@ class SkirtFilm(Component):
         P, work, out, pert, calls = self.P, self.work, self._out, self._pert, self.calls
         prescribed = self.prescribed
         P[FP_DERIV] = 0.0               # damping channels only when a Jacobian asks for them
+        #: the mass-conserving film's fill fractions (docs/exudyn.md, "Mass-conserving film"): Exudyn ODE1
+        #: coordinates of a NodeGenericODE1, as many as the kernel's fill states (0: Swift-Stieber)
+        self.n_fill = nt = n_theta(P)
+        t0 = theta_offset(P)
+        fill = FillStates(nt, N_OUT) if nt else None
+        self.fill = fill
 
         def state(t, q, q_t):
             sb, cb = math.sin(q[2]), math.cos(q[2])
@@ -144,15 +256,30 @@ class SkirtFilm(Component):
 
         def force(mbs, t, itemNumber, q, q_t):
             calls[0] += 1
+            if fill is not None:
+                # the fill fractions of Newton's current iterate (the cached kernel call, see FillStates)
+                fill.evaluate(t, q, q_t, fill.theta_at(mbs, t))
+                res, (tphi, cb) = fill.out, fill.tphi_cb
+            else:
+                et, eb, vt, vb, u, tphi, cb = state(t, q, q_t)
+                skirt_film_loads(et, eb, vt, vb, u, P, work, out)
+                res = out
+            ff = res[OUT_F_FRIC]
+            return [ff, res[OUT_F_LAT] + friction_side_force(ff, tphi), res[OUT_M_PIN] * cb]
+
+        def force_eval(t, q, q_t, theta, dest):
+            # one kernel call at (t, q, q_t, theta): the loads into dest, the fill rates returned
             et, eb, vt, vb, u, tphi, cb = state(t, q, q_t)
-            skirt_film_loads(et, eb, vt, vb, u, P, work, out)
-            ff = out[OUT_F_FRIC]
-            return [ff, out[OUT_F_LAT] + friction_side_force(ff, tphi), out[OUT_M_PIN] * cb]
+            work[t0:t0 + nt] = theta
+            skirt_film_loads(et, eb, vt, vb, u, P, work, dest)
+            return work[t0 + nt:t0 + 2 * nt], (tphi, cb)
 
         def jac(mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):
             # d(LHS)/dq = -dQ/dq (Exudyn's LHS is M q'' - Q): rows (x, e_p, beta), columns the same
             calls[1] += 1
             et, eb, vt, vb, u, tphi, cb = state(t, q, q_t)
+            if fill is not None:
+                work[t0:t0 + nt] = fill.theta_at(mbs, t)
             P[FP_DERIV] = 1.0
             skirt_film_loads(et, eb, vt, vb, u, P, work, out)
             P[FP_DERIV] = 0.0
@@ -177,8 +304,12 @@ class SkirtFilm(Component):
         kwargs = {"jacobianUserFunction": jac} if jacobian == "analytic" else {}
         self.object = mbs.AddObject(ii.ObjectGenericODE2(nodeNumbers=[piston.node], massMatrix=np.zeros((3, 3)),
                                                          forceUserFunction=force, **kwargs))
+        if fill is not None:
+            fill.build(mbs, piston.node, force_eval)
+            self.user_functions += fill.user_functions
+            self.pre_step = fill.pre_step
 
-    def loads_from_motion(self, t, e_t, e_b, e_t_dot, e_b_dot, u=None) -> dict:
+    def loads_from_motion(self, t, e_t, e_b, e_t_dot, e_b_dot, u=None, theta=None) -> dict:
         """The kernel's channels (``OUT_NAMES``, units ``OUT_UNITS``) along a recorded motion.
 
         Parameters
@@ -189,6 +320,9 @@ class SkirtFilm(Component):
             Skirt top and bottom positions (m) and rates (m/s) at ``t``.
         u : ndarray, optional
             Axial pin speed (m/s); default the slider-crank's ``x_pin'(t)``.
+        theta : ndarray, shape (len(t), n_fill), optional
+            The mass-conserving film's fill fractions at ``t`` (the fill node's record); needed
+            then (a full film is assumed without it).
 
         Returns
         -------
@@ -204,7 +338,10 @@ class SkirtFilm(Component):
         P[FP_DERIV] = 0.0
         work, out = film_work(P), np.zeros(N_OUT)
         rows = np.empty((t.size, N_OUT))
+        t0, nt = theta_offset(P), self.n_fill
         for i in range(t.size):
+            if theta is not None and nt:
+                work[t0:t0 + nt] = theta[i]
             skirt_film_loads(float(e_t[i]), float(e_b[i]), float(e_t_dot[i]), float(e_b_dot[i]), float(u[i]),
                              P, work, out)
             rows[i] = out

@@ -142,7 +142,8 @@ def main(build, settings: dict, description: str | None = None, argv=None) -> in
     if pend is not None:
         gsensor = mbs.AddSensor(ii.SensorNode(nodeNumber=pend, outputVariableType=exu.OutputVariableType.Coordinates,
                                               storeInternal=True, writeToFile=False))
-    hooks = [] if minimal else [c.pre_step for c in model.components if getattr(c, "pivot_mu_r", 0.0) > 0.0]
+    hooks = [] if minimal else [c.pre_step for c in model.components
+                                if getattr(c, "pivot_mu_r", 0.0) > 0.0 or getattr(c, "fill", None) is not None]
     if hooks:              # the pivot friction's reaction from the converged steps (torsion_spring.py)
         def pre_step(mbs_, t):
             for hook in hooks:

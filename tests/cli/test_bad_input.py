@@ -721,11 +721,3 @@ def test_liner_film_refused_by_exudyn(tmp_path, capsys):
     assert rc == 2 and "lube.supply = 'liner-film': the Exudyn film has no liner-film supply" in err
     assert len(err.splitlines()) == 1 and not out.exists()
 
-
-def test_mass_conserving_film_refused_by_exudyn(tmp_path, capsys):
-    out = tmp_path / "o"
-    rc = main(["simulate", "--backend", "exudyn", "--cycles", "1", "--no-plots", "--set", "lube.cavitation=mass-conserving",
-               "--set", "contact.model=reynolds", "--out", str(out)])
-    err = capsys.readouterr().err.strip()
-    assert rc == 2 and "lube.cavitation = 'mass-conserving': the Exudyn film has no fill-fraction states" in err
-    assert len(err.splitlines()) == 1 and not out.exists()

@@ -38,7 +38,7 @@ NEWTON_CONTRACTIVITY = 0.05
 FILM_VARIABLES = ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric")
 
 
-def film_history_values(film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot) -> tuple[dict, np.ndarray]:
+def film_history_values(film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot, theta=None) -> tuple[dict, np.ndarray]:
     """The film's history variables along the recorded motion, and its part of the side force.
 
     Parameters
@@ -48,6 +48,8 @@ def film_history_values(film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot) -> tuple
         Times (s), skirt top and bottom (m) and their rates (m/s) on the output grid.
     x_pin_dot : ndarray
         Axial pin speed (m/s).
+    theta : ndarray, shape (len(t), n_fill), optional
+        The mass-conserving film's fill fractions on the grid (the fill node's sensor).
 
     Returns
     -------
@@ -56,7 +58,7 @@ def film_history_values(film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot) -> tuple
     side : ndarray
         ``-F_fric tan(phi)`` (N): add to the crank's side force (reduced linkage; zero else).
     """
-    loads = film.loads_from_motion(t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot)
+    loads = film.loads_from_motion(t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot, theta)
     values = {k: loads[k] for k in FILM_VARIABLES}
     f = equivalent_corner_loads(loads["W_TS"], loads["W_ATS"], loads["M_TS"], loads["M_ATS"], film.skirt_length,
                                 film.a)
@@ -64,8 +66,12 @@ def film_history_values(film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot) -> tuple
     return values, loads["side"]
 
 
-def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float) -> xr.Dataset:
+def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float, fill_min=None) -> xr.Dataset:
     """The film metrics of each cycle in ``cycle_metrics`` (NaN where not stored); see the module docstring.
+
+    ``fill_min`` (mass-conserving film only): the smallest fill fraction of any node at each
+    history sample; its cycle minimum is ``min_fill_fraction`` (the direct ODE takes it at its
+    step ends, this read-out on the output grid).
 
     ``sigma`` is the composite roughness (m, ``friction.sigma``). Each stored cycle is one
     contiguous block of the uniform output grid, so the cycle mean of the power is the mean
@@ -75,6 +81,8 @@ def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float) -> xr.D
     n = cycle_metrics.sizes["cycle"]
     out = {k: np.full(n, np.nan) for k in ("min_film_thickness", "min_film_ts", "min_film_ats", "max_penetration",
                                           "power_loss_mean", "noi_top", "noi_bottom")}
+    if fill_min is not None:
+        out["min_fill_fraction"] = np.full(n, np.nan)
     if history is not None and "h_min_TS" in history:
         cyc = history["cycle"].values
         h_ts, h_ats = history["h_min_TS"].values, history["h_min_ATS"].values
@@ -97,4 +105,6 @@ def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float) -> xr.D
             ts, ats = on_ts[idx], on_ats[idx]
             out["noi_top"][i] = np.sum(ts & top_ts[idx]) + np.sum(ats & top_ats[idx])
             out["noi_bottom"][i] = np.sum(ts & ~top_ts[idx]) + np.sum(ats & ~top_ats[idx])
+            if fill_min is not None:
+                out["min_fill_fraction"][i] = fill_min[idx].min()
     return cycle_metrics.assign({k: ("cycle", v) for k, v in out.items()})

@@ -41,6 +41,10 @@ def add_sensors(mbs, model):
     if model.pendulums:
         n = model.pendulums[0].node
         s.update(gq=node(n, ov.Coordinates), gv=node(n, ov.Coordinates_t), ga=node(n, ov.Coordinates_tt))
+    fill = getattr(getattr(model, "film", None), "fill", None)
+    if fill is not None:
+        # the mass-conserving film's fill fractions (its loads depend on them, not only on the motion)
+        s["fill"] = node(fill.node, ov.Coordinates)
     for key, contact in model.contacts.items():
         if not hasattr(contact, "force_from_motion"):
             s[f"f_{key}"] = mbs.AddSensor(ii.SensorObject(objectNumber=contact.connector, outputVariableType=ov.Force,
@@ -139,7 +143,11 @@ def sensor_history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
     if getattr(model, "film", None) is not None:
         from pistones.analysis.backends.exudyn.film import film_history_values
 
-        film_values, film_side = film_history_values(model.film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot)
+        theta = cols["fill"][:, 1:] if "fill" in cols else None
+        if theta is not None:
+            # the smallest fill fraction of any node per sample, for the cycle metrics (not a history channel)
+            model.film.fill_min = theta.min(axis=1)
+        film_values, film_side = film_history_values(model.film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot, theta)
         forces.update({k: film_values.pop(k) for k in ("f_A", "f_B", "f_C", "f_D")})   # equivalent corner loads
         if model.crank.side_load is not None:
             F_side = F_side + film_side                 # R_x gains -F_fric (docs/lubrication.md s.4)

@@ -374,7 +374,7 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         from pistones.analysis.backends.exudyn.film import film_cycle_metrics
 
         # the coupled film's power loss (not the dry estimate), film minima, asperity-contact onsets
-        cyc = film_cycle_metrics(cyc, history, params.friction.sigma)
+        cyc = film_cycle_metrics(cyc, history, params.friction.sigma, getattr(model.film, "fill_min", None))
     del model, mbs, sc                                 # symbolic functions die with the system
     return package_result(params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
                           store_mask=store_mask, eval_mask=eval_mask, grid_per_cycle=gpc, success=ok,
@@ -470,7 +470,8 @@ def _solve_components(mbs, model, params: Params, *, n_out: int, k: int, grid_dt
 def pre_step_hooks(model) -> list:
     """The ``pre_step(mbs, t)`` methods of the model's parts that need one (the pivot friction's reaction,
     :class:`~pistones.models.components.torsion_spring.TorsionSpring`)."""
-    return [p.pre_step for p in model.components if getattr(p, "pivot_mu_r", 0.0) > 0.0]
+    return [p.pre_step for p in model.components
+            if getattr(p, "pivot_mu_r", 0.0) > 0.0 or getattr(p, "fill", None) is not None]
 
 
 def _cycle_bar(mbs, n: int, cycle_time: float, hooks=()):

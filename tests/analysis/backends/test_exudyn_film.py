@@ -251,3 +251,86 @@ def test_film_two_cycles_match_direct_ode():
     for k, rel, atol in (("power_loss_mean", 1e-5, 0.0), ("min_film_thickness", 0.0, 1e-9),
                          ("max_penetration", 0.0, 1e-9), ("et_ts", 1e-3, 0.0), ("noi_top", 0.0, 0.0)):
         np.testing.assert_allclose(x.cycle_metrics[k].values, o.cycle_metrics[k].values, rtol=rel, atol=atol)
+
+
+# ---- the mass-conserving film (lube.cavitation = "mass-conserving"): fill fractions as ODE1 coordinates ----
+
+MC = WET.with_values({"lube.cavitation": "mass-conserving"}, source="test")
+
+
+def test_mass_conserving_fill_states_are_the_kernels():
+    """The fill node holds the kernel's fill states (all full at the start); the rate is the kernel's."""
+    from pistones.models.film.skirt import n_theta, theta_offset
+
+    sc, mbs, model = build_system(MC, nes=False, table=pressure_table(MC))
+    fill = model.film.fill
+    P = pack_film_params(MC)
+    assert fill is not None and fill.n == n_theta(P) > 0 and model.film.n_fill == fill.n
+    mbs.Assemble()
+    np.testing.assert_array_equal(mbs.systemData.GetODE1Coordinates(), np.ones(fill.n))
+    # a partly filled field: the rate the ODE1 object returns before the first step is the kernel's
+    rng = np.random.default_rng(3)
+    theta = np.clip(1.0 - 0.6 * rng.random(fill.n), 0.3, 1.0)
+    mbs.systemData.SetODE1Coordinates(theta)
+    t = math.radians(60.0) / MC.engine.omega
+    q, v = np.array([0.0, 8e-6, 8e-4]), np.array([0.0, 0.01, 0.5])
+    mbs.systemData.SetODE2Coordinates(np.concatenate([q, np.zeros(mbs.systemData.ODE2Size() - 3)]))
+    mbs.systemData.SetODE2Coordinates_t(np.concatenate([v, np.zeros(mbs.systemData.ODE2Size() - 3)]))
+    rate = np.array(fill.user_functions[0](mbs, t, 0, theta))
+    work, out = film_work(P), np.zeros(N_OUT)
+    t0 = theta_offset(P)
+    work[t0:t0 + fill.n] = theta
+    a, ls = MC.piston.a, MC.piston.skirt_length
+    _, xd, _, _ = slider_crank(t * MC.engine.omega, MC.engine.omega, MC.engine.crank_radius, MC.engine.conrod)
+    skirt_film_loads(q[1] + a * math.sin(q[2]), q[1] + (a - ls) * math.sin(q[2]), v[1] + a * math.cos(q[2]) * v[2],
+                     v[1] + (a - ls) * math.cos(q[2]) * v[2], xd, P, work, out)
+    np.testing.assert_array_equal(rate, work[t0 + fill.n:t0 + 2 * fill.n])
+    assert np.abs(rate).max() > 0.0
+    # and the piston's film force is the same kernel call's loads
+    f = model.film.user_functions[0](mbs, t, 0, q, v)
+    assert f[0] == out[OUT_F_FRIC] and f[2] == pytest.approx(out[OUT_M_PIN] * math.cos(q[2]), rel=1e-15)
+
+
+def _mc_window(params, nes, end_deg, step):
+    from pistones.analysis.backends.ode.run import simulate
+
+    o = simulate(params.with_values({"run.cycles": 1}, source="test"), nes=nes, store="all")
+    x = run_exudyn(params, nes=nes, cycles=1, store="all", end_deg=end_deg + 1.0, step=step)
+    assert o.success and x.success, (o.message, x.message)
+    n = int(round(end_deg / 0.1)) + 1
+    d = {k: np.abs(o.history[k].values[:n] - x.history[k].values[:n]).max()
+         for k in ("e_t", "e_b", "h_min_TS", "h_min_ATS", "gamma")}
+    return d, o, x
+
+
+def test_mass_conserving_film_early_stroke_matches_direct_ode():
+    """0-40 deg, 2-DOF, both at default tolerances (ODE rtol 1e-8, GA 0.1 deg); the fill falls below 1.
+
+    Measured max |de_t|, |de_b| 3.6 / 3.7 nm, the minimum films 0.6 nm (docs/exudyn.md).
+    """
+    d, o, x = _mc_window(MC, False, 40.0, 0.1)
+    assert max(d["e_t"], d["e_b"]) < 10e-9 and max(d["h_min_TS"], d["h_min_ATS"]) < 10e-9
+    assert np.abs(x.history["e_t"].values).max() > 2e-5             # the skirt really moved
+    assert float(x.cycle_metrics["min_fill_fraction"][0]) < 0.99   # and the film really cavitated
+    assert x.stats["film_force_calls"] > x.stats["steps"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("nes", [False, True])
+def test_mass_conserving_film_first_power_stroke_matches_direct_ode(nes):
+    """0-180 deg, direct ODE at the tight rtol 1e-10 / atol 1e-14 m, GA at 0.05 deg (``compare``).
+
+    Acceptance 0.1 um (issue 21 item 6); measured (docs/exudyn.md, "Mass-conserving film"):
+    max |de_t|, |de_b| 1.3 / 1.7 nm (2-DOF), the minimum films 0.55 nm.
+    """
+    from pistones.analysis.validation.backends import compare, tight
+
+    c = compare(tight(MC), nes=nes, exudyn_step=0.05, formulation="components")
+    assert c.passed
+    assert c.max_abs_diff["e_t"] < 5e-9 and c.max_abs_diff["e_b"] < 5e-9
+    n = int(round(180.0 / 0.1)) + 1
+    for k in ("h_min_TS", "h_min_ATS"):
+        assert np.abs(c.ode.history[k].values[:n] - c.exudyn.history[k].values[:n]).max() < 5e-9
+    if nes:
+        assert c.max_abs_diff["gamma"] < 1e-4
+    assert float(c.exudyn.cycle_metrics["min_fill_fraction"][0]) < 0.5        # measured 0.353
