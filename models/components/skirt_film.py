@@ -41,10 +41,11 @@ import exudyn.itemInterface as ii
 import numpy as np
 
 from pistones.models.components.base import Component
-from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, N_OUT, OUT_DFFRIC_DEB, OUT_DFFRIC_DET,
-                                        OUT_DFLAT_DEB, OUT_DFLAT_DET, OUT_DMPIN_DEB, OUT_DMPIN_DET, OUT_F_FRIC,
-                                        OUT_F_LAT, OUT_M_PIN, OUT_NAMES, film_work, n_theta, pack_film_params,
-                                        skirt_film_loads, theta_offset)
+from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, FP_LINER_N, FP_SUPPLY, N_END_FLUX, N_OUT,
+                                        OUT_DFFRIC_DEB, OUT_DFFRIC_DET, OUT_DFLAT_DEB, OUT_DFLAT_DET, OUT_DMPIN_DEB,
+                                        OUT_DMPIN_DET, OUT_F_FRIC, OUT_F_LAT, OUT_M_PIN, OUT_NAMES, film_work,
+                                        inflow_slot, n_theta, pack_film_params, skirt_film_loads, theta_offset)
+from pistones.models.film.supply import liner_slot
 from pistones.models.kinematics import slider_crank
 from pistones.models.linkage import side_force
 
@@ -80,31 +81,48 @@ class FillStates:
 
     Time discretisation: explicit in the fill, implicit in the motion, as the direct ODE's
     Rosenbrock-W stages carry the fill explicitly. The loads jump where a node switches between
-    full and partly filled, so an implicit update of the fill (Exudyn integrates ODE1
-    coordinates by backward Euler) has no Newton solution across a switch. Instead, per step
-    from ``t_n`` (fill ``theta_n``, its rate ``f_n`` at the step's start, :meth:`pre_step`):
+    full and partly filled, so an implicit update of the fill has no Newton solution across a
+    switch (tried: the first such step fails). Exudyn's implicit solver integrates ODE1
+    coordinates by the trapezoidal rule ``theta_{n+1} = theta_n + h (v_n + r_{n+1}) / 2``, ``v_n``
+    the rate it returned at the previous step's end (measured: second order on a smooth
+    test equation; ``v_0 = 0``). Per step from ``t_n`` (fill ``theta_n``, the kernel's rate
+    ``f_n`` at the previous step's end), :meth:`pre_step`:
 
-        theta* = theta_n + (t - t_n) f_n                       (predictor, fixed in the step)
+        theta* = theta_n + (t - t_n) f_n                      (predictor, fixed in the step)
         loads and f* = kernel(motion iterate at t, theta*)
-        d theta/dt handed to Exudyn = (f_n + f*) / 2
+        rate handed to Exudyn r = f* + (f_n - v_n)
 
-    so Exudyn's backward Euler ``theta_{n+1} = theta_n + h (f_n + f*) / 2`` is Heun's second-order
-    rule in the fill, and within a step the loads depend smoothly on the motion (the cavitated
-    set of ``theta*`` is fixed). The rate does not depend on the ODE1 coordinates, so Newton's
-    fill rows are linear (Exudyn's numerical differentiation of them reuses the one kernel
-    call). The two user functions of a residual (the piston's film loads and the fill rates)
-    see the same state, so one kernel call serves both: the last call's inputs are kept and
-    reused when they match exactly.
+    so Exudyn's update is ``theta_{n+1} = theta_n + h (f_n + f*) / 2``, Heun's second-order rule in
+    the fill (the correction ``f_n - v_n`` is zero from a start at rest, where every rate is 0).
+    Within a step the loads depend smoothly on the motion (the cavitated set of ``theta*`` is
+    fixed), and the rate does not depend on the ODE1 coordinates, so Newton's fill rows are
+    linear (Exudyn's numerical differentiation of them reuses the one kernel call). The two
+    user functions of a residual (the piston's film loads and the fill rates) see the same
+    state, so one kernel call serves both: the last call's inputs are kept and reused when they
+    match exactly.
+
+    Liner-film supply (``lube.supply = "liner-film"``, docs/lubrication.md s.11.2.2): the liner's
+    film lives here (``liner``, the kernel's layout). At each step's start the oil that flowed
+    through the ends in the last step (the same trapezoid of the kernel's end fluxes) is
+    exchanged with the liner (:func:`~pistones.models.film.supply.liner_exchange`), then the ends'
+    fill is set from the new liner (:func:`~pistones.models.film.supply.set_edge_fill`) in the
+    ODE1 coordinates and the rate ``f_n`` re-evaluated there, as the direct ODE does after each
+    accepted step.
     """
 
-    def __init__(self, n: int, n_out: int):
+    def __init__(self, n: int, n_out: int, P=None, liner=None, x_top=None):
         self.n = n
         self.out = np.zeros(n_out)
         self.rate = np.zeros(n)
+        self.ends = np.zeros(N_END_FLUX)
         self.tphi_cb = (0.0, 1.0)
+        self.P, self.liner, self._x_top = P, liner, x_top
+        self.deficit = 0.0
+        self._t_next = 0.0             # pistones runs start at t = 0
         self.t_start = None            # the step's start (None before the first step)
-        self.theta_start = self.rate_start = None
+        self.theta_start = self.rate_start = self.ends_start = self.correction = None
         self._pred = (None, None)
+        self._last = None              # (t, q, q_t, theta*) of the last step's residuals
         self._key = None
         self._evaluate = None
         self._i1 = self._i2 = None
@@ -113,7 +131,7 @@ class FillStates:
         self.kernel_calls = 0
 
     def build(self, mbs, piston_node, evaluate):
-        """Add the node and object; ``evaluate(t, q, q_t, theta, out) -> (rates, (tan phi, cos beta))``."""
+        """Add the node and object; ``evaluate(t, q, q_t, theta, out) -> (rates, ends, (tan phi, cos beta))``."""
         n = self.n
         self._piston, self._evaluate = piston_node, evaluate
         self.node = mbs.AddNode(ii.NodeGenericODE1(referenceCoordinates=[0.0] * n, initialCoordinates=[1.0] * n,
@@ -122,9 +140,9 @@ class FillStates:
         def rhs(mbs_, t, itemNumber, theta):
             q, q_t = self.piston_state(mbs_)
             self.evaluate(t, q, q_t, self.theta_at(mbs_, t))
-            if self.rate_start is None:
+            if self.correction is None:
                 return self.rate.copy()
-            return 0.5 * (self.rate + self.rate_start)
+            return self.rate + self.correction
 
         self.user_functions = [rhs]
         self.object = mbs.AddObject(ii.ObjectGenericODE1(nodeNumbers=[self.node], rhsUserFunction=rhs))
@@ -135,12 +153,13 @@ class FillStates:
             self._i2 = mbs.GetNodeODE2Index(self._piston)
         return self._i1, self._i2
 
-    def current(self, mbs) -> np.ndarray:
-        """The fill fractions of the current configuration."""
+    def current(self, mbs, rates: bool = False) -> np.ndarray:
+        """The fill fractions (or Exudyn's rates of them) of the current configuration."""
         import exudyn as exu
 
         i1, _ = self._indices(mbs)
-        return mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current)[i1:i1 + self.n]
+        get = mbs.systemData.GetODE1Coordinates_t if rates else mbs.systemData.GetODE1Coordinates
+        return get(configuration=exu.ConfigurationType.Current)[i1:i1 + self.n]
 
     def theta_at(self, mbs, t) -> np.ndarray:
         """The fill the loads and rates of a step's residual at ``t`` use: the predictor ``theta*``
@@ -161,23 +180,49 @@ class FillStates:
                 mbs.systemData.GetODE2Coordinates_t(configuration=cur)[i2:i2 + 3])
 
     def evaluate(self, t, q, q_t, theta):
-        """The kernel at ``(t, q, q_t, theta)`` into ``out``, ``rate``, ``tphi_cb`` (reused if the inputs match)."""
+        """The kernel at ``(t, q, q_t, theta)`` into ``out``, ``rate``, ``ends``, ``tphi_cb`` (reused if the
+        inputs match)."""
         key = self._key
         if (key is not None and key[0] == t and key[1] == tuple(q) and key[2] == tuple(q_t)
                 and np.array_equal(key[3], theta)):
             return
-        rates, self.tphi_cb = self._evaluate(t, q, q_t, theta, self.out)
+        rates, ends, self.tphi_cb = self._evaluate(t, q, q_t, theta, self.out)
         self.rate = rates.copy()
+        self.ends = ends.copy()
         self.kernel_calls += 1
         self._key = (t, tuple(q), tuple(q_t), np.array(theta, copy=True))
 
     def pre_step(self, mbs, t):
-        """Before each step: the fill and its rate at the step's start (``theta_n``, ``f_n``)."""
+        """Before each step (Exudyn passes the step's end time ``t``): the fill ``theta_n`` and the
+        rate ``f_n`` at the step's start, the liner's exchange of the last step (liner-film supply)."""
+        import exudyn as exu
+
+        t_n = self._t_next
         q, q_t = self.piston_state(mbs)
         theta = np.array(self.current(mbs), copy=True)
-        self.evaluate(t, q, q_t, theta)
-        self.t_start, self.theta_start, self.rate_start = t, theta, self.rate.copy()
+        # the kernel at the last step's end as the step's residuals saw it (a reuse, normally)
+        self.evaluate(t_n, q, q_t, theta if self.rate_start is None else self.theta_at(mbs, t_n))
+        if self.liner is not None:
+            from pistones.models.film.supply import liner_exchange, set_edge_fill
+
+            et, eb = self._x_top(t_n, q)[1:]
+            if self.rate_start is not None:
+                # the oil through the four ends over the last step (trapezoid of the kernel's end fluxes)
+                dq = 0.5 * (t_n - self.t_start) * (self.ends_start + self.ends)
+                self.deficit += liner_exchange(self.P, self.liner, dq, self._x_top(self.t_start, None)[0],
+                                               self._x_top(t_n, None)[0])
+            set_edge_fill(self.P, theta, et, eb, self._x_top(t_n, None)[0], self.liner)
+            i1, _ = self._indices(mbs)
+            full = np.array(mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current))
+            full[i1:i1 + self.n] = theta
+            mbs.systemData.SetODE1Coordinates(full, configuration=exu.ConfigurationType.Current)
+            # the ends' new fill changes the film: the step starts from its re-solved rate
+            self.evaluate(t_n, q, q_t, theta)
+        self.correction = self.rate - self.current(mbs, rates=True)
+        self.t_start, self.theta_start, self.rate_start = t_n, theta, self.rate.copy()
+        self.ends_start = self.ends.copy()
         self._pred = (None, None)
+        self._t_next = t
 
 
 class SkirtFilm(Component):
@@ -217,11 +262,6 @@ class SkirtFilm(Component):
         self.a, self.skirt_length = piston.a, piston.skirt_length
         self.prescribed = linkage in PRESCRIBED_LINKAGES
         self.jacobian = jacobian
-        if params.lube.supply != "flooded":
-            from pistones.models.params import ParameterError
-
-            raise ParameterError(f"lube.supply = {params.lube.supply!r}: the Exudyn film has no liner-film supply "
-                                 f"yet; run it with --backend ode (docs/lubrication.md s.11)")
         if params.lube.skirt != "rigid":
             from pistones.models.params import ParameterError
 
@@ -242,7 +282,22 @@ class SkirtFilm(Component):
         #: coordinates of a NodeGenericODE1, as many as the kernel's fill states (0: Swift-Stieber)
         self.n_fill = nt = n_theta(P)
         t0 = theta_offset(P)
-        fill = FillStates(nt, N_OUT) if nt else None
+        q_slot = inflow_slot(P) if nt else 0
+        n_ends = N_END_FLUX if P[FP_SUPPLY] > 0.0 else 0
+        liner = None
+        if nt and P[FP_SUPPLY] > 0.0:
+            lo = liner_slot(P)
+            liner = self.work[lo:lo + 2 * int(P[FP_LINER_N])].copy()
+
+        def x_top(t, q):
+            # the skirt top's liner position (m) at t and, given q, the skirt's e_t, e_b
+            x = slider_crank(om * t, om, r, l, d)[0] + a
+            if q is None:
+                return (x,)
+            sb = math.sin(q[2])
+            return x, q[1] + a * sb, q[1] + bot * sb
+
+        fill = FillStates(nt, N_OUT, P, liner, x_top) if nt else None
         self.fill = fill
 
         def state(t, q, q_t):
@@ -272,7 +327,7 @@ class SkirtFilm(Component):
             et, eb, vt, vb, u, tphi, cb = state(t, q, q_t)
             work[t0:t0 + nt] = theta
             skirt_film_loads(et, eb, vt, vb, u, P, work, dest)
-            return work[t0 + nt:t0 + 2 * nt], (tphi, cb)
+            return work[t0 + nt:t0 + 2 * nt], work[q_slot + 1:q_slot + 1 + n_ends], (tphi, cb)
 
         def jac(mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):
             # d(LHS)/dq = -dQ/dq (Exudyn's LHS is M q'' - Q): rows (x, e_p, beta), columns the same

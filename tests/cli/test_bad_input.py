@@ -711,13 +711,3 @@ def test_elastic_skirt_refused_by_exudyn(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "lube.skirt = 'elastic': the Exudyn film has no elastic skirt yet" in err
     assert len(err.splitlines()) == 1 and not out.exists()
-
-
-def test_liner_film_refused_by_exudyn(tmp_path, capsys):
-    out = tmp_path / "o"
-    rc = main(["simulate", "--backend", "exudyn", "--cycles", "1", "--no-plots", "--set", "lube.cavitation=mass-conserving",
-               "--set", "lube.supply=liner-film", "--set", "contact.model=reynolds", "--out", str(out)])
-    err = capsys.readouterr().err.strip()
-    assert rc == 2 and "lube.supply = 'liner-film': the Exudyn film has no liner-film supply" in err
-    assert len(err.splitlines()) == 1 and not out.exists()
-
