@@ -106,8 +106,9 @@ class FillStates:
     through the ends in the last step (the same trapezoid of the kernel's end fluxes) is
     exchanged with the liner (:func:`~pistones.models.film.supply.liner_exchange`), then the ends'
     fill is set from the new liner (:func:`~pistones.models.film.supply.set_edge_fill`) in the
-    ODE1 coordinates and the rate ``f_n`` re-evaluated there, as the direct ODE does after each
-    accepted step.
+    ODE1 coordinates and, if that changed them, the rate ``f_n`` re-evaluated there, as the
+    direct ODE does after each accepted step (with the ends full, 2 g above every gap, the run
+    is the flooded one bit for bit, tested).
     """
 
     def __init__(self, n: int, n_out: int, P=None, liner=None, x_top=None):
@@ -211,13 +212,15 @@ class FillStates:
                 dq = 0.5 * (t_n - self.t_start) * (self.ends_start + self.ends)
                 self.deficit += liner_exchange(self.P, self.liner, dq, self._x_top(self.t_start, None)[0],
                                                self._x_top(t_n, None)[0])
+            before = theta.copy()
             set_edge_fill(self.P, theta, et, eb, self._x_top(t_n, None)[0], self.liner)
-            i1, _ = self._indices(mbs)
-            full = np.array(mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current))
-            full[i1:i1 + self.n] = theta
-            mbs.systemData.SetODE1Coordinates(full, configuration=exu.ConfigurationType.Current)
-            # the ends' new fill changes the film: the step starts from its re-solved rate
-            self.evaluate(t_n, q, q_t, theta)
+            if not np.array_equal(theta, before):
+                i1, _ = self._indices(mbs)
+                full = np.array(mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current))
+                full[i1:i1 + self.n] = theta
+                mbs.systemData.SetODE1Coordinates(full, configuration=exu.ConfigurationType.Current)
+                # the ends' new fill changes the film: the step starts from its re-solved rate
+                self.evaluate(t_n, q, q_t, theta)
         self.correction = self.rate - self.current(mbs, rates=True)
         self.t_start, self.theta_start, self.rate_start = t_n, theta, self.rate.copy()
         self.ends_start = self.ends.copy()

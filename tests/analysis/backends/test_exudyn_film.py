@@ -306,7 +306,8 @@ def _mc_window(params, nes, end_deg, step):
 def test_mass_conserving_film_early_stroke_matches_direct_ode():
     """0-40 deg, 2-DOF, both at default tolerances (ODE rtol 1e-8, GA 0.1 deg); the fill falls below 1.
 
-    Measured max |de_t|, |de_b| 3.6 / 3.7 nm, the minimum films 0.6 nm (docs/exudyn.md).
+    Measured max |de_t|, |de_b| 1.1 / 1.6 nm, the minimum films 0.4 nm against the tight ODE
+    (docs/exudyn.md); the default ODE adds its own error.
     """
     d, o, x = _mc_window(MC, False, 40.0, 0.1)
     assert max(d["e_t"], d["e_b"]) < 10e-9 and max(d["h_min_TS"], d["h_min_ATS"]) < 10e-9
@@ -321,7 +322,7 @@ def test_mass_conserving_film_first_power_stroke_matches_direct_ode(nes):
     """0-180 deg, direct ODE at the tight rtol 1e-10 / atol 1e-14 m, GA at 0.05 deg (``compare``).
 
     Acceptance 0.1 um (issue 21 item 6); measured (docs/exudyn.md, "Mass-conserving film"):
-    max |de_t|, |de_b| 1.3 / 1.7 nm (2-DOF), the minimum films 0.55 nm.
+    max |de_t|, |de_b| 0.60 / 0.88 nm (2-DOF), the minimum films 0.33 nm.
     """
     from pistones.analysis.validation.backends import compare, tight
 
@@ -334,3 +335,47 @@ def test_mass_conserving_film_first_power_stroke_matches_direct_ode(nes):
     if nes:
         assert c.max_abs_diff["gamma"] < 1e-4
     assert float(c.exudyn.cycle_metrics["min_fill_fraction"][0]) < 0.5        # measured 0.353
+
+
+LINER = MC.with_values({"lube.supply": "liner-film"}, source="test")
+
+
+def test_liner_film_thick_enough_is_the_flooded_run_bit_for_bit():
+    """With 2 g above every gap both ends stay full: the liner-film run is the flooded mass-conserving run
+    bit for bit (the direct ODE's limit test, tests/models/test_film_supply.py), and the liner is exchanged."""
+    thick = LINER.with_values({"lube.liner_film": 1e-4}, source="test")
+    a = run_exudyn(MC, nes=False, cycles=1, store="all", end_deg=20.0)
+    sc, mbs, model = build_system(thick, nes=False, table=pressure_table(thick))
+    assert model.film.fill.liner is not None
+    del sc, mbs, model
+    b = run_exudyn(thick, nes=False, cycles=1, store="all", end_deg=20.0)
+    assert a.success and b.success
+    for k in ("e_t", "e_b", "h_min_TS", "W_TS", "F_fric"):
+        np.testing.assert_array_equal(a.history[k].values, b.history[k].values)
+
+
+def test_liner_film_early_stroke_differs_from_flooded():
+    """The 2-um liner film starves the film: 0-30 deg the skirt moves otherwise than flooded (measured 0.34 um;
+    the direct ODE's comparison is the slow test below)."""
+    a = run_exudyn(MC, nes=False, cycles=1, store="all", end_deg=30.0)
+    b = run_exudyn(LINER, nes=False, cycles=1, store="all", end_deg=30.0)
+    assert a.success and b.success
+    assert np.abs(a.history["e_b"].values - b.history["e_b"].values).max() > 1e-7      # 30x the backends
+    assert float(b.cycle_metrics["min_fill_fraction"][0]) < float(a.cycle_metrics["min_fill_fraction"][0])
+
+
+@pytest.mark.slow
+def test_liner_film_first_power_stroke_matches_direct_ode():
+    """``lube.supply = "liner-film"``: 0-180 deg, direct ODE at the tight tolerances, GA at 0.05 deg.
+
+    Acceptance 0.1 um; measured max |de_t|, |de_b| 1.5 / 3.1 nm, the minimum films 1.4 nm
+    (docs/exudyn.md, "Mass-conserving film").
+    """
+    from pistones.analysis.validation.backends import compare, tight
+
+    c = compare(tight(LINER), nes=False, exudyn_step=0.05, formulation="components")
+    assert c.passed
+    assert c.max_abs_diff["e_t"] < 10e-9 and c.max_abs_diff["e_b"] < 10e-9
+    n = int(round(180.0 / 0.1)) + 1
+    for k in ("h_min_TS", "h_min_ATS"):
+        assert np.abs(c.ode.history[k].values[:n] - c.exudyn.history[k].values[:n]).max() < 10e-9
