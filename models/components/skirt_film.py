@@ -29,6 +29,14 @@ channels, the position derivatives forward differences of the loads in ``e_t``, 
 (two extra kernel calls per Jacobian update). ``jacobian="numerical"`` leaves it to Exudyn's
 numerical differentiation of the item (six extra calls).
 
+Mass-conserving film (``lube.cavitation = "mass-conserving"``) and liner-film supply
+(``lube.supply = "liner-film"``): the kernel's fill fractions are the ODE1 coordinates of a
+``NodeGenericODE1`` with an ``ObjectGenericODE1`` giving their rates, and the liner's film is
+exchanged at each step's start (:class:`FillStates`; docs/exudyn.md, "Mass-conserving film and
+liner-film supply"). The liner position of the skirt is the slider-crank's (exact for the
+reduced linkage; the rod linkages' axial pin motion differs from it by their rod's stretch
+or compliance). The elastic skirt is refused.
+
 The kernel's work array (warm-start pressure, fields) lives on the component, and so do
 the user functions: both must stay referenced while the system lives (the :class:`Model`
 that lists the component guarantees it).
@@ -71,7 +79,8 @@ def friction_side_force(f_fric, tan_phi):
 
 
 class FillStates:
-    """The mass-conserving film's fill fractions as Exudyn ODE1 coordinates (docs/exudyn.md, "Mass-conserving film").
+    """The mass-conserving film's fill fractions as Exudyn ODE1 coordinates (docs/exudyn.md,
+    "Mass-conserving film and liner-film supply").
 
     A ``NodeGenericODE1`` holds the kernel's ``n`` fill states (:func:`~pistones.models.film.skirt.n_theta`,
     both sides' half grids, fine then coarse; they start full, ``theta = 1``), an
@@ -253,6 +262,10 @@ class SkirtFilm(Component):
         The kernel's packed parameters.
     calls : list of int
         ``[force evaluations, Jacobian evaluations]`` (counters for the cost per step).
+    n_fill : int
+        Fill-fraction states of the mass-conserving film (0 for Swift-Stieber).
+    fill : FillStates or None
+        Their Exudyn node and object, the liner film (liner-film supply), the step's predictor.
     """
 
     def __init__(self, mbs, piston, params, *, linkage: str = "reduced", jacobian: str = "analytic"):
@@ -281,7 +294,7 @@ class SkirtFilm(Component):
         P, work, out, pert, calls = self.P, self.work, self._out, self._pert, self.calls
         prescribed = self.prescribed
         P[FP_DERIV] = 0.0               # damping channels only when a Jacobian asks for them
-        #: the mass-conserving film's fill fractions (docs/exudyn.md, "Mass-conserving film"): Exudyn ODE1
+        #: the mass-conserving film's fill fractions (FillStates): Exudyn ODE1
         #: coordinates of a NodeGenericODE1, as many as the kernel's fill states (0: Swift-Stieber)
         self.n_fill = nt = n_theta(P)
         t0 = theta_offset(P)
@@ -315,7 +328,7 @@ class SkirtFilm(Component):
         def force(mbs, t, itemNumber, q, q_t):
             calls[0] += 1
             if fill is not None:
-                # the fill fractions of Newton's current iterate (the cached kernel call, see FillStates)
+                # the step's predicted fill (one cached kernel call with the fill rates, see FillStates)
                 fill.evaluate(t, q, q_t, fill.theta_at(mbs, t))
                 res, (tphi, cb) = fill.out, fill.tphi_cb
             else:

@@ -321,7 +321,8 @@ def test_mass_conserving_film_early_stroke_matches_direct_ode():
 def test_mass_conserving_film_first_power_stroke_matches_direct_ode(nes):
     """0-180 deg, direct ODE at the tight rtol 1e-10 / atol 1e-14 m, GA at 0.05 deg (``compare``).
 
-    Acceptance 0.1 um (issue 21 item 6); measured (docs/exudyn.md, "Mass-conserving film"):
+    Acceptance 0.1 um (issue 21 item 6); measured (docs/exudyn.md, "Mass-conserving film and liner-film
+    supply"):
     max |de_t|, |de_b| 0.60 / 0.88 nm (2-DOF), the minimum films 0.33 nm.
     """
     from pistones.analysis.validation.backends import compare, tight
@@ -369,7 +370,7 @@ def test_liner_film_first_power_stroke_matches_direct_ode():
     """``lube.supply = "liner-film"``: 0-180 deg, direct ODE at the tight tolerances, GA at 0.05 deg.
 
     Acceptance 0.1 um; measured max |de_t|, |de_b| 1.5 / 3.1 nm, the minimum films 1.4 nm
-    (docs/exudyn.md, "Mass-conserving film").
+    (docs/exudyn.md, "Mass-conserving film and liner-film supply").
     """
     from pistones.analysis.validation.backends import compare, tight
 
