@@ -8,7 +8,14 @@ Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kerne
 (``lube.cavitation = "mass-conserving"``, ``lube.supply = "liner-film"``, ``lube.skirt = "elastic"``)
 beside the flooded rigid wet run and the dry run, all in this process, and writes its own block
 (``bench_film_full``) with ``--write``.
-       python scripts/bench_film.py --profile [--cycles N] [--write]
+       python scripts/bench_film.py --full-model --rigid-skirt [--cycles N] [--write]
+       python scripts/bench_film.py --profile [--full-model --rigid-skirt] [--cycles N] [--write]
+
+``--rigid-skirt`` (with ``--full-model``, issue 26 item 5) times the full slap model as the lubrication
+study runs it (``analysis/study/lubrication.py``: ``FULL_MODEL`` without ``FULL_MODEL_EXCLUDED``, i.e.
+mass-conserving cavitation and the liner film on the rigid skirt), block ``bench_film_full_rigid``;
+with ``--profile`` it profiles that model's run instead of the flooded one (block
+``bench_film_profile_full``).
 
 ``--profile`` (issue 26 item 1) measures instead where the wet run's time goes and writes its own
 block (``bench_film_profile``) with ``--write``; see :func:`profile`.
@@ -119,6 +126,10 @@ def main(argv=None):
                     help="also the full slap model (lube.cavitation=mass-conserving, lube.supply=liner-film, "
                          "lube.skirt=elastic) beside the flooded rigid run and the dry run (issue 21 / 26 targets); "
                          "implies --no-kernel, its own block bench_film_full with --write")
+    ap.add_argument("--rigid-skirt", action="store_true",
+                    help="with --full-model: the full model as the lubrication study runs it, without its excluded "
+                         "parts (the elastic skirt): mass-conserving cavitation and the liner film on the rigid skirt "
+                         "(issue 26 item 5); its own blocks bench_film_full_rigid / bench_film_profile_full with --write")
     ap.add_argument("--write", action="store_true",
                     help="replace the bench_film block of docs/benchmarks.md with this run's lines")
     ap.add_argument("--profile", action="store_true",
@@ -127,14 +138,25 @@ def main(argv=None):
     args = ap.parse_args(argv)
     import sys
     command = "python scripts/bench_film.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    if args.rigid_skirt and not args.full_model:
+        ap.error("--rigid-skirt needs --full-model")
     if args.profile:
-        lines = profile(args.cycles if args.cycles != 60 else 10, args.passes)
+        rigid = args.full_model and args.rigid_skirt
+        if args.full_model and not rigid:
+            ap.error("--profile --full-model needs --rigid-skirt (the elastic skirt's run does not settle)")
+        lines = profile(args.cycles if args.cycles != 60 else (2 if rigid else 10), args.passes,
+                        extra=study_full_model() if rigid else None)
         if args.write:
             sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
             from docblock import write_block
-            write_block("docs/benchmarks.md", "bench_film_profile", "bench_film.py", command.strip(),
-                        ["```", *lines, "```"], title="Where the wet run's time goes, issue 26 item 1 "
-                        "(scripts/bench_film.py --profile)")
+            if rigid:
+                write_block("docs/benchmarks.md", "bench_film_profile_full", "bench_film.py", command.strip(),
+                            ["```", *lines, "```"], title="Where the full slap model's time goes, issue 26 item 5 "
+                            "(scripts/bench_film.py --profile --full-model --rigid-skirt)")
+            else:
+                write_block("docs/benchmarks.md", "bench_film_profile", "bench_film.py", command.strip(),
+                            ["```", *lines, "```"], title="Where the wet run's time goes, issue 26 item 1 "
+                            "(scripts/bench_film.py --profile)")
         return
 
     if args.full_model:
@@ -188,7 +210,8 @@ def main(argv=None):
 
     if args.full_model:
         flooded = time_wet_run(params, t_dry, wet_extra)
-        full = time_wet_run(params, t_dry, {**FULL_MODEL, **wet_extra})
+        model = study_full_model() if args.rigid_skirt else FULL_MODEL
+        full = time_wet_run(params, t_dry, {**model, **wet_extra})
         r_dry = full.solve_s / t_dry
         t60 = full.solve_s * 60.0 / params.run.cycles
         say(f"full slap model: {full.solve_s:.1f} s wall = {r_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
@@ -196,7 +219,12 @@ def main(argv=None):
             f"rigid run; {t60:.1f} s wall for 60 cycles{'' if params.run.cycles == 60 else ' (projected)'} against "
             f"the {TARGET_WET_S:g} s target ({'met' if t60 <= TARGET_WET_S else 'not met'} raw; the normalised figure "
             f"is on the line above)")
-        if args.write:
+        if args.write and args.rigid_skirt:
+            _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full_rigid",
+                                         script="bench_film.py",
+                                         title="The full slap model as the study runs it (rigid skirt), issue 26 "
+                                               "item 5 (scripts/bench_film.py --full-model --rigid-skirt)")
+        elif args.write:
             _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full", script="bench_film.py",
                                          title="The full slap model's wet run, issues 21 and 26 (scripts/bench_film.py "
                                                "--full-model)")
@@ -206,6 +234,16 @@ def main(argv=None):
     if args.write:
         _bench_speed().write_section(_LINES, command.strip(), name="bench_film",
                                      title="The lubricated skirt's 60-cycle wet run, issue 16 (scripts/bench_film.py)")
+
+
+def study_full_model():
+    """The full slap model as the lubrication study runs it: ``FULL_MODEL`` of analysis/study/lubrication.py
+    without ``FULL_MODEL_EXCLUDED`` (the elastic skirt), as wet-run parameters (``contact.model`` is the
+    wet run's own)."""
+    from pistones.analysis.study.lubrication import full_model
+
+    fm = full_model(default_params())
+    return {k: v for k, v in fm.overrides.items() if k != "contact.model"}
 
 
 def _bench_speed():
@@ -311,8 +349,9 @@ def _time_best(fn, repeat=3):
     return best
 
 
-def profile(cycles, passes=3):
-    """Where the wet 3-DOF run's time goes: returns the block's lines.
+def profile(cycles, passes=3, extra=None):
+    """Where the wet 3-DOF run's time goes: returns the block's lines (``extra``: wet-run parameters,
+    e.g. the full slap model's; its per-call costs then use fill fractions at 1, and item 4 is skipped).
 
     1. The run itself (``cycles`` cycles, default tolerance): CPU time, exact counts of step
        attempts and film solves by kind (stages, step ends with damping derivatives,
@@ -334,7 +373,7 @@ def profile(cycles, passes=3):
 
     out_lines = []
     params = default_params().with_values({"run.cycles": cycles, "run.stat_cycles": max(1, cycles - 1)})
-    wet_p = params.with_values({"contact.model": "reynolds"})
+    wet_p = params.with_values({"contact.model": "reynolds", **(extra or {})})
     warm_up()
     warm_up_wet()
     # dry and wet alternated twice, the smaller CPU time of each (the machine is shared)
@@ -351,6 +390,8 @@ def profile(cycles, passes=3):
     n_stage = 3 * att
     n_end = st["steps"]
     n_jac = st["film_solves"] - n_stage - n_end
+    if extra:
+        out_lines.append("model: " + ", ".join(f"{k} = {v}" for k, v in extra.items()))
     out_lines.append(f"run: 3-DOF {cycles} cycles, rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m: "
                      f"wet {cpu:.2f} s CPU = {cpu / cpu_dry:.1f} x dry ({cpu_dry:.3f} s CPU, same process; "
                      f"each the smaller of 2 alternated runs)")
@@ -394,7 +435,9 @@ def profile(cycles, passes=3):
     us = {k: 1e6 * v for k, v in costs.items()}
     fact = us["fine+1"] - us["fine"]
     it_side = iters.sum() / (2 * n)
-    out_lines.append(f"per call (CPU, best of 3, {n} film states of the last of 2 wet cycles, {passes} passes):")
+    out_lines.append(f"per call (CPU, best of 3, {n} film states of the last of 2 wet cycles, {passes} passes"
+                     f"{'; fill fractions at 1: the states carry no fill field, so these are the full film calls' if sk.n_theta(P) else ''}):")
+    out_lines.append(f"    (the run's own CPU per film solve, integrator included: {1e6 * cpu / st['film_solves']:.2f} us)")
     out_lines.append(f"    film call, stage (no derivatives)      {us['stage']:7.2f} us")
     out_lines.append(f"    film call, step end (derivatives)      {us['end']:7.2f} us -> derivatives "
                      f"{us['end'] - us['stage']:.2f} us")
@@ -434,7 +477,7 @@ def profile(cycles, passes=3):
     sched = ode.cycle_schedule(wet_p, tab, cycles)
     store_mask, eval_mask = cycle_masks(cycles, "default", "stats", wet_p.run.stat_cycles)
     base_cyc = None
-    for jv in (1, 2, 3):
+    for jv in ((1, 2, 3) if not extra else ()):
         c0 = time.process_time()
         _, cyc, _, s = run_wet(wet_p, nes=True, schedule=sched, eval_mask=eval_mask, keep_mask=store_mask | eval_mask,
                                table=tab, jac_vel_every=jv)

@@ -57,33 +57,54 @@ __all__ = ["reynolds_coefficients", "coefficients_into", "solve_active_set", "so
 
 @numba.njit(cache=True)
 def coefficients_into(hx, hy, ht, dx, dy, eta, u, sym, aw, ae, as_, an, f):
-    """:func:`reynolds_coefficients` writing into given arrays (no allocation)."""
+    """:func:`reynolds_coefficients` writing into given arrays (no allocation).
+
+    Each face's coupling is computed once and shared by the two nodes it joins (``ae[i, j] =
+    aw[i + 1, j]``, ``an[i, j] = as_[i, j + 1]``: the same operations, so the same bits), and only
+    the entries no interior node writes are zeroed.
+    """
     nx1, ny1 = ht.shape
     idx2 = 1.0 / (dx * dx)
     idy2 = 1.0 / (dy * dy)
-    for i in range(nx1):
-        for j in range(ny1):
+    c6 = 6.0 * eta * u
+    c12 = 12.0 * eta
+    i_hi = nx1 if sym else nx1 - 1
+    # the entries no interior node writes: the edge rows and columns, and ae on the symmetry row
+    for j in range(ny1):
+        for i in (0, nx1 - 1):
             aw[i, j] = 0.0
             ae[i, j] = 0.0
             as_[i, j] = 0.0
             an[i, j] = 0.0
             f[i, j] = 0.0
-    i_hi = nx1 if sym else nx1 - 1
+    for i in range(nx1):
+        for j in (0, ny1 - 1):
+            aw[i, j] = 0.0
+            ae[i, j] = 0.0
+            as_[i, j] = 0.0
+            an[i, j] = 0.0
+            f[i, j] = 0.0
     for i in range(1, i_hi):
         # the symmetry line carries half a control volume: its row is halved, which keeps
         # K symmetric (the coupling to the west neighbour is then the neighbour's own)
         half = 0.5 if (sym and i == nx1 - 1) else 1.0
         for j in range(1, ny1 - 1):
-            hw = hx[i - 1, j]
             hs = hy[i, j - 1]
             hn = hy[i, j]
-            aw[i, j] = hw * hw * hw * idx2
+            if i > 1:
+                aw[i, j] = ae[i - 1, j]
+            else:
+                hw = hx[i - 1, j]
+                aw[i, j] = hw * hw * hw * idx2
             if i < nx1 - 1:
                 he = hx[i, j]
                 ae[i, j] = he * he * he * idx2
-            as_[i, j] = half * hs * hs * hs * idy2
+            if j > 1:
+                as_[i, j] = an[i, j - 1]
+            else:
+                as_[i, j] = half * hs * hs * hs * idy2
             an[i, j] = half * hn * hn * hn * idy2
-            f[i, j] = -half * (6.0 * eta * u * (hn - hs) / dy + 12.0 * eta * ht[i, j])
+            f[i, j] = -half * (c6 * (hn - hs) / dy + c12 * ht[i, j])
 
 
 @numba.njit(cache=True)
@@ -211,6 +232,29 @@ def _tri_solve(lb, z, n, bw):
         for r in range(k + 1, rhi + 1):
             s -= lb[r, r - k] * z[r]
         z[k] = s / lb[k, 0]
+
+
+@numba.njit(cache=True)
+def _tri_solve2(lb, z, z2, n, bw):
+    # _tri_solve for two right-hand sides at once (each the same operations in the same order)
+    for k in range(n):
+        s = z[k]
+        s2 = z2[k]
+        qlo = k - bw if k > bw else 0
+        for q in range(qlo, k):
+            s -= lb[k, k - q] * z[q]
+            s2 -= lb[k, k - q] * z2[q]
+        z[k] = s / lb[k, 0]
+        z2[k] = s2 / lb[k, 0]
+    for k in range(n - 1, -1, -1):
+        s = z[k]
+        s2 = z2[k]
+        rhi = k + bw if k + bw < n - 1 else n - 1
+        for r in range(k + 1, rhi + 1):
+            s -= lb[r, r - k] * z[r]
+            s2 -= lb[r, r - k] * z2[r]
+        z[k] = s / lb[k, 0]
+        z2[k] = s2 / lb[k, 0]
 
 
 @numba.njit(cache=True)

@@ -58,7 +58,7 @@ import numpy as np
 
 from .asperity import asperity_pressure_coefficient, gt_f2_scalar, gt_f52_scalar, reduced_modulus
 from .geometry import min_film_thickness
-from .reynolds import _residual_at, coefficients_into, solve_active_set_ws, solve_factored_ws
+from .reynolds import _residual_at, _tri_solve2, coefficients_into, solve_active_set_ws
 
 __all__ = [
     "FP_NAMES", "N_FP", "OUT_NAMES", "N_OUT", "SIDES", "pack_film_params", "film_work",
@@ -213,6 +213,27 @@ def _block_size(m, ny):
     return 12 * nh + m * (ny + 1) + (m + 1) * ny + m * nj * (min(m, nj) + 3)
 
 
+@numba.njit(cache=True)
+def _extra_size(m, ny):
+    # a grid's allocation-free extras in the work array's tail (see _grid_loads): the row terms both
+    # sides share (10 rows of ny + 1), the column cosines (2 m + 1), the nodes' h_eff and slope
+    # (2 nh), the side sums (20) and the second right-hand side of the damping solve (m (ny - 1))
+    nh = (m + 1) * (ny + 1)
+    return 10 * (ny + 1) + 2 * m + 1 + 2 * nh + 20 + m * (ny - 1)
+
+
+@numba.njit(cache=True)
+def _tail_size(P):
+    """Length of the work array's scratch tail (after every slot a caller reads): the grids' extras,
+    then the coarse grid's channels and end fluxes (``N_OUT + N_END_FLUX``)."""
+    m = int(P[FP_NC]) // 2
+    ny = int(P[FP_NY])
+    n = _extra_size(m, ny)
+    if P[FP_RICH] > 0.0:
+        n += _extra_size(m // 2, ny // 2)
+    return n + N_OUT + N_END_FLUX
+
+
 def _layout(P):
     m = int(P[FP_NC]) // 2
     ny = int(P[FP_NY])
@@ -226,7 +247,9 @@ def film_work(P):
     Holds, per side, the pressure of the last call (the warm start), the raw film
     thickness and the asperity pressure on the half grid (``psi`` from the side's edge
     to its axis), then the solver's scratch; a second such block for the half-resolution
-    grid when Richardson extrapolation is on.
+    grid when Richardson extrapolation is on. The mass-conserving film's slots follow; the
+    array ends with the kernel's scratch tail (:func:`_tail_size` floats, rewritten by every
+    call, so that a call allocates nothing).
     """
     m, ny, _ = _layout(P)
     n = _block_size(m, ny)
@@ -235,14 +258,14 @@ def film_work(P):
     if P[FP_CAV] == 2.0:
         # the fill fractions (full: 1), their rates and the forced-cavitated flags
         nt = n_theta(P)
-        w = np.zeros(n + 2 * nt + m * (ny - 1) + 1 + n_supply_slots(P))
+        w = np.zeros(n + 2 * nt + m * (ny - 1) + 1 + n_supply_slots(P) + _tail_size(P))
         w[n:n + nt] = 1.0
         if P[FP_SUPPLY] > 0.0:
             # the liner film of both sides (models/film/supply.py), uniform at the start
             o = inflow_slot(P) + 1 + N_END_FLUX
             w[o:o + 2 * int(P[FP_LINER_N])] = P[FP_LINER_FILM]
         return w
-    return np.zeros(n)
+    return np.zeros(n + _tail_size(P))
 
 
 @numba.njit(cache=True)
@@ -720,12 +743,43 @@ def _elastic_solve(m, ny, dx, dy, eta, u, P, p, hn, hx, hy, ht, aw, ae, as_, an,
 
 
 @numba.njit(cache=True)
-def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res, theta, theta_dot, forced):
+def _grid_geometry(m, ny, e_t, e_b, P, geo):
+    """The per-row terms of the film thickness that both sides share (one pass for both):
+    rows of ``geo`` (each ``ny + 1`` long): 0 node ``y``, 1 ``e_t + k y``, 2 the barrel drop, 3
+    unused, 4 the barrel slope ``(y - yc) / rf``, 5 ``1 - y / ls``, 6 ``y / ls``, then at the faces ``y_{j+1/2}``: 7 ``y``,
+    8 ``e_t + k y``, 9 the barrel drop. Each entry is the operation the per-node loops did before
+    (the same bits)."""
+    ls = P[FP_LS]
+    rf = P[FP_RF]
+    yc = P[FP_YC]
+    inv2rf = 0.5 / rf
+    dy = ls / ny
+    k = (e_b - e_t) / ls
+    for j in range(ny + 1):
+        y = j * dy
+        geo[0, j] = y
+        geo[1, j] = e_t + k * y
+        geo[2, j] = (y - yc) * (y - yc) * inv2rf
+        geo[4, j] = (y - yc) / rf
+        geo[5, j] = 1.0 - y / ls
+        geo[6, j] = y / ls
+    for j in range(ny):
+        y = (j + 0.5) * dy
+        geo[7, j] = y
+        geo[8, j] = e_t + k * y
+        geo[9, j] = (y - yc) * (y - yc) * inv2rf
+
+
+@numba.njit(cache=True)
+def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res, theta, theta_dot, forced,
+          geo, cs, hnode, z2, empty):
     """One side on its half grid: fills ``p``, ``hn`` (raw h), ``pa`` and ``res`` (16 sums).
 
     The film is symmetric about the side's axis (``h`` depends on ``cos psi``; sliding and
     squeeze are axial), so only ``psi_c - half_arc <= psi <= psi_c`` is solved, with a
-    symmetry line at the axis.
+    symmetry line at the axis. ``geo``: the rows of :func:`_grid_geometry`; ``cs``, ``hnode``:
+    scratch for the column cosines (``2 m + 1``) and the nodes' ``h_eff`` and ``dh_eff/dh``
+    (``(2, m + 1, ny + 1)``); ``z2`` the second damping right-hand side (``m (ny - 1)``); ``empty``: a zero-length view (the rigid skirt allocates nothing).
     """
     nh = (m + 1) * (ny + 1)
     R = P[FP_R]
@@ -741,6 +795,7 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
     dx = R * dpsi
     dy = ls / ny
     psi0 = psi_c - half
+    nprof = P[FP_NPROF] > 0.0
     o = 0
     hx = scratch[o:o + m * (ny + 1)].reshape((m, ny + 1))
     o += m * (ny + 1)
@@ -761,34 +816,61 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
     ws = scratch[o:]
     k = (e_b - e_t) / ls
     kd = (e_b_dot - e_t_dot) / ls
+    heff_n = hnode[0]
+    dhe_n = hnode[1]
+    # the column cosines: nodes (m + 1), then the x-faces (m)
+    cn_c = cs[:m + 1]
+    ch_c = cs[m + 1:2 * m + 1]
+    for i in range(m + 1):
+        cn_c[i] = math.cos(psi0 + i * dpsi)
+    for i in range(m):
+        ch_c[i] = math.cos(psi0 + (i + 0.5) * dpsi)
     # the elastic (Winkler) skirt keeps the rigid raw films and rates for its Newton solve
     elastic = P[FP_SKIRT_COMP] > 0.0
-    ne = (m + 1) * (ny + 1) if elastic else 0
-    el_nodes = np.empty((5, ne))
-    el_hx = np.empty(m * (ny + 1) if elastic else 0)
-    el_hy = np.empty((m + 1) * ny if elastic else 0)
+    if elastic:
+        ne = (m + 1) * (ny + 1)
+        el_nodes = np.empty((5, ne))
+        el_hx = np.empty(m * (ny + 1))
+        el_hy = np.empty((m + 1) * ny)
+    else:
+        el_nodes = empty.reshape((5, 0))
+        el_hx = empty
+        el_hy = empty
     for i in range(m):
-        ch = math.cos(psi0 + (i + 0.5) * dpsi)
+        ch = ch_c[i]
         for j in range(ny + 1):
-            y = j * dy
-            h = c - (e_t + k * y) * ch + _surface(P, y, ch, yc, inv2rf)
+            if nprof:
+                h = c - geo[1, j] * ch + _profile_at(P, geo[0, j], ch)[0]
+            else:
+                h = c - geo[1, j] * ch + geo[2, j]
             hx[i, j] = _floored(h, hf)
             if elastic:
                 el_hx[i * (ny + 1) + j] = h
     for i in range(m + 1):
-        cn = math.cos(psi0 + i * dpsi)
+        cn = cn_c[i]
         for j in range(ny):
-            y = (j + 0.5) * dy
-            h = c - (e_t + k * y) * cn + _surface(P, y, cn, yc, inv2rf)
+            if nprof:
+                h = c - geo[8, j] * cn + _profile_at(P, geo[7, j], cn)[0]
+            else:
+                h = c - geo[8, j] * cn + geo[9, j]
             hy[i, j] = _floored(h, hf)
             if elastic:
                 el_hy[i * ny + j] = h
         for j in range(ny + 1):
-            y = j * dy
-            h = c - (e_t + k * y) * cn + _surface(P, y, cn, yc, inv2rf)
+            y = geo[0, j]
+            if nprof:
+                h = c - geo[1, j] * cn + _profile_at(P, y, cn)[0]
+            else:
+                h = c - geo[1, j] * cn + geo[2, j]
             hn[i, j] = h
+            # h_eff and d h_eff / dh from one root (the operations of _floored and _floored_slope)
+            d = h - hf
+            r = math.sqrt(d * d + hf * hf)
+            heff_n[i, j] = hf + 0.5 * (d + r)
+            dhe = 0.5 * (1.0 + d / r) if r > 0.0 else 1.0
+            dhe_n[i, j] = dhe
             # d h_eff / dt = (dh_eff/dh) dh/dt, so the floored film evolves consistently
-            ht[i, j] = -(e_t_dot + kd * y) * cn * _floored_slope(h, hf)
+            ht[i, j] = -(e_t_dot + kd * y) * cn * dhe
             if elastic:
                 el_nodes[0, i * (ny + 1) + j] = h
                 el_nodes[1, i * (ny + 1) + j] = -(e_t_dot + kd * y) * cn
@@ -799,8 +881,13 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
         si, sj, bw = 1, ni, ni
     else:
         si, sj, bw = nj, 1, nj
-    el_ab = np.empty((ni * nj if elastic else 0, 2 * bw + 1))
-    el_act = np.empty(ni * nj if elastic else 0)
+    if elastic:
+        el_ab = np.empty((ni * nj, 2 * bw + 1))
+        el_act = np.empty(ni * nj)
+    else:
+        el_ab = empty.reshape((0, 2 * bw + 1))
+        el_act = empty
+    n_iter = 0
     if elastic:
         n_iter = _elastic_solve(m, ny, dx, dy, eta, u, P, p, hn, hx, hy, ht, aw, ae, as_, an, f, theta, forced, mc,
                                 el_nodes, el_hx.reshape((m, ny + 1)), el_hy.reshape((m + 1, ny)), el_ab, el_act,
@@ -834,6 +921,11 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
                 n_iter = n3 - n_iter
                 break
             n_iter += n3
+        # the deformed film's h_eff and slope at the nodes, for the integrals and the derivatives
+        for i in range(m + 1):
+            for j in range(ny + 1):
+                heff_n[i, j] = _floored(hn[i, j], hf)
+                dhe_n[i, j] = _floored_slope(hn[i, j], hf)
     else:
         coefficients_into(hx, hy, ht, dx, dy, eta, u, True, aw, ae, as_, an, f)
         if mc:
@@ -850,7 +942,7 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
             for j in range(1, ny):
                 if p[i, j] <= 0.0:
                     r = _residual_at(p, aw, ae, as_, an, f, i, j)
-                    theta_dot[i, j] = -r / (half_row * 12.0 * eta * _floored(hn[i, j], hf))
+                    theta_dot[i, j] = -r / (half_row * 12.0 * eta * heff_n[i, j])
         # the oil flowing in through the half side's edges (m^3/s): Poiseuille out at the
         # circumferential edge, Couette and Poiseuille at the skirt's top and bottom
         c12 = 1.0 / (12.0 * eta)
@@ -893,6 +985,7 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
     sgn = 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
     a_pin = P[FP_A]
     dA = dx * dy
+    etau = eta * u
     w_n = 0.0        # int (p + p_a) cos psi dA
     m_n = 0.0        # int (p + p_a) cos psi (a - y) dA
     wa_cos = 0.0     # int p_a cos psi dA
@@ -901,18 +994,24 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
     fy = 0.0         # friction along +y on the piston
     my = 0.0         # int cos psi dF_y
     for i in range(m + 1):
-        cn = math.cos(psi0 + i * dpsi)
+        cn = cn_c[i]
         wi = (1.0 if i == 0 else 2.0) if i < m else 1.0
         for j in range(ny + 1):
             w = wi * (0.5 if (j == 0 or j == ny) else 1.0) * dA
-            y = j * dy
+            y = geo[0, j]
             h = hn[i, j]
             lam = h * sig
-            pas = kasp * gt_f52_scalar(lam)
+            if lam >= 4.0:
+                # beyond the Greenwood-Tripp fits' range both are exactly zero (asperity._fit_tail)
+                pas = kasp * 0.0
+                fa2 = 0.0
+            else:
+                pas = kasp * gt_f52_scalar(lam)
+                fa2 = gt_f2_scalar(lam)
             pa[i, j] = pas
-            fa2 = gt_f2_scalar(lam) if lam < 4.0 else 0.0
-            heff = _floored(h, hf)
-            pc = w * (p[i, j] + pas) * cn
+            heff = heff_n[i, j]
+            pij = p[i, j]
+            pc = w * (pij + pas) * cn
             w_n += pc
             m_n += pc * (a_pin - y)
             wa_cos += w * pas * cn
@@ -920,12 +1019,12 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
             aa += w * kaa * fa2
             # shear: Couette eta U / h plus (h/2) dp/dy, the latter integrated by parts
             # (p = 0 on the y-edges): int (h/2) p_y dA = -int (p/2) h_y dA
-            hy_slope = -k * cn + (_profile_at(P, y, cn)[1] if P[FP_NPROF] > 0.0 else (y - yc) / rf)
-            couette = eta * u / heff
+            hy_slope = -k * cn + (_profile_at(P, y, cn)[1] if nprof else geo[4, j])
+            couette = etau / heff
             if mc:
                 # only the filled fraction of a cavitated zone is sheared
                 couette *= theta[i, j] if theta[i, j] < 1.0 else 1.0
-            d_fy = w * (couette - 0.5 * p[i, j] * hy_slope
+            d_fy = w * (couette - 0.5 * pij * hy_slope
                         + sgn * (tau_e * kaa * fa2 + cpb * pas))
             fy += d_fy
             my += cn * d_fy
@@ -938,56 +1037,120 @@ def _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, re
     res[6] = my
     res[7] = n_iter
     # squeeze-damping derivatives: f is linear in (e_t', e_b'), so with the cavitated set
-    # held, dp/de' solves the factored system with df/de' (aw..an are free scratch now)
-    for d in range(2 if P[FP_DERIV] > 0.0 else 0):
-        rhs = aw if d == 0 else as_
-        q = ae if d == 0 else an
-        for i in range(m + 1):
-            cn = math.cos(psi0 + i * dpsi)
-            half_row = 0.5 if i == m else 1.0
-            for j in range(ny + 1):
-                y = j * dy
-                h = hn[i, j]
-                dheff = _floored_slope(h, hf)
-                shape = (1.0 - y / ls) if d == 0 else y / ls
-                # f = -12 eta ht (halved on the symmetry row), ht = -shape cos(psi) dh_eff/dh e'
-                rhs[i, j] = half_row * 12.0 * eta * shape * cn * dheff
+    # held, dp/de' solves the factored system with df/de' (both right-hand sides in one pass;
+    # aw..an are free scratch now)
+    if P[FP_DERIV] > 0.0:
+        q0 = ae
+        q1 = an
         if elastic:
-            # the Newton Jacobian at the solution: d/de' of the elastic film's pressure
-            _band_solve_grid(rhs, q, el_ab, el_act, m, ny, si, sj, bw)
+            for d in range(2):
+                rhs = aw if d == 0 else as_
+                for i in range(m + 1):
+                    cn = cn_c[i]
+                    hre = (0.5 if i == m else 1.0) * 12.0 * eta
+                    for j in range(ny + 1):
+                        # f = -12 eta ht (halved on the symmetry row), ht = -shape cos(psi) dh_eff/dh e'
+                        rhs[i, j] = hre * geo[5 + d, j] * cn * dhe_n[i, j]
+                # the Newton Jacobian at the solution: d/de' of the elastic film's pressure
+                _band_solve_grid(rhs, q0 if d == 0 else q1, el_ab, el_act, m, ny, si, sj, bw)
         else:
-            solve_factored_ws(rhs, q, True, ws)
-        dw = 0.0
-        dm = 0.0
-        dfy = 0.0
-        dmy = 0.0
-        for i in range(m + 1):
-            cn = math.cos(psi0 + i * dpsi)
+            _solve_factored2_ws(m, ny, eta, geo, cn_c, dhe_n, q0, q1, ws, z2)
+        dw0 = 0.0
+        dm0 = 0.0
+        dfy0 = 0.0
+        dmy0 = 0.0
+        dw1 = 0.0
+        dm1 = 0.0
+        dfy1 = 0.0
+        dmy1 = 0.0
+        # the edge column i = 0 carries q = 0: its terms (+-0) leave the sums' bits alone
+        for i in range(1, m + 1):
+            cn = cn_c[i]
             wi = (1.0 if i == 0 else 2.0) if i < m else 1.0
+            w = wi * dA
             for j in range(1, ny):
-                w = wi * dA
-                y = j * dy
-                qc = w * q[i, j] * cn
-                dw += qc
-                dm += qc * (a_pin - y)
-                d_fy = -w * 0.5 * q[i, j] * (-k * cn + (_profile_at(P, y, cn)[1] if P[FP_NPROF] > 0.0
-                                                        else (y - yc) / rf))
-                dfy += d_fy
-                dmy += cn * d_fy
-        res[8 + d] = dw
-        res[10 + d] = dm
-        res[12 + d] = dfy
-        res[14 + d] = dmy
+                y = geo[0, j]
+                hs = -k * cn + (_profile_at(P, y, cn)[1] if nprof else geo[4, j])
+                qc = w * q0[i, j] * cn
+                dw0 += qc
+                dm0 += qc * (a_pin - y)
+                d_fy = -w * 0.5 * q0[i, j] * hs
+                dfy0 += d_fy
+                dmy0 += cn * d_fy
+                qc = w * q1[i, j] * cn
+                dw1 += qc
+                dm1 += qc * (a_pin - y)
+                d_fy = -w * 0.5 * q1[i, j] * hs
+                dfy1 += d_fy
+                dmy1 += cn * d_fy
+        res[8] = dw0
+        res[10] = dm0
+        res[12] = dfy0
+        res[14] = dmy0
+        res[9] = dw1
+        res[11] = dm1
+        res[13] = dfy1
+        res[15] = dmy1
 
 
 @numba.njit(cache=True)
-def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd_grid, forced, ends):
+def _solve_factored2_ws(m, ny, eta, geo, cn_c, dhe_n, q0, q1, scratch, z2):
+    """Both squeeze-damping solves in one pass on the factor the side's solve left in ``scratch``
+    (:func:`.reynolds.solve_factored_ws` for the two right-hand sides ``df/de_t'``, ``df/de_b'``,
+    interleaved: each sees the same operations in the same order). ``q0``, ``q1`` receive the
+    interior nodes only (their edges are not read)."""
+    ni = m
+    nj = ny - 1
+    n = ni * nj
+    if ni <= nj:
+        si, sj, bw = 1, ni, ni
+    else:
+        si, sj, bw = nj, 1, nj
+    lb = scratch[:n * (bw + 1)].reshape((n, bw + 1))
+    z = scratch[n * (bw + 1):n * (bw + 2)]
+    act = scratch[n * (bw + 2):n * (bw + 3)]
+    for i in range(ni):
+        cn = cn_c[i + 1]
+        hre = (0.5 if i + 1 == m else 1.0) * 12.0 * eta
+        for j in range(nj):
+            kk = i * si + j * sj
+            if act[kk] > 0.5:
+                z[kk] = 0.0
+                z2[kk] = 0.0
+            else:
+                dhe = dhe_n[i + 1, j + 1]
+                # f = -12 eta ht (halved on the symmetry row), ht = -shape cos(psi) dh_eff/dh e'
+                z[kk] = hre * geo[5, j + 1] * cn * dhe
+                z2[kk] = hre * geo[6, j + 1] * cn * dhe
+    _tri_solve2(lb, z, z2, n, bw)
+    for i in range(ni):
+        for j in range(nj):
+            kk = i * si + j * sj
+            q0[i + 1, j + 1] = z[kk]
+            q1[i + 1, j + 1] = z2[kk]
+
+
+@numba.njit(cache=True)
+def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd_grid, forced, ends, extra):
     """Both sides on one grid (``m`` half-grid columns, ``ny`` axial intervals); ``th_grid`` /
     ``thd_grid`` the two sides' fill fractions and their rates (mass-conserving, else empty);
     ``ends`` receives the end fluxes of the liner-film supply (:data:`N_END_FLUX`, else unused)."""
     nh = (m + 1) * (ny + 1)
-    res = np.zeros(19)
     scratch = work[6 * nh:]
+    # this grid's allocation-free extras (_extra_size, in the work array's tail)
+    e0 = 0
+    geo = extra[e0:e0 + 10 * (ny + 1)].reshape((10, ny + 1))
+    e0 += 10 * (ny + 1)
+    cs = extra[e0:e0 + 2 * m + 1]
+    e0 += 2 * m + 1
+    hnode = extra[e0:e0 + 2 * nh].reshape((2, m + 1, ny + 1))
+    e0 += 2 * nh
+    res = extra[e0:e0 + 19]
+    e0 += 20
+    z2 = extra[e0:e0 + m * (ny - 1)]
+    for q in range(19):
+        res[q] = 0.0
+    _grid_geometry(m, ny, e_t, e_b, P, geo)
     q_in = 0.0
     f_lat = 0.0
     m_lat = 0.0
@@ -1007,7 +1170,8 @@ def _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, th_grid, thd
         else:
             th = th_grid.reshape((0, 0))
             thd = thd_grid.reshape((0, 0))
-        _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res, th, thd, forced)
+        _side(m, ny, psi_c, e_t, e_b, e_t_dot, e_b_dot, u, P, p, hn, pa, scratch, res, th, thd, forced,
+              geo, cs, hnode, z2, work[:0])
         q_in += 2.0 * res[16]          # the mirrored half: the whole side
         if P[FP_SUPPLY] > 0.0:
             ends[2 * s] = 2.0 * res[17]
@@ -1097,17 +1261,26 @@ def skirt_film_loads(e_t, e_b, e_t_dot, e_b_dot, u, P, work, out):
     forced = work[t0 + 2 * nt:t0 + 2 * nt + m * (ny - 1)] if nt > 0 else work[:0]
     q_slot = t0 + 2 * nt + m * (ny - 1)
     ends = work[q_slot + 1:q_slot + 1 + N_END_FLUX] if P[FP_SUPPLY] > 0.0 else work[:0]
+    # the scratch tail (_tail_size): the grids' extras, then the coarse grid's channels and end fluxes
+    x0 = work.shape[0] - _tail_size(P)
+    x1 = x0 + _extra_size(m, ny)
     q_in = _grid_loads(m, ny, e_t, e_b, e_t_dot, e_b_dot, u, P, work, out, theta[:nh_f], theta_dot[:nh_f], forced,
-                       ends)
+                       ends, work[x0:x1])
     if nt > 0:
         # the fine grid's oil inflow through both sides' edges (m^3/s), for the oil balance
         work[q_slot] = q_in
     if P[FP_RICH] > 0.0:
         # second-order scheme: (4 L_h - L_2h) / 3 removes the leading error term
-        coarse = np.empty(N_OUT)
+        # its channels and (unused) end fluxes in the tail: no allocation
+        x2 = x1 + _extra_size(m // 2, ny // 2)
+        e1 = work.shape[0] - N_OUT - N_END_FLUX
+        coarse = work[e1:e1 + N_OUT]
+        c_ends = work[e1 + N_OUT:e1 + N_OUT + N_END_FLUX]
+        for q in range(N_END_FLUX):
+            c_ends[q] = 0.0
         _grid_loads(m // 2, ny // 2, e_t, e_b, e_t_dot, e_b_dot, u, P, work[_block_size(m, ny):], coarse,
                     theta[nh_f:], theta_dot[nh_f:], forced,
-                    np.zeros(N_END_FLUX) if P[FP_SUPPLY] > 0.0 else work[:0])
+                    c_ends if P[FP_SUPPLY] > 0.0 else work[:0], work[x1:x2])
         for q in (OUT_F_LAT, OUT_M_PIN, OUT_F_FRIC, OUT_M_FRIC, OUT_POWER, OUT_W_TS, OUT_W_ATS,
                   OUT_WA_TS, OUT_WA_ATS, OUT_FF_TS, OUT_FF_ATS, OUT_DFLAT_DET, OUT_DFLAT_DEB,
                   OUT_DMPIN_DET, OUT_DMPIN_DEB, OUT_DFFRIC_DET, OUT_DFFRIC_DEB, OUT_M_TS, OUT_M_ATS):

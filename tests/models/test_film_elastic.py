@@ -232,12 +232,21 @@ def test_short_coupled_run_conserves_oil_and_opens_the_film():
 HARD_STATE = __import__("pathlib").Path(__file__).with_name("data") / "elastic_hard_state.json"
 
 
+def _fixture_work(d, P):
+    """The fixture's work array: it holds the slots before the kernel's scratch tail (taken before the tail
+    existed; the tail is rewritten by every call), so the tail is appended."""
+    w = d["work"].copy()
+    if w.size == sk.film_work(P).size - sk._tail_size(P):
+        w = np.concatenate([w, np.zeros(sk._tail_size(P))])
+    return w
+
+
 def test_hard_state_settles_and_satisfies_the_complementarity():
     pe = PW.with_values({"lube.cavitation": "mass-conserving", "lube.supply": "liner-film",
                          "lube.skirt": "elastic", "lube.skirt_stiffness": K})
     P = sk.pack_film_params(pe)
     d = {k: np.array(v) for k, v in __import__("json").loads(HARD_STATE.read_text()).items() if k != "about"}
-    w = d["work"].copy()
+    w = _fixture_work(d, P)
     assert w.size == sk.film_work(P).size, "the fixture belongs to another film grid or layout"
     state = tuple(d["state"])
     out = np.zeros(sk.N_OUT)
@@ -287,7 +296,7 @@ def test_hard_state_settles_and_satisfies_the_complementarity():
     # the wall carries the sunk skirt: the deformed film is open (a few sigma and more) and the side load large
     assert h.min() > 0.0 and out[sk.OUT_W_TS] > 1e3
     # the same answer with the fine grid's warm start wiped (both sides from zero pressure)
-    w2 = d["work"].copy()
+    w2 = _fixture_work(d, P)
     for s in range(2):
         w2[s * 3 * nh:s * 3 * nh + nh] = 0.0
     out2 = np.zeros(sk.N_OUT)
