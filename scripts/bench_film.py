@@ -67,6 +67,8 @@ from pistones.models.film.reynolds import solve_active_set_ws
 TARGET_WET_S = 60.0
 #: issue 21 item 3 / issue 26: the full slap model (mass-conserving, liner film, Winkler skirt)
 FULL_MODEL = {"lube.cavitation": "mass-conserving", "lube.supply": "liner-film", "lube.skirt": "elastic"}
+#: issue 26: the 60-cycle 3-DOF wet run within 10x the dry run
+TARGET_X_DRY = 10.0
 #: issue 26: the full slap model within 25x the dry run
 TARGET_FULL_X_DRY = 25.0
 
@@ -166,7 +168,9 @@ def main(argv=None):
         params = params.with_values({"run.cycles": args.cycles, "run.stat_cycles": max(1, min(40, args.cycles - 1))})
     wet_extra = dict(item.split("=", 1) for item in args.wet_set)
     warm_up()
+    c0 = time.process_time()
     dry = simulate(params, nes=True, store="default", evaluate="stats")
+    cpu_dry = time.process_time() - c0
     t_dry, fev = dry.solve_s, dry.stats["fev"]
     t_eval = t_dry / fev
     say(f"baseline: dry 3-DOF {params.run.cycles} cycles {t_dry:.3f} s, {fev} RHS evaluations, {1e6 * t_eval:.3f} us/evaluation")
@@ -209,9 +213,9 @@ def main(argv=None):
 
 
     if args.full_model:
-        flooded = time_wet_run(params, t_dry, wet_extra)
+        flooded, cpu_fl, _ = time_wet_run(params, t_dry, wet_extra, cpu_dry)
         model = study_full_model() if args.rigid_skirt else FULL_MODEL
-        full = time_wet_run(params, t_dry, {**model, **wet_extra})
+        full, cpu_full, cpu_dry = time_wet_run(params, t_dry, {**model, **wet_extra}, cpu_dry, TARGET_FULL_X_DRY)
         r_dry = full.solve_s / t_dry
         t60 = full.solve_s * 60.0 / params.run.cycles
         say(f"full slap model: {full.solve_s:.1f} s wall = {r_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
@@ -219,6 +223,10 @@ def main(argv=None):
             f"rigid run; {t60:.1f} s wall for 60 cycles{'' if params.run.cycles == 60 else ' (projected)'} against "
             f"the {TARGET_WET_S:g} s target ({'met' if t60 <= TARGET_WET_S else 'not met'} raw; the normalised figure "
             f"is on the line above)")
+        say(f"full slap model, CPU: {cpu_full / cpu_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
+            f"{'met' if cpu_full / cpu_dry <= TARGET_FULL_X_DRY else 'not met'}), {cpu_full / cpu_fl:.2f} x the flooded "
+            f"rigid run; {full.stats['steps'] / max(flooded.stats['steps'], 1):.2f} x its steps, "
+            f"{full.stats['film_solves'] / max(flooded.stats['film_solves'], 1):.2f} x its film solves")
         if args.write and args.rigid_skirt:
             _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full_rigid",
                                          script="bench_film.py",
@@ -230,7 +238,7 @@ def main(argv=None):
                                                "--full-model)")
         return
     if not args.no_wet:
-        time_wet_run(params, t_dry, wet_extra)
+        time_wet_run(params, t_dry, wet_extra, cpu_dry)
     if args.write:
         _bench_speed().write_section(_LINES, command.strip(), name="bench_film",
                                      title="The lubricated skirt's 60-cycle wet run, issue 16 (scripts/bench_film.py)")
@@ -269,9 +277,12 @@ def bare_us_per_attempt(params, repeat=3):
     return best, bs.IDLE_BARE_US
 
 
-def time_wet_run(params, t_dry, extra=None):
+def time_wet_run(params, t_dry, extra=None, cpu_dry=None, target_x=TARGET_X_DRY):
     """The coupled wet 3-DOF run (``run.cycles``, 60 by default) against the dry baseline ``t_dry`` (s),
-    normalised; ``extra`` parameters apply to the wet run only."""
+    normalised; ``extra`` parameters apply to the wet run only. With ``cpu_dry`` (the dry run's CPU s)
+    the dry run is timed once more after the wet one and the wet CPU time is also given against the
+    smaller of the two dry CPU times (on a shared machine the wall ratio mostly measures the load).
+    Returns the wet result, its CPU s and the dry CPU s used."""
     from pistones.analysis.backends.ode.wet_run import warm_up as warm_up_wet
 
     wet_params = params.with_values({"contact.model": "reynolds", **(extra or {})})
@@ -296,7 +307,14 @@ def time_wet_run(params, t_dry, extra=None):
           f"machine ({idle_us} us/attempt){'' if params.run.cycles == 60 else ', projected to 60 cycles'}: "
           f"{norm:.1f} s [{lo:.1f}, {hi:.1f}] -> {norm / TARGET_WET_S:.2f}x the "
           f"{TARGET_WET_S:g} s target ({'met' if hi <= TARGET_WET_S else 'not met' if lo > TARGET_WET_S else 'undecided'})")
-    return res
+    if cpu_dry is not None:
+        c0 = time.process_time()
+        simulate(params, nes=True, store="default", evaluate="stats")
+        cpu_dry = min(cpu_dry, time.process_time() - c0)
+        say(f"    CPU: wet {cpu:.2f} s against dry {cpu_dry:.3f} s (the smaller of the dry runs before and after, same "
+            f"process) = {cpu / cpu_dry:.1f} x dry (target <= {target_x:g} x: "
+            f"{'met' if cpu / cpu_dry <= target_x else 'not met'})")
+    return res, cpu, cpu_dry
 
 
 @numba.njit(cache=True)

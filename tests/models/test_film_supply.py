@@ -35,7 +35,8 @@ def test_liner_grid_covers_the_skirt_travel():
     assert hi - lo == pytest.approx(PL.engine.stroke, rel=1e-6)
     w = sk.film_work(P)
     o = sp.liner_slot(P)
-    assert np.all(w[o:o + 2 * n] == PL.lube.liner_film) and w.size == o + 2 * n
+    # the liner film is the last slot a caller reads; the kernel's scratch tail follows it
+    assert np.all(w[o:o + 2 * n] == PL.lube.liner_film) and w.size == o + 2 * n + sk._tail_size(P)
 
 
 def test_exchange_conserves_oil_exactly():
