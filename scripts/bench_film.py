@@ -8,7 +8,14 @@ Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kerne
 (``lube.cavitation = "mass-conserving"``, ``lube.supply = "liner-film"``, ``lube.skirt = "elastic"``)
 beside the flooded rigid wet run and the dry run, all in this process, and writes its own block
 (``bench_film_full``) with ``--write``.
-       python scripts/bench_film.py --profile [--cycles N] [--write]
+       python scripts/bench_film.py --full-model --rigid-skirt [--cycles N] [--write]
+       python scripts/bench_film.py --profile [--full-model --rigid-skirt] [--cycles N] [--write]
+
+``--rigid-skirt`` (with ``--full-model``, issue 26 item 5) times the full slap model as the lubrication
+study runs it (``analysis/study/lubrication.py``: ``FULL_MODEL`` without ``FULL_MODEL_EXCLUDED``, i.e.
+mass-conserving cavitation and the liner film on the rigid skirt), block ``bench_film_full_rigid``;
+with ``--profile`` it profiles that model's run instead of the flooded one (block
+``bench_film_profile_full``).
 
 ``--profile`` (issue 26 item 1) measures instead where the wet run's time goes and writes its own
 block (``bench_film_profile``) with ``--write``; see :func:`profile`.
@@ -60,6 +67,8 @@ from pistones.models.film.reynolds import solve_active_set_ws
 TARGET_WET_S = 60.0
 #: issue 21 item 3 / issue 26: the full slap model (mass-conserving, liner film, Winkler skirt)
 FULL_MODEL = {"lube.cavitation": "mass-conserving", "lube.supply": "liner-film", "lube.skirt": "elastic"}
+#: issue 26: the 60-cycle 3-DOF wet run within 10x the dry run
+TARGET_X_DRY = 10.0
 #: issue 26: the full slap model within 25x the dry run
 TARGET_FULL_X_DRY = 25.0
 
@@ -119,6 +128,10 @@ def main(argv=None):
                     help="also the full slap model (lube.cavitation=mass-conserving, lube.supply=liner-film, "
                          "lube.skirt=elastic) beside the flooded rigid run and the dry run (issue 21 / 26 targets); "
                          "implies --no-kernel, its own block bench_film_full with --write")
+    ap.add_argument("--rigid-skirt", action="store_true",
+                    help="with --full-model: the full model as the lubrication study runs it, without its excluded "
+                         "parts (the elastic skirt): mass-conserving cavitation and the liner film on the rigid skirt "
+                         "(issue 26 item 5); its own blocks bench_film_full_rigid / bench_film_profile_full with --write")
     ap.add_argument("--write", action="store_true",
                     help="replace the bench_film block of docs/benchmarks.md with this run's lines")
     ap.add_argument("--profile", action="store_true",
@@ -127,14 +140,25 @@ def main(argv=None):
     args = ap.parse_args(argv)
     import sys
     command = "python scripts/bench_film.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    if args.rigid_skirt and not args.full_model:
+        ap.error("--rigid-skirt needs --full-model")
     if args.profile:
-        lines = profile(args.cycles if args.cycles != 60 else 10, args.passes)
+        rigid = args.full_model and args.rigid_skirt
+        if args.full_model and not rigid:
+            ap.error("--profile --full-model needs --rigid-skirt (the elastic skirt's run does not settle)")
+        lines = profile(args.cycles if args.cycles != 60 else (2 if rigid else 10), args.passes,
+                        extra=study_full_model() if rigid else None)
         if args.write:
             sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
             from docblock import write_block
-            write_block("docs/benchmarks.md", "bench_film_profile", "bench_film.py", command.strip(),
-                        ["```", *lines, "```"], title="Where the wet run's time goes, issue 26 item 1 "
-                        "(scripts/bench_film.py --profile)")
+            if rigid:
+                write_block("docs/benchmarks.md", "bench_film_profile_full", "bench_film.py", command.strip(),
+                            ["```", *lines, "```"], title="Where the full slap model's time goes, issue 26 item 5 "
+                            "(scripts/bench_film.py --profile --full-model --rigid-skirt)")
+            else:
+                write_block("docs/benchmarks.md", "bench_film_profile", "bench_film.py", command.strip(),
+                            ["```", *lines, "```"], title="Where the wet run's time goes, issue 26 item 1 "
+                            "(scripts/bench_film.py --profile)")
         return
 
     if args.full_model:
@@ -144,7 +168,9 @@ def main(argv=None):
         params = params.with_values({"run.cycles": args.cycles, "run.stat_cycles": max(1, min(40, args.cycles - 1))})
     wet_extra = dict(item.split("=", 1) for item in args.wet_set)
     warm_up()
+    c0 = time.process_time()
     dry = simulate(params, nes=True, store="default", evaluate="stats")
+    cpu_dry = time.process_time() - c0
     t_dry, fev = dry.solve_s, dry.stats["fev"]
     t_eval = t_dry / fev
     say(f"baseline: dry 3-DOF {params.run.cycles} cycles {t_dry:.3f} s, {fev} RHS evaluations, {1e6 * t_eval:.3f} us/evaluation")
@@ -187,8 +213,9 @@ def main(argv=None):
 
 
     if args.full_model:
-        flooded = time_wet_run(params, t_dry, wet_extra)
-        full = time_wet_run(params, t_dry, {**FULL_MODEL, **wet_extra})
+        flooded, cpu_fl, _ = time_wet_run(params, t_dry, wet_extra, cpu_dry)
+        model = study_full_model() if args.rigid_skirt else FULL_MODEL
+        full, cpu_full, cpu_dry = time_wet_run(params, t_dry, {**model, **wet_extra}, cpu_dry, TARGET_FULL_X_DRY)
         r_dry = full.solve_s / t_dry
         t60 = full.solve_s * 60.0 / params.run.cycles
         say(f"full slap model: {full.solve_s:.1f} s wall = {r_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
@@ -196,16 +223,35 @@ def main(argv=None):
             f"rigid run; {t60:.1f} s wall for 60 cycles{'' if params.run.cycles == 60 else ' (projected)'} against "
             f"the {TARGET_WET_S:g} s target ({'met' if t60 <= TARGET_WET_S else 'not met'} raw; the normalised figure "
             f"is on the line above)")
-        if args.write:
+        say(f"full slap model, CPU: {cpu_full / cpu_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
+            f"{'met' if cpu_full / cpu_dry <= TARGET_FULL_X_DRY else 'not met'}), {cpu_full / cpu_fl:.2f} x the flooded "
+            f"rigid run; {full.stats['steps'] / max(flooded.stats['steps'], 1):.2f} x its steps, "
+            f"{full.stats['film_solves'] / max(flooded.stats['film_solves'], 1):.2f} x its film solves")
+        if args.write and args.rigid_skirt:
+            _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full_rigid",
+                                         script="bench_film.py",
+                                         title="The full slap model as the study runs it (rigid skirt), issue 26 "
+                                               "item 5 (scripts/bench_film.py --full-model --rigid-skirt)")
+        elif args.write:
             _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full", script="bench_film.py",
                                          title="The full slap model's wet run, issues 21 and 26 (scripts/bench_film.py "
                                                "--full-model)")
         return
     if not args.no_wet:
-        time_wet_run(params, t_dry, wet_extra)
+        time_wet_run(params, t_dry, wet_extra, cpu_dry)
     if args.write:
         _bench_speed().write_section(_LINES, command.strip(), name="bench_film",
                                      title="The lubricated skirt's 60-cycle wet run, issue 16 (scripts/bench_film.py)")
+
+
+def study_full_model():
+    """The full slap model as the lubrication study runs it: ``FULL_MODEL`` of analysis/study/lubrication.py
+    without ``FULL_MODEL_EXCLUDED`` (the elastic skirt), as wet-run parameters (``contact.model`` is the
+    wet run's own)."""
+    from pistones.analysis.study.lubrication import full_model
+
+    fm = full_model(default_params())
+    return {k: v for k, v in fm.overrides.items() if k != "contact.model"}
 
 
 def _bench_speed():
@@ -231,9 +277,12 @@ def bare_us_per_attempt(params, repeat=3):
     return best, bs.IDLE_BARE_US
 
 
-def time_wet_run(params, t_dry, extra=None):
+def time_wet_run(params, t_dry, extra=None, cpu_dry=None, target_x=TARGET_X_DRY):
     """The coupled wet 3-DOF run (``run.cycles``, 60 by default) against the dry baseline ``t_dry`` (s),
-    normalised; ``extra`` parameters apply to the wet run only."""
+    normalised; ``extra`` parameters apply to the wet run only. With ``cpu_dry`` (the dry run's CPU s)
+    the dry run is timed once more after the wet one and the wet CPU time is also given against the
+    smaller of the two dry CPU times (on a shared machine the wall ratio mostly measures the load).
+    Returns the wet result, its CPU s and the dry CPU s used."""
     from pistones.analysis.backends.ode.wet_run import warm_up as warm_up_wet
 
     wet_params = params.with_values({"contact.model": "reynolds", **(extra or {})})
@@ -258,7 +307,14 @@ def time_wet_run(params, t_dry, extra=None):
           f"machine ({idle_us} us/attempt){'' if params.run.cycles == 60 else ', projected to 60 cycles'}: "
           f"{norm:.1f} s [{lo:.1f}, {hi:.1f}] -> {norm / TARGET_WET_S:.2f}x the "
           f"{TARGET_WET_S:g} s target ({'met' if hi <= TARGET_WET_S else 'not met' if lo > TARGET_WET_S else 'undecided'})")
-    return res
+    if cpu_dry is not None:
+        c0 = time.process_time()
+        simulate(params, nes=True, store="default", evaluate="stats")
+        cpu_dry = min(cpu_dry, time.process_time() - c0)
+        say(f"    CPU: wet {cpu:.2f} s against dry {cpu_dry:.3f} s (the smaller of the dry runs before and after, same "
+            f"process) = {cpu / cpu_dry:.1f} x dry (target <= {target_x:g} x: "
+            f"{'met' if cpu / cpu_dry <= target_x else 'not met'})")
+    return res, cpu, cpu_dry
 
 
 @numba.njit(cache=True)
@@ -311,8 +367,9 @@ def _time_best(fn, repeat=3):
     return best
 
 
-def profile(cycles, passes=3):
-    """Where the wet 3-DOF run's time goes: returns the block's lines.
+def profile(cycles, passes=3, extra=None):
+    """Where the wet 3-DOF run's time goes: returns the block's lines (``extra``: wet-run parameters,
+    e.g. the full slap model's; its per-call costs then use fill fractions at 1, and item 4 is skipped).
 
     1. The run itself (``cycles`` cycles, default tolerance): CPU time, exact counts of step
        attempts and film solves by kind (stages, step ends with damping derivatives,
@@ -334,7 +391,7 @@ def profile(cycles, passes=3):
 
     out_lines = []
     params = default_params().with_values({"run.cycles": cycles, "run.stat_cycles": max(1, cycles - 1)})
-    wet_p = params.with_values({"contact.model": "reynolds"})
+    wet_p = params.with_values({"contact.model": "reynolds", **(extra or {})})
     warm_up()
     warm_up_wet()
     # dry and wet alternated twice, the smaller CPU time of each (the machine is shared)
@@ -351,6 +408,8 @@ def profile(cycles, passes=3):
     n_stage = 3 * att
     n_end = st["steps"]
     n_jac = st["film_solves"] - n_stage - n_end
+    if extra:
+        out_lines.append("model: " + ", ".join(f"{k} = {v}" for k, v in extra.items()))
     out_lines.append(f"run: 3-DOF {cycles} cycles, rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m: "
                      f"wet {cpu:.2f} s CPU = {cpu / cpu_dry:.1f} x dry ({cpu_dry:.3f} s CPU, same process; "
                      f"each the smaller of 2 alternated runs)")
@@ -394,7 +453,9 @@ def profile(cycles, passes=3):
     us = {k: 1e6 * v for k, v in costs.items()}
     fact = us["fine+1"] - us["fine"]
     it_side = iters.sum() / (2 * n)
-    out_lines.append(f"per call (CPU, best of 3, {n} film states of the last of 2 wet cycles, {passes} passes):")
+    out_lines.append(f"per call (CPU, best of 3, {n} film states of the last of 2 wet cycles, {passes} passes"
+                     f"{'; fill fractions at 1: the states carry no fill field, so these are the full film calls' if sk.n_theta(P) else ''}):")
+    out_lines.append(f"    (the run's own CPU per film solve, integrator included: {1e6 * cpu / st['film_solves']:.2f} us)")
     out_lines.append(f"    film call, stage (no derivatives)      {us['stage']:7.2f} us")
     out_lines.append(f"    film call, step end (derivatives)      {us['end']:7.2f} us -> derivatives "
                      f"{us['end'] - us['stage']:.2f} us")
@@ -434,7 +495,7 @@ def profile(cycles, passes=3):
     sched = ode.cycle_schedule(wet_p, tab, cycles)
     store_mask, eval_mask = cycle_masks(cycles, "default", "stats", wet_p.run.stat_cycles)
     base_cyc = None
-    for jv in (1, 2, 3):
+    for jv in ((1, 2, 3) if not extra else ()):
         c0 = time.process_time()
         _, cyc, _, s = run_wet(wet_p, nes=True, schedule=sched, eval_mask=eval_mask, keep_mask=store_mask | eval_mask,
                                table=tab, jac_vel_every=jv)
