@@ -23,6 +23,7 @@ fixed operation order.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -215,6 +216,167 @@ def solve_fixed(fun, jac, t0, y0, t1, n_steps, n_impl=None, with_t=True):
             ti = stage_state(i, t, y, h, K, ytmp)
             stage_solve(i, np.asarray(fun(ti, ytmp.copy()), dtype=float), h, J, T, n_impl, W, piv, K, tmp)
         finish(y, K, y_new, err)
+        errs.append(np.abs(err).max())
+        y = y_new.copy()
+        t += h
+    return y, np.array(errs)
+
+
+# ---- a method as a table: ROS34PW2 and the order-4 Rosenbrock pair RODASP (issue 26 item 4) ----------
+
+class RosMethod(NamedTuple):
+    """A linearly implicit pair in the form of the module docstring (numba-compatible).
+
+    ``a`` / ``g`` the stage coefficients ``a_ij`` / ``g_ij`` (``g_ij = beta_ij - a_ij`` of Hairer &
+    Wanner's ``beta``), ``gamma`` the diagonal, ``b`` / ``bhat`` the propagated and embedded
+    weights, ``alpha`` / ``gamma_i`` the row sums (``gamma_i`` including ``gamma``), ``order`` /
+    ``est_order`` the orders of the solution and of the embedded one (the estimate is
+    ``O(h^(est_order + 1))``), ``w_method`` whether the order holds with any ``J`` and ``T = 0``.
+    """
+
+    name: str
+    gamma: float
+    a: np.ndarray
+    g: np.ndarray
+    b: np.ndarray
+    bhat: np.ndarray
+    alpha: np.ndarray
+    gamma_i: np.ndarray
+    n_stages: int
+    order: int
+    est_order: int
+    w_method: bool
+
+
+def _method(name, gamma, a, g, b, bhat, order, est_order, w_method):
+    a = np.ascontiguousarray(a, dtype=float)
+    g = np.ascontiguousarray(g, dtype=float)
+    return RosMethod(name, float(gamma), a, g, np.asarray(b, dtype=float), np.asarray(bhat, dtype=float),
+                     a.sum(axis=1), g.sum(axis=1) + gamma, a.shape[0], order, est_order, w_method)
+
+
+#: ROS34PW2 as a table (the same numbers as the module's globals, which the default wet path uses)
+ROS34PW2 = _method("ROS34PW2", GAMMA, A, G, B, BHAT, ORDER, EST_ORDER, True)
+
+# RODASP: Steinebach, G. (1995), "Order-reduction of ROW-methods for DAEs and method of lines
+# applications", Preprint 1741, TH Darmstadt; the coefficients as tabulated in Hairer & Wanner's
+# beta form (beta_ij = a_ij + g_ij) in the RODAS family: six stages, order 4 (also for linear
+# parabolic problems, no order reduction on Prothero-Robinson), embedded order 3, stiffly
+# accurate (b_i = beta_6i, the embedded solution is stage 6's argument, bhat_i = beta_5i) and
+# L-stable. Not a W-method: the order needs the exact Jacobian and df/dt. The order conditions
+# up to 4 are checked numerically in tests/analysis/backends/test_stiff_methods.py.
+_RP_GAMMA = 0.25
+_RP_A = np.zeros((6, 6))
+_RP_A[1, 0] = 0.75
+_RP_A[2, :2] = (8.6120400814152190e-2, 0.1238795991858478)
+_RP_A[3, :3] = (0.7749345355073236, 0.1492651549508680, -0.2941996904581916)
+_RP_A[4, :4] = (5.308746682646142, 1.330892140037269, -5.374137811655562, -0.2655010110278497)
+_RP_A[5, :5] = (-1.764437648774483, -0.4747565572063027, 2.369691846915802, 0.6195023590649829, 0.25)
+_RP_BETA = np.zeros((6, 6))
+_RP_BETA[2, :2] = (-0.049392, -0.014112)
+_RP_BETA[3, :3] = (-0.4820494693877561, -0.1008795555555556, 0.9267290249433117)
+_RP_BETA[4, :4] = (-1.764437648774483, -0.4747565572063027, 2.369691846915802, 0.6195023590649829)
+_RP_BETA[5, :5] = (-8.0368370789113464e-2, -5.6490613592447572e-2, 0.4882856300427991, 0.5057162114816189,
+                   -0.1071428571428569)
+RODASP = _method("RODASP", _RP_GAMMA, _RP_A, _RP_BETA - _RP_A,
+                 np.append(_RP_BETA[5, :5], _RP_GAMMA), np.append(np.append(_RP_BETA[4, :4], _RP_GAMMA), 0.0),
+                 4, 3, False)
+
+#: the methods by name (``method`` of :func:`solve_fixed`, the wet integrator's ``method`` code is the index)
+METHODS = {"ROS34PW2": ROS34PW2, "RODASP": RODASP}
+METHOD_CODES = tuple(METHODS)
+#: most stages of a method in :data:`METHODS` (the stage array's rows)
+MAX_STAGES = max(m.n_stages for m in METHODS.values())
+
+
+@numba.njit(cache=True)
+def factor_w_m(J, h, gamma, n_impl, W, piv):
+    """:func:`factor_w` with the method's ``gamma``."""
+    hg = h * gamma
+    for i in range(n_impl):
+        for j in range(n_impl):
+            W[i, j] = -hg * J[i, j]
+        W[i, i] += 1.0
+    return lu_factor(W, n_impl, piv)
+
+
+@numba.njit(cache=True)
+def stage_state_m(a, alpha, i, t, y, h, K, ytmp):
+    """:func:`stage_state` of a tabled method (``a``, ``alpha`` of a :class:`RosMethod`)."""
+    n = y.shape[0]
+    for c in range(n):
+        acc = y[c]
+        for j in range(i):
+            acc += a[i, j] * K[j, c]
+        ytmp[c] = acc
+    return t + alpha[i] * h
+
+
+@numba.njit(cache=True)
+def stage_solve_m(g, gamma_i, i, fi, h, J, T, n_impl, W, piv, K, tmp):
+    """:func:`stage_solve` of a tabled method (``g``, ``gamma_i`` of a :class:`RosMethod`)."""
+    n = fi.shape[0]
+    for c in range(n_impl):
+        acc = 0.0
+        for j in range(i):
+            acc += g[i, j] * K[j, c]
+        tmp[c] = acc
+    for c in range(n):
+        K[i, c] = h * fi[c] + gamma_i[i] * h * h * T[c]
+    for r in range(n_impl):
+        acc = 0.0
+        for c in range(n_impl):
+            acc += J[r, c] * tmp[c]
+        K[i, r] += h * acc
+    lu_solve(W, n_impl, piv, K[i])
+
+
+@numba.njit(cache=True)
+def finish_m(b, bhat, n_stages, y, K, y_new, err):
+    """:func:`finish` of a tabled method."""
+    n = y.shape[0]
+    for c in range(n):
+        acc = y[c]
+        e = 0.0
+        for j in range(n_stages):
+            acc += b[j] * K[j, c]
+            e += (b[j] - bhat[j]) * K[j, c]
+        y_new[c] = acc
+        err[c] = e
+
+
+@numba.njit(cache=True)
+def step_factor_m(err_norm, est_order):
+    """:func:`step_factor` for an estimate of order ``est_order`` (``err^(-1/(est_order + 1))``)."""
+    if err_norm == 0.0:
+        return GROW_MAX
+    return min(GROW_MAX, max(SHRINK_MIN, SAFETY * err_norm ** (-1.0 / (est_order + 1))))
+
+
+def solve_fixed_m(method, fun, jac, t0, y0, t1, n_steps, n_impl=None, with_t=True):
+    """:func:`solve_fixed` with any :class:`RosMethod` (or its name in :data:`METHODS`)."""
+    m = METHODS[method] if isinstance(method, str) else method
+    y = np.array(y0, dtype=float)
+    n = y.size
+    n_impl = n if n_impl is None else n_impl
+    h = (t1 - t0) / n_steps
+    K = np.zeros((m.n_stages, n))
+    ytmp, tmp, y_new, err = (np.zeros(n) for _ in range(4))
+    W = np.zeros((n_impl, n_impl))
+    piv = np.zeros(n_impl, dtype=np.int64)
+    t = t0
+    errs = []
+    for _ in range(n_steps):
+        J, T = jac(t, y)
+        J = np.ascontiguousarray(J, dtype=float)
+        T = np.asarray(T, dtype=float) if with_t else np.zeros(n)
+        if not factor_w_m(J, h, m.gamma, n_impl, W, piv):
+            raise FloatingPointError("singular iteration matrix")
+        for i in range(m.n_stages):
+            ti = stage_state_m(m.a, m.alpha, i, t, y, h, K, ytmp)
+            stage_solve_m(m.g, m.gamma_i, i, np.asarray(fun(ti, ytmp.copy()), dtype=float), h, J, T, n_impl, W,
+                          piv, K, tmp)
+        finish_m(m.b, m.bhat, m.n_stages, y, K, y_new, err)
         errs.append(np.abs(err).max())
         y = y_new.copy()
         t += h

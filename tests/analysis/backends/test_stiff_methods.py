@@ -1,0 +1,119 @@
+"""The tabled linearly implicit pairs of :mod:`pistones.analysis.backends.ode.stiff` (issue 26 item 4):
+order conditions, observed orders on stiff problems with known solutions, and the order RODASP
+loses without the exact Jacobian and ``df/dt`` (it is not a W-method)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pistones.analysis.backends.ode import stiff
+
+
+def _conditions(m, w):
+    """Hairer & Wanner's Rosenbrock order conditions up to order 4 (exact Jacobian, B-series trees) for
+    weights ``w``: a tree whose root has one child takes ``B = a + g + gamma I`` (f' and J), more
+    children the product of ``a``-sums. Returns {tree: residual}."""
+    a = m.a
+    B = m.a + m.g + m.gamma * np.eye(m.n_stages)
+    one = np.ones(m.n_stages)
+    al = a @ one
+    return {"t": w @ one - 1.0,
+            "[t]": w @ B @ one - 1 / 2,
+            "[t,t]": w @ al ** 2 - 1 / 3, "[[t]]": w @ B @ B @ one - 1 / 6,
+            "[t,t,t]": w @ al ** 3 - 1 / 4, "[t,[t]]": w @ (al * (a @ B @ one)) - 1 / 8,
+            "[[t,t]]": w @ B @ al ** 2 - 1 / 12, "[[[t]]]": w @ B @ B @ B @ one - 1 / 24}
+
+
+ORDER_OF = {"t": 1, "[t]": 2, "[t,t]": 3, "[[t]]": 3, "[t,t,t]": 4, "[t,[t]]": 4, "[[t,t]]": 4, "[[[t]]]": 4}
+
+
+@pytest.mark.parametrize("name", list(stiff.METHODS))
+def test_order_conditions_of_the_solution_and_the_embedded_pair(name):
+    m = stiff.METHODS[name]
+    for w, p in ((m.b, m.order), (m.bhat, m.est_order)):
+        res = _conditions(m, w)
+        held = [k for k, r in res.items() if ORDER_OF[k] <= p]
+        assert all(abs(res[k]) < 1e-12 for k in held), (name, p, res)
+        # and not one order more: the stated order is the order (the estimate measures the next term)
+        assert p == 4 or max(abs(r) for k, r in res.items() if ORDER_OF[k] == p + 1) > 1e-6, (name, p, res)
+
+
+def test_rodasp_is_stiffly_accurate_and_l_stable():
+    m = stiff.RODASP
+    # stiffly accurate: the solution is the last stage's argument plus its increment (b = last row of beta)
+    beta = m.a + m.g
+    assert np.allclose(m.b[:-1], beta[-1, :-1], atol=1e-15) and m.b[-1] == m.gamma
+    assert np.allclose(m.bhat[:-2], m.a[-1, :-2], atol=1e-15) and m.bhat[-2] == m.a[-1, -2]
+    assert np.allclose(m.alpha[-2:], 1.0, atol=1e-14)
+    # stability function R(z) = 1 + z b^T (I - z B)^-1 1 vanishes at infinity
+    B = m.a + m.g + m.gamma * np.eye(6)
+    for z in (-1e8, -1e12, 1e10j):
+        r = 1 + z * m.b @ np.linalg.solve(np.eye(6) - z * B, np.ones(6))
+        assert abs(r) < 1e-6, (z, r)
+    for z in (-0.5, -10.0, 5j, -1 + 20j):
+        assert abs(1 + z * m.b @ np.linalg.solve(np.eye(6) - z * B, np.ones(6))) <= 1.0
+
+
+def _prothero_robinson(lam):
+    # y' = lam (y - sin t) + cos t, y(0) = 0: exact y = sin t (non-autonomous: tests df/dt)
+    def fun(t, y):
+        return np.array([lam * (y[0] - math.sin(t)) + math.cos(t)])
+
+    def jac(t, y):
+        return np.array([[lam]]), np.array([-lam * math.cos(t) - math.sin(t)])
+
+    return fun, jac
+
+
+def _kaps(eps):
+    # Kaps' problem: y1' = -(1/eps + 2) y1 + y2^2 / eps, y2' = y1 - y2 - y2^2, y(0) = (1, 1):
+    # exact y = (e^-2t, e^-t) for any eps (nonlinear, stiff for small eps)
+    def fun(t, y):
+        return np.array([-(1 / eps + 2) * y[0] + y[1] ** 2 / eps, y[0] - y[1] - y[1] ** 2])
+
+    def jac(t, y):
+        return np.array([[-(1 / eps + 2), 2 * y[1] / eps], [1.0, -1.0 - 2 * y[1]]]), np.zeros(2)
+
+    return fun, jac
+
+
+def _orders(method, fun, jac, y0, exact, steps=(10, 20, 40, 80), **kw):
+    err = np.array([np.abs(stiff.solve_fixed_m(method, fun, jac, 0.0, y0, 1.0, n, **kw)[0] - exact).max()
+                    for n in steps])
+    return err, np.log2(err[:-1] / err[1:])
+
+
+KAPS_EXACT = np.array([math.exp(-2.0), math.exp(-1.0)])
+
+
+def test_rodasp_order_four_on_a_linear_nonautonomous_and_a_nonlinear_stiff_problem():
+    err, order = _orders("RODASP", *_prothero_robinson(-1.0), [0.0], math.sin(1.0))
+    assert np.all(np.abs(order - 4.0) < 0.1), order
+    for eps in (1.0, 1e-8):
+        err, order = _orders("RODASP", *_kaps(eps), [1.0, 1.0], KAPS_EXACT)
+        assert np.all(np.abs(order - 4.0) < 0.15) and err[-1] < 1e-9, (eps, err, order)
+
+
+def test_tabled_ros34pw2_is_the_module_method():
+    # the table reproduces the compiled globals' solve_fixed bit for bit (the default wet path)
+    fun, jac = _kaps(1e-3)
+    a = stiff.solve_fixed(fun, jac, 0.0, [1.0, 1.0], 1.0, 20)[0]
+    b = stiff.solve_fixed_m("ROS34PW2", fun, jac, 0.0, [1.0, 1.0], 1.0, 20)[0]
+    assert np.array_equal(a, b)
+    err, order = _orders("ROS34PW2", *_kaps(1e-8), [1.0, 1.0], KAPS_EXACT)
+    assert np.all(np.abs(order - 3.0) < 0.15), order
+
+
+def test_rodasp_falls_to_order_one_without_the_exact_jacobian_or_the_time_derivative():
+    # why the wet run gives RODASP the full Jacobian every step and df/dt (ROS34PW2 keeps 3: test_wet_ode)
+    fun, _ = _kaps(1.0)
+
+    def rough(t, y):
+        return np.array([[-3.0, 2.0], [1.0, -3.0]]), np.zeros(2)
+
+    _, order = _orders("RODASP", fun, rough, [1.0, 1.0], KAPS_EXACT)
+    assert np.all(np.abs(order - 1.0) < 0.1), order
+    _, order = _orders("RODASP", *_prothero_robinson(-1.0), [0.0], math.sin(1.0), with_t=False)
+    assert np.all(np.abs(order - 1.0) < 0.1), order
