@@ -1,6 +1,6 @@
 """Convergence study of the direct ODE: how trajectories and per-cycle metrics move with the tolerance.
 
-Usage: python scripts/convergence_study.py [--cycles 60] [--long 150] [--wet 8] [--no-write] [--out FILE]
+Usage: python scripts/convergence_study.py [--cycles 60] [--long 150] [--wet 8] [--wet-grid] [--wet-method 8] [--no-write] [--out FILE]
 
 1. First power stroke (0-180 deg): max |e - e_ref| against a reference at rtol 1e-12.
 2. Over the run: the mean and standard deviation of each metric over cycles 11..N and the
@@ -16,7 +16,11 @@ metric against a reference at rtol 1e-10, next to the reference's own change fro
 to N (what is left of the transient), with steps, film solves and CPU time. This is the
 evidence a looser default for the wet model would need (``WET_ACCEPT``). ``--wet-grid``: whether
 the output grid's interpolated film loads limit the acceleration extremes (block
-``convergence_wet_grid``).
+``convergence_wet_grid``). ``--wet-method N``: the wet stepper RODASP (order 4(3),
+``integrate_wet(method=1)``) beside the default ROS34PW2 over N cycles, each tolerance's error of
+cycle N against the ROS34PW2 rtol 1e-10 reference (the ``--wet`` study's), steps, film solves and
+CPU, and the CPU against the dry run of the same cycles in the same process (block
+``convergence_wet_method``).
 
 The tables are printed and written into their block of docs/convergence.md
 (``convergence_study``, ``convergence_long`` or ``convergence_wet``; scripts/docblock.py) unless ``--no-write``;
@@ -49,11 +53,16 @@ def main():
     ap.add_argument("--wet-grid", action="store_true",
                     help="instead: the wet first cycle's acceleration extremes, interpolated loads against full "
                          "film solves at the grid states, per tolerance")
+    ap.add_argument("--wet-method", type=int, metavar="N",
+                    help="instead: the wet stepper RODASP against ROS34PW2 over N cycles (issue 26 item 4)")
     ap.add_argument("--no-write", action="store_true", help="do not update docs/convergence.md")
     ap.add_argument("--out", default=None, help="also write the tables to this file")
     args = ap.parse_args()
     warm_up()
-    if args.wet_grid:
+    if args.wet_method:
+        lines, name = wet_method_study(args.wet_method), "convergence_wet_method"
+        command = f"python scripts/convergence_study.py --wet-method {args.wet_method}"
+    elif args.wet_grid:
         lines, name = wet_grid_check(), "convergence_wet_grid"
         command = "python scripts/convergence_study.py --wet-grid"
     elif args.wet:
@@ -134,6 +143,99 @@ def wet_study(cycles: int) -> list[str]:
     ok = [t for t in WET_TOLS if worst[t] <= WET_ACCEPT]
     lines += ["", f"Loosest tolerance with every metric within {WET_ACCEPT:g} of the reference: "
               + (f"rtol {max(ok):g}." if ok else "none.")]
+    return lines
+
+
+#: the method study's runs: (method name, rtol); atol = rtol x 1e-4 m; the first is the reference
+WET_METHOD_RUNS = [("ROS34PW2", WET_REF), ("RODASP", WET_REF), ("ROS34PW2", 1e-9), ("ROS34PW2", 1e-8),
+                   ("ROS34PW2", 1e-7), ("RODASP", 1e-9), ("RODASP", 1e-8), ("RODASP", 3e-8), ("RODASP", 1e-7),
+                   ("RODASP", 1e-6)]
+#: the runs timed twice, alternated with the dry run (the machine is shared): the default and RODASP's
+#: candidates
+WET_METHOD_TIMED = [("ROS34PW2", 1e-8), ("RODASP", 1e-8), ("RODASP", 1e-7)]
+
+
+def wet_method_study(cycles: int) -> list[str]:
+    """RODASP against ROS34PW2 on the lubricated 3-DOF model: cycle ``cycles``'s metrics per method and tolerance
+    against the ROS34PW2 rtol 1e-10 reference, with steps, film solves and CPU; CPU against the dry run (Markdown)."""
+    import time
+
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode import wet
+    from pistones.analysis.backends.ode.loop import S_ACCEPTED, S_REJECTED, S_STATUS
+    from pistones.analysis.backends.ode.wet_run import run_wet
+    from pistones.analysis.backends.ode.wet_run import warm_up as warm_up_wet
+    from pistones.models.pressure import pressure_table
+
+    warm_up_wet()
+    p = default_params().with_values({"contact.model": "reynolds", "run.cycles": cycles, "run.stat_cycles": 1})
+    dry_p = default_params().with_values({"run.cycles": cycles, "run.stat_cycles": 1})
+    tab = pressure_table(p)
+    sched = ode.cycle_schedule(p, tab, cycles)
+    ev = np.zeros(cycles, np.bool_)
+    ev[-1] = True
+    none = np.zeros(cycles, np.bool_)
+
+    def wet_run(name, rtol):
+        c0 = time.process_time()
+        out = run_wet(p, nes=True, schedule=sched, eval_mask=ev, keep_mask=none, table=tab, rtol=rtol,
+                      atol=rtol * 1e-4, method=wet.WET_METHODS[name], jac_disp_every=1 if name == "RODASP" else None)
+        return out, time.process_time() - c0
+
+    def dry_run():
+        c0 = time.process_time()
+        simulate(dry_p, nes=True, store="none", evaluate="stats")
+        return time.process_time() - c0
+
+    # compile both paths outside the timed region (one short segment)
+    short = sched._replace(seg_t0=sched.seg_t0[:1], seg_t1=sched.seg_t0[:1] + 1e-5, seg_off=sched.seg_off[:1],
+                           seg_cycle=sched.seg_cycle[:1], seg_j0=sched.seg_j0[:1], seg_j1=sched.seg_j0[:1])
+    for m in (0, 1):
+        run_wet(p, nes=True, schedule=short, eval_mask=ev[:1], keep_mask=none[:1], table=tab, method=m)
+    dry_run()
+    runs = {}
+    for key in WET_METHOD_RUNS:
+        runs[key] = wet_run(*key)
+        st = runs[key][0][3]
+        if st[S_STATUS] != 0:
+            raise RuntimeError(f"{key}: status {st[S_STATUS]}")
+    cpu = {key: [runs[key][1]] for key in WET_METHOD_TIMED}
+    dry = []
+    for _ in range(2):          # alternated: dry, then each timed wet run, twice
+        dry.append(dry_run())
+        for key in WET_METHOD_TIMED:
+            cpu[key].append(wet_run(*key)[1])
+    t_dry = min(dry)
+    f = wet.CYCLE_FIELDS_WET
+    ref = runs[WET_METHOD_RUNS[0]][0][1][-1]
+    keys = [i for i in range(len(f)) if np.isfinite(ref[i]) and ref[i] != 0.0]
+    cols = WET_METHOD_RUNS[1:]
+    lines = [f"3-DOF NES (12.5 %, 80, 0.02), lubricated skirt, cycle {cycles} of {cycles}: relative error of each "
+             f"metric against ROS34PW2 at rtol {WET_REF:g} (atol = rtol x 1e-4 m throughout); RODASP with the "
+             "exact Jacobian every step, df/dt by a difference quotient, cubic film loads on the output grid and "
+             "order-4 quadratures", "",
+             "| metric | reference | " + " | ".join(f"{m} {t:g}" for m, t in cols) + " |", "|---" * (len(cols) + 2) + "|"]
+    worst = dict.fromkeys(cols, 0.0)
+    for i in keys:
+        cells = []
+        for key in cols:
+            e = abs(runs[key][0][1][-1, i] - ref[i]) / abs(ref[i])
+            worst[key] = max(worst[key], e)
+            cells.append(f"{e:.1e}")
+        lines.append(f"| {f[i]} | {ref[i]:.6g} | " + " | ".join(cells) + " |")
+    lines.append("| **largest** | | " + " | ".join(f"**{worst[k]:.1e}**" for k in cols) + " |")
+    lines += ["", "| method | rtol | steps a cycle | rejected | film solves | solves a step | CPU (s) | x dry | "
+              "largest error |", "|---|---|---|---|---|---|---|---|---|"]
+    for key in WET_METHOD_RUNS:
+        (_, _, _, st), c = runs[key]
+        c = min(cpu.get(key, [c]))
+        lines.append(f"| {key[0]} | {key[1]:g} | {st[S_ACCEPTED] / cycles:.0f} | {st[S_REJECTED]} | {st[wet.S_FILM]} | "
+                     f"{st[wet.S_FILM] / st[S_ACCEPTED]:.2f} | {c:.2f} | {c / t_dry:.1f} | "
+                     + ("(reference)" if key == WET_METHOD_RUNS[0] else f"{worst[key]:.1e}") + " |")
+    lines += ["", f"Dry 3-DOF run of the same {cycles} cycles (default tolerance, `simulate`, store none): "
+              f"{t_dry:.3f} s CPU, the smaller of {len(dry)} runs alternated with the wet runs "
+              f"{', '.join(f'{m} {t:g}' for m, t in WET_METHOD_TIMED)} (their CPU the smallest of 3). "
+              "CPU of the other runs: one run each."]
     return lines
 
 

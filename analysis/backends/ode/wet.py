@@ -5,6 +5,11 @@ the film's lateral force, moment and friction in place of the four Hertz corners
 docs/lubrication.md s.4). The squeeze film makes them stiff (damping up to ~6e8 N s/m, against
 which an explicit step would shrink to nanoseconds) but smooth, so they are integrated by the
 linearly-implicit Rosenbrock-W method ROS34PW2 (order 3, :mod:`.stiff`) without contact events.
+``integrate_wet(method=1)`` steps with the order-4 Rosenbrock pair RODASP instead (issue 26
+item 4; :data:`.stiff.RODASP`, not a W-method: it wants the full Jacobian every step and
+``df/dt``, :func:`_time_derivative`); its longer steps get cubic film loads on the output grid
+(:func:`_cubic_loads`) and an order-4 rule for the quadratures (:func:`_quadratures_m`).
+docs/convergence.md (``convergence_wet_method``) measures it against ROS34PW2, the default.
 As for :mod:`.integrator`, numba's cache does not see edits to the kernel in models/equations.py
 or models/film/skirt.py: clear it after such an edit.
 
@@ -73,8 +78,9 @@ from pistones.analysis.backends.ode.loop import (C_ONSETS, C_PEN, CHANNELS, CYCL
                                                  S_ACCEPTED, S_REJECTED, S_STATUS, STATS, accumulate_motion,
                                                  close_cycle, ends_cycle, grid_fraction, grid_stop, new_cycle_metrics,
                                                  new_recorder, next_step, open_cycle, reject_nonfinite, store_point)
-from pistones.analysis.backends.ode.stiff import (N_STAGES, error_norm, factor_w, finish, hermite, stage_solve,
-                                                  stage_state, step_factor)
+from pistones.analysis.backends.ode.stiff import (MAX_STAGES, METHOD_CODES, METHODS, N_STAGES, error_norm, factor_w,
+                                                  factor_w_m, finish, finish_m, hermite, stage_solve, stage_solve_m,
+                                                  stage_state, stage_state_m, step_factor, step_factor_m)
 
 #: largest step in crank angle (deg), as the dry integrator; also bounds the load interpolation
 MAX_STEP_DEG = 0.5
@@ -84,6 +90,16 @@ MAX_STEP_DEG = 0.5
 #: 4476 / 22,957, every 12th 4465 / 20,642, the trajectory within 9e-12 m and the
 #: severities within 1e-5 of every 3rd step
 JAC_DISP_EVERY = 12
+
+#: the stepper's ``method`` codes of :func:`integrate_wet` (0, the default: ROS34PW2 through the
+#: original code path; 1: RODASP, order 4(3), :data:`.stiff.RODASP`), by name
+WET_METHODS = {name: k for k, name in enumerate(METHOD_CODES)}
+_RP = METHODS["RODASP"]
+_RP_A, _RP_G, _RP_B, _RP_BHAT, _RP_ALPHA, _RP_GAMMA_I = _RP.a, _RP.g, _RP.b, _RP.bhat, _RP.alpha, _RP.gamma_i
+_RP_GAMMA, _RP_S, _RP_EST = _RP.gamma, _RP.n_stages, _RP.est_order
+#: time step of the difference quotient ``df/dt`` (s; ~2e-4 deg at 3000 rpm): far below the film's time scales,
+#: far above round-off (``with_t`` of :func:`integrate_wet`)
+DT_T = 1e-8
 
 N_STATE = 11          # 6 mechanical, 4 contact-work integrals, friction energy
 CHANNELS_WET = CHANNELS + ("h_min_TS", "h_min_ATS", "W_TS", "W_ATS", "F_fric")
@@ -330,6 +346,35 @@ def _ros_step(t, h, args, ws, stats):
     return True
 
 
+@numba.njit(cache=True)
+def _ros_step_m(t, h, args, ws, Km, stats):
+    """One RODASP step (:data:`.stiff.RODASP`, stage increments in ``Km``) from ``(t, ws.y)`` with slope
+    ``ws.f0``, Jacobian ``ws.J`` and time derivative ``ws.T``: fills ``ws.y_new`` and ``ws.err`` as
+    :func:`_ros_step` (False if the iteration matrix is singular)."""
+    y, J, T, W, piv, fs, tmp, ytmp = ws.y, ws.J, ws.T, ws.W, ws.piv, ws.fs, ws.tmp, ws.ytmp
+    if not factor_w_m(J, h, _RP_GAMMA, N_MECH, W, piv):
+        return False
+    stage_solve_m(_RP_G, _RP_GAMMA_I, 0, ws.f0, h, J, T, N_MECH, W, piv, Km, tmp)
+    for i in range(1, _RP_S):
+        ti = stage_state_m(_RP_A, _RP_ALPHA, i, t, y, h, Km, ytmp)
+        rhs(ti, ytmp, args, fs, False)
+        stats[S_FACT] += int(abs(args.fout[OUT_ITER_TS]) + abs(args.fout[OUT_ITER_ATS]))
+        stage_solve_m(_RP_G, _RP_GAMMA_I, i, fs, h, J, T, N_MECH, W, piv, Km, tmp)
+    stats[S_FILM] += _RP_S - 1
+    finish_m(_RP_B, _RP_BHAT, _RP_S, y, Km, ws.y_new, ws.err)
+    return True
+
+
+@numba.njit(cache=True)
+def _time_derivative(t, args, ws, stats):
+    """``ws.T = df/dt`` at ``(t, ws.y)`` by a forward difference over :data:`DT_T` (one film solve;
+    for a Rosenbrock method that is not a W-method, :data:`.stiff.RODASP`)."""
+    rhs(t + DT_T, ws.y, args, ws.fs, False)
+    stats[S_FILM] += 1
+    for i in range(ws.y.shape[0]):
+        ws.T[i] = (ws.fs[i] - ws.f0[i]) / DT_T
+
+
 @numba.njit(cache=True, inline="always")
 def _step_end(t1, args, ws, stats, derivatives):
     """Slope ``ws.f2`` and film channels ``ws.fend`` at the accepted step's end ``(t1, ws.y_new)``.
@@ -519,6 +564,111 @@ def _film_grid_points(jg, j_stop, t, h, args, ws, rec):
     return j_stop
 
 
+@numba.njit(cache=True, inline="always")
+def _cubic_loads(s, h, fhist, thist, n_hist, t, ws):
+    """The grid point's film loads ``ws.lg`` at fraction ``s`` of the step ``[t, t + h]`` from the step's
+    ends and up to two earlier step ends of the segment (``fhist[0]`` at ``thist[0]``, the nearer, and
+    ``fhist[1]``): Lagrange through those ``n_hist + 2`` nodes (cubic with two, linear with none, as
+    :func:`_film_point`). With the higher-order ``method`` 1 whose steps are longer: the linear
+    interpolant's ``h^2 F''/8`` would otherwise dominate the grid's accelerations."""
+    lg, fbase, fend = ws.lg, ws.fbase, ws.fend
+    u = s
+    if n_hist == 0:
+        q = 0
+        for slot in _LOADS:
+            lg[q] = (1.0 - u) * fbase[slot] + u * fend[slot]
+            q += 1
+        return
+    u1 = (thist[0] - t) / h
+    if n_hist == 1:
+        # quadratic through u1 < 0, 0, 1
+        l1 = u * (u - 1.0) / (u1 * (u1 - 1.0))
+        l2 = (u - u1) * (u - 1.0) / ((0.0 - u1) * (0.0 - 1.0))
+        l3 = (u - u1) * u / ((1.0 - u1) * 1.0)
+        q = 0
+        for slot in _LOADS:
+            lg[q] = l1 * fhist[0, slot] + l2 * fbase[slot] + l3 * fend[slot]
+            q += 1
+        return
+    u0 = (thist[1] - t) / h
+    l0 = (u - u1) * u * (u - 1.0) / ((u0 - u1) * u0 * (u0 - 1.0))
+    l1 = (u - u0) * u * (u - 1.0) / ((u1 - u0) * u1 * (u1 - 1.0))
+    l2 = (u - u0) * (u - u1) * (u - 1.0) / ((0.0 - u0) * (0.0 - u1) * (0.0 - 1.0))
+    l3 = (u - u0) * (u - u1) * u / ((1.0 - u0) * (1.0 - u1) * 1.0)
+    q = 0
+    for slot in _LOADS:
+        lg[q] = l0 * fhist[1, slot] + l1 * fhist[0, slot] + l2 * fbase[slot] + l3 * fend[slot]
+        q += 1
+
+
+@numba.njit(cache=True, inline="always")
+def _lagrange4(u, u0, u1, n_hist, w):
+    """Lagrange weights at ``u`` of the nodes ``(u0, u1, 0, 1)`` into ``w`` (``n_hist`` of the earlier nodes used:
+    2 cubic, 1 quadratic through ``(u1, 0, 1)``, 0 linear through ``(0, 1)``; unused weights 0)."""
+    if n_hist == 0:
+        w[0] = 0.0
+        w[1] = 0.0
+        w[2] = 1.0 - u
+        w[3] = u
+    elif n_hist == 1:
+        w[0] = 0.0
+        w[1] = u * (u - 1.0) / (u1 * (u1 - 1.0))
+        w[2] = (u - u1) * (u - 1.0) / u1
+        w[3] = (u - u1) * u / (1.0 - u1)
+    else:
+        w[0] = (u - u1) * u * (u - 1.0) / ((u0 - u1) * u0 * (u0 - 1.0))
+        w[1] = (u - u0) * u * (u - 1.0) / ((u1 - u0) * u1 * (u1 - 1.0))
+        w[2] = -(u - u0) * (u - u1) * (u - 1.0) / (u0 * u1)
+        w[3] = (u - u0) * (u - u1) * u / ((1.0 - u0) * (1.0 - u1))
+
+
+@numba.njit(cache=True)
+def _quadratures_m(t, h, y, y_new, f0, f2, dhist, thist, n_hist, w):
+    """``method`` 1: the quadrature states (the work integrals and the friction energy, ``y[6:11]``) of the
+    accepted step by the integral of the Lagrange interpolant of their rates through the step's ends and
+    up to two earlier step ends (``dhist``, as :func:`_cubic_loads`), two-point Gauss (exact for the
+    cubic): order 4, where RODASP's own explicit rule for these rows is of order 1 (its ``sum b_i
+    alpha_i`` is not 1/2; ROS34PW2's is). Replaces ``y_new[6:11]``."""
+    u1 = (thist[0] - t) / h
+    u0 = (thist[1] - t) / h
+    r = 0.5 / math.sqrt(3.0)
+    for k in range(6, N_STATE):
+        y_new[k] = y[k]
+    for g in range(2):
+        _lagrange4(0.5 - r if g == 0 else 0.5 + r, u0, u1, n_hist, w)
+        for k in range(6, N_STATE):
+            y_new[k] += 0.5 * h * (w[0] * dhist[1, k] + w[1] * dhist[0, k] + w[2] * f0[k] + w[3] * f2[k])
+
+
+@numba.njit(cache=True)
+def _film_grid_points_m(jg, j_stop, t, h, args, ws, rec, fhist, thist, n_hist):
+    """:func:`_film_grid_points` with the film loads of :func:`_cubic_loads` (``method`` 1)."""
+    yg, og = ws.yg, ws.og
+    P, th0, step, ptab, dptab, ctrl, FP = args.P, args.th0, args.step, args.ptab, args.dptab, args.ctrl, args.FP
+    eval_mask, store_mask, gpc, grid_dt = rec.eval_mask, rec.store_mask, rec.grid_per_cycle, rec.grid_dt
+    lg = ws.lg
+    for j in range(jg, j_stop):
+        gc = j // gpc
+        if eval_mask[gc] or store_mask[gc]:
+            tg = j * grid_dt
+            s = grid_fraction(tg, t, h)
+            hermite(ws.y, ws.f0, ws.y_new, ws.f2, h, s, N_MECH, yg)
+            _cubic_loads(s, h, fhist, thist, n_hist, t, ws)
+            # the rest as _film_point
+            evaluate_given_loads(tg, yg, P, th0, step, ptab, dptab, ctrl[0], lg[0], lg[1], lg[2], og)
+            og[3], og[4], og[5], og[6] = equivalent_corner_loads(lg[3], lg[4], lg[5], lg[6], P[I_LS], P[I_A])
+            og[O_H_MIN_TS] = _h_min(FP, yg[0], yg[1], 0, ws.fbase, ws.fend, s)
+            og[O_H_MIN_ATS] = _h_min(FP, yg[0], yg[1], 1, ws.fbase, ws.fend, s)
+            og[O_W_TS] = lg[3]
+            og[O_W_ATS] = lg[4]
+            og[O_F_FRIC] = lg[2]
+            if eval_mask[gc]:
+                _accumulate_film_point(rec.cyc, gc, yg, og, args.P)
+            if store_mask[gc]:
+                _store_film_point(rec.hist, rec.store_row[gc] + j - gc * gpc, tg, yg, og)
+    return j_stop
+
+
 # ---- the mass-conserving film's bookkeeping: asperity share, liner-film supply (issue 21 items 2, 7) ----------
 
 #: accumulator slots of :func:`_fill_open` .. :func:`_fill_close`
@@ -622,7 +772,8 @@ def _fill_close(cyc, c, y, FP, fwork, n_fill, acc):
 # ---- the driver ---------------------------------------------------------------------------------------
 
 @numba.njit(cache=True)
-def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY, jac_vel_every=1):
+def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY, jac_vel_every=1, method=0,
+                  with_t=True, grid_loads=3, quad_order=4):
     """Integrate the wet model over the schedule's segments; return (history, cycle_metrics, y_end, stats).
 
     Parameters
@@ -643,6 +794,20 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY, ja
         Accepted steps between updates of its velocity columns (exact film damping, which
         needs the damping derivatives at the step's end, about a third of a film solve);
         1 (default): every step. Between updates the whole Jacobian is reused.
+    method : int
+        The stepper (:data:`WET_METHODS`): 0 (default) ROS34PW2, order 3(2), a W-method; 1 RODASP,
+        order 4(3), six stages (five film solves an attempt), a Rosenbrock method that wants the
+        exact Jacobian (``jac_disp_every = 1``) and ``df/dt`` (docs/convergence.md, ``convergence_wet_method``).
+    with_t : bool
+        With ``method`` 1: ``df/dt`` by a difference quotient at every step's start (one film
+        solve, :func:`_time_derivative`); False leaves it out (``T = 0``, as ROS34PW2).
+    grid_loads : int
+        With ``method`` 1: the order of the output grid's film-load interpolant in time, 1 linear
+        (as ROS34PW2), 2 quadratic or 3 cubic (default) through the step's ends and the segment's
+        earlier step ends (:func:`_cubic_loads`).
+    quad_order : int
+        With ``method`` 1: the order of the quadrature states' rule (:func:`_quadratures_m`): 4
+        (default; 3 or 2 with fewer earlier step ends) or 1, RODASP's own stages.
 
     Returns
     -------
@@ -655,6 +820,11 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY, ja
     """
     # the three records of the loop: the right-hand side's inputs (``args``), the stepper, what is recorded
     ws = new_wet_stepper(y0)
+    Km = np.empty((MAX_STAGES, y0.shape[0]))     # the stages of ``method`` 1 (ROS34PW2 uses ``ws.K``)
+    fhist = np.zeros((2, N_FILM_OUT))              # method 1: film channels at the two step ends before the step
+    thist = np.zeros(2)
+    dhist = np.zeros((2, y0.shape[0]))             # method 1: the slopes there (the quadratures' rates)
+    wq = np.zeros(4)
     # the four work integrals and the friction energy are closed per cycle
     rec = new_recorder(schedule, options, _new_cycle_metrics_wet(schedule.n_cycles, options.eval_mask), N_CH, 5,
                        len(STATS_WET))
@@ -691,14 +861,17 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY, ja
             cur_cycle = cyc_i
         need_grid = eval_mask[cyc_i] or store_mask[cyc_i]
         _open_segment(t, args, ws, stats)
+        if method != 0 and with_t:
+            _time_derivative(t, args, ws, stats)
         since_disp = 0
         since_vel = 0
+        n_hist = 0
         while t < t_end:
             h, last, status = next_step(t, t_end, h, max_step, max_steps, stats)
             if status != 0:
                 stats[S_STATUS] = status
                 return hist, cyc, y, stats
-            if not _ros_step(t, h, args, ws, stats):
+            if not (_ros_step(t, h, args, ws, stats) if method == 0 else _ros_step_m(t, h, args, ws, Km, stats)):
                 stats[S_STATUS] = -6
                 return hist, cyc, y, stats
             en = error_norm(err, y, y_new, N_MECH, rtol, atol)
@@ -710,7 +883,7 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY, ja
                 continue
             if en > 1.0:
                 rejected_last = True
-                h *= step_factor(en)
+                h *= step_factor(en) if method == 0 else step_factor_m(en, _RP_EST)
                 stats[S_REJECTED] += 1
                 continue
             # ---- accepted
@@ -732,7 +905,25 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY, ja
                     if y_new[k] < cyc[cyc_i, _F_FILL]:
                         cyc[cyc_i, _F_FILL] = y_new[k]
             if need_grid:
-                jg = _film_grid_points(jg, grid_stop(jg, seg_j1[sgi], t_new, last, grid_dt), t, h, args, ws, rec)
+                if method == 0:
+                    jg = _film_grid_points(jg, grid_stop(jg, seg_j1[sgi], t_new, last, grid_dt), t, h, args, ws, rec)
+                else:
+                    jg = _film_grid_points_m(jg, grid_stop(jg, seg_j1[sgi], t_new, last, grid_dt), t, h, args, ws,
+                                             rec, fhist, thist, min(n_hist, grid_loads - 1))
+            if method != 0:
+                if quad_order > 1:
+                    _quadratures_m(t, t_new - t, y, y_new, ws.f0, ws.f2, dhist, thist, min(n_hist, quad_order - 2),
+                                   wq)
+                # the step's start joins the earlier step ends of the grid's load interpolant and the quadrature
+                for i in range(N_FILM_OUT):
+                    fhist[1, i] = fhist[0, i]
+                    fhist[0, i] = ws.fbase[i]
+                for i in range(N_STATE):
+                    dhist[1, i] = dhist[0, i]
+                    dhist[0, i] = ws.f0[i]
+                thist[1] = thist[0]
+                thist[0] = t
+                n_hist = min(n_hist + 1, 2)
             _fill_step(t_new - t, ws.fbase, ws.fend, acc)
             if n_fill > 0:
                 if _supply_step(t, t_new, y, y_new, args, n_fill, acc):
@@ -743,11 +934,14 @@ def integrate_wet(y0, args, schedule, options, jac_disp_every=JAC_DISP_EVERY, ja
             _advance(ws)
             t = t_new
             stats[S_ACCEPTED] += 1
-            h *= min(1.0, step_factor(en)) if rejected_last else step_factor(en)
+            fac = step_factor(en) if method == 0 else step_factor_m(en, _RP_EST)
+            h *= min(1.0, fac) if rejected_last else fac
             rejected_last = False
             if t < t_end:
                 since_disp, since_vel = _update_jacobian(t, args, ws, since_disp, since_vel, jac_disp_every,
                                                          jac_vel_every, stats)
+                if method != 0 and with_t:
+                    _time_derivative(t, args, ws, stats)
         if ends_cycle(seg_cycle, sgi):
             _close_cycle_wet(cyc, cyc_i, y, w_start, t - t_start, eval_mask[cyc_i])
             if n_fill > 0 and eval_mask[cyc_i]:

@@ -55,7 +55,8 @@ def _warm():
 
 
 def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, y0=None,
-            rtol=None, atol=None, jac_vel_every=1, fwork=None):
+            rtol=None, atol=None, jac_vel_every=1, fwork=None, method=0, with_t=True, jac_disp_every=None,
+            grid_loads=3, quad_order=4):
     """The raw integration of a wet run: :func:`.wet.integrate_wet`'s (history array, cycle array, end state, stats).
 
     ``schedule`` is an :class:`.integrator.Schedule` (:func:`.integrator.cycle_schedule`);
@@ -63,7 +64,8 @@ def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table:
     (zero by default); ``rtol`` / ``atol`` override ``solver.rtol`` / ``solver.atol``;
     ``jac_vel_every`` as :func:`.wet.integrate_wet`'s; ``fwork`` the film
     kernel's work array to use (:func:`~pistones.models.film.skirt.film_work`; it holds the liner film of the
-    liner-film supply, which the run updates in place), a fresh one by default.
+    liner-film supply, which the run updates in place), a fresh one by default. ``method``,
+    ``with_t``, ``grid_loads``, ``quad_order`` and ``jac_disp_every`` (default :data:`.wet.JAC_DISP_EVERY`) as :func:`.wet.integrate_wet`'s.
     """
     P = pack_params(params, nes)
     FP = pack_film_params(params)
@@ -74,7 +76,8 @@ def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table:
     y = initial_state(FP) if y0 is None else np.asarray(y0, dtype=float)
     options = ode.Options(rtol=rtol, atol=atol_v, h_first=1e-3 * max_step, max_step=max_step,
                           max_steps=MAX_STEPS_PER_CYCLE * schedule.n_cycles, eval_mask=eval_mask, store_mask=keep_mask)
-    return wet.integrate_wet(y, args, schedule, options, wet.JAC_DISP_EVERY, jac_vel_every)
+    return wet.integrate_wet(y, args, schedule, options, wet.JAC_DISP_EVERY if jac_disp_every is None else jac_disp_every,
+                             jac_vel_every, method, with_t, grid_loads, quad_order)
 
 
 def initial_state(FP):

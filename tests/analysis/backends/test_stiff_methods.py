@@ -117,3 +117,46 @@ def test_rodasp_falls_to_order_one_without_the_exact_jacobian_or_the_time_deriva
     assert np.all(np.abs(order - 1.0) < 0.1), order
     _, order = _orders("RODASP", *_prothero_robinson(-1.0), [0.0], math.sin(1.0), with_t=False)
     assert np.all(np.abs(order - 1.0) < 0.1), order
+
+
+# --------------------------------------------------------------------------- RODASP in the wet run
+
+def test_wet_rodasp_run_is_closer_to_a_tight_reference_in_fewer_steps():
+    """``method=1`` of the wet integrator (issue 26 item 4), first 3-DOF cycle from rest at the
+    default tolerance: fewer than half ROS34PW2's steps, and its metrics against ROS34PW2 at rtol
+    1e-10 within 3e-4 (measured 9.0e-5; ROS34PW2 at rtol 1e-8 errs by 7.5e-4). Without the cubic
+    grid loads and the order-4 quadratures (``grid_loads=1, quad_order=1``) the same steps err
+    by more than 3e-3 (measured 1.2e-2); with a lagging Jacobian (displacement columns every
+    12th step) RODASP loses its order and needs more than twice the steps."""
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode import wet
+    from pistones.analysis.backends.ode.loop import S_ACCEPTED, S_STATUS
+    from pistones.analysis.backends.ode.wet_run import run_wet
+    from pistones.models import default_params
+    from pistones.models.pressure import pressure_table
+
+    p = default_params().with_values({"contact.model": "reynolds", "run.cycles": 1, "run.stat_cycles": 1})
+    tab = pressure_table(p)
+    sched = ode.cycle_schedule(p, tab, 1)
+    one, none = np.ones(1, np.bool_), np.zeros(1, np.bool_)
+    kw = dict(nes=True, schedule=sched, eval_mask=one, keep_mask=none, table=tab)
+    rp = dict(method=wet.WET_METHODS["RODASP"], jac_disp_every=1)
+    ref = run_wet(p, **kw, rtol=1e-10, atol=1e-14)
+    a = run_wet(p, **kw)
+    b = run_wet(p, **kw, **rp)
+    lin = run_wet(p, **kw, **rp, grid_loads=1, quad_order=1)
+    lag = run_wet(p, **kw, method=wet.WET_METHODS["RODASP"], jac_disp_every=12)
+    assert all(r[3][S_STATUS] == 0 for r in (ref, a, b, lin, lag))
+    assert b[3][S_ACCEPTED] < 0.5 * a[3][S_ACCEPTED]
+    assert lin[3][S_ACCEPTED] == b[3][S_ACCEPTED]            # the same steps: only the grid and quadratures differ
+    assert lag[3][S_ACCEPTED] > 2.0 * b[3][S_ACCEPTED]
+    r = ref[1][0]
+    keep = np.isfinite(r) & (r != 0.0)
+
+    def worst(run):
+        return np.max(np.abs(run[1][0][keep] - r[keep]) / np.abs(r[keep]))
+
+    assert worst(b) < 3e-4, worst(b)
+    assert worst(b) < worst(a)
+    assert worst(lin) > 3e-3, worst(lin)
+    assert np.abs(b[2][:2] - ref[2][:2]).max() < 1e-10              # end state within 0.1 nm
