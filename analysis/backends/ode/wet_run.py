@@ -69,6 +69,10 @@ def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table:
     """
     P = pack_params(params, nes)
     FP = pack_film_params(params)
+    if method != 0 and n_theta(FP) > 0:
+        # RODASP's rule for explicit rows is of order 1 and its quadrature fix covers the 11 rigid states only
+        raise ValueError(f"method {method} (RODASP) is for the rigid Swift-Stieber film; lube.cavitation = "
+                         f"{params.lube.cavitation!r} has fill states, use method 0 (ROS34PW2)")
     args = wet.make_args(P, table, FP, film_work(FP) if fwork is None else fwork)
     atol_v = ode.atol_vector(params if atol is None else params.with_values({"solver.atol": atol}))
     rtol = params.solver.rtol if rtol is None else rtol

@@ -160,3 +160,18 @@ def test_wet_rodasp_run_is_closer_to_a_tight_reference_in_fewer_steps():
     assert worst(b) < worst(a)
     assert worst(lin) > 3e-3, worst(lin)
     assert np.abs(b[2][:2] - ref[2][:2]).max() < 1e-10              # end state within 0.1 nm
+
+
+def test_wet_rodasp_refuses_the_mass_conserving_film():
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode.wet_run import run_wet
+    from pistones.models import default_params
+    from pistones.models.pressure import pressure_table
+
+    p = default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
+                                      "run.cycles": 1, "run.stat_cycles": 1})
+    tab = pressure_table(p)
+    one = np.ones(1, np.bool_)
+    with pytest.raises(ValueError, match="RODASP"):
+        run_wet(p, nes=True, schedule=ode.cycle_schedule(p, tab, 1), eval_mask=one, keep_mask=one, table=tab,
+                method=1)
