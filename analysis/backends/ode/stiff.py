@@ -100,57 +100,25 @@ def lu_solve(LU, n, piv, b):
 @numba.njit(cache=True)
 def factor_w(J, h, n_impl, W, piv):
     """``W = I - h gamma J`` on the first ``n_impl`` components, LU-factored in place; False if singular."""
-    hg = h * GAMMA
-    for i in range(n_impl):
-        for j in range(n_impl):
-            W[i, j] = -hg * J[i, j]
-        W[i, i] += 1.0
-    return lu_factor(W, n_impl, piv)
+    return factor_w_m(J, h, GAMMA, n_impl, W, piv)
 
 
 @numba.njit(cache=True)
 def stage_state(i, t, y, h, K, ytmp):
     """Stage ``i``'s argument ``y + sum_j<i a_ij k_j`` into ``ytmp``; returns its time."""
-    n = y.shape[0]
-    for c in range(n):
-        acc = y[c]
-        for j in range(i):
-            acc += A[i, j] * K[j, c]
-        ytmp[c] = acc
-    return t + ALPHA[i] * h
+    return stage_state_m(A, ALPHA, i, t, y, h, K, ytmp)
 
 
 @numba.njit(cache=True)
 def stage_solve(i, fi, h, J, T, n_impl, W, piv, K, tmp):
     """Stage ``i``'s increment ``k_i`` into ``K[i]`` from ``fi = f(stage state)`` (``W`` from :func:`factor_w`)."""
-    n = fi.shape[0]
-    for c in range(n_impl):
-        acc = 0.0
-        for j in range(i):
-            acc += G[i, j] * K[j, c]
-        tmp[c] = acc
-    for c in range(n):
-        K[i, c] = h * fi[c] + GAMMA_I[i] * h * h * T[c]
-    for r in range(n_impl):
-        acc = 0.0
-        for c in range(n_impl):
-            acc += J[r, c] * tmp[c]
-        K[i, r] += h * acc
-    lu_solve(W, n_impl, piv, K[i])
+    stage_solve_m(G, GAMMA_I, i, fi, h, J, T, n_impl, W, piv, K, tmp)
 
 
 @numba.njit(cache=True)
 def finish(y, K, y_new, err):
     """The step's end ``y + sum b_i k_i`` and error estimate ``sum (b_i - bhat_i) k_i``."""
-    n = y.shape[0]
-    for c in range(n):
-        acc = y[c]
-        e = 0.0
-        for j in range(N_STAGES):
-            acc += B[j] * K[j, c]
-            e += (B[j] - BHAT[j]) * K[j, c]
-        y_new[c] = acc
-        err[c] = e
+    finish_m(B, BHAT, N_STAGES, y, K, y_new, err)
 
 
 @numba.njit(cache=True)
