@@ -158,38 +158,6 @@ def step_factor(err_norm):
 
 
 
-def solve_fixed(fun, jac, t0, y0, t1, n_steps, n_impl=None, with_t=True):
-    """Integrate with ``n_steps`` equal steps (order studies); returns ``(y(t1), error estimates)``.
-
-    ``fun(t, y) -> dy``; ``jac(t, y) -> (J, T)`` with ``J`` of the first ``n_impl``
-    components (any approximation: a W-method keeps its order); ``with_t=False`` drops ``T``.
-    """
-    y = np.array(y0, dtype=float)
-    n = y.size
-    n_impl = n if n_impl is None else n_impl
-    h = (t1 - t0) / n_steps
-    K = np.zeros((N_STAGES, n))
-    ytmp, tmp, y_new, err = (np.zeros(n) for _ in range(4))
-    W = np.zeros((n_impl, n_impl))
-    piv = np.zeros(n_impl, dtype=np.int64)
-    t = t0
-    errs = []
-    for _ in range(n_steps):
-        J, T = jac(t, y)
-        J = np.ascontiguousarray(J, dtype=float)
-        T = np.asarray(T, dtype=float) if with_t else np.zeros(n)
-        if not factor_w(J, h, n_impl, W, piv):
-            raise FloatingPointError("singular iteration matrix")
-        for i in range(N_STAGES):
-            ti = stage_state(i, t, y, h, K, ytmp)
-            stage_solve(i, np.asarray(fun(ti, ytmp.copy()), dtype=float), h, J, T, n_impl, W, piv, K, tmp)
-        finish(y, K, y_new, err)
-        errs.append(np.abs(err).max())
-        y = y_new.copy()
-        t += h
-    return y, np.array(errs)
-
-
 # ---- a method as a table: ROS34PW2 and the order-4 Rosenbrock pair RODASP (issue 26 item 4) ----------
 
 class RosMethod(NamedTuple):
@@ -321,8 +289,14 @@ def step_factor_m(err_norm, est_order):
     return min(GROW_MAX, max(SHRINK_MIN, SAFETY * err_norm ** (-1.0 / (est_order + 1))))
 
 
-def solve_fixed_m(method, fun, jac, t0, y0, t1, n_steps, n_impl=None, with_t=True):
-    """:func:`solve_fixed` with any :class:`RosMethod` (or its name in :data:`METHODS`)."""
+def solve_fixed(fun, jac, t0, y0, t1, n_steps, n_impl=None, with_t=True, method="ROS34PW2"):
+    """Integrate with ``n_steps`` equal steps (order studies); returns ``(y(t1), error estimates)``.
+
+    ``fun(t, y) -> dy``; ``jac(t, y) -> (J, T)`` with ``J`` of the first ``n_impl``
+    components (any approximation: a W-method keeps its order); ``with_t=False`` drops ``T``.
+    ``method``: a :class:`RosMethod` or its name in :data:`METHODS` (default the module's
+    ROS34PW2, whose table holds the globals the compiled wet path uses).
+    """
     m = METHODS[method] if isinstance(method, str) else method
     y = np.array(y0, dtype=float)
     n = y.size

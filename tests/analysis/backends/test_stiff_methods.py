@@ -80,7 +80,7 @@ def _kaps(eps):
 
 
 def _orders(method, fun, jac, y0, exact, steps=(10, 20, 40, 80), **kw):
-    err = np.array([np.abs(stiff.solve_fixed_m(method, fun, jac, 0.0, y0, 1.0, n, **kw)[0] - exact).max()
+    err = np.array([np.abs(stiff.solve_fixed(fun, jac, 0.0, y0, 1.0, n, method=method, **kw)[0] - exact).max()
                     for n in steps])
     return err, np.log2(err[:-1] / err[1:])
 
@@ -97,11 +97,24 @@ def test_rodasp_order_four_on_a_linear_nonautonomous_and_a_nonlinear_stiff_probl
 
 
 def test_tabled_ros34pw2_is_the_module_method():
-    # the table reproduces the compiled globals' solve_fixed bit for bit (the default wet path)
+    # the table holds the globals the compiled wet path steps with (factor_w, stage_state, stage_solve,
+    # finish), and one step of those equals one step of the tabled solve_fixed bit for bit
+    m = stiff.ROS34PW2
+    assert m.gamma == stiff.GAMMA and m.n_stages == stiff.N_STAGES
+    for tab, glob in ((m.a, stiff.A), (m.g, stiff.G), (m.b, stiff.B), (m.bhat, stiff.BHAT), (m.alpha, stiff.ALPHA),
+                      (m.gamma_i, stiff.GAMMA_I)):
+        assert np.array_equal(tab, glob)
     fun, jac = _kaps(1e-3)
-    a = stiff.solve_fixed(fun, jac, 0.0, [1.0, 1.0], 1.0, 20)[0]
-    b = stiff.solve_fixed_m("ROS34PW2", fun, jac, 0.0, [1.0, 1.0], 1.0, 20)[0]
-    assert np.array_equal(a, b)
+    y, h = np.array([1.0, 1.0]), 0.05
+    J, T = (np.ascontiguousarray(a, dtype=float) for a in jac(0.0, y))
+    K, ytmp, tmp, y_new, err = np.zeros((4, 2)), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)
+    W, piv = np.zeros((2, 2)), np.zeros(2, dtype=np.int64)
+    assert stiff.factor_w(J, h, 2, W, piv)
+    for i in range(4):
+        ti = stiff.stage_state(i, 0.0, y, h, K, ytmp)
+        stiff.stage_solve(i, np.asarray(fun(ti, ytmp.copy()), dtype=float), h, J, T, 2, W, piv, K, tmp)
+    stiff.finish(y, K, y_new, err)
+    assert np.array_equal(y_new, stiff.solve_fixed(fun, jac, 0.0, y, h, 1)[0])
     err, order = _orders("ROS34PW2", *_kaps(1e-8), [1.0, 1.0], KAPS_EXACT)
     assert np.all(np.abs(order - 3.0) < 0.15), order
 
