@@ -497,16 +497,24 @@ def _film_point(tg, s, args, ws):
     film solve). Fills ``og[0:11]`` (the corner slots with the equivalent corner loads) and the film
     channels the history and metrics read (minimum films at the interpolated state, side loads, friction).
     """
-    P, th0, step, ptab, dptab, ctrl, FP = args.P, args.th0, args.step, args.ptab, args.dptab, args.ctrl, args.FP
-    yg, fbase, fend, lg, og = ws.yg, ws.fbase, ws.fend, ws.lg, ws.og
+    fbase, fend, lg = ws.fbase, ws.fend, ws.lg
     q = 0
     for slot in _LOADS:
         lg[q] = (1.0 - s) * fbase[slot] + s * fend[slot]
         q += 1
+    _film_point_rows(tg, s, args, ws)
+
+
+@numba.njit(cache=True, inline="always")
+def _film_point_rows(tg, s, args, ws):
+    """:func:`_film_point` after its loads: the rows and film channels ``ws.og`` at ``(tg, ws.yg)`` from the
+    loads in ``ws.lg`` (``_LOADS`` order), the minimum films from the step's ends at fraction ``s``."""
+    P, th0, step, ptab, dptab, ctrl, FP = args.P, args.th0, args.step, args.ptab, args.dptab, args.ctrl, args.FP
+    yg, lg, og = ws.yg, ws.lg, ws.og
     evaluate_given_loads(tg, yg, P, th0, step, ptab, dptab, ctrl[0], lg[0], lg[1], lg[2], og)
     og[3], og[4], og[5], og[6] = equivalent_corner_loads(lg[3], lg[4], lg[5], lg[6], P[I_LS], P[I_A])
-    og[O_H_MIN_TS] = _h_min(FP, yg[0], yg[1], 0, fbase, fend, s)
-    og[O_H_MIN_ATS] = _h_min(FP, yg[0], yg[1], 1, fbase, fend, s)
+    og[O_H_MIN_TS] = _h_min(FP, yg[0], yg[1], 0, ws.fbase, ws.fend, s)
+    og[O_H_MIN_ATS] = _h_min(FP, yg[0], yg[1], 1, ws.fbase, ws.fend, s)
     og[O_W_TS] = lg[3]
     og[O_W_ATS] = lg[4]
     og[O_F_FRIC] = lg[2]
@@ -644,9 +652,7 @@ def _quadratures_m(t, h, y, y_new, f0, f2, dhist, thist, n_hist, w):
 def _film_grid_points_m(jg, j_stop, t, h, args, ws, rec, fhist, thist, n_hist):
     """:func:`_film_grid_points` with the film loads of :func:`_cubic_loads` (``method`` 1)."""
     yg, og = ws.yg, ws.og
-    P, th0, step, ptab, dptab, ctrl, FP = args.P, args.th0, args.step, args.ptab, args.dptab, args.ctrl, args.FP
     eval_mask, store_mask, gpc, grid_dt = rec.eval_mask, rec.store_mask, rec.grid_per_cycle, rec.grid_dt
-    lg = ws.lg
     for j in range(jg, j_stop):
         gc = j // gpc
         if eval_mask[gc] or store_mask[gc]:
@@ -654,14 +660,7 @@ def _film_grid_points_m(jg, j_stop, t, h, args, ws, rec, fhist, thist, n_hist):
             s = grid_fraction(tg, t, h)
             hermite(ws.y, ws.f0, ws.y_new, ws.f2, h, s, N_MECH, yg)
             _cubic_loads(s, h, fhist, thist, n_hist, t, ws)
-            # the rest as _film_point
-            evaluate_given_loads(tg, yg, P, th0, step, ptab, dptab, ctrl[0], lg[0], lg[1], lg[2], og)
-            og[3], og[4], og[5], og[6] = equivalent_corner_loads(lg[3], lg[4], lg[5], lg[6], P[I_LS], P[I_A])
-            og[O_H_MIN_TS] = _h_min(FP, yg[0], yg[1], 0, ws.fbase, ws.fend, s)
-            og[O_H_MIN_ATS] = _h_min(FP, yg[0], yg[1], 1, ws.fbase, ws.fend, s)
-            og[O_W_TS] = lg[3]
-            og[O_W_ATS] = lg[4]
-            og[O_F_FRIC] = lg[2]
+            _film_point_rows(tg, s, args, ws)
             if eval_mask[gc]:
                 _accumulate_film_point(rec.cyc, gc, yg, og, args.P)
             if store_mask[gc]:
