@@ -1,6 +1,7 @@
 """Rewrite docs/results.md from a `pistones reproduce --out DIR` run: the study's numbers in one generated file.
 
     python scripts/write_results.py DIR [--out docs/results.md] [--readme README.md] [--min-effect 5]
+                                        [--wet-grid WET_FULL [--wet-grid-commit SHA]]
 
 It also writes the README's findings block (between ``<!-- findings:begin -->`` and
 ``<!-- findings:end -->``): what the study found and what a designer should do, the same
@@ -11,6 +12,11 @@ Every number in docs/results.md comes from the files of DIR (selection tables wi
 hold-out columns, friction, engine speeds, validation); the page names the command, the commit
 and whether the run was the quick one. Documentation quotes study results from this file only,
 so a rerun followed by this script keeps them true.
+
+``--wet-grid WET_FULL`` adds the full wet grid (every mass ratio, run on a Dask cluster,
+docs/design_study.md s.2.1) from its sweep folder: the record of scripts/wet_grid_record.py
+(``wet_grid.json``) and, if present, ``compare.json`` (``scripts/compare_sweeps.py WET_FULL
+DIR/wet_sweep/sweep --json WET_FULL/compare.json``, the common mass ratio against the local run).
 """
 from __future__ import annotations
 
@@ -164,7 +170,42 @@ def _wet_grid_lines(run_dir: Path, sources: dict[str, str]) -> list[str]:
             *wet_grid_markdown(doc), ""]
 
 
-def build(run_dir: Path, commit: str | None = None, min_effect: float = 5.0) -> str:
+def full_wet_grid_lines(grid_dir: Path, commit: str | None = None) -> list[str]:
+    """The full wet grid (every mass ratio, run on a Dask cluster; docs/design_study.md s.2.1).
+
+    ``grid_dir`` is its ``pistones sweep --out`` folder, with ``wet_grid.json`` from
+    scripts/wet_grid_record.py and, if written, ``compare.json`` from ``scripts/compare_sweeps.py
+    GRID_DIR LOCAL_SWEEP --json GRID_DIR/compare.json``.
+    """
+    doc = _json(grid_dir / "wet_grid.json")
+    if not doc:
+        raise ValueError(f"{grid_dir}: no wet_grid.json (run scripts/wet_grid_record.py {grid_dir} first)")
+    from pistones.analysis.study.wet_grid import wet_grid_markdown
+
+    sw = _json(grid_dir / "sweep.json") or {}
+    where = (f"on the Dask cluster at `{sw['scheduler']}`" if sw.get("scheduler")
+             else f"on {sw.get('workers')} local worker{'' if sw.get('workers') == 1 else 's'}")
+    lines = ["## The full wet grid (every mass ratio, lubricated skirt)", "",
+             f"`pistones sweep --set contact.model=reynolds --set solver.sweep_rtol={sw.get('rtol', doc['rtol']):g} "
+             f"--set solver.sweep_atol={sw.get('atol', doc['atol']):g} --cycles {doc['cycles']} --eval-cycles "
+             f"{doc['eval_cycles']} --scheduler tcp://HEAD:8786 --out wet_full`, then `pistones select --results "
+             f"wet_full --holdout 6` and `python scripts/wet_grid_record.py wet_full` (docs/design_study.md s.2.1)"
+             + (f", at commit {commit}" if commit else "") + f". {sw.get('n_tasks')} runs {where} "
+             f"({sw.get('n_computed')} computed in this session, {sw.get('n_cached')} from the run cache of an "
+             f"interrupted session, {sw.get('n_failed')} failed); grid {sw.get('grid', doc['grid'])}.", ""]
+    cmp_ = _json(grid_dir / "compare.json")
+    if cmp_:
+        g = cmp_.get("grid") or {}
+        lines += [f"Against the local run of the same settings (`scripts/compare_sweeps.py`): on the "
+                  f"{cmp_['grid_points']} designs both ran (epsilon {', '.join(f'{e:g}' for e in g.get('epsilon', []))} %), "
+                  f"{cmp_['values']} values of {cmp_['variables']} variables compared, {cmp_['differing_values']} differ: "
+                  + ("**identical**, bit for bit." if cmp_.get("identical") else
+                     f"**not identical** (largest relative difference {cmp_.get('max_rel_difference', 0):.3g})."), ""]
+    return lines + wet_grid_markdown(doc) + [""]
+
+
+def build(run_dir: Path, commit: str | None = None, min_effect: float = 5.0, wet_grid: Path | None = None,
+          wet_grid_commit: str | None = None) -> str:
     sweep = _json(run_dir / "sweep" / "sweep.json") or {}
     quick = (sweep.get("n_tasks") or 0) < 1000
     lines = ["# Study results (generated)", "",
@@ -236,6 +277,8 @@ def build(run_dir: Path, commit: str | None = None, min_effect: float = 5.0) -> 
                   "baseline, on each contact model against that model's own baseline.", "",
                   _demote("\n".join(body[1:]).strip()), ""]
     lines += _wet_grid_lines(run_dir, sources)
+    if wet_grid is not None:
+        lines += full_wet_grid_lines(wet_grid, wet_grid_commit)
     orb = _orbits_lines(run_dir)
     lines += orb[:2] + ran_at(sources, "orbits") + orb[2:] if orb else []
     fr = _json(run_dir / "friction" / "friction.json")
@@ -312,11 +355,20 @@ def main(argv=None) -> int:
                     help="README whose findings block gets the run's bottom line (full runs only)")
     ap.add_argument("--min-effect", type=float, default=5.0, metavar="PCT",
                     help="smallest mean improvement (%%) the verdicts count (as pistones reproduce --min-effect)")
+    ap.add_argument("--wet-grid", type=Path, metavar="DIR",
+                    help="also a section on the full wet grid: its `pistones sweep --out` folder, with wet_grid.json "
+                         "(scripts/wet_grid_record.py) and optionally compare.json (scripts/compare_sweeps.py --json)")
+    ap.add_argument("--wet-grid-commit", help="the commit the full wet grid ran at")
     a = ap.parse_args(argv)
     if not (a.run_dir / "report.html").exists():
         print(f"write_results: {a.run_dir} is not a finished `pistones reproduce` folder (no report.html)", file=sys.stderr)
         return 2
-    a.out.write_text(build(a.run_dir, a.commit, a.min_effect), encoding="utf-8")
+    try:
+        text = build(a.run_dir, a.commit, a.min_effect, a.wet_grid, a.wet_grid_commit)
+    except ValueError as exc:
+        print(f"write_results: {exc}", file=sys.stderr)
+        return 2
+    a.out.write_text(text, encoding="utf-8")
     print(f"wrote {a.out}")
     sweep = _json(a.run_dir / "sweep" / "sweep.json") or {}
     if (sweep.get("n_tasks") or 0) < 1000:

@@ -163,3 +163,17 @@ def test_wet_sweep_stage_runs_records_periodicity_and_writes_its_sections(tmp_pa
     want = (f"this section's: `wet_sweep` at commit {rec['wet_sweep']['commit'] or 'not recorded'}, code version "
             f"{rec['wet_sweep']['code_version']}.")
     assert want in page.split("## Wet grid at one mass ratio")[1]
+    # the full wet grid's section (--wet-grid): its record, its run counts and its comparison with the local run
+    grid = out / "wet_sweep" / "sweep"
+    (grid / "wet_grid.json").write_text((out / "wet_sweep" / "wet_grid.json").read_text())
+    cpath = Path(__file__).resolve().parents[2] / "scripts" / "compare_sweeps.py"
+    cspec = importlib.util.spec_from_file_location("compare_sweeps", cpath)
+    cs = importlib.util.module_from_spec(cspec)
+    cspec.loader.exec_module(cs)
+    assert cs.main([str(grid), str(grid), "--json", str(grid / "compare.json")]) == 0
+    page = wr.build(out, "abc1234", wet_grid=grid, wet_grid_commit="365c0b7")
+    sec = page.split("## The full wet grid (every mass ratio, lubricated skirt)")[1]
+    assert "at commit 365c0b7. 2 runs on 1 local worker (2 computed" in sec and "0 differ: **identical**" in sec
+    assert doc["text"] in sec
+    with pytest.raises(ValueError, match="no wet_grid.json"):
+        wr.build(out, "abc1234", wet_grid=tmp_path)
