@@ -17,6 +17,13 @@ mass-conserving cavitation and the liner film on the rigid skirt), block ``bench
 with ``--profile`` it profiles that model's run instead of the flooded one (block
 ``bench_film_profile_full``).
 
+       python scripts/bench_film.py --steps-by-cycles 1,2,4,8 [--write]
+
+``--steps-by-cycles`` (issue 26 item 5) runs the flooded rigid model and the study's full model
+(rigid skirt) for each run length and prints their steps, film solves and CPU with the increments
+between lengths: a late cycle's cost, which a short run's average understates when the cost grows
+along the run (block ``bench_film_steps``).
+
 ``--profile`` (issue 26 item 1) measures instead where the wet run's time goes and writes its own
 block (``bench_film_profile``) with ``--write``; see :func:`profile`.
 
@@ -137,9 +144,26 @@ def main(argv=None):
     ap.add_argument("--profile", action="store_true",
                     help="where the wet run's time goes (film pieces, stages, Jacobian, step ends); "
                          "its own block bench_film_profile with --write")
+    ap.add_argument("--steps-by-cycles", metavar="N,N,...",
+                    help="the steps, film solves and CPU of the flooded rigid run and of the full model as the study "
+                         "runs it (rigid skirt) at these run lengths, e.g. 1,2,4,8: how a cycle's cost grows along "
+                         "the run; its own block bench_film_steps with --write")
     args = ap.parse_args(argv)
     import sys
     command = "python scripts/bench_film.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    if args.steps_by_cycles:
+        try:
+            counts = sorted({int(c) for c in args.steps_by_cycles.split(",")})
+        except ValueError:
+            ap.error(f"--steps-by-cycles {args.steps_by_cycles!r}: give run lengths in cycles, e.g. 1,2,4,8")
+        if not counts or counts[0] < 1:
+            ap.error(f"--steps-by-cycles {args.steps_by_cycles!r}: run lengths must be >= 1 cycle")
+        lines = steps_by_cycles(counts)
+        if args.write:
+            _bench_speed().write_section(lines, command.strip(), name="bench_film_steps", script="bench_film.py",
+                                         title="How a wet cycle's cost grows along the run, issue 26 item 5 "
+                                               "(scripts/bench_film.py --steps-by-cycles)")
+        return
     if args.rigid_skirt and not args.full_model:
         ap.error("--rigid-skirt needs --full-model")
     if args.profile:
@@ -242,6 +266,34 @@ def main(argv=None):
     if args.write:
         _bench_speed().write_section(_LINES, command.strip(), name="bench_film",
                                      title="The lubricated skirt's 60-cycle wet run, issue 16 (scripts/bench_film.py)")
+
+
+def steps_by_cycles(counts):
+    """Steps, rejected steps, film solves and CPU of whole runs of ``counts`` cycles, flooded rigid and the
+    study's full model, with the increments between consecutive lengths (a cycle's cost late in the run)."""
+    from pistones.analysis.backends.ode.wet_run import warm_up as warm_up_wet
+
+    warm_up_wet()
+    base = default_params()
+    for label, extra in (("flooded rigid (Swift-Stieber)", {}), ("full model, rigid skirt (as the study runs it)",
+                                                                  study_full_model())):
+        say(f"{label}: " + ", ".join(f"{k} = {v}" for k, v in extra.items()) if extra else f"{label}:")
+        prev = None
+        for n in counts:
+            p = base.with_values({"contact.model": "reynolds", **extra, "run.cycles": n,
+                                  "run.stat_cycles": max(1, min(40, n - 1))})
+            c0 = time.process_time()
+            st = simulate(p, nes=True, store="default", evaluate="stats").stats
+            cpu = time.process_time() - c0
+            row = (st["steps"], st["rejected"], st["film_solves"], cpu)
+            inc = ""
+            if prev is not None:
+                dn = n - prev[0]
+                inc = (f" | cycles {prev[0] + 1}-{n}: {(row[0] - prev[1][0]) / dn:,.0f} steps, "
+                       f"{(row[2] - prev[1][2]) / dn:,.0f} film solves a cycle")
+            say(f"    {n:3d} cycles: {row[0]:,} steps ({row[1]:,} rejected), {row[2]:,} film solves, {cpu:.2f} s CPU{inc}")
+            prev = (n, row)
+    return list(_LINES)
 
 
 def study_full_model():
