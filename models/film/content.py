@@ -1,0 +1,464 @@
+"""The film on a Winkler skirt with the deflection as a state: the oil content per area as the unknown.
+
+Quasi-static elasticity (:mod:`.ehl`, the Winkler skirt of :mod:`.skirt`) solves film and
+deflection together at every call but leaves the deflection's rate out of the squeeze term,
+and its complementarity problem can fold (docs/lubrication.md s.11.3.1). Here the state of
+every unknown node is its oil content per area ``c = theta h_eff`` (m; ``h_eff`` the smoothly
+floored gap of :mod:`.skirt`, ``= h`` without a floor), and pressure, gap and fill fraction
+are *algebraic* functions of ``(c, h_rigid)``. With the Winkler wall ``h = h_r + delta`` and
+``k delta = p + p_a(h)`` (film plus Greenwood-Tripp asperity pressure, as
+:func:`.skirt.winkler_deflection`), ``g(h) = k (h - h_r) - p_a(h)`` is increasing, so:
+
+- ``h_0``: the dry wall's gap, ``g(h_0) = 0`` (``p = 0``; :func:`.skirt.winkler_deflection` at
+  ``p = 0``; ``h_0 = h_r`` without asperity pressure), ``c_0 = h_eff(h_0)``;
+- ``c >= c_0``: full film, ``h = h_eff^-1(c)``, ``theta = 1``, ``p = g(h) >= 0``;
+- ``c < c_0``: cavitated, ``p = 0``, ``h = h_0``, ``theta = c / c_0``.
+
+``h_eff^-1`` of the floor ``h_eff = h_f + (d + sqrt(d^2 + h_f^2))/2`` (``d = h - h_f``) is
+closed-form: ``h = h_f + e - h_f^2 / (4 e)``, ``e = c - h_f``. The map ``c -> p`` is monotone
+and continuous (at ``c = c_0``: ``p = 0``, ``h = h_0`` from both sides), so there is nothing to
+solve and nothing to fold. The rate is the conservation law on the finite-volume grid of
+:mod:`.reynolds` / :mod:`.masscons` (nodes ``x_i = i dx``, ``y_j = j dy``)::
+
+    A_k dc_k/dt = sum over the node's faces of the inflow,
+    q_x = -cx H^3/(12 eta) (p_E - p_P)/dx * dy,
+    q_y = [-H^3/(12 eta) (p_N - p_P)/dy + (U/2) theta_up H] * dx      (halved on a symmetry row)
+
+with the face film ``H = h_eff(h_r,face + (delta_a + delta_b)/2)`` (the mean deflection of its
+two nodes, as :mod:`.ehl` and :mod:`.skirt`), ``theta_up`` the upwind node's fill (the
+:mod:`.masscons` Couette flux ``(U/2) theta_up h_face``) and ``cx`` a factor on the
+cross conductance (1; 0 for the infinitely wide slider, no side leakage). Edge nodes are held
+at ``p = 0`` with the supply's fill ``theta_bc`` (their content ``theta_bc c_0`` is no state),
+a symmetry east edge (``sym``) carries half a control volume. Each face flux leaves one node
+and enters the other, so ``sum_k A_k dc_k/dt`` equals the net inflow through the edges to
+rounding. The piston's motion changes ``h_r`` and hence ``p`` at fixed ``c``; the oil moves
+only by the fluxes: the deflection's rate is in the squeeze term exactly.
+
+The price: a full node's ``dp/dc = (k - dp_a/dh) dh/dc`` makes the film a diffusion with rate
+``~ k H^3 / (12 eta dx^2)``, stiff where the film is thick (:func:`content_jacobian`,
+:func:`stiffness_bound`; docs/lubrication.md s.11.3.2).
+
+:func:`content_rates` is compiled and allocation-free (it needs no workspace: the deflection
+is ``h - h_r``); :func:`content_jacobian` fills ``d(dc/dt)/dc`` as five diagonals (a
+workspace of six node fields), :func:`jacobian_matrix` assembles it as a scipy sparse matrix.
+:func:`content_rates_reference` is a separate, vectorised numpy implementation (bisection for
+``h_0``, face fluxes by array slicing) for the tests.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .asperity import gt_f52, gt_f52_scalar
+from .skirt import _asperity_slope, _floored, _floored_slope, winkler_deflection
+
+__all__ = ["N_CONTENT_OUT", "CONTENT_OUT_NAMES", "node_state", "content_rates", "content_jacobian",
+           "jacobian_matrix", "unknown_index", "node_areas", "stiffness_bound", "content_rates_reference",
+           "dry_gap"]
+
+#: the integrated channels of :func:`content_rates` (``out``)
+CONTENT_OUT_NAMES = ("W", "Wa", "M", "Q_in", "V", "h_min", "n_full")
+(CO_W, CO_WA, CO_M, CO_QIN, CO_V, CO_HMIN, CO_NFULL) = range(len(CONTENT_OUT_NAMES))
+N_CONTENT_OUT = len(CONTENT_OUT_NAMES)
+
+
+@numba.njit(cache=True, inline="always")
+def _inv_floored(he, hf):
+    # the raw gap whose floored value is he (> hf): h = hf + e - hf^2 / (4 e), e = he - hf
+    e = he - hf
+    return hf + e - hf * hf / (4.0 * e)
+
+
+@numba.njit(cache=True, inline="always")
+def _pa(kasp, sig, h):
+    lam = h * sig
+    if lam >= 4.0:
+        return 0.0
+    return kasp * gt_f52_scalar(lam)
+
+
+@numba.njit(cache=True)
+def node_state(c, hr, comp, kasp, sig, hf):
+    """The algebra of one node: ``(p, h, theta, c_0, dp/dc, d delta/dc, d theta/dc)``.
+
+    ``c`` the content (m), ``hr`` the rigid gap (m), ``comp = 1/k`` (m/Pa, > 0), ``kasp`` the
+    asperity coefficient (Pa; 0: none), ``sig = 1/sigma`` (1/m), ``hf`` the floor (m; 0: none).
+    ``h`` is the raw deformed gap, ``delta = h - hr``.
+    """
+    d0, _ = winkler_deflection(0.0, hr, comp, kasp, sig)
+    h0 = hr + d0
+    c0 = _floored(h0, hf)
+    if c >= c0:
+        h = _inv_floored(c, hf)
+        if h < h0:
+            h = h0
+        p = (h - hr) / comp - _pa(kasp, sig, h)
+        if p < 0.0:
+            p = 0.0
+        e = c - hf
+        dhdc = 1.0 + hf * hf / (4.0 * e * e)
+        dpdc = (1.0 / comp - _asperity_slope(kasp, sig, h)) * dhdc
+        return p, h, 1.0, c0, dpdc, dhdc, 0.0
+    return 0.0, h0, c / c0, c0, 0.0, 0.0, 1.0 / c0
+
+
+@numba.njit(cache=True)
+def dry_gap(hr, comp, kasp, sig, hf):
+    """``(h_0, c_0)``: the dry wall's raw gap and its floored value (the content of a just-full node)."""
+    d0, _ = winkler_deflection(0.0, hr, comp, kasp, sig)
+    return hr + d0, _floored(hr + d0, hf)
+
+
+@numba.njit(cache=True)
+def content_rates(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, comp, kasp, sig, hf, sym, cx, colw, arm,
+                  p, h, theta, dcdt, out):
+    """Pressure, gap, fill and the content's rate on every node, and the integrated loads (compiled).
+
+    Parameters
+    ----------
+    c : ndarray, shape (nx + 1, ny + 1)
+        Oil content per area ``theta h_eff`` (m) on the unknown nodes (edge entries unused).
+    hrn, hrx, hry : ndarray
+        Rigid raw gap on the nodes ``(nx + 1, ny + 1)``, x-faces ``(nx, ny + 1)``, y-faces ``(nx + 1, ny)`` (m).
+    theta_bc : ndarray, shape (nx + 1, ny + 1)
+        Fill fraction on the edge nodes (the supply); interior unused.
+    dx, dy, eta, u : float
+        Spacings (m), viscosity (Pa s), sum of the surface speeds along +y (m/s).
+    comp, kasp, sig, hf : float
+        ``1/k`` (m/Pa), asperity coefficient (Pa), ``1/sigma`` (1/m), film floor (m): :func:`node_state`.
+    sym : bool
+        East edge a symmetry line (its nodes unknowns with half a control volume).
+    cx : float
+        Factor on the x-conductance (1; 0: no side leakage).
+    colw : ndarray, shape (nx + 1,)
+        Load weight of each grid column (1 for a plane patch, ``cos psi`` on a skirt side).
+    arm : ndarray, shape (ny + 1,)
+        Moment arm of each grid row (m), e.g. ``a - y`` about the pin.
+    p, h, theta, dcdt : ndarray, shape (nx + 1, ny + 1)
+        Out: film pressure (Pa), raw deformed gap (m), fill fraction, ``dc/dt`` (m/s; 0 on the edges).
+    out : ndarray, shape (N_CONTENT_OUT,)
+        Out: ``W = int p colw dA``, ``Wa = int p_a colw dA`` (N), ``M = int (p + p_a) colw arm dA``
+        (N m; trapezoid on the nodes; with ``sym`` the mirrored half counts too, as in
+        :mod:`.skirt`), ``Q_in`` the net oil inflow through the edges (m^3/s), ``V = sum_k A_k c_k``
+        the oil in the unknown nodes' control volumes (m^3), ``h_min`` the smallest raw gap (m)
+        and ``n_full`` the number of full unknown nodes.
+    """
+    nx1, ny1 = hrn.shape
+    i_hi = nx1 if sym else nx1 - 1
+    # the nodes' algebra (edges: p = 0 at the dry wall's gap, the supply's fill)
+    hmin = math.inf
+    nfull = 0
+    for i in range(nx1):
+        for j in range(ny1):
+            dcdt[i, j] = 0.0
+            edge = i == 0 or j == 0 or j == ny1 - 1 or (i == nx1 - 1 and not sym)
+            if edge:
+                d0, _ = winkler_deflection(0.0, hrn[i, j], comp, kasp, sig)
+                p[i, j] = 0.0
+                h[i, j] = hrn[i, j] + d0
+                theta[i, j] = theta_bc[i, j]
+            else:
+                pp, hh, tt, _, _, _, _ = node_state(c[i, j], hrn[i, j], comp, kasp, sig, hf)
+                p[i, j] = pp
+                h[i, j] = hh
+                theta[i, j] = tt
+                if tt >= 1.0:
+                    nfull += 1
+            if h[i, j] < hmin:
+                hmin = h[i, j]
+    c12 = 1.0 / (12.0 * eta)
+    qin = 0.0
+    # x-faces (i + 1/2, j) of the interior rows: Poiseuille only
+    gx = cx * c12 * dy / dx
+    for i in range(nx1 - 1):
+        for j in range(1, ny1 - 1):
+            hh = _floored(hrx[i, j] + 0.5 * ((h[i, j] - hrn[i, j]) + (h[i + 1, j] - hrn[i + 1, j])), hf)
+            q = gx * hh * hh * hh * (p[i, j] - p[i + 1, j])
+            dcdt[i, j] -= q
+            dcdt[i + 1, j] += q
+            if i == 0:
+                qin += q
+            if i + 1 == nx1 - 1 and not sym:
+                qin -= q
+    # y-faces (i, j + 1/2) of the unknown columns: Poiseuille and Couette
+    for i in range(1, i_hi):
+        wl = dx * (0.5 if (sym and i == nx1 - 1) else 1.0)
+        for j in range(ny1 - 1):
+            hh = _floored(hry[i, j] + 0.5 * ((h[i, j] - hrn[i, j]) + (h[i, j + 1] - hrn[i, j + 1])), hf)
+            tup = theta[i, j] if u >= 0.0 else theta[i, j + 1]
+            if tup > 1.0:
+                tup = 1.0
+            q = wl * (c12 * hh * hh * hh * (p[i, j] - p[i, j + 1]) / dy + 0.5 * u * tup * hh)
+            dcdt[i, j] -= q
+            dcdt[i, j + 1] += q
+            if j == 0:
+                qin += q
+            if j + 1 == ny1 - 1:
+                qin -= q
+    # per area; the edges carry no state; the integrals (trapezoid)
+    dA = dx * dy
+    vol = 0.0
+    w_f = 0.0
+    w_a = 0.0
+    mom = 0.0
+    for i in range(nx1):
+        if sym:
+            wi = (1.0 if i == 0 else 2.0) if i < nx1 - 1 else 1.0
+        else:
+            wi = 0.5 if (i == 0 or i == nx1 - 1) else 1.0
+        for j in range(ny1):
+            edge = i == 0 or j == 0 or j == ny1 - 1 or (i == nx1 - 1 and not sym)
+            if edge:
+                dcdt[i, j] = 0.0
+            else:
+                area = dA * (0.5 if (sym and i == nx1 - 1) else 1.0)
+                dcdt[i, j] /= area
+                vol += area * c[i, j]
+            w = wi * (0.5 if (j == 0 or j == ny1 - 1) else 1.0) * dA * colw[i]
+            pas = _pa(kasp, sig, h[i, j])
+            w_f += w * p[i, j]
+            w_a += w * pas
+            mom += w * (p[i, j] + pas) * arm[j]
+    out[CO_W] = w_f
+    out[CO_WA] = w_a
+    out[CO_M] = mom
+    out[CO_QIN] = qin
+    out[CO_V] = vol
+    out[CO_HMIN] = hmin
+    out[CO_NFULL] = nfull
+
+
+@numba.njit(cache=True)
+def content_jacobian(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, comp, kasp, sig, hf, sym, cx, jac, work):
+    """``d(dc/dt)/dc`` on the unknown nodes as five diagonals (compiled, exact for the current partition).
+
+    ``jac`` (5, nx + 1, ny + 1): ``jac[0, i, j]`` the derivative of node ``(i, j)``'s rate by its
+    own content, ``jac[1..4]`` by its west, east, south, north neighbour's (zero where that
+    neighbour is an edge node). ``work`` (6, nx + 1, ny + 1) scratch: the nodes' ``p``, ``delta``,
+    ``theta``, ``dp/dc``, ``d delta/dc``, ``d theta/dc``. Inputs as :func:`content_rates`. At a
+    node exactly at ``c = c_0`` the full branch's derivatives are taken.
+    """
+    nx1, ny1 = hrn.shape
+    i_hi = nx1 if sym else nx1 - 1
+    pw = work[0]
+    dl = work[1]
+    th = work[2]
+    dpc = work[3]
+    ddc = work[4]
+    dtc = work[5]
+    for s in range(5):
+        for i in range(nx1):
+            for j in range(ny1):
+                jac[s, i, j] = 0.0
+    for i in range(nx1):
+        for j in range(ny1):
+            edge = i == 0 or j == 0 or j == ny1 - 1 or (i == nx1 - 1 and not sym)
+            if edge:
+                d0, _ = winkler_deflection(0.0, hrn[i, j], comp, kasp, sig)
+                pw[i, j] = 0.0
+                dl[i, j] = d0
+                th[i, j] = theta_bc[i, j]
+                dpc[i, j] = 0.0
+                ddc[i, j] = 0.0
+                dtc[i, j] = 0.0
+            else:
+                pp, hh, tt, _, dp, dd, dt = node_state(c[i, j], hrn[i, j], comp, kasp, sig, hf)
+                pw[i, j] = pp
+                dl[i, j] = hh - hrn[i, j]
+                th[i, j] = tt
+                dpc[i, j] = dp
+                ddc[i, j] = dd
+                dtc[i, j] = dt
+    c12 = 1.0 / (12.0 * eta)
+    gx = cx * c12 * dy / dx
+    # x-faces: q = gx H^3 (p_a - p_b), H = floor(hrx + (delta_a + delta_b)/2), a = (i, j), b = (i + 1, j)
+    for i in range(nx1 - 1):
+        a_unk = i >= 1
+        b_unk = (i + 1 <= nx1 - 2) or sym
+        area_b = dx * dy * (0.5 if (sym and i + 1 == nx1 - 1) else 1.0)
+        for j in range(1, ny1 - 1):
+            raw = hrx[i, j] + 0.5 * (dl[i, j] + dl[i + 1, j])
+            hh = _floored(raw, hf)
+            hs = _floored_slope(raw, hf)
+            dq_dh = 3.0 * gx * hh * hh * (pw[i, j] - pw[i + 1, j]) * hs * 0.5
+            qa = gx * hh * hh * hh * dpc[i, j] + dq_dh * ddc[i, j]
+            qb = -gx * hh * hh * hh * dpc[i + 1, j] + dq_dh * ddc[i + 1, j]
+            _scatter(jac, i, j, i + 1, j, 2, 1, qa, qb, a_unk, b_unk, dx * dy, area_b)
+    # y-faces: q = wl [c12 H^3 (p_a - p_b) / dy + (U/2) theta_up H]
+    for i in range(1, i_hi):
+        half = 0.5 if (sym and i == nx1 - 1) else 1.0
+        wl = dx * half
+        area = dx * dy * half
+        for j in range(ny1 - 1):
+            a_unk = j >= 1
+            b_unk = j + 1 <= ny1 - 2
+            raw = hry[i, j] + 0.5 * (dl[i, j] + dl[i, j + 1])
+            hh = _floored(raw, hf)
+            hs = _floored_slope(raw, hf)
+            up_a = u >= 0.0
+            tup = th[i, j] if up_a else th[i, j + 1]
+            cap = tup > 1.0
+            if cap:
+                tup = 1.0
+            dq_dh = wl * (3.0 * c12 * hh * hh * (pw[i, j] - pw[i, j + 1]) / dy + 0.5 * u * tup) * hs * 0.5
+            g = wl * c12 * hh * hh * hh / dy
+            qa = g * dpc[i, j] + dq_dh * ddc[i, j]
+            qb = -g * dpc[i, j + 1] + dq_dh * ddc[i, j + 1]
+            if not cap:
+                if up_a:
+                    qa += wl * 0.5 * u * hh * dtc[i, j]
+                else:
+                    qb += wl * 0.5 * u * hh * dtc[i, j + 1]
+            _scatter(jac, i, j, i, j + 1, 4, 3, qa, qb, a_unk, b_unk, area, area)
+
+
+@numba.njit(cache=True, inline="always")
+def _scatter(jac, ia, ja, ib, jb, s_ab, s_ba, qa, qb, a_unk, b_unk, area_a, area_b):
+    # the flux q leaves a and enters b; dq/dc_a = qa, dq/dc_b = qb. s_ab: slot of b in a's row
+    # (east 2 / north 4), s_ba: slot of a in b's row (west 1 / south 3)
+    if a_unk:
+        jac[0, ia, ja] -= qa / area_a
+        if b_unk:
+            jac[s_ab, ia, ja] -= qb / area_a
+    if b_unk:
+        jac[0, ib, jb] += qb / area_b
+        if a_unk:
+            jac[s_ba, ib, jb] += qa / area_b
+
+
+def unknown_index(shape, sym):
+    """Flat index of every node in the state vector (row-major over the unknown nodes), -1 on the edges."""
+    nx1, ny1 = shape
+    idx = -np.ones(shape, dtype=np.int64)
+    i_hi = nx1 if sym else nx1 - 1
+    n = 0
+    for i in range(1, i_hi):
+        for j in range(1, ny1 - 1):
+            idx[i, j] = n
+            n += 1
+    return idx
+
+
+def node_areas(shape, dx, dy, sym):
+    """Control-volume area (m^2) of each unknown node, in the order of :func:`unknown_index`."""
+    idx = unknown_index(shape, sym)
+    a = np.full(shape, dx * dy)
+    if sym:
+        a[-1, :] *= 0.5
+    return a[idx >= 0]
+
+
+def jacobian_matrix(jac, sym):
+    """The five diagonals of :func:`content_jacobian` as a ``scipy.sparse.csr_matrix`` on the unknowns."""
+    import scipy.sparse as sp
+
+    shape = jac.shape[1:]
+    idx = unknown_index(shape, sym)
+    rows, cols, vals = [], [], []
+    nb = {0: (0, 0), 1: (-1, 0), 2: (1, 0), 3: (0, -1), 4: (0, 1)}
+    ii, jj = np.nonzero(idx >= 0)
+    for s, (di, dj) in nb.items():
+        ni, nj = ii + di, jj + dj
+        ok = (ni >= 0) & (ni < shape[0]) & (nj >= 0) & (nj < shape[1])
+        ok[ok] &= idx[ni[ok], nj[ok]] >= 0
+        rows.append(idx[ii[ok], jj[ok]])
+        cols.append(idx[ni[ok], nj[ok]])
+        vals.append(jac[s, ii[ok], jj[ok]])
+    n = int(idx.max()) + 1
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+
+
+def stiffness_bound(jac, sym):
+    """Bounds of the spectral radius of ``d(dc/dt)/dc``: ``(gershgorin, largest |eigenvalue|)``.
+
+    Gershgorin: the smaller of the largest absolute row sum and column sum. The eigenvalue by a
+    dense solve when the unknowns are at most 2,000, else by ARPACK (largest magnitude).
+    """
+    m = jacobian_matrix(jac, sym)
+    a = abs(m)
+    gersh = min(float(a.sum(axis=1).max()), float(a.sum(axis=0).max()))
+    n = m.shape[0]
+    if n <= 2000:
+        ev = np.linalg.eigvals(m.toarray())
+    else:
+        from scipy.sparse.linalg import eigs
+
+        ev = eigs(m.tocsc(), k=1, which="LM", return_eigenvectors=False)
+    return gersh, float(np.max(np.abs(ev)))
+
+
+# --------------------------------------------------------------------------- numpy reference
+
+def _floor_np(h, hf):
+    d = h - hf
+    return hf + 0.5 * (d + np.sqrt(d * d + hf * hf))
+
+
+def _pa_np(kasp, sigma, h):
+    if kasp == 0.0:
+        return np.zeros_like(h)
+    lam = h / sigma
+    return np.where(lam >= 4.0, 0.0, kasp * gt_f52(np.minimum(lam, 4.0)))
+
+
+def content_rates_reference(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, k, kasp, sigma, hf, sym=False, cx=1.0):
+    """Independent numpy implementation of :func:`content_rates`'s fields (slow; for tests).
+
+    ``h_0`` by bisection of ``k (h - h_r) - p_a(h)`` (80 halvings), the full film's gap by
+    bisection of ``h_eff(h) = c``, the fluxes by array slicing. Returns ``p, h, theta, dcdt``
+    and the edge inflow ``Q_in`` (m^3/s).
+    """
+    c = np.asarray(c, dtype=float)
+    nx1, ny1 = hrn.shape
+    lo = hrn.copy()
+    hi = hrn + _pa_np(kasp, sigma, hrn) / k + 1e-30
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        g = k * (mid - hrn) - _pa_np(kasp, sigma, mid)
+        lo = np.where(g < 0.0, mid, lo)
+        hi = np.where(g < 0.0, hi, mid)
+    h0 = 0.5 * (lo + hi)
+    c0 = _floor_np(h0, hf)
+    unk = np.zeros((nx1, ny1), dtype=bool)
+    unk[1:(nx1 if sym else nx1 - 1), 1:ny1 - 1] = True
+    full = unk & (c >= c0)
+    # the full film's raw gap: h_eff(h) = c by bisection on [h_0, c + hf]
+    lo = h0.copy()
+    hi = np.maximum(c, h0) + hf + 1e-12
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        under = _floor_np(mid, hf) < c
+        lo = np.where(under, mid, lo)
+        hi = np.where(under, hi, mid)
+    hfull = 0.5 * (lo + hi)
+    h = np.where(full, hfull, h0)
+    p = np.where(full, np.maximum(k * (h - hrn) - _pa_np(kasp, sigma, h), 0.0), 0.0)
+    theta = np.where(unk, np.where(full, 1.0, c / c0), theta_bc)
+    dl = h - hrn
+    # fluxes through the faces (volume per time, + toward larger index)
+    Hx = _floor_np(hrx + 0.5 * (dl[:-1, :] + dl[1:, :]), hf)
+    qx = -cx * Hx**3 / (12.0 * eta) * (p[1:, :] - p[:-1, :]) / dx * dy
+    qx[:, 0] = 0.0
+    qx[:, -1] = 0.0
+    Hy = _floor_np(hry + 0.5 * (dl[:, :-1] + dl[:, 1:]), hf)
+    tup = np.minimum(theta[:, :-1] if u >= 0.0 else theta[:, 1:], 1.0)
+    wl = np.full(nx1, dx)
+    if sym:
+        wl[-1] *= 0.5
+    qy = (-Hy**3 / (12.0 * eta) * (p[:, 1:] - p[:, :-1]) / dy + 0.5 * u * tup * Hy) * wl[:, None]
+    qy[0, :] = 0.0
+    if not sym:
+        qy[-1, :] = 0.0
+    net = np.zeros((nx1, ny1))
+    net[:-1, :] -= qx
+    net[1:, :] += qx
+    net[:, :-1] -= qy
+    net[:, 1:] += qy
+    area = np.full((nx1, ny1), dx * dy)
+    if sym:
+        area[-1, :] *= 0.5
+    dcdt = np.where(unk, net / area, 0.0)
+    q_in = -float(net[~unk].sum())
+    return p, h, theta, dcdt, q_in
