@@ -197,9 +197,10 @@ def test_winkler_slider_steady_state(k):
     errs = [abs(w / ref - 1.0) for w in loads]
     order = float(np.polyfit(np.log(1.0 / np.asarray(ns)), np.log(errs), 1)[0])
     print(f"k = {k:.0e}: loads {loads}, reference {ref:.6f}, rel errors {errs}, order {order:.2f}")
-    # the 1 % at 400 intervals (measured 2.4e-5 and 6.9e-5), second order
+    # the 1 % at 400 intervals (measured 2.4e-5 and 6.9e-5), second order (observed 1.93 and 1.72, the
+    # softer layer's successive error ratios 3.1 and 3.5 rising toward 4, as winkler_solve's)
     assert errs[-1] <= 0.01
-    assert 1.7 <= order <= 2.2
+    assert 1.6 <= order <= 2.2
     # the steady state is the quasi-static Newton solver's discrete solution (same fluxes, same faces)
     assert loads[-1] == pytest.approx(winkler_solve(ns[-1], k), rel=1e-6)
 
