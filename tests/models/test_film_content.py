@@ -14,8 +14,11 @@ Checks, with the tolerances stated at each:
 - the rigid limit of the starved slider (``theta_in = 0.62``): the load approaches the same grid's
   rigid mass-conserving answer as ``1/k`` and the closed form monotonically;
 - a squeeze event on a 2-D patch at the estimated stiffness runs through, with the oil balanced to
-  1e-9 (also one that presses the rigid gap 5 um into the liner, on the asperities), and at
-  ``k = 1e13`` follows the rigid mass-conserving solver's film load.
+  1e-9 (also one that presses the rigid gap 12 um into the liner, onto the asperities), at
+  ``k = 1e13`` follows the rigid mass-conserving solver's film load, and at the estimated stiffness
+  equals the backward-Euler march of the independent elastic solver ``ehl.solve_elastic``
+  (mass-conserving, deflection rate included) to first order in its step, while the quasi-static film
+  (the rigid gap's rate only) carries a quarter less at the rigid gap's turning point.
 """
 import math
 
@@ -29,6 +32,7 @@ from pistones.analysis.validation.film import (STARVED, _slider_grid, starved_ex
 from pistones.models import default_params
 from pistones.models.film import content as C
 from pistones.models.film import skirt as sk
+from pistones.models.film.ehl import solve_elastic
 from pistones.models.film.masscons import solve_mass_conserving
 
 K_EST = 7.6e10
@@ -231,12 +235,12 @@ R_PATCH = 0.5
 U_PATCH = 0.5
 
 
-def _patch_gap(h_mean, h_amp, period):
+def _patch_gap(h_mean, h_amp, period, n=NP):
     def gap(x, y, t):
         return h_mean + h_amp * math.cos(2.0 * math.pi * t / period) + ((x - 0.5 * LX) ** 2 + (y - 0.5 * LY) ** 2) / (
             2.0 * R_PATCH)
-    dx, dy = LX / NP, LY / NP
-    xs, ys = np.arange(NP + 1) * dx, np.arange(NP + 1) * dy
+    dx, dy = LX / n, LY / n
+    xs, ys = np.arange(n + 1) * dx, np.arange(n + 1) * dy
     xf, yf = xs[:-1] + 0.5 * dx, ys[:-1] + 0.5 * dy
 
     def films(t):
@@ -244,10 +248,10 @@ def _patch_gap(h_mean, h_amp, period):
     return films, dx, dy
 
 
-def _march_patch(k, films, dx, dy, t_end, n_out=81):
+def _march_patch(k, films, dx, dy, t_end, n_out=81, kasp=KASP, hf=HF):
     """The content film on the patch (flooded edges) through ``[0, t_end]`` by BDF, the edge inflow
     integrated as one more state (its Jacobian row the areas times the rates' rows)."""
-    shape = (NP + 1, NP + 1)
+    shape = films(0.0)[0].shape
     mask = C.unknown_index(shape, False) >= 0
     area = C.node_areas(shape, dx, dy, False)
     tbc = np.ones(shape)
@@ -256,7 +260,7 @@ def _march_patch(k, films, dx, dy, t_end, n_out=81):
     cf = np.zeros(shape)
     jac = np.zeros((5,) + shape)
     work = np.zeros((6,) + shape)
-    par = (tbc, dx, dy, ETA, U_PATCH, 1.0 / k, KASP, 1.0 / SIGMA, HF, False, 1.0)
+    par = (tbc, dx, dy, ETA, U_PATCH, 1.0 / k, kasp, 1.0 / SIGMA, hf, False, 1.0)
 
     def f(t, z):
         cf[mask] = z[:-1]
@@ -267,10 +271,9 @@ def _march_patch(k, films, dx, dy, t_end, n_out=81):
         cf[mask] = z[:-1]
         C.content_jacobian(cf, *films(t), *par, jac, work)
         m = C.jacobian_matrix(jac, False)
-        n = m.shape[0]
         return sp.bmat([[m, None], [sp.csr_matrix(area[None, :] @ m), sp.csr_matrix((1, 1))]], format="csc")
 
-    c0 = np.vectorize(lambda x: C.dry_gap(x, 1.0 / k, KASP, 1.0 / SIGMA, HF)[1])(films(0.0)[0])[mask]
+    c0 = np.vectorize(lambda x: C.dry_gap(x, 1.0 / k, kasp, 1.0 / SIGMA, hf)[1])(films(0.0)[0])[mask]
     ts = np.linspace(0.0, t_end, n_out)
     r = solve_ivp(f, (0.0, t_end), np.append(c0, 0.0), method="BDF", jac=jfun, rtol=1e-7,
                   atol=np.append(np.full(c0.size, 1e-12), 1e-20), t_eval=ts)
@@ -335,3 +338,53 @@ def test_squeeze_event_stiff_wall_follows_the_rigid_mass_conserving_film():
           f"difference {d:.3%} of the peak")
     # measured 2.8 % (at the thinnest film, t = T/2; 0.3 % at k = 1e14: the wall's 1/k)
     assert d <= 0.04
+
+
+def test_squeeze_event_at_the_estimated_stiffness_equals_an_implicit_elastic_solver():
+    """The dynamics at the estimated stiffness against :func:`.ehl.solve_elastic`'s mass-conserving mode, an
+    independent solver of the same physics (dense Newton on its own residual with the deformed ``theta h`` in
+    its backward-Euler time term: the deflection's rate included), without asperities and floor (it has
+    neither), on a 12 x 12 patch; and what the quasi-static film of 11.3.1 (the rigid gap's rate in the
+    squeeze term, Swift-Stieber) makes of the same event."""
+    n = 12
+    h_mean, h_amp, period = EVENTS["gentle"]
+    films, dx, dy = _patch_gap(h_mean, h_amp, period, n)
+    t, rows = _march_patch(K_EST, films, dx, dy, period, kasp=0.0, hf=0.0)
+    w = rows[:, 0]
+    wx = np.ones(n + 1)
+    wx[0] = wx[-1] = 0.5
+    diffs = []
+    for nsteps in (200, 400, 800):
+        dt = period / nsteps
+        tho = films(0.0)[0].copy()
+        p = th = None
+        tm, wm = [0.0], [0.0]
+        for s in range(1, nsteps + 1):
+            hn, hx, hy = films(s * dt)
+            p, th, h, it = solve_elastic(hn, hx, hy, dx, dy, ETA, U_PATCH, stiffness=K_EST, cavitation="mass-conserving",
+                                         dt=dt, theta_h_old=tho, p0=p, theta0=th)
+            assert it > 0
+            tho = th * h
+            tm.append(s * dt)
+            wm.append(float((wx[:, None] * wx[None, :] * p).sum() * dx * dy))
+        diffs.append(float(np.max(np.abs(np.interp(t, tm, wm) - w)) / np.max(w)))
+    # quasi-static elasticity: Swift-Stieber with the rigid gap's rate
+    wq = []
+    p = None
+    for tt in t:
+        hn, hx, hy = films(tt)
+        ht = np.full(hn.shape, -h_amp * 2.0 * math.pi / period * math.sin(2.0 * math.pi * tt / period))
+        p, _, _, it = solve_elastic(hn, hx, hy, dx, dy, ETA, U_PATCH, stiffness=K_EST, ht=ht, p0=p)
+        assert it > 0
+        wq.append(float((wx[:, None] * wx[None, :] * p).sum() * dx * dy))
+    wq = np.array(wq)
+    mid = int(np.argmin(np.abs(t - 0.5 * period)))
+    print(f"k = 7.6e10, 12 x 12: backward Euler (200, 400, 800 steps) off the content film by {diffs} of the peak "
+          f"{np.max(w):.4g} N; at the thinnest rigid gap the content film carries {w[mid]:.4g} N, the quasi-static "
+          f"one {wq[mid]:.4g} N")
+    # backward Euler's first order: each halving of dt halves the difference (measured 1.00 %, 0.51 %, 0.26 %)
+    assert diffs[1] <= 0.6 * diffs[0] and diffs[2] <= 0.6 * diffs[1]
+    assert diffs[2] <= 0.005
+    # the deflection's rate matters: at the rigid gap's turning point (its rate zero) the relaxing wall still
+    # squeezes (measured 2.47 N against the quasi-static 1.87 N)
+    assert w[mid] > 1.2 * wq[mid]
