@@ -28,7 +28,9 @@ the skirt kernel uses):
   load is the textbook slider's on ``[x_m, L]``.
 - **Winkler slider** (the same slider flooded, on a Winkler layer ``h = h_rigid + p/k``):
   reference by shooting on the 1-D Reynolds ODE ``p' = 6 eta U (h - H)/h^3`` (``H`` found by
-  root bracketing so that ``p(L) = 0``; DOP853 at rtol 1e-12), :func:`winkler_reference`.
+  root bracketing so that ``p(L) = 0``; DOP853 at rtol 1e-12), :func:`winkler_reference`. Opt-in
+  (``winkler_slider_cases(solver="content")``): the film content formulation time-marched to steady
+  state, :func:`winkler_content_solve` (docs/lubrication.md s.11.3.2).
 - **Oscillatory squeeze** (time-dependent, mass-conserving; docs/lubrication.md s.3.1): the first example of
   Ausas, Jai & Buscaglia (J. Tribol. 131, 031702, 2009), marched by backward Euler on
   :func:`~pistones.models.film.masscons.solve_mass_conserving`, against the paper's closed-form cavitation
@@ -55,7 +57,7 @@ from pistones.models.film.reynolds import solve_reynolds
 from pistones.models.film import skirt as _skirt
 
 __all__ = ["STARVED", "STARVED_THETA_IN", "WINKLER_K", "starved_exact", "starved_solve", "winkler_reference",
-           "winkler_solve", "starved_slider_cases", "winkler_slider_cases", "film_validation", "film_validation_document", "FILM_TOLERANCE", "slider_exact", "slider_solve", "squeeze_exact", "squeeze_solve",
+           "winkler_solve", "winkler_content_solve", "starved_slider_cases", "winkler_slider_cases", "film_validation", "film_validation_document", "FILM_TOLERANCE", "slider_exact", "slider_solve", "squeeze_exact", "squeeze_solve",
            "squeeze_long_limit", "convergence_study", "reduced_model_states", "reduced_model_error",
            "SLIDER", "SQUEEZE", "REDUCED_TOLERANCE", "AUSAS_SQUEEZE", "AUSAS_TIMES", "AUSAS_N",
            "AUSAS_SERIES", "AUSAS_SOURCE", "ausas_gap", "ausas_front_exact", "ausas_rupture_time_exact", "ausas_peak_time",
@@ -214,6 +216,52 @@ def winkler_solve(n, k):
     return float(p[1].sum() * dy)
 
 
+def winkler_content_solve(n, k, theta_in=1.0, t_end=0.05, rtol=1e-8):
+    """The slider on a Winkler layer by the film content formulation (:mod:`pistones.models.film.content`,
+    docs/lubrication.md s.11.3.2), time-marched to steady state: load per width (N/m) and the largest
+    ``|dc/dt|`` at ``t_end`` (m/s).
+
+    From the film at rest (``c = theta_in h_rigid``, inlet fill ``theta_in``) by BDF with the kernel's
+    analytic Jacobian over ``t_end`` (s; 25 transit times ``2 L / U``). Opt-in: the validation's
+    default (``winkler_solve``, the quasi-static Newton solve) is unchanged; at steady state both
+    solve the same discrete equations.
+    """
+    from scipy.integrate import solve_ivp
+
+    from pistones.models.film import content as _content
+
+    s = STARVED
+    dy, _, hn, hx, hy = _slider_grid(int(n))
+    shape = hn.shape
+    tbc = np.ones(shape)
+    tbc[:, 0] = theta_in
+    mask = _content.unknown_index(shape, False) >= 0
+    p, h, th, dc = (np.zeros(shape) for _ in range(4))
+    out = np.zeros(_content.N_CONTENT_OUT)
+    w1, w2 = np.ones(shape[0]), np.zeros(shape[1])
+    cf = np.zeros(shape)
+    jac = np.zeros((5,) + shape)
+    work = np.zeros((6,) + shape)
+    # no asperities, no floor, no cross conductance: issue 21's infinitely wide slider
+    args = (hn, hx, hy, tbc, 1.0, dy, s["eta"], s["u"], 1.0 / k, 0.0, 0.0, 0.0, False, 0.0)
+
+    def f(t, c):
+        cf[mask] = c
+        _content.content_rates(cf, *args, w1, w2, p, h, th, dc, out)
+        return dc[mask].copy()
+
+    def jfun(t, c):
+        cf[mask] = c
+        _content.content_jacobian(cf, *args, jac, work)
+        return _content.jacobian_matrix(jac, False)
+
+    r = solve_ivp(f, (0.0, t_end), (theta_in * hn)[mask], method="BDF", jac=jfun, rtol=rtol, atol=1e-9 * s["h_in"])
+    if r.status != 0:
+        raise RuntimeError(f"Winkler slider (content film): the march failed: {r.message}")
+    rate = float(np.max(np.abs(f(t_end, r.y[:, -1]))))
+    return float(p[1].sum() * dy), rate
+
+
 def _order(ns, errs):
     hs = 1.0 / np.asarray(ns, dtype=float)
     e = np.asarray(errs, dtype=float)
@@ -237,13 +285,25 @@ def starved_slider_cases():
     return rows
 
 
-def winkler_slider_cases():
-    """``winkler_slider`` of film_validation.json: one row per stiffness ``k`` (Pa/m)."""
+def winkler_slider_cases(solver="newton"):
+    """``winkler_slider`` of film_validation.json: one row per stiffness ``k`` (Pa/m).
+
+    ``solver``: ``"newton"`` (the default, what ``pistones validate --film`` writes: the quasi-static
+    elastic solve :func:`winkler_solve`) or ``"content"`` (opt-in: the film content formulation marched
+    to steady state, :func:`winkler_content_solve`).
+    """
+    if solver == "newton":
+        solve = winkler_solve
+    elif solver == "content":
+        def solve(n, k):
+            return winkler_content_solve(n, k)[0]
+    else:
+        raise ValueError(f"solver must be 'newton' or 'content', not {solver!r}")
     rows = []
     for k in WINKLER_K:
         w_ex, h_star = winkler_reference(k)
-        w = winkler_solve(WINKLER_N, k)
-        errs = [abs(winkler_solve(n, k) / w_ex - 1.0) for n in WINKLER_SERIES]
+        w = solve(WINKLER_N, k)
+        errs = [abs(solve(n, k) / w_ex - 1.0) for n in WINKLER_SERIES]
         rows.append({"k": k, "load_per_width": w, "exact_load_per_width": w_ex, "exact_flux_film": h_star,
                      "load_rel_error": abs(w / w_ex - 1.0), "intervals": WINKLER_N,
                      "convergence": {"n": list(WINKLER_SERIES), "rel_error": errs,

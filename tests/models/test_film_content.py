@@ -27,8 +27,8 @@ import pytest
 import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
-from pistones.analysis.validation.film import (STARVED, _slider_grid, starved_exact, starved_solve,
-                                               winkler_reference, winkler_solve)
+from pistones.analysis.validation.film import (STARVED, starved_exact, starved_solve, winkler_content_solve,
+                                               winkler_reference, winkler_slider_cases, winkler_solve)
 from pistones.models import default_params
 from pistones.models.film import content as C
 from pistones.models.film import skirt as sk
@@ -161,36 +161,11 @@ def test_jacobian_equals_differences(sym, k, u):
 
 def _march_slider(n, k, theta_in=1.0, t_end=0.05):
     """Issue 21's slider (10 mm, 10 -> 5 um, U = 10 m/s, eta = 0.01, no side leakage) on a Winkler layer
-    from a film at rest (``c = theta_in h_r``) to ``t_end`` by BDF with the analytic Jacobian."""
-    dy, _, hn, hx, hy = _slider_grid(int(n))
-    shape = hn.shape
-    tbc = np.ones(shape)
-    tbc[:, 0] = theta_in
-    mask = C.unknown_index(shape, False) >= 0
-    p, h, th, dc, out = _fields(shape)
-    w1, w2 = np.ones(shape[0]), np.zeros(shape[1])
-    cf = np.zeros(shape)
-    jac = np.zeros((5,) + shape)
-    work = np.zeros((6,) + shape)
-    args = (hn, hx, hy, tbc, 1.0, dy, STARVED["eta"], STARVED["u"], 1.0 / k, 0.0, 0.0, 0.0, False, 0.0)
-
-    def f(t, c):
-        cf[mask] = c
-        C.content_rates(cf, *args, w1, w2, p, h, th, dc, out)
-        return dc[mask].copy()
-
-    def jfun(t, c):
-        cf[mask] = c
-        C.content_jacobian(cf, *args, jac, work)
-        return C.jacobian_matrix(jac, False)
-
-    r = solve_ivp(f, (0.0, t_end), (theta_in * hn)[mask], method="BDF", jac=jfun, rtol=1e-8,
-                  atol=1e-9 * STARVED["h_in"])
-    assert r.status == 0, r.message
-    rate = np.max(np.abs(f(t_end, r.y[:, -1])))
+    from a film at rest to ``t_end`` by BDF with the analytic Jacobian (the validation's opt-in path)."""
+    w, rate = winkler_content_solve(n, k, theta_in=theta_in, t_end=t_end)
     # steady: the content changes by less than 1e-6 of the inlet gap over the transit time 2 L / U
     assert rate * 2.0 * STARVED["length"] / STARVED["u"] <= 1e-6 * STARVED["h_in"]
-    return float(p[1].sum() * dy)
+    return w
 
 
 @pytest.mark.parametrize("k", [1e12, 3e11])
@@ -207,6 +182,20 @@ def test_winkler_slider_steady_state(k):
     assert 1.6 <= order <= 2.2
     # the steady state is the quasi-static Newton solver's discrete solution (same fluxes, same faces)
     assert loads[-1] == pytest.approx(winkler_solve(ns[-1], k), rel=1e-6)
+
+
+def test_validation_opt_in_content_rows():
+    """``winkler_slider_cases(solver="content")``: the same rows as the default's, from the content film."""
+    rows = winkler_slider_cases(solver="content")
+    base = winkler_slider_cases()
+    for r, b in zip(rows, base):
+        assert r["k"] == b["k"] and r["exact_load_per_width"] == b["exact_load_per_width"]
+        assert r["load_rel_error"] <= 0.01
+        assert r["load_per_width"] == pytest.approx(b["load_per_width"], rel=1e-6)
+        print(f"k = {r['k']:.0e}: content {r['load_per_width']:.4f} N/m (error {r['load_rel_error']:.2e}, order "
+              f"{r['convergence']['order']:.2f}), newton {b['load_per_width']:.4f}")
+    with pytest.raises(ValueError, match="solver"):
+        winkler_slider_cases(solver="psor")
 
 
 def test_starved_slider_rigid_limit():
