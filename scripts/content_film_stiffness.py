@@ -15,7 +15,9 @@ Prints (docs/lubrication.md s.11.3.2):
   run's explicit Heun step of the fill states: the largest step at which Heun's amplification
   ``max |1 + z + z^2/2|`` stays <= 1 over the spectrum, and that amplification at dt = 1e-5 s (minus 1);
 - the same at a loaded skirt state (the rigid barrel gap at ``e_t = e_b = 0.5 c``, the content of
-  the quasi-static elastic solution's gap, both sides).
+  the quasi-static elastic solution's gap, both sides);
+- Heun itself on the content states of both sides at frozen skirt states ``e_t = e_b`` = 0.5 .. 2
+  clearances, dt = 1e-5 s, 300 steps: how much a 1e-12 m perturbation grows (below 1: stable).
 
 A measurement, not a test: timings vary with the machine's load (the best of several passes).
 """
@@ -234,6 +236,50 @@ def main(argv=None):
         print(f"  side {sk.SIDES[s]:3s}: max|eig| {lam:.4g} 1/s (Gershgorin {gb:.4g}), Heun dt_max {_heun_dt_max(ev):.3g} s, "
               f"|R| - 1 at 1e-5 s {_heun_amp(ev, 1e-5) - 1.0:.3g}; h {hq.min() * 1e6:.2f} .. {hq.max() * 1e6:.2f} um, "
               f"{int((pq[1:, 1:-1] > 0).sum())} of {m * (ny - 1)} unknown nodes full")
+    heun_demo(P, k, u)
+
+
+def heun_demo(P, k, u, dt=1e-5, nsteps=300, seed=1):
+    """Heun (the wet stepper's explicit rule for the fill states) on the content states of both sides'
+    fine half grids at frozen skirt states: the growth of a 1e-12 m perturbation over ``nsteps`` steps."""
+    m, ny = int(P[sk.FP_NC]) // 2, int(P[sk.FP_NY])
+    cl = P[sk.FP_C]
+    rng = np.random.default_rng(seed)
+    print(f"Heun at dt = {dt:g} s, {nsteps} steps, frozen skirt (e_t = e_b), u = {u} m/s, film just full (c = 1.02 c_0):")
+    for e in (0.5 * cl, 1.0 * cl, 1.5 * cl, 2.0 * cl):
+        grids = numba.typed.List([_grid(P, m, ny)])
+        g = grids[0]
+        hs = []
+        for s in range(2):
+            _side_gap(P, m, ny, 0.0 if s == 0 else math.pi, e, e, g[4], g[5], g[6])
+            hs.append(g[4].copy())
+        growth = []
+        for s in range(2):
+            hrn = hs[s]
+            _side_gap(P, m, ny, 0.0 if s == 0 else math.pi, e, e, g[4], g[5], g[6])
+            c0 = np.vectorize(lambda x: C.dry_gap(x, 1.0 / k, P[sk.FP_KASP], 1.0 / P[sk.FP_SIGMA], P[sk.FP_HF])[1])(hrn)
+            args = (g[4], g[5], g[6], g[7], g[2], g[3], P[sk.FP_ETA], u, 1.0 / k, P[sk.FP_KASP],
+                    1.0 / P[sk.FP_SIGMA], P[sk.FP_HF], True, 1.0, g[8], g[9], g[10], g[11], g[12])
+            out = np.zeros(C.N_CONTENT_OUT)
+
+            def rate(c):
+                dc = np.zeros_like(c)
+                C.content_rates(c, *args, dc, out)
+                return dc
+            unk = C.unknown_index(hrn.shape, True) >= 0
+            ca = 1.02 * c0
+            cb = ca + np.where(unk, 1e-12 * rng.standard_normal(ca.shape), 0.0)
+            d0 = np.max(np.abs(cb - ca)[unk])
+            with np.errstate(all="ignore"):
+                for _ in range(nsteps):
+                    for c in (ca, cb):
+                        k1 = rate(c)
+                        k2 = rate(c + dt * k1)
+                        c += 0.5 * dt * (k1 + k2)
+                d1 = np.max(np.abs(cb - ca)[unk])
+            growth.append(d1 / d0 if np.isfinite(d1) else math.inf)
+        print(f"  e = {e * 1e6:5.1f} um: TS film {hs[0].min() * 1e6:.1f} .. {hs[0].max() * 1e6:.1f} um, growth {growth[0]:.4g}; "
+              f"ATS film {hs[1].min() * 1e6:.1f} .. {hs[1].max() * 1e6:.1f} um, growth {growth[1]:.4g}")
 
 
 if __name__ == "__main__":
