@@ -133,6 +133,7 @@ def _spectrum(P, m, ny, hrn, c, u, k, hrx=None, hry=None):
 
 
 def main(argv=None):
+    """Print the cost and stiffness measurements (module docstring)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=20000, help="kernel calls per timing pass (default 20000)")
     a = ap.parse_args(argv)
