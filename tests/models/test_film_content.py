@@ -27,7 +27,7 @@ import pytest
 import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
-from pistones.analysis.validation.film import (STARVED, starved_exact, starved_solve, winkler_content_solve,
+from pistones.analysis.validation.film import (STARVED, _slider_grid, starved_exact, starved_solve, winkler_content_solve,
                                                winkler_reference, winkler_slider_cases, winkler_solve)
 from pistones.models import default_params
 from pistones.models.film import content as C
@@ -202,18 +202,30 @@ def test_starved_slider_rigid_limit():
     n = 100
     w_ex = starved_exact(0.62)[0]
     w_mc = starved_solve(n, 0.62)[0]
-    ks = (1e13, 1e14, 1e15)
+    ks = (3e11, 1e12, 1e13, 1e14, 1e15)
     loads = [_march_slider(n, k, theta_in=0.62) for k in ks]
     d_mc = [abs(w / w_mc - 1.0) for w in loads]
     d_ex = [abs(w / w_ex - 1.0) for w in loads]
     print(f"starved slider theta_in 0.62, {n} intervals: loads {loads} at k {ks}; rigid mass-conserving {w_mc:.3f}, "
           f"closed form {w_ex:.3f}; off the rigid {d_mc}, off the closed form {d_ex}")
-    # first order in 1/k: each decade cuts the gap to the rigid discrete answer by 5x or more (measured 5.4, 9.2)
-    assert d_mc[1] <= d_mc[0] / 5.0 and d_mc[2] <= d_mc[1] / 5.0
-    assert d_mc[2] <= 0.015
-    # and toward the closed form monotonically, to within the grid's own error (4.0 % at 100 intervals) + 1.5 %
-    assert d_ex[0] > d_ex[1] > d_ex[2]
-    assert d_ex[2] <= abs(w_mc / w_ex - 1.0) + 0.015
+    # each steady state is the discrete solution of the steady elastic mass-conserving problem, solved
+    # independently by ehl.solve_elastic (Newton on its partition; measured agreement 4e-10)
+    dy, _, hn, hx, hy = _slider_grid(n)
+    tbc = np.ones_like(hn)
+    tbc[:, 0] = 0.62
+    for k, w in zip(ks[:3], loads[:3]):
+        p, _, _, it = solve_elastic(hn, hx, hy, 1.0, dy, STARVED["eta"], STARVED["u"], stiffness=k,
+                                    cavitation="mass-conserving", theta_bc=tbc)
+        assert it > 0
+        assert w == pytest.approx(float(p[1].sum() * dy), rel=1e-7)
+    # monotonically toward the rigid discrete answer and the closed form
+    assert all(a > b for a, b in zip(d_mc, d_mc[1:]))
+    assert all(a > b for a, b in zip(d_ex, d_ex[1:]))
+    # first order in 1/k from 1e13 on: each decade cuts the gap to the rigid answer by 5x or more (measured 5.4, 9.2)
+    assert d_mc[3] <= d_mc[2] / 5.0 and d_mc[4] <= d_mc[3] / 5.0
+    assert d_mc[4] <= 0.015
+    # and to the closed form within the grid's own error (4.0 % at 100 intervals) + 1.5 %
+    assert d_ex[4] <= abs(w_mc / w_ex - 1.0) + 0.015
 
 
 # --------------------------------------------------------------------------- a squeeze event on a 2-D patch
