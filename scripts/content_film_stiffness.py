@@ -149,6 +149,15 @@ def main(argv=None):
           f"{m // 2 + 1} x {ny // 2 + 1}; k = {k:.3g} Pa/m, eta = {P[sk.FP_ETA]:g} Pa s, state e_t = e_b = "
           f"{e_t * 1e6:.1f} um, u = {u} m/s")
 
+    # the script's rigid gap against the kernel's own (skirt_film's raw film on the rigid skirt's nodes)
+    rig = sk.skirt_film(base, e_t, e_b, 0.0, 0.0, u, richardson=False)
+    g = _grid(P, m, ny)
+    dev = 0.0
+    for s in range(2):
+        _side_gap(P, m, ny, 0.0 if s == 0 else math.pi, e_t, e_b, g[4], g[5], g[6])
+        dev = max(dev, float(np.max(np.abs(g[4] - rig.h[s, :m + 1]))))
+    print(f"rigid gap of this script against skirt_film's: largest difference {dev:.2e} m")
+
     # ---- cost ------------------------------------------------------------------------------
     grids = numba.typed.List()
     cs = numba.typed.List()
