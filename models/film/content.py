@@ -66,7 +66,9 @@ N_CONTENT_OUT = len(CONTENT_OUT_NAMES)
 
 @numba.njit(cache=True, inline="always")
 def _inv_floored(he, hf):
-    # the raw gap whose floored value is he (> hf): h = hf + e - hf^2 / (4 e), e = he - hf
+    # the raw gap whose floored value is he (> hf): h = hf + e - hf^2 / (4 e), e = he - hf; no floor: he
+    if hf == 0.0:
+        return he
     e = he - hf
     return hf + e - hf * hf / (4.0 * e)
 
@@ -83,9 +85,10 @@ def _pa(kasp, sig, h):
 def node_state(c, hr, comp, kasp, sig, hf):
     """The algebra of one node: ``(p, h, theta, c_0, dp/dc, d delta/dc, d theta/dc)``.
 
-    ``c`` the content (m), ``hr`` the rigid gap (m), ``comp = 1/k`` (m/Pa, > 0), ``kasp`` the
-    asperity coefficient (Pa; 0: none), ``sig = 1/sigma`` (1/m), ``hf`` the floor (m; 0: none).
-    ``h`` is the raw deformed gap, ``delta = h - hr``.
+    ``c`` the content (m, >= 0), ``hr`` the rigid gap (m), ``comp = 1/k`` (m/Pa, > 0), ``kasp`` the
+    asperity coefficient (Pa; 0: none), ``sig = 1/sigma`` (1/m), ``hf`` the floor (m; 0: none; without
+    a floor and asperities a closed rigid gap, ``hr <= 0``, has ``c_0 = 0``: the node is full at any
+    content). ``h`` is the raw deformed gap, ``delta = h - hr``.
     """
     d0, _ = winkler_deflection(0.0, hr, comp, kasp, sig)
     h0 = hr + d0
@@ -98,7 +101,7 @@ def node_state(c, hr, comp, kasp, sig, hf):
         if p < 0.0:
             p = 0.0
         e = c - hf
-        dhdc = 1.0 + hf * hf / (4.0 * e * e)
+        dhdc = 1.0 + hf * hf / (4.0 * e * e) if hf > 0.0 else 1.0
         dpdc = (1.0 / comp - _asperity_slope(kasp, sig, h)) * dhdc
         return p, h, 1.0, c0, dpdc, dhdc, 0.0
     return 0.0, h0, c / c0, c0, 0.0, 0.0, 1.0 / c0
