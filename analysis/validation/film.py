@@ -200,10 +200,17 @@ def winkler_reference(k):
             h = _wedge(x) + y[0] / k
             return [c * (h - H) / h**3, y[0]]
         r = solve_ivp(f, (0.0, s["length"]), [0.0, 0.0], method="DOP853", rtol=1e-12, atol=[1e-6, 1e-12])
-        return r.y[0, -1], r.y[1, -1]
+        # a failed shot (the pressure so negative that the deformed gap closes) overshot: H too large
+        return (r.y[0, -1] if r.success else -math.inf), r.y[1, -1], r.success
 
     h_star = brentq(lambda H: end(H)[0], s["h_out"], s["h_in"], xtol=1e-20, rtol=1e-15)
-    return float(end(h_star)[1]), float(h_star)
+    p_end, w, ok = end(h_star)
+    if not ok or not abs(p_end) <= 1e-4 * w / s["length"]:
+        # the root lies where the shot fails (soft layers: the flux that zeroes the end pressure closes the gap on
+        # the way), so the bracket ends at the failure's edge, not at a root
+        raise ValueError(f"winkler_reference: the shooting finds no root at k = {k:g} Pa/m (end pressure {p_end:.3g} Pa "
+                         f"at the bracket's end{'' if ok else ', the shot failed there'}); use a stiffer layer")
+    return float(w), float(h_star)
 
 
 def winkler_solve(n, k):

@@ -7,6 +7,8 @@ shooting solution of the 1-D Reynolds ODE on the Winkler layer.
 """
 import math
 
+import re
+
 import numpy as np
 import pytest
 
@@ -133,6 +135,15 @@ def test_winkler_slider_against_shooting(k):
     assert 3.0 < e1 / e2 < 5.0
     # the elastic skirt carries less than the rigid one at the same rigid gap
     assert w < starved_exact(1.0)[0]
+
+
+@pytest.mark.parametrize("k", [1e11, 7.6e10])
+def test_winkler_shooting_refuses_a_layer_it_cannot_shoot(k):
+    """On soft layers the shot that zeroes the end pressure closes the gap on the way (the solver fails): the
+    reference says so instead of returning the failure's edge (346 N/m at 7.6e10 against the discrete 1,880)."""
+    with pytest.raises(ValueError, match=re.escape(f"no root at k = {k:g}")):
+        winkler_reference(k)
+    assert winkler_solve(64, k) > 0.0            # the discrete solver still answers there
 
 
 @pytest.mark.parametrize("cavitation", ["swift-stieber", "mass-conserving"])
