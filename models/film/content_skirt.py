@@ -1,0 +1,300 @@
+"""The content film (:mod:`.content`) on the two skirt sides: rigid gap, content rates and the piston's loads.
+
+A prototype wrapper for the first coupled run with the deflection as a state (docs/lubrication.md
+s.11.3.3); not wired into the wet integrator. Given the piston state ``(e_t, e_b)``, the axial
+piston speed ``u = dx_pin/dt`` and the film parameter vector of :func:`.skirt.pack_film_params`,
+:func:`content_skirt_loads`
+
+- builds each side's rigid raw gap on its **fine half grid** (``lube.n_circ / 2`` x ``lube.n_axial``
+  intervals, psi from the side's edge to its axis, a symmetry line there) exactly as
+  :func:`.skirt.skirt_film_loads` does (barrel formula or the profile table, the hot clearance,
+  ``P[FP_C]``); the Richardson half grid is left out (the loads are the fine grid's, so compare
+  with ``lube.richardson = 0``);
+- calls :func:`.content.content_rates` on each side with ``colw = cos psi``, ``arm = a - y``,
+  the Winkler compliance ``1 / lube.skirt_stiffness`` (the ``comp`` argument, whatever
+  ``lube.skirt`` says), the film's asperity and floor parameters and **flooded edges**
+  (``theta_bc = 1``; the liner-film supply is out of scope);
+- returns the content rates of the unknown nodes and the loads in the channels of
+  :data:`.skirt.OUT_NAMES` with :func:`.skirt.skirt_film_loads`'s signs: ``F_lat = -sum (W + W_a)``
+  (+ toward TS), ``M_pin`` = the pressure moment ``-sum M`` plus the friction moment, ``F_fric``,
+  ``M_fric``, ``power``, per side ``h_min`` (the deformed gap's smallest node, as the elastic
+  skirt of s.11.3.1), ``W``, ``Wa``, ``Ff``, ``M``. The damping channels are zero: the loads
+  depend on ``(e, c)``, not on ``e'`` (the squeeze is in the content's dynamics).
+
+Friction: the rigid kernel's three parts on the content kernel's fields, per node (trapezoid, the
+mirrored half counted twice): Couette ``eta U theta / h_eff`` (``h_eff`` the floored deformed gap,
+``theta`` the fill), the pressure term ``-(p/2) dh/dy`` with the *rigid* surface slope (as
+s.11.3.1), the boundary part ``sgn(U) (tau_e A_a + C_pb p_a)`` on the deformed gap.
+
+State layout (:func:`n_content`): side TS's unknown nodes in the row-major order of
+:func:`.content.unknown_index` (sym), then side ATS's; the content is ``theta h_eff`` (m).
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from . import content as C
+from .asperity import gt_f2_scalar, gt_f52_scalar
+from .skirt import (FP_A, FP_C, FP_ETA, FP_HALF_ARC, FP_HF, FP_KAA, FP_KASP, FP_LS, FP_NC, FP_NPROF, FP_NY,
+                    FP_PIN_OFF, FP_R, FP_RF, FP_SIGMA, FP_TAU_E, FP_CPB, FP_YC, N_OUT, OUT_F_FRIC, OUT_F_LAT,
+                    OUT_FF_TS, OUT_H_MIN_TS, OUT_M_FRIC, OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_TS, OUT_WA_TS,
+                    _floored, _profile_at)
+
+__all__ = ["n_content", "content_work", "content_skirt_loads", "rigid_gaps", "initial_content", "CW_QIN",
+           "CW_V", "side_fields"]
+
+#: extra scalar slots of :func:`content_skirt_loads`'s ``extra`` output: edge inflow of both whole
+#: sides (m^3/s), the oil in both whole sides' unknown control volumes (m^3), full-node count
+CW_QIN, CW_V, CW_NFULL = 0, 1, 2
+
+
+def _dims(P):
+    return int(P[FP_NC]) // 2, int(P[FP_NY])
+
+
+def n_content(P):
+    """Number of content states of both sides (the fine half grids' unknown nodes)."""
+    m, ny = _dims(P)
+    return 2 * m * (ny - 1)
+
+
+def content_work(P):
+    """The work array of :func:`content_skirt_loads`: per side the node fields (rigid gap, faces, c,
+    p, h, theta, dc/dt, theta_bc), column weights and arms, and the kernel's ``out``."""
+    m, ny = _dims(P)
+    nh = (m + 1) * (ny + 1)
+    per_side = 7 * nh + m * (ny + 1) + (m + 1) * ny + (m + 1) + (ny + 1) + C.N_CONTENT_OUT
+    w = np.zeros(2 * per_side)
+    return w
+
+
+@numba.njit(cache=True)
+def _side_views(w, s, m, ny):
+    nh = (m + 1) * (ny + 1)
+    per_side = 7 * nh + m * (ny + 1) + (m + 1) * ny + (m + 1) + (ny + 1) + C.N_CONTENT_OUT
+    o = s * per_side
+    sh = (m + 1, ny + 1)
+    hrn = w[o:o + nh].reshape(sh)
+    o += nh
+    c = w[o:o + nh].reshape(sh)
+    o += nh
+    p = w[o:o + nh].reshape(sh)
+    o += nh
+    h = w[o:o + nh].reshape(sh)
+    o += nh
+    th = w[o:o + nh].reshape(sh)
+    o += nh
+    dc = w[o:o + nh].reshape(sh)
+    o += nh
+    tbc = w[o:o + nh].reshape(sh)
+    o += nh
+    hrx = w[o:o + m * (ny + 1)].reshape((m, ny + 1))
+    o += m * (ny + 1)
+    hry = w[o:o + (m + 1) * ny].reshape((m + 1, ny))
+    o += (m + 1) * ny
+    colw = w[o:o + m + 1]
+    o += m + 1
+    arm = w[o:o + ny + 1]
+    o += ny + 1
+    out = w[o:o + C.N_CONTENT_OUT]
+    return hrn, c, p, h, th, dc, tbc, hrx, hry, colw, arm, out
+
+
+@numba.njit(cache=True, inline="always")
+def _gap(P, y, cn, et, k, nprof):
+    # the rigid skirt's raw gap at axial position y (from the skirt top), cos psi = cn (as skirt._side)
+    if nprof:
+        drop = _profile_at(P, y, cn)[0]
+    else:
+        drop = (y - P[FP_YC]) * (y - P[FP_YC]) * (0.5 / P[FP_RF])
+    return P[FP_C] - (et + k * y) * cn + drop
+
+
+@numba.njit(cache=True)
+def _side_gap(P, m, ny, psi_c, e_t, e_b, hrn, hrx, hry, colw, arm):
+    ls = P[FP_LS]
+    half = P[FP_HALF_ARC]
+    dpsi = 2.0 * half / (2 * m)
+    dy = ls / ny
+    k = (e_b - e_t) / ls
+    psi0 = psi_c - half
+    nprof = P[FP_NPROF] > 0.0
+    for i in range(m + 1):
+        cn = math.cos(psi0 + i * dpsi)
+        colw[i] = cn
+        for j in range(ny + 1):
+            hrn[i, j] = _gap(P, j * dy, cn, e_t, k, nprof)
+        for j in range(ny):
+            hry[i, j] = _gap(P, (j + 0.5) * dy, cn, e_t, k, nprof)
+    for i in range(m):
+        cn = math.cos(psi0 + (i + 0.5) * dpsi)
+        for j in range(ny + 1):
+            hrx[i, j] = _gap(P, j * dy, cn, e_t, k, nprof)
+    for j in range(ny + 1):
+        arm[j] = P[FP_A] - j * dy
+
+
+@numba.njit(cache=True)
+def content_skirt_loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra):
+    """Content rates and loads of both skirt sides (compiled; module docstring).
+
+    ``cstate`` (:func:`n_content`) the contents (m), ``dcdt`` receives their rates (m/s), ``work`` from
+    :func:`content_work`, ``out`` (``N_OUT``) the :data:`.skirt.OUT_NAMES` channels, ``extra`` (3) the
+    edge inflow and the oil of both whole sides (m^3/s, m^3) and the number of full unknown nodes.
+    ``comp = 1 / k`` (m/Pa).
+    """
+    m, ny = int(P[FP_NC]) // 2, int(P[FP_NY])
+    nu = m * (ny - 1)
+    R = P[FP_R]
+    ls = P[FP_LS]
+    dx = R * 2.0 * P[FP_HALF_ARC] / (2 * m)
+    dy = ls / ny
+    eta = P[FP_ETA]
+    kasp = P[FP_KASP]
+    sig = 1.0 / P[FP_SIGMA]
+    hf = P[FP_HF]
+    kaa = P[FP_KAA]
+    tau_e = P[FP_TAU_E]
+    cpb = P[FP_CPB]
+    nprof = P[FP_NPROF] > 0.0
+    kt = (e_b - e_t) / ls
+    sgn = 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
+    dA = dx * dy
+    for q in range(N_OUT):
+        out[q] = 0.0
+    extra[CW_QIN] = 0.0
+    extra[CW_V] = 0.0
+    extra[CW_NFULL] = 0.0
+    f_x = 0.0
+    m_f = 0.0
+    for s in range(2):
+        hrn, c, p, h, th, dc, tbc, hrx, hry, colw, arm, ko = _side_views(work, s, m, ny)
+        _side_gap(P, m, ny, 0.0 if s == 0 else math.pi, e_t, e_b, hrn, hrx, hry, colw, arm)
+        # the unknowns (row-major over i = 1..m, j = 1..ny-1: content.unknown_index with sym)
+        n = s * nu
+        for i in range(1, m + 1):
+            for j in range(1, ny):
+                c[i, j] = cstate[n]
+                n += 1
+        for i in range(m + 1):
+            for j in range(ny + 1):
+                tbc[i, j] = 1.0
+        C.content_rates(c, hrn, hrx, hry, tbc, dx, dy, eta, u, comp, kasp, sig, hf, True, 1.0, colw, arm,
+                        p, h, th, dc, ko)
+        n = s * nu
+        for i in range(1, m + 1):
+            for j in range(1, ny):
+                dcdt[n] = dc[i, j]
+                n += 1
+        # friction on the kernel's fields (the rigid kernel's three parts; the rigid surface slope)
+        fy = 0.0
+        my = 0.0
+        wa_cos = 0.0
+        for i in range(m + 1):
+            cn = colw[i]
+            wi = (1.0 if i == 0 else 2.0) if i < m else 1.0
+            for j in range(ny + 1):
+                w = wi * (0.5 if (j == 0 or j == ny) else 1.0) * dA
+                y = j * dy
+                hh = h[i, j]
+                lam = hh * sig
+                if lam >= 4.0:
+                    pas = 0.0
+                    fa2 = 0.0
+                else:
+                    pas = kasp * gt_f52_scalar(lam)
+                    fa2 = gt_f2_scalar(lam)
+                wa_cos += w * pas * cn
+                hy_slope = -kt * cn + (_profile_at(P, y, cn)[1] if nprof else (y - P[FP_YC]) / P[FP_RF])
+                tt = th[i, j] if th[i, j] < 1.0 else 1.0
+                couette = eta * u / _floored(hh, hf) * tt
+                d_fy = w * (couette - 0.5 * p[i, j] * hy_slope + sgn * (tau_e * kaa * fa2 + cpb * pas))
+                fy += d_fy
+                my += cn * d_fy
+        side_sign = 1.0 if s == 0 else -1.0
+        wtot = ko[C.CO_W] + ko[C.CO_WA]
+        out[OUT_F_LAT] -= wtot
+        out[OUT_M_PIN] -= ko[C.CO_M]
+        out[OUT_M_TS + s] = -ko[C.CO_M]
+        out[OUT_W_TS + s] = side_sign * wtot
+        out[OUT_WA_TS + s] = side_sign * wa_cos
+        out[OUT_FF_TS + s] = -fy
+        out[OUT_H_MIN_TS + s] = ko[C.CO_HMIN]
+        f_x -= fy
+        m_f += R * my
+        # the whole side: the mirrored half carries the same oil and inflow
+        extra[CW_QIN] += 2.0 * ko[C.CO_QIN]
+        extra[CW_V] += 2.0 * ko[C.CO_V]
+        extra[CW_NFULL] += ko[C.CO_NFULL]
+    if P[FP_PIN_OFF] != 0.0:
+        m_f += P[FP_PIN_OFF] * f_x
+    out[OUT_M_PIN] += m_f
+    out[OUT_F_FRIC] = f_x
+    out[OUT_M_FRIC] = m_f
+    out[OUT_POWER] = -f_x * u
+
+
+def rigid_gaps(P, e_t, e_b):
+    """Both sides' rigid raw gaps on the fine half grid's nodes, shape ``(2, m + 1, ny + 1)`` (m)."""
+    m, ny = _dims(P)
+    w = content_work(P)
+    res = np.zeros((2, m + 1, ny + 1))
+    for s in range(2):
+        hrn, c, p, h, th, dc, tbc, hrx, hry, colw, arm, ko = _side_views(w, s, m, ny)
+        _side_gap(P, m, ny, 0.0 if s == 0 else math.pi, e_t, e_b, hrn, hrx, hry, colw, arm)
+        res[s] = hrn
+    return res
+
+
+def initial_content(P, comp, e_t=0.0, e_b=0.0, fill=1.0):
+    """The content of a just-full film at ``(e_t, e_b)`` (``fill`` times ``c_0``, the dry wall's floored
+    gap: ``p = 0`` at ``fill = 1``), in the state layout."""
+    m, ny = _dims(P)
+    hr = rigid_gaps(P, e_t, e_b)
+    kasp, sig, hf = P[FP_KASP], 1.0 / P[FP_SIGMA], P[FP_HF]
+    out = np.empty(n_content(P))
+    n = 0
+    for s in range(2):
+        for i in range(1, m + 1):
+            for j in range(1, ny):
+                out[n] = fill * C.dry_gap(hr[s, i, j], comp, kasp, sig, hf)[1]
+                n += 1
+    return out
+
+
+def side_fields(P, work):
+    """Copies of both sides' last ``p, h, theta`` fields (half grids) from ``work``: shape ``(3, 2, m + 1, ny + 1)``."""
+    m, ny = _dims(P)
+    res = np.zeros((3, 2, m + 1, ny + 1))
+    for s in range(2):
+        v = _side_views(work, s, m, ny)
+        res[0, s], res[1, s], res[2, s] = v[2], v[3], v[4]
+    return res
+
+
+def content_block_jacobian(P, comp, e_t, e_b, u, cstate, work=None):
+    """``d(dc/dt)/dc`` of both sides at fixed ``(e_t, e_b, u)`` (:func:`.content.content_jacobian`, exact for
+    the partition) as a block-diagonal ``scipy.sparse.csr_matrix`` in the state layout."""
+    import scipy.sparse as sp
+
+    m, ny = _dims(P)
+    w = content_work(P) if work is None else work
+    nu = m * (ny - 1)
+    R, ls = P[FP_R], P[FP_LS]
+    dx = R * 2.0 * P[FP_HALF_ARC] / (2 * m)
+    dy = ls / ny
+    blocks = []
+    jac = np.zeros((5, m + 1, ny + 1))
+    scratch = np.zeros((6, m + 1, ny + 1))
+    for s in range(2):
+        hrn, c, p, h, th, dc, tbc, hrx, hry, colw, arm, ko = _side_views(w, s, m, ny)
+        _side_gap(P, m, ny, 0.0 if s == 0 else math.pi, e_t, e_b, hrn, hrx, hry, colw, arm)
+        c[1:, 1:ny] = np.asarray(cstate[s * nu:(s + 1) * nu]).reshape(m, ny - 1)
+        tbc[:] = 1.0
+        C.content_jacobian(c, hrn, hrx, hry, tbc, dx, dy, P[FP_ETA], u, comp, P[FP_KASP], 1.0 / P[FP_SIGMA],
+                           P[FP_HF], True, 1.0, jac, scratch)
+        blocks.append(C.jacobian_matrix(jac, True))
+    return sp.block_diag(blocks, format="csr")

@@ -1,0 +1,107 @@
+"""The content film on the two skirt sides (models/film/content_skirt.py): rigid gap, conservation, rigid limit."""
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from pistones.models import default_params
+from pistones.models.film import content as C
+from pistones.models.film import content_skirt as cs
+from pistones.models.film import skirt as sk
+
+BASE = default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
+                                     "lube.richardson": 0})
+P = sk.pack_film_params(BASE)
+CL = P[sk.FP_C]
+CHANNELS = ("F_lat", "M_pin", "F_fric", "M_fric", "W_TS", "W_ATS", "M_TS", "M_ATS")
+
+
+def _content_rhs(et, eb, u, comp):
+    w = cs.content_work(P)
+    out = np.zeros(sk.N_OUT)
+    ex = np.zeros(3)
+
+    def f(t, c):
+        d = np.zeros_like(c)
+        cs.content_skirt_loads(et, eb, u, P, comp, c, d, w, out, ex)
+        return d
+    return f, out, ex
+
+
+def test_rigid_gap_is_skirt_films():
+    m = int(P[sk.FP_NC]) // 2
+    for et, eb in ((0.5 * CL, 0.5 * CL), (1.2 * CL, -0.3 * CL)):
+        rig = sk.skirt_film(BASE, et, eb, 0.0, 0.0, 3.0, richardson=False)
+        assert np.abs(cs.rigid_gaps(P, et, eb) - rig.h[:, :m + 1]).max() <= 1e-18
+
+
+def test_rates_conserve_oil_and_match_the_kernel_per_side():
+    # random partly filled contents: the wrapper's rates are the kernel's on each side and sum to the edge inflow
+    rng = np.random.default_rng(3)
+    et, eb, u, comp = 0.8 * CL, -0.4 * CL, -6.0, 1.0 / 7.6e10
+    c = cs.initial_content(P, comp, et, eb) * rng.uniform(0.6, 1.4, cs.n_content(P))
+    f, out, ex = _content_rhs(et, eb, u, comp)
+    d = f(0.0, c)
+    m, ny = int(P[sk.FP_NC]) // 2, int(P[sk.FP_NY])
+    dx = P[sk.FP_R] * 2.0 * P[sk.FP_HALF_ARC] / (2 * m)
+    area = np.tile(C.node_areas((m + 1, ny + 1), dx, P[sk.FP_LS] / ny, True), 2)
+    # the whole side = twice the half grid
+    assert abs(2.0 * np.sum(area * d) - ex[cs.CW_QIN]) <= 1e-12 * np.sum(np.abs(area * d))
+    assert ex[cs.CW_V] == pytest.approx(2.0 * np.sum(area * c), rel=1e-14)
+    assert 0 < ex[cs.CW_NFULL] < cs.n_content(P)
+    # the reference implementation of content.py on side ATS's half grid
+    hr = cs.rigid_gaps(P, et, eb)[1]
+    w = cs.content_work(P)
+    ref = C.content_rates_reference
+    hrn, cc, p, h, th, dc, tbc, hrx, hry, colw, arm, ko = cs._side_views(w, 1, m, ny)
+    cs._side_gap(P, m, ny, np.pi, et, eb, hrn, hrx, hry, colw, arm)
+    cc[1:, 1:ny] = c[m * (ny - 1):].reshape(m, ny - 1)
+    pr, hh, tr, dr, qr = ref(cc, hr, hrx, hry, np.ones_like(hr), dx, P[sk.FP_LS] / ny, P[sk.FP_ETA], u, 1.0 / comp,
+                             P[sk.FP_KASP], P[sk.FP_SIGMA], P[sk.FP_HF], sym=True)
+    assert np.abs(dr[1:, 1:ny].ravel() - d[m * (ny - 1):]).max() <= 1e-9 * np.abs(dr).max()
+
+
+@pytest.mark.parametrize("state", [(0.5, 0.5, 10.0), (1.2, -0.3, -8.0)])
+def test_marched_content_tends_to_the_rigid_mass_conserving_steady_film(state):
+    """Frozen piston state: the content marched to steady state at k = 1e14 and 1e15 against the rigid
+    mass-conserving kernel (skirt_film_loads, Richardson off) whose fill is marched to its steady state too.
+    Measured (docs/lubrication.md s.11.3.3): relative gaps <= 6.2e-3 at 1e14 (the moment, through the
+    thrust side's pressure moment), <= 6.2e-4 at 1e15, each decade 10x closer: first order in 1/k."""
+    et, eb, u = state[0] * CL, state[1] * CL, state[2]
+    nt, t0 = sk.n_theta(P), sk.theta_offset(P)
+    w = sk.film_work(P)
+    out = np.zeros(sk.N_OUT)
+
+    def fill_rate(t, th):
+        w[t0:t0 + nt] = th
+        sk.skirt_film_loads(et, eb, 0.0, 0.0, u, P, w, out)
+        return w[t0 + nt:t0 + 2 * nt].copy()
+    r = solve_ivp(fill_rate, (0.0, 0.02), np.ones(nt), method="LSODA", rtol=1e-9, atol=1e-12)
+    assert r.status == 0
+    fill_rate(0.0, r.y[:, -1])
+    assert r.y[:, -1].min() < 0.9            # a cavitated zone, partly filled
+    rigid = dict(zip(sk.OUT_NAMES, out.copy()))
+    errs = []
+    for k in (1e14, 1e15):
+        f, o2, ex = _content_rhs(et, eb, u, 1.0 / k)
+        c0 = cs.initial_content(P, 1.0 / k, et, eb)
+        r2 = solve_ivp(f, (0.0, 0.05), c0, method="BDF", rtol=1e-10, atol=1e-16,
+                       jac=lambda t, c: cs.content_block_jacobian(P, 1.0 / k, et, eb, u, c))
+        assert r2.status == 0
+        # steady: the largest rate times a cell's transit time (1.6e-4 s) is below 1e-9 of the clearance
+        assert np.abs(f(0.0, r2.y[:, -1])).max() * 1.6e-4 < 1e-9 * CL
+        errs.append(np.array([abs(o2[sk.OUT_NAMES.index(n)] - rigid[n]) / abs(rigid[n]) for n in CHANNELS]))
+    assert errs[0].max() < 8e-3, dict(zip(CHANNELS, errs[0]))
+    assert errs[1].max() < 8e-4, dict(zip(CHANNELS, errs[1]))
+    # first order: the decade brings each channel off by more than 1e-4 at 1e14 5-20x closer (measured 9.9-10.0x)
+    big = errs[0] > 1e-4
+    ratio = errs[0][big] / errs[1][big]
+    assert np.all((ratio > 5.0) & (ratio < 20.0)), ratio
+
+
+def test_full_rigid_film_without_pressure_carries_no_load():
+    # c = h_eff of the rigid gap everywhere (k = 1e14, no asperity contact at this state): p = 0, no lateral load
+    et, eb = 0.3 * CL, 0.2 * CL
+    f, out, ex = _content_rhs(et, eb, 5.0, 1e-14)
+    f(0.0, cs.initial_content(P, 1e-14, et, eb))
+    assert abs(out[sk.OUT_F_LAT]) < 1e-9 and abs(out[sk.OUT_M_TS]) < 1e-12
+    assert out[sk.OUT_F_FRIC] != 0.0        # the Couette shear of the full film remains
