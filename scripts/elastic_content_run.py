@@ -1,0 +1,165 @@
+"""The first coupled run on the Winkler skirt at the estimated stiffness with the deflection as a state.
+
+Usage: python scripts/elastic_content_run.py [--cycles 1] [--k 7.6e10] [--rtol 1e-6] [--method BDF]
+       [--nes] [--rigid-k 0] [--out result.json]
+
+A prototype (docs/lubrication.md s.11.3.3): the piston's mechanical rows of the one kernel with the
+content film of :mod:`pistones.models.film.content_skirt` (:mod:`pistones.analysis.backends.ode.content_run`,
+scipy's implicit solver), flooded edges, the fine film grid, no Richardson extrapolation, at
+``lube.skirt_stiffness`` (7.6e10 Pa/m, the estimate) or ``--k``; beside it, in the same process and
+from the same start, the production wet run with the rigid mass-conserving film (``contact.model =
+reynolds``, ``lube.cavitation = mass-conserving``, ``lube.supply = flooded``, ``lube.richardson = 0``;
+:func:`pistones.analysis.backends.ode.wet_run.simulate_wet`). ``--rigid-k K`` adds the content run at a
+stiff wall ``K`` (e.g. 1e13) as a third column. Printed per run, over the cycles run and on the output
+grid (``run.output_step_deg``): the thinnest film per side (the content film's is the deformed gap's
+smallest node), the peak ``|e_t''|``, ``|e_b''|`` and ``|F_lat|``, the oil balance residual (the content
+run: ``max_t |V(t) - V(0) - Q(t)| / V(0)`` with ``Q`` the integrated edge inflow; the rigid run: its
+``oil_balance_rel_residual``), the solver's steps and evaluations and the wall time. Whether the run
+gets through at all is the first result (a failure prints where it stopped). ``--out`` writes the
+same as JSON (written to a temporary file and renamed).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from pistones.models import default_params
+
+
+def _content_summary(params, r, grid_t):
+    """The content run's numbers, from its dense output on the output grid (and its step points)."""
+    from pistones.analysis.backends.ode import content_run as cr
+    from pistones.models.equations import pack_params
+    from pistones.models.film import content_skirt as cs
+    from pistones.models.film.skirt import OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS, N_OUT, pack_film_params
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.models.pressure import pressure_table
+
+    h = r.hist
+    res = {"success": r.success, "message": r.message, "k": r.k, "steps": r.steps, "nfev": r.nfev,
+           "njev": r.njev, "nlu": r.nlu, "wall_s": r.wall_s, "deg_reached": float(h["crank_angle_deg"][-1]),
+           "oil_balance_rel": float(r.oil_balance_rel()), "oil_volume_start_m3": float(h["oil_volume"][0]),
+           "oil_volume_end_m3": float(h["oil_volume"][-1])}
+    # on the output grid (the rigid run's), from the dense output and the right-hand side there
+    P = pack_params(params, False)
+    FP = pack_film_params(params, richardson=False)
+    table = pressure_table(params)
+    sched = ode.cycle_schedule(params, table, max(1, int(math.ceil(h["t"][-1] / params.engine.cycle_time - 1e-9))))
+    t = grid_t[grid_t <= h["t"][-1]]
+    Y = r.at(t)
+    work, fout, out, extra = cs.content_work(FP), np.zeros(N_OUT), np.zeros(32), np.zeros(3)
+    d = np.zeros(Y.shape[0])
+    g = {"e_t_ddot": [], "e_b_ddot": [], "F_lat": [], "h_TS": [], "h_ATS": []}
+    for j in range(t.size):
+        sg = int(np.searchsorted(sched.seg_t1, t[j], side="left"))
+        sg = min(sg, sched.seg_t1.size - 1)
+        cr.content_rhs(t[j], Y[:, j], P, table.theta0_deg, table.step_deg, table.p, table.dp, sched.seg_off[sg], FP,
+                       1.0 / r.k, work, fout, out, extra, d)
+        g["e_t_ddot"].append(out[0])
+        g["e_b_ddot"].append(out[1])
+        g["F_lat"].append(fout[OUT_F_LAT])
+        g["h_TS"].append(fout[OUT_H_MIN_TS])
+        g["h_ATS"].append(fout[OUT_H_MIN_ATS])
+    g = {k: np.array(v) for k, v in g.items()}
+    res.update({"min_film_ts_um": float(g["h_TS"].min() * 1e6), "min_film_ats_um": float(g["h_ATS"].min() * 1e6),
+                "et_acc_peak": float(np.abs(g["e_t_ddot"]).max()), "eb_acc_peak": float(np.abs(g["e_b_ddot"]).max()),
+                "f_lat_peak": float(np.abs(g["F_lat"]).max()),
+                "at_steps": {"min_film_ts_um": float(h["h_min_TS"].min() * 1e6),
+                             "min_film_ats_um": float(h["h_min_ATS"].min() * 1e6),
+                             "et_acc_peak": float(np.abs(h["e_t_ddot"]).max()),
+                             "eb_acc_peak": float(np.abs(h["e_b_ddot"]).max()),
+                             "f_lat_peak": float(np.abs(h["F_lat"]).max())}})
+    return res
+
+
+def _rigid_summary(res, wall):
+    h = res.history
+    flat = h["W_ATS"].values - h["W_TS"].values          # F_lat = -(res_TS + res_ATS) = W_ATS - W_TS
+    cyc = res.summary()
+    out = {"success": bool(res.success), "message": res.message, "wall_s": wall,
+           "deg_reached": float(h["crank_angle_deg"].values[-1]),
+           "min_film_ts_um": float(h["h_min_TS"].values.min() * 1e6),
+           "min_film_ats_um": float(h["h_min_ATS"].values.min() * 1e6),
+           "et_acc_peak": float(np.abs(h["e_t_ddot"].values).max()),
+           "eb_acc_peak": float(np.abs(h["e_b_ddot"].values).max()), "f_lat_peak": float(np.abs(flat).max())}
+    st = cyc.get("solver", {}) if isinstance(cyc, dict) else {}
+    for key in ("steps", "rejected", "film_solves"):
+        if key in st:
+            out[key] = st[key]
+    m = res.cycle_metrics if hasattr(res, "cycle_metrics") else None
+    try:
+        out["oil_balance_rel"] = float(np.nanmax(np.abs(np.asarray(m["oil_balance_rel_residual"]))))
+    except Exception:  # noqa: BLE001 - the key is only there for the mass-conserving model
+        pass
+    return out
+
+
+def main(argv=None):
+    """Run the comparison (module docstring) and print it; exit 0 whether or not the content run got through."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cycles", type=int, default=1, help="engine cycles (default 1)")
+    ap.add_argument("--k", type=float, default=None, help="Winkler stiffness, Pa/m (default lube.skirt_stiffness)")
+    ap.add_argument("--rigid-k", type=float, default=0.0, help="also the content run at this stiff wall (Pa/m)")
+    ap.add_argument("--rtol", type=float, default=1e-6, help="solve_ivp's rtol for the content run (default 1e-6)")
+    ap.add_argument("--atol-content", type=float, default=1e-13, help="the contents' atol, m (default 1e-13)")
+    ap.add_argument("--method", default="BDF", choices=("BDF", "Radau"), help="solve_ivp's method (default BDF)")
+    ap.add_argument("--out", default=None, help="write the numbers as JSON here")
+    a = ap.parse_args(argv)
+    if a.cycles < 1:
+        print(f"error: --cycles must be >= 1, got {a.cycles}", file=sys.stderr)
+        return 2
+    for name, v in (("--k", a.k), ("--rtol", a.rtol), ("--atol-content", a.atol_content)):
+        if v is not None and not v > 0.0:
+            print(f"error: {name} must be > 0, got {v}", file=sys.stderr)
+            return 2
+    if a.rigid_k < 0.0:
+        print(f"error: --rigid-k must be >= 0, got {a.rigid_k}", file=sys.stderr)
+        return 2
+    from pistones.analysis.backends.ode.content_run import run_content
+    from pistones.analysis.backends.ode.wet_run import simulate_wet
+
+    params = default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
+                                           "lube.supply": "flooded", "lube.richardson": 0, "run.cycles": a.cycles})
+    k = params.lube.skirt_stiffness if a.k is None else a.k
+    print(f"2-DOF, {a.cycles} cycle(s), fine film grid {params.lube.n_circ} x {params.lube.n_axial} per side, "
+          f"no Richardson, flooded edges; content run at k = {k:.3g} Pa/m, solve_ivp {a.method} rtol {a.rtol:g}, "
+          f"content atol {a.atol_content:g} m", flush=True)
+    t0 = time.perf_counter()
+    rig = simulate_wet(params)
+    rigid = _rigid_summary(rig, time.perf_counter() - t0)
+    grid_t = rig.history["time"].values
+    runs = {"rigid_mass_conserving": rigid}
+    ks = [k] + ([a.rigid_k] if a.rigid_k > 0.0 else [])
+    for kk in ks:
+        r = run_content(params, k=kk, cycles=a.cycles, rtol=a.rtol, atol_content=a.atol_content, method=a.method,
+                        dense=True, progress=lambda d: print(f"  content k = {kk:.3g}: {d:.1f} deg", flush=True))
+        runs[f"content_k{kk:.3g}"] = _content_summary(params, r, grid_t)
+    keys = ("success", "deg_reached", "min_film_ts_um", "min_film_ats_um", "et_acc_peak", "eb_acc_peak", "f_lat_peak",
+            "oil_balance_rel", "steps", "nfev", "njev", "wall_s")
+    names = list(runs)
+    print(f"{'':18s}" + "".join(f"{n:>26s}" for n in names))
+    for key in keys:
+        row = f"{key:18s}"
+        for n in names:
+            v = runs[n].get(key, "")
+            row += f"{v:>26.6g}" if isinstance(v, float) else f"{str(v):>26s}"
+        print(row)
+    for n in names:
+        if not runs[n]["success"]:
+            print(f"{n}: {runs[n]['message']}")
+    if a.out:
+        tmp = a.out + ".tmp"
+        with open(tmp, "w") as fh:
+            json.dump({"k": k, "cycles": a.cycles, "rtol": a.rtol, "method": a.method, "runs": runs}, fh, indent=1)
+        os.replace(tmp, a.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

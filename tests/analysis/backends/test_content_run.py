@@ -1,0 +1,57 @@
+"""The prototype coupled run with the content film (analysis/backends/ode/content_run.py): oil balance, rigid limit."""
+import numpy as np
+import pytest
+
+from pistones.models import default_params
+from pistones.models.pressure import pressure_table
+from pistones.analysis.backends.ode import integrator as ode
+from pistones.analysis.backends.ode.content_run import run_content
+from pistones.analysis.backends.ode.wet_run import run_wet
+
+BASE = default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
+                                     "lube.supply": "flooded", "lube.richardson": 0, "run.cycles": 1})
+
+
+def test_oil_is_conserved_at_the_estimated_stiffness():
+    """k = 7.6e10, the first 60 deg: the oil in the film changes by the integrated edge inflow.
+    BDF keeps this linear invariant to the Newton iteration's rounding: measured ~1e-15 of the oil
+    (asserted 1e-10), while the oil itself changes by more than 1 %."""
+    r = run_content(BASE, deg_end=60.0, rtol=1e-6)
+    assert r.success, r.message
+    v = r.hist["oil_volume"]
+    assert abs(v[-1] - v[0]) / v[0] > 1e-2 or np.ptp(v) / v[0] > 1e-2
+    assert r.oil_balance_rel() < 1e-10
+    # the film carries load and the wall deflects: the thinnest film is the deformed gap's
+    assert np.abs(r.hist["F_lat"]).max() > 100.0
+
+
+def _production_first_half_turn():
+    # the production wet run (rigid, mass-conserving, flooded, no Richardson) over its first segment, 0..180 deg
+    tab = pressure_table(BASE)
+    s = ode.cycle_schedule(BASE, tab, 1)
+    assert s.seg_t1[0] == pytest.approx(BASE.engine.cycle_time / 4.0)
+    one = s._replace(seg_t0=s.seg_t0[:1], seg_t1=s.seg_t1[:1], seg_off=s.seg_off[:1], seg_cycle=s.seg_cycle[:1],
+                     seg_j0=s.seg_j0[:1], seg_j1=s.seg_j1[:1], n_cycles=1)
+    m = np.ones(1, np.bool_)
+    hist, cyc, y, st = run_wet(BASE, nes=False, schedule=one, eval_mask=m, keep_mask=m, table=tab)
+    assert st[0] == 0
+    n = int(s.seg_j1[0])
+    return hist[:n, 0], hist[:n, 1], hist[:n, 2]
+
+
+def test_stiff_wall_follows_the_rigid_mass_conserving_run():
+    """0..180 deg (first power stroke up to the pressure table's break), 2-DOF: e_t, e_b of the content run
+    against the production rigid mass-conserving wet run (rtol 1e-8). Measured: max |de| = 1.116e-6,
+    1.177e-7, 1.177e-8 m at k = 1e13, 1e14, 1e15 (the range of e_t is 2.9e-5 m), the same at rtol 1e-6,
+    1e-7, 1e-8: the 1/k of the wall, first order. Asserted at 1e13 and 1e14: below 1.5e-6 and 1.5e-7 m,
+    ratio 7-13."""
+    t, et, eb = _production_first_half_turn()
+    errs = []
+    for k in (1e13, 1e14):
+        r = run_content(BASE, k=k, deg_end=180.0, rtol=1e-6, dense=True)
+        assert r.success, r.message
+        Y = r.at(t)
+        errs.append(max(np.abs(Y[0] - et).max(), np.abs(Y[1] - eb).max()))
+    assert errs[0] < 1.5e-6 and errs[1] < 1.5e-7, errs
+    assert 7.0 < errs[0] / errs[1] < 13.0, errs
+    assert np.ptp(et) > 2e-5          # the skirt crosses the clearance: a real trajectory to follow
