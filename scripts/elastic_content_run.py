@@ -74,7 +74,15 @@ def _content_summary(params, r, grid_t):
                              "min_film_ats_um": float(h["h_min_ATS"].min() * 1e6),
                              "et_acc_peak": float(np.abs(h["e_t_ddot"]).max()),
                              "eb_acc_peak": float(np.abs(h["e_b_ddot"]).max()),
-                             "f_lat_peak": float(np.abs(h["F_lat"]).max())}})
+                             "f_lat_peak": float(np.abs(h["F_lat"]).max()),
+                             "asperity_load_peak": float(np.abs(np.concatenate([h["Wa_TS"], h["Wa_ATS"]])).max())}})
+    # per cycle, at the step points
+    cyc = np.minimum((h["crank_angle_deg"] // 720.0).astype(int), max(0, int(math.ceil(res["deg_reached"] / 720.0)) - 1))
+    res["per_cycle"] = [{"cycle": int(c) + 1, "min_film_ts_um": float(h["h_min_TS"][cyc == c].min() * 1e6),
+                         "min_film_ats_um": float(h["h_min_ATS"][cyc == c].min() * 1e6),
+                         "et_acc_peak": float(np.abs(h["e_t_ddot"][cyc == c]).max()),
+                         "eb_acc_peak": float(np.abs(h["e_b_ddot"][cyc == c]).max()),
+                         "f_lat_peak": float(np.abs(h["F_lat"][cyc == c]).max())} for c in np.unique(cyc)]
     return res
 
 
@@ -92,7 +100,12 @@ def _rigid_summary(res, wall):
     for key in ("steps", "rejected", "film_solves"):
         if key in st:
             out[key] = st[key]
-    m = res.cycle_metrics if hasattr(res, "cycle_metrics") else None
+    m = res.cycle_metrics
+    out["per_cycle"] = [{"cycle": int(c), "min_film_ts_um": float(m["min_film_ts"].values[i] * 1e6),
+                         "min_film_ats_um": float(m["min_film_ats"].values[i] * 1e6),
+                         "et_acc_peak": float(max(abs(m["et_acc_max"].values[i]), abs(m["et_acc_min"].values[i]))),
+                         "eb_acc_peak": float(max(abs(m["eb_acc_max"].values[i]), abs(m["eb_acc_min"].values[i])))}
+                        for i, c in enumerate(m["cycle"].values)]
     try:
         out["oil_balance_rel"] = float(np.nanmax(np.abs(np.asarray(m["oil_balance_rel_residual"]))))
     except Exception:  # noqa: BLE001 - the key is only there for the mass-conserving model
@@ -150,6 +163,9 @@ def main(argv=None):
             v = runs[n].get(key, "")
             row += f"{v:>26.6g}" if isinstance(v, float) else f"{str(v):>26s}"
         print(row)
+    for n in names:
+        for pc in runs[n].get("per_cycle", []):
+            print(f"  {n} cycle {pc['cycle']}: " + ", ".join(f"{k} {v:.4g}" for k, v in pc.items() if k != "cycle"))
     for n in names:
         if not runs[n]["success"]:
             print(f"{n}: {runs[n]['message']}")

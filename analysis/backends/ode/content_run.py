@@ -94,6 +94,7 @@ class ContentRunResult:
     k: float = 0.0
 
     def oil_balance_rel(self):
+        """``max_t |V(t) - V(0) - (Q(t) - Q(0))| / V(0)``: the oil in the film against the integrated edge inflow."""
         h = self.hist
         v, q = h["oil_volume"], h["oil_inflow"]
         return np.abs((v - v[0]) - (q - q[0])).max() / v[0]

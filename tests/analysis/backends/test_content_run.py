@@ -55,3 +55,18 @@ def test_stiff_wall_follows_the_rigid_mass_conserving_run():
     assert errs[0] < 1.5e-6 and errs[1] < 1.5e-7, errs
     assert 7.0 < errs[0] / errs[1] < 13.0, errs
     assert np.ptp(et) > 2e-5          # the skirt crosses the clearance: a real trajectory to follow
+
+
+def test_script_refuses_bad_input_with_exit_2(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[3] / "scripts" / "elastic_content_run.py"
+    out = tmp_path / "r.json"
+    for args in (["--cycles", "0"], ["--k", "-1"]):
+        r = subprocess.run([sys.executable, str(script), *args, "--out", str(out)], capture_output=True, text=True,
+                           timeout=120)
+        assert r.returncode == 2, (args, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1 and args[0] in r.stderr
+        assert not out.exists()
