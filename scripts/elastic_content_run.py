@@ -1,7 +1,7 @@
 """The first coupled run on the Winkler skirt at the estimated stiffness with the deflection as a state.
 
-Usage: python scripts/elastic_content_run.py [--cycles 1] [--k 7.6e10] [--rtol 1e-6] [--method BDF]
-       [--nes] [--rigid-k 0] [--out result.json]
+Usage: python scripts/elastic_content_run.py [--cycles 1] [--k 7.6e10] [--rtol 1e-6] [--atol-content 1e-13]
+       [--method BDF] [--rigid-k 0] [--grid 8x16] [--out result.json]
 
 A prototype (docs/lubrication.md s.11.3.3): the piston's mechanical rows of the one kernel with the
 content film of :mod:`pistones.models.film.content_skirt` (:mod:`pistones.analysis.backends.ode.content_run`,
@@ -10,7 +10,7 @@ scipy's implicit solver), flooded edges, the fine film grid, no Richardson extra
 from the same start, the production wet run with the rigid mass-conserving film (``contact.model =
 reynolds``, ``lube.cavitation = mass-conserving``, ``lube.supply = flooded``, ``lube.richardson = 0``;
 :func:`pistones.analysis.backends.ode.wet_run.simulate_wet`). ``--rigid-k K`` adds the content run at a
-stiff wall ``K`` (e.g. 1e13) as a third column. Printed per run, over the cycles run and on the output
+stiff wall ``K`` (e.g. 1e13) as a third column; ``--grid`` sets ``lube.n_circ x lube.n_axial`` of both runs. Printed per run, over the cycles run and on the output
 grid (``run.output_step_deg``): the thinnest film per side (the content film's is the deformed gap's
 smallest node), the peak ``|e_t''|``, ``|e_b''|`` and ``|F_lat|``, the oil balance residual (the content
 run: ``max_t |V(t) - V(0) - Q(t)| / V(0)`` with ``Q`` the integrated edge inflow; the rigid run: its
@@ -122,6 +122,8 @@ def main(argv=None):
     ap.add_argument("--rtol", type=float, default=1e-6, help="solve_ivp's rtol for the content run (default 1e-6)")
     ap.add_argument("--atol-content", type=float, default=1e-13, help="the contents' atol, m (default 1e-13)")
     ap.add_argument("--method", default="BDF", choices=("BDF", "Radau"), help="solve_ivp's method (default BDF)")
+    ap.add_argument("--grid", default=None, help="film grid N_CIRC x N_AXIAL per side, e.g. 16x32 (default lube.n_circ x "
+                    "lube.n_axial)")
     ap.add_argument("--out", default=None, help="write the numbers as JSON here")
     a = ap.parse_args(argv)
     if a.cycles < 1:
@@ -134,11 +136,23 @@ def main(argv=None):
     if a.rigid_k < 0.0:
         print(f"error: --rigid-k must be >= 0, got {a.rigid_k}", file=sys.stderr)
         return 2
+    grid = {}
+    if a.grid is not None:
+        try:
+            nc, na = (int(v) for v in a.grid.lower().split("x"))
+        except ValueError:
+            nc = na = 0
+        if nc < 4 or nc % 4 or na < 4 or na % 2:
+            print(f"error: --grid must be N_CIRC x N_AXIAL with N_CIRC a multiple of 4 and N_AXIAL even >= 4, got "
+                  f"{a.grid!r}", file=sys.stderr)
+            return 2
+        grid = {"lube.n_circ": nc, "lube.n_axial": na}
     from pistones.analysis.backends.ode.content_run import run_content
     from pistones.analysis.backends.ode.wet_run import simulate_wet
 
     params = default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
-                                           "lube.supply": "flooded", "lube.richardson": 0, "run.cycles": a.cycles})
+                                           "lube.supply": "flooded", "lube.richardson": 0, "run.cycles": a.cycles,
+                                           **grid})
     k = params.lube.skirt_stiffness if a.k is None else a.k
     print(f"2-DOF, {a.cycles} cycle(s), fine film grid {params.lube.n_circ} x {params.lube.n_axial} per side, "
           f"no Richardson, flooded edges; content run at k = {k:.3g} Pa/m, solve_ivp {a.method} rtol {a.rtol:g}, "
