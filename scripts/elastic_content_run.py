@@ -1,7 +1,7 @@
 """The first coupled run on the Winkler skirt at the estimated stiffness with the deflection as a state.
 
 Usage: python scripts/elastic_content_run.py [--cycles 1] [--k 7.6e10] [--rtol 1e-6] [--atol-content 1e-13]
-       [--method BDF] [--rigid-k 0] [--grid 8x16] [--out result.json]
+       [--method BDF] [--rigid-k 0] [--quasi-static] [--grid 8x16] [--out result.json]
 
 A prototype (docs/lubrication.md s.11.3.3): the piston's mechanical rows of the one kernel with the
 content film of :mod:`pistones.models.film.content_skirt` (:mod:`pistones.analysis.backends.ode.content_run`,
@@ -10,8 +10,10 @@ scipy's implicit solver), flooded edges, the fine film grid, no Richardson extra
 from the same start, the production wet run with the rigid mass-conserving film (``contact.model =
 reynolds``, ``lube.cavitation = mass-conserving``, ``lube.supply = flooded``, ``lube.richardson = 0``;
 :func:`pistones.analysis.backends.ode.wet_run.simulate_wet`). ``--rigid-k K`` adds the content run at a
-stiff wall ``K`` (e.g. 1e13) as a third column; ``--grid`` sets ``lube.n_circ x lube.n_axial`` of both runs. Printed per run, over the cycles run and on the output
-grid (``run.output_step_deg``): the thinnest film per side (the content film's is the deformed gap's
+stiff wall ``K`` (e.g. 1e13) as a third column, ``--quasi-static`` the production wet run with the
+quasi-static elastic skirt of s.11.3.1 (``lube.skirt = elastic``) at the same ``k`` and settings;
+``--grid`` sets ``lube.n_circ x lube.n_axial`` of all runs. Printed per run, over the cycles run and on
+the output grid (``run.output_step_deg``): the thinnest film per side (the content film's is the deformed gap's
 smallest node), the peak ``|e_t''|``, ``|e_b''|`` and ``|F_lat|``, the oil balance residual (the content
 run: ``max_t |V(t) - V(0) - Q(t)| / V(0)`` with ``Q`` the integrated edge inflow; the rigid run: its
 ``oil_balance_rel_residual``), the solver's steps and evaluations and the wall time. Whether the run
@@ -122,6 +124,8 @@ def main(argv=None):
     ap.add_argument("--rtol", type=float, default=1e-6, help="solve_ivp's rtol for the content run (default 1e-6)")
     ap.add_argument("--atol-content", type=float, default=1e-13, help="the contents' atol, m (default 1e-13)")
     ap.add_argument("--method", default="BDF", choices=("BDF", "Radau"), help="solve_ivp's method (default BDF)")
+    ap.add_argument("--quasi-static", action="store_true",
+                    help="also the production wet run with the quasi-static elastic skirt (lube.skirt = elastic) at k")
     ap.add_argument("--grid", default=None, help="film grid N_CIRC x N_AXIAL per side, e.g. 16x32 (default lube.n_circ x "
                     "lube.n_axial)")
     ap.add_argument("--out", default=None, help="write the numbers as JSON here")
@@ -162,6 +166,10 @@ def main(argv=None):
     rigid = _rigid_summary(rig, time.perf_counter() - t0)
     grid_t = rig.history["time"].values
     runs = {"rigid_mass_conserving": rigid}
+    if a.quasi_static:
+        t0 = time.perf_counter()
+        qs = simulate_wet(params.with_values({"lube.skirt": "elastic", "lube.skirt_stiffness": k}))
+        runs[f"quasi_static_k{k:.3g}"] = _rigid_summary(qs, time.perf_counter() - t0)
     ks = [k] + ([a.rigid_k] if a.rigid_k > 0.0 else [])
     for kk in ks:
         r = run_content(params, k=kk, cycles=a.cycles, rtol=a.rtol, atol_content=a.atol_content, method=a.method,
