@@ -42,8 +42,8 @@ def _production_first_half_turn():
 def test_stiff_wall_follows_the_rigid_mass_conserving_run():
     """0..180 deg (first power stroke up to the pressure table's break), 2-DOF: e_t, e_b of the content run
     against the production rigid mass-conserving wet run (rtol 1e-8). Measured: max |de| = 1.116e-6,
-    1.177e-7, 1.177e-8 m at k = 1e13, 1e14, 1e15 (the range of e_t is 2.9e-5 m), the same at rtol 1e-6,
-    1e-7, 1e-8: the 1/k of the wall, first order. Asserted at 1e13 and 1e14: below 1.5e-6 and 1.5e-7 m,
+    1.177e-7, 1.177e-8 m at k = 1e13, 1e14, 1e15 (the range of e_t is 2.9e-5 m), the same to four digits
+    at rtol 1e-8 (1e13) and 1e-7 (1e14): the 1/k of the wall, first order. Asserted at 1e13 and 1e14: below 1.5e-6 and 1.5e-7 m,
     ratio 7-13."""
     t, et, eb = _production_first_half_turn()
     errs = []
