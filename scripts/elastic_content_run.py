@@ -134,11 +134,28 @@ def main(argv=None):
         print(f"error: --cycles must be >= 1, got {a.cycles}", file=sys.stderr)
         return 2
     for name, v in (("--k", a.k), ("--rtol", a.rtol), ("--atol-content", a.atol_content)):
-        if v is not None and not v > 0.0:
-            print(f"error: {name} must be > 0, got {v}", file=sys.stderr)
+        if v is not None and not (v > 0.0 and math.isfinite(v)):
+            print(f"error: {name} must be finite and > 0, got {v}", file=sys.stderr)
             return 2
-    if a.rigid_k < 0.0:
-        print(f"error: --rigid-k must be >= 0, got {a.rigid_k}", file=sys.stderr)
+    if not a.rtol < 1.0:
+        print(f"error: --rtol must be < 1, got {a.rtol}", file=sys.stderr)
+        return 2
+    if not (a.rigid_k >= 0.0 and math.isfinite(a.rigid_k)):
+        print(f"error: --rigid-k must be finite and >= 0, got {a.rigid_k}", file=sys.stderr)
+        return 2
+    # the stiffnesses within lube.skirt_stiffness's bounds (--quasi-static passes --k to it; refused here
+    # rather than after the rigid run)
+    from pistones.models.params import ParameterError
+
+    for name, v in (("--k", a.k), ("--rigid-k", a.rigid_k if a.rigid_k > 0.0 else None)):
+        if v is not None:
+            try:
+                default_params().with_values({"lube.skirt_stiffness": v})
+            except ParameterError as e:
+                print(f"error: {name} {v:g}: {e}", file=sys.stderr)
+                return 2
+    if a.out is not None and not os.path.isdir(os.path.dirname(os.path.abspath(a.out))):
+        print(f"error: --out {a.out}: its directory does not exist", file=sys.stderr)
         return 2
     grid = {}
     if a.grid is not None:

@@ -64,9 +64,15 @@ def test_script_refuses_bad_input_with_exit_2(tmp_path):
 
     script = Path(__file__).resolve().parents[3] / "scripts" / "elastic_content_run.py"
     out = tmp_path / "r.json"
-    for args in (["--cycles", "0"], ["--k", "-1"]):
+    for args in (["--cycles", "0"], ["--k", "-1"], ["--k", "inf"], ["--k", "1e20"], ["--rigid-k", "nan"],
+                 ["--rtol", "2"], ["--atol-content", "inf"]):
         r = subprocess.run([sys.executable, str(script), *args, "--out", str(out)], capture_output=True, text=True,
                            timeout=120)
         assert r.returncode == 2, (args, r.stderr)
         assert len(r.stderr.strip().splitlines()) == 1 and args[0] in r.stderr
         assert not out.exists()
+    # an --out whose directory does not exist is refused before any run
+    r = subprocess.run([sys.executable, str(script), "--out", str(tmp_path / "missing" / "r.json")], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--out" in r.stderr, r.stderr
+    assert not (tmp_path / "missing").exists()
