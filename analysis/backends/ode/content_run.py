@@ -125,8 +125,8 @@ def run_content(params: Params, *, k=None, nes=False, cycles=1, deg_end=None, me
     from scipy.integrate import solve_ivp
 
     k = float(params.lube.skirt_stiffness if k is None else k)
-    if not k > 0.0:
-        raise ValueError(f"skirt stiffness must be > 0 Pa/m, got {k!r}")
+    if not (k > 0.0 and math.isfinite(k)):
+        raise ValueError(f"skirt stiffness must be finite and > 0 Pa/m, got {k!r}")
     comp = 1.0 / k
     P = pack_params(params, nes)
     FP = pack_film_params(params, richardson=False)

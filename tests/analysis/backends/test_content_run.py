@@ -76,3 +76,10 @@ def test_script_refuses_bad_input_with_exit_2(tmp_path):
                        text=True, timeout=120)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--out" in r.stderr, r.stderr
     assert not (tmp_path / "missing").exists()
+
+
+@pytest.mark.parametrize("k", [0.0, -1.0, float("inf"), float("nan")])
+def test_run_content_refuses_a_stiffness_it_cannot_use(k):
+    # 1/k = 0 would divide by zero in the kernel's p = (h - h_r) / (1/k)
+    with pytest.raises(ValueError, match="stiffness"):
+        run_content(BASE, k=k, deg_end=1.0)
