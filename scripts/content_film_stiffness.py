@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 
 import numba
@@ -137,6 +138,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--calls", type=int, default=20000, help="kernel calls per timing pass (default 20000)")
     a = ap.parse_args(argv)
+    if a.calls < 1:
+        print(f"error: --calls must be >= 1, got {a.calls}", file=sys.stderr)
+        return 2
     base = default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving"})
     k = base.lube.skirt_stiffness
     P = sk.pack_film_params(base)
@@ -247,6 +251,7 @@ def main(argv=None):
               f"|R| - 1 at 1e-5 s {_heun_amp(ev, 1e-5) - 1.0:.3g}; h {hq.min() * 1e6:.2f} .. {hq.max() * 1e6:.2f} um, "
               f"{int((pq[1:, 1:-1] > 0).sum())} of {m * (ny - 1)} unknown nodes full")
     heun_demo(P, k, u)
+    return 0
 
 
 def heun_demo(P, k, u, dt=1e-5, nsteps=300, seed=1):
@@ -293,4 +298,4 @@ def heun_demo(P, k, u, dt=1e-5, nsteps=300, seed=1):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -389,3 +389,17 @@ def test_squeeze_event_at_the_estimated_stiffness_equals_an_implicit_elastic_sol
     # the deflection's rate matters: at the rigid gap's turning point (its rate zero) the relaxing wall still
     # squeezes (measured 2.47 N against the quasi-static 1.87 N)
     assert w[mid] > 1.2 * wq[mid]
+
+
+@pytest.mark.parametrize("calls", ["0", "-3"])
+def test_stiffness_script_refuses_bad_calls_with_exit_2(calls):
+    # scripts/content_film_stiffness.py: --calls < 1 divided by zero (or timed nothing) after the setup
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "scripts" / "content_film_stiffness.py"
+    r = subprocess.run([sys.executable, str(script), "--calls", calls], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "--calls" in r.stderr
+    assert r.stdout == ""
