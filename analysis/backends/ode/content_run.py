@@ -62,8 +62,8 @@ def content_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, out,
 
 @numba.njit(cache=True)
 def content_jac(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout, out, extra, scale, J):
-    """Dense Jacobian by one-sided differences of :func:`content_rhs` (column ``k`` stepped by ``scale[k]``
-    times ``max(1, |y_k| / scale_ref)``, module docstring); ``f0`` the rates at ``y``."""
+    """Dense Jacobian by one-sided differences of :func:`content_rhs` (column ``k`` stepped by the absolute
+    ``scale[k]``, set per state kind in :func:`run_content`); ``f0`` the rates at ``y``."""
     n = y.shape[0]
     yy = y.copy()
     d = np.empty(n)
