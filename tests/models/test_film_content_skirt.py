@@ -105,3 +105,31 @@ def test_full_rigid_film_without_pressure_carries_no_load():
     f(0.0, cs.initial_content(P, 1e-14, et, eb))
     assert abs(out[sk.OUT_F_LAT]) < 1e-9 and abs(out[sk.OUT_M_TS]) < 1e-12
     assert out[sk.OUT_F_FRIC] != 0.0        # the Couette shear of the full film remains
+
+
+@pytest.mark.parametrize("state", [(-1.7, 1.7), (-1.0, 1.7)])
+def test_asperity_loads_tend_to_the_rigid_kernels(state):
+    """Asperity contact without film pressure (u = 0, no squeeze, c = c_0): the wrapper's asperity-borne
+    channels against skirt_film_loads (Richardson off) on the rigid gap, whose film then carries nothing
+    either. The asperity pressure is nonzero on the edge nodes too, so this checks the sides, signs, the
+    mirrored half grid's weights and the moment arms of every node. (-1.7, 1.7) c: both sides' rigid gap
+    down to 1.6 um (< 4 sigma), symmetric; (-1.0, 1.7) c: the thrust side only. Measured: each channel off
+    by 2.18e-4 / 2.18e-5 (symmetric state) and 1.0e-3 / 1.0e-4 (thrust side, its 1.34 um rigid gap) at
+    k = 1e14 / 1e15, below the rigid kernel's (the wall's deflection p_a / k: first order)."""
+    et, eb = state[0] * CL, state[1] * CL
+    rig = sk.skirt_film_loads(et, eb, 0.0, 0.0, 0.0, P, sk.film_work(P), np.zeros(sk.N_OUT))
+    assert rig[sk.OUT_WA_TS] > 1e-3 and rig[sk.OUT_WA_TS] == rig[sk.OUT_W_TS]     # asperity only
+    names = [n for n in CHANNELS + ("Wa_TS", "Wa_ATS") if abs(rig[sk.OUT_NAMES.index(n)]) > 1e-6 * rig[sk.OUT_WA_TS]]
+    assert {"W_TS", "Wa_TS", "M_TS", "M_pin"} <= set(names)
+    errs = []
+    for k in (1e14, 1e15):
+        f, out, ex = _content_rhs(et, eb, 0.0, 1.0 / k)
+        f(0.0, cs.initial_content(P, 1.0 / k, et, eb))
+        errs.append(np.array([out[sk.OUT_NAMES.index(n)] / rig[sk.OUT_NAMES.index(n)] - 1.0 for n in names]))
+        # no film pressure, no sliding: no friction; the channels without contact stay zero
+        assert abs(out[sk.OUT_F_FRIC]) <= 1e-9 * rig[sk.OUT_WA_TS]
+        for n in set(CHANNELS + ("Wa_TS", "Wa_ATS")) - set(names):
+            assert abs(out[sk.OUT_NAMES.index(n)]) <= 1e-6 * rig[sk.OUT_WA_TS], n
+    assert np.all(errs[1] < 0.0) and np.abs(errs[1]).max() < 3e-4, dict(zip(names, errs[1]))
+    ratio = errs[0] / errs[1]
+    assert np.all((ratio > 8.0) & (ratio < 12.0)), ratio
