@@ -27,10 +27,11 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from pistones.models.equations import _drive, evaluate_given_loads, pack_params
+from pistones.models.equations import I_D, I_L, I_OMEGA, I_R, evaluate_given_loads, pack_params
 from pistones.models.film import content_skirt as cs
 from pistones.models.film.skirt import (N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
                                         OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS, pack_film_params)
+from pistones.models.kinematics import slider_crank
 from pistones.models.params import Params
 from pistones.models.pressure import pressure_table
 
@@ -38,6 +39,8 @@ from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.ode import wet_run
 
 N_MECH = 6
+#: the pin's kinematics, compiled here from the public function (equations' own copy is private)
+_crank = numba.njit(cache=True, inline="always")(slider_crank)
 #: the history's channels (one row per accepted solver step)
 HIST = ("t", "crank_angle_deg", "e_t", "e_b", "e_t_dot", "e_b_dot", "e_t_ddot", "e_b_ddot", "h_min_TS", "h_min_ATS",
         "F_lat", "M_pin", "F_fric", "W_TS", "W_ATS", "Wa_TS", "Wa_ATS", "oil_volume", "oil_inflow", "n_full")
@@ -47,7 +50,8 @@ HIST = ("t", "crank_angle_deg", "e_t", "e_b", "e_t_dot", "e_b_dot", "e_t_ddot", 
 def content_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, out, extra, dy):
     """``dy = f(t, y)`` of the coupled run (module docstring); ``fout`` the film channels, ``out`` the rows'."""
     nc = y.shape[0] - N_MECH - 1
-    xd = _drive(t, P, th0, step, ptab, dptab, off)[0]
+    # the piston speed x_pin' (the operations of equations._drive, so the same bits)
+    xd = _crank(P[I_OMEGA] * t, P[I_OMEGA], P[I_R], P[I_L], P[I_D])[1]
     cs.content_skirt_loads(y[0], y[1], xd, FP, comp, y[N_MECH:N_MECH + nc], dy[N_MECH:N_MECH + nc], work, fout, extra)
     evaluate_given_loads(t, y, P, th0, step, ptab, dptab, off, fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC],
                          out)
