@@ -23,7 +23,6 @@ same as JSON (written to a temporary file and renamed).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -209,10 +208,9 @@ def main(argv=None):
         if not runs[n]["success"]:
             print(f"{n}: {runs[n]['message']}")
     if a.out:
-        tmp = a.out + ".tmp"
-        with open(tmp, "w") as fh:
-            json.dump({"k": k, "cycles": a.cycles, "rtol": a.rtol, "method": a.method, "runs": runs}, fh, indent=1)
-        os.replace(tmp, a.out)
+        from pistones.analysis.io import write_json      # atomic (temporary file, checked, renamed); NaN as null
+
+        write_json(a.out, {"k": k, "cycles": a.cycles, "rtol": a.rtol, "method": a.method, "runs": runs})
     return 0
 
 
