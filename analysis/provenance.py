@@ -25,6 +25,7 @@ CODE_MODULES = {
             "pistones.analysis.backends.ode.run",
             "pistones.analysis.backends.ode.record", "pistones.analysis.backends.ode.stiff",
             "pistones.analysis.backends.ode.wet", "pistones.analysis.backends.ode.wet_run",
+            "pistones.analysis.backends.ode.content_run",
             "pistones.analysis.backends.result", "pistones.analysis.backends.derived",
             "pistones.analysis.backends.simulate", "pistones.analysis.metrics.objectives"),
     # the whole exudyn package (run, read-out, minimal model, the wet read-out in .film)
