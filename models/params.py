@@ -59,6 +59,7 @@ CHOICES: dict[str, tuple[str, ...]] = {"contact.model": ("hertz", "reynolds"),
                                         "lube.cavitation": ("swift-stieber", "mass-conserving"),
                                         "lube.supply": ("flooded", "liner-film"),
                                         "lube.skirt": ("rigid", "elastic"),
+                                        "lube.elasticity": ("quasi-static", "dynamic"),
                                         "nes.absorber": ("pendulum", "rotor")}
 
 
@@ -406,6 +407,11 @@ class Lube:
     skirt : str
         Skirt model (-): ``"rigid"`` or ``"elastic"`` (Winkler ``skirt_stiffness``, coupled into the wet run of the
         direct ODE; or ``compliance_file`` if given, for the standalone solver ``models/film/ehl.py`` only).
+    elasticity : str
+        How the elastic skirt's film is solved (-): ``"quasi-static"`` (film and deflection solved together at
+        every evaluation, the deflection's rate left out of the squeeze term; docs/lubrication.md s.11.3.1) or
+        ``"dynamic"`` (the deflection a state: each node's oil content, s.11.3.2; needs
+        ``cavitation = "mass-conserving"``).
     skirt_stiffness : float
         Winkler stiffness of the skirt wall, radial pressure per deflection (Pa/m).
     compliance_file : str
@@ -432,6 +438,8 @@ class Lube:
     skirt: str = _f("-", "choice", doc="rigid, or elastic: the Winkler wall lube.skirt_stiffness, film and deflection solved "
                                        "together in the wet run (direct ODE); lube.compliance_file in the standalone "
                                        "solver only")
+    elasticity: str = _f("-", "choice", doc="quasi-static (deflection solved at every evaluation, its rate not in the "
+                                            "squeeze term) or dynamic (the deflection a state: the oil content film)")
     skirt_stiffness: float = _f("Pa/m", "positive", lo=1e8, hi=1e16, why="skirt wall stiffnesses",
                                 doc="Winkler stiffness of the skirt wall (radial pressure per deflection)")
     compliance_file: str = _f("-", "path", doc=".npz compliance matrix on the film grid ('' = none)")
@@ -864,6 +872,16 @@ def _validate_lube21(p: "Params") -> None:
         raise ParameterError(f"lube.supply = 'liner-film' with lube.cavitation = {lube.cavitation!r}: the liner "
                              f"film needs the fill fraction, set lube.cavitation = 'mass-conserving' "
                              f"(docs/lubrication.md s.11.2.2)")
+    if p.contact.model == "reynolds" and lube.elasticity == "dynamic":
+        # the content film (models/film/content.py) conserves oil by construction: it is a mass-conserving film
+        if lube.skirt != "elastic":
+            raise ParameterError(f"lube.elasticity = 'dynamic' with lube.skirt = {lube.skirt!r}: the dynamic "
+                                 f"deflection needs the elastic skirt, set lube.skirt = 'elastic' "
+                                 f"(docs/lubrication.md s.11.3.2)")
+        if lube.cavitation != "mass-conserving":
+            raise ParameterError(f"lube.elasticity = 'dynamic' with lube.cavitation = {lube.cavitation!r}: the "
+                                 f"content film is mass-conserving, set lube.cavitation = 'mass-conserving' "
+                                 f"(docs/lubrication.md s.11.3.2)")
     if p.contact.model == "reynolds" and lube.skirt == "elastic" and lube.compliance_file:
         # the wet run couples the Winkler skirt (models/film/skirt.py); the compliance matrix has the
         # standalone elastic solver (models/film/ehl.py) only

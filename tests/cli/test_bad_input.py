@@ -711,3 +711,21 @@ def test_elastic_skirt_refused_by_exudyn(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "lube.skirt = 'elastic': the Exudyn film has no elastic skirt yet" in err
     assert len(err.splitlines()) == 1 and not out.exists()
+
+
+@pytest.mark.parametrize("sets, needle", [
+    (["lube.elasticity=dynamic"], "lube.elasticity = 'dynamic' with lube.skirt = 'rigid'"),
+    (["lube.elasticity=dynamic", "lube.skirt=elastic"],
+     "lube.elasticity = 'dynamic' with lube.cavitation = 'swift-stieber'"),
+    (["lube.elasticity=static"], "lube.elasticity"),
+])
+def test_dynamic_elasticity_bad_combinations_refused(tmp_path, capsys, sets, needle):
+    out = tmp_path / "o"
+    args = ["simulate", "--backend", "ode", "--cycles", "1", "--no-plots", "--set", "contact.model=reynolds",
+            "--out", str(out)]
+    for s in sets:
+        args += ["--set", s]
+    rc = main(args)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and needle in err and len(err.splitlines()) == 1
+    assert not out.exists()

@@ -103,6 +103,12 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     a failed integration (solver failure, film collapse, film solver not settling) returns
     ``success=False`` with the reason in ``message`` and the cycles completed so far.
     """
+    if params.lube.skirt == "elastic" and params.lube.elasticity == "dynamic":
+        from pistones.models.params import ParameterError
+
+        # NOT_WIRED (lead, this stop): removed when the content film runs here
+        raise ParameterError("lube.elasticity = 'dynamic': the content film is not in the direct ODE's wet run yet "
+                             "(the prototype: scripts/elastic_content_run.py, docs/lubrication.md s.11.3.3)")
     n = params.run.cycles
     table = pressure_table(params, pressure)
     sched = ode.cycle_schedule(params, table, n)
