@@ -61,7 +61,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from pistones.models.equations import (I_A, I_D, I_L, I_LS, I_OMEGA, I_R, N_OUT_FILM, O_F_FRIC, _crank,
+from pistones.models.equations import (I_A, I_D, I_L, I_LS, I_OMEGA, I_R, N_OUT_FILM, O_F_FRIC,
                                        O_H_MIN_ATS, O_H_MIN_TS, O_POWER, O_W_ATS, O_W_TS,
                                        equivalent_corner_loads, evaluate_film, evaluate_given_loads)
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
@@ -73,6 +73,11 @@ from pistones.models.film.skirt import (FP_A, FP_C, FP_DERIV, FP_LINER_N, FP_SIG
                                         OUT_M_TS, OUT_W_ATS, OUT_W_TS)
 
 from pistones.models.film.supply import liner_exchange, liner_oil_volume, liner_slot, set_edge_fill
+from pistones.models.kinematics import slider_crank
+
+#: the pin's kinematics, compiled here from the public function as models/equations.py compiles its own
+#: (the same function and flags, so the same operations: bit-identical)
+_crank = numba.njit(cache=True, inline="always")(slider_crank)
 
 from pistones.analysis.backends.ode.loop import (C_ONSETS, C_PEN, CHANNELS, CYCLE_FIELDS, N_CH as N_CH_DRY, N_MECH,
                                                  S_ACCEPTED, S_REJECTED, S_STATUS, STATS, accumulate_motion,
