@@ -35,7 +35,18 @@ Mass-conserving film (``lube.cavitation = "mass-conserving"``) and liner-film su
 exchanged at each step's start (:class:`FillStates`; docs/exudyn.md, "Mass-conserving film and
 liner-film supply"). The liner position of the skirt is the slider-crank's (exact for the
 reduced linkage; the rod linkages' axial pin motion differs from it by their rod's stretch
-or compliance). The elastic skirt is refused.
+or compliance).
+
+Dynamic elastic skirt (``lube.skirt = "elastic"``, ``lube.elasticity = "dynamic"``): the content
+film of :mod:`pistones.models.film.content_skirt` (the deflection a state, docs/lubrication.md
+s.11.3.2-11.3.3): the oil contents of both sides' fine half grids are the ODE1 coordinates of a
+``NodeGenericODE1`` (where the fill field lives for the mass-conserving film), with one more for
+the integrated edge inflow (the oil balance); their rates, and the loads on the piston, are one
+:func:`~pistones.models.film.content_skirt.content_skirt_loads` call (:class:`ContentStates`;
+docs/exudyn.md, "The dynamic elastic skirt"). The stiff content block of Newton's Jacobian and its
+couplings to the piston come from :meth:`ContentStates.newton_jacobian`, which the backend installs
+as the solver's Newton-Jacobian function. The quasi-static elastic skirt and the dynamic one with
+the liner-film supply are refused.
 
 The kernel's work array (warm-start pressure, fields) lives on the component, and so do
 the user functions: both must stay referenced while the system lives (the :class:`Model`
@@ -46,13 +57,16 @@ from __future__ import annotations
 import math
 
 import exudyn.itemInterface as ii
+import numba
 import numpy as np
 
 from pistones.models.components.base import Component
-from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, FP_LINER_N, FP_SUPPLY, N_END_FLUX, N_OUT,
+from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, FP_HALF_ARC, FP_LINER_N, FP_LS, FP_NC, FP_NY,
+                                        FP_R, FP_SUPPLY, N_END_FLUX, N_OUT,
                                         OUT_DFFRIC_DEB, OUT_DFFRIC_DET, OUT_DFLAT_DEB, OUT_DFLAT_DET, OUT_DMPIN_DEB,
                                         OUT_DMPIN_DET, OUT_F_FRIC, OUT_F_LAT, OUT_M_PIN, OUT_NAMES, film_work,
                                         inflow_slot, n_theta, pack_film_params, skirt_film_loads, theta_offset)
+from pistones.models.film import content_skirt as cs
 from pistones.models.film.supply import liner_slot
 from pistones.models.kinematics import slider_crank
 from pistones.models.linkage import side_force
@@ -236,6 +250,191 @@ class FillStates:
         self._pred = (None, None)
         self._t_next = t
 
+@numba.njit(cache=True)
+def _load_columns(et, eb, u, P, comp, c, work, dl):
+    """``dl[:, k]`` = forward differences of ``(F_fric, F_lat, M_pin)`` in content ``k`` (one kernel call each)."""
+    n = c.shape[0]
+    out = np.zeros(N_OUT)
+    dc = np.zeros(n)
+    extra = np.zeros(3)
+    cs.content_skirt_loads(et, eb, u, P, comp, c, dc, work, out, extra)
+    b0, b1, b2 = out[OUT_F_FRIC], out[OUT_F_LAT], out[OUT_M_PIN]
+    step = 1e-14 if 1.0 / comp > 5e12 else 1e-13
+    cc = c.copy()
+    for k in range(n):
+        cc[k] = c[k] + step
+        cs.content_skirt_loads(et, eb, u, P, comp, cc, dc, work, out, extra)
+        dl[0, k] = (out[OUT_F_FRIC] - b0) / step
+        dl[1, k] = (out[OUT_F_LAT] - b1) / step
+        dl[2, k] = (out[OUT_M_PIN] - b2) / step
+        cc[k] = c[k]
+
+
+class ContentStates:
+    """The dynamic elastic skirt's oil contents as Exudyn ODE1 coordinates (docs/exudyn.md, "The dynamic
+    elastic skirt in SkirtFilm").
+
+    A ``NodeGenericODE1`` holds ``n + 1`` coordinates: the contents ``c = theta h_eff`` (m) of both sides'
+    fine half grids in :func:`~pistones.models.film.content_skirt.n_content`'s layout (start:
+    :func:`~pistones.models.film.content_skirt.initial_content`, a just-full film at zero pressure), then
+    the integrated edge inflow of both whole sides (m^3, start 0), so that the oil in the film minus the
+    inflow, a linear invariant of the trapezoidal rule, checks the run. An ``ObjectGenericODE1`` returns
+    their rates (``dc/dt`` and the inflow ``Q_in``) from the same
+    :func:`~pistones.models.film.content_skirt.content_skirt_loads` call whose loads the piston's
+    ``ObjectGenericODE2`` applies; the call is cached on ``(t, e_t, e_b, u, c)``, so the two user functions
+    of a residual cost one kernel call.
+
+    Implicit in the contents (their modes reach 4e5 1/s at the estimated stiffness and ~5e7 1/s at
+    1e13 Pa/m, docs/lubrication.md s.11.3.2): Exudyn integrates ODE1 coordinates by the trapezoidal rule,
+    the rates at Newton's iterate. Its own Jacobian of a Python ``rhsUserFunction`` is numerical in the
+    object's coordinates only (one call per coordinate) and misses every coupling through
+    ``mbs.systemData``. :meth:`newton_jacobian` (the solver's ``SetUserFunctionComputeNewtonJacobian``)
+    therefore lets Exudyn compute its Jacobian with the rate function frozen (its numerical content
+    block then zero, no kernel calls), and adds the analytic content block
+    (:func:`~pistones.models.film.content_skirt.content_block_jacobian`), the rates' derivatives by the
+    piston's coordinates (forward differences in ``e_t``, ``e_b``: two kernel calls, shared with the
+    piston's ``jacobianUserFunction``) and, with ``coupling="full"``, the loads' derivatives by the
+    contents (one kernel call per content, compiled loop).
+    """
+
+    def __init__(self, P, comp, n_out: int, areas, coupling: str = "full"):
+        self.P, self.comp = P, comp
+        self.n = cs.n_content(P)
+        self.areas = areas
+        self.coupling = coupling
+        self.work = cs.content_work(P)
+        self.jwork = cs.content_work(P)
+        self.out = np.zeros(n_out)
+        self.rate = np.zeros(self.n + 1)
+        self.extra = np.zeros(3)
+        self._dc = np.zeros(self.n)
+        self._key = None
+        self.frozen = False
+        self.node = self.object = None
+        self.user_functions: list = []
+        self.kernel_calls = 0
+        self.jacobian_calls = 0
+        self._i1 = self._i2 = None
+        self.de = None                 # (t, e_t, e_b, u, dloads (3 x 2: F_fric, F_lat, M_pin), drates (n+1 x 2))
+
+    def initial(self, e_t=0.0, e_b=0.0):
+        return np.concatenate([cs.initial_content(self.P, self.comp, e_t, e_b), [0.0]])
+
+    def build(self, mbs, piston_node, state):
+        """Add the node and object; ``state(t, q, q_t) -> (e_t, e_b, u, tan phi, cos beta)``."""
+        n = self.n
+        self._piston, self._state = piston_node, state
+        self.node = mbs.AddNode(ii.NodeGenericODE1(referenceCoordinates=[0.0] * (n + 1),
+                                                   initialCoordinates=list(self.initial()),
+                                                   numberOfODE1Coordinates=n + 1))
+
+        def rhs(mbs_, t, itemNumber, y):
+            if self.frozen:
+                return self.rate.copy()
+            q, q_t = self.piston_state(mbs_)
+            et, eb, u = state(t, q, q_t)[:3]
+            self.evaluate(t, et, eb, u, np.asarray(y)[:n])
+            return self.rate.copy()
+
+        self.user_functions = [rhs]
+        self.object = mbs.AddObject(ii.ObjectGenericODE1(nodeNumbers=[self.node], rhsUserFunction=rhs))
+
+    def _indices(self, mbs):
+        if self._i1 is None:
+            self._i1 = mbs.GetNodeODE1Index(self.node)
+            self._i2 = mbs.GetNodeODE2Index(self._piston)
+        return self._i1, self._i2
+
+    def contents(self, mbs) -> np.ndarray:
+        """The contents of the current configuration (m)."""
+        import exudyn as exu
+
+        i1, _ = self._indices(mbs)
+        return np.asarray(mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current))[i1:i1 + self.n]
+
+    def piston_state(self, mbs):
+        import exudyn as exu
+
+        _, i2 = self._indices(mbs)
+        cur = exu.ConfigurationType.Current
+        return (mbs.systemData.GetODE2Coordinates(configuration=cur)[i2:i2 + 3],
+                mbs.systemData.GetODE2Coordinates_t(configuration=cur)[i2:i2 + 3])
+
+    def evaluate(self, t, et, eb, u, c):
+        """The kernel at ``(e_t, e_b, u, c)`` into ``out``, ``rate`` (reused if the inputs match exactly)."""
+        key = self._key
+        if key is not None and key[0] == t and key[1] == et and key[2] == eb and key[3] == u \
+                and np.array_equal(key[4], c):
+            return
+        cs.content_skirt_loads(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self._dc,
+                               self.work, self.out, self.extra)
+        self.rate[:self.n] = self._dc
+        self.rate[self.n] = self.extra[cs.CW_QIN]
+        self.kernel_calls += 1
+        self._key = (t, et, eb, u, np.array(c, copy=True))
+
+    def derivatives(self, t, et, eb, u, c):
+        """Forward differences of the loads ``(F_fric, F_lat, M_pin)`` and of the rates (with ``Q_in``) in
+        ``(e_t, e_b)`` at fixed contents (two kernel calls on a work array of their own; cached)."""
+        d = self.de
+        if d is not None and d[0] == t and d[1] == et and d[2] == eb and d[3] == u and np.array_equal(d[4], c):
+            return d[5], d[6]
+        self.evaluate(t, et, eb, u, c)
+        base_l = np.array([self.out[OUT_F_FRIC], self.out[OUT_F_LAT], self.out[OUT_M_PIN]])
+        base_r = self.rate.copy()
+        out, dc, extra = np.zeros(N_OUT), np.zeros(self.n), np.zeros(3)
+        cc = np.ascontiguousarray(c, dtype=float)
+        dl, dr = np.empty((3, 2)), np.empty((self.n + 1, 2))
+        for k, (a_, b_) in enumerate(((FD_STEP, 0.0), (0.0, FD_STEP))):
+            cs.content_skirt_loads(et + a_, eb + b_, u, self.P, self.comp, cc, dc, self.jwork, out, extra)
+            dl[:, k] = (np.array([out[OUT_F_FRIC], out[OUT_F_LAT], out[OUT_M_PIN]]) - base_l) / FD_STEP
+            dr[:self.n, k] = (dc - base_r[:self.n]) / FD_STEP
+            dr[self.n, k] = (extra[cs.CW_QIN] - base_r[self.n]) / FD_STEP
+        self.kernel_calls += 2
+        self.de = (t, et, eb, u, cc.copy(), dl, dr)
+        return dl, dr
+
+    def newton_jacobian(self, solver, mbs, ss):
+        """The solver's Newton Jacobian (``SetUserFunctionComputeNewtonJacobian``; docs/exudyn.md).
+
+        Exudyn's own (Arnold-Bruls, displacement unknowns, ODE2 rows scaled by ``beta h^2``; the ODE1 rows
+        ``d(rate)/dy - (2/h) I``, the rate function frozen so its content block is zero), plus
+        ``d(dc/dt)/dc`` (analytic), ``d(rate)/dq`` (ODE1 rows, piston columns) and, with
+        ``coupling="full"``, ``-beta h^2 dQ/dc`` (piston rows, content columns).
+        """
+        self.jacobian_calls += 1
+        self.frozen = True
+        try:
+            solver.SetUserFunctionComputeNewtonJacobian(mbs, None)
+            solver.ComputeNewtonJacobian(mbs, ss)
+        finally:
+            solver.SetUserFunctionComputeNewtonJacobian(mbs, self._hook)
+            self.frozen = False
+        J = np.array(solver.GetSystemJacobian())
+        i1, i2 = self._indices(mbs)
+        n2 = mbs.systemData.ODE2Size()
+        r0 = n2 + i1
+        n = self.n
+        t = mbs.systemData.GetTime()
+        q, q_t = self.piston_state(mbs)
+        c = self.contents(mbs)
+        et, eb, u, tphi, cb = self._state(t, q, q_t)
+        Jcc = cs.content_block_jacobian(self.P, self.comp, et, eb, u, c, self.jwork).toarray()
+        J[r0:r0 + n, r0:r0 + n] += Jcc
+        J[r0 + n, r0:r0 + n] += Jcc.T @ self.areas          # Q_in = sum of whole-side area times dc/dt
+        _, dr = self.derivatives(t, et, eb, u, c)
+        T = np.array([[1.0, self.a * cb], [1.0, self.bot * cb]])       # d(e_t, e_b)/d(e_p, beta)
+        J[r0:r0 + n + 1, i2 + 1:i2 + 3] += dr @ T
+        if self.coupling == "full":
+            dl = np.empty((3, n))
+            _load_columns(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self.jwork, dl)
+            self.kernel_calls += n
+            R = np.array([[1.0, 0.0, 0.0], [friction_side_force(1.0, tphi) if self.prescribed else 0.0, 1.0, 0.0],
+                          [0.0, 0.0, cb]])
+            J[i2:i2 + 3, r0:r0 + n] += -(solver.newmarkBeta * solver.it.currentStepSize ** 2) * (R @ dl)
+        solver.SetSystemJacobian(J)
+        return True
+
 
 class SkirtFilm(Component):
     """The oil film of both skirt sides (TS, ATS) acting on the piston.
@@ -278,12 +477,27 @@ class SkirtFilm(Component):
         self.a, self.skirt_length = piston.a, piston.skirt_length
         self.prescribed = linkage in PRESCRIBED_LINKAGES
         self.jacobian = jacobian
-        if params.lube.skirt != "rigid":
+        lube = params.lube
+        #: the dynamic elastic skirt (the content film, ContentStates) or None
+        self.content = None
+        if lube.skirt != "rigid":
             from pistones.models.params import ParameterError
 
-            raise ParameterError(f"lube.skirt = {params.lube.skirt!r}: the Exudyn film has no elastic skirt yet "
-                                 f"(not built: the direct ODE's elastic run is not usable at the estimated stiffness "
-                                 f"either); run it with --backend ode (docs/lubrication.md s.11.3.1)")
+            if getattr(lube, "elasticity", "quasi-static") != "dynamic":
+                raise ParameterError(f"lube.elasticity = {getattr(lube, 'elasticity', 'quasi-static')!r} with lube.skirt = "
+                                     f"'elastic': the Exudyn film has the dynamic elastic skirt only (--set "
+                                     f"lube.elasticity=dynamic), or run the quasi-static one with --backend ode")
+            if lube.supply != "flooded":
+                raise ParameterError(f"lube.supply = {lube.supply!r} with lube.elasticity = 'dynamic': the Exudyn "
+                                     f"content film has flooded edges only (docs/exudyn.md); use lube.supply = flooded")
+            if lube.compliance_file:
+                raise ParameterError(f"lube.compliance_file = {str(lube.compliance_file)!r}: the Exudyn content film "
+                                     f"is a Winkler skirt only (lube.skirt_stiffness)")
+            if jacobian != "analytic":
+                raise ParameterError(f"SkirtFilm jacobian={jacobian!r}: the dynamic elastic skirt needs its "
+                                     f"analytic Newton Jacobian (docs/exudyn.md)")
+            self._init_content(mbs, piston, params, linkage)
+            return
         self.P = pack_film_params(params)
         self.work = film_work(self.P)
         self._out = np.zeros(N_OUT)
@@ -380,6 +594,69 @@ class SkirtFilm(Component):
             self.user_functions += fill.user_functions
             self.pre_step = fill.pre_step
 
+    def _init_content(self, mbs, piston, params, linkage):
+        """The dynamic elastic skirt: :class:`ContentStates` and the piston's film object (module docstring)."""
+        from pistones.models.film.content import node_areas
+
+        om, r, l, d = self.omega, self.crank_radius, self.conrod, self.offset
+        a, bot = self.a, self.a - self.skirt_length
+        prescribed = self.prescribed
+        # the content film's fine half grid, no Richardson grid (models/film/content_skirt.py)
+        self.P = P = pack_film_params(params, richardson=False)
+        self.work = None
+        self.n_fill = 0
+        self.calls = [0, 0]
+        calls = self.calls
+        comp = 1.0 / float(params.lube.skirt_stiffness)
+        m, ny = int(P[FP_NC]) // 2, int(P[FP_NY])
+        dx = P[FP_R] * 2.0 * P[FP_HALF_ARC] / (2 * m)
+        half = node_areas((m + 1, ny + 1), dx, P[FP_LS] / ny, True)
+        # Q_in and the oil V are both whole sides' (the mirrored half counted): twice the half grid's areas
+        areas = 2.0 * np.concatenate([half, half])
+        content = ContentStates(P, comp, N_OUT, areas)
+        content.a, content.bot, content.prescribed = a, bot, prescribed
+        self.content = content
+        self.fill = content                 # the read-out records its node (readout.add_sensors)
+
+        def state(t, q, q_t):
+            sb, cb = math.sin(q[2]), math.cos(q[2])
+            if prescribed:
+                _, u, _, tphi = slider_crank(om * t, om, r, l, d)
+            else:
+                u, tphi = q_t[0], 0.0
+            return q[1] + a * sb, q[1] + bot * sb, u, tphi, cb
+
+        def force(mbs, t, itemNumber, q, q_t):
+            calls[0] += 1
+            et, eb, u, tphi, cb = state(t, q, q_t)
+            content.evaluate(t, et, eb, u, content.contents(mbs))
+            res = content.out
+            ff = res[OUT_F_FRIC]
+            return [ff, res[OUT_F_LAT] + friction_side_force(ff, tphi), res[OUT_M_PIN] * cb]
+
+        def jac(mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):
+            # d(LHS)/dq = -dQ/dq at fixed contents: the loads depend on (e_t, e_b, c), not on the velocities
+            calls[1] += 1
+            et, eb, u, tphi, cb = state(t, q, q_t)
+            dl, _ = content.derivatives(t, et, eb, u, content.contents(mbs))
+            T = np.array([[1.0, a * cb], [1.0, bot * cb]])
+            R = np.array([[1.0, 0.0, 0.0], [friction_side_force(1.0, tphi), 1.0, 0.0], [0.0, 0.0, cb]])
+            J = np.zeros((3, 3))
+            J[:, 1:] = -fODE2 * (R @ dl @ T)
+            return J
+
+        self.user_functions += [force, jac]
+        self.object = mbs.AddObject(ii.ObjectGenericODE2(nodeNumbers=[piston.node], massMatrix=np.zeros((3, 3)),
+                                                         forceUserFunction=force, jacobianUserFunction=jac))
+        content.build(mbs, piston.node, state)
+
+        def hook(solver, mbs_, ss):
+            return content.newton_jacobian(solver, mbs_, ss)
+
+        content._hook = hook
+        self.newton_jacobian = hook
+        self.user_functions += content.user_functions + [hook]
+
     def loads_from_motion(self, t, e_t, e_b, e_t_dot, e_b_dot, u=None, theta=None) -> dict:
         """The kernel's channels (``OUT_NAMES``, units ``OUT_UNITS``) along a recorded motion.
 
@@ -405,6 +682,8 @@ class SkirtFilm(Component):
         t = np.asarray(t, dtype=float)
         _, xd, _, tphi = slider_crank(self.omega * t, self.omega, self.crank_radius, self.conrod, self.offset)
         u = xd if u is None else np.asarray(u, dtype=float)
+        if self.content is not None:
+            return self._content_loads(t, e_t, e_b, u, theta, tphi)
         P = self.P.copy()
         P[FP_DERIV] = 0.0
         work, out = film_work(P), np.zeros(N_OUT)
@@ -416,6 +695,33 @@ class SkirtFilm(Component):
             skirt_film_loads(float(e_t[i]), float(e_b[i]), float(e_t_dot[i]), float(e_b_dot[i]), float(u[i]),
                              P, work, out)
             rows[i] = out
+        loads = {name: rows[:, k] for k, name in enumerate(OUT_NAMES) if k not in DAMPING_CHANNELS}
+        loads["side"] = friction_side_force(loads["F_fric"], tphi) if self.prescribed else np.zeros(t.size)
+        return loads
+
+    def _content_loads(self, t, e_t, e_b, u, y, tphi) -> dict:
+        """:meth:`loads_from_motion` of the dynamic elastic skirt: the content kernel along the recorded motion
+        and contents (``y``, the content node's record: contents, then the integrated inflow).
+
+        Also sets ``fill_min`` (the smallest fill fraction of any node per sample) and ``oil`` =
+        ``(V, Q)`` per sample: the oil in both whole sides' films and the integrated edge inflow (m^3).
+        """
+        ct = self.content
+        if y is None:
+            raise ValueError("the dynamic elastic skirt's loads need the content record (theta=...)")
+        y = np.asarray(y, dtype=float)
+        n = ct.n
+        work, out, dc, extra = cs.content_work(self.P), np.zeros(N_OUT), np.zeros(n), np.zeros(3)
+        rows = np.empty((t.size, N_OUT))
+        fill_min, vol = np.empty(t.size), np.empty(t.size)
+        for i in range(t.size):
+            cs.content_skirt_loads(float(e_t[i]), float(e_b[i]), float(u[i]), self.P, ct.comp,
+                                   np.ascontiguousarray(y[i, :n]), dc, work, out, extra)
+            rows[i] = out
+            fill_min[i] = cs.side_fields(self.P, work)[2].min()
+            vol[i] = extra[cs.CW_V]
+        self.fill_min = fill_min
+        self.oil = (vol, y[:, n].copy())
         loads = {name: rows[:, k] for k, name in enumerate(OUT_NAMES) if k not in DAMPING_CHANNELS}
         loads["side"] = friction_side_force(loads["F_fric"], tphi) if self.prescribed else np.zeros(t.size)
         return loads

@@ -429,6 +429,10 @@ def _solve_components(mbs, model, params: Params, *, n_out: int, k: int, grid_dt
 
         ss.timeIntegration.newton.modifiedNewtonContractivity = NEWTON_CONTRACTIVITY
     solver = exu.MainSolverImplicitSecondOrder()
+    newton_jacobian = getattr(film, "newton_jacobian", None)
+    if newton_jacobian is not None:
+        # the dynamic elastic skirt: Exudyn's Jacobian plus the content block and its couplings (SkirtFilm)
+        solver.SetUserFunctionComputeNewtonJacobian(mbs, newton_jacobian)
     hooks = pre_step_hooks(model)
     bar = _cycle_bar(mbs, n, params.engine.cycle_time, hooks) if progress else None
     if bar is None and hooks:
@@ -471,7 +475,7 @@ def pre_step_hooks(model) -> list:
     """The ``pre_step(mbs, t)`` methods of the model's parts that need one (the pivot friction's reaction,
     :class:`~pistones.models.components.torsion_spring.TorsionSpring`)."""
     return [p.pre_step for p in model.components
-            if getattr(p, "pivot_mu_r", 0.0) > 0.0 or getattr(p, "fill", None) is not None]
+            if getattr(p, "pivot_mu_r", 0.0) > 0.0 or hasattr(getattr(p, "fill", None), "pre_step")]
 
 
 def _cycle_bar(mbs, n: int, cycle_time: float, hooks=()):
