@@ -705,11 +705,23 @@ def test_compliance_matrix_refused_in_a_wet_run(tmp_path, capsys):
 
 
 def test_elastic_skirt_refused_by_exudyn(tmp_path, capsys):
+    """Exudyn has the dynamic elastic skirt only: the quasi-static one (the default lube.elasticity) is refused."""
     out = tmp_path / "o"
     rc = main(["simulate", "--backend", "exudyn", "--cycles", "1", "--no-plots", "--set", "lube.skirt=elastic",
                "--set", "contact.model=reynolds", "--out", str(out)])
     err = capsys.readouterr().err.strip()
-    assert rc == 2 and "lube.skirt = 'elastic': the Exudyn film has no elastic skirt yet" in err
+    assert rc == 2 and "lube.elasticity = 'quasi-static' with lube.skirt = 'elastic'" in err
+    assert "lube.elasticity=dynamic" in err and "--backend ode" in err
+    assert len(err.splitlines()) == 1 and not out.exists()
+
+
+def test_dynamic_elastic_skirt_with_liner_film_refused_by_exudyn(tmp_path, capsys):
+    out = tmp_path / "o"
+    rc = main(["simulate", "--backend", "exudyn", "--cycles", "1", "--no-plots", "--set", "contact.model=reynolds",
+               "--set", "lube.cavitation=mass-conserving", "--set", "lube.skirt=elastic",
+               "--set", "lube.elasticity=dynamic", "--set", "lube.supply=liner-film", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "lube.supply = 'liner-film' with lube.elasticity = 'dynamic'" in err
     assert len(err.splitlines()) == 1 and not out.exists()
 
 

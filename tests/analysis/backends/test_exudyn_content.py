@@ -1,0 +1,260 @@
+"""The dynamic elastic skirt in Exudyn's ``SkirtFilm`` (``lube.skirt = "elastic"``, ``lube.elasticity = "dynamic"``).
+
+The content film (docs/lubrication.md s.11.3.2-11.3.3, s.11.3.5; docs/exudyn.md, "The dynamic elastic skirt
+in SkirtFilm") against an independent implementation of the same equations, the direct ODE's content run
+(``analysis.backends.ode.content_run.run_content``: scipy BDF on the compiled right-hand side with a
+differenced dense Jacobian; flooded edges, the same stiffness and grid, no Richardson grid), against
+Exudyn's own system-wide numerical Jacobian, against the rigid mass-conserving film (the limit
+``k -> infinity``) and against the oil balance (the contents times their areas against the integrated
+edge inflow). Trajectories are compared over the first power stroke only.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pistones.models import default_params
+from pistones.models.film import content_skirt as cs
+from pistones.models.film.skirt import N_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_M_PIN, pack_film_params
+from pistones.models.kinematics import slider_crank
+from pistones.models.params import ParameterError
+
+exu = pytest.importorskip("exudyn")
+
+from pistones.analysis.backends.exudyn.run import build_system, run_exudyn, simulation_settings  # noqa: E402
+from pistones.analysis.backends.ode.content_run import run_content  # noqa: E402
+from pistones.models.pressure import pressure_table  # noqa: E402
+
+K_EST = 7.6e10                      # lube.skirt_stiffness, the estimate
+DYN = default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
+                                    "lube.skirt": "elastic", "lube.elasticity": "dynamic", "lube.richardson": 0},
+                                   source="test")
+
+
+def dyn(k=K_EST):
+    return DYN.with_values({"lube.skirt_stiffness": k}, source="test")
+
+
+def _run(params, *, nes=False, end_deg, step, keep=None):
+    """``run_exudyn`` over ``0..end_deg``; ``keep`` (a dict) receives the model's film (for its oil record)."""
+    import pistones.analysis.backends.exudyn.run as R
+
+    if keep is None:
+        return run_exudyn(params, nes=nes, cycles=1, store="all", end_deg=end_deg, step=step)
+    orig = R._solve_components
+
+    def spy(mbs, model, p, **kw):
+        out = orig(mbs, model, p, **kw)
+        keep["film"] = model.film
+        return out
+
+    R._solve_components = spy
+    try:
+        return run_exudyn(params, nes=nes, cycles=1, store="all", end_deg=end_deg, step=step)
+    finally:
+        R._solve_components = orig
+
+
+def _against_direct(params, *, nes, end_deg, step, rtol, keep=None):
+    """Max |de_t|, |de_b| (m) and |d gamma| of the Exudyn run against ``run_content`` on the output grid."""
+    x = _run(params, nes=nes, end_deg=end_deg, step=step, keep=keep)
+    assert x.success, x.message
+    # a little beyond the window: the sensor times drift by rounding past the last grid point
+    o = run_content(params, k=params.lube.skirt_stiffness, nes=nes, deg_end=end_deg + 0.5, rtol=rtol,
+                    atol_content=1e-15, dense=True)
+    assert o.success, o.message
+    n = int(round(end_deg / 0.1)) + 1
+    h = x.history.isel(crank_angle_deg=slice(0, n))
+    Y = o.at(h["time"].values)
+    assert np.isfinite(Y).all()
+    d = {"e_t": np.abs(h["e_t"].values - Y[0]).max(), "e_b": np.abs(h["e_b"].values - Y[1]).max(),
+         "scale": np.abs(Y[0]).max()}
+    if nes:
+        d["gamma"] = np.abs(h["gamma"].values - Y[2]).max()
+    return d, x, o
+
+
+# ---- bad input --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("values, needle", [
+    ({"lube.elasticity": "quasi-static"}, "lube.elasticity = 'quasi-static' with lube.skirt = 'elastic'"),
+    ({"lube.supply": "liner-film"}, "lube.supply = 'liner-film' with lube.elasticity = 'dynamic'"),
+])
+def test_unsupported_elastic_skirts_refused(values, needle):
+    """The quasi-static elastic skirt and the dynamic one with the liner film: one line naming the value."""
+    p = DYN.with_values(values, source="test")
+    with pytest.raises(ParameterError) as e:
+        build_system(p, nes=False, table=pressure_table(p))
+    assert needle in str(e.value) and "\n" not in str(e.value)
+
+
+def test_numerical_film_jacobian_refused_for_the_content_film():
+    with pytest.raises(ParameterError, match="analytic Newton Jacobian"):
+        build_system(DYN, nes=False, table=pressure_table(DYN), build_kwargs={"film_jacobian": "numerical"})
+
+
+# ---- the states, their rates and the Jacobian ------------------------------------------------------------
+
+def test_content_states_start_full_and_rates_are_the_kernels():
+    """The content node starts at ``initial_content`` (a just-full film) and a zero inflow integral; the rate
+    function and the piston's film force are one ``content_skirt_loads`` call at the current state."""
+    sc, mbs, model = build_system(DYN, nes=False, table=pressure_table(DYN))
+    ct = model.film.content
+    P = pack_film_params(DYN, richardson=False)
+    comp = 1.0 / K_EST
+    assert ct is not None and ct.n == cs.n_content(P) == 120 and model.film.fill is ct
+    mbs.Assemble()
+    y0 = np.array(mbs.systemData.GetODE1Coordinates())
+    np.testing.assert_array_equal(y0, np.concatenate([cs.initial_content(P, comp), [0.0]]))
+    # a loaded state, contents partly drained
+    rng = np.random.default_rng(5)
+    c = cs.initial_content(P, comp, 1e-5, 4e-6) * (0.6 + 0.5 * rng.random(ct.n))
+    mbs.systemData.SetODE1Coordinates(np.concatenate([c, [0.0]]))
+    t = math.radians(60.0) / DYN.engine.omega
+    q, v = np.array([0.0, 8e-6, 8e-4]), np.array([0.0, 0.01, 0.5])
+    mbs.systemData.SetODE2Coordinates(q)
+    mbs.systemData.SetODE2Coordinates_t(v)
+    rate = np.array(ct.user_functions[0](mbs, t, 0, np.concatenate([c, [0.0]])))
+    a, ls = DYN.piston.a, DYN.piston.skirt_length
+    e = DYN.engine
+    _, xd, _, tphi = slider_crank(t * e.omega, e.omega, e.crank_radius, e.conrod)
+    et, eb = q[1] + a * math.sin(q[2]), q[1] + (a - ls) * math.sin(q[2])
+    out, dc, extra = np.zeros(N_OUT), np.zeros(ct.n), np.zeros(3)
+    cs.content_skirt_loads(et, eb, xd, P, comp, c, dc, cs.content_work(P), out, extra)
+    np.testing.assert_array_equal(rate[:-1], dc)
+    assert rate[-1] == extra[cs.CW_QIN] and np.abs(dc).max() > 0.0
+    calls = ct.kernel_calls
+    f = model.film.user_functions[0](mbs, t, 0, q, v)
+    assert ct.kernel_calls == calls                       # the same call served the force
+    assert f[1] == pytest.approx(out[OUT_F_LAT] - out[OUT_F_FRIC] * tphi, rel=1e-14)
+    assert f[2] == pytest.approx(out[OUT_M_PIN] * math.cos(q[2]), rel=1e-14) and f[0] == out[OUT_F_FRIC]
+    # the inflow is the areas times the content rates (the kernel's conservation)
+    assert extra[cs.CW_QIN] == pytest.approx(ct.areas @ dc, rel=1e-10, abs=1e-12 * np.abs(ct.areas * dc).sum())
+
+
+@pytest.mark.parametrize("k", [K_EST, 1e13])
+def test_newton_jacobian_is_exudyns_system_wide_differences(k):
+    """The Newton-Jacobian hook (Exudyn's own plus the analytic content block and the couplings) against the
+    Jacobian Exudyn computes by numerical differentiation of the whole system residual
+    (``doSystemWideDifferentiation``), at a state 15 deg into the stroke, each block relative to its largest entry:
+    piston rows and columns within 1e-9, content by content (the analytic block) within 1e-5, the couplings
+    (forward differences on both sides, different steps) within 1e-4. Measured (piston, content, piston-content,
+    content-piston; printed with -s): k = 7.6e10 8e-13, 2.6e-8, 2.2e-6, 3.3e-6; k = 1e13 1.7e-11, 1.3e-6,
+    4.8e-7, 3.5e-6 (Exudyn's differences, step 1e-6 of the coordinate, limit the agreement)."""
+    p = dyn(k)
+    sc, mbs, model = build_system(p, nes=False, table=pressure_table(p))
+    mbs.Assemble()
+    h = math.radians(0.05) / p.engine.omega
+    ss = simulation_settings(p, 300 * h, 300, h, newton_rtol=1e-8)
+    solver = exu.MainSolverImplicitSecondOrder()
+    solver.SetUserFunctionComputeNewtonJacobian(mbs, model.film.newton_jacobian)
+    assert solver.SolveSystem(mbs, ss)
+    model.film.newton_jacobian(solver, mbs, ss)
+    J1 = np.array(solver.GetSystemJacobian())
+    nd = ss.timeIntegration.newton.numericalDifferentiation
+    nd.doSystemWideDifferentiation, nd.minimumCoordinateSize, nd.relativeEpsilon = True, 1e-9, 1e-6
+    nw = solver.newton
+    nw.numericalDifferentiation = nd
+    solver.newton = nw
+    solver.SetUserFunctionComputeNewtonJacobian(mbs, None)
+    solver.ComputeNewtonJacobian(mbs, ss)
+    J2 = np.array(solver.GetSystemJacobian())
+    n2, n1 = mbs.systemData.ODE2Size(), mbs.systemData.ODE1Size()
+    i2 = mbs.GetNodeODE2Index(model.piston.node)
+    pis, con = slice(i2, i2 + 3), slice(n2, n2 + n1)
+    for name, r, c, tol in (("piston", pis, pis, 1e-9), ("piston-content", pis, con, 1e-4),
+                            ("content-piston", con, pis, 1e-4), ("content", con, con, 1e-5)):
+        a, b = J1[r][:, c], J2[r][:, c]
+        rel = np.abs(a - b).max() / np.abs(b).max()
+        print(f"k = {k:.3g}: {name} block, largest entry {np.abs(b).max():.3e}, relative difference {rel:.2e}")
+        assert rel <= tol
+    assert np.abs(J1 - J2).max() <= 1e-5 * np.abs(J2).max()
+
+
+# ---- against the direct ODE's content run ----------------------------------------------------------------
+
+@pytest.mark.parametrize("k, step, tol", [(K_EST, 0.05, 30e-9), (1e13, 0.025, 40e-9)])
+def test_early_stroke_matches_direct_content_ode(k, step, tol):
+    """0-60 deg, 2-DOF (the stroke's largest differences sit there), the direct ODE at rtol 1e-9; oil conserved.
+
+    Measured max |de_t|, |de_b|: 11.7 / 16.9 nm at k = 7.6e10 and 0.05 deg, 19.6 / 17.7 nm at 1e13 and
+    0.025 deg; oil balance ~1e-15 of the film's oil (docs/exudyn.md).
+    """
+    keep = {}
+    d, x, o = _against_direct(dyn(k), nes=False, end_deg=60.0, step=step, rtol=1e-9, keep=keep)
+    assert d["scale"] > 2e-5                         # the skirt really moved
+    assert max(d["e_t"], d["e_b"]) < tol
+    V, Q = keep["film"].oil
+    assert (V.max() - V.min()) > 0.1 * V[0]          # oil moved in and out of the film
+    # the trapezoidal rule keeps the linear invariant V - Q (to rounding and the Newton tolerance)
+    assert np.abs((V - V[0]) - (Q - Q[0])).max() < 1e-12 * V[0]
+    assert float(x.cycle_metrics["min_fill_fraction"][0]) < 0.9     # the film cavitated
+    assert x.stats["film_jacobian"] == "analytic" and x.stats["jacobians"] >= 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("nes", [False, True])
+@pytest.mark.parametrize("k, tol", [(K_EST, 10e-9), (1e13, 40e-9)])
+def test_first_power_stroke_matches_direct_content_ode(k, tol, nes):
+    """Issue 21 item 6: 0-180 deg within 0.1 um at the tight setting: GA step 0.025 deg (Newton tolerance
+    1.6e-7, ``newton_tolerance``), the direct ODE at rtol 1e-10, contents' atol 1e-15 m.
+
+    Measured (docs/exudyn.md) max |de_t|, |de_b|: k = 7.6e10 3.1 / 4.4 nm (2-DOF), 3.4 / 4.7 nm (3-DOF);
+    k = 1e13 19.6 / 17.7 nm (2-DOF), 19.7 / 17.8 nm (3-DOF).
+    """
+    d, x, o = _against_direct(dyn(k), nes=nes, end_deg=180.0, step=0.025, rtol=1e-10)
+    assert d["scale"] > 2e-5
+    assert max(d["e_t"], d["e_b"]) < tol
+    if nes:
+        assert d["gamma"] < 1e-4
+
+
+@pytest.mark.slow
+def test_rigid_limit_is_the_rigid_mass_conserving_film():
+    """k -> infinity: the content film tends to Exudyn's rigid mass-conserving film (same fine grid, no
+    Richardson), first order in 1/k (the wall's own give), 0-60 deg, GA 0.025 deg, at k = 1e13 and 3e13
+    (above ~5e13 the trapezoidal rule of Exudyn's ODE1 coordinates, undamped for h lambda >> 1, fails: at 1e14
+    the run stops within 15 deg; docs/exudyn.md).
+
+    Measured max |de| over e_t, e_b: docs/exudyn.md ("The dynamic elastic skirt in SkirtFilm").
+    """
+    rigid = DYN.with_values({"lube.skirt": "rigid", "lube.elasticity": "quasi-static"}, source="test")
+    r = _run(rigid, end_deg=60.0, step=0.025)
+    assert r.success
+    d = {}
+    for k in (1e13, 3e13):
+        x = _run(dyn(k), end_deg=60.0, step=0.025)
+        assert x.success, x.message
+        d[k] = max(np.abs(x.history[c].values - r.history[c].values).max() for c in ("e_t", "e_b"))
+    print(f"rigid limit: max |de| {d[1e13]:.4e} m at 1e13, {d[3e13]:.4e} m at 3e13, ratio {d[1e13] / d[3e13]:.3f}")
+    assert d[3e13] < 1e-6
+    assert 2.0 < d[1e13] / d[3e13] < 4.5
+
+
+# ---- the command line ------------------------------------------------------------------------------------
+
+def test_cli_simulate_exudyn_dynamic_elastic_skirt(tmp_path):
+    """``pistones simulate --backend exudyn ... lube.elasticity=dynamic`` runs one cycle and writes the standard
+    outputs; the film minima are the kernel's deformed-gap ``h_min`` (measured 0.381 / 1.277 um, the direct ODE's
+    content run 0.381 / 1.266 um, docs/exudyn.md)."""
+    import json
+
+    import xarray as xr
+
+    from pistones.analysis.cli.main import main
+
+    out = tmp_path / "o"
+    assert main(["simulate", "--backend", "exudyn", "--cycles", "1", "--no-plots", "--set", "contact.model=reynolds",
+                 "--set", "lube.cavitation=mass-conserving", "--set", "lube.skirt=elastic",
+                 "--set", "lube.elasticity=dynamic", "--out", str(out)]) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["success"] and doc["backend"] == "exudyn"
+    m = doc["metrics"]
+    with xr.open_dataset(out / "timeseries.nc") as ts:
+        h_ts, h_ats = float(ts["h_min_TS"].min()), float(ts["h_min_ATS"].min())
+    assert m["min_film_ts"] == pytest.approx(h_ts, rel=1e-12) and m["min_film_ats"] == pytest.approx(h_ats, rel=1e-12)
+    # the soft wall: far below the rigid film's 5.4 um, above zero (the deformed gap, not the rigid overlap)
+    assert 0.2e-6 < m["min_film_ts"] < 1e-6 and 0.5e-6 < m["min_film_ats"] < 3e-6
+    assert 0.0 < m["min_fill_fraction"] < 1.0
