@@ -215,8 +215,8 @@ def test_first_power_stroke_matches_direct_content_ode(k, tol, nes):
 def test_rigid_limit_is_the_rigid_mass_conserving_film():
     """k -> infinity: the content film tends to Exudyn's rigid mass-conserving film (same fine grid, no
     Richardson), first order in 1/k (the wall's own give), 0-60 deg, GA 0.025 deg, at k = 1e13 and 3e13
-    (above ~5e13 the trapezoidal rule of Exudyn's ODE1 coordinates, undamped for h lambda >> 1, fails: at 1e14
-    the run stops within 15 deg; docs/exudyn.md).
+    (between 3e13 and 1e14 the trapezoidal rule of Exudyn's ODE1 coordinates, undamped for h lambda >> 1, fails: at 1e14
+    the run stops at 2.5 deg; docs/exudyn.md).
 
     Measured max |de| over e_t, e_b: docs/exudyn.md ("The dynamic elastic skirt in SkirtFilm").
     """
