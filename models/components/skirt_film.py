@@ -318,6 +318,7 @@ class ContentStates:
         self.de = None                 # (t, e_t, e_b, u, dloads (3 x 2: F_fric, F_lat, M_pin), drates (n+1 x 2))
 
     def initial(self, e_t=0.0, e_b=0.0):
+        """The node's start: the just-full film's contents at ``(e_t, e_b)`` (m), then a zero inflow integral."""
         return np.concatenate([cs.initial_content(self.P, self.comp, e_t, e_b), [0.0]])
 
     def build(self, mbs, piston_node, state):
@@ -350,9 +351,11 @@ class ContentStates:
         import exudyn as exu
 
         i1, _ = self._indices(mbs)
-        return np.asarray(mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current))[i1:i1 + self.n]
+        y = mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current)
+        return np.asarray(y)[i1:i1 + self.n]
 
     def piston_state(self, mbs):
+        """The piston node's coordinates and rates ``(x, e_p, beta)`` of the current configuration."""
         import exudyn as exu
 
         _, i2 = self._indices(mbs)
@@ -463,8 +466,14 @@ class SkirtFilm(Component):
         ``[force evaluations, Jacobian evaluations]`` (counters for the cost per step).
     n_fill : int
         Fill-fraction states of the mass-conserving film (0 for Swift-Stieber).
-    fill : FillStates or None
-        Their Exudyn node and object, the liner film (liner-film supply), the step's predictor.
+    fill : FillStates or ContentStates or None
+        Their Exudyn node and object, the liner film (liner-film supply), the step's predictor; for the
+        dynamic elastic skirt the content node (the read-out records it).
+    content : ContentStates or None
+        The dynamic elastic skirt (``lube.skirt = "elastic"``, ``lube.elasticity = "dynamic"``): the content
+        film's ODE1 coordinates; then ``newton_jacobian`` is the solver's Newton-Jacobian function
+        (``SetUserFunctionComputeNewtonJacobian``, installed by ``run_exudyn``), and after the read-out
+        ``oil = (V, Q)`` holds the film's oil and the integrated edge inflow (m^3) on the output grid.
     """
 
     def __init__(self, mbs, piston, params, *, linkage: str = "reduced", jacobian: str = "analytic"):
@@ -483,8 +492,9 @@ class SkirtFilm(Component):
         if lube.skirt != "rigid":
             from pistones.models.params import ParameterError
 
-            if getattr(lube, "elasticity", "quasi-static") != "dynamic":
-                raise ParameterError(f"lube.elasticity = {getattr(lube, 'elasticity', 'quasi-static')!r} with lube.skirt = "
+            elasticity = getattr(lube, "elasticity", "quasi-static")
+            if elasticity != "dynamic":
+                raise ParameterError(f"lube.elasticity = {elasticity!r} with lube.skirt = "
                                      f"'elastic': the Exudyn film has the dynamic elastic skirt only (--set "
                                      f"lube.elasticity=dynamic), or run the quasi-static one with --backend ode")
             if lube.supply != "flooded":
