@@ -142,8 +142,10 @@ def main(build, settings: dict, description: str | None = None, argv=None) -> in
     if pend is not None:
         gsensor = mbs.AddSensor(ii.SensorNode(nodeNumber=pend, outputVariableType=exu.OutputVariableType.Coordinates,
                                               storeInternal=True, writeToFile=False))
+    # as run_exudyn's pre_step_hooks: the dynamic elastic skirt's content states have no pre-step
     hooks = [] if minimal else [c.pre_step for c in model.components
-                                if getattr(c, "pivot_mu_r", 0.0) > 0.0 or getattr(c, "fill", None) is not None]
+                                if getattr(c, "pivot_mu_r", 0.0) > 0.0
+                                or hasattr(getattr(c, "fill", None), "pre_step")]
     if hooks:              # the pivot friction's reaction from the converged steps (torsion_spring.py)
         def pre_step(mbs_, t):
             for hook in hooks:
@@ -166,7 +168,14 @@ def main(build, settings: dict, description: str | None = None, argv=None) -> in
             args.view = None
     t0 = time.perf_counter()
     try:
-        ok = bool(mbs.SolveDynamic(ss, solverType=solver))
+        newton_jacobian = None if minimal else getattr(getattr(model, "film", None), "newton_jacobian", None)
+        if newton_jacobian is None:
+            ok = bool(mbs.SolveDynamic(ss, solverType=solver))
+        else:
+            # the dynamic elastic skirt: its Newton-Jacobian function on the solver, as run_exudyn installs it
+            dyn = exu.MainSolverImplicitSecondOrder()
+            dyn.SetUserFunctionComputeNewtonJacobian(mbs, newton_jacobian)
+            ok = bool(dyn.SolveSystem(mbs, ss))
     except Exception as exc:  # Exudyn raises when Newton or the step control fails
         ok = False
         print(f"{Path(sys.argv[0]).name}: solver failed: {exc}", file=sys.stderr)

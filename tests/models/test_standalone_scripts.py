@@ -60,3 +60,27 @@ def test_view_without_a_display_says_so_before_any_work(view):
     assert r.returncode == 1, (r.returncode, r.stderr)
     assert r.stdout == ""                                         # nothing solved, nothing printed
     assert r.stderr.count("\n") == 1 and "--view needs a display" in r.stderr and "xvfb-run" in r.stderr
+
+
+def test_dynamic_elastic_skirt_runs_on_its_own_and_agrees_with_the_direct_content_ode():
+    """``lube.elasticity = "dynamic"`` on a shipped script: the content film has no pre-step (the script used to
+    ask every film with a ``fill`` for one: AttributeError) and needs its Newton-Jacobian function on the solver,
+    as ``run_exudyn`` installs it. 0-5 deg at 0.05 deg against the direct ODE's content run (scipy BDF, rtol
+    1e-9): measured 13.77 / 13.11 um printed, the ODE 13.775 / 13.109 um; the print carries 0.01 um."""
+    import math
+
+    from pistones.analysis.backends.ode.content_run import run_content
+
+    dyn = ["--set", "contact.model=reynolds", "--set", "lube.cavitation=mass-conserving", "--set",
+           "lube.skirt=elastic", "--set", "lube.elasticity=dynamic"]
+    r = _run("piston_2dof.py", "--end-deg", "5", "--step-deg", "0.05", *dyn)
+    assert r.returncode == 0, r.stderr
+    result = r.stdout.strip().splitlines()[-1]
+    assert result.startswith("solved in"), result
+    e_t, e_b = (float(v) for v in re.search(r"e_t (-?[\d.]+) um, e_b (-?[\d.]+) um$", result).groups())
+    p = default_params().with_values({k: v for k, v in (s.split("=") for s in dyn[1::2])}, source="test")
+    o = run_content(p, k=p.lube.skirt_stiffness, deg_end=5.5, rtol=1e-9, atol_content=1e-15, dense=True)
+    assert o.success, o.message
+    Y = o.at([math.radians(5.0) / p.engine.omega])
+    assert abs(Y[0, 0]) > 10e-6                      # the skirt moved
+    assert abs(e_t - Y[0, 0] * 1e6) < 0.02 and abs(e_b - Y[1, 0] * 1e6) < 0.02
