@@ -133,7 +133,11 @@ def main(build, settings: dict, description: str | None = None, argv=None) -> in
     table = wiebe_pressure(params.engine, params.gas)
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
-    model = build(mbs, params, table)
+    try:
+        model = build(mbs, params, table)
+    except ParameterError as exc:      # a refusal of the model's parts (e.g. SkirtFilm's elastic skirts)
+        print(f"{Path(sys.argv[0]).name}: {exc}", file=sys.stderr)
+        return 2
     minimal = getattr(model, "formulation", None) == "minimal"
     node = model.node if minimal else model.piston.node
     sensor = mbs.AddSensor(ii.SensorNode(nodeNumber=node, outputVariableType=exu.OutputVariableType.Coordinates,

@@ -84,3 +84,12 @@ def test_dynamic_elastic_skirt_runs_on_its_own_and_agrees_with_the_direct_conten
     Y = o.at([math.radians(5.0) / p.engine.omega])
     assert abs(Y[0, 0]) > 10e-6                      # the skirt moved
     assert abs(e_t - Y[0, 0] * 1e6) < 0.02 and abs(e_b - Y[1, 0] * 1e6) < 0.02
+
+
+def test_a_refusal_of_the_models_parts_is_one_line_exit_2():
+    """The Exudyn film refuses the quasi-static elastic skirt while the model is built: one line, exit 2."""
+    r = _run("piston_2dof.py", "--end-deg", "5", "--set", "contact.model=reynolds", "--set",
+             "lube.cavitation=mass-conserving", "--set", "lube.skirt=elastic")
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "lube.elasticity = 'quasi-static'" in r.stderr
+    assert r.stdout == ""
