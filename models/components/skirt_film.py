@@ -54,6 +54,7 @@ that lists the component guarantees it).
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import exudyn.itemInterface as ii
@@ -250,6 +251,17 @@ class FillStates:
         self._pred = (None, None)
         self._t_next = t
 
+def _quiet(f):
+    """``f`` under ``np.errstate(all="ignore")``: a diverging Newton's inf/NaN state must not print numpy's
+    RuntimeWarnings (the solver fails and the run is reported failed, in one line)."""
+    @functools.wraps(f)
+    def quiet(*args, **kwargs):
+        with np.errstate(all="ignore"):
+            return f(*args, **kwargs)
+
+    return quiet
+
+
 @numba.njit(cache=True)
 def _load_columns(et, eb, u, P, comp, c, work, dl):
     """``dl[:, k]`` = forward differences of ``(F_fric, F_lat, M_pin)`` in content ``k`` (one kernel call each)."""
@@ -376,6 +388,7 @@ class ContentStates:
         self.kernel_calls += 1
         self._key = (t, et, eb, u, np.array(c, copy=True))
 
+    @_quiet
     def derivatives(self, t, et, eb, u, c):
         """Forward differences of the loads ``(F_fric, F_lat, M_pin)`` and of the rates (with ``Q_in``) in
         ``(e_t, e_b)`` at fixed contents (two kernel calls on a work array of their own; cached)."""
@@ -397,6 +410,7 @@ class ContentStates:
         self.de = (t, et, eb, u, cc.copy(), dl, dr)
         return dl, dr
 
+    @_quiet
     def newton_jacobian(self, solver, mbs, ss):
         """The solver's Newton Jacobian (``SetUserFunctionComputeNewtonJacobian``; docs/exudyn.md).
 

@@ -258,3 +258,24 @@ def test_cli_simulate_exudyn_dynamic_elastic_skirt(tmp_path):
     # the soft wall: far below the rigid film's 5.4 um, above zero (the deformed gap, not the rigid overlap)
     assert 0.2e-6 < m["min_film_ts"] < 1e-6 and 0.5e-6 < m["min_film_ats"] < 3e-6
     assert 0.0 < m["min_fill_fraction"] < 1.0
+
+
+def test_failed_run_reported_failed_without_numpy_warnings(tmp_path, capsys):
+    """At 1e14 Pa/m the trapezoidal rule no longer holds the contents' fastest modes (docs/exudyn.md): Newton
+    diverges within a few degrees. The run is reported failed (exit 1, summary success false) and the diverging
+    state's inf/NaN arithmetic in the Jacobian hook prints no numpy RuntimeWarning (review2: it printed four lines)."""
+    import json
+    import warnings
+
+    from pistones.analysis.cli.main import main
+
+    out = tmp_path / "o"
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        rc = main(["simulate", "--backend", "exudyn", "--cycles", "1", "--no-plots", "--set", "contact.model=reynolds",
+                   "--set", "lube.cavitation=mass-conserving", "--set", "lube.skirt=elastic",
+                   "--set", "lube.elasticity=dynamic", "--set", "lube.skirt_stiffness=1e14", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 1 and "run failed" in err
+    assert not json.loads((out / "summary.json").read_text())["success"]
+    assert not [x for x in w if issubclass(x.category, RuntimeWarning)], [str(x.message) for x in w]
