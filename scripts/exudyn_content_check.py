@@ -241,6 +241,13 @@ def jacobian_cost(log, repeat=10):
     block = timed(lambda: cs.content_block_jacobian(ct.P, ct.comp, et, eb, u, c, ct.jwork).toarray())
     dl = np.empty((3, ct.n))
     cols = timed(lambda: _load_columns(et, eb, u, ct.P, ct.comp, c, ct.jwork, dl))
+    dc, out_, extra, work = np.zeros(ct.n), np.zeros(ct.out.size), np.zeros(3), cs.content_work(ct.P)
+
+    def kernel(m=200):
+        for _ in range(m):
+            cs.content_skirt_loads(et, eb, u, ct.P, ct.comp, c, dc, work, out_, extra)
+
+    kern = timed(kernel) * 1e3 / 200                     # us per call
     nd = ss.timeIntegration.newton.numericalDifferentiation
     nd.doSystemWideDifferentiation, nd.minimumCoordinateSize, nd.relativeEpsilon = True, 1e-9, 1e-6
     nw = solver.newton
@@ -249,10 +256,11 @@ def jacobian_cost(log, repeat=10):
     solver.SetUserFunctionComputeNewtonJacobian(mbs, None)
     wide = timed(lambda: solver.ComputeNewtonJacobian(mbs, ss))
     out = ["| per Newton Jacobian (ms, median of %d) | hook (ContentStates.newton_jacobian) | of it: content block | "
-           "of it: load columns dQ/dc | Exudyn's system-wide numerical Jacobian |" % repeat,
-           "|---|---|---|---|---|",
+           "of it: load columns dQ/dc (%d kernel calls) | Exudyn's system-wide numerical Jacobian | "
+           "one content_skirt_loads call (us) |" % (repeat, ct.n + 1),
+           "|---|---|---|---|---|---|",
            f"| 2-DOF, k = 7.6e10, 15 deg, {mbs.systemData.ODE2Size()} + {mbs.systemData.ODE1Size()} coordinates | "
-           f"{hook:.1f} | {block:.2f} | {cols:.2f} | {wide:.1f} |"]
+           f"{hook:.1f} | {block:.2f} | {cols:.2f} | {wide:.1f} | {kern:.1f} |"]
     log(out[-1])
     return out
 
