@@ -78,6 +78,8 @@ PRESCRIBED_LINKAGES = ("reduced",)
 #: forward-difference step of the position derivatives (m): ~1e-3 of the film floor, far
 #: below any film thickness the dynamics reach, far above round-off of e ~ 1e-5 m
 FD_STEP = 1e-10
+#: relative step of the content film's difference in the axial speed u (rod linkages)
+U_STEP = 1e-7
 
 
 def friction_side_force(f_fric, tan_phi):
@@ -305,7 +307,8 @@ class ContentStates:
     block then zero, no kernel calls), and adds the analytic content block
     (:func:`~pistones.models.film.content_skirt.content_block_jacobian`), the rates' derivatives by the
     piston's coordinates (forward differences in ``e_t``, ``e_b``: two kernel calls, shared with the
-    piston's ``jacobianUserFunction``) and, with ``coupling="full"``, the loads' derivatives by the
+    piston's ``jacobianUserFunction``; with a rod linkage also in the axial speed ``u = x'``, a third call,
+    entering Newton's displacement unknowns as ``d/du`` times ``gamma / (beta h)``) and, with ``coupling="full"``, the loads' derivatives by the
     contents (one kernel call per content, compiled loop).
     """
 
@@ -391,7 +394,9 @@ class ContentStates:
     @_quiet
     def derivatives(self, t, et, eb, u, c):
         """Forward differences of the loads ``(F_fric, F_lat, M_pin)`` and of the rates (with ``Q_in``) in
-        ``(e_t, e_b)`` at fixed contents (two kernel calls on a work array of their own; cached)."""
+        ``(e_t, e_b)`` and, with a rod linkage (``u = x'`` a state), in ``u`` at fixed contents (two or three
+        kernel calls on a work array of their own; cached). Columns ``(e_t, e_b, u)``; ``u``'s is zero with
+        the prescribed slider-crank speed."""
         d = self.de
         if d is not None and d[0] == t and d[1] == et and d[2] == eb and d[3] == u and np.array_equal(d[4], c):
             return d[5], d[6]
@@ -400,13 +405,17 @@ class ContentStates:
         base_r = self.rate.copy()
         out, dc, extra = np.zeros(N_OUT), np.zeros(self.n), np.zeros(3)
         cc = np.ascontiguousarray(c, dtype=float)
-        dl, dr = np.empty((3, 2)), np.empty((self.n + 1, 2))
-        for k, (a_, b_) in enumerate(((FD_STEP, 0.0), (0.0, FD_STEP))):
-            cs.content_skirt_loads(et + a_, eb + b_, u, self.P, self.comp, cc, dc, self.jwork, out, extra)
-            dl[:, k] = (np.array([out[OUT_F_FRIC], out[OUT_F_LAT], out[OUT_M_PIN]]) - base_l) / FD_STEP
-            dr[:self.n, k] = (dc - base_r[:self.n]) / FD_STEP
-            dr[self.n, k] = (extra[cs.CW_QIN] - base_r[self.n]) / FD_STEP
-        self.kernel_calls += 2
+        # the rod linkages: u is the piston's axial speed, a state: its column too
+        steps = ((FD_STEP, 0.0, 0.0), (0.0, FD_STEP, 0.0)) + (() if self.prescribed else
+                                                              ((0.0, 0.0, U_STEP * max(1.0, abs(u))),))
+        dl, dr = np.zeros((3, 3)), np.zeros((self.n + 1, 3))
+        for k, (a_, b_, u_) in enumerate(steps):
+            s_ = u_ if k == 2 else FD_STEP
+            cs.content_skirt_loads(et + a_, eb + b_, u + u_, self.P, self.comp, cc, dc, self.jwork, out, extra)
+            dl[:, k] = (np.array([out[OUT_F_FRIC], out[OUT_F_LAT], out[OUT_M_PIN]]) - base_l) / s_
+            dr[:self.n, k] = (dc - base_r[:self.n]) / s_
+            dr[self.n, k] = (extra[cs.CW_QIN] - base_r[self.n]) / s_
+        self.kernel_calls += len(steps)
         self.de = (t, et, eb, u, cc.copy(), dl, dr)
         return dl, dr
 
@@ -441,7 +450,10 @@ class ContentStates:
         J[r0 + n, r0:r0 + n] += Jcc.T @ self.areas          # Q_in = sum of whole-side area times dc/dt
         _, dr = self.derivatives(t, et, eb, u, c)
         T = np.array([[1.0, self.a * cb], [1.0, self.bot * cb]])       # d(e_t, e_b)/d(e_p, beta)
-        J[r0:r0 + n + 1, i2 + 1:i2 + 3] += dr @ T
+        J[r0:r0 + n + 1, i2 + 1:i2 + 3] += dr[:, :2] @ T
+        if not self.prescribed:
+            # d(rate)/dx through u = x': dv/dq = gamma / (beta h) for the displacement unknowns
+            J[r0:r0 + n + 1, i2] += dr[:, 2] * (solver.newmarkGamma / (solver.newmarkBeta * solver.it.currentStepSize))
         if self.coupling == "full":
             dl = np.empty((3, n))
             _load_columns(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self.jwork, dl)
@@ -666,7 +678,9 @@ class SkirtFilm(Component):
             T = np.array([[1.0, a * cb], [1.0, bot * cb]])
             R = np.array([[1.0, 0.0, 0.0], [friction_side_force(1.0, tphi), 1.0, 0.0], [0.0, 0.0, cb]])
             J = np.zeros((3, 3))
-            J[:, 1:] = -fODE2 * (R @ dl @ T)
+            J[:, 1:] = -fODE2 * (R @ dl[:, :2] @ T)
+            if not prescribed:
+                J[:, 0] = -fODE2_t * (R @ dl[:, 2])       # u = x' (the rod linkages)
             return J
 
         self.user_functions += [force, jac]

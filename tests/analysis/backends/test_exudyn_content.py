@@ -134,20 +134,13 @@ def test_content_states_start_full_and_rates_are_the_kernels():
     assert extra[cs.CW_QIN] == pytest.approx(ct.areas @ dc, rel=1e-10, abs=1e-12 * np.abs(ct.areas * dc).sum())
 
 
-@pytest.mark.parametrize("k", [K_EST, 1e13])
-def test_newton_jacobian_is_exudyns_system_wide_differences(k):
-    """The Newton-Jacobian hook (Exudyn's own plus the analytic content block and the couplings) against the
-    Jacobian Exudyn computes by numerical differentiation of the whole system residual
-    (``doSystemWideDifferentiation``), at a state 15 deg into the stroke, each block relative to its largest entry:
-    piston rows and columns within 1e-9, content by content (the analytic block) within 1e-5, the couplings
-    (forward differences on both sides, different steps) within 1e-4. Measured (piston, content, piston-content,
-    content-piston; printed with -s): k = 7.6e10 8e-13, 2.6e-8, 2.2e-6, 3.3e-6; k = 1e13 1.7e-11, 1.3e-6,
-    4.8e-7, 3.5e-6 (Exudyn's differences, step 1e-6 of the coordinate, limit the agreement)."""
-    p = dyn(k)
-    sc, mbs, model = build_system(p, nes=False, table=pressure_table(p))
+def _hook_and_system_wide(p, build_kwargs=None, spectral_radius=1.0):
+    """The Newton-Jacobian hook's matrix and Exudyn's system-wide numerical one at a state 15 deg into the
+    stroke (300 GA steps of 0.05 deg), with the piston's and the content node's index slices."""
+    sc, mbs, model = build_system(p, nes=False, table=pressure_table(p), build_kwargs=build_kwargs)
     mbs.Assemble()
     h = math.radians(0.05) / p.engine.omega
-    ss = simulation_settings(p, 300 * h, 300, h, newton_rtol=1e-8)
+    ss = simulation_settings(p, 300 * h, 300, h, spectral_radius=spectral_radius, newton_rtol=1e-8)
     solver = exu.MainSolverImplicitSecondOrder()
     solver.SetUserFunctionComputeNewtonJacobian(mbs, model.film.newton_jacobian)
     assert solver.SolveSystem(mbs, ss)
@@ -163,13 +156,54 @@ def test_newton_jacobian_is_exudyns_system_wide_differences(k):
     J2 = np.array(solver.GetSystemJacobian())
     n2, n1 = mbs.systemData.ODE2Size(), mbs.systemData.ODE1Size()
     i2 = mbs.GetNodeODE2Index(model.piston.node)
-    pis, con = slice(i2, i2 + 3), slice(n2, n2 + n1)
-    for name, r, c, tol in (("piston", pis, pis, 1e-9), ("piston-content", pis, con, 1e-4),
-                            ("content-piston", con, pis, 1e-4), ("content", con, con, 1e-5)):
+    return J1, J2, slice(i2, i2 + 3), slice(n2, n2 + n1), model
+
+
+def _blocks(J1, J2, pis, con, label, tols):
+    """Each block's largest |difference| relative to its largest entry (printed with -s), against ``tols``."""
+    for name, r, c in (("piston", pis, pis), ("piston-content", pis, con), ("content-piston", con, pis),
+                       ("content", con, con)):
         a, b = J1[r][:, c], J2[r][:, c]
         rel = np.abs(a - b).max() / np.abs(b).max()
-        print(f"k = {k:.3g}: {name} block, largest entry {np.abs(b).max():.3e}, relative difference {rel:.2e}")
-        assert rel <= tol
+        print(f"{label}: {name} block, largest entry {np.abs(b).max():.3e}, relative difference {rel:.2e}")
+        assert rel <= tols[name], (name, rel)
+
+
+@pytest.mark.parametrize("k", [K_EST, 1e13])
+def test_newton_jacobian_is_exudyns_system_wide_differences(k):
+    """The Newton-Jacobian hook (Exudyn's own plus the analytic content block and the couplings) against the
+    Jacobian Exudyn computes by numerical differentiation of the whole system residual
+    (``doSystemWideDifferentiation``), at a state 15 deg into the stroke, each block relative to its largest entry:
+    piston rows and columns within 1e-9, content by content (the analytic block) within 1e-5, the couplings
+    (forward differences on both sides, different steps) within 1e-4. Measured (piston, content, piston-content,
+    content-piston; printed with -s): k = 7.6e10 8e-13, 2.6e-8, 2.2e-6, 3.3e-6; k = 1e13 1.7e-11, 1.3e-6,
+    4.8e-7, 3.5e-6 (Exudyn's differences, step 1e-6 of the coordinate, limit the agreement)."""
+    J1, J2, pis, con, _ = _hook_and_system_wide(dyn(k))
+    _blocks(J1, J2, pis, con, f"k = {k:.3g}",
+            {"piston": 1e-9, "piston-content": 1e-4, "content-piston": 1e-4, "content": 1e-5})
+    assert np.abs(J1 - J2).max() <= 1e-5 * np.abs(J2).max()
+
+
+@pytest.mark.parametrize("linkage", ["distance", "rigid_rod"])
+def test_newton_jacobian_rod_linkages_include_the_axial_speed(linkage):
+    """With a rod linkage the piston's axial speed ``u = x'`` is a state, not the prescribed slider-crank
+    speed: the content rates and the piston's loads depend on it through the friction and the Couette flow.
+    The hook's ``d(rates)/dx`` column (``d/du`` times ``gamma / (beta h)``) and the piston Jacobian's ``dQ/dx'``
+    column against Exudyn's system-wide numerical Jacobian, as above (GA spectral radius 0.98, the rod
+    linkages'). Without them the content rows' ``x`` column, 42 % of the largest entry of their piston
+    columns, was missing (review2). Measured: the ``x`` column within 4e-9 of the block's largest entry,
+    the blocks as at the reduced linkage (1e-11, 2e-6, 3.4e-6, 2.5e-8)."""
+    from pistones.analysis.backends.exudyn.run import SPECTRAL_RADIUS_ROD
+
+    J1, J2, pis, con, model = _hook_and_system_wide(DYN, {"linkage": linkage}, SPECTRAL_RADIUS_ROD)
+    assert not model.film.content.prescribed
+    _blocks(J1, J2, pis, con, linkage,
+            {"piston": 1e-9, "piston-content": 1e-4, "content-piston": 1e-4, "content": 1e-5})
+    x = pis.start                                 # the piston's axial coordinate
+    col, big = J2[con, x], np.abs(J2[con][:, pis]).max()
+    assert np.abs(col).max() > 0.1 * big          # the column matters
+    assert np.abs(J1[con, x] - col).max() <= 1e-6 * big
+    assert np.abs(J1[pis, x] - J2[pis, x]).max() <= 1e-9 * np.abs(J2[pis][:, pis]).max()
     assert np.abs(J1 - J2).max() <= 1e-5 * np.abs(J2).max()
 
 
