@@ -308,15 +308,14 @@ class ContentStates:
     (:func:`~pistones.models.film.content_skirt.content_block_jacobian`), the rates' derivatives by the
     piston's coordinates (forward differences in ``e_t``, ``e_b``: two kernel calls, shared with the
     piston's ``jacobianUserFunction``; with a rod linkage also in the axial speed ``u = x'``, a third call,
-    entering Newton's displacement unknowns as ``d/du`` times ``gamma / (beta h)``) and, with ``coupling="full"``, the loads' derivatives by the
-    contents (one kernel call per content, compiled loop).
+    entering Newton's displacement unknowns as ``d/du`` times ``gamma / (beta h)``) and the loads'
+    derivatives by the contents (one kernel call per content, compiled loop).
     """
 
-    def __init__(self, P, comp, n_out: int, areas, coupling: str = "full"):
+    def __init__(self, P, comp, n_out: int, areas):
         self.P, self.comp = P, comp
         self.n = cs.n_content(P)
         self.areas = areas
-        self.coupling = coupling
         self.work = cs.content_work(P)
         self.jwork = cs.content_work(P)
         self.out = np.zeros(n_out)
@@ -425,8 +424,8 @@ class ContentStates:
 
         Exudyn's own (Arnold-Bruls, displacement unknowns, ODE2 rows scaled by ``beta h^2``; the ODE1 rows
         ``d(rate)/dy - (2/h) I``, the rate function frozen so its content block is zero), plus
-        ``d(dc/dt)/dc`` (analytic), ``d(rate)/dq`` (ODE1 rows, piston columns) and, with
-        ``coupling="full"``, ``-beta h^2 dQ/dc`` (piston rows, content columns).
+        ``d(dc/dt)/dc`` (analytic), ``d(rate)/dq`` (ODE1 rows, piston columns; with a rod linkage its
+        ``x`` column through ``u = x'``) and ``-beta h^2 dQ/dc`` (piston rows, content columns).
         """
         self.jacobian_calls += 1
         self.frozen = True
@@ -454,13 +453,12 @@ class ContentStates:
         if not self.prescribed:
             # d(rate)/dx through u = x': dv/dq = gamma / (beta h) for the displacement unknowns
             J[r0:r0 + n + 1, i2] += dr[:, 2] * (solver.newmarkGamma / (solver.newmarkBeta * solver.it.currentStepSize))
-        if self.coupling == "full":
-            dl = np.empty((3, n))
-            _load_columns(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self.jwork, dl)
-            self.kernel_calls += n
-            R = np.array([[1.0, 0.0, 0.0], [friction_side_force(1.0, tphi) if self.prescribed else 0.0, 1.0, 0.0],
-                          [0.0, 0.0, cb]])
-            J[i2:i2 + 3, r0:r0 + n] += -(solver.newmarkBeta * solver.it.currentStepSize ** 2) * (R @ dl)
+        dl = np.empty((3, n))
+        _load_columns(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self.jwork, dl)
+        self.kernel_calls += n
+        R = np.array([[1.0, 0.0, 0.0], [friction_side_force(1.0, tphi) if self.prescribed else 0.0, 1.0, 0.0],
+                      [0.0, 0.0, cb]])
+        J[i2:i2 + 3, r0:r0 + n] += -(solver.newmarkBeta * solver.it.currentStepSize ** 2) * (R @ dl)
         solver.SetSystemJacobian(J)
         return True
 
