@@ -445,12 +445,12 @@ def _solve_components(mbs, model, params: Params, *, n_out: int, k: int, grid_dt
     t0 = time.perf_counter()
     try:
         ok = bool(solver.SolveSystem(mbs, ss))
-        message = "success" if ok else "Exudyn solver did not converge"
+        message = "success" if ok else f"Exudyn solver did not converge {_reached(solver, params)}"
     except Exception as exc:  # Exudyn raises on Newton failure below the minimum step
         if bar is not None:
             bar.close()
         _raise_if_stopped(exc)
-        ok, message = False, f"Exudyn solver failed: {exc}"
+        ok, message = False, f"Exudyn solver failed {_reached(solver, params)}: {exc}"
     solve_s = time.perf_counter() - t0
     if bar is not None:
         bar.close()
@@ -459,6 +459,9 @@ def _solve_components(mbs, model, params: Params, *, n_out: int, k: int, grid_dt
     if film is not None:
         film_stats = {"film_force_calls": int(film.calls[0]), "film_jacobian_calls": int(film.calls[1]),
                       "film_jacobian": film.jacobian}
+        if getattr(film, "content", None) is not None:
+            # the content film runs the fine half grids whatever lube.richardson says (recorded as the user set it)
+            film_stats["film_richardson"] = False
     else:
         film_stats = {}
     out_deg = params.run.output_step_deg
@@ -469,6 +472,15 @@ def _solve_components(mbs, model, params: Params, *, n_out: int, k: int, grid_dt
     data = {key: mbs.GetSensorStoredData(s) for key, s in sensors.items()}
     history = sensor_history(data, params, model, gpc, grid_dt, n, steps_per_sample=k)
     return ok, message, solve_s, stats, history
+
+
+def _reached(solver, params: Params) -> str:
+    """Where a failed solve stopped: ``"at 2.50 deg crank angle (t = 1.389e-04 s)"`` (the solver's current time)."""
+    try:
+        t = float(solver.it.currentTime)
+    except (AttributeError, TypeError, ValueError):
+        return "(time reached unknown)"
+    return f"at {math.degrees(params.engine.omega * t):.2f} deg crank angle (t = {t:.4g} s)"
 
 
 def pre_step_hooks(model) -> list:

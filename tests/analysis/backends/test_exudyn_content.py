@@ -285,6 +285,8 @@ def test_cli_simulate_exudyn_dynamic_elastic_skirt(tmp_path):
                  "--set", "lube.elasticity=dynamic", "--out", str(out)]) == 0
     doc = json.loads((out / "summary.json").read_text())
     assert doc["success"] and doc["backend"] == "exudyn"
+    # lube.richardson is recorded as set (1, the default) but the content film runs the fine grids: said so
+    assert doc["solver"]["film_richardson"] is False
     m = doc["metrics"]
     with xr.open_dataset(out / "timeseries.nc") as ts:
         h_ts, h_ats = float(ts["h_min_TS"].min()), float(ts["h_min_ATS"].min())
@@ -297,7 +299,10 @@ def test_cli_simulate_exudyn_dynamic_elastic_skirt(tmp_path):
 def test_failed_run_reported_failed_without_numpy_warnings(tmp_path, capsys):
     """At 1e14 Pa/m the trapezoidal rule no longer holds the contents' fastest modes (docs/exudyn.md): Newton
     diverges within a few degrees. The run is reported failed (exit 1, summary success false) and the diverging
-    state's inf/NaN arithmetic in the Jacobian hook prints no numpy RuntimeWarning (review2: it printed four lines)."""
+    state's inf/NaN arithmetic in the Jacobian hook prints no numpy RuntimeWarning (review2: it printed four lines).
+    The message names the crank angle the solver reached (measured 2.60 deg at the default 0.1-deg step)."""
+    import re
+
     import json
     import warnings
 
@@ -311,5 +316,26 @@ def test_failed_run_reported_failed_without_numpy_warnings(tmp_path, capsys):
                    "--set", "lube.elasticity=dynamic", "--set", "lube.skirt_stiffness=1e14", "--out", str(out)])
     err = capsys.readouterr().err
     assert rc == 1 and "run failed" in err
+    m = re.search(r"did not converge at ([0-9.]+) deg crank angle \(t = ([0-9.e+-]+) s\)", err)
+    assert m, err
+    deg, t = float(m.group(1)), float(m.group(2))
+    assert 0.5 < deg < 10.0 and deg == pytest.approx(math.degrees(DYN.engine.omega * t), abs=0.01)
     assert not json.loads((out / "summary.json").read_text())["success"]
     assert not [x for x in w if issubclass(x.category, RuntimeWarning)], [str(x.message) for x in w]
+
+
+def test_check_script_bad_input_one_line_exit_2(capsys):
+    """scripts/exudyn_content_check.py (the docs' numbers): bad input is one line, exit 2, nothing run or written."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[3] / "scripts" / "exudyn_content_check.py"
+    spec = importlib.util.spec_from_file_location("exudyn_content_check", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    for argv, needle in ((["--bogus"], "--bogus"), (["--repeat", "0"], "--repeat"), (["--repeat", "x"], "'x'"),
+                         (["--quick", "--write"], "--write")):
+        assert mod.main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert needle in err and "\n" not in err, err
+
