@@ -21,7 +21,9 @@ same equations, same ``k`` and grid), default design, from the firing TDC. Print
    Jacobians, Newton iterations and kernel calls per step; the ODE's wall time in the same process).
 4. *Two cycles* at the defaults (0.1 deg): thinnest film per cycle, 2-DOF (and 3-DOF for the time) against
    the direct content ODE's two-cycle run (rtol 1e-8).
-5. *Cost of one Newton Jacobian* at a state 15 deg into the stroke: the hook (``ContentStates.
+5. *Rod linkages* (``distance``, ``rigid_rod``), 0-40 deg at 0.05 deg: how far from the reduced linkage
+   (they run; this is no validation).
+6. *Cost of one Newton Jacobian* at a state 15 deg into the stroke: the hook (``ContentStates.
    newton_jacobian``: Exudyn's own with the rate function frozen, plus the analytic content block and the
    couplings), its content block and load columns alone, and Exudyn's system-wide numerical Jacobian.
 
@@ -204,6 +206,26 @@ def two_cycles(log):
     return out
 
 
+def rod_linkages(log):
+    """Table 6: the rod linkages against the reduced one, 0-40 deg at 0.05 deg (they run; not validated by this)."""
+    import pistones.analysis.backends.exudyn.run as R
+
+    p = _params(K_EST)
+    h, out = {}, ["| linkage | max e_t (um) | max abs(de_t, de_b) from reduced (um) | Jacobians | Newton iterations |",
+                  "|---|---|---|---|---|"]
+    for link in ("reduced", "distance", "rigid_rod"):
+        x = R.run_exudyn(p, nes=False, cycles=1, store="all", end_deg=40.0, step=0.05,
+                         build_kwargs=None if link == "reduced" else {"linkage": link})
+        if not x.success:
+            raise RuntimeError(f"Exudyn run failed ({link} linkage): {x.message}")
+        h[link] = x.history
+        d = max(np.abs(x.history[c].values - h["reduced"][c].values).max() for c in ("e_t", "e_b"))
+        out.append(f"| {link} | {np.abs(x.history['e_t'].values).max() * 1e6:.1f} | {d * 1e6:.3g} | "
+                   f"{x.stats['jacobians']} | {x.stats['newton_iterations']} |")
+        log(out[-1])
+    return out
+
+
 def jacobian_cost(log, repeat=10):
     """Table 5: ms per Jacobian at a state 15 deg into the stroke (0.05-deg steps), median of ``repeat``."""
     import exudyn as exu
@@ -304,6 +326,7 @@ def main(argv=None):
                          ("Early stroke (0-60 deg, ODE rtol 1e-9) and the oil bookkeeping", lambda: early_and_oil(a.quick, log)),
                          ("Whole first cycle, 2-DOF, k = 7.6e10", None if a.quick else lambda: first_cycle(log)),
                          ("Two cycles at the defaults, k = 7.6e10", None if a.quick else lambda: two_cycles(log)),
+                         ("Rod linkages, 0-40 deg at 0.05 deg, k = 7.6e10", None if a.quick else lambda: rod_linkages(log)),
                          ("Cost of one Newton Jacobian", lambda: jacobian_cost(log, a.repeat))):
             if f is None:
                 continue
