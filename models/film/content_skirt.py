@@ -43,12 +43,21 @@ from .skirt import (FP_A, FP_C, FP_ETA, FP_HALF_ARC, FP_HF, FP_KAA, FP_KASP, FP_
                     OUT_FF_TS, OUT_H_MIN_TS, OUT_M_FRIC, OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_TS, OUT_WA_TS,
                     _floored, _profile_at)
 
-__all__ = ["n_content", "content_work", "content_skirt_loads", "rigid_gaps", "initial_content", "CW_QIN",
-           "CW_V", "side_fields"]
+__all__ = ["n_content", "content_work", "content_skirt_loads", "content_skirt_loads_supply", "rigid_gaps",
+           "initial_content", "CW_QIN", "CW_V", "CW_NFULL", "CW_THMIN", "CW_END", "CW_SIDE", "N_EXTRA", "side_fields",
+           "content_block_jacobian"]
 
 #: extra scalar slots of :func:`content_skirt_loads`'s ``extra`` output: edge inflow of both whole
 #: sides (m^3/s), the oil in both whole sides' unknown control volumes (m^3), full-node count
 CW_QIN, CW_V, CW_NFULL = 0, 1, 2
+#: further slots, written only when ``extra`` has :data:`N_EXTRA` entries (a 3-slot ``extra`` gets the three
+#: above only): the smallest fill fraction of the unknown nodes; the net inflow through each end of each whole
+#: side (m^3/s; TS top, TS bottom, ATS top, ATS bottom, the order of :data:`.skirt.N_END_FLUX`); the net inflow
+#: through both sides' circumferential edges (m^3/s, <= 0 while the film leaks sideways). The end and side
+#: fluxes are the face fluxes of :func:`.content.content_rates` on its own fields, so
+#: ``ends + side = extra[CW_QIN]`` to rounding (tested).
+CW_THMIN, CW_END, CW_SIDE = 3, 4, 8
+N_EXTRA = 9
 
 
 def _dims(P):
@@ -139,13 +148,54 @@ def _side_gap(P, m, ny, psi_c, e_t, e_b, hrn, hrx, hry, colw, arm):
 
 @numba.njit(cache=True)
 def content_skirt_loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra):
-    """Content rates and loads of both skirt sides (compiled; module docstring).
+    """Content rates and loads of both skirt sides (compiled; module docstring), flooded edges.
 
     ``cstate`` (:func:`n_content`) the contents (m), ``dcdt`` receives their rates (m/s), ``work`` from
-    :func:`content_work`, ``out`` (``N_OUT``) the :data:`.skirt.OUT_NAMES` channels, ``extra`` (3) the
-    edge inflow and the oil of both whole sides (m^3/s, m^3) and the number of full unknown nodes.
-    ``comp = 1 / k`` (m/Pa).
+    :func:`content_work`, ``out`` (``N_OUT``) the :data:`.skirt.OUT_NAMES` channels, ``extra`` (3, or
+    :data:`N_EXTRA` for the further slots) the edge inflow and the oil of both whole sides (m^3/s, m^3) and the
+    number of full unknown nodes. ``comp = 1 / k`` (m/Pa).
     """
+    _loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra, False, _NO_G)
+
+
+@numba.njit(cache=True)
+def content_skirt_loads_supply(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra, g_ends):
+    """:func:`content_skirt_loads` with the liner-film supply on both ends of both sides.
+
+    ``g_ends`` (4: TS top, TS bottom, ATS top, ATS bottom) the liner film just outside each end (m;
+    :func:`pistones.models.film.supply.ahead_film`). Each end's edge nodes are held at supply.py's fill
+    ``min(1, 2 g / H)`` with ``H`` the film at the end's first face as this kernel's Couette flux sees it
+    (the floored rigid face gap plus the mean deflection of its two nodes, :func:`edge_fill`), so a starved
+    leading end takes up exactly ``U g`` per width, the oil the liner brings.
+    """
+    _loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra, True, g_ends)
+
+
+_NO_G = np.zeros(4)
+
+
+@numba.njit(cache=True)
+def _edge_fill_side(P, comp, c, hrn, hry, tbc, m, ny, g_top, g_bot):
+    """Both ends' edge fill of one side's half grid from the liner film ahead (``g_top``, ``g_bot``, m)."""
+    kasp, sig, hf = P[FP_KASP], 1.0 / P[FP_SIGMA], P[FP_HF]
+    for i in range(m + 1):
+        for end in range(2):
+            je = 0 if end == 0 else ny          # the edge node
+            jn = 1 if end == 0 else ny - 1      # its unknown neighbour
+            jf = 0 if end == 0 else ny - 1      # the face between them
+            d_e = C.dry_gap(hrn[i, je], comp, kasp, sig, hf)[0] - hrn[i, je]
+            if i == 0:
+                d_n = C.dry_gap(hrn[i, jn], comp, kasp, sig, hf)[0] - hrn[i, jn]
+            else:
+                d_n = C.node_state(c[i, jn], hrn[i, jn], comp, kasp, sig, hf)[1] - hrn[i, jn]
+            H = _floored(hry[i, jf] + 0.5 * (d_e + d_n), hf)
+            th = 2.0 * (g_top if end == 0 else g_bot) / H
+            tbc[i, je] = th if th < 1.0 else 1.0
+
+
+@numba.njit(cache=True)
+def _loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra, supply, g_ends):
+    """The kernel of :func:`content_skirt_loads` and :func:`content_skirt_loads_supply`."""
     m, ny = int(P[FP_NC]) // 2, int(P[FP_NY])
     nu = m * (ny - 1)
     R = P[FP_R]
@@ -168,6 +218,12 @@ def content_skirt_loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra):
     extra[CW_QIN] = 0.0
     extra[CW_V] = 0.0
     extra[CW_NFULL] = 0.0
+    more = extra.shape[0] >= N_EXTRA
+    if more:
+        extra[CW_THMIN] = np.inf
+        for q in range(CW_END, N_EXTRA):
+            extra[q] = 0.0
+    c12 = 1.0 / (12.0 * eta)
     f_x = 0.0
     m_f = 0.0
     for s in range(2):
@@ -182,6 +238,8 @@ def content_skirt_loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra):
         for i in range(m + 1):
             for j in range(ny + 1):
                 tbc[i, j] = 1.0
+        if supply:
+            _edge_fill_side(P, comp, c, hrn, hry, tbc, m, ny, g_ends[2 * s], g_ends[2 * s + 1])
         C.content_rates(c, hrn, hrx, hry, tbc, dx, dy, eta, u, comp, kasp, sig, hf, True, 1.0, colw, arm,
                         p, h, th, dc, ko)
         n = s * nu
@@ -189,6 +247,35 @@ def content_skirt_loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra):
             for j in range(1, ny):
                 dcdt[n] = dc[i, j]
                 n += 1
+        if more:
+            # the smallest fill of the unknown nodes; the flux through each end and the circumferential edge
+            # (content_rates' face fluxes on its fields; the whole side is twice the half grid)
+            q_top = 0.0
+            q_bot = 0.0
+            q_side = 0.0
+            for i in range(1, m + 1):
+                wl = dx * (0.5 if i == m else 1.0)
+                for j in range(1, ny):
+                    if th[i, j] < extra[CW_THMIN]:
+                        extra[CW_THMIN] = th[i, j]
+                for end in range(2):
+                    ja = 0 if end == 0 else ny - 1
+                    hh = _floored(hry[i, ja] + 0.5 * ((h[i, ja] - hrn[i, ja]) + (h[i, ja + 1] - hrn[i, ja + 1])), hf)
+                    tup = th[i, ja] if u >= 0.0 else th[i, ja + 1]
+                    if tup > 1.0:
+                        tup = 1.0
+                    q = wl * (c12 * hh * hh * hh * (p[i, ja] - p[i, ja + 1]) / dy + 0.5 * u * tup * hh)
+                    if end == 0:
+                        q_top += q
+                    else:
+                        q_bot -= q
+            gx = c12 * dy / dx
+            for j in range(1, ny):
+                hh = _floored(hrx[0, j] + 0.5 * ((h[0, j] - hrn[0, j]) + (h[1, j] - hrn[1, j])), hf)
+                q_side += gx * hh * hh * hh * (p[0, j] - p[1, j])
+            extra[CW_END + 2 * s] = 2.0 * q_top
+            extra[CW_END + 2 * s + 1] = 2.0 * q_bot
+            extra[CW_SIDE] += 2.0 * q_side
         # friction on the kernel's fields (the rigid kernel's three parts; the rigid surface slope)
         fy = 0.0
         my = 0.0
@@ -275,9 +362,13 @@ def side_fields(P, work):
     return res
 
 
-def content_block_jacobian(P, comp, e_t, e_b, u, cstate, work=None):
+def content_block_jacobian(P, comp, e_t, e_b, u, cstate, work=None, g_ends=None):
     """``d(dc/dt)/dc`` of both sides at fixed ``(e_t, e_b, u)`` (:func:`.content.content_jacobian`, exact for
-    the partition) as a block-diagonal ``scipy.sparse.csr_matrix`` in the state layout."""
+    the partition) as a block-diagonal ``scipy.sparse.csr_matrix`` in the state layout.
+
+    ``g_ends`` (4, m): the liner film ahead of the ends (:func:`content_skirt_loads_supply`); the edges' fill
+    is then the supply's at ``cstate``, held fixed (its dependence on the neighbour's deflection is left out).
+    None: flooded edges."""
     import scipy.sparse as sp
 
     m, ny = _dims(P)
@@ -294,6 +385,8 @@ def content_block_jacobian(P, comp, e_t, e_b, u, cstate, work=None):
         _side_gap(P, m, ny, 0.0 if s == 0 else math.pi, e_t, e_b, hrn, hrx, hry, colw, arm)
         c[1:, 1:ny] = np.asarray(cstate[s * nu:(s + 1) * nu]).reshape(m, ny - 1)
         tbc[:] = 1.0
+        if g_ends is not None:
+            _edge_fill_side(P, comp, c, hrn, hry, tbc, m, ny, float(g_ends[2 * s]), float(g_ends[2 * s + 1]))
         C.content_jacobian(c, hrn, hrx, hry, tbc, dx, dy, P[FP_ETA], u, comp, P[FP_KASP], 1.0 / P[FP_SIGMA],
                            P[FP_HF], True, 1.0, jac, scratch)
         blocks.append(C.jacobian_matrix(jac, True))

@@ -1,22 +1,36 @@
-"""A prototype coupled run of the piston on the Winkler skirt with the deflection as a state (the content film).
+"""The direct ODE's wet run on the Winkler skirt with the deflection as a state (the content film).
 
-docs/lubrication.md s.11.3.3. Outside the production wet integrator (:mod:`.wet`): the content
-states are stiff (s.11.3.2: up to ~4e5 1/s at the estimated stiffness, ~1e8 1/s at 1e14 Pa/m), so
-the whole system is integrated implicitly by scipy's ``solve_ivp`` (BDF by default, or Radau) with a
-dense Jacobian by one-sided differences of the compiled right-hand side (all columns; 127 states at
-the default grid, one column costs one right-hand side of ~10 us).
+``lube.elasticity = "dynamic"`` (docs/lubrication.md s.11.3.4; the prototype of s.11.3.3 is
+:func:`run_content`, the same engine). :func:`pistones.analysis.backends.ode.wet_run.simulate_wet`
+dispatches here. The content states are stiff (s.11.3.2: up to ~4e5 1/s at the estimated stiffness,
+~1e8 1/s at 1e14 Pa/m), so the whole system is integrated implicitly by scipy's solvers stepped one
+step at a time (``scipy.integrate.BDF`` for flooded edges, ``Radau``, a one-step method, with the
+liner-film supply, whose liner changes between steps), with the Jacobian of :func:`jacobian`.
 
-State: the wet run's six mechanical states (``e_t, e_b, gamma`` and their rates; the start from
-:func:`.wet_run.initial_state`, zero), then the content of both skirt sides' fine half grids
+State (the wet run's layout, :mod:`.wet`): the six mechanical states, the four contact-work
+integrals and the friction energy (``wet.N_STATE`` = 11, their rates the same kernel outputs as
+:func:`.wet.rhs`'s), then the content of both skirt sides' fine half grids
 (:func:`pistones.models.film.content_skirt.n_content`; start: a just-full film at zero pressure,
 ``c = c_0``, the analogue of the mass-conserving run's full fill), then the integrated edge inflow
-(m^3) for the oil balance. Right-hand side: the mechanical rows of the one kernel,
-:func:`pistones.models.equations.evaluate_given_loads` (the 2-DOF or 3-DOF rows with the parameter
-vector of :func:`~pistones.models.equations.pack_params`, the pressure table and its segments of
-:func:`.integrator.cycle_schedule`), with the loads of
-:func:`~pistones.models.film.content_skirt.content_skirt_loads` (lateral force, moment about the
-pin, friction), plus the content rates. Not included: the Richardson half grid, the liner-film
-supply (flooded edges), the contact-work quadratures and the per-cycle metrics of the wet run.
+(m^3), then, with the liner-film supply, the oil through each end of each side (m^3; TS top, TS
+bottom, ATS top, ATS bottom). Right-hand side (:func:`dynamic_rhs`): the one kernel's mechanical rows,
+:func:`pistones.models.equations.evaluate_given_loads`, with the loads of
+:func:`~pistones.models.film.content_skirt.content_skirt_loads` (lateral force, moment about the pin,
+friction), the equivalent corner loads and the work rates as :func:`~pistones.models.equations.evaluate_film`
+fills them, plus the content rates and the fluxes.
+
+Recorded as the wet run records (:func:`.wet.integrate_wet`), with its own compiled pieces: the
+output grid's points (:func:`.wet._accumulate_film_point`, :func:`.wet._store_film_point`; the state
+from the solver's dense output, the loads from the kernel at that state), at every accepted step's end
+the asperity onsets, film minima and smallest fill (:func:`.wet._count_asperity_onsets`,
+:func:`.wet._fold_film_minima`), the asperity share's trapezoid (:func:`.wet._fill_step`), and per
+cycle :func:`.wet._close_cycle_wet`; the oil balances are :func:`.wet._fill_close`'s formulas with the
+content's oil ``sum A c`` in place of the rigid gap's ``sum theta h dA`` (:func:`_oil_close`).
+The liner film is :mod:`pistones.models.film.supply`'s, exchanged after every accepted step by
+:func:`~pistones.models.film.supply.liner_exchange` from the integrated end fluxes.
+
+Not included: the Richardson half grid (the loads are the fine grid's; compare with
+``lube.richardson = 0``), the compliance matrix.
 """
 from __future__ import annotations
 
@@ -27,63 +41,482 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from pistones.models.equations import I_D, I_L, I_OMEGA, I_R, evaluate_given_loads, pack_params
+from pistones.models.equations import (I_A, I_D, I_L, I_LS, I_OMEGA, I_R, N_OUT_FILM, O_F_FRIC, O_H_MIN_ATS,
+                                       O_H_MIN_TS, O_M_FRIC, O_POWER, O_W_ATS, O_W_TS, O_WA_ATS, O_WA_TS,
+                                       _fill_common, equivalent_corner_loads, evaluate_given_loads, pack_params)
 from pistones.models.film import content_skirt as cs
-from pistones.models.film.skirt import (N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
-                                        OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS, pack_film_params)
+from pistones.models.film.asperity import LAMBDA_FIT_MAX
+from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA, N_END_FLUX,
+                                        N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
+                                        OUT_M_ATS, OUT_M_FRIC, OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_ATS, OUT_W_TS,
+                                        OUT_WA_ATS, OUT_WA_TS, pack_film_params)
+from pistones.models.film.supply import ahead_film, liner_exchange, liner_grid, liner_oil_volume
 from pistones.models.kinematics import slider_crank
 from pistones.models.params import Params
-from pistones.models.pressure import pressure_table
+from pistones.models.pressure import PressureTable, pressure_table
 
 from pistones.analysis.backends.ode import integrator as ode
-from pistones.analysis.backends.ode import wet_run
+from pistones.analysis.backends.ode import wet
+from pistones.analysis.backends.ode.loop import grid_stop, history_rows, open_cycle
+from pistones.analysis.backends.ode.wet import (_A_W, _A_WA, _F_ASP, _F_FILL, _F_LEAK, _F_LINER_MEAN, _F_LINER_MIN,
+                                                _F_LINER_V, _F_MASS, _F_OIL, N_STATE, _accumulate_film_point,
+                                                _close_cycle_wet, _count_asperity_onsets, _fill_step,
+                                                _fold_film_minima, _new_cycle_metrics_wet, _store_film_point, _x_top)
 
+#: the six mechanical states (of the wet run's eleven)
 N_MECH = 6
 #: the pin's kinematics, compiled here from the public function (equations' own copy is private)
 _crank = numba.njit(cache=True, inline="always")(slider_crank)
-#: the history's channels (one row per accepted solver step)
+#: :func:`run_content`'s step history (one row per accepted solver step)
 HIST = ("t", "crank_angle_deg", "e_t", "e_b", "e_t_dot", "e_b_dot", "e_t_ddot", "e_b_ddot", "h_min_TS", "h_min_ATS",
         "F_lat", "M_pin", "F_fric", "W_TS", "W_ATS", "Wa_TS", "Wa_ATS", "oil_volume", "oil_inflow", "n_full")
+#: status codes (the wet run's, :data:`.wet.STATUS_WET`, and the dry ones)
+STATUS = {0: "success", -1: "too many steps", -2: "step size underflow", -3: "non-finite state", **wet.STATUS_WET}
+
+
+def layout(FP, supply: bool) -> dict:
+    """Where the states sit: ``content`` (slice), ``inflow`` (index), ``ends`` (slice, empty without supply), ``n``."""
+    nc = cs.n_content(FP)
+    q = N_STATE + nc
+    ne = N_END_FLUX if supply else 0
+    return {"content": slice(N_STATE, q), "inflow": q, "ends": slice(q + 1, q + 1 + ne), "n": q + 1 + ne}
 
 
 @numba.njit(cache=True)
-def content_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, out, extra, dy):
-    """``dy = f(t, y)`` of the coupled run (module docstring); ``fout`` the film channels, ``out`` the rows'."""
-    nc = y.shape[0] - N_MECH - 1
-    # the piston speed x_pin' (the operations of equations._drive, so the same bits)
+def dynamic_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, dy):
+    """``dy = f(t, y)`` of the content-film wet run (module docstring).
+
+    ``fout`` receives the film channels (:data:`.skirt.OUT_NAMES`), ``og`` (``N_OUT_FILM``) the rows' outputs in
+    :func:`~pistones.models.equations.evaluate_film`'s layout, ``extra`` (:data:`.content_skirt.N_EXTRA`) the
+    content kernel's balances; ``g_ends`` the liner film ahead of the four ends (used if ``supply``).
+    """
+    nc = y.shape[0] - N_STATE - 1 - (N_END_FLUX if supply else 0)
     xd = _crank(P[I_OMEGA] * t, P[I_OMEGA], P[I_R], P[I_L], P[I_D])[1]
-    cs.content_skirt_loads(y[0], y[1], xd, FP, comp, y[N_MECH:N_MECH + nc], dy[N_MECH:N_MECH + nc], work, fout, extra)
-    evaluate_given_loads(t, y, P, th0, step, ptab, dptab, off, fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC],
-                         out)
+    c = y[N_STATE:N_STATE + nc]
+    dc = dy[N_STATE:N_STATE + nc]
+    if supply:
+        cs.content_skirt_loads_supply(y[0], y[1], xd, FP, comp, c, dc, work, fout, extra, g_ends)
+    else:
+        cs.content_skirt_loads(y[0], y[1], xd, FP, comp, c, dc, work, fout, extra)
+    evaluate_given_loads(t, y, P, th0, step, ptab, dptab, off, fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], og)
+    fA, fB, fC, fD = equivalent_corner_loads(fout[OUT_W_TS], fout[OUT_W_ATS], fout[OUT_M_TS], fout[OUT_M_ATS],
+                                             P[I_LS], P[I_A])
+    _fill_common(og, fA, fB, fC, fD, og[7], og[9], og[10], y[3], y[4])
+    og[O_H_MIN_TS] = fout[OUT_H_MIN_TS]
+    og[O_H_MIN_ATS] = fout[OUT_H_MIN_ATS]
+    og[O_W_TS] = fout[OUT_W_TS]
+    og[O_W_ATS] = fout[OUT_W_ATS]
+    og[O_F_FRIC] = fout[OUT_F_FRIC]
+    og[O_M_FRIC] = fout[OUT_M_FRIC]
+    og[O_POWER] = fout[OUT_POWER]
+    og[O_WA_TS] = fout[OUT_WA_TS]
+    og[O_WA_ATS] = fout[OUT_WA_ATS]
     dy[0] = y[3]
     dy[1] = y[4]
     dy[2] = y[5]
-    dy[3] = out[0]
-    dy[4] = out[1]
-    dy[5] = out[2]
-    dy[N_MECH + nc] = extra[cs.CW_QIN]
+    dy[3] = og[0]
+    dy[4] = og[1]
+    dy[5] = og[2]
+    dy[6] = og[11]
+    dy[7] = og[12]
+    dy[8] = og[13]
+    dy[9] = og[14]
+    dy[10] = og[O_POWER]
+    dy[N_STATE + nc] = extra[cs.CW_QIN]
+    if supply:
+        for k in range(N_END_FLUX):
+            dy[N_STATE + nc + 1 + k] = extra[cs.CW_END + k]
 
 
 @numba.njit(cache=True)
-def content_jac(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout, out, extra, scale, J):
-    """Dense Jacobian by one-sided differences of :func:`content_rhs` (column ``k`` stepped by the absolute
-    ``scale[k]``, set per state kind in :func:`run_content`); ``f0`` the rates at ``y``."""
+def _jac_dense(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, scale,
+               ncols, J):
+    """The Jacobian's first ``ncols`` columns (the mechanical states, the quadratures, the contents) by one-sided
+    differences of :func:`dynamic_rhs` (column ``k`` stepped by ``scale[k]``); the later columns (the inflow
+    integrals) are zero: nothing depends on them."""
     n = y.shape[0]
     yy = y.copy()
     d = np.empty(n)
-    for k in range(n):
+    for i in range(n):
+        for k in range(n):
+            J[i, k] = 0.0
+    for k in range(ncols):
+        if 6 <= k < N_STATE:
+            continue               # the quadratures: nothing depends on them
         hk = scale[k]
         yy[k] = y[k] + hk
-        content_rhs(t, yy, P, th0, step, ptab, dptab, off, FP, comp, work, fout, out, extra, d)
+        dynamic_rhs(t, yy, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
         for i in range(n):
             J[i, k] = (d[i] - f0[i]) / hk
         yy[k] = y[k]
 
 
+@numba.njit(cache=True)
+def _grid_points(ts, Y, js, gpc, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply,
+                 dy, cyc, hist, store_row, eval_mask, store_mask):
+    """Evaluate, fold and store the output grid's points ``js`` (times ``ts``, states ``Y[:, k]`` from the
+    step's dense output): the kernel at each point's state, then :func:`.wet._accumulate_film_point` /
+    :func:`.wet._store_film_point` as the wet run does."""
+    for q in range(js.shape[0]):
+        j = js[q]
+        gc = j // gpc
+        yg = Y[:, q].copy()
+        dynamic_rhs(ts[q], yg, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, dy)
+        if eval_mask[gc]:
+            _accumulate_film_point(cyc, gc, yg, og, P)
+        if store_mask[gc]:
+            _store_film_point(hist, store_row[gc] + j - gc * gpc, ts[q], yg, og)
+
+
+@numba.njit(cache=True)
+def _step_end(y0, y1, fbase, fend, h, cyc, c, evaluated, th_min, h_asp, acc):
+    """An accepted step's bookkeeping at its end: the asperity onsets between its ends, the film minima and the
+    smallest fill (evaluated cycles), the asperity share's trapezoid. Returns the smaller film minimum."""
+    h_ts1 = fend[OUT_H_MIN_TS]
+    h_ats1 = fend[OUT_H_MIN_ATS]
+    _count_asperity_onsets(fbase[OUT_H_MIN_TS], fbase[OUT_H_MIN_ATS], h_ts1, h_ats1, y1, h_asp, cyc, c)
+    if evaluated:
+        _fold_film_minima(cyc, c, h_ts1, h_ats1)
+        if th_min < cyc[c, _F_FILL]:
+            cyc[c, _F_FILL] = th_min
+    _fill_step(h, fbase, fend, acc)
+    return min(h_ts1, h_ats1)
+
+
+@numba.njit(cache=True)
+def _oil_close(cyc, c, v0, v_end, q0, q_end, e0, e_end, vl0, vl_end, liner, acc):
+    """An evaluated cycle's oil balances and liner figures: :func:`.wet._fill_close`'s formulas with the content's
+    oil (``v0``, ``v_end``: ``sum A c`` of both whole sides), the integrated edge inflow ``q0``, ``q_end`` and end
+    fluxes ``e0``, ``e_end`` (their sums), the liner's oil ``vl0``, ``vl_end`` and film ``liner`` (empty: flooded)."""
+    q_in = q_end - q0
+    cyc[c, _F_OIL] = abs((v_end - v0) - q_in) / v0
+    cyc[c, _F_ASP] = acc[_A_WA] / acc[_A_W] if acc[_A_W] > 0.0 else 0.0
+    for f in (_F_MASS, _F_LINER_V, _F_LINER_MIN, _F_LINER_MEAN, _F_LEAK):
+        cyc[c, f] = 0.0
+    if liner.shape[0] > 0:
+        side = q_in - (e_end - e0)
+        cyc[c, _F_MASS] = abs((v_end - v0) + (vl_end - vl0) - side) / (v0 + vl0)
+        cyc[c, _F_LINER_V] = vl_end
+        g_min = np.inf
+        g_sum = 0.0
+        for k in range(liner.shape[0]):
+            g_min = min(g_min, liner[k])
+            g_sum += liner[k]
+        cyc[c, _F_LINER_MIN] = g_min
+        cyc[c, _F_LINER_MEAN] = g_sum / liner.shape[0]
+        cyc[c, _F_LEAK] = -side
+
+
+def _g_ends(FP, liner, x_top, out):
+    """The liner film just outside the four ends (TS top, TS bottom, ATS top, ATS bottom) for the skirt top at ``x_top``."""
+    n = int(FP[FP_LINER_N])
+    ls = FP[FP_LS]
+    for s in range(2):
+        g = liner[s * n:(s + 1) * n]
+        out[2 * s] = ahead_film(FP, g, x_top, 1)
+        out[2 * s + 1] = ahead_film(FP, g, x_top - ls, -1)
+    return out
+
+
+@dataclass
+class DynamicRun:
+    """What :func:`integrate_dynamic` returns: the wet run's record (``hist`` rows on the output grid in
+    :data:`.wet.CHANNELS_WET`, ``cyc`` in :data:`.wet.CYCLE_FIELDS_WET`), the end state and liner film, the
+    status and counts, and (if asked) one row per accepted step (:data:`HIST`) and the segments' dense output."""
+
+    hist: np.ndarray
+    cyc: np.ndarray
+    y_end: np.ndarray
+    liner: np.ndarray
+    status: int
+    message: str
+    stats: dict
+    steps_rows: list = field(default_factory=list)
+    sol: list = field(default_factory=list)
+    segments: list = field(default_factory=list)
+
+
+def default_method(params: Params) -> str:
+    """The solver for a run: ``"Radau"`` with the liner-film supply (a one-step method: the liner, and so the
+    right-hand side, changes between steps), else ``"BDF"``."""
+    return "Radau" if params.lube.supply == "liner-film" else "BDF"
+
+
+def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, k=None,
+                      method=None, rtol=None, atol_mech=None, atol_content=1e-13, max_step_deg=wet.MAX_STEP_DEG,
+                      t_stop=math.inf, step_rows=False, dense=False, progress=None, y0=None, liner0=None,
+                      max_steps=None) -> DynamicRun:
+    """Integrate the content-film wet run over ``schedule`` (module docstring).
+
+    ``k`` the Winkler stiffness (Pa/m; default ``lube.skirt_stiffness``); ``method`` ``"BDF"`` or ``"Radau"``
+    (default :func:`default_method`); ``rtol`` (default ``solver.rtol``); ``atol_mech`` the six mechanical
+    absolute tolerances (default :func:`.integrator.atol_vector`, the wet run's); ``atol_content`` the contents'
+    (m; the inflow integrals' is this times both sides' film area); the quadratures have no error control (as
+    in the wet run); ``max_step_deg`` the step cap (crank degrees; the wet run's 0.5 by default, so that the
+    asperity onsets are judged as often); ``t_stop`` stops early (s); ``step_rows`` records :data:`HIST` per
+    step, ``dense`` keeps the dense output; ``progress(deg)`` at each segment's end; ``y0``, ``liner0`` a start
+    (default: rest, a just-full film, the liner at ``lube.liner_film``).
+    """
+    import scipy.sparse as sp
+    from scipy.integrate import BDF, OdeSolution, Radau
+
+    k = float(params.lube.skirt_stiffness if k is None else k)
+    if not (k > 0.0 and math.isfinite(k)):
+        raise ValueError(f"skirt stiffness must be finite and > 0 Pa/m, got {k!r}")
+    method = default_method(params) if method is None else method
+    solver_cls = {"BDF": BDF, "Radau": Radau}.get(method)
+    if solver_cls is None:
+        raise ValueError(f"method {method!r}: use 'BDF' or 'Radau'")
+    supply = params.lube.supply == "liner-film"
+    comp = 1.0 / k
+    P = pack_params(params, nes)
+    FP = pack_film_params(params, richardson=False)
+    lay = layout(FP, supply)
+    n = lay["n"]
+    nc = cs.n_content(FP)
+    iq = lay["inflow"]
+    ends = lay["ends"]
+    omega = params.engine.omega
+    if y0 is None:
+        y = np.zeros(n)
+        y[lay["content"]] = cs.initial_content(FP, comp, 0.0, 0.0)
+    else:
+        y = np.array(y0, dtype=float)
+        if y.shape != (n,):
+            raise ValueError(f"y0 has {y.size} states, the run has {n}")
+    n_liner = int(FP[FP_LINER_N]) if supply else 0
+    if supply:
+        liner = np.full(2 * n_liner, FP[FP_LINER_FILM]) if liner0 is None else np.array(liner0, float).ravel()
+    else:
+        liner = np.zeros(0)
+    g = np.zeros(4)
+    work = cs.content_work(FP)
+    fout = np.zeros(N_FILM_OUT)
+    og = np.zeros(N_OUT_FILM)
+    extra = np.zeros(cs.N_EXTRA)
+    dy = np.zeros(n)
+    Jd = np.zeros((n, n))
+    th0, stp, ptab, dptab = table.theta0_deg, table.step_deg, table.p, table.dp
+    # both whole sides' film area, for the inflow integrals' tolerance
+    area = 2.0 * 0.5 * params.engine.bore * math.radians(params.lube.arc_deg) * params.piston.skirt_length
+    atol = np.empty(n)
+    atol[:N_MECH] = ode.atol_vector(params) if atol_mech is None else atol_mech
+    atol[N_MECH:N_STATE] = 1e30             # the quadratures: no error control (the wet run's stages)
+    atol[lay["content"]] = atol_content
+    atol[iq:] = atol_content * area
+    rtol = params.solver.rtol if rtol is None else rtol
+    # difference steps: ~sqrt(eps) of each state's scale
+    scale = np.empty(n)
+    scale[:3] = 1e-11
+    scale[3:6] = 1e-8
+    scale[N_MECH:] = 1.0
+    scale[lay["content"]] = 1e-14 if k > 5e12 else 1e-13
+    ncols = N_STATE + nc
+    max_step = math.inf if max_step_deg is None else math.radians(max_step_deg) / omega
+    max_steps = ode_max_steps(schedule) if max_steps is None else max_steps
+    h_asp = LAMBDA_FIT_MAX * FP[FP_SIGMA]
+    c_cl = FP[FP_C]
+    gpc = schedule.grid_per_cycle
+    grid_dt = schedule.grid_dt
+    hist, store_row = history_rows(schedule.n_cycles, gpc, keep_mask, len(wet.CHANNELS_WET))
+    cyc = _new_cycle_metrics_wet(schedule.n_cycles, eval_mask)
+    w_start = np.zeros(5)
+    acc = np.zeros(10)
+    counts = {"steps": 0, "nfev": 0, "njev": 0, "nlu": 0, "book": 0}
+    rows, sols, segs = [], [], []
+    status, message = 0, "success"
+    oil0 = {}
+    fbase = np.zeros(N_FILM_OUT)
+
+    def evaluate(t, yv, off):
+        dynamic_rhs(t, yv, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, dy)
+        counts["book"] += 1
+        return dy
+
+    def record_row(t, yv):
+        rows.append((t, math.degrees(omega * t), yv[0], yv[1], yv[3], yv[4], og[0], og[1], fout[OUT_H_MIN_TS],
+                     fout[OUT_H_MIN_ATS], fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], fout[OUT_W_TS],
+                     fout[OUT_W_ATS], fout[OUT_WA_TS], fout[OUT_WA_ATS], extra[cs.CW_V], yv[iq], extra[cs.CW_NFULL]))
+
+    if supply:
+        _g_ends(FP, liner, _x_top(float(schedule.seg_t0[0]), P, FP), g)
+    cur_cycle = -1
+    t_cycle0 = float(schedule.seg_t0[0])
+    t_wall = time.perf_counter()
+    evaluate(float(schedule.seg_t0[0]), y, float(schedule.seg_off[0]))
+    if step_rows:
+        record_row(float(schedule.seg_t0[0]), y)
+    for sg in range(schedule.seg_t0.shape[0]):
+        t0 = float(schedule.seg_t0[sg])
+        t1 = float(min(schedule.seg_t1[sg], t_stop))
+        off = float(schedule.seg_off[sg])
+        ci = int(schedule.seg_cycle[sg])
+        if t1 <= t0:
+            break
+        evaluated = bool(eval_mask[ci])
+        need_grid = bool(eval_mask[ci] or keep_mask[ci])
+        if ci != cur_cycle:
+            open_cycle(w_start, y)
+            acc[:] = 0.0
+            evaluate(t0, y, off)
+            oil0 = {"v": extra[cs.CW_V], "q": y[iq], "e": float(np.sum(y[ends])),
+                    "vl": liner_oil_volume(FP, liner) if supply else 0.0}
+            cur_cycle = ci
+            t_cycle0 = t0
+        evaluate(t0, y, off)
+        fbase[:] = fout
+
+        def fun(t, yv, off=off):
+            d = np.empty(n)
+            dynamic_rhs(t, yv, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, d)
+            return d
+
+        def jac(t, yv, off=off):
+            f0 = fun(t, yv)
+            _jac_dense(t, yv, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, scale,
+                       ncols, Jd)
+            return sp.csc_matrix(Jd)
+
+        solver = solver_cls(fun, t0, y, t1, rtol=rtol, atol=atol, jac=jac, max_step=max_step)
+        jg = int(schedule.seg_j0[sg])
+        j_end = int(schedule.seg_j1[sg]) if t1 >= float(schedule.seg_t1[sg]) else int(schedule.seg_j0[sg])
+        seg_ts, seg_interp = [t0], []
+        while solver.status == "running":
+            if counts["steps"] >= max_steps:
+                status, message = -1, STATUS[-1]
+                break
+            msg = solver.step()
+            if solver.status == "failed":
+                status = -2
+                message = f"{method} stopped at {math.degrees(omega * solver.t):.3f} deg: {msg}"
+                break
+            counts["steps"] += 1
+            ta, tb = float(solver.t_old), float(solver.t)
+            ya, yb = y, solver.y.copy()
+            if not np.all(np.isfinite(yb)):
+                status, message = -3, STATUS[-3]
+                break
+            last = solver.status == "finished"
+            interp = solver.dense_output() if (need_grid or dense) else None
+            if dense:
+                seg_ts.append(tb)
+                seg_interp.append(interp)
+            # the step's end
+            evaluate(tb, yb, off)
+            fend = fout.copy()
+            h_min = _step_end(ya, yb, fbase, fend, tb - ta, cyc, ci, evaluated, extra[cs.CW_THMIN], h_asp, acc)
+            if h_min < -c_cl:
+                status, message = -5, STATUS[-5]
+                y = yb
+                break
+            if step_rows:
+                record_row(tb, yb)
+            if need_grid and j_end > jg:
+                j_stop = grid_stop(jg, j_end, tb, last, grid_dt)
+                if j_stop > jg:
+                    js = np.arange(jg, j_stop)
+                    ts = js * grid_dt
+                    Y = interp(np.clip(ts, ta, tb))
+                    if Y.ndim == 1:
+                        Y = Y[:, None]
+                    _grid_points(ts, Y, js, gpc, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g,
+                                 supply, np.zeros(n), cyc, hist, store_row, eval_mask, keep_mask)
+                    counts["book"] += js.size
+                    jg = j_stop
+            if supply:
+                # the liner gives and takes the ends' oil of the step, then the ends' fill for the next step
+                acc[5] += liner_exchange(FP, liner, yb[ends] - ya[ends], _x_top(ta, P, FP), _x_top(tb, P, FP))
+                _g_ends(FP, liner, _x_top(tb, P, FP), g)
+                f_new = evaluate(tb, yb, off).copy()
+                if method == "Radau":
+                    solver.f = f_new            # the step end's slope with the new edge fill (Radau's error estimate)
+                fbase[:] = fout
+            else:
+                fbase[:] = fend
+            y = yb
+        counts["nfev"] += solver.nfev
+        counts["njev"] += solver.njev
+        counts["nlu"] += solver.nlu
+        if dense and seg_interp:
+            sols.append(OdeSolution(np.array(seg_ts), seg_interp))
+            segs.append((t0, seg_ts[-1]))
+        if status != 0:
+            break
+        if progress is not None:
+            progress(math.degrees(omega * t1))
+        ends_cyc = sg == schedule.seg_t0.shape[0] - 1 or int(schedule.seg_cycle[sg + 1]) != ci
+        if ends_cyc and t1 >= float(schedule.seg_t1[sg]):
+            _close_cycle_wet(cyc, ci, y, w_start, t1 - t_cycle0, evaluated)
+            if evaluated:
+                evaluate(t1, y, off)
+                _oil_close(cyc, ci, oil0["v"], extra[cs.CW_V], oil0["q"], y[iq], oil0["e"], float(np.sum(y[ends])),
+                           oil0["vl"], liner_oil_volume(FP, liner) if supply else 0.0, liner, acc)
+        if t1 >= t_stop:
+            break
+    stats = {"integrator": f"scipy-{method.lower()}", "steps": counts["steps"], "film_solves": counts["nfev"]
+             + counts["njev"] * ncols + counts["book"], "rhs_evaluations": counts["nfev"],
+             "jacobians": counts["njev"], "factorisations": counts["nlu"], "liner_deficit": float(acc[5]),
+             "wall_s": time.perf_counter() - t_wall}
+    return DynamicRun(hist=hist, cyc=cyc, y_end=y, liner=liner, status=status, message=message, stats=stats,
+                      steps_rows=rows, sol=sols, segments=segs)
+
+
+def ode_max_steps(schedule) -> int:
+    """The wet run's step limit for a schedule (:data:`.run.MAX_STEPS_PER_CYCLE` per cycle)."""
+    from pistones.analysis.backends.ode.run import MAX_STEPS_PER_CYCLE
+
+    return MAX_STEPS_PER_CYCLE * int(schedule.n_cycles)
+
+
+def simulate_dynamic(params: Params, *, nes: bool = False, store: str = "default", evaluate: str = "all",
+                     pressure: PressureTable | None = None, method=None):
+    """The wet run with ``lube.elasticity = "dynamic"``: :func:`integrate_dynamic` over ``run.cycles`` packaged as a
+    :class:`~pistones.analysis.backends.result.SimulationResult` by the wet run's packaging
+    (:func:`.record.package_loop`), with the same history channels, cycle metrics and ``film_state``."""
+    from pistones.analysis.backends.ode.record import package_loop
+    from pistones.analysis.backends.result import FILL_METRICS, SUPPLY_METRICS, cycle_masks
+
+    nc_ = params.run.cycles
+    table = pressure_table(params, pressure)
+    sched = ode.cycle_schedule(params, table, nc_)
+    store_mask, eval_mask = cycle_masks(nc_, store, evaluate, params.run.stat_cycles)
+    keep_mask = store_mask | eval_mask
+    t0 = time.perf_counter()
+    r = integrate_dynamic(params, nes=nes, schedule=sched, eval_mask=eval_mask, keep_mask=keep_mask, table=table,
+                          method=method)
+    solve_s = time.perf_counter() - t0
+    fill = FILL_METRICS + (SUPPLY_METRICS if params.lube.supply == "liner-film" else ())
+    stats = {k: v for k, v in r.stats.items() if k != "wall_s"}
+    res = package_loop(
+        params, nes=nes, hist=r.hist, cyc=r.cyc, status=r.status, message=r.message, schedule=sched,
+        store_mask=store_mask, eval_mask=eval_mask, channels=wet.CHANNELS_WET, fields=wet.CYCLE_FIELDS_WET,
+        extra=("power_loss_mean", "min_film_thickness", "min_film_ts", "min_film_ats", *fill),
+        long_names=dict.fromkeys(("f_A", "f_B", "f_C", "f_D"),
+                                 "film load at the corner, statically equivalent (docs/lubrication.md s.7)"),
+        solve_s=solve_s, stats=stats, pressure_source=table.source,
+        record={"kind": "3dof-nes" if nes else "2dof", "contact": "reynolds"})
+    res.film_state.update(end_state(params, r))
+    return res
+
+
+def end_state(params: Params, r: DynamicRun) -> dict:
+    """``film_state`` of a dynamic run: ``content_end`` (its state vector: the content layout of :func:`layout`,
+    not the mass-conserving run's ``y_end``) and, with the liner-film supply, ``liner`` and ``liner_x`` as
+    :func:`.wet_run.end_film_state` gives them."""
+    out = {"content_end": np.array(r.y_end, copy=True)}
+    if params.lube.supply == "liner-film":
+        FP = pack_film_params(params, richardson=False)
+        out["liner"] = r.liner.reshape(2, -1).copy()
+        out["liner_x"] = liner_grid(FP)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------- the prototype API
+
 @dataclass
 class ContentRunResult:
     """What :func:`run_content` returns: ``hist`` (dict of arrays, :data:`HIST`), the solver's counts, the
-    status per segment, wall time, and the oil balance ``(V(t) - V(0)) - (Q(t) - Q(0))`` over ``V(0)``."""
+    status, wall time, and the oil balance ``(V(t) - V(0)) - (Q(t) - Q(0))`` over ``V(0)``."""
 
     hist: dict
     nfev: int
@@ -96,6 +529,8 @@ class ContentRunResult:
     sol: list = field(default_factory=list)
     segments: list = field(default_factory=list)
     k: float = 0.0
+    n_state: int = 0
+    run: DynamicRun | None = None
 
     def oil_balance_rel(self):
         """``max_t |V(t) - V(0) - (Q(t) - Q(0))| / V(0)``: the oil in the film against the integrated edge inflow."""
@@ -104,9 +539,9 @@ class ContentRunResult:
         return np.abs((v - v[0]) - (q - q[0])).max() / v[0]
 
     def at(self, t):
-        """The state at times ``t`` (s) from the segments' dense outputs (shape ``(n_state, len(t))``)."""
+        """The state at times ``t`` (s) from the segments' dense outputs (shape ``(n_state, len(t))``; NaN outside)."""
         t = np.atleast_1d(np.asarray(t, float))
-        res = np.full((self.sol[0].n if hasattr(self.sol[0], "n") else len(self.sol[0](0.0)), t.size), np.nan)
+        res = np.full((self.n_state, t.size), np.nan)
         for (t0, t1), s in zip(self.segments, self.sol):
             m = (t >= t0) & (t <= t1)
             if m.any():
@@ -116,101 +551,26 @@ class ContentRunResult:
 
 def run_content(params: Params, *, k=None, nes=False, cycles=1, deg_end=None, method="BDF", rtol=1e-6,
                 atol_mech=None, atol_content=1e-13, max_step_deg=None, dense=False, progress=None):
-    """Integrate the coupled content-film run (module docstring).
+    """Integrate the content-film run without the output grid (the prototype's API; :func:`integrate_dynamic`).
 
     ``k`` the skirt's Winkler stiffness (Pa/m; default ``lube.skirt_stiffness``), ``nes`` the 3-DOF rows,
-    ``cycles`` engine cycles, or up to ``deg_end`` crank degrees from the start; ``method`` of
-    ``solve_ivp`` (``"BDF"`` or ``"Radau"``), ``rtol``, ``atol_mech`` the six mechanical absolute
-    tolerances (default :func:`.integrator.atol_vector`, the wet run's), ``atol_content`` the contents'
-    (m; the inflow integral's is this times the film's area), ``max_step_deg`` a step cap (crank
-    degrees; none by default), ``dense`` keep the dense output (:meth:`ContentRunResult.at`),
-    ``progress`` a callable taking the crank angle reached (deg) at each segment's end.
+    ``cycles`` engine cycles, or up to ``deg_end`` crank degrees from the start; ``method`` ``"BDF"`` or
+    ``"Radau"``, ``rtol``, ``atol_mech``, ``atol_content`` as :func:`integrate_dynamic`'s, ``max_step_deg`` a
+    step cap (crank degrees; none by default), ``dense`` keep the dense output (:meth:`ContentRunResult.at`),
+    ``progress`` a callable taking the crank angle reached (deg) at each segment's end. The edges follow
+    ``lube.supply``.
     """
-    from scipy.integrate import solve_ivp
-
-    k = float(params.lube.skirt_stiffness if k is None else k)
-    if not (k > 0.0 and math.isfinite(k)):
-        raise ValueError(f"skirt stiffness must be finite and > 0 Pa/m, got {k!r}")
-    comp = 1.0 / k
-    P = pack_params(params, nes)
-    FP = pack_film_params(params, richardson=False)
     table = pressure_table(params)
     sched = ode.cycle_schedule(params, table, cycles)
-    omega = params.engine.omega
-    nc = cs.n_content(FP)
-    n = N_MECH + nc + 1
-    y = np.zeros(n)
-    y[:N_MECH] = wet_run.initial_state(FP)[:N_MECH]
-    y[N_MECH:N_MECH + nc] = cs.initial_content(FP, comp, y[0], y[1])
-    work = cs.content_work(FP)
-    fout = np.zeros(N_FILM_OUT)
-    out = np.zeros(32)
-    extra = np.zeros(3)
-    dy = np.zeros(n)
-    J = np.zeros((n, n))
-    # the film's area (both whole sides), for the inflow integral's tolerance
-    area = 2.0 * 2.0 * params.engine.bore / 2.0 * math.radians(params.lube.arc_deg) * params.piston.skirt_length
-    atol = np.empty(n)
-    atol[:N_MECH] = ode.atol_vector(params) if atol_mech is None else atol_mech
-    atol[N_MECH:N_MECH + nc] = atol_content
-    atol[-1] = atol_content * area
-    # difference steps: ~sqrt(eps) of the state's scale
-    scale = np.empty(n)
-    scale[:3] = 1e-11
-    scale[3:6] = 1e-8
-    scale[N_MECH:N_MECH + nc] = 1e-14 if k > 5e12 else 1e-13
-    scale[-1] = 1e-20
-    th0, stp, ptab, dptab = table.theta0_deg, table.step_deg, table.p, table.dp
-    t_stop = math.inf if deg_end is None else math.radians(deg_end) / omega
-    rows = []
-    nfev = njev = nlu = steps = 0
-    sols, segs = [], []
-    ok, msg = True, "success"
-    t_wall = time.perf_counter()
-
-    def record(t, Y, off):
-        for j in range(Y.shape[1]):
-            content_rhs(t[j], Y[:, j], P, th0, stp, ptab, dptab, off, FP, comp, work, fout, out, extra, dy)
-            rows.append((t[j], math.degrees(omega * t[j]), Y[0, j], Y[1, j], Y[3, j], Y[4, j], out[0], out[1],
-                         fout[OUT_H_MIN_TS], fout[OUT_H_MIN_ATS], fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC],
-                         fout[OUT_W_TS], fout[OUT_W_ATS], fout[OUT_WA_TS], fout[OUT_WA_ATS], extra[cs.CW_V],
-                         Y[-1, j], extra[cs.CW_NFULL]))
-
-    record(np.array([sched.seg_t0[0]]), y[:, None], sched.seg_off[0])
-    for sg in range(sched.seg_t0.shape[0]):
-        t0, t1, off = float(sched.seg_t0[sg]), float(min(sched.seg_t1[sg], t_stop)), float(sched.seg_off[sg])
-        if t1 <= t0:
-            break
-
-        def f(t, yv, off=off):
-            d = np.empty(n)
-            content_rhs(t, yv, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, out, extra, d)
-            return d
-
-        def jac(t, yv, off=off):
-            f0 = f(t, yv)
-            content_jac(t, yv, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, out, extra, scale, J)
-            return J.copy()
-
-        kw = {} if max_step_deg is None else {"max_step": math.radians(max_step_deg) / omega}
-        r = solve_ivp(f, (t0, t1), y, method=method, rtol=rtol, atol=atol, jac=jac, dense_output=dense, **kw)
-        nfev += r.nfev
-        njev += r.njev
-        nlu += r.nlu
-        steps += r.t.size - 1
-        if dense:
-            sols.append(r.sol)
-            segs.append((t0, float(r.t[-1])))
-        record(r.t[1:], r.y[:, 1:], off)
-        y = r.y[:, -1].copy()
-        if progress is not None:
-            progress(math.degrees(omega * r.t[-1]))
-        if r.status != 0:
-            ok, msg = False, f"solve_ivp stopped at {math.degrees(omega * r.t[-1]):.2f} deg: {r.message}"
-            break
-        if t1 >= t_stop:
-            break
-    wall = time.perf_counter() - t_wall
+    none = np.zeros(cycles, np.bool_)
+    t_stop = math.inf if deg_end is None else math.radians(deg_end) / params.engine.omega
+    r = integrate_dynamic(params, nes=nes, schedule=sched, eval_mask=none, keep_mask=none, table=table, k=k,
+                          method=method, rtol=rtol, atol_mech=atol_mech, atol_content=atol_content,
+                          max_step_deg=max_step_deg, t_stop=t_stop, step_rows=True, dense=dense, progress=progress)
+    rows = r.steps_rows
     hist = {name: np.array([row[i] for row in rows]) for i, name in enumerate(HIST)}
-    return ContentRunResult(hist=hist, nfev=nfev, njev=njev, nlu=nlu, steps=steps, wall_s=wall, success=ok,
-                            message=msg, sol=sols, segments=segs, k=k)
+    st = r.stats
+    return ContentRunResult(hist=hist, nfev=st["rhs_evaluations"], njev=st["jacobians"], nlu=st["factorisations"],
+                            steps=st["steps"], wall_s=st["wall_s"], success=r.status == 0, message=r.message,
+                            sol=r.sol, segments=r.segments, k=float(params.lube.skirt_stiffness if k is None else k),
+                            n_state=r.y_end.size, run=r)

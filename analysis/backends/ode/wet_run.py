@@ -104,11 +104,10 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     ``success=False`` with the reason in ``message`` and the cycles completed so far.
     """
     if params.lube.skirt == "elastic" and params.lube.elasticity == "dynamic":
-        from pistones.models.params import ParameterError
+        # the deflection as a state: the content film (docs/lubrication.md s.11.3.4)
+        from pistones.analysis.backends.ode.content_run import simulate_dynamic
 
-        # NOT_WIRED (lead, this stop): removed when the content film runs here
-        raise ParameterError("lube.elasticity = 'dynamic': the content film is not in the direct ODE's wet run yet "
-                             "(the prototype: scripts/elastic_content_run.py, docs/lubrication.md s.11.3.3)")
+        return simulate_dynamic(params, nes=nes, store=store, evaluate=evaluate, pressure=pressure)
     n = params.run.cycles
     table = pressure_table(params, pressure)
     sched = ode.cycle_schedule(params, table, n)
