@@ -131,6 +131,11 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
     from pistones.models.pressure import pressure_table
 
     params = result.params
+    if "content_end" in result.film_state:
+        # the content film (lube.elasticity = "dynamic"): its own state layout and kernel
+        from pistones.analysis.backends.ode.content_run import fill_snapshots_dynamic
+
+        return fill_snapshots_dynamic(result, angles_deg)
     if params.lube.cavitation != "mass-conserving" or "y_end" not in result.film_state:
         raise ValueError("fill snapshots need a mass-conserving wet run of the direct ODE")
     angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)

@@ -46,6 +46,7 @@ from pistones.models.equations import (I_A, I_D, I_L, I_LS, I_OMEGA, I_R, N_OUT_
                                        _fill_common, equivalent_corner_loads, evaluate_given_loads, pack_params)
 from pistones.models.film import content_skirt as cs
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
+from pistones.models.film.skirt import FP_HALF_ARC as FP_HALF_ARC_, FP_NC as FP_NC_, FP_NY as FP_NY_
 from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA, N_END_FLUX,
                                         N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
                                         OUT_M_ATS, OUT_M_FRIC, OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_ATS, OUT_W_TS,
@@ -574,3 +575,61 @@ def run_content(params: Params, *, k=None, nes=False, cycles=1, deg_end=None, me
                             steps=st["steps"], wall_s=st["wall_s"], success=r.status == 0, message=r.message,
                             sol=r.sol, segments=r.segments, k=float(params.lube.skirt_stiffness if k is None else k),
                             n_state=r.y_end.size, run=r)
+
+
+def fill_snapshots_dynamic(result, angles_deg=None):
+    """:func:`pistones.analysis.backends.film_snapshots.fill_snapshots` for a dynamic run: one more cycle from its end
+    (``film_state["content_end"]`` and the liner film), stopping at each angle, and the content kernel's pressure,
+    gap and fill there (the same list of ``(label, fields)``)."""
+    params = result.params
+    if "content_end" not in result.film_state:
+        raise ValueError("fill snapshots of the content film need a dynamic run's film_state['content_end']")
+    angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)
+    bad = [a for a in angles if not 0.0 <= a < 720.0]
+    if bad:
+        raise ValueError(f"film angle {bad[0]!r} deg: must lie in [0, 720)")
+    p = params.with_values({"run.cycles": 1, "run.stat_cycles": 1})
+    tab = pressure_table(p)
+    s = ode.cycle_schedule(p, tab, 1)
+    FP = pack_film_params(p, richardson=False)
+    supply = p.lube.supply == "liner-film"
+    comp = 1.0 / p.lube.skirt_stiffness
+    y = np.array(result.film_state["content_end"], dtype=float)
+    liner = np.array(result.film_state["liner"], float).ravel() if supply else None
+    T = p.engine.cycle_time
+    no = np.zeros(1, dtype=np.bool_)
+    m, ny = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
+    P = pack_params(p, result.nes)
+    work = cs.content_work(FP)
+    fout, og, extra, g = np.zeros(N_FILM_OUT), np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA), np.zeros(4)
+    t_prev = float(s.seg_t0[0])
+    out = []
+    for a in angles:
+        t_a = float(s.seg_t0[0]) + a / 720.0 * T
+        keep = (s.seg_t1 > t_prev) & (s.seg_t0 < t_a)
+        if t_a > t_prev and keep.any():
+            part = s._replace(seg_t0=np.maximum(s.seg_t0[keep], t_prev), seg_t1=np.minimum(s.seg_t1[keep], t_a),
+                              seg_off=s.seg_off[keep], seg_cycle=s.seg_cycle[keep], seg_j0=s.seg_j0[keep],
+                              seg_j1=s.seg_j0[keep], n_cycles=1)
+            r = integrate_dynamic(p, nes=result.nes, schedule=part, eval_mask=no, keep_mask=no, table=tab, y0=y,
+                                  liner0=liner)
+            if r.status != 0:
+                raise RuntimeError(f"fill snapshots: the extra cycle failed before {a:g} deg ({r.message})")
+            y, liner = r.y_end, (r.liner if supply else None)
+        t_prev = t_a
+        if supply:
+            _g_ends(FP, liner, _x_top(t_a, P, FP), g)
+        off = float(s.seg_off[min(int(np.searchsorted(s.seg_t1, t_a, side="left")), s.seg_t1.size - 1)])
+        dynamic_rhs(t_a, y, P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, off, FP, comp, work, fout, og, extra, g,
+                    supply, np.zeros(y.size))
+        half = cs.side_fields(FP, work).transpose(1, 0, 2, 3)            # (side, p/h/theta, m + 1, ny + 1)
+        fields = np.concatenate([half, half[:, :, -2::-1]], axis=2)
+        fill = np.minimum(fields[:, 2].copy(), 1.0)
+        fill[:, 0, :] = np.nan             # the circumferential edges hold no oil (p = 0 there)
+        fill[:, -1, :] = np.nan
+        hw = FP[FP_HALF_ARC_]
+        psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
+        out.append((f"cycle {params.run.cycles + 1}, {a:.1f} deg",
+                    {"psi": psi, "y": np.linspace(0.0, FP[FP_LS], ny + 1), "pressure": fields[:, 0].copy(),
+                     "h": fields[:, 1].copy(), "fill": fill}))
+    return out
