@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from pistones.models import default_params
+from pistones.models.film.skirt import pack_film_params
 from pistones.models.pressure import pressure_table
 from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.ode import wet
@@ -107,3 +108,69 @@ def test_dispatched_run_with_the_liner_film_conserves_oil():
 
     FP = pack_film_params(p, richardson=False)
     assert liner_oil_volume(FP, st["liner"].ravel()) == pytest.approx(float(cm["liner_oil_volume"][0]), rel=1e-14)
+
+
+@pytest.mark.slow
+def test_cli_simulate_dynamic_writes_the_standard_outputs(tmp_path):
+    """`pistones simulate --backend ode --nes` with lube.elasticity = dynamic and the liner film (one cycle, the film
+    grid 8 x 8, rtol 1e-6 to stay small): exit 0, summary.json with the film block and the balances, the history,
+    the film figures (film_fill.png from the content film's extra cycle, liner_film.png). ~30 s."""
+    import json
+
+    from pistones.analysis.cli.main import main
+
+    out = tmp_path / "o"
+    sets = ["contact.model=reynolds", "lube.cavitation=mass-conserving", "lube.skirt=elastic",
+            "lube.elasticity=dynamic", "lube.supply=liner-film", "solver.rtol=1e-6", "lube.n_circ=8", "lube.n_axial=8"]
+    args = ["simulate", "--backend", "ode", "--nes", "--cycles", "1", "--out", str(out)]
+    for s in sets:
+        args += ["--set", s]
+    assert main(args) == 0
+    doc = json.loads((out / "summary.json").read_text())
+    assert doc["success"] and doc["model"] == "3dof-nes"
+    m = doc["metrics"]
+    assert m["mass_balance_rel_residual"] < 1e-12 and m["oil_balance_rel_residual"] < 1e-12
+    assert 0.0 < m["min_film_thickness"] < doc["params"]["contact"]["clearance"]
+    assert "liner_film_end" in doc["film"] and doc["solver"]["integrator"] == "scipy-radau"
+    for f in ("timeseries.nc", "film_fill.png", "liner_film.png", "film_history.png", "eccentricities.png"):
+        assert (out / f).stat().st_size > 0, f
+
+
+@pytest.mark.slow
+def test_cycle_metrics_at_a_stiff_wall_are_the_rigid_runs():
+    """One 2-DOF flooded cycle, Richardson off: the dynamic run at k = 1e15 (rtol 1e-6) against the production rigid
+    mass-conserving run (rtol 1e-8). Measured relative gaps: contact works 8e-5..2e-4, friction power 7e-5, smallest
+    fill 2.8e-4, thinnest film 1.2e-3 (the content film's is its smallest node, the rigid run's the surface's exact
+    minimum). The acceleration peaks differ by 8-13 % (the rigid run's switching cells, docs/lubrication.md
+    s.11.2.1: not converged in its grid) and are not compared. ~150 s under load (the rigid run)."""
+    base = _params("flooded")
+    rig = simulate_wet(base)
+    dyn = simulate_wet(_dyn_params("flooded", 1e15))
+    assert rig.success and dyn.success
+    a, b = rig.cycle_metrics, dyn.cycle_metrics
+    for key, tol in (("et_ts", 1e-3), ("et_ats", 1e-3), ("et_ts_loading", 1e-3), ("et_ats_loading", 1e-3),
+                     ("power_loss_mean", 1e-3), ("min_fill_fraction", 2e-3), ("min_film_thickness", 3e-3),
+                     ("min_film_ts", 3e-3), ("min_film_ats", 3e-3)):
+        assert float(b[key][0]) == pytest.approx(float(a[key][0]), rel=tol), key
+    for key in ("noi_top", "noi_bottom", "asperity_share"):
+        assert float(b[key][0]) == float(a[key][0]) == 0.0, key
+    assert float(a["oil_balance_rel_residual"][0]) > 1e-7 > 1e-12 > float(b["oil_balance_rel_residual"][0])
+
+
+def test_negative_content_is_kept_as_oil_not_clamped():
+    """A content below zero (the implicit solver's overshoot within its atol, 1e-13 m against c_0 ~ 1e-5 m) is read as
+    it is: the node is cavitated with p = 0 and the fill c / c_0 (negative), so the state stays the oil the balance
+    counts (a clamp would make the rates disagree with the state's oil). On a starved run (0.05 um of liner film,
+    0..180 deg, the estimate) the smallest fill stays above -1e-6."""
+    from pistones.models.film import content as C
+
+    p, h, th, c0 = C.node_state(-1e-13, 8e-6, 1.0 / 7.6e10, 0.0, 1.0 / 0.54e-6, 0.0)[:4]
+    assert p == 0.0 and th == pytest.approx(-1e-13 / c0, rel=1e-12)
+    params = _dyn_params("liner-film", 7.6e10, **{"lube.liner_film": 5e-8})
+    tab, one, n = _first_half_turn(params)
+    m = np.ones(1, np.bool_)
+    r = integrate_dynamic(params, nes=False, schedule=one, eval_mask=m, keep_mask=m, table=tab)
+    assert r.status == 0, r.message
+    lay = layout(pack_film_params(params, richardson=False), True)
+    assert r.cyc[0, wet.CYCLE_FIELDS_WET.index("min_fill_fraction")] > -1e-6
+    assert r.y_end[lay["content"]].min() > -1e-12
