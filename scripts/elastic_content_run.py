@@ -2,6 +2,12 @@
 
 Usage: python scripts/elastic_content_run.py [--cycles 1] [--k 7.6e10] [--rtol 1e-6] [--atol-content 1e-13]
        [--method BDF] [--rigid-k 0] [--quasi-static] [--grid 8x16] [--out result.json]
+       python scripts/elastic_content_run.py --bench [--cycles 1] [--k K] [--nes] [--supply liner-film]
+       [--set solver.rtol=1e-6] [--out bench.json]
+
+``--bench``: the production dynamic wet run (``simulate_wet`` with ``lube.elasticity = dynamic``,
+docs/lubrication.md s.11.3.4) beside the production rigid mass-conserving run in the same process, both
+with ``lube.richardson = 0``: steps, CPU seconds per cycle, thinnest film, asperity share, oil balances.
 
 A prototype (docs/lubrication.md s.11.3.3): the piston's mechanical rows of the one kernel with the
 content film of :mod:`pistones.models.film.content_skirt` (:mod:`pistones.analysis.backends.ode.content_run`,
@@ -54,14 +60,19 @@ def _content_summary(params, r, grid_t):
     sched = ode.cycle_schedule(params, table, max(1, int(math.ceil(h["t"][-1] / params.engine.cycle_time - 1e-9))))
     t = grid_t[grid_t <= h["t"][-1]]
     Y = r.at(t)
-    work, fout, out, extra = cs.content_work(FP), np.zeros(N_OUT), np.zeros(32), np.zeros(3)
+    from pistones.models.equations import N_OUT_FILM
+
+    work, fout, out, extra = cs.content_work(FP), np.zeros(N_OUT), np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA)
     d = np.zeros(Y.shape[0])
+    supply = params.lube.supply == "liner-film"
+    if supply:
+        raise ValueError("the comparison runs the flooded film")
     g = {"e_t_ddot": [], "e_b_ddot": [], "F_lat": [], "h_TS": [], "h_ATS": []}
     for j in range(t.size):
         sg = int(np.searchsorted(sched.seg_t1, t[j], side="left"))
         sg = min(sg, sched.seg_t1.size - 1)
-        cr.content_rhs(t[j], Y[:, j], P, table.theta0_deg, table.step_deg, table.p, table.dp, sched.seg_off[sg], FP,
-                       1.0 / r.k, work, fout, out, extra, d)
+        cr.dynamic_rhs(t[j], Y[:, j], P, table.theta0_deg, table.step_deg, table.p, table.dp, sched.seg_off[sg], FP,
+                       1.0 / r.k, work, fout, out, extra, np.zeros(4), False, d)
         g["e_t_ddot"].append(out[0])
         g["e_b_ddot"].append(out[1])
         g["F_lat"].append(fout[OUT_F_LAT])
@@ -114,6 +125,50 @@ def _rigid_summary(res, wall):
     return out
 
 
+def _bench(a, grid):
+    """``--bench``: the rigid mass-conserving wet run and the dynamic one, same process, same settings."""
+    from pistones.analysis.backends.ode.wet_run import simulate_wet
+    from pistones.models.params import ParameterError
+
+    sets = {}
+    for item in a.set:
+        key, _, val = item.partition("=")
+        sets[key] = val
+    base = {"contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.supply": a.supply,
+            "lube.richardson": 0, "run.cycles": a.cycles, **grid, **sets}
+    try:
+        rigid = default_params().with_values(base)
+        dyn = rigid.with_values({"lube.skirt": "elastic", "lube.elasticity": "dynamic",
+                                 **({} if a.k is None else {"lube.skirt_stiffness": a.k})})
+    except ParameterError as e:
+        print(f"error: --set: {e}", file=sys.stderr)
+        return 2
+    rows = {}
+    for name, p in (("rigid mass-conserving", rigid), (f"dynamic k = {dyn.lube.skirt_stiffness:.3g}", dyn)):
+        c0 = time.process_time()
+        w0 = time.perf_counter()
+        r = simulate_wet(p, nes=a.nes)
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+        m = r.cycle_metrics
+        rows[name] = {"success": bool(r.success), "steps": r.stats.get("steps"), "cpu_s": cpu, "wall_s": wall,
+                      "cpu_s_per_cycle": cpu / a.cycles, "min_film_um": float(np.nanmin(m["min_film_thickness"])) * 1e6,
+                      "asperity_share": [float(v) for v in m["asperity_share"].values],
+                      "oil_balance": [float(v) for v in m["oil_balance_rel_residual"].values],
+                      **({"mass_balance": [float(v) for v in m["mass_balance_rel_residual"].values]}
+                         if "mass_balance_rel_residual" in m else {}),
+                      "integrator": r.stats.get("integrator")}
+        print(f"{name}: " + ", ".join(f"{k} {v}" for k, v in rows[name].items()), flush=True)
+    names = list(rows)
+    print(f"CPU ratio dynamic / rigid: {rows[names[1]]['cpu_s'] / rows[names[0]]['cpu_s']:.2f} "
+          f"({'3-DOF' if a.nes else '2-DOF'}, {a.cycles} cycle(s), supply {a.supply}, numba compiled beforehand "
+          f"only if cached)")
+    if a.out:
+        from pistones.analysis.io import write_json
+
+        write_json(a.out, {"bench": rows, "cycles": a.cycles, "nes": a.nes, "supply": a.supply, "set": a.set})
+    return 0
+
+
 def main(argv=None):
     """Run the comparison (module docstring) and print it; exit 0 whether or not the content run got through."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -128,6 +183,13 @@ def main(argv=None):
     ap.add_argument("--grid", default=None, help="film grid N_CIRC x N_AXIAL per side, e.g. 16x32 (default lube.n_circ x "
                     "lube.n_axial)")
     ap.add_argument("--out", default=None, help="write the numbers as JSON here")
+    ap.add_argument("--bench", action="store_true",
+                    help="instead: the production dynamic wet run (simulate_wet, lube.elasticity = dynamic, at --k) "
+                    "beside the rigid mass-conserving run in the same process; steps and CPU s per cycle")
+    ap.add_argument("--nes", action="store_true", help="with --bench: the 3-DOF model")
+    ap.add_argument("--supply", default="flooded", choices=("flooded", "liner-film"), help="with --bench: lube.supply")
+    ap.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE",
+                    help="with --bench: a parameter for both runs (repeatable), e.g. solver.rtol=1e-6")
     a = ap.parse_args(argv)
     if a.cycles < 1:
         print(f"error: --cycles must be >= 1, got {a.cycles}", file=sys.stderr)
@@ -169,6 +231,9 @@ def main(argv=None):
         grid = {"lube.n_circ": nc, "lube.n_axial": na}
     from pistones.analysis.backends.ode.content_run import run_content
     from pistones.analysis.backends.ode.wet_run import simulate_wet
+
+    if a.bench:
+        return _bench(a, grid)
 
     params = default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
                                            "lube.supply": "flooded", "lube.richardson": 0, "run.cycles": a.cycles,

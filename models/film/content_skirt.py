@@ -38,6 +38,7 @@ import numpy as np
 
 from . import content as C
 from .asperity import gt_f2_scalar, gt_f52_scalar
+from .skirt import _asperity_slope, _floored_slope
 from .skirt import (FP_A, FP_C, FP_ETA, FP_HALF_ARC, FP_HF, FP_KAA, FP_KASP, FP_LS, FP_NC, FP_NPROF, FP_NY,
                     FP_PIN_OFF, FP_R, FP_RF, FP_SIGMA, FP_TAU_E, FP_CPB, FP_YC, N_OUT, OUT_F_FRIC, OUT_F_LAT,
                     OUT_FF_TS, OUT_H_MIN_TS, OUT_M_FRIC, OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_TS, OUT_WA_TS,
@@ -45,7 +46,7 @@ from .skirt import (FP_A, FP_C, FP_ETA, FP_HALF_ARC, FP_HF, FP_KAA, FP_KASP, FP_
 
 __all__ = ["n_content", "content_work", "content_skirt_loads", "content_skirt_loads_supply", "rigid_gaps",
            "initial_content", "CW_QIN", "CW_V", "CW_NFULL", "CW_THMIN", "CW_END", "CW_SIDE", "N_EXTRA", "side_fields",
-           "content_block_jacobian"]
+           "content_block_jacobian", "load_gradient"]
 
 #: extra scalar slots of :func:`content_skirt_loads`'s ``extra`` output: edge inflow of both whole
 #: sides (m^3/s), the oil in both whole sides' unknown control volumes (m^3), full-node count
@@ -391,3 +392,66 @@ def content_block_jacobian(P, comp, e_t, e_b, u, cstate, work=None, g_ends=None)
                            P[FP_HF], True, 1.0, jac, scratch)
         blocks.append(C.jacobian_matrix(jac, True))
     return sp.block_diag(blocks, format="csr")
+
+
+@numba.njit(cache=True, inline="always")
+def _f2_slope(lam):
+    # d F_2 / d Lambda of the Greenwood-Tripp area function, central difference (as skirt._asperity_slope)
+    if lam >= 4.0 + 1e-6:
+        return 0.0
+    e = 1e-6
+    return (gt_f2_scalar(lam + e) - gt_f2_scalar(lam - e)) / (2.0 * e)
+
+
+@numba.njit(cache=True)
+def load_gradient(e_t, e_b, u, P, comp, cstate, work, G):
+    """``d(F_lat, M_pin, F_fric)/dc`` of :func:`content_skirt_loads` (``G``, shape ``(3, n_content)``), analytic.
+
+    Each load is a sum of node terms (the trapezoid of the film and asperity pressure, their moment, the three
+    friction parts on the node's fields), and a node's fields depend on its own content only (:func:`.content.node_state`:
+    ``dp/dc``, ``dh/dc``, ``d theta/dc`` exact for the partition; the Greenwood-Tripp slopes by central differences,
+    as the kernel's). The edge nodes carry no state. Fills the work's rigid gaps (as the kernel does)."""
+    m, ny = int(P[FP_NC]) // 2, int(P[FP_NY])
+    nu = m * (ny - 1)
+    R = P[FP_R]
+    ls = P[FP_LS]
+    dx = R * 2.0 * P[FP_HALF_ARC] / (2 * m)
+    dy = ls / ny
+    eta = P[FP_ETA]
+    kasp = P[FP_KASP]
+    sig = 1.0 / P[FP_SIGMA]
+    hf = P[FP_HF]
+    kaa = P[FP_KAA]
+    tau_e = P[FP_TAU_E]
+    cpb = P[FP_CPB]
+    nprof = P[FP_NPROF] > 0.0
+    kt = (e_b - e_t) / ls
+    sgn = 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
+    dA = dx * dy
+    pin = P[FP_PIN_OFF]
+    for s in range(2):
+        hrn, c, p, h, th, dc, tbc, hrx, hry, colw, arm, ko = _side_views(work, s, m, ny)
+        _side_gap(P, m, ny, 0.0 if s == 0 else math.pi, e_t, e_b, hrn, hrx, hry, colw, arm)
+        n = s * nu
+        for i in range(1, m + 1):
+            cn = colw[i]
+            w = (2.0 if i < m else 1.0) * dA
+            for j in range(1, ny):
+                cc = cstate[n]
+                pp, hh, tt, c0, dpdc, dhdc, dtdc = C.node_state(cc, hrn[i, j], comp, kasp, sig, hf)
+                dpa = _asperity_slope(kasp, sig, hh) * dhdc
+                dl = w * cn * (dpdc + dpa)
+                dmom = dl * arm[j]
+                y = j * dy
+                slope = -kt * cn + (_profile_at(P, y, cn)[1] if nprof else (y - P[FP_YC]) / P[FP_RF])
+                he = _floored(hh, hf)
+                if tt < 1.0:
+                    dcou = eta * u * dtdc / he
+                else:
+                    dcou = -eta * u * _floored_slope(hh, hf) * dhdc / (he * he)
+                dfa2 = _f2_slope(hh * sig) * sig * dhdc
+                dfy = w * (dcou - 0.5 * dpdc * slope + sgn * (tau_e * kaa * dfa2 + cpb * dpa))
+                G[0, n] = -dl
+                G[1, n] = -dmom + R * cn * dfy - pin * dfy
+                G[2, n] = -dfy
+                n += 1

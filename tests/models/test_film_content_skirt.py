@@ -133,3 +133,64 @@ def test_asperity_loads_tend_to_the_rigid_kernels(state):
     assert np.all(errs[1] < 0.0) and np.abs(errs[1]).max() < 3e-4, dict(zip(names, errs[1]))
     ratio = errs[0] / errs[1]
     assert np.all((ratio > 8.0) & (ratio < 12.0)), ratio
+
+
+def _random_state(seed, et, eb, comp):
+    rng = np.random.default_rng(seed)
+    c0 = cs.initial_content(P, comp, et, eb)
+    return c0, c0 * rng.uniform(0.6, 1.4, cs.n_content(P))
+
+
+@pytest.mark.parametrize("et,eb,u", [(0.8 * CL, -0.4 * CL, -6.0), (1.9 * CL, 1.5 * CL, 8.0), (3.5 * CL, 1.0 * CL, 4.0)])
+def test_load_gradient_is_the_loads_difference_quotient(et, eb, u):
+    """load_gradient (analytic, node by node) against central differences of content_skirt_loads' F_lat, M_pin,
+    F_fric at random partly filled contents, k = 7.6e10 (the third state in asperity contact). Measured within
+    4e-10..2e-7 of each channel's largest entry (the Greenwood-Tripp slopes are central differences); asserted 1e-6.
+    Nodes within 1e-3 of c_0 (the kink between the branches) are left out."""
+    comp = 1.0 / 7.6e10
+    c0, c = _random_state(3, et, eb, comp)
+    w = cs.content_work(P)
+    out, ex, d = np.zeros(sk.N_OUT), np.zeros(3), np.zeros_like(c)
+    G = np.zeros((3, c.size))
+    cs.load_gradient(et, eb, u, P, comp, c, w, G)
+    sl = [sk.OUT_F_LAT, sk.OUT_M_PIN, sk.OUT_F_FRIC]
+    Gd = np.zeros_like(G)
+    for k in range(c.size):
+        h = 1e-6 * c[k]
+        cp, cm = c.copy(), c.copy()
+        cp[k] += h
+        cm[k] -= h
+        cs.content_skirt_loads(et, eb, u, P, comp, cp, d, w, out, ex)
+        a = out[sl].copy()
+        cs.content_skirt_loads(et, eb, u, P, comp, cm, d, w, out, ex)
+        Gd[:, k] = (a - out[sl]) / (2.0 * h)
+    ok = np.abs(c / c0 - 1.0) > 1e-3
+    for q in range(3):
+        assert np.abs(G[q, ok] - Gd[q, ok]).max() <= 1e-6 * np.abs(Gd[q]).max(), q
+
+
+def test_end_and_side_fluxes_add_up_to_the_edge_inflow_and_a_starved_end_takes_up_the_liners_oil():
+    """The extra slots: the four end fluxes plus the side leakage are the kernel's edge inflow to rounding, the 3-slot
+    call's outputs are the same bits; with the supply, a starved leading end (the film's content there far below
+    c_0, so no pressure near it) takes up what the liner brings, U g per strip width (supply.strip_width), to 1e-12."""
+    from pistones.models.film.supply import strip_width
+
+    comp = 1.0 / 7.6e10
+    et, eb, u = 0.8 * CL, -0.4 * CL, -6.0
+    c0, c = _random_state(4, et, eb, comp)
+    w = cs.content_work(P)
+    out, out3 = np.zeros(sk.N_OUT), np.zeros(sk.N_OUT)
+    ex, ex3 = np.zeros(cs.N_EXTRA), np.zeros(3)
+    d, d3 = np.zeros_like(c), np.zeros_like(c)
+    cs.content_skirt_loads(et, eb, u, P, comp, c, d, w, out, ex)
+    cs.content_skirt_loads(et, eb, u, P, comp, c, d3, w, out3, ex3)
+    assert np.array_equal(out, out3) and np.array_equal(d, d3) and np.array_equal(ex[:3], ex3)
+    fl = ex[cs.CW_END:cs.CW_END + 4].sum() + ex[cs.CW_SIDE]
+    assert abs(fl - ex[cs.CW_QIN]) <= 1e-12 * np.abs(ex[cs.CW_END:cs.CW_SIDE + 1]).sum()
+    assert 0.0 < ex[cs.CW_THMIN] < 1.0
+    # starved: every node at 20 % of c_0 (cavitated, p = 0); u < 0, so the bottom ends lead
+    g = np.array([1e-7, 2e-7, 3e-7, 4e-7])
+    cs.content_skirt_loads_supply(et, eb, u, P, comp, 0.2 * c0, d, w, out, ex, g)
+    width = strip_width(P)
+    for s in range(2):
+        assert ex[cs.CW_END + 2 * s + 1] == pytest.approx(abs(u) * g[2 * s + 1] * width, rel=1e-12)

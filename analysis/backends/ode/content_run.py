@@ -46,7 +46,9 @@ from pistones.models.equations import (I_A, I_D, I_L, I_LS, I_OMEGA, I_R, N_OUT_
                                        _fill_common, equivalent_corner_loads, evaluate_given_loads, pack_params)
 from pistones.models.film import content_skirt as cs
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
+from pistones.models.film import content as C_
 from pistones.models.film.skirt import FP_HALF_ARC as FP_HALF_ARC_, FP_NC as FP_NC_, FP_NY as FP_NY_
+from pistones.models.film.skirt import FP_ETA as FP_ETA_, FP_HF as FP_HF_, FP_KASP as FP_KASP_, FP_R as FP_R_
 from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA, N_END_FLUX,
                                         N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
                                         OUT_M_ATS, OUT_M_FRIC, OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_ATS, OUT_W_TS,
@@ -153,6 +155,83 @@ def _jac_dense(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout, o
 
 
 @numba.njit(cache=True)
+def _jac_analytic(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, scale,
+                  J, jac5, scratch, G):
+    """The Jacobian (dense array ``J``, mostly zero): the six mechanical columns by one-sided differences of
+    :func:`dynamic_rhs` (every row); the content columns analytic: the content block
+    :func:`pistones.models.film.content.content_jacobian` (exact for the partition, the supply's edge fill held),
+    the mechanical rows through the rows' load derivatives (three cheap differences of
+    :func:`~pistones.models.equations.evaluate_given_loads`) times
+    :func:`~pistones.models.film.content_skirt.load_gradient`; the inflow integral's row is the area-weighted sum
+    of the content rows (exactly what its rate is, so the film's oil minus the inflow, a linear invariant, stays
+    one in the Newton iterations); the quadratures' and end fluxes' content columns are zero (nothing feeds back
+    from them)."""
+    n = y.shape[0]
+    nc = n - N_STATE - 1 - (N_END_FLUX if supply else 0)
+    for i in range(n):
+        for k in range(n):
+            J[i, k] = 0.0
+    yy = y.copy()
+    d = np.empty(n)
+    for k in range(N_MECH):
+        hk = scale[k]
+        yy[k] = y[k] + hk
+        dynamic_rhs(t, yy, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
+        for i in range(n):
+            J[i, k] = (d[i] - f0[i]) / hk
+        yy[k] = y[k]
+    # the base point again (the work's fields and the loads at y)
+    dynamic_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
+    fl, mp, ff = fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC]
+    m, ny = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
+    nu = m * (ny - 1)
+    dxx = FP[FP_R_] * 2.0 * FP[FP_HALF_ARC_] / (2 * m)
+    dyy = FP[FP_LS] / ny
+    u = og[9]
+    for s in range(2):
+        hrn, c, p, h, th, dc, tbc, hrx, hry, colw, arm, ko = cs._side_views(work, s, m, ny)
+        C_.content_jacobian(c, hrn, hrx, hry, tbc, dxx, dyy, FP[FP_ETA_], u, comp, FP[FP_KASP_], 1.0 / FP[FP_SIGMA],
+                            FP[FP_HF_], True, 1.0, jac5, scratch)
+        for i in range(1, m + 1):
+            for j in range(1, ny):
+                r = N_STATE + s * nu + (i - 1) * (ny - 1) + (j - 1)
+                J[r, r] = jac5[0, i, j]
+                if i > 1:
+                    J[r, r - (ny - 1)] = jac5[1, i, j]
+                if i < m:
+                    J[r, r + (ny - 1)] = jac5[2, i, j]
+                if j > 1:
+                    J[r, r - 1] = jac5[3, i, j]
+                if j < ny - 1:
+                    J[r, r + 1] = jac5[4, i, j]
+    # the rows' dependence on the loads (linear), then on the contents through the loads
+    cs.load_gradient(y[0], y[1], u, FP, comp, y[N_STATE:N_STATE + nc], work, G)
+    o0 = np.empty(N_OUT_FILM)
+    o1 = np.empty(N_OUT_FILM)
+    evaluate_given_loads(t, y, P, th0, step, ptab, dptab, off, fl, mp, ff, o0)
+    B = np.empty((3, 3))
+    for q in range(3):
+        dl = 1.0
+        evaluate_given_loads(t, y, P, th0, step, ptab, dptab, off, fl + (dl if q == 0 else 0.0),
+                             mp + (dl if q == 1 else 0.0), ff + (dl if q == 2 else 0.0), o1)
+        for r in range(3):
+            B[r, q] = (o1[r] - o0[r]) / dl
+    for k in range(nc):
+        for r in range(3):
+            J[3 + r, N_STATE + k] = B[r, 0] * G[0, k] + B[r, 1] * G[1, k] + B[r, 2] * G[2, k]
+    # the inflow integral's row: 2 sum_k A_k (the content rows), both whole sides
+    iq = N_STATE + nc
+    dA = dxx * dyy
+    for col in range(n):
+        acc = 0.0
+        for k in range(nc):
+            kk = k % nu
+            area = dA * (0.5 if kk // (ny - 1) == m - 1 else 1.0)
+            acc += area * J[N_STATE + k, col]
+        J[iq, col] = 2.0 * acc
+
+
+@numba.njit(cache=True)
 def _grid_points(ts, Y, js, gpc, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply,
                  dy, cyc, hist, store_row, eval_mask, store_mask):
     """Evaluate, fold and store the output grid's points ``js`` (times ``ts``, states ``Y[:, k]`` from the
@@ -246,7 +325,7 @@ def default_method(params: Params) -> str:
 def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, k=None,
                       method=None, rtol=None, atol_mech=None, atol_content=1e-13, max_step_deg=wet.MAX_STEP_DEG,
                       t_stop=math.inf, step_rows=False, dense=False, progress=None, y0=None, liner0=None,
-                      max_steps=None) -> DynamicRun:
+                      max_steps=None, jacobian="analytic") -> DynamicRun:
     """Integrate the content-film wet run over ``schedule`` (module docstring).
 
     ``k`` the Winkler stiffness (Pa/m; default ``lube.skirt_stiffness``); ``method`` ``"BDF"`` or ``"Radau"``
@@ -256,7 +335,10 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     in the wet run); ``max_step_deg`` the step cap (crank degrees; the wet run's 0.5 by default, so that the
     asperity onsets are judged as often); ``t_stop`` stops early (s); ``step_rows`` records :data:`HIST` per
     step, ``dense`` keeps the dense output; ``progress(deg)`` at each segment's end; ``y0``, ``liner0`` a start
-    (default: rest, a just-full film, the liner at ``lube.liner_film``).
+    (default: rest, a just-full film, the liner at ``lube.liner_film``); ``jacobian`` ``"analytic"`` (the
+    content block and the loads' content gradient analytic, the mechanical columns differenced: :func:`_jac_analytic`)
+    or ``"differences"`` (every column by one-sided differences: :func:`_jac_dense`), handed to scipy as a sparse
+    matrix (its LU is SuperLU's).
     """
     import scipy.sparse as sp
     from scipy.integrate import BDF, OdeSolution, Radau
@@ -297,6 +379,12 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     extra = np.zeros(cs.N_EXTRA)
     dy = np.zeros(n)
     Jd = np.zeros((n, n))
+    m_, ny_ = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
+    jac5 = np.zeros((5, m_ + 1, ny_ + 1))
+    scratch6 = np.zeros((6, m_ + 1, ny_ + 1))
+    Gl = np.zeros((3, nc))
+    if jacobian not in ("analytic", "differences"):
+        raise ValueError(f"jacobian {jacobian!r}: use 'analytic' or 'differences'")
     th0, stp, ptab, dptab = table.theta0_deg, table.step_deg, table.p, table.dp
     # both whole sides' film area, for the inflow integrals' tolerance
     area = 2.0 * 0.5 * params.engine.bore * math.radians(params.lube.arc_deg) * params.piston.skirt_length
@@ -374,8 +462,12 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
 
         def jac(t, yv, off=off):
             f0 = fun(t, yv)
-            _jac_dense(t, yv, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, scale,
-                       ncols, Jd)
+            if jacobian == "analytic":
+                _jac_analytic(t, yv, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply,
+                              scale, Jd, jac5, scratch6, Gl)
+            else:
+                _jac_dense(t, yv, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply,
+                           scale, ncols, Jd)
             return sp.csc_matrix(Jd)
 
         solver = solver_cls(fun, t0, y, t1, rtol=rtol, atol=atol, jac=jac, max_step=max_step)
