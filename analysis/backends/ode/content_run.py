@@ -316,6 +316,14 @@ class DynamicRun:
     segments: list = field(default_factory=list)
 
 
+def film_area(FP) -> float:
+    """Both whole skirt sides' film area (m^2), ``2 R arc L_s``: the inflow integrals' absolute tolerance is the
+    contents' times this (the prototype counted it twice)."""
+    from pistones.models.film.skirt import FP_HALF_ARC, FP_R
+
+    return 2.0 * FP[FP_R] * 2.0 * FP[FP_HALF_ARC] * FP[FP_LS]
+
+
 def default_method(params: Params) -> str:
     """The solver for a run: ``"Radau"`` with the liner-film supply (a one-step method: the liner, and so the
     right-hand side, changes between steps), else ``"BDF"``."""
@@ -386,8 +394,7 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     if jacobian not in ("analytic", "differences"):
         raise ValueError(f"jacobian {jacobian!r}: use 'analytic' or 'differences'")
     th0, stp, ptab, dptab = table.theta0_deg, table.step_deg, table.p, table.dp
-    # both whole sides' film area, for the inflow integrals' tolerance
-    area = 2.0 * 0.5 * params.engine.bore * math.radians(params.lube.arc_deg) * params.piston.skirt_length
+    area = film_area(FP)
     atol = np.empty(n)
     atol[:N_MECH] = ode.atol_vector(params) if atol_mech is None else atol_mech
     atol[N_MECH:N_STATE] = 1e30             # the quadratures: no error control (the wet run's stages)

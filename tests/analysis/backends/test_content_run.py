@@ -83,3 +83,33 @@ def test_run_content_refuses_a_stiffness_it_cannot_use(k):
     # 1/k = 0 would divide by zero in the kernel's p = (h - h_r) / (1/k)
     with pytest.raises(ValueError, match="stiffness"):
         run_content(BASE, k=k, deg_end=1.0)
+
+
+def test_inflow_tolerance_counts_the_film_area_once():
+    """The inflow integral's atol is the contents' times both whole sides' area: the sum of the unknown and edge
+    control volumes of the four half grids (content.node_areas with the edges' half cells), 2 R arc L_s."""
+    from pistones.analysis.backends.ode.content_run import film_area
+    from pistones.models.film import content as C
+    from pistones.models.film import skirt as sk
+
+    FP = sk.pack_film_params(BASE, richardson=False)
+    m, ny = int(FP[sk.FP_NC]) // 2, int(FP[sk.FP_NY])
+    dx = FP[sk.FP_R] * 2.0 * FP[sk.FP_HALF_ARC] / (2 * m)
+    dy = FP[sk.FP_LS] / ny
+    # a half grid's nodes own (m dx) x (ny dy): interior dx dy, edges and the axis half, corners a quarter
+    wi = np.r_[0.5, np.ones(m - 1), 0.5]
+    wj = np.r_[0.5, np.ones(ny - 1), 0.5]
+    half = float(np.outer(wi, wj).sum()) * dx * dy
+    assert film_area(FP) == pytest.approx(4.0 * half, rel=1e-14)
+    assert film_area(FP) == pytest.approx(2.0 * 0.5 * BASE.engine.bore * np.radians(BASE.lube.arc_deg)
+                                          * BASE.piston.skirt_length, rel=1e-12)
+
+
+def test_at_returns_the_state_from_the_dense_output():
+    """ContentRunResult.at: the full state (n_state rows) inside the run, NaN outside; at the last step the state is
+    the run's end."""
+    r = run_content(BASE, deg_end=2.0, dense=True)
+    t_end = r.hist["t"][-1]
+    Y = r.at([0.5 * t_end, t_end, 2.0 * t_end])
+    assert Y.shape == (r.n_state, 3)
+    assert np.allclose(Y[:, 1], r.run.y_end, rtol=1e-12, atol=1e-300) and np.isnan(Y[:, 2]).all()
