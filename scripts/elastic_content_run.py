@@ -143,6 +143,19 @@ def _bench(a, grid):
     except ParameterError as e:
         print(f"error: --set: {e}", file=sys.stderr)
         return 2
+    # compile (or load from numba's cache) both runs outside the timed region
+    import math as _m
+
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode.content_run import integrate_dynamic
+    from pistones.analysis.backends.ode.wet_run import warm_up
+    from pistones.models.pressure import pressure_table
+
+    warm_up()
+    tab = pressure_table(dyn)
+    one = np.ones(1, np.bool_)
+    integrate_dynamic(dyn.with_values({"run.cycles": 1}), nes=a.nes, schedule=ode.cycle_schedule(dyn, tab, 1),
+                      eval_mask=one, keep_mask=one, table=tab, t_stop=_m.radians(1.0) / dyn.engine.omega)
     rows = {}
     for name, p in (("rigid mass-conserving", rigid), (f"dynamic k = {dyn.lube.skirt_stiffness:.3g}", dyn)):
         c0 = time.process_time()
