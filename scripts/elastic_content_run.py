@@ -132,7 +132,10 @@ def _bench(a, grid):
 
     sets = {}
     for item in a.set:
-        key, _, val = item.partition("=")
+        key, eq, val = item.partition("=")
+        if not eq or not key:
+            print(f"error: --set {item!r}: use GROUP.KEY=VALUE", file=sys.stderr)
+            return 2
         sets[key] = val
     base = {"contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.supply": a.supply,
             "lube.richardson": 0, "run.cycles": a.cycles, **grid, **sets}

@@ -65,7 +65,8 @@ def test_script_refuses_bad_input_with_exit_2(tmp_path):
     script = Path(__file__).resolve().parents[3] / "scripts" / "elastic_content_run.py"
     out = tmp_path / "r.json"
     for args in (["--cycles", "0"], ["--k", "-1"], ["--k", "inf"], ["--k", "1e20"], ["--rigid-k", "nan"],
-                 ["--rtol", "2"], ["--atol-content", "inf"]):
+                 ["--rtol", "2"], ["--atol-content", "inf"], ["--set", "lube.skirt_stiffness=-1", "--bench"],
+                 ["--set", "nonsense", "--bench"]):
         r = subprocess.run([sys.executable, str(script), *args, "--out", str(out)], capture_output=True, text=True,
                            timeout=120)
         assert r.returncode == 2, (args, r.stderr)

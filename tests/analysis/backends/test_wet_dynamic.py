@@ -174,3 +174,23 @@ def test_negative_content_is_kept_as_oil_not_clamped():
     lay = layout(pack_film_params(params, richardson=False), True)
     assert r.cyc[0, wet.CYCLE_FIELDS_WET.index("min_fill_fraction")] > -1e-6
     assert r.y_end[lay["content"]].min() > -1e-12
+
+
+def test_rigid_limit_3dof():
+    """The same limit with the pendulum (3-DOF, flooded), 0..180 deg: max |de_t|, |de_b| = 4.4e-7, 1.1e-6 m at
+    k = 1e13 and 4.4e-8, 1.2e-7 m at 1e14, the pendulum angle 2.2e-5 and 2.3e-6 rad (its range 1.3e-3 rad): first
+    order in 1/k (asserted: below 2e-6 / 2e-7 m and 5e-5 / 5e-6 rad, ratios 7-13)."""
+    p = _params("flooded")
+    tab, one, n = _first_half_turn(p)
+    m = np.ones(1, np.bool_)
+    hist, cyc, y, st = run_wet(p, nes=True, schedule=one, eval_mask=m, keep_mask=m, table=tab)
+    assert st[0] == 0
+    ref = hist[:n]
+    e, g = [], []
+    for k in (1e13, 1e14):
+        _, h = _dynamic("flooded", k, nes=True)
+        e.append(max(np.abs(h[:, 1] - ref[:, 1]).max(), np.abs(h[:, 2] - ref[:, 2]).max()))
+        g.append(np.abs(h[:, 3] - ref[:, 3]).max())
+    assert np.ptp(ref[:, 3]) > 1e-3
+    assert e[0] < 2e-6 and e[1] < 2e-7 and g[0] < 5e-5 and g[1] < 5e-6, (e, g)
+    assert 7.0 < e[0] / e[1] < 13.0 and 7.0 < g[0] / g[1] < 13.0, (e, g)
