@@ -408,8 +408,8 @@ def load_gradient(e_t, e_b, u, P, comp, cstate, work, G):
     """``d(F_lat, M_pin, F_fric)/dc`` of :func:`content_skirt_loads` (``G``, shape ``(3, n_content)``), analytic.
 
     Each load is a sum of node terms (the trapezoid of the film and asperity pressure, their moment, the three
-    friction parts on the node's fields), and a node's fields depend on its own content only (:func:`.content.node_state`:
-    ``dp/dc``, ``dh/dc``, ``d theta/dc`` exact for the partition; the Greenwood-Tripp slopes by central differences,
+    friction parts on the node's fields), and a node's fields depend on its own content only
+    (:func:`.content.node_state`: ``dp/dc``, ``dh/dc``, ``d theta/dc`` exact for the partition; the Greenwood-Tripp slopes by central differences,
     as the kernel's). The edge nodes carry no state. Fills the work's rigid gaps (as the kernel does)."""
     m, ny = int(P[FP_NC]) // 2, int(P[FP_NY])
     nu = m * (ny - 1)

@@ -288,7 +288,7 @@ def _oil_close(cyc, c, v0, v_end, q0, q_end, e0, e_end, vl0, vl_end, liner, acc)
 
 
 def _g_ends(FP, liner, x_top, out):
-    """The liner film just outside the four ends (TS top, TS bottom, ATS top, ATS bottom) for the skirt top at ``x_top``."""
+    """The liner film just outside the four ends (TS top, TS bottom, ATS top, ATS bottom), the skirt top at ``x_top``."""
     n = int(FP[FP_LINER_N])
     ls = FP[FP_LS]
     for s in range(2):
@@ -339,9 +339,9 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     ``k`` the Winkler stiffness (Pa/m; default ``lube.skirt_stiffness``); ``method`` ``"BDF"`` or ``"Radau"``
     (default :func:`default_method`); ``rtol`` (default ``solver.rtol``); ``atol_mech`` the six mechanical
     absolute tolerances (default :func:`.integrator.atol_vector`, the wet run's); ``atol_content`` the contents'
-    (m; the inflow integrals' is this times both sides' film area); the quadratures have no error control (as
-    in the wet run); ``max_step_deg`` the step cap (crank degrees; the wet run's 0.5 by default, so that the
-    asperity onsets are judged as often); ``t_stop`` stops early (s); ``step_rows`` records :data:`HIST` per
+    (m; the film's inflow integral's is this times both sides' film area); the quadratures and the end fluxes
+    have no error control (as the quadratures in the wet run); ``max_step_deg`` the step cap (crank degrees;
+    the wet run's 0.5 by default, so that the asperity onsets are judged as often); ``t_stop`` stops early (s); ``step_rows`` records :data:`HIST` per
     step, ``dense`` keeps the dense output; ``progress(deg)`` at each segment's end; ``y0``, ``liner0`` a start
     (default: rest, a just-full film, the liner at ``lube.liner_film``); ``jacobian`` ``"analytic"`` (the
     content block and the loads' content gradient analytic, the mechanical columns differenced: :func:`_jac_analytic`)
@@ -400,6 +400,9 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     atol[N_MECH:N_STATE] = 1e30             # the quadratures: no error control (the wet run's stages)
     atol[lay["content"]] = atol_content
     atol[iq:] = atol_content * area
+    # the end fluxes feed nothing back within a step (the liner is exchanged between steps) and the oil balance does
+    # not rest on them (the film's inflow integral does): no error control, as the quadratures
+    atol[ends] = 1e30
     rtol = params.solver.rtol if rtol is None else rtol
     # difference steps: ~sqrt(eps) of each state's scale
     scale = np.empty(n)
@@ -479,7 +482,8 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
 
         solver = solver_cls(fun, t0, y, t1, rtol=rtol, atol=atol, jac=jac, max_step=max_step)
         jg = int(schedule.seg_j0[sg])
-        j_end = int(schedule.seg_j1[sg]) if t1 >= float(schedule.seg_t1[sg]) else int(schedule.seg_j0[sg])
+        full_seg = t1 >= float(schedule.seg_t1[sg])
+        j_end = int(schedule.seg_j1[sg])
         seg_ts, seg_interp = [t0], []
         while solver.status == "running":
             if counts["steps"] >= max_steps:
@@ -496,7 +500,7 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
             if not np.all(np.isfinite(yb)):
                 status, message = -3, STATUS[-3]
                 break
-            last = solver.status == "finished"
+            last = solver.status == "finished" and full_seg      # (a run stopped at t_stop takes no later points)
             interp = solver.dense_output() if (need_grid or dense) else None
             if dense:
                 seg_ts.append(tb)
@@ -553,8 +557,9 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
                            oil0["vl"], liner_oil_volume(FP, liner) if supply else 0.0, liner, acc)
         if t1 >= t_stop:
             break
+    per_jac = N_MECH + 1 if jacobian == "analytic" else ncols - (N_STATE - N_MECH)
     stats = {"integrator": f"scipy-{method.lower()}", "steps": counts["steps"], "film_solves": counts["nfev"]
-             + counts["njev"] * ncols + counts["book"], "rhs_evaluations": counts["nfev"],
+             + counts["njev"] * per_jac + counts["book"], "rhs_evaluations": counts["nfev"],
              "jacobians": counts["njev"], "factorisations": counts["nlu"], "liner_deficit": float(acc[5]),
              "wall_s": time.perf_counter() - t_wall}
     return DynamicRun(hist=hist, cyc=cyc, y_end=y, liner=liner, status=status, message=message, stats=stats,
