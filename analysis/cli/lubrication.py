@@ -20,7 +20,7 @@ def register(sub) -> None:
                     "contact.model = reynolds (the skirt's oil film, docs/lubrication.md), each against its own "
                     "2-DOF baseline, and compare per design the severity, NoI and ET improvements and the friction "
                     "power change with their intervals. The best designs also run on the full slap model "
-                    "(mass-conserving cavitation, liner-film supply) on two film grids: the NES question three "
+                    "(mass-conserving cavitation, liner-film supply, the elastic skirt with its deflection a state) on two film grids: the NES question three "
                     "ways. Writes DIR/lubrication.json, lubrication.csv, lubrication.md, lubrication.png and "
                     "three_ways.png; the sweeps and their run caches are DIR/dry, DIR/wet and DIR/full. "
                     "Ranges START:STOP:STEP are inclusive.",
@@ -36,8 +36,8 @@ def register(sub) -> None:
     g.add_argument("--eval-cycles", type=int, metavar="N",
                    help="last cycles evaluated for the statistics (default: run.stat_cycles)")
     g.add_argument("--confidence", type=float, default=0.95, help="level of the intervals")
-    f = p.add_argument_group("the full slap model (the third way: mass-conserving film fed by the liner film, "
-                             "docs/lubrication.md s.11.2.3)")
+    f = p.add_argument_group("the full slap model (the third way: mass-conserving film fed by the liner film on the "
+                             "elastic skirt, docs/lubrication.md s.11.2.3)")
     f.add_argument("--full-designs", type=int, default=1, metavar="N",
                    help="designs also run on the full slap model: the parametrically stable ones with the largest "
                         "dry severity improvement (0: no full model)")

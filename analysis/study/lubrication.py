@@ -270,20 +270,21 @@ def _summary(rows) -> dict[str, Any]:
 # --------------------------------------------------------------------------- the full slap model (issue 21 item 8)
 
 #: the full slap model of issue 21, as overrides of the base set: the ONE place that defines it (the
-#: stage, its outputs, its tests and docs/lubrication.md s.11.2.3 read it here)
-FULL_MODEL = {"contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.supply": "liner-film"}
+#: stage, its outputs, its tests and docs/lubrication.md s.11.2.3 read it here): the mass-conserving film,
+#: the liner-film supply and the elastic skirt with its deflection a state (the content film of s.11.3.4;
+#: the quasi-static elastic film of s.11.3.1 stops in its first cycle at the estimated stiffness)
+FULL_MODEL = {"contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.supply": "liner-film",
+              "lube.skirt": "elastic", "lube.elasticity": "dynamic"}
 #: parts of the full model that join it as soon as the parameter set accepts them together with
 #: :data:`FULL_MODEL` (tried in order; one refused is left out, and the outputs say so)
 FULL_MODEL_PENDING: dict = {}
-#: parts of the full model the stage leaves out although the parameter set accepts them (key -> why):
-#: the elastic skirt is coupled, but at the estimated wall stiffness the 3-DOF run stops ("film solver did
-#: not settle") within its first cycle, and a 2-DOF cycle that completes misses the oil balance by 22-31 %
-#: (docs/lubrication.md s.11.3.1, the bench_film_full block)
-FULL_MODEL_EXCLUDED = {"lube.skirt": "elastic: coupled into the wet run, but its film solve does not settle at the "
-                                     "estimated lube.skirt_stiffness (docs/lubrication.md s.11.3.1)"}
-#: what the outputs say while the skirt is rigid
-RIGID_SKIRT_NOTE = ("rigid skirt; the elastic skirt is coupled but does not settle at the estimated stiffness "
-                    "(docs/lubrication.md s.11.3.1)")
+#: parts of the full model the stage leaves out although the parameter set accepts them (key -> why)
+FULL_MODEL_EXCLUDED: dict = {}
+#: what the outputs say while the skirt is rigid (a --set or a future FULL_MODEL without the elastic skirt)
+RIGID_SKIRT_NOTE = "rigid skirt (the full model's elastic skirt left out)"
+#: what they say of the elastic skirt
+ELASTIC_SKIRT_NOTE = ("elastic skirt, its deflection a state (Winkler wall, the content film of docs/lubrication.md "
+                      "s.11.3.4: fine film grid, no Richardson pass)")
 #: the metrics the three ways are compared on (name -> its group's criteria); liner RMS: docs/nvh.md
 THREE_WAY_GROUPS = {"severity": members("severity"), "noi": members("noi"), "et": members("et"),
                     "a_liner_rms": ("a_liner_rms",)}
@@ -328,7 +329,9 @@ def full_model(params: Params) -> FullModel:
             over[k] = v
     skirt = over.get("lube.skirt", params.lube.skirt)
     parts = [f"{k} = {v}" for k, v in over.items() if k != "contact.model"]
-    note = ", ".join(parts) + "; " + (RIGID_SKIRT_NOTE if skirt != "elastic" else "elastic skirt")
+    parts = [p for p in parts if not p.startswith(("lube.skirt =", "lube.elasticity ="))]
+    note = ", ".join(parts) + "; " + (RIGID_SKIRT_NOTE if skirt != "elastic" else
+                                      ELASTIC_SKIRT_NOTE + f", k = {params.lube.skirt_stiffness:g} Pa/m")
     return FullModel(overrides=over, left_out=left, note=note)
 
 

@@ -69,6 +69,9 @@ def test_tiny_three_ways(tmp_path):
     doc = json.loads((out / "lubrication.json").read_text())
     full = doc["full"]
     assert full["model"]["overrides"]["lube.cavitation"] == "mass-conserving"
+    # the full model's skirt is elastic with its deflection a state (the content film), and says so
+    assert full["model"]["overrides"]["lube.elasticity"] == "dynamic" and full["model"]["left_out"] == {}
+    assert "elastic skirt, its deflection a state" in full["model"]["note"]
     assert full["settings"]["grids"] == {"default": [2, 4], "refined": [4, 8]}
     (row,) = full["rows"]
     assert (row["epsilon"], row["k_t"], row["c_t"]) == (12.5, 80.0, 0.02)
