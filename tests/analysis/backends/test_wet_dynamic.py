@@ -55,10 +55,10 @@ def test_rigid_limit_follows_the_rigid_mass_conserving_run(supply):
     """0..180 deg, 2-DOF, on the output grid: e_t, e_b of the dispatched run's engine against the production rigid
     mass-conserving wet run (rtol 1e-8, Richardson off, the same supply). First order in 1/k.
 
-    Measured (max |de| over e_t, e_b, m; the range of e_t is 2.9e-5 m): flooded 1.116e-6, 1.177e-7, 1.179e-8 at
-    k = 1e13, 1e14, 1e15; liner film (steps capped at 0.1 deg) 1.49e-6, 1.57e-7, 1.37e-8. The liner film's exchange
+    Measured (max |de| over e_t, e_b, m; the range of e_t is 2.9e-5 m): flooded 1.116e-6, 1.177e-7, 1.176e-8 at
+    k = 1e13, 1e14, 1e15; liner film (steps capped at 0.1 deg) 1.50e-6, 1.58e-7, 1.40e-8. The liner film's exchange
     after each accepted step holds the ends' fill over the step, first order in the step: at the default 0.5 deg cap
-    the 1e15 run sits 4.2e-8 off (1.6e-8 with BDF's step sequence), so the supply's runs here use 0.1 deg."""
+    the 1e15 run sits 4.2e-8 off (1.8e-8 with BDF's step sequence), so the supply's runs here use 0.1 deg."""
     ref = _rigid(supply)
     errs = []
     for k in (1e13, 1e14, 1e15):
@@ -79,7 +79,7 @@ def _dyn_params(supply, k, **more):
 def test_dispatched_run_with_the_liner_film_conserves_oil():
     """simulate_wet with lube.elasticity = dynamic, one 2-DOF cycle at the estimated stiffness with the liner film:
     a SimulationResult with the wet run's history channels and the mass-conserving run's cycle metrics; the film's
-    own balance and the whole one (film + liner - side leakage) close to rounding: measured 2.1e-15 and 1.1e-15
+    own balance and the whole one (film + liner - side leakage) close to rounding: measured ~1e-15
     (asserted 1e-12), with oil leaving sideways (1.5e-9 m^3) and the liner changing (mean 2 -> 4.1 um)."""
     from pistones.analysis.backends.result import FILL_METRICS, FILM_METRICS, SUPPLY_METRICS
 
