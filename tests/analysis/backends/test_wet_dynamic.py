@@ -139,9 +139,9 @@ def test_cli_simulate_dynamic_writes_the_standard_outputs(tmp_path):
 @pytest.mark.slow
 def test_cycle_metrics_at_a_stiff_wall_are_the_rigid_runs():
     """One 2-DOF flooded cycle, Richardson off: the dynamic run at k = 1e15 (rtol 1e-6) against the production rigid
-    mass-conserving run (rtol 1e-8). Measured relative gaps: contact works 8e-5..2e-4, friction power 7e-5, smallest
+    mass-conserving run (rtol 1e-8). Measured relative gaps: contact works 6e-5..2e-4, friction power 7e-5, smallest
     fill 2.8e-4, thinnest film 1.2e-3 (the content film's is its smallest node, the rigid run's the surface's exact
-    minimum). The acceleration peaks differ by 8-13 % (the rigid run's switching cells, docs/lubrication.md
+    minimum). The acceleration peaks differ by 7-13 % (the rigid run's switching cells, docs/lubrication.md
     s.11.2.1: not converged in its grid) and are not compared. ~150 s under load (the rigid run)."""
     base = _params("flooded")
     rig = simulate_wet(base)
