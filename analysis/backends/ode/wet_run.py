@@ -9,6 +9,8 @@ history are the film's equivalent corner loads, the history gains ``h_min_TS``, 
 ``W_TS``, ``W_ATS``, ``F_fric``, the cycle metrics gain ``min_film_thickness`` and
 ``power_loss_mean`` comes from the coupled film's friction (not the post-processed model of
 docs/model.md s.6), and an impact is the onset of asperity contact (docs/lubrication.md s.7).
+With ``lube.skirt = "elastic"`` and ``lube.elasticity = "dynamic"`` :func:`simulate_wet` hands the run to
+:func:`.content_run.simulate_dynamic` (the content film, docs/lubrication.md s.11.3.4), same result.
 """
 from __future__ import annotations
 

@@ -142,7 +142,7 @@ def test_cycle_metrics_at_a_stiff_wall_are_the_rigid_runs():
     mass-conserving run (rtol 1e-8). Measured relative gaps: contact works 6e-5..2e-4, friction power 7e-5, smallest
     fill 2.8e-4, thinnest film 1.2e-3 (the content film's is its smallest node, the rigid run's the surface's exact
     minimum). The acceleration peaks differ by 7-13 % (the rigid run's switching cells, docs/lubrication.md
-    s.11.2.1: not converged in its grid) and are not compared. ~150 s under load (the rigid run)."""
+    s.11.2.1: not converged in its grid) and are not compared. ~20-40 s."""
     base = _params("flooded")
     rig = simulate_wet(base)
     dyn = simulate_wet(_dyn_params("flooded", 1e15))
