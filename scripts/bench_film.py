@@ -5,22 +5,24 @@ Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kerne
        python scripts/bench_film.py --full-model [--cycles N] [--write]
 
 ``--full-model`` (issue 21 item 3, issue 26's targets) times the full slap model
-(``lube.cavitation = "mass-conserving"``, ``lube.supply = "liner-film"``, ``lube.skirt = "elastic"``)
-beside the flooded rigid wet run and the dry run, all in this process, and writes its own block
-(``bench_film_full``) with ``--write``.
+(``lube.cavitation = "mass-conserving"``, ``lube.supply = "liner-film"``, ``lube.skirt = "elastic"``,
+``lube.elasticity = "dynamic"``: the content film of docs/lubrication.md s.11.3.4, as the lubrication
+study runs it) beside the flooded rigid wet run and the dry run, all in this process, and writes its own
+block (``bench_film_full``) with ``--write``.
        python scripts/bench_film.py --full-model --rigid-skirt [--cycles N] [--write]
        python scripts/bench_film.py --profile [--full-model --rigid-skirt] [--cycles N] [--write]
 
-``--rigid-skirt`` (with ``--full-model``, issue 26 item 5) times the full slap model as the lubrication
-study runs it (``analysis/study/lubrication.py``: ``FULL_MODEL`` without ``FULL_MODEL_EXCLUDED``, i.e.
-mass-conserving cavitation and the liner film on the rigid skirt), block ``bench_film_full_rigid``;
+``--rigid-skirt`` (with ``--full-model``, issue 26 item 5) times the full slap model on a rigid skirt
+(``analysis/study/lubrication.py``'s ``FULL_MODEL`` without its skirt keys: mass-conserving cavitation
+and the liner film, the wet integrator's Rosenbrock-W run; the study's full model until the elastic
+skirt joined it), block ``bench_film_full_rigid``;
 with ``--profile`` it profiles that model's run instead of the flooded one (block
 ``bench_film_profile_full``).
 
        python scripts/bench_film.py --steps-by-cycles 1,2,4,8 [--write]
 
-``--steps-by-cycles`` (issue 26 item 5) runs the flooded rigid model and the study's full model
-(rigid skirt) for each run length and prints their steps, film solves and CPU with the increments
+``--steps-by-cycles`` (issue 26 item 5) runs the flooded rigid model and the full model on a rigid
+skirt for each run length and prints their steps, film solves and CPU with the increments
 between lengths: a late cycle's cost, which a short run's average understates when the cost grows
 along the run (block ``bench_film_steps``).
 
@@ -73,7 +75,8 @@ from pistones.models.film.reynolds import solve_active_set_ws
 #: issue 16: a 60-cycle 3-DOF wet run on one core of the idle machine
 TARGET_WET_S = 60.0
 #: issue 21 item 3 / issue 26: the full slap model (mass-conserving, liner film, Winkler skirt)
-FULL_MODEL = {"lube.cavitation": "mass-conserving", "lube.supply": "liner-film", "lube.skirt": "elastic"}
+FULL_MODEL = {"lube.cavitation": "mass-conserving", "lube.supply": "liner-film", "lube.skirt": "elastic",
+              "lube.elasticity": "dynamic"}
 #: issue 26: the 60-cycle 3-DOF wet run within 10x the dry run
 TARGET_X_DRY = 10.0
 #: issue 26: the full slap model within 25x the dry run
@@ -133,11 +136,11 @@ def main(argv=None):
                     help="a parameter of the wet run only, e.g. lube.cavitation=mass-conserving (repeatable)")
     ap.add_argument("--full-model", action="store_true",
                     help="also the full slap model (lube.cavitation=mass-conserving, lube.supply=liner-film, "
-                         "lube.skirt=elastic) beside the flooded rigid run and the dry run (issue 21 / 26 targets); "
+                         "lube.skirt=elastic, lube.elasticity=dynamic) beside the flooded rigid run and the dry run (issue 21 / 26 targets); "
                          "implies --no-kernel, its own block bench_film_full with --write")
     ap.add_argument("--rigid-skirt", action="store_true",
-                    help="with --full-model: the full model as the lubrication study runs it, without its excluded "
-                         "parts (the elastic skirt): mass-conserving cavitation and the liner film on the rigid skirt "
+                    help="with --full-model: the full model on a rigid skirt (the study's full model without its "
+                         "skirt keys): mass-conserving cavitation and the liner film, the Rosenbrock-W wet run "
                          "(issue 26 item 5); its own blocks bench_film_full_rigid / bench_film_profile_full with --write")
     ap.add_argument("--write", action="store_true",
                     help="replace the bench_film block of docs/benchmarks.md with this run's lines")
@@ -145,8 +148,8 @@ def main(argv=None):
                     help="where the wet run's time goes (film pieces, stages, Jacobian, step ends); "
                          "its own block bench_film_profile with --write")
     ap.add_argument("--steps-by-cycles", metavar="N,N,...",
-                    help="the steps, film solves and CPU of the flooded rigid run and of the full model as the study "
-                         "runs it (rigid skirt) at these run lengths, e.g. 1,2,4,8: how a cycle's cost grows along "
+                    help="the steps, film solves and CPU of the flooded rigid run and of the full model on a "
+                         "rigid skirt at these run lengths, e.g. 1,2,4,8: how a cycle's cost grows along "
                          "the run; its own block bench_film_steps with --write")
     args = ap.parse_args(argv)
     import sys
@@ -169,9 +172,10 @@ def main(argv=None):
     if args.profile:
         rigid = args.full_model and args.rigid_skirt
         if args.full_model and not rigid:
-            ap.error("--profile --full-model needs --rigid-skirt (the elastic skirt's run does not settle)")
+            ap.error("--profile --full-model needs --rigid-skirt (the profile is of the Rosenbrock-W wet run; the "
+                     "dynamic elastic skirt runs on scipy's solvers)")
         lines = profile(args.cycles if args.cycles != 60 else (2 if rigid else 10), args.passes,
-                        extra=study_full_model() if rigid else None)
+                        extra=rigid_skirt_full_model() if rigid else None)
         if args.write:
             sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent))
             from docblock import write_block
@@ -238,7 +242,7 @@ def main(argv=None):
 
     if args.full_model:
         flooded, cpu_fl, _ = time_wet_run(params, t_dry, wet_extra, cpu_dry)
-        model = study_full_model() if args.rigid_skirt else FULL_MODEL
+        model = rigid_skirt_full_model() if args.rigid_skirt else FULL_MODEL
         full, cpu_full, cpu_dry = time_wet_run(params, t_dry, {**model, **wet_extra}, cpu_dry, TARGET_FULL_X_DRY)
         r_dry = full.solve_s / t_dry
         t60 = full.solve_s * 60.0 / params.run.cycles
@@ -254,7 +258,7 @@ def main(argv=None):
         if args.write and args.rigid_skirt:
             _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full_rigid",
                                          script="bench_film.py",
-                                         title="The full slap model as the study runs it (rigid skirt), issue 26 "
+                                         title="The full slap model on a rigid skirt, issue 26 "
                                                "item 5 (scripts/bench_film.py --full-model --rigid-skirt)")
         elif args.write:
             _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full", script="bench_film.py",
@@ -275,8 +279,8 @@ def steps_by_cycles(counts):
 
     warm_up_wet()
     base = default_params()
-    for label, extra in (("flooded rigid (Swift-Stieber)", {}), ("full model, rigid skirt (as the study runs it)",
-                                                                  study_full_model())):
+    for label, extra in (("flooded rigid (Swift-Stieber)", {}), ("full model, rigid skirt",
+                                                                  rigid_skirt_full_model())):
         say(f"{label}: " + ", ".join(f"{k} = {v}" for k, v in extra.items()) if extra else f"{label}:")
         prev = None
         for n in counts:
@@ -297,13 +301,17 @@ def steps_by_cycles(counts):
 
 
 def study_full_model():
-    """The full slap model as the lubrication study runs it: ``FULL_MODEL`` of analysis/study/lubrication.py
-    without ``FULL_MODEL_EXCLUDED`` (the elastic skirt), as wet-run parameters (``contact.model`` is the
-    wet run's own)."""
+    """The full slap model as the lubrication study runs it (analysis/study/lubrication.py's ``full_model``),
+    as wet-run parameters (``contact.model`` is the wet run's own)."""
     from pistones.analysis.study.lubrication import full_model
 
     fm = full_model(default_params())
     return {k: v for k, v in fm.overrides.items() if k != "contact.model"}
+
+
+def rigid_skirt_full_model():
+    """:func:`study_full_model` on a rigid skirt (its skirt keys dropped): the Rosenbrock-W wet run's full model."""
+    return {k: v for k, v in study_full_model().items() if k not in ("lube.skirt", "lube.elasticity")}
 
 
 def _bench_speed():
