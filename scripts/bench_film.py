@@ -356,7 +356,7 @@ def time_wet_run(params, t_dry, extra=None, cpu_dry=None, target_x=TARGET_X_DRY)
     st = res.stats
     say(f"wet: 3-DOF {params.run.cycles} cycles {', '.join(f'{k}={v}' for k, v in (extra or {}).items()) or 'default film'}: "
         f"{res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
-          f"{st['rejected']} rejected, {st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us "
+          f"{st.get('rejected', 'n/a')} rejected, {st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us "
           f"each) = {ratio:.1f} x dry; rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")
     mean = 0.5 * (before + after)
     # a shorter run is projected to the target's 60 cycles (the per-cycle cost is steady after the first)
