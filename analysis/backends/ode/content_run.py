@@ -710,11 +710,8 @@ def fill_snapshots_dynamic(result, angles_deg=None):
     out = []
     for a in angles:
         t_a = float(s.seg_t0[0]) + a / 720.0 * T
-        keep = (s.seg_t1 > t_prev) & (s.seg_t0 < t_a)
-        if t_a > t_prev and keep.any():
-            part = s._replace(seg_t0=np.maximum(s.seg_t0[keep], t_prev), seg_t1=np.minimum(s.seg_t1[keep], t_a),
-                              seg_off=s.seg_off[keep], seg_cycle=s.seg_cycle[keep], seg_j0=s.seg_j0[keep],
-                              seg_j1=s.seg_j0[keep], n_cycles=1)
+        part = ode.schedule_window(s, t_prev, t_a)
+        if part is not None:
             r = integrate_dynamic(p, nes=result.nes, schedule=part, eval_mask=no, keep_mask=no, table=tab, y0=y,
                                   liner0=liner)
             if r.status != 0:

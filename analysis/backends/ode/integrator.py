@@ -606,6 +606,18 @@ def integrate(y0, P, pressure, schedule, options):
     return hist, cyc, y, stats
 
 
+def schedule_window(s, t0, t1):
+    """The part of schedule ``s`` (:func:`cycle_schedule`) between times ``t0`` and ``t1`` as a one-cycle schedule
+    without grid points (its segments clipped to the window), or None when the window holds no segment: for
+    integrating a run on to chosen instants (the film snapshots)."""
+    keep = (s.seg_t1 > t0) & (s.seg_t0 < t1)
+    if not (t1 > t0 and keep.any()):
+        return None
+    return s._replace(seg_t0=np.maximum(s.seg_t0[keep], t0), seg_t1=np.minimum(s.seg_t1[keep], t1),
+                      seg_off=s.seg_off[keep], seg_cycle=s.seg_cycle[keep], seg_j0=s.seg_j0[keep],
+                      seg_j1=s.seg_j0[keep], n_cycles=1)
+
+
 def cycle_schedule(params: Params, table: PressureTable, cycles: int) -> Schedule:
     """Split each 720-deg cycle at the pressure table's discontinuity ``theta_b``."""
     T = params.engine.cycle_time
