@@ -5,6 +5,9 @@ A wet run (``contact.model = "reynolds"``) stores the film's integrated loads pe
 chosen crank angles of the run's last cycle from the stored skirt state (eccentricities, their
 rates) and the pin speed of the slider-crank (docs/model.md s.1), with the same kernel the run
 used (:func:`pistones.models.film.skirt_film`), so the maps show the state the run was in.
+A dynamic elastic run (``lube.elasticity = "dynamic"``) has the film's content as a state, which the
+history does not store: its maps are the content film's own fields, from one more cycle after the
+run's end (:func:`pistones.analysis.backends.ode.content_run.content_snapshots`).
 """
 from __future__ import annotations
 
@@ -63,12 +66,17 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
     Returns
     -------
     list of (str, SkirtFilmResult)
-        A label (cycle and angle) and the film of each angle.
+        A label (cycle and angle) and the film of each angle. For a dynamic elastic run
+        (``film_state["content_end"]``, ``lube.elasticity = "dynamic"``) the content film's own pressure,
+        deformed gap and loads at each angle of one more cycle from the run's end (the content is a state
+        the history does not store; for a run settled into its periodic response that cycle is the last
+        one repeated), labelled as the content film's; otherwise the film re-solved at the stored state.
 
     Raises
     ------
     ValueError
-        If the run is dry, has no history, or an angle lies outside [0, 720).
+        If the run is dry, has no history, or an angle lies outside [0, 720), or a dynamic run failed
+        (no end state to integrate its extra cycle from).
     """
     from pistones.models.film import skirt_film
 
@@ -82,6 +90,8 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
     bad = [a for a in angles if not 0.0 <= a < 720.0]
     if bad:
         raise ValueError(f"film angle {bad[0]!r} deg: must lie in [0, 720)")
+    if "content_end" in (result.film_state or {}):
+        return _content_film_maps(result, angles)
     last = _last_cycle(h)
     last_cycle = int(last["cycle"].max())
     omega = params.engine.omega
@@ -95,6 +105,30 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
         res = skirt_film(params, float(pt["e_t"].values), float(pt["e_b"].values), float(pt["e_t_dot"].values),
                          float(pt["e_b_dot"].values), float(xd))
         out.append((f"cycle {last_cycle}, {float(pt['cycle_angle_deg'].values):.1f} deg", res))
+    return out
+
+
+def _content_film_maps(result, angles):
+    """:func:`film_snapshots` of a dynamic run: the content film's fields at ``angles`` as
+    :class:`~pistones.models.film.SkirtFilmResult` (asperity pressure from the deformed gap, as the kernel's)."""
+    from pistones.analysis.backends.ode.content_run import content_snapshots
+    from pistones.models.film.asperity import gt_f52
+    from pistones.models.film.skirt import FP_KASP, FP_SIGMA, OUT_NAMES, SkirtFilmResult, pack_film_params
+
+    if not result.success:
+        raise ValueError("film maps of the content film need a run that finished: the extra cycle would start "
+                         "from the state where it stopped")
+    FP = pack_film_params(result.params, richardson=False)
+    kasp, sigma = FP[FP_KASP], FP[FP_SIGMA]
+    out = []
+    for snap in content_snapshots(result, angles, "film snapshots"):
+        lam = snap["h"] * (1.0 / sigma)                   # the kernel's Lambda = h / sigma
+        pa = np.zeros_like(lam) if kasp == 0.0 else np.where(lam >= 4.0, 0.0, kasp * gt_f52(np.minimum(lam, 4.0)))
+        for a in (snap["psi"], snap["y"], snap["pressure"], snap["h"], pa):
+            a.setflags(write=False)
+        res = SkirtFilmResult(psi=snap["psi"], y=snap["y"], pressure=snap["pressure"], asperity_pressure=pa,
+                              h=snap["h"], loads={k: float(snap["fout"][i]) for i, k in enumerate(OUT_NAMES)})
+        out.append((f"content film, cycle {result.params.run.cycles + 1}, {snap['angle']:.1f} deg", res))
     return out
 
 

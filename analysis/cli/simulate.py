@@ -40,7 +40,9 @@ def register(sub) -> None:
     p.add_argument("--film-angles", metavar="LIST",
                    help="wet runs (contact.model=reynolds): cycle angles in deg of the last cycle for the film "
                         "thickness and pressure maps (film_maps.png; default: the thinnest TS film, the thinnest "
-                        "ATS film and 15 deg after firing TDC); with lube.cavitation=mass-conserving also the "
+                        "ATS film and 15 deg after firing TDC; the film re-solved at the stored state, or with "
+                        "lube.elasticity=dynamic the content film's own fields from one more cycle after the "
+                        "run's end); with lube.cavitation=mass-conserving also the "
                         "pressure and fill fraction maps (film_fill.png, from one more cycle after the run's end; "
                         "default 15, 180, 375, 540 deg) and, with lube.supply=liner-film, the liner film along the "
                         "stroke (liner_film.png; docs/lubrication.md s.11.2.2)")
@@ -196,7 +198,11 @@ def run(args) -> int:
             from pistones.analysis.plots.film import plot_film_history, plot_film_maps
 
             save_figure(out / "film_history.png", plot_film_history(results))
-            if has_film_state(main.history):
+            if "content_end" in main.film_state and not main.success:
+                # the dynamic skirt's maps come from one more cycle of its content film, from the run's end
+                print("pistones: note: film_maps.png not drawn: the run failed, so there is no end state to "
+                      "integrate the content film's extra cycle from", file=sys.stderr)
+            elif has_film_state(main.history):
                 snaps = film_snapshots(main, film_angles)
                 save_figure(out / "film_maps.png", plot_film_maps([s for _, s in snaps], [lab for lab, _ in snaps]))
             else:

@@ -681,14 +681,23 @@ def run_content(params: Params, *, k=None, nes=False, cycles=1, deg_end=None, me
                             n_state=r.y_end.size, run=r)
 
 
-def fill_snapshots_dynamic(result, angles_deg=None):
-    """:func:`pistones.analysis.backends.film_snapshots.fill_snapshots` for a dynamic run: one more cycle from its end
-    (``film_state["content_end"]`` and the liner film), stopping at each angle, and the content kernel's pressure,
-    gap and fill there (the same list of ``(label, fields)``)."""
+def content_snapshots(result, angles_deg, what="content film snapshots"):
+    """The content film at cycle angles of **one more cycle** of a dynamic run (its content is a state, not stored
+    per output point): integrated from the run's end (``film_state["content_end"]`` and the liner film), stopping at
+    each angle in increasing order, and the content kernel (:func:`dynamic_rhs`) evaluated there.
+
+    ``angles_deg`` cycle angles in [0, 720) deg; ``what`` names the caller in the errors. Returns, in the order
+    of ``angles_deg``, one dict per angle: ``angle`` (deg), ``psi`` (2, n_circ + 1) rad, ``y`` (n_axial + 1) m,
+    then both whole sides' (the half grid mirrored about the side's axis) ``pressure`` (Pa), ``h`` (the deformed
+    raw gap, m) and ``theta`` (the fill, unclamped), shape (2, n_circ + 1, n_axial + 1), and ``fout`` (the
+    kernel's :data:`~pistones.models.film.skirt.OUT_NAMES` channels, a copy). Used by
+    :func:`fill_snapshots_dynamic` (film_fill.png) and
+    :func:`pistones.analysis.backends.film_snapshots.film_snapshots` (film_maps.png).
+    """
     params = result.params
     if "content_end" not in result.film_state:
-        raise ValueError("fill snapshots of the content film need a dynamic run's film_state['content_end']")
-    angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)
+        raise ValueError(f"{what} need a dynamic run's film_state['content_end']")
+    angles = [float(a) for a in angles_deg]
     bad = [a for a in angles if not 0.0 <= a < 720.0]
     if bad:
         raise ValueError(f"film angle {bad[0]!r} deg: must lie in [0, 720)")
@@ -706,16 +715,20 @@ def fill_snapshots_dynamic(result, angles_deg=None):
     P = pack_params(p, result.nes)
     work = cs.content_work(FP)
     fout, og, extra, g = np.zeros(N_FILM_OUT), np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA), np.zeros(4)
+    hw = FP[FP_HALF_ARC_]
+    psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
+    yy = np.linspace(0.0, FP[FP_LS], ny + 1)
     t_prev = float(s.seg_t0[0])
-    out = []
-    for a in angles:
+    out = [None] * len(angles)
+    for q in sorted(range(len(angles)), key=lambda q: angles[q]):
+        a = angles[q]
         t_a = float(s.seg_t0[0]) + a / 720.0 * T
         part = ode.schedule_window(s, t_prev, t_a)
         if part is not None:
             r = integrate_dynamic(p, nes=result.nes, schedule=part, eval_mask=no, keep_mask=no, table=tab, y0=y,
                                   liner0=liner)
             if r.status != 0:
-                raise RuntimeError(f"fill snapshots: the extra cycle failed before {a:g} deg ({r.message})")
+                raise RuntimeError(f"{what}: the extra cycle failed before {a:g} deg ({r.message})")
             y, liner = r.y_end, (r.liner if supply else None)
         t_prev = t_a
         if supply:
@@ -725,12 +738,21 @@ def fill_snapshots_dynamic(result, angles_deg=None):
                     supply, np.zeros(y.size))
         half = cs.side_fields(FP, work).transpose(1, 0, 2, 3)            # (side, p/h/theta, m + 1, ny + 1)
         fields = np.concatenate([half, half[:, :, -2::-1]], axis=2)
-        fill = np.minimum(fields[:, 2].copy(), 1.0)
+        out[q] = {"angle": a, "psi": psi.copy(), "y": yy.copy(), "pressure": fields[:, 0].copy(),
+                  "h": fields[:, 1].copy(), "theta": fields[:, 2].copy(), "fout": fout.copy()}
+    return out
+
+
+def fill_snapshots_dynamic(result, angles_deg=None):
+    """:func:`pistones.analysis.backends.film_snapshots.fill_snapshots` for a dynamic run: one more cycle from its end
+    (``film_state["content_end"]`` and the liner film), stopping at each angle, and the content kernel's pressure,
+    gap and fill there (the same list of ``(label, fields)``; :func:`content_snapshots`)."""
+    angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)
+    out = []
+    for snap in content_snapshots(result, angles, "fill snapshots"):
+        fill = np.minimum(snap["theta"], 1.0)
         fill[:, 0, :] = np.nan             # the circumferential edges hold no oil (p = 0 there)
         fill[:, -1, :] = np.nan
-        hw = FP[FP_HALF_ARC_]
-        psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
-        out.append((f"cycle {params.run.cycles + 1}, {a:.1f} deg",
-                    {"psi": psi, "y": np.linspace(0.0, FP[FP_LS], ny + 1), "pressure": fields[:, 0].copy(),
-                     "h": fields[:, 1].copy(), "fill": fill}))
+        out.append((f"cycle {result.params.run.cycles + 1}, {snap['angle']:.1f} deg",
+                    {"psi": snap["psi"], "y": snap["y"], "pressure": snap["pressure"], "h": snap["h"], "fill": fill}))
     return out

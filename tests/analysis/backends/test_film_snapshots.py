@@ -52,3 +52,79 @@ def test_default_angles_skip_the_null_rows_of_a_failed_run():
     assert not has_film_state(h)
     with pytest.raises(ValueError, match="stored no film state"):
         default_film_angles(h)
+
+
+def test_dynamic_runs_maps_are_the_content_films_own_fields():
+    """lube.elasticity = "dynamic" (one flooded 2-DOF cycle, film grid 8 x 8, rtol 1e-6; ~5 s once compiled): the
+    maps are the content film's, from one more cycle after the run's end, not the film re-solved quasi-statically at
+    the stored state. At 0 deg the extra cycle has not moved: the map is the content kernel's own pressure, gap and
+    loads at the run's end state (evaluated here with dynamic_rhs and side_fields); at 3 deg at the state this test
+    integrates to itself. The quasi-static re-solve at the end state differs by the order of the pressure itself
+    (measured: max |dp| 7.8e5 Pa of a 6.7e5 Pa peak, W_TS 863 N against the content film's 298 N)."""
+    import dataclasses
+
+    from pistones.analysis.backends.film_snapshots import default_film_angles, film_snapshots
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode.content_run import dynamic_rhs, integrate_dynamic
+    from pistones.analysis.backends.simulate import simulate
+    from pistones.analysis.plots.film import plot_film_maps
+    from pistones.models import default_params
+    from pistones.models.equations import N_OUT_FILM, pack_params
+    from pistones.models.film import content_skirt as cs
+    from pistones.models.film import skirt_film
+    from pistones.models.film.skirt import N_OUT, OUT_NAMES, pack_film_params
+    from pistones.models.kinematics import slider_crank
+    from pistones.models.pressure import pressure_table
+
+    p = default_params().with_values({
+        "contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.richardson": 0, "lube.skirt": "elastic",
+        "lube.elasticity": "dynamic", "run.cycles": 1, "solver.rtol": 1e-6, "lube.n_circ": 8, "lube.n_axial": 8})
+    res = simulate(p, backend="ode", nes=False)
+    assert res.success, res.message
+    snaps = film_snapshots(res, [3.0, 0.0])                 # the order asked, not the integration's
+    assert [lab for lab, _ in snaps] == ["content film, cycle 2, 3.0 deg", "content film, cycle 2, 0.0 deg"]
+
+    # the kernel by hand at a state: the whole sides (half grids mirrored about the side's axis) and the loads
+    one = p.with_values({"run.cycles": 1, "run.stat_cycles": 1})
+    tab = pressure_table(one)
+    s = ode.cycle_schedule(one, tab, 1)
+    FP = pack_film_params(one, richardson=False)
+    P = pack_params(one, False)
+    work = cs.content_work(FP)
+    fout = np.zeros(N_OUT)
+
+    def kernel(t, y):
+        dynamic_rhs(t, y, P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, float(s.seg_off[0]), FP,
+                    1.0 / p.lube.skirt_stiffness, work, fout, np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA),
+                    np.zeros(4), False, np.zeros(y.size))
+        half = cs.side_fields(FP, work)
+        return np.concatenate([half, half[:, :, -2::-1]], axis=2)
+
+    y_end = res.film_state["content_end"]
+    t3 = 3.0 / 720.0 * p.engine.cycle_time
+    r3 = integrate_dynamic(one, nes=False, schedule=ode.schedule_window(s, 0.0, t3), eval_mask=np.zeros(1, bool),
+                           keep_mask=np.zeros(1, bool), table=tab, y0=y_end)
+    assert r3.status == 0
+    for (_, snap), t, y in ((snaps[1], 0.0, y_end), (snaps[0], t3, r3.y_end)):
+        f = kernel(t, y)
+        assert snap.pressure.shape == snap.h.shape == (2, 9, 9)
+        assert np.array_equal(snap.pressure, f[0]) and np.array_equal(snap.h, f[1])
+        assert snap.loads == {k: float(fout[i]) for i, k in enumerate(OUT_NAMES)}
+        assert snap.pressure.max() > 1e5 and np.all(snap.asperity_pressure >= 0.0)
+    # the quasi-static re-solve at the same (end) state, what film_maps.png showed before: a different film
+    xd = slider_crank(0.0, p.engine.omega, p.engine.crank_radius, p.engine.conrod,
+                      p.engine.crank_offset - p.piston.pin_offset)[1]
+    qs = skirt_film(p, y_end[0], y_end[1], y_end[3], y_end[4], xd)
+    dyn = snaps[1][1]
+    assert np.abs(qs.pressure - dyn.pressure).max() > 0.5 * dyn.pressure.max()
+    assert abs(qs.loads["W_TS"] - dyn.loads["W_TS"]) > 0.5 * abs(dyn.loads["W_TS"])
+    # the default angles are film_maps' (the last cycle's thinnest films, 15 deg), and the figure draws them
+    snaps = film_snapshots(res)
+    assert [lab for lab, _ in snaps] == [f"content film, cycle 2, {a:.1f} deg" for a in default_film_angles(res.history)]
+    import matplotlib.pyplot as plt
+
+    plt.close(plot_film_maps([r for _, r in snaps], [lab for lab, _ in snaps]))
+    with pytest.raises(ValueError, match="800"):
+        film_snapshots(res, [800.0])
+    with pytest.raises(ValueError, match="finished"):
+        film_snapshots(dataclasses.replace(res, success=False), [0.0])

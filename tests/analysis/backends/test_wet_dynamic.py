@@ -114,7 +114,7 @@ def test_dispatched_run_with_the_liner_film_conserves_oil():
 def test_cli_simulate_dynamic_writes_the_standard_outputs(tmp_path):
     """`pistones simulate --backend ode --nes` with lube.elasticity = dynamic and the liner film (one cycle, the film
     grid 8 x 8, rtol 1e-6 to stay small): exit 0, summary.json with the film block and the balances, the history,
-    the film figures (film_fill.png from the content film's extra cycle, liner_film.png). ~30 s."""
+    the film figures (film_fill.png and film_maps.png from the content film's extra cycle, liner_film.png). ~30 s."""
     import json
 
     from pistones.analysis.cli.main import main
@@ -132,7 +132,8 @@ def test_cli_simulate_dynamic_writes_the_standard_outputs(tmp_path):
     assert m["mass_balance_rel_residual"] < 1e-12 and m["oil_balance_rel_residual"] < 1e-12
     assert 0.0 < m["min_film_thickness"] < doc["params"]["contact"]["clearance"]
     assert "liner_film_end" in doc["film"] and doc["solver"]["integrator"] == "scipy-radau"
-    for f in ("timeseries.nc", "film_fill.png", "liner_film.png", "film_history.png", "eccentricities.png"):
+    for f in ("timeseries.nc", "film_fill.png", "film_maps.png", "liner_film.png", "film_history.png",
+              "eccentricities.png"):
         assert (out / f).stat().st_size > 0, f
 
 
