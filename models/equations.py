@@ -400,9 +400,23 @@ def evaluate_film(t, y, P, th0, step, ptab, dptab, offset_deg, FP, fwork, fout, 
     xd, xdd, tphi, p, FG = _drive(t, P, th0, step, ptab, dptab, offset_deg)
     skirt_film_loads(y[0], y[1], y[3], y[4], xd, FP, fwork, fout)
     _motion(y, P, xdd, tphi, FG, fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], out)
+    pack_film_outputs(out, fout, FG, xd, p, y[3], y[4], P)
+
+
+@numba.njit(cache=True, inline="always")
+def pack_film_outputs(out, fout, FG, xd, p, vt, vb, P):
+    """Fill ``out`` (length ``N_OUT_FILM``) from a film's load channels ``fout`` (:data:`.film.skirt.OUT_NAMES`),
+    the rows' accelerations and side force already in ``out[0..2]``, ``out[8]``.
+
+    The equivalent corner loads (:func:`equivalent_corner_loads`), the gas force ``FG`` (N), ``x_pin'`` ``xd``
+    (m/s), the pressure ``p`` (Pa) and the work integrands at the corner speeds ``vt``, ``vb`` (m/s) as
+    :func:`evaluate` fills them, then the :data:`FILM_CHANNELS`. One copy for every film: :func:`evaluate_film`
+    (the rigid skirt) and the dynamic elastic skirt's right-hand side
+    (:func:`pistones.analysis.backends.ode.content_run.dynamic_rhs`).
+    """
     fA, fB, fC, fD = equivalent_corner_loads(fout[OUT_W_TS], fout[OUT_W_ATS], fout[OUT_M_TS], fout[OUT_M_ATS],
                                              P[I_LS], P[I_A])
-    _fill_common(out, fA, fB, fC, fD, FG, xd, p, y[3], y[4])
+    _fill_common(out, fA, fB, fC, fD, FG, xd, p, vt, vb)
     out[O_H_MIN_TS] = fout[OUT_H_MIN_TS]
     out[O_H_MIN_ATS] = fout[OUT_H_MIN_ATS]
     out[O_W_TS] = fout[OUT_W_TS]

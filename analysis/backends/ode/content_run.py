@@ -16,8 +16,9 @@ integrals and the friction energy (``wet.N_STATE`` = 11, their rates the same ke
 bottom, ATS top, ATS bottom). Right-hand side (:func:`dynamic_rhs`): the one kernel's mechanical rows,
 :func:`pistones.models.equations.evaluate_given_loads`, with the loads of
 :func:`~pistones.models.film.content_skirt.content_skirt_loads` (lateral force, moment about the pin,
-friction), the equivalent corner loads and the work rates as :func:`~pistones.models.equations.evaluate_film`
-fills them, plus the content rates and the fluxes.
+friction), the equivalent corner loads and the work rates packed by the helper
+:func:`~pistones.models.equations.evaluate_film` uses (:func:`~pistones.models.equations.pack_film_outputs`),
+plus the content rates and the fluxes.
 
 Recorded as the wet run records (:func:`.wet.integrate_wet`), with its own compiled pieces: the
 output grid's points (:func:`.wet._accumulate_film_point`, :func:`.wet._store_film_point`; the state
@@ -41,9 +42,8 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from pistones.models.equations import (I_A, I_D, I_L, I_LS, I_OMEGA, I_R, N_OUT_FILM, O_F_FRIC, O_H_MIN_ATS,
-                                       O_H_MIN_TS, O_M_FRIC, O_POWER, O_W_ATS, O_W_TS, O_WA_ATS, O_WA_TS,
-                                       _fill_common, equivalent_corner_loads, evaluate_given_loads, pack_params)
+from pistones.models.equations import (I_D, I_L, I_OMEGA, I_R, N_OUT_FILM, O_POWER, evaluate_given_loads,
+                                       pack_film_outputs, pack_params)
 from pistones.models.film import content_skirt as cs
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
 from pistones.models.film import content as C_
@@ -51,8 +51,7 @@ from pistones.models.film.skirt import FP_HALF_ARC as FP_HALF_ARC_, FP_NC as FP_
 from pistones.models.film.skirt import FP_ETA as FP_ETA_, FP_HF as FP_HF_, FP_KASP as FP_KASP_, FP_R as FP_R_
 from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA, N_END_FLUX,
                                         N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
-                                        OUT_M_ATS, OUT_M_FRIC, OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_ATS, OUT_W_TS,
-                                        OUT_WA_ATS, OUT_WA_TS, pack_film_params)
+                                        OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS, pack_film_params)
 from pistones.models.film.supply import ahead_film, liner_exchange, liner_grid, liner_oil_volume
 from pistones.models.kinematics import slider_crank
 from pistones.models.params import Params
@@ -102,18 +101,7 @@ def dynamic_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, 
     else:
         cs.content_skirt_loads(y[0], y[1], xd, FP, comp, c, dc, work, fout, extra)
     evaluate_given_loads(t, y, P, th0, step, ptab, dptab, off, fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], og)
-    fA, fB, fC, fD = equivalent_corner_loads(fout[OUT_W_TS], fout[OUT_W_ATS], fout[OUT_M_TS], fout[OUT_M_ATS],
-                                             P[I_LS], P[I_A])
-    _fill_common(og, fA, fB, fC, fD, og[7], og[9], og[10], y[3], y[4])
-    og[O_H_MIN_TS] = fout[OUT_H_MIN_TS]
-    og[O_H_MIN_ATS] = fout[OUT_H_MIN_ATS]
-    og[O_W_TS] = fout[OUT_W_TS]
-    og[O_W_ATS] = fout[OUT_W_ATS]
-    og[O_F_FRIC] = fout[OUT_F_FRIC]
-    og[O_M_FRIC] = fout[OUT_M_FRIC]
-    og[O_POWER] = fout[OUT_POWER]
-    og[O_WA_TS] = fout[OUT_WA_TS]
-    og[O_WA_ATS] = fout[OUT_WA_ATS]
+    pack_film_outputs(og, fout, og[7], og[9], og[10], y[3], y[4], P)     # F_G, x_pin', p as evaluate_given_loads set them
     dy[0] = y[3]
     dy[1] = y[4]
     dy[2] = y[5]
