@@ -194,26 +194,32 @@ def _edge_fill_side(P, comp, c, hrn, hry, tbc, m, ny, g_top, g_bot):
             tbc[i, je] = th if th < 1.0 else 1.0
 
 
+@numba.njit(cache=True, inline="always")
+def _prologue(P, e_t, e_b, u):
+    """What :func:`_loads` and :func:`load_gradient` read first: the half grid (``m``, ``ny``, the unknowns per side
+    ``nu``), ``R``, the spacings ``dx``, ``dy`` and the cell area ``dA`` (m, m^2), the film's and the friction's
+    parameters (``eta``, ``kasp``, ``1/sigma``, the floor ``hf``, ``kaa``, ``tau_e``, ``cpb``), whether a profile
+    table is set, the tilt ``(e_b - e_t) / L_s`` and the sign of the sliding speed ``u``."""
+    m, ny = int(P[FP_NC]) // 2, int(P[FP_NY])
+    ls = P[FP_LS]
+    dx = P[FP_R] * 2.0 * P[FP_HALF_ARC] / (2 * m)
+    dy = ls / ny
+    return (m, ny, m * (ny - 1), P[FP_R], dx, dy, dx * dy, P[FP_ETA], P[FP_KASP], 1.0 / P[FP_SIGMA], P[FP_HF],
+            P[FP_KAA], P[FP_TAU_E], P[FP_CPB], P[FP_NPROF] > 0.0, (e_b - e_t) / ls,
+            1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0))
+
+
+@numba.njit(cache=True, inline="always")
+def _surface_slope(P, y, cn, kt, nprof):
+    """``dh/dy`` of the rigid skirt surface at axial position ``y``, ``cos psi = cn``: the tilt's and the profile's
+    (the table's or the barrel's) parts, as the friction's pressure term reads it."""
+    return -kt * cn + (_profile_at(P, y, cn)[1] if nprof else (y - P[FP_YC]) / P[FP_RF])
+
+
 @numba.njit(cache=True)
 def _loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra, supply, g_ends):
     """The kernel of :func:`content_skirt_loads` and :func:`content_skirt_loads_supply`."""
-    m, ny = int(P[FP_NC]) // 2, int(P[FP_NY])
-    nu = m * (ny - 1)
-    R = P[FP_R]
-    ls = P[FP_LS]
-    dx = R * 2.0 * P[FP_HALF_ARC] / (2 * m)
-    dy = ls / ny
-    eta = P[FP_ETA]
-    kasp = P[FP_KASP]
-    sig = 1.0 / P[FP_SIGMA]
-    hf = P[FP_HF]
-    kaa = P[FP_KAA]
-    tau_e = P[FP_TAU_E]
-    cpb = P[FP_CPB]
-    nprof = P[FP_NPROF] > 0.0
-    kt = (e_b - e_t) / ls
-    sgn = 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
-    dA = dx * dy
+    m, ny, nu, R, dx, dy, dA, eta, kasp, sig, hf, kaa, tau_e, cpb, nprof, kt, sgn = _prologue(P, e_t, e_b, u)
     for q in range(N_OUT):
         out[q] = 0.0
     extra[CW_QIN] = 0.0
@@ -296,7 +302,7 @@ def _loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra, supply, g_ends)
                     pas = kasp * gt_f52_scalar(lam)
                     fa2 = gt_f2_scalar(lam)
                 wa_cos += w * pas * cn
-                hy_slope = -kt * cn + (_profile_at(P, y, cn)[1] if nprof else (y - P[FP_YC]) / P[FP_RF])
+                hy_slope = _surface_slope(P, y, cn, kt, nprof)
                 tt = th[i, j] if th[i, j] < 1.0 else 1.0
                 couette = eta * u / _floored(hh, hf) * tt
                 d_fy = w * (couette - 0.5 * p[i, j] * hy_slope + sgn * (tau_e * kaa * fa2 + cpb * pas))
@@ -411,23 +417,7 @@ def load_gradient(e_t, e_b, u, P, comp, cstate, work, G):
     friction parts on the node's fields), and a node's fields depend on its own content only
     (:func:`.content.node_state`: ``dp/dc``, ``dh/dc``, ``d theta/dc`` exact for the partition; the Greenwood-Tripp slopes by central differences,
     as the kernel's). The edge nodes carry no state. Fills the work's rigid gaps (as the kernel does)."""
-    m, ny = int(P[FP_NC]) // 2, int(P[FP_NY])
-    nu = m * (ny - 1)
-    R = P[FP_R]
-    ls = P[FP_LS]
-    dx = R * 2.0 * P[FP_HALF_ARC] / (2 * m)
-    dy = ls / ny
-    eta = P[FP_ETA]
-    kasp = P[FP_KASP]
-    sig = 1.0 / P[FP_SIGMA]
-    hf = P[FP_HF]
-    kaa = P[FP_KAA]
-    tau_e = P[FP_TAU_E]
-    cpb = P[FP_CPB]
-    nprof = P[FP_NPROF] > 0.0
-    kt = (e_b - e_t) / ls
-    sgn = 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
-    dA = dx * dy
+    m, ny, nu, R, dx, dy, dA, eta, kasp, sig, hf, kaa, tau_e, cpb, nprof, kt, sgn = _prologue(P, e_t, e_b, u)
     pin = P[FP_PIN_OFF]
     for s in range(2):
         hrn, c, p, h, th, dc, tbc, hrx, hry, colw, arm, ko = _side_views(work, s, m, ny)
@@ -443,7 +433,7 @@ def load_gradient(e_t, e_b, u, P, comp, cstate, work, G):
                 dl = w * cn * (dpdc + dpa)
                 dmom = dl * arm[j]
                 y = j * dy
-                slope = -kt * cn + (_profile_at(P, y, cn)[1] if nprof else (y - P[FP_YC]) / P[FP_RF])
+                slope = _surface_slope(P, y, cn, kt, nprof)
                 he = _floored(hh, hf)
                 if tt < 1.0:
                     dcou = eta * u * dtdc / he
