@@ -95,7 +95,30 @@ def friction_side_force(f_fric, tan_phi):
     return side_force(0.0, f_fric, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, tan_phi)
 
 
-class FillStates:
+class _ODE1States:
+    """What :class:`FillStates` and :class:`ContentStates` share: the indices of their ODE1 node's and the
+    piston node's coordinates in the system (looked up once, after the system is assembled; ``node`` and
+    ``_piston`` set by ``build``) and the piston's state read through them."""
+
+    _i1 = _i2 = None
+
+    def _indices(self, mbs):
+        if self._i1 is None:
+            self._i1 = mbs.GetNodeODE1Index(self.node)
+            self._i2 = mbs.GetNodeODE2Index(self._piston)
+        return self._i1, self._i2
+
+    def piston_state(self, mbs):
+        """The piston node's coordinates and rates ``(x, e_p, beta)`` of the current configuration."""
+        import exudyn as exu
+
+        _, i2 = self._indices(mbs)
+        cur = exu.ConfigurationType.Current
+        return (mbs.systemData.GetODE2Coordinates(configuration=cur)[i2:i2 + 3],
+                mbs.systemData.GetODE2Coordinates_t(configuration=cur)[i2:i2 + 3])
+
+
+class FillStates(_ODE1States):
     """The mass-conserving film's fill fractions as Exudyn ODE1 coordinates (docs/exudyn.md,
     "Mass-conserving film and liner-film supply").
 
@@ -174,12 +197,6 @@ class FillStates:
         self.user_functions = [rhs]
         self.object = mbs.AddObject(ii.ObjectGenericODE1(nodeNumbers=[self.node], rhsUserFunction=rhs))
 
-    def _indices(self, mbs):
-        if self._i1 is None:
-            self._i1 = mbs.GetNodeODE1Index(self.node)
-            self._i2 = mbs.GetNodeODE2Index(self._piston)
-        return self._i1, self._i2
-
     def current(self, mbs, rates: bool = False) -> np.ndarray:
         """The fill fractions (or Exudyn's rates of them) of the current configuration."""
         import exudyn as exu
@@ -196,15 +213,6 @@ class FillStates:
         if self._pred[0] != t:
             self._pred = (t, self.theta_start + (t - self.t_start) * self.rate_start)
         return self._pred[1]
-
-    def piston_state(self, mbs):
-        """The piston node's coordinates and rates ``(x, e_p, beta)`` of the current configuration."""
-        import exudyn as exu
-
-        _, i2 = self._indices(mbs)
-        cur = exu.ConfigurationType.Current
-        return (mbs.systemData.GetODE2Coordinates(configuration=cur)[i2:i2 + 3],
-                mbs.systemData.GetODE2Coordinates_t(configuration=cur)[i2:i2 + 3])
 
     def evaluate(self, t, q, q_t, theta):
         """The kernel at ``(t, q, q_t, theta)`` into ``out``, ``rate``, ``ends``, ``tphi_cb`` (reused if the
@@ -284,7 +292,7 @@ def _load_columns(et, eb, u, P, comp, c, work, dl):
         cc[k] = c[k]
 
 
-class ContentStates:
+class ContentStates(_ODE1States):
     """The dynamic elastic skirt's oil contents as Exudyn ODE1 coordinates (docs/exudyn.md, "The dynamic
     elastic skirt in SkirtFilm").
 
@@ -354,12 +362,6 @@ class ContentStates:
         self.user_functions = [rhs]
         self.object = mbs.AddObject(ii.ObjectGenericODE1(nodeNumbers=[self.node], rhsUserFunction=rhs))
 
-    def _indices(self, mbs):
-        if self._i1 is None:
-            self._i1 = mbs.GetNodeODE1Index(self.node)
-            self._i2 = mbs.GetNodeODE2Index(self._piston)
-        return self._i1, self._i2
-
     def contents(self, mbs) -> np.ndarray:
         """The contents of the current configuration (m)."""
         import exudyn as exu
@@ -367,15 +369,6 @@ class ContentStates:
         i1, _ = self._indices(mbs)
         y = mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current)
         return np.asarray(y)[i1:i1 + self.n]
-
-    def piston_state(self, mbs):
-        """The piston node's coordinates and rates ``(x, e_p, beta)`` of the current configuration."""
-        import exudyn as exu
-
-        _, i2 = self._indices(mbs)
-        cur = exu.ConfigurationType.Current
-        return (mbs.systemData.GetODE2Coordinates(configuration=cur)[i2:i2 + 3],
-                mbs.systemData.GetODE2Coordinates_t(configuration=cur)[i2:i2 + 3])
 
     def evaluate(self, t, et, eb, u, c):
         """The kernel at ``(e_t, e_b, u, c)`` into ``out``, ``rate`` (reused if the inputs match exactly)."""
