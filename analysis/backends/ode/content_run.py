@@ -119,27 +119,33 @@ def dynamic_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, 
             dy[N_STATE + nc + 1 + k] = extra[cs.CW_END + k]
 
 
+@numba.njit(cache=True, inline="always")
+def _difference_column(k, t, y, yy, f0, d, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends,
+                       supply, scale, J):
+    """Column ``k`` of the Jacobian by a one-sided difference of :func:`dynamic_rhs` (state ``k`` stepped by
+    ``scale[k]``; ``f0`` the rates at ``y``, ``yy`` a copy of ``y``, left as it was, ``d`` scratch), every row."""
+    hk = scale[k]
+    yy[k] = y[k] + hk
+    dynamic_rhs(t, yy, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
+    for i in range(y.shape[0]):
+        J[i, k] = (d[i] - f0[i]) / hk
+    yy[k] = y[k]
+
+
 @numba.njit(cache=True)
 def _jac_dense(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, scale,
                ncols, J):
     """The Jacobian's first ``ncols`` columns (the mechanical states, the quadratures, the contents) by one-sided
     differences of :func:`dynamic_rhs` (column ``k`` stepped by ``scale[k]``); the later columns (the inflow
     integrals) are zero: nothing depends on them."""
-    n = y.shape[0]
+    J[:, :] = 0.0
     yy = y.copy()
-    d = np.empty(n)
-    for i in range(n):
-        for k in range(n):
-            J[i, k] = 0.0
+    d = np.empty(y.shape[0])
     for k in range(ncols):
         if 6 <= k < N_STATE:
             continue               # the quadratures: nothing depends on them
-        hk = scale[k]
-        yy[k] = y[k] + hk
-        dynamic_rhs(t, yy, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
-        for i in range(n):
-            J[i, k] = (d[i] - f0[i]) / hk
-        yy[k] = y[k]
+        _difference_column(k, t, y, yy, f0, d, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra,
+                           g_ends, supply, scale, J)
 
 
 @numba.njit(cache=True)
@@ -156,18 +162,12 @@ def _jac_analytic(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout
     from them)."""
     n = y.shape[0]
     nc = n - N_STATE - 1 - (N_END_FLUX if supply else 0)
-    for i in range(n):
-        for k in range(n):
-            J[i, k] = 0.0
+    J[:, :] = 0.0
     yy = y.copy()
     d = np.empty(n)
     for k in range(N_MECH):
-        hk = scale[k]
-        yy[k] = y[k] + hk
-        dynamic_rhs(t, yy, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
-        for i in range(n):
-            J[i, k] = (d[i] - f0[i]) / hk
-        yy[k] = y[k]
+        _difference_column(k, t, y, yy, f0, d, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra,
+                           g_ends, supply, scale, J)
     # the base point again (the work's fields and the loads at y)
     dynamic_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
     fl, mp, ff = fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC]

@@ -114,3 +114,56 @@ def test_at_returns_the_state_from_the_dense_output():
     Y = r.at([0.5 * t_end, t_end, 2.0 * t_end])
     assert Y.shape == (r.n_state, 3)
     assert np.allclose(Y[:, 1], r.run.y_end, rtol=1e-12, atol=1e-300) and np.isnan(Y[:, 2]).all()
+
+
+@pytest.mark.parametrize("supply", ["flooded", "liner-film"])
+def test_analytic_jacobian_agrees_with_the_differenced_one(supply):
+    """_jac_analytic against _jac_dense (every column by one-sided differences of dynamic_rhs) at the state 20 deg
+    into a 3-DOF run (grid 8 x 8, the estimated stiffness): the mechanical columns are the same differences (bit for
+    bit, but for the inflow row, which the analytic one sums from the content rows); the content block, the
+    mechanical rows' content columns and the inflow row agree to the differences' truncation. Measured relative
+    to each block's largest entry: 8e-8, 1.4e-6..2.0e-6, 4e-8..1.6e-7 (asserted 1e-6, 2e-5, 1e-6)."""
+    from pistones.analysis.backends.ode.content_run import (_g_ends, _jac_analytic, _jac_dense, _x_top, dynamic_rhs,
+                                                            integrate_dynamic)
+    from pistones.models.equations import N_OUT_FILM, pack_params
+    from pistones.models.film import content_skirt as cs
+    from pistones.models.film.skirt import N_OUT, pack_film_params
+
+    p = BASE.with_values({"lube.skirt": "elastic", "lube.elasticity": "dynamic", "lube.supply": supply,
+                          "solver.rtol": 1e-6, "lube.n_circ": 8, "lube.n_axial": 8})
+    tab = pressure_table(p)
+    s = ode.cycle_schedule(p, tab, 1)
+    t1 = 20.0 / 720.0 * p.engine.cycle_time
+    no = np.zeros(1, bool)
+    r = integrate_dynamic(p, nes=True, schedule=ode.schedule_window(s, 0.0, t1), eval_mask=no, keep_mask=no,
+                          table=tab)
+    assert r.status == 0, r.message
+    y = r.y_end
+    FP, P = pack_film_params(p, richardson=False), pack_params(p, True)
+    g = np.zeros(4)
+    if supply == "liner-film":
+        _g_ends(FP, r.liner, _x_top(t1, P, FP), g)
+    n, nc = y.size, cs.n_content(FP)
+    args = (P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, float(s.seg_off[0]), FP, 1.0 / p.lube.skirt_stiffness,
+            cs.content_work(FP), np.zeros(N_OUT), np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA), g,
+            supply == "liner-film")
+    f0 = np.zeros(n)
+    dynamic_rhs(t1, y, *args, f0)
+    scale = np.ones(n)
+    scale[:3], scale[3:6], scale[11:11 + nc] = 1e-11, 1e-8, 1e-13
+    Jd, Ja = np.full((n, n), np.nan), np.full((n, n), np.nan)        # both fill every entry
+    _jac_dense(t1, y, f0, *args, scale, 11 + nc, Jd)
+    _jac_analytic(t1, y, f0, *args, scale, Ja, np.zeros((5, 5, 9)), np.zeros((6, 5, 9)), np.zeros((3, nc)))
+    iq = 11 + nc
+    keep = np.arange(n) != iq
+    assert np.array_equal(Jd[keep, :6], Ja[keep, :6])
+    c = slice(11, 11 + nc)
+
+    def rel(a, b):
+        return np.abs(a - b).max() / np.abs(b).max()
+
+    assert rel(Jd[c, c], Ja[c, c]) < 1e-6
+    for row in (3, 4, 5):
+        assert rel(Jd[row, c], Ja[row, c]) < 2e-5
+    assert rel(Jd[iq], Ja[iq]) < 1e-6
+    assert np.all(Jd[:, 6:11] == 0.0) and np.all(Ja[:, 6:11] == 0.0)      # nothing depends on the quadratures
