@@ -52,6 +52,26 @@ def _last_cycle(history):
     return h.where(h["cycle"] == int(h["cycle"].max()), drop=True)
 
 
+def checked_angles(angles_deg) -> list[float]:
+    """Cycle angles as floats; ValueError naming the first outside [0, 720) deg."""
+    angles = [float(a) for a in angles_deg]
+    bad = [a for a in angles if not 0.0 <= a < 720.0]
+    if bad:
+        raise ValueError(f"film angle {bad[0]!r} deg: must lie in [0, 720)")
+    return angles
+
+
+def extra_cycle(params):
+    """What the extra cycle of the fill snapshots integrates on: the run's parameters for one cycle, their pressure
+    table and that cycle's schedule."""
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.models.pressure import pressure_table
+
+    p = params.with_values({"run.cycles": 1, "run.stat_cycles": 1})
+    tab = pressure_table(p)
+    return p, tab, ode.cycle_schedule(p, tab, 1)
+
+
 def film_snapshots(result, angles_deg: Sequence[float] | None = None):
     """The film fields at cycle angles of the run's last cycle.
 
@@ -86,10 +106,7 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
     h = result.history
     if h is None or "h_min_TS" not in h:
         raise ValueError("film snapshots need the run's stored history with the film variables")
-    angles = default_film_angles(h) if angles_deg is None else [float(a) for a in angles_deg]
-    bad = [a for a in angles if not 0.0 <= a < 720.0]
-    if bad:
-        raise ValueError(f"film angle {bad[0]!r} deg: must lie in [0, 720)")
+    angles = default_film_angles(h) if angles_deg is None else checked_angles(angles_deg)
     if "content_end" in (result.film_state or {}):
         return _content_film_maps(result, angles)
     last = _last_cycle(h)
@@ -162,7 +179,6 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
     from pistones.models.equations import pack_params
     from pistones.models.film import skirt as sk
     from pistones.models.film.supply import liner_slot
-    from pistones.models.pressure import pressure_table
 
     params = result.params
     if "content_end" in result.film_state:
@@ -172,13 +188,8 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
         return fill_snapshots_dynamic(result, angles_deg)
     if params.lube.cavitation != "mass-conserving" or "y_end" not in result.film_state:
         raise ValueError("fill snapshots need a mass-conserving wet run of the direct ODE")
-    angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)
-    bad = [a for a in angles if not 0.0 <= a < 720.0]
-    if bad:
-        raise ValueError(f"film angle {bad[0]!r} deg: must lie in [0, 720)")
-    p = params.with_values({"run.cycles": 1, "run.stat_cycles": 1})
-    tab = pressure_table(p)
-    s = ode.cycle_schedule(p, tab, 1)
+    angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(checked_angles(angles_deg))
+    p, tab, s = extra_cycle(params)
     FP = sk.pack_film_params(p)
     fwork = sk.film_work(FP)
     if "liner" in result.film_state:

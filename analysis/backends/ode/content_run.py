@@ -682,16 +682,12 @@ def content_snapshots(result, angles_deg, what="content film snapshots"):
     :func:`fill_snapshots_dynamic` (film_fill.png) and
     :func:`pistones.analysis.backends.film_snapshots.film_snapshots` (film_maps.png).
     """
-    params = result.params
+    from pistones.analysis.backends.film_snapshots import checked_angles, extra_cycle
+
     if "content_end" not in result.film_state:
         raise ValueError(f"{what} need a dynamic run's film_state['content_end']")
-    angles = [float(a) for a in angles_deg]
-    bad = [a for a in angles if not 0.0 <= a < 720.0]
-    if bad:
-        raise ValueError(f"film angle {bad[0]!r} deg: must lie in [0, 720)")
-    p = params.with_values({"run.cycles": 1, "run.stat_cycles": 1})
-    tab = pressure_table(p)
-    s = ode.cycle_schedule(p, tab, 1)
+    angles = checked_angles(angles_deg)
+    p, tab, s = extra_cycle(result.params)
     FP = pack_film_params(p, richardson=False)
     supply = p.lube.supply == "liner-film"
     comp = 1.0 / p.lube.skirt_stiffness
