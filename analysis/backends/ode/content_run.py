@@ -16,8 +16,9 @@ integrals and the friction energy (``wet.N_STATE`` = 11, their rates the same ke
 bottom, ATS top, ATS bottom). Right-hand side (:func:`dynamic_rhs`): the one kernel's mechanical rows,
 :func:`pistones.models.equations.evaluate_given_loads`, with the loads of
 :func:`~pistones.models.film.content_skirt.content_skirt_loads` (lateral force, moment about the pin,
-friction), the equivalent corner loads and the work rates as :func:`~pistones.models.equations.evaluate_film`
-fills them, plus the content rates and the fluxes.
+friction), the equivalent corner loads and the work rates packed by the helper
+:func:`~pistones.models.equations.evaluate_film` uses (:func:`~pistones.models.equations.pack_film_outputs`),
+plus the content rates and the fluxes.
 
 Recorded as the wet run records (:func:`.wet.integrate_wet`), with its own compiled pieces: the
 output grid's points (:func:`.wet._accumulate_film_point`, :func:`.wet._store_film_point`; the state
@@ -41,9 +42,8 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from pistones.models.equations import (I_A, I_D, I_L, I_LS, I_OMEGA, I_R, N_OUT_FILM, O_F_FRIC, O_H_MIN_ATS,
-                                       O_H_MIN_TS, O_M_FRIC, O_POWER, O_W_ATS, O_W_TS, O_WA_ATS, O_WA_TS,
-                                       _fill_common, equivalent_corner_loads, evaluate_given_loads, pack_params)
+from pistones.models.equations import (I_D, I_L, I_OMEGA, I_R, N_OUT_FILM, O_POWER, evaluate_given_loads,
+                                       pack_film_outputs, pack_params)
 from pistones.models.film import content_skirt as cs
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
 from pistones.models.film import content as C_
@@ -51,8 +51,7 @@ from pistones.models.film.skirt import FP_HALF_ARC as FP_HALF_ARC_, FP_NC as FP_
 from pistones.models.film.skirt import FP_ETA as FP_ETA_, FP_HF as FP_HF_, FP_KASP as FP_KASP_, FP_R as FP_R_
 from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA, N_END_FLUX,
                                         N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
-                                        OUT_M_ATS, OUT_M_FRIC, OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_ATS, OUT_W_TS,
-                                        OUT_WA_ATS, OUT_WA_TS, pack_film_params)
+                                        OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS, pack_film_params)
 from pistones.models.film.supply import ahead_film, liner_exchange, liner_grid, liner_oil_volume
 from pistones.models.kinematics import slider_crank
 from pistones.models.params import Params
@@ -102,18 +101,7 @@ def dynamic_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, 
     else:
         cs.content_skirt_loads(y[0], y[1], xd, FP, comp, c, dc, work, fout, extra)
     evaluate_given_loads(t, y, P, th0, step, ptab, dptab, off, fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], og)
-    fA, fB, fC, fD = equivalent_corner_loads(fout[OUT_W_TS], fout[OUT_W_ATS], fout[OUT_M_TS], fout[OUT_M_ATS],
-                                             P[I_LS], P[I_A])
-    _fill_common(og, fA, fB, fC, fD, og[7], og[9], og[10], y[3], y[4])
-    og[O_H_MIN_TS] = fout[OUT_H_MIN_TS]
-    og[O_H_MIN_ATS] = fout[OUT_H_MIN_ATS]
-    og[O_W_TS] = fout[OUT_W_TS]
-    og[O_W_ATS] = fout[OUT_W_ATS]
-    og[O_F_FRIC] = fout[OUT_F_FRIC]
-    og[O_M_FRIC] = fout[OUT_M_FRIC]
-    og[O_POWER] = fout[OUT_POWER]
-    og[O_WA_TS] = fout[OUT_WA_TS]
-    og[O_WA_ATS] = fout[OUT_WA_ATS]
+    pack_film_outputs(og, fout, og[7], og[9], og[10], y[3], y[4], P)     # F_G, x_pin', p as evaluate_given_loads set them
     dy[0] = y[3]
     dy[1] = y[4]
     dy[2] = y[5]
@@ -131,27 +119,33 @@ def dynamic_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, 
             dy[N_STATE + nc + 1 + k] = extra[cs.CW_END + k]
 
 
+@numba.njit(cache=True, inline="always")
+def _difference_column(k, t, y, yy, f0, d, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends,
+                       supply, scale, J):
+    """Column ``k`` of the Jacobian by a one-sided difference of :func:`dynamic_rhs` (state ``k`` stepped by
+    ``scale[k]``; ``f0`` the rates at ``y``, ``yy`` a copy of ``y``, left as it was, ``d`` scratch), every row."""
+    hk = scale[k]
+    yy[k] = y[k] + hk
+    dynamic_rhs(t, yy, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
+    for i in range(y.shape[0]):
+        J[i, k] = (d[i] - f0[i]) / hk
+    yy[k] = y[k]
+
+
 @numba.njit(cache=True)
 def _jac_dense(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, scale,
                ncols, J):
     """The Jacobian's first ``ncols`` columns (the mechanical states, the quadratures, the contents) by one-sided
     differences of :func:`dynamic_rhs` (column ``k`` stepped by ``scale[k]``); the later columns (the inflow
     integrals) are zero: nothing depends on them."""
-    n = y.shape[0]
+    J[:, :] = 0.0
     yy = y.copy()
-    d = np.empty(n)
-    for i in range(n):
-        for k in range(n):
-            J[i, k] = 0.0
+    d = np.empty(y.shape[0])
     for k in range(ncols):
         if 6 <= k < N_STATE:
             continue               # the quadratures: nothing depends on them
-        hk = scale[k]
-        yy[k] = y[k] + hk
-        dynamic_rhs(t, yy, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
-        for i in range(n):
-            J[i, k] = (d[i] - f0[i]) / hk
-        yy[k] = y[k]
+        _difference_column(k, t, y, yy, f0, d, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra,
+                           g_ends, supply, scale, J)
 
 
 @numba.njit(cache=True)
@@ -168,18 +162,12 @@ def _jac_analytic(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout
     from them)."""
     n = y.shape[0]
     nc = n - N_STATE - 1 - (N_END_FLUX if supply else 0)
-    for i in range(n):
-        for k in range(n):
-            J[i, k] = 0.0
+    J[:, :] = 0.0
     yy = y.copy()
     d = np.empty(n)
     for k in range(N_MECH):
-        hk = scale[k]
-        yy[k] = y[k] + hk
-        dynamic_rhs(t, yy, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
-        for i in range(n):
-            J[i, k] = (d[i] - f0[i]) / hk
-        yy[k] = y[k]
+        _difference_column(k, t, y, yy, f0, d, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra,
+                           g_ends, supply, scale, J)
     # the base point again (the work's fields and the loads at y)
     dynamic_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
     fl, mp, ff = fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC]
@@ -681,20 +669,25 @@ def run_content(params: Params, *, k=None, nes=False, cycles=1, deg_end=None, me
                             n_state=r.y_end.size, run=r)
 
 
-def fill_snapshots_dynamic(result, angles_deg=None):
-    """:func:`pistones.analysis.backends.film_snapshots.fill_snapshots` for a dynamic run: one more cycle from its end
-    (``film_state["content_end"]`` and the liner film), stopping at each angle, and the content kernel's pressure,
-    gap and fill there (the same list of ``(label, fields)``)."""
-    params = result.params
+def content_snapshots(result, angles_deg, what="content film snapshots"):
+    """The content film at cycle angles of **one more cycle** of a dynamic run (its content is a state, not stored
+    per output point): integrated from the run's end (``film_state["content_end"]`` and the liner film), stopping at
+    each angle in increasing order, and the content kernel (:func:`dynamic_rhs`) evaluated there.
+
+    ``angles_deg`` cycle angles in [0, 720) deg; ``what`` names the caller in the errors. Returns, in the order
+    of ``angles_deg``, one dict per angle: ``angle`` (deg), ``psi`` (2, n_circ + 1) rad, ``y`` (n_axial + 1) m,
+    then both whole sides' (the half grid mirrored about the side's axis) ``pressure`` (Pa), ``h`` (the deformed
+    raw gap, m) and ``theta`` (the fill, unclamped), shape (2, n_circ + 1, n_axial + 1), and ``fout`` (the
+    kernel's :data:`~pistones.models.film.skirt.OUT_NAMES` channels, a copy). Used by
+    :func:`fill_snapshots_dynamic` (film_fill.png) and
+    :func:`pistones.analysis.backends.film_snapshots.film_snapshots` (film_maps.png).
+    """
+    from pistones.analysis.backends.film_snapshots import checked_angles, extra_cycle
+
     if "content_end" not in result.film_state:
-        raise ValueError("fill snapshots of the content film need a dynamic run's film_state['content_end']")
-    angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)
-    bad = [a for a in angles if not 0.0 <= a < 720.0]
-    if bad:
-        raise ValueError(f"film angle {bad[0]!r} deg: must lie in [0, 720)")
-    p = params.with_values({"run.cycles": 1, "run.stat_cycles": 1})
-    tab = pressure_table(p)
-    s = ode.cycle_schedule(p, tab, 1)
+        raise ValueError(f"{what} need a dynamic run's film_state['content_end']")
+    angles = checked_angles(angles_deg)
+    p, tab, s = extra_cycle(result.params)
     FP = pack_film_params(p, richardson=False)
     supply = p.lube.supply == "liner-film"
     comp = 1.0 / p.lube.skirt_stiffness
@@ -706,16 +699,20 @@ def fill_snapshots_dynamic(result, angles_deg=None):
     P = pack_params(p, result.nes)
     work = cs.content_work(FP)
     fout, og, extra, g = np.zeros(N_FILM_OUT), np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA), np.zeros(4)
+    hw = FP[FP_HALF_ARC_]
+    psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
+    yy = np.linspace(0.0, FP[FP_LS], ny + 1)
     t_prev = float(s.seg_t0[0])
-    out = []
-    for a in angles:
+    out = [None] * len(angles)
+    for q in sorted(range(len(angles)), key=lambda q: angles[q]):
+        a = angles[q]
         t_a = float(s.seg_t0[0]) + a / 720.0 * T
         part = ode.schedule_window(s, t_prev, t_a)
         if part is not None:
             r = integrate_dynamic(p, nes=result.nes, schedule=part, eval_mask=no, keep_mask=no, table=tab, y0=y,
                                   liner0=liner)
             if r.status != 0:
-                raise RuntimeError(f"fill snapshots: the extra cycle failed before {a:g} deg ({r.message})")
+                raise RuntimeError(f"{what}: the extra cycle failed before {a:g} deg ({r.message})")
             y, liner = r.y_end, (r.liner if supply else None)
         t_prev = t_a
         if supply:
@@ -725,12 +722,21 @@ def fill_snapshots_dynamic(result, angles_deg=None):
                     supply, np.zeros(y.size))
         half = cs.side_fields(FP, work).transpose(1, 0, 2, 3)            # (side, p/h/theta, m + 1, ny + 1)
         fields = np.concatenate([half, half[:, :, -2::-1]], axis=2)
-        fill = np.minimum(fields[:, 2].copy(), 1.0)
+        out[q] = {"angle": a, "psi": psi.copy(), "y": yy.copy(), "pressure": fields[:, 0].copy(),
+                  "h": fields[:, 1].copy(), "theta": fields[:, 2].copy(), "fout": fout.copy()}
+    return out
+
+
+def fill_snapshots_dynamic(result, angles_deg=None):
+    """:func:`pistones.analysis.backends.film_snapshots.fill_snapshots` for a dynamic run: one more cycle from its end
+    (``film_state["content_end"]`` and the liner film), stopping at each angle, and the content kernel's pressure,
+    gap and fill there (the same list of ``(label, fields)``; :func:`content_snapshots`)."""
+    angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)
+    out = []
+    for snap in content_snapshots(result, angles, "fill snapshots"):
+        fill = np.minimum(snap["theta"], 1.0)
         fill[:, 0, :] = np.nan             # the circumferential edges hold no oil (p = 0 there)
         fill[:, -1, :] = np.nan
-        hw = FP[FP_HALF_ARC_]
-        psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
-        out.append((f"cycle {params.run.cycles + 1}, {a:.1f} deg",
-                    {"psi": psi, "y": np.linspace(0.0, FP[FP_LS], ny + 1), "pressure": fields[:, 0].copy(),
-                     "h": fields[:, 1].copy(), "fill": fill}))
+        out.append((f"cycle {result.params.run.cycles + 1}, {snap['angle']:.1f} deg",
+                    {"psi": snap["psi"], "y": snap["y"], "pressure": snap["pressure"], "h": snap["h"], "fill": fill}))
     return out
