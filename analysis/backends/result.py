@@ -41,6 +41,9 @@ HARDWARE_METRICS = ("rod_force_peak", "rod_force_peak_change", "pivot_force_peak
 #: the mass-conserving film's smallest fill fraction per cycle and its oil balance, |change of the film's oil -
 #: inflow through its edges| / the film's oil at the cycle's start (lube.cavitation = "mass-conserving" only)
 FILL_METRICS = ("min_fill_fraction", "oil_balance_rel_residual", "asperity_share")
+#: how far below zero a fill fraction may fall before :meth:`SimulationResult.fill_check` warns (the direct ODE's
+#: content film stays above -1e-6, its overshoot within the contents' atol; docs/lubrication.md s.11.3.4)
+FILL_FLOOR = 1e-3
 #: the liner-film supply (lube.supply = "liner-film", docs/lubrication.md s.11.2.2): the whole oil balance
 #: |change of film + liner oil - side leakage| / their oil at the cycle's start, the liner's oil at the cycle's
 #: end, its thinnest and mean film, and the oil that left the sides' circumferential edges over the cycle
@@ -191,9 +194,17 @@ class SimulationResult:
             worst = float(h.min()) if h.size else float("nan")
             doc = {"min_film_thickness": worst, "sigma": sigma, "lambda_min": worst / sigma,
                    "asperity_contact": bool(worst < 4.0 * sigma)}
+            warn = []
             if worst < 0.0:
-                doc["warning"] = (f"the skirt overlaps the liner nominally by {-worst * 1e6:.2f} um: only the "
-                                  f"asperity penalty carries the load there")
+                warn.append(f"the skirt overlaps the liner nominally by {-worst * 1e6:.2f} um: only the "
+                            f"asperity penalty carries the load there")
+            fill = self.fill_check()
+            if fill:
+                doc.update({k: v for k, v in fill.items() if k != "warning"})
+                if "warning" in fill:
+                    warn.append(fill["warning"])
+            if warn:
+                doc["warning"] = "; ".join(warn)
             return doc
         pen = self.cycle_values("max_penetration") if "max_penetration" in self.cycle_metrics else np.array([])
         worst = float(pen.max()) if pen.size else float("nan")
@@ -204,6 +215,38 @@ class SimulationResult:
             doc["warning"] = (f"the skirt corners sink {worst * 1e6:.1f} um into the liner, {ratio:.1f} x the "
                               f"{c.clearance * 1e6:g} um clearance: the estimated contact (contact.e_mod = {c.e_mod:g} Pa, "
                               f"contact.radius = {c.radius:g} m) is soft for these loads")
+        return doc
+
+    def fill_check(self) -> dict[str, Any]:
+        """The mass-conserving film's smallest fill fraction over the evaluated cycles (empty without one).
+
+        A fill fraction is the share of a node's gap that holds oil, so it lies in [0, 1]. A run whose fill falls
+        below ``-FILL_FLOOR`` has let a node's oil go negative: its time step is too coarse for the starved film
+        (Exudyn's fixed generalized-alpha step; docs/exudyn.md, "The fill as Exudyn coordinates"), and its
+        acceleration peaks are then far off too. ``warning`` says so, with the finer step to use.
+        """
+        if "min_fill_fraction" not in self.cycle_metrics:
+            return {}
+        v = self.cycle_values("min_fill_fraction")
+        ok = np.isfinite(v)
+        if not ok.any():
+            return {}
+        i = int(np.argmin(np.where(ok, v, np.inf)))
+        worst = float(v[i])
+        doc = {"min_fill_fraction": worst}
+        if worst < -FILL_FLOOR:
+            cycle = int(self.cycle_metrics["cycle"].values[i])
+            if self.backend == "exudyn":
+                from pistones.analysis.backends.exudyn.run import STEP_DEG_AT_1E8, step_deg
+
+                h = step_deg(self.params)
+                rtol = 1e-8 * (0.5 * h / STEP_DEG_AT_1E8) ** 2           # step_deg's rule, solved for half the step
+                how = (f"the {h:g}-deg step is too coarse for the starved film; halve it (--set solver.rtol={rtol:.3g}) "
+                       f"until the fill stays >= 0")
+            else:
+                how = "the step is too coarse for the starved film; tighten solver.rtol until the fill stays >= 0"
+            doc["warning"] = (f"the fill fraction falls to {worst:.3g} in cycle {cycle} (below 0 is no physical fill): "
+                              f"{how}, and read the acceleration peaks with care")
         return doc
 
     def film_summary(self) -> dict[str, Any]:

@@ -47,3 +47,36 @@ def test_gap_markers_break_lines_between_non_consecutive_cycles():
     assert np.array_equal(g["e_t"].values[np.isfinite(g["e_t"].values)], np.arange(16.0))
     # consecutive cycles need no marker
     assert with_gap_markers(h.isel(crank_angle_deg=slice(0, 8))).sizes["crank_angle_deg"] == 8
+
+
+def _wet_result(fills, backend="ode", rtol=None):
+    p = default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
+                                      **({"solver.rtol": rtol} if rtol else {})})
+    n = len(fills)
+    cyc = xr.Dataset({"min_film_thickness": ("cycle", np.full(n, 3e-6)),
+                      "min_fill_fraction": ("cycle", np.asarray(fills, float))},
+                     coords={"cycle": np.arange(1, n + 1)})
+    return SimulationResult(params=p, nes=False, backend=backend, history=None, cycle_metrics=cyc,
+                            success=True, message="success", solve_s=0.0)
+
+
+def test_a_negative_fill_fraction_warns_with_the_step_to_use():
+    # Exudyn's fixed step: the warning names the cycle, the value and the solver.rtol that halves the step
+    # (step_deg = 0.1 deg * sqrt(rtol / 1e-8): 0.1 deg at 1e-8, so 0.05 deg at 2.5e-9)
+    check = _wet_result([0.3, -0.228, 0.07], backend="exudyn").penetration_check()
+    assert check["min_fill_fraction"] == -0.228
+    assert "-0.228 in cycle 2" in check["warning"] and "solver.rtol=2.5e-09" in check["warning"]
+    from pistones.analysis.backends.exudyn.run import step_deg
+
+    p = default_params().with_values({"solver.rtol": 2.5e-9})
+    assert abs(step_deg(p) - 0.05) < 1e-12
+    # the direct ODE: tighten the tolerance
+    assert "tighten solver.rtol" in _wet_result([-0.01]).penetration_check()["warning"]
+
+
+def test_a_fill_within_the_floor_is_quiet():
+    from pistones.analysis.backends.result import FILL_FLOOR
+
+    check = _wet_result([0.5, -0.5 * FILL_FLOOR, 0.0], backend="exudyn").penetration_check()
+    assert "warning" not in check and check["min_fill_fraction"] == -0.5 * FILL_FLOOR
+    assert "min_fill_fraction" not in _result([1e-6]).penetration_check()
