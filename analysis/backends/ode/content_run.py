@@ -355,9 +355,16 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     if not (k > 0.0 and math.isfinite(k)):
         raise ValueError(f"skirt stiffness must be finite and > 0 Pa/m, got {k!r}")
     method = default_method(params) if method is None else method
+    if method == "ROS34PW2":
+        from pistones.analysis.backends.ode.content_rosw import integrate_rosw
+
+        return integrate_rosw(params, nes=nes, schedule=schedule, eval_mask=eval_mask, keep_mask=keep_mask,
+                              table=table, k=k, rtol=rtol, atol_mech=atol_mech, atol_content=atol_content,
+                              max_step_deg=max_step_deg, t_stop=t_stop, step_rows=step_rows, dense=dense,
+                              progress=progress, y0=y0, liner0=liner0, max_steps=max_steps, jacobian=jacobian)
     solver_cls = {"BDF": BDF, "Radau": Radau}.get(method)
     if solver_cls is None:
-        raise ValueError(f"method {method!r}: use 'BDF' or 'Radau'")
+        raise ValueError(f"method {method!r}: use 'BDF', 'Radau' or 'ROS34PW2'")
     supply = params.lube.supply == "liner-film"
     comp = 1.0 / k
     P = pack_params(params, nes)

@@ -1,0 +1,653 @@
+"""The content film's wet run on a compiled Rosenbrock-W stepper (ROS34PW2), docs/lubrication.md s.11.3.4.
+
+The same system as :func:`.content_run.integrate_dynamic`'s (its module docstring: the 11 wet states, the
+contents of both skirt sides' fine half grids, the integrated edge inflow, the four end fluxes with the
+liner-film supply; right-hand side :func:`.content_run.dynamic_rhs`), integrated by the four-stage W-method
+ROS34PW2 of :mod:`.stiff` (order 3 with any matrix ``J`` in ``W = I - h gamma J``, embedded order 2, L-stable;
+one linear solve per stage, no Newton iteration) in one compiled loop per schedule segment
+(:func:`_segment`); Python walks the segments (cycle opening and closing, the oil balances, ``progress``,
+Ctrl-C between segments) exactly as :func:`.content_run.integrate_dynamic` does, and returns the same
+:class:`.content_run.DynamicRun`.
+
+The linear solve (:func:`_factor`, :func:`_solve`). ``J`` is :func:`.content_run._jac_analytic`'s: the six
+mechanical columns by differences, the content block exact. Rows of ``W``:
+
+* the mechanical states (0..5): dense in the mechanical columns, rows 3..5 also in the contents (through
+  :func:`~pistones.models.film.content_skirt.load_gradient`);
+* the contents: per side an independent 60 x 60 block (a five-point stencil, bandwidth ``ny - 1`` = 15) plus
+  the six mechanical columns;
+* the quadratures (6..10) and the end fluxes: ``J`` rows zero, explicit on the same stages (as :mod:`.wet`);
+* the inflow integral: its increment is set to the area-weighted sum of the content increments (what
+  ``_jac_analytic``'s row for it is), so the film's oil minus the inflow, a linear invariant, holds to rounding.
+
+Solved by the Schur complement on the mechanical states: each side's content block by a banded LU without
+pivoting when ``W``'s block is row diagonally dominant (then elimination without pivoting is stable; the fill-in
+stays in the band), else a dense LU with partial pivoting of that block (counted in ``stats["pivoted_lu"]``);
+then the 6 x 6 Schur system by a dense LU. ``W`` is refactored at every step attempt (a few microseconds); ``J``
+itself is re-evaluated every ``jac_every`` accepted steps (:data:`JAC_EVERY`; a W-method keeps its order with a
+lagging ``J``) and at every segment start.
+
+Error control as :func:`.content_run.integrate_dynamic`'s (scipy's RMS norm over every state with its atol
+vector: the mechanical atol, ``atol_content`` on the contents and the inflow integral times the film area,
+none on the quadratures and end fluxes), rtol ``solver.rtol``, the step cap ``wet.MAX_STEP_DEG``; the step
+controller is :func:`.stiff.step_factor`'s (as the rigid wet run's), no growth right after a rejection. Dense
+output for the output grid: the cubic Hermite interpolant (:func:`.stiff.hermite`) between the step's ends
+and their slopes, then :func:`.content_run._grid_points`. Liner film: after each accepted step
+:func:`~pistones.models.film.supply.liner_exchange` from the step's end fluxes, the new ahead-film
+(:func:`_g_ends`) and the slope at the step's end re-evaluated with it (the next step's first stage).
+Deterministic: no threads, a fixed operation order.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numba
+import numpy as np
+
+from pistones.models.equations import I_OMEGA, N_OUT_FILM, pack_params
+from pistones.models.film import content_skirt as cs
+from pistones.models.film.asperity import LAMBDA_FIT_MAX
+from pistones.models.film.skirt import FP_NC as FP_NC_, FP_NY as FP_NY_, FP_HALF_ARC as FP_HALF_ARC_, FP_R as FP_R_
+from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA, N_END_FLUX,
+                                        N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
+                                        OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS, pack_film_params)
+from pistones.models.film.supply import ahead_film, liner_exchange, liner_oil_volume
+from pistones.models.params import Params
+from pistones.models.pressure import PressureTable
+
+from pistones.analysis.backends.ode import integrator as ode
+from pistones.analysis.backends.ode import wet
+from pistones.analysis.backends.ode.content_run import (HIST, N_MECH, STATUS, DynamicRun, _grid_points,
+                                                        _jac_analytic, _oil_close, _step_end, dynamic_rhs, film_area,
+                                                        layout, ode_max_steps)
+from pistones.analysis.backends.ode.loop import history_rows, open_cycle
+from pistones.analysis.backends.ode.stiff import (A as RA, ALPHA as RALPHA, B as RB, BHAT as RBHAT, G as RG,
+                                                  GAMMA, GAMMA_I as RGAMMA_I, N_STAGES, error_norm, hermite,
+                                                  lu_factor, lu_solve, step_factor)
+from pistones.analysis.backends.ode.wet import N_STATE, _close_cycle_wet, _new_cycle_metrics_wet, _x_top
+
+#: accepted steps between evaluations of the whole Jacobian (and at every segment start); see
+#: docs/lubrication.md s.11.3.4 for the measurement that chose it
+JAC_EVERY = 16
+#: the compiled loop's counters (``stats`` of :func:`_segment`)
+S_ACC, S_REJ, S_FILM, S_JAC, S_FACT, S_PIV, S_SINCE, S_BOOK = range(8)
+N_S = 8
+#: :func:`_segment`'s return codes besides the statuses of :data:`.content_run.STATUS`
+PAUSED = 1
+#: step rows kept per call of :func:`_segment` (``step_rows``): the loop returns to Python when full
+ROW_CAP = 4096
+
+
+@numba.njit(cache=True)
+def _g_ends(FP, liner, x_top, out):
+    """:func:`.content_run._g_ends` compiled: the liner film just outside the four ends (TS top, TS bottom, ATS top,
+    ATS bottom), the skirt top at ``x_top``."""
+    n = int(FP[FP_LINER_N])
+    ls = FP[FP_LS]
+    for s in range(2):
+        g = liner[s * n:(s + 1) * n]
+        out[2 * s] = ahead_film(FP, g, x_top, 1)
+        out[2 * s + 1] = ahead_film(FP, g, x_top - ls, -1)
+    return out
+
+
+# ---- the structured linear algebra ----------------------------------------------------------------------------
+
+@numba.njit(cache=True)
+def _split_jacobian(Jd, nc, nu, Jmm, Jmc, Jcm, Jcc):
+    """The dense Jacobian's blocks: mechanical x mechanical ``Jmm`` (6 x 6), the load rows 3..5 x contents ``Jmc``
+    (3 x nc), contents x mechanical ``Jcm`` (nc x 6), each side's content block ``Jcc[s]`` (nu x nu)."""
+    for r in range(N_MECH):
+        for q in range(N_MECH):
+            Jmm[r, q] = Jd[r, q]
+    for r in range(3):
+        for k in range(nc):
+            Jmc[r, k] = Jd[3 + r, N_STATE + k]
+    for k in range(nc):
+        for q in range(N_MECH):
+            Jcm[k, q] = Jd[N_STATE + k, q]
+    for s in range(2):
+        o = N_STATE + s * nu
+        for i in range(nu):
+            for j in range(nu):
+                Jcc[s, i, j] = Jd[o + i, o + j]
+
+
+@numba.njit(cache=True)
+def _band_lu(A, n, bw):
+    """In-place LU without pivoting of the band matrix ``A`` (dense storage, half bandwidth ``bw``); the fill-in
+    stays inside the band. Returns False on a zero pivot."""
+    for k in range(n):
+        d = A[k, k]
+        if d == 0.0:
+            return False
+        inv = 1.0 / d
+        hi = min(k + bw + 1, n)
+        for i in range(k + 1, hi):
+            f = A[i, k] * inv
+            A[i, k] = f
+            if f != 0.0:
+                for j in range(k + 1, hi):
+                    A[i, j] -= f * A[k, j]
+    return True
+
+
+@numba.njit(cache=True)
+def _band_solve(LU, n, bw, b):
+    """Solve with :func:`_band_lu`'s factors in place on ``b``."""
+    for i in range(n):
+        acc = b[i]
+        for j in range(max(0, i - bw), i):
+            acc -= LU[i, j] * b[j]
+        b[i] = acc
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, min(i + bw + 1, n)):
+            acc -= LU[i, j] * b[j]
+        b[i] = acc / LU[i, i]
+
+
+@numba.njit(cache=True)
+def _side_solve(Wc, s, nu, bw, piv, pivoted, b):
+    if pivoted[s]:
+        lu_solve(Wc[s], nu, piv[s], b)
+    else:
+        _band_solve(Wc[s], nu, bw, b)
+
+
+@numba.njit(cache=True)
+def _factor(h, nu, bw, Jmm, Jmc, Jcm, Jcc, Wc, pivc, pivoted, Z, S, pivs, stats):
+    """Factor ``W = I - h gamma J`` by blocks: each side's content block (banded without pivoting if row
+    diagonally dominant, else dense with partial pivoting), ``Z = Wcc^-1 Wcm`` and the 6 x 6 Schur complement
+    ``S = Wmm - Wmc Z`` (dense LU). Returns False if singular."""
+    hg = h * GAMMA
+    col = np.empty(nu)
+    for s in range(2):
+        dominant = True
+        for i in range(nu):
+            off = 0.0
+            for j in range(nu):
+                w = -hg * Jcc[s, i, j]
+                if i == j:
+                    w += 1.0
+                Wc[s, i, j] = w
+                if i != j:
+                    off += abs(w)
+            if abs(Wc[s, i, i]) <= off:
+                dominant = False
+        if dominant:
+            pivoted[s] = False
+            if not _band_lu(Wc[s], nu, bw):
+                return False
+        else:
+            pivoted[s] = True
+            stats[S_PIV] += 1
+            if not lu_factor(Wc[s], nu, pivc[s]):
+                return False
+        for q in range(N_MECH):
+            for i in range(nu):
+                col[i] = -hg * Jcm[s * nu + i, q]
+            _side_solve(Wc, s, nu, bw, pivc, pivoted, col)
+            for i in range(nu):
+                Z[s * nu + i, q] = col[i]
+    for r in range(N_MECH):
+        for q in range(N_MECH):
+            S[r, q] = -hg * Jmm[r, q]
+        S[r, r] += 1.0
+    nc = 2 * nu
+    for r in range(3):
+        for q in range(N_MECH):
+            acc = 0.0
+            for k in range(nc):
+                acc += Jmc[r, k] * Z[k, q]
+            S[3 + r, q] += hg * acc
+    stats[S_FACT] += 1
+    return lu_factor(S, N_MECH, pivs)
+
+
+@numba.njit(cache=True)
+def _solve(h, nu, bw, Jmc, Wc, pivc, pivoted, Z, S, pivs, bm, bc):
+    """Solve ``W x = b`` in place (``bm`` the six mechanical components, ``bc`` the contents), factors of
+    :func:`_factor`."""
+    hg = h * GAMMA
+    for s in range(2):
+        _side_solve(Wc, s, nu, bw, pivc, pivoted, bc[s * nu:(s + 1) * nu])
+    nc = 2 * nu
+    for r in range(3):
+        acc = 0.0
+        for k in range(nc):
+            acc += Jmc[r, k] * bc[k]
+        bm[3 + r] += hg * acc
+    lu_solve(S, N_MECH, pivs, bm)
+    for k in range(nc):
+        acc = 0.0
+        for q in range(N_MECH):
+            acc += Z[k, q] * bm[q]
+        bc[k] -= acc
+
+
+@numba.njit(cache=True)
+def _jac_times(nu, bw, Jmm, Jmc, Jcm, Jcc, v, om, oc):
+    """``J v`` on the implicit components (``v`` the full state layout): ``om`` the mechanical rows, ``oc`` the
+    contents."""
+    nc = 2 * nu
+    for r in range(N_MECH):
+        acc = 0.0
+        for q in range(N_MECH):
+            acc += Jmm[r, q] * v[q]
+        om[r] = acc
+    for r in range(3):
+        acc = 0.0
+        for k in range(nc):
+            acc += Jmc[r, k] * v[N_STATE + k]
+        om[3 + r] += acc
+    for s in range(2):
+        o = N_STATE + s * nu
+        for i in range(nu):
+            acc = 0.0
+            for q in range(N_MECH):
+                acc += Jcm[s * nu + i, q] * v[q]
+            for j in range(max(0, i - bw), min(nu, i + bw + 1)):
+                acc += Jcc[s, i, j] * v[o + j]
+            oc[s * nu + i] = acc
+
+
+# ---- the compiled segment loop --------------------------------------------------------------------------------
+
+@numba.njit(cache=True)
+def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fbase, hbox,
+             P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, liner,
+             acc, cyc, hist, store_row, eval_mask, keep_mask, gpc, grid_dt,
+             rtol, atol, max_step, max_attempts, h_asp, c_cl, jac_every, scale, wA,
+             Jd, jac5, scratch6, Gl, stats, rows, max_rows):
+    """Integrate from ``(t, y)`` (slope ``f0``, film channels ``fbase`` there) to ``t_end`` with ROS34PW2
+    (module docstring), doing each accepted step's bookkeeping as :func:`.content_run.integrate_dynamic` does.
+
+    ``hbox[0]`` the step size to try (updated); ``stats`` the counters (``S_*``); ``rows`` (``max_rows`` x 20)
+    the step rows (:data:`.content_run.HIST`) if ``max_rows > 0``. Returns ``(t, jg, n_rows, code)``: code 0 the
+    segment's end reached, :data:`PAUSED` the rows buffer is full (call again from ``t``), else a negative
+    status (:data:`.content_run.STATUS`).
+    """
+    n = y.shape[0]
+    nc = wA.shape[0]
+    m, ny = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
+    nu = m * (ny - 1)
+    bw = ny - 1
+    iq = N_STATE + nc
+    e0 = iq + 1
+    ne = n - e0
+    Jmm = np.zeros((N_MECH, N_MECH))
+    Jmc = np.zeros((3, nc))
+    Jcm = np.zeros((nc, N_MECH))
+    Jcc = np.zeros((2, nu, nu))
+    Wc = np.zeros((2, nu, nu))
+    pivc = np.zeros((2, nu), dtype=np.int64)
+    pivoted = np.zeros(2, dtype=np.bool_)
+    Z = np.zeros((nc, N_MECH))
+    S = np.zeros((N_MECH, N_MECH))
+    pivs = np.zeros(N_MECH, dtype=np.int64)
+    K = np.zeros((N_STAGES, n))
+    ytmp = np.empty(n)
+    fi = np.empty(n)
+    tmp = np.zeros(n)
+    om = np.empty(N_MECH)
+    oc = np.empty(nc)
+    bm = np.empty(N_MECH)
+    bc = np.empty(nc)
+    y_new = np.empty(n)
+    err = np.empty(n)
+    f1 = np.empty(n)
+    fend = np.empty(N_FILM_OUT)
+    dscr = np.zeros(n)
+    ya = np.empty(n)
+    n_rows = 0
+    h = hbox[0]
+    # the Jacobian at the segment's start
+    _jac_analytic(t, y, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, scale, Jd,
+                  jac5, scratch6, Gl)
+    stats[S_FILM] += N_MECH + 1
+    stats[S_JAC] += 1
+    _split_jacobian(Jd, nc, nu, Jmm, Jmc, Jcm, Jcc)
+    since = 0
+    rejected_last = False
+    while t < t_end:
+        if max_rows > 0 and n_rows >= max_rows:
+            hbox[0] = h
+            return t, jg, n_rows, PAUSED
+        if stats[S_ACC] + stats[S_REJ] >= max_attempts:
+            hbox[0] = h
+            return t, jg, n_rows, -1
+        h = min(h, max_step)
+        last = False
+        if t + h >= t_end or t_end - (t + h) < 1e-8 * h:
+            h = t_end - t
+            last = True
+        if h <= 1e-15 * max(abs(t), 1e-3):
+            hbox[0] = h
+            return t, jg, n_rows, -2
+        if not _factor(h, nu, bw, Jmm, Jmc, Jcm, Jcc, Wc, pivc, pivoted, Z, S, pivs, stats):
+            hbox[0] = h
+            return t, jg, n_rows, -2
+        # ---- the four stages
+        for i in range(N_STAGES):
+            if i == 0:
+                for c in range(n):
+                    fi[c] = f0[c]
+            else:
+                ti = t + RALPHA[i] * h
+                for c in range(n):
+                    a = y[c]
+                    for j in range(i):
+                        a += RA[i, j] * K[j, c]
+                    ytmp[c] = a
+                dynamic_rhs(ti, ytmp, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply,
+                            fi)
+                stats[S_FILM] += 1
+            for c in range(n):
+                K[i, c] = h * fi[c]
+            if i > 0:
+                for c in range(n):
+                    a = 0.0
+                    for j in range(i):
+                        a += RG[i, j] * K[j, c]
+                    tmp[c] = a
+                _jac_times(nu, bw, Jmm, Jmc, Jcm, Jcc, tmp, om, oc)
+                for r in range(N_MECH):
+                    K[i, r] += h * om[r]
+                for k in range(nc):
+                    K[i, N_STATE + k] += h * oc[k]
+            for r in range(N_MECH):
+                bm[r] = K[i, r]
+            for k in range(nc):
+                bc[k] = K[i, N_STATE + k]
+            _solve(h, nu, bw, Jmc, Wc, pivc, pivoted, Z, S, pivs, bm, bc)
+            for r in range(N_MECH):
+                K[i, r] = bm[r]
+            qa = 0.0
+            for k in range(nc):
+                K[i, N_STATE + k] = bc[k]
+                qa += wA[k] * bc[k]
+            K[i, iq] = qa              # the inflow integral: the film's oil increment, exactly
+        for c in range(n):
+            a = y[c]
+            e = 0.0
+            for j in range(N_STAGES):
+                a += RB[j] * K[j, c]
+                e += (RB[j] - RBHAT[j]) * K[j, c]
+            y_new[c] = a
+            err[c] = e
+        en = error_norm(err, y, y_new, n, rtol, atol)
+        if not math.isfinite(en):
+            if h < 1e-14:
+                hbox[0] = h
+                return t, jg, n_rows, -3
+            stats[S_REJ] += 1
+            h *= 0.2
+            rejected_last = True
+            continue
+        if en > 1.0:
+            stats[S_REJ] += 1
+            h *= step_factor(en)
+            rejected_last = True
+            continue
+        # ---- accepted: the step's end (the edge fill of the step)
+        t_new = t_end if last else t + h
+        for c in range(n):
+            if not math.isfinite(y_new[c]):
+                hbox[0] = h
+                return t, jg, n_rows, -3
+        dynamic_rhs(t_new, y_new, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, f1)
+        stats[S_FILM] += 1
+        for c in range(N_FILM_OUT):
+            fend[c] = fout[c]
+        h_min = _step_end(y, y_new, fbase, fend, t_new - t, cyc, ci, evaluated, extra[cs.CW_THMIN], h_asp, acc)
+        if h_min < -c_cl:
+            for c in range(n):
+                y[c] = y_new[c]
+            hbox[0] = h
+            return t_new, jg, n_rows, -5
+        if max_rows > 0:
+            rr = rows[n_rows]
+            rr[0] = t_new
+            rr[1] = math.degrees(P[I_OMEGA] * t_new)
+            rr[2] = y_new[0]
+            rr[3] = y_new[1]
+            rr[4] = y_new[3]
+            rr[5] = y_new[4]
+            rr[6] = og[0]
+            rr[7] = og[1]
+            rr[8] = fout[OUT_H_MIN_TS]
+            rr[9] = fout[OUT_H_MIN_ATS]
+            rr[10] = fout[OUT_F_LAT]
+            rr[11] = fout[OUT_M_PIN]
+            rr[12] = fout[OUT_F_FRIC]
+            rr[13] = fout[OUT_W_TS]
+            rr[14] = fout[OUT_W_ATS]
+            rr[15] = fout[OUT_WA_TS]
+            rr[16] = fout[OUT_WA_ATS]
+            rr[17] = extra[cs.CW_V]
+            rr[18] = y_new[iq]
+            rr[19] = extra[cs.CW_NFULL]
+            n_rows += 1
+        hs = t_new - t
+        if need_grid and j_end > jg:
+            j_stop = jg
+            if last and full_seg:
+                j_stop = j_end
+            else:
+                while j_stop < j_end and j_stop * grid_dt <= t_new:
+                    j_stop += 1
+            if j_stop > jg:
+                nq = j_stop - jg
+                js = np.arange(jg, j_stop)
+                ts = js * grid_dt
+                Y = np.empty((n, nq))
+                for q in range(nq):
+                    s_ = (ts[q] - t) / hs
+                    s_ = min(1.0, max(0.0, s_))
+                    hermite(y, f0, y_new, f1, hs, s_, n, ytmp)
+                    for c in range(n):
+                        Y[c, q] = ytmp[c]
+                _grid_points(ts, Y, js, gpc, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g,
+                             supply, dscr, cyc, hist, store_row, eval_mask, keep_mask)
+                stats[S_BOOK] += nq
+                jg = j_stop
+        for c in range(n):
+            ya[c] = y[c]
+            y[c] = y_new[c]
+        if supply:
+            # the liner gives and takes the ends' oil of the step, then the ends' fill for the next step
+            q = np.empty(ne)
+            for k in range(ne):
+                q[k] = y_new[e0 + k] - ya[e0 + k]
+            acc[5] += liner_exchange(FP, liner, q, _x_top(t, P, FP), _x_top(t_new, P, FP))
+            _g_ends(FP, liner, _x_top(t_new, P, FP), g)
+            dynamic_rhs(t_new, y, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, f0)
+            stats[S_FILM] += 1
+            for c in range(N_FILM_OUT):
+                fbase[c] = fout[c]
+        else:
+            for c in range(n):
+                f0[c] = f1[c]
+            for c in range(N_FILM_OUT):
+                fbase[c] = fend[c]
+        t = t_new
+        stats[S_ACC] += 1
+        fac = step_factor(en)
+        h *= min(1.0, fac) if rejected_last else fac
+        rejected_last = False
+        since += 1
+        if t < t_end and since >= jac_every:
+            _jac_analytic(t, y, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply,
+                          scale, Jd, jac5, scratch6, Gl)
+            stats[S_FILM] += N_MECH + 1
+            stats[S_JAC] += 1
+            _split_jacobian(Jd, nc, nu, Jmm, Jmc, Jcm, Jcc)
+            since = 0
+    hbox[0] = h
+    return t, jg, n_rows, 0
+
+
+
+def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, k=None,
+                   rtol=None, atol_mech=None, atol_content=1e-13, max_step_deg=wet.MAX_STEP_DEG, t_stop=math.inf,
+                   step_rows=False, dense=False, progress=None, y0=None, liner0=None, max_steps=None,
+                   jacobian="analytic", jac_every=None) -> DynamicRun:
+    """:func:`.content_run.integrate_dynamic` with ``method = "ROS34PW2"`` (module docstring; the same arguments
+    and the same :class:`.content_run.DynamicRun`). ``dense`` (scipy's dense output) is not offered here;
+    ``jacobian`` must be ``"analytic"``; ``jac_every`` accepted steps between Jacobians (default
+    :data:`JAC_EVERY`). ``max_steps`` counts step attempts (accepted and rejected)."""
+    k = float(params.lube.skirt_stiffness if k is None else k)
+    if not (k > 0.0 and math.isfinite(k)):
+        raise ValueError(f"skirt stiffness must be finite and > 0 Pa/m, got {k!r}")
+    if dense:
+        raise ValueError("dense output: method 'ROS34PW2' keeps none (use 'BDF' or 'Radau')")
+    if jacobian != "analytic":
+        raise ValueError(f"jacobian {jacobian!r}: method 'ROS34PW2' uses the analytic one")
+    jac_every = JAC_EVERY if jac_every is None else int(jac_every)
+    if jac_every < 1:
+        raise ValueError(f"jac_every {jac_every!r}: must be >= 1")
+    supply = params.lube.supply == "liner-film"
+    comp = 1.0 / k
+    P = pack_params(params, nes)
+    FP = pack_film_params(params, richardson=False)
+    lay = layout(FP, supply)
+    n = lay["n"]
+    nc = cs.n_content(FP)
+    iq = lay["inflow"]
+    ends = lay["ends"]
+    omega = params.engine.omega
+    if y0 is None:
+        y = np.zeros(n)
+        y[lay["content"]] = cs.initial_content(FP, comp, 0.0, 0.0)
+    else:
+        y = np.array(y0, dtype=float)
+        if y.shape != (n,):
+            raise ValueError(f"y0 has {y.size} states, the run has {n}")
+    n_liner = int(FP[FP_LINER_N]) if supply else 0
+    if supply:
+        liner = np.full(2 * n_liner, FP[FP_LINER_FILM]) if liner0 is None else np.array(liner0, float).ravel()
+    else:
+        liner = np.zeros(0)
+    g = np.zeros(4)
+    work = cs.content_work(FP)
+    fout = np.zeros(N_FILM_OUT)
+    og = np.zeros(N_OUT_FILM)
+    extra = np.zeros(cs.N_EXTRA)
+    m_, ny_ = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
+    nu = m_ * (ny_ - 1)
+    Jd = np.zeros((n, n))
+    jac5 = np.zeros((5, m_ + 1, ny_ + 1))
+    scratch6 = np.zeros((6, m_ + 1, ny_ + 1))
+    Gl = np.zeros((3, nc))
+    th0, stp, ptab, dptab = table.theta0_deg, table.step_deg, table.p, table.dp
+    area = film_area(FP)
+    atol = np.empty(n)
+    atol[:N_MECH] = ode.atol_vector(params) if atol_mech is None else atol_mech
+    atol[N_MECH:N_STATE] = 1e30
+    atol[lay["content"]] = atol_content
+    atol[iq:] = atol_content * area
+    atol[ends] = 1e30
+    rtol = float(params.solver.rtol if rtol is None else rtol)
+    scale = np.empty(n)
+    scale[:3] = 1e-11
+    scale[3:6] = 1e-8
+    scale[N_MECH:] = 1.0
+    scale[lay["content"]] = 1e-14 if k > 5e12 else 1e-13
+    # the inflow integral's weights: 2 A_k (both whole sides from the half grids, the symmetry column halved)
+    dA = FP[FP_R_] * 2.0 * FP[FP_HALF_ARC_] / (2 * m_) * (FP[FP_LS] / ny_)
+    kk = np.arange(nc) % nu
+    wA = 2.0 * dA * np.where(kk // (ny_ - 1) == m_ - 1, 0.5, 1.0)
+    max_step = math.inf if max_step_deg is None else math.radians(max_step_deg) / omega
+    max_steps = ode_max_steps(schedule) if max_steps is None else max_steps
+    h_asp = LAMBDA_FIT_MAX * FP[FP_SIGMA]
+    c_cl = FP[FP_C]
+    gpc = schedule.grid_per_cycle
+    grid_dt = schedule.grid_dt
+    hist, store_row = history_rows(schedule.n_cycles, gpc, keep_mask, len(wet.CHANNELS_WET))
+    cyc = _new_cycle_metrics_wet(schedule.n_cycles, eval_mask)
+    w_start = np.zeros(5)
+    acc = np.zeros(10)
+    stats = np.zeros(N_S, dtype=np.int64)
+    rows = []
+    rbuf = np.zeros((ROW_CAP if step_rows else 1, len(HIST)))
+    status, message = 0, "success"
+    oil0 = {}
+    fbase = np.zeros(N_FILM_OUT)
+    f0 = np.zeros(n)
+    dy = np.zeros(n)
+
+    def evaluate(t, yv, off, out=None):
+        dynamic_rhs(t, yv, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply,
+                    dy if out is None else out)
+        stats[S_BOOK] += 1
+
+    if supply:
+        _g_ends(FP, liner, _x_top(float(schedule.seg_t0[0]), P, FP), g)
+    cur_cycle = -1
+    t_cycle0 = float(schedule.seg_t0[0])
+    t_wall = time.perf_counter()
+    evaluate(float(schedule.seg_t0[0]), y, float(schedule.seg_off[0]))
+    if step_rows:
+        t00 = float(schedule.seg_t0[0])
+        rows.append((t00, math.degrees(omega * t00), y[0], y[1], y[3], y[4], og[0], og[1], fout[OUT_H_MIN_TS],
+                     fout[OUT_H_MIN_ATS], fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], fout[OUT_W_TS],
+                     fout[OUT_W_ATS], fout[OUT_WA_TS], fout[OUT_WA_ATS], extra[cs.CW_V], y[iq], extra[cs.CW_NFULL]))
+    hbox = np.array([1e-3 * (max_step if math.isfinite(max_step) else float(schedule.grid_dt))])
+    for sg in range(schedule.seg_t0.shape[0]):
+        t0 = float(schedule.seg_t0[sg])
+        t1 = float(min(schedule.seg_t1[sg], t_stop))
+        off = float(schedule.seg_off[sg])
+        ci = int(schedule.seg_cycle[sg])
+        if t1 <= t0:
+            break
+        evaluated = bool(eval_mask[ci])
+        need_grid = bool(eval_mask[ci] or keep_mask[ci])
+        if ci != cur_cycle:
+            open_cycle(w_start, y)
+            acc[:] = 0.0
+            evaluate(t0, y, off)
+            oil0 = {"v": extra[cs.CW_V], "q": y[iq], "e": float(np.sum(y[ends])),
+                    "vl": liner_oil_volume(FP, liner) if supply else 0.0}
+            cur_cycle = ci
+            t_cycle0 = t0
+        evaluate(t0, y, off, f0)
+        fbase[:] = fout
+        jg = int(schedule.seg_j0[sg])
+        full_seg = t1 >= float(schedule.seg_t1[sg])
+        j_end = int(schedule.seg_j1[sg])
+        t = t0
+        while True:
+            t, jg, n_rows, code = _segment(
+                t, t1, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fbase, hbox, P, th0, stp, ptab, dptab,
+                off, FP, comp, work, fout, og, extra, g, supply, liner, acc, cyc, hist, store_row, eval_mask,
+                keep_mask, gpc, grid_dt, rtol, atol, max_step, max_steps, h_asp, c_cl, jac_every, scale, wA, Jd,
+                jac5, scratch6, Gl, stats, rbuf, ROW_CAP if step_rows else 0)
+            if step_rows:
+                rows.extend(tuple(float(v) for v in r) for r in rbuf[:n_rows])
+            if code != PAUSED:
+                break
+        if code < 0:
+            status = code
+            message = STATUS[code] if code != -2 else (f"ROS34PW2 stopped at {math.degrees(omega * t):.3f} deg: "
+                                                       f"{STATUS[-2]}")
+            break
+        if progress is not None:
+            progress(math.degrees(omega * t1))
+        ends_cyc = sg == schedule.seg_t0.shape[0] - 1 or int(schedule.seg_cycle[sg + 1]) != ci
+        if ends_cyc and t1 >= float(schedule.seg_t1[sg]):
+            _close_cycle_wet(cyc, ci, y, w_start, t1 - t_cycle0, evaluated)
+            if evaluated:
+                evaluate(t1, y, off)
+                _oil_close(cyc, ci, oil0["v"], extra[cs.CW_V], oil0["q"], y[iq], oil0["e"], float(np.sum(y[ends])),
+                           oil0["vl"], liner_oil_volume(FP, liner) if supply else 0.0, liner, acc)
+        if t1 >= t_stop:
+            break
+    st = {"integrator": "ros34pw2", "steps": int(stats[S_ACC]), "rejected": int(stats[S_REJ]),
+          "film_solves": int(stats[S_FILM] + stats[S_BOOK]),
+          "rhs_evaluations": int(stats[S_FILM] - (N_MECH + 1) * stats[S_JAC]),
+          "jacobians": int(stats[S_JAC]), "factorisations": int(stats[S_FACT]), "pivoted_lu": int(stats[S_PIV]),
+          "liner_deficit": float(acc[5]), "wall_s": time.perf_counter() - t_wall}
+    return DynamicRun(hist=hist, cyc=cyc, y_end=y, liner=liner, status=status, message=message, stats=st,
+                      steps_rows=rows, sol=[], segments=[])

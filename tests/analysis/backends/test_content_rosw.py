@@ -1,0 +1,186 @@
+"""The content film's wet run on the compiled Rosenbrock-W stepper (analysis/backends/ode/content_rosw.py,
+``integrate_dynamic(method="ROS34PW2")``): its structured linear solve against a dense solve, the first power stroke
+against scipy's Radau under tightening (flooded and with the liner film), the oil balances over a cycle, the rigid
+limit against the production rigid mass-conserving run. docs/lubrication.md s.11.3.4."""
+import numpy as np
+import pytest
+
+from pistones.models import default_params
+from pistones.models.equations import N_OUT_FILM, pack_params
+from pistones.models.film import content_skirt as cs
+from pistones.models.film.skirt import FP_NC, FP_NY, N_OUT, pack_film_params
+from pistones.models.pressure import pressure_table
+from pistones.analysis.backends.ode import integrator as ode
+from pistones.analysis.backends.ode import wet
+from pistones.analysis.backends.ode.content_run import _jac_analytic, dynamic_rhs, integrate_dynamic, layout
+from pistones.analysis.backends.ode.content_rosw import (GAMMA, N_S, _factor, _g_ends, _solve, _split_jacobian)
+from pistones.analysis.backends.ode.wet_run import run_wet
+
+WET = {"contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.richardson": 0, "run.cycles": 1}
+
+
+def _params(supply, k=None, **more):
+    dyn = {"lube.skirt": "elastic", "lube.elasticity": "dynamic"}
+    if k is not None:
+        dyn["lube.skirt_stiffness"] = k
+    return default_params().with_values({**WET, "lube.supply": supply, **dyn, **more})
+
+
+def _first_half_turn(params):
+    """The schedule's first segment (0..180 deg, to the pressure table's break), its grid evaluated and stored."""
+    tab = pressure_table(params)
+    s = ode.cycle_schedule(params, tab, 1)
+    assert s.seg_t1[0] == pytest.approx(params.engine.cycle_time / 4.0)
+    one = s._replace(seg_t0=s.seg_t0[:1], seg_t1=s.seg_t1[:1], seg_off=s.seg_off[:1], seg_cycle=s.seg_cycle[:1],
+                     seg_j0=s.seg_j0[:1], seg_j1=s.seg_j1[:1], n_cycles=1)
+    return tab, one, int(s.seg_j1[0])
+
+
+def _stroke(p, method, rtol, nes=True, max_step_deg=wet.MAX_STEP_DEG):
+    """The first power stroke on the output grid (e_t, e_b, phi and the grid's time)."""
+    tab, one, n = _first_half_turn(p)
+    m = np.ones(1, np.bool_)
+    r = integrate_dynamic(p, nes=nes, schedule=one, eval_mask=m, keep_mask=m, table=tab, rtol=rtol, method=method,
+                          max_step_deg=max_step_deg)
+    assert r.status == 0, r.message
+    return r, r.hist[:n]
+
+
+def _rel_diff(a, b):
+    """Largest difference over e_t, e_b and phi, each over its range in ``b``, on the same grid."""
+    assert np.array_equal(a[:, 0], b[:, 0])
+    return max(np.abs(a[:, c] - b[:, c]).max() / np.ptp(b[:, c]) for c in (1, 2, 3))
+
+
+def test_schur_solve_matches_a_dense_solve():
+    """The block solve of W = I - h gamma J (banded content blocks, the 6 x 6 Schur complement) against numpy's dense
+    solve of the same W on the implicit states, at a state of a real run (the liner film, its ahead film) and a
+    step from 1e-7 s to 1e-4 s: agreement to 1e-10 of the solution (W's condition number stays below ~1e4 here)."""
+    p = _params("liner-film")
+    tab, one, _ = _first_half_turn(p)
+    m = np.ones(1, np.bool_)
+    r = integrate_dynamic(p, nes=True, schedule=one, eval_mask=m, keep_mask=m, table=tab, rtol=1e-5,
+                          method="ROS34PW2", t_stop=float(one.seg_t1[0]) * 0.6)
+    assert r.status == 0, r.message
+    FP = pack_film_params(p, richardson=False)
+    P = pack_params(p, True)
+    y = r.y_end
+    n = y.size
+    nc = cs.n_content(FP)
+    nu = nc // 2
+    m_, ny = int(FP[FP_NC]) // 2, int(FP[FP_NY])
+    g = _g_ends(FP, r.liner, 0.1, np.zeros(4))
+    args = (P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, float(one.seg_off[0]), FP, 1.0 / p.lube.skirt_stiffness,
+            cs.content_work(FP), np.zeros(N_OUT), np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA), g, True)
+    t = float(one.seg_t1[0]) * 0.6
+    f0 = np.zeros(n)
+    dynamic_rhs(t, y, *args, f0)
+    scale = np.ones(n)
+    scale[:3], scale[3:6] = 1e-11, 1e-8
+    scale[layout(FP, True)["content"]] = 1e-13
+    Jd = np.zeros((n, n))
+    _jac_analytic(t, y, f0, *args, scale, Jd, np.zeros((5, m_ + 1, ny + 1)), np.zeros((6, m_ + 1, ny + 1)),
+                  np.zeros((3, nc)))
+    blocks = (np.zeros((6, 6)), np.zeros((3, nc)), np.zeros((nc, 6)), np.zeros((2, nu, nu)))
+    _split_jacobian(Jd, nc, nu, *blocks)
+    impl = np.r_[0:6, 11:11 + nc]
+    Ji = Jd[np.ix_(impl, impl)]
+    assert np.abs(Ji[np.ix_(range(3), range(6, 6 + nc))]).max() == 0.0     # rows 0..2: no content dependence
+    rng = np.random.default_rng(3)
+    for h in (1e-7, 1e-5, 1e-4):
+        Wc, pivc, piv = np.zeros((2, nu, nu)), np.zeros((2, nu), np.int64), np.zeros(2, np.bool_)
+        Z, S, ps, st = np.zeros((nc, 6)), np.zeros((6, 6)), np.zeros(6, np.int64), np.zeros(N_S, np.int64)
+        assert _factor(h, nu, ny - 1, *blocks, Wc, pivc, piv, Z, S, ps, st)
+        b = rng.standard_normal(6 + nc)
+        bm, bc = b[:6].copy(), b[6:].copy()
+        _solve(h, nu, ny - 1, blocks[1], Wc, pivc, piv, Z, S, ps, bm, bc)
+        W = np.eye(6 + nc) - h * GAMMA * Ji
+        x = np.linalg.solve(W, b)
+        got = np.r_[bm, bc]
+        assert np.abs(got - x).max() <= 1e-10 * np.abs(x).max(), (h, np.abs(got - x).max())
+
+
+def test_liner_film_cycle_conserves_oil():
+    """One 2-DOF cycle with the liner film at the estimated stiffness on ROS34PW2 through simulate_dynamic: the film's
+    own oil balance (the inflow integral's increments are the content increments' area-weighted sum, a linear
+    invariant) and the whole balance (film + liner - side leakage) close to rounding (asserted 1e-12), with oil
+    leaving sideways and the liner film changing."""
+    from pistones.analysis.backends.ode.content_run import simulate_dynamic
+
+    p = _params("liner-film", **{"solver.rtol": 1e-6})
+    r = simulate_dynamic(p, method="ROS34PW2")
+    assert r.success, r.message
+    cm = r.cycle_metrics
+    assert float(cm["oil_balance_rel_residual"][0]) < 1e-12
+    assert float(cm["mass_balance_rel_residual"][0]) < 1e-12
+    assert float(cm["oil_side_leakage"][0]) > 1e-10
+    assert float(cm["liner_film_mean"][0]) != pytest.approx(p.lube.liner_film, rel=1e-3)
+    assert r.stats["integrator"] == "ros34pw2" and r.stats["liner_deficit"] == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("k", [None, 1e13])
+def test_flooded_first_stroke_converges_to_radau(k):
+    """0..180 deg, 3-DOF, flooded, on the output grid, at the estimated stiffness and at 1e13 Pa/m: ROS34PW2 at rtol
+    1e-7 and 1e-9 against Radau at 1e-10 (the reference). The difference (largest over e_t, e_b, phi, over each one's
+    range) falls with the tolerance (order 3: ~ rtol) and is small at 1e-9; measured in the docstring of the commit's
+    test run: see docs/lubrication.md s.11.3.4."""
+    p = _params("flooded", k)
+    _, ref = _stroke(p, "Radau", 1e-10)
+    d = [_rel_diff(_stroke(p, "ROS34PW2", rt)[1], ref) for rt in (1e-7, 1e-9)]
+    print("flooded", k, d)
+    assert d[1] < 0.1 * d[0], d
+    assert d[1] < 2e-6, d
+
+
+@pytest.mark.slow
+def test_liner_film_first_stroke_converges_to_radau():
+    """0..180 deg, 3-DOF, the liner film at the estimated stiffness: the liner is exchanged after every accepted step
+    (the ends' fill held over a step), first order in the step, so the two methods' step sequences differ by that
+    splitting error; both at rtol 1e-8 with steps capped at 0.1 and 0.05 deg: the difference halves with the cap
+    (first order) and is small at 0.05 deg: both converge to the same solution."""
+    p = _params("liner-film")
+    d = []
+    for cap in (0.1, 0.05):
+        _, a = _stroke(p, "ROS34PW2", 1e-8, max_step_deg=cap)
+        _, b = _stroke(p, "Radau", 1e-8, max_step_deg=cap)
+        d.append(_rel_diff(a, b))
+    print("liner film", d)
+    assert d[1] < 0.7 * d[0], d
+    assert d[1] < 2e-3, d
+
+
+def _rigid(supply):
+    p = default_params().with_values({**WET, "lube.supply": supply})
+    tab, one, n = _first_half_turn(p)
+    m = np.ones(1, np.bool_)
+    hist, cyc, y, st = run_wet(p, nes=False, schedule=one, eval_mask=m, keep_mask=m, table=tab)
+    assert st[0] == 0
+    return hist[:n]
+
+
+@pytest.mark.parametrize("supply", ["flooded", "liner-film"])
+def test_rigid_limit_follows_the_rigid_mass_conserving_run(supply):
+    """0..180 deg, 2-DOF, at k = 1e15 Pa/m: e_t, e_b of ROS34PW2 (rtol 1e-6) against the production rigid
+    mass-conserving wet run (as tests/analysis/backends/test_wet_dynamic.py's, which measures the scipy path at
+    1.18e-8 flooded and 1.40e-8 with the liner film, steps capped at 0.1 deg there; first order in 1/k) within the
+    same 2e-8 m (the range of e_t is 2.9e-5 m)."""
+    ref = _rigid(supply)
+    p = _params(supply, 1e15)
+    _, h = _stroke(p, "ROS34PW2", 1e-6, nes=False, max_step_deg=0.1 if supply == "liner-film" else wet.MAX_STEP_DEG)
+    err = max(np.abs(h[:, 1] - ref[:, 1]).max(), np.abs(h[:, 2] - ref[:, 2]).max())
+    print(supply, err)
+    assert np.ptp(ref[:, 1]) > 2e-5
+    assert err < 2e-8, err
+
+
+def test_method_names():
+    """ROS34PW2 refuses what it does not offer (scipy's dense output), and an unknown method names the three."""
+    p = _params("flooded")
+    tab, one, _ = _first_half_turn(p)
+    m = np.ones(1, np.bool_)
+    with pytest.raises(ValueError, match="dense output"):
+        integrate_dynamic(p, nes=False, schedule=one, eval_mask=m, keep_mask=m, table=tab, method="ROS34PW2",
+                          dense=True)
+    with pytest.raises(ValueError, match="ROS34PW2"):
+        integrate_dynamic(p, nes=False, schedule=one, eval_mask=m, keep_mask=m, table=tab, method="RK45")
