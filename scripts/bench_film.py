@@ -138,6 +138,10 @@ def main(argv=None):
                     help="also the full slap model (lube.cavitation=mass-conserving, lube.supply=liner-film, "
                          "lube.skirt=elastic, lube.elasticity=dynamic) beside the flooded rigid run and the dry run (issue 21 / 26 targets); "
                          "implies --no-kernel, its own block bench_film_full with --write")
+    ap.add_argument("--method", choices=("ROS34PW2", "Radau", "both"), default="both",
+                    help="with --full-model (elastic skirt): the dynamic run's stepper, the compiled Rosenbrock-W "
+                         "ROS34PW2 (analysis/backends/ode/content_rosw.py), scipy's Radau, or both in this process "
+                         "with the cycle metrics compared (default both)")
     ap.add_argument("--rigid-skirt", action="store_true",
                     help="with --full-model: the full model on a rigid skirt (the study's full model without its "
                          "skirt keys): mass-conserving cavitation and the liner film, the Rosenbrock-W wet run "
@@ -243,18 +247,13 @@ def main(argv=None):
     if args.full_model:
         flooded, cpu_fl, _ = time_wet_run(params, t_dry, wet_extra, cpu_dry)
         model = rigid_skirt_full_model() if args.rigid_skirt else FULL_MODEL
-        full, cpu_full, cpu_dry = time_wet_run(params, t_dry, {**model, **wet_extra}, cpu_dry, TARGET_FULL_X_DRY)
-        r_dry = full.solve_s / t_dry
-        t60 = full.solve_s * 60.0 / params.run.cycles
-        say(f"full slap model: {full.solve_s:.1f} s wall = {r_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
-            f"{'met' if r_dry <= TARGET_FULL_X_DRY else 'not met'}), {full.solve_s / flooded.solve_s:.2f} x the flooded "
-            f"rigid run; {t60:.1f} s wall for 60 cycles{'' if params.run.cycles == 60 else ' (projected)'} against "
-            f"the {TARGET_WET_S:g} s target ({'met' if t60 <= TARGET_WET_S else 'not met'} raw; the normalised figure "
-            f"is on the line above)")
-        say(f"full slap model, CPU: {cpu_full / cpu_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
-            f"{'met' if cpu_full / cpu_dry <= TARGET_FULL_X_DRY else 'not met'}), {cpu_full / cpu_fl:.2f} x the flooded "
-            f"rigid run; {full.stats['steps'] / max(flooded.stats['steps'], 1):.2f} x its steps, "
-            f"{full.stats['film_solves'] / max(flooded.stats['film_solves'], 1):.2f} x its film solves")
+        methods = [None] if args.rigid_skirt else (["ROS34PW2", "Radau"] if args.method == "both" else [args.method])
+        runs = {}
+        for meth in methods:
+            runs[meth] = time_wet_run(params, t_dry, {**model, **wet_extra}, cpu_dry, TARGET_FULL_X_DRY, method=meth)
+            full_model_lines(params, t_dry, flooded, cpu_fl, *runs[meth], meth)
+        if len(runs) == 2:
+            compare_cycle_metrics(runs["ROS34PW2"][0], runs["Radau"][0])
         if args.write and args.rigid_skirt:
             _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full_rigid",
                                          script="bench_film.py",
@@ -270,6 +269,63 @@ def main(argv=None):
     if args.write:
         _bench_speed().write_section(_LINES, command.strip(), name="bench_film",
                                      title="The lubricated skirt's 60-cycle wet run, issue 16 (scripts/bench_film.py)")
+
+
+def full_model_lines(params, t_dry, flooded, cpu_fl, full, cpu_full, cpu_dry, method=None):
+    """The full model's verdict lines: wall and CPU against the dry run and the flooded rigid run, the 60-cycle
+    projection (``method`` names the dynamic run's stepper, None: the model's default)."""
+    tag = f" ({method})" if method else ""
+    r_dry = full.solve_s / t_dry
+    t60 = full.solve_s * 60.0 / params.run.cycles
+    say(f"full slap model{tag}: {full.solve_s:.1f} s wall = {r_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
+        f"{'met' if r_dry <= TARGET_FULL_X_DRY else 'not met'}), {full.solve_s / flooded.solve_s:.2f} x the flooded "
+        f"rigid run; {t60:.1f} s wall for 60 cycles{'' if params.run.cycles == 60 else ' (projected)'} against "
+        f"the {TARGET_WET_S:g} s target ({'met' if t60 <= TARGET_WET_S else 'not met'} raw; the normalised figure "
+        f"is on the line above)")
+    say(f"full slap model{tag}, CPU: {cpu_full / cpu_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
+        f"{'met' if cpu_full / cpu_dry <= TARGET_FULL_X_DRY else 'not met'}), {cpu_full / cpu_fl:.2f} x the flooded "
+        f"rigid run; {full.stats['steps'] / max(flooded.stats['steps'], 1):.2f} x its steps, "
+        f"{full.stats['film_solves'] / max(flooded.stats['film_solves'], 1):.2f} x its film solves")
+    st = full.stats
+    say(f"full slap model{tag}, per cycle: {st['steps'] / params.run.cycles:,.0f} steps, "
+        f"{st.get('rejected', 'n/a')} rejected in all, {st['film_solves'] / max(st['steps'], 1):.2f} film solves "
+        f"a step, {1e3 * cpu_full / max(st['steps'], 1):.3f} ms CPU a step")
+
+
+#: the cycle metrics compared between the steppers, by group (prefix or name)
+METRIC_GROUPS = (("slap (noi, e_t, accelerations)", ("noi", "et_", "eb_", "phi", "impact")),
+                 ("film (minima, power, friction)", ("min_film", "power", "fric")),
+                 ("oil (fill, supply, liner, balances)", ("fill", "oil", "liner", "mass", "asperity")))
+
+
+def compare_cycle_metrics(a, b):
+    """The largest relative difference of the evaluated cycles' metrics of run ``a`` against run ``b`` per group of
+    :data:`METRIC_GROUPS` (and the rest), each metric's difference over its size in ``b`` (balances, rounding-level,
+    are compared absolutely)."""
+    ca, cb = a.cycle_metrics, b.cycle_metrics
+    ev = np.isfinite(np.asarray(cb[list(cb.data_vars)[0]].values, float))
+    worst = {}
+    for name in cb.data_vars:
+        if name not in ca.data_vars:
+            continue
+        va = np.asarray(ca[name].values, float)
+        vb = np.asarray(cb[name].values, float)
+        mask = np.isfinite(va) & np.isfinite(vb)
+        if not mask.any():
+            continue
+        if "residual" in name:
+            d = float(np.abs(va[mask] - vb[mask]).max())
+        else:
+            den = np.maximum(np.abs(vb[mask]), 1e-300)
+            d = float((np.abs(va[mask] - vb[mask]) / den).max()) if np.abs(vb[mask]).max() > 0 else \
+                float(np.abs(va[mask]).max())
+        group = next((g for g, keys in METRIC_GROUPS if any(k in name for k in keys)), "other")
+        if group not in worst or d > worst[group][0]:
+            worst[group] = (d, name)
+    cycles = ", ".join(str(int(c)) for c in np.asarray(cb["cycle"].values)[ev]) if "cycle" in cb.coords else "?"
+    say(f"cycle metrics, ROS34PW2 against Radau (evaluated cycles {cycles}), largest relative difference per group:")
+    for g, (d, name) in sorted(worst.items()):
+        say(f"    {g}: {d:.2e} ({name})")
 
 
 def steps_by_cycles(counts):
@@ -337,7 +393,20 @@ def bare_us_per_attempt(params, repeat=3):
     return best, bs.IDLE_BARE_US
 
 
-def time_wet_run(params, t_dry, extra=None, cpu_dry=None, target_x=TARGET_X_DRY):
+def warm_up_dynamic(params, method):
+    """Load (or compile) the dynamic run's compiled pieces for ``method`` outside the timing: a few steps."""
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode.content_run import integrate_dynamic
+    from pistones.models.pressure import pressure_table
+
+    tab = pressure_table(params)
+    sched = ode.cycle_schedule(params, tab, 1)
+    none = np.zeros(1, np.bool_)
+    integrate_dynamic(params, nes=True, schedule=sched, eval_mask=none, keep_mask=none, table=tab, method=method,
+                      t_stop=float(sched.seg_t0[0]) + 2e-5)
+
+
+def time_wet_run(params, t_dry, extra=None, cpu_dry=None, target_x=TARGET_X_DRY, method=None):
     """The coupled wet 3-DOF run (``run.cycles``, 60 by default) against the dry baseline ``t_dry`` (s),
     normalised; ``extra`` parameters apply to the wet run only. With ``cpu_dry`` (the dry run's CPU s)
     the dry run is timed once more after the wet one and the wet CPU time is also given against the
@@ -349,12 +418,19 @@ def time_wet_run(params, t_dry, extra=None, cpu_dry=None, target_x=TARGET_X_DRY)
     warm_up_wet()
     before, idle_us = bare_us_per_attempt(params)
     c0 = time.process_time()
-    res = simulate(wet_params, nes=True, store="default", evaluate="stats")
+    if method is None:
+        res = simulate(wet_params, nes=True, store="default", evaluate="stats")
+    else:
+        from pistones.analysis.backends.ode.content_run import simulate_dynamic
+
+        warm_up_dynamic(wet_params, method)
+        res = simulate_dynamic(wet_params, nes=True, store="default", evaluate="stats", method=method)
     cpu = time.process_time() - c0
     after, _ = bare_us_per_attempt(params)
     ratio = res.solve_s / t_dry
     st = res.stats
-    say(f"wet: 3-DOF {params.run.cycles} cycles {', '.join(f'{k}={v}' for k, v in (extra or {}).items()) or 'default film'}: "
+    say(f"wet: 3-DOF {params.run.cycles} cycles {', '.join(f'{k}={v}' for k, v in (extra or {}).items()) or 'default film'}"
+        f"{f' on {method}' if method else ''}: "
         f"{res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
           f"{st.get('rejected', 'n/a')} rejected, {st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us "
           f"each) = {ratio:.1f} x dry; rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")

@@ -36,12 +36,14 @@ def _first_half_turn(params):
     return tab, one, int(s.seg_j1[0])
 
 
-def _stroke(p, method, rtol, nes=True, max_step_deg=wet.MAX_STEP_DEG):
-    """The first power stroke on the output grid (e_t, e_b, phi and the grid's time)."""
+def _stroke(p, method, rtol, nes=True, max_step_deg=wet.MAX_STEP_DEG, atol_scale=1.0):
+    """The first power stroke on the output grid (e_t, e_b, phi and the grid's time); ``atol_scale`` scales the
+    default absolute tolerances (mechanical and contents)."""
     tab, one, n = _first_half_turn(p)
     m = np.ones(1, np.bool_)
     r = integrate_dynamic(p, nes=nes, schedule=one, eval_mask=m, keep_mask=m, table=tab, rtol=rtol, method=method,
-                          max_step_deg=max_step_deg)
+                          max_step_deg=max_step_deg, atol_mech=atol_scale * ode.atol_vector(p),
+                          atol_content=atol_scale * 1e-13)
     assert r.status == 0, r.message
     return r, r.hist[:n]
 
@@ -122,32 +124,43 @@ def test_liner_film_cycle_conserves_oil():
 @pytest.mark.parametrize("k", [None, 1e13])
 def test_flooded_first_stroke_converges_to_radau(k):
     """0..180 deg, 3-DOF, flooded, on the output grid, at the estimated stiffness and at 1e13 Pa/m: ROS34PW2 at rtol
-    1e-7 and 1e-9 against Radau at 1e-10 (the reference). The difference (largest over e_t, e_b, phi, over each one's
-    range) falls with the tolerance (order 3: ~ rtol) and is small at 1e-9; measured in the docstring of the commit's
-    test run: see docs/lubrication.md s.11.3.4."""
+    1e-7 and 1e-9 against Radau at 1e-10 (the reference), the absolute tolerances scaled with rtol (at rtol 1e-9 the
+    default atol would bound the steps, and the error would stall at ~1e-6). The difference (largest over e_t, e_b,
+    phi, each over its range) falls in proportion to the tolerance, as a tolerance-proportional order-3 method's
+    should: measured at the estimated stiffness 2.1e-5, 2.1e-6, 2.1e-7, 2.1e-8 at rtol 1e-7 .. 1e-10 (Radau's own
+    1e-9 against 1e-10: 1.3e-8). Asserted: a 30-fold fall over the two decades, and below 1e-6 at 1e-9."""
     p = _params("flooded", k)
-    _, ref = _stroke(p, "Radau", 1e-10)
-    d = [_rel_diff(_stroke(p, "ROS34PW2", rt)[1], ref) for rt in (1e-7, 1e-9)]
+    _, ref = _stroke(p, "Radau", 1e-10, atol_scale=1e-2)
+    d = [_rel_diff(_stroke(p, "ROS34PW2", rt, atol_scale=rt / 1e-8)[1], ref) for rt in (1e-7, 1e-9)]
     print("flooded", k, d)
-    assert d[1] < 0.1 * d[0], d
-    assert d[1] < 2e-6, d
+    assert d[1] < d[0] / 30.0, d
+    assert d[1] < 1e-6, d
 
 
 @pytest.mark.slow
 def test_liner_film_first_stroke_converges_to_radau():
-    """0..180 deg, 3-DOF, the liner film at the estimated stiffness: the liner is exchanged after every accepted step
-    (the ends' fill held over a step), first order in the step, so the two methods' step sequences differ by that
-    splitting error; both at rtol 1e-8 with steps capped at 0.1 and 0.05 deg: the difference halves with the cap
-    (first order) and is small at 0.05 deg: both converge to the same solution."""
+    """0..180 deg, 3-DOF, the liner film at the estimated stiffness, rtol 1e-8. The liner is exchanged after every
+    accepted step (the ends' fill held over a step), a splitting error of first order in the step, so each method's
+    trajectory depends on its step sequence, and tightening rtol alone does not make the two meet; capping the steps
+    does. Measured, the largest difference over e_t, e_b, phi over each one's range, ROS34PW2 against Radau at equal
+    caps of 0.1, 0.05, 0.025 deg: over 0..90 deg 2.3e-3, 4.3e-4, 1.6e-4 (converging); over the whole stroke 2.5e-2,
+    2.2e-3, 1.6e-3, largest at 180 deg, where each method differs from itself under halving the cap by more (Radau
+    0.05 against 0.025 deg: 5.8e-3; 0.1 against 0.05: 3.3e-2). Asserted: over 0..90 deg the difference falls at least
+    twofold from 0.1 to 0.05 deg and is below 1e-3 there; over the whole stroke, at 0.05 deg, it is smaller than
+    Radau's own change from 0.1 to 0.05 deg."""
     p = _params("liner-film")
-    d = []
+    a, b = {}, {}
     for cap in (0.1, 0.05):
-        _, a = _stroke(p, "ROS34PW2", 1e-8, max_step_deg=cap)
-        _, b = _stroke(p, "Radau", 1e-8, max_step_deg=cap)
-        d.append(_rel_diff(a, b))
-    print("liner film", d)
-    assert d[1] < 0.7 * d[0], d
-    assert d[1] < 2e-3, d
+        a[cap] = _stroke(p, "ROS34PW2", 1e-8, max_step_deg=cap)[1]
+        b[cap] = _stroke(p, "Radau", 1e-8, max_step_deg=cap)[1]
+    half = slice(0, a[0.1].shape[0] // 2)
+    d90 = [_rel_diff(a[c][half], b[c][half]) for c in (0.1, 0.05)]
+    whole = _rel_diff(a[0.05], b[0.05])
+    radau_own = _rel_diff(b[0.1], b[0.05])
+    print("liner film", d90, whole, radau_own)
+    assert d90[1] < 0.5 * d90[0], d90
+    assert d90[1] < 1e-3, d90
+    assert whole < radau_own, (whole, radau_own)
 
 
 def _rigid(supply):
