@@ -2,13 +2,17 @@
 
 Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kernel] [--no-wet] [--write]
        [--cycles N] [--wet-set KEY=VALUE ...]
-       python scripts/bench_film.py --full-model [--cycles N] [--write]
+       python scripts/bench_film.py --full-model [--cycles N] [--method ROS34PW2|Radau|both] [--scatter] [--write]
 
 ``--full-model`` (issue 21 item 3, issue 26's targets) times the full slap model
 (``lube.cavitation = "mass-conserving"``, ``lube.supply = "liner-film"``, ``lube.skirt = "elastic"``,
 ``lube.elasticity = "dynamic"``: the content film of docs/lubrication.md s.11.3.4, as the lubrication
 study runs it) beside the flooded rigid wet run and the dry run, all in this process, and writes its own
-block (``bench_film_full``) with ``--write``.
+block (``bench_film_full``) with ``--write``. ``--method`` picks the dynamic run's stepper: the compiled
+Rosenbrock-W ``ROS34PW2`` (analysis/backends/ode/content_rosw.py), scipy's ``Radau``, or ``both`` (the
+default), timed one after the other with the evaluated cycles' metrics compared (the largest relative
+difference per group); ``--scatter`` runs Radau once more at a tenth of ``solver.rtol`` and compares it with
+Radau at ``solver.rtol`` (its own tolerance sensitivity, the scale for the first comparison).
        python scripts/bench_film.py --full-model --rigid-skirt [--cycles N] [--write]
        python scripts/bench_film.py --profile [--full-model --rigid-skirt] [--cycles N] [--write]
 
@@ -142,6 +146,9 @@ def main(argv=None):
                     help="with --full-model (elastic skirt): the dynamic run's stepper, the compiled Rosenbrock-W "
                          "ROS34PW2 (analysis/backends/ode/content_rosw.py), scipy's Radau, or both in this process "
                          "with the cycle metrics compared (default both)")
+    ap.add_argument("--scatter", action="store_true",
+                    help="with --full-model --method Radau|both: run Radau once more at a tenth of solver.rtol and "
+                         "compare the cycle metrics (Radau's own tolerance sensitivity)")
     ap.add_argument("--rigid-skirt", action="store_true",
                     help="with --full-model: the full model on a rigid skirt (the study's full model without its "
                          "skirt keys): mass-conserving cavitation and the liner film, the Rosenbrock-W wet run "
@@ -254,6 +261,15 @@ def main(argv=None):
             full_model_lines(params, t_dry, flooded, cpu_fl, *runs[meth], meth)
         if len(runs) == 2:
             compare_cycle_metrics(runs["ROS34PW2"][0], runs["Radau"][0])
+        if args.scatter and "Radau" in runs:
+            # Radau's own sensitivity to its tolerance: the scale against which ROS34PW2's difference is read
+            tight = params.solver.rtol / 10.0
+            say(f"Radau's own scatter: the full model again at rtol {tight:g}")
+            rt = time_wet_run(params, t_dry, {**model, **wet_extra, "solver.rtol": tight}, cpu_dry, TARGET_FULL_X_DRY,
+                              method="Radau")[0]
+            compare_cycle_metrics(rt, runs["Radau"][0], f"Radau at rtol {tight:g}", "Radau")
+            if "ROS34PW2" in runs:
+                compare_cycle_metrics(runs["ROS34PW2"][0], rt, "ROS34PW2", f"Radau at rtol {tight:g}")
         if args.write and args.rigid_skirt:
             _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full_rigid",
                                          script="bench_film.py",
@@ -292,15 +308,26 @@ def full_model_lines(params, t_dry, flooded, cpu_fl, full, cpu_full, cpu_dry, me
         f"a step, {1e3 * cpu_full / max(st['steps'], 1):.3f} ms CPU a step")
 
 
-#: the cycle metrics compared between the steppers, by group (prefix or name)
-METRIC_GROUPS = (("slap (noi, e_t, accelerations)", ("noi", "et_", "eb_", "phi", "impact")),
-                 ("film (minima, power, friction)", ("min_film", "power", "fric")),
-                 ("oil (fill, supply, liner, balances)", ("fill", "oil", "liner", "mass", "asperity")))
+def metric_group(name):
+    """The group a packaged cycle metric is compared in (:func:`compare_cycle_metrics`)."""
+    from pistones.analysis.backends.result import FILL_METRICS, FILM_METRICS, SUPPLY_METRICS
+
+    if "residual" in name:
+        return "oil balances (absolute)"
+    if name in FILM_METRICS or name in FILL_METRICS or name in ("power_loss_mean",):
+        return "film (minima, fill, asperity share, friction power)"
+    if name in SUPPLY_METRICS:
+        return "liner film (oil volume, film, side leakage)"
+    if name in ("gamma_amplitude", "spring_torque_max", "damper_torque_max"):
+        return "NES (amplitude, torques)"
+    if name.startswith("onsets") or name == "max_penetration":
+        return "contact onsets"
+    return "slap (accelerations, severities, works)"
 
 
-def compare_cycle_metrics(a, b):
+def compare_cycle_metrics(a, b, label_a="ROS34PW2", label_b="Radau"):
     """The largest relative difference of the evaluated cycles' metrics of run ``a`` against run ``b`` per group of
-    :data:`METRIC_GROUPS` (and the rest), each metric's difference over its size in ``b`` (balances, rounding-level,
+    :func:`metric_group`, each metric's difference over its size in ``b`` (balances, rounding-level,
     are compared absolutely)."""
     ca, cb = a.cycle_metrics, b.cycle_metrics
     ev = np.isfinite(np.asarray(cb[list(cb.data_vars)[0]].values, float))
@@ -319,11 +346,12 @@ def compare_cycle_metrics(a, b):
             den = np.maximum(np.abs(vb[mask]), 1e-300)
             d = float((np.abs(va[mask] - vb[mask]) / den).max()) if np.abs(vb[mask]).max() > 0 else \
                 float(np.abs(va[mask]).max())
-        group = next((g for g, keys in METRIC_GROUPS if any(k in name for k in keys)), "other")
+        group = metric_group(name)
         if group not in worst or d > worst[group][0]:
             worst[group] = (d, name)
     cycles = ", ".join(str(int(c)) for c in np.asarray(cb["cycle"].values)[ev]) if "cycle" in cb.coords else "?"
-    say(f"cycle metrics, ROS34PW2 against Radau (evaluated cycles {cycles}), largest relative difference per group:")
+    say(f"cycle metrics, {label_a} against {label_b} (evaluated cycles {cycles}), largest relative difference per "
+        f"group:")
     for g, (d, name) in sorted(worst.items()):
         say(f"    {g}: {d:.2e} ({name})")
 

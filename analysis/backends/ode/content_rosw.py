@@ -70,6 +70,8 @@ from pistones.analysis.backends.ode.wet import N_STATE, _close_cycle_wet, _new_c
 #: accepted steps between evaluations of the whole Jacobian (and at every segment start); see
 #: docs/lubrication.md s.11.3.4 for the measurement that chose it
 JAC_EVERY = 16
+#: whether a rejected step re-evaluates a Jacobian older than the step's start (see JAC_EVERY)
+JAC_ON_REJECT = False
 #: the compiled loop's counters (``stats`` of :func:`_segment`)
 S_ACC, S_REJ, S_FILM, S_JAC, S_FACT, S_PIV, S_SINCE, S_BOOK = range(8)
 N_S = 8
@@ -167,7 +169,7 @@ def _factor(h, nu, bw, Jmm, Jmc, Jcm, Jcc, Wc, pivc, pivoted, Z, S, pivs, stats)
         dominant = True
         for i in range(nu):
             off = 0.0
-            for j in range(nu):
+            for j in range(max(0, i - bw), min(nu, i + bw + 1)):
                 w = -hg * Jcc[s, i, j]
                 if i == j:
                     w += 1.0
@@ -176,6 +178,12 @@ def _factor(h, nu, bw, Jmm, Jmc, Jcm, Jcc, Wc, pivc, pivoted, Z, S, pivs, stats)
                     off += abs(w)
             if abs(Wc[s, i, i]) <= off:
                 dominant = False
+        if not dominant:
+            # the dense pivoted LU reads the whole block: clear what lies outside the band
+            for i in range(nu):
+                for j in range(nu):
+                    if abs(i - j) > bw:
+                        Wc[s, i, j] = 0.0
         if dominant:
             pivoted[s] = False
             if not _band_lu(Wc[s], nu, bw):
@@ -186,9 +194,12 @@ def _factor(h, nu, bw, Jmm, Jmc, Jcm, Jcc, Wc, pivc, pivoted, Z, S, pivs, stats)
             if not lu_factor(Wc[s], nu, pivc[s]):
                 return False
         for q in range(N_MECH):
+            nz = False
             for i in range(nu):
                 col[i] = -hg * Jcm[s * nu + i, q]
-            _side_solve(Wc, s, nu, bw, pivc, pivoted, col)
+                nz = nz or col[i] != 0.0
+            if nz:           # (the contents' rates read the positions only: most columns are zero)
+                _side_solve(Wc, s, nu, bw, pivc, pivoted, col)
             for i in range(nu):
                 Z[s * nu + i, q] = col[i]
     for r in range(N_MECH):
@@ -259,7 +270,7 @@ def _jac_times(nu, bw, Jmm, Jmc, Jcm, Jcc, v, om, oc):
 def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fbase, hbox,
              P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, liner,
              acc, cyc, hist, store_row, eval_mask, keep_mask, gpc, grid_dt,
-             rtol, atol, max_step, max_attempts, h_asp, c_cl, jac_every, scale, wA,
+             rtol, atol, max_step, max_attempts, h_asp, c_cl, jac_every, jac_on_reject, scale, wA,
              Jd, jac5, scratch6, Gl, stats, rows, max_rows):
     """Integrate from ``(t, y)`` (slope ``f0``, film channels ``fbase`` there) to ``t_end`` with ROS34PW2
     (module docstring), doing each accepted step's bookkeeping as :func:`.content_run.integrate_dynamic` does.
@@ -390,6 +401,13 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
             stats[S_REJ] += 1
             h *= step_factor(en)
             rejected_last = True
+            if jac_on_reject and since > 0:
+                _jac_analytic(t, y, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply,
+                              scale, Jd, jac5, scratch6, Gl)
+                stats[S_FILM] += N_MECH + 1
+                stats[S_JAC] += 1
+                _split_jacobian(Jd, nc, nu, Jmm, Jmc, Jcm, Jcc)
+                since = 0
             continue
         # ---- accepted: the step's end (the edge fill of the step)
         t_new = t_end if last else t + h
@@ -493,7 +511,7 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
 def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, k=None,
                    rtol=None, atol_mech=None, atol_content=1e-13, max_step_deg=wet.MAX_STEP_DEG, t_stop=math.inf,
                    step_rows=False, dense=False, progress=None, y0=None, liner0=None, max_steps=None,
-                   jacobian="analytic", jac_every=None) -> DynamicRun:
+                   jacobian="analytic", jac_every=None, jac_on_reject=None) -> DynamicRun:
     """:func:`.content_run.integrate_dynamic` with ``method = "ROS34PW2"`` (module docstring; the same arguments
     and the same :class:`.content_run.DynamicRun`). ``dense`` (scipy's dense output) is not offered here;
     ``jacobian`` must be ``"analytic"``; ``jac_every`` accepted steps between Jacobians (default
@@ -506,6 +524,7 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
     if jacobian != "analytic":
         raise ValueError(f"jacobian {jacobian!r}: method 'ROS34PW2' uses the analytic one")
     jac_every = JAC_EVERY if jac_every is None else int(jac_every)
+    jac_on_reject = JAC_ON_REJECT if jac_on_reject is None else bool(jac_on_reject)
     if jac_every < 1:
         raise ValueError(f"jac_every {jac_every!r}: must be >= 1")
     supply = params.lube.supply == "liner-film"
@@ -622,7 +641,7 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
             t, jg, n_rows, code = _segment(
                 t, t1, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fbase, hbox, P, th0, stp, ptab, dptab,
                 off, FP, comp, work, fout, og, extra, g, supply, liner, acc, cyc, hist, store_row, eval_mask,
-                keep_mask, gpc, grid_dt, rtol, atol, max_step, max_steps, h_asp, c_cl, jac_every, scale, wA, Jd,
+                keep_mask, gpc, grid_dt, rtol, atol, max_step, max_steps, h_asp, c_cl, jac_every, jac_on_reject, scale, wA, Jd,
                 jac5, scratch6, Gl, stats, rbuf, ROW_CAP if step_rows else 0)
             if step_rows:
                 rows.extend(tuple(float(v) for v in r) for r in rbuf[:n_rows])
