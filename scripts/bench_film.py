@@ -270,6 +270,7 @@ def main(argv=None):
             compare_cycle_metrics(rt, runs["Radau"][0], f"Radau at rtol {tight:g}", "Radau")
             if "ROS34PW2" in runs:
                 compare_cycle_metrics(runs["ROS34PW2"][0], rt, "ROS34PW2", f"Radau at rtol {tight:g}")
+                within_scatter(runs["ROS34PW2"][0], runs["Radau"][0], rt)
         if args.write and args.rigid_skirt:
             _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full_rigid",
                                          script="bench_film.py",
@@ -323,6 +324,32 @@ def metric_group(name):
     if name.startswith("onsets") or name == "max_penetration":
         return "contact onsets"
     return "slap (accelerations, severities, works)"
+
+
+def within_scatter(a, b, c):
+    """Per cycle metric (the last evaluated cycle; balances left out): whether run ``a``'s value lies within the band
+    of runs ``b`` and ``c`` widened by their difference, ``[min(b, c) - |b - c|, max(b, c) + |b - c|]``; and in how
+    many metrics ``a`` is closer to ``c`` than ``b`` is."""
+    def last(res, name):
+        v = np.asarray(res.cycle_metrics[name].values, float)
+        v = v[np.isfinite(v)]
+        return float(v[-1]) if v.size else math.nan
+
+    names = [k for k in b.cycle_metrics.data_vars if "residual" not in k and k in a.cycle_metrics.data_vars]
+    inside, closer, out = 0, 0, []
+    for k in names:
+        va, vb, vc = last(a, k), last(b, k), last(c, k)
+        if not all(map(math.isfinite, (va, vb, vc))):
+            continue
+        s = abs(vb - vc)
+        if min(vb, vc) - s <= va <= max(vb, vc) + s:
+            inside += 1
+        else:
+            out.append(f"{k} {abs(va - vb) / max(abs(vb), 1e-300):.2e} off, the Radau pair {s / max(abs(vb), 1e-300):.2e}")
+        closer += abs(va - vc) < abs(vb - vc)
+    say(f"ROS34PW2 within Radau's scatter (the two Radau runs' band widened by their difference): {inside} of "
+        f"{inside + len(out)} metrics; closer to the tighter Radau run than the default Radau run is: {closer}"
+        + (f"; outside: {'; '.join(out)}" if out else ""))
 
 
 def compare_cycle_metrics(a, b, label_a="ROS34PW2", label_b="Radau"):
@@ -461,7 +488,7 @@ def time_wet_run(params, t_dry, extra=None, cpu_dry=None, target_x=TARGET_X_DRY,
         f"{f' on {method}' if method else ''}: "
         f"{res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
           f"{st.get('rejected', 'n/a')} rejected, {st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us "
-          f"each) = {ratio:.1f} x dry; rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")
+          f"each) = {ratio:.1f} x dry; rtol {wet_params.solver.rtol:g}, atol {wet_params.solver.atol:g} m")
     mean = 0.5 * (before + after)
     # a shorter run is projected to the target's 60 cycles (the per-cycle cost is steady after the first)
     cpu60 = cpu * 60.0 / params.run.cycles

@@ -3,9 +3,10 @@
 ``lube.elasticity = "dynamic"`` (docs/lubrication.md s.11.3.4; the prototype of s.11.3.3 is
 :func:`run_content`, the same engine). :func:`pistones.analysis.backends.ode.wet_run.simulate_wet`
 dispatches here. The content states are stiff (s.11.3.2: up to ~4e5 1/s at the estimated stiffness,
-~1e8 1/s at 1e14 Pa/m), so the whole system is integrated implicitly by scipy's solvers stepped one
-step at a time (``scipy.integrate.BDF`` for flooded edges, ``Radau``, a one-step method, with the
-liner-film supply, whose liner changes between steps), with the Jacobian of :func:`jacobian`.
+~1e8 1/s at 1e14 Pa/m), so the whole system is integrated implicitly: by scipy's solvers stepped one
+step at a time (``scipy.integrate.BDF``, the flooded edges' default, or ``Radau``), with the Jacobian of
+:func:`_jac_analytic`, or, the liner-film supply's default (a one-step method: its liner changes between
+steps), by the compiled Rosenbrock-W loop of :mod:`.content_rosw` (``method="ROS34PW2"``).
 
 State (the wet run's layout, :mod:`.wet`): the six mechanical states, the four contact-work
 integrals and the friction energy (``wet.N_STATE`` = 11, their rates the same kernel outputs as
@@ -325,9 +326,11 @@ def film_area(FP) -> float:
 
 
 def default_method(params: Params) -> str:
-    """The solver for a run: ``"Radau"`` with the liner-film supply (a one-step method: the liner, and so the
-    right-hand side, changes between steps), else ``"BDF"``."""
-    return "Radau" if params.lube.supply == "liner-film" else "BDF"
+    """The solver for a run: with the liner-film supply ``"ROS34PW2"``, the compiled Rosenbrock-W stepper of
+    :mod:`.content_rosw` (a one-step method, as the liner, and so the right-hand side, changes between steps;
+    ~4x faster than scipy's Radau with the cycle metrics within Radau's own tolerance scatter, docs/lubrication.md
+    s.11.3.4), else ``"BDF"`` (flooded: as fast as ROS34PW2 there and more accurate at the same rtol)."""
+    return "ROS34PW2" if params.lube.supply == "liner-film" else "BDF"
 
 
 def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, k=None,
@@ -337,7 +340,8 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     """Integrate the content-film wet run over ``schedule`` (module docstring).
 
     ``k`` the Winkler stiffness (Pa/m; default ``lube.skirt_stiffness``); ``method`` ``"BDF"`` or ``"Radau"``
-    (default :func:`default_method`); ``rtol`` (default ``solver.rtol``); ``atol_mech`` the six mechanical
+    (scipy's), or ``"ROS34PW2"`` (:func:`.content_rosw.integrate_rosw`, compiled; no ``dense``; ``max_steps``
+    counts attempts there) (default :func:`default_method`); ``rtol`` (default ``solver.rtol``); ``atol_mech`` the six mechanical
     absolute tolerances (default :func:`.integrator.atol_vector`, the wet run's); ``atol_content`` the contents'
     (m; the film's inflow integral's is this times both sides' film area); the quadratures and the end fluxes
     have no error control (as the quadratures in the wet run); ``max_step_deg`` the step cap (crank degrees;
