@@ -2,17 +2,21 @@
 
 Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kernel] [--no-wet] [--write]
        [--cycles N] [--wet-set KEY=VALUE ...]
-       python scripts/bench_film.py --full-model [--cycles N] [--method ROS34PW2|Radau|both] [--scatter] [--write]
+       python scripts/bench_film.py --full-model [--cycles N] [--method ROS34PW2|Radau|BDF|both] [--scatter] [--write]
+       python scripts/bench_film.py --full-model --jac-every 1,4,16,32
 
 ``--full-model`` (issue 21 item 3, issue 26's targets) times the full slap model
 (``lube.cavitation = "mass-conserving"``, ``lube.supply = "liner-film"``, ``lube.skirt = "elastic"``,
 ``lube.elasticity = "dynamic"``: the content film of docs/lubrication.md s.11.3.4, as the lubrication
 study runs it) beside the flooded rigid wet run and the dry run, all in this process, and writes its own
 block (``bench_film_full``) with ``--write``. ``--method`` picks the dynamic run's stepper: the compiled
-Rosenbrock-W ``ROS34PW2`` (analysis/backends/ode/content_rosw.py), scipy's ``Radau``, or ``both`` (the
-default), timed one after the other with the evaluated cycles' metrics compared (the largest relative
-difference per group); ``--scatter`` runs Radau once more at a tenth of ``solver.rtol`` and compares it with
-Radau at ``solver.rtol`` (its own tolerance sensitivity, the scale for the first comparison).
+Rosenbrock-W ``ROS34PW2`` (analysis/backends/ode/content_rosw.py), scipy's ``Radau`` or ``BDF``, or
+``both`` (the default: ROS34PW2 and scipy's, Radau with the liner film, BDF with ``--wet-set
+lube.supply=flooded``), timed one after the other with the evaluated cycles' metrics compared (the largest
+relative difference per group); ``--scatter`` runs scipy's once more at a tenth of ``solver.rtol`` and compares
+it with itself at ``solver.rtol`` (its own tolerance sensitivity, the scale for the first comparison) and
+ROS34PW2 with both, metric by metric. ``--jac-every`` instead times ROS34PW2 over the first 180 deg with the
+Jacobian re-evaluated every N accepted steps (how :data:`content_rosw.JAC_EVERY` was chosen).
        python scripts/bench_film.py --full-model --rigid-skirt [--cycles N] [--write]
        python scripts/bench_film.py --profile [--full-model --rigid-skirt] [--cycles N] [--write]
 
@@ -142,10 +146,14 @@ def main(argv=None):
                     help="also the full slap model (lube.cavitation=mass-conserving, lube.supply=liner-film, "
                          "lube.skirt=elastic, lube.elasticity=dynamic) beside the flooded rigid run and the dry run (issue 21 / 26 targets); "
                          "implies --no-kernel, its own block bench_film_full with --write")
-    ap.add_argument("--method", choices=("ROS34PW2", "Radau", "both"), default="both",
+    ap.add_argument("--method", choices=("ROS34PW2", "Radau", "BDF", "both"), default="both",
                     help="with --full-model (elastic skirt): the dynamic run's stepper, the compiled Rosenbrock-W "
-                         "ROS34PW2 (analysis/backends/ode/content_rosw.py), scipy's Radau, or both in this process "
-                         "with the cycle metrics compared (default both)")
+                         "ROS34PW2 (analysis/backends/ode/content_rosw.py), scipy's Radau or BDF, or both ROS34PW2 and "
+                         "scipy's (Radau with the liner film, BDF flooded) in this process with the cycle metrics "
+                         "compared (default both)")
+    ap.add_argument("--jac-every", metavar="N,N,...",
+                    help="with --full-model: instead, ROS34PW2 over the first 180 deg (rtol 1e-6) with the Jacobian "
+                         "re-evaluated every N accepted steps, for each N: steps, rejections, film solves, CPU")
     ap.add_argument("--scatter", action="store_true",
                     help="with --full-model --method Radau|both: run Radau once more at a tenth of solver.rtol and "
                          "compare the cycle metrics (Radau's own tolerance sensitivity)")
@@ -200,6 +208,17 @@ def main(argv=None):
                             "(scripts/bench_film.py --profile)")
         return
 
+    if args.jac_every:
+        if not args.full_model:
+            ap.error("--jac-every needs --full-model")
+        try:
+            every = [int(x) for x in args.jac_every.split(",")]
+        except ValueError:
+            every = []
+        if not every or min(every) < 1:
+            ap.error(f"--jac-every {args.jac_every!r}: give accepted-step counts >= 1, e.g. 1,4,16,32")
+        jacobian_reuse({**FULL_MODEL, **wet_extra}, every)
+        return
     if args.full_model:
         args.no_kernel = True
     params = default_params()
@@ -254,23 +273,25 @@ def main(argv=None):
     if args.full_model:
         flooded, cpu_fl, _ = time_wet_run(params, t_dry, wet_extra, cpu_dry)
         model = rigid_skirt_full_model() if args.rigid_skirt else FULL_MODEL
-        methods = [None] if args.rigid_skirt else (["ROS34PW2", "Radau"] if args.method == "both" else [args.method])
+        supply = params.with_values({**model, **wet_extra}).lube.supply
+        scipy_m = "Radau" if supply == "liner-film" else "BDF"
+        methods = [None] if args.rigid_skirt else (["ROS34PW2", scipy_m] if args.method == "both" else [args.method])
         runs = {}
         for meth in methods:
             runs[meth] = time_wet_run(params, t_dry, {**model, **wet_extra}, cpu_dry, TARGET_FULL_X_DRY, method=meth)
             full_model_lines(params, t_dry, flooded, cpu_fl, *runs[meth], meth)
         if len(runs) == 2:
-            compare_cycle_metrics(runs["ROS34PW2"][0], runs["Radau"][0])
-        if args.scatter and "Radau" in runs:
-            # Radau's own sensitivity to its tolerance: the scale against which ROS34PW2's difference is read
+            compare_cycle_metrics(runs["ROS34PW2"][0], runs[scipy_m][0], "ROS34PW2", scipy_m)
+        if args.scatter and scipy_m in runs:
+            # scipy's own sensitivity to its tolerance: the scale against which ROS34PW2's difference is read
             tight = params.solver.rtol / 10.0
-            say(f"Radau's own scatter: the full model again at rtol {tight:g}")
+            say(f"{scipy_m}'s own scatter: the full model again at rtol {tight:g}")
             rt = time_wet_run(params, t_dry, {**model, **wet_extra, "solver.rtol": tight}, cpu_dry, TARGET_FULL_X_DRY,
-                              method="Radau")[0]
-            compare_cycle_metrics(rt, runs["Radau"][0], f"Radau at rtol {tight:g}", "Radau")
+                              method=scipy_m)[0]
+            compare_cycle_metrics(rt, runs[scipy_m][0], f"{scipy_m} at rtol {tight:g}", scipy_m)
             if "ROS34PW2" in runs:
-                compare_cycle_metrics(runs["ROS34PW2"][0], rt, "ROS34PW2", f"Radau at rtol {tight:g}")
-                within_scatter(runs["ROS34PW2"][0], runs["Radau"][0], rt)
+                compare_cycle_metrics(runs["ROS34PW2"][0], rt, "ROS34PW2", f"{scipy_m} at rtol {tight:g}")
+                within_scatter(runs["ROS34PW2"][0], runs[scipy_m][0], rt, scipy_m)
         if args.write and args.rigid_skirt:
             _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full_rigid",
                                          script="bench_film.py",
@@ -326,7 +347,7 @@ def metric_group(name):
     return "slap (accelerations, severities, works)"
 
 
-def within_scatter(a, b, c):
+def within_scatter(a, b, c, label="Radau"):
     """Per cycle metric (the last evaluated cycle; balances left out): whether run ``a``'s value lies within the band
     of runs ``b`` and ``c`` widened by their difference, ``[min(b, c) - |b - c|, max(b, c) + |b - c|]``; and in how
     many metrics ``a`` is closer to ``c`` than ``b`` is."""
@@ -345,10 +366,10 @@ def within_scatter(a, b, c):
         if min(vb, vc) - s <= va <= max(vb, vc) + s:
             inside += 1
         else:
-            out.append(f"{k} {abs(va - vb) / max(abs(vb), 1e-300):.2e} off, the Radau pair {s / max(abs(vb), 1e-300):.2e}")
+            out.append(f"{k} {abs(va - vb) / max(abs(vb), 1e-300):.2e} off, the {label} pair {s / max(abs(vb), 1e-300):.2e}")
         closer += abs(va - vc) < abs(vb - vc)
-    say(f"ROS34PW2 within Radau's scatter (the two Radau runs' band widened by their difference): {inside} of "
-        f"{inside + len(out)} metrics; closer to the tighter Radau run than the default Radau run is: {closer}"
+    say(f"ROS34PW2 within {label}'s scatter (the two {label} runs' band widened by their difference): {inside} of "
+        f"{inside + len(out)} metrics; closer to the tighter {label} run than the default {label} run is: {closer}"
         + (f"; outside: {'; '.join(out)}" if out else ""))
 
 
@@ -446,6 +467,33 @@ def bare_us_per_attempt(params, repeat=3):
         n = bs.bare_dopri(*args)
         best = min(best, (time.process_time() - c0) / n * 1e6)
     return best, bs.IDLE_BARE_US
+
+
+def jacobian_reuse(extra, every):
+    """ROS34PW2 on the full model (``extra``) over its schedule's first segment (0..180 deg, 3-DOF, rtol 1e-6,
+    the grid evaluated and stored) with the Jacobian re-evaluated every ``N`` accepted steps, for each ``N`` in
+    ``every`` (and, for the last, also after every rejected step): steps, rejections, film solves, Jacobians, CPU."""
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode.content_rosw import integrate_rosw
+    from pistones.models.pressure import pressure_table
+
+    p = default_params().with_values({"contact.model": "reynolds", "run.cycles": 1, **extra})
+    tab = pressure_table(p)
+    s = ode.cycle_schedule(p, tab, 1)
+    one = s._replace(seg_t0=s.seg_t0[:1], seg_t1=s.seg_t1[:1], seg_off=s.seg_off[:1], seg_cycle=s.seg_cycle[:1],
+                     seg_j0=s.seg_j0[:1], seg_j1=s.seg_j1[:1], n_cycles=1)
+    m = np.ones(1, np.bool_)
+    warm_up_dynamic(p, "ROS34PW2")
+    say(f"ROS34PW2, 0..180 deg, 3-DOF, rtol 1e-6, {', '.join(f'{k}={v}' for k, v in extra.items())}:")
+    for n, on_reject in [(n, False) for n in every] + [(every[-1], True)]:
+        c0 = time.process_time()
+        r = integrate_rosw(p, nes=True, schedule=one, eval_mask=m, keep_mask=m, table=tab, rtol=1e-6, jac_every=n,
+                           jac_on_reject=on_reject)
+        cpu = time.process_time() - c0
+        st = r.stats
+        say(f"    Jacobian every {n:3d} steps{' and after each rejection' if on_reject else ''}: {st['steps']} steps, "
+            f"{st['rejected']} rejected, {st['film_solves']} film solves, {st['jacobians']} Jacobians, "
+            f"{st['pivoted_lu']} pivoted block LUs, {cpu:.2f} s CPU ({r.message})")
 
 
 def warm_up_dynamic(params, method):
