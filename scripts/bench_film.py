@@ -217,7 +217,7 @@ def main(argv=None):
             every = []
         if not every or min(every) < 1:
             ap.error(f"--jac-every {args.jac_every!r}: give accepted-step counts >= 1, e.g. 1,4,16,32")
-        jacobian_reuse({**FULL_MODEL, **wet_extra}, every)
+        jacobian_reuse({**FULL_MODEL, **dict(item.split("=", 1) for item in args.wet_set)}, every)
         return
     if args.full_model:
         args.no_kernel = True

@@ -79,6 +79,9 @@ N_S = 8
 PAUSED = 1
 #: step rows kept per call of :func:`_segment` (``step_rows``): the loop returns to Python when full
 ROW_CAP = 4096
+#: accepted steps per call of :func:`_segment` (~0.5-1 s of CPU with the liner film): the loop returns to Python
+#: between, so that Ctrl-C stops a run promptly; the pause changes nothing in the result
+PAUSE_STEPS = 2000
 
 
 @numba.njit(cache=True)
@@ -271,14 +274,17 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
              P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, liner,
              acc, cyc, hist, store_row, eval_mask, keep_mask, gpc, grid_dt,
              rtol, atol, max_step, max_attempts, h_asp, c_cl, jac_every, jac_on_reject, scale, wA,
-             Jd, jac5, scratch6, Gl, stats, rows, max_rows):
+             Jd, jac5, scratch6, Gl, Jmm, Jmc, Jcm, Jcc, ctl, stats, rows, max_rows, pause_steps):
     """Integrate from ``(t, y)`` (slope ``f0``, film channels ``fbase`` there) to ``t_end`` with ROS34PW2
     (module docstring), doing each accepted step's bookkeeping as :func:`.content_run.integrate_dynamic` does.
 
     ``hbox[0]`` the step size to try (updated); ``stats`` the counters (``S_*``); ``rows`` (``max_rows`` x 20)
-    the step rows (:data:`.content_run.HIST`) if ``max_rows > 0``. Returns ``(t, jg, n_rows, code)``: code 0 the
-    segment's end reached, :data:`PAUSED` the rows buffer is full (call again from ``t``), else a negative
-    status (:data:`.content_run.STATUS`).
+    the step rows (:data:`.content_run.HIST`) if ``max_rows > 0``; ``Jmm``, ``Jmc``, ``Jcm``, ``Jcc`` the
+    Jacobian's blocks and ``ctl`` (steps since the Jacobian, whether the last attempt was rejected, whether a
+    fresh Jacobian is due) carry over between calls, so that a pause changes nothing. Returns
+    ``(t, jg, n_rows, code)``: code 0 the segment's end reached, :data:`PAUSED` the rows buffer is full or
+    ``pause_steps`` steps were accepted in this call (call again from ``t``: Ctrl-C and progress get their
+    chance), else a negative status (:data:`.content_run.STATUS`).
     """
     n = y.shape[0]
     nc = wA.shape[0]
@@ -288,10 +294,6 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
     iq = N_STATE + nc
     e0 = iq + 1
     ne = n - e0
-    Jmm = np.zeros((N_MECH, N_MECH))
-    Jmc = np.zeros((3, nc))
-    Jcm = np.zeros((nc, N_MECH))
-    Jcc = np.zeros((2, nu, nu))
     Wc = np.zeros((2, nu, nu))
     pivc = np.zeros((2, nu), dtype=np.int64)
     pivoted = np.zeros(2, dtype=np.bool_)
@@ -313,18 +315,25 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
     dscr = np.zeros(n)
     ya = np.empty(n)
     n_rows = 0
+    n_acc = 0
     h = hbox[0]
-    # the Jacobian at the segment's start
-    _jac_analytic(t, y, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, scale, Jd,
-                  jac5, scratch6, Gl)
-    stats[S_FILM] += N_MECH + 1
-    stats[S_JAC] += 1
-    _split_jacobian(Jd, nc, nu, Jmm, Jmc, Jcm, Jcc)
-    since = 0
-    rejected_last = False
+    if ctl[2] != 0:
+        # the Jacobian at the segment's start
+        _jac_analytic(t, y, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, scale, Jd,
+                      jac5, scratch6, Gl)
+        stats[S_FILM] += N_MECH + 1
+        stats[S_JAC] += 1
+        _split_jacobian(Jd, nc, nu, Jmm, Jmc, Jcm, Jcc)
+        ctl[0] = 0
+        ctl[1] = 0
+        ctl[2] = 0
+    since = ctl[0]
+    rejected_last = ctl[1] != 0
     while t < t_end:
-        if max_rows > 0 and n_rows >= max_rows:
+        if (max_rows > 0 and n_rows >= max_rows) or n_acc >= pause_steps:
             hbox[0] = h
+            ctl[0] = since
+            ctl[1] = 1 if rejected_last else 0
             return t, jg, n_rows, PAUSED
         if stats[S_ACC] + stats[S_REJ] >= max_attempts:
             hbox[0] = h
@@ -492,6 +501,7 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
                 fbase[c] = fend[c]
         t = t_new
         stats[S_ACC] += 1
+        n_acc += 1
         fac = step_factor(en)
         h *= min(1.0, fac) if rejected_last else fac
         rejected_last = False
@@ -614,6 +624,9 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
                      fout[OUT_H_MIN_ATS], fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], fout[OUT_W_TS],
                      fout[OUT_W_ATS], fout[OUT_WA_TS], fout[OUT_WA_ATS], extra[cs.CW_V], y[iq], extra[cs.CW_NFULL]))
     hbox = np.array([1e-3 * (max_step if math.isfinite(max_step) else float(schedule.grid_dt))])
+    nu2 = nc // 2
+    Jmm, Jmc, Jcm, Jcc = np.zeros((N_MECH, N_MECH)), np.zeros((3, nc)), np.zeros((nc, N_MECH)), np.zeros((2, nu2, nu2))
+    ctl = np.zeros(3, dtype=np.int64)
     for sg in range(schedule.seg_t0.shape[0]):
         t0 = float(schedule.seg_t0[sg])
         t1 = float(min(schedule.seg_t1[sg], t_stop))
@@ -637,12 +650,14 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
         full_seg = t1 >= float(schedule.seg_t1[sg])
         j_end = int(schedule.seg_j1[sg])
         t = t0
+        ctl[2] = 1                 # a fresh Jacobian at the segment's start
         while True:
             t, jg, n_rows, code = _segment(
                 t, t1, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fbase, hbox, P, th0, stp, ptab, dptab,
                 off, FP, comp, work, fout, og, extra, g, supply, liner, acc, cyc, hist, store_row, eval_mask,
-                keep_mask, gpc, grid_dt, rtol, atol, max_step, max_steps, h_asp, c_cl, jac_every, jac_on_reject, scale, wA, Jd,
-                jac5, scratch6, Gl, stats, rbuf, ROW_CAP if step_rows else 0)
+                keep_mask, gpc, grid_dt, rtol, atol, max_step, max_steps, h_asp, c_cl, jac_every, jac_on_reject,
+                scale, wA, Jd, jac5, scratch6, Gl, Jmm, Jmc, Jcm, Jcc, ctl, stats, rbuf, ROW_CAP if step_rows else 0,
+                PAUSE_STEPS)
             if step_rows:
                 rows.extend(tuple(float(v) for v in r) for r in rbuf[:n_rows])
             if code != PAUSED:

@@ -329,7 +329,8 @@ def default_method(params: Params) -> str:
     """The solver for a run: with the liner-film supply ``"ROS34PW2"``, the compiled Rosenbrock-W stepper of
     :mod:`.content_rosw` (a one-step method, as the liner, and so the right-hand side, changes between steps;
     ~4x faster than scipy's Radau with the cycle metrics within Radau's own tolerance scatter, docs/lubrication.md
-    s.11.3.4), else ``"BDF"`` (flooded: as fast as ROS34PW2 there and more accurate at the same rtol)."""
+    s.11.3.4), else ``"BDF"`` (flooded: ROS34PW2 is faster there too, but BDF is the more accurate at the same
+    rtol, its metrics' own tolerance scatter smaller than ROS34PW2's difference from it)."""
     return "ROS34PW2" if params.lube.supply == "liner-film" else "BDF"
 
 

@@ -197,3 +197,24 @@ def test_method_names():
                           dense=True)
     with pytest.raises(ValueError, match="ROS34PW2"):
         integrate_dynamic(p, nes=False, schedule=one, eval_mask=m, keep_mask=m, table=tab, method="RK45")
+
+
+def test_pauses_change_nothing(monkeypatch):
+    """The compiled loop returns to Python every PAUSE_STEPS accepted steps (Ctrl-C, progress) and resumes with its
+    Jacobian, step size and rejection flag: 0..180 deg flooded at rtol 1e-5 paused every 50 steps against never,
+    the same steps, rejections, Jacobians and film solves, the end state and the grid's history equal (to 1e-14
+    relative: the same operations in the same order)."""
+    from pistones.analysis.backends.ode import content_rosw
+
+    p = _params("flooded")
+    out = []
+    for pause in (10 ** 9, 50):
+        monkeypatch.setattr(content_rosw, "PAUSE_STEPS", pause)
+        r, h = _stroke(p, "ROS34PW2", 1e-5)
+        out.append((r, h))
+    (a, ha), (b, hb) = out
+    assert a.stats["steps"] > 200
+    for key in ("steps", "rejected", "jacobians", "film_solves"):
+        assert a.stats[key] == b.stats[key], key
+    np.testing.assert_allclose(b.y_end, a.y_end, rtol=1e-14, atol=0.0)
+    np.testing.assert_allclose(hb, ha, rtol=1e-14, atol=1e-300)
