@@ -49,7 +49,7 @@ from pistones.models.equations import I_OMEGA, N_OUT_FILM, pack_params
 from pistones.models.film import content_skirt as cs
 from pistones.models.film.asperity import LAMBDA_FIT_MAX
 from pistones.models.film.skirt import FP_NC as FP_NC_, FP_NY as FP_NY_, FP_HALF_ARC as FP_HALF_ARC_, FP_R as FP_R_
-from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA, N_END_FLUX,
+from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA,
                                         N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
                                         OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS, pack_film_params)
 from pistones.models.film.supply import ahead_film, liner_exchange, liner_oil_volume
@@ -63,7 +63,7 @@ from pistones.analysis.backends.ode.content_run import (HIST, N_MECH, STATUS, Dy
                                                         layout, ode_max_steps)
 from pistones.analysis.backends.ode.loop import history_rows, open_cycle
 from pistones.analysis.backends.ode.stiff import (A as RA, ALPHA as RALPHA, B as RB, BHAT as RBHAT, G as RG,
-                                                  GAMMA, GAMMA_I as RGAMMA_I, N_STAGES, error_norm, hermite,
+                                                  GAMMA, N_STAGES, error_norm, hermite,
                                                   lu_factor, lu_solve, step_factor)
 from pistones.analysis.backends.ode.wet import N_STATE, _close_cycle_wet, _new_cycle_metrics_wet, _x_top
 
@@ -73,8 +73,8 @@ JAC_EVERY = 16
 #: whether a rejected step re-evaluates a Jacobian older than the step's start (see JAC_EVERY)
 JAC_ON_REJECT = False
 #: the compiled loop's counters (``stats`` of :func:`_segment`)
-S_ACC, S_REJ, S_FILM, S_JAC, S_FACT, S_PIV, S_SINCE, S_BOOK = range(8)
-N_S = 8
+S_ACC, S_REJ, S_FILM, S_JAC, S_FACT, S_PIV, S_BOOK = range(7)
+N_S = 7
 #: :func:`_segment`'s return codes besides the statuses of :data:`.content_run.STATUS`
 PAUSED = 1
 #: step rows kept per call of :func:`_segment` (``step_rows``): the loop returns to Python when full

@@ -218,3 +218,22 @@ def test_pauses_change_nothing(monkeypatch):
         assert a.stats[key] == b.stats[key], key
     np.testing.assert_allclose(b.y_end, a.y_end, rtol=1e-14, atol=0.0)
     np.testing.assert_allclose(hb, ha, rtol=1e-14, atol=1e-300)
+
+
+def test_step_rows_through_run_content(monkeypatch):
+    """run_content (the prototype API, one row per accepted step) on ROS34PW2, the rows buffer refilled every 64 rows
+    against once: the same rows, one per step plus the start, times increasing, and the film's oil against the
+    inflow integral balanced to rounding along the steps (1e-12 asserted)."""
+    from pistones.analysis.backends.ode import content_rosw
+    from pistones.analysis.backends.ode.content_run import run_content
+
+    p = _params("liner-film")
+    r1 = run_content(p, nes=True, deg_end=60.0, method="ROS34PW2", rtol=1e-5)
+    monkeypatch.setattr(content_rosw, "ROW_CAP", 64)
+    r2 = run_content(p, nes=True, deg_end=60.0, method="ROS34PW2", rtol=1e-5)
+    assert r1.success and r2.success
+    assert r1.steps > 64 and r1.hist["t"].size == r1.steps + 1
+    assert np.all(np.diff(r1.hist["t"]) > 0.0)
+    for key in r1.hist:
+        np.testing.assert_allclose(r2.hist[key], r1.hist[key], rtol=1e-14, atol=0.0, err_msg=key)
+    assert r1.oil_balance_rel() < 1e-12
