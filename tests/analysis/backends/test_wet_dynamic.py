@@ -56,7 +56,8 @@ def test_rigid_limit_follows_the_rigid_mass_conserving_run(supply):
     mass-conserving wet run (rtol 1e-8, Richardson off, the same supply). First order in 1/k.
 
     Measured (max |de| over e_t, e_b, m; the range of e_t is 2.9e-5 m): flooded 1.116e-6, 1.177e-7, 1.176e-8 at
-    k = 1e13, 1e14, 1e15; liner film (steps capped at 0.1 deg) 1.50e-6, 1.58e-7, 1.40e-8. The liner film's exchange
+    k = 1e13, 1e14, 1e15; liner film (steps capped at 0.1 deg) 1.50e-6, 1.58e-7, 1.40e-8 on Radau, 1.50e-6, 1.57e-7,
+    1.62e-8 on ROS34PW2 (the liner film's default since 22cdf87). The liner film's exchange
     after each accepted step holds the ends' fill over the step, first order in the step: at the default 0.5 deg cap
     the 1e15 run sits 4.2e-8 off (1.8e-8 with BDF's step sequence), so the supply's runs here use 0.1 deg."""
     ref = _rigid(supply)
