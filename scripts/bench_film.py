@@ -2,13 +2,21 @@
 
 Usage: python scripts/bench_film.py [--evaluations 4e5] [--passes 3] [--no-kernel] [--no-wet] [--write]
        [--cycles N] [--wet-set KEY=VALUE ...]
-       python scripts/bench_film.py --full-model [--cycles N] [--write]
+       python scripts/bench_film.py --full-model [--cycles N] [--method ROS34PW2|Radau|BDF|both] [--scatter] [--write]
+       python scripts/bench_film.py --full-model --jac-every 1,4,16,32
 
 ``--full-model`` (issue 21 item 3, issue 26's targets) times the full slap model
 (``lube.cavitation = "mass-conserving"``, ``lube.supply = "liner-film"``, ``lube.skirt = "elastic"``,
 ``lube.elasticity = "dynamic"``: the content film of docs/lubrication.md s.11.3.4, as the lubrication
 study runs it) beside the flooded rigid wet run and the dry run, all in this process, and writes its own
-block (``bench_film_full``) with ``--write``.
+block (``bench_film_full``) with ``--write``. ``--method`` picks the dynamic run's stepper: the compiled
+Rosenbrock-W ``ROS34PW2`` (analysis/backends/ode/content_rosw.py), scipy's ``Radau`` or ``BDF``, or
+``both`` (the default: ROS34PW2 and scipy's, Radau with the liner film, BDF with ``--wet-set
+lube.supply=flooded``), timed one after the other with the evaluated cycles' metrics compared (the largest
+relative difference per group); ``--scatter`` runs scipy's once more at a tenth of ``solver.rtol`` and compares
+it with itself at ``solver.rtol`` (its own tolerance sensitivity, the scale for the first comparison) and
+ROS34PW2 with both, metric by metric. ``--jac-every`` instead times ROS34PW2 over the first 180 deg with the
+Jacobian re-evaluated every N accepted steps (how :data:`content_rosw.JAC_EVERY` was chosen).
        python scripts/bench_film.py --full-model --rigid-skirt [--cycles N] [--write]
        python scripts/bench_film.py --profile [--full-model --rigid-skirt] [--cycles N] [--write]
 
@@ -138,6 +146,17 @@ def main(argv=None):
                     help="also the full slap model (lube.cavitation=mass-conserving, lube.supply=liner-film, "
                          "lube.skirt=elastic, lube.elasticity=dynamic) beside the flooded rigid run and the dry run (issue 21 / 26 targets); "
                          "implies --no-kernel, its own block bench_film_full with --write")
+    ap.add_argument("--method", choices=("ROS34PW2", "Radau", "BDF", "both"), default="both",
+                    help="with --full-model (elastic skirt): the dynamic run's stepper, the compiled Rosenbrock-W "
+                         "ROS34PW2 (analysis/backends/ode/content_rosw.py), scipy's Radau or BDF, or both ROS34PW2 and "
+                         "scipy's (Radau with the liner film, BDF flooded) in this process with the cycle metrics "
+                         "compared (default both)")
+    ap.add_argument("--jac-every", metavar="N,N,...",
+                    help="with --full-model: instead, ROS34PW2 over the first 180 deg (rtol 1e-6) with the Jacobian "
+                         "re-evaluated every N accepted steps, for each N: steps, rejections, film solves, CPU")
+    ap.add_argument("--scatter", action="store_true",
+                    help="with --full-model --method Radau|both: run Radau once more at a tenth of solver.rtol and "
+                         "compare the cycle metrics (Radau's own tolerance sensitivity)")
     ap.add_argument("--rigid-skirt", action="store_true",
                     help="with --full-model: the full model on a rigid skirt (the study's full model without its "
                          "skirt keys): mass-conserving cavitation and the liner film, the Rosenbrock-W wet run "
@@ -189,6 +208,17 @@ def main(argv=None):
                             "(scripts/bench_film.py --profile)")
         return
 
+    if args.jac_every:
+        if not args.full_model:
+            ap.error("--jac-every needs --full-model")
+        try:
+            every = [int(x) for x in args.jac_every.split(",")]
+        except ValueError:
+            every = []
+        if not every or min(every) < 1:
+            ap.error(f"--jac-every {args.jac_every!r}: give accepted-step counts >= 1, e.g. 1,4,16,32")
+        jacobian_reuse({**FULL_MODEL, **dict(item.split("=", 1) for item in args.wet_set)}, every)
+        return
     if args.full_model:
         args.no_kernel = True
     params = default_params()
@@ -243,18 +273,25 @@ def main(argv=None):
     if args.full_model:
         flooded, cpu_fl, _ = time_wet_run(params, t_dry, wet_extra, cpu_dry)
         model = rigid_skirt_full_model() if args.rigid_skirt else FULL_MODEL
-        full, cpu_full, cpu_dry = time_wet_run(params, t_dry, {**model, **wet_extra}, cpu_dry, TARGET_FULL_X_DRY)
-        r_dry = full.solve_s / t_dry
-        t60 = full.solve_s * 60.0 / params.run.cycles
-        say(f"full slap model: {full.solve_s:.1f} s wall = {r_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
-            f"{'met' if r_dry <= TARGET_FULL_X_DRY else 'not met'}), {full.solve_s / flooded.solve_s:.2f} x the flooded "
-            f"rigid run; {t60:.1f} s wall for 60 cycles{'' if params.run.cycles == 60 else ' (projected)'} against "
-            f"the {TARGET_WET_S:g} s target ({'met' if t60 <= TARGET_WET_S else 'not met'} raw; the normalised figure "
-            f"is on the line above)")
-        say(f"full slap model, CPU: {cpu_full / cpu_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
-            f"{'met' if cpu_full / cpu_dry <= TARGET_FULL_X_DRY else 'not met'}), {cpu_full / cpu_fl:.2f} x the flooded "
-            f"rigid run; {full.stats['steps'] / max(flooded.stats['steps'], 1):.2f} x its steps, "
-            f"{full.stats['film_solves'] / max(flooded.stats['film_solves'], 1):.2f} x its film solves")
+        supply = params.with_values({**model, **wet_extra}).lube.supply
+        scipy_m = "Radau" if supply == "liner-film" else "BDF"
+        methods = [None] if args.rigid_skirt else (["ROS34PW2", scipy_m] if args.method == "both" else [args.method])
+        runs = {}
+        for meth in methods:
+            runs[meth] = time_wet_run(params, t_dry, {**model, **wet_extra}, cpu_dry, TARGET_FULL_X_DRY, method=meth)
+            full_model_lines(params, t_dry, flooded, cpu_fl, *runs[meth], meth)
+        if len(runs) == 2:
+            compare_cycle_metrics(runs["ROS34PW2"][0], runs[scipy_m][0], "ROS34PW2", scipy_m)
+        if args.scatter and scipy_m in runs:
+            # scipy's own sensitivity to its tolerance: the scale against which ROS34PW2's difference is read
+            tight = params.solver.rtol / 10.0
+            say(f"{scipy_m}'s own scatter: the full model again at rtol {tight:g}")
+            rt = time_wet_run(params, t_dry, {**model, **wet_extra, "solver.rtol": tight}, cpu_dry, TARGET_FULL_X_DRY,
+                              method=scipy_m)[0]
+            compare_cycle_metrics(rt, runs[scipy_m][0], f"{scipy_m} at rtol {tight:g}", scipy_m)
+            if "ROS34PW2" in runs:
+                compare_cycle_metrics(runs["ROS34PW2"][0], rt, "ROS34PW2", f"{scipy_m} at rtol {tight:g}")
+                within_scatter(runs["ROS34PW2"][0], runs[scipy_m][0], rt, scipy_m)
         if args.write and args.rigid_skirt:
             _bench_speed().write_section(_LINES, command.strip(), name="bench_film_full_rigid",
                                          script="bench_film.py",
@@ -270,6 +307,101 @@ def main(argv=None):
     if args.write:
         _bench_speed().write_section(_LINES, command.strip(), name="bench_film",
                                      title="The lubricated skirt's 60-cycle wet run, issue 16 (scripts/bench_film.py)")
+
+
+def full_model_lines(params, t_dry, flooded, cpu_fl, full, cpu_full, cpu_dry, method=None):
+    """The full model's verdict lines: wall and CPU against the dry run and the flooded rigid run, the 60-cycle
+    projection (``method`` names the dynamic run's stepper, None: the model's default)."""
+    tag = f" ({method})" if method else ""
+    r_dry = full.solve_s / t_dry
+    t60 = full.solve_s * 60.0 / params.run.cycles
+    say(f"full slap model{tag}: {full.solve_s:.1f} s wall = {r_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
+        f"{'met' if r_dry <= TARGET_FULL_X_DRY else 'not met'}), {full.solve_s / flooded.solve_s:.2f} x the flooded "
+        f"rigid run; {t60:.1f} s wall for 60 cycles{'' if params.run.cycles == 60 else ' (projected)'} against "
+        f"the {TARGET_WET_S:g} s target ({'met' if t60 <= TARGET_WET_S else 'not met'} raw; the normalised figure "
+        f"is on the line above)")
+    say(f"full slap model{tag}, CPU: {cpu_full / cpu_dry:.1f} x dry (target <= {TARGET_FULL_X_DRY:g} x: "
+        f"{'met' if cpu_full / cpu_dry <= TARGET_FULL_X_DRY else 'not met'}), {cpu_full / cpu_fl:.2f} x the flooded "
+        f"rigid run; {full.stats['steps'] / max(flooded.stats['steps'], 1):.2f} x its steps, "
+        f"{full.stats['film_solves'] / max(flooded.stats['film_solves'], 1):.2f} x its film solves")
+    st = full.stats
+    say(f"full slap model{tag}, per cycle: {st['steps'] / params.run.cycles:,.0f} steps, "
+        f"{st.get('rejected', 'n/a')} rejected in all, {st['film_solves'] / max(st['steps'], 1):.2f} film solves "
+        f"a step, {1e3 * cpu_full / max(st['steps'], 1):.3f} ms CPU a step")
+
+
+def metric_group(name):
+    """The group a packaged cycle metric is compared in (:func:`compare_cycle_metrics`)."""
+    from pistones.analysis.backends.result import FILL_METRICS, FILM_METRICS, SUPPLY_METRICS
+
+    if "residual" in name:
+        return "oil balances (absolute)"
+    if name in FILM_METRICS or name in FILL_METRICS or name in ("power_loss_mean",):
+        return "film (minima, fill, asperity share, friction power)"
+    if name in SUPPLY_METRICS:
+        return "liner film (oil volume, film, side leakage)"
+    if name in ("gamma_amplitude", "spring_torque_max", "damper_torque_max"):
+        return "NES (amplitude, torques)"
+    if name.startswith("onsets") or name == "max_penetration":
+        return "contact onsets"
+    return "slap (accelerations, severities, works)"
+
+
+def within_scatter(a, b, c, label="Radau"):
+    """Per cycle metric (the last evaluated cycle; balances left out): whether run ``a``'s value lies within the band
+    of runs ``b`` and ``c`` widened by their difference, ``[min(b, c) - |b - c|, max(b, c) + |b - c|]``; and in how
+    many metrics ``a`` is closer to ``c`` than ``b`` is."""
+    def last(res, name):
+        v = np.asarray(res.cycle_metrics[name].values, float)
+        v = v[np.isfinite(v)]
+        return float(v[-1]) if v.size else math.nan
+
+    names = [k for k in b.cycle_metrics.data_vars if "residual" not in k and k in a.cycle_metrics.data_vars]
+    inside, closer, out = 0, 0, []
+    for k in names:
+        va, vb, vc = last(a, k), last(b, k), last(c, k)
+        if not all(map(math.isfinite, (va, vb, vc))):
+            continue
+        s = abs(vb - vc)
+        if min(vb, vc) - s <= va <= max(vb, vc) + s:
+            inside += 1
+        else:
+            out.append(f"{k} {abs(va - vb) / max(abs(vb), 1e-300):.2e} off, the {label} pair {s / max(abs(vb), 1e-300):.2e}")
+        closer += abs(va - vc) < abs(vb - vc)
+    say(f"ROS34PW2 within {label}'s scatter (the two {label} runs' band widened by their difference): {inside} of "
+        f"{inside + len(out)} metrics; closer to the tighter {label} run than the default {label} run is: {closer}"
+        + (f"; outside: {'; '.join(out)}" if out else ""))
+
+
+def compare_cycle_metrics(a, b, label_a="ROS34PW2", label_b="Radau"):
+    """The largest relative difference of the evaluated cycles' metrics of run ``a`` against run ``b`` per group of
+    :func:`metric_group`, each metric's difference over its size in ``b`` (balances, rounding-level,
+    are compared absolutely)."""
+    ca, cb = a.cycle_metrics, b.cycle_metrics
+    ev = np.isfinite(np.asarray(cb[list(cb.data_vars)[0]].values, float))
+    worst = {}
+    for name in cb.data_vars:
+        if name not in ca.data_vars:
+            continue
+        va = np.asarray(ca[name].values, float)
+        vb = np.asarray(cb[name].values, float)
+        mask = np.isfinite(va) & np.isfinite(vb)
+        if not mask.any():
+            continue
+        if "residual" in name:
+            d = float(np.abs(va[mask] - vb[mask]).max())
+        else:
+            den = np.maximum(np.abs(vb[mask]), 1e-300)
+            d = float((np.abs(va[mask] - vb[mask]) / den).max()) if np.abs(vb[mask]).max() > 0 else \
+                float(np.abs(va[mask]).max())
+        group = metric_group(name)
+        if group not in worst or d > worst[group][0]:
+            worst[group] = (d, name)
+    cycles = ", ".join(str(int(c)) for c in np.asarray(cb["cycle"].values)[ev]) if "cycle" in cb.coords else "?"
+    say(f"cycle metrics, {label_a} against {label_b} (evaluated cycles {cycles}), largest relative difference per "
+        f"group:")
+    for g, (d, name) in sorted(worst.items()):
+        say(f"    {g}: {d:.2e} ({name})")
 
 
 def steps_by_cycles(counts):
@@ -337,7 +469,47 @@ def bare_us_per_attempt(params, repeat=3):
     return best, bs.IDLE_BARE_US
 
 
-def time_wet_run(params, t_dry, extra=None, cpu_dry=None, target_x=TARGET_X_DRY):
+def jacobian_reuse(extra, every):
+    """ROS34PW2 on the full model (``extra``) over its schedule's first segment (0..180 deg, 3-DOF, rtol 1e-6,
+    the grid evaluated and stored) with the Jacobian re-evaluated every ``N`` accepted steps, for each ``N`` in
+    ``every`` (and, for the last, also after every rejected step): steps, rejections, film solves, Jacobians, CPU."""
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode.content_rosw import integrate_rosw
+    from pistones.models.pressure import pressure_table
+
+    p = default_params().with_values({"contact.model": "reynolds", "run.cycles": 1, **extra})
+    tab = pressure_table(p)
+    s = ode.cycle_schedule(p, tab, 1)
+    one = s._replace(seg_t0=s.seg_t0[:1], seg_t1=s.seg_t1[:1], seg_off=s.seg_off[:1], seg_cycle=s.seg_cycle[:1],
+                     seg_j0=s.seg_j0[:1], seg_j1=s.seg_j1[:1], n_cycles=1)
+    m = np.ones(1, np.bool_)
+    warm_up_dynamic(p, "ROS34PW2")
+    say(f"ROS34PW2, 0..180 deg, 3-DOF, rtol 1e-6, {', '.join(f'{k}={v}' for k, v in extra.items())}:")
+    for n, on_reject in [(n, False) for n in every] + [(every[-1], True)]:
+        c0 = time.process_time()
+        r = integrate_rosw(p, nes=True, schedule=one, eval_mask=m, keep_mask=m, table=tab, rtol=1e-6, jac_every=n,
+                           jac_on_reject=on_reject)
+        cpu = time.process_time() - c0
+        st = r.stats
+        say(f"    Jacobian every {n:3d} steps{' and after each rejection' if on_reject else ''}: {st['steps']} steps, "
+            f"{st['rejected']} rejected, {st['film_solves']} film solves, {st['jacobians']} Jacobians, "
+            f"{st['pivoted_lu']} pivoted block LUs, {cpu:.2f} s CPU ({r.message})")
+
+
+def warm_up_dynamic(params, method):
+    """Load (or compile) the dynamic run's compiled pieces for ``method`` outside the timing: a few steps."""
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode.content_run import integrate_dynamic
+    from pistones.models.pressure import pressure_table
+
+    tab = pressure_table(params)
+    sched = ode.cycle_schedule(params, tab, 1)
+    none = np.zeros(1, np.bool_)
+    integrate_dynamic(params, nes=True, schedule=sched, eval_mask=none, keep_mask=none, table=tab, method=method,
+                      t_stop=float(sched.seg_t0[0]) + 2e-5)
+
+
+def time_wet_run(params, t_dry, extra=None, cpu_dry=None, target_x=TARGET_X_DRY, method=None):
     """The coupled wet 3-DOF run (``run.cycles``, 60 by default) against the dry baseline ``t_dry`` (s),
     normalised; ``extra`` parameters apply to the wet run only. With ``cpu_dry`` (the dry run's CPU s)
     the dry run is timed once more after the wet one and the wet CPU time is also given against the
@@ -349,15 +521,22 @@ def time_wet_run(params, t_dry, extra=None, cpu_dry=None, target_x=TARGET_X_DRY)
     warm_up_wet()
     before, idle_us = bare_us_per_attempt(params)
     c0 = time.process_time()
-    res = simulate(wet_params, nes=True, store="default", evaluate="stats")
+    if method is None:
+        res = simulate(wet_params, nes=True, store="default", evaluate="stats")
+    else:
+        from pistones.analysis.backends.ode.content_run import simulate_dynamic
+
+        warm_up_dynamic(wet_params, method)
+        res = simulate_dynamic(wet_params, nes=True, store="default", evaluate="stats", method=method)
     cpu = time.process_time() - c0
     after, _ = bare_us_per_attempt(params)
     ratio = res.solve_s / t_dry
     st = res.stats
-    say(f"wet: 3-DOF {params.run.cycles} cycles {', '.join(f'{k}={v}' for k, v in (extra or {}).items()) or 'default film'}: "
+    say(f"wet: 3-DOF {params.run.cycles} cycles {', '.join(f'{k}={v}' for k, v in (extra or {}).items()) or 'default film'}"
+        f"{f' on {method}' if method else ''}: "
         f"{res.solve_s:.1f} s wall, {cpu:.1f} s CPU ({res.message}), {st['steps']} steps, "
           f"{st.get('rejected', 'n/a')} rejected, {st['film_solves']} film solves ({1e6 * res.solve_s / st['film_solves']:.1f} us "
-          f"each) = {ratio:.1f} x dry; rtol {params.solver.rtol:g}, atol {params.solver.atol:g} m")
+          f"each) = {ratio:.1f} x dry; rtol {wet_params.solver.rtol:g}, atol {wet_params.solver.atol:g} m")
     mean = 0.5 * (before + after)
     # a shorter run is projected to the target's 60 cycles (the per-cycle cost is steady after the first)
     cpu60 = cpu * 60.0 / params.run.cycles
