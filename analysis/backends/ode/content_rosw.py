@@ -348,7 +348,7 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
             return t, jg, n_rows, -2
         if not _factor(h, nu, bw, Jmm, Jmc, Jcm, Jcc, Wc, pivc, pivoted, Z, S, pivs, stats):
             hbox[0] = h
-            return t, jg, n_rows, -2
+            return t, jg, n_rows, -6          # singular iteration matrix (as the rigid wet run's)
         # ---- the four stages
         for i in range(N_STAGES):
             if i == 0:

@@ -237,3 +237,20 @@ def test_step_rows_through_run_content(monkeypatch):
     for key in r1.hist:
         np.testing.assert_allclose(r2.hist[key], r1.hist[key], rtol=1e-14, atol=0.0, err_msg=key)
     assert r1.oil_balance_rel() < 1e-12
+
+
+def test_a_singular_iteration_matrix_is_reported_as_such(monkeypatch):
+    """A W whose factorisation fails stops the run with the wet runs' status -6 ("singular iteration matrix", as
+    the rigid wet integrator reports it), not as a step size underflow. The compiled loop's Python twin
+    (``_segment.py_func``) runs with ``_factor`` made to fail at the first attempt."""
+    from pistones.analysis.backends.ode import content_rosw
+
+    monkeypatch.setattr(content_rosw, "_segment", content_rosw._segment.py_func)
+    monkeypatch.setattr(content_rosw, "_factor", lambda *a: False)
+    p = _params("flooded")
+    tab, one, _ = _first_half_turn(p)
+    m = np.ones(1, np.bool_)
+    r = integrate_dynamic(p, nes=False, schedule=one, eval_mask=m, keep_mask=m, table=tab, method="ROS34PW2")
+    assert r.status == -6, (r.status, r.message)
+    assert r.message == "singular iteration matrix"
+    assert r.stats["steps"] == 0
