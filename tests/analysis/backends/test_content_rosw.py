@@ -14,6 +14,7 @@ from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.ode import wet
 from pistones.analysis.backends.ode.content_run import _jac_analytic, dynamic_rhs, integrate_dynamic, layout
 from pistones.analysis.backends.ode.content_rosw import (GAMMA, N_S, _factor, _g_ends, _solve, _split_jacobian)
+from pistones.analysis.backends.ode.wet import _x_top
 from pistones.analysis.backends.ode.wet_run import run_wet
 
 WET = {"contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.richardson": 0, "run.cycles": 1}
@@ -54,29 +55,60 @@ def _rel_diff(a, b):
     return max(np.abs(a[:, c] - b[:, c]).max() / np.ptp(b[:, c]) for c in (1, 2, 3))
 
 
-def test_schur_solve_matches_a_dense_solve():
-    """The block solve of W = I - h gamma J (banded content blocks, the 6 x 6 Schur complement) against numpy's dense
-    solve of the same W on the implicit states, at a state of a real run (the liner film, its ahead film) and a
-    step from 1e-7 s to 1e-4 s: agreement to 1e-10 of the solution (W's condition number stays below ~1e4 here)."""
+@pytest.fixture(scope="module")
+def mid_stroke():
+    """A state of a real run: 3-DOF, the liner film, ROS34PW2 at rtol 1e-5 to 108 deg (0.6 of the first segment),
+    the kernel's arguments there (the ahead film of the skirt's position then) and the rates."""
     p = _params("liner-film")
     tab, one, _ = _first_half_turn(p)
     m = np.ones(1, np.bool_)
+    t = float(one.seg_t1[0]) * 0.6
     r = integrate_dynamic(p, nes=True, schedule=one, eval_mask=m, keep_mask=m, table=tab, rtol=1e-5,
-                          method="ROS34PW2", t_stop=float(one.seg_t1[0]) * 0.6)
+                          method="ROS34PW2", t_stop=t)
     assert r.status == 0, r.message
     FP = pack_film_params(p, richardson=False)
     P = pack_params(p, True)
-    y = r.y_end
+    g = _g_ends(FP, r.liner, _x_top(t, P, FP), np.zeros(4))
+    extra = np.zeros(cs.N_EXTRA)
+    args = (P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, float(one.seg_off[0]), FP, 1.0 / p.lube.skirt_stiffness,
+            cs.content_work(FP), np.zeros(N_OUT), np.zeros(N_OUT_FILM), extra, g, True)
+    f0 = np.zeros(r.y_end.size)
+    dynamic_rhs(t, r.y_end, *args, f0)
+    return p, FP, t, r.y_end.copy(), args, f0, extra.copy()
+
+
+def test_inflow_rate_is_the_area_weighted_content_rate_with_the_liner_film(mid_stroke):
+    """What ROS34PW2's inflow rule rests on (its increment set to the area-weighted sum of the content increments,
+    so that the oil balance closes by construction and no longer tests the film): with the liner-film supply, the
+    kernel's edge inflow rate (the inflow state's rate) is the whole sides' area-weighted sum of the content rates
+    (node areas of models.film.content, an independent set of weights), and the film's oil the same sum of the
+    contents, at a real mid-stroke state. Measured 4e-15 of sum |A dc/dt|; asserted 1e-12."""
+    from pistones.models.film import content as C
+    from pistones.models.film.skirt import FP_HALF_ARC, FP_LS, FP_R
+
+    p, FP, t, y, args, f0, extra = mid_stroke
+    lay = layout(FP, True)
+    m_, ny = int(FP[FP_NC]) // 2, int(FP[FP_NY])
+    dx = FP[FP_R] * 2.0 * FP[FP_HALF_ARC] / (2 * m_)
+    area = 2.0 * np.tile(C.node_areas((m_ + 1, ny + 1), dx, FP[FP_LS] / ny, True), 2)
+    dc, c = f0[lay["content"]], y[lay["content"]]
+    assert area.size == dc.size
+    assert np.abs(area * dc).sum() > 0.0 and f0[lay["inflow"]] != 0.0
+    assert abs(f0[lay["inflow"]] - area @ dc) <= 1e-12 * np.abs(area * dc).sum()
+    assert extra[cs.CW_V] == pytest.approx(area @ c, rel=1e-14)
+
+
+def test_schur_solve_matches_a_dense_solve(mid_stroke):
+    """The block solve of W = I - h gamma J (banded content blocks, the 6 x 6 Schur complement) against numpy's dense
+    solve of the same W on the implicit states, at a state of a real run (the liner film, its ahead film) and a
+    step from 1e-7 s to 1e-3 s (at 1e-3 s a content block is no longer diagonally dominant: the pivoted branch):
+    agreement to 1e-10 of the solution. (W is badly scaled, positions against velocities against contents: its
+    condition number is ~3e4 at 1e-7 s and ~2e10 at 1e-4 s; both solves are backward stable, measured ~1e-15.)"""
+    p, FP, t, y, args, f0, _ = mid_stroke
     n = y.size
     nc = cs.n_content(FP)
     nu = nc // 2
     m_, ny = int(FP[FP_NC]) // 2, int(FP[FP_NY])
-    g = _g_ends(FP, r.liner, 0.1, np.zeros(4))
-    args = (P, tab.theta0_deg, tab.step_deg, tab.p, tab.dp, float(one.seg_off[0]), FP, 1.0 / p.lube.skirt_stiffness,
-            cs.content_work(FP), np.zeros(N_OUT), np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA), g, True)
-    t = float(one.seg_t1[0]) * 0.6
-    f0 = np.zeros(n)
-    dynamic_rhs(t, y, *args, f0)
     scale = np.ones(n)
     scale[:3], scale[3:6] = 1e-11, 1e-8
     scale[layout(FP, True)["content"]] = 1e-13
@@ -88,8 +120,16 @@ def test_schur_solve_matches_a_dense_solve():
     impl = np.r_[0:6, 11:11 + nc]
     Ji = Jd[np.ix_(impl, impl)]
     assert np.abs(Ji[np.ix_(range(3), range(6, 6 + nc))]).max() == 0.0     # rows 0..2: no content dependence
+    # the full J's other columns (quadratures, inflow, end fluxes) are zero: no rate reads those states, so the full
+    # W is block lower triangular and its implicit states' solve is this one (the explicit rows stay explicit)
+    for k in [*range(6, 11), *range(11 + nc, n)]:
+        yk, fk = y.copy(), np.zeros(n)
+        yk[k] += 1e-3 * max(1.0, abs(y[k]))
+        dynamic_rhs(t, yk, *args, fk)
+        assert np.array_equal(fk, f0), k
     rng = np.random.default_rng(3)
-    for h in (1e-7, 1e-5, 1e-4):
+    branches = set()
+    for h in (1e-7, 1e-5, 1e-4, 1e-3):
         Wc, pivc, piv = np.zeros((2, nu, nu)), np.zeros((2, nu), np.int64), np.zeros(2, np.bool_)
         Z, S, ps, st = np.zeros((nc, 6)), np.zeros((6, 6)), np.zeros(6, np.int64), np.zeros(N_S, np.int64)
         assert _factor(h, nu, ny - 1, *blocks, Wc, pivc, piv, Z, S, ps, st)
@@ -100,6 +140,8 @@ def test_schur_solve_matches_a_dense_solve():
         x = np.linalg.solve(W, b)
         got = np.r_[bm, bc]
         assert np.abs(got - x).max() <= 1e-10 * np.abs(x).max(), (h, np.abs(got - x).max())
+        branches.update(bool(v) for v in piv)
+    assert branches == {False, True}          # both the banded and the pivoted block solve were exercised
 
 
 def test_liner_film_cycle_conserves_oil():
