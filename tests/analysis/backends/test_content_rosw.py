@@ -296,3 +296,31 @@ def test_a_singular_iteration_matrix_is_reported_as_such(monkeypatch):
     assert r.status == -6, (r.status, r.message)
     assert r.message == "singular iteration matrix"
     assert r.stats["steps"] == 0
+
+
+def test_fixed_steps_show_order_three():
+    """The compiled stepper's order, independently of the controller: flooded, 3-DOF, 0..30 deg, the error test made
+    moot (rtol 1e8, every step accepted) so that the steps are the cap's (0.2, 0.1, 0.05, 0.025 deg; the start-up
+    steps scale with it), with the Jacobian lagging 16 steps as in production. The differences between successive
+    caps fall eightfold, order 3, in the implicit states (e_t, e_b, phi, the contents) and in the explicitly
+    integrated work integral alike (a W-method with those rows of J zero): measured ratios 7.8-7.9 (the contents, their largest difference, 8.7-8.8).
+    Asserted: each ratio within 6.5..9.5. (With the liner film the exchange between steps is a first-order
+    splitting on the liner's grid, and no clean order shows, docs/lubrication.md s.11.3.4.)"""
+    p = _params("flooded")
+    tab, one, _ = _first_half_turn(p)
+    no = np.zeros(1, np.bool_)
+    t_stop = np.radians(30.0) / p.engine.omega
+    ys = []
+    for cap in (0.2, 0.1, 0.05, 0.025):
+        r = integrate_dynamic(p, nes=True, schedule=one, eval_mask=no, keep_mask=no, table=tab, method="ROS34PW2",
+                              rtol=1e8, atol_mech=1e8 * ode.atol_vector(p), atol_content=1e-3, max_step_deg=cap,
+                              t_stop=t_stop)
+        assert r.status == 0 and r.stats["rejected"] == 0, r.message
+        ys.append(r.y_end)
+    content = layout(pack_film_params(p, richardson=False), False)["content"]
+    for name, pick in (("e_t", lambda y: y[0]), ("e_b", lambda y: y[1]), ("phi", lambda y: y[2]),
+                       ("work", lambda y: y[6]), ("contents", lambda y: y[content])):
+        d = [np.abs(pick(ys[i]) - pick(ys[i + 1])).max() for i in range(3)]
+        ratios = [d[0] / d[1], d[1] / d[2]]
+        print(name, d, ratios)
+        assert all(6.5 < q < 9.5 for q in ratios), (name, d, ratios)
