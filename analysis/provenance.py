@@ -21,11 +21,9 @@ from typing import Iterable
 #: moved module is hashed where it now lives and a name that no longer resolves fails
 #: loudly instead of silently dropping out of the hash (which would reuse stale runs).
 CODE_MODULES = {
-    "ode": ("pistones.models", "pistones.analysis.backends.ode.integrator", "pistones.analysis.backends.ode.loop",
-            "pistones.analysis.backends.ode.run",
-            "pistones.analysis.backends.ode.record", "pistones.analysis.backends.ode.stiff",
-            "pistones.analysis.backends.ode.wet", "pistones.analysis.backends.ode.wet_run",
-            "pistones.analysis.backends.ode.content_run",
+    # the whole ode package (the dry loop, the wet run, the content film's steppers), so that a new module of it
+    # cannot drop out of the hash
+    "ode": ("pistones.models", "pistones.analysis.backends.ode",
             "pistones.analysis.backends.result", "pistones.analysis.backends.derived",
             "pistones.analysis.backends.simulate", "pistones.analysis.metrics.objectives"),
     # the whole exudyn package (run, read-out, minimal model, the wet read-out in .film)
