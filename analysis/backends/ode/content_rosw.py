@@ -45,27 +45,24 @@ import time
 import numba
 import numpy as np
 
-from pistones.models.equations import I_OMEGA, N_OUT_FILM, pack_params
+from pistones.models.equations import I_OMEGA
 from pistones.models.film import content_skirt as cs
-from pistones.models.film.asperity import LAMBDA_FIT_MAX
 from pistones.models.film.skirt import FP_NC as FP_NC_, FP_NY as FP_NY_, FP_HALF_ARC as FP_HALF_ARC_, FP_R as FP_R_
-from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA,
-                                        N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
-                                        OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS, pack_film_params)
-from pistones.models.film.supply import ahead_film, liner_exchange, liner_oil_volume
+from pistones.models.film.skirt import (FP_LINER_N, FP_LS, N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS,
+                                        OUT_H_MIN_TS, OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS)
+from pistones.models.film.supply import ahead_film, liner_exchange
 from pistones.models.params import Params
 from pistones.models.pressure import PressureTable
 
-from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.ode import wet
 from pistones.analysis.backends.ode.content_run import (HIST, N_MECH, STATUS, DynamicRun, _grid_points,
-                                                        _jac_analytic, _oil_close, _step_end, dynamic_rhs, film_area,
-                                                        layout, ode_max_steps)
-from pistones.analysis.backends.ode.loop import history_rows, open_cycle
+                                                        _jac_analytic, _step_end, close_segment, dynamic_rhs,
+                                                        hist_row, oil_start, run_setup, segments)
+from pistones.analysis.backends.ode.loop import open_cycle
 from pistones.analysis.backends.ode.stiff import (A as RA, ALPHA as RALPHA, B as RB, BHAT as RBHAT, G as RG,
                                                   GAMMA, N_STAGES, error_norm, hermite,
                                                   lu_factor, lu_solve, step_factor)
-from pistones.analysis.backends.ode.wet import N_STATE, _close_cycle_wet, _new_cycle_metrics_wet, _x_top
+from pistones.analysis.backends.ode.wet import N_STATE, _x_top
 
 #: accepted steps between evaluations of the whole Jacobian (and at every segment start); see
 #: docs/lubrication.md s.11.3.4 for the measurement that chose it
@@ -526,9 +523,6 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
     and the same :class:`.content_run.DynamicRun`). ``dense`` (scipy's dense output) is not offered here;
     ``jacobian`` must be ``"analytic"``; ``jac_every`` accepted steps between Jacobians (default
     :data:`JAC_EVERY`). ``max_steps`` counts step attempts (accepted and rejected)."""
-    k = float(params.lube.skirt_stiffness if k is None else k)
-    if not (k > 0.0 and math.isfinite(k)):
-        raise ValueError(f"skirt stiffness must be finite and > 0 Pa/m, got {k!r}")
     if dense:
         raise ValueError("dense output: method 'ROS34PW2' keeps none (use 'BDF' or 'Radau')")
     if jacobian != "analytic":
@@ -537,73 +531,26 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
     jac_on_reject = JAC_ON_REJECT if jac_on_reject is None else bool(jac_on_reject)
     if jac_every < 1:
         raise ValueError(f"jac_every {jac_every!r}: must be >= 1")
-    supply = params.lube.supply == "liner-film"
-    comp = 1.0 / k
-    P = pack_params(params, nes)
-    FP = pack_film_params(params, richardson=False)
-    lay = layout(FP, supply)
-    n = lay["n"]
-    nc = cs.n_content(FP)
-    iq = lay["inflow"]
-    ends = lay["ends"]
-    omega = params.engine.omega
-    if y0 is None:
-        y = np.zeros(n)
-        y[lay["content"]] = cs.initial_content(FP, comp, 0.0, 0.0)
-    else:
-        y = np.array(y0, dtype=float)
-        if y.shape != (n,):
-            raise ValueError(f"y0 has {y.size} states, the run has {n}")
-    n_liner = int(FP[FP_LINER_N]) if supply else 0
-    if supply:
-        liner = np.full(2 * n_liner, FP[FP_LINER_FILM]) if liner0 is None else np.array(liner0, float).ravel()
-    else:
-        liner = np.zeros(0)
-    g = np.zeros(4)
-    work = cs.content_work(FP)
-    fout = np.zeros(N_FILM_OUT)
-    og = np.zeros(N_OUT_FILM)
-    extra = np.zeros(cs.N_EXTRA)
-    m_, ny_ = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
+    S = run_setup(params, nes=nes, schedule=schedule, eval_mask=eval_mask, keep_mask=keep_mask, table=table, k=k, y0=y0,
+                  liner0=liner0, atol_mech=atol_mech, atol_content=atol_content, rtol=rtol,
+                  max_step_deg=max_step_deg, max_steps=max_steps)
+    supply, comp, P, FP, n, nc, iq, ends, omega = S.supply, S.comp, S.P, S.FP, S.n, S.nc, S.iq, S.ends, S.omega
+    y, liner, g, work, fout, og, extra, m_, ny_ = S.y, S.liner, S.g, S.work, S.fout, S.og, S.extra, S.m, S.ny
+    Jd, jac5, scratch6, Gl, th0, stp, ptab, dptab = S.Jd, S.jac5, S.scratch6, S.Gl, S.th0, S.stp, S.ptab, S.dptab
+    atol, scale, max_step, max_steps, h_asp, c_cl = S.atol, S.scale, S.max_step, S.max_steps, S.h_asp, S.c_cl
+    hist = S.hist
+    store_row, cyc, w_start, acc, fbase, gpc, grid_dt = S.store_row, S.cyc, S.w_start, S.acc, S.fbase, S.gpc, S.grid_dt
+    rtol = float(S.rtol)
     nu = m_ * (ny_ - 1)
-    Jd = np.zeros((n, n))
-    jac5 = np.zeros((5, m_ + 1, ny_ + 1))
-    scratch6 = np.zeros((6, m_ + 1, ny_ + 1))
-    Gl = np.zeros((3, nc))
-    th0, stp, ptab, dptab = table.theta0_deg, table.step_deg, table.p, table.dp
-    area = film_area(FP)
-    atol = np.empty(n)
-    atol[:N_MECH] = ode.atol_vector(params) if atol_mech is None else atol_mech
-    atol[N_MECH:N_STATE] = 1e30
-    atol[lay["content"]] = atol_content
-    atol[iq:] = atol_content * area
-    atol[ends] = 1e30
-    rtol = float(params.solver.rtol if rtol is None else rtol)
-    scale = np.empty(n)
-    scale[:3] = 1e-11
-    scale[3:6] = 1e-8
-    scale[N_MECH:] = 1.0
-    scale[lay["content"]] = 1e-14 if k > 5e12 else 1e-13
     # the inflow integral's weights: 2 A_k (both whole sides from the half grids, the symmetry column halved)
     dA = FP[FP_R_] * 2.0 * FP[FP_HALF_ARC_] / (2 * m_) * (FP[FP_LS] / ny_)
     kk = np.arange(nc) % nu
     wA = 2.0 * dA * np.where(kk // (ny_ - 1) == m_ - 1, 0.5, 1.0)
-    max_step = math.inf if max_step_deg is None else math.radians(max_step_deg) / omega
-    max_steps = ode_max_steps(schedule) if max_steps is None else max_steps
-    h_asp = LAMBDA_FIT_MAX * FP[FP_SIGMA]
-    c_cl = FP[FP_C]
-    gpc = schedule.grid_per_cycle
-    grid_dt = schedule.grid_dt
-    hist, store_row = history_rows(schedule.n_cycles, gpc, keep_mask, len(wet.CHANNELS_WET))
-    cyc = _new_cycle_metrics_wet(schedule.n_cycles, eval_mask)
-    w_start = np.zeros(5)
-    acc = np.zeros(10)
     stats = np.zeros(N_S, dtype=np.int64)
     rows = []
     rbuf = np.zeros((ROW_CAP if step_rows else 1, len(HIST)))
     status, message = 0, "success"
     oil0 = {}
-    fbase = np.zeros(N_FILM_OUT)
     f0 = np.zeros(n)
     dy = np.zeros(n)
 
@@ -620,28 +567,19 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
     evaluate(float(schedule.seg_t0[0]), y, float(schedule.seg_off[0]))
     if step_rows:
         t00 = float(schedule.seg_t0[0])
-        rows.append((t00, math.degrees(omega * t00), y[0], y[1], y[3], y[4], og[0], og[1], fout[OUT_H_MIN_TS],
-                     fout[OUT_H_MIN_ATS], fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], fout[OUT_W_TS],
-                     fout[OUT_W_ATS], fout[OUT_WA_TS], fout[OUT_WA_ATS], extra[cs.CW_V], y[iq], extra[cs.CW_NFULL]))
+        rows.append(hist_row(t00, y, omega, og, fout, extra, iq))
     hbox = np.array([1e-3 * (max_step if math.isfinite(max_step) else float(schedule.grid_dt))])
     nu2 = nc // 2
     Jmm, Jmc, Jcm, Jcc = np.zeros((N_MECH, N_MECH)), np.zeros((3, nc)), np.zeros((nc, N_MECH)), np.zeros((2, nu2, nu2))
     ctl = np.zeros(3, dtype=np.int64)
-    for sg in range(schedule.seg_t0.shape[0]):
-        t0 = float(schedule.seg_t0[sg])
-        t1 = float(min(schedule.seg_t1[sg], t_stop))
-        off = float(schedule.seg_off[sg])
-        ci = int(schedule.seg_cycle[sg])
-        if t1 <= t0:
-            break
+    for sg, t0, t1, off, ci in segments(schedule, t_stop):
         evaluated = bool(eval_mask[ci])
         need_grid = bool(eval_mask[ci] or keep_mask[ci])
         if ci != cur_cycle:
             open_cycle(w_start, y)
             acc[:] = 0.0
             evaluate(t0, y, off)
-            oil0 = {"v": extra[cs.CW_V], "q": y[iq], "e": float(np.sum(y[ends])),
-                    "vl": liner_oil_volume(FP, liner) if supply else 0.0}
+            oil0 = oil_start(extra, y, iq, ends, FP, liner, supply)
             cur_cycle = ci
             t_cycle0 = t0
         evaluate(t0, y, off, f0)
@@ -669,13 +607,7 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
             break
         if progress is not None:
             progress(math.degrees(omega * t1))
-        ends_cyc = sg == schedule.seg_t0.shape[0] - 1 or int(schedule.seg_cycle[sg + 1]) != ci
-        if ends_cyc and t1 >= float(schedule.seg_t1[sg]):
-            _close_cycle_wet(cyc, ci, y, w_start, t1 - t_cycle0, evaluated)
-            if evaluated:
-                evaluate(t1, y, off)
-                _oil_close(cyc, ci, oil0["v"], extra[cs.CW_V], oil0["q"], y[iq], oil0["e"], float(np.sum(y[ends])),
-                           oil0["vl"], liner_oil_volume(FP, liner) if supply else 0.0, liner, acc)
+        close_segment(S, schedule, sg, ci, t1, y, off, t_cycle0, evaluated, oil0, evaluate)
         if t1 >= t_stop:
             break
     st = {"integrator": "ros34pw2", "steps": int(stats[S_ACC]), "rejected": int(stats[S_REJ]),

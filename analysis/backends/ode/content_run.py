@@ -322,6 +322,105 @@ def default_method(params: Params) -> str:
     return "ROS34PW2" if params.lube.supply == "liner-film" else "BDF"
 
 
+def hist_row(t, y, omega, og, fout, extra, iq) -> tuple:
+    """One :data:`HIST` row (``step_rows``) from the kernel's outputs at ``(t, y)``."""
+    return (t, math.degrees(omega * t), y[0], y[1], y[3], y[4], og[0], og[1], fout[OUT_H_MIN_TS], fout[OUT_H_MIN_ATS],
+            fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], fout[OUT_W_TS], fout[OUT_W_ATS], fout[OUT_WA_TS],
+            fout[OUT_WA_ATS], extra[cs.CW_V], y[iq], extra[cs.CW_NFULL])
+
+
+def segments(schedule, t_stop):
+    """The schedule's segments as every stepper of the dynamic run walks them: ``(sg, t0, t1, off, ci)`` (index,
+    start, end cut at ``t_stop``, offset, cycle), until a segment is empty."""
+    for sg in range(schedule.seg_t0.shape[0]):
+        t0 = float(schedule.seg_t0[sg])
+        t1 = float(min(schedule.seg_t1[sg], t_stop))
+        if t1 <= t0:
+            return
+        yield sg, t0, t1, float(schedule.seg_off[sg]), int(schedule.seg_cycle[sg])
+
+
+def oil_start(extra, y, iq, ends, FP, liner, supply) -> dict:
+    """A cycle's oil at its start (the kernel's outputs ``extra`` at ``y``): the film's, the inflow integral, the
+    end fluxes' and the liner's, as :func:`_oil_close` reads them."""
+    return {"v": extra[cs.CW_V], "q": y[iq], "e": float(np.sum(y[ends])),
+            "vl": liner_oil_volume(FP, liner) if supply else 0.0}
+
+
+def close_segment(S, schedule, sg, ci, t1, y, off, t_cycle0, evaluated, oil0, evaluate):
+    """A segment's end for every stepper of the dynamic run: if its cycle ends there, close the cycle's metrics and,
+    if the cycle is evaluated, its oil balances (``S`` :func:`run_setup`'s namespace; ``evaluate(t, y, off)`` the
+    kernel at the cycle's end, into ``S.extra``)."""
+    ends_cyc = sg == schedule.seg_t0.shape[0] - 1 or int(schedule.seg_cycle[sg + 1]) != ci
+    if ends_cyc and t1 >= float(schedule.seg_t1[sg]):
+        _close_cycle_wet(S.cyc, ci, y, S.w_start, t1 - t_cycle0, evaluated)
+        if evaluated:
+            evaluate(t1, y, off)
+            _oil_close(S.cyc, ci, oil0["v"], S.extra[cs.CW_V], oil0["q"], y[S.iq], oil0["e"], float(np.sum(y[S.ends])),
+                       oil0["vl"], liner_oil_volume(S.FP, S.liner) if S.supply else 0.0, S.liner, S.acc)
+
+
+def run_setup(params: Params, *, nes, schedule, eval_mask, keep_mask, table, k, y0, liner0, atol_mech, atol_content,
+              rtol, max_step_deg, max_steps):
+    """What every stepper of the dynamic run sets up alike (:func:`integrate_dynamic`, and
+    :func:`.content_rosw.integrate_rosw`): the packed parameters and layout, the start, the kernel's work arrays,
+    the Jacobian's, the tolerances and difference steps, the step limits and the records. Returns a namespace."""
+    from types import SimpleNamespace
+
+    k = float(params.lube.skirt_stiffness if k is None else k)
+    if not (k > 0.0 and math.isfinite(k)):
+        raise ValueError(f"skirt stiffness must be finite and > 0 Pa/m, got {k!r}")
+    supply = params.lube.supply == "liner-film"
+    comp = 1.0 / k
+    FP = pack_film_params(params, richardson=False)
+    lay = layout(FP, supply)
+    n = lay["n"]
+    nc = cs.n_content(FP)
+    iq = lay["inflow"]
+    omega = params.engine.omega
+    if y0 is None:
+        y = np.zeros(n)
+        y[lay["content"]] = cs.initial_content(FP, comp, 0.0, 0.0)
+    else:
+        y = np.array(y0, dtype=float)
+        if y.shape != (n,):
+            raise ValueError(f"y0 has {y.size} states, the run has {n}")
+    n_liner = int(FP[FP_LINER_N]) if supply else 0
+    if supply:
+        liner = np.full(2 * n_liner, FP[FP_LINER_FILM]) if liner0 is None else np.array(liner0, float).ravel()
+    else:
+        liner = np.zeros(0)
+    m_, ny_ = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
+    area = film_area(FP)
+    atol = np.empty(n)
+    atol[:N_MECH] = ode.atol_vector(params) if atol_mech is None else atol_mech
+    atol[N_MECH:N_STATE] = 1e30             # the quadratures: no error control (the wet run's stages)
+    atol[lay["content"]] = atol_content
+    atol[iq:] = atol_content * area
+    # the end fluxes feed nothing back within a step (the liner is exchanged between steps) and the oil balance does
+    # not rest on them (the film's inflow integral does): no error control, as the quadratures
+    atol[lay["ends"]] = 1e30
+    # difference steps: ~sqrt(eps) of each state's scale
+    scale = np.empty(n)
+    scale[:3] = 1e-11
+    scale[3:6] = 1e-8
+    scale[N_MECH:] = 1.0
+    scale[lay["content"]] = 1e-14 if k > 5e12 else 1e-13
+    max_step = math.inf if max_step_deg is None else math.radians(max_step_deg) / omega
+    hist, store_row = history_rows(schedule.n_cycles, schedule.grid_per_cycle, keep_mask, len(wet.CHANNELS_WET))
+    return SimpleNamespace(
+        k=k, supply=supply, comp=comp, P=pack_params(params, nes), FP=FP, lay=lay, n=n, nc=nc, iq=iq,
+        ends=lay["ends"], omega=omega, y=y, liner=liner, g=np.zeros(4), work=cs.content_work(FP),
+        fout=np.zeros(N_FILM_OUT), og=np.zeros(N_OUT_FILM), extra=np.zeros(cs.N_EXTRA), m=m_, ny=ny_,
+        Jd=np.zeros((n, n)), jac5=np.zeros((5, m_ + 1, ny_ + 1)), scratch6=np.zeros((6, m_ + 1, ny_ + 1)),
+        Gl=np.zeros((3, nc)), th0=table.theta0_deg, stp=table.step_deg, ptab=table.p, dptab=table.dp, atol=atol,
+        rtol=params.solver.rtol if rtol is None else rtol, scale=scale, max_step=max_step,
+        max_steps=ode_max_steps(schedule) if max_steps is None else max_steps,
+        h_asp=LAMBDA_FIT_MAX * FP[FP_SIGMA], c_cl=FP[FP_C], gpc=schedule.grid_per_cycle, grid_dt=schedule.grid_dt,
+        hist=hist, store_row=store_row, cyc=_new_cycle_metrics_wet(schedule.n_cycles, eval_mask),
+        w_start=np.zeros(5), acc=np.zeros(10), fbase=np.zeros(N_FILM_OUT))
+
+
 def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, k=None,
                       method=None, rtol=None, atol_mech=None, atol_content=1e-13, max_step_deg=wet.MAX_STEP_DEG,
                       t_stop=math.inf, step_rows=False, dense=False, progress=None, y0=None, liner0=None,
@@ -344,9 +443,6 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     import scipy.sparse as sp
     from scipy.integrate import BDF, OdeSolution, Radau
 
-    k = float(params.lube.skirt_stiffness if k is None else k)
-    if not (k > 0.0 and math.isfinite(k)):
-        raise ValueError(f"skirt stiffness must be finite and > 0 Pa/m, got {k!r}")
     method = default_method(params) if method is None else method
     if method == "ROS34PW2":
         from pistones.analysis.backends.ode.content_rosw import integrate_rosw
@@ -358,74 +454,24 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     solver_cls = {"BDF": BDF, "Radau": Radau}.get(method)
     if solver_cls is None:
         raise ValueError(f"method {method!r}: use 'BDF', 'Radau' or 'ROS34PW2'")
-    supply = params.lube.supply == "liner-film"
-    comp = 1.0 / k
-    P = pack_params(params, nes)
-    FP = pack_film_params(params, richardson=False)
-    lay = layout(FP, supply)
-    n = lay["n"]
-    nc = cs.n_content(FP)
-    iq = lay["inflow"]
-    ends = lay["ends"]
-    omega = params.engine.omega
-    if y0 is None:
-        y = np.zeros(n)
-        y[lay["content"]] = cs.initial_content(FP, comp, 0.0, 0.0)
-    else:
-        y = np.array(y0, dtype=float)
-        if y.shape != (n,):
-            raise ValueError(f"y0 has {y.size} states, the run has {n}")
-    n_liner = int(FP[FP_LINER_N]) if supply else 0
-    if supply:
-        liner = np.full(2 * n_liner, FP[FP_LINER_FILM]) if liner0 is None else np.array(liner0, float).ravel()
-    else:
-        liner = np.zeros(0)
-    g = np.zeros(4)
-    work = cs.content_work(FP)
-    fout = np.zeros(N_FILM_OUT)
-    og = np.zeros(N_OUT_FILM)
-    extra = np.zeros(cs.N_EXTRA)
-    dy = np.zeros(n)
-    Jd = np.zeros((n, n))
-    m_, ny_ = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
-    jac5 = np.zeros((5, m_ + 1, ny_ + 1))
-    scratch6 = np.zeros((6, m_ + 1, ny_ + 1))
-    Gl = np.zeros((3, nc))
     if jacobian not in ("analytic", "differences"):
         raise ValueError(f"jacobian {jacobian!r}: use 'analytic' or 'differences'")
-    th0, stp, ptab, dptab = table.theta0_deg, table.step_deg, table.p, table.dp
-    area = film_area(FP)
-    atol = np.empty(n)
-    atol[:N_MECH] = ode.atol_vector(params) if atol_mech is None else atol_mech
-    atol[N_MECH:N_STATE] = 1e30             # the quadratures: no error control (the wet run's stages)
-    atol[lay["content"]] = atol_content
-    atol[iq:] = atol_content * area
-    # the end fluxes feed nothing back within a step (the liner is exchanged between steps) and the oil balance does
-    # not rest on them (the film's inflow integral does): no error control, as the quadratures
-    atol[ends] = 1e30
-    rtol = params.solver.rtol if rtol is None else rtol
-    # difference steps: ~sqrt(eps) of each state's scale
-    scale = np.empty(n)
-    scale[:3] = 1e-11
-    scale[3:6] = 1e-8
-    scale[N_MECH:] = 1.0
-    scale[lay["content"]] = 1e-14 if k > 5e12 else 1e-13
+    S = run_setup(params, nes=nes, schedule=schedule, eval_mask=eval_mask, keep_mask=keep_mask, table=table, k=k, y0=y0,
+                  liner0=liner0, atol_mech=atol_mech, atol_content=atol_content, rtol=rtol,
+                  max_step_deg=max_step_deg, max_steps=max_steps)
+    k, supply, comp, P, FP, n, nc, iq, ends = S.k, S.supply, S.comp, S.P, S.FP, S.n, S.nc, S.iq, S.ends
+    omega, y, liner, g, work, fout, og, extra = S.omega, S.y, S.liner, S.g, S.work, S.fout, S.og, S.extra
+    Jd, jac5, scratch6, Gl, th0, stp, ptab, dptab = S.Jd, S.jac5, S.scratch6, S.Gl, S.th0, S.stp, S.ptab, S.dptab
+    atol, rtol, scale, max_step, max_steps = S.atol, S.rtol, S.scale, S.max_step, S.max_steps
+    h_asp, c_cl = S.h_asp, S.c_cl
+    gpc, grid_dt, hist, store_row, cyc, w_start, acc, fbase = (S.gpc, S.grid_dt, S.hist, S.store_row, S.cyc, S.w_start,
+                                                               S.acc, S.fbase)
+    dy = np.zeros(n)
     ncols = N_STATE + nc
-    max_step = math.inf if max_step_deg is None else math.radians(max_step_deg) / omega
-    max_steps = ode_max_steps(schedule) if max_steps is None else max_steps
-    h_asp = LAMBDA_FIT_MAX * FP[FP_SIGMA]
-    c_cl = FP[FP_C]
-    gpc = schedule.grid_per_cycle
-    grid_dt = schedule.grid_dt
-    hist, store_row = history_rows(schedule.n_cycles, gpc, keep_mask, len(wet.CHANNELS_WET))
-    cyc = _new_cycle_metrics_wet(schedule.n_cycles, eval_mask)
-    w_start = np.zeros(5)
-    acc = np.zeros(10)
     counts = {"steps": 0, "nfev": 0, "njev": 0, "nlu": 0, "book": 0}
     rows, sols, segs = [], [], []
     status, message = 0, "success"
     oil0 = {}
-    fbase = np.zeros(N_FILM_OUT)
 
     def evaluate(t, yv, off):
         dynamic_rhs(t, yv, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, dy)
@@ -433,9 +479,7 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
         return dy
 
     def record_row(t, yv):
-        rows.append((t, math.degrees(omega * t), yv[0], yv[1], yv[3], yv[4], og[0], og[1], fout[OUT_H_MIN_TS],
-                     fout[OUT_H_MIN_ATS], fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC], fout[OUT_W_TS],
-                     fout[OUT_W_ATS], fout[OUT_WA_TS], fout[OUT_WA_ATS], extra[cs.CW_V], yv[iq], extra[cs.CW_NFULL]))
+        rows.append(hist_row(t, yv, omega, og, fout, extra, iq))
 
     if supply:
         _g_ends(FP, liner, _x_top(float(schedule.seg_t0[0]), P, FP), g)
@@ -445,21 +489,14 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     evaluate(float(schedule.seg_t0[0]), y, float(schedule.seg_off[0]))
     if step_rows:
         record_row(float(schedule.seg_t0[0]), y)
-    for sg in range(schedule.seg_t0.shape[0]):
-        t0 = float(schedule.seg_t0[sg])
-        t1 = float(min(schedule.seg_t1[sg], t_stop))
-        off = float(schedule.seg_off[sg])
-        ci = int(schedule.seg_cycle[sg])
-        if t1 <= t0:
-            break
+    for sg, t0, t1, off, ci in segments(schedule, t_stop):
         evaluated = bool(eval_mask[ci])
         need_grid = bool(eval_mask[ci] or keep_mask[ci])
         if ci != cur_cycle:
             open_cycle(w_start, y)
             acc[:] = 0.0
             evaluate(t0, y, off)
-            oil0 = {"v": extra[cs.CW_V], "q": y[iq], "e": float(np.sum(y[ends])),
-                    "vl": liner_oil_volume(FP, liner) if supply else 0.0}
+            oil0 = oil_start(extra, y, iq, ends, FP, liner, supply)
             cur_cycle = ci
             t_cycle0 = t0
         evaluate(t0, y, off)
@@ -548,13 +585,7 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
             break
         if progress is not None:
             progress(math.degrees(omega * t1))
-        ends_cyc = sg == schedule.seg_t0.shape[0] - 1 or int(schedule.seg_cycle[sg + 1]) != ci
-        if ends_cyc and t1 >= float(schedule.seg_t1[sg]):
-            _close_cycle_wet(cyc, ci, y, w_start, t1 - t_cycle0, evaluated)
-            if evaluated:
-                evaluate(t1, y, off)
-                _oil_close(cyc, ci, oil0["v"], extra[cs.CW_V], oil0["q"], y[iq], oil0["e"], float(np.sum(y[ends])),
-                           oil0["vl"], liner_oil_volume(FP, liner) if supply else 0.0, liner, acc)
+        close_segment(S, schedule, sg, ci, t1, y, off, t_cycle0, evaluated, oil0, evaluate)
         if t1 >= t_stop:
             break
     per_jac = N_MECH + 1 if jacobian == "analytic" else ncols - (N_STATE - N_MECH)
