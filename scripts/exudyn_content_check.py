@@ -26,9 +26,14 @@ same equations, same ``k`` and grid), default design, from the firing TDC. Print
 6. *Cost of one Newton Jacobian* at a state 15 deg into the stroke: the hook (``ContentStates.
    newton_jacobian``: Exudyn's own with the rate function frozen, plus the analytic content block and the
    couplings), its content block and load columns alone, and Exudyn's system-wide numerical Jacobian.
+7. *Liner-film supply* (``lube.supply = liner-film``, the default 2-um film), 2-DOF, 0-180 deg: Exudyn at GA
+   steps 0.05 / 0.025 / 0.0125 deg against the direct ODE (Radau, rtol 1e-10) with its steps capped at the
+   same value (both exchange the liner between steps, first order in the step); each backend against itself
+   at half the step (Exudyn down to 0.00625 deg); the oil balance over the step starts (film, liner, side leakage, deficit); the liner oil moved;
+   a 1-mm film against the flooded run.
 
 ``--quick``: a cheap subset (the first power stroke at the estimate at 0.1 deg only, the oil bookkeeping at
-the estimate, the Jacobian cost; ~1 min). ``--write`` replaces the block ``exudyn_content_check`` of
+the estimate, the liner film at 0.05 deg, the Jacobian cost; ~1.5 min). ``--write`` replaces the block ``exudyn_content_check`` of
 docs/exudyn.md (scripts/docblock.py) with the tables (refused with ``--quick``). Timings are wall times on
 a shared machine: compare only within one run.
 """
@@ -47,12 +52,20 @@ K_STIFF = 1e13
 BLOCK = "exudyn_content_check"
 
 
-def _params(k):
+def _params(k, **extra):
     from pistones.models import default_params
 
     return default_params().with_values(
         {"contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.skirt": "elastic",
-         "lube.elasticity": "dynamic", "lube.richardson": 0, "lube.skirt_stiffness": k}, source="exudyn_content_check")
+         "lube.elasticity": "dynamic", "lube.richardson": 0, "lube.skirt_stiffness": k, **extra},
+        source="exudyn_content_check")
+
+
+def _liner(k=K_EST, film=None):
+    extra = {"lube.supply": "liner-film"}
+    if film is not None:
+        extra["lube.liner_film"] = film
+    return _params(k, **extra)
 
 
 def _run(params, *, nes=False, end_deg=None, step, cycles=1, keep=None):
@@ -80,11 +93,12 @@ def _run(params, *, nes=False, end_deg=None, step, cycles=1, keep=None):
     return x
 
 
-def _ode(params, *, nes=False, end_deg=None, cycles=1, rtol):
+def _ode(params, *, nes=False, end_deg=None, cycles=1, rtol, **kwargs):
     from pistones.analysis.backends.ode.content_run import run_content
 
     o = run_content(params, k=params.lube.skirt_stiffness, nes=nes, cycles=cycles,
-                    deg_end=None if end_deg is None else end_deg + 0.5, rtol=rtol, atol_content=1e-15, dense=True)
+                    deg_end=None if end_deg is None else end_deg + 0.5, rtol=rtol, atol_content=1e-15, dense=True,
+                    **kwargs)
     if not o.success:
         raise RuntimeError(f"direct content ODE failed: {o.message}")
     return o
@@ -149,6 +163,46 @@ def early_and_oil(quick, log):
         out.append(f"| {k:.3g} | {step:g} | {_nm(dt)} | {_nm(db)} | {(V.max() - V.min()) / V[0]:.1%} | {bal:.1e} | "
                    f"{x.stats['jacobians']} |")
         log(out[-1])
+    return out
+
+
+def liner_film(quick, log):
+    """Table 7: the liner-film supply (the default 2-um film), 2-DOF, k = 7.6e10, 0-180 deg, against the direct ODE
+    (Radau, rtol 1e-10) with its steps capped at Exudyn's; each backend against itself at half the step; the oil
+    balance over the step starts; a 1-mm film against the flooded run."""
+    p = _liner()
+    steps = (0.05,) if quick else (0.05, 0.025, 0.0125)
+    t = np.linspace(0.0, math.radians(180.0) / p.engine.omega, 1801)
+    odes = {s: _ode(p, end_deg=180.0, rtol=1e-10, method="Radau", max_step_deg=s) for s in steps}
+    out = ["| GA step = ODE step cap (deg) | e_t (nm) | e_b (nm) | Exudyn against its half step (nm, e_t / e_b) | "
+           "ODE against its half-step cap (nm) | oil balance, max abs(V + L - S - D - (V + L)(0)) / (V + L)(0) | "
+           "liner oil moved (of L(0)) | min fill | solve (s) |", "|---|---|---|---|---|---|---|---|---|"]
+    runs, rows = {}, []
+    for s in steps + (steps[-1] / 2,):
+        keep = {}
+        runs[s] = (_run(p, end_deg=180.0, step=s, keep=keep), keep)
+    for s in steps:
+        x, keep = runs[s]
+        dt, db, _, _ = _diff(x, odes[s], 180.0)
+        st = keep["film"].content.steps
+        tot = np.array([r[5] + r[3] - (r[6] - r[7]) - r[4] for r in st])
+        n = t.size
+        a, b = x.history.isel(crank_angle_deg=slice(0, n)), runs[s / 2][0].history.isel(crank_angle_deg=slice(0, n))
+        self_x = f"{_nm(np.abs(a['e_t'].values - b['e_t'].values).max())} / {_nm(np.abs(a['e_b'].values - b['e_b'].values).max())}"
+        if s / 2 in odes:
+            Y, Z = odes[s].at(t), odes[s / 2].at(t)
+            self_o = f"{_nm(np.abs(Y[0] - Z[0]).max())} / {_nm(np.abs(Y[1] - Z[1]).max())}"
+        else:
+            self_o = ""
+        rows.append(f"| {s:g} | {_nm(dt)} | {_nm(db)} | {self_x} | {self_o} | {np.abs(tot - tot[0]).max() / tot[0]:.1e} | "
+                    f"{(st[-1][3] - st[0][3]) / st[0][3]:.1%} | {float(x.cycle_metrics['min_fill_fraction'][0]):.3f} | "
+                    f"{x.solve_s:.1f} |")
+        log(rows[-1])
+    out += rows
+    a, b = _run(_params(K_EST), end_deg=30.0, step=0.1), _run(_liner(film=1e-3), end_deg=30.0, step=0.1)
+    d = max(np.abs(a.history[c].values - b.history[c].values).max() for c in ("e_t", "e_b"))
+    out += ["", f"A 1-mm liner film (every end full) against the flooded run, 0-30 deg at 0.1 deg: max |de| {d:.1e} m."]
+    log(out[-1])
     return out
 
 
@@ -262,7 +316,7 @@ def jacobian_cost(log, repeat=10):
     et, eb, u, _, _ = ct._state(t, q, q_t)
     block = timed(lambda: cs.content_block_jacobian(ct.P, ct.comp, et, eb, u, c, ct.jwork).toarray())
     dl = np.empty((3, ct.n))
-    cols = timed(lambda: _load_columns(et, eb, u, ct.P, ct.comp, c, ct.jwork, dl))
+    cols = timed(lambda: _load_columns(et, eb, u, ct.P, ct.comp, c, ct.jwork, dl, ct.g, np.empty((0, ct.n))))
     dc, out_, extra, work = np.zeros(ct.n), np.zeros(ct.out.size), np.zeros(3), cs.content_work(ct.P)
 
     def kernel(m=200):
@@ -327,6 +381,8 @@ def main(argv=None):
                          ("Whole first cycle, 2-DOF, k = 7.6e10", None if a.quick else lambda: first_cycle(log)),
                          ("Two cycles at the defaults, k = 7.6e10", None if a.quick else lambda: two_cycles(log)),
                          ("Rod linkages, 0-40 deg at 0.05 deg, k = 7.6e10", None if a.quick else lambda: rod_linkages(log)),
+                         ("Liner-film supply (2 um), 2-DOF, k = 7.6e10, 0-180 deg against the direct ODE at the same "
+                          "step (Radau, rtol 1e-10)", lambda: liner_film(a.quick, log)),
                          ("Cost of one Newton Jacobian", lambda: jacobian_cost(log, a.repeat))):
             if f is None:
                 continue

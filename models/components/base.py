@@ -97,6 +97,14 @@ class Model:
         film = [self.film] if self.film is not None else []
         return [self.piston, self.gas, self.crank, *self.contacts.values(), *self.pendulums, *self.parts, *film]
 
+    def pre_step_hooks(self) -> list:
+        """The ``pre_step(mbs, t)`` methods of the components that need one before each solver step: the pivot
+        friction's reaction (:class:`~pistones.models.components.torsion_spring.TorsionSpring` with
+        ``pivot_mu_r > 0``) and the film's (:class:`~pistones.models.components.skirt_film.SkirtFilm` sets
+        ``pre_step`` for the mass-conserving fill and for the content film's liner-film supply)."""
+        return [p.pre_step for p in self.components
+                if getattr(p, "pivot_mu_r", 0.0) > 0.0 or (p is self.film and hasattr(p, "pre_step"))]
+
     @property
     def has_pendulum(self) -> bool:
         """Whether the model carries a pendulum NES (its kind: 3-DOF, else 2-DOF)."""

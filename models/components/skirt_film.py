@@ -45,8 +45,9 @@ the integrated edge inflow (the oil balance); their rates, and the loads on the 
 :func:`~pistones.models.film.content_skirt.content_skirt_loads` call (:class:`ContentStates`;
 docs/exudyn.md, "The dynamic elastic skirt"). The stiff content block of Newton's Jacobian and its
 couplings to the piston come from :meth:`ContentStates.newton_jacobian`, which the backend installs
-as the solver's Newton-Jacobian function. The quasi-static elastic skirt and the dynamic one with
-the liner-film supply are refused.
+as the solver's Newton-Jacobian function. With the liner-film supply the ends take the liner's film
+and the liner is exchanged before each step (:meth:`ContentStates.exchange`, the component's
+``pre_step``). The quasi-static elastic skirt is refused.
 
 The kernel's work array (warm-start pressure, fields) lives on the component, and so do
 the user functions: both must stay referenced while the system lives (the :class:`Model`
@@ -62,7 +63,8 @@ import numba
 import numpy as np
 
 from pistones.models.components.base import Component
-from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, FP_HALF_ARC, FP_LINER_N, FP_LS, FP_NC, FP_NY,
+from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, FP_HALF_ARC, FP_LINER_FILM, FP_LINER_N, FP_LS,
+                                        FP_NC, FP_NY,
                                         FP_R, FP_SUPPLY, N_END_FLUX, N_OUT,
                                         OUT_DFFRIC_DEB, OUT_DFFRIC_DET, OUT_DFLAT_DEB, OUT_DFLAT_DET, OUT_DMPIN_DEB,
                                         OUT_DMPIN_DET, OUT_F_FRIC, OUT_F_LAT, OUT_M_PIN, OUT_NAMES, film_work,
@@ -273,22 +275,37 @@ def _quiet(f):
 
 
 @numba.njit(cache=True)
-def _load_columns(et, eb, u, P, comp, c, work, dl):
-    """``dl[:, k]`` = forward differences of ``(F_fric, F_lat, M_pin)`` in content ``k`` (one kernel call each)."""
+def _content_kernel(et, eb, u, P, comp, c, dc, work, out, extra, g_ends, supply):
+    """One content-kernel call: flooded edges, or with ``supply`` the liner-film edges from ``g_ends``."""
+    if supply:
+        cs.content_skirt_loads_supply(et, eb, u, P, comp, c, dc, work, out, extra, g_ends)
+    else:
+        cs.content_skirt_loads(et, eb, u, P, comp, c, dc, work, out, extra)
+
+
+@numba.njit(cache=True)
+def _load_columns(et, eb, u, P, comp, c, work, dl, g_ends, de):
+    """``dl[:, k]`` = forward differences of ``(F_fric, F_lat, M_pin)`` in content ``k`` (one kernel call each);
+    with the liner-film supply (``de`` of :data:`~pistones.models.film.skirt.N_END_FLUX` rows, the ends' film
+    ``g_ends``) ``de[:, k]`` those of the four end fluxes (an empty ``de``: flooded edges)."""
     n = c.shape[0]
+    supply = de.shape[0] > 0
     out = np.zeros(N_OUT)
     dc = np.zeros(n)
-    extra = np.zeros(3)
-    cs.content_skirt_loads(et, eb, u, P, comp, c, dc, work, out, extra)
+    extra = np.zeros(cs.N_EXTRA)
+    _content_kernel(et, eb, u, P, comp, c, dc, work, out, extra, g_ends, supply)
     b0, b1, b2 = out[OUT_F_FRIC], out[OUT_F_LAT], out[OUT_M_PIN]
+    e0 = extra[cs.CW_END:cs.CW_END + de.shape[0]].copy()
     step = 1e-14 if 1.0 / comp > 5e12 else 1e-13
     cc = c.copy()
     for k in range(n):
         cc[k] = c[k] + step
-        cs.content_skirt_loads(et, eb, u, P, comp, cc, dc, work, out, extra)
+        _content_kernel(et, eb, u, P, comp, cc, dc, work, out, extra, g_ends, supply)
         dl[0, k] = (out[OUT_F_FRIC] - b0) / step
         dl[1, k] = (out[OUT_F_LAT] - b1) / step
         dl[2, k] = (out[OUT_M_PIN] - b2) / step
+        for r in range(de.shape[0]):
+            de[r, k] = (extra[cs.CW_END + r] - e0[r]) / step
         cc[k] = c[k]
 
 
@@ -318,17 +335,51 @@ class ContentStates(_ODE1States):
     piston's ``jacobianUserFunction``; with a rod linkage also in the axial speed ``u = x'``, a third call,
     entering Newton's displacement unknowns as ``d/du`` times ``gamma / (beta h)``) and the loads'
     derivatives by the contents (one kernel call per content, compiled loop).
+
+    Liner-film supply (``liner`` given: both sides' liner film in the kernel's layout, and ``x_top(t)``, the
+    skirt top's liner position; docs/exudyn.md, "Liner-film supply on the content film"): four more
+    coordinates integrate the net oil through each end of each whole side (m^3; TS top, TS bottom, ATS top,
+    ATS bottom), and the kernel is :func:`~pistones.models.film.content_skirt.content_skirt_loads_supply`
+    with the liner film just outside the ends, ``g`` (:func:`~pistones.models.film.supply.ends_film`), held
+    over a step. At each step's start, :meth:`exchange` exchanges the last step's end oil with the liner
+    (:func:`~pistones.models.film.supply.liner_exchange`) and sets ``g`` from the new liner. Like the direct ODE's
+    exchange after each accepted step, this is first order in the step (the ends' film is held over it), so the
+    two backends are compared at the same step (docs/exudyn.md). Exudyn's trapezoidal update keeps its stored start
+    rate, evaluated with the last step's ``g``; re-evaluating it with the new one (the correction
+    :class:`FillStates` applies) changed the 0-180 deg difference from the direct ODE by under 20 % (measured at
+    0.05 to 0.0125 deg) and would make a thick liner film differ from the flooded run by the latter's own first
+    step (Exudyn starts ODE1 rates at zero), so it is not applied: with ``2 g`` above every gap the run is the
+    flooded one. ``steps`` records each step (its times, the ``g`` it used, the oil figures at its start) for the
+    read-out and the oil balance.
     """
 
-    def __init__(self, P, comp, n_out: int, areas):
+    def __init__(self, P, comp, n_out: int, areas, liner=None, x_top=None):
         self.P, self.comp = P, comp
         self.n = cs.n_content(P)
         self.areas = areas
         self.work = cs.content_work(P)
         self.jwork = cs.content_work(P)
         self.out = np.zeros(n_out)
-        self.rate = np.zeros(self.n + 1)
-        self.extra = np.zeros(3)
+        #: the liner-film supply: the liner (both sides, m), the ends' film g (m) and the end-flux coordinates
+        self.supply = liner is not None
+        self.ne = N_END_FLUX if self.supply else 0
+        self.liner, self._x_top = liner, x_top
+        self.g = np.zeros(N_END_FLUX)
+        self.g_version = 0
+        self.deficit = 0.0
+        #: per step (supply): its start and end time (s), the ends' film g it used (m), and at its start the liner's
+        #: oil, the deficit so far, the film's oil V, the integrated inflow Q and the end integrals' sum E (m^3)
+        self.steps: list = []
+        self._t_prev = None             # the last step's end time (s)
+        self._start = None              # (end integrals, x_top) at the last step's start
+        if self.supply:
+            from pistones.models.film.supply import ends_film, liner_oil_volume
+
+            ends_film(P, self.liner, x_top(0.0), self.g)
+            self.g0 = self.g.copy()
+            self.liner_oil0 = liner_oil_volume(P, self.liner)
+        self.rate = np.zeros(self.n + 1 + self.ne)
+        self.extra = np.zeros(cs.N_EXTRA)
         self._dc = np.zeros(self.n)
         self._key = None
         self.frozen = False
@@ -340,16 +391,17 @@ class ContentStates(_ODE1States):
         self.de = None                 # (t, e_t, e_b, u, dloads (3 x 2: F_fric, F_lat, M_pin), drates (n+1 x 2))
 
     def initial(self, e_t=0.0, e_b=0.0):
-        """The node's start: the just-full film's contents at ``(e_t, e_b)`` (m), then a zero inflow integral."""
-        return np.concatenate([cs.initial_content(self.P, self.comp, e_t, e_b), [0.0]])
+        """The node's start: the just-full film's contents at ``(e_t, e_b)`` (m), then a zero inflow integral (and,
+        with the supply, zero end integrals)."""
+        return np.concatenate([cs.initial_content(self.P, self.comp, e_t, e_b), np.zeros(1 + self.ne)])
 
     def build(self, mbs, piston_node, state):
         """Add the node and object; ``state(t, q, q_t) -> (e_t, e_b, u, tan phi, cos beta)``."""
-        n = self.n
+        n, nn = self.n, self.n + 1 + self.ne
         self._piston, self._state = piston_node, state
-        self.node = mbs.AddNode(ii.NodeGenericODE1(referenceCoordinates=[0.0] * (n + 1),
+        self.node = mbs.AddNode(ii.NodeGenericODE1(referenceCoordinates=[0.0] * nn,
                                                    initialCoordinates=list(self.initial()),
-                                                   numberOfODE1Coordinates=n + 1))
+                                                   numberOfODE1Coordinates=nn))
 
         def rhs(mbs_, t, itemNumber, y):
             if self.frozen:
@@ -374,14 +426,15 @@ class ContentStates(_ODE1States):
         """The kernel at ``(e_t, e_b, u, c)`` into ``out``, ``rate`` (reused if the inputs match exactly)."""
         key = self._key
         if key is not None and key[0] == t and key[1] == et and key[2] == eb and key[3] == u \
-                and np.array_equal(key[4], c):
+                and key[5] == self.g_version and np.array_equal(key[4], c):
             return
-        cs.content_skirt_loads(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self._dc,
-                               self.work, self.out, self.extra)
+        _content_kernel(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self._dc, self.work,
+                        self.out, self.extra, self.g, self.supply)
         self.rate[:self.n] = self._dc
         self.rate[self.n] = self.extra[cs.CW_QIN]
+        self.rate[self.n + 1:] = self.extra[cs.CW_END:cs.CW_END + self.ne]
         self.kernel_calls += 1
-        self._key = (t, et, eb, u, np.array(c, copy=True))
+        self._key = (t, et, eb, u, np.array(c, copy=True), self.g_version)
 
     @_quiet
     def derivatives(self, t, et, eb, u, c):
@@ -390,25 +443,29 @@ class ContentStates(_ODE1States):
         kernel calls on a work array of their own; cached). Columns ``(e_t, e_b, u)``; ``u``'s is zero with
         the prescribed slider-crank speed."""
         d = self.de
-        if d is not None and d[0] == t and d[1] == et and d[2] == eb and d[3] == u and np.array_equal(d[4], c):
+        if d is not None and d[0] == t and d[1] == et and d[2] == eb and d[3] == u and d[7] == self.g_version \
+                and np.array_equal(d[4], c):
             return d[5], d[6]
         self.evaluate(t, et, eb, u, c)
         base_l = np.array([self.out[OUT_F_FRIC], self.out[OUT_F_LAT], self.out[OUT_M_PIN]])
         base_r = self.rate.copy()
-        out, dc, extra = np.zeros(N_OUT), np.zeros(self.n), np.zeros(3)
+        out, dc, extra = np.zeros(N_OUT), np.zeros(self.n), np.zeros(cs.N_EXTRA)
+        n, ne = self.n, self.ne
         cc = np.ascontiguousarray(c, dtype=float)
         # the rod linkages: u is the piston's axial speed, a state: its column too
         steps = ((FD_STEP, 0.0, 0.0), (0.0, FD_STEP, 0.0)) + (() if self.prescribed else
                                                               ((0.0, 0.0, U_STEP * max(1.0, abs(u))),))
-        dl, dr = np.zeros((3, 3)), np.zeros((self.n + 1, 3))
+        dl, dr = np.zeros((3, 3)), np.zeros((n + 1 + ne, 3))
         for k, (a_, b_, u_) in enumerate(steps):
             s_ = u_ if k == 2 else FD_STEP
-            cs.content_skirt_loads(et + a_, eb + b_, u + u_, self.P, self.comp, cc, dc, self.jwork, out, extra)
+            _content_kernel(et + a_, eb + b_, u + u_, self.P, self.comp, cc, dc, self.jwork, out, extra, self.g,
+                            self.supply)
             dl[:, k] = (np.array([out[OUT_F_FRIC], out[OUT_F_LAT], out[OUT_M_PIN]]) - base_l) / s_
-            dr[:self.n, k] = (dc - base_r[:self.n]) / s_
-            dr[self.n, k] = (extra[cs.CW_QIN] - base_r[self.n]) / s_
+            dr[:n, k] = (dc - base_r[:n]) / s_
+            dr[n, k] = (extra[cs.CW_QIN] - base_r[n]) / s_
+            dr[n + 1:, k] = (extra[cs.CW_END:cs.CW_END + ne] - base_r[n + 1:]) / s_
         self.kernel_calls += len(steps)
-        self.de = (t, et, eb, u, cc.copy(), dl, dr)
+        self.de = (t, et, eb, u, cc.copy(), dl, dr, self.g_version)
         return dl, dr
 
     @_quiet
@@ -437,23 +494,60 @@ class ContentStates(_ODE1States):
         q, q_t = self.piston_state(mbs)
         c = self.contents(mbs)
         et, eb, u, tphi, cb = self._state(t, q, q_t)
-        Jcc = cs.content_block_jacobian(self.P, self.comp, et, eb, u, c, self.jwork).toarray()
+        ne, nn = self.ne, self.n + 1 + self.ne
+        Jcc = cs.content_block_jacobian(self.P, self.comp, et, eb, u, c, self.jwork,
+                                        self.g if self.supply else None).toarray()
         J[r0:r0 + n, r0:r0 + n] += Jcc
         J[r0 + n, r0:r0 + n] += Jcc.T @ self.areas          # Q_in = sum of whole-side area times dc/dt
         _, dr = self.derivatives(t, et, eb, u, c)
         T = np.array([[1.0, self.a * cb], [1.0, self.bot * cb]])       # d(e_t, e_b)/d(e_p, beta)
-        J[r0:r0 + n + 1, i2 + 1:i2 + 3] += dr[:, :2] @ T
+        J[r0:r0 + nn, i2 + 1:i2 + 3] += dr[:, :2] @ T
         if not self.prescribed:
             # d(rate)/dx through u = x': dv/dq = gamma / (beta h) for the displacement unknowns
-            J[r0:r0 + n + 1, i2] += dr[:, 2] * (solver.newmarkGamma / (solver.newmarkBeta * solver.it.currentStepSize))
-        dl = np.empty((3, n))
-        _load_columns(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self.jwork, dl)
+            J[r0:r0 + nn, i2] += dr[:, 2] * (solver.newmarkGamma / (solver.newmarkBeta * solver.it.currentStepSize))
+        dl, de = np.empty((3, n)), np.empty((ne, n))
+        _load_columns(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self.jwork, dl, self.g, de)
+        J[r0 + n + 1:r0 + nn, r0:r0 + n] += de              # the end fluxes' rows (supply): d(end flux)/dc
         self.kernel_calls += n
         R = np.array([[1.0, 0.0, 0.0], [friction_side_force(1.0, tphi) if self.prescribed else 0.0, 1.0, 0.0],
                       [0.0, 0.0, cb]])
         J[i2:i2 + 3, r0:r0 + n] += -(solver.newmarkBeta * solver.it.currentStepSize ** 2) * (R @ dl)
         solver.SetSystemJacobian(J)
         return True
+
+    def exchange(self, mbs, t):
+        """Before each step (Exudyn passes the step's end time ``t``; liner-film supply only, the component's
+        ``pre_step``): the last step's end oil exchanged with the liner, the ends' film ``g`` from the new liner
+        (class docstring)."""
+        import exudyn as exu
+
+        from pistones.models.film.supply import ends_film, liner_exchange, liner_oil_volume
+
+        # the step's start: the last call's end; a retried step (an end not beyond it) starts where the last did.
+        # (Exudyn's own time is already the step's end here.)
+        n = self.n
+        if self._t_prev is None:
+            t_n = 0.0                       # pistones runs start at t = 0
+        elif t > self._t_prev:
+            t_n = self._t_prev
+        else:
+            t_n = self.steps[-1][0]
+        self._t_prev = t
+        i1, _ = self._indices(mbs)
+        cur = exu.ConfigurationType.Current
+        y = np.array(mbs.systemData.GetODE1Coordinates(configuration=cur)[i1:i1 + n + 1 + self.ne])
+        x_n = self._x_top(t_n)
+        ends = y[n + 1:]
+        if self._start is not None:
+            self.deficit += liner_exchange(self.P, self.liner, ends - self._start[0], self._start[1], x_n)
+            ends_film(self.P, self.liner, x_n, self.g)
+            self.g_version += 1
+        self._start = (ends.copy(), x_n)
+        if self.steps and self.steps[-1][0] == t_n:
+            self.steps.pop()                 # a retried step: its record is replaced
+        # the film's oil of both whole sides, sum A c (the kernel's V; the inflow Q is the same areas times dc/dt)
+        self.steps.append((t_n, t, self.g.copy(), liner_oil_volume(self.P, self.liner), self.deficit,
+                           float(self.areas @ y[:n]), y[n], float(np.sum(ends))))
 
 
 class SkirtFilm(Component):
@@ -514,9 +608,6 @@ class SkirtFilm(Component):
                 raise ParameterError(f"lube.elasticity = {elasticity!r} with lube.skirt = "
                                      f"'elastic': the Exudyn film has the dynamic elastic skirt only (--set "
                                      f"lube.elasticity=dynamic), or run the quasi-static one with --backend ode")
-            if lube.supply != "flooded":
-                raise ParameterError(f"lube.supply = {lube.supply!r} with lube.elasticity = 'dynamic': the Exudyn "
-                                     f"content film has flooded edges only (docs/exudyn.md); use lube.supply = flooded")
             if lube.compliance_file:
                 raise ParameterError(f"lube.compliance_file = {str(lube.compliance_file)!r}: the Exudyn content film "
                                      f"is a Winkler skirt only (lube.skirt_stiffness)")
@@ -640,7 +731,16 @@ class SkirtFilm(Component):
         half = node_areas((m + 1, ny + 1), dx, P[FP_LS] / ny, True)
         # Q_in and the oil V are both whole sides' (the mirrored half counted): twice the half grid's areas
         areas = 2.0 * np.concatenate([half, half])
-        content = ContentStates(P, comp, N_OUT, areas)
+        liner = None
+        if P[FP_SUPPLY] > 0.0:
+            # the liner's film, both sides, at lube.liner_film along the whole travel (models/film/supply.py)
+            liner = np.full(2 * int(P[FP_LINER_N]), P[FP_LINER_FILM])
+
+        def x_top(t):
+            # the skirt top's liner position (m, up from the crank axis): the slider-crank's
+            return slider_crank(om * t, om, r, l, d)[0] + a
+
+        content = ContentStates(P, comp, N_OUT, areas, liner, x_top)
         content.a, content.bot, content.prescribed = a, bot, prescribed
         self.content = content
         self.fill = content                 # the read-out records its node (readout.add_sensors)
@@ -685,6 +785,8 @@ class SkirtFilm(Component):
         content._hook = hook
         self.newton_jacobian = hook
         self.user_functions += content.user_functions + [hook]
+        if content.supply:
+            self.pre_step = content.exchange        # the liner's exchange before each step (run.pre_step_hooks)
 
     def loads_from_motion(self, t, e_t, e_b, e_t_dot, e_b_dot, u=None, theta=None) -> dict:
         """The kernel's channels (``OUT_NAMES``, units ``OUT_UNITS``) along a recorded motion.
@@ -733,24 +835,51 @@ class SkirtFilm(Component):
         and contents (``y``, the content node's record: contents, then the integrated inflow).
 
         Also sets ``fill_min`` (the smallest fill fraction of any node per sample) and ``oil`` =
-        ``(V, Q)`` per sample: the oil in both whole sides' films and the integrated edge inflow (m^3).
+        ``(V, Q)`` per sample: the oil in both whole sides' films and the integrated edge inflow (m^3); with the
+        liner-film supply ``ends_oil`` (per sample, the oil through each end so far, m^3), the kernel at each
+        sample taking the ends' film of the step that ended there (:meth:`_ends_film_at`).
         """
         ct = self.content
         if y is None:
             raise ValueError("the dynamic elastic skirt's loads need the content record (theta=...)")
         y = np.asarray(y, dtype=float)
         n = ct.n
-        work, out, dc, extra = cs.content_work(self.P), np.zeros(N_OUT), np.zeros(n), np.zeros(3)
+        work, out, dc, extra = cs.content_work(self.P), np.zeros(N_OUT), np.zeros(n), np.zeros(cs.N_EXTRA)
         rows = np.empty((t.size, N_OUT))
         fill_min, vol = np.empty(t.size), np.empty(t.size)
+        G = self._ends_film_at(t)
         for i in range(t.size):
-            cs.content_skirt_loads(float(e_t[i]), float(e_b[i]), float(u[i]), self.P, ct.comp,
-                                   np.ascontiguousarray(y[i, :n]), dc, work, out, extra)
+            _content_kernel(float(e_t[i]), float(e_b[i]), float(u[i]), self.P, ct.comp,
+                            np.ascontiguousarray(y[i, :n]), dc, work, out, extra, G[i], ct.supply)
             rows[i] = out
             fill_min[i] = cs.side_fields(self.P, work)[2].min()
             vol[i] = extra[cs.CW_V]
         self.fill_min = fill_min
         self.oil = (vol, y[:, n].copy())
+        if ct.supply:
+            self.ends_oil = y[:, n + 1:n + 1 + ct.ne].copy()
         loads = {name: rows[:, k] for k, name in enumerate(OUT_NAMES) if k not in DAMPING_CHANNELS}
         loads["side"] = friction_side_force(loads["F_fric"], tphi) if self.prescribed else np.zeros(t.size)
         return loads
+
+    def _ends_film_at(self, t):
+        """Per sample time ``t`` the ends' film ``g`` (m, 4) the step ending there used (the start's before the first
+        step); zeros with flooded edges (unused)."""
+        ct = self.content
+        G = np.zeros((t.size, N_END_FLUX))
+        if not ct.supply:
+            return G
+        G[:] = ct.g0
+        if ct.steps:
+            t_end = np.array([r[1] for r in ct.steps])
+            g = np.array([r[2] for r in ct.steps])
+            j = np.clip(np.searchsorted(t_end, t), 0, t_end.size - 1)
+            tol = 1e-9 * max(float(np.min(np.diff(t_end))) if t_end.size > 1 else float(t_end[0]), 1e-300)
+            hit = np.abs(t_end[j] - t) <= tol
+            near = np.clip(j - 1, 0, t_end.size - 1)
+            hit_prev = np.abs(t_end[near] - t) <= tol
+            G[hit] = g[j[hit]]
+            G[~hit & hit_prev] = g[near[~hit & hit_prev]]
+            if not np.all(hit | hit_prev | (t <= tol)):
+                raise ValueError("the content film's read-out: a sample time is not a step's end")
+        return G

@@ -146,10 +146,8 @@ def main(build, settings: dict, description: str | None = None, argv=None) -> in
     if pend is not None:
         gsensor = mbs.AddSensor(ii.SensorNode(nodeNumber=pend, outputVariableType=exu.OutputVariableType.Coordinates,
                                               storeInternal=True, writeToFile=False))
-    # as run_exudyn's pre_step_hooks: the dynamic elastic skirt's content states have no pre-step
-    hooks = [] if minimal else [c.pre_step for c in model.components
-                                if getattr(c, "pivot_mu_r", 0.0) > 0.0
-                                or hasattr(getattr(c, "fill", None), "pre_step")]
+    # as run_exudyn's: the pivot friction's reaction, the film's fill and liner exchange
+    hooks = [] if minimal else model.pre_step_hooks()
     if hooks:              # the pivot friction's reaction from the converged steps (torsion_spring.py)
         def pre_step(mbs_, t):
             for hook in hooks:

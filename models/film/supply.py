@@ -40,7 +40,7 @@ from .skirt import (FP_A, FP_C, FP_HALF_ARC, FP_HF, FP_LINER_DX, FP_LINER_N, FP_
                     inflow_slot)
 
 __all__ = ["LINER_CELL", "liner_layout", "liner_slot", "liner_grid", "set_edge_fill", "liner_exchange",
-           "liner_oil_volume", "ahead_film", "pin_travel", "strip_width"]
+           "liner_oil_volume", "ahead_film", "ends_film", "pin_travel", "strip_width"]
 
 #: liner cell length as a fraction of the film grid's axial spacing (numerics): 0.5 puts two liner
 #: cells under every axial film interval (0.78 mm at the default 16 intervals)
@@ -109,6 +109,20 @@ def ahead_film(P, g, x, outward):
     """The liner film just outside an end at ``x`` (m): the cell's oil over its part not yet met."""
     k = _cell(P, x, outward)
     return g[k] * P[FP_LINER_DX] / _unmet(P, k, x, outward)
+
+
+@numba.njit(cache=True)
+def ends_film(P, liner, x_top, out):
+    """The liner film just outside the four ends (m; TS top, TS bottom, ATS top, ATS bottom, the order of
+    :data:`.skirt.N_END_FLUX`), the skirt top at ``x_top``, into ``out`` (4); what the content film's supply
+    edges take (:func:`~pistones.models.film.content_skirt.content_skirt_loads_supply`)."""
+    n = int(P[FP_LINER_N])
+    ls = P[FP_LS]
+    for s in range(2):
+        g = liner[s * n:(s + 1) * n]
+        out[2 * s] = ahead_film(P, g, x_top, 1)
+        out[2 * s + 1] = ahead_film(P, g, x_top - ls, -1)
+    return out
 
 
 @numba.njit(cache=True)

@@ -484,10 +484,9 @@ def _reached(solver, params: Params) -> str:
 
 
 def pre_step_hooks(model) -> list:
-    """The ``pre_step(mbs, t)`` methods of the model's parts that need one (the pivot friction's reaction,
-    :class:`~pistones.models.components.torsion_spring.TorsionSpring`)."""
-    return [p.pre_step for p in model.components
-            if getattr(p, "pivot_mu_r", 0.0) > 0.0 or hasattr(getattr(p, "fill", None), "pre_step")]
+    """The ``pre_step(mbs, t)`` methods of the model's parts that need one (:meth:`Model.pre_step_hooks
+    <pistones.models.components.base.Model.pre_step_hooks>`)."""
+    return model.pre_step_hooks()
 
 
 def _cycle_bar(mbs, n: int, cycle_time: float, hooks=()):

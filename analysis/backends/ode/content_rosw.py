@@ -34,7 +34,7 @@ controller is :func:`.stiff.step_factor`'s (as the rigid wet run's), no growth r
 output for the output grid: the cubic Hermite interpolant (:func:`.stiff.hermite`) between the step's ends
 and their slopes, then :func:`.content_run._grid_points`. Liner film: after each accepted step
 :func:`~pistones.models.film.supply.liner_exchange` from the step's end fluxes, the new ahead-film
-(:func:`_g_ends`) and the slope at the step's end re-evaluated with it (the next step's first stage).
+(:func:`~pistones.models.film.supply.ends_film`) and the slope at the step's end re-evaluated with it (the next step's first stage).
 Deterministic: no threads, a fixed operation order.
 """
 from __future__ import annotations
@@ -48,9 +48,9 @@ import numpy as np
 from pistones.models.equations import I_OMEGA
 from pistones.models.film import content_skirt as cs
 from pistones.models.film.skirt import FP_NC as FP_NC_, FP_NY as FP_NY_, FP_HALF_ARC as FP_HALF_ARC_, FP_R as FP_R_
-from pistones.models.film.skirt import (FP_LINER_N, FP_LS, N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS,
+from pistones.models.film.skirt import (FP_LS, N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS,
                                         OUT_H_MIN_TS, OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS)
-from pistones.models.film.supply import ahead_film, liner_exchange
+from pistones.models.film.supply import ends_film as _g_ends, liner_exchange
 from pistones.models.params import Params
 from pistones.models.pressure import PressureTable
 
@@ -79,19 +79,6 @@ ROW_CAP = 4096
 #: accepted steps per call of :func:`_segment` (~0.5-1 s of CPU with the liner film): the loop returns to Python
 #: between, so that Ctrl-C stops a run promptly; the pause changes nothing in the result
 PAUSE_STEPS = 2000
-
-
-@numba.njit(cache=True)
-def _g_ends(FP, liner, x_top, out):
-    """:func:`.content_run._g_ends` compiled: the liner film just outside the four ends (TS top, TS bottom, ATS top,
-    ATS bottom), the skirt top at ``x_top``."""
-    n = int(FP[FP_LINER_N])
-    ls = FP[FP_LS]
-    for s in range(2):
-        g = liner[s * n:(s + 1) * n]
-        out[2 * s] = ahead_film(FP, g, x_top, 1)
-        out[2 * s + 1] = ahead_film(FP, g, x_top - ls, -1)
-    return out
 
 
 # ---- the structured linear algebra ----------------------------------------------------------------------------

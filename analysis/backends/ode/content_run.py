@@ -53,7 +53,7 @@ from pistones.models.film.skirt import FP_ETA as FP_ETA_, FP_HF as FP_HF_, FP_KA
 from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA, N_END_FLUX,
                                         N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
                                         OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS, pack_film_params)
-from pistones.models.film.supply import ahead_film, liner_exchange, liner_grid, liner_oil_volume
+from pistones.models.film.supply import ends_film as _g_ends, liner_exchange, liner_grid, liner_oil_volume
 from pistones.models.kinematics import slider_crank
 from pistones.models.params import Params
 from pistones.models.pressure import PressureTable, pressure_table
@@ -274,17 +274,6 @@ def _oil_close(cyc, c, v0, v_end, q0, q_end, e0, e_end, vl0, vl_end, liner, acc)
         cyc[c, _F_LINER_MIN] = g_min
         cyc[c, _F_LINER_MEAN] = g_sum / liner.shape[0]
         cyc[c, _F_LEAK] = -side
-
-
-def _g_ends(FP, liner, x_top, out):
-    """The liner film just outside the four ends (TS top, TS bottom, ATS top, ATS bottom), the skirt top at ``x_top``."""
-    n = int(FP[FP_LINER_N])
-    ls = FP[FP_LS]
-    for s in range(2):
-        g = liner[s * n:(s + 1) * n]
-        out[2 * s] = ahead_film(FP, g, x_top, 1)
-        out[2 * s + 1] = ahead_film(FP, g, x_top - ls, -1)
-    return out
 
 
 @dataclass

@@ -57,13 +57,13 @@ def _run(params, *, nes=False, end_deg, step, keep=None):
         R._solve_components = orig
 
 
-def _against_direct(params, *, nes, end_deg, step, rtol, keep=None):
+def _against_direct(params, *, nes, end_deg, step, rtol, keep=None, **ode_kwargs):
     """Max |de_t|, |de_b| (m) and |d gamma| of the Exudyn run against ``run_content`` on the output grid."""
     x = _run(params, nes=nes, end_deg=end_deg, step=step, keep=keep)
     assert x.success, x.message
     # a little beyond the window: the sensor times drift by rounding past the last grid point
     o = run_content(params, k=params.lube.skirt_stiffness, nes=nes, deg_end=end_deg + 0.5, rtol=rtol,
-                    atol_content=1e-15, dense=True)
+                    atol_content=1e-15, dense=True, **ode_kwargs)
     assert o.success, o.message
     n = int(round(end_deg / 0.1)) + 1
     h = x.history.isel(crank_angle_deg=slice(0, n))
@@ -80,10 +80,9 @@ def _against_direct(params, *, nes, end_deg, step, rtol, keep=None):
 
 @pytest.mark.parametrize("values, needle", [
     ({"lube.elasticity": "quasi-static"}, "lube.elasticity = 'quasi-static' with lube.skirt = 'elastic'"),
-    ({"lube.supply": "liner-film"}, "lube.supply = 'liner-film' with lube.elasticity = 'dynamic'"),
 ])
 def test_unsupported_elastic_skirts_refused(values, needle):
-    """The quasi-static elastic skirt and the dynamic one with the liner film: one line naming the value."""
+    """The quasi-static elastic skirt: one line naming the value."""
     p = DYN.with_values(values, source="test")
     with pytest.raises(ParameterError) as e:
         build_system(p, nes=False, table=pressure_table(p))
@@ -265,6 +264,73 @@ def test_rigid_limit_is_the_rigid_mass_conserving_film():
     print(f"rigid limit: max |de| {d[1e13]:.4e} m at 1e13, {d[3e13]:.4e} m at 3e13, ratio {d[1e13] / d[3e13]:.3f}")
     assert d[3e13] < 1e-6
     assert 2.0 < d[1e13] / d[3e13] < 4.5
+
+
+# ---- the liner-film supply on the content film --------------------------------------------------------------
+
+def liner(k=K_EST, film=None):
+    v = {"lube.supply": "liner-film"}
+    if film is not None:
+        v["lube.liner_film"] = film
+    return dyn(k).with_values(v, source="test")
+
+
+def _liner_balance(film):
+    """``max |V + L - S - D - (V + L)(0)| / (V + L)(0)`` over the step starts: the film's oil ``V``, the liner's ``L``,
+    the side flux ``S = Q - E`` (inflow minus the ends' integrals) and the deficit ``D`` (m^3)."""
+    st = film.content.steps
+    tot = np.array([r[5] + r[3] - (r[6] - r[7]) - r[4] for r in st])
+    return float(np.abs(tot - tot[0]).max() / tot[0]), st
+
+
+@pytest.mark.parametrize("step, tol", [(0.05, 60e-9)])
+def test_liner_film_early_stroke_matches_direct_content_ode(step, tol):
+    """0-60 deg, 2-DOF, the default 2-um liner film: Exudyn against the direct ODE's content run (Radau, rtol 1e-9)
+    with its steps capped at Exudyn's. Both exchange the liner between steps (the ends' film held over a step,
+    first order in the step), so they are compared at the same step. The liner's exchange conserves oil: film,
+    liner, side leakage and deficit sum to their start to rounding.
+
+    Measured: docs/exudyn.md ("Liner-film supply on the content film").
+    """
+    keep = {}
+    d, x, o = _against_direct(liner(), nes=False, end_deg=60.0, step=step, rtol=1e-9, keep=keep, method="Radau",
+                              max_step_deg=step)
+    print(f"liner film 0-60 deg, {step} deg: max |de_t| {d['e_t'] * 1e9:.1f} nm, |de_b| {d['e_b'] * 1e9:.1f} nm")
+    assert d["scale"] > 2e-5
+    assert max(d["e_t"], d["e_b"]) < tol
+    bal, st = _liner_balance(keep["film"])
+    assert bal < 1e-12
+    assert abs(st[-1][3] - st[0][3]) > 0.05 * st[0][3]                  # the liner's oil really changed
+    assert float(x.cycle_metrics["min_fill_fraction"][0]) < 0.5          # starved
+    # the read-out's kernel took each step's ends' film: its fill minimum is the run's (no flooded edges)
+    V, Q = keep["film"].oil
+    assert np.abs((V - V[0]) - (Q - Q[0])).max() < 1e-12 * V[0]
+
+
+def test_thick_liner_film_is_the_flooded_run():
+    """A liner film far thicker than any gap (1 mm: every end's fill min(1, 2 g / H) = 1) gives the flooded run, to
+    the Newton tolerance (the supply's rate correction f_n - v_n is not bit-identical), 0-30 deg at 0.1 deg."""
+    a = _run(dyn(), end_deg=30.0, step=0.1)
+    b = _run(liner(film=1e-3), end_deg=30.0, step=0.1)
+    assert a.success and b.success
+    d = max(np.abs(a.history[c].values - b.history[c].values).max() for c in ("e_t", "e_b"))
+    print(f"thick liner film against flooded: {d:.3e} m")
+    assert d < 1e-10
+    s = _run(liner(), end_deg=30.0, step=0.1)
+    assert max(np.abs(a.history[c].values - s.history[c].values).max() for c in ("e_t", "e_b")) > 1e-7
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("step, tol", [(0.025, 60e-9), (0.0125, 60e-9)])
+def test_liner_film_first_power_stroke_matches_direct_content_ode(step, tol):
+    """0-180 deg, 2-DOF, the liner film, Exudyn against the direct ODE (Radau rtol 1e-10, steps capped at
+    Exudyn's), within the issue's 0.1 um. Measured (docs/exudyn.md): 29 / 27 nm at 0.025 deg, 25 / 36 nm at
+    0.0125 deg, the size of each backend's own change when the step is halved (first order at best, slower below
+    0.0125 deg), so the tolerance is not tightened with the step."""
+    d, x, o = _against_direct(liner(), nes=False, end_deg=180.0, step=step, rtol=1e-10, method="Radau",
+                              max_step_deg=step)
+    print(f"liner film 0-180 deg, {step} deg: max |de_t| {d['e_t'] * 1e9:.1f} nm, |de_b| {d['e_b'] * 1e9:.1f} nm")
+    assert max(d["e_t"], d["e_b"]) < tol
 
 
 # ---- the command line ------------------------------------------------------------------------------------
