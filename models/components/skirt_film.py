@@ -346,10 +346,9 @@ class ContentStates(_ODE1States):
     exchange after each accepted step, this is first order in the step (the ends' film is held over it), so the
     two backends are compared at the same step (docs/exudyn.md). Exudyn's trapezoidal update keeps its stored start
     rate, evaluated with the last step's ``g``; re-evaluating it with the new one (the correction
-    :class:`FillStates` applies) changed the 0-180 deg difference from the direct ODE by under 20 % (measured at
-    0.05 to 0.0125 deg) and would make a thick liner film differ from the flooded run by the latter's own first
-    step (Exudyn starts ODE1 rates at zero), so it is not applied: with ``2 g`` above every gap the run is the
-    flooded one. ``steps`` records each step (its times, the ``g`` it used, the oil figures at its start) for the
+    :class:`FillStates` applies) would not raise the order (the exchange is first order) and would make a thick
+    liner film differ from the flooded run by the latter's own first step (Exudyn starts ODE1 rates at zero), so
+    it is not applied: with ``2 g`` above every gap the run is the flooded one. ``steps`` records each step (its times, the ``g`` it used, the oil figures at its start) for the
     read-out and the oil balance.
     """
 

@@ -715,16 +715,6 @@ def test_elastic_skirt_refused_by_exudyn(tmp_path, capsys):
     assert len(err.splitlines()) == 1 and not out.exists()
 
 
-def test_dynamic_elastic_skirt_with_liner_film_refused_by_exudyn(tmp_path, capsys):
-    out = tmp_path / "o"
-    rc = main(["simulate", "--backend", "exudyn", "--cycles", "1", "--no-plots", "--set", "contact.model=reynolds",
-               "--set", "lube.cavitation=mass-conserving", "--set", "lube.skirt=elastic",
-               "--set", "lube.elasticity=dynamic", "--set", "lube.supply=liner-film", "--out", str(out)])
-    err = capsys.readouterr().err.strip()
-    assert rc == 2 and "lube.supply = 'liner-film' with lube.elasticity = 'dynamic'" in err
-    assert len(err.splitlines()) == 1 and not out.exists()
-
-
 @pytest.mark.parametrize("sets, needle", [
     (["lube.elasticity=dynamic"], "lube.elasticity = 'dynamic' with lube.skirt = 'rigid'"),
     (["lube.elasticity=dynamic", "lube.skirt=elastic"],

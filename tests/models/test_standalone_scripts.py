@@ -86,6 +86,30 @@ def test_dynamic_elastic_skirt_runs_on_its_own_and_agrees_with_the_direct_conten
     assert abs(e_t - Y[0, 0] * 1e6) < 0.02 and abs(e_b - Y[1, 0] * 1e6) < 0.02
 
 
+def test_dynamic_elastic_skirt_with_liner_film_runs_on_its_own():
+    """The liner-film supply on a shipped script: the script runs the model's pre-step hooks
+    (``Model.pre_step_hooks``), so the liner is exchanged before each step as in ``run_exudyn``. 0-30 deg at
+    0.05 deg against the direct ODE's content run (Radau, rtol 1e-9, steps capped at 0.05 deg, the same first-order
+    exchange): measured 60.74 / 33.76 um printed; without the exchange Exudyn ends 0.04 / 0.23 um away."""
+    import math
+
+    from pistones.analysis.backends.ode.content_run import run_content
+
+    dyn = ["--set", "contact.model=reynolds", "--set", "lube.cavitation=mass-conserving", "--set",
+           "lube.skirt=elastic", "--set", "lube.elasticity=dynamic", "--set", "lube.supply=liner-film"]
+    r = _run("piston_2dof.py", "--end-deg", "30", "--step-deg", "0.05", *dyn)
+    assert r.returncode == 0, r.stderr
+    result = r.stdout.strip().splitlines()[-1]
+    e_t, e_b = (float(v) for v in re.search(r"e_t (-?[\d.]+) um, e_b (-?[\d.]+) um$", result).groups())
+    p = default_params().with_values({k: v for k, v in (s.split("=") for s in dyn[1::2])}, source="test")
+    o = run_content(p, k=p.lube.skirt_stiffness, deg_end=30.5, rtol=1e-9, atol_content=1e-15, dense=True,
+                    method="Radau", max_step_deg=0.05)
+    assert o.success, o.message
+    Y = o.at([math.radians(30.0) / p.engine.omega])
+    print(f"script {e_t} / {e_b} um, ODE {Y[0, 0] * 1e6:.4f} / {Y[1, 0] * 1e6:.4f} um")
+    assert abs(e_t - Y[0, 0] * 1e6) < 0.06 and abs(e_b - Y[1, 0] * 1e6) < 0.06
+
+
 def test_a_refusal_of_the_models_parts_is_one_line_exit_2():
     """The Exudyn film refuses the quasi-static elastic skirt while the model is built: one line, exit 2."""
     r = _run("piston_2dof.py", "--end-deg", "5", "--set", "contact.model=reynolds", "--set",

@@ -335,10 +335,12 @@ def test_liner_film_first_power_stroke_matches_direct_content_ode(step, tol):
 
 # ---- the command line ------------------------------------------------------------------------------------
 
-def test_cli_simulate_exudyn_dynamic_elastic_skirt(tmp_path):
+@pytest.mark.parametrize("supply", ["flooded", "liner-film"])
+def test_cli_simulate_exudyn_dynamic_elastic_skirt(tmp_path, supply):
     """``pistones simulate --backend exudyn ... lube.elasticity=dynamic`` runs one cycle and writes the standard
-    outputs; the film minima are the kernel's deformed-gap ``h_min`` (measured 0.381 / 1.277 um, the direct ODE's
-    content run 0.381 / 1.266 um, docs/exudyn.md)."""
+    outputs; the film minima are the kernel's deformed-gap ``h_min`` (flooded: measured 0.381 / 1.277 um, the
+    direct ODE's content run 0.381 / 1.266 um, docs/exudyn.md; with the 2-um liner film 0.383 / 0.604 um and the
+    fill down to 0)."""
     import json
 
     import xarray as xr
@@ -348,7 +350,7 @@ def test_cli_simulate_exudyn_dynamic_elastic_skirt(tmp_path):
     out = tmp_path / "o"
     assert main(["simulate", "--backend", "exudyn", "--cycles", "1", "--no-plots", "--set", "contact.model=reynolds",
                  "--set", "lube.cavitation=mass-conserving", "--set", "lube.skirt=elastic",
-                 "--set", "lube.elasticity=dynamic", "--out", str(out)]) == 0
+                 "--set", "lube.elasticity=dynamic", "--set", f"lube.supply={supply}", "--out", str(out)]) == 0
     doc = json.loads((out / "summary.json").read_text())
     assert doc["success"] and doc["backend"] == "exudyn"
     # lube.richardson is recorded as set (1, the default) but the content film runs the fine grids: said so
@@ -358,8 +360,11 @@ def test_cli_simulate_exudyn_dynamic_elastic_skirt(tmp_path):
         h_ts, h_ats = float(ts["h_min_TS"].min()), float(ts["h_min_ATS"].min())
     assert m["min_film_ts"] == pytest.approx(h_ts, rel=1e-12) and m["min_film_ats"] == pytest.approx(h_ats, rel=1e-12)
     # the soft wall: far below the rigid film's 5.4 um, above zero (the deformed gap, not the rigid overlap)
-    assert 0.2e-6 < m["min_film_ts"] < 1e-6 and 0.5e-6 < m["min_film_ats"] < 3e-6
-    assert 0.0 < m["min_fill_fraction"] < 1.0
+    assert 0.2e-6 < m["min_film_ts"] < 1e-6 and 0.3e-6 < m["min_film_ats"] < 3e-6
+    if supply == "flooded":
+        assert 0.0 < m["min_fill_fraction"] < 1.0
+    else:
+        assert m["min_fill_fraction"] < 0.05        # starved: the liner's 2 um cannot fill the ends
 
 
 def test_failed_run_reported_failed_without_numpy_warnings(tmp_path, capsys):
