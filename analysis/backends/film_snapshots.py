@@ -109,6 +109,8 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
     angles = default_film_angles(h) if angles_deg is None else checked_angles(angles_deg)
     if "content_end" in (result.film_state or {}):
         return _content_film_maps(result, angles)
+    if "content_record" in (result.film_state or {}):
+        return _content_film_maps(result, angles, recorded=True)
     last = _last_cycle(h)
     last_cycle = int(last["cycle"].max())
     omega = params.engine.omega
@@ -125,28 +127,81 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
     return out
 
 
-def _content_film_maps(result, angles):
+def _content_film_maps(result, angles, recorded=False):
     """:func:`film_snapshots` of a dynamic run: the content film's fields at ``angles`` as
-    :class:`~pistones.models.film.SkirtFilmResult` (asperity pressure from the deformed gap, as the kernel's)."""
-    from pistones.analysis.backends.ode.content_run import content_snapshots
+    :class:`~pistones.models.film.SkirtFilmResult` (asperity pressure from the deformed gap, as the kernel's), from one
+    more cycle of the direct ODE's run or, ``recorded``, from an Exudyn run's recorded last cycle
+    (:func:`record_snapshots`)."""
     from pistones.models.film.asperity import gt_f52
     from pistones.models.film.skirt import FP_KASP, FP_SIGMA, OUT_NAMES, SkirtFilmResult, pack_film_params
 
-    if not result.success:
-        raise ValueError("film maps of the content film need a run that finished: the extra cycle would start "
-                         "from the state where it stopped")
+    if recorded:
+        snaps = record_snapshots(result, angles)
+    else:
+        from pistones.analysis.backends.ode.content_run import content_snapshots
+
+        if not result.success:
+            raise ValueError("film maps of the content film need a run that finished: the extra cycle would start "
+                             "from the state where it stopped")
+        snaps = content_snapshots(result, angles, "film snapshots")
     FP = pack_film_params(result.params, richardson=False)
     kasp, sigma = FP[FP_KASP], FP[FP_SIGMA]
     out = []
-    for snap in content_snapshots(result, angles, "film snapshots"):
+    for snap in snaps:
         lam = snap["h"] * (1.0 / sigma)                   # the kernel's Lambda = h / sigma
         pa = np.zeros_like(lam) if kasp == 0.0 else np.where(lam >= 4.0, 0.0, kasp * gt_f52(np.minimum(lam, 4.0)))
         for a in (snap["psi"], snap["y"], snap["pressure"], snap["h"], pa):
             a.setflags(write=False)
         res = SkirtFilmResult(psi=snap["psi"], y=snap["y"], pressure=snap["pressure"], asperity_pressure=pa,
                               h=snap["h"], loads={k: float(snap["fout"][i]) for i, k in enumerate(OUT_NAMES)})
-        out.append((f"content film, cycle {result.params.run.cycles + 1}, {snap['angle']:.1f} deg", res))
+        out.append((snap["label"] if recorded else
+                    f"content film, cycle {result.params.run.cycles + 1}, {snap['angle']:.1f} deg", res))
     return out
+
+
+def record_snapshots(result, angles):
+    """The content film at cycle angles of an Exudyn dynamic elastic run (``film_state["content_record"]``, the
+    contents of its last stored cycle, :meth:`~pistones.models.components.skirt_film.SkirtFilm.content_record`): at
+    each angle the nearest recorded output point, the content kernel evaluated there with the step's ends' film (the
+    same kernel, :func:`~pistones.models.components.skirt_film._content_kernel`). The dicts of
+    :func:`~pistones.analysis.backends.ode.content_run.content_snapshots` (``angle`` the point's), with a ``label``."""
+    from pistones.models.components.skirt_film import _content_kernel
+    from pistones.models.film import content_skirt as cs
+    from pistones.models.film.skirt import FP_HALF_ARC, FP_LS, FP_NC, FP_NY, N_OUT, pack_film_params
+
+    rec = result.film_state["content_record"]
+    p = result.params
+    FP = pack_film_params(p, richardson=False)
+    comp = 1.0 / p.lube.skirt_stiffness
+    supply = p.lube.supply == "liner-film"
+    n = cs.n_content(FP)
+    work, fout, dc, extra = cs.content_work(FP), np.zeros(N_OUT), np.zeros(n), np.zeros(cs.N_EXTRA)
+    m, ny = int(FP[FP_NC]) // 2, int(FP[FP_NY])
+    hw = FP[FP_HALF_ARC]
+    psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
+    yy = np.linspace(0.0, FP[FP_LS], ny + 1)
+    ang = rec["cycle_angle_deg"]
+    out = []
+    for a in checked_angles(angles):
+        i = int(np.argmin(np.abs(ang - a)))
+        _content_kernel(float(rec["e_t"][i]), float(rec["e_b"][i]), float(rec["u"][i]), FP, comp,
+                        np.ascontiguousarray(rec["y"][i, :n]), dc, work, fout, extra,
+                        np.ascontiguousarray(rec["g"][i]), supply)
+        half = cs.side_fields(FP, work).transpose(1, 0, 2, 3)            # (side, p/h/theta, m + 1, ny + 1)
+        fields = np.concatenate([half, half[:, :, -2::-1]], axis=2)
+        out.append({"angle": float(ang[i]), "psi": psi.copy(), "y": yy.copy(), "pressure": fields[:, 0].copy(),
+                    "h": fields[:, 1].copy(), "theta": fields[:, 2].copy(), "fout": fout.copy(),
+                    "label": f"content film (Exudyn record), cycle {rec['cycle']}, {float(ang[i]):.1f} deg"})
+    return out
+
+
+def fill_fields(snap) -> dict:
+    """A content-film snapshot's fields for the fill figure: ``psi``, ``y``, ``pressure``, ``h`` and ``fill`` (the fill
+    capped at 1, NaN on the circumferential edges, which hold no oil: p = 0 there)."""
+    fill = np.minimum(snap["theta"], 1.0)
+    fill[:, 0, :] = np.nan
+    fill[:, -1, :] = np.nan
+    return {"psi": snap["psi"], "y": snap["y"], "pressure": snap["pressure"], "h": snap["h"], "fill": fill}
 
 
 def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
@@ -186,6 +241,10 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
         from pistones.analysis.backends.ode.content_run import fill_snapshots_dynamic
 
         return fill_snapshots_dynamic(result, angles_deg)
+    if "content_record" in result.film_state:
+        # Exudyn's content film: its recorded last cycle (no extra cycle: the record holds the contents)
+        angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)
+        return [(s["label"], fill_fields(s)) for s in record_snapshots(result, angles)]
     if params.lube.cavitation != "mass-conserving" or "y_end" not in result.film_state:
         raise ValueError("fill snapshots need a mass-conserving wet run of the direct ODE")
     angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(checked_angles(angles_deg))

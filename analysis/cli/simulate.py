@@ -209,12 +209,12 @@ def run(args) -> int:
                 print("pistones: note: film_maps.png not drawn: the run failed before its first stored film "
                       "state", file=sys.stderr)
             if main.film_state:
-                # the mass-conserving film: pressure and fill at the angles (one more cycle from the run's end),
-                # and the liner film along the stroke (liner-film supply)
+                # the mass-conserving film: pressure and fill at the angles (one more cycle from the run's end, or
+                # Exudyn's recorded contents), and the liner film along the stroke (liner-film supply)
                 from pistones.analysis.backends.film_snapshots import fill_snapshots
                 from pistones.analysis.plots.film import plot_fill_maps, plot_liner_film
 
-                if main.success:
+                if main.success or "content_record" in main.film_state:
                     save_figure(out / "film_fill.png", plot_fill_maps(fill_snapshots(main, film_angles)))
                 else:               # the extra cycle would start from the state where the run stopped
                     print("pistones: note: film_fill.png not drawn: the run failed, so there is no end state to "

@@ -855,6 +855,7 @@ class SkirtFilm(Component):
             vol[i] = extra[cs.CW_V]
         self.fill_min = fill_min
         self.oil = (vol, y[:, n].copy())
+        self._record = (y, G)           # for content_record (the film maps of the run's last cycle)
         if ct.supply:
             self.ends_oil = y[:, n + 1:n + 1 + ct.ne].copy()
         loads = {name: rows[:, k] for k, name in enumerate(OUT_NAMES) if k not in DAMPING_CHANNELS}
@@ -882,3 +883,18 @@ class SkirtFilm(Component):
             if not np.all(hit | hit_prev | (t <= tol)):
                 raise ValueError("the content film's read-out: a sample time is not a step's end")
         return G
+
+    def content_record(self, history) -> dict:
+        """The content film's record over the last cycle of ``history`` (the read-out's Dataset, whose samples
+        :meth:`loads_from_motion` evaluated): per sample ``cycle_angle_deg``, ``e_t``, ``e_b`` (m), ``u`` (the axial
+        pin speed, m/s), ``y`` (the content node's coordinates) and ``g`` (the ends' film, m; zeros when flooded),
+        and ``cycle``. What :func:`pistones.analysis.backends.film_snapshots.record_snapshots` draws the film maps
+        from (the contents are states the history does not store)."""
+        y, G = self._record
+        cyc = history["cycle"].values
+        ok = np.isfinite(history["e_t"].values)
+        last = int(cyc[ok].max())
+        idx = np.flatnonzero((cyc == last) & ok)
+        return {"cycle": last, "cycle_angle_deg": history["cycle_angle_deg"].values[idx].copy(),
+                "e_t": history["e_t"].values[idx].copy(), "e_b": history["e_b"].values[idx].copy(),
+                "u": history["x_pin_dot"].values[idx].copy(), "y": np.array(y[idx]), "g": np.array(G[idx])}

@@ -763,12 +763,8 @@ def fill_snapshots_dynamic(result, angles_deg=None):
     """:func:`pistones.analysis.backends.film_snapshots.fill_snapshots` for a dynamic run: one more cycle from its end
     (``film_state["content_end"]`` and the liner film), stopping at each angle, and the content kernel's pressure,
     gap and fill there (the same list of ``(label, fields)``; :func:`content_snapshots`)."""
+    from pistones.analysis.backends.film_snapshots import fill_fields
+
     angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)
-    out = []
-    for snap in content_snapshots(result, angles, "fill snapshots"):
-        fill = np.minimum(snap["theta"], 1.0)
-        fill[:, 0, :] = np.nan             # the circumferential edges hold no oil (p = 0 there)
-        fill[:, -1, :] = np.nan
-        out.append((f"cycle {result.params.run.cycles + 1}, {snap['angle']:.1f} deg",
-                    {"psi": snap["psi"], "y": snap["y"], "pressure": snap["pressure"], "h": snap["h"], "fill": fill}))
-    return out
+    return [(f"cycle {result.params.run.cycles + 1}, {snap['angle']:.1f} deg", fill_fields(snap))
+            for snap in content_snapshots(result, angles, "fill snapshots")]

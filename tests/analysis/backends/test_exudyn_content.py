@@ -333,6 +333,28 @@ def test_liner_film_first_power_stroke_matches_direct_content_ode(step, tol):
     assert max(d["e_t"], d["e_b"]) < tol
 
 
+@pytest.mark.parametrize("supply", ["flooded", "liner-film"])
+def test_film_maps_come_from_the_recorded_contents(supply):
+    """film_maps.png / film_fill.png of an Exudyn dynamic run: the content film at the recorded contents of the last
+    cycle (``film_state["content_record"]``), not a quasi-static re-solve at the motion. At the nearest stored point
+    the map's loads are the history's (the read-out's kernel call at the same contents and ends' film, to rounding)."""
+    from pistones.analysis.backends.film_snapshots import fill_snapshots, film_snapshots
+
+    p = dyn() if supply == "flooded" else liner()
+    x = _run(p, end_deg=60.0, step=0.1)
+    assert x.success, x.message
+    rec = x.film_state["content_record"]
+    assert rec["y"].shape[0] == rec["cycle_angle_deg"].size >= 601          # 0-60 deg at 0.1 deg
+    (label, res), = film_snapshots(x, [34.0])
+    assert "Exudyn record" in label and "34.0 deg" in label
+    h = x.history.sel(crank_angle_deg=34.0, method="nearest")
+    for side in ("TS", "ATS"):
+        assert res.loads[f"W_{side}"] == pytest.approx(float(h[f"W_{side}"]), rel=1e-12, abs=1e-9)
+    assert float(res.h.min()) == pytest.approx(min(float(h["h_min_TS"]), float(h["h_min_ATS"])), rel=1e-12)
+    (flab, fields), = fill_snapshots(x, [34.0])
+    assert flab == label and np.nanmin(fields["fill"]) < (1.0 if supply == "flooded" else 0.5)
+
+
 # ---- the command line ------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("supply", ["flooded", "liner-film"])
