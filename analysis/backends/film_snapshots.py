@@ -5,9 +5,13 @@ A wet run (``contact.model = "reynolds"``) stores the film's integrated loads pe
 chosen crank angles of the run's last cycle from the stored skirt state (eccentricities, their
 rates) and the pin speed of the slider-crank (docs/model.md s.1), with the same kernel the run
 used (:func:`pistones.models.film.skirt_film`), so the maps show the state the run was in.
-A dynamic elastic run (``lube.elasticity = "dynamic"``) has the film's content as a state, which the
-history does not store: its maps are the content film's own fields, from one more cycle after the
-run's end (:func:`pistones.analysis.backends.ode.content_run.content_snapshots`).
+A mass-conserving run (``lube.cavitation = "mass-conserving"``) has the film's fill as a state, and a
+dynamic elastic run (``lube.elasticity = "dynamic"``) its content, which the history does not store: their
+maps are the film at that state. The direct ODE's come from one more cycle after the run's end
+(:func:`fill_snapshots`' extra cycle; :func:`pistones.analysis.backends.ode.content_run.content_snapshots`),
+Exudyn's from the fill or content record of the run's last cycle (``film_state["fill_record"]``,
+``["content_record"]``). A full-film re-solve at the motion would be another film wherever the run's has
+cavitated or starved.
 """
 from __future__ import annotations
 
@@ -17,7 +21,7 @@ import numpy as np
 
 from pistones.models.kinematics import slider_crank
 
-__all__ = ["default_film_angles", "film_snapshots", "fill_snapshots"]
+__all__ = ["default_film_angles", "film_snapshots", "fill_snapshots", "maps_from_extra_cycle", "record_snapshots"]
 
 
 def default_film_angles(history) -> list[float]:
@@ -34,6 +38,14 @@ def _stored(history):
     """The history's points that carry a film state: a failed run's history ends in null rows (its
     unfinished cycles)."""
     return history.where(np.isfinite(history["h_min_TS"]) & np.isfinite(history["h_min_ATS"]), drop=True)
+
+
+def maps_from_extra_cycle(result) -> bool:
+    """Whether :func:`film_snapshots` draws ``result``'s maps from one more cycle after its end (the direct ODE's
+    mass-conserving and dynamic elastic runs, whose fill or content the history does not store): a failed run
+    then has no end state to start it from."""
+    fs = result.film_state or {}
+    return "content_end" in fs or (result.params.lube.cavitation == "mass-conserving" and "y_end" in fs)
 
 
 def has_film_state(history) -> bool:
@@ -111,6 +123,10 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
         return _content_film_maps(result, angles)
     if "content_record" in (result.film_state or {}):
         return _content_film_maps(result, angles, recorded=True)
+    if "fill_record" in (result.film_state or {}):
+        return [(lab, res) for lab, res, _ in _fill_record_films(result, angles)]
+    if params.lube.cavitation == "mass-conserving" and "y_end" in (result.film_state or {}):
+        return [(lab, res) for lab, res, _ in _extra_cycle_films(result, angles)]
     last = _last_cycle(h)
     last_cycle = int(last["cycle"].max())
     omega = params.engine.omega
@@ -227,14 +243,6 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
         A label and per angle ``psi`` (2, n_circ + 1) rad, ``y`` (n_axial + 1) m, ``pressure`` and
         ``fill`` (2, n_circ + 1, n_axial + 1) (Pa, -), ``h`` (m).
     """
-    from pistones.analysis.backends.ode import integrator as ode
-    from pistones.analysis.backends.ode import wet
-    from pistones.analysis.backends.ode.loop import S_STATUS
-    from pistones.analysis.backends.ode.wet_run import _STATUS as STATUS_TEXT
-    from pistones.models.equations import pack_params
-    from pistones.models.film import skirt as sk
-    from pistones.models.film.supply import liner_slot
-
     params = result.params
     if "content_end" in result.film_state:
         # the content film (lube.elasticity = "dynamic"): its own state layout and kernel
@@ -245,9 +253,52 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
         # Exudyn's content film: its recorded last cycle (no extra cycle: the record holds the contents)
         angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(float(a) for a in angles_deg)
         return [(s["label"], fill_fields(s)) for s in record_snapshots(result, angles)]
+    angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(checked_angles(angles_deg))
+    if "fill_record" in result.film_state:
+        # Exudyn's mass-conserving film: its recorded last cycle
+        return [(lab, _fill_dict(res, th)) for lab, res, th in _fill_record_films(result, angles)]
     if params.lube.cavitation != "mass-conserving" or "y_end" not in result.film_state:
         raise ValueError("fill snapshots need a mass-conserving wet run of the direct ODE")
-    angles = [15.0, 180.0, 375.0, 540.0] if angles_deg is None else sorted(checked_angles(angles_deg))
+    return [(lab, _fill_dict(res, th)) for lab, res, th in _extra_cycle_films(result, angles)]
+
+
+def _fill_dict(res, theta):
+    """:func:`fill_snapshots`' fields from a film result and its fine grid's fill ``theta`` (2, m + 1, ny + 1), the
+    half grid mirrored; the circumferential edges hold no oil (p = 0 there, their fill unused): NaN."""
+    fill = np.minimum(np.concatenate([theta, theta[:, -2::-1]], axis=1), 1.0)
+    fill[:, 0, :] = np.nan
+    fill[:, -1, :] = np.nan
+    return {"psi": res.psi, "y": res.y, "pressure": np.array(res.pressure), "h": np.array(res.h), "fill": fill}
+
+
+def _fine_fill(params, theta):
+    """The fine half grids' fill (2, m + 1, ny + 1) of the fill states (the kernel's layout: fine, then coarse)."""
+    from pistones.models.film import skirt as sk
+
+    FP = sk.pack_film_params(params)
+    m, ny = int(FP[sk.FP_NC]) // 2, int(FP[sk.FP_NY])
+    nh = (m + 1) * (ny + 1)
+    return np.asarray(theta, dtype=float)[:2 * nh].reshape(2, m + 1, ny + 1)
+
+
+def _extra_cycle_films(result, angles):
+    """The direct ODE's rigid mass-conserving run: one more cycle from its end state (``film_state["y_end"]`` and,
+    with the liner-film supply, the liner), stopping at each angle in increasing order, and the film there with
+    the run's fill (:func:`~pistones.models.film.skirt_film` with ``theta``). ``(label, SkirtFilmResult, fine
+    fill)`` per angle, in the order of ``angles``."""
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode import wet
+    from pistones.analysis.backends.ode.loop import S_STATUS
+    from pistones.analysis.backends.ode.wet_run import _STATUS as STATUS_TEXT
+    from pistones.models.equations import pack_params
+    from pistones.models.film import skirt as sk
+    from pistones.models.film import skirt_film
+    from pistones.models.film.supply import liner_slot
+
+    params = result.params
+    if not result.success:
+        raise ValueError("film maps of the mass-conserving film need a run that finished: the extra cycle would "
+                         "start from the state where it stopped")
     p, tab, s = extra_cycle(params)
     FP = sk.pack_film_params(p)
     fwork = sk.film_work(FP)
@@ -260,12 +311,12 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
     max_step = wet.MAX_STEP_DEG / 720.0 * T
     no = np.zeros(1, dtype=np.bool_)
     opts = ode.Options(p.solver.rtol, ode.atol_vector(p), 1e-3 * max_step, max_step, 10 ** 7, no, no)
-    m, ny = int(FP[sk.FP_NC]) // 2, int(FP[sk.FP_NY])
-    nh = (m + 1) * (ny + 1)
     nt = sk.n_theta(FP)
+    e = p.engine
     t_prev = float(s.seg_t0[0])
-    out = []
-    for a in angles:
+    out = [None] * len(angles)
+    for q in sorted(range(len(angles)), key=lambda q: angles[q]):
+        a = float(angles[q])
         t_a = float(s.seg_t0[0]) + a / 720.0 * T
         part = ode.schedule_window(s, t_prev, t_a)
         if part is not None:
@@ -274,18 +325,27 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
                 why = STATUS_TEXT.get(int(st[S_STATUS]), f"status {int(st[S_STATUS])}")
                 raise RuntimeError(f"fill snapshots: the extra cycle failed before {a:g} deg ({why})")
         t_prev = t_a
-        fd = np.zeros(y.size)
-        wet.rhs(t_a, y, args, fd, False)             # solves the film at this state (fills the work's fields)
-        half = fwork[:6 * nh].reshape(2, 3, m + 1, ny + 1)
-        th = y[wet.N_STATE:wet.N_STATE + 2 * nh].reshape(2, m + 1, ny + 1)
-        fields = np.concatenate([half, half[:, :, -2::-1]], axis=2)
-        fill = np.minimum(np.concatenate([th, th[:, -2::-1]], axis=1), 1.0)
-        fill[:, 0, :] = np.nan             # the circumferential edges hold no oil (p = 0 there, their fill unused)
-        fill[:, -1, :] = np.nan
-        hw = FP[sk.FP_HALF_ARC]
-        psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
-        out.append((f"cycle {params.run.cycles + 1}, {a:.1f} deg",
-                    {"psi": psi, "y": np.linspace(0.0, FP[sk.FP_LS], ny + 1), "pressure": fields[:, 0].copy(),
-                     "h": fields[:, 1].copy(), "fill": fill}))
-    assert nt >= 2 * nh
+        xd = slider_crank(e.omega * t_a, e.omega, e.crank_radius, e.conrod, e.crank_offset - p.piston.pin_offset)[1]
+        theta = y[wet.N_STATE:wet.N_STATE + nt]
+        res = skirt_film(p, y[0], y[1], y[3], y[4], float(xd), theta=theta)
+        out[q] = (f"mass-conserving film, cycle {params.run.cycles + 1}, {a:.1f} deg", res, _fine_fill(p, theta))
+    return out
+
+
+def _fill_record_films(result, angles):
+    """Exudyn's rigid mass-conserving run (``film_state["fill_record"]``, the fill node's record of the last cycle,
+    :meth:`~pistones.models.components.skirt_film.SkirtFilm.fill_record`): at each angle the nearest recorded output
+    point and the film there with its fill. ``(label, SkirtFilmResult, fine fill)`` per angle."""
+    from pistones.models.film import skirt_film
+
+    rec = result.film_state["fill_record"]
+    p = result.params
+    ang = rec["cycle_angle_deg"]
+    out = []
+    for a in checked_angles(angles):
+        i = int(np.argmin(np.abs(ang - a)))
+        res = skirt_film(p, rec["e_t"][i], rec["e_b"][i], rec["e_t_dot"][i], rec["e_b_dot"][i], rec["u"][i],
+                         theta=rec["theta"][i])
+        out.append((f"mass-conserving film (Exudyn record), cycle {rec['cycle']}, {float(ang[i]):.1f} deg", res,
+                    _fine_fill(p, rec["theta"][i])))
     return out

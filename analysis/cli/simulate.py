@@ -194,14 +194,14 @@ def run(args) -> int:
 
             save_figure(out / "nvh.png", plot_nvh(results))      # the noise at the liner (docs/nvh.md)
         if params.contact.model == "reynolds" and main.history is not None and "h_min_TS" in main.history:
-            from pistones.analysis.backends.film_snapshots import film_snapshots, has_film_state
+            from pistones.analysis.backends.film_snapshots import film_snapshots, has_film_state, maps_from_extra_cycle
             from pistones.analysis.plots.film import plot_film_history, plot_film_maps
 
             save_figure(out / "film_history.png", plot_film_history(results))
-            if "content_end" in main.film_state and not main.success:
-                # the dynamic skirt's maps come from one more cycle of its content film, from the run's end
+            if maps_from_extra_cycle(main) and not main.success:
+                # the fill or content is a state: the direct ODE's maps come from one more cycle from the run's end
                 print("pistones: note: film_maps.png not drawn: the run failed, so there is no end state to "
-                      "integrate the content film's extra cycle from", file=sys.stderr)
+                      "integrate the film's extra cycle from", file=sys.stderr)
             elif has_film_state(main.history):
                 snaps = film_snapshots(main, film_angles)
                 save_figure(out / "film_maps.png", plot_film_maps([s for _, s in snaps], [lab for lab, _ in snaps]))
@@ -214,7 +214,7 @@ def run(args) -> int:
                 from pistones.analysis.backends.film_snapshots import fill_snapshots
                 from pistones.analysis.plots.film import plot_fill_maps, plot_liner_film
 
-                if main.success or "content_record" in main.film_state:
+                if main.success or "content_record" in main.film_state or "fill_record" in main.film_state:
                     save_figure(out / "film_fill.png", plot_fill_maps(fill_snapshots(main, film_angles)))
                 else:               # the extra cycle would start from the state where the run stopped
                     print("pistones: note: film_fill.png not drawn: the run failed, so there is no end state to "

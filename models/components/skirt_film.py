@@ -884,6 +884,16 @@ class SkirtFilm(Component):
                 raise ValueError("the content film's read-out: a sample time is not a step's end")
         return G
 
+    def fill_record(self, history) -> dict:
+        """The mass-conserving rigid film's record over the last cycle of ``history`` (the fill node's record
+        ``fill_theta`` on the same samples, set by the read-out): per sample ``cycle_angle_deg``, ``e_t``, ``e_b``
+        (m), their rates (m/s), ``u`` (the axial pin speed, m/s) and ``theta`` (the fill states), and ``cycle``.
+        What :func:`pistones.analysis.backends.film_snapshots.film_snapshots` draws the film maps from."""
+        idx, last = _last_cycle_rows(history)
+        rows = {k: history[k].values[idx].copy() for k in ("cycle_angle_deg", "e_t", "e_b", "e_t_dot", "e_b_dot")}
+        return {"cycle": last, **rows, "u": history["x_pin_dot"].values[idx].copy(),
+                "theta": np.array(self.fill_theta[idx])}
+
     def content_record(self, history) -> dict:
         """The content film's record over the last cycle of ``history`` (the read-out's Dataset, whose samples
         :meth:`loads_from_motion` evaluated): per sample ``cycle_angle_deg``, ``e_t``, ``e_b`` (m), ``u`` (the axial
@@ -891,10 +901,15 @@ class SkirtFilm(Component):
         and ``cycle``. What :func:`pistones.analysis.backends.film_snapshots.record_snapshots` draws the film maps
         from (the contents are states the history does not store)."""
         y, G = self._record
-        cyc = history["cycle"].values
-        ok = np.isfinite(history["e_t"].values)
-        last = int(cyc[ok].max())
-        idx = np.flatnonzero((cyc == last) & ok)
+        idx, last = _last_cycle_rows(history)
         return {"cycle": last, "cycle_angle_deg": history["cycle_angle_deg"].values[idx].copy(),
                 "e_t": history["e_t"].values[idx].copy(), "e_b": history["e_b"].values[idx].copy(),
                 "u": history["x_pin_dot"].values[idx].copy(), "y": np.array(y[idx]), "g": np.array(G[idx])}
+
+
+def _last_cycle_rows(history):
+    """The sample indices of the last cycle ``history`` reached (its finite samples) and that cycle's number."""
+    cyc = history["cycle"].values
+    ok = np.isfinite(history["e_t"].values)
+    last = int(cyc[ok].max())
+    return np.flatnonzero((cyc == last) & ok), last

@@ -1315,7 +1315,7 @@ class SkirtFilmResult:
 
 
 def skirt_film(params, e_t, e_b, e_t_dot=0.0, e_b_dot=0.0, u=0.0, *, n_circ=None, n_axial=None,
-               richardson=None, cavitation=True) -> SkirtFilmResult:
+               richardson=None, cavitation=True, theta=None) -> SkirtFilmResult:
     """Python entry: :func:`skirt_film_loads` for one state, with the fields kept.
 
     Parameters
@@ -1332,11 +1332,24 @@ def skirt_film(params, e_t, e_b, e_t_dot=0.0, e_b_dot=0.0, u=0.0, *, n_circ=None
     richardson : bool, optional
         Extrapolated loads (default ``lube.richardson``); the fields are the given grid's.
     cavitation : bool
-        Swift-Stieber (default) or full Sommerfeld.
+        Swift-Stieber (default) or full Sommerfeld; with ``lube.cavitation = "mass-conserving"`` the
+        mass-conserving film, whose fill is a state of a run:
+    theta : array_like, optional
+        The mass-conserving film's fill states (:func:`n_theta` of them, the run's state layout; the
+        ends' fill included): the run's film at this state. Without it the film is full (``theta = 1``),
+        which is not the run's film wherever it has cavitated.
     """
     P = pack_film_params(params, n_circ=n_circ, n_axial=n_axial, richardson=richardson,
                          cavitation=cavitation)
     work = film_work(P)
+    if theta is not None:
+        nt = n_theta(P)
+        th = np.asarray(theta, dtype=float).ravel()
+        if nt == 0 or th.size != nt:
+            raise ValueError(f"theta: {th.size} fill states given, the film has {nt} "
+                             f"(lube.cavitation = {params.lube.cavitation!r})")
+        t0 = theta_offset(P)
+        work[t0:t0 + nt] = th
     out = np.zeros(N_OUT)
     skirt_film_loads(float(e_t), float(e_b), float(e_t_dot), float(e_b_dot), float(u), P, work, out)
     m, ny, nh = _layout(P)

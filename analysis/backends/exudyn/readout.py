@@ -147,6 +147,7 @@ def sensor_history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
         if theta is not None:
             # the smallest fill fraction of any node per sample, for the cycle metrics (not a history channel)
             model.film.fill_min = theta.min(axis=1)
+            model.film.fill_theta = theta           # the record of the fill (SkirtFilm.fill_record)
         film_values, film_side = film_history_values(model.film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot, theta)
         forces.update({k: film_values.pop(k) for k in ("f_A", "f_B", "f_C", "f_D")})   # equivalent corner loads
         if model.crank.side_load is not None:

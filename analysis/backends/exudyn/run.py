@@ -376,10 +376,13 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         # the coupled film's power loss (not the dry estimate), film minima, asperity-contact onsets
         cyc = film_cycle_metrics(cyc, history, params.friction.sigma, getattr(model.film, "fill_min", None))
     film_state = {}
-    if film and getattr(model.film, "content", None) is not None and history is not None \
-            and getattr(model.film, "_record", None) is not None and np.isfinite(history["e_t"].values).any():
-        # the dynamic elastic skirt's contents over the last cycle: its film maps (film_snapshots.record_snapshots)
-        film_state["content_record"] = model.film.content_record(history)
+    if film and history is not None and np.isfinite(history["e_t"].values).any():
+        # the film's state over the last cycle, for its maps (film_snapshots): the dynamic elastic skirt's contents,
+        # the mass-conserving film's fill
+        if getattr(model.film, "content", None) is not None and getattr(model.film, "_record", None) is not None:
+            film_state["content_record"] = model.film.content_record(history)
+        elif getattr(model.film, "fill_theta", None) is not None:
+            film_state["fill_record"] = model.film.fill_record(history)
     del model, mbs, sc                                 # symbolic functions die with the system
     result = package_result(params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
                             store_mask=store_mask, eval_mask=eval_mask, grid_per_cycle=gpc, success=ok,

@@ -128,3 +128,88 @@ def test_dynamic_runs_maps_are_the_content_films_own_fields():
         film_snapshots(res, [800.0])
     with pytest.raises(ValueError, match="finished"):
         film_snapshots(dataclasses.replace(res, success=False), [0.0])
+
+
+def test_mass_conserving_maps_are_the_runs_film_with_its_fill():
+    """lube.cavitation = "mass-conserving" with the liner film (one starved 2-DOF cycle of the direct ODE, film grid
+    8 x 8, rtol 1e-6): the maps are the film at the run's fill, from one more cycle after the run's end (the fill is
+    a state the history does not store). At 0 deg the extra cycle has not moved: the map is the run's own
+    right-hand side's film at its end state (``wet.rhs``, pressure and gap bit for bit). A full film re-solved at
+    the same motion, what film_maps.png showed before, is another film."""
+    import dataclasses
+
+    from pistones.analysis.backends.film_snapshots import film_snapshots, fill_snapshots, maps_from_extra_cycle
+    from pistones.analysis.backends.ode import integrator as ode
+    from pistones.analysis.backends.ode import wet
+    from pistones.analysis.backends.simulate import simulate
+    from pistones.models import default_params
+    from pistones.models.equations import pack_params
+    from pistones.models.film import skirt as sk
+    from pistones.models.film import skirt_film
+    from pistones.models.film.supply import liner_slot
+    from pistones.models.kinematics import slider_crank
+    from pistones.models.pressure import pressure_table
+
+    p = default_params().with_values({
+        "contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.supply": "liner-film",
+        "run.cycles": 1, "solver.rtol": 1e-6, "lube.n_circ": 8, "lube.n_axial": 8})
+    res = simulate(p, backend="ode", nes=False)
+    assert res.success, res.message
+    assert maps_from_extra_cycle(res)
+    (lab, snap), = film_snapshots(res, [0.0])
+    assert lab == "mass-conserving film, cycle 2, 0.0 deg"
+    # the run's right-hand side at its end state
+    one = p.with_values({"run.cycles": 1, "run.stat_cycles": 1})
+    tab = pressure_table(one)
+    s = ode.cycle_schedule(one, tab, 1)
+    FP = sk.pack_film_params(one)
+    fwork = sk.film_work(FP)
+    o = liner_slot(FP)
+    fwork[o:o + res.film_state["liner"].size] = res.film_state["liner"].ravel()
+    y = np.array(res.film_state["y_end"], dtype=float)
+    wet.rhs(float(s.seg_t0[0]), y, wet.make_args(pack_params(one, False), tab, FP, fwork), np.zeros(y.size), False)
+    m, ny = int(FP[sk.FP_NC]) // 2, int(FP[sk.FP_NY])
+    nh = (m + 1) * (ny + 1)
+    half = fwork[:6 * nh].reshape(2, 3, m + 1, ny + 1)
+    f = np.concatenate([half, half[:, :, -2::-1]], axis=2)
+    assert np.array_equal(snap.pressure, f[:, 0]) and np.array_equal(snap.h, f[:, 1])
+    assert snap.pressure.max() > 1e4
+    # the full film at the same motion: not the run's film
+    xd = slider_crank(0.0, p.engine.omega, p.engine.crank_radius, p.engine.conrod,
+                      p.engine.crank_offset - p.piston.pin_offset)[1]
+    full = skirt_film(p, y[0], y[1], y[3], y[4], xd)
+    dp = np.abs(full.pressure - snap.pressure).max()
+    print(f"at 0 deg: max |dp| {dp:.3g} Pa of the run's film's {snap.pressure.max():.3g} Pa; W_ATS the run's "
+          f"{snap.loads['W_ATS']:.1f} N, a full film's {full.loads['W_ATS']:.1f} N")
+    assert dp > 0.2 * snap.pressure.max()
+    # the fill figure's fields are the same film's, its fill the state's (starved: well below 1)
+    (flab, fields), = fill_snapshots(res, [0.0])
+    assert flab == lab and np.array_equal(fields["pressure"], snap.pressure) and np.nanmin(fields["fill"]) < 0.5
+    with pytest.raises(ValueError, match="finished"):
+        film_snapshots(dataclasses.replace(res, success=False), [0.0])
+    with pytest.raises(ValueError, match="fill states"):
+        skirt_film(p, y[0], y[1], theta=np.ones(3))
+
+
+def test_exudyn_mass_conserving_maps_come_from_the_fill_record():
+    """Exudyn's rigid mass-conserving film with the liner film, 0-60 deg at 0.1 deg: the maps are the film at the
+    fill node's record of the last cycle (``film_state["fill_record"]``); at the nearest stored point their loads
+    and minimum film are the history's (the read-out's kernel call at the same motion and fill, to rounding)."""
+    pytest.importorskip("exudyn")
+    from pistones.analysis.backends.exudyn.run import run_exudyn
+    from pistones.analysis.backends.film_snapshots import fill_snapshots, film_snapshots, maps_from_extra_cycle
+    from pistones.models import default_params
+
+    p = default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
+                                      "lube.supply": "liner-film"}, source="test")
+    x = run_exudyn(p, nes=False, cycles=1, store="all", end_deg=60.0, step=0.1)
+    assert x.success, x.message
+    assert "fill_record" in x.film_state and not maps_from_extra_cycle(x)
+    (lab, res), = film_snapshots(x, [34.0])
+    assert lab == "mass-conserving film (Exudyn record), cycle 1, 34.0 deg"
+    h = x.history.sel(crank_angle_deg=34.0, method="nearest")
+    for side in ("TS", "ATS"):
+        assert res.loads[f"W_{side}"] == pytest.approx(float(h[f"W_{side}"]), rel=1e-12, abs=1e-9)
+        assert res.loads[f"h_min_{side}"] == pytest.approx(float(h[f"h_min_{side}"]), rel=1e-12)
+    (flab, fields), = fill_snapshots(x, [34.0])
+    assert flab == lab and np.nanmin(fields["fill"]) < 1.0
