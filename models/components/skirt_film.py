@@ -369,6 +369,10 @@ class ContentStates(_ODE1States):
         #: per step (supply): its start and end time (s), the ends' film g it used (m), and at its start the liner's
         #: oil, the deficit so far, the film's oil V, the integrated inflow Q and the end integrals' sum E (m^3)
         self.steps: list = []
+        #: the oil at the engine cycles' boundaries t = k T (supply; ``cycle_time`` set by SkirtFilm): k -> (V, Q, E,
+        #: liner oil, liner copy) after the exchange there, for the cycle's oil balance and liner figures
+        self.boundaries: dict = {}
+        self.cycle_time = None
         self._t_prev = None             # the last step's end time (s)
         self._start = None              # (end integrals, x_top) at the last step's start
         if self.supply:
@@ -518,13 +522,10 @@ class ContentStates(_ODE1States):
         """Before each step (Exudyn passes the step's end time ``t``; liner-film supply only, the component's
         ``pre_step``): the last step's end oil exchanged with the liner, the ends' film ``g`` from the new liner
         (class docstring)."""
-        import exudyn as exu
-
-        from pistones.models.film.supply import ends_film, liner_exchange, liner_oil_volume
+        from pistones.models.film.supply import liner_oil_volume
 
         # the step's start: the last call's end; a retried step (an end not beyond it) starts where the last did.
         # (Exudyn's own time is already the step's end here.)
-        n = self.n
         if self._t_prev is None:
             t_n = 0.0                       # pistones runs start at t = 0
         elif t > self._t_prev:
@@ -532,21 +533,44 @@ class ContentStates(_ODE1States):
         else:
             t_n = self.steps[-1][0]
         self._t_prev = t
-        i1, _ = self._indices(mbs)
-        cur = exu.ConfigurationType.Current
-        y = np.array(mbs.systemData.GetODE1Coordinates(configuration=cur)[i1:i1 + n + 1 + self.ne])
-        x_n = self._x_top(t_n)
-        ends = y[n + 1:]
-        if self._start is not None:
-            self.deficit += liner_exchange(self.P, self.liner, ends - self._start[0], self._start[1], x_n)
-            ends_film(self.P, self.liner, x_n, self.g)
-            self.g_version += 1
-        self._start = (ends.copy(), x_n)
+        y, ends = self._settle(mbs, t_n)
         if self.steps and self.steps[-1][0] == t_n:
             self.steps.pop()                 # a retried step: its record is replaced
         # the film's oil of both whole sides, sum A c (the kernel's V; the inflow Q is the same areas times dc/dt)
         self.steps.append((t_n, t, self.g.copy(), liner_oil_volume(self.P, self.liner), self.deficit,
-                           float(self.areas @ y[:n]), y[n], float(np.sum(ends))))
+                           float(self.areas @ y[:self.n]), y[self.n], float(np.sum(ends))))
+
+    def close(self, mbs):
+        """After the solve: the last step's end oil exchanged with the liner (no step follows to do it), so that the
+        liner and the last cycle's boundary are the run's end."""
+        if self._t_prev is not None:
+            self._settle(mbs, self._t_prev)
+
+    def _settle(self, mbs, t_n):
+        """The exchange at ``t_n`` (a step's start or the run's end) of the oil through the ends since the last one,
+        ``g`` from the new liner, and the cycle boundary's record if ``t_n`` is one. Returns the coordinates and
+        the end integrals there."""
+        import exudyn as exu
+
+        from pistones.models.film.supply import ends_film, liner_exchange, liner_oil_volume
+
+        n = self.n
+        i1, _ = self._indices(mbs)
+        y = np.array(mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current)
+                     [i1:i1 + n + 1 + self.ne])
+        x_n = self._x_top(t_n)
+        ends = y[n + 1:]
+        if self._start is not None and self._start[2] != t_n:
+            self.deficit += liner_exchange(self.P, self.liner, ends - self._start[0], self._start[1], x_n)
+            ends_film(self.P, self.liner, x_n, self.g)
+            self.g_version += 1
+        self._start = (ends.copy(), x_n, t_n)
+        if self.cycle_time:
+            k = round(t_n / self.cycle_time)
+            if abs(t_n - k * self.cycle_time) <= 1e-9 * self.cycle_time:
+                self.boundaries[k] = (float(self.areas @ y[:n]), float(y[n]), float(np.sum(ends)),
+                                      liner_oil_volume(self.P, self.liner), self.liner.copy())
+        return y, ends
 
 
 class SkirtFilm(Component):
@@ -740,6 +764,7 @@ class SkirtFilm(Component):
             return slider_crank(om * t, om, r, l, d)[0] + a
 
         content = ContentStates(P, comp, N_OUT, areas, liner, x_top)
+        content.cycle_time = params.engine.cycle_time
         content.a, content.bot, content.prescribed = a, bot, prescribed
         self.content = content
         self.fill = content                 # the read-out records its node (readout.add_sensors)

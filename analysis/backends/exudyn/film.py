@@ -108,3 +108,30 @@ def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float, fill_mi
             if fill_min is not None:
                 out["min_fill_fraction"][i] = fill_min[idx].min()
     return cycle_metrics.assign({k: ("cycle", v) for k, v in out.items()})
+
+
+def content_supply_metrics(cycle_metrics: xr.Dataset, content, cycle_time: float) -> xr.Dataset:
+    """The dynamic elastic skirt's oil balances with the liner-film supply, per evaluated cycle: the direct ODE's
+    formulas (:func:`pistones.analysis.backends.ode.content_run._oil_close`, the same function) on the oil that
+    :class:`~pistones.models.components.skirt_film.ContentStates` recorded at the cycle boundaries (the film's
+    ``sum A c``, the integrated inflow and end fluxes, the liner after its exchange there):
+    ``oil_balance_rel_residual`` and the ``SUPPLY_METRICS``. NaN for a cycle whose end the run did not reach."""
+    from pistones.analysis.backends.ode.content_run import _oil_close
+    from pistones.analysis.backends.ode.wet import (_F_LEAK, _F_LINER_MEAN, _F_LINER_MIN, _F_LINER_V, _F_MASS,
+                                                    _F_OIL, N_CYC)
+
+    fields = {"oil_balance_rel_residual": _F_OIL, "mass_balance_rel_residual": _F_MASS,
+              "liner_oil_volume": _F_LINER_V, "liner_film_min": _F_LINER_MIN, "liner_film_mean": _F_LINER_MEAN,
+              "oil_side_leakage": _F_LEAK}
+    n = cycle_metrics.sizes["cycle"]
+    out = {k: np.full(n, np.nan) for k in fields}
+    b = content.boundaries
+    row = np.zeros((1, N_CYC))
+    for i, c in enumerate(cycle_metrics["cycle"].values):
+        if int(c) - 1 not in b or int(c) not in b:
+            continue
+        (v0, q0, e0, l0, _), (v1, q1, e1, l1, liner) = b[int(c) - 1], b[int(c)]
+        _oil_close(row, 0, v0, v1, q0, q1, e0, e1, l0, l1, liner, np.zeros(7))
+        for k, f in fields.items():
+            out[k][i] = row[0, f]
+    return cycle_metrics.assign({k: ("cycle", v) for k, v in out.items()})

@@ -379,8 +379,17 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     if film and history is not None and np.isfinite(history["e_t"].values).any():
         # the film's state over the last cycle, for its maps (film_snapshots): the dynamic elastic skirt's contents,
         # the mass-conserving film's fill
-        if getattr(model.film, "content", None) is not None and getattr(model.film, "_record", None) is not None:
+        ct = getattr(model.film, "content", None)
+        if ct is not None and getattr(model.film, "_record", None) is not None:
             film_state["content_record"] = model.film.content_record(history)
+        if ct is not None and ct.supply:
+            # the oil balances from the boundaries' record, the liner at the run's end (liner_film.png, summary)
+            from pistones.analysis.backends.exudyn.film import content_supply_metrics
+            from pistones.models.film.supply import liner_grid
+
+            cyc = content_supply_metrics(cyc, ct, params.engine.cycle_time)
+            film_state["liner"] = ct.liner.reshape(2, -1).copy()
+            film_state["liner_x"] = liner_grid(ct.P)
         elif getattr(model.film, "fill_theta", None) is not None:
             film_state["fill_record"] = model.film.fill_record(history)
     del model, mbs, sc                                 # symbolic functions die with the system
@@ -466,12 +475,17 @@ def _solve_components(mbs, model, params: Params, *, n_out: int, k: int, grid_dt
         bar.close()
     if not ok:
         _raise_if_stopped(None)
+    content = getattr(film, "content", None)
+    if content is not None and content.supply:
+        content.close(mbs)            # the last step's end oil to the liner (no pre-step follows it)
     if film is not None:
         film_stats = {"film_force_calls": int(film.calls[0]), "film_jacobian_calls": int(film.calls[1]),
                       "film_jacobian": film.jacobian}
-        if getattr(film, "content", None) is not None:
+        if content is not None:
             # the content film runs the fine half grids whatever lube.richardson says (recorded as the user set it)
             film_stats["film_richardson"] = False
+            if content.supply:
+                film_stats["liner_deficit"] = float(content.deficit)
     else:
         film_stats = {}
     out_deg = params.run.output_step_deg

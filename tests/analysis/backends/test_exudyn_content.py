@@ -355,6 +355,24 @@ def test_film_maps_come_from_the_recorded_contents(supply):
     assert flab == label and np.nanmin(fields["fill"]) < (1.0 if supply == "flooded" else 0.5)
 
 
+@pytest.mark.slow
+def test_liner_figures_converge_to_the_direct_odes():
+    """One starved cycle: the liner's oil at the cycle's end, its mean film and the side leakage of Exudyn's content
+    film (from its cycle boundaries' record) against the direct ODE's production run (ROS34PW2, the project
+    tolerances), an independent integration of the same equations. Measured: 3.911 / 3.978 / 3.988e-8 m^3 at GA
+    0.1 / 0.05 / 0.025 deg against 3.991e-8; leakage 1.4598e-9 at 0.025 deg against 1.4600e-9 (docs/exudyn.md)."""
+    from pistones.analysis.backends.simulate import simulate
+
+    p = liner()
+    x = run_exudyn(p, nes=False, cycles=1, store="all", step=0.025)
+    o = simulate(p.with_values({"run.cycles": 1}, source="test"), backend="ode", nes=False)
+    assert x.success and o.success
+    for k in ("liner_oil_volume", "liner_film_mean", "oil_side_leakage"):
+        a, b = float(x.cycle_metrics[k][0]), float(o.cycle_metrics[k][0])
+        print(f"{k}: Exudyn {a:.5g}, ODE {b:.5g}")
+        assert a == pytest.approx(b, rel=3e-3)
+
+
 # ---- the command line ------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("supply", ["flooded", "liner-film"])
@@ -387,6 +405,12 @@ def test_cli_simulate_exudyn_dynamic_elastic_skirt(tmp_path, supply):
         assert 0.0 < m["min_fill_fraction"] < 1.0
     else:
         assert m["min_fill_fraction"] < 0.05        # starved: the liner's 2 um cannot fill the ends
+        # the oil balances from the cycle boundaries' record (by construction: the bookkeeping), the liner figures
+        assert m["oil_balance_rel_residual"] < 1e-12 and m["mass_balance_rel_residual"] < 1e-12
+        assert 0.0 <= m["liner_film_min"] < m["liner_film_mean"] and m["liner_oil_volume"] > 0.0
+        assert m["oil_side_leakage"] > 0.0
+        end = doc["film"]["liner_film_end"]
+        assert len(end["x"]) == len(end["TS"]) == len(end["ATS"]) > 100
 
 
 def test_failed_run_reported_failed_without_numpy_warnings(tmp_path, capsys):
