@@ -184,8 +184,10 @@ def liner_film(quick, log):
     for s in steps:
         x, keep = runs[s]
         dt, db, _, _ = _diff(x, odes[s], 180.0)
-        st = keep["film"].content.steps
-        tot = np.array([r[5] + r[3] - (r[6] - r[7]) - r[4] for r in st])
+        from pistones.models.components.skirt_film import STEP_COLUMNS
+
+        st = {k: keep["film"].content.steps[:, i] for i, k in enumerate(STEP_COLUMNS)}
+        tot = st["film_oil"] + st["liner_oil"] - (st["inflow"] - st["ends"]) - st["deficit"]
         n = t.size
         a, b = x.history.isel(crank_angle_deg=slice(0, n)), runs[s / 2][0].history.isel(crank_angle_deg=slice(0, n))
         self_x = f"{_nm(np.abs(a['e_t'].values - b['e_t'].values).max())} / {_nm(np.abs(a['e_b'].values - b['e_b'].values).max())}"
@@ -195,7 +197,7 @@ def liner_film(quick, log):
         else:
             self_o = ""
         rows.append(f"| {s:g} | {_nm(dt)} | {_nm(db)} | {self_x} | {self_o} | {np.abs(tot - tot[0]).max() / tot[0]:.1e} | "
-                    f"{(st[-1][3] - st[0][3]) / st[0][3]:.1%} | {float(x.cycle_metrics['min_fill_fraction'][0]):.3f} | "
+                    f"{(st['liner_oil'][-1] - st['liner_oil'][0]) / st['liner_oil'][0]:.1%} | {float(x.cycle_metrics['min_fill_fraction'][0]):.3f} | "
                     f"{x.solve_s:.1f} |")
         log(rows[-1])
     out += rows

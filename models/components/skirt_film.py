@@ -75,6 +75,11 @@ from pistones.models.kinematics import slider_crank
 from pistones.models.linkage import side_force
 
 JACOBIANS = ("analytic", "numerical")
+#: the columns of :attr:`ContentStates.steps` (liner-film supply): the step's start and end (s), the ends' film it
+#: used (m; TS top, TS bottom, ATS top, ATS bottom), and at its start the liner's oil, the deficit so far, the film's
+#: oil, the integrated inflow and the end integrals' sum (m^3)
+STEP_COLUMNS = ("t_start", "t_end", "g_ts_top", "g_ts_bottom", "g_ats_top", "g_ats_bottom", "liner_oil", "deficit",
+                "film_oil", "inflow", "ends")
 #: linkages whose axial pin motion is prescribed (the side force then carries -F_fric tan(phi))
 PRESCRIBED_LINKAGES = ("reduced",)
 #: forward-difference step of the position derivatives (m): ~1e-3 of the film floor, far
@@ -170,6 +175,14 @@ class FillStates(_ODE1States):
         self.tphi_cb = (0.0, 1.0)
         self.P, self.liner, self._x_top = P, liner, x_top
         self.deficit = 0.0
+        #: the oil's bookkeeping (no Exudyn coordinates: the same trapezoids of the kernel's fluxes as the liner's):
+        #: the integrated edge inflow and end fluxes (m^3), and the record at the engine cycles' boundaries t = k T
+        #: (``cycle_time`` set by SkirtFilm): k -> (e_t, e_b, theta, Q, E, liner oil, liner copy), the fill after the
+        #: ends' update there
+        self.inflow = self.inflow_start = 0.0
+        self.q_int = self.e_int = 0.0
+        self.boundaries: dict = {}
+        self.cycle_time = None
         self._t_next = 0.0             # pistones runs start at t = 0
         self.t_start = None            # the step's start (None before the first step)
         self.theta_start = self.rate_start = self.ends_start = self.correction = None
@@ -183,7 +196,7 @@ class FillStates(_ODE1States):
         self.kernel_calls = 0
 
     def build(self, mbs, piston_node, evaluate):
-        """Add the node and object; ``evaluate(t, q, q_t, theta, out) -> (rates, ends, (tan phi, cos beta))``."""
+        """Add the node and object; ``evaluate(t, q, q_t, theta, out) -> (rates, ends, (tan phi, cos beta), inflow)``."""
         n = self.n
         self._piston, self._evaluate = piston_node, evaluate
         self.node = mbs.AddNode(ii.NodeGenericODE1(referenceCoordinates=[0.0] * n, initialCoordinates=[1.0] * n,
@@ -223,7 +236,7 @@ class FillStates(_ODE1States):
         if (key is not None and key[0] == t and key[1] == tuple(q) and key[2] == tuple(q_t)
                 and np.array_equal(key[3], theta)):
             return
-        rates, ends, self.tphi_cb = self._evaluate(t, q, q_t, theta, self.out)
+        rates, ends, self.tphi_cb, self.inflow = self._evaluate(t, q, q_t, theta, self.out)
         self.rate = rates.copy()
         self.ends = ends.copy()
         self.kernel_calls += 1
@@ -234,20 +247,15 @@ class FillStates(_ODE1States):
         rate ``f_n`` at the step's start, the liner's exchange of the last step (liner-film supply)."""
         import exudyn as exu
 
-        t_n = self._t_next
+        # the step's start: the last call's end; a retried step (Exudyn calls this again, the state reset to the
+        # step's start, with an end not beyond the last one) starts where the last did, and adds no oil twice
+        t_n = self.t_start if (self.t_start is not None and t <= self._t_next) else self._t_next
         q, q_t = self.piston_state(mbs)
-        theta = np.array(self.current(mbs), copy=True)
-        # the kernel at the last step's end as the step's residuals saw it (a reuse, normally)
-        self.evaluate(t_n, q, q_t, theta if self.rate_start is None else self.theta_at(mbs, t_n))
+        theta = self._account(mbs, t_n, q, q_t)
         if self.liner is not None:
-            from pistones.models.film.supply import liner_exchange, set_edge_fill
+            from pistones.models.film.supply import set_edge_fill
 
             et, eb = self._x_top(t_n, q)[1:]
-            if self.rate_start is not None:
-                # the oil through the four ends over the last step (trapezoid of the kernel's end fluxes)
-                dq = 0.5 * (t_n - self.t_start) * (self.ends_start + self.ends)
-                self.deficit += liner_exchange(self.P, self.liner, dq, self._x_top(self.t_start, None)[0],
-                                               self._x_top(t_n, None)[0])
             before = theta.copy()
             set_edge_fill(self.P, theta, et, eb, self._x_top(t_n, None)[0], self.liner)
             if not np.array_equal(theta, before):
@@ -260,8 +268,55 @@ class FillStates(_ODE1States):
         self.correction = self.rate - self.current(mbs, rates=True)
         self.t_start, self.theta_start, self.rate_start = t_n, theta, self.rate.copy()
         self.ends_start = self.ends.copy()
+        self.inflow_start = self.inflow
         self._pred = (None, None)
         self._t_next = t
+        self._boundary(t_n, q, theta)
+
+    def _account(self, mbs, t_n, q, q_t):
+        """At the last step's end ``t_n``: the kernel as the step's residuals saw it (a reuse, normally), the step's
+        inflow and end oil (trapezoids of the kernel's fluxes) added up and, with the liner, exchanged. Returns the
+        fill there."""
+        from pistones.models.film.supply import liner_exchange
+
+        theta = np.array(self.current(mbs), copy=True)
+        self.evaluate(t_n, q, q_t, theta if self.rate_start is None else self.theta_at(mbs, t_n))
+        if self.rate_start is not None:
+            h = t_n - self.t_start
+            self.q_int += 0.5 * h * (self.inflow_start + self.inflow)
+            if self.liner is not None:
+                # the oil through the four ends over the last step (trapezoid of the kernel's end fluxes)
+                dq = 0.5 * h * (self.ends_start + self.ends)
+                self.e_int += float(np.sum(dq))
+                self.deficit += liner_exchange(self.P, self.liner, dq, self._x_top(self.t_start, None)[0],
+                                               self._x_top(t_n, None)[0])
+        return theta
+
+    def _boundary(self, t_n, q, theta):
+        """The oil's record at a cycle boundary (``t_n = k T``)."""
+        if not self.cycle_time:
+            return
+        k = round(t_n / self.cycle_time)
+        if abs(t_n - k * self.cycle_time) > 1e-9 * self.cycle_time:
+            return
+        from pistones.models.film.supply import liner_oil_volume
+
+        et, eb = self._x_top(t_n, q)[1:]
+        liner = self.liner
+        self.boundaries[k] = (et, eb, np.array(theta, copy=True), self.q_int, self.e_int,
+                              0.0 if liner is None else liner_oil_volume(self.P, liner),
+                              None if liner is None else liner.copy())
+
+    def close(self, mbs):
+        """After the solve: the last step's inflow and end oil added up (and exchanged with the liner), its end
+        recorded if it is a cycle boundary; nothing of Exudyn's state is changed."""
+        if self.rate_start is None:
+            return
+        t_n = self._t_next                  # the last step's end
+        q, q_t = self.piston_state(mbs)
+        theta = self._account(mbs, t_n, q, q_t)
+        self._boundary(t_n, q, theta)
+
 
 def _quiet(f):
     """``f`` under ``np.errstate(all="ignore")``: a diverging Newton's inf/NaN state must not print numpy's
@@ -287,7 +342,8 @@ def _content_kernel(et, eb, u, P, comp, c, dc, work, out, extra, g_ends, supply)
 def _load_columns(et, eb, u, P, comp, c, work, dl, g_ends, de):
     """``dl[:, k]`` = forward differences of ``(F_fric, F_lat, M_pin)`` in content ``k`` (one kernel call each);
     with the liner-film supply (``de`` of :data:`~pistones.models.film.skirt.N_END_FLUX` rows, the ends' film
-    ``g_ends``) ``de[:, k]`` those of the four end fluxes (an empty ``de``: flooded edges)."""
+    ``g_ends``) ``de[:, k]`` those of the four end fluxes (a fifth row would take the edge inflow's; an empty
+    ``de``: flooded edges)."""
     n = c.shape[0]
     supply = de.shape[0] > 0
     out = np.zeros(N_OUT)
@@ -295,7 +351,12 @@ def _load_columns(et, eb, u, P, comp, c, work, dl, g_ends, de):
     extra = np.zeros(cs.N_EXTRA)
     _content_kernel(et, eb, u, P, comp, c, dc, work, out, extra, g_ends, supply)
     b0, b1, b2 = out[OUT_F_FRIC], out[OUT_F_LAT], out[OUT_M_PIN]
-    e0 = extra[cs.CW_END:cs.CW_END + de.shape[0]].copy()
+    slots = np.empty(de.shape[0], np.int64)
+    for r in range(de.shape[0]):
+        slots[r] = cs.CW_END + r if r < N_END_FLUX else cs.CW_QIN
+    e0 = np.empty(de.shape[0])
+    for r in range(de.shape[0]):
+        e0[r] = extra[slots[r]]
     step = 1e-14 if 1.0 / comp > 5e12 else 1e-13
     cc = c.copy()
     for k in range(n):
@@ -305,7 +366,7 @@ def _load_columns(et, eb, u, P, comp, c, work, dl, g_ends, de):
         dl[1, k] = (out[OUT_F_LAT] - b1) / step
         dl[2, k] = (out[OUT_M_PIN] - b2) / step
         for r in range(de.shape[0]):
-            de[r, k] = (extra[cs.CW_END + r] - e0[r]) / step
+            de[r, k] = (extra[slots[r]] - e0[r]) / step
         cc[k] = c[k]
 
 
@@ -366,9 +427,11 @@ class ContentStates(_ODE1States):
         self.g = np.zeros(N_END_FLUX)
         self.g_version = 0
         self.deficit = 0.0
-        #: per step (supply): its start and end time (s), the ends' film g it used (m), and at its start the liner's
-        #: oil, the deficit so far, the film's oil V, the integrated inflow Q and the end integrals' sum E (m^3)
-        self.steps: list = []
+        #: per step (supply), a row of :data:`STEP_COLUMNS`: its start and end time (s), the ends' film g it used (m),
+        #: and at its start the liner's oil, the deficit so far, the film's oil V, the integrated inflow Q and the end
+        #: integrals' sum E (m^3); 88 bytes a step (38 MB for 60 cycles at 0.1 deg). :attr:`steps` is the filled part
+        self._steps = np.empty((1024, len(STEP_COLUMNS)))
+        self._n_steps = 0
         #: the oil at the engine cycles' boundaries t = k T (supply; ``cycle_time`` set by SkirtFilm): k -> (V, Q, E,
         #: liner oil, liner copy) after the exchange there, for the cycle's oil balance and liner figures
         self.boundaries: dict = {}
@@ -501,7 +564,10 @@ class ContentStates(_ODE1States):
         Jcc = cs.content_block_jacobian(self.P, self.comp, et, eb, u, c, self.jwork,
                                         self.g if self.supply else None).toarray()
         J[r0:r0 + n, r0:r0 + n] += Jcc
-        J[r0 + n, r0:r0 + n] += Jcc.T @ self.areas          # Q_in = sum of whole-side area times dc/dt
+        # Q_in = sum of whole-side area times dc/dt: its row the areas times the content rows, also with the supply
+        # (where the content block holds the edge fill fixed, ~2 % off the inflow's own derivative), so that Newton's
+        # updates keep the linear invariant V - Q, which the oil bookkeeping checks
+        J[r0 + n, r0:r0 + n] += Jcc.T @ self.areas
         _, dr = self.derivatives(t, et, eb, u, c)
         T = np.array([[1.0, self.a * cb], [1.0, self.bot * cb]])       # d(e_t, e_b)/d(e_p, beta)
         J[r0:r0 + nn, i2 + 1:i2 + 3] += dr[:, :2] @ T
@@ -526,19 +592,28 @@ class ContentStates(_ODE1States):
 
         # the step's start: the last call's end; a retried step (an end not beyond it) starts where the last did.
         # (Exudyn's own time is already the step's end here.)
+        k = self._n_steps
         if self._t_prev is None:
             t_n = 0.0                       # pistones runs start at t = 0
         elif t > self._t_prev:
             t_n = self._t_prev
         else:
-            t_n = self.steps[-1][0]
+            t_n = self._steps[k - 1, 0]
         self._t_prev = t
         y, ends = self._settle(mbs, t_n)
-        if self.steps and self.steps[-1][0] == t_n:
-            self.steps.pop()                 # a retried step: its record is replaced
+        if k and self._steps[k - 1, 0] == t_n:
+            k -= 1                           # a retried step: its record is replaced
+        if k == self._steps.shape[0]:
+            self._steps = np.concatenate([self._steps, np.empty_like(self._steps)])
         # the film's oil of both whole sides, sum A c (the kernel's V; the inflow Q is the same areas times dc/dt)
-        self.steps.append((t_n, t, self.g.copy(), liner_oil_volume(self.P, self.liner), self.deficit,
-                           float(self.areas @ y[:self.n]), y[self.n], float(np.sum(ends))))
+        self._steps[k] = (t_n, t, *self.g, liner_oil_volume(self.P, self.liner), self.deficit,
+                          float(self.areas @ y[:self.n]), y[self.n], float(np.sum(ends)))
+        self._n_steps = k + 1
+
+    @property
+    def steps(self) -> np.ndarray:
+        """The steps' records so far, shape (steps, len(STEP_COLUMNS)) (a view)."""
+        return self._steps[:self._n_steps]
 
     def close(self, mbs):
         """After the solve: the last step's end oil exchanged with the liner (no step follows to do it), so that the
@@ -669,6 +744,8 @@ class SkirtFilm(Component):
             return x, q[1] + a * sb, q[1] + bot * sb
 
         fill = FillStates(nt, N_OUT, P, liner, x_top) if nt else None
+        if fill is not None:
+            fill.cycle_time = params.engine.cycle_time
         self.fill = fill
 
         def state(t, q, q_t):
@@ -694,11 +771,11 @@ class SkirtFilm(Component):
             return [ff, res[OUT_F_LAT] + friction_side_force(ff, tphi), res[OUT_M_PIN] * cb]
 
         def force_eval(t, q, q_t, theta, dest):
-            # one kernel call at (t, q, q_t, theta): the loads into dest, the fill rates returned
+            # one kernel call at (t, q, q_t, theta): the loads into dest, the fill rates, end fluxes, inflow returned
             et, eb, vt, vb, u, tphi, cb = state(t, q, q_t)
             work[t0:t0 + nt] = theta
             skirt_film_loads(et, eb, vt, vb, u, P, work, dest)
-            return work[t0 + nt:t0 + 2 * nt], work[q_slot + 1:q_slot + 1 + n_ends], (tphi, cb)
+            return work[t0 + nt:t0 + 2 * nt], work[q_slot + 1:q_slot + 1 + n_ends], (tphi, cb), work[q_slot]
 
         def jac(mbs, t, itemNumber, q, q_t, fODE2, fODE2_t):
             # d(LHS)/dq = -dQ/dq (Exudyn's LHS is M q'' - Q): rows (x, e_p, beta), columns the same
@@ -895,9 +972,10 @@ class SkirtFilm(Component):
         if not ct.supply:
             return G
         G[:] = ct.g0
-        if ct.steps:
-            t_end = np.array([r[1] for r in ct.steps])
-            g = np.array([r[2] for r in ct.steps])
+        st = ct.steps
+        if st.shape[0]:
+            t_end = st[:, STEP_COLUMNS.index("t_end")]
+            g = st[:, 2:6]
             j = np.clip(np.searchsorted(t_end, t), 0, t_end.size - 1)
             tol = 1e-9 * max(float(np.min(np.diff(t_end))) if t_end.size > 1 else float(t_end[0]), 1e-300)
             hit = np.abs(t_end[j] - t) <= tol

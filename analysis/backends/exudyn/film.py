@@ -110,28 +110,56 @@ def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float, fill_mi
     return cycle_metrics.assign({k: ("cycle", v) for k, v in out.items()})
 
 
-def content_supply_metrics(cycle_metrics: xr.Dataset, content, cycle_time: float) -> xr.Dataset:
+_BALANCE_FIELDS = ("oil_balance_rel_residual", "mass_balance_rel_residual", "liner_oil_volume", "liner_film_min",
+                   "liner_film_mean", "oil_side_leakage")
+
+
+def _balances(cycle_metrics, boundaries, oil, supply):
+    """Per evaluated cycle ``c`` the direct ODE's :func:`~pistones.analysis.backends.ode.content_run._oil_close` on the
+    boundaries ``c - 1`` and ``c`` (``oil(record) -> (V, Q, E, liner oil, liner)``); NaN where a boundary is missing.
+    Without the supply only ``oil_balance_rel_residual``."""
+    from pistones.analysis.backends.ode.content_run import _oil_close
+    from pistones.analysis.backends.ode.wet import (_F_LEAK, _F_LINER_MEAN, _F_LINER_MIN, _F_LINER_V, _F_MASS,
+                                                    _F_OIL, N_CYC)
+
+    cols = dict(zip(_BALANCE_FIELDS, (_F_OIL, _F_MASS, _F_LINER_V, _F_LINER_MIN, _F_LINER_MEAN, _F_LEAK)))
+    if not supply:
+        cols = {"oil_balance_rel_residual": _F_OIL}
+    n = cycle_metrics.sizes["cycle"]
+    out = {k: np.full(n, np.nan) for k in cols}
+    row = np.zeros((1, N_CYC))
+    for i, c in enumerate(cycle_metrics["cycle"].values):
+        if int(c) - 1 not in boundaries or int(c) not in boundaries:
+            continue
+        v0, q0, e0, l0, _ = oil(boundaries[int(c) - 1])
+        v1, q1, e1, l1, liner = oil(boundaries[int(c)])
+        _oil_close(row, 0, v0, v1, q0, q1, e0, e1, l0, l1, np.zeros(0) if liner is None else liner, np.zeros(7))
+        for k, f in cols.items():
+            out[k][i] = row[0, f]
+    return cycle_metrics.assign({k: ("cycle", v) for k, v in out.items()})
+
+
+def fill_supply_metrics(cycle_metrics: xr.Dataset, fill) -> xr.Dataset:
+    """The rigid mass-conserving film's oil balances per evaluated cycle, from the oil that
+    :class:`~pistones.models.components.skirt_film.FillStates` recorded at the cycle boundaries (its fill there,
+    the trapezoids of the kernel's inflow and end fluxes, the liner after its exchange): the film's oil
+    ``sum theta h dA`` (:func:`~pistones.models.film.skirt.film_oil_volume`, the direct ODE's) against the
+    inflow, ``oil_balance_rel_residual``, and with the liner film the ``SUPPLY_METRICS``, by the direct ODE's
+    formulas. Unlike the content film's, this balance is not an identity of the time integration: Exudyn's fill
+    update is Heun's explicit rule, the inflow's trapezoid the same rule's."""
+    from pistones.models.film.skirt import film_oil_volume
+
+    def oil(rec):
+        et, eb, theta, q, e, lv, liner = rec
+        return film_oil_volume(fill.P, et, eb, theta), q, e, lv, liner
+
+    return _balances(cycle_metrics, fill.boundaries, oil, fill.liner is not None)
+
+
+def content_supply_metrics(cycle_metrics: xr.Dataset, content) -> xr.Dataset:
     """The dynamic elastic skirt's oil balances with the liner-film supply, per evaluated cycle: the direct ODE's
     formulas (:func:`pistones.analysis.backends.ode.content_run._oil_close`, the same function) on the oil that
     :class:`~pistones.models.components.skirt_film.ContentStates` recorded at the cycle boundaries (the film's
     ``sum A c``, the integrated inflow and end fluxes, the liner after its exchange there):
     ``oil_balance_rel_residual`` and the ``SUPPLY_METRICS``. NaN for a cycle whose end the run did not reach."""
-    from pistones.analysis.backends.ode.content_run import _oil_close
-    from pistones.analysis.backends.ode.wet import (_F_LEAK, _F_LINER_MEAN, _F_LINER_MIN, _F_LINER_V, _F_MASS,
-                                                    _F_OIL, N_CYC)
-
-    fields = {"oil_balance_rel_residual": _F_OIL, "mass_balance_rel_residual": _F_MASS,
-              "liner_oil_volume": _F_LINER_V, "liner_film_min": _F_LINER_MIN, "liner_film_mean": _F_LINER_MEAN,
-              "oil_side_leakage": _F_LEAK}
-    n = cycle_metrics.sizes["cycle"]
-    out = {k: np.full(n, np.nan) for k in fields}
-    b = content.boundaries
-    row = np.zeros((1, N_CYC))
-    for i, c in enumerate(cycle_metrics["cycle"].values):
-        if int(c) - 1 not in b or int(c) not in b:
-            continue
-        (v0, q0, e0, l0, _), (v1, q1, e1, l1, liner) = b[int(c) - 1], b[int(c)]
-        _oil_close(row, 0, v0, v1, q0, q1, e0, e1, l0, l1, liner, np.zeros(7))
-        for k, f in fields.items():
-            out[k][i] = row[0, f]
-    return cycle_metrics.assign({k: ("cycle", v) for k, v in out.items()})
+    return _balances(cycle_metrics, content.boundaries, lambda rec: rec, True)

@@ -387,11 +387,21 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
             from pistones.analysis.backends.exudyn.film import content_supply_metrics
             from pistones.models.film.supply import liner_grid
 
-            cyc = content_supply_metrics(cyc, ct, params.engine.cycle_time)
+            cyc = content_supply_metrics(cyc, ct)
             film_state["liner"] = ct.liner.reshape(2, -1).copy()
             film_state["liner_x"] = liner_grid(ct.P)
-        elif getattr(model.film, "fill_theta", None) is not None:
+        elif ct is None and getattr(model.film, "fill_theta", None) is not None:
             film_state["fill_record"] = model.film.fill_record(history)
+            # the film's oil balance (and, with the liner, the whole one) from the boundaries' record
+            from pistones.analysis.backends.exudyn.film import fill_supply_metrics
+
+            fill = model.film.fill
+            cyc = fill_supply_metrics(cyc, fill)
+            if fill.liner is not None:
+                from pistones.models.film.supply import liner_grid
+
+                film_state["liner"] = fill.liner.reshape(2, -1).copy()
+                film_state["liner_x"] = liner_grid(fill.P)
     del model, mbs, sc                                 # symbolic functions die with the system
     result = package_result(params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
                             store_mask=store_mask, eval_mask=eval_mask, grid_per_cycle=gpc, success=ok,
@@ -476,8 +486,13 @@ def _solve_components(mbs, model, params: Params, *, n_out: int, k: int, grid_dt
     if not ok:
         _raise_if_stopped(None)
     content = getattr(film, "content", None)
-    if content is not None and content.supply:
-        content.close(mbs)            # the last step's end oil to the liner (no pre-step follows it)
+    if ok:
+        # the last step's oil (no pre-step follows it); after a failed solve Exudyn's state is the failed step's
+        # start, so nothing is closed and the unfinished cycle's balances stay NaN
+        if content is not None and content.supply:
+            content.close(mbs)        # the last step's end oil to the liner
+        elif getattr(film, "fill", None) is not None and content is None:
+            film.fill.close(mbs)      # the mass-conserving film's last step: its oil's bookkeeping
     if film is not None:
         film_stats = {"film_force_calls": int(film.calls[0]), "film_jacobian_calls": int(film.calls[1]),
                       "film_jacobian": film.jacobian}

@@ -278,9 +278,12 @@ def liner(k=K_EST, film=None):
 def _liner_balance(film):
     """``max |V + L - S - D - (V + L)(0)| / (V + L)(0)`` over the step starts: the film's oil ``V``, the liner's ``L``,
     the side flux ``S = Q - E`` (inflow minus the ends' integrals) and the deficit ``D`` (m^3)."""
+    from pistones.models.components.skirt_film import STEP_COLUMNS
+
     st = film.content.steps
-    tot = np.array([r[5] + r[3] - (r[6] - r[7]) - r[4] for r in st])
-    return float(np.abs(tot - tot[0]).max() / tot[0]), st
+    c = {k: st[:, i] for i, k in enumerate(STEP_COLUMNS)}
+    tot = c["film_oil"] + c["liner_oil"] - (c["inflow"] - c["ends"]) - c["deficit"]
+    return float(np.abs(tot - tot[0]).max() / tot[0]), c
 
 
 @pytest.mark.parametrize("step, tol", [(0.05, 60e-9)])
@@ -298,9 +301,10 @@ def test_liner_film_early_stroke_matches_direct_content_ode(step, tol):
     print(f"liner film 0-60 deg, {step} deg: max |de_t| {d['e_t'] * 1e9:.1f} nm, |de_b| {d['e_b'] * 1e9:.1f} nm")
     assert d["scale"] > 2e-5
     assert max(d["e_t"], d["e_b"]) < tol
-    bal, st = _liner_balance(keep["film"])
+    bal, c = _liner_balance(keep["film"])
     assert bal < 1e-12
-    assert abs(st[-1][3] - st[0][3]) > 0.05 * st[0][3]                  # the liner's oil really changed
+    assert abs(c["liner_oil"][-1] - c["liner_oil"][0]) > 0.05 * c["liner_oil"][0]     # the liner's oil really changed
+    assert np.all(np.diff(c["t_end"]) > 0) and np.array_equal(c["t_start"][1:], c["t_end"][:-1])
     assert float(x.cycle_metrics["min_fill_fraction"][0]) < 0.5          # starved
     # the read-out's kernel took each step's ends' film: its fill minimum is the run's (no flooded edges)
     V, Q = keep["film"].oil
@@ -308,14 +312,15 @@ def test_liner_film_early_stroke_matches_direct_content_ode(step, tol):
 
 
 def test_thick_liner_film_is_the_flooded_run():
-    """A liner film far thicker than any gap (1 mm: every end's fill min(1, 2 g / H) = 1) gives the flooded run, to
-    the Newton tolerance (the supply's rate correction f_n - v_n is not bit-identical), 0-30 deg at 0.1 deg."""
+    """A liner film far thicker than any gap (1 mm: every end's fill min(1, 2 g / H) = 1) gives the flooded run (to
+    rounding: the supply kernel's edge fill is exactly 1; measured 2.6e-17 m), 0-30 deg at 0.1 deg; the 2-um film
+    does not."""
     a = _run(dyn(), end_deg=30.0, step=0.1)
     b = _run(liner(film=1e-3), end_deg=30.0, step=0.1)
     assert a.success and b.success
     d = max(np.abs(a.history[c].values - b.history[c].values).max() for c in ("e_t", "e_b"))
     print(f"thick liner film against flooded: {d:.3e} m")
-    assert d < 1e-10
+    assert d < 1e-15
     s = _run(liner(), end_deg=30.0, step=0.1)
     assert max(np.abs(a.history[c].values - s.history[c].values).max() for c in ("e_t", "e_b")) > 1e-7
 

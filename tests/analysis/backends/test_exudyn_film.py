@@ -380,3 +380,45 @@ def test_liner_film_first_power_stroke_matches_direct_ode():
     n = int(round(180.0 / 0.1)) + 1
     for k in ("h_min_TS", "h_min_ATS"):
         assert np.abs(c.ode.history[k].values[:n] - c.exudyn.history[k].values[:n]).max() < 10e-9
+
+
+# ---- the mass-conserving film's oil balance (FillStates' bookkeeping; docs/exudyn.md, "Oil balance") ----------
+
+def _mc(supply):
+    return default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
+                                         "lube.supply": supply}, source="test")
+
+
+def test_mass_conserving_oil_balance_is_recorded_per_cycle():
+    """One flooded cycle at the default 0.1-deg step: the film's oil against its inflow (the kernel's flux added up by
+    the fill's own rule) closes to the discretisation's 2.5e-4 (measured; the direct ODE 2e-6), within the issue's
+    1 %; it is not an identity (the fill's update is explicit), so it is above rounding. A run stopped inside the
+    cycle leaves it NaN (its end was not reached)."""
+    x = run_exudyn(_mc("flooded"), nes=False, cycles=1, store="all")
+    assert x.success, x.message
+    r = float(x.cycle_metrics["oil_balance_rel_residual"][0])
+    print(f"oil balance, 1 flooded cycle at 0.1 deg: {r:.3e}")
+    assert 1e-12 < r < 1e-2
+    part = run_exudyn(_mc("flooded"), nes=False, cycles=1, store="all", end_deg=30.0)
+    assert np.isnan(float(part.cycle_metrics["oil_balance_rel_residual"][0]))
+
+
+@pytest.mark.slow
+def test_starved_oil_balance_and_liner_converge_to_the_direct_odes():
+    """One starved cycle (2-um liner film) at 0.05 deg: the film's and the whole balance within 1 %, the liner's oil
+    at the cycle's end and the side leakage within 0.5 % of the direct ODE's production run. Measured (docs/exudyn.md,
+    scripts/exudyn_fill_balance.py): 1.1e-4, liner oil 4.0344e-8 against 4.0341e-8 m^3; at the default 0.1 deg the
+    first cycle's film balance is 18 % off (the fill's overshoot below zero)."""
+    from pistones.analysis.backends.simulate import simulate
+
+    p = _mc("liner-film")
+    x = run_exudyn(p, nes=False, cycles=1, store="all", step=0.05)
+    o = simulate(p.with_values({"run.cycles": 1}, source="test"), backend="ode", nes=False)
+    assert x.success and o.success
+    m = x.cycle_metrics
+    assert float(m["oil_balance_rel_residual"][0]) < 1e-2 and float(m["mass_balance_rel_residual"][0]) < 1e-2
+    for k in ("liner_oil_volume", "oil_side_leakage"):
+        a, b = float(m[k][0]), float(o.cycle_metrics[k][0])
+        print(f"{k}: Exudyn {a:.5g}, ODE {b:.5g}")
+        assert a == pytest.approx(b, rel=5e-3)
+    assert x.film_state["liner"].shape == o.film_state["liner"].shape

@@ -1,0 +1,115 @@
+"""The oil balance of Exudyn's rigid mass-conserving film, against the direct ODE's, as docs/exudyn.md quotes it.
+
+Usage: python scripts/exudyn_fill_balance.py [--cycles N] [--write]
+
+Exudyn's ``SkirtFilm`` with ``lube.cavitation = mass-conserving`` carries the fill fractions as ODE1
+coordinates, updated by Heun's explicit rule within its implicit step (docs/exudyn.md, "Mass-conserving film
+and liner-film supply"). Its oil balance is therefore a real check of the time integration, not an identity:
+``FillStates`` adds up the kernel's edge inflow and end fluxes by the same rule and records the film's fill and
+the liner at every cycle boundary; ``analysis.backends.exudyn.film.fill_supply_metrics`` applies the direct
+ODE's formulas. Printed as a Markdown table, per cycle, 2-DOF, default design, flooded and with the default
+2-um liner film: ``oil_balance_rel_residual`` (the film's oil against its inflow), with the liner film
+``mass_balance_rel_residual`` (film + liner - side leakage), ``liner_oil_volume`` and ``oil_side_leakage``, at
+GA steps 0.1 (the default) and 0.05 deg, beside the direct ODE's production run (``simulate --backend ode``).
+
+``--cycles N`` (default 2, at least 1). ``--write`` replaces the block ``exudyn_fill_balance`` of
+docs/exudyn.md (scripts/docblock.py). A few minutes of CPU.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+BLOCK = "exudyn_fill_balance"
+KEYS = ("oil_balance_rel_residual", "mass_balance_rel_residual", "liner_oil_volume", "oil_side_leakage")
+
+
+def _params(supply, cycles):
+    from pistones.models import default_params
+
+    return default_params().with_values({"contact.model": "reynolds", "lube.cavitation": "mass-conserving",
+                                         "lube.supply": supply, "run.cycles": cycles}, source="exudyn_fill_balance")
+
+
+def _cells(metrics, keys):
+    return [" / ".join(f"{float(v):.3g}" for v in metrics[k].values) if k in metrics else "" for k in keys]
+
+
+def table(cycles, log):
+    from pistones.analysis.backends.exudyn.run import run_exudyn
+    from pistones.analysis.backends.simulate import simulate
+
+    out = ["| supply | run | " + " | ".join(f"{k} (cycle 1 / 2 ...)" for k in KEYS) + " | min fill | solve (s) |",
+           "|---" * (len(KEYS) + 4) + "|"]
+    for supply in ("flooded", "liner-film"):
+        p = _params(supply, cycles)
+        keys = KEYS if supply == "liner-film" else KEYS[:1]
+        for step in (0.1, 0.05):
+            x = run_exudyn(p, nes=False, cycles=cycles, store="all", step=step)
+            if not x.success:
+                raise RuntimeError(f"Exudyn run failed ({supply}, {step} deg): {x.message}")
+            cells = _cells(x.cycle_metrics, keys) + [""] * (len(KEYS) - len(keys))
+            out.append(f"| {supply} | Exudyn GA {step:g} deg | " + " | ".join(cells) +
+                       f" | {float(x.cycle_metrics['min_fill_fraction'].min()):.3f} | {x.solve_s:.1f} |")
+            log(out[-1])
+        o = simulate(p, backend="ode", nes=False)
+        if not o.success:
+            raise RuntimeError(f"direct ODE run failed ({supply}): {o.message}")
+        cells = _cells(o.cycle_metrics, keys) + [""] * (len(KEYS) - len(keys))
+        out.append(f"| {supply} | direct ODE | " + " | ".join(cells) +
+                   f" | {float(o.cycle_metrics['min_fill_fraction'].min()):.3f} | {o.solve_s:.1f} |")
+        log(out[-1])
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--cycles", type=int, default=2, help="engine cycles per run (>= 1)")
+    ap.add_argument("--write", action="store_true", help=f"write the table into block {BLOCK} of docs/exudyn.md")
+
+    def error(msg):
+        print(f"exudyn_fill_balance: {msg}", file=sys.stderr)
+        raise SystemExit(2)
+
+    ap.error = error
+    try:
+        a = ap.parse_args(argv)
+    except SystemExit as e:
+        return int(e.code or 0)
+    if a.cycles < 1:
+        print(f"exudyn_fill_balance: --cycles must be >= 1, got {a.cycles}", file=sys.stderr)
+        return 2
+    try:
+        import exudyn  # noqa: F401
+    except ImportError:
+        print("exudyn_fill_balance: exudyn is not installed", file=sys.stderr)
+        return 1
+
+    def log(line):
+        print(line, file=sys.stderr, flush=True)
+
+    t0 = time.perf_counter()
+    try:
+        lines = table(a.cycles, log)
+    except KeyboardInterrupt:
+        print("exudyn_fill_balance: interrupted", file=sys.stderr)
+        return 130
+    except RuntimeError as e:
+        print(f"exudyn_fill_balance: {e}", file=sys.stderr)
+        return 1
+    lines += ["", f"({a.cycles} cycles per run; {time.perf_counter() - t0:.0f} s for the whole check.)"]
+    print("\n".join(lines))
+    if a.write:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from docblock import write_block
+
+        path = write_block("docs/exudyn.md", BLOCK, "exudyn_fill_balance.py",
+                           "python scripts/exudyn_fill_balance.py --write", lines)
+        print(f"wrote block {BLOCK} of {path}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
