@@ -33,8 +33,12 @@ def _params(supply, cycles):
                                          "lube.supply": supply, "run.cycles": cycles}, source="exudyn_fill_balance")
 
 
-def _cells(metrics, keys):
-    return [" / ".join(f"{float(v):.3g}" for v in metrics[k].values) if k in metrics else "" for k in keys]
+def _row(supply, label, result, keys):
+    """One table row: the run's per-cycle values of ``keys`` (blank for the other columns), its smallest fill."""
+    m = result.cycle_metrics
+    cells = [" / ".join(f"{float(v):.3g}" for v in m[k].values) if k in keys and k in m else "" for k in KEYS]
+    return (f"| {supply} | {label} | " + " | ".join(cells) +
+            f" | {float(m['min_fill_fraction'].min()):.3f} | {result.solve_s:.1f} |")
 
 
 def table(cycles, log):
@@ -46,21 +50,15 @@ def table(cycles, log):
     for supply in ("flooded", "liner-film"):
         p = _params(supply, cycles)
         keys = KEYS if supply == "liner-film" else KEYS[:1]
-        for step in (0.1, 0.05):
-            x = run_exudyn(p, nes=False, cycles=cycles, store="all", step=step)
-            if not x.success:
-                raise RuntimeError(f"Exudyn run failed ({supply}, {step} deg): {x.message}")
-            cells = _cells(x.cycle_metrics, keys) + [""] * (len(KEYS) - len(keys))
-            out.append(f"| {supply} | Exudyn GA {step:g} deg | " + " | ".join(cells) +
-                       f" | {float(x.cycle_metrics['min_fill_fraction'].min()):.3f} | {x.solve_s:.1f} |")
+        runs = [(f"Exudyn GA {step:g} deg", lambda step=step: run_exudyn(p, nes=False, cycles=cycles, store="all",
+                                                                          step=step)) for step in (0.1, 0.05)]
+        runs.append(("direct ODE", lambda: simulate(p, backend="ode", nes=False)))
+        for label, run in runs:
+            r = run()
+            if not r.success:
+                raise RuntimeError(f"{label} run failed ({supply}): {r.message}")
+            out.append(_row(supply, label, r, keys))
             log(out[-1])
-        o = simulate(p, backend="ode", nes=False)
-        if not o.success:
-            raise RuntimeError(f"direct ODE run failed ({supply}): {o.message}")
-        cells = _cells(o.cycle_metrics, keys) + [""] * (len(KEYS) - len(keys))
-        out.append(f"| {supply} | direct ODE | " + " | ".join(cells) +
-                   f" | {float(o.cycle_metrics['min_fill_fraction'].min()):.3f} | {o.solve_s:.1f} |")
-        log(out[-1])
     return out
 
 
