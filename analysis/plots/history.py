@@ -141,10 +141,18 @@ def plot_spectra(results, n_cycles: int = 3, fmax: float = 2000.0):
     for res in results:
         f, a_ep, a_b = spectra(res, n_cycles)
         sel = (f > 0) & (f <= fmax)
+        if not sel.any():
+            # a record too short for a bin below fmax (a run that failed early): nothing to draw for it
+            continue
         fmin = f[sel][0] if fmin is None else min(fmin, f[sel][0])
         axes[0].loglog(f[sel], a_ep[sel] * 1e6, **{**STYLE[res.nes], "label": _label(res)})
         axes[1].loglog(f[sel], a_b[sel] * 1e3, **{**STYLE[res.nes], "label": _label(res)})
     rpm = results[0].rpm
+    if fmin is None:
+        fmin = rpm / 120.0
+        axes[0].text(0.5, 0.5, "no spectrum: the record is shorter than one bin below "
+                     f"{fmax:g} Hz (a run that stopped early)", transform=axes[0].transAxes, ha="center")
+        axes[0].set_xscale("log")
     for ax in axes:
         for k in range(1, int(fmax / (rpm / 60.0)) + 1):
             ax.axvline(k * rpm / 60.0, color="grey", lw=0.4, alpha=0.5)
@@ -155,7 +163,8 @@ def plot_spectra(results, n_cycles: int = 3, fmax: float = 2000.0):
     axes[1].set_xlabel("frequency (Hz, log); grey lines: engine orders (multiples of the crank frequency)")
     axes[0].set_title(f"Spectra of the secondary motion at {rpm:g} rpm: Welch, Hann window of one cycle, "
                       f"{_cycles_text(_n_shown(results, n_cycles))}", fontsize=10)
-    axes[0].legend(fontsize=8)
+    if axes[0].get_legend_handles_labels()[0]:
+        axes[0].legend(fontsize=8)
     return fig
 
 

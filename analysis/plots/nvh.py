@@ -31,7 +31,9 @@ def plot_nvh(results):
         a1.loglog(f[ok], np.maximum(rms[ok], 1e-12), color=col, lw=0.9,
                   label=f"{_label(res)}: {d['level_db']:.1f} dB overall")
         x = np.arange(len(d["band_nominal_hz"]))
-        a2.bar(x + (i - (len(results) - 1) / 2) * width, d["band_levels_db"], width=width, color=col,
+        lv = np.asarray(d["band_levels_db"], dtype=float)
+        # a band with no level (NaN: a run that stopped before its evaluated cycles) gets no bar
+        a2.bar(x + (i - (len(results) - 1) / 2) * width, np.where(np.isfinite(lv), lv, 0.0), width=width, color=col,
                label=f"{_label(res)} ({d['level_dba']:.1f} dB(A) overall)")
     if results:
         for fm in results[0].nvh["modes"]["freq_hz"]:

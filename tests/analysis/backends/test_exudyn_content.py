@@ -446,6 +446,28 @@ def test_failed_run_reported_failed_without_numpy_warnings(tmp_path, capsys):
     assert not [x for x in w if issubclass(x.category, RuntimeWarning)], [str(x.message) for x in w]
 
 
+def test_failed_run_draws_its_figures(tmp_path, capsys):
+    """The same failed run with the figures on: exit 1 with its reason, and every figure drawn from what it stored (a
+    record of 2.6 deg has no spectral bin below 2 kHz: spectra.png says so instead of raising IndexError, which
+    used to end the command with 'simulate failed: IndexError' and no film figures), and no RuntimeWarning."""
+    import warnings
+
+    from pistones.analysis.cli.main import main
+
+    out = tmp_path / "o"
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        rc = main(["simulate", "--backend", "exudyn", "--cycles", "1", "--set", "contact.model=reynolds",
+                   "--set", "lube.cavitation=mass-conserving", "--set", "lube.skirt=elastic",
+                   "--set", "lube.elasticity=dynamic", "--set", "lube.skirt_stiffness=1e14", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 1 and "run failed" in err and "IndexError" not in err
+    # nvh.png's band bars of a run with no levels (NaN) used to warn from matplotlib's transforms
+    assert not [x for x in w if issubclass(x.category, RuntimeWarning)], [str(x.message) for x in w]
+    for name in ("spectra.png", "eccentricities.png", "film_history.png", "film_maps.png", "film_fill.png"):
+        assert (out / name).is_file(), name
+
+
 def test_check_script_bad_input_one_line_exit_2(capsys):
     """scripts/exudyn_content_check.py (the docs' numbers): bad input is one line, exit 2, nothing run or written."""
     import importlib.util
