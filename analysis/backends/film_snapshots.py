@@ -183,7 +183,7 @@ def record_snapshots(result, angles):
     :func:`~pistones.analysis.backends.ode.content_run.content_snapshots` (``angle`` the point's), with a ``label``."""
     from pistones.models.components.skirt_film import _content_kernel
     from pistones.models.film import content_skirt as cs
-    from pistones.models.film.skirt import FP_HALF_ARC, FP_LS, FP_NC, FP_NY, N_OUT, pack_film_params
+    from pistones.models.film.skirt import N_OUT, pack_film_params
 
     rec = result.film_state["content_record"]
     p = result.params
@@ -192,10 +192,7 @@ def record_snapshots(result, angles):
     supply = p.lube.supply == "liner-film"
     n = cs.n_content(FP)
     work, fout, dc, extra = cs.content_work(FP), np.zeros(N_OUT), np.zeros(n), np.zeros(cs.N_EXTRA)
-    m, ny = int(FP[FP_NC]) // 2, int(FP[FP_NY])
-    hw = FP[FP_HALF_ARC]
-    psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
-    yy = np.linspace(0.0, FP[FP_LS], ny + 1)
+    psi, yy = content_grid(FP)
     ang = rec["cycle_angle_deg"]
     out = []
     for a in checked_angles(angles):
@@ -209,6 +206,16 @@ def record_snapshots(result, angles):
                     "h": fields[:, 1].copy(), "theta": fields[:, 2].copy(), "fout": fout.copy(),
                     "label": f"content film (Exudyn record), cycle {rec['cycle']}, {float(ang[i]):.1f} deg"})
     return out
+
+
+def content_grid(FP):
+    """The whole sides' node angles ``psi`` (2, n_circ + 1; TS about 0, ATS about pi, rad) and axial positions ``y``
+    (n_axial + 1, m from the skirt top) of the film parameters ``FP``: where a content snapshot's mirrored fields sit."""
+    from pistones.models.film.skirt import FP_HALF_ARC, FP_LS, FP_NC, FP_NY
+
+    m, ny, hw = int(FP[FP_NC]) // 2, int(FP[FP_NY]), FP[FP_HALF_ARC]
+    psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
+    return psi, np.linspace(0.0, FP[FP_LS], ny + 1)
 
 
 def fill_fields(snap) -> dict:
@@ -264,11 +271,9 @@ def fill_snapshots(result, angles_deg: Sequence[float] | None = None):
 
 def _fill_dict(res, theta):
     """:func:`fill_snapshots`' fields from a film result and its fine grid's fill ``theta`` (2, m + 1, ny + 1), the
-    half grid mirrored; the circumferential edges hold no oil (p = 0 there, their fill unused): NaN."""
-    fill = np.minimum(np.concatenate([theta, theta[:, -2::-1]], axis=1), 1.0)
-    fill[:, 0, :] = np.nan
-    fill[:, -1, :] = np.nan
-    return {"psi": res.psi, "y": res.y, "pressure": np.array(res.pressure), "h": np.array(res.h), "fill": fill}
+    half grid mirrored (:func:`fill_fields`)."""
+    return fill_fields({"psi": res.psi, "y": res.y, "pressure": np.array(res.pressure), "h": np.array(res.h),
+                        "theta": np.concatenate([theta, theta[:, -2::-1]], axis=1)})
 
 
 def _fine_fill(params, theta):

@@ -70,7 +70,7 @@ from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, FP_HALF_ARC,
                                         OUT_DMPIN_DET, OUT_F_FRIC, OUT_F_LAT, OUT_M_PIN, OUT_NAMES, film_work,
                                         inflow_slot, n_theta, pack_film_params, skirt_film_loads, theta_offset)
 from pistones.models.film import content_skirt as cs
-from pistones.models.film.supply import liner_slot
+from pistones.models.film.supply import ends_film, liner_exchange, liner_oil_volume, liner_slot, set_edge_fill
 from pistones.models.kinematics import slider_crank
 from pistones.models.linkage import side_force
 
@@ -253,8 +253,6 @@ class FillStates(_ODE1States):
         q, q_t = self.piston_state(mbs)
         theta = self._account(mbs, t_n, q, q_t)
         if self.liner is not None:
-            from pistones.models.film.supply import set_edge_fill
-
             et, eb = self._x_top(t_n, q)[1:]
             before = theta.copy()
             set_edge_fill(self.P, theta, et, eb, self._x_top(t_n, None)[0], self.liner)
@@ -277,8 +275,6 @@ class FillStates(_ODE1States):
         """At the last step's end ``t_n``: the kernel as the step's residuals saw it (a reuse, normally), the step's
         inflow and end oil (trapezoids of the kernel's fluxes) added up and, with the liner, exchanged. Returns the
         fill there."""
-        from pistones.models.film.supply import liner_exchange
-
         theta = np.array(self.current(mbs), copy=True)
         self.evaluate(t_n, q, q_t, theta if self.rate_start is None else self.theta_at(mbs, t_n))
         if self.rate_start is not None:
@@ -294,13 +290,9 @@ class FillStates(_ODE1States):
 
     def _boundary(self, t_n, q, theta):
         """The oil's record at a cycle boundary (``t_n = k T``)."""
-        if not self.cycle_time:
+        k = _cycle_boundary(t_n, self.cycle_time)
+        if k is None:
             return
-        k = round(t_n / self.cycle_time)
-        if abs(t_n - k * self.cycle_time) > 1e-9 * self.cycle_time:
-            return
-        from pistones.models.film.supply import liner_oil_volume
-
         et, eb = self._x_top(t_n, q)[1:]
         liner = self.liner
         self.boundaries[k] = (et, eb, np.array(theta, copy=True), self.q_int, self.e_int,
@@ -342,8 +334,7 @@ def _content_kernel(et, eb, u, P, comp, c, dc, work, out, extra, g_ends, supply)
 def _load_columns(et, eb, u, P, comp, c, work, dl, g_ends, de):
     """``dl[:, k]`` = forward differences of ``(F_fric, F_lat, M_pin)`` in content ``k`` (one kernel call each);
     with the liner-film supply (``de`` of :data:`~pistones.models.film.skirt.N_END_FLUX` rows, the ends' film
-    ``g_ends``) ``de[:, k]`` those of the four end fluxes (a fifth row would take the edge inflow's; an empty
-    ``de``: flooded edges)."""
+    ``g_ends``) ``de[:, k]`` those of the four end fluxes (an empty ``de``: flooded edges)."""
     n = c.shape[0]
     supply = de.shape[0] > 0
     out = np.zeros(N_OUT)
@@ -351,12 +342,7 @@ def _load_columns(et, eb, u, P, comp, c, work, dl, g_ends, de):
     extra = np.zeros(cs.N_EXTRA)
     _content_kernel(et, eb, u, P, comp, c, dc, work, out, extra, g_ends, supply)
     b0, b1, b2 = out[OUT_F_FRIC], out[OUT_F_LAT], out[OUT_M_PIN]
-    slots = np.empty(de.shape[0], np.int64)
-    for r in range(de.shape[0]):
-        slots[r] = cs.CW_END + r if r < N_END_FLUX else cs.CW_QIN
-    e0 = np.empty(de.shape[0])
-    for r in range(de.shape[0]):
-        e0[r] = extra[slots[r]]
+    e0 = extra[cs.CW_END:cs.CW_END + de.shape[0]].copy()
     step = 1e-14 if 1.0 / comp > 5e12 else 1e-13
     cc = c.copy()
     for k in range(n):
@@ -366,7 +352,7 @@ def _load_columns(et, eb, u, P, comp, c, work, dl, g_ends, de):
         dl[1, k] = (out[OUT_F_LAT] - b1) / step
         dl[2, k] = (out[OUT_M_PIN] - b2) / step
         for r in range(de.shape[0]):
-            de[r, k] = (extra[slots[r]] - e0[r]) / step
+            de[r, k] = (extra[cs.CW_END + r] - e0[r]) / step
         cc[k] = c[k]
 
 
@@ -439,8 +425,6 @@ class ContentStates(_ODE1States):
         self._t_prev = None             # the last step's end time (s)
         self._start = None              # (end integrals, x_top) at the last step's start
         if self.supply:
-            from pistones.models.film.supply import ends_film, liner_oil_volume
-
             ends_film(P, self.liner, x_top(0.0), self.g)
             self.g0 = self.g.copy()
             self.liner_oil0 = liner_oil_volume(P, self.liner)
@@ -588,8 +572,6 @@ class ContentStates(_ODE1States):
         """Before each step (Exudyn passes the step's end time ``t``; liner-film supply only, the component's
         ``pre_step``): the last step's end oil exchanged with the liner, the ends' film ``g`` from the new liner
         (class docstring)."""
-        from pistones.models.film.supply import liner_oil_volume
-
         # the step's start: the last call's end; a retried step (an end not beyond it) starts where the last did.
         # (Exudyn's own time is already the step's end here.)
         k = self._n_steps
@@ -627,8 +609,6 @@ class ContentStates(_ODE1States):
         the end integrals there."""
         import exudyn as exu
 
-        from pistones.models.film.supply import ends_film, liner_exchange, liner_oil_volume
-
         n = self.n
         i1, _ = self._indices(mbs)
         y = np.array(mbs.systemData.GetODE1Coordinates(configuration=exu.ConfigurationType.Current)
@@ -640,11 +620,10 @@ class ContentStates(_ODE1States):
             ends_film(self.P, self.liner, x_n, self.g)
             self.g_version += 1
         self._start = (ends.copy(), x_n, t_n)
-        if self.cycle_time:
-            k = round(t_n / self.cycle_time)
-            if abs(t_n - k * self.cycle_time) <= 1e-9 * self.cycle_time:
-                self.boundaries[k] = (float(self.areas @ y[:n]), float(y[n]), float(np.sum(ends)),
-                                      liner_oil_volume(self.P, self.liner), self.liner.copy())
+        k = _cycle_boundary(t_n, self.cycle_time)
+        if k is not None:
+            self.boundaries[k] = (float(self.areas @ y[:n]), float(y[n]), float(np.sum(ends)),
+                                  liner_oil_volume(self.P, self.liner), self.liner.copy())
         return y, ends
 
 
@@ -976,14 +955,11 @@ class SkirtFilm(Component):
         if st.shape[0]:
             t_end = st[:, STEP_COLUMNS.index("t_end")]
             g = st[:, 2:6]
-            j = np.clip(np.searchsorted(t_end, t), 0, t_end.size - 1)
-            tol = 1e-9 * max(float(np.min(np.diff(t_end))) if t_end.size > 1 else float(t_end[0]), 1e-300)
+            tol = 1e-9 * float(t_end[0])              # the sample times are step ends, to rounding
+            j = np.clip(np.searchsorted(t_end, t - tol), 0, t_end.size - 1)
             hit = np.abs(t_end[j] - t) <= tol
-            near = np.clip(j - 1, 0, t_end.size - 1)
-            hit_prev = np.abs(t_end[near] - t) <= tol
             G[hit] = g[j[hit]]
-            G[~hit & hit_prev] = g[near[~hit & hit_prev]]
-            if not np.all(hit | hit_prev | (t <= tol)):
+            if not np.all(hit | (t <= tol)):
                 raise ValueError("the content film's read-out: a sample time is not a step's end")
         return G
 
@@ -1016,3 +992,11 @@ def _last_cycle_rows(history):
     ok = np.isfinite(history["e_t"].values)
     last = int(cyc[ok].max())
     return np.flatnonzero((cyc == last) & ok), last
+
+
+def _cycle_boundary(t, cycle_time):
+    """``k`` if ``t`` is the engine cycles' boundary ``k T`` (to rounding), else None (also without a cycle time)."""
+    if not cycle_time:
+        return None
+    k = round(t / cycle_time)
+    return k if abs(t - k * cycle_time) <= 1e-9 * cycle_time else None

@@ -714,7 +714,7 @@ def content_snapshots(result, angles_deg, what="content film snapshots"):
     :func:`fill_snapshots_dynamic` (film_fill.png) and
     :func:`pistones.analysis.backends.film_snapshots.film_snapshots` (film_maps.png).
     """
-    from pistones.analysis.backends.film_snapshots import checked_angles, extra_cycle
+    from pistones.analysis.backends.film_snapshots import checked_angles, content_grid, extra_cycle
 
     if "content_end" not in result.film_state:
         raise ValueError(f"{what} need a dynamic run's film_state['content_end']")
@@ -727,13 +727,10 @@ def content_snapshots(result, angles_deg, what="content film snapshots"):
     liner = np.array(result.film_state["liner"], float).ravel() if supply else None
     T = p.engine.cycle_time
     no = np.zeros(1, dtype=np.bool_)
-    m, ny = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
     P = pack_params(p, result.nes)
     work = cs.content_work(FP)
     fout, og, extra, g = np.zeros(N_FILM_OUT), np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA), np.zeros(4)
-    hw = FP[FP_HALF_ARC_]
-    psi = np.stack([np.linspace(-hw, hw, 2 * m + 1), np.linspace(np.pi - hw, np.pi + hw, 2 * m + 1)])
-    yy = np.linspace(0.0, FP[FP_LS], ny + 1)
+    psi, yy = content_grid(FP)
     t_prev = float(s.seg_t0[0])
     out = [None] * len(angles)
     for q in sorted(range(len(angles)), key=lambda q: angles[q]):
