@@ -1,6 +1,7 @@
 """Convergence study of the direct ODE: how trajectories and per-cycle metrics move with the tolerance.
 
-Usage: python scripts/convergence_study.py [--cycles 60] [--long 150] [--wet 8] [--wet-grid] [--wet-method 8] [--no-write] [--out FILE]
+Usage: python scripts/convergence_study.py [--cycles 60] [--long 150] [--wet 8] [--wet-grid] [--wet-method 8]
+       [--wet-weights 8] [--no-write] [--out FILE]
 
 1. First power stroke (0-180 deg): max |e - e_ref| against a reference at rtol 1e-12.
 2. Over the run: the mean and standard deviation of each metric over cycles 11..N and the
@@ -20,7 +21,9 @@ the output grid's interpolated film loads limit the acceleration extremes (block
 ``integrate_wet(method=1)``) beside the default ROS34PW2 over N cycles, each tolerance's error of
 cycle N against the ROS34PW2 rtol 1e-10 reference (the ``--wet`` study's), steps, film solves and
 CPU, and the CPU against the dry run of the same cycles in the same process (block
-``convergence_wet_method``).
+``convergence_wet_method``). ``--wet-weights N``: the wet model at the default rtol with the skirt rates'
+absolute tolerance (the dry model's weight, from the Hertz corners' ringing) scaled up, steps, film solves and
+the largest errors of cycle N against the ``--wet`` reference (block ``convergence_wet_weights``).
 
 The tables are printed and written into their block of docs/convergence.md
 (``convergence_study``, ``convergence_long`` or ``convergence_wet``; scripts/docblock.py) unless ``--no-write``;
@@ -55,11 +58,16 @@ def main():
                          "film solves at the grid states, per tolerance")
     ap.add_argument("--wet-method", type=int, metavar="N",
                     help="instead: the wet stepper RODASP against ROS34PW2 over N cycles (issue 26 item 4)")
+    ap.add_argument("--wet-weights", type=int, metavar="N",
+                    help="instead: the wet model with the skirt rates' error weight loosened, over N cycles")
     ap.add_argument("--no-write", action="store_true", help="do not update docs/convergence.md")
     ap.add_argument("--out", default=None, help="also write the tables to this file")
     args = ap.parse_args()
     warm_up()
-    if args.wet_method:
+    if args.wet_weights:
+        lines, name = wet_weights_study(args.wet_weights), "convergence_wet_weights"
+        command = f"python scripts/convergence_study.py --wet-weights {args.wet_weights}"
+    elif args.wet_method:
         lines, name = wet_method_study(args.wet_method), "convergence_wet_method"
         command = f"python scripts/convergence_study.py --wet-method {args.wet_method}"
     elif args.wet_grid:
@@ -153,6 +161,54 @@ WET_METHOD_RUNS = [("ROS34PW2", WET_REF), ("RODASP", WET_REF), ("ROS34PW2", 1e-9
 #: the runs timed twice, alternated with the dry run (the machine is shared): the default and RODASP's
 #: candidates
 WET_METHOD_TIMED = [("ROS34PW2", 1e-8), ("RODASP", 1e-8), ("RODASP", 1e-7)]
+
+
+#: the weights study's scale factors on the skirt rates' absolute tolerance (1: the dry model's weights, the
+#: default); the largest takes the skirt rates out of the error norm
+WET_RATE_SCALES = [1.0, 3.0, 10.0, 30.0, 1e6]
+
+
+def wet_weights_study(cycles: int) -> list[str]:
+    """The lubricated 3-DOF model at the default rtol with the skirt rates' error weight loosened (Markdown).
+
+    The wet run takes the dry model's absolute tolerances (:func:`.integrator.atol_vector`): the skirt rates
+    weighted by half the linearised Hertz contact frequency, the corners' ringing, which the film does not
+    have. Each row scales the two skirt rates' atol by a factor (the displacements', the pendulum's and rtol
+    unchanged) and gives the steps, film solves and CPU, and the largest error of cycle ``cycles``'s metrics
+    against the ``--wet`` study's reference (rtol 1e-10, default weights), the acceleration extremes apart."""
+    import time
+
+    from pistones.analysis.backends.ode import atol_vector
+    from pistones.analysis.backends.ode.wet_run import simulate_wet, warm_up as warm_up_wet
+
+    warm_up_wet()
+    base = default_params().with_values({"contact.model": "reynolds", "run.cycles": cycles, "run.stat_cycles": 3})
+    ref = simulate(base.with_values({"solver.rtol": WET_REF, "solver.atol": WET_REF * 1e-4}), nes=True,
+                   store="none", evaluate="stats").cycle_metrics
+    keys = [k for k in ref.data_vars if np.isfinite(ref[k].values[-1]) and ref[k].values[-1] != 0.0]
+    acc = [k for k in keys if k.startswith(("et_acc", "eb_acc"))]
+    w0 = atol_vector(base)
+    lines = [f"3-DOF NES (12.5 %, 80, 0.02), lubricated skirt, default rtol {base.solver.rtol:g} and atol "
+             f"{base.solver.atol:g} m, cycle {cycles} of {cycles}; the skirt rates' atol (default {w0[3]:.3g} m/s, "
+             f"the dry model's weight) times the scale; errors relative to rtol {WET_REF:g} with the default weights",
+             "", "| rate atol scale | rate atol (m/s) | steps a cycle | rejected | film solves | CPU (s) | "
+             "largest error, accelerations (metric) | largest error, the others (metric) |", "|---" * 8 + "|"]
+    for scale in WET_RATE_SCALES:
+        w = w0.copy()
+        w[3:5] *= scale
+        c0 = time.process_time()
+        r = simulate_wet(base, nes=True, store="none", evaluate="stats", atol_vector=w)
+        cpu = time.process_time() - c0
+        if not r.success:
+            lines.append(f"| {scale:g} | {w[3]:.3g} | failed: {r.message} | | | | | |")
+            continue
+        err = {k: abs(r.cycle_metrics[k].values[-1] - ref[k].values[-1]) / abs(ref[k].values[-1]) for k in keys}
+        ka = max(acc, key=err.get)
+        ko = max((k for k in keys if k not in acc), key=err.get)
+        lines.append(f"| {scale:g}{' (default)' if scale == 1.0 else ''} | {w[3]:.3g} | "
+                     f"{r.stats['steps'] / cycles:.0f} | {r.stats['rejected']} | {r.stats['film_solves']} | {cpu:.1f} | "
+                     f"{err[ka]:.1e} ({ka}) | {err[ko]:.1e} ({ko}) |")
+    return lines
 
 
 def wet_method_study(cycles: int) -> list[str]:

@@ -14,7 +14,12 @@ docs/lubrication.md s.7):
   film remains), ``power_loss_mean``
   (W, the cycle mean of ``-F_fric x_pin'``), and ``noi_top``, ``noi_bottom`` counting onsets
   of asperity contact (a side's minimum film falling below ``4 sigma``), at the top corner
-  if the skirt top is the nearer end to that side, else at the bottom.
+  if the skirt top is the nearer end to that side, else at the bottom;
+- per cycle of the mass-conserving film (rigid or dynamic elastic) ``asperity_share``: the cycle
+  integral of both sides' asperity load ``|Wa_TS| + |Wa_ATS|`` over that of their whole normal load
+  ``|W_TS| + |W_ATS|``, the direct ODE's definition (:func:`pistones.analysis.backends.ode.wet._fill_step`),
+  here by the rectangle rule on the cycle's output samples (on the uniform grid the trapezoid
+  but for half the difference of the cycle's end values); NaN for a cycle the run did not complete.
 
 The direct ODE evaluates minima and onsets at its step ends, this read-out on the output
 grid; at the default GA step (= the 0.1-deg output step) these are the same instants.
@@ -60,18 +65,24 @@ def film_history_values(film, t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot, theta=No
     """
     loads = film.loads_from_motion(t, e_t, e_b, e_t_dot, e_b_dot, x_pin_dot, theta)
     values = {k: loads[k] for k in FILM_VARIABLES}
+    # both sides' asperity and whole normal load per sample, for the asperity share (not history channels)
+    film.side_loads = (np.abs(loads["Wa_TS"]) + np.abs(loads["Wa_ATS"]), np.abs(loads["W_TS"]) + np.abs(loads["W_ATS"]))
     f = equivalent_corner_loads(loads["W_TS"], loads["W_ATS"], loads["M_TS"], loads["M_ATS"], film.skirt_length,
                                 film.a)
     values.update(zip(("f_A", "f_B", "f_C", "f_D"), f))
     return values, loads["side"]
 
 
-def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float, fill_min=None) -> xr.Dataset:
+def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float, fill_min=None, side_loads=None,
+                       samples_per_cycle: int = 0) -> xr.Dataset:
     """The film metrics of each cycle in ``cycle_metrics`` (NaN where not stored); see the module docstring.
 
     ``fill_min`` (mass-conserving film only): the smallest fill fraction of any node at each
     history sample; its cycle minimum is ``min_fill_fraction`` (the direct ODE takes it at its
-    step ends, this read-out on the output grid).
+    step ends, this read-out on the output grid). ``side_loads`` (mass-conserving film only):
+    ``(asperity, whole)`` normal loads of both sides per sample (N, :func:`film_history_values`'
+    ``film.side_loads``), whose cycle integrals give ``asperity_share`` for each cycle with all its
+    ``samples_per_cycle`` samples.
 
     ``sigma`` is the composite roughness (m, ``friction.sigma``). Each stored cycle is one
     contiguous block of the uniform output grid, so the cycle mean of the power is the mean
@@ -83,6 +94,8 @@ def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float, fill_mi
                                           "power_loss_mean", "noi_top", "noi_bottom")}
     if fill_min is not None:
         out["min_fill_fraction"] = np.full(n, np.nan)
+    if side_loads is not None:
+        out["asperity_share"] = np.full(n, np.nan)
     if history is not None and "h_min_TS" in history:
         cyc = history["cycle"].values
         h_ts, h_ats = history["h_min_TS"].values, history["h_min_ATS"].values
@@ -107,6 +120,9 @@ def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float, fill_mi
             out["noi_bottom"][i] = np.sum(ts & ~top_ts[idx]) + np.sum(ats & ~top_ats[idx])
             if fill_min is not None:
                 out["min_fill_fraction"][i] = fill_min[idx].min()
+            if side_loads is not None and idx.size == samples_per_cycle:
+                w = side_loads[1][idx].sum()
+                out["asperity_share"][i] = side_loads[0][idx].sum() / w if w > 0.0 else 0.0
     return cycle_metrics.assign({k: ("cycle", v) for k, v in out.items()})
 
 

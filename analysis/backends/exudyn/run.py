@@ -374,7 +374,9 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         from pistones.analysis.backends.exudyn.film import film_cycle_metrics
 
         # the coupled film's power loss (not the dry estimate), film minima, asperity-contact onsets
-        cyc = film_cycle_metrics(cyc, history, params.friction.sigma, getattr(model.film, "fill_min", None))
+        mc = params.lube.cavitation == "mass-conserving"
+        cyc = film_cycle_metrics(cyc, history, params.friction.sigma, getattr(model.film, "fill_min", None),
+                                 getattr(model.film, "side_loads", None) if mc else None, gpc)
     film_state = {}
     if film and history is not None and np.isfinite(history["e_t"].values).any():
         # the film's state over the last cycle, for its maps (film_snapshots): the dynamic elastic skirt's contents,

@@ -58,7 +58,7 @@ def _warm():
 
 def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, y0=None,
             rtol=None, atol=None, jac_vel_every=1, fwork=None, method=0, with_t=True, jac_disp_every=None,
-            grid_loads=3, quad_order=4):
+            grid_loads=3, quad_order=4, atol_vector=None):
     """The raw integration of a wet run: :func:`.wet.integrate_wet`'s (history array, cycle array, end state, stats).
 
     ``schedule`` is an :class:`.integrator.Schedule` (:func:`.integrator.cycle_schedule`);
@@ -68,6 +68,8 @@ def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table:
     kernel's work array to use (:func:`~pistones.models.film.skirt.film_work`; it holds the liner film of the
     liner-film supply, which the run updates in place), a fresh one by default. ``method``,
     ``with_t``, ``grid_loads``, ``quad_order`` and ``jac_disp_every`` (default :data:`.wet.JAC_DISP_EVERY`) as :func:`.wet.integrate_wet`'s.
+    ``atol_vector`` (6 floats) replaces the six mechanical states' absolute tolerances
+    (:func:`.integrator.atol_vector` of the parameters; for studies of the error weights, docs/convergence.md).
     """
     P = pack_params(params, nes)
     FP = pack_film_params(params)
@@ -77,6 +79,10 @@ def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table:
                          f"{params.lube.cavitation!r} has fill states, use method 0 (ROS34PW2)")
     args = wet.make_args(P, table, FP, film_work(FP) if fwork is None else fwork)
     atol_v = ode.atol_vector(params if atol is None else params.with_values({"solver.atol": atol}))
+    if atol_vector is not None:
+        atol_v = np.asarray(atol_vector, dtype=float)
+        if atol_v.shape != (6,) or not np.all(atol_v > 0.0):
+            raise ValueError(f"atol_vector must be 6 positive tolerances, got {atol_vector!r}")
     rtol = params.solver.rtol if rtol is None else rtol
     max_step = wet.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
     y = initial_state(FP) if y0 is None else np.asarray(y0, dtype=float)
@@ -98,17 +104,20 @@ def initial_state(FP):
 
 
 def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", evaluate: str = "all",
-                 pressure: PressureTable | None = None) -> SimulationResult:
+                 pressure: PressureTable | None = None, atol_vector=None) -> SimulationResult:
     """Integrate ``params.run.cycles`` engine cycles with the oil film on the skirt.
 
     Same parameters and result as :func:`pistones.analysis.backends.ode.run.simulate`;
     a failed integration (solver failure, film collapse, film solver not settling) returns
     ``success=False`` with the reason in ``message`` and the cycles completed so far.
+    ``atol_vector``: as :func:`run_wet`'s (the rigid film only).
     """
     if params.lube.skirt == "elastic" and params.lube.elasticity == "dynamic":
         # the deflection as a state: the content film (docs/lubrication.md s.11.3.4)
         from pistones.analysis.backends.ode.content_run import simulate_dynamic
 
+        if atol_vector is not None:
+            raise ValueError("atol_vector is for the rigid film's run; the dynamic elastic skirt has its own weights")
         return simulate_dynamic(params, nes=nes, store=store, evaluate=evaluate, pressure=pressure)
     n = params.run.cycles
     table = pressure_table(params, pressure)
@@ -120,7 +129,7 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     mc = params.lube.cavitation == "mass-conserving"
     fwork = film_work(pack_film_params(params)) if mc else None
     hist, cyc, y_end, stats = run_wet(params, nes=nes, schedule=sched, eval_mask=eval_mask, keep_mask=keep_mask,
-                                      table=table, fwork=fwork)
+                                      table=table, fwork=fwork, atol_vector=atol_vector)
     solve_s = time.perf_counter() - t0
     status = int(stats[S_STATUS])
     # the mass-conserving film's smallest fill fraction per cycle (its fill states at the step ends)

@@ -401,6 +401,9 @@ def test_mass_conserving_oil_balance_is_recorded_per_cycle():
     assert 1e-12 < r < 1e-2
     part = run_exudyn(_mc("flooded"), nes=False, cycles=1, store="all", end_deg=30.0)
     assert np.isnan(float(part.cycle_metrics["oil_balance_rel_residual"][0]))
+    # the asperity share is over the whole cycle too: NaN for the part, a share in [0, 1] for the whole
+    assert np.isnan(float(part.cycle_metrics["asperity_share"][0]))
+    assert 0.0 <= float(x.cycle_metrics["asperity_share"][0]) <= 1.0
 
 
 @pytest.mark.slow
@@ -422,3 +425,27 @@ def test_starved_oil_balance_and_liner_converge_to_the_direct_odes():
         print(f"{k}: Exudyn {a:.5g}, ODE {b:.5g}")
         assert a == pytest.approx(b, rel=5e-3)
     assert x.film_state["liner"].shape == o.film_state["liner"].shape
+
+
+# ---- the asperity share of the side load (issue 21 item 7; docs/exudyn.md, "Asperity share") ----------------
+
+#: a rougher pair (friction.sigma 3 um, 4 sigma = 12 um) than the default 0.54 um, so that both sides of the
+#: default flooded film (its minima 5.6 um on TS, 9.4 um on ATS) carry asperity load
+ROUGH = 3.0e-6
+
+
+def test_asperity_share_matches_the_direct_odes():
+    """One flooded rigid cycle with asperity contact: Exudyn's ``asperity_share`` (the read-out's rectangle rule on the
+    0.1-deg grid of the kernel's loads along the motion) against the direct ODE's (trapezoid on its adaptive step
+    ends), an independent integration of the same film. Measured: 1.65026e-3 against 1.65006e-3 (1.2e-4 relative;
+    docs/exudyn.md, scripts/exudyn_fill_balance.py --asperity). Counting one side only fails it."""
+    from pistones.analysis.backends.simulate import simulate
+
+    p = _mc("flooded").with_values({"friction.sigma": ROUGH, "run.cycles": 1}, source="test")
+    x = run_exudyn(p, nes=False, cycles=1, store="all")
+    o = simulate(p, backend="ode", nes=False)
+    assert x.success and o.success
+    a, b = float(x.cycle_metrics["asperity_share"][0]), float(o.cycle_metrics["asperity_share"][0])
+    print(f"asperity share, 1 flooded cycle, sigma {ROUGH:g} m: Exudyn {a:.6g}, ODE {b:.6g}")
+    assert b > 1e-5
+    assert a == pytest.approx(b, rel=1e-3)

@@ -263,6 +263,28 @@ def test_wet_run_is_deterministic():
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1], equal_nan=True)
 
 
+def test_atol_vector_override_is_the_default_when_equal_and_acts_when_not():
+    """``run_wet(atol_vector=...)`` (the error-weights study's, docs/convergence.md): the parameters' own vector gives
+    the same run bit for bit; loosening the skirt rates' tolerance takes fewer steps; a malformed vector is
+    refused naming it."""
+    from pistones.analysis.backends.ode.wet_run import run_wet
+
+    p = WET.with_values({"solver.rtol": 1e-5, "solver.atol": 1e-9})
+    tab = pressure_table(p)
+    sched = ode.cycle_schedule(p, tab, 1)
+    one = np.ones(1, np.bool_)
+    w = ode.atol_vector(p)
+    a = run_wet(p, nes=True, schedule=sched, eval_mask=one, keep_mask=one, table=tab)
+    b = run_wet(p, nes=True, schedule=sched, eval_mask=one, keep_mask=one, table=tab, atol_vector=w)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1], equal_nan=True)
+    loose = w.copy()
+    loose[3:5] *= 1e3
+    c = run_wet(p, nes=True, schedule=sched, eval_mask=one, keep_mask=one, table=tab, atol_vector=loose)
+    assert c[3][S_ACCEPTED] < a[3][S_ACCEPTED]
+    with pytest.raises(ValueError, match="atol_vector"):
+        run_wet(p, nes=True, schedule=sched, eval_mask=one, keep_mask=one, table=tab, atol_vector=w[:5])
+
+
 def test_failed_wet_run_is_recorded(monkeypatch):
     from pistones.analysis.backends.ode import wet_run
 
