@@ -498,6 +498,11 @@ class Solver:
         multi-cycle statistics, which the convergence study shows unchanged (docs/convergence.md).
     sweep_atol : float
         Absolute tolerance of the design sweep's runs (m).
+    content_atol : float
+        Absolute tolerance of the dynamic elastic skirt's oil contents (m) (oil volume per film area;
+        ``lube.elasticity = "dynamic"``, docs/lubrication.md s.11.3.4); the integrated inflow's is it
+        times the film's area. The convergence study (docs/convergence.md, ``convergence_content_atol``)
+        measures what it costs and moves.
     """
 
     rtol: float = _f("-", "tol", lo=1e-13, why="float64 round-off")
@@ -505,6 +510,8 @@ class Solver:
     sweep_rtol: float = _f("-", "tol", lo=1e-13, why="float64 round-off",
                            doc="relative tolerance of the design sweep's runs")
     sweep_atol: float = _f("m", hi=1e-6, why="micrometre clearances", doc="absolute tolerance of the design sweep's runs")
+    content_atol: float = _f("m", hi=1e-6, why="micrometre films",
+                             doc="absolute tolerance of the dynamic elastic skirt's oil contents")
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """Convergence study of the direct ODE: how trajectories and per-cycle metrics move with the tolerance.
 
 Usage: python scripts/convergence_study.py [--cycles 60] [--long 150] [--wet 8] [--wet-grid] [--wet-method 8]
-       [--wet-weights 8] [--no-write] [--out FILE]
+       [--wet-weights 8] [--content-atol 2] [--no-write] [--out FILE]
 
 1. First power stroke (0-180 deg): max |e - e_ref| against a reference at rtol 1e-12.
 2. Over the run: the mean and standard deviation of each metric over cycles 11..N and the
@@ -24,6 +24,8 @@ CPU, and the CPU against the dry run of the same cycles in the same process (blo
 ``convergence_wet_method``). ``--wet-weights N``: the wet model at the default rtol with the skirt rates'
 absolute tolerance (the dry model's weight, from the Hertz corners' ringing) scaled up, steps, film solves and
 the largest errors of cycle N against the ``--wet`` reference (block ``convergence_wet_weights``).
+``--content-atol N``: the dynamic elastic skirt's contents tolerance (``solver.content_atol``), flooded and with
+the liner film, over N cycles against a tight reference (block ``convergence_content_atol``).
 
 The tables are printed and written into their block of docs/convergence.md
 (``convergence_study``, ``convergence_long`` or ``convergence_wet``; scripts/docblock.py) unless ``--no-write``;
@@ -60,11 +62,16 @@ def main():
                     help="instead: the wet stepper RODASP against ROS34PW2 over N cycles (issue 26 item 4)")
     ap.add_argument("--wet-weights", type=int, metavar="N",
                     help="instead: the wet model with the skirt rates' error weight loosened, over N cycles")
+    ap.add_argument("--content-atol", type=int, metavar="N",
+                    help="instead: the dynamic elastic skirt per contents atol (solver.content_atol) over N cycles")
     ap.add_argument("--no-write", action="store_true", help="do not update docs/convergence.md")
     ap.add_argument("--out", default=None, help="also write the tables to this file")
     args = ap.parse_args()
     warm_up()
-    if args.wet_weights:
+    if args.content_atol:
+        lines, name = content_atol_study(args.content_atol), "convergence_content_atol"
+        command = f"python scripts/convergence_study.py --content-atol {args.content_atol}"
+    elif args.wet_weights:
         lines, name = wet_weights_study(args.wet_weights), "convergence_wet_weights"
         command = f"python scripts/convergence_study.py --wet-weights {args.wet_weights}"
     elif args.wet_method:
@@ -208,6 +215,62 @@ def wet_weights_study(cycles: int) -> list[str]:
         lines.append(f"| {scale:g}{' (default)' if scale == 1.0 else ''} | {w[3]:.3g} | "
                      f"{r.stats['steps'] / cycles:.0f} | {r.stats['rejected']} | {r.stats['film_solves']} | {cpu:.1f} | "
                      f"{err[ka]:.1e} ({ka}) | {err[ko]:.1e} ({ko}) |")
+    return lines
+
+
+#: the content-tolerance study's contents atol (m; the first is the default's) and its reference
+CONTENT_ATOLS = [1e-13, 1e-12, 1e-11, 1e-10]
+CONTENT_REF = (1e-10, 1e-15)                 # (rtol, contents atol)
+
+
+def content_atol_study(cycles: int) -> list[str]:
+    """The dynamic elastic skirt (the full slap model's film, 2-DOF) per contents atol at the default rtol (Markdown).
+
+    Flooded and with the liner film, ROS34PW2 (the compiled content stepper); each run's steps, rejections and CPU,
+    and the largest relative error of its per-cycle metrics against a reference at rtol 1e-10, contents atol
+    1e-15 m, in the last cycle when flooded (its response settles) and in the first with the liner film (whose
+    later cycles are not converged in the step sequence, docs/lubrication.md s.11.3.4); the oil balances'
+    residuals (round-off in every run) are left out, the impact counts compared as counts."""
+    import time
+
+    from pistones.analysis.backends.ode.content_run import simulate_dynamic
+
+    lines = [f"2-DOF, dynamic elastic skirt (k = lube.skirt_stiffness, mass-conserving, no Richardson pass), {cycles} "
+             f"cycles from rest, ROS34PW2, rtol 1e-08 (the default); errors relative to rtol {CONTENT_REF[0]:g}, contents "
+             f"atol {CONTENT_REF[1]:g} m", "",
+             "| supply | contents atol (m) | steps | rejected | CPU (s) | cycle compared | largest error (metric) | "
+             "second largest (metric) | impacts top / bottom (reference) |", "|---" * 9 + "|"]
+    for supply in ("flooded", "liner-film"):
+        base = default_params().with_values({
+            "contact.model": "reynolds", "lube.cavitation": "mass-conserving", "lube.skirt": "elastic",
+            "lube.elasticity": "dynamic", "lube.richardson": 0, "lube.supply": supply, "run.cycles": cycles,
+            "run.stat_cycles": 1})
+        row = -1 if supply == "flooded" else 0
+
+        def run(rtol, catol):
+            p = base.with_values({"solver.rtol": rtol, "solver.atol": rtol * 1e-4, "solver.content_atol": catol})
+            c0 = time.process_time()
+            r = simulate_dynamic(p, nes=False, store="none", evaluate="all", method="ROS34PW2")
+            if not r.success:
+                raise RuntimeError(f"content run failed ({supply}, contents atol {catol:g}): {r.message}")
+            return r, time.process_time() - c0
+
+        ref = run(*CONTENT_REF)[0].cycle_metrics
+        # the oil balances' residuals are round-off (1e-15), not values to converge; the impact counts (integers)
+        # are shown as counts
+        counts = ("noi_top", "noi_bottom")
+        keys = [k for k in ref.data_vars if np.isfinite(ref[k].values[row]) and ref[k].values[row] != 0.0
+                and not k.endswith("_rel_residual") and k not in counts]
+        for catol in CONTENT_ATOLS:
+            r, cpu = run(1e-8, catol)
+            cm = r.cycle_metrics
+            err = sorted(((abs(cm[k].values[row] - ref[k].values[row]) / abs(ref[k].values[row]), k) for k in keys),
+                         reverse=True)
+            lines.append(f"| {supply} | {catol:g}{' (default)' if catol == CONTENT_ATOLS[0] else ''} | "
+                         f"{r.stats['steps']} | {r.stats['rejected']} | {cpu:.1f} | {row % cycles + 1} | "
+                         f"{err[0][0]:.1e} ({err[0][1]}) | {err[1][0]:.1e} ({err[1][1]}) | "
+                         + " / ".join(f"{cm[k].values[row]:.0f}" for k in counts) + " against "
+                         + " / ".join(f"{ref[k].values[row]:.0f}" for k in counts) + " |")
     return lines
 
 

@@ -503,7 +503,7 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
 
 
 def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, k=None,
-                   rtol=None, atol_mech=None, atol_content=1e-13, max_step_deg=wet.MAX_STEP_DEG, t_stop=math.inf,
+                   rtol=None, atol_mech=None, atol_content=None, max_step_deg=wet.MAX_STEP_DEG, t_stop=math.inf,
                    step_rows=False, dense=False, progress=None, y0=None, liner0=None, max_steps=None,
                    jacobian="analytic", jac_every=None, jac_on_reject=None) -> DynamicRun:
     """:func:`.content_run.integrate_dynamic` with ``method = "ROS34PW2"`` (module docstring; the same arguments

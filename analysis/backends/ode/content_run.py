@@ -384,6 +384,8 @@ def run_setup(params: Params, *, nes, schedule, eval_mask, keep_mask, table, k, 
     atol = np.empty(n)
     atol[:N_MECH] = ode.atol_vector(params) if atol_mech is None else atol_mech
     atol[N_MECH:N_STATE] = 1e30             # the quadratures: no error control (the wet run's stages)
+    if atol_content is None:
+        atol_content = params.solver.content_atol
     atol[lay["content"]] = atol_content
     atol[iq:] = atol_content * area
     # the end fluxes feed nothing back within a step (the liner is exchanged between steps) and the oil balance does
@@ -411,7 +413,7 @@ def run_setup(params: Params, *, nes, schedule, eval_mask, keep_mask, table, k, 
 
 
 def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, k=None,
-                      method=None, rtol=None, atol_mech=None, atol_content=1e-13, max_step_deg=wet.MAX_STEP_DEG,
+                      method=None, rtol=None, atol_mech=None, atol_content=None, max_step_deg=wet.MAX_STEP_DEG,
                       t_stop=math.inf, step_rows=False, dense=False, progress=None, y0=None, liner0=None,
                       max_steps=None, jacobian="analytic") -> DynamicRun:
     """Integrate the content-film wet run over ``schedule`` (module docstring).
@@ -420,7 +422,7 @@ def integrate_dynamic(params: Params, *, nes: bool, schedule, eval_mask, keep_ma
     (scipy's), or ``"ROS34PW2"`` (:func:`.content_rosw.integrate_rosw`, compiled; no ``dense``; ``max_steps``
     counts attempts there) (default :func:`default_method`); ``rtol`` (default ``solver.rtol``); ``atol_mech`` the six mechanical
     absolute tolerances (default :func:`.integrator.atol_vector`, the wet run's); ``atol_content`` the contents'
-    (m; the film's inflow integral's is this times both sides' film area); the quadratures and the end fluxes
+    (m; default ``solver.content_atol``; the film's inflow integral's is this times both sides' film area); the quadratures and the end fluxes
     have no error control (as the quadratures in the wet run); ``max_step_deg`` the step cap (crank degrees;
     the wet run's 0.5 by default, so that the asperity onsets are judged as often); ``t_stop`` stops early (s); ``step_rows`` records :data:`HIST` per
     step, ``dense`` keeps the dense output; ``progress(deg)`` at each segment's end; ``y0``, ``liner0`` a start
@@ -675,7 +677,7 @@ class ContentRunResult:
 
 
 def run_content(params: Params, *, k=None, nes=False, cycles=1, deg_end=None, method="BDF", rtol=1e-6,
-                atol_mech=None, atol_content=1e-13, max_step_deg=None, dense=False, progress=None):
+                atol_mech=None, atol_content=None, max_step_deg=None, dense=False, progress=None):
     """Integrate the content-film run without the output grid (the prototype's API; :func:`integrate_dynamic`).
 
     ``k`` the skirt's Winkler stiffness (Pa/m; default ``lube.skirt_stiffness``), ``nes`` the 3-DOF rows,

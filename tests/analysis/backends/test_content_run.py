@@ -167,3 +167,26 @@ def test_analytic_jacobian_agrees_with_the_differenced_one(supply):
         assert rel(Jd[row, c], Ja[row, c]) < 2e-5
     assert rel(Jd[iq], Ja[iq]) < 1e-6
     assert np.all(Jd[:, 6:11] == 0.0) and np.all(Ja[:, 6:11] == 0.0)      # nothing depends on the quadratures
+
+
+@pytest.mark.parametrize("catol", [None, 1e-11])
+def test_contents_tolerance_is_solver_content_atol(catol):
+    """The contents' atol (and the inflow integral's, times the film area) is ``solver.content_atol`` unless the caller
+    passes one; docs/convergence.md ("The content film's tolerance") studies its value."""
+    from pistones.analysis.backends.ode.content_run import film_area, layout, run_setup
+    from pistones.models.film import skirt as sk
+
+    p = BASE.with_values({"lube.skirt": "elastic", "lube.elasticity": "dynamic",
+                          **({} if catol is None else {"solver.content_atol": catol})})
+    want = 1e-13 if catol is None else catol
+    tab = pressure_table(p)
+    sched = ode.cycle_schedule(p, tab, 1)
+    one = np.ones(1, np.bool_)
+    kw = dict(nes=False, schedule=sched, eval_mask=one, keep_mask=one, table=tab, k=None, y0=None, liner0=None,
+              atol_mech=None, rtol=None, max_step_deg=0.5, max_steps=None)
+    S = run_setup(p, atol_content=None, **kw)
+    FP = sk.pack_film_params(p, richardson=False)
+    lay = layout(FP, False)
+    assert np.all(S.atol[lay["content"]] == want)
+    assert S.atol[lay["inflow"]] == pytest.approx(want * film_area(FP), rel=1e-15)
+    assert np.all(run_setup(p, atol_content=3e-12, **kw).atol[lay["content"]] == 3e-12)
