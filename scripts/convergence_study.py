@@ -68,27 +68,18 @@ def main():
     ap.add_argument("--out", default=None, help="also write the tables to this file")
     args = ap.parse_args()
     warm_up()
-    if args.content_atol:
-        lines, name = content_atol_study(args.content_atol), "convergence_content_atol"
-        command = f"python scripts/convergence_study.py --content-atol {args.content_atol}"
-    elif args.wet_weights:
-        lines, name = wet_weights_study(args.wet_weights), "convergence_wet_weights"
-        command = f"python scripts/convergence_study.py --wet-weights {args.wet_weights}"
-    elif args.wet_method:
-        lines, name = wet_method_study(args.wet_method), "convergence_wet_method"
-        command = f"python scripts/convergence_study.py --wet-method {args.wet_method}"
-    elif args.wet_grid:
-        lines, name = wet_grid_check(), "convergence_wet_grid"
-        command = "python scripts/convergence_study.py --wet-grid"
-    elif args.wet:
-        lines, name = wet_study(args.wet), "convergence_wet"
-        command = f"python scripts/convergence_study.py --wet {args.wet}"
-    elif args.long:
-        lines, name = long_check(args.long), "convergence_long"
-        command = f"python scripts/convergence_study.py --long {args.long}"
-    else:
-        lines, name = study(args.cycles), "convergence_study"
-        command = f"python scripts/convergence_study.py --cycles {args.cycles}"
+    # the study each option asks for: (option's attribute, its flag, the study, its block); the default last
+    chosen = next(((getattr(args, attr), flag, fn, name) for attr, flag, fn, name in (
+        ("content_atol", "--content-atol", content_atol_study, "convergence_content_atol"),
+        ("wet_weights", "--wet-weights", wet_weights_study, "convergence_wet_weights"),
+        ("wet_method", "--wet-method", wet_method_study, "convergence_wet_method"),
+        ("wet_grid", "--wet-grid", wet_grid_check, "convergence_wet_grid"),
+        ("wet", "--wet", wet_study, "convergence_wet"),
+        ("long", "--long", long_check, "convergence_long")) if getattr(args, attr)),
+        (args.cycles, "--cycles", study, "convergence_study"))
+    value, flag, fn, name = chosen
+    lines = fn() if value is True else fn(value)
+    command = f"python scripts/convergence_study.py {flag}" + ("" if value is True else f" {value}")
     text = "\n".join(lines)
     print(text)
     if args.out:

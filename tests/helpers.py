@@ -47,3 +47,17 @@ def analytic_runner(task: Task) -> dict:
         vals["power_loss_mean"] = 100.0 * (1.0 + 0.5 * u * u + w)
     return {"status": "ok", "message": "success", "cycles": cycles,
             "metrics": {m: [x] * n for m, x in vals.items()}, "solve_s": 0.0, "stats": {}}
+
+
+def asperity_share_pair(params, label: str):
+    """One cycle of ``params`` on Exudyn (default step) and on the direct ODE: their first cycle's ``asperity_share``
+    (Exudyn's, the ODE's), printed under ``label``; both runs must succeed."""
+    from pistones.analysis.backends.exudyn.run import run_exudyn
+    from pistones.analysis.backends.simulate import simulate
+
+    x = run_exudyn(params, nes=False, cycles=1, store="all")
+    o = simulate(params, backend="ode", nes=False)
+    assert x.success and o.success, (x.message, o.message)
+    a, b = float(x.cycle_metrics["asperity_share"][0]), float(o.cycle_metrics["asperity_share"][0])
+    print(f"asperity share, {label}: Exudyn {a:.6g}, ODE {b:.6g}")
+    return a, b

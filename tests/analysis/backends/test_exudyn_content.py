@@ -383,14 +383,9 @@ def test_asperity_share_matches_the_direct_content_odes():
     0.38 um of the liner: Exudyn's ``asperity_share`` (the content kernel's loads along the recorded motion and
     contents, the rectangle rule on the 0.1-deg grid) against the direct ODE's (ROS34PW2, trapezoid on its step
     ends). Measured: 0.0239777 against 0.0239875 (4e-4 relative), 0.0239872 at 0.05 deg (docs/exudyn.md)."""
-    from pistones.analysis.backends.simulate import simulate
+    from helpers import asperity_share_pair
 
-    p = dyn().with_values({"run.cycles": 1}, source="test")
-    x = run_exudyn(p, nes=False, cycles=1, store="all")
-    o = simulate(p, backend="ode", nes=False)
-    assert x.success and o.success
-    a, b = float(x.cycle_metrics["asperity_share"][0]), float(o.cycle_metrics["asperity_share"][0])
-    print(f"asperity share, 1 flooded cycle of the content film: Exudyn {a:.6g}, ODE {b:.6g}")
+    a, b = asperity_share_pair(dyn().with_values({"run.cycles": 1}, source="test"), "1 flooded cycle of the content film")
     assert b > 1e-2
     assert a == pytest.approx(b, rel=2e-3)
 

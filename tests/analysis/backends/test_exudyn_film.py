@@ -439,13 +439,9 @@ def test_asperity_share_matches_the_direct_odes():
     0.1-deg grid of the kernel's loads along the motion) against the direct ODE's (trapezoid on its adaptive step
     ends), an independent integration of the same film. Measured: 1.65026e-3 against 1.65006e-3 (1.2e-4 relative;
     docs/exudyn.md, scripts/exudyn_fill_balance.py --asperity). Counting one side only fails it."""
-    from pistones.analysis.backends.simulate import simulate
+    from helpers import asperity_share_pair
 
-    p = _mc("flooded").with_values({"friction.sigma": ROUGH, "run.cycles": 1}, source="test")
-    x = run_exudyn(p, nes=False, cycles=1, store="all")
-    o = simulate(p, backend="ode", nes=False)
-    assert x.success and o.success
-    a, b = float(x.cycle_metrics["asperity_share"][0]), float(o.cycle_metrics["asperity_share"][0])
-    print(f"asperity share, 1 flooded cycle, sigma {ROUGH:g} m: Exudyn {a:.6g}, ODE {b:.6g}")
+    a, b = asperity_share_pair(_mc("flooded").with_values({"friction.sigma": ROUGH, "run.cycles": 1}, source="test"),
+                               f"1 flooded cycle, sigma {ROUGH:g} m")
     assert b > 1e-5
     assert a == pytest.approx(b, rel=1e-3)
