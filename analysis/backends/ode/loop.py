@@ -172,7 +172,7 @@ def history_rows(n_cycles, grid_per_cycle, store_mask, n_ch=N_CH):
         if store_mask[c]:
             store_row[c] = r
             r += grid_per_cycle
-    return np.empty((r, n_ch)), store_row
+    return np.full((r, n_ch), np.nan), store_row     # NaN where a run never writes (a failed or stopped run)
 
 
 @numba.njit(cache=True, inline="always")

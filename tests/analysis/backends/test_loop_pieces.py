@@ -42,6 +42,15 @@ def test_grid_stop_takes_the_points_the_inline_loop_took():
     assert loop.grid_stop(2, 10, 4.999, True, 1.0) == 10
 
 
+def test_history_rows_start_as_nan_with_each_stored_cycles_first_row():
+    """The history array a run writes into: one block of grid points per stored cycle, every value NaN until written
+    (so a stopped run's unwritten rows read as missing, not as whatever the memory held)."""
+    mask = np.array([False, True, False, True, True])
+    hist, first = loop.history_rows(5, 7, mask, 4)
+    assert hist.shape == (3 * 7, 4) and np.isnan(hist).all()
+    assert list(first) == [-1, 0, -1, 7, 14]
+
+
 def test_grid_fraction_is_clipped_to_the_step():
     assert loop.grid_fraction(1.5, 1.0, 2.0) == 0.25
     assert loop.grid_fraction(0.5, 1.0, 2.0) == 0.0
