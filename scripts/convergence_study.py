@@ -27,8 +27,9 @@ the largest errors of cycle N against the ``--wet`` reference (block ``convergen
 ``--content-atol N``: the dynamic elastic skirt's contents tolerance (``solver.content_atol``), flooded and with
 the liner film, over N cycles against a tight reference (block ``convergence_content_atol``).
 
-The tables are printed and written into their block of docs/convergence.md
-(``convergence_study``, ``convergence_long`` or ``convergence_wet``; scripts/docblock.py) unless ``--no-write``;
+The tables are printed and written into their block of docs/convergence.md (``convergence_study``,
+``convergence_long``, ``convergence_wet``, ``convergence_wet_grid``, ``convergence_wet_method``,
+``convergence_wet_weights`` or ``convergence_content_atol``; scripts/docblock.py) unless ``--no-write``;
 ``--out`` also writes them to a file.
 """
 from __future__ import annotations
@@ -189,7 +190,8 @@ def wet_weights_study(cycles: int) -> list[str]:
     lines = [f"3-DOF NES (12.5 %, 80, 0.02), lubricated skirt, default rtol {base.solver.rtol:g} and atol "
              f"{base.solver.atol:g} m, cycle {cycles} of {cycles}; the skirt rates' atol (default {w0[3]:.3g} m/s, "
              f"the dry model's weight) times the scale; errors relative to rtol {WET_REF:g} with the default weights",
-             "", "| rate atol scale | rate atol (m/s) | steps a cycle | rejected | film solves | CPU (s) | "
+             "", f"| rate atol scale | rate atol (m/s) | steps a cycle | rejected ({cycles} cycles) | "
+             f"film solves ({cycles} cycles) | CPU (s) | "
              "largest error, accelerations (metric) | largest error, the others (metric) |", "|---" * 8 + "|"]
     for scale in WET_RATE_SCALES:
         w = w0.copy()
@@ -209,7 +211,7 @@ def wet_weights_study(cycles: int) -> list[str]:
     return lines
 
 
-#: the content-tolerance study's contents atol (m; the first is the default's) and its reference
+#: the content-tolerance study's contents atol (m; the default's among them) and its reference
 CONTENT_ATOLS = [1e-13, 1e-12, 1e-11, 1e-10]
 CONTENT_REF = (1e-10, 1e-15)                 # (rtol, contents atol)
 
@@ -257,7 +259,7 @@ def content_atol_study(cycles: int) -> list[str]:
             cm = r.cycle_metrics
             err = sorted(((abs(cm[k].values[row] - ref[k].values[row]) / abs(ref[k].values[row]), k) for k in keys),
                          reverse=True)
-            lines.append(f"| {supply} | {catol:g}{' (default)' if catol == CONTENT_ATOLS[0] else ''} | "
+            lines.append(f"| {supply} | {catol:g}{' (default)' if catol == base.solver.content_atol else ''} | "
                          f"{r.stats['steps']} | {r.stats['rejected']} | {cpu:.1f} | {row % cycles + 1} | "
                          f"{err[0][0]:.1e} ({err[0][1]}) | {err[1][0]:.1e} ({err[1][1]}) | "
                          + " / ".join(f"{cm[k].values[row]:.0f}" for k in counts) + " against "

@@ -1,6 +1,6 @@
 """The first coupled run on the Winkler skirt at the estimated stiffness with the deflection as a state.
 
-Usage: python scripts/elastic_content_run.py [--cycles 1] [--k 7.6e10] [--rtol 1e-6] [--atol-content 1e-13]
+Usage: python scripts/elastic_content_run.py [--cycles 1] [--k 7.6e10] [--rtol 1e-6] [--atol-content M]
        [--method BDF] [--rigid-k 0] [--quasi-static] [--grid 8x16] [--out result.json]
        python scripts/elastic_content_run.py --bench [--cycles 1] [--k K] [--nes] [--supply liner-film]
        [--set solver.rtol=1e-6] [--out bench.json]
@@ -192,7 +192,8 @@ def main(argv=None):
     ap.add_argument("--k", type=float, default=None, help="Winkler stiffness, Pa/m (default lube.skirt_stiffness)")
     ap.add_argument("--rigid-k", type=float, default=0.0, help="also the content run at this stiff wall (Pa/m)")
     ap.add_argument("--rtol", type=float, default=1e-6, help="solve_ivp's rtol for the content run (default 1e-6)")
-    ap.add_argument("--atol-content", type=float, default=1e-13, help="the contents' atol, m (default 1e-13)")
+    ap.add_argument("--atol-content", type=float, default=None,
+                    help="the contents' atol, m (default solver.content_atol, 1e-13)")
     ap.add_argument("--method", default="BDF", choices=("BDF", "Radau"), help="solve_ivp's method (default BDF)")
     ap.add_argument("--quasi-static", action="store_true",
                     help="also the production wet run with the quasi-static elastic skirt (lube.skirt = elastic) at k")
@@ -255,6 +256,8 @@ def main(argv=None):
                                            "lube.supply": "flooded", "lube.richardson": 0, "run.cycles": a.cycles,
                                            **grid})
     k = params.lube.skirt_stiffness if a.k is None else a.k
+    if a.atol_content is None:
+        a.atol_content = params.solver.content_atol
     print(f"2-DOF, {a.cycles} cycle(s), fine film grid {params.lube.n_circ} x {params.lube.n_axial} per side, "
           f"no Richardson, flooded edges; content run at k = {k:.3g} Pa/m, solve_ivp {a.method} rtol {a.rtol:g}, "
           f"content atol {a.atol_content:g} m", flush=True)

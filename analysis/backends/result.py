@@ -310,7 +310,12 @@ class SimulationResult:
             **({"film": json_safe(self.film_summary())} if "min_film_thickness" in self.cycle_metrics else {}),
             **({"nvh": json_safe(self.nvh_summary())} if self.nvh else {}),
             "timing": {"solve_s": self.solve_s},
-            "solver": {"rtol": self.params.solver.rtol, "atol": self.params.solver.atol, **self.stats},
+            "solver": {"rtol": self.params.solver.rtol, "atol": self.params.solver.atol,
+                       # the dynamic elastic skirt's contents tolerance (the direct ODE's content film runs only)
+                       **({"content_atol": self.params.solver.content_atol}
+                          if self.backend == "ode" and self.params.contact.model == "reynolds"
+                          and self.params.lube.skirt == "elastic"
+                          and self.params.lube.elasticity == "dynamic" else {}), **self.stats},
         }
 
 

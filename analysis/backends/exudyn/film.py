@@ -121,8 +121,10 @@ def film_cycle_metrics(cycle_metrics: xr.Dataset, history, sigma: float, fill_mi
             if fill_min is not None:
                 out["min_fill_fraction"][i] = fill_min[idx].min()
             if side_loads is not None and idx.size == samples_per_cycle:
-                w = side_loads[1][idx].sum()
-                out["asperity_share"][i] = side_loads[0][idx].sum() / w if w > 0.0 else 0.0
+                wa, w = side_loads[0][idx].sum(), side_loads[1][idx].sum()
+                # no side load at all: no asperity share; a non-finite load: not known (NaN)
+                out["asperity_share"][i] = (wa / w if w > 0.0 else 0.0) if np.isfinite(wa) and np.isfinite(w) \
+                    else np.nan
     return cycle_metrics.assign({k: ("cycle", v) for k, v in out.items()})
 
 

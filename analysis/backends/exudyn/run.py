@@ -377,6 +377,9 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
         mc = params.lube.cavitation == "mass-conserving"
         cyc = film_cycle_metrics(cyc, history, params.friction.sigma, getattr(model.film, "fill_min", None),
                                  getattr(model.film, "side_loads", None) if mc else None, gpc)
+        for k in ("min_fill_fraction", "asperity_share") if mc else ():
+            if k not in cyc:                           # no read-out (no history): the columns, as on the ODE, NaN
+                cyc = cyc.assign({k: ("cycle", np.full(cyc.sizes["cycle"], np.nan))})
     film_state = {}
     if film and history is not None and np.isfinite(history["e_t"].values).any():
         # the film's state over the last cycle, for its maps (film_snapshots): the dynamic elastic skirt's contents,

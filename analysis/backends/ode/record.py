@@ -19,7 +19,7 @@ from pistones.analysis.backends.result import SimulationResult, history_dataset,
 
 def blank_incomplete(hist, cyc, keep_mask, grid_per_cycle, grid_dt, fields):
     """A failed run: NaN for every cycle it did not finish (its counters would read 0 and
-    its history rows are uninitialised), so they are reported as missing, never as zero.
+    its history rows hold what it wrote before it stopped), so they are reported as missing, never as zero.
 
     A cycle is finished when its ``et_ts`` field (closed at each cycle's end) is finite;
     ``fields`` names ``cyc``'s columns.

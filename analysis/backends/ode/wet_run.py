@@ -80,9 +80,11 @@ def run_wet(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table:
     args = wet.make_args(P, table, FP, film_work(FP) if fwork is None else fwork)
     atol_v = ode.atol_vector(params if atol is None else params.with_values({"solver.atol": atol}))
     if atol_vector is not None:
+        if atol is not None:
+            raise ValueError("give atol or atol_vector, not both")
         atol_v = np.asarray(atol_vector, dtype=float)
-        if atol_v.shape != (6,) or not np.all(atol_v > 0.0):
-            raise ValueError(f"atol_vector must be 6 positive tolerances, got {atol_vector!r}")
+        if atol_v.shape != (6,) or not np.all((atol_v > 0.0) & np.isfinite(atol_v)):
+            raise ValueError(f"atol_vector must be 6 finite positive tolerances, got {atol_vector!r}")
     rtol = params.solver.rtol if rtol is None else rtol
     max_step = wet.MAX_STEP_DEG / 720.0 * params.engine.cycle_time
     y = initial_state(FP) if y0 is None else np.asarray(y0, dtype=float)
@@ -110,7 +112,8 @@ def simulate_wet(params: Params, *, nes: bool = False, store: str = "default", e
     Same parameters and result as :func:`pistones.analysis.backends.ode.run.simulate`;
     a failed integration (solver failure, film collapse, film solver not settling) returns
     ``success=False`` with the reason in ``message`` and the cycles completed so far.
-    ``atol_vector``: as :func:`run_wet`'s (the rigid film only).
+    ``atol_vector``: as :func:`run_wet`'s (the rigid and the quasi-static elastic films; refused for the dynamic
+    elastic skirt, whose content film has its own tolerances).
     """
     if params.lube.skirt == "elastic" and params.lube.elasticity == "dynamic":
         # the deflection as a state: the content film (docs/lubrication.md s.11.3.4)

@@ -381,8 +381,8 @@ def test_liner_figures_converge_to_the_direct_odes():
 def test_asperity_share_matches_the_direct_content_odes():
     """One flooded cycle of the dynamic elastic skirt at the default roughness, whose deformed film comes within
     0.38 um of the liner: Exudyn's ``asperity_share`` (the content kernel's loads along the recorded motion and
-    contents, the rectangle rule on the 0.1-deg grid) against the direct ODE's (ROS34PW2, trapezoid on its step
-    ends). Measured: 0.0239777 against 0.0239875 (4e-4 relative), 0.0239872 at 0.05 deg (docs/exudyn.md)."""
+    contents, the rectangle rule on the 0.1-deg grid) against the direct ODE's (its default flooded stepper, BDF;
+    trapezoid on its step ends). Measured: 0.0239777 against 0.0239875 (4e-4 relative), 0.0239872 at 0.05 deg (docs/exudyn.md)."""
     from helpers import asperity_share_pair
 
     a, b = asperity_share_pair(dyn().with_values({"run.cycles": 1}, source="test"), "1 flooded cycle of the content film")

@@ -401,9 +401,10 @@ def test_mass_conserving_oil_balance_is_recorded_per_cycle():
     assert 1e-12 < r < 1e-2
     part = run_exudyn(_mc("flooded"), nes=False, cycles=1, store="all", end_deg=30.0)
     assert np.isnan(float(part.cycle_metrics["oil_balance_rel_residual"][0]))
-    # the asperity share is over the whole cycle too: NaN for the part, a share in [0, 1] for the whole
+    # the asperity share is over the whole cycle too: NaN for the part; for the whole 0, as on the direct ODE (its
+    # thinnest film, 5.5 um, is above 4 sigma = 2.2 um at the default roughness: no asperity load)
     assert np.isnan(float(part.cycle_metrics["asperity_share"][0]))
-    assert 0.0 <= float(x.cycle_metrics["asperity_share"][0]) <= 1.0
+    assert float(x.cycle_metrics["asperity_share"][0]) == 0.0
 
 
 @pytest.mark.slow
@@ -445,3 +446,46 @@ def test_asperity_share_matches_the_direct_odes():
                                f"1 flooded cycle, sigma {ROUGH:g} m")
     assert b > 1e-5
     assert a == pytest.approx(b, rel=1e-3)
+
+
+def test_asperity_share_read_out_on_a_synthetic_record():
+    """The read-out's arithmetic on made-up loads (no run): both sides' asperity and whole loads add up per sample (signs
+    dropped), each complete cycle's share is the ratio of their sums over its samples, a cycle short of samples and a
+    non-finite load give NaN, a cycle without side load 0."""
+    import types
+
+    import xarray as xr
+
+    from pistones.analysis.backends.exudyn.film import film_cycle_metrics, film_history_values
+
+    n = 4
+    wa_ts = np.array([0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.0, np.nan, 1.0])
+    wa_ats = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    w_ts = np.array([10.0, 10.0, 20.0, 10.0, 0.0, 0.0, 0.0, 0.0, 5.0, 5.0, 5.0])
+    w_ats = np.array([0.0, -10.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    m = wa_ts.size
+    loads = {"Wa_TS": wa_ts, "Wa_ATS": wa_ats, "W_TS": w_ts, "W_ATS": w_ats, "h_min_TS": np.full(m, 5e-6),
+             "h_min_ATS": np.full(m, 9e-6), "F_fric": np.zeros(m), "M_TS": np.zeros(m), "M_ATS": np.zeros(m),
+             "side": np.zeros(m)}
+    film = types.SimpleNamespace(loads_from_motion=lambda *a: loads, skirt_length=0.03, a=0.01)
+    z = np.zeros(m)
+    film_history_values(film, z, z, z, z, z, z)
+    np.testing.assert_array_equal(film.side_loads[0], np.abs(wa_ts) + np.abs(wa_ats))
+    np.testing.assert_array_equal(film.side_loads[1], np.abs(w_ts) + np.abs(w_ats))
+    # cycles 1 and 2 complete (4 samples each), cycle 3 one sample short; a NaN load in cycle 3
+    cyc = np.r_[np.full(n, 1), np.full(n, 2), np.full(3, 3)]
+    hist = xr.Dataset({k: ("s", v) for k, v in (("cycle", cyc), ("h_min_TS", loads["h_min_TS"]),
+                                               ("h_min_ATS", loads["h_min_ATS"]), ("e_t", z), ("e_b", z),
+                                               ("F_fric", z), ("x_pin_dot", z))})
+    cm = xr.Dataset(coords={"cycle": [1, 2, 3]})
+    out = film_cycle_metrics(cm, hist, 1e-6, None, film.side_loads, n)["asperity_share"].values
+    assert out[0] == pytest.approx((1 + 1 + 2) / (10 + 20 + 20 + 10), rel=1e-15)
+    assert out[1] == 0.0
+    assert np.isnan(out[2])
+    cm2 = xr.Dataset(coords={"cycle": [1, 3]})
+    sl = (film.side_loads[0].copy(), film.side_loads[1])
+    sl[0][9] = 0.0
+    out2 = film_cycle_metrics(cm2, hist, 1e-6, None, sl, 3)["asperity_share"].values
+    assert np.isnan(out2[0]) and out2[1] == pytest.approx(4.0 / 15.0, rel=1e-15)    # cycle 1 has 4, not 3
+    sl[0][9] = np.nan
+    assert np.isnan(film_cycle_metrics(cm2, hist, 1e-6, None, sl, 3)["asperity_share"].values[1])

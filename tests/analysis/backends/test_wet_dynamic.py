@@ -133,6 +133,7 @@ def test_cli_simulate_dynamic_writes_the_standard_outputs(tmp_path):
     assert m["mass_balance_rel_residual"] < 1e-12 and m["oil_balance_rel_residual"] < 1e-12
     assert 0.0 < m["min_film_thickness"] < doc["params"]["contact"]["clearance"]
     assert "liner_film_end" in doc["film"] and doc["solver"]["integrator"] == "ros34pw2"
+    assert doc["solver"]["content_atol"] == doc["params"]["solver"]["content_atol"] == 1e-13
     for f in ("timeseries.nc", "film_fill.png", "film_maps.png", "liner_film.png", "film_history.png",
               "eccentricities.png"):
         assert (out / f).stat().st_size > 0, f

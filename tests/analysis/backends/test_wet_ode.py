@@ -283,6 +283,10 @@ def test_atol_vector_override_is_the_default_when_equal_and_acts_when_not():
     assert c[3][S_ACCEPTED] < a[3][S_ACCEPTED]
     with pytest.raises(ValueError, match="atol_vector"):
         run_wet(p, nes=True, schedule=sched, eval_mask=one, keep_mask=one, table=tab, atol_vector=w[:5])
+    with pytest.raises(ValueError, match="atol_vector"):
+        run_wet(p, nes=True, schedule=sched, eval_mask=one, keep_mask=one, table=tab, atol_vector=loose * np.inf)
+    with pytest.raises(ValueError, match="not both"):
+        run_wet(p, nes=True, schedule=sched, eval_mask=one, keep_mask=one, table=tab, atol=1e-9, atol_vector=w)
 
 
 def test_failed_wet_run_is_recorded(monkeypatch):
