@@ -18,6 +18,19 @@ from __future__ import annotations
 
 import numpy as np
 
+def kinematic_offset(params) -> float:
+    """The parameter set's kinematic offset ``engine.crank_offset - piston.pin_offset`` (m, + toward TS), the ``d`` of
+    :func:`slider_crank`."""
+    return params.engine.crank_offset - params.piston.pin_offset
+
+
+def pin_motion(params, theta):
+    """:func:`slider_crank` of the parameter set's engine (crank speed, radius, rod, :func:`kinematic_offset`) at the
+    crank angle ``theta`` (rad): ``x, xd, xdd, tan_phi``."""
+    e = params.engine
+    return slider_crank(theta, e.omega, e.crank_radius, e.conrod, kinematic_offset(params))
+
+
 def slider_crank(theta, omega, r, l, d=0.0):
     """Exact pin kinematics of the offset slider-crank.
 

@@ -47,3 +47,58 @@ def write_block(doc: str | Path, name: str, script: str, command: str, lines: li
     text = pat.sub(lambda _: body, text) if pat.search(text) else text.rstrip("\n") + "\n\n" + body + "\n"
     path.write_text(text, encoding="utf-8")
     return path
+
+
+# ---- the command-line frame of a check script that writes a block (exudyn_fill_balance.py, exudyn_content_check.py)
+
+def parse_one_line(ap, argv, name: str):
+    """``ap.parse_args(argv)`` with a usage error as one line ``name: message`` on stderr. Returns ``(args, None)``, or
+    ``(None, code)``: 2 for bad input, 0 after ``--help``."""
+    import sys
+
+    def error(msg):
+        print(f"{name}: {msg}", file=sys.stderr)
+        raise SystemExit(2)
+
+    ap.error = error
+    try:
+        return ap.parse_args(argv), None
+    except SystemExit as e:
+        return None, int(e.code or 0)
+
+
+def run_check(name: str, compute, *, needs=("exudyn",)):
+    """``compute(log)`` -> the block's lines, ``log`` printing a progress line to stderr. Returns ``(lines, 0)``, or
+    ``(None, code)`` with one line on stderr: 1 when a module of ``needs`` is missing or the check raised
+    RuntimeError (a run failed), 130 on Ctrl-C."""
+    import importlib
+    import sys
+
+    for mod in needs:
+        try:
+            importlib.import_module(mod)
+        except ImportError:
+            print(f"{name}: {mod} is not installed", file=sys.stderr)
+            return None, 1
+
+    def log(line):
+        print(line, file=sys.stderr, flush=True)
+
+    try:
+        return compute(log), 0
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return None, 130
+    except RuntimeError as e:
+        print(f"{name}: {e}", file=sys.stderr)
+        return None, 1
+
+
+def print_and_write(lines: list[str], write: bool, doc: str, block: str, script: str, command: str) -> None:
+    """Print the block's lines to stdout and, with ``write``, replace block ``block`` of ``doc`` (:func:`write_block`)."""
+    import sys
+
+    print("\n".join(lines))
+    if write:
+        path = write_block(doc, block, script, command, lines)
+        print(f"wrote block {block} of {path}", file=sys.stderr)

@@ -47,6 +47,9 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from docblock import parse_one_line, print_and_write, run_check  # noqa: E402
+
 K_EST = 7.6e10
 K_STIFF = 1e13
 BLOCK = "exudyn_content_check"
@@ -350,33 +353,18 @@ def main(argv=None):
     ap.add_argument("--write", action="store_true",
                     help=f"write the tables into block {BLOCK} of docs/exudyn.md (not with --quick)")
     ap.add_argument("--repeat", type=int, default=10, help="timings of one Jacobian (median; >= 1)")
-    def error(msg):
-        print(f"exudyn_content_check: {msg}", file=sys.stderr)
-        raise SystemExit(2)
-
-    ap.error = error
-    try:
-        a = ap.parse_args(argv)
-    except SystemExit as e:
-        return int(e.code or 0)
+    a, code = parse_one_line(ap, argv, "exudyn_content_check")
+    if a is None:
+        return code
     if a.repeat < 1:
         print(f"exudyn_content_check: --repeat must be >= 1, got {a.repeat}", file=sys.stderr)
         return 2
     if a.quick and a.write:
         print("exudyn_content_check: --write needs the full run, not --quick", file=sys.stderr)
         return 2
-    try:
-        import exudyn  # noqa: F401
-    except ImportError:
-        print("exudyn_content_check: exudyn is not installed", file=sys.stderr)
-        return 1
 
-    def log(line):
-        print(line, file=sys.stderr, flush=True)
-
-    t0 = time.perf_counter()
-    lines = []
-    try:
+    def sections(log):
+        lines = []
         for title, f in (("First power stroke (0-180 deg) against the direct content ODE (rtol 1e-10)",
                           lambda: power_stroke(a.quick, log)),
                          ("Early stroke (0-60 deg, ODE rtol 1e-9) and the oil bookkeeping", lambda: early_and_oil(a.quick, log)),
@@ -390,21 +378,15 @@ def main(argv=None):
                 continue
             log(f"-- {title}")
             lines += [f"**{title}**", "", *f(), ""]
-    except KeyboardInterrupt:
-        print("exudyn_content_check: interrupted", file=sys.stderr)
-        return 130
-    except RuntimeError as e:
-        print(f"exudyn_content_check: {e}", file=sys.stderr)
-        return 1
-    lines.append(f"({time.perf_counter() - t0:.0f} s for the whole check.)")
-    print("\n".join(lines))
-    if a.write:
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from docblock import write_block
+        return lines
 
-        path = write_block("docs/exudyn.md", BLOCK, "exudyn_content_check.py",
-                           "python scripts/exudyn_content_check.py --write", lines)
-        print(f"wrote block {BLOCK} of {path}", file=sys.stderr)
+    t0 = time.perf_counter()
+    lines, code = run_check("exudyn_content_check", sections)
+    if lines is None:
+        return code
+    lines.append(f"({time.perf_counter() - t0:.0f} s for the whole check.)")
+    print_and_write(lines, a.write, "docs/exudyn.md", BLOCK, "exudyn_content_check.py",
+                    "python scripts/exudyn_content_check.py --write")
     return 0
 
 

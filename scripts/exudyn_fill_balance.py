@@ -29,6 +29,9 @@ import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from docblock import parse_one_line, print_and_write, run_check  # noqa: E402
+
 BLOCK = "exudyn_fill_balance"
 ASPERITY_BLOCK = "exudyn_asperity_share"
 #: the rigid film's roughness for ``--asperity`` (m): 4 sigma = 12 um, above both sides' smallest film (5.6 and 9.4 um)
@@ -117,48 +120,22 @@ def main(argv=None):
     ap.add_argument("--asperity", action="store_true", help="the asperity share of both mass-conserving films instead")
     ap.add_argument("--write", action="store_true", help=f"write the table into block {BLOCK} (with --asperity "
                     f"{ASPERITY_BLOCK}) of docs/exudyn.md")
-
-    def error(msg):
-        print(f"exudyn_fill_balance: {msg}", file=sys.stderr)
-        raise SystemExit(2)
-
-    ap.error = error
-    try:
-        a = ap.parse_args(argv)
-    except SystemExit as e:
-        return int(e.code or 0)
+    a, code = parse_one_line(ap, argv, "exudyn_fill_balance")
+    if a is None:
+        return code
     if a.cycles < 1:
         print(f"exudyn_fill_balance: --cycles must be >= 1, got {a.cycles}", file=sys.stderr)
         return 2
-    try:
-        import exudyn  # noqa: F401
-    except ImportError:
-        print("exudyn_fill_balance: exudyn is not installed", file=sys.stderr)
-        return 1
-
-    def log(line):
-        print(line, file=sys.stderr, flush=True)
-
     t0 = time.perf_counter()
-    try:
-        lines = (asperity_table if a.asperity else table)(a.cycles, log)
-    except KeyboardInterrupt:
-        print("exudyn_fill_balance: interrupted", file=sys.stderr)
-        return 130
-    except RuntimeError as e:
-        print(f"exudyn_fill_balance: {e}", file=sys.stderr)
-        return 1
+    lines, code = run_check("exudyn_fill_balance",
+                            lambda log: (asperity_table if a.asperity else table)(a.cycles, log))
+    if lines is None:
+        return code
     lines += ["", f"({a.cycles} cycles per run; {time.perf_counter() - t0:.0f} s for the whole check.)"]
-    print("\n".join(lines))
-    if a.write:
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from docblock import write_block
-
-        block = ASPERITY_BLOCK if a.asperity else BLOCK
-        command = "python scripts/exudyn_fill_balance.py" + (" --asperity" if a.asperity else "") + \
-            (f" --cycles {a.cycles}" if a.cycles != 2 else "") + " --write"
-        path = write_block("docs/exudyn.md", block, "exudyn_fill_balance.py", command, lines)
-        print(f"wrote block {block} of {path}", file=sys.stderr)
+    command = "python scripts/exudyn_fill_balance.py" + (" --asperity" if a.asperity else "") + \
+        (f" --cycles {a.cycles}" if a.cycles != 2 else "") + " --write"
+    print_and_write(lines, a.write, "docs/exudyn.md", ASPERITY_BLOCK if a.asperity else BLOCK,
+                    "exudyn_fill_balance.py", command)
     return 0
 
 

@@ -2,8 +2,8 @@
 
 A block is ``<!-- NAME:begin (written by scripts/SCRIPT; ...) -->`` ... ``<!-- NAME:end -->``
 (scripts/docblock.py). Checked: every block is closed once, its script exists and writes a
-block of that name (the name as a string in the script, passed to ``write_block`` or
-``write_section``), and :func:`write_block` replaces a block in place.
+block of that name (the name as a string in the script, passed to ``write_block``,
+``write_section`` or ``print_and_write``, which calls ``write_block``), and :func:`write_block` replaces a block in place.
 """
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def test_every_block_is_written_by_its_script():
         src = (ROOT / "scripts" / script)
         assert src.is_file(), f"{doc.name}: block {name} names missing scripts/{script}"
         code = src.read_text(encoding="utf-8")
-        assert f'"{name}"' in code and ("write_block(" in code or "write_section(" in code), \
+        assert f'"{name}"' in code and any(w in code for w in ("write_block(", "write_section(", "print_and_write(")), \
             f"scripts/{script} does not write block {name}"
     # the pages issue 24 item 8 names carry their blocks
     assert {"convergence_study", "convergence_long", "optimise_vs_grid", "bench_simulate", "bench_sweep",

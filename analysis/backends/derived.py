@@ -24,7 +24,7 @@ import numpy as np
 import xarray as xr
 
 from pistones.models import hardware, liner as liner_model
-from pistones.models.kinematics import slider_crank
+from pistones.models.kinematics import kinematic_offset, slider_crank
 
 #: per-cycle noise metrics: RMS and peak of a_liner (m/s^2), its 250 Hz - 10 kHz level (dB and dB(A)
 #: re 1e-6 m/s^2) and the slap kinetic energy (J)
@@ -129,7 +129,7 @@ def add_derived(cycle_metrics: xr.Dataset, history: xr.Dataset | None, params, n
     e, pis = params.engine, params.piston
     theta = e.omega * t
     xpdd, tan_phi = _pin_kinematics(theta, e.omega, e.crank_radius, e.conrod,
-                                     e.crank_offset - params.piston.pin_offset)
+                                     kinematic_offset(params))
     pend = bool(nes and "gamma" in history)
     keys = NVH_METRICS + (HARDWARE_METRICS if pend else HARDWARE_METRICS[:2])
     out = {k: np.full(cycle_metrics.sizes.get("cycle", 0), np.nan) for k in keys}

@@ -19,7 +19,7 @@ from typing import Sequence
 
 import numpy as np
 
-from pistones.models.kinematics import slider_crank
+from pistones.models.kinematics import pin_motion
 
 __all__ = ["default_film_angles", "film_snapshots", "fill_snapshots", "maps_from_extra_cycle", "record_snapshots"]
 
@@ -129,14 +129,12 @@ def film_snapshots(result, angles_deg: Sequence[float] | None = None):
         return [(lab, res) for lab, res, _ in _extra_cycle_films(result, angles)]
     last = _last_cycle(h)
     last_cycle = int(last["cycle"].max())
-    omega = params.engine.omega
     out = []
     for a in angles:
         i = int(np.argmin(np.abs(last["cycle_angle_deg"].values - a)))
         pt = last.isel(crank_angle_deg=i)
         theta = np.radians(float(pt["crank_angle_deg"].values))
-        _, xd, _, _ = slider_crank(theta, omega, params.engine.crank_radius, params.engine.conrod,
-                                   params.engine.crank_offset - params.piston.pin_offset)
+        xd = pin_motion(params, theta)[1]
         res = skirt_film(params, float(pt["e_t"].values), float(pt["e_b"].values), float(pt["e_t_dot"].values),
                          float(pt["e_b_dot"].values), float(xd))
         out.append((f"cycle {last_cycle}, {float(pt['cycle_angle_deg'].values):.1f} deg", res))
@@ -317,7 +315,6 @@ def _extra_cycle_films(result, angles):
     no = np.zeros(1, dtype=np.bool_)
     opts = ode.Options(p.solver.rtol, ode.atol_vector(p), 1e-3 * max_step, max_step, 10 ** 7, no, no)
     nt = sk.n_theta(FP)
-    e = p.engine
     t_prev = float(s.seg_t0[0])
     out = [None] * len(angles)
     for q in sorted(range(len(angles)), key=lambda q: angles[q]):
@@ -330,7 +327,7 @@ def _extra_cycle_films(result, angles):
                 why = STATUS_TEXT.get(int(st[S_STATUS]), f"status {int(st[S_STATUS])}")
                 raise RuntimeError(f"fill snapshots: the extra cycle failed before {a:g} deg ({why})")
         t_prev = t_a
-        xd = slider_crank(e.omega * t_a, e.omega, e.crank_radius, e.conrod, e.crank_offset - p.piston.pin_offset)[1]
+        xd = pin_motion(p, p.engine.omega * t_a)[1]
         theta = y[wet.N_STATE:wet.N_STATE + nt]
         res = skirt_film(p, y[0], y[1], y[3], y[4], float(xd), theta=theta)
         out[q] = (f"mass-conserving film, cycle {params.run.cycles + 1}, {a:.1f} deg", res, _fine_fill(p, theta))

@@ -36,7 +36,7 @@ import exudyn as exu
 import exudyn.itemInterface as ii
 import numpy as np
 
-from pistones.models.kinematics import slider_crank
+from pistones.models.kinematics import kinematic_offset, slider_crank
 
 from pistones.models.components.base import Component, add_gravity
 from pistones.models.laws import rebind
@@ -80,7 +80,7 @@ class CrankDrive(Component):
         e = params.engine
         r, l, om, g = e.crank_radius, e.conrod, e.omega, e.gravity
         # kinematic offset (docs/model.md s.2): the crank axis's lateral distance from the pin's line
-        d = e.crank_offset - params.piston.pin_offset
+        d = kinematic_offset(params)
         self.offset = d
         if d != 0.0 and kind != "reduced":
             raise ValueError(f"CrankDrive kind={kind!r} with engine.crank_offset - piston.pin_offset = {d!r}: "

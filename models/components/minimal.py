@@ -57,7 +57,7 @@ import exudyn as exu
 import exudyn.itemInterface as ii
 import numpy as np
 
-from pistones.models.kinematics import slider_crank
+from pistones.models.kinematics import kinematic_offset, slider_crank
 
 from .base import Component
 from .gas_load import RAD2DEG, pressure_expression
@@ -234,7 +234,7 @@ class MinimalPiston(Component):
         self.mass = pis.mass + (params.m_t if nes else 0.0)
         self.top, self.bottom = pis.a, pis.a - pis.skirt_length
         self.constants = types.SimpleNamespace(
-            omega=e.omega, r=e.crank_radius, l=e.conrod, d=e.crank_offset - pis.pin_offset,
+            omega=e.omega, r=e.crank_radius, l=e.conrod, d=kinematic_offset(params),
             pin_offset=pis.pin_offset, g=e.gravity, area=e.piston_area, p_ref=params.gas.p_ref,
             m_pis=pis.m_pis, m=pis.mass, i_pis=pis.i_pis, a=pis.a, b=pis.b, ls=pis.skirt_length,
             clearance=params.contact.clearance, k_h=params.k_hertz, c_h0=params.c_hertz0,

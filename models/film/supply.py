@@ -51,11 +51,10 @@ _MARGIN_CELLS = 2
 
 def pin_travel(params, n=7201):
     """Lowest and highest pin height above the crank axis over a crank turn (m), from the exact kinematics."""
-    from pistones.models.kinematics import slider_crank
+    from pistones.models.kinematics import kinematic_offset, slider_crank
 
     e = params.engine
-    d = e.crank_offset - params.piston.pin_offset
-    x = slider_crank(np.linspace(0.0, 2.0 * math.pi, n), 1.0, e.crank_radius, e.conrod, d)[0]
+    x = slider_crank(np.linspace(0.0, 2.0 * math.pi, n), 1.0, e.crank_radius, e.conrod, kinematic_offset(params))[0]
     return float(x.min()), float(x.max())
 
 

@@ -104,10 +104,9 @@ def sensor_history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
         gamma = gamma_dot = gamma_ddot = zero
     omega = params.engine.omega
     e = params.engine
-    from pistones.models.kinematics import slider_crank
+    from pistones.models.kinematics import pin_motion
 
-    _, x_pin_dot, _, tan_phi = slider_crank(omega * t, omega, e.crank_radius, e.conrod,
-                                            e.crank_offset - params.piston.pin_offset)
+    _, x_pin_dot, _, tan_phi = pin_motion(params, omega * t)
     F_G = -cols["gas"][:, 1] if "gas" in cols else model.gas.force_at(t)
     if "side" in cols:
         F_side = cols["side"][:, 1 + getattr(model.crank, "side_component", 1)]
@@ -134,7 +133,6 @@ def sensor_history(data, params, model, gpc, grid_dt, n, steps_per_sample=1):
         if f"f_{key}" in cols:
             forces[f"f_{key}"] = contact.side * cols[f"f_{key}"][:, 2]
         elif contact is not None:
-            h = contact.height
             e_c, e_c_dot, _ = corner_motion(ep, vp, ap, sb, cb, vbeta, abeta, contact.height)
             forces[f"f_{key}"] = contact.force_from_motion(e_c, e_c_dot)
         else:

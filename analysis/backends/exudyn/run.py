@@ -384,29 +384,27 @@ def run_exudyn(params: Params, *, nes: bool = False, cycles: int | None = None, 
     if film and history is not None and np.isfinite(history["e_t"].values).any():
         # the film's state over the last cycle, for its maps (film_snapshots): the dynamic elastic skirt's contents,
         # the mass-conserving film's fill
-        ct = getattr(model.film, "content", None)
-        if ct is not None and getattr(model.film, "_record", None) is not None:
-            film_state["content_record"] = model.film.content_record(history)
-        if ct is not None and ct.supply:
-            # the oil balances from the boundaries' record, the liner at the run's end (liner_film.png, summary)
-            from pistones.analysis.backends.exudyn.film import content_supply_metrics
-            from pistones.models.film.supply import liner_grid
+        from pistones.analysis.backends.exudyn.film import content_supply_metrics, fill_supply_metrics
 
-            cyc = content_supply_metrics(cyc, ct)
-            film_state["liner"] = ct.liner.reshape(2, -1).copy()
-            film_state["liner_x"] = liner_grid(ct.P)
-        elif ct is None and getattr(model.film, "fill_theta", None) is not None:
+        ct = getattr(model.film, "content", None)
+        oil = None                                     # the states that hold the liner (liner-film supply)
+        if ct is not None:
+            if getattr(model.film, "_record", None) is not None:
+                film_state["content_record"] = model.film.content_record(history)
+            if ct.supply:
+                # the oil balances from the boundaries' record
+                cyc, oil = content_supply_metrics(cyc, ct), ct
+        elif getattr(model.film, "fill_theta", None) is not None:
             film_state["fill_record"] = model.film.fill_record(history)
             # the film's oil balance (and, with the liner, the whole one) from the boundaries' record
-            from pistones.analysis.backends.exudyn.film import fill_supply_metrics
+            cyc = fill_supply_metrics(cyc, model.film.fill)
+            oil = model.film.fill if model.film.fill.liner is not None else None
+        if oil is not None:
+            # the liner at the run's end (liner_film.png, summary)
+            from pistones.models.film.supply import liner_grid
 
-            fill = model.film.fill
-            cyc = fill_supply_metrics(cyc, fill)
-            if fill.liner is not None:
-                from pistones.models.film.supply import liner_grid
-
-                film_state["liner"] = fill.liner.reshape(2, -1).copy()
-                film_state["liner_x"] = liner_grid(fill.P)
+            film_state["liner"] = oil.liner.reshape(2, -1).copy()
+            film_state["liner_x"] = liner_grid(oil.P)
     del model, mbs, sc                                 # symbolic functions die with the system
     result = package_result(params, nes=nes, backend="exudyn", history=history, cycle_metrics=cyc,
                             store_mask=store_mask, eval_mask=eval_mask, grid_per_cycle=gpc, success=ok,
