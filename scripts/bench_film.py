@@ -170,6 +170,10 @@ def main(argv=None):
                     help="the steps, film solves and CPU of the flooded rigid run and of the full model on a "
                          "rigid skirt at these run lengths, e.g. 1,2,4,8: how a cycle's cost grows along "
                          "the run; its own block bench_film_steps with --write")
+    ap.add_argument("--error-split", action="store_true",
+                    help="which states bound the full slap model's steps on ROS34PW2 (the error norm split into "
+                         "the mechanical states and the film contents), with the liner film and flooded, "
+                         "--cycles 2 unless given; its own block bench_film_error_split with --write")
     args = ap.parse_args(argv)
     import sys
     command = "python scripts/bench_film.py " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -185,6 +189,15 @@ def main(argv=None):
             _bench_speed().write_section(lines, command.strip(), name="bench_film_steps", script="bench_film.py",
                                          title="How a wet cycle's cost grows along the run, issue 26 item 5 "
                                                "(scripts/bench_film.py --steps-by-cycles)")
+        return
+    if args.error_split:
+        if args.cycles < 1:
+            ap.error(f"--cycles {args.cycles}: must be >= 1")
+        lines = error_split(2 if args.cycles == 60 else args.cycles)
+        if args.write:
+            _bench_speed().write_section(lines, command.strip(), name="bench_film_error_split", script="bench_film.py",
+                                         title="What bounds the full slap model's steps, issue 26 items 1 and 4 "
+                                               "(scripts/bench_film.py --error-split)")
         return
     if args.rigid_skirt and not args.full_model:
         ap.error("--rigid-skirt needs --full-model")
@@ -328,6 +341,12 @@ def full_model_lines(params, t_dry, flooded, cpu_fl, full, cpu_full, cpu_dry, me
     say(f"full slap model{tag}, per cycle: {st['steps'] / params.run.cycles:,.0f} steps, "
         f"{st.get('rejected', 'n/a')} rejected in all, {st['film_solves'] / max(st['steps'], 1):.2f} film solves "
         f"a step, {1e3 * cpu_full / max(st['steps'], 1):.3f} ms CPU a step")
+    if st.get("error_mech_bound") is not None:
+        rej = st.get("rejected_mech_bound")
+        say(f"full slap model{tag}, what bounds the steps (the error norm's sum of squares split, every attempt): "
+            f"the mechanical states' part the larger in {100 * st['error_mech_bound']:.1f} % of the attempts "
+            f"(mean share {100 * st['error_mech_share']:.1f} %), the film contents' in the rest; of the rejected "
+            f"attempts {'n/a' if rej is None else f'{100 * rej:.1f} %'} mechanical")
 
 
 def metric_group(name):
@@ -429,6 +448,46 @@ def steps_by_cycles(counts):
                        f"{(row[2] - prev[1][2]) / dn:,.0f} film solves a cycle")
             say(f"    {n:3d} cycles: {row[0]:,} steps ({row[1]:,} rejected), {row[2]:,} film solves, {cpu:.2f} s CPU{inc}")
             prev = (n, row)
+    return list(_LINES)
+
+
+def error_split(cycles):
+    """The full slap model (elastic skirt, ROS34PW2, default tolerances) with the liner film and flooded, for
+    ``cycles``: per run the steps, the rejections and which states' part of the error norm bounds the attempts
+    (:func:`pistones.analysis.backends.ode.content_rosw._error_split`). Returns the printed lines."""
+    from pistones.analysis.backends.ode.content_run import simulate_dynamic
+
+    _LINES.clear()
+    base = default_params().with_values({"run.cycles": cycles, "run.stat_cycles": max(1, cycles - 1)})
+    say(f"full slap model, 3-DOF, {cycles} cycles, ROS34PW2, rtol {base.solver.rtol:g}, mechanical atol "
+        f"{base.solver.atol:g} m, contents' atol {base.solver.content_atol:g} m (solver.content_atol); the error "
+        f"norm's sum of squares split into the 6 mechanical states and the film contents with the inflow integral")
+    import dataclasses
+    # the key's plausibility bound (models/params.py): far above any content's local error
+    loose = next(f.metadata["hi"] for f in dataclasses.fields(base.solver) if f.name == "content_atol")
+    steps = {}
+    for supply, content_atol in (("liner-film", None), ("flooded", None), ("liner-film", loose), ("flooded", loose)):
+        extra = {} if content_atol is None else {"solver.content_atol": content_atol}
+        p = base.with_values({"contact.model": "reynolds", **FULL_MODEL, "lube.supply": supply, **extra})
+        warm_up_dynamic(p, "ROS34PW2")
+        c0 = time.process_time()
+        r = simulate_dynamic(p, nes=True, store="none", evaluate="stats", method="ROS34PW2")
+        cpu = time.process_time() - c0
+        st = r.stats
+        att = st["steps"] + st["rejected"]
+        rej = st.get("rejected_mech_bound")
+        steps[supply, content_atol] = st["steps"]
+        what = ("" if content_atol is None else
+                f", the contents out of the norm (solver.content_atol = {content_atol:g} m, the key's upper bound, "
+                f"against contents of ~1e-5 m): the mechanical states alone bound the steps")
+        say(f"lube.supply = {supply}{what}: {st['steps'] / cycles:,.0f} steps a cycle"
+            + ("" if content_atol is None else f" ({st['steps'] / steps[supply, None]:.2f} x the default's)")
+            + f", {100 * st['rejected'] / att:.1f} % of {att:,} attempts rejected, {st['film_solves']:,} film solves, "
+            f"{cpu:.1f} s CPU ({r.message})")
+        if content_atol is None:
+            say(f"    mechanical part the larger in {100 * st['error_mech_bound']:.1f} % of the attempts (mean share "
+                f"of the norm {100 * st['error_mech_share']:.1f} %); of the rejected attempts "
+                f"{'n/a' if rej is None else f'{100 * rej:.1f} %'}; the film contents' in the rest")
     return list(_LINES)
 
 
@@ -637,7 +696,7 @@ def profile(cycles, passes=3, extra=None):
     cpu_dry = cpu = math.inf
     for _ in range(2):
         c0 = time.process_time()
-        dry = simulate(params, nes=True, store="default", evaluate="stats")
+        simulate(params, nes=True, store="default", evaluate="stats")
         cpu_dry = min(cpu_dry, time.process_time() - c0)
         c0 = time.process_time()
         wet = simulate(wet_p, nes=True, store="default", evaluate="stats")

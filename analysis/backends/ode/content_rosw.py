@@ -72,6 +72,11 @@ JAC_ON_REJECT = False
 #: the compiled loop's counters (``stats`` of :func:`_segment`)
 S_ACC, S_REJ, S_FILM, S_JAC, S_FACT, S_PIV, S_BOOK = range(7)
 N_S = 7
+#: which states bound the step (``esplit`` of :func:`_segment`, :func:`_error_split`): finite-error attempts, those
+#: whose mechanical part of the error norm is the larger, the sum of that part's share, and the same two over the
+#: rejected attempts only
+E_ATT, E_MECH, E_SHARE, E_REJ, E_REJ_MECH = range(5)
+N_E = 5
 #: :func:`_segment`'s return codes besides the statuses of :data:`.content_run.STATUS`
 PAUSED = 1
 #: step rows kept per call of :func:`_segment` (``step_rows``): the loop returns to Python when full
@@ -254,15 +259,29 @@ def _jac_times(nu, bw, Jmm, Jmc, Jcm, Jcc, v, om, oc):
 # ---- the compiled segment loop --------------------------------------------------------------------------------
 
 @numba.njit(cache=True)
+def _error_split(err, y, y_new, rtol, atol, c0, c1):
+    """The error norm's sum of squares (:func:`.stiff.error_norm`'s terms) over the mechanical states
+    (``0..N_MECH-1``) and over the film's contents and inflow integral (``c0..c1-1``), as ``(mech, film)``."""
+    am = 0.0
+    for c in range(N_MECH):
+        am += (err[c] / (atol[c] + rtol * max(abs(y[c]), abs(y_new[c])))) ** 2
+    af = 0.0
+    for c in range(c0, c1):
+        af += (err[c] / (atol[c] + rtol * max(abs(y[c]), abs(y_new[c])))) ** 2
+    return am, af
+
+
+@numba.njit(cache=True)
 def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fbase, hbox,
              P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, liner,
              acc, cyc, hist, store_row, eval_mask, keep_mask, gpc, grid_dt,
              rtol, atol, max_step, max_attempts, h_asp, c_cl, jac_every, jac_on_reject, scale, wA,
-             Jd, jac5, scratch6, Gl, Jmm, Jmc, Jcm, Jcc, ctl, stats, rows, max_rows, pause_steps):
+             Jd, jac5, scratch6, Gl, Jmm, Jmc, Jcm, Jcc, ctl, stats, esplit, rows, max_rows, pause_steps):
     """Integrate from ``(t, y)`` (slope ``f0``, film channels ``fbase`` there) to ``t_end`` with ROS34PW2
     (module docstring), doing each accepted step's bookkeeping as :func:`.content_run.integrate_dynamic` does.
 
-    ``hbox[0]`` the step size to try (updated); ``stats`` the counters (``S_*``); ``rows`` (``max_rows`` x 20)
+    ``hbox[0]`` the step size to try (updated); ``stats`` the counters (``S_*``); ``esplit`` (``E_*``) which
+    states' error bound each finite-error attempt (:func:`_error_split`; diagnostics only, no step depends on it); ``rows`` (``max_rows`` x 20)
     the step rows (:data:`.content_run.HIST`) if ``max_rows > 0``; ``Jmm``, ``Jmc``, ``Jcm``, ``Jcc`` the
     Jacobian's blocks and ``ctl`` (steps since the Jacobian, whether the last attempt was rejected, whether a
     fresh Jacobian is due) carry over between calls, so that a pause changes nothing. Returns
@@ -382,6 +401,17 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
             y_new[c] = a
             err[c] = e
         en = error_norm(err, y, y_new, n, rtol, atol)
+        if math.isfinite(en):
+            e_m, e_f = _error_split(err, y, y_new, rtol, atol, N_STATE, iq + 1)
+            share = e_m / (e_m + e_f) if e_m + e_f > 0.0 else 0.0
+            esplit[E_ATT] += 1.0
+            esplit[E_SHARE] += share
+            if e_m > e_f:
+                esplit[E_MECH] += 1.0
+            if en > 1.0:
+                esplit[E_REJ] += 1.0
+                if e_m > e_f:
+                    esplit[E_REJ_MECH] += 1.0
         if not math.isfinite(en):
             if h < 1e-14:
                 hbox[0] = h
@@ -502,6 +532,17 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
 
 
 
+def _error_stats(esplit) -> dict:
+    """``stats`` entries of which states bound the steps (:data:`E_ATT` ...): ``error_mech_bound`` the share of
+    finite-error attempts whose mechanical part of the error norm exceeds the film contents' (with the inflow
+    integral), ``error_mech_share`` the mean share of the mechanical part in the norm's sum of squares,
+    ``rejected_mech_bound`` the first over the rejected attempts (None where there were none)."""
+    att, rej = float(esplit[E_ATT]), float(esplit[E_REJ])
+    return {"error_mech_bound": float(esplit[E_MECH] / att) if att else None,
+            "error_mech_share": float(esplit[E_SHARE] / att) if att else None,
+            "rejected_mech_bound": float(esplit[E_REJ_MECH] / rej) if rej else None}
+
+
 def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask, table: PressureTable, k=None,
                    rtol=None, atol_mech=None, atol_content=None, max_step_deg=wet.MAX_STEP_DEG, t_stop=math.inf,
                    step_rows=False, dense=False, progress=None, y0=None, liner0=None, max_steps=None,
@@ -534,6 +575,7 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
     kk = np.arange(nc) % nu
     wA = 2.0 * dA * np.where(kk // (ny_ - 1) == m_ - 1, 0.5, 1.0)
     stats = np.zeros(N_S, dtype=np.int64)
+    esplit = np.zeros(N_E)
     rows = []
     rbuf = np.zeros((ROW_CAP if step_rows else 1, len(HIST)))
     status, message = 0, "success"
@@ -581,7 +623,7 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
                 t, t1, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fbase, hbox, P, th0, stp, ptab, dptab,
                 off, FP, comp, work, fout, og, extra, g, supply, liner, acc, cyc, hist, store_row, eval_mask,
                 keep_mask, gpc, grid_dt, rtol, atol, max_step, max_steps, h_asp, c_cl, jac_every, jac_on_reject,
-                scale, wA, Jd, jac5, scratch6, Gl, Jmm, Jmc, Jcm, Jcc, ctl, stats, rbuf, ROW_CAP if step_rows else 0,
+                scale, wA, Jd, jac5, scratch6, Gl, Jmm, Jmc, Jcm, Jcc, ctl, stats, esplit, rbuf, ROW_CAP if step_rows else 0,
                 PAUSE_STEPS)
             if step_rows:
                 rows.extend(tuple(float(v) for v in r) for r in rbuf[:n_rows])
@@ -601,6 +643,6 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
           "film_solves": int(stats[S_FILM] + stats[S_BOOK]),
           "rhs_evaluations": int(stats[S_FILM] - (N_MECH + 1) * stats[S_JAC]),
           "jacobians": int(stats[S_JAC]), "factorisations": int(stats[S_FACT]), "pivoted_lu": int(stats[S_PIV]),
-          "liner_deficit": float(acc[5]), "wall_s": time.perf_counter() - t_wall}
+          "liner_deficit": float(acc[5]), **_error_stats(esplit), "wall_s": time.perf_counter() - t_wall}
     return DynamicRun(hist=hist, cyc=cyc, y_end=y, liner=liner, status=status, message=message, stats=st,
                       steps_rows=rows, sol=[], segments=[])

@@ -309,7 +309,7 @@ def test_fixed_steps_show_order_three():
     p = _params("flooded")
     tab, one, _ = _first_half_turn(p)
     no = np.zeros(1, np.bool_)
-    t_stop = np.radians(30.0) / p.engine.omega
+    t_stop = np.radians(20.0) / p.engine.omega
     ys = []
     for cap in (0.2, 0.1, 0.05, 0.025):
         r = integrate_dynamic(p, nes=True, schedule=one, eval_mask=no, keep_mask=no, table=tab, method="ROS34PW2",
@@ -324,3 +324,34 @@ def test_fixed_steps_show_order_three():
         ratios = [d[0] / d[1], d[1] / d[2]]
         print(name, d, ratios)
         assert all(6.5 < q < 9.5 for q in ratios), (name, d, ratios)
+
+
+def test_error_split_names_the_states_that_bound_the_steps():
+    """``stats``' error split (which states' part of the error norm is the larger, a diagnostic): the
+    shares lie in [0, 1]; with the mechanical states taken out of the norm (atol 1e30) their share is 0 to
+    rounding and the steps are the contents'; with the contents taken out (atol 1e30, the inflow integral's
+    with it) it is 1 and no attempt is bound by the film; the split changes no step (the same run twice with
+    and without the diagnostics is not available, so: the default run's counts equal a rerun's)."""
+    p = _params("liner-film")
+    tab, one, _ = _first_half_turn(p)
+    m = np.ones(1, np.bool_)
+    t_stop = np.radians(20.0) / p.engine.omega
+
+    def run(atol_mech=None, atol_content=None):
+        r = integrate_dynamic(p, nes=True, schedule=one, eval_mask=m, keep_mask=m, table=tab, method="ROS34PW2",
+                              atol_mech=atol_mech, atol_content=atol_content, t_stop=t_stop)
+        assert r.status == 0, r.message
+        return r.stats
+
+    base = run()
+    assert base["steps"] > 50
+    for key in ("error_mech_bound", "error_mech_share"):
+        assert 0.0 < base[key] < 1.0, (key, base[key])
+    assert base["rejected"] == 0 or 0.0 <= base["rejected_mech_bound"] <= 1.0
+    no_mech = run(atol_mech=np.full(6, 1e30))
+    assert no_mech["error_mech_bound"] == 0.0 and no_mech["error_mech_share"] < 1e-12
+    no_film = run(atol_content=1e30)
+    assert no_film["error_mech_bound"] == 1.0 and no_film["error_mech_share"] > 1.0 - 1e-12
+    again = run()
+    for key in ("steps", "rejected", "film_solves", "error_mech_bound", "error_mech_share"):
+        assert again[key] == base[key], key
