@@ -425,6 +425,7 @@ def _run_summary(rec: dict | None, confidence: float) -> dict[str, Any]:
             "periodic": bool(periodic(record_cycles(rec, cols))),
             "min_film_thickness": low("min_film_thickness"), "min_fill_fraction": low("min_fill_fraction"),
             "mass_balance_rel_residual": high("mass_balance_rel_residual"),
+            "asperity_share_max": high("asperity_share"),
             "liner_film_mean_end": last("liner_film_mean"),
             "means": {k: (float(vals(k).mean()) if vals(k).size else None)
                       for k in ("et_acc_max", "eb_acc_max", "noi_top", "noi_bottom", "et_ts", "et_ats",

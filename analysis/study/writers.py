@@ -269,18 +269,32 @@ def three_way_verdicts(doc: dict[str, Any]) -> dict[str, str]:
         grids = " and ".join(f"{a} x {b}" for a, b in g2.values()) if fs.get("refine") else \
             "x".join(map(str, g2.get("default", []))) + " only"
         per = []
+        sigma = (doc.get("settings") or {}).get("sigma")
+        touching = False
         for f in frows:
-            d, r2 = f.get("default") or {}, f.get("refined")
+            d = f.get("default") or {}
             if d.get("status") != "ok":
                 per.append(f"{_design(f)}: the run failed ({d.get('reason')})")
                 continue
             bits = ", ".join(f"{name} {(f.get('verdict') or {}).get(g, '-')}" for g, name in THREE_WAY_NAMES.items())
-            per.append(f"{_design(f)}: {bits} (thinnest film {_um(d.get('min_film_thickness'))}, fill down to "
+            h = d.get("min_film_thickness")
+            contact = ""
+            if sigma is not None and h is not None and h < 4.0 * sigma:
+                touching = True
+                share = d.get("asperity_share_max")
+                contact = (f", below 4 sigma = {_asperity_onset_um(doc['settings'])}: in asperity contact"
+                           + ("" if share is None else f", the asperities carrying up to {_share(share)} of the normal "
+                                                       f"load over a cycle"))
+            per.append(f"{_design(f)}: {bits} (thinnest film {_um(h)}{contact}, fill down to "
                        f"{'-' if d.get('min_fill_fraction') is None else format(d['min_fill_fraction'], '.2f')}, "
                        f"evaluated cycles {'periodic' if d.get('periodic') else 'not periodic'})")
         out["full"] = (f"**{PHYSICS['full']}** ({m.get('note', '')}; {fs.get('cycles')} cycles, last "
                        f"{fs.get('eval_cycles')} evaluated; film grids {grids}), at {len(frows)} design"
-                       f"{'s' if len(frows) > 1 else ''} ({fs.get('picked_by', 'as given')}): " + "; ".join(per) + ".")
+                       f"{'s' if len(frows) > 1 else ''} ({fs.get('picked_by', 'as given')}): " + "; ".join(per) + "."
+                       + (" Where the film is below 4 sigma, this answer rests on the Greenwood-Tripp asperity "
+                          "contact (`friction.sigma`, an estimate, and the paper's roughness group and slope ratio) as much "
+                          "as on the film."
+                          if touching else ""))
     return out
 
 
@@ -319,16 +333,19 @@ def three_way_markdown(doc: dict[str, Any], *, heading: bool = True) -> str:
               "evaluated (the flooded and dry runs: the sweep's length); liner RMS of the dry and flooded runs over "
               "their evaluated cycles but the first (a sweep record starts the liner from rest there).", "",
               "| full-model run | grid | status | evaluated cycles periodic | thinnest film | lowest fill fraction | "
-              "liner film at the end (mean) | oil balance residual (max) |", "|---|---|---|---|---|---|---|---|"]
+              "asperity share (max) | liner film at the end (mean) | oil balance residual (max) |",
+              "|---|---|---|---|---|---|---|---|---|"]
 
     def run_line(label, grid, run):
         if run is None:
             return None
         if run.get("status") != "ok":
-            return f"| {label} | {grid} | {run.get('status')}: {run.get('reason')} ||||||"
+            return f"| {label} | {grid} | {run.get('status')}: {run.get('reason')} |||||||"
         fill, res = run.get("min_fill_fraction"), run.get("mass_balance_rel_residual")
+        share = run.get("asperity_share_max")
         return (f"| {label} | {grid} | ok | {'yes' if run.get('periodic') else 'no'} | "
                 f"{_um(run.get('min_film_thickness'))} | {'-' if fill is None else f'{fill:.3f}'} | "
+                f"{'-' if share is None else _share(share)} | "
                 f"{_um(run.get('liner_film_mean_end'))} | {'-' if res is None else f'{res:.1e}'} |")
     for grid, (a, b) in g2.items():
         lines.append(run_line("baseline (2-DOF)", f"{a} x {b}", full["baseline"].get(grid)))
@@ -342,6 +359,11 @@ def _iv(st) -> str:
         return "-"
     s = f"{st['mean']:+.1f} [{st['ci_low']:+.1f}, {st['ci_high']:+.1f}]"
     return f"**{s}**" if st.get("significance") else s
+
+
+def _share(x) -> str:
+    """A load share (0..1) as a percentage, small ones with their exponent."""
+    return f"{100 * x:.1f} %" if x >= 1e-3 else f"{100 * x:.1e} %"
 
 
 def _asperity_onset_um(settings: dict) -> str:

@@ -79,6 +79,8 @@ def test_tiny_three_ways(tmp_path):
         assert full["baseline"][grid]["status"] == row[grid]["status"] == "ok"
         assert 0.0 <= row[grid]["min_fill_fraction"] < 1.0 and row[grid]["min_film_thickness"] > 0.0
         assert isinstance(row[grid]["periodic"], bool) and row[grid]["cycles"] == [1, 2]
+        # the asperities' share of the normal load, the larger of the evaluated cycles' (a share, so in [0, 1])
+        assert 0.0 <= row[grid]["asperity_share_max"] <= 1.0
     for g in ("severity", "noi", "et", "a_liner_rms"):
         a = row["agreement"][g]
         assert row["verdict"][g] == (a["verdict"] if a["agree"] else "not resolved on this grid")

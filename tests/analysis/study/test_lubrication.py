@@ -353,11 +353,24 @@ def test_three_way_verdicts_name_physics_and_designs():
     assert "film grids 8 x 16 and 16 x 32" in v["full"] and "12 cycles, last 6 evaluated" in v["full"]
     assert ("12.5 % / 80 / 0.02: severity not resolved on this grid, NoI no effect shown, ET no effect shown, "
             "liner RMS not resolved on this grid") in v["full"]
-    assert "thinnest film 1.85 um, fill down to 0.05, evaluated cycles not periodic" in v["full"]
+    # 1.85 um is below 4 sigma = 2 um (sigma 0.5 um): the sentence says the answer rests on the asperity contact too
+    assert ("thinnest film 1.85 um, below 4 sigma = 2.00 um: in asperity contact, fill down to 0.05, evaluated cycles "
+            "not periodic") in v["full"]
+    assert v["full"].endswith("this answer rests on the Greenwood-Tripp asperity contact (`friction.sigma`, an "
+                              "estimate, and the paper's roughness group and slope ratio) as much as on the film.")
     md = three_way_markdown(_three_way_doc())
     assert "| 12.5 % / 80 / 0.02 | severity | **+12.0 [+6.0, +18.0]** | **+2.3 [+2.3, +2.3]** | -27.9 [-123.6, +67.8] | " \
            "-7.1 [-114.9, +100.6] | not resolved on this grid (difference +20.8 pp) |" in md
-    assert "| baseline (2-DOF) | 16 x 32 | ok | no | 1.70 um | 0.050 | 5.50 um | 1.0e-06 |" in md
+    assert "| baseline (2-DOF) | 16 x 32 | ok | no | 1.70 um | 0.050 | - | 5.50 um | 1.0e-06 |" in md
+    doc = _three_way_doc()
+    doc["full"]["rows"][0]["default"]["asperity_share_max"] = 0.123
+    doc["full"]["baseline"]["refined"]["asperity_share_max"] = 3.2e-7
+    assert "in asperity contact, the asperities carrying up to 12.3 % of the normal load over a cycle, fill down" \
+        in three_way_verdicts(doc)["full"]
+    assert "| baseline (2-DOF) | 16 x 32 | ok | no | 1.70 um | 0.050 | 3.2e-05 % | 5.50 um | 1.0e-06 |" \
+        in three_way_markdown(doc)
+    doc["settings"]["sigma"] = 0.4e-6          # 4 sigma = 1.6 um, below the thinnest film: no asperity contact
+    assert "asperity" not in three_way_verdicts(doc)["full"]
     assert three_way_markdown({"rows": []}) == ""
     # a wet sweep that a --set moved off the flooded Swift-Stieber film is named for what it ran
     doc = _three_way_doc()
