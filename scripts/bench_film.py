@@ -454,7 +454,7 @@ def steps_by_cycles(counts):
 def error_split(cycles):
     """The full slap model (elastic skirt, ROS34PW2, default tolerances) with the liner film and flooded, for
     ``cycles``: per run the steps, the rejections and which states' part of the error norm bounds the attempts
-    (:func:`pistones.analysis.backends.ode.content_rosw._error_split`). Returns the printed lines."""
+    (``stats['error_mech_bound']`` of :mod:`pistones.analysis.backends.ode.content_rosw`). Returns the printed lines."""
     from pistones.analysis.backends.ode.content_run import simulate_dynamic
 
     _LINES.clear()

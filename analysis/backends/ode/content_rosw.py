@@ -60,7 +60,7 @@ from pistones.analysis.backends.ode.content_run import (HIST, N_MECH, STATUS, Dy
                                                         hist_row, oil_start, run_setup, segments)
 from pistones.analysis.backends.ode.loop import open_cycle
 from pistones.analysis.backends.ode.stiff import (A as RA, ALPHA as RALPHA, B as RB, BHAT as RBHAT, G as RG,
-                                                  GAMMA, N_STAGES, error_norm, hermite,
+                                                  GAMMA, N_STAGES, error_norm, error_sum, hermite,
                                                   lu_factor, lu_solve, step_factor)
 from pistones.analysis.backends.ode.wet import N_STATE, _x_top
 
@@ -72,7 +72,7 @@ JAC_ON_REJECT = False
 #: the compiled loop's counters (``stats`` of :func:`_segment`)
 S_ACC, S_REJ, S_FILM, S_JAC, S_FACT, S_PIV, S_BOOK = range(7)
 N_S = 7
-#: which states bound the step (``esplit`` of :func:`_segment`, :func:`_error_split`): finite-error attempts, those
+#: which states bound the step (``esplit`` of :func:`_segment`, :func:`.stiff.error_sum` per group): finite-error attempts, those
 #: whose mechanical part of the error norm is the larger, the sum of that part's share, and the same two over the
 #: rejected attempts only
 E_ATT, E_MECH, E_SHARE, E_REJ, E_REJ_MECH = range(5)
@@ -259,19 +259,6 @@ def _jac_times(nu, bw, Jmm, Jmc, Jcm, Jcc, v, om, oc):
 # ---- the compiled segment loop --------------------------------------------------------------------------------
 
 @numba.njit(cache=True)
-def _error_split(err, y, y_new, rtol, atol, c0, c1):
-    """The error norm's sum of squares (:func:`.stiff.error_norm`'s terms) over the mechanical states
-    (``0..N_MECH-1``) and over the film's contents and inflow integral (``c0..c1-1``), as ``(mech, film)``."""
-    am = 0.0
-    for c in range(N_MECH):
-        am += (err[c] / (atol[c] + rtol * max(abs(y[c]), abs(y_new[c])))) ** 2
-    af = 0.0
-    for c in range(c0, c1):
-        af += (err[c] / (atol[c] + rtol * max(abs(y[c]), abs(y_new[c])))) ** 2
-    return am, af
-
-
-@numba.njit(cache=True)
 def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fbase, hbox,
              P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, liner,
              acc, cyc, hist, store_row, eval_mask, keep_mask, gpc, grid_dt,
@@ -281,7 +268,7 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
     (module docstring), doing each accepted step's bookkeeping as :func:`.content_run.integrate_dynamic` does.
 
     ``hbox[0]`` the step size to try (updated); ``stats`` the counters (``S_*``); ``esplit`` (``E_*``) which
-    states' error bound each finite-error attempt (:func:`_error_split`; diagnostics only, no step depends on it); ``rows`` (``max_rows`` x 20)
+    states' error bound each finite-error attempt (:func:`.stiff.error_sum` per group; diagnostics only, no step depends on it); ``rows`` (``max_rows`` x 20)
     the step rows (:data:`.content_run.HIST`) if ``max_rows > 0``; ``Jmm``, ``Jmc``, ``Jcm``, ``Jcc`` the
     Jacobian's blocks and ``ctl`` (steps since the Jacobian, whether the last attempt was rejected, whether a
     fresh Jacobian is due) carry over between calls, so that a pause changes nothing. Returns
@@ -402,7 +389,10 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
             err[c] = e
         en = error_norm(err, y, y_new, n, rtol, atol)
         if math.isfinite(en):
-            e_m, e_f = _error_split(err, y, y_new, rtol, atol, N_STATE, iq + 1)
+            # the mechanical states' part and the contents' with the inflow integral (the quadratures and
+            # end fluxes carry no error control)
+            e_m = error_sum(err, y, y_new, 0, N_MECH, rtol, atol)
+            e_f = error_sum(err, y, y_new, N_STATE, iq + 1, rtol, atol)
             share = e_m / (e_m + e_f) if e_m + e_f > 0.0 else 0.0
             esplit[E_ATT] += 1.0
             esplit[E_SHARE] += share

@@ -133,13 +133,20 @@ def hermite(y0, f0, y1, f1, h, s, n, out):
 
 
 @numba.njit(cache=True)
-def error_norm(err, y, y_new, n, rtol, atol):
-    """RMS of ``err / (atol + rtol max(|y|, |y_new|))`` over the first ``n`` components."""
+def error_sum(err, y, y_new, i0, i1, rtol, atol):
+    """Sum of ``(err / (atol + rtol max(|y|, |y_new|)))^2`` over the components ``i0..i1-1``: the terms of
+    :func:`error_norm` (also read per group of states by the content film's stepper, which states bound a step)."""
     acc = 0.0
-    for i in range(n):
+    for i in range(i0, i1):
         sc = atol[i] + rtol * max(abs(y[i]), abs(y_new[i]))
         acc += (err[i] / sc) ** 2
-    return math.sqrt(acc / n)
+    return acc
+
+
+@numba.njit(cache=True)
+def error_norm(err, y, y_new, n, rtol, atol):
+    """RMS of ``err / (atol + rtol max(|y|, |y_new|))`` over the first ``n`` components."""
+    return math.sqrt(error_sum(err, y, y_new, 0, n, rtol, atol) / n)
 
 
 #: step-size controller: safety factor and bounds of the ratio h_new / h (a PI controller
