@@ -406,7 +406,8 @@ class Lube:
         Oil film on the liner ahead of the skirt (m).
     skirt : str
         Skirt model (-): ``"rigid"`` or ``"elastic"`` (Winkler ``skirt_stiffness``, coupled into the wet run of the
-        direct ODE; or ``compliance_file`` if given, for the standalone solver ``models/film/ehl.py`` only).
+        direct ODE; or ``compliance_file`` if given: the dynamic film of the direct ODE's wet run and the
+        standalone solver ``models/film/ehl.py``).
     elasticity : str
         How the elastic skirt's film is solved (-): ``"quasi-static"`` (film and deflection solved together at
         every evaluation, the deflection's rate left out of the squeeze term; docs/lubrication.md s.11.3.1) or
@@ -435,9 +436,9 @@ class Lube:
     cavitation: str = _f("-", "choice", doc="swift-stieber (p >= 0) or mass-conserving (Elrod-Adams/JFO complementarity)")
     supply: str = _f("-", "choice", doc="flooded (all edges full) or liner-film (the leading edge takes up lube.liner_film)")
     liner_film: float = _f("m", "positive", hi=1e-3, why="oil films on a liner", doc="oil film left on the liner ahead of the skirt")
-    skirt: str = _f("-", "choice", doc="rigid, or elastic: the Winkler wall lube.skirt_stiffness, film and deflection solved "
-                                       "together in the wet run (direct ODE); lube.compliance_file in the standalone "
-                                       "solver only")
+    skirt: str = _f("-", "choice", doc="rigid, or elastic: the Winkler wall lube.skirt_stiffness (or lube.compliance_file "
+                                       "with lube.elasticity = dynamic), film and deflection solved together in the "
+                                       "wet run (direct ODE)")
     elasticity: str = _f("-", "choice", doc="quasi-static (deflection solved at every evaluation, its rate not in the "
                                             "squeeze term) or dynamic (the deflection a state: the oil content film)")
     skirt_stiffness: float = _f("Pa/m", "positive", lo=1e8, hi=1e16, why="skirt wall stiffnesses",
@@ -890,11 +891,16 @@ def _validate_lube21(p: "Params") -> None:
                                  f"content film is mass-conserving, set lube.cavitation = 'mass-conserving' "
                                  f"(docs/lubrication.md s.11.3.2)")
     if p.contact.model == "reynolds" and lube.skirt == "elastic" and lube.compliance_file:
-        # the wet run couples the Winkler skirt (models/film/skirt.py); the compliance matrix has the
-        # standalone elastic solver (models/film/ehl.py) only
-        raise ParameterError(f"lube.compliance_file = {lube.compliance_file!r}: the wet run couples the Winkler "
-                             f"skirt only (lube.skirt_stiffness); the compliance matrix is used by "
-                             f"models/film/ehl.py (docs/lubrication.md s.11.3)")
+        if lube.elasticity != "dynamic":
+            # the quasi-static kernel (models/film/skirt.py) couples the Winkler wall node by node
+            raise ParameterError(f"lube.compliance_file = {lube.compliance_file!r} with lube.elasticity = "
+                                 f"{lube.elasticity!r}: the quasi-static wet film couples the Winkler skirt only "
+                                 f"(lube.skirt_stiffness); the compliance matrix needs lube.elasticity = 'dynamic' "
+                                 f"(docs/lubrication.md s.11.3.5)")
+        # the content film folds the matrix onto its half grid (mirror-symmetric, invertible there)
+        from pistones.models.film.content_skirt import compliance_stiffness
+
+        compliance_stiffness(p)
 
 
 # --------------------------------------------------------------------------- loading

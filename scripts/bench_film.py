@@ -174,6 +174,16 @@ def main(argv=None):
                     help="which states bound the full slap model's steps on ROS34PW2 (the error norm split into "
                          "the mechanical states and the film contents), with the liner film and flooded, "
                          "--cycles 2 unless given; its own block bench_film_error_split with --write")
+    ap.add_argument("--compliance", action="store_true",
+                    help="the full slap model with a compliance matrix (lube.compliance_file) against the Winkler "
+                         "wall: the diagonal I/k (the same wall, the matrix path's cost) and a spread wall "
+                         "(models/film/profile.py spread_compliance, --spread-length, --spread-share), --cycles 2 "
+                         "unless given; its own block bench_film_compliance with --write")
+    ap.add_argument("--spread-length", type=float, default=8.6e-3, metavar="M",
+                    help="--compliance: the spread wall's length (m; default 8.6e-3, a shell's bending decay length "
+                         "sqrt(R t) / (3 (1 - nu^2))^(1/4) at R = 48 mm, t = 2.5 mm, an estimate)")
+    ap.add_argument("--spread-share", type=float, default=0.7, metavar="S",
+                    help="--compliance: the share of the Winkler compliance spread over the neighbours (default 0.7)")
     args = ap.parse_args(argv)
     import sys
     command = "python scripts/bench_film.py " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -189,6 +199,19 @@ def main(argv=None):
             _bench_speed().write_section(lines, command.strip(), name="bench_film_steps", script="bench_film.py",
                                          title="How a wet cycle's cost grows along the run, issue 26 item 5 "
                                                "(scripts/bench_film.py --steps-by-cycles)")
+        return
+    if args.compliance:
+        if args.cycles < 1:
+            ap.error(f"--cycles {args.cycles}: must be >= 1")
+        if not (args.spread_length > 0.0 and math.isfinite(args.spread_length)):
+            ap.error(f"--spread-length {args.spread_length!r}: must be finite and > 0 m")
+        if not 0.0 <= args.spread_share < 1.0:
+            ap.error(f"--spread-share {args.spread_share!r}: must lie in [0, 1)")
+        lines = compliance_runs(2 if args.cycles == 60 else args.cycles, args.spread_length, args.spread_share)
+        if args.write:
+            _bench_speed().write_section(lines, command.strip(), name="bench_film_compliance", script="bench_film.py",
+                                         title="The full slap model with a compliance matrix, issue 21 item 3 "
+                                               "(scripts/bench_film.py --compliance)")
         return
     if args.error_split:
         if args.cycles < 1:
@@ -488,6 +511,57 @@ def error_split(cycles):
             say(f"    mechanical part the larger in {100 * st['error_mech_bound']:.1f} % of the attempts (mean share "
                 f"of the norm {100 * st['error_mech_share']:.1f} %); of the rejected attempts "
                 f"{'n/a' if rej is None else f'{100 * rej:.1f} %'}; the film contents' in the rest")
+    return list(_LINES)
+
+
+def compliance_runs(cycles, length, share):
+    """The full slap model (liner film, elastic skirt, ROS34PW2, default tolerances), ``cycles``, on the Winkler wall,
+    on a compliance file ``I / k`` (the same wall through the matrix path) and on
+    :func:`~pistones.models.film.profile.spread_compliance` (``length``, ``share``): CPU, steps, film solves and the
+    last cycle's film metrics of each, the CPU against the Winkler run's in the same process. Returns the lines."""
+    import tempfile
+    from pathlib import Path
+
+    from pistones.analysis.backends.ode.content_run import simulate_dynamic
+    from pistones.models.film.profile import spread_compliance
+
+    _LINES.clear()
+    base = default_params().with_values({"run.cycles": cycles, "run.stat_cycles": max(1, cycles - 1),
+                                         "contact.model": "reynolds", **FULL_MODEL})
+    lube = base.lube
+    n = (lube.n_circ + 1) * (lube.n_axial + 1)
+    say(f"full slap model (liner film, elastic skirt, dynamic film), 3-DOF, {cycles} cycles, ROS34PW2, rtol "
+        f"{base.solver.rtol:g}; lube.skirt_stiffness {lube.skirt_stiffness:g} Pa/m; film grid {lube.n_circ} x "
+        f"{lube.n_axial} per side (the half grid's {(lube.n_circ // 2 + 1) * (lube.n_axial + 1)} nodes)")
+    cpu0 = None
+    with tempfile.TemporaryDirectory() as tmp:
+        walls = [("Winkler wall (lube.skirt_stiffness)", None),
+                 ("compliance file I / k (the same wall through the matrix path)", np.eye(n) / lube.skirt_stiffness),
+                 (f"spread wall (spread_compliance: length {length:g} m, share {share:g}; the same uniform-load "
+                  f"stiffness)", spread_compliance(base, length, share))]
+        for q, (label, C) in enumerate(walls):
+            p = base
+            if C is not None:
+                path = Path(tmp) / f"c{q}.npz"
+                np.savez(path, C=C, n_circ=lube.n_circ, n_axial=lube.n_axial)
+                p = base.with_values({"lube.compliance_file": str(path)})
+            warm_up_dynamic(p, "ROS34PW2")
+            c0 = time.process_time()
+            r = simulate_dynamic(p, nes=True, store="none", evaluate="stats", method="ROS34PW2")
+            cpu = time.process_time() - c0
+            st = r.stats
+            cpu0 = cpu if cpu0 is None else cpu0
+            last = r.metrics
+            film = {k: float(r.cycle_metrics[k].values[-1]) for k in ("min_film_thickness", "asperity_share",
+                                                                     "min_fill_fraction")
+                    if k in r.cycle_metrics}
+            say(f"{label}: {cpu:.1f} s CPU ({cpu / cpu0:.2f} x the Winkler run's; {r.message}), "
+                f"{st['steps'] / cycles:,.0f} steps a cycle, {st['rejected']:,} rejected, {st['film_solves']:,} film "
+                f"solves ({st['jacobians']:,} Jacobians), {1e6 * cpu / st['film_solves']:.1f} us CPU a solve")
+            say(f"    last cycle: thinnest film {1e6 * film['min_film_thickness']:.3f} um, asperity share "
+                f"{100 * film['asperity_share']:.1f} %, smallest fill {film['min_fill_fraction']:.3f}; NoI (top) "
+                f"{last.get('noi_top', math.nan):.4g}, liner RMS {last.get('a_liner_rms', math.nan):.4g} m/s^2, "
+                f"friction power {last.get('power_loss_mean', math.nan):.4g} W")
     return list(_LINES)
 
 

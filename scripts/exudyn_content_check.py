@@ -321,7 +321,8 @@ def jacobian_cost(log, repeat=10):
     et, eb, u, _, _ = ct._state(t, q, q_t)
     block = timed(lambda: cs.content_block_jacobian(ct.P, ct.comp, et, eb, u, c, ct.jwork).toarray())
     dl = np.empty((3, ct.n))
-    cols = timed(lambda: _load_columns(et, eb, u, ct.P, ct.comp, c, ct.jwork, dl, ct.g, np.empty((0, ct.n))))
+    cols = timed(lambda: _load_columns(et, eb, u, ct.P, ct.comp, c, ct.jwork, dl, ct.g, np.empty((0, ct.n)),
+                                       np.empty((0, 0))))
     dc, out_, extra, work = np.zeros(ct.n), np.zeros(ct.out.size), np.zeros(3), cs.content_work(ct.P)
 
     def kernel(m=200):

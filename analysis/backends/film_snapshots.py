@@ -189,7 +189,7 @@ def record_snapshots(result, angles):
     comp = 1.0 / p.lube.skirt_stiffness
     supply = p.lube.supply == "liner-film"
     n = cs.n_content(FP)
-    work, fout, dc, extra = cs.content_work(FP), np.zeros(N_OUT), np.zeros(n), np.zeros(cs.N_EXTRA)
+    work, fout, dc, extra = cs.work_for(p, FP), np.zeros(N_OUT), np.zeros(n), np.zeros(cs.N_EXTRA)
     psi, yy = content_grid(FP)
     ang = rec["cycle_angle_deg"]
     out = []

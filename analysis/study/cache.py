@@ -64,8 +64,23 @@ def task_inputs(params: Params, *, nes: bool, backend: str, code: str, pressure:
         # the 2-DOF model does not read nes.* (m_t = k_t = c_t = 0): the baseline must not
         # be recomputed because the base set's default design changed
         flat = {k: v for k, v in flat.items() if not k.startswith("nes.")}
-    return {"schema": SCHEMA, "code": code, "backend": backend, "model_script": model_sha,
-            "nes": bool(nes), "pressure": pressure, "evaluate": "stats", "params": flat}
+    inputs = {"schema": SCHEMA, "code": code, "backend": backend, "model_script": model_sha,
+              "nes": bool(nes), "pressure": pressure, "evaluate": "stats", "params": flat}
+    # a file a run reads is named by its content, not only its path (a rewritten file is another run); unset files
+    # add nothing, so the keys of runs without them stay what they were
+    files = {k: file_id(flat[k]) for k in INPUT_FILES if flat.get(k)}
+    if files:
+        inputs["files"] = files
+    return inputs
+
+
+#: the parameter keys naming files that a run reads (their content goes into the run's key)
+INPUT_FILES = ("lube.profile_file", "lube.compliance_file")
+
+
+def file_id(path: str) -> str:
+    """The SHA-256 (first 16 hex digits) of a file's bytes; the parameter set has checked it reads."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
 
 
 def task_key(inputs: dict[str, Any]) -> str:

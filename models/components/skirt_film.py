@@ -64,7 +64,7 @@ import numpy as np
 
 from pistones.models.components.base import Component
 from pistones.models.film.skirt import (DAMPING_CHANNELS, FP_DERIV, FP_HALF_ARC, FP_LINER_FILM, FP_LINER_N, FP_LS,
-                                        FP_NC, FP_NY,
+                                        FP_KMAT, FP_NC, FP_NY,
                                         FP_R, FP_SUPPLY, N_END_FLUX, N_OUT,
                                         OUT_DFFRIC_DEB, OUT_DFFRIC_DET, OUT_DFLAT_DEB, OUT_DFLAT_DET, OUT_DMPIN_DEB,
                                         OUT_DMPIN_DET, OUT_F_FRIC, OUT_F_LAT, OUT_M_PIN, OUT_NAMES, film_work,
@@ -331,18 +331,22 @@ def _content_kernel(et, eb, u, P, comp, c, dc, work, out, extra, g_ends, supply)
 
 
 @numba.njit(cache=True)
-def _load_columns(et, eb, u, P, comp, c, work, dl, g_ends, de):
+def _load_columns(et, eb, u, P, comp, c, work, dl, g_ends, de, dcols):
     """``dl[:, k]`` = forward differences of ``(F_fric, F_lat, M_pin)`` in content ``k`` (one kernel call each);
     with the liner-film supply (``de`` of :data:`~pistones.models.film.skirt.N_END_FLUX` rows, the ends' film
-    ``g_ends``) ``de[:, k]`` those of the four end fluxes (an empty ``de``: flooded edges)."""
+    ``g_ends``) ``de[:, k]`` those of the four end fluxes (an empty ``de``: flooded edges); ``dcols[:, k]`` (an
+    ``(n, n)`` array; an empty one: not wanted) those of the content rates, the content block with a compliance
+    matrix (docs/lubrication.md s.11.3.6)."""
     n = c.shape[0]
     supply = de.shape[0] > 0
+    rates = dcols.shape[0] > 0
     out = np.zeros(N_OUT)
     dc = np.zeros(n)
     extra = np.zeros(cs.N_EXTRA)
     _content_kernel(et, eb, u, P, comp, c, dc, work, out, extra, g_ends, supply)
     b0, b1, b2 = out[OUT_F_FRIC], out[OUT_F_LAT], out[OUT_M_PIN]
     e0 = extra[cs.CW_END:cs.CW_END + de.shape[0]].copy()
+    dc0 = dc.copy()
     step = 1e-14 if 1.0 / comp > 5e12 else 1e-13
     cc = c.copy()
     for k in range(n):
@@ -353,6 +357,9 @@ def _load_columns(et, eb, u, P, comp, c, work, dl, g_ends, de):
         dl[2, k] = (out[OUT_M_PIN] - b2) / step
         for r in range(de.shape[0]):
             de[r, k] = (extra[cs.CW_END + r] - e0[r]) / step
+        if rates:
+            for r in range(n):
+                dcols[r, k] = (dc[r] - dc0[r]) / step
         cc[k] = c[k]
 
 
@@ -399,12 +406,14 @@ class ContentStates(_ODE1States):
     read-out and the oil balance.
     """
 
-    def __init__(self, P, comp, n_out: int, areas, liner=None, x_top=None):
+    def __init__(self, P, comp, n_out: int, areas, liner=None, x_top=None, stiffness=None):
         self.P, self.comp = P, comp
         self.n = cs.n_content(P)
         self.areas = areas
-        self.work = cs.content_work(P)
-        self.jwork = cs.content_work(P)
+        # with a compliance matrix (P[FP_KMAT]) the half grid's stiffness rides in the work arrays
+        self.matrix = P[FP_KMAT] > 0.0
+        self.work = cs.content_work(P, stiffness)
+        self.jwork = cs.content_work(P, stiffness)
         self.out = np.zeros(n_out)
         #: the liner-film supply: the liner (both sides, m), the ends' film g (m) and the end-flux coordinates
         self.supply = liner is not None
@@ -443,7 +452,8 @@ class ContentStates(_ODE1States):
     def initial(self, e_t=0.0, e_b=0.0):
         """The node's start: the just-full film's contents at ``(e_t, e_b)`` (m), then a zero inflow integral (and,
         with the supply, zero end integrals)."""
-        return np.concatenate([cs.initial_content(self.P, self.comp, e_t, e_b), np.zeros(1 + self.ne)])
+        return np.concatenate([cs.initial_content(self.P, self.comp, e_t, e_b, work=self.work),
+                               np.zeros(1 + self.ne)])
 
     def build(self, mbs, piston_node, state):
         """Add the node and object; ``state(t, q, q_t) -> (e_t, e_b, u, tan phi, cos beta)``."""
@@ -545,8 +555,17 @@ class ContentStates(_ODE1States):
         c = self.contents(mbs)
         et, eb, u, tphi, cb = self._state(t, q, q_t)
         ne, nn = self.ne, self.n + 1 + self.ne
-        Jcc = cs.content_block_jacobian(self.P, self.comp, et, eb, u, c, self.jwork,
-                                        self.g if self.supply else None).toarray()
+        dl, de = np.empty((3, n)), np.empty((ne, n))
+        dcols = np.empty((n, n)) if self.matrix else np.empty((0, 0))
+        _load_columns(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self.jwork, dl, self.g, de,
+                      dcols)
+        self.kernel_calls += n
+        if self.matrix:
+            # a compliance matrix couples every content of a side: the block by the same differences as the loads'
+            Jcc = dcols
+        else:
+            Jcc = cs.content_block_jacobian(self.P, self.comp, et, eb, u, c, self.jwork,
+                                            self.g if self.supply else None).toarray()
         J[r0:r0 + n, r0:r0 + n] += Jcc
         # Q_in = sum of whole-side area times dc/dt: its row the areas times the content rows, also with the supply
         # (where the content block holds the edge fill fixed, ~2 % off the inflow's own derivative), so that Newton's
@@ -558,10 +577,7 @@ class ContentStates(_ODE1States):
         if not self.prescribed:
             # d(rate)/dx through u = x': dv/dq = gamma / (beta h) for the displacement unknowns
             J[r0:r0 + nn, i2] += dr[:, 2] * (solver.newmarkGamma / (solver.newmarkBeta * solver.it.currentStepSize))
-        dl, de = np.empty((3, n)), np.empty((ne, n))
-        _load_columns(et, eb, u, self.P, self.comp, np.ascontiguousarray(c, dtype=float), self.jwork, dl, self.g, de)
         J[r0 + n + 1:r0 + nn, r0:r0 + n] += de              # the end fluxes' rows (supply): d(end flux)/dc
-        self.kernel_calls += n
         R = np.array([[1.0, 0.0, 0.0], [friction_side_force(1.0, tphi) if self.prescribed else 0.0, 1.0, 0.0],
                       [0.0, 0.0, cb]])
         J[i2:i2 + 3, r0:r0 + n] += -(solver.newmarkBeta * solver.it.currentStepSize ** 2) * (R @ dl)
@@ -685,9 +701,6 @@ class SkirtFilm(Component):
                 raise ParameterError(f"lube.elasticity = {elasticity!r} with lube.skirt = "
                                      f"'elastic': the Exudyn film has the dynamic elastic skirt only (--set "
                                      f"lube.elasticity=dynamic), or run the quasi-static one with --backend ode")
-            if lube.compliance_file:
-                raise ParameterError(f"lube.compliance_file = {str(lube.compliance_file)!r}: the Exudyn content film "
-                                     f"is a Winkler skirt only (lube.skirt_stiffness)")
             if jacobian != "analytic":
                 raise ParameterError(f"SkirtFilm jacobian={jacobian!r}: the dynamic elastic skirt needs its "
                                      f"analytic Newton Jacobian (docs/exudyn.md)")
@@ -819,7 +832,8 @@ class SkirtFilm(Component):
             # the skirt top's liner position (m, up from the crank axis): the slider-crank's
             return slider_crank(om * t, om, r, l, d)[0] + a
 
-        content = ContentStates(P, comp, N_OUT, areas, liner, x_top)
+        content = ContentStates(P, comp, N_OUT, areas, liner, x_top,
+                                stiffness=cs.compliance_stiffness(params) if P[FP_KMAT] > 0.0 else None)
         content.cycle_time = params.engine.cycle_time
         content.a, content.bot, content.prescribed = a, bot, prescribed
         self.content = content
@@ -924,7 +938,8 @@ class SkirtFilm(Component):
             raise ValueError("the dynamic elastic skirt's loads need the content record (theta=...)")
         y = np.asarray(y, dtype=float)
         n = ct.n
-        work, out, dc, extra = cs.content_work(self.P), np.zeros(N_OUT), np.zeros(n), np.zeros(cs.N_EXTRA)
+        # the states' work array (with a compliance matrix its stiffness), a copy: the run's own warm start stays
+        work, out, dc, extra = ct.work.copy(), np.zeros(N_OUT), np.zeros(n), np.zeros(cs.N_EXTRA)
         rows = np.empty((t.size, N_OUT))
         fill_min, vol = np.empty(t.size), np.empty(t.size)
         G = self._ends_film_at(t)

@@ -56,7 +56,7 @@ from .skirt import _asperity_slope, _floored, _floored_slope, winkler_deflection
 
 __all__ = ["N_CONTENT_OUT", "CONTENT_OUT_NAMES", "node_state", "content_rates", "content_jacobian",
            "jacobian_matrix", "unknown_index", "node_areas", "stiffness_bound", "content_rates_reference",
-           "dry_gap"]
+           "dry_gap", "matrix_fields", "content_rates_matrix", "rates_from_fields", "matrix_scratch"]
 
 #: the integrated channels of :func:`content_rates` (``out``)
 CONTENT_OUT_NAMES = ("W", "Wa", "M", "Q_in", "V", "h_min", "n_full")
@@ -149,7 +149,6 @@ def content_rates(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, comp, kasp, sig, h
         and ``n_full`` the number of full unknown nodes.
     """
     nx1, ny1 = hrn.shape
-    i_hi = nx1 if sym else nx1 - 1
     # the nodes' algebra (edges: p = 0 at the dry wall's gap, the supply's fill)
     hmin = math.inf
     nfull = 0
@@ -171,6 +170,19 @@ def content_rates(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, comp, kasp, sig, h
                     nfull += 1
             if h[i, j] < hmin:
                 hmin = h[i, j]
+    _fluxes(c, hrn, hrx, hry, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta, dcdt, out, hmin,
+            nfull)
+
+
+@numba.njit(cache=True, inline="always")
+def _fluxes(c, hrn, hrx, hry, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta, dcdt, out, hmin,
+            nfull):
+    """The face fluxes, the rates per area and the integrals of :func:`content_rates` from the nodes' fields
+    ``p, h, theta`` (whatever wall law made them: the Winkler nodes of :func:`node_state` or the compliance
+    matrix of :func:`matrix_fields`); ``dcdt`` zero on entry; ``hmin``, ``nfull`` the fields' smallest gap and
+    full unknown nodes."""
+    nx1, ny1 = hrn.shape
+    i_hi = nx1 if sym else nx1 - 1
     c12 = 1.0 / (12.0 * eta)
     qin = 0.0
     # x-faces (i + 1/2, j) of the interior rows: Poiseuille only
@@ -231,6 +243,331 @@ def content_rates(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, comp, kasp, sig, h
     out[CO_V] = vol
     out[CO_HMIN] = hmin
     out[CO_NFULL] = nfull
+
+
+#: partition passes of :func:`matrix_fields` that flip every violating node at once (a primal-dual active set);
+#: after them one node at a time, the smallest index first (Murty's rule: finite for the P-matrix problem)
+MATRIX_ALL_FLIPS = 20
+#: the cap on :func:`matrix_fields`' partition passes and on its Newton steps per pass
+MATRIX_MAX_PASSES = 400
+MATRIX_MAX_NEWTON = 60
+
+
+@numba.njit(cache=True)
+def _lu(A, n, piv):
+    """In-place LU with partial pivoting of the leading ``n x n`` block (``piv`` the row swaps); False if singular."""
+    for k in range(n):
+        big = 0.0
+        r = k
+        for i in range(k, n):
+            if abs(A[i, k]) > big:
+                big = abs(A[i, k])
+                r = i
+        piv[k] = r
+        if big == 0.0:
+            return False
+        if r != k:
+            for j in range(n):
+                t = A[k, j]
+                A[k, j] = A[r, j]
+                A[r, j] = t
+        inv = 1.0 / A[k, k]
+        for i in range(k + 1, n):
+            f = A[i, k] * inv
+            A[i, k] = f
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    A[i, j] -= f * A[k, j]
+    return True
+
+
+@numba.njit(cache=True)
+def _lu_solve(A, n, piv, b):
+    """Solve with :func:`_lu`'s factors in place on ``b[:n]``."""
+    for k in range(n):
+        r = int(piv[k])
+        if r != k:
+            t = b[k]
+            b[k] = b[r]
+            b[r] = t
+    for i in range(n):
+        t = b[i]
+        for k in range(i):
+            t -= A[i, k] * b[k]
+        b[i] = t
+    for i in range(n - 1, -1, -1):
+        t = b[i]
+        for k in range(i + 1, n):
+            t -= A[i, k] * b[k]
+        b[i] = t / A[i, i]
+
+
+@numba.njit(cache=True)
+def _wall_residual(G, hr, h, kset, nk, kasp, sig, r):
+    # r_a = sum_b G_ab (h_b - hr_b) - p_a(h_a) on the nodes without film pressure; returns max |r_a| / scale
+    n = hr.shape[0]
+    big = 0.0
+    for q in range(nk):
+        a = int(kset[q])
+        s = 0.0
+        for b in range(n):
+            s += G[a, b] * (h[b] - hr[b])
+        s -= _pa(kasp, sig, h[a])
+        r[q] = s
+        if abs(s) > big:
+            big = abs(s)
+    return big
+
+
+@numba.njit(cache=True)
+def matrix_fields(c, hrn, G, kasp, sig, hf, sym, p, h, theta, wk, iwk, prev):
+    """Film pressure, gap and fill of every node on a wall with a compliance matrix (compiled).
+
+    The wall law ``delta = C (p + p_a(h))`` over the grid's nodes (row-major ``q = i (ny + 1) + j``), written
+    with its inverse ``G = C^-1`` (on a skirt side's half grid the folded matrix of
+    :func:`pistones.models.film.profile.compliance_half_grid`). Every node is either
+
+    - *full* (an unknown node whose content fills its gap): ``h_eff(h) = c``, ``p = [G (h - h_r)] - p_a(h) >= 0``;
+    - or without film pressure (``p = 0``; every edge node, and the cavitated unknown nodes with
+      ``h_eff(h) >= c``, ``theta = c / h_eff(h)``): ``[G (h - h_r)] = p_a(h)``.
+
+    With ``C`` diagonal (``G = k I``) this is :func:`node_state` node by node. On a partition the gaps of the
+    nodes without pressure solve ``G_KK (h_K - h_r,K) - p_a(h_K) = -G_KF (h_F - h_r,F)`` (``p_a`` decreasing):
+    Newton's method with its Jacobian ``G_KK - diag(p_a')`` by an LU with partial pivoting, the step halved
+    while the residual grows (not once the step is below the tolerance: there the residual is rounding), from the
+    gaps of the previous pass (the rigid ones at first); without asperity
+    pressure on those nodes it is linear: one step. The partition starts at ``c >= h_eff(h_r)`` and is updated
+    from the violations (a full node with ``p < 0``, a node without pressure whose content exceeds its gap):
+    :data:`MATRIX_ALL_FLIPS` passes flipping them all, then one at a time, the smallest index first (for
+    ``C`` positive definite, a P-matrix problem with one solution).
+
+    ``c, hrn`` (nx + 1, ny + 1): contents (m; edge entries unused) and rigid gaps (m); ``G`` (N, N);
+    ``kasp, sig, hf, sym``: :func:`content_rates`. Out: ``p, h, theta`` (edge theta left as it was: the caller
+    sets the supply's). ``wk`` float scratch of ``N^2 + 7 N + 2``, ``iwk`` of ``2 N`` (node indices, as floats)
+    (:func:`matrix_scratch`). ``prev`` (:func:`matrix_state_size`; any other length: not used) the last
+    solution's gaps and partition and the last LU factor, where the next call starts (NaN in ``prev[0]``: from
+    the rigid gaps, a factor anew): a call near the last one takes one pass, and its Newton steps are chord steps
+    with the old factor while they contract fourfold a step (its node set unchanged; the residual is exact, so
+    the answer is the same to the Newton tolerance, ``1e-14`` of the largest gap). Returns the partition passes, negative when they did not settle or a Newton solve
+    failed (then ``p`` is NaN everywhere, which the integrators take as a failed evaluation).
+    """
+    nx1, ny1 = hrn.shape
+    n = nx1 * ny1
+    hrv = wk[:n]
+    hv = wk[n:2 * n]
+    r = wk[2 * n:3 * n]
+    hold = wk[3 * n:4 * n]
+    stp = wk[4 * n:5 * n]
+    full = iwk[:n]
+    kset = iwk[n:2 * n]
+    warm = prev.shape[0] == matrix_state_size(n) and not math.isnan(prev[0])
+    if prev.shape[0] == matrix_state_size(n):
+        # the factor lives on with the solution: the next call starts from both
+        o = 2 * n
+        A = prev[o:o + n * n].reshape((n, n))
+        o += n * n
+        piv = prev[o:o + n]
+        fk = prev[o + n:o + 2 * n]
+        meta = prev[o + 2 * n:o + 2 * n + 2]
+    else:
+        o = 5 * n
+        A = wk[o:o + n * n].reshape((n, n))
+        o += n * n
+        piv = wk[o:o + n]
+        fk = wk[o + n:o + 2 * n]
+        meta = wk[o + 2 * n:o + 2 * n + 2]
+        meta[0] = -1.0
+    if not warm:
+        meta[0] = -1.0
+    for i in range(nx1):
+        for j in range(ny1):
+            q = i * ny1 + j
+            hrv[q] = hrn[i, j]
+            edge = i == 0 or j == 0 or j == ny1 - 1 or (i == nx1 - 1 and not sym)
+            if warm:
+                hv[q] = prev[q]
+                full[q] = 0.0 if edge else prev[n + q]
+            else:
+                hv[q] = hrn[i, j]
+                full[q] = 0.0 if edge else (1.0 if c[i, j] >= _floored(hrn[i, j], hf) else 0.0)
+    passes = 0
+    ok = False
+    while passes < MATRIX_MAX_PASSES:
+        passes += 1
+        nk = 0
+        for q in range(n):
+            if full[q] == 1:
+                e = c[q // ny1, q % ny1]
+                hv[q] = _inv_floored(e, hf)
+            else:
+                kset[nk] = q
+                nk += 1
+        # the factor of an earlier call or pass serves while its node set is this one (a chord step), else anew
+        same = int(meta[0]) == nk
+        if same:
+            for q in range(nk):
+                if fk[q] != kset[q]:
+                    same = False
+                    break
+        if not same:
+            meta[0] = -1.0
+        # the gaps of the nodes without film pressure: Newton on the convex wall problem
+        solved = nk == 0
+        res = _wall_residual(G, hrv, hv, kset, nk, kasp, sig, r)
+        last = math.inf
+        refresh = False
+        for _ in range(MATRIX_MAX_NEWTON if nk > 0 else 0):
+            asp = False
+            for q in range(nk):
+                if hv[int(kset[q])] * sig < 4.0 + 1e-6:
+                    asp = True
+            if meta[0] < 0.0 or refresh:
+                for q in range(nk):
+                    a = int(kset[q])
+                    for t in range(nk):
+                        A[q, t] = G[a, int(kset[t])]
+                    A[q, q] -= _asperity_slope(kasp, sig, hv[a])
+                    fk[q] = kset[q]
+                if not _lu(A, nk, piv):
+                    meta[0] = -1.0
+                    break
+                meta[0] = nk
+                meta[1] = 1.0 if asp else 0.0
+                refresh = False
+            _lu_solve(A, nk, piv, r)
+            smax = 0.0
+            hmax = 0.0
+            for q in range(nk):
+                a = int(kset[q])
+                stp[q] = r[q]
+                hold[a] = hv[a]
+                hv[a] -= stp[q]
+                if abs(stp[q]) > smax:
+                    smax = abs(stp[q])
+                if abs(hv[a]) > hmax:
+                    hmax = abs(hv[a])
+            tiny = smax <= 1e-14 * hmax + 1e-20
+            new = _wall_residual(G, hrv, hv, kset, nk, kasp, sig, r)
+            lam = 1.0
+            while new > res and lam > 1e-6 and not tiny:
+                lam *= 0.5
+                for q in range(nk):
+                    a = int(kset[q])
+                    hv[a] = hold[a] - lam * stp[q]
+                new = _wall_residual(G, hrv, hv, kset, nk, kasp, sig, r)
+            res = new
+            if not asp:
+                for q in range(nk):
+                    if hv[int(kset[q])] * sig < 4.0 + 1e-6:
+                        asp = True
+            if (not asp and meta[1] == 0.0) or tiny:
+                # linear on both ends with the factor its exact Jacobian (the step was exact), or converged
+                solved = True
+                break
+            # a chord step that contracts slowly, or needed halving: the Jacobian anew
+            refresh = lam < 1.0 or smax > 0.25 * last
+            last = smax * lam
+        if not solved:
+            break
+        # the film pressure of the full nodes, and the partition's violations
+        pmax = 0.0
+        for q in range(n):
+            if full[q] == 1:
+                s = 0.0
+                for b in range(n):
+                    s += G[q, b] * (hv[b] - hrv[b])
+                s -= _pa(kasp, sig, hv[q])
+                r[q] = s
+                if abs(s) > pmax:
+                    pmax = abs(s)
+            else:
+                r[q] = 0.0
+        tol_p = 1e-12 * pmax
+        flips = 0
+        for q in range(n):
+            i, j = q // ny1, q % ny1
+            edge = i == 0 or j == 0 or j == ny1 - 1 or (i == nx1 - 1 and not sym)
+            if edge:
+                continue
+            viol = False
+            if full[q] == 1:
+                viol = r[q] < -tol_p
+            else:
+                viol = c[i, j] > _floored(hv[q], hf) * (1.0 + 1e-14)
+            if viol:
+                if passes <= MATRIX_ALL_FLIPS or flips == 0:
+                    full[q] = 1.0 - full[q]
+                    flips += 1
+        if flips == 0:
+            ok = True
+            break
+    if ok and prev.shape[0] == matrix_state_size(n):
+        for q in range(n):
+            prev[q] = hv[q]
+            prev[n + q] = full[q]
+    for i in range(nx1):
+        for j in range(ny1):
+            q = i * ny1 + j
+            h[i, j] = hv[q]
+            if not ok:
+                p[i, j] = math.nan
+            elif full[q] == 1:
+                p[i, j] = r[q] if r[q] > 0.0 else 0.0
+                theta[i, j] = 1.0
+            else:
+                p[i, j] = 0.0
+                edge = i == 0 or j == 0 or j == ny1 - 1 or (i == nx1 - 1 and not sym)
+                if not edge:
+                    theta[i, j] = c[i, j] / _floored(hv[q], hf)
+    return passes if ok else -passes
+
+
+@numba.njit(cache=True)
+def rates_from_fields(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta,
+                      dcdt, out):
+    """:func:`content_rates`' fluxes and integrals from given node fields ``p, h, theta`` (:func:`matrix_fields`'),
+    the edge nodes' fill set to ``theta_bc`` here."""
+    nx1, ny1 = hrn.shape
+    hmin = math.inf
+    nfull = 0
+    for i in range(nx1):
+        for j in range(ny1):
+            dcdt[i, j] = 0.0
+            edge = i == 0 or j == 0 or j == ny1 - 1 or (i == nx1 - 1 and not sym)
+            if edge:
+                theta[i, j] = theta_bc[i, j]
+            elif theta[i, j] >= 1.0:
+                nfull += 1
+            if h[i, j] < hmin:
+                hmin = h[i, j]
+    _fluxes(c, hrn, hrx, hry, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta, dcdt, out, hmin,
+            nfull)
+
+
+@numba.njit(cache=True)
+def content_rates_matrix(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, G, kasp, sig, hf, sym, cx, colw, arm,
+                         p, h, theta, dcdt, out, wk, iwk, prev):
+    """:func:`content_rates` on a wall with a compliance matrix: :func:`matrix_fields` (``G``, the scratch ``wk``,
+    ``iwk``), then :func:`rates_from_fields`. Returns :func:`matrix_fields`' passes."""
+    passes = matrix_fields(c, hrn, G, kasp, sig, hf, sym, p, h, theta, wk, iwk, prev)
+    rates_from_fields(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta,
+                      dcdt, out)
+    return passes
+
+
+@numba.njit(cache=True)
+def matrix_state_size(n_nodes):
+    """The length of :func:`matrix_fields`' ``prev``: the last gaps and partition (``2 N``), the LU factor of the
+    wall's Jacobian on its node set, its pivots and node set (``N^2 + 2 N``), that set's size and whether the
+    factor holds asperity terms (2)."""
+    return n_nodes * n_nodes + 4 * n_nodes + 2
+
+
+def matrix_scratch(n_nodes):
+    """The scratch arrays ``(wk, iwk, prev)`` of :func:`matrix_fields` for a grid of ``n_nodes`` nodes (``prev``
+    not yet set: a cold start)."""
+    return (np.zeros(n_nodes * n_nodes + 7 * n_nodes + 2), np.zeros(2 * n_nodes),
+            np.full(matrix_state_size(n_nodes), np.nan))
 
 
 @numba.njit(cache=True)

@@ -1,9 +1,9 @@
 """The content film (:mod:`.content`) on the two skirt sides: rigid gap, content rates and the piston's loads.
 
-A prototype wrapper for the first coupled run with the deflection as a state (docs/lubrication.md
-s.11.3.3); not wired into the wet integrator. Given the piston state ``(e_t, e_b)``, the axial
-piston speed ``u = dx_pin/dt`` and the film parameter vector of :func:`.skirt.pack_film_params`,
-:func:`content_skirt_loads`
+The kernel of the dynamic elastic skirt (``lube.elasticity = "dynamic"``; docs/lubrication.md s.11.3.3-11.3.6)
+in the direct ODE's wet run (analysis/backends/ode/content_run.py, content_rosw.py) and Exudyn's ``SkirtFilm``.
+Given the piston state ``(e_t, e_b)``, the axial piston speed ``u = dx_pin/dt`` and the film parameter vector of
+:func:`.skirt.pack_film_params`, :func:`content_skirt_loads`
 
 - builds each side's rigid raw gap on its **fine half grid** (``lube.n_circ / 2`` x ``lube.n_axial``
   intervals, psi from the side's edge to its axis, a symmetry line there) exactly as
@@ -12,8 +12,11 @@ piston speed ``u = dx_pin/dt`` and the film parameter vector of :func:`.skirt.pa
   with ``lube.richardson = 0``);
 - calls :func:`.content.content_rates` on each side with ``colw = cos psi``, ``arm = a - y``,
   the Winkler compliance ``1 / lube.skirt_stiffness`` (the ``comp`` argument, whatever
-  ``lube.skirt`` says), the film's asperity and floor parameters and **flooded edges**
-  (``theta_bc = 1``; the liner-film supply is out of scope);
+  ``lube.skirt`` says), the film's asperity and floor parameters and flooded edges (``theta_bc = 1``;
+  :func:`content_skirt_loads_supply`: the liner film's fill); or, with a compliance matrix
+  (``P[FP_KMAT]`` > 0, ``lube.compliance_file``: :func:`compliance_stiffness` folds it onto the half grid and
+  :func:`content_work` carries it), :func:`.content.matrix_fields` (the wall's complementarity problem over
+  the side) and :func:`.content.rates_from_fields` (the same fluxes);
 - returns the content rates of the unknown nodes and the loads in the channels of
   :data:`.skirt.OUT_NAMES` with :func:`.skirt.skirt_film_loads`'s signs: ``F_lat = -sum (W + W_a)``
   (+ toward TS), ``M_pin`` = the pressure moment ``-sum M`` plus the friction moment, ``F_fric``,
@@ -40,11 +43,11 @@ from . import content as C
 from .asperity import gt_f2_scalar, gt_f52_scalar
 from .skirt import _asperity_slope, _floored_slope
 from .skirt import (FP_A, FP_C, FP_ETA, FP_HALF_ARC, FP_HF, FP_KAA, FP_KASP, FP_LS, FP_NC, FP_NPROF, FP_NY,
-                    FP_PIN_OFF, FP_R, FP_RF, FP_SIGMA, FP_TAU_E, FP_CPB, FP_YC, N_OUT, OUT_F_FRIC, OUT_F_LAT,
+                    FP_KMAT, FP_PIN_OFF, FP_R, FP_RF, FP_SIGMA, FP_TAU_E, FP_CPB, FP_YC, N_OUT, OUT_F_FRIC, OUT_F_LAT,
                     OUT_FF_TS, OUT_H_MIN_TS, OUT_M_FRIC, OUT_M_PIN, OUT_M_TS, OUT_POWER, OUT_W_TS, OUT_WA_TS,
                     _floored, _profile_at)
 
-__all__ = ["n_content", "content_work", "content_skirt_loads", "content_skirt_loads_supply", "rigid_gaps",
+__all__ = ["n_content", "content_work", "work_for", "compliance_stiffness", "content_skirt_loads", "content_skirt_loads_supply", "rigid_gaps",
            "initial_content", "CW_QIN", "CW_V", "CW_NFULL", "CW_THMIN", "CW_END", "CW_SIDE", "N_EXTRA", "side_fields",
            "content_block_jacobian", "load_gradient"]
 
@@ -71,14 +74,47 @@ def n_content(P):
     return 2 * m * (ny - 1)
 
 
-def content_work(P):
+def content_work(P, stiffness=None):
     """The work array of :func:`content_skirt_loads`: per side the node fields (rigid gap, faces, c,
-    p, h, theta, dc/dt, theta_bc), column weights and arms, and the kernel's ``out``."""
+    p, h, theta, dc/dt, theta_bc), column weights and arms, and the kernel's ``out``; with a compliance
+    matrix (``P[FP_KMAT]`` the half grid's nodes) then the half grid's stiffness ``stiffness``
+    (:func:`pistones.models.film.profile.compliance_half_grid`, both sides) and the scratch of
+    :func:`.content.matrix_fields`."""
     m, ny = _dims(P)
     nh = (m + 1) * (ny + 1)
     per_side = 7 * nh + m * (ny + 1) + (m + 1) * ny + (m + 1) + (ny + 1) + C.N_CONTENT_OUT
-    w = np.zeros(2 * per_side)
-    return w
+    nk = int(P[FP_KMAT])
+    if nk == 0 or (stiffness is not None and np.size(stiffness) == 0):
+        return np.zeros(2 * per_side)          # (an empty stiffness: the fields' part only)
+    if nk != nh:
+        raise ValueError(f"P[FP_KMAT] = {nk}: the half grid has {nh} nodes")
+    G = np.asarray(stiffness, dtype=float) if stiffness is not None else None
+    if G is None or G.shape != (nh, nh):
+        raise ValueError(f"a compliance matrix run needs the half grid's {nh} x {nh} stiffness, got "
+                         f"{None if G is None else G.shape}")
+    wk, iwk, prev = C.matrix_scratch(nh)
+    return np.concatenate([np.zeros(2 * per_side), G.ravel(), wk, iwk, prev, prev])
+
+
+@numba.njit(cache=True)
+def _matrix_views(w, m, ny):
+    """The tail of a compliance matrix run's work array: the stiffness ``G``, :func:`.content.matrix_fields`'
+    scratch ``wk``, ``iwk`` and both sides' warm starts ``prev`` (``(2, matrix_state_size)``)."""
+    nh = (m + 1) * (ny + 1)
+    per_side = 7 * nh + m * (ny + 1) + (m + 1) * ny + (m + 1) + (ny + 1) + C.N_CONTENT_OUT
+    o = 2 * per_side
+    nw = nh * nh + 7 * nh + 2
+    ns = C.matrix_state_size(nh)
+    if w.shape[0] < o + nh * nh + nw + 2 * nh + 2 * ns:
+        # a Winkler run's work: no tail (placeholders of the same types)
+        return np.zeros((1, 1)), w[:1], w[:1], np.zeros((2, 1))
+    G = w[o:o + nh * nh].reshape((nh, nh))
+    o += nh * nh
+    wk = w[o:o + nw]
+    o += nw
+    iwk = w[o:o + 2 * nh]
+    o += 2 * nh
+    return G, wk, iwk, w[o:o + 2 * ns].reshape((2, ns))
 
 
 @numba.njit(cache=True)
@@ -175,6 +211,14 @@ def content_skirt_loads_supply(e_t, e_b, u, P, comp, cstate, dcdt, work, out, ex
 _NO_G = np.zeros(4)
 
 
+@numba.njit(cache=True, inline="always")
+def _end_fill(hry_f, d_e, d_n, hf, g):
+    """The fill ``min(1, 2 g / H)`` of an end's edge node: ``H`` the film at the end's first face (its floored rigid
+    gap ``hry_f`` plus the mean deflection ``d_e``, ``d_n`` of the edge node and its unknown neighbour)."""
+    th = 2.0 * g / _floored(hry_f + 0.5 * (d_e + d_n), hf)
+    return th if th < 1.0 else 1.0
+
+
 @numba.njit(cache=True)
 def _edge_fill_side(P, comp, c, hrn, hry, tbc, m, ny, g_top, g_bot):
     """Both ends' edge fill of one side's half grid from the liner film ahead (``g_top``, ``g_bot``, m)."""
@@ -189,9 +233,20 @@ def _edge_fill_side(P, comp, c, hrn, hry, tbc, m, ny, g_top, g_bot):
                 d_n = C.dry_gap(hrn[i, jn], comp, kasp, sig, hf)[0] - hrn[i, jn]
             else:
                 d_n = C.node_state(c[i, jn], hrn[i, jn], comp, kasp, sig, hf)[1] - hrn[i, jn]
-            H = _floored(hry[i, jf] + 0.5 * (d_e + d_n), hf)
-            th = 2.0 * (g_top if end == 0 else g_bot) / H
-            tbc[i, je] = th if th < 1.0 else 1.0
+            tbc[i, je] = _end_fill(hry[i, jf], d_e, d_n, hf, g_top if end == 0 else g_bot)
+
+
+@numba.njit(cache=True)
+def _edge_fill_fields(P, h, hrn, hry, tbc, m, ny, g_top, g_bot):
+    """:func:`_edge_fill_side` from the nodes' deformed gaps ``h`` (a compliance matrix's fields)."""
+    hf = P[FP_HF]
+    for i in range(m + 1):
+        for end in range(2):
+            je = 0 if end == 0 else ny
+            jn = 1 if end == 0 else ny - 1
+            jf = 0 if end == 0 else ny - 1
+            tbc[i, je] = _end_fill(hry[i, jf], h[i, je] - hrn[i, je], h[i, jn] - hrn[i, jn], hf,
+                                   g_top if end == 0 else g_bot)
 
 
 @numba.njit(cache=True, inline="always")
@@ -233,6 +288,8 @@ def _loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra, supply, g_ends)
     c12 = 1.0 / (12.0 * eta)
     f_x = 0.0
     m_f = 0.0
+    mat = P[FP_KMAT] > 0.0
+    Gm, wk, iwk, prev = _matrix_views(work, m, ny)
     for s in range(2):
         hrn, c, p, h, th, dc, tbc, hrx, hry, colw, arm, ko = _side_views(work, s, m, ny)
         _side_gap(P, m, ny, 0.0 if s == 0 else math.pi, e_t, e_b, hrn, hrx, hry, colw, arm)
@@ -245,10 +302,19 @@ def _loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra, supply, g_ends)
         for i in range(m + 1):
             for j in range(ny + 1):
                 tbc[i, j] = 1.0
-        if supply:
-            _edge_fill_side(P, comp, c, hrn, hry, tbc, m, ny, g_ends[2 * s], g_ends[2 * s + 1])
-        C.content_rates(c, hrn, hrx, hry, tbc, dx, dy, eta, u, comp, kasp, sig, hf, True, 1.0, colw, arm,
-                        p, h, th, dc, ko)
+        if mat:
+            # the compliance matrix: the fields first (they do not depend on the edges' fill), then the supply's
+            # fill from their deflections, then the fluxes
+            C.matrix_fields(c, hrn, Gm, kasp, sig, hf, True, p, h, th, wk, iwk, prev[s])
+            if supply:
+                _edge_fill_fields(P, h, hrn, hry, tbc, m, ny, g_ends[2 * s], g_ends[2 * s + 1])
+            C.rates_from_fields(c, hrn, hrx, hry, tbc, dx, dy, eta, u, kasp, sig, hf, True, 1.0, colw, arm,
+                                p, h, th, dc, ko)
+        else:
+            if supply:
+                _edge_fill_side(P, comp, c, hrn, hry, tbc, m, ny, g_ends[2 * s], g_ends[2 * s + 1])
+            C.content_rates(c, hrn, hrx, hry, tbc, dx, dy, eta, u, comp, kasp, sig, hf, True, 1.0, colw, arm,
+                            p, h, th, dc, ko)
         n = s * nu
         for i in range(1, m + 1):
             for j in range(1, ny):
@@ -331,10 +397,29 @@ def _loads(e_t, e_b, u, P, comp, cstate, dcdt, work, out, extra, supply, g_ends)
     out[OUT_POWER] = -f_x * u
 
 
+def work_for(params, P):
+    """:func:`content_work` for a run of ``params`` packed as ``P``: with ``lube.compliance_file`` the half grid's
+    stiffness (:func:`compliance_stiffness`) in it."""
+    return content_work(P, stiffness=compliance_stiffness(params) if P[FP_KMAT] > 0.0 else None)
+
+
+def compliance_stiffness(params):
+    """The half grid's stiffness of ``lube.compliance_file`` (:func:`.profile.compliance_half_grid`; Pa/m), for
+    :func:`content_work`. Raises :class:`~pistones.models.params.ParameterError` naming the file."""
+    import os
+
+    from .profile import compliance_half_grid, read_compliance_npz
+
+    lube = params.lube
+    C_file = read_compliance_npz(lube.compliance_file, lube.n_circ, lube.n_axial)
+    return compliance_half_grid(C_file, lube.n_circ, lube.n_axial,
+                                name=f"compliance file {os.path.basename(str(lube.compliance_file))}")
+
+
 def rigid_gaps(P, e_t, e_b):
     """Both sides' rigid raw gaps on the fine half grid's nodes, shape ``(2, m + 1, ny + 1)`` (m)."""
     m, ny = _dims(P)
-    w = content_work(P)
+    w = content_work(P, stiffness=np.zeros(0)) if P[FP_KMAT] > 0.0 else content_work(P)
     res = np.zeros((2, m + 1, ny + 1))
     for s in range(2):
         hrn, c, p, h, th, dc, tbc, hrx, hry, colw, arm, ko = _side_views(w, s, m, ny)
@@ -343,18 +428,32 @@ def rigid_gaps(P, e_t, e_b):
     return res
 
 
-def initial_content(P, comp, e_t=0.0, e_b=0.0, fill=1.0):
+def initial_content(P, comp, e_t=0.0, e_b=0.0, fill=1.0, work=None):
     """The content of a just-full film at ``(e_t, e_b)`` (``fill`` times ``c_0``, the dry wall's floored
-    gap: ``p = 0`` at ``fill = 1``), in the state layout."""
+    gap: ``p = 0`` at ``fill = 1``), in the state layout. With a compliance matrix the dry wall is the
+    matrix's (:func:`.content.matrix_fields` with no oil; ``work`` from :func:`content_work` with the stiffness)."""
     m, ny = _dims(P)
     hr = rigid_gaps(P, e_t, e_b)
     kasp, sig, hf = P[FP_KASP], 1.0 / P[FP_SIGMA], P[FP_HF]
     out = np.empty(n_content(P))
+    dry = None
+    if P[FP_KMAT] > 0.0:
+        if work is None:
+            raise ValueError("initial_content: a compliance matrix run needs its work array (content_work)")
+        G, wk, iwk, prev = _matrix_views(work, m, ny)
+        dry = np.empty_like(hr)
+        f = np.zeros((3, m + 1, ny + 1))
+        for s in range(2):
+            if C.matrix_fields(np.zeros((m + 1, ny + 1)), hr[s], G, kasp, sig, hf, True, f[0], f[1], f[2], wk,
+                               iwk, np.zeros(0)) < 0:
+                raise ValueError("initial_content: the dry wall of the compliance matrix did not solve")
+            dry[s] = f[1]
     n = 0
     for s in range(2):
         for i in range(1, m + 1):
             for j in range(1, ny):
-                out[n] = fill * C.dry_gap(hr[s, i, j], comp, kasp, sig, hf)[1]
+                c0 = C.dry_gap(hr[s, i, j], comp, kasp, sig, hf)[1] if dry is None else _floored(dry[s, i, j], hf)
+                out[n] = fill * c0
                 n += 1
     return out
 
@@ -378,6 +477,9 @@ def content_block_jacobian(P, comp, e_t, e_b, u, cstate, work=None, g_ends=None)
     None: flooded edges."""
     import scipy.sparse as sp
 
+    if P[FP_KMAT] > 0.0:
+        raise ValueError("content_block_jacobian: with a compliance matrix every content couples to every other "
+                         "of its side; difference the rates (content_run._jac_analytic does)")
     m, ny = _dims(P)
     w = content_work(P) if work is None else work
     nu = m * (ny - 1)
@@ -416,7 +518,9 @@ def load_gradient(e_t, e_b, u, P, comp, cstate, work, G):
     Each load is a sum of node terms (the trapezoid of the film and asperity pressure, their moment, the three
     friction parts on the node's fields), and a node's fields depend on its own content only
     (:func:`.content.node_state`: ``dp/dc``, ``dh/dc``, ``d theta/dc`` exact for the partition; the Greenwood-Tripp slopes by central differences,
-    as the kernel's). The edge nodes carry no state. Fills the work's rigid gaps (as the kernel does)."""
+    as the kernel's). The edge nodes carry no state. Fills the work's rigid gaps (as the kernel does). The Winkler
+    wall's only: with a compliance matrix (``P[FP_KMAT]``) a node's fields depend on every content of its side,
+    and :func:`.content_run._jac_analytic` differences the rates instead."""
     m, ny, nu, R, dx, dy, dA, eta, kasp, sig, hf, kaa, tau_e, cpb, nprof, kt, sgn = _prologue(P, e_t, e_b, u)
     pin = P[FP_PIN_OFF]
     for s in range(2):

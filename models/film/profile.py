@@ -24,6 +24,11 @@ is ``delta_a = sum_b C[a, b] p_b`` with ``p_b`` the node pressures (the matrix a
 nodes' areas). Both sides use the same matrix (mirror
 images). An FE model gives ``C`` by unit pressures on the nodal patches.
 
+The dynamic (content) film of the wet run solves one half of each side (the side's axis a
+symmetry line, models/film/content_skirt.py), so it needs ``C`` mirror-symmetric about the
+axis (``C[s(a), s(b)] = C[a, b]``, ``s`` the node's mirror image) and folds it onto the half
+grid: :func:`compliance_half_grid`.
+
 Both readers raise :class:`~pistones.models.params.ParameterError` with one line naming
 the file and what is wrong; they cache by file name, size and modification time.
 """
@@ -35,7 +40,8 @@ import os
 
 import numpy as np
 
-__all__ = ["read_profile_csv", "read_compliance_npz", "PROFILE_COLUMNS"]
+__all__ = ["read_profile_csv", "read_compliance_npz", "compliance_half_grid", "spread_compliance",
+           "PROFILE_COLUMNS"]
 
 PROFILE_COLUMNS = ("y", "drop", "ovality")
 
@@ -151,3 +157,66 @@ def _read_compliance(path, n_circ, n_axial, size, mtime):
         raise _error(f"compliance file {name}: C must be finite with a positive diagonal")
     c.setflags(write=False)
     return c
+
+
+#: how far a compliance matrix may be from mirror-symmetric about the side's axis (relative to its largest entry)
+MIRROR_TOL = 1e-6
+
+
+def compliance_half_grid(C, n_circ, n_axial, name="compliance matrix"):
+    """The stiffness ``G = C_h^-1`` (Pa/m) of a whole side's compliance ``C`` folded onto its half grid.
+
+    The half grid is the side's columns ``i = 0 .. m`` (``m = n_circ / 2``, column ``m`` the axis), nodes
+    row-major ``i (n_axial + 1) + j`` as the file's. With the pressure mirror-symmetric, a node ``b`` off the
+    axis carries its mirror image's pressure too: ``C_h[a, b] = C[a, b] + C[a, s(b)]`` (``C[a, b]`` on the axis),
+    so that ``delta_h = C_h p_h`` is the whole side's ``delta = C p``. Raises
+    :class:`~pistones.models.params.ParameterError` (one line naming ``name``) when ``C`` is not mirror-symmetric
+    to :data:`MIRROR_TOL` of its largest entry or ``C_h`` is singular or has a non-positive inverse diagonal.
+    """
+    C = np.asarray(C, dtype=float)
+    n1, ny1 = n_circ + 1, n_axial + 1
+    m = n_circ // 2
+    idx = np.arange(n1 * ny1).reshape(n1, ny1)
+    mirror = idx[::-1, :].ravel()
+    big = float(np.abs(C).max())
+    asym = float(np.abs(C - C[np.ix_(mirror, mirror)]).max())
+    if not asym <= MIRROR_TOL * big:
+        raise _error(f"{name}: not mirror-symmetric about the side's axis (largest difference {asym:.3g} of "
+                     f"{big:.3g} m/Pa); the wet run's half grid needs C[s(a), s(b)] = C[a, b]")
+    half = idx[:m + 1, :].ravel()
+    ch = C[np.ix_(half, half)].copy()
+    off = idx[:m, :].ravel()
+    ch[:, :off.size] += C[np.ix_(half, mirror[off])]
+    cond = np.linalg.cond(ch)
+    if not cond < 1e12:
+        raise _error(f"{name}: the matrix folded onto the half grid is singular (condition number {cond:.3g})")
+    G = np.linalg.inv(ch)
+    if not np.all(np.diag(G) > 0.0):
+        raise _error(f"{name}: its inverse on the half grid has a non-positive diagonal (not a wall's compliance)")
+    return np.ascontiguousarray(G)
+
+
+def spread_compliance(params, length, share):
+    """An illustrative whole-side compliance (m/Pa) on ``lube.n_circ x lube.n_axial``: the Winkler wall with a share
+    of its compliance spread over the neighbours (not an FE model; docs/lubrication.md s.11.3.5).
+
+    ``C = (1/k) [(1 - share) I + share N]``, ``k = lube.skirt_stiffness``, ``N`` a Gaussian of the nodes' distance
+    on the developed side (``exp(-d^2 / (2 length^2))``) with each row scaled to sum to 1. So a uniform pressure
+    deflects the wall by ``p / k`` as the Winkler wall does (``k``'s estimate ``E t / R^2`` is that load's), and a
+    load on one node spreads over about ``length`` (a cylindrical shell's bending decay length is
+    ``sqrt(R t) / (3 (1 - nu^2))^(1/4)``). ``C`` is mirror-symmetric and positive definite (its eigenvalues lie in
+    ``((1 - share)/k, 1/k]``: the row-scaled Gaussian is similar to a positive definite matrix and stochastic).
+    """
+    if not (length > 0.0 and math.isfinite(length)):
+        raise _error(f"spread length = {length!r}: must be finite and > 0 m")
+    if not 0.0 <= share < 1.0:
+        raise _error(f"spread share = {share!r}: must lie in [0, 1)")
+    lube = params.lube
+    n1, ny1 = lube.n_circ + 1, lube.n_axial + 1
+    dx = 0.5 * params.engine.bore * math.radians(lube.arc_deg) / lube.n_circ
+    dy = params.piston.skirt_length / lube.n_axial
+    i, j = np.divmod(np.arange(n1 * ny1), ny1)
+    d2 = ((i[:, None] - i[None, :]) * dx) ** 2 + ((j[:, None] - j[None, :]) * dy) ** 2
+    g = np.exp(-d2 / (2.0 * length * length))
+    g /= g.sum(axis=1, keepdims=True)
+    return ((1.0 - share) * np.eye(n1 * ny1) + share * g) / lube.skirt_stiffness

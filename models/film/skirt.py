@@ -69,7 +69,7 @@ __all__ = [
     "OUT_DMPIN_DEB", "OUT_DFFRIC_DET", "OUT_DFFRIC_DEB", "OUT_M_TS", "OUT_M_ATS", "OUT_UNITS",
     "DAMPING_CHANNELS", "side_min_film", "FP_NPROF", "n_theta", "theta_offset", "inflow_slot", "film_oil_volume",
     "FP_SUPPLY", "FP_LINER_X0", "FP_LINER_DX", "FP_LINER_N", "FP_LINER_FILM", "N_END_FLUX", "n_supply_slots",
-    "FP_SKIRT_COMP", "film_min", "winkler_deflection",
+    "FP_SKIRT_COMP", "FP_KMAT", "film_min", "winkler_deflection",
 ]
 
 SIDES = ("TS", "ATS")
@@ -82,10 +82,12 @@ N_PAD_STARTS = 4
 FP_NAMES = ("radius", "skirt_length", "pin", "clearance", "barrel_radius", "crown", "half_arc",
             "eta", "sigma", "asperity_coef", "contact_area_coef", "tau_e", "c_pb", "n_circ",
             "n_axial", "film_floor", "cavitation", "max_iter", "richardson", "derivatives", "n_profile",
-            "pin_offset", "supply", "liner_x0", "liner_dx", "liner_n", "liner_film", "skirt_compliance")
+            "pin_offset", "supply", "liner_x0", "liner_dx", "liner_n", "liner_film", "skirt_compliance",
+            "compliance_nodes")
 (FP_R, FP_LS, FP_A, FP_C, FP_RF, FP_YC, FP_HALF_ARC, FP_ETA, FP_SIGMA, FP_KASP, FP_KAA,
  FP_TAU_E, FP_CPB, FP_NC, FP_NY, FP_HF, FP_CAV, FP_MAXIT, FP_RICH, FP_DERIV, FP_NPROF,
- FP_PIN_OFF, FP_SUPPLY, FP_LINER_X0, FP_LINER_DX, FP_LINER_N, FP_LINER_FILM, FP_SKIRT_COMP) = range(len(FP_NAMES))
+ FP_PIN_OFF, FP_SUPPLY, FP_LINER_X0, FP_LINER_DX, FP_LINER_N, FP_LINER_FILM, FP_SKIRT_COMP,
+ FP_KMAT) = range(len(FP_NAMES))
 #: the fixed part of the vector; a profile table (``lube.profile_file``, ``n_profile`` stations)
 #: follows it as ``y[n], drop[n], ovality[n]``
 N_FP = len(FP_NAMES)
@@ -199,8 +201,15 @@ def pack_film_params(params, *, n_circ=None, n_axial=None, richardson=None, cavi
     # issue 21 item 3: the Winkler skirt's compliance 1/k (m/Pa); 0: rigid (docs/lubrication.md s.11.3)
     if lube.skirt == "elastic":
         if lube.compliance_file:
-            raise ValueError(f"lube.compliance_file = {lube.compliance_file!r}: the film kernel couples the Winkler "
-                             f"skirt (lube.skirt_stiffness) only")
+            # the content film (lube.elasticity = "dynamic") takes the matrix on its fine half grid
+            # (models/film/content_skirt.py: content_work's stiffness); the quasi-static kernel couples Winkler only
+            if getattr(lube, "elasticity", "quasi-static") != "dynamic":
+                raise ValueError(f"lube.compliance_file = {lube.compliance_file!r}: the quasi-static film kernel "
+                                 f"couples the Winkler skirt (lube.skirt_stiffness) only")
+            if (P[FP_NC], P[FP_NY]) != (lube.n_circ, lube.n_axial):
+                raise ValueError(f"lube.compliance_file = {lube.compliance_file!r}: made for the "
+                                 f"{lube.n_circ} x {lube.n_axial} film grid, not {int(P[FP_NC])} x {int(P[FP_NY])}")
+            P[FP_KMAT] = (lube.n_circ // 2 + 1) * (lube.n_axial + 1)
         P[FP_SKIRT_COMP] = 1.0 / lube.skirt_stiffness
     return P
 

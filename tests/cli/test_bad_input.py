@@ -691,9 +691,9 @@ def test_bad_lube_input(argv, fragment, lube_files, tmp_path, capsys):
     assert not out.exists()
 
 
-def test_compliance_matrix_refused_in_a_wet_run(tmp_path, capsys):
-    # the wet run couples the Winkler skirt (issue 21 item 3); a compliance matrix on the right grid
-    # reads, but only models/film/ehl.py uses it
+def test_compliance_matrix_refused_in_a_quasi_static_wet_run(tmp_path, capsys):
+    # the quasi-static wet film couples the Winkler wall node by node (issue 21 item 3); the compliance matrix
+    # needs the dynamic (content) film, lube.elasticity = dynamic (docs/lubrication.md s.11.3.6)
     comp = tmp_path / "c.npz"
     np.savez(comp, C=np.eye(9 * 17) * 1e-11, n_circ=8, n_axial=16)
     out = tmp_path / "o"
@@ -701,6 +701,22 @@ def test_compliance_matrix_refused_in_a_wet_run(tmp_path, capsys):
                "--set", f"lube.compliance_file={comp}", "--set", "contact.model=reynolds", "--out", str(out)])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "lube.compliance_file = " in err and "Winkler skirt only" in err and len(err.splitlines()) == 1
+    assert "lube.elasticity = 'dynamic'" in err
+    assert not out.exists()
+
+
+def test_compliance_matrix_not_mirror_symmetric_refused(tmp_path, capsys):
+    # the dynamic film solves half a side: the matrix must be mirror-symmetric about the side's axis
+    c = np.eye(9 * 17) * 1e-11
+    c[0, 1] = 2e-12
+    comp = tmp_path / "skew.npz"
+    np.savez(comp, C=c, n_circ=8, n_axial=16)
+    out = tmp_path / "o"
+    rc = main(["simulate", "--backend", "ode", "--cycles", "1", "--no-plots", "--set", "contact.model=reynolds",
+               "--set", "lube.skirt=elastic", "--set", "lube.elasticity=dynamic", "--set",
+               "lube.cavitation=mass-conserving", "--set", f"lube.compliance_file={comp}", "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "skew.npz: not mirror-symmetric" in err and len(err.splitlines()) == 1, err
     assert not out.exists()
 
 

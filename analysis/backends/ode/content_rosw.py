@@ -48,7 +48,7 @@ import numpy as np
 from pistones.models.equations import I_OMEGA
 from pistones.models.film import content_skirt as cs
 from pistones.models.film.skirt import FP_NC as FP_NC_, FP_NY as FP_NY_, FP_HALF_ARC as FP_HALF_ARC_, FP_R as FP_R_
-from pistones.models.film.skirt import (FP_LS, N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS,
+from pistones.models.film.skirt import (FP_KMAT, FP_LS, N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS,
                                         OUT_H_MIN_TS, OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS)
 from pistones.models.film.supply import ends_film as _g_ends, liner_exchange
 from pistones.models.params import Params
@@ -84,6 +84,13 @@ ROW_CAP = 4096
 #: accepted steps per call of :func:`_segment` (~0.5-1 s of CPU with the liner film): the loop returns to Python
 #: between, so that Ctrl-C stops a run promptly; the pause changes nothing in the result
 PAUSE_STEPS = 2000
+
+
+@numba.njit(cache=True)
+def jacobian_cost(FP, nc):
+    """Film solves of one :func:`.content_run._jac_analytic`: the six mechanical columns and the base point, and with a
+    compliance matrix the ``nc`` content columns too."""
+    return N_MECH + 1 + (nc if FP[FP_KMAT] > 0.0 else 0)
 
 
 # ---- the structured linear algebra ----------------------------------------------------------------------------
@@ -280,7 +287,10 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
     nc = wA.shape[0]
     m, ny = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
     nu = m * (ny - 1)
-    bw = ny - 1
+    # the five-point stencil's band; a compliance matrix couples a whole side: its block is dense
+    bw = nu - 1 if FP[FP_KMAT] > 0.0 else ny - 1
+    # the film solves of one Jacobian (_jac_analytic: the mechanical columns and the base point; the contents' too)
+    jac_cost = jacobian_cost(FP, nc)
     iq = N_STATE + nc
     e0 = iq + 1
     ne = n - e0
@@ -311,7 +321,7 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
         # the Jacobian at the segment's start
         _jac_analytic(t, y, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply, scale, Jd,
                       jac5, scratch6, Gl)
-        stats[S_FILM] += N_MECH + 1
+        stats[S_FILM] += jac_cost
         stats[S_JAC] += 1
         _split_jacobian(Jd, nc, nu, Jmm, Jmc, Jcm, Jcc)
         ctl[0] = 0
@@ -417,7 +427,7 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
             if jac_on_reject and since > 0:
                 _jac_analytic(t, y, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply,
                               scale, Jd, jac5, scratch6, Gl)
-                stats[S_FILM] += N_MECH + 1
+                stats[S_FILM] += jac_cost
                 stats[S_JAC] += 1
                 _split_jacobian(Jd, nc, nu, Jmm, Jmc, Jcm, Jcc)
                 since = 0
@@ -513,7 +523,7 @@ def _segment(t, t_end, full_seg, jg, j_end, ci, evaluated, need_grid, y, f0, fba
         if t < t_end and since >= jac_every:
             _jac_analytic(t, y, f0, P, th0, stp, ptab, dptab, off, FP, comp, work, fout, og, extra, g, supply,
                           scale, Jd, jac5, scratch6, Gl)
-            stats[S_FILM] += N_MECH + 1
+            stats[S_FILM] += jac_cost
             stats[S_JAC] += 1
             _split_jacobian(Jd, nc, nu, Jmm, Jmc, Jcm, Jcc)
             since = 0
@@ -631,7 +641,7 @@ def integrate_rosw(params: Params, *, nes: bool, schedule, eval_mask, keep_mask,
             break
     st = {"integrator": "ros34pw2", "steps": int(stats[S_ACC]), "rejected": int(stats[S_REJ]),
           "film_solves": int(stats[S_FILM] + stats[S_BOOK]),
-          "rhs_evaluations": int(stats[S_FILM] - (N_MECH + 1) * stats[S_JAC]),
+          "rhs_evaluations": int(stats[S_FILM] - jacobian_cost(FP, nc) * stats[S_JAC]),
           "jacobians": int(stats[S_JAC]), "factorisations": int(stats[S_FACT]), "pivoted_lu": int(stats[S_PIV]),
           "liner_deficit": float(acc[5]), **_error_stats(esplit), "wall_s": time.perf_counter() - t_wall}
     return DynamicRun(hist=hist, cyc=cyc, y_end=y, liner=liner, status=status, message=message, stats=st,

@@ -31,8 +31,12 @@ content's oil ``sum A c`` in place of the rigid gap's ``sum theta h dA`` (:func:
 The liner film is :mod:`pistones.models.film.supply`'s, exchanged after every accepted step by
 :func:`~pistones.models.film.supply.liner_exchange` from the integrated end fluxes.
 
+A compliance matrix (``lube.compliance_file``, docs/lubrication.md s.11.3.6) changes the kernel's node algebra
+(:func:`~pistones.models.film.content.matrix_fields`) and :func:`_jac_analytic`'s content columns (by differences:
+a node's fields depend on every content of its side), nothing else.
+
 Not included: the Richardson half grid (the loads are the fine grid's; compare with
-``lube.richardson = 0``), the compliance matrix.
+``lube.richardson = 0``).
 """
 from __future__ import annotations
 
@@ -50,7 +54,7 @@ from pistones.models.film.asperity import LAMBDA_FIT_MAX
 from pistones.models.film import content as C_
 from pistones.models.film.skirt import FP_HALF_ARC as FP_HALF_ARC_, FP_NC as FP_NC_, FP_NY as FP_NY_
 from pistones.models.film.skirt import FP_ETA as FP_ETA_, FP_HF as FP_HF_, FP_KASP as FP_KASP_, FP_R as FP_R_
-from pistones.models.film.skirt import (FP_C, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA, N_END_FLUX,
+from pistones.models.film.skirt import (FP_C, FP_KMAT, FP_LINER_FILM, FP_LINER_N, FP_LS, FP_SIGMA, N_END_FLUX,
                                         N_OUT as N_FILM_OUT, OUT_F_FRIC, OUT_F_LAT, OUT_H_MIN_ATS, OUT_H_MIN_TS,
                                         OUT_M_PIN, OUT_W_ATS, OUT_W_TS, OUT_WA_ATS, OUT_WA_TS, pack_film_params)
 from pistones.models.film.supply import ends_film as _g_ends, liner_exchange, liner_grid, liner_oil_volume
@@ -153,7 +157,8 @@ def _jac_dense(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout, o
 def _jac_analytic(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, scale,
                   J, jac5, scratch, G):
     """The Jacobian (dense array ``J``, mostly zero): the six mechanical columns by one-sided differences of
-    :func:`dynamic_rhs` (every row); the content columns analytic: the content block
+    :func:`dynamic_rhs` (every row); with a compliance matrix (``FP[FP_KMAT]``) the content columns too, else
+    analytic: the content block
     :func:`pistones.models.film.content.content_jacobian` (exact for the partition, the supply's edge fill held),
     the mechanical rows through the rows' load derivatives (three cheap differences of
     :func:`~pistones.models.equations.evaluate_given_loads`) times
@@ -169,6 +174,15 @@ def _jac_analytic(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout
     for k in range(N_MECH):
         _difference_column(k, t, y, yy, f0, d, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra,
                            g_ends, supply, scale, J)
+    if FP[FP_KMAT] > 0.0:
+        # a compliance matrix couples every content of a side to every other (models/film/content.py,
+        # matrix_fields): the content columns by differences too, every row
+        for k in range(N_STATE, N_STATE + nc):
+            _difference_column(k, t, y, yy, f0, d, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og,
+                               extra, g_ends, supply, scale, J)
+        dynamic_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
+        _inflow_row(J, n, nc, FP)
+        return
     # the base point again (the work's fields and the loads at y)
     dynamic_rhs(t, y, P, th0, step, ptab, dptab, off, FP, comp, work, fout, og, extra, g_ends, supply, d)
     fl, mp, ff = fout[OUT_F_LAT], fout[OUT_M_PIN], fout[OUT_F_FRIC]
@@ -208,9 +222,16 @@ def _jac_analytic(t, y, f0, P, th0, step, ptab, dptab, off, FP, comp, work, fout
     for k in range(nc):
         for r in range(3):
             J[3 + r, N_STATE + k] = B[r, 0] * G[0, k] + B[r, 1] * G[1, k] + B[r, 2] * G[2, k]
-    # the inflow integral's row: 2 sum_k A_k (the content rows), both whole sides
+    _inflow_row(J, n, nc, FP)
+
+
+@numba.njit(cache=True)
+def _inflow_row(J, n, nc, FP):
+    """The inflow integral's row of ``J``: 2 sum_k A_k (the content rows), both whole sides."""
+    m, ny = int(FP[FP_NC_]) // 2, int(FP[FP_NY_])
+    nu = m * (ny - 1)
+    dA = FP[FP_R_] * 2.0 * FP[FP_HALF_ARC_] / (2 * m) * (FP[FP_LS] / ny)
     iq = N_STATE + nc
-    dA = dxx * dyy
     for col in range(n):
         acc = 0.0
         for k in range(nc):
@@ -362,6 +383,7 @@ def run_setup(params: Params, *, nes, schedule, eval_mask, keep_mask, table, k, 
     supply = params.lube.supply == "liner-film"
     comp = 1.0 / k
     FP = pack_film_params(params, richardson=False)
+    work = cs.work_for(params, FP)
     lay = layout(FP, supply)
     n = lay["n"]
     nc = cs.n_content(FP)
@@ -369,7 +391,7 @@ def run_setup(params: Params, *, nes, schedule, eval_mask, keep_mask, table, k, 
     omega = params.engine.omega
     if y0 is None:
         y = np.zeros(n)
-        y[lay["content"]] = cs.initial_content(FP, comp, 0.0, 0.0)
+        y[lay["content"]] = cs.initial_content(FP, comp, 0.0, 0.0, work=work)
     else:
         y = np.array(y0, dtype=float)
         if y.shape != (n,):
@@ -401,7 +423,7 @@ def run_setup(params: Params, *, nes, schedule, eval_mask, keep_mask, table, k, 
     hist, store_row = history_rows(schedule.n_cycles, schedule.grid_per_cycle, keep_mask, len(wet.CHANNELS_WET))
     return SimpleNamespace(
         k=k, supply=supply, comp=comp, P=pack_params(params, nes), FP=FP, lay=lay, n=n, nc=nc, iq=iq,
-        ends=lay["ends"], omega=omega, y=y, liner=liner, g=np.zeros(4), work=cs.content_work(FP),
+        ends=lay["ends"], omega=omega, y=y, liner=liner, g=np.zeros(4), work=work,
         fout=np.zeros(N_FILM_OUT), og=np.zeros(N_OUT_FILM), extra=np.zeros(cs.N_EXTRA), m=m_, ny=ny_,
         Jd=np.zeros((n, n)), jac5=np.zeros((5, m_ + 1, ny_ + 1)), scratch6=np.zeros((6, m_ + 1, ny_ + 1)),
         Gl=np.zeros((3, nc)), th0=table.theta0_deg, stp=table.step_deg, ptab=table.p, dptab=table.dp, atol=atol,
@@ -730,7 +752,7 @@ def content_snapshots(result, angles_deg, what="content film snapshots"):
     T = p.engine.cycle_time
     no = np.zeros(1, dtype=np.bool_)
     P = pack_params(p, result.nes)
-    work = cs.content_work(FP)
+    work = cs.work_for(p, FP)
     fout, og, extra, g = np.zeros(N_FILM_OUT), np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA), np.zeros(4)
     psi, yy = content_grid(FP)
     t_prev = float(s.seg_t0[0])

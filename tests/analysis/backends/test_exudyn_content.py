@@ -6,7 +6,8 @@ in SkirtFilm") against an independent implementation of the same equations, the 
 differenced dense Jacobian; flooded edges, the same stiffness and grid, no Richardson grid), against
 Exudyn's own system-wide numerical Jacobian, against the rigid mass-conserving film (the limit
 ``k -> infinity``) and against the oil balance (the contents times their areas against the integrated
-edge inflow). Trajectories are compared over the first power stroke only.
+edge inflow); also on a coupled wall (a compliance matrix, s.11.3.6). Trajectories are compared over the first
+power stroke only.
 """
 from __future__ import annotations
 
@@ -267,6 +268,41 @@ def test_rigid_limit_is_the_rigid_mass_conserving_film():
 
 
 # ---- the liner-film supply on the content film --------------------------------------------------------------
+
+# ---- a compliance matrix (docs/lubrication.md s.11.3.6) ---------------------------------------------------
+
+def _spread(tmp_path):
+    from pistones.models.film.profile import spread_compliance
+
+    path = tmp_path / "spread.npz"
+    np.savez(path, C=spread_compliance(DYN, 8.6e-3, 0.7), n_circ=DYN.lube.n_circ, n_axial=DYN.lube.n_axial)
+    return DYN.with_values({"lube.compliance_file": str(path)}, source="test")
+
+
+def test_newton_jacobian_with_a_compliance_matrix(tmp_path):
+    """With a coupled wall the hook's content block is the kernel's forward differences (the same calls as its load
+    columns) instead of the Winkler wall's analytic one: against Exudyn's system-wide differences as above. Measured
+    (piston, content, piston-content, content-piston): 5.7e-12, 1.6e-7, 7.0e-6, 2.0e-6."""
+    J1, J2, pis, con, model = _hook_and_system_wide(_spread(tmp_path))
+    assert model.film.content.matrix
+    _blocks(J1, J2, pis, con, "spread wall",
+            {"piston": 1e-9, "piston-content": 1e-4, "content-piston": 1e-4, "content": 1e-5})
+
+
+def test_compliance_matrix_early_stroke_matches_direct_content_ode(tmp_path):
+    """0-60 deg, 2-DOF, GA step 0.05 deg, the spread wall (models/film/profile.py spread_compliance, 8.6 mm, 0.7)
+    against the direct ODE's content run at rtol 1e-9: measured max |de_t|, |de_b| 6.0 / 8.3 nm (the Winkler wall's
+    11.7 / 16.9 nm), the oil balance 1.1e-15 of the film's oil; the wall's coupling moves the skirt by 11 um
+    against the Winkler wall of the same uniform-load stiffness."""
+    keep = {}
+    d, x, o = _against_direct(_spread(tmp_path), nes=False, end_deg=60.0, step=0.05, rtol=1e-9, keep=keep)
+    assert d["scale"] > 2e-5
+    assert max(d["e_t"], d["e_b"]) < 30e-9
+    V, Q = keep["film"].oil
+    assert np.abs((V - V[0]) - (Q - Q[0])).max() < 1e-12 * V[0]
+    w = _run(DYN, nes=False, end_deg=60.0, step=0.05)
+    assert np.abs(x.history["e_t"].values - w.history["e_t"].values).max() > 1e-6
+
 
 def liner(k=K_EST, film=None):
     v = {"lube.supply": "liner-film"}

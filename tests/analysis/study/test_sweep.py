@@ -75,6 +75,22 @@ def test_hash_covers_inputs():
     assert task_key(task_inputs(p.with_values({"nes.k_t": 5.0}), **base)) == task_key(task_inputs(p, **base))
 
 
+def test_hash_covers_the_content_of_the_files_a_run_reads(tmp_path):
+    """A profile or compliance file is named by its bytes: rewriting it under the same path is another run; a run
+    without one keeps its key (no ``files`` entry)."""
+    args = dict(nes=True, backend="ode", code="c0", pressure="wiebe", model_sha=None)
+    p = default_params()
+    assert "files" not in task_inputs(p, **args)
+    path = tmp_path / "c.npz"
+    np.savez(path, C=np.eye(9 * 17) * 1e-11, n_circ=8, n_axial=16)
+    q = p.with_values({"lube.compliance_file": str(path)})
+    k1 = task_key(task_inputs(q, **args))
+    assert k1 == task_key(task_inputs(q, **args))
+    np.savez(path, C=np.eye(9 * 17) * 2e-11, n_circ=8, n_axial=16)
+    assert task_key(task_inputs(q, **args)) != k1
+    assert set(task_inputs(q, **args)["files"]) == {"lube.compliance_file"}
+
+
 def test_pressure_trace_changes_keys():
     spec = small_spec()
     b0, t0, _ = build_tasks(spec)
