@@ -94,7 +94,9 @@ def test_diagonal_compliance_file_is_the_winkler_run(tmp_path):
     # the run: the same steps to the step control's tolerance (W-methods' answers depend on J at rtol's level)
     a = _run(pw, 20.0).y_end
     b = _run(pd, 20.0).y_end
-    assert np.abs(b[:2] - a[:2]).max() <= 1e-6 * np.abs(a[:2]).max()
+    d = np.abs(b[:2] - a[:2]).max() / np.abs(a[:2]).max()
+    print(f"diagonal file against the Winkler wall, 0-20 deg at rtol 1e-7: {d:.2e} of e")
+    assert d <= 1e-6
 
 
 def _coupled(tmp_path, supply):
