@@ -114,7 +114,12 @@ def run(args) -> int:
         from pistones.analysis.study.lubrication import full_model, full_params
 
         fm = full_model(params)                                   # and the full model's, on both grids
-        for refined in (False, True):
+        if params.lube.compliance_file and args.full_refine:
+            # a compliance matrix lives on one film grid (docs/lubrication.md s.11.3.6): no refined counterpart
+            raise UsageError(f"--full-refine {args.full_refine} with lube.compliance_file = "
+                             f"{params.lube.compliance_file!r}: the matrix is on one film grid and the grid check "
+                             f"needs the refined one; use --full-refine 0")
+        for refined in ((False, True) if args.full_refine else (False,)):
             full_params(params, fm, cycles=args.full_cycles, eval_cycles=args.full_eval_cycles, refined=refined)
     pressure = pressure_from_args(args)
 

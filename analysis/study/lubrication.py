@@ -12,6 +12,7 @@ own baseline, never across them.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -285,6 +286,9 @@ RIGID_SKIRT_NOTE = "rigid skirt (the full model's elastic skirt left out)"
 #: what they say of the elastic skirt
 ELASTIC_SKIRT_NOTE = ("elastic skirt, its deflection a state (Winkler wall, the content film of docs/lubrication.md "
                       "s.11.3.4: fine film grid, no Richardson pass)")
+#: what they say of the elastic skirt on a compliance matrix (``lube.compliance_file``, its file's name)
+COMPLIANCE_SKIRT_NOTE = ("elastic skirt, its deflection a state (the compliance matrix of {file}, the content film of "
+                         "docs/lubrication.md s.11.3.6: fine film grid, no Richardson pass)")
 #: the metrics the three ways are compared on (name -> its group's criteria); liner RMS: docs/nvh.md
 THREE_WAY_GROUPS = {"severity": members("severity"), "noi": members("noi"), "et": members("et"),
                     "a_liner_rms": ("a_liner_rms",)}
@@ -330,8 +334,13 @@ def full_model(params: Params) -> FullModel:
     skirt = over.get("lube.skirt", params.lube.skirt)
     parts = [f"{k} = {v}" for k, v in over.items() if k != "contact.model"]
     parts = [p for p in parts if not p.startswith(("lube.skirt =", "lube.elasticity ="))]
-    note = ", ".join(parts) + "; " + (RIGID_SKIRT_NOTE if skirt != "elastic" else
-                                      ELASTIC_SKIRT_NOTE + f", k = {params.lube.skirt_stiffness:g} Pa/m")
+    if skirt != "elastic":
+        wall = RIGID_SKIRT_NOTE
+    elif params.lube.compliance_file:
+        wall = COMPLIANCE_SKIRT_NOTE.format(file=os.path.basename(str(params.lube.compliance_file)))
+    else:
+        wall = ELASTIC_SKIRT_NOTE + f", k = {params.lube.skirt_stiffness:g} Pa/m"
+    note = ", ".join(parts) + "; " + wall
     return FullModel(overrides=over, left_out=left, note=note)
 
 

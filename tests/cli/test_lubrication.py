@@ -104,3 +104,25 @@ def test_bad_full_model_options_exit_2(tmp_path, capsys, extra, word):
     err = capsys.readouterr().err
     assert word in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "lub").exists()
+
+
+def test_compliance_file_needs_full_refine_0_and_the_verdict_names_it(tmp_path, capsys):
+    """A compliance matrix is on one film grid: the grid check's refined grid has none, so --full-refine > 0 with
+    lube.compliance_file is refused (one line, exit 2, nothing written); the full model's words name the matrix
+    instead of the Winkler wall (docs/lubrication.md s.11.3.6)."""
+    import numpy as np
+
+    from pistones.models import default_params
+    from pistones.analysis.study.lubrication import full_model
+
+    comp = tmp_path / "c.npz"
+    np.savez(comp, C=np.eye(9 * 17) * 1e-11, n_circ=8, n_axial=16)
+    out = tmp_path / "lub"
+    assert main(["lubrication", "--full-designs", "1", "--full-refine", "1", "--set",
+                 f"lube.compliance_file={comp}", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--full-refine 1 with lube.compliance_file" in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+    note = full_model(default_params().with_values({"lube.compliance_file": str(comp)})).note
+    assert "compliance matrix of c.npz" in note and "Winkler" not in note
+    assert "Winkler wall" in full_model(default_params()).note
