@@ -61,3 +61,55 @@ def asperity_share_pair(params, label: str):
     a, b = float(x.cycle_metrics["asperity_share"][0]), float(o.cycle_metrics["asperity_share"][0])
     print(f"asperity share, {label}: Exudyn {a:.6g}, ODE {b:.6g}")
     return a, b
+
+
+def backward_euler_patch_load(films, period, nsteps, dx, dy, eta, u, **wall):
+    """An independent march of a patch's film load (docs/lubrication.md s.11.3.2, s.11.3.6): ``nsteps`` backward-Euler
+    steps of :func:`pistones.models.film.ehl.solve_elastic` over ``[0, period]`` (mass-conserving, the deformed
+    ``theta h`` in its time term, its dense Newton from the last step's fields), ``films(t) -> (hn, hx, hy)`` the
+    rigid gaps, ``wall`` its ``stiffness=`` or ``compliance=``. Returns the times and the load (trapezoid, N)."""
+    import numpy as np
+
+    from pistones.models.film.ehl import solve_elastic
+
+    hn0 = films(0.0)[0]
+    wx = np.ones(hn0.shape[0])
+    wx[0] = wx[-1] = 0.5
+    wy = np.ones(hn0.shape[1])
+    wy[0] = wy[-1] = 0.5
+    dt = period / nsteps
+    tho = hn0.copy()
+    p = th = None
+    tm, wm = [0.0], [0.0]
+    for s in range(1, nsteps + 1):
+        hn, hx, hy = films(s * dt)
+        p, th, h, it = solve_elastic(hn, hx, hy, dx, dy, eta, u, cavitation="mass-conserving", dt=dt, theta_h_old=tho,
+                                     p0=p, theta0=th, **wall)
+        assert it > 0
+        tho = th * h
+        tm.append(s * dt)
+        wm.append(float((wx[:, None] * wy[None, :] * p).sum() * dx * dy))
+    return np.array(tm), np.array(wm)
+
+
+def content_jacobian_at(FP, t, y, args):
+    """The direct ODE's content-run rates and Jacobian (:func:`~pistones.analysis.backends.ode.content_run._jac_analytic`)
+    at ``(t, y)``, ``args`` those of ``dynamic_rhs`` after ``(t, y)``; the difference steps as the run's."""
+    import numpy as np
+
+    from pistones.models.film import content_skirt as cs
+    from pistones.models.film.skirt import FP_NC, FP_NY
+    from pistones.analysis.backends.ode.content_run import _jac_analytic, dynamic_rhs, layout
+
+    n = y.size
+    nc = cs.n_content(FP)
+    m_, ny = int(FP[FP_NC]) // 2, int(FP[FP_NY])
+    f0 = np.zeros(n)
+    dynamic_rhs(t, y, *args, f0)
+    scale = np.ones(n)
+    scale[:3], scale[3:6] = 1e-11, 1e-8
+    scale[layout(FP, True)["content"]] = 1e-13
+    J = np.zeros((n, n))
+    _jac_analytic(t, y, f0, *args, scale, J, np.zeros((5, m_ + 1, ny + 1)), np.zeros((6, m_ + 1, ny + 1)),
+                  np.zeros((3, nc)))
+    return f0, J

@@ -507,8 +507,9 @@ def run_full_model(params: Params, designs, out_dir: str | Path, *, cycles: int 
     code, pid = code_version("ode"), pressure_id(pressure)
     inputs: dict[str, dict] = {}
     grids = {"default": False, "refined": True}
+    # the refined grid's set only when it runs (a compliance file is on the default grid alone: s.11.3.6)
     sets = {g: sweep_params(full_params(params, fm, cycles=cycles, eval_cycles=eval_cycles, refined=r))
-            for g, r in grids.items()}
+            for g, r in grids.items() if refine or not r}
 
     def task(p, design):
         if design is not None:
@@ -551,7 +552,9 @@ def run_full_model(params: Params, designs, out_dir: str | Path, *, cycles: int 
             row["verdict"] = {k: "not resolved on this grid (the refined grid was not run)" for k in THREE_WAY_GROUPS}
         rows.append(row)
     settings = {"cycles": int(cycles), "eval_cycles": int(eval_cycles), "refine": refine,
-                "grids": {g: [int(sets[g].lube.n_circ), int(sets[g].lube.n_axial)] for g in grids},
+                "grids": {g: ([int(sets[g].lube.n_circ), int(sets[g].lube.n_axial)] if g in sets else
+                              [REFINE_FACTOR * int(params.lube.n_circ), REFINE_FACTOR * int(params.lube.n_axial)])
+                          for g in grids},
                 "rule": GRID_RULE.format(tol=min_effect), "min_effect": float(min_effect),
                 "confidence": float(confidence), "liner_film_m": float(params.lube.liner_film),
                 "rtol": float(sets["default"].solver.rtol), "atol": float(sets["default"].solver.atol)}

@@ -51,6 +51,8 @@ import math
 import numba
 import numpy as np
 
+from pistones.models.linalg import lu_factor, lu_solve
+
 from .asperity import gt_f52, gt_f52_scalar
 from .skirt import _asperity_slope, _floored, _floored_slope, winkler_deflection
 
@@ -150,6 +152,30 @@ def content_rates(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, comp, kasp, sig, h
     """
     nx1, ny1 = hrn.shape
     # the nodes' algebra (edges: p = 0 at the dry wall's gap, the supply's fill)
+    for i in range(nx1):
+        for j in range(ny1):
+            edge = i == 0 or j == 0 or j == ny1 - 1 or (i == nx1 - 1 and not sym)
+            if edge:
+                d0, _ = winkler_deflection(0.0, hrn[i, j], comp, kasp, sig)
+                p[i, j] = 0.0
+                h[i, j] = hrn[i, j] + d0
+            else:
+                pp, hh, tt, _, _, _, _ = node_state(c[i, j], hrn[i, j], comp, kasp, sig, hf)
+                p[i, j] = pp
+                h[i, j] = hh
+                theta[i, j] = tt
+    rates_from_fields(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta,
+                      dcdt, out)
+
+
+@numba.njit(cache=True)
+def rates_from_fields(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta,
+                      dcdt, out):
+    """The face fluxes, the rates per area and the integrals of :func:`content_rates` from the nodes' fields
+    ``p, h, theta`` (whatever wall law made them: the Winkler nodes of :func:`node_state` or the compliance
+    matrix of :func:`matrix_fields`); the edge nodes' fill set to ``theta_bc`` here."""
+    nx1, ny1 = hrn.shape
+    i_hi = nx1 if sym else nx1 - 1
     hmin = math.inf
     nfull = 0
     for i in range(nx1):
@@ -157,32 +183,11 @@ def content_rates(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, comp, kasp, sig, h
             dcdt[i, j] = 0.0
             edge = i == 0 or j == 0 or j == ny1 - 1 or (i == nx1 - 1 and not sym)
             if edge:
-                d0, _ = winkler_deflection(0.0, hrn[i, j], comp, kasp, sig)
-                p[i, j] = 0.0
-                h[i, j] = hrn[i, j] + d0
                 theta[i, j] = theta_bc[i, j]
-            else:
-                pp, hh, tt, _, _, _, _ = node_state(c[i, j], hrn[i, j], comp, kasp, sig, hf)
-                p[i, j] = pp
-                h[i, j] = hh
-                theta[i, j] = tt
-                if tt >= 1.0:
-                    nfull += 1
+            elif theta[i, j] >= 1.0:
+                nfull += 1
             if h[i, j] < hmin:
                 hmin = h[i, j]
-    _fluxes(c, hrn, hrx, hry, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta, dcdt, out, hmin,
-            nfull)
-
-
-@numba.njit(cache=True, inline="always")
-def _fluxes(c, hrn, hrx, hry, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta, dcdt, out, hmin,
-            nfull):
-    """The face fluxes, the rates per area and the integrals of :func:`content_rates` from the nodes' fields
-    ``p, h, theta`` (whatever wall law made them: the Winkler nodes of :func:`node_state` or the compliance
-    matrix of :func:`matrix_fields`); ``dcdt`` zero on entry; ``hmin``, ``nfull`` the fields' smallest gap and
-    full unknown nodes."""
-    nx1, ny1 = hrn.shape
-    i_hi = nx1 if sym else nx1 - 1
     c12 = 1.0 / (12.0 * eta)
     qin = 0.0
     # x-faces (i + 1/2, j) of the interior rows: Poiseuille only
@@ -251,55 +256,6 @@ MATRIX_ALL_FLIPS = 20
 #: the cap on :func:`matrix_fields`' partition passes and on its Newton steps per pass
 MATRIX_MAX_PASSES = 400
 MATRIX_MAX_NEWTON = 60
-
-
-@numba.njit(cache=True)
-def _lu(A, n, piv):
-    """In-place LU with partial pivoting of the leading ``n x n`` block (``piv`` the row swaps); False if singular."""
-    for k in range(n):
-        big = 0.0
-        r = k
-        for i in range(k, n):
-            if abs(A[i, k]) > big:
-                big = abs(A[i, k])
-                r = i
-        piv[k] = r
-        if big == 0.0:
-            return False
-        if r != k:
-            for j in range(n):
-                t = A[k, j]
-                A[k, j] = A[r, j]
-                A[r, j] = t
-        inv = 1.0 / A[k, k]
-        for i in range(k + 1, n):
-            f = A[i, k] * inv
-            A[i, k] = f
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    A[i, j] -= f * A[k, j]
-    return True
-
-
-@numba.njit(cache=True)
-def _lu_solve(A, n, piv, b):
-    """Solve with :func:`_lu`'s factors in place on ``b[:n]``."""
-    for k in range(n):
-        r = int(piv[k])
-        if r != k:
-            t = b[k]
-            b[k] = b[r]
-            b[r] = t
-    for i in range(n):
-        t = b[i]
-        for k in range(i):
-            t -= A[i, k] * b[k]
-        b[i] = t
-    for i in range(n - 1, -1, -1):
-        t = b[i]
-        for k in range(i + 1, n):
-            t -= A[i, k] * b[k]
-        b[i] = t / A[i, i]
 
 
 @numba.njit(cache=True)
@@ -428,13 +384,13 @@ def matrix_fields(c, hrn, G, kasp, sig, hf, sym, p, h, theta, wk, iwk, prev):
                         A[q, t] = G[a, int(kset[t])]
                     A[q, q] -= _asperity_slope(kasp, sig, hv[a])
                     fk[q] = kset[q]
-                if not _lu(A, nk, piv):
+                if not lu_factor(A, nk, piv):
                     meta[0] = -1.0
                     break
                 meta[0] = nk
                 meta[1] = 1.0 if asp else 0.0
                 refresh = False
-            _lu_solve(A, nk, piv, r)
+            lu_solve(A, nk, piv, r)
             smax = 0.0
             hmax = 0.0
             for q in range(nk):
@@ -520,28 +476,6 @@ def matrix_fields(c, hrn, G, kasp, sig, hf, sym, p, h, theta, wk, iwk, prev):
                 if not edge:
                     theta[i, j] = c[i, j] / _floored(hv[q], hf)
     return passes if ok else -passes
-
-
-@numba.njit(cache=True)
-def rates_from_fields(c, hrn, hrx, hry, theta_bc, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta,
-                      dcdt, out):
-    """:func:`content_rates`' fluxes and integrals from given node fields ``p, h, theta`` (:func:`matrix_fields`'),
-    the edge nodes' fill set to ``theta_bc`` here."""
-    nx1, ny1 = hrn.shape
-    hmin = math.inf
-    nfull = 0
-    for i in range(nx1):
-        for j in range(ny1):
-            dcdt[i, j] = 0.0
-            edge = i == 0 or j == 0 or j == ny1 - 1 or (i == nx1 - 1 and not sym)
-            if edge:
-                theta[i, j] = theta_bc[i, j]
-            elif theta[i, j] >= 1.0:
-                nfull += 1
-            if h[i, j] < hmin:
-                hmin = h[i, j]
-    _fluxes(c, hrn, hrx, hry, dx, dy, eta, u, kasp, sig, hf, sym, cx, colw, arm, p, h, theta, dcdt, out, hmin,
-            nfull)
 
 
 @numba.njit(cache=True)

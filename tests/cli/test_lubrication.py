@@ -126,3 +126,30 @@ def test_compliance_file_needs_full_refine_0_and_the_verdict_names_it(tmp_path, 
     note = full_model(default_params().with_values({"lube.compliance_file": str(comp)})).note
     assert "compliance matrix of c.npz" in note and "Winkler" not in note
     assert "Winkler wall" in full_model(default_params()).note
+
+
+def test_tiny_three_ways_on_a_compliance_matrix(tmp_path):
+    """The stage's full model on a coupled wall (a 2 x 4 film grid's spread compliance, --full-refine 0: the matrix
+    has no refined grid): it runs, its words name the matrix, the verdicts say the refined grid was not run, and the
+    outputs are written."""
+    import numpy as np
+
+    from pistones.models import default_params
+    from pistones.models.film.profile import spread_compliance
+
+    grid = default_params().with_values({"lube.n_circ": 2, "lube.n_axial": 4, "lube.richardson": 0})
+    comp = tmp_path / "spread.npz"
+    np.savez(comp, C=spread_compliance(grid, 8.6e-3, 0.7), n_circ=2, n_axial=4)
+    out = tmp_path / "lub"
+    argv = ["lubrication", "--mass-ratios", "12.5", "--kt", "80:80:40", "--ct", "0.02:0.02:0.01", "--cycles", "2",
+            "--eval-cycles", "2", "--full-cycles", "2", "--full-eval-cycles", "2", "--full-refine", "0", "--set",
+            "lube.n_circ=2", "--set", "lube.n_axial=4", "--set", "lube.richardson=0", "--set",
+            f"lube.compliance_file={comp}", "--workers", "1", "--quiet", "--out", str(out)]
+    assert main(argv) == 0
+    full = json.loads((out / "lubrication.json").read_text())["full"]
+    assert "compliance matrix of spread.npz" in full["model"]["note"]
+    (row,) = full["rows"]
+    assert full["baseline"]["default"]["status"] == row["default"]["status"] == "ok" and row["refined"] is None
+    assert set(row["verdict"].values()) == {"not resolved on this grid (the refined grid was not run)"}
+    assert len(list((out / "full" / "runs").glob("*.json"))) == 2
+    assert (out / "three_ways.png").is_file() and "compliance matrix of spread.npz" in (out / "lubrication.md").read_text()

@@ -21,10 +21,11 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import nnls
 
+from helpers import backward_euler_patch_load
+
 from pistones.models import default_params
 from pistones.models.film import content as C
 from pistones.models.film import skirt as sk
-from pistones.models.film.ehl import solve_elastic
 from pistones.models.film.profile import compliance_half_grid, spread_compliance
 from pistones.models.params import ParameterError
 
@@ -214,8 +215,6 @@ def test_squeeze_event_on_a_coupled_wall_equals_an_implicit_elastic_solver():
     ts = np.linspace(0.0, period, 81)
     r = solve_ivp(f, (0.0, period), films(0.0)[0][mask], method="BDF", rtol=1e-7, atol=1e-13, t_eval=ts)
     assert r.status == 0, r.message
-    wx = np.ones(n + 1)
-    wx[0] = wx[-1] = 0.5
     w = []
     for q in range(ts.size):
         f(ts[q], r.y[:, q])
@@ -224,18 +223,7 @@ def test_squeeze_event_on_a_coupled_wall_equals_an_implicit_elastic_solver():
     assert w.max() > 0.0
     diffs = []
     for nsteps in (100, 200, 400):
-        dt = period / nsteps
-        tho = films(0.0)[0].copy()
-        pe = the = None
-        tm, wm = [0.0], [0.0]
-        for s in range(1, nsteps + 1):
-            hn, hx, hy = films(s * dt)
-            pe, the, he, it = solve_elastic(hn, hx, hy, dx, dy, ETA, U_PATCH, compliance=Cm, cavitation="mass-conserving",
-                                            dt=dt, theta_h_old=tho, p0=pe, theta0=the)
-            assert it > 0
-            tho = the * he
-            tm.append(s * dt)
-            wm.append(float((wx[:, None] * wx[None, :] * pe).sum() * dx * dy))
+        tm, wm = backward_euler_patch_load(films, period, nsteps, dx, dy, ETA, U_PATCH, compliance=Cm)
         diffs.append(float(np.max(np.abs(np.interp(ts, tm, wm) - w)) / np.max(w)))
     # the coupling matters: the Winkler wall of the same diagonal compliance carries another load
     kd = 1.0 / float(np.diag(Cm).mean())

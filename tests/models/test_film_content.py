@@ -27,6 +27,8 @@ import pytest
 import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
+from helpers import backward_euler_patch_load
+
 from pistones.analysis.validation.film import (STARVED, _slider_grid, starved_exact, starved_solve, winkler_content_solve,
                                                winkler_reference, winkler_slider_cases, winkler_solve)
 from pistones.models import default_params
@@ -356,18 +358,7 @@ def test_squeeze_event_at_the_estimated_stiffness_equals_an_implicit_elastic_sol
     wx[0] = wx[-1] = 0.5
     diffs = []
     for nsteps in (200, 400, 800):
-        dt = period / nsteps
-        tho = films(0.0)[0].copy()
-        p = th = None
-        tm, wm = [0.0], [0.0]
-        for s in range(1, nsteps + 1):
-            hn, hx, hy = films(s * dt)
-            p, th, h, it = solve_elastic(hn, hx, hy, dx, dy, ETA, U_PATCH, stiffness=K_EST, cavitation="mass-conserving",
-                                         dt=dt, theta_h_old=tho, p0=p, theta0=th)
-            assert it > 0
-            tho = th * h
-            tm.append(s * dt)
-            wm.append(float((wx[:, None] * wx[None, :] * p).sum() * dx * dy))
+        tm, wm = backward_euler_patch_load(films, period, nsteps, dx, dy, ETA, U_PATCH, stiffness=K_EST)
         diffs.append(float(np.max(np.abs(np.interp(t, tm, wm) - w)) / np.max(w)))
     # quasi-static elasticity: Swift-Stieber with the rigid gap's rate
     wq = []

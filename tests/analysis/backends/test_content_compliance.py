@@ -16,9 +16,11 @@ from pistones.models.film import content_skirt as cs
 from pistones.models.film.profile import spread_compliance
 from pistones.models.film.skirt import FP_KMAT, FP_NC, FP_NY, N_OUT, pack_film_params
 from pistones.analysis.backends.ode import integrator as ode
-from pistones.analysis.backends.ode.content_run import _jac_analytic, dynamic_rhs, integrate_dynamic, layout
+from pistones.analysis.backends.ode.content_run import integrate_dynamic, layout
 from pistones.analysis.backends.ode.content_rosw import _g_ends
 from pistones.analysis.backends.ode.wet import _x_top
+
+from helpers import content_jacobian_at
 
 from .test_content_rosw import _first_half_turn, _params
 
@@ -52,21 +54,6 @@ def _args(p, t, y, liner):
                 work, np.zeros(N_OUT), np.zeros(N_OUT_FILM), np.zeros(cs.N_EXTRA), g, True)
 
 
-def _jacobian(FP, t, y, args):
-    n = y.size
-    nc = cs.n_content(FP)
-    m_, ny = int(FP[FP_NC]) // 2, int(FP[FP_NY])
-    f0 = np.zeros(n)
-    dynamic_rhs(t, y, *args, f0)
-    scale = np.ones(n)
-    scale[:3], scale[3:6] = 1e-11, 1e-8
-    scale[layout(FP, True)["content"]] = 1e-13
-    J = np.zeros((n, n))
-    _jac_analytic(t, y, f0, *args, scale, J, np.zeros((5, m_ + 1, ny + 1)), np.zeros((6, m_ + 1, ny + 1)),
-                  np.zeros((3, nc)))
-    return f0, J
-
-
 def test_diagonal_compliance_file_is_the_winkler_run(tmp_path):
     pw = _params("liner-film")
     pd = pw.with_values({"lube.compliance_file": _file(tmp_path, pw, np.eye(9 * 17) / pw.lube.skirt_stiffness,
@@ -77,8 +64,8 @@ def test_diagonal_compliance_file_is_the_winkler_run(tmp_path):
     FPw, aw = _args(pw, t, y, r.liner)
     FPd, ad = _args(pd, t, y, r.liner)
     assert FPw[FP_KMAT] == 0 and FPd[FP_KMAT] == 85
-    fw, Jw = _jacobian(FPw, t, y, aw)
-    fd, Jd = _jacobian(FPd, t, y, ad)
+    fw, Jw = content_jacobian_at(FPw, t, y, aw)
+    fd, Jd = content_jacobian_at(FPd, t, y, ad)
     assert aw[-3][cs.CW_NFULL] > 0
     # the rates: the same algebra by another route (measured ~1e-16 of each block's scale)
     lay = layout(FPw, True)

@@ -5,6 +5,8 @@ limit against the production rigid mass-conserving run. docs/lubrication.md s.11
 import numpy as np
 import pytest
 
+from helpers import content_jacobian_at
+
 from pistones.models import default_params
 from pistones.models.equations import N_OUT_FILM, pack_params
 from pistones.models.film import content_skirt as cs
@@ -12,7 +14,7 @@ from pistones.models.film.skirt import FP_NC, FP_NY, N_OUT, pack_film_params
 from pistones.models.pressure import pressure_table
 from pistones.analysis.backends.ode import integrator as ode
 from pistones.analysis.backends.ode import wet
-from pistones.analysis.backends.ode.content_run import _jac_analytic, dynamic_rhs, integrate_dynamic, layout
+from pistones.analysis.backends.ode.content_run import dynamic_rhs, integrate_dynamic, layout
 from pistones.analysis.backends.ode.content_rosw import (GAMMA, N_S, _factor, _g_ends, _solve, _split_jacobian)
 from pistones.analysis.backends.ode.wet import _x_top
 from pistones.analysis.backends.ode.wet_run import run_wet
@@ -108,13 +110,8 @@ def test_schur_solve_matches_a_dense_solve(mid_stroke):
     n = y.size
     nc = cs.n_content(FP)
     nu = nc // 2
-    m_, ny = int(FP[FP_NC]) // 2, int(FP[FP_NY])
-    scale = np.ones(n)
-    scale[:3], scale[3:6] = 1e-11, 1e-8
-    scale[layout(FP, True)["content"]] = 1e-13
-    Jd = np.zeros((n, n))
-    _jac_analytic(t, y, f0, *args, scale, Jd, np.zeros((5, m_ + 1, ny + 1)), np.zeros((6, m_ + 1, ny + 1)),
-                  np.zeros((3, nc)))
+    ny = int(FP[FP_NY])
+    _, Jd = content_jacobian_at(FP, t, y, args)
     blocks = (np.zeros((6, 6)), np.zeros((3, nc)), np.zeros((nc, 6)), np.zeros((2, nu, nu)))
     _split_jacobian(Jd, nc, nu, *blocks)
     impl = np.r_[0:6, 11:11 + nc]
