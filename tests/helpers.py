@@ -113,3 +113,27 @@ def content_jacobian_at(FP, t, y, args):
     _jac_analytic(t, y, f0, *args, scale, J, np.zeros((5, m_ + 1, ny + 1)), np.zeros((6, m_ + 1, ny + 1)),
                   np.zeros((3, nc)))
     return f0, J
+
+
+def random_content_case(rng, nx, ny, sym, k, kasp, sigma, hf):
+    """A random patch for the content film's node tests (tests/models/test_film_content.py, test_film_compliance.py):
+    a bowl-shaped rigid gap with a wavy tilt on ``(nx + 1) x (ny + 1)`` nodes (some of it in asperity range), the
+    contents 0.6-1.6 times each node's just-full content on a Winkler wall of stiffness ``k``, random edge fills.
+    Returns ``c, hrn, hrx, hry, theta_bc, dx, dy``."""
+    import numpy as np
+
+    from pistones.models.film import content as C
+
+    dx, dy = 1.1e-3, 0.6e-3
+    xs, ys = np.arange(nx + 1) * dx, np.arange(ny + 1) * dy
+    a, b, s = rng.uniform(0.2, 0.8), rng.uniform(0.2, 0.8), rng.uniform(-2e-6, 3e-6)
+
+    def gap(x, y):
+        return 1.2e-6 + s * np.sin(4.0 * x / xs[-1]) + 9e-6 * ((x / xs[-1] - a) ** 2 + (y / ys[-1] - b) ** 2)
+    hrn = gap(xs[:, None], ys[None, :])
+    hrx = gap(0.5 * (xs[1:] + xs[:-1])[:, None], ys[None, :])
+    hry = gap(xs[:, None], 0.5 * (ys[1:] + ys[:-1])[None, :])
+    c0 = np.vectorize(lambda h: C.dry_gap(h, 1.0 / k, kasp, 1.0 / sigma, hf)[1])(hrn)
+    c = c0 * rng.uniform(0.6, 1.6, hrn.shape)
+    tbc = rng.uniform(0.3, 1.0, hrn.shape)
+    return c, hrn, hrx, hry, tbc, dx, dy

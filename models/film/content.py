@@ -258,21 +258,34 @@ MATRIX_MAX_PASSES = 400
 MATRIX_MAX_NEWTON = 60
 
 
+@numba.njit(cache=True, inline="always")
+def _wall_excess(G, hr, h, a, kasp, sig):
+    # node a's wall load less its asperity pressure, [G (h - hr)]_a - p_a(h_a) (Pa): its film pressure if full,
+    # zero if it has none
+    s = 0.0
+    for b in range(hr.shape[0]):
+        s += G[a, b] * (h[b] - hr[b])
+    return s - _pa(kasp, sig, h[a])
+
+
 @numba.njit(cache=True)
 def _wall_residual(G, hr, h, kset, nk, kasp, sig, r):
-    # r_a = sum_b G_ab (h_b - hr_b) - p_a(h_a) on the nodes without film pressure; returns max |r_a| / scale
-    n = hr.shape[0]
+    # r_q = _wall_excess of the nodes without film pressure (kset[:nk]); returns the largest |r_q|
     big = 0.0
     for q in range(nk):
-        a = int(kset[q])
-        s = 0.0
-        for b in range(n):
-            s += G[a, b] * (h[b] - hr[b])
-        s -= _pa(kasp, sig, h[a])
+        s = _wall_excess(G, hr, h, int(kset[q]), kasp, sig)
         r[q] = s
         if abs(s) > big:
             big = abs(s)
     return big
+
+
+@numba.njit(cache=True, inline="always")
+def _factor_views(w, o, n):
+    # matrix_fields' factor block at offset o of w: the LU (n x n), its pivots, node set and two flags
+    A = w[o:o + n * n].reshape((n, n))
+    o += n * n
+    return A, w[o:o + n], w[o + n:o + 2 * n], w[o + 2 * n:o + 2 * n + 2]
 
 
 @numba.njit(cache=True)
@@ -317,22 +330,10 @@ def matrix_fields(c, hrn, G, kasp, sig, hf, sym, p, h, theta, wk, iwk, prev):
     full = iwk[:n]
     kset = iwk[n:2 * n]
     warm = prev.shape[0] == matrix_state_size(n) and not math.isnan(prev[0])
-    if prev.shape[0] == matrix_state_size(n):
-        # the factor lives on with the solution: the next call starts from both
-        o = 2 * n
-        A = prev[o:o + n * n].reshape((n, n))
-        o += n * n
-        piv = prev[o:o + n]
-        fk = prev[o + n:o + 2 * n]
-        meta = prev[o + 2 * n:o + 2 * n + 2]
-    else:
-        o = 5 * n
-        A = wk[o:o + n * n].reshape((n, n))
-        o += n * n
-        piv = wk[o:o + n]
-        fk = wk[o + n:o + 2 * n]
-        meta = wk[o + 2 * n:o + 2 * n + 2]
-        meta[0] = -1.0
+    # the factor, its pivots, node set and (size, asperity terms): with ``prev`` it lives on with the solution (the
+    # next call starts from both), else in the scratch
+    A, piv, fk, meta = _factor_views(prev, 2 * n, n) if prev.shape[0] == matrix_state_size(n) else \
+        _factor_views(wk, 5 * n, n)
     if not warm:
         meta[0] = -1.0
     for i in range(nx1):
@@ -429,10 +430,7 @@ def matrix_fields(c, hrn, G, kasp, sig, hf, sym, p, h, theta, wk, iwk, prev):
         pmax = 0.0
         for q in range(n):
             if full[q] == 1:
-                s = 0.0
-                for b in range(n):
-                    s += G[q, b] * (hv[b] - hrv[b])
-                s -= _pa(kasp, sig, hv[q])
+                s = _wall_excess(G, hrv, hv, q, kasp, sig)
                 r[q] = s
                 if abs(s) > pmax:
                     pmax = abs(s)

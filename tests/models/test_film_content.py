@@ -27,7 +27,7 @@ import pytest
 import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
-from helpers import backward_euler_patch_load
+from helpers import backward_euler_patch_load, random_content_case
 
 from pistones.analysis.validation.film import (STARVED, _slider_grid, starved_exact, starved_solve, winkler_content_solve,
                                                winkler_reference, winkler_slider_cases, winkler_solve)
@@ -50,19 +50,7 @@ def _fields(shape):
 
 
 def _random_case(rng, nx, ny, sym, k, kasp=KASP, hf=HF):
-    dx, dy = 1.1e-3, 0.6e-3
-    xs, ys = np.arange(nx + 1) * dx, np.arange(ny + 1) * dy
-    a, b, s = rng.uniform(0.2, 0.8), rng.uniform(0.2, 0.8), rng.uniform(-2e-6, 3e-6)
-
-    def gap(x, y):
-        return 1.2e-6 + s * np.sin(4.0 * x / xs[-1]) + 9e-6 * ((x / xs[-1] - a) ** 2 + (y / ys[-1] - b) ** 2)
-    hrn = gap(xs[:, None], ys[None, :])
-    hrx = gap(0.5 * (xs[1:] + xs[:-1])[:, None], ys[None, :])
-    hry = gap(xs[:, None], 0.5 * (ys[1:] + ys[:-1])[None, :])
-    c0 = np.vectorize(lambda h: C.dry_gap(h, 1.0 / k, kasp, 1.0 / SIGMA, hf)[1])(hrn)
-    c = c0 * rng.uniform(0.6, 1.6, hrn.shape)
-    tbc = rng.uniform(0.3, 1.0, hrn.shape)
-    return c, hrn, hrx, hry, tbc, dx, dy
+    return random_content_case(rng, nx, ny, sym, k, kasp, SIGMA, hf)
 
 
 CASES = [(sym, k, u) for sym in (False, True) for k in (K_EST, 3e11, 1e13) for u in (6.0, -4.0)]
