@@ -406,7 +406,7 @@ class Lube:
         Oil film on the liner ahead of the skirt (m).
     skirt : str
         Skirt model (-): ``"rigid"`` or ``"elastic"`` (Winkler ``skirt_stiffness``, coupled into the wet run of the
-        direct ODE; or ``compliance_file`` if given: the dynamic film of the direct ODE's wet run and the
+        direct ODE; or ``compliance_file`` if given: the dynamic film's wet run on both backends and the
         standalone solver ``models/film/ehl.py``).
     elasticity : str
         How the elastic skirt's film is solved (-): ``"quasi-static"`` (film and deflection solved together at
@@ -437,8 +437,8 @@ class Lube:
     supply: str = _f("-", "choice", doc="flooded (all edges full) or liner-film (the leading edge takes up lube.liner_film)")
     liner_film: float = _f("m", "positive", hi=1e-3, why="oil films on a liner", doc="oil film left on the liner ahead of the skirt")
     skirt: str = _f("-", "choice", doc="rigid, or elastic: the Winkler wall lube.skirt_stiffness (or lube.compliance_file "
-                                       "with lube.elasticity = dynamic), film and deflection solved together in the "
-                                       "wet run (direct ODE)")
+                                       "with lube.elasticity = dynamic, both backends), film and deflection solved "
+                                       "together in the wet run")
     elasticity: str = _f("-", "choice", doc="quasi-static (deflection solved at every evaluation, its rate not in the "
                                             "squeeze term) or dynamic (the deflection a state: the oil content film)")
     skirt_stiffness: float = _f("Pa/m", "positive", lo=1e8, hi=1e16, why="skirt wall stiffnesses",
